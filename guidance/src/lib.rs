@@ -1,0 +1,2 @@
+//! Pseudospectral model predictive control (PMPC) guidance: pure functions, no IPC.
+pub mod gauss;
