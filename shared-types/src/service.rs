@@ -1,0 +1,1045 @@
+//! The one place that opens iceoryx2 nodes, services and ports with the project's QoS.
+//!
+//! Plant, guidance and monitor must open every service with identical settings: iceoryx2
+//! treats the settings of an *opener* as minimum requirements and refuses to connect when the
+//! existing service offers less (e.g. `DoesNotSupportRequestedMinBufferSize`). Going through
+//! the functions here guarantees that the three processes never disagree.
+//!
+//! # Run isolation
+//!
+//! Every run has a [`RunId`]. All iceoryx2 resources of a run are created under the iceoryx2
+//! *global prefix* `pmpc_<run id>_` (see [`RunId::prefix`]), set in the [`Config`] built by
+//! [`run_config`]. iceoryx2 namespaces nodes, services and ports by this prefix, so two runs
+//! with different ids never see each other, even when they use the same service names.
+//! Run ids cannot contain `_`, so the prefix of one run is never a prefix of another run's
+//! prefix (`pmpc_a_` vs `pmpc_a-b_`).
+//!
+//! The config is built from [`Config::default()`], not from [`Config::global_config()`], so
+//! no `iceoryx2.toml` in the working directory, the user's or the system's config directory
+//! can make two processes of a run disagree.
+//!
+//! # Where iceoryx2 keeps the files of a run (Linux, iceoryx2 0.10)
+//!
+//! With the default root path `/tmp/iceoryx2/` and the run prefix `P = pmpc_<run id>_`
+//! (`<h>` is a 40-hex-digit hash iceoryx2 inserts into every POSIX shared memory name):
+//!
+//! | what | file |
+//! |---|---|
+//! | service static config | `/tmp/iceoryx2/services/P<service hash>.service` |
+//! | service dynamic config (shm) | `/dev/shm/P<h>_<service id>.dynamic` |
+//! | publisher data segment (shm) | `/dev/shm/P<h>_<port id>.data` |
+//! | publisher → subscriber connection (shm) | `/dev/shm/P<h>_<pub id>_<sub id>.connection` |
+//! | listener (unix datagram socket, shm state) | `/tmp/iceoryx2/P<listener id>.event`, `/dev/shm/P<h>_<listener id>.event_mgmt` |
+//! | node monitor (file lock) | `/tmp/iceoryx2/nodes/P<node id>.node_monitor{,_context,_owner_lock}` |
+//! | node details, port and service tags | `/tmp/iceoryx2/nodes/<node id>/Pnode.details`, `P<port id>.port_tag`, `P<hash>.service_tag` |
+//! | node-id counter (persistent shm) | `/dev/shm/P<h>_node.<iceoryx2 version>.global_mgmt` |
+//!
+//! The directories `/tmp/iceoryx2/`, `services/` and `nodes/` are shared by all runs and stay.
+//! The per-node directory `nodes/<node id>/` carries no prefix; iceoryx2 removes it with the
+//! node. Everything else is removed when the last node of the run is dropped, or by the
+//! dead-node cleanup after a crash, except the node-id counter: a *persistent* segment that
+//! iceoryx2 never removes on its own, one per prefix, i.e. one per run. [`cleanup_run`]
+//! removes it once no node of the run is left. [`run_resource_paths`] lists all of the
+//! above for leak tests.
+//!
+//! Limits: node names at most 128 bytes, service names at most 255 bytes, file names and
+//! paths at most 255 bytes. The prefix is at most 38 bytes and the longest generated file
+//! name (a connection) at most about 170 bytes, so every run id passing [`validate_run_id`]
+//! fits.
+//!
+//! # Signals
+//!
+//! The first `node.wait()` (or anything else that asks iceoryx2 whether termination was
+//! requested) installs iceoryx2's process-wide signal handler: from then on SIGINT,
+//! SIGTERM, SIGQUIT, SIGTSTP, SIGUSR1, SIGCONT, ... are *recorded* instead of acting.
+//! A process that calls `node.wait()` once must keep calling it (it returns
+//! `Err(NodeWaitFailure::TerminationRequest)` / `Err(NodeWaitFailure::Interrupt)`), or a
+//! launcher's `kill -TERM` and Ctrl-C are silently ignored. Creating ports alone does not
+//! install it.
+
+use core::fmt::Debug;
+use core::time::Duration;
+use std::io;
+use std::path::{Path as StdPath, PathBuf};
+
+use iceoryx2::node::{NodeCleanupFailure, NodeCreationFailure, NodeListFailure};
+use iceoryx2::port::listener::ListenerCreateError;
+pub use iceoryx2::port::listener::ListenerWaitError;
+use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::service_name::ServiceNameError;
+
+use crate::messages::{CycleReport, GuidanceCommand, StateSample, TickReport};
+
+// ---------------------------------------------------------------------------------------------
+// Names
+// ---------------------------------------------------------------------------------------------
+
+/// Publish-subscribe service of [`StateSample`] (plant → guidance, monitor).
+pub const STATE: &str = "state";
+/// Publish-subscribe service of [`GuidanceCommand`] (guidance → plant, monitor).
+pub const COMMAND: &str = "command";
+/// Publish-subscribe service of [`TickReport`] (plant → monitor).
+pub const TICK_REPORT: &str = "tick_report";
+/// Publish-subscribe service of [`CycleReport`] (guidance → monitor).
+pub const CYCLE_REPORT: &str = "cycle_report";
+/// Event service the plant notifies right after publishing a [`StateSample`]; the guidance
+/// (and optionally the monitor) wait on it instead of polling.
+pub const STATE_EVENT: &str = "state_event";
+/// Event service the guidance notifies right after publishing a [`GuidanceCommand`].
+pub const COMMAND_EVENT: &str = "command_event";
+
+/// Prefix of every run's iceoryx2 global prefix: `pmpc_<run id>_`.
+pub const PREFIX_BASE: &str = "pmpc_";
+
+/// Maximum length of a run id.
+pub const RUN_ID_MAX_LEN: usize = 32;
+
+/// Human-readable form of a valid run id, used in error messages.
+pub const RUN_ID_FORM: &str =
+    "1 to 32 characters of [a-z0-9-] starting with a lowercase letter or a digit";
+
+/// Directory of POSIX shared memory objects on Linux.
+pub const SHM_DIR: &str = "/dev/shm";
+
+/// A message type with its one publish-subscribe service.
+pub trait Topic: Debug + ZeroCopySend + Copy + 'static {
+    /// The service name the type is published on.
+    const SERVICE: &'static str;
+}
+
+impl Topic for StateSample {
+    const SERVICE: &'static str = STATE;
+}
+impl Topic for GuidanceCommand {
+    const SERVICE: &'static str = COMMAND;
+}
+impl Topic for TickReport {
+    const SERVICE: &'static str = TICK_REPORT;
+}
+impl Topic for CycleReport {
+    const SERVICE: &'static str = CYCLE_REPORT;
+}
+
+// ---------------------------------------------------------------------------------------------
+// QoS
+// ---------------------------------------------------------------------------------------------
+
+/// The fixed quality-of-service settings of all services of the project.
+pub mod qos {
+    use core::time::Duration;
+
+    /// Publishers per publish-subscribe service: the regular one plus a restarted guidance
+    /// that may briefly overlap its predecessor.
+    pub const MAX_PUBLISHERS: usize = 2;
+    /// Subscribers per publish-subscribe service: guidance, plant, monitor, plus one spare
+    /// (a test probe or a restarted process overlapping its predecessor).
+    pub const MAX_SUBSCRIBERS: usize = 4;
+    /// Nodes (processes) that may open a service at once: plant, guidance, monitor, a
+    /// restarted guidance, a launcher/test probe, with headroom for nodes of crashed processes
+    /// that were not yet cleaned up.
+    pub const MAX_NODES: usize = 8;
+    /// No history: a late subscriber starts with the next live message, never a stale one.
+    pub const HISTORY_SIZE: usize = 0;
+    /// Subscriber queue depth: 2.56 s of 100 Hz traffic, so the monitor never loses a sample
+    /// as long as it reads at least every couple of seconds.
+    pub const SUBSCRIBER_MAX_BUFFER_SIZE: usize = 256;
+    /// Samples a subscriber may hold (borrow) at once before returning them.
+    pub const SUBSCRIBER_MAX_BORROWED_SAMPLES: usize = 4;
+    /// A full subscriber queue drops its oldest sample: a slow subscriber never blocks the
+    /// publisher (the plant's real-time loop).
+    pub const ENABLE_SAFE_OVERFLOW: bool = true;
+
+    /// Notifiers per event service (same reasoning as [`MAX_PUBLISHERS`]).
+    pub const MAX_NOTIFIERS: usize = 2;
+    /// Listeners per event service.
+    pub const MAX_LISTENERS: usize = 4;
+    /// Largest event id used (see [`crate::service::event_id`]); small to keep the
+    /// listener's bit set cheap.
+    pub const EVENT_ID_MAX_VALUE: usize = 7;
+
+    /// How long the dead-node cleanup waits for another process that is cleaning up the same
+    /// dead node (the three processes of a run start at once).
+    pub const CLEANUP_TIMEOUT: Duration = Duration::from_millis(500);
+}
+
+/// Event ids used on the event services.
+pub mod event_id {
+    use iceoryx2::prelude::EventId;
+
+    /// New data was published (the default id of [`open_notifier`](super::open_notifier)).
+    pub const DATA: EventId = EventId::new(1);
+    /// A notifier of the service was dropped (its process ended normally).
+    pub const NOTIFIER_DROPPED: EventId = EventId::new(2);
+    /// A notifier was found dead (its process crashed) during a dead-node cleanup.
+    pub const NOTIFIER_DEAD: EventId = EventId::new(3);
+}
+
+/// The publish-subscribe port factory of payload `T`.
+pub type PubSub<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+/// A publisher of payload `T`.
+pub type Publisher<T> = iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>;
+/// A subscriber of payload `T`.
+pub type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
+/// The event port factory.
+pub type Event = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+/// An event notifier.
+pub type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
+/// An event listener.
+pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+
+// ---------------------------------------------------------------------------------------------
+// Errors
+// ---------------------------------------------------------------------------------------------
+
+/// Failures of this module, with the run and service they concern.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    /// The run id is malformed.
+    #[error("invalid run id {given:?}: {problem}; a run id is {RUN_ID_FORM}")]
+    InvalidRunId {
+        /// The rejected string.
+        given: String,
+        /// What is wrong with it.
+        problem: &'static str,
+    },
+    /// The node name is not a valid iceoryx2 node name (at most 128 bytes).
+    #[error("run {run}: invalid node name {name:?}")]
+    InvalidNodeName {
+        /// The run id.
+        run: String,
+        /// The rejected name.
+        name: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: SemanticStringError,
+    },
+    /// The service name is not a valid iceoryx2 service name.
+    #[error("run {run}: invalid service name {service:?}")]
+    InvalidServiceName {
+        /// The run id.
+        run: String,
+        /// The rejected name.
+        service: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: ServiceNameError,
+    },
+    /// The nodes of the run could not be listed.
+    #[error("run {run}: cannot list the iceoryx2 nodes")]
+    ListNodes {
+        /// The run id.
+        run: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: NodeListFailure,
+    },
+    /// Stale resources of dead nodes could not be removed.
+    #[error("run {run}: cannot remove the stale resources of {failed} dead node(s)")]
+    DeadNodeCleanup {
+        /// The run id.
+        run: String,
+        /// How many dead nodes could not be cleaned up.
+        failed: usize,
+        /// iceoryx2's reason for the first failure.
+        #[source]
+        source: NodeCleanupFailure,
+    },
+    /// The node could not be created.
+    #[error("run {run}: cannot create node {name:?}")]
+    CreateNode {
+        /// The run id.
+        run: String,
+        /// The node name.
+        name: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: NodeCreationFailure,
+    },
+    /// A publish-subscribe service could not be opened or created (e.g. another process of
+    /// the run uses a different message layout or QoS).
+    #[error("run {run}: cannot open publish-subscribe service {service:?}")]
+    OpenPubSub {
+        /// The run id.
+        run: String,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: PublishSubscribeOpenOrCreateError,
+    },
+    /// An event service could not be opened or created.
+    #[error("run {run}: cannot open event service {service:?}")]
+    OpenEvent {
+        /// The run id.
+        run: String,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: EventOpenOrCreateError,
+    },
+    /// A publisher could not be created (e.g. `max_publishers` exceeded).
+    #[error("run {run}: cannot create a publisher on {service:?}")]
+    CreatePublisher {
+        /// The run id.
+        run: String,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: PublisherCreateError,
+    },
+    /// A subscriber could not be created (e.g. `max_subscribers` exceeded).
+    #[error("run {run}: cannot create a subscriber on {service:?}")]
+    CreateSubscriber {
+        /// The run id.
+        run: String,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: SubscriberCreateError,
+    },
+    /// A notifier could not be created.
+    #[error("run {run}: cannot create a notifier on {service:?}")]
+    CreateNotifier {
+        /// The run id.
+        run: String,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: NotifierCreateError,
+    },
+    /// A listener could not be created.
+    #[error("run {run}: cannot create a listener on {service:?}")]
+    CreateListener {
+        /// The run id.
+        run: String,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        #[source]
+        source: ListenerCreateError,
+    },
+    /// No sample could be loaned from the publisher's data segment.
+    #[error("cannot loan a sample")]
+    Loan(#[source] LoanError),
+    /// A sample could not be delivered.
+    #[error("cannot send a sample")]
+    Send(#[source] SendError),
+    /// A sample could not be received.
+    #[error("cannot receive a sample")]
+    Receive(#[source] ReceiveError),
+    /// A notification could not be sent.
+    #[error("cannot notify listeners")]
+    Notify(#[source] NotifierNotifyError),
+    /// Waiting for a notification failed (e.g. interrupted by a signal).
+    #[error("cannot wait for a notification")]
+    Wait(#[source] ListenerWaitError),
+    /// A leftover file of the run could not be removed.
+    #[error("run {run}: cannot remove leftover {path}")]
+    RemoveFile {
+        /// The run id.
+        run: String,
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: io::Error,
+    },
+}
+
+// ---------------------------------------------------------------------------------------------
+// Run id
+// ---------------------------------------------------------------------------------------------
+
+/// A validated run id (see [`validate_run_id`]) with its stable 64-bit hash.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RunId {
+    id: String,
+    hash: u64,
+}
+
+impl RunId {
+    /// The run id string.
+    pub fn as_str(&self) -> &str {
+        &self.id
+    }
+
+    /// FNV-1a (64 bit) hash of the run id string; the `run_id` field of every message.
+    /// Stable across processes, builds and platforms.
+    pub fn hash(&self) -> u64 {
+        self.hash
+    }
+
+    /// The iceoryx2 global prefix of the run: `pmpc_<run id>_`.
+    pub fn prefix(&self) -> String {
+        format!("{PREFIX_BASE}{}_", self.id)
+    }
+}
+
+impl core::fmt::Display for RunId {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(&self.id)
+    }
+}
+
+impl core::str::FromStr for RunId {
+    type Err = ServiceError;
+    fn from_str(s: &str) -> Result<Self, ServiceError> {
+        validate_run_id(s)
+    }
+}
+
+impl AsRef<str> for RunId {
+    fn as_ref(&self) -> &str {
+        &self.id
+    }
+}
+
+/// 64-bit FNV-1a hash of `bytes`.
+pub const fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut i = 0;
+    while i < bytes.len() {
+        hash ^= bytes[i] as u64;
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+        i += 1;
+    }
+    hash
+}
+
+/// Validates a run id: 1 to [`RUN_ID_MAX_LEN`] characters of `[a-z0-9-]`, starting with a
+/// lowercase letter or a digit.
+pub fn validate_run_id(s: &str) -> Result<RunId, ServiceError> {
+    let fail = |problem| {
+        Err(ServiceError::InvalidRunId {
+            given: s.to_owned(),
+            problem,
+        })
+    };
+    let Some(first) = s.bytes().next() else {
+        return fail("it is empty");
+    };
+    if s.len() > RUN_ID_MAX_LEN {
+        return fail("it is longer than 32 characters");
+    }
+    if !s
+        .bytes()
+        .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
+    {
+        return fail("it contains a character outside [a-z0-9-]");
+    }
+    if first == b'-' {
+        return fail("it starts with '-'");
+    }
+    Ok(RunId {
+        id: s.to_owned(),
+        hash: fnv1a64(s.as_bytes()),
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Config, nodes, cleanup
+// ---------------------------------------------------------------------------------------------
+
+/// The iceoryx2 config of a run: [`Config::default()`] with the global prefix
+/// [`RunId::prefix`].
+pub fn run_config(run: &RunId) -> Config {
+    let mut config = Config::default();
+    // A validated run id gives a prefix of at most 38 bytes of [a-z0-9_-]: always a valid
+    // file name.
+    config.global.prefix = FileName::new(run.prefix().as_bytes())
+        .expect("a validated run id always yields a valid iceoryx2 prefix");
+    config
+}
+
+/// Outcome of a dead-node scan.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Nodes of the run whose process is alive.
+    pub alive: usize,
+    /// Dead nodes whose stale resources were removed.
+    pub cleaned: usize,
+    /// Dead nodes whose stale resources could not be removed.
+    pub failed: usize,
+    /// Nodes whose state could not be determined (no permission, or half created/removed).
+    pub undetermined: usize,
+    /// Leftover files removed by [`cleanup_run`] after the node scan.
+    pub removed_files: usize,
+}
+
+fn clean_dead_nodes(run: &RunId, config: &Config) -> Result<CleanupReport, ServiceError> {
+    let mut report = CleanupReport::default();
+    let node_dir = ice_path_to_std(&config.global.node_dir());
+    if !node_dir.exists() {
+        // Nothing was ever created under this root: nothing to list.
+        return Ok(report);
+    }
+    let mut first_failure = None;
+    Node::<ipc::Service>::list(config, |state| {
+        match state {
+            NodeState::Alive(_) => report.alive += 1,
+            NodeState::Dead(view) => {
+                match view.blocking_remove_stale_resources(qos::CLEANUP_TIMEOUT) {
+                    Ok(()) => report.cleaned += 1,
+                    Err(e) => {
+                        report.failed += 1;
+                        first_failure.get_or_insert(e);
+                    }
+                }
+            }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => report.undetermined += 1,
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|source| ServiceError::ListNodes {
+        run: run.to_string(),
+        source,
+    })?;
+    match first_failure {
+        None => Ok(report),
+        Some(source) => Err(ServiceError::DeadNodeCleanup {
+            run: run.to_string(),
+            failed: report.failed,
+            source,
+        }),
+    }
+}
+
+/// Creates the node `name` of run `run`.
+///
+/// First removes the stale resources of dead nodes of the run (a crashed predecessor's
+/// publisher would otherwise occupy one of the [`qos::MAX_PUBLISHERS`] slots), silently on
+/// success; then creates the node with [`run_config`].
+pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceError> {
+    let config = run_config(run);
+    let node_name = NodeName::new(name).map_err(|source| ServiceError::InvalidNodeName {
+        run: run.to_string(),
+        name: name.to_owned(),
+        source,
+    })?;
+    clean_dead_nodes(run, &config)?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .create::<ipc::Service>()
+        .map_err(|source| ServiceError::CreateNode {
+            run: run.to_string(),
+            name: name.to_owned(),
+            source,
+        })
+}
+
+/// Cleans up after a run: removes the stale resources of the run's dead nodes and, when no
+/// node of the run is left, every remaining file carrying the run's prefix (in particular
+/// iceoryx2's persistent node-id counter, see the module docs).
+///
+/// Call it only when every process of the run has exited (launcher, tests). When nodes of
+/// the run are still alive only dead nodes are cleaned and no file is removed; check
+/// [`CleanupReport::alive`].
+pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, ServiceError> {
+    let config = run_config(run);
+    let mut report = clean_dead_nodes(run, &config)?;
+    if report.alive > 0 || report.undetermined > 0 {
+        return Ok(report);
+    }
+    let node_dir = ice_path_to_std(&config.global.node_dir());
+    for path in run_resource_paths(run) {
+        match std::fs::remove_file(&path) {
+            Ok(()) => report.removed_files += 1,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(ServiceError::RemoveFile {
+                    run: run.to_string(),
+                    path,
+                    source,
+                });
+            }
+        }
+        // A node details directory `nodes/<node id>/` only ever holds files of its node's
+        // prefix: remove it once it is empty (fails harmlessly when it is not).
+        if let Some(parent) = path.parent()
+            && parent.parent() == Some(node_dir.as_path())
+        {
+            let _ = std::fs::remove_dir(parent);
+        }
+    }
+    Ok(report)
+}
+
+fn ice_path_to_std(path: &Path) -> PathBuf {
+    PathBuf::from(String::from_utf8_lossy(path.as_bytes()).into_owned())
+}
+
+fn collect_prefixed(dir: &StdPath, prefix: &str, depth: usize, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let is_dir = entry.file_type().map(|t| t.is_dir()).unwrap_or(false);
+        if entry.file_name().to_string_lossy().starts_with(prefix) {
+            out.push(path);
+        } else if is_dir && depth > 0 {
+            collect_prefixed(&path, prefix, depth - 1, out);
+        }
+    }
+}
+
+/// All files that belong to run `run`: entries of [`SHM_DIR`] and of the iceoryx2 root
+/// directory (`/tmp/iceoryx2/`, searched 3 levels deep) whose name starts with
+/// [`RunId::prefix`]. Sorted. Empty when the run left nothing behind.
+pub fn run_resource_paths(run: &RunId) -> Vec<PathBuf> {
+    let prefix = run.prefix();
+    let config = run_config(run);
+    let mut out = Vec::new();
+    collect_prefixed(StdPath::new(SHM_DIR), &prefix, 0, &mut out);
+    collect_prefixed(
+        &ice_path_to_std(config.global.root_path()),
+        &prefix,
+        3,
+        &mut out,
+    );
+    out.sort();
+    out.dedup();
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// Services and ports
+// ---------------------------------------------------------------------------------------------
+
+fn run_of(node: &Node<ipc::Service>) -> String {
+    let prefix = node.config().global.prefix.as_str();
+    prefix
+        .strip_prefix(PREFIX_BASE)
+        .and_then(|s| s.strip_suffix('_'))
+        .unwrap_or(prefix)
+        .to_owned()
+}
+
+fn service_name(node: &Node<ipc::Service>, service: &str) -> Result<ServiceName, ServiceError> {
+    ServiceName::new(service).map_err(|source| ServiceError::InvalidServiceName {
+        run: run_of(node),
+        service: service.to_owned(),
+        source,
+    })
+}
+
+/// Opens (or creates) the publish-subscribe service `service` of payload `T` with the
+/// project's [`qos`].
+pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    service: &str,
+) -> Result<PubSub<T>, ServiceError> {
+    node.service_builder(&service_name(node, service)?)
+        .publish_subscribe::<T>()
+        .max_publishers(qos::MAX_PUBLISHERS)
+        .max_subscribers(qos::MAX_SUBSCRIBERS)
+        .max_nodes(qos::MAX_NODES)
+        .history_size(qos::HISTORY_SIZE)
+        .subscriber_max_buffer_size(qos::SUBSCRIBER_MAX_BUFFER_SIZE)
+        .subscriber_max_borrowed_samples(qos::SUBSCRIBER_MAX_BORROWED_SAMPLES)
+        .enable_safe_overflow(qos::ENABLE_SAFE_OVERFLOW)
+        .open_or_create()
+        .map_err(|source| ServiceError::OpenPubSub {
+            run: run_of(node),
+            service: service.to_owned(),
+            source,
+        })
+}
+
+/// Opens the service `service` and creates a publisher on it. The publisher keeps the
+/// service open; the port factory is not needed afterwards.
+pub fn open_publisher<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    service: &str,
+) -> Result<Publisher<T>, ServiceError> {
+    open_pubsub::<T>(node, service)?
+        .publisher_builder()
+        .create()
+        .map_err(|source| ServiceError::CreatePublisher {
+            run: run_of(node),
+            service: service.to_owned(),
+            source,
+        })
+}
+
+/// Opens the service `service` and creates a subscriber with the full
+/// [`qos::SUBSCRIBER_MAX_BUFFER_SIZE`] queue on it.
+pub fn open_subscriber<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    service: &str,
+) -> Result<Subscriber<T>, ServiceError> {
+    open_pubsub::<T>(node, service)?
+        .subscriber_builder()
+        .create()
+        .map_err(|source| ServiceError::CreateSubscriber {
+            run: run_of(node),
+            service: service.to_owned(),
+            source,
+        })
+}
+
+/// [`open_publisher`] on the service of `T` ([`Topic::SERVICE`]).
+pub fn publisher_for<T: Topic>(node: &Node<ipc::Service>) -> Result<Publisher<T>, ServiceError> {
+    open_publisher::<T>(node, T::SERVICE)
+}
+
+/// [`open_subscriber`] on the service of `T` ([`Topic::SERVICE`]).
+pub fn subscriber_for<T: Topic>(node: &Node<ipc::Service>) -> Result<Subscriber<T>, ServiceError> {
+    open_subscriber::<T>(node, T::SERVICE)
+}
+
+/// Opens (or creates) the event service `service` with the project's [`qos`]: no deadline,
+/// ids up to [`qos::EVENT_ID_MAX_VALUE`], [`event_id::NOTIFIER_DROPPED`] and
+/// [`event_id::NOTIFIER_DEAD`] emitted automatically.
+pub fn open_event(node: &Node<ipc::Service>, service: &str) -> Result<Event, ServiceError> {
+    node.service_builder(&service_name(node, service)?)
+        .event()
+        .max_notifiers(qos::MAX_NOTIFIERS)
+        .max_listeners(qos::MAX_LISTENERS)
+        .max_nodes(qos::MAX_NODES)
+        .event_id_max_value(qos::EVENT_ID_MAX_VALUE)
+        .disable_deadline()
+        .disable_notifier_created_event()
+        .notifier_dropped_event(event_id::NOTIFIER_DROPPED)
+        .notifier_dead_event(event_id::NOTIFIER_DEAD)
+        .open_or_create()
+        .map_err(|source| ServiceError::OpenEvent {
+            run: run_of(node),
+            service: service.to_owned(),
+            source,
+        })
+}
+
+/// Opens the event service `service` and creates a notifier whose `notify()` sends
+/// [`event_id::DATA`].
+pub fn open_notifier(node: &Node<ipc::Service>, service: &str) -> Result<Notifier, ServiceError> {
+    open_event(node, service)?
+        .notifier_builder()
+        .default_event_id(event_id::DATA)
+        .create()
+        .map_err(|source| ServiceError::CreateNotifier {
+            run: run_of(node),
+            service: service.to_owned(),
+            source,
+        })
+}
+
+/// Opens the event service `service` and creates a listener on it.
+pub fn open_listener(node: &Node<ipc::Service>, service: &str) -> Result<Listener, ServiceError> {
+    open_event(node, service)?
+        .listener_builder()
+        .create()
+        .map_err(|source| ServiceError::CreateListener {
+            run: run_of(node),
+            service: service.to_owned(),
+            source,
+        })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Convenience operations
+// ---------------------------------------------------------------------------------------------
+
+/// Sends `value` (zero-copy loan, write, send). Returns the number of subscribers reached.
+pub fn publish<T: Debug + ZeroCopySend + 'static>(
+    publisher: &Publisher<T>,
+    value: T,
+) -> Result<usize, ServiceError> {
+    let sample = publisher.loan_uninit().map_err(ServiceError::Loan)?;
+    sample
+        .write_payload(value)
+        .send()
+        .map_err(ServiceError::Send)
+}
+
+/// Drains the subscriber's queue and returns the newest message with the number of
+/// messages drained (including the returned one), or `None` if the queue was empty.
+pub fn receive_latest<T: Debug + ZeroCopySend + Copy + 'static>(
+    subscriber: &Subscriber<T>,
+) -> Result<Option<(T, usize)>, ServiceError> {
+    let mut latest = None;
+    let mut count = 0;
+    while let Some(sample) = subscriber.receive().map_err(ServiceError::Receive)? {
+        latest = Some(*sample.payload());
+        count += 1;
+    }
+    Ok(latest.map(|v| (v, count)))
+}
+
+/// Notifications collected by [`wait_event`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wake {
+    /// Number of [`event_id::DATA`] notifications.
+    pub data: u64,
+    /// A notifier was dropped.
+    pub notifier_dropped: bool,
+    /// A notifier was found dead.
+    pub notifier_dead: bool,
+    /// Notifications with other ids.
+    pub other: u64,
+}
+
+impl Wake {
+    /// Whether nothing was received (timeout).
+    pub fn is_empty(&self) -> bool {
+        *self == Wake::default()
+    }
+}
+
+/// Waits for notifications: returns at once with whatever is pending if `timeout` is zero,
+/// otherwise blocks until at least one notification arrives or `timeout` passes (`None` =
+/// forever). iceoryx2 0.10 listeners collect all pending notifications per call (there is no
+/// `*_wait_one`); they are summarised in a [`Wake`].
+pub fn wait_event(listener: &Listener, timeout: Option<Duration>) -> Result<Wake, ServiceError> {
+    let mut wake = Wake::default();
+    let collect = |activation: EventActivation| {
+        if activation.id == event_id::DATA {
+            wake.data += activation.count;
+        } else if activation.id == event_id::NOTIFIER_DROPPED {
+            wake.notifier_dropped = true;
+        } else if activation.id == event_id::NOTIFIER_DEAD {
+            wake.notifier_dead = true;
+        } else {
+            wake.other += activation.count;
+        }
+    };
+    match timeout {
+        Some(Duration::ZERO) => listener.try_wait(collect),
+        Some(t) => listener.timed_wait(collect, t),
+        None => listener.blocking_wait(collect),
+    }
+    .map_err(ServiceError::Wait)?;
+    Ok(wake)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+    /// A run id unique to this process and call.
+    fn unique_run(tag: &str) -> RunId {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        validate_run_id(&format!("t{}-{tag}-{n}", std::process::id())).unwrap()
+    }
+
+    fn state(run: &RunId, seq: u64) -> StateSample {
+        StateSample {
+            run_id: run.hash(),
+            seq,
+            tick: seq,
+            t_s: seq as f64 * 0.01,
+            x: [6.4e6, 0.0, 0.0, 100.0, 1.5, 0.0, 1.0e5],
+            engine_on: 1,
+            ..StateSample::zeroed()
+        }
+    }
+
+    #[test]
+    fn run_id_validation() {
+        for ok in ["a", "0", "run-1", "2024-06-01-abc", &"x".repeat(32)] {
+            let run = validate_run_id(ok).unwrap();
+            assert_eq!(run.as_str(), ok);
+            assert_eq!(run.prefix(), format!("pmpc_{ok}_"));
+        }
+        for bad in ["", "-a", "Run", "a_b", "a b", "a/b", "ä", &"x".repeat(33)] {
+            let err = validate_run_id(bad).unwrap_err();
+            let msg = err.to_string();
+            assert!(msg.contains("run id"), "{msg}");
+            assert!(msg.contains("[a-z0-9-]"), "{msg}");
+        }
+        assert!("ok-1".parse::<RunId>().is_ok());
+    }
+
+    #[test]
+    fn run_id_hash_is_fnv1a() {
+        assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
+        let a = validate_run_id("foobar").unwrap();
+        assert_eq!(a.hash(), 0x8594_4171_f739_67e8);
+        assert_ne!(a.hash(), validate_run_id("foobaz").unwrap().hash());
+    }
+
+    #[test]
+    fn config_carries_prefix() {
+        let run = validate_run_id("cfg-1").unwrap();
+        assert_eq!(run_config(&run).global.prefix.as_str(), "pmpc_cfg-1_");
+    }
+
+    #[test]
+    fn pubsub_roundtrip_isolation_and_no_leak() {
+        let run_a = unique_run("a");
+        let run_b = unique_run("b");
+        {
+            let plant = make_node(&run_a, "plant").unwrap();
+            let guidance = make_node(&run_a, "guidance").unwrap();
+            let other = make_node(&run_b, "plant").unwrap();
+
+            let publisher = publisher_for::<StateSample>(&plant).unwrap();
+            let subscriber = subscriber_for::<StateSample>(&guidance).unwrap();
+            let foreign = subscriber_for::<StateSample>(&other).unwrap();
+            let notifier = open_notifier(&plant, STATE_EVENT).unwrap();
+            let listener = open_listener(&guidance, STATE_EVENT).unwrap();
+            let foreign_listener = open_listener(&other, STATE_EVENT).unwrap();
+
+            assert!(!run_resource_paths(&run_a).is_empty());
+
+            let sent = state(&run_a, 7);
+            assert_eq!(publish(&publisher, sent).unwrap(), 1);
+            notifier.notify().unwrap();
+
+            let wake = wait_event(&listener, Some(Duration::from_secs(2))).unwrap();
+            assert_eq!(wake.data, 1);
+            let sample = subscriber.receive().unwrap().expect("sample");
+            assert_eq!(*sample.payload(), sent);
+            assert_eq!(sample.payload().is_valid(run_a.hash()), Ok(()));
+            drop(sample);
+            assert!(subscriber.receive().unwrap().is_none());
+
+            // The other run shares the service names but sees nothing.
+            assert!(foreign.receive().unwrap().is_none());
+            assert!(
+                wait_event(&foreign_listener, Some(Duration::ZERO))
+                    .unwrap()
+                    .is_empty()
+            );
+            // And a message of the other run would be rejected by the validator.
+            assert!(sent.is_valid(run_b.hash()).is_err());
+
+            // Newest-wins draining.
+            for seq in 10..15 {
+                publish(&publisher, state(&run_a, seq)).unwrap();
+            }
+            let (latest, n) = receive_latest(&subscriber).unwrap().unwrap();
+            assert_eq!((latest.seq, n), (14, 5));
+            assert!(receive_latest(&subscriber).unwrap().is_none());
+        }
+        // Everything dropped: only iceoryx2's persistent node-id counter segment remains.
+        let left = run_resource_paths(&run_a);
+        assert!(
+            left.iter()
+                .all(|p| p.to_string_lossy().ends_with(".global_mgmt")),
+            "leaked: {left:?}"
+        );
+        let report = cleanup_run(&run_a).unwrap();
+        assert_eq!((report.alive, report.failed), (0, 0));
+        assert!(
+            run_resource_paths(&run_a).is_empty(),
+            "{:?}",
+            run_resource_paths(&run_a)
+        );
+        cleanup_run(&run_b).unwrap();
+        assert!(run_resource_paths(&run_b).is_empty());
+    }
+
+    #[test]
+    fn all_topics_and_qos_agree() {
+        let run = unique_run("qos");
+        {
+            let a = make_node(&run, "guidance").unwrap();
+            let b = make_node(&run, "monitor").unwrap();
+            let _p1 = publisher_for::<GuidanceCommand>(&a).unwrap();
+            // A restarted guidance may overlap its predecessor...
+            let _p2 = publisher_for::<GuidanceCommand>(&b).unwrap();
+            // ...but a third publisher is refused.
+            assert!(matches!(
+                publisher_for::<GuidanceCommand>(&b),
+                Err(ServiceError::CreatePublisher { .. })
+            ));
+            let _s = subscriber_for::<TickReport>(&b).unwrap();
+            let _p = publisher_for::<TickReport>(&a).unwrap();
+            let _c = subscriber_for::<CycleReport>(&b).unwrap();
+            let _c2 = publisher_for::<CycleReport>(&a).unwrap();
+            // A wrong payload type on an existing service is refused with context.
+            let err = open_subscriber::<TickReport>(&b, COMMAND).unwrap_err();
+            let msg = err.to_string();
+            assert!(
+                msg.contains("command") && msg.contains(run.as_str()),
+                "{msg}"
+            );
+        }
+        cleanup_run(&run).unwrap();
+        assert!(run_resource_paths(&run).is_empty());
+    }
+
+    #[test]
+    fn invalid_names_are_reported() {
+        let run = unique_run("names");
+        assert!(matches!(
+            make_node(&run, &"n".repeat(200)),
+            Err(ServiceError::InvalidNodeName { .. })
+        ));
+        {
+            let node = make_node(&run, "probe").unwrap();
+            assert!(matches!(
+                open_publisher::<StateSample>(&node, ""),
+                Err(ServiceError::InvalidServiceName { .. })
+            ));
+        }
+        cleanup_run(&run).unwrap();
+    }
+
+    const CRASH_ENV: &str = "PMPC_SERVICE_TEST_CRASH_RUN";
+
+    /// Helper run in a child process by `dead_node_cleanup`: opens ports, then exits without
+    /// running any destructor, like a crash.
+    #[test]
+    fn crash_child() {
+        let Ok(run) = std::env::var(CRASH_ENV) else {
+            return;
+        };
+        let run = validate_run_id(&run).unwrap();
+        let node = make_node(&run, "guidance").unwrap();
+        let publisher = publisher_for::<GuidanceCommand>(&node).unwrap();
+        let subscriber = subscriber_for::<StateSample>(&node).unwrap();
+        let notifier = open_notifier(&node, COMMAND_EVENT).unwrap();
+        let listener = open_listener(&node, STATE_EVENT).unwrap();
+        std::mem::forget((node, publisher, subscriber, notifier, listener));
+        std::process::exit(0);
+    }
+
+    #[test]
+    fn dead_node_cleanup() {
+        let run = unique_run("crash");
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "service::tests::crash_child", "--nocapture"])
+            .env(CRASH_ENV, run.as_str())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success());
+        assert!(!run_resource_paths(&run).is_empty());
+        {
+            // The crashed guidance's publisher slot is recovered by make_node's cleanup: two
+            // new publishers fit.
+            let node = make_node(&run, "guidance").unwrap();
+            let _p1 = publisher_for::<GuidanceCommand>(&node).unwrap();
+            let _p2 = publisher_for::<GuidanceCommand>(&node).unwrap();
+            let _s = subscriber_for::<StateSample>(&node).unwrap();
+            let _n = open_notifier(&node, COMMAND_EVENT).unwrap();
+        }
+        let report = cleanup_run(&run).unwrap();
+        assert_eq!((report.alive, report.failed), (0, 0));
+        assert!(
+            run_resource_paths(&run).is_empty(),
+            "{:?}",
+            run_resource_paths(&run)
+        );
+    }
+}

@@ -1,0 +1,579 @@
+//! One PMPC correction (paper Sec. 3.2-3.3, design-math 6.4): the minimum-effort LQ problem
+//! with collocated linear dynamics, free final time and prioritised terminal conditions.
+//!
+//! Unknowns `z = [dU_1 (alpha, beta), .., dU_N, dtfs]` (rad, and `dtf / t_ref`). The cost is
+//! `1/2 sum_k (w_k/2) |dU_k + e U_k|^2 + 1/2 rho_t dtfs^2`: the weight `w_k/2` makes a constant
+//! 1 rad change cost 1/2 whatever the horizon, and `rho_t = dtf_weight * t_ref^2`.
+//! The dynamics are collocated at the LG nodes with `dX_0 = 0`:
+//! `sum_i D_ki dX_i = h (A_k dX_k + B_k dU_k) + 1/2 f_k dtf` and the terminal state follows
+//! by Gauss quadrature, `dX_f = h sum_k w_k (A_k dX_k + B_k dU_k) + 1/2 sum_k w_k f_k dtf`.
+//!
+//! Three solutions of the same problem agree to ~1e-10: [`solve_condensed`] (the fast path,
+//! through the sensitivity `G`), [`solve_kkt`] (the full KKT system) and [`solve_paper`] (the
+//! paper's TPBVP `S dz = K` with states and costates collocated by `D` and `D†`).
+
+use nalgebra::{DMatrix, DVector};
+use shared_types::state::{NU, NX};
+
+use crate::dense::solve_in_place;
+use crate::error::GuidanceError;
+use crate::gauss::LgGrid;
+use crate::linearize::LinearModel;
+
+/// Number of terminal conditions (the six position/velocity components, state order).
+pub const NC: usize = 6;
+
+/// What one correction solves for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CorrectionSpec {
+    /// Conditions met exactly (state indices 0..6).
+    pub primary: Vec<usize>,
+    /// Conditions pursued softly, with weight `secondary_weight` on their scaled misses.
+    pub secondary: Vec<usize>,
+    /// Weight of the secondary scaled misses.
+    pub secondary_weight: f64,
+    /// `e` of the cost: 1 = minimum total effort, 0 = minimum correction.
+    pub effort_e: f64,
+    /// Whether `dtf` is an unknown.
+    pub free_tf: bool,
+    /// Weight of a 1 s change of the cut-off, per s^2.
+    pub dtf_weight: f64,
+}
+
+impl CorrectionSpec {
+    /// Number of unknowns `2N (+1 with free final time)`.
+    pub fn nz(&self, n: usize) -> usize {
+        NU * n + usize::from(self.free_tf)
+    }
+
+    /// Diagonal of the cost weight `W` and the cost's centre `z0` (`-e U` on the controls).
+    pub fn weights(&self, grid: &LgGrid, u: &[[f64; 2]], t_ref_s: f64) -> (DVector<f64>, DVector<f64>) {
+        let n = grid.n;
+        let nz = self.nz(n);
+        let mut w = DVector::zeros(nz);
+        let mut z0 = DVector::zeros(nz);
+        for k in 0..n {
+            for c in 0..NU {
+                w[NU * k + c] = 0.5 * grid.w[k];
+                z0[NU * k + c] = -self.effort_e * u[k][c];
+            }
+        }
+        if self.free_tf {
+            w[NU * n] = self.dtf_weight * t_ref_s * t_ref_s;
+        }
+        (w, z0)
+    }
+}
+
+/// Preallocated buffers of the sensitivity computation.
+#[derive(Debug, Clone)]
+pub struct SensitivityWorkspace {
+    m: DMatrix<f64>,
+    y: DMatrix<f64>,
+    /// The sensitivity `G = d(dXs_f)/dz` of all six conditions, `NC x (2N+1)`; the last
+    /// column is `dtfs`.
+    pub g: DMatrix<f64>,
+}
+
+impl SensitivityWorkspace {
+    /// Buffers for `n` nodes.
+    pub fn with_nodes(n: usize) -> SensitivityWorkspace {
+        SensitivityWorkspace {
+            m: DMatrix::zeros(NX * n, NX * n),
+            y: DMatrix::zeros(NX * n, NC),
+            g: DMatrix::zeros(NC, NU * n + 1),
+        }
+    }
+}
+
+/// The sensitivity `G` of the six scaled terminal components to `(dU, dtfs)`, by the adjoint of
+/// the collocation system: one LU of `M = D ⊗ I - h blockdiag(A_k)` with six right-hand sides.
+///
+/// With `Y = M^-T (h w_k A_k^T)_k` and `Lambda_k = Y_k + w_k I` (the discrete costates),
+/// `dG/dU_k = h Lambda_k^T B_k` and `dG/dtf = 1/2 sum_k Lambda_k^T f_k`.
+pub fn sensitivity(
+    grid: &LgGrid,
+    lin: &LinearModel,
+    ws: &mut SensitivityWorkspace,
+) -> Result<(), GuidanceError> {
+    let n = grid.n;
+    if ws.m.nrows() != NX * n {
+        *ws = SensitivityWorkspace::with_nodes(n);
+    }
+    let h = lin.h;
+    // M^T: (M^T)[(j,l),(k,i)] = M[(k,i),(j,l)] = D[k, j+1] delta_il - h delta_kj A_k[i,l].
+    ws.m.fill(0.0);
+    for k in 0..n {
+        for j in 0..n {
+            let d = grid.d[(k, j + 1)];
+            for i in 0..NX {
+                ws.m[(NX * j + i, NX * k + i)] += d;
+            }
+        }
+        for i in 0..NX {
+            for l in 0..NX {
+                ws.m[(NX * k + l, NX * k + i)] -= h * lin.a[k][(i, l)];
+            }
+        }
+    }
+    // Right-hand side: the quadrature row's state terms, h w_k A_k^T (columns = conditions).
+    for k in 0..n {
+        for l in 0..NX {
+            for c in 0..NC {
+                ws.y[(NX * k + l, c)] = h * grid.w[k] * lin.a[k][(c, l)];
+            }
+        }
+    }
+    if !solve_in_place(&mut ws.m, &mut ws.y) {
+        return Err(GuidanceError::Singular {
+            what: "collocation matrix",
+        });
+    }
+    ws.g.fill(0.0);
+    for k in 0..n {
+        for c in 0..NC {
+            for q in 0..NU {
+                let mut s = 0.0;
+                let mut sf = 0.0;
+                for i in 0..NX {
+                    let lam = ws.y[(NX * k + i, c)] + if i == c { grid.w[k] } else { 0.0 };
+                    s += lam * lin.b[k][(i, q)];
+                    if q == 0 {
+                        sf += lam * lin.f[k][i];
+                    }
+                }
+                ws.g[(c, NU * k + q)] = h * s;
+                if q == 0 {
+                    ws.g[(c, NU * n)] += 0.5 * lin.t_ref_s * sf;
+                }
+            }
+        }
+    }
+    if ws.g.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(GuidanceError::NonFinite {
+            what: "sensitivity",
+        })
+    }
+}
+
+/// The prioritised minimum-effort step from the sensitivity (design-math 6.4 step 5c):
+/// `min 1/2 |z - z0|_W^2 + 1/2 sigma |G_s z - b_s|^2  s.t.  G_p z = b_p`,
+/// i.e. `z = H^-1 (q + G_p' mu)` with `H = W + sigma G_s'G_s`, `q = W z0 + sigma G_s' b_s`.
+/// `dpsi` holds the six scaled terminal misses `(target - predicted) / Sx`.
+pub fn solve_condensed(
+    spec: &CorrectionSpec,
+    g_all: &DMatrix<f64>,
+    w: &DVector<f64>,
+    z0: &DVector<f64>,
+    dpsi: &[f64; NC],
+) -> Result<DVector<f64>, GuidanceError> {
+    let nz = w.len();
+    let ncol_u = nz - usize::from(spec.free_tf);
+    let take = |rows: &[usize]| {
+        let mut g = DMatrix::zeros(rows.len(), nz);
+        let mut b = DVector::zeros(rows.len());
+        for (r, &c) in rows.iter().enumerate() {
+            for j in 0..ncol_u {
+                g[(r, j)] = g_all[(c, j)];
+            }
+            if spec.free_tf {
+                g[(r, nz - 1)] = g_all[(c, g_all.ncols() - 1)];
+            }
+            b[r] = dpsi[c];
+        }
+        (g, b)
+    };
+    let (gp, bp) = take(&spec.primary);
+    let (gs, bs) = take(&spec.secondary);
+    let sigma = spec.secondary_weight;
+    let mut hm = DMatrix::from_diagonal(w);
+    let mut q = w.component_mul(z0);
+    if !spec.secondary.is_empty() && sigma > 0.0 {
+        hm += gs.transpose() * &gs * sigma;
+        q += gs.transpose() * &bs * sigma;
+    }
+    let chol = hm.cholesky().ok_or(GuidanceError::Singular {
+        what: "cost Hessian",
+    })?;
+    let hq = chol.solve(&q);
+    if spec.primary.is_empty() {
+        return Ok(hq);
+    }
+    let hgp = chol.solve(&gp.transpose());
+    let s = &gp * &hgp;
+    let rhs = &bp - &gp * &hq;
+    let mu = s.lu().solve(&rhs).ok_or(GuidanceError::Singular {
+        what: "condensed system G W^-1 G'",
+    })?;
+    let z = hq + hgp * mu;
+    if z.iter().all(|v| v.is_finite()) {
+        Ok(z)
+    } else {
+        Err(GuidanceError::NonFinite { what: "step" })
+    }
+}
+
+/// The same equality-constrained step (primary conditions only) from the full KKT system over
+/// `(dX_1..N, dU, dtf, dX_f)` and the multipliers of collocation, quadrature and terminal rows.
+pub fn solve_kkt(
+    grid: &LgGrid,
+    lin: &LinearModel,
+    spec: &CorrectionSpec,
+    w: &DVector<f64>,
+    z0: &DVector<f64>,
+    dpsi: &[f64; NC],
+) -> Result<DVector<f64>, GuidanceError> {
+    let n = grid.n;
+    let h = lin.h;
+    let nz = spec.nz(n);
+    let nxv = NX * n;
+    let (ix_z, ix_f) = (nxv, nxv + nz);
+    let nv = nxv + nz + NX;
+    let nc = spec.primary.len();
+    let ne = nxv + NX + nc;
+    let mut k = DMatrix::<f64>::zeros(nv + ne, nv + ne);
+    let mut r = DVector::<f64>::zeros(nv + ne);
+    for j in 0..nz {
+        k[(ix_z + j, ix_z + j)] = w[j];
+        r[ix_z + j] = w[j] * z0[j];
+    }
+    let put = |row: usize, col: usize, v: f64, k: &mut DMatrix<f64>| {
+        k[(nv + row, col)] += v;
+        k[(col, nv + row)] += v;
+    };
+    for kk in 0..n {
+        for i in 0..NX {
+            let row = NX * kk + i;
+            for j in 0..n {
+                put(row, NX * j + i, grid.d[(kk, j + 1)], &mut k);
+            }
+            for l in 0..NX {
+                put(row, NX * kk + l, -h * lin.a[kk][(i, l)], &mut k);
+                // quadrature row i: dX_f - h sum w_k A_k dX_k - ...
+                put(nxv + i, NX * kk + l, -h * grid.w[kk] * lin.a[kk][(i, l)], &mut k);
+            }
+            for q in 0..NU {
+                put(row, ix_z + NU * kk + q, -h * lin.b[kk][(i, q)], &mut k);
+                put(nxv + i, ix_z + NU * kk + q, -h * grid.w[kk] * lin.b[kk][(i, q)], &mut k);
+            }
+            if spec.free_tf {
+                put(row, ix_z + NU * n, -0.5 * lin.t_ref_s * lin.f[kk][i], &mut k);
+                put(nxv + i, ix_z + NU * n, -0.5 * lin.t_ref_s * grid.w[kk] * lin.f[kk][i], &mut k);
+            }
+        }
+    }
+    for i in 0..NX {
+        put(nxv + i, ix_f + i, 1.0, &mut k);
+    }
+    for (rr, &c) in spec.primary.iter().enumerate() {
+        put(nxv + NX + rr, ix_f + c, 1.0, &mut k);
+        r[nv + nxv + NX + rr] = dpsi[c];
+    }
+    let sol = k.lu().solve(&r).ok_or(GuidanceError::Singular { what: "KKT matrix" })?;
+    Ok(sol.rows(ix_z, nz).into_owned())
+}
+
+/// The same step from the paper's TPBVP (eq. 12-17) as one linear system `S dz = K` over the
+/// collocated state deviations `dX_1..N`, costates `lambda_1..N` (collocated with `D†`, whose
+/// last column carries `lambda_f`), the terminal multipliers `nu` and `dtf`, with the optimal
+/// control eliminated: `dU_k = z0_k + (h / rho_u) B_k' lambda_k` (`rho_u = 1/2`; the paper's
+/// `-R^-1 B' lambda` with the opposite sign convention for `lambda`).
+pub fn solve_paper(
+    grid: &LgGrid,
+    lin: &LinearModel,
+    spec: &CorrectionSpec,
+    w: &DVector<f64>,
+    z0: &DVector<f64>,
+    dpsi: &[f64; NC],
+) -> Result<DVector<f64>, GuidanceError> {
+    let n = grid.n;
+    let h = lin.h;
+    let nxv = NX * n;
+    let nc = spec.primary.len();
+    let (il, inu, it) = (nxv, 2 * nxv, 2 * nxv + nc);
+    let nsz = 2 * nxv + nc + usize::from(spec.free_tf);
+    let mut s = DMatrix::<f64>::zeros(nsz, nsz);
+    let mut kv = DVector::<f64>::zeros(nsz);
+    let tr = lin.t_ref_s;
+    let rho_t = if spec.free_tf { w[NU * n] } else { 1.0 };
+    // dU_k = z0_k + (1/rho_u) h B_k' lambda_k, where rho_u = W_k / w_k = 1/2.
+    let rho_u = 0.5;
+    for k in 0..n {
+        let bbt = lin.b[k] * lin.b[k].transpose();
+        let bz0 = lin.b[k] * nalgebra::Vector2::new(z0[NU * k], z0[NU * k + 1]);
+        for i in 0..NX {
+            let row = NX * k + i;
+            // Collocation: sum_i D_ki dX_i - h A_k dX_k - (h^2/rho_u) B_k B_k' lambda_k
+            //              - 1/2 t_ref f_k dtfs = h B_k z0_k.
+            for j in 0..n {
+                s[(row, NX * j + i)] += grid.d[(k, j + 1)];
+            }
+            for l in 0..NX {
+                s[(row, NX * k + l)] -= h * lin.a[k][(i, l)];
+                s[(row, il + NX * k + l)] -= h * h / rho_u * bbt[(i, l)];
+            }
+            if spec.free_tf {
+                s[(row, it)] -= 0.5 * tr * lin.f[k][i];
+            }
+            kv[row] = h * bz0[i];
+            // Costate: sum_j D†_kj lambda_j + D†_k,N+1 lambda_f + h A_k' lambda_k = 0 with
+            // lambda_f = -E' nu (transversality, eq. 14).
+            let crow = il + NX * k + i;
+            for j in 0..n {
+                s[(crow, il + NX * j + i)] += grid.d_dagger[(k, j)];
+            }
+            for (r, &c) in spec.primary.iter().enumerate() {
+                if c == i {
+                    s[(crow, inu + r)] -= grid.d_dagger[(k, n)];
+                }
+            }
+            for l in 0..NX {
+                s[(crow, il + NX * k + l)] += h * lin.a[k][(l, i)];
+            }
+        }
+    }
+    // Terminal rows: E [h sum w_k (A_k dX_k + B_k dU_k) + 1/2 t_ref sum w_k f_k dtfs] = b.
+    for (r, &c) in spec.primary.iter().enumerate() {
+        let row = inu + r;
+        let mut rhs = dpsi[c];
+        for k in 0..n {
+            for l in 0..NX {
+                s[(row, NX * k + l)] += h * grid.w[k] * lin.a[k][(c, l)];
+                let mut bb = 0.0;
+                for q in 0..NU {
+                    bb += lin.b[k][(c, q)] * lin.b[k][(l, q)];
+                }
+                s[(row, il + NX * k + l)] += h * grid.w[k] * h / rho_u * bb;
+            }
+            for q in 0..NU {
+                rhs -= h * grid.w[k] * lin.b[k][(c, q)] * z0[NU * k + q];
+            }
+            if spec.free_tf {
+                s[(row, it)] += 0.5 * tr * grid.w[k] * lin.f[k][c];
+            }
+        }
+        kv[row] = rhs;
+    }
+    // Free final time: rho_t dtfs - 1/2 t_ref sum w_k f_k' lambda_k = 0.
+    if spec.free_tf {
+        s[(it, it)] = rho_t;
+        for k in 0..n {
+            for l in 0..NX {
+                s[(it, il + NX * k + l)] -= 0.5 * tr * grid.w[k] * lin.f[k][l];
+            }
+        }
+    }
+    let sol = s.lu().solve(&kv).ok_or(GuidanceError::Singular { what: "paper S matrix" })?;
+    let nz = spec.nz(n);
+    let mut z = DVector::zeros(nz);
+    for k in 0..n {
+        for q in 0..NU {
+            let mut v = 0.0;
+            for l in 0..NX {
+                v += lin.b[k][(l, q)] * sol[il + NX * k + l];
+            }
+            z[NU * k + q] = z0[NU * k + q] + h / rho_u * v;
+        }
+    }
+    if spec.free_tf {
+        z[NU * n] = sol[it];
+    }
+    Ok(z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linearize::linearize;
+    use crate::predict::{Prediction, PredictionModel, predict};
+    use crate::profile::ControlProfile;
+    use crate::scaling::Scaling;
+    use shared_types::state::{State, StateDeg};
+    use shared_types::vehicle::Vehicle;
+
+    pub(crate) fn table3_initial() -> State {
+        StateDeg {
+            h_m: 118_640.0,
+            lon_deg: -0.00043,
+            lat_deg: 2.044,
+            v_mps: 5418.45,
+            gamma_deg: 9.4767,
+            chi_deg: -0.036473,
+            m_kg: 17_428.82,
+        }
+        .to_state()
+    }
+
+    struct Setup {
+        grid: LgGrid,
+        model: PredictionModel,
+        x0: State,
+        profile: ControlProfile,
+        scaling: Scaling,
+        pred: Prediction,
+        lin: LinearModel,
+    }
+
+    fn setup(n: usize) -> Setup {
+        let grid = LgGrid::new(n).unwrap();
+        let model = PredictionModel {
+            propulsion: Vehicle::default().nominal(),
+            kc: [1.0, 1.0],
+            substeps: 200,
+        };
+        let x0 = table3_initial();
+        let mut profile = ControlProfile::constant(n, 0.0, 46.0, [0.0, 0.0]);
+        // A non-trivial profile, smooth in normalised time, so that every Jacobian term is
+        // exercised. (Node values that are not samples of a smooth function, e.g. linear in the
+        // node index, make the degree N-1 interpolant rough at the grid's resolution, and the
+        // collocated sensitivity then departs from the nonlinear one by ~1e-5 at N = 10.)
+        for (k, u) in profile.u.iter_mut().enumerate() {
+            let tau = grid.tau[k];
+            *u = [0.15 - 0.1 * tau + 0.05 * tau * tau, -0.01 + 0.02 * tau];
+        }
+        let mut pred = Prediction::with_nodes(n);
+        predict(&grid, &model, &x0, &profile, &mut pred).unwrap();
+        let scaling = Scaling::at(&pred.xf);
+        let mut lin = LinearModel::with_nodes(n);
+        linearize(&model, &pred, &scaling, 23.0, &mut lin);
+        Setup {
+            grid,
+            model,
+            x0,
+            profile,
+            scaling,
+            pred,
+            lin,
+        }
+    }
+
+    #[test]
+    fn every_sensitivity_column_matches_finite_differences_of_the_prediction() {
+        for n in [10, 16] {
+            sens_vs_fd(n);
+        }
+    }
+
+    fn sens_vs_fd(n: usize) {
+        let s = setup(n);
+        let mut ws = SensitivityWorkspace::with_nodes(n);
+        sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+        let xf_of = |p: &ControlProfile| {
+            let mut out = Prediction::with_nodes(n);
+            predict(&s.grid, &s.model, &s.x0, p, &mut out).unwrap();
+            out.xf
+        };
+        let mut worst: f64 = 0.0;
+        for col in 0..=NU * n {
+            let (mut pp, mut pm) = (s.profile.clone(), s.profile.clone());
+            let eps;
+            if col < NU * n {
+                eps = 1e-5;
+                pp.u[col / NU][col % NU] += eps;
+                pm.u[col / NU][col % NU] -= eps;
+            } else {
+                eps = 1e-4; // in units of t_ref
+                pp.tf_s += eps * s.scaling.t_ref_s;
+                pm.tf_s -= eps * s.scaling.t_ref_s;
+            }
+            let fd = s.scaling.scale(&(xf_of(&pp) - xf_of(&pm))) / (2.0 * eps);
+            let norm = (0..NC).map(|c| fd[c] * fd[c]).sum::<f64>().sqrt();
+            for c in 0..NC {
+                let err = (fd[c] - ws.g[(c, col)]).abs() / norm;
+                worst = worst.max(err);
+                assert!(err < 1e-6, "column {col} row {c}: G {} fd {}", ws.g[(c, col)], fd[c]);
+            }
+        }
+        eprintln!("N={n} worst relative G error {worst:e}");
+        let _ = &s.pred;
+    }
+
+    fn forms_agree(spec: &CorrectionSpec) {
+        let s = setup(10);
+        let mut ws = SensitivityWorkspace::with_nodes(10);
+        sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
+        let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
+        let zc = solve_condensed(spec, &ws.g, &w, &z0, &dpsi).unwrap();
+        let zk = solve_kkt(&s.grid, &s.lin, spec, &w, &z0, &dpsi).unwrap();
+        let zp = solve_paper(&s.grid, &s.lin, spec, &w, &z0, &dpsi).unwrap();
+        let nrm = zc.norm();
+        assert!((&zc - &zk).norm() / nrm < 1e-10, "condensed vs KKT {}", (&zc - &zk).norm() / nrm);
+        assert!((&zc - &zp).norm() / nrm < 1e-10, "condensed vs paper {}", (&zc - &zp).norm() / nrm);
+        // The step meets the primary conditions of the linear model.
+        let nz = spec.nz(10);
+        for &c in &spec.primary {
+            let mut v = 0.0;
+            for j in 0..NU * 10 {
+                v += ws.g[(c, j)] * zc[j];
+            }
+            if spec.free_tf {
+                v += ws.g[(c, NU * 10)] * zc[nz - 1];
+            }
+            assert!((v - dpsi[c]).abs() < 1e-9, "condition {c}: {v} vs {}", dpsi[c]);
+        }
+    }
+
+    #[test]
+    fn three_forms_agree_free_final_time_total_effort() {
+        forms_agree(&CorrectionSpec {
+            primary: vec![0, 1, 2, 3, 4, 5],
+            secondary: vec![],
+            secondary_weight: 0.0,
+            effort_e: 1.0,
+            free_tf: true,
+            dtf_weight: 0.01,
+        });
+    }
+
+    #[test]
+    fn three_forms_agree_fixed_final_time_minimum_correction() {
+        forms_agree(&CorrectionSpec {
+            primary: vec![0, 2, 4, 5],
+            secondary: vec![],
+            secondary_weight: 0.0,
+            effort_e: 0.0,
+            free_tf: false,
+            dtf_weight: 0.01,
+        });
+    }
+
+    #[test]
+    fn three_forms_agree_primary_set() {
+        forms_agree(&CorrectionSpec {
+            primary: vec![0, 2, 3, 4, 5],
+            secondary: vec![],
+            secondary_weight: 0.0,
+            effort_e: 0.0,
+            free_tf: true,
+            dtf_weight: 0.05,
+        });
+    }
+
+    #[test]
+    fn secondary_weight_trades_secondary_miss_against_effort() {
+        let s = setup(10);
+        let mut ws = SensitivityWorkspace::with_nodes(10);
+        sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+        let dpsi = [0.5, 2.0, 0.1, 0.3, -0.2, 0.1];
+        let miss_lon = |sigma: f64| {
+            let spec = CorrectionSpec {
+                primary: vec![0, 2, 3, 4, 5],
+                secondary: vec![1],
+                secondary_weight: sigma,
+                effort_e: 0.0,
+                free_tf: true,
+                dtf_weight: 0.01,
+            };
+            let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
+            let z = solve_condensed(&spec, &ws.g, &w, &z0, &dpsi).unwrap();
+            let v: f64 = (0..z.len()).map(|j| ws.g[(1, j)] * z[j]).sum();
+            (v - dpsi[1]).abs()
+        };
+        let (m0, m1, m2) = (miss_lon(0.0), miss_lon(1.0), miss_lon(1e6));
+        assert!(m1 < m0 && m2 < m1, "{m0} {m1} {m2}");
+        assert!(m2 < 1e-4 * m0, "a heavy weight meets the secondary condition: {m2} vs {m0}");
+    }
+}

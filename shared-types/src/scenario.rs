@@ -1,0 +1,1532 @@
+//! The scenario: everything a flight needs, read from TOML and validated once on load.
+//!
+//! Every section and key is optional; a missing one takes the paper's nominal mission value,
+//! so an empty file is the nominal Titan II case. Unknown keys are errors.
+
+use std::ops::Bound::{self, Excluded, Included, Unbounded};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::state::{Condition, StateDeg};
+use crate::vehicle::Vehicle;
+
+/// Which way the guidance solves its correction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolveMode {
+    /// The paper's linear correction (condensed equality-constrained solve).
+    Linear,
+    /// The same correction as a QP with actuator bounds (Clarabel).
+    Qp,
+}
+
+/// What the correction's cost weighs (design-math 6.4 step 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Effort {
+    /// `e = 1`: minimum total effort `|U + dU|^2` (paper eq. 9/12); its fixed point is the
+    /// minimum-effort trajectory from the current state.
+    Total,
+    /// `e = 0`: minimum correction `|dU|^2`.
+    Correction,
+}
+
+/// How the plant's clock advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClockMode {
+    /// Deterministic: waits for each due command, never sleeps.
+    Lockstep,
+    /// Absolute CLOCK_MONOTONIC deadlines.
+    Realtime,
+}
+
+/// Where the guidance's first control profile comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", tag = "kind", deny_unknown_fields)]
+pub enum InitialGuess {
+    /// The computed nominal reference profile.
+    Reference,
+    /// A constant profile, deg (zero is the paper's Table 8 case).
+    Constant {
+        /// Pitch-plane angle, deg.
+        alpha_deg: f64,
+        /// Out-of-plane angle, deg.
+        beta_deg: f64,
+        /// Guessed burn time, s.
+        tf_s: f64,
+    },
+}
+
+/// The terminal target.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TargetConfig {
+    /// `true`: compute the nominal reference (min-effort profile meeting the
+    /// `reference_*` conditions, free burn time) and aim at all six components of its end
+    /// state. `false`: aim at the explicit `target` state.
+    pub compute_reference: bool,
+    /// Conditions the reference must meet (Table 3's terminal state, longitude free).
+    pub reference_conditions: Vec<String>,
+    /// Values for the reference conditions (Table 3's terminal state).
+    pub reference_state: StateDeg,
+    /// Explicit target (used when `compute_reference = false`); mass is the planned cut-off
+    /// mass that `dm_kg` is measured against.
+    pub target: Option<StateDeg>,
+}
+
+impl Default for TargetConfig {
+    fn default() -> Self {
+        TargetConfig {
+            compute_reference: true,
+            reference_conditions: ["h", "lat", "V", "gamma", "chi"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            reference_state: StateDeg {
+                h_m: 144_000.0,
+                lon_deg: 1.9858,
+                lat_deg: 2.0379,
+                v_mps: 6733.0,
+                gamma_deg: 3.3968,
+                chi_deg: -0.107,
+                m_kg: 10_900.0,
+            },
+            target: None,
+        }
+    }
+}
+
+/// Terminal tolerances of the gate (paper step 2): inside all of them, the profile is kept.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tolerances {
+    /// Altitude, m.
+    pub h_m: f64,
+    /// Longitude, deg.
+    pub lon_deg: f64,
+    /// Latitude, deg.
+    pub lat_deg: f64,
+    /// Speed, m/s.
+    pub v_mps: f64,
+    /// Flight-path angle, deg.
+    pub gamma_deg: f64,
+    /// Heading, deg.
+    pub chi_deg: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            h_m: 1.0,
+            lon_deg: 1e-5,
+            lat_deg: 1e-5,
+            v_mps: 0.01,
+            gamma_deg: 1e-4,
+            chi_deg: 1e-4,
+        }
+    }
+}
+
+impl Tolerances {
+    /// The tolerance of one condition in SI/radian units.
+    pub fn si(&self, c: Condition) -> f64 {
+        match c {
+            Condition::H => self.h_m,
+            Condition::Lon => self.lon_deg.to_radians(),
+            Condition::Lat => self.lat_deg.to_radians(),
+            Condition::V => self.v_mps,
+            Condition::Gamma => self.gamma_deg.to_radians(),
+            Condition::Chi => self.chi_deg.to_radians(),
+        }
+    }
+}
+
+/// Guidance law settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuidanceConfig {
+    /// Number of LG nodes N (2..=64).
+    pub nodes: usize,
+    /// Guidance period G in plant ticks (1..=1000).
+    pub period_ticks: u32,
+    /// Linear or QP correction.
+    pub mode: SolveMode,
+    /// Conditions the guidance must meet.
+    pub primary: Vec<String>,
+    /// Conditions pursued only with steps that do not spoil the primary ones.
+    pub secondary: Vec<String>,
+    /// Weight of the secondary misses (scaled units) against the control effort.
+    pub secondary_weight: f64,
+    /// Free final time: the correction also moves the cut-off.
+    pub free_final_time: bool,
+    /// Cost of the correction.
+    pub effort: Effort,
+    /// Weight of a cut-off change (per s^2) against a constant 1 rad steering change.
+    pub dtf_weight: f64,
+    /// Gate tolerances.
+    pub tolerances: Tolerances,
+    /// First profile.
+    pub initial_guess: InitialGuess,
+    /// Estimate the thrust scale from the sensed acceleration.
+    pub estimate_thrust: bool,
+    /// Estimate the control effectiveness per axis (beyond the paper).
+    pub estimate_effectiveness: bool,
+    /// Stop correcting when the time to go is below this, s.
+    pub coast_s: f64,
+    /// Largest change of a node angle in one correction, deg (globalisation).
+    pub max_step_deg: f64,
+    /// Largest change of the cut-off in one correction, s.
+    pub max_dtf_s: f64,
+    /// Corrections allowed in one cycle (re-predicting after each).
+    pub max_corrections_per_cycle: u32,
+}
+
+impl Default for GuidanceConfig {
+    fn default() -> Self {
+        GuidanceConfig {
+            nodes: 10,
+            period_ticks: 10,
+            mode: SolveMode::Linear,
+            primary: ["h", "lat", "V", "gamma", "chi"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            secondary: vec!["lon".to_string()],
+            secondary_weight: 100.0,
+            free_final_time: true,
+            effort: Effort::Total,
+            dtf_weight: 0.01,
+            tolerances: Tolerances::default(),
+            initial_guess: InitialGuess::Reference,
+            estimate_thrust: true,
+            estimate_effectiveness: false,
+            coast_s: 2.0,
+            max_step_deg: 20.0,
+            max_dtf_s: 10.0,
+            max_corrections_per_cycle: 1,
+        }
+    }
+}
+
+/// QP-mode settings (design-math 6.5).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QpConfig {
+    /// Bound on `|dtf|` in one correction, s.
+    pub dtf_max_s: f64,
+    /// Weight `rho_s` of the terminal slack (scaled units).
+    pub slack_weight: f64,
+    /// Clarabel time limit per solve, s.
+    pub time_limit_s: f64,
+    /// Clarabel iteration limit.
+    pub max_iter: u32,
+}
+
+impl Default for QpConfig {
+    fn default() -> Self {
+        QpConfig {
+            dtf_max_s: 10.0,
+            slack_weight: 1e6,
+            time_limit_s: 0.05,
+            max_iter: 50,
+        }
+    }
+}
+
+/// Thrust-vector actuator physics (always on, in the plant) and the QP's bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuatorConfig {
+    /// Lower bound of alpha, deg.
+    pub alpha_min_deg: f64,
+    /// Upper bound of alpha, deg.
+    pub alpha_max_deg: f64,
+    /// Lower bound of beta, deg.
+    pub beta_min_deg: f64,
+    /// Upper bound of beta, deg.
+    pub beta_max_deg: f64,
+    /// Rate limit of either angle, deg/s.
+    pub rate_max_dps: f64,
+}
+
+impl Default for ActuatorConfig {
+    fn default() -> Self {
+        ActuatorConfig {
+            alpha_min_deg: -30.0,
+            alpha_max_deg: 30.0,
+            beta_min_deg: -30.0,
+            beta_max_deg: 30.0,
+            rate_max_dps: 20.0,
+        }
+    }
+}
+
+/// A thrust-vector actuator fault on one axis (paper eq. 30, design-math 6.7).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum ActuatorFault {
+    /// No fault.
+    None,
+    /// Loss (or gain) of effectiveness: `u = kc u_cmd`.
+    Loe {
+        /// Effectiveness ratio.
+        kc: f64,
+    },
+    /// Float: `u = 0`.
+    Float,
+    /// Lock in place: `u = u(t_F)`.
+    LockInPlace,
+    /// Hard-over to the upper bound at the rate limit.
+    HardOverMax,
+    /// Hard-over to the lower bound at the rate limit.
+    HardOverMin,
+}
+
+/// Perturbations and faults, applied in the plant only.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PerturbationConfig {
+    /// Thrust scale `kT` (mass flow alike).
+    #[serde(rename = "kT")]
+    pub k_t: f64,
+    /// Time the thrust change starts, s.
+    #[serde(rename = "kT_start_s")]
+    pub k_t_start_s: f64,
+    /// Fault of the alpha actuator.
+    pub alpha_fault: ActuatorFault,
+    /// Fault of the beta actuator.
+    pub beta_fault: ActuatorFault,
+    /// Time the actuator faults start, s.
+    pub fault_start_s: f64,
+}
+
+impl Default for PerturbationConfig {
+    fn default() -> Self {
+        PerturbationConfig {
+            k_t: 1.0,
+            k_t_start_s: 0.0,
+            alpha_fault: ActuatorFault::None,
+            beta_fault: ActuatorFault::None,
+            fault_start_s: 0.0,
+        }
+    }
+}
+
+impl PerturbationConfig {
+    /// Both axes lose effectiveness by `kc` from the start (the paper's Table 5 cases).
+    pub fn with_kc(mut self, kc: f64) -> Self {
+        if kc != 1.0 {
+            self.alpha_fault = ActuatorFault::Loe { kc };
+            self.beta_fault = ActuatorFault::Loe { kc };
+        }
+        self
+    }
+}
+
+/// Plant loop settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    /// Tick rate, Hz.
+    pub rate_hz: u32,
+    /// Ticks D between a state and the tick its command applies from.
+    pub deadline_ticks: u32,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        PlantConfig {
+            rate_hz: 100,
+            deadline_ticks: 1,
+        }
+    }
+}
+
+/// A whole scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Name used in reports.
+    pub name: String,
+    /// Vehicle.
+    pub vehicle: Vehicle,
+    /// Initial state (Table 3).
+    pub initial: StateDeg,
+    /// Target.
+    pub target: TargetConfig,
+    /// Guidance law.
+    pub guidance: GuidanceConfig,
+    /// QP mode.
+    pub qp: QpConfig,
+    /// Actuator.
+    pub actuator: ActuatorConfig,
+    /// Plant loop.
+    pub plant: PlantConfig,
+    /// Perturbations and faults.
+    pub perturbation: PerturbationConfig,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: "nominal".to_string(),
+            vehicle: Vehicle::default(),
+            initial: StateDeg {
+                h_m: 118_640.0,
+                lon_deg: -0.00043,
+                lat_deg: 2.044,
+                v_mps: 5418.45,
+                gamma_deg: 9.4767,
+                chi_deg: -0.036473,
+                m_kg: 17_428.82,
+            },
+            target: TargetConfig::default(),
+            guidance: GuidanceConfig::default(),
+            qp: QpConfig::default(),
+            actuator: ActuatorConfig::default(),
+            plant: PlantConfig::default(),
+            perturbation: PerturbationConfig::default(),
+        }
+    }
+}
+
+/// Why a scenario was rejected.
+///
+/// Every variant names the offending key by its dotted TOML path (`guidance.nodes`,
+/// `perturbation.alpha_fault.kc`, ...) and, where a range applies, what is allowed: real
+/// ranges are written as intervals (`(0, 1e8]`: above 0, at most 1e8) or as `> 0` / `>= 0`,
+/// integer ranges as `integer in [2, 64]`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A value outside its allowed range.
+    #[error("{field} = {got} is out of range: allowed {allowed}")]
+    OutOfRange {
+        /// Dotted TOML path of the key.
+        field: String,
+        /// The allowed range, human-readable.
+        allowed: String,
+        /// The value found.
+        got: String,
+    },
+    /// A NaN or infinite number.
+    #[error("{field} must be a finite number, not NaN or infinity")]
+    NotFinite {
+        /// Dotted TOML path of the key.
+        field: String,
+    },
+    /// A lower bound not strictly below its upper bound.
+    #[error(
+        "inverted bounds at {field}: the lower bound {low} must be less than the upper bound {high}"
+    )]
+    InvertedBounds {
+        /// Dotted TOML path of the lower-bound key (the upper one is its `_max` sibling).
+        field: String,
+        /// The lower bound found.
+        low: f64,
+        /// The upper bound found.
+        high: f64,
+    },
+    /// A condition name that is not one of the six.
+    #[error("{field}: unknown condition `{got}`; allowed names are {allowed}")]
+    UnknownCondition {
+        /// Dotted TOML path of the list.
+        field: String,
+        /// The name found.
+        got: String,
+        /// The allowed names.
+        allowed: String,
+    },
+    /// A condition listed twice in one list.
+    #[error("{field}: condition `{name}` is listed more than once")]
+    DuplicateCondition {
+        /// Dotted TOML path of the list.
+        field: String,
+        /// The repeated name.
+        name: String,
+    },
+    /// A condition list that must not be empty.
+    #[error("{field} must list at least one condition out of {allowed}")]
+    EmptyConditions {
+        /// Dotted TOML path of the list.
+        field: String,
+        /// The allowed names.
+        allowed: String,
+    },
+    /// A condition that is both primary and secondary.
+    #[error(
+        "condition `{name}` is listed in both guidance.primary and guidance.secondary; keep it in one"
+    )]
+    ConditionOverlap {
+        /// The name listed in both.
+        name: String,
+    },
+    /// A key that is required by the value of another one.
+    #[error("{field} is required {reason}")]
+    Missing {
+        /// Dotted TOML path of the missing key or table.
+        field: String,
+        /// Why it is required (e.g. `when target.compute_reference = false`).
+        reason: String,
+    },
+    /// TOML syntax error, unknown key or wrong value type; `message` is toml's own, which
+    /// names the key and shows the line.
+    #[error("invalid scenario TOML: {message}")]
+    Parse {
+        /// The parser's message.
+        message: String,
+    },
+    /// The scenario file could not be read.
+    #[error("cannot read scenario file {path}: {message}")]
+    Io {
+        /// The file path.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+}
+
+impl ConfigError {
+    /// The dotted TOML path of the offending key, when the error names one key.
+    ///
+    /// `None` for [`ConfigError::Parse`] and [`ConfigError::Io`]; `guidance.primary` for
+    /// [`ConfigError::ConditionOverlap`].
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            ConfigError::OutOfRange { field, .. }
+            | ConfigError::NotFinite { field }
+            | ConfigError::InvertedBounds { field, .. }
+            | ConfigError::UnknownCondition { field, .. }
+            | ConfigError::DuplicateCondition { field, .. }
+            | ConfigError::EmptyConditions { field, .. }
+            | ConfigError::Missing { field, .. } => Some(field),
+            ConfigError::ConditionOverlap { .. } => Some("guidance.primary"),
+            ConfigError::Parse { .. } | ConfigError::Io { .. } => None,
+        }
+    }
+}
+
+/// The condition names a scenario file accepts, comma-separated.
+fn condition_names() -> String {
+    Condition::ALL
+        .iter()
+        .map(|c| c.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A number for a message: exponent form for very large or small magnitudes.
+fn fmt_num(x: f64) -> String {
+    let a = x.abs();
+    if a != 0.0 && a.is_finite() && !(1e-3..1e5).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// The allowed range `lo..hi` as text: `> 0`, `>= 0` or an interval like `(0, 1e8]`.
+fn fmt_range(lo: Bound<f64>, hi: Bound<f64>) -> String {
+    match (lo, hi) {
+        (Excluded(a), Unbounded) => format!("> {}", fmt_num(a)),
+        (Included(a), Unbounded) => format!(">= {}", fmt_num(a)),
+        (Unbounded, Excluded(b)) => format!("< {}", fmt_num(b)),
+        (Unbounded, Included(b)) => format!("<= {}", fmt_num(b)),
+        (Unbounded, Unbounded) => "any finite number".to_string(),
+        (lo, hi) => {
+            let l = match lo {
+                Included(a) => format!("[{}", fmt_num(a)),
+                Excluded(a) => format!("({}", fmt_num(a)),
+                Unbounded => unreachable!(),
+            };
+            let h = match hi {
+                Included(b) => format!("{}]", fmt_num(b)),
+                Excluded(b) => format!("{})", fmt_num(b)),
+                Unbounded => unreachable!(),
+            };
+            format!("{l}, {h}")
+        }
+    }
+}
+
+/// Checks that `v` is finite.
+fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::NotFinite {
+            field: field.to_string(),
+        })
+    }
+}
+
+/// Checks that `v` is finite and within `lo..hi`.
+fn real(field: &str, v: f64, lo: Bound<f64>, hi: Bound<f64>) -> Result<(), ConfigError> {
+    finite(field, v)?;
+    let above = match lo {
+        Included(a) => v >= a,
+        Excluded(a) => v > a,
+        Unbounded => true,
+    };
+    let below = match hi {
+        Included(b) => v <= b,
+        Excluded(b) => v < b,
+        Unbounded => true,
+    };
+    if above && below {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            field: field.to_string(),
+            allowed: fmt_range(lo, hi),
+            got: fmt_num(v),
+        })
+    }
+}
+
+/// Checks that the integer `v` is in `lo..=hi`.
+fn int(field: &str, v: u64, lo: u64, hi: u64) -> Result<(), ConfigError> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            field: field.to_string(),
+            allowed: format!("integer in [{lo}, {hi}]"),
+            got: v.to_string(),
+        })
+    }
+}
+
+/// Checks `lo < hi`, both finite and within [-90, 90] deg; `stem` is e.g. `actuator.alpha`.
+fn angle_bounds(stem: &str, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    let lo_field = format!("{stem}_min_deg");
+    real(&lo_field, lo, Included(-90.0), Included(90.0))?;
+    real(
+        &format!("{stem}_max_deg"),
+        hi,
+        Included(-90.0),
+        Included(90.0),
+    )?;
+    if lo < hi {
+        Ok(())
+    } else {
+        Err(ConfigError::InvertedBounds {
+            field: lo_field,
+            low: lo,
+            high: hi,
+        })
+    }
+}
+
+/// Parses a condition list: non-empty (if `required`), known names, no duplicates.
+fn conditions(
+    field: &str,
+    names: &[String],
+    required: bool,
+) -> Result<Vec<Condition>, ConfigError> {
+    if required && names.is_empty() {
+        return Err(ConfigError::EmptyConditions {
+            field: field.to_string(),
+            allowed: condition_names(),
+        });
+    }
+    let mut out = Vec::with_capacity(names.len());
+    for name in names {
+        let c = Condition::from_name(name).ok_or_else(|| ConfigError::UnknownCondition {
+            field: field.to_string(),
+            got: name.clone(),
+            allowed: condition_names(),
+        })?;
+        if out.contains(&c) {
+            return Err(ConfigError::DuplicateCondition {
+                field: field.to_string(),
+                name: name.clone(),
+            });
+        }
+        out.push(c);
+    }
+    Ok(out)
+}
+
+/// Checks a [`StateDeg`] at `prefix`, field by field in declaration order: each must be
+/// finite, and those for which `used` holds (`None` is the mass) must be in range.
+fn state(
+    prefix: &str,
+    s: &StateDeg,
+    used: impl Fn(Option<Condition>) -> bool,
+) -> Result<(), ConfigError> {
+    let fields = [
+        (
+            "h_m",
+            s.h_m,
+            Some(Condition::H),
+            Included(0.0),
+            Included(2e6),
+        ),
+        (
+            "lon_deg",
+            s.lon_deg,
+            Some(Condition::Lon),
+            Included(-180.0),
+            Included(180.0),
+        ),
+        (
+            "lat_deg",
+            s.lat_deg,
+            Some(Condition::Lat),
+            Excluded(-89.0),
+            Excluded(89.0),
+        ),
+        (
+            "v_mps",
+            s.v_mps,
+            Some(Condition::V),
+            Excluded(0.0),
+            Included(20_000.0),
+        ),
+        (
+            "gamma_deg",
+            s.gamma_deg,
+            Some(Condition::Gamma),
+            Included(-90.0),
+            Included(90.0),
+        ),
+        (
+            "chi_deg",
+            s.chi_deg,
+            Some(Condition::Chi),
+            Included(-180.0),
+            Included(180.0),
+        ),
+        ("m_kg", s.m_kg, None, Excluded(0.0), Unbounded),
+    ];
+    for (key, v, c, lo, hi) in fields {
+        let field = format!("{prefix}.{key}");
+        if used(c) {
+            real(&field, v, lo, hi)?;
+        } else {
+            finite(&field, v)?;
+        }
+    }
+    Ok(())
+}
+
+/// Checks an actuator fault at `prefix` (e.g. `perturbation.alpha_fault`).
+fn fault(prefix: &str, f: &ActuatorFault) -> Result<(), ConfigError> {
+    match *f {
+        ActuatorFault::Loe { kc } => {
+            real(&format!("{prefix}.kc"), kc, Included(0.0), Included(3.0))
+        }
+        ActuatorFault::None
+        | ActuatorFault::Float
+        | ActuatorFault::LockInPlace
+        | ActuatorFault::HardOverMax
+        | ActuatorFault::HardOverMin => Ok(()),
+    }
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text and validates it.
+    ///
+    /// Missing keys take their defaults (the empty string is [`Scenario::default`]);
+    /// unknown keys, syntax errors and wrong types are [`ConfigError::Parse`] with toml's
+    /// message, which names the key and the line.
+    pub fn from_toml_str(s: &str) -> Result<Scenario, ConfigError> {
+        let scenario: Scenario = toml::from_str(s).map_err(|e| ConfigError::Parse {
+            message: e.to_string(),
+        })?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    ///
+    /// A parse error's message is prefixed with the path.
+    pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Scenario::from_toml_str(&text).map_err(|e| match e {
+            ConfigError::Parse { message } => ConfigError::Parse {
+                message: format!("{}: {message}", path.display()),
+            },
+            other => other,
+        })
+    }
+
+    /// Checks every value; returns the first problem in this fixed order: `name`,
+    /// `vehicle` (thrust, Isp, burnout mass > 0), `initial` (field order), burnout mass
+    /// below `initial.m_kg`, `target` (reference conditions, reference state, explicit
+    /// target), `guidance` (field order, with `tolerances` and `initial_guess` in place),
+    /// `qp`, `actuator`, `plant`, `perturbation`.
+    ///
+    /// Of `target.reference_state`, only the fields of the listed reference conditions are
+    /// range-checked (the others, mass included, need only be finite); `initial` and an
+    /// explicit `target.target` are range-checked in full.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let chars = self.name.chars().count();
+        if !(1..=64).contains(&chars) {
+            return Err(ConfigError::OutOfRange {
+                field: "name".to_string(),
+                allowed: "1 to 64 characters".to_string(),
+                got: format!("{chars} characters"),
+            });
+        }
+
+        let v = &self.vehicle;
+        real("vehicle.thrust_n", v.thrust_n, Excluded(0.0), Included(1e8))?;
+        real("vehicle.isp_s", v.isp_s, Excluded(0.0), Included(1000.0))?;
+        real(
+            "vehicle.burnout_mass_kg",
+            v.burnout_mass_kg,
+            Excluded(0.0),
+            Unbounded,
+        )?;
+
+        state("initial", &self.initial, |_| true)?;
+        if v.burnout_mass_kg >= self.initial.m_kg {
+            return Err(ConfigError::OutOfRange {
+                field: "vehicle.burnout_mass_kg".to_string(),
+                allowed: format!("(0, {}) (below initial.m_kg)", fmt_num(self.initial.m_kg)),
+                got: fmt_num(v.burnout_mass_kg),
+            });
+        }
+
+        let t = &self.target;
+        let reference = conditions("target.reference_conditions", &t.reference_conditions, true)?;
+        state("target.reference_state", &t.reference_state, |c| {
+            c.is_some_and(|c| reference.contains(&c))
+        })?;
+        match &t.target {
+            Some(target) => state("target.target", target, |_| true)?,
+            None if !t.compute_reference => {
+                return Err(ConfigError::Missing {
+                    field: "target.target".to_string(),
+                    reason: "when target.compute_reference = false".to_string(),
+                });
+            }
+            None => {}
+        }
+
+        let g = &self.guidance;
+        int("guidance.nodes", g.nodes as u64, 2, 64)?;
+        int("guidance.period_ticks", g.period_ticks.into(), 1, 1000)?;
+        let primary = conditions("guidance.primary", &g.primary, true)?;
+        let secondary = conditions("guidance.secondary", &g.secondary, false)?;
+        if let Some(c) = primary.iter().find(|c| secondary.contains(c)) {
+            return Err(ConfigError::ConditionOverlap {
+                name: c.name().to_string(),
+            });
+        }
+        real(
+            "guidance.secondary_weight",
+            g.secondary_weight,
+            Included(0.0),
+            Unbounded,
+        )?;
+        real(
+            "guidance.dtf_weight",
+            g.dtf_weight,
+            Excluded(0.0),
+            Unbounded,
+        )?;
+        let tol = &g.tolerances;
+        for (key, value) in [
+            ("h_m", tol.h_m),
+            ("lon_deg", tol.lon_deg),
+            ("lat_deg", tol.lat_deg),
+            ("v_mps", tol.v_mps),
+            ("gamma_deg", tol.gamma_deg),
+            ("chi_deg", tol.chi_deg),
+        ] {
+            real(
+                &format!("guidance.tolerances.{key}"),
+                value,
+                Excluded(0.0),
+                Unbounded,
+            )?;
+        }
+        if let InitialGuess::Constant {
+            alpha_deg,
+            beta_deg,
+            tf_s,
+        } = g.initial_guess
+        {
+            let p = "guidance.initial_guess";
+            real(
+                &format!("{p}.alpha_deg"),
+                alpha_deg,
+                Included(-90.0),
+                Included(90.0),
+            )?;
+            real(
+                &format!("{p}.beta_deg"),
+                beta_deg,
+                Included(-90.0),
+                Included(90.0),
+            )?;
+            real(
+                &format!("{p}.tf_s"),
+                tf_s,
+                Excluded(0.0),
+                Included(10_000.0),
+            )?;
+        }
+        real("guidance.coast_s", g.coast_s, Included(0.0), Unbounded)?;
+        real(
+            "guidance.max_step_deg",
+            g.max_step_deg,
+            Excluded(0.0),
+            Included(180.0),
+        )?;
+        real("guidance.max_dtf_s", g.max_dtf_s, Excluded(0.0), Unbounded)?;
+        int(
+            "guidance.max_corrections_per_cycle",
+            g.max_corrections_per_cycle.into(),
+            1,
+            20,
+        )?;
+
+        let q = &self.qp;
+        real("qp.dtf_max_s", q.dtf_max_s, Excluded(0.0), Unbounded)?;
+        real("qp.slack_weight", q.slack_weight, Excluded(0.0), Unbounded)?;
+        real(
+            "qp.time_limit_s",
+            q.time_limit_s,
+            Excluded(0.0),
+            Included(10.0),
+        )?;
+        int("qp.max_iter", q.max_iter.into(), 1, 10_000)?;
+
+        let a = &self.actuator;
+        angle_bounds("actuator.alpha", a.alpha_min_deg, a.alpha_max_deg)?;
+        angle_bounds("actuator.beta", a.beta_min_deg, a.beta_max_deg)?;
+        real(
+            "actuator.rate_max_dps",
+            a.rate_max_dps,
+            Excluded(0.0),
+            Unbounded,
+        )?;
+
+        let p = &self.plant;
+        int("plant.rate_hz", p.rate_hz.into(), 1, 10_000)?;
+        if !(1..=g.period_ticks).contains(&p.deadline_ticks) {
+            return Err(ConfigError::OutOfRange {
+                field: "plant.deadline_ticks".to_string(),
+                allowed: format!(
+                    "integer in [1, {}] (at most guidance.period_ticks)",
+                    g.period_ticks
+                ),
+                got: p.deadline_ticks.to_string(),
+            });
+        }
+
+        let f = &self.perturbation;
+        real("perturbation.kT", f.k_t, Excluded(0.0), Included(3.0))?;
+        real(
+            "perturbation.kT_start_s",
+            f.k_t_start_s,
+            Included(0.0),
+            Unbounded,
+        )?;
+        fault("perturbation.alpha_fault", &f.alpha_fault)?;
+        fault("perturbation.beta_fault", &f.beta_fault)?;
+        real(
+            "perturbation.fault_start_s",
+            f.fault_start_s,
+            Included(0.0),
+            Unbounded,
+        )?;
+        Ok(())
+    }
+
+    /// The scenario as TOML that [`Scenario::from_toml_str`] reads back to an equal value
+    /// (an absent `target.target` is left out).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("every scenario value has a TOML form")
+    }
+
+    /// The primary conditions, in file order (assumes a validated scenario: unknown names
+    /// are skipped).
+    pub fn primary(&self) -> Vec<Condition> {
+        names_to_conditions(&self.guidance.primary)
+    }
+
+    /// The secondary conditions, in file order (assumes a validated scenario).
+    pub fn secondary(&self) -> Vec<Condition> {
+        names_to_conditions(&self.guidance.secondary)
+    }
+
+    /// The conditions the nominal reference must meet, in file order (assumes a validated
+    /// scenario).
+    pub fn reference_conditions(&self) -> Vec<Condition> {
+        names_to_conditions(&self.target.reference_conditions)
+    }
+}
+
+/// The known conditions among `names`, in order.
+fn names_to_conditions(names: &[String]) -> Vec<Condition> {
+    names
+        .iter()
+        .map(String::as_str)
+        .filter_map(Condition::from_name)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The variant's name (exhaustive, so a new variant must be named here).
+    fn kind(e: &ConfigError) -> &'static str {
+        match e {
+            ConfigError::OutOfRange { .. } => "OutOfRange",
+            ConfigError::NotFinite { .. } => "NotFinite",
+            ConfigError::InvertedBounds { .. } => "InvertedBounds",
+            ConfigError::UnknownCondition { .. } => "UnknownCondition",
+            ConfigError::DuplicateCondition { .. } => "DuplicateCondition",
+            ConfigError::EmptyConditions { .. } => "EmptyConditions",
+            ConfigError::ConditionOverlap { .. } => "ConditionOverlap",
+            ConfigError::Missing { .. } => "Missing",
+            ConfigError::Parse { .. } => "Parse",
+            ConfigError::Io { .. } => "Io",
+        }
+    }
+
+    /// A full `[header]` state table (a state table needs all seven keys) with the
+    /// initial state's values, `key` set to `value` (or added, if not a state key).
+    fn state_table(header: &str, key: &str, value: &str) -> String {
+        let d = Scenario::default().initial;
+        let mut out = format!("[{header}]\n");
+        for (k, v) in [
+            ("h_m", d.h_m),
+            ("lon_deg", d.lon_deg),
+            ("lat_deg", d.lat_deg),
+            ("v_mps", d.v_mps),
+            ("gamma_deg", d.gamma_deg),
+            ("chi_deg", d.chi_deg),
+            ("m_kg", d.m_kg),
+        ] {
+            if k == key {
+                out += &format!("{k} = {value}\n");
+            } else {
+                out += &format!("{k} = {v:?}\n");
+            }
+        }
+        if !out.contains(&format!("\n{key} = ")) {
+            out += &format!("{key} = {value}\n");
+        }
+        out
+    }
+
+    /// Bad inputs: (TOML, expected variant, text the message must contain: the dotted
+    /// field for validation errors, the key for toml's parse errors).
+    fn bad_inputs() -> Vec<(String, &'static str, &'static str)> {
+        let fixed: &[(&str, &str, &str)] = &[
+            ("[guidance]\nnodes = 1", "OutOfRange", "guidance.nodes"),
+            ("[guidance]\nnodes = 65", "OutOfRange", "guidance.nodes"),
+            ("[guidance]\nnodes = -3", "Parse", "nodes"),
+            ("[guidance]\nnodes = \"ten\"", "Parse", "nodes"),
+            (
+                "[guidance]\nperiod_ticks = 0",
+                "OutOfRange",
+                "guidance.period_ticks",
+            ),
+            ("[vehicle]\nthrust_n = -1", "OutOfRange", "vehicle.thrust_n"),
+            ("[vehicle]\nthrust_n = nan", "NotFinite", "vehicle.thrust_n"),
+            ("[vehicle]\nisp_s = inf", "NotFinite", "vehicle.isp_s"),
+            ("[vehicle]\nisp_s = 1001", "OutOfRange", "vehicle.isp_s"),
+            (
+                "[vehicle]\nburnout_mass_kg = 20000.0",
+                "OutOfRange",
+                "vehicle.burnout_mass_kg",
+            ),
+            ("name = \"\"", "OutOfRange", "name"),
+            (
+                "[target]\nreference_conditions = []",
+                "EmptyConditions",
+                "target.reference_conditions",
+            ),
+            (
+                "[target]\nreference_conditions = [\"h\", \"altitude\"]",
+                "UnknownCondition",
+                "target.reference_conditions",
+            ),
+            (
+                "[target]\ncompute_reference = false",
+                "Missing",
+                "target.target",
+            ),
+            (
+                "[target]\ncompute_reference = false\n[target.target]\nh_m = 1.0",
+                "Parse",
+                "lon_deg",
+            ),
+            (
+                "[guidance]\nprimary = [\"h\", \"alt\"]",
+                "UnknownCondition",
+                "guidance.primary",
+            ),
+            (
+                "[guidance]\nprimary = []",
+                "EmptyConditions",
+                "guidance.primary",
+            ),
+            (
+                "[guidance]\nsecondary = [\"lon\", \"lon\"]",
+                "DuplicateCondition",
+                "guidance.secondary",
+            ),
+            (
+                "[guidance]\nprimary = [\"h\", \"lon\"]",
+                "ConditionOverlap",
+                "guidance.secondary",
+            ),
+            (
+                "[guidance]\nsecondary_weight = -1.0",
+                "OutOfRange",
+                "guidance.secondary_weight",
+            ),
+            (
+                "[guidance]\ndtf_weight = 0.0",
+                "OutOfRange",
+                "guidance.dtf_weight",
+            ),
+            (
+                "[guidance.tolerances]\nv_mps = 0.0",
+                "OutOfRange",
+                "guidance.tolerances.v_mps",
+            ),
+            (
+                "[guidance.initial_guess]\nkind = \"constant\"\nalpha_deg = 91.0\nbeta_deg = 0.0\ntf_s = 300.0",
+                "OutOfRange",
+                "guidance.initial_guess.alpha_deg",
+            ),
+            (
+                "[guidance.initial_guess]\nkind = \"constant\"\nalpha_deg = 0.0\nbeta_deg = 0.0\ntf_s = 0.0",
+                "OutOfRange",
+                "guidance.initial_guess.tf_s",
+            ),
+            (
+                "[guidance]\nmax_step_deg = 180.5",
+                "OutOfRange",
+                "guidance.max_step_deg",
+            ),
+            (
+                "[guidance]\nmax_corrections_per_cycle = 21",
+                "OutOfRange",
+                "guidance.max_corrections_per_cycle",
+            ),
+            ("[guidance]\nmode = \"nonlinear\"", "Parse", "nonlinear"),
+            ("[qp]\ntime_limit_s = 11.0", "OutOfRange", "qp.time_limit_s"),
+            ("[qp]\nmax_iter = 0", "OutOfRange", "qp.max_iter"),
+            ("[qp]\nslack_weight = 0.0", "OutOfRange", "qp.slack_weight"),
+            (
+                "[actuator]\nalpha_min_deg = 30.0\nalpha_max_deg = -30.0",
+                "InvertedBounds",
+                "actuator.alpha_min_deg",
+            ),
+            (
+                "[actuator]\nbeta_min_deg = 10.0\nbeta_max_deg = 10.0",
+                "InvertedBounds",
+                "actuator.beta_min_deg",
+            ),
+            (
+                "[actuator]\nbeta_max_deg = 95.0",
+                "OutOfRange",
+                "actuator.beta_max_deg",
+            ),
+            (
+                "[actuator]\nrate_max_dps = 0.0",
+                "OutOfRange",
+                "actuator.rate_max_dps",
+            ),
+            ("[plant]\nrate_hz = 0", "OutOfRange", "plant.rate_hz"),
+            (
+                "[plant]\ndeadline_ticks = 11",
+                "OutOfRange",
+                "plant.deadline_ticks",
+            ),
+            (
+                "[plant]\ndeadline_ticks = 0",
+                "OutOfRange",
+                "plant.deadline_ticks",
+            ),
+            ("[perturbation]\nkT = 0.0", "OutOfRange", "perturbation.kT"),
+            ("[perturbation]\nkT = 3.5", "OutOfRange", "perturbation.kT"),
+            (
+                "[perturbation]\nkT_start_s = -1.0",
+                "OutOfRange",
+                "perturbation.kT_start_s",
+            ),
+            (
+                "[perturbation]\nfault_start_s = -0.5",
+                "OutOfRange",
+                "perturbation.fault_start_s",
+            ),
+            (
+                "[perturbation.beta_fault]\nkind = \"loe\"\nkc = 3.5",
+                "OutOfRange",
+                "perturbation.beta_fault.kc",
+            ),
+            (
+                "[perturbation.alpha_fault]\nkind = \"stuck\"",
+                "Parse",
+                "stuck",
+            ),
+            ("[perturbation]\nk_t = 0.9", "Parse", "k_t"),
+            ("foo = 1", "Parse", "foo"),
+            ("[guidance]\nnodez = 10", "Parse", "nodez"),
+            ("[guidanse]\nnodes = 10", "Parse", "guidanse"),
+            ("[guidance\nnodes = 10", "Parse", "line 1"),
+            ("name = \"unterminated", "Parse", "line 1"),
+            (
+                "[vehicle]\nthrust_n = 1.0\nthrust_n = 2.0",
+                "Parse",
+                "thrust_n",
+            ),
+        ];
+        let mut all: Vec<(String, &str, &str)> = fixed
+            .iter()
+            .map(|&(input, want, needle)| (input.to_string(), want, needle))
+            .collect();
+        let states: &[(&str, &str, &str, &str, &str)] = &[
+            (
+                "initial",
+                "lat_deg",
+                "89.0",
+                "OutOfRange",
+                "initial.lat_deg",
+            ),
+            (
+                "initial",
+                "lat_deg",
+                "-89.0",
+                "OutOfRange",
+                "initial.lat_deg",
+            ),
+            ("initial", "v_mps", "0.0", "OutOfRange", "initial.v_mps"),
+            ("initial", "h_m", "-1.0", "OutOfRange", "initial.h_m"),
+            (
+                "initial",
+                "gamma_deg",
+                "90.5",
+                "OutOfRange",
+                "initial.gamma_deg",
+            ),
+            (
+                "initial",
+                "chi_deg",
+                "-180.5",
+                "OutOfRange",
+                "initial.chi_deg",
+            ),
+            ("initial", "m_kg", "0.0", "OutOfRange", "initial.m_kg"),
+            ("initial", "lon_deg", "-nan", "NotFinite", "initial.lon_deg"),
+            ("initial", "bogus", "1.0", "Parse", "bogus"),
+            (
+                "target.reference_state",
+                "v_mps",
+                "0.0",
+                "OutOfRange",
+                "target.reference_state.v_mps",
+            ),
+            (
+                "target.reference_state",
+                "m_kg",
+                "nan",
+                "NotFinite",
+                "target.reference_state.m_kg",
+            ),
+            (
+                "target.target",
+                "lat_deg",
+                "95.0",
+                "OutOfRange",
+                "target.target.lat_deg",
+            ),
+        ];
+        for &(header, key, value, want, needle) in states {
+            all.push((state_table(header, key, value), want, needle));
+        }
+        // An incomplete state table names the missing key.
+        all.push(("[initial]\nh_m = 1.0".to_string(), "Parse", "lon_deg"));
+        all
+    }
+
+    #[test]
+    fn scenario_bad_inputs_are_rejected_with_the_field_named() {
+        let bad = bad_inputs();
+        for (input, want, needle) in &bad {
+            let (want, needle) = (*want, *needle);
+            let err = match Scenario::from_toml_str(input) {
+                Ok(_) => panic!("accepted bad input:\n{input}"),
+                Err(e) => e,
+            };
+            let message = err.to_string();
+            assert_eq!(kind(&err), want, "input:\n{input}\nerror: {message}");
+            assert!(
+                message.contains(needle),
+                "message lacks `{needle}`; input:\n{input}\nerror: {message}"
+            );
+            match &err {
+                ConfigError::Parse { .. } | ConfigError::ConditionOverlap { .. } => {}
+                _ => assert_eq!(err.field(), Some(needle), "input:\n{input}"),
+            }
+        }
+        assert!(bad.len() >= 15);
+    }
+
+    #[test]
+    fn scenario_error_messages_name_the_allowed_range() {
+        let e = Scenario::from_toml_str("[guidance]\nnodes = 1").unwrap_err();
+        assert_eq!(
+            e,
+            ConfigError::OutOfRange {
+                field: "guidance.nodes".into(),
+                allowed: "integer in [2, 64]".into(),
+                got: "1".into(),
+            }
+        );
+        let e = Scenario::from_toml_str("[vehicle]\nthrust_n = -1").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "vehicle.thrust_n = -1 is out of range: allowed (0, 1e8]"
+        );
+        let e = Scenario::from_toml_str("[guidance]\ncoast_s = -1").unwrap_err();
+        assert!(e.to_string().ends_with("allowed >= 0"), "{e}");
+        let e = Scenario::from_toml_str("[actuator]\nalpha_min_deg = 30\nalpha_max_deg = -30")
+            .unwrap_err();
+        assert_eq!(
+            e,
+            ConfigError::InvertedBounds {
+                field: "actuator.alpha_min_deg".into(),
+                low: 30.0,
+                high: -30.0,
+            }
+        );
+        let e = Scenario::from_toml_str("[guidance]\nprimary = [\"h\", \"lon\"]").unwrap_err();
+        assert_eq!(e, ConfigError::ConditionOverlap { name: "lon".into() });
+        assert!(e.to_string().contains("guidance.primary"));
+        let e = Scenario::from_toml_str("[guidance]\nprimary = [\"x\"]").unwrap_err();
+        assert!(e.to_string().contains("h, lon, lat, V, gamma, chi"), "{e}");
+        let e = Scenario::from_toml_str("[plant]\ndeadline_ticks = 11").unwrap_err();
+        assert!(e.to_string().contains("guidance.period_ticks"), "{e}");
+        // A parse error keeps toml's message with the line.
+        let e = Scenario::from_toml_str("name = \"x\"\n[guidance]\nnodez = 10").unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("line 3") && m.contains("nodez"), "{m}");
+    }
+
+    #[test]
+    fn scenario_first_problem_in_fixed_order_is_reported() {
+        let e = Scenario::from_toml_str("[plant]\nrate_hz = 0\n[guidance]\nnodes = 1").unwrap_err();
+        assert_eq!(e.field(), Some("guidance.nodes"));
+        let e = Scenario::from_toml_str("name = \"\"\n[vehicle]\nthrust_n = nan").unwrap_err();
+        assert_eq!(e.field(), Some("name"));
+    }
+
+    #[test]
+    fn scenario_empty_string_is_the_default_and_valid() {
+        let s = Scenario::from_toml_str("").unwrap();
+        assert_eq!(s, Scenario::default());
+        Scenario::default().validate().unwrap();
+        assert_eq!(
+            s.primary(),
+            [
+                Condition::H,
+                Condition::Lat,
+                Condition::V,
+                Condition::Gamma,
+                Condition::Chi
+            ]
+        );
+        assert_eq!(s.secondary(), [Condition::Lon]);
+        assert_eq!(s.reference_conditions(), s.primary());
+    }
+
+    #[test]
+    fn scenario_default_round_trips_through_toml() {
+        let d = Scenario::default();
+        let text = d.to_toml_string();
+        assert_eq!(Scenario::from_toml_str(&text).unwrap(), d, "{text}");
+    }
+
+    /// A scenario with every section and non-default values everywhere.
+    const FULL: &str = r#"
+name = "full"
+
+[vehicle]
+thrust_n = 440000.0
+isp_s = 310.0
+burnout_mass_kg = 6000.0
+
+[initial]
+h_m = 120000.0
+lon_deg = 0.5
+lat_deg = 2.0
+v_mps = 5400.0
+gamma_deg = 9.0
+chi_deg = 0.1
+m_kg = 17000.0
+
+[target]
+compute_reference = false
+reference_conditions = ["h", "V", "gamma"]
+
+[target.reference_state]
+h_m = 140000.0
+lon_deg = 999.0
+lat_deg = 2.0
+v_mps = 6700.0
+gamma_deg = 3.0
+chi_deg = 0.0
+m_kg = 11000.0
+
+[target.target]
+h_m = 144000.0
+lon_deg = 1.9858
+lat_deg = 2.0379
+v_mps = 6733.0
+gamma_deg = 3.3968
+chi_deg = -0.107
+m_kg = 10900.0
+
+[guidance]
+nodes = 16
+period_ticks = 20
+mode = "qp"
+primary = ["h", "V", "gamma"]
+secondary = ["lat", "chi"]
+secondary_weight = 0.0
+free_final_time = false
+effort = "correction"
+dtf_weight = 1.0
+coast_s = 0.0
+max_step_deg = 180.0
+max_dtf_s = 5.0
+max_corrections_per_cycle = 3
+estimate_thrust = false
+estimate_effectiveness = true
+
+[guidance.tolerances]
+h_m = 2.0
+lon_deg = 1e-4
+lat_deg = 1e-4
+v_mps = 0.1
+gamma_deg = 1e-3
+chi_deg = 1e-3
+
+[guidance.initial_guess]
+kind = "constant"
+alpha_deg = 0.0
+beta_deg = -5.0
+tf_s = 250.0
+
+[qp]
+dtf_max_s = 3.0
+slack_weight = 1e4
+time_limit_s = 10.0
+max_iter = 10000
+
+[actuator]
+alpha_min_deg = -90.0
+alpha_max_deg = 90.0
+beta_min_deg = -10.0
+beta_max_deg = 20.0
+rate_max_dps = 5.0
+
+[plant]
+rate_hz = 10000
+deadline_ticks = 20
+
+[perturbation]
+kT = 3.0
+kT_start_s = 10.0
+fault_start_s = 20.0
+
+[perturbation.alpha_fault]
+kind = "loe"
+kc = 0.0
+
+[perturbation.beta_fault]
+kind = "hard_over_min"
+"#;
+
+    #[test]
+    fn scenario_full_example_parses() {
+        let s = Scenario::from_toml_str(FULL).unwrap();
+        assert_eq!(s.name, "full");
+        assert_eq!(s.vehicle.burnout_mass_kg, 6000.0);
+        assert!(!s.target.compute_reference);
+        assert_eq!(s.target.target.unwrap().m_kg, 10_900.0);
+        // Longitude is not a reference condition here, so its value is not range-checked.
+        assert_eq!(s.target.reference_state.lon_deg, 999.0);
+        assert_eq!(s.guidance.nodes, 16);
+        assert_eq!(s.guidance.mode, SolveMode::Qp);
+        assert_eq!(s.guidance.effort, Effort::Correction);
+        assert_eq!(s.guidance.tolerances.v_mps, 0.1);
+        assert_eq!(
+            s.guidance.initial_guess,
+            InitialGuess::Constant {
+                alpha_deg: 0.0,
+                beta_deg: -5.0,
+                tf_s: 250.0
+            }
+        );
+        assert_eq!(s.qp.max_iter, 10_000);
+        assert_eq!(s.actuator.beta_max_deg, 20.0);
+        assert_eq!(s.plant.deadline_ticks, 20);
+        assert_eq!(s.perturbation.k_t, 3.0);
+        assert_eq!(s.perturbation.alpha_fault, ActuatorFault::Loe { kc: 0.0 });
+        assert_eq!(s.perturbation.beta_fault, ActuatorFault::HardOverMin);
+        assert_eq!(s.primary(), [Condition::H, Condition::V, Condition::Gamma]);
+        assert_eq!(s.secondary(), [Condition::Lat, Condition::Chi]);
+        assert_eq!(
+            s.reference_conditions(),
+            [Condition::H, Condition::V, Condition::Gamma]
+        );
+        // It round-trips too, with the explicit target and tagged enums.
+        assert_eq!(Scenario::from_toml_str(&s.to_toml_string()).unwrap(), s);
+    }
+
+    #[test]
+    fn scenario_kt_090_example_file_parses() {
+        let s = Scenario::from_toml_str(include_str!("../../scenarios/kT-0.90.toml")).unwrap();
+        // The file writes out every default; only the name and kT differ.
+        let expected = Scenario {
+            name: "kT-0.90".to_string(),
+            perturbation: PerturbationConfig {
+                k_t: 0.90,
+                ..PerturbationConfig::default()
+            },
+            ..Scenario::default()
+        };
+        assert_eq!(s, expected);
+    }
+
+    #[test]
+    fn scenario_load_reads_a_file_and_reports_io_errors() {
+        let dir = std::env::temp_dir().join(format!("scenario-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.toml");
+        std::fs::write(&good, "name = \"file\"\n[plant]\nrate_hz = 50\n").unwrap();
+        let s = Scenario::load(&good).unwrap();
+        assert_eq!(s.name, "file");
+        assert_eq!(s.plant.rate_hz, 50);
+
+        let bad = dir.join("bad.toml");
+        std::fs::write(&bad, "bogus = 1\n").unwrap();
+        let e = Scenario::load(&bad).unwrap_err();
+        assert_eq!(kind(&e), "Parse");
+        assert!(e.to_string().contains("bad.toml") && e.to_string().contains("bogus"));
+
+        let missing = dir.join("missing.toml");
+        let e = Scenario::load(&missing).unwrap_err();
+        assert_eq!(kind(&e), "Io");
+        assert!(e.to_string().contains("missing.toml"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,178 @@
+//! The 3-DOF point-mass state and control vectors and their named components.
+
+use nalgebra::{SVector, Vector2};
+
+use crate::constants::R_EARTH_M;
+
+/// Number of state components: `[r, lon, lat, V, gamma, chi, m]`.
+pub const NX: usize = 7;
+/// Number of control components: `[alpha, beta]`.
+pub const NU: usize = 2;
+
+/// State `x = [r_m, lon_rad, lat_rad, v_mps, gamma_rad, chi_rad, mass_kg]`.
+pub type State = SVector<f64, NX>;
+/// Control `u = [alpha_rad, beta_rad]`: thrust direction angles in the velocity frame.
+pub type Control = Vector2<f64>;
+
+/// Index of the radius (m) in a [`State`].
+pub const R: usize = 0;
+/// Index of the longitude (rad).
+pub const LON: usize = 1;
+/// Index of the latitude (rad).
+pub const LAT: usize = 2;
+/// Index of the speed (m/s).
+pub const V: usize = 3;
+/// Index of the flight-path angle (rad).
+pub const GAMMA: usize = 4;
+/// Index of the heading from east toward north (rad).
+pub const CHI: usize = 5;
+/// Index of the mass (kg).
+pub const MASS: usize = 6;
+
+/// The six terminal conditions a guidance can constrain (paper eq. 28): the position and
+/// velocity components of the state, in state order. Mass is an outcome, not a condition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Condition {
+    /// Altitude (radius) at cut-off.
+    H,
+    /// Longitude at cut-off.
+    Lon,
+    /// Latitude at cut-off.
+    Lat,
+    /// Speed at cut-off.
+    V,
+    /// Flight-path angle at cut-off.
+    Gamma,
+    /// Heading at cut-off.
+    Chi,
+}
+
+impl Condition {
+    /// All six, in state order.
+    pub const ALL: [Condition; 6] = [
+        Condition::H,
+        Condition::Lon,
+        Condition::Lat,
+        Condition::V,
+        Condition::Gamma,
+        Condition::Chi,
+    ];
+
+    /// Index of this condition in a [`State`].
+    pub fn state_index(self) -> usize {
+        self as usize
+    }
+
+    /// The name used in scenario files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Condition::H => "h",
+            Condition::Lon => "lon",
+            Condition::Lat => "lat",
+            Condition::V => "V",
+            Condition::Gamma => "gamma",
+            Condition::Chi => "chi",
+        }
+    }
+
+    /// Parses a scenario-file name (`h`, `lon`, `lat`, `V`, `gamma`, `chi`).
+    pub fn from_name(s: &str) -> Option<Condition> {
+        Condition::ALL.into_iter().find(|c| c.name() == s)
+    }
+}
+
+/// A state given in the units people read: altitude, degrees, m/s, kg.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateDeg {
+    /// Altitude above the spherical Earth, m.
+    pub h_m: f64,
+    /// Longitude, deg.
+    pub lon_deg: f64,
+    /// Latitude, deg.
+    pub lat_deg: f64,
+    /// Speed, m/s.
+    pub v_mps: f64,
+    /// Flight-path angle, deg.
+    pub gamma_deg: f64,
+    /// Heading from east toward north, deg.
+    pub chi_deg: f64,
+    /// Mass, kg.
+    pub m_kg: f64,
+}
+
+impl StateDeg {
+    /// Converts to the SI/radian state vector used by the equations of motion.
+    pub fn to_state(&self) -> State {
+        State::from([
+            R_EARTH_M + self.h_m,
+            self.lon_deg.to_radians(),
+            self.lat_deg.to_radians(),
+            self.v_mps,
+            self.gamma_deg.to_radians(),
+            self.chi_deg.to_radians(),
+            self.m_kg,
+        ])
+    }
+
+    /// Converts from the state vector.
+    pub fn from_state(x: &State) -> StateDeg {
+        StateDeg {
+            h_m: x[R] - R_EARTH_M,
+            lon_deg: x[LON].to_degrees(),
+            lat_deg: x[LAT].to_degrees(),
+            v_mps: x[V],
+            gamma_deg: x[GAMMA].to_degrees(),
+            chi_deg: x[CHI].to_degrees(),
+            m_kg: x[MASS],
+        }
+    }
+}
+
+/// Signed terminal errors `achieved - target`, in report units.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[allow(non_snake_case)]
+pub struct TerminalErrors {
+    /// Altitude error, m.
+    pub dh_m: f64,
+    /// Longitude error, deg.
+    pub dlon_deg: f64,
+    /// Latitude error, deg.
+    pub dlat_deg: f64,
+    /// Speed error, m/s.
+    pub dV_mps: f64,
+    /// Flight-path angle error, deg.
+    pub dgamma_deg: f64,
+    /// Heading error, deg.
+    pub dchi_deg: f64,
+    /// Mass error (achieved minus reference cut-off mass), kg.
+    pub dm_kg: f64,
+}
+
+impl TerminalErrors {
+    /// Errors of `achieved` against `target` (both state vectors).
+    pub fn between(achieved: &State, target: &State) -> TerminalErrors {
+        let d = achieved - target;
+        TerminalErrors {
+            dh_m: d[R],
+            dlon_deg: d[LON].to_degrees(),
+            dlat_deg: d[LAT].to_degrees(),
+            dV_mps: d[V],
+            dgamma_deg: d[GAMMA].to_degrees(),
+            dchi_deg: d[CHI].to_degrees(),
+            dm_kg: d[MASS],
+        }
+    }
+
+    /// The error of one condition, in report units.
+    pub fn of(&self, c: Condition) -> f64 {
+        match c {
+            Condition::H => self.dh_m,
+            Condition::Lon => self.dlon_deg,
+            Condition::Lat => self.dlat_deg,
+            Condition::V => self.dV_mps,
+            Condition::Gamma => self.dgamma_deg,
+            Condition::Chi => self.dchi_deg,
+        }
+    }
+}
