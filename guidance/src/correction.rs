@@ -421,7 +421,7 @@ mod tests {
         let model = PredictionModel {
             propulsion: Vehicle::default().nominal(),
             kc: [1.0, 1.0],
-            substeps: 200,
+            substeps: 400,
         };
         let x0 = table3_initial();
         let mut profile = ControlProfile::constant(n, 0.0, 46.0, [0.0, 0.0]);
@@ -470,7 +470,7 @@ mod tests {
             let (mut pp, mut pm) = (s.profile.clone(), s.profile.clone());
             let eps;
             if col < NU * n {
-                eps = 1e-5;
+                eps = 1e-4;
                 pp.u[col / NU][col % NU] += eps;
                 pm.u[col / NU][col % NU] -= eps;
             } else {

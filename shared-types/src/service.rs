@@ -876,6 +876,12 @@ mod tests {
     }
 
     #[test]
+    fn errors_are_send_sync() {
+        fn check<T: Send + Sync + std::error::Error + 'static>() {}
+        check::<ServiceError>();
+    }
+
+    #[test]
     fn config_carries_prefix() {
         let run = validate_run_id("cfg-1").unwrap();
         assert_eq!(run_config(&run).global.prefix.as_str(), "pmpc_cfg-1_");

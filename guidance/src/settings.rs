@@ -1,0 +1,114 @@
+//! Guidance settings, built and validated once from a scenario, then passed down as plain values.
+
+use shared_types::scenario::{Effort, InitialGuess, Scenario, SolveMode};
+use shared_types::state::Condition;
+use shared_types::vehicle::Vehicle;
+
+/// Actuator bounds and QP settings in SI/radian units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorBounds {
+    /// Lower bounds `[alpha, beta]`, rad.
+    pub u_min: [f64; 2],
+    /// Upper bounds, rad.
+    pub u_max: [f64; 2],
+    /// Rate limit, rad/s.
+    pub rate_max_rps: f64,
+}
+
+/// Everything one guidance instance needs, in SI/radian units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PmpcSettings {
+    /// LG nodes.
+    pub nodes: usize,
+    /// Linear or QP correction.
+    pub mode: SolveMode,
+    /// Primary conditions (state indices).
+    pub primary: Vec<usize>,
+    /// Secondary conditions (state indices).
+    pub secondary: Vec<usize>,
+    /// Weight of the secondary scaled misses.
+    pub secondary_weight: f64,
+    /// `e` of the cost.
+    pub effort_e: f64,
+    /// Free final time.
+    pub free_tf: bool,
+    /// Weight of a 1 s cut-off change, per s^2.
+    pub dtf_weight: f64,
+    /// Gate tolerances per condition (state order), SI/rad.
+    pub tolerances: [f64; 6],
+    /// Estimate the thrust scale from the sensed acceleration.
+    pub estimate_thrust: bool,
+    /// Estimate the effectiveness per axis.
+    pub estimate_effectiveness: bool,
+    /// No corrections when the time to go is below this, s.
+    pub coast_s: f64,
+    /// Largest node-angle change in one correction, rad.
+    pub max_step_rad: f64,
+    /// Largest cut-off change in one correction, s.
+    pub max_dtf_s: f64,
+    /// Corrections allowed per cycle.
+    pub max_corrections: u32,
+    /// RK4 sub-steps per prediction segment.
+    pub substeps: usize,
+    /// Vehicle as the guidance knows it (nominal thrust).
+    pub vehicle: Vehicle,
+    /// Actuator bounds (QP constraints; reported in both modes).
+    pub bounds: ActuatorBounds,
+    /// QP: bound on |dtf| per correction, s.
+    pub qp_dtf_max_s: f64,
+    /// QP: slack weight.
+    pub qp_slack_weight: f64,
+    /// QP: time limit, s.
+    pub qp_time_limit_s: f64,
+    /// QP: iteration limit.
+    pub qp_max_iter: u32,
+}
+
+fn indices(c: &[Condition]) -> Vec<usize> {
+    c.iter().map(|c| c.state_index()).collect()
+}
+
+impl PmpcSettings {
+    /// Settings of a validated scenario.
+    pub fn from_scenario(s: &Scenario) -> PmpcSettings {
+        let g = &s.guidance;
+        let t = &g.tolerances;
+        let a = &s.actuator;
+        PmpcSettings {
+            nodes: g.nodes,
+            mode: g.mode,
+            primary: indices(&s.primary()),
+            secondary: indices(&s.secondary()),
+            secondary_weight: g.secondary_weight,
+            effort_e: match g.effort {
+                Effort::Total => 1.0,
+                Effort::Correction => 0.0,
+            },
+            free_tf: g.free_final_time,
+            dtf_weight: g.dtf_weight,
+            tolerances: Condition::ALL.map(|c| t.si(c)),
+            estimate_thrust: g.estimate_thrust,
+            estimate_effectiveness: g.estimate_effectiveness,
+            coast_s: g.coast_s,
+            max_step_rad: g.max_step_deg.to_radians(),
+            max_dtf_s: g.max_dtf_s,
+            max_corrections: g.max_corrections_per_cycle,
+            substeps: 8,
+            vehicle: s.vehicle,
+            bounds: ActuatorBounds {
+                u_min: [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()],
+                u_max: [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()],
+                rate_max_rps: a.rate_max_dps.to_radians(),
+            },
+            qp_dtf_max_s: s.qp.dtf_max_s,
+            qp_slack_weight: s.qp.slack_weight,
+            qp_time_limit_s: s.qp.time_limit_s,
+            qp_max_iter: s.qp.max_iter,
+        }
+    }
+
+    /// Whether the scenario starts from the computed reference profile.
+    pub fn starts_from_reference(s: &Scenario) -> bool {
+        matches!(s.guidance.initial_guess, InitialGuess::Reference)
+    }
+}
