@@ -383,6 +383,15 @@ pub fn solve_paper(
     Ok(z)
 }
 
+/// `target - predicted` on the six position/velocity components.
+pub fn miss(target: &shared_types::state::State, xf: &shared_types::state::State) -> [f64; NC] {
+    let mut d = [0.0; NC];
+    for (c, v) in d.iter_mut().enumerate() {
+        *v = target[c] - xf[c];
+    }
+    d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -418,11 +427,7 @@ mod tests {
 
     fn setup(n: usize) -> Setup {
         let grid = LgGrid::new(n).unwrap();
-        let model = PredictionModel {
-            propulsion: Vehicle::default().nominal(),
-            kc: [1.0, 1.0],
-            substeps: 400,
-        };
+        let model = PredictionModel::unbounded(Vehicle::default().nominal(), [1.0, 1.0], 400);
         let x0 = table3_initial();
         let mut profile = ControlProfile::constant(n, 0.0, 46.0, [0.0, 0.0]);
         // A non-trivial profile, smooth in normalised time, so that every Jacobian term is

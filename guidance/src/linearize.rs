@@ -17,7 +17,8 @@ pub struct LinearModel {
     pub t_ref_s: f64,
     /// Scaled `A_k = Sx^-1 A Sx`.
     pub a: Vec<SMatrix<f64, NX, NX>>,
-    /// Scaled `B_k = Sx^-1 B diag(kc)` (with respect to the commanded angles, rad).
+    /// Scaled `B_k = Sx^-1 B diag(d effective / du)` (with respect to the commanded
+    /// angles, rad; zero on an axis held at an actuator bound).
     pub b: Vec<SMatrix<f64, NX, NU>>,
     /// Scaled state derivatives `Sx^-1 f_k`.
     pub f: Vec<SVector<f64, NX>>,
@@ -58,13 +59,14 @@ pub fn linearize(
     let s = &scaling.sx;
     for k in 0..n {
         let u_eff = model.effective(&pred.u[k]);
+        let gain = model.effective_gain(&pred.u[k]);
         let (a, b) = jacobians(&pred.x[k], &u_eff, &model.propulsion);
         for i in 0..NX {
             for j in 0..NX {
                 out.a[k][(i, j)] = a[(i, j)] * s[j] / s[i];
             }
             for c in 0..NU {
-                out.b[k][(i, c)] = b[(i, c)] * model.kc[c] / s[i];
+                out.b[k][(i, c)] = b[(i, c)] * gain[c] / s[i];
             }
             out.f[k][i] = pred.f[k][i] / s[i];
         }

@@ -20,13 +20,46 @@ pub struct PredictionModel {
     pub kc: [f64; 2],
     /// RK4 sub-steps per segment between consecutive node times.
     pub substeps: usize,
+    /// Actuator lower bounds, rad: the plant clips the angles it flies to them.
+    pub u_min: [f64; 2],
+    /// Actuator upper bounds, rad.
+    pub u_max: [f64; 2],
 }
 
 impl PredictionModel {
-    /// The control actually flown for a commanded control.
+    /// The control actually flown for a commanded control: the effectiveness, then the
+    /// actuator's position bounds (as the plant does).
     #[inline]
     pub fn effective(&self, u: &Control) -> Control {
-        Control::new(self.kc[0] * u[0], self.kc[1] * u[1])
+        Control::new(
+            (self.kc[0] * u[0]).clamp(self.u_min[0], self.u_max[0]),
+            (self.kc[1] * u[1]).clamp(self.u_min[1], self.u_max[1]),
+        )
+    }
+
+    /// `d(effective)/du` per axis: `kc` inside the bounds, zero where the actuator is held at
+    /// a bound.
+    #[inline]
+    pub fn effective_gain(&self, u: &Control) -> [f64; 2] {
+        let mut g = [0.0; 2];
+        for c in 0..2 {
+            let v = self.kc[c] * u[c];
+            if v > self.u_min[c] && v < self.u_max[c] {
+                g[c] = self.kc[c];
+            }
+        }
+        g
+    }
+
+    /// A model with no actuator bounds.
+    pub fn unbounded(propulsion: Propulsion, kc: [f64; 2], substeps: usize) -> PredictionModel {
+        PredictionModel {
+            propulsion,
+            kc,
+            substeps,
+            u_min: [f64::NEG_INFINITY; 2],
+            u_max: [f64::INFINITY; 2],
+        }
     }
 }
 

@@ -28,6 +28,10 @@ pub struct PmpcSettings {
     pub secondary: Vec<usize>,
     /// Weight of the secondary scaled misses.
     pub secondary_weight: f64,
+    /// Largest angle the secondary conditions may add to one correction, rad.
+    pub secondary_step_rad: f64,
+    /// No secondary pursuit when the time to go is below this, s.
+    pub secondary_stop_s: f64,
     /// `e` of the cost.
     pub effort_e: f64,
     /// Free final time.
@@ -80,6 +84,8 @@ impl PmpcSettings {
             primary: indices(&s.primary()),
             secondary: indices(&s.secondary()),
             secondary_weight: g.secondary_weight,
+            secondary_step_rad: g.secondary_step_deg.to_radians(),
+            secondary_stop_s: g.secondary_stop_s,
             effort_e: match g.effort {
                 Effort::Total => 1.0,
                 Effort::Correction => 0.0,

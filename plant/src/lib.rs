@@ -1,1 +1,4 @@
-pub fn x(){}
+//! The plant: the simulated vehicle and its fixed-tick loop.
+pub mod actuator;
+pub mod model;
+pub mod schedule;

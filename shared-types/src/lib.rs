@@ -6,6 +6,7 @@
 
 pub mod constants;
 pub mod dynamics;
+pub mod interp;
 pub mod messages;
 pub mod rk4;
 pub mod scenario;

@@ -159,6 +159,11 @@ pub struct GuidanceConfig {
     pub secondary: Vec<String>,
     /// Weight of the secondary misses (scaled units) against the control effort.
     pub secondary_weight: f64,
+    /// Largest change of a node angle that the secondary conditions may add to one
+    /// correction, deg: they are pursued gradually, so their steps stay near-linear.
+    pub secondary_step_deg: f64,
+    /// Stop pursuing the secondary conditions when the time to go is below this, s.
+    pub secondary_stop_s: f64,
     /// Free final time: the correction also moves the cut-off.
     pub free_final_time: bool,
     /// Cost of the correction.
@@ -194,14 +199,16 @@ impl Default for GuidanceConfig {
                 .map(|s| s.to_string())
                 .collect(),
             secondary: vec!["lon".to_string()],
-            secondary_weight: 100.0,
+            secondary_weight: 1.0e4,
+            secondary_step_deg: 1.0,
+            secondary_stop_s: 5.0,
             free_final_time: true,
-            effort: Effort::Total,
+            effort: Effort::Correction,
             dtf_weight: 0.01,
             tolerances: Tolerances::default(),
             initial_guess: InitialGuess::Reference,
             estimate_thrust: true,
-            estimate_effectiveness: false,
+            estimate_effectiveness: true,
             coast_s: 2.0,
             max_step_deg: 20.0,
             max_dtf_s: 10.0,
@@ -254,10 +261,10 @@ pub struct ActuatorConfig {
 impl Default for ActuatorConfig {
     fn default() -> Self {
         ActuatorConfig {
-            alpha_min_deg: -30.0,
-            alpha_max_deg: 30.0,
-            beta_min_deg: -30.0,
-            beta_max_deg: 30.0,
+            alpha_min_deg: -60.0,
+            alpha_max_deg: 60.0,
+            beta_min_deg: -20.0,
+            beta_max_deg: 20.0,
             rate_max_dps: 20.0,
         }
     }
@@ -823,6 +830,18 @@ impl Scenario {
         real(
             "guidance.secondary_weight",
             g.secondary_weight,
+            Included(0.0),
+            Unbounded,
+        )?;
+        real(
+            "guidance.secondary_step_deg",
+            g.secondary_step_deg,
+            Excluded(0.0),
+            Included(180.0),
+        )?;
+        real(
+            "guidance.secondary_stop_s",
+            g.secondary_stop_s,
             Included(0.0),
             Unbounded,
         )?;

@@ -1,1 +1,94 @@
+//! Helpers for the integration tests: an IPC-free closed loop over the libraries (plant model
+//! and guidance driver alternating, exactly as the processes do in lockstep), and utilities to
+//! spawn the real binaries.
 
+use guidance::driver::{GuidanceDriver, Mission};
+use plant::model::PlantModel;
+use plant::schedule::Schedule;
+use shared_types::messages::{GuidanceMode, StateSample};
+use shared_types::scenario::Scenario;
+use shared_types::state::{State, TerminalErrors};
+
+/// The result of one IPC-free flight.
+#[derive(Debug, Clone)]
+pub struct Flight {
+    /// Signed terminal errors against the mission target.
+    pub errors: TerminalErrors,
+    /// Cut-off time, s.
+    pub cutoff_s: f64,
+    /// State at cut-off.
+    pub final_state: State,
+    /// Ticks flown.
+    pub ticks: u64,
+    /// Corrections accepted.
+    pub corrections: u64,
+    /// Cycles that fell back.
+    pub fallbacks: u64,
+    /// Largest commanded node angle, rad.
+    pub max_node_angle_rad: f64,
+}
+
+/// Flies a scenario in lockstep without IPC.
+pub fn fly_without_ipc(s: &Scenario, mission: &Mission, mode: GuidanceMode) -> anyhow::Result<Flight> {
+    let mut driver = GuidanceDriver::new(s, mission, mode, 1)?;
+    let mut plant = PlantModel::new(s, shared_types::state::Control::zeros());
+    let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
+    let mut sample = StateSample::zeroed();
+    sample.run_id = 1;
+    sample.x.copy_from_slice(plant.x.as_slice());
+    sample.accel_sensed = plant.sensed_now();
+    sample.engine_on = 1;
+    let (mut corrections, mut fallbacks, mut max_angle) = (0u64, 0u64, 0.0_f64);
+    loop {
+        let k = plant.tick;
+        if sched.is_guidance_tick(k) {
+            let (cmd, rep) = driver.on_state(&sample)?;
+            corrections += u64::from(rep.corrections);
+            fallbacks += u64::from(rep.status == 2);
+            let mut cycle_max = 0.0_f64;
+            for u in &cmd.node_u[..cmd.n_nodes as usize] {
+                cycle_max = cycle_max.max(u[0].abs()).max(u[1].abs());
+            }
+            max_angle = max_angle.max(cycle_max);
+            if std::env::var_os("DEBUG_FLIGHT").is_some() {
+                eprintln!(
+                    "t {:6.2} st {} fb {} corr {} dh {:10.3} dV {:9.4} dg {:9.2e} dlon {:9.2e} -> dh {:10.3} dV {:9.4} dlon {:9.2e} tf {:.3} max {:.1} kt {:.3}",
+                    sample.t_s, rep.status, rep.fallback_reason, rep.corrections,
+                    rep.predicted_miss[0], rep.predicted_miss[3], rep.predicted_miss[4].to_degrees(), rep.predicted_miss[1].to_degrees(),
+                    rep.predicted_miss_after[0], rep.predicted_miss_after[3], rep.predicted_miss_after[1].to_degrees(),
+                    rep.tf_s, cycle_max.to_degrees(), rep.kt_est
+                );
+            }
+            if k == 0 {
+                let p = shared_types::interp::NodeProfile::from_command(&cmd);
+                plant.set_actuator(p.eval(0.0));
+            }
+            sched.offer(cmd);
+        }
+        sched.start_tick(k);
+        let profile = match sched.active() {
+            Some((_, p)) => *p,
+            None => anyhow::bail!("no command at tick {k}"),
+        };
+        let r = plant.step(&profile);
+        sample.tick = plant.tick;
+        sample.t_s = if r.last { r.t_end_s } else { plant.time_of(plant.tick) };
+        sample.x.copy_from_slice(r.x.as_slice());
+        sample.accel_sensed = r.accel_sensed;
+        sample.u_applied = [r.u_applied[0], r.u_applied[1]];
+        if r.last {
+            return Ok(Flight {
+                errors: TerminalErrors::between(&r.x, &mission.target),
+                cutoff_s: r.t_end_s,
+                final_state: r.x,
+                ticks: plant.tick,
+                corrections,
+                fallbacks,
+                max_node_angle_rad: max_angle,
+            });
+        }
+        if plant.tick > 1_000_000 {
+            anyhow::bail!("no cut-off after a million ticks");
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! The guidance side of one flight, without IPC: turns state samples into commands and cycle
+//! reports. The `guidance` binary and the IPC-free closed loop of the tests both use it, so
+//! they fly the same law.
+
+use nalgebra::Vector3;
+use shared_types::messages::{
+    CycleReport, CycleStatus as MsgStatus, FallbackReason as MsgFallback, GuidanceCommand,
+    GuidanceMode, MAX_NODES, StateSample,
+};
+use shared_types::scenario::{InitialGuess, Scenario, SolveMode};
+use shared_types::state::{Control, State};
+
+use crate::error::GuidanceError;
+use crate::pmpc::{CycleOutcome, CycleStatus, FallbackReason, Measurement, Pmpc};
+use crate::profile::ControlProfile;
+use crate::reference::{Reference, ReferenceProblem, generate_reference};
+use crate::settings::PmpcSettings;
+
+/// The target and the reference profile of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    /// The converged reference (profile, end state, convergence table).
+    pub reference: Reference,
+    /// The target state (mass: the planned cut-off mass).
+    pub target: State,
+}
+
+/// Computes the reference of a validated scenario, and the target: the reference's end state,
+/// or the scenario's explicit target.
+pub fn mission(s: &Scenario) -> Result<Mission, GuidanceError> {
+    let mut problem = ReferenceProblem::from_scenario(s);
+    if let (false, Some(t)) = (s.target.compute_reference, s.target.target) {
+        problem.values = t.to_state();
+    }
+    let reference = generate_reference(&problem)?;
+    let target = match (s.target.compute_reference, s.target.target) {
+        (false, Some(t)) => t.to_state(),
+        _ => reference.end_state,
+    };
+    Ok(Mission { reference, target })
+}
+
+/// Angles actually flown, recovered from the sensed thrust direction.
+pub fn flown_angles(a: &Vector3<f64>) -> Control {
+    let norm = a.norm();
+    if norm > 0.0 {
+        Control::new(a.y.atan2(a.x), (a.z / norm).clamp(-1.0, 1.0).asin())
+    } else {
+        Control::zeros()
+    }
+}
+
+/// Runs the guidance law (or, unguided, replays the reference) on each state it is given.
+#[derive(Debug, Clone)]
+pub struct GuidanceDriver {
+    pmpc: Pmpc,
+    mode: GuidanceMode,
+    reference: ControlProfile,
+    run_id: u64,
+    seq: u64,
+}
+
+impl GuidanceDriver {
+    /// A driver for `mode` (unguided replays the reference profile, cut off at its time).
+    pub fn new(
+        s: &Scenario,
+        mission: &Mission,
+        mode: GuidanceMode,
+        run_id: u64,
+    ) -> Result<GuidanceDriver, GuidanceError> {
+        let mut settings = PmpcSettings::from_scenario(s);
+        if let GuidanceMode::Qp = mode {
+            settings.mode = SolveMode::Qp;
+        } else if let GuidanceMode::Linear = mode {
+            settings.mode = SolveMode::Linear;
+        }
+        let start = match s.guidance.initial_guess {
+            InitialGuess::Reference => mission.reference.profile.clone(),
+            InitialGuess::Constant {
+                alpha_deg,
+                beta_deg,
+                tf_s,
+            } => ControlProfile::constant(
+                s.guidance.nodes,
+                0.0,
+                tf_s,
+                [alpha_deg.to_radians(), beta_deg.to_radians()],
+            ),
+        };
+        Ok(GuidanceDriver {
+            pmpc: Pmpc::new(settings, mission.target, start)?,
+            mode,
+            reference: mission.reference.profile.clone(),
+            run_id,
+            seq: 0,
+        })
+    }
+
+    /// The guidance law's state (profile, estimates).
+    pub fn pmpc(&self) -> &Pmpc {
+        &self.pmpc
+    }
+
+    /// One cycle on a state sample: the command to publish and its report. Timestamps are
+    /// left for the caller to fill; compute times are measured here.
+    pub fn on_state(&mut self, s: &StateSample) -> Result<(GuidanceCommand, CycleReport), GuidanceError> {
+        let x = s.state();
+        let a = Vector3::new(s.accel_sensed[0], s.accel_sensed[1], s.accel_sensed[2]);
+        let m = Measurement {
+            t_s: s.t_s,
+            x,
+            accel_sensed: a,
+            u_flown: flown_angles(&a),
+        };
+        let (profile, outcome) = match self.mode {
+            GuidanceMode::Unguided => {
+                let miss = self.pmpc.predicted_miss(&x, &self.reference.remapped(self.pmpc.grid(), s.t_s, self.reference.tf_s))?;
+                (
+                    self.reference.clone(),
+                    CycleOutcome {
+                        status: CycleStatus::GateSkip,
+                        corrections: 0,
+                        miss_before: miss,
+                        miss_after: miss,
+                        timings: Default::default(),
+                        qp_iterations: 0,
+                        qp_active_bounds: 0,
+                    },
+                )
+            }
+            _ => {
+                let o = self.pmpc.cycle(&m)?;
+                (self.pmpc.profile().clone(), o)
+            }
+        };
+        self.seq += 1;
+        let mut cmd = GuidanceCommand::zeroed();
+        cmd.run_id = self.run_id;
+        cmd.seq = self.seq;
+        cmd.answers_tick = s.tick;
+        cmd.mode = self.mode.as_u8();
+        let status = match outcome.status {
+            CycleStatus::Corrected => MsgStatus::Corrected,
+            CycleStatus::GateSkip => MsgStatus::GateSkip,
+            CycleStatus::Coast => MsgStatus::Coast,
+            CycleStatus::Fallback(_) => MsgStatus::Fallback,
+        };
+        cmd.status = status.as_u8();
+        let times = profile.node_times(self.pmpc.grid());
+        let n = profile.u.len().min(MAX_NODES);
+        if cmd
+            .set_profile(profile.t0_s, profile.tf_s, &times[..n], &profile.u[..n])
+            .is_err()
+        {
+            return Err(GuidanceError::BadHorizon {
+                t0_s: profile.t0_s,
+                tf_s: profile.tf_s,
+            });
+        }
+        cmd.stamp_state_published_ns = s.stamp_published_ns;
+        cmd.predict_ns = outcome.timings.predict_ns;
+        cmd.linearize_ns = outcome.timings.linearize_ns;
+        cmd.solve_ns = outcome.timings.solve_ns;
+
+        let mut rep = CycleReport::zeroed();
+        rep.run_id = self.run_id;
+        rep.seq = self.seq;
+        rep.answers_tick = s.tick;
+        rep.status = status.as_u8();
+        rep.fallback_reason = match outcome.status {
+            CycleStatus::Fallback(r) => match r {
+                FallbackReason::Singular => MsgFallback::Singular,
+                FallbackReason::SolverStatus => MsgFallback::SolverStatus,
+                FallbackReason::TimeLimit => MsgFallback::TimeLimit,
+                FallbackReason::MissGrew => MsgFallback::MissGrew,
+                FallbackReason::NonFinite => MsgFallback::NonFinite,
+            },
+            _ => MsgFallback::None,
+        }
+        .as_u8();
+        rep.corrections = outcome.corrections;
+        rep.predicted_miss = outcome.miss_before;
+        rep.predicted_miss_after = outcome.miss_after;
+        rep.target.copy_from_slice(self.pmpc.target().as_slice());
+        rep.kt_est = self.pmpc.kt_est();
+        rep.tf_s = profile.tf_s;
+        rep.predict_ns = outcome.timings.predict_ns;
+        rep.linearize_ns = outcome.timings.linearize_ns;
+        rep.solve_ns = outcome.timings.solve_ns;
+        rep.compute_ns = outcome.timings.predict_ns + outcome.timings.linearize_ns + outcome.timings.solve_ns;
+        rep.qp_iterations = outcome.qp_iterations;
+        Ok((cmd, rep))
+    }
+}

@@ -1,0 +1,472 @@
+//! The PMPC guidance cycle (paper Sec. 3.3, Fig. 1; design-math 6.4): estimate, re-map,
+//! predict, gate, linearise, correct, check, update.
+
+use std::time::Instant;
+
+use nalgebra::{DVector, Vector3};
+use shared_types::scenario::SolveMode;
+use shared_types::state::{Control, MASS, State};
+
+use crate::correction::{
+    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed,
+};
+use crate::error::GuidanceError;
+use crate::gauss::LgGrid;
+use crate::linearize::{LinearModel, linearize};
+use crate::predict::{Prediction, PredictionModel, predict};
+use crate::profile::ControlProfile;
+use crate::qp::{QpBounds, solve_qp};
+use crate::scaling::Scaling;
+use crate::settings::PmpcSettings;
+
+/// What the guidance measures at the start of a cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Simulated time of the state, s.
+    pub t_s: f64,
+    /// Measured state.
+    pub x: State,
+    /// Sensed non-gravitational acceleration in the velocity frame, m/s^2.
+    pub accel_sensed: Vector3<f64>,
+    /// Angles actually flown (from the sensed thrust direction), rad.
+    pub u_flown: Control,
+}
+
+/// How a cycle ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CycleStatus {
+    /// A correction was accepted.
+    Corrected,
+    /// Every constrained miss inside its tolerance: profile kept (paper step 2).
+    GateSkip,
+    /// Time to go below `coast_s`: profile kept to cut-off.
+    Coast,
+    /// No acceptable correction: previous profile kept.
+    Fallback(FallbackReason),
+}
+
+/// Why a correction was not applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FallbackReason {
+    /// Singular linear system.
+    Singular,
+    /// QP status other than Solved/AlmostSolved.
+    SolverStatus,
+    /// QP past its time limit.
+    TimeLimit,
+    /// Every step tried made the predicted primary miss worse.
+    MissGrew,
+    /// A non-finite intermediate value.
+    NonFinite,
+}
+
+/// Wall-clock split of one cycle's compute, ns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CycleTimings {
+    /// Predictions (the first and every trial step).
+    pub predict_ns: u64,
+    /// Linearisation and sensitivity.
+    pub linearize_ns: u64,
+    /// The step (linear solve or QP).
+    pub solve_ns: u64,
+}
+
+/// The outcome of one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleOutcome {
+    /// Status.
+    pub status: CycleStatus,
+    /// Corrections accepted in this cycle.
+    pub corrections: u32,
+    /// Predicted misses `target - predicted` (state order, SI/rad) before the cycle.
+    pub miss_before: [f64; NC],
+    /// Predicted misses with the profile the cycle ends with.
+    pub miss_after: [f64; NC],
+    /// Compute split.
+    pub timings: CycleTimings,
+    /// QP iterations (0 in linear mode).
+    pub qp_iterations: u32,
+    /// Node bounds active at the QP solution (0 in linear mode).
+    pub qp_active_bounds: u32,
+}
+
+/// One guidance instance: the settings, the current profile and the estimates, with every
+/// buffer the cycle needs allocated once.
+#[derive(Debug, Clone)]
+pub struct Pmpc {
+    settings: PmpcSettings,
+    grid: LgGrid,
+    profile: ControlProfile,
+    target: State,
+    scaling: Scaling,
+    kt_est: f64,
+    kc_est: [f64; 2],
+    pred: Prediction,
+    trial: Prediction,
+    lin: LinearModel,
+    ws: SensitivityWorkspace,
+}
+
+fn ns_since(t: Instant) -> u64 {
+    u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX)
+}
+
+impl Pmpc {
+    /// A guidance aiming at `target` (all seven components; mass is reported, not
+    /// constrained), starting from `profile`.
+    pub fn new(
+        settings: PmpcSettings,
+        target: State,
+        profile: ControlProfile,
+    ) -> Result<Pmpc, GuidanceError> {
+        let grid = LgGrid::new(settings.nodes)?;
+        if profile.u.len() != grid.n || !profile.is_valid() {
+            return Err(GuidanceError::BadHorizon {
+                t0_s: profile.t0_s,
+                tf_s: profile.tf_s,
+            });
+        }
+        if !target.iter().all(|v| v.is_finite()) {
+            return Err(GuidanceError::NonFinite { what: "target" });
+        }
+        let n = grid.n;
+        Ok(Pmpc {
+            scaling: Scaling::at(&target),
+            settings,
+            profile,
+            target,
+            kt_est: 1.0,
+            kc_est: [1.0, 1.0],
+            pred: Prediction::with_nodes(n),
+            trial: Prediction::with_nodes(n),
+            lin: LinearModel::with_nodes(n),
+            ws: SensitivityWorkspace::with_nodes(n),
+            grid,
+        })
+    }
+
+    /// The current profile.
+    pub fn profile(&self) -> &ControlProfile {
+        &self.profile
+    }
+
+    /// The LG grid.
+    pub fn grid(&self) -> &LgGrid {
+        &self.grid
+    }
+
+    /// The target state.
+    pub fn target(&self) -> &State {
+        &self.target
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &PmpcSettings {
+        &self.settings
+    }
+
+    /// The thrust-scale estimate.
+    pub fn kt_est(&self) -> f64 {
+        self.kt_est
+    }
+
+    /// The effectiveness estimates per axis.
+    pub fn kc_est(&self) -> [f64; 2] {
+        self.kc_est
+    }
+
+    /// The prediction model with the current estimates.
+    pub fn model(&self) -> PredictionModel {
+        PredictionModel {
+            propulsion: self.settings.vehicle.nominal().scaled(self.kt_est),
+            kc: self.kc_est,
+            substeps: self.settings.substeps,
+            u_min: self.settings.bounds.u_min,
+            u_max: self.settings.bounds.u_max,
+        }
+    }
+
+    /// Predicted misses of `profile` from state `x` (SI/rad, state order).
+    pub fn predicted_miss(
+        &mut self,
+        x: &State,
+        profile: &ControlProfile,
+    ) -> Result<[f64; NC], GuidanceError> {
+        let model = self.model();
+        predict(&self.grid, &model, x, profile, &mut self.trial)?;
+        Ok(miss(&self.target, &self.trial.xf))
+    }
+
+    /// Updates the thrust and effectiveness estimates from a measurement, rescaling the
+    /// remaining horizon when the thrust estimate changes so that the planned cut-off mass is
+    /// kept (design-math 6.4, "Thrust estimate").
+    fn estimate(&mut self, m: &Measurement) {
+        let s = &self.settings;
+        if s.estimate_thrust {
+            let a = m.accel_sensed.norm();
+            let kt = a * m.x[MASS] / s.vehicle.thrust_n;
+            if kt.is_finite() && kt > 0.05 && (kt / self.kt_est - 1.0).abs() > 1e-9 {
+                let t_go = self.profile.tf_s - m.t_s;
+                if t_go > 0.0 {
+                    self.profile.tf_s = m.t_s + t_go * self.kt_est / kt;
+                }
+                self.kt_est = kt;
+            }
+        }
+        if s.estimate_effectiveness {
+            // Per axis, only where the commanded angle makes the ratio observable, kept in a
+            // sane range (a pooled estimate collapses under lock-in-place or hard-over).
+            let u_cmd = self.profile.eval(&self.grid, m.t_s);
+            for c in 0..2 {
+                if u_cmd[c].abs() > 0.5_f64.to_radians() {
+                    let k = m.u_flown[c] / u_cmd[c];
+                    if k.is_finite() {
+                        let k = k.clamp(0.2, 3.0);
+                        self.kc_est[c] += 0.5 * (k - self.kc_est[c]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Latest cut-off the propellant allows from mass `m_kg` at time `t_s`.
+    fn burnout_time(&self, t_s: f64, m_kg: f64) -> f64 {
+        t_s + 0.999 * self.settings.vehicle.time_to_burnout_s(m_kg, self.kt_est)
+    }
+
+    fn within_tolerance(&self, d: &[f64; NC], set: &[usize]) -> bool {
+        set.iter().all(|&c| d[c].abs() <= self.settings.tolerances[c])
+    }
+
+    /// The primary miss measured in tolerances: below 1 means met.
+    fn primary_measure(&self, d: &[f64; NC]) -> f64 {
+        self.settings
+            .primary
+            .iter()
+            .map(|&c| d[c].abs() / self.settings.tolerances[c])
+            .fold(0.0, f64::max)
+    }
+
+    /// One guidance cycle on a measurement: the paper's steps 1-6.
+    pub fn cycle(&mut self, m: &Measurement) -> Result<CycleOutcome, GuidanceError> {
+        if !(m.t_s.is_finite()
+            && m.x.iter().all(|v| v.is_finite())
+            && m.accel_sensed.iter().all(|v| v.is_finite())
+            && m.u_flown.iter().all(|v| v.is_finite()))
+        {
+            return Err(GuidanceError::NonFinite {
+                what: "measurement",
+            });
+        }
+        let mut timings = CycleTimings::default();
+        self.estimate(m);
+        // Re-map the profile onto the horizon that starts now; clamp the cut-off to burnout.
+        let tf = self.profile.tf_s.min(self.burnout_time(m.t_s, m.x[MASS]));
+        if tf <= m.t_s {
+            return Err(GuidanceError::BadHorizon {
+                t0_s: m.t_s,
+                tf_s: tf,
+            });
+        }
+        if m.t_s != self.profile.t0_s || tf != self.profile.tf_s {
+            self.profile = self.profile.remapped(&self.grid, m.t_s, tf);
+        }
+        let model = self.model();
+        let t = Instant::now();
+        predict(&self.grid, &model, &m.x, &self.profile, &mut self.pred)?;
+        timings.predict_ns += ns_since(t);
+        let before = miss(&self.target, &self.pred.xf);
+        let mut outcome = CycleOutcome {
+            status: CycleStatus::GateSkip,
+            corrections: 0,
+            miss_before: before,
+            miss_after: before,
+            timings,
+            qp_iterations: 0,
+            qp_active_bounds: 0,
+        };
+        if tf - m.t_s < self.settings.coast_s {
+            outcome.status = CycleStatus::Coast;
+            return Ok(outcome);
+        }
+        let mut constrained = self.settings.primary.clone();
+        constrained.extend_from_slice(&self.settings.secondary);
+        for _ in 0..self.settings.max_corrections {
+            if self.within_tolerance(&outcome.miss_after, &constrained) {
+                break;
+            }
+            match self.correct(&m.x, &model, &mut outcome) {
+                Ok(()) => outcome.corrections += 1,
+                Err(e) => {
+                    if outcome.corrections == 0 {
+                        outcome.status = CycleStatus::Fallback(fallback_reason(&e));
+                    }
+                    break;
+                }
+            }
+        }
+        if outcome.corrections > 0 {
+            outcome.status = CycleStatus::Corrected;
+        }
+        Ok(outcome)
+    }
+
+    /// Solves one step of `spec` in the configured mode (linear solve or QP).
+    fn solve_step(
+        &self,
+        spec: &CorrectionSpec,
+        dpsi: &[f64; NC],
+        outcome: &mut CycleOutcome,
+    ) -> Result<DVector<f64>, GuidanceError> {
+        let t = Instant::now();
+        let (w, z0) = spec.weights(&self.grid, &self.profile.u, self.lin.t_ref_s);
+        let z = match self.settings.mode {
+            SolveMode::Linear => solve_condensed(spec, &self.ws.g, &w, &z0, dpsi)?,
+            SolveMode::Qp => {
+                let s = &self.settings;
+                let bounds = QpBounds {
+                    u_min: s.bounds.u_min,
+                    u_max: s.bounds.u_max,
+                    rate_max_rps: s.bounds.rate_max_rps,
+                    dtf_max_s: s.qp_dtf_max_s.min(s.max_dtf_s),
+                    slack_weight: s.qp_slack_weight,
+                    time_limit_s: s.qp_time_limit_s,
+                    max_iter: s.qp_max_iter,
+                };
+                let node_t = self.profile.node_times(&self.grid);
+                let step = solve_qp(
+                    spec,
+                    &self.ws.g,
+                    &w,
+                    &z0,
+                    dpsi,
+                    &self.profile.u,
+                    &node_t,
+                    self.lin.t_ref_s,
+                    &bounds,
+                )?;
+                outcome.qp_iterations += step.iterations;
+                outcome.qp_active_bounds = u32::try_from(step.active_bounds).unwrap_or(u32::MAX);
+                step.z
+            }
+        };
+        outcome.timings.solve_ns += ns_since(t);
+        Ok(z)
+    }
+
+    /// One correction from the current profile (which `self.pred` predicts): linearise, solve,
+    /// cap, check against the nonlinear prediction, accept or fall back.
+    fn correct(
+        &mut self,
+        x0: &State,
+        model: &PredictionModel,
+        outcome: &mut CycleOutcome,
+    ) -> Result<(), GuidanceError> {
+        let n = self.grid.n;
+        let h = 0.5 * (self.profile.tf_s - self.profile.t0_s);
+        let t = Instant::now();
+        linearize(model, &self.pred, &self.scaling, h, &mut self.lin);
+        sensitivity(&self.grid, &self.lin, &mut self.ws)?;
+        outcome.timings.linearize_ns += ns_since(t);
+
+        let d = outcome.miss_after;
+        let mut dpsi = [0.0; NC];
+        for c in 0..NC {
+            dpsi[c] = d[c] / self.scaling.sx[c];
+        }
+        let before = self.primary_measure(&d);
+        let s = &self.settings;
+        let primary_only = CorrectionSpec {
+            primary: s.primary.clone(),
+            secondary: Vec::new(),
+            secondary_weight: 0.0,
+            effort_e: s.effort_e,
+            free_tf: s.free_tf,
+            dtf_weight: s.dtf_weight,
+        };
+        let pursue_secondary = !s.secondary.is_empty()
+            && self.profile.tf_s - self.profile.t0_s > s.secondary_stop_s
+            && !self.within_tolerance(&d, &s.secondary);
+        let z_primary = self.solve_step(&primary_only, &dpsi, outcome)?;
+        // The secondary conditions are pursued only with steps that do not spoil the primary
+        // ones: their contribution (which lies in the primary conditions' null space in the
+        // linear model) is capped so the step stays near-linear, and if the nonlinear check
+        // rejects it, the primary step alone is tried.
+        let mut candidates = Vec::with_capacity(2);
+        if pursue_secondary {
+            let full = CorrectionSpec {
+                secondary: self.settings.secondary.clone(),
+                secondary_weight: self.settings.secondary_weight,
+                ..primary_only.clone()
+            };
+            let z_full = self.solve_step(&full, &dpsi, outcome)?;
+            let mut delta = &z_full - &z_primary;
+            let dmax = (0..2 * n).map(|j| delta[j].abs()).fold(0.0, f64::max);
+            if dmax > self.settings.secondary_step_rad {
+                delta *= self.settings.secondary_step_rad / dmax;
+            }
+            candidates.push(&z_primary + delta);
+        }
+        candidates.push(z_primary);
+        let t0 = self.profile.t0_s;
+        let mut best_after = f64::INFINITY;
+        for z in &candidates {
+            // Globalisation: cap the step (angles and dtf), then halve it until the nonlinear
+            // prediction confirms that the primary miss falls (or stays met).
+            let mut scale = 1.0_f64;
+            let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
+            if du_max > self.settings.max_step_rad {
+                scale = self.settings.max_step_rad / du_max;
+            }
+            let dtf_s = if self.settings.free_tf {
+                z[2 * n] * self.lin.t_ref_s
+            } else {
+                0.0
+            };
+            if dtf_s.abs() * scale > self.settings.max_dtf_s {
+                scale = self.settings.max_dtf_s / dtf_s.abs();
+            }
+            for _ in 0..4 {
+                let mut cand = self.profile.clone();
+                for k in 0..n {
+                    cand.u[k][0] += scale * z[2 * k];
+                    cand.u[k][1] += scale * z[2 * k + 1];
+                }
+                cand.tf_s = (cand.tf_s + scale * dtf_s).min(self.burnout_time(t0, x0[MASS]));
+                if cand.is_valid() {
+                    let t = Instant::now();
+                    let ok = predict(&self.grid, model, x0, &cand, &mut self.trial);
+                    outcome.timings.predict_ns += ns_since(t);
+                    if ok.is_ok() {
+                        let after = miss(&self.target, &self.trial.xf);
+                        let measure = self.primary_measure(&after);
+                        if measure < before.max(1.0) {
+                            self.profile = cand;
+                            std::mem::swap(&mut self.pred, &mut self.trial);
+                            outcome.miss_after = after;
+                            return Ok(());
+                        }
+                        best_after = best_after.min(measure);
+                    }
+                }
+                scale *= 0.5;
+            }
+        }
+        Err(GuidanceError::MissGrew {
+            before,
+            after: best_after,
+        })
+    }
+}
+
+fn fallback_reason(e: &GuidanceError) -> FallbackReason {
+    match e {
+        GuidanceError::Singular { .. } => FallbackReason::Singular,
+        GuidanceError::QpStatus {
+            time_limit: true, ..
+        } => FallbackReason::TimeLimit,
+        GuidanceError::QpStatus { .. } | GuidanceError::QpSetup(_) => FallbackReason::SolverStatus,
+        GuidanceError::MissGrew { .. } => FallbackReason::MissGrew,
+        _ => FallbackReason::NonFinite,
+    }
+}

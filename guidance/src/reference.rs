@@ -1,0 +1,350 @@
+//! The reference generator (design-math 6.6): from a constant (zero is the hard case) control
+//! guess, iterate minimum-total-effort corrections offline, with free final time, until the
+//! miss is inside tolerance and the steps have died out. The converged profile is the nominal
+//! reference; all six position/velocity components of its end state are the nominal target.
+
+use shared_types::constants::{G0_MPS2, MU_M3PS2};
+use shared_types::state::{GAMMA, LON, MASS, R, State, V};
+use shared_types::vehicle::Vehicle;
+
+use crate::correction::{
+    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed,
+};
+use crate::error::GuidanceError;
+use crate::gauss::LgGrid;
+use crate::linearize::{LinearModel, linearize};
+use crate::predict::{Prediction, PredictionModel, predict};
+use crate::profile::ControlProfile;
+use crate::scaling::Scaling;
+
+/// What the reference must meet and how it is searched.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceProblem {
+    /// Vehicle (nominal thrust).
+    pub vehicle: Vehicle,
+    /// Initial state at `t = 0`.
+    pub initial: State,
+    /// Conditions to meet (state indices); the others are free.
+    pub conditions: Vec<usize>,
+    /// Values of the conditions (other components ignored).
+    pub values: State,
+    /// Tolerances per condition, SI/rad (state order).
+    pub tolerances: [f64; NC],
+    /// First profile.
+    pub guess: ControlProfile,
+    /// Weight of a 1 s cut-off change, per s^2.
+    pub dtf_weight: f64,
+    /// Largest node-angle change per correction, rad.
+    pub max_step_rad: f64,
+    /// Largest cut-off change per correction, s.
+    pub max_dtf_s: f64,
+    /// Corrections allowed.
+    pub max_corrections: usize,
+    /// RK4 sub-steps per segment of the prediction.
+    pub substeps: usize,
+}
+
+/// One row of the convergence table (paper Table 8): signed errors `achieved - target` of
+/// the predicted end state of a profile, SI/rad, and its cut-off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConvergenceRow {
+    /// `achieved - target` (state order; longitude against the converged reference's).
+    pub error: [f64; NC],
+    /// Cut-off of the profile, s.
+    pub tf_s: f64,
+    /// Largest node-angle change of the correction that produced the profile, rad.
+    pub step_rad: f64,
+}
+
+/// The converged reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    /// The reference profile on `[0, tf]`.
+    pub profile: ControlProfile,
+    /// Its predicted end state (the nominal target; mass = planned cut-off mass).
+    pub end_state: State,
+    /// Row 0: the guess; row k: after the k-th correction.
+    pub convergence: Vec<ConvergenceRow>,
+}
+
+/// A first guess of the burn time: the rocket equation for the speed change plus the gravity
+/// loss along the mean flight-path angle, iterated to a fixed point.
+pub fn burn_time_guess(vehicle: &Vehicle, x0: &State, v_target: f64, gamma_target: f64) -> f64 {
+    let ve = G0_MPS2 * vehicle.isp_s;
+    let mdot = vehicle.mdot_kgps();
+    let g = MU_M3PS2 / (x0[R] * x0[R]);
+    let sin_gamma = (0.5 * (x0[GAMMA] + gamma_target)).sin();
+    let mut t = 0.0;
+    for _ in 0..20 {
+        let dv = (v_target - x0[V]) + g * sin_gamma * t;
+        let ratio = (-dv / ve).exp();
+        t = x0[MASS] * (1.0 - ratio) / mdot;
+    }
+    t
+}
+
+/// Runs the reference generator.
+pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceError> {
+    let grid = LgGrid::new(p.guess.u.len())?;
+    let n = grid.n;
+    let model = PredictionModel::unbounded(p.vehicle.nominal(), [1.0, 1.0], p.substeps);
+    let mut profile = p.guess.clone();
+    let mut pred = Prediction::with_nodes(n);
+    let mut trial = Prediction::with_nodes(n);
+    let mut lin = LinearModel::with_nodes(n);
+    let mut ws = SensitivityWorkspace::with_nodes(n);
+    let scaling = Scaling::at(&p.values);
+    let spec = CorrectionSpec {
+        primary: p.conditions.clone(),
+        secondary: Vec::new(),
+        secondary_weight: 0.0,
+        effort_e: 1.0,
+        free_tf: true,
+        dtf_weight: p.dtf_weight,
+    };
+    let measure = |d: &[f64; NC]| {
+        p.conditions
+            .iter()
+            .map(|&c| d[c].abs() / p.tolerances[c])
+            .fold(0.0, f64::max)
+    };
+    predict(&grid, &model, &p.initial, &profile, &mut pred)?;
+    let mut rows = vec![ConvergenceRow {
+        error: miss(&p.values, &pred.xf).map(|v| -v),
+        tf_s: profile.tf_s,
+        step_rad: 0.0,
+    }];
+    let merit = |d: &[f64; NC]| {
+        p.conditions
+            .iter()
+            .map(|&c| (d[c] / scaling.sx[c]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut effort_steps = 0usize;
+    for _ in 0..p.max_corrections {
+        let d = miss(&p.values, &pred.xf);
+        let in_tol = measure(&d) <= 1.0;
+        let last = rows.last().map(|r| r.step_rad).unwrap_or(f64::INFINITY);
+        if in_tol && effort_steps > 0 && last < 1e-6 {
+            return Ok(finish(profile, &pred, rows, p.values[LON]));
+        }
+        let h = 0.5 * (profile.tf_s - profile.t0_s);
+        linearize(&model, &pred, &scaling, h, &mut lin);
+        sensitivity(&grid, &lin, &mut ws)?;
+        let scaled = |d: &[f64; NC]| {
+            let mut v = [0.0; NC];
+            for c in 0..NC {
+                v[c] = d[c] / scaling.sx[c];
+            }
+            v
+        };
+        // Outside tolerance: Newton on the conditions (minimum correction, e = 0: quadratic
+        // convergence of the miss). Inside: minimum-total-effort steps (e = 1) move the profile
+        // to the minimum-effort one while the miss stays inside tolerance.
+        let newton = !in_tol;
+        let spec = CorrectionSpec {
+            effort_e: if newton { 0.0 } else { 1.0 },
+            ..spec.clone()
+        };
+        let (w, z0) = spec.weights(&grid, &profile.u, lin.t_ref_s);
+        let z = solve_condensed(&spec, &ws.g, &w, &z0, &scaled(&d))?;
+        let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
+        let dtf = z[2 * n] * lin.t_ref_s;
+        let scale = 1.0_f64
+            .min(p.max_step_rad / du_max.max(1e-300))
+            .min(p.max_dtf_s / dtf.abs().max(1e-300));
+        let mut chosen: Option<(ControlProfile, f64)> = None;
+        if newton {
+            // Line search on the scaled miss norm (the Newton merit function): the best of a
+            // few step lengths, since the first steps from a poor guess are far from linear.
+            let before = merit(&d);
+            for frac in [1.0, 0.8, 0.6, 0.4, 0.2, 0.1] {
+                let cand = stepped(&profile, &z, scale * frac, dtf);
+                if cand.is_valid()
+                    && predict(&grid, &model, &p.initial, &cand, &mut trial).is_ok()
+                {
+                    let m = merit(&miss(&p.values, &trial.xf));
+                    if m < before && chosen.as_ref().is_none_or(|(_, bm)| m < *bm) {
+                        chosen = Some((cand, m));
+                    }
+                }
+            }
+            // Second-order correction (as in SQP): the miss left by the nonlinear step is
+            // corrected once more with the same linearisation, before the next one.
+            if let Some((cand, m)) = chosen.clone() {
+                predict(&grid, &model, &p.initial, &cand, &mut trial)?;
+                let soc_spec = CorrectionSpec {
+                    effort_e: 0.0,
+                    ..spec.clone()
+                };
+                let (w2, z02) = soc_spec.weights(&grid, &cand.u, lin.t_ref_s);
+                let z2 = solve_condensed(&soc_spec, &ws.g, &w2, &z02, &scaled(&miss(&p.values, &trial.xf)))?;
+                let cand2 = stepped(&cand, &z2, 1.0, z2[2 * n] * lin.t_ref_s);
+                if cand2.is_valid()
+                    && predict(&grid, &model, &p.initial, &cand2, &mut trial).is_ok()
+                {
+                    let m2 = merit(&miss(&p.values, &trial.xf));
+                    if m2 < m {
+                        chosen = Some((cand2, m2));
+                    }
+                }
+            }
+        } else {
+            for frac in [1.0, 0.5, 0.25, 0.125] {
+                let cand = stepped(&profile, &z, scale * frac, dtf);
+                if cand.is_valid()
+                    && predict(&grid, &model, &p.initial, &cand, &mut trial).is_ok()
+                    && measure(&miss(&p.values, &trial.xf)) <= 1.0
+                {
+                    chosen = Some((cand, 0.0));
+                    break;
+                }
+            }
+            effort_steps += 1;
+        }
+        let Some((cand, _)) = chosen else {
+            if newton {
+                break;
+            }
+            // No effort step keeps the miss: a Newton step comes next (the miss is re-measured
+            // against a tighter gate by taking the smallest effort step anyway).
+            let cand = stepped(&profile, &z, scale * 0.125, dtf);
+            predict(&grid, &model, &p.initial, &cand, &mut pred)?;
+            profile = cand;
+            continue;
+        };
+        let step_rad = cand
+            .u
+            .iter()
+            .zip(&profile.u)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            .fold(0.0, f64::max);
+        profile = cand;
+        predict(&grid, &model, &p.initial, &profile, &mut pred)?;
+        rows.push(ConvergenceRow {
+            error: miss(&p.values, &pred.xf).map(|v| -v),
+            tf_s: profile.tf_s,
+            step_rad,
+        });
+    }
+    let d = miss(&p.values, &pred.xf);
+    if measure(&d) <= 1.0 {
+        return Ok(finish(profile, &pred, rows, p.values[LON]));
+    }
+    Err(GuidanceError::NoConvergence {
+        iterations: rows.len() - 1,
+        miss: measure(&d),
+    })
+}
+
+/// The profile after a step `scale * z` (`dtf_s` is the unscaled cut-off change of `z`).
+fn stepped(profile: &ControlProfile, z: &nalgebra::DVector<f64>, scale: f64, dtf_s: f64) -> ControlProfile {
+    let mut cand = profile.clone();
+    for (k, u) in cand.u.iter_mut().enumerate() {
+        u[0] += scale * z[2 * k];
+        u[1] += scale * z[2 * k + 1];
+    }
+    cand.tf_s += scale * dtf_s;
+    cand
+}
+
+fn finish(
+    profile: ControlProfile,
+    pred: &Prediction,
+    mut rows: Vec<ConvergenceRow>,
+    lon_value: f64,
+) -> Reference {
+    // Longitude is free: its error is measured against the converged end state.
+    let shift = pred.xf[LON] - lon_value;
+    for r in &mut rows {
+        r.error[LON] -= shift;
+    }
+    Reference {
+        profile,
+        end_state: pred.xf,
+        convergence: rows,
+    }
+}
+
+impl ReferenceProblem {
+    /// The reference problem of a validated scenario, from a zero control guess with a
+    /// rocket-equation burn time (the paper's Table 8 setting).
+    pub fn from_scenario(s: &shared_types::scenario::Scenario) -> ReferenceProblem {
+        let x0 = s.initial.to_state();
+        let values = s.target.reference_state.to_state();
+        let tf = burn_time_guess(&s.vehicle, &x0, values[V], values[GAMMA]);
+        ReferenceProblem {
+            vehicle: s.vehicle,
+            initial: x0,
+            conditions: s
+                .reference_conditions()
+                .iter()
+                .map(|c| c.state_index())
+                .collect(),
+            values,
+            tolerances: shared_types::state::Condition::ALL.map(|c| s.guidance.tolerances.si(c)),
+            guess: ControlProfile::constant(s.guidance.nodes, 0.0, tf, [0.0, 0.0]),
+            dtf_weight: s.guidance.dtf_weight,
+            max_step_rad: s.guidance.max_step_deg.to_radians(),
+            max_dtf_s: s.guidance.max_dtf_s,
+            max_corrections: 60,
+            substeps: 32,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::scenario::Scenario;
+
+    #[test]
+    fn burn_time_guess_is_near_the_nominal_burn() {
+        let s = Scenario::default();
+        let x0 = s.initial.to_state();
+        let tf = burn_time_guess(&s.vehicle, &x0, 6733.0, 3.3968_f64.to_radians());
+        assert!(tf > 40.0 && tf < 50.0, "{tf}");
+    }
+
+    #[test]
+    fn zero_guess_converges_like_table8() {
+        let s = Scenario::default();
+        let p = ReferenceProblem::from_scenario(&s);
+        let r = generate_reference(&p).unwrap();
+        for (k, row) in r.convergence.iter().enumerate() {
+            eprintln!(
+                "{k}: dh {:.4} m dlon {:.3e} deg dlat {:.3e} deg dV {:.4} dgamma {:.3e} dchi {:.3e} tf {:.3} step {:.3e}",
+                row.error[0],
+                row.error[1].to_degrees(),
+                row.error[2].to_degrees(),
+                row.error[3],
+                row.error[4].to_degrees(),
+                row.error[5].to_degrees(),
+                row.tf_s,
+                row.step_rad.to_degrees()
+            );
+        }
+        // The zero guess misses by kilometres; three corrections bring it below a metre.
+        assert!(r.convergence[0].error[0].abs() > 1000.0);
+        let k1m = r
+            .convergence
+            .iter()
+            .position(|row| row.error[0].abs() < 1.0)
+            .unwrap();
+        assert!(k1m <= 3, "altitude below 1 m only after {k1m} corrections");
+        let last = r.convergence.last().unwrap();
+        for &c in &p.conditions {
+            assert!(last.error[c].abs() <= p.tolerances[c], "condition {c}: {}", last.error[c]);
+        }
+        // design-math 6.1: tf about 46.0 s, cut-off mass about 10824 kg, end longitude 2.41 deg.
+        eprintln!(
+            "tf {:.3} s, m_f {:.1} kg, lon_f {:.4} deg",
+            r.profile.tf_s,
+            r.end_state[MASS],
+            r.end_state[LON].to_degrees()
+        );
+        assert!((r.profile.tf_s - 46.0).abs() < 0.5);
+        assert!((r.end_state[MASS] - 10824.0).abs() < 60.0);
+    }
+}

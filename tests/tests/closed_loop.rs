@@ -1,0 +1,58 @@
+//! Closed loop without IPC: the plant model and the guidance driver alternate as the processes
+//! do in lockstep. The paper's Table 4 cases kT = 1.05 and 0.90 and Table 5's kc = 0.70.
+
+use guidance::driver::mission;
+use shared_types::messages::GuidanceMode;
+use shared_types::scenario::Scenario;
+use tests::fly_without_ipc;
+
+fn scenario(k_t: f64, kc: f64) -> Scenario {
+    let mut s = Scenario::default();
+    s.perturbation.k_t = k_t;
+    s.perturbation = s.perturbation.with_kc(kc);
+    s
+}
+
+fn check(k_t: f64, kc: f64) {
+    let s = scenario(k_t, kc);
+    let m = mission(&s).unwrap();
+    let unguided = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap();
+    let f = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();
+    eprintln!("kT {k_t} kc {kc}: unguided {:?}\n  guided {:?} cutoff {:.3} corr {} fb {} maxangle {:.2} deg", unguided.errors, f.errors, f.cutoff_s, f.corrections, f.fallbacks, f.max_node_angle_rad.to_degrees());
+    assert!(f.errors.dh_m.abs() < 1.0, "dh {}", f.errors.dh_m);
+    assert!(f.errors.dV_mps.abs() < 0.01, "dV {}", f.errors.dV_mps);
+    assert!(unguided.errors.dh_m.abs() > 10.0 * f.errors.dh_m.abs());
+}
+
+#[test]
+fn nominal_unguided_flies_to_the_target() {
+    let s = Scenario::default();
+    let m = mission(&s).unwrap();
+    let f = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap();
+    eprintln!("nominal unguided {:?} cutoff {}", f.errors, f.cutoff_s);
+    assert!(f.errors.dh_m.abs() < 1.0);
+}
+
+#[test]
+fn thrust_plus_5_percent() {
+    check(1.05, 1.0);
+}
+
+#[test]
+fn thrust_minus_10_percent() {
+    check(0.90, 1.0);
+}
+
+#[test]
+fn effectiveness_70_percent() {
+    check(1.0, 0.70);
+}
+
+#[test]
+fn debug_reference_profile() {
+    let s = Scenario::default();
+    let m = mission(&s).unwrap();
+    for u in &m.reference.profile.u {
+        eprintln!("{:.3} {:.4}", u[0].to_degrees(), u[1].to_degrees());
+    }
+}
