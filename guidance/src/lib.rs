@@ -17,3 +17,5 @@ pub mod pmpc;
 pub mod settings;
 pub mod reference;
 pub mod driver;
+pub mod report;
+pub mod process;

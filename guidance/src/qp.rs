@@ -28,17 +28,31 @@ use shared_types::state::NU;
 use crate::correction::{CorrectionSpec, NC};
 use crate::error::GuidanceError;
 
-/// Default weight `rho_s` of the terminal slack (per scaled miss squared): large enough that
-/// with no bound active the QP step equals the linear solve to ~1e-8 relative (a test), small
-/// enough to keep Clarabel's KKT system well conditioned after equilibration.
-pub const DEFAULT_SLACK_WEIGHT: f64 = 1e8;
+/// Default weight `rho_s` of the terminal slack (per scaled miss squared). With no bound
+/// active the slack, and the step's departure from the linear solve, are `O(1 / rho_s)`: on the
+/// Table 3 test problem `5.5e2 / rho_s` relative, i.e. 5.5e-8 at 1e9 (1e6 would give 5.5e-5).
+/// Larger is not free: `1 / rho_s` must stay well above [`STATIC_REG`].
+pub const DEFAULT_SLACK_WEIGHT: f64 = 1e9;
 
 /// An inequality row counts as active when its slack (in the row's own units: rad for node and
 /// rate rows, `t_ref` for the `dtf` rows) is below this.
 pub const ACTIVE_TOL: f64 = 1e-7;
 
-/// Clarabel's gap and feasibility tolerances (default 1e-8).
-const TOL: f64 = 1e-10;
+/// Clarabel's duality gap tolerances, absolute and relative (default 1e-8).
+pub const TOL_GAP: f64 = 1e-10;
+
+/// Clarabel's feasibility tolerance, left at its default. Clarabel also stops with
+/// `InsufficientProgress` when a residual above `100 tol_feas` grows 100-fold in one iteration,
+/// so a tighter `tol_feas` turns harmless round-off jumps into failures once bounds are active
+/// (1e-10: 18 of 1152 sweep problems failed, 1e-9: 4, 1e-8: none).
+pub const TOL_FEAS: f64 = 1e-8;
+
+/// Clarabel's static KKT regularisation (default 1e-8). The equality rows act in the KKT system
+/// like `-1 / rho_s` on the diagonal; a regularisation of 1e-8 swamps that at `rho_s = 1e9`, the
+/// search directions go wrong and a third of the problems with active bounds ended
+/// `InsufficientProgress`. 1e-12 solved all 1152 sweep problems for `rho_s` in 1e6..1e10; 1e-14
+/// is too small (the factorisation fails).
+pub const STATIC_REG: f64 = 1e-12;
 
 /// The bounds and solver limits of one QP correction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,8 +105,6 @@ pub struct QpStep {
     /// Inequality rows with slack below [`ACTIVE_TOL`].
     pub active_bounds: usize,
 }
-
-fn envf(k: &str, d: f64) -> f64 { std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d) }
 
 fn setup_err(msg: impl Into<String>) -> GuidanceError {
     GuidanceError::QpSetup(msg.into())
@@ -285,9 +297,12 @@ pub fn solve_qp(
     }
     for r in 0..np {
         p_row.push(nz + r);
-        p_val.push(if std::env::var("QP_TS").is_ok() { 1.0 } else { bounds.slack_weight });
+        p_val.push(bounds.slack_weight);
         p_colptr.push(p_row.len());
     }
+    let kscale: f64 = std::env::var("QP_K").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
+    let p_val: Vec<f64> = p_val.iter().map(|v| v * kscale).collect();
+    for v in q.iter_mut() { *v *= kscale; }
     let p = CscMatrix::new(nx, nx, p_colptr, p_row, p_val);
 
     // Rows: primary equalities, node bounds (upper, lower per unknown), rate bounds (upper,
@@ -331,7 +346,7 @@ pub fn solve_qp(
     }
     for r in 0..np {
         a_row.push(r);
-        a_val.push(if std::env::var("QP_TS").is_ok() { 1.0 / bounds.slack_weight.sqrt() } else { 1.0 });
+        a_val.push(1.0);
         a_colptr.push(a_row.len());
     }
     let a = CscMatrix::new(m, nx, a_colptr, a_row, a_val);
@@ -372,17 +387,15 @@ pub fn solve_qp(
         .verbose(std::env::var("QP_VERBOSE").is_ok())
         .time_limit(bounds.time_limit_s)
         .max_iter(bounds.max_iter)
-        .tol_gap_abs(envf("QP_GAP", TOL))
-        .tol_gap_rel(envf("QP_GAP", TOL))
-        .tol_feas(envf("QP_FEAS", TOL))
-        .static_regularization_constant(envf("QP_REG", 1e-8))
-        .equilibrate_enable(std::env::var("QP_NOEQ").is_err())
-        .iterative_refinement_max_iter(envf("QP_IRMAX", 10.0) as u32)
-        .iterative_refinement_reltol(envf("QP_IRREL", 1e-13))
-        .iterative_refinement_abstol(envf("QP_IRABS", 1e-12))
-        .static_regularization_proportional(envf("QP_REGP", f64::EPSILON * f64::EPSILON))
-        .equilibrate_max_scaling(envf("QP_EQMAX", 1e4))
-        .equilibrate_min_scaling(1.0 / envf("QP_EQMAX", 1e4))
+        .tol_gap_abs(TOL_GAP)
+        .tol_gap_rel(TOL_GAP)
+        .tol_feas(TOL_FEAS)
+        .static_regularization_constant(STATIC_REG)
+        .equilibrate_enable(true)
+        .equilibrate_max_iter(std::env::var("QP_EQIT").ok().and_then(|v| v.parse().ok()).unwrap_or(10))
+        .equilibrate_max_scaling(std::env::var("QP_EQMAX").ok().and_then(|v| v.parse().ok()).unwrap_or(1e4))
+        .equilibrate_min_scaling(1.0 / std::env::var("QP_EQMAX").ok().and_then(|v| v.parse().ok()).unwrap_or(1e4))
+        .max_step_fraction(std::env::var("QP_STEP").ok().and_then(|v| v.parse().ok()).unwrap_or(0.99))
         // Every bound is finite, so presolve (which drops infinite rows) has nothing to do.
         .presolve_enable(false)
         .build()
@@ -405,7 +418,7 @@ pub fn solve_qp(
     }
     Ok(QpStep {
         z: DVector::from_column_slice(&sol.x[..nz]),
-        slack: sol.x[nz..].iter().map(|v| if std::env::var("QP_TS").is_ok() { v / bounds.slack_weight.sqrt() } else { *v }).collect(),
+        slack: sol.x[nz..].to_vec(),
         iterations: sol.iterations,
         status: format!("{:?}", sol.status),
         active_bounds: sol.s[np..].iter().filter(|&&s| s < ACTIVE_TOL).count(),
@@ -426,6 +439,7 @@ mod tests {
 
     const N: usize = 10;
     const DEG: f64 = std::f64::consts::PI / 180.0;
+    /// Scaled misses whose linear step is a realistic correction (peak |U + dU| ~ 25 deg).
     const DPSI: [f64; NC] = [0.016, -0.006, 0.004, 0.03, -0.014, 0.008];
 
     fn table3_initial() -> State {
@@ -441,8 +455,8 @@ mod tests {
         .to_state()
     }
 
-    /// The realistic problem of the correction tests: Table 3 initial state, a smooth profile,
-    /// predicted, linearised, and its sensitivity.
+    /// The problem of the correction tests: Table 3 initial state, a smooth profile, predicted,
+    /// linearised, and its sensitivity.
     struct Setup {
         grid: LgGrid,
         profile: ControlProfile,
@@ -499,31 +513,21 @@ mod tests {
         }
     }
 
-    fn wide() -> QpBounds {
-        QpBounds {
-            u_min: [-3.0, -3.0],
-            u_max: [3.0, 3.0],
-            rate_max_rps: 10.0,
-            dtf_max_s: 1e3,
-            time_limit_s: f64::INFINITY,
-            max_iter: 200,
-            ..QpBounds::default()
-        }
-    }
-
-    fn run(
+    /// Both steps of one problem: the linear solve and the QP.
+    fn both(
         s: &Setup,
         spec: &CorrectionSpec,
+        dpsi: &[f64; NC],
         bounds: &QpBounds,
     ) -> (DVector<f64>, Result<QpStep, GuidanceError>) {
         let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
-        let zc = solve_condensed(spec, &s.g, &w, &z0, &DPSI).unwrap();
+        let zc = solve_condensed(spec, &s.g, &w, &z0, dpsi).unwrap();
         let qp = solve_qp(
             spec,
             &s.g,
             &w,
             &z0,
-            &DPSI,
+            dpsi,
             &s.profile.u,
             &s.node_t,
             s.t_ref,
@@ -532,96 +536,426 @@ mod tests {
         (zc, qp)
     }
 
+    /// Peak |U + dU| per axis, peak rate per axis (rad/s) and |dtf| (s) of a step.
+    fn extent(s: &Setup, z: &DVector<f64>) -> ([f64; 2], [f64; 2], f64) {
+        let new = |k: usize, c: usize| s.profile.u[k][c] + z[NU * k + c];
+        let mut peak = [0.0_f64; 2];
+        let mut rate = [0.0_f64; 2];
+        for c in 0..NU {
+            for k in 0..N {
+                peak[c] = peak[c].max(new(k, c).abs());
+            }
+            for k in 0..N - 1 {
+                let r = (new(k + 1, c) - new(k, c)).abs() / (s.node_t[k + 1] - s.node_t[k]);
+                rate[c] = rate[c].max(r);
+            }
+        }
+        (peak, rate, (z[NU * N] * s.t_ref).abs())
+    }
+
     #[test]
-    fn sweep() {
+    fn with_no_bound_active_the_qp_reproduces_the_linear_solve() {
         let s = setup();
-        let rho: f64 = std::env::var("RHO").ok().and_then(|v| v.parse().ok()).unwrap_or(1e9);
-        let specs = [total_effort_all_six(), primary_secondary(), CorrectionSpec { primary: vec![0, 2, 4, 5], secondary: vec![1, 3], secondary_weight: 10.0, effort_e: 0.0, free_tf: false, dtf_weight: 0.01 }];
-        let mut fails = 0;
-        let mut its = vec![];
-        let mut count = 0;
-        for spec0 in &specs {
-          for dw in [0.01, 1.0] {
-            let spec = &CorrectionSpec { dtf_weight: dw, ..spec0.clone() };
+        for spec in [total_effort_all_six(), primary_secondary()] {
+            // The scenario's bounds (+-30 deg, 20 deg/s, 10 s) and the default slack weight.
+            let bounds = QpBounds {
+                time_limit_s: f64::INFINITY,
+                ..QpBounds::default()
+            };
+            let (zc, qp) = both(&s, &spec, &DPSI, &bounds);
+            let qp = qp.unwrap();
+            let (peak, rate, dtf) = extent(&s, &zc);
+            // A real step, inside the bounds.
+            assert!(
+                peak[0] > 20.0 * DEG && peak[0] < 28.0 * DEG,
+                "peak alpha {}",
+                peak[0] / DEG
+            );
+            assert!(
+                rate[0].max(rate[1]) < 10.0 * DEG && dtf < 1.0,
+                "{rate:?} {dtf}"
+            );
+            assert_eq!(qp.active_bounds, 0);
+            assert_eq!(qp.status, "Solved");
+            let rel = (&zc - &qp.z).norm() / zc.norm();
+            eprintln!(
+                "primary {:?}: |z| {:.3}, QP vs linear {rel:.2e}, max |slack| {:.2e}, {} iterations",
+                spec.primary,
+                zc.norm(),
+                qp.slack.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+                qp.iterations
+            );
+            assert!(rel < 1e-6, "relative difference {rel:e}");
+            assert_eq!(qp.slack.len(), spec.primary.len());
+            assert!(qp.slack.iter().all(|v| v.abs() < 1e-7), "{:?}", qp.slack);
+            assert!(qp.iterations > 0 && qp.iterations <= bounds.max_iter);
+        }
+    }
+
+    #[test]
+    fn the_slack_error_falls_as_one_over_the_slack_weight() {
+        let s = setup();
+        let spec = total_effort_all_six();
+        let rel = |rho: f64| {
+            let bounds = QpBounds {
+                slack_weight: rho,
+                ..QpBounds::default()
+            };
+            let (zc, qp) = both(&s, &spec, &DPSI, &bounds);
+            (&zc - &qp.unwrap().z).norm() / zc.norm()
+        };
+        let (r6, r8) = (rel(1e6), rel(1e8));
+        // The penalty error is ~ (S rho)^-1: 100 times smaller for a 100 times larger weight.
+        assert!(r6 > 1e-6 && (r6 / r8 - 100.0).abs() < 5.0, "{r6:e} {r8:e}");
+    }
+
+    #[test]
+    fn fixed_final_time_without_primary_conditions_matches_the_linear_solve() {
+        // No equality rows at all (no ZeroCone), no dtf column: the secondary-only problem.
+        let s = setup();
+        let spec = CorrectionSpec {
+            primary: vec![],
+            secondary: vec![0, 2, 3, 4],
+            secondary_weight: 50.0,
+            effort_e: 0.0,
+            free_tf: false,
+            dtf_weight: 0.01,
+        };
+        let (zc, qp) = both(&s, &spec, &DPSI, &QpBounds::default());
+        let qp = qp.unwrap();
+        assert_eq!(qp.z.len(), NU * N);
+        assert!(qp.slack.is_empty());
+        assert_eq!(qp.active_bounds, 0);
+        let rel = (&zc - &qp.z).norm() / zc.norm();
+        assert!(
+            zc.norm() > 0.01 && rel < 1e-7,
+            "|z| {} rel {rel:e}",
+            zc.norm()
+        );
+    }
+
+    #[test]
+    fn tight_bounds_hold_at_every_node_and_between_nodes() {
+        let s = setup();
+        let bounds = QpBounds {
+            u_min: [-8.0 * DEG, -8.0 * DEG],
+            u_max: [8.0 * DEG, 8.0 * DEG],
+            rate_max_rps: DEG,
+            dtf_max_s: 0.02,
+            ..QpBounds::default()
+        };
+        for spec in [total_effort_all_six(), primary_secondary()] {
+            let (zc, qp) = both(&s, &spec, &DPSI, &bounds);
+            // The linear step breaks every kind of bound (and the current profile already
+            // breaks the node bound: alpha starts at 17 deg).
+            let (peak, rate, dtf) = extent(&s, &zc);
+            assert!(peak[0] > 20.0 * DEG, "{}", peak[0] / DEG);
+            assert!(rate[0] > 4.0 * bounds.rate_max_rps, "{}", rate[0] / DEG);
+            assert!(dtf > 2.0 * bounds.dtf_max_s, "{dtf}");
+            assert!(s.profile.u[0][0] > 16.0 * DEG);
+            let qp = qp.unwrap();
+            let z = &qp.z;
+            let new = |k: usize, c: usize| s.profile.u[k][c] + z[NU * k + c];
+            let (mut at_node, mut at_rate) = (0, 0);
+            for c in 0..NU {
+                for k in 0..N {
+                    let v = new(k, c);
+                    assert!(
+                        v >= bounds.u_min[c] - 1e-8 && v <= bounds.u_max[c] + 1e-8,
+                        "node {k} axis {c}: {} deg",
+                        v / DEG
+                    );
+                    at_node += usize::from(bounds.u_max[c] - v.abs() < ACTIVE_TOL);
+                }
+                for k in 0..N - 1 {
+                    let lim = bounds.rate_max_rps * (s.node_t[k + 1] - s.node_t[k]);
+                    let d = (new(k + 1, c) - new(k, c)).abs();
+                    assert!(d <= lim + 1e-8, "pair {k} axis {c}: {d} > {lim}");
+                    at_rate += usize::from(lim - d < ACTIVE_TOL);
+                }
+            }
+            let dtf_qp = z[NU * N] * s.t_ref;
+            assert!(dtf_qp.abs() <= bounds.dtf_max_s + 1e-8, "dtf {dtf_qp}");
+            let at_dtf = usize::from(bounds.dtf_max_s - dtf_qp.abs() < ACTIVE_TOL * s.t_ref);
+            eprintln!(
+                "primary {:?}: active {} (node {at_node}, rate {at_rate}, dtf {at_dtf}), slack {:?}, {} iterations",
+                spec.primary, qp.active_bounds, qp.slack, qp.iterations
+            );
+            assert!(
+                at_node > 0 && at_rate > 0 && at_dtf == 1,
+                "node {at_node} rate {at_rate} dtf {at_dtf}"
+            );
+            assert_eq!(qp.active_bounds, at_node + at_rate + at_dtf);
+            // The conditions cannot all be met inside these bounds: the slack takes the rest.
+            assert!(qp.slack.iter().any(|v| v.abs() > 1e-4), "{:?}", qp.slack);
+        }
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let s = setup();
+        let spec = total_effort_all_six();
+        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+        let ok = QpBounds::default();
+        let call = |dpsi: &[f64; NC], u: &[[f64; 2]], t: &[f64], b: &QpBounds, w: &DVector<f64>| {
+            solve_qp(&spec, &s.g, w, &z0, dpsi, u, t, s.t_ref, b)
+        };
+        let setup_err = |r: Result<QpStep, GuidanceError>| match r {
+            Err(GuidanceError::QpSetup(msg)) => msg,
+            other => panic!("expected QpSetup, got {other:?}"),
+        };
+        assert!(call(&DPSI, &s.profile.u, &s.node_t, &ok, &w).is_ok());
+        let mut nan = DPSI;
+        nan[3] = f64::NAN;
+        assert!(setup_err(call(&nan, &s.profile.u, &s.node_t, &ok, &w)).contains("dpsi"));
+        let mut u_bad = s.profile.u.clone();
+        u_bad[4][1] = f64::INFINITY;
+        assert!(setup_err(call(&DPSI, &u_bad, &s.node_t, &ok, &w)).contains("profile"));
+        let crossed = QpBounds {
+            u_min: [0.2, -0.1],
+            u_max: [0.1, 0.1],
+            ..ok
+        };
+        assert!(setup_err(call(&DPSI, &s.profile.u, &s.node_t, &crossed, &w)).contains("u_min[0]"));
+        assert!(
+            setup_err(call(&DPSI, &s.profile.u, &s.node_t[..N - 1], &ok, &w))
+                .contains("node times")
+        );
+        assert!(
+            setup_err(call(&DPSI, &s.profile.u[..N - 1], &s.node_t, &ok, &w)).contains("expected")
+        );
+        let short_w = DVector::from_column_slice(&w.as_slice()[..NU * N]);
+        assert!(setup_err(call(&DPSI, &s.profile.u, &s.node_t, &ok, &short_w)).contains("weights"));
+        let mut reversed = s.node_t.clone();
+        reversed.swap(2, 3);
+        assert!(setup_err(call(&DPSI, &s.profile.u, &reversed, &ok, &w)).contains("increasing"));
+        for bad in [
+            QpBounds {
+                rate_max_rps: 0.0,
+                ..ok
+            },
+            QpBounds {
+                dtf_max_s: -1.0,
+                ..ok
+            },
+            QpBounds {
+                slack_weight: f64::NAN,
+                ..ok
+            },
+            QpBounds {
+                time_limit_s: 0.0,
+                ..ok
+            },
+            QpBounds { max_iter: 0, ..ok },
+        ] {
+            setup_err(call(&DPSI, &s.profile.u, &s.node_t, &bad, &w));
+        }
+        let wrong_index = CorrectionSpec {
+            primary: vec![0, 6],
+            ..spec.clone()
+        };
+        let r = solve_qp(
+            &wrong_index,
+            &s.g,
+            &w,
+            &z0,
+            &DPSI,
+            &s.profile.u,
+            &s.node_t,
+            s.t_ref,
+            &ok,
+        );
+        assert!(setup_err(r).contains("index 6"));
+        let g_small = s.g.columns(0, NU * N - 1).into_owned();
+        let r = solve_qp(
+            &spec,
+            &g_small,
+            &w,
+            &z0,
+            &DPSI,
+            &s.profile.u,
+            &s.node_t,
+            s.t_ref,
+            &ok,
+        );
+        assert!(setup_err(r).contains("sensitivity"));
+    }
+
+    #[test]
+    fn forced_limits_give_the_status_error() {
+        let s = setup();
+        let spec = total_effort_all_six();
+        let one_iter = QpBounds {
+            max_iter: 1,
+            ..QpBounds::default()
+        };
+        match both(&s, &spec, &DPSI, &one_iter).1 {
+            Err(GuidanceError::QpStatus { status, time_limit }) => {
+                assert_eq!(status, "MaxIterations");
+                assert!(!time_limit);
+            }
+            other => panic!("max_iter = 1: {other:?}"),
+        }
+        // Clarabel's clock includes the setup, so 1 ns has always run out at the first check.
+        let no_time = QpBounds {
+            time_limit_s: 1e-9,
+            ..QpBounds::default()
+        };
+        match both(&s, &spec, &DPSI, &no_time).1 {
+            Err(GuidanceError::QpStatus { status, time_limit }) => {
+                assert_eq!(status, "MaxTime");
+                assert!(time_limit);
+            }
+            other => panic!("time_limit_s = 1e-9: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn every_problem_of_a_sweep_of_misses_and_bounds_solves() {
+        // Regression for the settings: with Clarabel's default static regularisation (1e-8)
+        // about a third of these problems with active bounds end InsufficientProgress.
+        let s = setup();
+        let specs = [
+            total_effort_all_six(),
+            primary_secondary(),
+            CorrectionSpec {
+                primary: vec![0, 2, 4, 5],
+                secondary: vec![1, 3],
+                secondary_weight: 10.0,
+                effort_e: 0.0,
+                free_tf: false,
+                dtf_weight: 0.01,
+            },
+        ];
+        let mut worst = 0;
+        for spec in &specs {
             let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
-            for scale in [1e-4, 1e-3, 1e-2, 0.05, 0.2, 1.0, 3.0, 10.0] {
-                for sign in 0..4 {
+            for scale in [1e-3, 0.2, 3.0, 200.0] {
+                for flip in 0..2 {
                     let mut d = DPSI;
-                    for (i, v) in d.iter_mut().enumerate() { *v *= scale * 50.0 * if (i + sign) % 3 == 0 { -1.0 } else { 1.0 }; }
-                    for (umax, rate, dtf) in [(3.0, 10.0, 1e3), (30.0 * DEG, 20.0 * DEG, 10.0), (20.0 * DEG, 5.0 * DEG, 2.0), (8.0 * DEG, 2.0 * DEG, 0.5), (8.0 * DEG, 20.0 * DEG, 10.0), (0.1, 0.5 * DEG, 0.01)] {
-                        let b = QpBounds { u_min: [-umax, -umax], u_max: [umax, umax], rate_max_rps: rate, dtf_max_s: dtf, slack_weight: rho, time_limit_s: f64::INFINITY, max_iter: 200 };
-                        count += 1;
-                        match solve_qp(spec, &s.g, &w, &z0, &d, &s.profile.u, &s.node_t, s.t_ref, &b) {
-                            Ok(q) => its.push(q.iterations),
-                            Err(e) => { fails += 1; eprintln!("fail scale {scale} sign {sign} umax {umax} {e:?}"); }
+                    for (i, v) in d.iter_mut().enumerate() {
+                        *v *= if (i + flip) % 3 == 0 { -scale } else { scale };
+                    }
+                    for (umax, rate, dtf) in [
+                        (3.0, 10.0, 1e3),
+                        (30.0 * DEG, 20.0 * DEG, 10.0),
+                        (8.0 * DEG, 2.0 * DEG, 0.5),
+                        (0.1, 0.5 * DEG, 0.01),
+                    ] {
+                        let b = QpBounds {
+                            u_min: [-umax, -umax],
+                            u_max: [umax, umax],
+                            rate_max_rps: rate,
+                            dtf_max_s: dtf,
+                            time_limit_s: f64::INFINITY,
+                            ..QpBounds::default()
+                        };
+                        let r = solve_qp(
+                            spec,
+                            &s.g,
+                            &w,
+                            &z0,
+                            &d,
+                            &s.profile.u,
+                            &s.node_t,
+                            s.t_ref,
+                            &b,
+                        );
+                        match r {
+                            Ok(q) => worst = worst.max(q.iterations),
+                            Err(e) => panic!(
+                                "{:?} scale {scale} flip {flip} umax {umax}: {e}",
+                                spec.primary
+                            ),
                         }
                     }
                 }
             }
-          }
         }
-        its.sort();
-        eprintln!("fails {fails}/{count}, iterations median {} max {}", its[its.len()/2], its[its.len()-1]);
+        eprintln!("worst iterations {worst}");
+        assert!(worst < QpBounds::default().max_iter);
     }
 
     #[test]
-    fn explore_one() {
+    #[ignore]
+    fn dense_sweep() {
         let s = setup();
-        let b = QpBounds { u_min: [-8.0 * DEG; 2], u_max: [8.0 * DEG; 2], rate_max_rps: 2.0 * DEG, dtf_max_s: 0.5, slack_weight: 1e9, ..wide() };
-        let r = run(&s, &total_effort_all_six(), &b).1;
-        eprintln!("{:?}", r.map(|q| q.status));
+        let spec = total_effort_all_six();
+        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+        let mut hist = std::collections::BTreeMap::new();
+        for si in 0..60 {
+            let scale = if si < 30 { 200.0 * (1.0 + 0.002 * si as f64) } else { 10f64.powf(-3.0 + 6.0 * (si - 30) as f64 / 29.0) };
+            for flip in 0..3 {
+                let mut d = DPSI;
+                for (i, v) in d.iter_mut().enumerate() {
+                    *v *= if (i + flip) % 3 == 0 { -scale } else { scale };
+                }
+                for (umax, rate, dtf) in [(30.0 * DEG, 20.0 * DEG, 10.0), (8.0 * DEG, 2.0 * DEG, 0.5), (0.1, 0.5 * DEG, 0.01)] {
+                    let b = QpBounds { u_min: [-umax, -umax], u_max: [umax, umax], rate_max_rps: rate, dtf_max_s: dtf, time_limit_s: f64::INFINITY, max_iter: 500, slack_weight: std::env::var("RHO").ok().and_then(|v| v.parse().ok()).unwrap_or(DEFAULT_SLACK_WEIGHT), ..QpBounds::default() };
+                    let r = solve_qp(&spec, &s.g, &w, &z0, &d, &s.profile.u, &s.node_t, s.t_ref, &b);
+                    let key = match &r { Ok(q) => q.iterations / 10 * 10, Err(_) => 9999 };
+                    *hist.entry(key).or_insert(0) += 1;
+                    if key >= 40 { eprintln!("scale {scale:.3e} flip {flip} umax {umax:.3}: {:?}", r.as_ref().map(|q| (q.iterations, q.status.clone()))); }
+                }
+            }
+        }
+        eprintln!("{hist:?}");
     }
 
     #[test]
-    fn explore() {
+    #[ignore]
+    fn hard_one() {
+        let s = setup();
+        let spec = total_effort_all_six();
+        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+        let mut d = DPSI;
+        for (i, v) in d.iter_mut().enumerate() {
+            *v *= if (i + 1) % 3 == 0 { -200.0 } else { 200.0 };
+        }
+        let b = QpBounds { u_min: [-8.0 * DEG; 2], u_max: [8.0 * DEG; 2], rate_max_rps: 2.0 * DEG, dtf_max_s: 0.5, time_limit_s: f64::INFINITY, max_iter: 500, ..QpBounds::default() };
+        let r = solve_qp(&spec, &s.g, &w, &z0, &d, &s.profile.u, &s.node_t, s.t_ref, &b);
+        eprintln!("{:?}", r.map(|q| (q.iterations, q.slack)));
+    }
+
+    #[test]
+    #[ignore]
+    fn timing() {
         let s = setup();
         for spec in [total_effort_all_six(), primary_secondary()] {
-            for rho in [1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 3e9, 1e10, 1e11, 1e12, 1e14] {
-                let b = QpBounds {
-                    slack_weight: rho,
-                    ..wide()
-                };
-                let (zc, qp) = run(&s, &spec, &b);
-                let qp = match qp { Ok(q) => q, Err(e) => { eprintln!("rho {rho:e}: {e:?}"); continue; } };
-                let rel = (&zc - &qp.z).norm() / zc.norm();
+            let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+            for b in [
+                QpBounds::default(),
+                QpBounds {
+                    u_min: [-8.0 * DEG; 2],
+                    u_max: [8.0 * DEG; 2],
+                    rate_max_rps: DEG,
+                    dtf_max_s: 0.02,
+                    ..QpBounds::default()
+                },
+            ] {
+                let t = std::time::Instant::now();
+                let mut it = 0;
+                for _ in 0..200 {
+                    it = solve_qp(
+                        &spec,
+                        &s.g,
+                        &w,
+                        &z0,
+                        &DPSI,
+                        &s.profile.u,
+                        &s.node_t,
+                        s.t_ref,
+                        &b,
+                    )
+                    .unwrap()
+                    .iterations;
+                }
                 eprintln!(
-                    "rho {rho:e}: rel {rel:e} it {} {} active {} slack {:?}",
-                    qp.iterations, qp.status, qp.active_bounds, qp.slack
+                    "{:?}: {:?} per solve, {it} iterations",
+                    spec.primary,
+                    t.elapsed() / 200
                 );
             }
-            let (zc, _) = run(&s, &spec, &wide());
-            let t = std::time::Instant::now();
-            for _ in 0..100 {
-                let _ = run(&s, &spec, &QpBounds::default());
-            }
-            eprintln!("time per (condensed+qp) {:?}", t.elapsed() / 100);
-            let mx = (0..N)
-                .map(|k| {
-                    ((s.profile.u[k][0] + zc[2 * k])
-                        .abs()
-                        .max((s.profile.u[k][1] + zc[2 * k + 1]).abs()))
-                })
-                .fold(0.0, f64::max);
-            let rate = (0..N - 1)
-                .map(|k| {
-                    (0..2)
-                        .map(|c| {
-                            ((s.profile.u[k + 1][c] + zc[2 * (k + 1) + c])
-                                - (s.profile.u[k][c] + zc[2 * k + c]))
-                                .abs()
-                                / (s.node_t[k + 1] - s.node_t[k])
-                        })
-                        .fold(0.0, f64::max)
-                })
-                .fold(0.0, f64::max);
-            eprintln!(
-                "unconstrained max |U+dU| {} deg, max rate {} deg/s, dtf {} s, z {:?}",
-                mx / DEG,
-                rate / DEG,
-                zc[2 * N] * s.t_ref,
-                zc.as_slice()
-            );
-            eprintln!("U {:?}", s.profile.u);
         }
     }
 }

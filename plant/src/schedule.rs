@@ -120,6 +120,15 @@ impl Schedule {
             || self.active.as_ref().is_some_and(|(c, _)| c.answers_tick >= j)
     }
 
+    /// The profile of the newest command held (waiting or active).
+    pub fn newest_profile(&self) -> Option<NodeProfile> {
+        match (&self.waiting, &self.active) {
+            (Some(w), _) => Some(NodeProfile::from_command(w)),
+            (None, Some((_, p))) => Some(*p),
+            (None, None) => None,
+        }
+    }
+
     /// Deadline misses so far.
     pub fn misses(&self) -> u64 {
         self.misses

@@ -4,6 +4,8 @@
 //! the scenario configuration, the equations of motion with their Jacobians, and the
 //! message types and service helper that every process uses to talk over iceoryx2.
 
+pub mod cli;
+pub mod clock;
 pub mod constants;
 pub mod dynamics;
 pub mod interp;
@@ -13,3 +15,4 @@ pub mod scenario;
 pub mod service;
 pub mod state;
 pub mod vehicle;
+pub mod wait;

@@ -1,0 +1,134 @@
+//! `guidance`: the PMPC guidance process. See `guidance --help`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use guidance::driver::mission;
+use guidance::process::{GuidanceOptions, run_guidance};
+use guidance::report::{convergence_table, reference_json};
+use shared_types::cli::{RunArgs, ensure_writable_dir};
+use shared_types::messages::GuidanceMode;
+use shared_types::scenario::{Scenario, SolveMode};
+use shared_types::wait::WakeMode;
+
+/// The guidance process: answers the plant's states with PMPC commands (linear solve or
+/// Clarabel QP), or replays the reference open loop (unguided).
+#[derive(Parser, Debug)]
+#[command(name = "guidance", version, args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    run: Option<RunArgs>,
+    /// Guidance mode: linear, qp or unguided (default: the scenario's guidance.mode).
+    #[arg(long, value_parser = parse_mode)]
+    mode: Option<GuidanceMode>,
+    /// Waiting for states: busy (spin) or event (iceoryx2 event wake-up).
+    #[arg(long, default_value = "event")]
+    wake: WakeMode,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Compute the nominal reference and its convergence from a zero guess, print them
+    /// (paper Table 8 form) and, with --out, write DIR/reference.json.
+    Reference {
+        /// Scenario file (TOML); without it, the built-in nominal scenario.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Folder for reference.json.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn parse_mode(s: &str) -> Result<GuidanceMode, String> {
+    match s {
+        "linear" => Ok(GuidanceMode::Linear),
+        "qp" => Ok(GuidanceMode::Qp),
+        "unguided" => Ok(GuidanceMode::Unguided),
+        _ => Err(format!("expected linear, qp or unguided, got {s:?}")),
+    }
+}
+
+fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
+    let s = match scenario.map(|p| Scenario::load(&p)).unwrap_or(Ok(Scenario::default())) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("guidance: --scenario: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Some(dir) = &out {
+        if let Err(e) = ensure_writable_dir(dir) {
+            eprintln!("guidance: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let m = match mission(&s) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("guidance: no reference: {e} (is the target reachable by this vehicle?)");
+            return ExitCode::from(1);
+        }
+    };
+    let j = reference_json(&m);
+    print!("{}", convergence_table(&j));
+    if let Some(dir) = out {
+        let text = match serde_json::to_string_pretty(&j) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("guidance: serialising reference.json: {e}");
+                return ExitCode::from(1);
+            }
+        };
+        if let Err(e) = std::fs::write(dir.join("reference.json"), text) {
+            eprintln!("guidance: writing {}: {e}", dir.join("reference.json").display());
+            return ExitCode::from(1);
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    if let Some(Command::Reference { scenario, out }) = args.command {
+        return reference(scenario, out);
+    }
+    let Some(run) = args.run else {
+        eprintln!("guidance: --run-id and --out are required (or use `guidance reference`)");
+        return ExitCode::from(2);
+    };
+    let resolved = match run.resolve() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("guidance: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mode = args.mode.unwrap_or(match resolved.scenario.guidance.mode {
+        SolveMode::Linear => GuidanceMode::Linear,
+        SolveMode::Qp => GuidanceMode::Qp,
+    });
+    let opt = GuidanceOptions {
+        mode,
+        wake: args.wake,
+    };
+    let result = run_guidance(&resolved, &opt);
+    // The node is gone now: the last process of the run to exit removes the run's files.
+    let _ = shared_types::service::cleanup_run(&resolved.run);
+    match result {
+        Ok(t) => {
+            eprintln!(
+                "guidance: {} cycles, {} corrections, {} fallbacks, {} rejected messages",
+                t.cycles, t.corrections, t.fallbacks, t.rejected
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("{e:#}");
+            ExitCode::from(3)
+        }
+    }
+}

@@ -1,0 +1,157 @@
+//! The guidance process loop: states in, commands and cycle reports out.
+
+use std::io::Write;
+
+use anyhow::{Context, bail};
+use shared_types::cli::Resolved;
+use shared_types::clock::now_ns;
+use shared_types::messages::{CycleReport, GuidanceCommand, GuidanceMode, StateSample};
+use shared_types::service::{
+    COMMAND_EVENT, STATE_EVENT, make_node, open_listener, open_notifier, publish, publisher_for,
+    subscriber_for,
+};
+use shared_types::wait::{WakeMode, wait_until};
+
+use crate::driver::{GuidanceDriver, mission};
+use crate::report::reference_json;
+
+/// Options of the guidance loop beyond the common flags.
+#[derive(Debug, Clone)]
+pub struct GuidanceOptions {
+    /// Unguided, linear or QP.
+    pub mode: GuidanceMode,
+    /// Busy-poll or event wake-up while waiting for states.
+    pub wake: WakeMode,
+}
+
+/// Header of `commands.csv`.
+pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg";
+
+/// What the guidance saw in one run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct GuidanceTotals {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Corrections accepted.
+    pub corrections: u64,
+    /// Cycles that fell back.
+    pub fallbacks: u64,
+    /// States rejected.
+    pub rejected: u64,
+}
+
+/// Guides one run until the plant's last state.
+pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<GuidanceTotals> {
+    let s = &r.scenario;
+    let run_hash = r.run.hash();
+    let node = make_node(&r.run, "guidance").context("guidance: creating the iceoryx2 node")?;
+    let sub_state = subscriber_for::<StateSample>(&node)?;
+    let pub_cmd = publisher_for::<GuidanceCommand>(&node)?;
+    let pub_rep = publisher_for::<CycleReport>(&node)?;
+    let cmd_event = open_notifier(&node, COMMAND_EVENT)?;
+    let state_listener = open_listener(&node, STATE_EVENT)?;
+
+    let m = mission(s).context("guidance: computing the nominal reference")?;
+    let ref_json = reference_json(&m);
+    std::fs::write(
+        r.out.join("reference.json"),
+        serde_json::to_string_pretty(&ref_json).context("guidance: serialising the reference")?,
+    )
+    .context("guidance: writing reference.json")?;
+    let mut driver = GuidanceDriver::new(s, &m, opt.mode, run_hash)
+        .context("guidance: setting up the guidance law")?;
+    let mut csv = std::io::BufWriter::new(
+        std::fs::File::create(r.out.join("commands.csv")).context("guidance: creating commands.csv")?,
+    );
+    writeln!(csv, "{COMMANDS_HEADER}")?;
+
+    let period = u64::from(s.guidance.period_ticks.max(1));
+    let mut totals = GuidanceTotals::default();
+    let mut last_answered: Option<u64> = None;
+    let mut newest_seq = 0u64;
+    loop {
+        // The newest guidance-tick state not answered yet, or the plant's last state.
+        let got = wait_until(opt.wake, Some(&state_listener), r.timeout_ns, || {
+            let mut pick: Option<(StateSample, u64)> = None;
+            let mut finished = false;
+            while let Some(smp) = sub_state.receive().context("guidance: receiving states")? {
+                let st = *smp.payload();
+                let t = now_ns();
+                if st.is_valid(run_hash).is_err() || st.seq <= newest_seq {
+                    totals.rejected += 1;
+                    continue;
+                }
+                newest_seq = st.seq;
+                if st.last == 1 {
+                    finished = true;
+                }
+                let fresh = last_answered.is_none_or(|a| st.tick > a);
+                if st.last == 0 && st.tick % period == 0 && fresh {
+                    pick = Some((st, t));
+                }
+            }
+            anyhow::Ok(match (pick, finished) {
+                (_, true) => Some(None),
+                (Some(p), false) => Some(Some(p)),
+                (None, false) => None,
+            })
+        })?;
+        let (state, received_ns) = match got {
+            None => bail!(
+                "guidance: no state from plant for {:.1} s (is the plant process alive, with run id {}?)",
+                r.timeout_ns as f64 * 1e-9,
+                r.run.as_str()
+            ),
+            Some(None) => break,
+            Some(Some(p)) => p,
+        };
+        let solve_start = now_ns();
+        let (mut cmd, mut rep) = driver
+            .on_state(&state)
+            .with_context(|| format!("guidance: cycle on the state of tick {}", state.tick))?;
+        let solve_end = now_ns();
+        cmd.stamp_state_received_ns = received_ns;
+        cmd.stamp_solve_start_ns = solve_start;
+        cmd.stamp_solve_end_ns = solve_end;
+        rep.rejected_messages = totals.rejected;
+        cmd.stamp_published_ns = now_ns();
+        publish(&pub_cmd, cmd).context("guidance: publishing a command")?;
+        cmd_event.notify().context("guidance: notifying the command event")?;
+        publish(&pub_rep, rep).context("guidance: publishing a cycle report")?;
+        last_answered = Some(state.tick);
+        totals.cycles += 1;
+        totals.corrections += u64::from(rep.corrections);
+        totals.fallbacks += u64::from(rep.status == 2);
+        let max_node = cmd.node_u[..cmd.n_nodes as usize]
+            .iter()
+            .fold(0.0_f64, |a, u| a.max(u[0].abs()).max(u[1].abs()));
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            cmd.seq,
+            cmd.answers_tick,
+            state.t_s,
+            rep.status,
+            rep.fallback_reason,
+            rep.corrections,
+            rep.tf_s,
+            rep.kt_est,
+            rep.predicted_miss[0],
+            rep.predicted_miss[1].to_degrees(),
+            rep.predicted_miss[2].to_degrees(),
+            rep.predicted_miss[3],
+            rep.predicted_miss[4].to_degrees(),
+            rep.predicted_miss[5].to_degrees(),
+            rep.predicted_miss_after[0],
+            rep.predicted_miss_after[1].to_degrees(),
+            rep.predicted_miss_after[3],
+            rep.predict_ns,
+            rep.linearize_ns,
+            rep.solve_ns,
+            rep.qp_iterations,
+            max_node.to_degrees()
+        )?;
+    }
+    csv.flush().context("guidance: writing commands.csv")?;
+    Ok(totals)
+}

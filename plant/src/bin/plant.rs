@@ -1,0 +1,74 @@
+//! `plant`: the simulated vehicle on a fixed tick. See `plant --help`.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use plant::process::{PlantOptions, run_plant};
+use shared_types::cli::RunArgs;
+use shared_types::wait::WakeMode;
+
+/// The plant process: flies the vehicle on a fixed tick, applies the guidance's commands
+/// with their deadlines, and writes the trajectory it owns.
+#[derive(Parser, Debug)]
+#[command(name = "plant", version)]
+struct Args {
+    #[command(flatten)]
+    run: RunArgs,
+    /// Waiting for commands: busy (spin) or event (iceoryx2 event wake-up).
+    #[arg(long, default_value = "event")]
+    wake: WakeMode,
+    /// SCHED_FIFO priority 1..=99 (needs CAP_SYS_NICE; refused = reported, ignored).
+    #[arg(long = "fifo-priority", value_parser = clap::value_parser!(i32).range(1..=99))]
+    fifo_priority: Option<i32>,
+    /// Lock memory with mlockall (refused = reported, ignored).
+    #[arg(long)]
+    mlockall: bool,
+    /// Pin the plant to this CPU.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..=1023))]
+    cpu: Option<u16>,
+    /// Spin this long before each tick instead of sleeping, microseconds, 0..=10000.
+    #[arg(long = "spin-us", default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=10000))]
+    spin_us: u64,
+    /// How long to wait for the first command, s, in (0, 3600].
+    #[arg(long = "start-timeout-s", default_value_t = 30.0)]
+    start_timeout_s: f64,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let resolved = match args.run.resolve() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("plant: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if !(args.start_timeout_s.is_finite() && args.start_timeout_s > 0.0 && args.start_timeout_s <= 3600.0) {
+        eprintln!("plant: --start-timeout-s: {} is out of range: allowed (0, 3600] s", args.start_timeout_s);
+        return ExitCode::from(2);
+    }
+    let opt = PlantOptions {
+        wake: args.wake,
+        fifo_priority: args.fifo_priority,
+        mlockall: args.mlockall,
+        cpu: args.cpu.map(usize::from),
+        spin_ns: args.spin_us * 1000,
+        start_timeout_ns: (args.start_timeout_s * 1e9) as u64,
+    };
+    let result = run_plant(&resolved, &opt);
+    // The node is gone now: the last process of the run to exit removes the run's files.
+    let _ = shared_types::service::cleanup_run(&resolved.run);
+    match result {
+        Ok(s) => {
+            eprintln!(
+                "plant: {} ticks, cut-off at {:.3} s, {} deadline misses, {} rejected messages",
+                s.ticks, s.cutoff_s, s.deadline_misses, s.rejected_messages
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("{e:#}");
+            ExitCode::from(3)
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! The plant process loop: fixed tick, commands in, states and tick reports out (design 4).
+
+use anyhow::{Context, bail};
+use shared_types::clock::{diff_ns, now_ns};
+use shared_types::messages::{DeadlineOutcome, GuidanceCommand, StateSample, TickReport};
+use shared_types::scenario::ClockMode;
+use shared_types::service::{
+    STATE_EVENT, COMMAND_EVENT, make_node, open_listener, open_notifier, publish, publisher_for,
+    subscriber_for,
+};
+use shared_types::cli::Resolved;
+use shared_types::state::Control;
+use shared_types::wait::{WakeMode, wait_until};
+
+use crate::model::PlantModel;
+use crate::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, trajectory_row, write_atomic};
+use crate::rt;
+use crate::schedule::{Deadline, Schedule};
+
+/// Options of the plant loop beyond the common flags.
+#[derive(Debug, Clone)]
+pub struct PlantOptions {
+    /// Busy-poll or event wake-up while waiting for commands.
+    pub wake: WakeMode,
+    /// SCHED_FIFO priority, if asked.
+    pub fifo_priority: Option<i32>,
+    /// mlockall.
+    pub mlockall: bool,
+    /// CPU to pin to.
+    pub cpu: Option<usize>,
+    /// Spin this long before each tick deadline (real time), ns.
+    pub spin_ns: u64,
+    /// How long to wait for the first command (the guidance computes its reference first), ns.
+    pub start_timeout_ns: u64,
+}
+
+/// What the plant reports at the end.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PlantSummary {
+    /// Ticks flown.
+    pub ticks: u64,
+    /// Deadline misses counted by the plant (the authority on misses).
+    pub deadline_misses: u64,
+    /// Messages rejected.
+    pub rejected_messages: u64,
+    /// Ticks with a saturated actuator.
+    pub saturated_ticks: u64,
+    /// Engine cut-off time, s.
+    pub cutoff_s: f64,
+    /// Final state.
+    pub final_state: shared_types::state::StateDeg,
+    /// Whether the flight reached cut-off.
+    pub complete: bool,
+    /// Real-time options the OS refused.
+    pub refused_options: Vec<String>,
+}
+
+/// Flies one run. Errors name the peer or resource at fault.
+pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummary> {
+    let mut refused = Vec::new();
+    let mut apply = |res: Result<(), String>| {
+        if let Err(e) = res {
+            eprintln!("plant: {e}");
+            refused.push(e);
+        }
+    };
+    if r.clock == ClockMode::Realtime {
+        apply(rt::tighten_timer_slack());
+    }
+    if let Some(cpu) = opt.cpu {
+        apply(rt::pin_cpu(cpu));
+    }
+    if opt.mlockall {
+        apply(rt::lock_memory());
+    }
+    if let Some(p) = opt.fifo_priority {
+        apply(rt::set_fifo(p));
+    }
+    let s = &r.scenario;
+    let run_hash = r.run.hash();
+    let node = make_node(&r.run, "plant").context("plant: creating the iceoryx2 node")?;
+    let pub_state = publisher_for::<StateSample>(&node)?;
+    let pub_tick = publisher_for::<TickReport>(&node)?;
+    let sub_cmd = subscriber_for::<GuidanceCommand>(&node)?;
+    let state_event = open_notifier(&node, STATE_EVENT)?;
+    let cmd_listener = open_listener(&node, COMMAND_EVENT)?;
+    let mut traj = CsvWriter::create(&r.out.join("trajectory.csv"), TRAJECTORY_HEADER)
+        .context("plant: creating trajectory.csv")?;
+    let mut ticks_csv =
+        CsvWriter::create(&r.out.join("ticks.csv"), TICKS_HEADER).context("plant: creating ticks.csv")?;
+
+    let mut model = PlantModel::new(s, Control::zeros());
+    let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
+    let dt_ns = 1_000_000_000u64 / u64::from(s.plant.rate_hz);
+    let mut rejected = 0u64;
+    let mut saturated_ticks = 0u64;
+    let mut seq = 0u64;
+    // When each held command was received (for slack and latency), by sequence number.
+    let mut received: Vec<(u64, u64)> = Vec::with_capacity(8);
+
+    let mut sample = StateSample::zeroed();
+    sample.run_id = run_hash;
+    sample.engine_on = 1;
+    let publish_state = |sample: &mut StateSample, seq: &mut u64, tick_start: u64| -> anyhow::Result<u64> {
+        *seq += 1;
+        sample.seq = *seq;
+        sample.stamp_tick_start_ns = tick_start;
+        let t = now_ns();
+        sample.stamp_published_ns = t;
+        publish(&pub_state, *sample).context("plant: publishing a state")?;
+        state_event.notify().context("plant: notifying the state event")?;
+        Ok(t)
+    };
+
+    // Drains the command queue into the schedule; returns how many were accepted.
+    let drain = |sched: &mut Schedule, rejected: &mut u64, received: &mut Vec<(u64, u64)>| -> anyhow::Result<usize> {
+        let mut n = 0;
+        while let Some(smp) = sub_cmd.receive().context("plant: receiving commands")? {
+            let cmd = *smp.payload();
+            let t = now_ns();
+            if cmd.is_valid(run_hash).is_err() || !sched.offer(cmd) {
+                *rejected += 1;
+                continue;
+            }
+            received.retain(|(sq, _)| *sq + 8 > cmd.seq);
+            received.push((cmd.seq, t));
+            n += 1;
+        }
+        Ok(n)
+    };
+
+    // Tick 0: publish the initial state, then wait for the answer to it (start-up handshake).
+    sample.x.copy_from_slice(model.x.as_slice());
+    sample.accel_sensed = model.sensed_now();
+    publish_state(&mut sample, &mut seq, now_ns())?;
+    let got = wait_until(opt.wake, Some(&cmd_listener), opt.start_timeout_ns, || {
+        drain(&mut sched, &mut rejected, &mut received)?;
+        anyhow::Ok(sched.holds(0).then_some(()))
+    })?;
+    if got.is_none() {
+        bail!(
+            "plant: no command from guidance within {:.1} s of the first state (is the guidance process running with run id {}?)",
+            opt.start_timeout_ns as f64 * 1e-9,
+            r.run.as_str()
+        );
+    }
+    if let Some(w) = sched.newest_profile() {
+        model.set_actuator(w.eval(0.0));
+    }
+    trajectory_row(&mut traj, 0, 0.0, &model.x, sample.u_applied, 0, 0, false)?;
+
+    let t0_ns = now_ns();
+    let mut last_applied_seq = 0u64;
+    loop {
+        let k = model.tick;
+        let deadline_ns = t0_ns + k * dt_ns;
+        let (tick_start, lateness) = match r.clock {
+            ClockMode::Realtime => {
+                let woke = rt::sleep_until(deadline_ns, opt.spin_ns);
+                (woke, diff_ns(woke, deadline_ns))
+            }
+            ClockMode::Lockstep => (now_ns(), 0),
+        };
+        drain(&mut sched, &mut rejected, &mut received)?;
+        if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k)) {
+            if !sched.holds(j) {
+                let got = wait_until(opt.wake, Some(&cmd_listener), r.timeout_ns, || {
+                    drain(&mut sched, &mut rejected, &mut received)?;
+                    anyhow::Ok(sched.holds(j).then_some(()))
+                })?;
+                if got.is_none() {
+                    bail!(
+                        "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
+                        r.timeout_ns as f64 * 1e-9
+                    );
+                }
+            }
+        }
+        let outcome = sched.start_tick(k);
+        let Some((cmd, profile)) = sched.active().map(|(c, p)| (*c, *p)) else {
+            bail!("plant: no command to fly at tick {k}");
+        };
+        let cmd_recv = received
+            .iter()
+            .find(|(sq, _)| *sq == cmd.seq)
+            .map(|&(_, t)| t)
+            .unwrap_or(0);
+        let (deadline_code, slack) = match outcome {
+            Deadline::NotDue => (DeadlineOutcome::NotDue, 0),
+            Deadline::Met { .. } => (
+                DeadlineOutcome::Met,
+                match r.clock {
+                    ClockMode::Realtime => diff_ns(deadline_ns, cmd_recv),
+                    ClockMode::Lockstep => 0,
+                },
+            ),
+            Deadline::Missed { .. } => (DeadlineOutcome::Missed, diff_ns(deadline_ns, now_ns())),
+        };
+        let res = model.step(&profile);
+        saturated_ticks += u64::from(res.saturated);
+
+        sample.tick = model.tick;
+        sample.t_s = if res.last { res.t_end_s } else { model.time_of(model.tick) };
+        sample.x.copy_from_slice(res.x.as_slice());
+        sample.accel_sensed = res.accel_sensed;
+        sample.u_applied = [res.u_applied[0], res.u_applied[1]];
+        sample.engine_on = u8::from(!res.last);
+        sample.last = u8::from(res.last);
+        sample.applied_cmd_seq = cmd.seq;
+        trajectory_row(&mut traj, sample.tick, sample.t_s, &res.x, sample.u_applied, cmd.seq, cmd.answers_tick, res.last)?;
+        let new_cmd = cmd.seq != last_applied_seq;
+        last_applied_seq = cmd.seq;
+
+        let mut rep = TickReport::zeroed();
+        rep.run_id = run_hash;
+        rep.seq = k + 1;
+        rep.tick = k;
+        rep.wake_lateness_ns = lateness;
+        rep.applied_cmd_seq = cmd.seq;
+        rep.applied_answers_tick = cmd.answers_tick;
+        rep.deadline = deadline_code.as_u8();
+        rep.deadline_slack_ns = slack;
+        if new_cmd {
+            rep.cmd_received_ns = cmd_recv;
+            rep.cmd_published_ns = cmd.stamp_published_ns;
+            rep.state_published_ns = cmd.stamp_state_published_ns;
+        }
+        rep.rejected_messages = rejected;
+        rep.misses = sched.misses();
+        rep.saturated = u8::from(res.saturated);
+        rep.last = u8::from(res.last);
+        let work_end = now_ns();
+        rep.overrun_ns = match r.clock {
+            ClockMode::Realtime => diff_ns(work_end, deadline_ns + dt_ns).max(0),
+            ClockMode::Lockstep => 0,
+        };
+        ticks_csv.row(format_args!(
+            "{k},{lateness},{},{},{slack},{},{}",
+            rep.overrun_ns, rep.deadline, cmd.seq, rep.saturated
+        ))?;
+        // Publish the state first: it is what the guidance waits on.
+        publish_state(&mut sample, &mut seq, tick_start)?;
+        publish(&pub_tick, rep).context("plant: publishing a tick report")?;
+        if res.last {
+            break;
+        }
+    }
+    traj.flush()?;
+    ticks_csv.flush()?;
+    let summary = PlantSummary {
+        ticks: model.tick,
+        deadline_misses: sched.misses(),
+        rejected_messages: rejected,
+        saturated_ticks,
+        cutoff_s: sample.t_s,
+        final_state: shared_types::state::StateDeg::from_state(&model.x),
+        complete: true,
+        refused_options: refused,
+    };
+    write_atomic(
+        &r.out.join("plant.json"),
+        &serde_json::to_string_pretty(&summary).context("plant: serialising plant.json")?,
+    )
+    .context("plant: writing plant.json")?;
+    Ok(summary)
+}

@@ -1,0 +1,117 @@
+//! The command-line flags every process shares, validated once into plain values.
+
+use std::path::PathBuf;
+
+use crate::scenario::{ClockMode, ConfigError, Scenario};
+use crate::service::{RunId, validate_run_id};
+
+/// Flags common to `plant`, `guidance` and `monitor`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Run id shared by the three processes of one flight: 1 to 32 characters of a-z, 0-9
+    /// and '-', starting with a letter or digit. All iceoryx2 resources of the run carry it.
+    #[arg(long = "run-id")]
+    pub run_id: String,
+    /// Scenario file (TOML); without it, the built-in nominal scenario.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Run folder for this process's output files (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Clock: lockstep (deterministic, waits for each command) or realtime.
+    #[arg(long, default_value = "realtime", value_parser = parse_clock)]
+    pub clock: ClockMode,
+    /// How long to wait for a peer before giving up (lockstep) or declaring it gone, s;
+    /// in (0, 3600].
+    #[arg(long = "timeout-s", default_value_t = 10.0)]
+    pub timeout_s: f64,
+}
+
+/// Parses `lockstep` or `realtime`.
+pub fn parse_clock(s: &str) -> Result<ClockMode, String> {
+    match s {
+        "lockstep" => Ok(ClockMode::Lockstep),
+        "realtime" => Ok(ClockMode::Realtime),
+        _ => Err(format!("expected lockstep or realtime, got {s:?}")),
+    }
+}
+
+/// The name of a clock mode as the flags and summaries spell it.
+pub fn clock_name(c: ClockMode) -> &'static str {
+    match c {
+        ClockMode::Lockstep => "lockstep",
+        ClockMode::Realtime => "realtime",
+    }
+}
+
+/// A bad flag or value: one line for the user; the processes exit with status 2.
+#[derive(Debug, thiserror::Error)]
+pub enum UsageError {
+    /// A flag's value is outside its range.
+    #[error("{flag}: {message}")]
+    Flag {
+        /// The flag, e.g. `--timeout-s`.
+        flag: &'static str,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// The scenario file is bad.
+    #[error("--scenario: {0}")]
+    Scenario(#[from] ConfigError),
+}
+
+/// Validated common flags.
+#[derive(Debug, Clone)]
+pub struct Resolved {
+    /// Run id.
+    pub run: RunId,
+    /// Scenario.
+    pub scenario: Scenario,
+    /// Run folder (exists and is writable).
+    pub out: PathBuf,
+    /// Clock.
+    pub clock: ClockMode,
+    /// Peer timeout, ns.
+    pub timeout_ns: u64,
+}
+
+impl RunArgs {
+    /// Validates the flags, loads the scenario and makes sure the run folder is writable.
+    pub fn resolve(&self) -> Result<Resolved, UsageError> {
+        let run = validate_run_id(&self.run_id).map_err(|e| UsageError::Flag {
+            flag: "--run-id",
+            message: e.to_string(),
+        })?;
+        if !(self.timeout_s.is_finite() && self.timeout_s > 0.0 && self.timeout_s <= 3600.0) {
+            return Err(UsageError::Flag {
+                flag: "--timeout-s",
+                message: format!("{} is out of range: allowed (0, 3600] s", self.timeout_s),
+            });
+        }
+        let scenario = match &self.scenario {
+            Some(p) => Scenario::load(p)?,
+            None => Scenario::default(),
+        };
+        ensure_writable_dir(&self.out)?;
+        Ok(Resolved {
+            run,
+            scenario,
+            out: self.out.clone(),
+            clock: self.clock,
+            timeout_ns: (self.timeout_s * 1e9) as u64,
+        })
+    }
+}
+
+/// Creates `dir` if missing and checks that a file can be written in it.
+pub fn ensure_writable_dir(dir: &std::path::Path) -> Result<(), UsageError> {
+    let fail = |e: std::io::Error| UsageError::Flag {
+        flag: "--out",
+        message: format!("cannot write to {}: {e}", dir.display()),
+    };
+    std::fs::create_dir_all(dir).map_err(fail)?;
+    let probe = dir.join(format!(".write-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(fail)?;
+    std::fs::remove_file(&probe).map_err(fail)?;
+    Ok(())
+}
