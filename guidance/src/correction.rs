@@ -12,10 +12,10 @@
 //! through the sensitivity `G`), [`solve_kkt`] (the full KKT system) and [`solve_paper`] (the
 //! paper's TPBVP `S dz = K` with states and costates collocated by `D` and `D†`).
 
-use nalgebra::{DMatrix, DVector};
-use shared_types::state::{NU, NX};
+use nalgebra::{DMatrix, DVector, SMatrix};
+use shared_types::state::{CHI, GAMMA, LAT, LON, MASS, NU, NX, R, V};
 
-use crate::dense::solve_in_place;
+use crate::dense::{solve_in_place, solve_slices};
 use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
 use crate::linearize::LinearModel;
@@ -70,6 +70,9 @@ impl CorrectionSpec {
 pub struct SensitivityWorkspace {
     m: DMatrix<f64>,
     y: DMatrix<f64>,
+    /// Group blocks of the structured solve (see [`sensitivity`]), one buffer per size.
+    block: Vec<f64>,
+    rhs: Vec<f64>,
     /// The sensitivity `G = d(dXs_f)/dz` of all six conditions, `NC x (2N+1)`; the last
     /// column is `dtfs`.
     pub g: DMatrix<f64>,
@@ -81,17 +84,118 @@ impl SensitivityWorkspace {
         SensitivityWorkspace {
             m: DMatrix::zeros(NX * n, NX * n),
             y: DMatrix::zeros(NX * n, NC),
+            block: vec![0.0; (3 * n) * (3 * n)],
+            rhs: vec![0.0; 3 * n * NC],
             g: DMatrix::zeros(NC, NU * n + 1),
         }
     }
 }
 
+/// The state groups of the adjoint solve, in solve order. The equations of motion are block
+/// triangular: no derivative depends on longitude; the in-plane states (r, V, gamma) do not
+/// depend on latitude or heading; nothing depends on mass's derivative (constant flow).
+/// So the adjoint `M^T Y = R` splits into four small solves instead of one `7N x 7N` one.
+const GROUPS: [&[usize]; 4] = [&[LON], &[LAT, CHI], &[R, V, GAMMA], &[MASS]];
+
+/// Whether `A` has the structural zeros [`GROUPS`] relies on: `A[i, l] = 0` whenever `l` is in
+/// an earlier group than `i`.
+fn block_triangular(a: &SMatrix<f64, NX, NX>) -> bool {
+    for (gi, later) in GROUPS.iter().enumerate() {
+        for earlier in &GROUPS[..gi] {
+            for &i in *later {
+                for &l in *earlier {
+                    if a[(i, l)] != 0.0 {
+                        return false;
+                    }
+                }
+            }
+        }
+    }
+    true
+}
+
 /// The sensitivity `G` of the six scaled terminal components to `(dU, dtfs)`, by the adjoint of
-/// the collocation system: one LU of `M = D ⊗ I - h blockdiag(A_k)` with six right-hand sides.
+/// the collocation system `M = D ⊗ I - h blockdiag(A_k)` with six right-hand sides.
 ///
 /// With `Y = M^-T (h w_k A_k^T)_k` and `Lambda_k = Y_k + w_k I` (the discrete costates),
 /// `dG/dU_k = h Lambda_k^T B_k` and `dG/dtf = 1/2 sum_k Lambda_k^T f_k`.
+///
+/// The fast path uses the block-triangular structure of the equations of motion (see
+/// [`GROUPS`]): four solves of sizes N, 2N, 3N and N instead of one of 7N, about 9 times fewer
+/// operations at N = 10. If a Jacobian lacks that structure it falls back to the dense solve.
 pub fn sensitivity(
+    grid: &LgGrid,
+    lin: &LinearModel,
+    ws: &mut SensitivityWorkspace,
+) -> Result<(), GuidanceError> {
+    let n = grid.n;
+    if ws.m.nrows() != NX * n {
+        *ws = SensitivityWorkspace::with_nodes(n);
+    }
+    if !lin.a.iter().all(block_triangular) {
+        return sensitivity_dense(grid, lin, ws);
+    }
+    let h = lin.h;
+    // Right-hand side: the quadrature row's state terms, h w_k A_k^T (columns = conditions).
+    for k in 0..n {
+        for l in 0..NX {
+            for c in 0..NC {
+                ws.y[(NX * k + l, c)] = h * grid.w[k] * lin.a[k][(c, l)];
+            }
+        }
+    }
+    for (gi, group) in GROUPS.iter().enumerate() {
+        let g = group.len();
+        let size = g * n;
+        // The group's rows of M^T: (j, l) x (k, i) = D[k, j+1] delta_il - h delta_kj A_k[i, l].
+        let a = &mut ws.block[..size * size];
+        a.fill(0.0);
+        for (li, &l) in group.iter().enumerate() {
+            for j in 0..n {
+                let row = g * j + li;
+                for k in 0..n {
+                    a[(g * k + li) * size + row] += grid.d[(k, j + 1)];
+                }
+                for (ii, &i) in group.iter().enumerate() {
+                    a[(g * j + ii) * size + row] -= h * lin.a[j][(i, l)];
+                }
+            }
+        }
+        // Its right-hand side, less the coupling to the groups solved already:
+        // (M^T)_{(k,l),(k,i)} = -h A_k[i, l] for i in an earlier group.
+        let rhs = &mut ws.rhs[..size * NC];
+        for c in 0..NC {
+            for (li, &l) in group.iter().enumerate() {
+                for k in 0..n {
+                    let mut v = ws.y[(NX * k + l, c)];
+                    for earlier in &GROUPS[..gi] {
+                        for &i in *earlier {
+                            v += h * lin.a[k][(i, l)] * ws.y[(NX * k + i, c)];
+                        }
+                    }
+                    rhs[c * size + g * k + li] = v;
+                }
+            }
+        }
+        if !solve_slices(size, a, NC, rhs) {
+            return Err(GuidanceError::Singular {
+                what: "collocation matrix",
+            });
+        }
+        for c in 0..NC {
+            for (li, &l) in group.iter().enumerate() {
+                for k in 0..n {
+                    ws.y[(NX * k + l, c)] = rhs[c * size + g * k + li];
+                }
+            }
+        }
+    }
+    assemble_g(grid, lin, ws)
+}
+
+/// The same sensitivity by one dense LU of the whole `7N x 7N` collocation matrix: the
+/// reference the structured path is tested against, and its fallback.
+pub fn sensitivity_dense(
     grid: &LgGrid,
     lin: &LinearModel,
     ws: &mut SensitivityWorkspace,
@@ -129,6 +233,17 @@ pub fn sensitivity(
             what: "collocation matrix",
         });
     }
+    assemble_g(grid, lin, ws)
+}
+
+/// `G` from the adjoint solution `Y` held in the workspace.
+fn assemble_g(
+    grid: &LgGrid,
+    lin: &LinearModel,
+    ws: &mut SensitivityWorkspace,
+) -> Result<(), GuidanceError> {
+    let n = grid.n;
+    let h = lin.h;
     ws.g.fill(0.0);
     for k in 0..n {
         for c in 0..NC {
@@ -188,20 +303,51 @@ pub fn solve_condensed(
     let (gp, bp) = take(&spec.primary);
     let (gs, bs) = take(&spec.secondary);
     let sigma = spec.secondary_weight;
-    let mut hm = DMatrix::from_diagonal(w);
-    let mut q = w.component_mul(z0);
-    if !spec.secondary.is_empty() && sigma > 0.0 {
-        hm += gs.transpose() * &gs * sigma;
-        q += gs.transpose() * &bs * sigma;
+    // H = W + sigma G_s'G_s is a diagonal plus a rank-|s| term: apply its inverse by the
+    // Woodbury identity, H^-1 v = W^-1 v - W^-1 G_s' (I/sigma + G_s W^-1 G_s')^-1 G_s W^-1 v,
+    // which needs only an |s| x |s| solve.
+    if w.iter().any(|&v| !(v > 0.0 && v.is_finite())) {
+        return Err(GuidanceError::Singular {
+            what: "cost weights",
+        });
     }
-    let chol = hm.cholesky().ok_or(GuidanceError::Singular {
+    let winv = w.map(|v| 1.0 / v);
+    let with_secondary = !spec.secondary.is_empty() && sigma > 0.0;
+    let mut q = w.component_mul(z0);
+    let (gs_w, ss_lu) = if with_secondary {
+        q += gs.transpose() * &bs * sigma;
+        let mut gs_w = gs.clone();
+        for j in 0..nz {
+            gs_w.column_mut(j).scale_mut(winv[j]);
+        }
+        let mut ss = &gs_w * gs.transpose();
+        for i in 0..ss.nrows() {
+            ss[(i, i)] += 1.0 / sigma;
+        }
+        (Some(gs_w), Some(ss.lu()))
+    } else {
+        (None, None)
+    };
+    let apply_hinv = |v: &DVector<f64>| -> Option<DVector<f64>> {
+        let mut out = v.component_mul(&winv);
+        if let (Some(gs_w), Some(lu)) = (&gs_w, &ss_lu) {
+            let t = lu.solve(&(gs_w * v))?;
+            out -= gs_w.transpose() * t;
+        }
+        Some(out)
+    };
+    let singular = GuidanceError::Singular {
         what: "cost Hessian",
-    })?;
-    let hq = chol.solve(&q);
+    };
+    let hq = apply_hinv(&q).ok_or(singular.clone())?;
     if spec.primary.is_empty() {
         return Ok(hq);
     }
-    let hgp = chol.solve(&gp.transpose());
+    let mut hgp = DMatrix::zeros(nz, gp.nrows());
+    for r in 0..gp.nrows() {
+        let col = apply_hinv(&gp.row(r).transpose()).ok_or(singular.clone())?;
+        hgp.set_column(r, &col);
+    }
     let s = &gp * &hgp;
     let rhs = &bp - &gp * &hq;
     let mu = s.lu().solve(&rhs).ok_or(GuidanceError::Singular {
@@ -493,6 +639,20 @@ mod tests {
         }
         eprintln!("N={n} worst relative G error {worst:e}");
         let _ = &s.pred;
+    }
+
+    #[test]
+    fn structured_sensitivity_equals_the_dense_solve() {
+        for n in [2usize, 5, 10, 24] {
+            let s = setup(n);
+            let mut a = SensitivityWorkspace::with_nodes(n);
+            let mut b = SensitivityWorkspace::with_nodes(n);
+            sensitivity(&s.grid, &s.lin, &mut a).unwrap();
+            sensitivity_dense(&s.grid, &s.lin, &mut b).unwrap();
+            let err = (&a.g - &b.g).abs().max() / b.g.abs().max();
+            assert!(err < 1e-11, "N={n}: {err:e}");
+            assert!(s.lin.a.iter().all(block_triangular));
+        }
     }
 
     fn forms_agree(spec: &CorrectionSpec) {

@@ -3,7 +3,7 @@
 //! so that the node states are exact integration states.
 
 use shared_types::dynamics::derivative;
-use shared_types::rk4::{all_finite, rk4_step};
+use shared_types::rk4::all_finite;
 use shared_types::state::{Control, State};
 use shared_types::vehicle::Propulsion;
 
@@ -64,6 +64,10 @@ impl PredictionModel {
 }
 
 /// The predicted trajectory at the LG node times and at the cut-off.
+///
+/// It also caches the Lagrange basis at every RK4 stage time of the horizon: the stage times
+/// are fixed fractions of the normalised horizon, so the control at a stage is a dot product
+/// with the node values instead of a barycentric evaluation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prediction {
     /// State at each LG node time.
@@ -74,6 +78,9 @@ pub struct Prediction {
     pub f: Vec<State>,
     /// State at the cut-off `tf`.
     pub xf: State,
+    /// Lagrange basis at the stage points, `(points) x N`, for `basis_key = (N, substeps)`.
+    basis: Vec<f64>,
+    basis_key: (usize, usize),
 }
 
 impl Prediction {
@@ -84,8 +91,50 @@ impl Prediction {
             u: vec![Control::zeros(); n],
             f: vec![State::zeros(); n],
             xf: State::zeros(),
+            basis: Vec::new(),
+            basis_key: (0, 0),
         }
     }
+
+    /// Fills the basis cache for `grid` and `substeps` if it is not already.
+    fn ensure_basis(&mut self, grid: &LgGrid, substeps: usize) {
+        let n = grid.n;
+        if self.basis_key == (n, substeps) {
+            return;
+        }
+        let per_segment = 2 * substeps;
+        let points = (n + 1) * per_segment + 1;
+        self.basis = vec![0.0; points * n];
+        let mut tau_prev = -1.0;
+        let mut idx = 0;
+        for k in 0..=n {
+            let tau_next = if k < n { grid.tau[k] } else { 1.0 };
+            let dtau = (tau_next - tau_prev) / substeps as f64;
+            for s in 0..substeps {
+                for half in 0..2 {
+                    let tau = tau_prev + (s as f64 + 0.5 * half as f64) * dtau;
+                    grid.lagrange_weights_at(tau, &mut self.basis[idx * n..(idx + 1) * n]);
+                    idx += 1;
+                }
+            }
+            tau_prev = tau_next;
+        }
+        grid.lagrange_weights_at(1.0, &mut self.basis[idx * n..(idx + 1) * n]);
+        self.basis_key = (n, substeps);
+    }
+}
+
+/// The control at stage point `idx` of the cached basis.
+#[inline]
+fn stage_control(basis: &[f64], idx: usize, u: &[[f64; 2]]) -> Control {
+    let n = u.len();
+    let w = &basis[idx * n..(idx + 1) * n];
+    let (mut a, mut b) = (0.0, 0.0);
+    for (wk, uk) in w.iter().zip(u) {
+        a += wk * uk[0];
+        b += wk * uk[1];
+    }
+    Control::new(a, b)
 }
 
 /// Integrates from `x0` at `profile.t0_s` to `profile.tf_s`, writing into `out`.
@@ -112,32 +161,41 @@ pub fn predict(
     if out.x.len() != n {
         *out = Prediction::with_nodes(n);
     }
+    if profile.u.len() != n {
+        return Err(GuidanceError::BadHorizon {
+            t0_s: t0,
+            tf_s: tf,
+        });
+    }
     let h = 0.5 * (tf - t0);
-    let rhs = |t: f64, x: &State| {
-        let u = profile.eval(grid, t);
-        derivative(x, &model.effective(&u), &model.propulsion)
-    };
     let substeps = model.substeps.max(1);
+    out.ensure_basis(grid, substeps);
+    let f = |x: &State, u: &Control| derivative(x, &model.effective(u), &model.propulsion);
     let mut x = *x0;
-    let mut t_prev = t0;
+    let mut tau_prev = -1.0;
+    let mut idx = 0;
     for k in 0..=n {
-        let t_next = if k < n {
-            t0 + (grid.tau[k] + 1.0) * h
-        } else {
-            tf
-        };
-        let dt = (t_next - t_prev) / substeps as f64;
-        for s in 0..substeps {
-            // Time from the segment start times the step index: no accumulated float time.
-            x = rk4_step(rhs, t_prev + s as f64 * dt, &x, dt);
+        let tau_next = if k < n { grid.tau[k] } else { 1.0 };
+        let dt = (tau_next - tau_prev) * h / substeps as f64;
+        for _ in 0..substeps {
+            // RK4 with the controls at the step's start, middle and end from the cache.
+            let u0 = stage_control(&out.basis, idx, &profile.u);
+            let um = stage_control(&out.basis, idx + 1, &profile.u);
+            let u1 = stage_control(&out.basis, idx + 2, &profile.u);
+            let k1 = f(&x, &u0);
+            let k2 = f(&(x + k1 * (0.5 * dt)), &um);
+            let k3 = f(&(x + k2 * (0.5 * dt)), &um);
+            let k4 = f(&(x + k3 * dt), &u1);
+            x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+            idx += 2;
         }
         if k < n {
             let u = Control::new(profile.u[k][0], profile.u[k][1]);
             out.x[k] = x;
             out.u[k] = u;
-            out.f[k] = derivative(&x, &model.effective(&u), &model.propulsion);
+            out.f[k] = f(&x, &u);
         }
-        t_prev = t_next;
+        tau_prev = tau_next;
     }
     if !all_finite(&x) {
         return Err(GuidanceError::NonFinite {

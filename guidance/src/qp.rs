@@ -31,28 +31,37 @@ use crate::error::GuidanceError;
 /// Default weight `rho_s` of the terminal slack (per scaled miss squared). With no bound
 /// active the slack, and the step's departure from the linear solve, are `O(1 / rho_s)`: on the
 /// Table 3 test problem `5.5e2 / rho_s` relative, i.e. 5.5e-8 at 1e9 (1e6 would give 5.5e-5).
-/// Larger is not free: `1 / rho_s` must stay well above [`STATIC_REG`].
+/// Larger is not free: `1 / rho_s` must stay well above [`STATIC_REG`] (the sweep below solves
+/// everything for `rho_s` from 1e6 to 1e11).
 pub const DEFAULT_SLACK_WEIGHT: f64 = 1e9;
 
 /// An inequality row counts as active when its slack (in the row's own units: rad for node and
 /// rate rows, `t_ref` for the `dtf` rows) is below this.
 pub const ACTIVE_TOL: f64 = 1e-7;
 
+// Clarabel settings. Each was chosen on a sweep of 2700 problems of the test setup (three specs,
+// misses from 1e-3 to 1e3 times the test's, bounds from none active to +-0.1 rad and 0.5 deg/s
+// with the current profile far outside them): with these, all solve, in at most 29 iterations.
+
 /// Clarabel's duality gap tolerances, absolute and relative (default 1e-8).
 pub const TOL_GAP: f64 = 1e-10;
 
 /// Clarabel's feasibility tolerance, left at its default. Clarabel also stops with
 /// `InsufficientProgress` when a residual above `100 tol_feas` grows 100-fold in one iteration,
-/// so a tighter `tol_feas` turns harmless round-off jumps into failures once bounds are active
-/// (1e-10: 18 of 1152 sweep problems failed, 1e-9: 4, 1e-8: none).
+/// so a tighter `tol_feas` turns round-off jumps into failures once bounds are active
+/// (sweep at the default slack weight: 1e-10 failed 47 problems, 1e-9 5, 1e-8 none).
 pub const TOL_FEAS: f64 = 1e-8;
 
-/// Clarabel's static KKT regularisation (default 1e-8). The equality rows act in the KKT system
-/// like `-1 / rho_s` on the diagonal; a regularisation of 1e-8 swamps that at `rho_s = 1e9`, the
-/// search directions go wrong and a third of the problems with active bounds ended
-/// `InsufficientProgress`. 1e-12 solved all 1152 sweep problems for `rho_s` in 1e6..1e10; 1e-14
-/// is too small (the factorisation fails).
-pub const STATIC_REG: f64 = 1e-12;
+/// Clarabel's static KKT regularisation (default 1e-8). The slacked equality rows act in the KKT
+/// system like `-1 / rho_s` on the diagonal, and the default swamps that at `rho_s = 1e9`: 717 of
+/// the sweep's problems failed (`InsufficientProgress`). 1e-10 failed 1 with tails to 70
+/// iterations, 1e-12 none (at most 39 iterations), 1e-14 is too small again (~200 failures).
+pub const STATIC_REG: f64 = 3e-13;
+
+/// Absolute tolerance of Clarabel's iterative refinement (default 1e-12). When bounds keep the
+/// conditions out of reach the multipliers are `~rho_s |s|` (1e9 and more) and the default stops
+/// refining too early: a few problems then crawl for 50-80 iterations.
+pub const REFINE_ABSTOL: f64 = 1e-16;
 
 /// The bounds and solver limits of one QP correction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -214,7 +223,7 @@ fn validate(
     positive("dtf_max_s", bounds.dtf_max_s)?;
     positive("slack_weight", bounds.slack_weight)?;
     // The time limit may be infinite (Clarabel's default), but not NaN or <= 0.
-    if !(bounds.time_limit_s > 0.0) {
+    if bounds.time_limit_s.is_nan() || bounds.time_limit_s <= 0.0 {
         return Err(setup_err(format!(
             "time_limit_s = {} must be > 0",
             bounds.time_limit_s
@@ -300,9 +309,6 @@ pub fn solve_qp(
         p_val.push(bounds.slack_weight);
         p_colptr.push(p_row.len());
     }
-    let kscale: f64 = std::env::var("QP_K").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
-    let p_val: Vec<f64> = p_val.iter().map(|v| v * kscale).collect();
-    for v in q.iter_mut() { *v *= kscale; }
     let p = CscMatrix::new(nx, nx, p_colptr, p_row, p_val);
 
     // Rows: primary equalities, node bounds (upper, lower per unknown), rate bounds (upper,
@@ -356,16 +362,16 @@ pub fn solve_qp(
         b[r] = dpsi[c];
     }
     for (k, uk) in u.iter().enumerate() {
-        for c in 0..NU {
+        for (c, &v) in uk.iter().enumerate() {
             let j = NU * k + c;
-            b[base_node + 2 * j] = bounds.u_max[c] - uk[c];
-            b[base_node + 2 * j + 1] = uk[c] - bounds.u_min[c];
+            b[base_node + 2 * j] = bounds.u_max[c] - v;
+            b[base_node + 2 * j + 1] = v - bounds.u_min[c];
         }
     }
-    for k in 0..n - 1 {
-        let lim = bounds.rate_max_rps * (node_t_s[k + 1] - node_t_s[k]);
-        for c in 0..NU {
-            let du = u[k + 1][c] - u[k][c];
+    for (k, (pair, tp)) in u.windows(2).zip(node_t_s.windows(2)).enumerate() {
+        let lim = bounds.rate_max_rps * (tp[1] - tp[0]);
+        for (c, (u0, u1)) in pair[0].iter().zip(&pair[1]).enumerate() {
+            let du = u1 - u0;
             let r = base_rate + 2 * (NU * k + c);
             b[r] = lim - du;
             b[r + 1] = lim + du;
@@ -384,18 +390,15 @@ pub fn solve_qp(
     cones.push(SupportedConeT::NonnegativeConeT(m - np));
 
     let settings = DefaultSettingsBuilder::default()
-        .verbose(std::env::var("QP_VERBOSE").is_ok())
+        .verbose(false)
         .time_limit(bounds.time_limit_s)
         .max_iter(bounds.max_iter)
         .tol_gap_abs(TOL_GAP)
         .tol_gap_rel(TOL_GAP)
         .tol_feas(TOL_FEAS)
         .static_regularization_constant(STATIC_REG)
+        .iterative_refinement_abstol(REFINE_ABSTOL)
         .equilibrate_enable(true)
-        .equilibrate_max_iter(std::env::var("QP_EQIT").ok().and_then(|v| v.parse().ok()).unwrap_or(10))
-        .equilibrate_max_scaling(std::env::var("QP_EQMAX").ok().and_then(|v| v.parse().ok()).unwrap_or(1e4))
-        .equilibrate_min_scaling(1.0 / std::env::var("QP_EQMAX").ok().and_then(|v| v.parse().ok()).unwrap_or(1e4))
-        .max_step_fraction(std::env::var("QP_STEP").ok().and_then(|v| v.parse().ok()).unwrap_or(0.99))
         // Every bound is finite, so presolve (which drops infinite rows) has nothing to do.
         .presolve_enable(false)
         .build()
@@ -810,10 +813,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn every_problem_of_a_sweep_of_misses_and_bounds_solves() {
-        // Regression for the settings: with Clarabel's default static regularisation (1e-8)
-        // about a third of these problems with active bounds end InsufficientProgress.
+    /// Solves the test problem for every combination of spec, miss scale (times [`DPSI`], in
+    /// three sign patterns) and bounds; returns the worst iteration count.
+    fn sweep(scales: &[f64], slack_weight: f64) -> u32 {
         let s = setup();
         let specs = [
             total_effort_all_six(),
@@ -830,8 +832,8 @@ mod tests {
         let mut worst = 0;
         for spec in &specs {
             let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
-            for scale in [1e-3, 0.2, 3.0, 200.0] {
-                for flip in 0..2 {
+            for &scale in scales {
+                for flip in 0..3 {
                     let mut d = DPSI;
                     for (i, v) in d.iter_mut().enumerate() {
                         *v *= if (i + flip) % 3 == 0 { -scale } else { scale };
@@ -839,6 +841,7 @@ mod tests {
                     for (umax, rate, dtf) in [
                         (3.0, 10.0, 1e3),
                         (30.0 * DEG, 20.0 * DEG, 10.0),
+                        (20.0 * DEG, 5.0 * DEG, 2.0),
                         (8.0 * DEG, 2.0 * DEG, 0.5),
                         (0.1, 0.5 * DEG, 0.01),
                     ] {
@@ -847,8 +850,9 @@ mod tests {
                             u_max: [umax, umax],
                             rate_max_rps: rate,
                             dtf_max_s: dtf,
+                            slack_weight,
                             time_limit_s: f64::INFINITY,
-                            ..QpBounds::default()
+                            max_iter: 500,
                         };
                         let r = solve_qp(
                             spec,
@@ -864,7 +868,7 @@ mod tests {
                         match r {
                             Ok(q) => worst = worst.max(q.iterations),
                             Err(e) => panic!(
-                                "{:?} scale {scale} flip {flip} umax {umax}: {e}",
+                                "{:?} scale {scale} flip {flip} umax {umax} rho {slack_weight:e}: {e}",
                                 spec.primary
                             ),
                         }
@@ -872,90 +876,33 @@ mod tests {
                 }
             }
         }
+        worst
+    }
+
+    #[test]
+    fn every_problem_of_a_sweep_of_misses_and_bounds_solves_within_the_iteration_limit() {
+        // Regression for the solver settings. With Clarabel's defaults (static regularisation
+        // 1e-8, refinement abstol 1e-12) problems here end InsufficientProgress, and the misses
+        // near 200x (out of reach inside the tight bounds) took 77 iterations.
+        let worst = sweep(&[1e-3, 0.2, 3.0, 200.0, 200.8, 210.8], DEFAULT_SLACK_WEIGHT);
         eprintln!("worst iterations {worst}");
+        assert!(worst < 35, "{worst} iterations");
         assert!(worst < QpBounds::default().max_iter);
     }
 
+    /// The full sweep behind the settings' choice (2700 problems per slack weight; ~1 s per
+    /// weight in release): `cargo test --release -p guidance --lib qp -- --ignored`.
     #[test]
     #[ignore]
-    fn dense_sweep() {
-        let s = setup();
-        let spec = total_effort_all_six();
-        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
-        let mut hist = std::collections::BTreeMap::new();
-        for si in 0..60 {
-            let scale = if si < 30 { 200.0 * (1.0 + 0.002 * si as f64) } else { 10f64.powf(-3.0 + 6.0 * (si - 30) as f64 / 29.0) };
-            for flip in 0..3 {
-                let mut d = DPSI;
-                for (i, v) in d.iter_mut().enumerate() {
-                    *v *= if (i + flip) % 3 == 0 { -scale } else { scale };
-                }
-                for (umax, rate, dtf) in [(30.0 * DEG, 20.0 * DEG, 10.0), (8.0 * DEG, 2.0 * DEG, 0.5), (0.1, 0.5 * DEG, 0.01)] {
-                    let b = QpBounds { u_min: [-umax, -umax], u_max: [umax, umax], rate_max_rps: rate, dtf_max_s: dtf, time_limit_s: f64::INFINITY, max_iter: 500, slack_weight: std::env::var("RHO").ok().and_then(|v| v.parse().ok()).unwrap_or(DEFAULT_SLACK_WEIGHT), ..QpBounds::default() };
-                    let r = solve_qp(&spec, &s.g, &w, &z0, &d, &s.profile.u, &s.node_t, s.t_ref, &b);
-                    let key = match &r { Ok(q) => q.iterations / 10 * 10, Err(_) => 9999 };
-                    *hist.entry(key).or_insert(0) += 1;
-                    if key >= 40 { eprintln!("scale {scale:.3e} flip {flip} umax {umax:.3}: {:?}", r.as_ref().map(|q| (q.iterations, q.status.clone()))); }
-                }
-            }
-        }
-        eprintln!("{hist:?}");
-    }
-
-    #[test]
-    #[ignore]
-    fn hard_one() {
-        let s = setup();
-        let spec = total_effort_all_six();
-        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
-        let mut d = DPSI;
-        for (i, v) in d.iter_mut().enumerate() {
-            *v *= if (i + 1) % 3 == 0 { -200.0 } else { 200.0 };
-        }
-        let b = QpBounds { u_min: [-8.0 * DEG; 2], u_max: [8.0 * DEG; 2], rate_max_rps: 2.0 * DEG, dtf_max_s: 0.5, time_limit_s: f64::INFINITY, max_iter: 500, ..QpBounds::default() };
-        let r = solve_qp(&spec, &s.g, &w, &z0, &d, &s.profile.u, &s.node_t, s.t_ref, &b);
-        eprintln!("{:?}", r.map(|q| (q.iterations, q.slack)));
-    }
-
-    #[test]
-    #[ignore]
-    fn timing() {
-        let s = setup();
-        for spec in [total_effort_all_six(), primary_secondary()] {
-            let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
-            for b in [
-                QpBounds::default(),
-                QpBounds {
-                    u_min: [-8.0 * DEG; 2],
-                    u_max: [8.0 * DEG; 2],
-                    rate_max_rps: DEG,
-                    dtf_max_s: 0.02,
-                    ..QpBounds::default()
-                },
-            ] {
-                let t = std::time::Instant::now();
-                let mut it = 0;
-                for _ in 0..200 {
-                    it = solve_qp(
-                        &spec,
-                        &s.g,
-                        &w,
-                        &z0,
-                        &DPSI,
-                        &s.profile.u,
-                        &s.node_t,
-                        s.t_ref,
-                        &b,
-                    )
-                    .unwrap()
-                    .iterations;
-                }
-                eprintln!(
-                    "{:?}: {:?} per solve, {it} iterations",
-                    spec.primary,
-                    t.elapsed() / 200
-                );
-            }
+    fn full_sweep_solves_everything_for_slack_weights_1e6_to_1e11() {
+        let mut scales: Vec<f64> = (0..20)
+            .map(|i| 200.0 * (1.0 + 0.002 * f64::from(i)))
+            .collect();
+        scales.extend((0..40).map(|i| 10f64.powf(-3.0 + 6.0 * f64::from(i) / 39.0)));
+        for rho in [1e6, 1e8, 1e9, 1e10, 1e11] {
+            let worst = sweep(&scales, rho);
+            eprintln!("rho {rho:e}: worst iterations {worst}");
+            assert!(worst < 35, "rho {rho:e}: {worst} iterations");
         }
     }
 }

@@ -99,7 +99,10 @@ impl PmpcSettings {
             max_step_rad: g.max_step_deg.to_radians(),
             max_dtf_s: g.max_dtf_s,
             max_corrections: g.max_corrections_per_cycle,
-            substeps: 8,
+            // RK4 sub-steps per segment: at N = 10 four give a terminal prediction error of
+            // ~1e-5 m and ~4e-6 m/s against a converged integration, 1e5 below the gate
+            // tolerances (tests/closed_loop.rs measures it).
+            substeps: 4,
             vehicle: s.vehicle,
             bounds: ActuatorBounds {
                 u_min: [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()],

@@ -383,7 +383,11 @@ mod tests {
         assert!(footer[1].ends_with(&format!("Total count    = {:12}]", 10_001)));
         assert_eq!(
             footer[2],
-            format!("#[Buckets = {:12}, SubBuckets     = {:12}]", h.buckets(), 2048)
+            format!(
+                "#[Buckets = {:12}, SubBuckets     = {:12}]",
+                h.buckets(),
+                2048
+            )
         );
         let rows = &lines[2..lines.len() - 3];
         assert!(rows.len() > 20);
@@ -409,7 +413,12 @@ mod tests {
             .iter()
             .find(|r| r.split_whitespace().nth(1) == Some("0.500000000000"))
             .unwrap();
-        let v: f64 = median_row.split_whitespace().next().unwrap().parse().unwrap();
+        let v: f64 = median_row
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
         assert!((v - 5000.0).abs() < 10.0, "{median_row}");
     }
 

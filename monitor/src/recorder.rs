@@ -402,10 +402,7 @@ pub(crate) mod tests {
         };
         assert!(r.on_tick(&t1));
         // tick 2: same command, not due.
-        assert!(r.on_tick(&TickReport {
-            deadline: 0,
-            ..t1
-        }));
+        assert!(r.on_tick(&TickReport { deadline: 0, ..t1 }));
         // tick 3: due, missed, negative slack; the previous command is still flown.
         let t3 = TickReport {
             seq: 3,
@@ -443,7 +440,10 @@ pub(crate) mod tests {
         assert_eq!(c.negative_slack, 1);
         assert_eq!(h.deadline_slack.len(), 1);
         assert_eq!(h.deadline_overrun.len(), 1);
-        assert!(h.deadline_overrun.equivalent(h.deadline_overrun.max(), 700_000));
+        assert!(
+            h.deadline_overrun
+                .equivalent(h.deadline_overrun.max(), 700_000)
+        );
         assert_eq!(c.commands_applied, 2);
         assert_eq!(h.command_to_plant.len(), 2);
         assert_eq!(h.end_to_end.len(), 1);
@@ -562,7 +562,13 @@ pub(crate) mod tests {
         assert_eq!(r.counters.rejected_messages, 10);
         assert!(matches!(
             r.last_rejection,
-            Some((Kind::Cycle, RejectReason::InvalidCode { field: "status", .. }))
+            Some((
+                Kind::Cycle,
+                RejectReason::InvalidCode {
+                    field: "status",
+                    ..
+                }
+            ))
         ));
     }
 

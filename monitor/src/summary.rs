@@ -176,7 +176,10 @@ pub fn report_text(s: &Summary) -> String {
     }
     match s.terminal.cutoff_s {
         Some(t) => {
-            let _ = writeln!(out, "\nterminal errors at cut-off t = {t:.2} s (achieved - target)");
+            let _ = writeln!(
+                out,
+                "\nterminal errors at cut-off t = {t:.2} s (achieved - target)"
+            );
         }
         None => {
             let _ = writeln!(out, "\nterminal errors: no state received");
@@ -255,7 +258,7 @@ pub fn report_text(s: &Summary) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::recorder::tests::{RUN, command, cycle, state, tick};
     use shared_types::messages::{CycleStatus, TickReport};

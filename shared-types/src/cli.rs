@@ -23,7 +23,7 @@ pub struct RunArgs {
     pub clock: ClockMode,
     /// How long to wait for a peer before giving up (lockstep) or declaring it gone, s;
     /// in (0, 3600].
-    #[arg(long = "timeout-s", default_value_t = 10.0)]
+    #[arg(long = "timeout-s", default_value_t = 10.0, allow_hyphen_values = true)]
     pub timeout_s: f64,
 }
 

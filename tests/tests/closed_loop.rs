@@ -56,3 +56,25 @@ fn debug_reference_profile() {
         eprintln!("{:.3} {:.4}", u[0].to_degrees(), u[1].to_degrees());
     }
 }
+
+#[test]
+fn debug_substeps_accuracy() {
+    use guidance::gauss::LgGrid;
+    use guidance::predict::{Prediction, PredictionModel, predict};
+    let s = Scenario::default();
+    let m = mission(&s).unwrap();
+    let grid = LgGrid::new(10).unwrap();
+    let x0 = s.initial.to_state();
+    let mut out = Prediction::with_nodes(10);
+    let truth = {
+        let model = PredictionModel::unbounded(s.vehicle.nominal(), [1.0, 1.0], 2048);
+        predict(&grid, &model, &x0, &m.reference.profile, &mut out).unwrap();
+        out.xf
+    };
+    for sub in [1, 2, 3, 4, 6, 8, 16] {
+        let model = PredictionModel::unbounded(s.vehicle.nominal(), [1.0, 1.0], sub);
+        predict(&grid, &model, &x0, &m.reference.profile, &mut out).unwrap();
+        let d = out.xf - truth;
+        eprintln!("substeps {sub}: dh {:.3e} m dV {:.3e} m/s dgamma {:.3e} deg dlon {:.3e} deg", d[0], d[3], d[4].to_degrees(), d[1].to_degrees());
+    }
+}

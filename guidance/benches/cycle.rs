@@ -1,0 +1,114 @@
+//! One guidance cycle (predict + linearise + solve) in linear and QP mode at N = 10, 20, 40,
+//! and the parts alone. Run with `cargo bench -p guidance`.
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use guidance::correction::{CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed};
+use guidance::driver::mission;
+use guidance::linearize::{LinearModel, linearize};
+use guidance::pmpc::{Measurement, Pmpc};
+use guidance::predict::{Prediction, predict};
+use guidance::scaling::Scaling;
+use guidance::settings::PmpcSettings;
+use nalgebra::Vector3;
+use shared_types::dynamics::sensed_acceleration;
+use shared_types::scenario::{Scenario, SolveMode};
+use shared_types::state::Control;
+use std::hint::black_box;
+
+/// A guidance instance and a measurement that needs a correction: 10 % thrust loss seen at
+/// t = 5 s on the reference trajectory.
+fn setup(n: usize, mode: SolveMode) -> (Pmpc, Measurement) {
+    let mut s = Scenario::default();
+    s.guidance.nodes = n;
+    s.guidance.mode = mode;
+    let m = mission(&s).expect("reference");
+    let settings = PmpcSettings::from_scenario(&s);
+    let pmpc = Pmpc::new(settings, m.target, m.reference.profile.clone()).expect("pmpc");
+    let model = pmpc.model();
+    // The state at 5 s on the reference.
+    let mut p = m.reference.profile.clone();
+    p.tf_s = 5.0 * 0.0 + p.tf_s;
+    let mut x = s.initial.to_state();
+    let dt = 0.01;
+    for k in 0..500 {
+        let t = k as f64 * dt;
+        x = shared_types::rk4::rk4_step(
+            |tt, xx| shared_types::dynamics::derivative(xx, &p.eval(pmpc.grid(), tt), &model.propulsion),
+            t,
+            &x,
+            dt,
+        );
+    }
+    let u: Control = p.eval(pmpc.grid(), 5.0);
+    let a = sensed_acceleration(&x, &u, &s.vehicle.nominal().scaled(0.9));
+    let meas = Measurement {
+        t_s: 5.0,
+        x,
+        accel_sensed: Vector3::new(a.x, a.y, a.z),
+        u_flown: u,
+    };
+    (pmpc, meas)
+}
+
+fn bench_cycles(c: &mut Criterion) {
+    for n in [10usize, 20, 40] {
+        for (name, mode) in [("linear", SolveMode::Linear), ("qp", SolveMode::Qp)] {
+            let (pmpc, meas) = setup(n, mode);
+            c.bench_function(&format!("cycle/{name}/N{n}"), |b| {
+                b.iter_batched(
+                    || pmpc.clone(),
+                    |mut p| black_box(p.cycle(&meas).expect("cycle")),
+                    BatchSize::SmallInput,
+                )
+            });
+        }
+    }
+}
+
+fn bench_parts(c: &mut Criterion) {
+    for n in [10usize, 20, 40] {
+        let (pmpc, meas) = setup(n, SolveMode::Linear);
+        let grid = pmpc.grid().clone();
+        let model = pmpc.model();
+        let profile = pmpc.profile().remapped(&grid, meas.t_s, pmpc.profile().tf_s);
+        let mut pred = Prediction::with_nodes(n);
+        c.bench_function(&format!("part/predict/N{n}"), |b| {
+            b.iter(|| predict(&grid, &model, &meas.x, black_box(&profile), &mut pred).expect("predict"))
+        });
+        predict(&grid, &model, &meas.x, &profile, &mut pred).expect("predict");
+        let scaling = Scaling::at(pmpc.target());
+        let h = 0.5 * (profile.tf_s - profile.t0_s);
+        let mut lin = LinearModel::with_nodes(n);
+        c.bench_function(&format!("part/linearize/N{n}"), |b| {
+            b.iter(|| linearize(&model, black_box(&pred), &scaling, h, &mut lin))
+        });
+        let mut ws = SensitivityWorkspace::with_nodes(n);
+        c.bench_function(&format!("part/sensitivity/N{n}"), |b| {
+            b.iter(|| sensitivity(&grid, black_box(&lin), &mut ws).expect("sensitivity"))
+        });
+        let spec = CorrectionSpec {
+            primary: vec![0, 2, 3, 4, 5],
+            secondary: vec![1],
+            secondary_weight: 1e4,
+            effort_e: 0.0,
+            free_tf: true,
+            dtf_weight: 0.01,
+        };
+        let (w, z0) = spec.weights(&grid, &profile.u, lin.t_ref_s);
+        let d = miss(pmpc.target(), &pred.xf);
+        let mut dpsi = [0.0; NC];
+        for c in 0..NC {
+            dpsi[c] = d[c] / scaling.sx[c];
+        }
+        c.bench_function(&format!("part/solve_linear/N{n}"), |b| {
+            b.iter(|| solve_condensed(&spec, black_box(&ws.g), &w, &z0, &dpsi).expect("solve"))
+        });
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
+    targets = bench_cycles, bench_parts
+}
+criterion_main!(benches);

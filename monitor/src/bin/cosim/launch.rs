@@ -1,0 +1,509 @@
+//! Child process supervision: spawn, relay and log the output, wait, and stop what is left.
+//!
+//! The launcher talks to the processes only through their command lines, their exit codes
+//! and the run folder (design 2).
+
+use std::ffi::OsString;
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Read, Write};
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus, Stdio};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::signals;
+
+/// How often the children are polled.
+pub const POLL: Duration = Duration::from_millis(20);
+/// After SIGTERM, how long a child has before SIGKILL.
+pub const KILL_GRACE: Duration = Duration::from_secs(1);
+/// After a failure, how long the others have (on top of the peer timeout) to notice and exit.
+pub const FAILURE_GRACE: Duration = Duration::from_secs(2);
+/// After a child finished well, how long the others have (on top of the peer timeout) to
+/// finish too (the monitor writes its files after the last state).
+pub const FINISH_GRACE: Duration = Duration::from_secs(5);
+/// Exit status of a process that gave up on a peer.
+pub const PEER_TIMEOUT: i32 = 3;
+
+/// Where a child's stderr goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Output {
+    /// To the terminal only.
+    Inherit,
+    /// To the terminal and to `<run folder>/<name>.log`; `raw` relays every byte as it
+    /// comes (for a `\r` status line), otherwise whole lines.
+    Capture {
+        /// Relay bytes as they come rather than lines.
+        raw: bool,
+    },
+}
+
+/// One process to launch.
+#[derive(Debug, Clone)]
+pub struct ChildSpec {
+    /// Short name: `monitor`, `guidance`, `plant`.
+    pub name: &'static str,
+    /// Executable.
+    pub program: PathBuf,
+    /// Arguments.
+    pub args: Vec<OsString>,
+    /// stdout inherited (the monitor's report); otherwise it joins stderr.
+    pub inherit_stdout: bool,
+    /// Where stderr goes.
+    pub stderr: Output,
+}
+
+/// A launched child.
+#[derive(Debug)]
+struct Running {
+    name: &'static str,
+    child: std::process::Child,
+    log: Option<PathBuf>,
+    status: Option<ExitStatus>,
+    /// Stopped by the launcher after its grace period.
+    stopped: bool,
+    relay: Option<JoinHandle<()>>,
+}
+
+/// How a run of children ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Every child exited with status 0.
+    Success,
+    /// A child failed; `root` is the index of the first failure (the cause; later ones are
+    /// usually consequences).
+    Failed {
+        /// Index of the first child that failed.
+        root: usize,
+    },
+    /// The launcher got this signal.
+    Interrupted(i32),
+}
+
+/// What [`Supervisor::wait_ready`] saw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ready {
+    /// The file appeared.
+    Ready,
+    /// It did not within the time given.
+    TimedOut,
+    /// A child exited or the launcher got a signal: launch nothing more.
+    Stop,
+}
+
+/// The children of one run.
+#[derive(Debug, Default)]
+pub struct Supervisor {
+    children: Vec<Running>,
+    /// Children whose exit [`Supervisor::wait_all`] has not looked at yet.
+    unseen: Vec<usize>,
+    /// The grace the stragglers were given before they were stopped.
+    grace: Option<Duration>,
+}
+
+impl Supervisor {
+    /// Starts `spec`; its captured output goes to `log`.
+    pub fn spawn(&mut self, spec: &ChildSpec, log: &Path) -> io::Result<()> {
+        let mut cmd = Command::new(&spec.program);
+        cmd.args(&spec.args).stdin(Stdio::null());
+        let mut pipe = None;
+        let mut log_path = None;
+        match spec.stderr {
+            Output::Capture { raw } => {
+                let file = File::create(log)?;
+                let (reader, writer) = io::pipe()?;
+                if !spec.inherit_stdout {
+                    cmd.stdout(writer.try_clone()?);
+                }
+                cmd.stderr(writer);
+                pipe = Some((reader, file, raw));
+                log_path = Some(log.to_path_buf());
+            }
+            Output::Inherit => {
+                if !spec.inherit_stdout {
+                    cmd.stdout(Stdio::inherit());
+                }
+            }
+        }
+        signals::terminate_with_parent(&mut cmd);
+        let child = cmd.spawn()?;
+        // Drop our copies of the pipe's write end, or the relay never sees end-of-file.
+        drop(cmd);
+        let relay = pipe.map(|(reader, file, raw)| {
+            std::thread::spawn(move || relay(reader, file, raw))
+        });
+        self.children.push(Running {
+            name: spec.name,
+            child,
+            log: log_path,
+            status: None,
+            stopped: false,
+            relay,
+        });
+        Ok(())
+    }
+
+    /// Collects exit statuses; returns whether a child exited now.
+    fn poll(&mut self) -> bool {
+        let mut any = false;
+        for (i, c) in self.children.iter_mut().enumerate() {
+            if c.status.is_some() {
+                continue;
+            }
+            match c.child.try_wait() {
+                Ok(Some(status)) => {
+                    c.status = Some(status);
+                    self.unseen.push(i);
+                    any = true;
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    eprintln!("cosim: cannot wait for {}: {e}", c.name);
+                }
+            }
+        }
+        any
+    }
+
+    fn any_alive(&self) -> bool {
+        self.children.iter().any(|c| c.status.is_none())
+    }
+
+    /// Waits until `file` exists, for at most `timeout`; stops early when a child exits or a
+    /// signal arrives.
+    pub fn wait_ready(&mut self, file: &Path, timeout: Duration) -> Ready {
+        let start = Instant::now();
+        loop {
+            if signals::received().is_some() || self.poll() {
+                return Ready::Stop;
+            }
+            if file.exists() {
+                return Ready::Ready;
+            }
+            if start.elapsed() >= timeout {
+                return Ready::TimedOut;
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// Waits at least `min` (e.g. for a process to open its ports); stops early when a
+    /// child exits or a signal arrives.
+    pub fn settle(&mut self, min: Duration) -> Ready {
+        let start = Instant::now();
+        while start.elapsed() < min {
+            if signals::received().is_some() || self.poll() {
+                return Ready::Stop;
+            }
+            std::thread::sleep(POLL.min(min.saturating_sub(start.elapsed())));
+        }
+        Ready::Ready
+    }
+
+    /// Waits for every child. After the first exit the others get `timeout` plus
+    /// [`FAILURE_GRACE`] (if it failed) or [`FINISH_GRACE`] (if it succeeded) to exit too;
+    /// then they are stopped. A SIGINT/SIGTERM to the launcher stops them at once.
+    pub fn wait_all(&mut self, timeout: Duration) -> Verdict {
+        let mut root: Option<usize> = None;
+        let mut deadline: Option<(Instant, Duration)> = None;
+        loop {
+            if let Some(sig) = signals::received() {
+                self.stop_all();
+                return Verdict::Interrupted(sig);
+            }
+            self.poll();
+            let exited = std::mem::take(&mut self.unseen);
+            let now = Instant::now();
+            let failed: Vec<usize> = exited
+                .iter()
+                .copied()
+                .filter(|&i| !self.children[i].status.is_some_and(|s| s.success()))
+                .collect();
+            if !failed.is_empty() {
+                if root.is_none() {
+                    // Of failures seen together, a peer timeout is the consequence of the other.
+                    root = failed
+                        .iter()
+                        .copied()
+                        .find(|&i| self.children[i].status.and_then(|s| s.code()) != Some(PEER_TIMEOUT))
+                        .or(failed.first().copied());
+                }
+                let grace = timeout + FAILURE_GRACE;
+                if deadline.is_none_or(|(d, _)| now + grace < d) {
+                    deadline = Some((now + grace, grace));
+                }
+            } else if !exited.is_empty() && deadline.is_none() {
+                let grace = timeout + FINISH_GRACE;
+                deadline = Some((now + grace, grace));
+            }
+            if !self.any_alive() {
+                break;
+            }
+            if let Some((d, grace)) = deadline
+                && now >= d
+            {
+                let stuck: Vec<usize> = (0..self.children.len())
+                    .filter(|&i| self.children[i].status.is_none())
+                    .collect();
+                self.grace = Some(grace);
+                self.stop_all();
+                if root.is_none() {
+                    root = stuck.first().copied();
+                }
+                break;
+            }
+            std::thread::sleep(POLL);
+        }
+        match root {
+            None => Verdict::Success,
+            Some(root) => Verdict::Failed { root },
+        }
+    }
+
+    /// SIGTERM to every live child, SIGKILL after [`KILL_GRACE`] to those still alive.
+    pub fn stop_all(&mut self) {
+        let mut any = false;
+        for c in self.children.iter_mut().filter(|c| c.status.is_none()) {
+            c.stopped = true;
+            signals::terminate(c.child.id());
+            any = true;
+        }
+        if !any {
+            return;
+        }
+        let start = Instant::now();
+        while self.any_alive() && start.elapsed() < KILL_GRACE {
+            std::thread::sleep(POLL);
+            self.poll();
+        }
+        for c in self.children.iter_mut().filter(|c| c.status.is_none()) {
+            let _ = c.child.kill();
+            match c.child.wait() {
+                Ok(s) => c.status = Some(s),
+                Err(e) => eprintln!("cosim: cannot reap {}: {e}", c.name),
+            }
+        }
+    }
+
+    /// Stops whatever is alive and waits for the output relays to drain.
+    pub fn finish(&mut self) {
+        self.stop_all();
+        for c in &mut self.children {
+            if let Some(h) = c.relay.take() {
+                let _ = h.join();
+            }
+        }
+    }
+
+    /// The exit code of the launcher for a failed run: [`PEER_TIMEOUT`] when the first
+    /// failure was a peer timeout, otherwise 1.
+    pub fn failure_code(&self, root: usize) -> u8 {
+        let c = &self.children[root];
+        if !c.stopped && c.status.and_then(|s| s.code()) == Some(PEER_TIMEOUT) {
+            PEER_TIMEOUT as u8
+        } else {
+            1
+        }
+    }
+
+    /// Prints which children failed and how, with the last lines of the first failure's log.
+    pub fn report_failure(&self, root: usize) {
+        let first = &self.children[root];
+        eprintln!(
+            "cosim: {} failed: {}",
+            first.name,
+            self.describe(root)
+        );
+        if let Some(log) = &first.log {
+            let tail = log_tail(log, 12);
+            if tail.is_empty() {
+                eprintln!("cosim: {} wrote nothing to {}", first.name, log.display());
+            } else {
+                eprintln!("cosim: last lines of {}:", log.display());
+                for line in tail {
+                    eprintln!("  | {line}");
+                }
+            }
+        }
+        for (i, c) in self.children.iter().enumerate() {
+            if i != root && !c.status.is_some_and(|s| s.success()) {
+                eprintln!("cosim: {} also failed: {}", c.name, self.describe(i));
+            }
+        }
+    }
+
+    /// How child `i` ended, in words.
+    fn describe(&self, i: usize) -> String {
+        let c = &self.children[i];
+        let status = c.status.map_or("still running".to_string(), describe_status);
+        match (c.stopped, self.grace) {
+            (true, Some(grace)) => format!(
+                "did not exit within {:.1} s of its peer's exit; stopped by the launcher ({status})",
+                grace.as_secs_f64()
+            ),
+            (true, None) => format!("stopped by the launcher ({status})"),
+            (false, _) => status,
+        }
+    }
+}
+
+impl Drop for Supervisor {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+/// An exit status in words.
+pub fn describe_status(s: ExitStatus) -> String {
+    match (s.code(), s.signal()) {
+        (Some(0), _) => "exit status 0".to_string(),
+        (Some(2), _) => "exit status 2 (bad input)".to_string(),
+        (Some(PEER_TIMEOUT), _) => "exit status 3 (a peer is gone: timeout)".to_string(),
+        (Some(c), _) => format!("exit status {c}"),
+        (None, Some(sig)) => format!(
+            "killed by {} (signal {sig}){}",
+            signals::name(sig),
+            if s.core_dumped() { ", core dumped" } else { "" }
+        ),
+        (None, None) => format!("{s}"),
+    }
+}
+
+/// The last `n` non-empty lines of a log (a `\r` ends a line too: status lines).
+pub fn log_tail(path: &Path, n: usize) -> Vec<String> {
+    let Ok(bytes) = std::fs::read(path) else {
+        return Vec::new();
+    };
+    let text = String::from_utf8_lossy(&bytes);
+    let lines: Vec<&str> = text
+        .split(['\n', '\r'])
+        .map(str::trim_end)
+        .filter(|l| !l.is_empty())
+        .collect();
+    lines[lines.len().saturating_sub(n)..]
+        .iter()
+        .map(|l| l.to_string())
+        .collect()
+}
+
+/// Copies a child's output to the log file and to the launcher's stderr until end-of-file.
+/// Write errors are ignored: the pipe is drained whatever happens, so the child never blocks.
+fn relay(src: io::PipeReader, mut log: File, raw: bool) {
+    let emit = |log: &mut File, bytes: &[u8]| {
+        let _ = log.write_all(bytes);
+        let mut err = io::stderr().lock();
+        let _ = err.write_all(bytes);
+        let _ = err.flush();
+    };
+    if raw {
+        let mut src = src;
+        let mut buf = [0u8; 4096];
+        loop {
+            match src.read(&mut buf) {
+                Ok(0) => break,
+                Ok(n) => emit(&mut log, &buf[..n]),
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(_) => break,
+            }
+        }
+    } else {
+        let mut src = BufReader::new(src);
+        let mut line = Vec::new();
+        loop {
+            line.clear();
+            match src.read_until(b'\n', &mut line) {
+                Ok(0) => break,
+                Ok(_) => emit(&mut log, &line),
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(_) => break,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("cosim-launch-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn sh(name: &'static str, script: &str) -> ChildSpec {
+        ChildSpec {
+            name,
+            program: PathBuf::from("/bin/sh"),
+            args: vec!["-c".into(), script.into()],
+            inherit_stdout: false,
+            stderr: Output::Capture { raw: false },
+        }
+    }
+
+    #[test]
+    fn tail_splits_lines_and_status_updates() {
+        let d = temp_dir("tail");
+        let p = d.join("x.log");
+        std::fs::write(&p, b"a\nb\r\n\rstatus 1\rstatus 2\nlast").unwrap();
+        assert_eq!(log_tail(&p, 3), ["status 1", "status 2", "last"]);
+        assert_eq!(log_tail(&p, 10).len(), 5);
+        assert!(log_tail(&d.join("none.log"), 3).is_empty());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn all_succeed_and_output_is_logged() {
+        let d = temp_dir("ok");
+        let mut s = Supervisor::default();
+        s.spawn(&sh("a", "echo out; echo err >&2"), &d.join("a.log")).unwrap();
+        s.spawn(&sh("b", "sleep 0.1"), &d.join("b.log")).unwrap();
+        assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Success);
+        s.finish();
+        let log = std::fs::read_to_string(d.join("a.log")).unwrap();
+        assert!(log.contains("out\n") && log.contains("err\n"), "{log:?}");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn first_failure_is_the_root_and_stragglers_are_stopped() {
+        let d = temp_dir("fail");
+        let mut s = Supervisor::default();
+        s.spawn(&sh("hang", "exec sleep 100"), &d.join("hang.log")).unwrap();
+        s.spawn(&sh("bad", "echo boom >&2; exit 7"), &d.join("bad.log")).unwrap();
+        let start = Instant::now();
+        let v = s.wait_all(Duration::from_millis(100));
+        assert_eq!(v, Verdict::Failed { root: 1 });
+        assert_eq!(s.failure_code(1), 1);
+        // 0.1 s timeout + 2 s grace, then SIGTERM ends `sleep` at once.
+        let took = start.elapsed();
+        assert!(took >= Duration::from_millis(2100) && took < Duration::from_secs(5), "{took:?}");
+        assert!(s.children[0].stopped);
+        assert_eq!(s.children[0].status.unwrap().signal(), Some(libc::SIGTERM));
+        s.finish();
+        assert_eq!(log_tail(&d.join("bad.log"), 5), ["boom"]);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_peer_timeout_gives_status_3_unless_something_else_failed_first() {
+        let d = temp_dir("t3");
+        let mut s = Supervisor::default();
+        s.spawn(&sh("a", "exit 3"), &d.join("a.log")).unwrap();
+        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log")).unwrap();
+        assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Failed { root: 0 });
+        assert_eq!(s.failure_code(0), 3);
+        s.finish();
+
+        let mut s = Supervisor::default();
+        s.spawn(&sh("a", "kill -SEGV $$"), &d.join("a.log")).unwrap();
+        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log")).unwrap();
+        assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Failed { root: 0 });
+        assert_eq!(s.failure_code(0), 1);
+        assert!(describe_status(s.children[0].status.unwrap()).contains("SIGSEGV"));
+        s.finish();
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}

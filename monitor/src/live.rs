@@ -1,0 +1,403 @@
+//! The live loop: subscribe to the four services of a run, drain and record, watch the
+//! peers, decide when to stop. The only IPC part of the library.
+
+use std::io::Write as _;
+use std::time::{Duration, Instant, SystemTime};
+
+use iceoryx2::node::{NodeView as _, NodeWaitFailure};
+use iceoryx2::prelude::*;
+use shared_types::messages::{CycleReport, GuidanceCommand, StateSample, TickReport};
+use shared_types::service::{
+    RunId, ServiceError, Subscriber, make_node, run_config, subscriber_for,
+};
+use shared_types::state::StateDeg;
+
+use crate::recorder::Recorder;
+
+/// Node name of the monitor.
+pub const NODE_NAME: &str = "monitor";
+/// Node name of the plant, watched for liveness.
+pub const PLANT_NODE: &str = "plant";
+/// Node name of the guidance, watched for liveness (informational).
+pub const GUIDANCE_NODE: &str = "guidance";
+
+/// Timing of the live loop.
+#[derive(Debug, Clone)]
+pub struct LiveConfig {
+    /// The run to observe.
+    pub run: RunId,
+    /// Stop when no message at all arrived for this long.
+    pub timeout: Duration,
+    /// Print no status line.
+    pub quiet: bool,
+    /// Sleep between two drains of the subscribers.
+    pub poll: Duration,
+    /// Period of the node-liveness check.
+    pub liveness_period: Duration,
+    /// How long to keep draining after the final state sample and tick report.
+    pub drain_after_end: Duration,
+    /// Period of the status line.
+    pub status_period: Duration,
+}
+
+impl LiveConfig {
+    /// The defaults: poll every 0.5 ms, check liveness every 200 ms, drain 200 ms after the
+    /// end, status line every 0.5 s.
+    pub fn new(run: RunId, timeout: Duration, quiet: bool) -> Self {
+        LiveConfig {
+            run,
+            timeout,
+            quiet,
+            poll: Duration::from_micros(500),
+            liveness_period: Duration::from_millis(200),
+            drain_after_end: Duration::from_millis(200),
+            status_period: Duration::from_millis(500),
+        }
+    }
+}
+
+/// Why the live loop stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stop {
+    /// The flight reached its last sample.
+    Complete,
+    /// No message arrived for the timeout.
+    Timeout {
+        /// The timeout, s.
+        secs: f64,
+        /// Extra diagnosis (e.g. the guidance node is gone).
+        note: Option<String>,
+    },
+    /// The plant's node died or disappeared before the final sample.
+    PlantGone(String),
+    /// SIGINT or SIGTERM.
+    Signal,
+}
+
+impl Stop {
+    /// The `incomplete_reason` of the summary (`None` when complete).
+    pub fn reason(&self) -> Option<String> {
+        match self {
+            Stop::Complete => None,
+            Stop::Timeout { secs, note } => Some(match note {
+                Some(n) => format!("no message from plant for {secs} s ({n})"),
+                None => format!("no message from plant for {secs} s"),
+            }),
+            Stop::PlantGone(why) => Some(why.clone()),
+            Stop::Signal => Some("stopped by a termination signal (SIGINT/SIGTERM)".into()),
+        }
+    }
+
+    /// The process exit status: 0 complete, 3 timeout or plant gone, 130 signal.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Stop::Complete => 0,
+            Stop::Timeout { .. } | Stop::PlantGone(_) => 3,
+            Stop::Signal => 130,
+        }
+    }
+}
+
+/// What the live loop recorded.
+#[derive(Debug)]
+pub struct Outcome {
+    /// The recording.
+    pub recorder: Recorder,
+    /// Why it stopped.
+    pub stop: Stop,
+    /// Wall-clock start.
+    pub started: SystemTime,
+    /// Wall-clock length.
+    pub duration: Duration,
+    /// Samples that could not be received (iceoryx2 receive errors).
+    pub receive_errors: u64,
+}
+
+/// The one-line live status: sim time, altitude, speed, ticks, cycles, misses.
+pub fn status_line(rec: &Recorder) -> String {
+    let (t, h_km, v) = match &rec.last_state {
+        Some(s) => {
+            let d = StateDeg::from_state(&s.state());
+            (s.t_s, d.h_m / 1000.0, d.v_mps)
+        }
+        None => (0.0, 0.0, 0.0),
+    };
+    let c = &rec.counters;
+    format!(
+        "t {t:8.2} s  h {h_km:7.2} km  V {v:8.1} m/s  ticks {}  cycles {}  misses {}",
+        c.ticks, c.guidance_cycles, c.deadline_misses
+    )
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Liveness {
+    Alive,
+    Dead,
+    Absent,
+    Unknown,
+}
+
+#[derive(Debug, Default)]
+struct PeerWatch {
+    plant_seen: bool,
+    guidance_seen: bool,
+    guidance_gone: bool,
+}
+
+impl PeerWatch {
+    /// Lists the run's nodes; returns why the plant is gone, if it is.
+    fn check(&mut self, config: &Config) -> Option<String> {
+        let mut plant = Liveness::Absent;
+        let mut guidance = Liveness::Absent;
+        let merge = |slot: &mut Liveness, new: Liveness| {
+            // Any live instance wins, then a dead one; a node we cannot identify (half
+            // created, inaccessible) only keeps us from concluding "absent".
+            *slot = match (*slot, new) {
+                (Liveness::Alive, _) | (_, Liveness::Alive) => Liveness::Alive,
+                (Liveness::Dead, _) | (_, Liveness::Dead) => Liveness::Dead,
+                (Liveness::Unknown, _) | (_, Liveness::Unknown) => Liveness::Unknown,
+                _ => Liveness::Absent,
+            };
+        };
+        let listed = Node::<ipc::Service>::list(config, |state| {
+            let (name, liveness) = match &state {
+                NodeState::Alive(v) => (
+                    v.details().as_ref().map(|d| d.name().to_string()),
+                    Liveness::Alive,
+                ),
+                NodeState::Dead(v) => (
+                    v.details().as_ref().map(|d| d.name().to_string()),
+                    Liveness::Dead,
+                ),
+                // Half created or not accessible: we cannot tell whose it is.
+                NodeState::Inaccessible(_) | NodeState::Undefined(_) => (None, Liveness::Unknown),
+            };
+            match name.as_deref() {
+                Some(PLANT_NODE) => merge(&mut plant, liveness),
+                Some(GUIDANCE_NODE) => merge(&mut guidance, liveness),
+                Some(_) => {}
+                None => {
+                    merge(&mut plant, Liveness::Unknown);
+                    merge(&mut guidance, Liveness::Unknown);
+                }
+            }
+            CallbackProgression::Continue
+        });
+        if listed.is_err() {
+            return None;
+        }
+        match guidance {
+            Liveness::Alive => self.guidance_seen = true,
+            Liveness::Dead => self.guidance_gone = true,
+            Liveness::Absent if self.guidance_seen => self.guidance_gone = true,
+            _ => {}
+        }
+        match plant {
+            Liveness::Alive => {
+                self.plant_seen = true;
+                None
+            }
+            Liveness::Dead => {
+                Some("plant process died before its last sample (iceoryx2 node dead)".into())
+            }
+            Liveness::Absent if self.plant_seen => {
+                Some("plant node gone before its last sample".into())
+            }
+            _ => None,
+        }
+    }
+
+    fn note(&self) -> Option<String> {
+        self.guidance_gone
+            .then(|| "the guidance node is gone".to_owned())
+    }
+}
+
+struct Subscribers {
+    state: Subscriber<StateSample>,
+    command: Subscriber<GuidanceCommand>,
+    tick: Subscriber<TickReport>,
+    cycle: Subscriber<CycleReport>,
+}
+
+/// Drains one subscriber into `record`; returns (messages, receive errors).
+fn drain_one<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+    sub: &Subscriber<T>,
+    rec: &mut Recorder,
+    record: fn(&mut Recorder, &T) -> bool,
+) -> (u64, u64) {
+    let mut n = 0;
+    loop {
+        match sub.receive() {
+            Ok(Some(sample)) => {
+                let value = *sample.payload();
+                drop(sample);
+                record(rec, &value);
+                n += 1;
+            }
+            Ok(None) => return (n, 0),
+            Err(_) => return (n, 1),
+        }
+    }
+}
+
+impl Subscribers {
+    fn drain(&self, rec: &mut Recorder) -> (u64, u64) {
+        let parts = [
+            drain_one(&self.state, rec, Recorder::on_state),
+            drain_one(&self.command, rec, Recorder::on_command),
+            drain_one(&self.tick, rec, Recorder::on_tick),
+            drain_one(&self.cycle, rec, Recorder::on_cycle),
+        ];
+        parts
+            .iter()
+            .fold((0, 0), |(n, e), (pn, pe)| (n + pn, e + pe))
+    }
+}
+
+/// Creates the monitor's node and subscribers and records until the flight ends, the peers
+/// go silent or die, or a termination signal arrives. Fails only while setting up.
+pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
+    let node = make_node(&cfg.run, NODE_NAME)?;
+    // The first wait installs iceoryx2's signal handler: from here on SIGINT/SIGTERM are
+    // recorded and reported by `node.wait()` instead of killing the process.
+    let early_signal = matches!(
+        node.wait(Duration::ZERO),
+        Err(NodeWaitFailure::TerminationRequest)
+    );
+    let subs = Subscribers {
+        state: subscriber_for::<StateSample>(&node)?,
+        command: subscriber_for::<GuidanceCommand>(&node)?,
+        tick: subscriber_for::<TickReport>(&node)?,
+        cycle: subscriber_for::<CycleReport>(&node)?,
+    };
+    let config = run_config(&cfg.run);
+    let mut rec = Recorder::new(cfg.run.hash());
+    let started = SystemTime::now();
+    let start = Instant::now();
+    let mut last_message = start;
+    let mut next_liveness = start + cfg.liveness_period;
+    let mut next_status = start + cfg.status_period;
+    let mut end_at: Option<Instant> = None;
+    let mut watch = PeerWatch::default();
+    let mut receive_errors = 0;
+    let mut status_shown = false;
+    let mut stderr = std::io::stderr();
+
+    let stop = loop {
+        if early_signal {
+            break Stop::Signal;
+        }
+        let (n, errors) = subs.drain(&mut rec);
+        receive_errors += errors;
+        let now = Instant::now();
+        if n > 0 {
+            last_message = now;
+        }
+        if end_at.is_none() && rec.flight_complete() {
+            end_at = Some(now + cfg.drain_after_end);
+        }
+        match end_at {
+            Some(t) if now >= t => break Stop::Complete,
+            Some(_) => {}
+            None => {
+                if now.duration_since(last_message) >= cfg.timeout {
+                    break Stop::Timeout {
+                        secs: cfg.timeout.as_secs_f64(),
+                        note: watch.note(),
+                    };
+                }
+                if now >= next_liveness {
+                    next_liveness = now + cfg.liveness_period;
+                    if let Some(why) = watch.check(&config) {
+                        // What the plant sent before it went is already queued: take it.
+                        let (_, errors) = subs.drain(&mut rec);
+                        receive_errors += errors;
+                        if !rec.flight_complete() {
+                            break Stop::PlantGone(why);
+                        }
+                    }
+                }
+            }
+        }
+        if !cfg.quiet && now >= next_status {
+            next_status = now + cfg.status_period;
+            let _ = write!(stderr, "\r{}  ", status_line(&rec));
+            let _ = stderr.flush();
+            status_shown = true;
+        }
+        match node.wait(cfg.poll) {
+            Ok(()) => {}
+            Err(NodeWaitFailure::TerminationRequest) => {
+                let (_, errors) = subs.drain(&mut rec);
+                receive_errors += errors;
+                // A signal after the end of the flight (e.g. a launcher cleaning up during
+                // the final drain) does not make the recording incomplete.
+                break if rec.flight_complete() {
+                    Stop::Complete
+                } else {
+                    Stop::Signal
+                };
+            }
+            // A signal interrupted the sleep; if it was SIGINT/SIGTERM the next wait reports
+            // it (iceoryx2 keeps the last signal until it is asked for it).
+            Err(NodeWaitFailure::Interrupt) => {}
+        }
+    };
+    if status_shown {
+        let _ = writeln!(stderr, "\r{}  ", status_line(&rec));
+    }
+    Ok(Outcome {
+        recorder: rec,
+        stop,
+        started,
+        duration: start.elapsed(),
+        receive_errors,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recorder::tests::{RUN, state};
+
+    #[test]
+    fn stop_reasons_and_exit_codes() {
+        assert_eq!(Stop::Complete.reason(), None);
+        assert_eq!(Stop::Complete.exit_code(), 0);
+        let t = Stop::Timeout {
+            secs: 10.0,
+            note: None,
+        };
+        assert_eq!(t.reason().unwrap(), "no message from plant for 10 s");
+        assert_eq!(t.exit_code(), 3);
+        let t = Stop::Timeout {
+            secs: 0.5,
+            note: Some("the guidance node is gone".into()),
+        };
+        assert!(
+            t.reason()
+                .unwrap()
+                .starts_with("no message from plant for 0.5 s (")
+        );
+        assert!(
+            Stop::PlantGone("plant node gone".into())
+                .reason()
+                .unwrap()
+                .contains("plant")
+        );
+        assert_eq!(Stop::PlantGone(String::new()).exit_code(), 3);
+        assert_eq!(Stop::Signal.exit_code(), 130);
+    }
+
+    #[test]
+    fn status_line_shows_the_flight() {
+        let mut r = Recorder::new(RUN);
+        assert!(status_line(&r).contains("ticks 0"));
+        r.on_state(&state(150, false));
+        let line = status_line(&r);
+        assert!(line.contains("t     1.50 s"), "{line}");
+        assert!(line.contains("km") && line.contains("5650.0 m/s"), "{line}");
+        assert!(!line.contains('\n'));
+    }
+}
