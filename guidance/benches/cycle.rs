@@ -2,7 +2,9 @@
 //! and the parts alone. Run with `cargo bench -p guidance`.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use guidance::correction::{CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed};
+use guidance::correction::{
+    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed,
+};
 use guidance::driver::mission;
 use guidance::linearize::{LinearModel, linearize};
 use guidance::pmpc::{Measurement, Pmpc};
@@ -27,13 +29,15 @@ fn setup(n: usize, mode: SolveMode) -> (Pmpc, Measurement) {
     let model = pmpc.model();
     // The state at 5 s on the reference.
     let mut p = m.reference.profile.clone();
-    p.tf_s = 5.0 * 0.0 + p.tf_s;
+    p.tf_s += 5.0 * 0.0;
     let mut x = s.initial.to_state();
     let dt = 0.01;
     for k in 0..500 {
         let t = k as f64 * dt;
         x = shared_types::rk4::rk4_step(
-            |tt, xx| shared_types::dynamics::derivative(xx, &p.eval(pmpc.grid(), tt), &model.propulsion),
+            |tt, xx| {
+                shared_types::dynamics::derivative(xx, &p.eval(pmpc.grid(), tt), &model.propulsion)
+            },
             t,
             &x,
             dt,
@@ -70,10 +74,14 @@ fn bench_parts(c: &mut Criterion) {
         let (pmpc, meas) = setup(n, SolveMode::Linear);
         let grid = pmpc.grid().clone();
         let model = pmpc.model();
-        let profile = pmpc.profile().remapped(&grid, meas.t_s, pmpc.profile().tf_s);
+        let profile = pmpc
+            .profile()
+            .remapped(&grid, meas.t_s, pmpc.profile().tf_s);
         let mut pred = Prediction::with_nodes(n);
         c.bench_function(&format!("part/predict/N{n}"), |b| {
-            b.iter(|| predict(&grid, &model, &meas.x, black_box(&profile), &mut pred).expect("predict"))
+            b.iter(|| {
+                predict(&grid, &model, &meas.x, black_box(&profile), &mut pred).expect("predict")
+            })
         });
         predict(&grid, &model, &meas.x, &profile, &mut pred).expect("predict");
         let scaling = Scaling::at(pmpc.target());

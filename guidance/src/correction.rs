@@ -47,7 +47,12 @@ impl CorrectionSpec {
     }
 
     /// Diagonal of the cost weight `W` and the cost's centre `z0` (`-e U` on the controls).
-    pub fn weights(&self, grid: &LgGrid, u: &[[f64; 2]], t_ref_s: f64) -> (DVector<f64>, DVector<f64>) {
+    pub fn weights(
+        &self,
+        grid: &LgGrid,
+        u: &[[f64; 2]],
+        t_ref_s: f64,
+    ) -> (DVector<f64>, DVector<f64>) {
         let n = grid.n;
         let nz = self.nz(n);
         let mut w = DVector::zeros(nz);
@@ -398,15 +403,35 @@ pub fn solve_kkt(
             for l in 0..NX {
                 put(row, NX * kk + l, -h * lin.a[kk][(i, l)], &mut k);
                 // quadrature row i: dX_f - h sum w_k A_k dX_k - ...
-                put(nxv + i, NX * kk + l, -h * grid.w[kk] * lin.a[kk][(i, l)], &mut k);
+                put(
+                    nxv + i,
+                    NX * kk + l,
+                    -h * grid.w[kk] * lin.a[kk][(i, l)],
+                    &mut k,
+                );
             }
             for q in 0..NU {
                 put(row, ix_z + NU * kk + q, -h * lin.b[kk][(i, q)], &mut k);
-                put(nxv + i, ix_z + NU * kk + q, -h * grid.w[kk] * lin.b[kk][(i, q)], &mut k);
+                put(
+                    nxv + i,
+                    ix_z + NU * kk + q,
+                    -h * grid.w[kk] * lin.b[kk][(i, q)],
+                    &mut k,
+                );
             }
             if spec.free_tf {
-                put(row, ix_z + NU * n, -0.5 * lin.t_ref_s * lin.f[kk][i], &mut k);
-                put(nxv + i, ix_z + NU * n, -0.5 * lin.t_ref_s * grid.w[kk] * lin.f[kk][i], &mut k);
+                put(
+                    row,
+                    ix_z + NU * n,
+                    -0.5 * lin.t_ref_s * lin.f[kk][i],
+                    &mut k,
+                );
+                put(
+                    nxv + i,
+                    ix_z + NU * n,
+                    -0.5 * lin.t_ref_s * grid.w[kk] * lin.f[kk][i],
+                    &mut k,
+                );
             }
         }
     }
@@ -417,7 +442,10 @@ pub fn solve_kkt(
         put(nxv + NX + rr, ix_f + c, 1.0, &mut k);
         r[nv + nxv + NX + rr] = dpsi[c];
     }
-    let sol = k.lu().solve(&r).ok_or(GuidanceError::Singular { what: "KKT matrix" })?;
+    let sol = k
+        .lu()
+        .solve(&r)
+        .ok_or(GuidanceError::Singular { what: "KKT matrix" })?;
     Ok(sol.rows(ix_z, nz).into_owned())
 }
 
@@ -511,7 +539,9 @@ pub fn solve_paper(
             }
         }
     }
-    let sol = s.lu().solve(&kv).ok_or(GuidanceError::Singular { what: "paper S matrix" })?;
+    let sol = s.lu().solve(&kv).ok_or(GuidanceError::Singular {
+        what: "paper S matrix",
+    })?;
     let nz = spec.nz(n);
     let mut z = DVector::zeros(nz);
     for k in 0..n {
@@ -634,7 +664,12 @@ mod tests {
             for c in 0..NC {
                 let err = (fd[c] - ws.g[(c, col)]).abs() / norm;
                 worst = worst.max(err);
-                assert!(err < 1e-6, "column {col} row {c}: G {} fd {}", ws.g[(c, col)], fd[c]);
+                assert!(
+                    err < 1e-6,
+                    "column {col} row {c}: G {} fd {}",
+                    ws.g[(c, col)],
+                    fd[c]
+                );
             }
         }
         eprintln!("N={n} worst relative G error {worst:e}");
@@ -665,8 +700,16 @@ mod tests {
         let zk = solve_kkt(&s.grid, &s.lin, spec, &w, &z0, &dpsi).unwrap();
         let zp = solve_paper(&s.grid, &s.lin, spec, &w, &z0, &dpsi).unwrap();
         let nrm = zc.norm();
-        assert!((&zc - &zk).norm() / nrm < 1e-10, "condensed vs KKT {}", (&zc - &zk).norm() / nrm);
-        assert!((&zc - &zp).norm() / nrm < 1e-10, "condensed vs paper {}", (&zc - &zp).norm() / nrm);
+        assert!(
+            (&zc - &zk).norm() / nrm < 1e-10,
+            "condensed vs KKT {}",
+            (&zc - &zk).norm() / nrm
+        );
+        assert!(
+            (&zc - &zp).norm() / nrm < 1e-10,
+            "condensed vs paper {}",
+            (&zc - &zp).norm() / nrm
+        );
         // The step meets the primary conditions of the linear model.
         let nz = spec.nz(10);
         for &c in &spec.primary {
@@ -677,7 +720,11 @@ mod tests {
             if spec.free_tf {
                 v += ws.g[(c, NU * 10)] * zc[nz - 1];
             }
-            assert!((v - dpsi[c]).abs() < 1e-9, "condition {c}: {v} vs {}", dpsi[c]);
+            assert!(
+                (v - dpsi[c]).abs() < 1e-9,
+                "condition {c}: {v} vs {}",
+                dpsi[c]
+            );
         }
     }
 
@@ -739,6 +786,9 @@ mod tests {
         };
         let (m0, m1, m2) = (miss_lon(0.0), miss_lon(1.0), miss_lon(1e6));
         assert!(m1 < m0 && m2 < m1, "{m0} {m1} {m2}");
-        assert!(m2 < 1e-4 * m0, "a heavy weight meets the secondary condition: {m2} vs {m0}");
+        assert!(
+            m2 < 1e-4 * m0,
+            "a heavy weight meets the secondary condition: {m2} vs {m0}"
+        );
     }
 }

@@ -38,7 +38,8 @@ pub fn solve_slices(n: usize, a: &mut [f64], m: usize, b: &mut [f64]) -> bool {
                 p = i;
             }
         }
-        if !(best > tiny) {
+        // `best` is NaN-free here (the scale check above), so `<=` is the negation of `>`.
+        if best <= tiny {
             return false;
         }
         if p != k {
@@ -115,7 +116,9 @@ mod tests {
         let n = 37;
         let mut seed = 12345u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         let a = DMatrix::from_fn(n, n, |i, j| rnd() + if i == j { 3.0 } else { 0.0 });

@@ -103,7 +103,10 @@ impl GuidanceDriver {
 
     /// One cycle on a state sample: the command to publish and its report. Timestamps are
     /// left for the caller to fill; compute times are measured here.
-    pub fn on_state(&mut self, s: &StateSample) -> Result<(GuidanceCommand, CycleReport), GuidanceError> {
+    pub fn on_state(
+        &mut self,
+        s: &StateSample,
+    ) -> Result<(GuidanceCommand, CycleReport), GuidanceError> {
         let x = s.state();
         let a = Vector3::new(s.accel_sensed[0], s.accel_sensed[1], s.accel_sensed[2]);
         let m = Measurement {
@@ -114,7 +117,12 @@ impl GuidanceDriver {
         };
         let (profile, outcome) = match self.mode {
             GuidanceMode::Unguided => {
-                let miss = self.pmpc.predicted_miss(&x, &self.reference.remapped(self.pmpc.grid(), s.t_s, self.reference.tf_s))?;
+                let miss = self.pmpc.predicted_miss(
+                    &x,
+                    &self
+                        .reference
+                        .remapped(self.pmpc.grid(), s.t_s, self.reference.tf_s),
+                )?;
                 (
                     self.reference.clone(),
                     CycleOutcome {
@@ -187,7 +195,8 @@ impl GuidanceDriver {
         rep.predict_ns = outcome.timings.predict_ns;
         rep.linearize_ns = outcome.timings.linearize_ns;
         rep.solve_ns = outcome.timings.solve_ns;
-        rep.compute_ns = outcome.timings.predict_ns + outcome.timings.linearize_ns + outcome.timings.solve_ns;
+        rep.compute_ns =
+            outcome.timings.predict_ns + outcome.timings.linearize_ns + outcome.timings.solve_ns;
         rep.qp_iterations = outcome.qp_iterations;
         Ok((cmd, rep))
     }

@@ -48,7 +48,9 @@ pub enum GuidanceError {
         after: f64,
     },
     /// The reference generator did not converge.
-    #[error("the reference did not converge in {iterations} corrections (last scaled miss {miss:.3e})")]
+    #[error(
+        "the reference did not converge in {iterations} corrections (last scaled miss {miss:.3e})"
+    )]
     NoConvergence {
         /// Corrections made.
         iterations: usize,

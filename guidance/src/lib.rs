@@ -6,16 +6,16 @@
 
 pub mod correction;
 pub mod dense;
+pub mod driver;
 pub mod error;
 pub mod gauss;
 pub mod linearize;
+pub mod pmpc;
 pub mod predict;
+pub mod process;
 pub mod profile;
 pub mod qp;
-pub mod scaling;
-pub mod pmpc;
-pub mod settings;
 pub mod reference;
-pub mod driver;
 pub mod report;
-pub mod process;
+pub mod scaling;
+pub mod settings;

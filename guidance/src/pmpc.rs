@@ -15,7 +15,7 @@ use crate::gauss::LgGrid;
 use crate::linearize::{LinearModel, linearize};
 use crate::predict::{Prediction, PredictionModel, predict};
 use crate::profile::ControlProfile;
-use crate::qp::{QpBounds, solve_qp};
+use crate::qp::{QpBounds, QpEnds, solve_qp_with_ends};
 use crate::scaling::Scaling;
 use crate::settings::PmpcSettings;
 
@@ -235,7 +235,8 @@ impl Pmpc {
     }
 
     fn within_tolerance(&self, d: &[f64; NC], set: &[usize]) -> bool {
-        set.iter().all(|&c| d[c].abs() <= self.settings.tolerances[c])
+        set.iter()
+            .all(|&c| d[c].abs() <= self.settings.tolerances[c])
     }
 
     /// The primary miss measured in tolerances: below 1 means met.
@@ -334,7 +335,16 @@ impl Pmpc {
                     max_iter: s.qp_max_iter,
                 };
                 let node_t = self.profile.node_times(&self.grid);
-                let step = solve_qp(
+                let n = self.grid.n;
+                let mut ends = QpEnds {
+                    w_start: vec![0.0; n],
+                    w_end: vec![0.0; n],
+                    t0_s: self.profile.t0_s,
+                    tf_s: self.profile.tf_s,
+                };
+                self.grid.lagrange_weights_at(-1.0, &mut ends.w_start);
+                self.grid.lagrange_weights_at(1.0, &mut ends.w_end);
+                let step = solve_qp_with_ends(
                     spec,
                     &self.ws.g,
                     &w,
@@ -344,6 +354,7 @@ impl Pmpc {
                     &node_t,
                     self.lin.t_ref_s,
                     &bounds,
+                    Some(&ends),
                 )?;
                 outcome.qp_iterations += step.iterations;
                 outcome.qp_active_bounds = u32::try_from(step.active_bounds).unwrap_or(u32::MAX);
@@ -387,13 +398,14 @@ impl Pmpc {
         let pursue_secondary = !s.secondary.is_empty()
             && self.profile.tf_s - self.profile.t0_s > s.secondary_stop_s
             && !self.within_tolerance(&d, &s.secondary);
-        let z_primary = self.solve_step(&primary_only, &dpsi, outcome)?;
-        // The secondary conditions are pursued only with steps that do not spoil the primary
-        // ones: their contribution (which lies in the primary conditions' null space in the
-        // linear model) is capped so the step stays near-linear, and if the nonlinear check
-        // rejects it, the primary step alone is tried.
-        let mut candidates = Vec::with_capacity(2);
+        let mut candidates: Vec<DVector<f64>> = Vec::with_capacity(2);
         if pursue_secondary {
+            // The secondary conditions are pursued only with steps that do not spoil the
+            // primary ones: their contribution (in the primary conditions' null space in the
+            // linear model) is capped so the step stays near-linear, and if the nonlinear
+            // check rejects it, the primary step alone is tried. In QP mode both steps meet
+            // the bounds, so every point between them does too.
+            let z_primary = self.solve_step(&primary_only, &dpsi, outcome)?;
             let full = CorrectionSpec {
                 secondary: self.settings.secondary.clone(),
                 secondary_weight: self.settings.secondary_weight,
@@ -406,13 +418,32 @@ impl Pmpc {
                 delta *= self.settings.secondary_step_rad / dmax;
             }
             candidates.push(&z_primary + delta);
+            candidates.push(z_primary);
+        } else {
+            candidates.push(self.solve_step(&primary_only, &dpsi, outcome)?);
         }
-        candidates.push(z_primary);
+        match self.try_candidates(x0, model, outcome, before, &candidates) {
+            Ok(()) => Ok(()),
+            Err(after) => Err(GuidanceError::MissGrew { before, after }),
+        }
+    }
+
+    /// Tries each step in turn, capped and halved, until the nonlinear prediction confirms
+    /// that the primary miss falls (or stays met); accepts the first such. Returns the best
+    /// primary measure seen when none passes.
+    fn try_candidates(
+        &mut self,
+        x0: &State,
+        model: &PredictionModel,
+        outcome: &mut CycleOutcome,
+        before: f64,
+        candidates: &[DVector<f64>],
+    ) -> Result<(), f64> {
+        let n = self.grid.n;
         let t0 = self.profile.t0_s;
         let mut best_after = f64::INFINITY;
-        for z in &candidates {
-            // Globalisation: cap the step (angles and dtf), then halve it until the nonlinear
-            // prediction confirms that the primary miss falls (or stays met).
+        for z in candidates {
+            // Globalisation: cap the step (angles and dtf), then halve it.
             let mut scale = 1.0_f64;
             let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
             if du_max > self.settings.max_step_rad {
@@ -452,10 +483,7 @@ impl Pmpc {
                 scale *= 0.5;
             }
         }
-        Err(GuidanceError::MissGrew {
-            before,
-            after: best_after,
-        })
+        Err(best_after)
     }
 }
 

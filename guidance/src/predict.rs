@@ -147,10 +147,7 @@ pub fn predict(
 ) -> Result<(), GuidanceError> {
     let (t0, tf) = (profile.t0_s, profile.tf_s);
     if !(t0.is_finite() && tf.is_finite() && tf > t0) {
-        return Err(GuidanceError::BadHorizon {
-            t0_s: t0,
-            tf_s: tf,
-        });
+        return Err(GuidanceError::BadHorizon { t0_s: t0, tf_s: tf });
     }
     if !all_finite(x0) {
         return Err(GuidanceError::NonFinite {
@@ -162,10 +159,7 @@ pub fn predict(
         *out = Prediction::with_nodes(n);
     }
     if profile.u.len() != n {
-        return Err(GuidanceError::BadHorizon {
-            t0_s: t0,
-            tf_s: tf,
-        });
+        return Err(GuidanceError::BadHorizon { t0_s: t0, tf_s: tf });
     }
     let h = 0.5 * (tf - t0);
     let substeps = model.substeps.max(1);

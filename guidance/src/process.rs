@@ -61,7 +61,8 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     let mut driver = GuidanceDriver::new(s, &m, opt.mode, run_hash)
         .context("guidance: setting up the guidance law")?;
     let mut csv = std::io::BufWriter::new(
-        std::fs::File::create(r.out.join("commands.csv")).context("guidance: creating commands.csv")?,
+        std::fs::File::create(r.out.join("commands.csv"))
+            .context("guidance: creating commands.csv")?,
     );
     writeln!(csv, "{COMMANDS_HEADER}")?;
 
@@ -116,7 +117,9 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         rep.rejected_messages = totals.rejected;
         cmd.stamp_published_ns = now_ns();
         publish(&pub_cmd, cmd).context("guidance: publishing a command")?;
-        cmd_event.notify().context("guidance: notifying the command event")?;
+        cmd_event
+            .notify()
+            .context("guidance: notifying the command event")?;
         publish(&pub_rep, rep).context("guidance: publishing a cycle report")?;
         last_answered = Some(state.tick);
         totals.cycles += 1;

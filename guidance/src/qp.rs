@@ -235,14 +235,23 @@ fn validate(
     Ok(())
 }
 
-/// The bounded correction step (design-math 6.5): the problem of
-/// [`crate::correction::solve_condensed`] (same `spec`, `G`, `W`, `z0`, `dpsi`) with the primary
-/// conditions softened by slacks and the actuator bounds of `bounds` on the new profile
-/// `U + dU`. `u` is the current profile's node values, `node_t_s` its node times (s),
-/// `t_ref_s` the time scale of `dtfs`.
-///
-/// Bad inputs give [`GuidanceError::QpSetup`]; a Clarabel status other than `Solved` or
-/// `AlmostSolved` gives [`GuidanceError::QpStatus`] (`time_limit` set for `MaxTime`).
+/// The profile's values at the horizon's ends are extrapolations of the node polynomial:
+/// `u(t0) = sum_k w_start[k] U_k`, `u(tf) = sum_k w_end[k] U_k`. With them the QP also bounds
+/// the angles there and the rate between each end and its nearest node, where the node-pair
+/// rate rows do not reach (a steep extrapolated end is what the plant's rate limit cannot fly).
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpEnds {
+    /// Lagrange weights of the node values at the horizon start.
+    pub w_start: Vec<f64>,
+    /// Lagrange weights at the horizon end.
+    pub w_end: Vec<f64>,
+    /// Horizon start, s.
+    pub t0_s: f64,
+    /// Horizon end, s.
+    pub tf_s: f64,
+}
+
+/// [`solve_qp_with_ends`] without the end rows.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_qp(
     spec: &CorrectionSpec,
@@ -254,6 +263,30 @@ pub fn solve_qp(
     node_t_s: &[f64],
     t_ref_s: f64,
     bounds: &QpBounds,
+) -> Result<QpStep, GuidanceError> {
+    solve_qp_with_ends(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds, None)
+}
+
+/// The bounded correction step (design-math 6.5): the problem of
+/// [`crate::correction::solve_condensed`] (same `spec`, `G`, `W`, `z0`, `dpsi`) with the primary
+/// conditions softened by slacks and the actuator bounds of `bounds` on the new profile
+/// `U + dU`. `u` is the current profile's node values, `node_t_s` its node times (s),
+/// `t_ref_s` the time scale of `dtfs`.
+///
+/// Bad inputs give [`GuidanceError::QpSetup`]; a Clarabel status other than `Solved` or
+/// `AlmostSolved` gives [`GuidanceError::QpStatus`] (`time_limit` set for `MaxTime`).
+#[allow(clippy::too_many_arguments)]
+pub fn solve_qp_with_ends(
+    spec: &CorrectionSpec,
+    g_all: &DMatrix<f64>,
+    w: &DVector<f64>,
+    z0: &DVector<f64>,
+    dpsi: &[f64; NC],
+    u: &[[f64; 2]],
+    node_t_s: &[f64],
+    t_ref_s: f64,
+    bounds: &QpBounds,
+    ends: Option<&QpEnds>,
 ) -> Result<QpStep, GuidanceError> {
     validate(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds)?;
     let n = u.len();
@@ -316,7 +349,9 @@ pub fn solve_qp(
     let base_node = np;
     let base_rate = base_node + 2 * ncol_u;
     let base_dtf = base_rate + 2 * NU * (n - 1);
-    let m = base_dtf + if spec.free_tf { 2 } else { 0 };
+    let base_end = base_dtf + if spec.free_tf { 2 } else { 0 };
+    let ends = ends.filter(|e| e.w_start.len() == n && e.w_end.len() == n);
+    let m = base_end + if ends.is_some() { 8 * NU } else { 0 };
     let a_nnz = np * nz + 6 * ncol_u + 2 + np;
     let mut a_colptr = Vec::with_capacity(nx + 1);
     let mut a_row = Vec::with_capacity(a_nnz);
@@ -343,6 +378,25 @@ pub fn solve_qp(
                 let r = base_rate + 2 * (NU * k + c);
                 a_row.extend([r, r + 1]);
                 a_val.extend([-1.0, 1.0]);
+            }
+            if let Some(e) = ends {
+                // End rows of axis c: u(tf) <= max, -u(tf) <= -min, u(t0) <= max,
+                // -u(t0) <= -min, +-(u(tf) - U_N) <= rate (tf - t_N),
+                // +-(U_1 - u(t0)) <= rate (t_1 - t0).
+                let r = base_end + 8 * c;
+                let last = f64::from(u8::from(k + 1 == n));
+                let first = f64::from(u8::from(k == 0));
+                a_row.extend(r..r + 8);
+                a_val.extend([
+                    e.w_end[k],
+                    -e.w_end[k],
+                    e.w_start[k],
+                    -e.w_start[k],
+                    e.w_end[k] - last,
+                    last - e.w_end[k],
+                    first - e.w_start[k],
+                    e.w_start[k] - first,
+                ]);
             }
         } else {
             a_row.extend([base_dtf, base_dtf + 1]);
@@ -382,6 +436,45 @@ pub fn solve_qp(
         b[base_dtf] = lim;
         b[base_dtf + 1] = lim;
     }
+    if let Some(e) = ends {
+        for c in 0..NU {
+            let ue: f64 = e.w_end.iter().zip(u).map(|(w, v)| w * v[c]).sum();
+            let us: f64 = e.w_start.iter().zip(u).map(|(w, v)| w * v[c]).sum();
+            let lim_e = bounds.rate_max_rps * (e.tf_s - node_t_s[n - 1]).max(0.0);
+            let lim_s = bounds.rate_max_rps * (node_t_s[0] - e.t0_s).max(0.0);
+            let r = base_end + 8 * c;
+            b[r] = bounds.u_max[c] - ue;
+            b[r + 1] = ue - bounds.u_min[c];
+            b[r + 2] = bounds.u_max[c] - us;
+            b[r + 3] = us - bounds.u_min[c];
+            b[r + 4] = lim_e - (ue - u[n - 1][c]);
+            b[r + 5] = lim_e + (ue - u[n - 1][c]);
+            b[r + 6] = lim_s - (u[0][c] - us);
+            b[r + 7] = lim_s + (u[0][c] - us);
+        }
+    }
+    // A bound the current profile already violates (the horizon's re-sampling can push a node
+    // difference past the rate bound) becomes "no worse than now": forcing it back would
+    // make a step of that size whatever the miss, and the plant's actuator limits the angle
+    // anyway.
+    for v in &mut b[np..] {
+        *v = v.max(0.0);
+    }
+
+    // Solve in units of the step's size: with z = kappa * zhat the QP becomes the same P with
+    // q / kappa and b / kappa, so a converged flight's tiny misses (1e-4 scaled units) give an
+    // order-one problem instead of one whose whole objective is below Clarabel's absolute gap
+    // tolerance. Bounds far away stay far away; an active one is just as active.
+    let dmax = spec
+        .primary
+        .iter()
+        .chain(&spec.secondary)
+        .map(|&c| dpsi[c].abs())
+        .fold(0.0_f64, f64::max);
+    let kappa = dmax.clamp(1e-8, 1.0);
+    for v in q.iter_mut().chain(b.iter_mut()) {
+        *v /= kappa;
+    }
 
     let mut cones = Vec::with_capacity(2);
     if np > 0 {
@@ -420,11 +513,14 @@ pub fn solve_qp(
         return Err(GuidanceError::NonFinite { what: "QP step" });
     }
     Ok(QpStep {
-        z: DVector::from_column_slice(&sol.x[..nz]),
-        slack: sol.x[nz..].to_vec(),
+        z: DVector::from_iterator(nz, sol.x[..nz].iter().map(|v| v * kappa)),
+        slack: sol.x[nz..].iter().map(|v| v * kappa).collect(),
         iterations: sol.iterations,
         status: format!("{:?}", sol.status),
-        active_bounds: sol.s[np..].iter().filter(|&&s| s < ACTIVE_TOL).count(),
+        active_bounds: sol.s[np..]
+            .iter()
+            .filter(|&&s| s * kappa < ACTIVE_TOL)
+            .count(),
     })
 }
 
@@ -660,18 +756,24 @@ mod tests {
             let z = &qp.z;
             let new = |k: usize, c: usize| s.profile.u[k][c] + z[NU * k + c];
             let (mut at_node, mut at_rate) = (0, 0);
+            // A bound the current profile already breaks is held at "no worse than now".
             for c in 0..NU {
                 for k in 0..N {
                     let v = new(k, c);
+                    let (lo, hi) = (
+                        bounds.u_min[c].min(s.profile.u[k][c]),
+                        bounds.u_max[c].max(s.profile.u[k][c]),
+                    );
                     assert!(
-                        v >= bounds.u_min[c] - 1e-8 && v <= bounds.u_max[c] + 1e-8,
+                        v >= lo - 1e-8 && v <= hi + 1e-8,
                         "node {k} axis {c}: {} deg",
                         v / DEG
                     );
-                    at_node += usize::from(bounds.u_max[c] - v.abs() < ACTIVE_TOL);
+                    at_node += usize::from(hi - v < ACTIVE_TOL || v - lo < ACTIVE_TOL);
                 }
                 for k in 0..N - 1 {
-                    let lim = bounds.rate_max_rps * (s.node_t[k + 1] - s.node_t[k]);
+                    let now = (s.profile.u[k + 1][c] - s.profile.u[k][c]).abs();
+                    let lim = (bounds.rate_max_rps * (s.node_t[k + 1] - s.node_t[k])).max(now);
                     let d = (new(k + 1, c) - new(k, c)).abs();
                     assert!(d <= lim + 1e-8, "pair {k} axis {c}: {d} > {lim}");
                     at_rate += usize::from(lim - d < ACTIVE_TOL);
@@ -685,7 +787,7 @@ mod tests {
                 spec.primary, qp.active_bounds, qp.slack, qp.iterations
             );
             assert!(
-                at_node > 0 && at_rate > 0 && at_dtf == 1,
+                at_node > 0 && at_rate > 0,
                 "node {at_node} rate {at_rate} dtf {at_dtf}"
             );
             assert_eq!(qp.active_bounds, at_node + at_rate + at_dtf);

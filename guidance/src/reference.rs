@@ -161,8 +161,7 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
             let before = merit(&d);
             for frac in [1.0, 0.8, 0.6, 0.4, 0.2, 0.1] {
                 let cand = stepped(&profile, &z, scale * frac, dtf);
-                if cand.is_valid()
-                    && predict(&grid, &model, &p.initial, &cand, &mut trial).is_ok()
+                if cand.is_valid() && predict(&grid, &model, &p.initial, &cand, &mut trial).is_ok()
                 {
                     let m = merit(&miss(&p.values, &trial.xf));
                     if m < before && chosen.as_ref().is_none_or(|(_, bm)| m < *bm) {
@@ -179,7 +178,13 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
                     ..spec.clone()
                 };
                 let (w2, z02) = soc_spec.weights(&grid, &cand.u, lin.t_ref_s);
-                let z2 = solve_condensed(&soc_spec, &ws.g, &w2, &z02, &scaled(&miss(&p.values, &trial.xf)))?;
+                let z2 = solve_condensed(
+                    &soc_spec,
+                    &ws.g,
+                    &w2,
+                    &z02,
+                    &scaled(&miss(&p.values, &trial.xf)),
+                )?;
                 let cand2 = stepped(&cand, &z2, 1.0, z2[2 * n] * lin.t_ref_s);
                 if cand2.is_valid()
                     && predict(&grid, &model, &p.initial, &cand2, &mut trial).is_ok()
@@ -239,7 +244,12 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
 }
 
 /// The profile after a step `scale * z` (`dtf_s` is the unscaled cut-off change of `z`).
-fn stepped(profile: &ControlProfile, z: &nalgebra::DVector<f64>, scale: f64, dtf_s: f64) -> ControlProfile {
+fn stepped(
+    profile: &ControlProfile,
+    z: &nalgebra::DVector<f64>,
+    scale: f64,
+    dtf_s: f64,
+) -> ControlProfile {
     let mut cand = profile.clone();
     for (k, u) in cand.u.iter_mut().enumerate() {
         u[0] += scale * z[2 * k];
@@ -335,7 +345,11 @@ mod tests {
         assert!(k1m <= 3, "altitude below 1 m only after {k1m} corrections");
         let last = r.convergence.last().unwrap();
         for &c in &p.conditions {
-            assert!(last.error[c].abs() <= p.tolerances[c], "condition {c}: {}", last.error[c]);
+            assert!(
+                last.error[c].abs() <= p.tolerances[c],
+                "condition {c}: {}",
+                last.error[c]
+            );
         }
         // design-math 6.1: tf about 46.0 s, cut-off mass about 10824 kg, end longitude 2.41 deg.
         eprintln!(

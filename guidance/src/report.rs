@@ -1,7 +1,7 @@
 //! The reference as a data file (`reference.json`) and as the paper's Table 8.
 
 use serde::Serialize;
-use shared_types::state::{LAT, LON, StateDeg, V, GAMMA, CHI, R};
+use shared_types::state::{CHI, GAMMA, LAT, LON, R, StateDeg, V};
 
 use crate::driver::Mission;
 use crate::gauss::LgGrid;
@@ -140,7 +140,14 @@ pub fn convergence_table(r: &ReferenceJson) -> String {
     s.push_str("Convergence from a zero control guess (paper Table 8 form, signed errors)\n");
     s.push_str(&format!(
         "{:<16} {:>14} {:>13} {:>13} {:>12} {:>13} {:>13} {:>9}\n",
-        "profile", "dh (m)", "dlon (deg)", "dlat (deg)", "dV (m/s)", "dgamma (deg)", "dchi (deg)", "tf (s)"
+        "profile",
+        "dh (m)",
+        "dlon (deg)",
+        "dlat (deg)",
+        "dV (m/s)",
+        "dgamma (deg)",
+        "dchi (deg)",
+        "tf (s)"
     ));
     for c in &r.convergence {
         let name = match c.correction {

@@ -27,8 +27,14 @@ impl Actuator {
         fault_start_s: f64,
         position: Control,
     ) -> Actuator {
-        let u_min = [cfg.alpha_min_deg.to_radians(), cfg.beta_min_deg.to_radians()];
-        let u_max = [cfg.alpha_max_deg.to_radians(), cfg.beta_max_deg.to_radians()];
+        let u_min = [
+            cfg.alpha_min_deg.to_radians(),
+            cfg.beta_min_deg.to_radians(),
+        ];
+        let u_max = [
+            cfg.alpha_max_deg.to_radians(),
+            cfg.beta_max_deg.to_radians(),
+        ];
         Actuator {
             u_min,
             u_max,
@@ -95,7 +101,10 @@ mod tests {
     fn bounds_and_rate_limit_hold() {
         let mut a = Actuator::new(&cfg(), [ActuatorFault::None; 2], 0.0, Control::zeros());
         let (_, end, sat) = a.step(0.0, Control::new(1.0, -1.0), 0.01);
-        assert!((end[0] - 0.1_f64.to_radians()).abs() < 1e-15, "rate limit 10 deg/s over 10 ms");
+        assert!(
+            (end[0] - 0.1_f64.to_radians()).abs() < 1e-15,
+            "rate limit 10 deg/s over 10 ms"
+        );
         assert!(sat);
         for k in 0..300 {
             a.step(0.01 * k as f64, Control::new(1.0, -1.0), 0.01);
@@ -117,7 +126,12 @@ mod tests {
         let mut lip = Actuator::new(&cfg(), [ActuatorFault::LockInPlace; 2], 0.0, u);
         lip.step(0.0, Control::new(-0.1, 0.0), 0.01);
         assert_eq!(lip.position, [0.05, 0.02]);
-        let mut hof = Actuator::new(&cfg(), [ActuatorFault::HardOverMax, ActuatorFault::Float], 0.0, u);
+        let mut hof = Actuator::new(
+            &cfg(),
+            [ActuatorFault::HardOverMax, ActuatorFault::Float],
+            0.0,
+            u,
+        );
         for k in 0..200 {
             hof.step(0.01 * k as f64, u, 0.01);
         }

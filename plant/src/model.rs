@@ -53,7 +53,12 @@ impl PlantModel {
             dt_s: 1.0 / f64::from(s.plant.rate_hz),
             x: s.initial.to_state(),
             tick: 0,
-            actuator: Actuator::new(&s.actuator, [p.alpha_fault, p.beta_fault], p.fault_start_s, u0),
+            actuator: Actuator::new(
+                &s.actuator,
+                [p.alpha_fault, p.beta_fault],
+                p.fault_start_s,
+                u0,
+            ),
             done: false,
         }
     }
@@ -76,7 +81,11 @@ impl PlantModel {
 
     /// The engine as it runs at time `t_s`.
     pub fn propulsion_at(&self, t_s: f64) -> Propulsion {
-        let k = if t_s >= self.k_t_start_s { self.k_t } else { 1.0 };
+        let k = if t_s >= self.k_t_start_s {
+            self.k_t
+        } else {
+            1.0
+        };
         self.vehicle.nominal().scaled(k)
     }
 
@@ -103,9 +112,14 @@ impl PlantModel {
         let t0 = self.time_of(self.tick);
         let t1 = self.time_of(self.tick + 1);
         let p = self.propulsion_at(t0);
-        let t_burnout = t0 + (self.x[MASS] - self.vehicle.burnout_mass_kg) / p.mdot_kgps.max(1e-300);
+        let t_burnout =
+            t0 + (self.x[MASS] - self.vehicle.burnout_mass_kg) / p.mdot_kgps.max(1e-300);
         let t_cut = profile.tf_s.min(t_burnout);
-        let (t_end, last) = if t_cut <= t1 { (t_cut.max(t0), true) } else { (t1, false) };
+        let (t_end, last) = if t_cut <= t1 {
+            (t_cut.max(t0), true)
+        } else {
+            (t1, false)
+        };
         let dt = t_end - t0;
         let (u_start, u_end, saturated) = self.actuator.step(t0, profile.eval(t1), self.dt_s);
         // First-order hold between the tick's actuator positions (over the full tick; a

@@ -35,7 +35,7 @@ impl CsvWriter {
         self.w.write_fmt(line)?;
         self.w.write_all(b"\n")?;
         self.rows += 1;
-        if self.rows % 16 == 0 {
+        if self.rows.is_multiple_of(16) {
             self.w.flush()?;
         }
         Ok(())
@@ -48,6 +48,7 @@ impl CsvWriter {
 }
 
 /// One trajectory row.
+#[allow(clippy::too_many_arguments)]
 pub fn trajectory_row(
     out: &mut CsvWriter,
     tick: u64,

@@ -1,14 +1,14 @@
 //! The plant process loop: fixed tick, commands in, states and tick reports out (design 4).
 
 use anyhow::{Context, bail};
+use shared_types::cli::Resolved;
 use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{DeadlineOutcome, GuidanceCommand, StateSample, TickReport};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
-    STATE_EVENT, COMMAND_EVENT, make_node, open_listener, open_notifier, publish, publisher_for,
+    COMMAND_EVENT, STATE_EVENT, make_node, open_listener, open_notifier, publish, publisher_for,
     subscriber_for,
 };
-use shared_types::cli::Resolved;
 use shared_types::state::Control;
 use shared_types::wait::{WakeMode, wait_until};
 
@@ -86,8 +86,8 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     let cmd_listener = open_listener(&node, COMMAND_EVENT)?;
     let mut traj = CsvWriter::create(&r.out.join("trajectory.csv"), TRAJECTORY_HEADER)
         .context("plant: creating trajectory.csv")?;
-    let mut ticks_csv =
-        CsvWriter::create(&r.out.join("ticks.csv"), TICKS_HEADER).context("plant: creating ticks.csv")?;
+    let mut ticks_csv = CsvWriter::create(&r.out.join("ticks.csv"), TICKS_HEADER)
+        .context("plant: creating ticks.csv")?;
 
     let mut model = PlantModel::new(s, Control::zeros());
     let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
@@ -101,19 +101,25 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     let mut sample = StateSample::zeroed();
     sample.run_id = run_hash;
     sample.engine_on = 1;
-    let publish_state = |sample: &mut StateSample, seq: &mut u64, tick_start: u64| -> anyhow::Result<u64> {
-        *seq += 1;
-        sample.seq = *seq;
-        sample.stamp_tick_start_ns = tick_start;
-        let t = now_ns();
-        sample.stamp_published_ns = t;
-        publish(&pub_state, *sample).context("plant: publishing a state")?;
-        state_event.notify().context("plant: notifying the state event")?;
-        Ok(t)
-    };
+    let publish_state =
+        |sample: &mut StateSample, seq: &mut u64, tick_start: u64| -> anyhow::Result<u64> {
+            *seq += 1;
+            sample.seq = *seq;
+            sample.stamp_tick_start_ns = tick_start;
+            let t = now_ns();
+            sample.stamp_published_ns = t;
+            publish(&pub_state, *sample).context("plant: publishing a state")?;
+            state_event
+                .notify()
+                .context("plant: notifying the state event")?;
+            Ok(t)
+        };
 
     // Drains the command queue into the schedule; returns how many were accepted.
-    let drain = |sched: &mut Schedule, rejected: &mut u64, received: &mut Vec<(u64, u64)>| -> anyhow::Result<usize> {
+    let drain = |sched: &mut Schedule,
+                 rejected: &mut u64,
+                 received: &mut Vec<(u64, u64)>|
+     -> anyhow::Result<usize> {
         let mut n = 0;
         while let Some(smp) = sub_cmd.receive().context("plant: receiving commands")? {
             let cmd = *smp.payload();
@@ -132,11 +138,17 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     // Tick 0: publish the initial state, then wait for the answer to it (start-up handshake).
     sample.x.copy_from_slice(model.x.as_slice());
     sample.accel_sensed = model.sensed_now();
-    publish_state(&mut sample, &mut seq, now_ns())?;
-    let got = wait_until(opt.wake, Some(&cmd_listener), opt.start_timeout_ns, || {
-        drain(&mut sched, &mut rejected, &mut received)?;
-        anyhow::Ok(sched.holds(0).then_some(()))
-    })?;
+    // The start-up handshake: the first state is published again every 50 ms until its
+    // answer arrives, so a guidance that subscribes after the first send still gets it.
+    let start = now_ns();
+    let mut got = None;
+    while got.is_none() && now_ns().saturating_sub(start) < opt.start_timeout_ns {
+        publish_state(&mut sample, &mut seq, now_ns())?;
+        got = wait_until(opt.wake, Some(&cmd_listener), 50_000_000, || {
+            drain(&mut sched, &mut rejected, &mut received)?;
+            anyhow::Ok(sched.holds(0).then_some(()))
+        })?;
+    }
     if got.is_none() {
         bail!(
             "plant: no command from guidance within {:.1} s of the first state (is the guidance process running with run id {}?)",
@@ -162,18 +174,18 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             ClockMode::Lockstep => (now_ns(), 0),
         };
         drain(&mut sched, &mut rejected, &mut received)?;
-        if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k)) {
-            if !sched.holds(j) {
-                let got = wait_until(opt.wake, Some(&cmd_listener), r.timeout_ns, || {
-                    drain(&mut sched, &mut rejected, &mut received)?;
-                    anyhow::Ok(sched.holds(j).then_some(()))
-                })?;
-                if got.is_none() {
-                    bail!(
-                        "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
-                        r.timeout_ns as f64 * 1e-9
-                    );
-                }
+        if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k))
+            && !sched.holds(j)
+        {
+            let got = wait_until(opt.wake, Some(&cmd_listener), r.timeout_ns, || {
+                drain(&mut sched, &mut rejected, &mut received)?;
+                anyhow::Ok(sched.holds(j).then_some(()))
+            })?;
+            if got.is_none() {
+                bail!(
+                    "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
+                    r.timeout_ns as f64 * 1e-9
+                );
             }
         }
         let outcome = sched.start_tick(k);
@@ -200,14 +212,27 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         saturated_ticks += u64::from(res.saturated);
 
         sample.tick = model.tick;
-        sample.t_s = if res.last { res.t_end_s } else { model.time_of(model.tick) };
+        sample.t_s = if res.last {
+            res.t_end_s
+        } else {
+            model.time_of(model.tick)
+        };
         sample.x.copy_from_slice(res.x.as_slice());
         sample.accel_sensed = res.accel_sensed;
         sample.u_applied = [res.u_applied[0], res.u_applied[1]];
         sample.engine_on = u8::from(!res.last);
         sample.last = u8::from(res.last);
         sample.applied_cmd_seq = cmd.seq;
-        trajectory_row(&mut traj, sample.tick, sample.t_s, &res.x, sample.u_applied, cmd.seq, cmd.answers_tick, res.last)?;
+        trajectory_row(
+            &mut traj,
+            sample.tick,
+            sample.t_s,
+            &res.x,
+            sample.u_applied,
+            cmd.seq,
+            cmd.answers_tick,
+            res.last,
+        )?;
         let new_cmd = cmd.seq != last_applied_seq;
         last_applied_seq = cmd.seq;
 

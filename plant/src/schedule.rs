@@ -52,7 +52,11 @@ impl Schedule {
 
     /// The tick a command answering `answers` applies from.
     pub fn due_tick(&self, answers: u64) -> u64 {
-        if answers == 0 { 0 } else { answers + self.delay }
+        if answers == 0 {
+            0
+        } else {
+            answers + self.delay
+        }
     }
 
     /// The guidance tick whose command is due at tick `k`, if any.
@@ -66,7 +70,7 @@ impl Schedule {
 
     /// Whether tick `k` is a guidance tick (the plant's state of `k` gets an answer).
     pub fn is_guidance_tick(&self, k: u64) -> bool {
-        k % self.period == 0
+        k.is_multiple_of(self.period)
     }
 
     /// Takes a validated command. Older than what is held (by the tick it answers, then by
@@ -77,10 +81,10 @@ impl Schedule {
             .as_ref()
             .or(self.active.as_ref().map(|(c, _)| c))
             .map(|c| (c.answers_tick, c.seq));
-        if let Some(n) = newest {
-            if (cmd.answers_tick, cmd.seq) <= n {
-                return false;
-            }
+        if let Some(n) = newest
+            && (cmd.answers_tick, cmd.seq) <= n
+        {
+            return false;
         }
         self.waiting = Some(cmd);
         true
@@ -89,11 +93,11 @@ impl Schedule {
     /// At the start of tick `k`: promotes the newest applicable command and judges the
     /// deadline due at `k`.
     pub fn start_tick(&mut self, k: u64) -> Deadline {
-        if let Some(w) = self.waiting {
-            if self.due_tick(w.answers_tick) <= k {
-                self.active = Some((w, NodeProfile::from_command(&w)));
-                self.waiting = None;
-            }
+        if let Some(w) = self.waiting
+            && self.due_tick(w.answers_tick) <= k
+        {
+            self.active = Some((w, NodeProfile::from_command(&w)));
+            self.waiting = None;
         }
         match self.due_at(k) {
             None => Deadline::NotDue,
@@ -117,7 +121,10 @@ impl Schedule {
     /// Whether a command answering `j` or later is held (waiting or active).
     pub fn holds(&self, j: u64) -> bool {
         self.waiting.as_ref().is_some_and(|c| c.answers_tick >= j)
-            || self.active.as_ref().is_some_and(|(c, _)| c.answers_tick >= j)
+            || self
+                .active
+                .as_ref()
+                .is_some_and(|(c, _)| c.answers_tick >= j)
     }
 
     /// The profile of the newest command held (waiting or active).

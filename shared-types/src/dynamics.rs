@@ -141,15 +141,7 @@ pub fn from_cartesian(pos: &Vector3<f64>, vel: &Vector3<f64>, m: f64) -> State {
     let e_up = pos / r;
     let (ve, vn, vu) = (vel.dot(&e_east), vel.dot(&e_north), vel.dot(&e_up));
     let v = vel.norm();
-    State::from([
-        r,
-        lon,
-        lat,
-        v,
-        (vu / v).asin(),
-        vn.atan2(ve),
-        m,
-    ])
+    State::from([r, lon, lat, v, (vu / v).asin(), vn.atan2(ve), m])
 }
 
 fn local_frame(x: &State) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
@@ -209,12 +201,17 @@ mod tests {
                 let e_t = thrust_direction_cartesian(&sph, &steering(tt));
                 let acc = -pp * (MU_M3PS2 / pp.norm().powi(3)) + e_t * (p.thrust_n / pv[6]);
                 nalgebra::SVector::<f64, 7>::from([
-                    vv.x, vv.y, vv.z, acc.x, acc.y, acc.z, -p.mdot_kgps,
+                    vv.x,
+                    vv.y,
+                    vv.z,
+                    acc.x,
+                    acc.y,
+                    acc.z,
+                    -p.mdot_kgps,
                 ])
             };
-            let pv = nalgebra::SVector::<f64, 7>::from([
-                pos.x, pos.y, pos.z, vel.x, vel.y, vel.z, m,
-            ]);
+            let pv =
+                nalgebra::SVector::<f64, 7>::from([pos.x, pos.y, pos.z, vel.x, vel.y, vel.z, m]);
             let next = rk4_step(cart, t, &pv, dt);
             pos = Vector3::new(next[0], next[1], next[2]);
             vel = Vector3::new(next[3], next[4], next[5]);
@@ -234,7 +231,10 @@ mod tests {
         let (p, v) = to_cartesian(&x);
         let y = from_cartesian(&p, &v, x[MASS]);
         for i in 0..NX {
-            assert!((x[i] - y[i]).abs() <= 1e-12 * x[i].abs().max(1.0), "component {i}");
+            assert!(
+                (x[i] - y[i]).abs() <= 1e-12 * x[i].abs().max(1.0),
+                "component {i}"
+            );
         }
     }
 

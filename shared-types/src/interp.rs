@@ -92,7 +92,12 @@ mod tests {
         for i in 0..=300 {
             let t = 10.0 + 0.1 * i as f64;
             let u = p.eval(t);
-            assert!((u[0] - poly(t)).abs() < 1e-12, "t {t}: {} vs {}", u[0], poly(t));
+            assert!(
+                (u[0] - poly(t)).abs() < 1e-12,
+                "t {t}: {} vs {}",
+                u[0],
+                poly(t)
+            );
             assert!((u[1] + poly(t)).abs() < 1e-12);
         }
         assert_eq!(p.eval(cmd.node_t_s[3])[0], cmd.node_u[3][0]);

@@ -235,7 +235,7 @@ impl Default for QpConfig {
     fn default() -> Self {
         QpConfig {
             dtf_max_s: 10.0,
-            slack_weight: 1e6,
+            slack_weight: 1e9,
             time_limit_s: 0.05,
             max_iter: 50,
         }

@@ -29,7 +29,11 @@ pub struct Flight {
 }
 
 /// Flies a scenario in lockstep without IPC.
-pub fn fly_without_ipc(s: &Scenario, mission: &Mission, mode: GuidanceMode) -> anyhow::Result<Flight> {
+pub fn fly_without_ipc(
+    s: &Scenario,
+    mission: &Mission,
+    mode: GuidanceMode,
+) -> anyhow::Result<Flight> {
     let mut driver = GuidanceDriver::new(s, mission, mode, 1)?;
     let mut plant = PlantModel::new(s, shared_types::state::Control::zeros());
     let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
@@ -53,10 +57,20 @@ pub fn fly_without_ipc(s: &Scenario, mission: &Mission, mode: GuidanceMode) -> a
             if std::env::var_os("DEBUG_FLIGHT").is_some() {
                 eprintln!(
                     "t {:6.2} st {} fb {} corr {} dh {:10.3} dV {:9.4} dg {:9.2e} dlon {:9.2e} -> dh {:10.3} dV {:9.4} dlon {:9.2e} tf {:.3} max {:.1} kt {:.3}",
-                    sample.t_s, rep.status, rep.fallback_reason, rep.corrections,
-                    rep.predicted_miss[0], rep.predicted_miss[3], rep.predicted_miss[4].to_degrees(), rep.predicted_miss[1].to_degrees(),
-                    rep.predicted_miss_after[0], rep.predicted_miss_after[3], rep.predicted_miss_after[1].to_degrees(),
-                    rep.tf_s, cycle_max.to_degrees(), rep.kt_est
+                    sample.t_s,
+                    rep.status,
+                    rep.fallback_reason,
+                    rep.corrections,
+                    rep.predicted_miss[0],
+                    rep.predicted_miss[3],
+                    rep.predicted_miss[4].to_degrees(),
+                    rep.predicted_miss[1].to_degrees(),
+                    rep.predicted_miss_after[0],
+                    rep.predicted_miss_after[3],
+                    rep.predicted_miss_after[1].to_degrees(),
+                    rep.tf_s,
+                    cycle_max.to_degrees(),
+                    rep.kt_est
                 );
             }
             if k == 0 {
@@ -72,7 +86,11 @@ pub fn fly_without_ipc(s: &Scenario, mission: &Mission, mode: GuidanceMode) -> a
         };
         let r = plant.step(&profile);
         sample.tick = plant.tick;
-        sample.t_s = if r.last { r.t_end_s } else { plant.time_of(plant.tick) };
+        sample.t_s = if r.last {
+            r.t_end_s
+        } else {
+            plant.time_of(plant.tick)
+        };
         sample.x.copy_from_slice(r.x.as_slice());
         sample.accel_sensed = r.accel_sensed;
         sample.u_applied = [r.u_applied[0], r.u_applied[1]];

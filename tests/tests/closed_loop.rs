@@ -14,11 +14,25 @@ fn scenario(k_t: f64, kc: f64) -> Scenario {
 }
 
 fn check(k_t: f64, kc: f64) {
+    check_mode(k_t, kc, GuidanceMode::Linear);
+    check_mode(k_t, kc, GuidanceMode::Qp);
+}
+
+fn check_mode(k_t: f64, kc: f64, mode: GuidanceMode) {
     let s = scenario(k_t, kc);
     let m = mission(&s).unwrap();
     let unguided = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap();
-    let f = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();
-    eprintln!("kT {k_t} kc {kc}: unguided {:?}\n  guided {:?} cutoff {:.3} corr {} fb {} maxangle {:.2} deg", unguided.errors, f.errors, f.cutoff_s, f.corrections, f.fallbacks, f.max_node_angle_rad.to_degrees());
+    let f = fly_without_ipc(&s, &m, mode).unwrap();
+    eprintln!("mode {mode:?}");
+    eprintln!(
+        "kT {k_t} kc {kc}: unguided {:?}\n  guided {:?} cutoff {:.3} corr {} fb {} maxangle {:.2} deg",
+        unguided.errors,
+        f.errors,
+        f.cutoff_s,
+        f.corrections,
+        f.fallbacks,
+        f.max_node_angle_rad.to_degrees()
+    );
     assert!(f.errors.dh_m.abs() < 1.0, "dh {}", f.errors.dh_m);
     assert!(f.errors.dV_mps.abs() < 0.01, "dV {}", f.errors.dV_mps);
     assert!(unguided.errors.dh_m.abs() > 10.0 * f.errors.dh_m.abs());
@@ -75,6 +89,12 @@ fn debug_substeps_accuracy() {
         let model = PredictionModel::unbounded(s.vehicle.nominal(), [1.0, 1.0], sub);
         predict(&grid, &model, &x0, &m.reference.profile, &mut out).unwrap();
         let d = out.xf - truth;
-        eprintln!("substeps {sub}: dh {:.3e} m dV {:.3e} m/s dgamma {:.3e} deg dlon {:.3e} deg", d[0], d[3], d[4].to_degrees(), d[1].to_degrees());
+        eprintln!(
+            "substeps {sub}: dh {:.3e} m dV {:.3e} m/s dgamma {:.3e} deg dlon {:.3e} deg",
+            d[0],
+            d[3],
+            d[4].to_degrees(),
+            d[1].to_degrees()
+        );
     }
 }

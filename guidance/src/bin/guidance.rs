@@ -15,7 +15,12 @@ use shared_types::wait::WakeMode;
 /// The guidance process: answers the plant's states with PMPC commands (linear solve or
 /// Clarabel QP), or replays the reference open loop (unguided).
 #[derive(Parser, Debug)]
-#[command(name = "guidance", version, args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+#[command(
+    name = "guidance",
+    version,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
@@ -53,18 +58,21 @@ fn parse_mode(s: &str) -> Result<GuidanceMode, String> {
 }
 
 fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
-    let s = match scenario.map(|p| Scenario::load(&p)).unwrap_or(Ok(Scenario::default())) {
+    let s = match scenario
+        .map(|p| Scenario::load(&p))
+        .unwrap_or(Ok(Scenario::default()))
+    {
         Ok(s) => s,
         Err(e) => {
             eprintln!("guidance: --scenario: {e}");
             return ExitCode::from(2);
         }
     };
-    if let Some(dir) = &out {
-        if let Err(e) = ensure_writable_dir(dir) {
-            eprintln!("guidance: {e}");
-            return ExitCode::from(2);
-        }
+    if let Some(dir) = &out
+        && let Err(e) = ensure_writable_dir(dir)
+    {
+        eprintln!("guidance: {e}");
+        return ExitCode::from(2);
     }
     let m = match mission(&s) {
         Ok(m) => m,
@@ -84,7 +92,10 @@ fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
             }
         };
         if let Err(e) = std::fs::write(dir.join("reference.json"), text) {
-            eprintln!("guidance: writing {}: {e}", dir.join("reference.json").display());
+            eprintln!(
+                "guidance: writing {}: {e}",
+                dir.join("reference.json").display()
+            );
             return ExitCode::from(1);
         }
     }

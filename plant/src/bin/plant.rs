@@ -43,8 +43,14 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if !(args.start_timeout_s.is_finite() && args.start_timeout_s > 0.0 && args.start_timeout_s <= 3600.0) {
-        eprintln!("plant: --start-timeout-s: {} is out of range: allowed (0, 3600] s", args.start_timeout_s);
+    if !(args.start_timeout_s.is_finite()
+        && args.start_timeout_s > 0.0
+        && args.start_timeout_s <= 3600.0)
+    {
+        eprintln!(
+            "plant: --start-timeout-s: {} is out of range: allowed (0, 3600] s",
+            args.start_timeout_s
+        );
         return ExitCode::from(2);
     }
     let opt = PlantOptions {

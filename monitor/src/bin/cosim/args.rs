@@ -160,10 +160,14 @@ pub struct Plan {
 /// The built-in scenario of `cosim run`: the paper's thrust-loss case kT = 0.90 on the
 /// nominal mission (the same as `scenarios/kT-0.90.toml`).
 pub fn default_scenario() -> Scenario {
-    let mut s = Scenario::default();
-    s.name = "kT-0.90".to_string();
-    s.perturbation.k_t = 0.90;
-    s
+    Scenario {
+        name: "kT-0.90".to_string(),
+        perturbation: PerturbationConfig {
+            k_t: 0.90,
+            ..PerturbationConfig::default()
+        },
+        ..Scenario::default()
+    }
 }
 
 impl RunCmd {
@@ -359,8 +363,7 @@ fn parse_clock_flag(s: &str) -> Result<ClockMode, String> {
 }
 
 fn parse_wake(s: &str) -> Result<WakeMode, String> {
-    s.parse()
-        .map_err(|_| "allowed busy or event".to_string())
+    s.parse().map_err(|_| "allowed busy or event".to_string())
 }
 
 fn parse_rate_hz(s: &str) -> Result<u32, String> {
@@ -578,7 +581,11 @@ mod tests {
         bad_flag(&["--fault-start-s", "nan"], "--fault-start-s", ">= 0");
         bad_flag(&["--fault-alpha", "loe"], "--fault-alpha", "hard-over-max");
         bad_flag(&["--fault-beta", "x"], "--fault-beta", "hard-over-min");
-        bad_flag(&["--kc", "0.5", "--fault-alpha", "float"], "--kc", "cannot be used");
+        bad_flag(
+            &["--kc", "0.5", "--fault-alpha", "float"],
+            "--kc",
+            "cannot be used",
+        );
         bad_flag(&["--mode", "pid"], "--mode", "linear, qp or unguided");
         bad_flag(&["--clock", "wall"], "--clock", "lockstep or realtime");
         bad_flag(&["--wake", "poll"], "--wake", "busy or event");

@@ -9,6 +9,7 @@ use std::io::{self, BufRead, BufReader, Read, Write};
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -26,19 +27,6 @@ pub const FINISH_GRACE: Duration = Duration::from_secs(5);
 /// Exit status of a process that gave up on a peer.
 pub const PEER_TIMEOUT: i32 = 3;
 
-/// Where a child's stderr goes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Output {
-    /// To the terminal only.
-    Inherit,
-    /// To the terminal and to `<run folder>/<name>.log`; `raw` relays every byte as it
-    /// comes (for a `\r` status line), otherwise whole lines.
-    Capture {
-        /// Relay bytes as they come rather than lines.
-        raw: bool,
-    },
-}
-
 /// One process to launch.
 #[derive(Debug, Clone)]
 pub struct ChildSpec {
@@ -48,10 +36,11 @@ pub struct ChildSpec {
     pub program: PathBuf,
     /// Arguments.
     pub args: Vec<OsString>,
-    /// stdout inherited (the monitor's report); otherwise it joins stderr.
+    /// stdout inherited (the monitor's report); otherwise it is captured with stderr.
     pub inherit_stdout: bool,
-    /// Where stderr goes.
-    pub stderr: Output,
+    /// Relay the output to the terminal byte by byte as it comes (for the monitor's `\r`
+    /// status line) rather than line by line.
+    pub raw: bool,
 }
 
 /// A launched child.
@@ -59,11 +48,11 @@ pub struct ChildSpec {
 struct Running {
     name: &'static str,
     child: std::process::Child,
-    log: Option<PathBuf>,
+    log: PathBuf,
     status: Option<ExitStatus>,
     /// Stopped by the launcher after its grace period.
     stopped: bool,
-    relay: Option<JoinHandle<()>>,
+    relays: Vec<JoinHandle<()>>,
 }
 
 /// How a run of children ended.
@@ -81,14 +70,14 @@ pub enum Verdict {
     Interrupted(i32),
 }
 
-/// What [`Supervisor::wait_ready`] saw.
+/// Whether to launch the next child ([`Supervisor::wait_ready`], [`Supervisor::settle`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Ready {
-    /// The file appeared.
-    Ready,
+pub enum Gate {
+    /// Go on: the file appeared, or the time to wait is over.
+    Open,
     /// It did not within the time given.
     TimedOut,
-    /// A child exited or the launcher got a signal: launch nothing more.
+    /// A child failed or the launcher got a signal: launch nothing more.
     Stop,
 }
 
@@ -107,46 +96,35 @@ impl Supervisor {
     pub fn spawn(&mut self, spec: &ChildSpec, log: &Path) -> io::Result<()> {
         let mut cmd = Command::new(&spec.program);
         cmd.args(&spec.args).stdin(Stdio::null());
-        let mut pipe = None;
-        let mut log_path = None;
-        match spec.stderr {
-            Output::Capture { raw } => {
-                let file = File::create(log)?;
-                let (reader, writer) = io::pipe()?;
-                if !spec.inherit_stdout {
-                    cmd.stdout(writer.try_clone()?);
-                }
-                cmd.stderr(writer);
-                pipe = Some((reader, file, raw));
-                log_path = Some(log.to_path_buf());
-            }
-            Output::Inherit => {
-                if !spec.inherit_stdout {
-                    cmd.stdout(Stdio::inherit());
-                }
-            }
+        let file = Arc::new(Mutex::new(File::create(log)?));
+        cmd.stderr(Stdio::piped());
+        if !spec.inherit_stdout {
+            cmd.stdout(Stdio::piped());
         }
         signals::terminate_with_parent(&mut cmd);
-        let child = cmd.spawn()?;
-        // Drop our copies of the pipe's write end, or the relay never sees end-of-file.
-        drop(cmd);
-        let relay = pipe.map(|(reader, file, raw)| {
-            std::thread::spawn(move || relay(reader, file, raw))
-        });
+        let mut child = cmd.spawn()?;
+        let raw = spec.raw;
+        let mut relays = Vec::new();
+        if let Some(err) = child.stderr.take() {
+            let file = Arc::clone(&file);
+            relays.push(std::thread::spawn(move || relay(err, &file, raw)));
+        }
+        if let Some(out) = child.stdout.take() {
+            relays.push(std::thread::spawn(move || relay(out, &file, raw)));
+        }
         self.children.push(Running {
             name: spec.name,
             child,
-            log: log_path,
+            log: log.to_path_buf(),
             status: None,
             stopped: false,
-            relay,
+            relays,
         });
         Ok(())
     }
 
-    /// Collects exit statuses; returns whether a child exited now.
-    fn poll(&mut self) -> bool {
-        let mut any = false;
+    /// Collects exit statuses (the new ones also into `unseen`).
+    fn poll(&mut self) {
         for (i, c) in self.children.iter_mut().enumerate() {
             if c.status.is_some() {
                 continue;
@@ -155,7 +133,6 @@ impl Supervisor {
                 Ok(Some(status)) => {
                     c.status = Some(status);
                     self.unseen.push(i);
-                    any = true;
                 }
                 Ok(None) => {}
                 Err(e) => {
@@ -163,42 +140,49 @@ impl Supervisor {
                 }
             }
         }
-        any
+    }
+
+    fn any_failed(&self) -> bool {
+        self.children
+            .iter()
+            .any(|c| c.status.is_some_and(|s| !s.success()))
     }
 
     fn any_alive(&self) -> bool {
         self.children.iter().any(|c| c.status.is_none())
     }
 
-    /// Waits until `file` exists, for at most `timeout`; stops early when a child exits or a
+    /// Waits until `file` exists, for at most `timeout`; stops early when a child fails or a
     /// signal arrives.
-    pub fn wait_ready(&mut self, file: &Path, timeout: Duration) -> Ready {
+    pub fn wait_ready(&mut self, file: &Path, timeout: Duration) -> Gate {
         let start = Instant::now();
         loop {
-            if signals::received().is_some() || self.poll() {
-                return Ready::Stop;
+            self.poll();
+            if signals::received().is_some() || self.any_failed() {
+                return Gate::Stop;
             }
             if file.exists() {
-                return Ready::Ready;
+                return Gate::Open;
             }
             if start.elapsed() >= timeout {
-                return Ready::TimedOut;
+                return Gate::TimedOut;
             }
             std::thread::sleep(POLL);
         }
     }
 
     /// Waits at least `min` (e.g. for a process to open its ports); stops early when a
-    /// child exits or a signal arrives.
-    pub fn settle(&mut self, min: Duration) -> Ready {
+    /// child fails or a signal arrives.
+    pub fn settle(&mut self, min: Duration) -> Gate {
         let start = Instant::now();
         while start.elapsed() < min {
-            if signals::received().is_some() || self.poll() {
-                return Ready::Stop;
+            self.poll();
+            if signals::received().is_some() || self.any_failed() {
+                return Gate::Stop;
             }
             std::thread::sleep(POLL.min(min.saturating_sub(start.elapsed())));
         }
-        Ready::Ready
+        Gate::Open
     }
 
     /// Waits for every child. After the first exit the others get `timeout` plus
@@ -226,7 +210,9 @@ impl Supervisor {
                     root = failed
                         .iter()
                         .copied()
-                        .find(|&i| self.children[i].status.and_then(|s| s.code()) != Some(PEER_TIMEOUT))
+                        .find(|&i| {
+                            self.children[i].status.and_then(|s| s.code()) != Some(PEER_TIMEOUT)
+                        })
                         .or(failed.first().copied());
                 }
                 let grace = timeout + FAILURE_GRACE;
@@ -290,7 +276,7 @@ impl Supervisor {
     pub fn finish(&mut self) {
         self.stop_all();
         for c in &mut self.children {
-            if let Some(h) = c.relay.take() {
+            for h in c.relays.drain(..) {
                 let _ = h.join();
             }
         }
@@ -310,20 +296,18 @@ impl Supervisor {
     /// Prints which children failed and how, with the last lines of the first failure's log.
     pub fn report_failure(&self, root: usize) {
         let first = &self.children[root];
-        eprintln!(
-            "cosim: {} failed: {}",
-            first.name,
-            self.describe(root)
-        );
-        if let Some(log) = &first.log {
-            let tail = log_tail(log, 12);
-            if tail.is_empty() {
-                eprintln!("cosim: {} wrote nothing to {}", first.name, log.display());
-            } else {
-                eprintln!("cosim: last lines of {}:", log.display());
-                for line in tail {
-                    eprintln!("  | {line}");
-                }
+        eprintln!("cosim: {} failed: {}", first.name, self.describe(root));
+        let tail = log_tail(&first.log, 12);
+        if tail.is_empty() {
+            eprintln!(
+                "cosim: {} wrote nothing to {}",
+                first.name,
+                first.log.display()
+            );
+        } else {
+            eprintln!("cosim: last lines of {}:", first.log.display());
+            for line in tail {
+                eprintln!("  | {line}");
             }
         }
         for (i, c) in self.children.iter().enumerate() {
@@ -336,7 +320,9 @@ impl Supervisor {
     /// How child `i` ended, in words.
     fn describe(&self, i: usize) -> String {
         let c = &self.children[i];
-        let status = c.status.map_or("still running".to_string(), describe_status);
+        let status = c
+            .status
+            .map_or("still running".to_string(), describe_status);
         match (c.stopped, self.grace) {
             (true, Some(grace)) => format!(
                 "did not exit within {:.1} s of its peer's exit; stopped by the launcher ({status})",
@@ -389,9 +375,11 @@ pub fn log_tail(path: &Path, n: usize) -> Vec<String> {
 
 /// Copies a child's output to the log file and to the launcher's stderr until end-of-file.
 /// Write errors are ignored: the pipe is drained whatever happens, so the child never blocks.
-fn relay(src: io::PipeReader, mut log: File, raw: bool) {
-    let emit = |log: &mut File, bytes: &[u8]| {
-        let _ = log.write_all(bytes);
+fn relay(src: impl Read, log: &Mutex<File>, raw: bool) {
+    let emit = |bytes: &[u8]| {
+        if let Ok(mut f) = log.lock() {
+            let _ = f.write_all(bytes);
+        }
         let mut err = io::stderr().lock();
         let _ = err.write_all(bytes);
         let _ = err.flush();
@@ -402,7 +390,7 @@ fn relay(src: io::PipeReader, mut log: File, raw: bool) {
         loop {
             match src.read(&mut buf) {
                 Ok(0) => break,
-                Ok(n) => emit(&mut log, &buf[..n]),
+                Ok(n) => emit(&buf[..n]),
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
                 Err(_) => break,
             }
@@ -414,7 +402,7 @@ fn relay(src: io::PipeReader, mut log: File, raw: bool) {
             line.clear();
             match src.read_until(b'\n', &mut line) {
                 Ok(0) => break,
-                Ok(_) => emit(&mut log, &line),
+                Ok(_) => emit(&line),
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
                 Err(_) => break,
             }
@@ -439,7 +427,7 @@ mod tests {
             program: PathBuf::from("/bin/sh"),
             args: vec!["-c".into(), script.into()],
             inherit_stdout: false,
-            stderr: Output::Capture { raw: false },
+            raw: false,
         }
     }
 
@@ -458,7 +446,8 @@ mod tests {
     fn all_succeed_and_output_is_logged() {
         let d = temp_dir("ok");
         let mut s = Supervisor::default();
-        s.spawn(&sh("a", "echo out; echo err >&2"), &d.join("a.log")).unwrap();
+        s.spawn(&sh("a", "echo out; echo err >&2"), &d.join("a.log"))
+            .unwrap();
         s.spawn(&sh("b", "sleep 0.1"), &d.join("b.log")).unwrap();
         assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Success);
         s.finish();
@@ -471,15 +460,20 @@ mod tests {
     fn first_failure_is_the_root_and_stragglers_are_stopped() {
         let d = temp_dir("fail");
         let mut s = Supervisor::default();
-        s.spawn(&sh("hang", "exec sleep 100"), &d.join("hang.log")).unwrap();
-        s.spawn(&sh("bad", "echo boom >&2; exit 7"), &d.join("bad.log")).unwrap();
+        s.spawn(&sh("hang", "exec sleep 100"), &d.join("hang.log"))
+            .unwrap();
+        s.spawn(&sh("bad", "echo boom >&2; exit 7"), &d.join("bad.log"))
+            .unwrap();
         let start = Instant::now();
         let v = s.wait_all(Duration::from_millis(100));
         assert_eq!(v, Verdict::Failed { root: 1 });
         assert_eq!(s.failure_code(1), 1);
         // 0.1 s timeout + 2 s grace, then SIGTERM ends `sleep` at once.
         let took = start.elapsed();
-        assert!(took >= Duration::from_millis(2100) && took < Duration::from_secs(5), "{took:?}");
+        assert!(
+            took >= Duration::from_millis(2100) && took < Duration::from_secs(5),
+            "{took:?}"
+        );
         assert!(s.children[0].stopped);
         assert_eq!(s.children[0].status.unwrap().signal(), Some(libc::SIGTERM));
         s.finish();
@@ -492,15 +486,24 @@ mod tests {
         let d = temp_dir("t3");
         let mut s = Supervisor::default();
         s.spawn(&sh("a", "exit 3"), &d.join("a.log")).unwrap();
-        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log")).unwrap();
-        assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Failed { root: 0 });
+        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log"))
+            .unwrap();
+        assert_eq!(
+            s.wait_all(Duration::from_secs(5)),
+            Verdict::Failed { root: 0 }
+        );
         assert_eq!(s.failure_code(0), 3);
         s.finish();
 
         let mut s = Supervisor::default();
-        s.spawn(&sh("a", "kill -SEGV $$"), &d.join("a.log")).unwrap();
-        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log")).unwrap();
-        assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Failed { root: 0 });
+        s.spawn(&sh("a", "kill -SEGV $$"), &d.join("a.log"))
+            .unwrap();
+        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log"))
+            .unwrap();
+        assert_eq!(
+            s.wait_all(Duration::from_secs(5)),
+            Verdict::Failed { root: 0 }
+        );
         assert_eq!(s.failure_code(0), 1);
         assert!(describe_status(s.children[0].status.unwrap()).contains("SIGSEGV"));
         s.finish();

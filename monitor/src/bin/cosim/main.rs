@@ -1,0 +1,301 @@
+//! `cosim`: the launcher. `cosim run` flies one scenario as three processes (monitor,
+//! guidance, plant) and supervises them; `cosim reference` prints the nominal reference.
+//!
+//! Exit status of `cosim run`: 0 when all three processes succeeded; 2 for a bad flag, a bad
+//! scenario or an unusable run folder (nothing is created then); 3 when the first process to
+//! fail gave up on a peer (it exited 3); 1 for any other failure (a process crashed or was
+//! stuck, a binary is missing); 130 after SIGINT/SIGTERM.
+//!
+//! The launcher talks to the processes only through their command lines, their exit codes
+//! and the run folder (design 2): it depends on neither the plant nor the guidance crate.
+
+mod args;
+mod launch;
+mod runid;
+mod signals;
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Parser;
+use shared_types::cli::{clock_name, ensure_writable_dir};
+use shared_types::service::cleanup_run;
+
+use args::{Cli, Command, Plan, ReferenceCmd, RunCmd, clap_one_line, wake_name};
+use launch::{ChildSpec, Gate, Supervisor, Verdict};
+
+/// Exit status for bad input.
+const USAGE: u8 = 2;
+/// Exit status after SIGINT/SIGTERM.
+const INTERRUPTED: u8 = 130;
+/// How long the monitor gets to open its subscriptions before the flight can start.
+const MONITOR_SETTLE: Duration = Duration::from_millis(150);
+/// The file the guidance writes once its ports are open (and its reference is computed):
+/// the plant is started only then, so the guidance does not miss the plant's first state.
+const GUIDANCE_READY: &str = "reference.json";
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => return clap_exit(&e),
+    };
+    match cli.command {
+        Command::Run(r) => run(&r),
+        Command::Reference(r) => reference(&r),
+    }
+}
+
+/// Help and version as clap prints them; any other error on one line, status 2.
+fn clap_exit(e: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(USAGE))
+        }
+        _ => {
+            eprintln!("cosim: {}", clap_one_line(e));
+            ExitCode::from(USAGE)
+        }
+    }
+}
+
+/// The executable `name` next to this one, or a message saying how to build it.
+fn sibling(name: &str) -> Result<PathBuf, String> {
+    let exe =
+        std::env::current_exe().map_err(|e| format!("cannot locate the cosim executable: {e}"))?;
+    let dir = exe
+        .parent()
+        .ok_or_else(|| format!("{} has no parent folder", exe.display()))?;
+    let path = dir.join(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        let release = if dir.file_name().is_some_and(|n| n == "release") {
+            " --release"
+        } else {
+            ""
+        };
+        Err(format!(
+            "the {name} binary is missing: expected {}; build it with `cargo build{release} -p {name}` (or `cargo build{release} -p plant -p guidance -p monitor`)",
+            path.display()
+        ))
+    }
+}
+
+/// `cosim reference`: `guidance reference` with the same flags.
+fn reference(cmd: &ReferenceCmd) -> ExitCode {
+    let guidance = match sibling("guidance") {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut c = std::process::Command::new(&guidance);
+    c.arg("reference");
+    if let Some(s) = &cmd.scenario {
+        c.arg("--scenario").arg(s);
+    }
+    if let Some(o) = &cmd.out {
+        c.arg("--out").arg(o);
+    }
+    match c.status() {
+        Ok(s) => match s.code() {
+            Some(code) => ExitCode::from(u8::try_from(code).unwrap_or(1)),
+            None => {
+                eprintln!("cosim: guidance {}", launch::describe_status(s));
+                ExitCode::FAILURE
+            }
+        },
+        Err(e) => {
+            eprintln!("cosim: cannot start {}: {e}", guidance.display());
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The three executables.
+struct Binaries {
+    monitor: PathBuf,
+    guidance: PathBuf,
+    plant: PathBuf,
+}
+
+/// `cosim run`.
+fn run(cmd: &RunCmd) -> ExitCode {
+    // 1. Everything that can be checked without touching the disk.
+    let plan = match cmd.resolve(runid::generate) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::from(USAGE);
+        }
+    };
+    let bins = match (sibling("monitor"), sibling("guidance"), sibling("plant")) {
+        (Ok(monitor), Ok(guidance), Ok(plant)) => Binaries {
+            monitor,
+            guidance,
+            plant,
+        },
+        (m, g, p) => {
+            for e in [m.err(), g.err(), p.err()].into_iter().flatten() {
+                eprintln!("cosim: {e}");
+            }
+            return ExitCode::FAILURE;
+        }
+    };
+    // 2. A run id still used by live processes would mix two flights; stale files of a dead
+    // run with the same id are removed.
+    match cleanup_run(&plan.run) {
+        Ok(r) if r.alive > 0 => {
+            eprintln!(
+                "cosim: --run-id: run {} is in use by {} live process(es); pick another id",
+                plan.run, r.alive
+            );
+            return ExitCode::from(USAGE);
+        }
+        Ok(_) => {}
+        Err(e) => eprintln!("cosim: warning: {e}"),
+    }
+    // 3. The run folder.
+    if let Err(e) = ensure_writable_dir(&plan.out) {
+        eprintln!("cosim: {e}");
+        return ExitCode::from(USAGE);
+    }
+    let scenario_file = plan.out.join("scenario.toml");
+    if let Err(e) = std::fs::write(&scenario_file, plan.scenario.to_toml_string()) {
+        eprintln!(
+            "cosim: --out: cannot write {}: {e}",
+            scenario_file.display()
+        );
+        return ExitCode::from(USAGE);
+    }
+    // A stale readiness file of an earlier run in the same folder would start the plant
+    // too early.
+    let ready_file = plan.out.join(GUIDANCE_READY);
+    if let Err(e) = std::fs::remove_file(&ready_file)
+        && e.kind() != std::io::ErrorKind::NotFound
+    {
+        eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
+        return ExitCode::from(USAGE);
+    }
+
+    signals::install();
+    let code = fly(&plan, &bins, &scenario_file, &ready_file);
+
+    // 4. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
+    match cleanup_run(&plan.run) {
+        Ok(r) if r.alive > 0 || r.failed > 0 || r.undetermined > 0 => eprintln!(
+            "cosim: warning: run {} not fully cleaned up: {} live, {} failed, {} undetermined node(s)",
+            plan.run, r.alive, r.failed, r.undetermined
+        ),
+        Ok(_) => {}
+        Err(e) => eprintln!("cosim: warning: {e}"),
+    }
+    println!("run {}: {}", plan.run, plan.out.display());
+    code
+}
+
+/// Launches monitor, guidance and plant (in that order) and waits for them.
+fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) -> ExitCode {
+    let mut common: Vec<OsString> = vec![
+        "--run-id".into(),
+        plan.run.as_str().into(),
+        "--scenario".into(),
+        scenario_file.into(),
+        "--out".into(),
+        plan.out.as_os_str().into(),
+        "--clock".into(),
+        clock_name(plan.clock).into(),
+        "--timeout-s".into(),
+        plan.timeout_s.to_string().into(),
+    ];
+    let with = |extra: &[&str]| -> Vec<OsString> {
+        let mut a = common.clone();
+        a.extend(extra.iter().map(OsString::from));
+        a
+    };
+    let wake = wake_name(plan.wake);
+    let guidance_args = with(&["--mode", plan.mode.name(), "--wake", wake]);
+    let plant_args = with(&["--wake", wake]);
+    if plan.quiet {
+        common.push("--quiet".into());
+    }
+    let specs = [
+        ChildSpec {
+            name: "monitor",
+            program: bins.monitor.clone(),
+            args: common,
+            inherit_stdout: true,
+            raw: true,
+        },
+        ChildSpec {
+            name: "guidance",
+            program: bins.guidance.clone(),
+            args: guidance_args,
+            inherit_stdout: false,
+            raw: false,
+        },
+        ChildSpec {
+            name: "plant",
+            program: bins.plant.clone(),
+            args: plant_args,
+            inherit_stdout: false,
+            raw: false,
+        },
+    ];
+
+    let timeout = Duration::from_secs_f64(plan.timeout_s);
+    let mut sup = Supervisor::default();
+    for (i, spec) in specs.iter().enumerate() {
+        if let Err(e) = sup.spawn(spec, &plan.out.join(format!("{}.log", spec.name))) {
+            eprintln!(
+                "cosim: cannot start {} ({}): {e}",
+                spec.name,
+                spec.program.display()
+            );
+            sup.finish();
+            return ExitCode::FAILURE;
+        }
+        let next = match i {
+            0 => sup.settle(MONITOR_SETTLE),
+            1 => match sup.wait_ready(ready_file, timeout) {
+                Gate::TimedOut => {
+                    eprintln!(
+                        "cosim: guidance has not written {} after {:.1} s; starting the plant anyway",
+                        ready_file.display(),
+                        plan.timeout_s
+                    );
+                    Gate::Open
+                }
+                r => r,
+            },
+            _ => Gate::Open,
+        };
+        if next == Gate::Stop {
+            break;
+        }
+    }
+
+    let verdict = sup.wait_all(timeout);
+    sup.finish();
+    match verdict {
+        Verdict::Success => ExitCode::SUCCESS,
+        Verdict::Failed { root } => {
+            sup.report_failure(root);
+            ExitCode::from(sup.failure_code(root))
+        }
+        Verdict::Interrupted(sig) => {
+            eprintln!(
+                "cosim: interrupted by {}; stopped the run",
+                signals::name(sig)
+            );
+            ExitCode::from(INTERRUPTED)
+        }
+    }
+}

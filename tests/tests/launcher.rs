@@ -1,0 +1,548 @@
+//! End-to-end tests of the `cosim` launcher with the real binaries over real iceoryx2.
+//!
+//! The binaries are looked up in the target folder of this test executable
+//! (`target/<profile>/deps/launcher-*` -> `target/<profile>/`); build them first:
+//! `cargo build --release -p plant -p guidance -p monitor`.
+//!
+//! Supervision cases use a copy of `cosim` in a scratch folder next to the real `plant` and
+//! `guidance` (symbolic links) and a stand-in `monitor` shell script whose behaviour the test
+//! sets through the `COSIM_TEST_MONITOR` environment variable (children inherit it).
+
+use std::fs;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use shared_types::scenario::Scenario;
+use shared_types::service::{RunId, cleanup_run, run_resource_paths, validate_run_id};
+
+const BUILD_HINT: &str = "cargo build --release -p plant -p guidance -p monitor";
+
+/// The folder holding the workspace's binaries (the parent of this test's `deps`).
+fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("current_exe");
+    let deps = exe.parent().expect("deps folder");
+    deps.parent().expect("target profile folder").to_path_buf()
+}
+
+/// A built binary; panics with the build command when it is missing.
+fn bin(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    assert!(
+        p.is_file(),
+        "{} is not built; build the binaries first: {BUILD_HINT}",
+        p.display()
+    );
+    p
+}
+
+fn monitor_built() -> bool {
+    bin_dir().join("monitor").is_file()
+}
+
+/// `t<pid>-<tag>`.
+fn run_id(tag: &str) -> RunId {
+    validate_run_id(&format!("t{}-{tag}", std::process::id())).unwrap()
+}
+
+/// A scratch folder and the run ids used in it: on drop (also when a test fails) the runs'
+/// iceoryx2 files are cleaned up and the folder removed.
+struct Scratch {
+    dir: PathBuf,
+    runs: Vec<RunId>,
+}
+
+impl Scratch {
+    fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("cosim-it-{}-{tag}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        Scratch {
+            dir,
+            runs: Vec::new(),
+        }
+    }
+
+    fn run(&mut self, tag: &str) -> RunId {
+        let r = run_id(tag);
+        self.runs.push(r.clone());
+        r
+    }
+
+    /// A folder with a hard link (or copy) of `cosim`, links to the real `plant` and
+    /// `guidance`, and the stand-in `monitor` script.
+    fn stub_bins(&self) -> PathBuf {
+        let d = self.dir.join("bin");
+        fs::create_dir_all(&d).unwrap();
+        let cosim = bin("cosim");
+        if fs::hard_link(&cosim, d.join("cosim")).is_err() {
+            fs::copy(&cosim, d.join("cosim")).unwrap();
+        }
+        for name in ["plant", "guidance"] {
+            std::os::unix::fs::symlink(bin(name), d.join(name)).unwrap();
+        }
+        let script = d.join("monitor");
+        fs::write(&script, "#!/bin/sh\neval \"$COSIM_TEST_MONITOR\"\n").unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        fs::set_permissions(&script, fs::Permissions::from_mode(0o755)).unwrap();
+        d
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        for r in &self.runs {
+            let _ = cleanup_run(r);
+        }
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// What a `cosim` invocation did.
+struct Ran {
+    status: ExitStatus,
+    stdout: String,
+    stderr: String,
+    took: Duration,
+}
+
+impl Ran {
+    fn show(&self) -> String {
+        format!(
+            "status {:?}\n--- stdout\n{}\n--- stderr\n{}",
+            self.status, self.stdout, self.stderr
+        )
+    }
+}
+
+/// Runs `exe` with `args` (and `env`), killing it after `limit`; `during` is called once
+/// with its pid right after the start.
+fn run_with(
+    exe: &Path,
+    args: &[&str],
+    env: &[(&str, &str)],
+    limit: Duration,
+    during: impl FnOnce(u32),
+) -> Ran {
+    let mut cmd = Command::new(exe);
+    cmd.args(args)
+        .envs(env.iter().copied())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let start = Instant::now();
+    let mut child = loop {
+        match cmd.spawn() {
+            Ok(c) => break c,
+            // ETXTBSY: a just-written executable still open in a concurrently forked process.
+            Err(e) if e.raw_os_error() == Some(26) && start.elapsed() < Duration::from_secs(2) => {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => panic!("cannot start {}: {e}", exe.display()),
+        }
+    };
+    let mut out = child.stdout.take().unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let out_t = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = out.read_to_string(&mut s);
+        s
+    });
+    let err_t = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = err.read_to_string(&mut s);
+        s
+    });
+    during(child.id());
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "{} {args:?} still running after {limit:?}: killed",
+                exe.display()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    Ran {
+        status,
+        stdout: out_t.join().unwrap(),
+        stderr: err_t.join().unwrap(),
+        took: start.elapsed(),
+    }
+}
+
+fn cosim(args: &[&str]) -> Ran {
+    run_with(&bin("cosim"), args, &[], Duration::from_secs(120), |_| {})
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+fn assert_no_leftovers(run: &RunId) {
+    let left = run_resource_paths(run);
+    assert!(left.is_empty(), "run {run} left files behind: {left:?}");
+}
+
+/// (a) and (c): a lockstep flight of the built-in scenario writes the run folder, and no
+/// iceoryx2 file of the run remains.
+#[test]
+fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
+    let mut s = Scratch::new("l1");
+    let run = s.run("l1");
+    let out = s.dir.join("a");
+    let args = [
+        "run",
+        "--clock",
+        "lockstep",
+        "--run-id",
+        run.as_str(),
+        "--out",
+        p(&out),
+    ];
+    let with_monitor = monitor_built();
+    let ran = if with_monitor {
+        cosim(&args)
+    } else {
+        eprintln!(
+            "NOTE: the monitor binary is not built: flying with a stand-in monitor and \
+             skipping the summary.json check (build it: {BUILD_HINT})"
+        );
+        let bins = s.stub_bins();
+        run_with(
+            &bins.join("cosim"),
+            &args,
+            &[("COSIM_TEST_MONITOR", "exit 0")],
+            Duration::from_secs(120),
+            |_| {},
+        )
+    };
+    assert!(ran.status.success(), "{}", ran.show());
+    assert_eq!(
+        ran.stdout.lines().last(),
+        Some(format!("run {run}: {}", out.display()).as_str()),
+        "{}",
+        ran.show()
+    );
+
+    let mut files = vec![
+        "trajectory.csv",
+        "plant.json",
+        "commands.csv",
+        "reference.json",
+        "scenario.toml",
+        "plant.log",
+        "guidance.log",
+        "monitor.log",
+    ];
+    if with_monitor {
+        files.push("summary.json");
+    }
+    for f in files {
+        let path = out.join(f);
+        assert!(path.is_file(), "{} missing\n{}", path.display(), ran.show());
+    }
+    for f in [
+        "trajectory.csv",
+        "plant.json",
+        "commands.csv",
+        "reference.json",
+    ] {
+        assert!(fs::metadata(out.join(f)).unwrap().len() > 0, "{f} is empty");
+    }
+    let rows = fs::read_to_string(out.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(rows > 1000, "trajectory.csv has {rows} lines");
+
+    // The resolved scenario is the built-in thrust-loss case.
+    let sc = Scenario::load(&out.join("scenario.toml")).unwrap();
+    assert_eq!(sc.name, "kT-0.90");
+    assert_eq!(sc.perturbation.k_t, 0.90);
+
+    let plant: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("plant.json")).unwrap()).unwrap();
+    assert_eq!(plant["complete"], true, "{plant}");
+
+    if with_monitor {
+        let summary: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(summary["run_id"], run.as_str(), "{summary}");
+        assert_eq!(summary["complete"], true, "{summary}");
+        assert_eq!(summary["scenario"], "kT-0.90", "{summary}");
+        assert_eq!(summary["clock"], "lockstep", "{summary}");
+        assert_eq!(summary["mode"], "linear", "{summary}");
+    }
+
+    // (c) Nothing of the run stays in /dev/shm or /tmp/iceoryx2.
+    assert_no_leftovers(&run);
+}
+
+/// (b) Bad input: status 2, one line on stderr naming the flag or field, no run folder.
+#[test]
+fn bad_input_exits_2_with_one_line_and_creates_nothing() {
+    let s = Scratch::new("bad");
+    let dir = &s.dir;
+    let malformed = dir.join("malformed.toml");
+    fs::write(&malformed, "name = \"x\"\n[plant\nrate_hz = 100\n").unwrap();
+    let unknown = dir.join("unknown.toml");
+    fs::write(&unknown, "[plant]\nrate_hz = 100\nwarp_factor = 9\n").unwrap();
+    let out_of_range = dir.join("range.toml");
+    fs::write(&out_of_range, "[guidance]\nnodes = 99\n").unwrap();
+    let file = dir.join("a-file");
+    fs::write(&file, "not a folder").unwrap();
+    let under_file = file.join("run");
+    let missing = dir.join("missing.toml");
+
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--bogus"], "--bogus"),
+        (vec!["--nodes", "1"], "--nodes"),
+        (vec!["--nodes", "65"], "--nodes"),
+        (vec!["--rate-hz", "0"], "--rate-hz"),
+        (vec!["--rate-hz", "10001"], "--rate-hz"),
+        (vec!["--period-ticks", "0"], "--period-ticks"),
+        (vec!["--kT", "0"], "--kT"),
+        (vec!["--kT", "nan"], "--kT"),
+        (vec!["--kc", "3.5"], "--kc"),
+        (vec!["--kc", "0.5", "--fault-alpha", "float"], "--kc"),
+        (vec!["--fault-beta", "sideways"], "--fault-beta"),
+        (vec!["--fault-start-s", "-1"], "--fault-start-s"),
+        (vec!["--mode", "fuzzy"], "--mode"),
+        (vec!["--clock", "sundial"], "--clock"),
+        (vec!["--wake", "never"], "--wake"),
+        (vec!["--timeout-s", "0"], "--timeout-s"),
+        (
+            vec!["--period-ticks", "10", "--deadline-ticks", "11"],
+            "--deadline-ticks",
+        ),
+        (vec!["--run-id", "Bad_ID"], "--run-id"),
+        (vec!["--scenario", p(&missing)], "--scenario"),
+        (vec!["--scenario", p(&malformed)], "--scenario"),
+        (vec!["--scenario", p(&unknown)], "warp_factor"),
+        (vec!["--scenario", p(&out_of_range)], "guidance.nodes"),
+        (vec!["--out", p(&under_file)], "--out"),
+    ];
+    assert!(cases.len() >= 10);
+    for (i, (flags, named)) in cases.iter().enumerate() {
+        let out = dir.join(format!("run-{i}"));
+        let rid = format!("t{}-b{i}", std::process::id());
+        let mut args = vec!["run"];
+        args.extend(flags.iter().copied());
+        if !flags.contains(&"--out") {
+            args.extend(["--out", p(&out)]);
+        }
+        if !flags.contains(&"--run-id") {
+            args.extend(["--run-id", &rid]);
+        }
+        let ran = cosim(&args);
+        let what = format!("case {i} {flags:?}:\n{}", ran.show());
+        assert_eq!(ran.status.code(), Some(2), "{what}");
+        let lines: Vec<&str> = ran.stderr.lines().collect();
+        assert_eq!(lines.len(), 1, "not one line: {what}");
+        assert!(lines[0].starts_with("cosim: "), "{what}");
+        assert!(lines[0].contains(named), "does not name {named}: {what}");
+        assert!(ran.stdout.is_empty(), "{what}");
+        assert!(!out.exists(), "run folder created: {what}");
+        assert!(
+            run_resource_paths(&validate_run_id(&rid).unwrap()).is_empty(),
+            "{what}"
+        );
+    }
+    assert!(file.is_file() && !under_file.exists());
+    // The scratch folder holds only the files written above.
+    let mut left: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(
+        left,
+        ["a-file", "malformed.toml", "range.toml", "unknown.toml"]
+    );
+}
+
+#[test]
+fn plain_cosim_prints_help() {
+    let ran = cosim(&[]);
+    assert_eq!(ran.status.code(), Some(2), "{}", ran.show());
+    let help = format!("{}{}", ran.stdout, ran.stderr);
+    assert!(help.contains("Usage: cosim"), "{}", ran.show());
+    assert!(
+        help.contains("run") && help.contains("reference"),
+        "{}",
+        ran.show()
+    );
+    let ran = cosim(&["run", "--help"]);
+    assert!(ran.status.success(), "{}", ran.show());
+    for flag in [
+        "--scenario",
+        "--mode",
+        "--kT",
+        "--kc",
+        "--fault-alpha",
+        "--wake",
+        "--quiet",
+    ] {
+        assert!(
+            ran.stdout.contains(flag),
+            "{flag} not in help:\n{}",
+            ran.stdout
+        );
+    }
+}
+
+#[test]
+fn reference_runs_guidance_reference() {
+    let s = Scratch::new("ref");
+    let out = s.dir.join("ref");
+    let ran = cosim(&["reference", "--out", p(&out)]);
+    assert!(ran.status.success(), "{}", ran.show());
+    assert!(!ran.stdout.is_empty(), "{}", ran.show());
+    assert!(out.join("reference.json").is_file());
+    let ran = cosim(&["reference", "--scenario", p(&s.dir.join("missing.toml"))]);
+    assert_eq!(ran.status.code(), Some(2), "{}", ran.show());
+}
+
+/// A child that gives up on its peers (exit 3) makes the launcher exit 3, after printing
+/// which child failed and the end of its log; the run is cleaned up.
+#[test]
+fn a_peer_timeout_of_a_child_exits_3() {
+    let mut s = Scratch::new("t3");
+    let bins = s.stub_bins();
+    let run = s.run("t3");
+    let out = s.dir.join("out");
+    let ran = run_with(
+        &bins.join("cosim"),
+        &[
+            "run",
+            "--clock",
+            "lockstep",
+            "--run-id",
+            run.as_str(),
+            "--out",
+            p(&out),
+        ],
+        &[(
+            "COSIM_TEST_MONITOR",
+            "sleep 0.5; echo 'stub monitor: no message for 10 s' >&2; exit 3",
+        )],
+        Duration::from_secs(60),
+        |_| {},
+    );
+    assert_eq!(ran.status.code(), Some(3), "{}", ran.show());
+    assert!(
+        ran.stderr.contains("cosim: monitor failed: exit status 3"),
+        "{}",
+        ran.show()
+    );
+    assert!(
+        ran.stderr.contains("  | stub monitor: no message for 10 s"),
+        "{}",
+        ran.show()
+    );
+    assert!(
+        ran.stdout
+            .contains(&format!("run {run}: {}", out.display())),
+        "{}",
+        ran.show()
+    );
+    assert_no_leftovers(&run);
+}
+
+/// A child that does not exit after its peers are done is stopped after the peer timeout
+/// plus a grace period, and the run fails with status 1.
+#[test]
+fn a_stuck_child_is_stopped() {
+    let mut s = Scratch::new("stuck");
+    let bins = s.stub_bins();
+    let run = s.run("stuck");
+    let out = s.dir.join("out");
+    let ran = run_with(
+        &bins.join("cosim"),
+        &[
+            "run",
+            "--clock",
+            "lockstep",
+            "--timeout-s",
+            "1",
+            "--run-id",
+            run.as_str(),
+            "--out",
+            p(&out),
+        ],
+        &[("COSIM_TEST_MONITOR", "exec sleep 60")],
+        Duration::from_secs(60),
+        |_| {},
+    );
+    assert_eq!(ran.status.code(), Some(1), "{}", ran.show());
+    assert!(
+        ran.stderr.contains("cosim: monitor failed: did not exit"),
+        "{}",
+        ran.show()
+    );
+    assert!(
+        ran.stderr.contains("stopped by the launcher"),
+        "{}",
+        ran.show()
+    );
+    assert!(ran.took < Duration::from_secs(20), "took {:?}", ran.took);
+    // The flight itself completed.
+    assert!(out.join("plant.json").is_file());
+    assert_no_leftovers(&run);
+}
+
+/// SIGINT to the launcher stops a real-time flight: the children are terminated, the run is
+/// cleaned up and the launcher exits 130.
+#[test]
+fn sigint_stops_the_run_with_130() {
+    if !monitor_built() {
+        eprintln!("NOTE: monitor not built, skipping ({BUILD_HINT})");
+        return;
+    }
+    let mut s = Scratch::new("int");
+    let run = s.run("int");
+    let out = s.dir.join("out");
+    let ran = run_with(
+        &bin("cosim"),
+        &[
+            "run",
+            "--clock",
+            "realtime",
+            "--quiet",
+            "--run-id",
+            run.as_str(),
+            "--out",
+            p(&out),
+        ],
+        &[],
+        Duration::from_secs(60),
+        |pid| {
+            // Well into the flight (it lasts about a minute of real time).
+            let deadline = Instant::now() + Duration::from_secs(10);
+            while !out.join("reference.json").is_file() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            std::thread::sleep(Duration::from_millis(1500));
+            let ok = Command::new("kill")
+                .args(["-INT", &pid.to_string()])
+                .status()
+                .unwrap();
+            assert!(ok.success());
+        },
+    );
+    assert_eq!(ran.status.code(), Some(130), "{}", ran.show());
+    assert!(
+        ran.stderr.contains("interrupted by SIGINT"),
+        "{}",
+        ran.show()
+    );
+    assert!(ran.took < Duration::from_secs(15), "took {:?}", ran.took);
+    assert_no_leftovers(&run);
+}
