@@ -52,7 +52,7 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     let state_listener = open_listener(&node, STATE_EVENT)?;
 
     let m = mission(s).context("guidance: computing the nominal reference")?;
-    let ref_json = reference_json(&m);
+    let ref_json = reference_json(&m, &s.vehicle, &s.initial.to_state());
     std::fs::write(
         r.out.join("reference.json"),
         serde_json::to_string_pretty(&ref_json).context("guidance: serialising the reference")?,

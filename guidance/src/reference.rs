@@ -46,7 +46,7 @@ pub struct ReferenceProblem {
 
 /// One row of the convergence table (paper Table 8): signed errors `achieved - target` of
 /// the predicted end state of a profile, SI/rad, and its cut-off.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ConvergenceRow {
     /// `achieved - target` (state order; longitude against the converged reference's).
     pub error: [f64; NC],
@@ -54,6 +54,8 @@ pub struct ConvergenceRow {
     pub tf_s: f64,
     /// Largest node-angle change of the correction that produced the profile, rad.
     pub step_rad: f64,
+    /// The profile itself (for the convergence plots, paper Figs. 9-10).
+    pub profile: ControlProfile,
 }
 
 /// The converged reference.
@@ -65,6 +67,39 @@ pub struct Reference {
     pub end_state: State,
     /// Row 0: the guess; row k: after the k-th correction.
     pub convergence: Vec<ConvergenceRow>,
+}
+
+/// Samples the trajectory a profile flies from `x0` (nominal thrust, RK4 at `dt_s`), every
+/// `every` steps and at the cut-off: `(t, state, control)`.
+pub fn sample_trajectory(
+    vehicle: &Vehicle,
+    x0: &State,
+    profile: &ControlProfile,
+    dt_s: f64,
+    every: usize,
+) -> Result<Vec<(f64, State, [f64; 2])>, GuidanceError> {
+    let grid = LgGrid::new(profile.u.len())?;
+    let p = vehicle.nominal();
+    let steps = ((profile.tf_s - profile.t0_s) / dt_s).ceil().max(1.0) as usize;
+    let dt = (profile.tf_s - profile.t0_s) / steps as f64;
+    let mut x = *x0;
+    let mut out = Vec::with_capacity(steps / every.max(1) + 2);
+    for k in 0..=steps {
+        let t = profile.t0_s + k as f64 * dt;
+        if k % every.max(1) == 0 || k == steps {
+            let u = profile.eval(&grid, t);
+            out.push((t, x, [u[0], u[1]]));
+        }
+        if k < steps {
+            x = shared_types::rk4::rk4_step(
+                |tt, xx| shared_types::dynamics::derivative(xx, &profile.eval(&grid, tt), &p),
+                t,
+                &x,
+                dt,
+            );
+        }
+    }
+    Ok(out)
 }
 
 /// A first guess of the burn time: the rocket equation for the speed change plus the gravity
@@ -113,6 +148,7 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
         error: miss(&p.values, &pred.xf).map(|v| -v),
         tf_s: profile.tf_s,
         step_rad: 0.0,
+        profile: profile.clone(),
     }];
     let merit = |d: &[f64; NC]| {
         p.conditions
@@ -231,6 +267,7 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
             error: miss(&p.values, &pred.xf).map(|v| -v),
             tf_s: profile.tf_s,
             step_rad,
+            profile: profile.clone(),
         });
     }
     let d = miss(&p.values, &pred.xf);

@@ -1,10 +1,13 @@
 //! The reference as a data file (`reference.json`) and as the paper's Table 8.
 
 use serde::Serialize;
-use shared_types::state::{CHI, GAMMA, LAT, LON, R, StateDeg, V};
+use shared_types::constants::R_EARTH_M;
+use shared_types::state::{CHI, GAMMA, LAT, LON, R, State, StateDeg, V};
+use shared_types::vehicle::Vehicle;
 
 use crate::driver::Mission;
 use crate::gauss::LgGrid;
+use crate::reference::sample_trajectory;
 
 /// The target in report units.
 #[derive(Debug, Clone, Serialize)]
@@ -59,6 +62,32 @@ pub struct ConvergenceJson {
     pub tf_s: f64,
 }
 
+/// One sample of an iterate's predicted trajectory.
+#[derive(Debug, Clone, Serialize)]
+pub struct SampleJson {
+    /// Time, s.
+    pub t_s: f64,
+    /// Altitude, m.
+    pub h_m: f64,
+    /// Alpha, deg.
+    pub alpha_deg: f64,
+    /// Beta, deg.
+    pub beta_deg: f64,
+}
+
+/// A profile of the reference generator's iteration (the guess, then each correction).
+#[derive(Debug, Clone, Serialize)]
+pub struct IterateJson {
+    /// Correction index (0 = the initial guess).
+    pub correction: usize,
+    /// Cut-off, s.
+    pub tf_s: f64,
+    /// Node values.
+    pub nodes: Vec<NodeJson>,
+    /// The trajectory it flies from the initial state (nominal thrust), every 0.5 s.
+    pub samples: Vec<SampleJson>,
+}
+
 /// `reference.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReferenceJson {
@@ -70,12 +99,29 @@ pub struct ReferenceJson {
     pub nodes: Vec<NodeJson>,
     /// Convergence from the initial guess (paper Table 8 form).
     pub convergence: Vec<ConvergenceJson>,
+    /// The profiles of the iteration and the altitude they fly (paper Figs. 9-10).
+    pub iterates: Vec<IterateJson>,
     /// Why the reference is computed, not taken from the paper.
     pub note: String,
 }
 
-/// The data file of a mission.
-pub fn reference_json(m: &Mission) -> ReferenceJson {
+fn nodes_json(p: &crate::profile::ControlProfile) -> Vec<NodeJson> {
+    let times = LgGrid::new(p.u.len())
+        .map(|g| p.node_times(&g))
+        .unwrap_or_default();
+    times
+        .iter()
+        .zip(&p.u)
+        .map(|(&t, u)| NodeJson {
+            t_s: t,
+            alpha_deg: u[0].to_degrees(),
+            beta_deg: u[1].to_degrees(),
+        })
+        .collect()
+}
+
+/// The data file of a mission; `vehicle` and `x0` fly the iterates for the plots.
+pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJson {
     let d = StateDeg::from_state(&m.target);
     let p = &m.reference.profile;
     let times = LgGrid::new(p.u.len())
@@ -115,6 +161,27 @@ pub fn reference_json(m: &Mission) -> ReferenceJson {
                 dgamma_deg: r.error[GAMMA].to_degrees(),
                 dchi_deg: r.error[CHI].to_degrees(),
                 tf_s: r.tf_s,
+            })
+            .collect(),
+        iterates: m
+            .reference
+            .convergence
+            .iter()
+            .enumerate()
+            .map(|(k, r)| IterateJson {
+                correction: k,
+                tf_s: r.tf_s,
+                nodes: nodes_json(&r.profile),
+                samples: sample_trajectory(vehicle, x0, &r.profile, 0.05, 10)
+                    .unwrap_or_default()
+                    .into_iter()
+                    .map(|(t, x, u)| SampleJson {
+                        t_s: t,
+                        h_m: x[R] - R_EARTH_M,
+                        alpha_deg: u[0].to_degrees(),
+                        beta_deg: u[1].to_degrees(),
+                    })
+                    .collect(),
             })
             .collect(),
         note: "The paper's Table 3 terminal state is not reachable by the stated vehicle \

@@ -11,6 +11,8 @@ use shared_types::service::{
 };
 use shared_types::state::Control;
 use shared_types::wait::{WakeMode, wait_until};
+use shared_types::service::wait_event;
+use std::time::Duration;
 
 use crate::model::PlantModel;
 use crate::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, trajectory_row, write_atomic};
@@ -168,6 +170,24 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         let deadline_ns = t0_ns + k * dt_ns;
         let (tick_start, lateness) = match r.clock {
             ClockMode::Realtime => {
+                // Until shortly before the tick, wait on the command event (or poll) and take
+                // commands as they arrive, so their receive stamps measure the transport, not
+                // the tick period; the last stretch is an absolute sleep (and optional spin).
+                let guard_ns = 300_000 + opt.spin_ns;
+                loop {
+                    let now = now_ns();
+                    if now + guard_ns >= deadline_ns {
+                        break;
+                    }
+                    let left = deadline_ns - guard_ns - now;
+                    match opt.wake {
+                        WakeMode::Event => {
+                            wait_event(&cmd_listener, Some(Duration::from_nanos(left)))?;
+                        }
+                        WakeMode::Busy => std::hint::spin_loop(),
+                    }
+                    drain(&mut sched, &mut rejected, &mut received)?;
+                }
                 let woke = rt::sleep_until(deadline_ns, opt.spin_ns);
                 (woke, diff_ns(woke, deadline_ns))
             }

@@ -15,4 +15,5 @@ pub mod scenario;
 pub mod service;
 pub mod state;
 pub mod vehicle;
+pub mod verdict;
 pub mod wait;

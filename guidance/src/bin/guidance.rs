@@ -81,7 +81,7 @@ fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    let j = reference_json(&m);
+    let j = reference_json(&m, &s.vehicle, &s.initial.to_state());
     print!("{}", convergence_table(&j));
     if let Some(dir) = out {
         let text = match serde_json::to_string_pretty(&j) {

@@ -1,0 +1,86 @@
+//! Which terminal conditions a flight met, and for the ones it missed, the physical reason
+//! when one is known (design-math 6.1). Used by the monitor's summary and the paper tables.
+
+use serde::Serialize;
+
+use crate::scenario::{ActuatorFault, Scenario};
+use crate::state::{Condition, TerminalErrors};
+
+/// One terminal condition's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionOutcome {
+    /// `h`, `lon`, `lat`, `V`, `gamma` or `chi`.
+    pub condition: String,
+    /// Whether the guidance had to meet it (primary) or only pursue it (secondary).
+    pub priority: String,
+    /// Signed miss, report units (m, deg, m/s).
+    pub miss: f64,
+    /// The gate's tolerance, same units.
+    pub tolerance: f64,
+    /// `|miss| <= tolerance`.
+    pub met: bool,
+    /// Why it was missed, when the physics says so; `None` when met or unexplained.
+    pub reason: Option<String>,
+}
+
+/// The outcome of every primary and secondary condition of a guided flight.
+pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
+    let t = &s.guidance.tolerances;
+    let tol = |c: Condition| match c {
+        Condition::H => t.h_m,
+        Condition::Lon => t.lon_deg,
+        Condition::Lat => t.lat_deg,
+        Condition::V => t.v_mps,
+        Condition::Gamma => t.gamma_deg,
+        Condition::Chi => t.chi_deg,
+    };
+    let mut out = Vec::new();
+    for (priority, set) in [("primary", s.primary()), ("secondary", s.secondary())] {
+        for c in set {
+            let miss = e.of(c);
+            let met = miss.abs() <= tol(c);
+            out.push(ConditionOutcome {
+                condition: c.name().to_string(),
+                priority: priority.to_string(),
+                miss,
+                tolerance: tol(c),
+                met,
+                reason: if met { None } else { reason(s, c, priority, miss) },
+            });
+        }
+    }
+    out
+}
+
+fn reason(s: &Scenario, c: Condition, priority: &str, miss: f64) -> Option<String> {
+    let p = &s.perturbation;
+    let stuck = |f: ActuatorFault| {
+        matches!(
+            f,
+            ActuatorFault::Float
+                | ActuatorFault::LockInPlace
+                | ActuatorFault::HardOverMax
+                | ActuatorFault::HardOverMin
+        )
+    };
+    if c == Condition::Lon && priority == "secondary" && p.k_t < 1.0 && miss > 0.0 {
+        return Some(format!(
+            "less thrust (kT = {}): the longer burn that the speed needs overflies the target \
+             longitude whatever the steering (design-math 6.1); the primary conditions were kept",
+            p.k_t
+        ));
+    }
+    if stuck(p.alpha_fault) || stuck(p.beta_fault) {
+        return Some("an actuator is stuck (float, lock-in-place or hard-over): the remaining \
+                     steering authority cannot meet every condition"
+            .to_string());
+    }
+    if priority == "secondary" {
+        return Some(
+            "pursued only with steps that keep the primary conditions; the steps it needed \
+             were too costly or too nonlinear before the secondary pursuit stopped"
+                .to_string(),
+        );
+    }
+    None
+}
