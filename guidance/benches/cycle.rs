@@ -117,6 +117,34 @@ fn bench_parts(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
-    targets = bench_cycles, bench_parts
+    targets = bench_cycles, bench_parts, bench_qp_ratio
 }
 criterion_main!(benches);
+
+/// The QP cycle against its Clarabel calls alone, measured inside the same cycles: prints
+/// medians and the ratio (`cargo bench -p guidance --bench cycle -- qp_ratio`).
+fn bench_qp_ratio(c: &mut Criterion) {
+    let _ = c;
+    for n in [10usize, 20, 40] {
+        let (pmpc, meas) = setup(n, SolveMode::Qp);
+        let mut cycle = Vec::new();
+        let mut qp = Vec::new();
+        let reps = if n == 40 { 200 } else { 1000 };
+        for _ in 0..reps {
+            let mut p = pmpc.clone();
+            let t = std::time::Instant::now();
+            let o = p.cycle(&meas).expect("cycle");
+            cycle.push(t.elapsed().as_nanos() as f64 / 1e3);
+            qp.push(o.timings.qp_ns as f64 / 1e3);
+        }
+        let med = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (mc, mq) = (med(&mut cycle), med(&mut qp));
+        println!(
+            "qp_ratio/N{n}: cycle median {mc:.1} us, Clarabel calls median {mq:.1} us, ratio {:.3}",
+            mc / mq
+        );
+    }
+}

@@ -69,6 +69,8 @@ pub struct CycleTimings {
     pub linearize_ns: u64,
     /// The step (linear solve or QP).
     pub solve_ns: u64,
+    /// Of `solve_ns`, the time inside Clarabel's QP calls (setup and solve).
+    pub qp_ns: u64,
 }
 
 /// The outcome of one cycle.
@@ -344,6 +346,7 @@ impl Pmpc {
                 };
                 self.grid.lagrange_weights_at(-1.0, &mut ends.w_start);
                 self.grid.lagrange_weights_at(1.0, &mut ends.w_end);
+                let tq = Instant::now();
                 let step = solve_qp_with_ends(
                     spec,
                     &self.ws.g,
@@ -355,7 +358,9 @@ impl Pmpc {
                     self.lin.t_ref_s,
                     &bounds,
                     Some(&ends),
-                )?;
+                );
+                outcome.timings.qp_ns += ns_since(tq);
+                let step = step?;
                 outcome.qp_iterations += step.iterations;
                 outcome.qp_active_bounds = u32::try_from(step.active_bounds).unwrap_or(u32::MAX);
                 step.z

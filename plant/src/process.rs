@@ -5,13 +5,13 @@ use shared_types::cli::Resolved;
 use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{DeadlineOutcome, GuidanceCommand, StateSample, TickReport};
 use shared_types::scenario::ClockMode;
+use shared_types::service::wait_event;
 use shared_types::service::{
     COMMAND_EVENT, STATE_EVENT, make_node, open_listener, open_notifier, publish, publisher_for,
     subscriber_for,
 };
 use shared_types::state::Control;
 use shared_types::wait::{WakeMode, wait_until};
-use shared_types::service::wait_event;
 use std::time::Duration;
 
 use crate::model::PlantModel;

@@ -45,7 +45,11 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
                 miss,
                 tolerance: tol(c),
                 met,
-                reason: if met { None } else { reason(s, c, priority, miss) },
+                reason: if met {
+                    None
+                } else {
+                    reason(s, c, priority, miss)
+                },
             });
         }
     }
@@ -71,9 +75,11 @@ fn reason(s: &Scenario, c: Condition, priority: &str, miss: f64) -> Option<Strin
         ));
     }
     if stuck(p.alpha_fault) || stuck(p.beta_fault) {
-        return Some("an actuator is stuck (float, lock-in-place or hard-over): the remaining \
+        return Some(
+            "an actuator is stuck (float, lock-in-place or hard-over): the remaining \
                      steering authority cannot meet every condition"
-            .to_string());
+                .to_string(),
+        );
     }
     if priority == "secondary" {
         return Some(

@@ -36,6 +36,30 @@ fn check_mode(k_t: f64, kc: f64, mode: GuidanceMode) {
     assert!(f.errors.dh_m.abs() < 1.0, "dh {}", f.errors.dh_m);
     assert!(f.errors.dV_mps.abs() < 0.01, "dV {}", f.errors.dV_mps);
     assert!(unguided.errors.dh_m.abs() > 10.0 * f.errors.dh_m.abs());
+    // Every primary condition met; an unmet secondary one is reported with its reason.
+    let verdict = shared_types::verdict::judge(&s, &f.errors);
+    for v in &verdict {
+        eprintln!(
+            "  {} {}: miss {:.3e} tol {:.1e} met {} {:?}",
+            v.priority, v.condition, v.miss, v.tolerance, v.met, v.reason
+        );
+        if v.priority == "primary" {
+            assert!(v.met, "{v:?}");
+        } else if !v.met {
+            assert!(v.reason.is_some(), "{v:?}");
+        }
+    }
+    if k_t < 1.0 {
+        let lon = verdict.iter().find(|v| v.condition == "lon").unwrap();
+        assert!(
+            !lon.met
+                && lon
+                    .reason
+                    .as_deref()
+                    .is_some_and(|r| r.contains("overflies")),
+            "{lon:?}"
+        );
+    }
 }
 
 #[test]
@@ -62,17 +86,10 @@ fn effectiveness_70_percent() {
     check(1.0, 0.70);
 }
 
+/// The guidance predicts with 4 RK4 sub-steps per node segment (settings.rs); its terminal
+/// prediction error against a converged integration must stay far below the gate tolerances.
 #[test]
-fn debug_reference_profile() {
-    let s = Scenario::default();
-    let m = mission(&s).unwrap();
-    for u in &m.reference.profile.u {
-        eprintln!("{:.3} {:.4}", u[0].to_degrees(), u[1].to_degrees());
-    }
-}
-
-#[test]
-fn debug_substeps_accuracy() {
+fn prediction_substeps_are_accurate_enough() {
     use guidance::gauss::LgGrid;
     use guidance::predict::{Prediction, PredictionModel, predict};
     let s = Scenario::default();
