@@ -53,10 +53,31 @@ impl CorrectionSpec {
         u: &[[f64; 2]],
         t_ref_s: f64,
     ) -> (DVector<f64>, DVector<f64>) {
-        let n = grid.n;
-        let nz = self.nz(n);
+        let nz = self.nz(grid.n);
         let mut w = DVector::zeros(nz);
         let mut z0 = DVector::zeros(nz);
+        self.weights_into(grid, u, t_ref_s, &mut w, &mut z0);
+        (w, z0)
+    }
+
+    /// [`CorrectionSpec::weights`] into preallocated vectors (resized only if their length
+    /// differs).
+    pub fn weights_into(
+        &self,
+        grid: &LgGrid,
+        u: &[[f64; 2]],
+        t_ref_s: f64,
+        w: &mut DVector<f64>,
+        z0: &mut DVector<f64>,
+    ) {
+        let n = grid.n;
+        let nz = self.nz(n);
+        if w.len() != nz {
+            *w = DVector::zeros(nz);
+        }
+        if z0.len() != nz {
+            *z0 = DVector::zeros(nz);
+        }
         for k in 0..n {
             for c in 0..NU {
                 w[NU * k + c] = 0.5 * grid.w[k];
@@ -65,8 +86,8 @@ impl CorrectionSpec {
         }
         if self.free_tf {
             w[NU * n] = self.dtf_weight * t_ref_s * t_ref_s;
+            z0[NU * n] = 0.0;
         }
-        (w, z0)
     }
 }
 
@@ -361,6 +382,149 @@ pub fn solve_condensed(
     let z = hq + hgp * mu;
     if z.iter().all(|v| v.is_finite()) {
         Ok(z)
+    } else {
+        Err(GuidanceError::NonFinite { what: "step" })
+    }
+}
+
+/// Largest number of unknowns `2N + 1`.
+const NZ_MAX: usize = 2 * crate::gauss::MAX_NODES + 1;
+
+/// [`solve_condensed`] into `out` without touching the heap: the same formulas on stack
+/// buffers sized for the largest grid (the guidance cycle's path).
+pub fn solve_condensed_into(
+    spec: &CorrectionSpec,
+    g_all: &DMatrix<f64>,
+    w: &DVector<f64>,
+    z0: &DVector<f64>,
+    dpsi: &[f64; NC],
+    out: &mut DVector<f64>,
+) -> Result<(), GuidanceError> {
+    let nz = w.len();
+    if nz > NZ_MAX || z0.len() != nz || out.len() != nz || g_all.nrows() != NC {
+        return Err(GuidanceError::Singular {
+            what: "condensed system dimensions",
+        });
+    }
+    let ncol_u = nz - usize::from(spec.free_tf);
+    let gcol = |j: usize| if j < ncol_u { j } else { g_all.ncols() - 1 };
+    let (np, ns) = (spec.primary.len(), spec.secondary.len());
+    if np > NC || ns > NC {
+        return Err(GuidanceError::Singular {
+            what: "condition sets",
+        });
+    }
+    let sigma = spec.secondary_weight;
+    let with_secondary = ns > 0 && sigma > 0.0;
+    let mut winv = [0.0; NZ_MAX];
+    for j in 0..nz {
+        if !(w[j] > 0.0 && w[j].is_finite()) {
+            return Err(GuidanceError::Singular {
+                what: "cost weights",
+            });
+        }
+        winv[j] = 1.0 / w[j];
+    }
+    // G_s W^-1 and the Woodbury core (I/sigma + G_s W^-1 G_s'), factorised once.
+    let mut gs_w = [[0.0; NZ_MAX]; NC];
+    let mut core = [0.0; NC * NC];
+    if with_secondary {
+        for (r, &c) in spec.secondary.iter().enumerate() {
+            for j in 0..nz {
+                gs_w[r][j] = g_all[(c, gcol(j))] * winv[j];
+            }
+        }
+        for (r, &c) in spec.secondary.iter().enumerate() {
+            for (q, _) in spec.secondary.iter().enumerate() {
+                let mut v = if r == q { 1.0 / sigma } else { 0.0 };
+                for j in 0..nz {
+                    v += gs_w[q][j] * g_all[(c, gcol(j))];
+                }
+                // Column-major ns x ns, symmetric.
+                core[q * ns + r] = v;
+            }
+        }
+    }
+    // H^-1 v = W^-1 v - (G_s W^-1)' core^-1 (G_s W^-1 v).
+    let apply_hinv = |v: &[f64; NZ_MAX], res: &mut [f64; NZ_MAX]| -> bool {
+        for j in 0..nz {
+            res[j] = winv[j] * v[j];
+        }
+        if with_secondary {
+            let mut t = [0.0; NC];
+            for r in 0..ns {
+                t[r] = (0..nz).map(|j| gs_w[r][j] * v[j]).sum();
+            }
+            let mut a = core;
+            if !crate::dense::solve_slices(ns, &mut a[..ns * ns], 1, &mut t[..ns]) {
+                return false;
+            }
+            for j in 0..nz {
+                let mut corr = 0.0;
+                for r in 0..ns {
+                    corr += gs_w[r][j] * t[r];
+                }
+                res[j] -= corr;
+            }
+        }
+        true
+    };
+    let singular = GuidanceError::Singular {
+        what: "cost Hessian",
+    };
+    let mut q = [0.0; NZ_MAX];
+    for j in 0..nz {
+        q[j] = w[j] * z0[j];
+        if with_secondary {
+            for &c in &spec.secondary {
+                q[j] += sigma * g_all[(c, gcol(j))] * dpsi[c];
+            }
+        }
+    }
+    let mut hq = [0.0; NZ_MAX];
+    if !apply_hinv(&q, &mut hq) {
+        return Err(singular);
+    }
+    let mut hgp = [[0.0; NZ_MAX]; NC];
+    for (r, &c) in spec.primary.iter().enumerate() {
+        let mut row = [0.0; NZ_MAX];
+        for j in 0..nz {
+            row[j] = g_all[(c, gcol(j))];
+        }
+        if !apply_hinv(&row, &mut hgp[r]) {
+            return Err(singular);
+        }
+    }
+    let mut smat = [0.0; NC * NC];
+    let mut rhs = [0.0; NC];
+    for (r, &c) in spec.primary.iter().enumerate() {
+        let mut gq = 0.0;
+        for j in 0..nz {
+            gq += g_all[(c, gcol(j))] * hq[j];
+        }
+        rhs[r] = dpsi[c] - gq;
+        for q2 in 0..np {
+            let mut v = 0.0;
+            for j in 0..nz {
+                v += g_all[(c, gcol(j))] * hgp[q2][j];
+            }
+            smat[q2 * np + r] = v;
+        }
+    }
+    if np > 0 && !crate::dense::solve_slices(np, &mut smat[..np * np], 1, &mut rhs[..np]) {
+        return Err(GuidanceError::Singular {
+            what: "condensed system G W^-1 G'",
+        });
+    }
+    for j in 0..nz {
+        let mut v = hq[j];
+        for r in 0..np {
+            v += hgp[r][j] * rhs[r];
+        }
+        out[j] = v;
+    }
+    if out.iter().all(|v| v.is_finite()) {
+        Ok(())
     } else {
         Err(GuidanceError::NonFinite { what: "step" })
     }
@@ -674,6 +838,35 @@ mod tests {
         }
         eprintln!("N={n} worst relative G error {worst:e}");
         let _ = &s.pred;
+    }
+
+    #[test]
+    fn allocation_free_condensed_solve_equals_the_nalgebra_one() {
+        let s = setup(10);
+        let mut ws = SensitivityWorkspace::with_nodes(10);
+        sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+        let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
+        for (secondary, sigma, free) in [
+            (vec![], 0.0, true),
+            (vec![1], 1e4, true),
+            (vec![1, 5], 3.0, false),
+        ] {
+            let primary: Vec<usize> = (0..NC).filter(|c| !secondary.contains(c)).collect();
+            let spec = CorrectionSpec {
+                primary,
+                secondary,
+                secondary_weight: sigma,
+                effort_e: 1.0,
+                free_tf: free,
+                dtf_weight: 0.01,
+            };
+            let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
+            let want = solve_condensed(&spec, &ws.g, &w, &z0, &dpsi).unwrap();
+            let mut got = DVector::zeros(w.len());
+            solve_condensed_into(&spec, &ws.g, &w, &z0, &dpsi, &mut got).unwrap();
+            let err = (&got - &want).norm() / want.norm();
+            assert!(err < 1e-9, "{err:e}");
+        }
     }
 
     #[test]

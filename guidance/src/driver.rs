@@ -56,6 +56,8 @@ pub struct GuidanceDriver {
     pmpc: Pmpc,
     mode: GuidanceMode,
     reference: ControlProfile,
+    /// Scratch profile for the unguided mode's prediction.
+    scratch: ControlProfile,
     run_id: u64,
     seq: u64,
 }
@@ -91,6 +93,7 @@ impl GuidanceDriver {
             pmpc: Pmpc::new(settings, mission.target, start)?,
             mode,
             reference: mission.reference.profile.clone(),
+            scratch: mission.reference.profile.clone(),
             run_id,
             seq: 0,
         })
@@ -115,31 +118,31 @@ impl GuidanceDriver {
             accel_sensed: a,
             u_flown: flown_angles(&a),
         };
-        let (profile, outcome) = match self.mode {
+        let outcome = match self.mode {
             GuidanceMode::Unguided => {
-                let miss = self.pmpc.predicted_miss(
-                    &x,
-                    &self
-                        .reference
-                        .remapped(self.pmpc.grid(), s.t_s, self.reference.tf_s),
-                )?;
-                (
-                    self.reference.clone(),
-                    CycleOutcome {
-                        status: CycleStatus::GateSkip,
-                        corrections: 0,
-                        miss_before: miss,
-                        miss_after: miss,
-                        timings: Default::default(),
-                        qp_iterations: 0,
-                        qp_active_bounds: 0,
-                    },
-                )
+                // Open loop: the reference as it is, cut off at its own time.
+                self.reference.remap_into(
+                    self.pmpc.grid(),
+                    s.t_s,
+                    self.reference.tf_s,
+                    &mut self.scratch,
+                );
+                let miss = self.pmpc.predicted_miss(&x, &self.scratch)?;
+                CycleOutcome {
+                    status: CycleStatus::GateSkip,
+                    corrections: 0,
+                    miss_before: miss,
+                    miss_after: miss,
+                    timings: Default::default(),
+                    qp_iterations: 0,
+                    qp_active_bounds: 0,
+                }
             }
-            _ => {
-                let o = self.pmpc.cycle(&m)?;
-                (self.pmpc.profile().clone(), o)
-            }
+            _ => self.pmpc.cycle(&m)?,
+        };
+        let profile = match self.mode {
+            GuidanceMode::Unguided => &self.reference,
+            _ => self.pmpc.profile(),
         };
         self.seq += 1;
         let mut cmd = GuidanceCommand::zeroed();
@@ -154,8 +157,11 @@ impl GuidanceDriver {
             CycleStatus::Fallback(_) => MsgStatus::Fallback,
         };
         cmd.status = status.as_u8();
-        let times = profile.node_times(self.pmpc.grid());
+        let mut times = [0.0; MAX_NODES];
         let n = profile.u.len().min(MAX_NODES);
+        self.pmpc
+            .grid()
+            .node_times(profile.t0_s, profile.tf_s, &mut times[..n]);
         if cmd
             .set_profile(profile.t0_s, profile.tf_s, &times[..n], &profile.u[..n])
             .is_err()

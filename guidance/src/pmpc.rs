@@ -8,7 +8,7 @@ use shared_types::scenario::SolveMode;
 use shared_types::state::{Control, MASS, State};
 
 use crate::correction::{
-    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed,
+    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed_into,
 };
 use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
@@ -107,6 +107,28 @@ pub struct Pmpc {
     trial: Prediction,
     lin: LinearModel,
     ws: SensitivityWorkspace,
+    /// Every buffer of the correction, allocated once (the cycle itself does not allocate in
+    /// linear mode).
+    buf: CorrectionBuffers,
+}
+
+/// Preallocated specs, vectors and a candidate profile of [`Pmpc::correct`].
+#[derive(Debug, Clone)]
+struct CorrectionBuffers {
+    /// Primary conditions only.
+    spec_primary: CorrectionSpec,
+    /// Primary and secondary.
+    spec_full: CorrectionSpec,
+    /// Primary then secondary (the gate's set).
+    constrained: Vec<usize>,
+    w: DVector<f64>,
+    z0: DVector<f64>,
+    z_primary: DVector<f64>,
+    z_full: DVector<f64>,
+    /// The profile being tried.
+    cand: ControlProfile,
+    /// The previous profile while it is re-sampled.
+    remap: ControlProfile,
 }
 
 fn ns_since(t: Instant) -> u64 {
@@ -132,7 +154,35 @@ impl Pmpc {
             return Err(GuidanceError::NonFinite { what: "target" });
         }
         let n = grid.n;
+        let spec_full = CorrectionSpec {
+            primary: settings.primary.clone(),
+            secondary: settings.secondary.clone(),
+            secondary_weight: settings.secondary_weight,
+            effort_e: settings.effort_e,
+            free_tf: settings.free_tf,
+            dtf_weight: settings.dtf_weight,
+        };
+        let spec_primary = CorrectionSpec {
+            secondary: Vec::new(),
+            secondary_weight: 0.0,
+            ..spec_full.clone()
+        };
+        let nz = spec_full.nz(n);
+        let mut constrained = settings.primary.clone();
+        constrained.extend_from_slice(&settings.secondary);
+        let buf = CorrectionBuffers {
+            spec_primary,
+            spec_full,
+            constrained,
+            w: DVector::zeros(nz),
+            z0: DVector::zeros(nz),
+            z_primary: DVector::zeros(nz),
+            z_full: DVector::zeros(nz),
+            cand: profile.clone(),
+            remap: profile.clone(),
+        };
         Ok(Pmpc {
+            buf,
             scaling: Scaling::at(&target),
             settings,
             profile,
@@ -272,7 +322,10 @@ impl Pmpc {
             });
         }
         if m.t_s != self.profile.t0_s || tf != self.profile.tf_s {
-            self.profile = self.profile.remapped(&self.grid, m.t_s, tf);
+            self.buf.remap.clone_from(&self.profile);
+            self.buf
+                .remap
+                .remap_into(&self.grid, m.t_s, tf, &mut self.profile);
         }
         let model = self.model();
         let t = Instant::now();
@@ -292,10 +345,8 @@ impl Pmpc {
             outcome.status = CycleStatus::Coast;
             return Ok(outcome);
         }
-        let mut constrained = self.settings.primary.clone();
-        constrained.extend_from_slice(&self.settings.secondary);
         for _ in 0..self.settings.max_corrections {
-            if self.within_tolerance(&outcome.miss_after, &constrained) {
+            if self.within_tolerance(&outcome.miss_after, &self.buf.constrained) {
                 break;
             }
             match self.correct(&m.x, &model, &mut outcome) {
@@ -314,17 +365,31 @@ impl Pmpc {
         Ok(outcome)
     }
 
-    /// Solves one step of `spec` in the configured mode (linear solve or QP).
+    /// Solves one step in the configured mode (linear solve or QP) into `z_full` (`full`) or
+    /// `z_primary`.
     fn solve_step(
-        &self,
-        spec: &CorrectionSpec,
+        &mut self,
+        full: bool,
         dpsi: &[f64; NC],
         outcome: &mut CycleOutcome,
-    ) -> Result<DVector<f64>, GuidanceError> {
+    ) -> Result<(), GuidanceError> {
         let t = Instant::now();
-        let (w, z0) = spec.weights(&self.grid, &self.profile.u, self.lin.t_ref_s);
-        let z = match self.settings.mode {
-            SolveMode::Linear => solve_condensed(spec, &self.ws.g, &w, &z0, dpsi)?,
+        let b = &mut self.buf;
+        let spec = if full { &b.spec_full } else { &b.spec_primary };
+        spec.weights_into(
+            &self.grid,
+            &self.profile.u,
+            self.lin.t_ref_s,
+            &mut b.w,
+            &mut b.z0,
+        );
+        let out = if full {
+            &mut b.z_full
+        } else {
+            &mut b.z_primary
+        };
+        match self.settings.mode {
+            SolveMode::Linear => solve_condensed_into(spec, &self.ws.g, &b.w, &b.z0, dpsi, out)?,
             SolveMode::Qp => {
                 let s = &self.settings;
                 let bounds = QpBounds {
@@ -350,8 +415,8 @@ impl Pmpc {
                 let step = solve_qp_with_ends(
                     spec,
                     &self.ws.g,
-                    &w,
-                    &z0,
+                    &b.w,
+                    &b.z0,
                     dpsi,
                     &self.profile.u,
                     &node_t,
@@ -363,11 +428,11 @@ impl Pmpc {
                 let step = step?;
                 outcome.qp_iterations += step.iterations;
                 outcome.qp_active_bounds = u32::try_from(step.active_bounds).unwrap_or(u32::MAX);
-                step.z
+                out.copy_from(&step.z);
             }
-        };
+        }
         outcome.timings.solve_ns += ns_since(t);
-        Ok(z)
+        Ok(())
     }
 
     /// One correction from the current profile (which `self.pred` predicts): linearise, solve,
@@ -392,103 +457,113 @@ impl Pmpc {
         }
         let before = self.primary_measure(&d);
         let s = &self.settings;
-        let primary_only = CorrectionSpec {
-            primary: s.primary.clone(),
-            secondary: Vec::new(),
-            secondary_weight: 0.0,
-            effort_e: s.effort_e,
-            free_tf: s.free_tf,
-            dtf_weight: s.dtf_weight,
-        };
         let pursue_secondary = !s.secondary.is_empty()
             && self.profile.tf_s - self.profile.t0_s > s.secondary_stop_s
             && !self.within_tolerance(&d, &s.secondary);
-        let mut candidates: Vec<DVector<f64>> = Vec::with_capacity(2);
+        self.solve_step(false, &dpsi, outcome)?;
+        let mut best = f64::INFINITY;
         if pursue_secondary {
             // The secondary conditions are pursued only with steps that do not spoil the
             // primary ones: their contribution (in the primary conditions' null space in the
             // linear model) is capped so the step stays near-linear, and if the nonlinear
             // check rejects it, the primary step alone is tried. In QP mode both steps meet
             // the bounds, so every point between them does too.
-            let z_primary = self.solve_step(&primary_only, &dpsi, outcome)?;
-            let full = CorrectionSpec {
-                secondary: self.settings.secondary.clone(),
-                secondary_weight: self.settings.secondary_weight,
-                ..primary_only.clone()
-            };
-            let z_full = self.solve_step(&full, &dpsi, outcome)?;
-            let mut delta = &z_full - &z_primary;
-            let dmax = (0..2 * n).map(|j| delta[j].abs()).fold(0.0, f64::max);
-            if dmax > self.settings.secondary_step_rad {
-                delta *= self.settings.secondary_step_rad / dmax;
+            self.solve_step(true, &dpsi, outcome)?;
+            let b = &mut self.buf;
+            let mut dmax = 0.0_f64;
+            for j in 0..2 * n {
+                dmax = dmax.max((b.z_full[j] - b.z_primary[j]).abs());
             }
-            candidates.push(&z_primary + delta);
-            candidates.push(z_primary);
-        } else {
-            candidates.push(self.solve_step(&primary_only, &dpsi, outcome)?);
+            let cap = if dmax > self.settings.secondary_step_rad {
+                self.settings.secondary_step_rad / dmax
+            } else {
+                1.0
+            };
+            // z_full <- z_primary + cap (z_full - z_primary)
+            for j in 0..b.z_full.len() {
+                b.z_full[j] = b.z_primary[j] + cap * (b.z_full[j] - b.z_primary[j]);
+            }
+            match self.try_candidate(x0, model, outcome, before, true) {
+                Ok(()) => return Ok(()),
+                Err(after) => best = after,
+            }
         }
-        match self.try_candidates(x0, model, outcome, before, &candidates) {
+        match self.try_candidate(x0, model, outcome, before, false) {
             Ok(()) => Ok(()),
-            Err(after) => Err(GuidanceError::MissGrew { before, after }),
+            Err(after) => Err(GuidanceError::MissGrew {
+                before,
+                after: after.min(best),
+            }),
         }
     }
 
-    /// Tries each step in turn, capped and halved, until the nonlinear prediction confirms
-    /// that the primary miss falls (or stays met); accepts the first such. Returns the best
-    /// primary measure seen when none passes.
-    fn try_candidates(
+    /// Tries the step in `z_full` (`full`) or `z_primary`, capped and halved, until the
+    /// nonlinear prediction confirms that the primary miss falls (or stays met), and accepts
+    /// it. Returns the best primary measure seen when no length passes.
+    fn try_candidate(
         &mut self,
         x0: &State,
         model: &PredictionModel,
         outcome: &mut CycleOutcome,
         before: f64,
-        candidates: &[DVector<f64>],
+        full: bool,
     ) -> Result<(), f64> {
         let n = self.grid.n;
         let t0 = self.profile.t0_s;
-        let mut best_after = f64::INFINITY;
-        for z in candidates {
-            // Globalisation: cap the step (angles and dtf), then halve it.
-            let mut scale = 1.0_f64;
-            let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
-            if du_max > self.settings.max_step_rad {
-                scale = self.settings.max_step_rad / du_max;
-            }
-            let dtf_s = if self.settings.free_tf {
-                z[2 * n] * self.lin.t_ref_s
-            } else {
-                0.0
-            };
-            if dtf_s.abs() * scale > self.settings.max_dtf_s {
-                scale = self.settings.max_dtf_s / dtf_s.abs();
-            }
-            for _ in 0..4 {
-                let mut cand = self.profile.clone();
-                for k in 0..n {
-                    cand.u[k][0] += scale * z[2 * k];
-                    cand.u[k][1] += scale * z[2 * k + 1];
-                }
-                cand.tf_s = (cand.tf_s + scale * dtf_s).min(self.burnout_time(t0, x0[MASS]));
-                if cand.is_valid() {
-                    let t = Instant::now();
-                    let ok = predict(&self.grid, model, x0, &cand, &mut self.trial);
-                    outcome.timings.predict_ns += ns_since(t);
-                    if ok.is_ok() {
-                        let after = miss(&self.target, &self.trial.xf);
-                        let measure = self.primary_measure(&after);
-                        if measure < before.max(1.0) {
-                            self.profile = cand;
-                            std::mem::swap(&mut self.pred, &mut self.trial);
-                            outcome.miss_after = after;
-                            return Ok(());
-                        }
-                        best_after = best_after.min(measure);
-                    }
-                }
-                scale *= 0.5;
-            }
+        let z = if full {
+            &self.buf.z_full
+        } else {
+            &self.buf.z_primary
+        };
+        // Globalisation: cap the step (angles and dtf), then halve it.
+        let mut scale = 1.0_f64;
+        let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
+        if du_max > self.settings.max_step_rad {
+            scale = self.settings.max_step_rad / du_max;
         }
-        Err(best_after)
+        let dtf_s = if self.settings.free_tf {
+            z[2 * n] * self.lin.t_ref_s
+        } else {
+            0.0
+        };
+        if dtf_s.abs() * scale > self.settings.max_dtf_s {
+            scale = self.settings.max_dtf_s / dtf_s.abs();
+        }
+        let burnout = self.burnout_time(t0, x0[MASS]);
+        let mut best = f64::INFINITY;
+        for _ in 0..4 {
+            let z = if full {
+                &self.buf.z_full
+            } else {
+                &self.buf.z_primary
+            };
+            let cand = &mut self.buf.cand;
+            cand.t0_s = self.profile.t0_s;
+            cand.u.copy_from_slice(&self.profile.u);
+            for k in 0..n {
+                cand.u[k][0] += scale * z[2 * k];
+                cand.u[k][1] += scale * z[2 * k + 1];
+            }
+            cand.tf_s = (self.profile.tf_s + scale * dtf_s).min(burnout);
+            if cand.is_valid() {
+                let t = Instant::now();
+                let ok = predict(&self.grid, model, x0, cand, &mut self.trial);
+                outcome.timings.predict_ns += ns_since(t);
+                if ok.is_ok() {
+                    let after = miss(&self.target, &self.trial.xf);
+                    let measure = self.primary_measure(&after);
+                    if measure < before.max(1.0) {
+                        std::mem::swap(&mut self.profile, &mut self.buf.cand);
+                        std::mem::swap(&mut self.pred, &mut self.trial);
+                        outcome.miss_after = after;
+                        return Ok(());
+                    }
+                    best = best.min(measure);
+                }
+            }
+            scale *= 0.5;
+        }
+        Err(best)
     }
 }
 

@@ -50,6 +50,18 @@ impl ControlProfile {
         ControlProfile { t0_s, tf_s, u }
     }
 
+    /// [`ControlProfile::remapped`] into `out` (same node count) without allocating.
+    pub fn remap_into(&self, grid: &LgGrid, t0_s: f64, tf_s: f64, out: &mut ControlProfile) {
+        out.u.resize(grid.n, [0.0; 2]);
+        for (k, &tau) in grid.tau.iter().enumerate() {
+            let t = t0_s + (tau + 1.0) * 0.5 * (tf_s - t0_s);
+            let v = self.eval(grid, t);
+            out.u[k] = [v[0], v[1]];
+        }
+        out.t0_s = t0_s;
+        out.tf_s = tf_s;
+    }
+
     /// The node times, s.
     pub fn node_times(&self, grid: &LgGrid) -> Vec<f64> {
         let mut t = vec![0.0; grid.n];

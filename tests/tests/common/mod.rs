@@ -158,6 +158,12 @@ impl Proc {
         let _ = self.child.wait();
     }
 
+    /// Kills it (if it still runs) and returns what it did.
+    pub fn stop(&mut self) -> Done {
+        self.kill9();
+        self.collect(None)
+    }
+
     /// Whether it is still running.
     pub fn running(&mut self) -> bool {
         matches!(self.child.try_wait(), Ok(None))

@@ -37,6 +37,60 @@ pub enum Command {
     /// Compute the nominal reference and its convergence from a zero guess and print them
     /// (runs `guidance reference`).
     Reference(ReferenceCmd),
+    /// Fly every case of the paper's Tables 4-7 unguided, linear and qp (81 lockstep
+    /// flights, each a real `cosim run`), take Table 8 from their reference, and print our
+    /// figures beside the paper's with the verdict of every guided flight.
+    Table(TableCmd),
+    /// Fly harsh cases in linear and qp mode side by side (actuator bounds, saturation,
+    /// compute time), then a real-time schedulability sweep over nodes x guidance rate x mode.
+    Compare(CompareCmd),
+}
+
+/// Flags of `cosim table`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct TableCmd {
+    /// Output folder (table.json, table.csv, one folder per flight in cases/). Default:
+    /// runs/table-<yyyymmdd-hhmmss> (UTC).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Flights run at once: integer in [1, 64]. Default: the number of cores.
+    #[arg(long, value_name = "J", value_parser = parse_jobs)]
+    pub jobs: Option<usize>,
+}
+
+/// Flags of `cosim compare`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct CompareCmd {
+    /// Output folder (compare.json, compare.csv, one folder per flight). Default:
+    /// runs/compare-<yyyymmdd-hhmmss> (UTC).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Lockstep flights of the linear/qp comparison run at once: integer in [1, 64].
+    /// Default: the number of cores. The real-time sweep always flies one at a time.
+    #[arg(long, value_name = "J", value_parser = parse_jobs)]
+    pub jobs: Option<usize>,
+    /// Simulated duration of each real-time sweep flight, s: in (0, 3600]. Not available
+    /// yet: `cosim run` has no flag to cut a flight short, so the sweep flies full flights
+    /// and this flag is refused.
+    #[arg(long = "sweep-duration-s", value_name = "S", value_parser = parse_timeout_s,
+          conflicts_with = "no_sweep")]
+    pub sweep_duration_s: Option<f64>,
+    /// Skip the real-time sweep (it flies 18 full flights one after another, ~16 min).
+    #[arg(long = "no-sweep")]
+    pub no_sweep: bool,
+}
+
+/// Largest `--jobs`.
+pub const MAX_JOBS: usize = 64;
+
+/// `--jobs`, or the number of cores (at most [`MAX_JOBS`]).
+pub fn jobs_or_cores(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+            .min(MAX_JOBS)
+    })
 }
 
 /// Flags of `cosim reference`.
@@ -380,6 +434,10 @@ fn parse_deadline_ticks(s: &str) -> Result<u32, String> {
 
 fn parse_nodes(s: &str) -> Result<usize, String> {
     int_in(s, 2, 64).map(|n| n as usize)
+}
+
+fn parse_jobs(s: &str) -> Result<usize, String> {
+    int_in(s, 1, MAX_JOBS as u32).map(|n| n as usize)
 }
 
 fn parse_kt(s: &str) -> Result<f64, String> {

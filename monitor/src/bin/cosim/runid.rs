@@ -46,6 +46,22 @@ pub fn format_id(unix_s: u64, suffix: u16) -> String {
     )
 }
 
+/// The current UTC time as `yyyymmdd-hhmmss` (for default output folders).
+pub fn timestamp_now() -> String {
+    let unix_s = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap_or_default()
+        .as_secs();
+    let (y, m, d) = civil_from_days(unix_s / 86_400);
+    let secs = unix_s % 86_400;
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        secs / 3600,
+        secs / 60 % 60,
+        secs % 60
+    )
+}
+
 /// The proleptic Gregorian date of `days` since 1970-01-01 (H. Hinnant's algorithm).
 fn civil_from_days(days: u64) -> (u64, u64, u64) {
     let z = days + 719_468;

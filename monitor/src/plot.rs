@@ -1,0 +1,326 @@
+//! SVG plots of a run's output files: the trajectory panels (paper Figs. 6-8), the
+//! convergence of the reference generator (Figs. 9-10), HdrHistogram percentile curves of the
+//! latencies and a histogram of the deadline slack.
+//!
+//! Everything here is a pure function of file contents: the readers ([`read_trajectory`],
+//! [`read_reference`], [`read_hgrm`], [`read_slack`]) parse the files a run writes and reject
+//! malformed ones with a [`PlotError`] naming the file; the `*_svg` functions draw one SVG
+//! file each with `plotters`' SVG backend (text is written as `<text>` elements, no fonts are
+//! needed).
+
+mod convergence;
+mod latency;
+mod read;
+mod trajectory;
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+pub use convergence::convergence_svg;
+pub use latency::{latency_svg, slack_histogram_svg};
+pub use read::{
+    ConvergenceRow, Iterate, ReferenceData, ReferenceNode, ReferenceSample, ReferenceTarget,
+    Trajectory, read_hgrm, read_reference, read_slack, read_trajectory,
+};
+pub use trajectory::trajectory_svg;
+
+/// What can go wrong reading a run's files or drawing a plot. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The file cannot be opened or read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file has no header line.
+    #[error("{}: empty file (no header line)", path.display())]
+    NoHeader {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A column the reader needs is not in the CSV header.
+    #[error("{}: header has no column `{column}`", path.display())]
+    MissingColumn {
+        /// The file.
+        path: PathBuf,
+        /// The column name.
+        column: &'static str,
+    },
+    /// A line cannot be parsed.
+    #[error("{}: line {line}: {what}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        what: String,
+    },
+    /// A JSON file does not have the expected structure.
+    #[error("{}: not a valid reference.json: {source}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error (with line and column).
+        source: serde_json::Error,
+    },
+    /// There is nothing to draw (no series, or no data in any of them).
+    #[error("{}: nothing to plot: {what}", path.display())]
+    NoData {
+        /// The output file that was not drawn.
+        path: PathBuf,
+        /// What is missing.
+        what: String,
+    },
+    /// The SVG backend failed (e.g. the output folder does not exist).
+    #[error("{}: cannot draw: {what}", path.display())]
+    Draw {
+        /// The output file.
+        path: PathBuf,
+        /// The backend's error.
+        what: String,
+    },
+}
+
+/// Result of this module.
+pub type Result<T> = std::result::Result<T, PlotError>;
+
+/// A `map_err` adapter turning a plotters error into [`PlotError::Draw`] for `out`.
+fn draw_err<E: std::fmt::Display>(out: &Path) -> impl Fn(E) -> PlotError + '_ {
+    move |e| PlotError::Draw {
+        path: out.to_path_buf(),
+        what: e.to_string(),
+    }
+}
+
+/// Line colours (colour-blind friendly, "tableau 10"), used in series order.
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+/// The colour of series `i`.
+fn color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// Font family of all text.
+const FONT: &str = "sans-serif";
+
+/// How a legend entry's sample line is drawn.
+#[derive(Clone, Copy)]
+enum Swatch {
+    /// A solid line.
+    Line(ShapeStyle),
+    /// A dashed line.
+    Dashed(ShapeStyle),
+}
+
+/// Draws a legend strip into `area`: one sample line and label per entry, left to right,
+/// wrapping onto a new row when the strip's width is used up (rows `row_h` px apart).
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(String, Swatch)],
+    font_size: u32,
+    row_h: i32,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let width = area.dim_in_pixel().0 as i32;
+    let (x_start, swatch_w, gap) = (60, 34, 36);
+    let (mut x, mut y) = (x_start, row_h / 2);
+    for (label, swatch) in entries {
+        let w = swatch_w + 8 + label_width(label, font_size) + gap;
+        if x > x_start && x + w > width {
+            x = x_start;
+            y += row_h;
+        }
+        match swatch {
+            Swatch::Line(style) => {
+                area.draw(&PathElement::new(vec![(x, y), (x + swatch_w, y)], *style))?;
+            }
+            Swatch::Dashed(style) => {
+                for k in 0..4 {
+                    area.draw(&PathElement::new(
+                        vec![(x + 9 * k, y), (x + 9 * k + 5, y)],
+                        *style,
+                    ))?;
+                }
+            }
+        }
+        area.draw(&Text::new(
+            label.clone(),
+            (x + swatch_w + 8, y),
+            (FONT, font_size)
+                .into_font()
+                .color(&BLACK)
+                .pos(text_anchor::Pos::new(
+                    text_anchor::HPos::Left,
+                    text_anchor::VPos::Center,
+                )),
+        ))?;
+        x += w;
+    }
+    Ok(())
+}
+
+/// Estimated width of `label` in px at `font_size` (sans-serif, average glyph width).
+fn label_width(label: &str, font_size: u32) -> i32 {
+    (label.chars().count() as f64 * font_size as f64 * 0.5).ceil() as i32
+}
+
+/// The finite range of `values`, `None` if none is finite.
+fn finite_range(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold(None, |acc, v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
+}
+
+/// `(lo, hi)` widened by `frac` of its span on both sides; a flat range gets a small span
+/// around its value so that the axis still has ticks.
+fn padded(lo: f64, hi: f64, frac: f64) -> (f64, f64) {
+    let span = hi - lo;
+    if span > 0.0 && span > 1e-9 * lo.abs().max(hi.abs()) {
+        (lo - frac * span, hi + frac * span)
+    } else {
+        let d = (0.05 * lo.abs()).max(1e-3);
+        (lo - d, hi + d)
+    }
+}
+
+/// Number of decimals for tick labels of an axis spanning `span` with about 5 ticks.
+fn decimals_for(span: f64) -> usize {
+    if !(span.is_finite() && span > 0.0) {
+        return 2;
+    }
+    let step = span / 5.0;
+    (-step.log10().floor()).clamp(0.0, 8.0) as usize
+}
+
+/// A tick label with `decimals` decimals, without a "-0".
+fn tick_label(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
+/// Keeps the shape of a long line for drawing: splits it into `buckets` runs of points and
+/// keeps each run's first, lowest, highest and last point (in order), so spikes survive.
+fn decimate(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
+    let n = points.len();
+    if buckets == 0 || n <= 4 * buckets {
+        return points.to_vec();
+    }
+    let mut out = Vec::with_capacity(4 * buckets + 1);
+    for b in 0..buckets {
+        let (s, e) = (b * n / buckets, ((b + 1) * n / buckets).min(n));
+        if s >= e {
+            continue;
+        }
+        let run = &points[s..e];
+        let (mut imin, mut imax) = (0, 0);
+        for (i, p) in run.iter().enumerate() {
+            if p.1 < run[imin].1 {
+                imin = i;
+            }
+            if p.1 > run[imax].1 {
+                imax = i;
+            }
+        }
+        let mut keep = [0, imin.min(imax), imin.max(imax), run.len() - 1];
+        keep.sort_unstable();
+        let mut last = usize::MAX;
+        for k in keep {
+            if k != last {
+                out.push(run[k]);
+                last = k;
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod test_util {
+    use std::path::PathBuf;
+
+    /// A fresh temp folder for one test.
+    pub fn temp_dir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("monitor-plot-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// The SVG's text, after checking it exists and is non-empty.
+    pub fn svg_text(path: &std::path::Path) -> String {
+        let s = std::fs::read_to_string(path).unwrap();
+        assert!(s.len() > 500, "{} is nearly empty", path.display());
+        assert!(s.contains("<svg"), "{} is not an SVG", path.display());
+        s
+    }
+
+    /// Asserts that `svg` has a `<text>` element holding `needle`.
+    pub fn assert_text(svg: &str, needle: &str) {
+        let found = svg.split("<text").skip(1).any(|t| {
+            t.split_once('>')
+                .and_then(|(_, rest)| rest.split_once("</text>"))
+                .is_some_and(|(inner, _)| inner.contains(needle))
+        });
+        assert!(found, "no <text> element contains {needle:?}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimals_follow_the_span() {
+        assert_eq!(decimals_for(25_000.0), 0);
+        assert_eq!(decimals_for(10.0), 0);
+        assert_eq!(decimals_for(0.1), 2);
+        assert_eq!(tick_label(-0.0001, 2), "0.00");
+        assert_eq!(tick_label(-1.5, 1), "-1.5");
+    }
+
+    #[test]
+    fn decimate_keeps_spikes_and_ends() {
+        let mut p: Vec<(f64, f64)> = (0..10_000).map(|i| (i as f64, 0.0)).collect();
+        p[5_001].1 = 7.0;
+        p[7_003].1 = -3.0;
+        let d = decimate(&p, 100);
+        assert!(d.len() <= 400);
+        assert_eq!(d.first(), p.first());
+        assert_eq!(d.last(), p.last());
+        assert!(d.contains(&(5_001.0, 7.0)));
+        assert!(d.contains(&(7_003.0, -3.0)));
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0));
+    }
+
+    #[test]
+    fn padded_range_is_never_flat() {
+        let (lo, hi) = padded(3.0, 3.0, 0.05);
+        assert!(lo < 3.0 && hi > 3.0);
+        let (lo, hi) = padded(0.0, 0.0, 0.05);
+        assert!(lo < 0.0 && hi > 0.0);
+        assert_eq!(finite_range([f64::NAN, 2.0, -1.0]), Some((-1.0, 2.0)));
+        assert_eq!(finite_range([f64::NAN]), None);
+    }
+}

@@ -1,0 +1,314 @@
+//! The convergence of the reference generator (paper Figs. 9-10): the alpha profile of the
+//! initial guess and of each correction, and the altitude each one flies.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::{
+    FONT, Iterate, PlotError, ReferenceData, Result, Swatch, color, decimals_for, draw_err,
+    draw_legend, finite_range, padded, tick_label,
+};
+
+/// Picture size, px.
+const SIZE: (u32, u32) = (1400, 640);
+/// Corrections drawn besides the initial guess and the converged one.
+const FIRST_CORRECTIONS: usize = 4;
+
+/// The iterates drawn: the initial guess, the first [`FIRST_CORRECTIONS`] corrections and the
+/// last (converged) one, in order, each once.
+fn chosen(iterates: &[Iterate]) -> Vec<&Iterate> {
+    let n = iterates.len();
+    iterates
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| *k <= FIRST_CORRECTIONS || *k + 1 == n)
+        .map(|(_, it)| it)
+        .collect()
+}
+
+/// Draws `reference`'s iteration into one SVG at `out`, ~1400x640 px, under `title`: left the
+/// control angle alpha (deg) against time (s) of the initial guess, the first four
+/// corrections and the converged one (lines through the flown samples, circles at the
+/// Legendre-Gauss nodes); right the altitude (km) each flies, with the target altitude
+/// dashed. The converged reference is drawn wide and black under the others; legend labels
+/// are "initial guess", "correction 1", ... with the altitude miss of each profile.
+pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Result<()> {
+    let its = chosen(&reference.iterates);
+    if its.iter().all(|it| it.samples.is_empty() && it.nodes.is_empty()) {
+        return Err(PlotError::NoData {
+            path: out.to_path_buf(),
+            what: "reference has no iterate with samples or nodes".to_string(),
+        });
+    }
+    let err = draw_err(out);
+    let last = reference.iterates.len().saturating_sub(1);
+    let label = |it: &Iterate| {
+        let name = match it.correction {
+            0 => "initial guess".to_string(),
+            k => format!("correction {k}"),
+        };
+        let miss = reference
+            .convergence
+            .iter()
+            .find(|c| c.correction == it.correction)
+            .map(|c| format!(", dh {}", miss_text(c.dh_m)))
+            .unwrap_or_default();
+        if it.correction == last && last > 0 {
+            format!("{name} (converged{miss})")
+        } else if miss.is_empty() {
+            name
+        } else {
+            format!("{name} ({})", &miss[2..])
+        }
+    };
+    // Colours by position; the converged one is black.
+    let style_of = |pos: usize, it: &Iterate| {
+        if it.correction == last && last > 0 {
+            BLACK.mix(0.75).stroke_width(5)
+        } else {
+            color(pos).stroke_width(2)
+        }
+    };
+
+    let root = SVGBackend::new(out, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let body = root
+        .titled(title, (FONT, 30).into_font().style(FontStyle::Bold))
+        .map_err(&err)?;
+    let (legend, panels) = body.split_vertically(62);
+    let entries: Vec<(String, Swatch)> = its
+        .iter()
+        .enumerate()
+        .map(|(pos, it)| (label(it), Swatch::Line(style_of(pos, it))))
+        .chain(std::iter::once((
+            format!("target altitude ({:.1} km)", reference.target.h_m / 1000.0),
+            Swatch::Dashed(BLACK.mix(0.6).stroke_width(2)),
+        )))
+        .collect();
+    draw_legend(&legend, &entries, 17, 28).map_err(&err)?;
+
+    let t_max = finite_range(
+        its.iter()
+            .flat_map(|it| it.samples.iter().map(|s| s.t_s).chain([it.tf_s])),
+    )
+    .map_or(1.0, |(_, hi)| hi.max(1e-3));
+    let (x0, x1) = (0.0, t_max * 1.02);
+    let halves = panels.split_evenly((1, 2));
+
+    // Draw order: the converged one first (wide, underneath), then the others.
+    let mut order: Vec<(usize, &Iterate)> = its.iter().copied().enumerate().collect();
+    order.sort_by_key(|(_, it)| !(it.correction == last && last > 0));
+
+    type Value = fn(&super::ReferenceSample) -> f64;
+    let specs: [(&str, &str, Value); 2] = [
+        ("Control angle alpha", "alpha (deg)", |s| s.alpha_deg),
+        ("Altitude flown", "altitude (km)", |s| s.h_m / 1000.0),
+    ];
+    for (panel, (area, (caption, y_desc, value))) in halves.iter().zip(specs).enumerate() {
+        let node_values: Vec<(usize, Vec<(f64, f64)>)> = if panel == 0 {
+            order
+                .iter()
+                .map(|(pos, it)| (*pos, it.nodes.iter().map(|n| (n.t_s, n.alpha_deg)).collect()))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let target_km = reference.target.h_m / 1000.0;
+        let (lo, hi) = finite_range(
+            order
+                .iter()
+                .flat_map(|(_, it)| it.samples.iter().map(value))
+                .chain(node_values.iter().flat_map(|(_, v)| v.iter().map(|p| p.1)))
+                .chain((panel == 1).then_some(target_km)),
+        )
+        .unwrap_or((0.0, 1.0));
+        let (y0, y1) = padded(lo, hi, 0.06);
+        let dec = decimals_for(y1 - y0);
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .margin_right(24)
+            .caption(caption, (FONT, 22))
+            .x_label_area_size(48)
+            .y_label_area_size(76)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(y_desc)
+            .x_labels(10)
+            .y_labels(8)
+            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
+            .y_label_formatter(&|v| tick_label(*v, dec))
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 17))
+            .light_line_style(BLACK.mix(0.04))
+            .bold_line_style(BLACK.mix(0.12))
+            .draw()
+            .map_err(&err)?;
+        if panel == 1 && target_km.is_finite() {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(x0, target_km), (x1, target_km)],
+                    7,
+                    5,
+                    BLACK.mix(0.6).stroke_width(2),
+                ))
+                .map_err(&err)?;
+        }
+        for (pos, it) in &order {
+            let pts: Vec<(f64, f64)> = it
+                .samples
+                .iter()
+                .map(|s| (s.t_s, value(s)))
+                .filter(|(a, b)| a.is_finite() && b.is_finite())
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts, style_of(*pos, it)))
+                .map_err(&err)?;
+        }
+        for (pos, nodes) in &node_values {
+            let it = its[*pos];
+            let converged = it.correction == last && last > 0;
+            let c = if converged { BLACK } else { color(*pos) };
+            chart
+                .draw_series(nodes.iter().map(|&p| {
+                    Circle::new(
+                        p,
+                        if converged { 6 } else { 4 },
+                        if converged {
+                            c.filled()
+                        } else {
+                            c.stroke_width(2)
+                        },
+                    )
+                }))
+                .map_err(&err)?;
+        }
+    }
+    root.present().map_err(&err)?;
+    Ok(())
+}
+
+/// An altitude miss in m, short: "13231 m", "1.50 m", "2.0e-6 m".
+fn miss_text(dh_m: f64) -> String {
+    let a = dh_m.abs();
+    if a >= 100.0 {
+        format!("{dh_m:.0} m")
+    } else if a >= 0.01 {
+        format!("{dh_m:.2} m")
+    } else {
+        format!("{dh_m:.1e} m")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::read::{
+        ConvergenceRow, ReferenceNode, ReferenceSample, ReferenceTarget, read_reference,
+    };
+    use crate::plot::test_util::{assert_text, svg_text, temp_dir};
+
+    fn iterate(k: usize, gain: f64) -> Iterate {
+        let tf = 46.0;
+        Iterate {
+            correction: k,
+            tf_s: tf,
+            nodes: (1..=10)
+                .map(|j| {
+                    let t = tf * j as f64 / 11.0;
+                    ReferenceNode {
+                        t_s: t,
+                        alpha_deg: gain * (-40.0 + t),
+                        beta_deg: 0.0,
+                    }
+                })
+                .collect(),
+            samples: (0..=92)
+                .map(|j| {
+                    let t = j as f64 * 0.5;
+                    ReferenceSample {
+                        t_s: t,
+                        h_m: 118_640.0 + 600.0 * t * (1.0 + 0.3 * (1.0 - gain)),
+                        alpha_deg: gain * (-40.0 + t),
+                        beta_deg: 0.0,
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    pub(crate) fn synthetic_reference(n: usize) -> ReferenceData {
+        let gains = |k: usize| 1.0 - 0.5f64.powi(k as i32);
+        ReferenceData {
+            target: ReferenceTarget {
+                h_m: 144_000.0,
+                lon_deg: 2.4,
+                lat_deg: 2.04,
+                V_mps: 6733.0,
+                gamma_deg: 3.4,
+                chi_deg: -0.1,
+                m_kg: 10_800.0,
+            },
+            tf_s: 46.0,
+            nodes: iterate(n - 1, gains(n - 1)).nodes,
+            convergence: (0..n)
+                .map(|k| ConvergenceRow {
+                    correction: k,
+                    dh_m: 13_231.0 * 0.02f64.powi(k as i32),
+                    dlon_deg: 0.0,
+                    dlat_deg: 0.0,
+                    dV_mps: 0.0,
+                    dgamma_deg: 0.0,
+                    dchi_deg: 0.0,
+                    tf_s: 46.0,
+                })
+                .collect(),
+            iterates: (0..n).map(|k| iterate(k, gains(k))).collect(),
+        }
+    }
+
+    #[test]
+    fn renders_iterates_axes_and_legend() {
+        let d = temp_dir("conv-svg");
+        let out = d.join("convergence.svg");
+        let r = synthetic_reference(8);
+        let title = "Reference convergence from a zero guess";
+        convergence_svg(&out, &r, title).unwrap();
+        let svg = svg_text(&out);
+        assert_text(&svg, title);
+        for label in [
+            "time (s)",
+            "alpha (deg)",
+            "altitude (km)",
+            "initial guess (dh 13231 m)",
+            "correction 1",
+            "correction 4",
+            "correction 7 (converged",
+            "target altitude (144.0 km)",
+        ] {
+            assert_text(&svg, label);
+        }
+        assert!(!svg.contains("correction 5"), "only the first 4 and the last");
+        assert_eq!(chosen(&r.iterates).len(), 6);
+        assert_eq!(chosen(&r.iterates[..3]).len(), 3);
+    }
+
+    #[test]
+    fn reference_without_iterates_is_no_data() {
+        let d = temp_dir("conv-svg-err");
+        let p = d.join("reference.json");
+        std::fs::write(
+            &p,
+            r#"{"target":{"h_m":1,"lon_deg":0,"lat_deg":0,"V_mps":0,"gamma_deg":0,
+                "chi_deg":0,"m_kg":0},"tf_s":1,"nodes":[],"convergence":[]}"#,
+        )
+        .unwrap();
+        let r = read_reference(&p).unwrap();
+        let out = d.join("c.svg");
+        let e = convergence_svg(&out, &r, "t").unwrap_err();
+        assert!(matches!(&e, PlotError::NoData { path, .. } if path == &out), "{e:?}");
+    }
+}

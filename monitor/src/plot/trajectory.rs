@@ -1,0 +1,236 @@
+//! The trajectory panels (paper Figs. 6-8): states and control angles against time, one line
+//! per flight.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::{
+    FONT, PlotError, Result, Swatch, Trajectory, color, decimals_for, decimate, draw_err, draw_legend, finite_range,
+    padded, tick_label,
+};
+
+/// Picture size, px.
+const SIZE: (u32, u32) = (1400, 1000);
+/// Points kept per line and panel (min/max per bucket, see `decimate`).
+const BUCKETS: usize = 600;
+
+/// One panel: caption, y-axis label and the quantity drawn.
+struct PanelSpec {
+    caption: &'static str,
+    y_desc: &'static str,
+    value: fn(&Trajectory, usize) -> f64,
+}
+
+const PANELS: [PanelSpec; 8] = [
+    PanelSpec {
+        caption: "Altitude",
+        y_desc: "altitude (km)",
+        value: |t, i| t.h_m[i] / 1000.0,
+    },
+    PanelSpec {
+        caption: "Latitude",
+        y_desc: "latitude (deg)",
+        value: |t, i| t.lat_deg[i],
+    },
+    PanelSpec {
+        caption: "Speed",
+        y_desc: "speed (m/s)",
+        value: |t, i| t.v_mps[i],
+    },
+    PanelSpec {
+        caption: "Flight-path angle",
+        y_desc: "flight-path angle (deg)",
+        value: |t, i| t.gamma_deg[i],
+    },
+    PanelSpec {
+        caption: "Heading",
+        y_desc: "heading (deg)",
+        value: |t, i| t.chi_deg[i],
+    },
+    PanelSpec {
+        caption: "Longitude",
+        y_desc: "longitude (deg)",
+        value: |t, i| t.lon_deg[i],
+    },
+    PanelSpec {
+        caption: "Control angle alpha",
+        y_desc: "alpha (deg)",
+        value: |t, i| t.alpha_deg[i],
+    },
+    PanelSpec {
+        caption: "Control angle beta",
+        y_desc: "beta (deg)",
+        value: |t, i| t.beta_deg[i],
+    },
+];
+
+/// Draws `series` (legend label, trajectory) into one SVG at `out`, ~1400x1000 px: eight
+/// panels against time (s): altitude (km), latitude (deg), speed (m/s), flight-path angle
+/// (deg), heading (deg), longitude (deg), and the control angles alpha and beta (deg); one
+/// line per series in a shared legend under `title`. `reference_tf_s`, if given, is drawn as
+/// a dashed vertical line ("reference cut-off") in every panel.
+pub fn trajectory_svg(
+    out: &Path,
+    series: &[(&str, &Trajectory)],
+    reference_tf_s: Option<f64>,
+    title: &str,
+) -> Result<()> {
+    if series.iter().all(|(_, t)| t.is_empty()) {
+        return Err(PlotError::NoData {
+            path: out.to_path_buf(),
+            what: "no trajectory has a row".to_string(),
+        });
+    }
+    let err = draw_err(out);
+    let t_max = finite_range(
+        series
+            .iter()
+            .flat_map(|(_, t)| t.t_s.iter().copied())
+            .chain(reference_tf_s),
+    )
+    .map_or(1.0, |(_, hi)| hi);
+    let t_min = finite_range(series.iter().flat_map(|(_, t)| t.t_s.iter().copied()))
+        .map_or(0.0, |(lo, _)| lo.min(0.0));
+    let (x0, x1) = (t_min, if t_max > t_min { t_max } else { t_min + 1.0 });
+
+    let root = SVGBackend::new(out, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let body = root
+        .titled(title, (FONT, 30).into_font().style(FontStyle::Bold))
+        .map_err(&err)?;
+    let (legend, grid) = body.split_vertically(34);
+
+    let mut entries: Vec<(String, Swatch)> = series
+        .iter()
+        .enumerate()
+        .map(|(i, (label, _))| (label.to_string(), Swatch::Line(color(i).stroke_width(3))))
+        .collect();
+    if let Some(tf) = reference_tf_s {
+        entries.push((
+            format!("reference cut-off ({tf:.2} s)"),
+            Swatch::Dashed(BLACK.mix(0.6).stroke_width(2)),
+        ));
+    }
+    draw_legend(&legend, &entries, 18, 28).map_err(&err)?;
+
+    for (area, spec) in grid.split_evenly((2, 4)).iter().zip(&PANELS) {
+        let lines: Vec<Vec<(f64, f64)>> = series
+            .iter()
+            .map(|(_, t)| {
+                let pts: Vec<(f64, f64)> = (0..t.len())
+                    .map(|i| (t.t_s[i], (spec.value)(t, i)))
+                    .filter(|(a, b)| a.is_finite() && b.is_finite())
+                    .collect();
+                decimate(&pts, BUCKETS)
+            })
+            .collect();
+        let (lo, hi) = finite_range(lines.iter().flatten().map(|p| p.1)).unwrap_or((0.0, 1.0));
+        let (y0, y1) = padded(lo, hi, 0.05);
+        let dec = decimals_for(y1 - y0);
+        let mut chart = ChartBuilder::on(area)
+            .margin(10)
+            .margin_right(18)
+            .caption(spec.caption, (FONT, 20))
+            .x_label_area_size(44)
+            .y_label_area_size(72)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(spec.y_desc)
+            .x_labels(6)
+            .y_labels(6)
+            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
+            .y_label_formatter(&|v| tick_label(*v, dec))
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 16))
+            .light_line_style(BLACK.mix(0.04))
+            .bold_line_style(BLACK.mix(0.12))
+            .draw()
+            .map_err(&err)?;
+        if let Some(tf) = reference_tf_s.filter(|v| v.is_finite()) {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(tf, y0), (tf, y1)],
+                    6,
+                    5,
+                    BLACK.mix(0.6).stroke_width(2),
+                ))
+                .map_err(&err)?;
+        }
+        for (i, pts) in lines.into_iter().enumerate() {
+            chart
+                .draw_series(LineSeries::new(pts, color(i).stroke_width(2)))
+                .map_err(&err)?;
+        }
+    }
+    root.present().map_err(&err)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::test_util::{assert_text, svg_text, temp_dir};
+
+    fn synthetic(scale: f64, n: usize) -> Trajectory {
+        let mut t = Trajectory::default();
+        for i in 0..n {
+            let s = i as f64 * 0.01;
+            t.t_s.push(s);
+            t.h_m.push(118_640.0 + scale * 500.0 * s);
+            t.lon_deg.push(0.05 * s);
+            t.lat_deg.push(2.044 - 1e-4 * s);
+            t.v_mps.push(5418.0 + scale * 25.0 * s);
+            t.gamma_deg.push(9.5 - 0.12 * s);
+            t.chi_deg.push(-0.036 - 0.001 * s);
+            t.m_kg.push(17_428.0 - 130.0 * s);
+            t.alpha_deg.push(-40.0 + scale * s);
+            t.beta_deg.push(-1.4 + 0.05 * s);
+        }
+        t
+    }
+
+    #[test]
+    fn renders_panels_axes_and_legend() {
+        let d = temp_dir("traj-svg");
+        let out = d.join("trajectory.svg");
+        let (a, b) = (synthetic(1.0, 4600), synthetic(0.9, 5300));
+        let title = "Guided vs unguided trajectory, kT = 0.90";
+        trajectory_svg(&out, &[("nominal", &a), ("guided", &b)], Some(46.0), title).unwrap();
+        let svg = svg_text(&out);
+        assert_text(&svg, title);
+        for label in [
+            "time (s)",
+            "altitude (km)",
+            "latitude (deg)",
+            "speed (m/s)",
+            "flight-path angle (deg)",
+            "heading (deg)",
+            "longitude (deg)",
+            "alpha (deg)",
+            "beta (deg)",
+            "nominal",
+            "guided",
+            "reference cut-off (46.00 s)",
+        ] {
+            assert_text(&svg, label);
+        }
+        assert!(svg.contains(r#"width="1400""#) && svg.contains(r#"height="1000""#));
+    }
+
+    #[test]
+    fn empty_input_and_bad_output_are_typed_errors() {
+        let d = temp_dir("traj-svg-err");
+        let out = d.join("t.svg");
+        let empty = Trajectory::default();
+        let e = trajectory_svg(&out, &[("x", &empty)], None, "t").unwrap_err();
+        assert!(matches!(&e, PlotError::NoData { path, .. } if path == &out));
+        let bad = d.join("missing-folder").join("t.svg");
+        let a = synthetic(1.0, 10);
+        let e = trajectory_svg(&bad, &[("a", &a)], None, "t").unwrap_err();
+        assert!(matches!(&e, PlotError::Draw { path, .. } if path == &bad), "{e:?}");
+    }
+}

@@ -1,0 +1,588 @@
+//! Flights of the real binaries over real iceoryx2: accuracy, determinism, real time versus
+//! lockstep, isolation of concurrent runs, latency summaries, cleanup, missing or dying peers
+//! and lockstep speed.
+//!
+//! Build the binaries first: `cargo build --release --workspace`; then
+//! `cargo test --release -p tests --test cosim_flights -- --nocapture` shows the measured
+//! numbers (wall times, latency percentiles, deadline misses).
+//!
+//! Wall time: the one test with real-time flights takes about a minute (two ~53 s flights
+//! flown concurrently); every other test takes a few seconds. The real-time test holds
+//! [`CPU`] exclusively and the lockstep tests share it, so that lockstep bursts (which use
+//! both cores flat out for a fraction of a second) do not cause deadline misses in the
+//! real-time flights.
+
+mod common;
+
+use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard, mpsc};
+use std::time::{Duration, Instant};
+
+use common::*;
+use shared_types::service::{cleanup_run, run_resource_paths};
+
+/// Lockstep tests take it shared, the real-time test exclusively (see the module docs).
+static CPU: RwLock<()> = RwLock::new(());
+
+fn lockstep_slot() -> RwLockReadGuard<'static, ()> {
+    CPU.read().unwrap_or_else(|e| e.into_inner())
+}
+
+fn realtime_slot() -> RwLockWriteGuard<'static, ()> {
+    CPU.write().unwrap_or_else(|e| e.into_inner())
+}
+
+const LOCKSTEP_LIMIT: Duration = Duration::from_secs(60);
+const REALTIME_LIMIT: Duration = Duration::from_secs(150);
+
+/// The `--clock lockstep` flight of the built-in scenario (kT = 0.90, linear).
+const LOCKSTEP: [&str; 2] = ["--clock", "lockstep"];
+
+/// Columns of `commands.csv` that hold wall-clock compute times (not deterministic).
+const TIMING_COLUMNS: [&str; 3] = ["predict_ns", "linearize_ns", "solve_ns"];
+
+/// `commands.csv` without its timing columns: header and rows.
+fn deterministic_commands(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let csv = Csv::load(path);
+    let timing: Vec<usize> = TIMING_COLUMNS.iter().map(|c| csv.col(c)).collect();
+    let keep = |r: &Vec<String>| {
+        r.iter()
+            .enumerate()
+            .filter(|(i, _)| !timing.contains(i))
+            .map(|(_, v)| v.clone())
+            .collect::<Vec<_>>()
+    };
+    (keep(&csv.header), csv.rows.iter().map(keep).collect())
+}
+
+/// Number of `ticks.csv` rows whose deadline outcome is 2 (missed).
+fn missed_rows(ticks: &Csv) -> usize {
+    ticks.ints("deadline").iter().filter(|&&d| d == 2).count()
+}
+
+/// Point 1: the terminal errors, completeness and counts of a lockstep flight of the
+/// built-in scenario; point 5 for lockstep; point 6 (nothing left after success).
+///
+/// What the files say (and what is asserted): `trajectory.csv` has one row per published
+/// state sample: the initial state (tick 0, before any tick is flown) and the state after
+/// every flown tick, the last one being the cut-off sample (a partial tick, `last == 1`).
+/// `ticks.csv` has one row per flown tick (ticks 0 .. N-1), and `counts.ticks` (tick reports)
+/// = `plant.json` `ticks` = N. Hence `counts.ticks` = trajectory data rows - 1, the tick
+/// column of the trajectory runs 0 ..= N, and `counts.state_samples` = trajectory data rows.
+#[test]
+fn lockstep_flight_meets_the_primary_conditions() {
+    let _slot = lockstep_slot();
+    let mut s = Scratch::new("term");
+    let run = s.run("term");
+    let out = s.path("out");
+    let done = cosim_run(&s, &run, &out, &LOCKSTEP, LOCKSTEP_LIMIT);
+    println!(
+        "lockstep kT-0.90 flight: cosim wall {:.3} s",
+        done.took.as_secs_f64()
+    );
+
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["complete"], true, "{summary:#}");
+    assert_eq!(summary["clock"], "lockstep", "{summary:#}");
+    assert_eq!(summary["mode"], "linear", "{summary:#}");
+    assert_eq!(summary["scenario"], "kT-0.90", "{summary:#}");
+    let e = |f: &str| num(&summary, &format!("/terminal/errors/{f}"));
+    let (dh, dv, dg, dlat, dchi) = (
+        e("dh_m"),
+        e("dV_mps"),
+        e("dgamma_deg"),
+        e("dlat_deg"),
+        e("dchi_deg"),
+    );
+    println!(
+        "lockstep terminal errors: dh {dh:.3e} m, dV {dv:.3e} m/s, dgamma {dg:.3e} deg, \
+         dlat {dlat:.3e} deg, dchi {dchi:.3e} deg"
+    );
+    assert!(dh.abs() < 1.0, "dh_m = {dh}");
+    assert!(dv.abs() < 0.01, "dV_mps = {dv}");
+    assert!(dg.abs() < 1e-4, "dgamma_deg = {dg}");
+    assert!(dlat.abs() < 1e-5, "dlat_deg = {dlat}");
+    assert!(dchi.abs() < 1e-4, "dchi_deg = {dchi}");
+    assert_eq!(uint(&summary, "/counts/deadline_misses"), 0, "{summary:#}");
+
+    let traj = Csv::load(&out.join("trajectory.csv"));
+    let ticks_csv = Csv::load(&out.join("ticks.csv"));
+    let plant = read_json(&out.join("plant.json"));
+    let ticks = uint(&summary, "/counts/ticks");
+    let rows = traj.rows.len() as u64;
+    println!(
+        "lockstep: counts.ticks {ticks}, trajectory.csv data rows {rows}, ticks.csv data rows {}",
+        ticks_csv.rows.len()
+    );
+    assert!(ticks > 1000, "{ticks} ticks");
+    assert_eq!(ticks, rows - 1, "counts.ticks vs trajectory.csv data rows");
+    assert_eq!(uint(&plant, "/ticks"), ticks, "plant.json ticks");
+    assert_eq!(ticks_csv.rows.len() as u64, ticks, "ticks.csv data rows");
+    assert_eq!(
+        uint(&summary, "/counts/state_samples"),
+        rows,
+        "state samples"
+    );
+    assert_eq!(
+        traj.ints("tick"),
+        (0..=ticks as i64).collect::<Vec<_>>(),
+        "trajectory ticks are not 0..=N"
+    );
+    assert_eq!(
+        ticks_csv.ints("tick"),
+        (0..ticks as i64).collect::<Vec<_>>(),
+        "ticks.csv ticks are not 0..N"
+    );
+    let last = traj.ints("last");
+    assert_eq!(last[last.len() - 1], 1, "last row not marked last");
+    assert!(last[..last.len() - 1].iter().all(|&l| l == 0));
+    assert_eq!(uint(&summary, "/terminal/tick"), ticks);
+    assert_eq!(missed_rows(&ticks_csv), 0);
+
+    println!("{}", check_latency(&summary, "lockstep"));
+}
+
+/// Point 2: two lockstep runs (different run ids and folders) give a byte-identical
+/// trajectory and identical deterministic `commands.csv` columns.
+#[test]
+fn lockstep_runs_are_deterministic() {
+    let _slot = lockstep_slot();
+    let mut s = Scratch::new("det");
+    let (ra, rb) = (s.run("det-a"), s.run("det-b"));
+    let (oa, ob) = (s.path("a"), s.path("b"));
+    cosim_run(&s, &ra, &oa, &LOCKSTEP, LOCKSTEP_LIMIT);
+    cosim_run(&s, &rb, &ob, &LOCKSTEP, LOCKSTEP_LIMIT);
+
+    let (ta, tb) = (
+        read(&oa.join("trajectory.csv")),
+        read(&ob.join("trajectory.csv")),
+    );
+    assert!(ta.lines().count() > 1000);
+    assert!(ta == tb, "trajectory.csv of {ra} and {rb} differ");
+
+    let (ha, ca) = deterministic_commands(&oa.join("commands.csv"));
+    let (hb, cb) = deterministic_commands(&ob.join("commands.csv"));
+    assert_eq!(ha, hb);
+    assert!(ha.iter().any(|h| h == "seq") && ha.iter().any(|h| h == "tf_s"));
+    assert!(ca.len() > 100, "{} commands", ca.len());
+    assert_eq!(ca.len(), cb.len(), "number of guidance cycles");
+    for (i, (x, y)) in ca.iter().zip(&cb).enumerate() {
+        assert_eq!(x, y, "commands.csv row {i} differs (columns {ha:?})");
+    }
+    // The timing columns were really there and are measured values.
+    let csv = Csv::load(&oa.join("commands.csv"));
+    assert!(csv.ints("predict_ns").iter().any(|&v| v > 0));
+}
+
+/// Points 3, 5 and 7(b): two real-time flights flown concurrently (they mostly sleep).
+///
+/// * Flight K (processes started by hand: monitor, guidance, plant): its guidance is killed
+///   with SIGKILL about 3 s into the flight; the plant flies on to its cut-off, exits 0,
+///   writes every tick and counts every later due tick as a deadline miss.
+/// * Flight R (`cosim run --clock realtime`, started once K's guidance is dead): with zero
+///   deadline misses its trajectory is byte-identical to a lockstep flight's; with misses the
+///   plant's and the monitor's records of them agree and the trajectory equals the lockstep
+///   one up to the first missed tick.
+#[test]
+fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
+    let _slot = realtime_slot();
+    let started = Instant::now();
+
+    // The lockstep flight R is compared with.
+    let mut s = Scratch::new("rt");
+    let (rl, rr) = (s.run("rt-ls"), s.run("rt"));
+    let (ol, or) = (s.path("lockstep"), s.path("realtime"));
+    cosim_run(&s, &rl, &ol, &LOCKSTEP, LOCKSTEP_LIMIT);
+
+    let (killed_tx, killed_rx) = mpsc::channel::<()>();
+    std::thread::scope(|scope| {
+        scope.spawn(move || killed_guidance_flight(killed_tx));
+
+        // Start R once K's guidance is dead (K's start-up and the kill stay out of R's way).
+        let _ = killed_rx.recv_timeout(Duration::from_secs(60));
+        let done = cosim_run(&s, &rr, &or, &["--clock", "realtime"], REALTIME_LIMIT);
+        println!(
+            "real-time kT-0.90 flight: cosim wall {:.3} s",
+            done.took.as_secs_f64()
+        );
+
+        let summary = read_json(&or.join("summary.json"));
+        let plant = read_json(&or.join("plant.json"));
+        let ticks = Csv::load(&or.join("ticks.csv"));
+        assert_eq!(summary["complete"], true, "{summary:#}");
+        assert_eq!(summary["clock"], "realtime", "{summary:#}");
+        assert_eq!(plant["complete"], true, "{plant:#}");
+        let plant_misses = uint(&plant, "/deadline_misses");
+        let monitor_misses = uint(&summary, "/counts/deadline_misses");
+        let csv_misses = missed_rows(&ticks) as u64;
+        println!(
+            "real-time: deadline misses plant.json {plant_misses}, summary.json \
+             {monitor_misses}, ticks.csv {csv_misses}"
+        );
+        // Both branches: the plant's and the monitor's records agree.
+        assert_eq!(monitor_misses, plant_misses, "summary vs plant.json misses");
+        assert_eq!(csv_misses, plant_misses, "ticks.csv vs plant.json misses");
+        assert_eq!(
+            uint(&summary, "/counts/plant_reported_misses"),
+            plant_misses
+        );
+
+        let traj_rt = read(&or.join("trajectory.csv"));
+        let traj_ls = read(&ol.join("trajectory.csv"));
+        if plant_misses == 0 {
+            println!("real-time: branch taken = 0 misses: comparing files byte for byte");
+            assert!(
+                traj_rt == traj_ls,
+                "real-time flight without deadline misses differs from lockstep"
+            );
+            let (ha, ca) = deterministic_commands(&or.join("commands.csv"));
+            let (hb, cb) = deterministic_commands(&ol.join("commands.csv"));
+            assert_eq!(ha, hb);
+            assert!(ca == cb, "commands.csv (deterministic columns) differ");
+        } else {
+            let first =
+                ticks.ints("tick")[ticks.ints("deadline").iter().position(|&d| d == 2).unwrap()];
+            println!(
+                "real-time: branch taken = {plant_misses} misses (first at tick {first}): \
+                 records agree; comparing the trajectories up to the first miss"
+            );
+            // Rows up to and including the state at the missed tick are unaffected by it.
+            let n = first as usize + 2; // header + rows of ticks 0..=first
+            let a: Vec<&str> = traj_rt.lines().take(n).collect();
+            let b: Vec<&str> = traj_ls.lines().take(n).collect();
+            assert_eq!(a.len(), n);
+            assert!(
+                a == b,
+                "trajectory differs from lockstep before the first miss"
+            );
+        }
+
+        // Point 5 for the real-time flight.
+        println!("{}", check_latency(&summary, "real-time"));
+        for name in [
+            "end_to_end",
+            "state_to_guidance",
+            "compute",
+            "wake_lateness",
+        ] {
+            let c = uint(&summary, &format!("/latency_ns/{name}/count"));
+            assert!(c > 0, "real-time latency_ns.{name}.count = 0");
+        }
+    });
+    println!(
+        "real-time test wall {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+}
+
+/// Flight K of the test above (point 7(b)); tells `killed` once its guidance is dead.
+fn killed_guidance_flight(killed: mpsc::Sender<()>) {
+    let mut s = Scratch::new("kill");
+    let run = s.run("kill");
+    let out = s.path("out");
+    let sc = kt090_scenario();
+    let common = [
+        "--run-id",
+        run.as_str(),
+        "--out",
+        p(&out),
+        "--scenario",
+        p(&sc),
+        "--clock",
+        "realtime",
+    ];
+    let with = |extra: &[&'static str]| {
+        let mut a = common.to_vec();
+        a.extend_from_slice(extra);
+        a
+    };
+    let mut monitor = Proc::spawn("monitor", "monitor", &with(&["--quiet"]), &s.dir);
+    let mut guidance = Proc::spawn("guidance", "guidance", &with(&["--mode", "linear"]), &s.dir);
+    let mut plant = Proc::spawn("plant", "plant", &common, &s.dir);
+
+    // About 3 s into the flight (trajectory rows are flushed every 16 rows).
+    let traj = out.join("trajectory.csv");
+    let flying = wait_until(Duration::from_secs(40), || {
+        std::fs::read_to_string(&traj).is_ok_and(|t| t.lines().count() > 300)
+    });
+    if !flying {
+        let shown: Vec<String> = [&mut plant, &mut guidance, &mut monitor]
+            .into_iter()
+            .map(|p| p.stop().show())
+            .collect();
+        panic!("flight K did not reach 3 s\n{}", shown.join("\n"));
+    }
+    assert!(guidance.running(), "guidance exited early");
+    guidance.kill9();
+    let kill_at = Instant::now();
+    let _ = killed.send(());
+
+    let pd = plant.wait(REALTIME_LIMIT);
+    println!(
+        "killed guidance: plant flew on for {:.1} s after the kill",
+        kill_at.elapsed().as_secs_f64()
+    );
+    assert!(pd.status.success(), "{}", pd.show());
+    assert!(!pd.stderr.contains("panicked"), "{}", pd.show());
+    let md = monitor.wait(REALTIME_LIMIT);
+    assert!(md.status.success(), "{}", md.show());
+
+    let plant_json = read_json(&out.join("plant.json"));
+    let traj = Csv::load(&out.join("trajectory.csv"));
+    let ticks = Csv::load(&out.join("ticks.csv"));
+    let n = uint(&plant_json, "/ticks");
+    let misses = uint(&plant_json, "/deadline_misses");
+    assert_eq!(plant_json["complete"], true, "{plant_json:#}");
+    assert!(n > 5000, "{n} ticks");
+    // Every tick: trajectory ticks 0..=N, ticks.csv 0..N, the last row is the cut-off.
+    assert_eq!(traj.ints("tick"), (0..=n as i64).collect::<Vec<_>>());
+    assert_eq!(ticks.ints("tick"), (0..n as i64).collect::<Vec<_>>());
+    let last = traj.ints("last");
+    assert_eq!(
+        *last.last().unwrap(),
+        1,
+        "last trajectory row has last != 1"
+    );
+    assert!(last[..last.len() - 1].iter().all(|&l| l == 0));
+
+    // It counted the misses: every due tick after the last command it got is a miss.
+    let answered = *traj.ints("cmd_answers_tick").last().unwrap();
+    let deadline = ticks.ints("deadline");
+    let after: Vec<i64> = ticks
+        .ints("tick")
+        .iter()
+        .zip(&deadline)
+        .filter(|(t, d)| **t > answered + 1 && **d != 0)
+        .map(|(_, d)| *d)
+        .collect();
+    println!(
+        "killed guidance: last command answered tick {answered}; {} due ticks after it; \
+         plant.json deadline_misses {misses}",
+        after.len()
+    );
+    assert!(
+        answered < n as i64 / 2,
+        "the guidance answered tick {answered} of {n}: was it killed?"
+    );
+    assert!(misses > 0, "{plant_json:#}");
+    assert!(
+        after.len() > 100,
+        "{} due ticks after the kill",
+        after.len()
+    );
+    assert!(
+        after.iter().all(|&d| d == 2),
+        "a due tick after the kill was not missed"
+    );
+    assert_eq!(
+        missed_rows(&ticks) as u64,
+        misses,
+        "ticks.csv vs plant.json misses"
+    );
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(
+        uint(&summary, "/counts/deadline_misses"),
+        misses,
+        "{summary:#}"
+    );
+
+    // Point 6: the killed guidance's stale resources and the rest go with cleanup_run.
+    let report = cleanup_run(&run).unwrap();
+    assert_eq!(report.alive, 0, "{report:?}");
+    let left = run_resource_paths(&run);
+    assert!(left.is_empty(), "run {run} left files behind: {left:?}");
+}
+
+/// Point 4: two lockstep runs started at the same time with different run ids both
+/// complete, reject no message and fly the same trajectory as a solo run.
+#[test]
+fn concurrent_lockstep_runs_are_isolated() {
+    let _slot = lockstep_slot();
+    let mut s = Scratch::new("iso");
+    let (r0, r1, r2) = (s.run("iso-solo"), s.run("iso-a"), s.run("iso-b"));
+    let (o0, o1, o2) = (s.path("solo"), s.path("a"), s.path("b"));
+    cosim_run(&s, &r0, &o0, &LOCKSTEP, LOCKSTEP_LIMIT);
+    let solo = read(&o0.join("trajectory.csv"));
+
+    let mut a = spawn_cosim_run(&s, &r1, &o1, &LOCKSTEP);
+    let mut b = spawn_cosim_run(&s, &r2, &o2, &LOCKSTEP);
+    let (da, db) = (a.wait(LOCKSTEP_LIMIT), b.wait(LOCKSTEP_LIMIT));
+    println!(
+        "concurrent lockstep runs: {:.3} s and {:.3} s",
+        da.took.as_secs_f64(),
+        db.took.as_secs_f64()
+    );
+    for (done, run, out) in [(&da, &r1, &o1), (&db, &r2, &o2)] {
+        check_cosim_success(done, run, out);
+        let summary = read_json(&out.join("summary.json"));
+        assert_eq!(summary["complete"], true, "{run}: {summary:#}");
+        assert_eq!(summary["run_id"], run.as_str());
+        assert_eq!(
+            uint(&summary, "/counts/rejected_messages"),
+            0,
+            "{run}: {summary:#}"
+        );
+        assert_eq!(
+            uint(&summary, "/counts/lost_messages"),
+            0,
+            "{run}: {summary:#}"
+        );
+        let traj = read(&out.join("trajectory.csv"));
+        assert!(
+            traj == solo,
+            "{run}: trajectory differs from the solo run's"
+        );
+    }
+}
+
+/// Point 6 (failure): a lockstep plant without guidance gives up after --start-timeout-s,
+/// names the guidance, does not panic, and after cleanup_run nothing of the run remains.
+#[test]
+fn a_failed_run_leaves_nothing_after_cleanup() {
+    let mut s = Scratch::new("fail");
+    let run = s.run("fail");
+    let out = s.path("out");
+    let args = [
+        "--run-id",
+        run.as_str(),
+        "--out",
+        p(&out),
+        "--clock",
+        "lockstep",
+        "--start-timeout-s",
+        "1",
+    ];
+    let done = Proc::spawn("plant", "plant", &args, &s.dir).wait(Duration::from_secs(30));
+    println!("lone lockstep plant (start timeout 1 s): {}", done.show());
+    assert!(!done.status.success(), "{}", done.show());
+    assert!(
+        done.status.code().is_some(),
+        "killed by a signal: {}",
+        done.show()
+    );
+    assert!(done.stderr.contains("guidance"), "{}", done.show());
+    assert!(!done.stderr.contains("panicked"), "{}", done.show());
+    println!("left before cleanup_run: {:?}", run_resource_paths(&run));
+    let report = cleanup_run(&run).unwrap();
+    assert_eq!((report.alive, report.failed), (0, 0), "{report:?}");
+    assert_no_leftovers(&run);
+}
+
+/// Point 7(a): in lockstep, a plant alone and a guidance alone give up after their timeout
+/// with a message naming the missing peer, without panicking.
+#[test]
+fn lockstep_processes_alone_name_the_missing_peer() {
+    let mut s = Scratch::new("lone");
+    let (rp, rg) = (s.run("lone-p"), s.run("lone-g"));
+    let (op, og) = (s.path("plant"), s.path("guidance"));
+    let sc = kt090_scenario();
+    let mut plant = Proc::spawn(
+        "plant",
+        "plant",
+        &[
+            "--run-id",
+            rp.as_str(),
+            "--out",
+            p(&op),
+            "--scenario",
+            p(&sc),
+            "--clock",
+            "lockstep",
+            "--start-timeout-s",
+            "2",
+        ],
+        &s.dir,
+    );
+    let mut guidance = Proc::spawn(
+        "guidance",
+        "guidance",
+        &[
+            "--run-id",
+            rg.as_str(),
+            "--out",
+            p(&og),
+            "--scenario",
+            p(&sc),
+            "--clock",
+            "lockstep",
+            "--mode",
+            "linear",
+            "--timeout-s",
+            "2",
+        ],
+        &s.dir,
+    );
+    let (pd, gd) = (
+        plant.wait(Duration::from_secs(30)),
+        guidance.wait(Duration::from_secs(30)),
+    );
+    println!(
+        "lone plant: {:?} after {:.3} s: {}\nlone guidance: {:?} after {:.3} s: {}",
+        pd.status,
+        pd.took.as_secs_f64(),
+        pd.stderr.trim(),
+        gd.status,
+        gd.took.as_secs_f64(),
+        gd.stderr.trim()
+    );
+    for (d, peer) in [(&pd, "guidance"), (&gd, "plant")] {
+        assert!(!d.status.success(), "{}", d.show());
+        assert!(
+            d.status.code().is_some(),
+            "killed by a signal: {}",
+            d.show()
+        );
+        assert!(
+            d.stderr.contains(peer),
+            "does not name the {peer}: {}",
+            d.show()
+        );
+        assert!(!d.stderr.contains("panicked"), "{}", d.show());
+        // It waited for its timeout, and not much longer.
+        assert!(d.took >= Duration::from_millis(1900), "{}", d.show());
+        assert!(d.took < Duration::from_secs(4), "{}", d.show());
+    }
+    for run in [&rp, &rg] {
+        cleanup_run(run).unwrap();
+        assert_no_leftovers(run);
+    }
+}
+
+/// Point 8: a lockstep nominal flight (kT = 1.0, 100 Hz plant, 10 Hz guidance) is fast.
+///
+/// The bound is deliberately loose (5 s, including three process start-ups and the reference
+/// computation); it only catches a gross regression. Speed claims belong in BENCHMARKS.md,
+/// not here: the measured value is printed for it.
+#[test]
+fn lockstep_nominal_flight_is_fast() {
+    let _slot = lockstep_slot();
+    let mut s = Scratch::new("nom");
+    let run = s.run("nom");
+    let out = s.path("out");
+    let done = cosim_run(
+        &s,
+        &run,
+        &out,
+        &["--clock", "lockstep", "--kT", "1.0"],
+        LOCKSTEP_LIMIT,
+    );
+    let summary = read_json(&out.join("summary.json"));
+    let scenario = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    assert!(scenario.contains("rate_hz = 100"), "{scenario}");
+    assert!(scenario.contains("period_ticks = 10"), "{scenario}");
+    assert!(scenario.contains("kT = 1.0"), "{scenario}");
+    assert_eq!(summary["complete"], true, "{summary:#}");
+    println!(
+        "lockstep nominal (kT 1.0) flight: cosim wall {:.3} s, monitor recording {:.3} s, \
+         {} ticks, {} guidance cycles, dh {:.2e} m",
+        done.took.as_secs_f64(),
+        num(&summary, "/recording/duration_s"),
+        uint(&summary, "/counts/ticks"),
+        uint(&summary, "/counts/guidance_cycles"),
+        num(&summary, "/terminal/errors/dh_m")
+    );
+    assert!(
+        done.took < Duration::from_secs(5),
+        "lockstep nominal flight took {:?}",
+        done.took
+    );
+}
