@@ -9,6 +9,7 @@
 pub mod hist;
 pub mod live;
 pub mod output;
+pub mod plot;
 pub mod recorder;
 pub mod summary;
 

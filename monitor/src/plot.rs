@@ -118,17 +118,60 @@ fn color(i: usize) -> RGBColor {
 /// Font family of all text.
 const FONT: &str = "sans-serif";
 
-/// How a legend entry's sample line is drawn.
+/// How a legend entry's sample is drawn.
 #[derive(Clone, Copy)]
 enum Swatch {
     /// A solid line.
     Line(ShapeStyle),
     /// A dashed line.
     Dashed(ShapeStyle),
+    /// A filled block (histogram bars).
+    Block(ShapeStyle),
 }
 
-/// Draws a legend strip into `area`: one sample line and label per entry, left to right,
-/// wrapping onto a new row when the strip's width is used up (rows `row_h` px apart).
+/// Legend geometry: sample width, gap between sample and label, gap between entries, left
+/// start, px.
+const LEGEND_SWATCH_W: i32 = 34;
+const LEGEND_LABEL_GAP: i32 = 8;
+const LEGEND_ENTRY_GAP: i32 = 36;
+const LEGEND_X0: i32 = 60;
+
+/// Where each legend entry starts (its sample's left end and vertical centre) when laid out
+/// left to right in a strip `width` px wide, wrapping onto rows `row_h` px apart.
+fn legend_layout(
+    entries: &[(String, Swatch)],
+    width: i32,
+    font_size: u32,
+    row_h: i32,
+) -> Vec<(i32, i32)> {
+    let (mut x, mut y) = (LEGEND_X0, row_h / 2);
+    entries
+        .iter()
+        .map(|(label, _)| {
+            let w = LEGEND_SWATCH_W
+                + LEGEND_LABEL_GAP
+                + label_width(label, font_size)
+                + LEGEND_ENTRY_GAP;
+            if x > LEGEND_X0 && x + w > width {
+                x = LEGEND_X0;
+                y += row_h;
+            }
+            let at = (x, y);
+            x += w;
+            at
+        })
+        .collect()
+}
+
+/// The height in px of the legend strip [`draw_legend`] draws.
+fn legend_height(entries: &[(String, Swatch)], width: i32, font_size: u32, row_h: i32) -> i32 {
+    legend_layout(entries, width, font_size, row_h)
+        .last()
+        .map_or(0, |(_, y)| y + row_h / 2 + 4)
+}
+
+/// Draws a legend strip into `area`: one sample and label per entry, left to right, wrapping
+/// onto a new row when the strip's width is used up (rows `row_h` px apart).
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[(String, Swatch)],
@@ -136,17 +179,14 @@ fn draw_legend<DB: DrawingBackend>(
     row_h: i32,
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let width = area.dim_in_pixel().0 as i32;
-    let (x_start, swatch_w, gap) = (60, 34, 36);
-    let (mut x, mut y) = (x_start, row_h / 2);
-    for (label, swatch) in entries {
-        let w = swatch_w + 8 + label_width(label, font_size) + gap;
-        if x > x_start && x + w > width {
-            x = x_start;
-            y += row_h;
-        }
+    let layout = legend_layout(entries, width, font_size, row_h);
+    for ((label, swatch), &(x, y)) in entries.iter().zip(&layout) {
         match swatch {
             Swatch::Line(style) => {
-                area.draw(&PathElement::new(vec![(x, y), (x + swatch_w, y)], *style))?;
+                area.draw(&PathElement::new(
+                    vec![(x, y), (x + LEGEND_SWATCH_W, y)],
+                    *style,
+                ))?;
             }
             Swatch::Dashed(style) => {
                 for k in 0..4 {
@@ -156,19 +196,23 @@ fn draw_legend<DB: DrawingBackend>(
                     ))?;
                 }
             }
+            Swatch::Block(style) => {
+                area.draw(&Rectangle::new(
+                    [(x, y - 7), (x + LEGEND_SWATCH_W, y + 7)],
+                    *style,
+                ))?;
+            }
         }
         area.draw(&Text::new(
             label.clone(),
-            (x + swatch_w + 8, y),
-            (FONT, font_size)
-                .into_font()
-                .color(&BLACK)
-                .pos(text_anchor::Pos::new(
-                    text_anchor::HPos::Left,
-                    text_anchor::VPos::Center,
-                )),
+            (x + LEGEND_SWATCH_W + LEGEND_LABEL_GAP, y),
+            (FONT, font_size).into_font().color(&BLACK).pos(
+                plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Left,
+                    plotters::style::text_anchor::VPos::Center,
+                ),
+            ),
         ))?;
-        x += w;
     }
     Ok(())
 }

@@ -26,6 +26,9 @@ pub struct RunInfo {
     pub started: SystemTime,
     /// How long it recorded.
     pub duration: Duration,
+    /// The scenario, to judge the terminal conditions against its tolerances (`None`: not
+    /// judged).
+    pub scenario_full: Option<shared_types::scenario::Scenario>,
 }
 
 /// The flight's end: last state, target and signed errors `achieved - target`.
@@ -43,6 +46,10 @@ pub struct Terminal {
     pub target: Option<StateDeg>,
     /// `state - target` (`null` unless both are known).
     pub errors: Option<TerminalErrors>,
+    /// Each primary and secondary condition: miss, tolerance, met, and for a missed one the
+    /// physical reason when known (guided flights; `null` unguided or unknown).
+    #[serde(default)]
+    pub conditions: Option<Vec<shared_types::verdict::ConditionOutcome>>,
 }
 
 /// Monitor-side facts of the recording.
@@ -113,7 +120,15 @@ impl Summary {
                 (Some(s), Some(t)) => Some(TerminalErrors::between(s, t)),
                 _ => None,
             },
+            conditions: None,
         };
+        let mut terminal = terminal;
+        let guided = rec
+            .mode
+            .is_some_and(|m| m != shared_types::messages::GuidanceMode::Unguided);
+        if let (Some(e), Some(sc), true) = (&terminal.errors, &info.scenario_full, guided) {
+            terminal.conditions = Some(shared_types::verdict::judge(sc, e));
+        }
         let latency_ns = rec
             .histograms
             .iter()
@@ -204,6 +219,25 @@ pub fn report_text(s: &Summary) -> String {
         }
         None => {}
     }
+    if let Some(cs) = &s.terminal.conditions {
+        let met: Vec<&str> = cs
+            .iter()
+            .filter(|c| c.met)
+            .map(|c| c.condition.as_str())
+            .collect();
+        let _ = writeln!(out, "conditions met: {}", met.join(", "));
+        for c in cs.iter().filter(|c| !c.met) {
+            let _ = writeln!(
+                out,
+                "NOT met ({}): {} miss {:.3e} > tolerance {:.1e}; {}",
+                c.priority,
+                c.condition,
+                c.miss,
+                c.tolerance,
+                c.reason.as_deref().unwrap_or("reason unknown")
+            );
+        }
+    }
     let _ = writeln!(
         out,
         "\nlatency (us)           count       p50       p90       p99      p999       max"
@@ -270,6 +304,7 @@ pub(crate) mod tests {
             clock: "lockstep".into(),
             started: SystemTime::UNIX_EPOCH + Duration::from_secs(1_700_000_000),
             duration: Duration::from_millis(1500),
+            scenario_full: None,
         }
     }
 

@@ -5,10 +5,9 @@ use shared_types::cli::Resolved;
 use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{DeadlineOutcome, GuidanceCommand, StateSample, TickReport};
 use shared_types::scenario::ClockMode;
-use shared_types::service::wait_event;
 use shared_types::service::{
-    COMMAND_EVENT, STATE_EVENT, make_node, open_listener, open_notifier, publish, publisher_for,
-    subscriber_for,
+    COMMAND_EVENT, Liveness, STATE_EVENT, liveness_of, make_node, open_listener, open_notifier,
+    publish, publisher_for, run_config, subscriber_for, wait_event,
 };
 use shared_types::state::Control;
 use shared_types::wait::{WakeMode, wait_until};
@@ -55,6 +54,50 @@ pub struct PlantSummary {
     pub complete: bool,
     /// Real-time options the OS refused.
     pub refused_options: Vec<String>,
+    /// Lockstep only: due ticks flown on the previous profile without waiting because no
+    /// live guidance node was left (the guidance process died); 0 in real time, where a dead
+    /// guidance shows as deadline misses only.
+    pub guidance_gone_ticks: u64,
+    /// Lockstep only: the first tick at which the plant found the guidance gone.
+    pub guidance_gone_at_tick: Option<u64>,
+    /// Lockstep only: times a guidance node came back (a restarted guidance) after the plant
+    /// had found it gone.
+    pub guidance_rejoined: u64,
+}
+
+/// How often a lockstep plant that waits for a command looks at the node list (is the
+/// guidance still alive?) and re-publishes the state the command answers (so a guidance that
+/// subscribed after it was sent, e.g. a restarted one, gets it), ns.
+pub const LOCKSTEP_CHECK_NS: u64 = 50_000_000;
+
+/// Name of the guidance's iceoryx2 node (see `guidance::process`).
+pub const GUIDANCE_NODE: &str = "guidance";
+
+/// What a lockstep plant knows about its guidance.
+#[derive(Debug, Default)]
+struct GuidanceWatch {
+    /// No live guidance node at the last look.
+    gone: bool,
+    gone_ticks: u64,
+    gone_at: Option<u64>,
+    rejoined: u64,
+}
+
+impl GuidanceWatch {
+    /// Looks at the node list; returns whether a guidance may still answer (alive, or a node
+    /// whose name cannot be read yet, or the list cannot be read).
+    fn look(&mut self, config: &iceoryx2::prelude::Config) -> bool {
+        let may_answer = match liveness_of(config, [GUIDANCE_NODE]) {
+            Some([Liveness::Dead | Liveness::Absent]) => false,
+            Some([Liveness::Alive | Liveness::Unknown]) | None => true,
+        };
+        if may_answer && self.gone {
+            self.rejoined += 1;
+            eprintln!("plant: a guidance node is back; waiting for its commands again");
+        }
+        self.gone = !may_answer;
+        may_answer
+    }
 }
 
 /// Flies one run. Errors name the peer or resource at fault.
@@ -103,6 +146,11 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     let mut sample = StateSample::zeroed();
     sample.run_id = run_hash;
     sample.engine_on = 1;
+    // The newest state of a guidance tick, as published (re-sent while a lockstep plant
+    // waits for its answer).
+    let mut guidance_state = sample;
+    let config = run_config(&r.run);
+    let mut watch = GuidanceWatch::default();
     let publish_state =
         |sample: &mut StateSample, seq: &mut u64, tick_start: u64| -> anyhow::Result<u64> {
             *seq += 1;
@@ -158,6 +206,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             r.run.as_str()
         );
     }
+    guidance_state = sample;
     if let Some(w) = sched.newest_profile() {
         model.set_actuator(w.eval(0.0));
     }
@@ -197,15 +246,43 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k))
             && !sched.holds(j)
         {
-            let got = wait_until(opt.wake, Some(&cmd_listener), r.timeout_ns, || {
-                drain(&mut sched, &mut rejected, &mut received)?;
-                anyhow::Ok(sched.holds(j).then_some(()))
-            })?;
-            if got.is_none() {
-                bail!(
-                    "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
-                    r.timeout_ns as f64 * 1e-9
-                );
+            // Lockstep waits for the command due now, unless no guidance is left to send it:
+            // then the previous profile flies on (a miss, as in real time) until a guidance
+            // node is back. Flying open loop costs one node-list look per due tick.
+            let start = now_ns();
+            let mut may_answer = !watch.gone || watch.look(&config);
+            while may_answer {
+                let got = wait_until(opt.wake, Some(&cmd_listener), LOCKSTEP_CHECK_NS, || {
+                    drain(&mut sched, &mut rejected, &mut received)?;
+                    anyhow::Ok(sched.holds(j).then_some(()))
+                })?;
+                if got.is_some() {
+                    break;
+                }
+                if now_ns().saturating_sub(start) >= r.timeout_ns {
+                    bail!(
+                        "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
+                        r.timeout_ns as f64 * 1e-9
+                    );
+                }
+                may_answer = watch.look(&config);
+                if may_answer {
+                    // A guidance that subscribed after the state was sent (a restarted one)
+                    // has not seen it: send the newest guidance-tick state (tick j, or a
+                    // later one whose answer also serves) again, with a new sequence number.
+                    let mut again = guidance_state;
+                    let tick_start = again.stamp_tick_start_ns;
+                    publish_state(&mut again, &mut seq, tick_start)?;
+                }
+            }
+            if !may_answer {
+                if watch.gone_at.is_none() {
+                    eprintln!(
+                        "plant: the guidance process is gone (no live iceoryx2 node named {GUIDANCE_NODE:?}) at tick {k}; flying on with the last profile"
+                    );
+                    watch.gone_at = Some(k);
+                }
+                watch.gone_ticks += 1;
             }
         }
         let outcome = sched.start_tick(k);
@@ -285,6 +362,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         ))?;
         // Publish the state first: it is what the guidance waits on.
         publish_state(&mut sample, &mut seq, tick_start)?;
+        if sched.is_guidance_tick(sample.tick) {
+            guidance_state = sample;
+        }
         publish(&pub_tick, rep).context("plant: publishing a tick report")?;
         if res.last {
             break;
@@ -301,6 +381,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         final_state: shared_types::state::StateDeg::from_state(&model.x),
         complete: true,
         refused_options: refused,
+        guidance_gone_ticks: watch.gone_ticks,
+        guidance_gone_at_tick: watch.gone_at,
+        guidance_rejoined: watch.rejoined,
     };
     write_atomic(
         &r.out.join("plant.json"),

@@ -47,6 +47,27 @@
 //! name (a connection) at most about 170 bytes, so every run id passing [`validate_run_id`]
 //! fits.
 //!
+//! # Dead runs
+//!
+//! A run whose processes were all killed (SIGKILL, power loss of a container, ...) leaves its
+//! files behind, and nobody of that run is left to remove them. [`make_node`] therefore first
+//! calls [`sweep_dead_runs`]: every file of [`SHM_DIR`] and of the iceoryx2 root that carries
+//! some run's prefix `pmpc_<run id>_` is grouped by run; a run with no live node whose newest
+//! file is at least [`SWEEP_MIN_AGE`] old is removed with [`cleanup_run`]. The age guard keeps
+//! the sweep away from a run whose first process is just being created (its node is not
+//! listed yet) and from the fresh leftovers a test inspects right after a crash. One process
+//! sweeps at a time (a non-blocking `flock` on the iceoryx2 root directory); the others skip.
+//!
+//! # Permissions
+//!
+//! iceoryx2 0.10 (without its `dev_permissions` feature) creates every file of a run
+//! owner-only: shared memory segments and sockets `0600`, static configs `0400`, its
+//! directories `0750`/`0755`. The one exception is the persistent node-id counter
+//! (`*.global_mgmt`), which it makes world read-write (`0666`); [`make_node`] sets it to
+//! `0600` right after the node is created. [`check_root_dir`] refuses an iceoryx2 root that
+//! another user owns or may write to (a second user could otherwise delete or replace the
+//! run's files).
+//!
 //! # Signals
 //!
 //! The first `node.wait()` (or anything else that asks iceoryx2 whether termination was
@@ -62,7 +83,7 @@ use core::time::Duration;
 use std::io;
 use std::path::{Path as StdPath, PathBuf};
 
-use iceoryx2::node::{NodeCleanupFailure, NodeCreationFailure, NodeListFailure};
+use iceoryx2::node::{NodeCleanupFailure, NodeCreationFailure, NodeListFailure, NodeView as _};
 use iceoryx2::port::listener::ListenerCreateError;
 pub use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
@@ -344,6 +365,17 @@ pub enum ServiceError {
     /// Waiting for a notification failed (e.g. interrupted by a signal).
     #[error("cannot wait for a notification")]
     Wait(#[source] ListenerWaitError),
+    /// The iceoryx2 root directory is not safe to use: another user owns it or may write
+    /// to it.
+    #[error(
+        "iceoryx2 root {path}: {problem}; remove it or fix its owner and mode (0755 or stricter, owned by you or root)"
+    )]
+    UnsafeRoot {
+        /// The directory.
+        path: PathBuf,
+        /// What is wrong with it.
+        problem: String,
+    },
     /// A leftover file of the run could not be removed.
     #[error("run {run}: cannot remove leftover {path}")]
     RemoveFile {
@@ -527,8 +559,11 @@ pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceE
         name: name.to_owned(),
         source,
     })?;
+    check_root_dir(&config)?;
+    // Leftovers of other runs whose processes all died: nobody else would remove them.
+    sweep_dead_runs(Some(run), SWEEP_MIN_AGE);
     clean_dead_nodes(run, &config)?;
-    NodeBuilder::new()
+    let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config)
         .create::<ipc::Service>()
@@ -536,7 +571,275 @@ pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceE
             run: run.to_string(),
             name: name.to_owned(),
             source,
-        })
+        })?;
+    restrict_node_counter(run);
+    Ok(node)
+}
+
+/// Makes the run's node-id counter segment (`*.global_mgmt`, which iceoryx2 creates
+/// world-writable) owner-only. Files of other users are left alone.
+fn restrict_node_counter(run: &RunId) {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let mut files = Vec::new();
+    collect_prefixed(StdPath::new(SHM_DIR), &run.prefix(), 0, &mut files);
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let me = unsafe { libc::geteuid() };
+    for f in files {
+        if !f.to_string_lossy().ends_with(".global_mgmt") {
+            continue;
+        }
+        if let Ok(m) = std::fs::metadata(&f)
+            && m.uid() == me
+            && m.mode() & 0o077 != 0
+        {
+            let _ = std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o600));
+        }
+    }
+}
+
+/// Checks that the iceoryx2 root directory of `config` (`/tmp/iceoryx2/` by default), if it
+/// exists, is a directory owned by the current user or root that neither the group nor others
+/// may write to. A missing root is fine: iceoryx2 creates it owner-only.
+pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
+    use std::os::unix::fs::MetadataExt;
+    let path = ice_path_to_std(config.global.root_path());
+    let m = match std::fs::symlink_metadata(&path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => {
+            return Err(ServiceError::UnsafeRoot {
+                path,
+                problem: format!("cannot inspect it: {e}"),
+            });
+        }
+    };
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let me = unsafe { libc::geteuid() };
+    let problem = if !m.is_dir() {
+        Some("it is not a directory (a symbolic link or a file)".to_owned())
+    } else if m.uid() != me && m.uid() != 0 {
+        Some(format!(
+            "it is owned by uid {}, not by you (uid {me}) or root",
+            m.uid()
+        ))
+    } else if m.mode() & 0o022 != 0 {
+        Some(format!(
+            "its mode {:o} lets the group or others write to it",
+            m.mode() & 0o7777
+        ))
+    } else {
+        None
+    };
+    match problem {
+        None => Ok(()),
+        Some(problem) => Err(ServiceError::UnsafeRoot { path, problem }),
+    }
+}
+
+/// How long a dead run's newest file must be untouched before [`sweep_dead_runs`] (as
+/// called by [`make_node`]) removes the run.
+pub const SWEEP_MIN_AGE: Duration = Duration::from_secs(2);
+
+/// What [`sweep_dead_runs`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SweepReport {
+    /// Another process was sweeping: nothing was looked at.
+    pub skipped_busy: bool,
+    /// Runs found (by prefix), the excluded one not counted.
+    pub runs_seen: usize,
+    /// Runs whose files were removed (no live node, old enough).
+    pub runs_removed: Vec<String>,
+    /// Files removed.
+    pub removed_files: usize,
+    /// Runs kept because a node of theirs is alive or undetermined.
+    pub runs_alive: usize,
+    /// Runs kept because their newest file is younger than the minimum age.
+    pub runs_young: usize,
+    /// Runs whose cleanup failed (e.g. files of another user).
+    pub runs_failed: usize,
+}
+
+/// The run ids of every file carrying a `pmpc_<run id>_` prefix in [`SHM_DIR`] and the
+/// iceoryx2 root (3 levels deep), with the newest modification time of each run's files.
+fn runs_on_disk() -> std::collections::BTreeMap<String, std::time::SystemTime> {
+    let root = ice_path_to_std(Config::default().global.root_path());
+    let mut files = Vec::new();
+    collect_prefixed(StdPath::new(SHM_DIR), PREFIX_BASE, 0, &mut files);
+    collect_prefixed(&root, PREFIX_BASE, 3, &mut files);
+    let mut runs = std::collections::BTreeMap::new();
+    for f in files {
+        let Some(name) = f.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+            continue;
+        };
+        let Some(id) = name
+            .strip_prefix(PREFIX_BASE)
+            .and_then(|rest| rest.split_once('_'))
+            .map(|(id, _)| id.to_owned())
+        else {
+            continue;
+        };
+        if validate_run_id(&id).is_err() {
+            continue;
+        }
+        let mtime = std::fs::symlink_metadata(&f)
+            .and_then(|m| m.modified())
+            .unwrap_or(std::time::SystemTime::UNIX_EPOCH);
+        let newest = runs.entry(id).or_insert(std::time::SystemTime::UNIX_EPOCH);
+        if mtime > *newest {
+            *newest = mtime;
+        }
+    }
+    runs
+}
+
+/// Holds a non-blocking exclusive `flock` on a directory while alive.
+struct DirLock(libc::c_int);
+
+impl DirLock {
+    fn try_lock(dir: &StdPath) -> Option<DirLock> {
+        use std::os::unix::ffi::OsStrExt;
+        let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+        // SAFETY: `c` is a valid NUL-terminated path; the fd is closed in Drop.
+        let fd = unsafe {
+            libc::open(
+                c.as_ptr(),
+                libc::O_RDONLY | libc::O_DIRECTORY | libc::O_CLOEXEC,
+            )
+        };
+        if fd < 0 {
+            return None;
+        }
+        // SAFETY: `fd` is an open descriptor owned here.
+        if unsafe { libc::flock(fd, libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            // SAFETY: as above.
+            unsafe { libc::close(fd) };
+            return None;
+        }
+        Some(DirLock(fd))
+    }
+}
+
+impl Drop for DirLock {
+    fn drop(&mut self) {
+        // SAFETY: the descriptor is owned by self; closing it releases the lock.
+        unsafe { libc::close(self.0) };
+    }
+}
+
+/// Removes the files of every dead run: runs (other than `except`) that have files in
+/// [`SHM_DIR`] or the iceoryx2 root, no live (or undetermined) node, and whose newest file is
+/// at least `min_age` old. Never fails: what cannot be removed (files of another user, a node
+/// another process is cleaning up) is counted and left for the next sweep. When another
+/// process is sweeping at the same time, returns at once with `skipped_busy`.
+pub fn sweep_dead_runs(except: Option<&RunId>, min_age: Duration) -> SweepReport {
+    let mut report = SweepReport::default();
+    let root = ice_path_to_std(Config::default().global.root_path());
+    let _lock = if root.is_dir() {
+        match DirLock::try_lock(&root) {
+            Some(l) => Some(l),
+            None => {
+                report.skipped_busy = true;
+                return report;
+            }
+        }
+    } else {
+        None
+    };
+    let now = std::time::SystemTime::now();
+    for (id, newest) in runs_on_disk() {
+        if except.is_some_and(|r| r.as_str() == id) {
+            continue;
+        }
+        report.runs_seen += 1;
+        if now.duration_since(newest).unwrap_or_default() < min_age {
+            report.runs_young += 1;
+            continue;
+        }
+        let Ok(run) = validate_run_id(&id) else {
+            continue;
+        };
+        match cleanup_run(&run) {
+            Ok(r) if r.alive > 0 || r.undetermined > 0 => report.runs_alive += 1,
+            Ok(r) => {
+                report.removed_files += r.removed_files;
+                report.runs_removed.push(id);
+            }
+            Err(_) => report.runs_failed += 1,
+        }
+    }
+    report
+}
+
+// ---------------------------------------------------------------------------------------------
+// Peer liveness
+// ---------------------------------------------------------------------------------------------
+
+/// What the node list says about the nodes of one name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Liveness {
+    /// At least one node of that name is alive.
+    Alive,
+    /// None is alive; at least one is dead (its process ended without removing it).
+    Dead,
+    /// No node of that name, and no node whose name could not be read.
+    Absent,
+    /// None is alive or dead, but some node's name could not be read (half created, or no
+    /// permission): it may be this one.
+    Unknown,
+}
+
+impl Liveness {
+    /// Combines two instances of the same name: alive wins, then dead, then unknown.
+    fn merge(self, other: Liveness) -> Liveness {
+        use Liveness::*;
+        match (self, other) {
+            (Alive, _) | (_, Alive) => Alive,
+            (Dead, _) | (_, Dead) => Dead,
+            (Unknown, _) | (_, Unknown) => Unknown,
+            _ => Absent,
+        }
+    }
+}
+
+/// The liveness of the nodes named `names` in the run of `config`, in the same order, from
+/// one `Node::list` (a few directory reads; well under a millisecond for a run's handful of
+/// nodes). `None` when the node list cannot be read.
+pub fn liveness_of<const N: usize>(config: &Config, names: [&str; N]) -> Option<[Liveness; N]> {
+    let mut out = [Liveness::Absent; N];
+    let node_dir = ice_path_to_std(&config.global.node_dir());
+    if !node_dir.exists() {
+        return Some(out);
+    }
+    Node::<ipc::Service>::list(config, |state| {
+        let (name, l) = match &state {
+            NodeState::Alive(v) => (
+                v.details().as_ref().map(|d| d.name().to_string()),
+                Liveness::Alive,
+            ),
+            NodeState::Dead(v) => (
+                v.details().as_ref().map(|d| d.name().to_string()),
+                Liveness::Dead,
+            ),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => (None, Liveness::Unknown),
+        };
+        match name {
+            Some(n) => {
+                for (i, want) in names.iter().enumerate() {
+                    if n == *want {
+                        out[i] = out[i].merge(l);
+                    }
+                }
+            }
+            None => {
+                for o in out.iter_mut() {
+                    *o = o.merge(Liveness::Unknown);
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .ok()?;
+    Some(out)
 }
 
 /// Cleans up after a run: removes the stale resources of the run's dead nodes and, when no

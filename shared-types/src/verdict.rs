@@ -1,13 +1,13 @@
 //! Which terminal conditions a flight met, and for the ones it missed, the physical reason
 //! when one is known (design-math 6.1). Used by the monitor's summary and the paper tables.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::scenario::{ActuatorFault, Scenario};
 use crate::state::{Condition, TerminalErrors};
 
 /// One terminal condition's outcome.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ConditionOutcome {
     /// `h`, `lon`, `lat`, `V`, `gamma` or `chi`.
     pub condition: String,

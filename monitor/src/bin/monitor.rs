@@ -60,6 +60,7 @@ fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
         clock: clock_name(r.clock).to_owned(),
         started: outcome.started,
         duration: outcome.duration,
+        scenario_full: Some(r.scenario.clone()),
     };
     let summary = Summary::build(&outcome.recorder, &info, outcome.stop.reason());
     let written = write_outputs(&r.out, &summary, &outcome.recorder.histograms);

@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, Iterate, PlotError, ReferenceData, Result, Swatch, color, decimals_for, draw_err,
-    draw_legend, finite_range, padded, tick_label,
+    draw_legend, finite_range, legend_height, padded, tick_label,
 };
 
 /// Picture size, px.
@@ -35,7 +35,10 @@ fn chosen(iterates: &[Iterate]) -> Vec<&Iterate> {
 /// are "initial guess", "correction 1", ... with the altitude miss of each profile.
 pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Result<()> {
     let its = chosen(&reference.iterates);
-    if its.iter().all(|it| it.samples.is_empty() && it.nodes.is_empty()) {
+    if its
+        .iter()
+        .all(|it| it.samples.is_empty() && it.nodes.is_empty())
+    {
         return Err(PlotError::NoData {
             path: out.to_path_buf(),
             what: "reference has no iterate with samples or nodes".to_string(),
@@ -76,7 +79,6 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
     let body = root
         .titled(title, (FONT, 30).into_font().style(FontStyle::Bold))
         .map_err(&err)?;
-    let (legend, panels) = body.split_vertically(62);
     let entries: Vec<(String, Swatch)> = its
         .iter()
         .enumerate()
@@ -86,6 +88,8 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
             Swatch::Dashed(BLACK.mix(0.6).stroke_width(2)),
         )))
         .collect();
+    let width = body.dim_in_pixel().0 as i32;
+    let (legend, panels) = body.split_vertically(legend_height(&entries, width, 17, 28) + 6);
     draw_legend(&legend, &entries, 17, 28).map_err(&err)?;
 
     let t_max = finite_range(
@@ -109,7 +113,12 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
         let node_values: Vec<(usize, Vec<(f64, f64)>)> = if panel == 0 {
             order
                 .iter()
-                .map(|(pos, it)| (*pos, it.nodes.iter().map(|n| (n.t_s, n.alpha_deg)).collect()))
+                .map(|(pos, it)| {
+                    (
+                        *pos,
+                        it.nodes.iter().map(|n| (n.t_s, n.alpha_deg)).collect(),
+                    )
+                })
                 .collect()
         } else {
             Vec::new()
@@ -240,7 +249,7 @@ mod tests {
         }
     }
 
-    pub(crate) fn synthetic_reference(n: usize) -> ReferenceData {
+    fn synthetic_reference(n: usize) -> ReferenceData {
         let gains = |k: usize| 1.0 - 0.5f64.powi(k as i32);
         ReferenceData {
             target: ReferenceTarget {
@@ -291,7 +300,10 @@ mod tests {
         ] {
             assert_text(&svg, label);
         }
-        assert!(!svg.contains("correction 5"), "only the first 4 and the last");
+        assert!(
+            !svg.contains("correction 5"),
+            "only the first 4 and the last"
+        );
         assert_eq!(chosen(&r.iterates).len(), 6);
         assert_eq!(chosen(&r.iterates[..3]).len(), 3);
     }
@@ -309,6 +321,9 @@ mod tests {
         let r = read_reference(&p).unwrap();
         let out = d.join("c.svg");
         let e = convergence_svg(&out, &r, "t").unwrap_err();
-        assert!(matches!(&e, PlotError::NoData { path, .. } if path == &out), "{e:?}");
+        assert!(
+            matches!(&e, PlotError::NoData { path, .. } if path == &out),
+            "{e:?}"
+        );
     }
 }

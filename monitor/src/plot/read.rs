@@ -236,7 +236,18 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
             v.push(csv.number(*line, row, c, name)?);
         }
     }
-    let [t_s, h_m, lon_deg, lat_deg, v_mps, gamma_deg, chi_deg, m_kg, alpha_deg, beta_deg] = data;
+    let [
+        t_s,
+        h_m,
+        lon_deg,
+        lat_deg,
+        v_mps,
+        gamma_deg,
+        chi_deg,
+        m_kg,
+        alpha_deg,
+        beta_deg,
+    ] = data;
     Ok(Trajectory {
         t_s,
         h_m,
@@ -365,7 +376,11 @@ mod tests {
         );
         assert!(e.to_string().contains("trajectory.csv"), "{e}");
 
-        std::fs::write(&p, format!("{TRAJ_HEADER}\n0,0,1,2,3,4,5,6,7,8,9,0,0,0\n1,0.01,abc\n")).unwrap();
+        std::fs::write(
+            &p,
+            format!("{TRAJ_HEADER}\n0,0,1,2,3,4,5,6,7,8,9,0,0,0\n1,0.01,abc\n"),
+        )
+        .unwrap();
         let e = read_trajectory(&p).unwrap_err();
         assert!(
             matches!(&e, PlotError::Parse { path, line: 3, .. } if path == &p),
@@ -374,7 +389,10 @@ mod tests {
         assert!(e.to_string().contains("trajectory.csv"), "{e}");
 
         std::fs::write(&p, "").unwrap();
-        assert!(matches!(read_trajectory(&p), Err(PlotError::NoHeader { .. })));
+        assert!(matches!(
+            read_trajectory(&p),
+            Err(PlotError::NoHeader { .. })
+        ));
         let missing = d.join("nope.csv");
         let e = read_trajectory(&missing).unwrap_err();
         assert!(matches!(&e, PlotError::Io { path, .. } if path == &missing));
@@ -448,7 +466,10 @@ mod tests {
         );
         assert!(e.to_string().contains("compute.hgrm"), "{e}");
         std::fs::write(&p, "Value Percentile TotalCount\n1.0 x\n").unwrap();
-        assert!(matches!(read_hgrm(&p), Err(PlotError::Parse { line: 2, .. })));
+        assert!(matches!(
+            read_hgrm(&p),
+            Err(PlotError::Parse { line: 2, .. })
+        ));
         std::fs::write(&p, "1.0 0.5 3\n").unwrap();
         assert!(matches!(read_hgrm(&p), Err(PlotError::NoHeader { .. })));
     }
@@ -478,7 +499,10 @@ mod tests {
 
         std::fs::write(&p, r#"{"target":{}, "tf_s": 1}"#).unwrap();
         let e = read_reference(&p).unwrap_err();
-        assert!(matches!(&e, PlotError::Json { path, .. } if path == &p), "{e:?}");
+        assert!(
+            matches!(&e, PlotError::Json { path, .. } if path == &p),
+            "{e:?}"
+        );
         assert!(e.to_string().contains("reference.json"), "{e}");
     }
 }

@@ -6,14 +6,21 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    FONT, PlotError, Result, Swatch, Trajectory, color, decimals_for, decimate, draw_err, draw_legend, finite_range,
-    padded, tick_label,
+    FONT, PlotError, Result, Swatch, Trajectory, color, decimals_for, decimate, draw_err,
+    draw_legend, finite_range, legend_height, padded, tick_label,
 };
 
 /// Picture size, px.
 const SIZE: (u32, u32) = (1400, 1000);
 /// Points kept per line and panel (min/max per bucket, see `decimate`).
 const BUCKETS: usize = 600;
+
+/// Line width of series `i` of `n`: earlier series are drawn wider (and underneath), so a
+/// series that coincides with a later one (the unguided flight flies the nominal controls)
+/// still shows as a border around it.
+fn line_width(i: usize, n: usize) -> u32 {
+    (2 + n.saturating_sub(i + 1)).min(5) as u32
+}
 
 /// One panel: caption, y-axis label and the quantity drawn.
 struct PanelSpec {
@@ -99,12 +106,15 @@ pub fn trajectory_svg(
     let body = root
         .titled(title, (FONT, 30).into_font().style(FontStyle::Bold))
         .map_err(&err)?;
-    let (legend, grid) = body.split_vertically(34);
-
     let mut entries: Vec<(String, Swatch)> = series
         .iter()
         .enumerate()
-        .map(|(i, (label, _))| (label.to_string(), Swatch::Line(color(i).stroke_width(3))))
+        .map(|(i, (label, _))| {
+            (
+                label.to_string(),
+                Swatch::Line(color(i).stroke_width(line_width(i, series.len()) + 1)),
+            )
+        })
         .collect();
     if let Some(tf) = reference_tf_s {
         entries.push((
@@ -112,6 +122,8 @@ pub fn trajectory_svg(
             Swatch::Dashed(BLACK.mix(0.6).stroke_width(2)),
         ));
     }
+    let width = body.dim_in_pixel().0 as i32;
+    let (legend, grid) = body.split_vertically(legend_height(&entries, width, 18, 28) + 6);
     draw_legend(&legend, &entries, 18, 28).map_err(&err)?;
 
     for (area, spec) in grid.split_evenly((2, 4)).iter().zip(&PANELS) {
@@ -162,7 +174,10 @@ pub fn trajectory_svg(
         }
         for (i, pts) in lines.into_iter().enumerate() {
             chart
-                .draw_series(LineSeries::new(pts, color(i).stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    pts,
+                    color(i).stroke_width(line_width(i, series.len())),
+                ))
                 .map_err(&err)?;
         }
     }
@@ -231,6 +246,9 @@ mod tests {
         let bad = d.join("missing-folder").join("t.svg");
         let a = synthetic(1.0, 10);
         let e = trajectory_svg(&bad, &[("a", &a)], None, "t").unwrap_err();
-        assert!(matches!(&e, PlotError::Draw { path, .. } if path == &bad), "{e:?}");
+        assert!(
+            matches!(&e, PlotError::Draw { path, .. } if path == &bad),
+            "{e:?}"
+        );
     }
 }

@@ -1,5 +1,8 @@
 //! `cosim`: the launcher. `cosim run` flies one scenario as three processes (monitor,
-//! guidance, plant) and supervises them; `cosim reference` prints the nominal reference.
+//! guidance, plant) and supervises them; `cosim reference` prints the nominal reference;
+//! `cosim table` flies every case of the paper's Tables 4-8 (each a `cosim run`) and prints
+//! our figures beside the paper's; `cosim compare` flies linear against qp and sweeps the
+//! real-time schedulability.
 //!
 //! Exit status of `cosim run`: 0 when all three processes succeeded; 2 for a bad flag, a bad
 //! scenario or an unusable run folder (nothing is created then); 3 when the first process to
@@ -10,9 +13,13 @@
 //! and the run folder (design 2): it depends on neither the plant nor the guidance crate.
 
 mod args;
+mod cases;
+mod compare;
 mod launch;
+mod paper;
 mod runid;
 mod signals;
+mod table;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -44,6 +51,8 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run(r) => run(&r),
         Command::Reference(r) => reference(&r),
+        Command::Table(t) => table::table(&t),
+        Command::Compare(c) => compare::compare(&c),
     }
 }
 

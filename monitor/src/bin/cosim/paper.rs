@@ -61,22 +61,40 @@ pub struct Halves {
     pub guided: Vec<PaperRow>,
 }
 
-/// One row of Table 8 (signed errors of the zero-guess iteration).
+/// One row of Table 8 (signed errors of the zero-guess iteration), cells as the file gives
+/// them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PaperConvergenceRow {
     /// `initial guess`, `1st correction`, ...
     pub profile: String,
     /// dh, m.
-    pub dh_m: f64,
+    #[serde(default)]
+    pub dh_m: Option<Value>,
     /// dlon, deg.
-    pub dlon_deg: f64,
+    #[serde(default)]
+    pub dlon_deg: Option<Value>,
     /// dlat, deg.
-    pub dlat_deg: f64,
+    #[serde(default)]
+    pub dlat_deg: Option<Value>,
     /// dV, m/s.
-    #[serde(rename = "dV_mps")]
-    pub dv_mps: f64,
+    #[serde(rename = "dV_mps", default)]
+    pub dv_mps: Option<Value>,
     /// dgamma, deg.
-    pub dgamma_deg: f64,
+    #[serde(default)]
+    pub dgamma_deg: Option<Value>,
+}
+
+impl PaperConvergenceRow {
+    /// The five cells in the paper's column order (h, lon, lat, V, gamma).
+    pub fn cells(&self) -> [&Option<Value>; 5] {
+        [
+            &self.dh_m,
+            &self.dlon_deg,
+            &self.dlat_deg,
+            &self.dv_mps,
+            &self.dgamma_deg,
+        ]
+    }
 }
 
 /// The tables of `paper-tables.json` that `cosim table` compares with.
@@ -123,6 +141,11 @@ mod tests {
         assert_eq!(t.table6_combined_guided.len(), 15);
         assert_eq!(t.table7_combined_unguided.len(), 15);
         assert_eq!(t.table8_zero_initial_guess.len(), 3);
+        assert_eq!(
+            cell(&t.table8_zero_initial_guess[0].dlat_deg),
+            "-5.0489e-7",
+            "serde_json's shortest form"
+        );
         let first = &t.table4_thrust.unguided[0];
         assert_eq!(first.k_t, Some(0.85));
         assert_eq!(cell(&first.dh_m), "862.2");

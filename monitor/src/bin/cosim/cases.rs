@@ -1,0 +1,618 @@
+//! Flying many cases: each one a real `cosim run` child (three processes with their own run
+//! id and run folder), taken from a work queue by `J` threads, with a progress bar on
+//! stderr; then reading back what each flight wrote and judging it.
+//!
+//! The children are this executable (`cosim run`), so the batch commands depend on nothing
+//! but the command line and the run folder of a flight, like `cosim run` itself (design 2).
+
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use serde_json::Value;
+use shared_types::cli::clock_name;
+use shared_types::scenario::{ClockMode, Scenario};
+use shared_types::state::TerminalErrors;
+use shared_types::verdict::{ConditionOutcome, judge};
+
+use crate::launch::{KILL_GRACE, POLL, describe_status};
+use crate::signals;
+
+/// The peer timeout every child `cosim run` gets, s.
+pub const CHILD_TIMEOUT_S: f64 = 20.0;
+/// The file of a case folder holding its run id (for whoever has to clean up after a crash).
+pub const RUN_ID_FILE: &str = "run-id";
+/// The child's stdout (the monitor's report) in its case folder.
+pub const STDOUT_FILE: &str = "cosim-run.stdout";
+/// The child's stderr in its case folder.
+pub const STDERR_FILE: &str = "cosim-run.stderr";
+
+/// One flight to fly.
+#[derive(Debug, Clone)]
+pub struct FlightSpec {
+    /// Folder name under the batch's root, and the scenario name (`--name`).
+    pub id: String,
+    /// What the progress bar shows (`kT-0.90/qp`).
+    pub label: String,
+    /// Lockstep or real time.
+    pub clock: ClockMode,
+    /// The `cosim run` flags that make the case (`--mode qp --kT 0.9 --kc 1`).
+    pub args: Vec<String>,
+    /// The child is stopped (SIGTERM) if it runs longer than this.
+    pub watchdog: Duration,
+}
+
+/// How one child ended.
+#[derive(Debug, Clone)]
+pub struct FlightRun {
+    /// Its run folder.
+    pub dir: PathBuf,
+    /// Its run id.
+    pub run_id: String,
+    /// `Ok(0)`: success; `Ok(code)`: `cosim run`'s exit status; `Err`: it could not be
+    /// started, was killed by a signal or stopped by the watchdog.
+    pub exit: Result<i32, String>,
+    /// Wall time of the child, s.
+    pub wall_s: f64,
+}
+
+impl FlightRun {
+    /// `None` when the child exited 0, else what happened (with the tail of its stderr).
+    pub fn failure(&self) -> Option<String> {
+        let what = match &self.exit {
+            Ok(0) => return None,
+            Ok(c) => format!("cosim run exited with status {c}"),
+            Err(e) => e.clone(),
+        };
+        let tail = std::fs::read_to_string(self.dir.join(STDERR_FILE)).unwrap_or_default();
+        let last: Vec<&str> = tail.lines().filter(|l| !l.trim().is_empty()).collect();
+        let start = last.len().saturating_sub(2);
+        if last.is_empty() {
+            Some(what)
+        } else {
+            Some(format!("{what}: {}", last[start..].join(" | ")))
+        }
+    }
+}
+
+/// Flies `specs` under `root` (each in `root/<id>`), `jobs` at a time; run ids are
+/// `<run_base>-<index>`. Returns one entry per spec, `None` for the ones not flown because a
+/// SIGINT/SIGTERM arrived (the running ones are stopped then).
+pub fn fly_all(
+    specs: &[FlightSpec],
+    root: &Path,
+    run_base: &str,
+    jobs: usize,
+    title: &str,
+) -> Result<Vec<Option<FlightRun>>, String> {
+    let exe =
+        std::env::current_exe().map_err(|e| format!("cannot locate the cosim executable: {e}"))?;
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<FlightRun>>> = Mutex::new(vec![None; specs.len()]);
+    let bar = Mutex::new(Progress::new(title, specs.len()));
+    let finished = AtomicBool::new(false);
+    std::thread::scope(|sc| {
+        // Redraws the bar twice a second (elapsed time) until every worker is done.
+        let ticker = sc.spawn(|| {
+            while !finished.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(100));
+                lock(&bar).redraw(false);
+            }
+        });
+        let workers: Vec<_> = (0..jobs.clamp(1, specs.len().max(1)))
+            .map(|_| {
+                sc.spawn(|| {
+                    loop {
+                        if signals::received().is_some() {
+                            break;
+                        }
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        let Some(spec) = specs.get(i) else { break };
+                        lock(&bar).started(&spec.label);
+                        let run = fly_one(&exe, spec, root, &format!("{run_base}-{i}"));
+                        lock(&bar).finished(&spec.label);
+                        lock(&results)[i] = Some(run);
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            let _ = w.join();
+        }
+        finished.store(true, Ordering::Relaxed);
+        let _ = ticker.join();
+    });
+    lock(&bar).end();
+    Ok(results.into_inner().unwrap_or_else(PoisonError::into_inner))
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// One `cosim run` child, its stdout and stderr into files of its folder.
+fn fly_one(exe: &Path, spec: &FlightSpec, root: &Path, run_id: &str) -> FlightRun {
+    let dir = root.join(&spec.id);
+    let start = Instant::now();
+    let done = |exit: Result<i32, String>| FlightRun {
+        dir: dir.clone(),
+        run_id: run_id.to_string(),
+        exit,
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    let files = std::fs::create_dir_all(&dir)
+        .and_then(|()| std::fs::write(dir.join(RUN_ID_FILE), format!("{run_id}\n")))
+        .and_then(|()| {
+            Ok((
+                File::create(dir.join(STDOUT_FILE))?,
+                File::create(dir.join(STDERR_FILE))?,
+            ))
+        });
+    let (out, err) = match files {
+        Ok(f) => f,
+        Err(e) => return done(Err(format!("cannot prepare {}: {e}", dir.display()))),
+    };
+    let mut cmd = Command::new(exe);
+    cmd.arg("run")
+        .args(["--clock", clock_name(spec.clock), "--quiet", "--run-id", run_id])
+        .arg("--out")
+        .arg(&dir)
+        .args(["--name", &spec.id])
+        .args(["--timeout-s", &CHILD_TIMEOUT_S.to_string()])
+        .args(&spec.args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::from(out))
+        .stderr(Stdio::from(err));
+    signals::terminate_with_parent(&mut cmd);
+    let mut child = match cmd.spawn() {
+        Ok(c) => c,
+        Err(e) => return done(Err(format!("cannot start {}: {e}", exe.display()))),
+    };
+    // Stopped (by a signal to us or the watchdog) at this instant.
+    let mut stopped: Option<(Instant, String)> = None;
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) => {
+                return done(match (stopped, status.code()) {
+                    (Some((_, why)), _) => Err(why),
+                    (None, Some(c)) => Ok(c),
+                    (None, None) => Err(describe_status(status)),
+                });
+            }
+            Ok(None) => {}
+            Err(e) => return done(Err(format!("cannot wait for cosim run: {e}"))),
+        }
+        match &stopped {
+            None => {
+                let why = if let Some(sig) = signals::received() {
+                    Some(format!("stopped: cosim got {}", signals::name(sig)))
+                } else if start.elapsed() > spec.watchdog {
+                    Some(format!(
+                        "stopped by the watchdog after {:.0} s",
+                        spec.watchdog.as_secs_f64()
+                    ))
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    signals::terminate(child.id());
+                    stopped = Some((Instant::now(), why));
+                }
+            }
+            // `cosim run` stops its three processes and cleans up on SIGTERM; it gets a
+            // generous grace before it is killed.
+            Some((at, _)) if at.elapsed() > KILL_GRACE * 10 => {
+                let _ = child.kill();
+            }
+            Some(_) => {}
+        }
+        std::thread::sleep(POLL);
+    }
+}
+
+/// The progress bar: `[#####...............] 23/81 kT-0.90/qp  12.3 s`, refreshed with `\r`.
+struct Progress {
+    title: String,
+    total: usize,
+    done: usize,
+    last: String,
+    start: Instant,
+    drawn: Instant,
+}
+
+impl Progress {
+    fn new(title: &str, total: usize) -> Progress {
+        let p = Progress {
+            title: title.to_string(),
+            total,
+            done: 0,
+            last: String::new(),
+            start: Instant::now(),
+            drawn: Instant::now(),
+        };
+        p.draw();
+        p
+    }
+
+    fn started(&mut self, label: &str) {
+        self.last = label.to_string();
+        self.redraw(true);
+    }
+
+    fn finished(&mut self, label: &str) {
+        self.done += 1;
+        self.last = label.to_string();
+        self.redraw(true);
+    }
+
+    fn redraw(&mut self, now: bool) {
+        if now || self.drawn.elapsed() >= Duration::from_millis(500) {
+            self.draw();
+            self.drawn = Instant::now();
+        }
+    }
+
+    fn draw(&self) {
+        const WIDTH: usize = 20;
+        let filled = (self.done * WIDTH).checked_div(self.total).unwrap_or(WIDTH);
+        let line = format!(
+            "{} [{}{}] {}/{} {:<22} {:6.1} s",
+            self.title,
+            "#".repeat(filled),
+            ".".repeat(WIDTH - filled),
+            self.done,
+            self.total,
+            self.last,
+            self.start.elapsed().as_secs_f64()
+        );
+        let mut e = std::io::stderr().lock();
+        let _ = write!(e, "\r{line}");
+        let _ = e.flush();
+    }
+
+    fn end(&self) {
+        self.draw();
+        eprintln!();
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// What a flight wrote.
+// ---------------------------------------------------------------------------------------------
+
+/// The counters of a flight (`summary.json` `counts`; deadline misses from `plant.json`, the
+/// plant being the authority).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Counts {
+    /// Guidance cycles.
+    pub guidance_cycles: u64,
+    /// Corrections accepted.
+    pub corrections: u64,
+    /// Cycles that fell back to the previous profile.
+    pub fallbacks: u64,
+    /// Cycles the gate skipped (miss inside tolerance).
+    pub gate_skips: u64,
+    /// Deadline misses.
+    pub deadline_misses: u64,
+}
+
+/// What `commands.csv` says about the commanded node angles.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct CommandStats {
+    /// Rows (guidance cycles).
+    pub cycles: u64,
+    /// Largest commanded node angle |alpha| or |beta| of the flight, deg.
+    pub max_node_deg: f64,
+    /// Cycles whose largest node angle exceeds the alpha bound (a lower bound of the cycles
+    /// with a node beyond the bounds: `max_node_deg` mixes both axes).
+    pub cycles_over_alpha_bound: u64,
+    /// Node values beyond the bounds, summed over the cycles, when `commands.csv` has a
+    /// `nodes_beyond_bounds` column (`None` otherwise).
+    pub nodes_beyond_bounds: Option<u64>,
+}
+
+/// What `ticks.csv` says about deadlines and saturation.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct TickStats {
+    /// Ticks.
+    pub ticks: u64,
+    /// Ticks on which the actuator was saturated.
+    pub saturated_ticks: u64,
+    /// Due deadlines (met or missed).
+    pub due: u64,
+    /// Missed deadlines.
+    pub missed: u64,
+    /// Slack of the due ticks, ns: smallest, 1st percentile, median, 99th percentile.
+    pub slack_min_ns: Option<i64>,
+    /// 1st percentile of the slack, ns.
+    pub slack_p1_ns: Option<i64>,
+    /// Median slack, ns.
+    pub slack_p50_ns: Option<i64>,
+    /// 99th percentile of the slack, ns.
+    pub slack_p99_ns: Option<i64>,
+}
+
+/// Everything read back from one run folder.
+#[derive(Debug, Clone)]
+pub struct FlightData {
+    /// The resolved scenario the processes flew (`scenario.toml`).
+    pub scenario: Scenario,
+    /// `summary.json`.
+    pub summary: Value,
+    /// Whether the monitor saw the last sample.
+    pub complete: bool,
+    /// Signed terminal errors.
+    pub errors: Option<TerminalErrors>,
+    /// Cut-off time, s.
+    pub cutoff_s: Option<f64>,
+    /// Mass at cut-off, kg.
+    pub final_mass_kg: Option<f64>,
+    /// Initial mass minus cut-off mass, kg.
+    pub propellant_kg: Option<f64>,
+    /// Counters.
+    pub counts: Counts,
+    /// Commanded node angles.
+    pub commands: CommandStats,
+    /// Deadlines and saturation (read only when asked).
+    pub ticks: Option<TickStats>,
+    /// `reference.json`'s `convergence` rows.
+    pub convergence: Option<Value>,
+}
+
+impl FlightData {
+    /// Reads a run folder; `with_ticks` also reads `ticks.csv`.
+    pub fn read(dir: &Path, with_ticks: bool) -> Result<FlightData, String> {
+        let scenario = Scenario::load(&dir.join("scenario.toml")).map_err(|e| e.to_string())?;
+        let summary = read_json(&dir.join("summary.json"))?;
+        let plant = read_json(&dir.join("plant.json")).ok();
+        let terminal = &summary["terminal"];
+        let errors = serde_json::from_value::<TerminalErrors>(terminal["errors"].clone()).ok();
+        let final_mass_kg = terminal["state"]["m_kg"].as_f64();
+        let c = &summary["counts"];
+        let n = |v: &Value| v.as_u64().unwrap_or(0);
+        let counts = Counts {
+            guidance_cycles: n(&c["guidance_cycles"]),
+            corrections: n(&c["corrections"]),
+            fallbacks: n(&c["fallbacks"]),
+            gate_skips: n(&c["gate_skips"]),
+            deadline_misses: plant
+                .as_ref()
+                .and_then(|p| p["deadline_misses"].as_u64())
+                .unwrap_or_else(|| n(&c["deadline_misses"])),
+        };
+        let commands = command_stats(&dir.join("commands.csv"), &scenario)?;
+        let ticks = if with_ticks {
+            Some(tick_stats(&dir.join("ticks.csv"))?)
+        } else {
+            None
+        };
+        let convergence = read_json(&dir.join("reference.json"))
+            .ok()
+            .map(|r| r["convergence"].clone());
+        Ok(FlightData {
+            complete: summary["complete"].as_bool().unwrap_or(false),
+            errors,
+            cutoff_s: terminal["cutoff_s"].as_f64(),
+            final_mass_kg,
+            propellant_kg: final_mass_kg.map(|m| scenario.initial.m_kg - m),
+            counts,
+            commands,
+            ticks,
+            convergence,
+            scenario,
+            summary,
+        })
+    }
+
+    /// A latency percentile of `summary.json`, ns (`latency("compute", "p99")`).
+    pub fn latency_ns(&self, hist: &str, field: &str) -> Option<f64> {
+        self.summary["latency_ns"][hist][field].as_f64()
+    }
+}
+
+fn read_json(path: &Path) -> Result<Value, String> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The rows of a CSV file (no quoting: the run files have none) with its header.
+fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.is_empty());
+    let header: Vec<String> = lines
+        .next()
+        .ok_or_else(|| format!("{} is empty", path.display()))?
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    Ok((header, rows))
+}
+
+fn column(header: &[String], name: &str, path: &Path) -> Result<usize, String> {
+    header
+        .iter()
+        .position(|h| h == name)
+        .ok_or_else(|| format!("{} has no column {name}", path.display()))
+}
+
+fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
+    let (header, rows) = read_csv(path)?;
+    let max_col = column(&header, "max_node_deg", path)?;
+    let beyond_col = header.iter().position(|h| h == "nodes_beyond_bounds");
+    let alpha_bound = s.actuator.alpha_max_deg.max(-s.actuator.alpha_min_deg);
+    let mut st = CommandStats {
+        nodes_beyond_bounds: beyond_col.map(|_| 0),
+        ..CommandStats::default()
+    };
+    for r in &rows {
+        let v: f64 = r.get(max_col).and_then(|x| x.parse().ok()).unwrap_or(0.0);
+        st.cycles += 1;
+        st.max_node_deg = st.max_node_deg.max(v);
+        st.cycles_over_alpha_bound += u64::from(v > alpha_bound);
+        if let (Some(c), Some(total)) = (beyond_col, st.nodes_beyond_bounds.as_mut()) {
+            *total += r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+        }
+    }
+    Ok(st)
+}
+
+fn tick_stats(path: &Path) -> Result<TickStats, String> {
+    let (header, rows) = read_csv(path)?;
+    let deadline = column(&header, "deadline", path)?;
+    let slack = column(&header, "deadline_slack_ns", path)?;
+    let saturated = column(&header, "saturated", path)?;
+    let mut st = TickStats::default();
+    let mut slacks: Vec<i64> = Vec::new();
+    for r in &rows {
+        let int = |c: usize| r.get(c).and_then(|x| x.parse::<i64>().ok()).unwrap_or(0);
+        st.ticks += 1;
+        st.saturated_ticks += u64::from(int(saturated) != 0);
+        match int(deadline) {
+            1 | 2 => {
+                st.due += 1;
+                st.missed += u64::from(int(deadline) == 2);
+                slacks.push(int(slack));
+            }
+            _ => {}
+        }
+    }
+    slacks.sort_unstable();
+    let q = |p: f64| -> Option<i64> {
+        let last = slacks.len().checked_sub(1)?;
+        let i = ((p * slacks.len() as f64).ceil() as usize).saturating_sub(1);
+        Some(slacks[i.min(last)])
+    };
+    st.slack_min_ns = slacks.first().copied();
+    st.slack_p1_ns = q(0.01);
+    st.slack_p50_ns = q(0.50);
+    st.slack_p99_ns = q(0.99);
+    Ok(st)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Verdict of a guided flight.
+// ---------------------------------------------------------------------------------------------
+
+/// A guided flight's verdict: `met` (every primary and secondary condition within
+/// tolerance), `primary met` (a secondary one missed) or `missed` (a primary one missed).
+#[derive(Debug, Clone, Serialize)]
+pub struct Judgement {
+    /// `met`, `primary met` or `missed`.
+    pub verdict: &'static str,
+    /// The conditions not met, with their miss, tolerance and reason.
+    pub unmet: Vec<ConditionOutcome>,
+}
+
+/// Judges a guided flight with [`judge`].
+pub fn judgement(s: &Scenario, e: &TerminalErrors) -> Judgement {
+    let unmet: Vec<ConditionOutcome> = judge(s, e).into_iter().filter(|o| !o.met).collect();
+    let verdict = if unmet.is_empty() {
+        "met"
+    } else if unmet.iter().all(|o| o.priority != "primary") {
+        "primary met"
+    } else {
+        "missed"
+    };
+    Judgement { verdict, unmet }
+}
+
+/// The report unit of a condition.
+pub fn unit(condition: &str) -> &'static str {
+    match condition {
+        "h" => "m",
+        "V" => "m/s",
+        _ => "deg",
+    }
+}
+
+/// One unmet condition on one line: `lon (secondary) +0.6043 deg, tolerance 1e-5 deg`.
+pub fn describe_unmet(o: &ConditionOutcome) -> String {
+    format!(
+        "{} ({}) {} {}, tolerance {} {}",
+        o.condition,
+        o.priority,
+        sig(o.miss),
+        unit(&o.condition),
+        o.tolerance,
+        unit(&o.condition)
+    )
+}
+
+/// A signed value with about four significant digits: fixed point from 0.01 to 1e6,
+/// scientific otherwise.
+pub fn sig(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x == 0.0 {
+        return "0".to_string();
+    }
+    let a = x.abs();
+    if (1e-2..1e6).contains(&a) {
+        let decimals = (3 - a.log10().floor() as i32).clamp(0, 5) as usize;
+        format!("{x:+.decimals$}")
+    } else {
+        format!("{x:+.2e}")
+    }
+}
+
+/// An optional value with [`sig`], `—` when missing.
+pub fn sig_or_dash(x: Option<f64>) -> String {
+    x.map_or_else(|| "—".to_string(), sig)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::scenario::PerturbationConfig;
+
+    #[test]
+    fn sig_keeps_four_digits_and_the_sign() {
+        assert_eq!(sig(871.234), "+871.2");
+        assert_eq!(sig(-0.60431), "-0.6043");
+        assert_eq!(sig(0.047213), "+0.04721");
+        assert_eq!(sig(4.2859e-6), "+4.29e-6");
+        assert_eq!(sig(-13230.9), "-13231");
+        assert_eq!(sig(0.0), "0");
+        assert_eq!(sig_or_dash(None), "—");
+    }
+
+    #[test]
+    fn verdict_classes() {
+        let mut s = Scenario::default();
+        let ok = TerminalErrors::default();
+        assert_eq!(judgement(&s, &ok).verdict, "met");
+        let lon = TerminalErrors {
+            dlon_deg: 0.6,
+            ..ok
+        };
+        s.perturbation = PerturbationConfig {
+            k_t: 0.85,
+            ..PerturbationConfig::default()
+        };
+        let j = judgement(&s, &lon);
+        assert_eq!(j.verdict, "primary met");
+        assert_eq!(j.unmet.len(), 1);
+        assert!(
+            j.unmet[0]
+                .reason
+                .as_deref()
+                .unwrap()
+                .contains("overflies")
+        );
+        let h = TerminalErrors { dh_m: 50.0, ..lon };
+        let j = judgement(&s, &h);
+        assert_eq!(j.verdict, "missed");
+        assert_eq!(describe_unmet(&j.unmet[0]), "h (primary) +50.00 m, tolerance 1 m");
+    }
+}

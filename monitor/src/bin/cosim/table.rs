@@ -1,0 +1,695 @@
+//! `cosim table`: every case of the paper's Tables 4-7 flown unguided, linear and qp (81
+//! real three-process flights in lockstep), and Table 8 from their reference; our figures
+//! printed beside the paper's (`data/paper-tables.json`), with the verdict of every guided
+//! flight and the reason of every unmet condition.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use serde_json::{Value, json};
+use shared_types::cli::ensure_writable_dir;
+use shared_types::scenario::ClockMode;
+
+use crate::args::{TableCmd, jobs_or_cores};
+use crate::cases::{
+    FlightData, FlightRun, FlightSpec, Judgement, describe_unmet, fly_all, judgement, sig_or_dash,
+};
+use crate::paper::{self, PaperRow, PaperTables};
+use crate::{INTERRUPTED, USAGE, runid, signals};
+
+/// The three ways every case is flown.
+pub const MODES: [&str; 3] = ["unguided", "linear", "qp"];
+/// A lockstep flight taking longer than this is stopped.
+const WATCHDOG: Duration = Duration::from_secs(180);
+
+/// Which of the paper's tables a case belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Family {
+    /// Table 4: thrust scale kT.
+    Thrust,
+    /// Table 5: control effectiveness kc.
+    Effectiveness,
+    /// Tables 6 (guided) and 7 (unguided): both.
+    Combined,
+}
+
+/// One case of the paper.
+#[derive(Debug, Clone)]
+struct Case {
+    id: String,
+    family: Family,
+    k_t: f64,
+    kc: f64,
+}
+
+impl Case {
+    /// The paper table of this case flown in `mode`.
+    fn table(&self, mode: &str) -> u8 {
+        match (self.family, mode) {
+            (Family::Thrust, _) => 4,
+            (Family::Effectiveness, _) => 5,
+            (Family::Combined, "unguided") => 7,
+            (Family::Combined, _) => 6,
+        }
+    }
+
+    /// The key column of the printed table.
+    fn key(&self) -> String {
+        match self.family {
+            Family::Thrust => format!("{:.2}", self.k_t),
+            Family::Effectiveness => format!("{:.2}", self.kc),
+            Family::Combined => format!("{:.2}, {:.2}", self.kc, self.k_t),
+        }
+    }
+
+    /// The paper's row for this case flown in `mode`.
+    fn paper_row<'a>(&self, p: &'a PaperTables, mode: &str) -> Option<&'a PaperRow> {
+        let guided = mode != "unguided";
+        let rows = match (self.family, guided) {
+            (Family::Thrust, false) => &p.table4_thrust.unguided,
+            (Family::Thrust, true) => &p.table4_thrust.guided,
+            (Family::Effectiveness, false) => &p.table5_control_effectiveness.unguided,
+            (Family::Effectiveness, true) => &p.table5_control_effectiveness.guided,
+            (Family::Combined, false) => &p.table7_combined_unguided,
+            (Family::Combined, true) => &p.table6_combined_guided,
+        };
+        rows.iter().find(|r| match self.family {
+            Family::Thrust => r.k_t == Some(self.k_t),
+            Family::Effectiveness => r.kc == Some(self.kc),
+            Family::Combined => r.k_t == Some(self.k_t) && r.kc == Some(self.kc),
+        })
+    }
+}
+
+/// The cases of Tables 4-7, from the paper's own rows.
+fn paper_cases(p: &PaperTables) -> Result<Vec<Case>, String> {
+    let mut cases = Vec::new();
+    let need = |v: Option<f64>, what: &str| {
+        v.ok_or_else(|| format!("data/paper-tables.json: a {what} row has no factor"))
+    };
+    for r in &p.table4_thrust.guided {
+        let k_t = need(r.k_t, "Table 4")?;
+        cases.push(Case {
+            id: format!("kT-{k_t:.2}"),
+            family: Family::Thrust,
+            k_t,
+            kc: 1.0,
+        });
+    }
+    for r in &p.table5_control_effectiveness.guided {
+        let kc = need(r.kc, "Table 5")?;
+        cases.push(Case {
+            id: format!("kc-{kc:.2}"),
+            family: Family::Effectiveness,
+            k_t: 1.0,
+            kc,
+        });
+    }
+    for r in &p.table6_combined_guided {
+        let (k_t, kc) = (need(r.k_t, "Table 6")?, need(r.kc, "Table 6")?);
+        cases.push(Case {
+            id: format!("kT-{k_t:.2}-kc-{kc:.2}"),
+            family: Family::Combined,
+            k_t,
+            kc,
+        });
+    }
+    // Every case must have its paper row in both halves.
+    for c in &cases {
+        for mode in ["unguided", "linear"] {
+            if c.paper_row(p, mode).is_none() {
+                return Err(format!(
+                    "data/paper-tables.json: Table {} has no {} row for {}",
+                    c.table(mode),
+                    if mode == "unguided" {
+                        "unguided"
+                    } else {
+                        "guided"
+                    },
+                    c.id
+                ));
+            }
+        }
+    }
+    Ok(cases)
+}
+
+/// A flown case in one mode, with what was read back.
+struct Flown<'a> {
+    case: &'a Case,
+    mode: &'static str,
+    run: Option<FlightRun>,
+    data: Result<FlightData, String>,
+    judgement: Option<Judgement>,
+    paper: Option<&'a PaperRow>,
+}
+
+impl Flown<'_> {
+    fn id(&self) -> String {
+        format!("{}-{}", self.case.id, self.mode)
+    }
+
+    fn guided(&self) -> bool {
+        self.mode != "unguided"
+    }
+
+    fn verdict(&self) -> &str {
+        match (&self.data, &self.judgement) {
+            (Err(_), _) => "failed",
+            (Ok(_), Some(j)) => j.verdict,
+            (Ok(_), None) => "",
+        }
+    }
+}
+
+/// `cosim table`.
+pub fn table(cmd: &TableCmd) -> ExitCode {
+    let started = Instant::now();
+    let paper = match paper::load() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let cases = match paper_cases(&paper) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let out = cmd
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(format!("table-{}", runid::timestamp_now())));
+    if let Err(e) = ensure_writable_dir(&out) {
+        eprintln!("cosim: {e}");
+        return ExitCode::from(USAGE);
+    }
+    let jobs = jobs_or_cores(cmd.jobs);
+    let specs: Vec<FlightSpec> = cases
+        .iter()
+        .flat_map(|c| {
+            MODES.iter().map(move |&m| FlightSpec {
+                id: format!("{}-{m}", c.id),
+                label: format!("{}/{m}", c.id),
+                clock: ClockMode::Lockstep,
+                args: [
+                    "--mode",
+                    m,
+                    "--kT",
+                    &c.k_t.to_string(),
+                    "--kc",
+                    &c.kc.to_string(),
+                ]
+                .map(str::to_string)
+                .to_vec(),
+                watchdog: WATCHDOG,
+            })
+        })
+        .collect();
+    let run_base = runid::generate();
+    eprintln!(
+        "cosim table: {} flights (Tables 4-7 x unguided, linear, qp; lockstep), {jobs} at a time, into {} (run ids {}-0..{})",
+        specs.len(),
+        out.join("cases").display(),
+        run_base.as_str(),
+        specs.len() - 1
+    );
+    signals::install();
+    let runs = match fly_all(
+        &specs,
+        &out.join("cases"),
+        run_base.as_str(),
+        jobs,
+        "flights",
+    ) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if let Some(sig) = signals::received() {
+        let flown = runs.iter().filter(|r| r.is_some()).count();
+        eprintln!(
+            "cosim: interrupted by {}: {flown} of {} flights flown; table not written",
+            signals::name(sig),
+            specs.len()
+        );
+        return ExitCode::from(INTERRUPTED);
+    }
+
+    let mut flown: Vec<Flown> = Vec::new();
+    let mut runs = runs.into_iter();
+    for c in &cases {
+        for m in MODES {
+            let run = runs.next().flatten();
+            let data = match &run {
+                None => Err("not flown".to_string()),
+                Some(r) => match r.failure() {
+                    Some(f) => Err(f),
+                    None => FlightData::read(&r.dir, false),
+                },
+            };
+            let judgement = match (&data, m) {
+                (Ok(d), "linear" | "qp") => d.errors.as_ref().map(|e| judgement(&d.scenario, e)),
+                _ => None,
+            };
+            let paper = c.paper_row(&paper, m);
+            flown.push(Flown {
+                case: c,
+                mode: m,
+                run,
+                data,
+                judgement,
+                paper,
+            });
+        }
+    }
+
+    let t8 = table8(&flown, &paper);
+    let mut text = String::new();
+    for t in [4u8, 5, 6, 7] {
+        text.push_str(&print_table(t, &flown));
+        text.push('\n');
+    }
+    text.push_str(&t8.text);
+    print!("{text}");
+
+    let failed: Vec<&Flown> = flown.iter().filter(|f| f.data.is_err()).collect();
+    let json = table_json(&flown, &t8.json, &out, jobs, started.elapsed().as_secs_f64());
+    let write = |name: &str, contents: String| {
+        let path = out.join(name);
+        std::fs::write(&path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    };
+    let written = serde_json::to_string_pretty(&json)
+        .map_err(|e| e.to_string())
+        .and_then(|j| write("table.json", j + "\n"))
+        .and_then(|()| write("table.csv", table_csv(&flown)));
+    if let Err(e) = written {
+        eprintln!("cosim: {e}");
+        return ExitCode::FAILURE;
+    }
+    println!(
+        "\n{} flights + Table 8 in {:.1} s wall ({jobs} at a time); wrote {} and {}",
+        flown.len(),
+        started.elapsed().as_secs_f64(),
+        out.join("table.json").display(),
+        out.join("table.csv").display()
+    );
+    if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        for f in &failed {
+            eprintln!(
+                "cosim: flight {} failed: {}",
+                f.id(),
+                f.data.as_ref().err().map_or("", String::as_str)
+            );
+        }
+        ExitCode::FAILURE
+    }
+}
+
+const COLUMNS: [&str; 6] = [
+    "|dh| m",
+    "|dlon| deg",
+    "|dlat| deg",
+    "|dV| m/s",
+    "|dgamma| deg",
+    "|dm| kg",
+];
+
+/// One printed table in the paper's layout: rows = cases; for each case the paper's row and
+/// ours, per mode.
+fn print_table(t: u8, flown: &[Flown]) -> String {
+    let (title, key, modes): (&str, &str, &[&str]) = match t {
+        4 => (
+            "Table 4: thrust perturbation kT",
+            "kT",
+            &["unguided", "linear", "qp"],
+        ),
+        5 => (
+            "Table 5: control effectiveness kc",
+            "kc",
+            &["unguided", "linear", "qp"],
+        ),
+        6 => (
+            "Table 6: combined perturbations, guided",
+            "kc, kT",
+            &["linear", "qp"],
+        ),
+        _ => (
+            "Table 7: combined perturbations, unguided",
+            "kc, kT",
+            &["unguided"],
+        ),
+    };
+    let rows: Vec<&Flown> = flown
+        .iter()
+        .filter(|f| f.case.table(f.mode) == t && modes.contains(&f.mode))
+        .collect();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{title} (paper: |final error|, data/paper-tables.json; ours: signed, achieved - target; — = not in the paper)"
+    );
+    let _ = write!(s, "  {key:<11} {:<15}", "row");
+    for c in COLUMNS {
+        let _ = write!(s, " {c:>12}");
+    }
+    let _ = writeln!(s, "  verdict");
+    let mut last_case = "";
+    for f in &rows {
+        let first = last_case != f.case.id;
+        last_case = &f.case.id;
+        let key = if first { f.case.key() } else { String::new() };
+        // The paper's row before the first of our modes it is compared with.
+        let paper_before = f.mode == "unguided" || (f.mode == "linear");
+        if paper_before {
+            let label = if f.guided() {
+                "paper guided"
+            } else {
+                "paper unguided"
+            };
+            let _ = write!(s, "  {key:<11} {label:<15}");
+            match f.paper {
+                Some(p) => {
+                    for c in p.cells() {
+                        let _ = write!(s, " {:>12}", paper::cell(c));
+                    }
+                }
+                None => {
+                    let _ = write!(s, " {:>12}", "(no row)");
+                }
+            }
+            let _ = writeln!(s);
+        }
+        let key = if paper_before { String::new() } else { key };
+        let _ = write!(s, "  {key:<11} {:<15}", format!("ours {}", f.mode));
+        match &f.data {
+            Ok(d) => {
+                let e = d.errors.as_ref();
+                for v in [
+                    e.map(|e| e.dh_m),
+                    e.map(|e| e.dlon_deg),
+                    e.map(|e| e.dlat_deg),
+                    e.map(|e| e.dV_mps),
+                    e.map(|e| e.dgamma_deg),
+                    e.map(|e| e.dm_kg),
+                ] {
+                    let _ = write!(s, " {:>12}", sig_or_dash(v));
+                }
+                let _ = write!(s, "  {}", f.verdict());
+            }
+            Err(e) => {
+                let _ = write!(s, " flight failed: {e}");
+            }
+        }
+        let _ = writeln!(s);
+    }
+    let guided: Vec<&&Flown> = rows.iter().filter(|f| f.guided()).collect();
+    if !guided.is_empty() {
+        let _ = writeln!(
+            s,
+            "  Verdicts of the guided flights (shared_types::verdict::judge; met = every primary and secondary condition within tolerance):"
+        );
+        for f in &guided {
+            let head = format!(
+                "    {} {:<11} {:<6}",
+                key,
+                f.case.key(),
+                f.mode
+            );
+            match (&f.data, &f.judgement) {
+                (Err(e), _) => {
+                    let _ = writeln!(s, "{head} flight failed: {e}");
+                }
+                (Ok(_), None) => {
+                    let _ = writeln!(s, "{head} not judged: no terminal errors in summary.json");
+                }
+                (Ok(_), Some(j)) if j.unmet.is_empty() => {
+                    let _ = writeln!(s, "{head} met");
+                }
+                (Ok(_), Some(j)) => {
+                    for (i, o) in j.unmet.iter().enumerate() {
+                        let lead = if i == 0 {
+                            format!("{head} {:<12}", j.verdict)
+                        } else {
+                            format!("{:w$} {:<12}", "", "", w = head.chars().count())
+                        };
+                        let _ = writeln!(s, "{lead} {} missed: {}", o.condition, describe_unmet(o));
+                        if let Some(r) = &o.reason {
+                            let _ = writeln!(s, "{:w$} reason: {r}", "", w = head.chars().count() + 13);
+                        }
+                    }
+                }
+            }
+        }
+        let count = |v: &str| guided.iter().filter(|f| f.verdict() == v).count();
+        let _ = writeln!(
+            s,
+            "  Guided flights: {} met, {} primary met, {} missed, {} failed (of {})",
+            count("met"),
+            count("primary met"),
+            count("missed"),
+            count("failed"),
+            guided.len()
+        );
+    }
+    s
+}
+
+/// Table 8, printed and as JSON.
+struct Table8 {
+    text: String,
+    json: Value,
+}
+
+/// Table 8 from the flights' `reference.json` (every run computes the reference from a zero
+/// guess; they must all agree).
+fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
+    let with: Vec<(&Flown, &Value)> = flown
+        .iter()
+        .filter_map(|f| {
+            let c = f.data.as_ref().ok()?.convergence.as_ref()?;
+            c.is_array().then_some((f, c))
+        })
+        .collect();
+    let mut s = String::new();
+    let Some(&(_, first)) = with.first() else {
+        let _ = writeln!(
+            s,
+            "Table 8: no flight wrote a reference.json with convergence rows"
+        );
+        return Table8 {
+            text: s,
+            json: json!({ "ours": null, "paper": paper.table8_zero_initial_guess }),
+        };
+    };
+    let differing: Vec<String> = with
+        .iter()
+        .filter(|(_, c)| *c != first)
+        .map(|(f, _)| f.id())
+        .collect();
+    let rows = first.as_array().cloned().unwrap_or_default();
+    let num = |r: &Value, k: &str| r[k].as_f64();
+    let ours_within = rows
+        .iter()
+        .position(|r| num(r, "dh_m").is_some_and(|h| h.abs() < 1.0));
+    let paper_within = paper
+        .table8_zero_initial_guess
+        .iter()
+        .position(|r| r.dh_m.as_ref().and_then(Value::as_f64).is_some_and(|h| h.abs() < 1.0));
+    let same = if differing.is_empty() {
+        format!("identical in all {} flights", with.len())
+    } else {
+        format!(
+            "DIFFERENT in {} of {} flights: {}",
+            differing.len(),
+            with.len(),
+            differing.join(", ")
+        )
+    };
+    let _ = writeln!(
+        s,
+        "Table 8: convergence of the reference from a zero initial guess (signed errors; ours from reference.json, {same})"
+    );
+    let _ = write!(s, "  {:<26}", "row");
+    for c in ["dh m", "dlon deg", "dlat deg", "dV m/s", "dgamma deg", "dchi deg", "tf s"] {
+        let _ = write!(s, " {c:>12}");
+    }
+    let _ = writeln!(s);
+    let ours_line = |s: &mut String, k: usize, r: &Value, last: bool| {
+        let name = match k {
+            0 => "ours initial guess".to_string(),
+            _ if last => format!("ours correction {k} (last)"),
+            _ => format!("ours correction {k}"),
+        };
+        let _ = write!(s, "  {name:<26}");
+        for key in [
+            "dh_m",
+            "dlon_deg",
+            "dlat_deg",
+            "dV_mps",
+            "dgamma_deg",
+            "dchi_deg",
+        ] {
+            let _ = write!(s, " {:>12}", sig_or_dash(num(r, key)));
+        }
+        let _ = writeln!(s, " {:>12}", num(r, "tf_s").map_or("—".into(), |t| format!("{t:.4}")));
+    };
+    let shown = rows.len().min(4).max(paper.table8_zero_initial_guess.len());
+    for k in 0..shown {
+        if let Some(p) = paper.table8_zero_initial_guess.get(k) {
+            let _ = write!(s, "  {:<26}", format!("paper {}", p.profile));
+            for c in p.cells() {
+                let _ = write!(s, " {:>12}", paper::cell(c));
+            }
+            let _ = writeln!(s, " {:>12} {:>12}", "—", "—");
+        }
+        if let Some(r) = rows.get(k) {
+            ours_line(&mut s, k, r, k + 1 == rows.len());
+        }
+    }
+    if rows.len() > shown {
+        let k = rows.len() - 1;
+        if rows.len() > shown + 1 {
+            let _ = writeln!(
+                s,
+                "  ({} more corrections in table.json)",
+                rows.len() - shown - 1
+            );
+        }
+        ours_line(&mut s, k, &rows[k], true);
+    }
+    let fmt_within = |w: Option<usize>| w.map_or("never".to_string(), |k| format!("{k}"));
+    let _ = writeln!(
+        s,
+        "  |dh| < 1 m after {} corrections (paper: {})",
+        fmt_within(ours_within),
+        fmt_within(paper_within)
+    );
+    Table8 {
+        text: s,
+        json: json!({
+            "source": "reference.json convergence rows (every flight computes the reference from a zero guess)",
+            "flights_compared": with.len(),
+            "identical_in_all_flights": differing.is_empty(),
+            "differing_flights": differing,
+            "corrections_to_dh_below_1m": ours_within,
+            "paper_corrections_to_dh_below_1m": paper_within,
+            "ours": rows,
+            "paper": paper.table8_zero_initial_guess,
+        }),
+    }
+}
+
+fn errors_json(d: &FlightData) -> Value {
+    d.errors
+        .as_ref()
+        .map_or(Value::Null, |e| serde_json::to_value(e).unwrap_or(Value::Null))
+}
+
+fn table_json(flown: &[Flown], t8: &Value, out: &Path, jobs: usize, wall_s: f64) -> Value {
+    let cases: Vec<Value> = flown
+        .iter()
+        .map(|f| {
+            let d = f.data.as_ref().ok();
+            json!({
+                "id": f.id(),
+                "table": f.case.table(f.mode),
+                "kT": f.case.k_t,
+                "kc": f.case.kc,
+                "mode": f.mode,
+                "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
+                "run_id": f.run.as_ref().map(|r| r.run_id.clone()),
+                "flight_wall_s": f.run.as_ref().map(|r| r.wall_s),
+                "flight_error": f.data.as_ref().err(),
+                "complete": d.map(|d| d.complete),
+                "errors": d.map_or(Value::Null, errors_json),
+                "cutoff_s": d.and_then(|d| d.cutoff_s),
+                "final_mass_kg": d.and_then(|d| d.final_mass_kg),
+                "propellant_kg": d.and_then(|d| d.propellant_kg),
+                "corrections": d.map(|d| d.counts.corrections),
+                "fallbacks": d.map(|d| d.counts.fallbacks),
+                "gate_skips": d.map(|d| d.counts.gate_skips),
+                "deadline_misses": d.map(|d| d.counts.deadline_misses),
+                "guidance_cycles": d.map(|d| d.counts.guidance_cycles),
+                "max_node_deg": d.map(|d| d.commands.max_node_deg),
+                "verdict": match f.verdict() { "" => Value::Null, v => json!(v) },
+                "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
+                "paper": f.paper,
+            })
+        })
+        .collect();
+    json!({
+        "command": "cosim table",
+        "out": out.display().to_string(),
+        "jobs": jobs,
+        "wall_s": wall_s,
+        "notes": {
+            "errors": "signed, achieved - target (the computed nominal reference's end state), m, deg, m/s, kg",
+            "paper": "the paper's |final errors| for the row, from data/paper-tables.json (null: illegible or no such column)",
+            "verdict": "guided flights only (null for unguided): met = every primary and secondary condition within tolerance; primary met = a secondary one missed; missed = a primary one missed; failed = the flight did not complete",
+            "propellant_kg": "initial mass (scenario) minus the mass at cut-off",
+            "table": "4 thrust, 5 effectiveness, 6 combined guided, 7 combined unguided",
+        },
+        "cases": cases,
+        "table8": t8,
+    })
+}
+
+fn table_csv(flown: &[Flown]) -> String {
+    let mut s = String::from(
+        "table,case,kT,kc,mode,dh_m,dlon_deg,dlat_deg,dV_mps,dgamma_deg,dchi_deg,dm_kg,cutoff_s,propellant_kg,corrections,fallbacks,gate_skips,deadline_misses,verdict,unmet,paper_dh_m,paper_dlon_deg,paper_dlat_deg,paper_dV_mps,paper_dgamma_deg,paper_dm_kg\n",
+    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    for f in flown {
+        let d = f.data.as_ref().ok();
+        let e = d.and_then(|d| d.errors);
+        let count = |g: fn(&FlightData) -> u64| d.map_or(String::new(), |d| g(d).to_string());
+        let mut cols: Vec<String> = vec![
+            f.case.table(f.mode).to_string(),
+            f.case.id.clone(),
+            f.case.k_t.to_string(),
+            f.case.kc.to_string(),
+            f.mode.to_string(),
+            opt(e.map(|e| e.dh_m)),
+            opt(e.map(|e| e.dlon_deg)),
+            opt(e.map(|e| e.dlat_deg)),
+            opt(e.map(|e| e.dV_mps)),
+            opt(e.map(|e| e.dgamma_deg)),
+            opt(e.map(|e| e.dchi_deg)),
+            opt(e.map(|e| e.dm_kg)),
+            opt(d.and_then(|d| d.cutoff_s)),
+            opt(d.and_then(|d| d.propellant_kg)),
+            count(|d| d.counts.corrections),
+            count(|d| d.counts.fallbacks),
+            count(|d| d.counts.gate_skips),
+            count(|d| d.counts.deadline_misses),
+            f.verdict().to_string(),
+            f.judgement.as_ref().map_or(String::new(), |j| {
+                j.unmet
+                    .iter()
+                    .map(|o| o.condition.clone())
+                    .collect::<Vec<_>>()
+                    .join(";")
+            }),
+        ];
+        for c in f.paper.map(PaperRow::cells).into_iter().flatten() {
+            cols.push(match c {
+                None | Some(Value::Null) => String::new(),
+                Some(v) => paper::cell(&Some(v.clone())),
+            });
+        }
+        cols.resize(26, String::new());
+        s.push_str(&cols.join(","));
+        s.push('\n');
+    }
+    s
+}

@@ -1,0 +1,438 @@
+//! `latbench`: our latencies next to their floors, measured in one run on one machine.
+//!
+//! ```text
+//! cargo build --release && ./target/release/latbench [--samples N] [--period-us P] ...
+//! ```
+//!
+//! 1. Transport: a raw iceoryx2 ping-pong between two processes (latbench re-executes itself
+//!    as `latbench pong`) with the project's message types, services and QoS, in busy-poll
+//!    and event wake-up modes, against the state->guidance and command->plant legs of real
+//!    flights (`cosim run --clock realtime --wake busy|event`).
+//! 2. Tick: the plant's wake-up lateness (`ticks.csv` of the real flights) against
+//!    `cyclictest` at the same period, with the default policy, and with SCHED_FIFO (the
+//!    plant with `--fifo-priority 80 --spin-us 50`, cyclictest with `-p 80`).
+//! 3. Compute: the real flights' `compute` percentiles, linear and QP.
+//! 4. Batch: lockstep nominal flight wall time (median of repetitions), and the paper table's
+//!    wall time if `cosim table` exists.
+//!
+//! Everything is printed as Markdown tables with the command that produced each figure.
+//! Percentiles are HdrHistogram's, exactly as the monitor computes them (3 significant
+//! digits, highest equivalent value).
+
+mod cyclic;
+mod flights;
+mod pingpong;
+mod stats;
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand};
+use shared_types::wait::WakeMode;
+
+use crate::flights::{Flight, FlightSpec};
+use crate::stats::{Pct, fmt_ns, ratio};
+
+/// Our latencies next to their floors (raw iceoryx2, cyclictest), in one run.
+#[derive(Parser, Debug)]
+#[command(name = "latbench", version, args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Sub>,
+    #[command(flatten)]
+    bench: BenchArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Sub {
+    /// The ping-pong's child (started by latbench itself).
+    Pong(pingpong::PongArgs),
+}
+
+/// Flags of a benchmark run.
+#[derive(Args, Debug, Clone)]
+struct BenchArgs {
+    /// Ping-pong round trips measured per wake mode (after the warm-up).
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(10..=1_000_000))]
+    samples: u64,
+    /// Ping-pong round trips discarded first.
+    #[arg(long, default_value_t = 50)]
+    warmup: u64,
+    /// Period of the ping-pong and of cyclictest, us (the plant ticks at 100 Hz: 10000).
+    #[arg(long = "period-us", default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(50..=1_000_000))]
+    period_us: u64,
+    /// cyclictest loops per configuration (a 100 Hz flight has about 4600 ticks).
+    #[arg(long = "ct-loops", default_value_t = 4600, value_parser = clap::value_parser!(u64).range(10..=10_000_000))]
+    ct_loops: u64,
+    /// Lockstep repetitions of the batch flight.
+    #[arg(long = "batch-reps", default_value_t = 7, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    batch_reps: u64,
+    /// Skip the real-time flights (about 50 s each).
+    #[arg(long)]
+    no_flights: bool,
+    /// Skip the real-time QP flight.
+    #[arg(long)]
+    no_qp_flight: bool,
+    /// Skip the SCHED_FIFO flight and cyclictest -p 80.
+    #[arg(long)]
+    no_fifo: bool,
+    /// Skip cyclictest.
+    #[arg(long)]
+    no_cyclictest: bool,
+    /// Skip the lockstep batch timing.
+    #[arg(long)]
+    no_batch: bool,
+    /// Work folder for the flights' run folders (default: a fresh /tmp/latbench-<pid>).
+    #[arg(long)]
+    work: Option<PathBuf>,
+    /// Also write the Markdown report to this file.
+    #[arg(long)]
+    md: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Sub::Pong(a)) => pingpong::pong(&a),
+        None => bench(&cli.bench),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("latbench: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The report, built section by section and also echoed to stderr as it grows.
+struct Report {
+    text: String,
+}
+
+impl Report {
+    fn push(&mut self, s: &str) {
+        eprint!("{s}");
+        self.text.push_str(s);
+    }
+}
+
+fn machine_line() -> String {
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let load: Vec<&str> = load.split_whitespace().take(3).collect();
+    let cpus = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    format!(
+        "{cpus} CPUs, kernel {}, load average {}",
+        kernel.trim(),
+        load.join(" ")
+    )
+}
+
+fn bench(a: &BenchArgs) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let work = a
+        .work
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("/tmp/latbench-{}", std::process::id())));
+    std::fs::create_dir_all(&work)?;
+    let cosim = flights::sibling("cosim")?;
+    let mut r = Report {
+        text: String::new(),
+    };
+    r.push(&format!(
+        "# latbench run {}\n\nMachine: {}. Work folder: `{}`.\n\n",
+        flights::utc_now(),
+        machine_line(),
+        work.display()
+    ));
+
+    // 1. Raw transport.
+    let period_ns = a.period_us * 1000;
+    let mut raw = Vec::new();
+    for wake in [WakeMode::Busy, WakeMode::Event] {
+        eprintln!(
+            "latbench: raw ping-pong, {} wake-up, {} samples every {} us ...",
+            wake_name(wake),
+            a.samples,
+            a.period_us
+        );
+        raw.push((wake, pingpong::ping(wake, a.samples, a.warmup, period_ns)?));
+    }
+
+    // Real flights.
+    let mut flown: Vec<Flight> = Vec::new();
+    if !a.no_flights {
+        let mut specs = vec![
+            FlightSpec::cosim("rt-busy", WakeMode::Busy, "linear"),
+            FlightSpec::cosim("rt-event", WakeMode::Event, "linear"),
+        ];
+        if !a.no_qp_flight {
+            specs.push(FlightSpec::cosim("rt-qp", WakeMode::Event, "qp"));
+        }
+        if !a.no_fifo {
+            specs.push(FlightSpec::fifo("rt-fifo", 80, 50));
+        }
+        for spec in &specs {
+            eprintln!(
+                "latbench: real-time flight {} ({}) ...",
+                spec.name,
+                spec.describe(&cosim)
+            );
+            flown.push(flights::fly(spec, &cosim, &work)?);
+        }
+    }
+
+    // Transport table.
+    let mut t = String::new();
+    writeln!(
+        t,
+        "## 1. Transport: one-way latency, raw iceoryx2 ping-pong vs the real flight\n"
+    )?;
+    writeln!(
+        t,
+        "Raw: `latbench --samples {} --period-us {}` (ping = plant role, pong = guidance role, two processes, \
+         the project's `make_node`/`publisher_for`/`subscriber_for`/`open_notifier`/`open_listener`; \
+         receive stamp minus publish stamp, CLOCK_MONOTONIC; {} warm-up round trips dropped).  ",
+        a.samples, a.period_us, a.warmup
+    )?;
+    writeln!(
+        t,
+        "Ours: `cosim run --clock realtime --wake busy|event --quiet` (built-in kT-0.90 scenario, linear), \
+         `summary.json` `latency_ns.state_to_guidance` and `.command_to_plant`.\n"
+    )?;
+    writeln!(
+        t,
+        "| wake | leg | raw n | raw p50 | raw p99 | raw max | ours n | ours p50 | ours p99 | ours max | p50 ratio (goal <= 1.25) | p99 ratio (goal <= 1.5) |"
+    )?;
+    writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+    for (wake, pp) in &raw {
+        let flight = flown
+            .iter()
+            .find(|f| f.spec.wake == *wake && f.spec.mode == "linear" && f.spec.fifo.is_none());
+        for (leg, rawp, key) in [
+            ("state->guidance", &pp.state_leg, "state_to_guidance"),
+            ("command->plant", &pp.command_leg, "command_to_plant"),
+        ] {
+            let ours = flight.and_then(|f| f.latency(key));
+            write_transport_row(&mut t, wake_name(*wake), leg, rawp, ours.as_ref())?;
+        }
+        writeln!(
+            t,
+            "| {} | raw round trip | {} | {} | {} | {} | | | | | | |",
+            wake_name(*wake),
+            pp.round_trip.count,
+            fmt_ns(pp.round_trip.p50),
+            fmt_ns(pp.round_trip.p99),
+            fmt_ns(pp.round_trip.max),
+        )?;
+    }
+    writeln!(t)?;
+    r.push(&t);
+
+    // 2. Tick.
+    let mut t = String::new();
+    writeln!(
+        t,
+        "## 2. Tick: plant wake-up lateness vs cyclictest, back to back\n"
+    )?;
+    writeln!(
+        t,
+        "Ours: `ticks.csv` `wake_lateness_ns` (max(0, v), all ticks) of the flights above. \
+         cyclictest: per-sample ns from `-v -N`, {} loops at `-i {}`.\n",
+        a.ct_loops, a.period_us
+    )?;
+    writeln!(
+        t,
+        "| configuration | command | n | p50 | p99 | max | ours p99 / cyclictest p99 (goal <= 1) |"
+    )?;
+    writeln!(t, "|---|---|---|---|---|---|---|")?;
+    let mut ct_other = None;
+    let mut ct_fifo = None;
+    if !a.no_cyclictest {
+        eprintln!("latbench: cyclictest, SCHED_OTHER, default timer slack ...");
+        let c = cyclic::run(a.ct_loops, a.period_us, None, false);
+        write_ct_row(&mut t, "cyclictest SCHED_OTHER, default timer slack", &c)?;
+        eprintln!("latbench: cyclictest, SCHED_OTHER, timer slack 1 ns ...");
+        let c1 = cyclic::run(a.ct_loops, a.period_us, None, true);
+        write_ct_row(
+            &mut t,
+            "cyclictest SCHED_OTHER, timer slack 1 ns (as the plant)",
+            &c1,
+        )?;
+        ct_other = c1.ok().map(|c| c.stats);
+        if !a.no_fifo {
+            eprintln!("latbench: cyclictest, SCHED_FIFO 80 ...");
+            let c = cyclic::run(a.ct_loops, a.period_us, Some(80), true);
+            write_ct_row(&mut t, "cyclictest SCHED_FIFO 80", &c)?;
+            ct_fifo = c.ok().map(|c| c.stats);
+        }
+    }
+    for f in &flown {
+        if f.spec.mode != "linear" && f.spec.fifo.is_none() {
+            continue;
+        }
+        let floor = if f.spec.fifo.is_some() {
+            ct_fifo
+        } else {
+            ct_other
+        };
+        let l = &f.lateness;
+        writeln!(
+            t,
+            "| plant, {} | `{}` | {} | {} | {} | {} | {} |",
+            f.spec.name,
+            f.spec.describe(&cosim),
+            l.count,
+            fmt_ns(l.p50),
+            fmt_ns(l.p99),
+            fmt_ns(l.max),
+            floor.map_or("-".to_string(), |c| ratio(l.p99, c.p99)),
+        )?;
+    }
+    for f in flown.iter().filter(|f| f.spec.fifo.is_some()) {
+        writeln!(
+            t,
+            "\nSCHED_FIFO flight: plant refused options: {}; negative lateness ticks: {}; \
+             p99 lateness < 1 us: {}.",
+            if f.refused.is_empty() {
+                "none (the OS allowed SCHED_FIFO 80)".to_string()
+            } else {
+                f.refused.join("; ")
+            },
+            f.early_ticks,
+            if f.lateness.p99 < 1000 { "yes" } else { "no" }
+        )?;
+    }
+    writeln!(t)?;
+    r.push(&t);
+
+    // 3. Compute.
+    let mut t = String::new();
+    writeln!(
+        t,
+        "## 3. Compute: the real flights' guidance cycle (summary.json `latency_ns.compute*`)\n"
+    )?;
+    writeln!(
+        t,
+        "| flight | cycles | corrections | compute p50 | compute p99 | compute max | predict p50 | linearize p50 | solve p50 | solve p99 | deadline misses |"
+    )?;
+    writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|")?;
+    for f in &flown {
+        let g = |k: &str| f.latency(k).unwrap_or_default();
+        let (c, p, l, s) = (
+            g("compute"),
+            g("compute_predict"),
+            g("compute_linearize"),
+            g("compute_solve"),
+        );
+        writeln!(
+            t,
+            "| {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            f.spec.name,
+            f.spec.mode,
+            c.count,
+            f.count("corrections"),
+            fmt_ns(c.p50),
+            fmt_ns(c.p99),
+            fmt_ns(c.max),
+            fmt_ns(p.p50),
+            fmt_ns(l.p50),
+            fmt_ns(s.p50),
+            fmt_ns(s.p99),
+            f.count("deadline_misses"),
+        )?;
+    }
+    writeln!(t)?;
+    r.push(&t);
+
+    // 5. Batch.
+    if !a.no_batch {
+        let mut t = String::new();
+        writeln!(t, "## 5. Batch: lockstep wall time\n")?;
+        writeln!(t, "| what | command | runs | median | min | max |")?;
+        writeln!(t, "|---|---|---|---|---|---|")?;
+        eprintln!("latbench: lockstep batch, {} runs ...", a.batch_reps);
+        let b = flights::batch(&cosim, &work, a.batch_reps)?;
+        writeln!(
+            t,
+            "| nominal flight, lockstep, linear | `{}` | {} | {:.3} s | {:.3} s | {:.3} s |",
+            b.command,
+            b.secs.len(),
+            stats::median(&b.secs),
+            b.secs.iter().copied().fold(f64::INFINITY, f64::min),
+            b.secs.iter().copied().fold(0.0, f64::max),
+        )?;
+        match flights::table(&cosim, &work)? {
+            Some((cmd, s)) => writeln!(t, "| paper table | `{cmd}` | 1 | {s:.3} s | | |")?,
+            None => writeln!(
+                t,
+                "| paper table | `cosim table` does not exist (`cosim --help`) | 0 | - | | |"
+            )?,
+        }
+        writeln!(t)?;
+        r.push(&t);
+    }
+    r.push(&format!(
+        "Finished in {:.0} s. Machine at the end: {}.\n",
+        started.elapsed().as_secs_f64(),
+        machine_line()
+    ));
+    print!("{}", r.text);
+    if let Some(md) = &a.md {
+        std::fs::write(md, &r.text)?;
+    }
+    Ok(())
+}
+
+fn wake_name(w: WakeMode) -> &'static str {
+    match w {
+        WakeMode::Busy => "busy",
+        WakeMode::Event => "event",
+    }
+}
+
+fn write_transport_row(
+    t: &mut String,
+    wake: &str,
+    leg: &str,
+    raw: &Pct,
+    ours: Option<&Pct>,
+) -> std::fmt::Result {
+    let o = |f: fn(&Pct) -> String| ours.map_or("-".to_string(), f);
+    writeln!(
+        t,
+        "| {wake} | {leg} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+        raw.count,
+        fmt_ns(raw.p50),
+        fmt_ns(raw.p99),
+        fmt_ns(raw.max),
+        o(|p| p.count.to_string()),
+        o(|p| fmt_ns(p.p50)),
+        o(|p| fmt_ns(p.p99)),
+        o(|p| fmt_ns(p.max)),
+        ours.map_or("-".to_string(), |p| ratio(p.p50, raw.p50)),
+        ours.map_or("-".to_string(), |p| ratio(p.p99, raw.p99)),
+    )
+}
+
+fn write_ct_row(
+    t: &mut String,
+    name: &str,
+    c: &Result<cyclic::CtResult, String>,
+) -> std::fmt::Result {
+    match c {
+        Ok(c) => writeln!(
+            t,
+            "| {name} | `{}` | {} | {} | {} | {} | (floor) |",
+            c.command,
+            c.stats.count,
+            fmt_ns(c.stats.p50),
+            fmt_ns(c.stats.p99),
+            fmt_ns(c.stats.max)
+        ),
+        Err(e) => writeln!(t, "| {name} | failed: {e} | | | | | |"),
+    }
+}

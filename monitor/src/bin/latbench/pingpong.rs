@@ -1,0 +1,268 @@
+//! The raw transport floor: an iceoryx2 ping-pong between two processes with the project's
+//! message types, services and QoS, and nothing else.
+//!
+//! Ping (the plant's role) publishes a [`StateSample`] every period, stamped just before the
+//! send, and notifies `state_event` in event mode. Pong (the guidance's role, a second copy of
+//! latbench) waits for it (tight poll, or blocks on the listener), stamps the receive, and
+//! answers at once with a [`GuidanceCommand`] carrying both stamps of the state, stamped just
+//! before its own send (+ `command_event` notification). Ping stamps that receive. The two
+//! one-way legs are receive stamp minus publish stamp (CLOCK_MONOTONIC, one machine).
+//!
+//! The floor is deliberately the tightest loop iceoryx2 allows: busy mode polls `receive()`
+//! with one spin hint between polls; event mode blocks on the listener once, then drains.
+
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use shared_types::clock::now_ns;
+use shared_types::messages::{CycleStatus, GuidanceCommand, GuidanceMode, StateSample};
+use shared_types::service::{
+    COMMAND_EVENT, Listener, RunId, STATE_EVENT, Subscriber, cleanup_run, make_node, open_listener,
+    open_notifier, publish, publisher_for, subscriber_for, validate_run_id, wait_event,
+};
+use shared_types::wait::WakeMode;
+
+use crate::stats::Pct;
+
+/// Flags of `latbench pong`.
+#[derive(Args, Debug, Clone)]
+pub struct PongArgs {
+    /// Run id shared with the ping.
+    #[arg(long = "run-id")]
+    run_id: String,
+    /// busy or event.
+    #[arg(long)]
+    wake: WakeMode,
+}
+
+/// What one ping-pong measured, ns.
+#[derive(Debug, Clone, Copy)]
+pub struct PingPong {
+    pub state_leg: Pct,
+    pub command_leg: Pct,
+    pub round_trip: Pct,
+}
+
+/// How long either side waits for the other before giving up.
+const PEER_TIMEOUT_NS: u64 = 5_000_000_000;
+
+/// Sleeps until the absolute CLOCK_MONOTONIC time `t_ns`.
+pub fn sleep_abs(t_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+    while unsafe {
+        libc::clock_nanosleep(
+            libc::CLOCK_MONOTONIC,
+            libc::TIMER_ABSTIME,
+            &ts,
+            std::ptr::null_mut(),
+        )
+    } == libc::EINTR
+    {}
+}
+
+fn wake_arg(w: WakeMode) -> &'static str {
+    match w {
+        WakeMode::Busy => "busy",
+        WakeMode::Event => "event",
+    }
+}
+
+/// Runs ping here and pong in a child process; returns the legs of the `samples` round trips
+/// after `warmup` discarded ones.
+pub fn ping(wake: WakeMode, samples: u64, warmup: u64, period_ns: u64) -> anyhow::Result<PingPong> {
+    let run = validate_run_id(&format!("lb{}-pp-{}", std::process::id(), wake_arg(wake)))?;
+    let _ = cleanup_run(&run);
+    let mut child = Command::new(std::env::current_exe()?)
+        .args(["pong", "--run-id", run.as_str(), "--wake", wake_arg(wake)])
+        .stdin(Stdio::null())
+        .spawn()
+        .context("starting the pong child")?;
+    let outcome = ping_loop(&run, wake, samples, warmup, period_ns);
+    if outcome.is_err() {
+        let _ = child.kill();
+    }
+    let status = child.wait()?;
+    let _ = cleanup_run(&run);
+    let legs = outcome?;
+    if !status.success() {
+        bail!("pong exited with {status}");
+    }
+    Ok(legs)
+}
+
+fn ping_loop(
+    run: &RunId,
+    wake: WakeMode,
+    samples: u64,
+    warmup: u64,
+    period_ns: u64,
+) -> anyhow::Result<PingPong> {
+    // SAFETY: prctl(PR_SET_TIMERSLACK) takes one integer argument; only the pacing uses it.
+    unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
+    let node = make_node(run, "ping")?;
+    let states = publisher_for::<StateSample>(&node)?;
+    let state_event = open_notifier(&node, STATE_EVENT)?;
+    let commands = subscriber_for::<GuidanceCommand>(&node)?;
+    let command_event = open_listener(&node, COMMAND_EVENT)?;
+    let listener = (wake == WakeMode::Event).then_some(&command_event);
+
+    let mut state = StateSample {
+        run_id: run.hash(),
+        x: [
+            6.378e6 + 118_640.0,
+            0.0,
+            0.0357,
+            5418.45,
+            0.165,
+            0.0,
+            17_428.8,
+        ],
+        engine_on: 1,
+        ..StateSample::zeroed()
+    };
+    let send = |state: &mut StateSample| -> anyhow::Result<u64> {
+        let t = now_ns();
+        state.stamp_published_ns = t;
+        publish(&states, *state)?;
+        if wake == WakeMode::Event {
+            state_event.notify().context("notifying state_event")?;
+        }
+        Ok(t)
+    };
+
+    // Handshake: there is no history, so repeat the first state until pong answers it.
+    let start = now_ns();
+    loop {
+        send(&mut state)?;
+        if wait_answer(&commands, listener, 0, 50_000_000)?.is_some() {
+            break;
+        }
+        if now_ns() - start > PEER_TIMEOUT_NS {
+            bail!("no answer from pong within 5 s");
+        }
+    }
+
+    let total = warmup + samples;
+    let mut st = Vec::with_capacity(samples as usize);
+    let mut cm = Vec::with_capacity(samples as usize);
+    let mut rt = Vec::with_capacity(samples as usize);
+    let t0 = now_ns() + period_ns;
+    for i in 1..=total {
+        sleep_abs(t0 + (i - 1) * period_ns);
+        state.seq = i;
+        state.tick = i;
+        state.t_s = i as f64 * 0.01;
+        let sent = send(&mut state)?;
+        let Some((cmd, recv)) = wait_answer(&commands, listener, i, PEER_TIMEOUT_NS)? else {
+            bail!("no answer from pong to state {i} within 5 s");
+        };
+        if i > warmup {
+            st.push(
+                cmd.stamp_state_received_ns
+                    .saturating_sub(cmd.stamp_state_published_ns),
+            );
+            cm.push(recv.saturating_sub(cmd.stamp_published_ns));
+            rt.push(recv.saturating_sub(sent));
+        }
+    }
+    state.seq = total + 1;
+    state.last = 1;
+    send(&mut state)?;
+    Ok(PingPong {
+        state_leg: Pct::of_samples(&st),
+        command_leg: Pct::of_samples(&cm),
+        round_trip: Pct::of_samples(&rt),
+    })
+}
+
+/// Waits up to `timeout_ns` for the command answering `tick`; returns it with its receive
+/// stamp (taken right after the payload copy, as the plant does).
+fn wait_answer(
+    commands: &Subscriber<GuidanceCommand>,
+    listener: Option<&Listener>,
+    tick: u64,
+    timeout_ns: u64,
+) -> anyhow::Result<Option<(GuidanceCommand, u64)>> {
+    let start = now_ns();
+    loop {
+        while let Some(s) = commands.receive()? {
+            let c = *s.payload();
+            let t = now_ns();
+            if c.answers_tick == tick {
+                return Ok(Some((c, t)));
+            }
+        }
+        let el = now_ns() - start;
+        if el >= timeout_ns {
+            return Ok(None);
+        }
+        match listener {
+            Some(l) => {
+                wait_event(l, Some(Duration::from_nanos(timeout_ns - el)))?;
+            }
+            None => std::hint::spin_loop(),
+        }
+    }
+}
+
+/// The child: answers every state at once until the last one.
+pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
+    let run = validate_run_id(&a.run_id)?;
+    let node = make_node(&run, "pong")?;
+    let states = subscriber_for::<StateSample>(&node)?;
+    let state_event = open_listener(&node, STATE_EVENT)?;
+    let commands = publisher_for::<GuidanceCommand>(&node)?;
+    let command_event = open_notifier(&node, COMMAND_EVENT)?;
+    let mut cmd = GuidanceCommand {
+        run_id: run.hash(),
+        mode: GuidanceMode::Linear.as_u8(),
+        status: CycleStatus::Initial.as_u8(),
+        ..GuidanceCommand::zeroed()
+    };
+    let mut last_seen = now_ns();
+    loop {
+        let mut got = false;
+        while let Some(s) = states.receive()? {
+            let st = *s.payload();
+            let t = now_ns();
+            drop(s);
+            got = true;
+            if st.last == 1 {
+                return Ok(());
+            }
+            cmd.seq += 1;
+            cmd.answers_tick = st.tick;
+            cmd.stamp_state_published_ns = st.stamp_published_ns;
+            cmd.stamp_state_received_ns = t;
+            cmd.t0_s = st.t_s;
+            cmd.tf_s = st.t_s + 40.0;
+            cmd.n_nodes = 10;
+            cmd.stamp_published_ns = now_ns();
+            publish(&commands, cmd)?;
+            if a.wake == WakeMode::Event {
+                command_event.notify().context("notifying command_event")?;
+            }
+        }
+        let now = now_ns();
+        if got {
+            last_seen = now;
+        } else if now - last_seen > PEER_TIMEOUT_NS {
+            bail!("pong: no state from ping for 5 s");
+        }
+        match a.wake {
+            WakeMode::Event => {
+                let w = wait_event(&state_event, Some(Duration::from_millis(100)))?;
+                if w.notifier_dead {
+                    bail!("pong: ping died");
+                }
+            }
+            WakeMode::Busy => std::hint::spin_loop(),
+        }
+    }
+}
