@@ -7,8 +7,8 @@ use shared_types::cli::Resolved;
 use shared_types::clock::now_ns;
 use shared_types::messages::{CycleReport, GuidanceCommand, GuidanceMode, StateSample};
 use shared_types::service::{
-    COMMAND_EVENT, STATE_EVENT, make_node, open_listener, open_notifier, publish, publisher_for,
-    subscriber_for,
+    COMMAND_EVENT, Liveness, STATE_EVENT, liveness_of, make_node, open_listener, open_notifier,
+    publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::wait::{WakeMode, wait_until};
 
@@ -26,6 +26,14 @@ pub struct GuidanceOptions {
 
 /// Header of `commands.csv`.
 pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg";
+
+/// Name of the plant's iceoryx2 node (see `plant::process`).
+pub const PLANT_NODE: &str = "plant";
+
+/// How long the guidance waits for a state before it looks at the node list (is the plant
+/// still alive?), and how often it looks again while no state comes, ns. A dead plant is
+/// noticed within about this plus one node-list look.
+pub const PLANT_CHECK_NS: u64 = 100_000_000;
 
 /// What the guidance saw in one run.
 #[derive(Debug, Clone, Copy, Default)]
@@ -60,43 +68,83 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     .context("guidance: writing reference.json")?;
     let mut driver = GuidanceDriver::new(s, &m, opt.mode, run_hash)
         .context("guidance: setting up the guidance law")?;
-    let mut csv = std::io::BufWriter::new(
-        std::fs::File::create(r.out.join("commands.csv"))
-            .context("guidance: creating commands.csv")?,
-    );
-    writeln!(csv, "{COMMANDS_HEADER}")?;
+    // commands.csv is opened at the first state: a guidance that joins a flight already under
+    // way (a restarted one, first state after tick 0) appends to its predecessor's file.
+    let mut csv: Option<std::io::BufWriter<std::fs::File>> = None;
+    let config = run_config(&r.run);
 
     let period = u64::from(s.guidance.period_ticks.max(1));
     let mut totals = GuidanceTotals::default();
     let mut last_answered: Option<u64> = None;
     let mut newest_seq = 0u64;
+    let mut newest_tick: Option<u64> = None;
+    let mut plant_seen = false;
     loop {
-        // The newest guidance-tick state not answered yet, or the plant's last state.
-        let got = wait_until(opt.wake, Some(&state_listener), r.timeout_ns, || {
-            let mut pick: Option<(StateSample, u64)> = None;
-            let mut finished = false;
-            while let Some(smp) = sub_state.receive().context("guidance: receiving states")? {
-                let st = *smp.payload();
-                let t = now_ns();
-                if st.is_valid(run_hash).is_err() || st.seq <= newest_seq {
-                    totals.rejected += 1;
-                    continue;
+        // The newest guidance-tick state not answered yet, or the plant's last state; while
+        // none comes, look every PLANT_CHECK_NS whether the plant is still alive.
+        let wait_start = now_ns();
+        let got = loop {
+            let waited = now_ns().saturating_sub(wait_start);
+            let slice = PLANT_CHECK_NS.min(r.timeout_ns.saturating_sub(waited)).max(1);
+            let seq_before = newest_seq;
+            let got = wait_until(opt.wake, Some(&state_listener), slice, || {
+                let mut pick: Option<(StateSample, u64)> = None;
+                let mut finished = false;
+                while let Some(smp) = sub_state.receive().context("guidance: receiving states")? {
+                    let st = *smp.payload();
+                    let t = now_ns();
+                    if st.is_valid(run_hash).is_err() || st.seq <= newest_seq {
+                        totals.rejected += 1;
+                        continue;
+                    }
+                    newest_seq = st.seq;
+                    newest_tick = Some(newest_tick.map_or(st.tick, |n| n.max(st.tick)));
+                    if st.last == 1 {
+                        finished = true;
+                    }
+                    let fresh = last_answered.is_none_or(|a| st.tick > a);
+                    if st.last == 0 && st.tick % period == 0 && fresh {
+                        pick = Some((st, t));
+                    }
                 }
-                newest_seq = st.seq;
-                if st.last == 1 {
-                    finished = true;
-                }
-                let fresh = last_answered.is_none_or(|a| st.tick > a);
-                if st.last == 0 && st.tick % period == 0 && fresh {
-                    pick = Some((st, t));
-                }
+                anyhow::Ok(match (pick, finished) {
+                    (_, true) => Some(None),
+                    (Some(p), false) => Some(Some(p)),
+                    (None, false) => None,
+                })
+            })?;
+            if got.is_some() {
+                plant_seen = true;
+                break got;
             }
-            anyhow::Ok(match (pick, finished) {
-                (_, true) => Some(None),
-                (Some(p), false) => Some(Some(p)),
-                (None, false) => None,
-            })
-        })?;
+            if now_ns().saturating_sub(wait_start) >= r.timeout_ns {
+                break None;
+            }
+            plant_seen |= newest_tick.is_some();
+            if newest_seq != seq_before {
+                // States are coming (just none of a guidance tick yet): the plant is alive.
+                continue;
+            }
+            let gone = match liveness_of(&config, [PLANT_NODE]) {
+                Some([Liveness::Alive]) => {
+                    plant_seen = true;
+                    None
+                }
+                Some([Liveness::Dead]) if plant_seen => Some("died (its iceoryx2 node is dead)"),
+                Some([Liveness::Absent]) if plant_seen => Some("left (its iceoryx2 node is gone)"),
+                _ => None,
+            };
+            if let Some(how) = gone {
+                if let Some(w) = csv.as_mut() {
+                    w.flush().context("guidance: writing commands.csv")?;
+                }
+                bail!(
+                    "guidance: the plant process {how} before the end of the flight (last state seen: tick {}); stopping after {} cycles",
+                    newest_tick.map_or_else(|| "none".to_owned(), |t| t.to_string()),
+                    totals.cycles
+                );
+            }
+        };
         let (state, received_ns) = match got {
             None => bail!(
                 "guidance: no state from plant for {:.1} s (is the plant process alive, with run id {}?)",
@@ -106,6 +154,10 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
             Some(None) => break,
             Some(Some(p)) => p,
         };
+        if csv.is_none() {
+            csv = Some(open_commands_csv(&r.out.join("commands.csv"), state.tick)?);
+        }
+        let csv = csv.as_mut().expect("opened above");
         let solve_start = now_ns();
         let (mut cmd, mut rep) = driver
             .on_state(&state)
@@ -155,6 +207,36 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
             max_node.to_degrees()
         )?;
     }
-    csv.flush().context("guidance: writing commands.csv")?;
+    match csv.as_mut() {
+        Some(w) => w.flush().context("guidance: writing commands.csv")?,
+        // The flight ended before a state of a guidance tick came: an empty table.
+        None => drop(open_commands_csv(&r.out.join("commands.csv"), 0)?),
+    }
     Ok(totals)
+}
+
+/// Opens `commands.csv`: created with its header when the flight starts with this guidance
+/// (`first_tick == 0`); appended to when it joins a flight under way (a restarted guidance),
+/// the header written only if the file is new.
+fn open_commands_csv(
+    path: &std::path::Path,
+    first_tick: u64,
+) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
+    let rejoin = first_tick > 0;
+    let fresh = !rejoin || std::fs::metadata(path).map(|m| m.len() == 0).unwrap_or(true);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(rejoin)
+        .truncate(!rejoin)
+        .open(path)
+        .context("guidance: creating commands.csv")?;
+    let mut w = std::io::BufWriter::new(file);
+    if fresh {
+        writeln!(w, "{COMMANDS_HEADER}").context("guidance: writing commands.csv")?;
+    }
+    if rejoin {
+        eprintln!("guidance: joining a flight under way at tick {first_tick}");
+    }
+    Ok(w)
 }

@@ -16,4 +16,4 @@ pub mod summary;
 pub use hist::{HISTOGRAM_NAMES, Histograms, LatencyStats, percentile_distribution};
 pub use output::{OutputError, write_outputs};
 pub use recorder::{Counters, Recorder};
-pub use summary::{RunInfo, Summary, Terminal, report_text};
+pub use summary::{Peers, RunInfo, Summary, Terminal, report_text};

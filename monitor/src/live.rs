@@ -4,15 +4,17 @@
 use std::io::Write as _;
 use std::time::{Duration, Instant, SystemTime};
 
-use iceoryx2::node::{NodeView as _, NodeWaitFailure};
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::prelude::*;
+use shared_types::clock::now_ns;
 use shared_types::messages::{CycleReport, GuidanceCommand, StateSample, TickReport};
 use shared_types::service::{
-    RunId, ServiceError, Subscriber, make_node, run_config, subscriber_for,
+    Liveness, RunId, ServiceError, Subscriber, liveness_of, make_node, run_config, subscriber_for,
 };
 use shared_types::state::StateDeg;
 
 use crate::recorder::Recorder;
+use crate::summary::Peers;
 
 /// Node name of the monitor.
 pub const NODE_NAME: &str = "monitor";
@@ -38,22 +40,33 @@ pub struct LiveConfig {
     pub drain_after_end: Duration,
     /// Period of the status line.
     pub status_period: Duration,
+    /// The guidance's heartbeat deadline: it is counted silent when no cycle report came for
+    /// this long while state samples keep coming (`None`: not watched, e.g. in lockstep,
+    /// where wall time says nothing about the guidance).
+    pub heartbeat: Option<Duration>,
 }
 
 impl LiveConfig {
-    /// The defaults: poll every 0.5 ms, check liveness every 200 ms, drain 200 ms after the
-    /// end, status line every 0.5 s.
+    /// The defaults: poll every 0.5 ms, check liveness every 50 ms, drain 200 ms after the
+    /// end, status line every 0.5 s, no heartbeat deadline.
     pub fn new(run: RunId, timeout: Duration, quiet: bool) -> Self {
         LiveConfig {
             run,
             timeout,
             quiet,
             poll: Duration::from_micros(500),
-            liveness_period: Duration::from_millis(200),
+            liveness_period: Duration::from_millis(50),
             drain_after_end: Duration::from_millis(200),
             status_period: Duration::from_millis(500),
+            heartbeat: None,
         }
     }
+}
+
+/// The heartbeat deadline of a real-time guidance: one guidance period plus 100 ms.
+pub fn heartbeat_for(period_ticks: u32, rate_hz: u32) -> Duration {
+    Duration::from_secs_f64(f64::from(period_ticks) / f64::from(rate_hz.max(1)))
+        + Duration::from_millis(100)
 }
 
 /// Why the live loop stopped.
@@ -111,6 +124,8 @@ pub struct Outcome {
     pub duration: Duration,
     /// Samples that could not be received (iceoryx2 receive errors).
     pub receive_errors: u64,
+    /// What the monitor saw of the peers' processes.
+    pub peers: Peers,
 }
 
 /// The one-line live status: sim time, altitude, speed, ticks, cycles, misses.
@@ -129,88 +144,185 @@ pub fn status_line(rec: &Recorder) -> String {
     )
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Liveness {
-    Alive,
-    Dead,
-    Absent,
-    Unknown,
-}
-
 #[derive(Debug, Default)]
 struct PeerWatch {
     plant_seen: bool,
     guidance_seen: bool,
-    guidance_gone: bool,
+    /// The guidance is dead or gone right now.
+    guidance_down: bool,
+    peers: Peers,
 }
 
 impl PeerWatch {
-    /// Lists the run's nodes; returns why the plant is gone, if it is.
-    fn check(&mut self, config: &Config) -> Option<String> {
-        let mut plant = Liveness::Absent;
-        let mut guidance = Liveness::Absent;
-        let merge = |slot: &mut Liveness, new: Liveness| {
-            // Any live instance wins, then a dead one; a node we cannot identify (half
-            // created, inaccessible) only keeps us from concluding "absent".
-            *slot = match (*slot, new) {
-                (Liveness::Alive, _) | (_, Liveness::Alive) => Liveness::Alive,
-                (Liveness::Dead, _) | (_, Liveness::Dead) => Liveness::Dead,
-                (Liveness::Unknown, _) | (_, Liveness::Unknown) => Liveness::Unknown,
-                _ => Liveness::Absent,
-            };
-        };
-        let listed = Node::<ipc::Service>::list(config, |state| {
-            let (name, liveness) = match &state {
-                NodeState::Alive(v) => (
-                    v.details().as_ref().map(|d| d.name().to_string()),
-                    Liveness::Alive,
-                ),
-                NodeState::Dead(v) => (
-                    v.details().as_ref().map(|d| d.name().to_string()),
-                    Liveness::Dead,
-                ),
-                // Half created or not accessible: we cannot tell whose it is.
-                NodeState::Inaccessible(_) | NodeState::Undefined(_) => (None, Liveness::Unknown),
-            };
-            match name.as_deref() {
-                Some(PLANT_NODE) => merge(&mut plant, liveness),
-                Some(GUIDANCE_NODE) => merge(&mut guidance, liveness),
-                Some(_) => {}
-                None => {
-                    merge(&mut plant, Liveness::Unknown);
-                    merge(&mut guidance, Liveness::Unknown);
+    /// Looks at the run's node list, records what changed for the guidance, and returns why
+    /// the plant is gone, if it is. `tick` is the newest state's tick.
+    fn check(&mut self, config: &Config, tick: Option<u64>) -> Option<String> {
+        let [plant, guidance] = liveness_of(config, [PLANT_NODE, GUIDANCE_NODE])?;
+        let now = now_ns();
+        let down = match guidance {
+            Liveness::Alive => {
+                if self.guidance_down {
+                    self.guidance_down = false;
+                    if self.peers.guidance_rejoined_at_tick.is_none() {
+                        self.peers.guidance_rejoined_at_tick = tick;
+                        self.peers.guidance_rejoined_detected_ns = Some(now);
+                    }
+                    eprintln!(
+                        "\nmonitor: a guidance node is alive again (tick {})",
+                        tick.unwrap_or(0)
+                    );
                 }
+                self.guidance_seen = true;
+                None
             }
-            CallbackProgression::Continue
-        });
-        if listed.is_err() {
-            return None;
+            Liveness::Dead if self.guidance_seen => Some("node dead"),
+            Liveness::Absent if self.guidance_seen => Some("node gone"),
+            _ => None,
+        };
+        if let Some(how) = down
+            && !self.guidance_down
+        {
+            self.guidance_down = true;
+            self.peers.guidance_outages += 1;
+            if self.peers.guidance_dead_at_tick.is_none() {
+                self.peers.guidance_dead_at_tick = tick;
+                self.peers.guidance_dead_detected_ns = Some(now);
+                self.peers.guidance_dead_how = Some(how.to_owned());
+            }
+            eprintln!(
+                "\nmonitor: the guidance process is gone ({how}) at tick {}",
+                tick.unwrap_or(0)
+            );
         }
-        match guidance {
-            Liveness::Alive => self.guidance_seen = true,
-            Liveness::Dead => self.guidance_gone = true,
-            Liveness::Absent if self.guidance_seen => self.guidance_gone = true,
-            _ => {}
-        }
-        match plant {
+        let why = match plant {
             Liveness::Alive => {
                 self.plant_seen = true;
                 None
             }
             Liveness::Dead => {
-                Some("plant process died before its last sample (iceoryx2 node dead)".into())
+                Some("plant process died before its last sample (iceoryx2 node dead)".to_owned())
             }
             Liveness::Absent if self.plant_seen => {
-                Some("plant node gone before its last sample".into())
+                Some("plant node gone before its last sample".to_owned())
             }
             _ => None,
+        };
+        if why.is_some() && self.peers.plant_dead_at_tick.is_none() {
+            self.peers.plant_dead_at_tick = tick;
+            self.peers.plant_dead_detected_ns = Some(now);
         }
+        why
     }
 
     fn note(&self) -> Option<String> {
-        self.guidance_gone
+        self.guidance_down
             .then(|| "the guidance node is gone".to_owned())
     }
+}
+
+/// Guidance heartbeat: counts a silence when no cycle report came for the deadline while
+/// the plant's states keep coming.
+#[derive(Debug)]
+struct Heartbeat {
+    deadline: Duration,
+    last_cycles: u64,
+    last_beat: Instant,
+    silent: bool,
+}
+
+impl Heartbeat {
+    fn new(deadline: Duration, now: Instant) -> Self {
+        Heartbeat {
+            deadline,
+            last_cycles: 0,
+            last_beat: now,
+            silent: false,
+        }
+    }
+
+    fn update(&mut self, rec: &Recorder, peers: &mut Peers, now: Instant) {
+        let cycles = rec.counters.guidance_cycles;
+        if cycles != self.last_cycles {
+            self.last_cycles = cycles;
+            self.last_beat = now;
+            self.silent = false;
+            return;
+        }
+        // Not before the first cycle report (the guidance computes its reference first).
+        if cycles == 0 || self.silent || now.duration_since(self.last_beat) < self.deadline {
+            return;
+        }
+        self.silent = true;
+        peers.guidance_silences += 1;
+        if peers.guidance_silent_at_tick.is_none() {
+            peers.guidance_silent_at_tick = rec.last_state.map(|s| s.tick);
+        }
+    }
+}
+
+/// Where a message stands in its stream: newer messages have larger keys. States and tick
+/// reports come from the one plant: by sequence number. Commands and cycle reports by the
+/// tick they answer, then sequence number: a restarted guidance starts its numbers again
+/// but answers later ticks.
+trait Ordered {
+    fn key(&self) -> (u64, u64);
+    fn valid(&self, run: u64) -> bool;
+}
+
+impl Ordered for StateSample {
+    fn key(&self) -> (u64, u64) {
+        (0, self.seq)
+    }
+    fn valid(&self, run: u64) -> bool {
+        self.is_valid(run).is_ok()
+    }
+}
+
+impl Ordered for TickReport {
+    fn key(&self) -> (u64, u64) {
+        (0, self.seq)
+    }
+    fn valid(&self, run: u64) -> bool {
+        self.is_valid(run).is_ok()
+    }
+}
+
+impl Ordered for GuidanceCommand {
+    fn key(&self) -> (u64, u64) {
+        (self.answers_tick, self.seq)
+    }
+    fn valid(&self, run: u64) -> bool {
+        self.is_valid(run).is_ok()
+    }
+}
+
+impl Ordered for CycleReport {
+    fn key(&self) -> (u64, u64) {
+        (self.answers_tick, self.seq)
+    }
+    fn valid(&self, run: u64) -> bool {
+        self.is_valid(run).is_ok()
+    }
+}
+
+/// The newest key taken from each stream.
+#[derive(Debug, Default)]
+struct Newest {
+    state: Option<(u64, u64)>,
+    command: Option<(u64, u64)>,
+    tick: Option<(u64, u64)>,
+    cycle: Option<(u64, u64)>,
+}
+
+/// Counts a valid message that is not newer than what the stream already gave (a stale or
+/// repeated sequence number) as rejected by the monitor.
+fn reject_stale(rec: &mut Recorder) {
+    let c = &mut rec.counters;
+    c.rejected_by_monitor += 1;
+    c.rejected_messages = c
+        .rejected_by_monitor
+        .saturating_add(c.rejected_by_plant)
+        .saturating_add(c.rejected_by_guidance);
 }
 
 struct Subscribers {
@@ -220,10 +332,12 @@ struct Subscribers {
     cycle: Subscriber<CycleReport>,
 }
 
-/// Drains one subscriber into `record`; returns (messages, receive errors).
-fn drain_one<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+/// Drains one subscriber into `record`; a valid message that is not newer than the
+/// stream's newest is rejected here. Returns (messages, receive errors).
+fn drain_one<T: std::fmt::Debug + ZeroCopySend + Copy + Ordered + 'static>(
     sub: &Subscriber<T>,
     rec: &mut Recorder,
+    newest: &mut Option<(u64, u64)>,
     record: fn(&mut Recorder, &T) -> bool,
 ) -> (u64, u64) {
     let mut n = 0;
@@ -232,8 +346,14 @@ fn drain_one<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
             Ok(Some(sample)) => {
                 let value = *sample.payload();
                 drop(sample);
-                record(rec, &value);
                 n += 1;
+                if value.valid(rec.run_hash()) && newest.is_some_and(|k| value.key() <= k) {
+                    reject_stale(rec);
+                    continue;
+                }
+                if record(rec, &value) {
+                    *newest = Some(value.key());
+                }
             }
             Ok(None) => return (n, 0),
             Err(_) => return (n, 1),
@@ -242,12 +362,12 @@ fn drain_one<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
 }
 
 impl Subscribers {
-    fn drain(&self, rec: &mut Recorder) -> (u64, u64) {
+    fn drain(&self, rec: &mut Recorder, newest: &mut Newest) -> (u64, u64) {
         let parts = [
-            drain_one(&self.state, rec, Recorder::on_state),
-            drain_one(&self.command, rec, Recorder::on_command),
-            drain_one(&self.tick, rec, Recorder::on_tick),
-            drain_one(&self.cycle, rec, Recorder::on_cycle),
+            drain_one(&self.state, rec, &mut newest.state, Recorder::on_state),
+            drain_one(&self.command, rec, &mut newest.command, Recorder::on_command),
+            drain_one(&self.tick, rec, &mut newest.tick, Recorder::on_tick),
+            drain_one(&self.cycle, rec, &mut newest.cycle, Recorder::on_cycle),
         ];
         parts
             .iter()
@@ -280,6 +400,8 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
     let mut next_status = start + cfg.status_period;
     let mut end_at: Option<Instant> = None;
     let mut watch = PeerWatch::default();
+    let mut heartbeat = cfg.heartbeat.map(|d| Heartbeat::new(d, start));
+    let mut newest = Newest::default();
     let mut receive_errors = 0;
     let mut status_shown = false;
     let mut stderr = std::io::stderr();
@@ -288,7 +410,7 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         if early_signal {
             break Stop::Signal;
         }
-        let (n, errors) = subs.drain(&mut rec);
+        let (n, errors) = subs.drain(&mut rec, &mut newest);
         receive_errors += errors;
         let now = Instant::now();
         if n > 0 {
@@ -307,11 +429,15 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
                         note: watch.note(),
                     };
                 }
+                if let Some(h) = heartbeat.as_mut() {
+                    h.update(&rec, &mut watch.peers, now);
+                }
                 if now >= next_liveness {
                     next_liveness = now + cfg.liveness_period;
-                    if let Some(why) = watch.check(&config) {
+                    let tick = rec.last_state.map(|s| s.tick);
+                    if let Some(why) = watch.check(&config, tick) {
                         // What the plant sent before it went is already queued: take it.
-                        let (_, errors) = subs.drain(&mut rec);
+                        let (_, errors) = subs.drain(&mut rec, &mut newest);
                         receive_errors += errors;
                         if !rec.flight_complete() {
                             break Stop::PlantGone(why);
@@ -329,7 +455,7 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         match node.wait(cfg.poll) {
             Ok(()) => {}
             Err(NodeWaitFailure::TerminationRequest) => {
-                let (_, errors) = subs.drain(&mut rec);
+                let (_, errors) = subs.drain(&mut rec, &mut newest);
                 receive_errors += errors;
                 // A signal after the end of the flight (e.g. a launcher cleaning up during
                 // the final drain) does not make the recording incomplete.
@@ -353,6 +479,7 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         started,
         duration: start.elapsed(),
         receive_errors,
+        peers: watch.peers,
     })
 }
 

@@ -264,40 +264,50 @@ fn tick_label(v: f64, decimals: usize) -> String {
     }
 }
 
-/// Keeps the shape of a long line for drawing: splits it into `buckets` runs of points and
-/// keeps each run's first, lowest, highest and last point (in order), so spikes survive.
-fn decimate(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
+/// Simplifies a line for drawing (Ramer-Douglas-Peucker): keeps the fewest points whose
+/// polyline stays within `tol_px` pixels of every dropped point, with `sx`, `sy` the pixels
+/// per data unit of the axes. Long smooth stretches become long segments (plotters draws on
+/// whole pixels, so dense points would show as a staircase), and spikes survive.
+fn simplify(points: &[(f64, f64)], sx: f64, sy: f64, tol_px: f64) -> Vec<(f64, f64)> {
     let n = points.len();
-    if buckets == 0 || n <= 4 * buckets {
+    if n <= 2 {
         return points.to_vec();
     }
-    let mut out = Vec::with_capacity(4 * buckets + 1);
-    for b in 0..buckets {
-        let (s, e) = (b * n / buckets, ((b + 1) * n / buckets).min(n));
-        if s >= e {
+    let px: Vec<(f64, f64)> = points.iter().map(|&(x, y)| (x * sx, y * sy)).collect();
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[n - 1] = true;
+    let mut stack = vec![(0usize, n - 1)];
+    while let Some((a, b)) = stack.pop() {
+        if b <= a + 1 {
             continue;
         }
-        let run = &points[s..e];
-        let (mut imin, mut imax) = (0, 0);
-        for (i, p) in run.iter().enumerate() {
-            if p.1 < run[imin].1 {
-                imin = i;
-            }
-            if p.1 > run[imax].1 {
-                imax = i;
+        let (pa, pb) = (px[a], px[b]);
+        let (dx, dy) = (pb.0 - pa.0, pb.1 - pa.1);
+        let len = dx.hypot(dy);
+        let (mut worst, mut at) = (0.0, a);
+        for (i, p) in px.iter().enumerate().take(b).skip(a + 1) {
+            let d = if len > 0.0 {
+                ((p.0 - pa.0) * dy - (p.1 - pa.1) * dx).abs() / len
+            } else {
+                (p.0 - pa.0).hypot(p.1 - pa.1)
+            };
+            if d > worst {
+                worst = d;
+                at = i;
             }
         }
-        let mut keep = [0, imin.min(imax), imin.max(imax), run.len() - 1];
-        keep.sort_unstable();
-        let mut last = usize::MAX;
-        for k in keep {
-            if k != last {
-                out.push(run[k]);
-                last = k;
-            }
+        if worst > tol_px {
+            keep[at] = true;
+            stack.push((a, at));
+            stack.push((at, b));
         }
     }
-    out
+    points
+        .iter()
+        .zip(keep)
+        .filter_map(|(p, k)| k.then_some(*p))
+        .collect()
 }
 
 #[cfg(test)]
@@ -345,17 +355,24 @@ mod tests {
     }
 
     #[test]
-    fn decimate_keeps_spikes_and_ends() {
+    fn simplify_keeps_spikes_and_ends() {
         let mut p: Vec<(f64, f64)> = (0..10_000).map(|i| (i as f64, 0.0)).collect();
         p[5_001].1 = 7.0;
         p[7_003].1 = -3.0;
-        let d = decimate(&p, 100);
-        assert!(d.len() <= 400);
+        // 0.1 px per unit: the spikes are 0.7 and 0.3 px high.
+        let d = simplify(&p, 0.1, 0.1, 0.2);
         assert_eq!(d.first(), p.first());
         assert_eq!(d.last(), p.last());
         assert!(d.contains(&(5_001.0, 7.0)));
         assert!(d.contains(&(7_003.0, -3.0)));
+        assert!(d.len() <= 9, "{}", d.len());
         assert!(d.windows(2).all(|w| w[0].0 < w[1].0));
+        // A parabola keeps enough points to stay within tolerance.
+        let q: Vec<(f64, f64)> = (0..=1000)
+            .map(|i| (i as f64, (i * i) as f64 / 1000.0))
+            .collect();
+        let d = simplify(&q, 1.0, 1.0, 0.5);
+        assert!(d.len() > 10 && d.len() < 100, "{}", d.len());
     }
 
     #[test]

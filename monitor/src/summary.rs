@@ -66,6 +66,35 @@ pub struct Recording {
     pub last_rejection: Option<String>,
 }
 
+/// What the monitor saw of the peers' processes: the iceoryx2 node list, looked at every
+/// 50 ms, and the guidance's heartbeat (its cycle reports). Stamps are CLOCK_MONOTONIC ns,
+/// comparable with the messages' stamps; ticks are the tick of the newest state sample at the
+/// time. `null` / 0 when it did not happen.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Peers {
+    /// Tick when the guidance was first found dead (its node dead) or gone (its node removed).
+    pub guidance_dead_at_tick: Option<u64>,
+    /// When that was noticed.
+    pub guidance_dead_detected_ns: Option<u64>,
+    /// How: `"node dead"` or `"node gone"`.
+    pub guidance_dead_how: Option<String>,
+    /// Times the guidance was found dead or gone (a restarted guidance may die again).
+    pub guidance_outages: u64,
+    /// Tick when a live guidance node was first seen again after an outage (a restart).
+    pub guidance_rejoined_at_tick: Option<u64>,
+    /// When that was noticed.
+    pub guidance_rejoined_detected_ns: Option<u64>,
+    /// Times no cycle report came for one guidance period plus 100 ms (real time only) while
+    /// the flight went on.
+    pub guidance_silences: u64,
+    /// Tick when the guidance first went silent that way.
+    pub guidance_silent_at_tick: Option<u64>,
+    /// Tick when the plant was found dead or gone before its last sample.
+    pub plant_dead_at_tick: Option<u64>,
+    /// When that was noticed.
+    pub plant_dead_detected_ns: Option<u64>,
+}
+
 /// Everything `summary.json` holds. The fields named in the project brief are fixed; more
 /// may be added.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,6 +121,9 @@ pub struct Summary {
     pub latency_ns: BTreeMap<String, LatencyStats>,
     /// Monitor-side facts.
     pub recording: Recording,
+    /// The peers' processes as the monitor saw them (set by the live loop).
+    #[serde(default)]
+    pub peers: Peers,
 }
 
 fn state_of(x: &[f64; shared_types::state::NX]) -> State {
@@ -157,6 +189,7 @@ impl Summary {
                     .last_rejection
                     .map(|(kind, reason)| format!("{kind:?}: {reason}")),
             },
+            peers: Peers::default(),
         }
     }
 }

@@ -7,10 +7,10 @@ use shared_types::messages::{DeadlineOutcome, GuidanceCommand, StateSample, Tick
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
     COMMAND_EVENT, Liveness, STATE_EVENT, liveness_of, make_node, open_listener, open_notifier,
-    publish, publisher_for, run_config, subscriber_for, wait_event,
+    publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::state::Control;
-use shared_types::wait::{WakeMode, wait_until};
+use shared_types::wait::{WakeMode, wait_event_precise, wait_until};
 use std::time::Duration;
 
 use crate::model::PlantModel;
@@ -146,9 +146,6 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     let mut sample = StateSample::zeroed();
     sample.run_id = run_hash;
     sample.engine_on = 1;
-    // The newest state of a guidance tick, as published (re-sent while a lockstep plant
-    // waits for its answer).
-    let mut guidance_state = sample;
     let config = run_config(&r.run);
     let mut watch = GuidanceWatch::default();
     let publish_state =
@@ -206,7 +203,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             r.run.as_str()
         );
     }
-    guidance_state = sample;
+    // The newest state of a guidance tick, as published (re-sent while a lockstep plant
+    // waits for its answer).
+    let mut guidance_state = sample;
     if let Some(w) = sched.newest_profile() {
         model.set_actuator(w.eval(0.0));
     }
@@ -214,6 +213,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
 
     let t0_ns = now_ns();
     let mut last_applied_seq = 0u64;
+    let mut state_pending = false;
     loop {
         let k = model.tick;
         let deadline_ns = t0_ns + k * dt_ns;
@@ -231,7 +231,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                     let left = deadline_ns - guard_ns - now;
                     match opt.wake {
                         WakeMode::Event => {
-                            wait_event(&cmd_listener, Some(Duration::from_nanos(left)))?;
+                            wait_event_precise(&cmd_listener, Duration::from_nanos(left))?;
                         }
                         WakeMode::Busy => std::hint::spin_loop(),
                     }
@@ -242,6 +242,10 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             }
             ClockMode::Lockstep => (now_ns(), 0),
         };
+        if state_pending {
+            publish_state(&mut sample, &mut seq, tick_start)?;
+            state_pending = false;
+        }
         drain(&mut sched, &mut rejected, &mut received)?;
         if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k))
             && !sched.holds(j)
@@ -360,8 +364,14 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             "{k},{lateness},{},{},{slack},{},{}",
             rep.overrun_ns, rep.deadline, cmd.seq, rep.saturated
         ))?;
-        // Publish the state first: it is what the guidance waits on.
-        publish_state(&mut sample, &mut seq, tick_start)?;
+        // Publish the state first: it is what the guidance waits on. In real time the state
+        // of tick k+1 goes out when tick k+1 starts (when simulated time reaches it), so the
+        // guidance's budget is exactly D ticks; in lockstep, and for the cut-off state, now.
+        if res.last || r.clock == ClockMode::Lockstep {
+            publish_state(&mut sample, &mut seq, tick_start)?;
+        } else {
+            state_pending = true;
+        }
         if sched.is_guidance_tick(sample.tick) {
             guidance_state = sample;
         }

@@ -103,15 +103,67 @@ impl RunArgs {
     }
 }
 
-/// Creates `dir` if missing and checks that a file can be written in it.
+/// Creates `dir` if missing and checks that a file can be written in it. On failure,
+/// removes the folders it created, so a bad `--out` leaves nothing behind.
 pub fn ensure_writable_dir(dir: &std::path::Path) -> Result<(), UsageError> {
     let fail = |e: std::io::Error| UsageError::Flag {
         flag: "--out",
         message: format!("cannot write to {}: {e}", dir.display()),
     };
-    std::fs::create_dir_all(dir).map_err(fail)?;
-    let probe = dir.join(format!(".write-probe-{}", std::process::id()));
-    std::fs::write(&probe, b"").map_err(fail)?;
-    std::fs::remove_file(&probe).map_err(fail)?;
+    // The outermost folder of `dir` that does not exist yet (what create_dir_all creates).
+    let first_missing = dir
+        .ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && std::fs::symlink_metadata(a).is_err())
+        .last()
+        .map(std::path::Path::to_path_buf);
+    let result = (|| {
+        std::fs::create_dir_all(dir)?;
+        let probe = dir.join(format!(".write-probe-{}", std::process::id()));
+        std::fs::write(&probe, b"")?;
+        std::fs::remove_file(&probe)
+    })();
+    if let Err(e) = result {
+        if let Some(created) = first_missing {
+            let _ = std::fs::remove_dir_all(created);
+        }
+        return Err(fail(e));
+    }
     Ok(())
+}
+
+/// A clap error on one line: its first paragraph (the error itself, the usage and the
+/// "For more information" hint dropped), plus clap's "a similar argument exists" tip, without
+/// the `error: ` prefix.
+pub fn clap_one_line(e: &clap::Error) -> String {
+    let text = e.to_string();
+    let mut parts: Vec<String> = Vec::new();
+    for (i, para) in text.split("\n\n").enumerate() {
+        let para = para.trim();
+        let keep = i == 0 || para.starts_with("tip: a similar");
+        if keep && !para.is_empty() {
+            let joined = para.lines().map(str::trim).collect::<Vec<_>>().join(" ");
+            parts.push(joined);
+        }
+    }
+    let line = parts.join("; ");
+    line.strip_prefix("error: ").unwrap_or(&line).to_string()
+}
+
+/// Parses the command line of the process `name`: `--help` and `--version` print as clap
+/// prints them (exit status 0); any other error is one line `<name>: <what is wrong>` on
+/// stderr and exit status 2.
+pub fn parse_args<P: clap::Parser>(name: &str) -> Result<P, std::process::ExitCode> {
+    use clap::error::ErrorKind;
+    P::try_parse().map_err(|e| match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            std::process::ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2))
+        }
+        _ => {
+            eprintln!("{name}: {}", clap_one_line(&e));
+            std::process::ExitCode::from(2)
+        }
+    })
 }

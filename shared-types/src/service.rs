@@ -732,6 +732,11 @@ impl Drop for DirLock {
 /// another process is cleaning up) is counted and left for the next sweep. When another
 /// process is sweeping at the same time, returns at once with `skipped_busy`.
 pub fn sweep_dead_runs(except: Option<&RunId>, min_age: Duration) -> SweepReport {
+    sweep_runs_where(|id| except.is_none_or(|r| r.as_str() != id), min_age)
+}
+
+/// [`sweep_dead_runs`] over the runs whose id passes `consider`.
+fn sweep_runs_where(consider: impl Fn(&str) -> bool, min_age: Duration) -> SweepReport {
     let mut report = SweepReport::default();
     let root = ice_path_to_std(Config::default().global.root_path());
     let _lock = if root.is_dir() {
@@ -747,7 +752,7 @@ pub fn sweep_dead_runs(except: Option<&RunId>, min_age: Duration) -> SweepReport
     };
     let now = std::time::SystemTime::now();
     for (id, newest) in runs_on_disk() {
-        if except.is_some_and(|r| r.as_str() == id) {
+        if !consider(&id) {
             continue;
         }
         report.runs_seen += 1;
@@ -1301,6 +1306,119 @@ mod tests {
             ));
         }
         cleanup_run(&run).unwrap();
+    }
+
+    #[test]
+    fn liveness_alive_dead_absent() {
+        let run = unique_run("live");
+        let config = run_config(&run);
+        assert_eq!(
+            liveness_of(&config, ["plant", "guidance"]),
+            Some([Liveness::Absent, Liveness::Absent])
+        );
+        {
+            let _plant = make_node(&run, "plant").unwrap();
+            let t = std::time::Instant::now();
+            let l = liveness_of(&config, ["plant", "guidance"]);
+            println!("liveness_of with one node: {:?}", t.elapsed());
+            assert_eq!(l, Some([Liveness::Alive, Liveness::Absent]));
+        }
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "service::tests::crash_child", "--nocapture"])
+            .env(CRASH_ENV, run.as_str())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success());
+        assert_eq!(
+            liveness_of(&config, ["plant", "guidance"]),
+            Some([Liveness::Absent, Liveness::Dead])
+        );
+        {
+            // A restarted guidance next to its dead predecessor: alive wins.
+            let config_no_cleanup = run_config(&run);
+            let _g = NodeBuilder::new()
+                .name(&NodeName::new("guidance").unwrap())
+                .config(&config_no_cleanup)
+                .create::<ipc::Service>()
+                .unwrap();
+            assert_eq!(
+                liveness_of(&config, ["guidance"]),
+                Some([Liveness::Alive])
+            );
+        }
+        cleanup_run(&run).unwrap();
+        assert!(run_resource_paths(&run).is_empty());
+    }
+
+    #[test]
+    fn sweep_removes_old_dead_runs_only() {
+        let dead = unique_run("sweep-dead");
+        let live = unique_run("sweep-live");
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "service::tests::crash_child", "--nocapture"])
+            .env(CRASH_ENV, dead.as_str())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let crashed = run_resource_paths(&dead);
+        assert!(!crashed.is_empty());
+        let node = make_node(&live, "plant").unwrap();
+        let _p = publisher_for::<StateSample>(&node).unwrap();
+        // Young leftovers are kept (another process may just be creating that run's node).
+        // Only this test's runs: a zero-age sweep of everything would race other tests
+        // that inspect their fresh leftovers.
+        let mine = |id: &str| id == dead.as_str() || id == live.as_str();
+        let r = loop {
+            let r = sweep_runs_where(mine, Duration::from_secs(3600));
+            if !r.skipped_busy {
+                break r;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        assert!(!r.runs_removed.contains(&dead.to_string()), "{r:?}");
+        assert_eq!(run_resource_paths(&dead), crashed);
+        // Old enough: the dead run goes, the live one stays.
+        let r = loop {
+            let r = sweep_runs_where(mine, Duration::ZERO);
+            if !r.skipped_busy {
+                break r;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        println!("{r:?}");
+        assert!(r.runs_removed.contains(&dead.to_string()), "{r:?}");
+        assert!(!r.runs_removed.contains(&live.to_string()), "{r:?}");
+        assert!(run_resource_paths(&dead).is_empty());
+        assert!(!run_resource_paths(&live).is_empty());
+        drop(_p);
+        drop(node);
+        cleanup_run(&live).unwrap();
+    }
+
+    #[test]
+    fn run_files_are_owner_only() {
+        use std::os::unix::fs::PermissionsExt;
+        let run = unique_run("perm");
+        {
+            let a = make_node(&run, "plant").unwrap();
+            let b = make_node(&run, "guidance").unwrap();
+            let _p = publisher_for::<StateSample>(&a).unwrap();
+            let _s = subscriber_for::<StateSample>(&b).unwrap();
+            let _n = open_notifier(&a, STATE_EVENT).unwrap();
+            let _l = open_listener(&b, STATE_EVENT).unwrap();
+            let files = run_resource_paths(&run);
+            assert!(files.iter().any(|f| f.to_string_lossy().ends_with(".global_mgmt")));
+            for f in &files {
+                let mode = std::fs::symlink_metadata(f).unwrap().permissions().mode();
+                assert_eq!(mode & 0o077, 0, "{} has mode {:o}", f.display(), mode & 0o7777);
+            }
+        }
+        cleanup_run(&run).unwrap();
+        assert!(check_root_dir(&run_config(&run)).is_ok());
     }
 
     const CRASH_ENV: &str = "PMPC_SERVICE_TEST_CRASH_RUN";

@@ -3,8 +3,34 @@
 
 use std::time::Duration;
 
+use iceoryx2::prelude::FileDescriptorBased;
+
 use crate::clock::now_ns;
-use crate::service::{Listener, ServiceError, wait_event};
+use crate::service::{Listener, ServiceError, Wake, wait_event};
+
+/// Waits until the listener has a notification or `timeout` passes, with the kernel's timer
+/// precision, then collects what is pending.
+///
+/// iceoryx2 0.10's own `timed_wait` overshoots its timeout by up to ~10 ms here (measured:
+/// 8.9 ms mean for a 100 us timeout), which would wreck a 10 ms tick; polling the listener's
+/// file descriptor with `ppoll` keeps the wake-up within microseconds.
+pub fn wait_event_precise(listener: &Listener, timeout: Duration) -> Result<Wake, ServiceError> {
+    // SAFETY: the descriptor belongs to the listener, which outlives this call; ppoll only
+    // reads it.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    let mut pfd = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+    let _ = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+    wait_event(listener, Some(Duration::ZERO))
+}
 
 /// How a receiver waits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,7 +73,7 @@ pub fn wait_until<T, E: From<ServiceError>>(
         match (mode, listener) {
             (WakeMode::Event, Some(l)) => {
                 let left = Duration::from_nanos((timeout_ns - elapsed).min(1_000_000));
-                wait_event(l, Some(left))?;
+                wait_event_precise(l, left)?;
             }
             _ => {
                 for _ in 0..64 {

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use guidance::driver::mission;
 use guidance::process::{GuidanceOptions, run_guidance};
 use guidance::report::{convergence_table, reference_json};
-use shared_types::cli::{RunArgs, ensure_writable_dir};
+use shared_types::cli::{RunArgs, ensure_writable_dir, parse_args};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{Scenario, SolveMode};
 use shared_types::wait::WakeMode;
@@ -18,6 +18,7 @@ use shared_types::wait::WakeMode;
 #[command(
     name = "guidance",
     version,
+    allow_negative_numbers = true,
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true
 )]
@@ -103,7 +104,10 @@ fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args = match parse_args::<Args>("guidance") {
+        Ok(a) => a,
+        Err(code) => return code,
+    };
     if let Some(Command::Reference { scenario, out }) = args.command {
         return reference(scenario, out);
     }

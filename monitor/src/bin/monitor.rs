@@ -11,7 +11,8 @@ use anyhow::Context as _;
 use clap::Parser;
 use monitor::live::{self, LiveConfig};
 use monitor::{RunInfo, Summary, report_text, write_outputs};
-use shared_types::cli::{RunArgs, clock_name};
+use shared_types::cli::{RunArgs, clock_name, parse_args};
+use shared_types::scenario::ClockMode;
 
 /// Observes a run's plant and guidance over iceoryx2 and writes summary.json, hist/*.hgrm
 /// and latency.hlog into --out.
@@ -28,7 +29,10 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match parse_args::<Cli>("monitor") {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
     let resolved = match cli.run.resolve() {
         Ok(r) => r,
         Err(e) => {
@@ -46,7 +50,13 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
-    let cfg = LiveConfig::new(r.run.clone(), Duration::from_nanos(r.timeout_ns), cli.quiet);
+    let mut cfg = LiveConfig::new(r.run.clone(), Duration::from_nanos(r.timeout_ns), cli.quiet);
+    if r.clock == ClockMode::Realtime {
+        cfg.heartbeat = Some(live::heartbeat_for(
+            r.scenario.guidance.period_ticks,
+            r.scenario.plant.rate_hz,
+        ));
+    }
     let outcome = live::run(&cfg).with_context(|| format!("cannot observe run {}", r.run))?;
     if outcome.receive_errors > 0 {
         eprintln!(
@@ -62,12 +72,20 @@ fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
         duration: outcome.duration,
         scenario_full: Some(r.scenario.clone()),
     };
-    let summary = Summary::build(&outcome.recorder, &info, outcome.stop.reason());
+    let mut summary = Summary::build(&outcome.recorder, &info, outcome.stop.reason());
+    summary.peers = outcome.peers.clone();
     let written = write_outputs(&r.out, &summary, &outcome.recorder.histograms);
     print!("{}", report_text(&summary));
     if let Err(e) = written {
         eprintln!("monitor: --out {}: {e}", r.out.display());
         return Ok(ExitCode::from(2));
+    }
+    if let Some(reason) = &summary.incomplete_reason {
+        eprintln!(
+            "monitor: run {} incomplete: {reason}; wrote what was recorded to {}",
+            r.run,
+            r.out.display()
+        );
     }
     Ok(ExitCode::from(outcome.stop.exit_code()))
 }

@@ -31,7 +31,7 @@ fn chosen(iterates: &[Iterate]) -> Vec<&Iterate> {
 /// control angle alpha (deg) against time (s) of the initial guess, the first four
 /// corrections and the converged one (lines through the flown samples, circles at the
 /// Legendre-Gauss nodes); right the altitude (km) each flies, with the target altitude
-/// dashed. The converged reference is drawn wide and black under the others; legend labels
+/// dashed. The converged reference is drawn wide, grey and translucent over the others; labels
 /// are "initial guess", "correction 1", ... with the altitude miss of each profile.
 pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Result<()> {
     let its = chosen(&reference.iterates);
@@ -68,7 +68,7 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
     // Colours by position; the converged one is black.
     let style_of = |pos: usize, it: &Iterate| {
         if it.correction == last && last > 0 {
-            BLACK.mix(0.75).stroke_width(5)
+            BLACK.mix(0.45).stroke_width(6)
         } else {
             color(pos).stroke_width(2)
         }
@@ -100,9 +100,9 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
     let (x0, x1) = (0.0, t_max * 1.02);
     let halves = panels.split_evenly((1, 2));
 
-    // Draw order: the converged one first (wide, underneath), then the others.
+    // Draw order: the others, then the converged one on top (wide, translucent).
     let mut order: Vec<(usize, &Iterate)> = its.iter().copied().enumerate().collect();
-    order.sort_by_key(|(_, it)| !(it.correction == last && last > 0));
+    order.sort_by_key(|(_, it)| it.correction == last && last > 0);
 
     type Value = fn(&super::ReferenceSample) -> f64;
     let specs: [(&str, &str, Value); 2] = [

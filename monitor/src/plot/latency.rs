@@ -33,6 +33,16 @@ fn percentile_tick(x: f64) -> String {
     }
 }
 
+/// The largest 1, 2 or 5 times a power of ten at or below `v` (> 0).
+fn nice_floor(v: f64) -> f64 {
+    let e = 10f64.powf(v.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * e)
+        .find(|c| *c <= v)
+        .unwrap_or(e)
+}
+
 /// A latency in us with sensible precision.
 fn us_text(v: f64) -> String {
     if v >= 100.0 {
@@ -92,7 +102,7 @@ pub fn latency_svg(out: &Path, series: &[(&str, &Path)], title: &str) -> Result<
     let positive = finite_range(all().map(|r| r.0).filter(|v| *v > 0.0));
     let (v_lo, v_hi) = positive.unwrap_or((1.0, 10.0));
     // Zero values (e.g. a step that never ran) are drawn on the floor of the axis.
-    let floor = 10f64.powf((v_lo / 1.5).log10().floor());
+    let floor = nice_floor(v_lo / 1.3);
     let top = 10f64.powf((v_hi * 1.5).log10().ceil()).max(floor * 10.0);
 
     let entries: Vec<(String, Swatch)> = data
@@ -157,7 +167,8 @@ const BINS: usize = 60;
 
 /// Draws a histogram of deadline slack (us) per `(legend label, values)` into one SVG at `out`
 /// (~1200x760 px), one translucent bar set per series, with a red vertical line at 0 labelled
-/// "deadline" (left of it the command was late). The x axis spans the 0.1%..99.9% quantiles of
+/// "deadline" (left of it the command was late; each late tick is also marked by a red
+/// triangle on the axis). The x axis spans the 0.1%..99.9% quantiles of
 /// all values (and 0); the few values beyond are counted in the edge bins and reported as
 /// "off-scale" in the legend, which also gives each series' count, misses and median.
 pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -> Result<()> {
@@ -174,11 +185,15 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
     }
     all.sort_by(f64::total_cmp);
     let q = |f: f64| all[((all.len() - 1) as f64 * f).round() as usize];
-    let (lo, hi) = (q(0.001).min(0.0), q(0.999).max(0.0));
-    let (lo, hi) = if hi - lo > 0.0 {
-        (lo, hi)
+    // The axis spans all values and 0, unless a few outliers (e.g. a stalled tick) would
+    // squeeze the rest into a few bins: then the 0.1%..99.9% quantiles (and 0), and the
+    // values beyond are not binned but counted as off-scale in the legend.
+    let (full_lo, full_hi) = (all[0].min(0.0), all[all.len() - 1].max(0.0));
+    let (rob_lo, rob_hi) = (q(0.001).min(0.0), q(0.999).max(0.0));
+    let (lo, hi) = if full_hi - full_lo <= 4.0 * (rob_hi - rob_lo) {
+        (full_lo, full_hi)
     } else {
-        (lo - 1.0, hi + 1.0)
+        (rob_lo, rob_hi)
     };
     let w = (hi - lo) / BINS as f64;
     let bin = |v: f64| (((v - lo) / w).floor().max(0.0) as usize).min(BINS - 1);
@@ -186,7 +201,7 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
         .iter()
         .map(|(_, v)| {
             let mut c = vec![0u64; BINS];
-            for &x in v.iter().filter(|x| x.is_finite()) {
+            for &x in v.iter().filter(|x| x.is_finite() && (lo..=hi).contains(*x)) {
                 c[bin(x)] += 1;
             }
             c
@@ -271,6 +286,18 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
             .draw_series(LineSeries::new(step, col.stroke_width(2)))
             .map_err(&err)?;
     }
+    // Late ticks are few: mark each one on the axis so that a single one is visible.
+    let late: Vec<f64> = all
+        .iter()
+        .copied()
+        .filter(|v| *v < 0.0 && *v >= lo)
+        .collect();
+    chart
+        .draw_series(
+            late.iter()
+                .map(|&v| TriangleMarker::new((v, y1 * 0.015), 7, RED.filled())),
+        )
+        .map_err(&err)?;
     chart
         .draw_series(LineSeries::new([(0.0, y0), (0.0, y1)], RED.stroke_width(3)))
         .map_err(&err)?;
@@ -334,6 +361,10 @@ mod tests {
         assert!((percentile_x(0.999) - 3.0).abs() < 1e-9);
         assert_eq!(log_tick(100.0), "100");
         assert_eq!(log_tick(0.5), "0.5");
+        assert_eq!(nice_floor(7.3), 5.0);
+        assert_eq!(nice_floor(1.0), 1.0);
+        assert_eq!(nice_floor(399.0), 200.0);
+        assert!((nice_floor(0.03) - 0.02).abs() < 1e-12);
     }
 
     #[test]

@@ -6,14 +6,14 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    FONT, PlotError, Result, Swatch, Trajectory, color, decimals_for, decimate, draw_err,
-    draw_legend, finite_range, legend_height, padded, tick_label,
+    FONT, PlotError, Result, Swatch, Trajectory, color, decimals_for, draw_err, draw_legend,
+    finite_range, legend_height, padded, simplify, tick_label,
 };
 
 /// Picture size, px.
 const SIZE: (u32, u32) = (1400, 1000);
-/// Points kept per line and panel (min/max per bucket, see `decimate`).
-const BUCKETS: usize = 600;
+/// How far (px) a simplified line may stray from the data.
+const TOL_PX: f64 = 0.1;
 
 /// Line width of series `i` of `n`: earlier series are drawn wider (and underneath), so a
 /// series that coincides with a later one (the unguided flight flies the nominal controls)
@@ -134,7 +134,7 @@ pub fn trajectory_svg(
                     .map(|i| (t.t_s[i], (spec.value)(t, i)))
                     .filter(|(a, b)| a.is_finite() && b.is_finite())
                     .collect();
-                decimate(&pts, BUCKETS)
+                pts
             })
             .collect();
         let (lo, hi) = finite_range(lines.iter().flatten().map(|p| p.1)).unwrap_or((0.0, 1.0));
@@ -172,7 +172,10 @@ pub fn trajectory_svg(
                 ))
                 .map_err(&err)?;
         }
-        for (i, pts) in lines.into_iter().enumerate() {
+        let (w, h) = chart.plotting_area().dim_in_pixel();
+        let (sx, sy) = (f64::from(w) / (x1 - x0), f64::from(h) / (y1 - y0));
+        for (i, pts) in lines.iter().enumerate() {
+            let pts = simplify(pts, sx, sy, TOL_PX);
             chart
                 .draw_series(LineSeries::new(
                     pts,

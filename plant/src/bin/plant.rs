@@ -4,13 +4,13 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use plant::process::{PlantOptions, run_plant};
-use shared_types::cli::RunArgs;
+use shared_types::cli::{RunArgs, parse_args};
 use shared_types::wait::WakeMode;
 
 /// The plant process: flies the vehicle on a fixed tick, applies the guidance's commands
 /// with their deadlines, and writes the trajectory it owns.
 #[derive(Parser, Debug)]
-#[command(name = "plant", version)]
+#[command(name = "plant", version, allow_negative_numbers = true)]
 struct Args {
     #[command(flatten)]
     run: RunArgs,
@@ -35,14 +35,11 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    let resolved = match args.run.resolve() {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("plant: {e}");
-            return ExitCode::from(2);
-        }
+    let args = match parse_args::<Args>("plant") {
+        Ok(a) => a,
+        Err(code) => return code,
     };
+    // Every flag is checked before the run folder is created (by `resolve`, last).
     if !(args.start_timeout_s.is_finite()
         && args.start_timeout_s > 0.0
         && args.start_timeout_s <= 3600.0)
@@ -53,6 +50,13 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    let resolved = match args.run.resolve() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("plant: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let opt = PlantOptions {
         wake: args.wake,
         fifo_priority: args.fifo_priority,

@@ -171,6 +171,11 @@ impl Proc {
 
     /// Waits for the exit; kills it and panics (with its output) after `limit`.
     pub fn wait(&mut self, limit: Duration) -> Done {
+        self.wait_or(limit, String::new)
+    }
+
+    /// [`Proc::wait`], adding `diagnose()` (called after the kill) to the panic message.
+    pub fn wait_or(&mut self, limit: Duration, diagnose: impl FnOnce() -> String) -> Done {
         let status = loop {
             if let Some(s) = self.child.try_wait().unwrap() {
                 break s;
@@ -179,10 +184,11 @@ impl Proc {
                 self.kill9();
                 let done = self.collect(None);
                 panic!(
-                    "{} {:?} still running after {limit:?}: killed\n{}",
+                    "{} {:?} still running after {limit:?}: killed\n{}\n{}",
                     self.name,
                     self.args,
-                    done.show()
+                    done.show(),
+                    diagnose()
                 );
             }
             std::thread::sleep(Duration::from_millis(5));

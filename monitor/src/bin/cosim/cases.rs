@@ -6,7 +6,7 @@
 //! but the command line and the run folder of a flight, like `cosim run` itself (design 2).
 
 use std::fs::File;
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -97,11 +97,14 @@ pub fn fly_all(
     let bar = Mutex::new(Progress::new(title, specs.len()));
     let finished = AtomicBool::new(false);
     std::thread::scope(|sc| {
-        // Redraws the bar twice a second (elapsed time) until every worker is done.
-        let ticker = sc.spawn(|| {
-            while !finished.load(Ordering::Relaxed) {
+        // On a terminal, redraws the bar twice a second (elapsed time) until every worker
+        // is done; elsewhere (a log file) only when a flight starts or ends.
+        let live = std::io::stderr().is_terminal();
+        let (bar_ref, finished_ref) = (&bar, &finished);
+        let ticker = sc.spawn(move || {
+            while live && !finished_ref.load(Ordering::Relaxed) {
                 std::thread::sleep(Duration::from_millis(100));
-                lock(&bar).redraw(false);
+                lock(bar_ref).redraw(false);
             }
         });
         let workers: Vec<_> = (0..jobs.clamp(1, specs.len().max(1)))
@@ -159,7 +162,13 @@ fn fly_one(exe: &Path, spec: &FlightSpec, root: &Path, run_id: &str) -> FlightRu
     };
     let mut cmd = Command::new(exe);
     cmd.arg("run")
-        .args(["--clock", clock_name(spec.clock), "--quiet", "--run-id", run_id])
+        .args([
+            "--clock",
+            clock_name(spec.clock),
+            "--quiet",
+            "--run-id",
+            run_id,
+        ])
         .arg("--out")
         .arg(&dir)
         .args(["--name", &spec.id])
@@ -416,15 +425,15 @@ impl FlightData {
 }
 
 fn read_json(path: &Path) -> Result<Value, String> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// The rows of a CSV file (no quoting: the run files have none) with its header.
 fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut lines = text.lines().filter(|l| !l.is_empty());
     let header: Vec<String> = lines
         .next()
@@ -466,7 +475,8 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
     Ok(st)
 }
 
-fn tick_stats(path: &Path) -> Result<TickStats, String> {
+/// Reads `ticks.csv`.
+pub fn tick_stats(path: &Path) -> Result<TickStats, String> {
     let (header, rows) = read_csv(path)?;
     let deadline = column(&header, "deadline", path)?;
     let slack = column(&header, "deadline_slack_ns", path)?;
@@ -548,6 +558,30 @@ pub fn describe_unmet(o: &ConditionOutcome) -> String {
     )
 }
 
+/// The unmet conditions of a judged flight, one a line: the first after `head` and the
+/// verdict, the others aligned under it; a reason shared by consecutive conditions is
+/// printed once, after them.
+pub fn unmet_lines(head: &str, j: &Judgement) -> String {
+    use std::fmt::Write as _;
+    let indent = head.chars().count() + 13;
+    let mut s = String::new();
+    for (i, o) in j.unmet.iter().enumerate() {
+        if i == 0 {
+            let _ = write!(s, "{head} {:<12}", j.verdict);
+        } else {
+            let _ = write!(s, "{:indent$}", "");
+        }
+        let _ = writeln!(s, " {}", describe_unmet(o));
+        let shared_with_next = j.unmet.get(i + 1).is_some_and(|n| n.reason == o.reason);
+        if let Some(r) = &o.reason
+            && !shared_with_next
+        {
+            let _ = writeln!(s, "{:indent$} reason: {r}", "");
+        }
+    }
+    s
+}
+
 /// A signed value with about four significant digits: fixed point from 0.01 to 1e6,
 /// scientific otherwise.
 pub fn sig(x: f64) -> String {
@@ -603,16 +637,13 @@ mod tests {
         let j = judgement(&s, &lon);
         assert_eq!(j.verdict, "primary met");
         assert_eq!(j.unmet.len(), 1);
-        assert!(
-            j.unmet[0]
-                .reason
-                .as_deref()
-                .unwrap()
-                .contains("overflies")
-        );
+        assert!(j.unmet[0].reason.as_deref().unwrap().contains("overflies"));
         let h = TerminalErrors { dh_m: 50.0, ..lon };
         let j = judgement(&s, &h);
         assert_eq!(j.verdict, "missed");
-        assert_eq!(describe_unmet(&j.unmet[0]), "h (primary) +50.00 m, tolerance 1 m");
+        assert_eq!(
+            describe_unmet(&j.unmet[0]),
+            "h (primary) +50.00 m, tolerance 1 m"
+        );
     }
 }

@@ -7,7 +7,10 @@
 //! Exit status of `cosim run`: 0 when all three processes succeeded; 2 for a bad flag, a bad
 //! scenario or an unusable run folder (nothing is created then); 3 when the first process to
 //! fail gave up on a peer (it exited 3); 1 for any other failure (a process crashed or was
-//! stuck, a binary is missing); 130 after SIGINT/SIGTERM.
+//! stuck, a binary is missing); 130 after SIGINT/SIGTERM. `cosim table` and `cosim compare`:
+//! 0 when every flight flew (whatever its verdict), 1 when one failed (the outputs are still
+//! written), 2 for a bad flag or an unusable output folder (nothing is created), 130 after
+//! SIGINT/SIGTERM (the running flights are stopped and clean up after themselves).
 //!
 //! The launcher talks to the processes only through their command lines, their exit codes
 //! and the run folder (design 2): it depends on neither the plant nor the guidance crate.

@@ -14,7 +14,7 @@ use shared_types::scenario::ClockMode;
 
 use crate::args::{TableCmd, jobs_or_cores};
 use crate::cases::{
-    FlightData, FlightRun, FlightSpec, Judgement, describe_unmet, fly_all, judgement, sig_or_dash,
+    FlightData, FlightRun, FlightSpec, Judgement, fly_all, judgement, sig_or_dash, unmet_lines,
 };
 use crate::paper::{self, PaperRow, PaperTables};
 use crate::{INTERRUPTED, USAGE, runid, signals};
@@ -281,7 +281,13 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     print!("{text}");
 
     let failed: Vec<&Flown> = flown.iter().filter(|f| f.data.is_err()).collect();
-    let json = table_json(&flown, &t8.json, &out, jobs, started.elapsed().as_secs_f64());
+    let json = table_json(
+        &flown,
+        &t8.json,
+        &out,
+        jobs,
+        started.elapsed().as_secs_f64(),
+    );
     let write = |name: &str, contents: String| {
         let path = out.join(name);
         std::fs::write(&path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
@@ -404,7 +410,9 @@ fn print_table(t: u8, flown: &[Flown]) -> String {
                 ] {
                     let _ = write!(s, " {:>12}", sig_or_dash(v));
                 }
-                let _ = write!(s, "  {}", f.verdict());
+                if f.guided() {
+                    let _ = write!(s, "  {}", f.verdict());
+                }
             }
             Err(e) => {
                 let _ = write!(s, " flight failed: {e}");
@@ -419,12 +427,7 @@ fn print_table(t: u8, flown: &[Flown]) -> String {
             "  Verdicts of the guided flights (shared_types::verdict::judge; met = every primary and secondary condition within tolerance):"
         );
         for f in &guided {
-            let head = format!(
-                "    {} {:<11} {:<6}",
-                key,
-                f.case.key(),
-                f.mode
-            );
+            let head = format!("    {} {:<11} {:<6}", key, f.case.key(), f.mode);
             match (&f.data, &f.judgement) {
                 (Err(e), _) => {
                     let _ = writeln!(s, "{head} flight failed: {e}");
@@ -435,17 +438,21 @@ fn print_table(t: u8, flown: &[Flown]) -> String {
                 (Ok(_), Some(j)) if j.unmet.is_empty() => {
                     let _ = writeln!(s, "{head} met");
                 }
-                (Ok(_), Some(j)) => {
-                    for (i, o) in j.unmet.iter().enumerate() {
-                        let lead = if i == 0 {
-                            format!("{head} {:<12}", j.verdict)
-                        } else {
-                            format!("{:w$} {:<12}", "", "", w = head.chars().count())
-                        };
-                        let _ = writeln!(s, "{lead} {} missed: {}", o.condition, describe_unmet(o));
-                        if let Some(r) = &o.reason {
-                            let _ = writeln!(s, "{:w$} reason: {r}", "", w = head.chars().count() + 13);
-                        }
+                (Ok(d), Some(j)) => {
+                    let indent = head.chars().count() + 13;
+                    s.push_str(&unmet_lines(&head, j));
+                    if j.verdict == "missed" {
+                        let a = &d.scenario.actuator;
+                        let _ = writeln!(
+                            s,
+                            "{:indent$} (no reason known for the primary miss; flight: {} corrections, {} fallbacks in {} cycles, largest commanded node {:.1} deg against the alpha bound {} deg)",
+                            "",
+                            d.counts.corrections,
+                            d.counts.fallbacks,
+                            d.counts.guidance_cycles,
+                            d.commands.max_node_deg,
+                            a.alpha_max_deg.max(-a.alpha_min_deg)
+                        );
                     }
                 }
             }
@@ -501,10 +508,12 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
     let ours_within = rows
         .iter()
         .position(|r| num(r, "dh_m").is_some_and(|h| h.abs() < 1.0));
-    let paper_within = paper
-        .table8_zero_initial_guess
-        .iter()
-        .position(|r| r.dh_m.as_ref().and_then(Value::as_f64).is_some_and(|h| h.abs() < 1.0));
+    let paper_within = paper.table8_zero_initial_guess.iter().position(|r| {
+        r.dh_m
+            .as_ref()
+            .and_then(Value::as_f64)
+            .is_some_and(|h| h.abs() < 1.0)
+    });
     let same = if differing.is_empty() {
         format!("identical in all {} flights", with.len())
     } else {
@@ -520,7 +529,15 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
         "Table 8: convergence of the reference from a zero initial guess (signed errors; ours from reference.json, {same})"
     );
     let _ = write!(s, "  {:<26}", "row");
-    for c in ["dh m", "dlon deg", "dlat deg", "dV m/s", "dgamma deg", "dchi deg", "tf s"] {
+    for c in [
+        "dh m",
+        "dlon deg",
+        "dlat deg",
+        "dV m/s",
+        "dgamma deg",
+        "dchi deg",
+        "tf s",
+    ] {
         let _ = write!(s, " {c:>12}");
     }
     let _ = writeln!(s);
@@ -541,7 +558,11 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
         ] {
             let _ = write!(s, " {:>12}", sig_or_dash(num(r, key)));
         }
-        let _ = writeln!(s, " {:>12}", num(r, "tf_s").map_or("—".into(), |t| format!("{t:.4}")));
+        let _ = writeln!(
+            s,
+            " {:>12}",
+            num(r, "tf_s").map_or("—".into(), |t| format!("{t:.4}"))
+        );
     };
     let shown = rows.len().min(4).max(paper.table8_zero_initial_guess.len());
     for k in 0..shown {
@@ -590,9 +611,9 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
 }
 
 fn errors_json(d: &FlightData) -> Value {
-    d.errors
-        .as_ref()
-        .map_or(Value::Null, |e| serde_json::to_value(e).unwrap_or(Value::Null))
+    d.errors.as_ref().map_or(Value::Null, |e| {
+        serde_json::to_value(e).unwrap_or(Value::Null)
+    })
 }
 
 fn table_json(flown: &[Flown], t8: &Value, out: &Path, jobs: usize, wall_s: f64) -> Value {

@@ -337,7 +337,7 @@ pub fn table(cosim: &Path, work: &Path) -> anyhow::Result<Option<(String, f64)>>
     let help = String::from_utf8_lossy(&help.stdout);
     if !help
         .lines()
-        .any(|l| l.trim_start().split_whitespace().next() == Some("table"))
+        .any(|l| l.split_whitespace().next() == Some("table"))
     {
         return Ok(None);
     }

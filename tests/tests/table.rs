@@ -1,0 +1,246 @@
+//! `cosim table` end to end: the 81 real three-process lockstep flights of the paper's
+//! Tables 4-7 and Table 8 from their reference, checked against the paper's own figures in
+//! `data/paper-tables.json`.
+//!
+//! The binaries are looked up in the target folder of this test executable
+//! (`target/<profile>/deps/table-*` -> `target/<profile>/`); build them first:
+//! `cargo build --release -p plant -p guidance -p monitor`.
+
+use std::fs;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use shared_types::service::{cleanup_run, validate_run_id};
+
+const BUILD_HINT: &str = "cargo build --release -p plant -p guidance -p monitor";
+/// `cosim table --jobs 2` takes ~30 s on two cores; it is stopped after this.
+const LIMIT: Duration = Duration::from_secs(300);
+
+/// The folder holding the workspace's binaries (the parent of this test's `deps`).
+fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("current_exe");
+    let deps = exe.parent().expect("deps folder");
+    deps.parent().expect("target profile folder").to_path_buf()
+}
+
+/// A scratch folder: on drop (also when the test fails) the iceoryx2 files of every run
+/// whose id a case folder recorded are cleaned up (each `cosim run` cleans its own; this
+/// catches a run killed half-way) and the folder is removed.
+struct Scratch {
+    dir: PathBuf,
+}
+
+impl Scratch {
+    fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("cosim-it-{}-{tag}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        Scratch { dir }
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let cases = self.dir.join("table").join("cases");
+        for entry in fs::read_dir(&cases).into_iter().flatten().flatten() {
+            let Ok(id) = fs::read_to_string(entry.path().join("run-id")) else {
+                continue;
+            };
+            if let Ok(run) = validate_run_id(id.trim()) {
+                let _ = cleanup_run(&run);
+            }
+        }
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Runs `exe args`, killing it after `limit`: (exit code, stdout, stderr).
+fn run(exe: &Path, args: &[&str], limit: Duration) -> (Option<i32>, String, String) {
+    let mut child = Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", exe.display()));
+    let mut out = child.stdout.take().unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let out_t = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = out.read_to_string(&mut s);
+        s
+    });
+    let err_t = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = err.read_to_string(&mut s);
+        s
+    });
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > limit {
+            // SIGTERM: cosim stops its flights, which clean up after themselves.
+            let _ = Command::new("kill")
+                .args(["-TERM", &child.id().to_string()])
+                .status();
+            std::thread::sleep(Duration::from_secs(15));
+            let _ = child.kill();
+            break child.wait().unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    (status.code(), out_t.join().unwrap(), err_t.join().unwrap())
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+#[test]
+fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
+    let cosim = bin_dir().join("cosim");
+    for name in ["cosim", "monitor", "guidance", "plant"] {
+        assert!(
+            bin_dir().join(name).is_file(),
+            "{name} is not built; build the binaries first: {BUILD_HINT}"
+        );
+    }
+    let scratch = Scratch::new("table");
+    let out = scratch.dir.join("table");
+    let out_s = out.to_str().unwrap();
+    let started = Instant::now();
+    let (code, stdout, stderr) = run(&cosim, &["table", "--jobs", "2", "--out", out_s], LIMIT);
+    let took = started.elapsed();
+    let show = || format!("--- stdout\n{stdout}\n--- stderr\n{stderr}");
+    assert_eq!(
+        code,
+        Some(0),
+        "cosim table failed after {took:?}\n{}",
+        show()
+    );
+
+    let table: Value =
+        serde_json::from_str(&fs::read_to_string(out.join("table.json")).unwrap()).unwrap();
+    let cases = table["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 81, "81 case-mode entries");
+    for mode in ["unguided", "linear", "qp"] {
+        let n = cases.iter().filter(|c| c["mode"] == mode).count();
+        assert_eq!(n, 27, "{mode} flights");
+    }
+    for c in cases {
+        assert!(c["errors"].is_object(), "{}: no terminal errors", c["id"]);
+        assert!(c["propellant_kg"].as_f64().unwrap() > 0.0, "{}", c["id"]);
+    }
+    let csv = fs::read_to_string(out.join("table.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + 81,
+        "table.csv: header + one row per case x mode"
+    );
+
+    // Every guided flight of Table 4 with kT >= 1 and of Table 5 meets at least its primary
+    // conditions. All failures are collected, with their numbers, before asserting.
+    let guided = |c: &&Value| c["mode"] == "linear" || c["mode"] == "qp";
+    let mut failures = Vec::new();
+    for c in cases.iter().filter(guided) {
+        let table_no = c["table"].as_u64().unwrap();
+        let must_meet_primary = (table_no == 4 && f(&c["kT"]) >= 1.0) || table_no == 5;
+        let verdict = c["verdict"].as_str().unwrap_or("none");
+        if must_meet_primary && verdict != "met" && verdict != "primary met" {
+            let unmet: Vec<String> = c["unmet"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|o| {
+                    format!(
+                        "{} ({}) miss {} tolerance {}",
+                        o["condition"].as_str().unwrap(),
+                        o["priority"].as_str().unwrap(),
+                        o["miss"],
+                        o["tolerance"]
+                    )
+                })
+                .collect();
+            failures.push(format!(
+                "{}: verdict {verdict}: {}",
+                c["id"].as_str().unwrap(),
+                unmet.join("; ")
+            ));
+        }
+        // With less thrust, a missed longitude is explained by the overflight.
+        if f(&c["kT"]) < 1.0 {
+            for o in c["unmet"].as_array().unwrap() {
+                if o["condition"] == "lon" {
+                    let reason = o["reason"].as_str().unwrap_or("");
+                    if !reason.contains("overflies the target longitude") {
+                        failures.push(format!(
+                            "{}: lon missed by {} without the overflight reason: {reason:?}",
+                            c["id"].as_str().unwrap(),
+                            o["miss"]
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} guided flight(s) short of what the paper's cases require:\n  {}",
+        failures.len(),
+        failures.join("\n  ")
+    );
+
+    // Table 8: the reference from a zero guess, the same in every flight, |dh| < 1 m within
+    // three corrections.
+    let t8 = &table["table8"];
+    assert_eq!(t8["identical_in_all_flights"], true, "{t8}");
+    assert_eq!(t8["flights_compared"], 81);
+    let rows = t8["ours"].as_array().expect("Table 8 rows");
+    assert!(rows.len() >= 2, "{t8}");
+    let within = rows
+        .iter()
+        .find(|r| f(&r["dh_m"]).abs() < 1.0)
+        .map(|r| r["correction"].as_u64().unwrap());
+    assert!(
+        within.is_some_and(|k| k <= 3),
+        "|dh| < 1 m only after {within:?} corrections: {t8}"
+    );
+    assert_eq!(t8["paper"].as_array().unwrap().len(), 3);
+
+    // The paper's figures printed beside ours are the data file's.
+    let data_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/paper-tables.json");
+    let paper: Value = serde_json::from_str(&fs::read_to_string(&data_file).unwrap()).unwrap();
+    let row = paper["table4_thrust"]["unguided"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["kT"] == 0.85)
+        .expect("Table 4 unguided kT = 0.85");
+    let dh = row["dh_m"].to_string();
+    assert_eq!(dh, "862.2");
+    assert!(stdout.contains(&dh), "{dh} not printed\n{}", show());
+    let case = cases
+        .iter()
+        .find(|c| c["id"] == "kT-0.85-unguided")
+        .expect("kT-0.85-unguided");
+    assert_eq!(
+        &case["paper"], row,
+        "table.json carries the data file's row"
+    );
+    for t in ["Table 4", "Table 5", "Table 6", "Table 7", "Table 8"] {
+        assert!(stdout.contains(t), "{t} not printed\n{}", show());
+    }
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/paper-tables.json");
+    if let Ok(text) = fs::read_to_string(&shared) {
+        assert_eq!(
+            fs::read_to_string(&data_file).unwrap(),
+            text,
+            "data/paper-tables.json is an exact copy of the shared file"
+        );
+    }
+}
