@@ -57,6 +57,9 @@
 //! the sweep away from a run whose first process is just being created (its node is not
 //! listed yet) and from the fresh leftovers a test inspects right after a crash. One process
 //! sweeps at a time (a non-blocking `flock` on the iceoryx2 root directory); the others skip.
+//! The sweep at start is time-boxed ([`SWEEP_BUDGET`]) so that it never delays a process
+//! noticeably; what it leaves is removed by [`sweep_at_exit`], which the processes call when
+//! they end.
 //!
 //! # Permissions
 //!
@@ -170,6 +173,22 @@ pub mod qos {
     /// Subscriber queue depth: 2.56 s of 100 Hz traffic, so the monitor never loses a sample
     /// as long as it reads at least every couple of seconds.
     pub const SUBSCRIBER_MAX_BUFFER_SIZE: usize = 256;
+    /// Bytes of queue each subscriber gets per service. A lockstep flight runs faster than the
+    /// monitor may be scheduled on a loaded 2-core machine, and nothing in lockstep waits for
+    /// the monitor (its death must not stop the flight): 1 MiB holds a whole nominal flight's
+    /// states (6553 of them; a flight has ~5300) and tick reports, so the monitor loses none.
+    pub const SUBSCRIBER_QUEUE_BYTES: usize = 1 << 20;
+
+    /// The queue depth for a payload of `size` bytes: [`SUBSCRIBER_QUEUE_BYTES`] worth, at
+    /// least [`SUBSCRIBER_MAX_BUFFER_SIZE`].
+    pub const fn buffer_size_for(size: usize) -> usize {
+        let n = SUBSCRIBER_QUEUE_BYTES / if size == 0 { 1 } else { size };
+        if n < SUBSCRIBER_MAX_BUFFER_SIZE {
+            SUBSCRIBER_MAX_BUFFER_SIZE
+        } else {
+            n
+        }
+    }
     /// Samples a subscriber may hold (borrow) at once before returning them.
     pub const SUBSCRIBER_MAX_BORROWED_SAMPLES: usize = 4;
     /// A full subscriber queue drops its oldest sample: a slow subscriber never blocks the
@@ -561,7 +580,7 @@ pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceE
     })?;
     check_root_dir(&config)?;
     // Leftovers of other runs whose processes all died: nobody else would remove them.
-    sweep_dead_runs(Some(run), SWEEP_MIN_AGE);
+    sweep_dead_runs(Some(run), SWEEP_MIN_AGE, SWEEP_BUDGET);
     clean_dead_nodes(run, &config)?;
     let node = NodeBuilder::new()
         .name(&node_name)
@@ -595,6 +614,12 @@ fn restrict_node_counter(run: &RunId) {
             let _ = std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o600));
         }
     }
+}
+
+/// The iceoryx2 root directory every run uses (`/tmp/iceoryx2/` with iceoryx2 0.10's
+/// defaults): it holds `services/`, `nodes/` and the event sockets.
+pub fn iceoryx2_root() -> PathBuf {
+    ice_path_to_std(Config::default().global.root_path())
 }
 
 /// Checks that the iceoryx2 root directory of `config` (`/tmp/iceoryx2/` by default), if it
@@ -640,6 +665,30 @@ pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
 /// called by [`make_node`]) removes the run.
 pub const SWEEP_MIN_AGE: Duration = Duration::from_secs(2);
 
+/// How long the sweep of [`make_node`] may take: a dead run takes about 2-3 ms to remove,
+/// so a backlog (many killed runs) is cleared over a few process starts instead of delaying
+/// one of them.
+pub const SWEEP_BUDGET: Duration = Duration::from_millis(25);
+
+/// How long [`sweep_at_exit`] may take (it waits for another sweeper first).
+pub const SWEEP_EXIT_BUDGET: Duration = Duration::from_millis(500);
+
+/// The sweep a process does when it ends, after its own node is gone and [`cleanup_run`]
+/// ran for its run: what the time-boxed sweep of [`make_node`] left (a backlog after many
+/// killed runs) is removed now, when a delay no longer matters. Waits for another process's
+/// sweep to finish rather than skipping; at most [`SWEEP_EXIT_BUDGET`] in all.
+pub fn sweep_at_exit(run: &RunId) -> SweepReport {
+    let start = std::time::Instant::now();
+    loop {
+        let left = SWEEP_EXIT_BUDGET.saturating_sub(start.elapsed());
+        let r = sweep_dead_runs(Some(run), SWEEP_MIN_AGE, left);
+        if !r.skipped_busy || left.is_zero() {
+            return r;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// What [`sweep_dead_runs`] did.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct SweepReport {
@@ -657,6 +706,8 @@ pub struct SweepReport {
     pub runs_young: usize,
     /// Runs whose cleanup failed (e.g. files of another user).
     pub runs_failed: usize,
+    /// Dead runs left for a later sweep because the time budget was used up.
+    pub runs_postponed: usize,
 }
 
 /// The run ids of every file carrying a `pmpc_<run id>_` prefix in [`SHM_DIR`] and the
@@ -731,12 +782,42 @@ impl Drop for DirLock {
 /// at least `min_age` old. Never fails: what cannot be removed (files of another user, a node
 /// another process is cleaning up) is counted and left for the next sweep. When another
 /// process is sweeping at the same time, returns at once with `skipped_busy`.
-pub fn sweep_dead_runs(except: Option<&RunId>, min_age: Duration) -> SweepReport {
-    sweep_runs_where(|id| except.is_none_or(|r| r.as_str() != id), min_age)
+///
+/// The oldest runs go first; once `budget` has passed, the remaining ones are left for the
+/// next sweep (`runs_postponed`). iceoryx2's warnings about the half-removed services of a
+/// dead run are silenced meanwhile (the sweep expects them).
+pub fn sweep_dead_runs(except: Option<&RunId>, min_age: Duration, budget: Duration) -> SweepReport {
+    sweep_runs_where(
+        |id| except.is_none_or(|r| r.as_str() != id),
+        min_age,
+        budget,
+    )
+}
+
+/// Restores iceoryx2's default log level (`IOX2_LOG_LEVEL`, else info: nothing in the
+/// project sets another) on drop.
+struct QuietLog;
+
+impl QuietLog {
+    fn error_only() -> QuietLog {
+        set_log_level(LogLevel::Error);
+        QuietLog
+    }
+}
+
+impl Drop for QuietLog {
+    fn drop(&mut self) {
+        set_log_level_from_env_or_default();
+    }
 }
 
 /// [`sweep_dead_runs`] over the runs whose id passes `consider`.
-fn sweep_runs_where(consider: impl Fn(&str) -> bool, min_age: Duration) -> SweepReport {
+fn sweep_runs_where(
+    consider: impl Fn(&str) -> bool,
+    min_age: Duration,
+    budget: Duration,
+) -> SweepReport {
+    let started = std::time::Instant::now();
     let mut report = SweepReport::default();
     let root = ice_path_to_std(Config::default().global.root_path());
     let _lock = if root.is_dir() {
@@ -751,13 +832,21 @@ fn sweep_runs_where(consider: impl Fn(&str) -> bool, min_age: Duration) -> Sweep
         None
     };
     let now = std::time::SystemTime::now();
-    for (id, newest) in runs_on_disk() {
+    let mut runs: Vec<(std::time::SystemTime, String)> =
+        runs_on_disk().into_iter().map(|(id, t)| (t, id)).collect();
+    runs.sort();
+    let _quiet = QuietLog::error_only();
+    for (newest, id) in runs {
         if !consider(&id) {
             continue;
         }
         report.runs_seen += 1;
         if now.duration_since(newest).unwrap_or_default() < min_age {
             report.runs_young += 1;
+            continue;
+        }
+        if started.elapsed() >= budget {
+            report.runs_postponed += 1;
             continue;
         }
         let Ok(run) = validate_run_id(&id) else {
@@ -955,7 +1044,7 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
         .max_subscribers(qos::MAX_SUBSCRIBERS)
         .max_nodes(qos::MAX_NODES)
         .history_size(qos::HISTORY_SIZE)
-        .subscriber_max_buffer_size(qos::SUBSCRIBER_MAX_BUFFER_SIZE)
+        .subscriber_max_buffer_size(qos::buffer_size_for(std::mem::size_of::<T>()))
         .subscriber_max_borrowed_samples(qos::SUBSCRIBER_MAX_BORROWED_SAMPLES)
         .enable_safe_overflow(qos::ENABLE_SAFE_OVERFLOW)
         .open_or_create()
@@ -1343,10 +1432,7 @@ mod tests {
                 .config(&config_no_cleanup)
                 .create::<ipc::Service>()
                 .unwrap();
-            assert_eq!(
-                liveness_of(&config, ["guidance"]),
-                Some([Liveness::Alive])
-            );
+            assert_eq!(liveness_of(&config, ["guidance"]), Some([Liveness::Alive]));
         }
         cleanup_run(&run).unwrap();
         assert!(run_resource_paths(&run).is_empty());
@@ -1373,7 +1459,7 @@ mod tests {
         // that inspect their fresh leftovers.
         let mine = |id: &str| id == dead.as_str() || id == live.as_str();
         let r = loop {
-            let r = sweep_runs_where(mine, Duration::from_secs(3600));
+            let r = sweep_runs_where(mine, Duration::from_secs(3600), Duration::from_secs(10));
             if !r.skipped_busy {
                 break r;
             }
@@ -1383,7 +1469,7 @@ mod tests {
         assert_eq!(run_resource_paths(&dead), crashed);
         // Old enough: the dead run goes, the live one stays.
         let r = loop {
-            let r = sweep_runs_where(mine, Duration::ZERO);
+            let r = sweep_runs_where(mine, Duration::ZERO, Duration::from_secs(10));
             if !r.skipped_busy {
                 break r;
             }
@@ -1411,10 +1497,20 @@ mod tests {
             let _n = open_notifier(&a, STATE_EVENT).unwrap();
             let _l = open_listener(&b, STATE_EVENT).unwrap();
             let files = run_resource_paths(&run);
-            assert!(files.iter().any(|f| f.to_string_lossy().ends_with(".global_mgmt")));
+            assert!(
+                files
+                    .iter()
+                    .any(|f| f.to_string_lossy().ends_with(".global_mgmt"))
+            );
             for f in &files {
                 let mode = std::fs::symlink_metadata(f).unwrap().permissions().mode();
-                assert_eq!(mode & 0o077, 0, "{} has mode {:o}", f.display(), mode & 0o7777);
+                assert_eq!(
+                    mode & 0o077,
+                    0,
+                    "{} has mode {:o}",
+                    f.display(),
+                    mode & 0o7777
+                );
             }
         }
         cleanup_run(&run).unwrap();
