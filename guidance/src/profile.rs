@@ -7,7 +7,7 @@ use crate::gauss::LgGrid;
 /// A control profile `u(t)`: the degree N-1 polynomial through `u[k]` at the LG node times of
 /// the horizon `[t0_s, tf_s]`. The control lives on normalised time, so changing `tf_s` at
 /// fixed node values stretches `u(t)`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct ControlProfile {
     /// Horizon start, s.
     pub t0_s: f64,
@@ -15,6 +15,23 @@ pub struct ControlProfile {
     pub tf_s: f64,
     /// Node values `[alpha, beta]`, rad, one per LG node.
     pub u: Vec<[f64; 2]>,
+}
+
+impl Clone for ControlProfile {
+    fn clone(&self) -> Self {
+        ControlProfile {
+            t0_s: self.t0_s,
+            tf_s: self.tf_s,
+            u: self.u.clone(),
+        }
+    }
+
+    /// Reuses `self.u`'s buffer (the guidance cycle copies profiles without allocating).
+    fn clone_from(&mut self, src: &Self) {
+        self.t0_s = src.t0_s;
+        self.tf_s = src.tf_s;
+        self.u.clone_from(&src.u);
+    }
 }
 
 impl ControlProfile {

@@ -239,10 +239,10 @@ fn status_name(code: u8) -> &'static str {
     }
 }
 
-/// Flies kT = 0.90 in `mode` as `tests::fly_without_ipc` does, counting as it goes.
-fn fly_counted(mode: GuidanceMode, trace_per_status: u64) -> Counts {
+/// Flies thrust scale `k_t` in `mode` as `tests::fly_without_ipc` does, counting as it goes.
+fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
     let mut s = Scenario::default();
-    s.perturbation.k_t = 0.90;
+    s.perturbation.k_t = k_t;
     let m = mission(&s).expect("reference");
     let mut driver = GuidanceDriver::new(&s, &m, mode, 1).expect("driver");
     let mut plant = PlantModel::new(&s, Control::zeros());
@@ -367,8 +367,8 @@ fn fly_counted(mode: GuidanceMode, trace_per_status: u64) -> Counts {
     c
 }
 
-fn print_counts(mode: GuidanceMode, c: &Counts) {
-    eprintln!("\n== {mode:?}: steady state (after {WARMUP_TICKS} ticks) ==");
+fn print_counts(mode: GuidanceMode, k_t: f64, c: &Counts) {
+    eprintln!("\n== {mode:?}, kT {k_t}: steady state (after {WARMUP_TICKS} ticks) ==");
     eprintln!(
         "plant: {} ticks, {} allocations ({:.3} per tick, max {} in one tick); CSV rows: {} allocations",
         c.ticks,
@@ -410,19 +410,22 @@ fn totals(c: &Counts) -> (u64, u64, u64) {
     })
 }
 
-// Measured on this machine (2026-12, before any allocation fix) with the code at the time:
-// see docs/bench-latency.md. The bounds below are those measurements: they catch regressions
-// and pass as the guidance is made allocation-free; `guidance_cycle_allocates_nothing` is the
-// goal and is ignored until it holds.
-/// Largest allocation count of one steady-state linear-mode `on_state`, as measured.
-const LINEAR_MAX_PER_CYCLE: u64 = 400;
-/// Largest allocation count of one steady-state QP-mode `on_state`, as measured.
-const QP_MAX_PER_CYCLE: u64 = 4000;
+// Measured at commit 25f2f18 (see docs/bench-latency.md): the bounds are those measurements,
+// so a new allocation in the loop fails the test while removing one passes it;
+// `guidance_cycle_allocates_nothing` is the goal and is ignored until it holds.
+/// Largest allocation count of one steady-state linear-mode `on_state`: zero (the last one,
+/// a derived `ControlProfile::clone_from` that rebuilt its `Vec`, is now a hand-written
+/// `clone_from` that reuses the buffer).
+const LINEAR_MAX_PER_CYCLE: u64 = 0;
+/// Largest allocation count of one steady-state QP-mode `on_state`, as measured: 251
+/// (Clarabel `DefaultSolver::new` about 105 per solve, two solves per correction; the CSC
+/// and bound vectors of `solve_qp_with_ends`; `node_times` and `QpEnds` in `solve_step`).
+const QP_MAX_PER_CYCLE: u64 = 251;
 
 #[test]
 fn plant_tick_allocates_nothing() {
-    let c = fly_counted(GuidanceMode::Linear, 0);
-    print_counts(GuidanceMode::Linear, &c);
+    let c = fly_counted(GuidanceMode::Linear, 0.90, 0);
+    print_counts(GuidanceMode::Linear, 0.90, &c);
     assert!(c.ticks > 4000, "{} steady ticks", c.ticks);
     assert_eq!(
         c.tick_allocs, 0,
@@ -434,20 +437,21 @@ fn plant_tick_allocates_nothing() {
 #[test]
 fn guidance_cycle_allocations_measured() {
     let trace = if backtrace_wanted() { 3 } else { 0 };
-    for (mode, bound) in [
-        (GuidanceMode::Linear, LINEAR_MAX_PER_CYCLE),
-        (GuidanceMode::Qp, QP_MAX_PER_CYCLE),
+    for (mode, k_t, bound) in [
+        (GuidanceMode::Linear, 0.90, LINEAR_MAX_PER_CYCLE),
+        (GuidanceMode::Linear, 1.0, LINEAR_MAX_PER_CYCLE),
+        (GuidanceMode::Qp, 0.90, QP_MAX_PER_CYCLE),
+        (GuidanceMode::Qp, 1.0, QP_MAX_PER_CYCLE),
     ] {
-        let c = fly_counted(mode, trace);
-        print_counts(mode, &c);
+        let c = fly_counted(mode, k_t, trace);
+        print_counts(mode, k_t, &c);
         let (cycles, allocs, max) = totals(&c);
         eprintln!(
-            "{mode:?}: {cycles} steady cycles, {allocs} allocations, {:.1} per cycle, max {max}",
+            "{mode:?}, kT {k_t}: {cycles} steady cycles, {allocs} allocations, {:.1} per cycle, max {max}",
             allocs as f64 / cycles.max(1) as f64
         );
         assert!(cycles > 400, "{cycles} steady cycles");
-        // Not zero today (see the sites printed with ALLOC_BACKTRACE=1); bounded by what was
-        // measured so that a new allocation in the loop is noticed.
+        // Not zero today (sites: ALLOC_BACKTRACE=1); bounded by what was measured.
         assert!(
             max <= bound,
             "{mode:?}: {max} allocations in one cycle, measured bound {bound}"
@@ -457,13 +461,15 @@ fn guidance_cycle_allocations_measured() {
     }
 }
 
-/// The goal of issue 6: no allocation in a steady-state guidance cycle.
+/// The goal of issue 6 for QP mode: no allocation in a steady-state guidance cycle. The
+/// linear cycle already meets it (asserted above with a bound of 0); Clarabel's setup per QP
+/// does not yet (a persistent solver with `update_*` is the fix).
 #[test]
-#[ignore = "the guidance cycle still allocates; run with --ignored once it is fixed"]
+#[ignore = "the QP guidance cycle still allocates (Clarabel setup); run with --ignored once it is fixed"]
 fn guidance_cycle_allocates_nothing() {
-    for mode in [GuidanceMode::Linear, GuidanceMode::Qp] {
-        let c = fly_counted(mode, 0);
-        print_counts(mode, &c);
+    for mode in [GuidanceMode::Qp] {
+        let c = fly_counted(mode, 0.90, 0);
+        print_counts(mode, 0.90, &c);
         let (_, allocs, max) = totals(&c);
         assert_eq!(
             (allocs, max),
@@ -473,8 +479,14 @@ fn guidance_cycle_allocates_nothing() {
     }
 }
 
-/// The iceoryx2 hot path of the processes (loan/write/send, receive, notify, try-wait) in one
-/// process, after a warm-up.
+/// The iceoryx2 hot path of the processes, per operation, in one process after a warm-up:
+/// publish (loan, write, send), receive, notify, try-wait.
+///
+/// iceoryx2 0.10 allocates once per loan: `Publisher::loan_uninit` -> `SampleMutUninit::new`
+/// -> `ChunkMutSharedState::new` puts the chunk's shared state into an `Rc` (`ipc::Service`;
+/// an `Arc` with `ipc_threadsafe`). Every publish of the plant (state, tick report) and of the
+/// guidance (command, cycle report) therefore allocates once; receiving, notifying and
+/// waiting do not.
 #[test]
 fn transport_hot_path_allocations() {
     use shared_types::messages::GuidanceCommand;
@@ -484,7 +496,11 @@ fn transport_hot_path_allocations() {
     };
     use std::time::Duration;
     let run = validate_run_id(&format!("alloc-{}", std::process::id())).unwrap();
-    let mut counts = Vec::new();
+    // publish state, receive state, publish command, notify, try-wait, receive command.
+    let mut counts = [0u64; 6];
+    let mut rounds = 0u64;
+    let trace = backtrace_wanted();
+    let mut sites: BTreeMap<String, u64> = BTreeMap::new();
     {
         let a = make_node(&run, "plant").unwrap();
         let b = make_node(&run, "guidance").unwrap();
@@ -496,43 +512,61 @@ fn transport_hot_path_allocations() {
         let listener = open_listener(&a, COMMAND_EVENT).unwrap();
         let mut st = StateSample::zeroed();
         let mut cmd = GuidanceCommand::zeroed();
-        let trace = backtrace_wanted();
-        let mut sites: BTreeMap<String, u64> = BTreeMap::new();
         for i in 0..2000u64 {
             st.seq = i;
             cmd.seq = i;
             let traced = trace && (100..103).contains(&i);
-            let (_, n, _) = counted(traced, || {
-                publish(&pub_state, st).unwrap();
-                let s = sub_state.receive().unwrap().expect("state");
-                assert_eq!(s.payload().seq, i);
-                drop(s);
-                publish(&pub_cmd, cmd).unwrap();
-                notifier.notify().unwrap();
-                let w = wait_event(&listener, Some(Duration::ZERO)).unwrap();
-                assert_eq!(w.data, 1);
-                let c = sub_cmd.receive().unwrap().expect("command");
-                assert_eq!(c.payload().seq, i);
-            });
+            let n = [
+                counted(traced, || publish(&pub_state, st).unwrap()).1,
+                counted(traced, || {
+                    let s = sub_state.receive().unwrap().expect("state");
+                    assert_eq!(s.payload().seq, i);
+                })
+                .1,
+                counted(traced, || publish(&pub_cmd, cmd).unwrap()).1,
+                counted(traced, || notifier.notify().unwrap()).1,
+                counted(traced, || {
+                    let w = wait_event(&listener, Some(Duration::ZERO)).unwrap();
+                    assert_eq!(w.data, 1);
+                })
+                .1,
+                counted(traced, || {
+                    let c = sub_cmd.receive().unwrap().expect("command");
+                    assert_eq!(c.payload().seq, i);
+                })
+                .1,
+            ];
             if traced {
                 for t in take_traces() {
                     add_site(&mut sites, &t);
                 }
             }
             if i >= 100 {
-                counts.push(n);
+                rounds += 1;
+                for (c, v) in counts.iter_mut().zip(n) {
+                    *c += v;
+                }
             }
-        }
-        for (s, n) in &sites {
-            eprintln!("  {:>6.1}  {s}", *n as f64 / 3.0);
         }
     }
     let _ = cleanup_run(&run);
-    let total: u64 = counts.iter().sum();
-    let max = counts.iter().copied().max().unwrap_or(0);
-    eprintln!(
-        "iceoryx2 hot path: {} round trips, {total} allocations, max {max} in one",
-        counts.len()
-    );
-    assert_eq!(total, 0, "the iceoryx2 hot path allocates");
+    for (s, n) in &sites {
+        eprintln!("  {:>6.1}  {s}", *n as f64 / 3.0);
+    }
+    let names = [
+        "publish state",
+        "receive state",
+        "publish command",
+        "notify",
+        "try-wait",
+        "receive command",
+    ];
+    for (name, c) in names.iter().zip(counts) {
+        eprintln!(
+            "iceoryx2 {name}: {:.2} allocations per call ({rounds} calls)",
+            c as f64 / rounds as f64
+        );
+    }
+    // One allocation per publish (iceoryx2 0.10, see above), none elsewhere.
+    assert_eq!(counts, [rounds, 0, rounds, 0, 0, 0]);
 }

@@ -52,7 +52,7 @@ impl FlightSpec {
     }
 
     /// The command line, for the tables.
-    pub fn describe(&self, _cosim: &Path) -> String {
+    pub fn describe(&self) -> String {
         match self.fifo {
             None => format!(
                 "cosim run --clock realtime --wake {} --mode {} --quiet",
@@ -153,7 +153,7 @@ pub fn fly(spec: &FlightSpec, cosim: &Path, work: &Path) -> anyhow::Result<Fligh
             if !status.success() {
                 eprintln!(
                     "latbench: warning: {} exited with {status} (see {})",
-                    spec.describe(cosim),
+                    spec.describe(),
                     out.display()
                 );
             }

@@ -69,6 +69,10 @@ struct BenchArgs {
     /// Lockstep repetitions of the batch flight.
     #[arg(long = "batch-reps", default_value_t = 7, value_parser = clap::value_parser!(u64).range(1..=1000))]
     batch_reps: u64,
+    /// Also a raw event-mode run whose pong spins this long before answering, us (about the
+    /// flights' compute p50; 0 = no such run).
+    #[arg(long = "pong-work-us", default_value_t = 60)]
+    pong_work_us: u64,
     /// Skip the real-time flights (about 50 s each).
     #[arg(long)]
     no_flights: bool,
@@ -131,6 +135,95 @@ fn machine_line() -> String {
     )
 }
 
+/// Everything measured, in the order it was measured.
+#[derive(Default)]
+struct Measured {
+    raw: Vec<(WakeMode, u64, pingpong::PingPong)>,
+    flights: Vec<Flight>,
+    ct: Vec<(&'static str, Result<cyclic::CtResult, String>)>,
+}
+
+impl Measured {
+    fn flight(&self, name: &str) -> Option<&Flight> {
+        self.flights.iter().find(|f| f.spec.name == name)
+    }
+    fn ct(&self, name: &str) -> Option<Pct> {
+        self.ct
+            .iter()
+            .find(|(n, _)| *n == name)
+            .and_then(|(_, c)| c.as_ref().ok().map(|c| c.stats))
+    }
+}
+
+const CT_DEFAULT: &str = "cyclictest SCHED_OTHER, default timer slack";
+const CT_SLACK: &str = "cyclictest SCHED_OTHER, timer slack 1 ns (as the plant)";
+const CT_FIFO: &str = "cyclictest SCHED_FIFO 80, timer slack 1 ns";
+
+/// Measures in an order that keeps each figure next to its floor in time (the machine's load
+/// drifts): raw busy, busy flight, raw event, event flight, cyclictest, QP flight,
+/// SCHED_FIFO flight, cyclictest -p 80, batch.
+fn measure(
+    a: &BenchArgs,
+    cosim: &std::path::Path,
+    work: &std::path::Path,
+) -> anyhow::Result<Measured> {
+    let mut m = Measured::default();
+    let period_ns = a.period_us * 1000;
+    let raw = |m: &mut Measured, wake: WakeMode, work_us: u64| -> anyhow::Result<()> {
+        eprintln!(
+            "latbench: raw ping-pong, {} wake-up, pong work {work_us} us, {} samples every {} us ...",
+            wake_name(wake),
+            a.samples,
+            a.period_us
+        );
+        let pp = pingpong::ping(wake, a.samples, a.warmup, period_ns, work_us)?;
+        m.raw.push((wake, work_us, pp));
+        Ok(())
+    };
+    let fly = |m: &mut Measured, spec: FlightSpec| -> anyhow::Result<()> {
+        if a.no_flights {
+            return Ok(());
+        }
+        eprintln!(
+            "latbench: real-time flight {} ({}) ...",
+            spec.name,
+            spec.describe()
+        );
+        m.flights.push(flights::fly(&spec, cosim, work)?);
+        Ok(())
+    };
+    let ct = |m: &mut Measured, name: &'static str, prio: Option<u32>, slack: bool| {
+        if a.no_cyclictest {
+            return;
+        }
+        eprintln!("latbench: {name} ...");
+        m.ct.push((name, cyclic::run(a.ct_loops, a.period_us, prio, slack)));
+    };
+    raw(&mut m, WakeMode::Busy, 0)?;
+    fly(
+        &mut m,
+        FlightSpec::cosim("rt-busy", WakeMode::Busy, "linear"),
+    )?;
+    raw(&mut m, WakeMode::Event, 0)?;
+    if a.pong_work_us > 0 {
+        raw(&mut m, WakeMode::Event, a.pong_work_us)?;
+    }
+    fly(
+        &mut m,
+        FlightSpec::cosim("rt-event", WakeMode::Event, "linear"),
+    )?;
+    ct(&mut m, CT_DEFAULT, None, false);
+    ct(&mut m, CT_SLACK, None, true);
+    if !a.no_qp_flight {
+        fly(&mut m, FlightSpec::cosim("rt-qp", WakeMode::Event, "qp"))?;
+    }
+    if !a.no_fifo {
+        fly(&mut m, FlightSpec::fifo("rt-fifo", 80, 50))?;
+        ct(&mut m, CT_FIFO, Some(80), true);
+    }
+    Ok(m)
+}
+
 fn bench(a: &BenchArgs) -> anyhow::Result<()> {
     let started = Instant::now();
     let work = a
@@ -143,49 +236,15 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
         text: String::new(),
     };
     r.push(&format!(
-        "# latbench run {}\n\nMachine: {}. Work folder: `{}`.\n\n",
+        "# latbench run {}\n\nCommand: `latbench {}`. Machine: {}. Work folder: `{}`.\n\n",
         flights::utc_now(),
+        std::env::args().skip(1).collect::<Vec<_>>().join(" "),
         machine_line(),
         work.display()
     ));
+    let m = measure(a, &cosim, &work)?;
 
-    // 1. Raw transport.
-    let period_ns = a.period_us * 1000;
-    let mut raw = Vec::new();
-    for wake in [WakeMode::Busy, WakeMode::Event] {
-        eprintln!(
-            "latbench: raw ping-pong, {} wake-up, {} samples every {} us ...",
-            wake_name(wake),
-            a.samples,
-            a.period_us
-        );
-        raw.push((wake, pingpong::ping(wake, a.samples, a.warmup, period_ns)?));
-    }
-
-    // Real flights.
-    let mut flown: Vec<Flight> = Vec::new();
-    if !a.no_flights {
-        let mut specs = vec![
-            FlightSpec::cosim("rt-busy", WakeMode::Busy, "linear"),
-            FlightSpec::cosim("rt-event", WakeMode::Event, "linear"),
-        ];
-        if !a.no_qp_flight {
-            specs.push(FlightSpec::cosim("rt-qp", WakeMode::Event, "qp"));
-        }
-        if !a.no_fifo {
-            specs.push(FlightSpec::fifo("rt-fifo", 80, 50));
-        }
-        for spec in &specs {
-            eprintln!(
-                "latbench: real-time flight {} ({}) ...",
-                spec.name,
-                spec.describe(&cosim)
-            );
-            flown.push(flights::fly(spec, &cosim, &work)?);
-        }
-    }
-
-    // Transport table.
+    // 1. Transport.
     let mut t = String::new();
     writeln!(
         t,
@@ -193,36 +252,40 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
     )?;
     writeln!(
         t,
-        "Raw: `latbench --samples {} --period-us {}` (ping = plant role, pong = guidance role, two processes, \
-         the project's `make_node`/`publisher_for`/`subscriber_for`/`open_notifier`/`open_listener`; \
-         receive stamp minus publish stamp, CLOCK_MONOTONIC; {} warm-up round trips dropped).  ",
+        "Raw: latbench's ping-pong, {} round trips every {} us after {} warm-up ones (ping = plant role, \
+         pong = guidance role, two processes; the project's `make_node`, `publisher_for`, `subscriber_for`, \
+         `open_notifier`, `open_listener`; receive stamp minus publish stamp, CLOCK_MONOTONIC; busy: \
+         ping polls between periods like the busy plant). \
+         Ours: `cosim run --clock realtime --wake busy|event --quiet` (built-in kT-0.90, linear), \
+         `summary.json` `latency_ns.state_to_guidance` and `.command_to_plant`, flown right after \
+         the raw run of the same mode.\n",
         a.samples, a.period_us, a.warmup
-    )?;
-    writeln!(
-        t,
-        "Ours: `cosim run --clock realtime --wake busy|event --quiet` (built-in kT-0.90 scenario, linear), \
-         `summary.json` `latency_ns.state_to_guidance` and `.command_to_plant`.\n"
     )?;
     writeln!(
         t,
         "| wake | leg | raw n | raw p50 | raw p99 | raw max | ours n | ours p50 | ours p99 | ours max | p50 ratio (goal <= 1.25) | p99 ratio (goal <= 1.5) |"
     )?;
     writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
-    for (wake, pp) in &raw {
-        let flight = flown
-            .iter()
-            .find(|f| f.spec.wake == *wake && f.spec.mode == "linear" && f.spec.fifo.is_none());
+    for (wake, work_us, pp) in &m.raw {
+        let flight = m.flight(match wake {
+            WakeMode::Busy => "rt-busy",
+            WakeMode::Event => "rt-event",
+        });
+        let mode = if *work_us > 0 {
+            format!("{} (pong computes {work_us} us first)", wake_name(*wake))
+        } else {
+            wake_name(*wake).to_string()
+        };
         for (leg, rawp, key) in [
             ("state->guidance", &pp.state_leg, "state_to_guidance"),
             ("command->plant", &pp.command_leg, "command_to_plant"),
         ] {
             let ours = flight.and_then(|f| f.latency(key));
-            write_transport_row(&mut t, wake_name(*wake), leg, rawp, ours.as_ref())?;
+            write_transport_row(&mut t, &mode, leg, rawp, ours.as_ref())?;
         }
         writeln!(
             t,
-            "| {} | raw round trip | {} | {} | {} | {} | | | | | | |",
-            wake_name(*wake),
+            "| {mode} | raw round trip | {} | {} | {} | {} | | | | | | |",
             pp.round_trip.count,
             fmt_ns(pp.round_trip.p50),
             fmt_ns(pp.round_trip.p99),
@@ -240,8 +303,10 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
     )?;
     writeln!(
         t,
-        "Ours: `ticks.csv` `wake_lateness_ns` (max(0, v), all ticks) of the flights above. \
-         cyclictest: per-sample ns from `-v -N`, {} loops at `-i {}`.\n",
+        "Ours: `ticks.csv` `wake_lateness_ns` (max(0, v), every tick) of the flights above. \
+         cyclictest: every sample in ns (`-v -N`), {} loops at `-i {}`, run right after the flight \
+         it is compared with. cyclictest's SCHED_OTHER floor is the timer-slack-1-ns row (the plant \
+         sets its slack to 1 ns).\n",
         a.ct_loops, a.period_us
     )?;
     writeln!(
@@ -249,42 +314,24 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
         "| configuration | command | n | p50 | p99 | max | ours p99 / cyclictest p99 (goal <= 1) |"
     )?;
     writeln!(t, "|---|---|---|---|---|---|---|")?;
-    let mut ct_other = None;
-    let mut ct_fifo = None;
-    if !a.no_cyclictest {
-        eprintln!("latbench: cyclictest, SCHED_OTHER, default timer slack ...");
-        let c = cyclic::run(a.ct_loops, a.period_us, None, false);
-        write_ct_row(&mut t, "cyclictest SCHED_OTHER, default timer slack", &c)?;
-        eprintln!("latbench: cyclictest, SCHED_OTHER, timer slack 1 ns ...");
-        let c1 = cyclic::run(a.ct_loops, a.period_us, None, true);
-        write_ct_row(
-            &mut t,
-            "cyclictest SCHED_OTHER, timer slack 1 ns (as the plant)",
-            &c1,
-        )?;
-        ct_other = c1.ok().map(|c| c.stats);
-        if !a.no_fifo {
-            eprintln!("latbench: cyclictest, SCHED_FIFO 80 ...");
-            let c = cyclic::run(a.ct_loops, a.period_us, Some(80), true);
-            write_ct_row(&mut t, "cyclictest SCHED_FIFO 80", &c)?;
-            ct_fifo = c.ok().map(|c| c.stats);
-        }
+    for (name, c) in &m.ct {
+        write_ct_row(&mut t, name, c)?;
     }
-    for f in &flown {
-        if f.spec.mode != "linear" && f.spec.fifo.is_none() {
+    for f in &m.flights {
+        if f.spec.mode != "linear" {
             continue;
         }
         let floor = if f.spec.fifo.is_some() {
-            ct_fifo
+            m.ct(CT_FIFO)
         } else {
-            ct_other
+            m.ct(CT_SLACK)
         };
         let l = &f.lateness;
         writeln!(
             t,
             "| plant, {} | `{}` | {} | {} | {} | {} | {} |",
             f.spec.name,
-            f.spec.describe(&cosim),
+            f.spec.describe(),
             l.count,
             fmt_ns(l.p50),
             fmt_ns(l.p99),
@@ -292,11 +339,11 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
             floor.map_or("-".to_string(), |c| ratio(l.p99, c.p99)),
         )?;
     }
-    for f in flown.iter().filter(|f| f.spec.fifo.is_some()) {
+    for f in m.flights.iter().filter(|f| f.spec.fifo.is_some()) {
         writeln!(
             t,
-            "\nSCHED_FIFO flight: plant refused options: {}; negative lateness ticks: {}; \
-             p99 lateness < 1 us: {}.",
+            "\nSCHED_FIFO flight: plant refused options: {}; ticks that woke early: {}; \
+             p99 lateness under 1 us: {}.",
             if f.refused.is_empty() {
                 "none (the OS allowed SCHED_FIFO 80)".to_string()
             } else {
@@ -320,7 +367,7 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
         "| flight | cycles | corrections | compute p50 | compute p99 | compute max | predict p50 | linearize p50 | solve p50 | solve p99 | deadline misses |"
     )?;
     writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|")?;
-    for f in &flown {
+    for f in &m.flights {
         let g = |k: &str| f.latency(k).unwrap_or_default();
         let (c, p, l, s) = (
             g("compute"),
@@ -365,6 +412,7 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
             b.secs.iter().copied().fold(f64::INFINITY, f64::min),
             b.secs.iter().copied().fold(0.0, f64::max),
         )?;
+        eprintln!("latbench: cosim table ...");
         match flights::table(&cosim, &work)? {
             Some((cmd, s)) => writeln!(t, "| paper table | `{cmd}` | 1 | {s:.3} s | | |")?,
             None => writeln!(

@@ -10,6 +10,10 @@
 //!
 //! The floor is deliberately the tightest loop iceoryx2 allows: busy mode polls `receive()`
 //! with one spin hint between polls; event mode blocks on the listener once, then drains.
+//! The CPU pattern is the flight's: in busy mode ping polls between periods as the busy plant
+//! does (two spinning processes on the machine), in event mode both sleep. Optionally pong
+//! spins `--work-us` before answering, as the guidance computes, so the ping's core is idle
+//! when the command arrives (what the plant sees in event mode).
 
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -35,6 +39,10 @@ pub struct PongArgs {
     /// busy or event.
     #[arg(long)]
     wake: WakeMode,
+    /// Spin this long after receiving each state before answering, us (the guidance's compute
+    /// time: the ping's core goes idle meanwhile, as the plant's does).
+    #[arg(long = "work-us", default_value_t = 0)]
+    work_us: u64,
 }
 
 /// What one ping-pong measured, ns.
@@ -73,13 +81,24 @@ fn wake_arg(w: WakeMode) -> &'static str {
     }
 }
 
-/// Runs ping here and pong in a child process; returns the legs of the `samples` round trips
-/// after `warmup` discarded ones.
-pub fn ping(wake: WakeMode, samples: u64, warmup: u64, period_ns: u64) -> anyhow::Result<PingPong> {
-    let run = validate_run_id(&format!("lb{}-pp-{}", std::process::id(), wake_arg(wake)))?;
+/// Runs ping here and pong in a child process (answering after `work_us` of spinning);
+/// returns the legs of the `samples` round trips after `warmup` discarded ones.
+pub fn ping(
+    wake: WakeMode,
+    samples: u64,
+    warmup: u64,
+    period_ns: u64,
+    work_us: u64,
+) -> anyhow::Result<PingPong> {
+    let run = validate_run_id(&format!(
+        "lb{}-pp-{}-{work_us}",
+        std::process::id(),
+        wake_arg(wake)
+    ))?;
     let _ = cleanup_run(&run);
     let mut child = Command::new(std::env::current_exe()?)
         .args(["pong", "--run-id", run.as_str(), "--wake", wake_arg(wake)])
+        .args(["--work-us", &work_us.to_string()])
         .stdin(Stdio::null())
         .spawn()
         .context("starting the pong child")?;
@@ -154,7 +173,15 @@ fn ping_loop(
     let mut rt = Vec::with_capacity(samples as usize);
     let t0 = now_ns() + period_ns;
     for i in 1..=total {
-        sleep_abs(t0 + (i - 1) * period_ns);
+        let next = t0 + (i - 1) * period_ns;
+        if wake == WakeMode::Busy {
+            // As the busy plant: poll until shortly before the tick, then sleep to it.
+            while now_ns() + 300_000 < next {
+                while commands.receive()?.is_some() {}
+                std::hint::spin_loop();
+            }
+        }
+        sleep_abs(next);
         state.seq = i;
         state.tick = i;
         state.t_s = i as f64 * 0.01;
@@ -235,6 +262,12 @@ pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
             got = true;
             if st.last == 1 {
                 return Ok(());
+            }
+            if a.work_us > 0 {
+                let until = t + a.work_us * 1000;
+                while now_ns() < until {
+                    std::hint::spin_loop();
+                }
             }
             cmd.seq += 1;
             cmd.answers_tick = st.tick;
