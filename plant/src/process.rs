@@ -219,10 +219,12 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         let deadline_ns = t0_ns + k * dt_ns;
         let (tick_start, lateness) = match r.clock {
             ClockMode::Realtime => {
-                // Until shortly before the tick, wait on the command event (or poll) and take
+                // Until the tick (less the spin), wait on the command event (or poll) and take
                 // commands as they arrive, so their receive stamps measure the transport, not
-                // the tick period; the last stretch is an absolute sleep (and optional spin).
-                let guard_ns = 300_000 + opt.spin_ns;
+                // the tick period. The event wait is a ppoll with a high-resolution timeout to
+                // 100 us before the deadline, the last stretch an absolute clock_nanosleep
+                // (measured here: its wake-up is tighter than ppoll's, p50 26 vs 62 us).
+                let guard_ns = 100_000 + opt.spin_ns;
                 loop {
                     let now = now_ns();
                     if now + guard_ns >= deadline_ns {
