@@ -545,7 +545,11 @@ impl Pmpc {
                 cand.u[k][1] += scale * z[2 * k + 1];
             }
             cand.tf_s = (self.profile.tf_s + scale * dtf_s).min(burnout);
-            if cand.is_valid() {
+            // A secondary step that commands past an actuator bound (at a node, or at the
+            // horizon's extrapolated ends) would not fly as predicted: the plant saturates.
+            // Only the primary step may do that (linear mode ignores bounds by design).
+            let flyable = !full || within_bounds(&self.grid, cand, &self.settings);
+            if flyable && cand.is_valid() {
                 let t = Instant::now();
                 let ok = predict(&self.grid, model, x0, cand, &mut self.trial);
                 outcome.timings.predict_ns += ns_since(t);
@@ -565,6 +569,17 @@ impl Pmpc {
         }
         Err(best)
     }
+}
+
+/// Whether every node value and the profile's values at the horizon's ends lie inside the
+/// actuator bounds (commanded angles).
+fn within_bounds(grid: &LgGrid, p: &ControlProfile, s: &PmpcSettings) -> bool {
+    let b = &s.bounds;
+    let inside = |u: [f64; 2]| (0..2).all(|c| u[c] >= b.u_min[c] && u[c] <= b.u_max[c]);
+    p.u.iter().all(|&u| inside(u))
+        && [-1.0, 1.0]
+            .iter()
+            .all(|&tau| inside(grid.eval_control(tau, &p.u)))
 }
 
 fn fallback_reason(e: &GuidanceError) -> FallbackReason {

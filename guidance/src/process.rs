@@ -79,13 +79,19 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     let mut newest_seq = 0u64;
     let mut newest_tick: Option<u64> = None;
     let mut plant_seen = false;
+    let mut finished_seen = false;
     loop {
+        if finished_seen {
+            break;
+        }
         // The newest guidance-tick state not answered yet, or the plant's last state; while
         // none comes, look every PLANT_CHECK_NS whether the plant is still alive.
         let wait_start = now_ns();
         let got = loop {
             let waited = now_ns().saturating_sub(wait_start);
-            let slice = PLANT_CHECK_NS.min(r.timeout_ns.saturating_sub(waited)).max(1);
+            let slice = PLANT_CHECK_NS
+                .min(r.timeout_ns.saturating_sub(waited))
+                .max(1);
             let seq_before = newest_seq;
             let got = wait_until(opt.wake, Some(&state_listener), slice, || {
                 let mut pick: Option<(StateSample, u64)> = None;
@@ -107,9 +113,13 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
                         pick = Some((st, t));
                     }
                 }
+                // A guidance-tick state that came with the final one is still answered (then
+                // the loop ends): whether both arrive in one drain depends on timing, and the
+                // commands must not (lockstep runs are deterministic).
+                finished_seen |= finished;
                 anyhow::Ok(match (pick, finished) {
-                    (_, true) => Some(None),
-                    (Some(p), false) => Some(Some(p)),
+                    (Some(p), _) => Some(Some(p)),
+                    (None, true) => Some(None),
                     (None, false) => None,
                 })
             })?;
@@ -206,6 +216,8 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
             rep.qp_iterations,
             max_node.to_degrees()
         )?;
+        // One write per cycle, after the command went out: a killed guidance loses no row.
+        csv.flush().context("guidance: writing commands.csv")?;
     }
     match csv.as_mut() {
         Some(w) => w.flush().context("guidance: writing commands.csv")?,
@@ -223,7 +235,10 @@ fn open_commands_csv(
     first_tick: u64,
 ) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
     let rejoin = first_tick > 0;
-    let fresh = !rejoin || std::fs::metadata(path).map(|m| m.len() == 0).unwrap_or(true);
+    let fresh = !rejoin
+        || std::fs::metadata(path)
+            .map(|m| m.len() == 0)
+            .unwrap_or(true);
     let file = std::fs::OpenOptions::new()
         .create(true)
         .write(true)

@@ -214,6 +214,23 @@ impl PeerWatch {
         why
     }
 
+    /// After the flight's last sample the guidance leaves (its node goes) by design: only a
+    /// dead node (a killed or crashed guidance) is recorded then.
+    fn check_after_end(&mut self, config: &Config, tick: Option<u64>) {
+        if self.guidance_down || !self.guidance_seen {
+            return;
+        }
+        if let Some([Liveness::Dead]) = liveness_of(config, [GUIDANCE_NODE]) {
+            self.guidance_down = true;
+            self.peers.guidance_outages += 1;
+            if self.peers.guidance_dead_at_tick.is_none() {
+                self.peers.guidance_dead_at_tick = tick;
+                self.peers.guidance_dead_detected_ns = Some(now_ns());
+                self.peers.guidance_dead_how = Some("node dead".to_owned());
+            }
+        }
+    }
+
     fn note(&self) -> Option<String> {
         self.guidance_down
             .then(|| "the guidance node is gone".to_owned())
@@ -365,7 +382,12 @@ impl Subscribers {
     fn drain(&self, rec: &mut Recorder, newest: &mut Newest) -> (u64, u64) {
         let parts = [
             drain_one(&self.state, rec, &mut newest.state, Recorder::on_state),
-            drain_one(&self.command, rec, &mut newest.command, Recorder::on_command),
+            drain_one(
+                &self.command,
+                rec,
+                &mut newest.command,
+                Recorder::on_command,
+            ),
             drain_one(&self.tick, rec, &mut newest.tick, Recorder::on_tick),
             drain_one(&self.cycle, rec, &mut newest.cycle, Recorder::on_cycle),
         ];
@@ -421,7 +443,12 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         }
         match end_at {
             Some(t) if now >= t => break Stop::Complete,
-            Some(_) => {}
+            Some(_) => {
+                if now >= next_liveness {
+                    next_liveness = now + cfg.liveness_period;
+                    watch.check_after_end(&config, rec.last_state.map(|s| s.tick));
+                }
+            }
             None => {
                 if now.duration_since(last_message) >= cfg.timeout {
                     break Stop::Timeout {

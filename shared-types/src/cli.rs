@@ -131,6 +131,30 @@ pub fn ensure_writable_dir(dir: &std::path::Path) -> Result<(), UsageError> {
     Ok(())
 }
 
+/// A multi-line message (a TOML parse error with its source snippet) on one line: the
+/// snippet's source line is kept in backquotes after the position (it names the key), the
+/// caret and gutter lines are dropped, the rest is joined with `: `.
+pub fn one_line(msg: &str) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for l in msg.lines().map(str::trim).filter(|l| !l.is_empty()) {
+        let digits = l.trim_start_matches(|c: char| c.is_ascii_digit());
+        if l.starts_with('|') {
+            continue;
+        }
+        if digits.len() < l.len() && digits.trim_start().starts_with('|') {
+            let src = digits.trim_start()[1..].trim();
+            if let Some(last) = parts.last_mut()
+                && !src.is_empty()
+            {
+                last.push_str(&format!(" (`{src}`)"));
+            }
+            continue;
+        }
+        parts.push(l.to_owned());
+    }
+    parts.join(": ")
+}
+
 /// A clap error on one line: its first paragraph (the error itself, the usage and the
 /// "For more information" hint dropped), plus clap's "a similar argument exists" tip, without
 /// the `error: ` prefix.

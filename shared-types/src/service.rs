@@ -568,9 +568,11 @@ fn clean_dead_nodes(run: &RunId, config: &Config) -> Result<CleanupReport, Servi
 
 /// Creates the node `name` of run `run`.
 ///
-/// First removes the stale resources of dead nodes of the run (a crashed predecessor's
-/// publisher would otherwise occupy one of the [`qos::MAX_PUBLISHERS`] slots), silently on
-/// success; then creates the node with [`run_config`].
+/// First refuses an unsafe iceoryx2 root ([`check_root_dir`]), sweeps the dead runs of other
+/// ids ([`sweep_dead_runs`], at most [`SWEEP_BUDGET`]), removes the stale resources of dead
+/// nodes of this run (a crashed predecessor's publisher would otherwise occupy one of the
+/// [`qos::MAX_PUBLISHERS`] slots), silently on success; then creates the node with
+/// [`run_config`] and makes the run's node-id counter owner-only (see the module docs).
 pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceError> {
     let config = run_config(run);
     let node_name = NodeName::new(name).map_err(|source| ServiceError::InvalidNodeName {

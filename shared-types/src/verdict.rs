@@ -34,6 +34,7 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
         Condition::Gamma => t.gamma_deg,
         Condition::Chi => t.chi_deg,
     };
+    let primaries_met = s.primary().iter().all(|&c| e.of(c).abs() <= tol(c));
     let mut out = Vec::new();
     for (priority, set) in [("primary", s.primary()), ("secondary", s.secondary())] {
         for c in set {
@@ -48,7 +49,7 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
                 reason: if met {
                     None
                 } else {
-                    reason(s, c, priority, miss)
+                    reason(s, c, priority, miss, primaries_met)
                 },
             });
         }
@@ -56,7 +57,13 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
     out
 }
 
-fn reason(s: &Scenario, c: Condition, priority: &str, miss: f64) -> Option<String> {
+fn reason(
+    s: &Scenario,
+    c: Condition,
+    priority: &str,
+    miss: f64,
+    primaries_met: bool,
+) -> Option<String> {
     let p = &s.perturbation;
     let stuck = |f: ActuatorFault| {
         matches!(
@@ -70,8 +77,13 @@ fn reason(s: &Scenario, c: Condition, priority: &str, miss: f64) -> Option<Strin
     if c == Condition::Lon && priority == "secondary" && p.k_t < 1.0 && miss > 0.0 {
         return Some(format!(
             "less thrust (kT = {}): the longer burn that the speed needs overflies the target \
-             longitude whatever the steering (design-math 6.1); the primary conditions were kept",
-            p.k_t
+             longitude whatever the steering (design-math 6.1){}",
+            p.k_t,
+            if primaries_met {
+                "; the primary conditions were kept"
+            } else {
+                ""
+            }
         ));
     }
     if stuck(p.alpha_fault) || stuck(p.beta_fault) {
@@ -81,10 +93,11 @@ fn reason(s: &Scenario, c: Condition, priority: &str, miss: f64) -> Option<Strin
                 .to_string(),
         );
     }
-    if priority == "secondary" {
+    if priority == "secondary" && primaries_met {
         return Some(
-            "pursued only with steps that keep the primary conditions; the steps it needed \
-             were too costly or too nonlinear before the secondary pursuit stopped"
+            "pursued only with steps that keep the primary conditions and command inside the \
+             actuator bounds; the steps it needed were too costly, too nonlinear or beyond the \
+             bounds before the secondary pursuit stopped"
                 .to_string(),
         );
     }

@@ -467,16 +467,15 @@ fn guidance_cycle_allocations_measured() {
 #[test]
 #[ignore = "the QP guidance cycle still allocates (Clarabel setup); run with --ignored once it is fixed"]
 fn guidance_cycle_allocates_nothing() {
-    for mode in [GuidanceMode::Qp] {
-        let c = fly_counted(mode, 0.90, 0);
-        print_counts(mode, 0.90, &c);
-        let (_, allocs, max) = totals(&c);
-        assert_eq!(
-            (allocs, max),
-            (0, 0),
-            "{mode:?}: allocations in steady cycles"
-        );
-    }
+    let mode = GuidanceMode::Qp;
+    let c = fly_counted(mode, 0.90, 0);
+    print_counts(mode, 0.90, &c);
+    let (_, allocs, max) = totals(&c);
+    assert_eq!(
+        (allocs, max),
+        (0, 0),
+        "{mode:?}: allocations in steady cycles"
+    );
 }
 
 /// The iceoryx2 hot path of the processes, per operation, in one process after a warm-up:

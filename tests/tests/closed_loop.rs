@@ -115,3 +115,9 @@ fn prediction_substeps_are_accurate_enough() {
         );
     }
 }
+
+#[test]
+fn thrust_plus_10_and_15_percent_linear() {
+    check_mode(1.10, 1.0, GuidanceMode::Linear);
+    check_mode(1.15, 1.0, GuidanceMode::Linear);
+}

@@ -10,7 +10,9 @@
 //! flown concurrently); every other test takes a few seconds. The real-time test holds
 //! [`CPU`] exclusively and the lockstep tests share it, so that lockstep bursts (which use
 //! both cores flat out for a fraction of a second) do not cause deadline misses in the
-//! real-time flights.
+//! real-time flights. The test that checks the monitor's counts holds it exclusively too:
+//! a lockstep flight does not wait for its monitor, which loses messages when it cannot
+//! keep up.
 
 mod common;
 

@@ -188,13 +188,6 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
             }
         }
     }
-    assert!(
-        failures.is_empty(),
-        "{} guided flight(s) short of what the paper's cases require:\n  {}",
-        failures.len(),
-        failures.join("\n  ")
-    );
-
     // Table 8: the reference from a zero guess, the same in every flight, |dh| < 1 m within
     // three corrections.
     let t8 = &table["table8"];
@@ -243,4 +236,12 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
             "data/paper-tables.json is an exact copy of the shared file"
         );
     }
+
+    // Checked last, so that the checks above ran whatever the verdicts.
+    assert!(
+        failures.is_empty(),
+        "{} guided flight(s) short of what the paper's cases require:\n  {}",
+        failures.len(),
+        failures.join("\n  ")
+    );
 }

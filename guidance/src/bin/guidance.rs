@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use guidance::driver::mission;
 use guidance::process::{GuidanceOptions, run_guidance};
 use guidance::report::{convergence_table, reference_json};
-use shared_types::cli::{RunArgs, ensure_writable_dir, parse_args};
+use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{Scenario, SolveMode};
 use shared_types::wait::WakeMode;
@@ -65,14 +65,14 @@ fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
     {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("guidance: --scenario: {e}");
+            eprintln!("guidance: --scenario: {}", one_line(&e.to_string()));
             return ExitCode::from(2);
         }
     };
     if let Some(dir) = &out
         && let Err(e) = ensure_writable_dir(dir)
     {
-        eprintln!("guidance: {e}");
+        eprintln!("guidance: {}", one_line(&e.to_string()));
         return ExitCode::from(2);
     }
     let m = match mission(&s) {
@@ -118,7 +118,7 @@ fn main() -> ExitCode {
     let resolved = match run.resolve() {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("guidance: {e}");
+            eprintln!("guidance: {}", one_line(&e.to_string()));
             return ExitCode::from(2);
         }
     };
@@ -133,6 +133,8 @@ fn main() -> ExitCode {
     let result = run_guidance(&resolved, &opt);
     // The node is gone now: the last process of the run to exit removes the run's files.
     let _ = shared_types::service::cleanup_run(&resolved.run);
+    // ...and what killed runs of other ids left behind (see `sweep_at_exit`).
+    let _ = shared_types::service::sweep_at_exit(&resolved.run);
     match result {
         Ok(t) => {
             eprintln!(

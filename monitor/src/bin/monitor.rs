@@ -11,7 +11,7 @@ use anyhow::Context as _;
 use clap::Parser;
 use monitor::live::{self, LiveConfig};
 use monitor::{RunInfo, Summary, report_text, write_outputs};
-use shared_types::cli::{RunArgs, clock_name, parse_args};
+use shared_types::cli::{RunArgs, clock_name, one_line, parse_args};
 use shared_types::scenario::ClockMode;
 
 /// Observes a run's plant and guidance over iceoryx2 and writes summary.json, hist/*.hgrm
@@ -36,7 +36,7 @@ fn main() -> ExitCode {
     let resolved = match cli.run.resolve() {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("monitor: {e}");
+            eprintln!("monitor: {}", one_line(&e.to_string()));
             return ExitCode::from(2);
         }
     };
@@ -57,7 +57,12 @@ fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
             r.scenario.plant.rate_hz,
         ));
     }
-    let outcome = live::run(&cfg).with_context(|| format!("cannot observe run {}", r.run))?;
+    let outcome = live::run(&cfg).with_context(|| format!("cannot observe run {}", r.run));
+    // The node is gone now: the last process of the run to exit removes the run's files.
+    let _ = shared_types::service::cleanup_run(&r.run);
+    // ...and what killed runs of other ids left behind (see `sweep_at_exit`).
+    let _ = shared_types::service::sweep_at_exit(&r.run);
+    let outcome = outcome?;
     if outcome.receive_errors > 0 {
         eprintln!(
             "monitor: warning: {} receive error(s) from iceoryx2",

@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use plant::process::{PlantOptions, run_plant};
-use shared_types::cli::{RunArgs, parse_args};
+use shared_types::cli::{RunArgs, one_line, parse_args};
 use shared_types::wait::WakeMode;
 
 /// The plant process: flies the vehicle on a fixed tick, applies the guidance's commands
@@ -53,7 +53,7 @@ fn main() -> ExitCode {
     let resolved = match args.run.resolve() {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("plant: {e}");
+            eprintln!("plant: {}", one_line(&e.to_string()));
             return ExitCode::from(2);
         }
     };
@@ -68,6 +68,8 @@ fn main() -> ExitCode {
     let result = run_plant(&resolved, &opt);
     // The node is gone now: the last process of the run to exit removes the run's files.
     let _ = shared_types::service::cleanup_run(&resolved.run);
+    // ...and what killed runs of other ids left behind (see `sweep_at_exit`).
+    let _ = shared_types::service::sweep_at_exit(&resolved.run);
     match result {
         Ok(s) => {
             eprintln!(

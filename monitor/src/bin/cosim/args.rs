@@ -722,6 +722,44 @@ mod tests {
     }
 
     #[test]
+    fn table_and_compare_flags() {
+        match parse(&["table", "--jobs", "3", "--out", "t"])
+            .unwrap()
+            .command
+        {
+            Command::Table(t) => {
+                assert_eq!(t.jobs, Some(3));
+                assert_eq!(t.out.as_deref(), Some(Path::new("t")));
+            }
+            other => panic!("{other:?}"),
+        }
+        match parse(&["compare", "--no-sweep"]).unwrap().command {
+            Command::Compare(c) => {
+                assert!(c.no_sweep);
+                assert_eq!(c.jobs, None);
+                assert!(c.sweep_duration_s.is_none());
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(jobs_or_cores(None) >= 1);
+        assert_eq!(jobs_or_cores(Some(5)), 5);
+        for sub in ["table", "compare"] {
+            for bad in ["0", "65", "two"] {
+                let e = parse(&[sub, "--jobs", bad]).expect_err(bad);
+                let line = clap_one_line(&e);
+                assert!(
+                    line.contains("--jobs") && line.contains("[1, 64]"),
+                    "{line}"
+                );
+            }
+        }
+        let e = parse(&["compare", "--sweep-duration-s", "0"]).unwrap_err();
+        assert!(clap_one_line(&e).contains("(0, 3600]"));
+        let e = parse(&["compare", "--no-sweep", "--sweep-duration-s", "5"]).unwrap_err();
+        assert!(clap_one_line(&e).contains("cannot be used"));
+    }
+
+    #[test]
     fn reference_and_help() {
         match parse(&["reference", "--out", "d"]).unwrap().command {
             Command::Reference(r) => {

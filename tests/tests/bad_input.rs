@@ -1,0 +1,445 @@
+//! Bad input (issue 5): a table of bad command lines and scenario files for `cosim`, `plant`,
+//! `guidance` and `monitor`. Each gives exactly one line on stderr naming the flag or the
+//! scenario key and what is allowed, exit status 2, and leaves no output folder behind (the
+//! `--out` folder does not exist afterwards when it did not before).
+//!
+//! Build the binaries first: `cargo build --release --workspace`.
+
+mod faultkit;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+use faultkit::*;
+
+/// Scenario files of the table: (file name, contents).
+const FILES: &[(&str, &str)] = &[
+    ("malformed.toml", "name = \"x\"\n[guidance\nnodes = 3\n"),
+    ("unknown-key.toml", "name = \"x\"\n[guidance]\nnodez = 3\n"),
+    ("nan.toml", "name = \"x\"\n[vehicle]\nthrust_n = nan\n"),
+    ("inf.toml", "[qp]\nslack_weight = inf\n"),
+    (
+        "inverted.toml",
+        "[actuator]\nalpha_min_deg = 10.0\nalpha_max_deg = -10.0\n",
+    ),
+    ("nodes1.toml", "[guidance]\nnodes = 1\n"),
+    ("nodes65.toml", "[guidance]\nnodes = 65\n"),
+    ("rate0.toml", "[plant]\nrate_hz = 0\n"),
+    ("rate-neg.toml", "[plant]\nrate_hz = -5\n"),
+    ("period0.toml", "[guidance]\nperiod_ticks = 0\n"),
+    ("deadline.toml", "[plant]\ndeadline_ticks = 20\n"),
+    ("qp-time0.toml", "[qp]\ntime_limit_s = 0.0\n"),
+    ("kt0.toml", "[perturbation]\nkT = 0.0\n"),
+    ("wrong-type.toml", "[guidance]\nnodes = \"ten\"\n"),
+    ("empty-primary.toml", "[guidance]\nprimary = []\n"),
+    (
+        "bad-condition.toml",
+        "[guidance]\nprimary = [\"h\", \"x\"]\n",
+    ),
+    ("neg-tolerance.toml", "[guidance.tolerances]\nh_m = -1.0\n"),
+];
+
+/// One bad input: the binary, its arguments (`{out}`: a fresh output folder that does not
+/// exist; `{dir}`: the scratch folder) and the substrings its one stderr line must hold.
+struct Case {
+    bin: &'static str,
+    args: &'static [&'static str],
+    expect: &'static [&'static str],
+}
+
+const fn case(
+    bin: &'static str,
+    args: &'static [&'static str],
+    expect: &'static [&'static str],
+) -> Case {
+    Case { bin, args, expect }
+}
+
+/// The common flags of a process run.
+macro_rules! run {
+    ($($a:expr),* $(,)?) => { &["--run-id", "bi-1", "--out", "{out}", $($a),*] };
+}
+
+const CASES: &[Case] = &[
+    // cosim
+    case("cosim", &["run", "--out", "{out}", "--bogus"], &["--bogus"]),
+    case("cosim", &["frobnicate"], &["frobnicate"]),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--rate-hz", "0"],
+        &["--rate-hz", "[1, 10000]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--rate-hz", "-5"],
+        &["--rate-hz", "[1, 10000]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--period-ticks", "0"],
+        &["--period-ticks", "[1, 1000]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--nodes", "1"],
+        &["--nodes", "[2, 64]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--nodes", "65"],
+        &["--nodes", "[2, 64]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--kT", "0"],
+        &["--kT", "(0, 3]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--kT", "nan"],
+        &["--kT", "(0, 3]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--timeout-s", "0"],
+        &["--timeout-s", "(0, 3600]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--deadline-ticks", "20"],
+        &["deadline_ticks", "[1, 10]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--run-id", "Bad_Id"],
+        &["--run-id", "[a-z0-9-]"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--mode", "fast"],
+        &["--mode", "linear, qp or unguided"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--clock", "sometimes"],
+        &["--clock", "lockstep or realtime"],
+    ),
+    case(
+        "cosim",
+        &[
+            "run",
+            "--out",
+            "{out}",
+            "--scenario",
+            "{dir}/malformed.toml",
+        ],
+        &["--scenario", "line 2", "`]`"],
+    ),
+    case(
+        "cosim",
+        &[
+            "run",
+            "--out",
+            "{out}",
+            "--scenario",
+            "{dir}/unknown-key.toml",
+        ],
+        &["nodez", "expected one of", "nodes"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--scenario", "{dir}/nan.toml"],
+        &["vehicle.thrust_n", "finite"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{out}", "--scenario", "{dir}/inverted.toml"],
+        &["actuator.alpha_min_deg", "less than"],
+    ),
+    case(
+        "cosim",
+        &["run", "--out", "{dir}/a-file/sub"],
+        &["--out", "Not a directory"],
+    ),
+    // plant
+    case("plant", &[], &["--run-id", "--out"]),
+    case(
+        "plant",
+        run!["--timeout-s", "0"],
+        &["--timeout-s", "(0, 3600]"],
+    ),
+    case(
+        "plant",
+        run!["--timeout-s", "-1"],
+        &["--timeout-s", "(0, 3600]"],
+    ),
+    case(
+        "plant",
+        run!["--start-timeout-s", "0"],
+        &["--start-timeout-s", "(0, 3600]"],
+    ),
+    case(
+        "plant",
+        run!["--fifo-priority", "100"],
+        &["--fifo-priority", "1..=99"],
+    ),
+    case(
+        "plant",
+        run!["--spin-us", "20000"],
+        &["--spin-us", "0..=10000"],
+    ),
+    case("plant", run!["--cpu", "5000"], &["--cpu", "0..=1023"]),
+    case(
+        "plant",
+        run!["--wake", "sometimes"],
+        &["--wake", "busy or event"],
+    ),
+    case(
+        "plant",
+        run!["--clock", "fast"],
+        &["--clock", "lockstep or realtime"],
+    ),
+    case(
+        "plant",
+        &["--run-id", "a_b", "--out", "{out}"],
+        &["--run-id", "[a-z0-9-]"],
+    ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/nan.toml"],
+        &["vehicle.thrust_n", "finite"],
+    ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/inf.toml"],
+        &["qp.slack_weight", "finite"],
+    ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/inverted.toml"],
+        &["actuator.alpha_min_deg", "less than"],
+    ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/rate0.toml"],
+        &["plant.rate_hz", "[1, 10000]"],
+    ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/rate-neg.toml"],
+        &["rate_hz = -5", "u32"],
+    ),
+    // guidance
+    case(
+        "guidance",
+        run!["--mode", "fast"],
+        &["--mode", "linear, qp or unguided"],
+    ),
+    case("guidance", run!["--bogus"], &["--bogus"]),
+    case(
+        "guidance",
+        &["--run-id", "", "--out", "{out}"],
+        &["--run-id", "empty", "1 to 32"],
+    ),
+    case(
+        "guidance",
+        &["--run-id", "bi-1", "--out", "{dir}/a-file"],
+        &["--out", "a-file"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/nodes1.toml"],
+        &["guidance.nodes", "[2, 64]"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/nodes65.toml"],
+        &["guidance.nodes", "[2, 64]"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/period0.toml"],
+        &["guidance.period_ticks", "[1, 1000]"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/deadline.toml"],
+        &["plant.deadline_ticks", "[1, 10]"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/qp-time0.toml"],
+        &["qp.time_limit_s", "(0, 10]"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/kt0.toml"],
+        &["perturbation.kT", "(0, 3]"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/empty-primary.toml"],
+        &["guidance.primary", "h, lon, lat, V, gamma, chi"],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/bad-condition.toml"],
+        &["guidance.primary", "`x`", "h, lon, lat, V, gamma, chi"],
+    ),
+    case(
+        "guidance",
+        &[
+            "reference",
+            "--scenario",
+            "{dir}/malformed.toml",
+            "--out",
+            "{out}",
+        ],
+        &["--scenario", "line 2"],
+    ),
+    // monitor
+    case("monitor", &["--out", "{out}"], &["--run-id"]),
+    case(
+        "monitor",
+        run!["--timeout-s", "inf"],
+        &["--timeout-s", "(0, 3600]"],
+    ),
+    case(
+        "monitor",
+        run!["--timeout-s", "4000"],
+        &["--timeout-s", "(0, 3600]"],
+    ),
+    case("monitor", run!["--quiet=yes"], &["--quiet"]),
+    case(
+        "monitor",
+        run!["--clock", "x"],
+        &["--clock", "lockstep or realtime"],
+    ),
+    case(
+        "monitor",
+        &[
+            "--run-id",
+            "aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa",
+            "--out",
+            "{out}",
+        ],
+        &["--run-id", "32"],
+    ),
+    case(
+        "monitor",
+        run!["--scenario", "{dir}/unknown-key.toml"],
+        &["nodez", "expected one of"],
+    ),
+    case(
+        "monitor",
+        run!["--scenario", "{dir}/wrong-type.toml"],
+        &["nodes = \"ten\"", "expected usize"],
+    ),
+    case(
+        "monitor",
+        run!["--scenario", "{dir}/missing.toml"],
+        &["--scenario", "missing.toml"],
+    ),
+    case(
+        "monitor",
+        run!["--scenario", "{dir}/neg-tolerance.toml"],
+        &["guidance.tolerances.h_m", "> 0"],
+    ),
+    case(
+        "monitor",
+        &["--run-id", "bi-1", "--out", "{dir}/a-file/sub"],
+        &["--out", "Not a directory"],
+    ),
+];
+
+#[test]
+fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
+    let s = Scratch::new("badinput");
+    for (name, body) in FILES {
+        std::fs::write(s.dir.join(name), body).unwrap();
+    }
+    std::fs::write(s.dir.join("a-file"), "not a folder\n").unwrap();
+    assert!(CASES.len() >= 30, "{} cases", CASES.len());
+    let dir = p(&s.dir).to_owned();
+    let mut failures = Vec::new();
+    for (i, c) in CASES.iter().enumerate() {
+        let out = s.dir.join(format!("out-{i}"));
+        let args: Vec<String> = c
+            .args
+            .iter()
+            .map(|a| a.replace("{out}", p(&out)).replace("{dir}", &dir))
+            .collect();
+        let before: Vec<String> = list(&s.dir);
+        let o = Command::new(bin(c.bin))
+            .args(&args)
+            .current_dir(&s.dir)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+        let lines: Vec<&str> = stderr.lines().collect();
+        let shown = format!("{} {}", c.bin, args.join(" "));
+        println!(
+            "[{:?}] {shown}\n      {}",
+            o.status.code(),
+            stderr.trim_end()
+        );
+        let mut problems = Vec::new();
+        if o.status.code() != Some(2) {
+            problems.push(format!("exit status {:?}, not 2", o.status.code()));
+        }
+        if lines.len() != 1 {
+            problems.push(format!("{} lines on stderr, not 1", lines.len()));
+        }
+        if !lines
+            .first()
+            .is_some_and(|l| l.starts_with(&format!("{}: ", c.bin)))
+        {
+            problems.push("the line does not start with the program name".into());
+        }
+        for e in c.expect {
+            if !stderr.contains(e) {
+                problems.push(format!("stderr does not name {e:?}"));
+            }
+        }
+        if stderr.contains("panicked") {
+            problems.push("panicked".into());
+        }
+        if out.exists() {
+            problems.push(format!("left {} behind", out.display()));
+        }
+        let after = list(&s.dir);
+        if after != before {
+            problems.push(format!(
+                "the scratch folder changed: {before:?} -> {after:?}"
+            ));
+        }
+        if !problems.is_empty() {
+            failures.push(format!(
+                "{shown}: {}\n    stderr: {stderr}",
+                problems.join("; ")
+            ));
+        }
+    }
+    // cosim's default output folder (runs/<id>) was never created either.
+    assert!(!s.dir.join("runs").exists());
+    println!("{} bad inputs checked", CASES.len());
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        CASES.len(),
+        failures.join("\n")
+    );
+}
+
+/// The names in a folder, sorted.
+fn list(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
