@@ -25,7 +25,7 @@ pub struct GuidanceOptions {
 }
 
 /// Header of `commands.csv`.
-pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg";
+pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds";
 
 /// Name of the plant's iceoryx2 node (see `plant::process`).
 pub const PLANT_NODE: &str = "plant";
@@ -74,6 +74,9 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     let config = run_config(&r.run);
 
     let period = u64::from(s.guidance.period_ticks.max(1));
+    let a = &s.actuator;
+    let bounds_min = [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()];
+    let bounds_max = [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()];
     let mut totals = GuidanceTotals::default();
     let mut last_answered: Option<u64> = None;
     let mut newest_seq = 0u64;
@@ -187,12 +190,20 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         totals.cycles += 1;
         totals.corrections += u64::from(rep.corrections);
         totals.fallbacks += u64::from(rep.status == 2);
-        let max_node = cmd.node_u[..cmd.n_nodes as usize]
+        let nodes = &cmd.node_u[..cmd.n_nodes as usize];
+        let max_node = nodes
             .iter()
             .fold(0.0_f64, |a, u| a.max(u[0].abs()).max(u[1].abs()));
+        // Commanded node values outside the actuator bounds (alpha and beta counted apart):
+        // the QP never produces one; the linear correction may.
+        let beyond = nodes
+            .iter()
+            .flat_map(|u| [(0, u[0]), (1, u[1])])
+            .filter(|&(c, v)| v < bounds_min[c] || v > bounds_max[c])
+            .count();
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             cmd.seq,
             cmd.answers_tick,
             state.t_s,
@@ -214,7 +225,8 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
             rep.linearize_ns,
             rep.solve_ns,
             rep.qp_iterations,
-            max_node.to_degrees()
+            max_node.to_degrees(),
+            beyond
         )?;
         // One write per cycle, after the command went out: a killed guidance loses no row.
         csv.flush().context("guidance: writing commands.csv")?;
