@@ -652,6 +652,46 @@ mod tests {
         (peak, rate, (z[NU * N] * s.t_ref).abs())
     }
 
+    /// From a profile inside its bounds, an active bound is never crossed: every node value
+    /// of U + dU stays inside, while the unbounded linear step of the same problem crosses it.
+    #[test]
+    fn from_a_profile_inside_the_bounds_the_qp_never_commands_beyond_them() {
+        let s = setup();
+        let (start, _, _) = extent(&s, &DVector::zeros(NU * N + 1));
+        let bounds = QpBounds {
+            u_min: [-20.0 * DEG, -20.0 * DEG],
+            u_max: [20.0 * DEG, 20.0 * DEG],
+            rate_max_rps: 20.0 * DEG,
+            dtf_max_s: 10.0,
+            ..QpBounds::default()
+        };
+        assert!(
+            start[0] < bounds.u_max[0] && start[1] < bounds.u_max[1],
+            "{start:?}"
+        );
+        let big = DPSI.map(|v| 20.0 * v);
+        for spec in [total_effort_all_six(), primary_secondary()] {
+            let (zc, qp) = both(&s, &spec, &big, &bounds);
+            let (peak_lin, _, _) = extent(&s, &zc);
+            assert!(
+                peak_lin[0] > bounds.u_max[0],
+                "the linear step must cross: {peak_lin:?}"
+            );
+            let qp = qp.unwrap();
+            assert!(qp.active_bounds > 0);
+            for k in 0..N {
+                for c in 0..NU {
+                    let v = s.profile.u[k][c] + qp.z[NU * k + c];
+                    assert!(
+                        v >= bounds.u_min[c] - 1e-8 && v <= bounds.u_max[c] + 1e-8,
+                        "node {k} axis {c}: {} deg",
+                        v / DEG
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn with_no_bound_active_the_qp_reproduces_the_linear_solve() {
         let s = setup();
