@@ -300,6 +300,16 @@ impl Pmpc {
             .fold(0.0, f64::max)
     }
 
+    /// The primary miss as a scaled 2-norm (each component an equivalent km): the Newton merit.
+    fn primary_merit(&self, d: &[f64; NC]) -> f64 {
+        self.settings
+            .primary
+            .iter()
+            .map(|&c| (d[c] / self.scaling.sx[c]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// One guidance cycle on a measurement: the paper's steps 1-6.
     pub fn cycle(&mut self, m: &Measurement) -> Result<CycleOutcome, GuidanceError> {
         if !(m.t_s.is_finite()
@@ -530,6 +540,7 @@ impl Pmpc {
             scale = self.settings.max_dtf_s / dtf_s.abs();
         }
         let burnout = self.burnout_time(t0, x0[MASS]);
+        let merit_before = self.primary_merit(&outcome.miss_after);
         let mut best = f64::INFINITY;
         for _ in 0..4 {
             let z = if full {
@@ -556,7 +567,14 @@ impl Pmpc {
                 if ok.is_ok() {
                     let after = miss(&self.target, &self.trial.xf);
                     let measure = self.primary_measure(&after);
-                    if measure < before.max(1.0) {
+                    // In QP mode the bounds may make the conditions unreachable (the slack
+                    // takes the rest): then the bounded step is the best there is, and it is
+                    // accepted when it lowers the scaled miss norm even if one condition's
+                    // tolerance-normalised miss does not fall.
+                    let qp_progress = self.settings.mode == SolveMode::Qp
+                        && before > 1.0
+                        && self.primary_merit(&after) < merit_before;
+                    if measure < before.max(1.0) || qp_progress {
                         std::mem::swap(&mut self.profile, &mut self.buf.cand);
                         std::mem::swap(&mut self.pred, &mut self.trial);
                         outcome.miss_after = after;
