@@ -360,16 +360,8 @@ fn fmt_factor(k: f64) -> String {
 /// Joins a multi-line message (toml's errors quote the offending line with a caret) into one
 /// line, leaving out the quoted source lines.
 pub fn one_line(msg: &str) -> String {
-    let snippet = |l: &str| {
-        let t = l.trim_start();
-        let digits = t.trim_start_matches(|c: char| c.is_ascii_digit());
-        t.starts_with('|') || (digits.len() < t.len() && digits.trim_start().starts_with('|'))
-    };
-    msg.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !snippet(l))
-        .collect::<Vec<_>>()
-        .join(": ")
+    // The shared helper keeps the TOML source line (so a bad value names its key).
+    shared_types::cli::one_line(msg)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -713,11 +705,11 @@ mod tests {
     }
 
     #[test]
-    fn one_line_drops_toml_snippets() {
+    fn one_line_keeps_the_toml_source_line_and_drops_the_markers() {
         let msg = "TOML parse error at line 3, column 1\n  |\n3 | bogus = 1\n  | ^^^^^\nunknown field `bogus`\n";
         assert_eq!(
             one_line(msg),
-            "TOML parse error at line 3, column 1: unknown field `bogus`"
+            "TOML parse error at line 3, column 1 (`bogus = 1`): unknown field `bogus`"
         );
     }
 
