@@ -129,6 +129,11 @@ struct CorrectionBuffers {
     cand: ControlProfile,
     /// The previous profile while it is re-sampled.
     remap: ControlProfile,
+    /// The QP's horizon ends: the Lagrange weights at tau = -1 and +1 are fixed by the grid,
+    /// so they are computed once; the times are set per call.
+    qp_ends: QpEnds,
+    /// Node times of the current horizon (QP rate rows).
+    node_t: Vec<f64>,
 }
 
 fn ns_since(t: Instant) -> u64 {
@@ -180,6 +185,18 @@ impl Pmpc {
             z_full: DVector::zeros(nz),
             cand: profile.clone(),
             remap: profile.clone(),
+            qp_ends: {
+                let mut e = QpEnds {
+                    w_start: vec![0.0; n],
+                    w_end: vec![0.0; n],
+                    t0_s: 0.0,
+                    tf_s: 0.0,
+                };
+                grid.lagrange_weights_at(-1.0, &mut e.w_start);
+                grid.lagrange_weights_at(1.0, &mut e.w_end);
+                e
+            },
+            node_t: vec![0.0; n],
         };
         Ok(Pmpc {
             buf,
@@ -411,16 +428,10 @@ impl Pmpc {
                     time_limit_s: s.qp_time_limit_s,
                     max_iter: s.qp_max_iter,
                 };
-                let node_t = self.profile.node_times(&self.grid);
-                let n = self.grid.n;
-                let mut ends = QpEnds {
-                    w_start: vec![0.0; n],
-                    w_end: vec![0.0; n],
-                    t0_s: self.profile.t0_s,
-                    tf_s: self.profile.tf_s,
-                };
-                self.grid.lagrange_weights_at(-1.0, &mut ends.w_start);
-                self.grid.lagrange_weights_at(1.0, &mut ends.w_end);
+                self.grid
+                    .node_times(self.profile.t0_s, self.profile.tf_s, &mut b.node_t);
+                b.qp_ends.t0_s = self.profile.t0_s;
+                b.qp_ends.tf_s = self.profile.tf_s;
                 let tq = Instant::now();
                 let step = solve_qp_with_ends(
                     spec,
@@ -429,10 +440,10 @@ impl Pmpc {
                     &b.z0,
                     dpsi,
                     &self.profile.u,
-                    &node_t,
+                    &b.node_t,
                     self.lin.t_ref_s,
                     &bounds,
-                    Some(&ends),
+                    Some(&b.qp_ends),
                 );
                 outcome.timings.qp_ns += ns_since(tq);
                 let step = step?;
