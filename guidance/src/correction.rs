@@ -733,7 +733,7 @@ pub fn miss(target: &shared_types::state::State, xf: &shared_types::state::State
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::linearize::linearize;
     use crate::predict::{Prediction, PredictionModel, predict};
@@ -755,17 +755,19 @@ mod tests {
         .to_state()
     }
 
-    struct Setup {
-        grid: LgGrid,
-        model: PredictionModel,
-        x0: State,
-        profile: ControlProfile,
-        scaling: Scaling,
-        pred: Prediction,
-        lin: LinearModel,
+    /// A realistic linear problem: Table 3's initial state, a smooth profile, its prediction
+    /// and linearisation (shared with the QP tests).
+    pub(crate) struct Setup {
+        pub(crate) grid: LgGrid,
+        pub(crate) model: PredictionModel,
+        pub(crate) x0: State,
+        pub(crate) profile: ControlProfile,
+        pub(crate) scaling: Scaling,
+        pub(crate) pred: Prediction,
+        pub(crate) lin: LinearModel,
     }
 
-    fn setup(n: usize) -> Setup {
+    pub(crate) fn setup(n: usize) -> Setup {
         let grid = LgGrid::new(n).unwrap();
         let model = PredictionModel::unbounded(Vehicle::default().nominal(), [1.0, 1.0], 400);
         let x0 = table3_initial();

@@ -529,30 +529,12 @@ mod tests {
     use super::*;
     use crate::correction::{SensitivityWorkspace, sensitivity, solve_condensed};
     use crate::gauss::LgGrid;
-    use crate::linearize::{LinearModel, linearize};
-    use crate::predict::{Prediction, PredictionModel, predict};
     use crate::profile::ControlProfile;
-    use crate::scaling::Scaling;
-    use shared_types::state::{State, StateDeg};
-    use shared_types::vehicle::Vehicle;
 
     const N: usize = 10;
     const DEG: f64 = std::f64::consts::PI / 180.0;
     /// Scaled misses whose linear step is a realistic correction (peak |U + dU| ~ 25 deg).
     const DPSI: [f64; NC] = [0.016, -0.006, 0.004, 0.03, -0.014, 0.008];
-
-    fn table3_initial() -> State {
-        StateDeg {
-            h_m: 118_640.0,
-            lon_deg: -0.00043,
-            lat_deg: 2.044,
-            v_mps: 5418.45,
-            gamma_deg: 9.4767,
-            chi_deg: -0.036473,
-            m_kg: 17_428.82,
-        }
-        .to_state()
-    }
 
     /// The problem of the correction tests: Table 3 initial state, a smooth profile, predicted,
     /// linearised, and its sensitivity.
@@ -565,27 +547,15 @@ mod tests {
     }
 
     fn setup() -> Setup {
-        let grid = LgGrid::new(N).unwrap();
-        let model = PredictionModel::unbounded(Vehicle::default().nominal(), [1.0, 1.0], 400);
-        let x0 = table3_initial();
-        let mut profile = ControlProfile::constant(N, 0.0, 46.0, [0.0, 0.0]);
-        for (k, u) in profile.u.iter_mut().enumerate() {
-            let tau = grid.tau[k];
-            *u = [0.15 - 0.1 * tau + 0.05 * tau * tau, -0.01 + 0.02 * tau];
-        }
-        let mut pred = Prediction::with_nodes(N);
-        predict(&grid, &model, &x0, &profile, &mut pred).unwrap();
-        let scaling = Scaling::at(&pred.xf);
-        let mut lin = LinearModel::with_nodes(N);
-        linearize(&model, &pred, &scaling, 23.0, &mut lin);
+        let base = crate::correction::tests::setup(N);
         let mut ws = SensitivityWorkspace::with_nodes(N);
-        sensitivity(&grid, &lin, &mut ws).unwrap();
-        let node_t = profile.node_times(&grid);
+        sensitivity(&base.grid, &base.lin, &mut ws).unwrap();
+        let node_t = base.profile.node_times(&base.grid);
         Setup {
-            grid,
-            profile,
+            t_ref: base.scaling.t_ref_s,
+            grid: base.grid,
+            profile: base.profile,
             node_t,
-            t_ref: scaling.t_ref_s,
             g: ws.g,
         }
     }
