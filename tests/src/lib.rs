@@ -2,6 +2,8 @@
 //! and guidance driver alternating, exactly as the processes do in lockstep), and utilities to
 //! spawn the real binaries.
 
+pub mod bins;
+
 use guidance::driver::{GuidanceDriver, Mission};
 use plant::model::PlantModel;
 use plant::schedule::Schedule;

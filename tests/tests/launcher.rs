@@ -1,8 +1,7 @@
 //! End-to-end tests of the `cosim` launcher with the real binaries over real iceoryx2.
 //!
-//! The binaries are looked up in the target folder of this test executable
-//! (`target/<profile>/deps/launcher-*` -> `target/<profile>/`); build them first:
-//! `cargo build --release -p plant -p guidance -p monitor`.
+//! The binaries come from [`tests::bins`], which builds them (once per test executable) from
+//! the current sources into this executable's target folder.
 //!
 //! Supervision cases use a copy of `cosim` in a scratch folder next to the real `plant` and
 //! `guidance` (symbolic links) and a stand-in `monitor` shell script whose behaviour the test
@@ -16,30 +15,7 @@ use std::time::{Duration, Instant};
 
 use shared_types::scenario::Scenario;
 use shared_types::service::{RunId, cleanup_run, run_resource_paths, validate_run_id};
-
-const BUILD_HINT: &str = "cargo build --release -p plant -p guidance -p monitor";
-
-/// The folder holding the workspace's binaries (the parent of this test's `deps`).
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("current_exe");
-    let deps = exe.parent().expect("deps folder");
-    deps.parent().expect("target profile folder").to_path_buf()
-}
-
-/// A built binary; panics with the build command when it is missing.
-fn bin(name: &str) -> PathBuf {
-    let p = bin_dir().join(name);
-    assert!(
-        p.is_file(),
-        "{} is not built; build the binaries first: {BUILD_HINT}",
-        p.display()
-    );
-    p
-}
-
-fn monitor_built() -> bool {
-    bin_dir().join("monitor").is_file()
-}
+use tests::bins::bin;
 
 /// `t<pid>-<tag>`.
 fn run_id(tag: &str) -> RunId {
@@ -206,23 +182,7 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
         "--out",
         p(&out),
     ];
-    let with_monitor = monitor_built();
-    let ran = if with_monitor {
-        cosim(&args)
-    } else {
-        eprintln!(
-            "NOTE: the monitor binary is not built: flying with a stand-in monitor and \
-             skipping the summary.json check (build it: {BUILD_HINT})"
-        );
-        let bins = s.stub_bins();
-        run_with(
-            &bins.join("cosim"),
-            &args,
-            &[("COSIM_TEST_MONITOR", "exit 0")],
-            Duration::from_secs(120),
-            |_| {},
-        )
-    };
+    let ran = cosim(&args);
     assert!(ran.status.success(), "{}", ran.show());
     assert_eq!(
         ran.stdout.lines().last(),
@@ -231,7 +191,7 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
         ran.show()
     );
 
-    let mut files = vec![
+    let files = [
         "trajectory.csv",
         "plant.json",
         "commands.csv",
@@ -240,10 +200,8 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
         "plant.log",
         "guidance.log",
         "monitor.log",
+        "summary.json",
     ];
-    if with_monitor {
-        files.push("summary.json");
-    }
     for f in files {
         let path = out.join(f);
         assert!(path.is_file(), "{} missing\n{}", path.display(), ran.show());
@@ -271,15 +229,13 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
         serde_json::from_str(&fs::read_to_string(out.join("plant.json")).unwrap()).unwrap();
     assert_eq!(plant["complete"], true, "{plant}");
 
-    if with_monitor {
-        let summary: serde_json::Value =
-            serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-        assert_eq!(summary["run_id"], run.as_str(), "{summary}");
-        assert_eq!(summary["complete"], true, "{summary}");
-        assert_eq!(summary["scenario"], "kT-0.90", "{summary}");
-        assert_eq!(summary["clock"], "lockstep", "{summary}");
-        assert_eq!(summary["mode"], "linear", "{summary}");
-    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["run_id"], run.as_str(), "{summary}");
+    assert_eq!(summary["complete"], true, "{summary}");
+    assert_eq!(summary["scenario"], "kT-0.90", "{summary}");
+    assert_eq!(summary["clock"], "lockstep", "{summary}");
+    assert_eq!(summary["mode"], "linear", "{summary}");
 
     // (c) Nothing of the run stays in /dev/shm or /tmp/iceoryx2.
     assert_no_leftovers(&run);
@@ -502,10 +458,6 @@ fn a_stuck_child_is_stopped() {
 /// cleaned up and the launcher exits 130.
 #[test]
 fn sigint_stops_the_run_with_130() {
-    if !monitor_built() {
-        eprintln!("NOTE: monitor not built, skipping ({BUILD_HINT})");
-        return;
-    }
     let mut s = Scratch::new("int");
     let run = s.run("int");
     let out = s.dir.join("out");

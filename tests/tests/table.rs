@@ -2,9 +2,8 @@
 //! Tables 4-7 and Table 8 from their reference, checked against the paper's own figures in
 //! `data/paper-tables.json`.
 //!
-//! The binaries are looked up in the target folder of this test executable
-//! (`target/<profile>/deps/table-*` -> `target/<profile>/`); build them first:
-//! `cargo build --release -p plant -p guidance -p monitor`.
+//! The binaries come from [`tests::bins`], which builds them (once per test executable) from
+//! the current sources into this executable's target folder.
 
 use std::fs;
 use std::io::Read;
@@ -14,17 +13,10 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 use shared_types::service::{cleanup_run, validate_run_id};
+use tests::bins::bin;
 
-const BUILD_HINT: &str = "cargo build --release -p plant -p guidance -p monitor";
 /// `cosim table --jobs 2` takes ~30 s on two cores; it is stopped after this.
 const LIMIT: Duration = Duration::from_secs(300);
-
-/// The folder holding the workspace's binaries (the parent of this test's `deps`).
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("current_exe");
-    let deps = exe.parent().expect("deps folder");
-    deps.parent().expect("target profile folder").to_path_buf()
-}
 
 /// A scratch folder: on drop (also when the test fails) the iceoryx2 files of every run
 /// whose id a case folder recorded are cleaned up (each `cosim run` cleans its own; this
@@ -103,13 +95,7 @@ fn f(v: &Value) -> f64 {
 
 #[test]
 fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
-    let cosim = bin_dir().join("cosim");
-    for name in ["cosim", "monitor", "guidance", "plant"] {
-        assert!(
-            bin_dir().join(name).is_file(),
-            "{name} is not built; build the binaries first: {BUILD_HINT}"
-        );
-    }
+    let cosim = bin("cosim");
     let scratch = Scratch::new("table");
     let out = scratch.dir.join("table");
     let out_s = out.to_str().unwrap();

@@ -3,9 +3,8 @@
 //! runs' iceoryx2 files on drop, child processes that are killed on drop, and readers for the
 //! run folder's files.
 //!
-//! The binaries are looked up in the target folder of the test executable
-//! (`target/<profile>/deps/<test>-*` -> `target/<profile>/`); build them first with
-//! `cargo build --release --workspace`.
+//! The binaries come from [`tests::bins`], which builds them (once per test executable) from
+//! the current sources into this executable's target folder.
 
 #![allow(dead_code)]
 
@@ -15,26 +14,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use shared_types::service::{RunId, cleanup_run, run_resource_paths, validate_run_id};
-
-pub const BUILD_HINT: &str = "cargo build --release --workspace";
-
-/// The folder holding the workspace's binaries (the parent of this test's `deps`).
-pub fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("current_exe");
-    let deps = exe.parent().expect("deps folder");
-    deps.parent().expect("target profile folder").to_path_buf()
-}
-
-/// A built binary; panics with the build command when it is missing.
-pub fn bin(name: &str) -> PathBuf {
-    let p = bin_dir().join(name);
-    assert!(
-        p.is_file(),
-        "{} is not built; build the binaries first: {BUILD_HINT}",
-        p.display()
-    );
-    p
-}
+pub use tests::bins::bin;
 
 /// The repository's documented thrust-loss scenario file (`scenarios/kT-0.90.toml`), for
 /// processes started by hand (which default to the nominal scenario).
@@ -129,7 +109,7 @@ impl Done {
 }
 
 impl Proc {
-    /// Starts binary `exe` (a name in [`bin_dir`]) with `args`; `name` (unique within `dir`)
+    /// Starts binary `exe` (a binary name, see [`bin`]) with `args`; `name` (unique within `dir`)
     /// names its output files `dir/<name>.stdout` and `dir/<name>.stderr`.
     pub fn spawn(exe: &str, name: &str, args: &[&str], dir: &Path) -> Proc {
         let stdout = dir.join(format!("{name}.stdout"));

@@ -3,9 +3,8 @@
 //! cleaned up on drop, children killed on drop, scenario files, and readers for the run
 //! folder's files.
 //!
-//! The binaries are looked up in the target folder of the test executable
-//! (`target/<profile>/deps/<test>-*` -> `target/<profile>/`); build them first with
-//! `cargo build --release --workspace`.
+//! The binaries come from [`tests::bins`], which builds them (once per test executable) from
+//! the current sources into this executable's target folder.
 
 #![allow(dead_code)]
 
@@ -18,26 +17,7 @@ use std::time::{Duration, Instant};
 use shared_types::service::{
     Liveness, RunId, cleanup_run, liveness_of, run_config, run_resource_paths, validate_run_id,
 };
-
-pub const BUILD_HINT: &str = "cargo build --release --workspace";
-
-/// The folder holding the workspace's binaries (the parent of this test's `deps`).
-pub fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("current_exe");
-    let deps = exe.parent().expect("deps folder");
-    deps.parent().expect("target profile folder").to_path_buf()
-}
-
-/// A built binary; panics with the build command when it is missing.
-pub fn bin(name: &str) -> PathBuf {
-    let p = bin_dir().join(name);
-    assert!(
-        p.is_file(),
-        "{} is not built; build the binaries first: {BUILD_HINT}",
-        p.display()
-    );
-    p
-}
+pub use tests::bins::bin;
 
 /// `t<pid>-<tag>`.
 pub fn run_id(tag: &str) -> RunId {
