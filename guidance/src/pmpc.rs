@@ -103,6 +103,8 @@ pub struct Pmpc {
     scaling: Scaling,
     kt_est: f64,
     kc_est: [f64; 2],
+    /// Time and angles of the previous measurement, to tell a rate-limited actuator.
+    last_flown: Option<(f64, Control)>,
     pred: Prediction,
     trial: Prediction,
     lin: LinearModel,
@@ -206,6 +208,7 @@ impl Pmpc {
             target,
             kt_est: 1.0,
             kc_est: [1.0, 1.0],
+            last_flown: None,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
             lin: LinearModel::with_nodes(n),
@@ -252,6 +255,8 @@ impl Pmpc {
             substeps: self.settings.substeps,
             u_min: self.settings.bounds.u_min,
             u_max: self.settings.bounds.u_max,
+            rate_max_rps: self.settings.bounds.rate_max_rps,
+            flown_start: self.last_flown.map(|(_, u)| u),
         }
     }
 
@@ -283,12 +288,25 @@ impl Pmpc {
             }
         }
         if s.estimate_effectiveness {
-            // Per axis, only where the commanded angle makes the ratio observable, kept in a
-            // sane range (a pooled estimate collapses under lock-in-place or hard-over).
+            // Per axis, only where the ratio flown/commanded is the effectiveness: the command
+            // is large enough to observe it, and the actuator follows it freely. A flown angle
+            // at a bound or moving at the rate limit says nothing about kc, and taking it
+            // anyway biases the estimate toward bound/command, which then hides the
+            // saturation from the prediction and lets the command run away (kc 1.25 with kT
+            // 1.10 did exactly that). Kept in a sane range (a pooled estimate collapses under
+            // lock-in-place or hard-over).
             let u_cmd = self.profile.eval(&self.grid, m.t_s);
+            let b = &s.bounds;
+            let margin = 0.1_f64.to_radians();
             for c in 0..2 {
-                if u_cmd[c].abs() > 0.5_f64.to_radians() {
-                    let k = m.u_flown[c] / u_cmd[c];
+                let flown = m.u_flown[c];
+                let at_bound = flown <= b.u_min[c] + margin || flown >= b.u_max[c] - margin;
+                let rate_limited = self.last_flown.is_some_and(|(t0, u0)| {
+                    let dt = m.t_s - t0;
+                    dt > 0.0 && (flown - u0[c]).abs() >= 0.9 * b.rate_max_rps * dt
+                });
+                if u_cmd[c].abs() > 0.5_f64.to_radians() && !at_bound && !rate_limited {
+                    let k = flown / u_cmd[c];
                     if k.is_finite() {
                         let k = k.clamp(0.2, 3.0);
                         self.kc_est[c] += 0.5 * (k - self.kc_est[c]);
@@ -296,6 +314,7 @@ impl Pmpc {
                 }
             }
         }
+        self.last_flown = Some((m.t_s, m.u_flown));
     }
 
     /// Latest cut-off the propellant allows from mass `m_kg` at time `t_s`.
@@ -353,6 +372,13 @@ impl Pmpc {
             self.buf
                 .remap
                 .remap_into(&self.grid, m.t_s, tf, &mut self.profile);
+        }
+        if self.settings.mode == SolveMode::Qp {
+            // Re-sampling a bounded profile onto the shorter horizon can overshoot a bound at
+            // a node (the polynomial between the old nodes is not bounded). The QP mode never
+            // commands a node beyond a bound, so the node is put back on it, before the
+            // prediction, which then flies what will be commanded.
+            clip_nodes(&mut self.profile, &self.settings);
         }
         let model = self.model();
         let t = Instant::now();
@@ -567,6 +593,11 @@ impl Pmpc {
                 cand.u[k][1] += scale * z[2 * k + 1];
             }
             cand.tf_s = (self.profile.tf_s + scale * dtf_s).min(burnout);
+            if self.settings.mode == SolveMode::Qp {
+                // The interior-point solution meets the bounds to the solver's tolerance; a
+                // hair beyond is still beyond.
+                clip_nodes(cand, &self.settings);
+            }
             // A secondary step that commands past an actuator bound (at a node, or at the
             // horizon's extrapolated ends) would not fly as predicted: the plant saturates.
             // Only the primary step may do that (linear mode ignores bounds by design).
@@ -609,6 +640,16 @@ fn within_bounds(grid: &LgGrid, p: &ControlProfile, s: &PmpcSettings) -> bool {
         && [-1.0, 1.0]
             .iter()
             .all(|&tau| inside(grid.eval_control(tau, &p.u)))
+}
+
+/// Puts every node value inside the actuator bounds.
+fn clip_nodes(p: &mut ControlProfile, s: &PmpcSettings) {
+    let b = &s.bounds;
+    for u in p.u.iter_mut() {
+        for c in 0..2 {
+            u[c] = u[c].clamp(b.u_min[c], b.u_max[c]);
+        }
+    }
 }
 
 fn fallback_reason(e: &GuidanceError) -> FallbackReason {

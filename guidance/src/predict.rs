@@ -24,6 +24,13 @@ pub struct PredictionModel {
     pub u_min: [f64; 2],
     /// Actuator upper bounds, rad.
     pub u_max: [f64; 2],
+    /// Actuator rate limit, rad/s (`INFINITY`: none).
+    pub rate_max_rps: f64,
+    /// Angles flown at the start of the horizon, when known: with a finite rate limit the
+    /// prediction then flies the actuator as the plant does, moving from here toward the
+    /// commanded angles at most `rate_max_rps`. Without it the flown angles follow the
+    /// command at once.
+    pub flown_start: Option<Control>,
 }
 
 impl PredictionModel {
@@ -51,6 +58,16 @@ impl PredictionModel {
         g
     }
 
+    /// `from` moved toward `to` by at most the rate limit over `dt_s`.
+    #[inline]
+    fn rate_limited(&self, from: &Control, to: &Control, dt_s: f64) -> Control {
+        let d = self.rate_max_rps * dt_s;
+        Control::new(
+            from[0] + (to[0] - from[0]).clamp(-d, d),
+            from[1] + (to[1] - from[1]).clamp(-d, d),
+        )
+    }
+
     /// A model with no actuator bounds.
     pub fn unbounded(propulsion: Propulsion, kc: [f64; 2], substeps: usize) -> PredictionModel {
         PredictionModel {
@@ -59,6 +76,8 @@ impl PredictionModel {
             substeps,
             u_min: [f64::NEG_INFINITY; 2],
             u_max: [f64::INFINITY; 2],
+            rate_max_rps: f64::INFINITY,
+            flown_start: None,
         }
     }
 }
@@ -165,6 +184,12 @@ pub fn predict(
     let substeps = model.substeps.max(1);
     out.ensure_basis(grid, substeps);
     let f = |x: &State, u: &Control| derivative(x, &model.effective(u), &model.propulsion);
+    // The plant's actuator lags a command that moves faster than its rate limit; the last
+    // seconds of a flight, where the profile's end steepens, are where that matters. The
+    // flown angles are then a state of the prediction: at the stage points of each RK4 step
+    // they move toward the effective command at most the rate limit allows.
+    let mut flown = model.flown_start.filter(|_| model.rate_max_rps.is_finite());
+    let g = |x: &State, uf: &Control| derivative(x, uf, &model.propulsion);
     let mut x = *x0;
     let mut tau_prev = -1.0;
     let mut idx = 0;
@@ -176,10 +201,21 @@ pub fn predict(
             let u0 = stage_control(&out.basis, idx, &profile.u);
             let um = stage_control(&out.basis, idx + 1, &profile.u);
             let u1 = stage_control(&out.basis, idx + 2, &profile.u);
-            let k1 = f(&x, &u0);
-            let k2 = f(&(x + k1 * (0.5 * dt)), &um);
-            let k3 = f(&(x + k2 * (0.5 * dt)), &um);
-            let k4 = f(&(x + k3 * dt), &u1);
+            let (k1, k2, k3, k4);
+            if let Some(a0) = flown {
+                let am = model.rate_limited(&a0, &model.effective(&um), 0.5 * dt);
+                let a1 = model.rate_limited(&am, &model.effective(&u1), 0.5 * dt);
+                k1 = g(&x, &a0);
+                k2 = g(&(x + k1 * (0.5 * dt)), &am);
+                k3 = g(&(x + k2 * (0.5 * dt)), &am);
+                k4 = g(&(x + k3 * dt), &a1);
+                flown = Some(a1);
+            } else {
+                k1 = f(&x, &u0);
+                k2 = f(&(x + k1 * (0.5 * dt)), &um);
+                k3 = f(&(x + k2 * (0.5 * dt)), &um);
+                k4 = f(&(x + k3 * dt), &u1);
+            }
             x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
             idx += 2;
         }
@@ -198,4 +234,103 @@ pub fn predict(
     }
     out.xf = x;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::rk4::rk4_step;
+    use shared_types::state::StateDeg;
+    use shared_types::vehicle::Vehicle;
+
+    fn x0() -> State {
+        StateDeg {
+            h_m: 118_640.0,
+            lon_deg: -0.00043,
+            lat_deg: 2.044,
+            v_mps: 5418.45,
+            gamma_deg: 9.4767,
+            chi_deg: -0.036473,
+            m_kg: 17_428.82,
+        }
+        .to_state()
+    }
+
+    fn run(model: &PredictionModel, profile: &ControlProfile) -> State {
+        let grid = LgGrid::new(profile.u.len()).unwrap();
+        let mut out = Prediction::with_nodes(grid.n);
+        predict(&grid, model, &x0(), profile, &mut out).unwrap();
+        out.xf
+    }
+
+    fn model(rate_max_rps: f64, flown_start: Option<Control>) -> PredictionModel {
+        PredictionModel {
+            rate_max_rps,
+            flown_start,
+            ..PredictionModel::unbounded(Vehicle::default().nominal(), [1.0, 1.0], 64)
+        }
+    }
+
+    /// Without a finite rate limit the flown-angle state is not used at all: bit-identical.
+    #[test]
+    fn an_infinite_rate_limit_changes_nothing() {
+        let p = ControlProfile::constant(10, 0.0, 46.0, [0.3, -0.05]);
+        let free = run(&model(f64::INFINITY, None), &p);
+        let with_start = run(&model(f64::INFINITY, Some(Control::new(0.0, 0.0))), &p);
+        assert_eq!(free, with_start);
+    }
+
+    /// A command the actuator can follow (it starts there, the profile is constant) flies
+    /// as if there were no limit.
+    #[test]
+    fn a_followable_command_flies_as_without_the_limit() {
+        let p = ControlProfile::constant(10, 0.0, 46.0, [0.3, -0.05]);
+        let free = run(&model(f64::INFINITY, None), &p);
+        let limited = run(&model(0.35, Some(Control::new(0.3, -0.05))), &p);
+        for i in 0..7 {
+            let rel = (limited[i] - free[i]).abs() / free[i].abs().max(1e-3);
+            assert!(rel < 1e-12, "state {i}: {} vs {}", limited[i], free[i]);
+        }
+    }
+
+    /// A step command from rest: the flown angle ramps at the rate limit. Checked against an
+    /// independent fine RK4 integration of the same ramp, u(t) = min(rate t, u_cmd); and the
+    /// ramp must matter (the unlimited prediction is far off).
+    #[test]
+    fn a_step_command_ramps_at_the_rate_limit() {
+        let (u_cmd, rate, tf) = (0.3_f64, 20.0_f64.to_radians(), 46.0);
+        let p = ControlProfile::constant(10, 0.0, tf, [u_cmd, 0.0]);
+        let m = model(rate, Some(Control::new(0.0, 0.0)));
+        let limited = run(&m, &p);
+        let free = run(&model(f64::INFINITY, None), &p);
+        let steps = 46_000;
+        let dt = tf / steps as f64;
+        let mut x = x0();
+        for i in 0..steps {
+            let t = i as f64 * dt;
+            x = rk4_step(
+                |s: f64, x: &State| {
+                    let u = Control::new((rate * s).min(u_cmd), 0.0);
+                    derivative(x, &u, &m.propulsion)
+                },
+                t,
+                &x,
+                dt,
+            );
+        }
+        let (dh, dh_free) = ((limited[0] - x[0]).abs(), (free[0] - x[0]).abs());
+        let (dv, dv_free) = ((limited[3] - x[3]).abs(), (free[3] - x[3]).abs());
+        assert!(
+            dh < 2.0 && dv < 0.02,
+            "limited vs fine: dh {dh} m, dV {dv} m/s"
+        );
+        assert!(
+            dh_free > 20.0 * dh,
+            "the ramp must matter: {dh_free} vs {dh}"
+        );
+        assert!(
+            dv_free > 5.0 * dv,
+            "the ramp must matter: {dv_free} vs {dv}"
+        );
+    }
 }

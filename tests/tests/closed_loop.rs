@@ -121,3 +121,13 @@ fn thrust_plus_10_and_15_percent_linear() {
     check_mode(1.10, 1.0, GuidanceMode::Linear);
     check_mode(1.15, 1.0, GuidanceMode::Linear);
 }
+
+/// Table 6's (kc 1.25, kT 1.10), both modes: the flown angle reaches the actuator bound, and
+/// late in the burn the profile moves faster than the actuator's rate limit. Two faults
+/// used to make it miss V by 0.3-4 m/s: effectiveness samples taken at a bound (flown/commanded
+/// = bound/commanded biased kc low, hid the saturation and let the command run to 246 deg),
+/// and a prediction that ignored the rate limit. Both are asserted away here.
+#[test]
+fn more_effectiveness_and_thrust_meets_every_primary_condition() {
+    check(1.10, 1.25);
+}

@@ -129,14 +129,26 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "table.csv: header + one row per case x mode"
     );
 
-    // Every guided flight of Table 4 with kT >= 1 and of Table 5 meets at least its primary
-    // conditions. All failures are collected, with their numbers, before asserting.
+    // Every guided flight meets at least its primary conditions, except a QP flight that the
+    // actuator bounds rule out, which must say so (`flight_reason` "bound-limited"); the QP
+    // never commands a node value beyond a bound. All failures are collected, with their
+    // numbers, before asserting.
     let guided = |c: &&Value| c["mode"] == "linear" || c["mode"] == "qp";
     let mut failures = Vec::new();
     for c in cases.iter().filter(guided) {
-        let table_no = c["table"].as_u64().unwrap();
-        let must_meet_primary = (table_no == 4 && f(&c["kT"]) >= 1.0) || table_no == 5;
         let verdict = c["verdict"].as_str().unwrap_or("none");
+        let bound_limited = c["mode"] == "qp"
+            && c["flight_reason"]
+                .as_str()
+                .is_some_and(|r| r.starts_with("bound-limited"));
+        let must_meet_primary = !bound_limited;
+        if c["mode"] == "qp" && c["nodes_beyond_bounds"].as_u64() != Some(0) {
+            failures.push(format!(
+                "{}: the QP commanded {} node values beyond the bounds",
+                c["id"].as_str().unwrap(),
+                c["nodes_beyond_bounds"]
+            ));
+        }
         if must_meet_primary && verdict != "met" && verdict != "primary met" {
             let unmet: Vec<String> = c["unmet"]
                 .as_array()

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use serde_json::Value;
 use shared_types::cli::clock_name;
-use shared_types::scenario::{ClockMode, Scenario};
+use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
 use shared_types::state::TerminalErrors;
 use shared_types::verdict::{ConditionOutcome, judge};
 
@@ -323,6 +323,9 @@ pub struct CommandStats {
     /// Node values beyond the bounds, summed over the cycles, when `commands.csv` has a
     /// `nodes_beyond_bounds` column (`None` otherwise).
     pub nodes_beyond_bounds: Option<u64>,
+    /// Cycles that commanded at least one node value on a bound, when `commands.csv` has a
+    /// `nodes_at_bounds` column (`None` otherwise).
+    pub cycles_at_bounds: Option<u64>,
 }
 
 /// What `ticks.csv` says about deadlines and saturation.
@@ -458,9 +461,11 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
     let (header, rows) = read_csv(path)?;
     let max_col = column(&header, "max_node_deg", path)?;
     let beyond_col = header.iter().position(|h| h == "nodes_beyond_bounds");
+    let at_col = header.iter().position(|h| h == "nodes_at_bounds");
     let alpha_bound = s.actuator.alpha_max_deg.max(-s.actuator.alpha_min_deg);
     let mut st = CommandStats {
         nodes_beyond_bounds: beyond_col.map(|_| 0),
+        cycles_at_bounds: at_col.map(|_| 0),
         ..CommandStats::default()
     };
     for r in &rows {
@@ -470,6 +475,9 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
         st.cycles_over_alpha_bound += u64::from(v > alpha_bound);
         if let (Some(c), Some(total)) = (beyond_col, st.nodes_beyond_bounds.as_mut()) {
             *total += r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+        }
+        if let (Some(c), Some(total)) = (at_col, st.cycles_at_bounds.as_mut()) {
+            *total += u64::from(r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0) > 0);
         }
     }
     Ok(st)
@@ -521,6 +529,9 @@ pub struct Judgement {
     pub verdict: &'static str,
     /// The conditions not met, with their miss, tolerance and reason.
     pub unmet: Vec<ConditionOutcome>,
+    /// Why the flight missed a primary condition, when its records show it (see
+    /// [`bound_limited_reason`]).
+    pub flight_reason: Option<String>,
 }
 
 /// Judges a guided flight with [`judge`].
@@ -533,7 +544,56 @@ pub fn judgement(s: &Scenario, e: &TerminalErrors) -> Judgement {
     } else {
         "missed"
     };
-    Judgement { verdict, unmet }
+    Judgement {
+        verdict,
+        unmet,
+        flight_reason: None,
+    }
+}
+
+/// Judges a guided flight from its records: [`judgement`] plus, for a primary miss in QP
+/// mode, [`bound_limited_reason`].
+pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
+    let mut j = judgement(&d.scenario, d.errors.as_ref()?);
+    if j.verdict == "missed" && mode == "qp" {
+        j.flight_reason = bound_limited_reason(d);
+    }
+    Some(j)
+}
+
+/// The reason of a QP flight's primary miss when the actuator bounds shaped most of it: more
+/// than half of its cycles commanded a node on a bound. The QP solved every correction inside
+/// the bounds (its slack takes what they rule out), so the conditions were out of reach of
+/// any command inside them; with a loss of effectiveness `kc < 1` the bound also caps what is
+/// flown at `kc` times it.
+pub fn bound_limited_reason(d: &FlightData) -> Option<String> {
+    let c = &d.commands;
+    let at = c.cycles_at_bounds?;
+    if c.cycles == 0 || 2 * at <= c.cycles {
+        return None;
+    }
+    let a = &d.scenario.actuator;
+    let bound = a.alpha_max_deg.max(-a.alpha_min_deg);
+    let kc = match d.scenario.perturbation.alpha_fault {
+        ActuatorFault::Loe { kc } => kc,
+        _ => 1.0,
+    };
+    let flown = if kc < 1.0 {
+        format!(
+            "; with effectiveness kc = {kc} a command at the alpha bound {bound} deg flies only \
+             {:.1} deg",
+            kc * bound
+        )
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "bound-limited: {at} of {} cycles commanded a node on an actuator bound and no \
+         correction inside the bounds met the primary conditions{flown}; infeasible for this \
+         vehicle within its actuator bounds (the linear mode, which may command beyond them, is \
+         the comparison)",
+        c.cycles
+    ))
 }
 
 /// The report unit of a condition.

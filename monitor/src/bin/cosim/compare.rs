@@ -14,8 +14,8 @@ use shared_types::scenario::ClockMode;
 
 use crate::args::{CompareCmd, jobs_or_cores};
 use crate::cases::{
-    FlightData, FlightRun, FlightSpec, Judgement, TickStats, fly_all, judgement, sig_or_dash,
-    tick_stats, unmet_lines,
+    FlightData, FlightRun, FlightSpec, Judgement, TickStats, flight_judgement, fly_all,
+    sig_or_dash, tick_stats, unmet_lines,
 };
 use crate::{INTERRUPTED, USAGE, runid, signals};
 
@@ -334,10 +334,7 @@ fn collect(
             None => FlightData::read(&r.dir, true),
         },
     };
-    let judgement = data
-        .as_ref()
-        .ok()
-        .and_then(|d| Some(judgement(&d.scenario, d.errors.as_ref()?)));
+    let judgement = data.as_ref().ok().and_then(|d| flight_judgement(d, mode));
     Flown {
         id,
         case,

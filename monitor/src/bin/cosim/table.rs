@@ -14,7 +14,8 @@ use shared_types::scenario::ClockMode;
 
 use crate::args::{TableCmd, jobs_or_cores};
 use crate::cases::{
-    FlightData, FlightRun, FlightSpec, Judgement, fly_all, judgement, sig_or_dash, unmet_lines,
+    FlightData, FlightRun, FlightSpec, Judgement, flight_judgement, fly_all, sig_or_dash,
+    unmet_lines,
 };
 use crate::paper::{self, PaperRow, PaperTables};
 use crate::{INTERRUPTED, USAGE, runid, signals};
@@ -256,7 +257,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
                 },
             };
             let judgement = match (&data, m) {
-                (Ok(d), "linear" | "qp") => d.errors.as_ref().map(|e| judgement(&d.scenario, e)),
+                (Ok(d), "linear" | "qp") => flight_judgement(d, m),
                 _ => None,
             };
             let paper = c.paper_row(&paper, m);
@@ -441,7 +442,9 @@ fn print_table(t: u8, flown: &[Flown]) -> String {
                 (Ok(d), Some(j)) => {
                     let indent = head.chars().count() + 13;
                     s.push_str(&unmet_lines(&head, j));
-                    if j.verdict == "missed" {
+                    if let Some(r) = &j.flight_reason {
+                        let _ = writeln!(s, "{:indent$} reason of the primary miss: {r}", "");
+                    } else if j.verdict == "missed" {
                         let a = &d.scenario.actuator;
                         let _ = writeln!(
                             s,
@@ -642,8 +645,11 @@ fn table_json(flown: &[Flown], t8: &Value, out: &Path, jobs: usize, wall_s: f64)
                 "deadline_misses": d.map(|d| d.counts.deadline_misses),
                 "guidance_cycles": d.map(|d| d.counts.guidance_cycles),
                 "max_node_deg": d.map(|d| d.commands.max_node_deg),
+                "nodes_beyond_bounds": d.and_then(|d| d.commands.nodes_beyond_bounds),
+                "cycles_at_bounds": d.and_then(|d| d.commands.cycles_at_bounds),
                 "verdict": match f.verdict() { "" => Value::Null, v => json!(v) },
                 "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
+                "flight_reason": f.judgement.as_ref().and_then(|j| j.flight_reason.clone()),
                 "paper": f.paper,
             })
         })
