@@ -646,8 +646,8 @@ fn within_bounds(grid: &LgGrid, p: &ControlProfile, s: &PmpcSettings) -> bool {
 fn clip_nodes(p: &mut ControlProfile, s: &PmpcSettings) {
     let b = &s.bounds;
     for u in p.u.iter_mut() {
-        for c in 0..2 {
-            u[c] = u[c].clamp(b.u_min[c], b.u_max[c]);
+        for (c, v) in u.iter_mut().enumerate() {
+            *v = v.clamp(b.u_min[c], b.u_max[c]);
         }
     }
 }
