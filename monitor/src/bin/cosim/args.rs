@@ -69,12 +69,6 @@ pub struct CompareCmd {
     /// Default: the number of cores. The real-time sweep always flies one at a time.
     #[arg(long, value_name = "J", value_parser = parse_jobs)]
     pub jobs: Option<usize>,
-    /// Simulated duration of each real-time sweep flight, s: in (0, 3600]. Not available
-    /// yet: `cosim run` has no flag to cut a flight short, so the sweep flies full flights
-    /// and this flag is refused.
-    #[arg(long = "sweep-duration-s", value_name = "S", value_parser = parse_timeout_s,
-          conflicts_with = "no_sweep")]
-    pub sweep_duration_s: Option<f64>,
     /// Skip the real-time sweep (it flies 18 full flights one after another, ~16 min).
     #[arg(long = "no-sweep")]
     pub no_sweep: bool,
@@ -729,7 +723,6 @@ mod tests {
             Command::Compare(c) => {
                 assert!(c.no_sweep);
                 assert_eq!(c.jobs, None);
-                assert!(c.sweep_duration_s.is_none());
             }
             other => panic!("{other:?}"),
         }
@@ -745,10 +738,6 @@ mod tests {
                 );
             }
         }
-        let e = parse(&["compare", "--sweep-duration-s", "0"]).unwrap_err();
-        assert!(clap_one_line(&e).contains("(0, 3600]"));
-        let e = parse(&["compare", "--no-sweep", "--sweep-duration-s", "5"]).unwrap_err();
-        assert!(clap_one_line(&e).contains("cannot be used"));
     }
 
     #[test]

@@ -148,12 +148,6 @@ impl Flown {
 /// `cosim compare`.
 pub fn compare(cmd: &CompareCmd) -> ExitCode {
     let started = Instant::now();
-    if cmd.sweep_duration_s.is_some() {
-        eprintln!(
-            "cosim: --sweep-duration-s: not available yet: `cosim run` has no flag to cut a real-time flight short (the plant needs a --duration-s); omit it to fly full flights, or skip the sweep with --no-sweep"
-        );
-        return ExitCode::from(USAGE);
-    }
     let out = cmd.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("compare-{}", runid::timestamp_now()))
     });
@@ -562,6 +556,9 @@ fn print_part_a(flown: &[Flown]) -> String {
             }
             (Ok(_), Some(j)) => {
                 s.push_str(&unmet_lines(&format!("    {:<28}", f.id), j));
+                if let Some(r) = &j.flight_reason {
+                    let _ = writeln!(s, "    {:<41} reason of the primary miss: {r}", "");
+                }
                 if let (Ok(d), "missed") = (&f.data, j.verdict) {
                     let _ = writeln!(
                         s,
@@ -684,6 +681,7 @@ fn flight_json(f: &Flown) -> Value {
         "propellant_kg": d.and_then(|d| d.propellant_kg),
         "verdict": f.verdict(),
         "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
+        "flight_reason": f.judgement.as_ref().and_then(|j| j.flight_reason.clone()),
         "commands": d.map(|d| d.commands),
         "ticks": t,
         "saturated_s": f.saturated_s(),
