@@ -9,6 +9,7 @@ use guidance::driver::mission;
 use guidance::linearize::{LinearModel, linearize};
 use guidance::pmpc::{Measurement, Pmpc};
 use guidance::predict::{Prediction, predict};
+use guidance::qp::{QpBounds, QpEnds, QpWorkspace, solve_qp_with_ends};
 use guidance::scaling::Scaling;
 use guidance::settings::PmpcSettings;
 use nalgebra::Vector3;
@@ -146,5 +147,117 @@ fn bench_qp_ratio(c: &mut Criterion) {
             "qp_ratio/N{n}: cycle median {mc:.1} us, Clarabel calls median {mq:.1} us, ratio {:.3}",
             mc / mq
         );
+        // Every cycle above starts from a clone of a Pmpc that has not solved yet, so each of
+        // its QPs sets up a solver: a guidance in flight reuses them. One QP alone, both ways.
+        let (fresh, reused) = qp_alone(&pmpc, &meas, reps);
+        println!(
+            "qp_ratio/N{n}: one QP median: fresh solver {fresh:.1} us, reused solver {reused:.1} us"
+        );
     }
+}
+
+/// Medians (us) of one QP of the cycle's problem with a new Clarabel solver per call
+/// (`solve_qp_with_ends`) and with one reused `QpWorkspace`.
+fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
+    let grid = pmpc.grid().clone();
+    // With the thrust the measurement shows (the setup's 10 % loss), as the cycle estimates.
+    let mut model = pmpc.model();
+    model.propulsion = pmpc.settings().vehicle.nominal().scaled(0.9);
+    let profile = pmpc
+        .profile()
+        .remapped(&grid, meas.t_s, pmpc.profile().tf_s);
+    let n = grid.n;
+    let mut pred = Prediction::with_nodes(n);
+    predict(&grid, &model, &meas.x, &profile, &mut pred).expect("predict");
+    let scaling = Scaling::at(pmpc.target());
+    let mut lin = LinearModel::with_nodes(n);
+    linearize(
+        &model,
+        &pred,
+        &scaling,
+        0.5 * (profile.tf_s - profile.t0_s),
+        &mut lin,
+    );
+    let mut ws = SensitivityWorkspace::with_nodes(n);
+    sensitivity(&grid, &lin, &mut ws).expect("sensitivity");
+    let s = pmpc.settings();
+    let spec = CorrectionSpec {
+        primary: s.primary.clone(),
+        secondary: s.secondary.clone(),
+        secondary_weight: s.secondary_weight,
+        effort_e: s.effort_e,
+        free_tf: s.free_tf,
+        dtf_weight: s.dtf_weight,
+    };
+    let (w, z0) = spec.weights(&grid, &profile.u, lin.t_ref_s);
+    // The thrust loss the cycle sees, as a scaled miss: a real correction.
+    let d = miss(pmpc.target(), &pred.xf);
+    let dpsi: [f64; NC] = std::array::from_fn(|c| d[c] / scaling.sx[c]);
+    let node_t = profile.node_times(&grid);
+    let bounds = QpBounds::default();
+    let mut ends = QpEnds {
+        w_start: vec![0.0; n],
+        w_end: vec![0.0; n],
+        t0_s: profile.t0_s,
+        tf_s: profile.tf_s,
+    };
+    grid.lagrange_weights_at(-1.0, &mut ends.w_start);
+    grid.lagrange_weights_at(1.0, &mut ends.w_end);
+    let time = |f: &mut dyn FnMut()| {
+        let mut v: Vec<f64> = (0..reps)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                f();
+                t.elapsed().as_nanos() as f64 / 1e3
+            })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let args = (
+        &spec,
+        &ws.g,
+        &w,
+        &z0,
+        &dpsi,
+        &profile.u,
+        &node_t,
+        lin.t_ref_s,
+    );
+    let fresh = time(&mut || {
+        black_box(
+            solve_qp_with_ends(
+                args.0,
+                args.1,
+                args.2,
+                args.3,
+                args.4,
+                args.5,
+                args.6,
+                args.7,
+                &bounds,
+                Some(&ends),
+            )
+            .expect("qp"),
+        );
+    });
+    let mut qp = QpWorkspace::new();
+    let reused = time(&mut || {
+        black_box(
+            qp.solve(
+                args.0,
+                args.1,
+                args.2,
+                args.3,
+                args.4,
+                args.5,
+                args.6,
+                args.7,
+                &bounds,
+                Some(&ends),
+            )
+            .expect("qp"),
+        );
+    });
+    (fresh, reused)
 }

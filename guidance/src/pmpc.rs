@@ -15,7 +15,7 @@ use crate::gauss::LgGrid;
 use crate::linearize::{LinearModel, linearize};
 use crate::predict::{Prediction, PredictionModel, predict};
 use crate::profile::ControlProfile;
-use crate::qp::{QpBounds, QpEnds, solve_qp_with_ends};
+use crate::qp::{QpBounds, QpEnds, QpWorkspace};
 use crate::scaling::Scaling;
 use crate::settings::PmpcSettings;
 
@@ -69,7 +69,8 @@ pub struct CycleTimings {
     pub linearize_ns: u64,
     /// The step (linear solve or QP).
     pub solve_ns: u64,
-    /// Of `solve_ns`, the time inside Clarabel's QP calls (setup and solve).
+    /// Of `solve_ns`, the time inside the QP calls (matrix fill, Clarabel setup or in-place
+    /// update, and solve).
     pub qp_ns: u64,
 }
 
@@ -136,6 +137,12 @@ struct CorrectionBuffers {
     qp_ends: QpEnds,
     /// Node times of the current horizon (QP rate rows).
     node_t: Vec<f64>,
+    /// The QP solver of the primary-only step and of the full step: one per spec, because
+    /// the two patterns differ (no secondary block, or a dense one) and a correction solves
+    /// both, so a single shared solver would be set up again on every call. A clone of the
+    /// `Pmpc` starts with empty ones (Clarabel's solver cannot be cloned).
+    qp_primary: QpWorkspace,
+    qp_full: QpWorkspace,
 }
 
 fn ns_since(t: Instant) -> u64 {
@@ -199,6 +206,8 @@ impl Pmpc {
                 e
             },
             node_t: vec![0.0; n],
+            qp_primary: QpWorkspace::new(),
+            qp_full: QpWorkspace::new(),
         };
         Ok(Pmpc {
             buf,
@@ -458,8 +467,13 @@ impl Pmpc {
                     .node_times(self.profile.t0_s, self.profile.tf_s, &mut b.node_t);
                 b.qp_ends.t0_s = self.profile.t0_s;
                 b.qp_ends.tf_s = self.profile.tf_s;
+                let qp = if full {
+                    &mut b.qp_full
+                } else {
+                    &mut b.qp_primary
+                };
                 let tq = Instant::now();
-                let step = solve_qp_with_ends(
+                let step = qp.solve(
                     spec,
                     &self.ws.g,
                     &b.w,
@@ -475,7 +489,7 @@ impl Pmpc {
                 let step = step?;
                 outcome.qp_iterations += step.iterations;
                 outcome.qp_active_bounds = u32::try_from(step.active_bounds).unwrap_or(u32::MAX);
-                out.copy_from(&step.z);
+                out.copy_from(qp.z());
             }
         }
         outcome.timings.solve_ns += ns_since(t);

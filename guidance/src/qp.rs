@@ -18,9 +18,11 @@
 //! equalities, so the QP is always feasible. With no bound active and a large `rho_s` the step
 //! is the [`crate::correction::solve_condensed`] step.
 
+use std::time::Instant;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::{DMatrix, DVector};
 use shared_types::state::NU;
@@ -76,7 +78,8 @@ pub struct QpBounds {
     pub dtf_max_s: f64,
     /// Weight `rho_s` of the terminal slack, per scaled miss squared.
     pub slack_weight: f64,
-    /// Clarabel time limit (setup included), s; may be infinite.
+    /// Clarabel time limit, s; may be infinite. It includes Clarabel's setup in a call that
+    /// sets up a solver; a reused solver's covers its solve (see [`QpWorkspace::solve`]).
     pub time_limit_s: f64,
     /// Clarabel iteration limit, >= 1.
     pub max_iter: u32,
@@ -273,6 +276,9 @@ pub fn solve_qp(
 /// `U + dU`. `u` is the current profile's node values, `node_t_s` its node times (s),
 /// `t_ref_s` the time scale of `dtfs`.
 ///
+/// Sets up a new Clarabel solver for this one call; a caller that solves repeatedly keeps a
+/// [`QpWorkspace`] instead and calls [`QpWorkspace::solve`], which reuses the solver.
+///
 /// Bad inputs give [`GuidanceError::QpSetup`]; a Clarabel status other than `Solved` or
 /// `AlmostSolved` gives [`GuidanceError::QpStatus`] (`time_limit` set for `MaxTime`).
 #[allow(clippy::too_many_arguments)]
@@ -288,240 +294,552 @@ pub fn solve_qp_with_ends(
     bounds: &QpBounds,
     ends: Option<&QpEnds>,
 ) -> Result<QpStep, GuidanceError> {
-    validate(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds)?;
-    let n = u.len();
-    let nz = spec.nz(n);
-    let ncol_u = NU * n;
-    let np = spec.primary.len();
-    let nx = nz + np;
-    // Column of G for unknown j.
-    let gcol = |j: usize| if j < ncol_u { j } else { g_all.ncols() - 1 };
-    let sigma = spec.secondary_weight;
-    let secondary = !spec.secondary.is_empty() && sigma > 0.0;
+    let mut ws = QpWorkspace::new();
+    let out = ws.solve(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds, ends)?;
+    Ok(QpStep {
+        z: ws.z,
+        slack: ws.slack,
+        iterations: out.iterations,
+        status: format!("{:?}", out.status),
+        active_bounds: out.active_bounds,
+    })
+}
 
-    // P (upper triangle) and q.
-    let p_nnz = if secondary { nz * (nz + 1) / 2 } else { nz } + np;
-    let mut p_colptr = Vec::with_capacity(nx + 1);
-    let mut p_row = Vec::with_capacity(p_nnz);
-    let mut p_val = Vec::with_capacity(p_nnz);
-    let mut q = vec![0.0; nx];
-    p_colptr.push(0);
-    for j in 0..nz {
-        let gj = gcol(j);
-        if secondary {
-            for i in 0..=j {
-                let gi = gcol(i);
-                let mut v: f64 = spec
-                    .secondary
-                    .iter()
-                    .map(|&c| g_all[(c, gi)] * g_all[(c, gj)])
-                    .sum();
-                v *= sigma;
-                if i == j {
-                    v += w[j];
-                }
-                p_row.push(i);
-                p_val.push(v);
+/// What fixes the sparsity pattern of `P` and `A` and the cones: two calls with the same
+/// pattern differ only in values, so the second can update the first's solver in place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct QpPattern {
+    /// Nodes.
+    n: usize,
+    /// Primary conditions (equality rows and slack columns).
+    np: usize,
+    /// Whether the secondary term makes the `z` block of `P` dense.
+    secondary: bool,
+    /// Whether there is a `dtfs` column (and its two rows).
+    free_tf: bool,
+    /// Whether the horizon-end rows are present.
+    ends: bool,
+}
+
+/// The solver limits, the only settings that change with the inputs (the rest are constants).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct QpLimits {
+    time_limit_s: f64,
+    max_iter: u32,
+}
+
+/// How one [`QpWorkspace::solve`] ended (the step itself stays in the workspace:
+/// [`QpWorkspace::z`], [`QpWorkspace::slack`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct QpOutcome {
+    /// Clarabel iterations.
+    pub iterations: u32,
+    /// Clarabel's status (`Solved` or `AlmostSolved`).
+    pub status: SolverStatus,
+    /// Inequality rows with slack below [`ACTIVE_TOL`].
+    pub active_bounds: usize,
+}
+
+/// A persistent QP solver: the Clarabel solver of the last sparsity pattern solved, the CSC
+/// matrices and vectors it was filled from, and the step's output buffers.
+///
+/// Setting up Clarabel (KKT assembly, symbolic factorisation) is most of a small QP's cost and
+/// about a hundred allocations; a guidance cycle solves the same pattern again and again with
+/// new values. [`QpWorkspace::solve`] therefore rebuilds the solver only when the pattern (or
+/// an immutable setting) changes, and otherwise overwrites `P`, `q`, `A`, `b` in place
+/// through Clarabel's data-update functions. Once every buffer has reached its size, a repeat
+/// solve of the same pattern does not allocate.
+///
+/// Clarabel keeps the Ruiz equilibration computed when the solver was set up and applies it to
+/// the new data, so a reused solve differs from a fresh one by round-off and solver
+/// tolerance, not in the problem solved.
+///
+/// Cloning gives an empty workspace (Clarabel's solver is not `Clone`); the clone sets up its
+/// own solver on its first solve.
+pub struct QpWorkspace {
+    /// The pattern `solver` was set up for; `None` until the first successful setup.
+    pattern: Option<QpPattern>,
+    /// The limits in `solver`'s settings.
+    limits: Option<QpLimits>,
+    solver: Option<DefaultSolver<f64>>,
+    /// Solver setups so far (a reuse does not count).
+    builds: u64,
+    p: CscMatrix<f64>,
+    a: CscMatrix<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+    z: DVector<f64>,
+    slack: Vec<f64>,
+}
+
+impl Default for QpWorkspace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clone for QpWorkspace {
+    /// An empty workspace: see the type's documentation.
+    fn clone(&self) -> Self {
+        Self::new()
+    }
+}
+
+impl std::fmt::Debug for QpWorkspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("QpWorkspace")
+            .field("pattern", &self.pattern)
+            .field("limits", &self.limits)
+            .field("builds", &self.builds)
+            .finish_non_exhaustive()
+    }
+}
+
+impl QpWorkspace {
+    /// An empty workspace; the first [`QpWorkspace::solve`] sets up the solver.
+    pub fn new() -> Self {
+        QpWorkspace {
+            pattern: None,
+            limits: None,
+            solver: None,
+            builds: 0,
+            p: CscMatrix::zeros((0, 0)),
+            a: CscMatrix::zeros((0, 0)),
+            q: Vec::new(),
+            b: Vec::new(),
+            z: DVector::zeros(0),
+            slack: Vec::new(),
+        }
+    }
+
+    /// The last solve's step `z = [dU_1, .., dU_N, (dtfs)]` (as [`QpStep::z`]).
+    pub fn z(&self) -> &DVector<f64> {
+        &self.z
+    }
+
+    /// The last solve's slack per primary condition (as [`QpStep::slack`]).
+    pub fn slack(&self) -> &[f64] {
+        &self.slack
+    }
+
+    /// How many times a Clarabel solver has been set up (each pattern change, or a failed
+    /// in-place update, sets up a new one).
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// [`solve_qp_with_ends`] into this workspace: the same problem, errors and result, with
+    /// the step in [`QpWorkspace::z`] and [`QpWorkspace::slack`]. The solver of the previous
+    /// call is reused when the pattern (nodes, number of primary conditions, whether the
+    /// secondary term is on, free final time, end rows) is the same.
+    ///
+    /// `bounds.time_limit_s` counts Clarabel's setup only in a call that sets up the solver;
+    /// a reused solver's limit covers its solve.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve(
+        &mut self,
+        spec: &CorrectionSpec,
+        g_all: &DMatrix<f64>,
+        w: &DVector<f64>,
+        z0: &DVector<f64>,
+        dpsi: &[f64; NC],
+        u: &[[f64; 2]],
+        node_t_s: &[f64],
+        t_ref_s: f64,
+        bounds: &QpBounds,
+        ends: Option<&QpEnds>,
+    ) -> Result<QpOutcome, GuidanceError> {
+        let started = Instant::now();
+        validate(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds)?;
+        let n = u.len();
+        let ends = ends.filter(|e| e.w_start.len() == n && e.w_end.len() == n);
+        let sigma = spec.secondary_weight;
+        let pattern = QpPattern {
+            n,
+            np: spec.primary.len(),
+            secondary: !spec.secondary.is_empty() && sigma > 0.0,
+            free_tf: spec.free_tf,
+            ends: ends.is_some(),
+        };
+        let kappa = self.fill(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds, ends);
+        let limits = QpLimits {
+            time_limit_s: bounds.time_limit_s,
+            max_iter: bounds.max_iter,
+        };
+        let reused = self.pattern == Some(pattern) && self.update(limits).is_ok();
+        if !reused {
+            self.build(pattern, limits)?;
+        }
+        let mut status = self.run(reused)?;
+        let solved = |st| matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        if reused && !solved(status) && status != SolverStatus::MaxTime {
+            // The reused solver scales the new data with the equilibration of the problem it
+            // was set up on, and on a problem far from that one (the settings' sweep: misses
+            // 1e5 times smaller at rho_s = 1e8) that can end InsufficientProgress where a
+            // fresh setup solves. So a failed reuse is retried once on a fresh setup, inside
+            // what is left of the time limit.
+            let left = bounds.time_limit_s - started.elapsed().as_secs_f64();
+            if left > 0.0 {
+                let retry = QpLimits {
+                    time_limit_s: left,
+                    ..limits
+                };
+                self.build(pattern, retry)?;
+                status = self.run(false)?;
             }
-            q[j] = -w[j] * z0[j]
-                - sigma
-                    * spec
+        }
+        let Some(solver) = self.solver.as_ref() else {
+            return Err(setup_err("no Clarabel solver after setup"));
+        };
+        let sol = &solver.solution;
+        match status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            st => {
+                return Err(GuidanceError::QpStatus {
+                    status: format!("{st:?}"),
+                    time_limit: st == SolverStatus::MaxTime,
+                });
+            }
+        }
+        let nz = spec.nz(n);
+        if sol.x.len() != nz + pattern.np || sol.s.len() < pattern.np {
+            return Err(setup_err("Clarabel solution has the wrong size"));
+        }
+        if !sol.x.iter().all(|v| v.is_finite()) {
+            return Err(GuidanceError::NonFinite { what: "QP step" });
+        }
+        if self.z.len() != nz {
+            self.z = DVector::zeros(nz);
+        }
+        for (o, v) in self.z.iter_mut().zip(&sol.x[..nz]) {
+            *o = v * kappa;
+        }
+        self.slack.clear();
+        self.slack.extend(sol.x[nz..].iter().map(|v| v * kappa));
+        Ok(QpOutcome {
+            iterations: sol.iterations,
+            status: sol.status,
+            active_bounds: sol.s[pattern.np..]
+                .iter()
+                .filter(|&&s| s * kappa < ACTIVE_TOL)
+                .count(),
+        })
+    }
+
+    /// Runs the solver set up or updated last and returns its status.
+    fn run(&mut self, reused: bool) -> Result<SolverStatus, GuidanceError> {
+        let Some(solver) = self.solver.as_mut() else {
+            return Err(setup_err("no Clarabel solver after setup"));
+        };
+        if reused {
+            // Clarabel's clock is the sum of its setup and solve timers, and only the solve
+            // timer restarts per solve: without this, the setup of the first call would be
+            // charged against the time limit of every later one.
+            if let Some(t) = solver.timers.as_mut() {
+                t.reset_timer("setup");
+            }
+        }
+        solver.solve();
+        Ok(solver.solution.status)
+    }
+
+    /// Overwrites the reused solver's data with the filled `P`, `q`, `A`, `b` (and its limits
+    /// when they changed). An error leaves the solver unusable: the caller sets up a new one.
+    fn update(&mut self, limits: QpLimits) -> Result<(), GuidanceError> {
+        let Some(solver) = self.solver.as_mut() else {
+            return Err(setup_err("no solver to update"));
+        };
+        if self.limits != Some(limits) {
+            solver
+                .update_settings(settings(limits)?)
+                .map_err(|e| setup_err(format!("Clarabel settings update: {e}")))?;
+            self.limits = Some(limits);
+        }
+        solver
+            .update_data(&self.p.nzval, &self.q, &self.a.nzval, &self.b)
+            .map_err(|e| setup_err(format!("Clarabel data update: {e}")))
+    }
+
+    /// Sets up a new solver on the filled data.
+    fn build(&mut self, pattern: QpPattern, limits: QpLimits) -> Result<(), GuidanceError> {
+        // Dropped first: if the setup fails, no stale solver is left to be updated.
+        self.solver = None;
+        self.pattern = None;
+        self.limits = None;
+        let np = pattern.np;
+        let m = self.b.len();
+        let mut cones = Vec::with_capacity(2);
+        if np > 0 {
+            cones.push(SupportedConeT::ZeroConeT(np));
+        }
+        cones.push(SupportedConeT::NonnegativeConeT(m - np));
+        let solver = DefaultSolver::new(
+            &self.p,
+            &self.q,
+            &self.a,
+            &self.b,
+            &cones,
+            settings(limits)?,
+        )
+        .map_err(|e| setup_err(format!("Clarabel: {e}")))?;
+        self.builds += 1;
+        // Only a solver that accepts in-place updates is kept for the next call.
+        if solver.is_data_update_allowed() {
+            self.pattern = Some(pattern);
+            self.limits = Some(limits);
+        }
+        self.solver = Some(solver);
+        Ok(())
+    }
+
+    /// Fills `P` (upper triangle), `q`, `A`, `b` in Clarabel's form, scaled by `1 / kappa`, and
+    /// returns `kappa`. Every entry of the pattern is stored whatever its value (a weight, a
+    /// sensitivity or an end weight may be exactly 0), so the same pattern gives the same
+    /// `colptr` and `rowval` on every call, which the in-place update requires. The buffers
+    /// are cleared and refilled, so they allocate only while they grow.
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
+        &mut self,
+        spec: &CorrectionSpec,
+        g_all: &DMatrix<f64>,
+        w: &DVector<f64>,
+        z0: &DVector<f64>,
+        dpsi: &[f64; NC],
+        u: &[[f64; 2]],
+        node_t_s: &[f64],
+        t_ref_s: f64,
+        bounds: &QpBounds,
+        ends: Option<&QpEnds>,
+    ) -> f64 {
+        let n = u.len();
+        let nz = spec.nz(n);
+        let ncol_u = NU * n;
+        let np = spec.primary.len();
+        let nx = nz + np;
+        // Column of G for unknown j.
+        let gcol = |j: usize| if j < ncol_u { j } else { g_all.ncols() - 1 };
+        let sigma = spec.secondary_weight;
+        let secondary = !spec.secondary.is_empty() && sigma > 0.0;
+
+        // P (upper triangle) and q.
+        let p = &mut self.p;
+        p.m = nx;
+        p.n = nx;
+        p.colptr.clear();
+        p.rowval.clear();
+        p.nzval.clear();
+        // Exact sizes, so that a first fill allocates each buffer once instead of growing it.
+        let p_nnz = if secondary { nz * (nz + 1) / 2 } else { nz } + np;
+        p.colptr.reserve(nx + 1);
+        p.rowval.reserve(p_nnz);
+        p.nzval.reserve(p_nnz);
+        let q = &mut self.q;
+        q.clear();
+        q.resize(nx, 0.0);
+        p.colptr.push(0);
+        for j in 0..nz {
+            let gj = gcol(j);
+            if secondary {
+                for i in 0..=j {
+                    let gi = gcol(i);
+                    let mut v: f64 = spec
                         .secondary
                         .iter()
-                        .map(|&c| g_all[(c, gj)] * dpsi[c])
-                        .sum::<f64>();
-        } else {
-            p_row.push(j);
-            p_val.push(w[j]);
-            q[j] = -w[j] * z0[j];
+                        .map(|&c| g_all[(c, gi)] * g_all[(c, gj)])
+                        .sum();
+                    v *= sigma;
+                    if i == j {
+                        v += w[j];
+                    }
+                    p.rowval.push(i);
+                    p.nzval.push(v);
+                }
+                q[j] = -w[j] * z0[j]
+                    - sigma
+                        * spec
+                            .secondary
+                            .iter()
+                            .map(|&c| g_all[(c, gj)] * dpsi[c])
+                            .sum::<f64>();
+            } else {
+                p.rowval.push(j);
+                p.nzval.push(w[j]);
+                q[j] = -w[j] * z0[j];
+            }
+            p.colptr.push(p.rowval.len());
         }
-        p_colptr.push(p_row.len());
-    }
-    for r in 0..np {
-        p_row.push(nz + r);
-        p_val.push(bounds.slack_weight);
-        p_colptr.push(p_row.len());
-    }
-    let p = CscMatrix::new(nx, nx, p_colptr, p_row, p_val);
+        for r in 0..np {
+            p.rowval.push(nz + r);
+            p.nzval.push(bounds.slack_weight);
+            p.colptr.push(p.rowval.len());
+        }
 
-    // Rows: primary equalities, node bounds (upper, lower per unknown), rate bounds (upper,
-    // lower per adjacent pair and axis), dtf bounds.
-    let base_node = np;
-    let base_rate = base_node + 2 * ncol_u;
-    let base_dtf = base_rate + 2 * NU * (n - 1);
-    let base_end = base_dtf + if spec.free_tf { 2 } else { 0 };
-    let ends = ends.filter(|e| e.w_start.len() == n && e.w_end.len() == n);
-    let m = base_end + if ends.is_some() { 8 * NU } else { 0 };
-    let a_nnz = np * nz + 6 * ncol_u + 2 + np;
-    let mut a_colptr = Vec::with_capacity(nx + 1);
-    let mut a_row = Vec::with_capacity(a_nnz);
-    let mut a_val = Vec::with_capacity(a_nnz);
-    a_colptr.push(0);
-    for j in 0..nz {
-        let gj = gcol(j);
+        // Rows: primary equalities, node bounds (upper, lower per unknown), rate bounds
+        // (upper, lower per adjacent pair and axis), dtf bounds, end rows.
+        let base_node = np;
+        let base_rate = base_node + 2 * ncol_u;
+        let base_dtf = base_rate + 2 * NU * (n - 1);
+        let base_end = base_dtf + if spec.free_tf { 2 } else { 0 };
+        let m = base_end + if ends.is_some() { 8 * NU } else { 0 };
+        let a = &mut self.a;
+        a.m = m;
+        a.n = nx;
+        a.colptr.clear();
+        a.rowval.clear();
+        a.nzval.clear();
+        // Primary rows, node rows, rate rows (two nodes per pair), dtf rows, end rows, slacks.
+        let a_nnz = np * nz
+            + 2 * ncol_u
+            + 4 * NU * (n - 1)
+            + if spec.free_tf { 2 } else { 0 }
+            + if ends.is_some() { 8 * ncol_u } else { 0 }
+            + np;
+        a.colptr.reserve(nx + 1);
+        a.rowval.reserve(a_nnz);
+        a.nzval.reserve(a_nnz);
+        a.colptr.push(0);
+        for j in 0..nz {
+            let gj = gcol(j);
+            for (r, &c) in spec.primary.iter().enumerate() {
+                a.rowval.push(r);
+                a.nzval.push(g_all[(c, gj)]);
+            }
+            if j < ncol_u {
+                let (k, c) = (j / NU, j % NU);
+                a.rowval.extend([base_node + 2 * j, base_node + 2 * j + 1]);
+                a.nzval.extend([1.0, -1.0]);
+                if k >= 1 {
+                    // This node is the later one of pair k-1.
+                    let r = base_rate + 2 * (NU * (k - 1) + c);
+                    a.rowval.extend([r, r + 1]);
+                    a.nzval.extend([1.0, -1.0]);
+                }
+                if k + 1 < n {
+                    // This node is the earlier one of pair k.
+                    let r = base_rate + 2 * (NU * k + c);
+                    a.rowval.extend([r, r + 1]);
+                    a.nzval.extend([-1.0, 1.0]);
+                }
+                if let Some(e) = ends {
+                    // End rows of axis c: u(tf) <= max, -u(tf) <= -min, u(t0) <= max,
+                    // -u(t0) <= -min, +-(u(tf) - U_N) <= rate (tf - t_N),
+                    // +-(U_1 - u(t0)) <= rate (t_1 - t0).
+                    let r = base_end + 8 * c;
+                    let last = f64::from(u8::from(k + 1 == n));
+                    let first = f64::from(u8::from(k == 0));
+                    a.rowval.extend(r..r + 8);
+                    a.nzval.extend([
+                        e.w_end[k],
+                        -e.w_end[k],
+                        e.w_start[k],
+                        -e.w_start[k],
+                        e.w_end[k] - last,
+                        last - e.w_end[k],
+                        first - e.w_start[k],
+                        e.w_start[k] - first,
+                    ]);
+                }
+            } else {
+                a.rowval.extend([base_dtf, base_dtf + 1]);
+                a.nzval.extend([1.0, -1.0]);
+            }
+            a.colptr.push(a.rowval.len());
+        }
+        for r in 0..np {
+            a.rowval.push(r);
+            a.nzval.push(1.0);
+            a.colptr.push(a.rowval.len());
+        }
+
+        let b = &mut self.b;
+        b.clear();
+        b.resize(m, 0.0);
         for (r, &c) in spec.primary.iter().enumerate() {
-            a_row.push(r);
-            a_val.push(g_all[(c, gj)]);
+            b[r] = dpsi[c];
         }
-        if j < ncol_u {
-            let (k, c) = (j / NU, j % NU);
-            a_row.extend([base_node + 2 * j, base_node + 2 * j + 1]);
-            a_val.extend([1.0, -1.0]);
-            if k >= 1 {
-                // This node is the later one of pair k-1.
-                let r = base_rate + 2 * (NU * (k - 1) + c);
-                a_row.extend([r, r + 1]);
-                a_val.extend([1.0, -1.0]);
+        for (k, uk) in u.iter().enumerate() {
+            for (c, &v) in uk.iter().enumerate() {
+                let j = NU * k + c;
+                b[base_node + 2 * j] = bounds.u_max[c] - v;
+                b[base_node + 2 * j + 1] = v - bounds.u_min[c];
             }
-            if k + 1 < n {
-                // This node is the earlier one of pair k.
+        }
+        for (k, (pair, tp)) in u.windows(2).zip(node_t_s.windows(2)).enumerate() {
+            let lim = bounds.rate_max_rps * (tp[1] - tp[0]);
+            for (c, (u0, u1)) in pair[0].iter().zip(&pair[1]).enumerate() {
+                let du = u1 - u0;
                 let r = base_rate + 2 * (NU * k + c);
-                a_row.extend([r, r + 1]);
-                a_val.extend([-1.0, 1.0]);
+                b[r] = lim - du;
+                b[r + 1] = lim + du;
             }
-            if let Some(e) = ends {
-                // End rows of axis c: u(tf) <= max, -u(tf) <= -min, u(t0) <= max,
-                // -u(t0) <= -min, +-(u(tf) - U_N) <= rate (tf - t_N),
-                // +-(U_1 - u(t0)) <= rate (t_1 - t0).
+        }
+        if spec.free_tf {
+            let lim = bounds.dtf_max_s / t_ref_s;
+            b[base_dtf] = lim;
+            b[base_dtf + 1] = lim;
+        }
+        if let Some(e) = ends {
+            for c in 0..NU {
+                let ue: f64 = e.w_end.iter().zip(u).map(|(w, v)| w * v[c]).sum();
+                let us: f64 = e.w_start.iter().zip(u).map(|(w, v)| w * v[c]).sum();
+                let lim_e = bounds.rate_max_rps * (e.tf_s - node_t_s[n - 1]).max(0.0);
+                let lim_s = bounds.rate_max_rps * (node_t_s[0] - e.t0_s).max(0.0);
                 let r = base_end + 8 * c;
-                let last = f64::from(u8::from(k + 1 == n));
-                let first = f64::from(u8::from(k == 0));
-                a_row.extend(r..r + 8);
-                a_val.extend([
-                    e.w_end[k],
-                    -e.w_end[k],
-                    e.w_start[k],
-                    -e.w_start[k],
-                    e.w_end[k] - last,
-                    last - e.w_end[k],
-                    first - e.w_start[k],
-                    e.w_start[k] - first,
-                ]);
+                b[r] = bounds.u_max[c] - ue;
+                b[r + 1] = ue - bounds.u_min[c];
+                b[r + 2] = bounds.u_max[c] - us;
+                b[r + 3] = us - bounds.u_min[c];
+                b[r + 4] = lim_e - (ue - u[n - 1][c]);
+                b[r + 5] = lim_e + (ue - u[n - 1][c]);
+                b[r + 6] = lim_s - (u[0][c] - us);
+                b[r + 7] = lim_s + (u[0][c] - us);
             }
-        } else {
-            a_row.extend([base_dtf, base_dtf + 1]);
-            a_val.extend([1.0, -1.0]);
         }
-        a_colptr.push(a_row.len());
-    }
-    for r in 0..np {
-        a_row.push(r);
-        a_val.push(1.0);
-        a_colptr.push(a_row.len());
-    }
-    let a = CscMatrix::new(m, nx, a_colptr, a_row, a_val);
-
-    let mut b = vec![0.0; m];
-    for (r, &c) in spec.primary.iter().enumerate() {
-        b[r] = dpsi[c];
-    }
-    for (k, uk) in u.iter().enumerate() {
-        for (c, &v) in uk.iter().enumerate() {
-            let j = NU * k + c;
-            b[base_node + 2 * j] = bounds.u_max[c] - v;
-            b[base_node + 2 * j + 1] = v - bounds.u_min[c];
+        // A bound the current profile already violates (the horizon's re-sampling can push a
+        // node difference past the rate bound) becomes "no worse than now": forcing it back
+        // would make a step of that size whatever the miss, and the plant's actuator limits
+        // the angle anyway.
+        for v in &mut b[np..] {
+            *v = v.max(0.0);
         }
-    }
-    for (k, (pair, tp)) in u.windows(2).zip(node_t_s.windows(2)).enumerate() {
-        let lim = bounds.rate_max_rps * (tp[1] - tp[0]);
-        for (c, (u0, u1)) in pair[0].iter().zip(&pair[1]).enumerate() {
-            let du = u1 - u0;
-            let r = base_rate + 2 * (NU * k + c);
-            b[r] = lim - du;
-            b[r + 1] = lim + du;
+
+        // Solve in units of the step's size: with z = kappa * zhat the QP becomes the same P
+        // with q / kappa and b / kappa, so a converged flight's tiny misses (1e-4 scaled units)
+        // give an order-one problem instead of one whose whole objective is below Clarabel's
+        // absolute gap tolerance. Bounds far away stay far away; an active one is just as
+        // active.
+        let dmax = spec
+            .primary
+            .iter()
+            .chain(&spec.secondary)
+            .map(|&c| dpsi[c].abs())
+            .fold(0.0_f64, f64::max);
+        let kappa = dmax.clamp(1e-8, 1.0);
+        for v in q.iter_mut().chain(b.iter_mut()) {
+            *v /= kappa;
         }
+        kappa
     }
-    if spec.free_tf {
-        let lim = bounds.dtf_max_s / t_ref_s;
-        b[base_dtf] = lim;
-        b[base_dtf + 1] = lim;
-    }
-    if let Some(e) = ends {
-        for c in 0..NU {
-            let ue: f64 = e.w_end.iter().zip(u).map(|(w, v)| w * v[c]).sum();
-            let us: f64 = e.w_start.iter().zip(u).map(|(w, v)| w * v[c]).sum();
-            let lim_e = bounds.rate_max_rps * (e.tf_s - node_t_s[n - 1]).max(0.0);
-            let lim_s = bounds.rate_max_rps * (node_t_s[0] - e.t0_s).max(0.0);
-            let r = base_end + 8 * c;
-            b[r] = bounds.u_max[c] - ue;
-            b[r + 1] = ue - bounds.u_min[c];
-            b[r + 2] = bounds.u_max[c] - us;
-            b[r + 3] = us - bounds.u_min[c];
-            b[r + 4] = lim_e - (ue - u[n - 1][c]);
-            b[r + 5] = lim_e + (ue - u[n - 1][c]);
-            b[r + 6] = lim_s - (u[0][c] - us);
-            b[r + 7] = lim_s + (u[0][c] - us);
-        }
-    }
-    // A bound the current profile already violates (the horizon's re-sampling can push a node
-    // difference past the rate bound) becomes "no worse than now": forcing it back would
-    // make a step of that size whatever the miss, and the plant's actuator limits the angle
-    // anyway.
-    for v in &mut b[np..] {
-        *v = v.max(0.0);
-    }
+}
 
-    // Solve in units of the step's size: with z = kappa * zhat the QP becomes the same P with
-    // q / kappa and b / kappa, so a converged flight's tiny misses (1e-4 scaled units) give an
-    // order-one problem instead of one whose whole objective is below Clarabel's absolute gap
-    // tolerance. Bounds far away stay far away; an active one is just as active.
-    let dmax = spec
-        .primary
-        .iter()
-        .chain(&spec.secondary)
-        .map(|&c| dpsi[c].abs())
-        .fold(0.0_f64, f64::max);
-    let kappa = dmax.clamp(1e-8, 1.0);
-    for v in q.iter_mut().chain(b.iter_mut()) {
-        *v /= kappa;
-    }
-
-    let mut cones = Vec::with_capacity(2);
-    if np > 0 {
-        cones.push(SupportedConeT::ZeroConeT(np));
-    }
-    cones.push(SupportedConeT::NonnegativeConeT(m - np));
-
-    let settings = DefaultSettingsBuilder::default()
+/// Clarabel's settings for `limits` (the other settings are this module's constants).
+fn settings(limits: QpLimits) -> Result<DefaultSettings<f64>, GuidanceError> {
+    DefaultSettingsBuilder::default()
         .verbose(false)
-        .time_limit(bounds.time_limit_s)
-        .max_iter(bounds.max_iter)
+        .time_limit(limits.time_limit_s)
+        .max_iter(limits.max_iter)
         .tol_gap_abs(TOL_GAP)
         .tol_gap_rel(TOL_GAP)
         .tol_feas(TOL_FEAS)
         .static_regularization_constant(STATIC_REG)
         .iterative_refinement_abstol(REFINE_ABSTOL)
         .equilibrate_enable(true)
-        // Every bound is finite, so presolve (which drops infinite rows) has nothing to do.
+        // Every bound is finite, so presolve (which drops infinite rows) has nothing to do;
+        // and with it, or with zeros dropped, Clarabel refuses in-place data updates.
         .presolve_enable(false)
+        .input_sparse_dropzeros(false)
         .build()
-        .map_err(|e| setup_err(format!("Clarabel settings: {e}")))?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
-        .map_err(|e| setup_err(format!("Clarabel: {e}")))?;
-    solver.solve();
-    let sol = &solver.solution;
-    match sol.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        st => {
-            return Err(GuidanceError::QpStatus {
-                status: format!("{st:?}"),
-                time_limit: st == SolverStatus::MaxTime,
-            });
-        }
-    }
-    if !sol.x.iter().all(|v| v.is_finite()) {
-        return Err(GuidanceError::NonFinite { what: "QP step" });
-    }
-    Ok(QpStep {
-        z: DVector::from_iterator(nz, sol.x[..nz].iter().map(|v| v * kappa)),
-        slack: sol.x[nz..].iter().map(|v| v * kappa).collect(),
-        iterations: sol.iterations,
-        status: format!("{:?}", sol.status),
-        active_bounds: sol.s[np..]
-            .iter()
-            .filter(|&&s| s * kappa < ACTIVE_TOL)
-            .count(),
-    })
+        .map_err(|e| setup_err(format!("Clarabel settings: {e}")))
 }
 
 #[cfg(test)]
@@ -925,9 +1243,77 @@ mod tests {
         }
     }
 
+    /// A reused workspace solves each new problem as a fresh solver does: a sequence of misses,
+    /// bounds (none active to tight), limits and exact zeros in the data, with one setup per
+    /// sparsity pattern.
+    #[test]
+    fn a_reused_workspace_matches_fresh_solves_and_sets_up_once_per_pattern() {
+        let s = setup();
+        let loose = QpBounds::default();
+        let tight = QpBounds {
+            u_min: [-8.0 * DEG, -8.0 * DEG],
+            u_max: [8.0 * DEG, 8.0 * DEG],
+            rate_max_rps: DEG,
+            dtf_max_s: 0.02,
+            max_iter: 60,
+            ..QpBounds::default()
+        };
+        // A sensitivity with exact zeros where the test problem has none: their slots must
+        // stay in the pattern for the in-place update.
+        let mut g_zeros = s.g.clone();
+        for j in (0..g_zeros.ncols()).step_by(3) {
+            g_zeros[(1, j)] = 0.0;
+            g_zeros[(4, j)] = 0.0;
+        }
+        let mut ws = QpWorkspace::new();
+        let mut builds = 0;
+        for spec in [total_effort_all_six(), primary_secondary()] {
+            let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+            let mut w_zero = w.clone();
+            w_zero[3] = 0.0;
+            let cases: [(&DMatrix<f64>, &DVector<f64>, f64, &QpBounds); 5] = [
+                (&s.g, &w, 1.0, &loose),
+                (&s.g, &w, -3.0, &tight),
+                (&g_zeros, &w, 0.5, &loose),
+                (&s.g, &w_zero, 2.0, &tight),
+                (&s.g, &w, 1e-3, &loose),
+            ];
+            for (g, w, scale, b) in cases {
+                let d = DPSI.map(|v| v * scale);
+                let fresh =
+                    solve_qp(&spec, g, w, &z0, &d, &s.profile.u, &s.node_t, s.t_ref, b).unwrap();
+                let out = ws
+                    .solve(
+                        &spec,
+                        g,
+                        w,
+                        &z0,
+                        &d,
+                        &s.profile.u,
+                        &s.node_t,
+                        s.t_ref,
+                        b,
+                        None,
+                    )
+                    .unwrap();
+                let rel = (ws.z() - &fresh.z).norm() / fresh.z.norm();
+                assert!(rel < 1e-6, "{:?} scale {scale}: {rel:e}", spec.primary);
+                assert_eq!(ws.slack().len(), fresh.slack.len());
+                for (a, f) in ws.slack().iter().zip(&fresh.slack) {
+                    assert!((a - f).abs() < 1e-6 * (1.0 + f.abs()), "{a} {f}");
+                }
+                assert_eq!(out.active_bounds, fresh.active_bounds);
+            }
+            builds += 1;
+            assert_eq!(ws.builds(), builds, "one setup for {:?}", spec.primary);
+        }
+    }
+
     /// Solves the test problem for every combination of spec, miss scale (times [`DPSI`], in
-    /// three sign patterns) and bounds; returns the worst iteration count.
-    fn sweep(scales: &[f64], slack_weight: f64) -> u32 {
+    /// three sign patterns) and bounds; returns the worst iteration count. With `reuse`, one
+    /// workspace per spec solves all its problems (the guidance's way: Clarabel keeps the
+    /// equilibration of the first problem), otherwise each has a fresh solver.
+    fn sweep(scales: &[f64], slack_weight: f64, reuse: bool) -> u32 {
         let s = setup();
         let specs = [
             total_effort_all_six(),
@@ -944,6 +1330,7 @@ mod tests {
         let mut worst = 0;
         for spec in &specs {
             let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+            let mut ws = QpWorkspace::new();
             for &scale in scales {
                 for flip in 0..3 {
                     let mut d = DPSI;
@@ -966,19 +1353,36 @@ mod tests {
                             time_limit_s: f64::INFINITY,
                             max_iter: 500,
                         };
-                        let r = solve_qp(
-                            spec,
-                            &s.g,
-                            &w,
-                            &z0,
-                            &d,
-                            &s.profile.u,
-                            &s.node_t,
-                            s.t_ref,
-                            &b,
-                        );
+                        let r = if reuse {
+                            ws.solve(
+                                spec,
+                                &s.g,
+                                &w,
+                                &z0,
+                                &d,
+                                &s.profile.u,
+                                &s.node_t,
+                                s.t_ref,
+                                &b,
+                                None,
+                            )
+                            .map(|o| o.iterations)
+                        } else {
+                            solve_qp(
+                                spec,
+                                &s.g,
+                                &w,
+                                &z0,
+                                &d,
+                                &s.profile.u,
+                                &s.node_t,
+                                s.t_ref,
+                                &b,
+                            )
+                            .map(|q| q.iterations)
+                        };
                         match r {
-                            Ok(q) => worst = worst.max(q.iterations),
+                            Ok(it) => worst = worst.max(it),
                             Err(e) => panic!(
                                 "{:?} scale {scale} flip {flip} umax {umax} rho {slack_weight:e}: {e}",
                                 spec.primary
@@ -996,10 +1400,16 @@ mod tests {
         // Regression for the solver settings. With Clarabel's defaults (static regularisation
         // 1e-8, refinement abstol 1e-12) problems here end InsufficientProgress, and the misses
         // near 200x (out of reach inside the tight bounds) took 77 iterations.
-        let worst = sweep(&[1e-3, 0.2, 3.0, 200.0, 200.8, 210.8], DEFAULT_SLACK_WEIGHT);
-        eprintln!("worst iterations {worst}");
-        assert!(worst < 35, "{worst} iterations");
-        assert!(worst < QpBounds::default().max_iter);
+        for reuse in [false, true] {
+            let worst = sweep(
+                &[1e-3, 0.2, 3.0, 200.0, 200.8, 210.8],
+                DEFAULT_SLACK_WEIGHT,
+                reuse,
+            );
+            eprintln!("reuse {reuse}: worst iterations {worst}");
+            assert!(worst < 35, "reuse {reuse}: {worst} iterations");
+            assert!(worst < QpBounds::default().max_iter);
+        }
     }
 
     /// The full sweep behind the settings' choice (2700 problems per slack weight; ~1 s per
@@ -1012,9 +1422,11 @@ mod tests {
             .collect();
         scales.extend((0..40).map(|i| 10f64.powf(-3.0 + 6.0 * f64::from(i) / 39.0)));
         for rho in [1e6, 1e8, 1e9, 1e10, 1e11] {
-            let worst = sweep(&scales, rho);
-            eprintln!("rho {rho:e}: worst iterations {worst}");
-            assert!(worst < 35, "rho {rho:e}: {worst} iterations");
+            for reuse in [false, true] {
+                let worst = sweep(&scales, rho, reuse);
+                eprintln!("rho {rho:e}, reuse {reuse}: worst iterations {worst}");
+                assert!(worst < 35, "rho {rho:e}, reuse {reuse}: {worst} iterations");
+            }
         }
     }
 }

@@ -410,17 +410,22 @@ fn totals(c: &Counts) -> (u64, u64, u64) {
     })
 }
 
-// Measured at commit 25f2f18 (see docs/bench-latency.md): the bounds are those measurements,
+// Measured at commit 25f2f18 (see docs/bench-latency.md; the QP bound re-measured with the
+// persistent QP solver): the bounds are those measurements,
 // so a new allocation in the loop fails the test while removing one passes it;
 // `guidance_cycle_allocates_nothing` is the goal and is ignored until it holds.
 /// Largest allocation count of one steady-state linear-mode `on_state`: zero (the last one,
 /// a derived `ControlProfile::clone_from` that rebuilt its `Vec`, is now a hand-written
 /// `clone_from` that reuses the buffer).
 const LINEAR_MAX_PER_CYCLE: u64 = 0;
-/// Largest allocation count of one steady-state QP-mode `on_state`, as measured: 251
-/// (Clarabel `DefaultSolver::new` about 105 per solve, two solves per correction; the CSC
-/// and bound vectors of `solve_qp_with_ends`; `node_times` and `QpEnds` in `solve_step`).
-const QP_MAX_PER_CYCLE: u64 = 251;
+/// Largest allocation count of one steady-state QP-mode `on_state`, as measured: 2. It was
+/// 244 (a new Clarabel `DefaultSolver` and CSC matrices per QP); the guidance now keeps one
+/// persistent solver per sparsity pattern (`guidance::qp::QpWorkspace`) and updates its data
+/// in place. What is left is inside Clarabel's `solve`: it resets its "solve" timer by
+/// clearing that timer's map of sub-timers, dropping the nested timers' own maps, so
+/// re-creating them allocates again on every solve (`clarabel::timers`, not reachable from
+/// the guidance).
+const QP_MAX_PER_CYCLE: u64 = 2;
 
 #[test]
 fn plant_tick_allocates_nothing() {
@@ -462,10 +467,11 @@ fn guidance_cycle_allocations_measured() {
 }
 
 /// The goal of issue 6 for QP mode: no allocation in a steady-state guidance cycle. The
-/// linear cycle already meets it (asserted above with a bound of 0); Clarabel's setup per QP
-/// does not yet (a persistent solver with `update_*` is the fix).
+/// linear cycle already meets it (asserted above with a bound of 0). The QP cycle reuses its
+/// Clarabel solvers and is down to at most 2 (measured), both in Clarabel's solve timers
+/// (see [`QP_MAX_PER_CYCLE`]).
 #[test]
-#[ignore = "the QP guidance cycle still allocates (Clarabel setup); run with --ignored once it is fixed"]
+#[ignore = "the QP cycle still allocates: max 2 per steady cycle (kT 0.9: 954 in 512 cycles), inside clarabel's Solver::solve (its timers re-create a sub-timer HashMap per solve); run with --ignored"]
 fn guidance_cycle_allocates_nothing() {
     let mode = GuidanceMode::Qp;
     let c = fly_counted(mode, 0.90, 0);
