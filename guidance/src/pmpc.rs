@@ -303,7 +303,10 @@ impl Pmpc {
             // anyway biases the estimate toward bound/command, which then hides the
             // saturation from the prediction and lets the command run away (kc 1.25 with kT
             // 1.10 did exactly that). Kept in a sane range (a pooled estimate collapses under
-            // lock-in-place or hard-over).
+            // lock-in-place or hard-over). Measured trade-off (cosim table): keeping the
+            // rate-limited samples makes the kc 1.1-1.3 linear flights meet longitude too, but
+            // then three combined cases miss a primary condition; skipping them, all linear
+            // flights meet every primary condition.
             let u_cmd = self.profile.eval(&self.grid, m.t_s);
             let b = &s.bounds;
             let margin = 0.1_f64.to_radians();
