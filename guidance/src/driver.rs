@@ -204,6 +204,7 @@ impl GuidanceDriver {
         rep.compute_ns =
             outcome.timings.predict_ns + outcome.timings.linearize_ns + outcome.timings.solve_ns;
         rep.qp_iterations = outcome.qp_iterations;
+        rep.qp_active_rows = outcome.qp_active_bounds;
         Ok((cmd, rep))
     }
 }

@@ -89,7 +89,8 @@ pub struct CycleOutcome {
     pub timings: CycleTimings,
     /// QP iterations (0 in linear mode).
     pub qp_iterations: u32,
-    /// Node bounds active at the QP solution (0 in linear mode).
+    /// Inequality rows (node bounds, rates, dtf) active at the QP solution, the most of the
+    /// cycle's QPs (0 in linear mode).
     pub qp_active_bounds: u32,
 }
 
@@ -143,6 +144,10 @@ struct CorrectionBuffers {
     /// `Pmpc` starts with empty ones (Clarabel's solver cannot be cloned).
     qp_primary: QpWorkspace,
     qp_full: QpWorkspace,
+    /// Inequality rows (bounds, rates, dtf) active in the last QP of the primary and of the
+    /// full step: 0 in linear mode.
+    active_primary: usize,
+    active_full: usize,
 }
 
 fn ns_since(t: Instant) -> u64 {
@@ -208,6 +213,8 @@ impl Pmpc {
             node_t: vec![0.0; n],
             qp_primary: QpWorkspace::new(),
             qp_full: QpWorkspace::new(),
+            active_primary: 0,
+            active_full: 0,
         };
         Ok(Pmpc {
             buf,
@@ -491,8 +498,17 @@ impl Pmpc {
                 outcome.timings.qp_ns += ns_since(tq);
                 let step = step?;
                 outcome.qp_iterations += step.iterations;
-                outcome.qp_active_bounds = u32::try_from(step.active_bounds).unwrap_or(u32::MAX);
+                // The most rows any QP of the cycle had active.
+                outcome.qp_active_bounds = outcome
+                    .qp_active_bounds
+                    .max(u32::try_from(step.active_bounds).unwrap_or(u32::MAX));
+                let active = step.active_bounds;
                 out.copy_from(qp.z());
+                if full {
+                    b.active_full = active;
+                } else {
+                    b.active_primary = active;
+                }
             }
         }
         outcome.timings.solve_ns += ns_since(t);
@@ -629,8 +645,16 @@ impl Pmpc {
                     // In QP mode the bounds may make the conditions unreachable (the slack
                     // takes the rest): then the bounded step is the best there is, and it is
                     // accepted when it lowers the scaled miss norm even if one condition's
-                    // tolerance-normalised miss does not fall.
+                    // tolerance-normalised miss does not fall. Only when a bound is active in
+                    // that QP: with none, the QP step is the linear one and is judged alike
+                    // (so the two modes fly the same flight, issue 4).
+                    let active = if full {
+                        self.buf.active_full
+                    } else {
+                        self.buf.active_primary
+                    };
                     let qp_progress = self.settings.mode == SolveMode::Qp
+                        && active > 0
                         && before > 1.0
                         && self.primary_merit(&after) < merit_before;
                     if measure < before.max(1.0) || qp_progress {

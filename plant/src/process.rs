@@ -10,7 +10,7 @@ use shared_types::service::{
     publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::state::Control;
-use shared_types::wait::{WakeMode, wait_event_precise, wait_until};
+use shared_types::wait::{DeadlineTimer, WakeMode, wait_event_or_deadline, wait_until};
 use std::time::Duration;
 
 use crate::model::PlantModel;
@@ -211,6 +211,12 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     }
     trajectory_row(&mut traj, 0, 0.0, &model.x, sample.u_applied, 0, 0, false)?;
 
+    let tick_timer = match (r.clock, opt.wake) {
+        (ClockMode::Realtime, WakeMode::Event) => {
+            Some(DeadlineTimer::new().context("plant: creating the tick timer (timerfd)")?)
+        }
+        _ => None,
+    };
     let t0_ns = now_ns();
     let mut last_applied_seq = 0u64;
     let mut state_pending = false;
@@ -219,25 +225,40 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         let deadline_ns = t0_ns + k * dt_ns;
         let (tick_start, lateness) = match r.clock {
             ClockMode::Realtime => {
-                // Until the tick (less the spin), wait on the command event (or poll) and take
-                // commands as they arrive, so their receive stamps measure the transport, not
-                // the tick period. The event wait is a ppoll with a high-resolution timeout to
-                // 100 us before the deadline, the last stretch an absolute clock_nanosleep
-                // (measured here: its wake-up is tighter than ppoll's, p50 26 vs 62 us).
-                let guard_ns = 100_000 + opt.spin_ns;
-                loop {
-                    let now = now_ns();
-                    if now + guard_ns >= deadline_ns {
-                        break;
-                    }
-                    let left = deadline_ns - guard_ns - now;
-                    match opt.wake {
-                        WakeMode::Event => {
-                            wait_event_precise(&cmd_listener, Duration::from_nanos(left))?;
+                // Until the tick (less the spin), take commands as they arrive, so their
+                // receive stamps measure the transport, not the tick period.
+                let wake_at = deadline_ns.saturating_sub(opt.spin_ns);
+                match (opt.wake, &tick_timer) {
+                    (WakeMode::Event, Some(timer)) => {
+                        // One ppoll on the command listener and a timerfd armed at the tick:
+                        // the tick's wake-up is the timer's own, slack-free expiry, with no
+                        // second sleep after it (a late first wake-up of a two-stage wait was
+                        // the tick's lateness).
+                        timer
+                            .arm_at(wake_at)
+                            .context("plant: arming the tick timer")?;
+                        loop {
+                            let now = now_ns();
+                            if now >= wake_at {
+                                break;
+                            }
+                            let guard = Duration::from_nanos(wake_at - now + 1_000_000);
+                            let expired = wait_event_or_deadline(&cmd_listener, timer, guard)?;
+                            drain(&mut sched, &mut rejected, &mut received)?;
+                            if expired {
+                                break;
+                            }
                         }
-                        WakeMode::Busy => std::hint::spin_loop(),
                     }
-                    drain(&mut sched, &mut rejected, &mut received)?;
+                    _ => {
+                        // Busy: poll to 100 us before the tick, then an absolute
+                        // clock_nanosleep for the last stretch.
+                        let guard_ns = 100_000 + opt.spin_ns;
+                        while now_ns() + guard_ns < deadline_ns {
+                            std::hint::spin_loop();
+                            drain(&mut sched, &mut rejected, &mut received)?;
+                        }
+                    }
                 }
                 let woke = rt::sleep_until(deadline_ns, opt.spin_ns);
                 (woke, diff_ns(woke, deadline_ns))

@@ -696,6 +696,9 @@ pub struct CycleReport {
     pub corrections: u32,
     /// QP solver iterations in this cycle (0 when no QP was solved).
     pub qp_iterations: u32,
+    /// Inequality rows (bounds, rates, dtf) active in the cycle's last QP (0 in linear mode):
+    /// whether the bounds shaped the step.
+    pub qp_active_rows: u32,
     /// [`CycleStatus`] code.
     pub status: u8,
     /// [`FallbackReason`] code (0 = none).
@@ -703,7 +706,7 @@ pub struct CycleReport {
     /// 1 = final report: the guidance saw the last state and stops.
     pub last: u8,
     /// Always 0.
-    pub _reserved: [u8; 5],
+    pub _reserved: [u8; 1],
 }
 
 impl CycleReport {
@@ -725,10 +728,11 @@ impl CycleReport {
             rejected_messages: 0,
             corrections: 0,
             qp_iterations: 0,
+            qp_active_rows: 0,
             status: 0,
             fallback_reason: 0,
             last: 0,
-            _reserved: [0; 5],
+            _reserved: [0; 1],
         }
     }
 

@@ -28,6 +28,8 @@ pub struct Flight {
     pub fallbacks: u64,
     /// Largest commanded node angle, rad.
     pub max_node_angle_rad: f64,
+    /// Guidance cycles whose QPs had an inequality row active (0 in linear mode).
+    pub qp_active_cycles: u64,
 }
 
 /// Flies a scenario in lockstep without IPC.
@@ -45,12 +47,14 @@ pub fn fly_without_ipc(
     sample.accel_sensed = plant.sensed_now();
     sample.engine_on = 1;
     let (mut corrections, mut fallbacks, mut max_angle) = (0u64, 0u64, 0.0_f64);
+    let mut qp_active_cycles = 0u64;
     loop {
         let k = plant.tick;
         if sched.is_guidance_tick(k) {
             let (cmd, rep) = driver.on_state(&sample)?;
             corrections += u64::from(rep.corrections);
             fallbacks += u64::from(rep.status == 2);
+            qp_active_cycles += u64::from(rep.qp_active_rows > 0);
             let mut cycle_max = 0.0_f64;
             for u in &cmd.node_u[..cmd.n_nodes as usize] {
                 cycle_max = cycle_max.max(u[0].abs()).max(u[1].abs());
@@ -105,6 +109,7 @@ pub fn fly_without_ipc(
                 corrections,
                 fallbacks,
                 max_node_angle_rad: max_angle,
+                qp_active_cycles,
             });
         }
         if plant.tick > 1_000_000 {

@@ -131,3 +131,63 @@ fn thrust_plus_10_and_15_percent_linear() {
 fn more_effectiveness_and_thrust_meets_every_primary_condition() {
     check(1.10, 1.25);
 }
+
+/// Issue 4, acceptance 3: with no bound active the QP correction is the linear one, so the
+/// two modes fly the same flight. "No bound active" needs two things here: actuator bounds
+/// widened to +-90 deg and 1000 deg/s, and no secondary condition (an unreachable longitude
+/// pursued by least squares drives the full step into whatever bound there is, so with it a
+/// bound is active in nearly every cycle and the modes part). Checked: no QP of the flight
+/// had an inequality row active; every terminal error agrees to 1e-6 of the unguided error
+/// of the same condition (the size of what the guidance corrected); the cut-off time to 1e-6
+/// relative. Measured: 1e-9 and 1e-11.
+#[test]
+fn with_no_bound_active_qp_and_linear_fly_the_same_flight() {
+    for k_t in [0.90, 1.05] {
+        let mut s = scenario(k_t, 1.0);
+        s.actuator.alpha_min_deg = -90.0;
+        s.actuator.alpha_max_deg = 90.0;
+        s.actuator.beta_min_deg = -90.0;
+        s.actuator.beta_max_deg = 90.0;
+        s.actuator.rate_max_dps = 1000.0;
+        s.guidance.secondary.clear();
+        s.validate().unwrap();
+        let m = mission(&s).unwrap();
+        let unguided = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap();
+        let lin = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();
+        let qp = fly_without_ipc(&s, &m, GuidanceMode::Qp).unwrap();
+        assert_eq!(
+            qp.qp_active_cycles, 0,
+            "kT {k_t}: a bound was active in {} cycles",
+            qp.qp_active_cycles
+        );
+        let e = |f: &tests::Flight| {
+            let x = &f.errors;
+            [
+                x.dh_m,
+                x.dlon_deg,
+                x.dlat_deg,
+                x.dV_mps,
+                x.dgamma_deg,
+                x.dchi_deg,
+            ]
+        };
+        let (el, eq, eu) = (e(&lin), e(&qp), e(&unguided));
+        for c in 0..6 {
+            let rel = (el[c] - eq[c]).abs() / eu[c].abs();
+            eprintln!(
+                "kT {k_t} condition {c}: linear {:+.6e} qp {:+.6e} unguided {:+.3e} -> {rel:.2e} of unguided",
+                el[c], eq[c], eu[c]
+            );
+            assert!(
+                rel <= 1e-6,
+                "kT {k_t} condition {c}: {rel:.2e} of the unguided error"
+            );
+        }
+        let dt = (lin.cutoff_s - qp.cutoff_s).abs() / lin.cutoff_s;
+        eprintln!(
+            "kT {k_t} cut-off linear {} qp {} ({dt:.2e} relative)",
+            lin.cutoff_s, qp.cutoff_s
+        );
+        assert!(dt <= 1e-6, "kT {k_t}: cut-off differs by {dt:.2e}");
+    }
+}

@@ -49,6 +49,8 @@ struct Cli {
 enum Sub {
     /// The ping-pong's child (started by latbench itself).
     Pong(pingpong::PongArgs),
+    /// The ping-pong's monitor-like third process (started by latbench itself).
+    Listen(pingpong::ListenArgs),
 }
 
 /// Flags of a benchmark run.
@@ -100,6 +102,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Sub::Pong(a)) => pingpong::pong(&a),
+        Some(Sub::Listen(a)) => pingpong::listen(&a),
         None => bench(&cli.bench),
     };
     match result {
@@ -138,7 +141,8 @@ fn machine_line() -> String {
 /// Everything measured, in the order it was measured.
 #[derive(Default)]
 struct Measured {
-    raw: Vec<(WakeMode, u64, pingpong::PingPong)>,
+    /// (wake, pong work us, with the monitor-like third process, legs)
+    raw: Vec<(WakeMode, u64, bool, pingpong::PingPong)>,
     flights: Vec<Flight>,
     ct: Vec<(&'static str, Result<cyclic::CtResult, String>)>,
 }
@@ -169,15 +173,20 @@ fn measure(
 ) -> anyhow::Result<Measured> {
     let mut m = Measured::default();
     let period_ns = a.period_us * 1000;
-    let raw = |m: &mut Measured, wake: WakeMode, work_us: u64| -> anyhow::Result<()> {
+    let raw = |m: &mut Measured, wake: WakeMode, work_us: u64, third: bool| -> anyhow::Result<()> {
         eprintln!(
-            "latbench: raw ping-pong, {} wake-up, pong work {work_us} us, {} samples every {} us ...",
+            "latbench: raw ping-pong, {} wake-up, pong work {work_us} us{}, {} samples every {} us ...",
             wake_name(wake),
+            if third {
+                ", monitor-like third process"
+            } else {
+                ""
+            },
             a.samples,
             a.period_us
         );
-        let pp = pingpong::ping(wake, a.samples, a.warmup, period_ns, work_us)?;
-        m.raw.push((wake, work_us, pp));
+        let pp = pingpong::ping(wake, a.samples, a.warmup, period_ns, work_us, third)?;
+        m.raw.push((wake, work_us, third, pp));
         Ok(())
     };
     let fly = |m: &mut Measured, spec: FlightSpec| -> anyhow::Result<()> {
@@ -199,14 +208,15 @@ fn measure(
         eprintln!("latbench: {name} ...");
         m.ct.push((name, cyclic::run(a.ct_loops, a.period_us, prio, slack)));
     };
-    raw(&mut m, WakeMode::Busy, 0)?;
+    raw(&mut m, WakeMode::Busy, 0, false)?;
     fly(
         &mut m,
         FlightSpec::cosim("rt-busy", WakeMode::Busy, "linear"),
     )?;
-    raw(&mut m, WakeMode::Event, 0)?;
+    raw(&mut m, WakeMode::Event, 0, false)?;
     if a.pong_work_us > 0 {
-        raw(&mut m, WakeMode::Event, a.pong_work_us)?;
+        raw(&mut m, WakeMode::Event, a.pong_work_us, false)?;
+        raw(&mut m, WakeMode::Event, a.pong_work_us, true)?;
     }
     fly(
         &mut m,
@@ -266,16 +276,19 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
         "| wake | leg | raw n | raw p50 | raw p99 | raw max | ours n | ours p50 | ours p99 | ours max | p50 ratio (goal <= 1.25) | p99 ratio (goal <= 1.5) |"
     )?;
     writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
-    for (wake, work_us, pp) in &m.raw {
+    for (wake, work_us, third, pp) in &m.raw {
         let flight = m.flight(match wake {
             WakeMode::Busy => "rt-busy",
             WakeMode::Event => "rt-event",
         });
-        let mode = if *work_us > 0 {
+        let mut mode = if *work_us > 0 {
             format!("{} (pong computes {work_us} us first)", wake_name(*wake))
         } else {
             wake_name(*wake).to_string()
         };
+        if *third {
+            mode.push_str(", + a monitor-like third process");
+        }
         for (leg, rawp, key) in [
             ("state->guidance", &pp.state_leg, "state_to_guidance"),
             ("command->plant", &pp.command_leg, "command_to_plant"),

@@ -45,6 +45,14 @@ pub struct PongArgs {
     work_us: u64,
 }
 
+/// Flags of `latbench listen`.
+#[derive(Args, Debug, Clone)]
+pub struct ListenArgs {
+    /// Run id shared with the ping.
+    #[arg(long = "run-id")]
+    run_id: String,
+}
+
 /// What one ping-pong measured, ns.
 #[derive(Debug, Clone, Copy)]
 pub struct PingPong {
@@ -83,36 +91,106 @@ fn wake_arg(w: WakeMode) -> &'static str {
 
 /// Runs ping here and pong in a child process (answering after `work_us` of spinning);
 /// returns the legs of the `samples` round trips after `warmup` discarded ones.
+///
+/// With `third`, a third process (`latbench listen`) subscribes to both topics and wakes as
+/// the monitor does (a 0.5 ms `Node::wait` poll, then a drain): the flight's process count on
+/// the machine, without its guidance compute, to isolate what a third process costs.
 pub fn ping(
     wake: WakeMode,
     samples: u64,
     warmup: u64,
     period_ns: u64,
     work_us: u64,
+    third: bool,
 ) -> anyhow::Result<PingPong> {
     let run = validate_run_id(&format!(
-        "lb{}-pp-{}-{work_us}",
+        "lb{}-pp-{}-{work_us}{}",
         std::process::id(),
-        wake_arg(wake)
+        wake_arg(wake),
+        if third { "-3" } else { "" }
     ))?;
     let _ = cleanup_run(&run);
-    let mut child = Command::new(std::env::current_exe()?)
+    let exe = std::env::current_exe()?;
+    let mut listener = if third {
+        Some(
+            Command::new(&exe)
+                .args(["listen", "--run-id", run.as_str()])
+                .stdin(Stdio::null())
+                .spawn()
+                .context("starting the listen child")?,
+        )
+    } else {
+        None
+    };
+    let mut child = match Command::new(&exe)
         .args(["pong", "--run-id", run.as_str(), "--wake", wake_arg(wake)])
         .args(["--work-us", &work_us.to_string()])
         .stdin(Stdio::null())
         .spawn()
-        .context("starting the pong child")?;
+    {
+        Ok(c) => c,
+        Err(e) => {
+            if let Some(l) = listener.as_mut() {
+                let _ = l.kill();
+                let _ = l.wait();
+            }
+            return Err(e).context("starting the pong child");
+        }
+    };
     let outcome = ping_loop(&run, wake, samples, warmup, period_ns);
     if outcome.is_err() {
         let _ = child.kill();
+        if let Some(l) = listener.as_mut() {
+            let _ = l.kill();
+        }
     }
     let status = child.wait()?;
+    let listen_status = match listener.as_mut() {
+        Some(l) => Some(l.wait()?),
+        None => None,
+    };
     let _ = cleanup_run(&run);
     let legs = outcome?;
     if !status.success() {
         bail!("pong exited with {status}");
     }
+    if let Some(st) = listen_status
+        && !st.success()
+    {
+        bail!("listen exited with {st}");
+    }
     Ok(legs)
+}
+
+/// The third process: subscribes to states and commands and drains them every 0.5 ms, as
+/// the monitor does, until the last state.
+pub fn listen(a: &ListenArgs) -> anyhow::Result<()> {
+    let run = validate_run_id(&a.run_id)?;
+    let node = make_node(&run, "listen")?;
+    let states = subscriber_for::<StateSample>(&node)?;
+    let commands = subscriber_for::<GuidanceCommand>(&node)?;
+    let mut last_seen = now_ns();
+    loop {
+        let mut got = false;
+        while let Some(s) = states.receive()? {
+            got = true;
+            if s.payload().last == 1 {
+                return Ok(());
+            }
+        }
+        while commands.receive()?.is_some() {
+            got = true;
+        }
+        let now = now_ns();
+        if got {
+            last_seen = now;
+        } else if now - last_seen > PEER_TIMEOUT_NS {
+            bail!("listen: no message for 5 s");
+        }
+        if node.wait(Duration::from_micros(500)).is_err() {
+            return Ok(());
+        }
+    }
 }
 
 fn ping_loop(
