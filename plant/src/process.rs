@@ -10,7 +10,9 @@ use shared_types::service::{
     publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::state::Control;
-use shared_types::wait::{DeadlineTimer, WakeMode, wait_event_or_deadline, wait_until};
+use shared_types::wait::{
+    DeadlineTimer, WakeMode, wait_event_or_deadline, wait_event_precise, wait_until,
+};
 use std::time::Duration;
 
 use crate::model::PlantModel;
@@ -33,6 +35,17 @@ pub struct PlantOptions {
     pub spin_ns: u64,
     /// How long to wait for the first command (the guidance computes its reference first), ns.
     pub start_timeout_ns: u64,
+    /// How a real-time event-mode plant waits for each tick.
+    pub tick_wait: TickWait,
+}
+
+/// How a real-time event-mode plant waits for each tick (see [`PlantOptions::tick_wait`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TickWait {
+    /// One ppoll on the command listener and a timerfd armed at the tick.
+    Timerfd,
+    /// ppoll with a timeout to 100 us before the tick, then an absolute clock_nanosleep.
+    Sleep,
 }
 
 /// What the plant reports at the end.
@@ -211,8 +224,8 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     }
     trajectory_row(&mut traj, 0, 0.0, &model.x, sample.u_applied, 0, 0, false)?;
 
-    let tick_timer = match (r.clock, opt.wake) {
-        (ClockMode::Realtime, WakeMode::Event) => {
+    let tick_timer = match (r.clock, opt.wake, opt.tick_wait) {
+        (ClockMode::Realtime, WakeMode::Event, TickWait::Timerfd) => {
             Some(DeadlineTimer::new().context("plant: creating the tick timer (timerfd)")?)
         }
         _ => None,
@@ -231,9 +244,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                 match (opt.wake, &tick_timer) {
                     (WakeMode::Event, Some(timer)) => {
                         // One ppoll on the command listener and a timerfd armed at the tick:
-                        // the tick's wake-up is the timer's own, slack-free expiry, with no
-                        // second sleep after it (a late first wake-up of a two-stage wait was
-                        // the tick's lateness).
+                        // one wake-up per tick, the timer's own slack-free expiry. Expected to
+                        // beat the two-stage wait below; measured on this VM it does not (p50
+                        // 49-53 us late against 31 us, p99 alike), so it is an option.
                         timer
                             .arm_at(wake_at)
                             .context("plant: arming the tick timer")?;
@@ -251,11 +264,22 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                         }
                     }
                     _ => {
-                        // Busy: poll to 100 us before the tick, then an absolute
-                        // clock_nanosleep for the last stretch.
+                        // Busy, or event with `TickWait::Sleep`: poll (or ppoll with a
+                        // timeout) to 100 us before the tick, then an absolute clock_nanosleep
+                        // for the last stretch.
                         let guard_ns = 100_000 + opt.spin_ns;
-                        while now_ns() + guard_ns < deadline_ns {
-                            std::hint::spin_loop();
+                        loop {
+                            let now = now_ns();
+                            if now + guard_ns >= deadline_ns {
+                                break;
+                            }
+                            match opt.wake {
+                                WakeMode::Event => {
+                                    let left = deadline_ns - guard_ns - now;
+                                    wait_event_precise(&cmd_listener, Duration::from_nanos(left))?;
+                                }
+                                WakeMode::Busy => std::hint::spin_loop(),
+                            }
                             drain(&mut sched, &mut rejected, &mut received)?;
                         }
                     }

@@ -3,7 +3,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use plant::process::{PlantOptions, run_plant};
+use plant::process::{PlantOptions, TickWait, run_plant};
 use shared_types::cli::{RunArgs, one_line, parse_args};
 use shared_types::wait::WakeMode;
 
@@ -29,6 +29,12 @@ struct Args {
     /// Spin this long before each tick instead of sleeping, microseconds, 0..=10000.
     #[arg(long = "spin-us", default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=10000))]
     spin_us: u64,
+    /// Real-time event wait to each tick: sleep (ppoll to 100 us before the tick, then an
+    /// absolute clock_nanosleep) or timerfd (one ppoll on the command listener and a timerfd
+    /// armed at the tick). Measured back to back here (BENCHMARKS.md): sleep wakes p50 31 us
+    /// late, timerfd 49-53 us, p99 alike; both are kept so that a machine can be measured.
+    #[arg(long = "tick-wait", default_value = "sleep")]
+    tick_wait: TickWait,
     /// How long to wait for the first command, s, in (0, 3600].
     #[arg(long = "start-timeout-s", default_value_t = 30.0)]
     start_timeout_s: f64,
@@ -63,6 +69,7 @@ fn main() -> ExitCode {
         mlockall: args.mlockall,
         cpu: args.cpu.map(usize::from),
         spin_ns: args.spin_us * 1000,
+        tick_wait: args.tick_wait,
         start_timeout_ns: (args.start_timeout_s * 1e9) as u64,
     };
     let result = run_plant(&resolved, &opt);
