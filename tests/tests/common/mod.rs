@@ -13,8 +13,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use shared_types::service::{RunId, cleanup_run, run_resource_paths, validate_run_id};
+use shared_types::service::{RunId, run_resource_paths};
 pub use tests::bins::bin;
+pub use tests::scratch::{Done, Scratch, p};
 
 /// The repository's documented thrust-loss scenario file (`scenarios/kT-0.90.toml`), for
 /// processes started by hand (which default to the nominal scenario).
@@ -22,57 +23,6 @@ pub fn kt090_scenario() -> PathBuf {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/kT-0.90.toml");
     assert!(p.is_file(), "{} missing", p.display());
     p
-}
-
-/// `t<pid>-<tag>`.
-pub fn run_id(tag: &str) -> RunId {
-    validate_run_id(&format!("t{}-{tag}", std::process::id())).unwrap()
-}
-
-pub fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
-
-/// A scratch folder and the run ids used in it: on drop (also when a test fails) the runs'
-/// iceoryx2 files are cleaned up and the folder removed. Declare it before the [`Proc`]s
-/// of its runs so that they are dropped (killed) first.
-pub struct Scratch {
-    pub dir: PathBuf,
-    runs: Vec<RunId>,
-}
-
-impl Scratch {
-    pub fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("cosim-flights-{}-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        Scratch {
-            dir,
-            runs: Vec::new(),
-        }
-    }
-
-    /// A new run id `t<pid>-<tag>`, cleaned up on drop.
-    pub fn run(&mut self, tag: &str) -> RunId {
-        let r = run_id(tag);
-        // A leftover of an earlier, killed test process with the same pid.
-        let _ = cleanup_run(&r);
-        self.runs.push(r.clone());
-        r
-    }
-
-    pub fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        for r in &self.runs {
-            let _ = cleanup_run(r);
-        }
-        let _ = fs::remove_dir_all(&self.dir);
-    }
 }
 
 /// A running child process whose stdout and stderr go to files in a scratch folder. It is
@@ -84,28 +34,6 @@ pub struct Proc {
     stdout: PathBuf,
     stderr: PathBuf,
     started: Instant,
-}
-
-/// What a finished child did.
-pub struct Done {
-    pub name: String,
-    pub status: ExitStatus,
-    pub stdout: String,
-    pub stderr: String,
-    pub took: Duration,
-}
-
-impl Done {
-    pub fn show(&self) -> String {
-        format!(
-            "{}: status {:?} after {:.3} s\n--- stdout\n{}\n--- stderr\n{}",
-            self.name,
-            self.status,
-            self.took.as_secs_f64(),
-            self.stdout,
-            self.stderr
-        )
-    }
 }
 
 impl Proc {

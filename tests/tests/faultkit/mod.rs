@@ -14,91 +14,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use shared_types::service::{
-    Liveness, RunId, cleanup_run, liveness_of, run_config, run_resource_paths, validate_run_id,
-};
+use shared_types::service::{Liveness, RunId, liveness_of, run_config, run_resource_paths};
 pub use tests::bins::bin;
-
-/// `t<pid>-<tag>`.
-pub fn run_id(tag: &str) -> RunId {
-    validate_run_id(&format!("t{}-{tag}", std::process::id())).unwrap()
-}
-
-pub fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
-
-/// A scratch folder and the run ids used in it: on drop (also when a test fails) the runs'
-/// iceoryx2 files are cleaned up and the folder removed. Declare it before the [`Proc`]s of
-/// its runs so that they are dropped (killed) first.
-pub struct Scratch {
-    pub dir: PathBuf,
-    runs: Vec<RunId>,
-}
-
-impl Scratch {
-    pub fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("faults-{}-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        Scratch {
-            dir,
-            runs: Vec::new(),
-        }
-    }
-
-    /// A new run id `t<pid>-<tag>`, cleaned up on drop.
-    pub fn run(&mut self, tag: &str) -> RunId {
-        let r = run_id(tag);
-        // A leftover of an earlier, killed test process with the same pid.
-        let _ = cleanup_run(&r);
-        self.runs.push(r.clone());
-        r
-    }
-
-    pub fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-
-    /// Writes a scenario file `name.toml` with `body` and returns its path.
-    pub fn scenario(&self, name: &str, body: &str) -> PathBuf {
-        let path = self.dir.join(format!("{name}.toml"));
-        fs::write(&path, body).unwrap();
-        path
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        for r in &self.runs {
-            let _ = cleanup_run(r);
-        }
-        let _ = fs::remove_dir_all(&self.dir);
-    }
-}
-
-/// What a finished child did.
-#[derive(Debug)]
-pub struct Done {
-    pub name: String,
-    pub status: ExitStatus,
-    pub stdout: String,
-    pub stderr: String,
-    pub took: Duration,
-}
-
-impl Done {
-    pub fn show(&self) -> String {
-        format!(
-            "{} {:?} after {:.3} s\n--- stdout\n{}\n--- stderr\n{}",
-            self.name,
-            self.status,
-            self.took.as_secs_f64(),
-            self.stdout,
-            self.stderr
-        )
-    }
-}
+pub use tests::scratch::{Done, Scratch, p};
 
 static SPAWNED: AtomicUsize = AtomicUsize::new(0);
 
