@@ -388,7 +388,61 @@ pub fn solve_condensed(
 }
 
 /// Largest number of unknowns `2N + 1`.
-const NZ_MAX: usize = 2 * crate::gauss::MAX_NODES + 1;
+pub const NZ_MAX: usize = 2 * crate::gauss::MAX_NODES + 1;
+
+/// Most pinned rows one step can carry.
+pub const MAX_PINS: usize = 24;
+
+/// Extra equality rows `a_i . z = r_i` of a step, beside the primary conditions: the linear
+/// mode pins a command value (a node, or the profile's value at a horizon end) that its
+/// secondary step would otherwise push past an actuator bound. Fixed-size, so building and
+/// solving with pins does not touch the heap.
+#[derive(Debug, Clone)]
+pub struct Pins {
+    len: usize,
+    coef: [[f64; NZ_MAX]; MAX_PINS],
+    rhs: [f64; MAX_PINS],
+}
+
+impl Default for Pins {
+    fn default() -> Self {
+        Pins {
+            len: 0,
+            coef: [[0.0; NZ_MAX]; MAX_PINS],
+            rhs: [0.0; MAX_PINS],
+        }
+    }
+}
+
+impl Pins {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Removes every row.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Adds the row `sum_j coef[j] z_j = rhs` (`coef` no longer than `NZ_MAX`); false when full.
+    pub fn push(&mut self, coef: &[f64], rhs: f64) -> bool {
+        if self.len == MAX_PINS || coef.len() > NZ_MAX {
+            return false;
+        }
+        let row = &mut self.coef[self.len];
+        row.fill(0.0);
+        row[..coef.len()].copy_from_slice(coef);
+        self.rhs[self.len] = rhs;
+        self.len += 1;
+        true
+    }
+}
 
 /// [`solve_condensed`] into `out` without touching the heap: the same formulas on stack
 /// buffers sized for the largest grid (the guidance cycle's path).
@@ -398,6 +452,20 @@ pub fn solve_condensed_into(
     w: &DVector<f64>,
     z0: &DVector<f64>,
     dpsi: &[f64; NC],
+    out: &mut DVector<f64>,
+) -> Result<(), GuidanceError> {
+    solve_pinned_into(spec, g_all, w, z0, dpsi, &Pins::default(), out)
+}
+
+/// [`solve_condensed_into`] with the rows of `pins` as further equality constraints (the
+/// same minimum-effort step, now also meeting `a_i . z = r_i`).
+pub fn solve_pinned_into(
+    spec: &CorrectionSpec,
+    g_all: &DMatrix<f64>,
+    w: &DVector<f64>,
+    z0: &DVector<f64>,
+    dpsi: &[f64; NC],
+    pins: &Pins,
     out: &mut DVector<f64>,
 ) -> Result<(), GuidanceError> {
     let nz = w.len();
@@ -485,40 +553,44 @@ pub fn solve_condensed_into(
     if !apply_hinv(&q, &mut hq) {
         return Err(singular);
     }
-    let mut hgp = [[0.0; NZ_MAX]; NC];
+    // The constraint rows: the primary conditions, then the pins.
+    let nr = np + pins.len;
+    let mut rows = [[0.0; NZ_MAX]; NC + MAX_PINS];
+    let mut b = [0.0; NC + MAX_PINS];
     for (r, &c) in spec.primary.iter().enumerate() {
-        let mut row = [0.0; NZ_MAX];
         for j in 0..nz {
-            row[j] = g_all[(c, gcol(j))];
+            rows[r][j] = g_all[(c, gcol(j))];
         }
-        if !apply_hinv(&row, &mut hgp[r]) {
+        b[r] = dpsi[c];
+    }
+    for i in 0..pins.len {
+        rows[np + i][..nz].copy_from_slice(&pins.coef[i][..nz]);
+        b[np + i] = pins.rhs[i];
+    }
+    let mut hgp = [[0.0; NZ_MAX]; NC + MAX_PINS];
+    for r in 0..nr {
+        if !apply_hinv(&rows[r], &mut hgp[r]) {
             return Err(singular);
         }
     }
-    let mut smat = [0.0; NC * NC];
-    let mut rhs = [0.0; NC];
-    for (r, &c) in spec.primary.iter().enumerate() {
-        let mut gq = 0.0;
-        for j in 0..nz {
-            gq += g_all[(c, gcol(j))] * hq[j];
-        }
-        rhs[r] = dpsi[c] - gq;
-        for q2 in 0..np {
-            let mut v = 0.0;
-            for j in 0..nz {
-                v += g_all[(c, gcol(j))] * hgp[q2][j];
-            }
-            smat[q2 * np + r] = v;
+    let mut smat = [0.0; (NC + MAX_PINS) * (NC + MAX_PINS)];
+    let mut rhs = [0.0; NC + MAX_PINS];
+    for r in 0..nr {
+        let gq: f64 = (0..nz).map(|j| rows[r][j] * hq[j]).sum();
+        rhs[r] = b[r] - gq;
+        for q2 in 0..nr {
+            let v: f64 = (0..nz).map(|j| rows[r][j] * hgp[q2][j]).sum();
+            smat[q2 * nr + r] = v;
         }
     }
-    if np > 0 && !crate::dense::solve_slices(np, &mut smat[..np * np], 1, &mut rhs[..np]) {
+    if nr > 0 && !crate::dense::solve_slices(nr, &mut smat[..nr * nr], 1, &mut rhs[..nr]) {
         return Err(GuidanceError::Singular {
             what: "condensed system G W^-1 G'",
         });
     }
     for j in 0..nz {
         let mut v = hq[j];
-        for r in 0..np {
+        for r in 0..nr {
             v += hgp[r][j] * rhs[r];
         }
         out[j] = v;

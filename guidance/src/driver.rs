@@ -136,6 +136,7 @@ impl GuidanceDriver {
                     timings: Default::default(),
                     qp_iterations: 0,
                     qp_active_bounds: 0,
+                    secondary_pins: 0,
                 }
             }
             _ => self.pmpc.cycle(&m)?,
@@ -205,6 +206,7 @@ impl GuidanceDriver {
             outcome.timings.predict_ns + outcome.timings.linearize_ns + outcome.timings.solve_ns;
         rep.qp_iterations = outcome.qp_iterations;
         rep.qp_active_rows = outcome.qp_active_bounds;
+        rep.secondary_pins = u8::try_from(outcome.secondary_pins).unwrap_or(u8::MAX);
         Ok((cmd, rep))
     }
 }

@@ -7,8 +7,10 @@ use nalgebra::{DVector, Vector3};
 use shared_types::scenario::SolveMode;
 use shared_types::state::{Control, MASS, State};
 
+use crate::bound_checks::{BoundChecks, CommandLimits, excess, secondary_crosses};
 use crate::correction::{
-    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed_into,
+    CorrectionSpec, MAX_PINS, NC, NZ_MAX, Pins, SensitivityWorkspace, miss, sensitivity,
+    solve_condensed_into, solve_pinned_into,
 };
 use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
@@ -92,6 +94,9 @@ pub struct CycleOutcome {
     /// Inequality rows (node bounds, rates, dtf) active at the QP solution, the most of the
     /// cycle's QPs (0 in linear mode).
     pub qp_active_bounds: u32,
+    /// Linear mode: command values its secondary step pinned onto a bound, the most of the
+    /// cycle's steps (0 in QP mode and when no secondary step was tried).
+    pub secondary_pins: u32,
 }
 
 /// One guidance instance: the settings, the current profile and the estimates, with every
@@ -148,6 +153,11 @@ struct CorrectionBuffers {
     /// full step: 0 in linear mode.
     active_primary: usize,
     active_full: usize,
+    /// Linear mode: the command values its secondary step pins onto a bound.
+    pins: Pins,
+    /// Where the secondary step's command values and changes are checked against what the
+    /// actuator can fly.
+    checks: BoundChecks,
 }
 
 fn ns_since(t: Instant) -> u64 {
@@ -215,6 +225,8 @@ impl Pmpc {
             qp_full: QpWorkspace::new(),
             active_primary: 0,
             active_full: 0,
+            pins: Pins::default(),
+            checks: BoundChecks::new(&grid),
         };
         Ok(Pmpc {
             buf,
@@ -322,9 +334,13 @@ impl Pmpc {
                 let at_bound = flown <= b.u_min[c] + margin || flown >= b.u_max[c] - margin;
                 let rate_limited = self.last_flown.is_some_and(|(t0, u0)| {
                     let dt = m.t_s - t0;
-                    dt > 0.0 && (flown - u0[c]).abs() >= 0.9 * b.rate_max_rps * dt
+                    dt > 0.0 && (flown - u0[c]).abs() >= 0.5 * b.rate_max_rps * dt
                 });
-                if u_cmd[c].abs() > 0.5_f64.to_radians() && !at_bound && !rate_limited {
+                if self.last_flown.is_some()
+                    && u_cmd[c].abs() > 0.5_f64.to_radians()
+                    && !at_bound
+                    && !rate_limited
+                {
                     let k = flown / u_cmd[c];
                     if k.is_finite() {
                         let k = k.clamp(0.2, 3.0);
@@ -412,6 +428,7 @@ impl Pmpc {
             timings,
             qp_iterations: 0,
             qp_active_bounds: 0,
+            secondary_pins: 0,
         };
         if tf - m.t_s < self.settings.coast_s {
             outcome.status = CycleStatus::Coast;
@@ -523,7 +540,6 @@ impl Pmpc {
         model: &PredictionModel,
         outcome: &mut CycleOutcome,
     ) -> Result<(), GuidanceError> {
-        let n = self.grid.n;
         let h = 0.5 * (self.profile.tf_s - self.profile.t0_s);
         let t = Instant::now();
         linearize(model, &self.pred, &self.scaling, h, &mut self.lin);
@@ -549,16 +565,16 @@ impl Pmpc {
             // check rejects it, the primary step alone is tried. In QP mode both steps meet
             // the bounds, so every point between them does too.
             self.solve_step(true, &dpsi, outcome)?;
-            let b = &mut self.buf;
-            let mut dmax = 0.0_f64;
-            for j in 0..2 * n {
-                dmax = dmax.max((b.z_full[j] - b.z_primary[j]).abs());
+            let mut cap = self.secondary_cap();
+            if self.settings.mode == SolveMode::Linear {
+                let t = Instant::now();
+                cap = self.pin_inside_bounds(&dpsi, cap);
+                outcome.timings.solve_ns += ns_since(t);
+                outcome.secondary_pins = outcome
+                    .secondary_pins
+                    .max(u32::try_from(self.buf.pins.len()).unwrap_or(u32::MAX));
             }
-            let cap = if dmax > self.settings.secondary_step_rad {
-                self.settings.secondary_step_rad / dmax
-            } else {
-                1.0
-            };
+            let b = &mut self.buf;
             // z_full <- z_primary + cap (z_full - z_primary)
             for j in 0..b.z_full.len() {
                 b.z_full[j] = b.z_primary[j] + cap * (b.z_full[j] - b.z_primary[j]);
@@ -575,6 +591,133 @@ impl Pmpc {
                 after: after.min(best),
             }),
         }
+    }
+
+    /// What the secondary step's commands must keep to. QP mode: the actuator bounds (its
+    /// constraints). Linear mode: also where the estimated effectiveness makes the flown
+    /// angle saturate, `kc_est u_cmd` at a bound (with `kc > 1` inside the command bounds:
+    /// kc 1.25 saturates at 48 deg of the 60 deg bound); pinned values sit half a degree
+    /// inside (the polynomial between check points overshoots by a fraction of a degree).
+    /// Measured (lockstep flights): pinned at the bound itself, the kT 1.10 linear flight
+    /// left longitude at 2e-3 deg; pinned 0.25, 0.5 or 1 deg inside, it met it to 1e-7.
+    fn command_limits(&self) -> CommandLimits {
+        let b = self.settings.bounds;
+        let mut l = CommandLimits {
+            u_min: b.u_min,
+            u_max: b.u_max,
+            margin: 0.0,
+        };
+        if self.settings.mode == SolveMode::Linear {
+            for c in 0..2 {
+                let k = self.kc_est[c];
+                if k > 1.0 {
+                    l.u_min[c] = b.u_min[c].max(b.u_min[c] / k);
+                    l.u_max[c] = b.u_max[c].min(b.u_max[c] / k);
+                }
+            }
+            l.margin = 0.5_f64.to_radians();
+        }
+        l
+    }
+
+    /// The fraction of the secondary part of the step (`z_full - z_primary`) that keeps its
+    /// largest node change within `secondary_step_rad`.
+    fn secondary_cap(&self) -> f64 {
+        let b = &self.buf;
+        let dmax = (0..2 * self.grid.n)
+            .map(|j| (b.z_full[j] - b.z_primary[j]).abs())
+            .fold(0.0, f64::max);
+        if dmax > self.settings.secondary_step_rad {
+            self.settings.secondary_step_rad / dmax
+        } else {
+            1.0
+        }
+    }
+
+    /// Linear mode: where the capped secondary step would push a command value (a node, or
+    /// the profile at a horizon end) past an actuator bound that the primary step keeps,
+    /// re-solves the full step with that value pinned just inside the bound, until no value
+    /// crosses (at most `MAX_PINS` pins); returns the cap to use. The linear mode has no
+    /// inequality constraints, so without this a secondary step that wants to go past a
+    /// bound is refused whole (a command past the bound would not fly as predicted) and the
+    /// secondary condition is never pursued where the flight runs along a bound (kT > 1:
+    /// alpha at its 60 deg bound at cut-off). A pinned value is an equality on the step,
+    /// not an inequality: an active-set step, not the QP's optimum, and every later check
+    /// (nonlinear prediction, `secondary_crosses_bounds`) still applies.
+    fn pin_inside_bounds(&mut self, dpsi: &[f64; NC], mut cap: f64) -> f64 {
+        let n = self.grid.n;
+        let limits = self.command_limits();
+        self.buf.pins.clear();
+        for _ in 0..MAX_PINS {
+            let mut added = false;
+            for q in 0..self.buf.checks.len() {
+                for c in 0..2 {
+                    let b = &self.buf;
+                    let w = b.checks.weights(q);
+                    let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
+                    for (k, &a) in w.iter().enumerate() {
+                        now += a * self.profile.u[k][c];
+                        dp += a * b.z_primary[2 * k + c];
+                        df += a * b.z_full[2 * k + c];
+                    }
+                    let (lo, hi) = (limits.u_min[c], limits.u_max[c]);
+                    let primary_end = now + dp;
+                    let capped_end = primary_end + cap * (df - dp);
+                    if excess(capped_end, lo, hi) <= excess(primary_end, lo, hi) {
+                        continue;
+                    }
+                    // Inside with the primary step alone: pin it inside the bound. Beyond
+                    // it already (the linear primary step may go there): the secondary part
+                    // adds nothing to it.
+                    let (pin_lo, pin_hi) = limits.pin_range(c);
+                    let target = if primary_end > hi || primary_end < lo {
+                        primary_end
+                    } else if capped_end > hi {
+                        pin_hi
+                    } else {
+                        pin_lo
+                    };
+                    let mut coef = [0.0; NZ_MAX];
+                    for (k, &a) in w.iter().enumerate() {
+                        coef[2 * k + c] = a;
+                    }
+                    let rhs = dp + (target - primary_end) / cap;
+                    if self.buf.pins.push(&coef[..2 * n], rhs) {
+                        added = true;
+                    }
+                }
+            }
+            if !added {
+                return cap;
+            }
+            let b = &mut self.buf;
+            let solved = solve_pinned_into(
+                &b.spec_full,
+                &self.ws.g,
+                &b.w,
+                &b.z0,
+                dpsi,
+                &b.pins,
+                &mut b.z_full,
+            );
+            if solved.is_err() {
+                // Too many pins for the conditions (singular): the unpinned step, which the
+                // bound check will then refuse.
+                b.pins.clear();
+                if solve_condensed_into(&b.spec_full, &self.ws.g, &b.w, &b.z0, dpsi, &mut b.z_full)
+                    .is_err()
+                {
+                    b.z_full.copy_from(&b.z_primary);
+                }
+                return cap;
+            }
+            // A smaller cap keeps every pinned value inside (it moves less toward its pin).
+            cap = cap.min(self.secondary_cap());
+            if self.buf.pins.len() == MAX_PINS {
+                return cap;
+            }
+        }
+        cap
     }
 
     /// Tries the step in `z_full` (`full`) or `z_primary`, capped and halved, until the
@@ -611,6 +754,7 @@ impl Pmpc {
         }
         let burnout = self.burnout_time(t0, x0[MASS]);
         let merit_before = self.primary_merit(&outcome.miss_after);
+        let limits = self.command_limits();
         let mut best = f64::INFINITY;
         for _ in 0..4 {
             let z = if full {
@@ -633,8 +777,18 @@ impl Pmpc {
             }
             // A secondary step that commands past an actuator bound (at a node, or at the
             // horizon's extrapolated ends) would not fly as predicted: the plant saturates.
-            // Only the primary step may do that (linear mode ignores bounds by design).
-            let flyable = !full || within_bounds(&self.grid, cand, &self.settings);
+            // Only the primary step may do that (linear mode ignores bounds by design), so
+            // the full step may take no command value further past a bound than the primary
+            // step of the same length does.
+            let flyable = !full
+                || !secondary_crosses(
+                    &self.buf.checks,
+                    &limits,
+                    &self.profile.u,
+                    self.buf.z_primary.as_slice(),
+                    scale,
+                    &cand.u,
+                );
             if flyable && cand.is_valid() {
                 let t = Instant::now();
                 let ok = predict(&self.grid, model, x0, cand, &mut self.trial);
@@ -672,17 +826,6 @@ impl Pmpc {
     }
 }
 
-/// Whether every node value and the profile's values at the horizon's ends lie inside the
-/// actuator bounds (commanded angles).
-fn within_bounds(grid: &LgGrid, p: &ControlProfile, s: &PmpcSettings) -> bool {
-    let b = &s.bounds;
-    let inside = |u: [f64; 2]| (0..2).all(|c| u[c] >= b.u_min[c] && u[c] <= b.u_max[c]);
-    p.u.iter().all(|&u| inside(u))
-        && [-1.0, 1.0]
-            .iter()
-            .all(|&tau| inside(grid.eval_control(tau, &p.u)))
-}
-
 /// Puts every node value inside the actuator bounds.
 fn clip_nodes(p: &mut ControlProfile, s: &PmpcSettings) {
     let b = &s.bounds;
@@ -702,5 +845,73 @@ fn fallback_reason(e: &GuidanceError) -> FallbackReason {
         GuidanceError::QpStatus { .. } | GuidanceError::QpSetup(_) => FallbackReason::SolverStatus,
         GuidanceError::MissGrew { .. } => FallbackReason::MissGrew,
         _ => FallbackReason::NonFinite,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::mission;
+    use shared_types::scenario::Scenario;
+
+    /// A guidance on the built-in scenario and its first measurement (state at t = 0 with the
+    /// nominal thrust's sensed acceleration).
+    fn start() -> (Pmpc, Measurement) {
+        let s = Scenario::default();
+        let m = mission(&s).unwrap();
+        let settings = PmpcSettings::from_scenario(&s);
+        let thrust_accel = s.vehicle.thrust_n / s.initial.to_state()[MASS];
+        let pmpc = Pmpc::new(settings, m.target, m.reference.profile.clone()).unwrap();
+        let meas = Measurement {
+            t_s: 0.0,
+            x: s.initial.to_state(),
+            accel_sensed: Vector3::new(thrust_accel, 0.0, 0.0),
+            u_flown: Control::zeros(),
+        };
+        (pmpc, meas)
+    }
+
+    #[test]
+    fn the_first_measurement_says_nothing_about_effectiveness() {
+        // At t = 0 the actuator has not flown any command yet: the flown angles are its
+        // initial position. Taking flown/commanded there set kc_est to 0.6 for good (the
+        // alpha command stayed rate-limited or small afterwards), and the kc 1.10-1.30 flights
+        // then missed longitude by 0.01-0.02 deg.
+        let (mut g, m) = start();
+        let u0 = g.profile().eval(g.grid(), 0.0);
+        assert!(u0.iter().any(|u| u.abs() > 0.5_f64.to_radians()), "{u0:?}");
+        g.cycle(&m).unwrap();
+        assert_eq!(g.kc_est(), [1.0, 1.0]);
+    }
+
+    #[test]
+    fn effectiveness_is_estimated_from_a_settled_actuator_and_not_from_a_slewing_one() {
+        let (mut g, m0) = start();
+        g.cycle(&m0).unwrap();
+        // 0.1 s later the actuator flies 1.2 x the command on both axes and was there at the
+        // last measurement too (settled): each estimate moves half-way, to 1.1.
+        let mut m = m0;
+        m.t_s = 0.1;
+        let u = g.profile().eval(g.grid(), m.t_s);
+        assert!(u.iter().all(|v| v.abs() > 0.5_f64.to_radians()), "{u:?}");
+        let flown = Control::new(1.2 * u[0], 1.2 * u[1]);
+        g.last_flown = Some((0.0, flown));
+        m.u_flown = flown;
+        g.estimate(&m);
+        let k = g.kc_est();
+        assert!(
+            k.iter().all(|k| (k - 1.1).abs() < 1e-9),
+            "half-way to 1.2: {k:?}"
+        );
+        // Now both moved 0.03 rad in 0.1 s (17 deg/s), more than half the 20 deg/s rate limit:
+        // the actuator was slewing, the sample says nothing about kc and is skipped.
+        m.t_s = 0.2;
+        let u = g.profile().eval(g.grid(), m.t_s);
+        let flown = Control::new(0.5 * u[0], 0.5 * u[1]);
+        g.last_flown = Some((0.1, flown - Control::new(0.03, 0.03)));
+        assert!(0.03 >= 0.5 * g.settings().bounds.rate_max_rps * 0.1);
+        m.u_flown = flown;
+        g.estimate(&m);
+        assert_eq!(g.kc_est(), k);
     }
 }

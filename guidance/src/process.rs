@@ -25,7 +25,7 @@ pub struct GuidanceOptions {
 }
 
 /// Header of `commands.csv`.
-pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds,nodes_at_bounds,qp_active_rows";
+pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds,nodes_at_bounds,qp_active_rows,secondary_pins";
 
 /// Name of the plant's iceoryx2 node (see `plant::process`).
 pub const PLANT_NODE: &str = "plant";
@@ -211,7 +211,7 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
             .count();
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             cmd.seq,
             cmd.answers_tick,
             state.t_s,
@@ -236,7 +236,8 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
             max_node.to_degrees(),
             beyond,
             at,
-            rep.qp_active_rows
+            rep.qp_active_rows,
+            rep.secondary_pins
         )?;
         // One write per cycle, after the command went out: a killed guidance loses no row.
         csv.flush().context("guidance: writing commands.csv")?;

@@ -663,7 +663,7 @@ impl Default for TickReport {
 /// dchi_rad (rad)]`, predicted terminal state minus target.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pmpc_cosim::CycleReport::v1")]
+#[type_name("pmpc_cosim::CycleReport::v2")]
 pub struct CycleReport {
     /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
     pub run_id: u64,
@@ -705,8 +705,10 @@ pub struct CycleReport {
     pub fallback_reason: u8,
     /// 1 = final report: the guidance saw the last state and stops.
     pub last: u8,
-    /// Always 0.
-    pub _reserved: [u8; 1],
+    /// Linear mode: command values (nodes, horizon ends, midpoints between nodes) that the
+    /// cycle's secondary step pinned just inside an actuator bound (0 in QP mode): whether
+    /// the bounds shaped the secondary pursuit.
+    pub secondary_pins: u8,
 }
 
 impl CycleReport {
@@ -732,7 +734,7 @@ impl CycleReport {
             status: 0,
             fallback_reason: 0,
             last: 0,
-            _reserved: [0; 1],
+            secondary_pins: 0,
         }
     }
 
@@ -1084,7 +1086,7 @@ mod tests {
             );
             assert_eq!(
                 <CycleReport as ZeroCopySend>::type_name(),
-                "pmpc_cosim::CycleReport::v1"
+                "pmpc_cosim::CycleReport::v2"
             );
         }
     }

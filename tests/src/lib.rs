@@ -31,6 +31,9 @@ pub struct Flight {
     pub max_node_angle_rad: f64,
     /// Guidance cycles whose QPs had an inequality row active (0 in linear mode).
     pub qp_active_cycles: u64,
+    /// Guidance cycles whose secondary step pinned a command value inside a bound (linear
+    /// mode; 0 in QP mode).
+    pub pinned_cycles: u64,
 }
 
 /// Flies a scenario in lockstep without IPC.
@@ -49,6 +52,7 @@ pub fn fly_without_ipc(
     sample.engine_on = 1;
     let (mut corrections, mut fallbacks, mut max_angle) = (0u64, 0u64, 0.0_f64);
     let mut qp_active_cycles = 0u64;
+    let mut pinned_cycles = 0u64;
     loop {
         let k = plant.tick;
         if sched.is_guidance_tick(k) {
@@ -56,6 +60,7 @@ pub fn fly_without_ipc(
             corrections += u64::from(rep.corrections);
             fallbacks += u64::from(rep.status == 2);
             qp_active_cycles += u64::from(rep.qp_active_rows > 0);
+            pinned_cycles += u64::from(rep.secondary_pins > 0);
             let mut cycle_max = 0.0_f64;
             for u in &cmd.node_u[..cmd.n_nodes as usize] {
                 cycle_max = cycle_max.max(u[0].abs()).max(u[1].abs());
@@ -111,6 +116,7 @@ pub fn fly_without_ipc(
                 fallbacks,
                 max_node_angle_rad: max_angle,
                 qp_active_cycles,
+                pinned_cycles,
             });
         }
         if plant.tick > 1_000_000 {

@@ -132,6 +132,47 @@ fn more_effectiveness_and_thrust_meets_every_primary_condition() {
     check(1.10, 1.25);
 }
 
+/// Every one of the six conditions, the secondary longitude too (`judge` with the gate's
+/// tolerances: 1e-5 deg), met by both modes.
+fn check_all_six(k_t: f64, kc: f64, mode: GuidanceMode) -> tests::Flight {
+    let s = scenario(k_t, kc);
+    let m = mission(&s).unwrap();
+    let f = fly_without_ipc(&s, &m, mode).unwrap();
+    let verdict = shared_types::verdict::judge(&s, &f.errors);
+    let unmet: Vec<_> = verdict.iter().filter(|v| !v.met).collect();
+    assert!(
+        unmet.is_empty(),
+        "kT {k_t} kc {kc} {mode:?}: {unmet:?} ({:?})",
+        f.errors
+    );
+    f
+}
+
+/// Table 5's kc = 1.10 and 1.30, both modes, all six conditions. They used to leave the
+/// longitude at 0.010-0.020 deg: the effectiveness estimate took the first measurement
+/// (t = 0, where the actuator had flown no command yet: flown/commanded = 0, clamped to 0.2)
+/// and alpha's estimate stayed at 0.6 for the rest of the flight.
+#[test]
+fn more_effectiveness_meets_every_condition_longitude_too() {
+    for kc in [1.10, 1.30] {
+        check_all_six(1.0, kc, GuidanceMode::Linear);
+        check_all_six(1.0, kc, GuidanceMode::Qp);
+    }
+}
+
+/// Table 4's kT = 1.10 in linear mode, all six conditions: the longitude needs alpha along
+/// its 60 deg bound late in the burn, and the linear correction (no bounds) reaches it only
+/// because its secondary step pins the command values that would cross half a degree inside
+/// the bound (`guidance::bound_checks`). Before, such steps were refused whole and the
+/// longitude stayed at 0.12 deg. Checked too: the pins were needed.
+#[test]
+fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
+    let f = check_all_six(1.10, 1.0, GuidanceMode::Linear);
+    assert!(f.pinned_cycles > 10, "pinned in {} cycles", f.pinned_cycles);
+    let qp = check_all_six(1.10, 1.0, GuidanceMode::Qp);
+    assert_eq!(qp.pinned_cycles, 0);
+}
+
 /// Issue 4, acceptance 3: with no bound active the QP correction is the linear one, so the
 /// two modes fly the same flight. "No bound active" needs two things here: actuator bounds
 /// widened to +-90 deg and 1000 deg/s, and no secondary condition (an unreachable longitude

@@ -326,6 +326,9 @@ pub struct CommandStats {
     /// Cycles that commanded at least one node value on a bound, when `commands.csv` has a
     /// `nodes_at_bounds` column (`None` otherwise).
     pub cycles_at_bounds: Option<u64>,
+    /// Cycles whose secondary step pinned a command value at a bound (linear mode), when
+    /// `commands.csv` has a `secondary_pins` column (`None` otherwise).
+    pub cycles_pinned: Option<u64>,
 }
 
 /// What `ticks.csv` says about deadlines and saturation.
@@ -462,10 +465,12 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
     let max_col = column(&header, "max_node_deg", path)?;
     let beyond_col = header.iter().position(|h| h == "nodes_beyond_bounds");
     let at_col = header.iter().position(|h| h == "nodes_at_bounds");
+    let pins_col = header.iter().position(|h| h == "secondary_pins");
     let alpha_bound = s.actuator.alpha_max_deg.max(-s.actuator.alpha_min_deg);
     let mut st = CommandStats {
         nodes_beyond_bounds: beyond_col.map(|_| 0),
         cycles_at_bounds: at_col.map(|_| 0),
+        cycles_pinned: pins_col.map(|_| 0),
         ..CommandStats::default()
     };
     for r in &rows {
@@ -477,6 +482,9 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
             *total += r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
         }
         if let (Some(c), Some(total)) = (at_col, st.cycles_at_bounds.as_mut()) {
+            *total += u64::from(r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0) > 0);
+        }
+        if let (Some(c), Some(total)) = (pins_col, st.cycles_pinned.as_mut()) {
             *total += u64::from(r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0) > 0);
         }
     }
@@ -558,7 +566,45 @@ pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
     if j.verdict == "missed" && mode == "qp" {
         j.flight_reason = bound_limited_reason(d);
     }
+    if j.verdict == "primary met" && mode == "linear" {
+        if let Some(r) = pinned_secondary_reason(d) {
+            for o in j.unmet.iter_mut().filter(|o| o.priority == "secondary") {
+                // The physics reason (overflight with less thrust) stands; otherwise the
+                // records say the bounds shaped the pursuit.
+                let physics = o
+                    .reason
+                    .as_deref()
+                    .is_some_and(|r| r.contains("design-math"));
+                if !physics {
+                    o.reason = Some(r.clone());
+                }
+            }
+        }
+    }
     Some(j)
+}
+
+/// The reason of a linear flight's secondary miss when its secondary steps ran into the
+/// actuator bounds: more than a tenth of its cycles pinned a command value at a bound
+/// (`commands.csv` `secondary_pins`). The linear correction has no inequality constraints;
+/// its secondary step is kept inside the bounds by pinning the values that would cross (an
+/// active-set step, `guidance::bound_checks`), which the nonlinear check refuses where the
+/// linear model departs from the bounded, rate-limited actuator.
+pub fn pinned_secondary_reason(d: &FlightData) -> Option<String> {
+    let c = &d.commands;
+    let pinned = c.cycles_pinned?;
+    if c.cycles == 0 || 10 * pinned <= c.cycles {
+        return None;
+    }
+    Some(format!(
+        "bound-limited in linear mode: {pinned} of {} cycles had to pin the secondary step \
+         inside an actuator bound (or where the estimated effectiveness saturates the flown \
+         angle); the linear correction has no inequality constraints, and its pinned steps, \
+         whose effect near the bounds its linear model (no bounds, no rate limit) mispredicts, \
+         fell short before the pursuit stopped; the QP mode, which carries the bounds and the \
+         rate limit, is the comparison",
+        c.cycles
+    ))
 }
 
 /// The reason of a QP flight's primary miss when the actuator bounds shaped most of it: more
