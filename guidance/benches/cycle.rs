@@ -2,57 +2,21 @@
 //! and the parts alone. Run with `cargo bench -p guidance`.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use guidance::bench_case::thrust_loss_case;
 use guidance::correction::{
     CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed,
 };
-use guidance::driver::mission;
 use guidance::linearize::{LinearModel, linearize};
 use guidance::pmpc::{Measurement, Pmpc};
 use guidance::predict::{Prediction, predict};
 use guidance::qp::{QpBounds, QpEnds, QpWorkspace, solve_qp_with_ends};
 use guidance::scaling::Scaling;
-use guidance::settings::PmpcSettings;
-use nalgebra::Vector3;
-use shared_types::dynamics::sensed_acceleration;
-use shared_types::scenario::{Scenario, SolveMode};
-use shared_types::state::Control;
+use shared_types::scenario::SolveMode;
 use std::hint::black_box;
 
-/// A guidance instance and a measurement that needs a correction: 10 % thrust loss seen at
-/// t = 5 s on the reference trajectory.
+/// The benchmarked case (`guidance::bench_case`).
 fn setup(n: usize, mode: SolveMode) -> (Pmpc, Measurement) {
-    let mut s = Scenario::default();
-    s.guidance.nodes = n;
-    s.guidance.mode = mode;
-    let m = mission(&s).expect("reference");
-    let settings = PmpcSettings::from_scenario(&s);
-    let pmpc = Pmpc::new(settings, m.target, m.reference.profile.clone()).expect("pmpc");
-    let model = pmpc.model();
-    // The state at 5 s on the reference.
-    let mut p = m.reference.profile.clone();
-    p.tf_s += 5.0 * 0.0;
-    let mut x = s.initial.to_state();
-    let dt = 0.01;
-    for k in 0..500 {
-        let t = k as f64 * dt;
-        x = shared_types::rk4::rk4_step(
-            |tt, xx| {
-                shared_types::dynamics::derivative(xx, &p.eval(pmpc.grid(), tt), &model.propulsion)
-            },
-            t,
-            &x,
-            dt,
-        );
-    }
-    let u: Control = p.eval(pmpc.grid(), 5.0);
-    let a = sensed_acceleration(&x, &u, &s.vehicle.nominal().scaled(0.9));
-    let meas = Measurement {
-        t_s: 5.0,
-        x,
-        accel_sensed: Vector3::new(a.x, a.y, a.z),
-        u_flown: u,
-    };
-    (pmpc, meas)
+    thrust_loss_case(n, mode).expect("the benchmark case")
 }
 
 fn bench_cycles(c: &mut Criterion) {

@@ -4,6 +4,7 @@
 //! current profile, gate on the terminal miss, [`linearize`] at the predicted nodes, solve the
 //! [`correction`] (or the [`qp`] correction with actuator bounds), update the profile.
 
+pub mod bench_case;
 pub mod bound_checks;
 pub mod correction;
 pub mod dense;

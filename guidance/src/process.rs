@@ -7,8 +7,8 @@ use shared_types::cli::Resolved;
 use shared_types::clock::now_ns;
 use shared_types::messages::{CycleReport, GuidanceCommand, GuidanceMode, StateSample};
 use shared_types::service::{
-    COMMAND_EVENT, Liveness, STATE_EVENT, liveness_of, make_node, open_listener, open_notifier,
-    publish, publisher_for, run_config, subscriber_for,
+    COMMAND_EVENT, Liveness, Preloaned, STATE_EVENT, liveness_of, make_node, open_listener,
+    open_notifier, publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::wait::{WakeMode, wait_until};
 
@@ -54,7 +54,12 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     let run_hash = r.run.hash();
     let node = make_node(&r.run, "guidance").context("guidance: creating the iceoryx2 node")?;
     let sub_state = subscriber_for::<StateSample>(&node)?;
-    let pub_cmd = publisher_for::<GuidanceCommand>(&node)?;
+    // The command's sample is loaned while the guidance waits for the state, not after its
+    // compute (see `Preloaned`).
+    let pub_cmd = Preloaned::new(publisher_for::<GuidanceCommand>(&node)?);
+    pub_cmd
+        .preload()
+        .context("guidance: loaning a command sample")?;
     let pub_rep = publisher_for::<CycleReport>(&node)?;
     let cmd_event = open_notifier(&node, COMMAND_EVENT)?;
     let state_listener = open_listener(&node, STATE_EVENT)?;
@@ -181,7 +186,9 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         cmd.stamp_solve_end_ns = solve_end;
         rep.rejected_messages = totals.rejected;
         cmd.stamp_published_ns = now_ns();
-        publish(&pub_cmd, cmd).context("guidance: publishing a command")?;
+        pub_cmd
+            .publish(cmd)
+            .context("guidance: publishing a command")?;
         cmd_event
             .notify()
             .context("guidance: notifying the command event")?;
@@ -241,6 +248,9 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         )?;
         // One write per cycle, after the command went out: a killed guidance loses no row.
         csv.flush().context("guidance: writing commands.csv")?;
+        pub_cmd
+            .preload()
+            .context("guidance: loaning a command sample")?;
     }
     match csv.as_mut() {
         Some(w) => w.flush().context("guidance: writing commands.csv")?,

@@ -6,8 +6,8 @@ use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{DeadlineOutcome, GuidanceCommand, StateSample, TickReport};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
-    COMMAND_EVENT, Liveness, STATE_EVENT, liveness_of, make_node, open_listener, open_notifier,
-    publish, publisher_for, run_config, subscriber_for,
+    COMMAND_EVENT, Liveness, Preloaned, STATE_EVENT, liveness_of, make_node, open_listener,
+    open_notifier, publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::state::Control;
 use shared_types::wait::{
@@ -137,7 +137,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     let s = &r.scenario;
     let run_hash = r.run.hash();
     let node = make_node(&r.run, "plant").context("plant: creating the iceoryx2 node")?;
-    let pub_state = publisher_for::<StateSample>(&node)?;
+    // The state's sample is loaned at the end of each tick's work, not between its stamp and
+    // its send (see `Preloaned`).
+    let pub_state = Preloaned::new(publisher_for::<StateSample>(&node)?);
     let pub_tick = publisher_for::<TickReport>(&node)?;
     let sub_cmd = subscriber_for::<GuidanceCommand>(&node)?;
     let state_event = open_notifier(&node, STATE_EVENT)?;
@@ -168,7 +170,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             sample.stamp_tick_start_ns = tick_start;
             let t = now_ns();
             sample.stamp_published_ns = t;
-            publish(&pub_state, *sample).context("plant: publishing a state")?;
+            pub_state
+                .publish(*sample)
+                .context("plant: publishing a state")?;
             state_event
                 .notify()
                 .context("plant: notifying the state event")?;
@@ -426,6 +430,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         if res.last {
             break;
         }
+        pub_state
+            .preload()
+            .context("plant: loaning a state sample")?;
     }
     traj.flush()?;
     ticks_csv.flush()?;

@@ -1163,6 +1163,59 @@ pub fn publish<T: Debug + ZeroCopySend + 'static>(
         .map_err(ServiceError::Send)
 }
 
+/// A publisher that loans its next sample ahead of time ([`Preloaned::preload`], called
+/// while the process has nothing better to do), so that [`Preloaned::publish`] only writes
+/// and sends. Measured in real-time flights (guidance, after its compute): loan + write +
+/// send 13.2 us p50 (9.5 + 0.3 + 3.4) before, write + send of the preloaded sample 9.9 us:
+/// the first touch of iceoryx2's shared memory after the compute pays the cache and TLB
+/// misses whichever call it is, and preloading takes the rest of the loan off the leg.
+pub struct Preloaned<T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<T>,
+    next: std::cell::RefCell<Option<SampleUninit<T>>>,
+}
+
+/// A loaned, not yet written sample of a [`Publisher<T>`].
+pub type SampleUninit<T> =
+    iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, core::mem::MaybeUninit<T>, ()>;
+
+impl<T: Debug + ZeroCopySend + 'static> Preloaned<T> {
+    /// Wraps `publisher`; nothing is loaned yet.
+    pub fn new(publisher: Publisher<T>) -> Self {
+        Preloaned {
+            publisher,
+            next: std::cell::RefCell::new(None),
+        }
+    }
+
+    /// Loans the next sample now, unless one is loaned already.
+    pub fn preload(&self) -> Result<(), ServiceError> {
+        let mut next = self.next.borrow_mut();
+        if next.is_none() {
+            *next = Some(self.publisher.loan_uninit().map_err(ServiceError::Loan)?);
+        }
+        Ok(())
+    }
+
+    /// Whether a sample is loaned and waiting.
+    pub fn is_preloaded(&self) -> bool {
+        self.next.borrow().is_some()
+    }
+
+    /// Publishes `value` in the preloaded sample (loaning one now if none is), as
+    /// [`publish`]; the next sample is not loaned (call [`Preloaned::preload`] for that).
+    pub fn publish(&self, value: T) -> Result<usize, ServiceError> {
+        let loaned = self.next.borrow_mut().take();
+        let sample = match loaned {
+            Some(s) => s,
+            None => self.publisher.loan_uninit().map_err(ServiceError::Loan)?,
+        };
+        sample
+            .write_payload(value)
+            .send()
+            .map_err(ServiceError::Send)
+    }
+}
+
 /// Drains the subscriber's queue and returns the newest message with the number of
 /// messages drained (including the returned one), or `None` if the queue was empty.
 pub fn receive_latest<T: Debug + ZeroCopySend + Copy + 'static>(

@@ -51,6 +51,40 @@ enum Sub {
     Pong(pingpong::PongArgs),
     /// The ping-pong's monitor-like third process (started by latbench itself).
     Listen(pingpong::ListenArgs),
+    /// What the command leg's gap is made of: the raw event ping-pong (pong computes, third
+    /// process present) shaped one flight habit at a time, as one table.
+    Legs(LegsArgs),
+}
+
+/// Flags of `latbench legs`.
+#[derive(Args, Debug, Clone)]
+struct LegsArgs {
+    /// Round trips measured per variant (after 50 warm-up ones).
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(10..=1_000_000))]
+    samples: u64,
+    /// Period, us.
+    #[arg(long = "period-us", default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(200..=1_000_000))]
+    period_us: u64,
+    /// Pong's compute before answering, us (the flights' compute p50).
+    #[arg(long = "pong-work-us", default_value_t = 60)]
+    pong_work_us: u64,
+    /// Ping's work between its send and its wait, us (the plant's step, CSV rows and tick
+    /// report).
+    #[arg(long = "ping-work-us", default_value_t = 30)]
+    ping_work_us: u64,
+    /// Pong's work after its notification, us (the guidance's cycle report and CSV row).
+    #[arg(long = "pong-after-us", default_value_t = 15)]
+    pong_after_us: u64,
+    /// Memory the pong's work sweeps in the cache-footprint variants, KiB.
+    #[arg(long = "sweep-kib", default_value_t = 1024)]
+    sweep_kib: u64,
+    /// Answer every G-th state only (the flight's traffic: states at 100 Hz, a command every
+    /// tenth); 1 = every state.
+    #[arg(long = "answer-every", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    answer_every: u64,
+    /// Run only these variants (1-based row numbers of the table, comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<usize>,
 }
 
 /// Flags of a benchmark run.
@@ -75,6 +109,12 @@ struct BenchArgs {
     /// flights' compute p50; 0 = no such run).
     #[arg(long = "pong-work-us", default_value_t = 60)]
     pong_work_us: u64,
+    /// Round trips of the traffic-matched event floor: states every period, every tenth
+    /// answered after a real guidance cycle (`guidance::bench_case`, linear, N = 10), with the
+    /// monitor-like third process, i.e. the flight's traffic without the flight (0 = none).
+    /// About period x 10 x this long.
+    #[arg(long = "matched-samples", default_value_t = 500)]
+    matched_samples: u64,
     /// Skip the real-time flights (about 50 s each).
     #[arg(long)]
     no_flights: bool,
@@ -103,6 +143,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Sub::Pong(a)) => pingpong::pong(&a),
         Some(Sub::Listen(a)) => pingpong::listen(&a),
+        Some(Sub::Legs(a)) => legs(&a),
         None => bench(&cli.bench),
     };
     match result {
@@ -143,6 +184,8 @@ fn machine_line() -> String {
 struct Measured {
     /// (wake, pong work us, with the monitor-like third process, legs)
     raw: Vec<(WakeMode, u64, bool, pingpong::PingPong)>,
+    /// The traffic-matched event floor (see `BenchArgs::matched_samples`).
+    matched: Option<pingpong::PingPong>,
     flights: Vec<Flight>,
     ct: Vec<(&'static str, Result<cyclic::CtResult, String>)>,
 }
@@ -218,6 +261,25 @@ fn measure(
         raw(&mut m, WakeMode::Event, a.pong_work_us, false)?;
         raw(&mut m, WakeMode::Event, a.pong_work_us, true)?;
     }
+    if a.matched_samples > 0 {
+        eprintln!(
+            "latbench: traffic-matched raw floor, {} answers (every 10th of states every {} us, after a real guidance cycle) ...",
+            a.matched_samples, a.period_us
+        );
+        m.matched = Some(pingpong::ping_shaped(
+            WakeMode::Event,
+            a.matched_samples,
+            5,
+            period_ns,
+            0,
+            true,
+            pingpong::PingShape {
+                answer_every: 10,
+                pong_guidance_cycle: true,
+                ..pingpong::PingShape::default()
+            },
+        )?);
+    }
     fly(
         &mut m,
         FlightSpec::cosim("rt-event", WakeMode::Event, "linear"),
@@ -232,6 +294,115 @@ fn measure(
         ct(&mut m, CT_FIFO, Some(80), true);
     }
     Ok(m)
+}
+
+/// `latbench legs`: one variant per flight habit, then all of them, each a fresh raw event
+/// ping-pong with the monitor-like third process; printed as one Markdown table.
+fn legs(a: &LegsArgs) -> anyhow::Result<()> {
+    use pingpong::PingShape;
+    let base = PingShape {
+        answer_every: a.answer_every,
+        ..PingShape::default()
+    };
+    let variants = [
+        ("floor (pong computes, third process)", base),
+        (
+            "+ ping waits with ppoll to 100 us before the next period",
+            PingShape {
+                ppoll_to_tick: true,
+                ..base
+            },
+        ),
+        (
+            "+ ping works after its send",
+            PingShape {
+                work_after_send_us: a.ping_work_us,
+                ..base
+            },
+        ),
+        (
+            "+ pong works after its notification",
+            PingShape {
+                pong_after_us: a.pong_after_us,
+                ..base
+            },
+        ),
+        (
+            "all three",
+            PingShape {
+                ppoll_to_tick: true,
+                work_after_send_us: a.ping_work_us,
+                pong_after_us: a.pong_after_us,
+                ..base
+            },
+        ),
+        (
+            "+ pong's work sweeps memory (a compute's cache footprint)",
+            PingShape {
+                pong_sweep_kib: a.sweep_kib,
+                ..base
+            },
+        ),
+        (
+            "+ pong's work sweeps memory, sample loaned before the work",
+            PingShape {
+                pong_sweep_kib: a.sweep_kib,
+                pong_loan_first: true,
+                ..base
+            },
+        ),
+        (
+            "pong computes a real guidance cycle (linear, N = 10) instead of spinning",
+            PingShape {
+                pong_guidance_cycle: true,
+                ..base
+            },
+        ),
+        (
+            "pong computes a real guidance cycle, sample loaned before it",
+            PingShape {
+                pong_guidance_cycle: true,
+                pong_loan_first: true,
+                ..base
+            },
+        ),
+    ];
+    let mut out = format!(
+        "### latbench legs\n\n{}\n\nCommand: `latbench legs --samples {} --period-us {} --answer-every {} --pong-work-us {} --ping-work-us {} --pong-after-us {} --sweep-kib {}`\n\n| variant | state leg p50 | p99 | command leg p50 | p99 |\n|---|---|---|---|---|\n",
+        machine_line(),
+        a.samples,
+        a.period_us,
+        a.answer_every,
+        a.pong_work_us,
+        a.ping_work_us,
+        a.pong_after_us,
+        a.sweep_kib
+    );
+    for (i, (name, shape)) in variants.into_iter().enumerate() {
+        if !a.only.is_empty() && !a.only.contains(&(i + 1)) {
+            continue;
+        }
+        eprintln!("latbench legs: {name} ...");
+        let pp = pingpong::ping_shaped(
+            WakeMode::Event,
+            a.samples,
+            50,
+            a.period_us * 1000,
+            a.pong_work_us,
+            true,
+            shape,
+        )?;
+        let _ = writeln!(
+            out,
+            "| {name} | {} | {} | {} | {} |",
+            fmt_ns(pp.state_leg.p50),
+            fmt_ns(pp.state_leg.p99),
+            fmt_ns(pp.command_leg.p50),
+            fmt_ns(pp.command_leg.p99)
+        );
+    }
+    print!("{out}");
+    Ok(())
 }
 
 fn bench(a: &BenchArgs) -> anyhow::Result<()> {
@@ -304,6 +475,17 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
             fmt_ns(pp.round_trip.p99),
             fmt_ns(pp.round_trip.max),
         )?;
+    }
+    if let Some(pp) = &m.matched {
+        let flight = m.flight("rt-event");
+        let mode = "event, traffic-matched: states every period, every 10th answered after a real guidance cycle, + third process";
+        for (leg, rawp, key) in [
+            ("state->guidance", &pp.state_leg, "state_to_guidance"),
+            ("command->plant", &pp.command_leg, "command_to_plant"),
+        ] {
+            let ours = flight.and_then(|f| f.latency(key));
+            write_transport_row(&mut t, mode, leg, rawp, ours.as_ref())?;
+        }
     }
     writeln!(t)?;
     r.push(&t);

@@ -43,6 +43,47 @@ pub struct PongArgs {
     /// time: the ping's core goes idle meanwhile, as the plant's does).
     #[arg(long = "work-us", default_value_t = 0)]
     work_us: u64,
+    /// Spin this long after notifying the command before waiting again, us (the guidance
+    /// publishes its cycle report and writes its CSV row there).
+    #[arg(long = "after-us", default_value_t = 0)]
+    after_us: u64,
+    /// During the work, sweep this much memory, KiB (a compute's cache footprint; 0 = spin
+    /// only).
+    #[arg(long = "sweep-kib", default_value_t = 0)]
+    sweep_kib: u64,
+    /// Loan the answer's sample before the work instead of after it.
+    #[arg(long = "loan-first")]
+    loan_first: bool,
+    /// The work is a real guidance cycle (`guidance::bench_case`, linear, N = 10) instead
+    /// of spinning `--work-us`: the guidance's own cache and TLB footprint.
+    #[arg(long = "guidance-cycle")]
+    guidance_cycle: bool,
+    /// Answer only the states whose tick is a multiple of this (the guidance period G).
+    #[arg(long = "answer-every", default_value_t = 1)]
+    answer_every: u64,
+}
+
+/// How the ping side imitates the plant (for `latbench legs`); the default is the bare
+/// floor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PingShape {
+    /// Spin this long after sending the state before waiting for the answer, us (the
+    /// plant steps, writes its CSV rows and publishes its tick report there).
+    pub work_after_send_us: u64,
+    /// Wait with `ppoll` and a timeout to 100 us before the next period, as the plant does,
+    /// instead of iceoryx2's `timed_wait` with the 5 s peer timeout.
+    pub ppoll_to_tick: bool,
+    /// The pong spins this long after its notification, us.
+    pub pong_after_us: u64,
+    /// The pong's work sweeps this much memory, KiB.
+    pub pong_sweep_kib: u64,
+    /// The pong loans its answer's sample before its work.
+    pub pong_loan_first: bool,
+    /// The pong's work is a real guidance cycle.
+    pub pong_guidance_cycle: bool,
+    /// Ping sends a state every period; only every this many is answered (the flight's
+    /// guidance period G: ten 100 Hz ticks). 0 and 1: every state.
+    pub answer_every: u64,
 }
 
 /// Flags of `latbench listen`.
@@ -103,11 +144,34 @@ pub fn ping(
     work_us: u64,
     third: bool,
 ) -> anyhow::Result<PingPong> {
+    ping_shaped(
+        wake,
+        samples,
+        warmup,
+        period_ns,
+        work_us,
+        third,
+        PingShape::default(),
+    )
+}
+
+/// [`ping`] with the ping and pong shaped as `shape` says.
+pub fn ping_shaped(
+    wake: WakeMode,
+    samples: u64,
+    warmup: u64,
+    period_ns: u64,
+    work_us: u64,
+    third: bool,
+    shape: PingShape,
+) -> anyhow::Result<PingPong> {
+    // Unique per process and call (the variants differ in flags, not in their names).
+    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let run = validate_run_id(&format!(
-        "lb{}-pp-{}-{work_us}{}",
+        "lb{}-pp-{}-{call}",
         std::process::id(),
-        wake_arg(wake),
-        if third { "-3" } else { "" }
+        wake_arg(wake)
     ))?;
     let _ = cleanup_run(&run);
     let exe = std::env::current_exe()?;
@@ -125,6 +189,11 @@ pub fn ping(
     let mut child = match Command::new(&exe)
         .args(["pong", "--run-id", run.as_str(), "--wake", wake_arg(wake)])
         .args(["--work-us", &work_us.to_string()])
+        .args(["--after-us", &shape.pong_after_us.to_string()])
+        .args(["--sweep-kib", &shape.pong_sweep_kib.to_string()])
+        .args(shape.pong_loan_first.then_some("--loan-first"))
+        .args(shape.pong_guidance_cycle.then_some("--guidance-cycle"))
+        .args(["--answer-every", &shape.answer_every.max(1).to_string()])
         .stdin(Stdio::null())
         .spawn()
     {
@@ -137,7 +206,7 @@ pub fn ping(
             return Err(e).context("starting the pong child");
         }
     };
-    let outcome = ping_loop(&run, wake, samples, warmup, period_ns);
+    let outcome = ping_loop(&run, wake, samples, warmup, period_ns, shape);
     if outcome.is_err() {
         let _ = child.kill();
         if let Some(l) = listener.as_mut() {
@@ -199,6 +268,7 @@ fn ping_loop(
     samples: u64,
     warmup: u64,
     period_ns: u64,
+    shape: PingShape,
 ) -> anyhow::Result<PingPong> {
     // SAFETY: prctl(PR_SET_TIMERSLACK) takes one integer argument; only the pacing uses it.
     unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
@@ -237,7 +307,7 @@ fn ping_loop(
     let start = now_ns();
     loop {
         send(&mut state)?;
-        if wait_answer(&commands, listener, 0, 50_000_000)?.is_some() {
+        if wait_answer(&commands, listener, 0, 50_000_000, false)?.is_some() {
             break;
         }
         if now_ns() - start > PEER_TIMEOUT_NS {
@@ -245,7 +315,8 @@ fn ping_loop(
         }
     }
 
-    let total = warmup + samples;
+    let every = shape.answer_every.max(1);
+    let total = (warmup + samples) * every;
     let mut st = Vec::with_capacity(samples as usize);
     let mut cm = Vec::with_capacity(samples as usize);
     let mut rt = Vec::with_capacity(samples as usize);
@@ -264,10 +335,35 @@ fn ping_loop(
         state.tick = i;
         state.t_s = i as f64 * 0.01;
         let sent = send(&mut state)?;
-        let Some((cmd, recv)) = wait_answer(&commands, listener, i, PEER_TIMEOUT_NS)? else {
+        if i % every != 0 {
+            // Not a guidance tick: nothing to wait for (commands of no tick are drained
+            // before the next answer is awaited).
+            if shape.work_after_send_us > 0 {
+                let until = sent + shape.work_after_send_us * 1000;
+                while now_ns() < until {
+                    std::hint::spin_loop();
+                }
+            }
+            continue;
+        }
+        if shape.work_after_send_us > 0 {
+            let until = sent + shape.work_after_send_us * 1000;
+            while now_ns() < until {
+                std::hint::spin_loop();
+            }
+        }
+        // With `ppoll_to_tick`, the wait ends 100 us before the next period (the plant's
+        // guard); the answer is always in by then.
+        let timeout = if shape.ppoll_to_tick {
+            (next + period_ns).saturating_sub(100_000 + now_ns())
+        } else {
+            PEER_TIMEOUT_NS
+        };
+        let Some((cmd, recv)) = wait_answer(&commands, listener, i, timeout, shape.ppoll_to_tick)?
+        else {
             bail!("no answer from pong to state {i} within 5 s");
         };
-        if i > warmup {
+        if i > warmup * every {
             st.push(
                 cmd.stamp_state_received_ns
                     .saturating_sub(cmd.stamp_state_published_ns),
@@ -293,6 +389,7 @@ fn wait_answer(
     listener: Option<&Listener>,
     tick: u64,
     timeout_ns: u64,
+    ppoll: bool,
 ) -> anyhow::Result<Option<(GuidanceCommand, u64)>> {
     let start = now_ns();
     loop {
@@ -308,6 +405,9 @@ fn wait_answer(
             return Ok(None);
         }
         match listener {
+            Some(l) if ppoll => {
+                shared_types::wait::wait_event_precise(l, Duration::from_nanos(timeout_ns - el))?;
+            }
             Some(l) => {
                 wait_event(l, Some(Duration::from_nanos(timeout_ns - el)))?;
             }
@@ -331,6 +431,16 @@ pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
         ..GuidanceCommand::zeroed()
     };
     let mut last_seen = now_ns();
+    let mut sweep = vec![0u8; (a.sweep_kib * 1024) as usize];
+    let cycle = if a.guidance_cycle {
+        Some(
+            guidance::bench_case::thrust_loss_case(10, shared_types::scenario::SolveMode::Linear)
+                .map_err(|e| anyhow::anyhow!("the guidance cycle's case: {e}"))?,
+        )
+    } else {
+        None
+    };
+    let mut sweep_at = 0usize;
     loop {
         let mut got = false;
         while let Some(s) = states.receive()? {
@@ -341,10 +451,37 @@ pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
             if st.last == 1 {
                 return Ok(());
             }
-            if a.work_us > 0 {
+            if st.tick % a.answer_every.max(1) != 0 {
+                continue;
+            }
+            let early = if a.loan_first {
+                Some(
+                    commands
+                        .loan_uninit()
+                        .map_err(|e| anyhow::anyhow!("loan: {e:?}"))?,
+                )
+            } else {
+                None
+            };
+            if let Some((pmpc, meas)) = &cycle {
+                // A fresh copy each time: every cycle computes the same full correction.
+                let mut g = pmpc.clone();
+                let out = g
+                    .cycle(meas)
+                    .map_err(|e| anyhow::anyhow!("guidance cycle: {e}"))?;
+                std::hint::black_box(out);
+            } else if a.work_us > 0 {
                 let until = t + a.work_us * 1000;
                 while now_ns() < until {
-                    std::hint::spin_loop();
+                    if sweep.is_empty() {
+                        std::hint::spin_loop();
+                    } else {
+                        // One cache line at a time, wrapping: the work's footprint.
+                        for _ in 0..64 {
+                            sweep[sweep_at] = sweep[sweep_at].wrapping_add(1);
+                            sweep_at = (sweep_at + 64) % sweep.len();
+                        }
+                    }
                 }
             }
             cmd.seq += 1;
@@ -355,9 +492,25 @@ pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
             cmd.tf_s = st.t_s + 40.0;
             cmd.n_nodes = 10;
             cmd.stamp_published_ns = now_ns();
-            publish(&commands, cmd)?;
+            match early {
+                Some(sample) => {
+                    sample
+                        .write_payload(cmd)
+                        .send()
+                        .map_err(|e| anyhow::anyhow!("send: {e:?}"))?;
+                }
+                None => {
+                    publish(&commands, cmd)?;
+                }
+            }
             if a.wake == WakeMode::Event {
                 command_event.notify().context("notifying command_event")?;
+            }
+            if a.after_us > 0 {
+                let until = now_ns() + a.after_us * 1000;
+                while now_ns() < until {
+                    std::hint::spin_loop();
+                }
             }
         }
         let now = now_ns();
