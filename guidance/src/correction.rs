@@ -454,7 +454,9 @@ pub fn solve_condensed_into(
     dpsi: &[f64; NC],
     out: &mut DVector<f64>,
 ) -> Result<(), GuidanceError> {
-    solve_pinned_into(spec, g_all, w, z0, dpsi, &Pins::default(), out)
+    // Sized for the primary rows only: the buffers are on the stack and zeroed per call, and
+    // the pinned path's (24 more rows) cost ~15 us to zero.
+    solve_rows::<NC>(spec, g_all, w, z0, dpsi, None, out)
 }
 
 /// [`solve_condensed_into`] with the rows of `pins` as further equality constraints (the
@@ -466,6 +468,20 @@ pub fn solve_pinned_into(
     z0: &DVector<f64>,
     dpsi: &[f64; NC],
     pins: &Pins,
+    out: &mut DVector<f64>,
+) -> Result<(), GuidanceError> {
+    solve_rows::<{ NC + MAX_PINS }>(spec, g_all, w, z0, dpsi, Some(pins), out)
+}
+
+/// The condensed solve with at most `R` constraint rows (the primary conditions, then the
+/// pins).
+fn solve_rows<const R: usize>(
+    spec: &CorrectionSpec,
+    g_all: &DMatrix<f64>,
+    w: &DVector<f64>,
+    z0: &DVector<f64>,
+    dpsi: &[f64; NC],
+    pins: Option<&Pins>,
     out: &mut DVector<f64>,
 ) -> Result<(), GuidanceError> {
     let nz = w.len();
@@ -554,32 +570,44 @@ pub fn solve_pinned_into(
         return Err(singular);
     }
     // The constraint rows: the primary conditions, then the pins.
-    let nr = np + pins.len;
-    let mut rows = [[0.0; NZ_MAX]; NC + MAX_PINS];
-    let mut b = [0.0; NC + MAX_PINS];
-    for (r, &c) in spec.primary.iter().enumerate() {
-        for j in 0..nz {
-            rows[r][j] = g_all[(c, gcol(j))];
+    let npins = pins.map_or(0, Pins::len);
+    let nr = np + npins;
+    if nr > R {
+        return Err(GuidanceError::Singular {
+            what: "too many constraint rows",
+        });
+    }
+    let row = |r: usize, j: usize| -> f64 {
+        if r < np {
+            g_all[(spec.primary[r], gcol(j))]
+        } else {
+            pins.map_or(0.0, |p| p.coef[r - np][j])
         }
-        b[r] = dpsi[c];
-    }
-    for i in 0..pins.len {
-        rows[np + i][..nz].copy_from_slice(&pins.coef[i][..nz]);
-        b[np + i] = pins.rhs[i];
-    }
-    let mut hgp = [[0.0; NZ_MAX]; NC + MAX_PINS];
-    for r in 0..nr {
-        if !apply_hinv(&rows[r], &mut hgp[r]) {
+    };
+    let mut hgp = [[0.0; NZ_MAX]; R];
+    let mut tmp = [0.0; NZ_MAX];
+    for (r, h) in hgp.iter_mut().enumerate().take(nr) {
+        for (j, t) in tmp.iter_mut().enumerate().take(nz) {
+            *t = row(r, j);
+        }
+        if !apply_hinv(&tmp, h) {
             return Err(singular);
         }
     }
-    let mut smat = [0.0; (NC + MAX_PINS) * (NC + MAX_PINS)];
-    let mut rhs = [0.0; NC + MAX_PINS];
+    // nr x nr, column-major, packed at the start of an R x R buffer.
+    let mut smat_buf = [[0.0; R]; R];
+    let smat = smat_buf.as_flattened_mut();
+    let mut rhs = [0.0; R];
     for r in 0..nr {
-        let gq: f64 = (0..nz).map(|j| rows[r][j] * hq[j]).sum();
-        rhs[r] = b[r] - gq;
+        let b = if r < np {
+            dpsi[spec.primary[r]]
+        } else {
+            pins.map_or(0.0, |p| p.rhs[r - np])
+        };
+        let gq: f64 = (0..nz).map(|j| row(r, j) * hq[j]).sum();
+        rhs[r] = b - gq;
         for q2 in 0..nr {
-            let v: f64 = (0..nz).map(|j| rows[r][j] * hgp[q2][j]).sum();
+            let v: f64 = (0..nz).map(|j| row(r, j) * hgp[q2][j]).sum();
             smat[q2 * nr + r] = v;
         }
     }
@@ -912,6 +940,68 @@ pub(crate) mod tests {
         }
         eprintln!("N={n} worst relative G error {worst:e}");
         let _ = &s.pred;
+    }
+
+    #[test]
+    fn pinned_rows_are_met_and_the_rest_is_the_minimum_effort_step() {
+        let s = setup(10);
+        let mut ws = SensitivityWorkspace::with_nodes(10);
+        sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+        let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
+        let spec = CorrectionSpec {
+            primary: vec![0, 2, 3, 4, 5],
+            secondary: vec![1],
+            secondary_weight: 1e4,
+            effort_e: 0.0,
+            free_tf: true,
+            dtf_weight: 0.01,
+        };
+        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
+        let nz = w.len();
+        let mut free = DVector::zeros(nz);
+        solve_condensed_into(&spec, &ws.g, &w, &z0, &dpsi, &mut free).unwrap();
+        // No pins: the same step.
+        let mut same = DVector::zeros(nz);
+        solve_pinned_into(&spec, &ws.g, &w, &z0, &dpsi, &Pins::default(), &mut same).unwrap();
+        assert!((&same - &free).norm() <= 1e-12 * free.norm());
+        // Pin node 3's alpha change to half its free value and node 7's beta to zero.
+        let mut pins = Pins::default();
+        let mut a = vec![0.0; nz];
+        a[6] = 1.0;
+        assert!(pins.push(&a, 0.5 * free[6]));
+        a[6] = 0.0;
+        a[15] = 1.0;
+        assert!(pins.push(&a, 0.0));
+        let mut pinned = DVector::zeros(nz);
+        solve_pinned_into(&spec, &ws.g, &w, &z0, &dpsi, &pins, &mut pinned).unwrap();
+        assert!(
+            (pinned[6] - 0.5 * free[6]).abs() < 1e-12,
+            "{} {}",
+            pinned[6],
+            free[6]
+        );
+        assert!(pinned[15].abs() < 1e-12);
+        // The primary conditions still hold in the linear model.
+        for &c in &spec.primary {
+            let gz: f64 = (0..nz)
+                .map(|j| ws.g[(c, if j < nz - 1 { j } else { ws.g.ncols() - 1 })] * pinned[j])
+                .sum();
+            assert!(
+                (gz - dpsi[c]).abs() < 1e-9,
+                "condition {c}: {gz} vs {}",
+                dpsi[c]
+            );
+        }
+        // And its objective (effort + weighted secondary miss) is no lower than the free
+        // step's, which minimises it without the pins.
+        let objective = |z: &DVector<f64>| -> f64 {
+            let effort: f64 = (0..nz).map(|j| w[j] * (z[j] - z0[j]).powi(2)).sum();
+            let gs: f64 = (0..nz)
+                .map(|j| ws.g[(1, if j < nz - 1 { j } else { ws.g.ncols() - 1 })] * z[j])
+                .sum();
+            0.5 * effort + 0.5 * spec.secondary_weight * (gs - dpsi[1]).powi(2)
+        };
+        assert!(objective(&pinned) > objective(&free));
     }
 
     #[test]

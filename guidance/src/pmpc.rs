@@ -318,14 +318,15 @@ impl Pmpc {
         if s.estimate_effectiveness {
             // Per axis, only where the ratio flown/commanded is the effectiveness: the command
             // is large enough to observe it, and the actuator follows it freely. A flown angle
-            // at a bound or moving at the rate limit says nothing about kc, and taking it
-            // anyway biases the estimate toward bound/command, which then hides the
-            // saturation from the prediction and lets the command run away (kc 1.25 with kT
-            // 1.10 did exactly that). Kept in a sane range (a pooled estimate collapses under
-            // lock-in-place or hard-over). Measured trade-off (cosim table): keeping the
-            // rate-limited samples makes the kc 1.1-1.3 linear flights meet longitude too, but
-            // then three combined cases miss a primary condition; skipping them, all linear
-            // flights meet every primary condition.
+            // at a bound or still slewing says nothing about kc, and taking it anyway biases
+            // the estimate toward bound/command, which then hides the saturation from the
+            // prediction and lets the command run away (kc 1.25 with kT 1.10 did exactly
+            // that). "Slewing": it moved more than half its rate limit since the last sample,
+            // so it was rate-limited for part of the interval (at 0.9 such samples biased
+            // kc_est by 2 % late in the kT 1.10 burn). Never the first measurement: the
+            // actuator has flown no command yet (its flown/commanded of 0 set alpha's estimate
+            // to 0.6 for good, and kc 1.1-1.3 missed longitude by 0.01-0.02 deg). Kept in a
+            // sane range (a pooled estimate collapses under lock-in-place or hard-over).
             let u_cmd = self.profile.eval(&self.grid, m.t_s);
             let b = &s.bounds;
             let margin = 0.1_f64.to_radians();

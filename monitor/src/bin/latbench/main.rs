@@ -7,7 +7,10 @@
 //! 1. Transport: a raw iceoryx2 ping-pong between two processes (latbench re-executes itself
 //!    as `latbench pong`) with the project's message types, services and QoS, in busy-poll
 //!    and event wake-up modes, against the state->guidance and command->plant legs of real
-//!    flights (`cosim run --clock realtime --wake busy|event`).
+//!    flights (`cosim run --clock realtime --wake busy|event`). Also with the flight's traffic
+//!    (a state every period, every 10th answered after a real guidance cycle, a monitor-like
+//!    third process): the traffic-matched floor. `latbench legs` shapes the raw ping-pong one
+//!    flight habit at a time to show what the command leg is made of.
 //! 2. Tick: the plant's wake-up lateness (`ticks.csv` of the real flights) against
 //!    `cyclictest` at the same period, with the default policy, and with SCHED_FIFO (the
 //!    plant with `--fifo-priority 80 --spin-us 50`, cyclictest with `-p 80`).

@@ -13,7 +13,10 @@
 //! The CPU pattern is the flight's: in busy mode ping polls between periods as the busy plant
 //! does (two spinning processes on the machine), in event mode both sleep. Optionally pong
 //! spins `--work-us` before answering, as the guidance computes, so the ping's core is idle
-//! when the command arrives (what the plant sees in event mode).
+//! when the command arrives (what the plant sees in event mode). [`PingShape`] shapes either
+//! side like the flight (ppoll to the tick, work around the send, a real guidance cycle as the
+//! pong's work, answering only every G-th state) for the traffic-matched floor and
+//! `latbench legs`.
 
 use std::process::{Command, Stdio};
 use std::time::Duration;
