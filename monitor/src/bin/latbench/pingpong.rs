@@ -126,6 +126,13 @@ pub fn sleep_abs(t_ns: u64) {
     {}
 }
 
+/// Spins until CLOCK_MONOTONIC reaches `t_ns` (returns at once if it has).
+fn spin_until(t_ns: u64) {
+    while now_ns() < t_ns {
+        std::hint::spin_loop();
+    }
+}
+
 fn wake_arg(w: WakeMode) -> &'static str {
     match w {
         WakeMode::Busy => "busy",
@@ -338,22 +345,11 @@ fn ping_loop(
         state.tick = i;
         state.t_s = i as f64 * 0.01;
         let sent = send(&mut state)?;
+        spin_until(sent + shape.work_after_send_us * 1000);
         if i % every != 0 {
             // Not a guidance tick: nothing to wait for (commands of no tick are drained
             // before the next answer is awaited).
-            if shape.work_after_send_us > 0 {
-                let until = sent + shape.work_after_send_us * 1000;
-                while now_ns() < until {
-                    std::hint::spin_loop();
-                }
-            }
             continue;
-        }
-        if shape.work_after_send_us > 0 {
-            let until = sent + shape.work_after_send_us * 1000;
-            while now_ns() < until {
-                std::hint::spin_loop();
-            }
         }
         // With `ppoll_to_tick`, the wait ends 100 us before the next period (the plant's
         // guard); the answer is always in by then.
@@ -509,12 +505,7 @@ pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
             if a.wake == WakeMode::Event {
                 command_event.notify().context("notifying command_event")?;
             }
-            if a.after_us > 0 {
-                let until = now_ns() + a.after_us * 1000;
-                while now_ns() < until {
-                    std::hint::spin_loop();
-                }
-            }
+            spin_until(now_ns() + a.after_us * 1000);
         }
         let now = now_ns();
         if got {
