@@ -635,16 +635,17 @@ impl Pmpc {
         }
     }
 
-    /// Linear mode: where the capped secondary step would push a command value (a node, or
-    /// the profile at a horizon end) past an actuator bound that the primary step keeps,
-    /// re-solves the full step with that value pinned just inside the bound, until no value
-    /// crosses (at most `MAX_PINS` pins); returns the cap to use. The linear mode has no
+    /// Linear mode: where the capped secondary step would push a command value (at a check
+    /// point of `bound_checks`: a node, a horizon end or a midpoint) further past an actuator
+    /// bound than the primary step does, re-solves the full step with that value pinned half
+    /// a degree inside the bound, until no value crosses (at most `MAX_PINS` pins); returns
+    /// the cap to use. The linear mode has no
     /// inequality constraints, so without this a secondary step that wants to go past a
     /// bound is refused whole (a command past the bound would not fly as predicted) and the
     /// secondary condition is never pursued where the flight runs along a bound (kT > 1:
     /// alpha at its 60 deg bound at cut-off). A pinned value is an equality on the step,
     /// not an inequality: an active-set step, not the QP's optimum, and every later check
-    /// (nonlinear prediction, `secondary_crosses_bounds`) still applies.
+    /// (nonlinear prediction, `secondary_crosses`) still applies.
     fn pin_inside_bounds(&mut self, dpsi: &[f64; NC], mut cap: f64) -> f64 {
         let n = self.grid.n;
         let limits = self.command_limits();

@@ -1196,11 +1196,6 @@ impl<T: Debug + ZeroCopySend + 'static> Preloaned<T> {
         Ok(())
     }
 
-    /// Whether a sample is loaned and waiting.
-    pub fn is_preloaded(&self) -> bool {
-        self.next.borrow().is_some()
-    }
-
     /// Publishes `value` in the preloaded sample (loaning one now if none is), as
     /// [`publish`]; the next sample is not loaned (call [`Preloaned::preload`] for that).
     pub fn publish(&self, value: T) -> Result<usize, ServiceError> {

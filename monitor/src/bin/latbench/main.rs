@@ -231,7 +231,15 @@ fn measure(
             a.samples,
             a.period_us
         );
-        let pp = pingpong::ping(wake, a.samples, a.warmup, period_ns, work_us, third)?;
+        let pp = pingpong::ping(
+            wake,
+            a.samples,
+            a.warmup,
+            period_ns,
+            work_us,
+            third,
+            pingpong::PingShape::default(),
+        )?;
         m.raw.push((wake, work_us, third, pp));
         Ok(())
     };
@@ -269,7 +277,7 @@ fn measure(
             "latbench: traffic-matched raw floor, {} answers (every 10th of states every {} us, after a real guidance cycle) ...",
             a.matched_samples, a.period_us
         );
-        m.matched = Some(pingpong::ping_shaped(
+        m.matched = Some(pingpong::ping(
             WakeMode::Event,
             a.matched_samples,
             5,
@@ -386,7 +394,7 @@ fn legs(a: &LegsArgs) -> anyhow::Result<()> {
             continue;
         }
         eprintln!("latbench legs: {name} ...");
-        let pp = pingpong::ping_shaped(
+        let pp = pingpong::ping(
             WakeMode::Event,
             a.samples,
             50,

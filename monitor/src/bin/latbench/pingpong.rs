@@ -146,27 +146,8 @@ fn wake_arg(w: WakeMode) -> &'static str {
 /// With `third`, a third process (`latbench listen`) subscribes to both topics and wakes as
 /// the monitor does (a 0.5 ms `Node::wait` poll, then a drain): the flight's process count on
 /// the machine, without its guidance compute, to isolate what a third process costs.
+/// `shape` shapes either side like the flight ([`PingShape::default`]: the bare floor).
 pub fn ping(
-    wake: WakeMode,
-    samples: u64,
-    warmup: u64,
-    period_ns: u64,
-    work_us: u64,
-    third: bool,
-) -> anyhow::Result<PingPong> {
-    ping_shaped(
-        wake,
-        samples,
-        warmup,
-        period_ns,
-        work_us,
-        third,
-        PingShape::default(),
-    )
-}
-
-/// [`ping`] with the ping and pong shaped as `shape` says.
-pub fn ping_shaped(
     wake: WakeMode,
     samples: u64,
     warmup: u64,
