@@ -725,6 +725,16 @@ impl Pmpc {
     /// Tries the step in `z_full` (`full`) or `z_primary`, capped and halved, until the
     /// nonlinear prediction confirms that the primary miss falls (or stays met), and accepts
     /// it. Returns the best primary measure seen when no length passes.
+    ///
+    /// "Stays met" is inside the gate for a primary step, and within `secondary_drift` gate
+    /// tolerances for a step that also pursues the secondary conditions: the secondary part
+    /// lies in the primary conditions' null space only in the linear model, so its curvature
+    /// moves the primary misses a little (the Maratos effect of SQP methods), and the next
+    /// correction, whose primary rows are equalities, takes that back. Measured (lockstep,
+    /// Table 4 kT 1.15 linear): a 1 deg secondary step left the primary misses at ~2 gate
+    /// tolerances through most of the burn, so with the gate as the ceiling (drift 1) every
+    /// secondary step was halved or refused and longitude stopped at 0.056 deg; drift 2:
+    /// 4.5e-3 deg; drift 3 to 16: met (the whole table alike, EXPERIMENTS.md).
     fn try_candidate(
         &mut self,
         x0: &State,
@@ -757,6 +767,11 @@ impl Pmpc {
         let burnout = self.burnout_time(t0, x0[MASS]);
         let merit_before = self.primary_merit(&outcome.miss_after);
         let limits = self.command_limits();
+        let ceiling = if full {
+            self.settings.secondary_drift
+        } else {
+            1.0
+        };
         let mut best = f64::INFINITY;
         for _ in 0..4 {
             let z = if full {
@@ -813,7 +828,7 @@ impl Pmpc {
                         && active > 0
                         && before > 1.0
                         && self.primary_merit(&after) < merit_before;
-                    if measure < before.max(1.0) || qp_progress {
+                    if measure < before.max(ceiling) || qp_progress {
                         std::mem::swap(&mut self.profile, &mut self.buf.cand);
                         std::mem::swap(&mut self.pred, &mut self.trial);
                         outcome.miss_after = after;

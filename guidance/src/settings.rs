@@ -32,6 +32,8 @@ pub struct PmpcSettings {
     pub secondary_step_rad: f64,
     /// No secondary pursuit when the time to go is below this, s.
     pub secondary_stop_s: f64,
+    /// Largest primary measure (gate tolerances) a secondary step may leave.
+    pub secondary_drift: f64,
     /// `e` of the cost.
     pub effort_e: f64,
     /// Free final time.
@@ -86,6 +88,7 @@ impl PmpcSettings {
             secondary_weight: g.secondary_weight,
             secondary_step_rad: g.secondary_step_deg.to_radians(),
             secondary_stop_s: g.secondary_stop_s,
+            secondary_drift: g.secondary_drift,
             effort_e: match g.effort {
                 Effort::Total => 1.0,
                 Effort::Correction => 0.0,

@@ -164,6 +164,11 @@ pub struct GuidanceConfig {
     pub secondary_step_deg: f64,
     /// Stop pursuing the secondary conditions when the time to go is below this, s.
     pub secondary_stop_s: f64,
+    /// How far a step that pursues the secondary conditions may let the primary ones drift,
+    /// in gate tolerances (the largest primary miss over its tolerance, as the nonlinear
+    /// prediction sees it): the next correction meets the primary conditions again. 1 = the
+    /// primary misses stay inside the gate.
+    pub secondary_drift: f64,
     /// Free final time: the correction also moves the cut-off.
     pub free_final_time: bool,
     /// Cost of the correction.
@@ -202,6 +207,7 @@ impl Default for GuidanceConfig {
             secondary_weight: 1.0e4,
             secondary_step_deg: 1.0,
             secondary_stop_s: 5.0,
+            secondary_drift: 4.0,
             free_final_time: true,
             effort: Effort::Correction,
             dtf_weight: 0.01,
@@ -844,6 +850,12 @@ impl Scenario {
             g.secondary_stop_s,
             Included(0.0),
             Unbounded,
+        )?;
+        real(
+            "guidance.secondary_drift",
+            g.secondary_drift,
+            Included(1.0),
+            Included(100.0),
         )?;
         real(
             "guidance.dtf_weight",

@@ -173,6 +173,27 @@ fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
     assert_eq!(qp.pinned_cycles, 0);
 }
 
+/// Table 4's kT = 1.15, both modes, all six conditions; and why the linear flight needs
+/// `guidance.secondary_drift`: with the gate as the ceiling of the primary misses a secondary
+/// step may leave (drift 1, the rule before), the curvature of each 1 deg secondary step
+/// moved the primary misses to ~2 gate tolerances, so the steps were halved or refused and
+/// the longitude stopped at 0.056 deg.
+#[test]
+fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
+    check_all_six(1.15, 1.0, GuidanceMode::Linear);
+    check_all_six(1.15, 1.0, GuidanceMode::Qp);
+    let mut s = scenario(1.15, 1.0);
+    s.guidance.secondary_drift = 1.0;
+    s.validate().unwrap();
+    let m = mission(&s).unwrap();
+    let f = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();
+    assert!(
+        f.errors.dlon_deg.abs() > 1e-3,
+        "drift 1: dlon {} deg",
+        f.errors.dlon_deg
+    );
+}
+
 /// Issue 4, acceptance 3: with no bound active the QP correction is the linear one, so the
 /// two modes fly the same flight. "No bound active" needs two things here: actuator bounds
 /// widened to +-90 deg and 1000 deg/s, and no secondary condition (an unreachable longitude

@@ -171,30 +171,13 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
             ));
         }
         // With thrust at or above nominal nothing physical stops the longitude: every such
-        // flight meets all six conditions, except a linear flight whose longitude pursuit the
-        // bounds stopped, which must say so, and whose QP twin must meet it.
+        // flight meets all six conditions, in both modes.
         if f(&c["kT"]) >= 1.0 && verdict != "met" {
-            let pinned = c["mode"] == "linear"
-                && verdict == "primary met"
-                && c["unmet"].as_array().unwrap().iter().all(|o| {
-                    o["condition"] == "lon"
-                        && o["reason"]
-                            .as_str()
-                            .is_some_and(|r| r.starts_with("bound-limited in linear mode"))
-                });
-            let twin_met = cases.iter().any(|q| {
-                q["mode"] == "qp"
-                    && q["kT"] == c["kT"]
-                    && q["kc"] == c["kc"]
-                    && q["verdict"] == "met"
-            });
-            if !(pinned && twin_met) {
-                failures.push(format!(
-                    "{}: kT >= 1 and verdict {verdict} (bound-limited linear lon: {pinned}, QP met: {twin_met}): {}",
-                    c["id"].as_str().unwrap(),
-                    c["unmet"]
-                ));
-            }
+            failures.push(format!(
+                "{}: kT >= 1 and verdict {verdict}: {}",
+                c["id"].as_str().unwrap(),
+                c["unmet"]
+            ));
         }
         // With less thrust, a missed longitude is explained by the overflight.
         if f(&c["kT"]) < 1.0 {
