@@ -158,6 +158,38 @@ fn lockstep_flight_meets_the_primary_conditions() {
     assert_eq!(missed_rows(&ticks_csv), 0);
 
     println!("{}", check_latency(&summary, "lockstep"));
+
+    // The plots `cosim run` draws from the run folder's files (issue 4), each a whole SVG
+    // with its title; no slack histogram in lockstep (every slack is 0 there).
+    for (file, title) in [
+        (
+            "trajectory.svg",
+            "Trajectory: kT-0.90, linear guidance (lockstep)",
+        ),
+        (
+            "convergence.svg",
+            "Nominal reference: convergence from a zero control guess",
+        ),
+        (
+            "latency.svg",
+            "Guidance latency: kT-0.90, linear (lockstep)",
+        ),
+    ] {
+        let path = out.join("plots").join(file);
+        let svg =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{}: not a whole SVG",
+            path.display()
+        );
+        assert!(
+            svg.contains(title),
+            "{}: no title {title:?}",
+            path.display()
+        );
+    }
+    assert!(!out.join("plots").join("slack.svg").exists());
 }
 
 /// Point 2: two lockstep runs (different run ids and folders) give a byte-identical
@@ -229,6 +261,12 @@ fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
         let ticks = Csv::load(&or.join("ticks.csv"));
         assert_eq!(summary["complete"], true, "{summary:#}");
         assert_eq!(summary["clock"], "realtime", "{summary:#}");
+        // In real time `cosim run` draws the deadline-slack histogram too.
+        let slack = read(&or.join("plots").join("slack.svg"));
+        assert!(
+            slack.contains("Deadline slack of due ticks: kT-0.90, linear (realtime)"),
+            "plots/slack.svg"
+        );
         assert_eq!(plant["complete"], true, "{plant:#}");
         let plant_misses = uint(&plant, "/deadline_misses");
         let monitor_misses = uint(&summary, "/counts/deadline_misses");

@@ -1,6 +1,7 @@
 //! `cosim table` end to end: the 81 real three-process lockstep flights of the paper's
 //! Tables 4-7 and Table 8 from their reference, checked against the paper's own figures in
-//! `data/paper-tables.json`.
+//! `data/paper-tables.json`; and the lockstep part of `cosim compare` (linear against qp
+//! with the actuator bounds).
 //!
 //! The binaries come from [`tests::bins`], which builds them (once per test executable) from
 //! the current sources into this executable's target folder.
@@ -36,13 +37,15 @@ impl Scratch {
 
 impl Drop for Scratch {
     fn drop(&mut self) {
-        let cases = self.dir.join("table").join("cases");
-        for entry in fs::read_dir(&cases).into_iter().flatten().flatten() {
-            let Ok(id) = fs::read_to_string(entry.path().join("run-id")) else {
-                continue;
-            };
-            if let Ok(run) = validate_run_id(id.trim()) {
-                let _ = cleanup_run(&run);
+        for command in ["table", "compare"] {
+            let cases = self.dir.join(command).join("cases");
+            for entry in fs::read_dir(&cases).into_iter().flatten().flatten() {
+                let Ok(id) = fs::read_to_string(entry.path().join("run-id")) else {
+                    continue;
+                };
+                if let Ok(run) = validate_run_id(id.trim()) {
+                    let _ = cleanup_run(&run);
+                }
             }
         }
         let _ = fs::remove_dir_all(&self.dir);
@@ -195,6 +198,48 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
             }
         }
     }
+    // The plots (issue 4): a trajectory chart per case with the nominal, unguided, linear
+    // and qp flights in its legend; the convergence; the latency curves of both modes.
+    let plots = out.join("plots");
+    let svg = |file: &str| {
+        let path = plots.join(file);
+        let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(
+            text.starts_with("<svg") && text.trim_end().ends_with("</svg>"),
+            "{}: not a whole SVG",
+            path.display()
+        );
+        text
+    };
+    let mut case_ids: Vec<String> = cases
+        .iter()
+        .map(|c| {
+            let id = c["id"].as_str().expect("id");
+            let mode = c["mode"].as_str().expect("mode");
+            id.strip_suffix(&format!("-{mode}"))
+                .unwrap_or(id)
+                .to_string()
+        })
+        .collect();
+    case_ids.dedup();
+    assert_eq!(case_ids.len(), 27, "{case_ids:?}");
+    for id in &case_ids {
+        let text = svg(&format!("trajectory-{id}.svg"));
+        for label in ["nominal (kT 1.00", "unguided (kT", "linear PMPC", "QP PMPC"] {
+            assert!(text.contains(label), "trajectory-{id}.svg: no {label:?}");
+        }
+    }
+    assert!(svg("convergence.svg").contains("Table 8"));
+    let latency = svg("latency.svg");
+    for label in [
+        "compute linear",
+        "compute qp",
+        "end-to-end linear",
+        "end-to-end qp",
+    ] {
+        assert!(latency.contains(label), "latency.svg: no {label:?}");
+    }
+
     // Table 8: the reference from a zero guess, the same in every flight, |dh| < 1 m within
     // three corrections.
     let t8 = &table["table8"];
@@ -251,4 +296,66 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         failures.len(),
         failures.join("\n  ")
     );
+}
+
+/// `cosim compare --no-sweep`: the 7 lockstep cases in both modes with the scenario's
+/// actuator bounds (alpha +-60 deg, beta +-20 deg). Issue 4, acceptance 3 with the bounds
+/// active: the QP never commands a node value beyond a bound, the linear correction does
+/// (counted); a QP flight that misses a primary condition says why; the plots are written.
+#[test]
+fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
+    let cosim = bin("cosim");
+    let scratch = Scratch::new("compare");
+    let out = scratch.dir.join("compare");
+    let out_s = out.to_str().unwrap();
+    let (code, stdout, stderr) = run(
+        &cosim,
+        &["compare", "--no-sweep", "--jobs", "2", "--out", out_s],
+        LIMIT,
+    );
+    let show = || format!("--- stdout\n{stdout}\n--- stderr\n{stderr}");
+    assert_eq!(code, Some(0), "cosim compare failed\n{}", show());
+    let json: Value =
+        serde_json::from_str(&fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
+    assert!(json["sweep"].is_null(), "--no-sweep flew a sweep");
+    let flights = json["part_a"].as_array().expect("part_a");
+    assert_eq!(flights.len(), 14, "7 cases x linear, qp");
+    let mut linear_beyond = 0;
+    for fl in flights {
+        let id = fl["id"].as_str().unwrap();
+        let beyond = fl["commands"]["nodes_beyond_bounds"].as_u64().expect(id);
+        let max_deg = f(&fl["commands"]["max_node_deg"]);
+        match fl["mode"].as_str().unwrap() {
+            "qp" => {
+                assert_eq!(beyond, 0, "{id}: QP node values beyond a bound");
+                assert!(max_deg <= 60.0 + 1e-9, "{id}: QP commanded {max_deg} deg");
+                if fl["verdict"] == "missed" {
+                    assert!(
+                        fl["flight_reason"].is_string()
+                            || fl["unmet"]
+                                .as_array()
+                                .unwrap()
+                                .iter()
+                                .all(|o| o["reason"].is_string()),
+                        "{id}: missed without a reason: {fl}"
+                    );
+                }
+            }
+            "linear" => linear_beyond += beyond,
+            m => panic!("{id}: mode {m}"),
+        }
+    }
+    assert!(linear_beyond > 0, "no linear node value beyond a bound");
+    let cases: Vec<&str> = flights
+        .iter()
+        .map(|fl| fl["case"].as_str().unwrap())
+        .collect();
+    for case in cases {
+        let path = out.join("plots").join(format!("trajectory-{case}.svg"));
+        let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(text.trim_end().ends_with("</svg>"), "{}", path.display());
+        for label in ["linear PMPC", "QP PMPC"] {
+            assert!(text.contains(label), "{}: no {label:?}", path.display());
+        }
+    }
 }

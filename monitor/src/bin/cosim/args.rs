@@ -165,6 +165,10 @@ pub struct RunCmd {
     /// No live status line from the monitor.
     #[arg(long)]
     pub quiet: bool,
+    /// Do not draw the SVG plots (trajectory, convergence, latency, slack) into
+    /// <run folder>/plots after the flight.
+    #[arg(long = "no-plots")]
+    pub no_plots: bool,
 }
 
 /// Default clock of `cosim run`.
@@ -203,6 +207,8 @@ pub struct Plan {
     pub wake: WakeMode,
     /// No live status.
     pub quiet: bool,
+    /// Draw the plots after a successful flight.
+    pub plots: bool,
 }
 
 /// The built-in scenario of `cosim run`: the paper's thrust-loss case kT = 0.90 on the
@@ -316,6 +322,7 @@ impl RunCmd {
             timeout_s: self.timeout_s.unwrap_or(DEFAULT_TIMEOUT_S),
             wake: self.wake.unwrap_or(DEFAULT_WAKE),
             quiet: self.quiet,
+            plots: !self.no_plots,
         })
     }
 
@@ -524,6 +531,7 @@ mod tests {
         assert_eq!(p.wake, WakeMode::Event);
         assert_eq!(p.timeout_s, 10.0);
         assert!(!p.quiet);
+        assert!(p.plots);
     }
 
     #[test]
@@ -566,6 +574,7 @@ mod tests {
             "--wake",
             "busy",
             "--quiet",
+            "--no-plots",
         ])
         .unwrap();
         let s = &p.scenario;
@@ -587,6 +596,7 @@ mod tests {
         assert_eq!(p.timeout_s, 2.5);
         assert_eq!(p.wake, WakeMode::Busy);
         assert!(p.quiet);
+        assert!(!p.plots);
     }
 
     #[test]

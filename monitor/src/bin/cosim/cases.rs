@@ -166,6 +166,7 @@ fn fly_one(exe: &Path, spec: &FlightSpec, root: &Path, run_id: &str) -> FlightRu
             "--clock",
             clock_name(spec.clock),
             "--quiet",
+            "--no-plots",
             "--run-id",
             run_id,
         ])

@@ -17,6 +17,7 @@ use crate::cases::{
     FlightData, FlightRun, FlightSpec, Judgement, TickStats, flight_judgement, fly_all,
     sig_or_dash, tick_stats, unmet_lines,
 };
+use crate::plots::Plots;
 use crate::{INTERRUPTED, USAGE, runid, signals};
 
 /// The two guided modes compared.
@@ -280,6 +281,7 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
         eprintln!("cosim: {e}");
         return ExitCode::FAILURE;
     }
+    compare_plots(&out, &part_a, sweep.as_deref()).report();
     let all: Vec<&Flown> = part_a.iter().chain(sweep.iter().flatten()).collect();
     println!(
         "\n{} flights in {:.1} s wall; wrote {} and {}",
@@ -301,6 +303,54 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     } else {
         ExitCode::FAILURE
     }
+}
+
+/// The plots of `cosim compare` into `<out>/plots`: one trajectory chart per case of part
+/// (a) (linear against qp), and for every point of the sweep the latency curves (compute and
+/// end to end) and the deadline-slack histogram of both modes on one chart each.
+fn compare_plots(out: &Path, part_a: &[Flown], sweep: Option<&[Flown]>) -> Plots {
+    let mut p = Plots::new(out);
+    let dir = |f: &Flown| f.run.as_ref().map(|r| r.dir.clone());
+    for c in &CASES {
+        let series: Vec<(String, PathBuf)> = part_a
+            .iter()
+            .filter(|f| f.case == c.id)
+            .filter_map(|f| {
+                let mode = if f.mode == "qp" { "QP" } else { f.mode };
+                dir(f).map(|d| (format!("guided, {mode} PMPC"), d))
+            })
+            .collect();
+        p.trajectories(
+            &format!("trajectory-{}.svg", c.id),
+            &series,
+            &format!(
+                "{}: linear vs QP with the actuator bounds (lockstep)",
+                c.what
+            ),
+        );
+    }
+    for (n, hz, _) in sweep_grid().into_iter().filter(|(_, _, m)| *m == MODES[0]) {
+        let series: Vec<(String, PathBuf)> = sweep
+            .unwrap_or(&[])
+            .iter()
+            .filter(|f| f.nodes == Some(n) && f.guidance_hz == Some(hz))
+            .filter_map(|f| dir(f).map(|d| (f.mode.to_string(), d)))
+            .collect();
+        if series.is_empty() {
+            continue;
+        }
+        p.latency(
+            &format!("latency-N{n}-{hz}Hz.svg"),
+            &series,
+            &format!("Guidance latency, real time, kT 0.90, N = {n}, guidance {hz} Hz"),
+        );
+        p.slack(
+            &format!("slack-N{n}-{hz}Hz.svg"),
+            &series,
+            &format!("Deadline slack of due ticks, real time, kT 0.90, N = {n}, guidance {hz} Hz"),
+        );
+    }
+    p
 }
 
 fn interrupted(flown: usize, total: usize) -> Option<ExitCode> {

@@ -20,6 +20,7 @@ mod cases;
 mod compare;
 mod launch;
 mod paper;
+mod plots;
 mod runid;
 mod signals;
 mod table;
@@ -208,6 +209,17 @@ fn run(cmd: &RunCmd) -> ExitCode {
         ),
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
+    }
+    // 5. The plots, from the run folder's files (a plot that cannot be drawn is a warning:
+    // the flight's records are complete without it).
+    if plan.plots && code == ExitCode::SUCCESS {
+        plots::flight_plots(
+            &plan.out,
+            &plan.scenario.name,
+            plan.mode.name(),
+            clock_name(plan.clock),
+        )
+        .report();
     }
     println!("run {}: {}", plan.run, plan.out.display());
     code

@@ -18,12 +18,16 @@ use crate::cases::{
     unmet_lines,
 };
 use crate::paper::{self, PaperRow, PaperTables};
+use crate::plots::Plots;
 use crate::{INTERRUPTED, USAGE, runid, signals};
 
 /// The three ways every case is flown.
 pub const MODES: [&str; 3] = ["unguided", "linear", "qp"];
 /// A lockstep flight taking longer than this is stopped.
 const WATCHDOG: Duration = Duration::from_secs(180);
+/// The folder (under `cases/`) of the extra nominal flight (kT = kc = 1, unguided) that the
+/// trajectory plots draw beside each case, as the paper's Figs. 6-8 do.
+const NOMINAL_ID: &str = "nominal-unguided";
 
 /// Which of the paper's tables a case belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -212,10 +216,20 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
             })
         })
         .collect();
+    let case_flights = specs.len();
+    let mut specs = specs;
+    specs.push(FlightSpec {
+        id: NOMINAL_ID.to_string(),
+        label: "nominal/unguided".to_string(),
+        clock: ClockMode::Lockstep,
+        args: ["--mode", "unguided", "--kT", "1", "--kc", "1"]
+            .map(str::to_string)
+            .to_vec(),
+        watchdog: WATCHDOG,
+    });
     let run_base = runid::generate();
     eprintln!(
-        "cosim table: {} flights (Tables 4-7 x unguided, linear, qp; lockstep), {jobs} at a time, into {} (run ids {}-0..{})",
-        specs.len(),
+        "cosim table: {case_flights} flights (Tables 4-7 x unguided, linear, qp; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
         out.join("cases").display(),
         run_base.as_str(),
         specs.len() - 1
@@ -301,6 +315,12 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         eprintln!("cosim: {e}");
         return ExitCode::FAILURE;
     }
+    let nominal = runs
+        .next()
+        .flatten()
+        .filter(|r| r.failure().is_none())
+        .map(|r| r.dir);
+    table_plots(&out, &cases, &flown, nominal.as_deref()).report();
     println!(
         "\n{} flights + Table 8 in {:.1} s wall ({jobs} at a time); wrote {} and {}",
         flown.len(),
@@ -320,6 +340,70 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         }
         ExitCode::FAILURE
     }
+}
+
+/// The plots of `cosim table` into `<out>/plots`: one trajectory chart per case (nominal,
+/// unguided, linear, qp: the paper's Figs. 6-8), the reference's convergence from a zero
+/// guess (Figs. 9-10, Table 8) and the latency curves of the built-in case in both modes.
+/// No slack histogram: in lockstep every deadline is met by construction (slack 0).
+fn table_plots(out: &Path, cases: &[Case], flown: &[Flown], nominal: Option<&Path>) -> Plots {
+    let mut p = Plots::new(out);
+    let dir_of = |case: &Case, mode: &str| {
+        flown
+            .iter()
+            .find(|f| f.case.id == case.id && f.mode == mode)
+            .and_then(|f| f.run.as_ref())
+            .map(|r| r.dir.clone())
+    };
+    for c in cases {
+        let mut series: Vec<(String, PathBuf)> = Vec::new();
+        if let Some(d) = nominal {
+            series.push((
+                "nominal (kT 1.00, kc 1.00, unguided)".to_string(),
+                d.to_path_buf(),
+            ));
+        }
+        let factors = format!("kT {:.2}, kc {:.2}", c.k_t, c.kc);
+        for (mode, label) in [
+            ("unguided", format!("unguided ({factors})")),
+            ("linear", format!("guided, linear PMPC ({factors})")),
+            ("qp", format!("guided, QP PMPC ({factors})")),
+        ] {
+            if let Some(d) = dir_of(c, mode) {
+                series.push((label, d));
+            }
+        }
+        p.trajectories(
+            &format!("trajectory-{}.svg", c.id),
+            &series,
+            &format!(
+                "Table {}, {factors}: nominal vs unguided vs guided (lockstep)",
+                c.table("linear")
+            ),
+        );
+    }
+    let reference = nominal
+        .map(Path::to_path_buf)
+        .or_else(|| cases.first().and_then(|c| dir_of(c, "linear")));
+    if let Some(d) = reference {
+        p.convergence(
+            "convergence.svg",
+            &d,
+            "Table 8: nominal reference, convergence from a zero control guess",
+        );
+    }
+    if let Some(c) = cases.iter().find(|c| c.id == "kT-0.90") {
+        let series: Vec<(String, PathBuf)> = ["linear", "qp"]
+            .iter()
+            .filter_map(|m| dir_of(c, m).map(|d| (m.to_string(), d)))
+            .collect();
+        p.latency(
+            "latency.svg",
+            &series,
+            "Guidance latency, kT 0.90, lockstep (compute is real; the hand-off is lockstep's)",
+        );
+    }
+    p
 }
 
 const COLUMNS: [&str; 6] = [
