@@ -340,7 +340,10 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                 watch.gone_ticks += 1;
             }
         }
-        let outcome = sched.start_tick(k);
+        let outcome = match r.clock {
+            ClockMode::Realtime => sched.start_tick_by(k, deadline_ns),
+            ClockMode::Lockstep => sched.start_tick(k),
+        };
         let Some((cmd, profile)) = sched.active().map(|(c, p)| (*c, *p)) else {
             bail!("plant: no command to fly at tick {k}");
         };
@@ -349,16 +352,26 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             .find(|(sq, _)| *sq == cmd.seq)
             .map(|&(_, t)| t)
             .unwrap_or(0);
-        let (deadline_code, slack) = match outcome {
-            Deadline::NotDue => (DeadlineOutcome::NotDue, 0),
-            Deadline::Met { .. } => (
+        // Slack: the tick's instant less the due command's arrival (its publish stamp, see
+        // `Schedule::start_tick_by`): >= 0 when met, < 0 when missed (for a command not even
+        // held yet, the lateness so far).
+        let (deadline_code, slack) = match (outcome, r.clock) {
+            (Deadline::NotDue, _) => (DeadlineOutcome::NotDue, 0),
+            (Deadline::Met { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Met, 0),
+            (Deadline::Met { .. }, ClockMode::Realtime) => (
                 DeadlineOutcome::Met,
-                match r.clock {
-                    ClockMode::Realtime => diff_ns(deadline_ns, cmd_recv),
-                    ClockMode::Lockstep => 0,
-                },
+                diff_ns(deadline_ns, cmd.stamp_published_ns),
             ),
-            Deadline::Missed { .. } => (DeadlineOutcome::Missed, diff_ns(deadline_ns, now_ns())),
+            (Deadline::Missed { answers }, _) => (
+                DeadlineOutcome::Missed,
+                diff_ns(
+                    deadline_ns,
+                    sched
+                        .held_answer_published_ns(answers)
+                        .unwrap_or_else(now_ns),
+                )
+                .min(-1),
+            ),
         };
         let res = model.step(&profile);
         saturated_ticks += u64::from(res.saturated);

@@ -1,7 +1,9 @@
 //! Which command flies at which tick, and the deadlines (design 4).
 //!
 //! Guidance answers the state of every `G`-th tick `j`; that command applies from tick
-//! `j + D`, and must be in the plant's hands when that tick starts. The command answering the
+//! `j + D`, and must be in the plant's hands when that tick starts: in real time at the tick's
+//! instant `T0 + (j + D) dt`, whenever the plant process itself gets to it (a plant that wakes
+//! late does not make a late command punctual). The command answering the
 //! very first state (tick 0) is the start-up handshake: it applies from tick 0. A command not in
 //! hand when due is a deadline miss: the previous profile flies on (a profile is a function
 //! of time, so it stays usable) and the late command applies from the first tick that starts
@@ -110,12 +112,23 @@ impl Schedule {
     }
 
     /// At the start of tick `k`: promotes the newest applicable command (older waiting ones
-    /// are superseded) and judges the deadline due at `k`.
+    /// are superseded) and judges the deadline due at `k`. Every command held counts as in
+    /// hand (lockstep; see [`Schedule::start_tick_by`] for real time).
     pub fn start_tick(&mut self, k: u64) -> Deadline {
-        let applicable = self
-            .waiting
-            .iter()
-            .rposition(|w| w.is_some_and(|w| self.due_tick(w.answers_tick) <= k));
+        self.start_tick_by(k, u64::MAX)
+    }
+
+    /// [`Schedule::start_tick`] for a tick whose instant is `tick_ns`: only commands published
+    /// (`stamp_published_ns`, CLOCK_MONOTONIC) at or before it count as in hand. A command
+    /// published later (it reached the plant after the tick's instant, but before a plant that
+    /// woke late got to the tick) is a miss at this tick and applies from the next one.
+    /// Zero-copy transport: a published sample is in the subscriber's queue, so the publish
+    /// stamp is the arrival; the plant's own receive stamp is not, as the plant takes the
+    /// commands only when it is awake (it sleeps through the last 100 us before a tick).
+    pub fn start_tick_by(&mut self, k: u64, tick_ns: u64) -> Deadline {
+        let applicable = self.waiting.iter().rposition(|w| {
+            w.is_some_and(|w| self.due_tick(w.answers_tick) <= k && w.stamp_published_ns <= tick_ns)
+        });
         if let Some(i) = applicable
             && let Some(w) = self.waiting[i]
         {
@@ -147,6 +160,18 @@ impl Schedule {
     /// Whether a command answering tick `j` or later is held.
     pub fn holds(&self, j: u64) -> bool {
         self.newest_held().is_some_and(|c| c.answers_tick >= j)
+    }
+
+    /// The publish stamp of the oldest command held that answers tick `j` or later (the
+    /// arrival of a late answer to `j`), if one is held.
+    pub fn held_answer_published_ns(&self, j: u64) -> Option<u64> {
+        self.waiting
+            .iter()
+            .flatten()
+            .chain(self.active.as_ref().map(|(c, _)| c))
+            .filter(|c| c.answers_tick >= j)
+            .map(|c| c.stamp_published_ns)
+            .min()
     }
 
     /// The profile of the newest command held (waiting or active).
@@ -237,6 +262,43 @@ mod tests {
         assert!(s.offer(cmd(51, 61)));
         assert_eq!(s.start_tick(52), Deadline::Met { answers: 51 });
         assert_eq!(s.active().map(|a| a.0.answers_tick), Some(51));
+        assert_eq!(s.misses(), 1);
+    }
+
+    /// Real time: the answer to tick 10 was published 1 us after tick 11's instant. A plant
+    /// that reaches tick 11 late already holds it, but it was not in hand at the instant:
+    /// a miss at 11 (its lateness is known from the stamp), applied from 12.
+    #[test]
+    fn a_command_published_after_the_tick_instant_is_late_even_for_a_late_plant() {
+        let ms = 1_000_000u64;
+        let mut s = Schedule::new(10, 1);
+        let mut first = cmd(0, 1);
+        first.stamp_published_ns = 0;
+        assert!(s.offer(first));
+        assert_eq!(s.start_tick_by(0, 0), Deadline::Met { answers: 0 });
+        for k in 1..11 {
+            assert_eq!(s.start_tick_by(k, k * 10 * ms), Deadline::NotDue);
+        }
+        let mut late = cmd(10, 2);
+        late.stamp_published_ns = 110 * ms + 1_000;
+        assert!(s.offer(late));
+        assert_eq!(
+            s.start_tick_by(11, 110 * ms),
+            Deadline::Missed { answers: 10 }
+        );
+        assert_eq!(s.active().map(|a| a.0.answers_tick), Some(0));
+        assert_eq!(s.held_answer_published_ns(10), Some(110 * ms + 1_000));
+        assert_eq!(s.start_tick_by(12, 120 * ms), Deadline::NotDue);
+        assert_eq!(s.active().map(|a| a.0.answers_tick), Some(10));
+        assert_eq!(s.misses(), 1);
+        // Published at the instant itself: in hand.
+        let mut on_time = cmd(20, 3);
+        on_time.stamp_published_ns = 210 * ms;
+        assert!(s.offer(on_time));
+        for k in 13..21 {
+            s.start_tick_by(k, k * 10 * ms);
+        }
+        assert_eq!(s.start_tick_by(21, 210 * ms), Deadline::Met { answers: 20 });
         assert_eq!(s.misses(), 1);
     }
 }
