@@ -359,3 +359,40 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
         }
     }
 }
+
+/// `cosim run` of a flight the actuator bounds rule out (Table 6's kc 0.55, kT 0.55 in QP
+/// mode) says so from its records, as `cosim table` does, after the monitor's report.
+#[test]
+fn run_prints_the_bound_limited_reason_from_its_records() {
+    let cosim = bin("cosim");
+    let scratch = Scratch::new("run-reason");
+    let out = scratch.dir.join("run");
+    let run_id = format!("it-{}-reason", std::process::id());
+    let (code, stdout, stderr) = run(
+        &cosim,
+        &[
+            "run",
+            "--clock",
+            "lockstep",
+            "--quiet",
+            "--no-plots",
+            "--mode",
+            "qp",
+            "--kT",
+            "0.55",
+            "--kc",
+            "0.55",
+            "--run-id",
+            &run_id,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        LIMIT,
+    );
+    assert_eq!(code, Some(0), "--- stdout\n{stdout}\n--- stderr\n{stderr}");
+    assert!(
+        stdout.contains("from the records, reason of the primary miss: bound-limited"),
+        "{stdout}"
+    );
+    assert!(!out.join("plots").exists(), "--no-plots drew plots");
+}

@@ -210,6 +210,9 @@ fn run(cmd: &RunCmd) -> ExitCode {
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
     }
+    if code == ExitCode::SUCCESS && plan.mode.name() != "unguided" {
+        print_record_reasons(&plan.out, plan.mode.name());
+    }
     // 5. The plots, from the run folder's files (a plot that cannot be drawn is a warning:
     // the flight's records are complete without it).
     if plan.plots && code == ExitCode::SUCCESS {
@@ -223,6 +226,34 @@ fn run(cmd: &RunCmd) -> ExitCode {
     }
     println!("run {}: {}", plan.run, plan.out.display());
     code
+}
+
+/// What a flight's records add to the monitor's verdict, as `cosim table` and `compare` judge
+/// it ([`cases::flight_judgement`]): a QP flight whose primary miss the actuator bounds ruled
+/// out, a linear flight whose secondary pursuit the bounds stopped. Nothing when the records
+/// cannot be read or add nothing.
+fn print_record_reasons(dir: &Path, mode: &str) {
+    let Some(j) = cases::FlightData::read(dir, false)
+        .ok()
+        .and_then(|d| cases::flight_judgement(&d, mode))
+    else {
+        return;
+    };
+    if let Some(r) = &j.flight_reason {
+        println!("from the records, reason of the primary miss: {r}");
+    }
+    for o in &j.unmet {
+        if let Some(r) = o
+            .reason
+            .as_deref()
+            .filter(|r| r.starts_with("bound-limited"))
+        {
+            println!(
+                "from the records, {} ({}) not met: {r}",
+                o.condition, o.priority
+            );
+        }
+    }
 }
 
 /// Launches monitor, guidance and plant (in that order) and waits for them.
