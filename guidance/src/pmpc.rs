@@ -723,11 +723,11 @@ impl Pmpc {
     }
 
     /// Tries the step in `z_full` (`full`) or `z_primary`, capped and halved, until the
-    /// nonlinear prediction confirms that the primary miss falls (or stays met), and accepts
-    /// it. Returns the best primary measure seen when no length passes.
+    /// nonlinear prediction confirms that the primary measure falls or stays below a ceiling,
+    /// and accepts it. Returns the best primary measure seen when no length passes.
     ///
-    /// "Stays met" is inside the gate for a primary step, and within `secondary_drift` gate
-    /// tolerances for a step that also pursues the secondary conditions: the secondary part
+    /// The ceiling is the gate (1) for a primary step, and `secondary_drift` gate tolerances
+    /// for a step that also pursues the secondary conditions: the secondary part
     /// lies in the primary conditions' null space only in the linear model, so its curvature
     /// moves the primary misses a little (the Maratos effect of SQP methods), and the next
     /// correction, whose primary rows are equalities, takes that back. Measured (lockstep,

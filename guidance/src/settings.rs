@@ -32,7 +32,9 @@ pub struct PmpcSettings {
     pub secondary_step_rad: f64,
     /// No secondary pursuit when the time to go is below this, s.
     pub secondary_stop_s: f64,
-    /// Largest primary measure (gate tolerances) a secondary step may leave.
+    /// A step that pursues the secondary conditions is accepted while it leaves the primary
+    /// measure (gate tolerances) below `max(before, secondary_drift)`; primary-only steps
+    /// below `max(before, 1)`.
     pub secondary_drift: f64,
     /// `e` of the cost.
     pub effort_e: f64,

@@ -186,8 +186,13 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
      -> anyhow::Result<usize> {
         let mut n = 0;
         while let Some(smp) = sub_cmd.receive().context("plant: receiving commands")? {
-            let cmd = *smp.payload();
+            let mut cmd = *smp.payload();
             let t = now_ns();
+            // The publish stamp is the peer's: it decides when the command applies (real
+            // time, `Schedule::start_tick_by`), and a command cannot have been published
+            // after it was received. A stamp from the future (a peer's bug) would otherwise
+            // make every command a miss.
+            cmd.stamp_published_ns = cmd.stamp_published_ns.min(t);
             if cmd.is_valid(run_hash).is_err() || !sched.offer(cmd) {
                 *rejected += 1;
                 continue;
@@ -362,7 +367,9 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                 DeadlineOutcome::Met,
                 diff_ns(deadline_ns, cmd.stamp_published_ns),
             ),
-            (Deadline::Missed { answers }, _) => (
+            // Lockstep has no wall-clock deadline (a miss there means no guidance is left).
+            (Deadline::Missed { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Missed, -1),
+            (Deadline::Missed { answers }, ClockMode::Realtime) => (
                 DeadlineOutcome::Missed,
                 diff_ns(
                     deadline_ns,

@@ -124,7 +124,10 @@ impl Schedule {
     /// woke late got to the tick) is a miss at this tick and applies from the next one.
     /// Zero-copy transport: a published sample is in the subscriber's queue, so the publish
     /// stamp is the arrival; the plant's own receive stamp is not, as the plant takes the
-    /// commands only when it is awake (it sleeps through the last 100 us before a tick).
+    /// commands only when it is awake (it sleeps through the last 100 us before a tick). The
+    /// guidance stamps just before it sends (~3 us), so a command stamped within that of the
+    /// instant and received after the plant's wake-up drain still misses: a few us of
+    /// optimism, against the plant's wake-up lateness (tens of us) of the receive stamp.
     pub fn start_tick_by(&mut self, k: u64, tick_ns: u64) -> Deadline {
         let applicable = self.waiting.iter().rposition(|w| {
             w.is_some_and(|w| self.due_tick(w.answers_tick) <= k && w.stamp_published_ns <= tick_ns)

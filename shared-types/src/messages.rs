@@ -582,8 +582,10 @@ pub struct TickReport {
     pub applied_cmd_seq: u64,
     /// `answers_tick` of the command flown in this tick (0 before the first command).
     pub applied_answers_tick: u64,
-    /// Deadline minus arrival time of the command due in this tick, ns (negative = late;
-    /// 0 when `deadline` is not-due).
+    /// Deadline slack of the command due in this tick, ns: in real time the tick's instant
+    /// less the command's publish stamp (negative exactly when missed; for a command not
+    /// held yet, how late it is so far); in lockstep 0 when met, -1 when missed; 0 when
+    /// `deadline` is not-due.
     pub deadline_slack_ns: i64,
     /// When the plant took the applied command from its subscriber, CLOCK_MONOTONIC ns
     /// (0 before the first command).

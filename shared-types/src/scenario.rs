@@ -167,7 +167,9 @@ pub struct GuidanceConfig {
     /// How far a step that pursues the secondary conditions may let the primary ones drift,
     /// in gate tolerances (the largest primary miss over its tolerance, as the nonlinear
     /// prediction sees it): the next correction meets the primary conditions again. 1 = the
-    /// primary misses stay inside the gate.
+    /// primary misses stay inside the gate. The drift is taken back only by corrections after
+    /// the pursuit stops, so `secondary_stop_s` must leave a few guidance cycles for them
+    /// (the default 5 s leaves 50 at 10 Hz).
     pub secondary_drift: f64,
     /// Free final time: the correction also moves the cut-off.
     pub free_final_time: bool,

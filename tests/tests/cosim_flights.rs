@@ -278,6 +278,19 @@ fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
         // Both branches: the plant's and the monitor's records agree.
         assert_eq!(monitor_misses, plant_misses, "summary vs plant.json misses");
         assert_eq!(csv_misses, plant_misses, "ticks.csv vs plant.json misses");
+        // Slack is the tick's instant less the due command's publish stamp: negative exactly
+        // on the missed ticks, also when the plant itself woke late.
+        let deadline = ticks.ints("deadline");
+        let slack = ticks.ints("deadline_slack_ns");
+        for (i, (&d, &sl)) in deadline.iter().zip(&slack).enumerate() {
+            if d != 0 {
+                assert_eq!(
+                    sl < 0,
+                    d == 2,
+                    "ticks.csv row {i}: deadline {d}, slack {sl} ns"
+                );
+            }
+        }
         assert_eq!(
             uint(&summary, "/counts/plant_reported_misses"),
             plant_misses

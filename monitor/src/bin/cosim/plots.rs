@@ -82,20 +82,24 @@ impl Plots {
     }
 
     /// `file`: HdrHistogram percentile curves of the compute and end-to-end latencies of the
-    /// flights in `series` (legend label, flight folder), all on one chart.
+    /// flights in `series` (legend label, flight folder), all on one chart. A curve whose
+    /// `hist/*.hgrm` file is missing is left out (and reported).
     pub fn latency(&mut self, file: &str, series: &[(String, PathBuf)], title: &str) {
         let out = self.dir.join(file);
-        let curves: Vec<(String, PathBuf)> = ["compute", "end_to_end"]
-            .iter()
-            .flat_map(|h| {
-                series.iter().map(move |(label, dir)| {
-                    (
-                        format!("{} {label}", h.replace('_', "-")),
-                        dir.join("hist").join(format!("{h}.hgrm")),
-                    )
-                })
-            })
-            .collect();
+        let mut curves: Vec<(String, PathBuf)> = Vec::new();
+        for h in ["compute", "end_to_end"] {
+            for (label, dir) in series {
+                let path = dir.join("hist").join(format!("{h}.hgrm"));
+                if path.is_file() {
+                    curves.push((format!("{} {label}", h.replace('_', "-")), path));
+                } else {
+                    self.failed.push(format!(
+                        "{}: no such file (left out of {file})",
+                        path.display()
+                    ));
+                }
+            }
+        }
         let refs: Vec<(&str, &Path)> = curves
             .iter()
             .map(|(l, p)| (l.as_str(), p.as_path()))
@@ -178,7 +182,7 @@ mod tests {
         let p = flight_plots(&d, "x", "linear", "realtime");
         assert!(p.dir.is_dir(), "plots folder created");
         assert!(p.drawn.is_empty());
-        // trajectory, convergence, latency (no data), slack: each says which file.
+        // trajectory, convergence, latency (its histograms), slack: each says which file.
         assert!(
             p.failed.iter().any(|f| f.contains("trajectory.csv")),
             "{:?}",
@@ -186,6 +190,7 @@ mod tests {
         );
         assert!(p.failed.iter().any(|f| f.contains("reference.json")));
         assert!(p.failed.iter().any(|f| f.contains("ticks.csv")));
+        assert!(p.failed.iter().any(|f| f.contains("compute.hgrm")));
         assert!(!d.join(PLOTS_DIR).join("trajectory.svg").exists());
         let _ = std::fs::remove_dir_all(&d);
     }

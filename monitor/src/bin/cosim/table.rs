@@ -315,11 +315,23 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         eprintln!("cosim: {e}");
         return ExitCode::FAILURE;
     }
-    let nominal = runs
-        .next()
-        .flatten()
-        .filter(|r| r.failure().is_none())
-        .map(|r| r.dir);
+    let nominal = match runs.next().flatten() {
+        Some(r) => match r.failure() {
+            None => Some(r.dir),
+            Some(why) => {
+                eprintln!(
+                    "cosim: warning: the nominal flight failed ({why}); the trajectory plots lack it"
+                );
+                None
+            }
+        },
+        None => {
+            eprintln!(
+                "cosim: warning: the nominal flight was not flown; the trajectory plots lack it"
+            );
+            None
+        }
+    };
     table_plots(&out, &cases, &flown, nominal.as_deref()).report();
     println!(
         "\n{} flights + Table 8 in {:.1} s wall ({jobs} at a time); wrote {} and {}",
