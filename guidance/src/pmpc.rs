@@ -112,6 +112,10 @@ pub struct Pmpc {
     kc_est: [f64; 2],
     /// Time and angles of the previous measurement, to tell a rate-limited actuator.
     last_flown: Option<(f64, Control)>,
+    /// The last secondary step tried gained nothing on the secondary conditions in the
+    /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
+    /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
+    secondary_stalled: bool,
     pred: Prediction,
     trial: Prediction,
     lin: LinearModel,
@@ -237,6 +241,7 @@ impl Pmpc {
             kt_est: 1.0,
             kc_est: [1.0, 1.0],
             last_flown: None,
+            secondary_stalled: false,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
             lin: LinearModel::with_nodes(n),
@@ -372,6 +377,19 @@ impl Pmpc {
             .fold(0.0, f64::max)
     }
 
+    /// Whether a step from miss `before` to `after` brings the secondary conditions closer:
+    /// their largest miss (in tolerances) falls by at least one tolerance, or all are met.
+    fn secondary_gained(&self, before: &[f64; NC], after: &[f64; NC]) -> bool {
+        let s = &self.settings;
+        let measure = |d: &[f64; NC]| {
+            s.secondary
+                .iter()
+                .map(|&c| d[c].abs() / s.tolerances[c])
+                .fold(0.0, f64::max)
+        };
+        self.within_tolerance(after, &s.secondary) || measure(after) <= measure(before) - 1.0
+    }
+
     /// The primary miss as a scaled 2-norm (each component an equivalent km): the Newton merit.
     fn primary_merit(&self, d: &[f64; NC]) -> f64 {
         self.settings
@@ -436,7 +454,10 @@ impl Pmpc {
             return Ok(outcome);
         }
         for _ in 0..self.settings.max_corrections {
-            if self.within_tolerance(&outcome.miss_after, &self.buf.constrained) {
+            if self.within_tolerance(&outcome.miss_after, &self.buf.constrained)
+                || (self.secondary_stalled
+                    && self.within_tolerance(&outcome.miss_after, &self.settings.primary))
+            {
                 break;
             }
             match self.correct(&m.x, &model, &mut outcome) {
@@ -828,6 +849,16 @@ impl Pmpc {
                         && active > 0
                         && before > 1.0
                         && self.primary_merit(&after) < merit_before;
+                    if full {
+                        // No secondary progress in the nonlinear prediction (an unreachable
+                        // longitude: kT < 1): the step would only stir the controls, and a
+                        // shorter one gains no more. The primary step alone is tried.
+                        self.secondary_stalled =
+                            !self.secondary_gained(&outcome.miss_after, &after);
+                        if self.secondary_stalled {
+                            break;
+                        }
+                    }
                     if measure < before.max(ceiling) || qp_progress {
                         std::mem::swap(&mut self.profile, &mut self.buf.cand);
                         std::mem::swap(&mut self.pred, &mut self.trial);

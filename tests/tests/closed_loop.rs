@@ -194,6 +194,31 @@ fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
     );
 }
 
+/// With less thrust the longitude is out of reach (design-math 6.1). Its secondary steps then
+/// gain nothing in the nonlinear prediction; they used to be taken anyway in every cycle
+/// (512 corrections in 532 cycles at kT 0.90), which in QP mode moved beta by up to the
+/// actuator's rate limit from tick to tick. Now a secondary step without gain stalls the
+/// pursuit, and the gate keeps the profile while the primary misses are inside it: few
+/// corrections, every primary condition still met.
+#[test]
+fn an_unreachable_longitude_does_not_make_every_cycle_correct() {
+    for mode in [GuidanceMode::Linear, GuidanceMode::Qp] {
+        let s = scenario(0.90, 1.0);
+        let m = mission(&s).unwrap();
+        let f = fly_without_ipc(&s, &m, mode).unwrap();
+        let verdict = shared_types::verdict::judge(&s, &f.errors);
+        for v in verdict.iter().filter(|v| v.priority == "primary") {
+            assert!(v.met, "{mode:?}: {v:?}");
+        }
+        assert!(
+            f.corrections < 50,
+            "{mode:?}: {} corrections ({:?})",
+            f.corrections,
+            f.errors
+        );
+    }
+}
+
 /// Issue 4, acceptance 3: with no bound active the QP correction is the linear one, so the
 /// two modes fly the same flight. "No bound active" needs two things here: actuator bounds
 /// widened to +-90 deg and 1000 deg/s, and no secondary condition (an unreachable longitude
