@@ -849,10 +849,16 @@ impl Pmpc {
                         && active > 0
                         && before > 1.0
                         && self.primary_merit(&after) < merit_before;
-                    if full {
-                        // No secondary progress in the nonlinear prediction (an unreachable
-                        // longitude: kT < 1): the step would only stir the controls, and a
-                        // shorter one gains no more. The primary step alone is tried.
+                    if full && before <= ceiling {
+                        // The primary misses are within the drift ceiling, so the step is
+                        // mostly secondary: if the nonlinear prediction shows no secondary
+                        // progress (an unreachable longitude: kT < 1), it would only stir
+                        // the controls, and a shorter one gains no more. The primary step
+                        // alone is tried. With a large primary correction to make, the
+                        // secondary miss before the step is no yardstick (the primary part
+                        // moves it too): measured, judging such steps too refused the
+                        // benchmarked thrust-loss cycle's full step and cost it one more
+                        // prediction (42.6 -> 51.3 us at N = 10).
                         self.secondary_stalled =
                             !self.secondary_gained(&outcome.miss_after, &after);
                         if self.secondary_stalled {
