@@ -370,9 +370,12 @@ impl Pmpc {
 
     /// The primary miss measured in tolerances: below 1 means met.
     fn primary_measure(&self, d: &[f64; NC]) -> f64 {
-        self.settings
-            .primary
-            .iter()
+        self.measure(d, &self.settings.primary)
+    }
+
+    /// The largest miss of the conditions `set`, in their tolerances.
+    fn measure(&self, d: &[f64; NC], set: &[usize]) -> f64 {
+        set.iter()
             .map(|&c| d[c].abs() / self.settings.tolerances[c])
             .fold(0.0, f64::max)
     }
@@ -380,14 +383,9 @@ impl Pmpc {
     /// Whether a step from miss `before` to `after` brings the secondary conditions closer:
     /// their largest miss (in tolerances) falls by at least one tolerance, or all are met.
     fn secondary_gained(&self, before: &[f64; NC], after: &[f64; NC]) -> bool {
-        let s = &self.settings;
-        let measure = |d: &[f64; NC]| {
-            s.secondary
-                .iter()
-                .map(|&c| d[c].abs() / s.tolerances[c])
-                .fold(0.0, f64::max)
-        };
-        self.within_tolerance(after, &s.secondary) || measure(after) <= measure(before) - 1.0
+        let set = &self.settings.secondary;
+        self.within_tolerance(after, set)
+            || self.measure(after, set) <= self.measure(before, set) - 1.0
     }
 
     /// The primary miss as a scaled 2-norm (each component an equivalent km): the Newton merit.
