@@ -10,6 +10,7 @@ use shared_types::service::{
     COMMAND_EVENT, Liveness, Preloaned, STATE_EVENT, liveness_of, make_node, open_listener,
     open_notifier, publish, publisher_for, run_config, subscriber_for,
 };
+use shared_types::stop;
 use shared_types::wait::{WakeMode, wait_until};
 
 use crate::driver::{GuidanceDriver, mission};
@@ -35,9 +36,18 @@ pub const PLANT_NODE: &str = "plant";
 /// noticed within about this plus one node-list look.
 pub const PLANT_CHECK_NS: u64 = 100_000_000;
 
-/// What the guidance saw in one run.
-#[derive(Debug, Clone, Copy, Default)]
+/// What the guidance saw in one run (also written as `guidance.json`).
+#[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct GuidanceTotals {
+    /// Whether this guidance saw the flight to its last state.
+    pub complete: bool,
+    /// Why it stopped before the last state (a signal, the plant gone, an error).
+    pub stop_reason: Option<String>,
+    /// The tick of the first state this guidance received (> 0: it joined a flight under
+    /// way, e.g. restarted by the launcher).
+    pub first_state_tick: Option<u64>,
+    /// The tick its first command answered.
+    pub first_answered_tick: Option<u64>,
     /// Cycles run.
     pub cycles: u64,
     /// Corrections accepted.
@@ -52,6 +62,9 @@ pub struct GuidanceTotals {
 pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<GuidanceTotals> {
     let s = &r.scenario;
     let run_hash = r.run.hash();
+    // The reference first: a scenario whose reference cannot be computed is bad input, found
+    // before any port is open (no peer waits for this guidance then).
+    let m = mission(s).map_err(|e| NoReference(e.to_string()))?;
     let node = make_node(&r.run, "guidance").context("guidance: creating the iceoryx2 node")?;
     let sub_state = subscriber_for::<StateSample>(&node)?;
     // The command's sample is loaned while the guidance waits for the state, not after its
@@ -64,7 +77,6 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     let cmd_event = open_notifier(&node, COMMAND_EVENT)?;
     let state_listener = open_listener(&node, STATE_EVENT)?;
 
-    let m = mission(s).context("guidance: computing the nominal reference")?;
     let ref_json = reference_json(&m, &s.vehicle, &s.initial.to_state());
     std::fs::write(
         r.out.join("reference.json"),
@@ -88,176 +100,214 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     let mut newest_tick: Option<u64> = None;
     let mut plant_seen = false;
     let mut finished_seen = false;
-    loop {
-        if finished_seen {
-            break;
-        }
-        // The newest guidance-tick state not answered yet, or the plant's last state; while
-        // none comes, look every PLANT_CHECK_NS whether the plant is still alive.
-        let wait_start = now_ns();
-        let got = loop {
-            let waited = now_ns().saturating_sub(wait_start);
-            let slice = PLANT_CHECK_NS
-                .min(r.timeout_ns.saturating_sub(waited))
-                .max(1);
-            let seq_before = newest_seq;
-            let got = wait_until(opt.wake, Some(&state_listener), slice, || {
-                let mut pick: Option<(StateSample, u64)> = None;
-                let mut finished = false;
-                while let Some(smp) = sub_state.receive().context("guidance: receiving states")? {
-                    let st = *smp.payload();
-                    let t = now_ns();
-                    if st.is_valid(run_hash).is_err() || st.seq <= newest_seq {
-                        totals.rejected += 1;
-                        continue;
-                    }
-                    newest_seq = st.seq;
-                    newest_tick = Some(newest_tick.map_or(st.tick, |n| n.max(st.tick)));
-                    if st.last == 1 {
-                        finished = true;
-                    }
-                    let fresh = last_answered.is_none_or(|a| st.tick > a);
-                    if st.last == 0 && st.tick % period == 0 && fresh {
-                        pick = Some((st, t));
-                    }
-                }
-                // A guidance-tick state that came with the final one is still answered (then
-                // the loop ends): whether both arrive in one drain depends on timing, and the
-                // commands must not (lockstep runs are deterministic).
-                finished_seen |= finished;
-                anyhow::Ok(match (pick, finished) {
-                    (Some(p), _) => Some(Some(p)),
-                    (None, true) => Some(None),
-                    (None, false) => None,
-                })
-            })?;
-            if got.is_some() {
-                plant_seen = true;
-                break got;
+    let mut fly = || -> anyhow::Result<()> {
+        loop {
+            if finished_seen {
+                break;
             }
-            if now_ns().saturating_sub(wait_start) >= r.timeout_ns {
-                break None;
-            }
-            plant_seen |= newest_tick.is_some();
-            if newest_seq != seq_before {
-                // States are coming (just none of a guidance tick yet): the plant is alive.
-                continue;
-            }
-            let gone = match liveness_of(&config, [PLANT_NODE]) {
-                Some([Liveness::Alive]) => {
+            // The newest guidance-tick state not answered yet, or the plant's last state; while
+            // none comes, look every PLANT_CHECK_NS whether the plant is still alive.
+            let wait_start = now_ns();
+            let got = loop {
+                let waited = now_ns().saturating_sub(wait_start);
+                let slice = PLANT_CHECK_NS
+                    .min(r.timeout_ns.saturating_sub(waited))
+                    .max(1);
+                let seq_before = newest_seq;
+                let got = wait_until(opt.wake, Some(&state_listener), slice, || {
+                    stop::check()?;
+                    let mut pick: Option<(StateSample, u64)> = None;
+                    let mut finished = false;
+                    while let Some(smp) =
+                        sub_state.receive().context("guidance: receiving states")?
+                    {
+                        let st = *smp.payload();
+                        let t = now_ns();
+                        if st.is_valid(run_hash).is_err() || st.seq <= newest_seq {
+                            totals.rejected += 1;
+                            continue;
+                        }
+                        newest_seq = st.seq;
+                        totals.first_state_tick.get_or_insert(st.tick);
+                        newest_tick = Some(newest_tick.map_or(st.tick, |n| n.max(st.tick)));
+                        if st.last == 1 {
+                            finished = true;
+                        }
+                        let fresh = last_answered.is_none_or(|a| st.tick > a);
+                        if st.last == 0 && st.tick % period == 0 && fresh {
+                            pick = Some((st, t));
+                        }
+                    }
+                    // A guidance-tick state that came with the final one is still answered (then
+                    // the loop ends): whether both arrive in one drain depends on timing, and the
+                    // commands must not (lockstep runs are deterministic).
+                    finished_seen |= finished;
+                    anyhow::Ok(match (pick, finished) {
+                        (Some(p), _) => Some(Some(p)),
+                        (None, true) => Some(None),
+                        (None, false) => None,
+                    })
+                })?;
+                if got.is_some() {
                     plant_seen = true;
-                    None
+                    break got;
                 }
-                Some([Liveness::Dead]) if plant_seen => Some("died (its iceoryx2 node is dead)"),
-                Some([Liveness::Absent]) if plant_seen => Some("left (its iceoryx2 node is gone)"),
-                _ => None,
+                if now_ns().saturating_sub(wait_start) >= r.timeout_ns {
+                    break None;
+                }
+                plant_seen |= newest_tick.is_some();
+                if newest_seq != seq_before {
+                    // States are coming (just none of a guidance tick yet): the plant is alive.
+                    continue;
+                }
+                let gone = match liveness_of(&config, [PLANT_NODE]) {
+                    Some([Liveness::Alive]) => {
+                        plant_seen = true;
+                        None
+                    }
+                    Some([Liveness::Dead]) if plant_seen => {
+                        Some("died (its iceoryx2 node is dead)")
+                    }
+                    Some([Liveness::Absent]) if plant_seen => {
+                        Some("left (its iceoryx2 node is gone)")
+                    }
+                    _ => None,
+                };
+                if let Some(how) = gone {
+                    if let Some(w) = csv.as_mut() {
+                        w.flush().context("guidance: writing commands.csv")?;
+                    }
+                    bail!(
+                        "guidance: the plant process {how} before the end of the flight (last state seen: tick {}); stopping after {} cycles",
+                        newest_tick.map_or_else(|| "none".to_owned(), |t| t.to_string()),
+                        totals.cycles
+                    );
+                }
             };
-            if let Some(how) = gone {
-                if let Some(w) = csv.as_mut() {
-                    w.flush().context("guidance: writing commands.csv")?;
-                }
-                bail!(
-                    "guidance: the plant process {how} before the end of the flight (last state seen: tick {}); stopping after {} cycles",
-                    newest_tick.map_or_else(|| "none".to_owned(), |t| t.to_string()),
-                    totals.cycles
-                );
+            let (state, received_ns) = match got {
+                None => bail!(
+                    "guidance: no state from plant for {:.1} s (is the plant process alive, with run id {}?)",
+                    r.timeout_ns as f64 * 1e-9,
+                    r.run.as_str()
+                ),
+                Some(None) => break,
+                Some(Some(p)) => p,
+            };
+            if csv.is_none() {
+                csv = Some(open_commands_csv(&r.out.join("commands.csv"), state.tick)?);
             }
-        };
-        let (state, received_ns) = match got {
-            None => bail!(
-                "guidance: no state from plant for {:.1} s (is the plant process alive, with run id {}?)",
-                r.timeout_ns as f64 * 1e-9,
-                r.run.as_str()
-            ),
-            Some(None) => break,
-            Some(Some(p)) => p,
-        };
-        if csv.is_none() {
-            csv = Some(open_commands_csv(&r.out.join("commands.csv"), state.tick)?);
+            let csv = csv.as_mut().expect("opened above");
+            let solve_start = now_ns();
+            let (mut cmd, mut rep) = driver
+                .on_state(&state)
+                .with_context(|| format!("guidance: cycle on the state of tick {}", state.tick))?;
+            let solve_end = now_ns();
+            cmd.stamp_state_received_ns = received_ns;
+            cmd.stamp_solve_start_ns = solve_start;
+            cmd.stamp_solve_end_ns = solve_end;
+            rep.rejected_messages = totals.rejected;
+            cmd.stamp_published_ns = now_ns();
+            pub_cmd
+                .publish(cmd)
+                .context("guidance: publishing a command")?;
+            cmd_event
+                .notify()
+                .context("guidance: notifying the command event")?;
+            publish(&pub_rep, rep).context("guidance: publishing a cycle report")?;
+            last_answered = Some(state.tick);
+            totals.first_answered_tick.get_or_insert(state.tick);
+            totals.cycles += 1;
+            totals.corrections += u64::from(rep.corrections);
+            totals.fallbacks += u64::from(rep.status == 2);
+            let nodes = &cmd.node_u[..cmd.n_nodes as usize];
+            let max_node = nodes
+                .iter()
+                .fold(0.0_f64, |a, u| a.max(u[0].abs()).max(u[1].abs()));
+            // Commanded node values outside the actuator bounds (alpha and beta counted apart):
+            // the QP never produces one; the linear correction may.
+            let beyond = nodes
+                .iter()
+                .flat_map(|u| [(0, u[0]), (1, u[1])])
+                .filter(|&(c, v)| v < bounds_min[c] || v > bounds_max[c])
+                .count();
+            // Node values on a bound (to 1e-9 rad): how much of the flight the bounds shaped.
+            let at = nodes
+                .iter()
+                .flat_map(|u| [(0, u[0]), (1, u[1])])
+                .filter(|&(c, v)| {
+                    (v - bounds_min[c]).abs() <= 1e-9 || (v - bounds_max[c]).abs() <= 1e-9
+                })
+                .count();
+            writeln!(
+                csv,
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                cmd.seq,
+                cmd.answers_tick,
+                state.t_s,
+                rep.status,
+                rep.fallback_reason,
+                rep.corrections,
+                rep.tf_s,
+                rep.kt_est,
+                rep.predicted_miss[0],
+                rep.predicted_miss[1].to_degrees(),
+                rep.predicted_miss[2].to_degrees(),
+                rep.predicted_miss[3],
+                rep.predicted_miss[4].to_degrees(),
+                rep.predicted_miss[5].to_degrees(),
+                rep.predicted_miss_after[0],
+                rep.predicted_miss_after[1].to_degrees(),
+                rep.predicted_miss_after[3],
+                rep.predict_ns,
+                rep.linearize_ns,
+                rep.solve_ns,
+                rep.qp_iterations,
+                max_node.to_degrees(),
+                beyond,
+                at,
+                rep.qp_active_rows,
+                rep.secondary_pins
+            )?;
+            // One write per cycle, after the command went out: a killed guidance loses no row.
+            csv.flush().context("guidance: writing commands.csv")?;
+            pub_cmd
+                .preload()
+                .context("guidance: loaning a command sample")?;
         }
-        let csv = csv.as_mut().expect("opened above");
-        let solve_start = now_ns();
-        let (mut cmd, mut rep) = driver
-            .on_state(&state)
-            .with_context(|| format!("guidance: cycle on the state of tick {}", state.tick))?;
-        let solve_end = now_ns();
-        cmd.stamp_state_received_ns = received_ns;
-        cmd.stamp_solve_start_ns = solve_start;
-        cmd.stamp_solve_end_ns = solve_end;
-        rep.rejected_messages = totals.rejected;
-        cmd.stamp_published_ns = now_ns();
-        pub_cmd
-            .publish(cmd)
-            .context("guidance: publishing a command")?;
-        cmd_event
-            .notify()
-            .context("guidance: notifying the command event")?;
-        publish(&pub_rep, rep).context("guidance: publishing a cycle report")?;
-        last_answered = Some(state.tick);
-        totals.cycles += 1;
-        totals.corrections += u64::from(rep.corrections);
-        totals.fallbacks += u64::from(rep.status == 2);
-        let nodes = &cmd.node_u[..cmd.n_nodes as usize];
-        let max_node = nodes
-            .iter()
-            .fold(0.0_f64, |a, u| a.max(u[0].abs()).max(u[1].abs()));
-        // Commanded node values outside the actuator bounds (alpha and beta counted apart):
-        // the QP never produces one; the linear correction may.
-        let beyond = nodes
-            .iter()
-            .flat_map(|u| [(0, u[0]), (1, u[1])])
-            .filter(|&(c, v)| v < bounds_min[c] || v > bounds_max[c])
-            .count();
-        // Node values on a bound (to 1e-9 rad): how much of the flight the bounds shaped.
-        let at = nodes
-            .iter()
-            .flat_map(|u| [(0, u[0]), (1, u[1])])
-            .filter(|&(c, v)| {
-                (v - bounds_min[c]).abs() <= 1e-9 || (v - bounds_max[c]).abs() <= 1e-9
-            })
-            .count();
-        writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            cmd.seq,
-            cmd.answers_tick,
-            state.t_s,
-            rep.status,
-            rep.fallback_reason,
-            rep.corrections,
-            rep.tf_s,
-            rep.kt_est,
-            rep.predicted_miss[0],
-            rep.predicted_miss[1].to_degrees(),
-            rep.predicted_miss[2].to_degrees(),
-            rep.predicted_miss[3],
-            rep.predicted_miss[4].to_degrees(),
-            rep.predicted_miss[5].to_degrees(),
-            rep.predicted_miss_after[0],
-            rep.predicted_miss_after[1].to_degrees(),
-            rep.predicted_miss_after[3],
-            rep.predict_ns,
-            rep.linearize_ns,
-            rep.solve_ns,
-            rep.qp_iterations,
-            max_node.to_degrees(),
-            beyond,
-            at,
-            rep.qp_active_rows,
-            rep.secondary_pins
-        )?;
-        // One write per cycle, after the command went out: a killed guidance loses no row.
-        csv.flush().context("guidance: writing commands.csv")?;
-        pub_cmd
-            .preload()
-            .context("guidance: loaning a command sample")?;
-    }
-    match csv.as_mut() {
-        Some(w) => w.flush().context("guidance: writing commands.csv")?,
+        Ok(())
+    };
+    let flown = fly();
+    let flushed = match csv.as_mut() {
+        Some(w) => w.flush().context("guidance: writing commands.csv"),
         // The flight ended before a state of a guidance tick came: an empty table.
-        None => drop(open_commands_csv(&r.out.join("commands.csv"), 0)?),
-    }
+        None => open_commands_csv(&r.out.join("commands.csv"), 0).map(drop),
+    };
+    totals.complete = flown.is_ok();
+    totals.stop_reason = flown.as_ref().err().map(|e| format!("{e:#}"));
+    let written = serde_json::to_string_pretty(&totals)
+        .context("guidance: serialising guidance.json")
+        .and_then(|text| {
+            write_atomic(&r.out.join("guidance.json"), &text)
+                .context("guidance: writing guidance.json")
+        });
+    flown?;
+    flushed?;
+    written?;
     Ok(totals)
+}
+
+/// The scenario's reference cannot be computed (bad input: the binary exits 2).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "no reference for this scenario: {0}; it is set by vehicle.thrust_n, vehicle.isp_s, vehicle.burnout_mass_kg, initial.*, target.reference_conditions and target.reference_state.* (or target.target.*): is the target reachable by this vehicle?"
+)]
+pub struct NoReference(pub String);
+
+/// Writes `contents` to `path` atomically (a temporary file in the same folder, renamed).
+fn write_atomic(path: &std::path::Path, contents: &str) -> std::io::Result<()> {
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, contents)?;
+    std::fs::rename(&tmp, path)
 }
 
 /// Opens `commands.csv`: created with its header when the flight starts with this guidance

@@ -10,6 +10,7 @@ use shared_types::service::{
     open_notifier, publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::state::Control;
+use shared_types::stop;
 use shared_types::wait::{
     DeadlineTimer, WakeMode, wait_event_or_deadline, wait_event_precise, wait_until,
 };
@@ -37,6 +38,10 @@ pub struct PlantOptions {
     pub start_timeout_ns: u64,
     /// How a real-time event-mode plant waits for each tick.
     pub tick_wait: TickWait,
+    /// Lockstep: how long to keep waiting for a guidance found gone (dead or left) before
+    /// flying on without it, ns. 0 (the default) flies on at once; `cosim run --restart
+    /// guidance` sets it so that the restarted guidance answers the tick the plant waits on.
+    pub rejoin_wait_ns: u64,
 }
 
 /// How a real-time event-mode plant waits for each tick (see [`PlantOptions::tick_wait`]).
@@ -65,6 +70,9 @@ pub struct PlantSummary {
     pub final_state: shared_types::state::StateDeg,
     /// Whether the flight reached cut-off.
     pub complete: bool,
+    /// Why the flight stopped before cut-off (a signal, a lost peer, an error); `None` when
+    /// complete.
+    pub stop_reason: Option<String>,
     /// Real-time options the OS refused.
     pub refused_options: Vec<String>,
     /// Lockstep only: due ticks flown on the previous profile without waiting because no
@@ -91,6 +99,8 @@ pub const GUIDANCE_NODE: &str = "guidance";
 struct GuidanceWatch {
     /// No live guidance node at the last look.
     gone: bool,
+    /// When the guidance was last found gone (CLOCK_MONOTONIC ns); `None` while alive.
+    gone_since_ns: Option<u64>,
     gone_ticks: u64,
     gone_at: Option<u64>,
     rejoined: u64,
@@ -108,8 +118,23 @@ impl GuidanceWatch {
             self.rejoined += 1;
             eprintln!("plant: a guidance node is back; waiting for its commands again");
         }
+        if !may_answer && !self.gone {
+            self.gone_since_ns = Some(now_ns());
+        }
+        if may_answer {
+            self.gone_since_ns = None;
+        }
         self.gone = !may_answer;
         may_answer
+    }
+
+    /// [`GuidanceWatch::look`], or a guidance found gone less than `grace_ns` ago (one that
+    /// the launcher is restarting may still answer).
+    fn may_answer(&mut self, config: &iceoryx2::prelude::Config, grace_ns: u64) -> bool {
+        self.look(config)
+            || self
+                .gone_since_ns
+                .is_some_and(|t| now_ns().saturating_sub(t) < grace_ns)
     }
 }
 
@@ -151,6 +176,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
 
     let mut model = PlantModel::new(s, Control::zeros());
     let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
+    let period = u64::from(s.guidance.period_ticks.max(1));
     let dt_ns = 1_000_000_000u64 / u64::from(s.plant.rate_hz);
     let mut rejected = 0u64;
     let mut saturated_ticks = 0u64;
@@ -179,11 +205,13 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             Ok(t)
         };
 
-    // Drains the command queue into the schedule; returns how many were accepted.
+    // Drains the command queue into the schedule; returns how many were accepted. Every wait
+    // of the loop calls it, so a SIGINT/SIGTERM is seen here within one wait slice.
     let drain = |sched: &mut Schedule,
                  rejected: &mut u64,
                  received: &mut Vec<(u64, u64)>|
      -> anyhow::Result<usize> {
+        stop::check()?;
         let mut n = 0;
         while let Some(smp) = sub_cmd.receive().context("plant: receiving commands")? {
             let mut cmd = *smp.payload();
@@ -204,34 +232,56 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         Ok(n)
     };
 
-    // Tick 0: publish the initial state, then wait for the answer to it (start-up handshake).
-    sample.x.copy_from_slice(model.x.as_slice());
-    sample.accel_sensed = model.sensed_now();
-    // The start-up handshake: the first state is published again every 50 ms until its
-    // answer arrives, so a guidance that subscribes after the first send still gets it.
-    let start = now_ns();
-    let mut got = None;
-    while got.is_none() && now_ns().saturating_sub(start) < opt.start_timeout_ns {
-        publish_state(&mut sample, &mut seq, now_ns())?;
-        got = wait_until(opt.wake, Some(&cmd_listener), 50_000_000, || {
-            drain(&mut sched, &mut rejected, &mut received)?;
-            anyhow::Ok(sched.holds(0).then_some(()))
-        })?;
-    }
-    if got.is_none() {
-        bail!(
-            "plant: no command from guidance within {:.1} s of the first state (is the guidance process running with run id {}?)",
-            opt.start_timeout_ns as f64 * 1e-9,
-            r.run.as_str()
-        );
-    }
-    // The newest state of a guidance tick, as published (re-sent while a lockstep plant
-    // waits for its answer).
-    let mut guidance_state = sample;
-    if let Some(w) = sched.newest_profile() {
-        model.set_actuator(w.eval(0.0));
-    }
-    trajectory_row(&mut traj, 0, 0.0, &model.x, sample.u_applied, 0, 0, false)?;
+    // Lockstep: waits until a command answering guidance tick `j` is held, unless no guidance
+    // is left to send it (then the previous profile flies on: a miss, as in real time, until
+    // a guidance node is back). Flying open loop costs one node-list look per wait.
+    let await_answer = |j: u64,
+                        k: u64,
+                        sched: &mut Schedule,
+                        rejected: &mut u64,
+                        received: &mut Vec<(u64, u64)>,
+                        watch: &mut GuidanceWatch,
+                        seq: &mut u64,
+                        guidance_state: &StateSample,
+                        due: bool|
+     -> anyhow::Result<()> {
+        let start = now_ns();
+        let mut may_answer = !watch.gone || watch.may_answer(&config, opt.rejoin_wait_ns);
+        while may_answer {
+            let got = wait_until(opt.wake, Some(&cmd_listener), LOCKSTEP_CHECK_NS, || {
+                drain(sched, rejected, received)?;
+                anyhow::Ok(sched.holds(j).then_some(()))
+            })?;
+            if got.is_some() {
+                break;
+            }
+            if now_ns().saturating_sub(start) >= r.timeout_ns {
+                bail!(
+                    "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
+                    r.timeout_ns as f64 * 1e-9
+                );
+            }
+            may_answer = watch.may_answer(&config, opt.rejoin_wait_ns);
+            if may_answer {
+                // A guidance that subscribed after the state was sent (a restarted one)
+                // has not seen it: send the newest guidance-tick state (tick j, or a
+                // later one whose answer also serves) again, with a new sequence number.
+                let mut again = *guidance_state;
+                let tick_start = again.stamp_tick_start_ns;
+                publish_state(&mut again, seq, tick_start)?;
+            }
+        }
+        if !may_answer {
+            if watch.gone_at.is_none() {
+                eprintln!(
+                    "plant: the guidance process is gone (no live iceoryx2 node named {GUIDANCE_NODE:?}) at tick {k}; flying on with the last profile"
+                );
+                watch.gone_at = Some(k);
+            }
+            watch.gone_ticks += u64::from(due);
+        }
+        Ok(())
+    };
 
     let tick_timer = match (r.clock, opt.wake, opt.tick_wait) {
         (ClockMode::Realtime, WakeMode::Event, TickWait::Timerfd) => {
@@ -239,223 +289,275 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         }
         _ => None,
     };
-    let t0_ns = now_ns();
-    let mut last_applied_seq = 0u64;
-    let mut state_pending = false;
-    loop {
-        let k = model.tick;
-        let deadline_ns = t0_ns + k * dt_ns;
-        let (tick_start, lateness) = match r.clock {
-            ClockMode::Realtime => {
-                // Until the tick (less the spin), take commands as they arrive, so their
-                // receive stamps measure the transport, not the tick period.
-                let wake_at = deadline_ns.saturating_sub(opt.spin_ns);
-                match (opt.wake, &tick_timer) {
-                    (WakeMode::Event, Some(timer)) => {
-                        // One ppoll on the command listener and a timerfd armed at the tick:
-                        // one wake-up per tick, the timer's own slack-free expiry. Expected to
-                        // beat the two-stage wait below; measured on this VM it does not (p50
-                        // 49-53 us late against 31 us, p99 alike), so it is an option.
-                        timer
-                            .arm_at(wake_at)
-                            .context("plant: arming the tick timer")?;
-                        loop {
-                            let now = now_ns();
-                            if now >= wake_at {
-                                break;
-                            }
-                            let guard = Duration::from_nanos(wake_at - now + 1_000_000);
-                            let expired = wait_event_or_deadline(&cmd_listener, timer, guard)?;
-                            drain(&mut sched, &mut rejected, &mut received)?;
-                            if expired {
-                                break;
-                            }
-                        }
-                    }
-                    _ => {
-                        // Busy, or event with `TickWait::Sleep`: poll (or ppoll with a
-                        // timeout) to 100 us before the tick, then an absolute clock_nanosleep
-                        // for the last stretch.
-                        let guard_ns = 100_000 + opt.spin_ns;
-                        loop {
-                            let now = now_ns();
-                            if now + guard_ns >= deadline_ns {
-                                break;
-                            }
-                            match opt.wake {
-                                WakeMode::Event => {
-                                    let left = deadline_ns - guard_ns - now;
-                                    wait_event_precise(&cmd_listener, Duration::from_nanos(left))?;
+    let mut fly = || -> anyhow::Result<()> {
+        // Tick 0: publish the initial state, then wait for the answer to it (start-up
+        // handshake).
+        sample.x.copy_from_slice(model.x.as_slice());
+        sample.accel_sensed = model.sensed_now();
+        // The start-up handshake: the first state is published again every 50 ms until its
+        // answer arrives, so a guidance that subscribes after the first send still gets it.
+        // A guidance seen alive that dies before answering ends the wait at once (no
+        // profile to fly), unless the launcher may be restarting it (`rejoin_wait_ns`).
+        let start = now_ns();
+        let mut got = None;
+        let mut seen_alive = false;
+        while got.is_none() && now_ns().saturating_sub(start) < opt.start_timeout_ns {
+            publish_state(&mut sample, &mut seq, now_ns())?;
+            got = wait_until(opt.wake, Some(&cmd_listener), 50_000_000, || {
+                drain(&mut sched, &mut rejected, &mut received)?;
+                anyhow::Ok(sched.holds(0).then_some(()))
+            })?;
+            if got.is_some() {
+                break;
+            }
+            let alive = watch.look(&config);
+            seen_alive |= alive && watch.gone_since_ns.is_none();
+            if seen_alive && !watch.may_answer(&config, opt.rejoin_wait_ns) {
+                bail!(
+                    "plant: the guidance process died before its first command (no profile to fly); flight lost"
+                );
+            }
+        }
+        if got.is_none() {
+            bail!(
+                "plant: no command from guidance within {:.1} s of the first state (is the guidance process running with run id {}?)",
+                opt.start_timeout_ns as f64 * 1e-9,
+                r.run.as_str()
+            );
+        }
+        watch = GuidanceWatch::default();
+        // The newest state of a guidance tick, as published (re-sent while a lockstep plant
+        // waits for its answer).
+        let mut guidance_state = sample;
+        if let Some(w) = sched.newest_profile() {
+            model.set_actuator(w.eval(0.0));
+        }
+        trajectory_row(&mut traj, 0, 0.0, &model.x, sample.u_applied, 0, 0, false)?;
+
+        let t0_ns = now_ns();
+        let mut last_applied_seq = 0u64;
+        let mut state_pending = false;
+        loop {
+            stop::check()?;
+            let k = model.tick;
+            let deadline_ns = t0_ns + k * dt_ns;
+            let (tick_start, lateness) = match r.clock {
+                ClockMode::Realtime => {
+                    // Until the tick (less the spin), take commands as they arrive, so their
+                    // receive stamps measure the transport, not the tick period.
+                    let wake_at = deadline_ns.saturating_sub(opt.spin_ns);
+                    match (opt.wake, &tick_timer) {
+                        (WakeMode::Event, Some(timer)) => {
+                            // One ppoll on the command listener and a timerfd armed at the
+                            // tick: one wake-up per tick, the timer's own slack-free expiry.
+                            // Expected to beat the two-stage wait below; measured on this VM
+                            // it does not (p50 49-53 us late against 31 us, p99 alike), so it
+                            // is an option.
+                            timer
+                                .arm_at(wake_at)
+                                .context("plant: arming the tick timer")?;
+                            loop {
+                                let now = now_ns();
+                                if now >= wake_at {
+                                    break;
                                 }
-                                WakeMode::Busy => std::hint::spin_loop(),
+                                let guard = Duration::from_nanos(wake_at - now + 1_000_000);
+                                let expired = wait_event_or_deadline(&cmd_listener, timer, guard)?;
+                                drain(&mut sched, &mut rejected, &mut received)?;
+                                if expired {
+                                    break;
+                                }
                             }
-                            drain(&mut sched, &mut rejected, &mut received)?;
+                        }
+                        _ => {
+                            // Busy, or event with `TickWait::Sleep`: poll (or ppoll with a
+                            // timeout) to 100 us before the tick, then an absolute
+                            // clock_nanosleep for the last stretch.
+                            let guard_ns = 100_000 + opt.spin_ns;
+                            loop {
+                                let now = now_ns();
+                                if now + guard_ns >= deadline_ns {
+                                    break;
+                                }
+                                match opt.wake {
+                                    WakeMode::Event => {
+                                        let left = deadline_ns - guard_ns - now;
+                                        wait_event_precise(
+                                            &cmd_listener,
+                                            Duration::from_nanos(left),
+                                        )?;
+                                    }
+                                    WakeMode::Busy => std::hint::spin_loop(),
+                                }
+                                drain(&mut sched, &mut rejected, &mut received)?;
+                            }
                         }
                     }
+                    let woke = rt::sleep_until(deadline_ns, opt.spin_ns);
+                    (woke, diff_ns(woke, deadline_ns))
                 }
-                let woke = rt::sleep_until(deadline_ns, opt.spin_ns);
-                (woke, diff_ns(woke, deadline_ns))
+                ClockMode::Lockstep => (now_ns(), 0),
+            };
+            if state_pending {
+                publish_state(&mut sample, &mut seq, tick_start)?;
+                state_pending = false;
             }
-            ClockMode::Lockstep => (now_ns(), 0),
-        };
-        if state_pending {
-            publish_state(&mut sample, &mut seq, tick_start)?;
-            state_pending = false;
-        }
-        drain(&mut sched, &mut rejected, &mut received)?;
-        if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k))
-            && !sched.holds(j)
-        {
-            // Lockstep waits for the command due now, unless no guidance is left to send it:
-            // then the previous profile flies on (a miss, as in real time) until a guidance
-            // node is back. Flying open loop costs one node-list look per due tick.
-            let start = now_ns();
-            let mut may_answer = !watch.gone || watch.look(&config);
-            while may_answer {
-                let got = wait_until(opt.wake, Some(&cmd_listener), LOCKSTEP_CHECK_NS, || {
-                    drain(&mut sched, &mut rejected, &mut received)?;
-                    anyhow::Ok(sched.holds(j).then_some(()))
-                })?;
-                if got.is_some() {
-                    break;
-                }
-                if now_ns().saturating_sub(start) >= r.timeout_ns {
-                    bail!(
-                        "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
-                        r.timeout_ns as f64 * 1e-9
-                    );
-                }
-                may_answer = watch.look(&config);
-                if may_answer {
-                    // A guidance that subscribed after the state was sent (a restarted one)
-                    // has not seen it: send the newest guidance-tick state (tick j, or a
-                    // later one whose answer also serves) again, with a new sequence number.
-                    let mut again = guidance_state;
-                    let tick_start = again.stamp_tick_start_ns;
-                    publish_state(&mut again, &mut seq, tick_start)?;
-                }
+            drain(&mut sched, &mut rejected, &mut received)?;
+            if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k))
+                && !sched.holds(j)
+            {
+                await_answer(
+                    j,
+                    k,
+                    &mut sched,
+                    &mut rejected,
+                    &mut received,
+                    &mut watch,
+                    &mut seq,
+                    &guidance_state,
+                    true,
+                )?;
             }
-            if !may_answer {
-                if watch.gone_at.is_none() {
-                    eprintln!(
-                        "plant: the guidance process is gone (no live iceoryx2 node named {GUIDANCE_NODE:?}) at tick {k}; flying on with the last profile"
-                    );
-                    watch.gone_at = Some(k);
-                }
-                watch.gone_ticks += 1;
-            }
-        }
-        let outcome = match r.clock {
-            ClockMode::Realtime => sched.start_tick_by(k, deadline_ns),
-            ClockMode::Lockstep => sched.start_tick(k),
-        };
-        let Some((cmd, profile)) = sched.active().map(|(c, p)| (*c, *p)) else {
-            bail!("plant: no command to fly at tick {k}");
-        };
-        let cmd_recv = received
-            .iter()
-            .find(|(sq, _)| *sq == cmd.seq)
-            .map(|&(_, t)| t)
-            .unwrap_or(0);
-        // Slack: the tick's instant less the due command's arrival (its publish stamp, see
-        // `Schedule::start_tick_by`): >= 0 when met, < 0 when missed (for a command not even
-        // held yet, the lateness so far).
-        let (deadline_code, slack) = match (outcome, r.clock) {
-            (Deadline::NotDue, _) => (DeadlineOutcome::NotDue, 0),
-            (Deadline::Met { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Met, 0),
-            (Deadline::Met { .. }, ClockMode::Realtime) => (
-                DeadlineOutcome::Met,
-                diff_ns(deadline_ns, cmd.stamp_published_ns),
-            ),
-            // Lockstep has no wall-clock deadline (a miss there means no guidance is left).
-            (Deadline::Missed { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Missed, -1),
-            (Deadline::Missed { answers }, ClockMode::Realtime) => (
-                DeadlineOutcome::Missed,
-                diff_ns(
-                    deadline_ns,
-                    sched
-                        .held_answer_published_ns(answers)
-                        .unwrap_or_else(now_ns),
-                )
-                .min(-1),
-            ),
-        };
-        let res = model.step(&profile);
-        saturated_ticks += u64::from(res.saturated);
+            let outcome = match r.clock {
+                ClockMode::Realtime => sched.start_tick_by(k, deadline_ns),
+                ClockMode::Lockstep => sched.start_tick(k),
+            };
+            let Some((cmd, profile)) = sched.active().map(|(c, p)| (*c, *p)) else {
+                bail!("plant: no command to fly at tick {k}");
+            };
+            let cmd_recv = received
+                .iter()
+                .find(|(sq, _)| *sq == cmd.seq)
+                .map(|&(_, t)| t)
+                .unwrap_or(0);
+            // Slack: the tick's instant less the due command's arrival (its publish stamp,
+            // see `Schedule::start_tick_by`): >= 0 when met, < 0 when missed (for a command
+            // not even held yet, the lateness so far).
+            let (deadline_code, slack) = match (outcome, r.clock) {
+                (Deadline::NotDue, _) => (DeadlineOutcome::NotDue, 0),
+                (Deadline::Met { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Met, 0),
+                (Deadline::Met { .. }, ClockMode::Realtime) => (
+                    DeadlineOutcome::Met,
+                    diff_ns(deadline_ns, cmd.stamp_published_ns),
+                ),
+                // Lockstep has no wall-clock deadline (a miss there means no guidance is
+                // left).
+                (Deadline::Missed { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Missed, -1),
+                (Deadline::Missed { answers }, ClockMode::Realtime) => (
+                    DeadlineOutcome::Missed,
+                    diff_ns(
+                        deadline_ns,
+                        sched
+                            .held_answer_published_ns(answers)
+                            .unwrap_or_else(now_ns),
+                    )
+                    .min(-1),
+                ),
+            };
+            let res = model.step(&profile);
+            saturated_ticks += u64::from(res.saturated);
 
-        sample.tick = model.tick;
-        sample.t_s = if res.last {
-            res.t_end_s
-        } else {
-            model.time_of(model.tick)
-        };
-        sample.x.copy_from_slice(res.x.as_slice());
-        sample.accel_sensed = res.accel_sensed;
-        sample.u_applied = [res.u_applied[0], res.u_applied[1]];
-        sample.engine_on = u8::from(!res.last);
-        sample.last = u8::from(res.last);
-        sample.applied_cmd_seq = cmd.seq;
-        trajectory_row(
-            &mut traj,
-            sample.tick,
-            sample.t_s,
-            &res.x,
-            sample.u_applied,
-            cmd.seq,
-            cmd.answers_tick,
-            res.last,
-        )?;
-        let new_cmd = cmd.seq != last_applied_seq;
-        last_applied_seq = cmd.seq;
+            sample.tick = model.tick;
+            sample.t_s = if res.last {
+                res.t_end_s
+            } else {
+                model.time_of(model.tick)
+            };
+            sample.x.copy_from_slice(res.x.as_slice());
+            sample.accel_sensed = res.accel_sensed;
+            sample.u_applied = [res.u_applied[0], res.u_applied[1]];
+            sample.engine_on = u8::from(!res.last);
+            sample.last = u8::from(res.last);
+            sample.applied_cmd_seq = cmd.seq;
+            trajectory_row(
+                &mut traj,
+                sample.tick,
+                sample.t_s,
+                &res.x,
+                sample.u_applied,
+                cmd.seq,
+                cmd.answers_tick,
+                res.last,
+            )?;
+            let new_cmd = cmd.seq != last_applied_seq;
+            last_applied_seq = cmd.seq;
 
-        let mut rep = TickReport::zeroed();
-        rep.run_id = run_hash;
-        rep.seq = k + 1;
-        rep.tick = k;
-        rep.wake_lateness_ns = lateness;
-        rep.applied_cmd_seq = cmd.seq;
-        rep.applied_answers_tick = cmd.answers_tick;
-        rep.deadline = deadline_code.as_u8();
-        rep.deadline_slack_ns = slack;
-        if new_cmd {
-            rep.cmd_received_ns = cmd_recv;
-            rep.cmd_published_ns = cmd.stamp_published_ns;
-            rep.state_published_ns = cmd.stamp_state_published_ns;
+            let mut rep = TickReport::zeroed();
+            rep.run_id = run_hash;
+            rep.seq = k + 1;
+            rep.tick = k;
+            rep.wake_lateness_ns = lateness;
+            rep.applied_cmd_seq = cmd.seq;
+            rep.applied_answers_tick = cmd.answers_tick;
+            rep.deadline = deadline_code.as_u8();
+            rep.deadline_slack_ns = slack;
+            if new_cmd {
+                rep.cmd_received_ns = cmd_recv;
+                rep.cmd_published_ns = cmd.stamp_published_ns;
+                rep.state_published_ns = cmd.stamp_state_published_ns;
+            }
+            rep.rejected_messages = rejected;
+            rep.misses = sched.misses();
+            rep.saturated = u8::from(res.saturated);
+            rep.last = u8::from(res.last);
+            let work_end = now_ns();
+            rep.overrun_ns = match r.clock {
+                ClockMode::Realtime => diff_ns(work_end, deadline_ns + dt_ns).max(0),
+                ClockMode::Lockstep => 0,
+            };
+            ticks_csv.row(format_args!(
+                "{k},{lateness},{},{},{slack},{},{}",
+                rep.overrun_ns, rep.deadline, cmd.seq, rep.saturated
+            ))?;
+            // Lockstep: the state of a guidance tick goes out only once the answer to the
+            // previous guidance tick is held. With D < G that answer was due earlier and is
+            // in hand; with D = G it is due at this very tick, and a guidance that saw the
+            // new state before it began the previous one would answer the newer state and
+            // skip the due one (a miss, and a result that depends on timing).
+            if r.clock == ClockMode::Lockstep
+                && !res.last
+                && sched.is_guidance_tick(sample.tick)
+                && let Some(prev) = sample.tick.checked_sub(period)
+                && !sched.holds(prev)
+            {
+                await_answer(
+                    prev,
+                    sample.tick,
+                    &mut sched,
+                    &mut rejected,
+                    &mut received,
+                    &mut watch,
+                    &mut seq,
+                    &guidance_state,
+                    false,
+                )?;
+            }
+            // Publish the state first: it is what the guidance waits on. In real time the
+            // state of tick k+1 goes out when tick k+1 starts (when simulated time reaches
+            // it), so the guidance's budget is exactly D ticks; in lockstep, and for the
+            // cut-off state, now.
+            if res.last || r.clock == ClockMode::Lockstep {
+                publish_state(&mut sample, &mut seq, tick_start)?;
+            } else {
+                state_pending = true;
+            }
+            if sched.is_guidance_tick(sample.tick) {
+                guidance_state = sample;
+            }
+            publish(&pub_tick, rep).context("plant: publishing a tick report")?;
+            if res.last {
+                break;
+            }
+            pub_state
+                .preload()
+                .context("plant: loaning a state sample")?;
         }
-        rep.rejected_messages = rejected;
-        rep.misses = sched.misses();
-        rep.saturated = u8::from(res.saturated);
-        rep.last = u8::from(res.last);
-        let work_end = now_ns();
-        rep.overrun_ns = match r.clock {
-            ClockMode::Realtime => diff_ns(work_end, deadline_ns + dt_ns).max(0),
-            ClockMode::Lockstep => 0,
-        };
-        ticks_csv.row(format_args!(
-            "{k},{lateness},{},{},{slack},{},{}",
-            rep.overrun_ns, rep.deadline, cmd.seq, rep.saturated
-        ))?;
-        // Publish the state first: it is what the guidance waits on. In real time the state
-        // of tick k+1 goes out when tick k+1 starts (when simulated time reaches it), so the
-        // guidance's budget is exactly D ticks; in lockstep, and for the cut-off state, now.
-        if res.last || r.clock == ClockMode::Lockstep {
-            publish_state(&mut sample, &mut seq, tick_start)?;
-        } else {
-            state_pending = true;
-        }
-        if sched.is_guidance_tick(sample.tick) {
-            guidance_state = sample;
-        }
-        publish(&pub_tick, rep).context("plant: publishing a tick report")?;
-        if res.last {
-            break;
-        }
-        pub_state
-            .preload()
-            .context("plant: loaning a state sample")?;
-    }
-    traj.flush()?;
-    ticks_csv.flush()?;
+        Ok(())
+    };
+    let flown = fly();
+    // Whatever ended the flight, every row written so far reaches the disk and plant.json
+    // says how far the flight got.
+    let flushed = traj.flush().and(ticks_csv.flush());
     let summary = PlantSummary {
         ticks: model.tick,
         deadline_misses: sched.misses(),
@@ -463,16 +565,20 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         saturated_ticks,
         cutoff_s: sample.t_s,
         final_state: shared_types::state::StateDeg::from_state(&model.x),
-        complete: true,
+        complete: flown.is_ok(),
+        stop_reason: flown.as_ref().err().map(|e| format!("{e:#}")),
         refused_options: refused,
         guidance_gone_ticks: watch.gone_ticks,
         guidance_gone_at_tick: watch.gone_at,
         guidance_rejoined: watch.rejoined,
     };
-    write_atomic(
-        &r.out.join("plant.json"),
-        &serde_json::to_string_pretty(&summary).context("plant: serialising plant.json")?,
-    )
-    .context("plant: writing plant.json")?;
+    let written = serde_json::to_string_pretty(&summary)
+        .context("plant: serialising plant.json")
+        .and_then(|text| {
+            write_atomic(&r.out.join("plant.json"), &text).context("plant: writing plant.json")
+        });
+    flown?;
+    flushed.context("plant: writing trajectory.csv and ticks.csv")?;
+    written?;
     Ok(summary)
 }

@@ -14,6 +14,7 @@ pub mod rk4;
 pub mod scenario;
 pub mod service;
 pub mod state;
+pub mod stop;
 pub mod vehicle;
 pub mod verdict;
 pub mod wait;

@@ -5,11 +5,12 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use guidance::driver::mission;
-use guidance::process::{GuidanceOptions, run_guidance};
+use guidance::process::{GuidanceOptions, NoReference, run_guidance};
 use guidance::report::{convergence_table, reference_json};
 use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{Scenario, SolveMode};
+use shared_types::stop;
 use shared_types::wait::WakeMode;
 
 /// The guidance process: answers the plant's states with PMPC commands (linear solve or
@@ -78,8 +79,8 @@ fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
     let m = match mission(&s) {
         Ok(m) => m,
         Err(e) => {
-            eprintln!("guidance: no reference: {e} (is the target reachable by this vehicle?)");
-            return ExitCode::from(1);
+            eprintln!("guidance: {}", NoReference(e.to_string()));
+            return ExitCode::from(2);
         }
     };
     let j = reference_json(&m, &s.vehicle, &s.initial.to_state());
@@ -130,6 +131,9 @@ fn main() -> ExitCode {
         mode,
         wake: args.wake,
     };
+    // From here a SIGINT/SIGTERM ends the loop between cycles: commands.csv is flushed,
+    // guidance.json marked incomplete, exit status 130.
+    stop::install();
     let result = run_guidance(&resolved, &opt);
     // The node is gone now: the last process of the run to exit removes the run's files.
     let _ = shared_types::service::cleanup_run(&resolved.run);
@@ -144,8 +148,16 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("{e:#}");
-            ExitCode::from(3)
+            if let Some(s) = e.downcast_ref::<stop::Stopped>() {
+                eprintln!("guidance: {s}; commands.csv flushed (guidance.json: complete false)");
+                ExitCode::from(stop::STOPPED_EXIT)
+            } else if let Some(nr) = e.downcast_ref::<NoReference>() {
+                eprintln!("guidance: {nr}");
+                ExitCode::from(2)
+            } else {
+                eprintln!("{e:#}");
+                ExitCode::from(3)
+            }
         }
     }
 }

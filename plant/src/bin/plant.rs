@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use plant::process::{PlantOptions, TickWait, run_plant};
 use shared_types::cli::{RunArgs, one_line, parse_args};
+use shared_types::stop;
 use shared_types::wait::WakeMode;
 
 /// The plant process: flies the vehicle on a fixed tick, applies the guidance's commands
@@ -38,6 +39,14 @@ struct Args {
     /// How long to wait for the first command, s, in (0, 3600].
     #[arg(long = "start-timeout-s", default_value_t = 30.0)]
     start_timeout_s: f64,
+    /// Lockstep: how long to keep waiting for a guidance found dead or gone (one being
+    /// restarted) before flying on with the last profile, s, in [0, 3600]; 0 flies on at once.
+    #[arg(
+        long = "rejoin-wait-s",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    rejoin_wait_s: f64,
 }
 
 fn main() -> ExitCode {
@@ -56,6 +65,13 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    if !(args.rejoin_wait_s.is_finite() && (0.0..=3600.0).contains(&args.rejoin_wait_s)) {
+        eprintln!(
+            "plant: --rejoin-wait-s: {} is out of range: allowed [0, 3600] s",
+            args.rejoin_wait_s
+        );
+        return ExitCode::from(2);
+    }
     let resolved = match args.run.resolve() {
         Ok(r) => r,
         Err(e) => {
@@ -71,7 +87,11 @@ fn main() -> ExitCode {
         spin_ns: args.spin_us * 1000,
         tick_wait: args.tick_wait,
         start_timeout_ns: (args.start_timeout_s * 1e9) as u64,
+        rejoin_wait_ns: (args.rejoin_wait_s * 1e9) as u64,
     };
+    // From here a SIGINT/SIGTERM ends the flight between ticks: the files are written,
+    // plant.json marked incomplete, exit status 130.
+    stop::install();
     let result = run_plant(&resolved, &opt);
     // The node is gone now: the last process of the run to exit removes the run's files.
     let _ = shared_types::service::cleanup_run(&resolved.run);
@@ -85,9 +105,15 @@ fn main() -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("{e:#}");
-            ExitCode::from(3)
-        }
+        Err(e) => match e.downcast_ref::<stop::Stopped>() {
+            Some(s) => {
+                eprintln!("plant: {s}; wrote the flight so far (plant.json: complete false)");
+                ExitCode::from(stop::STOPPED_EXIT)
+            }
+            None => {
+                eprintln!("{e:#}");
+                ExitCode::from(3)
+            }
+        },
     }
 }

@@ -56,6 +56,9 @@ pub struct TableCmd {
     /// Flights run at once: integer in [1, 64]. Default: the number of cores.
     #[arg(long, value_name = "J", value_parser = parse_jobs)]
     pub jobs: Option<usize>,
+    /// Empty a non-empty --out folder first (without it, a non-empty folder is refused).
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 /// Flags of `cosim compare`.
@@ -72,6 +75,9 @@ pub struct CompareCmd {
     /// Skip the real-time sweep (it flies 18 full flights one after another, ~16 min).
     #[arg(long = "no-sweep")]
     pub no_sweep: bool,
+    /// Empty a non-empty --out folder first (without it, a non-empty folder is refused).
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 /// Largest `--jobs`.
@@ -169,6 +175,36 @@ pub struct RunCmd {
     /// <run folder>/plots after the flight.
     #[arg(long = "no-plots")]
     pub no_plots: bool,
+    /// Restart policy: start this peer again when it fails while the plant flies (guidance
+    /// or monitor; repeat the flag for both), up to --max-restarts times. Default: never.
+    #[arg(long, value_name = "PROCESS", value_parser = parse_restart)]
+    pub restart: Vec<Peer>,
+    /// Most restarts of each peer named by --restart: integer in [1, 100].
+    #[arg(long = "max-restarts", value_name = "K", default_value_t = 3,
+          value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub max_restarts: u32,
+    /// Empty a non-empty --out folder first (without it, a non-empty folder is refused, so
+    /// that the files of two runs are never mixed).
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+/// A peer process of the plant that the launcher may restart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Peer {
+    /// The guidance process.
+    Guidance,
+    /// The monitor process.
+    Monitor,
+}
+
+/// Parses `guidance` or `monitor`.
+fn parse_restart(s: &str) -> Result<Peer, String> {
+    match s {
+        "guidance" => Ok(Peer::Guidance),
+        "monitor" => Ok(Peer::Monitor),
+        _ => Err(format!("expected guidance or monitor, got {s:?}")),
+    }
 }
 
 /// Default clock of `cosim run`.
@@ -209,6 +245,12 @@ pub struct Plan {
     pub quiet: bool,
     /// Draw the plots after a successful flight.
     pub plots: bool,
+    /// Restarts allowed for the guidance (0: never).
+    pub restart_guidance: u32,
+    /// Restarts allowed for the monitor (0: never).
+    pub restart_monitor: u32,
+    /// Empty a non-empty run folder first.
+    pub overwrite: bool,
 }
 
 /// The built-in scenario of `cosim run`: the paper's thrust-loss case kT = 0.90 on the
@@ -323,6 +365,17 @@ impl RunCmd {
             wake: self.wake.unwrap_or(DEFAULT_WAKE),
             quiet: self.quiet,
             plots: !self.no_plots,
+            restart_guidance: if self.restart.contains(&Peer::Guidance) {
+                self.max_restarts
+            } else {
+                0
+            },
+            restart_monitor: if self.restart.contains(&Peer::Monitor) {
+                self.max_restarts
+            } else {
+                0
+            },
+            overwrite: self.overwrite,
         })
     }
 

@@ -9,7 +9,6 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
-use shared_types::cli::ensure_writable_dir;
 use shared_types::scenario::ClockMode;
 
 use crate::args::{CompareCmd, jobs_or_cores};
@@ -152,7 +151,7 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     let out = cmd.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("compare-{}", runid::timestamp_now()))
     });
-    if let Err(e) = ensure_writable_dir(&out) {
+    if let Err(e) = crate::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
         return ExitCode::from(USAGE);
     }

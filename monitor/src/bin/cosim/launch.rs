@@ -17,8 +17,9 @@ use crate::signals;
 
 /// How often the children are polled.
 pub const POLL: Duration = Duration::from_millis(20);
-/// After SIGTERM, how long a child has before SIGKILL.
-pub const KILL_GRACE: Duration = Duration::from_secs(1);
+/// After SIGTERM, how long a child has before SIGKILL (the processes write their files and
+/// exit within about 0.1 s of a SIGTERM; this is the fallback for a stuck one).
+pub const KILL_GRACE: Duration = Duration::from_secs(2);
 /// After a failure, how long the others have (on top of the peer timeout) to notice and exit.
 pub const FAILURE_GRACE: Duration = Duration::from_secs(2);
 /// After a child finished well, how long the others have (on top of the peer timeout) to
@@ -41,18 +42,29 @@ pub struct ChildSpec {
     /// Relay the output to the terminal byte by byte as it comes (for the monitor's `\r`
     /// status line) rather than line by line.
     pub raw: bool,
+    /// The flight itself (the plant): its end is the flight's end, its failure loses the
+    /// flight. The others (guidance, monitor) are peers: the flight goes on without them.
+    pub essential: bool,
+    /// A peer that fails while the flight is under way is started again, up to this many
+    /// times (0: never; `cosim run --restart`).
+    pub max_restarts: u32,
 }
 
 /// A launched child.
 #[derive(Debug)]
 struct Running {
     name: &'static str,
+    spec: ChildSpec,
     child: std::process::Child,
     log: PathBuf,
     status: Option<ExitStatus>,
     /// Stopped by the launcher after its grace period.
     stopped: bool,
     relays: Vec<JoinHandle<()>>,
+    /// Times it was started again after a failure.
+    restarts: u32,
+    /// How each earlier instance ended (a restarted child's deaths).
+    deaths: Vec<String>,
 }
 
 /// How a run of children ended.
@@ -60,6 +72,9 @@ struct Running {
 pub enum Verdict {
     /// Every child exited with status 0.
     Success,
+    /// The flight reached its end (the plant succeeded) but a peer died on the way (it may
+    /// have been restarted): the plant's files are complete.
+    Degraded,
     /// A child failed; `root` is the index of the first failure (the cause; later ones are
     /// usually consequences).
     Failed {
@@ -94,9 +109,55 @@ pub struct Supervisor {
 impl Supervisor {
     /// Starts `spec`; its captured output goes to `log`.
     pub fn spawn(&mut self, spec: &ChildSpec, log: &Path) -> io::Result<()> {
+        let (child, relays) = start(spec, File::create(log)?)?;
+        self.children.push(Running {
+            name: spec.name,
+            spec: spec.clone(),
+            child,
+            log: log.to_path_buf(),
+            status: None,
+            stopped: false,
+            relays,
+            restarts: 0,
+            deaths: Vec::new(),
+        });
+        Ok(())
+    }
+
+    /// Starts child `i` again (its log appended to), after a failure.
+    fn respawn(&mut self, i: usize) -> io::Result<()> {
+        let c = &mut self.children[i];
+        let log = std::fs::OpenOptions::new().append(true).open(&c.log)?;
+        let (child, relays) = start(&c.spec, log)?;
+        c.child = child;
+        c.relays.extend(relays);
+        c.status = None;
+        c.restarts += 1;
+        Ok(())
+    }
+
+    /// Restarts per child name, for the run's records.
+    pub fn restarts(&self) -> Vec<(&'static str, u32)> {
+        self.children.iter().map(|c| (c.name, c.restarts)).collect()
+    }
+
+    /// How each child ended, in words, with its earlier deaths (for `cosim.json`).
+    pub fn endings(&self) -> Vec<(&'static str, Vec<String>, String)> {
+        (0..self.children.len())
+            .map(|i| {
+                let c = &self.children[i];
+                (c.name, c.deaths.clone(), self.describe(i))
+            })
+            .collect()
+    }
+}
+
+/// Spawns one child of `spec`, its captured output relayed into `log`.
+fn start(spec: &ChildSpec, log: File) -> io::Result<(std::process::Child, Vec<JoinHandle<()>>)> {
+    {
         let mut cmd = Command::new(&spec.program);
         cmd.args(&spec.args).stdin(Stdio::null());
-        let file = Arc::new(Mutex::new(File::create(log)?));
+        let file = Arc::new(Mutex::new(log));
         cmd.stderr(Stdio::piped());
         if !spec.inherit_stdout {
             cmd.stdout(Stdio::piped());
@@ -112,17 +173,11 @@ impl Supervisor {
         if let Some(out) = child.stdout.take() {
             relays.push(std::thread::spawn(move || relay(out, &file, raw)));
         }
-        self.children.push(Running {
-            name: spec.name,
-            child,
-            log: log.to_path_buf(),
-            status: None,
-            stopped: false,
-            relays,
-        });
-        Ok(())
+        Ok((child, relays))
     }
+}
 
+impl Supervisor {
     /// Collects exit statuses (the new ones also into `unseen`).
     fn poll(&mut self) {
         for (i, c) in self.children.iter_mut().enumerate() {
@@ -140,6 +195,18 @@ impl Supervisor {
                 }
             }
         }
+    }
+
+    /// How many children were started.
+    pub fn launched(&self) -> usize {
+        self.children.len()
+    }
+
+    /// The first child (in launch order) that exited with a failure, if any.
+    pub fn first_failed(&self) -> Option<usize> {
+        self.children
+            .iter()
+            .position(|c| c.status.is_some_and(|s| !s.success()))
     }
 
     fn any_failed(&self) -> bool {
@@ -185,12 +252,17 @@ impl Supervisor {
         Gate::Open
     }
 
-    /// Waits for every child. After the first exit the others get `timeout` plus
-    /// [`FAILURE_GRACE`] (if it failed) or [`FINISH_GRACE`] (if it succeeded) to exit too;
-    /// then they are stopped. A SIGINT/SIGTERM to the launcher stops them at once.
+    /// Waits for every child and supervises the flight. The plant (the essential child) is the
+    /// flight: when it succeeds the others get `timeout` plus [`FINISH_GRACE`] to finish too;
+    /// when it fails the flight is lost and they get `timeout` plus [`FAILURE_GRACE`] to notice.
+    /// A peer (guidance, monitor) that fails while the plant flies is started again while it
+    /// has restarts left, and otherwise the flight goes on without it. A bad-input exit (2)
+    /// stops everything at once. Stragglers are stopped after their grace. A SIGINT/SIGTERM to
+    /// the launcher stops every child at once (each writes its files, marked incomplete).
     pub fn wait_all(&mut self, timeout: Duration) -> Verdict {
         let mut root: Option<usize> = None;
         let mut deadline: Option<(Instant, Duration)> = None;
+        let mut degraded = false;
         loop {
             if let Some(sig) = signals::received() {
                 self.stop_all();
@@ -199,29 +271,59 @@ impl Supervisor {
             self.poll();
             let exited = std::mem::take(&mut self.unseen);
             let now = Instant::now();
-            let failed: Vec<usize> = exited
+            let flying = self
+                .children
                 .iter()
-                .copied()
-                .filter(|&i| !self.children[i].status.is_some_and(|s| s.success()))
-                .collect();
-            if !failed.is_empty() {
-                if root.is_none() {
-                    // Of failures seen together, a peer timeout is the consequence of the other.
-                    root = failed
-                        .iter()
-                        .copied()
-                        .find(|&i| {
-                            self.children[i].status.and_then(|s| s.code()) != Some(PEER_TIMEOUT)
-                        })
-                        .or(failed.first().copied());
+                .any(|c| c.spec.essential && c.status.is_none());
+            for i in exited {
+                let Some(status) = self.children[i].status else {
+                    continue;
+                };
+                let c = &self.children[i];
+                if status.code() == Some(2) {
+                    // Bad input (a second live process for the run id, an unusable folder):
+                    // nothing to wait for.
+                    root = root.or(Some(i));
+                    deadline = Some((now, Duration::ZERO));
+                    continue;
                 }
-                let grace = timeout + FAILURE_GRACE;
-                if deadline.is_none_or(|(d, _)| now + grace < d) {
-                    deadline = Some((now + grace, grace));
+                if c.spec.essential {
+                    let grace = if status.success() {
+                        timeout + FINISH_GRACE
+                    } else {
+                        root = root.or(Some(i));
+                        timeout + FAILURE_GRACE
+                    };
+                    if deadline.is_none_or(|(d, _)| now + grace < d) {
+                        deadline = Some((now + grace, grace));
+                    }
+                    continue;
                 }
-            } else if !exited.is_empty() && deadline.is_none() {
-                let grace = timeout + FINISH_GRACE;
-                deadline = Some((now + grace, grace));
+                if status.success() {
+                    continue;
+                }
+                degraded = true;
+                let how = describe_status(status);
+                if flying && c.restarts < c.spec.max_restarts {
+                    let (name, n, max) = (c.name, c.restarts + 1, c.spec.max_restarts);
+                    self.children[i].deaths.push(how.clone());
+                    eprintln!("cosim: {name} {how}; restarting it ({n} of at most {max})");
+                    if let Err(e) = self.respawn(i) {
+                        eprintln!(
+                            "cosim: cannot restart {name}: {e}; the flight goes on without it"
+                        );
+                    }
+                } else if flying {
+                    eprintln!(
+                        "cosim: {} {how}; the flight goes on without it{}",
+                        c.name,
+                        if c.spec.max_restarts > 0 {
+                            " (no restart left)"
+                        } else {
+                            ""
+                        }
+                    );
+                }
             }
             if !self.any_alive() {
                 break;
@@ -232,18 +334,31 @@ impl Supervisor {
                 let stuck: Vec<usize> = (0..self.children.len())
                     .filter(|&i| self.children[i].status.is_none())
                     .collect();
-                self.grace = Some(grace);
-                self.stop_all();
-                if root.is_none() {
-                    root = stuck.first().copied();
+                if !stuck.is_empty() {
+                    self.grace = Some(grace);
+                    self.stop_all();
+                    degraded = true;
                 }
                 break;
             }
             std::thread::sleep(POLL);
         }
         match root {
-            None => Verdict::Success,
             Some(root) => Verdict::Failed { root },
+            None if degraded => Verdict::Degraded,
+            None => Verdict::Success,
+        }
+    }
+
+    /// What went wrong with the peers of a flight that reached its end, one line each.
+    pub fn report_degraded(&self) {
+        for (i, c) in self.children.iter().enumerate() {
+            for d in &c.deaths {
+                eprintln!("cosim: {} {d} during the flight; restarted", c.name);
+            }
+            if !c.status.is_some_and(|s| s.success()) {
+                eprintln!("cosim: {}: {}", c.name, self.describe(i));
+            }
         }
     }
 
@@ -282,14 +397,15 @@ impl Supervisor {
         }
     }
 
-    /// The exit code of the launcher for a failed run: [`PEER_TIMEOUT`] when the first
-    /// failure was a peer timeout, otherwise 1.
+    /// The exit code of the launcher for a failed run: 2 when the first failure was bad
+    /// input, [`PEER_TIMEOUT`] when it was a peer timeout, otherwise 1.
     pub fn failure_code(&self, root: usize) -> u8 {
         let c = &self.children[root];
-        if !c.stopped && c.status.and_then(|s| s.code()) == Some(PEER_TIMEOUT) {
-            PEER_TIMEOUT as u8
-        } else {
-            1
+        match c.status.and_then(|s| s.code()) {
+            _ if c.stopped => 1,
+            Some(2) => 2,
+            Some(PEER_TIMEOUT) => PEER_TIMEOUT as u8,
+            _ => 1,
         }
     }
 
@@ -428,6 +544,8 @@ mod tests {
             args: vec!["-c".into(), script.into()],
             inherit_stdout: false,
             raw: false,
+            essential: true,
+            max_restarts: 0,
         }
     }
 

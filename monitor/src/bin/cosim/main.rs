@@ -19,8 +19,10 @@ mod args;
 mod cases;
 mod compare;
 mod launch;
+mod outdir;
 mod paper;
 mod plots;
+mod record;
 mod runid;
 mod signals;
 mod table;
@@ -31,7 +33,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use shared_types::cli::{clock_name, ensure_writable_dir};
+use shared_types::cli::clock_name;
 use shared_types::service::cleanup_run;
 
 use args::{Cli, Command, Plan, ReferenceCmd, RunCmd, clap_one_line, wake_name};
@@ -41,6 +43,12 @@ use launch::{ChildSpec, Gate, Supervisor, Verdict};
 const USAGE: u8 = 2;
 /// Exit status after SIGINT/SIGTERM.
 const INTERRUPTED: u8 = 130;
+/// Exit status of a flight that reached its cut-off while a peer (guidance or monitor) died
+/// on the way: the plant's files are complete, the peer's may not be (see `cosim.json`).
+const PEER_DIED: u8 = 4;
+/// How long a lockstep plant keeps waiting for a guidance that `--restart guidance` is
+/// starting again, s.
+const REJOIN_WAIT_S: f64 = 2.0;
 /// How long the monitor gets to open its subscriptions before the flight can start.
 const MONITOR_SETTLE: Duration = Duration::from_millis(150);
 /// The file the guidance writes once its ports are open (and its reference is computed):
@@ -162,7 +170,13 @@ fn run(cmd: &RunCmd) -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    // 2. A run id still used by live processes would mix two flights; stale files of a dead
+    // 2. A scenario whose reference cannot be computed is bad input: found before anything
+    // is started or written (`guidance reference` on the resolved scenario).
+    if let Err((code, msg)) = check_reference(&plan, &bins.guidance) {
+        eprintln!("cosim: {msg}");
+        return ExitCode::from(code);
+    }
+    // 3. A run id still used by live processes would mix two flights; stale files of a dead
     // run with the same id are removed.
     match cleanup_run(&plan.run) {
         Ok(r) if r.alive > 0 => {
@@ -175,8 +189,8 @@ fn run(cmd: &RunCmd) -> ExitCode {
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
     }
-    // 3. The run folder.
-    if let Err(e) = ensure_writable_dir(&plan.out) {
+    // 4. The run folder: empty (or emptied by --overwrite), so that two runs never mix.
+    if let Err(e) = outdir::prepare(&plan.out, plan.overwrite) {
         eprintln!("cosim: {e}");
         return ExitCode::from(USAGE);
     }
@@ -201,7 +215,7 @@ fn run(cmd: &RunCmd) -> ExitCode {
     signals::install();
     let code = fly(&plan, &bins, &scenario_file, &ready_file);
 
-    // 4. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
+    // 5. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
     match cleanup_run(&plan.run) {
         Ok(r) if r.alive > 0 || r.failed > 0 || r.undetermined > 0 => eprintln!(
             "cosim: warning: run {} not fully cleaned up: {} live, {} failed, {} undetermined node(s)",
@@ -210,10 +224,12 @@ fn run(cmd: &RunCmd) -> ExitCode {
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
     }
-    if code == ExitCode::SUCCESS && plan.mode.name() != "unguided" {
+    if (code == ExitCode::SUCCESS || code == ExitCode::from(PEER_DIED))
+        && plan.mode.name() != "unguided"
+    {
         print_record_reasons(&plan.out, plan.mode.name());
     }
-    // 5. The plots, from the run folder's files (a plot that cannot be drawn is a warning:
+    // 6. The plots, from the run folder's files (a plot that cannot be drawn is a warning:
     // the flight's records are complete without it).
     if plan.plots && code == ExitCode::SUCCESS {
         plots::flight_plots(
@@ -226,6 +242,53 @@ fn run(cmd: &RunCmd) -> ExitCode {
     }
     println!("run {}: {}", plan.run, plan.out.display());
     code
+}
+
+/// Runs `guidance reference` on the resolved scenario (written to a temporary file): the
+/// error is the exit status for `cosim run` and the message (the guidance's own line, which
+/// names the scenario keys, for a reference that cannot be computed).
+fn check_reference(plan: &Plan, guidance: &Path) -> Result<(), (u8, String)> {
+    let tmp = std::env::temp_dir().join(format!(
+        "cosim-{}-{}-scenario.toml",
+        std::process::id(),
+        plan.run
+    ));
+    std::fs::write(&tmp, plan.scenario.to_toml_string()).map_err(|e| {
+        (
+            1,
+            format!("cannot write a temporary scenario {}: {e}", tmp.display()),
+        )
+    })?;
+    let out = std::process::Command::new(guidance)
+        .arg("reference")
+        .arg("--scenario")
+        .arg(&tmp)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .output();
+    let _ = std::fs::remove_file(&tmp);
+    let out = out.map_err(|e| (1, format!("cannot start {}: {e}", guidance.display())))?;
+    if out.status.success() {
+        return Ok(());
+    }
+    let text = String::from_utf8_lossy(&out.stderr);
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("")
+        .trim();
+    let line = line.strip_prefix("guidance: ").unwrap_or(line).to_string();
+    match out.status.code() {
+        Some(2) => Err((USAGE, line)),
+        _ => Err((
+            1,
+            format!(
+                "checking the reference: guidance {}: {line}",
+                launch::describe_status(out.status)
+            ),
+        )),
+    }
 }
 
 /// What a flight's records add to the monitor's verdict, as `cosim table` and `compare` judge
@@ -277,7 +340,11 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
     };
     let wake = wake_name(plan.wake);
     let guidance_args = with(&["--mode", plan.mode.name(), "--wake", wake]);
-    let plant_args = with(&["--wake", wake]);
+    let mut plant_args = with(&["--wake", wake]);
+    if plan.restart_guidance > 0 && plan.clock == shared_types::scenario::ClockMode::Lockstep {
+        // A lockstep plant waits for the guidance being restarted instead of flying on.
+        plant_args.extend(["--rejoin-wait-s".into(), REJOIN_WAIT_S.to_string().into()]);
+    }
     if plan.quiet {
         common.push("--quiet".into());
     }
@@ -288,6 +355,8 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
             args: common,
             inherit_stdout: true,
             raw: true,
+            essential: false,
+            max_restarts: plan.restart_monitor,
         },
         ChildSpec {
             name: "guidance",
@@ -295,6 +364,8 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
             args: guidance_args,
             inherit_stdout: false,
             raw: false,
+            essential: false,
+            max_restarts: plan.restart_guidance,
         },
         ChildSpec {
             name: "plant",
@@ -302,6 +373,8 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
             args: plant_args,
             inherit_stdout: false,
             raw: false,
+            essential: true,
+            max_restarts: 0,
         },
     ];
 
@@ -337,20 +410,40 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
         }
     }
 
-    let verdict = sup.wait_all(timeout);
+    let verdict = if sup.launched() < specs.len() {
+        // A process failed (or a signal came) before the plant was started: there is no
+        // flight to supervise.
+        sup.stop_all();
+        match (signals::received(), sup.first_failed()) {
+            (Some(sig), _) => Verdict::Interrupted(sig),
+            (None, Some(root)) => Verdict::Failed { root },
+            (None, None) => Verdict::Failed { root: 0 },
+        }
+    } else {
+        sup.wait_all(timeout)
+    };
     sup.finish();
-    match verdict {
-        Verdict::Success => ExitCode::SUCCESS,
+    let code = match verdict {
+        Verdict::Success => 0,
+        Verdict::Degraded => {
+            eprintln!(
+                "cosim: the flight reached its end, but a peer process died on the way (exit status {PEER_DIED})"
+            );
+            sup.report_degraded();
+            PEER_DIED
+        }
         Verdict::Failed { root } => {
             sup.report_failure(root);
-            ExitCode::from(sup.failure_code(root))
+            sup.failure_code(root)
         }
         Verdict::Interrupted(sig) => {
             eprintln!(
-                "cosim: interrupted by {}; stopped the run",
+                "cosim: interrupted by {}; stopped the run (each process wrote its files, marked incomplete)",
                 signals::name(sig)
             );
-            ExitCode::from(INTERRUPTED)
+            INTERRUPTED
         }
-    }
+    };
+    record::write(&plan.out, &sup, code);
+    ExitCode::from(code)
 }

@@ -1,0 +1,98 @@
+//! The output folder of a launcher command: refused when it already holds files (the results
+//! of two runs are never mixed), unless `--overwrite` asks to empty it first.
+
+use std::path::Path;
+
+use shared_types::cli::ensure_writable_dir;
+
+use crate::cases::{RUN_ID_FILE, STDERR_FILE, STDOUT_FILE};
+
+/// Files a batch command (`table`, `compare`) writes into a flight's folder before it starts
+/// the flight's `cosim run` there: they are the same run's, not another's.
+const BATCH_FILES: [&str; 3] = [RUN_ID_FILE, STDOUT_FILE, STDERR_FILE];
+
+/// Makes `dir` a usable, empty output folder: created if missing; a non-empty one is refused
+/// with a message naming what is there, or emptied first when `overwrite` is set. Errors
+/// are one line for the user (exit status 2); nothing is removed on a refusal.
+pub fn prepare(dir: &Path, overwrite: bool) -> Result<(), String> {
+    let entries = existing_entries(dir)?;
+    if !entries.is_empty() {
+        if !overwrite {
+            let shown: Vec<&str> = entries.iter().take(4).map(String::as_str).collect();
+            let more = entries.len().saturating_sub(shown.len());
+            return Err(format!(
+                "--out: {} is not empty (it holds {}{}); pick an empty or new folder, or pass --overwrite to empty it first",
+                dir.display(),
+                shown.join(", "),
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        for name in &entries {
+            let path = dir.join(name);
+            let removed = match std::fs::symlink_metadata(&path) {
+                Ok(m) if m.is_dir() => std::fs::remove_dir_all(&path),
+                Ok(_) => std::fs::remove_file(&path),
+                Err(e) => Err(e),
+            };
+            removed.map_err(|e| format!("--overwrite: cannot remove {}: {e}", path.display()))?;
+        }
+    }
+    ensure_writable_dir(dir).map_err(|e| e.to_string())
+}
+
+/// The names in `dir` other than a batch command's own files, sorted; none if it is missing.
+fn existing_entries(dir: &Path) -> Result<Vec<String>, String> {
+    let read = match std::fs::read_dir(dir) {
+        Ok(r) => r,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotADirectory => {
+            return Err(format!("--out: {} is not a folder", dir.display()));
+        }
+        Err(e) => return Err(format!("--out: cannot read {}: {e}", dir.display())),
+    };
+    let mut names = Vec::new();
+    for entry in read {
+        let entry = entry.map_err(|e| format!("--out: cannot read {}: {e}", dir.display()))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !BATCH_FILES.contains(&name.as_str()) {
+            names.push(name);
+        }
+    }
+    names.sort();
+    Ok(names)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_empty_folder_is_refused_unless_overwrite_empties_it() {
+        let d = std::env::temp_dir().join(format!("cosim-outdir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        // Missing: created.
+        prepare(&d, false).unwrap();
+        assert!(d.is_dir());
+        // Empty, or only a batch command's own files: accepted as is.
+        std::fs::write(d.join(RUN_ID_FILE), "x\n").unwrap();
+        prepare(&d, false).unwrap();
+        std::fs::write(d.join("plant.json"), "{}").unwrap();
+        std::fs::create_dir(d.join("plots")).unwrap();
+        std::fs::write(d.join("plots/a.svg"), "").unwrap();
+        let e = prepare(&d, false).unwrap_err();
+        assert!(
+            e.starts_with("--out: ") && e.contains("plant.json, plots"),
+            "{e}"
+        );
+        assert!(e.contains("--overwrite"), "{e}");
+        assert!(d.join("plant.json").exists(), "a refusal removes nothing");
+        prepare(&d, true).unwrap();
+        assert!(!d.join("plant.json").exists() && !d.join("plots").exists());
+        assert!(d.join(RUN_ID_FILE).exists(), "the batch's own file is kept");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}

@@ -1,0 +1,74 @@
+//! The launcher's own record of a run, `cosim.json`: its exit status and what it means, and
+//! how each process ended (with the deaths of the restarted ones). The restart counts also go
+//! into the monitor's `summary.json` (`restarts`), when the monitor wrote one.
+
+use std::path::Path;
+
+use serde_json::{Value, json};
+
+use crate::launch::Supervisor;
+
+/// Schema version of `cosim.json`.
+pub const SCHEMA: u32 = 1;
+
+/// What an exit status of `cosim run` means (README "Failure behaviour").
+pub fn meaning(code: u8) -> &'static str {
+    match code {
+        0 => "flight complete; every process succeeded",
+        1 => "flight lost: the plant failed or was stopped, or the launcher could not run it",
+        2 => "bad input",
+        3 => "flight lost: the first process to fail gave up on a peer (timeout)",
+        4 => "flight complete; a guidance or monitor process died on the way",
+        130 => "interrupted by SIGINT/SIGTERM; every process wrote its files, marked incomplete",
+        _ => "unknown",
+    }
+}
+
+/// Writes `cosim.json` and adds the restart counts to `summary.json`. A failure to write is a
+/// warning: the processes' own records are complete without it.
+pub fn write(dir: &Path, sup: &Supervisor, code: u8) {
+    let restarts: serde_json::Map<String, Value> = sup
+        .restarts()
+        .into_iter()
+        .filter(|(name, _)| *name != "plant")
+        .map(|(name, n)| (name.to_string(), json!(n)))
+        .collect();
+    let processes: Vec<Value> = sup
+        .endings()
+        .into_iter()
+        .map(
+            |(name, deaths, ended)| json!({"name": name, "earlier_deaths": deaths, "ended": ended}),
+        )
+        .collect();
+    let record = json!({
+        "schema": SCHEMA,
+        "exit_status": code,
+        "meaning": meaning(code),
+        "restarts": restarts,
+        "processes": processes,
+    });
+    if let Err(e) = write_json(&dir.join("cosim.json"), &record) {
+        eprintln!("cosim: warning: cannot write cosim.json: {e}");
+    }
+    let summary = dir.join("summary.json");
+    let Ok(text) = std::fs::read_to_string(&summary) else {
+        return;
+    };
+    match serde_json::from_str::<Value>(&text) {
+        Ok(Value::Object(mut m)) => {
+            m.insert("restarts".into(), Value::Object(restarts));
+            if let Err(e) = write_json(&summary, &Value::Object(m)) {
+                eprintln!("cosim: warning: cannot add the restarts to summary.json: {e}");
+            }
+        }
+        _ => eprintln!("cosim: warning: summary.json is not a JSON object; restarts not added"),
+    }
+}
+
+/// Pretty JSON to `path` atomically (temporary file, then rename).
+fn write_json(path: &Path, v: &Value) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(v).map_err(std::io::Error::other)?;
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text + "\n")?;
+    std::fs::rename(&tmp, path)
+}
