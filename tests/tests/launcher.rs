@@ -366,10 +366,11 @@ fn reference_runs_guidance_reference() {
     assert_eq!(ran.status.code(), Some(2), "{}", ran.show());
 }
 
-/// A child that gives up on its peers (exit 3) makes the launcher exit 3, after printing
-/// which child failed and the end of its log; the run is cleaned up.
+/// A peer that gives up (exit 3) while the plant flies on to its cut-off: the flight is
+/// complete and the launcher exits 4, naming the peer and the end of its log; the run is
+/// cleaned up.
 #[test]
-fn a_peer_timeout_of_a_child_exits_3() {
+fn a_peer_that_gives_up_while_the_plant_flies_on_gives_status_4() {
     let mut s = Scratch::new("t3");
     let bins = s.stub_bins();
     let run = s.run("t3");
@@ -392,9 +393,11 @@ fn a_peer_timeout_of_a_child_exits_3() {
         Duration::from_secs(60),
         |_| {},
     );
-    assert_eq!(ran.status.code(), Some(3), "{}", ran.show());
+    // The plant flew to its cut-off: the flight is complete, a peer died (status 4).
+    assert_eq!(ran.status.code(), Some(4), "{}", ran.show());
     assert!(
-        ran.stderr.contains("cosim: monitor failed: exit status 3"),
+        ran.stderr
+            .contains("cosim: monitor: exit status 3 (a peer is gone: timeout)"),
         "{}",
         ran.show()
     );
@@ -412,8 +415,8 @@ fn a_peer_timeout_of_a_child_exits_3() {
     assert_no_leftovers(&run);
 }
 
-/// A child that does not exit after its peers are done is stopped after the peer timeout
-/// plus a grace period, and the run fails with status 1.
+/// A child that does not exit after the plant is done is stopped after the peer timeout
+/// plus a grace period; the flight is complete, so the status is 4 (a peer died).
 #[test]
 fn a_stuck_child_is_stopped() {
     let mut s = Scratch::new("stuck");
@@ -437,9 +440,9 @@ fn a_stuck_child_is_stopped() {
         Duration::from_secs(60),
         |_| {},
     );
-    assert_eq!(ran.status.code(), Some(1), "{}", ran.show());
+    assert_eq!(ran.status.code(), Some(4), "{}", ran.show());
     assert!(
-        ran.stderr.contains("cosim: monitor failed: did not exit"),
+        ran.stderr.contains("cosim: monitor: did not exit"),
         "{}",
         ran.show()
     );

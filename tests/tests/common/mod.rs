@@ -60,6 +60,11 @@ impl Proc {
         }
     }
 
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// Kills the process with SIGKILL (`Child::kill` on Unix) and reaps it.
     pub fn kill9(&mut self) {
         let _ = self.child.kill();

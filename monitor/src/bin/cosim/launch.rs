@@ -358,6 +358,9 @@ impl Supervisor {
             }
             if !c.status.is_some_and(|s| s.success()) {
                 eprintln!("cosim: {}: {}", c.name, self.describe(i));
+                for line in log_tail(&c.log, 3) {
+                    eprintln!("  | {line}");
+                }
             }
         }
     }

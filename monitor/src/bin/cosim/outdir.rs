@@ -48,9 +48,14 @@ pub fn prepare(dir: &Path, overwrite: bool) -> Result<(), String> {
 fn existing_entries(dir: &Path) -> Result<Vec<String>, String> {
     let read = match std::fs::read_dir(dir) {
         Ok(r) => r,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) if e.kind() == std::io::ErrorKind::NotADirectory => {
-            return Err(format!("--out: {} is not a folder", dir.display()));
+        // Missing, or not a folder: `ensure_writable_dir` then says what is wrong.
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+            ) =>
+        {
+            return Ok(Vec::new());
         }
         Err(e) => return Err(format!("--out: cannot read {}: {e}", dir.display())),
     };
