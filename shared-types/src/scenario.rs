@@ -1,11 +1,15 @@
 //! The scenario: everything a flight needs, read from TOML and validated once on load.
 //!
-//! Every section and key is optional; a missing one takes the paper's nominal mission value,
-//! so an empty file is the nominal Titan II case. Unknown keys are errors.
+//! Every section and key is optional, each independently; a missing one takes the paper's
+//! nominal mission value, so an empty file is the nominal Titan II case. The exceptions are
+//! the keys a chosen `kind` needs and has no natural value for (`kc` of a `"loe"` fault,
+//! `tf_s` of a `"constant"` guess). Unknown keys are errors, and so is a key of another
+//! `kind` than the one chosen (`kc` with `kind = "none"`).
 
 use std::ops::Bound::{self, Excluded, Included, Unbounded};
 use std::path::Path;
 
+use serde::de::{self, Deserializer};
 use serde::{Deserialize, Serialize};
 
 use crate::state::{Condition, StateDeg};
@@ -43,8 +47,11 @@ pub enum ClockMode {
 }
 
 /// Where the guidance's first control profile comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase", tag = "kind", deny_unknown_fields)]
+///
+/// Read from a table with `kind` (default `"reference"`) and the keys of that kind only:
+/// `"constant"` takes `alpha_deg`, `beta_deg` (both default 0) and `tf_s` (required).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "lowercase", tag = "kind")]
 pub enum InitialGuess {
     /// The computed nominal reference profile.
     Reference,
@@ -69,10 +76,14 @@ pub struct TargetConfig {
     pub compute_reference: bool,
     /// Conditions the reference must meet (Table 3's terminal state, longitude free).
     pub reference_conditions: Vec<String>,
-    /// Values for the reference conditions (Table 3's terminal state).
+    /// Values for the reference conditions (Table 3's terminal state); each key left out
+    /// takes its Table 3 value.
+    #[serde(deserialize_with = "reference_state")]
     pub reference_state: StateDeg,
     /// Explicit target (used when `compute_reference = false`); mass is the planned cut-off
-    /// mass that `dm_kg` is measured against.
+    /// mass that `dm_kg` is measured against. Each key left out of the table takes its
+    /// Table 3 terminal value.
+    #[serde(deserialize_with = "explicit_target")]
     pub target: Option<StateDeg>,
 }
 
@@ -84,15 +95,7 @@ impl Default for TargetConfig {
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),
-            reference_state: StateDeg {
-                h_m: 144_000.0,
-                lon_deg: 1.9858,
-                lat_deg: 2.0379,
-                v_mps: 6733.0,
-                gamma_deg: 3.3968,
-                chi_deg: -0.107,
-                m_kg: 10_900.0,
-            },
+            reference_state: NOMINAL_TARGET,
             target: None,
         }
     }
@@ -180,6 +183,7 @@ pub struct GuidanceConfig {
     /// Gate tolerances.
     pub tolerances: Tolerances,
     /// First profile.
+    #[serde(deserialize_with = "initial_guess")]
     pub initial_guess: InitialGuess,
     /// Estimate the thrust scale from the sensed acceleration.
     pub estimate_thrust: bool,
@@ -279,8 +283,11 @@ impl Default for ActuatorConfig {
 }
 
 /// A thrust-vector actuator fault on one axis (paper eq. 30, design-math 6.7).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+///
+/// Read from a table with `kind` (default `"none"`) and the keys of that kind only: `"loe"`
+/// takes `kc` (required), the others no key.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
 pub enum ActuatorFault {
     /// No fault.
     None,
@@ -310,8 +317,10 @@ pub struct PerturbationConfig {
     #[serde(rename = "kT_start_s")]
     pub k_t_start_s: f64,
     /// Fault of the alpha actuator.
+    #[serde(deserialize_with = "alpha_fault")]
     pub alpha_fault: ActuatorFault,
     /// Fault of the beta actuator.
+    #[serde(deserialize_with = "beta_fault")]
     pub beta_fault: ActuatorFault,
     /// Time the actuator faults start, s.
     pub fault_start_s: f64,
@@ -367,7 +376,8 @@ pub struct Scenario {
     pub name: String,
     /// Vehicle.
     pub vehicle: Vehicle,
-    /// Initial state (Table 3).
+    /// Initial state (Table 3); each key left out takes its Table 3 value.
+    #[serde(deserialize_with = "initial_state")]
     pub initial: StateDeg,
     /// Target.
     pub target: TargetConfig,
@@ -388,15 +398,7 @@ impl Default for Scenario {
         Scenario {
             name: "nominal".to_string(),
             vehicle: Vehicle::default(),
-            initial: StateDeg {
-                h_m: 118_640.0,
-                lon_deg: -0.00043,
-                lat_deg: 2.044,
-                v_mps: 5418.45,
-                gamma_deg: 9.4767,
-                chi_deg: -0.036473,
-                m_kg: 17_428.82,
-            },
+            initial: NOMINAL_INITIAL,
             target: TargetConfig::default(),
             guidance: GuidanceConfig::default(),
             qp: QpConfig::default(),
@@ -405,6 +407,242 @@ impl Default for Scenario {
             perturbation: PerturbationConfig::default(),
         }
     }
+}
+
+/// The paper's Table 3 initial state: the default of `[initial]`, key by key.
+const NOMINAL_INITIAL: StateDeg = StateDeg {
+    h_m: 118_640.0,
+    lon_deg: -0.00043,
+    lat_deg: 2.044,
+    v_mps: 5418.45,
+    gamma_deg: 9.4767,
+    chi_deg: -0.036473,
+    m_kg: 17_428.82,
+};
+
+/// The paper's Table 3 terminal state: the default of `[target.reference_state]` and of an
+/// explicit `[target.target]`, key by key.
+const NOMINAL_TARGET: StateDeg = StateDeg {
+    h_m: 144_000.0,
+    lon_deg: 1.9858,
+    lat_deg: 2.0379,
+    v_mps: 6733.0,
+    gamma_deg: 3.3968,
+    chi_deg: -0.107,
+    m_kg: 10_900.0,
+};
+
+/// A state table as written, any key left out ([`StateDeg`] itself needs all seven, as the
+/// messages between the processes must).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialState {
+    h_m: Option<f64>,
+    lon_deg: Option<f64>,
+    lat_deg: Option<f64>,
+    v_mps: Option<f64>,
+    gamma_deg: Option<f64>,
+    chi_deg: Option<f64>,
+    m_kg: Option<f64>,
+}
+
+impl PartialState {
+    /// The state, each key left out taken from `d`.
+    fn or(self, d: StateDeg) -> StateDeg {
+        StateDeg {
+            h_m: self.h_m.unwrap_or(d.h_m),
+            lon_deg: self.lon_deg.unwrap_or(d.lon_deg),
+            lat_deg: self.lat_deg.unwrap_or(d.lat_deg),
+            v_mps: self.v_mps.unwrap_or(d.v_mps),
+            gamma_deg: self.gamma_deg.unwrap_or(d.gamma_deg),
+            chi_deg: self.chi_deg.unwrap_or(d.chi_deg),
+            m_kg: self.m_kg.unwrap_or(d.m_kg),
+        }
+    }
+}
+
+/// Reads `[initial]`, defaults from [`NOMINAL_INITIAL`].
+fn initial_state<'de, D: Deserializer<'de>>(d: D) -> Result<StateDeg, D::Error> {
+    Ok(PartialState::deserialize(d)?.or(NOMINAL_INITIAL))
+}
+
+/// Reads `[target.reference_state]`, defaults from [`NOMINAL_TARGET`].
+fn reference_state<'de, D: Deserializer<'de>>(d: D) -> Result<StateDeg, D::Error> {
+    Ok(PartialState::deserialize(d)?.or(NOMINAL_TARGET))
+}
+
+/// Reads `[target.target]`, defaults from [`NOMINAL_TARGET`].
+fn explicit_target<'de, D: Deserializer<'de>>(d: D) -> Result<Option<StateDeg>, D::Error> {
+    Ok(Option::<PartialState>::deserialize(d)?.map(|p| p.or(NOMINAL_TARGET)))
+}
+
+/// One key of a tagged table: its name, whether the table holds it, and the kind it
+/// belongs to.
+type KindKey = (&'static str, bool, &'static str);
+
+/// Checks that every key the table holds belongs to `kind`, naming the first one that does
+/// not, with the keys `kind` takes and the kind the key belongs to. `prefix` is the table's
+/// dotted path with a trailing `.` (empty when not known); `defaulted`: `kind` was left out.
+fn own_keys(prefix: &str, kind: &str, defaulted: bool, keys: &[KindKey]) -> Result<(), String> {
+    let Some(&(key, _, owner)) = keys.iter().find(|&&(_, set, owner)| set && owner != kind) else {
+        return Ok(());
+    };
+    let own: Vec<&str> = keys.iter().filter(|k| k.2 == kind).map(|k| k.0).collect();
+    let own = if own.is_empty() {
+        "takes no key besides kind".to_string()
+    } else {
+        format!("takes kind, {}", own.join(", "))
+    };
+    let why = if defaulted {
+        ", the default when kind is left out"
+    } else {
+        ""
+    };
+    Err(format!(
+        "{prefix}{key} does not apply to kind \"{kind}\"{why} (kind \"{kind}\" {own}; \
+         {key} belongs to kind \"{owner}\")"
+    ))
+}
+
+/// The message for a key that `kind` needs and the table lacks.
+fn required(prefix: &str, key: &str, kind: &str) -> String {
+    format!("{prefix}{key} is required when kind = \"{kind}\"")
+}
+
+/// The kinds of [`ActuatorFault`], as the file names them.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum FaultKind {
+    None,
+    Loe,
+    Float,
+    LockInPlace,
+    HardOverMax,
+    HardOverMin,
+}
+
+/// An actuator-fault table as written.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFault {
+    kind: Option<FaultKind>,
+    kc: Option<f64>,
+}
+
+impl RawFault {
+    /// The fault, or why not (`prefix` as in [`own_keys`]).
+    fn build(self, prefix: &str) -> Result<ActuatorFault, String> {
+        let kind = self.kind.unwrap_or(FaultKind::None);
+        let name = match kind {
+            FaultKind::None => "none",
+            FaultKind::Loe => "loe",
+            FaultKind::Float => "float",
+            FaultKind::LockInPlace => "lock_in_place",
+            FaultKind::HardOverMax => "hard_over_max",
+            FaultKind::HardOverMin => "hard_over_min",
+        };
+        own_keys(
+            prefix,
+            name,
+            self.kind.is_none(),
+            &[("kc", self.kc.is_some(), "loe")],
+        )?;
+        Ok(match kind {
+            FaultKind::None => ActuatorFault::None,
+            FaultKind::Loe => ActuatorFault::Loe {
+                kc: self.kc.ok_or_else(|| required(prefix, "kc", name))?,
+            },
+            FaultKind::Float => ActuatorFault::Float,
+            FaultKind::LockInPlace => ActuatorFault::LockInPlace,
+            FaultKind::HardOverMax => ActuatorFault::HardOverMax,
+            FaultKind::HardOverMin => ActuatorFault::HardOverMin,
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for ActuatorFault {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        RawFault::deserialize(d)?
+            .build("")
+            .map_err(de::Error::custom)
+    }
+}
+
+/// Reads `[perturbation.alpha_fault]`.
+fn alpha_fault<'de, D: Deserializer<'de>>(d: D) -> Result<ActuatorFault, D::Error> {
+    RawFault::deserialize(d)?
+        .build("perturbation.alpha_fault.")
+        .map_err(de::Error::custom)
+}
+
+/// Reads `[perturbation.beta_fault]`.
+fn beta_fault<'de, D: Deserializer<'de>>(d: D) -> Result<ActuatorFault, D::Error> {
+    RawFault::deserialize(d)?
+        .build("perturbation.beta_fault.")
+        .map_err(de::Error::custom)
+}
+
+/// The kinds of [`InitialGuess`], as the file names them.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum GuessKind {
+    Reference,
+    Constant,
+}
+
+/// An initial-guess table as written.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGuess {
+    kind: Option<GuessKind>,
+    alpha_deg: Option<f64>,
+    beta_deg: Option<f64>,
+    tf_s: Option<f64>,
+}
+
+impl RawGuess {
+    /// The guess, or why not (`prefix` as in [`own_keys`]).
+    fn build(self, prefix: &str) -> Result<InitialGuess, String> {
+        let kind = self.kind.unwrap_or(GuessKind::Reference);
+        let name = match kind {
+            GuessKind::Reference => "reference",
+            GuessKind::Constant => "constant",
+        };
+        own_keys(
+            prefix,
+            name,
+            self.kind.is_none(),
+            &[
+                ("alpha_deg", self.alpha_deg.is_some(), "constant"),
+                ("beta_deg", self.beta_deg.is_some(), "constant"),
+                ("tf_s", self.tf_s.is_some(), "constant"),
+            ],
+        )?;
+        Ok(match kind {
+            GuessKind::Reference => InitialGuess::Reference,
+            // Zero angles are the paper's Table 8 guess; the burn time has no natural value.
+            GuessKind::Constant => InitialGuess::Constant {
+                alpha_deg: self.alpha_deg.unwrap_or(0.0),
+                beta_deg: self.beta_deg.unwrap_or(0.0),
+                tf_s: self.tf_s.ok_or_else(|| required(prefix, "tf_s", name))?,
+            },
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for InitialGuess {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        RawGuess::deserialize(d)?
+            .build("")
+            .map_err(de::Error::custom)
+    }
+}
+
+/// Reads `[guidance.initial_guess]`.
+fn initial_guess<'de, D: Deserializer<'de>>(d: D) -> Result<InitialGuess, D::Error> {
+    RawGuess::deserialize(d)?
+        .build("guidance.initial_guess.")
+        .map_err(de::Error::custom)
 }
 
 /// Why a scenario was rejected.
@@ -1028,8 +1266,8 @@ mod tests {
         }
     }
 
-    /// A full `[header]` state table (a state table needs all seven keys) with the
-    /// initial state's values, `key` set to `value` (or added, if not a state key).
+    /// A full `[header]` state table with the initial state's values, `key` set to `value`
+    /// (or added, if not a state key).
     fn state_table(header: &str, key: &str, value: &str) -> String {
         let d = Scenario::default().initial;
         let mut out = format!("[{header}]\n");
@@ -1091,11 +1329,6 @@ mod tests {
                 "[target]\ncompute_reference = false",
                 "Missing",
                 "target.target",
-            ),
-            (
-                "[target]\ncompute_reference = false\n[target.target]\nh_m = 1.0",
-                "Parse",
-                "lon_deg",
             ),
             (
                 "[guidance]\nprimary = [\"h\", \"alt\"]",
@@ -1284,8 +1517,73 @@ mod tests {
         for &(header, key, value, want, needle) in states {
             all.push((state_table(header, key, value), want, needle));
         }
-        // An incomplete state table names the missing key.
-        all.push(("[initial]\nh_m = 1.0".to_string(), "Parse", "lon_deg"));
+        // A key of another kind than the chosen one, or a key the chosen kind needs, named
+        // by its dotted path (these are parse errors: toml's message carries the line).
+        for (kind, key) in [
+            ("none", "kc"),
+            ("float", "kc"),
+            ("lock_in_place", "kc"),
+            ("hard_over_max", "kc"),
+            ("hard_over_min", "kc"),
+        ] {
+            for axis in ["alpha_fault", "beta_fault"] {
+                all.push((
+                    format!("[perturbation.{axis}]\nkind = \"{kind}\"\n{key} = 0.5"),
+                    "Parse",
+                    if axis == "alpha_fault" {
+                        "perturbation.alpha_fault.kc does not apply"
+                    } else {
+                        "perturbation.beta_fault.kc does not apply"
+                    },
+                ));
+            }
+        }
+        for (key, needle) in [
+            (
+                "alpha_deg",
+                "guidance.initial_guess.alpha_deg does not apply",
+            ),
+            ("beta_deg", "guidance.initial_guess.beta_deg does not apply"),
+            ("tf_s", "guidance.initial_guess.tf_s does not apply"),
+        ] {
+            all.push((
+                format!("[guidance.initial_guess]\nkind = \"reference\"\n{key} = 1.0"),
+                "Parse",
+                needle,
+            ));
+            // With kind left out, the default kind "reference" applies.
+            all.push((
+                format!("[guidance.initial_guess]\n{key} = 1.0"),
+                "Parse",
+                needle,
+            ));
+        }
+        all.push((
+            "[perturbation.alpha_fault]\nkc = 0.5".to_string(),
+            "Parse",
+            "perturbation.alpha_fault.kc does not apply to kind \"none\", the default",
+        ));
+        all.push((
+            "[perturbation.alpha_fault]\nkind = \"loe\"".to_string(),
+            "Parse",
+            "perturbation.alpha_fault.kc is required when kind = \"loe\"",
+        ));
+        all.push((
+            "[guidance.initial_guess]\nkind = \"constant\"\nalpha_deg = 1.0".to_string(),
+            "Parse",
+            "guidance.initial_guess.tf_s is required when kind = \"constant\"",
+        ));
+        all.push((
+            "[perturbation.beta_fault]\nkind = \"loe\"\nkcc = 0.5".to_string(),
+            "Parse",
+            "kcc",
+        ));
+        all.push((
+            "[guidance.initial_guess]\nkind = \"constant\"\ntf_s = 50.0\ngamma_deg = 1.0"
+                .to_string(),
+            "Parse",
+            "gamma_deg",
+        ));
         all
     }
 
@@ -1561,5 +1859,172 @@ kind = "hard_over_min"
         assert_eq!(kind(&e), "Io");
         assert!(e.to_string().contains("missing.toml"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The seven keys of a state table, with a way to read each.
+    const STATE_KEYS: [(&str, fn(&StateDeg) -> f64); 7] = [
+        ("h_m", |s| s.h_m),
+        ("lon_deg", |s| s.lon_deg),
+        ("lat_deg", |s| s.lat_deg),
+        ("v_mps", |s| s.v_mps),
+        ("gamma_deg", |s| s.gamma_deg),
+        ("chi_deg", |s| s.chi_deg),
+        ("m_kg", |s| s.m_kg),
+    ];
+
+    /// Writes each key of a state table alone into `[header]` (with `prefix` before it) and
+    /// checks, through `pick`, that it has the value written and every other key its
+    /// `nominal` value.
+    fn check_partial_state(
+        prefix: &str,
+        header: &str,
+        nominal: StateDeg,
+        pick: fn(&Scenario) -> StateDeg,
+    ) {
+        for (i, (key, _)) in STATE_KEYS.iter().enumerate() {
+            // A value differing from the nominal one and valid for every key.
+            let value = 1.25;
+            let text = format!("{prefix}[{header}]\n{key} = {value}\n");
+            let s = Scenario::from_toml_str(&text).unwrap_or_else(|e| panic!("{text}\n{e}"));
+            let got = pick(&s);
+            for (j, (other, read)) in STATE_KEYS.iter().enumerate() {
+                let want = if i == j { value } else { read(&nominal) };
+                assert_eq!(read(&got), want, "{header}.{other} with only {key} given");
+            }
+        }
+    }
+
+    #[test]
+    fn scenario_state_tables_take_each_left_out_key_from_the_nominal_state() {
+        // The burnout mass must stay below the initial mass, so give a small one.
+        check_partial_state(
+            "[vehicle]\nburnout_mass_kg = 1.0\n",
+            "initial",
+            NOMINAL_INITIAL,
+            |s| s.initial,
+        );
+        check_partial_state("", "target.reference_state", NOMINAL_TARGET, |s| {
+            s.target.reference_state
+        });
+        check_partial_state(
+            "[target]\ncompute_reference = false\n",
+            "target.target",
+            NOMINAL_TARGET,
+            |s| s.target.target.expect("explicit target given"),
+        );
+        // The issue's case: only the altitude.
+        let s = Scenario::from_toml_str("[initial]\nh_m = 120000.0").unwrap();
+        assert_eq!(
+            s.initial,
+            StateDeg {
+                h_m: 120_000.0,
+                ..NOMINAL_INITIAL
+            }
+        );
+        // An empty state table is the nominal state.
+        let s = Scenario::from_toml_str("[initial]\n[target.reference_state]\n").unwrap();
+        assert_eq!(s, Scenario::default());
+        // A value left in is still range-checked.
+        let e = Scenario::from_toml_str("[initial]\nlat_deg = 95.0").unwrap_err();
+        assert_eq!(e.field(), Some("initial.lat_deg"));
+    }
+
+    #[test]
+    fn scenario_tagged_tables_take_their_own_keys_with_defaults() {
+        let guess = |text: &str| {
+            Scenario::from_toml_str(text)
+                .unwrap_or_else(|e| panic!("{text}\n{e}"))
+                .guidance
+                .initial_guess
+        };
+        assert_eq!(
+            guess("[guidance.initial_guess]\nkind = \"constant\"\nalpha_deg = 5.0\ntf_s = 45.0"),
+            InitialGuess::Constant {
+                alpha_deg: 5.0,
+                beta_deg: 0.0,
+                tf_s: 45.0
+            }
+        );
+        assert_eq!(
+            guess("[guidance.initial_guess]\nkind = \"constant\"\nbeta_deg = -2.0\ntf_s = 45.0"),
+            InitialGuess::Constant {
+                alpha_deg: 0.0,
+                beta_deg: -2.0,
+                tf_s: 45.0
+            }
+        );
+        assert_eq!(
+            guess("[guidance.initial_guess]\nkind = \"constant\"\ntf_s = 45.0"),
+            InitialGuess::Constant {
+                alpha_deg: 0.0,
+                beta_deg: 0.0,
+                tf_s: 45.0
+            }
+        );
+        // kind left out: the default kind.
+        assert_eq!(guess("[guidance.initial_guess]\n"), InitialGuess::Reference);
+        let faults = |text: &str| {
+            let p = Scenario::from_toml_str(text)
+                .unwrap_or_else(|e| panic!("{text}\n{e}"))
+                .perturbation;
+            (p.alpha_fault, p.beta_fault)
+        };
+        assert_eq!(
+            faults("[perturbation.alpha_fault]\n[perturbation.beta_fault]\n"),
+            (ActuatorFault::None, ActuatorFault::None)
+        );
+        assert_eq!(
+            faults(
+                "[perturbation.alpha_fault]\nkind = \"loe\"\nkc = 0.5\n\
+                 [perturbation.beta_fault]\nkind = \"lock_in_place\""
+            ),
+            (ActuatorFault::Loe { kc: 0.5 }, ActuatorFault::LockInPlace)
+        );
+    }
+
+    #[test]
+    fn scenario_key_of_another_kind_is_named_with_both_kinds() {
+        let e = Scenario::from_toml_str("[perturbation.alpha_fault]\nkind = \"none\"\nkc = 0.5")
+            .unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains(
+                "perturbation.alpha_fault.kc does not apply to kind \"none\" (kind \"none\" \
+                 takes no key besides kind; kc belongs to kind \"loe\")"
+            ),
+            "{m}"
+        );
+        // toml's position points at the table.
+        assert!(m.contains("line 1"), "{m}");
+        let e = Scenario::from_toml_str(
+            "name = \"x\"\n[guidance.initial_guess]\nkind = \"reference\"\nalpha_deg = 0.0",
+        )
+        .unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains(
+                "guidance.initial_guess.alpha_deg does not apply to kind \"reference\" \
+                 (kind \"reference\" takes no key besides kind; alpha_deg belongs to kind \
+                 \"constant\")"
+            ) && m.contains("line 2"),
+            "{m}"
+        );
+        // The types read on their own (not as a scenario table) name the bare key.
+        let e = toml::from_str::<ActuatorFault>("kind = \"float\"\nkc = 1.0").unwrap_err();
+        assert!(
+            e.message()
+                .starts_with("kc does not apply to kind \"float\""),
+            "{e}"
+        );
+        let e = toml::from_str::<InitialGuess>("kind = \"constant\"").unwrap_err();
+        assert_eq!(e.message(), "tf_s is required when kind = \"constant\"");
+        assert_eq!(
+            toml::from_str::<InitialGuess>("kind = \"constant\"\ntf_s = 1.0").unwrap(),
+            InitialGuess::Constant {
+                alpha_deg: 0.0,
+                beta_deg: 0.0,
+                tf_s: 1.0
+            }
+        );
     }
 }
