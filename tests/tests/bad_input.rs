@@ -37,6 +37,29 @@ const FILES: &[(&str, &str)] = &[
         "[guidance]\nprimary = [\"h\", \"x\"]\n",
     ),
     ("neg-tolerance.toml", "[guidance.tolerances]\nh_m = -1.0\n"),
+    // Keys of another kind than the chosen one, and keys the chosen kind needs.
+    (
+        "kc-none.toml",
+        "[perturbation.alpha_fault]\nkind = \"none\"\nkc = 0.5\n",
+    ),
+    (
+        "kc-float.toml",
+        "[perturbation.beta_fault]\nkind = \"float\"\nkc = 0.5\n",
+    ),
+    ("kc-no-kind.toml", "[perturbation.alpha_fault]\nkc = 0.5\n"),
+    (
+        "alpha-reference.toml",
+        "[guidance.initial_guess]\nkind = \"reference\"\nalpha_deg = 1.0\n",
+    ),
+    ("tf-no-kind.toml", "[guidance.initial_guess]\ntf_s = 45.0\n"),
+    (
+        "loe-no-kc.toml",
+        "[perturbation.beta_fault]\nkind = \"loe\"\n",
+    ),
+    (
+        "constant-no-tf.toml",
+        "[guidance.initial_guess]\nkind = \"constant\"\nalpha_deg = 1.0\n",
+    ),
 ];
 
 /// One bad input: the binary, its arguments (`{out}`: a fresh output folder that does not
@@ -158,6 +181,30 @@ const CASES: &[Case] = &[
     ),
     case(
         "cosim",
+        &["run", "--out", "{out}", "--scenario", "{dir}/kc-none.toml"],
+        &[
+            "perturbation.alpha_fault.kc",
+            "does not apply to kind \"none\"",
+            "\"loe\"",
+        ],
+    ),
+    case(
+        "cosim",
+        &[
+            "run",
+            "--out",
+            "{out}",
+            "--scenario",
+            "{dir}/alpha-reference.toml",
+        ],
+        &[
+            "guidance.initial_guess.alpha_deg",
+            "does not apply to kind \"reference\"",
+            "\"constant\"",
+        ],
+    ),
+    case(
+        "cosim",
         &["run", "--out", "{dir}/a-file/sub"],
         &["--out", "Not a directory"],
     ),
@@ -229,6 +276,27 @@ const CASES: &[Case] = &[
         run!["--scenario", "{dir}/rate-neg.toml"],
         &["rate_hz = -5", "u32"],
     ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/kc-float.toml"],
+        &[
+            "perturbation.beta_fault.kc",
+            "does not apply to kind \"float\"",
+        ],
+    ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/kc-no-kind.toml"],
+        &[
+            "perturbation.alpha_fault.kc",
+            "does not apply to kind \"none\", the default",
+        ],
+    ),
+    case(
+        "plant",
+        run!["--scenario", "{dir}/loe-no-kc.toml"],
+        &["perturbation.beta_fault.kc", "required when kind = \"loe\""],
+    ),
     // guidance
     case(
         "guidance",
@@ -288,6 +356,33 @@ const CASES: &[Case] = &[
     ),
     case(
         "guidance",
+        run!["--scenario", "{dir}/tf-no-kind.toml"],
+        &[
+            "guidance.initial_guess.tf_s",
+            "does not apply to kind \"reference\", the default",
+        ],
+    ),
+    case(
+        "guidance",
+        run!["--scenario", "{dir}/constant-no-tf.toml"],
+        &[
+            "guidance.initial_guess.tf_s",
+            "required when kind = \"constant\"",
+        ],
+    ),
+    case(
+        "guidance",
+        &[
+            "reference",
+            "--scenario",
+            "{dir}/alpha-reference.toml",
+            "--out",
+            "{out}",
+        ],
+        &["guidance.initial_guess.alpha_deg", "does not apply"],
+    ),
+    case(
+        "guidance",
         &[
             "reference",
             "--scenario",
@@ -344,6 +439,11 @@ const CASES: &[Case] = &[
         "monitor",
         run!["--scenario", "{dir}/neg-tolerance.toml"],
         &["guidance.tolerances.h_m", "> 0"],
+    ),
+    case(
+        "monitor",
+        run!["--scenario", "{dir}/kc-none.toml"],
+        &["perturbation.alpha_fault.kc", "does not apply"],
     ),
     case(
         "monitor",
@@ -431,6 +531,40 @@ fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
         CASES.len(),
         failures.join("\n")
     );
+}
+
+/// A scenario that gives only `[initial] h_m` loads (the other state keys take their nominal
+/// values): `guidance reference`, the cheapest real path that reads a scenario, exits 0 and
+/// computes from the altitude given, while the same file with the nominal altitude gives the
+/// nominal output byte for byte.
+#[test]
+fn a_state_table_with_one_key_loads_and_keeps_the_other_keys_nominal() {
+    let s = Scratch::new("partial");
+    let reference = |name: &str, body: &str| {
+        let file = s.scenario(name, body);
+        let o = Command::new(bin("guidance"))
+            .args(["reference", "--scenario", p(&file)])
+            .current_dir(&s.dir)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(0), "{name}: {stderr}");
+        assert!(stderr.is_empty(), "{name}: {stderr}");
+        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(stdout.contains("Nominal reference"), "{name}: {stdout}");
+        stdout
+    };
+    let nominal = reference("empty", "");
+    let same = reference("h-nominal", "[initial]\nh_m = 118640.0\n");
+    let higher = reference("h-only", "[initial]\nh_m = 118700.0\n");
+    let target = reference(
+        "target-h-only",
+        "[target.reference_state]\nh_m = 144000.0\n",
+    );
+    assert_eq!(same, nominal);
+    assert_eq!(target, nominal);
+    assert_ne!(higher, nominal, "the altitude given was not used");
 }
 
 /// The names in a folder, sorted.
