@@ -1861,8 +1861,11 @@ kind = "hard_over_min"
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// Reads one key of a state.
+    type Read = fn(&StateDeg) -> f64;
+
     /// The seven keys of a state table, with a way to read each.
-    const STATE_KEYS: [(&str, fn(&StateDeg) -> f64); 7] = [
+    const STATE_KEYS: [(&str, Read); 7] = [
         ("h_m", |s| s.h_m),
         ("lon_deg", |s| s.lon_deg),
         ("lat_deg", |s| s.lat_deg),
