@@ -5,7 +5,7 @@
 
 use nalgebra::Vector3;
 use shared_types::dynamics::sensed_acceleration;
-use shared_types::scenario::{Scenario, SolveMode};
+use shared_types::scenario::{ClockMode, Scenario, SolveMode};
 use shared_types::state::Control;
 
 use crate::driver::mission;
@@ -21,7 +21,9 @@ pub fn thrust_loss_case(n: usize, mode: SolveMode) -> Result<(Pmpc, Measurement)
     s.guidance.nodes = n;
     s.guidance.mode = mode;
     let m = mission(&s)?;
-    let settings = PmpcSettings::from_scenario(&s);
+    // Real time: the benchmarked cycle is the one a real-time guidance runs (its 50 ms QP
+    // limit is far above a cycle's compute).
+    let settings = PmpcSettings::from_scenario(&s, ClockMode::Realtime);
     let pmpc = Pmpc::new(settings, m.target, m.reference.profile.clone())?;
     let model = pmpc.model();
     // The state at 5 s on the reference (nominal thrust up to then).

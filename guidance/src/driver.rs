@@ -7,7 +7,7 @@ use shared_types::messages::{
     CycleReport, CycleStatus as MsgStatus, FallbackReason as MsgFallback, GuidanceCommand,
     GuidanceMode, MAX_NODES, StateSample,
 };
-use shared_types::scenario::{InitialGuess, Scenario, SolveMode};
+use shared_types::scenario::{ClockMode, InitialGuess, Scenario, SolveMode};
 use shared_types::state::{Control, State};
 
 use crate::error::GuidanceError;
@@ -63,14 +63,17 @@ pub struct GuidanceDriver {
 }
 
 impl GuidanceDriver {
-    /// A driver for `mode` (unguided replays the reference profile, cut off at its time).
+    /// A driver for `mode` (unguided replays the reference profile, cut off at its time),
+    /// flown under `clock`: in lockstep no wall clock decides anything (the QP has an
+    /// iteration limit only, see [`PmpcSettings::from_scenario`]).
     pub fn new(
         s: &Scenario,
         mission: &Mission,
         mode: GuidanceMode,
+        clock: ClockMode,
         run_id: u64,
     ) -> Result<GuidanceDriver, GuidanceError> {
-        let mut settings = PmpcSettings::from_scenario(s);
+        let mut settings = PmpcSettings::from_scenario(s, clock);
         if let GuidanceMode::Qp = mode {
             settings.mode = SolveMode::Qp;
         } else if let GuidanceMode::Linear = mode {

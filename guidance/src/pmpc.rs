@@ -507,7 +507,8 @@ impl Pmpc {
                     rate_max_rps: s.bounds.rate_max_rps,
                     dtf_max_s: s.qp_dtf_max_s.min(s.max_dtf_s),
                     slack_weight: s.qp_slack_weight,
-                    time_limit_s: s.qp_time_limit_s,
+                    // Infinite in lockstep: no wall clock is read for a decision there.
+                    time_limit_s: s.qp_time_limit_s.unwrap_or(f64::INFINITY),
                     max_iter: s.qp_max_iter,
                 };
                 self.grid
@@ -904,14 +905,14 @@ fn fallback_reason(e: &GuidanceError) -> FallbackReason {
 mod tests {
     use super::*;
     use crate::driver::mission;
-    use shared_types::scenario::Scenario;
+    use shared_types::scenario::{ClockMode, Scenario};
 
     /// A guidance on the built-in scenario and its first measurement (state at t = 0 with the
     /// nominal thrust's sensed acceleration).
     fn start() -> (Pmpc, Measurement) {
         let s = Scenario::default();
         let m = mission(&s).unwrap();
-        let settings = PmpcSettings::from_scenario(&s);
+        let settings = PmpcSettings::from_scenario(&s, ClockMode::Lockstep);
         let thrust_accel = s.vehicle.thrust_n / s.initial.to_state()[MASS];
         let pmpc = Pmpc::new(settings, m.target, m.reference.profile.clone()).unwrap();
         let meas = Measurement {
@@ -965,5 +966,45 @@ mod tests {
         m.u_flown = flown;
         g.estimate(&m);
         assert_eq!(g.kc_est(), k);
+    }
+
+    /// The clock is an input of the settings: a QP time limit of 1 ns, which always runs out
+    /// (Clarabel's clock includes its setup), falls the real-time cycle back with reason
+    /// `TimeLimit`, while the lockstep settings of the same scenario have no wall-clock limit
+    /// and the same cycle's QP solves and corrects.
+    #[test]
+    fn a_lockstep_qp_has_an_iteration_limit_only() {
+        let (g, m) = crate::bench_case::thrust_loss_case(10, SolveMode::Qp).unwrap();
+        let mut s = Scenario::default();
+        s.guidance.mode = SolveMode::Qp;
+        s.qp.time_limit_s = 1e-9;
+        let cycle = |clock| {
+            let settings = PmpcSettings::from_scenario(&s, clock);
+            assert_eq!(settings.mode, SolveMode::Qp);
+            let mut p = Pmpc::new(settings, *g.target(), g.profile().clone()).unwrap();
+            p.cycle(&m).unwrap()
+        };
+        assert_eq!(
+            PmpcSettings::from_scenario(&s, ClockMode::Realtime).qp_time_limit_s,
+            Some(1e-9)
+        );
+        assert_eq!(
+            PmpcSettings::from_scenario(&s, ClockMode::Lockstep).qp_time_limit_s,
+            None
+        );
+        let rt = cycle(ClockMode::Realtime);
+        assert_eq!(
+            rt.status,
+            CycleStatus::Fallback(FallbackReason::TimeLimit),
+            "real time: {rt:?}"
+        );
+        assert_eq!(rt.corrections, 0, "real time: {rt:?}");
+        let ls = cycle(ClockMode::Lockstep);
+        assert_eq!(ls.status, CycleStatus::Corrected, "lockstep: {ls:?}");
+        assert!(ls.qp_iterations > 0, "lockstep: {ls:?}");
+        assert!(
+            ls.miss_after[0].abs() < ls.miss_before[0].abs(),
+            "lockstep: {ls:?}"
+        );
     }
 }

@@ -71,7 +71,7 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         serde_json::to_string_pretty(&ref_json).context("guidance: serialising the reference")?,
     )
     .context("guidance: writing reference.json")?;
-    let mut driver = GuidanceDriver::new(s, &m, opt.mode, run_hash)
+    let mut driver = GuidanceDriver::new(s, &m, opt.mode, r.clock, run_hash)
         .context("guidance: setting up the guidance law")?;
     // commands.csv is opened at the first state: a guidance that joins a flight already under
     // way (a restarted one, first state after tick 0) appends to its predecessor's file.

@@ -80,6 +80,8 @@ pub struct QpBounds {
     pub slack_weight: f64,
     /// Clarabel time limit, s; may be infinite. It includes Clarabel's setup in a call that
     /// sets up a solver; a reused solver's covers its solve (see [`QpWorkspace::solve`]).
+    /// Infinite (Clarabel's default, the lockstep setting) means that no wall clock decides
+    /// anything in the solve: only `max_iter` bounds it.
     pub time_limit_s: f64,
     /// Clarabel iteration limit, >= 1.
     pub max_iter: u32,
@@ -434,7 +436,9 @@ impl QpWorkspace {
     /// secondary term is on, free final time, end rows) is the same.
     ///
     /// `bounds.time_limit_s` counts Clarabel's setup only in a call that sets up the solver;
-    /// a reused solver's limit covers its solve.
+    /// a reused solver's limit covers its solve. An infinite limit reads no clock here (and
+    /// Clarabel's own check, `solve_time > time_limit`, never holds), so the result does not
+    /// depend on how fast the machine runs.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -449,7 +453,9 @@ impl QpWorkspace {
         bounds: &QpBounds,
         ends: Option<&QpEnds>,
     ) -> Result<QpOutcome, GuidanceError> {
-        let started = Instant::now();
+        // The clock is read only for a finite limit: with an infinite one (lockstep) the
+        // retry below must not depend on the time the first attempt took.
+        let started = bounds.time_limit_s.is_finite().then(Instant::now);
         validate(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds)?;
         let n = u.len();
         let ends = ends.filter(|e| e.w_start.len() == n && e.w_end.len() == n);
@@ -478,7 +484,10 @@ impl QpWorkspace {
             // 1e5 times smaller at rho_s = 1e8) that can end InsufficientProgress where a
             // fresh setup solves. So a failed reuse is retried once on a fresh setup, inside
             // what is left of the time limit.
-            let left = bounds.time_limit_s - started.elapsed().as_secs_f64();
+            let left = match started {
+                Some(t) => bounds.time_limit_s - t.elapsed().as_secs_f64(),
+                None => f64::INFINITY,
+            };
             if left > 0.0 {
                 let retry = QpLimits {
                     time_limit_s: left,

@@ -1,6 +1,6 @@
 //! Guidance settings, built and validated once from a scenario, then passed down as plain values.
 
-use shared_types::scenario::{Effort, InitialGuess, Scenario, SolveMode};
+use shared_types::scenario::{ClockMode, Effort, InitialGuess, Scenario, SolveMode};
 use shared_types::state::Condition;
 use shared_types::vehicle::Vehicle;
 
@@ -66,8 +66,10 @@ pub struct PmpcSettings {
     pub qp_dtf_max_s: f64,
     /// QP: slack weight.
     pub qp_slack_weight: f64,
-    /// QP: time limit, s.
-    pub qp_time_limit_s: f64,
+    /// QP: wall-clock limit of one solve, s, in real time; `None` in lockstep, where only
+    /// `qp_max_iter` bounds a solve. A lockstep result must not depend on how loaded the
+    /// machine is, and a wall-clock limit lets it (the same QP trips it or not).
+    pub qp_time_limit_s: Option<f64>,
     /// QP: iteration limit.
     pub qp_max_iter: u32,
 }
@@ -77,8 +79,10 @@ fn indices(c: &[Condition]) -> Vec<usize> {
 }
 
 impl PmpcSettings {
-    /// Settings of a validated scenario.
-    pub fn from_scenario(s: &Scenario) -> PmpcSettings {
+    /// Settings of a validated scenario, flown under `clock`: real time takes the scenario's
+    /// `qp.time_limit_s`, lockstep no wall-clock limit at all (see
+    /// [`PmpcSettings::qp_time_limit_s`]).
+    pub fn from_scenario(s: &Scenario, clock: ClockMode) -> PmpcSettings {
         let g = &s.guidance;
         let t = &g.tolerances;
         let a = &s.actuator;
@@ -116,7 +120,10 @@ impl PmpcSettings {
             },
             qp_dtf_max_s: s.qp.dtf_max_s,
             qp_slack_weight: s.qp.slack_weight,
-            qp_time_limit_s: s.qp.time_limit_s,
+            qp_time_limit_s: match clock {
+                ClockMode::Realtime => Some(s.qp.time_limit_s),
+                ClockMode::Lockstep => None,
+            },
             qp_max_iter: s.qp.max_iter,
         }
     }

@@ -9,7 +9,7 @@ use guidance::driver::{GuidanceDriver, Mission};
 use plant::model::PlantModel;
 use plant::schedule::Schedule;
 use shared_types::messages::{GuidanceMode, StateSample};
-use shared_types::scenario::Scenario;
+use shared_types::scenario::{ClockMode, Scenario};
 use shared_types::state::{State, TerminalErrors};
 
 /// The result of one IPC-free flight.
@@ -42,7 +42,8 @@ pub fn fly_without_ipc(
     mission: &Mission,
     mode: GuidanceMode,
 ) -> anyhow::Result<Flight> {
-    let mut driver = GuidanceDriver::new(s, mission, mode, 1)?;
+    // Lockstep, as this loop is: no wall clock may change its result.
+    let mut driver = GuidanceDriver::new(s, mission, mode, ClockMode::Lockstep, 1)?;
     let mut plant = PlantModel::new(s, shared_types::state::Control::zeros());
     let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
     let mut sample = StateSample::zeroed();

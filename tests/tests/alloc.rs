@@ -33,7 +33,7 @@ use plant::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, trajectory_row};
 use plant::schedule::Schedule;
 use shared_types::interp::NodeProfile;
 use shared_types::messages::{GuidanceMode, StateSample};
-use shared_types::scenario::Scenario;
+use shared_types::scenario::{ClockMode, Scenario};
 use shared_types::state::Control;
 
 // ---------------------------------------------------------------------------------------------
@@ -244,7 +244,7 @@ fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
     let mut s = Scenario::default();
     s.perturbation.k_t = k_t;
     let m = mission(&s).expect("reference");
-    let mut driver = GuidanceDriver::new(&s, &m, mode, 1).expect("driver");
+    let mut driver = GuidanceDriver::new(&s, &m, mode, ClockMode::Lockstep, 1).expect("driver");
     let mut plant = PlantModel::new(&s, Control::zeros());
     let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
     let mut sample = StateSample::zeroed();
