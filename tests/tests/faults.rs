@@ -821,7 +821,10 @@ fn solver_faults_fall_back_with_their_reason_and_the_flight_goes_on() {
     let _slot = lockstep_slot();
     let mut s = Scratch::new("solver");
     // (tag, mode, scenario keys, reason code, reason name)
-    let cases: [(&str, &'static str, &str, i64, &str); 4] = [
+    // No QP time-limit case: these flights are lockstep, where the QP has an iteration limit
+    // only (the time-limit fallback is real time's; guidance unit test
+    // `a_lockstep_qp_has_an_iteration_limit_only`, and tests/lockstep_load.rs for a flight).
+    let cases: [(&str, &'static str, &str, i64, &str); 3] = [
         // Six primary conditions on two nodes: 5 unknowns for 6 conditions, a singular
         // condensed system.
         (
@@ -837,13 +840,6 @@ fn solver_faults_fall_back_with_their_reason_and_the_flight_goes_on() {
             "[guidance]\nmode = \"qp\"\n[qp]\nmax_iter = 1\n",
             2,
             "solver_status",
-        ),
-        (
-            "qp-time-limit",
-            "qp",
-            "[guidance]\nmode = \"qp\"\n[qp]\ntime_limit_s = 1e-9\n",
-            3,
-            "time_limit",
         ),
         // Actuator bounds of +-10 deg: the reference profile saturates, the linear step moves
         // clamped nodes and the nonlinear check finds the miss no smaller.
