@@ -233,7 +233,8 @@ pub struct QpConfig {
     pub dtf_max_s: f64,
     /// Weight `rho_s` of the terminal slack (scaled units).
     pub slack_weight: f64,
-    /// Clarabel time limit per solve, s.
+    /// Clarabel time limit per solve, s. Real time only; lockstep: iteration limit only
+    /// (the guidance settings take the clock, see `guidance::settings::PmpcSettings`).
     pub time_limit_s: f64,
     /// Clarabel iteration limit.
     pub max_iter: u32,
