@@ -301,12 +301,16 @@ fn monitor_killed_in_lockstep_leaves_the_plant_files_identical() {
             done.show()
         );
         check_plant_files(&b.out, true, &what);
-        for f in ["trajectory.csv", "ticks.csv", "plant.json", "commands.csv"] {
+        for f in ["trajectory.csv", "ticks.csv", "plant.json"] {
             assert!(
                 read(&a.out.join(f)) == read(&b.out.join(f)),
                 "{what}: {f} differs from the unkilled run's"
             );
         }
+        assert!(
+            deterministic_commands(&a.out) == deterministic_commands(&b.out),
+            "{what}: commands.csv (but its compute times) differs from the unkilled run's"
+        );
         let gj = read_json(&b.out.join("guidance.json"));
         assert_eq!(gj["complete"], Value::Bool(true), "{what}: {gj:#}");
     }
@@ -410,7 +414,8 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
             "{what}: not exited within 1 s"
         );
         let took = sent.elapsed();
-        let done = f.proc.wait(Duration::from_secs(30));
+        // A stopped peer leaves the plant flying to its cut-off.
+        let done = f.proc.wait(REALTIME_LIMIT);
         assert_eq!(
             done.status.code(),
             Some(c.cosim_status),
@@ -443,6 +448,25 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
         );
         eprintln!("{what}: processes gone {took:?} after the signal");
     }
+}
+
+/// `commands.csv` without its wall-clock columns (the compute split).
+fn deterministic_commands(out: &Path) -> Vec<Vec<String>> {
+    let csv = Csv::load(&out.join("commands.csv"));
+    let timing: Vec<usize> = ["predict_ns", "linearize_ns", "solve_ns"]
+        .iter()
+        .map(|c| csv.col(c))
+        .collect();
+    std::iter::once(&csv.header)
+        .chain(&csv.rows)
+        .map(|r| {
+            r.iter()
+                .enumerate()
+                .filter(|(i, _)| !timing.contains(i))
+                .map(|(_, v)| v.clone())
+                .collect()
+        })
+        .collect()
 }
 
 fn is_zombie(pid: u32) -> bool {
