@@ -413,8 +413,23 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
             wait_until(Duration::from_secs(1), || victims.iter().all(|&p| gone(p))),
             "{what}: not exited within 1 s"
         );
-        let took = sent.elapsed();
-        // A stopped peer leaves the plant flying to its cut-off.
+        eprintln!(
+            "{what}: processes gone {:?} after the signal",
+            sent.elapsed()
+        );
+    }
+    // A stopped peer leaves the plant flying to its cut-off: the files are checked once all
+    // flights are over.
+    for (c, f) in &mut flights {
+        let what = format!(
+            "{} to {}",
+            if c.sig == libc::SIGINT {
+                "SIGINT"
+            } else {
+                "SIGTERM"
+            },
+            c.victim
+        );
         let done = f.proc.wait(REALTIME_LIMIT);
         assert_eq!(
             done.status.code(),
@@ -446,7 +461,6 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
             Value::Bool(expect_complete),
             "{what}: {summary:#}"
         );
-        eprintln!("{what}: processes gone {took:?} after the signal");
     }
 }
 
