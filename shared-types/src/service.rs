@@ -16,25 +16,41 @@
 //!
 //! The config is built from [`Config::default()`], not from [`Config::global_config()`], so
 //! no `iceoryx2.toml` in the working directory, the user's or the system's config directory
-//! can make two processes of a run disagree.
+//! can make two processes of a run disagree. Its root directory is the user's own
+//! ([`iceoryx2_root`]: `/tmp/iceoryx2-<uid>/`, or `$PMPC_ICEORYX2_ROOT`), so two local users
+//! never share (or block each other's) iceoryx2 folders. Shared memory names do not depend
+//! on the root: a run id that another user's run has is refused
+//! ([`ServiceError::RunIdOfAnotherUser`]), and sweeps and cleanups touch this user's files
+//! only.
+//!
+//! One process per node name and run: [`make_node`] refuses a second live `plant`,
+//! `guidance` or `monitor` of a run ([`ServiceError::NodeNameTaken`]); a dead one (killed
+//! process) does not block its restart.
+//!
+//! # iceoryx2's log
+//!
+//! [`run_config`] sets iceoryx2's log level to errors once per process
+//! ([`quiet_iceoryx2_log`]; `IOX2_LOG_LEVEL=warn|info|debug|trace` asks for more): iceoryx2
+//! logs a crashed peer's expected cleanup as warnings carrying kilobytes of `Debug` output.
 //!
 //! # Where iceoryx2 keeps the files of a run (Linux, iceoryx2 0.10)
 //!
-//! With the default root path `/tmp/iceoryx2/` and the run prefix `P = pmpc_<run id>_`
+//! With the root `R` ([`iceoryx2_root`], `/tmp/iceoryx2-<uid>/` by default) and the run
+//! prefix `P = pmpc_<run id>_`
 //! (`<h>` is a 40-hex-digit hash iceoryx2 inserts into every POSIX shared memory name):
 //!
 //! | what | file |
 //! |---|---|
-//! | service static config | `/tmp/iceoryx2/services/P<service hash>.service` |
+//! | service static config | `R/services/P<service hash>.service` |
 //! | service dynamic config (shm) | `/dev/shm/P<h>_<service id>.dynamic` |
 //! | publisher data segment (shm) | `/dev/shm/P<h>_<port id>.data` |
 //! | publisher → subscriber connection (shm) | `/dev/shm/P<h>_<pub id>_<sub id>.connection` |
-//! | listener (unix datagram socket, shm state) | `/tmp/iceoryx2/P<listener id>.event`, `/dev/shm/P<h>_<listener id>.event_mgmt` |
-//! | node monitor (file lock) | `/tmp/iceoryx2/nodes/P<node id>.node_monitor{,_context,_owner_lock}` |
-//! | node details, port and service tags | `/tmp/iceoryx2/nodes/<node id>/Pnode.details`, `P<port id>.port_tag`, `P<hash>.service_tag` |
+//! | listener (unix datagram socket, shm state) | `R/P<listener id>.event`, `/dev/shm/P<h>_<listener id>.event_mgmt` |
+//! | node monitor (file lock) | `R/nodes/P<node id>.node_monitor{,_context,_owner_lock}` |
+//! | node details, port and service tags | `R/nodes/<node id>/Pnode.details`, `P<port id>.port_tag`, `P<hash>.service_tag` |
 //! | node-id counter (persistent shm) | `/dev/shm/P<h>_node.<iceoryx2 version>.global_mgmt` |
 //!
-//! The directories `/tmp/iceoryx2/`, `services/` and `nodes/` are shared by all runs and stay.
+//! The directories `R`, `services/` and `nodes/` are shared by all runs of the user and stay.
 //! The per-node directory `nodes/<node id>/` carries no prefix; iceoryx2 removes it with the
 //! node. Everything else is removed when the last node of the run is dropped, or by the
 //! dead-node cleanup after a crash, except the node-id counter: a *persistent* segment that
@@ -45,14 +61,17 @@
 //! Limits: node names at most 128 bytes, service names at most 255 bytes, file names and
 //! paths at most 255 bytes. The prefix is at most 38 bytes and the longest generated file
 //! name (a connection) at most about 170 bytes, so every run id passing [`validate_run_id`]
-//! fits.
+//! fits. A listener's socket path `R/P<listener id>.event` must fit a unix socket address
+//! ([`SOCKET_PATH_MAX`] = 107 bytes; a listener id is up to 39 digits): with a 38-byte prefix
+//! the root may have 24 bytes, which `/tmp/iceoryx2-<uid>/` has for every uid below 10^9;
+//! [`check_root_setting`] refuses a longer root (or run id) with the numbers.
 //!
 //! # Dead runs
 //!
 //! A run whose processes were all killed (SIGKILL, power loss of a container, ...) leaves its
 //! files behind, and nobody of that run is left to remove them. [`make_node`] therefore first
 //! calls [`sweep_dead_runs`]: every file of [`SHM_DIR`] and of the iceoryx2 root that carries
-//! some run's prefix `pmpc_<run id>_` is grouped by run; a run with no live node whose newest
+//! some run's prefix `pmpc_<run id>_` and belongs to this user is grouped by run; a run with no live node whose newest
 //! file is at least [`SWEEP_MIN_AGE`] old is removed with [`cleanup_run`]. The age guard keeps
 //! the sweep away from a run whose first process is just being created (its node is not
 //! listed yet) and from the fresh leftovers a test inspects right after a crash. One process
@@ -395,6 +414,39 @@ pub enum ServiceError {
         /// What is wrong with it.
         problem: String,
     },
+    /// A live node of the same name already belongs to the run: a second plant, guidance or
+    /// monitor of one run would interleave its messages with the first one's.
+    #[error(
+        "--run-id: run {run} already has a live {name} (pid {}); stop it or pick another run id",
+        pid_list(pids)
+    )]
+    NodeNameTaken {
+        /// The run id.
+        run: String,
+        /// The node name.
+        name: String,
+        /// The process ids of the live nodes of that name (empty if iceoryx2 could not tell).
+        pids: Vec<u32>,
+    },
+    /// Another user has files of a run with this id in [`SHM_DIR`]: the shared memory names
+    /// of a run do not depend on the iceoryx2 root, so the two runs would collide.
+    #[error(
+        "--run-id: run {run} is in use by another user (uid {uid} owns its files in {SHM_DIR}); pick another run id"
+    )]
+    RunIdOfAnotherUser {
+        /// The run id.
+        run: String,
+        /// The owner of the foreign files.
+        uid: u32,
+    },
+    /// The iceoryx2 root (from [`ROOT_ENV`] or the default) cannot be used for this run.
+    #[error("{ROOT_ENV}: iceoryx2 root {path:?}: {problem}")]
+    InvalidRoot {
+        /// The root as given.
+        path: String,
+        /// What is wrong with it.
+        problem: String,
+    },
     /// A leftover file of the run could not be removed.
     #[error("run {run}: cannot remove leftover {path}")]
     RemoveFile {
@@ -406,6 +458,29 @@ pub enum ServiceError {
         #[source]
         source: io::Error,
     },
+}
+
+impl ServiceError {
+    /// Whether this is a refusal to start caused by the user's input (run id, environment),
+    /// not a fault: the binaries report it as bad input (one line, exit status 2).
+    pub fn is_start_refusal(&self) -> bool {
+        matches!(
+            self,
+            ServiceError::NodeNameTaken { .. }
+                | ServiceError::RunIdOfAnotherUser { .. }
+                | ServiceError::InvalidRoot { .. }
+        )
+    }
+}
+
+fn pid_list(pids: &[u32]) -> String {
+    if pids.is_empty() {
+        return "unknown".to_owned();
+    }
+    pids.iter()
+        .map(u32::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -502,10 +577,138 @@ pub fn validate_run_id(s: &str) -> Result<RunId, ServiceError> {
 // Config, nodes, cleanup
 // ---------------------------------------------------------------------------------------------
 
-/// The iceoryx2 config of a run: [`Config::default()`] with the global prefix
-/// [`RunId::prefix`].
+/// Environment variable that overrides the iceoryx2 root directory (see [`iceoryx2_root`]).
+pub const ROOT_ENV: &str = "PMPC_ICEORYX2_ROOT";
+
+/// iceoryx2's own environment variable for its log level; the project's default is
+/// [`LogLevel::Error`] (see [`quiet_iceoryx2_log`]).
+pub const LOG_LEVEL_ENV: &str = "IOX2_LOG_LEVEL";
+
+/// Longest path of a listener's unix datagram socket (`<root>/<prefix><listener id>.event`):
+/// `sun_path` holds 108 bytes on Linux, one of them the terminating NUL.
+pub const SOCKET_PATH_MAX: usize = 107;
+
+/// Bytes of a listener's socket path after the run prefix: a listener id (a `u128` in
+/// decimal, at most 39 digits) and `.event`.
+const SOCKET_NAME_TAIL: usize = 39 + ".event".len();
+
+/// The effective user id of this process.
+fn euid() -> u32 {
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    unsafe { libc::geteuid() }
+}
+
+/// The iceoryx2 root directory of this user's runs, with a trailing `/`: the value of
+/// [`ROOT_ENV`] (`PMPC_ICEORYX2_ROOT`) if it is set and not empty, else
+/// `/tmp/iceoryx2-<effective uid>/`. It holds `services/`, `nodes/` and the event sockets.
+///
+/// Per user because iceoryx2 creates its root owner-only: with one fixed root (iceoryx2's
+/// default `/tmp/iceoryx2/`) the first user's root keeps every other user from creating
+/// nodes (`NodeCreationFailure::InternalError`). Not under `$XDG_RUNTIME_DIR`: the three
+/// processes of a run must compute the same root, and the effective uid is the same for all
+/// of them whereas `XDG_RUNTIME_DIR` differs or is missing between a login shell, `sudo`,
+/// cron and service managers (which would split one run in two); it is also removed at
+/// logout and longer, and the event socket paths are limited to [`SOCKET_PATH_MAX`] bytes.
+///
+/// Every function of this module that touches the root goes through this one, and so do the
+/// tests. A malformed override is reported by [`make_node`] ([`ServiceError::InvalidRoot`]).
+pub fn iceoryx2_root() -> PathBuf {
+    let given = std::env::var(ROOT_ENV).unwrap_or_default();
+    let mut root = if given.is_empty() {
+        format!("/tmp/iceoryx2-{}/", euid())
+    } else {
+        given
+    };
+    if !root.ends_with('/') {
+        root.push('/');
+    }
+    PathBuf::from(root)
+}
+
+/// Checks that [`iceoryx2_root`] can hold the files of run `run`: an absolute path that
+/// iceoryx2 accepts, short enough for the run's event socket paths ([`SOCKET_PATH_MAX`]).
+pub fn check_root_setting(run: &RunId) -> Result<(), ServiceError> {
+    let root = iceoryx2_root();
+    let shown = root.to_string_lossy().into_owned();
+    let fail = |problem: String| {
+        Err(ServiceError::InvalidRoot {
+            path: shown.clone(),
+            problem,
+        })
+    };
+    if !root.is_absolute() {
+        return fail("not an absolute path".to_owned());
+    }
+    let Some(text) = root.to_str() else {
+        return fail("not valid UTF-8".to_owned());
+    };
+    if Path::new(text.as_bytes()).is_err() {
+        return fail("not a path iceoryx2 accepts (too long or a forbidden character)".to_owned());
+    }
+    let longest = text.len() + run.prefix().len() + SOCKET_NAME_TAIL;
+    if longest > SOCKET_PATH_MAX {
+        let most = SOCKET_PATH_MAX.saturating_sub(run.prefix().len() + SOCKET_NAME_TAIL);
+        return fail(format!(
+            "{} bytes long; with run id {run} ({} characters) its event socket paths would reach {longest} bytes, more than the {SOCKET_PATH_MAX} a unix socket allows: use a root of at most {most} bytes or a shorter run id",
+            text.len(),
+            run.as_str().len()
+        ));
+    }
+    Ok(())
+}
+
+/// The iceoryx2 log level of the project's processes: [`LOG_LEVEL_ENV`] (`IOX2_LOG_LEVEL`:
+/// trace, debug, info, warn, error or fatal, any case) if set to one of those, else
+/// [`LogLevel::Error`].
+///
+/// Why not iceoryx2's default (info): iceoryx2 logs expected events of a crashed peer as
+/// warnings (e.g. "Detected dead node ... Trying to cleanup stale resources" when a killed
+/// guidance's ports are found), with the `Debug` form of the object concerned as the origin
+/// (5-6 KB of service config per line), and "No config file was loaded" when a dead node's
+/// cleanup falls back to iceoryx2's global config. The project reports every failure itself
+/// through [`ServiceError`]; iceoryx2's errors ("this should never happen", corrupted
+/// system) are still shown.
+pub fn project_log_level() -> LogLevel {
+    static LEVEL: std::sync::OnceLock<LogLevel> = std::sync::OnceLock::new();
+    *LEVEL.get_or_init(|| {
+        match std::env::var(LOG_LEVEL_ENV)
+            .unwrap_or_default()
+            .to_ascii_lowercase()
+            .as_str()
+        {
+            "trace" => LogLevel::Trace,
+            "debug" => LogLevel::Debug,
+            "info" => LogLevel::Info,
+            "warn" => LogLevel::Warn,
+            "fatal" => LogLevel::Fatal,
+            // Unset, "error", or a value iceoryx2 would not know either.
+            _ => LogLevel::Error,
+        }
+    })
+}
+
+/// Sets iceoryx2's log level to [`project_log_level`], once per process. Called by
+/// [`run_config`], through which every node, node list and cleanup of the project goes, so
+/// every process gets it before iceoryx2 can log anything.
+pub fn quiet_iceoryx2_log() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| set_log_level(project_log_level()));
+}
+
+/// The iceoryx2 config of a run: [`Config::default()`] with the root [`iceoryx2_root`] and
+/// the global prefix [`RunId::prefix`]. Also sets iceoryx2's log level
+/// ([`quiet_iceoryx2_log`]).
 pub fn run_config(run: &RunId) -> Config {
+    quiet_iceoryx2_log();
     let mut config = Config::default();
+    // A root iceoryx2 refuses keeps iceoryx2's default here; `make_node` refuses to start
+    // with it (`check_root_setting`), so no run ever uses the fallback.
+    if let Some(root) = iceoryx2_root()
+        .to_str()
+        .and_then(|r| Path::new(r.as_bytes()).ok())
+    {
+        config.global.set_root_path(&root);
+    }
     // A validated run id gives a prefix of at most 38 bytes of [a-z0-9_-]: always a valid
     // file name.
     config.global.prefix = FileName::new(run.prefix().as_bytes())
@@ -568,11 +771,23 @@ fn clean_dead_nodes(run: &RunId, config: &Config) -> Result<CleanupReport, Servi
 
 /// Creates the node `name` of run `run`.
 ///
-/// First refuses an unsafe iceoryx2 root ([`check_root_dir`]), sweeps the dead runs of other
-/// ids ([`sweep_dead_runs`], at most [`SWEEP_BUDGET`]), removes the stale resources of dead
-/// nodes of this run (a crashed predecessor's publisher would otherwise occupy one of the
-/// [`qos::MAX_PUBLISHERS`] slots), silently on success; then creates the node with
-/// [`run_config`] and makes the run's node-id counter owner-only (see the module docs).
+/// First refuses a bad or unsafe iceoryx2 root ([`check_root_setting`], [`check_root_dir`])
+/// and a run id another user's run has ([`ServiceError::RunIdOfAnotherUser`]), sweeps the
+/// dead runs of other ids ([`sweep_dead_runs`], at most [`SWEEP_BUDGET`]), removes the stale
+/// resources of dead nodes of this run (a crashed predecessor's publisher would otherwise
+/// occupy one of the [`qos::MAX_PUBLISHERS`] slots; a killed process's node never blocks its
+/// restart), silently on success; then refuses a second live node of the same name
+/// ([`ServiceError::NodeNameTaken`]), creates the node with [`run_config`] and makes the
+/// run's node-id counter owner-only (see the module docs).
+///
+/// Two processes creating the same name at the same instant: both may pass the first check
+/// before either node exists, so each looks again once its own node exists and gives way if
+/// another live node of the name is listed. The one whose second look comes first either
+/// sees the other (both give way: nothing runs twice, both exit with the error) or does not,
+/// and then the other's node was not created yet, so the other's second look, which comes
+/// after its creation, sees the first one's node and gives way. So at most one survives; if
+/// both give way, start one again. Not covered: a node whose details iceoryx2 cannot read
+/// (another user's, or corrupted), which the list does not name.
 pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceError> {
     let config = run_config(run);
     let node_name = NodeName::new(name).map_err(|source| ServiceError::InvalidNodeName {
@@ -580,10 +795,13 @@ pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceE
         name: name.to_owned(),
         source,
     })?;
+    check_root_setting(run)?;
     check_root_dir(&config)?;
+    check_run_owner(run)?;
     // Leftovers of other runs whose processes all died: nobody else would remove them.
     sweep_dead_runs(Some(run), SWEEP_MIN_AGE, SWEEP_BUDGET);
     clean_dead_nodes(run, &config)?;
+    refuse_live_namesake(run, &config, name, None)?;
     let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config)
@@ -593,8 +811,70 @@ pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceE
             name: name.to_owned(),
             source,
         })?;
+    // On refusal the node is dropped here, which removes it again.
+    refuse_live_namesake(run, &config, name, Some(&node))?;
     restrict_node_counter(run);
     Ok(node)
+}
+
+/// Refuses when the run has a live node named `name` other than `mine` (see [`make_node`]
+/// for the race the second call, with `mine`, settles).
+fn refuse_live_namesake(
+    run: &RunId,
+    config: &Config,
+    name: &str,
+    mine: Option<&Node<ipc::Service>>,
+) -> Result<(), ServiceError> {
+    if !ice_path_to_std(&config.global.node_dir()).exists() {
+        return Ok(());
+    }
+    let mut blocking = Vec::new();
+    let listed = Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Alive(v) = &state
+            && v.details().as_ref().is_some_and(|d| d.name().as_str() == name)
+            && mine.is_none_or(|n| n.id() != v.id())
+        {
+            blocking.push(v.id().pid::<ipc::Service>().ok().map(|p| p.value() as u32));
+        }
+        CallbackProgression::Continue
+    });
+    // An unreadable node list is not a reason to refuse: creating the node reports the
+    // real problem.
+    if listed.is_err() || blocking.is_empty() {
+        return Ok(());
+    }
+    Err(ServiceError::NodeNameTaken {
+        run: run.to_string(),
+        name: name.to_owned(),
+        pids: blocking.into_iter().flatten().collect(),
+    })
+}
+
+/// Whether `path` is owned by the effective user (false if it cannot be inspected).
+fn owned_by_me(path: &StdPath) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::symlink_metadata(path).is_ok_and(|m| m.uid() == euid())
+}
+
+/// Refuses a run id for which another user has files in [`SHM_DIR`]: shared memory names
+/// carry the run prefix but not the iceoryx2 root, so two users' runs of one id would open
+/// each other's segments (and fail on their owner-only modes).
+fn check_run_owner(run: &RunId) -> Result<(), ServiceError> {
+    use std::os::unix::fs::MetadataExt;
+    let mut files = Vec::new();
+    collect_prefixed(StdPath::new(SHM_DIR), &run.prefix(), 0, &mut files);
+    let me = euid();
+    for f in files {
+        if let Ok(m) = std::fs::symlink_metadata(&f)
+            && m.uid() != me
+        {
+            return Err(ServiceError::RunIdOfAnotherUser {
+                run: run.to_string(),
+                uid: m.uid(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Makes the run's node-id counter segment (`*.global_mgmt`, which iceoryx2 creates
@@ -603,8 +883,7 @@ fn restrict_node_counter(run: &RunId) {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     let mut files = Vec::new();
     collect_prefixed(StdPath::new(SHM_DIR), &run.prefix(), 0, &mut files);
-    // SAFETY: geteuid has no preconditions and cannot fail.
-    let me = unsafe { libc::geteuid() };
+    let me = euid();
     for f in files {
         if !f.to_string_lossy().ends_with(".global_mgmt") {
             continue;
@@ -618,13 +897,7 @@ fn restrict_node_counter(run: &RunId) {
     }
 }
 
-/// The iceoryx2 root directory every run uses (`/tmp/iceoryx2/` with iceoryx2 0.10's
-/// defaults): it holds `services/`, `nodes/` and the event sockets.
-pub fn iceoryx2_root() -> PathBuf {
-    ice_path_to_std(Config::default().global.root_path())
-}
-
-/// Checks that the iceoryx2 root directory of `config` (`/tmp/iceoryx2/` by default), if it
+/// Checks that the iceoryx2 root directory of `config` ([`iceoryx2_root`]), if it
 /// exists, is a directory owned by the current user or root that neither the group nor others
 /// may write to. A missing root is fine: iceoryx2 creates it owner-only.
 pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
@@ -640,8 +913,7 @@ pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
             });
         }
     };
-    // SAFETY: geteuid has no preconditions and cannot fail.
-    let me = unsafe { libc::geteuid() };
+    let me = euid();
     let problem = if !m.is_dir() {
         Some("it is not a directory (a symbolic link or a file)".to_owned())
     } else if m.uid() != me && m.uid() != 0 {
@@ -712,15 +984,18 @@ pub struct SweepReport {
     pub runs_postponed: usize,
 }
 
-/// The run ids of every file carrying a `pmpc_<run id>_` prefix in [`SHM_DIR`] and the
-/// iceoryx2 root (3 levels deep), with the newest modification time of each run's files.
+/// The run ids of every file of this user carrying a `pmpc_<run id>_` prefix in [`SHM_DIR`]
+/// and the iceoryx2 root (3 levels deep), with the newest modification time of each run's
+/// files.
 fn runs_on_disk() -> std::collections::BTreeMap<String, std::time::SystemTime> {
-    let root = ice_path_to_std(Config::default().global.root_path());
+    let root = iceoryx2_root();
     let mut files = Vec::new();
     collect_prefixed(StdPath::new(SHM_DIR), PREFIX_BASE, 0, &mut files);
     collect_prefixed(&root, PREFIX_BASE, 3, &mut files);
     let mut runs = std::collections::BTreeMap::new();
-    for f in files {
+    // Other users' runs are theirs to sweep: their nodes are not in this user's root, so
+    // they would all look dead (and root could remove them).
+    for f in files.into_iter().filter(|f| owned_by_me(f)) {
         let Some(name) = f.file_name().map(|n| n.to_string_lossy().into_owned()) else {
             continue;
         };
@@ -796,20 +1071,21 @@ pub fn sweep_dead_runs(except: Option<&RunId>, min_age: Duration, budget: Durati
     )
 }
 
-/// Restores iceoryx2's default log level (`IOX2_LOG_LEVEL`, else info: nothing in the
-/// project sets another) on drop.
+/// Lowers iceoryx2's log level to errors while alive (also when `IOX2_LOG_LEVEL` asks for
+/// more); restores the project's level ([`project_log_level`]) on drop.
 struct QuietLog;
 
 impl QuietLog {
     fn error_only() -> QuietLog {
-        set_log_level(LogLevel::Error);
+        quiet_iceoryx2_log();
+        set_log_level(project_log_level().max(LogLevel::Error));
         QuietLog
     }
 }
 
 impl Drop for QuietLog {
     fn drop(&mut self) {
-        set_log_level_from_env_or_default();
+        set_log_level(project_log_level());
     }
 }
 
@@ -821,7 +1097,7 @@ fn sweep_runs_where(
 ) -> SweepReport {
     let started = std::time::Instant::now();
     let mut report = SweepReport::default();
-    let root = ice_path_to_std(Config::default().global.root_path());
+    let root = iceoryx2_root();
     let _lock = if root.is_dir() {
         match DirLock::try_lock(&root) {
             Some(l) => Some(l),
@@ -952,7 +1228,9 @@ pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, ServiceError> {
         return Ok(report);
     }
     let node_dir = ice_path_to_std(&config.global.node_dir());
-    for path in run_resource_paths(run) {
+    // Only this user's files: another user's files of the same id (refused by `make_node`,
+    // but possible in a race) are not this run's.
+    for path in run_resource_paths(run).into_iter().filter(|p| owned_by_me(p)) {
         match std::fs::remove_file(&path) {
             Ok(()) => report.removed_files += 1,
             Err(e) if e.kind() == io::ErrorKind::NotFound => {}
@@ -995,7 +1273,7 @@ fn collect_prefixed(dir: &StdPath, prefix: &str, depth: usize, out: &mut Vec<Pat
 }
 
 /// All files that belong to run `run`: entries of [`SHM_DIR`] and of the iceoryx2 root
-/// directory (`/tmp/iceoryx2/`, searched 3 levels deep) whose name starts with
+/// directory ([`iceoryx2_root`], searched 3 levels deep) whose name starts with
 /// [`RunId::prefix`]. Sorted. Empty when the run left nothing behind.
 pub fn run_resource_paths(run: &RunId) -> Vec<PathBuf> {
     let prefix = run.prefix();
@@ -1565,6 +1843,188 @@ mod tests {
         }
         cleanup_run(&run).unwrap();
         assert!(check_root_dir(&run_config(&run)).is_ok());
+    }
+
+    #[test]
+    fn a_second_live_node_of_a_name_is_refused_a_dead_one_is_not() {
+        let run = unique_run("twice");
+        {
+            let first = make_node(&run, "plant").unwrap();
+            let err = make_node(&run, "plant").unwrap_err();
+            assert!(err.is_start_refusal(), "{err:?}");
+            let msg = err.to_string();
+            assert!(
+                msg.starts_with("--run-id: run ")
+                    && msg.contains(run.as_str())
+                    && msg.contains("already has a live plant")
+                    && msg.contains(&format!("pid {}", std::process::id())),
+                "{msg}"
+            );
+            // Other names of the run are not affected.
+            let _g = make_node(&run, "guidance").unwrap();
+            drop(first);
+            // Gone: the name is free again.
+            let _again = make_node(&run, "plant").unwrap();
+        }
+        // A killed guidance (dead node) does not block its restart.
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "service::tests::crash_child", "--nocapture"])
+            .env(CRASH_ENV, run.as_str())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let config = run_config(&run);
+        assert_eq!(liveness_of(&config, ["guidance"]), Some([Liveness::Dead]));
+        {
+            let _restarted = make_node(&run, "guidance").unwrap();
+            assert_eq!(liveness_of(&config, ["guidance"]), Some([Liveness::Alive]));
+        }
+        cleanup_run(&run).unwrap();
+        assert!(run_resource_paths(&run).is_empty());
+    }
+
+    #[test]
+    fn two_nodes_of_a_name_created_at_once_never_both_survive() {
+        let run = unique_run("race");
+        let mut survived = [0usize; 3];
+        for _ in 0..20 {
+            let barrier = std::sync::Barrier::new(2);
+            let (a, b) = std::thread::scope(|s| {
+                let go = || {
+                    barrier.wait();
+                    make_node(&run, "guidance")
+                };
+                let a = s.spawn(go);
+                let b = s.spawn(go);
+                (a.join().unwrap(), b.join().unwrap())
+            });
+            for r in [&a, &b] {
+                if let Err(e) = r {
+                    assert!(
+                        matches!(e, ServiceError::NodeNameTaken { .. }),
+                        "unexpected error: {e:?}"
+                    );
+                }
+            }
+            survived[usize::from(a.is_ok()) + usize::from(b.is_ok())] += 1;
+        }
+        println!("survivors 0/1/2: {survived:?}");
+        assert_eq!(survived[2], 0, "both nodes survived: {survived:?}");
+        cleanup_run(&run).unwrap();
+    }
+
+    #[test]
+    fn the_root_is_per_user_and_used_everywhere() {
+        if std::env::var_os(ROOT_ENV).is_some() {
+            println!("skipped: {ROOT_ENV} is set");
+            return;
+        }
+        let root = iceoryx2_root();
+        assert_eq!(
+            root,
+            PathBuf::from(format!("/tmp/iceoryx2-{}/", euid())),
+            "default root"
+        );
+        let run = unique_run("root");
+        assert_eq!(
+            ice_path_to_std(run_config(&run).global.root_path()),
+            root,
+            "run_config's root"
+        );
+        {
+            let _n = make_node(&run, "probe").unwrap();
+            let files = run_resource_paths(&run);
+            assert!(
+                files.iter().any(|f| f.starts_with(&root)),
+                "no file under {}: {files:?}",
+                root.display()
+            );
+            assert!(
+                files
+                    .iter()
+                    .all(|f| f.starts_with(&root) || f.starts_with(SHM_DIR)),
+                "{files:?}"
+            );
+        }
+        cleanup_run(&run).unwrap();
+        // The longest run id fits the default root of every uid below 10^9.
+        let long = validate_run_id(&"x".repeat(RUN_ID_MAX_LEN)).unwrap();
+        assert_eq!(
+            "/tmp/iceoryx2-999999999/".len() + long.prefix().len() + SOCKET_NAME_TAIL,
+            SOCKET_PATH_MAX
+        );
+    }
+
+    const ROOT_CHILD_ENV: &str = "PMPC_SERVICE_TEST_ROOT_RUN";
+
+    /// Helper run in a child process by `root_override`: creates a node under the root given
+    /// in [`ROOT_ENV`] and prints its files, or prints the error.
+    #[test]
+    fn root_child() {
+        let Ok(run) = std::env::var(ROOT_CHILD_ENV) else {
+            return;
+        };
+        let run = validate_run_id(&run).unwrap();
+        match make_node(&run, "probe") {
+            Ok(node) => {
+                for f in run_resource_paths(&run) {
+                    println!("FILE {}", f.display());
+                }
+                drop(node);
+                cleanup_run(&run).unwrap();
+            }
+            Err(e) => println!("ERROR {e} REFUSAL {}", e.is_start_refusal()),
+        }
+    }
+
+    #[test]
+    fn root_override() {
+        let run = unique_run("override");
+        let dir = std::env::temp_dir().join(format!("pmpc-root-{}", std::process::id()));
+        let child = |root: &str| {
+            let out = std::process::Command::new(std::env::current_exe().unwrap())
+                .args(["--exact", "service::tests::root_child", "--nocapture"])
+                .env(ROOT_CHILD_ENV, run.as_str())
+                .env(ROOT_ENV, root)
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{out:?}");
+            String::from_utf8_lossy(&out.stdout).into_owned()
+        };
+        let text = child(dir.to_str().unwrap());
+        let _ = std::fs::remove_dir_all(&dir);
+        let files: Vec<&str> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("FILE "))
+            .collect();
+        assert!(
+            files.iter().any(|f| f.starts_with(dir.to_str().unwrap())),
+            "{text}"
+        );
+        assert!(!files.iter().any(|f| f.contains("/iceoryx2-")), "{text}");
+        // A relative root, and one too long for the event sockets, are refused.
+        let text = child("relative/root");
+        assert!(
+            text.contains("ERROR PMPC_ICEORYX2_ROOT: iceoryx2 root \"relative/root/\": not an absolute path REFUSAL true"),
+            "{text}"
+        );
+        let text = child(&format!("/tmp/{}", "r".repeat(80)));
+        assert!(
+            text.contains("unix socket allows") && text.contains("REFUSAL true"),
+            "{text}"
+        );
+        assert!(run_resource_paths(&run).is_empty());
+    }
+
+    #[test]
+    fn default_log_level_is_error() {
+        if std::env::var_os(LOG_LEVEL_ENV).is_some() {
+            println!("skipped: {LOG_LEVEL_ENV} is set");
+            return;
+        }
+        assert_eq!(project_log_level(), LogLevel::Error);
     }
 
     const CRASH_ENV: &str = "PMPC_SERVICE_TEST_CRASH_RUN";
