@@ -831,7 +831,9 @@ fn refuse_live_namesake(
     let mut blocking = Vec::new();
     let listed = Node::<ipc::Service>::list(config, |state| {
         if let NodeState::Alive(v) = &state
-            && v.details().as_ref().is_some_and(|d| d.name().as_str() == name)
+            && v.details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == name)
             && mine.is_none_or(|n| n.id() != v.id())
         {
             blocking.push(v.id().pid::<ipc::Service>().ok().map(|p| p.value() as u32));
@@ -1230,7 +1232,10 @@ pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, ServiceError> {
     let node_dir = ice_path_to_std(&config.global.node_dir());
     // Only this user's files: another user's files of the same id (refused by `make_node`,
     // but possible in a race) are not this run's.
-    for path in run_resource_paths(run).into_iter().filter(|p| owned_by_me(p)) {
+    for path in run_resource_paths(run)
+        .into_iter()
+        .filter(|p| owned_by_me(p))
+    {
         match std::fs::remove_file(&path) {
             Ok(()) => report.removed_files += 1,
             Err(e) if e.kind() == io::ErrorKind::NotFound => {}

@@ -10,6 +10,7 @@ use guidance::report::{convergence_table, reference_json};
 use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{Scenario, SolveMode};
+use shared_types::service::ServiceError;
 use shared_types::wait::WakeMode;
 
 /// The guidance process: answers the plant's states with PMPC commands (linear solve or
@@ -144,6 +145,15 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
+            // A second guidance of the run, or a run id or iceoryx2 root that cannot be used:
+            // bad input, one line.
+            if let Some(r) = e
+                .downcast_ref::<ServiceError>()
+                .filter(|r| r.is_start_refusal())
+            {
+                eprintln!("guidance: {r}");
+                return ExitCode::from(2);
+            }
             eprintln!("{e:#}");
             ExitCode::from(3)
         }

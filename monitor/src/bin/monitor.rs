@@ -1,6 +1,7 @@
 //! `monitor`: records one run of the co-simulation and writes its run folder.
 //!
-//! Exit status: 0 the flight reached its last sample; 2 bad flags or an unwritable `--out`;
+//! Exit status: 0 the flight reached its last sample; 2 bad flags, an unwritable `--out`, or
+//! a run that already has a live monitor (or a run id or iceoryx2 root that cannot be used);
 //! 3 the peers went silent for `--timeout-s` or the plant died; 130 stopped by SIGINT/SIGTERM;
 //! 1 any other failure (e.g. iceoryx2 setup).
 
@@ -13,6 +14,7 @@ use monitor::live::{self, LiveConfig};
 use monitor::{RunInfo, Summary, report_text, write_outputs};
 use shared_types::cli::{RunArgs, clock_name, one_line, parse_args};
 use shared_types::scenario::ClockMode;
+use shared_types::service::ServiceError;
 
 /// Observes a run's plant and guidance over iceoryx2 and writes summary.json, hist/*.hgrm
 /// and latency.hlog into --out.
@@ -43,6 +45,15 @@ fn main() -> ExitCode {
     match run(&cli, resolved) {
         Ok(code) => code,
         Err(e) => {
+            // A second monitor of the run, or a run id or iceoryx2 root that cannot be used:
+            // bad input, one line.
+            if let Some(r) = e
+                .downcast_ref::<ServiceError>()
+                .filter(|r| r.is_start_refusal())
+            {
+                eprintln!("monitor: {r}");
+                return ExitCode::from(2);
+            }
             eprintln!("monitor: {e:#}");
             ExitCode::from(1)
         }

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use plant::process::{PlantOptions, TickWait, run_plant};
 use shared_types::cli::{RunArgs, one_line, parse_args};
+use shared_types::service::ServiceError;
 use shared_types::wait::WakeMode;
 
 /// The plant process: flies the vehicle on a fixed tick, applies the guidance's commands
@@ -86,6 +87,15 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
+            // A second plant of the run, or a run id or iceoryx2 root that cannot be used:
+            // bad input, one line.
+            if let Some(r) = e
+                .downcast_ref::<ServiceError>()
+                .filter(|r| r.is_start_refusal())
+            {
+                eprintln!("plant: {r}");
+                return ExitCode::from(2);
+            }
             eprintln!("{e:#}");
             ExitCode::from(3)
         }
