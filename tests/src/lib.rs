@@ -3,6 +3,7 @@
 //! spawn the real binaries.
 
 pub mod bins;
+pub mod logs;
 pub mod scratch;
 
 use guidance::driver::{GuidanceDriver, Mission};

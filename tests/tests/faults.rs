@@ -119,6 +119,9 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
         assert!(plant.status.success(), "{}", plant.show());
         assert_no_panic(&plant);
         assert!(plant.stderr.contains("guidance"), "{}", plant.show());
+        // A guidance dying is when iceoryx2 used to dump its service config into the
+        // plant's log.
+        f.assert_quiet_logs();
         let (pj, traj) = check_plant_files(&f.out);
         let gone_at = uint(&pj, "/guidance_gone_at_tick");
         let misses = uint(&pj, "/deadline_misses");
@@ -224,6 +227,7 @@ fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target()
         assert!(d.status.success(), "{}", d.show());
         assert_no_panic(d);
     }
+    f.assert_quiet_logs();
     let (pj, traj) = check_plant_files(&f.out);
     let misses = uint(&pj, "/deadline_misses");
     let sum = read_json(&f.out.join("summary.json"));
@@ -353,6 +357,7 @@ fn lockstep_plant_waits_again_for_a_restarted_guidance() {
             assert!(d.status.success(), "{tag}: {}", d.show());
             assert_no_panic(d);
         }
+        f.assert_quiet_logs();
         let (pj, traj) = check_plant_files(&f.out);
         let n = uint(&pj, "/ticks");
         let seqs = traj.ints("cmd_seq");
@@ -389,6 +394,117 @@ fn lockstep_plant_waits_again_for_a_restarted_guidance() {
             );
         }
     }
+}
+
+/// Guidance killed while the plant is opening its services (0 to 40 ms after the plant's
+/// spawn, lockstep): the plant meets the dead node in the services it opens, which iceoryx2
+/// logs as a warning whose origin is the `Debug` form of the service builder (5.6 KB on one
+/// line, seen before issue 11's fix). Whatever the plant then does, no process log holds
+/// iceoryx2 output. `IOX2_LOG_LEVEL=warn` brings the output back (and fails this test).
+#[test]
+fn guidance_killed_while_the_plant_starts_leaves_no_iceoryx2_output_in_the_logs() {
+    let _slot = lockstep_slot();
+    let mut s = Scratch::new("earlykill");
+    let sc = kt090(&s);
+    let mut codes = Vec::new();
+    for (i, delay_ms) in [0u64, 2, 5, 10, 20, 40].into_iter().enumerate() {
+        let mut f = Flight::new(&mut s, &format!("ek{i}"), &sc, LOCKSTEP, "linear");
+        // A guidance killed before its first command leaves the plant and the monitor
+        // waiting: short timeouts.
+        f.extra = vec!["--timeout-s".into(), "1".into()];
+        f.start_monitor();
+        f.wait_monitor_ready(Duration::from_secs(20));
+        let g = f.start_guidance(Duration::from_secs(30));
+        f.guidance = Some(g);
+        let mut a = f.common();
+        a.extend(["--start-timeout-s".into(), "1".into()]);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        f.plant = Some(Proc::spawn("plant", "plant", &a, &f.logs));
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        f.guidance.as_mut().unwrap().kill9();
+        let (plant, _, monitor) = f.wait_all(LOCKSTEP_LIMIT);
+        let (plant, monitor) = (plant.unwrap(), monitor.unwrap());
+        for d in [&plant, &monitor] {
+            assert!(d.status.code().is_some(), "killed by a signal: {}", d.show());
+            assert_no_panic(d);
+        }
+        codes.push((delay_ms, plant.status.code(), monitor.status.code()));
+        f.assert_quiet_logs();
+    }
+    println!("(kill delay ms, plant exit, monitor exit): {codes:?}");
+}
+
+/// A second guidance or monitor started by hand with the run id of a live flight, and a
+/// second plant of a run that has a live plant node, are refused at their start: exit
+/// status 2 and one line naming the run, the process and the live one's pid. The flight
+/// then flies undisturbed: no message of the refused processes reached it (no rejected
+/// messages), and no log holds iceoryx2 output. (A restarted guidance after a kill is
+/// accepted: `lockstep_plant_waits_again_for_a_restarted_guidance`.)
+#[test]
+fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
+    let _slot = lockstep_slot();
+    let mut s = Scratch::new("second");
+    let sc = kt090(&s);
+    let mut f = Flight::new(&mut s, "sec", &sc, LOCKSTEP, "linear");
+    f.start_monitor();
+    f.wait_monitor_ready(Duration::from_secs(20));
+    let g = f.start_guidance(Duration::from_secs(30));
+    let first_pid = |name: &str, f: &Flight| match name {
+        "guidance" => g.pid(),
+        _ => f.monitor.as_ref().unwrap().pid(),
+    };
+    let expect_refused = |d: &Done, name: &str, run: &RunId, pid: u32| {
+        assert_eq!(d.status.code(), Some(2), "{}", d.show());
+        assert_eq!(
+            d.stderr.trim_end(),
+            format!(
+                "{name}: --run-id: run {run} already has a live {name} (pid {pid}); stop it or pick another run id"
+            ),
+            "{}",
+            d.show()
+        );
+    };
+    for name in ["guidance", "monitor"] {
+        let mut a = f.common();
+        if name == "monitor" {
+            a.push("--quiet".into());
+        }
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let d = Proc::spawn(&format!("second-{name}"), name, &a, &f.logs).wait(LOCKSTEP_LIMIT);
+        expect_refused(&d, name, &f.run, first_pid(name, &f));
+    }
+    f.guidance = Some(g);
+    f.start_plant();
+    let (plant, guidance, monitor) = f.wait_all(LOCKSTEP_LIMIT);
+    for d in [plant.unwrap(), guidance.unwrap(), monitor.unwrap()] {
+        assert!(d.status.success(), "{}", d.show());
+    }
+    let (pj, _) = check_plant_files(&f.out);
+    assert_eq!(uint(&pj, "/rejected_messages"), 0, "{pj:#}");
+    let sum = read_json(&f.out.join("summary.json"));
+    assert_eq!(sum["complete"], true, "{sum:#}");
+    assert_eq!(uint(&sum, "/counts/rejected_messages"), 0, "{sum:#}");
+    f.assert_quiet_logs();
+    // A second plant: this test process holds the run's live "plant" node.
+    let run = s.run("sec-plant");
+    let out = s.path("sec-plant");
+    let holder = make_node(&run, "plant").unwrap();
+    let a = [
+        "--run-id",
+        run.as_str(),
+        "--out",
+        p(&out),
+        "--scenario",
+        p(&sc),
+        "--clock",
+        LOCKSTEP,
+    ];
+    let logs = s.path("sec-plant-logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    let d = Proc::spawn("second-plant", "plant", &a, &logs).wait(LOCKSTEP_LIMIT);
+    drop(holder);
+    expect_refused(&d, "plant", &run, std::process::id());
+    assert!(!out.join("trajectory.csv").exists());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -462,6 +578,7 @@ fn plant_killed_guidance_and_monitor_notice_within_a_second() {
         );
     }
     assert!(detect < 1_000_000_000, "{sum:#}");
+    f.assert_quiet_logs();
     // What they have, written.
     assert_eq!(sum["complete"], false, "{sum:#}");
     let reason = sum["incomplete_reason"].as_str().unwrap_or_default();
@@ -516,6 +633,8 @@ fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
         assert!(d.status.success(), "{}", d.show());
         assert_no_panic(d);
     }
+    clean.assert_quiet_logs();
+    f.assert_quiet_logs();
     let (pj, _) = check_plant_files(&f.out);
     let (pj0, _) = check_plant_files(&clean.out);
     assert!(!f.out.join("summary.json").exists());
@@ -647,6 +766,8 @@ fn everything_killed_50_times_leaves_nothing_behind() {
     for d in [p.unwrap(), g.unwrap(), m.unwrap()] {
         assert!(d.status.success(), "{}", d.show());
     }
+    // The sweep of 50 killed runs, silent: every log of the 51 runs.
+    tests::logs::assert_no_iceoryx2_noise(&s.dir);
     let left: Vec<PathBuf> = runs.iter().flat_map(run_resource_paths).collect();
     let shm_after = count_entries(Path::new(SHM_DIR), 0);
     let ice_after = count_entries(&root, 3);
@@ -806,6 +927,7 @@ fn fault_flight(
         assert!(d.status.success(), "{tag}: {}", d.show());
         assert_no_panic(&d);
     }
+    f.assert_quiet_logs();
     check_plant_files(&f.out);
     let sum = read_json(&f.out.join("summary.json"));
     assert_eq!(sum["complete"], true, "{tag}: {sum:#}");

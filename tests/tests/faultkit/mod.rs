@@ -152,6 +152,8 @@ pub struct Flight {
     pub plant: Option<Proc>,
     /// Process-log folder.
     pub logs: PathBuf,
+    /// Flags added to [`Flight::common`] (e.g. a short `--timeout-s`).
+    pub extra: Vec<String>,
 }
 
 impl Flight {
@@ -167,6 +169,9 @@ impl Flight {
             "--clock".into(),
             self.clock.into(),
         ]
+        .into_iter()
+        .chain(self.extra.iter().cloned())
+        .collect()
     }
 
     /// A flight not started yet.
@@ -191,6 +196,7 @@ impl Flight {
             guidance: None,
             plant: None,
             logs,
+            extra: Vec::new(),
         }
     }
 
@@ -254,6 +260,14 @@ impl Flight {
         let g = self.start_guidance(Duration::from_secs(30));
         self.guidance = Some(g);
         self.start_plant();
+    }
+
+    /// Asserts that no process log of the flight (`.<process>-<n>.stderr`/`.stdout` in
+    /// [`Flight::logs`]) holds iceoryx2 log output: no warning, no `Debug` dump, no "No
+    /// config file" (issue 11); and that there were logs to check.
+    pub fn assert_quiet_logs(&self) {
+        let n = tests::logs::assert_no_iceoryx2_noise(&self.logs);
+        assert!(n >= 2, "only {n} log files in {}", self.logs.display());
     }
 
     /// Waits for every process still held.
