@@ -901,7 +901,8 @@ fn restrict_node_counter(run: &RunId) {
 
 /// Checks that the iceoryx2 root directory of `config` ([`iceoryx2_root`]), if it
 /// exists, is a directory owned by the current user or root that neither the group nor others
-/// may write to. A missing root is fine: iceoryx2 creates it owner-only.
+/// may write to, and that this user may write to. A missing root is fine: iceoryx2 creates
+/// it owner-only.
 pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
     use std::os::unix::fs::MetadataExt;
     let path = ice_path_to_std(config.global.root_path());
@@ -928,6 +929,12 @@ pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
             "its mode {:o} lets the group or others write to it",
             m.mode() & 0o7777
         ))
+    } else if m.uid() != me && !writable(&path) {
+        // Root's root (e.g. `PMPC_ICEORYX2_ROOT` pointing at a folder of root): iceoryx2
+        // would fail with a bare `NodeCreationFailure::InternalError`.
+        Some(format!(
+            "it belongs to root and you (uid {me}) cannot write to it; unset {ROOT_ENV} or point it at a folder of yours"
+        ))
     } else {
         None
     };
@@ -935,6 +942,16 @@ pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
         None => Ok(()),
         Some(problem) => Err(ServiceError::UnsafeRoot { path, problem }),
     }
+}
+
+/// Whether this process may create files in directory `dir`.
+fn writable(dir: &StdPath) -> bool {
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(c) = std::ffi::CString::new(dir.as_os_str().as_bytes()) else {
+        return false;
+    };
+    // SAFETY: `c` is a valid NUL-terminated path; access only reads it.
+    unsafe { libc::access(c.as_ptr(), libc::W_OK | libc::X_OK) == 0 }
 }
 
 /// How long a dead run's newest file must be untouched before [`sweep_dead_runs`] (as

@@ -38,7 +38,8 @@ pub fn noise_in(line: &str) -> Option<String> {
     // `<counter> [L] ...` (plain) or a colour-coded `[L]` anywhere.
     let rest = line.trim_start_matches(|c: char| c.is_ascii_digit());
     for l in ["[T]", "[D]", "[I]", "[W]", "[E]", "[F]"] {
-        let plain = rest.len() < line.len() && rest.strip_prefix(' ').is_some_and(|r| r.starts_with(l));
+        let plain =
+            rest.len() < line.len() && rest.strip_prefix(' ').is_some_and(|r| r.starts_with(l));
         if plain || line.contains(&format!("m{l}")) {
             return Some(format!("an iceoryx2 log prefix {l}"));
         }
@@ -110,9 +111,17 @@ mod tests {
         // its default level, before the fix), then its message line.
         let dump = "0 [W] BuilderWithServiceType { service_config: StaticConfig { iceoryx2_version: PackageVersion { major: 0, minor: 10, patch: 0 }, service_hash: ServiceHash(RestrictedFileName { value: StaticString<64> { len: 40 } }) } }";
         assert!(noise_in(dump).is_some());
-        assert!(noise_in("| Detected dead node 1000 in service 1cb4. Trying to cleanup stale resources.").is_some());
+        assert!(
+            noise_in(
+                "| Detected dead node 1000 in service 1cb4. Trying to cleanup stale resources."
+            )
+            .is_some()
+        );
         assert!(noise_in("12 [W] Config::global_config()").is_some());
-        assert!(noise_in("| No config file was loaded, a config with default values will be used.").is_some());
+        assert!(
+            noise_in("| No config file was loaded, a config with default values will be used.")
+                .is_some()
+        );
         assert!(noise_in("\x1b[0;90m3 \x1b[0;33m[W] \x1b[0;37morigin").is_some());
         assert!(noise_in(&"x".repeat(MAX_LINE + 1)).is_some());
         for ok in [

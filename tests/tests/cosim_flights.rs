@@ -464,6 +464,9 @@ fn killed_guidance_flight(killed: mpsc::Sender<()>) {
         "{summary:#}"
     );
 
+    // No iceoryx2 output in the three processes' logs, the guidance's death included.
+    tests::logs::assert_no_iceoryx2_noise(&s.dir);
+
     // Point 6: the killed guidance's stale resources and the rest go with cleanup_run.
     let report = cleanup_run(&run).unwrap();
     assert_eq!(report.alive, 0, "{report:?}");
@@ -541,6 +544,7 @@ fn a_failed_run_leaves_nothing_after_cleanup() {
     );
     assert!(done.stderr.contains("guidance"), "{}", done.show());
     assert!(!done.stderr.contains("panicked"), "{}", done.show());
+    tests::logs::assert_no_iceoryx2_noise(&s.dir);
     println!("left before cleanup_run: {:?}", run_resource_paths(&run));
     let report = cleanup_run(&run).unwrap();
     assert_eq!((report.alive, report.failed), (0, 0), "{report:?}");

@@ -425,7 +425,11 @@ fn guidance_killed_while_the_plant_starts_leaves_no_iceoryx2_output_in_the_logs(
         let (plant, _, monitor) = f.wait_all(LOCKSTEP_LIMIT);
         let (plant, monitor) = (plant.unwrap(), monitor.unwrap());
         for d in [&plant, &monitor] {
-            assert!(d.status.code().is_some(), "killed by a signal: {}", d.show());
+            assert!(
+                d.status.code().is_some(),
+                "killed by a signal: {}",
+                d.show()
+            );
             assert_no_panic(d);
         }
         codes.push((delay_ms, plant.status.code(), monitor.status.code()));

@@ -237,7 +237,10 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
     assert_eq!(summary["clock"], "lockstep", "{summary}");
     assert_eq!(summary["mode"], "linear", "{summary}");
 
-    // (c) Nothing of the run stays in /dev/shm or /tmp/iceoryx2.
+    // No iceoryx2 output in plant.log, guidance.log, monitor.log (issue 11).
+    assert_eq!(tests::logs::assert_no_iceoryx2_noise(&out), 3);
+
+    // (c) Nothing of the run stays in /dev/shm or the iceoryx2 root.
     assert_no_leftovers(&run);
 }
 

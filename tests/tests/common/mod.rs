@@ -140,9 +140,12 @@ pub fn cosim_run(s: &Scratch, run: &RunId, out: &Path, extra: &[&str], limit: Du
 }
 
 /// The checks after a successful `cosim run`: status 0, the last stdout line names the run
-/// folder, no iceoryx2 file of the run remains.
+/// folder, the processes' logs (`<out>/<process>.log`) hold no iceoryx2 log output, no
+/// iceoryx2 file of the run remains.
 pub fn check_cosim_success(done: &Done, run: &RunId, out: &Path) {
     assert!(done.status.success(), "{}", done.show());
+    let logs = tests::logs::assert_no_iceoryx2_noise(out);
+    assert!(logs >= 3, "{logs} process logs in {}", out.display());
     assert_eq!(
         done.stdout.lines().last(),
         Some(format!("run {run}: {}", out.display()).as_str()),
