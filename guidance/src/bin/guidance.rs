@@ -10,6 +10,7 @@ use guidance::report::{convergence_table, reference_json};
 use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{Scenario, SolveMode};
+use shared_types::service::ServiceError;
 use shared_types::stop;
 use shared_types::wait::WakeMode;
 
@@ -153,6 +154,14 @@ fn main() -> ExitCode {
                 ExitCode::from(stop::STOPPED_EXIT)
             } else if let Some(nr) = e.downcast_ref::<NoReference>() {
                 eprintln!("guidance: {nr}");
+                ExitCode::from(2)
+            } else if let Some(r) = e
+                .downcast_ref::<ServiceError>()
+                .filter(|r| r.is_start_refusal())
+            {
+                // A second guidance of the run, or a run id or iceoryx2 root that cannot be
+                // used: bad input, one line.
+                eprintln!("guidance: {r}");
                 ExitCode::from(2)
             } else {
                 eprintln!("{e:#}");

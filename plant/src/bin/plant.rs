@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use plant::process::{PlantOptions, TickWait, run_plant};
 use shared_types::cli::{RunArgs, one_line, parse_args};
+use shared_types::service::ServiceError;
 use shared_types::stop;
 use shared_types::wait::WakeMode;
 
@@ -105,15 +106,22 @@ fn main() -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(e) => match e.downcast_ref::<stop::Stopped>() {
-            Some(s) => {
+        Err(e) => {
+            if let Some(s) = e.downcast_ref::<stop::Stopped>() {
                 eprintln!("plant: {s}; wrote the flight so far (plant.json: complete false)");
-                ExitCode::from(stop::STOPPED_EXIT)
+                return ExitCode::from(stop::STOPPED_EXIT);
             }
-            None => {
-                eprintln!("{e:#}");
-                ExitCode::from(3)
+            // A second plant of the run, or a run id or iceoryx2 root that cannot be used:
+            // bad input, one line.
+            if let Some(r) = e
+                .downcast_ref::<ServiceError>()
+                .filter(|r| r.is_start_refusal())
+            {
+                eprintln!("plant: {r}");
+                return ExitCode::from(2);
             }
-        },
+            eprintln!("{e:#}");
+            ExitCode::from(3)
+        }
     }
 }
