@@ -13,7 +13,7 @@
 //! SIGINT/SIGTERM (the running flights are stopped and clean up after themselves).
 //!
 //! The launcher talks to the processes only through their command lines, their exit codes
-//! and the run folder (design 2): it depends on neither the plant nor the guidance crate.
+//! and the run folder (design 2): it depends on none of the plant, guidance and monitor crates.
 
 mod args;
 mod cases;

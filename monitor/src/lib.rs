@@ -9,7 +9,6 @@
 pub mod hist;
 pub mod live;
 pub mod output;
-pub mod plot;
 pub mod recorder;
 pub mod summary;
 

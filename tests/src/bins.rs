@@ -11,8 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-/// Every binary the integration tests spawn, by package.
-const PACKAGES: [&str; 3] = ["plant", "guidance", "monitor"];
+/// The packages of every binary the integration tests spawn; `bench` (latbench, spawned by no
+/// test) is built with them so that `target/<profile>/` holds all the workspace's binaries.
+const PACKAGES: [&str; 5] = ["plant", "guidance", "monitor", "cosim", "bench"];
 
 /// The folder holding the workspace's binaries: the parent of this test executable's `deps`
 /// (`target/<profile>/deps/<test>-<hash>` -> `target/<profile>/`).
@@ -40,8 +41,8 @@ pub fn bin(name: &str) -> PathBuf {
     p
 }
 
-/// `cargo build [--release] -p plant -p guidance -p monitor --bins` into this executable's
-/// target folder.
+/// `cargo build [--release] -p plant -p guidance -p monitor -p cosim -p bench --bins` into this
+/// executable's target folder.
 fn build_all() -> Result<(), String> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let dir = bin_dir();
