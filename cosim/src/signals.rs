@@ -3,38 +3,16 @@
 //! terminate if the launcher dies first.
 
 use std::process::Command;
-use std::sync::atomic::{AtomicI32, Ordering};
 
-/// The last SIGINT/SIGTERM received, 0 if none.
-static RECEIVED: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_signal(sig: libc::c_int) {
-    // Only an atomic store: async-signal-safe.
-    RECEIVED.store(sig, Ordering::SeqCst);
-}
-
-/// Records SIGINT and SIGTERM instead of dying on them.
+/// Records SIGINT and SIGTERM instead of dying on them (the processes' own handler,
+/// [`shared_types::stop`]).
 pub fn install() {
-    let handler = on_signal as extern "C" fn(libc::c_int);
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: a zeroed sigaction is a valid "no flags, empty mask" value; the handler
-        // only stores to an atomic.
-        unsafe {
-            let mut action: libc::sigaction = std::mem::zeroed();
-            action.sa_sigaction = handler as libc::sighandler_t;
-            action.sa_flags = libc::SA_RESTART;
-            libc::sigemptyset(&mut action.sa_mask);
-            libc::sigaction(sig, &action, std::ptr::null_mut());
-        }
-    }
+    shared_types::stop::install();
 }
 
 /// The signal received since [`install`], if any.
 pub fn received() -> Option<i32> {
-    match RECEIVED.load(Ordering::SeqCst) {
-        0 => None,
-        s => Some(s),
-    }
+    shared_types::stop::requested()
 }
 
 /// Sends SIGTERM to process `pid`.

@@ -391,7 +391,10 @@ fn a_peer_that_gives_up_while_the_plant_flies_on_gives_status_4() {
         ],
         &[(
             "COSIM_TEST_MONITOR",
-            "sleep 0.5; echo 'stub monitor: no message for 10 s' >&2; exit 3",
+            // Gives up once the plant flies (its trajectory file appears): mid-flight.
+            "out=$(printf '%s\\n' \"$@\" | sed -n '/^--out$/{n;p;q}'); \
+             while [ ! -f \"$out/trajectory.csv\" ]; do sleep 0.01; done; \
+             echo 'stub monitor: no message for 10 s' >&2; exit 3",
         )],
         Duration::from_secs(60),
         |_| {},

@@ -72,6 +72,12 @@ fn wait_rows(out: &Path, rows: usize, limit: Duration) -> bool {
 /// The plant's records agree with themselves: one trajectory row per tick 0..=ticks, in
 /// order, and `ticks.csv` one row per tick flown. Returns plant.json.
 fn check_plant_files(out: &Path, complete: bool, what: &str) -> Value {
+    // Acceptance 11: no iceoryx2 debug dump or warning in any process log.
+    assert!(
+        tests::logs::assert_no_iceoryx2_noise(out) >= 3,
+        "{what}: fewer than 3 process logs in {}",
+        out.display()
+    );
     let plant = read_json(&out.join("plant.json"));
     assert_eq!(
         plant["complete"],
@@ -151,21 +157,29 @@ fn kill_at_rows(f: &Flight, victim: &str, rows: usize, limit: Duration) -> usize
 /// exit status 4 ("flight complete, a process died").
 fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
     let mut s = Scratch::new(&format!("gk-{clock}"));
-    let flights: Vec<(usize, Flight)> = kill_rows
-        .iter()
-        .map(|&rows| {
-            let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &["--clock", clock]);
-            (rows, f)
-        })
-        .collect();
-    // Kill each when its flight gets there (real-time flights run side by side).
-    let mut flights: Vec<(usize, Flight, usize)> = flights
-        .into_iter()
-        .map(|(rows, f)| {
+    // Real-time flights (a minute each, mostly idle) fly side by side, each killed when it
+    // gets there; a lockstep flight is over in half a second, so each is started and killed
+    // before the next starts.
+    let mut flights: Vec<(usize, Flight, usize)> = Vec::new();
+    if clock == "realtime" {
+        let started: Vec<(usize, Flight)> = kill_rows
+            .iter()
+            .map(|&rows| {
+                let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &["--clock", clock]);
+                (rows, f)
+            })
+            .collect();
+        for (rows, f) in started {
             let at = kill_at_rows(&f, "guidance", rows, limit);
-            (rows, f, at)
-        })
-        .collect();
+            flights.push((rows, f, at));
+        }
+    } else {
+        for &rows in kill_rows {
+            let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &["--clock", clock]);
+            let at = kill_at_rows(&f, "guidance", rows, limit);
+            flights.push((rows, f, at));
+        }
+    }
     for (rows, f, at) in &mut flights {
         let done = f.proc.wait(limit);
         let what = format!("{clock} guidance killed at row {rows} (seen {at})");
@@ -215,11 +229,13 @@ fn guidance_killed_at_five_moments_in_real_time_the_plant_flies_to_cut_off() {
 /// counted in summary.json and cosim.json.
 fn restarted(clock: &str, limit: Duration) {
     let mut s = Scratch::new(&format!("rs-{clock}"));
+    // Lockstep flights are over in half a second: each is killed before the next starts.
     let mut g = start_flight(
         &mut s,
         &format!("rg{clock}"),
         &["--clock", clock, "--restart", "guidance"],
     );
+    kill_at_rows(&g, "guidance", 1200, limit);
     let mut m = start_flight(
         &mut s,
         &format!("rm{clock}"),
@@ -232,7 +248,6 @@ fn restarted(clock: &str, limit: Duration) {
             "guidance",
         ],
     );
-    kill_at_rows(&g, "guidance", 1200, limit);
     kill_at_rows(&m, "monitor", 1200, limit);
     for (f, victim) in [(&mut g, "guidance"), (&mut m, "monitor")] {
         let what = format!("{clock} {victim} killed and restarted");
@@ -663,6 +678,7 @@ fn a_guidance_dead_before_its_first_answer_ends_the_plant_at_once() {
     );
     let plant_json = read_json(&out.join("plant.json"));
     assert_eq!(plant_json["complete"], Value::Bool(false));
+    assert!(tests::logs::assert_no_iceoryx2_noise(&s.dir) >= 2);
 }
 
 fn g_pid(g: &mut Proc) -> u32 {
