@@ -9,7 +9,7 @@ use guidance::correction::{
 use guidance::linearize::{LinearModel, linearize};
 use guidance::pmpc::{Measurement, Pmpc};
 use guidance::predict::{Prediction, predict};
-use guidance::qp::{QpBounds, QpEnds, QpWorkspace, solve_qp_with_ends};
+use guidance::qp::{QpBounds, QpEnds, QpProblem, QpWorkspace};
 use guidance::scaling::Scaling;
 use shared_types::scenario::SolveMode;
 use std::hint::black_box;
@@ -121,7 +121,7 @@ fn bench_qp_ratio(c: &mut Criterion) {
 }
 
 /// Medians (us) of one QP of the cycle's problem with a new Clarabel solver per call
-/// (`solve_qp_with_ends`) and with one reused `QpWorkspace`.
+/// (a new `QpWorkspace` per call) and with one reused `QpWorkspace`.
 fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
     let grid = pmpc.grid().clone();
     // With the thrust the measurement shows (the setup's 10 % loss), as the cycle estimates.
@@ -178,50 +178,24 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let args = (
-        &spec,
-        &ws.g,
-        &w,
-        &z0,
-        &dpsi,
-        &profile.u,
-        &node_t,
-        lin.t_ref_s,
-    );
+    let problem = QpProblem {
+        spec: &spec,
+        g_all: &ws.g,
+        w: &w,
+        z0: &z0,
+        dpsi: &dpsi,
+        u: &profile.u,
+        node_t_s: &node_t,
+        t_ref_s: lin.t_ref_s,
+        bounds: &bounds,
+        ends: Some(&ends),
+    };
     let fresh = time(&mut || {
-        black_box(
-            solve_qp_with_ends(
-                args.0,
-                args.1,
-                args.2,
-                args.3,
-                args.4,
-                args.5,
-                args.6,
-                args.7,
-                &bounds,
-                Some(&ends),
-            )
-            .expect("qp"),
-        );
+        black_box(QpWorkspace::new().solve(&problem).expect("qp"));
     });
     let mut qp = QpWorkspace::new();
     let reused = time(&mut || {
-        black_box(
-            qp.solve(
-                args.0,
-                args.1,
-                args.2,
-                args.3,
-                args.4,
-                args.5,
-                args.6,
-                args.7,
-                &bounds,
-                Some(&ends),
-            )
-            .expect("qp"),
-        );
+        black_box(qp.solve(&problem).expect("qp"));
     });
     (fresh, reused)
 }

@@ -17,7 +17,7 @@ use crate::gauss::LgGrid;
 use crate::linearize::{LinearModel, linearize};
 use crate::predict::{Prediction, PredictionModel, predict};
 use crate::profile::ControlProfile;
-use crate::qp::{QpBounds, QpEnds, QpWorkspace};
+use crate::qp::{QpBounds, QpEnds, QpProblem, QpWorkspace};
 use crate::scaling::Scaling;
 use crate::settings::PmpcSettings;
 
@@ -521,18 +521,18 @@ impl Pmpc {
                     &mut b.qp_primary
                 };
                 let tq = Instant::now();
-                let step = qp.solve(
+                let step = qp.solve(&QpProblem {
                     spec,
-                    &self.ws.g,
-                    &b.w,
-                    &b.z0,
+                    g_all: &self.ws.g,
+                    w: &b.w,
+                    z0: &b.z0,
                     dpsi,
-                    &self.profile.u,
-                    &b.node_t,
-                    self.lin.t_ref_s,
-                    &bounds,
-                    Some(&b.qp_ends),
-                );
+                    u: &self.profile.u,
+                    node_t_s: &b.node_t,
+                    t_ref_s: self.lin.t_ref_s,
+                    bounds: &bounds,
+                    ends: Some(&b.qp_ends),
+                });
                 outcome.timings.qp_ns += ns_since(tq);
                 let step = step?;
                 outcome.qp_iterations += step.iterations;
@@ -889,7 +889,8 @@ fn clip_nodes(p: &mut ControlProfile, s: &PmpcSettings) {
     }
 }
 
-fn fallback_reason(e: &GuidanceError) -> FallbackReason {
+/// The fallback reason a cycle reports for the error that ended its first correction.
+pub(crate) fn fallback_reason(e: &GuidanceError) -> FallbackReason {
     match e {
         GuidanceError::Singular { .. } => FallbackReason::Singular,
         GuidanceError::QpStatus {

@@ -104,20 +104,32 @@ impl Default for QpBounds {
     }
 }
 
-/// The result of one QP correction.
-#[derive(Debug, Clone, PartialEq)]
-pub struct QpStep {
-    /// The step `z = [dU_1, .., dU_N, (dtfs)]`, as [`crate::correction::solve_condensed`].
-    pub z: DVector<f64>,
-    /// The slack of each primary condition (scaled miss the step leaves), in `spec.primary`
-    /// order.
-    pub slack: Vec<f64>,
-    /// Clarabel iterations.
-    pub iterations: u32,
-    /// Clarabel's status (`Solved` or `AlmostSolved`).
-    pub status: String,
-    /// Inequality rows with slack below [`ACTIVE_TOL`].
-    pub active_bounds: usize,
+/// One bounded correction problem (design-math 6.5): the problem of
+/// [`crate::correction::solve_condensed`] (same `spec`, `G`, `W`, `z0`, `dpsi`) with the primary
+/// conditions softened by slacks and the actuator bounds of `bounds` on the new profile
+/// `U + dU`.
+#[derive(Debug, Clone, Copy)]
+pub struct QpProblem<'a> {
+    /// The conditions and cost.
+    pub spec: &'a CorrectionSpec,
+    /// The sensitivity `G` of every condition (`NC` rows, `NU n` or `NU n + 1` columns).
+    pub g_all: &'a DMatrix<f64>,
+    /// The cost weights `W` (diagonal).
+    pub w: &'a DVector<f64>,
+    /// The cost centre `z0`.
+    pub z0: &'a DVector<f64>,
+    /// The scaled misses.
+    pub dpsi: &'a [f64; NC],
+    /// The current profile's node values, rad.
+    pub u: &'a [[f64; 2]],
+    /// The current profile's node times, s.
+    pub node_t_s: &'a [f64],
+    /// The time scale of `dtfs`, s.
+    pub t_ref_s: f64,
+    /// The bounds and solver limits.
+    pub bounds: &'a QpBounds,
+    /// The horizon-end rows, if any (ignored unless their weights have one entry per node).
+    pub ends: Option<&'a QpEnds>,
 }
 
 fn setup_err(msg: impl Into<String>) -> GuidanceError {
@@ -132,34 +144,33 @@ fn check_finite(what: &str, mut it: impl Iterator<Item = f64>) -> Result<(), Gui
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn validate(
-    spec: &CorrectionSpec,
-    g_all: &DMatrix<f64>,
-    w: &DVector<f64>,
-    z0: &DVector<f64>,
-    dpsi: &[f64; NC],
-    u: &[[f64; 2]],
-    node_t_s: &[f64],
-    t_ref_s: f64,
-    bounds: &QpBounds,
-) -> Result<(), GuidanceError> {
-    let n = u.len();
+/// Every input of `p` well-formed: sizes, finite values, weights, then the bounds.
+fn validate(p: &QpProblem) -> Result<(), GuidanceError> {
+    check_shapes(p)?;
+    check_values(p)?;
+    check_bounds(p.bounds)
+}
+
+/// The sizes of the weights, node times and sensitivity agree with the profile, and every
+/// condition index is in range.
+fn check_shapes(p: &QpProblem) -> Result<(), GuidanceError> {
+    let (spec, g_all) = (p.spec, p.g_all);
+    let n = p.u.len();
     if n == 0 {
         return Err(setup_err("no nodes"));
     }
     let nz = spec.nz(n);
-    if w.len() != nz || z0.len() != nz {
+    if p.w.len() != nz || p.z0.len() != nz {
         return Err(setup_err(format!(
             "weights have {} and centre {} entries, expected {nz} for {n} nodes",
-            w.len(),
-            z0.len()
+            p.w.len(),
+            p.z0.len()
         )));
     }
-    if node_t_s.len() != n {
+    if p.node_t_s.len() != n {
         return Err(setup_err(format!(
             "{} node times for {n} nodes",
-            node_t_s.len()
+            p.node_t_s.len()
         )));
     }
     let g_ok = g_all.nrows() == NC
@@ -182,29 +193,41 @@ fn validate(
             "condition index {c} out of range 0..{NC}"
         )));
     }
-    check_finite("sensitivity", g_all.iter().copied())?;
-    check_finite("weights", w.iter().copied())?;
-    check_finite("cost centre", z0.iter().copied())?;
-    check_finite("dpsi", dpsi.iter().copied())?;
-    check_finite("profile", u.iter().flatten().copied())?;
-    check_finite("node times", node_t_s.iter().copied())?;
-    if w.iter().any(|&v| v < 0.0) {
+    Ok(())
+}
+
+/// The problem's data finite, the weights non-negative, the node times increasing and the
+/// time scale positive.
+fn check_values(p: &QpProblem) -> Result<(), GuidanceError> {
+    check_finite("sensitivity", p.g_all.iter().copied())?;
+    check_finite("weights", p.w.iter().copied())?;
+    check_finite("cost centre", p.z0.iter().copied())?;
+    check_finite("dpsi", p.dpsi.iter().copied())?;
+    check_finite("profile", p.u.iter().flatten().copied())?;
+    check_finite("node times", p.node_t_s.iter().copied())?;
+    if p.w.iter().any(|&v| v < 0.0) {
         return Err(setup_err("negative cost weight"));
     }
-    if !(spec.secondary_weight.is_finite() && spec.secondary_weight >= 0.0) {
+    let sw = p.spec.secondary_weight;
+    if !(sw.is_finite() && sw >= 0.0) {
         return Err(setup_err(format!(
-            "secondary weight {} must be finite and >= 0",
-            spec.secondary_weight
+            "secondary weight {sw} must be finite and >= 0"
         )));
     }
-    if node_t_s.windows(2).any(|p| p[1] <= p[0]) {
+    if p.node_t_s.windows(2).any(|t| t[1] <= t[0]) {
         return Err(setup_err("node times not strictly increasing"));
     }
-    if !(t_ref_s.is_finite() && t_ref_s > 0.0) {
+    if !(p.t_ref_s.is_finite() && p.t_ref_s > 0.0) {
         return Err(setup_err(format!(
-            "t_ref {t_ref_s} s must be finite and > 0"
+            "t_ref {} s must be finite and > 0",
+            p.t_ref_s
         )));
     }
+    Ok(())
+}
+
+/// The bounds ordered and finite, the limits positive.
+fn check_bounds(bounds: &QpBounds) -> Result<(), GuidanceError> {
     check_finite(
         "actuator bounds",
         bounds.u_min.iter().chain(&bounds.u_max).copied(),
@@ -240,6 +263,19 @@ fn validate(
     Ok(())
 }
 
+/// A Clarabel status as this module's result: `Solved` and `AlmostSolved` pass, any other
+/// (`MaxIterations`, `MaxTime`, `PrimalInfeasible`, `InsufficientProgress`, ..) is
+/// [`GuidanceError::QpStatus`], with `time_limit` set for `MaxTime`.
+fn check_status(status: SolverStatus) -> Result<(), GuidanceError> {
+    match status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(()),
+        st => Err(GuidanceError::QpStatus {
+            status: format!("{st:?}"),
+            time_limit: st == SolverStatus::MaxTime,
+        }),
+    }
+}
+
 /// The profile's values at the horizon's ends are extrapolations of the node polynomial:
 /// `u(t0) = sum_k w_start[k] U_k`, `u(tf) = sum_k w_end[k] U_k`. With them the QP also bounds
 /// the angles there and the rate between each end and its nearest node, where the node-pair
@@ -256,57 +292,6 @@ pub struct QpEnds {
     pub tf_s: f64,
 }
 
-/// [`solve_qp_with_ends`] without the end rows.
-#[allow(clippy::too_many_arguments)]
-pub fn solve_qp(
-    spec: &CorrectionSpec,
-    g_all: &DMatrix<f64>,
-    w: &DVector<f64>,
-    z0: &DVector<f64>,
-    dpsi: &[f64; NC],
-    u: &[[f64; 2]],
-    node_t_s: &[f64],
-    t_ref_s: f64,
-    bounds: &QpBounds,
-) -> Result<QpStep, GuidanceError> {
-    solve_qp_with_ends(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds, None)
-}
-
-/// The bounded correction step (design-math 6.5): the problem of
-/// [`crate::correction::solve_condensed`] (same `spec`, `G`, `W`, `z0`, `dpsi`) with the primary
-/// conditions softened by slacks and the actuator bounds of `bounds` on the new profile
-/// `U + dU`. `u` is the current profile's node values, `node_t_s` its node times (s),
-/// `t_ref_s` the time scale of `dtfs`.
-///
-/// Sets up a new Clarabel solver for this one call; a caller that solves repeatedly keeps a
-/// [`QpWorkspace`] instead and calls [`QpWorkspace::solve`], which reuses the solver.
-///
-/// Bad inputs give [`GuidanceError::QpSetup`]; a Clarabel status other than `Solved` or
-/// `AlmostSolved` gives [`GuidanceError::QpStatus`] (`time_limit` set for `MaxTime`).
-#[allow(clippy::too_many_arguments)]
-pub fn solve_qp_with_ends(
-    spec: &CorrectionSpec,
-    g_all: &DMatrix<f64>,
-    w: &DVector<f64>,
-    z0: &DVector<f64>,
-    dpsi: &[f64; NC],
-    u: &[[f64; 2]],
-    node_t_s: &[f64],
-    t_ref_s: f64,
-    bounds: &QpBounds,
-    ends: Option<&QpEnds>,
-) -> Result<QpStep, GuidanceError> {
-    let mut ws = QpWorkspace::new();
-    let out = ws.solve(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds, ends)?;
-    Ok(QpStep {
-        z: ws.z,
-        slack: ws.slack,
-        iterations: out.iterations,
-        status: format!("{:?}", out.status),
-        active_bounds: out.active_bounds,
-    })
-}
-
 /// What fixes the sparsity pattern of `P` and `A` and the cones: two calls with the same
 /// pattern differ only in values, so the second can update the first's solver in place.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -321,6 +306,36 @@ struct QpPattern {
     free_tf: bool,
     /// Whether the horizon-end rows are present.
     ends: bool,
+}
+
+/// The first row of each block of `A` (and `b`): primary equalities, node bounds (upper,
+/// lower per unknown), rate bounds (upper, lower per adjacent pair and axis), dtf bounds, end
+/// rows; `m` rows in all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct RowLayout {
+    node: usize,
+    rate: usize,
+    dtf: usize,
+    end: usize,
+    m: usize,
+}
+
+impl RowLayout {
+    fn of(pattern: &QpPattern) -> RowLayout {
+        let (n, np) = (pattern.n, pattern.np);
+        let node = np;
+        let rate = node + 2 * NU * n;
+        let dtf = rate + 2 * NU * (n - 1);
+        let end = dtf + if pattern.free_tf { 2 } else { 0 };
+        let m = end + if pattern.ends { 8 * NU } else { 0 };
+        RowLayout {
+            node,
+            rate,
+            dtf,
+            end,
+            m,
+        }
+    }
 }
 
 /// The solver limits, the only settings that change with the inputs (the rest are constants).
@@ -397,6 +412,21 @@ impl std::fmt::Debug for QpWorkspace {
     }
 }
 
+/// Resets a CSC matrix to `m x n` with no entries, keeping (and growing once to `nnz`) its
+/// buffers.
+fn clear_csc(mat: &mut CscMatrix<f64>, m: usize, n: usize, nnz: usize) {
+    mat.m = m;
+    mat.n = n;
+    mat.colptr.clear();
+    mat.rowval.clear();
+    mat.nzval.clear();
+    // Exact sizes, so that a first fill allocates each buffer once instead of growing it.
+    mat.colptr.reserve(n + 1);
+    mat.rowval.reserve(nnz);
+    mat.nzval.reserve(nnz);
+    mat.colptr.push(0);
+}
+
 impl QpWorkspace {
     /// An empty workspace; the first [`QpWorkspace::solve`] sets up the solver.
     pub fn new() -> Self {
@@ -414,12 +444,13 @@ impl QpWorkspace {
         }
     }
 
-    /// The last solve's step `z = [dU_1, .., dU_N, (dtfs)]` (as [`QpStep::z`]).
+    /// The last solve's step `z = [dU_1, .., dU_N, (dtfs)]`.
     pub fn z(&self) -> &DVector<f64> {
         &self.z
     }
 
-    /// The last solve's slack per primary condition (as [`QpStep::slack`]).
+    /// The last solve's slack per primary condition (the scaled miss the step leaves), in
+    /// `spec.primary` order.
     pub fn slack(&self) -> &[f64] {
         &self.slack
     }
@@ -430,88 +461,95 @@ impl QpWorkspace {
         self.builds
     }
 
-    /// [`solve_qp_with_ends`] into this workspace: the same problem, errors and result, with
-    /// the step in [`QpWorkspace::z`] and [`QpWorkspace::slack`]. The solver of the previous
-    /// call is reused when the pattern (nodes, number of primary conditions, whether the
-    /// secondary term is on, free final time, end rows) is the same.
+    /// The bounded correction step of `p` (design-math 6.5), with the step in
+    /// [`QpWorkspace::z`] and [`QpWorkspace::slack`]. The solver of the previous call is
+    /// reused when the pattern (nodes, number of primary conditions, whether the secondary
+    /// term is on, free final time, end rows) is the same; a fresh workspace sets one up.
     ///
     /// `bounds.time_limit_s` counts Clarabel's setup only in a call that sets up the solver;
     /// a reused solver's limit covers its solve. An infinite limit reads no clock here (and
     /// Clarabel's own check, `solve_time > time_limit`, never holds), so the result does not
     /// depend on how fast the machine runs.
-    #[allow(clippy::too_many_arguments)]
-    pub fn solve(
-        &mut self,
-        spec: &CorrectionSpec,
-        g_all: &DMatrix<f64>,
-        w: &DVector<f64>,
-        z0: &DVector<f64>,
-        dpsi: &[f64; NC],
-        u: &[[f64; 2]],
-        node_t_s: &[f64],
-        t_ref_s: f64,
-        bounds: &QpBounds,
-        ends: Option<&QpEnds>,
-    ) -> Result<QpOutcome, GuidanceError> {
+    ///
+    /// Bad inputs give [`GuidanceError::QpSetup`]; a Clarabel status other than `Solved` or
+    /// `AlmostSolved` gives [`GuidanceError::QpStatus`] (`time_limit` set for `MaxTime`).
+    pub fn solve(&mut self, p: &QpProblem) -> Result<QpOutcome, GuidanceError> {
         // The clock is read only for a finite limit: with an infinite one (lockstep) the
         // retry below must not depend on the time the first attempt took.
-        let started = bounds.time_limit_s.is_finite().then(Instant::now);
-        validate(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds)?;
-        let n = u.len();
-        let ends = ends.filter(|e| e.w_start.len() == n && e.w_end.len() == n);
-        let sigma = spec.secondary_weight;
+        let started = p.bounds.time_limit_s.is_finite().then(Instant::now);
+        validate(p)?;
+        let n = p.u.len();
+        let ends = p
+            .ends
+            .filter(|e| e.w_start.len() == n && e.w_end.len() == n);
+        let p = QpProblem { ends, ..*p };
         let pattern = QpPattern {
             n,
-            np: spec.primary.len(),
-            secondary: !spec.secondary.is_empty() && sigma > 0.0,
-            free_tf: spec.free_tf,
+            np: p.spec.primary.len(),
+            secondary: !p.spec.secondary.is_empty() && p.spec.secondary_weight > 0.0,
+            free_tf: p.spec.free_tf,
             ends: ends.is_some(),
         };
-        let kappa = self.fill(spec, g_all, w, z0, dpsi, u, node_t_s, t_ref_s, bounds, ends);
+        let kappa = self.fill(&p, &pattern);
         let limits = QpLimits {
-            time_limit_s: bounds.time_limit_s,
-            max_iter: bounds.max_iter,
+            time_limit_s: p.bounds.time_limit_s,
+            max_iter: p.bounds.max_iter,
         };
+        let status = self.solve_filled(pattern, limits, started)?;
+        check_status(status)?;
+        self.read_solution(p.spec.nz(n), pattern.np, kappa)
+    }
+
+    /// Solves the filled data: on the previous solver updated in place when `pattern` is its
+    /// pattern, else (or when that fails) on a fresh setup. Returns Clarabel's status.
+    fn solve_filled(
+        &mut self,
+        pattern: QpPattern,
+        limits: QpLimits,
+        started: Option<Instant>,
+    ) -> Result<SolverStatus, GuidanceError> {
         let reused = self.pattern == Some(pattern) && self.update(limits).is_ok();
         if !reused {
             self.build(pattern, limits)?;
         }
-        let mut status = self.run(reused)?;
-        let solved = |st| matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved);
-        if reused && !solved(status) && status != SolverStatus::MaxTime {
-            // The reused solver scales the new data with the equilibration of the problem it
-            // was set up on, and on a problem far from that one (the settings' sweep: misses
-            // 1e5 times smaller at rho_s = 1e8) that can end InsufficientProgress where a
-            // fresh setup solves. So a failed reuse is retried once on a fresh setup, inside
-            // what is left of the time limit.
-            let left = match started {
-                Some(t) => bounds.time_limit_s - t.elapsed().as_secs_f64(),
-                None => f64::INFINITY,
-            };
-            if left > 0.0 {
-                let retry = QpLimits {
-                    time_limit_s: left,
-                    ..limits
-                };
-                self.build(pattern, retry)?;
-                status = self.run(false)?;
-            }
+        let status = self.run(reused)?;
+        let solved = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        if !reused || solved || status == SolverStatus::MaxTime {
+            return Ok(status);
         }
+        // The reused solver scales the new data with the equilibration of the problem it
+        // was set up on, and on a problem far from that one (the settings' sweep: misses
+        // 1e5 times smaller at rho_s = 1e8) that can end InsufficientProgress where a
+        // fresh setup solves. So a failed reuse is retried once on a fresh setup, inside
+        // what is left of the time limit.
+        let left = match started {
+            Some(t) => limits.time_limit_s - t.elapsed().as_secs_f64(),
+            None => f64::INFINITY,
+        };
+        if left <= 0.0 {
+            return Ok(status);
+        }
+        let retry = QpLimits {
+            time_limit_s: left,
+            ..limits
+        };
+        self.build(pattern, retry)?;
+        self.run(false)
+    }
+
+    /// Copies the solved step and slacks (of `nz` and `np` entries, in units of `kappa`) out
+    /// of the solver into [`QpWorkspace::z`] and [`QpWorkspace::slack`].
+    fn read_solution(
+        &mut self,
+        nz: usize,
+        np: usize,
+        kappa: f64,
+    ) -> Result<QpOutcome, GuidanceError> {
         let Some(solver) = self.solver.as_ref() else {
             return Err(setup_err("no Clarabel solver after setup"));
         };
         let sol = &solver.solution;
-        match status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-            st => {
-                return Err(GuidanceError::QpStatus {
-                    status: format!("{st:?}"),
-                    time_limit: st == SolverStatus::MaxTime,
-                });
-            }
-        }
-        let nz = spec.nz(n);
-        if sol.x.len() != nz + pattern.np || sol.s.len() < pattern.np {
+        if sol.x.len() != nz + np || sol.s.len() < np {
             return Err(setup_err("Clarabel solution has the wrong size"));
         }
         if !sol.x.iter().all(|v| v.is_finite()) {
@@ -528,7 +566,7 @@ impl QpWorkspace {
         Ok(QpOutcome {
             iterations: sol.iterations,
             status: sol.status,
-            active_bounds: sol.s[pattern.np..]
+            active_bounds: sol.s[np..]
                 .iter()
                 .filter(|&&s| s * kappa < ACTIVE_TOL)
                 .count(),
@@ -606,46 +644,32 @@ impl QpWorkspace {
     /// sensitivity or an end weight may be exactly 0), so the same pattern gives the same
     /// `colptr` and `rowval` on every call, which the in-place update requires. The buffers
     /// are cleared and refilled, so they allocate only while they grow.
-    #[allow(clippy::too_many_arguments)]
-    fn fill(
-        &mut self,
-        spec: &CorrectionSpec,
-        g_all: &DMatrix<f64>,
-        w: &DVector<f64>,
-        z0: &DVector<f64>,
-        dpsi: &[f64; NC],
-        u: &[[f64; 2]],
-        node_t_s: &[f64],
-        t_ref_s: f64,
-        bounds: &QpBounds,
-        ends: Option<&QpEnds>,
-    ) -> f64 {
-        let n = u.len();
-        let nz = spec.nz(n);
-        let ncol_u = NU * n;
-        let np = spec.primary.len();
+    fn fill(&mut self, p: &QpProblem, pattern: &QpPattern) -> f64 {
+        let rows = RowLayout::of(pattern);
+        self.fill_cost(p, pattern);
+        self.fill_constraints(p, pattern, &rows);
+        self.fill_rhs(p, &rows);
+        self.rescale(p)
+    }
+
+    /// `P` (upper triangle) and `q`: the weighted step and the secondary term on `z`, then
+    /// the slack weight on `s`.
+    fn fill_cost(&mut self, p: &QpProblem, pattern: &QpPattern) {
+        let (spec, g_all, w, z0, dpsi) = (p.spec, p.g_all, p.w, p.z0, p.dpsi);
+        let ncol_u = NU * pattern.n;
+        let nz = spec.nz(pattern.n);
+        let np = pattern.np;
         let nx = nz + np;
         // Column of G for unknown j.
         let gcol = |j: usize| if j < ncol_u { j } else { g_all.ncols() - 1 };
         let sigma = spec.secondary_weight;
-        let secondary = !spec.secondary.is_empty() && sigma > 0.0;
-
-        // P (upper triangle) and q.
-        let p = &mut self.p;
-        p.m = nx;
-        p.n = nx;
-        p.colptr.clear();
-        p.rowval.clear();
-        p.nzval.clear();
-        // Exact sizes, so that a first fill allocates each buffer once instead of growing it.
+        let secondary = pattern.secondary;
+        let pm = &mut self.p;
         let p_nnz = if secondary { nz * (nz + 1) / 2 } else { nz } + np;
-        p.colptr.reserve(nx + 1);
-        p.rowval.reserve(p_nnz);
-        p.nzval.reserve(p_nnz);
+        clear_csc(pm, nx, nx, p_nnz);
         let q = &mut self.q;
         q.clear();
         q.resize(nx, 0.0);
-        p.colptr.push(0);
         for j in 0..nz {
             let gj = gcol(j);
             if secondary {
@@ -660,8 +684,8 @@ impl QpWorkspace {
                     if i == j {
                         v += w[j];
                     }
-                    p.rowval.push(i);
-                    p.nzval.push(v);
+                    pm.rowval.push(i);
+                    pm.nzval.push(v);
                 }
                 q[j] = -w[j] * z0[j]
                     - sigma
@@ -671,42 +695,37 @@ impl QpWorkspace {
                             .map(|&c| g_all[(c, gj)] * dpsi[c])
                             .sum::<f64>();
             } else {
-                p.rowval.push(j);
-                p.nzval.push(w[j]);
+                pm.rowval.push(j);
+                pm.nzval.push(w[j]);
                 q[j] = -w[j] * z0[j];
             }
-            p.colptr.push(p.rowval.len());
+            pm.colptr.push(pm.rowval.len());
         }
         for r in 0..np {
-            p.rowval.push(nz + r);
-            p.nzval.push(bounds.slack_weight);
-            p.colptr.push(p.rowval.len());
+            pm.rowval.push(nz + r);
+            pm.nzval.push(p.bounds.slack_weight);
+            pm.colptr.push(pm.rowval.len());
         }
+    }
 
-        // Rows: primary equalities, node bounds (upper, lower per unknown), rate bounds
-        // (upper, lower per adjacent pair and axis), dtf bounds, end rows.
-        let base_node = np;
-        let base_rate = base_node + 2 * ncol_u;
-        let base_dtf = base_rate + 2 * NU * (n - 1);
-        let base_end = base_dtf + if spec.free_tf { 2 } else { 0 };
-        let m = base_end + if ends.is_some() { 8 * NU } else { 0 };
+    /// `A`, column by column: each unknown's entries in the primary, node, rate, dtf and end
+    /// rows, then each slack's in its primary row.
+    fn fill_constraints(&mut self, p: &QpProblem, pattern: &QpPattern, rows: &RowLayout) {
+        let (spec, g_all) = (p.spec, p.g_all);
+        let n = pattern.n;
+        let ncol_u = NU * n;
+        let nz = spec.nz(n);
+        let np = pattern.np;
+        let gcol = |j: usize| if j < ncol_u { j } else { g_all.ncols() - 1 };
         let a = &mut self.a;
-        a.m = m;
-        a.n = nx;
-        a.colptr.clear();
-        a.rowval.clear();
-        a.nzval.clear();
         // Primary rows, node rows, rate rows (two nodes per pair), dtf rows, end rows, slacks.
         let a_nnz = np * nz
             + 2 * ncol_u
             + 4 * NU * (n - 1)
             + if spec.free_tf { 2 } else { 0 }
-            + if ends.is_some() { 8 * ncol_u } else { 0 }
+            + if p.ends.is_some() { 8 * ncol_u } else { 0 }
             + np;
-        a.colptr.reserve(nx + 1);
-        a.rowval.reserve(a_nnz);
-        a.nzval.reserve(a_nnz);
-        a.colptr.push(0);
+        clear_csc(a, rows.m, nz + np, a_nnz);
         for j in 0..nz {
             let gj = gcol(j);
             for (r, &c) in spec.primary.iter().enumerate() {
@@ -714,42 +733,9 @@ impl QpWorkspace {
                 a.nzval.push(g_all[(c, gj)]);
             }
             if j < ncol_u {
-                let (k, c) = (j / NU, j % NU);
-                a.rowval.extend([base_node + 2 * j, base_node + 2 * j + 1]);
-                a.nzval.extend([1.0, -1.0]);
-                if k >= 1 {
-                    // This node is the later one of pair k-1.
-                    let r = base_rate + 2 * (NU * (k - 1) + c);
-                    a.rowval.extend([r, r + 1]);
-                    a.nzval.extend([1.0, -1.0]);
-                }
-                if k + 1 < n {
-                    // This node is the earlier one of pair k.
-                    let r = base_rate + 2 * (NU * k + c);
-                    a.rowval.extend([r, r + 1]);
-                    a.nzval.extend([-1.0, 1.0]);
-                }
-                if let Some(e) = ends {
-                    // End rows of axis c: u(tf) <= max, -u(tf) <= -min, u(t0) <= max,
-                    // -u(t0) <= -min, +-(u(tf) - U_N) <= rate (tf - t_N),
-                    // +-(U_1 - u(t0)) <= rate (t_1 - t0).
-                    let r = base_end + 8 * c;
-                    let last = f64::from(u8::from(k + 1 == n));
-                    let first = f64::from(u8::from(k == 0));
-                    a.rowval.extend(r..r + 8);
-                    a.nzval.extend([
-                        e.w_end[k],
-                        -e.w_end[k],
-                        e.w_start[k],
-                        -e.w_start[k],
-                        e.w_end[k] - last,
-                        last - e.w_end[k],
-                        first - e.w_start[k],
-                        e.w_start[k] - first,
-                    ]);
-                }
+                push_node_column(a, j, n, rows, p.ends);
             } else {
-                a.rowval.extend([base_dtf, base_dtf + 1]);
+                a.rowval.extend([rows.dtf, rows.dtf + 1]);
                 a.nzval.extend([1.0, -1.0]);
             }
             a.colptr.push(a.rowval.len());
@@ -759,41 +745,47 @@ impl QpWorkspace {
             a.nzval.push(1.0);
             a.colptr.push(a.rowval.len());
         }
+    }
 
+    /// `b`: the scaled misses on the primary rows, and each bound's room from the current
+    /// profile (never below 0).
+    fn fill_rhs(&mut self, p: &QpProblem, rows: &RowLayout) {
+        let (u, node_t_s, bounds) = (p.u, p.node_t_s, p.bounds);
+        let n = u.len();
         let b = &mut self.b;
         b.clear();
-        b.resize(m, 0.0);
-        for (r, &c) in spec.primary.iter().enumerate() {
-            b[r] = dpsi[c];
+        b.resize(rows.m, 0.0);
+        for (r, &c) in p.spec.primary.iter().enumerate() {
+            b[r] = p.dpsi[c];
         }
         for (k, uk) in u.iter().enumerate() {
             for (c, &v) in uk.iter().enumerate() {
                 let j = NU * k + c;
-                b[base_node + 2 * j] = bounds.u_max[c] - v;
-                b[base_node + 2 * j + 1] = v - bounds.u_min[c];
+                b[rows.node + 2 * j] = bounds.u_max[c] - v;
+                b[rows.node + 2 * j + 1] = v - bounds.u_min[c];
             }
         }
         for (k, (pair, tp)) in u.windows(2).zip(node_t_s.windows(2)).enumerate() {
             let lim = bounds.rate_max_rps * (tp[1] - tp[0]);
             for (c, (u0, u1)) in pair[0].iter().zip(&pair[1]).enumerate() {
                 let du = u1 - u0;
-                let r = base_rate + 2 * (NU * k + c);
+                let r = rows.rate + 2 * (NU * k + c);
                 b[r] = lim - du;
                 b[r + 1] = lim + du;
             }
         }
-        if spec.free_tf {
-            let lim = bounds.dtf_max_s / t_ref_s;
-            b[base_dtf] = lim;
-            b[base_dtf + 1] = lim;
+        if p.spec.free_tf {
+            let lim = bounds.dtf_max_s / p.t_ref_s;
+            b[rows.dtf] = lim;
+            b[rows.dtf + 1] = lim;
         }
-        if let Some(e) = ends {
+        if let Some(e) = p.ends {
             for c in 0..NU {
                 let ue: f64 = e.w_end.iter().zip(u).map(|(w, v)| w * v[c]).sum();
                 let us: f64 = e.w_start.iter().zip(u).map(|(w, v)| w * v[c]).sum();
                 let lim_e = bounds.rate_max_rps * (e.tf_s - node_t_s[n - 1]).max(0.0);
                 let lim_s = bounds.rate_max_rps * (node_t_s[0] - e.t0_s).max(0.0);
-                let r = base_end + 8 * c;
+                let r = rows.end + 8 * c;
                 b[r] = bounds.u_max[c] - ue;
                 b[r + 1] = ue - bounds.u_min[c];
                 b[r + 2] = bounds.u_max[c] - us;
@@ -808,26 +800,76 @@ impl QpWorkspace {
         // node difference past the rate bound) becomes "no worse than now": forcing it back
         // would make a step of that size whatever the miss, and the plant's actuator limits
         // the angle anyway.
-        for v in &mut b[np..] {
+        for v in &mut b[p.spec.primary.len()..] {
             *v = v.max(0.0);
         }
+    }
 
-        // Solve in units of the step's size: with z = kappa * zhat the QP becomes the same P
-        // with q / kappa and b / kappa, so a converged flight's tiny misses (1e-4 scaled units)
-        // give an order-one problem instead of one whose whole objective is below Clarabel's
-        // absolute gap tolerance. Bounds far away stay far away; an active one is just as
-        // active.
-        let dmax = spec
+    /// Divides `q` and `b` by the step's size `kappa` and returns it.
+    ///
+    /// Solve in units of the step's size: with z = kappa * zhat the QP becomes the same P
+    /// with q / kappa and b / kappa, so a converged flight's tiny misses (1e-4 scaled units)
+    /// give an order-one problem instead of one whose whole objective is below Clarabel's
+    /// absolute gap tolerance. Bounds far away stay far away; an active one is just as
+    /// active.
+    fn rescale(&mut self, p: &QpProblem) -> f64 {
+        let dmax = p
+            .spec
             .primary
             .iter()
-            .chain(&spec.secondary)
-            .map(|&c| dpsi[c].abs())
+            .chain(&p.spec.secondary)
+            .map(|&c| p.dpsi[c].abs())
             .fold(0.0_f64, f64::max);
         let kappa = dmax.clamp(1e-8, 1.0);
-        for v in q.iter_mut().chain(b.iter_mut()) {
+        for v in self.q.iter_mut().chain(self.b.iter_mut()) {
             *v /= kappa;
         }
         kappa
+    }
+}
+
+/// The node unknown `j` (node `j / NU`, axis `j % NU`) of `A`'s column: its two node rows, the
+/// rate rows of the pairs it is in, and the end rows of its axis.
+fn push_node_column(
+    a: &mut CscMatrix<f64>,
+    j: usize,
+    n: usize,
+    rows: &RowLayout,
+    ends: Option<&QpEnds>,
+) {
+    let (k, c) = (j / NU, j % NU);
+    a.rowval.extend([rows.node + 2 * j, rows.node + 2 * j + 1]);
+    a.nzval.extend([1.0, -1.0]);
+    if k >= 1 {
+        // This node is the later one of pair k-1.
+        let r = rows.rate + 2 * (NU * (k - 1) + c);
+        a.rowval.extend([r, r + 1]);
+        a.nzval.extend([1.0, -1.0]);
+    }
+    if k + 1 < n {
+        // This node is the earlier one of pair k.
+        let r = rows.rate + 2 * (NU * k + c);
+        a.rowval.extend([r, r + 1]);
+        a.nzval.extend([-1.0, 1.0]);
+    }
+    if let Some(e) = ends {
+        // End rows of axis c: u(tf) <= max, -u(tf) <= -min, u(t0) <= max,
+        // -u(t0) <= -min, +-(u(tf) - U_N) <= rate (tf - t_N),
+        // +-(U_1 - u(t0)) <= rate (t_1 - t0).
+        let r = rows.end + 8 * c;
+        let last = f64::from(u8::from(k + 1 == n));
+        let first = f64::from(u8::from(k == 0));
+        a.rowval.extend(r..r + 8);
+        a.nzval.extend([
+            e.w_end[k],
+            -e.w_end[k],
+            e.w_start[k],
+            -e.w_start[k],
+            e.w_end[k] - last,
+            last - e.w_end[k],
+            first - e.w_start[k],
+            e.w_start[k] - first,
+        ]);
     }
 }
 
@@ -887,6 +929,53 @@ mod tests {
         }
     }
 
+    /// The result of one QP on a fresh solver.
+    #[derive(Debug, Clone, PartialEq)]
+    struct QpStep {
+        z: DVector<f64>,
+        slack: Vec<f64>,
+        iterations: u32,
+        status: String,
+        active_bounds: usize,
+    }
+
+    /// `p` on a fresh workspace (a new Clarabel solver).
+    fn solve_qp(p: &QpProblem) -> Result<QpStep, GuidanceError> {
+        let mut ws = QpWorkspace::new();
+        let out = ws.solve(p)?;
+        Ok(QpStep {
+            z: ws.z,
+            slack: ws.slack,
+            iterations: out.iterations,
+            status: format!("{:?}", out.status),
+            active_bounds: out.active_bounds,
+        })
+    }
+
+    /// The problem on the setup's profile, node times and time scale, without end rows.
+    fn problem<'a>(
+        s: &'a Setup,
+        spec: &'a CorrectionSpec,
+        g_all: &'a DMatrix<f64>,
+        w: &'a DVector<f64>,
+        z0: &'a DVector<f64>,
+        dpsi: &'a [f64; NC],
+        bounds: &'a QpBounds,
+    ) -> QpProblem<'a> {
+        QpProblem {
+            spec,
+            g_all,
+            w,
+            z0,
+            dpsi,
+            u: &s.profile.u,
+            node_t_s: &s.node_t,
+            t_ref_s: s.t_ref,
+            bounds,
+            ends: None,
+        }
+    }
+
     fn total_effort_all_six() -> CorrectionSpec {
         CorrectionSpec {
             primary: vec![0, 1, 2, 3, 4, 5],
@@ -918,17 +1007,7 @@ mod tests {
     ) -> (DVector<f64>, Result<QpStep, GuidanceError>) {
         let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
         let zc = solve_condensed(spec, &s.g, &w, &z0, dpsi).unwrap();
-        let qp = solve_qp(
-            spec,
-            &s.g,
-            &w,
-            &z0,
-            dpsi,
-            &s.profile.u,
-            &s.node_t,
-            s.t_ref,
-            bounds,
-        );
+        let qp = solve_qp(&problem(&s, spec, &s.g, &w, &z0, dpsi, bounds));
         (zc, qp)
     }
 
@@ -1140,7 +1219,11 @@ mod tests {
         let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
         let ok = QpBounds::default();
         let call = |dpsi: &[f64; NC], u: &[[f64; 2]], t: &[f64], b: &QpBounds, w: &DVector<f64>| {
-            solve_qp(&spec, &s.g, w, &z0, dpsi, u, t, s.t_ref, b)
+            solve_qp(&QpProblem {
+                u,
+                node_t_s: t,
+                ..problem(&s, &spec, &s.g, w, &z0, dpsi, b)
+            })
         };
         let setup_err = |r: Result<QpStep, GuidanceError>| match r {
             Err(GuidanceError::QpSetup(msg)) => msg,
@@ -1196,30 +1279,10 @@ mod tests {
             primary: vec![0, 6],
             ..spec.clone()
         };
-        let r = solve_qp(
-            &wrong_index,
-            &s.g,
-            &w,
-            &z0,
-            &DPSI,
-            &s.profile.u,
-            &s.node_t,
-            s.t_ref,
-            &ok,
-        );
+        let r = solve_qp(&problem(&s, &wrong_index, &s.g, &w, &z0, &DPSI, &ok));
         assert!(setup_err(r).contains("index 6"));
         let g_small = s.g.columns(0, NU * N - 1).into_owned();
-        let r = solve_qp(
-            &spec,
-            &g_small,
-            &w,
-            &z0,
-            &DPSI,
-            &s.profile.u,
-            &s.node_t,
-            s.t_ref,
-            &ok,
-        );
+        let r = solve_qp(&problem(&s, &spec, &g_small, &w, &z0, &DPSI, &ok));
         assert!(setup_err(r).contains("sensitivity"));
     }
 
@@ -1250,6 +1313,51 @@ mod tests {
             }
             other => panic!("time_limit_s = 1e-9: {other:?}"),
         }
+    }
+
+    /// Rows that cannot all hold: Clarabel ends `PrimalInfeasible`, which is the typed status
+    /// error (not a time limit), and the cycle's fallback reason for it is `SolverStatus`.
+    /// The correction QP itself is always feasible (its slacks meet the equalities and every
+    /// bound row's room is at least 0), so the infeasible rows are put into the workspace
+    /// directly: one unknown `x` with the equality row `x = 1` and the bound row `x <= 0`.
+    #[test]
+    fn an_infeasible_problem_is_the_status_error_and_a_solver_status_fallback() {
+        let mut ws = QpWorkspace::new();
+        ws.p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+        ws.q = vec![0.0];
+        ws.a = CscMatrix::new(2, 1, vec![0, 2], vec![0, 1], vec![1.0, 1.0]);
+        ws.b = vec![1.0, 0.0];
+        let pattern = QpPattern {
+            n: 1,
+            np: 1,
+            secondary: false,
+            free_tf: false,
+            ends: false,
+        };
+        let limits = QpLimits {
+            time_limit_s: f64::INFINITY,
+            max_iter: 50,
+        };
+        let status = ws.solve_filled(pattern, limits, None).unwrap();
+        assert_eq!(status, SolverStatus::PrimalInfeasible);
+        let err = check_status(status).unwrap_err();
+        match &err {
+            GuidanceError::QpStatus { status, time_limit } => {
+                assert_eq!(status, "PrimalInfeasible");
+                assert!(!time_limit);
+            }
+            other => panic!("expected QpStatus, got {other:?}"),
+        }
+        assert_eq!(
+            crate::pmpc::fallback_reason(&err),
+            crate::pmpc::FallbackReason::SolverStatus
+        );
+        // The same rows made feasible (x <= 2) solve, to x = 1.
+        ws.b = vec![1.0, 2.0];
+        let status = ws.solve_filled(pattern, limits, None).unwrap();
+        assert!(check_status(status).is_ok(), "{status:?}");
+        let x = ws.solver.as_ref().unwrap().solution.x[0];
+        assert!((x - 1.0).abs() < 1e-6, "{x}");
     }
 
     /// A reused workspace solves each new problem as a fresh solver does: a sequence of misses,
@@ -1289,22 +1397,8 @@ mod tests {
             ];
             for (g, w, scale, b) in cases {
                 let d = DPSI.map(|v| v * scale);
-                let fresh =
-                    solve_qp(&spec, g, w, &z0, &d, &s.profile.u, &s.node_t, s.t_ref, b).unwrap();
-                let out = ws
-                    .solve(
-                        &spec,
-                        g,
-                        w,
-                        &z0,
-                        &d,
-                        &s.profile.u,
-                        &s.node_t,
-                        s.t_ref,
-                        b,
-                        None,
-                    )
-                    .unwrap();
+                let fresh = solve_qp(&problem(&s, &spec, g, w, &z0, &d, b)).unwrap();
+                let out = ws.solve(&problem(&s, &spec, g, w, &z0, &d, b)).unwrap();
                 let rel = (ws.z() - &fresh.z).norm() / fresh.z.norm();
                 assert!(rel < 1e-6, "{:?} scale {scale}: {rel:e}", spec.primary);
                 assert_eq!(ws.slack().len(), fresh.slack.len());
@@ -1363,32 +1457,11 @@ mod tests {
                             max_iter: 500,
                         };
                         let r = if reuse {
-                            ws.solve(
-                                spec,
-                                &s.g,
-                                &w,
-                                &z0,
-                                &d,
-                                &s.profile.u,
-                                &s.node_t,
-                                s.t_ref,
-                                &b,
-                                None,
-                            )
-                            .map(|o| o.iterations)
+                            ws.solve(&problem(&s, spec, &s.g, &w, &z0, &d, &b))
+                                .map(|o| o.iterations)
                         } else {
-                            solve_qp(
-                                spec,
-                                &s.g,
-                                &w,
-                                &z0,
-                                &d,
-                                &s.profile.u,
-                                &s.node_t,
-                                s.t_ref,
-                                &b,
-                            )
-                            .map(|q| q.iterations)
+                            solve_qp(&problem(&s, spec, &s.g, &w, &z0, &d, &b))
+                                .map(|q| q.iterations)
                         };
                         match r {
                             Ok(it) => worst = worst.max(it),
