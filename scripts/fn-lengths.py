@@ -5,7 +5,7 @@ Usage: scripts/fn-lengths.py [N] [paths...]   (default N = 100, paths = the work
 
 Counts lines from the `fn` line to its closing brace, inclusive. Skips the `tests/` crate,
 `benches/`, and any item under `#[cfg(test)]` (a test module or a test-only function) or
-marked `#[test]`. Simple brace matching on rustfmt'd code: string and char literals and
+marked `#[test]`, and files marked `#![cfg(test)]`. Simple brace matching on rustfmt'd code: string and char literals and
 comments are stripped before counting braces, which is enough for this workspace.
 Prints `LINES path:line name`, longest first; exit status 1 when any function is over N.
 """
@@ -31,6 +31,9 @@ def strip(line):
 def scan(path, limit, out):
     with open(path, encoding="utf-8") as f:
         lines = f.read().split("\n")
+    # A whole file behind `#![cfg(test)]` (a test-only module file) is test code.
+    if any(line.strip() == "#![cfg(test)]" for line in lines[:40]):
+        return
     depth = 0
     skip_until = None  # depth at which a cfg(test)/#[test] item ends
     pending_test_attr = False

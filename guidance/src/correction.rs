@@ -9,8 +9,9 @@
 //! by Gauss quadrature, `dX_f = h sum_k w_k (A_k dX_k + B_k dU_k) + 1/2 sum_k w_k f_k dtf`.
 //!
 //! Three solutions of the same problem agree to ~1e-10: [`solve_condensed`] (the fast path,
-//! through the sensitivity `G`), [`solve_kkt`] (the full KKT system) and [`solve_paper`] (the
-//! paper's TPBVP `S dz = K` with states and costates collocated by `D` and `D†`).
+//! through the sensitivity `G`), and, in the tests, `forms::solve_kkt` (the full KKT system)
+//! and `forms::solve_paper` (the paper's TPBVP `S dz = K` with states and costates collocated
+//! by `D` and `D†`).
 
 use nalgebra::{DMatrix, DVector, SMatrix};
 use shared_types::state::{CHI, GAMMA, LAT, LON, MASS, NU, NX, R, V};
@@ -19,6 +20,9 @@ use crate::dense::{solve_in_place, solve_slices};
 use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
 use crate::linearize::LinearModel;
+
+#[cfg(test)]
+mod forms;
 
 /// Number of terminal conditions (the six position/velocity components, state order).
 pub const NC: usize = 6;
@@ -474,7 +478,8 @@ pub fn solve_pinned_into(
 }
 
 /// The condensed solve with at most `R` constraint rows (the primary conditions, then the
-/// pins).
+/// pins): `z = H^-1 q + H^-1 A' mu` with `mu` from the `nr x nr` system
+/// `(A H^-1 A') mu = b - A H^-1 q`.
 fn solve_rows<const R: usize>(
     spec: &CorrectionSpec,
     g_all: &DMatrix<f64>,
@@ -490,136 +495,55 @@ fn solve_rows<const R: usize>(
             what: "condensed system dimensions",
         });
     }
-    let ncol_u = nz - usize::from(spec.free_tf);
-    let gcol = |j: usize| if j < ncol_u { j } else { g_all.ncols() - 1 };
     let (np, ns) = (spec.primary.len(), spec.secondary.len());
     if np > NC || ns > NC {
         return Err(GuidanceError::Singular {
             what: "condition sets",
         });
     }
-    let sigma = spec.secondary_weight;
-    let with_secondary = ns > 0 && sigma > 0.0;
-    let mut winv = [0.0; NZ_MAX];
-    for j in 0..nz {
-        if !(w[j] > 0.0 && w[j].is_finite()) {
-            return Err(GuidanceError::Singular {
-                what: "cost weights",
-            });
-        }
-        winv[j] = 1.0 / w[j];
-    }
-    // G_s W^-1 and the Woodbury core (I/sigma + G_s W^-1 G_s'), factorised once.
-    let mut gs_w = [[0.0; NZ_MAX]; NC];
-    let mut core = [0.0; NC * NC];
-    if with_secondary {
-        for (r, &c) in spec.secondary.iter().enumerate() {
-            for j in 0..nz {
-                gs_w[r][j] = g_all[(c, gcol(j))] * winv[j];
-            }
-        }
-        for (r, &c) in spec.secondary.iter().enumerate() {
-            for (q, _) in spec.secondary.iter().enumerate() {
-                let mut v = if r == q { 1.0 / sigma } else { 0.0 };
-                for j in 0..nz {
-                    v += gs_w[q][j] * g_all[(c, gcol(j))];
-                }
-                // Column-major ns x ns, symmetric.
-                core[q * ns + r] = v;
-            }
-        }
-    }
-    // H^-1 v = W^-1 v - (G_s W^-1)' core^-1 (G_s W^-1 v).
-    let apply_hinv = |v: &[f64; NZ_MAX], res: &mut [f64; NZ_MAX]| -> bool {
-        for j in 0..nz {
-            res[j] = winv[j] * v[j];
-        }
-        if with_secondary {
-            let mut t = [0.0; NC];
-            for r in 0..ns {
-                t[r] = (0..nz).map(|j| gs_w[r][j] * v[j]).sum();
-            }
-            let mut a = core;
-            if !crate::dense::solve_slices(ns, &mut a[..ns * ns], 1, &mut t[..ns]) {
-                return false;
-            }
-            for j in 0..nz {
-                let mut corr = 0.0;
-                for r in 0..ns {
-                    corr += gs_w[r][j] * t[r];
-                }
-                res[j] -= corr;
-            }
-        }
-        true
+    let gcol = GCols {
+        ncol_u: nz - usize::from(spec.free_tf),
+        last: g_all.ncols().saturating_sub(1),
     };
+    let mut hinv = HessianInverse::new(nz);
+    hinv.factor(spec, g_all, w, gcol)?;
     let singular = GuidanceError::Singular {
         what: "cost Hessian",
     };
-    let mut q = [0.0; NZ_MAX];
-    for j in 0..nz {
-        q[j] = w[j] * z0[j];
-        if with_secondary {
-            for &c in &spec.secondary {
-                q[j] += sigma * g_all[(c, gcol(j))] * dpsi[c];
-            }
-        }
-    }
+    let q = linear_term(spec, g_all, w, z0, dpsi, gcol, hinv.with_secondary);
     let mut hq = [0.0; NZ_MAX];
-    if !apply_hinv(&q, &mut hq) {
+    if !hinv.apply(&q, &mut hq) {
         return Err(singular);
     }
-    // The constraint rows: the primary conditions, then the pins.
-    let npins = pins.map_or(0, Pins::len);
-    let nr = np + npins;
-    if nr > R {
+    let rows = ConstraintRows {
+        spec,
+        g_all,
+        dpsi,
+        pins,
+        gcol,
+        np,
+        nr: np + pins.map_or(0, Pins::len),
+    };
+    if rows.nr > R {
         return Err(GuidanceError::Singular {
             what: "too many constraint rows",
         });
     }
-    let row = |r: usize, j: usize| -> f64 {
-        if r < np {
-            g_all[(spec.primary[r], gcol(j))]
-        } else {
-            pins.map_or(0.0, |p| p.coef[r - np][j])
-        }
-    };
     let mut hgp = [[0.0; NZ_MAX]; R];
     let mut tmp = [0.0; NZ_MAX];
-    for (r, h) in hgp.iter_mut().enumerate().take(nr) {
+    for (r, h) in hgp.iter_mut().enumerate().take(rows.nr) {
         for (j, t) in tmp.iter_mut().enumerate().take(nz) {
-            *t = row(r, j);
+            *t = rows.coef(r, j);
         }
-        if !apply_hinv(&tmp, h) {
+        if !hinv.apply(&tmp, h) {
             return Err(singular);
         }
     }
-    // nr x nr, column-major, packed at the start of an R x R buffer.
-    let mut smat_buf = [[0.0; R]; R];
-    let smat = smat_buf.as_flattened_mut();
-    let mut rhs = [0.0; R];
-    for r in 0..nr {
-        let b = if r < np {
-            dpsi[spec.primary[r]]
-        } else {
-            pins.map_or(0.0, |p| p.rhs[r - np])
-        };
-        let gq: f64 = (0..nz).map(|j| row(r, j) * hq[j]).sum();
-        rhs[r] = b - gq;
-        for q2 in 0..nr {
-            let v: f64 = (0..nz).map(|j| row(r, j) * hgp[q2][j]).sum();
-            smat[q2 * nr + r] = v;
-        }
-    }
-    if nr > 0 && !crate::dense::solve_slices(nr, &mut smat[..nr * nr], 1, &mut rhs[..nr]) {
-        return Err(GuidanceError::Singular {
-            what: "condensed system G W^-1 G'",
-        });
-    }
+    let mu = multipliers::<R>(&rows, nz, &hq, &hgp)?;
     for j in 0..nz {
         let mut v = hq[j];
-        for r in 0..nr {
-            v += hgp[r][j] * rhs[r];
+        for r in 0..rows.nr {
+            v += hgp[r][j] * mu[r];
         }
         out[j] = v;
     }
@@ -630,197 +554,199 @@ fn solve_rows<const R: usize>(
     }
 }
 
-/// The same equality-constrained step (primary conditions only) from the full KKT system over
-/// `(dX_1..N, dU, dtf, dX_f)` and the multipliers of collocation, quadrature and terminal rows.
-pub fn solve_kkt(
-    grid: &LgGrid,
-    lin: &LinearModel,
-    spec: &CorrectionSpec,
-    w: &DVector<f64>,
-    z0: &DVector<f64>,
-    dpsi: &[f64; NC],
-) -> Result<DVector<f64>, GuidanceError> {
-    let n = grid.n;
-    let h = lin.h;
-    let nz = spec.nz(n);
-    let nxv = NX * n;
-    let (ix_z, ix_f) = (nxv, nxv + nz);
-    let nv = nxv + nz + NX;
-    let nc = spec.primary.len();
-    let ne = nxv + NX + nc;
-    let mut k = DMatrix::<f64>::zeros(nv + ne, nv + ne);
-    let mut r = DVector::<f64>::zeros(nv + ne);
-    for j in 0..nz {
-        k[(ix_z + j, ix_z + j)] = w[j];
-        r[ix_z + j] = w[j] * z0[j];
-    }
-    let put = |row: usize, col: usize, v: f64, k: &mut DMatrix<f64>| {
-        k[(nv + row, col)] += v;
-        k[(col, nv + row)] += v;
-    };
-    for kk in 0..n {
-        for i in 0..NX {
-            let row = NX * kk + i;
-            for j in 0..n {
-                put(row, NX * j + i, grid.d[(kk, j + 1)], &mut k);
-            }
-            for l in 0..NX {
-                put(row, NX * kk + l, -h * lin.a[kk][(i, l)], &mut k);
-                // quadrature row i: dX_f - h sum w_k A_k dX_k - ...
-                put(
-                    nxv + i,
-                    NX * kk + l,
-                    -h * grid.w[kk] * lin.a[kk][(i, l)],
-                    &mut k,
-                );
-            }
-            for q in 0..NU {
-                put(row, ix_z + NU * kk + q, -h * lin.b[kk][(i, q)], &mut k);
-                put(
-                    nxv + i,
-                    ix_z + NU * kk + q,
-                    -h * grid.w[kk] * lin.b[kk][(i, q)],
-                    &mut k,
-                );
-            }
-            if spec.free_tf {
-                put(
-                    row,
-                    ix_z + NU * n,
-                    -0.5 * lin.t_ref_s * lin.f[kk][i],
-                    &mut k,
-                );
-                put(
-                    nxv + i,
-                    ix_z + NU * n,
-                    -0.5 * lin.t_ref_s * grid.w[kk] * lin.f[kk][i],
-                    &mut k,
-                );
-            }
-        }
-    }
-    for i in 0..NX {
-        put(nxv + i, ix_f + i, 1.0, &mut k);
-    }
-    for (rr, &c) in spec.primary.iter().enumerate() {
-        put(nxv + NX + rr, ix_f + c, 1.0, &mut k);
-        r[nv + nxv + NX + rr] = dpsi[c];
-    }
-    let sol = k
-        .lu()
-        .solve(&r)
-        .ok_or(GuidanceError::Singular { what: "KKT matrix" })?;
-    Ok(sol.rows(ix_z, nz).into_owned())
+/// The column of `G` of unknown `j`: node unknowns map to themselves, `dtfs` to the last.
+#[derive(Debug, Clone, Copy)]
+struct GCols {
+    ncol_u: usize,
+    last: usize,
 }
 
-/// The same step from the paper's TPBVP (eq. 12-17) as one linear system `S dz = K` over the
-/// collocated state deviations `dX_1..N`, costates `lambda_1..N` (collocated with `D†`, whose
-/// last column carries `lambda_f`), the terminal multipliers `nu` and `dtf`, with the optimal
-/// control eliminated: `dU_k = z0_k + (h / rho_u) B_k' lambda_k` (`rho_u = 1/2`; the paper's
-/// `-R^-1 B' lambda` with the opposite sign convention for `lambda`).
-pub fn solve_paper(
-    grid: &LgGrid,
-    lin: &LinearModel,
+impl GCols {
+    fn of(self, j: usize) -> usize {
+        if j < self.ncol_u { j } else { self.last }
+    }
+}
+
+/// `H^-1` of the condensed cost's Hessian `H = W + sigma G_s' G_s` by Woodbury:
+/// `H^-1 v = W^-1 v - (G_s W^-1)' core^-1 (G_s W^-1 v)`, `core = I/sigma + G_s W^-1 G_s'`.
+/// On the stack, sized for the largest grid.
+struct HessianInverse {
+    nz: usize,
+    ns: usize,
+    /// Whether the secondary term is on (otherwise `H = W`).
+    with_secondary: bool,
+    winv: [f64; NZ_MAX],
+    gs_w: [[f64; NZ_MAX]; NC],
+    /// Column-major `ns x ns`, symmetric.
+    core: [f64; NC * NC],
+}
+
+impl HessianInverse {
+    fn new(nz: usize) -> HessianInverse {
+        HessianInverse {
+            nz,
+            ns: 0,
+            with_secondary: false,
+            winv: [0.0; NZ_MAX],
+            gs_w: [[0.0; NZ_MAX]; NC],
+            core: [0.0; NC * NC],
+        }
+    }
+
+    /// `W^-1`, `G_s W^-1` and the Woodbury core of `spec`; every weight must be finite and
+    /// positive.
+    fn factor(
+        &mut self,
+        spec: &CorrectionSpec,
+        g_all: &DMatrix<f64>,
+        w: &DVector<f64>,
+        gcol: GCols,
+    ) -> Result<(), GuidanceError> {
+        let nz = self.nz;
+        let sigma = spec.secondary_weight;
+        self.ns = spec.secondary.len();
+        self.with_secondary = self.ns > 0 && sigma > 0.0;
+        for j in 0..nz {
+            if !(w[j] > 0.0 && w[j].is_finite()) {
+                return Err(GuidanceError::Singular {
+                    what: "cost weights",
+                });
+            }
+            self.winv[j] = 1.0 / w[j];
+        }
+        if !self.with_secondary {
+            return Ok(());
+        }
+        let ns = self.ns;
+        for (r, &c) in spec.secondary.iter().enumerate() {
+            for j in 0..nz {
+                self.gs_w[r][j] = g_all[(c, gcol.of(j))] * self.winv[j];
+            }
+        }
+        for (r, &c) in spec.secondary.iter().enumerate() {
+            for q in 0..ns {
+                let mut v = if r == q { 1.0 / sigma } else { 0.0 };
+                for j in 0..nz {
+                    v += self.gs_w[q][j] * g_all[(c, gcol.of(j))];
+                }
+                self.core[q * ns + r] = v;
+            }
+        }
+        Ok(())
+    }
+
+    /// `res = H^-1 v`; false when the core is singular.
+    fn apply(&self, v: &[f64; NZ_MAX], res: &mut [f64; NZ_MAX]) -> bool {
+        let (nz, ns) = (self.nz, self.ns);
+        for j in 0..nz {
+            res[j] = self.winv[j] * v[j];
+        }
+        if self.with_secondary {
+            let mut t = [0.0; NC];
+            for r in 0..ns {
+                t[r] = (0..nz).map(|j| self.gs_w[r][j] * v[j]).sum();
+            }
+            let mut a = self.core;
+            if !crate::dense::solve_slices(ns, &mut a[..ns * ns], 1, &mut t[..ns]) {
+                return false;
+            }
+            for j in 0..nz {
+                let mut corr = 0.0;
+                for r in 0..ns {
+                    corr += self.gs_w[r][j] * t[r];
+                }
+                res[j] -= corr;
+            }
+        }
+        true
+    }
+}
+
+/// The cost's linear term `q = W z0 + sigma G_s' dpsi_s` (the secondary part only when it is
+/// on).
+fn linear_term(
     spec: &CorrectionSpec,
+    g_all: &DMatrix<f64>,
     w: &DVector<f64>,
     z0: &DVector<f64>,
     dpsi: &[f64; NC],
-) -> Result<DVector<f64>, GuidanceError> {
-    let n = grid.n;
-    let h = lin.h;
-    let nxv = NX * n;
-    let nc = spec.primary.len();
-    let (il, inu, it) = (nxv, 2 * nxv, 2 * nxv + nc);
-    let nsz = 2 * nxv + nc + usize::from(spec.free_tf);
-    let mut s = DMatrix::<f64>::zeros(nsz, nsz);
-    let mut kv = DVector::<f64>::zeros(nsz);
-    let tr = lin.t_ref_s;
-    let rho_t = if spec.free_tf { w[NU * n] } else { 1.0 };
-    // dU_k = z0_k + (1/rho_u) h B_k' lambda_k, where rho_u = W_k / w_k = 1/2.
-    let rho_u = 0.5;
-    for k in 0..n {
-        let bbt = lin.b[k] * lin.b[k].transpose();
-        let bz0 = lin.b[k] * nalgebra::Vector2::new(z0[NU * k], z0[NU * k + 1]);
-        for i in 0..NX {
-            let row = NX * k + i;
-            // Collocation: sum_i D_ki dX_i - h A_k dX_k - (h^2/rho_u) B_k B_k' lambda_k
-            //              - 1/2 t_ref f_k dtfs = h B_k z0_k.
-            for j in 0..n {
-                s[(row, NX * j + i)] += grid.d[(k, j + 1)];
-            }
-            for l in 0..NX {
-                s[(row, NX * k + l)] -= h * lin.a[k][(i, l)];
-                s[(row, il + NX * k + l)] -= h * h / rho_u * bbt[(i, l)];
-            }
-            if spec.free_tf {
-                s[(row, it)] -= 0.5 * tr * lin.f[k][i];
-            }
-            kv[row] = h * bz0[i];
-            // Costate: sum_j D†_kj lambda_j + D†_k,N+1 lambda_f + h A_k' lambda_k = 0 with
-            // lambda_f = -E' nu (transversality, eq. 14).
-            let crow = il + NX * k + i;
-            for j in 0..n {
-                s[(crow, il + NX * j + i)] += grid.d_dagger[(k, j)];
-            }
-            for (r, &c) in spec.primary.iter().enumerate() {
-                if c == i {
-                    s[(crow, inu + r)] -= grid.d_dagger[(k, n)];
-                }
-            }
-            for l in 0..NX {
-                s[(crow, il + NX * k + l)] += h * lin.a[k][(l, i)];
+    gcol: GCols,
+    with_secondary: bool,
+) -> [f64; NZ_MAX] {
+    let sigma = spec.secondary_weight;
+    let mut q = [0.0; NZ_MAX];
+    for j in 0..w.len() {
+        q[j] = w[j] * z0[j];
+        if with_secondary {
+            for &c in &spec.secondary {
+                q[j] += sigma * g_all[(c, gcol.of(j))] * dpsi[c];
             }
         }
     }
-    // Terminal rows: E [h sum w_k (A_k dX_k + B_k dU_k) + 1/2 t_ref sum w_k f_k dtfs] = b.
-    for (r, &c) in spec.primary.iter().enumerate() {
-        let row = inu + r;
-        let mut rhs = dpsi[c];
-        for k in 0..n {
-            for l in 0..NX {
-                s[(row, NX * k + l)] += h * grid.w[k] * lin.a[k][(c, l)];
-                let mut bb = 0.0;
-                for q in 0..NU {
-                    bb += lin.b[k][(c, q)] * lin.b[k][(l, q)];
-                }
-                s[(row, il + NX * k + l)] += h * grid.w[k] * h / rho_u * bb;
-            }
-            for q in 0..NU {
-                rhs -= h * grid.w[k] * lin.b[k][(c, q)] * z0[NU * k + q];
-            }
-            if spec.free_tf {
-                s[(row, it)] += 0.5 * tr * grid.w[k] * lin.f[k][c];
-            }
-        }
-        kv[row] = rhs;
-    }
-    // Free final time: rho_t dtfs - 1/2 t_ref sum w_k f_k' lambda_k = 0.
-    if spec.free_tf {
-        s[(it, it)] = rho_t;
-        for k in 0..n {
-            for l in 0..NX {
-                s[(it, il + NX * k + l)] -= 0.5 * tr * grid.w[k] * lin.f[k][l];
-            }
+    q
+}
+
+/// The step's equality rows `A z = b`: the primary conditions (`G_p z = dpsi_p`), then the
+/// pins.
+struct ConstraintRows<'a> {
+    spec: &'a CorrectionSpec,
+    g_all: &'a DMatrix<f64>,
+    dpsi: &'a [f64; NC],
+    pins: Option<&'a Pins>,
+    gcol: GCols,
+    /// Primary rows.
+    np: usize,
+    /// All rows.
+    nr: usize,
+}
+
+impl ConstraintRows<'_> {
+    /// `A[r][j]`.
+    fn coef(&self, r: usize, j: usize) -> f64 {
+        if r < self.np {
+            self.g_all[(self.spec.primary[r], self.gcol.of(j))]
+        } else {
+            self.pins.map_or(0.0, |p| p.coef[r - self.np][j])
         }
     }
-    let sol = s.lu().solve(&kv).ok_or(GuidanceError::Singular {
-        what: "paper S matrix",
-    })?;
-    let nz = spec.nz(n);
-    let mut z = DVector::zeros(nz);
-    for k in 0..n {
-        for q in 0..NU {
-            let mut v = 0.0;
-            for l in 0..NX {
-                v += lin.b[k][(l, q)] * sol[il + NX * k + l];
-            }
-            z[NU * k + q] = z0[NU * k + q] + h / rho_u * v;
+
+    /// `b[r]`.
+    fn rhs(&self, r: usize) -> f64 {
+        if r < self.np {
+            self.dpsi[self.spec.primary[r]]
+        } else {
+            self.pins.map_or(0.0, |p| p.rhs[r - self.np])
         }
     }
-    if spec.free_tf {
-        z[NU * n] = sol[it];
+}
+
+/// The multipliers `mu` of `(A H^-1 A') mu = b - A H^-1 q`, from `hq = H^-1 q` and the rows
+/// `hgp[r] = H^-1 A[r]'`.
+fn multipliers<const R: usize>(
+    rows: &ConstraintRows,
+    nz: usize,
+    hq: &[f64; NZ_MAX],
+    hgp: &[[f64; NZ_MAX]; R],
+) -> Result<[f64; R], GuidanceError> {
+    let nr = rows.nr;
+    // nr x nr, column-major, packed at the start of an R x R buffer.
+    let mut smat_buf = [[0.0; R]; R];
+    let smat = smat_buf.as_flattened_mut();
+    let mut rhs = [0.0; R];
+    for r in 0..nr {
+        let gq: f64 = (0..nz).map(|j| rows.coef(r, j) * hq[j]).sum();
+        rhs[r] = rows.rhs(r) - gq;
+        for q2 in 0..nr {
+            let v: f64 = (0..nz).map(|j| rows.coef(r, j) * hgp[q2][j]).sum();
+            smat[q2 * nr + r] = v;
+        }
     }
-    Ok(z)
+    if nr > 0 && !crate::dense::solve_slices(nr, &mut smat[..nr * nr], 1, &mut rhs[..nr]) {
+        return Err(GuidanceError::Singular {
+            what: "condensed system G W^-1 G'",
+        });
+    }
+    Ok(rhs)
 }
 
 /// `target - predicted` on the six position/velocity components.
@@ -834,6 +760,7 @@ pub fn miss(target: &shared_types::state::State, xf: &shared_types::state::State
 
 #[cfg(test)]
 pub(crate) mod tests {
+    use super::forms::{solve_kkt, solve_paper};
     use super::*;
     use crate::linearize::linearize;
     use crate::predict::{Prediction, PredictionModel, predict};
@@ -893,6 +820,87 @@ pub(crate) mod tests {
             scaling,
             pred,
             lin,
+        }
+    }
+
+    /// A 2-node correction known in closed form. With `A_k = 0` the costates are
+    /// `Lambda_k = w_k I` and the sensitivity is `dG/dU_k = h w_k B_k`; the 2-node LG weights
+    /// are `w = (1, 1)`, so with `h = 1` and `B_1 = diag(1, 1)`, `B_2 = diag(1, 2)` on the first
+    /// two states, `G_p = [[1, 0, 1, 0], [0, 1, 0, 2]]`. The cost weights are all `w_k / 2`
+    /// (fixed final time, `e = 0`, `z0 = 0`), so the step is the minimum-norm one,
+    /// `z = G_p' (G_p G_p')^-1 dpsi = (d0/2, d1/5, d0/2, 2 d1/5)`; pinning `z_1 = 0` moves all
+    /// of `d0` onto `z_3`.
+    #[test]
+    fn a_two_node_correction_is_the_closed_form_minimum_norm_step() {
+        let grid = LgGrid::new(2).unwrap();
+        assert!(
+            grid.w.iter().all(|w| (w - 1.0).abs() < 1e-15),
+            "{:?}",
+            grid.w
+        );
+        let mut lin = LinearModel::with_nodes(2);
+        lin.h = 1.0;
+        lin.b[0][(0, 0)] = 1.0;
+        lin.b[0][(1, 1)] = 1.0;
+        lin.b[1][(0, 0)] = 1.0;
+        lin.b[1][(1, 1)] = 2.0;
+        let g_want = [[1.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 2.0]];
+        let mut ws = SensitivityWorkspace::with_nodes(2);
+        sensitivity(&grid, &lin, &mut ws).unwrap();
+        let mut dense = SensitivityWorkspace::with_nodes(2);
+        sensitivity_dense(&grid, &lin, &mut dense).unwrap();
+        for c in 0..NC {
+            for j in 0..NU * 2 {
+                let want = if c < 2 { g_want[c][j] } else { 0.0 };
+                assert!(
+                    (ws.g[(c, j)] - want).abs() < 1e-12,
+                    "G[{c},{j}] = {}",
+                    ws.g[(c, j)]
+                );
+                assert!((dense.g[(c, j)] - want).abs() < 1e-12, "dense G[{c},{j}]");
+            }
+        }
+        let spec = CorrectionSpec {
+            primary: vec![0, 1],
+            secondary: vec![],
+            secondary_weight: 0.0,
+            effort_e: 0.0,
+            free_tf: false,
+            dtf_weight: 0.01,
+        };
+        let (w, z0) = spec.weights(&grid, &[[0.1, -0.2], [0.3, 0.05]], 1.0);
+        assert!(w.iter().all(|w| (w - 0.5).abs() < 1e-15), "{w}");
+        assert_eq!(z0.as_slice(), &[0.0; 4]);
+        let (d0, d1) = (0.3, -0.5);
+        let dpsi = [d0, d1, 0.7, -0.1, 0.2, 0.4];
+        let want = [d0 / 2.0, d1 / 5.0, d0 / 2.0, 2.0 * d1 / 5.0];
+        let z = solve_condensed(&spec, &ws.g, &w, &z0, &dpsi).unwrap();
+        let mut z_into = DVector::zeros(4);
+        solve_condensed_into(&spec, &ws.g, &w, &z0, &dpsi, &mut z_into).unwrap();
+        for j in 0..4 {
+            assert!(
+                (z[j] - want[j]).abs() < 1e-12,
+                "z[{j}] = {} want {}",
+                z[j],
+                want[j]
+            );
+            assert!(
+                (z_into[j] - want[j]).abs() < 1e-12,
+                "into z[{j}] = {}",
+                z_into[j]
+            );
+        }
+        let mut pins = Pins::default();
+        assert!(pins.push(&[1.0, 0.0, 0.0, 0.0], 0.0));
+        let mut zp = DVector::zeros(4);
+        solve_pinned_into(&spec, &ws.g, &w, &z0, &dpsi, &pins, &mut zp).unwrap();
+        let want_pinned = [0.0, d1 / 5.0, d0, 2.0 * d1 / 5.0];
+        for j in 0..4 {
+            assert!(
+                (zp[j] - want_pinned[j]).abs() < 1e-12,
+                "pinned z[{j}] = {}",
+                zp[j]
+            );
         }
     }
 
