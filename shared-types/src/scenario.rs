@@ -1020,6 +1020,20 @@ impl Scenario {
     /// range-checked (the others, mass included, need only be finite); `initial` and an
     /// explicit `target.target` are range-checked in full.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_name()?;
+        self.validate_vehicle_and_initial()?;
+        self.validate_target()?;
+        self.validate_guidance_conditions()?;
+        self.validate_guidance_tolerances_and_guess()?;
+        self.validate_guidance_steps()?;
+        self.validate_qp()?;
+        self.validate_actuator()?;
+        self.validate_plant()?;
+        self.validate_perturbation()
+    }
+
+    /// `name`: 1 to 64 characters.
+    fn validate_name(&self) -> Result<(), ConfigError> {
         let chars = self.name.chars().count();
         if !(1..=64).contains(&chars) {
             return Err(ConfigError::OutOfRange {
@@ -1028,7 +1042,12 @@ impl Scenario {
                 got: format!("{chars} characters"),
             });
         }
+        Ok(())
+    }
 
+    /// `vehicle` (thrust, Isp, burnout mass > 0), `initial` (field order), and the burnout
+    /// mass below `initial.m_kg`.
+    fn validate_vehicle_and_initial(&self) -> Result<(), ConfigError> {
         let v = &self.vehicle;
         real("vehicle.thrust_n", v.thrust_n, Excluded(0.0), Included(1e8))?;
         real("vehicle.isp_s", v.isp_s, Excluded(0.0), Included(1000.0))?;
@@ -1047,7 +1066,12 @@ impl Scenario {
                 got: fmt_num(v.burnout_mass_kg),
             });
         }
+        Ok(())
+    }
 
+    /// `target`: reference conditions, reference state (only the listed conditions
+    /// range-checked), explicit target (required when no reference is computed).
+    fn validate_target(&self) -> Result<(), ConfigError> {
         let t = &self.target;
         let reference = conditions("target.reference_conditions", &t.reference_conditions, true)?;
         state("target.reference_state", &t.reference_state, |c| {
@@ -1063,7 +1087,12 @@ impl Scenario {
             }
             None => {}
         }
+        Ok(())
+    }
 
+    /// `guidance` from `nodes` to `dtf_weight`: grid, period, the condition sets (no overlap)
+    /// and the secondary pursuit.
+    fn validate_guidance_conditions(&self) -> Result<(), ConfigError> {
         let g = &self.guidance;
         int("guidance.nodes", g.nodes as u64, 2, 64)?;
         int("guidance.period_ticks", g.period_ticks.into(), 1, 1000)?;
@@ -1104,6 +1133,12 @@ impl Scenario {
             Excluded(0.0),
             Unbounded,
         )?;
+        Ok(())
+    }
+
+    /// `guidance.tolerances` (each > 0) and a constant `guidance.initial_guess`.
+    fn validate_guidance_tolerances_and_guess(&self) -> Result<(), ConfigError> {
+        let g = &self.guidance;
         let tol = &g.tolerances;
         for (key, value) in [
             ("h_m", tol.h_m),
@@ -1146,6 +1181,12 @@ impl Scenario {
                 Included(10_000.0),
             )?;
         }
+        Ok(())
+    }
+
+    /// `guidance` from `coast_s` on: coast, step caps and corrections per cycle.
+    fn validate_guidance_steps(&self) -> Result<(), ConfigError> {
+        let g = &self.guidance;
         real("guidance.coast_s", g.coast_s, Included(0.0), Unbounded)?;
         real(
             "guidance.max_step_deg",
@@ -1160,7 +1201,11 @@ impl Scenario {
             1,
             20,
         )?;
+        Ok(())
+    }
 
+    /// `qp`: dtf bound, slack weight, time limit, iteration limit.
+    fn validate_qp(&self) -> Result<(), ConfigError> {
         let q = &self.qp;
         real("qp.dtf_max_s", q.dtf_max_s, Excluded(0.0), Unbounded)?;
         real("qp.slack_weight", q.slack_weight, Excluded(0.0), Unbounded)?;
@@ -1171,7 +1216,11 @@ impl Scenario {
             Included(10.0),
         )?;
         int("qp.max_iter", q.max_iter.into(), 1, 10_000)?;
+        Ok(())
+    }
 
+    /// `actuator`: angle bounds and rate.
+    fn validate_actuator(&self) -> Result<(), ConfigError> {
         let a = &self.actuator;
         angle_bounds("actuator.alpha", a.alpha_min_deg, a.alpha_max_deg)?;
         angle_bounds("actuator.beta", a.beta_min_deg, a.beta_max_deg)?;
@@ -1181,7 +1230,12 @@ impl Scenario {
             Excluded(0.0),
             Unbounded,
         )?;
+        Ok(())
+    }
 
+    /// `plant`: rate, and a deadline within the guidance period.
+    fn validate_plant(&self) -> Result<(), ConfigError> {
+        let g = &self.guidance;
         let p = &self.plant;
         int("plant.rate_hz", p.rate_hz.into(), 1, 10_000)?;
         if !(1..=g.period_ticks).contains(&p.deadline_ticks) {
@@ -1194,7 +1248,11 @@ impl Scenario {
                 got: p.deadline_ticks.to_string(),
             });
         }
+        Ok(())
+    }
 
+    /// `perturbation`: thrust scale, faults and their start times.
+    fn validate_perturbation(&self) -> Result<(), ConfigError> {
         let f = &self.perturbation;
         real("perturbation.kT", f.k_t, Excluded(0.0), Included(3.0))?;
         real(
