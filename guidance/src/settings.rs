@@ -109,8 +109,8 @@ impl PmpcSettings {
             max_dtf_s: g.max_dtf_s,
             max_corrections: g.max_corrections_per_cycle,
             // RK4 sub-steps per segment: at N = 10 four give a terminal prediction error of
-            // ~1e-5 m and ~4e-6 m/s against a converged integration, 1e5 below the gate
-            // tolerances (tests/closed_loop.rs measures it).
+            // ~1e-5 m and ~4e-6 m/s against a converged integration, at least 1e3 below every
+            // gate tolerance (1e5 for h; tests/closed_loop.rs asserts it).
             substeps: 4,
             vehicle: s.vehicle,
             bounds: ActuatorBounds {

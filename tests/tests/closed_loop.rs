@@ -87,11 +87,16 @@ fn effectiveness_70_percent() {
 }
 
 /// The guidance predicts with 4 RK4 sub-steps per node segment (settings.rs); its terminal
-/// prediction error against a converged integration must stay far below the gate tolerances.
+/// prediction error against a converged integration must stay far below the gate tolerances:
+/// at the configured sub-steps, ~1e-5 m and ~4e-6 m/s as settings.rs states, and every
+/// condition at least 1e3 below its tolerance (measured: h 1e5, V 2.5e3, gamma 2.7e3, lon
+/// 1e5 below). The error falls as the sub-steps grow (RK4: ~1/16 per doubling).
 #[test]
 fn prediction_substeps_are_accurate_enough() {
     use guidance::gauss::LgGrid;
     use guidance::predict::{Prediction, PredictionModel, predict};
+    use guidance::settings::PmpcSettings;
+    use shared_types::scenario::ClockMode;
     let s = Scenario::default();
     let m = mission(&s).unwrap();
     let grid = LgGrid::new(10).unwrap();
@@ -102,6 +107,19 @@ fn prediction_substeps_are_accurate_enough() {
         predict(&grid, &model, &x0, &m.reference.profile, &mut out).unwrap();
         out.xf
     };
+    let configured = PmpcSettings::from_scenario(&s, ClockMode::Lockstep).substeps;
+    assert_eq!(configured, 4, "the documented accuracy is for 4 sub-steps");
+    let tol = &s.guidance.tolerances;
+    // State order: h, lon, lat, V, gamma, chi (SI and rad).
+    let tolerance = [
+        tol.h_m,
+        tol.lon_deg.to_radians(),
+        tol.lat_deg.to_radians(),
+        tol.v_mps,
+        tol.gamma_deg.to_radians(),
+        tol.chi_deg.to_radians(),
+    ];
+    let mut last = [f64::INFINITY; 2];
     for sub in [1, 2, 3, 4, 6, 8, 16] {
         let model = PredictionModel::unbounded(s.vehicle.nominal(), [1.0, 1.0], sub);
         predict(&grid, &model, &x0, &m.reference.profile, &mut out).unwrap();
@@ -113,6 +131,23 @@ fn prediction_substeps_are_accurate_enough() {
             d[4].to_degrees(),
             d[1].to_degrees()
         );
+        let now = [d[0].abs(), d[3].abs()];
+        assert!(
+            now[0] < last[0] && now[1] < last[1],
+            "substeps {sub}: the error must fall with more sub-steps: {now:?} after {last:?}"
+        );
+        last = now;
+        if sub == configured {
+            assert!(d[0].abs() < 2e-5, "substeps {sub}: dh {:e} m", d[0]);
+            assert!(d[3].abs() < 5e-6, "substeps {sub}: dV {:e} m/s", d[3]);
+            for (c, t) in tolerance.iter().enumerate() {
+                assert!(
+                    d[c].abs() < 1e-3 * t,
+                    "substeps {sub}: condition {c} error {:e} not 1e3 below its tolerance {t:e}",
+                    d[c]
+                );
+            }
+        }
     }
 }
 
