@@ -398,6 +398,41 @@ impl Pmpc {
             .sqrt()
     }
 
+    /// Whether a cycle at miss `d` keeps its profile (the gate, paper step 2): every
+    /// constrained condition met, or the primary ones met while the secondary pursuit is
+    /// stalled (an unreachable secondary condition would otherwise only stir the controls).
+    fn keeps_profile(&self, d: &[f64; NC]) -> bool {
+        self.within_tolerance(d, &self.buf.constrained)
+            || (self.secondary_stalled && self.within_tolerance(d, &self.settings.primary))
+    }
+
+    /// Whether a correction at miss `d` also tries a step toward the secondary conditions:
+    /// there are some, they are not met, and more than `secondary_stop_s` of the horizon is
+    /// left (late in the burn the step's curvature costs more than it gains).
+    fn pursues_secondary(&self, d: &[f64; NC]) -> bool {
+        let s = &self.settings;
+        !s.secondary.is_empty()
+            && self.profile.tf_s - self.profile.t0_s > s.secondary_stop_s
+            && !self.within_tolerance(d, &s.secondary)
+    }
+
+    /// The primary measure a step may end at (the drift ceiling, see [`Pmpc::try_candidate`]):
+    /// the gate (1) for a primary step, `secondary_drift` for one that also pursues the
+    /// secondary conditions.
+    fn ceiling(&self, full: bool) -> f64 {
+        if full {
+            self.settings.secondary_drift
+        } else {
+            1.0
+        }
+    }
+
+    /// Whether a step from primary measure `before` to `after` is accepted on the measure:
+    /// it falls, or it stays below the step's ceiling.
+    fn measure_accepts(&self, full: bool, before: f64, after: f64) -> bool {
+        after < before.max(self.ceiling(full))
+    }
+
     /// One guidance cycle on a measurement: the paper's steps 1-6.
     pub fn cycle(&mut self, m: &Measurement) -> Result<CycleOutcome, GuidanceError> {
         if !(m.t_s.is_finite()
@@ -452,10 +487,7 @@ impl Pmpc {
             return Ok(outcome);
         }
         for _ in 0..self.settings.max_corrections {
-            if self.within_tolerance(&outcome.miss_after, &self.buf.constrained)
-                || (self.secondary_stalled
-                    && self.within_tolerance(&outcome.miss_after, &self.settings.primary))
-            {
+            if self.keeps_profile(&outcome.miss_after) {
                 break;
             }
             match self.correct(&m.x, &model, &mut outcome) {
@@ -573,10 +605,7 @@ impl Pmpc {
             dpsi[c] = d[c] / self.scaling.sx[c];
         }
         let before = self.primary_measure(&d);
-        let s = &self.settings;
-        let pursue_secondary = !s.secondary.is_empty()
-            && self.profile.tf_s - self.profile.t0_s > s.secondary_stop_s
-            && !self.within_tolerance(&d, &s.secondary);
+        let pursue_secondary = self.pursues_secondary(&d);
         self.solve_step(false, &dpsi, outcome)?;
         let mut best = f64::INFINITY;
         if pursue_secondary {
@@ -763,91 +792,22 @@ impl Pmpc {
         before: f64,
         full: bool,
     ) -> Result<(), f64> {
-        let n = self.grid.n;
-        let t0 = self.profile.t0_s;
-        let z = if full {
-            &self.buf.z_full
-        } else {
-            &self.buf.z_primary
-        };
-        // Globalisation: cap the step (angles and dtf), then halve it.
-        let mut scale = 1.0_f64;
-        let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
-        if du_max > self.settings.max_step_rad {
-            scale = self.settings.max_step_rad / du_max;
-        }
-        let dtf_s = if self.settings.free_tf {
-            z[2 * n] * self.lin.t_ref_s
-        } else {
-            0.0
-        };
-        if dtf_s.abs() * scale > self.settings.max_dtf_s {
-            scale = self.settings.max_dtf_s / dtf_s.abs();
-        }
-        let burnout = self.burnout_time(t0, x0[MASS]);
+        let (mut scale, dtf_s) = self.first_scale(full);
+        let burnout = self.burnout_time(self.profile.t0_s, x0[MASS]);
         let merit_before = self.primary_merit(&outcome.miss_after);
         let limits = self.command_limits();
-        let ceiling = if full {
-            self.settings.secondary_drift
-        } else {
-            1.0
-        };
+        let ceiling = self.ceiling(full);
         let mut best = f64::INFINITY;
         for _ in 0..4 {
-            let z = if full {
-                &self.buf.z_full
-            } else {
-                &self.buf.z_primary
-            };
-            let cand = &mut self.buf.cand;
-            cand.t0_s = self.profile.t0_s;
-            cand.u.copy_from_slice(&self.profile.u);
-            for k in 0..n {
-                cand.u[k][0] += scale * z[2 * k];
-                cand.u[k][1] += scale * z[2 * k + 1];
-            }
-            cand.tf_s = (self.profile.tf_s + scale * dtf_s).min(burnout);
-            if self.settings.mode == SolveMode::Qp {
-                // The interior-point solution meets the bounds to the solver's tolerance; a
-                // hair beyond is still beyond.
-                clip_nodes(cand, &self.settings);
-            }
-            // A secondary step that commands past an actuator bound (at a node, or at the
-            // horizon's extrapolated ends) would not fly as predicted: the plant saturates.
-            // Only the primary step may do that (linear mode ignores bounds by design), so
-            // the full step may take no command value further past a bound than the primary
-            // step of the same length does.
-            let flyable = !full
-                || !secondary_crosses(
-                    &self.buf.checks,
-                    &limits,
-                    &self.profile.u,
-                    self.buf.z_primary.as_slice(),
-                    scale,
-                    &cand.u,
-                );
-            if flyable && cand.is_valid() {
+            self.fill_candidate(full, scale, dtf_s, burnout);
+            if self.flyable(full, &limits, scale) && self.buf.cand.is_valid() {
                 let t = Instant::now();
-                let ok = predict(&self.grid, model, x0, cand, &mut self.trial);
+                let ok = predict(&self.grid, model, x0, &self.buf.cand, &mut self.trial);
                 outcome.timings.predict_ns += ns_since(t);
                 if ok.is_ok() {
                     let after = miss(&self.target, &self.trial.xf);
                     let measure = self.primary_measure(&after);
-                    // In QP mode the bounds may make the conditions unreachable (the slack
-                    // takes the rest): then the bounded step is the best there is, and it is
-                    // accepted when it lowers the scaled miss norm even if one condition's
-                    // tolerance-normalised miss does not fall. Only when a bound is active in
-                    // that QP: with none, the QP step is the linear one and is judged alike
-                    // (so the two modes fly the same flight, issue 4).
-                    let active = if full {
-                        self.buf.active_full
-                    } else {
-                        self.buf.active_primary
-                    };
-                    let qp_progress = self.settings.mode == SolveMode::Qp
-                        && active > 0
-                        && before > 1.0
-                        && self.primary_merit(&after) < merit_before;
+                    let qp_progress = self.qp_progress(full, before, merit_before, &after);
                     if full && before <= ceiling {
                         // The primary misses are within the drift ceiling, so the step is
                         // mostly secondary: if the nonlinear prediction shows no secondary
@@ -864,7 +824,7 @@ impl Pmpc {
                             break;
                         }
                     }
-                    if measure < before.max(ceiling) || qp_progress {
+                    if self.measure_accepts(full, before, measure) || qp_progress {
                         std::mem::swap(&mut self.profile, &mut self.buf.cand);
                         std::mem::swap(&mut self.pred, &mut self.trial);
                         outcome.miss_after = after;
@@ -876,6 +836,91 @@ impl Pmpc {
             scale *= 0.5;
         }
         Err(best)
+    }
+
+    /// The first length of the step in `z_full` (`full`) or `z_primary`, and its cut-off
+    /// change `dtf_s` (s, at full length): the globalisation caps the largest angle change at
+    /// `max_step_rad` and the cut-off change at `max_dtf_s`.
+    fn first_scale(&self, full: bool) -> (f64, f64) {
+        let n = self.grid.n;
+        let z = if full {
+            &self.buf.z_full
+        } else {
+            &self.buf.z_primary
+        };
+        let mut scale = 1.0_f64;
+        let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
+        if du_max > self.settings.max_step_rad {
+            scale = self.settings.max_step_rad / du_max;
+        }
+        let dtf_s = if self.settings.free_tf {
+            z[2 * n] * self.lin.t_ref_s
+        } else {
+            0.0
+        };
+        if dtf_s.abs() * scale > self.settings.max_dtf_s {
+            scale = self.settings.max_dtf_s / dtf_s.abs();
+        }
+        (scale, dtf_s)
+    }
+
+    /// The candidate profile: the current one plus `scale` times the step, its cut-off no
+    /// later than `burnout`.
+    fn fill_candidate(&mut self, full: bool, scale: f64, dtf_s: f64, burnout: f64) {
+        let n = self.grid.n;
+        let z = if full {
+            &self.buf.z_full
+        } else {
+            &self.buf.z_primary
+        };
+        let cand = &mut self.buf.cand;
+        cand.t0_s = self.profile.t0_s;
+        cand.u.copy_from_slice(&self.profile.u);
+        for k in 0..n {
+            cand.u[k][0] += scale * z[2 * k];
+            cand.u[k][1] += scale * z[2 * k + 1];
+        }
+        cand.tf_s = (self.profile.tf_s + scale * dtf_s).min(burnout);
+        if self.settings.mode == SolveMode::Qp {
+            // The interior-point solution meets the bounds to the solver's tolerance; a
+            // hair beyond is still beyond.
+            clip_nodes(cand, &self.settings);
+        }
+    }
+
+    /// Whether the candidate flies as predicted. A secondary step that commands past an
+    /// actuator bound (at a node, or at the horizon's extrapolated ends) would not: the plant
+    /// saturates. Only the primary step may do that (linear mode ignores bounds by design),
+    /// so the full step may take no command value further past a bound than the primary
+    /// step of the same length does.
+    fn flyable(&self, full: bool, limits: &CommandLimits, scale: f64) -> bool {
+        !full
+            || !secondary_crosses(
+                &self.buf.checks,
+                limits,
+                &self.profile.u,
+                self.buf.z_primary.as_slice(),
+                scale,
+                &self.buf.cand.u,
+            )
+    }
+
+    /// QP mode: the bounds may make the conditions unreachable (the slack takes the rest):
+    /// then the bounded step is the best there is, and it is accepted when it lowers the
+    /// scaled miss norm (from `merit_before` to that of `after`) even if one condition's
+    /// tolerance-normalised miss does not fall. Only when a bound is active in that QP: with
+    /// none, the QP step is the linear one and is judged alike (so the two modes fly the same
+    /// flight, issue 4).
+    fn qp_progress(&self, full: bool, before: f64, merit_before: f64, after: &[f64; NC]) -> bool {
+        let active = if full {
+            self.buf.active_full
+        } else {
+            self.buf.active_primary
+        };
+        self.settings.mode == SolveMode::Qp
+            && active > 0
+            && before > 1.0
+            && self.primary_merit(after) < merit_before
     }
 }
 
@@ -923,6 +968,212 @@ mod tests {
             u_flown: Control::zeros(),
         };
         (pmpc, meas)
+    }
+
+    /// `start()` with the first prediction made: the guidance, its measurement and the
+    /// cycle's outcome so far (miss before = miss after = the reference profile's).
+    fn predicted() -> (Pmpc, Measurement, CycleOutcome) {
+        let (mut g, m) = start();
+        let model = g.model();
+        predict(&g.grid, &model, &m.x, &g.profile, &mut g.pred).unwrap();
+        let d = miss(&g.target, &g.pred.xf);
+        let outcome = CycleOutcome {
+            status: CycleStatus::GateSkip,
+            corrections: 0,
+            miss_before: d,
+            miss_after: d,
+            timings: CycleTimings::default(),
+            qp_iterations: 0,
+            qp_active_bounds: 0,
+            secondary_pins: 0,
+        };
+        (g, m, outcome)
+    }
+
+    /// A miss of `k` tolerances on condition `c` and none elsewhere.
+    fn miss_of(g: &Pmpc, c: usize, k: f64) -> [f64; NC] {
+        let mut d = [0.0; NC];
+        d[c] = k * g.settings.tolerances[c];
+        d
+    }
+
+    #[test]
+    fn the_secondary_is_pursued_only_when_unmet_with_horizon_left() {
+        let (mut g, _) = start();
+        let lon = shared_types::state::LON;
+        assert_eq!(g.settings.secondary, vec![lon]);
+        assert!(g.profile.tf_s - g.profile.t0_s > g.settings.secondary_stop_s);
+        assert!(g.pursues_secondary(&miss_of(&g, lon, 10.0)));
+        assert!(!g.pursues_secondary(&miss_of(&g, lon, 0.5)), "met");
+        // Primary misses alone do not make a secondary step.
+        assert!(!g.pursues_secondary(&miss_of(&g, 0, 10.0)));
+        // Less than secondary_stop_s left.
+        g.profile.tf_s = g.profile.t0_s + 0.5 * g.settings.secondary_stop_s;
+        assert!(!g.pursues_secondary(&miss_of(&g, lon, 10.0)), "late");
+        let (mut g, _) = start();
+        g.settings.secondary.clear();
+        assert!(!g.pursues_secondary(&miss_of(&g, lon, 10.0)), "none");
+    }
+
+    #[test]
+    fn the_drift_ceiling_lets_only_a_secondary_step_raise_the_primary_measure() {
+        let (g, _) = start();
+        let drift = g.settings.secondary_drift;
+        assert!(drift > 1.5, "{drift}");
+        assert_eq!(g.ceiling(false), 1.0);
+        assert_eq!(g.ceiling(true), drift);
+        // From a met primary (0.5 tolerances): a secondary step may end anywhere below the
+        // drift ceiling, a primary step only below the gate.
+        assert!(g.measure_accepts(true, 0.5, drift - 0.01));
+        assert!(!g.measure_accepts(true, 0.5, drift + 0.01));
+        assert!(!g.measure_accepts(false, 0.5, 1.01));
+        assert!(g.measure_accepts(false, 0.5, 0.99));
+        // Above the ceiling, either step must lower the measure.
+        let big = drift + 5.0;
+        assert!(g.measure_accepts(false, big, big - 0.1));
+        assert!(g.measure_accepts(true, big, big - 0.1));
+        assert!(!g.measure_accepts(false, big, big + 0.1));
+        assert!(!g.measure_accepts(true, big, big + 0.1));
+    }
+
+    #[test]
+    fn a_stalled_secondary_keeps_a_profile_whose_primary_is_met() {
+        let (mut g, _) = start();
+        let lon = shared_types::state::LON;
+        // Secondary gained: its miss falls by at least one tolerance, or is met.
+        let before = miss_of(&g, lon, 10.0);
+        assert!(g.secondary_gained(&before, &miss_of(&g, lon, 8.9)));
+        assert!(!g.secondary_gained(&before, &miss_of(&g, lon, 9.5)));
+        assert!(!g.secondary_gained(&before, &miss_of(&g, lon, 10.5)));
+        assert!(g.secondary_gained(&before, &miss_of(&g, lon, 0.5)));
+        // The gate: the primary met and the secondary not keeps the profile only when
+        // the secondary pursuit is stalled; a primary miss is corrected either way.
+        assert!(g.keeps_profile(&[0.0; NC]));
+        g.secondary_stalled = false;
+        assert!(!g.keeps_profile(&before));
+        g.secondary_stalled = true;
+        assert!(g.keeps_profile(&before));
+        let mut both = before;
+        both[0] = 2.0 * g.settings.tolerances[0];
+        assert!(!g.keeps_profile(&both));
+    }
+
+    #[test]
+    fn try_candidate_accepts_a_step_inside_the_gate_and_refuses_one_that_spoils_it() {
+        let (mut g, m, mut outcome) = predicted();
+        let model = g.model();
+        let before = g.primary_measure(&outcome.miss_after);
+        assert!(before < 1.0, "the reference meets the primary: {before}");
+        let u0 = g.profile.u.clone();
+        // No step: the miss stays inside the gate, accepted, the profile unchanged.
+        g.buf.z_primary.fill(0.0);
+        assert_eq!(
+            g.try_candidate(&m.x, &model, &mut outcome, before, false),
+            Ok(())
+        );
+        assert_eq!(g.profile.u, u0);
+        // 1 rad on alpha at every node: capped to max_step_rad, then halved three times;
+        // every length spoils the primary, so it is refused, nothing changes, and the best
+        // measure seen is returned.
+        g.buf.z_primary.fill(0.0);
+        for k in 0..g.grid.n {
+            g.buf.z_primary[2 * k] = 1.0;
+        }
+        let miss_before = outcome.miss_after;
+        let predict_ns = outcome.timings.predict_ns;
+        let best = g
+            .try_candidate(&m.x, &model, &mut outcome, before, false)
+            .unwrap_err();
+        assert!(best > 1.0, "{best}");
+        assert_eq!(g.profile.u, u0);
+        assert_eq!(outcome.miss_after, miss_before);
+        assert!(
+            outcome.timings.predict_ns > predict_ns,
+            "it predicted the trials"
+        );
+    }
+
+    #[test]
+    fn try_candidate_stalls_a_secondary_step_that_gains_nothing() {
+        let (mut g, m, mut outcome) = predicted();
+        let lon = shared_types::state::LON;
+        // An out-of-reach longitude: the target moved 10 tolerances; the primary is met.
+        g.target[lon] += 10.0 * g.settings.tolerances[lon];
+        outcome.miss_after = miss(&g.target, &g.pred.xf);
+        let model = g.model();
+        let before = g.primary_measure(&outcome.miss_after);
+        assert!(before < 1.0, "{before}");
+        // A zero secondary step leaves the longitude where it was: no gain, stalled, refused
+        // after one prediction (a shorter one would gain no more).
+        g.buf.z_full.fill(0.0);
+        g.secondary_stalled = false;
+        assert!(
+            g.try_candidate(&m.x, &model, &mut outcome, before, true)
+                .is_err()
+        );
+        assert!(g.secondary_stalled);
+        assert!(g.keeps_profile(&outcome.miss_after));
+        // The same step as a primary one is judged on the primary measure alone: accepted.
+        g.buf.z_primary.fill(0.0);
+        assert_eq!(
+            g.try_candidate(&m.x, &model, &mut outcome, before, false),
+            Ok(())
+        );
+    }
+
+    /// The capped value of check point `q`, axis `c`, of the primary step and of the full
+    /// step at `cap`.
+    fn check_values(g: &Pmpc, q: usize, c: usize, cap: f64) -> (f64, f64) {
+        let w = g.buf.checks.weights(q);
+        let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
+        for (k, &a) in w.iter().enumerate() {
+            now += a * g.profile.u[k][c];
+            dp += a * g.buf.z_primary[2 * k + c];
+            df += a * g.buf.z_full[2 * k + c];
+        }
+        (now + dp, now + dp + cap * (df - dp))
+    }
+
+    #[test]
+    fn pin_inside_bounds_pins_what_the_secondary_step_pushes_past_a_bound() {
+        let (mut g, _, _) = predicted();
+        assert_eq!(g.settings.mode, SolveMode::Linear);
+        let model = g.model();
+        let h = 0.5 * (g.profile.tf_s - g.profile.t0_s);
+        linearize(&model, &g.pred, &g.scaling, h, &mut g.lin);
+        sensitivity(&g.grid, &g.lin, &mut g.ws).unwrap();
+        let b = &mut g.buf;
+        b.spec_full
+            .weights_into(&g.grid, &g.profile.u, g.lin.t_ref_s, &mut b.w, &mut b.z0);
+        let dpsi = [0.0; NC];
+        // Nothing crosses: no pin, the cap unchanged.
+        g.buf.z_primary.fill(0.0);
+        g.buf.z_full.fill(0.0);
+        assert_eq!(g.pin_inside_bounds(&dpsi, 0.7), 0.7);
+        assert!(g.buf.pins.is_empty());
+        // A secondary step taking alpha at the last node 0.1 rad past its command limit.
+        let n = g.grid.n;
+        let limits = g.command_limits();
+        let hi = limits.u_max[0];
+        g.buf.z_full[2 * (n - 1)] = hi - g.profile.u[n - 1][0] + 0.1;
+        let crossing = (0..g.buf.checks.len())
+            .filter(|&q| check_values(&g, q, 0, 1.0).1 > hi)
+            .count();
+        assert!(crossing > 0);
+        let cap = g.pin_inside_bounds(&dpsi, 1.0);
+        assert!(!g.buf.pins.is_empty(), "pinned");
+        assert!(cap > 0.0 && cap <= 1.0, "{cap}");
+        // Now no check point goes further past a bound than the primary step takes it.
+        for q in 0..g.buf.checks.len() {
+            for c in 0..2 {
+                let (lo, hi) = (limits.u_min[c], limits.u_max[c]);
+                let (primary, capped) = check_values(&g, q, c, cap);
+                assert!(
+                    excess(capped, lo, hi) <= excess(primary, lo, hi) + 1e-9,
+                    "check {q} axis {c}: {capped} past [{lo}, {hi}]"
+                );
+            }
+        }
     }
 
     #[test]
