@@ -113,6 +113,21 @@ impl GuidanceDriver {
         &mut self,
         s: &StateSample,
     ) -> Result<(GuidanceCommand, CycleReport), GuidanceError> {
+        let outcome = self.run_cycle(s)?;
+        self.seq += 1;
+        let status = match outcome.status {
+            CycleStatus::Corrected => MsgStatus::Corrected,
+            CycleStatus::GateSkip => MsgStatus::GateSkip,
+            CycleStatus::Coast => MsgStatus::Coast,
+            CycleStatus::Fallback(_) => MsgStatus::Fallback,
+        };
+        let cmd = self.command(s, status, &outcome)?;
+        let rep = self.report(s, status, &outcome);
+        Ok((cmd, rep))
+    }
+
+    /// The guidance law's cycle on `s`; unguided, the reference's predicted miss only.
+    fn run_cycle(&mut self, s: &StateSample) -> Result<CycleOutcome, GuidanceError> {
         let x = s.state();
         let a = Vector3::new(s.accel_sensed[0], s.accel_sensed[1], s.accel_sensed[2]);
         let m = Measurement {
@@ -121,45 +136,51 @@ impl GuidanceDriver {
             accel_sensed: a,
             u_flown: flown_angles(&a),
         };
-        let outcome = match self.mode {
-            GuidanceMode::Unguided => {
-                // Open loop: the reference as it is, cut off at its own time.
-                self.reference.remap_into(
-                    self.pmpc.grid(),
-                    s.t_s,
-                    self.reference.tf_s,
-                    &mut self.scratch,
-                );
-                let miss = self.pmpc.predicted_miss(&x, &self.scratch)?;
-                CycleOutcome {
-                    status: CycleStatus::GateSkip,
-                    corrections: 0,
-                    miss_before: miss,
-                    miss_after: miss,
-                    timings: Default::default(),
-                    qp_iterations: 0,
-                    qp_active_bounds: 0,
-                    secondary_pins: 0,
-                }
-            }
-            _ => self.pmpc.cycle(&m)?,
-        };
-        let profile = match self.mode {
+        if self.mode != GuidanceMode::Unguided {
+            return self.pmpc.cycle(&m);
+        }
+        // Open loop: the reference as it is, cut off at its own time.
+        self.reference.remap_into(
+            self.pmpc.grid(),
+            s.t_s,
+            self.reference.tf_s,
+            &mut self.scratch,
+        );
+        let miss = self.pmpc.predicted_miss(&x, &self.scratch)?;
+        Ok(CycleOutcome {
+            status: CycleStatus::GateSkip,
+            corrections: 0,
+            miss_before: miss,
+            miss_after: miss,
+            timings: Default::default(),
+            qp_iterations: 0,
+            qp_active_bounds: 0,
+            secondary_pins: 0,
+        })
+    }
+
+    /// The profile commanded: the reference when unguided, else the guidance law's.
+    fn commanded_profile(&self) -> &ControlProfile {
+        match self.mode {
             GuidanceMode::Unguided => &self.reference,
             _ => self.pmpc.profile(),
-        };
-        self.seq += 1;
+        }
+    }
+
+    /// The command answering `s`: the commanded profile at its node times, and the cycle's
+    /// compute split.
+    fn command(
+        &self,
+        s: &StateSample,
+        status: MsgStatus,
+        outcome: &CycleOutcome,
+    ) -> Result<GuidanceCommand, GuidanceError> {
+        let profile = self.commanded_profile();
         let mut cmd = GuidanceCommand::zeroed();
         cmd.run_id = self.run_id;
         cmd.seq = self.seq;
         cmd.answers_tick = s.tick;
         cmd.mode = self.mode.as_u8();
-        let status = match outcome.status {
-            CycleStatus::Corrected => MsgStatus::Corrected,
-            CycleStatus::GateSkip => MsgStatus::GateSkip,
-            CycleStatus::Coast => MsgStatus::Coast,
-            CycleStatus::Fallback(_) => MsgStatus::Fallback,
-        };
         cmd.status = status.as_u8();
         let mut times = [0.0; MAX_NODES];
         let n = profile.u.len().min(MAX_NODES);
@@ -179,7 +200,11 @@ impl GuidanceDriver {
         cmd.predict_ns = outcome.timings.predict_ns;
         cmd.linearize_ns = outcome.timings.linearize_ns;
         cmd.solve_ns = outcome.timings.solve_ns;
+        Ok(cmd)
+    }
 
+    /// The cycle report answering `s`.
+    fn report(&self, s: &StateSample, status: MsgStatus, outcome: &CycleOutcome) -> CycleReport {
         let mut rep = CycleReport::zeroed();
         rep.run_id = self.run_id;
         rep.seq = self.seq;
@@ -201,7 +226,7 @@ impl GuidanceDriver {
         rep.predicted_miss_after = outcome.miss_after;
         rep.target.copy_from_slice(self.pmpc.target().as_slice());
         rep.kt_est = self.pmpc.kt_est();
-        rep.tf_s = profile.tf_s;
+        rep.tf_s = self.commanded_profile().tf_s;
         rep.predict_ns = outcome.timings.predict_ns;
         rep.linearize_ns = outcome.timings.linearize_ns;
         rep.solve_ns = outcome.timings.solve_ns;
@@ -210,6 +235,6 @@ impl GuidanceDriver {
         rep.qp_iterations = outcome.qp_iterations;
         rep.qp_active_rows = outcome.qp_active_bounds;
         rep.secondary_pins = u8::try_from(outcome.secondary_pins).unwrap_or(u8::MAX);
-        Ok((cmd, rep))
+        rep
     }
 }
