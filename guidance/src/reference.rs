@@ -3,6 +3,7 @@
 //! miss is inside tolerance and the steps have died out. The converged profile is the nominal
 //! reference; all six position/velocity components of its end state are the nominal target.
 
+use nalgebra::{DMatrix, DVector};
 use shared_types::constants::{G0_MPS2, MU_M3PS2};
 use shared_types::state::{GAMMA, LON, MASS, R, State, V};
 use shared_types::vehicle::Vehicle;
@@ -122,13 +123,17 @@ pub fn burn_time_guess(vehicle: &Vehicle, x0: &State, v_target: f64, gamma_targe
 pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceError> {
     let grid = LgGrid::new(p.guess.u.len())?;
     let n = grid.n;
-    let model = PredictionModel::unbounded(p.vehicle.nominal(), [1.0, 1.0], p.substeps);
+    let search = Search {
+        p,
+        grid,
+        model: PredictionModel::unbounded(p.vehicle.nominal(), [1.0, 1.0], p.substeps),
+        scaling: Scaling::at(&p.values),
+    };
     let mut profile = p.guess.clone();
     let mut pred = Prediction::with_nodes(n);
     let mut trial = Prediction::with_nodes(n);
     let mut lin = LinearModel::with_nodes(n);
     let mut ws = SensitivityWorkspace::with_nodes(n);
-    let scaling = Scaling::at(&p.values);
     let spec = CorrectionSpec {
         primary: p.conditions.clone(),
         secondary: Vec::new(),
@@ -137,44 +142,24 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
         free_tf: true,
         dtf_weight: p.dtf_weight,
     };
-    let measure = |d: &[f64; NC]| {
-        p.conditions
-            .iter()
-            .map(|&c| d[c].abs() / p.tolerances[c])
-            .fold(0.0, f64::max)
-    };
-    predict(&grid, &model, &p.initial, &profile, &mut pred)?;
+    predict(&search.grid, &search.model, &p.initial, &profile, &mut pred)?;
     let mut rows = vec![ConvergenceRow {
         error: miss(&p.values, &pred.xf).map(|v| -v),
         tf_s: profile.tf_s,
         step_rad: 0.0,
         profile: profile.clone(),
     }];
-    let merit = |d: &[f64; NC]| {
-        p.conditions
-            .iter()
-            .map(|&c| (d[c] / scaling.sx[c]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    };
     let mut effort_steps = 0usize;
     for _ in 0..p.max_corrections {
         let d = miss(&p.values, &pred.xf);
-        let in_tol = measure(&d) <= 1.0;
+        let in_tol = search.measure(&d) <= 1.0;
         let last = rows.last().map(|r| r.step_rad).unwrap_or(f64::INFINITY);
         if in_tol && effort_steps > 0 && last < 1e-6 {
             return Ok(finish(profile, &pred, rows, p.values[LON]));
         }
         let h = 0.5 * (profile.tf_s - profile.t0_s);
-        linearize(&model, &pred, &scaling, h, &mut lin);
-        sensitivity(&grid, &lin, &mut ws)?;
-        let scaled = |d: &[f64; NC]| {
-            let mut v = [0.0; NC];
-            for c in 0..NC {
-                v[c] = d[c] / scaling.sx[c];
-            }
-            v
-        };
+        linearize(&search.model, &pred, &search.scaling, h, &mut lin);
+        sensitivity(&search.grid, &lin, &mut ws)?;
         // Outside tolerance: Newton on the conditions (minimum correction, e = 0: quadratic
         // convergence of the miss). Inside: minimum-total-effort steps (e = 1) move the profile
         // to the minimum-effort one while the miss stays inside tolerance.
@@ -183,75 +168,23 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
             effort_e: if newton { 0.0 } else { 1.0 },
             ..spec.clone()
         };
-        let (w, z0) = spec.weights(&grid, &profile.u, lin.t_ref_s);
-        let z = solve_condensed(&spec, &ws.g, &w, &z0, &scaled(&d))?;
-        let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
-        let dtf = z[2 * n] * lin.t_ref_s;
-        let scale = 1.0_f64
-            .min(p.max_step_rad / du_max.max(1e-300))
-            .min(p.max_dtf_s / dtf.abs().max(1e-300));
-        let mut chosen: Option<(ControlProfile, f64)> = None;
-        if newton {
-            // Line search on the scaled miss norm (the Newton merit function): the best of a
-            // few step lengths, since the first steps from a poor guess are far from linear.
-            let before = merit(&d);
-            for frac in [1.0, 0.8, 0.6, 0.4, 0.2, 0.1] {
-                let cand = stepped(&profile, &z, scale * frac, dtf);
-                if cand.is_valid() && predict(&grid, &model, &p.initial, &cand, &mut trial).is_ok()
-                {
-                    let m = merit(&miss(&p.values, &trial.xf));
-                    if m < before && chosen.as_ref().is_none_or(|(_, bm)| m < *bm) {
-                        chosen = Some((cand, m));
-                    }
-                }
-            }
-            // Second-order correction (as in SQP): the miss left by the nonlinear step is
-            // corrected once more with the same linearisation, before the next one.
-            if let Some((cand, m)) = chosen.clone() {
-                predict(&grid, &model, &p.initial, &cand, &mut trial)?;
-                let soc_spec = CorrectionSpec {
-                    effort_e: 0.0,
-                    ..spec.clone()
-                };
-                let (w2, z02) = soc_spec.weights(&grid, &cand.u, lin.t_ref_s);
-                let z2 = solve_condensed(
-                    &soc_spec,
-                    &ws.g,
-                    &w2,
-                    &z02,
-                    &scaled(&miss(&p.values, &trial.xf)),
-                )?;
-                let cand2 = stepped(&cand, &z2, 1.0, z2[2 * n] * lin.t_ref_s);
-                if cand2.is_valid()
-                    && predict(&grid, &model, &p.initial, &cand2, &mut trial).is_ok()
-                {
-                    let m2 = merit(&miss(&p.values, &trial.xf));
-                    if m2 < m {
-                        chosen = Some((cand2, m2));
-                    }
-                }
-            }
+        let step = search.step(&spec, &profile, lin.t_ref_s, &ws.g, &d)?;
+        let chosen = if newton {
+            search.newton_candidate(&profile, &step, &d, &spec, &ws.g, &mut trial)?
         } else {
-            for frac in [1.0, 0.5, 0.25, 0.125] {
-                let cand = stepped(&profile, &z, scale * frac, dtf);
-                if cand.is_valid()
-                    && predict(&grid, &model, &p.initial, &cand, &mut trial).is_ok()
-                    && measure(&miss(&p.values, &trial.xf)) <= 1.0
-                {
-                    chosen = Some((cand, 0.0));
-                    break;
-                }
-            }
             effort_steps += 1;
-        }
+            search
+                .effort_candidate(&profile, &step, &mut trial)
+                .map(|c| (c, 0.0))
+        };
         let Some((cand, _)) = chosen else {
             if newton {
                 break;
             }
             // No effort step keeps the miss: a Newton step comes next (the miss is re-measured
             // against a tighter gate by taking the smallest effort step anyway).
-            let cand = stepped(&profile, &z, scale * 0.125, dtf);
-            predict(&grid, &model, &p.initial, &cand, &mut pred)?;
+            let cand = stepped(&profile, &step.z, step.scale * 0.125, step.dtf);
+            predict(&search.grid, &search.model, &p.initial, &cand, &mut pred)?;
             profile = cand;
             continue;
         };
@@ -262,7 +195,7 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
             .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
             .fold(0.0, f64::max);
         profile = cand;
-        predict(&grid, &model, &p.initial, &profile, &mut pred)?;
+        predict(&search.grid, &search.model, &p.initial, &profile, &mut pred)?;
         rows.push(ConvergenceRow {
             error: miss(&p.values, &pred.xf).map(|v| -v),
             tf_s: profile.tf_s,
@@ -271,13 +204,167 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
         });
     }
     let d = miss(&p.values, &pred.xf);
-    if measure(&d) <= 1.0 {
+    if search.measure(&d) <= 1.0 {
         return Ok(finish(profile, &pred, rows, p.values[LON]));
     }
     Err(GuidanceError::NoConvergence {
         iterations: rows.len() - 1,
-        miss: measure(&d),
+        miss: search.measure(&d),
     })
+}
+
+/// The fixed parts of one reference search: the problem, grid, prediction model and scaling.
+struct Search<'a> {
+    p: &'a ReferenceProblem,
+    grid: LgGrid,
+    model: PredictionModel,
+    scaling: Scaling,
+}
+
+/// One linearised correction: the solve `z`, the length `scale` its caps allow, and its
+/// cut-off change `dtf` (s, at full length) with the time scale `t_ref_s` of `z`'s last entry.
+struct Step {
+    z: DVector<f64>,
+    scale: f64,
+    dtf: f64,
+    t_ref_s: f64,
+}
+
+impl Search<'_> {
+    /// The largest miss of the conditions, in tolerances.
+    fn measure(&self, d: &[f64; NC]) -> f64 {
+        self.p
+            .conditions
+            .iter()
+            .map(|&c| d[c].abs() / self.p.tolerances[c])
+            .fold(0.0, f64::max)
+    }
+
+    /// The miss of the conditions as a scaled 2-norm: the Newton merit.
+    fn merit(&self, d: &[f64; NC]) -> f64 {
+        self.p
+            .conditions
+            .iter()
+            .map(|&c| (d[c] / self.scaling.sx[c]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// The miss in scaled units.
+    fn scaled(&self, d: &[f64; NC]) -> [f64; NC] {
+        let mut v = [0.0; NC];
+        for c in 0..NC {
+            v[c] = d[c] / self.scaling.sx[c];
+        }
+        v
+    }
+
+    /// The predicted miss of `cand` (into `trial`); `None` when the profile is invalid or the
+    /// prediction fails.
+    fn trial_miss(&self, cand: &ControlProfile, trial: &mut Prediction) -> Option<[f64; NC]> {
+        (cand.is_valid() && predict(&self.grid, &self.model, &self.p.initial, cand, trial).is_ok())
+            .then(|| miss(&self.p.values, &trial.xf))
+    }
+
+    /// The correction of miss `d` from `profile` with sensitivity `g`, and the length that
+    /// keeps its largest angle change within `max_step_rad` and its cut-off change within
+    /// `max_dtf_s`.
+    fn step(
+        &self,
+        spec: &CorrectionSpec,
+        profile: &ControlProfile,
+        t_ref_s: f64,
+        g: &DMatrix<f64>,
+        d: &[f64; NC],
+    ) -> Result<Step, GuidanceError> {
+        let n = self.grid.n;
+        let (w, z0) = spec.weights(&self.grid, &profile.u, t_ref_s);
+        let z = solve_condensed(spec, g, &w, &z0, &self.scaled(d))?;
+        let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
+        let dtf = z[2 * n] * t_ref_s;
+        let scale = 1.0_f64
+            .min(self.p.max_step_rad / du_max.max(1e-300))
+            .min(self.p.max_dtf_s / dtf.abs().max(1e-300));
+        Ok(Step {
+            z,
+            scale,
+            dtf,
+            t_ref_s,
+        })
+    }
+
+    /// A Newton step from `profile` at miss `d`: the best of a line search on the merit, then
+    /// a second-order correction; `None` when no length lowers the merit.
+    fn newton_candidate(
+        &self,
+        profile: &ControlProfile,
+        step: &Step,
+        d: &[f64; NC],
+        spec: &CorrectionSpec,
+        g: &DMatrix<f64>,
+        trial: &mut Prediction,
+    ) -> Result<Option<(ControlProfile, f64)>, GuidanceError> {
+        let n = self.grid.n;
+        let p = self.p;
+        // Line search on the scaled miss norm (the Newton merit function): the best of a
+        // few step lengths, since the first steps from a poor guess are far from linear.
+        let before = self.merit(d);
+        let mut chosen: Option<(ControlProfile, f64)> = None;
+        for frac in [1.0, 0.8, 0.6, 0.4, 0.2, 0.1] {
+            let cand = stepped(profile, &step.z, step.scale * frac, step.dtf);
+            if let Some(after) = self.trial_miss(&cand, trial) {
+                let m = self.merit(&after);
+                if m < before && chosen.as_ref().is_none_or(|(_, bm)| m < *bm) {
+                    chosen = Some((cand, m));
+                }
+            }
+        }
+        // Second-order correction (as in SQP): the miss left by the nonlinear step is
+        // corrected once more with the same linearisation, before the next one.
+        if let Some((cand, m)) = chosen.clone() {
+            predict(&self.grid, &self.model, &p.initial, &cand, trial)?;
+            let soc_spec = CorrectionSpec {
+                effort_e: 0.0,
+                ..spec.clone()
+            };
+            let (w2, z02) = soc_spec.weights(&self.grid, &cand.u, step.t_ref_s);
+            let z2 = solve_condensed(
+                &soc_spec,
+                g,
+                &w2,
+                &z02,
+                &self.scaled(&miss(&p.values, &trial.xf)),
+            )?;
+            let cand2 = stepped(&cand, &z2, 1.0, z2[2 * n] * step.t_ref_s);
+            if let Some(after) = self.trial_miss(&cand2, trial) {
+                let m2 = self.merit(&after);
+                if m2 < m {
+                    chosen = Some((cand2, m2));
+                }
+            }
+        }
+        Ok(chosen)
+    }
+
+    /// A minimum-effort step from `profile`: the longest of four halvings whose miss stays
+    /// inside tolerance; `None` when none does.
+    fn effort_candidate(
+        &self,
+        profile: &ControlProfile,
+        step: &Step,
+        trial: &mut Prediction,
+    ) -> Option<ControlProfile> {
+        for frac in [1.0, 0.5, 0.25, 0.125] {
+            let cand = stepped(profile, &step.z, step.scale * frac, step.dtf);
+            if self
+                .trial_miss(&cand, trial)
+                .is_some_and(|after| self.measure(&after) <= 1.0)
+            {
+                return Some(cand);
+            }
+        }
+        None
+    }
 }
 
 /// The profile after a step `scale * z` (`dtf_s` is the unscaled cut-off change of `z`).
