@@ -643,19 +643,19 @@ impl HessianInverse {
         }
         if self.with_secondary {
             let mut t = [0.0; NC];
-            for r in 0..ns {
-                t[r] = (0..nz).map(|j| self.gs_w[r][j] * v[j]).sum();
+            for (tr, gs) in t.iter_mut().zip(&self.gs_w).take(ns) {
+                *tr = (0..nz).map(|j| gs[j] * v[j]).sum();
             }
             let mut a = self.core;
             if !crate::dense::solve_slices(ns, &mut a[..ns * ns], 1, &mut t[..ns]) {
                 return false;
             }
-            for j in 0..nz {
+            for (j, rj) in res.iter_mut().enumerate().take(nz) {
                 let mut corr = 0.0;
-                for r in 0..ns {
-                    corr += self.gs_w[r][j] * t[r];
+                for (tr, gs) in t.iter().zip(&self.gs_w).take(ns) {
+                    corr += gs[j] * tr;
                 }
-                res[j] -= corr;
+                *rj -= corr;
             }
         }
         true
@@ -844,14 +844,16 @@ pub(crate) mod tests {
         lin.b[0][(1, 1)] = 1.0;
         lin.b[1][(0, 0)] = 1.0;
         lin.b[1][(1, 1)] = 2.0;
-        let g_want = [[1.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 2.0]];
+        // Rows h, lon, lat, V, gamma, chi; columns alpha_1, beta_1, alpha_2, beta_2.
+        let mut g_want = [[0.0; 4]; NC];
+        g_want[0] = [1.0, 0.0, 1.0, 0.0];
+        g_want[1] = [0.0, 1.0, 0.0, 2.0];
         let mut ws = SensitivityWorkspace::with_nodes(2);
         sensitivity(&grid, &lin, &mut ws).unwrap();
         let mut dense = SensitivityWorkspace::with_nodes(2);
         sensitivity_dense(&grid, &lin, &mut dense).unwrap();
-        for c in 0..NC {
-            for j in 0..NU * 2 {
-                let want = if c < 2 { g_want[c][j] } else { 0.0 };
+        for (c, row) in g_want.iter().enumerate() {
+            for (j, &want) in row.iter().enumerate() {
                 assert!(
                     (ws.g[(c, j)] - want).abs() < 1e-12,
                     "G[{c},{j}] = {}",

@@ -1007,7 +1007,7 @@ mod tests {
     ) -> (DVector<f64>, Result<QpStep, GuidanceError>) {
         let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
         let zc = solve_condensed(spec, &s.g, &w, &z0, dpsi).unwrap();
-        let qp = solve_qp(&problem(&s, spec, &s.g, &w, &z0, dpsi, bounds));
+        let qp = solve_qp(&problem(s, spec, &s.g, &w, &z0, dpsi, bounds));
         (zc, qp)
     }
 
