@@ -5,3 +5,4 @@ pub mod output;
 pub mod process;
 pub mod rt;
 pub mod schedule;
+pub mod tick;

@@ -6,7 +6,8 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-use shared_types::state::{State, StateDeg};
+use shared_types::messages::{StateSample, TickReport};
+use shared_types::state::StateDeg;
 
 /// Header of `trajectory.csv` (deterministic columns only: two lockstep runs give identical
 /// files).
@@ -47,21 +48,14 @@ impl CsvWriter {
     }
 }
 
-/// One trajectory row.
-#[allow(clippy::too_many_arguments)]
-pub fn trajectory_row(
-    out: &mut CsvWriter,
-    tick: u64,
-    t_s: f64,
-    x: &State,
-    u: [f64; 2],
-    cmd_seq: u64,
-    answers: u64,
-    last: bool,
-) -> std::io::Result<()> {
-    let d = StateDeg::from_state(x);
+/// The trajectory row of a state sample; `answers` is the tick its command answers (0 before
+/// the first tick).
+pub fn trajectory_row(out: &mut CsvWriter, s: &StateSample, answers: u64) -> std::io::Result<()> {
+    let d = StateDeg::from_state(&s.state());
     out.row(format_args!(
-        "{tick},{t_s},{},{},{},{},{},{},{},{},{},{cmd_seq},{answers},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{answers},{}",
+        s.tick,
+        s.t_s,
         d.h_m,
         d.lon_deg,
         d.lat_deg,
@@ -69,9 +63,24 @@ pub fn trajectory_row(
         d.gamma_deg,
         d.chi_deg,
         d.m_kg,
-        u[0].to_degrees(),
-        u[1].to_degrees(),
-        u8::from(last)
+        s.u_applied[0].to_degrees(),
+        s.u_applied[1].to_degrees(),
+        s.applied_cmd_seq,
+        s.last
+    ))
+}
+
+/// The `ticks.csv` row of a tick report.
+pub fn ticks_row(out: &mut CsvWriter, r: &TickReport) -> std::io::Result<()> {
+    out.row(format_args!(
+        "{},{},{},{},{},{},{}",
+        r.tick,
+        r.wake_lateness_ns,
+        r.overrun_ns,
+        r.deadline,
+        r.deadline_slack_ns,
+        r.applied_cmd_seq,
+        r.saturated
     ))
 }
 

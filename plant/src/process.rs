@@ -1,25 +1,26 @@
 //! The plant process loop: fixed tick, commands in, states and tick reports out (design 4).
 
-use anyhow::{Context, bail};
+use anyhow::{Context, anyhow, bail};
 use shared_types::cli::Resolved;
 use shared_types::clock::{diff_ns, now_ns};
-use shared_types::messages::{DeadlineOutcome, GuidanceCommand, StateSample, TickReport};
+use shared_types::messages::{GuidanceCommand, StateSample, TickReport};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
     COMMAND_EVENT, Liveness, Preloaned, STATE_EVENT, liveness_of, make_node, open_listener,
     open_notifier, publish, publisher_for, run_config, subscriber_for,
 };
-use shared_types::state::Control;
 use shared_types::stop;
 use shared_types::wait::{
     DeadlineTimer, WakeMode, wait_event_or_deadline, wait_event_precise, wait_until,
 };
 use std::time::Duration;
 
-use crate::model::PlantModel;
-use crate::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, trajectory_row, write_atomic};
+use crate::output::{
+    CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, ticks_row, trajectory_row, write_atomic,
+};
 use crate::rt;
-use crate::schedule::{Deadline, Schedule};
+use crate::schedule::Schedule;
+use crate::tick::{PlantTick, TickTime};
 
 /// Options of the plant loop beyond the common flags.
 #[derive(Debug, Clone)]
@@ -174,19 +175,14 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     let mut ticks_csv = CsvWriter::create(&r.out.join("ticks.csv"), TICKS_HEADER)
         .context("plant: creating ticks.csv")?;
 
-    let mut model = PlantModel::new(s, Control::zeros());
-    let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
+    let mut plant = PlantTick::new(s, run_hash);
     let period = u64::from(s.guidance.period_ticks.max(1));
     let dt_ns = 1_000_000_000u64 / u64::from(s.plant.rate_hz);
     let mut rejected = 0u64;
-    let mut saturated_ticks = 0u64;
     let mut seq = 0u64;
     // When each held command was received (for slack and latency), by sequence number.
     let mut received: Vec<(u64, u64)> = Vec::with_capacity(8);
 
-    let mut sample = StateSample::zeroed();
-    sample.run_id = run_hash;
-    sample.engine_on = 1;
     let config = run_config(&r.run);
     let mut watch = GuidanceWatch::default();
     let publish_state =
@@ -292,8 +288,6 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     let mut fly = || -> anyhow::Result<()> {
         // Tick 0: publish the initial state, then wait for the answer to it (start-up
         // handshake).
-        sample.x.copy_from_slice(model.x.as_slice());
-        sample.accel_sensed = model.sensed_now();
         // The start-up handshake: the first state is published again every 50 ms until its
         // answer arrives, so a guidance that subscribes after the first send still gets it.
         // A guidance seen alive that dies before answering ends the wait at once (no
@@ -302,10 +296,10 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         let mut got = None;
         let mut seen_alive = false;
         while got.is_none() && now_ns().saturating_sub(start) < opt.start_timeout_ns {
-            publish_state(&mut sample, &mut seq, now_ns())?;
+            publish_state(&mut plant.sample, &mut seq, now_ns())?;
             got = wait_until(opt.wake, Some(&cmd_listener), 50_000_000, || {
-                drain(&mut sched, &mut rejected, &mut received)?;
-                anyhow::Ok(sched.holds(0).then_some(()))
+                drain(&mut plant.sched, &mut rejected, &mut received)?;
+                anyhow::Ok(plant.sched.holds(0).then_some(()))
             })?;
             if got.is_some() {
                 break;
@@ -328,18 +322,15 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         watch = GuidanceWatch::default();
         // The newest state of a guidance tick, as published (re-sent while a lockstep plant
         // waits for its answer).
-        let mut guidance_state = sample;
-        if let Some(w) = sched.newest_profile() {
-            model.set_actuator(w.eval(0.0));
-        }
-        trajectory_row(&mut traj, 0, 0.0, &model.x, sample.u_applied, 0, 0, false)?;
+        let mut guidance_state = plant.sample;
+        plant.take_start_command();
+        trajectory_row(&mut traj, &plant.sample, 0)?;
 
         let t0_ns = now_ns();
-        let mut last_applied_seq = 0u64;
         let mut state_pending = false;
         loop {
             stop::check()?;
-            let k = model.tick;
+            let k = plant.model.tick;
             let deadline_ns = t0_ns + k * dt_ns;
             let (tick_start, lateness) = match r.clock {
                 ClockMode::Realtime => {
@@ -363,7 +354,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                                 }
                                 let guard = Duration::from_nanos(wake_at - now + 1_000_000);
                                 let expired = wait_event_or_deadline(&cmd_listener, timer, guard)?;
-                                drain(&mut sched, &mut rejected, &mut received)?;
+                                drain(&mut plant.sched, &mut rejected, &mut received)?;
                                 if expired {
                                     break;
                                 }
@@ -389,7 +380,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                                     }
                                     WakeMode::Busy => std::hint::spin_loop(),
                                 }
-                                drain(&mut sched, &mut rejected, &mut received)?;
+                                drain(&mut plant.sched, &mut rejected, &mut received)?;
                             }
                         }
                     }
@@ -399,17 +390,17 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                 ClockMode::Lockstep => (now_ns(), 0),
             };
             if state_pending {
-                publish_state(&mut sample, &mut seq, tick_start)?;
+                publish_state(&mut plant.sample, &mut seq, tick_start)?;
                 state_pending = false;
             }
-            drain(&mut sched, &mut rejected, &mut received)?;
-            if let (ClockMode::Lockstep, Some(j)) = (r.clock, sched.due_at(k))
-                && !sched.holds(j)
+            drain(&mut plant.sched, &mut rejected, &mut received)?;
+            if let (ClockMode::Lockstep, Some(j)) = (r.clock, plant.sched.due_at(k))
+                && !plant.sched.holds(j)
             {
                 await_answer(
                     j,
                     k,
-                    &mut sched,
+                    &mut plant.sched,
                     &mut rejected,
                     &mut received,
                     &mut watch,
@@ -418,97 +409,33 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
                     true,
                 )?;
             }
-            let outcome = match r.clock {
-                ClockMode::Realtime => sched.start_tick_by(k, deadline_ns),
-                ClockMode::Lockstep => sched.start_tick(k),
+            let time = match r.clock {
+                ClockMode::Realtime => TickTime::Realtime {
+                    deadline_ns,
+                    lateness_ns: lateness,
+                },
+                ClockMode::Lockstep => TickTime::Lockstep,
             };
-            let Some((cmd, profile)) = sched.active().map(|(c, p)| (*c, *p)) else {
-                bail!("plant: no command to fly at tick {k}");
-            };
-            let cmd_recv = received
-                .iter()
-                .find(|(sq, _)| *sq == cmd.seq)
-                .map(|&(_, t)| t)
-                .unwrap_or(0);
-            // Slack: the tick's instant less the due command's arrival (its publish stamp,
-            // see `Schedule::start_tick_by`): >= 0 when met, < 0 when missed (for a command
-            // not even held yet, the lateness so far).
-            let (deadline_code, slack) = match (outcome, r.clock) {
-                (Deadline::NotDue, _) => (DeadlineOutcome::NotDue, 0),
-                (Deadline::Met { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Met, 0),
-                (Deadline::Met { .. }, ClockMode::Realtime) => (
-                    DeadlineOutcome::Met,
-                    diff_ns(deadline_ns, cmd.stamp_published_ns),
-                ),
-                // Lockstep has no wall-clock deadline (a miss there means no guidance is
-                // left).
-                (Deadline::Missed { .. }, ClockMode::Lockstep) => (DeadlineOutcome::Missed, -1),
-                (Deadline::Missed { answers }, ClockMode::Realtime) => (
-                    DeadlineOutcome::Missed,
-                    diff_ns(
-                        deadline_ns,
-                        sched
-                            .held_answer_published_ns(answers)
-                            .unwrap_or_else(now_ns),
-                    )
-                    .min(-1),
-                ),
-            };
-            let res = model.step(&profile);
-            saturated_ticks += u64::from(res.saturated);
-
-            sample.tick = model.tick;
-            sample.t_s = if res.last {
-                res.t_end_s
-            } else {
-                model.time_of(model.tick)
-            };
-            sample.x.copy_from_slice(res.x.as_slice());
-            sample.accel_sensed = res.accel_sensed;
-            sample.u_applied = [res.u_applied[0], res.u_applied[1]];
-            sample.engine_on = u8::from(!res.last);
-            sample.last = u8::from(res.last);
-            sample.applied_cmd_seq = cmd.seq;
-            trajectory_row(
-                &mut traj,
-                sample.tick,
-                sample.t_s,
-                &res.x,
-                sample.u_applied,
-                cmd.seq,
-                cmd.answers_tick,
-                res.last,
-            )?;
-            let new_cmd = cmd.seq != last_applied_seq;
-            last_applied_seq = cmd.seq;
-
-            let mut rep = TickReport::zeroed();
-            rep.run_id = run_hash;
-            rep.seq = k + 1;
-            rep.tick = k;
-            rep.wake_lateness_ns = lateness;
-            rep.applied_cmd_seq = cmd.seq;
-            rep.applied_answers_tick = cmd.answers_tick;
-            rep.deadline = deadline_code.as_u8();
-            rep.deadline_slack_ns = slack;
-            if new_cmd {
-                rep.cmd_received_ns = cmd_recv;
-                rep.cmd_published_ns = cmd.stamp_published_ns;
-                rep.state_published_ns = cmd.stamp_state_published_ns;
+            let out = plant
+                .step(time, now_ns)
+                .map_err(|e| anyhow!("plant: {e}"))?;
+            let res = out.result;
+            trajectory_row(&mut traj, &plant.sample, out.cmd.answers_tick)?;
+            let mut rep = out.report;
+            if out.new_cmd {
+                rep.cmd_received_ns = received
+                    .iter()
+                    .find(|(sq, _)| *sq == out.cmd.seq)
+                    .map(|&(_, t)| t)
+                    .unwrap_or(0);
             }
             rep.rejected_messages = rejected;
-            rep.misses = sched.misses();
-            rep.saturated = u8::from(res.saturated);
-            rep.last = u8::from(res.last);
             let work_end = now_ns();
             rep.overrun_ns = match r.clock {
                 ClockMode::Realtime => diff_ns(work_end, deadline_ns + dt_ns).max(0),
                 ClockMode::Lockstep => 0,
             };
-            ticks_csv.row(format_args!(
-                "{k},{lateness},{},{},{slack},{},{}",
-                rep.overrun_ns, rep.deadline, cmd.seq, rep.saturated
-            ))?;
+            ticks_row(&mut ticks_csv, &rep)?;
             // Lockstep: the state of a guidance tick goes out only once the answer to the
             // previous guidance tick is held. With D < G that answer was due earlier and is
             // in hand; with D = G it is due at this very tick, and a guidance that saw the
@@ -516,14 +443,14 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             // skip the due one (a miss, and a result that depends on timing).
             if r.clock == ClockMode::Lockstep
                 && !res.last
-                && sched.is_guidance_tick(sample.tick)
-                && let Some(prev) = sample.tick.checked_sub(period)
-                && !sched.holds(prev)
+                && plant.sched.is_guidance_tick(plant.sample.tick)
+                && let Some(prev) = plant.sample.tick.checked_sub(period)
+                && !plant.sched.holds(prev)
             {
                 await_answer(
                     prev,
-                    sample.tick,
-                    &mut sched,
+                    plant.sample.tick,
+                    &mut plant.sched,
                     &mut rejected,
                     &mut received,
                     &mut watch,
@@ -537,12 +464,12 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             // it), so the guidance's budget is exactly D ticks; in lockstep, and for the
             // cut-off state, now.
             if res.last || r.clock == ClockMode::Lockstep {
-                publish_state(&mut sample, &mut seq, tick_start)?;
+                publish_state(&mut plant.sample, &mut seq, tick_start)?;
             } else {
                 state_pending = true;
             }
-            if sched.is_guidance_tick(sample.tick) {
-                guidance_state = sample;
+            if plant.sched.is_guidance_tick(plant.sample.tick) {
+                guidance_state = plant.sample;
             }
             publish(&pub_tick, rep).context("plant: publishing a tick report")?;
             if res.last {
@@ -559,12 +486,12 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     // says how far the flight got.
     let flushed = traj.flush().and(ticks_csv.flush());
     let summary = PlantSummary {
-        ticks: model.tick,
-        deadline_misses: sched.misses(),
+        ticks: plant.model.tick,
+        deadline_misses: plant.sched.misses(),
         rejected_messages: rejected,
-        saturated_ticks,
-        cutoff_s: sample.t_s,
-        final_state: shared_types::state::StateDeg::from_state(&model.x),
+        saturated_ticks: plant.saturated_ticks(),
+        cutoff_s: plant.sample.t_s,
+        final_state: shared_types::state::StateDeg::from_state(&plant.model.x),
         complete: flown.is_ok(),
         stop_reason: flown.as_ref().err().map(|e| format!("{e:#}")),
         refused_options: refused,

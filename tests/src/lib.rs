@@ -6,9 +6,8 @@ pub mod bins;
 pub mod scratch;
 
 use guidance::driver::{GuidanceDriver, Mission};
-use plant::model::PlantModel;
-use plant::schedule::Schedule;
-use shared_types::messages::{GuidanceMode, StateSample};
+use plant::tick::{PlantTick, TickTime};
+use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{ClockMode, Scenario};
 use shared_types::state::{State, TerminalErrors};
 
@@ -44,20 +43,15 @@ pub fn fly_without_ipc(
 ) -> anyhow::Result<Flight> {
     // Lockstep, as this loop is: no wall clock may change its result.
     let mut driver = GuidanceDriver::new(s, mission, mode, ClockMode::Lockstep, 1)?;
-    let mut plant = PlantModel::new(s, shared_types::state::Control::zeros());
-    let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
-    let mut sample = StateSample::zeroed();
-    sample.run_id = 1;
-    sample.x.copy_from_slice(plant.x.as_slice());
-    sample.accel_sensed = plant.sensed_now();
-    sample.engine_on = 1;
+    let mut plant = PlantTick::new(s, 1);
     let (mut corrections, mut fallbacks, mut max_angle) = (0u64, 0u64, 0.0_f64);
     let mut qp_active_cycles = 0u64;
     let mut pinned_cycles = 0u64;
     loop {
-        let k = plant.tick;
-        if sched.is_guidance_tick(k) {
-            let (cmd, rep) = driver.on_state(&sample)?;
+        let k = plant.model.tick;
+        if plant.sched.is_guidance_tick(k) {
+            let sample = &plant.sample;
+            let (cmd, rep) = driver.on_state(sample)?;
             corrections += u64::from(rep.corrections);
             fallbacks += u64::from(rep.status == 2);
             qp_active_cycles += u64::from(rep.qp_active_rows > 0);
@@ -86,33 +80,19 @@ pub fn fly_without_ipc(
                     rep.kt_est
                 );
             }
+            plant.sched.offer(cmd);
             if k == 0 {
-                let p = shared_types::interp::NodeProfile::from_command(&cmd);
-                plant.set_actuator(p.eval(0.0));
+                plant.take_start_command();
             }
-            sched.offer(cmd);
         }
-        sched.start_tick(k);
-        let profile = match sched.active() {
-            Some((_, p)) => *p,
-            None => anyhow::bail!("no command at tick {k}"),
-        };
-        let r = plant.step(&profile);
-        sample.tick = plant.tick;
-        sample.t_s = if r.last {
-            r.t_end_s
-        } else {
-            plant.time_of(plant.tick)
-        };
-        sample.x.copy_from_slice(r.x.as_slice());
-        sample.accel_sensed = r.accel_sensed;
-        sample.u_applied = [r.u_applied[0], r.u_applied[1]];
+        // Lockstep: the plant process's tick, without its waits.
+        let r = plant.step(TickTime::Lockstep, || 0)?.result;
         if r.last {
             return Ok(Flight {
                 errors: TerminalErrors::between(&r.x, &mission.target),
                 cutoff_s: r.t_end_s,
                 final_state: r.x,
-                ticks: plant.tick,
+                ticks: plant.model.tick,
                 corrections,
                 fallbacks,
                 max_node_angle_rad: max_angle,
@@ -120,7 +100,7 @@ pub fn fly_without_ipc(
                 pinned_cycles,
             });
         }
-        if plant.tick > 1_000_000 {
+        if plant.model.tick > 1_000_000 {
             anyhow::bail!("no cut-off after a million ticks");
         }
     }

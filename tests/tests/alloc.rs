@@ -28,13 +28,10 @@ use std::collections::BTreeMap;
 use guidance::driver::{GuidanceDriver, flown_angles, mission};
 use guidance::pmpc::Measurement;
 use nalgebra::Vector3;
-use plant::model::PlantModel;
-use plant::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, trajectory_row};
-use plant::schedule::Schedule;
-use shared_types::interp::NodeProfile;
+use plant::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, ticks_row, trajectory_row};
+use plant::tick::{PlantTick, TickTime};
 use shared_types::messages::{GuidanceMode, StateSample};
 use shared_types::scenario::{ClockMode, Scenario};
-use shared_types::state::Control;
 
 // ---------------------------------------------------------------------------------------------
 // The counting allocator
@@ -245,13 +242,7 @@ fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
     s.perturbation.k_t = k_t;
     let m = mission(&s).expect("reference");
     let mut driver = GuidanceDriver::new(&s, &m, mode, ClockMode::Lockstep, 1).expect("driver");
-    let mut plant = PlantModel::new(&s, Control::zeros());
-    let mut sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
-    let mut sample = StateSample::zeroed();
-    sample.run_id = 1;
-    sample.x.copy_from_slice(plant.x.as_slice());
-    sample.accel_sensed = plant.sensed_now();
-    sample.engine_on = 1;
+    let mut plant = PlantTick::new(&s, 1);
     let dir = std::env::temp_dir().join(format!("alloc-test-{}-{mode:?}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut traj = CsvWriter::create(&dir.join("trajectory.csv"), TRAJECTORY_HEADER).unwrap();
@@ -259,9 +250,10 @@ fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
 
     let mut c = Counts::default();
     loop {
-        let k = plant.tick;
+        let k = plant.model.tick;
         let steady = k >= WARMUP_TICKS;
-        if sched.is_guidance_tick(k) {
+        if plant.sched.is_guidance_tick(k) {
+            let sample = &plant.sample;
             // Pmpc::cycle alone, on a clone of the guidance's state (the clone is not counted).
             let mut pmpc = driver.pmpc().clone();
             let a = Vector3::new(
@@ -279,7 +271,7 @@ fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
             drop(pmpc);
             // What the guidance process calls.
             let trace = steady && trace_per_status > 0;
-            let (res, allocs, bytes) = counted(trace, || driver.on_state(&sample));
+            let (res, allocs, bytes) = counted(trace, || driver.on_state(sample));
             let (cmd, rep) = res.expect("cycle");
             let name = status_name(rep.status);
             if trace {
@@ -301,56 +293,28 @@ fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
                 e.pmpc_allocs += pmpc_allocs;
                 e.pmpc_max = e.pmpc_max.max(pmpc_allocs);
             }
-            if k == 0 {
-                plant.set_actuator(NodeProfile::from_command(&cmd).eval(0.0));
-            }
             // The plant's side of a command's arrival (validation and schedule).
             let (_, a_offer, _) = counted(false, || {
                 assert!(cmd.is_valid(1).is_ok());
-                sched.offer(cmd)
+                plant.sched.offer(cmd)
             });
+            if k == 0 {
+                plant.take_start_command();
+            }
             if steady {
                 c.tick_allocs += a_offer;
             }
         }
-        // The plant's tick.
-        let ((r, last), allocs, _) = counted(false, || {
-            sched.start_tick(k);
-            let profile = match sched.active() {
-                Some((_, p)) => *p,
-                None => panic!("no command at tick {k}"),
-            };
-            let r = plant.step(&profile);
-            sample.tick = plant.tick;
-            sample.t_s = if r.last {
-                r.t_end_s
-            } else {
-                plant.time_of(plant.tick)
-            };
-            sample.x.copy_from_slice(r.x.as_slice());
-            sample.accel_sensed = r.accel_sensed;
-            sample.u_applied = [r.u_applied[0], r.u_applied[1]];
-            (r, r.last)
+        // The plant's tick (as plant::process flies it, lockstep).
+        let (out, allocs, _) = counted(false, || {
+            plant
+                .step(TickTime::Lockstep, || 0)
+                .unwrap_or_else(|e| panic!("{e}"))
         });
         // Its two CSV rows (as plant::process writes them).
         let (_, csv_allocs, _) = counted(false, || {
-            trajectory_row(
-                &mut traj,
-                sample.tick,
-                sample.t_s,
-                &r.x,
-                sample.u_applied,
-                7,
-                k,
-                r.last,
-            )
-            .unwrap();
-            ticks_csv
-                .row(format_args!(
-                    "{k},{},{},{},{},{},{}",
-                    1234, 0, 1, 5678, 7, 0
-                ))
-                .unwrap();
+            trajectory_row(&mut traj, &plant.sample, out.cmd.answers_tick).unwrap();
+            ticks_row(&mut ticks_csv, &out.report).unwrap();
         });
         if steady {
             c.ticks += 1;
@@ -358,10 +322,10 @@ fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
             c.tick_max = c.tick_max.max(allocs);
             c.csv_allocs += csv_allocs;
         }
-        if last {
+        if out.result.last {
             break;
         }
-        assert!(plant.tick < 1_000_000, "no cut-off");
+        assert!(plant.model.tick < 1_000_000, "no cut-off");
     }
     let _ = std::fs::remove_dir_all(&dir);
     c
