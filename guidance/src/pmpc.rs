@@ -1,7 +1,7 @@
 //! The PMPC guidance cycle (paper Sec. 3.3, Fig. 1; design-math 6.4): estimate, re-map,
 //! predict, gate, linearise, correct, check, update.
 
-use std::time::Instant;
+use crate::timing::Instant;
 
 use nalgebra::{DVector, Vector3};
 use shared_types::scenario::SolveMode;

@@ -18,7 +18,7 @@
 //! equalities, so the QP is always feasible. With no bound active and a large `rho_s` the step
 //! is the [`crate::correction::solve_condensed`] step.
 
-use std::time::Instant;
+use crate::timing::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{

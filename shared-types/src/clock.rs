@@ -1,7 +1,9 @@
 //! CLOCK_MONOTONIC in nanoseconds: the one time base every process stamps its messages with,
-//! so stamps are comparable across processes on one machine.
+//! so stamps are comparable across processes on one machine. Reading the clock ([`now_ns`])
+//! comes with the `ipc` feature; the arithmetic on stamps is pure.
 
 /// Now on CLOCK_MONOTONIC, ns.
+#[cfg(feature = "ipc")]
 pub fn now_ns() -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
@@ -26,11 +28,16 @@ pub fn diff_ns(a: u64, b: u64) -> i64 {
 mod tests {
     use super::*;
 
+    #[cfg(feature = "ipc")]
     #[test]
-    fn monotonic_and_signed_difference() {
+    fn monotonic() {
         let a = now_ns();
         let b = now_ns();
         assert!(a > 0 && b >= a);
+    }
+
+    #[test]
+    fn signed_difference() {
         assert_eq!(diff_ns(5, 7), -2);
         assert_eq!(diff_ns(7, 5), 2);
     }

@@ -1,9 +1,14 @@
 //! Types and models shared by the plant, guidance and monitor processes.
 //!
-//! This crate knows nothing of processes: it holds physical constants, the vehicle,
-//! the scenario configuration, the equations of motion with their Jacobians, and the
-//! message types and service helper that every process uses to talk over iceoryx2.
+//! Without features this crate is pure: physical constants, the vehicle, the scenario
+//! configuration, the equations of motion with their Jacobians, and the message types as
+//! plain `#[repr(C)]` structs. The `ipc` feature adds what only processes need: the iceoryx2
+//! service helpers ([`service`]), the waits ([`wait`]), the command line ([`cli`]), signal
+//! handling ([`stop`]), `CLOCK_MONOTONIC` ([`clock`]), and the messages' `ZeroCopySend`
+//! derive. The libraries of `plant`, `guidance` and `monitor` use the crate without it; their
+//! `process` features turn it on.
 
+#[cfg(feature = "ipc")]
 pub mod cli;
 pub mod clock;
 pub mod constants;
@@ -12,9 +17,12 @@ pub mod interp;
 pub mod messages;
 pub mod rk4;
 pub mod scenario;
+#[cfg(feature = "ipc")]
 pub mod service;
 pub mod state;
+#[cfg(feature = "ipc")]
 pub mod stop;
 pub mod vehicle;
 pub mod verdict;
+#[cfg(feature = "ipc")]
 pub mod wait;

@@ -6,6 +6,9 @@
 //! process opens a service, so a process built with a different layout fails to connect
 //! (`IncompatibleTypes`) instead of reading garbage. Any layout change must bump the `v1`
 //! suffix; the `const` size assertions at the bottom of this file catch accidental changes.
+//! The `ZeroCopySend` derive comes with the crate's `ipc` feature only: the guidance and plant
+//! libraries use the messages as plain structs and build without iceoryx2; the processes,
+//! which send them, enable the feature.
 //!
 //! Conventions used by all messages:
 //!
@@ -21,6 +24,7 @@
 use core::fmt;
 use core::str::FromStr;
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
@@ -298,8 +302,12 @@ fn check_flag(field: &'static str, value: u8) -> Result<(), RejectReason> {
 /// Plant → guidance, monitor: the vehicle state at the end of one plant tick (service
 /// [`STATE`](crate::service::STATE)), published every tick (100 Hz by default).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pmpc_cosim::StateSample::v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("pmpc_cosim::StateSample::v1")
+)]
 pub struct StateSample {
     /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
     pub run_id: u64,
@@ -394,8 +402,12 @@ impl Default for StateSample {
 /// The profile is `n_nodes` nodes `(node_t_s[i], node_u[i])`, `t0_s <= node_t_s[0] < ... <
 /// node_t_s[n-1] <= tf_s`; entries at index `>= n_nodes` are unused and should be 0.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pmpc_cosim::GuidanceCommand::v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("pmpc_cosim::GuidanceCommand::v1")
+)]
 pub struct GuidanceCommand {
     /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
     pub run_id: u64,
@@ -565,8 +577,12 @@ impl Default for GuidanceCommand {
 /// Plant → monitor: timing and bookkeeping of one plant tick (service
 /// [`TICK_REPORT`](crate::service::TICK_REPORT)), published every tick.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
-#[type_name("pmpc_cosim::TickReport::v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("pmpc_cosim::TickReport::v1")
+)]
 pub struct TickReport {
     /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
     pub run_id: u64,
@@ -664,8 +680,12 @@ impl Default for TickReport {
 /// Miss vectors are `[dh_m (m), dlon_rad (rad), dlat_rad (rad), dV_mps (m/s), dgamma_rad (rad),
 /// dchi_rad (rad)]`, predicted terminal state minus target.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pmpc_cosim::CycleReport::v2")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("pmpc_cosim::CycleReport::v2")
+)]
 pub struct CycleReport {
     /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
     pub run_id: u64,
@@ -1070,6 +1090,7 @@ mod tests {
         assert!(GuidanceMode::from_u8(3).is_err());
     }
 
+    #[cfg(feature = "ipc")]
     #[test]
     fn pinned_type_names() {
         use iceoryx2::prelude::ZeroCopySend;
