@@ -7,8 +7,9 @@ use shared_types::cli::Resolved;
 use shared_types::clock::now_ns;
 use shared_types::messages::{CycleReport, GuidanceCommand, GuidanceMode, StateSample};
 use shared_types::service::{
-    COMMAND_EVENT, Liveness, Preloaned, STATE_EVENT, liveness_of, make_node, open_listener,
-    open_notifier, publish, publisher_for, run_config, subscriber_for,
+    COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
+    Subscriber, liveness_of, make_node, open_listener, open_notifier, publish, publisher_for,
+    run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{WakeMode, wait_until};
@@ -58,17 +59,111 @@ pub struct GuidanceTotals {
     pub rejected: u64,
 }
 
+/// The actuator bounds the command rows are judged against, rad.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    min: [f64; 2],
+    max: [f64; 2],
+}
+
+/// The state subscriber and what the guidance learnt from it.
+struct Intake {
+    sub: Subscriber<StateSample>,
+    run_hash: u64,
+    period: u64,
+    newest_seq: u64,
+    newest_tick: Option<u64>,
+    last_answered: Option<u64>,
+    /// The plant's last state has come.
+    finished_seen: bool,
+    rejected: u64,
+    first_state_tick: Option<u64>,
+}
+
+/// What one drain of the state queue found.
+enum Drained {
+    /// Nothing to answer yet.
+    Nothing,
+    /// The newest guidance-tick state not answered yet, and when it was received.
+    Answer(StateSample, u64),
+    /// The plant's last state, with no guidance-tick state left to answer.
+    Finished,
+}
+
+impl Intake {
+    /// Takes every queued state: the newest guidance-tick state not answered yet, or the
+    /// plant's last state.
+    fn drain(&mut self) -> anyhow::Result<Drained> {
+        stop::check()?;
+        let mut pick: Option<(StateSample, u64)> = None;
+        let mut finished = false;
+        while let Some(smp) = self.sub.receive().context("guidance: receiving states")? {
+            let st = *smp.payload();
+            let t = now_ns();
+            if st.is_valid(self.run_hash).is_err() || st.seq <= self.newest_seq {
+                self.rejected += 1;
+                continue;
+            }
+            self.newest_seq = st.seq;
+            self.first_state_tick.get_or_insert(st.tick);
+            self.newest_tick = Some(self.newest_tick.map_or(st.tick, |n| n.max(st.tick)));
+            finished |= st.last == 1;
+            let fresh = self.last_answered.is_none_or(|a| st.tick > a);
+            if st.last == 0 && st.tick % self.period == 0 && fresh {
+                pick = Some((st, t));
+            }
+        }
+        // A guidance-tick state that came with the final one is still answered (then the
+        // loop ends): whether both arrive in one drain depends on timing, and the commands
+        // must not (lockstep runs are deterministic).
+        self.finished_seen |= finished;
+        Ok(match (pick, finished) {
+            (Some((st, t)), _) => Drained::Answer(st, t),
+            (None, true) => Drained::Finished,
+            (None, false) => Drained::Nothing,
+        })
+    }
+}
+
+/// One run of the guidance process: its ports, its law and its files.
+struct GuidanceLoop<'a> {
+    r: &'a Resolved,
+    opt: &'a GuidanceOptions,
+    intake: Intake,
+    state_listener: Listener,
+    /// The command's sample is loaned while the guidance waits for the state, not after its
+    /// compute (see `Preloaned`).
+    pub_cmd: Preloaned<GuidanceCommand>,
+    pub_rep: Publisher<CycleReport>,
+    cmd_event: Notifier,
+    config: RunConfig,
+    driver: GuidanceDriver,
+    /// commands.csv, opened at the first state: a guidance that joins a flight already under
+    /// way (a restarted one, first state after tick 0) appends to its predecessor's file.
+    csv: Option<std::io::BufWriter<std::fs::File>>,
+    bounds: Bounds,
+    totals: GuidanceTotals,
+    plant_seen: bool,
+}
+
 /// Guides one run until the plant's last state.
 pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<GuidanceTotals> {
     let s = &r.scenario;
-    let run_hash = r.run.hash();
     // The reference first: a scenario whose reference cannot be computed is bad input, found
     // before any port is open (no peer waits for this guidance then).
     let m = mission(s).map_err(|e| NoReference(e.to_string()))?;
     let node = make_node(&r.run, "guidance").context("guidance: creating the iceoryx2 node")?;
-    let sub_state = subscriber_for::<StateSample>(&node)?;
-    // The command's sample is loaned while the guidance waits for the state, not after its
-    // compute (see `Preloaned`).
+    let intake = Intake {
+        sub: subscriber_for::<StateSample>(&node)?,
+        run_hash: r.run.hash(),
+        period: u64::from(s.guidance.period_ticks.max(1)),
+        newest_seq: 0,
+        newest_tick: None,
+        last_answered: None,
+        finished_seen: false,
+        rejected: 0,
+        first_state_tick: None,
+    };
     let pub_cmd = Preloaned::new(publisher_for::<GuidanceCommand>(&node)?);
     pub_cmd
         .preload()
@@ -83,205 +178,36 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         serde_json::to_string_pretty(&ref_json).context("guidance: serialising the reference")?,
     )
     .context("guidance: writing reference.json")?;
-    let mut driver = GuidanceDriver::new(s, &m, opt.mode, r.clock, run_hash)
+    let driver = GuidanceDriver::new(s, &m, opt.mode, r.clock, r.run.hash())
         .context("guidance: setting up the guidance law")?;
-    // commands.csv is opened at the first state: a guidance that joins a flight already under
-    // way (a restarted one, first state after tick 0) appends to its predecessor's file.
-    let mut csv: Option<std::io::BufWriter<std::fs::File>> = None;
-    let config = run_config(&r.run);
-
-    let period = u64::from(s.guidance.period_ticks.max(1));
     let a = &s.actuator;
-    let bounds_min = [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()];
-    let bounds_max = [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()];
-    let mut totals = GuidanceTotals::default();
-    let mut last_answered: Option<u64> = None;
-    let mut newest_seq = 0u64;
-    let mut newest_tick: Option<u64> = None;
-    let mut plant_seen = false;
-    let mut finished_seen = false;
-    let mut fly = || -> anyhow::Result<()> {
-        loop {
-            if finished_seen {
-                break;
-            }
-            // The newest guidance-tick state not answered yet, or the plant's last state; while
-            // none comes, look every PLANT_CHECK_NS whether the plant is still alive.
-            let wait_start = now_ns();
-            let got = loop {
-                let waited = now_ns().saturating_sub(wait_start);
-                let slice = PLANT_CHECK_NS
-                    .min(r.timeout_ns.saturating_sub(waited))
-                    .max(1);
-                let seq_before = newest_seq;
-                let got = wait_until(opt.wake, Some(&state_listener), slice, || {
-                    stop::check()?;
-                    let mut pick: Option<(StateSample, u64)> = None;
-                    let mut finished = false;
-                    while let Some(smp) =
-                        sub_state.receive().context("guidance: receiving states")?
-                    {
-                        let st = *smp.payload();
-                        let t = now_ns();
-                        if st.is_valid(run_hash).is_err() || st.seq <= newest_seq {
-                            totals.rejected += 1;
-                            continue;
-                        }
-                        newest_seq = st.seq;
-                        totals.first_state_tick.get_or_insert(st.tick);
-                        newest_tick = Some(newest_tick.map_or(st.tick, |n| n.max(st.tick)));
-                        if st.last == 1 {
-                            finished = true;
-                        }
-                        let fresh = last_answered.is_none_or(|a| st.tick > a);
-                        if st.last == 0 && st.tick % period == 0 && fresh {
-                            pick = Some((st, t));
-                        }
-                    }
-                    // A guidance-tick state that came with the final one is still answered (then
-                    // the loop ends): whether both arrive in one drain depends on timing, and the
-                    // commands must not (lockstep runs are deterministic).
-                    finished_seen |= finished;
-                    anyhow::Ok(match (pick, finished) {
-                        (Some(p), _) => Some(Some(p)),
-                        (None, true) => Some(None),
-                        (None, false) => None,
-                    })
-                })?;
-                if got.is_some() {
-                    plant_seen = true;
-                    break got;
-                }
-                if now_ns().saturating_sub(wait_start) >= r.timeout_ns {
-                    break None;
-                }
-                plant_seen |= newest_tick.is_some();
-                if newest_seq != seq_before {
-                    // States are coming (just none of a guidance tick yet): the plant is alive.
-                    continue;
-                }
-                let gone = match liveness_of(&config, [PLANT_NODE]) {
-                    Some([Liveness::Alive]) => {
-                        plant_seen = true;
-                        None
-                    }
-                    Some([Liveness::Dead]) if plant_seen => {
-                        Some("died (its iceoryx2 node is dead)")
-                    }
-                    Some([Liveness::Absent]) if plant_seen => {
-                        Some("left (its iceoryx2 node is gone)")
-                    }
-                    _ => None,
-                };
-                if let Some(how) = gone {
-                    if let Some(w) = csv.as_mut() {
-                        w.flush().context("guidance: writing commands.csv")?;
-                    }
-                    bail!(
-                        "guidance: the plant process {how} before the end of the flight (last state seen: tick {}); stopping after {} cycles",
-                        newest_tick.map_or_else(|| "none".to_owned(), |t| t.to_string()),
-                        totals.cycles
-                    );
-                }
-            };
-            let (state, received_ns) = match got {
-                None => bail!(
-                    "guidance: no state from plant for {:.1} s (is the plant process alive, with run id {}?)",
-                    r.timeout_ns as f64 * 1e-9,
-                    r.run.as_str()
-                ),
-                Some(None) => break,
-                Some(Some(p)) => p,
-            };
-            if csv.is_none() {
-                csv = Some(open_commands_csv(&r.out.join("commands.csv"), state.tick)?);
-            }
-            let csv = csv.as_mut().expect("opened above");
-            let solve_start = now_ns();
-            let (mut cmd, mut rep) = driver
-                .on_state(&state)
-                .with_context(|| format!("guidance: cycle on the state of tick {}", state.tick))?;
-            let solve_end = now_ns();
-            cmd.stamp_state_received_ns = received_ns;
-            cmd.stamp_solve_start_ns = solve_start;
-            cmd.stamp_solve_end_ns = solve_end;
-            rep.rejected_messages = totals.rejected;
-            cmd.stamp_published_ns = now_ns();
-            pub_cmd
-                .publish(cmd)
-                .context("guidance: publishing a command")?;
-            cmd_event
-                .notify()
-                .context("guidance: notifying the command event")?;
-            publish(&pub_rep, rep).context("guidance: publishing a cycle report")?;
-            last_answered = Some(state.tick);
-            totals.first_answered_tick.get_or_insert(state.tick);
-            totals.cycles += 1;
-            totals.corrections += u64::from(rep.corrections);
-            totals.fallbacks += u64::from(rep.status == 2);
-            let nodes = &cmd.node_u[..cmd.n_nodes as usize];
-            let max_node = nodes
-                .iter()
-                .fold(0.0_f64, |a, u| a.max(u[0].abs()).max(u[1].abs()));
-            // Commanded node values outside the actuator bounds (alpha and beta counted apart):
-            // the QP never produces one; the linear correction may.
-            let beyond = nodes
-                .iter()
-                .flat_map(|u| [(0, u[0]), (1, u[1])])
-                .filter(|&(c, v)| v < bounds_min[c] || v > bounds_max[c])
-                .count();
-            // Node values on a bound (to 1e-9 rad): how much of the flight the bounds shaped.
-            let at = nodes
-                .iter()
-                .flat_map(|u| [(0, u[0]), (1, u[1])])
-                .filter(|&(c, v)| {
-                    (v - bounds_min[c]).abs() <= 1e-9 || (v - bounds_max[c]).abs() <= 1e-9
-                })
-                .count();
-            writeln!(
-                csv,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                cmd.seq,
-                cmd.answers_tick,
-                state.t_s,
-                rep.status,
-                rep.fallback_reason,
-                rep.corrections,
-                rep.tf_s,
-                rep.kt_est,
-                rep.predicted_miss[0],
-                rep.predicted_miss[1].to_degrees(),
-                rep.predicted_miss[2].to_degrees(),
-                rep.predicted_miss[3],
-                rep.predicted_miss[4].to_degrees(),
-                rep.predicted_miss[5].to_degrees(),
-                rep.predicted_miss_after[0],
-                rep.predicted_miss_after[1].to_degrees(),
-                rep.predicted_miss_after[3],
-                rep.predict_ns,
-                rep.linearize_ns,
-                rep.solve_ns,
-                rep.qp_iterations,
-                max_node.to_degrees(),
-                beyond,
-                at,
-                rep.qp_active_rows,
-                rep.secondary_pins
-            )?;
-            // One write per cycle, after the command went out: a killed guidance loses no row.
-            csv.flush().context("guidance: writing commands.csv")?;
-            pub_cmd
-                .preload()
-                .context("guidance: loaning a command sample")?;
-        }
-        Ok(())
+    let mut l = GuidanceLoop {
+        r,
+        opt,
+        intake,
+        state_listener,
+        pub_cmd,
+        pub_rep,
+        cmd_event,
+        config: run_config(&r.run),
+        driver,
+        csv: None,
+        bounds: Bounds {
+            min: [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()],
+            max: [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()],
+        },
+        totals: GuidanceTotals::default(),
+        plant_seen: false,
     };
-    let flown = fly();
-    let flushed = match csv.as_mut() {
+    let flown = l.fly();
+    let flushed = match l.csv.as_mut() {
         Some(w) => w.flush().context("guidance: writing commands.csv"),
         // The flight ended before a state of a guidance tick came: an empty table.
         None => open_commands_csv(&r.out.join("commands.csv"), 0).map(drop),
     };
+    let mut totals = l.totals;
+    totals.rejected = l.intake.rejected;
+    totals.first_state_tick = l.intake.first_state_tick;
     totals.complete = flown.is_ok();
     totals.stop_reason = flown.as_ref().err().map(|e| format!("{e:#}"));
     let written = serde_json::to_string_pretty(&totals)
@@ -294,6 +220,184 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     flushed?;
     written?;
     Ok(totals)
+}
+
+impl GuidanceLoop<'_> {
+    /// Answers every guidance-tick state until the plant's last one.
+    fn fly(&mut self) -> anyhow::Result<()> {
+        while !self.intake.finished_seen {
+            match self.next_state()? {
+                Some((state, received_ns)) => self.answer(&state, received_ns)?,
+                None => break,
+            }
+        }
+        Ok(())
+    }
+
+    /// The newest guidance-tick state not answered yet (`None`: the plant's last state came
+    /// with nothing left to answer); while none comes, looks every [`PLANT_CHECK_NS`] whether
+    /// the plant is still alive.
+    fn next_state(&mut self) -> anyhow::Result<Option<(StateSample, u64)>> {
+        let r = self.r;
+        let wait_start = now_ns();
+        loop {
+            let waited = now_ns().saturating_sub(wait_start);
+            let slice = PLANT_CHECK_NS
+                .min(r.timeout_ns.saturating_sub(waited))
+                .max(1);
+            let seq_before = self.intake.newest_seq;
+            let intake = &mut self.intake;
+            let got = wait_until(self.opt.wake, Some(&self.state_listener), slice, || {
+                Ok::<_, anyhow::Error>(match intake.drain()? {
+                    Drained::Nothing => None,
+                    Drained::Answer(st, t) => Some(Some((st, t))),
+                    Drained::Finished => Some(None),
+                })
+            })?;
+            if let Some(got) = got {
+                self.plant_seen = true;
+                return Ok(got);
+            }
+            if now_ns().saturating_sub(wait_start) >= r.timeout_ns {
+                bail!(
+                    "guidance: no state from plant for {:.1} s (is the plant process alive, with run id {}?)",
+                    r.timeout_ns as f64 * 1e-9,
+                    r.run.as_str()
+                );
+            }
+            self.plant_seen |= self.intake.newest_tick.is_some();
+            if self.intake.newest_seq != seq_before {
+                // States are coming (just none of a guidance tick yet): the plant is alive.
+                continue;
+            }
+            self.check_plant()?;
+        }
+    }
+
+    /// Fails naming the plant when its node is dead or gone after it was seen.
+    fn check_plant(&mut self) -> anyhow::Result<()> {
+        let gone = match liveness_of(&self.config, [PLANT_NODE]) {
+            Some([Liveness::Alive]) => {
+                self.plant_seen = true;
+                None
+            }
+            Some([Liveness::Dead]) if self.plant_seen => Some("died (its iceoryx2 node is dead)"),
+            Some([Liveness::Absent]) if self.plant_seen => Some("left (its iceoryx2 node is gone)"),
+            _ => None,
+        };
+        match gone {
+            Some(how) => bail!(
+                "guidance: the plant process {how} before the end of the flight (last state seen: tick {}); stopping after {} cycles",
+                self.intake
+                    .newest_tick
+                    .map_or_else(|| "none".to_owned(), |t| t.to_string()),
+                self.totals.cycles
+            ),
+            None => Ok(()),
+        }
+    }
+
+    /// One guidance cycle on `state`: the command and the cycle report out, then the row of
+    /// commands.csv.
+    fn answer(&mut self, state: &StateSample, received_ns: u64) -> anyhow::Result<()> {
+        if self.csv.is_none() {
+            self.csv = Some(open_commands_csv(
+                &self.r.out.join("commands.csv"),
+                state.tick,
+            )?);
+        }
+        let solve_start = now_ns();
+        let (mut cmd, mut rep) = self
+            .driver
+            .on_state(state)
+            .with_context(|| format!("guidance: cycle on the state of tick {}", state.tick))?;
+        let solve_end = now_ns();
+        cmd.stamp_state_received_ns = received_ns;
+        cmd.stamp_solve_start_ns = solve_start;
+        cmd.stamp_solve_end_ns = solve_end;
+        rep.rejected_messages = self.intake.rejected;
+        cmd.stamp_published_ns = now_ns();
+        self.pub_cmd
+            .publish(cmd)
+            .context("guidance: publishing a command")?;
+        self.cmd_event
+            .notify()
+            .context("guidance: notifying the command event")?;
+        publish(&self.pub_rep, rep).context("guidance: publishing a cycle report")?;
+        self.intake.last_answered = Some(state.tick);
+        let t = &mut self.totals;
+        t.first_answered_tick.get_or_insert(state.tick);
+        t.cycles += 1;
+        t.corrections += u64::from(rep.corrections);
+        t.fallbacks += u64::from(rep.status == 2);
+        if let Some(csv) = self.csv.as_mut() {
+            command_row(csv, &cmd, &rep, state, self.bounds)?;
+            // One write per cycle, after the command went out: a killed guidance loses no
+            // row.
+            csv.flush().context("guidance: writing commands.csv")?;
+        }
+        self.pub_cmd
+            .preload()
+            .context("guidance: loaning a command sample")?;
+        Ok(())
+    }
+}
+
+/// Writes the commands.csv row of one cycle.
+fn command_row(
+    csv: &mut impl Write,
+    cmd: &GuidanceCommand,
+    rep: &CycleReport,
+    state: &StateSample,
+    b: Bounds,
+) -> std::io::Result<()> {
+    let nodes = &cmd.node_u[..cmd.n_nodes as usize];
+    let max_node = nodes
+        .iter()
+        .fold(0.0_f64, |a, u| a.max(u[0].abs()).max(u[1].abs()));
+    // Commanded node values outside the actuator bounds (alpha and beta counted apart): the
+    // QP never produces one; the linear correction may.
+    let beyond = nodes
+        .iter()
+        .flat_map(|u| [(0, u[0]), (1, u[1])])
+        .filter(|&(c, v)| v < b.min[c] || v > b.max[c])
+        .count();
+    // Node values on a bound (to 1e-9 rad): how much of the flight the bounds shaped.
+    let at = nodes
+        .iter()
+        .flat_map(|u| [(0, u[0]), (1, u[1])])
+        .filter(|&(c, v)| (v - b.min[c]).abs() <= 1e-9 || (v - b.max[c]).abs() <= 1e-9)
+        .count();
+    writeln!(
+        csv,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        cmd.seq,
+        cmd.answers_tick,
+        state.t_s,
+        rep.status,
+        rep.fallback_reason,
+        rep.corrections,
+        rep.tf_s,
+        rep.kt_est,
+        rep.predicted_miss[0],
+        rep.predicted_miss[1].to_degrees(),
+        rep.predicted_miss[2].to_degrees(),
+        rep.predicted_miss[3],
+        rep.predicted_miss[4].to_degrees(),
+        rep.predicted_miss[5].to_degrees(),
+        rep.predicted_miss_after[0],
+        rep.predicted_miss_after[1].to_degrees(),
+        rep.predicted_miss_after[3],
+        rep.predict_ns,
+        rep.linearize_ns,
+        rep.solve_ns,
+        rep.qp_iterations,
+        max_node.to_degrees(),
+        beyond,
+        at,
+        rep.qp_active_rows,
+        rep.secondary_pins
+    )
 }
 
 /// The scenario's reference cannot be computed (bad input: the binary exits 2).

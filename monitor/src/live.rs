@@ -349,6 +349,45 @@ struct Subscribers {
     cycle: Subscriber<CycleReport>,
 }
 
+impl Subscribers {
+    /// The monitor's four subscriptions.
+    fn open(node: &Node<ipc::Service>) -> Result<Subscribers, ServiceError> {
+        Ok(Subscribers {
+            state: subscriber_for::<StateSample>(node)?,
+            command: subscriber_for::<GuidanceCommand>(node)?,
+            tick: subscriber_for::<TickReport>(node)?,
+            cycle: subscriber_for::<CycleReport>(node)?,
+        })
+    }
+}
+
+/// The live status line on stderr (`\r` redraws), at most once per status period.
+struct StatusLine {
+    next: Instant,
+    shown: bool,
+}
+
+impl StatusLine {
+    /// Redraws the line when its period is over (never when `quiet`).
+    fn update(&mut self, cfg: &LiveConfig, rec: &Recorder, now: Instant) {
+        if cfg.quiet || now < self.next {
+            return;
+        }
+        self.next = now + cfg.status_period;
+        let mut stderr = std::io::stderr();
+        let _ = write!(stderr, "\r{}  ", status_line(rec));
+        let _ = stderr.flush();
+        self.shown = true;
+    }
+
+    /// Ends a shown line with the final status.
+    fn finish(&self, rec: &Recorder) {
+        if self.shown {
+            let _ = writeln!(std::io::stderr(), "\r{}  ", status_line(rec));
+        }
+    }
+}
+
 /// Drains one subscriber into `record`; a valid message that is not newer than the
 /// stream's newest is rejected here. Returns (messages, receive errors).
 fn drain_one<T: std::fmt::Debug + ZeroCopySend + Copy + Ordered + 'static>(
@@ -407,26 +446,22 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         node.wait(Duration::ZERO),
         Err(NodeWaitFailure::TerminationRequest)
     );
-    let subs = Subscribers {
-        state: subscriber_for::<StateSample>(&node)?,
-        command: subscriber_for::<GuidanceCommand>(&node)?,
-        tick: subscriber_for::<TickReport>(&node)?,
-        cycle: subscriber_for::<CycleReport>(&node)?,
-    };
+    let subs = Subscribers::open(&node)?;
     let config = run_config(&cfg.run);
     let mut rec = Recorder::new(cfg.run.hash());
     let started = SystemTime::now();
     let start = Instant::now();
     let mut last_message = start;
     let mut next_liveness = start + cfg.liveness_period;
-    let mut next_status = start + cfg.status_period;
+    let mut status = StatusLine {
+        next: start + cfg.status_period,
+        shown: false,
+    };
     let mut end_at: Option<Instant> = None;
     let mut watch = PeerWatch::default();
     let mut heartbeat = cfg.heartbeat.map(|d| Heartbeat::new(d, start));
     let mut newest = Newest::default();
     let mut receive_errors = 0;
-    let mut status_shown = false;
-    let mut stderr = std::io::stderr();
 
     let stop = loop {
         if early_signal {
@@ -473,12 +508,7 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
                 }
             }
         }
-        if !cfg.quiet && now >= next_status {
-            next_status = now + cfg.status_period;
-            let _ = write!(stderr, "\r{}  ", status_line(&rec));
-            let _ = stderr.flush();
-            status_shown = true;
-        }
+        status.update(cfg, &rec, now);
         match node.wait(cfg.poll) {
             Ok(()) => {}
             Err(NodeWaitFailure::TerminationRequest) => {
@@ -497,9 +527,7 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
             Err(NodeWaitFailure::Interrupt) => {}
         }
     };
-    if status_shown {
-        let _ = writeln!(stderr, "\r{}  ", status_line(&rec));
-    }
+    status.finish(&rec);
     Ok(Outcome {
         recorder: rec,
         stop,

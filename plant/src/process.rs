@@ -6,8 +6,9 @@ use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{GuidanceCommand, StateSample, TickReport};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
-    COMMAND_EVENT, Liveness, Preloaned, STATE_EVENT, liveness_of, make_node, open_listener,
-    open_notifier, publish, publisher_for, run_config, subscriber_for,
+    COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
+    Subscriber, liveness_of, make_node, open_listener, open_notifier, publish, publisher_for,
+    run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{
@@ -110,7 +111,7 @@ struct GuidanceWatch {
 impl GuidanceWatch {
     /// Looks at the node list; returns whether a guidance may still answer (alive, or a node
     /// whose name cannot be read yet, or the list cannot be read).
-    fn look(&mut self, config: &iceoryx2::prelude::Config) -> bool {
+    fn look(&mut self, config: &RunConfig) -> bool {
         let may_answer = match liveness_of(config, [GUIDANCE_NODE]) {
             Some([Liveness::Dead | Liveness::Absent]) => false,
             Some([Liveness::Alive | Liveness::Unknown]) | None => true,
@@ -131,7 +132,7 @@ impl GuidanceWatch {
 
     /// [`GuidanceWatch::look`], or a guidance found gone less than `grace_ns` ago (one that
     /// the launcher is restarting may still answer).
-    fn may_answer(&mut self, config: &iceoryx2::prelude::Config, grace_ns: u64) -> bool {
+    fn may_answer(&mut self, config: &RunConfig, grace_ns: u64) -> bool {
         self.look(config)
             || self
                 .gone_since_ns
@@ -139,8 +140,8 @@ impl GuidanceWatch {
     }
 }
 
-/// Flies one run. Errors name the peer or resource at fault.
-pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummary> {
+/// Applies the real-time options asked for; returns the ones the OS refused (each reported).
+fn apply_rt_options(r: &Resolved, opt: &PlantOptions) -> Vec<String> {
     let mut refused = Vec::new();
     let mut apply = |res: Result<(), String>| {
         if let Err(e) = res {
@@ -160,56 +161,39 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     if let Some(p) = opt.fifo_priority {
         apply(rt::set_fifo(p));
     }
-    let s = &r.scenario;
-    let run_hash = r.run.hash();
-    let node = make_node(&r.run, "plant").context("plant: creating the iceoryx2 node")?;
-    // The state's sample is loaned at the end of each tick's work, not between its stamp and
-    // its send (see `Preloaned`).
-    let pub_state = Preloaned::new(publisher_for::<StateSample>(&node)?);
-    let pub_tick = publisher_for::<TickReport>(&node)?;
-    let sub_cmd = subscriber_for::<GuidanceCommand>(&node)?;
-    let state_event = open_notifier(&node, STATE_EVENT)?;
-    let cmd_listener = open_listener(&node, COMMAND_EVENT)?;
-    let mut traj = CsvWriter::create(&r.out.join("trajectory.csv"), TRAJECTORY_HEADER)
-        .context("plant: creating trajectory.csv")?;
-    let mut ticks_csv = CsvWriter::create(&r.out.join("ticks.csv"), TICKS_HEADER)
-        .context("plant: creating ticks.csv")?;
+    refused
+}
 
-    let mut plant = PlantTick::new(s, run_hash);
-    let period = u64::from(s.guidance.period_ticks.max(1));
-    let dt_ns = 1_000_000_000u64 / u64::from(s.plant.rate_hz);
-    let mut rejected = 0u64;
-    let mut seq = 0u64;
-    // When each held command was received (for slack and latency), by sequence number.
-    let mut received: Vec<(u64, u64)> = Vec::with_capacity(8);
+/// The plant's iceoryx2 ports.
+struct Ports {
+    /// The state's sample is loaned at the end of each tick's work, not between its stamp
+    /// and its send (see `Preloaned`).
+    state: Preloaned<StateSample>,
+    tick: Publisher<TickReport>,
+    state_event: Notifier,
+    command_listener: Listener,
+}
 
-    let config = run_config(&r.run);
-    let mut watch = GuidanceWatch::default();
-    let publish_state =
-        |sample: &mut StateSample, seq: &mut u64, tick_start: u64| -> anyhow::Result<u64> {
-            *seq += 1;
-            sample.seq = *seq;
-            sample.stamp_tick_start_ns = tick_start;
-            let t = now_ns();
-            sample.stamp_published_ns = t;
-            pub_state
-                .publish(*sample)
-                .context("plant: publishing a state")?;
-            state_event
-                .notify()
-                .context("plant: notifying the state event")?;
-            Ok(t)
-        };
+/// The command subscriber and what the plant learnt from it.
+struct Inbox {
+    commands: Subscriber<GuidanceCommand>,
+    /// Commands rejected (invalid, another run's, older than what is held).
+    rejected: u64,
+    /// When each held command was received (for slack and latency), by sequence number.
+    received: Vec<(u64, u64)>,
+}
 
-    // Drains the command queue into the schedule; returns how many were accepted. Every wait
-    // of the loop calls it, so a SIGINT/SIGTERM is seen here within one wait slice.
-    let drain = |sched: &mut Schedule,
-                 rejected: &mut u64,
-                 received: &mut Vec<(u64, u64)>|
-     -> anyhow::Result<usize> {
+impl Inbox {
+    /// Drains the command queue into `sched`; returns how many were accepted. Every wait of
+    /// the loop calls it, so a SIGINT/SIGTERM is seen here within one wait slice.
+    fn drain(&mut self, sched: &mut Schedule, run_hash: u64) -> anyhow::Result<usize> {
         stop::check()?;
         let mut n = 0;
-        while let Some(smp) = sub_cmd.receive().context("plant: receiving commands")? {
+        while let Some(smp) = self
+            .commands
+            .receive()
+            .context("plant: receiving commands")?
+        {
             let mut cmd = *smp.payload();
             let t = now_ns();
             // The publish stamp is the peer's: it decides when the command applies (real
@@ -218,287 +202,68 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
             // make every command a miss.
             cmd.stamp_published_ns = cmd.stamp_published_ns.min(t);
             if cmd.is_valid(run_hash).is_err() || !sched.offer(cmd) {
-                *rejected += 1;
+                self.rejected += 1;
                 continue;
             }
-            received.retain(|(sq, _)| *sq + 8 > cmd.seq);
-            received.push((cmd.seq, t));
+            self.received.retain(|(sq, _)| *sq + 8 > cmd.seq);
+            self.received.push((cmd.seq, t));
             n += 1;
         }
         Ok(n)
-    };
+    }
 
-    // Lockstep: waits until a command answering guidance tick `j` is held, unless no guidance
-    // is left to send it (then the previous profile flies on: a miss, as in real time, until
-    // a guidance node is back). Flying open loop costs one node-list look per wait.
-    let await_answer = |j: u64,
-                        k: u64,
-                        sched: &mut Schedule,
-                        rejected: &mut u64,
-                        received: &mut Vec<(u64, u64)>,
-                        watch: &mut GuidanceWatch,
-                        seq: &mut u64,
-                        guidance_state: &StateSample,
-                        due: bool|
-     -> anyhow::Result<()> {
-        let start = now_ns();
-        let mut may_answer = !watch.gone || watch.may_answer(&config, opt.rejoin_wait_ns);
-        while may_answer {
-            let got = wait_until(opt.wake, Some(&cmd_listener), LOCKSTEP_CHECK_NS, || {
-                drain(sched, rejected, received)?;
-                anyhow::Ok(sched.holds(j).then_some(()))
-            })?;
-            if got.is_some() {
-                break;
-            }
-            if now_ns().saturating_sub(start) >= r.timeout_ns {
-                bail!(
-                    "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
-                    r.timeout_ns as f64 * 1e-9
-                );
-            }
-            may_answer = watch.may_answer(&config, opt.rejoin_wait_ns);
-            if may_answer {
-                // A guidance that subscribed after the state was sent (a restarted one)
-                // has not seen it: send the newest guidance-tick state (tick j, or a
-                // later one whose answer also serves) again, with a new sequence number.
-                let mut again = *guidance_state;
-                let tick_start = again.stamp_tick_start_ns;
-                publish_state(&mut again, seq, tick_start)?;
-            }
-        }
-        if !may_answer {
-            if watch.gone_at.is_none() {
-                eprintln!(
-                    "plant: the guidance process is gone (no live iceoryx2 node named {GUIDANCE_NODE:?}) at tick {k}; flying on with the last profile"
-                );
-                watch.gone_at = Some(k);
-            }
-            watch.gone_ticks += u64::from(due);
-        }
-        Ok(())
-    };
+    /// When the command `seq` was received, 0 if not known.
+    fn received_at(&self, seq: u64) -> u64 {
+        self.received
+            .iter()
+            .find(|(sq, _)| *sq == seq)
+            .map(|&(_, t)| t)
+            .unwrap_or(0)
+    }
+}
 
-    let tick_timer = match (r.clock, opt.wake, opt.tick_wait) {
-        (ClockMode::Realtime, WakeMode::Event, TickWait::Timerfd) => {
-            Some(DeadlineTimer::new().context("plant: creating the tick timer (timerfd)")?)
-        }
-        _ => None,
-    };
-    let mut fly = || -> anyhow::Result<()> {
-        // Tick 0: publish the initial state, then wait for the answer to it (start-up
-        // handshake).
-        // The start-up handshake: the first state is published again every 50 ms until its
-        // answer arrives, so a guidance that subscribes after the first send still gets it.
-        // A guidance seen alive that dies before answering ends the wait at once (no
-        // profile to fly), unless the launcher may be restarting it (`rejoin_wait_ns`).
-        let start = now_ns();
-        let mut got = None;
-        let mut seen_alive = false;
-        while got.is_none() && now_ns().saturating_sub(start) < opt.start_timeout_ns {
-            publish_state(&mut plant.sample, &mut seq, now_ns())?;
-            got = wait_until(opt.wake, Some(&cmd_listener), 50_000_000, || {
-                drain(&mut plant.sched, &mut rejected, &mut received)?;
-                anyhow::Ok(plant.sched.holds(0).then_some(()))
-            })?;
-            if got.is_some() {
-                break;
-            }
-            let alive = watch.look(&config);
-            seen_alive |= alive && watch.gone_since_ns.is_none();
-            if seen_alive && !watch.may_answer(&config, opt.rejoin_wait_ns) {
-                bail!(
-                    "plant: the guidance process died before its first command (no profile to fly); flight lost"
-                );
-            }
-        }
-        if got.is_none() {
-            bail!(
-                "plant: no command from guidance within {:.1} s of the first state (is the guidance process running with run id {}?)",
-                opt.start_timeout_ns as f64 * 1e-9,
-                r.run.as_str()
-            );
-        }
-        watch = GuidanceWatch::default();
-        // The newest state of a guidance tick, as published (re-sent while a lockstep plant
-        // waits for its answer).
-        let mut guidance_state = plant.sample;
-        plant.take_start_command();
-        trajectory_row(&mut traj, &plant.sample, 0)?;
+/// One flight of the plant process: the tick, its ports and files, and what it counted.
+struct PlantLoop<'a> {
+    r: &'a Resolved,
+    opt: &'a PlantOptions,
+    ports: Ports,
+    inbox: Inbox,
+    run_hash: u64,
+    config: RunConfig,
+    traj: CsvWriter,
+    ticks_csv: CsvWriter,
+    plant: PlantTick,
+    period: u64,
+    dt_ns: u64,
+    seq: u64,
+    watch: GuidanceWatch,
+    /// The newest state of a guidance tick, as published (re-sent while a lockstep plant
+    /// waits for its answer).
+    guidance_state: StateSample,
+    tick_timer: Option<DeadlineTimer>,
+}
 
-        let t0_ns = now_ns();
-        let mut state_pending = false;
-        loop {
-            stop::check()?;
-            let k = plant.model.tick;
-            let deadline_ns = t0_ns + k * dt_ns;
-            let (tick_start, lateness) = match r.clock {
-                ClockMode::Realtime => {
-                    // Until the tick (less the spin), take commands as they arrive, so their
-                    // receive stamps measure the transport, not the tick period.
-                    let wake_at = deadline_ns.saturating_sub(opt.spin_ns);
-                    match (opt.wake, &tick_timer) {
-                        (WakeMode::Event, Some(timer)) => {
-                            // One ppoll on the command listener and a timerfd armed at the
-                            // tick: one wake-up per tick, the timer's own slack-free expiry.
-                            // Expected to beat the two-stage wait below; measured on this VM
-                            // it does not (p50 49-53 us late against 31 us, p99 alike), so it
-                            // is an option.
-                            timer
-                                .arm_at(wake_at)
-                                .context("plant: arming the tick timer")?;
-                            loop {
-                                let now = now_ns();
-                                if now >= wake_at {
-                                    break;
-                                }
-                                let guard = Duration::from_nanos(wake_at - now + 1_000_000);
-                                let expired = wait_event_or_deadline(&cmd_listener, timer, guard)?;
-                                drain(&mut plant.sched, &mut rejected, &mut received)?;
-                                if expired {
-                                    break;
-                                }
-                            }
-                        }
-                        _ => {
-                            // Busy, or event with `TickWait::Sleep`: poll (or ppoll with a
-                            // timeout) to 100 us before the tick, then an absolute
-                            // clock_nanosleep for the last stretch.
-                            let guard_ns = 100_000 + opt.spin_ns;
-                            loop {
-                                let now = now_ns();
-                                if now + guard_ns >= deadline_ns {
-                                    break;
-                                }
-                                match opt.wake {
-                                    WakeMode::Event => {
-                                        let left = deadline_ns - guard_ns - now;
-                                        wait_event_precise(
-                                            &cmd_listener,
-                                            Duration::from_nanos(left),
-                                        )?;
-                                    }
-                                    WakeMode::Busy => std::hint::spin_loop(),
-                                }
-                                drain(&mut plant.sched, &mut rejected, &mut received)?;
-                            }
-                        }
-                    }
-                    let woke = rt::sleep_until(deadline_ns, opt.spin_ns);
-                    (woke, diff_ns(woke, deadline_ns))
-                }
-                ClockMode::Lockstep => (now_ns(), 0),
-            };
-            if state_pending {
-                publish_state(&mut plant.sample, &mut seq, tick_start)?;
-                state_pending = false;
-            }
-            drain(&mut plant.sched, &mut rejected, &mut received)?;
-            if let (ClockMode::Lockstep, Some(j)) = (r.clock, plant.sched.due_at(k))
-                && !plant.sched.holds(j)
-            {
-                await_answer(
-                    j,
-                    k,
-                    &mut plant.sched,
-                    &mut rejected,
-                    &mut received,
-                    &mut watch,
-                    &mut seq,
-                    &guidance_state,
-                    true,
-                )?;
-            }
-            let time = match r.clock {
-                ClockMode::Realtime => TickTime::Realtime {
-                    deadline_ns,
-                    lateness_ns: lateness,
-                },
-                ClockMode::Lockstep => TickTime::Lockstep,
-            };
-            let out = plant
-                .step(time, now_ns)
-                .map_err(|e| anyhow!("plant: {e}"))?;
-            let res = out.result;
-            trajectory_row(&mut traj, &plant.sample, out.cmd.answers_tick)?;
-            let mut rep = out.report;
-            if out.new_cmd {
-                rep.cmd_received_ns = received
-                    .iter()
-                    .find(|(sq, _)| *sq == out.cmd.seq)
-                    .map(|&(_, t)| t)
-                    .unwrap_or(0);
-            }
-            rep.rejected_messages = rejected;
-            let work_end = now_ns();
-            rep.overrun_ns = match r.clock {
-                ClockMode::Realtime => diff_ns(work_end, deadline_ns + dt_ns).max(0),
-                ClockMode::Lockstep => 0,
-            };
-            ticks_row(&mut ticks_csv, &rep)?;
-            // Lockstep: the state of a guidance tick goes out only once the answer to the
-            // previous guidance tick is held. With D < G that answer was due earlier and is
-            // in hand; with D = G it is due at this very tick, and a guidance that saw the
-            // new state before it began the previous one would answer the newer state and
-            // skip the due one (a miss, and a result that depends on timing).
-            if r.clock == ClockMode::Lockstep
-                && !res.last
-                && plant.sched.is_guidance_tick(plant.sample.tick)
-                && let Some(prev) = plant.sample.tick.checked_sub(period)
-                && !plant.sched.holds(prev)
-            {
-                await_answer(
-                    prev,
-                    plant.sample.tick,
-                    &mut plant.sched,
-                    &mut rejected,
-                    &mut received,
-                    &mut watch,
-                    &mut seq,
-                    &guidance_state,
-                    false,
-                )?;
-            }
-            // Publish the state first: it is what the guidance waits on. In real time the
-            // state of tick k+1 goes out when tick k+1 starts (when simulated time reaches
-            // it), so the guidance's budget is exactly D ticks; in lockstep, and for the
-            // cut-off state, now.
-            if res.last || r.clock == ClockMode::Lockstep {
-                publish_state(&mut plant.sample, &mut seq, tick_start)?;
-            } else {
-                state_pending = true;
-            }
-            if plant.sched.is_guidance_tick(plant.sample.tick) {
-                guidance_state = plant.sample;
-            }
-            publish(&pub_tick, rep).context("plant: publishing a tick report")?;
-            if res.last {
-                break;
-            }
-            pub_state
-                .preload()
-                .context("plant: loaning a state sample")?;
-        }
-        Ok(())
+/// Flies one run. Errors name the peer or resource at fault.
+pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummary> {
+    let refused = apply_rt_options(r, opt);
+    let node = make_node(&r.run, "plant").context("plant: creating the iceoryx2 node")?;
+    let ports = Ports {
+        state: Preloaned::new(publisher_for::<StateSample>(&node)?),
+        tick: publisher_for::<TickReport>(&node)?,
+        state_event: open_notifier(&node, STATE_EVENT)?,
+        command_listener: open_listener(&node, COMMAND_EVENT)?,
     };
-    let flown = fly();
+    let inbox = Inbox {
+        commands: subscriber_for::<GuidanceCommand>(&node)?,
+        rejected: 0,
+        received: Vec::with_capacity(8),
+    };
+    let mut l = PlantLoop::new(r, opt, ports, inbox)?;
+    let flown = l.fly();
     // Whatever ended the flight, every row written so far reaches the disk and plant.json
     // says how far the flight got.
-    let flushed = traj.flush().and(ticks_csv.flush());
-    let summary = PlantSummary {
-        ticks: plant.model.tick,
-        deadline_misses: plant.sched.misses(),
-        rejected_messages: rejected,
-        saturated_ticks: plant.saturated_ticks(),
-        cutoff_s: plant.sample.t_s,
-        final_state: shared_types::state::StateDeg::from_state(&plant.model.x),
-        complete: flown.is_ok(),
-        stop_reason: flown.as_ref().err().map(|e| format!("{e:#}")),
-        refused_options: refused,
-        guidance_gone_ticks: watch.gone_ticks,
-        guidance_gone_at_tick: watch.gone_at,
-        guidance_rejoined: watch.rejoined,
-    };
+    let flushed = l.traj.flush().and(l.ticks_csv.flush());
+    let summary = l.summary(&flown, refused);
     let written = serde_json::to_string_pretty(&summary)
         .context("plant: serialising plant.json")
         .and_then(|text| {
@@ -508,4 +273,326 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     flushed.context("plant: writing trajectory.csv and ticks.csv")?;
     written?;
     Ok(summary)
+}
+
+impl<'a> PlantLoop<'a> {
+    fn new(
+        r: &'a Resolved,
+        opt: &'a PlantOptions,
+        ports: Ports,
+        inbox: Inbox,
+    ) -> anyhow::Result<Self> {
+        let s = &r.scenario;
+        let traj = CsvWriter::create(&r.out.join("trajectory.csv"), TRAJECTORY_HEADER)
+            .context("plant: creating trajectory.csv")?;
+        let ticks_csv = CsvWriter::create(&r.out.join("ticks.csv"), TICKS_HEADER)
+            .context("plant: creating ticks.csv")?;
+        let tick_timer = match (r.clock, opt.wake, opt.tick_wait) {
+            (ClockMode::Realtime, WakeMode::Event, TickWait::Timerfd) => {
+                Some(DeadlineTimer::new().context("plant: creating the tick timer (timerfd)")?)
+            }
+            _ => None,
+        };
+        let plant = PlantTick::new(s, r.run.hash());
+        Ok(PlantLoop {
+            r,
+            opt,
+            ports,
+            inbox,
+            run_hash: r.run.hash(),
+            config: run_config(&r.run),
+            traj,
+            ticks_csv,
+            guidance_state: plant.sample,
+            plant,
+            period: u64::from(s.guidance.period_ticks.max(1)),
+            dt_ns: 1_000_000_000u64 / u64::from(s.plant.rate_hz),
+            seq: 0,
+            watch: GuidanceWatch::default(),
+            tick_timer,
+        })
+    }
+
+    /// What plant.json records of the flight `flown`.
+    fn summary(&self, flown: &anyhow::Result<()>, refused: Vec<String>) -> PlantSummary {
+        PlantSummary {
+            ticks: self.plant.model.tick,
+            deadline_misses: self.plant.sched.misses(),
+            rejected_messages: self.inbox.rejected,
+            saturated_ticks: self.plant.saturated_ticks(),
+            cutoff_s: self.plant.sample.t_s,
+            final_state: shared_types::state::StateDeg::from_state(&self.plant.model.x),
+            complete: flown.is_ok(),
+            stop_reason: flown.as_ref().err().map(|e| format!("{e:#}")),
+            refused_options: refused,
+            guidance_gone_ticks: self.watch.gone_ticks,
+            guidance_gone_at_tick: self.watch.gone_at,
+            guidance_rejoined: self.watch.rejoined,
+        }
+    }
+
+    /// Publishes `sample` (the plant's own, or a copy re-sent) with the next sequence number.
+    fn publish(&mut self, mut sample: StateSample, tick_start: u64) -> anyhow::Result<StateSample> {
+        self.seq += 1;
+        sample.seq = self.seq;
+        sample.stamp_tick_start_ns = tick_start;
+        sample.stamp_published_ns = now_ns();
+        self.ports
+            .state
+            .publish(sample)
+            .context("plant: publishing a state")?;
+        self.ports
+            .state_event
+            .notify()
+            .context("plant: notifying the state event")?;
+        Ok(sample)
+    }
+
+    /// Publishes the plant's current state sample (its sequence number and stamps kept).
+    fn publish_own(&mut self, tick_start: u64) -> anyhow::Result<()> {
+        self.plant.sample = self.publish(self.plant.sample, tick_start)?;
+        Ok(())
+    }
+
+    /// Drains the command queue into the schedule (see [`Inbox::drain`]).
+    fn drain(&mut self) -> anyhow::Result<usize> {
+        self.inbox.drain(&mut self.plant.sched, self.run_hash)
+    }
+
+    /// Waits up to `timeout_ns` for a command answering tick `j` or later.
+    fn wait_held(&mut self, j: u64, timeout_ns: u64) -> anyhow::Result<bool> {
+        let listener = &self.ports.command_listener;
+        let (inbox, sched, run_hash) = (&mut self.inbox, &mut self.plant.sched, self.run_hash);
+        let got = wait_until(self.opt.wake, Some(listener), timeout_ns, || {
+            inbox.drain(sched, run_hash)?;
+            anyhow::Ok(sched.holds(j).then_some(()))
+        })?;
+        Ok(got.is_some())
+    }
+
+    /// Lockstep: waits until a command answering guidance tick `j` is held, unless no
+    /// guidance is left to send it (then the previous profile flies on: a miss, as in real
+    /// time, until a guidance node is back). Flying open loop costs one node-list look per
+    /// wait. `due`: the wait is for the command due at tick `k` (counted when flown open
+    /// loop).
+    fn await_answer(&mut self, j: u64, k: u64, due: bool) -> anyhow::Result<()> {
+        let start = now_ns();
+        let grace = self.opt.rejoin_wait_ns;
+        let mut may_answer = !self.watch.gone || self.watch.may_answer(&self.config, grace);
+        while may_answer {
+            if self.wait_held(j, LOCKSTEP_CHECK_NS)? {
+                break;
+            }
+            if now_ns().saturating_sub(start) >= self.r.timeout_ns {
+                bail!(
+                    "plant: no command from guidance for tick {j} within {:.1} s (lockstep waits for every command; is the guidance process alive?)",
+                    self.r.timeout_ns as f64 * 1e-9
+                );
+            }
+            may_answer = self.watch.may_answer(&self.config, grace);
+            if may_answer {
+                // A guidance that subscribed after the state was sent (a restarted one)
+                // has not seen it: send the newest guidance-tick state (tick j, or a
+                // later one whose answer also serves) again, with a new sequence number.
+                let again = self.guidance_state;
+                self.publish(again, again.stamp_tick_start_ns)?;
+            }
+        }
+        if !may_answer {
+            if self.watch.gone_at.is_none() {
+                eprintln!(
+                    "plant: the guidance process is gone (no live iceoryx2 node named {GUIDANCE_NODE:?}) at tick {k}; flying on with the last profile"
+                );
+                self.watch.gone_at = Some(k);
+            }
+            self.watch.gone_ticks += u64::from(due);
+        }
+        Ok(())
+    }
+
+    /// Tick 0: publishes the initial state, then waits for the answer to it. The first state
+    /// is published again every 50 ms until its answer arrives, so a guidance that
+    /// subscribes after the first send still gets it. A guidance seen alive that dies before
+    /// answering ends the wait at once (no profile to fly), unless the launcher may be
+    /// restarting it (`rejoin_wait_ns`).
+    fn handshake(&mut self) -> anyhow::Result<()> {
+        let start = now_ns();
+        let mut seen_alive = false;
+        while now_ns().saturating_sub(start) < self.opt.start_timeout_ns {
+            self.publish_own(now_ns())?;
+            if self.wait_held(0, 50_000_000)? {
+                self.watch = GuidanceWatch::default();
+                self.guidance_state = self.plant.sample;
+                self.plant.take_start_command();
+                trajectory_row(&mut self.traj, &self.plant.sample, 0)?;
+                return Ok(());
+            }
+            let alive = self.watch.look(&self.config);
+            seen_alive |= alive && self.watch.gone_since_ns.is_none();
+            if seen_alive && !self.watch.may_answer(&self.config, self.opt.rejoin_wait_ns) {
+                bail!(
+                    "plant: the guidance process died before its first command (no profile to fly); flight lost"
+                );
+            }
+        }
+        bail!(
+            "plant: no command from guidance within {:.1} s of the first state (is the guidance process running with run id {}?)",
+            self.opt.start_timeout_ns as f64 * 1e-9,
+            self.r.run.as_str()
+        )
+    }
+
+    /// Real time: takes commands as they arrive until the tick's instant `deadline_ns`
+    /// (less the spin), so their receive stamps measure the transport, not the tick period;
+    /// returns the wake-up instant and its lateness.
+    fn wait_for_tick(&mut self, deadline_ns: u64) -> anyhow::Result<(u64, i64)> {
+        let wake_at = deadline_ns.saturating_sub(self.opt.spin_ns);
+        match (self.opt.wake, self.tick_timer.take()) {
+            (WakeMode::Event, Some(timer)) => {
+                // One ppoll on the command listener and a timerfd armed at the tick: one
+                // wake-up per tick, the timer's own slack-free expiry. Expected to beat the
+                // two-stage wait below; measured on this VM it does not (p50 49-53 us late
+                // against 31 us, p99 alike), so it is an option.
+                let waited = self.wait_timerfd(&timer, wake_at);
+                self.tick_timer = Some(timer);
+                waited?;
+            }
+            (_, timer) => {
+                self.tick_timer = timer;
+                // Busy, or event with `TickWait::Sleep`: poll (or ppoll with a timeout) to
+                // 100 us before the tick, then an absolute clock_nanosleep for the last
+                // stretch.
+                let guard_ns = 100_000 + self.opt.spin_ns;
+                loop {
+                    let now = now_ns();
+                    if now + guard_ns >= deadline_ns {
+                        break;
+                    }
+                    match self.opt.wake {
+                        WakeMode::Event => {
+                            let left = deadline_ns - guard_ns - now;
+                            wait_event_precise(
+                                &self.ports.command_listener,
+                                Duration::from_nanos(left),
+                            )?;
+                        }
+                        WakeMode::Busy => std::hint::spin_loop(),
+                    }
+                    self.drain()?;
+                }
+            }
+        }
+        let woke = rt::sleep_until(deadline_ns, self.opt.spin_ns);
+        Ok((woke, diff_ns(woke, deadline_ns)))
+    }
+
+    /// The timerfd wait of [`PlantLoop::wait_for_tick`].
+    fn wait_timerfd(&mut self, timer: &DeadlineTimer, wake_at: u64) -> anyhow::Result<()> {
+        timer
+            .arm_at(wake_at)
+            .context("plant: arming the tick timer")?;
+        loop {
+            let now = now_ns();
+            if now >= wake_at {
+                return Ok(());
+            }
+            let guard = Duration::from_nanos(wake_at - now + 1_000_000);
+            let expired = wait_event_or_deadline(&self.ports.command_listener, timer, guard)?;
+            self.drain()?;
+            if expired {
+                return Ok(());
+            }
+        }
+    }
+
+    /// The handshake, then the ticks to the cut-off.
+    fn fly(&mut self) -> anyhow::Result<()> {
+        self.handshake()?;
+        let t0_ns = now_ns();
+        let mut state_pending = false;
+        loop {
+            stop::check()?;
+            let k = self.plant.model.tick;
+            let deadline_ns = t0_ns + k * self.dt_ns;
+            let (tick_start, lateness) = match self.r.clock {
+                ClockMode::Realtime => self.wait_for_tick(deadline_ns)?,
+                ClockMode::Lockstep => (now_ns(), 0),
+            };
+            if state_pending {
+                self.publish_own(tick_start)?;
+                state_pending = false;
+            }
+            self.drain()?;
+            if let (ClockMode::Lockstep, Some(j)) = (self.r.clock, self.plant.sched.due_at(k))
+                && !self.plant.sched.holds(j)
+            {
+                self.await_answer(j, k, true)?;
+            }
+            let (last, rep) = self.step(deadline_ns, lateness)?;
+            // Publish the state first: it is what the guidance waits on. In real time the
+            // state of tick k+1 goes out when tick k+1 starts (when simulated time reaches
+            // it), so the guidance's budget is exactly D ticks; in lockstep, and for the
+            // cut-off state, now.
+            if last || self.r.clock == ClockMode::Lockstep {
+                self.publish_own(tick_start)?;
+            } else {
+                state_pending = true;
+            }
+            if self.plant.sched.is_guidance_tick(self.plant.sample.tick) {
+                self.guidance_state = self.plant.sample;
+            }
+            publish(&self.ports.tick, rep).context("plant: publishing a tick report")?;
+            if last {
+                return Ok(());
+            }
+            self.ports
+                .state
+                .preload()
+                .context("plant: loaning a state sample")?;
+        }
+    }
+
+    /// Flies tick k (its instant `deadline_ns`) and writes its rows; in lockstep, holds the
+    /// next guidance-tick state back until the previous answer is in hand. Returns whether
+    /// it was the cut-off tick, and the tick's report (published after the state).
+    fn step(&mut self, deadline_ns: u64, lateness: i64) -> anyhow::Result<(bool, TickReport)> {
+        let time = match self.r.clock {
+            ClockMode::Realtime => TickTime::Realtime {
+                deadline_ns,
+                lateness_ns: lateness,
+            },
+            ClockMode::Lockstep => TickTime::Lockstep,
+        };
+        let out = self
+            .plant
+            .step(time, now_ns)
+            .map_err(|e| anyhow!("plant: {e}"))?;
+        let last = out.result.last;
+        trajectory_row(&mut self.traj, &self.plant.sample, out.cmd.answers_tick)?;
+        let mut rep = out.report;
+        if out.new_cmd {
+            rep.cmd_received_ns = self.inbox.received_at(out.cmd.seq);
+        }
+        rep.rejected_messages = self.inbox.rejected;
+        rep.overrun_ns = match self.r.clock {
+            ClockMode::Realtime => diff_ns(now_ns(), deadline_ns + self.dt_ns).max(0),
+            ClockMode::Lockstep => 0,
+        };
+        ticks_row(&mut self.ticks_csv, &rep)?;
+        // Lockstep: the state of a guidance tick goes out only once the answer to the
+        // previous guidance tick is held. With D < G that answer was due earlier and is in
+        // hand; with D = G it is due at this very tick, and a guidance that saw the new state
+        // before it began the previous one would answer the newer state and skip the due one
+        // (a miss, and a result that depends on timing).
+        let tick = self.plant.sample.tick;
+        if self.r.clock == ClockMode::Lockstep
+            && !last
+            && self.plant.sched.is_guidance_tick(tick)
+            && let Some(prev) = tick.checked_sub(self.period)
+            && !self.plant.sched.holds(prev)
+        {
+            self.await_answer(prev, tick, false)?;
+        }
+        Ok((last, rep))
+    }
 }
