@@ -526,6 +526,39 @@ pub fn tick_stats(path: &Path) -> Result<TickStats, String> {
     Ok(st)
 }
 
+/// What one flight's folder holds, or why there is nothing to read: not flown (`None`), the
+/// flight failed, or its records cannot be read. `with_ticks` also reads `ticks.csv`.
+pub fn read_run(run: Option<&FlightRun>, with_ticks: bool) -> Result<FlightData, String> {
+    match run {
+        None => Err("not flown".to_string()),
+        Some(r) => match r.failure() {
+            Some(f) => Err(f),
+            None => FlightData::read(&r.dir, with_ticks),
+        },
+    }
+}
+
+/// Writes `contents` to `dir/name`; the error names the file.
+pub fn write_file(dir: &Path, name: &str, contents: &str) -> Result<(), String> {
+    let path = dir.join(name);
+    std::fs::write(&path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// The seven signed terminal errors as CSV cells (h, lon, lat, V, gamma, chi, m), blank when
+/// unknown.
+pub fn error_cells(e: Option<TerminalErrors>) -> [String; 7] {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    [
+        opt(e.map(|e| e.dh_m)),
+        opt(e.map(|e| e.dlon_deg)),
+        opt(e.map(|e| e.dlat_deg)),
+        opt(e.map(|e| e.dV_mps)),
+        opt(e.map(|e| e.dgamma_deg)),
+        opt(e.map(|e| e.dchi_deg)),
+        opt(e.map(|e| e.dm_kg)),
+    ]
+}
+
 // ---------------------------------------------------------------------------------------------
 // Verdict of a guided flight.
 // ---------------------------------------------------------------------------------------------
@@ -541,6 +574,18 @@ pub struct Judgement {
     /// Why the flight missed a primary condition, when its records show it (see
     /// [`bound_limited_reason`]).
     pub flight_reason: Option<String>,
+}
+
+/// The names of the unmet conditions, `;`-separated (empty without a judgement): the CSV
+/// `unmet` cell.
+pub fn unmet_names(j: Option<&Judgement>) -> String {
+    j.map_or(String::new(), |j| {
+        j.unmet
+            .iter()
+            .map(|o| o.condition.clone())
+            .collect::<Vec<_>>()
+            .join(";")
+    })
 }
 
 /// Judges a guided flight with [`judge`].

@@ -13,8 +13,8 @@ use shared_types::scenario::ClockMode;
 
 use crate::args::{TableCmd, jobs_or_cores};
 use crate::cases::{
-    FlightData, FlightRun, FlightSpec, Judgement, flight_judgement, fly_all, sig_or_dash,
-    unmet_lines,
+    FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, fly_all, read_run,
+    sig_or_dash, unmet_lines, unmet_names, write_file,
 };
 use crate::paper::{self, PaperRow, PaperTables};
 use crate::plots::Plots;
@@ -171,15 +171,9 @@ impl Flown<'_> {
 /// `cosim table`.
 pub fn table(cmd: &TableCmd) -> ExitCode {
     let started = Instant::now();
-    let paper = match paper::load() {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    let cases = match paper_cases(&paper) {
-        Ok(c) => c,
+    let loaded = paper::load().and_then(|p| paper_cases(&p).map(|c| (p, c)));
+    let (paper, cases) = match loaded {
+        Ok(pc) => pc,
         Err(e) => {
             eprintln!("cosim: {e}");
             return ExitCode::FAILURE;
@@ -194,96 +188,12 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         return ExitCode::from(USAGE);
     }
     let jobs = jobs_or_cores(cmd.jobs);
-    let specs: Vec<FlightSpec> = cases
-        .iter()
-        .flat_map(|c| {
-            MODES.iter().map(move |&m| FlightSpec {
-                id: format!("{}-{m}", c.id),
-                label: format!("{}/{m}", c.id),
-                clock: ClockMode::Lockstep,
-                args: [
-                    "--mode",
-                    m,
-                    "--kT",
-                    &c.k_t.to_string(),
-                    "--kc",
-                    &c.kc.to_string(),
-                ]
-                .map(str::to_string)
-                .to_vec(),
-                watchdog: WATCHDOG,
-            })
-        })
-        .collect();
-    let case_flights = specs.len();
-    let mut specs = specs;
-    specs.push(FlightSpec {
-        id: NOMINAL_ID.to_string(),
-        label: "nominal/unguided".to_string(),
-        clock: ClockMode::Lockstep,
-        args: ["--mode", "unguided", "--kT", "1", "--kc", "1"]
-            .map(str::to_string)
-            .to_vec(),
-        watchdog: WATCHDOG,
-    });
-    let run_base = runid::generate();
-    eprintln!(
-        "cosim table: {case_flights} flights (Tables 4-7 x unguided, linear, qp; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
-        out.join("cases").display(),
-        run_base.as_str(),
-        specs.len() - 1
-    );
-    signals::install();
-    let runs = match fly_all(
-        &specs,
-        &out.join("cases"),
-        run_base.as_str(),
-        jobs,
-        "flights",
-    ) {
+    let runs = match fly_table(&cases, &out, jobs) {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return ExitCode::FAILURE;
-        }
+        Err(code) => return code,
     };
-    if let Some(sig) = signals::received() {
-        let flown = runs.iter().filter(|r| r.is_some()).count();
-        eprintln!(
-            "cosim: interrupted by {}: {flown} of {} flights flown; table not written",
-            signals::name(sig),
-            specs.len()
-        );
-        return ExitCode::from(INTERRUPTED);
-    }
-
-    let mut flown: Vec<Flown> = Vec::new();
     let mut runs = runs.into_iter();
-    for c in &cases {
-        for m in MODES {
-            let run = runs.next().flatten();
-            let data = match &run {
-                None => Err("not flown".to_string()),
-                Some(r) => match r.failure() {
-                    Some(f) => Err(f),
-                    None => FlightData::read(&r.dir, false),
-                },
-            };
-            let judgement = match (&data, m) {
-                (Ok(d), "linear" | "qp") => flight_judgement(d, m),
-                _ => None,
-            };
-            let paper = c.paper_row(&paper, m);
-            flown.push(Flown {
-                case: c,
-                mode: m,
-                run,
-                data,
-                judgement,
-                paper,
-            });
-        }
-    }
+    let flown = read_flown(&cases, &mut runs, &paper);
 
     let t8 = table8(&flown, &paper);
     let mut text = String::new();
@@ -294,7 +204,6 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     text.push_str(&t8.text);
     print!("{text}");
 
-    let failed: Vec<&Flown> = flown.iter().filter(|f| f.data.is_err()).collect();
     let json = table_json(
         &flown,
         &t8.json,
@@ -302,35 +211,11 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         jobs,
         started.elapsed().as_secs_f64(),
     );
-    let write = |name: &str, contents: String| {
-        let path = out.join(name);
-        std::fs::write(&path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
-    };
-    let written = serde_json::to_string_pretty(&json)
-        .map_err(|e| e.to_string())
-        .and_then(|j| write("table.json", j + "\n"))
-        .and_then(|()| write("table.csv", table_csv(&flown)));
-    if let Err(e) = written {
+    if let Err(e) = write_table_files(&out, &json, &flown) {
         eprintln!("cosim: {e}");
         return ExitCode::FAILURE;
     }
-    let nominal = match runs.next().flatten() {
-        Some(r) => match r.failure() {
-            None => Some(r.dir),
-            Some(why) => {
-                eprintln!(
-                    "cosim: warning: the nominal flight failed ({why}); the trajectory plots lack it"
-                );
-                None
-            }
-        },
-        None => {
-            eprintln!(
-                "cosim: warning: the nominal flight was not flown; the trajectory plots lack it"
-            );
-            None
-        }
-    };
+    let nominal = nominal_dir(runs.next().flatten());
     table_plots(&out, &cases, &flown, nominal.as_deref()).report();
     println!(
         "\n{} flights + Table 8 in {:.1} s wall ({jobs} at a time); wrote {} and {}",
@@ -339,16 +224,137 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         out.join("table.json").display(),
         out.join("table.csv").display()
     );
+    report_failed(&flown)
+}
+
+/// The flights of `cosim table`: every case in every mode, then the nominal one.
+fn table_specs(cases: &[Case]) -> Vec<FlightSpec> {
+    let flight = |id: String, label: String, args: &[&str]| FlightSpec {
+        id,
+        label,
+        clock: ClockMode::Lockstep,
+        args: args.iter().map(|a| a.to_string()).collect(),
+        watchdog: WATCHDOG,
+    };
+    let mut specs: Vec<FlightSpec> = cases
+        .iter()
+        .flat_map(|c| {
+            MODES.iter().map(move |&m| {
+                let (k_t, kc) = (c.k_t.to_string(), c.kc.to_string());
+                flight(
+                    format!("{}-{m}", c.id),
+                    format!("{}/{m}", c.id),
+                    &["--mode", m, "--kT", &k_t, "--kc", &kc],
+                )
+            })
+        })
+        .collect();
+    specs.push(flight(
+        NOMINAL_ID.to_string(),
+        "nominal/unguided".to_string(),
+        &["--mode", "unguided", "--kT", "1", "--kc", "1"],
+    ));
+    specs
+}
+
+/// Flies every flight of the table, `jobs` at a time, into `<out>/cases`; the exit code when
+/// the batch could not run or a signal stopped it.
+fn fly_table(cases: &[Case], out: &Path, jobs: usize) -> Result<Vec<Option<FlightRun>>, ExitCode> {
+    let specs = table_specs(cases);
+    let run_base = runid::generate();
+    eprintln!(
+        "cosim table: {} flights (Tables 4-7 x unguided, linear, qp; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
+        specs.len() - 1,
+        out.join("cases").display(),
+        run_base.as_str(),
+        specs.len() - 1
+    );
+    signals::install();
+    let runs = fly_all(
+        &specs,
+        &out.join("cases"),
+        run_base.as_str(),
+        jobs,
+        "flights",
+    )
+    .map_err(|e| {
+        eprintln!("cosim: {e}");
+        ExitCode::FAILURE
+    })?;
+    if let Some(sig) = signals::received() {
+        let flown = runs.iter().filter(|r| r.is_some()).count();
+        eprintln!(
+            "cosim: interrupted by {}: {flown} of {} flights flown; table not written",
+            signals::name(sig),
+            specs.len()
+        );
+        return Err(ExitCode::from(INTERRUPTED));
+    }
+    Ok(runs)
+}
+
+/// Reads back and judges every case flight, in the order [`table_specs`] flew them (the
+/// nominal flight is left in `runs`).
+fn read_flown<'a>(
+    cases: &'a [Case],
+    runs: &mut impl Iterator<Item = Option<FlightRun>>,
+    paper: &'a PaperTables,
+) -> Vec<Flown<'a>> {
+    let mut flown: Vec<Flown> = Vec::new();
+    for c in cases {
+        for m in MODES {
+            let run = runs.next().flatten();
+            let data = read_run(run.as_ref(), false);
+            let judgement = match (&data, m) {
+                (Ok(d), "linear" | "qp") => flight_judgement(d, m),
+                _ => None,
+            };
+            flown.push(Flown {
+                case: c,
+                mode: m,
+                run,
+                data,
+                judgement,
+                paper: c.paper_row(paper, m),
+            });
+        }
+    }
+    flown
+}
+
+/// Writes `table.json` and `table.csv` into `out`.
+fn write_table_files(out: &Path, json: &Value, flown: &[Flown]) -> Result<(), String> {
+    let j = serde_json::to_string_pretty(json).map_err(|e| e.to_string())?;
+    write_file(out, "table.json", &(j + "\n"))?;
+    write_file(out, "table.csv", &table_csv(flown))
+}
+
+/// The nominal flight's folder, or a warning that the trajectory plots lack it.
+fn nominal_dir(run: Option<FlightRun>) -> Option<PathBuf> {
+    let why = match run {
+        Some(r) => match r.failure() {
+            None => return Some(r.dir),
+            Some(why) => format!("failed ({why})"),
+        },
+        None => "was not flown".to_string(),
+    };
+    eprintln!("cosim: warning: the nominal flight {why}; the trajectory plots lack it");
+    None
+}
+
+/// Names every failed flight on stderr; the exit code of the command.
+fn report_failed(flown: &[Flown]) -> ExitCode {
+    let failed: Vec<&Flown> = flown.iter().filter(|f| f.data.is_err()).collect();
+    for f in &failed {
+        eprintln!(
+            "cosim: flight {} failed: {}",
+            f.id(),
+            f.data.as_ref().err().map_or("", String::as_str)
+        );
+    }
     if failed.is_empty() {
         ExitCode::SUCCESS
     } else {
-        for f in &failed {
-            eprintln!(
-                "cosim: flight {} failed: {}",
-                f.id(),
-                f.data.as_ref().err().map_or("", String::as_str)
-            );
-        }
         ExitCode::FAILURE
     }
 }
@@ -426,10 +432,9 @@ const COLUMNS: [&str; 6] = [
     "|dm| kg",
 ];
 
-/// One printed table in the paper's layout: rows = cases; for each case the paper's row and
-/// ours, per mode.
-fn print_table(t: u8, flown: &[Flown]) -> String {
-    let (title, key, modes): (&str, &str, &[&str]) = match t {
+/// The title, key column and modes of one of the paper's Tables 4-7.
+fn table_layout(t: u8) -> (&'static str, &'static str, &'static [&'static str]) {
+    match t {
         4 => (
             "Table 4: thrust perturbation kT",
             "kT",
@@ -450,7 +455,13 @@ fn print_table(t: u8, flown: &[Flown]) -> String {
             "kc, kT",
             &["unguided"],
         ),
-    };
+    }
+}
+
+/// One printed table in the paper's layout: rows = cases; for each case the paper's row and
+/// ours, per mode.
+fn print_table(t: u8, flown: &[Flown]) -> String {
+    let (title, key, modes) = table_layout(t);
     let rows: Vec<&Flown> = flown
         .iter()
         .filter(|f| f.case.table(f.mode) == t && modes.contains(&f.mode))
@@ -473,100 +484,120 @@ fn print_table(t: u8, flown: &[Flown]) -> String {
         // The paper's row before the first of our modes it is compared with.
         let paper_before = f.mode == "unguided" || (f.mode == "linear");
         if paper_before {
-            let label = if f.guided() {
-                "paper guided"
-            } else {
-                "paper unguided"
-            };
-            let _ = write!(s, "  {key:<11} {label:<15}");
-            match f.paper {
-                Some(p) => {
-                    for c in p.cells() {
-                        let _ = write!(s, " {:>12}", paper::cell(c));
-                    }
-                }
-                None => {
-                    let _ = write!(s, " {:>12}", "(no row)");
-                }
-            }
-            let _ = writeln!(s);
+            paper_line(&mut s, &key, f);
         }
         let key = if paper_before { String::new() } else { key };
-        let _ = write!(s, "  {key:<11} {:<15}", format!("ours {}", f.mode));
-        match &f.data {
-            Ok(d) => {
-                let e = d.errors.as_ref();
-                for v in [
-                    e.map(|e| e.dh_m),
-                    e.map(|e| e.dlon_deg),
-                    e.map(|e| e.dlat_deg),
-                    e.map(|e| e.dV_mps),
-                    e.map(|e| e.dgamma_deg),
-                    e.map(|e| e.dm_kg),
-                ] {
-                    let _ = write!(s, " {:>12}", sig_or_dash(v));
-                }
-                if f.guided() {
-                    let _ = write!(s, "  {}", f.verdict());
-                }
-            }
-            Err(e) => {
-                let _ = write!(s, " flight failed: {e}");
-            }
-        }
-        let _ = writeln!(s);
+        ours_line(&mut s, &key, f);
     }
-    let guided: Vec<&&Flown> = rows.iter().filter(|f| f.guided()).collect();
+    let guided: Vec<&Flown> = rows.into_iter().filter(|f| f.guided()).collect();
     if !guided.is_empty() {
-        let _ = writeln!(
-            s,
-            "  Verdicts of the guided flights (shared_types::verdict::judge; met = every primary and secondary condition within tolerance):"
-        );
-        for f in &guided {
-            let head = format!("    {} {:<11} {:<6}", key, f.case.key(), f.mode);
-            match (&f.data, &f.judgement) {
-                (Err(e), _) => {
-                    let _ = writeln!(s, "{head} flight failed: {e}");
-                }
-                (Ok(_), None) => {
-                    let _ = writeln!(s, "{head} not judged: no terminal errors in summary.json");
-                }
-                (Ok(_), Some(j)) if j.unmet.is_empty() => {
-                    let _ = writeln!(s, "{head} met");
-                }
-                (Ok(d), Some(j)) => {
-                    let indent = head.chars().count() + 13;
-                    s.push_str(&unmet_lines(&head, j));
-                    if let Some(r) = &j.flight_reason {
-                        let _ = writeln!(s, "{:indent$} reason of the primary miss: {r}", "");
-                    } else if j.verdict == "missed" {
-                        let a = &d.scenario.actuator;
-                        let _ = writeln!(
-                            s,
-                            "{:indent$} (no reason known for the primary miss; flight: {} corrections, {} fallbacks in {} cycles, largest commanded node {:.1} deg against the alpha bound {} deg)",
-                            "",
-                            d.counts.corrections,
-                            d.counts.fallbacks,
-                            d.counts.guidance_cycles,
-                            d.commands.max_node_deg,
-                            a.alpha_max_deg.max(-a.alpha_min_deg)
-                        );
-                    }
-                }
-            }
-        }
-        let count = |v: &str| guided.iter().filter(|f| f.verdict() == v).count();
-        let _ = writeln!(
-            s,
-            "  Guided flights: {} met, {} primary met, {} missed, {} failed (of {})",
-            count("met"),
-            count("primary met"),
-            count("missed"),
-            count("failed"),
-            guided.len()
-        );
+        verdict_lines(&mut s, key, &guided);
     }
     s
+}
+
+/// The paper's row of a case, in the printed table.
+fn paper_line(s: &mut String, key: &str, f: &Flown) {
+    let label = if f.guided() {
+        "paper guided"
+    } else {
+        "paper unguided"
+    };
+    let _ = write!(s, "  {key:<11} {label:<15}");
+    match f.paper {
+        Some(p) => {
+            for c in p.cells() {
+                let _ = write!(s, " {:>12}", paper::cell(c));
+            }
+        }
+        None => {
+            let _ = write!(s, " {:>12}", "(no row)");
+        }
+    }
+    let _ = writeln!(s);
+}
+
+/// Our row of a case flown in one mode, in the printed table.
+fn ours_line(s: &mut String, key: &str, f: &Flown) {
+    let _ = write!(s, "  {key:<11} {:<15}", format!("ours {}", f.mode));
+    match &f.data {
+        Ok(d) => {
+            let e = d.errors.as_ref();
+            for v in [
+                e.map(|e| e.dh_m),
+                e.map(|e| e.dlon_deg),
+                e.map(|e| e.dlat_deg),
+                e.map(|e| e.dV_mps),
+                e.map(|e| e.dgamma_deg),
+                e.map(|e| e.dm_kg),
+            ] {
+                let _ = write!(s, " {:>12}", sig_or_dash(v));
+            }
+            if f.guided() {
+                let _ = write!(s, "  {}", f.verdict());
+            }
+        }
+        Err(e) => {
+            let _ = write!(s, " flight failed: {e}");
+        }
+    }
+    let _ = writeln!(s);
+}
+
+/// The verdict of every guided flight of a table, with the reasons of the unmet conditions,
+/// and the count of each verdict.
+fn verdict_lines(s: &mut String, key: &str, guided: &[&Flown]) {
+    let _ = writeln!(
+        s,
+        "  Verdicts of the guided flights (shared_types::verdict::judge; met = every primary and secondary condition within tolerance):"
+    );
+    for f in guided {
+        let head = format!("    {} {:<11} {:<6}", key, f.case.key(), f.mode);
+        match (&f.data, &f.judgement) {
+            (Err(e), _) => {
+                let _ = writeln!(s, "{head} flight failed: {e}");
+            }
+            (Ok(_), None) => {
+                let _ = writeln!(s, "{head} not judged: no terminal errors in summary.json");
+            }
+            (Ok(_), Some(j)) if j.unmet.is_empty() => {
+                let _ = writeln!(s, "{head} met");
+            }
+            (Ok(d), Some(j)) => missed_lines(s, &head, d, j),
+        }
+    }
+    let count = |v: &str| guided.iter().filter(|f| f.verdict() == v).count();
+    let _ = writeln!(
+        s,
+        "  Guided flights: {} met, {} primary met, {} missed, {} failed (of {})",
+        count("met"),
+        count("primary met"),
+        count("missed"),
+        count("failed"),
+        guided.len()
+    );
+}
+
+/// The unmet conditions of a judged flight and the reason of its primary miss (or, when none
+/// is known, what the flight did).
+fn missed_lines(s: &mut String, head: &str, d: &FlightData, j: &Judgement) {
+    let indent = head.chars().count() + 13;
+    s.push_str(&unmet_lines(head, j));
+    if let Some(r) = &j.flight_reason {
+        let _ = writeln!(s, "{:indent$} reason of the primary miss: {r}", "");
+    } else if j.verdict == "missed" {
+        let a = &d.scenario.actuator;
+        let _ = writeln!(
+            s,
+            "{:indent$} (no reason known for the primary miss; flight: {} corrections, {} fallbacks in {} cycles, largest commanded node {:.1} deg against the alpha bound {} deg)",
+            "",
+            d.counts.corrections,
+            d.counts.fallbacks,
+            d.counts.guidance_cycles,
+            d.commands.max_node_deg,
+            a.alpha_max_deg.max(-a.alpha_min_deg)
+        );
+    }
 }
 
 /// Table 8, printed and as JSON.
@@ -602,10 +633,9 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
         .map(|(f, _)| f.id())
         .collect();
     let rows = first.as_array().cloned().unwrap_or_default();
-    let num = |r: &Value, k: &str| r[k].as_f64();
     let ours_within = rows
         .iter()
-        .position(|r| num(r, "dh_m").is_some_and(|h| h.abs() < 1.0));
+        .position(|r| r["dh_m"].as_f64().is_some_and(|h| h.abs() < 1.0));
     let paper_within = paper.table8_zero_initial_guess.iter().position(|r| {
         r.dh_m
             .as_ref()
@@ -626,66 +656,7 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
         s,
         "Table 8: convergence of the reference from a zero initial guess (signed errors; ours from reference.json, {same})"
     );
-    let _ = write!(s, "  {:<26}", "row");
-    for c in [
-        "dh m",
-        "dlon deg",
-        "dlat deg",
-        "dV m/s",
-        "dgamma deg",
-        "dchi deg",
-        "tf s",
-    ] {
-        let _ = write!(s, " {c:>12}");
-    }
-    let _ = writeln!(s);
-    let ours_line = |s: &mut String, k: usize, r: &Value, last: bool| {
-        let name = match k {
-            0 => "ours initial guess".to_string(),
-            _ if last => format!("ours correction {k} (last)"),
-            _ => format!("ours correction {k}"),
-        };
-        let _ = write!(s, "  {name:<26}");
-        for key in [
-            "dh_m",
-            "dlon_deg",
-            "dlat_deg",
-            "dV_mps",
-            "dgamma_deg",
-            "dchi_deg",
-        ] {
-            let _ = write!(s, " {:>12}", sig_or_dash(num(r, key)));
-        }
-        let _ = writeln!(
-            s,
-            " {:>12}",
-            num(r, "tf_s").map_or("—".into(), |t| format!("{t:.4}"))
-        );
-    };
-    let shown = rows.len().min(4).max(paper.table8_zero_initial_guess.len());
-    for k in 0..shown {
-        if let Some(p) = paper.table8_zero_initial_guess.get(k) {
-            let _ = write!(s, "  {:<26}", format!("paper {}", p.profile));
-            for c in p.cells() {
-                let _ = write!(s, " {:>12}", paper::cell(c));
-            }
-            let _ = writeln!(s, " {:>12} {:>12}", "—", "—");
-        }
-        if let Some(r) = rows.get(k) {
-            ours_line(&mut s, k, r, k + 1 == rows.len());
-        }
-    }
-    if rows.len() > shown {
-        let k = rows.len() - 1;
-        if rows.len() > shown + 1 {
-            let _ = writeln!(
-                s,
-                "  ({} more corrections in table.json)",
-                rows.len() - shown - 1
-            );
-        }
-        ours_line(&mut s, k, &rows[k], true);
-    }
+    convergence_rows(&mut s, &rows, paper);
     let fmt_within = |w: Option<usize>| w.map_or("never".to_string(), |k| format!("{k}"));
     let _ = writeln!(
         s,
@@ -706,6 +677,74 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
             "paper": paper.table8_zero_initial_guess,
         }),
     }
+}
+
+/// Table 8's column heads and rows: the paper's and ours interleaved for the first rows, then
+/// our last correction.
+fn convergence_rows(s: &mut String, rows: &[Value], paper: &PaperTables) {
+    let _ = write!(s, "  {:<26}", "row");
+    for c in [
+        "dh m",
+        "dlon deg",
+        "dlat deg",
+        "dV m/s",
+        "dgamma deg",
+        "dchi deg",
+        "tf s",
+    ] {
+        let _ = write!(s, " {c:>12}");
+    }
+    let _ = writeln!(s);
+    let shown = rows.len().min(4).max(paper.table8_zero_initial_guess.len());
+    for k in 0..shown {
+        if let Some(p) = paper.table8_zero_initial_guess.get(k) {
+            let _ = write!(s, "  {:<26}", format!("paper {}", p.profile));
+            for c in p.cells() {
+                let _ = write!(s, " {:>12}", paper::cell(c));
+            }
+            let _ = writeln!(s, " {:>12} {:>12}", "—", "—");
+        }
+        if let Some(r) = rows.get(k) {
+            ours_convergence_line(s, k, r, k + 1 == rows.len());
+        }
+    }
+    if rows.len() > shown {
+        let k = rows.len() - 1;
+        if rows.len() > shown + 1 {
+            let _ = writeln!(
+                s,
+                "  ({} more corrections in table.json)",
+                rows.len() - shown - 1
+            );
+        }
+        ours_convergence_line(s, k, &rows[k], true);
+    }
+}
+
+/// Our convergence row `k` (0: the initial guess) of Table 8.
+fn ours_convergence_line(s: &mut String, k: usize, r: &Value, last: bool) {
+    let num = |k: &str| r[k].as_f64();
+    let name = match k {
+        0 => "ours initial guess".to_string(),
+        _ if last => format!("ours correction {k} (last)"),
+        _ => format!("ours correction {k}"),
+    };
+    let _ = write!(s, "  {name:<26}");
+    for key in [
+        "dh_m",
+        "dlon_deg",
+        "dlat_deg",
+        "dV_mps",
+        "dgamma_deg",
+        "dchi_deg",
+    ] {
+        let _ = write!(s, " {:>12}", sig_or_dash(num(key)));
+    }
+    let _ = writeln!(
+        s,
+        " {:>12}",
+        num("tf_s").map_or("—".into(), |t| format!("{t:.4}"))
+    );
 }
 
 fn errors_json(d: &FlightData) -> Value {
@@ -781,13 +820,9 @@ fn table_csv(flown: &[Flown]) -> String {
             f.case.k_t.to_string(),
             f.case.kc.to_string(),
             f.mode.to_string(),
-            opt(e.map(|e| e.dh_m)),
-            opt(e.map(|e| e.dlon_deg)),
-            opt(e.map(|e| e.dlat_deg)),
-            opt(e.map(|e| e.dV_mps)),
-            opt(e.map(|e| e.dgamma_deg)),
-            opt(e.map(|e| e.dchi_deg)),
-            opt(e.map(|e| e.dm_kg)),
+        ];
+        cols.extend(error_cells(e));
+        cols.extend([
             opt(d.and_then(|d| d.cutoff_s)),
             opt(d.and_then(|d| d.propellant_kg)),
             count(|d| d.counts.corrections),
@@ -795,14 +830,8 @@ fn table_csv(flown: &[Flown]) -> String {
             count(|d| d.counts.gate_skips),
             count(|d| d.counts.deadline_misses),
             f.verdict().to_string(),
-            f.judgement.as_ref().map_or(String::new(), |j| {
-                j.unmet
-                    .iter()
-                    .map(|o| o.condition.clone())
-                    .collect::<Vec<_>>()
-                    .join(";")
-            }),
-        ];
+            unmet_names(f.judgement.as_ref()),
+        ]);
         for c in f.paper.map(PaperRow::cells).into_iter().flatten() {
             cols.push(match c {
                 None | Some(Value::Null) => String::new(),
