@@ -13,8 +13,8 @@ use shared_types::scenario::ClockMode;
 
 use crate::args::{CompareCmd, jobs_or_cores};
 use crate::cases::{
-    FlightData, FlightRun, FlightSpec, Judgement, TickStats, flight_judgement, fly_all,
-    sig_or_dash, tick_stats, unmet_lines,
+    FlightData, FlightRun, FlightSpec, Judgement, TickStats, error_cells, flight_judgement,
+    fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names, write_file,
 };
 use crate::plots::Plots;
 use crate::{INTERRUPTED, USAGE, runid, signals};
@@ -44,57 +44,23 @@ struct Case {
 
 /// Part (a): the built-in case, the four harshest combined cases of Tables 6/7 (45 % or 25 %
 /// loss of both thrust and effectiveness) and two stuck-actuator faults from t = 20 s.
+#[rustfmt::skip]
 const CASES: [Case; 7] = [
-    Case {
-        id: "kT-0.90",
-        what: "built-in case: thrust 90 %",
-        args: &["--kT", "0.9", "--kc", "1"],
-    },
-    Case {
-        id: "kT-0.55-kc-0.55",
-        what: "Tables 6/7: thrust 55 %, effectiveness 55 %",
-        args: &["--kT", "0.55", "--kc", "0.55"],
-    },
-    Case {
-        id: "kT-0.55-kc-0.75",
-        what: "Tables 6/7: thrust 55 %, effectiveness 75 %",
-        args: &["--kT", "0.55", "--kc", "0.75"],
-    },
-    Case {
-        id: "kT-0.75-kc-0.55",
-        what: "Tables 6/7: thrust 75 %, effectiveness 55 %",
-        args: &["--kT", "0.75", "--kc", "0.55"],
-    },
-    Case {
-        id: "kT-0.75-kc-0.75",
-        what: "Tables 6/7: thrust 75 %, effectiveness 75 %",
-        args: &["--kT", "0.75", "--kc", "0.75"],
-    },
-    Case {
-        id: "alpha-hard-over-20s",
-        what: "alpha actuator hard-over to its upper bound from t = 20 s",
-        args: &[
-            "--kT",
-            "1",
-            "--fault-alpha",
-            "hard-over-max",
-            "--fault-start-s",
-            "20",
-        ],
-    },
-    Case {
-        id: "alpha-lock-20s",
-        what: "alpha actuator locked in place from t = 20 s",
-        args: &[
-            "--kT",
-            "1",
-            "--fault-alpha",
-            "lock",
-            "--fault-start-s",
-            "20",
-        ],
-    },
+    case("kT-0.90", "built-in case: thrust 90 %", &["--kT", "0.9", "--kc", "1"]),
+    case("kT-0.55-kc-0.55", "Tables 6/7: thrust 55 %, effectiveness 55 %", &["--kT", "0.55", "--kc", "0.55"]),
+    case("kT-0.55-kc-0.75", "Tables 6/7: thrust 55 %, effectiveness 75 %", &["--kT", "0.55", "--kc", "0.75"]),
+    case("kT-0.75-kc-0.55", "Tables 6/7: thrust 75 %, effectiveness 55 %", &["--kT", "0.75", "--kc", "0.55"]),
+    case("kT-0.75-kc-0.75", "Tables 6/7: thrust 75 %, effectiveness 75 %", &["--kT", "0.75", "--kc", "0.75"]),
+    case("alpha-hard-over-20s", "alpha actuator hard-over to its upper bound from t = 20 s",
+        &["--kT", "1", "--fault-alpha", "hard-over-max", "--fault-start-s", "20"]),
+    case("alpha-lock-20s", "alpha actuator locked in place from t = 20 s",
+        &["--kT", "1", "--fault-alpha", "lock", "--fault-start-s", "20"]),
 ];
+
+/// A case of part (a).
+const fn case(id: &'static str, what: &'static str, args: &'static [&'static str]) -> Case {
+    Case { id, what, args }
+}
 
 /// One flight of part (a) or (b) with what was read back.
 struct Flown {
@@ -159,7 +125,45 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     signals::install();
     let run_base = runid::generate();
 
-    // (a) linear vs qp, lockstep, in parallel.
+    let part_a = match fly_part_a(&out, run_base.as_str(), jobs) {
+        Ok(a) => a,
+        Err(code) => return code,
+    };
+    let text_a = print_part_a(&part_a);
+    print!("{text_a}");
+    if let Err(e) = write_outputs(&out, &part_a, None, jobs, started) {
+        eprintln!("cosim: {e}");
+        return ExitCode::FAILURE;
+    }
+
+    let sweep = if cmd.no_sweep {
+        println!("\n(b) real-time schedulability sweep: skipped (--no-sweep)");
+        None
+    } else {
+        match fly_sweep(&out, run_base.as_str(), &part_a) {
+            Ok(b) => Some(b),
+            Err(code) => return code,
+        }
+    };
+    if let Err(e) = write_outputs(&out, &part_a, sweep.as_deref(), jobs, started) {
+        eprintln!("cosim: {e}");
+        return ExitCode::FAILURE;
+    }
+    compare_plots(&out, &part_a, sweep.as_deref()).report();
+    let all: Vec<&Flown> = part_a.iter().chain(sweep.iter().flatten()).collect();
+    println!(
+        "\n{} flights in {:.1} s wall; wrote {} and {}",
+        all.len(),
+        started.elapsed().as_secs_f64(),
+        out.join("compare.json").display(),
+        out.join("compare.csv").display()
+    );
+    report_failed(&all)
+}
+
+/// Part (a): linear vs qp, lockstep, `jobs` flights in parallel; the exit code when the
+/// batch could not run or a signal stopped it.
+fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, ExitCode> {
     let specs: Vec<FlightSpec> = CASES
         .iter()
         .flat_map(|c| {
@@ -177,29 +181,19 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
         })
         .collect();
     eprintln!(
-        "cosim compare (a): {} lockstep flights ({} cases x linear, qp), {jobs} at a time, into {} (run ids {}-a0..)",
+        "cosim compare (a): {} lockstep flights ({} cases x linear, qp), {jobs} at a time, into {} (run ids {run_base}-a0..)",
         specs.len(),
         CASES.len(),
         out.join("cases").display(),
-        run_base.as_str()
     );
-    let runs = match fly_all(
+    let runs = fly_part(
         &specs,
         &out.join("cases"),
-        &format!("{}-a", run_base.as_str()),
+        &format!("{run_base}-a"),
         jobs,
         "linear vs qp",
-    ) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    if let Some(code) = interrupted(runs.iter().filter(|r| r.is_some()).count(), specs.len()) {
-        return code;
-    }
-    let part_a: Vec<Flown> = CASES
+    )?;
+    Ok(CASES
         .iter()
         .flat_map(|c| MODES.iter().map(move |&m| (c, m)))
         .zip(runs)
@@ -213,82 +207,75 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
                 run,
             )
         })
-        .collect();
-    let text_a = print_part_a(&part_a);
-    print!("{text_a}");
-    if let Err(e) = write_outputs(&out, &part_a, None, jobs, started) {
-        eprintln!("cosim: {e}");
-        return ExitCode::FAILURE;
-    }
+        .collect())
+}
 
-    // (b) the real-time sweep, one flight at a time.
-    let sweep = if cmd.no_sweep {
-        println!("\n(b) real-time schedulability sweep: skipped (--no-sweep)");
-        None
-    } else {
-        let specs = sweep_specs();
-        let flight_s = part_a
-            .iter()
-            .find(|f| f.case == "kT-0.90" && f.mode == "linear")
-            .and_then(|f| f.data.as_ref().ok()?.cutoff_s)
-            .unwrap_or(55.0);
-        let estimate_s = specs.len() as f64 * (flight_s + REALTIME_OVERHEAD_S);
-        eprintln!(
-            "cosim compare (b): real-time sweep of {} flights, one at a time (parallel real-time runs would disturb each other's timing); each is the full flight of the built-in kT-0.90 case (~{flight_s:.0} s: `cosim run` cannot cut a flight short yet); estimated {:.1} min; --no-sweep skips it",
-            specs.len(),
-            estimate_s / 60.0
-        );
-        let runs = match fly_all(
-            &specs,
-            &out.join("sweep"),
-            &format!("{}-b", run_base.as_str()),
-            1,
-            "real-time sweep",
-        ) {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("cosim: {e}");
-                return ExitCode::FAILURE;
-            }
-        };
-        if let Some(code) = interrupted(runs.iter().filter(|r| r.is_some()).count(), specs.len()) {
-            return code;
-        }
-        let mut flown = Vec::new();
-        let mut runs = runs.into_iter();
-        for (n, hz, m) in sweep_grid() {
-            let run = runs.next().flatten();
-            let mut f = collect(
-                sweep_id(n, hz, m),
-                "kT-0.90".to_string(),
-                m,
-                Some((n, hz)),
-                ClockMode::Realtime,
-                run,
-            );
-            if f.data.is_err()
-                && let Some(r) = &f.run
-            {
-                f.ticks_only = tick_stats(&r.dir.join("ticks.csv")).ok();
-            }
-            flown.push(f);
-        }
-        print!("{}", print_sweep(&flown));
-        Some(flown)
-    };
-    if let Err(e) = write_outputs(&out, &part_a, sweep.as_deref(), jobs, started) {
-        eprintln!("cosim: {e}");
-        return ExitCode::FAILURE;
-    }
-    compare_plots(&out, &part_a, sweep.as_deref()).report();
-    let all: Vec<&Flown> = part_a.iter().chain(sweep.iter().flatten()).collect();
-    println!(
-        "\n{} flights in {:.1} s wall; wrote {} and {}",
-        all.len(),
-        started.elapsed().as_secs_f64(),
-        out.join("compare.json").display(),
-        out.join("compare.csv").display()
+/// Part (b): the real-time sweep, one flight at a time (parallel real-time flights would
+/// disturb each other's timing).
+fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>, ExitCode> {
+    let specs = sweep_specs();
+    let flight_s = part_a
+        .iter()
+        .find(|f| f.case == "kT-0.90" && f.mode == "linear")
+        .and_then(|f| f.data.as_ref().ok()?.cutoff_s)
+        .unwrap_or(55.0);
+    let estimate_s = specs.len() as f64 * (flight_s + REALTIME_OVERHEAD_S);
+    eprintln!(
+        "cosim compare (b): real-time sweep of {} flights, one at a time (parallel real-time runs would disturb each other's timing); each is the full flight of the built-in kT-0.90 case (~{flight_s:.0} s: `cosim run` cannot cut a flight short yet); estimated {:.1} min; --no-sweep skips it",
+        specs.len(),
+        estimate_s / 60.0
     );
+    let runs = fly_part(
+        &specs,
+        &out.join("sweep"),
+        &format!("{run_base}-b"),
+        1,
+        "real-time sweep",
+    )?;
+    let mut flown = Vec::new();
+    let mut runs = runs.into_iter();
+    for (n, hz, m) in sweep_grid() {
+        let run = runs.next().flatten();
+        let mut f = collect(
+            sweep_id(n, hz, m),
+            "kT-0.90".to_string(),
+            m,
+            Some((n, hz)),
+            ClockMode::Realtime,
+            run,
+        );
+        if f.data.is_err()
+            && let Some(r) = &f.run
+        {
+            f.ticks_only = tick_stats(&r.dir.join("ticks.csv")).ok();
+        }
+        flown.push(f);
+    }
+    print!("{}", print_sweep(&flown));
+    Ok(flown)
+}
+
+/// Flies one part's flights; the exit code when the batch could not run or a signal stopped
+/// it.
+fn fly_part(
+    specs: &[FlightSpec],
+    root: &Path,
+    run_base: &str,
+    jobs: usize,
+    what: &str,
+) -> Result<Vec<Option<FlightRun>>, ExitCode> {
+    let runs = fly_all(specs, root, run_base, jobs, what).map_err(|e| {
+        eprintln!("cosim: {e}");
+        ExitCode::FAILURE
+    })?;
+    match interrupted(runs.iter().filter(|r| r.is_some()).count(), specs.len()) {
+        Some(code) => Err(code),
+        None => Ok(runs),
+    }
+}
+
+/// Names every failed flight on stderr; the exit code of the command.
+fn report_failed(all: &[&Flown]) -> ExitCode {
     let failed: Vec<&&Flown> = all.iter().filter(|f| f.data.is_err()).collect();
     for f in &failed {
         eprintln!(
@@ -370,13 +357,7 @@ fn collect(
     clock: ClockMode,
     run: Option<FlightRun>,
 ) -> Flown {
-    let data = match &run {
-        None => Err("not flown".to_string()),
-        Some(r) => match r.failure() {
-            Some(f) => Err(f),
-            None => FlightData::read(&r.dir, true),
-        },
-    };
+    let data = read_run(run.as_ref(), true);
     let judgement = data.as_ref().ok().and_then(|d| flight_judgement(d, mode));
     Flown {
         id,
@@ -441,6 +422,8 @@ fn us_i(ns: Option<i64>) -> String {
     us(ns.map(|v| v as f64))
 }
 
+/// Part (a) printed: the errors of every flight, then its commands, saturation and compute
+/// time, the actuator bounds per case and the unmet conditions.
 fn print_part_a(flown: &[Flown]) -> String {
     let mut s = String::new();
     let bounds = flown
@@ -461,6 +444,29 @@ fn print_part_a(flown: &[Flown]) -> String {
         s,
         "(a) linear vs qp, lockstep (actuator bounds {bounds_text}); errors signed, achieved - target"
     );
+    error_rows(&mut s, flown);
+    let beyond_column = flown
+        .iter()
+        .filter_map(|f| f.data.as_ref().ok())
+        .any(|d| d.commands.nodes_beyond_bounds.is_some());
+    command_rows(&mut s, flown, beyond_column);
+    if !beyond_column {
+        let _ = writeln!(
+            s,
+            "  *cycles over alpha bnd: a proxy, cycles whose largest commanded node angle (commands.csv max_node_deg, |alpha| or |beta|) exceeds the alpha bound {alpha_bound} deg: a lower bound of the cycles with a node beyond the bounds (beta nodes beyond 20 deg but under {alpha_bound} deg are not seen); the per-node count needs a commands.csv column nodes_beyond_bounds"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  saturated: ticks.csv `saturated` summed x dt; compute: summary.json latency_ns.compute (lockstep flights flown in parallel share the cores); misses: plant.json (lockstep waits for every command: 0 by construction)"
+    );
+    bounds_lines(&mut s, flown, alpha_bound);
+    unmet_section(&mut s, flown);
+    s
+}
+
+/// Part (a)'s first table: the signed terminal errors and the verdict of every flight.
+fn error_rows(s: &mut String, flown: &[Flown]) {
     let _ = writeln!(
         s,
         "  {:<20} {:<7} {:>10} {:>10} {:>10} {:>10} {:>11} {:>10} {:>10}  verdict",
@@ -489,10 +495,10 @@ fn print_part_a(flown: &[Flown]) -> String {
             }
         }
     }
-    let beyond_column = flown
-        .iter()
-        .filter_map(|f| f.data.as_ref().ok())
-        .any(|d| d.commands.nodes_beyond_bounds.is_some());
+}
+
+/// Part (a)'s second table: commanded nodes, saturation, compute time and counters.
+fn command_rows(s: &mut String, flown: &[Flown], beyond_column: bool) {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
@@ -560,16 +566,11 @@ fn print_part_a(flown: &[Flown]) -> String {
             d.counts.corrections
         );
     }
-    if !beyond_column {
-        let _ = writeln!(
-            s,
-            "  *cycles over alpha bnd: a proxy, cycles whose largest commanded node angle (commands.csv max_node_deg, |alpha| or |beta|) exceeds the alpha bound {alpha_bound} deg: a lower bound of the cycles with a node beyond the bounds (beta nodes beyond 20 deg but under {alpha_bound} deg are not seen); the per-node count needs a commands.csv column nodes_beyond_bounds"
-        );
-    }
-    let _ = writeln!(
-        s,
-        "  saturated: ticks.csv `saturated` summed x dt; compute: summary.json latency_ns.compute (lockstep flights flown in parallel share the cores); misses: plant.json (lockstep waits for every command: 0 by construction)"
-    );
+}
+
+/// Whether the actuator bounds were active in each case (linear's largest node beyond the
+/// alpha bound).
+fn bounds_lines(s: &mut String, flown: &[Flown], alpha_bound: f64) {
     let _ = writeln!(s, "  Actuator bounds per case:");
     for c in &CASES {
         let of = |m: &str| {
@@ -591,6 +592,10 @@ fn print_part_a(flown: &[Flown]) -> String {
         };
         let _ = writeln!(s, "    {:<20} {:<58} {verdict}", c.id, c.what);
     }
+}
+
+/// Every flight's unmet conditions, with the reason of a primary miss.
+fn unmet_section(s: &mut String, flown: &[Flown]) {
     let _ = writeln!(s, "  Unmet conditions (shared_types::verdict::judge):");
     for f in flown {
         match (&f.data, &f.judgement) {
@@ -622,7 +627,6 @@ fn print_part_a(flown: &[Flown]) -> String {
             }
         }
     }
-    s
 }
 
 /// The fallback reasons that occurred, `miss_grew 806`, from `summary.json`.
@@ -773,11 +777,7 @@ fn write_outputs(
         "sweep": sweep.map(|s| s.iter().map(flight_json).collect::<Vec<_>>()),
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n";
-    let write = |name: &str, contents: &str| {
-        let path = out.join(name);
-        std::fs::write(&path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
-    };
-    write("compare.json", &text)?;
+    write_file(out, "compare.json", &text)?;
     let mut csv = String::from(
         "part,id,case,mode,clock,nodes,guidance_hz,period_ticks,dh_m,dlon_deg,dlat_deg,dV_mps,dgamma_deg,dchi_deg,dm_kg,verdict,unmet,max_node_deg,cycles,cycles_over_alpha_bound,nodes_beyond_bounds,saturated_s,compute_p50_ns,compute_p99_ns,compute_max_ns,due_deadlines,deadline_misses,miss_rate,slack_p99_ns,slack_p1_ns,slack_min_ns,fallbacks,corrections,flight\n",
     );
@@ -803,21 +803,10 @@ fn write_outputs(
                 f.period_ticks
                     .or(d.map(|d| d.scenario.guidance.period_ticks))
                     .map_or(String::new(), |n| n.to_string()),
-                opt(e.map(|e| e.dh_m)),
-                opt(e.map(|e| e.dlon_deg)),
-                opt(e.map(|e| e.dlat_deg)),
-                opt(e.map(|e| e.dV_mps)),
-                opt(e.map(|e| e.dgamma_deg)),
-                opt(e.map(|e| e.dchi_deg)),
-                opt(e.map(|e| e.dm_kg)),
+            ];
+            let rest = [
                 f.verdict().to_string(),
-                f.judgement.as_ref().map_or(String::new(), |j| {
-                    j.unmet
-                        .iter()
-                        .map(|o| o.condition.clone())
-                        .collect::<Vec<_>>()
-                        .join(";")
-                }),
+                unmet_names(f.judgement.as_ref()),
                 opt(c.map(|c| c.max_node_deg)),
                 opt_u(c.map(|c| c.cycles)),
                 opt_u(c.map(|c| c.cycles_over_alpha_bound)),
@@ -840,10 +829,11 @@ fn write_outputs(
                     Err(_) => "failed".to_string(),
                 },
             ];
+            let cols: Vec<String> = cols.into_iter().chain(error_cells(e)).chain(rest).collect();
             csv.push_str(&cols.join(","));
             csv.push('\n');
         }
     }
-    write("compare.csv", &csv)?;
+    write_file(out, "compare.csv", &csv)?;
     Ok(())
 }
