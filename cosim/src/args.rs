@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use shared_types::cli::parse_clock;
+use shared_types::cli::{clap_one_line, parse_clock};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{
     ActuatorFault, ClockMode, ConfigError, PerturbationConfig, Scenario, SolveMode,
@@ -282,57 +282,7 @@ impl RunCmd {
             None => default_scenario(),
         };
 
-        if let Some(n) = self.nodes {
-            s.guidance.nodes = n;
-        }
-        if let Some(g) = self.period_ticks {
-            s.guidance.period_ticks = g;
-        }
-        if let Some(r) = self.rate_hz {
-            s.plant.rate_hz = r;
-        }
-        if let Some(d) = self.deadline_ticks {
-            s.plant.deadline_ticks = d;
-        }
-        match self.mode {
-            Some(GuidanceMode::Linear) => s.guidance.mode = SolveMode::Linear,
-            Some(GuidanceMode::Qp) => s.guidance.mode = SolveMode::Qp,
-            Some(GuidanceMode::Unguided) | None => {}
-        }
-        let p = &mut s.perturbation;
-        if let Some(k) = self.k_t {
-            p.k_t = k;
-        }
-        if let Some(t) = self.k_t_start_s {
-            p.k_t_start_s = t;
-        }
-        if let Some(kc) = self.kc {
-            *p = PerturbationConfig {
-                alpha_fault: ActuatorFault::None,
-                beta_fault: ActuatorFault::None,
-                ..*p
-            }
-            .with_kc(kc);
-        }
-        if let Some(f) = self.fault_alpha {
-            p.alpha_fault = f;
-        }
-        if let Some(f) = self.fault_beta {
-            p.beta_fault = f;
-        }
-        if let Some(t) = self.fault_start_s {
-            p.fault_start_s = t;
-        }
-        match &self.name {
-            Some(name) => s.name = name.clone(),
-            None if self.scenario.is_none() && (self.k_t.is_some() || self.kc.is_some()) => {
-                s.name = format!("kT-{}", fmt_factor(s.perturbation.k_t));
-                if let Some(kc) = self.kc {
-                    s.name.push_str(&format!("-kc-{}", fmt_factor(kc)));
-                }
-            }
-            None => {}
-        }
+        self.apply_overrides(&mut s);
 
         s.validate().map_err(|e| UsageError {
             flag: self
@@ -377,6 +327,62 @@ impl RunCmd {
             },
             overwrite: self.overwrite,
         })
+    }
+
+    /// Applies the flags that override the scenario's fields, and names a built-in scenario
+    /// flown with other factors after them.
+    fn apply_overrides(&self, sc: &mut Scenario) {
+        if let Some(n) = self.nodes {
+            sc.guidance.nodes = n;
+        }
+        if let Some(g) = self.period_ticks {
+            sc.guidance.period_ticks = g;
+        }
+        if let Some(r) = self.rate_hz {
+            sc.plant.rate_hz = r;
+        }
+        if let Some(d) = self.deadline_ticks {
+            sc.plant.deadline_ticks = d;
+        }
+        match self.mode {
+            Some(GuidanceMode::Linear) => sc.guidance.mode = SolveMode::Linear,
+            Some(GuidanceMode::Qp) => sc.guidance.mode = SolveMode::Qp,
+            Some(GuidanceMode::Unguided) | None => {}
+        }
+        let p = &mut sc.perturbation;
+        if let Some(k) = self.k_t {
+            p.k_t = k;
+        }
+        if let Some(t) = self.k_t_start_s {
+            p.k_t_start_s = t;
+        }
+        if let Some(kc) = self.kc {
+            *p = PerturbationConfig {
+                alpha_fault: ActuatorFault::None,
+                beta_fault: ActuatorFault::None,
+                ..*p
+            }
+            .with_kc(kc);
+        }
+        if let Some(f) = self.fault_alpha {
+            p.alpha_fault = f;
+        }
+        if let Some(f) = self.fault_beta {
+            p.beta_fault = f;
+        }
+        if let Some(t) = self.fault_start_s {
+            p.fault_start_s = t;
+        }
+        match &self.name {
+            Some(name) => sc.name = name.clone(),
+            None if self.scenario.is_none() && (self.k_t.is_some() || self.kc.is_some()) => {
+                sc.name = format!("kT-{}", fmt_factor(sc.perturbation.k_t));
+                if let Some(kc) = self.kc {
+                    sc.name.push_str(&format!("-kc-{}", fmt_factor(kc)));
+                }
+            }
+            None => {}
+        }
     }
 
     /// The flag that set the field a validation error is about, if a flag did.
@@ -523,23 +529,6 @@ pub fn wake_name(w: WakeMode) -> &'static str {
         WakeMode::Busy => "busy",
         WakeMode::Event => "event",
     }
-}
-
-/// One line for a clap error: its first paragraph (and a "similar argument" tip), without
-/// the usage.
-pub fn clap_one_line(e: &clap::Error) -> String {
-    let text = e.to_string();
-    let mut parts: Vec<String> = Vec::new();
-    for (i, para) in text.split("\n\n").enumerate() {
-        let para = para.trim();
-        let keep = i == 0 || para.starts_with("tip: a similar");
-        if keep && !para.is_empty() {
-            let joined = para.lines().map(str::trim).collect::<Vec<_>>().join(" ");
-            parts.push(joined);
-        }
-    }
-    let line = parts.join("; ");
-    line.strip_prefix("error: ").unwrap_or(&line).to_string()
 }
 
 #[cfg(test)]

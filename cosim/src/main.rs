@@ -36,8 +36,9 @@ use clap::Parser;
 use shared_types::cli::clock_name;
 use shared_types::service::cleanup_run;
 
-use args::{Cli, Command, Plan, ReferenceCmd, RunCmd, clap_one_line, wake_name};
+use args::{Cli, Command, Plan, ReferenceCmd, RunCmd, wake_name};
 use launch::{ChildSpec, Gate, Supervisor, Verdict};
+use shared_types::cli::clap_one_line;
 
 /// Exit status for bad input.
 const USAGE: u8 = 2;
