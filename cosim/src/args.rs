@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use shared_types::cli::{clap_one_line, parse_clock};
+use shared_types::cli::parse_clock;
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{
     ActuatorFault, ClockMode, ConfigError, PerturbationConfig, Scenario, SolveMode,
@@ -534,6 +534,7 @@ pub fn wake_name(w: WakeMode) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared_types::cli::clap_one_line;
     use std::path::Path;
 
     fn parse(args: &[&str]) -> Result<Cli, clap::Error> {

@@ -325,6 +325,33 @@ fn print_record_reasons(dir: &Path, mode: &str) {
 
 /// Launches monitor, guidance and plant (in that order) and waits for them.
 fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) -> ExitCode {
+    let specs = child_specs(plan, bins, scenario_file);
+    let timeout = Duration::from_secs_f64(plan.timeout_s);
+    let mut sup = Supervisor::default();
+    if !launch_in_order(&mut sup, &specs, plan, ready_file, timeout) {
+        sup.finish();
+        return ExitCode::FAILURE;
+    }
+    let verdict = if sup.launched() < specs.len() {
+        // A process failed (or a signal came) before the plant was started: there is no
+        // flight to supervise.
+        sup.stop_all();
+        match (signals::received(), sup.first_failed()) {
+            (Some(sig), _) => Verdict::Interrupted(sig),
+            (None, Some(root)) => Verdict::Failed { root },
+            (None, None) => Verdict::Failed { root: 0 },
+        }
+    } else {
+        sup.wait_all(timeout)
+    };
+    sup.finish();
+    let code = exit_code(verdict, &sup);
+    record::write(&plan.out, &sup, code);
+    ExitCode::from(code)
+}
+
+/// The three children of a run: their programs and command lines.
+fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec; 3] {
     let mut common: Vec<OsString> = vec![
         "--run-id".into(),
         plan.run.as_str().into(),
@@ -352,7 +379,7 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
     if plan.quiet {
         common.push("--quiet".into());
     }
-    let specs = [
+    [
         ChildSpec {
             name: "monitor",
             program: bins.monitor.clone(),
@@ -380,10 +407,19 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
             essential: true,
             max_restarts: 0,
         },
-    ];
+    ]
+}
 
-    let timeout = Duration::from_secs_f64(plan.timeout_s);
-    let mut sup = Supervisor::default();
+/// Starts the children in order, each once the one before it is up (the monitor's node, the
+/// guidance's ready file). False when a child could not be started; a child that failed or a
+/// signal stops the launch early, which the caller sees from `sup.launched()`.
+fn launch_in_order(
+    sup: &mut Supervisor,
+    specs: &[ChildSpec],
+    plan: &Plan,
+    ready_file: &Path,
+    timeout: Duration,
+) -> bool {
     for (i, spec) in specs.iter().enumerate() {
         if let Err(e) = sup.spawn(spec, &plan.out.join(format!("{}.log", spec.name))) {
             eprintln!(
@@ -391,8 +427,7 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
                 spec.name,
                 spec.program.display()
             );
-            sup.finish();
-            return ExitCode::FAILURE;
+            return false;
         }
         let next = match i {
             0 => match sup.wait_node(&plan.run, "monitor", timeout.min(MONITOR_NODE_WAIT)) {
@@ -426,20 +461,12 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
         }
     }
 
-    let verdict = if sup.launched() < specs.len() {
-        // A process failed (or a signal came) before the plant was started: there is no
-        // flight to supervise.
-        sup.stop_all();
-        match (signals::received(), sup.first_failed()) {
-            (Some(sig), _) => Verdict::Interrupted(sig),
-            (None, Some(root)) => Verdict::Failed { root },
-            (None, None) => Verdict::Failed { root: 0 },
-        }
-    } else {
-        sup.wait_all(timeout)
-    };
-    sup.finish();
-    let code = match verdict {
+    true
+}
+
+/// The exit status of a run from its verdict, with the report of what went wrong.
+fn exit_code(verdict: Verdict, sup: &Supervisor) -> u8 {
+    match verdict {
         Verdict::Success => 0,
         Verdict::Degraded => {
             eprintln!(
@@ -459,7 +486,5 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
             );
             INTERRUPTED
         }
-    };
-    record::write(&plan.out, &sup, code);
-    ExitCode::from(code)
+    }
 }
