@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
@@ -46,33 +47,6 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
     }
     let err = draw_err(out);
     let last = reference.iterates.len().saturating_sub(1);
-    let label = |it: &Iterate| {
-        let name = match it.correction {
-            0 => "initial guess".to_string(),
-            k => format!("correction {k}"),
-        };
-        let miss = reference
-            .convergence
-            .iter()
-            .find(|c| c.correction == it.correction)
-            .map(|c| format!(", dh {}", miss_text(c.dh_m)))
-            .unwrap_or_default();
-        if it.correction == last && last > 0 {
-            format!("{name} (converged{miss})")
-        } else if miss.is_empty() {
-            name
-        } else {
-            format!("{name} ({})", &miss[2..])
-        }
-    };
-    // Colours by position; the converged one is black.
-    let style_of = |pos: usize, it: &Iterate| {
-        if it.correction == last && last > 0 {
-            BLACK.mix(0.45).stroke_width(6)
-        } else {
-            color(pos).stroke_width(2)
-        }
-    };
 
     let root = SVGBackend::new(out, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(&err)?;
@@ -82,7 +56,12 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
     let entries: Vec<(String, Swatch)> = its
         .iter()
         .enumerate()
-        .map(|(pos, it)| (label(it), Swatch::Line(style_of(pos, it))))
+        .map(|(pos, it)| {
+            (
+                iterate_label(reference, it, last),
+                Swatch::Line(style_of(pos, it, last)),
+            )
+        })
         .chain(std::iter::once((
             format!("target altitude ({:.1} km)", reference.target.h_m / 1000.0),
             Swatch::Dashed(BLACK.mix(0.6).stroke_width(2)),
@@ -97,106 +76,176 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Re
             .flat_map(|it| it.samples.iter().map(|s| s.t_s).chain([it.tf_s])),
     )
     .map_or(1.0, |(_, hi)| hi.max(1e-3));
-    let (x0, x1) = (0.0, t_max * 1.02);
     let halves = panels.split_evenly((1, 2));
 
     // Draw order: the others, then the converged one on top (wide, translucent).
     let mut order: Vec<(usize, &Iterate)> = its.iter().copied().enumerate().collect();
     order.sort_by_key(|(_, it)| it.correction == last && last > 0);
+    let frame = Frame {
+        out,
+        its: &its,
+        order: &order,
+        last,
+        x: (0.0, t_max * 1.02),
+        target_km: reference.target.h_m / 1000.0,
+    };
 
-    type Value = fn(&super::ReferenceSample) -> f64;
-    let specs: [(&str, &str, Value); 2] = [
+    let specs: [(&str, &str, SampleValue); 2] = [
         ("Control angle alpha", "alpha (deg)", |s| s.alpha_deg),
         ("Altitude flown", "altitude (km)", |s| s.h_m / 1000.0),
     ];
     for (panel, (area, (caption, y_desc, value))) in halves.iter().zip(specs).enumerate() {
-        let node_values: Vec<(usize, Vec<(f64, f64)>)> = if panel == 0 {
-            order
-                .iter()
-                .map(|(pos, it)| {
-                    (
-                        *pos,
-                        it.nodes.iter().map(|n| (n.t_s, n.alpha_deg)).collect(),
-                    )
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let target_km = reference.target.h_m / 1000.0;
-        let (lo, hi) = finite_range(
-            order
-                .iter()
-                .flat_map(|(_, it)| it.samples.iter().map(value))
-                .chain(node_values.iter().flat_map(|(_, v)| v.iter().map(|p| p.1)))
-                .chain((panel == 1).then_some(target_km)),
-        )
-        .unwrap_or((0.0, 1.0));
-        let (y0, y1) = padded(lo, hi, 0.06);
-        let dec = decimals_for(y1 - y0);
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .margin_right(24)
-            .caption(caption, (FONT, 22))
-            .x_label_area_size(48)
-            .y_label_area_size(76)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(&err)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(y_desc)
-            .x_labels(10)
-            .y_labels(8)
-            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
-            .y_label_formatter(&|v| tick_label(*v, dec))
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 17))
-            .light_line_style(BLACK.mix(0.04))
-            .bold_line_style(BLACK.mix(0.12))
-            .draw()
-            .map_err(&err)?;
-        if panel == 1 && target_km.is_finite() {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(x0, target_km), (x1, target_km)],
-                    7,
-                    5,
-                    BLACK.mix(0.6).stroke_width(2),
-                ))
-                .map_err(&err)?;
-        }
-        for (pos, it) in &order {
-            let pts: Vec<(f64, f64)> = it
-                .samples
-                .iter()
-                .map(|s| (s.t_s, value(s)))
-                .filter(|(a, b)| a.is_finite() && b.is_finite())
-                .collect();
-            chart
-                .draw_series(LineSeries::new(pts, style_of(*pos, it)))
-                .map_err(&err)?;
-        }
-        for (pos, nodes) in &node_values {
-            let it = its[*pos];
-            let converged = it.correction == last && last > 0;
-            let c = if converged { BLACK } else { color(*pos) };
-            chart
-                .draw_series(nodes.iter().map(|&p| {
-                    Circle::new(
-                        p,
-                        if converged { 6 } else { 4 },
-                        if converged {
-                            c.filled()
-                        } else {
-                            c.stroke_width(2)
-                        },
-                    )
-                }))
-                .map_err(&err)?;
-        }
+        draw_panel(area, &frame, panel, caption, y_desc, value)?;
     }
     root.present().map_err(&err)?;
+    Ok(())
+}
+
+/// The value a panel draws of a reference sample.
+type SampleValue = fn(&super::ReferenceSample) -> f64;
+
+/// What both panels of the convergence chart share.
+struct Frame<'a> {
+    out: &'a Path,
+    /// The iterates drawn, in order.
+    its: &'a [&'a Iterate],
+    /// The iterates in draw order (position in `its`, iterate): the converged one last.
+    order: &'a [(usize, &'a Iterate)],
+    /// The correction number of the converged iterate.
+    last: usize,
+    /// The time axis, s.
+    x: (f64, f64),
+    /// The target altitude, km.
+    target_km: f64,
+}
+
+/// The legend label of an iterate, with its altitude miss: "initial guess (dh 13231 m)",
+/// "correction 2 (converged, dh 1.50 m)".
+fn iterate_label(reference: &ReferenceData, it: &Iterate, last: usize) -> String {
+    let name = match it.correction {
+        0 => "initial guess".to_string(),
+        k => format!("correction {k}"),
+    };
+    let miss = reference
+        .convergence
+        .iter()
+        .find(|c| c.correction == it.correction)
+        .map(|c| format!(", dh {}", miss_text(c.dh_m)))
+        .unwrap_or_default();
+    if it.correction == last && last > 0 {
+        format!("{name} (converged{miss})")
+    } else if miss.is_empty() {
+        name
+    } else {
+        format!("{name} ({})", &miss[2..])
+    }
+}
+
+/// Colours by position; the converged one is black, wide and translucent.
+fn style_of(pos: usize, it: &Iterate, last: usize) -> ShapeStyle {
+    if it.correction == last && last > 0 {
+        BLACK.mix(0.45).stroke_width(6)
+    } else {
+        color(pos).stroke_width(2)
+    }
+}
+
+/// One panel: `value` of every iterate against time; the alpha panel (0) also marks the
+/// nodes, the altitude panel (1) the target altitude.
+fn draw_panel(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    f: &Frame,
+    panel: usize,
+    caption: &str,
+    y_desc: &str,
+    value: SampleValue,
+) -> Result<()> {
+    let err = draw_err(f.out);
+    let (x0, x1) = f.x;
+    let node_values: Vec<(usize, Vec<(f64, f64)>)> = if panel == 0 {
+        f.order
+            .iter()
+            .map(|(pos, it)| {
+                (
+                    *pos,
+                    it.nodes.iter().map(|n| (n.t_s, n.alpha_deg)).collect(),
+                )
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let (lo, hi) = finite_range(
+        f.order
+            .iter()
+            .flat_map(|(_, it)| it.samples.iter().map(value))
+            .chain(node_values.iter().flat_map(|(_, v)| v.iter().map(|p| p.1)))
+            .chain((panel == 1).then_some(f.target_km)),
+    )
+    .unwrap_or((0.0, 1.0));
+    let (y0, y1) = padded(lo, hi, 0.06);
+    let dec = decimals_for(y1 - y0);
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .margin_right(24)
+        .caption(caption, (FONT, 22))
+        .x_label_area_size(48)
+        .y_label_area_size(76)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(&err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(y_desc)
+        .x_labels(10)
+        .y_labels(8)
+        .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
+        .y_label_formatter(&|v| tick_label(*v, dec))
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .light_line_style(BLACK.mix(0.04))
+        .bold_line_style(BLACK.mix(0.12))
+        .draw()
+        .map_err(&err)?;
+    if panel == 1 && f.target_km.is_finite() {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(x0, f.target_km), (x1, f.target_km)],
+                7,
+                5,
+                BLACK.mix(0.6).stroke_width(2),
+            ))
+            .map_err(&err)?;
+    }
+    for (pos, it) in f.order {
+        let pts: Vec<(f64, f64)> = it
+            .samples
+            .iter()
+            .map(|s| (s.t_s, value(s)))
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts, style_of(*pos, it, f.last)))
+            .map_err(&err)?;
+    }
+    for (pos, nodes) in &node_values {
+        let it = f.its[*pos];
+        let converged = it.correction == f.last && f.last > 0;
+        let c = if converged { BLACK } else { color(*pos) };
+        chart
+            .draw_series(nodes.iter().map(|&p| {
+                Circle::new(
+                    p,
+                    if converged { 6 } else { 4 },
+                    if converged {
+                        c.filled()
+                    } else {
+                        c.stroke_width(2)
+                    },
+                )
+            }))
+            .map_err(&err)?;
+    }
     Ok(())
 }
 
