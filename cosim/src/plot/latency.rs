@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::{
@@ -184,58 +185,15 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
         });
     }
     all.sort_by(f64::total_cmp);
-    let q = |f: f64| all[((all.len() - 1) as f64 * f).round() as usize];
-    // The axis spans all values and 0, unless a few outliers (e.g. a stalled tick) would
-    // squeeze the rest into a few bins: then the 0.1%..99.9% quantiles (and 0), and the
-    // values beyond are not binned but counted as off-scale in the legend.
-    let (full_lo, full_hi) = (all[0].min(0.0), all[all.len() - 1].max(0.0));
-    let (rob_lo, rob_hi) = (q(0.001).min(0.0), q(0.999).max(0.0));
-    let (lo, hi) = if full_hi - full_lo <= 4.0 * (rob_hi - rob_lo) {
-        (full_lo, full_hi)
-    } else {
-        (rob_lo, rob_hi)
-    };
+    let (lo, hi) = slack_axis(&all);
     let w = (hi - lo) / BINS as f64;
-    let bin = |v: f64| (((v - lo) / w).floor().max(0.0) as usize).min(BINS - 1);
-    let counts: Vec<Vec<u64>> = series
-        .iter()
-        .map(|(_, v)| {
-            let mut c = vec![0u64; BINS];
-            for &x in v.iter().filter(|x| x.is_finite() && (lo..=hi).contains(*x)) {
-                c[bin(x)] += 1;
-            }
-            c
-        })
-        .collect();
+    let counts = bin_counts(series, lo, hi);
     let c_max = counts.iter().flatten().copied().max().unwrap_or(1).max(1) as f64;
     let err = draw_err(out);
     let (x0, x1) = padded(lo, hi, 0.03);
     let (y0, y1) = (0.0, c_max * 1.12);
 
-    let entries: Vec<(String, Swatch)> = series
-        .iter()
-        .enumerate()
-        .map(|(i, (label, values))| {
-            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-            let off = finite.iter().filter(|&&v| v < lo || v > hi).count();
-            let late = finite.iter().filter(|&&v| v < 0.0).count();
-            let mut sorted = finite.clone();
-            sorted.sort_by(f64::total_cmp);
-            let mut text = format!("{label} (n = {}, {late} late", finite.len());
-            if let Some(m) = sorted.get(sorted.len() / 2) {
-                text.push_str(&format!(", median {} us", us_text_signed(*m)));
-            }
-            if off > 0 {
-                text.push_str(&format!(", {off} off-scale"));
-            }
-            text.push(')');
-            (text, Swatch::Block(color(i).mix(0.6).filled()))
-        })
-        .chain(std::iter::once((
-            "deadline (slack 0)".to_string(),
-            Swatch::Line(RED.stroke_width(3)),
-        )))
-        .collect();
+    let entries = slack_legend(series, lo, hi);
     let root = SVGBackend::new(out, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(&err)?;
     let body = root
@@ -286,35 +244,106 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
             .draw_series(LineSeries::new(step, col.stroke_width(2)))
             .map_err(&err)?;
     }
+    draw_deadline(&mut chart, &all, lo, (y0, y1)).map_err(&err)?;
+    root.present().map_err(&err)?;
+    Ok(())
+}
+
+/// The x axis of the slack histogram over the sorted finite values `all`: all values and
+/// 0, unless a few outliers (e.g. a stalled tick) would squeeze the rest into a few bins: then
+/// the 0.1%..99.9% quantiles (and 0), the values beyond counted as off-scale in the legend.
+fn slack_axis(all: &[f64]) -> (f64, f64) {
+    let q = |f: f64| all[((all.len() - 1) as f64 * f).round() as usize];
+    // The axis spans all values and 0, unless a few outliers (e.g. a stalled tick) would
+    // squeeze the rest into a few bins: then the 0.1%..99.9% quantiles (and 0), and the
+    // values beyond are not binned but counted as off-scale in the legend.
+    let (full_lo, full_hi) = (all[0].min(0.0), all[all.len() - 1].max(0.0));
+    let (rob_lo, rob_hi) = (q(0.001).min(0.0), q(0.999).max(0.0));
+    if full_hi - full_lo <= 4.0 * (rob_hi - rob_lo) {
+        (full_lo, full_hi)
+    } else {
+        (rob_lo, rob_hi)
+    }
+}
+
+/// Each series' values binned into [`BINS`] bins over `lo..=hi` (values beyond not binned).
+fn bin_counts(series: &[(&str, &[f64])], lo: f64, hi: f64) -> Vec<Vec<u64>> {
+    let w = (hi - lo) / BINS as f64;
+    let bin = |v: f64| (((v - lo) / w).floor().max(0.0) as usize).min(BINS - 1);
+    series
+        .iter()
+        .map(|(_, v)| {
+            let mut c = vec![0u64; BINS];
+            for &x in v.iter().filter(|x| x.is_finite() && (lo..=hi).contains(*x)) {
+                c[bin(x)] += 1;
+            }
+            c
+        })
+        .collect()
+}
+
+/// The legend of the slack histogram: each series' count, late ticks, median and off-scale
+/// values, then the deadline line.
+fn slack_legend(series: &[(&str, &[f64])], lo: f64, hi: f64) -> Vec<(String, Swatch)> {
+    series
+        .iter()
+        .enumerate()
+        .map(|(i, (label, values))| {
+            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+            let off = finite.iter().filter(|&&v| v < lo || v > hi).count();
+            let late = finite.iter().filter(|&&v| v < 0.0).count();
+            let mut sorted = finite.clone();
+            sorted.sort_by(f64::total_cmp);
+            let mut text = format!("{label} (n = {}, {late} late", finite.len());
+            if let Some(m) = sorted.get(sorted.len() / 2) {
+                text.push_str(&format!(", median {} us", us_text_signed(*m)));
+            }
+            if off > 0 {
+                text.push_str(&format!(", {off} off-scale"));
+            }
+            text.push(')');
+            (text, Swatch::Block(color(i).mix(0.6).filled()))
+        })
+        .chain(std::iter::once((
+            "deadline (slack 0)".to_string(),
+            Swatch::Line(RED.stroke_width(3)),
+        )))
+        .collect()
+}
+
+/// The deadline on the slack histogram: a red line at 0 labelled "deadline", and a red
+/// triangle on the axis for each late tick (they are few: a single one stays visible).
+fn draw_deadline(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    all: &[f64],
+    lo: f64,
+    y: (f64, f64),
+) -> std::result::Result<(), DrawingAreaErrorKind<std::io::Error>> {
     // Late ticks are few: mark each one on the axis so that a single one is visible.
     let late: Vec<f64> = all
         .iter()
         .copied()
         .filter(|v| *v < 0.0 && *v >= lo)
         .collect();
-    chart
-        .draw_series(
-            late.iter()
-                .map(|&v| TriangleMarker::new((v, y1 * 0.015), 7, RED.filled())),
-        )
-        .map_err(&err)?;
-    chart
-        .draw_series(LineSeries::new([(0.0, y0), (0.0, y1)], RED.stroke_width(3)))
-        .map_err(&err)?;
-    chart
-        .draw_series(std::iter::once(Text::new(
-            "deadline",
-            (0.0, y1 * 0.97),
-            (FONT, 18)
-                .into_font()
-                .color(&RED)
-                .pos(plotters::style::text_anchor::Pos::new(
-                    plotters::style::text_anchor::HPos::Left,
-                    plotters::style::text_anchor::VPos::Top,
-                )),
-        )))
-        .map_err(&err)?;
-    root.present().map_err(&err)?;
+    chart.draw_series(
+        late.iter()
+            .map(|&v| TriangleMarker::new((v, y.1 * 0.015), 7, RED.filled())),
+    )?;
+    chart.draw_series(LineSeries::new(
+        [(0.0, y.0), (0.0, y.1)],
+        RED.stroke_width(3),
+    ))?;
+    chart.draw_series(std::iter::once(Text::new(
+        "deadline",
+        (0.0, y.1 * 0.97),
+        (FONT, 18)
+            .into_font()
+            .color(&RED)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Left,
+                plotters::style::text_anchor::VPos::Top,
+            )),
+    )))?;
     Ok(())
 }
 
