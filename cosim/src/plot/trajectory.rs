@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
@@ -29,48 +30,32 @@ struct PanelSpec {
     value: fn(&Trajectory, usize) -> f64,
 }
 
+/// The eight panels, in reading order (two rows of four).
 const PANELS: [PanelSpec; 8] = [
-    PanelSpec {
-        caption: "Altitude",
-        y_desc: "altitude (km)",
-        value: |t, i| t.h_m[i] / 1000.0,
-    },
-    PanelSpec {
-        caption: "Latitude",
-        y_desc: "latitude (deg)",
-        value: |t, i| t.lat_deg[i],
-    },
-    PanelSpec {
-        caption: "Speed",
-        y_desc: "speed (m/s)",
-        value: |t, i| t.v_mps[i],
-    },
-    PanelSpec {
-        caption: "Flight-path angle",
-        y_desc: "flight-path angle (deg)",
-        value: |t, i| t.gamma_deg[i],
-    },
-    PanelSpec {
-        caption: "Heading",
-        y_desc: "heading (deg)",
-        value: |t, i| t.chi_deg[i],
-    },
-    PanelSpec {
-        caption: "Longitude",
-        y_desc: "longitude (deg)",
-        value: |t, i| t.lon_deg[i],
-    },
-    PanelSpec {
-        caption: "Control angle alpha",
-        y_desc: "alpha (deg)",
-        value: |t, i| t.alpha_deg[i],
-    },
-    PanelSpec {
-        caption: "Control angle beta",
-        y_desc: "beta (deg)",
-        value: |t, i| t.beta_deg[i],
-    },
+    panel("Altitude", "altitude (km)", |t, i| t.h_m[i] / 1000.0),
+    panel("Latitude", "latitude (deg)", |t, i| t.lat_deg[i]),
+    panel("Speed", "speed (m/s)", |t, i| t.v_mps[i]),
+    panel("Flight-path angle", "flight-path angle (deg)", |t, i| {
+        t.gamma_deg[i]
+    }),
+    panel("Heading", "heading (deg)", |t, i| t.chi_deg[i]),
+    panel("Longitude", "longitude (deg)", |t, i| t.lon_deg[i]),
+    panel("Control angle alpha", "alpha (deg)", |t, i| t.alpha_deg[i]),
+    panel("Control angle beta", "beta (deg)", |t, i| t.beta_deg[i]),
 ];
+
+/// A panel of [`PANELS`].
+const fn panel(
+    caption: &'static str,
+    y_desc: &'static str,
+    value: fn(&Trajectory, usize) -> f64,
+) -> PanelSpec {
+    PanelSpec {
+        caption,
+        y_desc,
+        value,
+    }
+}
 
 /// Draws `series` (legend label, trajectory) into one SVG at `out`, ~1400x1000 px: eight
 /// panels against time (s): altitude (km), latitude (deg), speed (m/s), flight-path angle
@@ -137,54 +122,69 @@ pub fn trajectory_svg(
                 pts
             })
             .collect();
-        let (lo, hi) = finite_range(lines.iter().flatten().map(|p| p.1)).unwrap_or((0.0, 1.0));
-        let (y0, y1) = padded(lo, hi, 0.05);
-        let dec = decimals_for(y1 - y0);
-        let mut chart = ChartBuilder::on(area)
-            .margin(10)
-            .margin_right(18)
-            .caption(spec.caption, (FONT, 20))
-            .x_label_area_size(44)
-            .y_label_area_size(72)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(&err)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(spec.y_desc)
-            .x_labels(6)
-            .y_labels(6)
-            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
-            .y_label_formatter(&|v| tick_label(*v, dec))
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .light_line_style(BLACK.mix(0.04))
-            .bold_line_style(BLACK.mix(0.12))
-            .draw()
-            .map_err(&err)?;
-        if let Some(tf) = reference_tf_s.filter(|v| v.is_finite()) {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(tf, y0), (tf, y1)],
-                    6,
-                    5,
-                    BLACK.mix(0.6).stroke_width(2),
-                ))
-                .map_err(&err)?;
-        }
-        let (w, h) = chart.plotting_area().dim_in_pixel();
-        let (sx, sy) = (f64::from(w) / (x1 - x0), f64::from(h) / (y1 - y0));
-        for (i, pts) in lines.iter().enumerate() {
-            let pts = simplify(pts, sx, sy, TOL_PX);
-            chart
-                .draw_series(LineSeries::new(
-                    pts,
-                    color(i).stroke_width(line_width(i, series.len())),
-                ))
-                .map_err(&err)?;
-        }
+        draw_panel(area, spec, &lines, (x0, x1), reference_tf_s, out)?;
     }
     root.present().map_err(&err)?;
+    Ok(())
+}
+
+/// One panel: a line per series (`lines`, time against the panel's value, simplified to the
+/// pixel), and the reference cut-off dashed when known.
+fn draw_panel(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    spec: &PanelSpec,
+    lines: &[Vec<(f64, f64)>],
+    (x0, x1): (f64, f64),
+    reference_tf_s: Option<f64>,
+    out: &Path,
+) -> Result<()> {
+    let err = draw_err(out);
+    let (lo, hi) = finite_range(lines.iter().flatten().map(|p| p.1)).unwrap_or((0.0, 1.0));
+    let (y0, y1) = padded(lo, hi, 0.05);
+    let dec = decimals_for(y1 - y0);
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .margin_right(18)
+        .caption(spec.caption, (FONT, 20))
+        .x_label_area_size(44)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(&err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(spec.y_desc)
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
+        .y_label_formatter(&|v| tick_label(*v, dec))
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .light_line_style(BLACK.mix(0.04))
+        .bold_line_style(BLACK.mix(0.12))
+        .draw()
+        .map_err(&err)?;
+    if let Some(tf) = reference_tf_s.filter(|v| v.is_finite()) {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(tf, y0), (tf, y1)],
+                6,
+                5,
+                BLACK.mix(0.6).stroke_width(2),
+            ))
+            .map_err(&err)?;
+    }
+    let (w, h) = chart.plotting_area().dim_in_pixel();
+    let (sx, sy) = (f64::from(w) / (x1 - x0), f64::from(h) / (y1 - y0));
+    for (i, pts) in lines.iter().enumerate() {
+        let pts = simplify(pts, sx, sy, TOL_PX);
+        chart
+            .draw_series(LineSeries::new(
+                pts,
+                color(i).stroke_width(line_width(i, lines.len())),
+            ))
+            .map_err(&err)?;
+    }
     Ok(())
 }
 
