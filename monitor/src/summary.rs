@@ -222,7 +222,15 @@ pub fn report_text(s: &Summary) -> String {
             );
         }
     }
-    match s.terminal.cutoff_s {
+    terminal_text(&mut out, &s.terminal);
+    latency_text(&mut out, s);
+    counts_text(&mut out, &s.counts);
+    out
+}
+
+/// The report's terminal errors and conditions.
+fn terminal_text(out: &mut String, t: &Terminal) {
+    match t.cutoff_s {
         Some(t) => {
             let _ = writeln!(
                 out,
@@ -233,7 +241,7 @@ pub fn report_text(s: &Summary) -> String {
             let _ = writeln!(out, "\nterminal errors: no state received");
         }
     }
-    match &s.terminal.errors {
+    match &t.errors {
         Some(e) => {
             for (name, value, unit) in [
                 ("dh", e.dh_m, "m"),
@@ -247,12 +255,12 @@ pub fn report_text(s: &Summary) -> String {
                 let _ = writeln!(out, "  {name:<8} {value:>14.6} {unit}");
             }
         }
-        None if s.terminal.cutoff_s.is_some() => {
+        None if t.cutoff_s.is_some() => {
             let _ = writeln!(out, "  (no target: no cycle report received)");
         }
         None => {}
     }
-    if let Some(cs) = &s.terminal.conditions {
+    if let Some(cs) = &t.conditions {
         let met: Vec<&str> = cs
             .iter()
             .filter(|c| c.met)
@@ -271,6 +279,10 @@ pub fn report_text(s: &Summary) -> String {
             );
         }
     }
+}
+
+/// The report's latency percentiles, µs.
+fn latency_text(out: &mut String, s: &Summary) {
     let _ = writeln!(
         out,
         "\nlatency (us)           count       p50       p90       p99      p999       max"
@@ -288,7 +300,10 @@ pub fn report_text(s: &Summary) -> String {
             us(l.max)
         );
     }
-    let c = &s.counts;
+}
+
+/// The report's counters.
+fn counts_text(out: &mut String, c: &Counters) {
     let reasons: Vec<String> = c
         .fallback_reasons
         .iter()
@@ -321,7 +336,6 @@ pub fn report_text(s: &Summary) -> String {
         c.rejected_by_guidance,
         c.lost_messages
     );
-    out
 }
 
 #[cfg(test)]
