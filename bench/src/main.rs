@@ -28,7 +28,7 @@ mod pingpong;
 mod stats;
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -307,15 +307,14 @@ fn measure(
     Ok(m)
 }
 
-/// `latbench legs`: one variant per flight habit, then all of them, each a fresh raw event
-/// ping-pong with the monitor-like third process; printed as one Markdown table.
-fn legs(a: &LegsArgs) -> anyhow::Result<()> {
+/// The variants of `latbench legs`, one flight habit added to the floor at a time.
+fn legs_variants(a: &LegsArgs) -> [(&'static str, pingpong::PingShape); 9] {
     use pingpong::PingShape;
     let base = PingShape {
         answer_every: a.answer_every,
         ..PingShape::default()
     };
-    let variants = [
+    [
         ("floor (pong computes, third process)", base),
         (
             "+ ping waits with ppoll to 100 us before the next period",
@@ -377,7 +376,13 @@ fn legs(a: &LegsArgs) -> anyhow::Result<()> {
                 ..base
             },
         ),
-    ];
+    ]
+}
+
+/// `latbench legs`: one variant per flight habit, then all of them, each a fresh raw event
+/// ping-pong with the monitor-like third process; printed as one Markdown table.
+fn legs(a: &LegsArgs) -> anyhow::Result<()> {
+    let variants = legs_variants(a);
     let mut out = format!(
         "### latbench legs\n\n{}\n\nCommand: `latbench legs --samples {} --period-us {} --answer-every {} --pong-work-us {} --ping-work-us {} --pong-after-us {} --sweep-kib {}`\n\n| variant | state leg p50 | p99 | command leg p50 | p99 |\n|---|---|---|---|---|\n",
         machine_line(),
@@ -436,7 +441,27 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
     ));
     let m = measure(a, &cosim, &work)?;
 
-    // 1. Transport.
+    r.push(&transport_section(a, &m)?);
+    r.push(&tick_section(a, &m)?);
+    r.push(&compute_section(&m)?);
+    if !a.no_batch {
+        r.push(&batch_section(a, &cosim, &work)?);
+    }
+    r.push(&format!(
+        "Finished in {:.0} s. Machine at the end: {}.\n",
+        started.elapsed().as_secs_f64(),
+        machine_line()
+    ));
+    print!("{}", r.text);
+    if let Some(md) = &a.md {
+        std::fs::write(md, &r.text)?;
+    }
+    Ok(())
+}
+
+/// Section 1 of the report: one-way latency of the raw iceoryx2 ping-pong against the real
+/// flight's, per wake mode and leg.
+fn transport_section(a: &BenchArgs, m: &Measured) -> anyhow::Result<String> {
     let mut t = String::new();
     writeln!(
         t,
@@ -499,9 +524,11 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
         }
     }
     writeln!(t)?;
-    r.push(&t);
+    Ok(t)
+}
 
-    // 2. Tick.
+/// Section 2 of the report: the plant's wake-up lateness against cyclictest's.
+fn tick_section(a: &BenchArgs, m: &Measured) -> anyhow::Result<String> {
     let mut t = String::new();
     writeln!(
         t,
@@ -560,9 +587,11 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
         )?;
     }
     writeln!(t)?;
-    r.push(&t);
+    Ok(t)
+}
 
-    // 3. Compute.
+/// Section 3 of the report: the real flights' guidance cycle compute time.
+fn compute_section(m: &Measured) -> anyhow::Result<String> {
     let mut t = String::new();
     writeln!(
         t,
@@ -599,46 +628,36 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
         )?;
     }
     writeln!(t)?;
-    r.push(&t);
+    Ok(t)
+}
 
-    // 5. Batch.
-    if !a.no_batch {
-        let mut t = String::new();
-        writeln!(t, "## 5. Batch: lockstep wall time\n")?;
-        writeln!(t, "| what | command | runs | median | min | max |")?;
-        writeln!(t, "|---|---|---|---|---|---|")?;
-        eprintln!("latbench: lockstep batch, {} runs ...", a.batch_reps);
-        let b = flights::batch(&cosim, &work, a.batch_reps)?;
-        writeln!(
+/// Section 5 of the report: lockstep wall time of the nominal flight and of `cosim table`.
+fn batch_section(a: &BenchArgs, cosim: &Path, work: &Path) -> anyhow::Result<String> {
+    let mut t = String::new();
+    writeln!(t, "## 5. Batch: lockstep wall time\n")?;
+    writeln!(t, "| what | command | runs | median | min | max |")?;
+    writeln!(t, "|---|---|---|---|---|---|")?;
+    eprintln!("latbench: lockstep batch, {} runs ...", a.batch_reps);
+    let b = flights::batch(&cosim, &work, a.batch_reps)?;
+    writeln!(
+        t,
+        "| nominal flight, lockstep, linear | `{}` | {} | {:.3} s | {:.3} s | {:.3} s |",
+        b.command,
+        b.secs.len(),
+        stats::median(&b.secs),
+        b.secs.iter().copied().fold(f64::INFINITY, f64::min),
+        b.secs.iter().copied().fold(0.0, f64::max),
+    )?;
+    eprintln!("latbench: cosim table ...");
+    match flights::table(&cosim, &work)? {
+        Some((cmd, s)) => writeln!(t, "| paper table | `{cmd}` | 1 | {s:.3} s | | |")?,
+        None => writeln!(
             t,
-            "| nominal flight, lockstep, linear | `{}` | {} | {:.3} s | {:.3} s | {:.3} s |",
-            b.command,
-            b.secs.len(),
-            stats::median(&b.secs),
-            b.secs.iter().copied().fold(f64::INFINITY, f64::min),
-            b.secs.iter().copied().fold(0.0, f64::max),
-        )?;
-        eprintln!("latbench: cosim table ...");
-        match flights::table(&cosim, &work)? {
-            Some((cmd, s)) => writeln!(t, "| paper table | `{cmd}` | 1 | {s:.3} s | | |")?,
-            None => writeln!(
-                t,
-                "| paper table | `cosim table` does not exist (`cosim --help`) | 0 | - | | |"
-            )?,
-        }
-        writeln!(t)?;
-        r.push(&t);
+            "| paper table | `cosim table` does not exist (`cosim --help`) | 0 | - | | |"
+        )?,
     }
-    r.push(&format!(
-        "Finished in {:.0} s. Machine at the end: {}.\n",
-        started.elapsed().as_secs_f64(),
-        machine_line()
-    ));
-    print!("{}", r.text);
-    if let Some(md) = &a.md {
-        std::fs::write(md, &r.text)?;
-    }
-    Ok(())
+    writeln!(t)?;
+    Ok(t)
 }
 
 fn wake_name(w: WakeMode) -> &'static str {
