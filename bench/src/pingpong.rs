@@ -253,6 +253,25 @@ pub fn listen(a: &ListenArgs) -> anyhow::Result<()> {
     }
 }
 
+/// The state ping sends (its stamps and counters set per send): a plausible flight state, so
+/// the payload is the real flight's.
+fn first_state(run: &RunId) -> StateSample {
+    StateSample {
+        run_id: run.hash(),
+        x: [
+            6.378e6 + 118_640.0,
+            0.0,
+            0.0357,
+            5418.45,
+            0.165,
+            0.0,
+            17_428.8,
+        ],
+        engine_on: 1,
+        ..StateSample::zeroed()
+    }
+}
+
 fn ping_loop(
     run: &RunId,
     wake: WakeMode,
@@ -270,20 +289,7 @@ fn ping_loop(
     let command_event = open_listener(&node, COMMAND_EVENT)?;
     let listener = (wake == WakeMode::Event).then_some(&command_event);
 
-    let mut state = StateSample {
-        run_id: run.hash(),
-        x: [
-            6.378e6 + 118_640.0,
-            0.0,
-            0.0357,
-            5418.45,
-            0.165,
-            0.0,
-            17_428.8,
-        ],
-        engine_on: 1,
-        ..StateSample::zeroed()
-    };
+    let mut state = first_state(run);
     let send = |state: &mut StateSample| -> anyhow::Result<u64> {
         let t = now_ns();
         state.stamp_published_ns = t;
@@ -396,6 +402,64 @@ fn wait_answer(
     }
 }
 
+/// What pong does before it answers: a real guidance cycle, or `work_us` of spinning (or of
+/// sweeping memory, a compute's cache footprint).
+struct PongWork {
+    cycle: Option<(guidance::pmpc::Pmpc, guidance::pmpc::Measurement)>,
+    work_us: u64,
+    sweep: Vec<u8>,
+    /// Where the sweep goes on.
+    at: usize,
+}
+
+impl PongWork {
+    fn new(a: &PongArgs) -> anyhow::Result<PongWork> {
+        let cycle = if a.guidance_cycle {
+            Some(
+                guidance::bench_case::thrust_loss_case(
+                    10,
+                    shared_types::scenario::SolveMode::Linear,
+                )
+                .map_err(|e| anyhow::anyhow!("the guidance cycle's case: {e}"))?,
+            )
+        } else {
+            None
+        };
+        Ok(PongWork {
+            cycle,
+            work_us: a.work_us,
+            sweep: vec![0u8; (a.sweep_kib * 1024) as usize],
+            at: 0,
+        })
+    }
+
+    /// The work for the state received at `t` (ns).
+    fn run(&mut self, t: u64) -> anyhow::Result<()> {
+        if let Some((pmpc, meas)) = &self.cycle {
+            // A fresh copy each time: every cycle computes the same full correction.
+            let mut g = pmpc.clone();
+            let out = g
+                .cycle(meas)
+                .map_err(|e| anyhow::anyhow!("guidance cycle: {e}"))?;
+            std::hint::black_box(out);
+        } else if self.work_us > 0 {
+            let until = t + self.work_us * 1000;
+            while now_ns() < until {
+                if self.sweep.is_empty() {
+                    std::hint::spin_loop();
+                } else {
+                    // One cache line at a time, wrapping: the work's footprint.
+                    for _ in 0..64 {
+                        self.sweep[self.at] = self.sweep[self.at].wrapping_add(1);
+                        self.at = (self.at + 64) % self.sweep.len();
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The child: answers every state at once until the last one.
 pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
     let run = validate_run_id(&a.run_id)?;
@@ -411,16 +475,7 @@ pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
         ..GuidanceCommand::zeroed()
     };
     let mut last_seen = now_ns();
-    let mut sweep = vec![0u8; (a.sweep_kib * 1024) as usize];
-    let cycle = if a.guidance_cycle {
-        Some(
-            guidance::bench_case::thrust_loss_case(10, shared_types::scenario::SolveMode::Linear)
-                .map_err(|e| anyhow::anyhow!("the guidance cycle's case: {e}"))?,
-        )
-    } else {
-        None
-    };
-    let mut sweep_at = 0usize;
+    let mut work = PongWork::new(a)?;
     loop {
         let mut got = false;
         while let Some(s) = states.receive()? {
@@ -443,27 +498,7 @@ pub fn pong(a: &PongArgs) -> anyhow::Result<()> {
             } else {
                 None
             };
-            if let Some((pmpc, meas)) = &cycle {
-                // A fresh copy each time: every cycle computes the same full correction.
-                let mut g = pmpc.clone();
-                let out = g
-                    .cycle(meas)
-                    .map_err(|e| anyhow::anyhow!("guidance cycle: {e}"))?;
-                std::hint::black_box(out);
-            } else if a.work_us > 0 {
-                let until = t + a.work_us * 1000;
-                while now_ns() < until {
-                    if sweep.is_empty() {
-                        std::hint::spin_loop();
-                    } else {
-                        // One cache line at a time, wrapping: the work's footprint.
-                        for _ in 0..64 {
-                            sweep[sweep_at] = sweep[sweep_at].wrapping_add(1);
-                            sweep_at = (sweep_at + 64) % sweep.len();
-                        }
-                    }
-                }
-            }
+            work.run(t)?;
             cmd.seq += 1;
             cmd.answers_tick = st.tick;
             cmd.stamp_state_published_ns = st.stamp_published_ns;
