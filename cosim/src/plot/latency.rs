@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
@@ -121,14 +122,7 @@ pub fn latency_svg(out: &Path, series: &[(&str, &Path)], title: &str) -> Result<
             (text, Swatch::Line(color(i).stroke_width(3)))
         })
         .collect();
-    let root = SVGBackend::new(out, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(&err)?;
-    let body = root
-        .titled(title, (FONT, 28).into_font().style(FontStyle::Bold))
-        .map_err(&err)?;
-    let width = body.dim_in_pixel().0 as i32;
-    let (legend, plot) = body.split_vertically(legend_height(&entries, width, 17, 26) + 6);
-    draw_legend(&legend, &entries, 17, 26).map_err(&err)?;
+    let (root, plot) = titled_with_legend(out, title, &entries)?;
     let mut chart = ChartBuilder::on(&plot)
         .margin(16)
         .margin_right(30)
@@ -194,14 +188,7 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
     let (y0, y1) = (0.0, c_max * 1.12);
 
     let entries = slack_legend(series, lo, hi);
-    let root = SVGBackend::new(out, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(&err)?;
-    let body = root
-        .titled(title, (FONT, 28).into_font().style(FontStyle::Bold))
-        .map_err(&err)?;
-    let width = body.dim_in_pixel().0 as i32;
-    let (legend, plot) = body.split_vertically(legend_height(&entries, width, 17, 26) + 6);
-    draw_legend(&legend, &entries, 17, 26).map_err(&err)?;
+    let (root, plot) = titled_with_legend(out, title, &entries)?;
     let mut chart = ChartBuilder::on(&plot)
         .margin(16)
         .margin_right(30)
@@ -345,6 +332,28 @@ fn draw_deadline(
             )),
     )))?;
     Ok(())
+}
+
+/// A white picture at `out` with `title` and the legend `entries` drawn: the root (to
+/// present) and the area under the legend.
+fn titled_with_legend<'a>(
+    out: &'a Path,
+    title: &str,
+    entries: &[(String, Swatch)],
+) -> Result<(
+    DrawingArea<SVGBackend<'a>, Shift>,
+    DrawingArea<SVGBackend<'a>, Shift>,
+)> {
+    let err = draw_err(out);
+    let root = SVGBackend::new(out, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let body = root
+        .titled(title, (FONT, 28).into_font().style(FontStyle::Bold))
+        .map_err(&err)?;
+    let width = body.dim_in_pixel().0 as i32;
+    let (legend, plot) = body.split_vertically(legend_height(entries, width, 17, 26) + 6);
+    draw_legend(&legend, entries, 17, 26).map_err(&err)?;
+    Ok((root, plot))
 }
 
 /// A signed value in us with sensible precision.
