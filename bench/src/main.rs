@@ -638,7 +638,7 @@ fn batch_section(a: &BenchArgs, cosim: &Path, work: &Path) -> anyhow::Result<Str
     writeln!(t, "| what | command | runs | median | min | max |")?;
     writeln!(t, "|---|---|---|---|---|---|")?;
     eprintln!("latbench: lockstep batch, {} runs ...", a.batch_reps);
-    let b = flights::batch(&cosim, &work, a.batch_reps)?;
+    let b = flights::batch(cosim, work, a.batch_reps)?;
     writeln!(
         t,
         "| nominal flight, lockstep, linear | `{}` | {} | {:.3} s | {:.3} s | {:.3} s |",
@@ -649,7 +649,7 @@ fn batch_section(a: &BenchArgs, cosim: &Path, work: &Path) -> anyhow::Result<Str
         b.secs.iter().copied().fold(0.0, f64::max),
     )?;
     eprintln!("latbench: cosim table ...");
-    match flights::table(&cosim, &work)? {
+    match flights::table(cosim, work)? {
         Some((cmd, s)) => writeln!(t, "| paper table | `{cmd}` | 1 | {s:.3} s | | |")?,
         None => writeln!(
             t,
