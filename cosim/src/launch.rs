@@ -13,8 +13,6 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use shared_types::service::{Liveness, RunId, liveness_of, run_config};
-
 use crate::signals;
 
 /// How often the children are polled.
@@ -238,40 +236,6 @@ impl Supervisor {
             }
             std::thread::sleep(POLL);
         }
-    }
-
-    /// Waits until run `run` has a live iceoryx2 node `name`, for at most `timeout`; stops
-    /// early when a child fails or a signal arrives.
-    pub fn wait_node(&mut self, run: &RunId, name: &str, timeout: Duration) -> Gate {
-        let config = run_config(run);
-        let start = Instant::now();
-        loop {
-            self.poll();
-            if signals::received().is_some() || self.any_failed() {
-                return Gate::Stop;
-            }
-            if matches!(liveness_of(&config, [name]), Some([Liveness::Alive])) {
-                return Gate::Open;
-            }
-            if start.elapsed() >= timeout {
-                return Gate::TimedOut;
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-
-    /// Waits at least `min` (e.g. for a process to open its ports); stops early when a
-    /// child fails or a signal arrives.
-    pub fn settle(&mut self, min: Duration) -> Gate {
-        let start = Instant::now();
-        while start.elapsed() < min {
-            self.poll();
-            if signals::received().is_some() || self.any_failed() {
-                return Gate::Stop;
-            }
-            std::thread::sleep(POLL.min(min.saturating_sub(start.elapsed())));
-        }
-        Gate::Open
     }
 
     /// Waits for every child and supervises the flight. The plant (the essential child) is the

@@ -50,11 +50,11 @@ const PEER_DIED: u8 = 4;
 /// How long a lockstep plant keeps waiting for a guidance that `--restart guidance` is
 /// starting again, s.
 const REJOIN_WAIT_S: f64 = 2.0;
-/// How long the monitor gets, once its iceoryx2 node is alive, to open its subscriptions
-/// before the flight can start.
-const MONITOR_SETTLE: Duration = Duration::from_millis(50);
-/// The longest wait for the monitor's iceoryx2 node before the flight starts anyway.
-const MONITOR_NODE_WAIT: Duration = Duration::from_secs(5);
+/// The file the monitor writes once its subscriptions are open (and removes at its end):
+/// the flight starts only then (monitor's `live::READY_FILE`).
+const MONITOR_READY: &str = "monitor.ready";
+/// The longest wait for the monitor's readiness before the flight starts anyway.
+const MONITOR_WAIT: Duration = Duration::from_secs(5);
 /// The file the guidance writes once its ports are open (and its reference is computed):
 /// the plant is started only then, so the guidance does not miss the plant's first state.
 const GUIDANCE_READY: &str = "reference.json";
@@ -430,18 +430,17 @@ fn launch_in_order(
             return false;
         }
         let next = match i {
-            0 => match sup.wait_node(&plan.run, "monitor", timeout.min(MONITOR_NODE_WAIT)) {
-                // Its subscriptions are opened right after its node: a short settle covers
-                // them (a monitor subscribed late would miss the start of a lockstep flight).
-                Gate::Open => sup.settle(MONITOR_SETTLE),
+            // The monitor writes its readiness file once its subscriptions are open: a
+            // monitor subscribed late would miss the start of a lockstep flight.
+            0 => match sup.wait_ready(&plan.out.join(MONITOR_READY), timeout.min(MONITOR_WAIT)) {
                 Gate::TimedOut => {
                     eprintln!(
-                        "cosim: the monitor's iceoryx2 node has not appeared after {:.1} s; starting the flight anyway",
-                        timeout.min(MONITOR_NODE_WAIT).as_secs_f64()
+                        "cosim: the monitor has not written {MONITOR_READY} after {:.1} s; starting the flight anyway",
+                        timeout.min(MONITOR_WAIT).as_secs_f64()
                     );
                     Gate::Open
                 }
-                Gate::Stop => Gate::Stop,
+                g => g,
             },
             1 => match sup.wait_ready(ready_file, timeout) {
                 Gate::TimedOut => {

@@ -44,7 +44,13 @@ pub struct LiveConfig {
     /// this long while state samples keep coming (`None`: not watched, e.g. in lockstep,
     /// where wall time says nothing about the guidance).
     pub heartbeat: Option<Duration>,
+    /// A file written once the subscriptions are open and removed when the loop ends (the
+    /// launcher starts the flight only then: [`READY_FILE`]).
+    pub ready_file: Option<std::path::PathBuf>,
 }
+
+/// The monitor's readiness file in the run folder: present while its subscriptions are open.
+pub const READY_FILE: &str = "monitor.ready";
 
 impl LiveConfig {
     /// The defaults: poll every 0.5 ms, check liveness every 50 ms, drain 200 ms after the
@@ -59,6 +65,7 @@ impl LiveConfig {
             drain_after_end: Duration::from_millis(200),
             status_period: Duration::from_millis(500),
             heartbeat: None,
+            ready_file: None,
         }
     }
 }
@@ -447,6 +454,10 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         Err(NodeWaitFailure::TerminationRequest)
     );
     let subs = Subscribers::open(&node)?;
+    if let Some(f) = &cfg.ready_file {
+        // Best effort: without it the launcher starts the flight after a timeout.
+        let _ = std::fs::write(f, b"");
+    }
     let config = run_config(&cfg.run);
     let mut rec = Recorder::new(cfg.run.hash());
     let started = SystemTime::now();
@@ -528,6 +539,9 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         }
     };
     status.finish(&rec);
+    if let Some(f) = &cfg.ready_file {
+        let _ = std::fs::remove_file(f);
+    }
     Ok(Outcome {
         recorder: rec,
         stop,

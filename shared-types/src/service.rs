@@ -733,6 +733,25 @@ pub struct CleanupReport {
     pub removed_files: usize,
 }
 
+/// How many nodes of the run are alive (nothing is removed).
+fn live_node_count(run: &RunId, config: &Config) -> Result<usize, ServiceError> {
+    if !ice_path_to_std(&config.global.node_dir()).exists() {
+        return Ok(0);
+    }
+    let mut alive = 0;
+    Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Alive(_) = state {
+            alive += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|source| ServiceError::ListNodes {
+        run: run.to_string(),
+        source,
+    })?;
+    Ok(alive)
+}
+
 fn clean_dead_nodes(run: &RunId, config: &Config) -> Result<CleanupReport, ServiceError> {
     let mut report = CleanupReport::default();
     let node_dir = ice_path_to_std(&config.global.node_dir());
@@ -1244,6 +1263,15 @@ pub fn liveness_of<const N: usize>(config: &Config, names: [&str; N]) -> Option<
 /// [`CleanupReport::alive`].
 pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, ServiceError> {
     let config = run_config(run);
+    // While a process of the run lives, a dead peer's node stays as it is: the live ones
+    // (the monitor) may still have to see it dead; the last process to exit removes it.
+    let alive = live_node_count(run, &config)?;
+    if alive > 0 {
+        return Ok(CleanupReport {
+            alive,
+            ..CleanupReport::default()
+        });
+    }
     let mut report = clean_dead_nodes(run, &config)?;
     if report.alive > 0 || report.undetermined > 0 {
         return Ok(report);

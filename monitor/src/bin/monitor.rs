@@ -62,6 +62,7 @@ fn main() -> ExitCode {
 
 fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
     let mut cfg = LiveConfig::new(r.run.clone(), Duration::from_nanos(r.timeout_ns), cli.quiet);
+    cfg.ready_file = Some(r.out.join(live::READY_FILE));
     if r.clock == ClockMode::Realtime {
         cfg.heartbeat = Some(live::heartbeat_for(
             r.scenario.guidance.period_ticks,
