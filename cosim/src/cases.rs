@@ -13,9 +13,13 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
+use monitor::summary::Summary;
 use serde::Serialize;
-use serde_json::Value;
+use serde::de::DeserializeOwned;
 use shared_types::cli::clock_name;
+use shared_types::records::{
+    CommandRow, ConvergenceRow, PlantRecord, RecordError, ReferenceRecord, TickRow,
+};
 use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
 use shared_types::state::TerminalErrors;
 use shared_types::verdict::{ConditionOutcome, judge};
@@ -359,7 +363,7 @@ pub struct FlightData {
     /// The resolved scenario the processes flew (`scenario.toml`).
     pub scenario: Scenario,
     /// `summary.json`.
-    pub summary: Value,
+    pub summary: Summary,
     /// Whether the monitor saw the last sample.
     pub complete: bool,
     /// Signed terminal errors.
@@ -376,30 +380,27 @@ pub struct FlightData {
     pub commands: CommandStats,
     /// Deadlines and saturation (read only when asked).
     pub ticks: Option<TickStats>,
-    /// `reference.json`'s `convergence` rows.
-    pub convergence: Option<Value>,
+    /// `reference.json`'s `convergence` rows (`None`: no `reference.json`).
+    pub convergence: Option<Vec<ConvergenceRow>>,
 }
 
 impl FlightData {
-    /// Reads a run folder; `with_ticks` also reads `ticks.csv`.
+    /// Reads a run folder; `with_ticks` also reads `ticks.csv`. A file that is there but is
+    /// not its record is an error naming the file and the field; `plant.json` and
+    /// `reference.json` may be missing (a flight that stopped before they were written).
     pub fn read(dir: &Path, with_ticks: bool) -> Result<FlightData, String> {
         let scenario = Scenario::load(&dir.join("scenario.toml")).map_err(|e| e.to_string())?;
-        let summary = read_json(&dir.join("summary.json"))?;
-        let plant = read_json(&dir.join("plant.json")).ok();
-        let terminal = &summary["terminal"];
-        let errors = serde_json::from_value::<TerminalErrors>(terminal["errors"].clone()).ok();
-        let final_mass_kg = terminal["state"]["m_kg"].as_f64();
-        let c = &summary["counts"];
-        let n = |v: &Value| v.as_u64().unwrap_or(0);
+        let summary = Summary::read(&dir.join("summary.json")).map_err(|e| e.to_string())?;
+        let plant = optional(PlantRecord::read(&dir.join("plant.json")))?;
+        let terminal = &summary.terminal;
+        let final_mass_kg = terminal.state.map(|s| s.m_kg);
+        let c = &summary.counts;
         let counts = Counts {
-            guidance_cycles: n(&c["guidance_cycles"]),
-            corrections: n(&c["corrections"]),
-            fallbacks: n(&c["fallbacks"]),
-            gate_skips: n(&c["gate_skips"]),
-            deadline_misses: plant
-                .as_ref()
-                .and_then(|p| p["deadline_misses"].as_u64())
-                .unwrap_or_else(|| n(&c["deadline_misses"])),
+            guidance_cycles: c.guidance_cycles,
+            corrections: c.corrections,
+            fallbacks: c.fallbacks,
+            gate_skips: c.gate_skips,
+            deadline_misses: plant.map_or(c.deadline_misses, |p| p.deadline_misses),
         };
         let commands = command_stats(&dir.join("commands.csv"), &scenario)?;
         let ticks = if with_ticks {
@@ -407,13 +408,12 @@ impl FlightData {
         } else {
             None
         };
-        let convergence = read_json(&dir.join("reference.json"))
-            .ok()
-            .map(|r| r["convergence"].clone());
+        let convergence =
+            optional(ReferenceRecord::read(&dir.join("reference.json")))?.map(|r| r.convergence);
         Ok(FlightData {
-            complete: summary["complete"].as_bool().unwrap_or(false),
-            errors,
-            cutoff_s: terminal["cutoff_s"].as_f64(),
+            complete: summary.complete,
+            errors: terminal.errors,
+            cutoff_s: terminal.cutoff_s,
             final_mass_kg,
             propellant_kg: final_mass_kg.map(|m| scenario.initial.m_kg - m),
             counts,
@@ -425,68 +425,83 @@ impl FlightData {
         })
     }
 
-    /// A latency percentile of `summary.json`, ns (`latency("compute", "p99")`).
+    /// A latency percentile of `summary.json`, ns (`latency("compute", "p99")`): `field` is
+    /// one of `count`, `min`, `p50`, `p90`, `p99`, `p999`, `max`, `mean`.
     pub fn latency_ns(&self, hist: &str, field: &str) -> Option<f64> {
-        self.summary["latency_ns"][hist][field].as_f64()
+        let l = self.summary.latency_ns.get(hist)?;
+        let v = match field {
+            "count" => l.count,
+            "min" => l.min,
+            "p50" => l.p50,
+            "p90" => l.p90,
+            "p99" => l.p99,
+            "p999" => l.p999,
+            "max" => l.max,
+            "mean" => return Some(l.mean),
+            _ => return None,
+        };
+        Some(v as f64)
     }
 }
 
-fn read_json(path: &Path) -> Result<Value, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+/// A record that may be missing: `None` when the file does not exist, an error naming the
+/// file and the field when it is there but is not the record.
+fn optional<T>(r: Result<T, RecordError>) -> Result<Option<T>, String> {
+    match r {
+        Ok(v) => Ok(Some(v)),
+        Err(e) if e.is_not_found() => Ok(None),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
-/// The rows of a CSV file (no quoting: the run files have none) with its header.
-fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
-    let text = std::fs::read_to_string(path)
+/// The header and the rows of a run's CSV file, read with the `csv` crate into its record
+/// (columns found by name, quoted fields allowed); a missing column or a bad cell is an error
+/// naming the file, the line and the field.
+pub fn read_rows<T: DeserializeOwned>(path: &Path) -> Result<(Vec<String>, Vec<T>), String> {
+    let mut r = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines().filter(|l| !l.is_empty());
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| format!("{} is empty", path.display()))?
-        .split(',')
+    let header: Vec<String> = r
+        .headers()
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .iter()
         .map(str::to_string)
         .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(str::to_string).collect())
-        .collect();
+    if header.iter().all(String::is_empty) {
+        return Err(format!("{} is empty", path.display()));
+    }
+    let rows = r
+        .deserialize()
+        .collect::<Result<Vec<T>, _>>()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok((header, rows))
 }
 
-fn column(header: &[String], name: &str, path: &Path) -> Result<usize, String> {
-    header
-        .iter()
-        .position(|h| h == name)
-        .ok_or_else(|| format!("{} has no column {name}", path.display()))
-}
-
 fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
-    let (header, rows) = read_csv(path)?;
-    let max_col = column(&header, "max_node_deg", path)?;
-    let beyond_col = header.iter().position(|h| h == "nodes_beyond_bounds");
-    let at_col = header.iter().position(|h| h == "nodes_at_bounds");
-    let pins_col = header.iter().position(|h| h == "secondary_pins");
+    let (header, rows) = read_rows::<CommandRow>(path)?;
+    // A column the file has counts from 0; one it has not (an older guidance) is `None`.
+    let has = |name: &str| header.iter().any(|h| h == name).then_some(0);
     let alpha_bound = s.actuator.alpha_max_deg.max(-s.actuator.alpha_min_deg);
     let mut st = CommandStats {
-        nodes_beyond_bounds: beyond_col.map(|_| 0),
-        cycles_at_bounds: at_col.map(|_| 0),
-        cycles_pinned: pins_col.map(|_| 0),
+        nodes_beyond_bounds: has("nodes_beyond_bounds"),
+        cycles_at_bounds: has("nodes_at_bounds"),
+        cycles_pinned: has("secondary_pins"),
         ..CommandStats::default()
     };
     for r in &rows {
-        let v: f64 = r.get(max_col).and_then(|x| x.parse().ok()).unwrap_or(0.0);
+        let v = r.max_node_deg;
         st.cycles += 1;
         st.max_node_deg = st.max_node_deg.max(v);
         st.cycles_over_alpha_bound += u64::from(v > alpha_bound);
-        if let (Some(c), Some(total)) = (beyond_col, st.nodes_beyond_bounds.as_mut()) {
-            *total += r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+        if let (Some(n), Some(total)) = (r.nodes_beyond_bounds, st.nodes_beyond_bounds.as_mut()) {
+            *total += n;
         }
-        if let (Some(c), Some(total)) = (at_col, st.cycles_at_bounds.as_mut()) {
-            *total += u64::from(r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0) > 0);
+        if let (Some(n), Some(total)) = (r.nodes_at_bounds, st.cycles_at_bounds.as_mut()) {
+            *total += u64::from(n > 0);
         }
-        if let (Some(c), Some(total)) = (pins_col, st.cycles_pinned.as_mut()) {
-            *total += u64::from(r.get(c).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0) > 0);
+        if let (Some(n), Some(total)) = (r.secondary_pins, st.cycles_pinned.as_mut()) {
+            *total += u64::from(n > 0);
         }
     }
     Ok(st)
@@ -494,23 +509,16 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
 
 /// Reads `ticks.csv`.
 pub fn tick_stats(path: &Path) -> Result<TickStats, String> {
-    let (header, rows) = read_csv(path)?;
-    let deadline = column(&header, "deadline", path)?;
-    let slack = column(&header, "deadline_slack_ns", path)?;
-    let saturated = column(&header, "saturated", path)?;
+    let (_, rows) = read_rows::<TickRow>(path)?;
     let mut st = TickStats::default();
     let mut slacks: Vec<i64> = Vec::new();
     for r in &rows {
-        let int = |c: usize| r.get(c).and_then(|x| x.parse::<i64>().ok()).unwrap_or(0);
         st.ticks += 1;
-        st.saturated_ticks += u64::from(int(saturated) != 0);
-        match int(deadline) {
-            1 | 2 => {
-                st.due += 1;
-                st.missed += u64::from(int(deadline) == 2);
-                slacks.push(int(slack));
-            }
-            _ => {}
+        st.saturated_ticks += u64::from(r.saturated != 0);
+        if matches!(r.deadline, 1 | 2) {
+            st.due += 1;
+            st.missed += u64::from(r.deadline == 2);
+            slacks.push(r.deadline_slack_ns);
         }
     }
     slacks.sort_unstable();

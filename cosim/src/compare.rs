@@ -627,12 +627,12 @@ fn print_part_a(flown: &[Flown]) -> String {
 
 /// The fallback reasons that occurred, `miss_grew 806`, from `summary.json`.
 fn fallback_reasons(d: &FlightData) -> String {
-    let r = &d.summary["counts"]["fallback_reasons"];
-    let list: Vec<String> = r
-        .as_object()
-        .into_iter()
-        .flatten()
-        .filter(|(_, v)| v.as_u64().unwrap_or(0) > 0)
+    let list: Vec<String> = d
+        .summary
+        .counts
+        .fallback_reasons
+        .iter()
+        .filter(|(_, v)| **v > 0)
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     if list.is_empty() {

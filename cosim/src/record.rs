@@ -4,12 +4,15 @@
 
 use std::path::Path;
 
-use serde_json::{Value, json};
+use std::collections::BTreeMap;
+
+use serde_json::Value;
+use shared_types::records::{CosimRecord, ProcessEnding};
 
 use crate::launch::Supervisor;
 
 /// Schema version of `cosim.json`.
-pub const SCHEMA: u32 = 1;
+pub const SCHEMA: u32 = CosimRecord::SCHEMA;
 
 /// What an exit status of `cosim run` means (README "Failure behaviour").
 pub fn meaning(code: u8) -> &'static str {
@@ -27,26 +30,39 @@ pub fn meaning(code: u8) -> &'static str {
 /// Writes `cosim.json` and adds the restart counts to `summary.json`. A failure to write is a
 /// warning: the processes' own records are complete without it.
 pub fn write(dir: &Path, sup: &Supervisor, code: u8) {
-    let restarts: serde_json::Map<String, Value> = sup
+    let restarts: BTreeMap<String, u32> = sup
         .restarts()
         .into_iter()
         .filter(|(name, _)| *name != "plant")
-        .map(|(name, n)| (name.to_string(), json!(n)))
+        .map(|(name, n)| (name.to_string(), n))
         .collect();
-    let processes: Vec<Value> = sup
+    let processes = sup
         .endings()
         .into_iter()
-        .map(
-            |(name, deaths, ended)| json!({"name": name, "earlier_deaths": deaths, "ended": ended}),
-        )
+        .map(|(name, earlier_deaths, ended)| ProcessEnding {
+            earlier_deaths,
+            ended,
+            name: name.to_string(),
+        })
         .collect();
-    let record = json!({
-        "schema": SCHEMA,
-        "exit_status": code,
-        "meaning": meaning(code),
-        "restarts": restarts,
-        "processes": processes,
-    });
+    let record = CosimRecord {
+        exit_status: code,
+        meaning: meaning(code).to_string(),
+        processes,
+        restarts: restarts.clone(),
+        schema: SCHEMA,
+    };
+    let record = match serde_json::to_value(&record) {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("cosim: warning: cannot serialise cosim.json: {e}");
+            return;
+        }
+    };
+    let restarts: serde_json::Map<String, Value> = restarts
+        .into_iter()
+        .map(|(name, n)| (name, Value::from(n)))
+        .collect();
     if let Err(e) = write_json(&dir.join("cosim.json"), &record) {
         eprintln!("cosim: warning: cannot write cosim.json: {e}");
     }

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
+use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
 use crate::args::{TableCmd, jobs_or_cores};
@@ -578,12 +579,9 @@ struct Table8 {
 /// Table 8 from the flights' `reference.json` (every run computes the reference from a zero
 /// guess; they must all agree).
 fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
-    let with: Vec<(&Flown, &Value)> = flown
+    let with: Vec<(&Flown, &Vec<ConvergenceRow>)> = flown
         .iter()
-        .filter_map(|f| {
-            let c = f.data.as_ref().ok()?.convergence.as_ref()?;
-            c.is_array().then_some((f, c))
-        })
+        .filter_map(|f| Some((f, f.data.as_ref().ok()?.convergence.as_ref()?)))
         .collect();
     let mut s = String::new();
     let Some(&(_, first)) = with.first() else {
@@ -601,11 +599,8 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
         .filter(|(_, c)| *c != first)
         .map(|(f, _)| f.id())
         .collect();
-    let rows = first.as_array().cloned().unwrap_or_default();
-    let num = |r: &Value, k: &str| r[k].as_f64();
-    let ours_within = rows
-        .iter()
-        .position(|r| num(r, "dh_m").is_some_and(|h| h.abs() < 1.0));
+    let rows = first.clone();
+    let ours_within = rows.iter().position(|r| r.dh_m.abs() < 1.0);
     let paper_within = paper.table8_zero_initial_guess.iter().position(|r| {
         r.dh_m
             .as_ref()
@@ -639,28 +634,24 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
         let _ = write!(s, " {c:>12}");
     }
     let _ = writeln!(s);
-    let ours_line = |s: &mut String, k: usize, r: &Value, last: bool| {
+    let ours_line = |s: &mut String, k: usize, r: &ConvergenceRow, last: bool| {
         let name = match k {
             0 => "ours initial guess".to_string(),
             _ if last => format!("ours correction {k} (last)"),
             _ => format!("ours correction {k}"),
         };
         let _ = write!(s, "  {name:<26}");
-        for key in [
-            "dh_m",
-            "dlon_deg",
-            "dlat_deg",
-            "dV_mps",
-            "dgamma_deg",
-            "dchi_deg",
+        for v in [
+            r.dh_m,
+            r.dlon_deg,
+            r.dlat_deg,
+            r.dV_mps,
+            r.dgamma_deg,
+            r.dchi_deg,
         ] {
-            let _ = write!(s, " {:>12}", sig_or_dash(num(r, key)));
+            let _ = write!(s, " {:>12}", sig_or_dash(Some(v)));
         }
-        let _ = writeln!(
-            s,
-            " {:>12}",
-            num(r, "tf_s").map_or("—".into(), |t| format!("{t:.4}"))
-        );
+        let _ = writeln!(s, " {:>12}", format!("{:.4}", r.tf_s));
     };
     let shown = rows.len().min(4).max(paper.table8_zero_initial_guess.len());
     for k in 0..shown {

@@ -25,8 +25,7 @@ pub struct GuidanceOptions {
     pub wake: WakeMode,
 }
 
-/// Header of `commands.csv`.
-pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds,nodes_at_bounds,qp_active_rows,secondary_pins";
+pub use shared_types::records::COMMANDS_HEADER;
 
 /// Name of the plant's iceoryx2 node (see `plant::process`).
 pub const PLANT_NODE: &str = "plant";
@@ -284,7 +283,7 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     };
     totals.complete = flown.is_ok();
     totals.stop_reason = flown.as_ref().err().map(|e| format!("{e:#}"));
-    let written = serde_json::to_string_pretty(&totals)
+    let written = serde_json::to_string_pretty(&totals.record())
         .context("guidance: serialising guidance.json")
         .and_then(|text| {
             write_atomic(&r.out.join("guidance.json"), &text)

@@ -1,7 +1,9 @@
 //! The reference as a data file (`reference.json`) and as the paper's Table 8.
 
-use serde::Serialize;
 use shared_types::constants::R_EARTH_M;
+use shared_types::records::{
+    ConvergenceRow, Iterate, ReferenceNode, ReferenceRecord, ReferenceSample, ReferenceTarget,
+};
 use shared_types::state::{CHI, GAMMA, LAT, LON, R, State, StateDeg, V};
 use shared_types::vehicle::Vehicle;
 
@@ -9,110 +11,17 @@ use crate::driver::Mission;
 use crate::gauss::LgGrid;
 use crate::reference::sample_trajectory;
 
-/// The target in report units.
-#[derive(Debug, Clone, Serialize)]
-#[allow(non_snake_case)]
-pub struct TargetJson {
-    /// Altitude, m.
-    pub h_m: f64,
-    /// Longitude, deg.
-    pub lon_deg: f64,
-    /// Latitude, deg.
-    pub lat_deg: f64,
-    /// Speed, m/s.
-    pub V_mps: f64,
-    /// Flight-path angle, deg.
-    pub gamma_deg: f64,
-    /// Heading, deg.
-    pub chi_deg: f64,
-    /// Planned cut-off mass, kg.
-    pub m_kg: f64,
-}
+/// `reference.json` (the record its readers share).
+pub type ReferenceJson = ReferenceRecord;
 
-/// One node of the reference profile.
-#[derive(Debug, Clone, Serialize)]
-pub struct NodeJson {
-    /// Node time, s.
-    pub t_s: f64,
-    /// Alpha, deg.
-    pub alpha_deg: f64,
-    /// Beta, deg.
-    pub beta_deg: f64,
-}
-
-/// One convergence row: signed errors `achieved - target` after a correction.
-#[derive(Debug, Clone, Serialize)]
-#[allow(non_snake_case)]
-pub struct ConvergenceJson {
-    /// Correction index (0 = the initial guess).
-    pub correction: usize,
-    /// Altitude error, m.
-    pub dh_m: f64,
-    /// Longitude error, deg.
-    pub dlon_deg: f64,
-    /// Latitude error, deg.
-    pub dlat_deg: f64,
-    /// Speed error, m/s.
-    pub dV_mps: f64,
-    /// Flight-path angle error, deg.
-    pub dgamma_deg: f64,
-    /// Heading error, deg.
-    pub dchi_deg: f64,
-    /// Cut-off of the profile, s.
-    pub tf_s: f64,
-}
-
-/// One sample of an iterate's predicted trajectory.
-#[derive(Debug, Clone, Serialize)]
-pub struct SampleJson {
-    /// Time, s.
-    pub t_s: f64,
-    /// Altitude, m.
-    pub h_m: f64,
-    /// Alpha, deg.
-    pub alpha_deg: f64,
-    /// Beta, deg.
-    pub beta_deg: f64,
-}
-
-/// A profile of the reference generator's iteration (the guess, then each correction).
-#[derive(Debug, Clone, Serialize)]
-pub struct IterateJson {
-    /// Correction index (0 = the initial guess).
-    pub correction: usize,
-    /// Cut-off, s.
-    pub tf_s: f64,
-    /// Node values.
-    pub nodes: Vec<NodeJson>,
-    /// The trajectory it flies from the initial state (nominal thrust), every 0.5 s.
-    pub samples: Vec<SampleJson>,
-}
-
-/// `reference.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct ReferenceJson {
-    /// The nominal target (the reference's end state).
-    pub target: TargetJson,
-    /// Reference cut-off, s.
-    pub tf_s: f64,
-    /// The reference profile's nodes.
-    pub nodes: Vec<NodeJson>,
-    /// Convergence from the initial guess (paper Table 8 form).
-    pub convergence: Vec<ConvergenceJson>,
-    /// The profiles of the iteration and the altitude they fly (paper Figs. 9-10).
-    pub iterates: Vec<IterateJson>,
-    /// Why the reference is computed, not taken from the paper.
-    pub note: String,
-}
-
-fn nodes_json(p: &crate::profile::ControlProfile) -> Vec<NodeJson> {
+fn nodes_json(p: &crate::profile::ControlProfile) -> Vec<ReferenceNode> {
     let times = LgGrid::new(p.u.len())
         .map(|g| p.node_times(&g))
         .unwrap_or_default();
     times
         .iter()
         .zip(&p.u)
-        .map(|(&t, u)| NodeJson {
+        .map(|(&t, u)| ReferenceNode {
             t_s: t,
             alpha_deg: u[0].to_degrees(),
             beta_deg: u[1].to_degrees(),
@@ -127,8 +36,9 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJs
     let times = LgGrid::new(p.u.len())
         .map(|g| p.node_times(&g))
         .unwrap_or_default();
-    ReferenceJson {
-        target: TargetJson {
+    ReferenceRecord {
+        schema: ReferenceRecord::SCHEMA,
+        target: ReferenceTarget {
             h_m: d.h_m,
             lon_deg: d.lon_deg,
             lat_deg: d.lat_deg,
@@ -141,7 +51,7 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJs
         nodes: times
             .iter()
             .zip(&p.u)
-            .map(|(&t, u)| NodeJson {
+            .map(|(&t, u)| ReferenceNode {
                 t_s: t,
                 alpha_deg: u[0].to_degrees(),
                 beta_deg: u[1].to_degrees(),
@@ -152,7 +62,7 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJs
             .convergence
             .iter()
             .enumerate()
-            .map(|(k, r)| ConvergenceJson {
+            .map(|(k, r)| ConvergenceRow {
                 correction: k,
                 dh_m: r.error[R],
                 dlon_deg: r.error[LON].to_degrees(),
@@ -168,14 +78,14 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJs
             .convergence
             .iter()
             .enumerate()
-            .map(|(k, r)| IterateJson {
+            .map(|(k, r)| Iterate {
                 correction: k,
                 tf_s: r.tf_s,
                 nodes: nodes_json(&r.profile),
                 samples: sample_trajectory(vehicle, x0, &r.profile, 0.05, 10)
                     .unwrap_or_default()
                     .into_iter()
-                    .map(|(t, x, u)| SampleJson {
+                    .map(|(t, x, u)| ReferenceSample {
                         t_s: t,
                         h_m: x[R] - R_EARTH_M,
                         alpha_deg: u[0].to_degrees(),
@@ -227,4 +137,22 @@ pub fn convergence_table(r: &ReferenceJson) -> String {
         ));
     }
     s
+}
+
+#[cfg(feature = "process")]
+impl crate::process::GuidanceTotals {
+    /// `guidance.json`: the record of these totals.
+    pub fn record(&self) -> shared_types::records::GuidanceRecord {
+        shared_types::records::GuidanceRecord {
+            schema: shared_types::records::GuidanceRecord::SCHEMA,
+            complete: self.complete,
+            stop_reason: self.stop_reason.clone(),
+            first_state_tick: self.first_state_tick,
+            first_answered_tick: self.first_answered_tick,
+            cycles: self.cycles,
+            corrections: self.corrections,
+            fallbacks: self.fallbacks,
+            rejected: self.rejected,
+        }
+    }
 }

@@ -99,6 +99,13 @@ pub struct Peers {
 /// may be added.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// Schema version of `summary.json` ([`Summary::SCHEMA`]).
+    pub schema: u32,
+    /// The monitor's version (`CARGO_PKG_VERSION`).
+    pub version: String,
+    /// The commit it was built from (`git rev-parse --short HEAD` at build time; `unknown`
+    /// outside a git checkout).
+    pub git_commit: String,
     /// Scenario name.
     pub scenario: String,
     /// Guidance mode from the commands: `"linear"`, `"qp"` or `"unguided"` (`null` if no
@@ -131,6 +138,14 @@ fn state_of(x: &[f64; shared_types::state::NX]) -> State {
 }
 
 impl Summary {
+    /// Schema version of `summary.json`.
+    pub const SCHEMA: u32 = 1;
+
+    /// Reads `summary.json`; the error names the file and a missing or mistyped field.
+    pub fn read(path: &std::path::Path) -> Result<Summary, shared_types::records::RecordError> {
+        shared_types::records::read_json(path)
+    }
+
     /// Builds the summary of what `rec` recorded. `stop_reason` is why the monitor stopped
     /// early (timeout, dead plant, signal), `None` when it saw the end of the flight; a
     /// flight that did not reach its last sample is never `complete`.
@@ -172,6 +187,9 @@ impl Summary {
             .map(|d| d.as_secs_f64())
             .unwrap_or(0.0);
         Summary {
+            schema: Summary::SCHEMA,
+            version: env!("CARGO_PKG_VERSION").to_owned(),
+            git_commit: env!("MONITOR_GIT_COMMIT").to_owned(),
             scenario: info.scenario.clone(),
             mode: rec.mode.map(|m| m.name().to_owned()),
             clock: info.clock.clone(),

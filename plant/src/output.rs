@@ -7,15 +7,11 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use shared_types::messages::{StateSample, TickReport};
+use shared_types::records::PlantRecord;
 use shared_types::state::StateDeg;
 
-/// Header of `trajectory.csv` (deterministic columns only: two lockstep runs give identical
-/// files).
-pub const TRAJECTORY_HEADER: &str = "tick,t_s,h_m,lon_deg,lat_deg,v_mps,gamma_deg,chi_deg,m_kg,alpha_deg,beta_deg,cmd_seq,cmd_answers_tick,last";
-
-/// Header of `ticks.csv` (wall-clock timing of each tick; not deterministic).
-pub const TICKS_HEADER: &str =
-    "tick,wake_lateness_ns,overrun_ns,deadline,deadline_slack_ns,cmd_seq,saturated";
+/// The headers of the plant's files, shared with their readers.
+pub use shared_types::records::{TICKS_HEADER, TRAJECTORY_HEADER};
 
 /// A CSV file written row by row.
 pub struct CsvWriter {
@@ -89,4 +85,102 @@ pub fn write_atomic(path: &Path, contents: &str) -> std::io::Result<()> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, contents)?;
     std::fs::rename(&tmp, path)
+}
+
+impl crate::process::PlantSummary {
+    /// `plant.json`: the record of this summary.
+    pub fn record(&self) -> PlantRecord {
+        PlantRecord {
+            schema: PlantRecord::SCHEMA,
+            ticks: self.ticks,
+            deadline_misses: self.deadline_misses,
+            rejected_messages: self.rejected_messages,
+            saturated_ticks: self.saturated_ticks,
+            cutoff_s: self.cutoff_s,
+            final_state: self.final_state,
+            complete: self.complete,
+            stop_reason: self.stop_reason.clone(),
+            refused_options: self.refused_options.clone(),
+            guidance_gone_ticks: self.guidance_gone_ticks,
+            guidance_gone_at_tick: self.guidance_gone_at_tick,
+            guidance_rejoined: self.guidance_rejoined,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::records::{TickRow, TrajectoryRow};
+
+    /// Reads back every row of a file the plant wrote, through the launcher's reader.
+    fn read_back<T: serde::de::DeserializeOwned>(path: &Path) -> Vec<T> {
+        csv::Reader::from_path(path)
+            .unwrap()
+            .deserialize()
+            .collect::<Result<Vec<T>, _>>()
+            .unwrap()
+    }
+
+    #[test]
+    fn written_rows_parse_back_into_their_records() {
+        let dir = std::env::temp_dir().join(format!("plant-output-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+
+        let path = dir.join("trajectory.csv");
+        let mut s = StateSample {
+            tick: 7,
+            t_s: 0.07,
+            applied_cmd_seq: 3,
+            last: 1,
+            ..StateSample::default()
+        };
+        s.x = [6_500_000.0, 0.01, 0.03, 5400.0, 0.16, -0.001, 17_000.0];
+        s.u_applied = [0.02, -0.01];
+        let mut w = CsvWriter::create(&path, TRAJECTORY_HEADER).unwrap();
+        trajectory_row(&mut w, &s, 5).unwrap();
+        w.flush().unwrap();
+        let rows: Vec<TrajectoryRow> = read_back(&path);
+        let d = StateDeg::from_state(&s.state());
+        assert_eq!(rows.len(), 1);
+        let r = rows[0];
+        assert_eq!(
+            (r.tick, r.cmd_seq, r.cmd_answers_tick, r.last),
+            (7, 3, 5, 1)
+        );
+        assert_eq!(
+            (r.t_s, r.h_m, r.m_kg, r.v_mps),
+            (0.07, d.h_m, d.m_kg, d.v_mps)
+        );
+        assert_eq!(r.alpha_deg, 0.02f64.to_degrees());
+
+        let path = dir.join("ticks.csv");
+        let t = TickReport {
+            tick: 9,
+            wake_lateness_ns: -12,
+            overrun_ns: 40,
+            deadline: 2,
+            deadline_slack_ns: -1500,
+            applied_cmd_seq: 4,
+            saturated: 1,
+            ..TickReport::default()
+        };
+        let mut w = CsvWriter::create(&path, TICKS_HEADER).unwrap();
+        ticks_row(&mut w, &t).unwrap();
+        w.flush().unwrap();
+        let rows: Vec<TickRow> = read_back(&path);
+        assert_eq!(
+            rows,
+            vec![TickRow {
+                tick: 9,
+                wake_lateness_ns: -12,
+                overrun_ns: 40,
+                deadline: 2,
+                deadline_slack_ns: -1500,
+                cmd_seq: 4,
+                saturated: 1,
+            }]
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -499,7 +499,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         guidance_gone_at_tick: watch.gone_at,
         guidance_rejoined: watch.rejoined,
     };
-    let written = serde_json::to_string_pretty(&summary)
+    let written = serde_json::to_string_pretty(&summary.record())
         .context("plant: serialising plant.json")
         .and_then(|text| {
             write_atomic(&r.out.join("plant.json"), &text).context("plant: writing plant.json")

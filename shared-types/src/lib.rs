@@ -15,6 +15,7 @@ pub mod constants;
 pub mod dynamics;
 pub mod interp;
 pub mod messages;
+pub mod records;
 pub mod rk4;
 pub mod scenario;
 #[cfg(feature = "ipc")]

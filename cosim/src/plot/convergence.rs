@@ -252,6 +252,8 @@ mod tests {
     fn synthetic_reference(n: usize) -> ReferenceData {
         let gains = |k: usize| 1.0 - 0.5f64.powi(k as i32);
         ReferenceData {
+            schema: 1,
+            note: String::new(),
             target: ReferenceTarget {
                 h_m: 144_000.0,
                 lon_deg: 2.4,
@@ -314,7 +316,7 @@ mod tests {
         let p = d.join("reference.json");
         std::fs::write(
             &p,
-            r#"{"target":{"h_m":1,"lon_deg":0,"lat_deg":0,"V_mps":0,"gamma_deg":0,
+            r#"{"schema":1,"target":{"h_m":1,"lon_deg":0,"lat_deg":0,"V_mps":0,"gamma_deg":0,
                 "chi_deg":0,"m_kg":0},"tf_s":1,"nodes":[],"convergence":[]}"#,
         )
         .unwrap();

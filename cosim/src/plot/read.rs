@@ -1,10 +1,9 @@
 //! Readers of the run files the plots draw: `trajectory.csv`, `ticks.csv`, `reference.json`
 //! and `hist/<name>.hgrm`.
 
-use std::collections::HashMap;
 use std::path::Path;
 
-use serde::Deserialize;
+use shared_types::records::{TICKS_HEADER, TRAJECTORY_HEADER, TickRow, TrajectoryRow};
 
 use super::{PlotError, Result};
 
@@ -45,101 +44,12 @@ impl Trajectory {
     }
 }
 
-/// `reference.json`'s target (the reference's end state).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[allow(non_snake_case)]
-pub struct ReferenceTarget {
-    /// Altitude, m.
-    pub h_m: f64,
-    /// Longitude, deg.
-    pub lon_deg: f64,
-    /// Latitude, deg.
-    pub lat_deg: f64,
-    /// Speed, m/s.
-    pub V_mps: f64,
-    /// Flight-path angle, deg.
-    pub gamma_deg: f64,
-    /// Heading, deg.
-    pub chi_deg: f64,
-    /// Planned cut-off mass, kg.
-    pub m_kg: f64,
-}
+pub use shared_types::records::{
+    ConvergenceRow, Iterate, ReferenceNode, ReferenceSample, ReferenceTarget,
+};
 
-/// A node of a control profile.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct ReferenceNode {
-    /// Node time, s.
-    pub t_s: f64,
-    /// Alpha, deg.
-    pub alpha_deg: f64,
-    /// Beta, deg.
-    pub beta_deg: f64,
-}
-
-/// One convergence row (signed errors `achieved - target`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[allow(non_snake_case)]
-pub struct ConvergenceRow {
-    /// Correction index (0 = the initial guess).
-    pub correction: usize,
-    /// Altitude error, m.
-    pub dh_m: f64,
-    /// Longitude error, deg.
-    pub dlon_deg: f64,
-    /// Latitude error, deg.
-    pub dlat_deg: f64,
-    /// Speed error, m/s.
-    pub dV_mps: f64,
-    /// Flight-path angle error, deg.
-    pub dgamma_deg: f64,
-    /// Heading error, deg.
-    pub dchi_deg: f64,
-    /// Cut-off of the profile, s.
-    pub tf_s: f64,
-}
-
-/// One sample of an iterate's flown trajectory.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct ReferenceSample {
-    /// Time, s.
-    pub t_s: f64,
-    /// Altitude, m.
-    pub h_m: f64,
-    /// Alpha, deg.
-    pub alpha_deg: f64,
-    /// Beta, deg.
-    pub beta_deg: f64,
-}
-
-/// A profile of the reference generator's iteration.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct Iterate {
-    /// Correction index (0 = the initial guess).
-    pub correction: usize,
-    /// Cut-off, s.
-    pub tf_s: f64,
-    /// Node values.
-    pub nodes: Vec<ReferenceNode>,
-    /// The trajectory it flies from the initial state.
-    #[serde(default)]
-    pub samples: Vec<ReferenceSample>,
-}
-
-/// `reference.json` as the plots read it.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct ReferenceData {
-    /// The nominal target.
-    pub target: ReferenceTarget,
-    /// Reference cut-off, s.
-    pub tf_s: f64,
-    /// The reference profile's nodes.
-    pub nodes: Vec<ReferenceNode>,
-    /// Convergence from the initial guess.
-    pub convergence: Vec<ConvergenceRow>,
-    /// The profiles of the iteration.
-    #[serde(default)]
-    pub iterates: Vec<Iterate>,
-}
+/// `reference.json` as the plots read it: the record its writer (the guidance) writes.
+pub type ReferenceData = shared_types::records::ReferenceRecord;
 
 fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|source| PlotError::Io {
@@ -148,135 +58,84 @@ fn read_text(path: &Path) -> Result<String> {
     })
 }
 
-/// A CSV file: the header's column positions and the data lines with their line numbers.
-struct Csv<'a> {
-    path: &'a Path,
-    columns: HashMap<&'a str, usize>,
-    rows: Vec<(usize, Vec<&'a str>)>,
+/// The rows of a run's CSV file read with the `csv` crate into their record `T`, whose
+/// columns are those of `header` (the writer's header constant): columns are found by name,
+/// so their order does not matter and extra columns are ignored; every column of the record
+/// must be there, and every cell must parse.
+fn read_rows<T: serde::de::DeserializeOwned>(path: &Path, header: &'static str) -> Result<Vec<T>> {
+    let io = |source| PlotError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut r = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(std::fs::File::open(path).map_err(io)?);
+    let bad = |e: csv::Error| PlotError::Parse {
+        path: path.to_path_buf(),
+        line: e
+            .position()
+            .map_or(1, |p| usize::try_from(p.line()).unwrap_or(usize::MAX)),
+        what: e.to_string(),
+    };
+    let columns = r.headers().map_err(bad)?.clone();
+    if columns.iter().all(str::is_empty) {
+        return Err(PlotError::NoHeader {
+            path: path.to_path_buf(),
+        });
+    }
+    if let Some(column) = header.split(',').find(|c| !columns.iter().any(|h| h == *c)) {
+        return Err(PlotError::MissingColumn {
+            path: path.to_path_buf(),
+            column,
+        });
+    }
+    r.deserialize().map(|row| row.map_err(bad)).collect()
 }
 
-impl<'a> Csv<'a> {
-    fn parse(path: &'a Path, text: &'a str) -> Result<Csv<'a>> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty());
-        let (_, header) = lines.next().ok_or_else(|| PlotError::NoHeader {
+/// A plotted value must be finite (`NaN` and `inf` parse as numbers).
+fn finite(path: &Path, line: usize, name: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(PlotError::Parse {
             path: path.to_path_buf(),
-        })?;
-        let columns = header
-            .split(',')
-            .enumerate()
-            .map(|(i, c)| (c.trim(), i))
-            .collect();
-        let rows = lines
-            .map(|(n, l)| (n, l.split(',').map(str::trim).collect()))
-            .collect();
-        Ok(Csv {
-            path,
-            columns,
-            rows,
+            line,
+            what: format!("`{name}` is {v}, not a finite number"),
         })
     }
-
-    fn column(&self, name: &'static str) -> Result<usize> {
-        self.columns
-            .get(name)
-            .copied()
-            .ok_or_else(|| PlotError::MissingColumn {
-                path: self.path.to_path_buf(),
-                column: name,
-            })
-    }
-
-    /// The finite number in column `col` (named `name`) of a row.
-    fn number(&self, line: usize, row: &[&str], col: usize, name: &str) -> Result<f64> {
-        let cell = row.get(col).ok_or_else(|| PlotError::Parse {
-            path: self.path.to_path_buf(),
-            line,
-            what: format!("row has {} fields, no `{name}`", row.len()),
-        })?;
-        match cell.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(PlotError::Parse {
-                path: self.path.to_path_buf(),
-                line,
-                what: format!("`{name}` is {cell:?}, not a finite number"),
-            }),
-        }
-    }
 }
 
-/// Reads `trajectory.csv`; columns are found by header name, so their order does not matter
-/// and extra columns are ignored.
+/// Reads `trajectory.csv` ([`TrajectoryRow`]); columns are found by header name, so their
+/// order does not matter and extra columns are ignored.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    const NAMES: [&str; 10] = [
-        "t_s",
-        "h_m",
-        "lon_deg",
-        "lat_deg",
-        "v_mps",
-        "gamma_deg",
-        "chi_deg",
-        "m_kg",
-        "alpha_deg",
-        "beta_deg",
-    ];
-    let text = read_text(path)?;
-    let csv = Csv::parse(path, &text)?;
-    let mut cols = [0usize; NAMES.len()];
-    for (c, name) in cols.iter_mut().zip(NAMES) {
-        *c = csv.column(name)?;
+    let rows: Vec<TrajectoryRow> = read_rows(path, TRAJECTORY_HEADER)?;
+    let mut t = Trajectory::default();
+    for (i, r) in rows.iter().enumerate() {
+        // Line 1 is the header.
+        let f = |name, v| finite(path, i + 2, name, v);
+        t.t_s.push(f("t_s", r.t_s)?);
+        t.h_m.push(f("h_m", r.h_m)?);
+        t.lon_deg.push(f("lon_deg", r.lon_deg)?);
+        t.lat_deg.push(f("lat_deg", r.lat_deg)?);
+        t.v_mps.push(f("v_mps", r.v_mps)?);
+        t.gamma_deg.push(f("gamma_deg", r.gamma_deg)?);
+        t.chi_deg.push(f("chi_deg", r.chi_deg)?);
+        t.m_kg.push(f("m_kg", r.m_kg)?);
+        t.alpha_deg.push(f("alpha_deg", r.alpha_deg)?);
+        t.beta_deg.push(f("beta_deg", r.beta_deg)?);
     }
-    let mut data: [Vec<f64>; NAMES.len()] =
-        std::array::from_fn(|_| Vec::with_capacity(csv.rows.len()));
-    for (line, row) in &csv.rows {
-        for ((v, &c), name) in data.iter_mut().zip(&cols).zip(NAMES) {
-            v.push(csv.number(*line, row, c, name)?);
-        }
-    }
-    let [
-        t_s,
-        h_m,
-        lon_deg,
-        lat_deg,
-        v_mps,
-        gamma_deg,
-        chi_deg,
-        m_kg,
-        alpha_deg,
-        beta_deg,
-    ] = data;
-    Ok(Trajectory {
-        t_s,
-        h_m,
-        lon_deg,
-        lat_deg,
-        v_mps,
-        gamma_deg,
-        chi_deg,
-        m_kg,
-        alpha_deg,
-        beta_deg,
-    })
+    Ok(t)
 }
 
 /// Reads the deadline slack of every due tick (`deadline != 0`, met or missed) from
-/// `ticks.csv`, in microseconds (negative: the due command arrived late).
+/// `ticks.csv` ([`TickRow`]), in microseconds (negative: the due command arrived late).
 pub fn read_slack(path: &Path) -> Result<Vec<f64>> {
-    let text = read_text(path)?;
-    let csv = Csv::parse(path, &text)?;
-    let deadline = csv.column("deadline")?;
-    let slack = csv.column("deadline_slack_ns")?;
-    let mut out = Vec::new();
-    for (line, row) in &csv.rows {
-        let d = csv.number(*line, row, deadline, "deadline")?;
-        if d != 0.0 {
-            out.push(csv.number(*line, row, slack, "deadline_slack_ns")? / 1000.0);
-        }
-    }
-    Ok(out)
+    let rows: Vec<TickRow> = read_rows(path, TICKS_HEADER)?;
+    Ok(rows
+        .iter()
+        .filter(|r| r.deadline != 0)
+        .map(|r| r.deadline_slack_ns as f64 / 1000.0)
+        .collect())
 }
 
 /// Reads `reference.json`.
@@ -347,12 +206,12 @@ mod tests {
     fn trajectory_columns_are_found_by_name() {
         let d = temp_dir("read-traj");
         let p = d.join("trajectory.csv");
-        // Reordered columns and an extra one.
+        // Reordered columns, an extra one and a quoted cell.
         std::fs::write(
             &p,
-            "extra,beta_deg,alpha_deg,m_kg,chi_deg,gamma_deg,v_mps,lat_deg,lon_deg,h_m,t_s\n\
-             x,2,1,17000,-0.03,9.4,5418,2.04,0,118640,0\n\
-             y,2.5,1.5,16990,-0.04,9.3,5420,2.05,0.01,118700,0.01\n",
+            "extra,beta_deg,alpha_deg,m_kg,chi_deg,gamma_deg,v_mps,lat_deg,lon_deg,h_m,t_s,tick,cmd_seq,cmd_answers_tick,last\n\
+             \"x, quoted\",2,1,17000,-0.03,9.4,5418,2.04,0,118640,0,0,0,0,0\n\
+             y,2.5,1.5,16990,-0.04,9.3,5420,2.05,0.01,118700,0.01,1,1,0,1\n",
         )
         .unwrap();
         let t = read_trajectory(&p).unwrap();
@@ -368,7 +227,7 @@ mod tests {
     fn malformed_trajectory_is_a_typed_error_naming_the_file() {
         let d = temp_dir("read-traj-bad");
         let p = d.join("trajectory.csv");
-        std::fs::write(&p, "t_s,h_m\n0,1\n").unwrap();
+        std::fs::write(&p, "tick,t_s,h_m\n0,0,1\n").unwrap();
         let e = read_trajectory(&p).unwrap_err();
         assert!(
             matches!(&e, PlotError::MissingColumn { path, column: "lon_deg" } if path == &p),
@@ -378,7 +237,7 @@ mod tests {
 
         std::fs::write(
             &p,
-            format!("{TRAJ_HEADER}\n0,0,1,2,3,4,5,6,7,8,9,0,0,0\n1,0.01,abc\n"),
+            format!("{TRAJECTORY_HEADER}\n0,0,1,2,3,4,5,6,7,8,9,0,0,0\n1,0.01,abc,2,3,4,5,6,7,8,9,0,0,0\n"),
         )
         .unwrap();
         let e = read_trajectory(&p).unwrap_err();
@@ -387,6 +246,15 @@ mod tests {
             "{e:?}"
         );
         assert!(e.to_string().contains("trajectory.csv"), "{e}");
+
+        std::fs::write(
+            &p,
+            format!("{TRAJECTORY_HEADER}\n0,0,NaN,2,3,4,5,6,7,8,9,0,0,0\n"),
+        )
+        .unwrap();
+        let e = read_trajectory(&p).unwrap_err();
+        assert!(matches!(&e, PlotError::Parse { line: 2, .. }), "{e:?}");
+        assert!(e.to_string().contains("h_m"), "{e}");
 
         std::fs::write(&p, "").unwrap();
         assert!(matches!(
@@ -399,29 +267,29 @@ mod tests {
         assert!(e.to_string().contains("nope.csv"));
     }
 
-    /// `plant::output::TRAJECTORY_HEADER` (monitor does not depend on plant).
-    const TRAJ_HEADER: &str = "tick,t_s,h_m,lon_deg,lat_deg,v_mps,gamma_deg,chi_deg,m_kg,alpha_deg,beta_deg,cmd_seq,cmd_answers_tick,last";
-
     #[test]
     fn slack_of_due_ticks_in_microseconds() {
         let d = temp_dir("read-slack");
         let p = d.join("ticks.csv");
         std::fs::write(
             &p,
-            "tick,wake_lateness_ns,overrun_ns,deadline,deadline_slack_ns,cmd_seq,saturated\n\
-             0,0,0,1,5000,1,0\n1,0,0,0,0,1,0\n2,0,0,2,-1500,1,0\n",
+            format!("{TICKS_HEADER}\n0,0,0,1,5000,1,0\n1,0,0,0,0,1,0\n2,0,0,2,-1500,1,0\n"),
         )
         .unwrap();
         assert_eq!(read_slack(&p).unwrap(), vec![5.0, -1.5]);
 
-        std::fs::write(&p, "tick,deadline,deadline_slack_ns\n0,1,1e3\n1,1,\n").unwrap();
+        std::fs::write(
+            &p,
+            format!("{TICKS_HEADER}\n0,0,0,1,1000,1,0\n1,0,0,1,,1,0\n"),
+        )
+        .unwrap();
         let e = read_slack(&p).unwrap_err();
         assert!(
             matches!(&e, PlotError::Parse { path, line: 3, .. } if path == &p),
             "{e:?}"
         );
         assert!(e.to_string().contains("ticks.csv"));
-        std::fs::write(&p, "tick,deadline\n0,1\n").unwrap();
+        std::fs::write(&p, "tick,wake_lateness_ns,overrun_ns,deadline\n0,0,0,1\n").unwrap();
         assert!(matches!(
             read_slack(&p),
             Err(PlotError::MissingColumn {
@@ -480,7 +348,7 @@ mod tests {
         let p = d.join("reference.json");
         std::fs::write(
             &p,
-            r#"{"target":{"h_m":144000,"lon_deg":2.4,"lat_deg":2.04,"V_mps":6733,
+            r#"{"schema":1,"target":{"h_m":144000,"lon_deg":2.4,"lat_deg":2.04,"V_mps":6733,
                 "gamma_deg":3.4,"chi_deg":-0.1,"m_kg":10800},
                "tf_s":46.0,
                "nodes":[{"t_s":1.0,"alpha_deg":-40,"beta_deg":-1}],

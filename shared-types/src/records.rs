@@ -1,0 +1,520 @@
+//! The typed records of a run folder's files, one type per file, used by the process that
+//! writes the file and by every reader (the launcher's tables, comparisons and plots), so a
+//! renamed or retyped field is a compile error on one side or a read error naming the file
+//! and the field on the other, never a silent 0.
+//!
+//! | file | record | writer |
+//! | --- | --- | --- |
+//! | `plant.json` | [`PlantRecord`] | the plant (from its `PlantSummary`) |
+//! | `guidance.json` | [`GuidanceRecord`] | the guidance (from its `GuidanceTotals`) |
+//! | `reference.json` | [`ReferenceRecord`] | the guidance (`guidance::report::reference_json`) |
+//! | `cosim.json` | [`CosimRecord`] | the launcher |
+//! | `trajectory.csv` | [`TrajectoryRow`], header [`TRAJECTORY_HEADER`] | the plant |
+//! | `ticks.csv` | [`TickRow`], header [`TICKS_HEADER`] | the plant |
+//! | `commands.csv` | [`CommandRow`], header [`COMMANDS_HEADER`] | the guidance |
+//!
+//! `summary.json` is the monitor's `monitor::summary::Summary` (the monitor library is pure,
+//! so its readers depend on it directly). Every JSON record carries `schema`, its version: a
+//! change that renames, removes or retypes a field raises it. The CSV writers keep their own
+//! allocation-free rows (the plant writes in its tick loop); the headers here are the one
+//! definition both sides use, and the tests check that a written row parses back.
+//!
+//! Pure: serde only (the CSV rows are read with the `csv` crate by the launcher).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::state::StateDeg;
+
+/// Why a run-folder record could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The file could not be read.
+    #[error("cannot read {}: {source}", file.display())]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file is not the record: serde's message names the missing or mistyped field, with
+    /// its line and column.
+    #[error("{}: {message}", file.display())]
+    Json {
+        /// The file.
+        file: PathBuf,
+        /// serde_json's message (field, line, column).
+        message: String,
+    },
+}
+
+impl RecordError {
+    /// Whether the file does not exist (a flight that stopped before writing it).
+    pub fn is_not_found(&self) -> bool {
+        matches!(self, RecordError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+    }
+}
+
+/// Reads a JSON record from `path`; the error names the file and, for a bad record, the field.
+pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, RecordError> {
+    let text = std::fs::read_to_string(path).map_err(|source| RecordError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    from_json(path, &text)
+}
+
+/// Parses a JSON record read from `path` (named in the error).
+pub fn from_json<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, RecordError> {
+    serde_json::from_str(text).map_err(|e| RecordError::Json {
+        file: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// `plant.json`: what the plant reports at the end of its flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantRecord {
+    /// Schema version ([`PlantRecord::SCHEMA`]).
+    pub schema: u32,
+    /// Ticks flown.
+    pub ticks: u64,
+    /// Deadline misses counted by the plant (the authority on misses).
+    pub deadline_misses: u64,
+    /// Messages rejected.
+    pub rejected_messages: u64,
+    /// Ticks with a saturated actuator.
+    pub saturated_ticks: u64,
+    /// Engine cut-off time, s.
+    pub cutoff_s: f64,
+    /// Final state.
+    pub final_state: StateDeg,
+    /// Whether the flight reached cut-off.
+    pub complete: bool,
+    /// Why the flight stopped before cut-off; `None` when complete.
+    pub stop_reason: Option<String>,
+    /// Real-time options the OS refused.
+    pub refused_options: Vec<String>,
+    /// Lockstep only: due ticks flown on the previous profile because no live guidance was
+    /// left.
+    pub guidance_gone_ticks: u64,
+    /// Lockstep only: the first tick at which the plant found the guidance gone.
+    pub guidance_gone_at_tick: Option<u64>,
+    /// Lockstep only: times a guidance node came back after the plant had found it gone.
+    pub guidance_rejoined: u64,
+}
+
+impl PlantRecord {
+    /// Schema version of `plant.json`.
+    pub const SCHEMA: u32 = 1;
+
+    /// Reads `plant.json`.
+    pub fn read(path: &Path) -> Result<PlantRecord, RecordError> {
+        read_json(path)
+    }
+}
+
+/// `guidance.json`: what the guidance saw in one run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GuidanceRecord {
+    /// Schema version ([`GuidanceRecord::SCHEMA`]).
+    pub schema: u32,
+    /// Whether this guidance saw the flight to its last state.
+    pub complete: bool,
+    /// Why it stopped before the last state.
+    pub stop_reason: Option<String>,
+    /// The tick of the first state this guidance received.
+    pub first_state_tick: Option<u64>,
+    /// The tick its first command answered.
+    pub first_answered_tick: Option<u64>,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Corrections accepted.
+    pub corrections: u64,
+    /// Cycles that fell back.
+    pub fallbacks: u64,
+    /// States rejected.
+    pub rejected: u64,
+}
+
+impl GuidanceRecord {
+    /// Schema version of `guidance.json`.
+    pub const SCHEMA: u32 = 1;
+
+    /// Reads `guidance.json`.
+    pub fn read(path: &Path) -> Result<GuidanceRecord, RecordError> {
+        read_json(path)
+    }
+}
+
+/// `reference.json`'s target (the reference's end state) in report units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct ReferenceTarget {
+    /// Altitude, m.
+    pub h_m: f64,
+    /// Longitude, deg.
+    pub lon_deg: f64,
+    /// Latitude, deg.
+    pub lat_deg: f64,
+    /// Speed, m/s.
+    pub V_mps: f64,
+    /// Flight-path angle, deg.
+    pub gamma_deg: f64,
+    /// Heading, deg.
+    pub chi_deg: f64,
+    /// Planned cut-off mass, kg.
+    pub m_kg: f64,
+}
+
+/// A node of a control profile.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceNode {
+    /// Node time, s.
+    pub t_s: f64,
+    /// Alpha, deg.
+    pub alpha_deg: f64,
+    /// Beta, deg.
+    pub beta_deg: f64,
+}
+
+/// One convergence row: signed errors `achieved - target` after a correction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct ConvergenceRow {
+    /// Correction index (0 = the initial guess).
+    pub correction: usize,
+    /// Altitude error, m.
+    pub dh_m: f64,
+    /// Longitude error, deg.
+    pub dlon_deg: f64,
+    /// Latitude error, deg.
+    pub dlat_deg: f64,
+    /// Speed error, m/s.
+    pub dV_mps: f64,
+    /// Flight-path angle error, deg.
+    pub dgamma_deg: f64,
+    /// Heading error, deg.
+    pub dchi_deg: f64,
+    /// Cut-off of the profile, s.
+    pub tf_s: f64,
+}
+
+/// One sample of an iterate's predicted trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceSample {
+    /// Time, s.
+    pub t_s: f64,
+    /// Altitude, m.
+    pub h_m: f64,
+    /// Alpha, deg.
+    pub alpha_deg: f64,
+    /// Beta, deg.
+    pub beta_deg: f64,
+}
+
+/// A profile of the reference generator's iteration (the guess, then each correction).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Iterate {
+    /// Correction index (0 = the initial guess).
+    pub correction: usize,
+    /// Cut-off, s.
+    pub tf_s: f64,
+    /// Node values.
+    pub nodes: Vec<ReferenceNode>,
+    /// The trajectory it flies from the initial state (nominal thrust), every 0.5 s; empty
+    /// when it could not be flown.
+    #[serde(default)]
+    pub samples: Vec<ReferenceSample>,
+}
+
+/// `reference.json`: the nominal reference, its convergence and its iterates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceRecord {
+    /// Schema version ([`ReferenceRecord::SCHEMA`]).
+    pub schema: u32,
+    /// The nominal target (the reference's end state).
+    pub target: ReferenceTarget,
+    /// Reference cut-off, s.
+    pub tf_s: f64,
+    /// The reference profile's nodes.
+    pub nodes: Vec<ReferenceNode>,
+    /// Convergence from the initial guess (paper Table 8 form).
+    pub convergence: Vec<ConvergenceRow>,
+    /// The profiles of the iteration (paper Figs. 9-10); the plots only, so optional.
+    #[serde(default)]
+    pub iterates: Vec<Iterate>,
+    /// Why the reference is computed, not taken from the paper (for people; optional).
+    #[serde(default)]
+    pub note: String,
+}
+
+impl ReferenceRecord {
+    /// Schema version of `reference.json`.
+    pub const SCHEMA: u32 = 1;
+
+    /// Reads `reference.json`.
+    pub fn read(path: &Path) -> Result<ReferenceRecord, RecordError> {
+        read_json(path)
+    }
+}
+
+/// How one process of a `cosim run` ended (`cosim.json` `processes`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcessEnding {
+    // Fields in alphabetical order: the file was first written from a sorted JSON map.
+    /// How its earlier instances died (a restarted process).
+    pub earlier_deaths: Vec<String>,
+    /// How its last instance ended, in words.
+    pub ended: String,
+    /// `plant`, `guidance` or `monitor`.
+    pub name: String,
+}
+
+/// `cosim.json`: the launcher's record of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CosimRecord {
+    // Fields in alphabetical order: the file was first written from a sorted JSON map.
+    /// `cosim run`'s exit status.
+    pub exit_status: u8,
+    /// What the exit status means.
+    pub meaning: String,
+    /// How each process ended.
+    pub processes: Vec<ProcessEnding>,
+    /// Restarts of each restartable process (guidance, monitor).
+    pub restarts: BTreeMap<String, u32>,
+    /// Schema version ([`CosimRecord::SCHEMA`]).
+    pub schema: u32,
+}
+
+impl CosimRecord {
+    /// Schema version of `cosim.json`.
+    pub const SCHEMA: u32 = 1;
+
+    /// Reads `cosim.json`.
+    pub fn read(path: &Path) -> Result<CosimRecord, RecordError> {
+        read_json(path)
+    }
+}
+
+/// Header of `trajectory.csv` (deterministic columns only: two lockstep runs give identical
+/// files); the columns of [`TrajectoryRow`].
+pub const TRAJECTORY_HEADER: &str = "tick,t_s,h_m,lon_deg,lat_deg,v_mps,gamma_deg,chi_deg,m_kg,alpha_deg,beta_deg,cmd_seq,cmd_answers_tick,last";
+
+/// Header of `ticks.csv` (wall-clock timing of each tick; not deterministic); the columns of
+/// [`TickRow`].
+pub const TICKS_HEADER: &str =
+    "tick,wake_lateness_ns,overrun_ns,deadline,deadline_slack_ns,cmd_seq,saturated";
+
+/// Header of `commands.csv`; the columns of [`CommandRow`].
+pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds,nodes_at_bounds,qp_active_rows,secondary_pins";
+
+/// A row of `trajectory.csv`: one state sample the plant published.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryRow {
+    /// Plant tick.
+    pub tick: u64,
+    /// Time, s.
+    pub t_s: f64,
+    /// Altitude, m.
+    pub h_m: f64,
+    /// Longitude, deg.
+    pub lon_deg: f64,
+    /// Latitude, deg.
+    pub lat_deg: f64,
+    /// Speed, m/s.
+    pub v_mps: f64,
+    /// Flight-path angle, deg.
+    pub gamma_deg: f64,
+    /// Heading, deg.
+    pub chi_deg: f64,
+    /// Mass, kg.
+    pub m_kg: f64,
+    /// Applied pitch control angle alpha, deg.
+    pub alpha_deg: f64,
+    /// Applied yaw control angle beta, deg.
+    pub beta_deg: f64,
+    /// Sequence number of the command applied.
+    pub cmd_seq: u64,
+    /// The tick that command answers (0 before the first).
+    pub cmd_answers_tick: u64,
+    /// 1 on the final sample.
+    pub last: u8,
+}
+
+/// A row of `ticks.csv`: the timing of one plant tick.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TickRow {
+    /// Plant tick.
+    pub tick: u64,
+    /// How late the plant woke for the tick, ns.
+    pub wake_lateness_ns: i64,
+    /// How far the tick's work ran past its period, ns.
+    pub overrun_ns: i64,
+    /// 0: no deadline due; 1: met; 2: missed.
+    pub deadline: u8,
+    /// Slack of the due command, ns (negative: late).
+    pub deadline_slack_ns: i64,
+    /// Sequence number of the command applied.
+    pub cmd_seq: u64,
+    /// 1 when an actuator was saturated.
+    pub saturated: u8,
+}
+
+/// A row of `commands.csv`: one guidance cycle. The last four columns came later; a file
+/// without them reads as `None`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct CommandRow {
+    /// Command sequence number.
+    pub seq: u64,
+    /// The plant tick it answers.
+    pub answers_tick: u64,
+    /// Time of the state it answers, s.
+    pub t_s: f64,
+    /// Cycle status (messages' `CycleReport::status`).
+    pub status: u8,
+    /// Fallback reason code.
+    pub fallback_reason: u8,
+    /// Corrections accepted in the cycle.
+    pub corrections: u32,
+    /// Predicted cut-off, s.
+    pub tf_s: f64,
+    /// Thrust factor estimate.
+    pub kt_est: f64,
+    /// Predicted altitude miss, m.
+    pub miss_h_m: f64,
+    /// Predicted longitude miss, deg.
+    pub miss_lon_deg: f64,
+    /// Predicted latitude miss, deg.
+    pub miss_lat_deg: f64,
+    /// Predicted speed miss, m/s.
+    pub miss_V_mps: f64,
+    /// Predicted flight-path angle miss, deg.
+    pub miss_gamma_deg: f64,
+    /// Predicted heading miss, deg.
+    pub miss_chi_deg: f64,
+    /// Altitude miss after the correction, m.
+    pub after_h_m: f64,
+    /// Longitude miss after the correction, deg.
+    pub after_lon_deg: f64,
+    /// Speed miss after the correction, m/s.
+    pub after_V_mps: f64,
+    /// Prediction time, ns.
+    pub predict_ns: u64,
+    /// Linearisation time, ns.
+    pub linearize_ns: u64,
+    /// Solve time, ns.
+    pub solve_ns: u64,
+    /// QP iterations.
+    pub qp_iterations: u32,
+    /// Largest commanded node angle |alpha| or |beta|, deg.
+    pub max_node_deg: f64,
+    /// Node values beyond the bounds.
+    #[serde(default)]
+    pub nodes_beyond_bounds: Option<u64>,
+    /// Node values on a bound.
+    #[serde(default)]
+    pub nodes_at_bounds: Option<u64>,
+    /// Active QP rows.
+    #[serde(default)]
+    pub qp_active_rows: Option<u32>,
+    /// Command values the secondary step pinned at a bound.
+    #[serde(default)]
+    pub secondary_pins: Option<u32>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plant() -> PlantRecord {
+        PlantRecord {
+            schema: PlantRecord::SCHEMA,
+            ticks: 4600,
+            deadline_misses: 0,
+            rejected_messages: 0,
+            saturated_ticks: 12,
+            cutoff_s: 46.0,
+            final_state: StateDeg {
+                h_m: 144_000.0,
+                lon_deg: 2.4,
+                lat_deg: 2.04,
+                v_mps: 6733.0,
+                gamma_deg: 3.4,
+                chi_deg: -0.1,
+                m_kg: 10_800.0,
+            },
+            complete: true,
+            stop_reason: None,
+            refused_options: vec![],
+            guidance_gone_ticks: 0,
+            guidance_gone_at_tick: None,
+            guidance_rejoined: 0,
+        }
+    }
+
+    #[test]
+    fn records_round_trip() {
+        let p = plant();
+        let text = serde_json::to_string_pretty(&p).unwrap();
+        assert!(text.contains("\"schema\": 1"), "{text}");
+        assert_eq!(
+            from_json::<PlantRecord>(Path::new("plant.json"), &text).unwrap(),
+            p
+        );
+        let c = CosimRecord {
+            exit_status: 4,
+            meaning: "m".into(),
+            processes: vec![ProcessEnding {
+                earlier_deaths: vec!["killed".into()],
+                ended: "exit 0".into(),
+                name: "guidance".into(),
+            }],
+            restarts: BTreeMap::from([("guidance".to_string(), 1)]),
+            schema: CosimRecord::SCHEMA,
+        };
+        let text = serde_json::to_string(&c).unwrap();
+        assert_eq!(
+            from_json::<CosimRecord>(Path::new("cosim.json"), &text).unwrap(),
+            c
+        );
+    }
+
+    #[test]
+    fn a_missing_or_mistyped_field_names_the_file_and_the_field() {
+        let mut v = serde_json::to_value(plant()).unwrap();
+        v.as_object_mut().unwrap().remove("deadline_misses");
+        let e = from_json::<PlantRecord>(Path::new("run/plant.json"), &v.to_string()).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("run/plant.json: "), "{msg}");
+        assert!(msg.contains("missing field `deadline_misses`"), "{msg}");
+
+        let mut v = serde_json::to_value(plant()).unwrap();
+        v["ticks"] = serde_json::json!("many");
+        let e = from_json::<PlantRecord>(Path::new("plant.json"), &v.to_string()).unwrap_err();
+        assert!(matches!(&e, RecordError::Json { file, .. } if file == Path::new("plant.json")));
+        assert!(
+            e.to_string().contains("invalid type: string \"many\""),
+            "{e}"
+        );
+
+        let e = GuidanceRecord::read(Path::new("/nonexistent/guidance.json")).unwrap_err();
+        assert!(e.is_not_found(), "{e:?}");
+        assert!(e.to_string().contains("/nonexistent/guidance.json"), "{e}");
+    }
+
+    #[test]
+    fn a_record_without_its_schema_is_refused() {
+        let e = from_json::<GuidanceRecord>(
+            Path::new("guidance.json"),
+            r#"{"complete":true,"stop_reason":null,"first_state_tick":0,"first_answered_tick":0,
+                "cycles":1,"corrections":0,"fallbacks":0,"rejected":0}"#,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("missing field `schema`"), "{e}");
+    }
+}
