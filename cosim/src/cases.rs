@@ -726,6 +726,63 @@ mod tests {
     use shared_types::scenario::PerturbationConfig;
 
     #[test]
+    fn commands_csv_rows_read_with_the_writers_header() {
+        let dir = std::env::temp_dir().join(format!("cosim-cmd-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("commands.csv");
+        // The row as the guidance writes it (`{}` of each field, COMMANDS_HEADER's order).
+        let row = "3,20,0.2,1,0,2,45.9,1.01,-12.5,0.001,-0.002,3.5,0.1,-0.01,0.5,0.0001,0.2,\
+                   81000,420000,150000,7,31.5,2,1,4,0";
+        std::fs::write(
+            &p,
+            format!("{}\n{row}\n{row}\n", shared_types::records::COMMANDS_HEADER),
+        )
+        .unwrap();
+        let (header, rows) = read_rows::<CommandRow>(&p).unwrap();
+        assert_eq!(header.len(), 26);
+        assert_eq!(rows.len(), 2);
+        assert_eq!(
+            (rows[0].seq, rows[0].answers_tick, rows[0].status),
+            (3, 20, 1)
+        );
+        assert_eq!(rows[0].max_node_deg, 31.5);
+        assert_eq!(rows[0].nodes_beyond_bounds, Some(2));
+        let st = command_stats(&p, &Scenario::default()).unwrap();
+        assert_eq!(
+            (st.cycles, st.nodes_beyond_bounds, st.cycles_at_bounds),
+            (2, Some(4), Some(2))
+        );
+        assert_eq!(st.cycles_pinned, Some(0));
+
+        // An older file without the last four columns: `None`, not 0.
+        let old: Vec<&str> = shared_types::records::COMMANDS_HEADER
+            .split(',')
+            .take(22)
+            .collect();
+        let old_row: Vec<&str> = row.split(',').take(22).collect();
+        std::fs::write(&p, format!("{}\n{}\n", old.join(","), old_row.join(","))).unwrap();
+        let st = command_stats(&p, &Scenario::default()).unwrap();
+        assert_eq!(
+            (st.cycles, st.nodes_beyond_bounds, st.cycles_pinned),
+            (1, None, None)
+        );
+
+        // A bad cell is an error naming the file and the line, not a silent 0.
+        std::fs::write(
+            &p,
+            format!(
+                "{}\n{}\n",
+                shared_types::records::COMMANDS_HEADER,
+                row.replace("31.5", "x")
+            ),
+        )
+        .unwrap();
+        let e = command_stats(&p, &Scenario::default()).unwrap_err();
+        assert!(e.contains("commands.csv") && e.contains("line: 2"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn sig_keeps_four_digits_and_the_sign() {
         assert_eq!(sig(871.234), "+871.2");
         assert_eq!(sig(-0.60431), "-0.6043");
