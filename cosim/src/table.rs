@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
+use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
 use crate::args::{TableCmd, jobs_or_cores};
@@ -609,12 +610,9 @@ struct Table8 {
 /// Table 8 from the flights' `reference.json` (every run computes the reference from a zero
 /// guess; they must all agree).
 fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
-    let with: Vec<(&Flown, &Value)> = flown
+    let with: Vec<(&Flown, &Vec<ConvergenceRow>)> = flown
         .iter()
-        .filter_map(|f| {
-            let c = f.data.as_ref().ok()?.convergence.as_ref()?;
-            c.is_array().then_some((f, c))
-        })
+        .filter_map(|f| Some((f, f.data.as_ref().ok()?.convergence.as_ref()?)))
         .collect();
     let mut s = String::new();
     let Some(&(_, first)) = with.first() else {
@@ -632,10 +630,8 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
         .filter(|(_, c)| *c != first)
         .map(|(f, _)| f.id())
         .collect();
-    let rows = first.as_array().cloned().unwrap_or_default();
-    let ours_within = rows
-        .iter()
-        .position(|r| r["dh_m"].as_f64().is_some_and(|h| h.abs() < 1.0));
+    let rows = first.clone();
+    let ours_within = rows.iter().position(|r| r.dh_m.abs() < 1.0);
     let paper_within = paper.table8_zero_initial_guess.iter().position(|r| {
         r.dh_m
             .as_ref()
@@ -681,7 +677,7 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
 
 /// Table 8's column heads and rows: the paper's and ours interleaved for the first rows, then
 /// our last correction.
-fn convergence_rows(s: &mut String, rows: &[Value], paper: &PaperTables) {
+fn convergence_rows(s: &mut String, rows: &[ConvergenceRow], paper: &PaperTables) {
     let _ = write!(s, "  {:<26}", "row");
     for c in [
         "dh m",
@@ -722,29 +718,24 @@ fn convergence_rows(s: &mut String, rows: &[Value], paper: &PaperTables) {
 }
 
 /// Our convergence row `k` (0: the initial guess) of Table 8.
-fn ours_convergence_line(s: &mut String, k: usize, r: &Value, last: bool) {
-    let num = |k: &str| r[k].as_f64();
+fn ours_convergence_line(s: &mut String, k: usize, r: &ConvergenceRow, last: bool) {
     let name = match k {
         0 => "ours initial guess".to_string(),
         _ if last => format!("ours correction {k} (last)"),
         _ => format!("ours correction {k}"),
     };
     let _ = write!(s, "  {name:<26}");
-    for key in [
-        "dh_m",
-        "dlon_deg",
-        "dlat_deg",
-        "dV_mps",
-        "dgamma_deg",
-        "dchi_deg",
+    for v in [
+        r.dh_m,
+        r.dlon_deg,
+        r.dlat_deg,
+        r.dV_mps,
+        r.dgamma_deg,
+        r.dchi_deg,
     ] {
-        let _ = write!(s, " {:>12}", sig_or_dash(num(key)));
+        let _ = write!(s, " {:>12}", sig_or_dash(Some(v)));
     }
-    let _ = writeln!(
-        s,
-        " {:>12}",
-        num("tf_s").map_or("—".into(), |t| format!("{t:.4}"))
-    );
+    let _ = writeln!(s, " {:>12}", format!("{:.4}", r.tf_s));
 }
 
 fn errors_json(d: &FlightData) -> Value {

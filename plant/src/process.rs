@@ -264,7 +264,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     // says how far the flight got.
     let flushed = l.traj.flush().and(l.ticks_csv.flush());
     let summary = l.summary(&flown, refused);
-    let written = serde_json::to_string_pretty(&summary)
+    let written = serde_json::to_string_pretty(&summary.record())
         .context("plant: serialising plant.json")
         .and_then(|text| {
             write_atomic(&r.out.join("plant.json"), &text).context("plant: writing plant.json")
