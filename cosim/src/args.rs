@@ -113,7 +113,7 @@ pub struct RunCmd {
     pub scenario: Option<PathBuf>,
     /// Guidance mode: linear, qp or unguided. Default: the scenario's guidance.mode (linear
     /// for the built-in scenario).
-    #[arg(long, value_name = "MODE", value_parser = parse_mode)]
+    #[arg(long, value_name = "MODE", value_parser = GuidanceMode::parse_flag)]
     pub mode: Option<GuidanceMode>,
     /// Clock: lockstep (deterministic, as fast as possible) or realtime.
     #[arg(long, value_name = "CLOCK", value_parser = parse_clock_flag)]
@@ -452,15 +452,6 @@ fn real_in(s: &str, ok: impl Fn(f64) -> bool, allowed: &str) -> Result<f64, Stri
         Ok(v)
     } else {
         Err(format!("{v} is out of range: allowed {allowed}"))
-    }
-}
-
-fn parse_mode(s: &str) -> Result<GuidanceMode, String> {
-    match s {
-        "linear" => Ok(GuidanceMode::Linear),
-        "qp" => Ok(GuidanceMode::Qp),
-        "unguided" => Ok(GuidanceMode::Unguided),
-        _ => Err("allowed linear, qp or unguided".to_string()),
     }
 }
 

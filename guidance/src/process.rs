@@ -5,7 +5,9 @@ use std::io::Write;
 use anyhow::{Context, bail};
 use shared_types::cli::Resolved;
 use shared_types::clock::now_ns;
-use shared_types::messages::{CycleReport, GuidanceCommand, GuidanceMode, StateSample};
+use shared_types::messages::{
+    CycleReport, CycleStatus, GuidanceCommand, GuidanceMode, StateSample,
+};
 use shared_types::service::{
     COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
     Subscriber, liveness_of, make_node, open_listener, open_notifier, publish, publisher_for,
@@ -328,7 +330,7 @@ impl GuidanceLoop<'_> {
         t.first_answered_tick.get_or_insert(state.tick);
         t.cycles += 1;
         t.corrections += u64::from(rep.corrections);
-        t.fallbacks += u64::from(rep.status == 2);
+        t.fallbacks += u64::from(rep.status == CycleStatus::Fallback.as_u8());
         if let Some(csv) = self.csv.as_mut() {
             command_row(csv, &cmd, &rep, state, self.bounds)?;
             // One write per cycle, after the command went out: a killed guidance loses no

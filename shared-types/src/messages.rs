@@ -190,6 +190,14 @@ u8_enum_conversions!(
     [Unguided = "unguided", Linear = "linear", Qp = "qp"]
 );
 
+impl GuidanceMode {
+    /// Parses a `--mode` flag's value (one parser for every command line).
+    pub fn parse_flag(s: &str) -> Result<GuidanceMode, String> {
+        s.parse()
+            .map_err(|_| "allowed linear, qp or unguided".to_string())
+    }
+}
+
 /// Outcome of one guidance cycle (`GuidanceCommand::status`, `CycleReport::status`).
 #[repr(u8)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

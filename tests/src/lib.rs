@@ -8,7 +8,7 @@ pub mod scratch;
 
 use guidance::driver::{GuidanceDriver, Mission};
 use plant::tick::{PlantTick, TickTime};
-use shared_types::messages::GuidanceMode;
+use shared_types::messages::{CycleStatus, GuidanceMode};
 use shared_types::scenario::{ClockMode, Scenario};
 use shared_types::state::{State, TerminalErrors};
 
@@ -54,7 +54,7 @@ pub fn fly_without_ipc(
             let sample = &plant.sample;
             let (cmd, rep) = driver.on_state(sample)?;
             corrections += u64::from(rep.corrections);
-            fallbacks += u64::from(rep.status == 2);
+            fallbacks += u64::from(rep.status == CycleStatus::Fallback.as_u8());
             qp_active_cycles += u64::from(rep.qp_active_rows > 0);
             pinned_cycles += u64::from(rep.secondary_pins > 0);
             let mut cycle_max = 0.0_f64;

@@ -30,7 +30,7 @@ struct Args {
     #[command(flatten)]
     run: Option<RunArgs>,
     /// Guidance mode: linear, qp or unguided (default: the scenario's guidance.mode).
-    #[arg(long, value_parser = parse_mode)]
+    #[arg(long, value_parser = GuidanceMode::parse_flag)]
     mode: Option<GuidanceMode>,
     /// Waiting for states: busy (spin) or event (iceoryx2 event wake-up).
     #[arg(long, default_value = "event")]
@@ -49,15 +49,6 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-}
-
-fn parse_mode(s: &str) -> Result<GuidanceMode, String> {
-    match s {
-        "linear" => Ok(GuidanceMode::Linear),
-        "qp" => Ok(GuidanceMode::Qp),
-        "unguided" => Ok(GuidanceMode::Unguided),
-        _ => Err(format!("expected linear, qp or unguided, got {s:?}")),
-    }
 }
 
 fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
