@@ -84,7 +84,5 @@ pub fn write(dir: &Path, sup: &Supervisor, code: u8) {
 /// Pretty JSON to `path` atomically (temporary file, then rename).
 fn write_json(path: &Path, v: &Value) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(v).map_err(std::io::Error::other)?;
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text + "\n")?;
-    std::fs::rename(&tmp, path)
+    shared_types::records::write_atomic(path, &(text + "\n"))
 }

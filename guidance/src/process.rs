@@ -8,6 +8,7 @@ use shared_types::clock::now_ns;
 use shared_types::messages::{
     CycleReport, CycleStatus, GuidanceCommand, GuidanceMode, StateSample,
 };
+use shared_types::records::write_atomic;
 use shared_types::service::{
     COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
     Subscriber, liveness_of, make_node, open_listener, open_notifier, publish, publisher_for,
@@ -407,13 +408,6 @@ fn command_row(
     "no reference for this scenario: {0}; it is set by vehicle.thrust_n, vehicle.isp_s, vehicle.burnout_mass_kg, initial.*, target.reference_conditions and target.reference_state.* (or target.target.*): is the target reachable by this vehicle?"
 )]
 pub struct NoReference(pub String);
-
-/// Writes `contents` to `path` atomically (a temporary file in the same folder, renamed).
-fn write_atomic(path: &std::path::Path, contents: &str) -> std::io::Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, contents)?;
-    std::fs::rename(&tmp, path)
-}
 
 /// Opens `commands.csv`: created with its header when the flight starts with this guidance
 /// (`first_tick == 0`); appended to when it joins a flight under way (a restarted guidance),

@@ -368,6 +368,36 @@ impl Subscribers {
     }
 }
 
+/// Sleeps `poll` in iceoryx2's node wait; whether SIGINT/SIGTERM was asked. A signal that
+/// only interrupted the sleep is reported by the next wait (iceoryx2 keeps the last signal
+/// until it is asked for it).
+fn termination_requested(node: &Node<ipc::Service>, poll: Duration) -> bool {
+    matches!(node.wait(poll), Err(NodeWaitFailure::TerminationRequest))
+}
+
+/// The readiness file, present while the subscriptions are open: written once they are,
+/// removed when the loop ends (on drop, whatever ends it).
+struct ReadyFile(Option<std::path::PathBuf>);
+
+impl ReadyFile {
+    /// Writes the file (best effort: without it the launcher starts the flight after a
+    /// timeout).
+    fn announce(path: Option<&std::path::Path>) -> ReadyFile {
+        if let Some(f) = path {
+            let _ = std::fs::write(f, b"");
+        }
+        ReadyFile(path.map(std::path::Path::to_path_buf))
+    }
+}
+
+impl Drop for ReadyFile {
+    fn drop(&mut self) {
+        if let Some(f) = &self.0 {
+            let _ = std::fs::remove_file(f);
+        }
+    }
+}
+
 /// The live status line on stderr (`\r` redraws), at most once per status period.
 struct StatusLine {
     next: Instant,
@@ -449,15 +479,9 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
     let node = make_node(&cfg.run, NODE_NAME)?;
     // The first wait installs iceoryx2's signal handler: from here on SIGINT/SIGTERM are
     // recorded and reported by `node.wait()` instead of killing the process.
-    let early_signal = matches!(
-        node.wait(Duration::ZERO),
-        Err(NodeWaitFailure::TerminationRequest)
-    );
+    let early_signal = termination_requested(&node, Duration::ZERO);
     let subs = Subscribers::open(&node)?;
-    if let Some(f) = &cfg.ready_file {
-        // Best effort: without it the launcher starts the flight after a timeout.
-        let _ = std::fs::write(f, b"");
-    }
+    let _ready = ReadyFile::announce(cfg.ready_file.as_deref());
     let config = run_config(&cfg.run);
     let mut rec = Recorder::new(cfg.run.hash());
     let started = SystemTime::now();
@@ -520,28 +544,19 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
             }
         }
         status.update(cfg, &rec, now);
-        match node.wait(cfg.poll) {
-            Ok(()) => {}
-            Err(NodeWaitFailure::TerminationRequest) => {
-                let (_, errors) = subs.drain(&mut rec, &mut newest);
-                receive_errors += errors;
-                // A signal after the end of the flight (e.g. a launcher cleaning up during
-                // the final drain) does not make the recording incomplete.
-                break if rec.flight_complete() {
-                    Stop::Complete
-                } else {
-                    Stop::Signal
-                };
-            }
-            // A signal interrupted the sleep; if it was SIGINT/SIGTERM the next wait reports
-            // it (iceoryx2 keeps the last signal until it is asked for it).
-            Err(NodeWaitFailure::Interrupt) => {}
+        if termination_requested(&node, cfg.poll) {
+            let (_, errors) = subs.drain(&mut rec, &mut newest);
+            receive_errors += errors;
+            // A signal after the end of the flight (e.g. a launcher cleaning up during the
+            // final drain) does not make the recording incomplete.
+            break if rec.flight_complete() {
+                Stop::Complete
+            } else {
+                Stop::Signal
+            };
         }
     };
     status.finish(&rec);
-    if let Some(f) = &cfg.ready_file {
-        let _ = std::fs::remove_file(f);
-    }
     Ok(Outcome {
         recorder: rec,
         stop,

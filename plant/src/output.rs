@@ -80,13 +80,6 @@ pub fn ticks_row(out: &mut CsvWriter, r: &TickReport) -> std::io::Result<()> {
     ))
 }
 
-/// Writes `contents` to `path` atomically (temp file in the same folder, then rename).
-pub fn write_atomic(path: &Path, contents: &str) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, contents)?;
-    std::fs::rename(&tmp, path)
-}
-
 impl crate::process::PlantSummary {
     /// `plant.json`: the record of this summary.
     pub fn record(&self) -> PlantRecord {

@@ -4,6 +4,7 @@ use anyhow::{Context, anyhow, bail};
 use shared_types::cli::Resolved;
 use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{GuidanceCommand, StateSample, TickReport};
+use shared_types::records::write_atomic;
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
     COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
@@ -16,9 +17,7 @@ use shared_types::wait::{
 };
 use std::time::Duration;
 
-use crate::output::{
-    CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, ticks_row, trajectory_row, write_atomic,
-};
+use crate::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, ticks_row, trajectory_row};
 use crate::rt;
 use crate::schedule::Schedule;
 use crate::tick::{PlantTick, TickTime};

@@ -58,6 +58,17 @@ impl RecordError {
     }
 }
 
+/// Writes `contents` to `path` atomically: a temporary file beside it (`<name>.tmp`), then a
+/// rename, so a reader never sees a half-written record (every JSON record of a run folder
+/// is written this way).
+pub fn write_atomic(path: &Path, contents: &str) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, contents)?;
+    std::fs::rename(&tmp, path)
+}
+
 /// Reads a JSON record from `path`; the error names the file and, for a bad record, the field.
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, RecordError> {
     let text = std::fs::read_to_string(path).map_err(|source| RecordError::Io {

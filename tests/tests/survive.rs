@@ -391,15 +391,7 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
         })
         .collect();
     for (c, f) in &mut flights {
-        let what = format!(
-            "{} to {}",
-            if c.sig == libc::SIGINT {
-                "SIGINT"
-            } else {
-                "SIGTERM"
-            },
-            c.victim
-        );
+        let what = format!("{} to {}", shared_types::stop::signal_name(c.sig), c.victim);
         let pids: Vec<(&str, u32)> = ["plant", "guidance", "monitor"]
             .into_iter()
             .map(|n| {
@@ -442,15 +434,7 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
     // A stopped peer leaves the plant flying to its cut-off: the files are checked once all
     // flights are over.
     for (c, f) in &mut flights {
-        let what = format!(
-            "{} to {}",
-            if c.sig == libc::SIGINT {
-                "SIGINT"
-            } else {
-                "SIGTERM"
-            },
-            c.victim
-        );
+        let what = format!("{} to {}", shared_types::stop::signal_name(c.sig), c.victim);
         let done = f.proc.wait(REALTIME_LIMIT);
         assert_eq!(
             done.status.code(),
