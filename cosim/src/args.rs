@@ -44,6 +44,11 @@ pub enum Command {
     /// Fly harsh cases in linear and qp mode side by side (actuator bounds, saturation,
     /// compute time), then a real-time schedulability sweep over nodes x guidance rate x mode.
     Compare(CompareCmd),
+    /// Campaign scripts: `campaign slurm` writes (and submits) a Slurm array job and its merge
+    /// job; `campaign k8s` prints the Kubernetes Indexed Job.
+    // TEMPORARY (h-c3): the campaign core's own `Campaign` variant replaces this one and
+    // takes `slurm` and `k8s` among its subcommands.
+    Campaign(crate::campaign_scripts::CampaignScriptsCmd),
 }
 
 /// Flags of `cosim table`.

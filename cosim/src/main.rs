@@ -11,11 +11,13 @@
 //! 0 when every flight flew (whatever its verdict), 1 when one failed (the outputs are still
 //! written), 2 for a bad flag or an unusable output folder (nothing is created), 130 after
 //! SIGINT/SIGTERM (the running flights are stopped and clean up after themselves).
+//! `cosim campaign slurm` and `k8s`: see `campaign_scripts`.
 //!
 //! The launcher talks to the processes only through their command lines, their exit codes
 //! and the run folder (design 2): it depends on none of the plant, guidance and monitor crates.
 
 mod args;
+mod campaign_scripts;
 mod cases;
 mod compare;
 mod launch;
@@ -69,6 +71,8 @@ fn main() -> ExitCode {
         Command::Reference(r) => reference(&r),
         Command::Table(t) => table::table(&t),
         Command::Compare(c) => compare::compare(&c),
+        // TEMPORARY (h-c3): see campaign_scripts::CampaignScriptsCmd.
+        Command::Campaign(c) => campaign_scripts::run(&c),
     }
 }
 

@@ -1,0 +1,232 @@
+//! `cosim campaign slurm` and `cosim campaign k8s`: a campaign's Slurm batch scripts (and
+//! their submission) and its Kubernetes manifests, from the pure writers of
+//! [`cosim::campaign::slurm`] and [`cosim::campaign::k8s`].
+//!
+//! Exit status of `cosim campaign slurm`: 0 when the scripts are written (and, with
+//! `--submit`, both jobs submitted); 2 for a bad flag, spec or output folder (nothing is
+//! written); 1 when sbatch is missing (nothing is written) or refuses a job (the scripts stay;
+//! an array job already submitted is named so that it can be cancelled). `cosim campaign
+//! k8s`: 0, or 2 for a bad flag or spec (nothing is printed).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+use clap::{Args, Subcommand};
+use cosim::campaign::k8s::{K8sCmd, K8sPlan, merge_manifest, shards_manifest};
+use cosim::campaign::slurm::{
+    ARRAY_SCRIPT, MERGE_SCRIPT, SUBMIT_SCRIPT, SlurmCmd, SlurmPlan, dependency_flag,
+    parse_job_id, write_scripts,
+};
+
+use crate::USAGE;
+
+/// TEMPORARY (h-c3), until the campaign core's `campaign` command is merged: its subcommand
+/// enum takes `Slurm(SlurmCmd)` and `K8s(K8sCmd)`, dispatched to [`slurm`] and [`k8s`], and
+/// this struct and enum go.
+#[derive(Args, Debug)]
+pub struct CampaignScriptsCmd {
+    /// Which scripts.
+    #[command(subcommand)]
+    pub what: CampaignScripts,
+}
+
+/// TEMPORARY (h-c3): see [`CampaignScriptsCmd`].
+#[derive(Subcommand, Debug)]
+pub enum CampaignScripts {
+    /// Write a Slurm array job (one task per shard) and a merge job depending on it into
+    /// DIR/slurm; --submit submits both.
+    Slurm(SlurmCmd),
+    /// Print the Kubernetes Indexed Job of the shards (or, with --merge, the merge Job).
+    K8s(K8sCmd),
+}
+
+/// TEMPORARY (h-c3): dispatches [`CampaignScriptsCmd`].
+pub fn run(cmd: &CampaignScriptsCmd) -> ExitCode {
+    match &cmd.what {
+        CampaignScripts::Slurm(c) => slurm(c),
+        CampaignScripts::K8s(c) => k8s(c),
+    }
+}
+
+/// The spec's number of flights.
+// TEMPORARY (h-c3): a stand-in reading `flights` (top level or `[campaign]`) until the
+// campaign core's spec parser is merged; then this is its `Spec::load(path)?.flights`.
+fn spec_flights(path: &Path) -> Result<(u64, String), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("SPEC: cannot read {}: {e}", path.display()))?;
+    let doc: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| format!("SPEC {}: {}", path.display(), e.message()))?;
+    let flights = doc
+        .get("flights")
+        .or_else(|| doc.get("campaign").and_then(|c| c.get("flights")))
+        .and_then(toml::Value::as_integer)
+        .and_then(|n| u64::try_from(n).ok())
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| {
+            format!(
+                "SPEC {}: flights: expected a positive integer",
+                path.display()
+            )
+        })?;
+    Ok((flights, text))
+}
+
+/// `cosim campaign slurm`.
+pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
+    let (plan, out) = match slurm_plan(cmd) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::from(USAGE);
+        }
+    };
+    let sbatch = if cmd.submit {
+        match on_path("sbatch") {
+            Some(p) => Some(p),
+            None => {
+                eprintln!(
+                    "cosim: --submit: sbatch is not on PATH (is this a Slurm login node?); nothing is written. Without --submit the scripts are written for a submission elsewhere (bash DIR/slurm/{SUBMIT_SCRIPT})"
+                );
+                return ExitCode::FAILURE;
+            }
+        }
+    } else {
+        None
+    };
+    if let Err(e) = crate::outdir::prepare(&out, cmd.overwrite) {
+        eprintln!("cosim: {e}");
+        return ExitCode::from(USAGE);
+    }
+    let dir = out.join("slurm");
+    // Slurm does not create the folder of a job's --output: a missing one fails the job
+    // without a log.
+    let made = ["logs", "shards"]
+        .iter()
+        .try_for_each(|d| std::fs::create_dir_all(out.join(d)))
+        .and_then(|()| write_scripts(&plan, &dir));
+    if let Err(e) = made {
+        eprintln!("cosim: --out: cannot write into {}: {e}", out.display());
+        return ExitCode::from(USAGE);
+    }
+    println!(
+        "wrote {} ({} array tasks) and {}",
+        dir.join(ARRAY_SCRIPT).display(),
+        plan.shards,
+        dir.join(MERGE_SCRIPT).display()
+    );
+    match sbatch {
+        Some(sbatch) => match submit(&sbatch, &dir) {
+            Ok((array, merge)) => {
+                println!(
+                    "submitted: array job {array} ({} tasks), merge job {merge} (after {array} succeeds); the result goes to {}",
+                    plan.shards,
+                    out.join("merged").display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("cosim: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        None => {
+            println!(
+                "submit them with: bash {}",
+                dir.join(SUBMIT_SCRIPT).display()
+            );
+            ExitCode::SUCCESS
+        }
+    }
+}
+
+/// The validated plan and the absolute campaign folder (nothing written).
+fn slurm_plan(cmd: &SlurmCmd) -> Result<(SlurmPlan, PathBuf), String> {
+    let (flights, _) = spec_flights(&cmd.spec)?;
+    let spec = std::fs::canonicalize(&cmd.spec)
+        .map_err(|e| format!("SPEC: {}: {e}", cmd.spec.display()))?;
+    // The nodes may see cosim elsewhere (--cosim-bin), so a given path is made absolute but
+    // not required to exist here.
+    let cosim = match &cmd.cosim_bin {
+        Some(p) => std::path::absolute(p).map_err(|e| format!("--cosim-bin: {e}"))?,
+        None => std::env::current_exe()
+            .map_err(|e| format!("cannot locate the cosim executable: {e}"))?,
+    };
+    let out = std::path::absolute(&cmd.out).map_err(|e| format!("--out: {e}"))?;
+    let plan = SlurmPlan::new(cmd, &cosim, &spec, &out, flights).map_err(|e| e.to_string())?;
+    Ok((plan, out))
+}
+
+/// Submits the array, then the merge depending on it; their job ids. The ids are also
+/// written to `dir/jobs` (for `squeue -j` and `scancel` later).
+fn submit(sbatch: &Path, dir: &Path) -> Result<(u64, u64), String> {
+    let array = sbatch_parsable(sbatch, &[], &dir.join(ARRAY_SCRIPT))?;
+    let merge = sbatch_parsable(sbatch, &[dependency_flag(array)], &dir.join(MERGE_SCRIPT))
+        .map_err(|e| {
+            format!("{e}; the array job {array} is submitted without its merge (scancel {array})")
+        })?;
+    let jobs = dir.join("jobs");
+    if let Err(e) = std::fs::write(&jobs, format!("array={array}\nmerge={merge}\n")) {
+        eprintln!("cosim: warning: cannot write {}: {e}", jobs.display());
+    }
+    Ok((array, merge))
+}
+
+/// `sbatch --parsable [extra] script`: the job id.
+fn sbatch_parsable(sbatch: &Path, extra: &[String], script: &Path) -> Result<u64, String> {
+    let out = Command::new(sbatch)
+        .arg("--parsable")
+        .args(extra)
+        .arg(script)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", sbatch.display()))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return Err(format!(
+            "sbatch refused {} ({}): {}",
+            script.display(),
+            crate::launch::describe_status(out.status),
+            shared_types::cli::one_line(err.trim())
+        ));
+    }
+    parse_job_id(&String::from_utf8_lossy(&out.stdout)).map_err(|e| e.to_string())
+}
+
+/// The first executable `name` in PATH.
+fn on_path(name: &str) -> Option<PathBuf> {
+    use std::os::unix::fs::PermissionsExt;
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| {
+            std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+        })
+}
+
+/// `cosim campaign k8s`: the manifest on stdout.
+pub fn k8s(cmd: &K8sCmd) -> ExitCode {
+    let plan = spec_flights(&cmd.spec)
+        .and_then(|(flights, text)| K8sPlan::new(cmd, text, flights).map_err(|e| e.to_string()));
+    let plan = match plan {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::from(USAGE);
+        }
+    };
+    let text = if cmd.merge {
+        merge_manifest(&plan)
+    } else {
+        shards_manifest(&plan)
+    };
+    let mut stdout = std::io::stdout().lock();
+    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("cosim: cannot write the manifest: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
