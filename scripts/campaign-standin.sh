@@ -4,7 +4,7 @@
 # tried on a real cluster before the core is merged. Delete it then.
 #
 #   campaign-standin.sh campaign SPEC --out DIR [--shard K/N] [--jobs J]
-#       flies the flights i = K, K+N, ... of SPEC (`flights = M`): flight i is a lockstep
+#       flies the flights i = K-1, K-1+N, ... of SPEC (`flights = M`; K from 1): flight i is a lockstep
 #       `cosim run` of the built-in scenario with kT = 0.80 + 0.01 i; DIR gets rows.csv
 #       (i, kT, sha256 of the flight's trajectory.csv) and shard.json
 #   campaign-standin.sh campaign merge DIR... --out OUT
@@ -46,7 +46,7 @@ fi
 
 spec=$1
 shift
-out='' k=0 n=1
+out='' k=1 n=1
 while [ $# -gt 0 ]; do
     case "$1" in
     --out) out=$2; shift 2 ;;
@@ -60,7 +60,7 @@ flights=$(sed -n 's/^flights *= *\([0-9][0-9]*\).*/\1/p' "$spec" | head -n 1)
 [ -n "$flights" ] || { echo "standin: $spec: no 'flights = N'" >&2; exit 2; }
 mkdir -p "$out/flights"
 echo "flight,kT,trajectory_sha256" >"$out/rows.csv"
-for ((i = k; i < flights; i += n)); do
+for ((i = k - 1; i < flights; i += n)); do
     kt=$(printf '0.%02d' $((80 + i)))
     "$COSIM" run --clock lockstep --kT "$kt" --no-plots --quiet \
         --run-id "sb$$-$i" --out "$out/flights/$i" >"$out/flights/$i.log" 2>&1 || {

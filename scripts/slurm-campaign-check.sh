@@ -11,7 +11,7 @@
 #
 # It builds nothing: target/release/cosim (with plant, guidance, monitor beside it) must be
 # built. Settings (environment):
-#   SPEC       the campaign spec (default scenarios/campaign-ci.toml: 8 flights, linear,
+#   SPEC       the campaign spec (default scenarios/campaigns/slurm-check.toml: 8 flights, linear,
 #              lockstep)
 #   COSIM      the cosim that writes and submits the scripts (default target/release/cosim)
 #   JOB_BIN    the `cosim` the jobs and the local run call for `campaign` and `campaign
@@ -22,7 +22,7 @@ set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
 target=${CARGO_TARGET_DIR:-$root/target}
-SPEC=${SPEC:-$root/scenarios/campaign-ci.toml}
+SPEC=${SPEC:-$root/scenarios/campaigns/slurm-check.toml}
 COSIM=${COSIM:-$target/release/cosim}
 JOB_BIN=${JOB_BIN:-$COSIM}
 SHARDS=${SHARDS:-4}

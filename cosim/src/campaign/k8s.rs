@@ -3,7 +3,8 @@
 //!
 //! Kubernetes' equivalent of the Slurm array is an Indexed Job: `completions: N` pods, each
 //! with its index in `JOB_COMPLETION_INDEX` (0 to N-1), at most `parallelism` at once; pod K
-//! runs `cosim campaign /spec/spec.toml --out /data/<name>/shards/K --shard K/N`. The spec
+//! runs `cosim campaign /spec/spec.toml --out /data/<name>/shards/K --shard K+1/N` (cosim's
+//! shards are numbered from 1). The spec
 //! travels in a ConfigMap written into the same manifest (byte for byte); the shards and the
 //! merged result lie on a PersistentVolumeClaim the pods share (ReadWriteMany, created by the
 //! user). Kubernetes has no dependency between Jobs: the merge is a second manifest
@@ -56,7 +57,7 @@ pub struct K8sCmd {
     /// The PersistentVolumeClaim (ReadWriteMany) mounted at /data in every pod.
     #[arg(long, value_name = "CLAIM", default_value = DEFAULT_PVC, value_parser = parse_name)]
     pub pvc: String,
-    /// CPUs requested by each shard's pod (also the shard's --jobs): integer in [1, 256].
+    /// CPUs requested by each shard's pod (also the shard's --jobs): integer in [1, 64].
     #[arg(long, value_name = "C", default_value_t = super::slurm::DEFAULT_CPUS,
           value_parser = clap::value_parser!(u32).range(1..=super::slurm::MAX_CPUS as i64))]
     pub cpus: u32,
@@ -172,7 +173,7 @@ pub fn shards_manifest(plan: &K8sPlan) -> String {
         '-'
     };
     let script = format!(
-        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --shard \"$JOB_COMPLETION_INDEX/{n}\" --jobs {cpus}",
+        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --shard \"$((JOB_COMPLETION_INDEX + 1))/{n}\" --jobs {cpus}",
         cosim = super::slurm::shell_quote(&plan.cosim),
         name = plan.name,
         n = plan.shards,

@@ -2,7 +2,8 @@
 //! functions, and their submission.
 //!
 //! Two scripts: an array job, one task per shard (`--array=0-(N-1)`; task K runs
-//! `cosim campaign SPEC --out DIR/shards/K --shard K/N`), and a merge job
+//! `cosim campaign SPEC --out DIR/shards/K --shard K+1/N`: the folders are named by the task
+//! id, cosim's shards are numbered from 1), and a merge job
 //! (`cosim campaign merge DIR/shards/0 .. DIR/shards/N-1 --out DIR/merged`) submitted with
 //! `--dependency=afterok:<array job id>`, so that it starts once every task has succeeded and
 //! is cancelled (`--kill-on-invalid-dep=yes`) when one failed. Every path in them is absolute
@@ -18,8 +19,8 @@ use clap::Args;
 pub const DEFAULT_TIME: &str = "01:00:00";
 /// Default `--cpus-per-task` of the array's tasks (the shard's `--jobs`).
 pub const DEFAULT_CPUS: u32 = 2;
-/// Largest `--cpus-per-task`.
-pub const MAX_CPUS: u32 = 256;
+/// Largest `--cpus-per-task` (the shard's largest `--jobs`).
+pub const MAX_CPUS: u32 = 64;
 /// The array job's script in DIR/slurm.
 pub const ARRAY_SCRIPT: &str = "campaign.sbatch";
 /// The merge job's script in DIR/slurm.
@@ -52,7 +53,7 @@ pub struct SlurmCmd {
     /// Wall-time limit of each job, in Slurm's forms: M, M:S, H:M:S, D-H, D-H:M, D-H:M:S.
     #[arg(long, value_name = "T", default_value = DEFAULT_TIME, value_parser = parse_time)]
     pub time: String,
-    /// CPUs of each array task (also the shard's --jobs): integer in [1, 256].
+    /// CPUs of each array task (also the shard's --jobs): integer in [1, 64].
     #[arg(long = "cpus-per-task", value_name = "C", default_value_t = DEFAULT_CPUS,
           value_parser = clap::value_parser!(u32).range(1..=MAX_CPUS as i64))]
     pub cpus_per_task: u32,
@@ -212,13 +213,13 @@ fn common_directives(plan: &SlurmPlan, name: &str, cpus: u32) -> String {
     s
 }
 
-/// The array job: task K flies shard K of N into DIR/shards/K.
+/// The array job: task K (0 to N-1) flies shard K+1 of N into DIR/shards/K.
 pub fn array_script(plan: &SlurmPlan) -> String {
     let last = plan.shards - 1;
     format!(
         "#!/bin/bash
 # Written by `cosim campaign slurm`: the campaign {spec} in {n} shards, one per task of this
-# job array; task K writes shard K/{n} into {out}/shards/K. Submit it, then {merge} with
+# job array; task K (0 to {last}) writes shard K+1/{n} into {out}/shards/K. Submit it, then {merge} with
 # --dependency=afterok:<this job's id> (as `cosim campaign slurm --submit` and {submit} do).
 #SBATCH --array=0-{last}
 {common}#SBATCH --output={log}
@@ -227,7 +228,7 @@ cosim={cosim}
 spec={spec_q}
 out={out_q}
 k=${{SLURM_ARRAY_TASK_ID:?this script runs as a task of a Slurm job array: submit it with sbatch}}
-exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --shard \"$k/{n}\" --jobs {cpus}
+exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --shard \"$((k + 1))/{n}\" --jobs {cpus}
 ",
         spec = plan.spec,
         n = plan.shards,
