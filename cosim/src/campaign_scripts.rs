@@ -15,8 +15,8 @@ use std::process::{Command, ExitCode};
 use clap::{Args, Subcommand};
 use cosim::campaign::k8s::{K8sCmd, K8sPlan, merge_manifest, shards_manifest};
 use cosim::campaign::slurm::{
-    ARRAY_SCRIPT, MERGE_SCRIPT, SUBMIT_SCRIPT, SlurmCmd, SlurmPlan, dependency_flag,
-    parse_job_id, write_scripts,
+    ARRAY_SCRIPT, MERGE_SCRIPT, SUBMIT_SCRIPT, SlurmCmd, SlurmPlan, dependency_flag, parse_job_id,
+    write_scripts,
 };
 
 use crate::USAGE;
@@ -222,7 +222,10 @@ pub fn k8s(cmd: &K8sCmd) -> ExitCode {
         shards_manifest(&plan)
     };
     let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("cosim: cannot write the manifest: {e}");

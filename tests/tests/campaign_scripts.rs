@@ -130,8 +130,14 @@ fn bad_shards_and_paths_are_refused_naming_the_flag() {
         ("/out", "cosim", "--cosim-bin"),
     ];
     for (out, cosim, flag) in cases {
-        let e = SlurmPlan::new(&cmd(2), Path::new(cosim), Path::new("/s"), Path::new(out), 8)
-            .expect_err("a bad path");
+        let e = SlurmPlan::new(
+            &cmd(2),
+            Path::new(cosim),
+            Path::new("/s"),
+            Path::new(out),
+            8,
+        )
+        .expect_err("a bad path");
         assert!(e.to_string().starts_with(&format!("{flag}: ")), "{e}");
     }
 }
@@ -266,7 +272,11 @@ fn without_sbatch_or_with_bad_shards_nothing_is_written() {
     let stderr = String::from_utf8_lossy(&done.stderr);
     assert_eq!(done.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("sbatch is not on PATH"), "{stderr}");
-    for (shards, named) in [("0", "'--shards <N>'"), ("9", "--shards: 9"), ("x", "--shards")] {
+    for (shards, named) in [
+        ("0", "'--shards <N>'"),
+        ("9", "--shards: 9"),
+        ("x", "--shards"),
+    ] {
         let done = run(shards, false);
         let stderr = String::from_utf8_lossy(&done.stderr);
         assert_eq!(done.status.code(), Some(2), "{shards}: {stderr}");
@@ -316,7 +326,15 @@ fn the_indexed_job_has_the_shards_and_the_spec() {
         );
     }
     assert!(!merge.contains("shards/4\""), "{merge}");
-    let e = K8sPlan::new(&K8sCmd { shards: 9, ..k.clone() }, text.into(), 8).expect_err("9 > 8");
+    let e = K8sPlan::new(
+        &K8sCmd {
+            shards: 9,
+            ..k.clone()
+        },
+        text.into(),
+        8,
+    )
+    .expect_err("9 > 8");
     assert!(e.to_string().starts_with("--shards: "), "{e}");
     let e = K8sPlan::new(
         &K8sCmd {

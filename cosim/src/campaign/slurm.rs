@@ -351,7 +351,9 @@ pub fn parse_partition(s: &str) -> Result<String, String> {
 /// Parses `--time`: one of Slurm's forms M, M:S, H:M:S, D-H, D-H:M, D-H:M:S, not zero.
 pub fn parse_time(s: &str) -> Result<String, String> {
     let bad = || {
-        format!("expected a wall time as M, M:S, H:M:S, D-H, D-H:M or D-H:M:S (not zero), got {s:?}")
+        format!(
+            "expected a wall time as M, M:S, H:M:S, D-H, D-H:M or D-H:M:S (not zero), got {s:?}"
+        )
     };
     let (days, rest) = match s.split_once('-') {
         Some((d, r)) => (Some(d), r),
