@@ -66,10 +66,23 @@ read_state() {
     return 0
 }
 
-# True when pid $1 is alive and runs program $2 (a pid reused by another program is not ours).
+# True when pid $1 is alive and runs program $2 (a pid reused by another program is not
+# ours; a zombie, which keeps its name, is dead).
 is_ours() {
-    local pid=$1 name=$2
-    [ -n "$pid" ] && [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$name" ]
+    local pid=$1 name=$2 stat
+    [ -n "$pid" ] && [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$name" ] || return 1
+    stat=$(cat "/proc/$pid/stat" 2>/dev/null) || return 1
+    # The state is the field after the command name's closing parenthesis.
+    stat=${stat##*) }
+    [ "${stat%% *}" != Z ]
+}
+
+# Fails when something listens on TCP port $1 of this host (another cluster's slurmctld
+# would answer this one's clients).
+port_free() {
+    if (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null; then
+        die "port $1 is in use (another Slurm?); set SLURM_CLUSTER_PORT to a free one"
+    fi
 }
 
 # Waits up to $2 s for file $1 to exist.
@@ -136,9 +149,13 @@ start() {
             echo "slurm-cluster: a cluster of $STATE is running (folder $DIR); stop it first" >&2
             exit 2
         fi
-        rm -rf -- "$DIR" "$STATE"
+        # A stale state file of a cluster that died: its folder goes (only one of ours).
+        remove_dir
+        rm -f -- "$STATE"
     fi
     install_if_missing
+    port_free "$PORT"
+    port_free "$((PORT + 1))"
     ensure_munge_key
     DIR=$(mktemp -d /tmp/pmpc-slurm.XXXXXX)
     chmod 0755 "$DIR"
@@ -147,7 +164,7 @@ start() {
     MUNGED='' SLURMCTLD='' SLURMD=''
     save_state
     # Any failure from here on stops what was started and leaves nothing behind.
-    trap 'echo "slurm-cluster: start failed; stopping what it started" >&2; stop_daemons; rm -rf -- "$DIR" "$STATE"' EXIT
+    trap 'echo "slurm-cluster: start failed; stopping what it started" >&2; stop_daemons; remove_dir; rm -f -- "$STATE"' EXIT
     write_conf
     export SLURM_CONF=$DIR/slurm.conf
 
@@ -222,16 +239,22 @@ stop_daemons() {
     stop_one "$MUNGED" munged
 }
 
+# Removes the cluster's folder DIR, when it is one `start` makes.
+remove_dir() {
+    case "$DIR" in
+    /tmp/pmpc-slurm.*) rm -rf -- "$DIR" ;;
+    '') ;;
+    *) echo "slurm-cluster: not removing $DIR (not a folder this script makes)" >&2 ;;
+    esac
+}
+
 stop() {
     if ! read_state; then
         echo "slurm-cluster: no cluster ($STATE does not exist)"
         return 0
     fi
     stop_daemons
-    case "$DIR" in
-    /tmp/pmpc-slurm.*) rm -rf -- "$DIR" ;;
-    *) echo "slurm-cluster: not removing $DIR (not a folder this script makes)" >&2 ;;
-    esac
+    remove_dir
     rm -f -- "$STATE"
     echo "slurm-cluster: stopped"
 }
