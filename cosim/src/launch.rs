@@ -5,7 +5,7 @@
 
 use std::ffi::OsString;
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, Read, Write};
+use std::io::{self, Read, Write};
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
@@ -13,6 +13,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crate::progress::{PLAIN_PERIOD, Segment, Segments, Status};
 use crate::signals;
 
 /// How often the children are polled.
@@ -39,9 +40,10 @@ pub struct ChildSpec {
     pub args: Vec<OsString>,
     /// stdout inherited (the monitor's report); otherwise it is captured with stderr.
     pub inherit_stdout: bool,
-    /// Relay the output to the terminal byte by byte as it comes (for the monitor's `\r`
-    /// status line) rather than line by line.
-    pub raw: bool,
+    /// The output has a `\r`-redrawn status line (the monitor's): it becomes the launcher's
+    /// live [`Status`] (a spinner on a terminal, a line every few seconds elsewhere) instead
+    /// of being copied as it is.
+    pub status_line: bool,
     /// The flight itself (the plant): its end is the flight's end, its failure loses the
     /// flight. The others (guidance, monitor) are peers: the flight goes on without them.
     pub essential: bool,
@@ -104,12 +106,14 @@ pub struct Supervisor {
     unseen: Vec<usize>,
     /// The grace the stragglers were given before they were stopped.
     grace: Option<Duration>,
+    /// The live status line, above which the children's lines are printed.
+    status: Status,
 }
 
 impl Supervisor {
     /// Starts `spec`; its captured output goes to `log`.
     pub fn spawn(&mut self, spec: &ChildSpec, log: &Path) -> io::Result<()> {
-        let (child, relays) = start(spec, File::create(log)?)?;
+        let (child, relays) = start(spec, File::create(log)?, &self.status)?;
         self.children.push(Running {
             name: spec.name,
             spec: spec.clone(),
@@ -128,7 +132,7 @@ impl Supervisor {
     fn respawn(&mut self, i: usize) -> io::Result<()> {
         let c = &mut self.children[i];
         let log = std::fs::OpenOptions::new().append(true).open(&c.log)?;
-        let (child, relays) = start(&c.spec, log)?;
+        let (child, relays) = start(&c.spec, log, &self.status)?;
         c.child = child;
         c.relays.extend(relays);
         c.status = None;
@@ -153,7 +157,11 @@ impl Supervisor {
 }
 
 /// Spawns one child of `spec`, its captured output relayed into `log`.
-fn start(spec: &ChildSpec, log: File) -> io::Result<(std::process::Child, Vec<JoinHandle<()>>)> {
+fn start(
+    spec: &ChildSpec,
+    log: File,
+    status: &Status,
+) -> io::Result<(std::process::Child, Vec<JoinHandle<()>>)> {
     {
         let mut cmd = Command::new(&spec.program);
         cmd.args(&spec.args).stdin(Stdio::null());
@@ -164,14 +172,19 @@ fn start(spec: &ChildSpec, log: File) -> io::Result<(std::process::Child, Vec<Jo
         }
         signals::terminate_with_parent(&mut cmd);
         let mut child = cmd.spawn()?;
-        let raw = spec.raw;
+        let has_status = spec.status_line;
         let mut relays = Vec::new();
         if let Some(err) = child.stderr.take() {
-            let file = Arc::clone(&file);
-            relays.push(std::thread::spawn(move || relay(err, &file, raw)));
+            let (file, status) = (Arc::clone(&file), status.clone());
+            relays.push(std::thread::spawn(move || {
+                relay(err, &file, &status, has_status);
+            }));
         }
         if let Some(out) = child.stdout.take() {
-            relays.push(std::thread::spawn(move || relay(out, &file, raw)));
+            let status = status.clone();
+            relays.push(std::thread::spawn(move || {
+                relay(out, &file, &status, has_status);
+            }));
         }
         Ok((child, relays))
     }
@@ -384,6 +397,7 @@ impl Supervisor {
                 let _ = h.join();
             }
         }
+        self.status.clear();
     }
 
     /// The exit code of the launcher for a failed run: 2 when the first failure was bad
@@ -478,41 +492,47 @@ pub fn log_tail(path: &Path, n: usize) -> Vec<String> {
         .collect()
 }
 
-/// Copies a child's output to the log file and to the launcher's stderr until end-of-file.
-/// Write errors are ignored: the pipe is drained whatever happens, so the child never blocks.
-fn relay(src: impl Read, log: &Mutex<File>, raw: bool) {
-    let emit = |bytes: &[u8]| {
+/// Copies a child's output, line by line, to the log file and to the launcher's stderr (above
+/// the live `status`) until end-of-file; a `\r`-redrawn status of a child that `has_status`
+/// becomes the live status and goes, every
+/// [`PLAIN_PERIOD`], to the log (no `\r` reaches either). Write errors are ignored: the pipe
+/// is drained whatever happens, so the child never blocks.
+fn relay(mut src: impl Read, log: &Mutex<File>, status: &Status, has_status: bool) {
+    let to_log = |text: &str| {
         if let Ok(mut f) = log.lock() {
-            let _ = f.write_all(bytes);
+            let _ = writeln!(f, "{text}");
         }
-        let mut err = io::stderr().lock();
-        let _ = err.write_all(bytes);
-        let _ = err.flush();
     };
-    if raw {
-        let mut src = src;
-        let mut buf = [0u8; 4096];
-        loop {
-            match src.read(&mut buf) {
-                Ok(0) => break,
-                Ok(n) => emit(&buf[..n]),
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(_) => break,
+    let mut logged: Option<Instant> = None;
+    let mut emit = |seg: Segment| match seg {
+        Segment::Status(text) if has_status => {
+            status.update(&text);
+            if logged.is_none_or(|t| t.elapsed() >= PLAIN_PERIOD) {
+                logged = Some(Instant::now());
+                to_log(&text);
             }
         }
-    } else {
-        let mut src = BufReader::new(src);
-        let mut line = Vec::new();
-        loop {
-            line.clear();
-            match src.read_until(b'\n', &mut line) {
-                Ok(0) => break,
-                Ok(_) => emit(&line),
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(_) => break,
-            }
+        Segment::FinalStatus(text) if has_status => {
+            status.finish(&text);
+            logged = None;
+            to_log(&text);
+        }
+        Segment::Line(text) | Segment::Status(text) | Segment::FinalStatus(text) => {
+            status.println(&text);
+            to_log(&text);
+        }
+    };
+    let mut segments = Segments::default();
+    let mut buf = [0u8; 4096];
+    loop {
+        match src.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => segments.feed(&buf[..n]).into_iter().for_each(&mut emit),
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(_) => break,
         }
     }
+    segments.end().into_iter().for_each(emit);
 }
 
 #[cfg(test)]
@@ -532,7 +552,7 @@ mod tests {
             program: PathBuf::from("/bin/sh"),
             args: vec!["-c".into(), script.into()],
             inherit_stdout: false,
-            raw: false,
+            status_line: false,
             essential: true,
             max_restarts: 0,
         }
@@ -560,6 +580,22 @@ mod tests {
         s.finish();
         let log = std::fs::read_to_string(d.join("a.log")).unwrap();
         assert!(log.contains("out\n") && log.contains("err\n"), "{log:?}");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_status_line_reaches_the_log_without_carriage_returns() {
+        let d = temp_dir("status");
+        let mut s = Supervisor::default();
+        let mut spec = sh("m", r"printf 'up\n\rt 1  \rt 2  \rt 3  \nbye\n' >&2");
+        spec.status_line = true;
+        s.spawn(&spec, &d.join("m.log")).unwrap();
+        assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Success);
+        s.finish();
+        // The first status and the last one are logged; "t 2" comes within PLAIN_PERIOD of
+        // "t 1" and is left out.
+        let log = std::fs::read_to_string(d.join("m.log")).unwrap();
+        assert_eq!(log, "up\nt 1\nt 3\nbye\n");
         std::fs::remove_dir_all(&d).unwrap();
     }
 

@@ -22,6 +22,7 @@ mod launch;
 mod outdir;
 mod paper;
 mod plots;
+mod progress;
 mod record;
 mod runid;
 mod signals;
@@ -385,7 +386,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.monitor.clone(),
             args: common,
             inherit_stdout: true,
-            raw: true,
+            status_line: true,
             essential: false,
             max_restarts: plan.restart_monitor,
         },
@@ -394,7 +395,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.guidance.clone(),
             args: guidance_args,
             inherit_stdout: false,
-            raw: false,
+            status_line: false,
             essential: false,
             max_restarts: plan.restart_guidance,
         },
@@ -403,7 +404,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.plant.clone(),
             args: plant_args,
             inherit_stdout: false,
-            raw: false,
+            status_line: false,
             essential: true,
             max_restarts: 0,
         },
