@@ -461,12 +461,14 @@ fn bench(a: &BenchArgs) -> anyhow::Result<()> {
 
 /// Section 1 of the report: one-way latency of the raw iceoryx2 ping-pong against the real
 /// flight's, per wake mode and leg.
+/// A report section's text so far: its heading and a blank line.
+fn heading(title: &str) -> String {
+    format!("{title}\n\n")
+}
+
 fn transport_section(a: &BenchArgs, m: &Measured) -> anyhow::Result<String> {
-    let mut t = String::new();
-    writeln!(
-        t,
-        "## 1. Transport: one-way latency, raw iceoryx2 ping-pong vs the real flight\n"
-    )?;
+    let mut t =
+        heading("## 1. Transport: one-way latency, raw iceoryx2 ping-pong vs the real flight");
     writeln!(
         t,
         "Raw: latbench's ping-pong, {} round trips every {} us after {} warm-up ones (ping = plant role, \
@@ -529,11 +531,7 @@ fn transport_section(a: &BenchArgs, m: &Measured) -> anyhow::Result<String> {
 
 /// Section 2 of the report: the plant's wake-up lateness against cyclictest's.
 fn tick_section(a: &BenchArgs, m: &Measured) -> anyhow::Result<String> {
-    let mut t = String::new();
-    writeln!(
-        t,
-        "## 2. Tick: plant wake-up lateness vs cyclictest, back to back\n"
-    )?;
+    let mut t = heading("## 2. Tick: plant wake-up lateness vs cyclictest, back to back");
     writeln!(
         t,
         "Ours: `ticks.csv` `wake_lateness_ns` (max(0, v), every tick) of the flights above. \
@@ -592,11 +590,9 @@ fn tick_section(a: &BenchArgs, m: &Measured) -> anyhow::Result<String> {
 
 /// Section 3 of the report: the real flights' guidance cycle compute time.
 fn compute_section(m: &Measured) -> anyhow::Result<String> {
-    let mut t = String::new();
-    writeln!(
-        t,
-        "## 3. Compute: the real flights' guidance cycle (summary.json `latency_ns.compute*`)\n"
-    )?;
+    let mut t = heading(
+        "## 3. Compute: the real flights' guidance cycle (summary.json `latency_ns.compute*`)",
+    );
     writeln!(
         t,
         "| flight | cycles | corrections | compute p50 | compute p99 | compute max | predict p50 | linearize p50 | solve p50 | solve p99 | deadline misses |"
@@ -633,8 +629,7 @@ fn compute_section(m: &Measured) -> anyhow::Result<String> {
 
 /// Section 5 of the report: lockstep wall time of the nominal flight and of `cosim table`.
 fn batch_section(a: &BenchArgs, cosim: &Path, work: &Path) -> anyhow::Result<String> {
-    let mut t = String::new();
-    writeln!(t, "## 5. Batch: lockstep wall time\n")?;
+    let mut t = heading("## 5. Batch: lockstep wall time");
     writeln!(t, "| what | command | runs | median | min | max |")?;
     writeln!(t, "|---|---|---|---|---|---|")?;
     eprintln!("latbench: lockstep batch, {} runs ...", a.batch_reps);

@@ -6,13 +6,13 @@
 //! but the command line and the run folder of a flight, like `cosim run` itself (design 2).
 
 use std::fs::File;
-use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
+use monitor::hist::LatencyStats;
 use monitor::summary::Summary;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -25,6 +25,7 @@ use shared_types::state::TerminalErrors;
 use shared_types::verdict::{ConditionOutcome, judge};
 
 use crate::launch::{KILL_GRACE, POLL, describe_status};
+use crate::progress::Progress;
 use crate::signals;
 
 /// The peer timeout every child `cosim run` gets, s.
@@ -99,18 +100,7 @@ pub fn fly_all(
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<FlightRun>>> = Mutex::new(vec![None; specs.len()]);
     let bar = Mutex::new(Progress::new(title, specs.len()));
-    let finished = AtomicBool::new(false);
     std::thread::scope(|sc| {
-        // On a terminal, redraws the bar twice a second (elapsed time) until every worker
-        // is done; elsewhere (a log file) only when a flight starts or ends.
-        let live = std::io::stderr().is_terminal();
-        let (bar_ref, finished_ref) = (&bar, &finished);
-        let ticker = sc.spawn(move || {
-            while live && !finished_ref.load(Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(100));
-                lock(bar_ref).redraw(false);
-            }
-        });
         let workers: Vec<_> = (0..jobs.clamp(1, specs.len().max(1)))
             .map(|_| {
                 sc.spawn(|| {
@@ -131,11 +121,36 @@ pub fn fly_all(
         for w in workers {
             let _ = w.join();
         }
-        finished.store(true, Ordering::Relaxed);
-        let _ = ticker.join();
     });
     lock(&bar).end();
     Ok(results.into_inner().unwrap_or_else(PoisonError::into_inner))
+}
+
+/// The end of a batch command: `head` (`14 flights in 12.3 s wall`) and the two files it
+/// wrote on stdout, then every failed flight (id, error) named on stderr; the command's exit
+/// code (failure when a flight failed).
+pub fn close_batch<'a>(
+    head: &str,
+    wrote: [&Path; 2],
+    flights: impl Iterator<Item = (String, Option<&'a String>)>,
+) -> std::process::ExitCode {
+    println!(
+        "\n{head}; wrote {} and {}",
+        wrote[0].display(),
+        wrote[1].display()
+    );
+    let mut failed = false;
+    for (id, e) in flights {
+        if let Some(e) = e {
+            eprintln!("cosim: flight {id} failed: {e}");
+            failed = true;
+        }
+    }
+    if failed {
+        std::process::ExitCode::FAILURE
+    } else {
+        std::process::ExitCode::SUCCESS
+    }
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
@@ -226,72 +241,6 @@ fn fly_one(exe: &Path, spec: &FlightSpec, root: &Path, run_id: &str) -> FlightRu
             Some(_) => {}
         }
         std::thread::sleep(POLL);
-    }
-}
-
-/// The progress bar: `[#####...............] 23/81 kT-0.90/qp  12.3 s`, refreshed with `\r`.
-struct Progress {
-    title: String,
-    total: usize,
-    done: usize,
-    last: String,
-    start: Instant,
-    drawn: Instant,
-}
-
-impl Progress {
-    fn new(title: &str, total: usize) -> Progress {
-        let p = Progress {
-            title: title.to_string(),
-            total,
-            done: 0,
-            last: String::new(),
-            start: Instant::now(),
-            drawn: Instant::now(),
-        };
-        p.draw();
-        p
-    }
-
-    fn started(&mut self, label: &str) {
-        self.last = label.to_string();
-        self.redraw(true);
-    }
-
-    fn finished(&mut self, label: &str) {
-        self.done += 1;
-        self.last = label.to_string();
-        self.redraw(true);
-    }
-
-    fn redraw(&mut self, now: bool) {
-        if now || self.drawn.elapsed() >= Duration::from_millis(500) {
-            self.draw();
-            self.drawn = Instant::now();
-        }
-    }
-
-    fn draw(&self) {
-        const WIDTH: usize = 20;
-        let filled = (self.done * WIDTH).checked_div(self.total).unwrap_or(WIDTH);
-        let line = format!(
-            "{} [{}{}] {}/{} {:<22} {:6.1} s",
-            self.title,
-            "#".repeat(filled),
-            ".".repeat(WIDTH - filled),
-            self.done,
-            self.total,
-            self.last,
-            self.start.elapsed().as_secs_f64()
-        );
-        let mut e = std::io::stderr().lock();
-        let _ = write!(e, "\r{line}");
-        let _ = e.flush();
-    }
-
-    fn end(&self) {
-        self.draw();
-        eprintln!();
     }
 }
 
@@ -425,22 +374,10 @@ impl FlightData {
         })
     }
 
-    /// A latency percentile of `summary.json`, ns (`latency("compute", "p99")`): `field` is
-    /// one of `count`, `min`, `p50`, `p90`, `p99`, `p999`, `max`, `mean`.
-    pub fn latency_ns(&self, hist: &str, field: &str) -> Option<f64> {
-        let l = self.summary.latency_ns.get(hist)?;
-        let v = match field {
-            "count" => l.count,
-            "min" => l.min,
-            "p50" => l.p50,
-            "p90" => l.p90,
-            "p99" => l.p99,
-            "p999" => l.p999,
-            "max" => l.max,
-            "mean" => return Some(l.mean),
-            _ => return None,
-        };
-        Some(v as f64)
+    /// A statistic of histogram `hist` of `summary.json`, ns (`latency_ns("compute", |l|
+    /// l.p99)`); `None` when the histogram is not there.
+    pub fn latency_ns(&self, hist: &str, pick: fn(&LatencyStats) -> u64) -> Option<f64> {
+        self.summary.latency_ns.get(hist).map(|l| pick(l) as f64)
     }
 }
 

@@ -8,13 +8,15 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use monitor::hist::LatencyStats;
 use serde_json::{Value, json};
 use shared_types::scenario::ClockMode;
 
 use crate::args::{CompareCmd, jobs_or_cores};
 use crate::cases::{
-    FlightData, FlightRun, FlightSpec, Judgement, TickStats, error_cells, flight_judgement,
-    fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names, write_file,
+    FlightData, FlightRun, FlightSpec, Judgement, TickStats, close_batch, error_cells,
+    flight_judgement, fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
+    write_file,
 };
 use crate::plots::Plots;
 use crate::{INTERRUPTED, USAGE, runid, signals};
@@ -106,8 +108,8 @@ impl Flown {
         (t.due > 0).then(|| t.missed as f64 / t.due as f64)
     }
 
-    fn latency(&self, hist: &str, field: &str) -> Option<f64> {
-        self.data.as_ref().ok()?.latency_ns(hist, field)
+    fn latency(&self, hist: &str, pick: fn(&LatencyStats) -> u64) -> Option<f64> {
+        self.data.as_ref().ok()?.latency_ns(hist, pick)
     }
 }
 
@@ -151,14 +153,16 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     }
     compare_plots(&out, &part_a, sweep.as_deref()).report();
     let all: Vec<&Flown> = part_a.iter().chain(sweep.iter().flatten()).collect();
-    println!(
-        "\n{} flights in {:.1} s wall; wrote {} and {}",
+    let head = format!(
+        "{} flights in {:.1} s wall",
         all.len(),
-        started.elapsed().as_secs_f64(),
-        out.join("compare.json").display(),
-        out.join("compare.csv").display()
+        started.elapsed().as_secs_f64()
     );
-    report_failed(&all)
+    close_batch(
+        &head,
+        [&out.join("compare.json"), &out.join("compare.csv")],
+        all.iter().map(|f| (f.id.clone(), f.data.as_ref().err())),
+    )
 }
 
 /// Part (a): linear vs qp, lockstep, `jobs` flights in parallel; the exit code when the
@@ -271,23 +275,6 @@ fn fly_part(
     match interrupted(runs.iter().filter(|r| r.is_some()).count(), specs.len()) {
         Some(code) => Err(code),
         None => Ok(runs),
-    }
-}
-
-/// Names every failed flight on stderr; the exit code of the command.
-fn report_failed(all: &[&Flown]) -> ExitCode {
-    let failed: Vec<&&Flown> = all.iter().filter(|f| f.data.is_err()).collect();
-    for f in &failed {
-        eprintln!(
-            "cosim: flight {} failed: {}",
-            f.id,
-            f.data.as_ref().err().map_or("", String::as_str)
-        );
-    }
-    if failed.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
     }
 }
 
@@ -558,9 +545,9 @@ fn command_rows(s: &mut String, flown: &[Flown], beyond_column: bool) {
             c.cycles,
             beyond,
             f.saturated_s().unwrap_or(f64::NAN),
-            us(f.latency("compute", "p50")),
-            us(f.latency("compute", "p99")),
-            us(f.latency("compute", "max")),
+            us(f.latency("compute", |l| l.p50)),
+            us(f.latency("compute", |l| l.p99)),
+            us(f.latency("compute", |l| l.max)),
             d.counts.deadline_misses,
             d.counts.fallbacks,
             d.counts.corrections
@@ -699,8 +686,8 @@ fn print_sweep(flown: &[Flown]) -> String {
             t.map_or("—".into(), |t| t.missed.to_string()),
             f.miss_rate()
                 .map_or("—".into(), |r| format!("{:.2} %", 100.0 * r)),
-            us(f.latency("compute", "p99")),
-            us(f.latency("deadline_slack", "p99")),
+            us(f.latency("compute", |l| l.p99)),
+            us(f.latency("deadline_slack", |l| l.p99)),
             us_i(t.and_then(|t| t.slack_p1_ns)),
             us_i(t.and_then(|t| t.slack_min_ns)),
             sig_or_dash(f.data.as_ref().ok().and_then(|d| d.errors.map(|e| e.dh_m))),
@@ -739,11 +726,11 @@ fn flight_json(f: &Flown) -> Value {
         "ticks": t,
         "saturated_s": f.saturated_s(),
         "compute_ns": {
-            "p50": f.latency("compute", "p50"),
-            "p99": f.latency("compute", "p99"),
-            "max": f.latency("compute", "max"),
+            "p50": f.latency("compute", |l| l.p50),
+            "p99": f.latency("compute", |l| l.p99),
+            "max": f.latency("compute", |l| l.max),
         },
-        "deadline_slack_p99_ns": f.latency("deadline_slack", "p99"),
+        "deadline_slack_p99_ns": f.latency("deadline_slack", |l| l.p99),
         "deadline_misses": d.map(|d| d.counts.deadline_misses).or(t.map(|t| t.missed)),
         "due_deadlines": t.map(|t| t.due),
         "miss_rate": f.miss_rate(),
@@ -812,13 +799,13 @@ fn write_outputs(
                 opt_u(c.map(|c| c.cycles_over_alpha_bound)),
                 opt_u(c.and_then(|c| c.nodes_beyond_bounds)),
                 opt(f.saturated_s()),
-                opt(f.latency("compute", "p50")),
-                opt(f.latency("compute", "p99")),
-                opt(f.latency("compute", "max")),
+                opt(f.latency("compute", |l| l.p50)),
+                opt(f.latency("compute", |l| l.p99)),
+                opt(f.latency("compute", |l| l.max)),
                 opt_u(t.map(|t| t.due)),
                 opt_u(d.map(|d| d.counts.deadline_misses).or(t.map(|t| t.missed))),
                 opt(f.miss_rate()),
-                opt(f.latency("deadline_slack", "p99")),
+                opt(f.latency("deadline_slack", |l| l.p99)),
                 opt_i(t.and_then(|t| t.slack_p1_ns)),
                 opt_i(t.and_then(|t| t.slack_min_ns)),
                 opt_u(d.map(|d| d.counts.fallbacks)),

@@ -18,37 +18,53 @@ pub struct PaperRow {
     /// Control effectiveness of the case (Tables 5, 6, 7).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kc: Option<f64>,
-    /// |dh_f|, m.
-    #[serde(default)]
-    pub dh_m: Option<Value>,
-    /// |dlon_f|, deg.
-    #[serde(default)]
-    pub dlon_deg: Option<Value>,
-    /// |dlat_f|, deg.
-    #[serde(default)]
-    pub dlat_deg: Option<Value>,
-    /// |dV_f|, m/s.
-    #[serde(rename = "dV_mps", default)]
-    pub dv_mps: Option<Value>,
-    /// |dgamma_f|, deg.
-    #[serde(default)]
-    pub dgamma_deg: Option<Value>,
+    /// |dh_f| .. |dgamma_f|.
+    #[serde(flatten)]
+    pub state: StateCells,
     /// |dm_f|, kg (Table 5 has no mass column).
     #[serde(default)]
     pub dm_kg: Option<Value>,
 }
 
-impl PaperRow {
-    /// The six cells in the paper's column order (h, lon, lat, V, gamma, m).
-    pub fn cells(&self) -> [&Option<Value>; 6] {
+/// The five state cells of a row (h, lon, lat, V, gamma), as the file gives them: the
+/// absolute final errors in Tables 4-7, the signed errors of an iterate in Table 8.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateCells {
+    /// dh, m.
+    #[serde(default)]
+    pub dh_m: Option<Value>,
+    /// dlon, deg.
+    #[serde(default)]
+    pub dlon_deg: Option<Value>,
+    /// dlat, deg.
+    #[serde(default)]
+    pub dlat_deg: Option<Value>,
+    /// dV, m/s.
+    #[serde(rename = "dV_mps", default)]
+    pub dv_mps: Option<Value>,
+    /// dgamma, deg.
+    #[serde(default)]
+    pub dgamma_deg: Option<Value>,
+}
+
+impl StateCells {
+    /// The five cells in the paper's column order (h, lon, lat, V, gamma).
+    pub fn cells(&self) -> [&Option<Value>; 5] {
         [
             &self.dh_m,
             &self.dlon_deg,
             &self.dlat_deg,
             &self.dv_mps,
             &self.dgamma_deg,
-            &self.dm_kg,
         ]
+    }
+}
+
+impl PaperRow {
+    /// The six cells in the paper's column order (h, lon, lat, V, gamma, m).
+    pub fn cells(&self) -> [&Option<Value>; 6] {
+        let [h, lon, lat, v, gamma] = self.state.cells();
+        [h, lon, lat, v, gamma, &self.dm_kg]
     }
 }
 
@@ -67,34 +83,9 @@ pub struct Halves {
 pub struct PaperConvergenceRow {
     /// `initial guess`, `1st correction`, ...
     pub profile: String,
-    /// dh, m.
-    #[serde(default)]
-    pub dh_m: Option<Value>,
-    /// dlon, deg.
-    #[serde(default)]
-    pub dlon_deg: Option<Value>,
-    /// dlat, deg.
-    #[serde(default)]
-    pub dlat_deg: Option<Value>,
-    /// dV, m/s.
-    #[serde(rename = "dV_mps", default)]
-    pub dv_mps: Option<Value>,
-    /// dgamma, deg.
-    #[serde(default)]
-    pub dgamma_deg: Option<Value>,
-}
-
-impl PaperConvergenceRow {
-    /// The five cells in the paper's column order (h, lon, lat, V, gamma).
-    pub fn cells(&self) -> [&Option<Value>; 5] {
-        [
-            &self.dh_m,
-            &self.dlon_deg,
-            &self.dlat_deg,
-            &self.dv_mps,
-            &self.dgamma_deg,
-        ]
-    }
+    /// dh .. dgamma.
+    #[serde(flatten)]
+    pub state: StateCells,
 }
 
 /// The tables of `paper-tables.json` that `cosim table` compares with.
@@ -142,14 +133,14 @@ mod tests {
         assert_eq!(t.table7_combined_unguided.len(), 15);
         assert_eq!(t.table8_zero_initial_guess.len(), 3);
         assert_eq!(
-            cell(&t.table8_zero_initial_guess[0].dlat_deg),
+            cell(&t.table8_zero_initial_guess[0].state.dlat_deg),
             "-5.0489e-7",
             "serde_json's shortest form"
         );
         let first = &t.table4_thrust.unguided[0];
         assert_eq!(first.k_t, Some(0.85));
-        assert_eq!(cell(&first.dh_m), "862.2");
-        assert_eq!(cell(&first.dlat_deg), "—");
+        assert_eq!(cell(&first.state.dh_m), "862.2");
+        assert_eq!(cell(&first.state.dlat_deg), "—");
         assert_eq!(cell(&t.table4_thrust.guided[0].dm_kg), "<1");
         assert_eq!(cell(&t.table5_control_effectiveness.guided[0].dm_kg), "—");
         // Tables 6 and 7 list the same cases in the same order.

@@ -15,7 +15,9 @@ mod trajectory;
 
 use std::path::{Path, PathBuf};
 
+use plotters::chart::MeshStyle;
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 
 pub use convergence::convergence_svg;
@@ -117,6 +119,24 @@ fn color(i: usize) -> RGBColor {
 
 /// Font family of all text.
 const FONT: &str = "sans-serif";
+
+/// The labels and grid of every chart: tick labels at `font` px, the axis names 2 px larger,
+/// the light grid lines `faint` black and the bold ones three times as dark.
+fn house_style<'m, 'a, 'b, X, Y, XT, YT, DB>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    font: u32,
+    faint: f64,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: Ranged<ValueType = XT> + ValueFormatter<XT>,
+    Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
+    DB: DrawingBackend,
+{
+    mesh.label_style((FONT, font))
+        .axis_desc_style((FONT, font + 2))
+        .light_line_style(BLACK.mix(faint))
+        .bold_line_style(BLACK.mix(faint * 3.0))
+}
 
 /// How a legend entry's sample is drawn.
 #[derive(Clone, Copy)]

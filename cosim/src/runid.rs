@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicU16, Ordering};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use shared_types::service::{RunId, fnv1a64, validate_run_id};
+use shared_types::utc::Utc;
 
 /// Ids generated so far by this process.
 static COUNTER: AtomicU16 = AtomicU16::new(0);
@@ -35,15 +36,7 @@ pub fn generate() -> RunId {
 
 /// The run id of the UTC second `unix_s` with the given suffix.
 pub fn format_id(unix_s: u64, suffix: u16) -> String {
-    let days = unix_s / 86_400;
-    let secs = unix_s % 86_400;
-    let (y, m, d) = civil_from_days(days);
-    format!(
-        "r{y:04}{m:02}{d:02}-{:02}{:02}{:02}-{suffix:04x}",
-        secs / 3600,
-        secs / 60 % 60,
-        secs % 60
-    )
+    format!("r{}-{suffix:04x}", Utc::from_unix(unix_s).compact())
 }
 
 /// The current UTC time as `yyyymmdd-hhmmss` (for default output folders).
@@ -52,28 +45,7 @@ pub fn timestamp_now() -> String {
         .duration_since(UNIX_EPOCH)
         .unwrap_or_default()
         .as_secs();
-    let (y, m, d) = civil_from_days(unix_s / 86_400);
-    let secs = unix_s % 86_400;
-    format!(
-        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
-        secs / 3600,
-        secs / 60 % 60,
-        secs % 60
-    )
-}
-
-/// The proleptic Gregorian date of `days` since 1970-01-01 (H. Hinnant's algorithm).
-fn civil_from_days(days: u64) -> (u64, u64, u64) {
-    let z = days + 719_468;
-    let era = z / 146_097;
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + u64::from(m <= 2);
-    (y, m, d)
+    Utc::from_unix(unix_s).compact()
 }
 
 #[cfg(test)]

@@ -14,8 +14,8 @@ use shared_types::scenario::ClockMode;
 
 use crate::args::{TableCmd, jobs_or_cores};
 use crate::cases::{
-    FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, fly_all, read_run,
-    sig_or_dash, unmet_lines, unmet_names, write_file,
+    FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
+    fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
 };
 use crate::paper::{self, PaperRow, PaperTables};
 use crate::plots::Plots;
@@ -218,14 +218,16 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     }
     let nominal = nominal_dir(runs.next().flatten());
     table_plots(&out, &cases, &flown, nominal.as_deref()).report();
-    println!(
-        "\n{} flights + Table 8 in {:.1} s wall ({jobs} at a time); wrote {} and {}",
+    let head = format!(
+        "{} flights + Table 8 in {:.1} s wall ({jobs} at a time)",
         flown.len(),
-        started.elapsed().as_secs_f64(),
-        out.join("table.json").display(),
-        out.join("table.csv").display()
+        started.elapsed().as_secs_f64()
     );
-    report_failed(&flown)
+    close_batch(
+        &head,
+        [&out.join("table.json"), &out.join("table.csv")],
+        flown.iter().map(|f| (f.id(), f.data.as_ref().err())),
+    )
 }
 
 /// The flights of `cosim table`: every case in every mode, then the nominal one.
@@ -341,23 +343,6 @@ fn nominal_dir(run: Option<FlightRun>) -> Option<PathBuf> {
     };
     eprintln!("cosim: warning: the nominal flight {why}; the trajectory plots lack it");
     None
-}
-
-/// Names every failed flight on stderr; the exit code of the command.
-fn report_failed(flown: &[Flown]) -> ExitCode {
-    let failed: Vec<&Flown> = flown.iter().filter(|f| f.data.is_err()).collect();
-    for f in &failed {
-        eprintln!(
-            "cosim: flight {} failed: {}",
-            f.id(),
-            f.data.as_ref().err().map_or("", String::as_str)
-        );
-    }
-    if failed.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    }
 }
 
 /// The plots of `cosim table` into `<out>/plots`: one trajectory chart per case (nominal,
@@ -633,7 +618,8 @@ fn table8(flown: &[Flown], paper: &PaperTables) -> Table8 {
     let rows = first.clone();
     let ours_within = rows.iter().position(|r| r.dh_m.abs() < 1.0);
     let paper_within = paper.table8_zero_initial_guess.iter().position(|r| {
-        r.dh_m
+        r.state
+            .dh_m
             .as_ref()
             .and_then(Value::as_f64)
             .is_some_and(|h| h.abs() < 1.0)
@@ -695,7 +681,7 @@ fn convergence_rows(s: &mut String, rows: &[ConvergenceRow], paper: &PaperTables
     for k in 0..shown {
         if let Some(p) = paper.table8_zero_initial_guess.get(k) {
             let _ = write!(s, "  {:<26}", format!("paper {}", p.profile));
-            for c in p.cells() {
+            for c in p.state.cells() {
                 let _ = write!(s, " {:>12}", paper::cell(c));
             }
             let _ = writeln!(s, " {:>12} {:>12}", "—", "—");

@@ -23,6 +23,7 @@ pub mod service;
 pub mod state;
 #[cfg(feature = "ipc")]
 pub mod stop;
+pub mod utc;
 pub mod vehicle;
 pub mod verdict;
 #[cfg(feature = "ipc")]

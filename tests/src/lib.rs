@@ -3,7 +3,10 @@
 //! spawn the real binaries.
 
 pub mod bins;
+pub mod cpu;
+pub mod files;
 pub mod logs;
+pub mod proc;
 pub mod scratch;
 
 use guidance::driver::{GuidanceDriver, Mission};

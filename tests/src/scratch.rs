@@ -1,17 +1,25 @@
 //! What every test that spawns the real binaries needs: unique run ids, a scratch folder
-//! that cleans up its runs' iceoryx2 files when dropped (also when the test fails), and the
-//! record of a finished child process.
+//! that cleans up its runs' iceoryx2 files when dropped (also when the test fails), a child
+//! run to its end within a time limit, and the record of a finished child process with its
+//! assertions.
 
 use std::fs;
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::ExitStatus;
-use std::time::Duration;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
 
 use shared_types::service::{RunId, cleanup_run, validate_run_id};
 
 /// `t<pid>-<tag>`: unique per test process, so parallel test binaries never share a service.
 pub fn run_id(tag: &str) -> RunId {
     validate_run_id(&format!("t{}-{tag}", std::process::id())).expect("a valid run id tag")
+}
+
+/// `--run-id <run> --out <out> --clock <clock>`: the flags of one run that every process and
+/// `cosim run` take.
+pub fn run_flags<'a>(run: &'a RunId, out: &'a Path, clock: &'a str) -> Vec<&'a str> {
+    vec!["--run-id", run.as_str(), "--out", p(out), "--clock", clock]
 }
 
 /// A path as `&str` for an argument list.
@@ -97,5 +105,85 @@ impl Done {
             self.stdout,
             self.stderr
         )
+    }
+}
+
+impl Done {
+    /// Asserts that the child exited with `code`; the message starts with `what` (may be
+    /// empty) and shows the whole output.
+    pub fn assert_code(&self, code: i32, what: &str) {
+        assert_eq!(self.status.code(), Some(code), "{what}\n{}", self.show());
+    }
+
+    /// Asserts that the child's stderr holds `needle`.
+    pub fn assert_stderr_has(&self, needle: &str, what: &str) {
+        assert!(
+            self.stderr.contains(needle),
+            "{what}\nno {needle:?} in the stderr\n{}",
+            self.show()
+        );
+    }
+}
+
+/// How long a child that overran its limit has after SIGTERM before SIGKILL (a `cosim` stops
+/// its flights and cleans up their iceoryx2 files on SIGTERM).
+const TERM_GRACE: Duration = Duration::from_secs(15);
+
+/// Waits for `child` (started at `start`); one still running after `limit` is sent SIGTERM,
+/// then after [`TERM_GRACE`] SIGKILL, and the test panics naming `what`.
+pub fn wait_within(child: &mut Child, start: Instant, limit: Duration, what: &str) -> ExitStatus {
+    loop {
+        if let Some(s) = child.try_wait().expect("waiting for a child") {
+            return s;
+        }
+        if start.elapsed() > limit {
+            // SAFETY: kill(2) on the pid of our own child, which is not reaped yet.
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+            let term = Instant::now();
+            while term.elapsed() < TERM_GRACE && matches!(child.try_wait(), Ok(None)) {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what} still running after {limit:?}: stopped");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Runs `cmd` to its end with its stdout and stderr piped and read as they come (within
+/// `limit`, [`wait_within`]); `during` is called once with its pid right after the start.
+pub fn run_piped(cmd: &mut Command, name: &str, limit: Duration, during: impl FnOnce(u32)) -> Done {
+    cmd.stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let start = Instant::now();
+    let mut child = loop {
+        match cmd.spawn() {
+            Ok(c) => break c,
+            // ETXTBSY: a just-written executable still open in a concurrently forked process.
+            Err(e) if e.raw_os_error() == Some(26) && start.elapsed() < Duration::from_secs(2) => {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => panic!("cannot start {name}: {e}"),
+        }
+    };
+    let drain = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = r.read_to_string(&mut s);
+            s
+        })
+    };
+    let out = drain(Box::new(child.stdout.take().expect("piped stdout")));
+    let err = drain(Box::new(child.stderr.take().expect("piped stderr")));
+    during(child.id());
+    let status = wait_within(&mut child, start, limit, name);
+    Done {
+        name: name.to_owned(),
+        status,
+        stdout: out.join().unwrap_or_default(),
+        stderr: err.join().unwrap_or_default(),
+        took: start.elapsed(),
     }
 }

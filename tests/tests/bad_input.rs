@@ -11,6 +11,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 
 use faultkit::*;
+use tests::bins::bin;
 
 /// Scenario files of the table: (file name, contents).
 const FILES: &[(&str, &str)] = &[

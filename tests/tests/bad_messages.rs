@@ -18,9 +18,6 @@ use shared_types::service::{make_node, publish, publisher_for, subscriber_for};
 
 const LIMIT: Duration = Duration::from_secs(60);
 
-/// Columns of `commands.csv` with wall-clock compute times (not deterministic).
-const TIMING_COLUMNS: [&str; 3] = ["predict_ns", "linearize_ns", "solve_ns"];
-
 #[test]
 fn bad_messages_are_ignored_counted_and_never_applied() {
     let mut s = Scratch::new("badmsg");
@@ -28,11 +25,7 @@ fn bad_messages_are_ignored_counted_and_never_applied() {
 
     // The flight without bad messages.
     let mut clean = Flight::new(&mut s, "clean", &sc, LOCKSTEP, "linear");
-    clean.start_all();
-    let (p, g, m) = clean.wait_all(LIMIT);
-    for d in [p.unwrap(), g.unwrap(), m.unwrap()] {
-        assert!(d.status.success(), "{}", d.show());
-    }
+    clean.fly_ok(LIMIT);
 
     // The same flight with bad messages from a second publisher of each service.
     let mut f = Flight::new(&mut s, "bad", &sc, LOCKSTEP, "linear");
@@ -208,18 +201,7 @@ fn bad_messages_are_ignored_counted_and_never_applied() {
     // Never applied: the flight is the clean one.
     let (pj, _) = check_plant_files(&f.out);
     assert!(uint(&pj, "/ticks") > injected_at + 1000, "{pj:#}");
-    let a = std::fs::read(clean.out.join("trajectory.csv")).unwrap();
-    let b = std::fs::read(f.out.join("trajectory.csv")).unwrap();
-    assert!(
-        a == b,
-        "trajectory.csv differs from the flight without bad messages"
-    );
-    let ca = Csv::load(&clean.out.join("commands.csv"));
-    let cb = Csv::load(&f.out.join("commands.csv"));
-    assert!(
-        ca.without(&TIMING_COLUMNS) == cb.without(&TIMING_COLUMNS),
-        "commands.csv differs"
-    );
+    assert_same_flight(&clean.out, &f.out, "without bad messages");
 
     // Counted by whoever received them.
     let n_states = bad_states.len() as u64;

@@ -16,45 +16,18 @@
 
 mod common;
 
-use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard, mpsc};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use common::*;
 use shared_types::service::{cleanup_run, run_resource_paths};
-
-/// Lockstep tests take it shared, the real-time test exclusively (see the module docs).
-static CPU: RwLock<()> = RwLock::new(());
-
-fn lockstep_slot() -> RwLockReadGuard<'static, ()> {
-    CPU.read().unwrap_or_else(|e| e.into_inner())
-}
-
-fn realtime_slot() -> RwLockWriteGuard<'static, ()> {
-    CPU.write().unwrap_or_else(|e| e.into_inner())
-}
+use tests::cpu::{lockstep_slot, realtime_slot};
 
 const LOCKSTEP_LIMIT: Duration = Duration::from_secs(60);
 const REALTIME_LIMIT: Duration = Duration::from_secs(100);
 
 /// The `--clock lockstep` flight of the built-in scenario (kT = 0.90, linear).
 const LOCKSTEP: [&str; 2] = ["--clock", "lockstep"];
-
-/// Columns of `commands.csv` that hold wall-clock compute times (not deterministic).
-const TIMING_COLUMNS: [&str; 3] = ["predict_ns", "linearize_ns", "solve_ns"];
-
-/// `commands.csv` without its timing columns: header and rows.
-fn deterministic_commands(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let csv = Csv::load(path);
-    let timing: Vec<usize> = TIMING_COLUMNS.iter().map(|c| csv.col(c)).collect();
-    let keep = |r: &Vec<String>| {
-        r.iter()
-            .enumerate()
-            .filter(|(i, _)| !timing.contains(i))
-            .map(|(_, v)| v.clone())
-            .collect::<Vec<_>>()
-    };
-    (keep(&csv.header), csv.rows.iter().map(keep).collect())
-}
 
 /// Number of `ticks.csv` rows whose deadline outcome is 2 (missed).
 fn missed_rows(ticks: &Csv) -> usize {
@@ -250,11 +223,19 @@ fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
 
         // Start R once K's guidance is dead (K's start-up and the kill stay out of R's way).
         let _ = killed_rx.recv_timeout(Duration::from_secs(60));
-        let done = cosim_run(&s, &rr, &or, &["--clock", "realtime"], REALTIME_LIMIT);
+        let done = cosim_run_with_status(&s, &rr, &or, &["--clock", "realtime"], REALTIME_LIMIT);
         println!(
             "real-time kT-0.90 flight: cosim wall {:.3} s",
             done.took.as_secs_f64()
         );
+        // Issue 12: the monitor's live status reaches a redirected stderr and the monitor's
+        // log as plain lines, never as `\r` redraws.
+        let monitor_log = read(&or.join("monitor.log"));
+        for (what, text) in [("stderr", &done.stderr), ("monitor.log", &monitor_log)] {
+            assert!(!text.contains('\r'), "a \\r in {what}: {text:?}");
+            let status = text.lines().filter(|l| l.contains(" cycles ")).count();
+            assert!(status >= 1, "no status line in {what}:\n{text}");
+        }
 
         let summary = read_json(&or.join("summary.json"));
         let plant = read_json(&or.join("plant.json"));
@@ -351,15 +332,10 @@ fn killed_guidance_flight(killed: mpsc::Sender<()>) {
     let out = s.path("out");
     let sc = kt090_scenario();
     let common = [
-        "--run-id",
-        run.as_str(),
-        "--out",
-        p(&out),
-        "--scenario",
-        p(&sc),
-        "--clock",
-        "realtime",
-    ];
+        run_flags(&run, &out, "realtime"),
+        vec!["--scenario", p(&sc)],
+    ]
+    .concat();
     let with = |extra: &[&'static str]| {
         let mut a = common.to_vec();
         a.extend_from_slice(extra);
@@ -525,15 +501,10 @@ fn a_failed_run_leaves_nothing_after_cleanup() {
     let run = s.run("fail");
     let out = s.path("out");
     let args = [
-        "--run-id",
-        run.as_str(),
-        "--out",
-        p(&out),
-        "--clock",
-        "lockstep",
-        "--start-timeout-s",
-        "1",
-    ];
+        run_flags(&run, &out, "lockstep"),
+        vec!["--start-timeout-s", "1"],
+    ]
+    .concat();
     let done = Proc::spawn("plant", "plant", &args, &s.dir).wait(Duration::from_secs(30));
     println!("lone lockstep plant (start timeout 1 s): {}", done.show());
     assert!(!done.status.success(), "{}", done.show());
@@ -542,7 +513,7 @@ fn a_failed_run_leaves_nothing_after_cleanup() {
         "killed by a signal: {}",
         done.show()
     );
-    assert!(done.stderr.contains("guidance"), "{}", done.show());
+    done.assert_stderr_has("guidance", "");
     assert!(!done.stderr.contains("panicked"), "{}", done.show());
     tests::logs::assert_no_iceoryx2_noise(&s.dir);
     println!("left before cleanup_run: {:?}", run_resource_paths(&run));
@@ -615,11 +586,7 @@ fn lockstep_processes_alone_name_the_missing_peer() {
             "killed by a signal: {}",
             d.show()
         );
-        assert!(
-            d.stderr.contains(peer),
-            "does not name the {peer}: {}",
-            d.show()
-        );
+        d.assert_stderr_has(peer, &format!("does not name the {peer}"));
         assert!(!d.stderr.contains("panicked"), "{}", d.show());
         // It waited for its timeout, and not much longer.
         assert!(d.took >= Duration::from_millis(1900), "{}", d.show());

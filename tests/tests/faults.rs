@@ -15,7 +15,6 @@ mod faultkit;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::{Duration, Instant};
 
 use faultkit::*;
@@ -25,18 +24,7 @@ use shared_types::service::{
     RunId, SHM_DIR, SWEEP_MIN_AGE, Subscriber, check_root_dir, make_node, run_config,
     run_resource_paths, subscriber_for,
 };
-
-/// Lockstep tests take it shared, real-time tests exclusively: a lockstep burst uses both
-/// cores flat out and would make a real-time flight miss its deadlines.
-static CPU: RwLock<()> = RwLock::new(());
-
-fn lockstep_slot() -> RwLockReadGuard<'static, ()> {
-    CPU.read().unwrap_or_else(|e| e.into_inner())
-}
-
-fn realtime_slot() -> RwLockWriteGuard<'static, ()> {
-    CPU.write().unwrap_or_else(|e| e.into_inner())
-}
+use tests::cpu::{lockstep_slot, realtime_slot};
 
 const LOCKSTEP_LIMIT: Duration = Duration::from_secs(60);
 const REALTIME_LIMIT: Duration = Duration::from_secs(150);
@@ -81,9 +69,6 @@ fn assert_no_panic(done: &Done) {
     assert!(!done.stderr.contains("panicked"), "{}", done.show());
 }
 
-/// Columns of `commands.csv` with wall-clock compute times (not deterministic).
-const TIMING_COLUMNS: [&str; 3] = ["predict_ns", "linearize_ns", "solve_ns"];
-
 // ---------------------------------------------------------------------------------------------
 // 1. Guidance killed
 // ---------------------------------------------------------------------------------------------
@@ -118,7 +103,7 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
         drop(probe);
         assert!(plant.status.success(), "{}", plant.show());
         assert_no_panic(&plant);
-        assert!(plant.stderr.contains("guidance"), "{}", plant.show());
+        plant.assert_stderr_has("guidance", "");
         // A guidance dying is when iceoryx2 used to dump its service config into the
         // plant's log.
         f.assert_quiet_logs();
@@ -458,7 +443,7 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
         _ => f.monitor.as_ref().unwrap().pid(),
     };
     let expect_refused = |d: &Done, name: &str, run: &RunId, pid: u32| {
-        assert_eq!(d.status.code(), Some(2), "{}", d.show());
+        d.assert_code(2, "");
         assert_eq!(
             d.stderr.trim_end(),
             format!(
@@ -474,7 +459,7 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
             a.push("--quiet".into());
         }
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
-        let d = Proc::spawn(&format!("second-{name}"), name, &a, &f.logs).wait(LOCKSTEP_LIMIT);
+        let d = Proc::spawn(name, &format!("second-{name}"), &a, &f.logs).wait(LOCKSTEP_LIMIT);
         expect_refused(&d, name, &f.run, first_pid(name, &f));
     }
     f.guidance = Some(g);
@@ -493,19 +478,10 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
     let run = s.run("sec-plant");
     let out = s.path("sec-plant");
     let holder = make_node(&run, "plant").unwrap();
-    let a = [
-        "--run-id",
-        run.as_str(),
-        "--out",
-        p(&out),
-        "--scenario",
-        p(&sc),
-        "--clock",
-        LOCKSTEP,
-    ];
+    let a = [run_flags(&run, &out, LOCKSTEP), vec!["--scenario", p(&sc)]].concat();
     let logs = s.path("sec-plant-logs");
     std::fs::create_dir_all(&logs).unwrap();
-    let d = Proc::spawn("second-plant", "plant", &a, &logs).wait(LOCKSTEP_LIMIT);
+    let d = Proc::spawn("plant", "second-plant", &a, &logs).wait(LOCKSTEP_LIMIT);
     drop(holder);
     expect_refused(&d, "plant", &run, std::process::id());
     assert!(!out.join("trajectory.csv").exists());
@@ -568,11 +544,7 @@ fn plant_killed_guidance_and_monitor_notice_within_a_second() {
             "killed by a signal: {}",
             d.show()
         );
-        assert!(
-            d.stderr.contains("plant"),
-            "does not name the plant: {}",
-            d.show()
-        );
+        d.assert_stderr_has("plant", "does not name the plant");
         assert_no_panic(d);
         assert!(
             t.is_some_and(|t| t < 1_000_000_000),
@@ -618,11 +590,7 @@ fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
     let mut s = Scratch::new("monkill");
     let sc = kt090(&s);
     let mut clean = Flight::new(&mut s, "clean", &sc, LOCKSTEP, "linear");
-    clean.start_all();
-    let (p, g, m) = clean.wait_all(LOCKSTEP_LIMIT);
-    for d in [p.unwrap(), g.unwrap(), m.unwrap()] {
-        assert!(d.status.success(), "{}", d.show());
-    }
+    clean.fly_ok(LOCKSTEP_LIMIT);
 
     let mut f = Flight::new(&mut s, "killed", &sc, LOCKSTEP, "linear");
     let probe = make_node(&f.run, "probe").unwrap();
@@ -642,18 +610,8 @@ fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
     let (pj, _) = check_plant_files(&f.out);
     let (pj0, _) = check_plant_files(&clean.out);
     assert!(!f.out.join("summary.json").exists());
-    let a = std::fs::read(clean.out.join("trajectory.csv")).unwrap();
-    let b = std::fs::read(f.out.join("trajectory.csv")).unwrap();
-    assert!(
-        a == b,
-        "trajectory.csv differs from the flight without the kill"
-    );
-    let ca = Csv::load(&clean.out.join("commands.csv"));
-    let cb = Csv::load(&f.out.join("commands.csv"));
-    assert!(
-        ca.without(&TIMING_COLUMNS) == cb.without(&TIMING_COLUMNS),
-        "commands.csv differs"
-    );
+    assert_same_flight(&clean.out, &f.out, "without the kill");
+    let b = read(&f.out.join("trajectory.csv"));
     for k in ["/ticks", "/deadline_misses", "/rejected_messages"] {
         assert_eq!(uint(&pj, k), uint(&pj0, k), "{k}");
     }
@@ -765,11 +723,7 @@ fn everything_killed_50_times_leaves_nothing_behind() {
     // The next run, started once the last killed run is older than the age guard.
     std::thread::sleep(SWEEP_MIN_AGE + Duration::from_millis(500));
     let mut next = Flight::new(&mut s, "next", &sc, LOCKSTEP, "linear");
-    next.start_all();
-    let (p, g, m) = next.wait_all(LOCKSTEP_LIMIT);
-    for d in [p.unwrap(), g.unwrap(), m.unwrap()] {
-        assert!(d.status.success(), "{}", d.show());
-    }
+    next.fly_ok(LOCKSTEP_LIMIT);
     // The sweep of 50 killed runs, silent: every log of the 51 runs.
     tests::logs::assert_no_iceoryx2_noise(&s.dir);
     let left: Vec<PathBuf> = runs.iter().flat_map(run_resource_paths).collect();
@@ -847,11 +801,7 @@ fn eight_concurrent_runs_equal_eight_sequential_runs() {
     let mut seq_out = Vec::new();
     for (i, sc) in scs.iter().enumerate() {
         let mut f = Flight::new(&mut s, &format!("seq{i}"), sc, LOCKSTEP, "linear");
-        f.start_all();
-        let (p, g, m) = f.wait_all(LOCKSTEP_LIMIT);
-        for d in [p.unwrap(), g.unwrap(), m.unwrap()] {
-            assert!(d.status.success(), "{}", d.show());
-        }
+        f.fly_ok(LOCKSTEP_LIMIT);
         seq_out.push(f.out.clone());
     }
     let sequential = t.elapsed();
@@ -876,10 +826,7 @@ fn eight_concurrent_runs_equal_eight_sequential_runs() {
         f.start_plant();
     }
     for f in flights.iter_mut() {
-        let (p, g, m) = f.wait_all(Duration::from_secs(120));
-        for d in [p.unwrap(), g.unwrap(), m.unwrap()] {
-            assert!(d.status.success(), "{}", d.show());
-        }
+        f.assert_all_ok(Duration::from_secs(120));
     }
     let concurrent = t.elapsed();
     for (i, (f, so)) in flights.iter().zip(&seq_out).enumerate() {

@@ -8,157 +8,83 @@
 //! sets through the `COSIM_TEST_MONITOR` environment variable (children inherit it).
 
 use std::fs;
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitStatus, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use shared_types::scenario::Scenario;
-use shared_types::service::{RunId, cleanup_run, run_resource_paths, validate_run_id};
+use shared_types::service::{RunId, run_resource_paths, validate_run_id};
 use tests::bins::bin;
+use tests::scratch::{Done, Scratch, p, run_flags, run_piped};
 
-/// `t<pid>-<tag>`.
-fn run_id(tag: &str) -> RunId {
-    validate_run_id(&format!("t{}-{tag}", std::process::id())).unwrap()
-}
-
-/// A scratch folder and the run ids used in it: on drop (also when a test fails) the runs'
-/// iceoryx2 files are cleaned up and the folder removed.
-struct Scratch {
-    dir: PathBuf,
-    runs: Vec<RunId>,
-}
-
-impl Scratch {
-    fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("cosim-it-{}-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        Scratch {
-            dir,
-            runs: Vec::new(),
-        }
+/// A folder in `s` with a hard link (or copy) of `cosim`, links to the real `plant` and
+/// `guidance`, and the stand-in `monitor` script.
+fn stub_bins(s: &Scratch) -> PathBuf {
+    let d = s.dir.join("bin");
+    fs::create_dir_all(&d).unwrap();
+    let cosim = bin("cosim");
+    if fs::hard_link(&cosim, d.join("cosim")).is_err() {
+        fs::copy(&cosim, d.join("cosim")).unwrap();
     }
-
-    fn run(&mut self, tag: &str) -> RunId {
-        let r = run_id(tag);
-        self.runs.push(r.clone());
-        r
+    for name in ["plant", "guidance"] {
+        std::os::unix::fs::symlink(bin(name), d.join(name)).unwrap();
     }
-
-    /// A folder with a hard link (or copy) of `cosim`, links to the real `plant` and
-    /// `guidance`, and the stand-in `monitor` script.
-    fn stub_bins(&self) -> PathBuf {
-        let d = self.dir.join("bin");
-        fs::create_dir_all(&d).unwrap();
-        let cosim = bin("cosim");
-        if fs::hard_link(&cosim, d.join("cosim")).is_err() {
-            fs::copy(&cosim, d.join("cosim")).unwrap();
-        }
-        for name in ["plant", "guidance"] {
-            std::os::unix::fs::symlink(bin(name), d.join(name)).unwrap();
-        }
-        let script = d.join("monitor");
-        fs::write(&script, "#!/bin/sh\neval \"$COSIM_TEST_MONITOR\"\n").unwrap();
-        use std::os::unix::fs::PermissionsExt;
-        fs::set_permissions(&script, fs::Permissions::from_mode(0o755)).unwrap();
-        d
-    }
+    let script = d.join("monitor");
+    fs::write(&script, "#!/bin/sh\neval \"$COSIM_TEST_MONITOR\"\n").unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    fs::set_permissions(&script, fs::Permissions::from_mode(0o755)).unwrap();
+    d
 }
 
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        for r in &self.runs {
-            let _ = cleanup_run(r);
-        }
-        let _ = fs::remove_dir_all(&self.dir);
-    }
-}
-
-/// What a `cosim` invocation did.
-struct Ran {
-    status: ExitStatus,
-    stdout: String,
-    stderr: String,
-    took: Duration,
-}
-
-impl Ran {
-    fn show(&self) -> String {
-        format!(
-            "status {:?}\n--- stdout\n{}\n--- stderr\n{}",
-            self.status, self.stdout, self.stderr
-        )
-    }
-}
-
-/// Runs `exe` with `args` (and `env`), killing it after `limit`; `during` is called once
-/// with its pid right after the start.
+/// Runs `exe` with `args` (and `env`), stopped after `limit` (the test fails then); `during`
+/// is called once with its pid right after the start.
 fn run_with(
     exe: &Path,
     args: &[&str],
     env: &[(&str, &str)],
     limit: Duration,
     during: impl FnOnce(u32),
-) -> Ran {
+) -> Done {
     let mut cmd = Command::new(exe);
-    cmd.args(args)
-        .envs(env.iter().copied())
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    let start = Instant::now();
-    let mut child = loop {
-        match cmd.spawn() {
-            Ok(c) => break c,
-            // ETXTBSY: a just-written executable still open in a concurrently forked process.
-            Err(e) if e.raw_os_error() == Some(26) && start.elapsed() < Duration::from_secs(2) => {
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            Err(e) => panic!("cannot start {}: {e}", exe.display()),
-        }
-    };
-    let mut out = child.stdout.take().unwrap();
-    let mut err = child.stderr.take().unwrap();
-    let out_t = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = out.read_to_string(&mut s);
-        s
-    });
-    let err_t = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err.read_to_string(&mut s);
-        s
-    });
-    during(child.id());
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!(
-                "{} {args:?} still running after {limit:?}: killed",
-                exe.display()
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    Ran {
-        status,
-        stdout: out_t.join().unwrap(),
-        stderr: err_t.join().unwrap(),
-        took: start.elapsed(),
-    }
+    cmd.args(args).envs(env.iter().copied());
+    run_piped(
+        &mut cmd,
+        &format!("{} {args:?}", exe.display()),
+        limit,
+        during,
+    )
 }
 
-fn cosim(args: &[&str]) -> Ran {
+/// `cosim run --clock lockstep <extra>` from the [`stub_bins`] folder of `s`, the stand-in
+/// monitor running the shell script `monitor`: (run id, run folder, what it did).
+fn run_stubbed(
+    s: &mut Scratch,
+    tag: &str,
+    monitor: &str,
+    extra: &[&str],
+) -> (RunId, PathBuf, Done) {
+    let bins = stub_bins(s);
+    let run = s.run(tag);
+    let out = s.dir.join("out");
+    let args = [
+        vec!["run"],
+        run_flags(&run, &out, "lockstep"),
+        extra.to_vec(),
+    ]
+    .concat();
+    let env = [("COSIM_TEST_MONITOR", monitor)];
+    let ran = run_with(
+        &bins.join("cosim"),
+        &args,
+        &env,
+        Duration::from_secs(60),
+        |_| {},
+    );
+    (run, out, ran)
+}
+
+fn cosim(args: &[&str]) -> Done {
     run_with(&bin("cosim"), args, &[], Duration::from_secs(120), |_| {})
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
 }
 
 fn assert_no_leftovers(run: &RunId) {
@@ -173,15 +99,7 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
     let mut s = Scratch::new("l1");
     let run = s.run("l1");
     let out = s.dir.join("a");
-    let args = [
-        "run",
-        "--clock",
-        "lockstep",
-        "--run-id",
-        run.as_str(),
-        "--out",
-        p(&out),
-    ];
+    let args = [vec!["run"], run_flags(&run, &out, "lockstep")].concat();
     let ran = cosim(&args);
     assert!(ran.status.success(), "{}", ran.show());
     assert_eq!(
@@ -330,7 +248,7 @@ fn bad_input_exits_2_with_one_line_and_creates_nothing() {
 #[test]
 fn plain_cosim_prints_help() {
     let ran = cosim(&[]);
-    assert_eq!(ran.status.code(), Some(2), "{}", ran.show());
+    ran.assert_code(2, "");
     let help = format!("{}{}", ran.stdout, ran.stderr);
     assert!(help.contains("Usage: cosim"), "{}", ran.show());
     assert!(
@@ -366,7 +284,7 @@ fn reference_runs_guidance_reference() {
     assert!(!ran.stdout.is_empty(), "{}", ran.show());
     assert!(out.join("reference.json").is_file());
     let ran = cosim(&["reference", "--scenario", p(&s.dir.join("missing.toml"))]);
-    assert_eq!(ran.status.code(), Some(2), "{}", ran.show());
+    ran.assert_code(2, "");
 }
 
 /// A peer that gives up (exit 3) while the plant flies on to its cut-off: the flight is
@@ -375,43 +293,24 @@ fn reference_runs_guidance_reference() {
 #[test]
 fn a_peer_that_gives_up_while_the_plant_flies_on_gives_status_4() {
     let mut s = Scratch::new("t3");
-    let bins = s.stub_bins();
-    let run = s.run("t3");
-    let out = s.dir.join("out");
-    let ran = run_with(
-        &bins.join("cosim"),
-        &[
-            "run",
-            "--clock",
-            "lockstep",
-            "--run-id",
-            run.as_str(),
-            "--out",
-            p(&out),
-        ],
-        &[(
-            "COSIM_TEST_MONITOR",
-            // Gives up once the plant flies (its trajectory file appears): mid-flight.
-            "out=$(printf '%s\\n' \"$@\" | sed -n '/^--out$/{n;p;q}'); \
-             while [ ! -f \"$out/trajectory.csv\" ]; do sleep 0.01; done; \
-             echo 'stub monitor: no message for 10 s' >&2; exit 3",
-        )],
-        Duration::from_secs(60),
-        |_| {},
+    let (run, out, ran) = run_stubbed(
+        &mut s,
+        "t3",
+        // Gives up once the plant flies (its trajectory file appears): mid-flight.
+        "out=$(printf '%s\\n' \"$@\" | sed -n '/^--out$/{n;p;q}'); \
+         while [ ! -f \"$out/trajectory.csv\" ]; do sleep 0.01; done; \
+         echo 'stub monitor: no message for 10 s' >&2; exit 3",
+        &[],
     );
     // The plant flew to its cut-off: the flight is complete, a peer died (status 4).
-    assert_eq!(ran.status.code(), Some(4), "{}", ran.show());
+    ran.assert_code(4, "");
     assert!(
         ran.stderr
             .contains("cosim: monitor: exit status 3 (a peer is gone: timeout)"),
         "{}",
         ran.show()
     );
-    assert!(
-        ran.stderr.contains("  | stub monitor: no message for 10 s"),
-        "{}",
-        ran.show()
-    );
+    ran.assert_stderr_has("  | stub monitor: no message for 10 s", "");
     assert!(
         ran.stdout
             .contains(&format!("run {run}: {}", out.display())),
@@ -426,37 +325,10 @@ fn a_peer_that_gives_up_while_the_plant_flies_on_gives_status_4() {
 #[test]
 fn a_stuck_child_is_stopped() {
     let mut s = Scratch::new("stuck");
-    let bins = s.stub_bins();
-    let run = s.run("stuck");
-    let out = s.dir.join("out");
-    let ran = run_with(
-        &bins.join("cosim"),
-        &[
-            "run",
-            "--clock",
-            "lockstep",
-            "--timeout-s",
-            "1",
-            "--run-id",
-            run.as_str(),
-            "--out",
-            p(&out),
-        ],
-        &[("COSIM_TEST_MONITOR", "exec sleep 60")],
-        Duration::from_secs(60),
-        |_| {},
-    );
-    assert_eq!(ran.status.code(), Some(4), "{}", ran.show());
-    assert!(
-        ran.stderr.contains("cosim: monitor: did not exit"),
-        "{}",
-        ran.show()
-    );
-    assert!(
-        ran.stderr.contains("stopped by the launcher"),
-        "{}",
-        ran.show()
-    );
+    let (run, out, ran) = run_stubbed(&mut s, "stuck", "exec sleep 60", &["--timeout-s", "1"]);
+    ran.assert_code(4, "");
+    ran.assert_stderr_has("cosim: monitor: did not exit", "");
+    ran.assert_stderr_has("stopped by the launcher", "");
     assert!(ran.took < Duration::from_secs(20), "took {:?}", ran.took);
     // The flight itself completed.
     assert!(out.join("plant.json").is_file());
@@ -498,12 +370,8 @@ fn sigint_stops_the_run_with_130() {
             assert!(ok.success());
         },
     );
-    assert_eq!(ran.status.code(), Some(130), "{}", ran.show());
-    assert!(
-        ran.stderr.contains("interrupted by SIGINT"),
-        "{}",
-        ran.show()
-    );
+    ran.assert_code(130, "");
+    ran.assert_stderr_has("interrupted by SIGINT", "");
     assert!(ran.took < Duration::from_secs(15), "took {:?}", ran.took);
     assert_no_leftovers(&run);
 }

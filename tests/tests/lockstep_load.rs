@@ -19,12 +19,10 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use common::*;
+use tests::bins::bin;
 
 /// A lockstep flight of this case, even a loaded one, ends well within this.
 const LIMIT: Duration = Duration::from_secs(120);
-
-/// Columns of `commands.csv` that hold wall-clock compute times (not deterministic).
-const TIMING_COLUMNS: [&str; 3] = ["predict_ns", "linearize_ns", "solve_ns"];
 
 /// `FallbackReason::TimeLimit` as `commands.csv` writes it.
 const TIME_LIMIT_REASON: i64 = 3;
@@ -69,19 +67,6 @@ impl Drop for Burners {
             let _ = c.wait();
         }
     }
-}
-
-/// `commands.csv` without its timing columns: header and rows.
-fn deterministic_commands(csv: &Csv) -> (Vec<String>, Vec<Vec<String>>) {
-    let timing: Vec<usize> = TIMING_COLUMNS.iter().map(|c| csv.col(c)).collect();
-    let keep = |r: &Vec<String>| {
-        r.iter()
-            .enumerate()
-            .filter(|(i, _)| !timing.contains(i))
-            .map(|(_, v)| v.clone())
-            .collect::<Vec<_>>()
-    };
-    (keep(&csv.header), csv.rows.iter().map(keep).collect())
 }
 
 /// Flies the case in lockstep into `out`; returns the launcher's wall time, s.
@@ -162,8 +147,14 @@ fn a_lockstep_qp_flight_is_bit_identical_with_and_without_cpu_load() {
         Csv::load(&oq.join("commands.csv")),
         Csv::load(&ol.join("commands.csv")),
     );
-    let (hq, rq) = deterministic_commands(&cq);
-    let (hl, rl) = deterministic_commands(&cl);
+    let (hq, rq) = (
+        cq.header_without(&TIMING_COLUMNS),
+        cq.without(&TIMING_COLUMNS),
+    );
+    let (hl, rl) = (
+        cl.header_without(&TIMING_COLUMNS),
+        cl.without(&TIMING_COLUMNS),
+    );
     assert_eq!(hq, hl, "commands.csv headers");
     assert_eq!(rq.len(), rl.len(), "number of guidance cycles");
     for (i, (a, b)) in rq.iter().zip(&rl).enumerate() {

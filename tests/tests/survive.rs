@@ -183,17 +183,8 @@ fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
     for (rows, f, at) in &mut flights {
         let done = f.proc.wait(limit);
         let what = format!("{clock} guidance killed at row {rows} (seen {at})");
-        assert_eq!(
-            done.status.code(),
-            Some(PEER_DIED),
-            "{what}: {}",
-            done.show()
-        );
-        assert!(
-            done.stderr.contains("guidance: killed by SIGKILL"),
-            "{what}: {}",
-            done.show()
-        );
+        done.assert_code(PEER_DIED, &what);
+        done.assert_stderr_has("guidance: killed by SIGKILL", &what);
         let plant = check_plant_files(&f.out, true, &what);
         if clock == "lockstep" {
             // The kill landed during the flight: the plant found the guidance gone.
@@ -252,20 +243,13 @@ fn restarted(clock: &str, limit: Duration) {
     for (f, victim) in [(&mut g, "guidance"), (&mut m, "monitor")] {
         let what = format!("{clock} {victim} killed and restarted");
         let done = f.proc.wait(limit);
-        assert_eq!(
-            done.status.code(),
-            Some(PEER_DIED),
-            "{what}: {}",
-            done.show()
-        );
-        assert!(
-            done.stderr.contains("restarting it (1 of at most 3)"),
-            "{what}: {}",
-            done.show()
-        );
+        done.assert_code(PEER_DIED, &what);
+        done.assert_stderr_has("restarting it (1 of at most 3)", &what);
         check_plant_files(&f.out, true, &what);
         let summary = read_json(&f.out.join("summary.json"));
-        assert_eq!(uint(&summary, &format!("/restarts/{victim}")), 1, "{what}");
+        // The restart counts are the launcher's (cosim.json, below): summary.json is the
+        // monitor's own record, untouched by cosim.
+        assert!(summary.get("restarts").is_none(), "{what}: {summary:#}");
         if victim == "monitor" && clock == "lockstep" && summary["complete"] != Value::Bool(true) {
             // A lockstep plant does not wait for a monitor: one restarted after the last
             // state (the flight lasts half a second) records nothing and says so.
@@ -315,12 +299,7 @@ fn monitor_killed_in_lockstep_leaves_the_plant_files_identical() {
         kill_at_rows(&b, "monitor", rows, LOCKSTEP_LIMIT);
         let done = b.proc.wait(LOCKSTEP_LIMIT);
         let what = format!("monitor killed at row {rows}");
-        assert_eq!(
-            done.status.code(),
-            Some(PEER_DIED),
-            "{what}: {}",
-            done.show()
-        );
+        done.assert_code(PEER_DIED, &what);
         check_plant_files(&b.out, true, &what);
         for f in ["trajectory.csv", "ticks.csv", "plant.json"] {
             assert!(
@@ -329,7 +308,8 @@ fn monitor_killed_in_lockstep_leaves_the_plant_files_identical() {
             );
         }
         assert!(
-            deterministic_commands(&a.out) == deterministic_commands(&b.out),
+            deterministic_commands(&a.out.join("commands.csv"))
+                == deterministic_commands(&b.out.join("commands.csv")),
             "{what}: commands.csv (but its compute times) differs from the unkilled run's"
         );
         let gj = read_json(&b.out.join("guidance.json"));
@@ -436,12 +416,7 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
     for (c, f) in &mut flights {
         let what = format!("{} to {}", shared_types::stop::signal_name(c.sig), c.victim);
         let done = f.proc.wait(REALTIME_LIMIT);
-        assert_eq!(
-            done.status.code(),
-            Some(c.cosim_status),
-            "{what}: {}",
-            done.show()
-        );
+        done.assert_code(c.cosim_status, &what);
         let plant_stopped = c.victim == "cosim" || c.victim == "plant";
         if plant_stopped {
             let plant = check_plant_files(&f.out, false, &what);
@@ -467,25 +442,6 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
             "{what}: {summary:#}"
         );
     }
-}
-
-/// `commands.csv` without its wall-clock columns (the compute split).
-fn deterministic_commands(out: &Path) -> Vec<Vec<String>> {
-    let csv = Csv::load(&out.join("commands.csv"));
-    let timing: Vec<usize> = ["predict_ns", "linearize_ns", "solve_ns"]
-        .iter()
-        .map(|c| csv.col(c))
-        .collect();
-    std::iter::once(&csv.header)
-        .chain(&csv.rows)
-        .map(|r| {
-            r.iter()
-                .enumerate()
-                .filter(|(i, _)| !timing.contains(i))
-                .map(|(_, v)| v.clone())
-                .collect()
-        })
-        .collect()
 }
 
 fn is_zombie(pid: u32) -> bool {
@@ -559,7 +515,7 @@ fn a_non_empty_out_is_refused_unless_overwrite() {
     std::fs::write(out.join("plots/old.svg"), "").unwrap();
     let args = ["--clock", "lockstep", "--no-plots"];
     let done = spawn_cosim_run(&s, &run, &out, &args).wait(LOCKSTEP_LIMIT);
-    assert_eq!(done.status.code(), Some(2), "{}", done.show());
+    done.assert_code(2, "");
     let line = done.stderr.trim();
     assert_eq!(line.lines().count(), 1, "{line}");
     assert!(
@@ -607,7 +563,7 @@ fn an_unreachable_reference_is_bad_input_within_two_seconds() {
         )
         .wait(Duration::from_secs(30));
         let took = start.elapsed();
-        assert_eq!(done.status.code(), Some(2), "{tag}: {}", done.show());
+        done.assert_code(2, tag);
         assert!(took < Duration::from_secs(2), "{tag}: took {took:?}");
         let line = done.stderr.trim();
         assert_eq!(line.lines().count(), 1, "{tag}: {line}");
@@ -636,14 +592,7 @@ fn a_guidance_dead_before_its_first_answer_ends_the_plant_at_once() {
     let run = s.run("g0");
     let out = s.path("g0");
     std::fs::create_dir_all(&out).unwrap();
-    let common = [
-        "--run-id",
-        run.as_str(),
-        "--out",
-        p(&out),
-        "--clock",
-        "lockstep",
-    ];
+    let common = run_flags(&run, &out, "lockstep");
     let mut g = Proc::spawn("guidance", "g0-guidance", &common, &s.dir);
     assert!(wait_until(Duration::from_secs(20), || out
         .join("reference.json")
@@ -660,12 +609,8 @@ fn a_guidance_dead_before_its_first_answer_ends_the_plant_at_once() {
         "{:?}",
         start.elapsed()
     );
-    assert_eq!(done.status.code(), Some(3), "{}", done.show());
-    assert!(
-        done.stderr.contains("died before its first command"),
-        "{}",
-        done.show()
-    );
+    done.assert_code(3, "");
+    done.assert_stderr_has("died before its first command", "");
     let plant_json = read_json(&out.join("plant.json"));
     assert_eq!(plant_json["complete"], Value::Bool(false));
     assert!(tests::logs::assert_no_iceoryx2_noise(&s.dir) >= 2);

@@ -7,14 +7,14 @@
 //! the current sources into this executable's target folder.
 
 use std::fs;
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 use shared_types::service::{cleanup_run, validate_run_id};
 use tests::bins::bin;
+use tests::scratch::run_piped;
 
 /// `cosim table --jobs 2` takes ~30 s on two cores; it is stopped after this.
 const LIMIT: Duration = Duration::from_secs(300);
@@ -52,44 +52,28 @@ impl Drop for Scratch {
     }
 }
 
-/// Runs `exe args`, killing it after `limit`: (exit code, stdout, stderr).
+/// Runs `exe args` with piped output, stopped after `limit` (the test fails then): (exit
+/// code, stdout, stderr).
 fn run(exe: &Path, args: &[&str], limit: Duration) -> (Option<i32>, String, String) {
-    let mut child = Command::new(exe)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {}: {e}", exe.display()));
-    let mut out = child.stdout.take().unwrap();
-    let mut err = child.stderr.take().unwrap();
-    let out_t = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = out.read_to_string(&mut s);
-        s
-    });
-    let err_t = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err.read_to_string(&mut s);
-        s
-    });
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if start.elapsed() > limit {
-            // SIGTERM: cosim stops its flights, which clean up after themselves.
-            let _ = Command::new("kill")
-                .args(["-TERM", &child.id().to_string()])
-                .status();
-            std::thread::sleep(Duration::from_secs(15));
-            let _ = child.kill();
-            break child.wait().unwrap();
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    (status.code(), out_t.join().unwrap(), err_t.join().unwrap())
+    let mut cmd = Command::new(exe);
+    cmd.args(args);
+    let d = run_piped(&mut cmd, &format!("cosim {args:?}"), limit, |_| {});
+    (d.status.code(), d.stdout, d.stderr)
+}
+
+/// Redirected output gets plain progress lines (`<title>: 3/81 kT-0.90/qp done, ...`), never
+/// a `\r` redraw (issue 12): at least one such line, and no `\r` anywhere.
+fn assert_plain_progress(stderr: &str, title: &str, total: usize) {
+    assert!(
+        !stderr.contains('\r'),
+        "a \\r in the redirected stderr:\n{stderr:?}"
+    );
+    let (start, of_total) = (format!("{title}: "), format!("/{total} "));
+    let lines = stderr
+        .lines()
+        .filter(|l| l.starts_with(&start) && l.contains(&of_total) && l.contains(" done, "))
+        .count();
+    assert!(lines >= 1, "no progress line in the stderr:\n{stderr}");
 }
 
 fn f(v: &Value) -> f64 {
@@ -112,6 +96,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "cosim table failed after {took:?}\n{}",
         show()
     );
+    assert_plain_progress(&stderr, "flights", 81);
 
     let table: Value =
         serde_json::from_str(&fs::read_to_string(out.join("table.json")).unwrap()).unwrap();
@@ -315,6 +300,7 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
     );
     let show = || format!("--- stdout\n{stdout}\n--- stderr\n{stderr}");
     assert_eq!(code, Some(0), "cosim compare failed\n{}", show());
+    assert_plain_progress(&stderr, "linear vs qp", 14);
     let json: Value =
         serde_json::from_str(&fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
     assert!(json["sweep"].is_null(), "--no-sweep flew a sweep");

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use shared_types::service::{ROOT_ENV, RunId, SHM_DIR, make_node, run_resource_paths};
 use tests::bins::{bin, bin_dir};
-use tests::scratch::{Done, Scratch, p};
+use tests::scratch::{Done, Scratch, run_flags, wait_within};
 
 /// `nobody` / `nogroup` on Debian and Ubuntu.
 const NOBODY: u32 = 65534;
@@ -37,6 +37,18 @@ fn others_may_run(exe: &Path) -> bool {
 
 /// The folder holding `cosim`, `plant`, `guidance` and `monitor` where `nobody` can run
 /// them: the build folder itself if it is reachable, else copies in `s`.
+/// A scratch folder `tag` and the binaries for nobody, when this test runs as root (it
+/// starts processes as nobody); otherwise `None`, and the test is skipped.
+fn as_root(tag: &str) -> Option<(Scratch, PathBuf)> {
+    if !is_root() {
+        println!("skipped: needs root to start processes as nobody (uid {NOBODY})");
+        return None;
+    }
+    let s = Scratch::new(tag);
+    let bins = bins_for_nobody(&s);
+    Some((s, bins))
+}
+
 fn bins_for_nobody(s: &Scratch) -> PathBuf {
     let names = ["cosim", "plant", "guidance", "monitor"];
     let exes: Vec<PathBuf> = names.iter().map(|n| bin(n)).collect();
@@ -87,17 +99,7 @@ fn finish(mut c: Command, logs: &Path, name: &str) -> Done {
     let mut child = c
         .spawn()
         .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-    let status = loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            break st;
-        }
-        if start.elapsed() > LIMIT {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{name} still running after {LIMIT:?}: killed");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    let status = wait_within(&mut child, start, LIMIT, name);
     let read =
         |ext: &str| fs::read_to_string(logs.join(format!("{name}.{ext}"))).unwrap_or_default();
     Done {
@@ -161,12 +163,9 @@ fn check_flight(d: &Done, out: &Path) {
 /// complete, each under its own iceoryx2 root, and nothing of either run stays behind.
 #[test]
 fn two_users_fly_lockstep_at_the_same_time() {
-    if !is_root() {
-        println!("skipped: needs root to start processes as nobody (uid {NOBODY})");
+    let Some((mut s, bins)) = as_root("twousers") else {
         return;
-    }
-    let mut s = Scratch::new("twousers");
-    let bins = bins_for_nobody(&s);
+    };
     let mine = s.run("root");
     let theirs = s.run("nobody");
     let _guard = NobodysRun(theirs.clone());
@@ -175,15 +174,11 @@ fn two_users_fly_lockstep_at_the_same_time() {
     let their_out = their_dir.join("out");
     let flight = |run: &RunId, out: &Path, nobody: bool, logs: &Path, name: &str| {
         let args = [
-            "run",
-            "--clock",
-            "lockstep",
-            "--run-id",
-            run.as_str(),
-            "--out",
-            p(out),
-            "--quiet",
-        ];
+            vec!["run"],
+            run_flags(run, out, "lockstep"),
+            vec!["--quiet"],
+        ]
+        .concat();
         command(&bins.join("cosim"), &args, nobody, logs, name)
     };
     let a = flight(&theirs, &their_out, true, &their_dir, "cosim-nobody");
@@ -227,33 +222,23 @@ fn two_users_fly_lockstep_at_the_same_time() {
 /// with exit status 2 and one line naming the other user, instead of colliding.
 #[test]
 fn a_run_id_of_another_users_run_is_refused() {
-    if !is_root() {
-        println!("skipped: needs root to start processes as nobody (uid {NOBODY})");
+    let Some((mut s, bins)) = as_root("sameid") else {
         return;
-    }
-    let mut s = Scratch::new("sameid");
-    let bins = bins_for_nobody(&s);
+    };
     let run = s.run("same");
     let _guard = NobodysRun(run.clone());
     let their_dir = nobody_dir(&s, "nobody");
     let out = their_dir.join("out");
     // Root's run: a live node (its files in /dev/shm are root's).
     let holder = make_node(&run, "probe").unwrap();
-    let args = [
-        "--run-id",
-        run.as_str(),
-        "--out",
-        p(&out),
-        "--clock",
-        "lockstep",
-    ];
+    let args = run_flags(&run, &out, "lockstep");
     let d = finish(
         command(&bins.join("plant"), &args, true, &their_dir, "plant-nobody"),
         &their_dir,
         "plant-nobody",
     );
     drop(holder);
-    assert_eq!(d.status.code(), Some(2), "{}", d.show());
+    d.assert_code(2, "");
     assert_eq!(
         d.stderr.trim_end(),
         format!(

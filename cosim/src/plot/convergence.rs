@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, Iterate, PlotError, ReferenceData, Result, Swatch, color, decimals_for, draw_err,
-    draw_legend, finite_range, legend_height, padded, tick_label,
+    draw_legend, finite_range, house_style, legend_height, padded, tick_label,
 };
 
 /// Picture size, px.
@@ -193,20 +193,20 @@ fn draw_panel(
         .y_label_area_size(76)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(&err)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc(y_desc)
-        .x_labels(10)
-        .y_labels(8)
-        .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
-        .y_label_formatter(&|v| tick_label(*v, dec))
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 17))
-        .light_line_style(BLACK.mix(0.04))
-        .bold_line_style(BLACK.mix(0.12))
-        .draw()
-        .map_err(&err)?;
+    house_style(
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(y_desc)
+            .x_labels(10)
+            .y_labels(8)
+            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
+            .y_label_formatter(&|v| tick_label(*v, dec)),
+        15,
+        0.04,
+    )
+    .draw()
+    .map_err(&err)?;
     if panel == 1 && f.target_km.is_finite() {
         chart
             .draw_series(DashedLineSeries::new(

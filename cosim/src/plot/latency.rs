@@ -9,7 +9,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, PlotError, Result, Swatch, color, decimals_for, draw_err, draw_legend, finite_range,
-    legend_height, padded, read_hgrm, tick_label,
+    house_style, legend_height, padded, read_hgrm, tick_label,
 };
 
 /// Picture size of both plots, px.
@@ -123,26 +123,22 @@ pub fn latency_svg(out: &Path, series: &[(&str, &Path)], title: &str) -> Result<
         })
         .collect();
     let (root, plot) = titled_with_legend(out, title, &entries)?;
-    let mut chart = ChartBuilder::on(&plot)
-        .margin(16)
-        .margin_right(30)
-        .x_label_area_size(56)
-        .y_label_area_size(86)
+    let mut chart = chart_builder(&plot, 86)
         .build_cartesian_2d(0.0..x_max, (floor..top).log_scale())
         .map_err(&err)?;
-    chart
-        .configure_mesh()
-        .x_desc("percentile (log scale of 1/(1-p))")
-        .y_desc("latency (us, log scale)")
-        .x_labels(x_max as usize + 1)
-        .x_label_formatter(&|v| percentile_tick(*v))
-        .y_label_formatter(&|v| log_tick(*v))
-        .label_style((FONT, 17))
-        .axis_desc_style((FONT, 19))
-        .light_line_style(BLACK.mix(0.05))
-        .bold_line_style(BLACK.mix(0.15))
-        .draw()
-        .map_err(&err)?;
+    house_style(
+        chart
+            .configure_mesh()
+            .x_desc("percentile (log scale of 1/(1-p))")
+            .y_desc("latency (us, log scale)")
+            .x_labels(x_max as usize + 1)
+            .x_label_formatter(&|v| percentile_tick(*v))
+            .y_label_formatter(&|v| log_tick(*v)),
+        17,
+        0.05,
+    )
+    .draw()
+    .map_err(&err)?;
     for (i, (_, rows)) in data.iter().enumerate() {
         let pts: Vec<(f64, f64)> = rows
             .iter()
@@ -189,28 +185,24 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
 
     let entries = slack_legend(series, lo, hi);
     let (root, plot) = titled_with_legend(out, title, &entries)?;
-    let mut chart = ChartBuilder::on(&plot)
-        .margin(16)
-        .margin_right(30)
-        .x_label_area_size(56)
-        .y_label_area_size(80)
+    let mut chart = chart_builder(&plot, 80)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(&err)?;
     let xdec = decimals_for(x1 - x0);
-    chart
-        .configure_mesh()
-        .x_desc("deadline slack (us): command in the plant's hands before its tick; < 0 = late")
-        .y_desc("due ticks")
-        .x_labels(10)
-        .y_labels(8)
-        .x_label_formatter(&|v| tick_label(*v, xdec))
-        .y_label_formatter(&|v| tick_label(*v, 0))
-        .label_style((FONT, 17))
-        .axis_desc_style((FONT, 19))
-        .light_line_style(BLACK.mix(0.05))
-        .bold_line_style(BLACK.mix(0.15))
-        .draw()
-        .map_err(&err)?;
+    house_style(
+        chart
+            .configure_mesh()
+            .x_desc("deadline slack (us): command in the plant's hands before its tick; < 0 = late")
+            .y_desc("due ticks")
+            .x_labels(10)
+            .y_labels(8)
+            .x_label_formatter(&|v| tick_label(*v, xdec))
+            .y_label_formatter(&|v| tick_label(*v, 0)),
+        17,
+        0.05,
+    )
+    .draw()
+    .map_err(&err)?;
     for (i, c) in counts.iter().enumerate() {
         let col = color(i);
         chart
@@ -332,6 +324,19 @@ fn draw_deadline(
             )),
     )))?;
     Ok(())
+}
+
+/// The chart area of both plots in `plot`, with `y_area` px for the y labels.
+fn chart_builder<'a, 'b>(
+    plot: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    y_area: u32,
+) -> ChartBuilder<'a, 'b, SVGBackend<'b>> {
+    let mut b = ChartBuilder::on(plot);
+    b.margin(16)
+        .margin_right(30)
+        .x_label_area_size(56)
+        .y_label_area_size(y_area);
+    b
 }
 
 /// A white picture at `out` with `title` and the legend `entries` drawn: the root (to

@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, PlotError, Result, Swatch, Trajectory, color, decimals_for, draw_err, draw_legend,
-    finite_range, legend_height, padded, simplify, tick_label,
+    finite_range, house_style, legend_height, padded, simplify, tick_label,
 };
 
 /// Picture size, px.
@@ -150,20 +150,20 @@ fn draw_panel(
         .y_label_area_size(72)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(&err)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc(spec.y_desc)
-        .x_labels(6)
-        .y_labels(6)
-        .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
-        .y_label_formatter(&|v| tick_label(*v, dec))
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 16))
-        .light_line_style(BLACK.mix(0.04))
-        .bold_line_style(BLACK.mix(0.12))
-        .draw()
-        .map_err(&err)?;
+    house_style(
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(spec.y_desc)
+            .x_labels(6)
+            .y_labels(6)
+            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
+            .y_label_formatter(&|v| tick_label(*v, dec)),
+        14,
+        0.04,
+    )
+    .draw()
+    .map_err(&err)?;
     if let Some(tf) = reference_tf_s.filter(|v| v.is_finite()) {
         chart
             .draw_series(DashedLineSeries::new(

@@ -6,134 +6,17 @@
 //! The binaries come from [`tests::bins`], which builds them (once per test executable) from
 //! the current sources into this executable's target folder.
 
-#![allow(dead_code)]
+// Included by several test executables, each of which uses a part of it.
+#![allow(dead_code, unused_imports)]
 
-use std::fs::{self, File};
+use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use shared_types::service::{Liveness, RunId, liveness_of, run_config, run_resource_paths};
-pub use tests::bins::bin;
-pub use tests::scratch::{Done, Scratch, p};
-
-static SPAWNED: AtomicUsize = AtomicUsize::new(0);
-
-/// A child process whose stdout and stderr go to files (no pipe can fill up); killed
-/// (SIGKILL) on drop if it still runs.
-pub struct Proc {
-    pub name: String,
-    child: Child,
-    out: PathBuf,
-    err: PathBuf,
-    start: Instant,
-    done: Option<ExitStatus>,
-}
-
-impl Proc {
-    /// Starts `bin_name` (a workspace binary) with `args`; its output files go to `dir`.
-    pub fn spawn(name: &str, bin_name: &str, args: &[&str], dir: &Path) -> Proc {
-        let exe = bin(bin_name);
-        let n = SPAWNED.fetch_add(1, Ordering::Relaxed);
-        let out = dir.join(format!(".{name}-{n}.stdout"));
-        let err = dir.join(format!(".{name}-{n}.stderr"));
-        let mut cmd = Command::new(&exe);
-        cmd.args(args)
-            .stdin(Stdio::null())
-            .stdout(File::create(&out).unwrap())
-            .stderr(File::create(&err).unwrap());
-        let start = Instant::now();
-        let child = loop {
-            match cmd.spawn() {
-                Ok(c) => break c,
-                // ETXTBSY: an executable still open for writing in a concurrently forked
-                // process.
-                Err(e)
-                    if e.raw_os_error() == Some(26) && start.elapsed() < Duration::from_secs(2) =>
-                {
-                    std::thread::sleep(Duration::from_millis(20));
-                }
-                Err(e) => panic!("cannot start {}: {e}", exe.display()),
-            }
-        };
-        Proc {
-            name: name.to_owned(),
-            child,
-            out,
-            err,
-            start,
-            done: None,
-        }
-    }
-
-    pub fn pid(&self) -> u32 {
-        self.child.id()
-    }
-
-    /// SIGKILL (if it still runs) and reap.
-    pub fn kill9(&mut self) {
-        if self.done.is_none() {
-            let _ = self.child.kill();
-            self.done = self.child.wait().ok();
-        }
-    }
-
-    /// Whether it is still running.
-    pub fn running(&mut self) -> bool {
-        if self.done.is_some() {
-            return false;
-        }
-        match self.child.try_wait() {
-            Ok(Some(s)) => {
-                self.done = Some(s);
-                false
-            }
-            _ => true,
-        }
-    }
-
-    /// The stderr written so far.
-    pub fn stderr_now(&self) -> String {
-        fs::read_to_string(&self.err).unwrap_or_default()
-    }
-
-    /// Waits for the exit (killing it after `limit`, which fails the test) and returns what
-    /// it did.
-    pub fn wait(&mut self, limit: Duration) -> Done {
-        let status = loop {
-            if let Some(s) = self.done {
-                break s;
-            }
-            if let Some(s) = self.child.try_wait().unwrap() {
-                self.done = Some(s);
-                break s;
-            }
-            if self.start.elapsed() > limit {
-                self.kill9();
-                panic!(
-                    "{} still running after {limit:?}: killed\n--- stderr\n{}",
-                    self.name,
-                    self.stderr_now()
-                );
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        };
-        Done {
-            name: self.name.clone(),
-            status,
-            stdout: fs::read_to_string(&self.out).unwrap_or_default(),
-            stderr: fs::read_to_string(&self.err).unwrap_or_default(),
-            took: self.start.elapsed(),
-        }
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        self.kill9();
-    }
-}
+pub use tests::files::*;
+pub use tests::proc::Proc;
+pub use tests::scratch::{Done, Scratch, p, run_flags};
 
 /// Clock flag values.
 pub const LOCKSTEP: &str = "lockstep";
@@ -270,6 +153,22 @@ impl Flight {
         assert!(n >= 2, "only {n} log files in {}", self.logs.display());
     }
 
+    /// Starts the three processes, waits for them (each within `limit`) and asserts that
+    /// each exited 0.
+    pub fn fly_ok(&mut self, limit: Duration) {
+        self.start_all();
+        self.assert_all_ok(limit);
+    }
+
+    /// Waits for the three processes (each within `limit`) and asserts that each exited 0.
+    pub fn assert_all_ok(&mut self, limit: Duration) {
+        let (p, g, m) = self.wait_all(limit);
+        for d in [p, g, m] {
+            let d = d.expect("a process of the flight was never started");
+            assert!(d.status.success(), "{}", d.show());
+        }
+    }
+
     /// Waits for every process still held.
     pub fn wait_all(&mut self, limit: Duration) -> (Option<Done>, Option<Done>, Option<Done>) {
         let w = |p: &mut Option<Proc>| p.as_mut().map(|p| p.wait(limit));
@@ -278,84 +177,6 @@ impl Flight {
         let monitor = w(&mut self.monitor);
         (plant, guidance, monitor)
     }
-}
-
-/// A CSV file: header and rows of strings.
-pub struct Csv {
-    pub header: Vec<String>,
-    pub rows: Vec<Vec<String>>,
-}
-
-impl Csv {
-    pub fn load(path: &Path) -> Csv {
-        let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let mut lines = text.lines();
-        let header = lines
-            .next()
-            .unwrap_or_else(|| panic!("{} is empty", path.display()))
-            .split(',')
-            .map(str::to_owned)
-            .collect();
-        let rows = lines
-            .map(|l| l.split(',').map(str::to_owned).collect())
-            .collect();
-        Csv { header, rows }
-    }
-
-    pub fn col(&self, name: &str) -> usize {
-        self.header
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
-    }
-
-    pub fn ints(&self, name: &str) -> Vec<i64> {
-        let c = self.col(name);
-        self.rows
-            .iter()
-            .map(|r| {
-                r[c].parse()
-                    .unwrap_or_else(|e| panic!("{name} = {:?}: {e}", r[c]))
-            })
-            .collect()
-    }
-
-    pub fn floats(&self, name: &str) -> Vec<f64> {
-        let c = self.col(name);
-        self.rows.iter().map(|r| r[c].parse().unwrap()).collect()
-    }
-
-    /// The rows without the given columns (e.g. wall-clock timings).
-    pub fn without(&self, drop: &[&str]) -> Vec<Vec<String>> {
-        let idx: Vec<usize> = drop.iter().map(|c| self.col(c)).collect();
-        self.rows
-            .iter()
-            .map(|r| {
-                r.iter()
-                    .enumerate()
-                    .filter(|(i, _)| !idx.contains(i))
-                    .map(|(_, v)| v.clone())
-                    .collect()
-            })
-            .collect()
-    }
-}
-
-pub fn read_json(path: &Path) -> serde_json::Value {
-    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-pub fn uint(v: &serde_json::Value, ptr: &str) -> u64 {
-    v.pointer(ptr)
-        .and_then(serde_json::Value::as_u64)
-        .unwrap_or_else(|| panic!("{ptr} missing or not an unsigned integer in {v:#}"))
-}
-
-pub fn num(v: &serde_json::Value, ptr: &str) -> f64 {
-    v.pointer(ptr)
-        .and_then(serde_json::Value::as_f64)
-        .unwrap_or_else(|| panic!("{ptr} missing or not a number in {v:#}"))
 }
 
 /// Checks the plant's own files of a flight that reached cut-off: `plant.json` complete,
