@@ -115,6 +115,25 @@ impl Done {
         assert_eq!(self.status.code(), Some(code), "{what}\n{}", self.show());
     }
 
+    /// Asserts that the child gave up with a failure exit status (not killed by a signal) and
+    /// that its stderr names `who` (the peer it gave up on).
+    pub fn assert_gave_up_on(&self, who: &str) {
+        assert!(!self.status.success(), "{}", self.show());
+        assert!(
+            self.status.code().is_some(),
+            "killed by a signal: {}",
+            self.show()
+        );
+        self.assert_stderr_has(who, &format!("does not name the {who}"));
+    }
+
+    /// Asserts that the child refused to start (exit status 2) with the one line `line` on
+    /// stderr.
+    pub fn assert_refused_with(&self, line: &str) {
+        self.assert_code(2, "");
+        assert_eq!(self.stderr.trim_end(), line, "{}", self.show());
+    }
+
     /// Asserts that the child's stderr holds `needle`.
     pub fn assert_stderr_has(&self, needle: &str, what: &str) {
         assert!(

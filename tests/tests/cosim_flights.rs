@@ -507,13 +507,7 @@ fn a_failed_run_leaves_nothing_after_cleanup() {
     .concat();
     let done = Proc::spawn("plant", "plant", &args, &s.dir).wait(Duration::from_secs(30));
     println!("lone lockstep plant (start timeout 1 s): {}", done.show());
-    assert!(!done.status.success(), "{}", done.show());
-    assert!(
-        done.status.code().is_some(),
-        "killed by a signal: {}",
-        done.show()
-    );
-    done.assert_stderr_has("guidance", "");
+    done.assert_gave_up_on("guidance");
     assert!(!done.stderr.contains("panicked"), "{}", done.show());
     tests::logs::assert_no_iceoryx2_noise(&s.dir);
     println!("left before cleanup_run: {:?}", run_resource_paths(&run));
@@ -580,13 +574,7 @@ fn lockstep_processes_alone_name_the_missing_peer() {
         gd.stderr.trim()
     );
     for (d, peer) in [(&pd, "guidance"), (&gd, "plant")] {
-        assert!(!d.status.success(), "{}", d.show());
-        assert!(
-            d.status.code().is_some(),
-            "killed by a signal: {}",
-            d.show()
-        );
-        d.assert_stderr_has(peer, &format!("does not name the {peer}"));
+        d.assert_gave_up_on(peer);
         assert!(!d.stderr.contains("panicked"), "{}", d.show());
         // It waited for its timeout, and not much longer.
         assert!(d.took >= Duration::from_millis(1900), "{}", d.show());

@@ -443,15 +443,9 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
         _ => f.monitor.as_ref().unwrap().pid(),
     };
     let expect_refused = |d: &Done, name: &str, run: &RunId, pid: u32| {
-        d.assert_code(2, "");
-        assert_eq!(
-            d.stderr.trim_end(),
-            format!(
-                "{name}: --run-id: run {run} already has a live {name} (pid {pid}); stop it or pick another run id"
-            ),
-            "{}",
-            d.show()
-        );
+        d.assert_refused_with(&format!(
+            "{name}: --run-id: run {run} already has a live {name} (pid {pid}); stop it or pick another run id"
+        ));
     };
     for name in ["guidance", "monitor"] {
         let mut a = f.common();
@@ -538,13 +532,7 @@ fn plant_killed_guidance_and_monitor_notice_within_a_second() {
     println!("guidance: {}", guidance.stderr.trim());
     println!("monitor: {}", monitor.stderr.trim());
     for (d, t) in [(&guidance, exited[0]), (&monitor, exited[1])] {
-        assert!(!d.status.success(), "{}", d.show());
-        assert!(
-            d.status.code().is_some(),
-            "killed by a signal: {}",
-            d.show()
-        );
-        d.assert_stderr_has("plant", "does not name the plant");
+        d.assert_gave_up_on("plant");
         assert_no_panic(d);
         assert!(
             t.is_some_and(|t| t < 1_000_000_000),

@@ -96,7 +96,8 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "cosim table failed after {took:?}\n{}",
         show()
     );
-    assert_plain_progress(&stderr, "flights", 81);
+    // 81 case flights and the nominal one for the plots.
+    assert_plain_progress(&stderr, "flights", 82);
 
     let table: Value =
         serde_json::from_str(&fs::read_to_string(out.join("table.json")).unwrap()).unwrap();

@@ -238,15 +238,9 @@ fn a_run_id_of_another_users_run_is_refused() {
         "plant-nobody",
     );
     drop(holder);
-    d.assert_code(2, "");
-    assert_eq!(
-        d.stderr.trim_end(),
-        format!(
-            "plant: --run-id: run {run} is in use by another user (uid 0 owns its files in /dev/shm); pick another run id"
-        ),
-        "{}",
-        d.show()
-    );
+    d.assert_refused_with(&format!(
+        "plant: --run-id: run {run} is in use by another user (uid 0 owns its files in /dev/shm); pick another run id"
+    ));
     assert!(nobodys_files(&run).iter().all(|f| {
         use std::os::unix::fs::MetadataExt;
         fs::metadata(f).is_ok_and(|m| m.uid() != NOBODY)
