@@ -24,6 +24,7 @@ mod launch;
 mod outdir;
 mod paper;
 mod plots;
+mod progress;
 mod record;
 mod runid;
 mod signals;
@@ -389,7 +390,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.monitor.clone(),
             args: common,
             inherit_stdout: true,
-            raw: true,
+            status_line: true,
             essential: false,
             max_restarts: plan.restart_monitor,
         },
@@ -398,7 +399,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.guidance.clone(),
             args: guidance_args,
             inherit_stdout: false,
-            raw: false,
+            status_line: false,
             essential: false,
             max_restarts: plan.restart_guidance,
         },
@@ -407,7 +408,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.plant.clone(),
             args: plant_args,
             inherit_stdout: false,
-            raw: false,
+            status_line: false,
             essential: true,
             max_restarts: 0,
         },
