@@ -418,7 +418,7 @@ impl PongWork {
             Some(
                 guidance::bench_case::thrust_loss_case(
                     10,
-                    shared_types::scenario::SolveMode::Linear,
+                    shared_types::messages::GuidanceMode::Linear,
                 )
                 .map_err(|e| anyhow::anyhow!("the guidance cycle's case: {e}"))?,
             )

@@ -11,11 +11,11 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 use shared_types::cli::parse_clock;
 use shared_types::messages::GuidanceMode;
-use shared_types::scenario::{
-    ActuatorFault, ClockMode, ConfigError, PerturbationConfig, Scenario, SolveMode,
-};
+use shared_types::scenario::ranges::{self, IntRange, RealRange};
+use shared_types::scenario::{ActuatorFault, ClockMode, ConfigError, PerturbationConfig, Scenario};
 use shared_types::service::{RunId, validate_run_id};
 use shared_types::wait::WakeMode;
+use std::ops::Bound::{Excluded, Included};
 
 /// Real-time co-simulation of PMPC ascent guidance: launches the monitor, guidance and
 /// plant processes of one flight and supervises them.
@@ -293,10 +293,7 @@ impl RunCmd {
             message: one_line(&e.to_string()),
         })?;
 
-        let mode = self.mode.unwrap_or(match s.guidance.mode {
-            SolveMode::Linear => GuidanceMode::Linear,
-            SolveMode::Qp => GuidanceMode::Qp,
-        });
+        let mode = self.mode.unwrap_or(s.guidance.mode);
         let run = match &self.run_id {
             Some(r) => r.clone(),
             None => new_run_id(),
@@ -344,10 +341,10 @@ impl RunCmd {
         if let Some(d) = self.deadline_ticks {
             sc.plant.deadline_ticks = d;
         }
-        match self.mode {
-            Some(GuidanceMode::Linear) => sc.guidance.mode = SolveMode::Linear,
-            Some(GuidanceMode::Qp) => sc.guidance.mode = SolveMode::Qp,
-            Some(GuidanceMode::Unguided) | None => {}
+        // The scenario keeps its solve mode when the flight is unguided (its record says how
+        // the guidance would have corrected).
+        if let Some(m) = self.mode.filter(|&m| m != GuidanceMode::Unguided) {
+            sc.guidance.mode = m;
         }
         let p = &mut sc.perturbation;
         if let Some(k) = self.k_t {
@@ -428,27 +425,30 @@ pub fn one_line(msg: &str) -> String {
 // Value parsers: each error says what is allowed (clap adds the flag).
 // ---------------------------------------------------------------------------------------------
 
-fn int_in(s: &str, lo: u32, hi: u32) -> Result<u32, String> {
-    let allowed = format!("allowed integer in [{lo}, {hi}]");
+/// An integer flag in a shared scenario range ([`ranges`]), so the flag and its key allow
+/// the same values.
+fn int_in(s: &str, r: IntRange) -> Result<u64, String> {
+    let allowed = format!("allowed {}", r.describe());
     let v: i128 = s
         .trim()
         .parse()
         .map_err(|_| format!("not an integer: {allowed}"))?;
-    if (i128::from(lo)..=i128::from(hi)).contains(&v) {
-        Ok(v as u32)
-    } else {
-        Err(format!("{v} is out of range: {allowed}"))
+    match u64::try_from(v) {
+        Ok(u) if r.contains(u) => Ok(u),
+        _ => Err(format!("{v} is out of range: {allowed}")),
     }
 }
 
-fn real_in(s: &str, ok: impl Fn(f64) -> bool, allowed: &str) -> Result<f64, String> {
+/// A real flag in a range; `unit` follows the range in messages (` s`, or empty).
+fn real_in(s: &str, r: RealRange, unit: &str) -> Result<f64, String> {
+    let allowed = format!("{}{unit}", r.describe());
     let v: f64 = s
         .trim()
         .parse()
         .map_err(|_| format!("not a number: allowed {allowed}"))?;
     if !v.is_finite() {
         Err(format!("must be a finite number: allowed {allowed}"))
-    } else if ok(v) {
+    } else if r.contains(v) {
         Ok(v)
     } else {
         Err(format!("{v} is out of range: allowed {allowed}"))
@@ -464,39 +464,55 @@ fn parse_wake(s: &str) -> Result<WakeMode, String> {
 }
 
 fn parse_rate_hz(s: &str) -> Result<u32, String> {
-    int_in(s, 1, 10_000)
+    int_in(s, ranges::RATE_HZ).map(|v| v as u32)
 }
 
 fn parse_period_ticks(s: &str) -> Result<u32, String> {
-    int_in(s, 1, 1000)
+    int_in(s, ranges::PERIOD_TICKS).map(|v| v as u32)
 }
 
 fn parse_deadline_ticks(s: &str) -> Result<u32, String> {
-    int_in(s, 1, 1000).map_err(|e| format!("{e}, and at most the guidance period G"))
+    int_in(s, ranges::PERIOD_TICKS)
+        .map(|v| v as u32)
+        .map_err(|e| format!("{e}, and at most the guidance period G"))
 }
 
 fn parse_nodes(s: &str) -> Result<usize, String> {
-    int_in(s, 2, 64).map(|n| n as usize)
+    int_in(s, ranges::NODES).map(|n| n as usize)
 }
 
 fn parse_jobs(s: &str) -> Result<usize, String> {
-    int_in(s, 1, MAX_JOBS as u32).map(|n| n as usize)
+    int_in(
+        s,
+        IntRange {
+            lo: 1,
+            hi: MAX_JOBS as u64,
+        },
+    )
+    .map(|n| n as usize)
 }
 
 fn parse_kt(s: &str) -> Result<f64, String> {
-    real_in(s, |v| v > 0.0 && v <= 3.0, "(0, 3]")
+    real_in(s, ranges::K_T, "")
 }
 
 fn parse_kc(s: &str) -> Result<f64, String> {
-    real_in(s, |v| (0.0..=3.0).contains(&v), "[0, 3]")
+    real_in(s, ranges::KC, "")
 }
 
 fn parse_start_s(s: &str) -> Result<f64, String> {
-    real_in(s, |v| v >= 0.0, ">= 0 s")
+    real_in(s, ranges::START_S, " s")
 }
 
 fn parse_timeout_s(s: &str) -> Result<f64, String> {
-    real_in(s, |v| v > 0.0 && v <= 3600.0, "(0, 3600] s")
+    real_in(
+        s,
+        RealRange {
+            lo: Excluded(0.0),
+            hi: Included(3600.0),
+        },
+        " s",
+    )
 }
 
 fn parse_fault(s: &str) -> Result<ActuatorFault, String> {
@@ -613,7 +629,7 @@ mod tests {
         .unwrap();
         let s = &p.scenario;
         assert_eq!(p.mode, GuidanceMode::Qp);
-        assert_eq!(s.guidance.mode, SolveMode::Qp);
+        assert_eq!(s.guidance.mode, GuidanceMode::Qp);
         assert_eq!(p.clock, ClockMode::Lockstep);
         assert_eq!(s.plant.rate_hz, 200);
         assert_eq!(s.guidance.period_ticks, 20);
@@ -641,7 +657,7 @@ mod tests {
         assert_eq!(f.beta_fault, ActuatorFault::Loe { kc: 0.7 });
         assert_eq!(p.scenario.name, "kT-0.90-kc-0.70");
         assert_eq!(p.mode, GuidanceMode::Unguided);
-        assert_eq!(p.scenario.guidance.mode, SolveMode::Linear);
+        assert_eq!(p.scenario.guidance.mode, GuidanceMode::Linear);
         let p = plan(&["--kc", "1", "--name", "mine"]).unwrap();
         assert_eq!(p.scenario.perturbation.alpha_fault, ActuatorFault::None);
         assert_eq!(p.scenario.name, "mine");
@@ -798,5 +814,48 @@ mod tests {
             e.kind(),
             clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
         );
+    }
+
+    #[test]
+    fn flags_and_scenario_keys_allow_the_same_values() {
+        // At and around each shared bound, a flag is accepted exactly when the scenario key
+        // set to the same value validates.
+        let agree = |flag: &str, v: f64, set: &dyn Fn(&mut Scenario, f64)| {
+            let mut s = default_scenario();
+            set(&mut s, v);
+            let by_flag = match flag {
+                "--kT" => parse_kt(&v.to_string()).is_ok(),
+                "--kc" => parse_kc(&v.to_string()).is_ok(),
+                "--kT-start-s" => parse_start_s(&v.to_string()).is_ok(),
+                "--nodes" => parse_nodes(&v.to_string()).is_ok(),
+                "--period-ticks" => parse_period_ticks(&v.to_string()).is_ok(),
+                "--rate-hz" => parse_rate_hz(&v.to_string()).is_ok(),
+                other => panic!("{other}"),
+            };
+            assert_eq!(by_flag, s.validate().is_ok(), "{flag} {v}");
+            by_flag
+        };
+        let mut accepted = 0;
+        for v in [-0.5, 0.0, 1e-9, 1.0, 3.0, 3.0001] {
+            accepted += usize::from(agree("--kT", v, &|s, v| s.perturbation.k_t = v));
+            accepted += usize::from(agree("--kc", v, &|s, v| {
+                s.perturbation.alpha_fault = ActuatorFault::Loe { kc: v };
+                s.perturbation.beta_fault = ActuatorFault::Loe { kc: v };
+            }));
+            accepted += usize::from(agree("--kT-start-s", v, &|s, v| {
+                s.perturbation.k_t_start_s = v
+            }));
+        }
+        for v in [
+            0.0, 1.0, 2.0, 64.0, 65.0, 1000.0, 1001.0, 10_000.0, 10_001.0,
+        ] {
+            accepted += usize::from(agree("--nodes", v, &|s, v| s.guidance.nodes = v as usize));
+            accepted += usize::from(agree("--period-ticks", v, &|s, v| {
+                s.guidance.period_ticks = v as u32
+            }));
+            accepted += usize::from(agree("--rate-hz", v, &|s, v| s.plant.rate_hz = v as u32));
+        }
+        // Neither all rejected nor all accepted: the bounds were crossed.
+        assert!(accepted > 10 && accepted < 45, "{accepted}");
     }
 }

@@ -21,7 +21,7 @@ use plotters::prelude::*;
 pub use convergence::convergence_svg;
 pub use latency::{latency_svg, slack_histogram_svg};
 pub use read::{
-    ConvergenceRow, Iterate, ReferenceData, ReferenceNode, ReferenceSample, ReferenceTarget,
+    ConvergenceRow, Iterate, ReferenceNode, ReferenceRecord, ReferenceSample, ReferenceTarget,
     Trajectory, read_hgrm, read_reference, read_slack, read_trajectory,
 };
 pub use trajectory::trajectory_svg;
@@ -61,14 +61,10 @@ pub enum PlotError {
         /// What is wrong.
         what: String,
     },
-    /// A JSON file does not have the expected structure.
-    #[error("{}: not a valid reference.json: {source}", path.display())]
-    Json {
-        /// The file.
-        path: PathBuf,
-        /// The parser's error (with line and column).
-        source: serde_json::Error,
-    },
+    /// `reference.json` cannot be read as its record (the error names the file and, for a
+    /// bad record, the field).
+    #[error(transparent)]
+    Record(#[from] shared_types::records::RecordError),
     /// There is nothing to draw (no series, or no data in any of them).
     #[error("{}: nothing to plot: {what}", path.display())]
     NoData {

@@ -3,25 +3,25 @@
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use guidance::bench_case::thrust_loss_case;
-use guidance::correction::{
-    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed,
-};
+use guidance::correction::{NC, SensitivityWorkspace, miss, sensitivity, solve_condensed};
 use guidance::linearize::{LinearModel, linearize};
 use guidance::pmpc::{Measurement, Pmpc};
 use guidance::predict::{Prediction, predict};
 use guidance::qp::{QpBounds, QpEnds, QpProblem, QpWorkspace};
 use guidance::scaling::Scaling;
-use shared_types::scenario::SolveMode;
+use guidance::settings::PmpcSettings;
+use shared_types::messages::GuidanceMode;
+use shared_types::scenario::{ClockMode, Scenario};
 use std::hint::black_box;
 
 /// The benchmarked case (`guidance::bench_case`).
-fn setup(n: usize, mode: SolveMode) -> (Pmpc, Measurement) {
+fn setup(n: usize, mode: GuidanceMode) -> (Pmpc, Measurement) {
     thrust_loss_case(n, mode).expect("the benchmark case")
 }
 
 fn bench_cycles(c: &mut Criterion) {
     for n in [10usize, 20, 40] {
-        for (name, mode) in [("linear", SolveMode::Linear), ("qp", SolveMode::Qp)] {
+        for (name, mode) in [("linear", GuidanceMode::Linear), ("qp", GuidanceMode::Qp)] {
             let (pmpc, meas) = setup(n, mode);
             c.bench_function(&format!("cycle/{name}/N{n}"), |b| {
                 b.iter_batched(
@@ -36,7 +36,7 @@ fn bench_cycles(c: &mut Criterion) {
 
 fn bench_parts(c: &mut Criterion) {
     for n in [10usize, 20, 40] {
-        let (pmpc, meas) = setup(n, SolveMode::Linear);
+        let (pmpc, meas) = setup(n, GuidanceMode::Linear);
         let grid = pmpc.grid().clone();
         let model = pmpc.model();
         let profile = pmpc
@@ -59,14 +59,8 @@ fn bench_parts(c: &mut Criterion) {
         c.bench_function(&format!("part/sensitivity/N{n}"), |b| {
             b.iter(|| sensitivity(&grid, black_box(&lin), &mut ws).expect("sensitivity"))
         });
-        let spec = CorrectionSpec {
-            primary: vec![0, 2, 3, 4, 5],
-            secondary: vec![1],
-            secondary_weight: 1e4,
-            effort_e: 0.0,
-            free_tf: true,
-            dtf_weight: 0.01,
-        };
+        let spec =
+            PmpcSettings::from_scenario(&Scenario::default(), ClockMode::Lockstep).correction;
         let (w, z0) = spec.weights(&grid, &profile.u, lin.t_ref_s);
         let d = miss(pmpc.target(), &pred.xf);
         let mut dpsi = [0.0; NC];
@@ -91,7 +85,7 @@ criterion_main!(benches);
 fn bench_qp_ratio(c: &mut Criterion) {
     let _ = c;
     for n in [10usize, 20, 40] {
-        let (pmpc, meas) = setup(n, SolveMode::Qp);
+        let (pmpc, meas) = setup(n, GuidanceMode::Qp);
         let mut cycle = Vec::new();
         let mut qp = Vec::new();
         let reps = if n == 40 { 200 } else { 1000 };
@@ -144,15 +138,7 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
     );
     let mut ws = SensitivityWorkspace::with_nodes(n);
     sensitivity(&grid, &lin, &mut ws).expect("sensitivity");
-    let s = pmpc.settings();
-    let spec = CorrectionSpec {
-        primary: s.primary.clone(),
-        secondary: s.secondary.clone(),
-        secondary_weight: s.secondary_weight,
-        effort_e: s.effort_e,
-        free_tf: s.free_tf,
-        dtf_weight: s.dtf_weight,
-    };
+    let spec = pmpc.settings().correction.clone();
     let (w, z0) = spec.weights(&grid, &profile.u, lin.t_ref_s);
     // The thrust loss the cycle sees, as a scaled miss: a real correction.
     let d = miss(pmpc.target(), &pred.xf);

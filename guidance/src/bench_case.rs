@@ -5,7 +5,8 @@
 
 use nalgebra::Vector3;
 use shared_types::dynamics::sensed_acceleration;
-use shared_types::scenario::{ClockMode, Scenario, SolveMode};
+use shared_types::messages::GuidanceMode;
+use shared_types::scenario::{ClockMode, Scenario};
 use shared_types::state::Control;
 
 use crate::driver::mission;
@@ -16,7 +17,10 @@ use crate::settings::PmpcSettings;
 /// A guidance with `n` nodes in `mode` on the built-in scenario, and the measurement at
 /// t = 5 s of the reference flown with 90 % thrust: its cycle rescales the horizon,
 /// re-samples the profile, predicts, linearises, solves and checks a correction.
-pub fn thrust_loss_case(n: usize, mode: SolveMode) -> Result<(Pmpc, Measurement), GuidanceError> {
+pub fn thrust_loss_case(
+    n: usize,
+    mode: GuidanceMode,
+) -> Result<(Pmpc, Measurement), GuidanceError> {
     let mut s = Scenario::default();
     s.guidance.nodes = n;
     s.guidance.mode = mode;
@@ -55,11 +59,11 @@ pub fn thrust_loss_case(n: usize, mode: SolveMode) -> Result<(Pmpc, Measurement)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pmpc::CycleStatus;
+    use shared_types::messages::CycleStatus;
 
     #[test]
     fn the_case_needs_and_gets_a_correction() {
-        let (mut g, m) = thrust_loss_case(10, SolveMode::Linear).unwrap();
+        let (mut g, m) = thrust_loss_case(10, GuidanceMode::Linear).unwrap();
         let out = g.cycle(&m).unwrap();
         assert_eq!(out.status, CycleStatus::Corrected, "{out:?}");
         assert!(out.miss_before[0].abs() > 100.0, "{:?}", out.miss_before);

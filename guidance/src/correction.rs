@@ -158,22 +158,11 @@ pub fn sensitivity(
     lin: &LinearModel,
     ws: &mut SensitivityWorkspace,
 ) -> Result<(), GuidanceError> {
-    let n = grid.n;
-    if ws.m.nrows() != NX * n {
-        *ws = SensitivityWorkspace::with_nodes(n);
-    }
     if !lin.a.iter().all(block_triangular) {
         return sensitivity_dense(grid, lin, ws);
     }
-    let h = lin.h;
-    // Right-hand side: the quadrature row's state terms, h w_k A_k^T (columns = conditions).
-    for k in 0..n {
-        for l in 0..NX {
-            for c in 0..NC {
-                ws.y[(NX * k + l, c)] = h * grid.w[k] * lin.a[k][(c, l)];
-            }
-        }
-    }
+    start_adjoint(grid, lin, ws);
+    let (n, h) = (grid.n, lin.h);
     for (gi, group) in GROUPS.iter().enumerate() {
         let g = group.len();
         let size = g * n;
@@ -230,11 +219,8 @@ pub fn sensitivity_dense(
     lin: &LinearModel,
     ws: &mut SensitivityWorkspace,
 ) -> Result<(), GuidanceError> {
-    let n = grid.n;
-    if ws.m.nrows() != NX * n {
-        *ws = SensitivityWorkspace::with_nodes(n);
-    }
-    let h = lin.h;
+    start_adjoint(grid, lin, ws);
+    let (n, h) = (grid.n, lin.h);
     // M^T: (M^T)[(j,l),(k,i)] = M[(k,i),(j,l)] = D[k, j+1] delta_il - h delta_kj A_k[i,l].
     ws.m.fill(0.0);
     for k in 0..n {
@@ -250,20 +236,28 @@ pub fn sensitivity_dense(
             }
         }
     }
-    // Right-hand side: the quadrature row's state terms, h w_k A_k^T (columns = conditions).
-    for k in 0..n {
-        for l in 0..NX {
-            for c in 0..NC {
-                ws.y[(NX * k + l, c)] = h * grid.w[k] * lin.a[k][(c, l)];
-            }
-        }
-    }
     if !solve_in_place(&mut ws.m, &mut ws.y) {
         return Err(GuidanceError::Singular {
             what: "collocation matrix",
         });
     }
     assemble_g(grid, lin, ws)
+}
+
+/// Sizes the workspace for the grid and sets the adjoint's right-hand side: the quadrature
+/// row's state terms, `h w_k A_k^T` (columns = conditions), in `ws.y`.
+fn start_adjoint(grid: &LgGrid, lin: &LinearModel, ws: &mut SensitivityWorkspace) {
+    let n = grid.n;
+    if ws.m.nrows() != NX * n {
+        *ws = SensitivityWorkspace::with_nodes(n);
+    }
+    for k in 0..n {
+        for l in 0..NX {
+            for c in 0..NC {
+                ws.y[(NX * k + l, c)] = lin.h * grid.w[k] * lin.a[k][(c, l)];
+            }
+        }
+    }
 }
 
 /// `G` from the adjoint solution `Y` held in the workspace.
@@ -760,26 +754,35 @@ pub fn miss(target: &shared_types::state::State, xf: &shared_types::state::State
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use super::forms::{solve_kkt, solve_paper};
+    use super::forms::{Step, solve_kkt, solve_paper};
     use super::*;
+
+    /// A correction spec of these conditions and costs, a cut-off change weighing 0.01.
+    fn spec_of(
+        primary: &[usize],
+        secondary: &[usize],
+        secondary_weight: f64,
+        effort_e: f64,
+        free_tf: bool,
+    ) -> CorrectionSpec {
+        CorrectionSpec {
+            primary: primary.to_vec(),
+            secondary: secondary.to_vec(),
+            secondary_weight,
+            effort_e,
+            free_tf,
+            dtf_weight: 0.01,
+        }
+    }
     use crate::linearize::linearize;
     use crate::predict::{Prediction, PredictionModel, predict};
     use crate::profile::ControlProfile;
     use crate::scaling::Scaling;
-    use shared_types::state::{State, StateDeg};
+    use shared_types::state::State;
     use shared_types::vehicle::Vehicle;
 
     pub(crate) fn table3_initial() -> State {
-        StateDeg {
-            h_m: 118_640.0,
-            lon_deg: -0.00043,
-            lat_deg: 2.044,
-            v_mps: 5418.45,
-            gamma_deg: 9.4767,
-            chi_deg: -0.036473,
-            m_kg: 17_428.82,
-        }
-        .to_state()
+        shared_types::scenario::NOMINAL_INITIAL.to_state()
     }
 
     /// A realistic linear problem: Table 3's initial state, a smooth profile, its prediction
@@ -862,14 +865,7 @@ pub(crate) mod tests {
                 assert!((dense.g[(c, j)] - want).abs() < 1e-12, "dense G[{c},{j}]");
             }
         }
-        let spec = CorrectionSpec {
-            primary: vec![0, 1],
-            secondary: vec![],
-            secondary_weight: 0.0,
-            effort_e: 0.0,
-            free_tf: false,
-            dtf_weight: 0.01,
-        };
+        let spec = spec_of(&[0, 1], &[], 0.0, 0.0, false);
         let (w, z0) = spec.weights(&grid, &[[0.1, -0.2], [0.3, 0.05]], 1.0);
         assert!(w.iter().all(|w| (w - 0.5).abs() < 1e-15), "{w}");
         assert_eq!(z0.as_slice(), &[0.0; 4]);
@@ -958,14 +954,11 @@ pub(crate) mod tests {
         let mut ws = SensitivityWorkspace::with_nodes(10);
         sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
         let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
-        let spec = CorrectionSpec {
-            primary: vec![0, 2, 3, 4, 5],
-            secondary: vec![1],
-            secondary_weight: 1e4,
-            effort_e: 0.0,
-            free_tf: true,
-            dtf_weight: 0.01,
-        };
+        let spec = crate::settings::PmpcSettings::from_scenario(
+            &shared_types::scenario::Scenario::default(),
+            shared_types::scenario::ClockMode::Lockstep,
+        )
+        .correction;
         let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
         let nz = w.len();
         let mut free = DVector::zeros(nz);
@@ -1026,14 +1019,7 @@ pub(crate) mod tests {
             (vec![1, 5], 3.0, false),
         ] {
             let primary: Vec<usize> = (0..NC).filter(|c| !secondary.contains(c)).collect();
-            let spec = CorrectionSpec {
-                primary,
-                secondary,
-                secondary_weight: sigma,
-                effort_e: 1.0,
-                free_tf: free,
-                dtf_weight: 0.01,
-            };
+            let spec = spec_of(&primary, &secondary, sigma, 1.0, free);
             let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
             let want = solve_condensed(&spec, &ws.g, &w, &z0, &dpsi).unwrap();
             let mut got = DVector::zeros(w.len());
@@ -1064,8 +1050,16 @@ pub(crate) mod tests {
         let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
         let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
         let zc = solve_condensed(spec, &ws.g, &w, &z0, &dpsi).unwrap();
-        let zk = solve_kkt(&s.grid, &s.lin, spec, &w, &z0, &dpsi).unwrap();
-        let zp = solve_paper(&s.grid, &s.lin, spec, &w, &z0, &dpsi).unwrap();
+        let step = Step {
+            grid: &s.grid,
+            lin: &s.lin,
+            spec,
+            w: &w,
+            z0: &z0,
+            dpsi: &dpsi,
+        };
+        let zk = solve_kkt(&step).unwrap();
+        let zp = solve_paper(&step).unwrap();
         let nrm = zc.norm();
         assert!(
             (&zc - &zk).norm() / nrm < 1e-10,
@@ -1097,37 +1091,19 @@ pub(crate) mod tests {
 
     #[test]
     fn three_forms_agree_free_final_time_total_effort() {
-        forms_agree(&CorrectionSpec {
-            primary: vec![0, 1, 2, 3, 4, 5],
-            secondary: vec![],
-            secondary_weight: 0.0,
-            effort_e: 1.0,
-            free_tf: true,
-            dtf_weight: 0.01,
-        });
+        forms_agree(&spec_of(&[0, 1, 2, 3, 4, 5], &[], 0.0, 1.0, true));
     }
 
     #[test]
     fn three_forms_agree_fixed_final_time_minimum_correction() {
-        forms_agree(&CorrectionSpec {
-            primary: vec![0, 2, 4, 5],
-            secondary: vec![],
-            secondary_weight: 0.0,
-            effort_e: 0.0,
-            free_tf: false,
-            dtf_weight: 0.01,
-        });
+        forms_agree(&spec_of(&[0, 2, 4, 5], &[], 0.0, 0.0, false));
     }
 
     #[test]
     fn three_forms_agree_primary_set() {
         forms_agree(&CorrectionSpec {
-            primary: vec![0, 2, 3, 4, 5],
-            secondary: vec![],
-            secondary_weight: 0.0,
-            effort_e: 0.0,
-            free_tf: true,
             dtf_weight: 0.05,
+            ..spec_of(&[0, 2, 3, 4, 5], &[], 0.0, 0.0, true)
         });
     }
 
@@ -1138,14 +1114,7 @@ pub(crate) mod tests {
         sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
         let dpsi = [0.5, 2.0, 0.1, 0.3, -0.2, 0.1];
         let miss_lon = |sigma: f64| {
-            let spec = CorrectionSpec {
-                primary: vec![0, 2, 3, 4, 5],
-                secondary: vec![1],
-                secondary_weight: sigma,
-                effort_e: 0.0,
-                free_tf: true,
-                dtf_weight: 0.01,
-            };
+            let spec = spec_of(&[0, 2, 3, 4, 5], &[1], sigma, 0.0, true);
             let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
             let z = solve_condensed(&spec, &ws.g, &w, &z0, &dpsi).unwrap();
             let v: f64 = (0..z.len()).map(|j| ws.g[(1, j)] * z[j]).sum();

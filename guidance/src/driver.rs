@@ -4,14 +4,13 @@
 
 use nalgebra::Vector3;
 use shared_types::messages::{
-    CycleReport, CycleStatus as MsgStatus, FallbackReason as MsgFallback, GuidanceCommand,
-    GuidanceMode, MAX_NODES, StateSample,
+    CycleReport, CycleStatus, FallbackReason, GuidanceCommand, GuidanceMode, MAX_NODES, StateSample,
 };
-use shared_types::scenario::{ClockMode, InitialGuess, Scenario, SolveMode};
+use shared_types::scenario::{ClockMode, InitialGuess, Scenario};
 use shared_types::state::{Control, State};
 
 use crate::error::GuidanceError;
-use crate::pmpc::{CycleOutcome, CycleStatus, FallbackReason, Measurement, Pmpc};
+use crate::pmpc::{CycleOutcome, Measurement, Pmpc};
 use crate::profile::ControlProfile;
 use crate::reference::{Reference, ReferenceProblem, generate_reference};
 use crate::settings::PmpcSettings;
@@ -74,11 +73,7 @@ impl GuidanceDriver {
         run_id: u64,
     ) -> Result<GuidanceDriver, GuidanceError> {
         let mut settings = PmpcSettings::from_scenario(s, clock);
-        if let GuidanceMode::Qp = mode {
-            settings.mode = SolveMode::Qp;
-        } else if let GuidanceMode::Linear = mode {
-            settings.mode = SolveMode::Linear;
-        }
+        settings.mode = mode;
         let start = match s.guidance.initial_guess {
             InitialGuess::Reference => mission.reference.profile.clone(),
             InitialGuess::Constant {
@@ -115,14 +110,8 @@ impl GuidanceDriver {
     ) -> Result<(GuidanceCommand, CycleReport), GuidanceError> {
         let outcome = self.run_cycle(s)?;
         self.seq += 1;
-        let status = match outcome.status {
-            CycleStatus::Corrected => MsgStatus::Corrected,
-            CycleStatus::GateSkip => MsgStatus::GateSkip,
-            CycleStatus::Coast => MsgStatus::Coast,
-            CycleStatus::Fallback(_) => MsgStatus::Fallback,
-        };
-        let cmd = self.command(s, status, &outcome)?;
-        let rep = self.report(s, status, &outcome);
+        let cmd = self.command(s, &outcome)?;
+        let rep = self.report(s, &outcome);
         Ok((cmd, rep))
     }
 
@@ -149,6 +138,7 @@ impl GuidanceDriver {
         let miss = self.pmpc.predicted_miss(&x, &self.scratch)?;
         Ok(CycleOutcome {
             status: CycleStatus::GateSkip,
+            fallback: FallbackReason::None,
             corrections: 0,
             miss_before: miss,
             miss_after: miss,
@@ -172,7 +162,6 @@ impl GuidanceDriver {
     fn command(
         &self,
         s: &StateSample,
-        status: MsgStatus,
         outcome: &CycleOutcome,
     ) -> Result<GuidanceCommand, GuidanceError> {
         let profile = self.commanded_profile();
@@ -181,7 +170,7 @@ impl GuidanceDriver {
         cmd.seq = self.seq;
         cmd.answers_tick = s.tick;
         cmd.mode = self.mode.as_u8();
-        cmd.status = status.as_u8();
+        cmd.status = outcome.status.as_u8();
         let mut times = [0.0; MAX_NODES];
         let n = profile.u.len().min(MAX_NODES);
         self.pmpc
@@ -204,23 +193,13 @@ impl GuidanceDriver {
     }
 
     /// The cycle report answering `s`.
-    fn report(&self, s: &StateSample, status: MsgStatus, outcome: &CycleOutcome) -> CycleReport {
+    fn report(&self, s: &StateSample, outcome: &CycleOutcome) -> CycleReport {
         let mut rep = CycleReport::zeroed();
         rep.run_id = self.run_id;
         rep.seq = self.seq;
         rep.answers_tick = s.tick;
-        rep.status = status.as_u8();
-        rep.fallback_reason = match outcome.status {
-            CycleStatus::Fallback(r) => match r {
-                FallbackReason::Singular => MsgFallback::Singular,
-                FallbackReason::SolverStatus => MsgFallback::SolverStatus,
-                FallbackReason::TimeLimit => MsgFallback::TimeLimit,
-                FallbackReason::MissGrew => MsgFallback::MissGrew,
-                FallbackReason::NonFinite => MsgFallback::NonFinite,
-            },
-            _ => MsgFallback::None,
-        }
-        .as_u8();
+        rep.status = outcome.status.as_u8();
+        rep.fallback_reason = outcome.fallback.as_u8();
         rep.corrections = outcome.corrections;
         rep.predicted_miss = outcome.miss_before;
         rep.predicted_miss_after = outcome.miss_after;

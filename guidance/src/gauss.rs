@@ -388,6 +388,34 @@ mod tests {
         }
     }
 
+    /// `d` (on the `n + 1` points `support`) differentiates `t^p` exactly at the nodes `tau`,
+    /// to `tol`, for every degree `p <= n`.
+    fn assert_differentiates_monomials(
+        d: &nalgebra::DMatrix<f64>,
+        support: &[f64],
+        tau: &[f64],
+        tol: f64,
+    ) {
+        let n = tau.len();
+        for p in 0..=n {
+            let f =
+                nalgebra::DVector::from_iterator(n + 1, support.iter().map(|&s| s.powi(p as i32)));
+            let df = d * f;
+            for k in 0..n {
+                let exact = if p == 0 {
+                    0.0
+                } else {
+                    p as f64 * tau[k].powi(p as i32 - 1)
+                };
+                assert!(
+                    (df[k] - exact).abs() < tol,
+                    "n={n}, p={p}, k={k}: {} vs {exact}",
+                    df[k]
+                );
+            }
+        }
+    }
+
     /// Horner evaluation of sum c_j t^j and its derivative.
     fn poly(c: &[f64], t: f64) -> (f64, f64) {
         let mut p = 0.0;
@@ -486,25 +514,7 @@ mod tests {
             let mut support = vec![-1.0];
             support.extend_from_slice(&g.tau);
             let tol = 1e-13 * (n * n) as f64;
-            for p in 0..=n {
-                let f = nalgebra::DVector::from_iterator(
-                    n + 1,
-                    support.iter().map(|&s| s.powi(p as i32)),
-                );
-                let df = &g.d * f;
-                for k in 0..n {
-                    let exact = if p == 0 {
-                        0.0
-                    } else {
-                        p as f64 * g.tau[k].powi(p as i32 - 1)
-                    };
-                    assert!(
-                        (df[k] - exact).abs() < tol,
-                        "n={n}, p={p}, k={k}: {} vs {exact}",
-                        df[k]
-                    );
-                }
-            }
+            assert_differentiates_monomials(&g.d, &support, &g.tau, tol);
         }
     }
 
@@ -549,25 +559,7 @@ mod tests {
             let mut support = g.tau.clone();
             support.push(1.0);
             let tol = 1e-12 * (n * n) as f64;
-            for p in 0..=n {
-                let f = nalgebra::DVector::from_iterator(
-                    n + 1,
-                    support.iter().map(|&s| s.powi(p as i32)),
-                );
-                let df = &g.d_dagger * f;
-                for k in 0..n {
-                    let exact = if p == 0 {
-                        0.0
-                    } else {
-                        p as f64 * g.tau[k].powi(p as i32 - 1)
-                    };
-                    assert!(
-                        (df[k] - exact).abs() < tol,
-                        "n={n}, p={p}, k={k}: {} vs {exact}",
-                        df[k]
-                    );
-                }
-            }
+            assert_differentiates_monomials(&g.d_dagger, &support, &g.tau, tol);
             // A random degree N-1 polynomial as well.
             let c: Vec<f64> = (0..n).map(|_| rng.next(-1.0, 1.0)).collect();
             let f = nalgebra::DVector::from_iterator(n + 1, support.iter().map(|&s| poly(&c, s).0));

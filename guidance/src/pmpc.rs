@@ -4,7 +4,7 @@
 use crate::timing::Instant;
 
 use nalgebra::{DVector, Vector3};
-use shared_types::scenario::SolveMode;
+use shared_types::messages::{CycleStatus, FallbackReason};
 use shared_types::state::{Control, MASS, State};
 
 use crate::bound_checks::{BoundChecks, CommandLimits, excess, secondary_crosses};
@@ -34,34 +34,6 @@ pub struct Measurement {
     pub u_flown: Control,
 }
 
-/// How a cycle ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CycleStatus {
-    /// A correction was accepted.
-    Corrected,
-    /// Every constrained miss inside its tolerance: profile kept (paper step 2).
-    GateSkip,
-    /// Time to go below `coast_s`: profile kept to cut-off.
-    Coast,
-    /// No acceptable correction: previous profile kept.
-    Fallback(FallbackReason),
-}
-
-/// Why a correction was not applied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FallbackReason {
-    /// Singular linear system.
-    Singular,
-    /// QP status other than Solved/AlmostSolved.
-    SolverStatus,
-    /// QP past its time limit.
-    TimeLimit,
-    /// Every step tried made the predicted primary miss worse.
-    MissGrew,
-    /// A non-finite intermediate value.
-    NonFinite,
-}
-
 /// Wall-clock split of one cycle's compute, ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct CycleTimings {
@@ -79,8 +51,11 @@ pub struct CycleTimings {
 /// The outcome of one cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleOutcome {
-    /// Status.
+    /// How the cycle ended: corrected, gate skip, coast or fallback (never `Initial`, which
+    /// only the driver's first command carries).
     pub status: CycleStatus,
+    /// Why it fell back (`None` unless `status` is `Fallback`).
+    pub fallback: FallbackReason,
     /// Corrections accepted in this cycle.
     pub corrections: u32,
     /// Predicted misses `target - predicted` (state order, SI/rad) before the cycle.
@@ -187,22 +162,15 @@ impl Pmpc {
             return Err(GuidanceError::NonFinite { what: "target" });
         }
         let n = grid.n;
-        let spec_full = CorrectionSpec {
-            primary: settings.primary.clone(),
-            secondary: settings.secondary.clone(),
-            secondary_weight: settings.secondary_weight,
-            effort_e: settings.effort_e,
-            free_tf: settings.free_tf,
-            dtf_weight: settings.dtf_weight,
-        };
+        let spec_full = settings.correction.clone();
         let spec_primary = CorrectionSpec {
             secondary: Vec::new(),
             secondary_weight: 0.0,
             ..spec_full.clone()
         };
         let nz = spec_full.nz(n);
-        let mut constrained = settings.primary.clone();
-        constrained.extend_from_slice(&settings.secondary);
+        let mut constrained = spec_full.primary.clone();
+        constrained.extend_from_slice(&spec_full.secondary);
         let buf = CorrectionBuffers {
             spec_primary,
             spec_full,
@@ -370,7 +338,7 @@ impl Pmpc {
 
     /// The primary miss measured in tolerances: below 1 means met.
     fn primary_measure(&self, d: &[f64; NC]) -> f64 {
-        self.measure(d, &self.settings.primary)
+        self.measure(d, &self.settings.correction.primary)
     }
 
     /// The largest miss of the conditions `set`, in their tolerances.
@@ -383,7 +351,7 @@ impl Pmpc {
     /// Whether a step from miss `before` to `after` brings the secondary conditions closer:
     /// their largest miss (in tolerances) falls by at least one tolerance, or all are met.
     fn secondary_gained(&self, before: &[f64; NC], after: &[f64; NC]) -> bool {
-        let set = &self.settings.secondary;
+        let set = &self.settings.correction.secondary;
         self.within_tolerance(after, set)
             || self.measure(after, set) <= self.measure(before, set) - 1.0
     }
@@ -391,6 +359,7 @@ impl Pmpc {
     /// The primary miss as a scaled 2-norm (each component an equivalent km): the Newton merit.
     fn primary_merit(&self, d: &[f64; NC]) -> f64 {
         self.settings
+            .correction
             .primary
             .iter()
             .map(|&c| (d[c] / self.scaling.sx[c]).powi(2))
@@ -403,7 +372,8 @@ impl Pmpc {
     /// stalled (an unreachable secondary condition would otherwise only stir the controls).
     fn keeps_profile(&self, d: &[f64; NC]) -> bool {
         self.within_tolerance(d, &self.buf.constrained)
-            || (self.secondary_stalled && self.within_tolerance(d, &self.settings.primary))
+            || (self.secondary_stalled
+                && self.within_tolerance(d, &self.settings.correction.primary))
     }
 
     /// Whether a correction at miss `d` also tries a step toward the secondary conditions:
@@ -411,9 +381,9 @@ impl Pmpc {
     /// left (late in the burn the step's curvature costs more than it gains).
     fn pursues_secondary(&self, d: &[f64; NC]) -> bool {
         let s = &self.settings;
-        !s.secondary.is_empty()
+        !s.correction.secondary.is_empty()
             && self.profile.tf_s - self.profile.t0_s > s.secondary_stop_s
-            && !self.within_tolerance(d, &s.secondary)
+            && !self.within_tolerance(d, &s.correction.secondary)
     }
 
     /// The primary measure a step may end at (the drift ceiling, see [`Pmpc::try_candidate`]):
@@ -460,7 +430,7 @@ impl Pmpc {
                 .remap
                 .remap_into(&self.grid, m.t_s, tf, &mut self.profile);
         }
-        if self.settings.mode == SolveMode::Qp {
+        if self.settings.qp() {
             // Re-sampling a bounded profile onto the shorter horizon can overshoot a bound at
             // a node (the polynomial between the old nodes is not bounded). The QP mode never
             // commands a node beyond a bound, so the node is put back on it, before the
@@ -474,6 +444,7 @@ impl Pmpc {
         let before = miss(&self.target, &self.pred.xf);
         let mut outcome = CycleOutcome {
             status: CycleStatus::GateSkip,
+            fallback: FallbackReason::None,
             corrections: 0,
             miss_before: before,
             miss_after: before,
@@ -494,7 +465,8 @@ impl Pmpc {
                 Ok(()) => outcome.corrections += 1,
                 Err(e) => {
                     if outcome.corrections == 0 {
-                        outcome.status = CycleStatus::Fallback(fallback_reason(&e));
+                        outcome.status = CycleStatus::Fallback;
+                        outcome.fallback = fallback_reason(&e);
                     }
                     break;
                 }
@@ -529,56 +501,55 @@ impl Pmpc {
         } else {
             &mut b.z_primary
         };
-        match self.settings.mode {
-            SolveMode::Linear => solve_condensed_into(spec, &self.ws.g, &b.w, &b.z0, dpsi, out)?,
-            SolveMode::Qp => {
-                let s = &self.settings;
-                let bounds = QpBounds {
-                    u_min: s.bounds.u_min,
-                    u_max: s.bounds.u_max,
-                    rate_max_rps: s.bounds.rate_max_rps,
-                    dtf_max_s: s.qp_dtf_max_s.min(s.max_dtf_s),
-                    slack_weight: s.qp_slack_weight,
-                    // Infinite in lockstep: no wall clock is read for a decision there.
-                    time_limit_s: s.qp_time_limit_s.unwrap_or(f64::INFINITY),
-                    max_iter: s.qp_max_iter,
-                };
-                self.grid
-                    .node_times(self.profile.t0_s, self.profile.tf_s, &mut b.node_t);
-                b.qp_ends.t0_s = self.profile.t0_s;
-                b.qp_ends.tf_s = self.profile.tf_s;
-                let qp = if full {
-                    &mut b.qp_full
-                } else {
-                    &mut b.qp_primary
-                };
-                let tq = Instant::now();
-                let step = qp.solve(&QpProblem {
-                    spec,
-                    g_all: &self.ws.g,
-                    w: &b.w,
-                    z0: &b.z0,
-                    dpsi,
-                    u: &self.profile.u,
-                    node_t_s: &b.node_t,
-                    t_ref_s: self.lin.t_ref_s,
-                    bounds: &bounds,
-                    ends: Some(&b.qp_ends),
-                });
-                outcome.timings.qp_ns += ns_since(tq);
-                let step = step?;
-                outcome.qp_iterations += step.iterations;
-                // The most rows any QP of the cycle had active.
-                outcome.qp_active_bounds = outcome
-                    .qp_active_bounds
-                    .max(u32::try_from(step.active_bounds).unwrap_or(u32::MAX));
-                let active = step.active_bounds;
-                out.copy_from(qp.z());
-                if full {
-                    b.active_full = active;
-                } else {
-                    b.active_primary = active;
-                }
+        if !self.settings.qp() {
+            solve_condensed_into(spec, &self.ws.g, &b.w, &b.z0, dpsi, out)?;
+        } else {
+            let s = &self.settings;
+            let bounds = QpBounds {
+                u_min: s.bounds.u_min,
+                u_max: s.bounds.u_max,
+                rate_max_rps: s.bounds.rate_max_rps,
+                dtf_max_s: s.qp_dtf_max_s.min(s.max_dtf_s),
+                slack_weight: s.qp_slack_weight,
+                // Infinite in lockstep: no wall clock is read for a decision there.
+                time_limit_s: s.qp_time_limit_s.unwrap_or(f64::INFINITY),
+                max_iter: s.qp_max_iter,
+            };
+            self.grid
+                .node_times(self.profile.t0_s, self.profile.tf_s, &mut b.node_t);
+            b.qp_ends.t0_s = self.profile.t0_s;
+            b.qp_ends.tf_s = self.profile.tf_s;
+            let qp = if full {
+                &mut b.qp_full
+            } else {
+                &mut b.qp_primary
+            };
+            let tq = Instant::now();
+            let step = qp.solve(&QpProblem {
+                spec,
+                g_all: &self.ws.g,
+                w: &b.w,
+                z0: &b.z0,
+                dpsi,
+                u: &self.profile.u,
+                node_t_s: &b.node_t,
+                t_ref_s: self.lin.t_ref_s,
+                bounds: &bounds,
+                ends: Some(&b.qp_ends),
+            });
+            outcome.timings.qp_ns += ns_since(tq);
+            let step = step?;
+            outcome.qp_iterations += step.iterations;
+            // The most rows any QP of the cycle had active.
+            outcome.qp_active_bounds = outcome
+                .qp_active_bounds
+                .max(u32::try_from(step.active_bounds).unwrap_or(u32::MAX));
+            let active = step.active_bounds;
+            out.copy_from(qp.z());
+            if full {
+                b.active_full = active;
+            } else {
+                b.active_primary = active;
             }
         }
         outcome.timings.solve_ns += ns_since(t);
@@ -616,7 +587,7 @@ impl Pmpc {
             // the bounds, so every point between them does too.
             self.solve_step(true, &dpsi, outcome)?;
             let mut cap = self.secondary_cap();
-            if self.settings.mode == SolveMode::Linear {
+            if !self.settings.qp() {
                 let t = Instant::now();
                 cap = self.pin_inside_bounds(&dpsi, cap);
                 outcome.timings.solve_ns += ns_since(t);
@@ -657,7 +628,7 @@ impl Pmpc {
             u_max: b.u_max,
             margin: 0.0,
         };
-        if self.settings.mode == SolveMode::Linear {
+        if !self.settings.qp() {
             for c in 0..2 {
                 let k = self.kc_est[c];
                 if k > 1.0 {
@@ -853,7 +824,7 @@ impl Pmpc {
         if du_max > self.settings.max_step_rad {
             scale = self.settings.max_step_rad / du_max;
         }
-        let dtf_s = if self.settings.free_tf {
+        let dtf_s = if self.settings.correction.free_tf {
             z[2 * n] * self.lin.t_ref_s
         } else {
             0.0
@@ -881,7 +852,7 @@ impl Pmpc {
             cand.u[k][1] += scale * z[2 * k + 1];
         }
         cand.tf_s = (self.profile.tf_s + scale * dtf_s).min(burnout);
-        if self.settings.mode == SolveMode::Qp {
+        if self.settings.qp() {
             // The interior-point solution meets the bounds to the solver's tolerance; a
             // hair beyond is still beyond.
             clip_nodes(cand, &self.settings);
@@ -917,10 +888,7 @@ impl Pmpc {
         } else {
             self.buf.active_primary
         };
-        self.settings.mode == SolveMode::Qp
-            && active > 0
-            && before > 1.0
-            && self.primary_merit(after) < merit_before
+        self.settings.qp() && active > 0 && before > 1.0 && self.primary_merit(after) < merit_before
     }
 }
 
@@ -951,6 +919,7 @@ pub(crate) fn fallback_reason(e: &GuidanceError) -> FallbackReason {
 mod tests {
     use super::*;
     use crate::driver::mission;
+    use shared_types::messages::GuidanceMode;
     use shared_types::scenario::{ClockMode, Scenario};
 
     /// A guidance on the built-in scenario and its first measurement (state at t = 0 with the
@@ -979,6 +948,7 @@ mod tests {
         let d = miss(&g.target, &g.pred.xf);
         let outcome = CycleOutcome {
             status: CycleStatus::GateSkip,
+            fallback: FallbackReason::None,
             corrections: 0,
             miss_before: d,
             miss_after: d,
@@ -1001,7 +971,7 @@ mod tests {
     fn the_secondary_is_pursued_only_when_unmet_with_horizon_left() {
         let (mut g, _) = start();
         let lon = shared_types::state::LON;
-        assert_eq!(g.settings.secondary, vec![lon]);
+        assert_eq!(g.settings.correction.secondary, vec![lon]);
         assert!(g.profile.tf_s - g.profile.t0_s > g.settings.secondary_stop_s);
         assert!(g.pursues_secondary(&miss_of(&g, lon, 10.0)));
         assert!(!g.pursues_secondary(&miss_of(&g, lon, 0.5)), "met");
@@ -1011,7 +981,7 @@ mod tests {
         g.profile.tf_s = g.profile.t0_s + 0.5 * g.settings.secondary_stop_s;
         assert!(!g.pursues_secondary(&miss_of(&g, lon, 10.0)), "late");
         let (mut g, _) = start();
-        g.settings.secondary.clear();
+        g.settings.correction.secondary.clear();
         assert!(!g.pursues_secondary(&miss_of(&g, lon, 10.0)), "none");
     }
 
@@ -1137,7 +1107,7 @@ mod tests {
     #[test]
     fn pin_inside_bounds_pins_what_the_secondary_step_pushes_past_a_bound() {
         let (mut g, _, _) = predicted();
-        assert_eq!(g.settings.mode, SolveMode::Linear);
+        assert_eq!(g.settings.mode, GuidanceMode::Linear);
         let model = g.model();
         let h = 0.5 * (g.profile.tf_s - g.profile.t0_s);
         linearize(&model, &g.pred, &g.scaling, h, &mut g.lin);
@@ -1226,13 +1196,13 @@ mod tests {
     /// and the same cycle's QP solves and corrects.
     #[test]
     fn a_lockstep_qp_has_an_iteration_limit_only() {
-        let (g, m) = crate::bench_case::thrust_loss_case(10, SolveMode::Qp).unwrap();
+        let (g, m) = crate::bench_case::thrust_loss_case(10, GuidanceMode::Qp).unwrap();
         let mut s = Scenario::default();
-        s.guidance.mode = SolveMode::Qp;
+        s.guidance.mode = GuidanceMode::Qp;
         s.qp.time_limit_s = 1e-9;
         let cycle = |clock| {
             let settings = PmpcSettings::from_scenario(&s, clock);
-            assert_eq!(settings.mode, SolveMode::Qp);
+            assert_eq!(settings.mode, GuidanceMode::Qp);
             let mut p = Pmpc::new(settings, *g.target(), g.profile().clone()).unwrap();
             p.cycle(&m).unwrap()
         };
@@ -1245,11 +1215,8 @@ mod tests {
             None
         );
         let rt = cycle(ClockMode::Realtime);
-        assert_eq!(
-            rt.status,
-            CycleStatus::Fallback(FallbackReason::TimeLimit),
-            "real time: {rt:?}"
-        );
+        assert_eq!(rt.status, CycleStatus::Fallback, "real time: {rt:?}");
+        assert_eq!(rt.fallback, FallbackReason::TimeLimit, "real time: {rt:?}");
         assert_eq!(rt.corrections, 0, "real time: {rt:?}");
         let ls = cycle(ClockMode::Lockstep);
         assert_eq!(ls.status, CycleStatus::Corrected, "lockstep: {ls:?}");

@@ -240,20 +240,10 @@ pub fn predict(
 mod tests {
     use super::*;
     use shared_types::rk4::rk4_step;
-    use shared_types::state::StateDeg;
     use shared_types::vehicle::Vehicle;
 
     fn x0() -> State {
-        StateDeg {
-            h_m: 118_640.0,
-            lon_deg: -0.00043,
-            lat_deg: 2.044,
-            v_mps: 5418.45,
-            gamma_deg: 9.4767,
-            chi_deg: -0.036473,
-            m_kg: 17_428.82,
-        }
-        .to_state()
+        shared_types::scenario::NOMINAL_INITIAL.to_state()
     }
 
     fn run(model: &PredictionModel, profile: &ControlProfile) -> State {

@@ -8,7 +8,7 @@ use shared_types::clock::now_ns;
 use shared_types::messages::{
     CycleReport, CycleStatus, GuidanceCommand, GuidanceMode, StateSample,
 };
-use shared_types::records::write_atomic;
+use shared_types::records::{GuidanceRecord, write_atomic};
 use shared_types::service::{
     COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
     Subscriber, liveness_of, make_node, open_listener, open_notifier, publish, publisher_for,
@@ -38,28 +38,6 @@ pub const PLANT_NODE: &str = "plant";
 /// still alive?), and how often it looks again while no state comes, ns. A dead plant is
 /// noticed within about this plus one node-list look.
 pub const PLANT_CHECK_NS: u64 = 100_000_000;
-
-/// What the guidance saw in one run (also written as `guidance.json`).
-#[derive(Debug, Clone, Default, serde::Serialize)]
-pub struct GuidanceTotals {
-    /// Whether this guidance saw the flight to its last state.
-    pub complete: bool,
-    /// Why it stopped before the last state (a signal, the plant gone, an error).
-    pub stop_reason: Option<String>,
-    /// The tick of the first state this guidance received (> 0: it joined a flight under
-    /// way, e.g. restarted by the launcher).
-    pub first_state_tick: Option<u64>,
-    /// The tick its first command answered.
-    pub first_answered_tick: Option<u64>,
-    /// Cycles run.
-    pub cycles: u64,
-    /// Corrections accepted.
-    pub corrections: u64,
-    /// Cycles that fell back.
-    pub fallbacks: u64,
-    /// States rejected.
-    pub rejected: u64,
-}
 
 /// The actuator bounds the command rows are judged against, rad.
 #[derive(Debug, Clone, Copy)]
@@ -144,12 +122,12 @@ struct GuidanceLoop<'a> {
     /// way (a restarted one, first state after tick 0) appends to its predecessor's file.
     csv: Option<std::io::BufWriter<std::fs::File>>,
     bounds: Bounds,
-    totals: GuidanceTotals,
+    totals: GuidanceRecord,
     plant_seen: bool,
 }
 
 /// Guides one run until the plant's last state.
-pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<GuidanceTotals> {
+pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<GuidanceRecord> {
     let s = &r.scenario;
     // The reference first: a scenario whose reference cannot be computed is bad input, found
     // before any port is open (no peer waits for this guidance then).
@@ -198,7 +176,7 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
             min: [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()],
             max: [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()],
         },
-        totals: GuidanceTotals::default(),
+        totals: GuidanceRecord::new(),
         plant_seen: false,
     };
     let flown = l.fly();
@@ -212,7 +190,7 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     totals.first_state_tick = l.intake.first_state_tick;
     totals.complete = flown.is_ok();
     totals.stop_reason = flown.as_ref().err().map(|e| format!("{e:#}"));
-    let written = serde_json::to_string_pretty(&totals.record())
+    let written = serde_json::to_string_pretty(&totals)
         .context("guidance: serialising guidance.json")
         .and_then(|text| {
             write_atomic(&r.out.join("guidance.json"), &text)

@@ -1350,7 +1350,7 @@ mod tests {
         }
         assert_eq!(
             crate::pmpc::fallback_reason(&err),
-            crate::pmpc::FallbackReason::SolverStatus
+            shared_types::messages::FallbackReason::SolverStatus
         );
         // The same rows made feasible (x <= 2) solve, to x = 1.
         ws.b = vec![1.0, 2.0];

@@ -11,9 +11,7 @@ use crate::driver::Mission;
 use crate::gauss::LgGrid;
 use crate::reference::sample_trajectory;
 
-/// `reference.json` (the record its readers share).
-pub type ReferenceJson = ReferenceRecord;
-
+/// A profile's nodes as `reference.json` lists them (time, angles in degrees).
 fn nodes_json(p: &crate::profile::ControlProfile) -> Vec<ReferenceNode> {
     let times = LgGrid::new(p.u.len())
         .map(|g| p.node_times(&g))
@@ -29,13 +27,10 @@ fn nodes_json(p: &crate::profile::ControlProfile) -> Vec<ReferenceNode> {
         .collect()
 }
 
-/// The data file of a mission; `vehicle` and `x0` fly the iterates for the plots.
-pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJson {
+/// `reference.json` of a mission; `vehicle` and `x0` fly the iterates for the plots.
+pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceRecord {
     let d = StateDeg::from_state(&m.target);
     let p = &m.reference.profile;
-    let times = LgGrid::new(p.u.len())
-        .map(|g| p.node_times(&g))
-        .unwrap_or_default();
     ReferenceRecord {
         schema: ReferenceRecord::SCHEMA,
         target: ReferenceTarget {
@@ -48,15 +43,7 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJs
             m_kg: d.m_kg,
         },
         tf_s: p.tf_s,
-        nodes: times
-            .iter()
-            .zip(&p.u)
-            .map(|(&t, u)| ReferenceNode {
-                t_s: t,
-                alpha_deg: u[0].to_degrees(),
-                beta_deg: u[1].to_degrees(),
-            })
-            .collect(),
+        nodes: nodes_json(p),
         convergence: m
             .reference
             .convergence
@@ -103,7 +90,7 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceJs
 }
 
 /// The convergence table in the paper's Table 8 layout, as text.
-pub fn convergence_table(r: &ReferenceJson) -> String {
+pub fn convergence_table(r: &ReferenceRecord) -> String {
     let mut s = String::new();
     s.push_str("Nominal reference (computed; Table 3's terminal state is unreachable, see note)\n");
     s.push_str(&format!(
@@ -137,22 +124,4 @@ pub fn convergence_table(r: &ReferenceJson) -> String {
         ));
     }
     s
-}
-
-#[cfg(feature = "process")]
-impl crate::process::GuidanceTotals {
-    /// `guidance.json`: the record of these totals.
-    pub fn record(&self) -> shared_types::records::GuidanceRecord {
-        shared_types::records::GuidanceRecord {
-            schema: shared_types::records::GuidanceRecord::SCHEMA,
-            complete: self.complete,
-            stop_reason: self.stop_reason.clone(),
-            first_state_tick: self.first_state_tick,
-            first_answered_tick: self.first_answered_tick,
-            cycles: self.cycles,
-            corrections: self.corrections,
-            fallbacks: self.fallbacks,
-            rejected: self.rejected,
-        }
-    }
 }

@@ -1,6 +1,9 @@
 //! Guidance settings, built and validated once from a scenario, then passed down as plain values.
 
-use shared_types::scenario::{ClockMode, Effort, InitialGuess, Scenario, SolveMode};
+use shared_types::messages::GuidanceMode;
+
+use crate::correction::CorrectionSpec;
+use shared_types::scenario::{ClockMode, Effort, InitialGuess, Scenario};
 use shared_types::state::Condition;
 use shared_types::vehicle::Vehicle;
 
@@ -20,14 +23,12 @@ pub struct ActuatorBounds {
 pub struct PmpcSettings {
     /// LG nodes.
     pub nodes: usize,
-    /// Linear or QP correction.
-    pub mode: SolveMode,
-    /// Primary conditions (state indices).
-    pub primary: Vec<usize>,
-    /// Secondary conditions (state indices).
-    pub secondary: Vec<usize>,
-    /// Weight of the secondary scaled misses.
-    pub secondary_weight: f64,
+    /// Linear or QP correction (an unguided driver never asks for one: see [`Self::qp`]).
+    pub mode: GuidanceMode,
+    /// What a full correction solves for: the primary and secondary conditions (state
+    /// indices), the secondary weight, the cost's `e`, free final time and the cut-off
+    /// change's weight (the primary-only step is this without the secondary conditions).
+    pub correction: CorrectionSpec,
     /// Largest angle the secondary conditions may add to one correction, rad.
     pub secondary_step_rad: f64,
     /// No secondary pursuit when the time to go is below this, s.
@@ -36,12 +37,6 @@ pub struct PmpcSettings {
     /// measure (gate tolerances) below `max(before, secondary_drift)`; primary-only steps
     /// below `max(before, 1)`.
     pub secondary_drift: f64,
-    /// `e` of the cost.
-    pub effort_e: f64,
-    /// Free final time.
-    pub free_tf: bool,
-    /// Weight of a 1 s cut-off change, per s^2.
-    pub dtf_weight: f64,
     /// Gate tolerances per condition (state order), SI/rad.
     pub tolerances: [f64; 6],
     /// Estimate the thrust scale from the sensed acceleration.
@@ -79,6 +74,12 @@ fn indices(c: &[Condition]) -> Vec<usize> {
 }
 
 impl PmpcSettings {
+    /// Whether the correction is solved as a QP; otherwise as the linear system (also what
+    /// an unguided instance would run, though its driver only predicts with it).
+    pub fn qp(&self) -> bool {
+        self.mode == GuidanceMode::Qp
+    }
+
     /// Settings of a validated scenario, flown under `clock`: real time takes the scenario's
     /// `qp.time_limit_s`, lockstep no wall-clock limit at all (see
     /// [`PmpcSettings::qp_time_limit_s`]).
@@ -89,18 +90,20 @@ impl PmpcSettings {
         PmpcSettings {
             nodes: g.nodes,
             mode: g.mode,
-            primary: indices(&s.primary()),
-            secondary: indices(&s.secondary()),
-            secondary_weight: g.secondary_weight,
+            correction: CorrectionSpec {
+                primary: indices(s.primary()),
+                secondary: indices(s.secondary()),
+                secondary_weight: g.secondary_weight,
+                effort_e: match g.effort {
+                    Effort::Total => 1.0,
+                    Effort::Correction => 0.0,
+                },
+                free_tf: g.free_final_time,
+                dtf_weight: g.dtf_weight,
+            },
             secondary_step_rad: g.secondary_step_deg.to_radians(),
             secondary_stop_s: g.secondary_stop_s,
             secondary_drift: g.secondary_drift,
-            effort_e: match g.effort {
-                Effort::Total => 1.0,
-                Effort::Correction => 0.0,
-            },
-            free_tf: g.free_final_time,
-            dtf_weight: g.dtf_weight,
             tolerances: Condition::ALL.map(|c| t.si(c)),
             estimate_thrust: g.estimate_thrust,
             estimate_effectiveness: g.estimate_effectiveness,

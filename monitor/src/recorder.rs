@@ -192,6 +192,22 @@ impl Recorder {
         self.final_state_seen && self.final_tick_seen
     }
 
+    /// Counts a message of `kind` with sequence number `seq`: a rejection when `valid` is an
+    /// error (and `false`), else the messages its sequence number shows lost (and `true`).
+    fn admit(&mut self, kind: Kind, valid: Result<(), RejectReason>, seq: u64) -> bool {
+        if let Err(e) = valid {
+            return self.reject(kind, e);
+        }
+        let track = match kind {
+            Kind::State => &mut self.seq_state,
+            Kind::Command => &mut self.seq_command,
+            Kind::Tick => &mut self.seq_tick,
+            Kind::Cycle => &mut self.seq_cycle,
+        };
+        self.counters.lost_messages += track.gap(seq);
+        true
+    }
+
     fn reject(&mut self, kind: Kind, reason: RejectReason) -> bool {
         self.counters.rejected_by_monitor += 1;
         self.counters.update_rejected();
@@ -201,11 +217,10 @@ impl Recorder {
 
     /// Validates and records a state sample. Returns whether it was valid.
     pub fn on_state(&mut self, s: &StateSample) -> bool {
-        if let Err(e) = s.is_valid(self.run_hash) {
-            return self.reject(Kind::State, e);
+        if !self.admit(Kind::State, s.is_valid(self.run_hash), s.seq) {
+            return false;
         }
         self.counters.state_samples += 1;
-        self.counters.lost_messages += self.seq_state.gap(s.seq);
         self.final_state_seen |= s.is_last();
         self.last_state = Some(*s);
         true
@@ -213,11 +228,10 @@ impl Recorder {
 
     /// Validates and records a guidance command: `state_to_guidance`, mode.
     pub fn on_command(&mut self, c: &GuidanceCommand) -> bool {
-        if let Err(e) = c.is_valid(self.run_hash) {
-            return self.reject(Kind::Command, e);
+        if !self.admit(Kind::Command, c.is_valid(self.run_hash), c.seq) {
+            return false;
         }
         self.counters.commands += 1;
-        self.counters.lost_messages += self.seq_command.gap(c.seq);
         self.mode = c.mode().ok();
         if let Some(d) = elapsed(c.stamp_state_received_ns, c.stamp_state_published_ns) {
             record(&mut self.histograms.state_to_guidance, d);
@@ -230,12 +244,11 @@ impl Recorder {
     /// (its `applied_cmd_seq` or `cmd_received_ns` changed from the previous report)
     /// `command_to_plant` and `end_to_end`.
     pub fn on_tick(&mut self, t: &TickReport) -> bool {
-        if let Err(e) = t.is_valid(self.run_hash) {
-            return self.reject(Kind::Tick, e);
+        if !self.admit(Kind::Tick, t.is_valid(self.run_hash), t.seq) {
+            return false;
         }
         let c = &mut self.counters;
         c.ticks += 1;
-        c.lost_messages += self.seq_tick.gap(t.seq);
         c.plant_reported_misses = t.misses;
         c.rejected_by_plant = t.rejected_messages;
         c.update_rejected();
@@ -281,12 +294,11 @@ impl Recorder {
     /// Validates and records a cycle report: `compute` (always) and its three parts (when
     /// non-zero: a cycle that skipped a step reports 0 for it), the counters, the target.
     pub fn on_cycle(&mut self, r: &CycleReport) -> bool {
-        if let Err(e) = r.is_valid(self.run_hash) {
-            return self.reject(Kind::Cycle, e);
+        if !self.admit(Kind::Cycle, r.is_valid(self.run_hash), r.seq) {
+            return false;
         }
         let c = &mut self.counters;
         c.guidance_cycles += 1;
-        c.lost_messages += self.seq_cycle.gap(r.seq);
         c.corrections += u64::from(r.corrections);
         c.rejected_by_guidance = r.rejected_messages;
         c.update_rejected();

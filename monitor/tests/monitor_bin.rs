@@ -496,51 +496,38 @@ fn bad_flags_exit_2_with_a_message_naming_the_flag() {
     let missing = missing.to_str().unwrap();
     let id = format!("t{}-mon-flags", std::process::id());
     let id = id.as_str();
+    // Flags after `--run-id <id> --out <out>`, one case a line: `flags | what the message
+    // names | whether it is our own one-line message`.
+    const AFTER_RUN_AND_OUT: &str = "
+--timeout-s 0 | (0, 3600] | true
+--timeout-s 3601 | --timeout-s | true
+--timeout-s -1 | --timeout-s: -1 is out of range: allowed (0, 3600] | true
+--timeout-s nan | --timeout-s | true
+--timeout-s soon | --timeout-s | false
+--clock fast | --clock | false
+--bogus | --bogus | false
+";
     // (args, needle, our own one-line message?)
-    let cases: &[(&[&str], &str, bool)] = &[
-        (&[], "--run-id", false),
-        (&["--run-id", id], "--out", false),
-        (&["--run-id", "Bad_Id", "--out", out], "--run-id", true),
+    let mut cases: Vec<(Vec<&str>, &str, bool)> = vec![
+        (vec![], "--run-id", false),
+        (vec!["--run-id", id], "--out", false),
+        (vec!["--run-id", "Bad_Id", "--out", out], "--run-id", true),
+        (vec!["--run-id", id, "--out", under_file], "--out", true),
         (
-            &["--run-id", id, "--out", out, "--timeout-s", "0"],
-            "(0, 3600]",
-            true,
-        ),
-        (
-            &["--run-id", id, "--out", out, "--timeout-s", "3601"],
-            "--timeout-s",
-            true,
-        ),
-        (
-            &["--run-id", id, "--out", out, "--timeout-s", "-1"],
-            "--timeout-s: -1 is out of range: allowed (0, 3600]",
-            true,
-        ),
-        (
-            &["--run-id", id, "--out", out, "--timeout-s", "nan"],
-            "--timeout-s",
-            true,
-        ),
-        (
-            &["--run-id", id, "--out", out, "--timeout-s", "soon"],
-            "--timeout-s",
-            false,
-        ),
-        (
-            &["--run-id", id, "--out", out, "--clock", "fast"],
-            "--clock",
-            false,
-        ),
-        (&["--run-id", id, "--out", under_file], "--out", true),
-        (
-            &["--run-id", id, "--out", out, "--scenario", missing],
+            vec!["--run-id", id, "--out", out, "--scenario", missing],
             "--scenario",
             true,
         ),
-        (&["--run-id", id, "--out", out, "--bogus"], "--bogus", false),
     ];
-    for (args, needle, one_line) in cases {
-        let o = Command::new(MONITOR).args(*args).output().unwrap();
+    for line in AFTER_RUN_AND_OUT.lines().filter(|l| !l.is_empty()) {
+        let cells: Vec<&str> = line.split(" | ").collect();
+        let mut args = vec!["--run-id", id, "--out", out];
+        args.extend(cells[0].split(' '));
+        cases.push((args, cells[1], cells[2] == "true"));
+    }
+    assert_eq!(cases.len(), 12);
+    for (args, needle, one_line) in &cases {
+        let o = Command::new(MONITOR).args(args).output().unwrap();
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", describe(&o));
         assert!(stderr.contains(needle), "{args:?}: {stderr}");

@@ -7,7 +7,6 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use shared_types::messages::{StateSample, TickReport};
-use shared_types::records::PlantRecord;
 use shared_types::state::StateDeg;
 
 /// The headers of the plant's files, shared with their readers.
@@ -78,27 +77,6 @@ pub fn ticks_row(out: &mut CsvWriter, r: &TickReport) -> std::io::Result<()> {
         r.applied_cmd_seq,
         r.saturated
     ))
-}
-
-impl crate::process::PlantSummary {
-    /// `plant.json`: the record of this summary.
-    pub fn record(&self) -> PlantRecord {
-        PlantRecord {
-            schema: PlantRecord::SCHEMA,
-            ticks: self.ticks,
-            deadline_misses: self.deadline_misses,
-            rejected_messages: self.rejected_messages,
-            saturated_ticks: self.saturated_ticks,
-            cutoff_s: self.cutoff_s,
-            final_state: self.final_state,
-            complete: self.complete,
-            stop_reason: self.stop_reason.clone(),
-            refused_options: self.refused_options.clone(),
-            guidance_gone_ticks: self.guidance_gone_ticks,
-            guidance_gone_at_tick: self.guidance_gone_at_tick,
-            guidance_rejoined: self.guidance_rejoined,
-        }
-    }
 }
 
 #[cfg(test)]

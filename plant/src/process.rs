@@ -4,7 +4,7 @@ use anyhow::{Context, anyhow, bail};
 use shared_types::cli::Resolved;
 use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{GuidanceCommand, StateSample, TickReport};
-use shared_types::records::write_atomic;
+use shared_types::records::{PlantRecord, write_atomic};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
     COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
@@ -52,39 +52,6 @@ pub enum TickWait {
     Timerfd,
     /// ppoll with a timeout to 100 us before the tick, then an absolute clock_nanosleep.
     Sleep,
-}
-
-/// What the plant reports at the end.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct PlantSummary {
-    /// Ticks flown.
-    pub ticks: u64,
-    /// Deadline misses counted by the plant (the authority on misses).
-    pub deadline_misses: u64,
-    /// Messages rejected.
-    pub rejected_messages: u64,
-    /// Ticks with a saturated actuator.
-    pub saturated_ticks: u64,
-    /// Engine cut-off time, s.
-    pub cutoff_s: f64,
-    /// Final state.
-    pub final_state: shared_types::state::StateDeg,
-    /// Whether the flight reached cut-off.
-    pub complete: bool,
-    /// Why the flight stopped before cut-off (a signal, a lost peer, an error); `None` when
-    /// complete.
-    pub stop_reason: Option<String>,
-    /// Real-time options the OS refused.
-    pub refused_options: Vec<String>,
-    /// Lockstep only: due ticks flown on the previous profile without waiting because no
-    /// live guidance node was left (the guidance process died); 0 in real time, where a dead
-    /// guidance shows as deadline misses only.
-    pub guidance_gone_ticks: u64,
-    /// Lockstep only: the first tick at which the plant found the guidance gone.
-    pub guidance_gone_at_tick: Option<u64>,
-    /// Lockstep only: times a guidance node came back (a restarted guidance) after the plant
-    /// had found it gone.
-    pub guidance_rejoined: u64,
 }
 
 /// How often a lockstep plant that waits for a command looks at the node list (is the
@@ -243,7 +210,7 @@ struct PlantLoop<'a> {
 }
 
 /// Flies one run. Errors name the peer or resource at fault.
-pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummary> {
+pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantRecord> {
     let refused = apply_rt_options(r, opt);
     let node = make_node(&r.run, "plant").context("plant: creating the iceoryx2 node")?;
     let ports = Ports {
@@ -263,7 +230,7 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
     // says how far the flight got.
     let flushed = l.traj.flush().and(l.ticks_csv.flush());
     let summary = l.summary(&flown, refused);
-    let written = serde_json::to_string_pretty(&summary.record())
+    let written = serde_json::to_string_pretty(&summary)
         .context("plant: serialising plant.json")
         .and_then(|text| {
             write_atomic(&r.out.join("plant.json"), &text).context("plant: writing plant.json")
@@ -313,8 +280,9 @@ impl<'a> PlantLoop<'a> {
     }
 
     /// What plant.json records of the flight `flown`.
-    fn summary(&self, flown: &anyhow::Result<()>, refused: Vec<String>) -> PlantSummary {
-        PlantSummary {
+    fn summary(&self, flown: &anyhow::Result<()>, refused: Vec<String>) -> PlantRecord {
+        PlantRecord {
+            schema: PlantRecord::SCHEMA,
             ticks: self.plant.model.tick,
             deadline_misses: self.plant.sched.misses(),
             rejected_messages: self.inbox.rejected,

@@ -42,14 +42,9 @@ pub fn sleep_until(deadline_ns: u64, spin_ns: u64) -> u64 {
 pub fn tighten_timer_slack() -> Result<(), String> {
     // SAFETY: prctl with PR_SET_TIMERSLACK takes one integer argument.
     let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(format!(
-            "timer slack refused by the OS ({})",
-            std::io::Error::last_os_error()
-        ))
-    }
+    refused_unless(rc == 0, |os| {
+        format!("timer slack refused by the OS ({os})")
+    })
 }
 
 /// Switches the calling thread to SCHED_FIFO at `priority` (1..=99).
@@ -59,28 +54,20 @@ pub fn set_fifo(priority: i32) -> Result<(), String> {
     };
     // SAFETY: plain syscall on the calling thread (pid 0) with a valid param.
     let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(format!(
-            "SCHED_FIFO priority {priority} refused by the OS ({}); running with the default scheduler",
-            std::io::Error::last_os_error()
-        ))
-    }
+    refused_unless(rc == 0, |os| {
+        format!(
+            "SCHED_FIFO priority {priority} refused by the OS ({os}); running with the default scheduler"
+        )
+    })
 }
 
 /// Locks all current and future pages in memory.
 pub fn lock_memory() -> Result<(), String> {
     // SAFETY: plain syscall with constant flags.
     let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(format!(
-            "mlockall refused by the OS ({}); pages may be swapped",
-            std::io::Error::last_os_error()
-        ))
-    }
+    refused_unless(rc == 0, |os| {
+        format!("mlockall refused by the OS ({os}); pages may be swapped")
+    })
 }
 
 /// Pins the calling thread to CPU `cpu`.
@@ -93,14 +80,23 @@ pub fn pin_cpu(cpu: usize) -> Result<(), String> {
             return Err(format!("CPU {cpu} is beyond the affinity mask"));
         }
         libc::CPU_SET(cpu, &mut set);
-        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0 {
-            Ok(())
-        } else {
-            Err(format!(
-                "pinning to CPU {cpu} refused by the OS ({}); running unpinned",
-                std::io::Error::last_os_error()
-            ))
-        }
+        let rc = libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+        refused_unless(rc == 0, |os| {
+            format!("pinning to CPU {cpu} refused by the OS ({os}); running unpinned")
+        })
+    }
+}
+
+/// `Ok` when the OS granted an option, else the message `refused` writes about the OS's
+/// error (read right after the call, before anything else can overwrite errno).
+fn refused_unless(
+    granted: bool,
+    refused: impl FnOnce(std::io::Error) -> String,
+) -> Result<(), String> {
+    if granted {
+        Ok(())
+    } else {
+        Err(refused(std::io::Error::last_os_error()))
     }
 }
 

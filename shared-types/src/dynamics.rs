@@ -157,20 +157,10 @@ fn local_frame(x: &State) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
 mod tests {
     use super::*;
     use crate::rk4::rk4_step;
-    use crate::state::StateDeg;
     use crate::vehicle::Vehicle;
 
     fn table3_initial() -> State {
-        StateDeg {
-            h_m: 118_640.0,
-            lon_deg: -0.00043,
-            lat_deg: 2.044,
-            v_mps: 5418.45,
-            gamma_deg: 9.4767,
-            chi_deg: -0.036473,
-            m_kg: 17_428.82,
-        }
-        .to_state()
+        crate::scenario::NOMINAL_INITIAL.to_state()
     }
 
     /// A smooth steering law in time so that both integrations fly the same commands.
@@ -246,6 +236,19 @@ mod tests {
         x[CHI] = 0.4;
         let u = Control::new(0.2, -0.15);
         let (am, bm) = jacobians(&x, &u, &p);
+        // Column `j` of an analytic Jacobian against the central difference `fd` of f.
+        let check = |name: &str, j: usize, analytic: &dyn Fn(usize) -> f64, fd: State| {
+            for i in 0..NX {
+                let err = (fd[i] - analytic(i)).abs();
+                let tol = 1e-7 * analytic(i).abs().max(fd[i].abs()) + 1e-12;
+                assert!(
+                    err < tol,
+                    "{name}[{i},{j}] analytic {} fd {}",
+                    analytic(i),
+                    fd[i]
+                );
+            }
+        };
         let scale = [1e3, 1e-4, 1e-4, 1.0, 1e-4, 1e-4, 1.0];
         for j in 0..NX {
             let h = scale[j] * 1e-3;
@@ -254,11 +257,7 @@ mod tests {
             xp[j] += h;
             xm[j] -= h;
             let fd = (derivative(&xp, &u, &p) - derivative(&xm, &u, &p)) / (2.0 * h);
-            for i in 0..NX {
-                let err = (fd[i] - am[(i, j)]).abs();
-                let tol = 1e-7 * am[(i, j)].abs().max(fd[i].abs()) + 1e-12;
-                assert!(err < tol, "A[{i},{j}] analytic {} fd {}", am[(i, j)], fd[i]);
-            }
+            check("A", j, &|i| am[(i, j)], fd);
         }
         for j in 0..NU {
             let h = 1e-5;
@@ -267,11 +266,7 @@ mod tests {
             up[j] += h;
             um[j] -= h;
             let fd = (derivative(&x, &up, &p) - derivative(&x, &um, &p)) / (2.0 * h);
-            for i in 0..NX {
-                let err = (fd[i] - bm[(i, j)]).abs();
-                let tol = 1e-7 * bm[(i, j)].abs().max(fd[i].abs()) + 1e-12;
-                assert!(err < tol, "B[{i},{j}] analytic {} fd {}", bm[(i, j)], fd[i]);
-            }
+            check("B", j, &|i| bm[(i, j)], fd);
         }
     }
 

@@ -102,6 +102,24 @@ pub enum RejectReason {
     },
 }
 
+/// Defines a wire message: `#[repr(C)]`, `Copy`, the `ZeroCopySend` derive with its pinned
+/// iceoryx2 type name (with the `ipc` feature), and `Default` as the all-zero message.
+macro_rules! wire_message {
+    ($(#[$m:meta])* pub struct $name:ident: $type_name:tt { $($body:tt)* }) => {
+        $(#[$m])*
+        #[repr(C)]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name($type_name))]
+        pub struct $name { $($body)* }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self::zeroed()
+            }
+        }
+    };
+}
+
 // ---------------------------------------------------------------------------------------------
 // Enums carried as u8
 // ---------------------------------------------------------------------------------------------
@@ -307,47 +325,42 @@ fn check_flag(field: &'static str, value: u8) -> Result<(), RejectReason> {
 // StateSample
 // ---------------------------------------------------------------------------------------------
 
-/// Plant → guidance, monitor: the vehicle state at the end of one plant tick (service
-/// [`STATE`](crate::service::STATE)), published every tick (100 Hz by default).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "ipc",
-    derive(ZeroCopySend),
-    type_name("pmpc_cosim::StateSample::v1")
-)]
-pub struct StateSample {
-    /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
-    pub run_id: u64,
-    /// Message sequence number of the plant's state publisher, from 0.
-    pub seq: u64,
-    /// Plant tick index; simulated time is `tick * dt`.
-    pub tick: u64,
-    /// Simulated time of this state, s (`tick * dt`, stored for convenience).
-    pub t_s: f64,
-    /// State: `[r_m (m, radius from the Earth's center), lon_rad (rad), lat_rad (rad),
-    /// v_mps (m/s), gamma_rad (rad, flight-path angle), chi_rad (rad, heading), mass_kg (kg)]`,
-    /// indexed by [`crate::state::R`] .. [`crate::state::MASS`].
-    pub x: [f64; NX],
-    /// Sensed (non-gravitational) acceleration in the velocity frame
-    /// `[e_V, e_gamma, e_chi]`, m/s^2.
-    pub accel_sensed: [f64; 3],
-    /// Controls actually flown in this tick `[alpha, beta]`, rad (after actuator limits and
-    /// faults).
-    pub u_applied: [f64; NU],
-    /// `seq` of the [`GuidanceCommand`] whose profile was flown in this tick (0 before the
-    /// first command; check `TickReport::applied_answers_tick` to tell them apart).
-    pub applied_cmd_seq: u64,
-    /// CLOCK_MONOTONIC ns at the start of the tick that produced this state.
-    pub stamp_tick_start_ns: u64,
-    /// CLOCK_MONOTONIC ns immediately before the sample was sent.
-    pub stamp_published_ns: u64,
-    /// 1 if the engine was burning during this tick, 0 otherwise.
-    pub engine_on: u8,
-    /// 1 = final sample at cut-off: the flight is over and no more states follow.
-    pub last: u8,
-    /// Always 0.
-    pub _reserved: [u8; 6],
+wire_message! {
+    /// Plant → guidance, monitor: the vehicle state at the end of one plant tick (service
+    /// [`STATE`](crate::service::STATE)), published every tick (100 Hz by default).
+    pub struct StateSample: "pmpc_cosim::StateSample::v1" {
+        /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
+        pub run_id: u64,
+        /// Message sequence number of the plant's state publisher, from 0.
+        pub seq: u64,
+        /// Plant tick index; simulated time is `tick * dt`.
+        pub tick: u64,
+        /// Simulated time of this state, s (`tick * dt`, stored for convenience).
+        pub t_s: f64,
+        /// State: `[r_m (m, radius from the Earth's center), lon_rad (rad), lat_rad (rad),
+        /// v_mps (m/s), gamma_rad (rad, flight-path angle), chi_rad (rad, heading), mass_kg (kg)]`,
+        /// indexed by [`crate::state::R`] .. [`crate::state::MASS`].
+        pub x: [f64; NX],
+        /// Sensed (non-gravitational) acceleration in the velocity frame
+        /// `[e_V, e_gamma, e_chi]`, m/s^2.
+        pub accel_sensed: [f64; 3],
+        /// Controls actually flown in this tick `[alpha, beta]`, rad (after actuator limits and
+        /// faults).
+        pub u_applied: [f64; NU],
+        /// `seq` of the [`GuidanceCommand`] whose profile was flown in this tick (0 before the
+        /// first command; check `TickReport::applied_answers_tick` to tell them apart).
+        pub applied_cmd_seq: u64,
+        /// CLOCK_MONOTONIC ns at the start of the tick that produced this state.
+        pub stamp_tick_start_ns: u64,
+        /// CLOCK_MONOTONIC ns immediately before the sample was sent.
+        pub stamp_published_ns: u64,
+        /// 1 if the engine was burning during this tick, 0 otherwise.
+        pub engine_on: u8,
+        /// 1 = final sample at cut-off: the flight is over and no more states follow.
+        pub last: u8,
+        /// Always 0.
+        pub _reserved: [u8; 6],
+    }
 }
 
 impl StateSample {
@@ -394,67 +407,56 @@ impl StateSample {
     }
 }
 
-impl Default for StateSample {
-    fn default() -> Self {
-        Self::zeroed()
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // GuidanceCommand
 // ---------------------------------------------------------------------------------------------
 
-/// Guidance → plant, monitor: a control profile (service [`COMMAND`](crate::service::COMMAND)),
-/// published once per guidance cycle.
-///
-/// The profile is `n_nodes` nodes `(node_t_s[i], node_u[i])`, `t0_s <= node_t_s[0] < ... <
-/// node_t_s[n-1] <= tf_s`; entries at index `>= n_nodes` are unused and should be 0.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "ipc",
-    derive(ZeroCopySend),
-    type_name("pmpc_cosim::GuidanceCommand::v1")
-)]
-pub struct GuidanceCommand {
-    /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
-    pub run_id: u64,
-    /// Message sequence number of the guidance's command publisher, from 0.
-    pub seq: u64,
-    /// `tick` of the [`StateSample`] this command was computed from.
-    pub answers_tick: u64,
-    /// Horizon start (simulated time), s.
-    pub t0_s: f64,
-    /// Commanded engine cut-off time (simulated time), s.
-    pub tf_s: f64,
-    /// Node times (simulated time), s; the first `n_nodes` are used.
-    pub node_t_s: [f64; MAX_NODES],
-    /// Node controls `[alpha, beta]`, rad; the first `n_nodes` are used.
-    pub node_u: [[f64; NU]; MAX_NODES],
-    /// `stamp_published_ns` of the answered [`StateSample`] (copied), CLOCK_MONOTONIC ns.
-    pub stamp_state_published_ns: u64,
-    /// When the guidance received the answered state, CLOCK_MONOTONIC ns.
-    pub stamp_state_received_ns: u64,
-    /// When the guidance started computing this command, CLOCK_MONOTONIC ns.
-    pub stamp_solve_start_ns: u64,
-    /// When the guidance finished computing this command, CLOCK_MONOTONIC ns.
-    pub stamp_solve_end_ns: u64,
-    /// Immediately before this command was sent, CLOCK_MONOTONIC ns.
-    pub stamp_published_ns: u64,
-    /// Time spent predicting the terminal state, ns.
-    pub predict_ns: u64,
-    /// Time spent linearising (sensitivities), ns.
-    pub linearize_ns: u64,
-    /// Time spent in the linear / QP solver, ns.
-    pub solve_ns: u64,
-    /// Number of used nodes, `2..=MAX_NODES`.
-    pub n_nodes: u32,
-    /// [`GuidanceMode`] code.
-    pub mode: u8,
-    /// [`CycleStatus`] code.
-    pub status: u8,
-    /// Always 0.
-    pub _reserved: [u8; 2],
+wire_message! {
+    /// Guidance → plant, monitor: a control profile (service [`COMMAND`](crate::service::COMMAND)),
+    /// published once per guidance cycle.
+    ///
+    /// The profile is `n_nodes` nodes `(node_t_s[i], node_u[i])`, `t0_s <= node_t_s[0] < ... <
+    /// node_t_s[n-1] <= tf_s`; entries at index `>= n_nodes` are unused and should be 0.
+    pub struct GuidanceCommand: "pmpc_cosim::GuidanceCommand::v1" {
+        /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
+        pub run_id: u64,
+        /// Message sequence number of the guidance's command publisher, from 0.
+        pub seq: u64,
+        /// `tick` of the [`StateSample`] this command was computed from.
+        pub answers_tick: u64,
+        /// Horizon start (simulated time), s.
+        pub t0_s: f64,
+        /// Commanded engine cut-off time (simulated time), s.
+        pub tf_s: f64,
+        /// Node times (simulated time), s; the first `n_nodes` are used.
+        pub node_t_s: [f64; MAX_NODES],
+        /// Node controls `[alpha, beta]`, rad; the first `n_nodes` are used.
+        pub node_u: [[f64; NU]; MAX_NODES],
+        /// `stamp_published_ns` of the answered [`StateSample`] (copied), CLOCK_MONOTONIC ns.
+        pub stamp_state_published_ns: u64,
+        /// When the guidance received the answered state, CLOCK_MONOTONIC ns.
+        pub stamp_state_received_ns: u64,
+        /// When the guidance started computing this command, CLOCK_MONOTONIC ns.
+        pub stamp_solve_start_ns: u64,
+        /// When the guidance finished computing this command, CLOCK_MONOTONIC ns.
+        pub stamp_solve_end_ns: u64,
+        /// Immediately before this command was sent, CLOCK_MONOTONIC ns.
+        pub stamp_published_ns: u64,
+        /// Time spent predicting the terminal state, ns.
+        pub predict_ns: u64,
+        /// Time spent linearising (sensitivities), ns.
+        pub linearize_ns: u64,
+        /// Time spent in the linear / QP solver, ns.
+        pub solve_ns: u64,
+        /// Number of used nodes, `2..=MAX_NODES`.
+        pub n_nodes: u32,
+        /// [`GuidanceMode`] code.
+        pub mode: u8,
+        /// [`CycleStatus`] code.
+        pub status: u8,
+        /// Always 0.
+        pub _reserved: [u8; 2],
+    }
 }
 
 impl GuidanceCommand {
@@ -572,64 +574,53 @@ impl GuidanceCommand {
     }
 }
 
-impl Default for GuidanceCommand {
-    fn default() -> Self {
-        Self::zeroed()
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // TickReport
 // ---------------------------------------------------------------------------------------------
 
-/// Plant → monitor: timing and bookkeeping of one plant tick (service
-/// [`TICK_REPORT`](crate::service::TICK_REPORT)), published every tick.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(
-    feature = "ipc",
-    derive(ZeroCopySend),
-    type_name("pmpc_cosim::TickReport::v1")
-)]
-pub struct TickReport {
-    /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
-    pub run_id: u64,
-    /// Message sequence number of the plant's tick-report publisher, from 0.
-    pub seq: u64,
-    /// Plant tick index (same as the `StateSample::tick` of this tick).
-    pub tick: u64,
-    /// Actual wake-up time minus scheduled tick start, ns (negative = woke early).
-    pub wake_lateness_ns: i64,
-    /// How far the tick's work ran past its period, ns (0 if it finished in time).
-    pub overrun_ns: i64,
-    /// `seq` of the command flown in this tick (0 before the first command).
-    pub applied_cmd_seq: u64,
-    /// `answers_tick` of the command flown in this tick (0 before the first command).
-    pub applied_answers_tick: u64,
-    /// Deadline slack of the command due in this tick, ns: in real time the tick's instant
-    /// less the command's publish stamp (negative exactly when missed; for a command not
-    /// held yet, how late it is so far); in lockstep 0 when met, -1 when missed; 0 when
-    /// `deadline` is not-due.
-    pub deadline_slack_ns: i64,
-    /// When the plant took the applied command from its subscriber, CLOCK_MONOTONIC ns
-    /// (0 before the first command).
-    pub cmd_received_ns: u64,
-    /// `stamp_published_ns` of the applied command, CLOCK_MONOTONIC ns.
-    pub cmd_published_ns: u64,
-    /// `stamp_published_ns` of the state the applied command answered, CLOCK_MONOTONIC ns.
-    pub state_published_ns: u64,
-    /// Cumulative count of received messages the plant rejected (invalid or another run).
-    pub rejected_messages: u64,
-    /// Cumulative count of missed command deadlines.
-    pub misses: u64,
-    /// [`DeadlineOutcome`] code: 0 = no command due this tick, 1 = met, 2 = missed.
-    pub deadline: u8,
-    /// 1 if a control hit its magnitude or rate limit in this tick, 0 otherwise.
-    pub saturated: u8,
-    /// 1 = report of the final tick (cut-off), no more reports follow.
-    pub last: u8,
-    /// Always 0.
-    pub _reserved: [u8; 5],
+wire_message! {
+    /// Plant → monitor: timing and bookkeeping of one plant tick (service
+    /// [`TICK_REPORT`](crate::service::TICK_REPORT)), published every tick.
+    pub struct TickReport: "pmpc_cosim::TickReport::v1" {
+        /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
+        pub run_id: u64,
+        /// Message sequence number of the plant's tick-report publisher, from 0.
+        pub seq: u64,
+        /// Plant tick index (same as the `StateSample::tick` of this tick).
+        pub tick: u64,
+        /// Actual wake-up time minus scheduled tick start, ns (negative = woke early).
+        pub wake_lateness_ns: i64,
+        /// How far the tick's work ran past its period, ns (0 if it finished in time).
+        pub overrun_ns: i64,
+        /// `seq` of the command flown in this tick (0 before the first command).
+        pub applied_cmd_seq: u64,
+        /// `answers_tick` of the command flown in this tick (0 before the first command).
+        pub applied_answers_tick: u64,
+        /// Deadline slack of the command due in this tick, ns: in real time the tick's instant
+        /// less the command's publish stamp (negative exactly when missed; for a command not
+        /// held yet, how late it is so far); in lockstep 0 when met, -1 when missed; 0 when
+        /// `deadline` is not-due.
+        pub deadline_slack_ns: i64,
+        /// When the plant took the applied command from its subscriber, CLOCK_MONOTONIC ns
+        /// (0 before the first command).
+        pub cmd_received_ns: u64,
+        /// `stamp_published_ns` of the applied command, CLOCK_MONOTONIC ns.
+        pub cmd_published_ns: u64,
+        /// `stamp_published_ns` of the state the applied command answered, CLOCK_MONOTONIC ns.
+        pub state_published_ns: u64,
+        /// Cumulative count of received messages the plant rejected (invalid or another run).
+        pub rejected_messages: u64,
+        /// Cumulative count of missed command deadlines.
+        pub misses: u64,
+        /// [`DeadlineOutcome`] code: 0 = no command due this tick, 1 = met, 2 = missed.
+        pub deadline: u8,
+        /// 1 if a control hit its magnitude or rate limit in this tick, 0 otherwise.
+        pub saturated: u8,
+        /// 1 = report of the final tick (cut-off), no more reports follow.
+        pub last: u8,
+        /// Always 0.
+        pub _reserved: [u8; 5],
+    }
 }
 
 impl TickReport {
@@ -671,74 +662,63 @@ impl TickReport {
     }
 }
 
-impl Default for TickReport {
-    fn default() -> Self {
-        Self::zeroed()
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // CycleReport
 // ---------------------------------------------------------------------------------------------
 
-/// Guidance → monitor: what one guidance cycle did (service
-/// [`CYCLE_REPORT`](crate::service::CYCLE_REPORT)), published once per cycle right after the
-/// [`GuidanceCommand`].
-///
-/// Miss vectors are `[dh_m (m), dlon_rad (rad), dlat_rad (rad), dV_mps (m/s), dgamma_rad (rad),
-/// dchi_rad (rad)]`, predicted terminal state minus target.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "ipc",
-    derive(ZeroCopySend),
-    type_name("pmpc_cosim::CycleReport::v2")
-)]
-pub struct CycleReport {
-    /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
-    pub run_id: u64,
-    /// Message sequence number of the guidance's cycle-report publisher, from 0.
-    pub seq: u64,
-    /// `tick` of the [`StateSample`] this cycle answered.
-    pub answers_tick: u64,
-    /// Predicted terminal miss before the correction (layout in the type docs).
-    pub predicted_miss: [f64; N_MISS],
-    /// Predicted terminal miss after the correction (equal to `predicted_miss` when the
-    /// profile was kept).
-    pub predicted_miss_after: [f64; N_MISS],
-    /// The target terminal state, same layout and units as [`StateSample::x`].
-    pub target: [f64; NX],
-    /// Guidance's current estimate of the thrust scale `kT` (dimensionless, 1 = nominal).
-    pub kt_est: f64,
-    /// Commanded cut-off time after this cycle (simulated time), s.
-    pub tf_s: f64,
-    /// Time spent predicting, ns.
-    pub predict_ns: u64,
-    /// Time spent linearising, ns.
-    pub linearize_ns: u64,
-    /// Time spent in the solver, ns.
-    pub solve_ns: u64,
-    /// Total compute time of the cycle (state received to command ready), ns.
-    pub compute_ns: u64,
-    /// Cumulative count of received messages the guidance rejected.
-    pub rejected_messages: u64,
-    /// Number of profile corrections computed in this cycle (0 when the profile was kept).
-    pub corrections: u32,
-    /// QP solver iterations in this cycle (0 when no QP was solved).
-    pub qp_iterations: u32,
-    /// Inequality rows (bounds, rates, dtf) active in the cycle's last QP (0 in linear mode):
-    /// whether the bounds shaped the step.
-    pub qp_active_rows: u32,
-    /// [`CycleStatus`] code.
-    pub status: u8,
-    /// [`FallbackReason`] code (0 = none).
-    pub fallback_reason: u8,
-    /// 1 = final report: the guidance saw the last state and stops.
-    pub last: u8,
-    /// Linear mode: command values (nodes, horizon ends, midpoints between nodes) that the
-    /// cycle's secondary step pinned just inside an actuator bound (0 in QP mode): whether
-    /// the bounds shaped the secondary pursuit.
-    pub secondary_pins: u8,
+wire_message! {
+    /// Guidance → monitor: what one guidance cycle did (service
+    /// [`CYCLE_REPORT`](crate::service::CYCLE_REPORT)), published once per cycle right after the
+    /// [`GuidanceCommand`].
+    ///
+    /// Miss vectors are `[dh_m (m), dlon_rad (rad), dlat_rad (rad), dV_mps (m/s), dgamma_rad (rad),
+    /// dchi_rad (rad)]`, predicted terminal state minus target.
+    pub struct CycleReport: "pmpc_cosim::CycleReport::v2" {
+        /// Run id hash ([`RunId::hash`](crate::service::RunId::hash)).
+        pub run_id: u64,
+        /// Message sequence number of the guidance's cycle-report publisher, from 0.
+        pub seq: u64,
+        /// `tick` of the [`StateSample`] this cycle answered.
+        pub answers_tick: u64,
+        /// Predicted terminal miss before the correction (layout in the type docs).
+        pub predicted_miss: [f64; N_MISS],
+        /// Predicted terminal miss after the correction (equal to `predicted_miss` when the
+        /// profile was kept).
+        pub predicted_miss_after: [f64; N_MISS],
+        /// The target terminal state, same layout and units as [`StateSample::x`].
+        pub target: [f64; NX],
+        /// Guidance's current estimate of the thrust scale `kT` (dimensionless, 1 = nominal).
+        pub kt_est: f64,
+        /// Commanded cut-off time after this cycle (simulated time), s.
+        pub tf_s: f64,
+        /// Time spent predicting, ns.
+        pub predict_ns: u64,
+        /// Time spent linearising, ns.
+        pub linearize_ns: u64,
+        /// Time spent in the solver, ns.
+        pub solve_ns: u64,
+        /// Total compute time of the cycle (state received to command ready), ns.
+        pub compute_ns: u64,
+        /// Cumulative count of received messages the guidance rejected.
+        pub rejected_messages: u64,
+        /// Number of profile corrections computed in this cycle (0 when the profile was kept).
+        pub corrections: u32,
+        /// QP solver iterations in this cycle (0 when no QP was solved).
+        pub qp_iterations: u32,
+        /// Inequality rows (bounds, rates, dtf) active in the cycle's last QP (0 in linear mode):
+        /// whether the bounds shaped the step.
+        pub qp_active_rows: u32,
+        /// [`CycleStatus`] code.
+        pub status: u8,
+        /// [`FallbackReason`] code (0 = none).
+        pub fallback_reason: u8,
+        /// 1 = final report: the guidance saw the last state and stops.
+        pub last: u8,
+        /// Linear mode: command values (nodes, horizon ends, midpoints between nodes) that the
+        /// cycle's secondary step pinned just inside an actuator bound (0 in QP mode): whether
+        /// the bounds shaped the secondary pursuit.
+        pub secondary_pins: u8,
+    }
 }
 
 impl CycleReport {
@@ -790,12 +770,6 @@ impl CycleReport {
         check_finite("kt_est", &[self.kt_est])?;
         check_finite("tf_s", &[self.tf_s])?;
         Ok(())
-    }
-}
-
-impl Default for CycleReport {
-    fn default() -> Self {
-        Self::zeroed()
     }
 }
 

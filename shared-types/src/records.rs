@@ -5,8 +5,8 @@
 //!
 //! | file | record | writer |
 //! | --- | --- | --- |
-//! | `plant.json` | [`PlantRecord`] | the plant (from its `PlantSummary`) |
-//! | `guidance.json` | [`GuidanceRecord`] | the guidance (from its `GuidanceTotals`) |
+//! | `plant.json` | [`PlantRecord`] | the plant (`plant::process::run_plant`) |
+//! | `guidance.json` | [`GuidanceRecord`] | the guidance (`guidance::process::run_guidance`) |
 //! | `reference.json` | [`ReferenceRecord`] | the guidance (`guidance::report::reference_json`) |
 //! | `cosim.json` | [`CosimRecord`] | the launcher |
 //! | `trajectory.csv` | [`TrajectoryRow`], header [`TRAJECTORY_HEADER`] | the plant |
@@ -105,16 +105,19 @@ pub struct PlantRecord {
     pub final_state: StateDeg,
     /// Whether the flight reached cut-off.
     pub complete: bool,
-    /// Why the flight stopped before cut-off; `None` when complete.
+    /// Why the flight stopped before cut-off (a signal, a lost peer, an error); `None` when
+    /// complete.
     pub stop_reason: Option<String>,
     /// Real-time options the OS refused.
     pub refused_options: Vec<String>,
-    /// Lockstep only: due ticks flown on the previous profile because no live guidance was
-    /// left.
+    /// Lockstep only: due ticks flown on the previous profile without waiting because no
+    /// live guidance node was left (the guidance process died); 0 in real time, where a dead
+    /// guidance shows as deadline misses only.
     pub guidance_gone_ticks: u64,
     /// Lockstep only: the first tick at which the plant found the guidance gone.
     pub guidance_gone_at_tick: Option<u64>,
-    /// Lockstep only: times a guidance node came back after the plant had found it gone.
+    /// Lockstep only: times a guidance node came back (a restarted guidance) after the plant
+    /// had found it gone.
     pub guidance_rejoined: u64,
 }
 
@@ -135,9 +138,10 @@ pub struct GuidanceRecord {
     pub schema: u32,
     /// Whether this guidance saw the flight to its last state.
     pub complete: bool,
-    /// Why it stopped before the last state.
+    /// Why it stopped before the last state (a signal, the plant gone, an error).
     pub stop_reason: Option<String>,
-    /// The tick of the first state this guidance received.
+    /// The tick of the first state this guidance received (> 0: it joined a flight under
+    /// way, e.g. restarted by the launcher).
     pub first_state_tick: Option<u64>,
     /// The tick its first command answered.
     pub first_answered_tick: Option<u64>,
@@ -154,6 +158,14 @@ pub struct GuidanceRecord {
 impl GuidanceRecord {
     /// Schema version of `guidance.json`.
     pub const SCHEMA: u32 = 1;
+
+    /// The record of a guidance that has seen nothing yet (this schema, every count 0).
+    pub fn new() -> GuidanceRecord {
+        GuidanceRecord {
+            schema: GuidanceRecord::SCHEMA,
+            ..GuidanceRecord::default()
+        }
+    }
 
     /// Reads `guidance.json`.
     pub fn read(path: &Path) -> Result<GuidanceRecord, RecordError> {

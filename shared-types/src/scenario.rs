@@ -12,18 +12,12 @@ use std::path::Path;
 use serde::de::{self, Deserializer};
 use serde::{Deserialize, Serialize};
 
+use crate::messages::GuidanceMode;
 use crate::state::{Condition, StateDeg};
 use crate::vehicle::Vehicle;
+use ranges::{IntRange, RealRange, fmt_num};
 
-/// Which way the guidance solves its correction.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SolveMode {
-    /// The paper's linear correction (condensed equality-constrained solve).
-    Linear,
-    /// The same correction as a QP with actuator bounds (Clarabel).
-    Qp,
-}
+pub mod ranges;
 
 /// What the correction's cost weighs (design-math 6.4 step 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -75,7 +69,8 @@ pub struct TargetConfig {
     /// state. `false`: aim at the explicit `target` state.
     pub compute_reference: bool,
     /// Conditions the reference must meet (Table 3's terminal state, longitude free).
-    pub reference_conditions: Vec<String>,
+    #[serde(deserialize_with = "reference_conditions")]
+    pub reference_conditions: Vec<Condition>,
     /// Values for the reference conditions (Table 3's terminal state); each key left out
     /// takes its Table 3 value.
     #[serde(deserialize_with = "reference_state")]
@@ -91,15 +86,21 @@ impl Default for TargetConfig {
     fn default() -> Self {
         TargetConfig {
             compute_reference: true,
-            reference_conditions: ["h", "lat", "V", "gamma", "chi"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
+            reference_conditions: TABLE3_CONDITIONS.to_vec(),
             reference_state: NOMINAL_TARGET,
             target: None,
         }
     }
 }
+
+/// Table 3's terminal conditions: all but the longitude, which the paper leaves free.
+const TABLE3_CONDITIONS: [Condition; 5] = [
+    Condition::H,
+    Condition::Lat,
+    Condition::V,
+    Condition::Gamma,
+    Condition::Chi,
+];
 
 /// Terminal tolerances of the gate (paper step 2): inside all of them, the profile is kept.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -154,12 +155,14 @@ pub struct GuidanceConfig {
     pub nodes: usize,
     /// Guidance period G in plant ticks (1..=1000).
     pub period_ticks: u32,
-    /// Linear or QP correction.
-    pub mode: SolveMode,
+    /// How the guidance corrects: linear or QP (unguided: it flies the reference as it is).
+    pub mode: GuidanceMode,
     /// Conditions the guidance must meet.
-    pub primary: Vec<String>,
+    #[serde(deserialize_with = "primary_conditions")]
+    pub primary: Vec<Condition>,
     /// Conditions pursued only with steps that do not spoil the primary ones.
-    pub secondary: Vec<String>,
+    #[serde(deserialize_with = "secondary_conditions")]
+    pub secondary: Vec<Condition>,
     /// Weight of the secondary misses (scaled units) against the control effort.
     pub secondary_weight: f64,
     /// Largest change of a node angle that the secondary conditions may add to one
@@ -204,12 +207,9 @@ impl Default for GuidanceConfig {
         GuidanceConfig {
             nodes: 10,
             period_ticks: 10,
-            mode: SolveMode::Linear,
-            primary: ["h", "lat", "V", "gamma", "chi"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
-            secondary: vec!["lon".to_string()],
+            mode: GuidanceMode::Linear,
+            primary: TABLE3_CONDITIONS.to_vec(),
+            secondary: vec![Condition::Lon],
             secondary_weight: 1.0e4,
             secondary_step_deg: 1.0,
             secondary_stop_s: 5.0,
@@ -410,8 +410,9 @@ impl Default for Scenario {
     }
 }
 
-/// The paper's Table 3 initial state: the default of `[initial]`, key by key.
-const NOMINAL_INITIAL: StateDeg = StateDeg {
+/// The paper's Table 3 initial state: the default of `[initial]`, key by key (and the
+/// tests' realistic starting point).
+pub const NOMINAL_INITIAL: StateDeg = StateDeg {
     h_m: 118_640.0,
     lon_deg: -0.00043,
     lat_deg: 2.044,
@@ -561,28 +562,6 @@ impl RawFault {
     }
 }
 
-impl<'de> Deserialize<'de> for ActuatorFault {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        RawFault::deserialize(d)?
-            .build("")
-            .map_err(de::Error::custom)
-    }
-}
-
-/// Reads `[perturbation.alpha_fault]`.
-fn alpha_fault<'de, D: Deserializer<'de>>(d: D) -> Result<ActuatorFault, D::Error> {
-    RawFault::deserialize(d)?
-        .build("perturbation.alpha_fault.")
-        .map_err(de::Error::custom)
-}
-
-/// Reads `[perturbation.beta_fault]`.
-fn beta_fault<'de, D: Deserializer<'de>>(d: D) -> Result<ActuatorFault, D::Error> {
-    RawFault::deserialize(d)?
-        .build("perturbation.beta_fault.")
-        .map_err(de::Error::custom)
-}
-
 /// The kinds of [`InitialGuess`], as the file names them.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -631,19 +610,70 @@ impl RawGuess {
     }
 }
 
-impl<'de> Deserialize<'de> for InitialGuess {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        RawGuess::deserialize(d)?
-            .build("")
-            .map_err(de::Error::custom)
+/// A condition list as written: names.
+#[derive(Deserialize)]
+#[serde(transparent)]
+struct RawConditions(Vec<String>);
+
+impl RawConditions {
+    /// The conditions, parsed once on load; an unknown name is an error naming `key` and the
+    /// allowed names.
+    fn build(self, key: &str) -> Result<Vec<Condition>, String> {
+        self.0
+            .iter()
+            .map(|name| {
+                Condition::from_name(name).ok_or_else(|| {
+                    format!(
+                        "{key}: unknown condition `{name}`; allowed names are {}",
+                        condition_names()
+                    )
+                })
+            })
+            .collect()
     }
 }
 
-/// Reads `[guidance.initial_guess]`.
-fn initial_guess<'de, D: Deserializer<'de>>(d: D) -> Result<InitialGuess, D::Error> {
-    RawGuess::deserialize(d)?
-        .build("guidance.initial_guess.")
-        .map_err(de::Error::custom)
+/// The `Deserialize` of a type read through its table as written (`$raw`, whose `build`
+/// checks the keys).
+macro_rules! deserialize_through {
+    ($($ty:ty = $raw:ty;)+) => {
+        $(impl<'de> Deserialize<'de> for $ty {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                <$raw>::deserialize(d)?.build("").map_err(de::Error::custom)
+            }
+        })+
+    };
+}
+
+deserialize_through! {
+    ActuatorFault = RawFault;
+    InitialGuess = RawGuess;
+}
+
+/// `deserialize_with` readers of the keys whose errors name them by their dotted path: each
+/// reads the value as written (`$raw`) and builds it with that path.
+macro_rules! keyed_readers {
+    ($($(#[$doc:meta])* fn $name:ident -> $ty:ty = $raw:ty, $key:literal;)+) => {
+        $($(#[$doc])*
+        fn $name<'de, D: Deserializer<'de>>(d: D) -> Result<$ty, D::Error> {
+            <$raw>::deserialize(d)?.build($key).map_err(de::Error::custom)
+        })+
+    };
+}
+
+keyed_readers! {
+    /// Reads `[perturbation.alpha_fault]`.
+    fn alpha_fault -> ActuatorFault = RawFault, "perturbation.alpha_fault.";
+    /// Reads `[perturbation.beta_fault]`.
+    fn beta_fault -> ActuatorFault = RawFault, "perturbation.beta_fault.";
+    /// Reads `[guidance.initial_guess]`.
+    fn initial_guess -> InitialGuess = RawGuess, "guidance.initial_guess.";
+    /// Reads `target.reference_conditions`.
+    fn reference_conditions -> Vec<Condition> = RawConditions, "target.reference_conditions";
+    /// Reads `guidance.primary`.
+    fn primary_conditions -> Vec<Condition> = RawConditions, "guidance.primary";
+    /// Reads `guidance.secondary`.
+    fn secondary_conditions -> Vec<Condition> = RawConditions, "guidance.secondary";
 }
 
 /// Why a scenario was rejected.
@@ -681,16 +711,6 @@ pub enum ConfigError {
         low: f64,
         /// The upper bound found.
         high: f64,
-    },
-    /// A condition name that is not one of the six.
-    #[error("{field}: unknown condition `{got}`; allowed names are {allowed}")]
-    UnknownCondition {
-        /// Dotted TOML path of the list.
-        field: String,
-        /// The name found.
-        got: String,
-        /// The allowed names.
-        allowed: String,
     },
     /// A condition listed twice in one list.
     #[error("{field}: condition `{name}` is listed more than once")]
@@ -751,7 +771,6 @@ impl ConfigError {
             ConfigError::OutOfRange { field, .. }
             | ConfigError::NotFinite { field }
             | ConfigError::InvertedBounds { field, .. }
-            | ConfigError::UnknownCondition { field, .. }
             | ConfigError::DuplicateCondition { field, .. }
             | ConfigError::EmptyConditions { field, .. }
             | ConfigError::Missing { field, .. } => Some(field),
@@ -770,40 +789,6 @@ fn condition_names() -> String {
         .join(", ")
 }
 
-/// A number for a message: exponent form for very large or small magnitudes.
-fn fmt_num(x: f64) -> String {
-    let a = x.abs();
-    if a != 0.0 && a.is_finite() && !(1e-3..1e5).contains(&a) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
-
-/// The allowed range `lo..hi` as text: `> 0`, `>= 0` or an interval like `(0, 1e8]`.
-fn fmt_range(lo: Bound<f64>, hi: Bound<f64>) -> String {
-    match (lo, hi) {
-        (Excluded(a), Unbounded) => format!("> {}", fmt_num(a)),
-        (Included(a), Unbounded) => format!(">= {}", fmt_num(a)),
-        (Unbounded, Excluded(b)) => format!("< {}", fmt_num(b)),
-        (Unbounded, Included(b)) => format!("<= {}", fmt_num(b)),
-        (Unbounded, Unbounded) => "any finite number".to_string(),
-        (lo, hi) => {
-            let l = match lo {
-                Included(a) => format!("[{}", fmt_num(a)),
-                Excluded(a) => format!("({}", fmt_num(a)),
-                Unbounded => unreachable!(),
-            };
-            let h = match hi {
-                Included(b) => format!("{}]", fmt_num(b)),
-                Excluded(b) => format!("{})", fmt_num(b)),
-                Unbounded => unreachable!(),
-            };
-            format!("{l}, {h}")
-        }
-    }
-}
-
 /// Checks that `v` is finite.
 fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() {
@@ -817,36 +802,31 @@ fn finite(field: &str, v: f64) -> Result<(), ConfigError> {
 
 /// Checks that `v` is finite and within `lo..hi`.
 fn real(field: &str, v: f64, lo: Bound<f64>, hi: Bound<f64>) -> Result<(), ConfigError> {
+    real_range(field, v, RealRange { lo, hi })
+}
+
+/// Checks that `v` is finite and within a range (the shared ones are in [`ranges`]).
+fn real_range(field: &str, v: f64, r: RealRange) -> Result<(), ConfigError> {
     finite(field, v)?;
-    let above = match lo {
-        Included(a) => v >= a,
-        Excluded(a) => v > a,
-        Unbounded => true,
-    };
-    let below = match hi {
-        Included(b) => v <= b,
-        Excluded(b) => v < b,
-        Unbounded => true,
-    };
-    if above && below {
+    if r.contains(v) {
         Ok(())
     } else {
         Err(ConfigError::OutOfRange {
             field: field.to_string(),
-            allowed: fmt_range(lo, hi),
+            allowed: r.describe(),
             got: fmt_num(v),
         })
     }
 }
 
-/// Checks that the integer `v` is in `lo..=hi`.
-fn int(field: &str, v: u64, lo: u64, hi: u64) -> Result<(), ConfigError> {
-    if (lo..=hi).contains(&v) {
+/// Checks the integer `v` against a range (the shared ones are in [`ranges`]).
+fn int_range(field: &str, v: u64, r: IntRange) -> Result<(), ConfigError> {
+    if r.contains(v) {
         Ok(())
     } else {
         Err(ConfigError::OutOfRange {
             field: field.to_string(),
-            allowed: format!("integer in [{lo}, {hi}]"),
+            allowed: r.describe(),
             got: v.to_string(),
         })
     }
@@ -855,13 +835,8 @@ fn int(field: &str, v: u64, lo: u64, hi: u64) -> Result<(), ConfigError> {
 /// Checks `lo < hi`, both finite and within [-90, 90] deg; `stem` is e.g. `actuator.alpha`.
 fn angle_bounds(stem: &str, lo: f64, hi: f64) -> Result<(), ConfigError> {
     let lo_field = format!("{stem}_min_deg");
-    real(&lo_field, lo, Included(-90.0), Included(90.0))?;
-    real(
-        &format!("{stem}_max_deg"),
-        hi,
-        Included(-90.0),
-        Included(90.0),
-    )?;
+    real_range(&lo_field, lo, QUARTER_TURN)?;
+    real_range(&format!("{stem}_max_deg"), hi, QUARTER_TURN)?;
     if lo < hi {
         Ok(())
     } else {
@@ -873,35 +848,53 @@ fn angle_bounds(stem: &str, lo: f64, hi: f64) -> Result<(), ConfigError> {
     }
 }
 
-/// Parses a condition list: non-empty (if `required`), known names, no duplicates.
-fn conditions(
-    field: &str,
-    names: &[String],
-    required: bool,
-) -> Result<Vec<Condition>, ConfigError> {
-    if required && names.is_empty() {
+/// Checks a condition list: non-empty (if `required`), no duplicates.
+fn conditions(field: &str, list: &[Condition], required: bool) -> Result<(), ConfigError> {
+    if required && list.is_empty() {
         return Err(ConfigError::EmptyConditions {
             field: field.to_string(),
             allowed: condition_names(),
         });
     }
-    let mut out = Vec::with_capacity(names.len());
-    for name in names {
-        let c = Condition::from_name(name).ok_or_else(|| ConfigError::UnknownCondition {
-            field: field.to_string(),
-            got: name.clone(),
-            allowed: condition_names(),
-        })?;
-        if out.contains(&c) {
+    for (i, c) in list.iter().enumerate() {
+        if list[..i].contains(c) {
             return Err(ConfigError::DuplicateCondition {
                 field: field.to_string(),
-                name: name.clone(),
+                name: c.name().to_string(),
             });
         }
-        out.push(c);
     }
-    Ok(out)
+    Ok(())
 }
+
+/// The ranges of a state table's keys, in declaration order (the mass is [`MASS_RANGE`]).
+const STATE_KEYS: [(&str, Condition, RealRange); 6] = [
+    (
+        "h_m",
+        Condition::H,
+        RealRange::new(Included(0.0), Included(2e6)),
+    ),
+    ("lon_deg", Condition::Lon, HALF_TURN),
+    (
+        "lat_deg",
+        Condition::Lat,
+        RealRange::new(Excluded(-89.0), Excluded(89.0)),
+    ),
+    (
+        "v_mps",
+        Condition::V,
+        RealRange::new(Excluded(0.0), Included(2e4)),
+    ),
+    ("gamma_deg", Condition::Gamma, QUARTER_TURN),
+    ("chi_deg", Condition::Chi, HALF_TURN),
+];
+
+/// A mass, kg.
+const MASS_RANGE: RealRange = RealRange::new(Excluded(0.0), Unbounded);
+/// An angle in [-180, 180] deg.
+const HALF_TURN: RealRange = RealRange::new(Included(-180.0), Included(180.0));
+/// An angle in [-90, 90] deg.
+const QUARTER_TURN: RealRange = RealRange::new(Included(-90.0), Included(90.0));
 
 /// Checks a [`StateDeg`] at `prefix`, field by field in declaration order: each must be
 /// finite, and those for which `used` holds (`None` is the mass) must be in range.
@@ -910,55 +903,13 @@ fn state(
     s: &StateDeg,
     used: impl Fn(Option<Condition>) -> bool,
 ) -> Result<(), ConfigError> {
-    let fields = [
-        (
-            "h_m",
-            s.h_m,
-            Some(Condition::H),
-            Included(0.0),
-            Included(2e6),
-        ),
-        (
-            "lon_deg",
-            s.lon_deg,
-            Some(Condition::Lon),
-            Included(-180.0),
-            Included(180.0),
-        ),
-        (
-            "lat_deg",
-            s.lat_deg,
-            Some(Condition::Lat),
-            Excluded(-89.0),
-            Excluded(89.0),
-        ),
-        (
-            "v_mps",
-            s.v_mps,
-            Some(Condition::V),
-            Excluded(0.0),
-            Included(20_000.0),
-        ),
-        (
-            "gamma_deg",
-            s.gamma_deg,
-            Some(Condition::Gamma),
-            Included(-90.0),
-            Included(90.0),
-        ),
-        (
-            "chi_deg",
-            s.chi_deg,
-            Some(Condition::Chi),
-            Included(-180.0),
-            Included(180.0),
-        ),
-        ("m_kg", s.m_kg, None, Excluded(0.0), Unbounded),
-    ];
-    for (key, v, c, lo, hi) in fields {
+    let values = [s.h_m, s.lon_deg, s.lat_deg, s.v_mps, s.gamma_deg, s.chi_deg];
+    let keys = STATE_KEYS.iter().map(|&(key, c, r)| (key, Some(c), r));
+    let mass = ("m_kg", None, MASS_RANGE);
+    for ((key, c, r), v) in keys.chain([mass]).zip(values.into_iter().chain([s.m_kg])) {
         let field = format!("{prefix}.{key}");
         if used(c) {
-            real(&field, v, lo, hi)?;
+            real_range(&field, v, r)?;
         } else {
             finite(&field, v)?;
         }
@@ -969,9 +920,7 @@ fn state(
 /// Checks an actuator fault at `prefix` (e.g. `perturbation.alpha_fault`).
 fn fault(prefix: &str, f: &ActuatorFault) -> Result<(), ConfigError> {
     match *f {
-        ActuatorFault::Loe { kc } => {
-            real(&format!("{prefix}.kc"), kc, Included(0.0), Included(3.0))
-        }
+        ActuatorFault::Loe { kc } => real_range(&format!("{prefix}.kc"), kc, ranges::KC),
         ActuatorFault::None
         | ActuatorFault::Float
         | ActuatorFault::LockInPlace
@@ -1073,7 +1022,8 @@ impl Scenario {
     /// range-checked), explicit target (required when no reference is computed).
     fn validate_target(&self) -> Result<(), ConfigError> {
         let t = &self.target;
-        let reference = conditions("target.reference_conditions", &t.reference_conditions, true)?;
+        let reference = &t.reference_conditions;
+        conditions("target.reference_conditions", reference, true)?;
         state("target.reference_state", &t.reference_state, |c| {
             c.is_some_and(|c| reference.contains(&c))
         })?;
@@ -1094,11 +1044,15 @@ impl Scenario {
     /// and the secondary pursuit.
     fn validate_guidance_conditions(&self) -> Result<(), ConfigError> {
         let g = &self.guidance;
-        int("guidance.nodes", g.nodes as u64, 2, 64)?;
-        int("guidance.period_ticks", g.period_ticks.into(), 1, 1000)?;
-        let primary = conditions("guidance.primary", &g.primary, true)?;
-        let secondary = conditions("guidance.secondary", &g.secondary, false)?;
-        if let Some(c) = primary.iter().find(|c| secondary.contains(c)) {
+        int_range("guidance.nodes", g.nodes as u64, ranges::NODES)?;
+        int_range(
+            "guidance.period_ticks",
+            g.period_ticks.into(),
+            ranges::PERIOD_TICKS,
+        )?;
+        conditions("guidance.primary", &g.primary, true)?;
+        conditions("guidance.secondary", &g.secondary, false)?;
+        if let Some(c) = g.primary.iter().find(|c| g.secondary.contains(c)) {
             return Err(ConfigError::ConditionOverlap {
                 name: c.name().to_string(),
             });
@@ -1195,11 +1149,10 @@ impl Scenario {
             Included(180.0),
         )?;
         real("guidance.max_dtf_s", g.max_dtf_s, Excluded(0.0), Unbounded)?;
-        int(
+        int_range(
             "guidance.max_corrections_per_cycle",
             g.max_corrections_per_cycle.into(),
-            1,
-            20,
+            IntRange { lo: 1, hi: 20 },
         )?;
         Ok(())
     }
@@ -1215,7 +1168,11 @@ impl Scenario {
             Excluded(0.0),
             Included(10.0),
         )?;
-        int("qp.max_iter", q.max_iter.into(), 1, 10_000)?;
+        int_range(
+            "qp.max_iter",
+            q.max_iter.into(),
+            IntRange { lo: 1, hi: 10_000 },
+        )?;
         Ok(())
     }
 
@@ -1237,7 +1194,7 @@ impl Scenario {
     fn validate_plant(&self) -> Result<(), ConfigError> {
         let g = &self.guidance;
         let p = &self.plant;
-        int("plant.rate_hz", p.rate_hz.into(), 1, 10_000)?;
+        int_range("plant.rate_hz", p.rate_hz.into(), ranges::RATE_HZ)?;
         if !(1..=g.period_ticks).contains(&p.deadline_ticks) {
             return Err(ConfigError::OutOfRange {
                 field: "plant.deadline_ticks".to_string(),
@@ -1254,20 +1211,14 @@ impl Scenario {
     /// `perturbation`: thrust scale, faults and their start times.
     fn validate_perturbation(&self) -> Result<(), ConfigError> {
         let f = &self.perturbation;
-        real("perturbation.kT", f.k_t, Excluded(0.0), Included(3.0))?;
-        real(
-            "perturbation.kT_start_s",
-            f.k_t_start_s,
-            Included(0.0),
-            Unbounded,
-        )?;
+        real_range("perturbation.kT", f.k_t, ranges::K_T)?;
+        real_range("perturbation.kT_start_s", f.k_t_start_s, ranges::START_S)?;
         fault("perturbation.alpha_fault", &f.alpha_fault)?;
         fault("perturbation.beta_fault", &f.beta_fault)?;
-        real(
+        real_range(
             "perturbation.fault_start_s",
             f.fault_start_s,
-            Included(0.0),
-            Unbounded,
+            ranges::START_S,
         )?;
         Ok(())
     }
@@ -1278,31 +1229,20 @@ impl Scenario {
         toml::to_string(self).expect("every scenario value has a TOML form")
     }
 
-    /// The primary conditions, in file order (assumes a validated scenario: unknown names
-    /// are skipped).
-    pub fn primary(&self) -> Vec<Condition> {
-        names_to_conditions(&self.guidance.primary)
+    /// The primary conditions, in file order.
+    pub fn primary(&self) -> &[Condition] {
+        &self.guidance.primary
     }
 
-    /// The secondary conditions, in file order (assumes a validated scenario).
-    pub fn secondary(&self) -> Vec<Condition> {
-        names_to_conditions(&self.guidance.secondary)
+    /// The secondary conditions, in file order.
+    pub fn secondary(&self) -> &[Condition] {
+        &self.guidance.secondary
     }
 
-    /// The conditions the nominal reference must meet, in file order (assumes a validated
-    /// scenario).
-    pub fn reference_conditions(&self) -> Vec<Condition> {
-        names_to_conditions(&self.target.reference_conditions)
+    /// The conditions the nominal reference must meet, in file order.
+    pub fn reference_conditions(&self) -> &[Condition] {
+        &self.target.reference_conditions
     }
-}
-
-/// The known conditions among `names`, in order.
-fn names_to_conditions(names: &[String]) -> Vec<Condition> {
-    names
-        .iter()
-        .map(String::as_str)
-        .filter_map(Condition::from_name)
-        .collect()
 }
 
 #[cfg(test)]
@@ -1315,7 +1255,6 @@ mod tests {
             ConfigError::OutOfRange { .. } => "OutOfRange",
             ConfigError::NotFinite { .. } => "NotFinite",
             ConfigError::InvertedBounds { .. } => "InvertedBounds",
-            ConfigError::UnknownCondition { .. } => "UnknownCondition",
             ConfigError::DuplicateCondition { .. } => "DuplicateCondition",
             ConfigError::EmptyConditions { .. } => "EmptyConditions",
             ConfigError::ConditionOverlap { .. } => "ConditionOverlap",
@@ -1351,230 +1290,97 @@ mod tests {
         out
     }
 
+    /// Bad scenario texts, one a line: `TOML | expected variant | text the message must
+    /// contain` (the dotted field for validation errors, the key for toml's parse errors),
+    /// `\n` standing for a line break of the TOML.
+    const BAD_INPUTS: &str = r#"
+[guidance]\nnodes = 1 | OutOfRange | guidance.nodes
+[guidance]\nnodes = 65 | OutOfRange | guidance.nodes
+[guidance]\nnodes = -3 | Parse | nodes
+[guidance]\nnodes = "ten" | Parse | nodes
+[guidance]\nperiod_ticks = 0 | OutOfRange | guidance.period_ticks
+[vehicle]\nthrust_n = -1 | OutOfRange | vehicle.thrust_n
+[vehicle]\nthrust_n = nan | NotFinite | vehicle.thrust_n
+[vehicle]\nisp_s = inf | NotFinite | vehicle.isp_s
+[vehicle]\nisp_s = 1001 | OutOfRange | vehicle.isp_s
+[vehicle]\nburnout_mass_kg = 20000.0 | OutOfRange | vehicle.burnout_mass_kg
+name = "" | OutOfRange | name
+[target]\nreference_conditions = [] | EmptyConditions | target.reference_conditions
+[target]\nreference_conditions = ["h", "altitude"] | Parse | target.reference_conditions
+[target]\ncompute_reference = false | Missing | target.target
+[guidance]\nprimary = ["h", "alt"] | Parse | guidance.primary
+[guidance]\nprimary = [] | EmptyConditions | guidance.primary
+[guidance]\nsecondary = ["lon", "lon"] | DuplicateCondition | guidance.secondary
+[guidance]\nprimary = ["h", "lon"] | ConditionOverlap | guidance.secondary
+[guidance]\nsecondary_weight = -1.0 | OutOfRange | guidance.secondary_weight
+[guidance]\ndtf_weight = 0.0 | OutOfRange | guidance.dtf_weight
+[guidance.tolerances]\nv_mps = 0.0 | OutOfRange | guidance.tolerances.v_mps
+[guidance.initial_guess]\nkind = "constant"\nalpha_deg = 91.0\nbeta_deg = 0.0\ntf_s = 300.0 | OutOfRange | guidance.initial_guess.alpha_deg
+[guidance.initial_guess]\nkind = "constant"\nalpha_deg = 0.0\nbeta_deg = 0.0\ntf_s = 0.0 | OutOfRange | guidance.initial_guess.tf_s
+[guidance]\nmax_step_deg = 180.5 | OutOfRange | guidance.max_step_deg
+[guidance]\nmax_corrections_per_cycle = 21 | OutOfRange | guidance.max_corrections_per_cycle
+[guidance]\nmode = "nonlinear" | Parse | nonlinear
+[qp]\ntime_limit_s = 11.0 | OutOfRange | qp.time_limit_s
+[qp]\nmax_iter = 0 | OutOfRange | qp.max_iter
+[qp]\nslack_weight = 0.0 | OutOfRange | qp.slack_weight
+[actuator]\nalpha_min_deg = 30.0\nalpha_max_deg = -30.0 | InvertedBounds | actuator.alpha_min_deg
+[actuator]\nbeta_min_deg = 10.0\nbeta_max_deg = 10.0 | InvertedBounds | actuator.beta_min_deg
+[actuator]\nbeta_max_deg = 95.0 | OutOfRange | actuator.beta_max_deg
+[actuator]\nrate_max_dps = 0.0 | OutOfRange | actuator.rate_max_dps
+[plant]\nrate_hz = 0 | OutOfRange | plant.rate_hz
+[plant]\ndeadline_ticks = 11 | OutOfRange | plant.deadline_ticks
+[plant]\ndeadline_ticks = 0 | OutOfRange | plant.deadline_ticks
+[perturbation]\nkT = 0.0 | OutOfRange | perturbation.kT
+[perturbation]\nkT = 3.5 | OutOfRange | perturbation.kT
+[perturbation]\nkT_start_s = -1.0 | OutOfRange | perturbation.kT_start_s
+[perturbation]\nfault_start_s = -0.5 | OutOfRange | perturbation.fault_start_s
+[perturbation.beta_fault]\nkind = "loe"\nkc = 3.5 | OutOfRange | perturbation.beta_fault.kc
+[perturbation.alpha_fault]\nkind = "stuck" | Parse | stuck
+[perturbation]\nk_t = 0.9 | Parse | k_t
+foo = 1 | Parse | foo
+[guidance]\nnodez = 10 | Parse | nodez
+[guidanse]\nnodes = 10 | Parse | guidanse
+[guidance\nnodes = 10 | Parse | line 1
+name = "unterminated | Parse | line 1
+[vehicle]\nthrust_n = 1.0\nthrust_n = 2.0 | Parse | thrust_n
+"#;
+
+    /// Bad values in a full state table, one a line: `table | key | value | expected
+    /// variant | text the message must contain`.
+    const BAD_STATE_KEYS: &str = r#"
+initial | lat_deg | 89.0 | OutOfRange | initial.lat_deg
+initial | lat_deg | -89.0 | OutOfRange | initial.lat_deg
+initial | v_mps | 0.0 | OutOfRange | initial.v_mps
+initial | h_m | -1.0 | OutOfRange | initial.h_m
+initial | gamma_deg | 90.5 | OutOfRange | initial.gamma_deg
+initial | chi_deg | -180.5 | OutOfRange | initial.chi_deg
+initial | m_kg | 0.0 | OutOfRange | initial.m_kg
+initial | lon_deg | -nan | NotFinite | initial.lon_deg
+initial | bogus | 1.0 | Parse | bogus
+target.reference_state | v_mps | 0.0 | OutOfRange | target.reference_state.v_mps
+target.reference_state | m_kg | nan | NotFinite | target.reference_state.m_kg
+target.target | lat_deg | 95.0 | OutOfRange | target.target.lat_deg
+"#;
+
+    /// The non-empty lines of a ` | `-separated table, split into their cells.
+    fn table(text: &'static str) -> Vec<Vec<&'static str>> {
+        text.lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| l.split(" | ").collect())
+            .collect()
+    }
+
     /// Bad inputs: (TOML, expected variant, text the message must contain: the dotted
     /// field for validation errors, the key for toml's parse errors).
     fn bad_inputs() -> Vec<(String, &'static str, &'static str)> {
-        let fixed: &[(&str, &str, &str)] = &[
-            ("[guidance]\nnodes = 1", "OutOfRange", "guidance.nodes"),
-            ("[guidance]\nnodes = 65", "OutOfRange", "guidance.nodes"),
-            ("[guidance]\nnodes = -3", "Parse", "nodes"),
-            ("[guidance]\nnodes = \"ten\"", "Parse", "nodes"),
-            (
-                "[guidance]\nperiod_ticks = 0",
-                "OutOfRange",
-                "guidance.period_ticks",
-            ),
-            ("[vehicle]\nthrust_n = -1", "OutOfRange", "vehicle.thrust_n"),
-            ("[vehicle]\nthrust_n = nan", "NotFinite", "vehicle.thrust_n"),
-            ("[vehicle]\nisp_s = inf", "NotFinite", "vehicle.isp_s"),
-            ("[vehicle]\nisp_s = 1001", "OutOfRange", "vehicle.isp_s"),
-            (
-                "[vehicle]\nburnout_mass_kg = 20000.0",
-                "OutOfRange",
-                "vehicle.burnout_mass_kg",
-            ),
-            ("name = \"\"", "OutOfRange", "name"),
-            (
-                "[target]\nreference_conditions = []",
-                "EmptyConditions",
-                "target.reference_conditions",
-            ),
-            (
-                "[target]\nreference_conditions = [\"h\", \"altitude\"]",
-                "UnknownCondition",
-                "target.reference_conditions",
-            ),
-            (
-                "[target]\ncompute_reference = false",
-                "Missing",
-                "target.target",
-            ),
-            (
-                "[guidance]\nprimary = [\"h\", \"alt\"]",
-                "UnknownCondition",
-                "guidance.primary",
-            ),
-            (
-                "[guidance]\nprimary = []",
-                "EmptyConditions",
-                "guidance.primary",
-            ),
-            (
-                "[guidance]\nsecondary = [\"lon\", \"lon\"]",
-                "DuplicateCondition",
-                "guidance.secondary",
-            ),
-            (
-                "[guidance]\nprimary = [\"h\", \"lon\"]",
-                "ConditionOverlap",
-                "guidance.secondary",
-            ),
-            (
-                "[guidance]\nsecondary_weight = -1.0",
-                "OutOfRange",
-                "guidance.secondary_weight",
-            ),
-            (
-                "[guidance]\ndtf_weight = 0.0",
-                "OutOfRange",
-                "guidance.dtf_weight",
-            ),
-            (
-                "[guidance.tolerances]\nv_mps = 0.0",
-                "OutOfRange",
-                "guidance.tolerances.v_mps",
-            ),
-            (
-                "[guidance.initial_guess]\nkind = \"constant\"\nalpha_deg = 91.0\nbeta_deg = 0.0\ntf_s = 300.0",
-                "OutOfRange",
-                "guidance.initial_guess.alpha_deg",
-            ),
-            (
-                "[guidance.initial_guess]\nkind = \"constant\"\nalpha_deg = 0.0\nbeta_deg = 0.0\ntf_s = 0.0",
-                "OutOfRange",
-                "guidance.initial_guess.tf_s",
-            ),
-            (
-                "[guidance]\nmax_step_deg = 180.5",
-                "OutOfRange",
-                "guidance.max_step_deg",
-            ),
-            (
-                "[guidance]\nmax_corrections_per_cycle = 21",
-                "OutOfRange",
-                "guidance.max_corrections_per_cycle",
-            ),
-            ("[guidance]\nmode = \"nonlinear\"", "Parse", "nonlinear"),
-            ("[qp]\ntime_limit_s = 11.0", "OutOfRange", "qp.time_limit_s"),
-            ("[qp]\nmax_iter = 0", "OutOfRange", "qp.max_iter"),
-            ("[qp]\nslack_weight = 0.0", "OutOfRange", "qp.slack_weight"),
-            (
-                "[actuator]\nalpha_min_deg = 30.0\nalpha_max_deg = -30.0",
-                "InvertedBounds",
-                "actuator.alpha_min_deg",
-            ),
-            (
-                "[actuator]\nbeta_min_deg = 10.0\nbeta_max_deg = 10.0",
-                "InvertedBounds",
-                "actuator.beta_min_deg",
-            ),
-            (
-                "[actuator]\nbeta_max_deg = 95.0",
-                "OutOfRange",
-                "actuator.beta_max_deg",
-            ),
-            (
-                "[actuator]\nrate_max_dps = 0.0",
-                "OutOfRange",
-                "actuator.rate_max_dps",
-            ),
-            ("[plant]\nrate_hz = 0", "OutOfRange", "plant.rate_hz"),
-            (
-                "[plant]\ndeadline_ticks = 11",
-                "OutOfRange",
-                "plant.deadline_ticks",
-            ),
-            (
-                "[plant]\ndeadline_ticks = 0",
-                "OutOfRange",
-                "plant.deadline_ticks",
-            ),
-            ("[perturbation]\nkT = 0.0", "OutOfRange", "perturbation.kT"),
-            ("[perturbation]\nkT = 3.5", "OutOfRange", "perturbation.kT"),
-            (
-                "[perturbation]\nkT_start_s = -1.0",
-                "OutOfRange",
-                "perturbation.kT_start_s",
-            ),
-            (
-                "[perturbation]\nfault_start_s = -0.5",
-                "OutOfRange",
-                "perturbation.fault_start_s",
-            ),
-            (
-                "[perturbation.beta_fault]\nkind = \"loe\"\nkc = 3.5",
-                "OutOfRange",
-                "perturbation.beta_fault.kc",
-            ),
-            (
-                "[perturbation.alpha_fault]\nkind = \"stuck\"",
-                "Parse",
-                "stuck",
-            ),
-            ("[perturbation]\nk_t = 0.9", "Parse", "k_t"),
-            ("foo = 1", "Parse", "foo"),
-            ("[guidance]\nnodez = 10", "Parse", "nodez"),
-            ("[guidanse]\nnodes = 10", "Parse", "guidanse"),
-            ("[guidance\nnodes = 10", "Parse", "line 1"),
-            ("name = \"unterminated", "Parse", "line 1"),
-            (
-                "[vehicle]\nthrust_n = 1.0\nthrust_n = 2.0",
-                "Parse",
-                "thrust_n",
-            ),
-        ];
+        let fixed = table(BAD_INPUTS);
         let mut all: Vec<(String, &str, &str)> = fixed
             .iter()
-            .map(|&(input, want, needle)| (input.to_string(), want, needle))
+            .map(|r| (r[0].replace("\\n", "\n"), r[1], r[2]))
             .collect();
-        let states: &[(&str, &str, &str, &str, &str)] = &[
-            (
-                "initial",
-                "lat_deg",
-                "89.0",
-                "OutOfRange",
-                "initial.lat_deg",
-            ),
-            (
-                "initial",
-                "lat_deg",
-                "-89.0",
-                "OutOfRange",
-                "initial.lat_deg",
-            ),
-            ("initial", "v_mps", "0.0", "OutOfRange", "initial.v_mps"),
-            ("initial", "h_m", "-1.0", "OutOfRange", "initial.h_m"),
-            (
-                "initial",
-                "gamma_deg",
-                "90.5",
-                "OutOfRange",
-                "initial.gamma_deg",
-            ),
-            (
-                "initial",
-                "chi_deg",
-                "-180.5",
-                "OutOfRange",
-                "initial.chi_deg",
-            ),
-            ("initial", "m_kg", "0.0", "OutOfRange", "initial.m_kg"),
-            ("initial", "lon_deg", "-nan", "NotFinite", "initial.lon_deg"),
-            ("initial", "bogus", "1.0", "Parse", "bogus"),
-            (
-                "target.reference_state",
-                "v_mps",
-                "0.0",
-                "OutOfRange",
-                "target.reference_state.v_mps",
-            ),
-            (
-                "target.reference_state",
-                "m_kg",
-                "nan",
-                "NotFinite",
-                "target.reference_state.m_kg",
-            ),
-            (
-                "target.target",
-                "lat_deg",
-                "95.0",
-                "OutOfRange",
-                "target.target.lat_deg",
-            ),
-        ];
-        for &(header, key, value, want, needle) in states {
-            all.push((state_table(header, key, value), want, needle));
+        let states = table(BAD_STATE_KEYS);
+        for r in &states {
+            all.push((state_table(r[0], r[1], r[2]), r[3], r[4]));
         }
         // A key of another kind than the chosen one, or a key the chosen kind needs, named
         // by its dotted path (these are parse errors: toml's message carries the line).
@@ -1855,7 +1661,7 @@ kind = "hard_over_min"
         // Longitude is not a reference condition here, so its value is not range-checked.
         assert_eq!(s.target.reference_state.lon_deg, 999.0);
         assert_eq!(s.guidance.nodes, 16);
-        assert_eq!(s.guidance.mode, SolveMode::Qp);
+        assert_eq!(s.guidance.mode, GuidanceMode::Qp);
         assert_eq!(s.guidance.effort, Effort::Correction);
         assert_eq!(s.guidance.tolerances.v_mps, 0.1);
         assert_eq!(

@@ -987,6 +987,15 @@ pub const SWEEP_BUDGET: Duration = Duration::from_millis(25);
 /// How long [`sweep_at_exit`] may take (it waits for another sweeper first).
 pub const SWEEP_EXIT_BUDGET: Duration = Duration::from_millis(500);
 
+/// What a process does last, once its node is gone, however its flight ended: the last
+/// process of the run to exit removes the run's files ([`cleanup_run`]), then what killed
+/// runs of other ids left behind ([`sweep_at_exit`]). Best effort: a file that cannot be
+/// removed now is the next sweep's.
+pub fn leave_run(run: &RunId) {
+    let _ = cleanup_run(run);
+    let _ = sweep_at_exit(run);
+}
+
 /// The sweep a process does when it ends, after its own node is gone and [`cleanup_run`]
 /// ran for its run: what the time-boxed sweep of [`make_node`] left (a backlog after many
 /// killed runs) is removed now, when a delay no longer matters. Waits for another process's
@@ -1343,6 +1352,18 @@ pub fn run_resource_paths(run: &RunId) -> Vec<PathBuf> {
     out
 }
 
+/// The `map_err` closure into the [`ServiceError`] variant `$variant` (one with `run`,
+/// `service` and `source`), naming `$node`'s run and the service `$service`.
+macro_rules! service_err {
+    ($variant:ident, $node:expr, $service:expr) => {
+        |source| ServiceError::$variant {
+            run: run_of($node),
+            service: $service.to_owned(),
+            source,
+        }
+    };
+}
+
 // ---------------------------------------------------------------------------------------------
 // Services and ports
 // ---------------------------------------------------------------------------------------------
@@ -1357,11 +1378,7 @@ fn run_of(node: &Node<ipc::Service>) -> String {
 }
 
 fn service_name(node: &Node<ipc::Service>, service: &str) -> Result<ServiceName, ServiceError> {
-    ServiceName::new(service).map_err(|source| ServiceError::InvalidServiceName {
-        run: run_of(node),
-        service: service.to_owned(),
-        source,
-    })
+    ServiceName::new(service).map_err(service_err!(InvalidServiceName, node, service))
 }
 
 /// Opens (or creates) the publish-subscribe service `service` of payload `T` with the
@@ -1380,11 +1397,7 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
         .subscriber_max_borrowed_samples(qos::SUBSCRIBER_MAX_BORROWED_SAMPLES)
         .enable_safe_overflow(qos::ENABLE_SAFE_OVERFLOW)
         .open_or_create()
-        .map_err(|source| ServiceError::OpenPubSub {
-            run: run_of(node),
-            service: service.to_owned(),
-            source,
-        })
+        .map_err(service_err!(OpenPubSub, node, service))
 }
 
 /// Opens the service `service` and creates a publisher on it. The publisher keeps the
@@ -1396,11 +1409,7 @@ pub fn open_publisher<T: Debug + ZeroCopySend + 'static>(
     open_pubsub::<T>(node, service)?
         .publisher_builder()
         .create()
-        .map_err(|source| ServiceError::CreatePublisher {
-            run: run_of(node),
-            service: service.to_owned(),
-            source,
-        })
+        .map_err(service_err!(CreatePublisher, node, service))
 }
 
 /// Opens the service `service` and creates a subscriber with the full
@@ -1412,11 +1421,7 @@ pub fn open_subscriber<T: Debug + ZeroCopySend + 'static>(
     open_pubsub::<T>(node, service)?
         .subscriber_builder()
         .create()
-        .map_err(|source| ServiceError::CreateSubscriber {
-            run: run_of(node),
-            service: service.to_owned(),
-            source,
-        })
+        .map_err(service_err!(CreateSubscriber, node, service))
 }
 
 /// [`open_publisher`] on the service of `T` ([`Topic::SERVICE`]).
@@ -1444,11 +1449,7 @@ pub fn open_event(node: &Node<ipc::Service>, service: &str) -> Result<Event, Ser
         .notifier_dropped_event(event_id::NOTIFIER_DROPPED)
         .notifier_dead_event(event_id::NOTIFIER_DEAD)
         .open_or_create()
-        .map_err(|source| ServiceError::OpenEvent {
-            run: run_of(node),
-            service: service.to_owned(),
-            source,
-        })
+        .map_err(service_err!(OpenEvent, node, service))
 }
 
 /// Opens the event service `service` and creates a notifier whose `notify()` sends
@@ -1458,11 +1459,7 @@ pub fn open_notifier(node: &Node<ipc::Service>, service: &str) -> Result<Notifie
         .notifier_builder()
         .default_event_id(event_id::DATA)
         .create()
-        .map_err(|source| ServiceError::CreateNotifier {
-            run: run_of(node),
-            service: service.to_owned(),
-            source,
-        })
+        .map_err(service_err!(CreateNotifier, node, service))
 }
 
 /// Opens the event service `service` and creates a listener on it.
@@ -1470,11 +1467,7 @@ pub fn open_listener(node: &Node<ipc::Service>, service: &str) -> Result<Listene
     open_event(node, service)?
         .listener_builder()
         .create()
-        .map_err(|source| ServiceError::CreateListener {
-            run: run_of(node),
-            service: service.to_owned(),
-            source,
-        })
+        .map_err(service_err!(CreateListener, node, service))
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -81,6 +81,14 @@ impl Condition {
     }
 }
 
+/// Written by name, as a scenario file lists it (reading goes through the scenario's list
+/// readers, which name the key of an unknown name).
+impl serde::Serialize for Condition {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 /// A state given in the units people read: altitude, degrees, m/s, kg.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -37,7 +37,7 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
     let primaries_met = s.primary().iter().all(|&c| e.of(c).abs() <= tol(c));
     let mut out = Vec::new();
     for (priority, set) in [("primary", s.primary()), ("secondary", s.secondary())] {
-        for c in set {
+        for &c in set {
             let miss = e.of(c);
             let met = miss.abs() <= tol(c);
             out.push(ConditionOutcome {

@@ -7,7 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    FONT, Iterate, PlotError, ReferenceData, Result, Swatch, color, decimals_for, draw_err,
+    FONT, Iterate, PlotError, ReferenceRecord, Result, Swatch, color, decimals_for, draw_err,
     draw_legend, finite_range, legend_height, padded, tick_label,
 };
 
@@ -34,7 +34,7 @@ fn chosen(iterates: &[Iterate]) -> Vec<&Iterate> {
 /// Legendre-Gauss nodes); right the altitude (km) each flies, with the target altitude
 /// dashed. The converged reference is drawn wide, grey and translucent over the others; labels
 /// are "initial guess", "correction 1", ... with the altitude miss of each profile.
-pub fn convergence_svg(out: &Path, reference: &ReferenceData, title: &str) -> Result<()> {
+pub fn convergence_svg(out: &Path, reference: &ReferenceRecord, title: &str) -> Result<()> {
     let its = chosen(&reference.iterates);
     if its
         .iter()
@@ -121,7 +121,7 @@ struct Frame<'a> {
 
 /// The legend label of an iterate, with its altitude miss: "initial guess (dh 13231 m)",
 /// "correction 2 (converged, dh 1.50 m)".
-fn iterate_label(reference: &ReferenceData, it: &Iterate, last: usize) -> String {
+fn iterate_label(reference: &ReferenceRecord, it: &Iterate, last: usize) -> String {
     let name = match it.correction {
         0 => "initial guess".to_string(),
         k => format!("correction {k}"),
@@ -298,9 +298,9 @@ mod tests {
         }
     }
 
-    fn synthetic_reference(n: usize) -> ReferenceData {
+    fn synthetic_reference(n: usize) -> ReferenceRecord {
         let gains = |k: usize| 1.0 - 0.5f64.powi(k as i32);
-        ReferenceData {
+        ReferenceRecord {
             schema: 1,
             note: String::new(),
             target: ReferenceTarget {

@@ -45,11 +45,8 @@ impl Trajectory {
 }
 
 pub use shared_types::records::{
-    ConvergenceRow, Iterate, ReferenceNode, ReferenceSample, ReferenceTarget,
+    ConvergenceRow, Iterate, ReferenceNode, ReferenceRecord, ReferenceSample, ReferenceTarget,
 };
-
-/// `reference.json` as the plots read it: the record its writer (the guidance) writes.
-pub type ReferenceData = shared_types::records::ReferenceRecord;
 
 fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|source| PlotError::Io {
@@ -138,13 +135,9 @@ pub fn read_slack(path: &Path) -> Result<Vec<f64>> {
         .collect())
 }
 
-/// Reads `reference.json`.
-pub fn read_reference(path: &Path) -> Result<ReferenceData> {
-    let text = read_text(path)?;
-    serde_json::from_str(&text).map_err(|source| PlotError::Json {
-        path: path.to_path_buf(),
-        source,
-    })
+/// Reads `reference.json` with its record's own reader (the one its writer's type gives).
+pub fn read_reference(path: &Path) -> Result<ReferenceRecord> {
+    Ok(ReferenceRecord::read(path)?)
 }
 
 /// Reads an `.hgrm` percentile distribution: `(value_us, percentile)` per row, percentile a
@@ -201,6 +194,7 @@ pub fn read_hgrm(path: &Path) -> Result<Vec<(f64, f64)>> {
 mod tests {
     use super::*;
     use crate::plot::test_util::temp_dir;
+    use shared_types::records::RecordError;
 
     #[test]
     fn trajectory_columns_are_found_by_name() {
@@ -368,7 +362,7 @@ mod tests {
         std::fs::write(&p, r#"{"target":{}, "tf_s": 1}"#).unwrap();
         let e = read_reference(&p).unwrap_err();
         assert!(
-            matches!(&e, PlotError::Json { path, .. } if path == &p),
+            matches!(&e, PlotError::Record(RecordError::Json { file, .. }) if file == &p),
             "{e:?}"
         );
         assert!(e.to_string().contains("reference.json"), "{e}");

@@ -9,7 +9,7 @@ use guidance::process::{GuidanceOptions, NoReference, run_guidance};
 use guidance::report::{convergence_table, reference_json};
 use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
-use shared_types::scenario::{Scenario, SolveMode};
+use shared_types::scenario::Scenario;
 use shared_types::service::ServiceError;
 use shared_types::stop;
 use shared_types::wait::WakeMode;
@@ -115,10 +115,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mode = args.mode.unwrap_or(match resolved.scenario.guidance.mode {
-        SolveMode::Linear => GuidanceMode::Linear,
-        SolveMode::Qp => GuidanceMode::Qp,
-    });
+    let mode = args.mode.unwrap_or(resolved.scenario.guidance.mode);
     let opt = GuidanceOptions {
         mode,
         wake: args.wake,
@@ -127,10 +124,7 @@ fn main() -> ExitCode {
     // guidance.json marked incomplete, exit status 130.
     stop::install();
     let result = run_guidance(&resolved, &opt);
-    // The node is gone now: the last process of the run to exit removes the run's files.
-    let _ = shared_types::service::cleanup_run(&resolved.run);
-    // ...and what killed runs of other ids left behind (see `sweep_at_exit`).
-    let _ = shared_types::service::sweep_at_exit(&resolved.run);
+    shared_types::service::leave_run(&resolved.run);
     match result {
         Ok(t) => {
             eprintln!(

@@ -12,16 +12,28 @@ use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
 use crate::linearize::LinearModel;
 
+/// One correction step's inputs, as both forms take them.
+#[derive(Clone, Copy)]
+pub struct Step<'a> {
+    /// The LG grid.
+    pub grid: &'a LgGrid,
+    /// The linearisation about the current prediction.
+    pub lin: &'a LinearModel,
+    /// Which conditions and costs.
+    pub spec: &'a CorrectionSpec,
+    /// Cost weights of `z`.
+    pub w: &'a DVector<f64>,
+    /// The cost's centre.
+    pub z0: &'a DVector<f64>,
+    /// Scaled misses to remove.
+    pub dpsi: &'a [f64; NC],
+}
+
 /// The same equality-constrained step (primary conditions only) from the full KKT system over
 /// `(dX_1..N, dU, dtf, dX_f)` and the multipliers of collocation, quadrature and terminal rows.
-pub fn solve_kkt(
-    grid: &LgGrid,
-    lin: &LinearModel,
-    spec: &CorrectionSpec,
-    w: &DVector<f64>,
-    z0: &DVector<f64>,
-    dpsi: &[f64; NC],
-) -> Result<DVector<f64>, GuidanceError> {
+pub fn solve_kkt(p: &Step<'_>) -> Result<DVector<f64>, GuidanceError> {
+    let (grid, lin, spec) = (p.grid, p.lin, p.spec);
+    let (w, z0, dpsi) = (p.w, p.z0, p.dpsi);
     let n = grid.n;
     let h = lin.h;
     let nz = spec.nz(n);
@@ -100,14 +112,9 @@ pub fn solve_kkt(
 /// last column carries `lambda_f`), the terminal multipliers `nu` and `dtf`, with the optimal
 /// control eliminated: `dU_k = z0_k + (h / rho_u) B_k' lambda_k` (`rho_u = 1/2`; the paper's
 /// `-R^-1 B' lambda` with the opposite sign convention for `lambda`).
-pub fn solve_paper(
-    grid: &LgGrid,
-    lin: &LinearModel,
-    spec: &CorrectionSpec,
-    w: &DVector<f64>,
-    z0: &DVector<f64>,
-    dpsi: &[f64; NC],
-) -> Result<DVector<f64>, GuidanceError> {
+pub fn solve_paper(p: &Step<'_>) -> Result<DVector<f64>, GuidanceError> {
+    let (grid, lin, spec) = (p.grid, p.lin, p.spec);
+    let (w, z0, dpsi) = (p.w, p.z0, p.dpsi);
     let n = grid.n;
     let h = lin.h;
     let nxv = NX * n;

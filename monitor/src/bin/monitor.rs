@@ -70,10 +70,7 @@ fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
         ));
     }
     let outcome = live::run(&cfg).with_context(|| format!("cannot observe run {}", r.run));
-    // The node is gone now: the last process of the run to exit removes the run's files.
-    let _ = shared_types::service::cleanup_run(&r.run);
-    // ...and what killed runs of other ids left behind (see `sweep_at_exit`).
-    let _ = shared_types::service::sweep_at_exit(&r.run);
+    shared_types::service::leave_run(&r.run);
     let outcome = outcome?;
     if outcome.receive_errors > 0 {
         eprintln!(

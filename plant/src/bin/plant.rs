@@ -94,10 +94,7 @@ fn main() -> ExitCode {
     // plant.json marked incomplete, exit status 130.
     stop::install();
     let result = run_plant(&resolved, &opt);
-    // The node is gone now: the last process of the run to exit removes the run's files.
-    let _ = shared_types::service::cleanup_run(&resolved.run);
-    // ...and what killed runs of other ids left behind (see `sweep_at_exit`).
-    let _ = shared_types::service::sweep_at_exit(&resolved.run);
+    shared_types::service::leave_run(&resolved.run);
     match result {
         Ok(s) => {
             eprintln!(
