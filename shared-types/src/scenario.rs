@@ -1895,4 +1895,28 @@ kind = "hard_over_min"
             }
         );
     }
+
+    #[test]
+    fn every_guidance_mode_is_a_scenario_mode_and_round_trips() {
+        // One mode type: each of its names is a valid `guidance.mode` and is written back.
+        for &m in GuidanceMode::ALL {
+            let s = Scenario::from_toml_str(&format!("[guidance]\nmode = \"{m}\"")).unwrap();
+            assert_eq!(s.guidance.mode, m);
+            assert_eq!(Scenario::from_toml_str(&s.to_toml_string()).unwrap(), s);
+        }
+    }
+
+    #[test]
+    fn conditions_are_parsed_on_load_and_written_by_name() {
+        let s = Scenario::from_toml_str("[guidance]\nprimary = [\"V\", \"h\"]").unwrap();
+        assert_eq!(s.primary(), [Condition::V, Condition::H]);
+        assert!(s.to_toml_string().contains("primary = [\"V\", \"h\"]"));
+        let e = Scenario::from_toml_str("[guidance]\nsecondary = [\"lon\", \"LON\"]").unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("guidance.secondary: unknown condition `LON`"),
+            "{msg}"
+        );
+        assert!(msg.contains(&condition_names()), "{msg}");
+    }
 }
