@@ -1,7 +1,7 @@
 //! Types and models shared by the plant, guidance and monitor processes.
 //!
-//! Without features this crate is pure: physical constants, the vehicle, the scenario
-//! configuration, the equations of motion with their Jacobians, and the message types as
+//! Without features this crate is pure: physical constants, the vehicle, the actuator model
+//! ([`actuator`]), the scenario configuration, the equations of motion with their Jacobians, and the message types as
 //! plain `#[repr(C)]` structs. The `ipc` feature adds what only processes need: the iceoryx2
 //! service helpers ([`service`]), the waits ([`wait`]), the command line ([`cli`]), signal
 //! handling ([`stop`]), `CLOCK_MONOTONIC` ([`clock`]), and the messages' `ZeroCopySend`
@@ -10,6 +10,7 @@
 
 #[cfg(feature = "ipc")]
 pub mod cli;
+pub mod actuator;
 pub mod clock;
 pub mod constants;
 pub mod dynamics;

@@ -12,7 +12,7 @@ use std::path::Path;
 use serde::de::{self, Deserializer};
 use serde::{Deserialize, Serialize};
 
-use crate::state::{Condition, StateDeg};
+use crate::state::{Condition, Control, StateDeg};
 use crate::vehicle::Vehicle;
 
 /// Which way the guidance solves its correction.
@@ -269,6 +269,26 @@ pub struct ActuatorConfig {
     pub beta_max_deg: f64,
     /// Rate limit of either angle, deg/s.
     pub rate_max_dps: f64,
+    /// Deflection of alpha at t = 0, deg, within `[alpha_min_deg, alpha_max_deg]`. Left out:
+    /// the actuator has followed the steering before the flight, so it starts at the start-up
+    /// command's value at t = 0 through the actuator chain (the reference profile's when the
+    /// guidance's first cycle keeps it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_alpha_deg: Option<f64>,
+    /// Deflection of beta at t = 0, deg, within `[beta_min_deg, beta_max_deg]`; left out as
+    /// `initial_alpha_deg`. Both or neither.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_beta_deg: Option<f64>,
+}
+
+impl ActuatorConfig {
+    /// The initial deflection `[alpha, beta]`, rad, when the scenario gives it (both keys).
+    pub fn initial_deflection(&self) -> Option<Control> {
+        match (self.initial_alpha_deg, self.initial_beta_deg) {
+            (Some(a), Some(b)) => Some(Control::new(a.to_radians(), b.to_radians())),
+            _ => None,
+        }
+    }
 }
 
 impl Default for ActuatorConfig {
@@ -279,6 +299,8 @@ impl Default for ActuatorConfig {
             beta_min_deg: -20.0,
             beta_max_deg: 20.0,
             rate_max_dps: 20.0,
+            initial_alpha_deg: None,
+            initial_beta_deg: None,
         }
     }
 }
@@ -1230,6 +1252,36 @@ impl Scenario {
             Excluded(0.0),
             Unbounded,
         )?;
+        let initial = [
+            ("alpha", a.initial_alpha_deg, a.alpha_min_deg, a.alpha_max_deg),
+            ("beta", a.initial_beta_deg, a.beta_min_deg, a.beta_max_deg),
+        ];
+        for (axis, v, lo, hi) in initial {
+            if let Some(v) = v {
+                let field = format!("actuator.initial_{axis}_deg");
+                finite(&field, v)?;
+                if !(lo..=hi).contains(&v) {
+                    return Err(ConfigError::OutOfRange {
+                        field,
+                        allowed: format!(
+                            "[{lo}, {hi}] (actuator.{axis}_min_deg to actuator.{axis}_max_deg)"
+                        ),
+                        got: v.to_string(),
+                    });
+                }
+            }
+        }
+        if a.initial_alpha_deg.is_some() != a.initial_beta_deg.is_some() {
+            let missing = if a.initial_alpha_deg.is_some() {
+                "actuator.initial_beta_deg"
+            } else {
+                "actuator.initial_alpha_deg"
+            };
+            return Err(ConfigError::Missing {
+                field: missing.to_string(),
+                reason: "when the other initial deflection is given (both or neither)".to_string(),
+            });
+        }
         Ok(())
     }
 
@@ -1467,6 +1519,26 @@ mod tests {
                 "[actuator]\nrate_max_dps = 0.0",
                 "OutOfRange",
                 "actuator.rate_max_dps",
+            ),
+            (
+                "[actuator]\ninitial_alpha_deg = 60.5\ninitial_beta_deg = 0.0",
+                "OutOfRange",
+                "actuator.initial_alpha_deg",
+            ),
+            (
+                "[actuator]\nbeta_max_deg = 10.0\ninitial_alpha_deg = 0.0\ninitial_beta_deg = 12.0",
+                "OutOfRange",
+                "actuator.initial_beta_deg",
+            ),
+            (
+                "[actuator]\ninitial_alpha_deg = 3.0",
+                "Missing",
+                "actuator.initial_beta_deg",
+            ),
+            (
+                "[actuator]\ninitial_alpha_deg = nan\ninitial_beta_deg = 0.0",
+                "NotFinite",
+                "actuator.initial_alpha_deg",
             ),
             ("[plant]\nrate_hz = 0", "OutOfRange", "plant.rate_hz"),
             (
@@ -1827,6 +1899,8 @@ alpha_max_deg = 90.0
 beta_min_deg = -10.0
 beta_max_deg = 20.0
 rate_max_dps = 5.0
+initial_alpha_deg = -30.0
+initial_beta_deg = 5.0
 
 [plant]
 rate_hz = 10000
@@ -1868,6 +1942,10 @@ kind = "hard_over_min"
         );
         assert_eq!(s.qp.max_iter, 10_000);
         assert_eq!(s.actuator.beta_max_deg, 20.0);
+        let u0 = s.actuator.initial_deflection().unwrap();
+        assert_eq!(u0[0], (-30.0_f64).to_radians());
+        assert_eq!(u0[1], 5.0_f64.to_radians());
+        assert_eq!(Scenario::default().actuator.initial_deflection(), None);
         assert_eq!(s.plant.deadline_ticks, 20);
         assert_eq!(s.perturbation.k_t, 3.0);
         assert_eq!(s.perturbation.alpha_fault, ActuatorFault::Loe { kc: 0.0 });
