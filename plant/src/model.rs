@@ -63,10 +63,13 @@ impl PlantModel {
         }
     }
 
-    /// Puts the actuator at `u` (the plant does this once, with the first command's angle at
-    /// time 0, before the first tick).
-    pub fn set_actuator(&mut self, u: Control) {
-        self.actuator.position = [u[0], u[1]];
+    /// Puts the actuator where following the command `u_cmd` would have put it by now (the
+    /// plant does this once, with the start-up command's angle at time 0, before the first
+    /// tick, when the scenario gives no initial deflection): the actuator chain without its
+    /// rate limit, so bounds and a loss of effectiveness apply to the first deflection too.
+    pub fn start_actuator_following(&mut self, u_cmd: Control) {
+        let t = self.time_of(self.tick);
+        self.actuator.start_following(t, u_cmd);
     }
 
     /// Tick length, s.

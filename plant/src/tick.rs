@@ -67,18 +67,24 @@ pub struct PlantTick {
     run_id: u64,
     saturated_ticks: u64,
     last_applied_seq: u64,
+    /// No initial deflection in the scenario: the actuator starts where the start-up command
+    /// puts it ([`PlantTick::take_start_command`]).
+    follows_start: bool,
 }
 
 impl PlantTick {
     /// The plant of a validated scenario at tick 0, its samples and reports tagged `run_id`.
     pub fn new(s: &Scenario, run_id: u64) -> PlantTick {
-        let model = PlantModel::new(s, Control::zeros());
+        let initial = s.actuator.initial_deflection();
+        let model = PlantModel::new(s, initial.unwrap_or_else(Control::zeros));
         let sched = Schedule::new(s.guidance.period_ticks, s.plant.deadline_ticks);
         let mut sample = StateSample::zeroed();
         sample.run_id = run_id;
         sample.engine_on = 1;
         sample.x.copy_from_slice(model.x.as_slice());
         sample.accel_sensed = model.sensed_now();
+        let u = model.actuator_position();
+        sample.u_applied = [u[0], u[1]];
         PlantTick {
             model,
             sched,
@@ -86,14 +92,25 @@ impl PlantTick {
             run_id,
             saturated_ticks: 0,
             last_applied_seq: 0,
+            follows_start: initial.is_none(),
         }
     }
 
-    /// Puts the actuator at the newest held command's angle at time 0: once, when the
-    /// start-up command (the answer to the state of tick 0) is in hand, before the first tick.
+    /// Without an initial deflection in the scenario: puts the actuator where the newest held
+    /// command at time 0 flies through the actuator chain (bounds, loss of effectiveness), as
+    /// if it had followed the steering before the flight; once, when the start-up command
+    /// (the answer to the state of tick 0) is in hand, before the first tick. The state of
+    /// tick 0 then carries that deflection (and its sensed acceleration). With an initial
+    /// deflection the actuator stays where the scenario put it.
     pub fn take_start_command(&mut self) {
+        if !self.follows_start {
+            return;
+        }
         if let Some(w) = self.sched.newest_profile() {
-            self.model.set_actuator(w.eval(0.0));
+            self.model.start_actuator_following(w.eval(0.0));
+            let u = self.model.actuator_position();
+            self.sample.u_applied = [u[0], u[1]];
+            self.sample.accel_sensed = self.model.sensed_now();
         }
     }
 
@@ -243,6 +260,36 @@ mod tests {
         assert!(!out.new_cmd);
         assert_eq!(out.report.cmd_published_ns, 0);
         assert_eq!(out.report.deadline, DeadlineOutcome::NotDue.as_u8());
+    }
+
+    /// The state of tick 0 carries the deflection the actuator starts at: the scenario's, or
+    /// the start-up command's through the chain (loss of effectiveness, then bounds), never
+    /// the bare command.
+    #[test]
+    fn the_first_state_carries_the_start_deflection() {
+        let mut s = Scenario::default();
+        s.perturbation = s.perturbation.with_kc(0.55);
+        let mut c = start_command(1, 0);
+        let big = 100_f64.to_radians();
+        c.set_profile(0.0, 100.0, &[10.0, 90.0], &[[big, 0.1], [big, 0.1]])
+            .unwrap();
+        let mut p = PlantTick::new(&s, 7);
+        assert_eq!(p.sample.u_applied, [0.0, 0.0]);
+        assert!(p.sched.offer(c));
+        p.take_start_command();
+        assert_eq!(p.sample.u_applied, [0.55 * big, 0.55 * 0.1]);
+        assert_eq!(p.sample.accel_sensed, p.model.sensed_now());
+        let out = p.step(TickTime::Lockstep, || 0).unwrap();
+        assert!(out.result.u_applied[0] <= 60_f64.to_radians());
+
+        s.actuator.initial_alpha_deg = Some(-5.0);
+        s.actuator.initial_beta_deg = Some(2.0);
+        let mut p = PlantTick::new(&s, 7);
+        let given = [(-5_f64).to_radians(), 2_f64.to_radians()];
+        assert_eq!(p.sample.u_applied, given);
+        assert!(p.sched.offer(c));
+        p.take_start_command();
+        assert_eq!(p.sample.u_applied, given, "the scenario's deflection stays");
     }
 
     #[test]
