@@ -134,7 +134,9 @@ impl GuidanceDriver {
             t_s: s.t_s,
             x,
             accel_sensed: a,
-            u_flown: flown_angles(&a),
+            // The measured deflection the plant sends (at tick 0: its initial deflection,
+            // or none yet when the start-up command will put it, see `Pmpc::model`).
+            u_flown: Control::new(s.u_applied[0], s.u_applied[1]),
         };
         if self.mode != GuidanceMode::Unguided {
             return self.pmpc.cycle(&m);

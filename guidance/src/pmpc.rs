@@ -4,6 +4,7 @@
 use crate::timing::Instant;
 
 use nalgebra::{DVector, Vector3};
+use shared_types::actuator::{ActuatorModel, MAX_EFFECTIVENESS, MIN_EFFECTIVENESS};
 use shared_types::scenario::SolveMode;
 use shared_types::state::{Control, MASS, State};
 
@@ -15,7 +16,7 @@ use crate::correction::{
 use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
 use crate::linearize::{LinearModel, linearize};
-use crate::predict::{Prediction, PredictionModel, predict};
+use crate::predict::{ActuatorStart, Prediction, PredictionModel, predict};
 use crate::profile::ControlProfile;
 use crate::qp::{QpBounds, QpEnds, QpProblem, QpWorkspace};
 use crate::scaling::Scaling;
@@ -30,7 +31,7 @@ pub struct Measurement {
     pub x: State,
     /// Sensed non-gravitational acceleration in the velocity frame, m/s^2.
     pub accel_sensed: Vector3<f64>,
-    /// Angles actually flown (from the sensed thrust direction), rad.
+    /// The measured deflection `[alpha, beta]` (the state sample's `u_applied`), rad.
     pub u_flown: Control,
 }
 
@@ -112,6 +113,10 @@ pub struct Pmpc {
     kc_est: [f64; 2],
     /// Time and angles of the previous measurement, to tell a rate-limited actuator.
     last_flown: Option<(f64, Control)>,
+    /// This cycle's prediction starts the actuator following the profile: the first
+    /// measurement of a scenario without an initial deflection, whose state the plant sent
+    /// before the start-up command put its actuator (see [`ActuatorStart::FollowingProfile`]).
+    start_follows: bool,
     /// The last secondary step tried gained nothing on the secondary conditions in the
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
     /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
@@ -241,6 +246,7 @@ impl Pmpc {
             kt_est: 1.0,
             kc_est: [1.0, 1.0],
             last_flown: None,
+            start_follows: false,
             secondary_stalled: false,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
@@ -281,16 +287,28 @@ impl Pmpc {
     }
 
     /// The prediction model with the current estimates.
+    ///
+    /// The actuator is the shared model, each axis following with the effectiveness estimate;
+    /// it starts at the measured deflection, or following the profile before any measurement
+    /// and at the first one of a scenario without an initial deflection.
     pub fn model(&self) -> PredictionModel {
+        let start = match self.last_flown {
+            Some((_, u)) if !self.start_follows => ActuatorStart::At(u),
+            _ => ActuatorStart::FollowingProfile,
+        };
         PredictionModel {
             propulsion: self.settings.vehicle.nominal().scaled(self.kt_est),
-            kc: self.kc_est,
+            actuator: ActuatorModel::following(self.settings.bounds.limits(), self.kc_est),
             substeps: self.settings.substeps,
-            u_min: self.settings.bounds.u_min,
-            u_max: self.settings.bounds.u_max,
-            rate_max_rps: self.settings.bounds.rate_max_rps,
-            flown_start: self.last_flown.map(|(_, u)| u),
+            start,
         }
+    }
+
+    /// The command bounds `(lower, upper)` per axis of the QP mode: the commands whose
+    /// deflection `kc_est u` flies inside the deflection bounds, within the command range
+    /// (`shared_types::actuator::ActuatorLimits::command_bounds`).
+    pub fn command_bounds(&self) -> ([f64; 2], [f64; 2]) {
+        self.settings.bounds.limits().command_bounds(self.kc_est)
     }
 
     /// Predicted misses of `profile` from state `x` (SI/rad, state order).
@@ -349,12 +367,13 @@ impl Pmpc {
                 {
                     let k = flown / u_cmd[c];
                     if k.is_finite() {
-                        let k = k.clamp(0.2, 3.0);
+                        let k = k.clamp(MIN_EFFECTIVENESS, MAX_EFFECTIVENESS);
                         self.kc_est[c] += 0.5 * (k - self.kc_est[c]);
                     }
                 }
             }
         }
+        self.start_follows = self.last_flown.is_none() && s.initial_deflection.is_none();
         self.last_flown = Some((m.t_s, m.u_flown));
     }
 
@@ -465,7 +484,8 @@ impl Pmpc {
             // a node (the polynomial between the old nodes is not bounded). The QP mode never
             // commands a node beyond a bound, so the node is put back on it, before the
             // prediction, which then flies what will be commanded.
-            clip_nodes(&mut self.profile, &self.settings);
+            let (lo, hi) = self.command_bounds();
+            clip_nodes(&mut self.profile, lo, hi);
         }
         let model = self.model();
         let t = Instant::now();
@@ -533,10 +553,16 @@ impl Pmpc {
             SolveMode::Linear => solve_condensed_into(spec, &self.ws.g, &b.w, &b.z0, dpsi, out)?,
             SolveMode::Qp => {
                 let s = &self.settings;
+                // The rows bound the deflection the plant will fly, `kc_est u`, not the
+                // command (issue 13): with kc 0.55 a command at the 60 deg bound flies only
+                // 33 deg. The rate limit acts on the deflection alike; one rate for both axes
+                // takes the larger effectiveness.
+                let (u_min, u_max) = s.bounds.limits().command_bounds(self.kc_est);
+                let kc_max = self.kc_est[0].max(self.kc_est[1]);
                 let bounds = QpBounds {
-                    u_min: s.bounds.u_min,
-                    u_max: s.bounds.u_max,
-                    rate_max_rps: s.bounds.rate_max_rps,
+                    u_min,
+                    u_max,
+                    rate_max_rps: s.bounds.rate_max_rps / kc_max,
                     dtf_max_s: s.qp_dtf_max_s.min(s.max_dtf_s),
                     slack_weight: s.qp_slack_weight,
                     // Infinite in lockstep: no wall clock is read for a decision there.
@@ -643,8 +669,9 @@ impl Pmpc {
         }
     }
 
-    /// What the secondary step's commands must keep to. QP mode: the actuator bounds (its
-    /// constraints). Linear mode: also where the estimated effectiveness makes the flown
+    /// What the secondary step's commands must keep to. QP mode: its constraints, the
+    /// commands whose deflection `kc_est u` is inside the bounds ([`Pmpc::command_bounds`]).
+    /// Linear mode: also where the estimated effectiveness makes the flown
     /// angle saturate, `kc_est u_cmd` at a bound (with `kc > 1` inside the command bounds:
     /// kc 1.25 saturates at 48 deg of the 60 deg bound); pinned values sit half a degree
     /// inside (the polynomial between check points overshoots by a fraction of a degree).
@@ -657,7 +684,9 @@ impl Pmpc {
             u_max: b.u_max,
             margin: 0.0,
         };
-        if self.settings.mode == SolveMode::Linear {
+        if self.settings.mode == SolveMode::Qp {
+            (l.u_min, l.u_max) = self.command_bounds();
+        } else {
             for c in 0..2 {
                 let k = self.kc_est[c];
                 if k > 1.0 {
@@ -884,7 +913,8 @@ impl Pmpc {
         if self.settings.mode == SolveMode::Qp {
             // The interior-point solution meets the bounds to the solver's tolerance; a
             // hair beyond is still beyond.
-            clip_nodes(cand, &self.settings);
+            let (lo, hi) = self.settings.bounds.limits().command_bounds(self.kc_est);
+            clip_nodes(&mut self.buf.cand, lo, hi);
         }
     }
 
@@ -924,12 +954,11 @@ impl Pmpc {
     }
 }
 
-/// Puts every node value inside the actuator bounds.
-fn clip_nodes(p: &mut ControlProfile, s: &PmpcSettings) {
-    let b = &s.bounds;
+/// Puts every node value inside the command bounds `lo .. hi`.
+fn clip_nodes(p: &mut ControlProfile, lo: [f64; 2], hi: [f64; 2]) {
     for u in p.u.iter_mut() {
         for (c, v) in u.iter_mut().enumerate() {
-            *v = v.clamp(b.u_min[c], b.u_max[c]);
+            *v = v.clamp(lo[c], hi[c]);
         }
     }
 }

@@ -2,6 +2,7 @@
 //! measured state with the current profile to the cut-off, piecewise through the node times,
 //! so that the node states are exact integration states.
 
+use shared_types::actuator::{ActuatorLimits, ActuatorModel};
 use shared_types::dynamics::derivative;
 use shared_types::rk4::all_finite;
 use shared_types::state::{Control, State};
@@ -11,60 +12,60 @@ use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
 use crate::profile::ControlProfile;
 
+/// Where the predicted actuator starts at the beginning of the horizon.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActuatorStart {
+    /// No actuator state: the flown angles are the settled deflection of the command at every
+    /// instant (no rate limit; the reference generation and tests).
+    Settled,
+    /// At this deflection (the measured one), rad; from there it moves toward the settled
+    /// deflection of the command at most the rate limit.
+    At(Control),
+    /// At the settled deflection of the profile's own value at the horizon's start (the
+    /// actuator has followed the steering before, as the plant's start-up without an initial
+    /// deflection puts it), then as [`ActuatorStart::At`].
+    FollowingProfile,
+}
+
 /// What the guidance believes about the vehicle when it predicts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PredictionModel {
     /// Estimated propulsion (nominal thrust times the thrust estimate).
     pub propulsion: Propulsion,
-    /// Estimated control effectiveness per axis: the angles flown are `kc .* u_cmd`.
-    pub kc: [f64; 2],
+    /// The actuator as the guidance believes it flies (`shared_types::actuator`, the plant's
+    /// own model): each axis's behaviour (today `Follows { kc: kc_est }`), the deflection
+    /// bounds and the rate limit.
+    pub actuator: ActuatorModel,
     /// RK4 sub-steps per segment between consecutive node times.
     pub substeps: usize,
-    /// Actuator lower bounds, rad: the plant clips the angles it flies to them.
-    pub u_min: [f64; 2],
-    /// Actuator upper bounds, rad.
-    pub u_max: [f64; 2],
-    /// Actuator rate limit, rad/s (`INFINITY`: none).
-    pub rate_max_rps: f64,
-    /// Angles flown at the start of the horizon, when known: with a finite rate limit the
-    /// prediction then flies the actuator as the plant does, moving from here toward the
-    /// commanded angles at most `rate_max_rps`. Without it the flown angles follow the
-    /// command at once.
-    pub flown_start: Option<Control>,
+    /// Where the actuator starts. With a finite rate limit and a start other than
+    /// [`ActuatorStart::Settled`] the prediction flies the actuator as the plant does, moving
+    /// toward the commanded deflection at most the rate limit.
+    pub start: ActuatorStart,
 }
 
 impl PredictionModel {
-    /// The control actually flown for a commanded control: the effectiveness, then the
-    /// actuator's position bounds (as the plant does).
+    /// The control actually flown for a commanded control: the axis behaviour (effectiveness),
+    /// then the actuator's position bounds (as the plant does).
     #[inline]
     pub fn effective(&self, u: &Control) -> Control {
-        Control::new(
-            (self.kc[0] * u[0]).clamp(self.u_min[0], self.u_max[0]),
-            (self.kc[1] * u[1]).clamp(self.u_min[1], self.u_max[1]),
-        )
+        self.actuator.settled(u)
     }
 
     /// `d(effective)/du` per axis: `kc` inside the bounds, zero where the actuator is held at
     /// a bound.
     #[inline]
     pub fn effective_gain(&self, u: &Control) -> [f64; 2] {
-        let mut g = [0.0; 2];
-        for c in 0..2 {
-            let v = self.kc[c] * u[c];
-            if v > self.u_min[c] && v < self.u_max[c] {
-                g[c] = self.kc[c];
-            }
-        }
-        g
+        self.actuator.settled_gain(u)
     }
 
     /// `from` moved toward `to` by at most the rate limit over `dt_s`.
     #[inline]
     fn rate_limited(&self, from: &Control, to: &Control, dt_s: f64) -> Control {
-        let d = self.rate_max_rps * dt_s;
+        let l = &self.actuator.limits;
         Control::new(
-            from[0] + (to[0] - from[0]).clamp(-d, d),
-            from[1] + (to[1] - from[1]).clamp(-d, d),
+            l.rate_step(from[0], to[0], dt_s),
+            l.rate_step(from[1], to[1], dt_s),
         )
     }
 
@@ -72,12 +73,9 @@ impl PredictionModel {
     pub fn unbounded(propulsion: Propulsion, kc: [f64; 2], substeps: usize) -> PredictionModel {
         PredictionModel {
             propulsion,
-            kc,
+            actuator: ActuatorModel::following(ActuatorLimits::unbounded(), kc),
             substeps,
-            u_min: [f64::NEG_INFINITY; 2],
-            u_max: [f64::INFINITY; 2],
-            rate_max_rps: f64::INFINITY,
-            flown_start: None,
+            start: ActuatorStart::Settled,
         }
     }
 }
@@ -188,7 +186,14 @@ pub fn predict(
     // seconds of a flight, where the profile's end steepens, are where that matters. The
     // flown angles are then a state of the prediction: at the stage points of each RK4 step
     // they move toward the effective command at most the rate limit allows.
-    let mut flown = model.flown_start.filter(|_| model.rate_max_rps.is_finite());
+    let mut flown = match model.start {
+        ActuatorStart::Settled => None,
+        ActuatorStart::At(u) => Some(u),
+        ActuatorStart::FollowingProfile => {
+            Some(model.effective(&stage_control(&out.basis, 0, &profile.u)))
+        }
+    }
+    .filter(|_| model.actuator.limits.rate_max_rps.is_finite());
     let g = |x: &State, uf: &Control| derivative(x, uf, &model.propulsion);
     let mut x = *x0;
     let mut tau_prev = -1.0;
@@ -264,11 +269,10 @@ mod tests {
     }
 
     fn model(rate_max_rps: f64, flown_start: Option<Control>) -> PredictionModel {
-        PredictionModel {
-            rate_max_rps,
-            flown_start,
-            ..PredictionModel::unbounded(Vehicle::default().nominal(), [1.0, 1.0], 64)
-        }
+        let mut m = PredictionModel::unbounded(Vehicle::default().nominal(), [1.0, 1.0], 64);
+        m.actuator.limits.rate_max_rps = rate_max_rps;
+        m.start = flown_start.map_or(ActuatorStart::Settled, ActuatorStart::At);
+        m
     }
 
     /// Without a finite rate limit the flown-angle state is not used at all: bit-identical.

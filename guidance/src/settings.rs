@@ -1,7 +1,8 @@
 //! Guidance settings, built and validated once from a scenario, then passed down as plain values.
 
+use shared_types::actuator::ActuatorLimits;
 use shared_types::scenario::{ClockMode, Effort, InitialGuess, Scenario, SolveMode};
-use shared_types::state::Condition;
+use shared_types::state::{Condition, Control};
 use shared_types::vehicle::Vehicle;
 
 /// Actuator bounds and QP settings in SI/radian units.
@@ -13,6 +14,17 @@ pub struct ActuatorBounds {
     pub u_max: [f64; 2],
     /// Rate limit, rad/s.
     pub rate_max_rps: f64,
+}
+
+impl ActuatorBounds {
+    /// The same bounds as the shared actuator model's limits.
+    pub fn limits(&self) -> ActuatorLimits {
+        ActuatorLimits {
+            u_min: self.u_min,
+            u_max: self.u_max,
+            rate_max_rps: self.rate_max_rps,
+        }
+    }
 }
 
 /// Everything one guidance instance needs, in SI/radian units.
@@ -60,8 +72,12 @@ pub struct PmpcSettings {
     pub substeps: usize,
     /// Vehicle as the guidance knows it (nominal thrust).
     pub vehicle: Vehicle,
-    /// Actuator bounds (QP constraints; reported in both modes).
+    /// Actuator deflection bounds and rate limit (the QP bounds the deflection `kc_est u`
+    /// with them; reported in both modes).
     pub bounds: ActuatorBounds,
+    /// The scenario's initial deflection, rad; `None`: the actuator starts where the start-up
+    /// command puts it (the first prediction starts it following the profile).
+    pub initial_deflection: Option<Control>,
     /// QP: bound on |dtf| per correction, s.
     pub qp_dtf_max_s: f64,
     /// QP: slack weight.
@@ -118,6 +134,7 @@ impl PmpcSettings {
                 u_max: [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()],
                 rate_max_rps: a.rate_max_dps.to_radians(),
             },
+            initial_deflection: a.initial_deflection(),
             qp_dtf_max_s: s.qp.dtf_max_s,
             qp_slack_weight: s.qp.slack_weight,
             qp_time_limit_s: match clock {

@@ -71,6 +71,66 @@ fn nominal_unguided_flies_to_the_target() {
     assert!(f.errors.dh_m.abs() < 1.0);
 }
 
+/// Nothing wrong, guided (issue 13, acceptance 3): the guidance predicts the actuator from
+/// where the plant starts it (following the start-up command, not at 0 deg), so the first
+/// prediction of the reference is on target, no cycle corrects, and the flight ends within
+/// 0.01 m and 1e-4 m/s of the target and no farther from it than the same profile flown
+/// unguided, condition by condition. (Before: dh -910 m predicted at t = 0, 3 corrections,
+/// dh -0.43 m and dV -0.0086 m/s at cut-off.)
+#[test]
+fn nominal_guided_is_no_worse_than_unguided() {
+    let s = Scenario::default();
+    let m = mission(&s).unwrap();
+    let u = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap().errors;
+    for mode in [GuidanceMode::Linear, GuidanceMode::Qp] {
+        let f = fly_without_ipc(&s, &m, mode).unwrap();
+        let g = f.errors;
+        eprintln!("nominal {mode:?}: {g:?} corrections {}", f.corrections);
+        assert_eq!(f.corrections, 0, "{mode:?}: nothing to correct");
+        assert!(g.dh_m.abs() < 0.01, "{mode:?}: dh {}", g.dh_m);
+        assert!(g.dV_mps.abs() < 1e-4, "{mode:?}: dV {}", g.dV_mps);
+        let pairs = [
+            ("h", g.dh_m, u.dh_m),
+            ("lon", g.dlon_deg, u.dlon_deg),
+            ("lat", g.dlat_deg, u.dlat_deg),
+            ("V", g.dV_mps, u.dV_mps),
+            ("gamma", g.dgamma_deg, u.dgamma_deg),
+            ("chi", g.dchi_deg, u.dchi_deg),
+        ];
+        for (name, guided, unguided) in pairs {
+            // The guided flight flies the reference re-sampled onto each cycle's horizon:
+            // equal to the reference but for round-off (measured: gamma 3e-7 relative).
+            assert!(
+                guided.abs() <= unguided.abs() * (1.0 + 1e-6) + 1e-12,
+                "{mode:?} {name}: guided {guided:e} farther than unguided {unguided:e}"
+            );
+        }
+    }
+}
+
+/// An initial deflection from the scenario: the plant starts its actuator there and the
+/// guidance predicts from it (the state sample carries it). Started at 0 deg, 20 deg/s away
+/// from the reference's start, the guided flight still meets every primary condition.
+#[test]
+fn a_given_initial_deflection_is_flown_and_predicted() {
+    let mut s = Scenario::default();
+    s.actuator.initial_alpha_deg = Some(0.0);
+    s.actuator.initial_beta_deg = Some(0.0);
+    let m = mission(&s).unwrap();
+    let f = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();
+    eprintln!("initial deflection 0: {:?} corrections {}", f.errors, f.corrections);
+    let verdict = shared_types::verdict::judge(&s, &f.errors);
+    for v in verdict.iter().filter(|v| v.priority == "primary") {
+        assert!(v.met, "{v:?}");
+    }
+    let u = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap();
+    assert!(
+        u.errors.dh_m.abs() > 10.0 * f.errors.dh_m.abs().max(0.1),
+        "starting at 0 deg matters unguided: {:?}",
+        u.errors
+    );
+}
+
 #[test]
 fn thrust_plus_5_percent() {
     check(1.05, 1.0);
