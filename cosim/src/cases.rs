@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use monitor::summary::Summary;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
+use shared_types::actuator::MIN_EFFECTIVENESS;
 use shared_types::cli::clock_name;
 use shared_types::records::{
     CommandRow, ConvergenceRow, PlantRecord, RecordError, ReferenceRecord, TickRow,
@@ -678,11 +679,15 @@ pub fn bound_limited_reason(d: &FlightData) -> Option<String> {
         ActuatorFault::Loe { kc } => kc,
         _ => 1.0,
     };
-    let flown = if kc < 1.0 {
+    let flown = if kc < MIN_EFFECTIVENESS {
+        // The QP bounds the deflection kc_est u, and kc_est stops at MIN_EFFECTIVENESS: the
+        // widest command, the command range's end, then flies kc times it.
+        let range = bound / MIN_EFFECTIVENESS;
         format!(
-            "; with effectiveness kc = {kc} a command at the alpha bound {bound} deg flies only \
-             {:.1} deg",
-            kc * bound
+            "; with effectiveness kc = {kc} the widest command, the command range's end {range} \
+             deg (the alpha bound over the least effectiveness the guidance estimates, \
+             {MIN_EFFECTIVENESS}), flies only {:.1} deg",
+            kc * range
         )
     } else {
         String::new()

@@ -61,7 +61,9 @@ pub struct GuidanceTotals {
     pub rejected: u64,
 }
 
-/// The actuator bounds the command rows are judged against, rad.
+/// The command bounds the command rows are judged against, rad: the commands whose estimated
+/// deflection `kc_est u` is inside the actuator's deflection bounds, within the command range
+/// (`Pmpc::command_bounds`).
 #[derive(Debug, Clone, Copy)]
 struct Bounds {
     min: [f64; 2],
@@ -143,7 +145,6 @@ struct GuidanceLoop<'a> {
     /// commands.csv, opened at the first state: a guidance that joins a flight already under
     /// way (a restarted one, first state after tick 0) appends to its predecessor's file.
     csv: Option<std::io::BufWriter<std::fs::File>>,
-    bounds: Bounds,
     totals: GuidanceTotals,
     plant_seen: bool,
 }
@@ -182,7 +183,6 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
     .context("guidance: writing reference.json")?;
     let driver = GuidanceDriver::new(s, &m, opt.mode, r.clock, r.run.hash())
         .context("guidance: setting up the guidance law")?;
-    let a = &s.actuator;
     let mut l = GuidanceLoop {
         r,
         opt,
@@ -194,10 +194,6 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         config: run_config(&r.run),
         driver,
         csv: None,
-        bounds: Bounds {
-            min: [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()],
-            max: [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()],
-        },
         totals: GuidanceTotals::default(),
         plant_seen: false,
     };
@@ -333,7 +329,8 @@ impl GuidanceLoop<'_> {
         t.corrections += u64::from(rep.corrections);
         t.fallbacks += u64::from(rep.status == CycleStatus::Fallback.as_u8());
         if let Some(csv) = self.csv.as_mut() {
-            command_row(csv, &cmd, &rep, state, self.bounds)?;
+            let (min, max) = self.driver.pmpc().command_bounds();
+            command_row(csv, &cmd, &rep, state, Bounds { min, max })?;
             // One write per cycle, after the command went out: a killed guidance loses no
             // row.
             csv.flush().context("guidance: writing commands.csv")?;
@@ -357,8 +354,8 @@ fn command_row(
     let max_node = nodes
         .iter()
         .fold(0.0_f64, |a, u| a.max(u[0].abs()).max(u[1].abs()));
-    // Commanded node values outside the actuator bounds (alpha and beta counted apart): the
-    // QP never produces one; the linear correction may.
+    // Commanded node values whose estimated deflection is outside the actuator bounds (alpha
+    // and beta counted apart): the QP never produces one; the linear correction may.
     let beyond = nodes
         .iter()
         .flat_map(|u| [(0, u[0]), (1, u[1])])

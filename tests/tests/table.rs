@@ -96,6 +96,36 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
+/// The (least, largest) flown alpha and beta of a `trajectory.csv`, deg.
+fn max_deflections(path: &Path) -> ((f64, f64), (f64, f64)) {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("{}: no column {name}", path.display()))
+    };
+    let (ia, ib) = (col("alpha_deg"), col("beta_deg"));
+    let mut a = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut b = a;
+    let mut rows = 0;
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let v = |i: usize| -> f64 {
+            cells[i]
+                .parse()
+                .unwrap_or_else(|e| panic!("{}: {line}: {e}", path.display()))
+        };
+        a = (a.0.min(v(ia)), a.1.max(v(ia)));
+        b = (b.0.min(v(ib)), b.1.max(v(ib)));
+        rows += 1;
+    }
+    assert!(rows > 100, "{}: {rows} rows", path.display());
+    (a, b)
+}
+
 #[test]
 fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     let cosim = bin("cosim");
@@ -132,19 +162,58 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "table.csv: header + one row per case x mode"
     );
 
-    // Every guided flight meets at least its primary conditions, except a QP flight that the
-    // actuator bounds rule out, which must say so (`flight_reason` "bound-limited"); the QP
-    // never commands a node value beyond a bound. All failures are collected, with their
-    // numbers, before asserting.
+    // Every guided flight meets at least its primary conditions (issue 13: the QP bounds the
+    // deflection `kc_est u` it will fly, so the four (kc, kT) = (0.55 | 0.75, 0.55 | 0.75)
+    // flights the bounded command missed by km now meet them), and every QP flight meets what
+    // its linear flight meets; the QP never commands a node whose estimated deflection is
+    // beyond a bound. All failures are collected, with their numbers, before asserting.
     let guided = |c: &&Value| c["mode"] == "linear" || c["mode"] == "qp";
     let mut failures = Vec::new();
+    let rank = |v: &str| match v {
+        "met" => 2,
+        "primary met" => 1,
+        _ => 0,
+    };
+    for c in cases.iter().filter(|c| c["mode"] == "qp") {
+        let id = c["id"].as_str().unwrap();
+        let linear_id = id.replace("-qp", "-linear");
+        let linear = cases.iter().find(|l| l["id"] == linear_id.as_str());
+        let lv = linear.and_then(|l| l["verdict"].as_str()).unwrap_or("none");
+        let qv = c["verdict"].as_str().unwrap_or("none");
+        if rank(qv) < rank(lv) {
+            failures.push(format!("{id}: QP verdict {qv} below the linear flight's {lv}"));
+        }
+    }
+    for id in [
+        "kT-0.55-kc-0.55-qp",
+        "kT-0.55-kc-0.75-qp",
+        "kT-0.75-kc-0.55-qp",
+        "kT-0.75-kc-0.75-qp",
+    ] {
+        let c = cases.iter().find(|c| c["id"] == id);
+        assert!(c.is_some(), "no case {id}");
+    }
+    // No flown deflection ever exceeds a bound (the plant's actuator chain, start-up
+    // included: before issue 13 the first ticks flew the bare first command, alpha -62.2 deg),
+    // in any flight, guided or not.
+    let act = shared_types::scenario::Scenario::default().actuator;
+    for c in cases {
+        let id = c["id"].as_str().unwrap();
+        let path = out.join("cases").join(id).join("trajectory.csv");
+        let (alpha, beta) = max_deflections(&path);
+        let tol = 1e-9;
+        if alpha.0 < act.alpha_min_deg - tol
+            || alpha.1 > act.alpha_max_deg + tol
+            || beta.0 < act.beta_min_deg - tol
+            || beta.1 > act.beta_max_deg + tol
+        {
+            failures.push(format!(
+                "{id}: flown alpha {alpha:?} deg, beta {beta:?} deg beyond the bounds"
+            ));
+        }
+    }
     for c in cases.iter().filter(guided) {
         let verdict = c["verdict"].as_str().unwrap_or("none");
-        let bound_limited = c["mode"] == "qp"
-            && c["flight_reason"]
-                .as_str()
-                .is_some_and(|r| r.starts_with("bound-limited"));
-        let must_meet_primary = !bound_limited;
         if c["mode"] == "qp" && c["nodes_beyond_bounds"].as_u64() != Some(0) {
             failures.push(format!(
                 "{}: the QP commanded {} node values beyond the bounds",
@@ -152,7 +221,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
                 c["nodes_beyond_bounds"]
             ));
         }
-        if must_meet_primary && verdict != "met" && verdict != "primary met" {
+        if verdict != "met" && verdict != "primary met" {
             let unmet: Vec<String> = c["unmet"]
                 .as_array()
                 .unwrap()
@@ -174,7 +243,8 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
             ));
         }
         // With thrust at or above nominal nothing physical stops the longitude: every such
-        // flight meets all six conditions, in both modes.
+        // flight meets all six conditions, in both modes (Table 4's kT > 1 and all of Table
+        // 5's effectiveness cases; the kT < 1 ones meet their primary conditions, above).
         if f(&c["kT"]) >= 1.0 && verdict != "met" {
             failures.push(format!(
                 "{}: kT >= 1 and verdict {verdict}: {}",
@@ -360,8 +430,10 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
     }
 }
 
-/// `cosim run` of a flight the actuator bounds rule out (Table 6's kc 0.55, kT 0.55 in QP
-/// mode) says so from its records, as `cosim table` does, after the monitor's report.
+/// `cosim run` of a flight the actuator bounds rule out says so from its records, as `cosim
+/// table` does, after the monitor's report. Since the QP bounds the flown deflection (issue
+/// 13) Table 6's kc 0.55, kT 0.55 meets its primary conditions; kc 0.3 (below the least
+/// effectiveness the guidance estimates, 0.5: the widest command flies 36 deg) does not.
 #[test]
 fn run_prints_the_bound_limited_reason_from_its_records() {
     let cosim = bin("cosim");
@@ -381,7 +453,7 @@ fn run_prints_the_bound_limited_reason_from_its_records() {
             "--kT",
             "0.55",
             "--kc",
-            "0.55",
+            "0.3",
             "--run-id",
             &run_id,
             "--out",
@@ -394,5 +466,6 @@ fn run_prints_the_bound_limited_reason_from_its_records() {
         stdout.contains("from the records, reason of the primary miss: bound-limited"),
         "{stdout}"
     );
+    assert!(stdout.contains("flies only 36.0 deg"), "{stdout}");
     assert!(!out.join("plots").exists(), "--no-plots drew plots");
 }
