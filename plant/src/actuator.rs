@@ -51,12 +51,8 @@ impl Actuator {
             return;
         }
         for c in 0..2 {
-            self.model.axes[c] = AxisBehaviour::from_fault(
-                self.faults[c],
-                &self.model.limits,
-                c,
-                self.position[c],
-            );
+            self.model.axes[c] =
+                AxisBehaviour::from_fault(self.faults[c], &self.model.limits, c, self.position[c]);
         }
         self.faulted = true;
     }
@@ -137,7 +133,11 @@ mod tests {
         let mut lock = Actuator::new(&cfg(), [ActuatorFault::LockInPlace; 2], 0.0, u);
         lock.start_following(0.0, Control::new(0.05, 0.5));
         lock.step(0.0, Control::new(-0.1, 0.0), 0.01);
-        assert_eq!(lock.position, [0.05, 5_f64.to_radians()], "locked where it started");
+        assert_eq!(
+            lock.position,
+            [0.05, 5_f64.to_radians()],
+            "locked where it started"
+        );
     }
 
     #[test]

@@ -1,16 +1,16 @@
 //! Types and models shared by the plant, guidance and monitor processes.
 //!
 //! Without features this crate is pure: physical constants, the vehicle, the actuator model
-//! ([`actuator`]), the scenario configuration, the equations of motion with their Jacobians, and the message types as
-//! plain `#[repr(C)]` structs. The `ipc` feature adds what only processes need: the iceoryx2
+//! ([`actuator`]), the scenario configuration, the equations of motion with their Jacobians,
+//! and the message types as plain `#[repr(C)]` structs. The `ipc` feature adds what only processes need: the iceoryx2
 //! service helpers ([`service`]), the waits ([`wait`]), the command line ([`cli`]), signal
 //! handling ([`stop`]), `CLOCK_MONOTONIC` ([`clock`]), and the messages' `ZeroCopySend`
 //! derive. The libraries of `plant`, `guidance` and `monitor` use the crate without it; their
 //! `process` features turn it on.
 
+pub mod actuator;
 #[cfg(feature = "ipc")]
 pub mod cli;
-pub mod actuator;
 pub mod clock;
 pub mod constants;
 pub mod dynamics;

@@ -1253,7 +1253,12 @@ impl Scenario {
             Unbounded,
         )?;
         let initial = [
-            ("alpha", a.initial_alpha_deg, a.alpha_min_deg, a.alpha_max_deg),
+            (
+                "alpha",
+                a.initial_alpha_deg,
+                a.alpha_min_deg,
+                a.alpha_max_deg,
+            ),
             ("beta", a.initial_beta_deg, a.beta_min_deg, a.beta_max_deg),
         ];
         for (axis, v, lo, hi) in initial {

@@ -81,7 +81,9 @@ fn nominal_unguided_flies_to_the_target() {
 fn nominal_guided_is_no_worse_than_unguided() {
     let s = Scenario::default();
     let m = mission(&s).unwrap();
-    let u = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap().errors;
+    let u = fly_without_ipc(&s, &m, GuidanceMode::Unguided)
+        .unwrap()
+        .errors;
     for mode in [GuidanceMode::Linear, GuidanceMode::Qp] {
         let f = fly_without_ipc(&s, &m, mode).unwrap();
         let g = f.errors;
@@ -118,7 +120,10 @@ fn a_given_initial_deflection_is_flown_and_predicted() {
     s.actuator.initial_beta_deg = Some(0.0);
     let m = mission(&s).unwrap();
     let f = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();
-    eprintln!("initial deflection 0: {:?} corrections {}", f.errors, f.corrections);
+    eprintln!(
+        "initial deflection 0: {:?} corrections {}",
+        f.errors, f.corrections
+    );
     let verdict = shared_types::verdict::judge(&s, &f.errors);
     for v in verdict.iter().filter(|v| v.priority == "primary") {
         assert!(v.met, "{v:?}");
