@@ -113,9 +113,9 @@ pub struct Pmpc {
     kc_est: [f64; 2],
     /// Time and angles of the previous measurement, to tell a rate-limited actuator.
     last_flown: Option<(f64, Control)>,
-    /// This cycle's prediction starts the actuator following the profile: the first
-    /// measurement of a scenario without an initial deflection, whose state the plant sent
-    /// before the start-up command put its actuator (see [`ActuatorStart::FollowingProfile`]).
+    /// This cycle's prediction starts the actuator following the profile: the measurement of
+    /// tick 0 in a scenario without an initial deflection, whose state the plant sent before
+    /// the start-up command put its actuator (see [`ActuatorStart::FollowingProfile`]).
     start_follows: bool,
     /// The last secondary step tried gained nothing on the secondary conditions in the
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
@@ -373,7 +373,10 @@ impl Pmpc {
                 }
             }
         }
-        self.start_follows = self.last_flown.is_none() && s.initial_deflection.is_none();
+        // Only the state of tick 0 predates the plant's start-up deflection; a guidance that
+        // joins a flight under way (a restarted one) sees a measured deflection at once.
+        self.start_follows =
+            self.last_flown.is_none() && s.initial_deflection.is_none() && m.t_s == 0.0;
         self.last_flown = Some((m.t_s, m.u_flown));
     }
 
@@ -1216,6 +1219,26 @@ mod tests {
         assert!(u0.iter().any(|u| u.abs() > 0.5_f64.to_radians()), "{u0:?}");
         g.cycle(&m).unwrap();
         assert_eq!(g.kc_est(), [1.0, 1.0]);
+    }
+
+    /// The first prediction starts the actuator where the plant's start-up puts it (following
+    /// the profile at t = 0): the nominal reference is predicted on target and the gate keeps
+    /// it. Starting it at the measured 0 deg instead (a scenario whose initial deflection is
+    /// 0) predicts a miss of hundreds of metres (issue 13: -910 m).
+    #[test]
+    fn the_first_prediction_starts_the_actuator_where_the_plant_does() {
+        let (mut g, m) = start();
+        let out = g.cycle(&m).unwrap();
+        assert_eq!(out.status, CycleStatus::GateSkip, "{out:?}");
+        assert!(out.miss_before[0].abs() < 0.01, "dh {}", out.miss_before[0]);
+        let (mut g, m) = start();
+        g.settings.initial_deflection = Some(Control::zeros());
+        let out = g.cycle(&m).unwrap();
+        assert!(
+            out.miss_before[0].abs() > 100.0,
+            "dh {}",
+            out.miss_before[0]
+        );
     }
 
     #[test]

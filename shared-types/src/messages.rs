@@ -332,8 +332,11 @@ pub struct StateSample {
     /// Sensed (non-gravitational) acceleration in the velocity frame
     /// `[e_V, e_gamma, e_chi]`, m/s^2.
     pub accel_sensed: [f64; 3],
-    /// Controls actually flown in this tick `[alpha, beta]`, rad (after actuator limits and
-    /// faults).
+    /// The measured deflection `[alpha, beta]` at the end of this tick, rad: what the
+    /// actuator chain (`crate::actuator`: faults, bounds, rate limit) flies. At tick 0 the
+    /// initial deflection: the scenario's `actuator.initial_*_deg`, or, without them, 0 in
+    /// the first send and the start-up command's deflection once the plant has taken it. The
+    /// guidance's prediction starts the actuator here.
     pub u_applied: [f64; NU],
     /// `seq` of the [`GuidanceCommand`] whose profile was flown in this tick (0 before the
     /// first command; check `TickReport::applied_answers_tick` to tell them apart).
