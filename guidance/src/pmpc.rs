@@ -13,9 +13,11 @@ use crate::correction::{
     solve_condensed_into, solve_pinned_into,
 };
 use crate::error::GuidanceError;
+use crate::fault_detect::{ActuatorLimits, Detection, FaultDetector};
 use crate::gauss::LgGrid;
+use crate::least_squares::{LsProblem, solve_ls};
 use crate::linearize::{LinearModel, linearize};
-use crate::predict::{Prediction, PredictionModel, predict};
+use crate::predict::{AxisModel, Prediction, PredictionModel, predict};
 use crate::profile::ControlProfile;
 use crate::qp::{QpBounds, QpEnds, QpProblem, QpWorkspace};
 use crate::scaling::Scaling;
@@ -112,6 +114,11 @@ pub struct Pmpc {
     kc_est: [f64; 2],
     /// Time and angles of the previous measurement, to tell a rate-limited actuator.
     last_flown: Option<(f64, Control)>,
+    /// Per-axis actuator fault detection (off when the axes' models are given, offline).
+    detector: FaultDetector,
+    detect_faults: bool,
+    /// How each axis flies: `Follows` until a fault is detected (or given).
+    axes: [AxisModel; 2],
     /// The last secondary step tried gained nothing on the secondary conditions in the
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
     /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
@@ -232,6 +239,11 @@ impl Pmpc {
             pins: Pins::default(),
             checks: BoundChecks::new(&grid),
         };
+        let detector = FaultDetector::new(ActuatorLimits {
+            u_min: settings.bounds.u_min,
+            u_max: settings.bounds.u_max,
+            rate_max_rps: settings.bounds.rate_max_rps,
+        });
         Ok(Pmpc {
             buf,
             scaling: Scaling::at(&target),
@@ -241,6 +253,9 @@ impl Pmpc {
             kt_est: 1.0,
             kc_est: [1.0, 1.0],
             last_flown: None,
+            detector,
+            detect_faults: true,
+            axes: [AxisModel::Follows; 2],
             secondary_stalled: false,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
@@ -280,11 +295,22 @@ impl Pmpc {
         self.kc_est
     }
 
+    /// The detected actuator faults per axis (a fault stays detected).
+    pub fn fault_detections(&self) -> [Option<Detection>; 2] {
+        self.detector.detections()
+    }
+
+    /// How each axis is predicted to fly.
+    pub fn axes(&self) -> [AxisModel; 2] {
+        self.axes
+    }
+
     /// The prediction model with the current estimates.
     pub fn model(&self) -> PredictionModel {
         PredictionModel {
             propulsion: self.settings.vehicle.nominal().scaled(self.kt_est),
             kc: self.kc_est,
+            axes: self.axes,
             substeps: self.settings.substeps,
             u_min: self.settings.bounds.u_min,
             u_max: self.settings.bounds.u_max,
@@ -308,6 +334,20 @@ impl Pmpc {
     /// remaining horizon when the thrust estimate changes so that the planned cut-off mass is
     /// kept (design-math 6.4, "Thrust estimate").
     fn estimate(&mut self, m: &Measurement) {
+        // The fault detector compares the flown angles with the profile that was flown,
+        // before the thrust estimate rescales it.
+        if self.detect_faults {
+            let u_cmd = self.profile.eval(&self.grid, m.t_s);
+            let new =
+                self.detector
+                    .observe(m.t_s, [u_cmd[0], u_cmd[1]], [m.u_flown[0], m.u_flown[1]]);
+            self.axes = self.detector.models();
+            for (c, &is_new) in new.iter().enumerate() {
+                if is_new {
+                    self.command_as_flown(c);
+                }
+            }
+        }
         let s = &self.settings;
         if s.estimate_thrust {
             let a = m.accel_sensed.norm();
@@ -343,6 +383,7 @@ impl Pmpc {
                     dt > 0.0 && (flown - u0[c]).abs() >= 0.5 * b.rate_max_rps * dt
                 });
                 if self.last_flown.is_some()
+                    && self.axes[c].follows()
                     && u_cmd[c].abs() > 0.5_f64.to_radians()
                     && !at_bound
                     && !rate_limited
@@ -490,7 +531,12 @@ impl Pmpc {
             if self.keeps_profile(&outcome.miss_after) {
                 break;
             }
-            match self.correct(&m.x, &model, &mut outcome) {
+            let step = if self.degraded() {
+                self.correct_degraded(&m.x, &model, &mut outcome)
+            } else {
+                self.correct(&m.x, &model, &mut outcome)
+            };
+            match step {
                 Ok(()) => outcome.corrections += 1,
                 Err(e) => {
                     if outcome.corrections == 0 {
@@ -504,6 +550,173 @@ impl Pmpc {
             outcome.status = CycleStatus::Corrected;
         }
         Ok(outcome)
+    }
+
+    /// Whether an axis does not follow its command (a detected or given fault): the
+    /// corrections are then damped least-squares steps over what still steers.
+    fn degraded(&self) -> bool {
+        !self.axes.iter().all(AxisModel::follows)
+    }
+
+    /// Commands axis `c` where its fault model flies it (held angle, 0 or the bound): its
+    /// command no longer steers, and one left where the guidance last drove it (hundreds of
+    /// degrees, before the fault was seen) would only be a wrong report.
+    fn command_as_flown(&mut self, c: usize) {
+        let b = self.settings.bounds;
+        let v = self.axes[c].value_rad();
+        if v.is_finite() {
+            for u in self.profile.u.iter_mut() {
+                u[c] = v.clamp(b.u_min[c], b.u_max[c]);
+            }
+        }
+    }
+
+    /// The primary miss as the 2-norm of the misses in gate tolerances: what the degraded
+    /// correction and the best-achievable solve minimise.
+    pub fn tolerance_norm(&self, d: &[f64; NC]) -> f64 {
+        self.settings
+            .primary
+            .iter()
+            .map(|&c| (d[c] / self.settings.tolerances[c]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// Gives the guidance the truth (offline, for the best-achievable solve): the thrust
+    /// scale, the effectiveness, each axis's model and the angles flown at `t_s`; estimation
+    /// and fault detection are off from then on.
+    pub fn set_known(
+        &mut self,
+        kt: f64,
+        kc: [f64; 2],
+        axes: [AxisModel; 2],
+        flown: (f64, Control),
+    ) {
+        self.settings.estimate_thrust = false;
+        self.settings.estimate_effectiveness = false;
+        self.detect_faults = false;
+        self.kt_est = kt;
+        self.kc_est = kc;
+        self.axes = axes;
+        self.last_flown = Some(flown);
+        for c in 0..2 {
+            self.command_as_flown(c);
+        }
+    }
+
+    /// Offline: from state `x` at the profile's start, repeats damped least-squares
+    /// corrections (with the full nonlinear prediction judging each) until none lowers the
+    /// primary miss in tolerances or `max_corrections` were made; returns the predicted
+    /// misses and the corrections made.
+    pub fn refine(
+        &mut self,
+        x: &State,
+        max_corrections: u32,
+    ) -> Result<([f64; NC], u32), GuidanceError> {
+        let model = self.model();
+        predict(&self.grid, &model, x, &self.profile, &mut self.pred)?;
+        let before = miss(&self.target, &self.pred.xf);
+        let mut outcome = CycleOutcome {
+            status: CycleStatus::GateSkip,
+            corrections: 0,
+            miss_before: before,
+            miss_after: before,
+            timings: CycleTimings::default(),
+            qp_iterations: 0,
+            qp_active_bounds: 0,
+            secondary_pins: 0,
+        };
+        while outcome.corrections < max_corrections {
+            if self.correct_degraded(x, &model, &mut outcome).is_err() {
+                break;
+            }
+            outcome.corrections += 1;
+        }
+        Ok((outcome.miss_after, outcome.corrections))
+    }
+
+    /// One damped least-squares correction (see [`crate::least_squares`]) over the axes that
+    /// follow their command and the cut-off, minimising the primary miss in gate tolerances:
+    /// with one axis faulty the conditions cannot all be met, and the equality step then asks
+    /// for hundreds of degrees. The damping starts small and grows until the nonlinear
+    /// prediction confirms that the miss falls; node values stay inside the command limits.
+    fn correct_degraded(
+        &mut self,
+        x0: &State,
+        model: &PredictionModel,
+        outcome: &mut CycleOutcome,
+    ) -> Result<(), GuidanceError> {
+        let n = self.grid.n;
+        let h = 0.5 * (self.profile.tf_s - self.profile.t0_s);
+        let t = Instant::now();
+        linearize(model, &self.pred, &self.scaling, h, &mut self.lin);
+        sensitivity(&self.grid, &self.lin, &mut self.ws)?;
+        outcome.timings.linearize_ns += ns_since(t);
+        let d = outcome.miss_after;
+        let (mut dpsi, mut weight) = ([0.0; NC], [0.0; NC]);
+        for c in 0..NC {
+            dpsi[c] = d[c] / self.scaling.sx[c];
+        }
+        for &c in &self.settings.primary {
+            weight[c] = self.scaling.sx[c] / self.settings.tolerances[c];
+        }
+        let nz = self.buf.z_primary.len();
+        let mut free = [false; NZ_MAX];
+        for (j, f) in free.iter_mut().enumerate().take(nz) {
+            *f = if j < 2 * n {
+                self.axes[j % 2].follows()
+            } else {
+                self.settings.free_tf
+            };
+        }
+        let before = self.tolerance_norm(&d);
+        let burnout = self.burnout_time(self.profile.t0_s, x0[MASS]);
+        let limits = self.command_limits();
+        let mut best = f64::INFINITY;
+        for damping in [1e-9, 1e-6, 1e-3, 1e-1] {
+            let t = Instant::now();
+            let solved = solve_ls(
+                &LsProblem {
+                    g: &self.ws.g,
+                    dpsi: &dpsi,
+                    row_weight: &weight,
+                    free: &free[..nz],
+                    damping,
+                },
+                &mut self.buf.z_primary,
+            );
+            outcome.timings.solve_ns += ns_since(t);
+            solved?;
+            let (scale, dtf_s) = self.first_scale(false);
+            self.fill_candidate(false, scale, dtf_s, burnout);
+            for u in self.buf.cand.u.iter_mut() {
+                for (c, v) in u.iter_mut().enumerate() {
+                    *v = v.clamp(limits.u_min[c], limits.u_max[c]);
+                }
+            }
+            if !self.buf.cand.is_valid() {
+                continue;
+            }
+            let t = Instant::now();
+            let ok = predict(&self.grid, model, x0, &self.buf.cand, &mut self.trial);
+            outcome.timings.predict_ns += ns_since(t);
+            if ok.is_err() {
+                continue;
+            }
+            let after = miss(&self.target, &self.trial.xf);
+            let norm = self.tolerance_norm(&after);
+            if norm < before {
+                std::mem::swap(&mut self.profile, &mut self.buf.cand);
+                std::mem::swap(&mut self.pred, &mut self.trial);
+                outcome.miss_after = after;
+                return Ok(());
+            }
+            best = best.min(norm);
+        }
+        Err(GuidanceError::MissGrew {
+            before,
+            after: best,
+        })
     }
 
     /// Solves one step in the configured mode (linear solve or QP) into `z_full` (`full`) or

@@ -11,6 +11,60 @@ use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
 use crate::profile::ControlProfile;
 
+/// How one actuator axis flies, as the guidance predicts it. Today's behaviour, and every
+/// axis's until a fault is detected ([`crate::fault_detect`]), is [`AxisModel::Follows`]: the
+/// commanded angle times the effectiveness, bounded, through the rate limit. The other models
+/// ignore the command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AxisModel {
+    /// Follows the command with the effectiveness estimate `kc`.
+    Follows,
+    /// Held at this angle, rad (lock in place).
+    Held(f64),
+    /// Floating: driven to 0 at the rate limit.
+    Floating,
+    /// Driven to this bound, rad, at the rate limit (hard-over).
+    Driven(f64),
+}
+
+impl AxisModel {
+    /// The angle the axis moves toward for command `u` with effectiveness `kc`, inside
+    /// `[lo, hi]`.
+    #[inline]
+    pub fn target(&self, u: f64, kc: f64, lo: f64, hi: f64) -> f64 {
+        match *self {
+            AxisModel::Follows => (kc * u).clamp(lo, hi),
+            AxisModel::Held(v) => v.clamp(lo, hi),
+            AxisModel::Floating => 0.0_f64.clamp(lo, hi),
+            AxisModel::Driven(b) => b.clamp(lo, hi),
+        }
+    }
+
+    /// Whether the axis follows its command.
+    pub fn follows(&self) -> bool {
+        matches!(self, AxisModel::Follows)
+    }
+
+    /// A short name for reports: `follows`, `held`, `float`, `hard-over`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            AxisModel::Follows => "follows",
+            AxisModel::Held(_) => "held",
+            AxisModel::Floating => "float",
+            AxisModel::Driven(_) => "hard-over",
+        }
+    }
+
+    /// The angle the model holds or drives to, rad (`NaN` for `Follows`).
+    pub fn value_rad(&self) -> f64 {
+        match *self {
+            AxisModel::Follows => f64::NAN,
+            AxisModel::Held(v) | AxisModel::Driven(v) => v,
+            AxisModel::Floating => 0.0,
+        }
+    }
+}
+
 /// What the guidance believes about the vehicle when it predicts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PredictionModel {
@@ -18,6 +72,8 @@ pub struct PredictionModel {
     pub propulsion: Propulsion,
     /// Estimated control effectiveness per axis: the angles flown are `kc .* u_cmd`.
     pub kc: [f64; 2],
+    /// How each axis flies (`Follows` with `kc`, or a detected fault's model).
+    pub axes: [AxisModel; 2],
     /// RK4 sub-steps per segment between consecutive node times.
     pub substeps: usize,
     /// Actuator lower bounds, rad: the plant clips the angles it flies to them.
@@ -39,19 +95,19 @@ impl PredictionModel {
     #[inline]
     pub fn effective(&self, u: &Control) -> Control {
         Control::new(
-            (self.kc[0] * u[0]).clamp(self.u_min[0], self.u_max[0]),
-            (self.kc[1] * u[1]).clamp(self.u_min[1], self.u_max[1]),
+            self.axes[0].target(u[0], self.kc[0], self.u_min[0], self.u_max[0]),
+            self.axes[1].target(u[1], self.kc[1], self.u_min[1], self.u_max[1]),
         )
     }
 
     /// `d(effective)/du` per axis: `kc` inside the bounds, zero where the actuator is held at
-    /// a bound.
+    /// a bound or the axis does not follow its command.
     #[inline]
     pub fn effective_gain(&self, u: &Control) -> [f64; 2] {
         let mut g = [0.0; 2];
         for c in 0..2 {
             let v = self.kc[c] * u[c];
-            if v > self.u_min[c] && v < self.u_max[c] {
+            if self.axes[c].follows() && v > self.u_min[c] && v < self.u_max[c] {
                 g[c] = self.kc[c];
             }
         }
@@ -73,6 +129,7 @@ impl PredictionModel {
         PredictionModel {
             propulsion,
             kc,
+            axes: [AxisModel::Follows; 2],
             substeps,
             u_min: [f64::NEG_INFINITY; 2],
             u_max: [f64::INFINITY; 2],
@@ -332,5 +389,42 @@ mod tests {
             dv_free > 5.0 * dv,
             "the ramp must matter: {dv_free} vs {dv}"
         );
+    }
+
+    /// An axis that does not follow (held, floating, driven) flies its model whatever it is
+    /// commanded, and its gain is 0; the other axis is unchanged.
+    #[test]
+    fn a_faulty_axis_ignores_its_command() {
+        let start = Some(Control::new(0.3, -0.05));
+        for axis in [
+            AxisModel::Held(0.3),
+            AxisModel::Floating,
+            AxisModel::Driven(1.0),
+        ] {
+            let m = PredictionModel {
+                axes: [axis, AxisModel::Follows],
+                u_min: [-1.0; 2],
+                u_max: [1.0; 2],
+                ..model(0.35, start)
+            };
+            let a = run(&m, &ControlProfile::constant(10, 0.0, 46.0, [0.3, -0.05]));
+            let b = run(&m, &ControlProfile::constant(10, 0.0, 46.0, [-0.5, -0.05]));
+            assert_eq!(a, b, "{axis:?}");
+            assert_eq!(m.effective_gain(&Control::new(0.1, 0.1)), [0.0, 1.0]);
+            let c = run(&m, &ControlProfile::constant(10, 0.0, 46.0, [0.3, 0.05]));
+            assert_ne!(a, c, "beta still steers");
+        }
+        let held = PredictionModel {
+            axes: [AxisModel::Held(0.3), AxisModel::Follows],
+            ..model(0.35, start)
+        };
+        let float = PredictionModel {
+            axes: [AxisModel::Floating, AxisModel::Follows],
+            ..held
+        };
+        let p = ControlProfile::constant(10, 0.0, 46.0, [0.3, -0.05]);
+        assert_ne!(run(&held, &p), run(&float, &p));
+        // Held at the commanded angle it started at: as if it followed.
+        assert_eq!(run(&held, &p), run(&model(0.35, start), &p));
     }
 }

@@ -7,6 +7,7 @@ pub mod logs;
 pub mod scratch;
 
 use guidance::driver::{GuidanceDriver, Mission};
+use guidance::fault_detect::Detection;
 use plant::tick::{PlantTick, TickTime};
 use shared_types::messages::{CycleStatus, GuidanceMode};
 use shared_types::scenario::{ClockMode, Scenario};
@@ -34,6 +35,8 @@ pub struct Flight {
     /// Guidance cycles whose secondary step pinned a command value inside a bound (linear
     /// mode; 0 in QP mode).
     pub pinned_cycles: u64,
+    /// The actuator faults the guidance detected, per axis.
+    pub detections: [Option<Detection>; 2],
 }
 
 /// Flies a scenario in lockstep without IPC.
@@ -99,6 +102,7 @@ pub fn fly_without_ipc(
                 max_node_angle_rad: max_angle,
                 qp_active_cycles,
                 pinned_cycles,
+                detections: driver.pmpc().fault_detections(),
             });
         }
         if plant.model.tick > 1_000_000 {
