@@ -57,4 +57,10 @@ pub enum GuidanceError {
         /// Last scaled miss norm.
         miss: f64,
     },
+    /// What the request needs is outside what the solve can represent.
+    #[error("not supported: {what}")]
+    Unsupported {
+        /// What, and the way around it.
+        what: &'static str,
+    },
 }

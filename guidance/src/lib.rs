@@ -12,6 +12,7 @@
 
 #[cfg(any(test, feature = "bench"))]
 pub mod bench_case;
+pub mod best;
 pub mod bound_checks;
 pub mod correction;
 pub mod dense;

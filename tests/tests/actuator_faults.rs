@@ -5,6 +5,7 @@
 //!
 //! `cargo test --release -p tests --test actuator_faults -- --nocapture` prints every case.
 
+use guidance::best::best_achievable;
 use guidance::driver::{Mission, mission};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{ActuatorFault, Scenario};
@@ -73,9 +74,13 @@ fn stuck_actuator_family() {
                 let un = fly(&s, &m, GuidanceMode::Unguided);
                 let lin = fly(&s, &m, GuidanceMode::Linear);
                 let qp = fly(&s, &m, GuidanceMode::Qp);
+                let best = best_achievable(&s, &m, true).expect("the best-achievable solve");
                 eprintln!(
-                    "{name:11} {} t {t:4.1}: unguided {:10.3e} linear {:10.3e} (fb {}, max {:.1} deg, {}) qp {:10.3e} (fb {}, max {:.1} deg, {})",
+                    "{name:11} {} t {t:4.1}: best {:10.3e} (open {:10.3e}, {} corr) unguided {:10.3e} linear {:10.3e} (fb {}, max {:.1} deg, {}) qp {:10.3e} (fb {}, max {:.1} deg, {})",
                     ["alpha", "beta"][axis],
+                    best.primary_miss,
+                    best.open_loop_miss,
+                    best.corrections,
                     un.0,
                     lin.0,
                     lin.2,

@@ -1,0 +1,230 @@
+//! The offline best-achievable solve (issue 13): from the state at the fault (or at t = 0),
+//! with perfect knowledge of the perturbation (thrust scale, effectiveness, the fault and its
+//! time) and the actuator's bounds and rate limit, the least primary miss any guidance can
+//! reach, in the gate's tolerance units (the 2-norm of the primary misses over their
+//! tolerances).
+//!
+//! Method: the state at the start is predicted from the initial state with the reference
+//! profile flown open loop (the unguided flight: before the fault the guidance has nothing to
+//! correct); from there the same damped least-squares corrections the guidance makes after a
+//! detected fault ([`crate::least_squares`]) are iterated to convergence on the full nonlinear
+//! prediction, over the axes that still follow and the cut-off time, every node inside the
+//! bounds. It is the best within the guidance's own parametrisation (`N` nodes over the
+//! remaining horizon) and a local optimum: a guided flight re-plans `N` nodes on every shorter
+//! horizon and can end slightly below it.
+
+use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
+use shared_types::state::{Control, State};
+
+use crate::correction::NC;
+use crate::driver::Mission;
+use crate::error::GuidanceError;
+use crate::gauss::LgGrid;
+use crate::pmpc::Pmpc;
+use crate::predict::{AxisModel, Prediction, PredictionModel, predict};
+use crate::profile::ControlProfile;
+use crate::settings::PmpcSettings;
+
+/// Corrections the solve may make (each must lower the miss; it stops earlier when none
+/// does).
+pub const MAX_CORRECTIONS: u32 = 200;
+/// RK4 sub-steps per segment of the solve's predictions: finer than the guidance's 4.
+const SUBSTEPS: usize = 16;
+
+/// The result of a best-achievable solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BestAchievable {
+    /// Time the solve starts from, s (the fault time, or 0).
+    pub from_s: f64,
+    /// Each axis's model from then on.
+    pub axes: [AxisModel; 2],
+    /// The best misses, `target - achieved` (state order, SI/rad).
+    pub miss: [f64; NC],
+    /// The primary miss in gate tolerances (2-norm).
+    pub primary_miss: f64,
+    /// The same for the reference flown open loop from the start (what the solve improves).
+    pub open_loop_miss: f64,
+    /// Corrections made.
+    pub corrections: u32,
+    /// The cut-off of the best profile, s.
+    pub tf_s: f64,
+}
+
+/// How axis `c` flies from the fault on, with its angle `u_f` at the fault time: the
+/// effectiveness (1 unless a loss of effectiveness) and the model.
+fn axis_of(fault: ActuatorFault, u_f: f64, lo: f64, hi: f64) -> (f64, AxisModel) {
+    match fault {
+        ActuatorFault::None => (1.0, AxisModel::Follows),
+        ActuatorFault::Loe { kc } => (kc, AxisModel::Follows),
+        ActuatorFault::Float => (1.0, AxisModel::Floating),
+        ActuatorFault::LockInPlace => (1.0, AxisModel::Held(u_f.clamp(lo, hi))),
+        ActuatorFault::HardOverMax => (1.0, AxisModel::Driven(hi)),
+        ActuatorFault::HardOverMin => (1.0, AxisModel::Driven(lo)),
+    }
+}
+
+/// The state and flown angles at `t_s` of the reference flown open loop from the initial
+/// state, before any fault, with the thrust scale from `k_t_start_s` on.
+fn open_loop_until(
+    s: &Scenario,
+    settings: &PmpcSettings,
+    reference: &ControlProfile,
+    t_s: f64,
+) -> Result<(State, Control), GuidanceError> {
+    let grid = LgGrid::new(settings.nodes)?;
+    let p = &s.perturbation;
+    let mut x = s.initial.to_state();
+    let mut u0 = reference.eval(&grid, 0.0);
+    let mut t = 0.0;
+    let mut cuts = vec![t_s];
+    if p.k_t_start_s > 0.0 && p.k_t_start_s < t_s {
+        cuts.insert(0, p.k_t_start_s);
+    }
+    let mut seg = reference.clone();
+    let mut out = Prediction::with_nodes(grid.n);
+    for t1 in cuts {
+        if t1 <= t {
+            continue;
+        }
+        reference.remap_into(&grid, t, t1, &mut seg);
+        let k = if t >= p.k_t_start_s { p.k_t } else { 1.0 };
+        let model = PredictionModel {
+            flown_start: Some(u0),
+            ..known_model(settings, k, [1.0; 2], [AxisModel::Follows; 2])
+        };
+        predict(&grid, &model, &x, &seg, &mut out)?;
+        x = out.xf;
+        u0 = model.effective(&reference.eval(&grid, t1));
+        t = t1;
+    }
+    Ok((x, u0))
+}
+
+fn known_model(
+    settings: &PmpcSettings,
+    kt: f64,
+    kc: [f64; 2],
+    axes: [AxisModel; 2],
+) -> PredictionModel {
+    let b = &settings.bounds;
+    PredictionModel {
+        propulsion: settings.vehicle.nominal().scaled(kt),
+        kc,
+        axes,
+        substeps: SUBSTEPS,
+        u_min: b.u_min,
+        u_max: b.u_max,
+        rate_max_rps: b.rate_max_rps,
+        flown_start: None,
+    }
+}
+
+/// The best-achievable solve of a validated scenario and its mission, from the fault time
+/// (`from_fault`, when the scenario has a fault) or from t = 0.
+///
+/// From t = 0 with a fault that starts later, the axis would change its model mid-horizon,
+/// which the prediction cannot represent: that is an error naming `--from-fault`. A thrust
+/// change after the start is likewise refused.
+pub fn best_achievable(
+    s: &Scenario,
+    mission: &Mission,
+    from_fault: bool,
+) -> Result<BestAchievable, GuidanceError> {
+    let p = &s.perturbation;
+    let faults = [p.alpha_fault, p.beta_fault];
+    let faulty = faults.iter().any(|f| *f != ActuatorFault::None);
+    let from_s = if from_fault && faulty {
+        p.fault_start_s.max(0.0)
+    } else {
+        0.0
+    };
+    if faulty && p.fault_start_s > from_s {
+        return Err(GuidanceError::Unsupported {
+            what: "an actuator fault after the start of the solve (use --from-fault)",
+        });
+    }
+    if p.k_t != 1.0 && p.k_t_start_s > from_s {
+        return Err(GuidanceError::Unsupported {
+            what: "a thrust change after the start of the solve",
+        });
+    }
+    let mut settings = PmpcSettings::from_scenario(s, ClockMode::Lockstep);
+    settings.substeps = SUBSTEPS;
+    let reference = &mission.reference.profile;
+    if from_s >= reference.tf_s {
+        return Err(GuidanceError::BadHorizon {
+            t0_s: from_s,
+            tf_s: reference.tf_s,
+        });
+    }
+    let (x, u_f) = open_loop_until(s, &settings, reference, from_s)?;
+    let b = settings.bounds;
+    let mut kc = [1.0; 2];
+    let mut axes = [AxisModel::Follows; 2];
+    for c in 0..2 {
+        (kc[c], axes[c]) = axis_of(faults[c], u_f[c], b.u_min[c], b.u_max[c]);
+    }
+    let grid = LgGrid::new(settings.nodes)?;
+    let mut start = reference.clone();
+    reference.remap_into(&grid, from_s, reference.tf_s, &mut start);
+    let mut g = Pmpc::new(settings, mission.target, start.clone())?;
+    g.set_known(p.k_t, kc, axes, (from_s, u_f));
+    // The open-loop miss from here, with the same model: what the solve starts from.
+    let open = g.predicted_miss(&x, &start)?;
+    let open_loop_miss = g.tolerance_norm(&open);
+    let (miss, corrections) = g.refine(&x, MAX_CORRECTIONS)?;
+    Ok(BestAchievable {
+        from_s,
+        axes,
+        primary_miss: g.tolerance_norm(&miss),
+        miss,
+        open_loop_miss,
+        corrections,
+        tf_s: g.profile().tf_s,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::mission;
+
+    /// A lock of alpha at 25 s: the solve starts at the fault with alpha held where the
+    /// reference had it, and ends no worse than the reference flown on (and better: beta and
+    /// the cut-off still steer). From t = 0 the later fault cannot be represented.
+    #[test]
+    fn a_lock_from_the_fault_time_improves_on_open_loop_and_from_zero_is_refused() {
+        let mut s = Scenario::default();
+        s.perturbation.alpha_fault = ActuatorFault::LockInPlace;
+        s.perturbation.fault_start_s = 25.0;
+        let m = mission(&s).unwrap();
+        let b = best_achievable(&s, &m, true).unwrap();
+        assert_eq!(b.from_s, 25.0);
+        let held = m
+            .reference
+            .profile
+            .eval(&LgGrid::new(s.guidance.nodes).unwrap(), 25.0)[0];
+        assert!(matches!(b.axes[0], AxisModel::Held(v) if (v - held).abs() < 1e-12));
+        assert_eq!(b.axes[1], AxisModel::Follows);
+        assert!(
+            b.corrections > 0 && b.primary_miss < 0.995 * b.open_loop_miss,
+            "{b:?}"
+        );
+        assert!(matches!(
+            best_achievable(&s, &m, false),
+            Err(GuidanceError::Unsupported { .. })
+        ));
+    }
+
+    /// Nothing wrong: from t = 0 the reference itself is on target, and the solve keeps it
+    /// there (every primary miss inside its tolerance).
+    #[test]
+    fn the_nominal_flight_is_its_own_best() {
+        let s = Scenario::default();
+        let m = mission(&s).unwrap();
+        let b = best_achievable(&s, &m, true).unwrap();
+        assert_eq!(b.from_s, 0.0);
+        assert!(b.primary_miss <= b.open_loop_miss, "{b:?}");
+        assert!(b.primary_miss < 1.0, "{b:?}");
+    }
+}
