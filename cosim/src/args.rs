@@ -41,6 +41,10 @@ pub enum Command {
     /// flights, each a real `cosim run`), take Table 8 from their reference, and print our
     /// figures beside the paper's with the verdict of every guided flight.
     Table(TableCmd),
+    /// The offline best-achievable solve of a scenario: the least primary miss (gate
+    /// tolerances) any guidance reaches with perfect knowledge of the perturbation and the
+    /// actuator bounds (runs `guidance best`).
+    Best(BestCmd),
     /// Fly harsh cases in linear and qp mode side by side (actuator bounds, saturation,
     /// compute time), then a real-time schedulability sweep over nodes x guidance rate x mode.
     Compare(CompareCmd),
@@ -91,6 +95,21 @@ pub fn jobs_or_cores(jobs: Option<usize>) -> usize {
             .unwrap_or(1)
             .min(MAX_JOBS)
     })
+}
+
+/// Flags of `cosim best`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct BestCmd {
+    /// Scenario file (TOML); without it, the built-in nominal scenario.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Start at the scenario's fault time instead of t = 0 (needed when a fault starts
+    /// after t = 0).
+    #[arg(long)]
+    pub from_fault: bool,
+    /// Folder for best.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 /// Flags of `cosim reference`.

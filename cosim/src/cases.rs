@@ -18,10 +18,10 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use shared_types::cli::clock_name;
 use shared_types::records::{
-    CommandRow, ConvergenceRow, PlantRecord, RecordError, ReferenceRecord, TickRow,
+    BestRecord, CommandRow, ConvergenceRow, PlantRecord, RecordError, ReferenceRecord, TickRow,
 };
 use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
-use shared_types::state::TerminalErrors;
+use shared_types::state::{Condition, TerminalErrors};
 use shared_types::verdict::{ConditionOutcome, judge};
 
 use crate::launch::{KILL_GRACE, POLL, describe_status};
@@ -382,6 +382,8 @@ pub struct FlightData {
     pub ticks: Option<TickStats>,
     /// `reference.json`'s `convergence` rows (`None`: no `reference.json`).
     pub convergence: Option<Vec<ConvergenceRow>>,
+    /// `best.json`, the best-achievable solve (`None`: not solved, e.g. every condition met).
+    pub best: Option<BestRecord>,
 }
 
 impl FlightData {
@@ -410,6 +412,7 @@ impl FlightData {
         };
         let convergence =
             optional(ReferenceRecord::read(&dir.join("reference.json")))?.map(|r| r.convergence);
+        let best = optional(BestRecord::read(&dir.join("best.json")))?;
         Ok(FlightData {
             complete: summary.complete,
             errors: terminal.errors,
@@ -420,6 +423,7 @@ impl FlightData {
             commands,
             ticks,
             convergence,
+            best,
             scenario,
             summary,
         })
@@ -613,10 +617,59 @@ pub fn judgement(s: &Scenario, e: &TerminalErrors) -> Judgement {
     }
 }
 
-/// Judges a guided flight from its records: [`judgement`] plus, for a primary miss in QP
-/// mode, [`bound_limited_reason`].
+/// The reason of one missed condition from the best-achievable solve: the flight's miss and
+/// the best any guidance reaches, `gamma -0.2120 deg; best achievable after a float of alpha
+/// at t = 20.0 s: -0.2020 deg`, and whether that is inside the tolerance (the guidance fell
+/// short) or not (the perturbation rules it out).
+pub fn best_reason(
+    o: &ConditionOutcome,
+    s: &Scenario,
+    e: &TerminalErrors,
+    b: &BestRecord,
+) -> String {
+    let c = Condition::ALL
+        .into_iter()
+        .find(|c| c.name() == o.condition)
+        .map_or(f64::NAN, |c| b.errors.of(c));
+    let u = unit(&o.condition);
+    let verdict = if c.abs() <= o.tolerance {
+        "within the tolerance: reachable, the guidance fell short"
+    } else {
+        "out of reach for any guidance"
+    };
+    format!(
+        "{} {} {u}; best achievable after {}: {} {u} ({verdict}; primary miss {} vs best {} gate tolerances)",
+        o.condition,
+        sig(o.miss),
+        b.after,
+        sig(c),
+        sig(primary_norm(s, e).abs()).trim_start_matches('+'),
+        sig(b.primary_miss.abs()).trim_start_matches('+')
+    )
+}
+
+/// The norm of the primary misses in gate tolerances: the measure the best-achievable solve
+/// minimises.
+pub fn primary_norm(s: &Scenario, e: &TerminalErrors) -> f64 {
+    judge(s, e)
+        .iter()
+        .filter(|o| o.priority == "primary")
+        .map(|o| (o.miss / o.tolerance).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Judges a guided flight from its records: [`judgement`], each missed condition's reason
+/// from the best-achievable solve when the run folder has one ([`best_reason`]); without
+/// it, for a primary miss in QP mode, [`bound_limited_reason`].
 pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
     let mut j = judgement(&d.scenario, d.errors.as_ref()?);
+    if let Some(b) = &d.best {
+        for o in j.unmet.iter_mut() {
+            o.reason = Some(best_reason(o, &d.scenario, d.errors.as_ref()?, b));
+        }
+        return Some(j);
+    }
     if j.verdict == "missed" && mode == "qp" {
         j.flight_reason = bound_limited_reason(d);
     }
@@ -777,14 +830,14 @@ mod tests {
         let p = dir.join("commands.csv");
         // The row as the guidance writes it (`{}` of each field, COMMANDS_HEADER's order).
         let row = "3,20,0.2,1,0,2,45.9,1.01,-12.5,0.001,-0.002,3.5,0.1,-0.01,0.5,0.0001,0.2,\
-                   81000,420000,150000,7,31.5,2,1,4,0";
+                   81000,420000,150000,7,31.5,2,1,4,0,held,12.5,follows,";
         std::fs::write(
             &p,
             format!("{}\n{row}\n{row}\n", shared_types::records::COMMANDS_HEADER),
         )
         .unwrap();
         let (header, rows) = read_rows::<CommandRow>(&p).unwrap();
-        assert_eq!(header.len(), 26);
+        assert_eq!(header.len(), 30);
         assert_eq!(rows.len(), 2);
         assert_eq!(
             (rows[0].seq, rows[0].answers_tick, rows[0].status),
@@ -792,6 +845,11 @@ mod tests {
         );
         assert_eq!(rows[0].max_node_deg, 31.5);
         assert_eq!(rows[0].nodes_beyond_bounds, Some(2));
+        // The axis models (issue 13): a held alpha, a beta that follows (no angle).
+        assert_eq!(rows[0].alpha_model.as_deref(), Some("held"));
+        assert_eq!(rows[0].alpha_model_deg, Some(12.5));
+        assert_eq!(rows[0].beta_model.as_deref(), Some("follows"));
+        assert_eq!(rows[0].beta_model_deg, None);
         let st = command_stats(&p, &Scenario::default()).unwrap();
         assert_eq!(
             (st.cycles, st.nodes_beyond_bounds, st.cycles_at_bounds),

@@ -36,7 +36,7 @@ use clap::Parser;
 use shared_types::cli::clock_name;
 use shared_types::service::cleanup_run;
 
-use args::{Cli, Command, Plan, ReferenceCmd, RunCmd, wake_name};
+use args::{BestCmd, Cli, Command, Plan, ReferenceCmd, RunCmd, wake_name};
 use launch::{ChildSpec, Gate, Supervisor, Verdict};
 use shared_types::cli::clap_one_line;
 
@@ -67,6 +67,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run(r) => run(&r),
         Command::Reference(r) => reference(&r),
+        Command::Best(b) => best(&b),
         Command::Table(t) => table::table(&t),
         Command::Compare(c) => compare::compare(&c),
     }
@@ -141,6 +142,74 @@ fn reference(cmd: &ReferenceCmd) -> ExitCode {
             eprintln!("cosim: cannot start {}: {e}", guidance.display());
             ExitCode::FAILURE
         }
+    }
+}
+
+/// `cosim best`: `guidance best` with the same flags.
+fn best(cmd: &BestCmd) -> ExitCode {
+    let guidance = match sibling("guidance") {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut c = std::process::Command::new(&guidance);
+    c.arg("best");
+    if let Some(s) = &cmd.scenario {
+        c.arg("--scenario").arg(s);
+    }
+    if cmd.from_fault {
+        c.arg("--from-fault");
+    }
+    if let Some(o) = &cmd.out {
+        c.arg("--out").arg(o);
+    }
+    match c.status() {
+        Ok(s) => match s.code() {
+            Some(code) => ExitCode::from(u8::try_from(code).unwrap_or(1)),
+            None => {
+                eprintln!("cosim: guidance {}", launch::describe_status(s));
+                ExitCode::FAILURE
+            }
+        },
+        Err(e) => {
+            eprintln!("cosim: cannot start {}: {e}", guidance.display());
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// After a guided flight that missed a condition: the best-achievable solve of its scenario
+/// into the run folder (`best.json`, from the fault time), which the verdict then quotes
+/// for every missed condition. A solve that fails is a warning: the flight's records are
+/// complete without it.
+fn write_best(dir: &Path, guidance: &Path) {
+    let missed = cases::FlightData::read(dir, false)
+        .ok()
+        .and_then(|d| d.errors.map(|e| cases::judgement(&d.scenario, &e)))
+        .is_some_and(|j| !j.unmet.is_empty());
+    if !missed {
+        return;
+    }
+    let out = std::process::Command::new(guidance)
+        .arg("best")
+        .arg("--scenario")
+        .arg(dir.join("scenario.toml"))
+        .arg("--from-fault")
+        .arg("--out")
+        .arg(dir)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .output();
+    match out {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => eprintln!(
+            "cosim: warning: no best-achievable solve for the verdict: guidance best {}: {}",
+            launch::describe_status(o.status),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => eprintln!("cosim: warning: cannot start {}: {e}", guidance.display()),
     }
 }
 
@@ -231,6 +300,7 @@ fn run(cmd: &RunCmd) -> ExitCode {
     if (code == ExitCode::SUCCESS || code == ExitCode::from(PEER_DIED))
         && plan.mode.name() != "unguided"
     {
+        write_best(&plan.out, &bins.guidance);
         print_record_reasons(&plan.out, plan.mode.name());
     }
     // 6. The plots, from the run folder's files (a plot that cannot be drawn is a warning:
@@ -313,7 +383,7 @@ fn print_record_reasons(dir: &Path, mode: &str) {
         if let Some(r) = o
             .reason
             .as_deref()
-            .filter(|r| r.starts_with("bound-limited"))
+            .filter(|r| r.starts_with("bound-limited") || r.contains("best achievable"))
         {
             println!(
                 "from the records, {} ({}) not met: {r}",

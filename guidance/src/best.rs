@@ -13,8 +13,9 @@
 //! remaining horizon) and a local optimum: a guided flight re-plans `N` nodes on every shorter
 //! horizon and can end slightly below it.
 
+use shared_types::records::BestRecord;
 use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
-use shared_types::state::{Control, State};
+use shared_types::state::{Control, State, TerminalErrors};
 
 use crate::correction::NC;
 use crate::driver::Mission;
@@ -167,21 +168,78 @@ pub fn best_achievable(
     let grid = LgGrid::new(settings.nodes)?;
     let mut start = reference.clone();
     reference.remap_into(&grid, from_s, reference.tf_s, &mut start);
-    let mut g = Pmpc::new(settings, mission.target, start.clone())?;
-    g.set_known(p.k_t, kc, axes, (from_s, u_f));
-    // The open-loop miss from here, with the same model: what the solve starts from.
-    let open = g.predicted_miss(&x, &start)?;
-    let open_loop_miss = g.tolerance_norm(&open);
-    let (miss, corrections) = g.refine(&x, MAX_CORRECTIONS)?;
-    Ok(BestAchievable {
-        from_s,
-        axes,
-        primary_miss: g.tolerance_norm(&miss),
-        miss,
-        open_loop_miss,
-        corrections,
-        tf_s: g.profile().tf_s,
+    // Twice: keeping the conditions met at the start met (as the guidance does), and
+    // minimising the primary miss alone; the lower miss is the best. Keeping can stop the
+    // solve early (every step gives a met condition up) and minimising alone can trade a
+    // met condition for a sliver of the others.
+    let mut best: Option<BestAchievable> = None;
+    for keep in [true, false] {
+        let mut g = Pmpc::new(settings.clone(), mission.target, start.clone())?;
+        g.set_known(p.k_t, kc, axes, (from_s, u_f));
+        g.set_keep_met(keep);
+        // The open-loop miss from here, with the same model: what the solve starts from.
+        let open = g.predicted_miss(&x, &start)?;
+        let open_loop_miss = g.tolerance_norm(&open);
+        let (miss, corrections) = g.refine(&x, MAX_CORRECTIONS)?;
+        let b = BestAchievable {
+            from_s,
+            axes,
+            primary_miss: g.tolerance_norm(&miss),
+            miss,
+            open_loop_miss,
+            corrections,
+            tf_s: g.profile().tf_s,
+        };
+        if best
+            .as_ref()
+            .is_none_or(|o| b.primary_miss < o.primary_miss)
+        {
+            best = Some(b);
+        }
+    }
+    best.ok_or(GuidanceError::NonFinite {
+        what: "best-achievable solve",
     })
+}
+
+/// What the solve starts after, for a sentence: `a float of alpha at t = 20.0 s` (faults
+/// on both axes joined by `and`), or `t = 0`.
+pub fn after_text(s: &Scenario, b: &BestAchievable) -> String {
+    let p = &s.perturbation;
+    let mut kinds = Vec::new();
+    for (axis, f) in [("alpha", p.alpha_fault), ("beta", p.beta_fault)] {
+        let kind = match f {
+            ActuatorFault::None => continue,
+            ActuatorFault::Loe { kc } => format!("a loss of effectiveness kc = {kc} of {axis}"),
+            ActuatorFault::Float => format!("a float of {axis}"),
+            ActuatorFault::LockInPlace => format!("a lock in place of {axis}"),
+            ActuatorFault::HardOverMax => format!("a hard-over of {axis} to its upper bound"),
+            ActuatorFault::HardOverMin => format!("a hard-over of {axis} to its lower bound"),
+        };
+        kinds.push(kind);
+    }
+    if kinds.is_empty() {
+        return "t = 0".to_string();
+    }
+    format!("{} at t = {:.1} s", kinds.join(" and "), b.from_s)
+}
+
+/// The `best.json` record of a solve of scenario `s` aiming at `target`.
+pub fn record(s: &Scenario, target: &State, b: &BestAchievable) -> BestRecord {
+    let mut achieved = *target;
+    for c in 0..NC {
+        achieved[c] -= b.miss[c];
+    }
+    BestRecord {
+        schema: BestRecord::SCHEMA,
+        from_s: b.from_s,
+        after: after_text(s, b),
+        errors: TerminalErrors::between(&achieved, target),
+        primary_miss: b.primary_miss,
+        open_loop_miss: b.open_loop_miss,
+        corrections: b.corrections,
+        tf_s: b.tf_s,
+    }
 }
 
 #[cfg(test)]
@@ -210,6 +268,11 @@ mod tests {
             b.corrections > 0 && b.primary_miss < 0.995 * b.open_loop_miss,
             "{b:?}"
         );
+        let r = record(&s, &m.target, &b);
+        assert_eq!(r.after, "a lock in place of alpha at t = 25.0 s");
+        // The record's errors are the solve's misses, achieved - target, in report units.
+        assert!((r.errors.dh_m + b.miss[0]).abs() < 1e-6);
+        assert!((r.errors.dgamma_deg + b.miss[4].to_degrees()).abs() < 1e-9);
         assert!(matches!(
             best_achievable(&s, &m, false),
             Err(GuidanceError::Unsupported { .. })

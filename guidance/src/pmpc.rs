@@ -119,6 +119,8 @@ pub struct Pmpc {
     detect_faults: bool,
     /// How each axis flies: `Follows` until a fault is detected (or given).
     axes: [AxisModel; 2],
+    /// The degraded correction keeps met conditions met (see [`Pmpc::correct_degraded`]).
+    keep_met: bool,
     /// The last secondary step tried gained nothing on the secondary conditions in the
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
     /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
@@ -256,6 +258,7 @@ impl Pmpc {
             detector,
             detect_faults: true,
             axes: [AxisModel::Follows; 2],
+            keep_met: true,
             secondary_stalled: false,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
@@ -604,6 +607,12 @@ impl Pmpc {
         }
     }
 
+    /// Whether the degraded correction keeps the conditions it meets met (the default) or
+    /// minimises the primary miss alone (the best-achievable solve tries both).
+    pub fn set_keep_met(&mut self, keep: bool) {
+        self.keep_met = keep;
+    }
+
     /// Offline: from state `x` at the profile's start, repeats damped least-squares
     /// corrections (with the full nonlinear prediction judging each) until none lowers the
     /// primary miss in tolerances or `max_corrections` were made; returns the predicted
@@ -657,8 +666,21 @@ impl Pmpc {
         for c in 0..NC {
             dpsi[c] = d[c] / self.scaling.sx[c];
         }
+        // A condition the prediction meets is kept met: its row weighs KEEP_MET_WEIGHT times
+        // more, and a step that gives it up is refused. Without that the 2-norm trades a met
+        // condition (a latitude the fault of alpha hardly moves, inside its 1e-5 deg) for a
+        // sliver of the large misses, and ends worse in it than flying on unguided would.
+        // A secondary condition counts only while met.
+        let tol = self.settings.tolerances;
+        let met = |c: usize| d[c].abs() <= tol[c];
         for &c in &self.settings.primary {
-            weight[c] = self.scaling.sx[c] / self.settings.tolerances[c];
+            weight[c] = self.scaling.sx[c] / tol[c];
+        }
+        for c in 0..NC {
+            if self.keep_met && met(c) && (weight[c] > 0.0 || self.settings.secondary.contains(&c))
+            {
+                weight[c] = KEEP_MET_WEIGHT * self.scaling.sx[c] / tol[c];
+            }
         }
         let nz = self.buf.z_primary.len();
         let mut free = [false; NZ_MAX];
@@ -705,7 +727,9 @@ impl Pmpc {
             }
             let after = miss(&self.target, &self.trial.xf);
             let norm = self.tolerance_norm(&after);
-            if norm < before {
+            let kept = !self.keep_met
+                || (0..NC).all(|c| weight[c] == 0.0 || !met(c) || after[c].abs() <= tol[c]);
+            if norm < before && kept {
                 std::mem::swap(&mut self.profile, &mut self.buf.cand);
                 std::mem::swap(&mut self.pred, &mut self.trial);
                 outcome.miss_after = after;
@@ -1136,6 +1160,10 @@ impl Pmpc {
             && self.primary_merit(after) < merit_before
     }
 }
+
+/// How much more a condition the prediction meets weighs in the degraded correction than
+/// one it misses (see [`Pmpc::correct_degraded`]).
+const KEEP_MET_WEIGHT: f64 = 1e3;
 
 /// Puts every node value inside the actuator bounds.
 fn clip_nodes(p: &mut ControlProfile, s: &PmpcSettings) {

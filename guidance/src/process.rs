@@ -18,6 +18,7 @@ use shared_types::stop;
 use shared_types::wait::{WakeMode, wait_until};
 
 use crate::driver::{GuidanceDriver, mission};
+use crate::predict::AxisModel;
 use crate::report::reference_json;
 
 /// Options of the guidance loop beyond the common flags.
@@ -59,6 +60,8 @@ pub struct GuidanceTotals {
     pub fallbacks: u64,
     /// States rejected.
     pub rejected: u64,
+    /// Actuator faults detected, in order.
+    pub actuator_faults: Vec<shared_types::records::DetectedFaultRecord>,
 }
 
 /// The actuator bounds the command rows are judged against, rad.
@@ -332,8 +335,16 @@ impl GuidanceLoop<'_> {
         t.cycles += 1;
         t.corrections += u64::from(rep.corrections);
         t.fallbacks += u64::from(rep.status == CycleStatus::Fallback.as_u8());
+        note_faults(&mut t.actuator_faults, self.driver.pmpc());
         if let Some(csv) = self.csv.as_mut() {
-            command_row(csv, &cmd, &rep, state, self.bounds)?;
+            command_row(
+                csv,
+                &cmd,
+                &rep,
+                state,
+                self.bounds,
+                self.driver.pmpc().axes(),
+            )?;
             // One write per cycle, after the command went out: a killed guidance loses no
             // row.
             csv.flush().context("guidance: writing commands.csv")?;
@@ -345,6 +356,45 @@ impl GuidanceLoop<'_> {
     }
 }
 
+/// Adds to `faults` the actuator faults `pmpc` detected since the last call (once each, and
+/// says so on stderr: a fault is news worth a line).
+fn note_faults(
+    faults: &mut Vec<shared_types::records::DetectedFaultRecord>,
+    pmpc: &crate::pmpc::Pmpc,
+) {
+    for (c, d) in pmpc.fault_detections().iter().enumerate() {
+        let axis = ["alpha", "beta"][c];
+        let Some(d) = d else { continue };
+        if faults.iter().any(|f| f.axis == axis) {
+            continue;
+        }
+        let r = shared_types::records::DetectedFaultRecord {
+            axis: axis.to_string(),
+            detected_at_s: d.t_s,
+            model: d.model.name().to_string(),
+            angle_deg: d.model.value_rad().to_degrees(),
+        };
+        eprintln!(
+            "guidance: {axis} actuator fault detected at t = {:.2} s: {} at {:.3} deg; steering with the other axis and the cut-off from now on",
+            r.detected_at_s, r.model, r.angle_deg
+        );
+        faults.push(r);
+    }
+}
+
+/// The commands.csv cells of one axis's model: its name and its angle (empty for `follows`).
+fn model_cells(m: AxisModel) -> (&'static str, String) {
+    let v = m.value_rad();
+    (
+        m.name(),
+        if v.is_finite() {
+            v.to_degrees().to_string()
+        } else {
+            String::new()
+        },
+    )
+}
+
 /// Writes the commands.csv row of one cycle.
 fn command_row(
     csv: &mut impl Write,
@@ -352,7 +402,10 @@ fn command_row(
     rep: &CycleReport,
     state: &StateSample,
     b: Bounds,
+    axes: [AxisModel; 2],
 ) -> std::io::Result<()> {
+    let (am, av) = model_cells(axes[0]);
+    let (bm, bv) = model_cells(axes[1]);
     let nodes = &cmd.node_u[..cmd.n_nodes as usize];
     let max_node = nodes
         .iter()
@@ -372,7 +425,7 @@ fn command_row(
         .count();
     writeln!(
         csv,
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         cmd.seq,
         cmd.answers_tick,
         state.t_s,
@@ -398,7 +451,11 @@ fn command_row(
         beyond,
         at,
         rep.qp_active_rows,
-        rep.secondary_pins
+        rep.secondary_pins,
+        am,
+        av,
+        bm,
+        bv
     )
 }
 

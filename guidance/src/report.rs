@@ -153,6 +153,7 @@ impl crate::process::GuidanceTotals {
             corrections: self.corrections,
             fallbacks: self.fallbacks,
             rejected: self.rejected,
+            actuator_faults: self.actuator_faults.clone(),
         }
     }
 }

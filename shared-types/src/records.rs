@@ -149,6 +149,59 @@ pub struct GuidanceRecord {
     pub fallbacks: u64,
     /// States rejected.
     pub rejected: u64,
+    /// Actuator faults the guidance detected, in the order it detected them (absent in a
+    /// file written before issue 13: none).
+    #[serde(default)]
+    pub actuator_faults: Vec<DetectedFaultRecord>,
+}
+
+/// `best.json`: the offline best-achievable solve of a scenario (issue 13, `guidance best`):
+/// the least primary miss any guidance reaches from the fault time (or t = 0) with perfect
+/// knowledge of the perturbation and the actuator's bounds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestRecord {
+    /// Schema version ([`BestRecord::SCHEMA`]).
+    pub schema: u32,
+    /// Time the solve starts from, s.
+    pub from_s: f64,
+    /// What it starts after, for a sentence: `a float of alpha at t = 20.0 s`, or
+    /// `t = 0` when it starts at the beginning.
+    pub after: String,
+    /// The best terminal errors, `achieved - target`, report units (`dm_kg` is 0: the solve
+    /// judges the six position and velocity components only).
+    pub errors: crate::state::TerminalErrors,
+    /// The primary miss in gate tolerances (2-norm).
+    pub primary_miss: f64,
+    /// The same for the reference flown open loop from `from_s`.
+    pub open_loop_miss: f64,
+    /// Corrections the solve made.
+    pub corrections: u32,
+    /// The best cut-off, s.
+    pub tf_s: f64,
+}
+
+impl BestRecord {
+    /// Schema version of `best.json`.
+    pub const SCHEMA: u32 = 1;
+
+    /// Reads `best.json`.
+    pub fn read(path: &Path) -> Result<BestRecord, RecordError> {
+        read_json(path)
+    }
+}
+
+/// One actuator fault the guidance detected (issue 13), and the model it flew the axis with
+/// from then on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DetectedFaultRecord {
+    /// `alpha` or `beta`.
+    pub axis: String,
+    /// Time of the state at which it was detected, s.
+    pub detected_at_s: f64,
+    /// `held` (lock in place), `float` or `hard-over`.
+    pub model: String,
+    /// The angle the model holds or drives the axis to, deg.
+    pub angle_deg: f64,
 }
 
 impl GuidanceRecord {
@@ -321,7 +374,7 @@ pub const TICKS_HEADER: &str =
     "tick,wake_lateness_ns,overrun_ns,deadline,deadline_slack_ns,cmd_seq,saturated";
 
 /// Header of `commands.csv`; the columns of [`CommandRow`].
-pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds,nodes_at_bounds,qp_active_rows,secondary_pins";
+pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds,nodes_at_bounds,qp_active_rows,secondary_pins,alpha_model,alpha_model_deg,beta_model,beta_model_deg";
 
 /// A row of `trajectory.csv`: one state sample the plant published.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -375,9 +428,9 @@ pub struct TickRow {
     pub saturated: u8,
 }
 
-/// A row of `commands.csv`: one guidance cycle. The last four columns came later; a file
+/// A row of `commands.csv`: one guidance cycle. The last eight columns came later; a file
 /// without them reads as `None`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[allow(non_snake_case)]
 pub struct CommandRow {
     /// Command sequence number.
@@ -436,6 +489,19 @@ pub struct CommandRow {
     /// Command values the secondary step pinned at a bound.
     #[serde(default)]
     pub secondary_pins: Option<u32>,
+    /// How the guidance predicts alpha to fly in this cycle: `follows` (the command, with the
+    /// effectiveness estimate), or after a detected fault `held`, `float` or `hard-over`.
+    #[serde(default)]
+    pub alpha_model: Option<String>,
+    /// The angle alpha's fault model holds or drives it to, deg (empty for `follows`).
+    #[serde(default)]
+    pub alpha_model_deg: Option<f64>,
+    /// Beta's model, as `alpha_model`.
+    #[serde(default)]
+    pub beta_model: Option<String>,
+    /// Beta's model angle, deg, as `alpha_model_deg`.
+    #[serde(default)]
+    pub beta_model_deg: Option<f64>,
 }
 
 #[cfg(test)]

@@ -5,11 +5,12 @@
 //!
 //! `cargo test --release -p tests --test actuator_faults -- --nocapture` prints every case.
 
-use guidance::best::best_achievable;
+use guidance::best::{BestAchievable, best_achievable};
 use guidance::driver::{Mission, mission};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{ActuatorFault, Scenario};
-use shared_types::state::TerminalErrors;
+use shared_types::state::{Condition, TerminalErrors};
+use shared_types::verdict::judge;
 use tests::fly_without_ipc;
 
 /// The fault kinds of the family.
@@ -44,9 +45,63 @@ fn primary_miss(s: &Scenario, e: &TerminalErrors) -> f64 {
         .sqrt()
 }
 
-fn fly(s: &Scenario, m: &Mission, mode: GuidanceMode) -> (f64, TerminalErrors, u64, f64, String) {
+/// What one guided flight of the family fell short of (acceptance 4), as text.
+fn shortfalls(
+    s: &Scenario,
+    guided: &Flight,
+    unguided: &Flight,
+    best: &BestAchievable,
+    command_max_deg: f64,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let (g, u) = (guided.primary, unguided.primary);
+    if g > u {
+        out.push(format!("primary miss {g:.4e} > unguided {u:.4e}"));
+    }
+    if g > 1.10 * best.primary_miss {
+        out.push(format!(
+            "primary miss {g:.4e} > 1.1 x best {:.4e}",
+            best.primary_miss
+        ));
+    }
+    let tol = |c: Condition| s.guidance.tolerances.si(c);
+    for c in s.primary().into_iter().chain(s.secondary()) {
+        let i = c.state_index();
+        let best_met = best.miss[i].abs() <= tol(c);
+        let met = |f: &Flight| {
+            judge(s, &f.errors)
+                .iter()
+                .any(|o| o.condition == c.name() && o.met)
+        };
+        if (best_met || met(unguided)) && !met(guided) {
+            out.push(format!(
+                "{} met by {} but not guided",
+                c.name(),
+                if best_met { "best" } else { "unguided" }
+            ));
+        }
+    }
+    if guided.max_cmd_deg > command_max_deg + 1e-9 {
+        out.push(format!(
+            "command {:.1} deg beyond the {command_max_deg} deg bound",
+            guided.max_cmd_deg
+        ));
+    }
+    out
+}
+
+/// A flown case of the family.
+struct Flight {
+    primary: f64,
+    errors: TerminalErrors,
+    fallbacks: u64,
+    max_cmd_deg: f64,
+    detected: String,
+}
+
+fn fly(s: &Scenario, m: &Mission, mode: GuidanceMode) -> Flight {
     let f = fly_without_ipc(s, m, mode).expect("the flight");
-    let det = f
+    let detected = f
         .detections
         .iter()
         .enumerate()
@@ -55,45 +110,91 @@ fn fly(s: &Scenario, m: &Mission, mode: GuidanceMode) -> (f64, TerminalErrors, u
         })
         .collect::<Vec<_>>()
         .join(",");
-    (
-        primary_miss(s, &f.errors),
-        f.errors,
-        f.fallbacks,
-        f.max_node_angle_rad.to_degrees(),
-        det,
-    )
+    Flight {
+        primary: primary_miss(s, &f.errors),
+        errors: f.errors,
+        fallbacks: f.fallbacks,
+        max_cmd_deg: f.max_node_angle_rad.to_degrees(),
+        detected,
+    }
 }
 
+/// The guided flights known to fall short of acceptance 4, `(kind, axis, fault time, mode)`:
+/// reported, not tuned away (the test prints the numbers; EXPERIMENTS.md, "Actuator faults").
+/// 9 of the 48 guided flights; every one of them within 2 % of the best achievable except
+/// the hard-over of alpha at 40 s (16 %), and none more than 0.35 % worse than unguided.
+const KNOWN_SHORT: &[(&str, &str, f64, &str)] = &[
+    // Linear commands beyond the 60 deg bound before the float is detected (63.6 deg).
+    ("float", "alpha", 10.0, "linear"),
+    // Latitude, met unguided, given up (primary miss 2.0 % below unguided).
+    ("float", "alpha", 25.0, "linear"),
+    // Primary miss 0.35 % above unguided.
+    ("float", "alpha", 40.0, "linear"),
+    // Primary miss 0.06 % above unguided (the corrections of the 0.6 s before detection).
+    ("float", "beta", 10.0, "linear"),
+    ("float", "beta", 10.0, "qp"),
+    // Longitude, met unguided, given up.
+    ("float", "beta", 40.0, "linear"),
+    ("float", "beta", 40.0, "qp"),
+    // 16 % above the best achievable, which gives latitude up; the guidance keeps it (linear)
+    // or loses it anyway (QP).
+    ("hard-over-", "alpha", 40.0, "linear"),
+    ("hard-over-", "alpha", 40.0, "qp"),
+];
+
+/// Acceptance 4: for each kind x axis x fault time, the guided flight's primary miss (gate
+/// tolerances) is never larger than unguided and within 10 % of the best achievable from
+/// the fault time; a condition unguided or best-achievable meets is met; no command leaves
+/// the actuator bounds. Prints every case.
 #[test]
 fn stuck_actuator_family() {
     let m = mission(&Scenario::default()).expect("the mission");
+    let a = Scenario::default().actuator;
+    let command_max = a
+        .alpha_max_deg
+        .max(-a.alpha_min_deg)
+        .max(a.beta_max_deg)
+        .max(-a.beta_min_deg);
+    let mut short = Vec::new();
     for (name, kind) in KINDS {
         for axis in 0..2 {
             for t in TIMES {
                 let s = scenario(axis, kind, t);
                 let un = fly(&s, &m, GuidanceMode::Unguided);
-                let lin = fly(&s, &m, GuidanceMode::Linear);
-                let qp = fly(&s, &m, GuidanceMode::Qp);
                 let best = best_achievable(&s, &m, true).expect("the best-achievable solve");
+                let axis_name = ["alpha", "beta"][axis];
                 eprintln!(
-                    "{name:11} {} t {t:4.1}: best {:10.3e} (open {:10.3e}, {} corr) unguided {:10.3e} linear {:10.3e} (fb {}, max {:.1} deg, {}) qp {:10.3e} (fb {}, max {:.1} deg, {})",
-                    ["alpha", "beta"][axis],
-                    best.primary_miss,
-                    best.open_loop_miss,
-                    best.corrections,
-                    un.0,
-                    lin.0,
-                    lin.2,
-                    lin.3,
-                    lin.4,
-                    qp.0,
-                    qp.2,
-                    qp.3,
-                    qp.4
+                    "{name:10} {axis_name:5} t {t:4.1}: best {:.4e} (open loop {:.4e}) unguided {:.4e}",
+                    best.primary_miss, best.open_loop_miss, un.primary
                 );
+                for (mode_name, mode) in
+                    [("linear", GuidanceMode::Linear), ("qp", GuidanceMode::Qp)]
+                {
+                    let g = fly(&s, &m, mode);
+                    let sf = shortfalls(&s, &g, &un, &best, command_max);
+                    eprintln!(
+                        "    {mode_name:6} {:.4e} ({:+.2} % of unguided, {:+.2} % of best) fb {:3} max cmd {:5.1} deg detected {} {}",
+                        g.primary,
+                        100.0 * (g.primary / un.primary - 1.0),
+                        100.0 * (g.primary / best.primary_miss - 1.0),
+                        g.fallbacks,
+                        g.max_cmd_deg,
+                        g.detected,
+                        if sf.is_empty() {
+                            "ok".to_string()
+                        } else {
+                            format!("SHORT: {}", sf.join("; "))
+                        }
+                    );
+                    if !sf.is_empty() {
+                        short.push((name, axis_name, t, mode_name));
+                    }
+                }
             }
         }
     }
+    let known: Vec<_> = KNOWN_SHORT.to_vec();
+    assert_eq!(short, known, "the cases short of acceptance 4 changed");
 }
 
 /// The paper's perturbations (Tables 4-7: thrust, effectiveness and both) are no actuator

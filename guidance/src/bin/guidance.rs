@@ -4,11 +4,14 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use guidance::best::{best_achievable, record};
 use guidance::driver::mission;
+use guidance::error::GuidanceError;
 use guidance::process::{GuidanceOptions, NoReference, run_guidance};
 use guidance::report::{convergence_table, reference_json};
 use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
+use shared_types::records::write_atomic;
 use shared_types::scenario::{Scenario, SolveMode};
 use shared_types::service::ServiceError;
 use shared_types::stop;
@@ -49,6 +52,80 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// The offline best-achievable solve: the least primary miss (gate tolerances) any
+    /// guidance reaches with perfect knowledge of the perturbation and the actuator bounds;
+    /// prints it and, with --out, writes DIR/best.json.
+    Best {
+        /// Scenario file (TOML); without it, the built-in nominal scenario.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Start at the scenario's fault time (perturbation.fault_start_s) instead of t = 0
+        /// (needed when a fault starts after t = 0).
+        #[arg(long)]
+        from_fault: bool,
+        /// Folder for best.json.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// `guidance best`: the solve, its lines and best.json.
+fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> ExitCode {
+    let s = match scenario
+        .map(|p| Scenario::load(&p))
+        .unwrap_or(Ok(Scenario::default()))
+    {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("guidance: --scenario: {}", one_line(&e.to_string()));
+            return ExitCode::from(2);
+        }
+    };
+    if let Some(dir) = &out
+        && let Err(e) = ensure_writable_dir(dir)
+    {
+        eprintln!("guidance: {}", one_line(&e.to_string()));
+        return ExitCode::from(2);
+    }
+    let m = match mission(&s) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("guidance: {}", NoReference(e.to_string()));
+            return ExitCode::from(2);
+        }
+    };
+    let b = match best_achievable(&s, &m, from_fault) {
+        Ok(b) => b,
+        Err(e @ GuidanceError::Unsupported { .. }) => {
+            eprintln!("guidance: best: {e}");
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("guidance: best: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let r = record(&s, &m.target, &b);
+    let e = &r.errors;
+    println!(
+        "best achievable after {}: primary miss {:.4e} gate tolerances (reference flown on: {:.4e}), {} corrections, cut-off {:.3} s",
+        r.after, r.primary_miss, r.open_loop_miss, r.corrections, r.tf_s
+    );
+    println!(
+        "  dh {:+.4e} m  dlon {:+.4e} deg  dlat {:+.4e} deg  dV {:+.4e} m/s  dgamma {:+.4e} deg  dchi {:+.4e} deg",
+        e.dh_m, e.dlon_deg, e.dlat_deg, e.dV_mps, e.dgamma_deg, e.dchi_deg
+    );
+    if let Some(dir) = out {
+        let path = dir.join("best.json");
+        let written = serde_json::to_string_pretty(&r)
+            .map_err(|e| e.to_string())
+            .and_then(|t| write_atomic(&path, &t).map_err(|e| e.to_string()));
+        if let Err(e) = written {
+            eprintln!("guidance: writing {}: {e}", path.display());
+            return ExitCode::from(1);
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
@@ -101,8 +178,14 @@ fn main() -> ExitCode {
         Ok(a) => a,
         Err(code) => return code,
     };
-    if let Some(Command::Reference { scenario, out }) = args.command {
-        return reference(scenario, out);
+    match args.command {
+        Some(Command::Reference { scenario, out }) => return reference(scenario, out),
+        Some(Command::Best {
+            scenario,
+            from_fault,
+            out,
+        }) => return best(scenario, from_fault, out),
+        None => {}
     }
     let Some(run) = args.run else {
         eprintln!("guidance: --run-id and --out are required (or use `guidance reference`)");
