@@ -648,6 +648,36 @@ pub fn best_reason(
     )
 }
 
+/// The reason of a flight's primary miss from the best-achievable solve: the flight's primary
+/// miss and the best one, in gate tolerances, and whether the best meets every primary
+/// condition (then the miss was the guidance's, not the perturbation's).
+pub fn best_flight_reason(s: &Scenario, e: &TerminalErrors, b: &BestRecord) -> String {
+    let t = &s.guidance.tolerances;
+    let best_meets = s
+        .primary()
+        .iter()
+        .all(|&c| b.errors.of(c).abs() <= t.si(c) * report_scale(c));
+    format!(
+        "best achievable after {}: primary miss {} gate tolerances against the flight's {} ({})",
+        b.after,
+        sig(b.primary_miss.abs()).trim_start_matches('+'),
+        sig(primary_norm(s, e).abs()).trim_start_matches('+'),
+        if best_meets {
+            "every primary condition is reachable: the guidance fell short"
+        } else {
+            "out of reach for any guidance within the actuator bounds"
+        }
+    )
+}
+
+/// SI/rad to report units of a condition (deg for the angles).
+fn report_scale(c: Condition) -> f64 {
+    match c {
+        Condition::H | Condition::V => 1.0,
+        _ => 180.0 / std::f64::consts::PI,
+    }
+}
+
 /// The norm of the primary misses in gate tolerances: the measure the best-achievable solve
 /// minimises.
 pub fn primary_norm(s: &Scenario, e: &TerminalErrors) -> f64 {
@@ -665,8 +695,18 @@ pub fn primary_norm(s: &Scenario, e: &TerminalErrors) -> f64 {
 pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
     let mut j = judgement(&d.scenario, d.errors.as_ref()?);
     if let Some(b) = &d.best {
+        let e = d.errors.as_ref()?;
         for o in j.unmet.iter_mut() {
-            o.reason = Some(best_reason(o, &d.scenario, d.errors.as_ref()?, b));
+            // The physics reason (overflight with less thrust) stays, after the numbers.
+            let physics = o.reason.take().filter(|r| r.contains("design-math"));
+            let r = best_reason(o, &d.scenario, e, b);
+            o.reason = Some(match physics {
+                Some(p) => format!("{r}; {p}"),
+                None => r,
+            });
+        }
+        if j.verdict == "missed" {
+            j.flight_reason = Some(best_flight_reason(&d.scenario, e, b));
         }
         return Some(j);
     }
@@ -883,6 +923,50 @@ mod tests {
         let e = command_stats(&p, &Scenario::default()).unwrap_err();
         assert!(e.contains("commands.csv") && e.contains("line: 2"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Acceptance 5: every missed condition's reason quotes the flight's miss and the best
+    /// achievable one, with what the solve started after; the physics reason stays.
+    #[test]
+    fn missed_conditions_quote_the_best_achievable_solve() {
+        let s = Scenario::default();
+        let e = TerminalErrors {
+            dh_m: 1556.0,
+            dgamma_deg: -0.212,
+            ..TerminalErrors::default()
+        };
+        let best = BestRecord {
+            schema: BestRecord::SCHEMA,
+            from_s: 20.0,
+            after: "a float of alpha at t = 20.0 s".to_string(),
+            errors: TerminalErrors {
+                dh_m: 0.5,
+                dgamma_deg: -0.202,
+                ..TerminalErrors::default()
+            },
+            primary_miss: 2020.0,
+            open_loop_miss: 2500.0,
+            corrections: 7,
+            tf_s: 46.0,
+        };
+        let j = judgement(&s, &e);
+        let gamma = j.unmet.iter().find(|o| o.condition == "gamma").unwrap();
+        let r = best_reason(gamma, &s, &e, &best);
+        assert!(
+            r.starts_with("gamma -0.2120 deg; best achievable after a float of alpha at t = 20.0 s: -0.2020 deg (out of reach"),
+            "{r}"
+        );
+        let h = j.unmet.iter().find(|o| o.condition == "h").unwrap();
+        let r = best_reason(h, &s, &e, &best);
+        assert!(
+            r.contains(": +0.5000 m (within the tolerance: reachable"),
+            "{r}"
+        );
+        let f = best_flight_reason(&s, &e, &best);
+        assert!(
+            f.contains("primary miss 2020 gate tolerances") && f.contains("out of reach"),
+            "{f}"
+        );
     }
 
     #[test]

@@ -693,7 +693,7 @@ impl Pmpc {
         }
         let before = self.tolerance_norm(&d);
         let burnout = self.burnout_time(self.profile.t0_s, x0[MASS]);
-        let limits = self.command_limits();
+        let limits = self.deflection_limits();
         let mut best = f64::INFINITY;
         for damping in [1e-9, 1e-6, 1e-3, 1e-1] {
             let t = Instant::now();
@@ -903,6 +903,27 @@ impl Pmpc {
                 }
             }
             l.margin = 0.5_f64.to_radians();
+        }
+        l
+    }
+
+    /// The degraded correction's command limits: the commands at which the estimated
+    /// effectiveness flies the deflection to its bound, `u_bound / kc_est` (a command past
+    /// that only saturates; with kc 0.55 a 60 deg bound allows 109 deg of command, and
+    /// clipping the command at 60 deg would leave 27 deg of deflection unused).
+    fn deflection_limits(&self) -> CommandLimits {
+        let b = self.settings.bounds;
+        let mut l = CommandLimits {
+            u_min: b.u_min,
+            u_max: b.u_max,
+            margin: 0.0,
+        };
+        for c in 0..2 {
+            let k = self.kc_est[c];
+            if k > 0.0 {
+                l.u_min[c] = b.u_min[c] / k;
+                l.u_max[c] = b.u_max[c] / k;
+            }
         }
         l
     }

@@ -132,8 +132,9 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "table.csv: header + one row per case x mode"
     );
 
-    // Every guided flight meets at least its primary conditions, except a QP flight that the
-    // actuator bounds rule out, which must say so (`flight_reason` "bound-limited"); the QP
+    // Every guided flight meets at least its primary conditions, except a QP flight whose miss
+    // the records explain (`flight_reason`: the best-achievable solve's numbers, issue 13, or
+    // without a best.json the older "bound-limited" reasoning); the QP
     // never commands a node value beyond a bound. All failures are collected, with their
     // numbers, before asserting.
     let guided = |c: &&Value| c["mode"] == "linear" || c["mode"] == "qp";
@@ -141,9 +142,9 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     for c in cases.iter().filter(guided) {
         let verdict = c["verdict"].as_str().unwrap_or("none");
         let bound_limited = c["mode"] == "qp"
-            && c["flight_reason"]
-                .as_str()
-                .is_some_and(|r| r.starts_with("bound-limited"));
+            && c["flight_reason"].as_str().is_some_and(|r| {
+                r.starts_with("bound-limited") || r.starts_with("best achievable")
+            });
         let must_meet_primary = !bound_limited;
         if c["mode"] == "qp" && c["nodes_beyond_bounds"].as_u64() != Some(0) {
             failures.push(format!(
@@ -360,10 +361,11 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
     }
 }
 
-/// `cosim run` of a flight the actuator bounds rule out (Table 6's kc 0.55, kT 0.55 in QP
-/// mode) says so from its records, as `cosim table` does, after the monitor's report.
+/// `cosim run` of a flight that misses its primary conditions (Table 6's kc 0.55, kT 0.55 in
+/// QP mode) gives the reason from its records, as `cosim table` does, after the monitor's
+/// report: the best-achievable solve's numbers (issue 13; best.json in the run folder).
 #[test]
-fn run_prints_the_bound_limited_reason_from_its_records() {
+fn run_prints_the_best_achievable_reason_from_its_records() {
     let cosim = bin("cosim");
     let scratch = Scratch::new("run-reason");
     let out = scratch.dir.join("run");
@@ -391,8 +393,9 @@ fn run_prints_the_bound_limited_reason_from_its_records() {
     );
     assert_eq!(code, Some(0), "--- stdout\n{stdout}\n--- stderr\n{stderr}");
     assert!(
-        stdout.contains("from the records, reason of the primary miss: bound-limited"),
+        stdout.contains("from the records, reason of the primary miss: best achievable after"),
         "{stdout}"
     );
+    assert!(out.join("best.json").exists(), "no best.json");
     assert!(!out.join("plots").exists(), "--no-plots drew plots");
 }
