@@ -19,10 +19,10 @@ use serde::de::DeserializeOwned;
 use shared_types::actuator::MIN_EFFECTIVENESS;
 use shared_types::cli::clock_name;
 use shared_types::records::{
-    CommandRow, ConvergenceRow, PlantRecord, RecordError, ReferenceRecord, TickRow,
+    BestRecord, CommandRow, ConvergenceRow, PlantRecord, RecordError, ReferenceRecord, TickRow,
 };
 use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
-use shared_types::state::TerminalErrors;
+use shared_types::state::{Condition, TerminalErrors};
 use shared_types::verdict::{ConditionOutcome, judge};
 
 use crate::launch::{KILL_GRACE, POLL, describe_status};
@@ -332,6 +332,8 @@ pub struct FlightData {
     pub ticks: Option<TickStats>,
     /// `reference.json`'s `convergence` rows (`None`: no `reference.json`).
     pub convergence: Option<Vec<ConvergenceRow>>,
+    /// `best.json`, the best-achievable solve (`None`: not solved, e.g. every condition met).
+    pub best: Option<BestRecord>,
 }
 
 impl FlightData {
@@ -360,6 +362,7 @@ impl FlightData {
         };
         let convergence =
             optional(ReferenceRecord::read(&dir.join("reference.json")))?.map(|r| r.convergence);
+        let best = optional(BestRecord::read(&dir.join("best.json")))?;
         Ok(FlightData {
             complete: summary.complete,
             errors: terminal.errors,
@@ -370,6 +373,7 @@ impl FlightData {
             commands,
             ticks,
             convergence,
+            best,
             scenario,
             summary,
         })
@@ -551,10 +555,99 @@ pub fn judgement(s: &Scenario, e: &TerminalErrors) -> Judgement {
     }
 }
 
-/// Judges a guided flight from its records: [`judgement`] plus, for a primary miss in QP
-/// mode, [`bound_limited_reason`].
+/// The reason of one missed condition from the best-achievable solve: the flight's miss and
+/// the best any guidance reaches, `gamma -0.2120 deg; best achievable after a float of alpha
+/// at t = 20.0 s: -0.2020 deg`, and whether that is inside the tolerance (the guidance fell
+/// short) or not (the perturbation rules it out).
+pub fn best_reason(
+    o: &ConditionOutcome,
+    s: &Scenario,
+    e: &TerminalErrors,
+    b: &BestRecord,
+) -> String {
+    let c = Condition::ALL
+        .into_iter()
+        .find(|c| c.name() == o.condition)
+        .map_or(f64::NAN, |c| b.errors.of(c));
+    let u = unit(&o.condition);
+    let verdict = if c.abs() <= o.tolerance {
+        "within the tolerance: reachable, the guidance fell short"
+    } else {
+        "out of reach for any guidance"
+    };
+    format!(
+        "{} {} {u}; best achievable after {}: {} {u} ({verdict}; primary miss {} vs best {} gate tolerances)",
+        o.condition,
+        sig(o.miss),
+        b.after,
+        sig(c),
+        sig(primary_norm(s, e).abs()).trim_start_matches('+'),
+        sig(b.primary_miss.abs()).trim_start_matches('+')
+    )
+}
+
+/// The reason of a flight's primary miss from the best-achievable solve: the flight's primary
+/// miss and the best one, in gate tolerances, and whether the best meets every primary
+/// condition (then the miss was the guidance's, not the perturbation's).
+pub fn best_flight_reason(s: &Scenario, e: &TerminalErrors, b: &BestRecord) -> String {
+    let t = &s.guidance.tolerances;
+    let best_meets = s
+        .primary()
+        .iter()
+        .all(|&c| b.errors.of(c).abs() <= t.si(c) * report_scale(c));
+    format!(
+        "best achievable after {}: primary miss {} gate tolerances against the flight's {} ({})",
+        b.after,
+        sig(b.primary_miss.abs()).trim_start_matches('+'),
+        sig(primary_norm(s, e).abs()).trim_start_matches('+'),
+        if best_meets {
+            "every primary condition is reachable: the guidance fell short"
+        } else {
+            "out of reach for any guidance within the actuator bounds"
+        }
+    )
+}
+
+/// SI/rad to report units of a condition (deg for the angles).
+fn report_scale(c: Condition) -> f64 {
+    match c {
+        Condition::H | Condition::V => 1.0,
+        _ => 180.0 / std::f64::consts::PI,
+    }
+}
+
+/// The norm of the primary misses in gate tolerances: the measure the best-achievable solve
+/// minimises.
+pub fn primary_norm(s: &Scenario, e: &TerminalErrors) -> f64 {
+    judge(s, e)
+        .iter()
+        .filter(|o| o.priority == "primary")
+        .map(|o| (o.miss / o.tolerance).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Judges a guided flight from its records: [`judgement`], each missed condition's reason
+/// from the best-achievable solve when the run folder has one ([`best_reason`]); without
+/// it, for a primary miss in QP mode, [`bound_limited_reason`].
 pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
     let mut j = judgement(&d.scenario, d.errors.as_ref()?);
+    if let Some(b) = &d.best {
+        let e = d.errors.as_ref()?;
+        for o in j.unmet.iter_mut() {
+            // The physics reason (overflight with less thrust) stays, after the numbers.
+            let physics = o.reason.take().filter(|r| r.contains("design-math"));
+            let r = best_reason(o, &d.scenario, e, b);
+            o.reason = Some(match physics {
+                Some(p) => format!("{r}; {p}"),
+                None => r,
+            });
+        }
+        if j.verdict == "missed" {
+            j.flight_reason = Some(best_flight_reason(&d.scenario, e, b));
+        }
+        return Some(j);
+    }
     if j.verdict == "missed" && mode == "qp" {
         j.flight_reason = bound_limited_reason(d);
     }
@@ -719,14 +812,14 @@ mod tests {
         let p = dir.join("commands.csv");
         // The row as the guidance writes it (`{}` of each field, COMMANDS_HEADER's order).
         let row = "3,20,0.2,1,0,2,45.9,1.01,-12.5,0.001,-0.002,3.5,0.1,-0.01,0.5,0.0001,0.2,\
-                   81000,420000,150000,7,31.5,2,1,4,0";
+                   81000,420000,150000,7,31.5,2,1,4,0,held,12.5,follows,";
         std::fs::write(
             &p,
             format!("{}\n{row}\n{row}\n", shared_types::records::COMMANDS_HEADER),
         )
         .unwrap();
         let (header, rows) = read_rows::<CommandRow>(&p).unwrap();
-        assert_eq!(header.len(), 26);
+        assert_eq!(header.len(), 30);
         assert_eq!(rows.len(), 2);
         assert_eq!(
             (rows[0].seq, rows[0].answers_tick, rows[0].status),
@@ -734,6 +827,11 @@ mod tests {
         );
         assert_eq!(rows[0].max_node_deg, 31.5);
         assert_eq!(rows[0].nodes_beyond_bounds, Some(2));
+        // The axis models (issue 13): a held alpha, a beta that follows (no angle).
+        assert_eq!(rows[0].alpha_model.as_deref(), Some("held"));
+        assert_eq!(rows[0].alpha_model_deg, Some(12.5));
+        assert_eq!(rows[0].beta_model.as_deref(), Some("follows"));
+        assert_eq!(rows[0].beta_model_deg, None);
         let st = command_stats(&p, &Scenario::default()).unwrap();
         assert_eq!(
             (st.cycles, st.nodes_beyond_bounds, st.cycles_at_bounds),
@@ -767,6 +865,50 @@ mod tests {
         let e = command_stats(&p, &Scenario::default()).unwrap_err();
         assert!(e.contains("commands.csv") && e.contains("line: 2"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Acceptance 5: every missed condition's reason quotes the flight's miss and the best
+    /// achievable one, with what the solve started after; the physics reason stays.
+    #[test]
+    fn missed_conditions_quote_the_best_achievable_solve() {
+        let s = Scenario::default();
+        let e = TerminalErrors {
+            dh_m: 1556.0,
+            dgamma_deg: -0.212,
+            ..TerminalErrors::default()
+        };
+        let best = BestRecord {
+            schema: BestRecord::SCHEMA,
+            from_s: 20.0,
+            after: "a float of alpha at t = 20.0 s".to_string(),
+            errors: TerminalErrors {
+                dh_m: 0.5,
+                dgamma_deg: -0.202,
+                ..TerminalErrors::default()
+            },
+            primary_miss: 2020.0,
+            open_loop_miss: 2500.0,
+            corrections: 7,
+            tf_s: 46.0,
+        };
+        let j = judgement(&s, &e);
+        let gamma = j.unmet.iter().find(|o| o.condition == "gamma").unwrap();
+        let r = best_reason(gamma, &s, &e, &best);
+        assert!(
+            r.starts_with("gamma -0.2120 deg; best achievable after a float of alpha at t = 20.0 s: -0.2020 deg (out of reach"),
+            "{r}"
+        );
+        let h = j.unmet.iter().find(|o| o.condition == "h").unwrap();
+        let r = best_reason(h, &s, &e, &best);
+        assert!(
+            r.contains(": +0.5000 m (within the tolerance: reachable"),
+            "{r}"
+        );
+        let f = best_flight_reason(&s, &e, &best);
+        assert!(
+            f.contains("primary miss 2020 gate tolerances") && f.contains("out of reach"),
+            "{f}"
+        );
     }
 
     #[test]

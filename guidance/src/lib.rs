@@ -12,12 +12,15 @@
 
 #[cfg(any(test, feature = "bench"))]
 pub mod bench_case;
+pub mod best;
 pub mod bound_checks;
 pub mod correction;
 pub mod dense;
 pub mod driver;
 pub mod error;
+pub mod fault_detect;
 pub mod gauss;
+pub mod least_squares;
 pub mod linearize;
 pub mod pmpc;
 pub mod predict;

@@ -2,7 +2,7 @@
 //! measured state with the current profile to the cut-off, piecewise through the node times,
 //! so that the node states are exact integration states.
 
-use shared_types::actuator::{ActuatorLimits, ActuatorModel};
+use shared_types::actuator::{ActuatorLimits, ActuatorModel, AxisBehaviour};
 use shared_types::dynamics::derivative;
 use shared_types::rk4::all_finite;
 use shared_types::state::{Control, State};
@@ -25,6 +25,60 @@ pub enum ActuatorStart {
     /// actuator has followed the steering before, as the plant's start-up without an initial
     /// deflection puts it), then as [`ActuatorStart::At`].
     FollowingProfile,
+}
+
+/// How one actuator axis flies, as the guidance predicts it. Today's behaviour, and every
+/// axis's until a fault is detected ([`crate::fault_detect`]), is [`AxisModel::Follows`]: the
+/// commanded angle times the effectiveness, bounded, through the rate limit. The other models
+/// ignore the command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AxisModel {
+    /// Follows the command with the effectiveness estimate `kc`.
+    Follows,
+    /// Held at this angle, rad (lock in place).
+    Held(f64),
+    /// Floating: driven to 0 at the rate limit.
+    Floating,
+    /// Driven to this bound, rad, at the rate limit (hard-over).
+    Driven(f64),
+}
+
+impl AxisModel {
+    /// The shared actuator model's behaviour of this axis (`shared_types::actuator`, what the
+    /// plant flies), following with effectiveness `kc` when it follows its command.
+    #[inline]
+    pub fn behaviour(&self, kc: f64) -> AxisBehaviour {
+        match *self {
+            AxisModel::Follows => AxisBehaviour::Follows { kc },
+            AxisModel::Held(v) => AxisBehaviour::Held(v),
+            AxisModel::Floating => AxisBehaviour::Floating,
+            AxisModel::Driven(b) => AxisBehaviour::DrivenTo(b),
+        }
+    }
+
+    /// Whether the axis follows its command.
+    pub fn follows(&self) -> bool {
+        matches!(self, AxisModel::Follows)
+    }
+
+    /// A short name for reports: `follows`, `held`, `float`, `hard-over`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            AxisModel::Follows => "follows",
+            AxisModel::Held(_) => "held",
+            AxisModel::Floating => "float",
+            AxisModel::Driven(_) => "hard-over",
+        }
+    }
+
+    /// The angle the model holds or drives to, rad (`NaN` for `Follows`).
+    pub fn value_rad(&self) -> f64 {
+        match *self {
+            AxisModel::Follows => f64::NAN,
+            AxisModel::Held(v) | AxisModel::Driven(v) => v,
+            AxisModel::Floating => 0.0,
+        }
+    }
 }
 
 /// What the guidance believes about the vehicle when it predicts.
@@ -53,7 +107,7 @@ impl PredictionModel {
     }
 
     /// `d(effective)/du` per axis: `kc` inside the bounds, zero where the actuator is held at
-    /// a bound.
+    /// a bound or the axis does not follow its command.
     #[inline]
     pub fn effective_gain(&self, u: &Control) -> [f64; 2] {
         self.actuator.settled_gain(u)
@@ -326,5 +380,36 @@ mod tests {
             dv_free > 5.0 * dv,
             "the ramp must matter: {dv_free} vs {dv}"
         );
+    }
+
+    /// An axis that does not follow (held, floating, driven) flies its model whatever it is
+    /// commanded, and its gain is 0; the other axis is unchanged.
+    #[test]
+    fn a_faulty_axis_ignores_its_command() {
+        let start = Some(Control::new(0.3, -0.05));
+        for axis in [
+            AxisModel::Held(0.3),
+            AxisModel::Floating,
+            AxisModel::Driven(1.0),
+        ] {
+            let mut m = model(0.35, start);
+            m.actuator.axes = [axis.behaviour(1.0), AxisModel::Follows.behaviour(1.0)];
+            m.actuator.limits.u_min = [-1.0; 2];
+            m.actuator.limits.u_max = [1.0; 2];
+            let a = run(&m, &ControlProfile::constant(10, 0.0, 46.0, [0.3, -0.05]));
+            let b = run(&m, &ControlProfile::constant(10, 0.0, 46.0, [-0.5, -0.05]));
+            assert_eq!(a, b, "{axis:?}");
+            assert_eq!(m.effective_gain(&Control::new(0.1, 0.1)), [0.0, 1.0]);
+            let c = run(&m, &ControlProfile::constant(10, 0.0, 46.0, [0.3, 0.05]));
+            assert_ne!(a, c, "beta still steers");
+        }
+        let mut held = model(0.35, start);
+        held.actuator.axes[0] = AxisModel::Held(0.3).behaviour(1.0);
+        let mut float = held;
+        float.actuator.axes[0] = AxisModel::Floating.behaviour(1.0);
+        let p = ControlProfile::constant(10, 0.0, 46.0, [0.3, -0.05]);
+        assert_ne!(run(&held, &p), run(&float, &p));
+        // Held at the commanded angle it started at: as if it followed.
+        assert_eq!(run(&held, &p), run(&model(0.35, start), &p));
     }
 }

@@ -427,8 +427,10 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
 /// table` does, after the monitor's report. Since the QP bounds the flown deflection (issue
 /// 13) Table 6's kc 0.55, kT 0.55 meets its primary conditions; kc 0.3 (below the least
 /// effectiveness the guidance estimates, 0.5: the widest command flies 36 deg) does not.
+/// With a best-achievable solve in the run folder (issue 13) the reason quotes its numbers
+/// first, then the physics.
 #[test]
-fn run_prints_the_bound_limited_reason_from_its_records() {
+fn run_prints_the_best_achievable_reason_from_its_records() {
     let cosim = bin("cosim");
     let scratch = Scratch::new("run-reason");
     let out = scratch.dir.join("run");
@@ -456,9 +458,10 @@ fn run_prints_the_bound_limited_reason_from_its_records() {
     );
     assert_eq!(code, Some(0), "--- stdout\n{stdout}\n--- stderr\n{stderr}");
     assert!(
-        stdout.contains("from the records, reason of the primary miss: bound-limited"),
+        stdout.contains("from the records, reason of the primary miss: best achievable after"),
         "{stdout}"
     );
     assert!(stdout.contains("flies only 36.0 deg"), "{stdout}");
+    assert!(out.join("best.json").exists(), "no best.json");
     assert!(!out.join("plots").exists(), "--no-plots drew plots");
 }
