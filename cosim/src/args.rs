@@ -44,6 +44,10 @@ pub enum Command {
     /// Fly harsh cases in linear and qp mode side by side (actuator bounds, saturation,
     /// compute time), then a real-time schedulability sweep over nodes x guidance rate x mode.
     Compare(CompareCmd),
+    /// Monte Carlo campaign: a base scenario with dispersed keys, flown N times in each
+    /// mode (or one shard of it, `--shard K/N`); `campaign merge` turns shards into the
+    /// statistics, `campaign flight` re-flies one flight alone.
+    Campaign(Box<crate::campaign::CampaignCmd>),
 }
 
 /// Flags of `cosim table`.

@@ -39,6 +39,8 @@ pub struct ChildSpec {
     pub args: Vec<OsString>,
     /// stdout inherited (the monitor's report); otherwise it is captured with stderr.
     pub inherit_stdout: bool,
+    /// The captured output is copied to the launcher's stderr too (not only to the log).
+    pub echo: bool,
     /// Relay the output to the terminal byte by byte as it comes (for the monitor's `\r`
     /// status line) rather than line by line.
     pub raw: bool,
@@ -164,14 +166,14 @@ fn start(spec: &ChildSpec, log: File) -> io::Result<(std::process::Child, Vec<Jo
         }
         signals::terminate_with_parent(&mut cmd);
         let mut child = cmd.spawn()?;
-        let raw = spec.raw;
+        let (raw, echo) = (spec.raw, spec.echo);
         let mut relays = Vec::new();
         if let Some(err) = child.stderr.take() {
             let file = Arc::clone(&file);
-            relays.push(std::thread::spawn(move || relay(err, &file, raw)));
+            relays.push(std::thread::spawn(move || relay(err, &file, raw, echo)));
         }
         if let Some(out) = child.stdout.take() {
-            relays.push(std::thread::spawn(move || relay(out, &file, raw)));
+            relays.push(std::thread::spawn(move || relay(out, &file, raw, echo)));
         }
         Ok((child, relays))
     }
@@ -478,12 +480,16 @@ pub fn log_tail(path: &Path, n: usize) -> Vec<String> {
         .collect()
 }
 
-/// Copies a child's output to the log file and to the launcher's stderr until end-of-file.
-/// Write errors are ignored: the pipe is drained whatever happens, so the child never blocks.
-fn relay(src: impl Read, log: &Mutex<File>, raw: bool) {
+/// Copies a child's output to the log file (and with `echo` to the launcher's stderr) until
+/// end-of-file. Write errors are ignored: the pipe is drained whatever happens, so the child
+/// never blocks.
+fn relay(src: impl Read, log: &Mutex<File>, raw: bool, echo: bool) {
     let emit = |bytes: &[u8]| {
         if let Ok(mut f) = log.lock() {
             let _ = f.write_all(bytes);
+        }
+        if !echo {
+            return;
         }
         let mut err = io::stderr().lock();
         let _ = err.write_all(bytes);
@@ -532,6 +538,7 @@ mod tests {
             program: PathBuf::from("/bin/sh"),
             args: vec!["-c".into(), script.into()],
             inherit_stdout: false,
+            echo: true,
             raw: false,
             essential: true,
             max_restarts: 0,

@@ -16,6 +16,7 @@
 //! and the run folder (design 2): it depends on none of the plant, guidance and monitor crates.
 
 mod args;
+mod campaign;
 mod cases;
 mod compare;
 mod launch;
@@ -69,6 +70,7 @@ fn main() -> ExitCode {
         Command::Reference(r) => reference(&r),
         Command::Table(t) => table::table(&t),
         Command::Compare(c) => compare::compare(&c),
+        Command::Campaign(c) => campaign::campaign(&c),
     }
 }
 
@@ -145,10 +147,24 @@ fn reference(cmd: &ReferenceCmd) -> ExitCode {
 }
 
 /// The three executables.
-struct Binaries {
+pub(crate) struct Binaries {
     monitor: PathBuf,
     guidance: PathBuf,
     plant: PathBuf,
+}
+
+impl Binaries {
+    /// The three executables next to this one, or one message per missing one.
+    pub(crate) fn find() -> Result<Binaries, Vec<String>> {
+        match (sibling("monitor"), sibling("guidance"), sibling("plant")) {
+            (Ok(monitor), Ok(guidance), Ok(plant)) => Ok(Binaries {
+                monitor,
+                guidance,
+                plant,
+            }),
+            (m, g, p) => Err([m.err(), g.err(), p.err()].into_iter().flatten().collect()),
+        }
+    }
 }
 
 /// `cosim run`.
@@ -161,73 +177,16 @@ fn run(cmd: &RunCmd) -> ExitCode {
             return ExitCode::from(USAGE);
         }
     };
-    let bins = match (sibling("monitor"), sibling("guidance"), sibling("plant")) {
-        (Ok(monitor), Ok(guidance), Ok(plant)) => Binaries {
-            monitor,
-            guidance,
-            plant,
-        },
-        (m, g, p) => {
-            for e in [m.err(), g.err(), p.err()].into_iter().flatten() {
+    let bins = match Binaries::find() {
+        Ok(b) => b,
+        Err(errors) => {
+            for e in errors {
                 eprintln!("cosim: {e}");
             }
             return ExitCode::FAILURE;
         }
     };
-    // 2. A scenario whose reference cannot be computed is bad input: found before anything
-    // is started or written (`guidance reference` on the resolved scenario).
-    if let Err((code, msg)) = check_reference(&plan, &bins.guidance) {
-        eprintln!("cosim: {msg}");
-        return ExitCode::from(code);
-    }
-    // 3. A run id still used by live processes would mix two flights; stale files of a dead
-    // run with the same id are removed.
-    match cleanup_run(&plan.run) {
-        Ok(r) if r.alive > 0 => {
-            eprintln!(
-                "cosim: --run-id: run {} is in use by {} live process(es); pick another id",
-                plan.run, r.alive
-            );
-            return ExitCode::from(USAGE);
-        }
-        Ok(_) => {}
-        Err(e) => eprintln!("cosim: warning: {e}"),
-    }
-    // 4. The run folder: empty (or emptied by --overwrite), so that two runs never mix.
-    if let Err(e) = outdir::prepare(&plan.out, plan.overwrite) {
-        eprintln!("cosim: {e}");
-        return ExitCode::from(USAGE);
-    }
-    let scenario_file = plan.out.join("scenario.toml");
-    if let Err(e) = std::fs::write(&scenario_file, plan.scenario.to_toml_string()) {
-        eprintln!(
-            "cosim: --out: cannot write {}: {e}",
-            scenario_file.display()
-        );
-        return ExitCode::from(USAGE);
-    }
-    // A stale readiness file of an earlier run in the same folder would start the plant
-    // too early.
-    let ready_file = plan.out.join(GUIDANCE_READY);
-    if let Err(e) = std::fs::remove_file(&ready_file)
-        && e.kind() != std::io::ErrorKind::NotFound
-    {
-        eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
-        return ExitCode::from(USAGE);
-    }
-
-    signals::install();
-    let code = fly(&plan, &bins, &scenario_file, &ready_file);
-
-    // 5. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
-    match cleanup_run(&plan.run) {
-        Ok(r) if r.alive > 0 || r.failed > 0 || r.undetermined > 0 => eprintln!(
-            "cosim: warning: run {} not fully cleaned up: {} live, {} failed, {} undetermined node(s)",
-            plan.run, r.alive, r.failed, r.undetermined
-        ),
-        Ok(_) => {}
-        Err(e) => eprintln!("cosim: warning: {e}"),
-    }
+    let code = ExitCode::from(fly_plan(&plan, &bins, true));
     if (code == ExitCode::SUCCESS || code == ExitCode::from(PEER_DIED))
         && plan.mode.name() != "unguided"
     {
@@ -245,6 +204,69 @@ fn run(cmd: &RunCmd) -> ExitCode {
         .report();
     }
     println!("run {}: {}", plan.run, plan.out.display());
+    code
+}
+
+/// Steps 2 to 5 of `cosim run` on a resolved plan: the reference check, the run id and the
+/// run folder, the flight of the three processes, and the clean-up of the run's iceoryx2
+/// files. Returns `cosim run`'s exit status. `echo` relays the processes' output (and the
+/// monitor's report) to the launcher's terminal; without it, it goes to their logs only (a
+/// campaign flies many flights at once).
+pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> u8 {
+    // 2. A scenario whose reference cannot be computed is bad input: found before anything
+    // is started or written (`guidance reference` on the resolved scenario).
+    if let Err((code, msg)) = check_reference(plan, &bins.guidance) {
+        eprintln!("cosim: {msg}");
+        return code;
+    }
+    // 3. A run id still used by live processes would mix two flights; stale files of a dead
+    // run with the same id are removed.
+    match cleanup_run(&plan.run) {
+        Ok(r) if r.alive > 0 => {
+            eprintln!(
+                "cosim: --run-id: run {} is in use by {} live process(es); pick another id",
+                plan.run, r.alive
+            );
+            return USAGE;
+        }
+        Ok(_) => {}
+        Err(e) => eprintln!("cosim: warning: {e}"),
+    }
+    // 4. The run folder: empty (or emptied by --overwrite), so that two runs never mix.
+    if let Err(e) = outdir::prepare(&plan.out, plan.overwrite) {
+        eprintln!("cosim: {e}");
+        return USAGE;
+    }
+    let scenario_file = plan.out.join("scenario.toml");
+    if let Err(e) = std::fs::write(&scenario_file, plan.scenario.to_toml_string()) {
+        eprintln!(
+            "cosim: --out: cannot write {}: {e}",
+            scenario_file.display()
+        );
+        return USAGE;
+    }
+    // A stale readiness file of an earlier run in the same folder would start the plant
+    // too early.
+    let ready_file = plan.out.join(GUIDANCE_READY);
+    if let Err(e) = std::fs::remove_file(&ready_file)
+        && e.kind() != std::io::ErrorKind::NotFound
+    {
+        eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
+        return USAGE;
+    }
+
+    signals::install();
+    let code = fly(plan, bins, &scenario_file, &ready_file, echo);
+
+    // 5. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
+    match cleanup_run(&plan.run) {
+        Ok(r) if r.alive > 0 || r.failed > 0 || r.undetermined > 0 => eprintln!(
+            "cosim: warning: run {} not fully cleaned up: {} live, {} failed, {} undetermined node(s)",
+            plan.run, r.alive, r.failed, r.undetermined
+        ),
+        Ok(_) => {}
+        Err(e) => eprintln!("cosim: warning: {e}"),
+    }
     code
 }
 
@@ -324,13 +346,13 @@ fn print_record_reasons(dir: &Path, mode: &str) {
 }
 
 /// Launches monitor, guidance and plant (in that order) and waits for them.
-fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) -> ExitCode {
-    let specs = child_specs(plan, bins, scenario_file);
+fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, echo: bool) -> u8 {
+    let specs = child_specs(plan, bins, scenario_file, echo);
     let timeout = Duration::from_secs_f64(plan.timeout_s);
     let mut sup = Supervisor::default();
     if !launch_in_order(&mut sup, &specs, plan, ready_file, timeout) {
         sup.finish();
-        return ExitCode::FAILURE;
+        return 1;
     }
     let verdict = if sup.launched() < specs.len() {
         // A process failed (or a signal came) before the plant was started: there is no
@@ -347,11 +369,12 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
     sup.finish();
     let code = exit_code(verdict, &sup);
     record::write(&plan.out, &sup, code);
-    ExitCode::from(code)
+    code
 }
 
-/// The three children of a run: their programs and command lines.
-fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec; 3] {
+/// The three children of a run: their programs and command lines; `echo`: their output is
+/// relayed to the launcher's terminal too (the monitor's report to its stdout).
+fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path, echo: bool) -> [ChildSpec; 3] {
     let mut common: Vec<OsString> = vec![
         "--run-id".into(),
         plan.run.as_str().into(),
@@ -384,7 +407,8 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             name: "monitor",
             program: bins.monitor.clone(),
             args: common,
-            inherit_stdout: true,
+            inherit_stdout: echo,
+            echo,
             raw: true,
             essential: false,
             max_restarts: plan.restart_monitor,
@@ -394,6 +418,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.guidance.clone(),
             args: guidance_args,
             inherit_stdout: false,
+            echo,
             raw: false,
             essential: false,
             max_restarts: plan.restart_guidance,
@@ -403,6 +428,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             program: bins.plant.clone(),
             args: plant_args,
             inherit_stdout: false,
+            echo,
             raw: false,
             essential: true,
             max_restarts: 0,

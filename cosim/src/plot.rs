@@ -8,6 +8,7 @@
 //! file each with `plotters`' SVG backend (text is written as `<text>` elements, no fonts are
 //! needed).
 
+pub mod campaign;
 mod convergence;
 mod latency;
 mod read;

@@ -1,0 +1,225 @@
+//! `cosim campaign merge`: shards into the campaign's results, the same bytes whatever the
+//! sharding and the order of the folders: the rows sorted by flight index and mode, the
+//! histograms added bucket by bucket and written canonically, every statistic computed over
+//! the sorted rows. Nothing of a shard (its number, wall time, host) enters the results.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde_json::{Value, json};
+use shared_types::scenario::Scenario;
+
+use super::cli::MergeArgs;
+use super::hist::HistSet;
+use super::row::{self, CONDITIONS, ERRORS, Row};
+use super::shard::ShardRecord;
+use super::stats::{Proportion, summarize, wilson};
+use super::{CampaignError, write_file};
+
+/// Schema version of `campaign.json`.
+pub const SCHEMA: u32 = 1;
+
+/// `cosim campaign merge DIR... --out DIR`.
+pub fn merge_cmd(args: &MergeArgs) -> Result<u8, CampaignError> {
+    let mut records = Vec::new();
+    let mut rows = Vec::new();
+    let mut hists = HistSet::default();
+    let mut keys: Option<Vec<String>> = None;
+    for dir in &args.dirs {
+        let (rec, k, r, h) = read_shard(dir)?;
+        if let Some(first) = &keys
+            && *first != k
+        {
+            return Err(CampaignError::Usage(format!(
+                "{}: rows.csv has other drawn columns than the first folder's",
+                dir.display()
+            )));
+        }
+        keys = Some(k);
+        records.push(rec);
+        rows.extend(r);
+        hists.merge(&h)?;
+    }
+    check_same_campaign(&records, &args.dirs)?;
+    let modes = &records[0].modes;
+    let order = |m: &str| modes.iter().position(|x| x == m);
+    rows.sort_by_key(|r| (r.index, order(&r.mode)));
+    if let Some(w) = rows.windows(2).find(|w| w[0].index == w[1].index && w[0].mode == w[1].mode)
+    {
+        return Err(CampaignError::Usage(format!(
+            "flight {} {} is in two of the folders: merge each shard once",
+            w[0].index, w[0].mode
+        )));
+    }
+    crate::outdir::prepare(&args.out, args.overwrite).map_err(CampaignError::Usage)?;
+    let key_refs: Vec<&str> = keys.iter().flatten().map(String::as_str).collect();
+    row::write_csv(&args.out.join("rows.csv"), &key_refs, &rows)?;
+    write_file(&args.out.join("hist.hlog"), &hists.interval_log()?)?;
+    write_results(&args.out, &records, &rows, &hists)?;
+    let expected = records[0].flights * modes.len() as u64;
+    if (rows.len() as u64) < expected {
+        eprintln!(
+            "cosim: campaign merge: {} of the campaign's {expected} rows (flights x modes) were merged",
+            rows.len()
+        );
+    }
+    println!(
+        "campaign merge: {} rows from {} folder(s): {}",
+        rows.len(),
+        args.dirs.len(),
+        args.out.display()
+    );
+    Ok(0)
+}
+
+/// A shard folder's record, drawn-value columns, rows and histograms.
+fn read_shard(dir: &Path) -> Result<(ShardRecord, Vec<String>, Vec<Row>, HistSet), CampaignError> {
+    let path = dir.join("shard.json");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CampaignError::Usage(format!("{}: cannot read: {e}", path.display())))?;
+    let rec: ShardRecord = serde_json::from_str(&text)
+        .map_err(|e| CampaignError::Usage(format!("{}: {e}", path.display())))?;
+    let (keys, rows) = row::read_csv(&dir.join("rows.csv"))?;
+    let hpath = dir.join("hist.hlog");
+    let bytes = std::fs::read(&hpath)
+        .map_err(|e| CampaignError::Usage(format!("{}: cannot read: {e}", hpath.display())))?;
+    let mut hists = HistSet::default();
+    hists.add_log(&bytes, "", &hpath.display().to_string())?;
+    Ok((rec, keys, rows, hists))
+}
+
+/// Every shard is of the same campaign (spec, seed, modes) and build.
+fn check_same_campaign(records: &[ShardRecord], dirs: &[PathBuf]) -> Result<(), CampaignError> {
+    let first = &records[0];
+    for (r, d) in records.iter().zip(dirs).skip(1) {
+        let what = if r.spec != first.spec || r.base_scenario != first.base_scenario {
+            "spec"
+        } else if r.seed != first.seed {
+            "seed"
+        } else if r.git_commit != first.git_commit || r.version != first.version {
+            "build (git commit)"
+        } else {
+            continue;
+        };
+        return Err(CampaignError::Usage(format!(
+            "{}: another {what} than {}'s: merge only shards of one campaign",
+            d.display(),
+            dirs[0].display()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes `campaign.json`, `campaign.csv` and the plots into `out`.
+pub fn write_results(
+    out: &Path,
+    records: &[ShardRecord],
+    rows: &[Row],
+    _hists: &HistSet,
+) -> Result<(), CampaignError> {
+    let first = &records[0];
+    let base = Scenario::from_toml_str(&first.base_scenario)
+        .map_err(|e| CampaignError::Input(format!("shard.json base_scenario: {e}")))?;
+    let mut per_mode = serde_json::Map::new();
+    let mut csv = String::from("mode,quantity,n,mean,sd,abs_p50,abs_p99,abs_max,k,p,lo,hi\n");
+    for mode in &first.modes {
+        let mine: Vec<&Row> = rows.iter().filter(|r| &r.mode == mode).collect();
+        let (json, lines) = mode_stats(&mine, &base);
+        per_mode.insert(mode.clone(), json);
+        for l in lines {
+            csv.push_str(&format!("{mode},{l}\n"));
+        }
+    }
+    let campaign = json!({
+        "schema": SCHEMA,
+        "version": first.version,
+        "git_commit": first.git_commit,
+        "spec": first.spec,
+        "base_scenario": first.base_scenario,
+        "seed": first.seed,
+        "flights": first.flights,
+        "modes": first.modes,
+        "clock": first.clock,
+        "rows": rows.len(),
+        "per_mode": Value::Object(per_mode),
+        "notes": {
+            "terminal_errors": "mean and sd of the signed error; abs_p50, abs_p99 (nearest rank) and abs_max of |error|; over the flights with a terminal state",
+            "conditions": "fraction of the mode's flights meeting the condition (a failed flight does not), with its 95 % Wilson interval",
+            "deadline_miss": "misses per due tick over all flights, 95 % Wilson interval (ticks taken as independent)",
+        },
+    });
+    let text = serde_json::to_string_pretty(&campaign)
+        .map_err(|e| CampaignError::Output(format!("campaign.json: {e}")))?;
+    write_file(&out.join("campaign.json"), format!("{text}\n").as_bytes())?;
+    write_file(&out.join("campaign.csv"), csv.as_bytes())?;
+    super::plots::draw(out, &first.modes, rows, &base)
+}
+
+/// A proportion as JSON and as a `campaign.csv` line tail.
+fn prop(p: Proportion, name: &str) -> (Value, String) {
+    (
+        json!({ "k": p.k, "n": p.n, "p": p.p, "lo": p.lo, "hi": p.hi }),
+        format!("{name},{},,,,,,{},{},{},{}", p.n, p.k, p.p, p.lo, p.hi),
+    )
+}
+
+/// The statistics of one mode's rows (sorted by index): `campaign.json`'s entry and the
+/// `campaign.csv` lines (without the mode column).
+fn mode_stats(rows: &[&Row], base: &Scenario) -> (Value, Vec<String>) {
+    let mut lines = Vec::new();
+    let n = rows.len() as u64;
+    let mut errors = serde_json::Map::new();
+    for (k, name) in ERRORS.iter().enumerate() {
+        let v: Vec<f64> = rows.iter().filter_map(|r| r.errors.map(|e| e[k])).collect();
+        if let Some(s) = summarize(&v) {
+            lines.push(format!(
+                "{name},{},{},{},{},{},{},,,,",
+                s.n, s.mean, s.sd, s.abs_p50, s.abs_p99, s.abs_max
+            ));
+            errors.insert(name.to_string(), json!(s));
+        }
+    }
+    let primary: Vec<&str> = base.primary().iter().map(|c| c.name()).collect();
+    let mut conditions = serde_json::Map::new();
+    for (k, c) in CONDITIONS.iter().enumerate() {
+        if rows.iter().all(|r| r.conditions[k].is_empty()) {
+            continue;
+        }
+        let met = rows.iter().filter(|r| r.conditions[k] == "met").count() as u64;
+        let (mut j, l) = prop(wilson(met, n), &format!("condition {c}"));
+        j["priority"] = json!(if primary.contains(c) {
+            "primary"
+        } else {
+            "secondary"
+        });
+        conditions.insert(c.to_string(), j);
+        lines.push(l);
+    }
+    let mut verdicts: BTreeMap<&str, u64> = ["met", "primary met", "missed", "failed"]
+        .into_iter()
+        .map(|v| (v, 0))
+        .collect();
+    for r in rows {
+        *verdicts.entry(r.verdict.as_str()).or_default() += 1;
+    }
+    let sum = |k: usize| rows.iter().map(|r| r.counts[k]).sum::<u64>();
+    let (due, misses, fallbacks) = (sum(4), sum(5), sum(2));
+    let (miss_json, miss_line) = prop(wilson(misses, due), "deadline miss per due tick");
+    lines.push(miss_line);
+    let with_fb = rows.iter().filter(|r| r.counts[2] > 0).count() as u64;
+    let (fb_json, fb_line) = prop(wilson(with_fb, n), "flights with a fallback");
+    lines.push(fb_line);
+    let cut: Vec<f64> = rows.iter().filter_map(|r| r.cutoff_s).collect();
+    let json = json!({
+        "flights": n,
+        "verdicts": verdicts,
+        "terminal_errors": errors,
+        "conditions": conditions,
+        "deadline_miss": miss_json,
+        "due_ticks": due,
+        "deadline_misses": misses,
+        "fallbacks": { "total": fallbacks, "flights_with_fallback": fb_json },
+        "cutoff_s": summarize(&cut),
+    });
+    (json, lines)
+}

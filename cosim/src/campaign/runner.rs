@@ -1,0 +1,108 @@
+//! The flight abstraction of a campaign: a [`FlightRunner`] flies one scenario in one mode
+//! into a run folder and says how it ended. [`LaunchRunner`] flies each flight as the three
+//! processes launched exactly as `cosim run` does (`crate::fly_plan`); a persistent worker
+//! that keeps the processes alive between flights is another implementation.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use shared_types::messages::GuidanceMode;
+use shared_types::scenario::{ClockMode, Scenario, SolveMode};
+use shared_types::service::validate_run_id;
+
+use crate::args::{DEFAULT_WAKE, Plan};
+use crate::{Binaries, record};
+
+/// The peer timeout of a campaign's processes, s (`cosim run --timeout-s`): generous, since
+/// a campaign loads every core.
+pub const TIMEOUT_S: f64 = 20.0;
+
+/// One flight to fly.
+#[derive(Debug, Clone)]
+pub struct FlightSpec {
+    /// The scenario, as the text of a scenario file.
+    pub scenario_toml: String,
+    /// Guidance mode.
+    pub mode: GuidanceMode,
+    /// Clock.
+    pub clock: ClockMode,
+    /// The run folder: it ends up with the files a lone `cosim run` of the scenario writes.
+    pub out_dir: PathBuf,
+}
+
+/// How a flight ended.
+#[derive(Debug, Clone)]
+pub struct FlightEnd {
+    /// `cosim run`'s exit status for the flight (0 complete, 1 lost, 2 bad input, 3 a peer
+    /// timed out, 4 complete with a peer lost, 130 interrupted).
+    pub code: u8,
+    /// What the status means (`cosim.json`'s `meaning`).
+    pub meaning: &'static str,
+    /// The run folder.
+    pub dir: PathBuf,
+}
+
+/// Something that flies flights, one at a time (a campaign runs one runner per job).
+pub trait FlightRunner {
+    /// Flies `job`; an error is a flight that could not even be set up (its folder, its run
+    /// id), a flight that flew and failed is a [`FlightEnd`] with a non-zero code.
+    fn fly(&mut self, job: &FlightSpec) -> anyhow::Result<FlightEnd>;
+}
+
+/// Flies each flight as a fresh `cosim run` would: monitor, guidance and plant started for
+/// the flight, in a run of its own (`<base>-<slot>-<n>`), cleaned up after it.
+pub struct LaunchRunner {
+    bins: Binaries,
+    run_base: String,
+    slot: usize,
+    flown: u64,
+}
+
+impl LaunchRunner {
+    /// A runner for job `slot` of a campaign whose run ids start with `run_base`.
+    pub fn new(run_base: &str, slot: usize) -> anyhow::Result<LaunchRunner> {
+        let bins = Binaries::find().map_err(|e| anyhow::anyhow!(e.join("; ")))?;
+        Ok(LaunchRunner {
+            bins,
+            run_base: run_base.to_string(),
+            slot,
+            flown: 0,
+        })
+    }
+}
+
+impl FlightRunner for LaunchRunner {
+    fn fly(&mut self, job: &FlightSpec) -> anyhow::Result<FlightEnd> {
+        let mut scenario =
+            Scenario::from_toml_str(&job.scenario_toml).context("the flight's scenario")?;
+        // As `cosim run --mode` does: the scenario's own mode follows the flag.
+        match job.mode {
+            GuidanceMode::Linear => scenario.guidance.mode = SolveMode::Linear,
+            GuidanceMode::Qp => scenario.guidance.mode = SolveMode::Qp,
+            GuidanceMode::Unguided => {}
+        }
+        let id = format!("{}-{}-{}", self.run_base, self.slot, self.flown);
+        self.flown += 1;
+        let run = validate_run_id(&id).with_context(|| format!("run id {id}"))?;
+        let plan = Plan {
+            run,
+            scenario,
+            out: job.out_dir.clone(),
+            mode: job.mode,
+            clock: job.clock,
+            timeout_s: TIMEOUT_S,
+            wake: DEFAULT_WAKE,
+            quiet: true,
+            plots: false,
+            restart_guidance: 0,
+            restart_monitor: 0,
+            overwrite: true,
+        };
+        let code = crate::fly_plan(&plan, &self.bins, false);
+        Ok(FlightEnd {
+            code,
+            meaning: record::meaning(code),
+            dir: job.out_dir.clone(),
+        })
+    }
+}

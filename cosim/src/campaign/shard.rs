@@ -1,0 +1,321 @@
+//! Flying a shard of a campaign (or one flight of it): its flights in every mode, `--jobs`
+//! at a time, each through its job's [`FlightRunner`]; then `rows.csv`, `hist.hlog` and
+//! `shard.json`, and for an unsharded campaign the merged results.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
+
+use serde::{Deserialize, Serialize};
+use shared_types::cli::clock_name;
+use shared_types::messages::GuidanceMode;
+
+use super::cli::{FlightArgs, RunArgs, resolve_shard};
+use super::hist::HistSet;
+use super::progress::Progress;
+use super::row::{self, Row};
+use super::runner::{FlightRunner, FlightSpec, LaunchRunner};
+use super::spec::CampaignSpec;
+use super::{CampaignError, GIT_COMMIT, Shard, VERSION, merge, write_file};
+use crate::args::jobs_or_cores;
+use crate::{runid, signals};
+
+/// Schema version of `shard.json`.
+pub const SCHEMA: u32 = 1;
+/// The folder of the kept run folders.
+pub const FLIGHTS_DIR: &str = "flights";
+
+/// `shard.json`: what a shard flew, and with what.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ShardRecord {
+    /// [`SCHEMA`].
+    pub schema: u32,
+    /// The spec file's text.
+    pub spec: String,
+    /// The resolved base scenario (TOML).
+    pub base_scenario: String,
+    /// Campaign seed.
+    pub seed: u64,
+    /// Flights of the whole campaign.
+    pub flights: u64,
+    /// Modes.
+    pub modes: Vec<String>,
+    /// Clock.
+    pub clock: String,
+    /// This shard (`None` for a flight flown alone).
+    pub shard: Option<Shard>,
+    /// The flight flown alone (`cosim campaign flight`).
+    pub flight: Option<u64>,
+    /// Rows written.
+    pub rows: u64,
+    /// Rows whose flight failed.
+    pub failed: u64,
+    /// Product version.
+    pub version: String,
+    /// Git commit of the build.
+    pub git_commit: String,
+    /// Wall time of the shard's flights, s.
+    pub wall_s: f64,
+    /// Flights (rows) per second.
+    pub flights_per_s: f64,
+    /// Concurrent flights.
+    pub jobs: u64,
+}
+
+/// Everything a shard produced.
+pub struct ShardOutput {
+    /// Its record.
+    pub record: ShardRecord,
+    /// Its rows, sorted by index and mode.
+    pub rows: Vec<Row>,
+    /// Its histograms.
+    pub hists: HistSet,
+}
+
+/// Makes the runner of job `slot`.
+pub type RunnerFactory<'a> =
+    dyn Fn(usize) -> anyhow::Result<Box<dyn FlightRunner + Send>> + Sync + 'a;
+
+/// What to fly where.
+pub struct Job<'a> {
+    /// The spec.
+    pub spec: &'a CampaignSpec,
+    /// Flight indices.
+    pub indices: Vec<u64>,
+    /// Output folder (prepared).
+    pub out: &'a Path,
+    /// Concurrent flights.
+    pub jobs: usize,
+    /// Keep every run folder.
+    pub keep_all: bool,
+}
+
+/// `cosim campaign SPEC`.
+pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
+    let (Some(spec_path), Some(out)) = (&args.spec, &args.out) else {
+        return Err(CampaignError::Usage(
+            "campaign: SPEC and --out DIR are required".to_string(),
+        ));
+    };
+    let shard = resolve_shard(args.shard, |v| std::env::var(v).ok())?;
+    let spec = CampaignSpec::load(spec_path).map_err(|e| CampaignError::Usage(e.to_string()))?;
+    let indices: Vec<u64> = (0..spec.flights).filter(|&i| shard.owns(i)).collect();
+    let base = run_base(args.run_id.as_ref());
+    let factory = move |slot: usize| -> anyhow::Result<Box<dyn FlightRunner + Send>> {
+        Ok(Box::new(LaunchRunner::new(&base, slot)?))
+    };
+    check_runner(&factory)?;
+    crate::outdir::prepare(out, args.overwrite).map_err(CampaignError::Usage)?;
+    let job = Job {
+        spec: &spec,
+        indices,
+        out,
+        jobs: jobs_or_cores(args.jobs.map(|j| j as usize)),
+        keep_all: args.keep_flights,
+    };
+    let title = if shard == Shard::ALL {
+        "campaign".to_string()
+    } else {
+        format!("campaign shard {}/{}", shard.k, shard.n)
+    };
+    let output = fly(&job, &factory, &title, Some(shard), None)?;
+    write_shard(out, &spec, &output)?;
+    if shard == Shard::ALL {
+        merge::write_results(out, &[output.record.clone()], &output.rows, &output.hists)?;
+    }
+    report(&output, out);
+    Ok(u8::from(output.record.failed > 0))
+}
+
+/// `cosim campaign flight SPEC --index I --out DIR`.
+pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
+    let spec = CampaignSpec::load(&args.spec).map_err(|e| CampaignError::Usage(e.to_string()))?;
+    if args.index >= spec.flights {
+        return Err(CampaignError::Usage(format!(
+            "--index: {} is out of range: allowed an integer in [0, {})",
+            args.index, spec.flights
+        )));
+    }
+    let base = run_base(args.run_id.as_ref());
+    let factory = move |slot: usize| -> anyhow::Result<Box<dyn FlightRunner + Send>> {
+        Ok(Box::new(LaunchRunner::new(&base, slot)?))
+    };
+    check_runner(&factory)?;
+    crate::outdir::prepare(&args.out, args.overwrite).map_err(CampaignError::Usage)?;
+    let job = Job {
+        spec: &spec,
+        indices: vec![args.index],
+        out: &args.out,
+        jobs: spec.modes.len(),
+        keep_all: true,
+    };
+    let title = format!("campaign flight {}", args.index);
+    let output = fly(&job, &factory, &title, None, Some(args.index))?;
+    write_shard(&args.out, &spec, &output)?;
+    report(&output, &args.out);
+    Ok(u8::from(output.record.failed > 0))
+}
+
+/// The run-id prefix: the flag's, or a generated one.
+fn run_base(flag: Option<&shared_types::service::RunId>) -> String {
+    flag.map_or_else(|| runid::generate().as_str().to_string(), |r| r.as_str().to_string())
+}
+
+/// A runner can be made (the binaries are there) before anything is written.
+fn check_runner(factory: &RunnerFactory) -> Result<(), CampaignError> {
+    factory(0)
+        .map(drop)
+        .map_err(|e| CampaignError::Launch(format!("{e:#}")))
+}
+
+/// The folder of flight `index` in `mode`.
+pub fn flight_dir(out: &Path, index: u64, mode: GuidanceMode) -> PathBuf {
+    out.join(FLIGHTS_DIR)
+        .join(format!("{index:06}-{}", mode.name()))
+}
+
+/// Flies `job`'s flights in every mode; rows sorted by index and mode order.
+pub fn fly(
+    job: &Job,
+    factory: &RunnerFactory,
+    title: &str,
+    shard: Option<Shard>,
+    flight: Option<u64>,
+) -> Result<ShardOutput, CampaignError> {
+    let spec = job.spec;
+    let mut work = Vec::new();
+    for &i in &job.indices {
+        let draw = spec.draw(i).map_err(|e| CampaignError::Usage(e.to_string()))?;
+        let text = draw.scenario.to_toml_string();
+        for &m in &spec.modes {
+            work.push((i, m, draw.values.clone(), text.clone()));
+        }
+    }
+    signals::install();
+    let progress = Progress::new(title, work.len() as u64);
+    let next = AtomicUsize::new(0);
+    let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(work.len()));
+    let hists = Mutex::new(HistSet::default());
+    let errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    std::thread::scope(|sc| {
+        for slot in 0..job.jobs.clamp(1, work.len().max(1)) {
+            let (work, next, rows, hists, errors, progress) =
+                (&work, &next, &rows, &hists, &errors, &progress);
+            sc.spawn(move || {
+                let mut runner = match factory(slot) {
+                    Ok(r) => r,
+                    Err(e) => return lock(errors).push(format!("job {slot}: {e:#}")),
+                };
+                while signals::received().is_none() {
+                    let Some((i, mode, values, text)) = work.get(next.fetch_add(1, Ordering::SeqCst))
+                    else {
+                        break;
+                    };
+                    let dir = flight_dir(job.out, *i, *mode);
+                    let fs = FlightSpec {
+                        scenario_toml: text.clone(),
+                        mode: *mode,
+                        clock: spec.clock,
+                        out_dir: dir.clone(),
+                    };
+                    let exit = match runner.fly(&fs) {
+                        Ok(end) => {
+                            if end.code != 0 {
+                                lock(errors).push(format!(
+                                    "flight {i} {}: exit status {}: {} ({})",
+                                    mode.name(),
+                                    end.code,
+                                    end.meaning,
+                                    end.dir.display()
+                                ));
+                            }
+                            end.code
+                        }
+                        Err(e) => {
+                            lock(errors).push(format!("flight {i} {}: {e:#}", mode.name()));
+                            1
+                        }
+                    };
+                    let row = Row::read(*i, mode.name(), values.clone(), exit, &dir);
+                    if let Err(e) = lock(hists).add_flight(&dir, mode.name()) {
+                        lock(errors).push(e.to_string());
+                    }
+                    if !job.keep_all && !row.missed_primary() {
+                        let _ = std::fs::remove_dir_all(&dir);
+                    }
+                    lock(rows).push(row);
+                    progress.done(&format!("{i}/{}", mode.name()));
+                }
+            });
+        }
+    });
+    progress.finish();
+    if let Some(sig) = signals::received() {
+        return Err(CampaignError::Interrupted(signals::name(sig)));
+    }
+    for e in lock(&errors).iter() {
+        eprintln!("cosim: campaign: {e}");
+    }
+    // An empty flights/ folder (nothing kept) is not left behind.
+    let _ = std::fs::remove_dir(job.out.join(FLIGHTS_DIR));
+    let mut rows = rows.into_inner().unwrap_or_else(PoisonError::into_inner);
+    let order = |m: &str| spec.modes.iter().position(|x| x.name() == m);
+    rows.sort_by_key(|r| (r.index, order(&r.mode)));
+    let wall_s = progress.elapsed_s();
+    let failed = rows.iter().filter(|r| r.verdict == "failed").count() as u64;
+    let flown = rows.len() as u64;
+    let record = ShardRecord {
+        schema: SCHEMA,
+        spec: spec.text.clone(),
+        base_scenario: spec.base_toml.clone(),
+        seed: spec.seed,
+        flights: spec.flights,
+        modes: spec.modes.iter().map(|m| m.name().to_string()).collect(),
+        clock: clock_name(spec.clock).to_string(),
+        shard,
+        flight,
+        rows: flown,
+        failed: failed + (work.len() as u64 - flown),
+        version: VERSION.to_string(),
+        git_commit: GIT_COMMIT.to_string(),
+        wall_s,
+        flights_per_s: if wall_s > 0.0 { flown as f64 / wall_s } else { 0.0 },
+        jobs: job.jobs as u64,
+    };
+    Ok(ShardOutput {
+        record,
+        rows,
+        hists: hists.into_inner().unwrap_or_else(PoisonError::into_inner),
+    })
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Writes `rows.csv`, `hist.hlog` and `shard.json` into `out`.
+pub fn write_shard(
+    out: &Path,
+    spec: &CampaignSpec,
+    output: &ShardOutput,
+) -> Result<(), CampaignError> {
+    row::write_csv(&out.join("rows.csv"), &spec.keys(), &output.rows)?;
+    write_file(&out.join("hist.hlog"), &output.hists.interval_log()?)?;
+    let json = serde_json::to_string_pretty(&output.record)
+        .map_err(|e| CampaignError::Output(format!("shard.json: {e}")))?;
+    write_file(&out.join("shard.json"), format!("{json}\n").as_bytes())
+}
+
+/// One line on stdout: what was flown, how fast, where it went.
+fn report(output: &ShardOutput, out: &Path) {
+    let r = &output.record;
+    println!(
+        "campaign: {} flights x modes flown in {:.1} s ({:.2}/s, {} jobs), {} failed: {}",
+        r.rows,
+        r.wall_s,
+        r.flights_per_s,
+        r.jobs,
+        r.failed,
+        out.display()
+    );
+}
