@@ -155,8 +155,7 @@ pub fn resolve_shard(
             })
             .transpose()
     };
-    let (index0, count, vars) = match (num("SLURM_ARRAY_TASK_ID")?, num("JOB_COMPLETION_INDEX")?)
-    {
+    let (index0, count, vars) = match (num("SLURM_ARRAY_TASK_ID")?, num("JOB_COMPLETION_INDEX")?) {
         (Some(id), _) => {
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             let count = num("SLURM_ARRAY_TASK_COUNT")?;
@@ -200,7 +199,10 @@ mod tests {
             }
         };
         assert_eq!(resolve_shard(None, env(&[])).unwrap(), Shard::ALL);
-        let slurm = env(&[("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_COUNT", "4")]);
+        let slurm = env(&[
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ]);
         assert_eq!(resolve_shard(None, slurm).unwrap(), Shard { k: 4, n: 4 });
         let slurm1 = env(&[
             ("SLURM_ARRAY_TASK_ID", "1"),
@@ -211,7 +213,8 @@ mod tests {
         let k8s = env(&[("JOB_COMPLETION_INDEX", "0"), ("COSIM_SHARD_COUNT", "2")]);
         assert_eq!(resolve_shard(None, k8s).unwrap(), Shard { k: 1, n: 2 });
         assert!(resolve_shard(None, env(&[("JOB_COMPLETION_INDEX", "0")])).is_err());
-        let flag = Some(Shard { k: 1, n: 3 });
-        assert_eq!(resolve_shard(flag, env(&[("SLURM_ARRAY_TASK_ID", "x")])).unwrap(), flag.unwrap());
+        let flag = Shard { k: 1, n: 3 };
+        let bad_env = env(&[("SLURM_ARRAY_TASK_ID", "x")]);
+        assert_eq!(resolve_shard(Some(flag), bad_env).unwrap(), flag);
     }
 }

@@ -135,7 +135,10 @@ mod tests {
     #[test]
     fn merge_is_order_free_and_round_trips() {
         let a = set(&[("linear.compute", 1_000, 3), ("qp.compute", 5_000_000, 1)]);
-        let b = set(&[("linear.compute", 250_000_000_000, 2), ("linear.end_to_end", 7, 1)]);
+        let b = set(&[
+            ("linear.compute", 250_000_000_000, 2),
+            ("linear.end_to_end", 7, 1),
+        ]);
         let mut ab = a.clone();
         ab.merge(&b).unwrap();
         let mut ba = b.clone();

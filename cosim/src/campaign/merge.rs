@@ -44,7 +44,9 @@ pub fn merge_cmd(args: &MergeArgs) -> Result<u8, CampaignError> {
     let modes = &records[0].modes;
     let order = |m: &str| modes.iter().position(|x| x == m);
     rows.sort_by_key(|r| (r.index, order(&r.mode)));
-    if let Some(w) = rows.windows(2).find(|w| w[0].index == w[1].index && w[0].mode == w[1].mode)
+    if let Some(w) = rows
+        .windows(2)
+        .find(|w| w[0].index == w[1].index && w[0].mode == w[1].mode)
     {
         return Err(CampaignError::Usage(format!(
             "flight {} {} is in two of the folders: merge each shard once",
@@ -55,7 +57,7 @@ pub fn merge_cmd(args: &MergeArgs) -> Result<u8, CampaignError> {
     let key_refs: Vec<&str> = keys.iter().flatten().map(String::as_str).collect();
     row::write_csv(&args.out.join("rows.csv"), &key_refs, &rows)?;
     write_file(&args.out.join("hist.hlog"), &hists.interval_log()?)?;
-    write_results(&args.out, &records, &rows, &hists)?;
+    write_results(&args.out, &records, &rows)?;
     let expected = records[0].flights * modes.len() as u64;
     if (rows.len() as u64) < expected {
         eprintln!(
@@ -115,7 +117,6 @@ pub fn write_results(
     out: &Path,
     records: &[ShardRecord],
     rows: &[Row],
-    _hists: &HistSet,
 ) -> Result<(), CampaignError> {
     let first = &records[0];
     let base = Scenario::from_toml_str(&first.base_scenario)

@@ -173,7 +173,9 @@ impl Row {
         let mode = next().to_string();
         let draw = (0..n_keys).map(|_| next().to_string()).collect();
         let exit_cell = next();
-        let exit = exit_cell.parse::<u8>().map_err(|_| bad("exit", exit_cell))?;
+        let exit = exit_cell
+            .parse::<u8>()
+            .map_err(|_| bad("exit", exit_cell))?;
         let cut = next();
         let cutoff_s = if cut.is_empty() {
             None

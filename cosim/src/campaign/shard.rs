@@ -121,7 +121,7 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
     let output = fly(&job, &factory, &title, Some(shard), None)?;
     write_shard(out, &spec, &output)?;
     if shard == Shard::ALL {
-        merge::write_results(out, &[output.record.clone()], &output.rows, &output.hists)?;
+        merge::write_results(out, std::slice::from_ref(&output.record), &output.rows)?;
     }
     report(&output, out);
     Ok(u8::from(output.record.failed > 0))
@@ -158,7 +158,10 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
 
 /// The run-id prefix: the flag's, or a generated one.
 fn run_base(flag: Option<&shared_types::service::RunId>) -> String {
-    flag.map_or_else(|| runid::generate().as_str().to_string(), |r| r.as_str().to_string())
+    flag.map_or_else(
+        || runid::generate().as_str().to_string(),
+        |r| r.as_str().to_string(),
+    )
 }
 
 /// A runner can be made (the binaries are there) before anything is written.
@@ -185,7 +188,9 @@ pub fn fly(
     let spec = job.spec;
     let mut work = Vec::new();
     for &i in &job.indices {
-        let draw = spec.draw(i).map_err(|e| CampaignError::Usage(e.to_string()))?;
+        let draw = spec
+            .draw(i)
+            .map_err(|e| CampaignError::Usage(e.to_string()))?;
         let text = draw.scenario.to_toml_string();
         for &m in &spec.modes {
             work.push((i, m, draw.values.clone(), text.clone()));
@@ -193,59 +198,21 @@ pub fn fly(
     }
     signals::install();
     let progress = Progress::new(title, work.len() as u64);
-    let next = AtomicUsize::new(0);
-    let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(work.len()));
-    let hists = Mutex::new(HistSet::default());
-    let errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let shared = Shared {
+        job,
+        work: &work,
+        next: AtomicUsize::new(0),
+        rows: Mutex::new(Vec::with_capacity(work.len())),
+        hists: Mutex::new(HistSet::default()),
+        errors: Mutex::new(Vec::new()),
+        progress: &progress,
+    };
     std::thread::scope(|sc| {
         for slot in 0..job.jobs.clamp(1, work.len().max(1)) {
-            let (work, next, rows, hists, errors, progress) =
-                (&work, &next, &rows, &hists, &errors, &progress);
-            sc.spawn(move || {
-                let mut runner = match factory(slot) {
-                    Ok(r) => r,
-                    Err(e) => return lock(errors).push(format!("job {slot}: {e:#}")),
-                };
-                while signals::received().is_none() {
-                    let Some((i, mode, values, text)) = work.get(next.fetch_add(1, Ordering::SeqCst))
-                    else {
-                        break;
-                    };
-                    let dir = flight_dir(job.out, *i, *mode);
-                    let fs = FlightSpec {
-                        scenario_toml: text.clone(),
-                        mode: *mode,
-                        clock: spec.clock,
-                        out_dir: dir.clone(),
-                    };
-                    let exit = match runner.fly(&fs) {
-                        Ok(end) => {
-                            if end.code != 0 {
-                                lock(errors).push(format!(
-                                    "flight {i} {}: exit status {}: {} ({})",
-                                    mode.name(),
-                                    end.code,
-                                    end.meaning,
-                                    end.dir.display()
-                                ));
-                            }
-                            end.code
-                        }
-                        Err(e) => {
-                            lock(errors).push(format!("flight {i} {}: {e:#}", mode.name()));
-                            1
-                        }
-                    };
-                    let row = Row::read(*i, mode.name(), values.clone(), exit, &dir);
-                    if let Err(e) = lock(hists).add_flight(&dir, mode.name()) {
-                        lock(errors).push(e.to_string());
-                    }
-                    if !job.keep_all && !row.missed_primary() {
-                        let _ = std::fs::remove_dir_all(&dir);
-                    }
-                    lock(rows).push(row);
-                    progress.done(&format!("{i}/{}", mode.name()));
-                }
+            let shared = &shared;
+            sc.spawn(move || match factory(slot) {
+                Ok(mut runner) => shared.work_loop(runner.as_mut()),
+                Err(e) => lock(&shared.errors).push(format!("job {slot}: {e:#}")),
             });
         }
     });
@@ -253,6 +220,12 @@ pub fn fly(
     if let Some(sig) = signals::received() {
         return Err(CampaignError::Interrupted(signals::name(sig)));
     }
+    let Shared {
+        rows,
+        hists,
+        errors,
+        ..
+    } = shared;
     for e in lock(&errors).iter() {
         eprintln!("cosim: campaign: {e}");
     }
@@ -279,7 +252,11 @@ pub fn fly(
         version: VERSION.to_string(),
         git_commit: GIT_COMMIT.to_string(),
         wall_s,
-        flights_per_s: if wall_s > 0.0 { flown as f64 / wall_s } else { 0.0 },
+        flights_per_s: if wall_s > 0.0 {
+            flown as f64 / wall_s
+        } else {
+            0.0
+        },
         jobs: job.jobs as u64,
     };
     Ok(ShardOutput {
@@ -287,6 +264,71 @@ pub fn fly(
         rows,
         hists: hists.into_inner().unwrap_or_else(PoisonError::into_inner),
     })
+}
+
+/// One flight to fly: index, mode, drawn cells, scenario text.
+type Work = (u64, GuidanceMode, Vec<String>, String);
+
+/// What the jobs of a shard share.
+struct Shared<'a> {
+    job: &'a Job<'a>,
+    work: &'a [Work],
+    next: AtomicUsize,
+    rows: Mutex<Vec<Row>>,
+    hists: Mutex<HistSet>,
+    errors: Mutex<Vec<String>>,
+    progress: &'a Progress,
+}
+
+impl Shared<'_> {
+    /// Takes flights off the queue and flies them with `runner` until none is left or a
+    /// signal arrives.
+    fn work_loop(&self, runner: &mut dyn FlightRunner) {
+        while signals::received().is_none() {
+            let Some(w) = self.work.get(self.next.fetch_add(1, Ordering::SeqCst)) else {
+                break;
+            };
+            self.fly_one(runner, w);
+        }
+    }
+
+    /// Flies one flight, reads its row and histograms, and removes its folder unless kept.
+    fn fly_one(&self, runner: &mut dyn FlightRunner, (i, mode, values, text): &Work) {
+        let dir = flight_dir(self.job.out, *i, *mode);
+        let fs = FlightSpec {
+            scenario_toml: text.clone(),
+            mode: *mode,
+            clock: self.job.spec.clock,
+            out_dir: dir.clone(),
+        };
+        let exit = match runner.fly(&fs) {
+            Ok(end) => {
+                if end.code != 0 {
+                    lock(&self.errors).push(format!(
+                        "flight {i} {}: exit status {}: {} ({})",
+                        mode.name(),
+                        end.code,
+                        end.meaning,
+                        end.dir.display()
+                    ));
+                }
+                end.code
+            }
+            Err(e) => {
+                lock(&self.errors).push(format!("flight {i} {}: {e:#}", mode.name()));
+                1
+            }
+        };
+        let row = Row::read(*i, mode.name(), values.clone(), exit, &dir);
+        if let Err(e) = lock(&self.hists).add_flight(&dir, mode.name()) {
+            lock(&self.errors).push(e.to_string());
+        }
+        if !self.job.keep_all && !row.missed_primary() {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        lock(&self.rows).push(row);
+        self.progress.done(&format!("{i}/{}", mode.name()));
+    }
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
@@ -310,7 +352,7 @@ pub fn write_shard(
 fn report(output: &ShardOutput, out: &Path) {
     let r = &output.record;
     println!(
-        "campaign: {} flights x modes flown in {:.1} s ({:.2}/s, {} jobs), {} failed: {}",
+        "campaign: {} flights (one per flight and mode) flown in {:.1} s ({:.2} flights/s, {} jobs), {} failed: {}",
         r.rows,
         r.wall_s,
         r.flights_per_s,

@@ -268,7 +268,10 @@ fn parse_campaign(t: Table) -> Result<(u64, u64, Vec<GuidanceMode>, ClockMode), 
                     .as_str()
                     .and_then(|s| GuidanceMode::parse_flag(s).ok())
                     .ok_or_else(|| {
-                        err("campaign.modes", format!("{v}: allowed linear, qp, unguided"))
+                        err(
+                            "campaign.modes",
+                            format!("{v}: allowed linear, qp, unguided"),
+                        )
                     })?;
                 if modes.contains(&m) {
                     return Err(err("campaign.modes", format!("{v} is listed twice")));
@@ -377,7 +380,10 @@ fn parse_dispersion(key: &str, v: Value) -> Result<Dispersion, SpecError> {
     if let Some(k) = t.keys().find(|k| !allowed.contains(&k.as_str())) {
         return Err(err(
             at(k),
-            format!("unknown key for {dist_name}; allowed {}", allowed.join(", ")),
+            format!(
+                "unknown key for {dist_name}; allowed {}",
+                allowed.join(", ")
+            ),
         ));
     }
     let need = |f: &str| number(&t, key, f)?.ok_or_else(|| err(at(f), "missing; a number"));
@@ -404,9 +410,10 @@ fn parse_dispersion(key: &str, v: Value) -> Result<Dispersion, SpecError> {
         }
         _ => match t.get("values") {
             Some(Value::Array(a)) if !a.is_empty() => {
-                if let Some(bad) = a.iter().find(|v| {
-                    !matches!(v, Value::Float(_) | Value::Integer(_) | Value::String(_))
-                }) {
+                if let Some(bad) = a
+                    .iter()
+                    .find(|v| !matches!(v, Value::Float(_) | Value::Integer(_) | Value::String(_)))
+                {
                     return Err(err(
                         at("values"),
                         format!("{bad}: each value a number or a string"),
@@ -595,7 +602,10 @@ kT = 0.95
             assert!((0.9..=1.0).contains(&k), "{k}");
             assert!((6..=10).contains(&d.scenario.guidance.nodes));
             assert_eq!(d.scenario.name, format!("flight-{i}"));
-            kinds.insert(format!("{:?}", d.scenario.perturbation.alpha_fault).len());
+            kinds.insert(matches!(
+                d.scenario.perturbation.alpha_fault,
+                shared_types::scenario::ActuatorFault::None
+            ));
             // A drawn kc without a drawn kind: a loss of effectiveness.
             assert!(matches!(
                 d.scenario.perturbation.beta_fault,
@@ -615,15 +625,22 @@ kT = 0.95
             assert!(e.key.contains(key), "{e} lacks {key}");
         };
         let head = "[campaign]\nseed = 1\nflights = 10\nmodes = [\"linear\"]\n";
-        bad("[campaign]\nseed = 1\nmodes = [\"linear\"]\n", "campaign.flights");
+        bad(
+            "[campaign]\nseed = 1\nmodes = [\"linear\"]\n",
+            "campaign.flights",
+        );
         bad(&head.replace("10", "0"), "campaign.flights");
         bad(&head.replace("linear", "fast"), "campaign.modes");
         bad(
-            &format!("{head}[dispersions]\n\"perturbation.kT\" = {{ dist = \"normal\", mean = 1.0, sd = -1 }}\n"),
+            &format!(
+                "{head}[dispersions]\n\"perturbation.kT\" = {{ dist = \"normal\", mean = 1.0, sd = -1 }}\n"
+            ),
             "sd",
         );
         bad(
-            &format!("{head}[dispersions]\n\"perturbation.nope\" = {{ dist = \"uniform\", lo = 0, hi = 1 }}\n"),
+            &format!(
+                "{head}[dispersions]\n\"perturbation.nope\" = {{ dist = \"uniform\", lo = 0, hi = 1 }}\n"
+            ),
             "perturbation.nope",
         );
         // kT is allowed in (0, 3]: a draw beyond is refused naming the key and the range.

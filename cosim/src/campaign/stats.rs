@@ -102,7 +102,10 @@ mod tests {
     fn wilson_known_values() {
         // 8 of 10: the interval is [0.4902, 0.9433] (Newcombe 1998, method 3).
         let w = wilson(8, 10);
-        assert!((w.lo - 0.4902).abs() < 1e-4 && (w.hi - 0.9433).abs() < 1e-4, "{w:?}");
+        assert!(
+            (w.lo - 0.4902).abs() < 1e-4 && (w.hi - 0.9433).abs() < 1e-4,
+            "{w:?}"
+        );
         // 0 of 20: [0, 0.1611].
         let w = wilson(0, 20);
         assert_eq!(w.lo, 0.0);
@@ -114,7 +117,7 @@ mod tests {
     fn summary_of_values() {
         let s = summarize(&[1.0, -2.0, 3.0, -4.0]).unwrap();
         assert_eq!(s.mean, -0.5);
-        assert!((s.sd - (41.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert!((s.sd - (29.0f64 / 3.0).sqrt()).abs() < 1e-12);
         assert_eq!((s.abs_p50, s.abs_p99, s.abs_max), (2.0, 4.0, 4.0));
         assert!(summarize(&[]).is_none());
     }

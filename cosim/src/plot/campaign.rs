@@ -34,8 +34,20 @@ pub fn scatter_svg(
     labels: (&str, &str),
     panels: &[ScatterPanel],
 ) -> Result<()> {
-    let xs = finite_range(panels.iter().flat_map(|p| p.points.iter().map(|q| q.0)));
-    let ys = finite_range(panels.iter().flat_map(|p| p.points.iter().map(|q| q.1)));
+    // The axes span the points and the tolerance boxes.
+    let boxes = || panels.iter().filter_map(|p| p.tolerance);
+    let xs = finite_range(
+        panels
+            .iter()
+            .flat_map(|p| p.points.iter().map(|q| q.0))
+            .chain(boxes().flat_map(|(t, _)| [-t, t])),
+    );
+    let ys = finite_range(
+        panels
+            .iter()
+            .flat_map(|p| p.points.iter().map(|q| q.1))
+            .chain(boxes().flat_map(|(_, t)| [-t, t])),
+    );
     let (Some((x0, x1)), Some((y0, y1))) = (xs, ys) else {
         return Err(PlotError::NoData {
             path: out.to_path_buf(),
@@ -98,13 +110,15 @@ pub fn scatter_svg(
 }
 
 /// Empirical CDFs of `series` (label, values) into one SVG at `out`; with `log_x`, x is
-/// log10 of the values (the non-positive ones left out).
+/// log10 of the values (the non-positive ones left out). `marker` (a tolerance) is drawn as
+/// a red vertical line.
 pub fn cdf_svg(
     out: &Path,
     title: &str,
     x_label: &str,
     series: &[(&str, &[f64])],
     log_x: bool,
+    marker: Option<f64>,
 ) -> Result<()> {
     let tx = |v: f64| if log_x { v.log10() } else { v };
     let sorted: Vec<Vec<f64>> = series
@@ -120,7 +134,8 @@ pub fn cdf_svg(
             s
         })
         .collect();
-    let Some((x0, x1)) = finite_range(sorted.iter().flatten().copied()) else {
+    let mark = marker.filter(|m| !log_x || *m > 0.0).map(tx);
+    let Some((x0, x1)) = finite_range(sorted.iter().flatten().copied().chain(mark)) else {
         return Err(PlotError::NoData {
             path: out.to_path_buf(),
             what: "no value in any series".to_string(),
@@ -174,6 +189,14 @@ pub fn cdf_svg(
         .bold_line_style(BLACK.mix(0.15))
         .draw()
         .map_err(&err)?;
+    if let Some(m) = mark {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(m, 0.0), (m, 1.0)],
+                RED.stroke_width(2),
+            )))
+            .map_err(&err)?;
+    }
     for (i, s) in sorted.iter().enumerate() {
         let n = s.len() as f64;
         let mut step = Vec::with_capacity(2 * s.len());
@@ -264,15 +287,31 @@ mod tests {
         let pts = [(0.1, -0.2), (0.3, 0.05)];
         let out = d.join("s.svg");
         let panels = [
-            ScatterPanel { title: "linear", points: &pts, tolerance: Some((0.2, 0.1)) },
-            ScatterPanel { title: "qp", points: &pts[..1], tolerance: None },
+            ScatterPanel {
+                title: "linear",
+                points: &pts,
+                tolerance: Some((0.2, 0.1)),
+            },
+            ScatterPanel {
+                title: "qp",
+                points: &pts[..1],
+                tolerance: None,
+            },
         ];
         scatter_svg(&out, "h vs V", ("dh (m)", "dV (m/s)"), &panels).unwrap();
         assert_text(&svg_text(&out), "qp");
         let c = d.join("c.svg");
-        cdf_svg(&c, "cdf", "|dh| (m)", &[("linear", &[1e-3, 1e-1, 2.0])], true).unwrap();
+        cdf_svg(
+            &c,
+            "cdf",
+            "|dh| (m)",
+            &[("linear", &[1e-3, 1e-1, 2.0])],
+            true,
+            Some(1.0),
+        )
+        .unwrap();
         assert_text(&svg_text(&c), "linear (3 values)");
-        assert!(cdf_svg(&c, "cdf", "x", &[("linear", &[0.0])], true).is_err());
+        assert!(cdf_svg(&c, "cdf", "x", &[("linear", &[0.0])], true, None).is_err());
         let p = d.join("p.svg");
         proportion_svg(&p, "miss", "p", &[("linear", 0.01, 0.0, 0.02)]).unwrap();
         assert_text(&svg_text(&p), "linear");

@@ -1,0 +1,332 @@
+//! `cosim campaign` end to end (lockstep, real three-process flights): the merged results
+//! are the same bytes in 1, 4 and 7 shards merged in any order; the merged histograms are
+//! the shards' summed bucket by bucket; a flight re-flown alone reproduces its row, and a
+//! flight of the campaign equals a lone `cosim run` of its scenario; a bad spec is refused
+//! naming the key, with nothing written.
+//!
+//! The 100-flight campaign is flown three times (unsharded, 4 shards, 7 shards): 300
+//! per-flight launches, `--jobs 2`, about 2 to 3 minutes on the 2-core machine.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+use base64::Engine as _;
+use hdrhistogram::Histogram;
+use hdrhistogram::serialization::Deserializer;
+use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+use shared_types::service::{cleanup_run, validate_run_id};
+use tests::bins::bin;
+use tests::scratch::p;
+
+/// A small, fast campaign: linear only, a few dispersed keys.
+const SPEC: &str = r#"
+[campaign]
+seed = 99
+flights = 100
+modes = ["linear"]
+clock = "lockstep"
+
+[base.perturbation]
+kT = 0.95
+
+[dispersions]
+"perturbation.kT" = { dist = "normal", mean = 0.95, sd = 0.02, lo = 0.9, hi = 1.0 }
+"initial.gamma_deg" = { dist = "uniform", lo = 9.45, hi = 9.50 }
+"perturbation.alpha_fault.kc" = { dist = "uniform", lo = 0.9, hi = 1.0, also = ["perturbation.beta_fault.kc"] }
+"#;
+
+/// A scratch folder whose flights' iceoryx2 files are cleaned up on drop (each flight cleans
+/// its own; this catches flights killed half-way), then removed.
+struct Scratch {
+    dir: PathBuf,
+    bases: Vec<String>,
+}
+
+impl Scratch {
+    fn new(tag: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("it-{}-campaign-{tag}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        Scratch {
+            dir,
+            bases: Vec::new(),
+        }
+    }
+
+    /// A unique run-id prefix for one campaign command.
+    fn base(&mut self, tag: &str) -> String {
+        let b = format!("t{}-{tag}", std::process::id());
+        self.bases.push(b.clone());
+        b
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        for folder in ["/dev/shm", "/tmp/iceoryx2"] {
+            for e in fs::read_dir(folder).into_iter().flatten().flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                let Some(rest) = name.strip_prefix("pmpc_") else {
+                    continue;
+                };
+                let id = rest.split('_').next().unwrap_or("");
+                if self.bases.iter().any(|b| id.starts_with(&format!("{b}-")))
+                    && let Ok(run) = validate_run_id(id)
+                {
+                    let _ = cleanup_run(&run);
+                }
+            }
+        }
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn cosim(args: &[&str]) -> Output {
+    Command::new(bin("cosim"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("cosim starts")
+}
+
+fn ok(args: &[&str]) {
+    let o = cosim(args);
+    assert!(
+        o.status.success(),
+        "cosim {args:?}: {:?}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The files that must be the same bytes whatever the sharding (relative paths).
+fn result_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    for name in ["campaign.json", "campaign.csv", "rows.csv"] {
+        files.insert(name.to_string(), fs::read(dir.join(name)).unwrap());
+    }
+    for e in fs::read_dir(dir.join("plots")).unwrap().flatten() {
+        let name = format!("plots/{}", e.file_name().to_string_lossy());
+        files.insert(name, fs::read(e.path()).unwrap());
+    }
+    files
+}
+
+/// Every histogram of an interval log, by tag: (value, count) per bucket.
+fn buckets(path: &Path) -> BTreeMap<String, BTreeMap<u64, u64>> {
+    let bytes = fs::read(path).unwrap();
+    let mut out = BTreeMap::new();
+    for entry in IntervalLogIterator::new(&bytes) {
+        let LogEntry::Interval(ilh) = entry.unwrap() else {
+            continue;
+        };
+        let tag = ilh.tag().unwrap().as_str().to_string();
+        let raw = base64::engine::general_purpose::STANDARD
+            .decode(ilh.encoded_histogram())
+            .unwrap();
+        let h: Histogram<u64> = Deserializer::new().deserialize(&mut &raw[..]).unwrap();
+        let b: BTreeMap<u64, u64> = h
+            .iter_recorded()
+            .map(|v| {
+                (
+                    h.lowest_equivalent(v.value_iterated_to()),
+                    v.count_at_value(),
+                )
+            })
+            .collect();
+        out.insert(tag, b);
+    }
+    out
+}
+
+/// Flies the campaign in `n` shards under `dir/s<n>-<k>`; the shard folders.
+fn fly_shards(scratch: &mut Scratch, spec: &str, n: u32) -> Vec<String> {
+    (1..=n)
+        .map(|k| {
+            let out = scratch.dir.join(format!("s{n}-{k}"));
+            let base = scratch.base(&format!("s{n}-{k}"));
+            let shard = format!("{k}/{n}");
+            ok(&[
+                "campaign",
+                spec,
+                "--out",
+                p(&out),
+                "--shard",
+                &shard,
+                "--jobs",
+                "2",
+                "--run-id",
+                &base,
+            ]);
+            p(&out).to_string()
+        })
+        .collect()
+}
+
+fn merge(dirs: &[&str], out: &Path) {
+    let mut args = vec!["campaign", "merge"];
+    args.extend(dirs);
+    args.extend(["--out", p(out)]);
+    ok(&args);
+}
+
+#[test]
+fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
+    let mut scratch = Scratch::new("shards");
+    let spec_path = scratch.dir.join("spec.toml");
+    fs::write(&spec_path, SPEC).unwrap();
+    let spec = p(&spec_path).to_string();
+
+    // Unsharded: the shard files and the merged results in one folder.
+    let whole = scratch.dir.join("whole");
+    let base = scratch.base("w");
+    ok(&[
+        "campaign",
+        &spec,
+        "--out",
+        p(&whole),
+        "--jobs",
+        "2",
+        "--run-id",
+        &base,
+    ]);
+    let expected = result_files(&whole);
+    let rows = String::from_utf8(expected["rows.csv"].clone()).unwrap();
+    assert_eq!(rows.lines().count(), 101, "a header and 100 rows");
+    assert!(expected.keys().any(|k| k.starts_with("plots/scatter-")));
+
+    let s4 = fly_shards(&mut scratch, &spec, 4);
+    let s7 = fly_shards(&mut scratch, &spec, 7);
+    let s4r: Vec<&str> = s4.iter().map(String::as_str).collect();
+    let m4 = scratch.dir.join("m4");
+    merge(&s4r, &m4);
+    let reversed: Vec<&str> = s4r.iter().rev().copied().collect();
+    let m4r = scratch.dir.join("m4r");
+    merge(&reversed, &m4r);
+    let mut shuffled: Vec<&str> = s7.iter().map(String::as_str).collect();
+    shuffled.swap(0, 5);
+    shuffled.swap(2, 6);
+    let m7 = scratch.dir.join("m7");
+    merge(&shuffled, &m7);
+    for (name, m) in [
+        ("4 shards", &m4),
+        ("4 shards reversed", &m4r),
+        ("7 shards", &m7),
+    ] {
+        let got = result_files(m);
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            expected.keys().collect::<Vec<_>>()
+        );
+        for (file, bytes) in &expected {
+            assert!(
+                got[file] == *bytes,
+                "{name}: {file} differs from the unsharded run's"
+            );
+        }
+    }
+    // The same shards merged in another order: the same histogram log, byte for byte.
+    assert_eq!(
+        fs::read(m4.join("hist.hlog")).unwrap(),
+        fs::read(m4r.join("hist.hlog")).unwrap()
+    );
+    // The merged histogram counts are the shards' summed bucket by bucket.
+    let mut sum: BTreeMap<String, BTreeMap<u64, u64>> = BTreeMap::new();
+    for s in &s4 {
+        for (tag, b) in buckets(&Path::new(s).join("hist.hlog")) {
+            let acc = sum.entry(tag).or_default();
+            for (v, n) in b {
+                *acc.entry(v).or_default() += n;
+            }
+        }
+    }
+    let merged = buckets(&m4.join("hist.hlog"));
+    assert!(merged.contains_key("linear.compute"), "{:?}", merged.keys());
+    assert!(merged["linear.compute"].values().sum::<u64>() > 0);
+    assert_eq!(merged, sum);
+
+    // Flight 37 re-flown alone: the same row, and its run folder kept.
+    let alone = scratch.dir.join("alone");
+    let base = scratch.base("f");
+    ok(&[
+        "campaign",
+        "flight",
+        &spec,
+        "--index",
+        "37",
+        "--out",
+        p(&alone),
+        "--run-id",
+        &base,
+    ]);
+    let alone_rows = fs::read_to_string(alone.join("rows.csv")).unwrap();
+    let row37 = rows.lines().find(|l| l.starts_with("37,")).unwrap();
+    assert_eq!(alone_rows.lines().nth(1), Some(row37));
+    let shard: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(whole.join("campaign.json")).unwrap()).unwrap();
+    assert_eq!(shard["seed"], 99);
+    assert_eq!(shard["spec"].as_str(), Some(SPEC));
+    assert!(!shard["git_commit"].as_str().unwrap().is_empty());
+
+    // A flight of the campaign equals a lone `cosim run` of its scenario.
+    let flown = alone.join("flights/000037-linear");
+    let lone = scratch.dir.join("lone");
+    let id = format!("{}-0-0", scratch.base("lone"));
+    ok(&[
+        "run",
+        "--scenario",
+        p(&flown.join("scenario.toml")),
+        "--mode",
+        "linear",
+        "--clock",
+        "lockstep",
+        "--quiet",
+        "--no-plots",
+        "--run-id",
+        &id,
+        "--out",
+        p(&lone),
+    ]);
+    // (commands.csv and ticks.csv also hold measured compute times: not compared.)
+    for file in ["trajectory.csv", "scenario.toml"] {
+        assert!(
+            fs::read(flown.join(file)).unwrap() == fs::read(lone.join(file)).unwrap(),
+            "{file} of the campaign's flight differs from the lone cosim run's"
+        );
+    }
+}
+
+#[test]
+fn a_bad_spec_is_refused_naming_the_key_and_nothing_is_written() {
+    let scratch = Scratch::new("bad");
+    let cases = [
+        (SPEC.replace("sd = 0.02", "sd = -1"), "sd"),
+        (
+            SPEC.replace("flights = 100", "flights = 0"),
+            "campaign.flights",
+        ),
+        (
+            SPEC.replace("lo = 9.45, hi = 9.50", "lo = 80, hi = 95"),
+            "initial.gamma_deg",
+        ),
+        (
+            SPEC.replace("initial.gamma_deg", "initial.nope"),
+            "initial.nope",
+        ),
+    ];
+    for (k, (text, key)) in cases.iter().enumerate() {
+        let spec = scratch.dir.join(format!("bad{k}.toml"));
+        fs::write(&spec, text).unwrap();
+        let out = scratch.dir.join(format!("out{k}"));
+        let o = cosim(&["campaign", p(&spec), "--out", p(&out)]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(key), "{key} not named: {err}");
+        assert!(!out.exists(), "{key}: {} was created", out.display());
+    }
+    let o = cosim(&["campaign", "x.toml", "--out", "y", "--shard", "5/4"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"));
+}
