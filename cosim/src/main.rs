@@ -2,7 +2,8 @@
 //! guidance, plant) and supervises them; `cosim reference` prints the nominal reference;
 //! `cosim table` flies every case of the paper's Tables 4-8 (each a `cosim run`) and prints
 //! our figures beside the paper's; `cosim compare` flies linear against qp and sweeps the
-//! real-time schedulability.
+//! real-time schedulability; `cosim campaign` flies Monte Carlo campaigns (or their shards)
+//! and merges them (`campaign` module).
 //!
 //! Exit status of `cosim run`: 0 when all three processes succeeded; 2 for a bad flag, a bad
 //! scenario or an unusable run folder (nothing is created then); 3 when the first process to
