@@ -187,7 +187,10 @@ fn run(cmd: &RunCmd) -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let code = ExitCode::from(fly_plan(&plan, &bins, true));
+    let code = match fly_plan(&plan, &bins, true) {
+        Ok(code) => ExitCode::from(code),
+        Err(code) => return ExitCode::from(code),
+    };
     if (code == ExitCode::SUCCESS || code == ExitCode::from(PEER_DIED))
         && plan.mode.name() != "unguided"
     {
@@ -210,15 +213,16 @@ fn run(cmd: &RunCmd) -> ExitCode {
 
 /// Steps 2 to 5 of `cosim run` on a resolved plan: the reference check, the run id and the
 /// run folder, the flight of the three processes, and the clean-up of the run's iceoryx2
-/// files. Returns `cosim run`'s exit status. `echo` relays the processes' output (and the
-/// monitor's report) to the launcher's terminal; without it, it goes to their logs only (a
-/// campaign flies many flights at once).
-pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> u8 {
+/// files. Returns `cosim run`'s exit status: `Err` when the flight was not started (bad input
+/// or an unusable run folder, reported; nothing was flown), `Ok` when it flew. `echo` relays
+/// the processes' output (and the monitor's report) to the launcher's terminal; without it,
+/// it goes to their logs only (a campaign flies many flights at once).
+pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, u8> {
     // 2. A scenario whose reference cannot be computed is bad input: found before anything
     // is started or written (`guidance reference` on the resolved scenario).
     if let Err((code, msg)) = check_reference(plan, &bins.guidance) {
         eprintln!("cosim: {msg}");
-        return code;
+        return Err(code);
     }
     // 3. A run id still used by live processes would mix two flights; stale files of a dead
     // run with the same id are removed.
@@ -228,7 +232,7 @@ pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> u8 {
                 "cosim: --run-id: run {} is in use by {} live process(es); pick another id",
                 plan.run, r.alive
             );
-            return USAGE;
+            return Err(USAGE);
         }
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
@@ -236,7 +240,7 @@ pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> u8 {
     // 4. The run folder: empty (or emptied by --overwrite), so that two runs never mix.
     if let Err(e) = outdir::prepare(&plan.out, plan.overwrite) {
         eprintln!("cosim: {e}");
-        return USAGE;
+        return Err(USAGE);
     }
     let scenario_file = plan.out.join("scenario.toml");
     if let Err(e) = std::fs::write(&scenario_file, plan.scenario.to_toml_string()) {
@@ -244,7 +248,7 @@ pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> u8 {
             "cosim: --out: cannot write {}: {e}",
             scenario_file.display()
         );
-        return USAGE;
+        return Err(USAGE);
     }
     // A stale readiness file of an earlier run in the same folder would start the plant
     // too early.
@@ -253,7 +257,7 @@ pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> u8 {
         && e.kind() != std::io::ErrorKind::NotFound
     {
         eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
-        return USAGE;
+        return Err(USAGE);
     }
 
     signals::install();
@@ -268,7 +272,7 @@ pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> u8 {
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
     }
-    code
+    Ok(code)
 }
 
 /// Runs `guidance reference` on the resolved scenario (written to a temporary file): the

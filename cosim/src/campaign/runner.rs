@@ -98,7 +98,8 @@ impl FlightRunner for LaunchRunner {
             restart_monitor: 0,
             overwrite: true,
         };
-        let code = crate::fly_plan(&plan, &self.bins, false);
+        // Not started (`Err`) or flown (`Ok`): the status says which.
+        let code = crate::fly_plan(&plan, &self.bins, false).unwrap_or_else(|c| c);
         Ok(FlightEnd {
             code,
             meaning: record::meaning(code),
