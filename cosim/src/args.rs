@@ -48,11 +48,10 @@ pub enum Command {
     /// Fly harsh cases in linear and qp mode side by side (actuator bounds, saturation,
     /// compute time), then a real-time schedulability sweep over nodes x guidance rate x mode.
     Compare(CompareCmd),
-    /// Campaign scripts: `campaign slurm` writes (and submits) a Slurm array job and its merge
-    /// job; `campaign k8s` prints the Kubernetes Indexed Job.
-    // TEMPORARY (h-c3): the campaign core's own `Campaign` variant replaces this one and
-    // takes `slurm` and `k8s` among its subcommands.
-    Campaign(crate::campaign_scripts::CampaignScriptsCmd),
+    /// Monte Carlo campaign: a base scenario with dispersed keys, flown N times in each
+    /// mode (or one shard of it, `--shard K/N`); `campaign merge` turns shards into the
+    /// statistics, `campaign flight` re-flies one flight alone.
+    Campaign(Box<crate::campaign::CampaignCmd>),
 }
 
 /// Flags of `cosim table`.

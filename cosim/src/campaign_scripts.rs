@@ -12,7 +12,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
-use clap::{Args, Subcommand};
 use cosim::campaign::k8s::{K8sCmd, K8sPlan, merge_manifest, shards_manifest};
 use cosim::campaign::slurm::{
     ARRAY_SCRIPT, MERGE_SCRIPT, SUBMIT_SCRIPT, SlurmCmd, SlurmPlan, dependency_flag, parse_job_id,
@@ -21,56 +20,12 @@ use cosim::campaign::slurm::{
 
 use crate::USAGE;
 
-/// TEMPORARY (h-c3), until the campaign core's `campaign` command is merged: its subcommand
-/// enum takes `Slurm(SlurmCmd)` and `K8s(K8sCmd)`, dispatched to [`slurm`] and [`k8s`], and
-/// this struct and enum go.
-#[derive(Args, Debug)]
-pub struct CampaignScriptsCmd {
-    /// Which scripts.
-    #[command(subcommand)]
-    pub what: CampaignScripts,
-}
-
-/// TEMPORARY (h-c3): see [`CampaignScriptsCmd`].
-#[derive(Subcommand, Debug)]
-pub enum CampaignScripts {
-    /// Write a Slurm array job (one task per shard) and a merge job depending on it into
-    /// DIR/slurm; --submit submits both.
-    Slurm(SlurmCmd),
-    /// Print the Kubernetes Indexed Job of the shards (or, with --merge, the merge Job).
-    K8s(K8sCmd),
-}
-
-/// TEMPORARY (h-c3): dispatches [`CampaignScriptsCmd`].
-pub fn run(cmd: &CampaignScriptsCmd) -> ExitCode {
-    match &cmd.what {
-        CampaignScripts::Slurm(c) => slurm(c),
-        CampaignScripts::K8s(c) => k8s(c),
-    }
-}
-
-/// The spec's number of flights.
-// TEMPORARY (h-c3): a stand-in reading `flights` (top level or `[campaign]`) until the
-// campaign core's spec parser is merged; then this is its `Spec::load(path)?.flights`.
+/// The spec's number of flights and its text.
 fn spec_flights(path: &Path) -> Result<(u64, String), String> {
+    let spec = crate::campaign::spec::CampaignSpec::load(path).map_err(|e| e.to_string())?;
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("SPEC: cannot read {}: {e}", path.display()))?;
-    let doc: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| format!("SPEC {}: {}", path.display(), e.message()))?;
-    let flights = doc
-        .get("flights")
-        .or_else(|| doc.get("campaign").and_then(|c| c.get("flights")))
-        .and_then(toml::Value::as_integer)
-        .and_then(|n| u64::try_from(n).ok())
-        .filter(|&n| n >= 1)
-        .ok_or_else(|| {
-            format!(
-                "SPEC {}: flights: expected a positive integer",
-                path.display()
-            )
-        })?;
-    Ok((flights, text))
+    Ok((spec.flights, text))
 }
 
 /// `cosim campaign slurm`.

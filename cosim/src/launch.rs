@@ -44,6 +44,9 @@ pub struct ChildSpec {
     /// live [`Status`] (a spinner on a terminal, a line every few seconds elsewhere) instead
     /// of being copied as it is.
     pub status_line: bool,
+    /// The output goes to the launcher's terminal too (above the live status); otherwise to
+    /// the log only (a campaign flies many flights at once).
+    pub echo: bool,
     /// The flight itself (the plant): its end is the flight's end, its failure loses the
     /// flight. The others (guidance, monitor) are peers: the flight goes on without them.
     pub essential: bool,
@@ -172,18 +175,18 @@ fn start(
         }
         signals::terminate_with_parent(&mut cmd);
         let mut child = cmd.spawn()?;
-        let has_status = spec.status_line;
+        let (has_status, echo) = (spec.status_line, spec.echo);
         let mut relays = Vec::new();
         if let Some(err) = child.stderr.take() {
             let (file, status) = (Arc::clone(&file), status.clone());
             relays.push(std::thread::spawn(move || {
-                relay(err, &file, &status, has_status);
+                relay(err, &file, &status, has_status, echo);
             }));
         }
         if let Some(out) = child.stdout.take() {
             let status = status.clone();
             relays.push(std::thread::spawn(move || {
-                relay(out, &file, &status, has_status);
+                relay(out, &file, &status, has_status, echo);
             }));
         }
         Ok((child, relays))
@@ -492,12 +495,12 @@ pub fn log_tail(path: &Path, n: usize) -> Vec<String> {
         .collect()
 }
 
-/// Copies a child's output, line by line, to the log file and to the launcher's stderr (above
-/// the live `status`) until end-of-file; a `\r`-redrawn status of a child that `has_status`
+/// Copies a child's output, line by line, to the log file and with `echo` to the launcher's
+/// stderr (above the live `status`) until end-of-file; a `\r`-redrawn status of a child that `has_status`
 /// becomes the live status and goes, every
 /// [`PLAIN_PERIOD`], to the log (no `\r` reaches either). Write errors are ignored: the pipe
 /// is drained whatever happens, so the child never blocks.
-fn relay(mut src: impl Read, log: &Mutex<File>, status: &Status, has_status: bool) {
+fn relay(mut src: impl Read, log: &Mutex<File>, status: &Status, has_status: bool, echo: bool) {
     let to_log = |text: &str| {
         if let Ok(mut f) = log.lock() {
             let _ = writeln!(f, "{text}");
@@ -506,19 +509,25 @@ fn relay(mut src: impl Read, log: &Mutex<File>, status: &Status, has_status: boo
     let mut logged: Option<Instant> = None;
     let mut emit = |seg: Segment| match seg {
         Segment::Status(text) if has_status => {
-            status.update(&text);
+            if echo {
+                status.update(&text);
+            }
             if logged.is_none_or(|t| t.elapsed() >= PLAIN_PERIOD) {
                 logged = Some(Instant::now());
                 to_log(&text);
             }
         }
         Segment::FinalStatus(text) if has_status => {
-            status.finish(&text);
+            if echo {
+                status.finish(&text);
+            }
             logged = None;
             to_log(&text);
         }
         Segment::Line(text) | Segment::Status(text) | Segment::FinalStatus(text) => {
-            status.println(&text);
+            if echo {
+                status.println(&text);
+            }
             to_log(&text);
         }
     };
@@ -553,6 +562,7 @@ mod tests {
             args: vec!["-c".into(), script.into()],
             inherit_stdout: false,
             status_line: false,
+            echo: true,
             essential: true,
             max_restarts: 0,
         }

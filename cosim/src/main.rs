@@ -2,7 +2,8 @@
 //! guidance, plant) and supervises them; `cosim reference` prints the nominal reference;
 //! `cosim table` flies every case of the paper's Tables 4-8 (each a `cosim run`) and prints
 //! our figures beside the paper's; `cosim compare` flies linear against qp and sweeps the
-//! real-time schedulability.
+//! real-time schedulability; `cosim campaign` flies Monte Carlo campaigns (or their shards)
+//! and merges them (`campaign` module).
 //!
 //! Exit status of `cosim run`: 0 when all three processes succeeded; 2 for a bad flag, a bad
 //! scenario or an unusable run folder (nothing is created then); 3 when the first process to
@@ -17,6 +18,7 @@
 //! and the run folder (design 2): it depends on none of the plant, guidance and monitor crates.
 
 mod args;
+mod campaign;
 mod campaign_scripts;
 mod cases;
 mod compare;
@@ -73,8 +75,7 @@ fn main() -> ExitCode {
         Command::Best(b) => best(&b),
         Command::Table(t) => table::table(&t),
         Command::Compare(c) => compare::compare(&c),
-        // TEMPORARY (h-c3): see campaign_scripts::CampaignScriptsCmd.
-        Command::Campaign(c) => campaign_scripts::run(&c),
+        Command::Campaign(c) => campaign::campaign(&c),
     }
 }
 
@@ -219,10 +220,24 @@ fn write_best(dir: &Path, guidance: &Path) {
 }
 
 /// The three executables.
-struct Binaries {
+pub(crate) struct Binaries {
     monitor: PathBuf,
     guidance: PathBuf,
     plant: PathBuf,
+}
+
+impl Binaries {
+    /// The three executables next to this one, or one message per missing one.
+    pub(crate) fn find() -> Result<Binaries, Vec<String>> {
+        match (sibling("monitor"), sibling("guidance"), sibling("plant")) {
+            (Ok(monitor), Ok(guidance), Ok(plant)) => Ok(Binaries {
+                monitor,
+                guidance,
+                plant,
+            }),
+            (m, g, p) => Err([m.err(), g.err(), p.err()].into_iter().flatten().collect()),
+        }
+    }
 }
 
 /// `cosim run`.
@@ -235,73 +250,19 @@ fn run(cmd: &RunCmd) -> ExitCode {
             return ExitCode::from(USAGE);
         }
     };
-    let bins = match (sibling("monitor"), sibling("guidance"), sibling("plant")) {
-        (Ok(monitor), Ok(guidance), Ok(plant)) => Binaries {
-            monitor,
-            guidance,
-            plant,
-        },
-        (m, g, p) => {
-            for e in [m.err(), g.err(), p.err()].into_iter().flatten() {
+    let bins = match Binaries::find() {
+        Ok(b) => b,
+        Err(errors) => {
+            for e in errors {
                 eprintln!("cosim: {e}");
             }
             return ExitCode::FAILURE;
         }
     };
-    // 2. A scenario whose reference cannot be computed is bad input: found before anything
-    // is started or written (`guidance reference` on the resolved scenario).
-    if let Err((code, msg)) = check_reference(&plan, &bins.guidance) {
-        eprintln!("cosim: {msg}");
-        return ExitCode::from(code);
-    }
-    // 3. A run id still used by live processes would mix two flights; stale files of a dead
-    // run with the same id are removed.
-    match cleanup_run(&plan.run) {
-        Ok(r) if r.alive > 0 => {
-            eprintln!(
-                "cosim: --run-id: run {} is in use by {} live process(es); pick another id",
-                plan.run, r.alive
-            );
-            return ExitCode::from(USAGE);
-        }
-        Ok(_) => {}
-        Err(e) => eprintln!("cosim: warning: {e}"),
-    }
-    // 4. The run folder: empty (or emptied by --overwrite), so that two runs never mix.
-    if let Err(e) = outdir::prepare(&plan.out, plan.overwrite) {
-        eprintln!("cosim: {e}");
-        return ExitCode::from(USAGE);
-    }
-    let scenario_file = plan.out.join("scenario.toml");
-    if let Err(e) = std::fs::write(&scenario_file, plan.scenario.to_toml_string()) {
-        eprintln!(
-            "cosim: --out: cannot write {}: {e}",
-            scenario_file.display()
-        );
-        return ExitCode::from(USAGE);
-    }
-    // A stale readiness file of an earlier run in the same folder would start the plant
-    // too early.
-    let ready_file = plan.out.join(GUIDANCE_READY);
-    if let Err(e) = std::fs::remove_file(&ready_file)
-        && e.kind() != std::io::ErrorKind::NotFound
-    {
-        eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
-        return ExitCode::from(USAGE);
-    }
-
-    signals::install();
-    let code = fly(&plan, &bins, &scenario_file, &ready_file);
-
-    // 5. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
-    match cleanup_run(&plan.run) {
-        Ok(r) if r.alive > 0 || r.failed > 0 || r.undetermined > 0 => eprintln!(
-            "cosim: warning: run {} not fully cleaned up: {} live, {} failed, {} undetermined node(s)",
-            plan.run, r.alive, r.failed, r.undetermined
-        ),
-        Ok(_) => {}
-        Err(e) => eprintln!("cosim: warning: {e}"),
-    }
+    let code = match fly_plan(&plan, &bins, true) {
+        Ok(code) => ExitCode::from(code),
+        Err(code) => return ExitCode::from(code),
+    };
     if (code == ExitCode::SUCCESS || code == ExitCode::from(PEER_DIED))
         && plan.mode.name() != "unguided"
     {
@@ -321,6 +282,70 @@ fn run(cmd: &RunCmd) -> ExitCode {
     }
     println!("run {}: {}", plan.run, plan.out.display());
     code
+}
+
+/// Steps 2 to 5 of `cosim run` on a resolved plan: the reference check, the run id and the
+/// run folder, the flight of the three processes, and the clean-up of the run's iceoryx2
+/// files. Returns `cosim run`'s exit status: `Err` when the flight was not started (bad input
+/// or an unusable run folder, reported; nothing was flown), `Ok` when it flew. `echo` relays
+/// the processes' output (and the monitor's report) to the launcher's terminal; without it,
+/// it goes to their logs only (a campaign flies many flights at once).
+pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, u8> {
+    // 2. A scenario whose reference cannot be computed is bad input: found before anything
+    // is started or written (`guidance reference` on the resolved scenario).
+    if let Err((code, msg)) = check_reference(plan, &bins.guidance) {
+        eprintln!("cosim: {msg}");
+        return Err(code);
+    }
+    // 3. A run id still used by live processes would mix two flights; stale files of a dead
+    // run with the same id are removed.
+    match cleanup_run(&plan.run) {
+        Ok(r) if r.alive > 0 => {
+            eprintln!(
+                "cosim: --run-id: run {} is in use by {} live process(es); pick another id",
+                plan.run, r.alive
+            );
+            return Err(USAGE);
+        }
+        Ok(_) => {}
+        Err(e) => eprintln!("cosim: warning: {e}"),
+    }
+    // 4. The run folder: empty (or emptied by --overwrite), so that two runs never mix.
+    if let Err(e) = outdir::prepare(&plan.out, plan.overwrite) {
+        eprintln!("cosim: {e}");
+        return Err(USAGE);
+    }
+    let scenario_file = plan.out.join("scenario.toml");
+    if let Err(e) = std::fs::write(&scenario_file, plan.scenario.to_toml_string()) {
+        eprintln!(
+            "cosim: --out: cannot write {}: {e}",
+            scenario_file.display()
+        );
+        return Err(USAGE);
+    }
+    // A stale readiness file of an earlier run in the same folder would start the plant
+    // too early.
+    let ready_file = plan.out.join(GUIDANCE_READY);
+    if let Err(e) = std::fs::remove_file(&ready_file)
+        && e.kind() != std::io::ErrorKind::NotFound
+    {
+        eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
+        return Err(USAGE);
+    }
+
+    signals::install();
+    let code = fly(plan, bins, &scenario_file, &ready_file, echo);
+
+    // 5. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
+    match cleanup_run(&plan.run) {
+        Ok(r) if r.alive > 0 || r.failed > 0 || r.undetermined > 0 => eprintln!(
+            "cosim: warning: run {} not fully cleaned up: {} live, {} failed, {} undetermined node(s)",
+            plan.run, r.alive, r.failed, r.undetermined
+        ),
+        Ok(_) => {}
+        Err(e) => eprintln!("cosim: warning: {e}"),
+    }
+    Ok(code)
 }
 
 /// Runs `guidance reference` on the resolved scenario (written to a temporary file): the
@@ -399,13 +424,13 @@ fn print_record_reasons(dir: &Path, mode: &str) {
 }
 
 /// Launches monitor, guidance and plant (in that order) and waits for them.
-fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) -> ExitCode {
-    let specs = child_specs(plan, bins, scenario_file);
+fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, echo: bool) -> u8 {
+    let specs = child_specs(plan, bins, scenario_file, echo);
     let timeout = Duration::from_secs_f64(plan.timeout_s);
     let mut sup = Supervisor::default();
     if !launch_in_order(&mut sup, &specs, plan, ready_file, timeout) {
         sup.finish();
-        return ExitCode::FAILURE;
+        return 1;
     }
     let verdict = if sup.launched() < specs.len() {
         // A process failed (or a signal came) before the plant was started: there is no
@@ -422,11 +447,12 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path) ->
     sup.finish();
     let code = exit_code(verdict, &sup);
     record::write(&plan.out, &sup, code);
-    ExitCode::from(code)
+    code
 }
 
-/// The three children of a run: their programs and command lines.
-fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec; 3] {
+/// The three children of a run: their programs and command lines; `echo`: their output is
+/// relayed to the launcher's terminal too (the monitor's report to its stdout).
+fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path, echo: bool) -> [ChildSpec; 3] {
     let mut common: Vec<OsString> = vec![
         "--run-id".into(),
         plan.run.as_str().into(),
@@ -459,8 +485,9 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             name: "monitor",
             program: bins.monitor.clone(),
             args: common,
-            inherit_stdout: true,
+            inherit_stdout: echo,
             status_line: true,
+            echo,
             essential: false,
             max_restarts: plan.restart_monitor,
         },
@@ -470,6 +497,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             args: guidance_args,
             inherit_stdout: false,
             status_line: false,
+            echo,
             essential: false,
             max_restarts: plan.restart_guidance,
         },
@@ -479,6 +507,7 @@ fn child_specs(plan: &Plan, bins: &Binaries, scenario_file: &Path) -> [ChildSpec
             args: plant_args,
             inherit_stdout: false,
             status_line: false,
+            echo,
             essential: true,
             max_restarts: 0,
         },
