@@ -26,6 +26,7 @@ mod record;
 mod runid;
 mod signals;
 mod table;
+mod worker_bench;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -69,6 +70,7 @@ fn main() -> ExitCode {
         Command::Reference(r) => reference(&r),
         Command::Table(t) => table::table(&t),
         Command::Compare(c) => compare::compare(&c),
+        Command::WorkerBench(b) => worker_bench::bench(&b),
     }
 }
 

@@ -16,15 +16,7 @@ pub const SCHEMA: u32 = CosimRecord::SCHEMA;
 
 /// What an exit status of `cosim run` means (README "Failure behaviour").
 pub fn meaning(code: u8) -> &'static str {
-    match code {
-        0 => "flight complete; every process succeeded",
-        1 => "flight lost: the plant failed or was stopped, or the launcher could not run it",
-        2 => "bad input",
-        3 => "flight lost: the first process to fail gave up on a peer (timeout)",
-        4 => "flight complete; a guidance or monitor process died on the way",
-        130 => "interrupted by SIGINT/SIGTERM; every process wrote its files, marked incomplete",
-        _ => "unknown",
-    }
+    cosim::worker::status_meaning(code)
 }
 
 /// Writes `cosim.json` and adds the restart counts to `summary.json`. A failure to write is a

@@ -3,21 +3,23 @@
 use std::io::Write;
 
 use anyhow::{Context, bail};
-use shared_types::cli::Resolved;
+use shared_types::cli::{Resolved, RunArgs, one_line};
 use shared_types::clock::now_ns;
 use shared_types::messages::{
     CycleReport, CycleStatus, GuidanceCommand, GuidanceMode, StateSample,
 };
 use shared_types::records::write_atomic;
+use shared_types::scenario::SolveMode;
 use shared_types::service::{
-    COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
-    Subscriber, liveness_of, make_node, open_listener, open_notifier, publish, publisher_for,
-    run_config, subscriber_for,
+    COMMAND_EVENT, IpcNode, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig,
+    STATE_EVENT, ServiceError, Subscriber, liveness_of, make_node, open_listener, open_notifier,
+    publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{WakeMode, wait_until};
+use shared_types::worker::{Answer, Control, Next, Order};
 
-use crate::driver::{GuidanceDriver, mission};
+use crate::driver::{GuidanceDriver, Mission, mission};
 use crate::report::reference_json;
 
 /// Options of the guidance loop beyond the common flags.
@@ -148,49 +150,134 @@ struct GuidanceLoop<'a> {
     plant_seen: bool,
 }
 
-/// Guides one run until the plant's last state.
-pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<GuidanceTotals> {
-    let s = &r.scenario;
-    // The reference first: a scenario whose reference cannot be computed is bad input, found
-    // before any port is open (no peer waits for this guidance then).
-    let m = mission(s).map_err(|e| NoReference(e.to_string()))?;
-    let node = make_node(&r.run, "guidance").context("guidance: creating the iceoryx2 node")?;
-    let intake = Intake {
-        sub: subscriber_for::<StateSample>(&node)?,
-        run_hash: r.run.hash(),
-        period: u64::from(s.guidance.period_ticks.max(1)),
-        newest_seq: 0,
-        newest_tick: None,
-        last_answered: None,
-        finished_seen: false,
-        rejected: 0,
-        first_state_tick: None,
-    };
-    let pub_cmd = Preloaned::new(publisher_for::<GuidanceCommand>(&node)?);
+/// The guidance's iceoryx2 ports, kept across the flights of a worker.
+struct Ports {
+    sub: Subscriber<StateSample>,
+    state_listener: Listener,
+    pub_cmd: Preloaned<GuidanceCommand>,
+    pub_rep: Publisher<CycleReport>,
+    cmd_event: Notifier,
+}
+
+/// Opens the guidance's ports on `node`.
+fn open_ports(node: &IpcNode) -> anyhow::Result<Ports> {
+    let sub = subscriber_for::<StateSample>(node)?;
+    let pub_cmd = Preloaned::new(publisher_for::<GuidanceCommand>(node)?);
     pub_cmd
         .preload()
         .context("guidance: loaning a command sample")?;
-    let pub_rep = publisher_for::<CycleReport>(&node)?;
-    let cmd_event = open_notifier(&node, COMMAND_EVENT)?;
-    let state_listener = open_listener(&node, STATE_EVENT)?;
+    Ok(Ports {
+        sub,
+        pub_cmd,
+        pub_rep: publisher_for::<CycleReport>(node)?,
+        cmd_event: open_notifier(node, COMMAND_EVENT)?,
+        state_listener: open_listener(node, STATE_EVENT)?,
+    })
+}
 
-    let ref_json = reference_json(&m, &s.vehicle, &s.initial.to_state());
-    std::fs::write(
-        r.out.join("reference.json"),
-        serde_json::to_string_pretty(&ref_json).context("guidance: serialising the reference")?,
-    )
-    .context("guidance: writing reference.json")?;
-    let driver = GuidanceDriver::new(s, &m, opt.mode, r.clock, r.run.hash())
-        .context("guidance: setting up the guidance law")?;
+/// Guides one run until the plant's last state.
+pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<GuidanceTotals> {
+    // The reference first: a scenario whose reference cannot be computed is bad input, found
+    // before any port is open (no peer waits for this guidance then).
+    let m = mission(&r.scenario).map_err(|e| NoReference(e.to_string()))?;
+    let node = make_node(&r.run, "guidance").context("guidance: creating the iceoryx2 node")?;
+    let ports = open_ports(&node)?;
+    let text = reference_text(r, &m)?;
+    fly_one(r, opt, (&m, &text), ports, &mut || Ok(())).0
+}
+
+/// The text of `reference.json` for the flight `r` of reference `m`.
+fn reference_text(r: &Resolved, m: &Mission) -> anyhow::Result<String> {
+    let s = &r.scenario;
+    serde_json::to_string_pretty(&reference_json(m, &s.vehicle, &s.initial.to_state()))
+        .context("guidance: serialising the reference")
+}
+
+/// The references a worker computed, with their `reference.json` texts, by what they depend
+/// on: campaign flights that share the reference's inputs (a dispersed thrust or fault, the
+/// same initial state and vehicle) compute it once.
+#[derive(Default)]
+struct ReferenceCache {
+    entries: Vec<(String, Mission, String)>,
+}
+
+impl ReferenceCache {
+    /// At most this many references are kept (the oldest goes first).
+    const SIZE: usize = 8;
+
+    /// What the reference and its file depend on: the reference problem (vehicle, initial
+    /// state, conditions, search settings), the explicit target, the vehicle and the initial
+    /// state. `{:?}` prints every f64 so that it reads back to the same value, so equal keys
+    /// mean equal inputs.
+    fn key(s: &shared_types::scenario::Scenario) -> String {
+        format!(
+            "{:?}|{:?}|{:?}|{:?}|{:?}",
+            crate::reference::ReferenceProblem::from_scenario(s),
+            s.target.compute_reference,
+            s.target.target,
+            s.vehicle,
+            s.initial
+        )
+    }
+
+    /// The reference of flight `r` and its file's text, computed on a miss.
+    fn get(&mut self, r: &Resolved) -> anyhow::Result<(Mission, String)> {
+        let key = Self::key(&r.scenario);
+        if let Some((_, m, text)) = self.entries.iter().find(|(k, _, _)| *k == key) {
+            return Ok((m.clone(), text.clone()));
+        }
+        let m = mission(&r.scenario).map_err(|e| NoReference(e.to_string()))?;
+        let text = reference_text(r, &m)?;
+        if self.entries.len() >= Self::SIZE {
+            self.entries.remove(0);
+        }
+        self.entries.push((key, m.clone(), text.clone()));
+        Ok((m, text))
+    }
+}
+
+/// Guides one flight on open ports (reference `m`, its file's text) and writes its files; `ready` is called
+/// once the reference is written and the law set up. Gives the ports back for the next
+/// flight of a worker (`None` when the flight could not be set up).
+fn fly_one(
+    r: &Resolved,
+    opt: &GuidanceOptions,
+    (m, reference_text): (&Mission, &str),
+    ports: Ports,
+    ready: &mut dyn FnMut() -> anyhow::Result<()>,
+) -> (anyhow::Result<GuidanceTotals>, Option<Ports>) {
+    let s = &r.scenario;
+    let set_up = (|| {
+        std::fs::write(r.out.join("reference.json"), reference_text)
+            .context("guidance: writing reference.json")?;
+        let driver = GuidanceDriver::new(s, m, opt.mode, r.clock, r.tag)
+            .context("guidance: setting up the guidance law")?;
+        ready()?;
+        anyhow::Ok(driver)
+    })();
+    let driver = match set_up {
+        Ok(d) => d,
+        Err(e) => return (Err(e), Some(ports)),
+    };
     let a = &s.actuator;
     let mut l = GuidanceLoop {
         r,
         opt,
-        intake,
-        state_listener,
-        pub_cmd,
-        pub_rep,
-        cmd_event,
+        intake: Intake {
+            sub: ports.sub,
+            run_hash: r.tag,
+            period: u64::from(s.guidance.period_ticks.max(1)),
+            newest_seq: 0,
+            newest_tick: None,
+            last_answered: None,
+            finished_seen: false,
+            rejected: 0,
+            first_state_tick: None,
+        },
+        state_listener: ports.state_listener,
+        pub_cmd: ports.pub_cmd,
+        pub_rep: ports.pub_rep,
+        cmd_event: ports.cmd_event,
         config: run_config(&r.run),
         driver,
         csv: None,
@@ -201,30 +288,135 @@ pub fn run_guidance(r: &Resolved, opt: &GuidanceOptions) -> anyhow::Result<Guida
         totals: GuidanceTotals::default(),
         plant_seen: false,
     };
-    let flown = l.fly();
-    let flushed = match l.csv.as_mut() {
-        Some(w) => w.flush().context("guidance: writing commands.csv"),
-        // The flight ended before a state of a guidance tick came: an empty table.
-        None => open_commands_csv(&r.out.join("commands.csv"), 0).map(drop),
+    let result = l.fly_and_write();
+    let ports = Ports {
+        sub: l.intake.sub,
+        state_listener: l.state_listener,
+        pub_cmd: l.pub_cmd,
+        pub_rep: l.pub_rep,
+        cmd_event: l.cmd_event,
     };
-    let mut totals = l.totals;
-    totals.rejected = l.intake.rejected;
-    totals.first_state_tick = l.intake.first_state_tick;
-    totals.complete = flown.is_ok();
-    totals.stop_reason = flown.as_ref().err().map(|e| format!("{e:#}"));
-    let written = serde_json::to_string_pretty(&totals.record())
-        .context("guidance: serialising guidance.json")
-        .and_then(|text| {
-            write_atomic(&r.out.join("guidance.json"), &text)
-                .context("guidance: writing guidance.json")
+    (result, Some(ports))
+}
+
+/// The exit status of a guidance whose flight ended with `e`: 130 stopped by a signal, 2 bad
+/// input (no reference, a second guidance of the run, an unusable run id or root), 3 otherwise.
+pub fn failure_status(e: &anyhow::Error) -> u8 {
+    if e.downcast_ref::<stop::Stopped>().is_some() {
+        stop::STOPPED_EXIT
+    } else if e.downcast_ref::<NoReference>().is_some()
+        || e.downcast_ref::<BadOrder>().is_some()
+        || e.downcast_ref::<ServiceError>()
+            .is_some_and(ServiceError::is_start_refusal)
+    {
+        2
+    } else {
+        3
+    }
+}
+
+/// `guidance --worker`: one node and its ports for every flight the launcher orders on stdin
+/// (see [`shared_types::worker`]); ends at the end of stdin, on a signal, or when a flight
+/// leaves the ports unusable. `mode` is the flags' mode (`None`: each order's, else the
+/// scenario's).
+pub fn serve_guidance(
+    base: &RunArgs,
+    mode: Option<GuidanceMode>,
+    wake: WakeMode,
+) -> anyhow::Result<()> {
+    let r0 = base.resolve()?;
+    let node = make_node(&r0.run, "guidance").context("guidance: creating the iceoryx2 node")?;
+    let mut ports = Some(open_ports(&node)?);
+    let mut references = ReferenceCache::default();
+    // Up: the launcher starts the next process only now (ports are opened in order).
+    Answer::Ready(0).send()?;
+    let control = Control::start();
+    loop {
+        let order = match control.next(std::time::Duration::from_millis(100)) {
+            Next::Order(Order::Flight(f)) => f,
+            Next::Closed => return Ok(()),
+            Next::Bad(e) => {
+                eprintln!("guidance: {e}");
+                continue;
+            }
+            Next::Idle | Next::Order(Order::Finish(_)) => {
+                stop::check()?;
+                continue;
+            }
+        };
+        let n = order.n;
+        let set_up = base
+            .for_flight(&order)
+            .map_err(|e| anyhow::Error::from(BadOrder(one_line(&e.to_string()))));
+        let flown = set_up.and_then(|r| {
+            let (m, text) = references.get(&r)?;
+            let opt = GuidanceOptions {
+                mode: order
+                    .mode
+                    .or(mode)
+                    .unwrap_or(match r.scenario.guidance.mode {
+                        SolveMode::Linear => GuidanceMode::Linear,
+                        SolveMode::Qp => GuidanceMode::Qp,
+                    }),
+                wake,
+            };
+            let p = ports
+                .take()
+                .context("guidance: the ports of the previous flight are gone")?;
+            // What the previous flight left queued is dropped uncounted.
+            while p
+                .sub
+                .receive()
+                .context("guidance: receiving states")?
+                .is_some()
+            {}
+            let (result, back) = fly_one(&r, &opt, (&m, &text), p, &mut || {
+                Ok(Answer::Ready(n).send()?)
+            });
+            ports = back;
+            result
         });
-    flown?;
-    flushed?;
-    written?;
-    Ok(totals)
+        let code = match &flown {
+            Ok(_) => 0,
+            Err(e) => {
+                eprintln!("guidance: flight {n}: {e:#}");
+                failure_status(e)
+            }
+        };
+        Answer::Done(n, code).send()?;
+        stop::check()?;
+        if ports.is_none() {
+            bail!("guidance: a flight left no usable ports");
+        }
+    }
 }
 
 impl GuidanceLoop<'_> {
+    /// Flies, then writes commands.csv (flushed) and guidance.json whatever ended the flight.
+    fn fly_and_write(&mut self) -> anyhow::Result<GuidanceTotals> {
+        let flown = self.fly();
+        let flushed = match self.csv.as_mut() {
+            Some(w) => w.flush().context("guidance: writing commands.csv"),
+            // The flight ended before a state of a guidance tick came: an empty table.
+            None => open_commands_csv(&self.r.out.join("commands.csv"), 0).map(drop),
+        };
+        let mut totals = self.totals.clone();
+        totals.rejected = self.intake.rejected;
+        totals.first_state_tick = self.intake.first_state_tick;
+        totals.complete = flown.is_ok();
+        totals.stop_reason = flown.as_ref().err().map(|e| format!("{e:#}"));
+        let written = serde_json::to_string_pretty(&totals.record())
+            .context("guidance: serialising guidance.json")
+            .and_then(|text| {
+                write_atomic(&self.r.out.join("guidance.json"), &text)
+                    .context("guidance: writing guidance.json")
+            });
+        flown?;
+        flushed?;
+        written?;
+        Ok(totals)
+    }
+
     /// Answers every guidance-tick state until the plant's last one.
     fn fly(&mut self) -> anyhow::Result<()> {
         while !self.intake.finished_seen {
@@ -401,6 +593,12 @@ fn command_row(
         rep.secondary_pins
     )
 }
+
+/// A worker's flight order names a scenario or run folder that cannot be used (bad input:
+/// the flight's status is 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadOrder(pub String);
 
 /// The scenario's reference cannot be computed (bad input: the binary exits 2).
 #[derive(Debug, thiserror::Error)]

@@ -28,6 +28,9 @@ pub const GUIDANCE_NODE: &str = "guidance";
 pub struct LiveConfig {
     /// The run to observe.
     pub run: RunId,
+    /// The run tag of the flight's messages: the run id's hash, or a worker flight's
+    /// (`shared_types::worker::flight_tag`).
+    pub tag: u64,
     /// Stop when no message at all arrived for this long.
     pub timeout: Duration,
     /// Print no status line.
@@ -57,6 +60,7 @@ impl LiveConfig {
     /// end, status line every 0.5 s, no heartbeat deadline.
     pub fn new(run: RunId, timeout: Duration, quiet: bool) -> Self {
         LiveConfig {
+            tag: run.hash(),
             run,
             timeout,
             quiet,
@@ -473,17 +477,63 @@ impl Subscribers {
     }
 }
 
+/// The monitor's node and subscriptions, kept across the flights of a worker.
+pub struct Station {
+    node: Node<ipc::Service>,
+    subs: Subscribers,
+    /// A SIGINT/SIGTERM came before the subscriptions were open.
+    early_signal: bool,
+}
+
+impl Station {
+    /// Creates the monitor's node of `run` and its four subscriptions.
+    pub fn open(run: &RunId) -> Result<Station, ServiceError> {
+        let node = make_node(run, NODE_NAME)?;
+        // The first wait installs iceoryx2's signal handler: from here on SIGINT/SIGTERM are
+        // recorded and reported by `node.wait()` instead of killing the process.
+        let early_signal = termination_requested(&node, Duration::ZERO);
+        let subs = Subscribers::open(&node)?;
+        Ok(Station {
+            node,
+            subs,
+            early_signal,
+        })
+    }
+
+    /// A worker's next flight: drops what the previous flight left queued, uncounted (a
+    /// lone run's counts start at 0).
+    pub fn forget_previous(&self) {
+        let mut rec = Recorder::new(0);
+        let _ = self.subs.drain(&mut rec, &mut Newest::default());
+    }
+
+    /// Whether SIGINT/SIGTERM was asked (waits up to `poll` for it).
+    pub fn termination_requested(&self, poll: Duration) -> bool {
+        termination_requested(&self.node, poll)
+    }
+}
+
 /// Creates the monitor's node and subscribers and records until the flight ends, the peers
 /// go silent or die, or a termination signal arrives. Fails only while setting up.
 pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
-    let node = make_node(&cfg.run, NODE_NAME)?;
-    // The first wait installs iceoryx2's signal handler: from here on SIGINT/SIGTERM are
-    // recorded and reported by `node.wait()` instead of killing the process.
-    let early_signal = termination_requested(&node, Duration::ZERO);
-    let subs = Subscribers::open(&node)?;
+    let station = Station::open(&cfg.run)?;
+    Ok(record(&station, cfg, None))
+}
+
+/// Records one flight on `station`'s subscriptions. Alone (`end` is `None`) the flight ends
+/// [`LiveConfig::drain_after_end`] after its last state and tick report; in a worker, when
+/// `end` says so (the launcher's `finish`, sent once the plant and the guidance are done:
+/// nothing of the flight is still to come then, so no drain time is waited).
+pub fn record(
+    station: &Station,
+    cfg: &LiveConfig,
+    end: Option<&mut dyn FnMut() -> bool>,
+) -> Outcome {
+    let (node, subs, early_signal) = (&station.node, &station.subs, station.early_signal);
+    let mut end = end;
     let _ready = ReadyFile::announce(cfg.ready_file.as_deref());
     let config = run_config(&cfg.run);
-    let mut rec = Recorder::new(cfg.run.hash());
+    let mut rec = Recorder::new(cfg.tag);
     let started = SystemTime::now();
     let start = Instant::now();
     let mut last_message = start;
@@ -508,7 +558,18 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         if n > 0 {
             last_message = now;
         }
-        if end_at.is_none() && rec.flight_complete() {
+        if let Some(end) = end.as_mut()
+            && end()
+        {
+            let (_, errors) = subs.drain(&mut rec, &mut newest);
+            receive_errors += errors;
+            break if rec.flight_complete() {
+                Stop::Complete
+            } else {
+                Stop::PlantGone("the plant ended the flight before its last sample".to_owned())
+            };
+        }
+        if end_at.is_none() && end.is_none() && rec.flight_complete() {
             end_at = Some(now + cfg.drain_after_end);
         }
         match end_at {
@@ -544,7 +605,7 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
             }
         }
         status.update(cfg, &rec, now);
-        if termination_requested(&node, cfg.poll) {
+        if termination_requested(node, cfg.poll) {
             let (_, errors) = subs.drain(&mut rec, &mut newest);
             receive_errors += errors;
             // A signal after the end of the flight (e.g. a launcher cleaning up during the
@@ -557,14 +618,14 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
         }
     };
     status.finish(&rec);
-    Ok(Outcome {
+    Outcome {
         recorder: rec,
         stop,
         started,
         duration: start.elapsed(),
         receive_errors,
         peers: watch.peers,
-    })
+    }
 }
 
 #[cfg(test)]

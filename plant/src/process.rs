@@ -1,20 +1,21 @@
 //! The plant process loop: fixed tick, commands in, states and tick reports out (design 4).
 
 use anyhow::{Context, anyhow, bail};
-use shared_types::cli::Resolved;
+use shared_types::cli::{Resolved, RunArgs, one_line};
 use shared_types::clock::{diff_ns, now_ns};
 use shared_types::messages::{GuidanceCommand, StateSample, TickReport};
 use shared_types::records::write_atomic;
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
-    COMMAND_EVENT, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig, STATE_EVENT,
-    Subscriber, liveness_of, make_node, open_listener, open_notifier, publish, publisher_for,
-    run_config, subscriber_for,
+    COMMAND_EVENT, IpcNode, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig,
+    STATE_EVENT, ServiceError, Subscriber, liveness_of, make_node, open_listener, open_notifier,
+    publish, publisher_for, run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{
     DeadlineTimer, WakeMode, wait_event_or_deadline, wait_event_precise, wait_until,
 };
+use shared_types::worker::{Answer, Control, Next, Order};
 use std::time::Duration;
 
 use crate::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, ticks_row, trajectory_row};
@@ -183,6 +184,20 @@ struct Inbox {
 }
 
 impl Inbox {
+    /// A worker's next flight: drops what the previous flight left queued (without counting
+    /// it: a lone run's counts start at 0) and forgets its counts.
+    fn forget_previous(&mut self) -> anyhow::Result<()> {
+        while self
+            .commands
+            .receive()
+            .context("plant: receiving commands")?
+            .is_some()
+        {}
+        self.rejected = 0;
+        self.received.clear();
+        Ok(())
+    }
+
     /// Drains the command queue into `sched`; returns how many were accepted. Every wait of
     /// the loop calls it, so a SIGINT/SIGTERM is seen here within one wait slice.
     fn drain(&mut self, sched: &mut Schedule, run_hash: u64) -> anyhow::Result<usize> {
@@ -242,22 +257,43 @@ struct PlantLoop<'a> {
     tick_timer: Option<DeadlineTimer>,
 }
 
+/// Opens the plant's ports on `node`.
+fn open_ports(node: &IpcNode) -> anyhow::Result<(Ports, Inbox)> {
+    let ports = Ports {
+        state: Preloaned::new(publisher_for::<StateSample>(node)?),
+        tick: publisher_for::<TickReport>(node)?,
+        state_event: open_notifier(node, STATE_EVENT)?,
+        command_listener: open_listener(node, COMMAND_EVENT)?,
+    };
+    let inbox = Inbox {
+        commands: subscriber_for::<GuidanceCommand>(node)?,
+        rejected: 0,
+        received: Vec::with_capacity(8),
+    };
+    Ok((ports, inbox))
+}
+
 /// Flies one run. Errors name the peer or resource at fault.
 pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummary> {
     let refused = apply_rt_options(r, opt);
     let node = make_node(&r.run, "plant").context("plant: creating the iceoryx2 node")?;
-    let ports = Ports {
-        state: Preloaned::new(publisher_for::<StateSample>(&node)?),
-        tick: publisher_for::<TickReport>(&node)?,
-        state_event: open_notifier(&node, STATE_EVENT)?,
-        command_listener: open_listener(&node, COMMAND_EVENT)?,
+    let (ports, inbox) = open_ports(&node)?;
+    fly_one(r, opt, ports, inbox, refused).0
+}
+
+/// Flies one flight on open ports and writes its files; gives the ports back for the next
+/// flight of a worker (`None` when the run folder could not be set up).
+fn fly_one(
+    r: &Resolved,
+    opt: &PlantOptions,
+    ports: Ports,
+    inbox: Inbox,
+    refused: Vec<String>,
+) -> (anyhow::Result<PlantSummary>, Option<(Ports, Inbox)>) {
+    let mut l = match PlantLoop::new(r, opt, ports, inbox) {
+        Ok(l) => l,
+        Err(e) => return (Err(e), None),
     };
-    let inbox = Inbox {
-        commands: subscriber_for::<GuidanceCommand>(&node)?,
-        rejected: 0,
-        received: Vec::with_capacity(8),
-    };
-    let mut l = PlantLoop::new(r, opt, ports, inbox)?;
     let flown = l.fly();
     // Whatever ended the flight, every row written so far reaches the disk and plant.json
     // says how far the flight got.
@@ -268,10 +304,78 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantSummar
         .and_then(|text| {
             write_atomic(&r.out.join("plant.json"), &text).context("plant: writing plant.json")
         });
-    flown?;
-    flushed.context("plant: writing trajectory.csv and ticks.csv")?;
-    written?;
-    Ok(summary)
+    let result = flown
+        .and(flushed.context("plant: writing trajectory.csv and ticks.csv"))
+        .and(written)
+        .map(|()| summary);
+    (result, Some((l.ports, l.inbox)))
+}
+
+/// The exit status of a plant whose flight ended with `e`: 130 stopped by a signal, 2 bad
+/// input (a second plant of the run, an unusable run id or iceoryx2 root), 3 otherwise.
+pub fn failure_status(e: &anyhow::Error) -> u8 {
+    if e.downcast_ref::<stop::Stopped>().is_some() {
+        stop::STOPPED_EXIT
+    } else if e
+        .downcast_ref::<ServiceError>()
+        .is_some_and(ServiceError::is_start_refusal)
+    {
+        2
+    } else {
+        3
+    }
+}
+
+/// `plant --worker`: one node and its ports for every flight the launcher orders on stdin
+/// (see [`shared_types::worker`]); ends at the end of stdin, on a signal, or when a flight
+/// leaves the ports unusable. Only the flags' run id, timeout and options are used; each
+/// order names the flight's scenario, run folder and clock.
+pub fn serve_plant(base: &RunArgs, opt: &PlantOptions) -> anyhow::Result<()> {
+    let r0 = base.resolve()?;
+    let refused = apply_rt_options(&r0, opt);
+    let node = make_node(&r0.run, "plant").context("plant: creating the iceoryx2 node")?;
+    let mut station = Some(open_ports(&node)?);
+    // Up: the launcher starts the next process only now (ports are opened in order).
+    Answer::Ready(0).send()?;
+    let control = Control::start();
+    loop {
+        let order = match control.next(Duration::from_millis(100)) {
+            Next::Order(Order::Flight(f)) => f,
+            Next::Closed => return Ok(()),
+            Next::Bad(e) => {
+                eprintln!("plant: {e}");
+                continue;
+            }
+            Next::Idle | Next::Order(Order::Finish(_)) => {
+                stop::check()?;
+                continue;
+            }
+        };
+        let r = match base.for_flight(&order) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("plant: flight {}: {}", order.n, one_line(&e.to_string()));
+                Answer::Done(order.n, 2).send()?;
+                continue;
+            }
+        };
+        let (ports, mut inbox) = station
+            .take()
+            .context("plant: the ports of the previous flight are gone")?;
+        inbox.forget_previous()?;
+        Answer::Ready(order.n).send()?;
+        let (result, back) = fly_one(&r, opt, ports, inbox, refused.clone());
+        let code = match &result {
+            Ok(_) => 0,
+            Err(e) => {
+                eprintln!("plant: flight {}: {e:#}", order.n);
+                failure_status(e)
+            }
+        };
+        Answer::Done(order.n, code).send()?;
+        stop::check()?;
+        station = Some(back.context("plant: a flight left no usable ports")?);
+    }
 }
 
 impl<'a> PlantLoop<'a> {
@@ -292,13 +396,13 @@ impl<'a> PlantLoop<'a> {
             }
             _ => None,
         };
-        let plant = PlantTick::new(s, r.run.hash());
+        let plant = PlantTick::new(s, r.tag);
         Ok(PlantLoop {
             r,
             opt,
             ports,
             inbox,
-            run_hash: r.run.hash(),
+            run_hash: r.tag,
             config: run_config(&r.run),
             traj,
             ticks_csv,
@@ -340,10 +444,21 @@ impl<'a> PlantLoop<'a> {
             .state
             .publish(sample)
             .context("plant: publishing a state")?;
-        self.ports
-            .state_event
-            .notify()
-            .context("plant: notifying the state event")?;
+        // Lockstep: the guidance answers only guidance-tick states and the last one, so only
+        // those wake it; the others wait in its queue and are drained with the next one
+        // (same commands: in lockstep the next guidance-tick state is held back until the
+        // previous answer is in). One wake-up per cycle instead of one per tick: a lockstep
+        // flight's guidance slept and woke ~5300 times for ~530 answers. Real time notifies
+        // every state, as the guidance's deadline accounting expects.
+        let wakes_guidance = self.r.clock == ClockMode::Realtime
+            || sample.is_last()
+            || self.plant.sched.is_guidance_tick(sample.tick);
+        if wakes_guidance {
+            self.ports
+                .state_event
+                .notify()
+                .context("plant: notifying the state event")?;
+        }
         Ok(sample)
     }
 

@@ -73,6 +73,9 @@ pub struct Resolved {
     pub clock: ClockMode,
     /// Peer timeout, ns.
     pub timeout_ns: u64,
+    /// The run tag every message of this flight carries (`run_id`): the run id's hash for a
+    /// lone run, [`crate::worker::flight_tag`] for a worker's flight.
+    pub tag: u64,
 }
 
 impl RunArgs {
@@ -94,12 +97,29 @@ impl RunArgs {
         };
         ensure_writable_dir(&self.out)?;
         Ok(Resolved {
+            tag: run.hash(),
             run,
             scenario,
             out: self.out.clone(),
             clock: self.clock,
             timeout_ns: (self.timeout_s * 1e9) as u64,
         })
+    }
+}
+
+impl RunArgs {
+    /// The flags of flight `order` of a worker (`--worker`): these flags with the order's
+    /// scenario, run folder and clock, resolved, and the flight's own run tag.
+    pub fn for_flight(&self, order: &crate::worker::FlightOrder) -> Result<Resolved, UsageError> {
+        let args = RunArgs {
+            scenario: Some(order.scenario.clone()),
+            out: order.out.clone(),
+            clock: order.clock,
+            ..self.clone()
+        };
+        let mut r = args.resolve()?;
+        r.tag = crate::worker::flight_tag(&r.run, order.n);
+        Ok(r)
     }
 }
 

@@ -27,3 +27,5 @@ pub mod vehicle;
 pub mod verdict;
 #[cfg(feature = "ipc")]
 pub mod wait;
+#[cfg(feature = "ipc")]
+pub mod worker;

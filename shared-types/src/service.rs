@@ -252,6 +252,8 @@ pub type Event = iceoryx2::service::port_factory::event::PortFactory<ipc::Servic
 pub type Notifier = iceoryx2::port::notifier::Notifier<ipc::Service>;
 /// An event listener.
 pub type Listener = iceoryx2::port::listener::Listener<ipc::Service>;
+/// A process's iceoryx2 node (from [`make_node`]).
+pub type IpcNode = Node<ipc::Service>;
 /// The iceoryx2 config of a run (see [`run_config`]).
 pub type RunConfig = iceoryx2::config::Config;
 

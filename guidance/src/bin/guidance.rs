@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use guidance::driver::mission;
-use guidance::process::{GuidanceOptions, NoReference, run_guidance};
+use guidance::process::{
+    GuidanceOptions, NoReference, failure_status, run_guidance, serve_guidance,
+};
 use guidance::report::{convergence_table, reference_json};
 use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
@@ -35,6 +37,11 @@ struct Args {
     /// Waiting for states: busy (spin) or event (iceoryx2 event wake-up).
     #[arg(long, default_value = "event")]
     wake: WakeMode,
+    /// Stay up and guide the flights a launcher orders on stdin, back to back over the same
+    /// iceoryx2 ports (a campaign worker; the protocol is in `shared_types::worker`). The
+    /// orders name each flight's scenario, run folder, clock and mode; --scenario is not used.
+    #[arg(long)]
+    worker: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -108,6 +115,20 @@ fn main() -> ExitCode {
         eprintln!("guidance: --run-id and --out are required (or use `guidance reference`)");
         return ExitCode::from(2);
     };
+    if args.worker {
+        stop::install();
+        let result = serve_guidance(&run, args.mode, args.wake);
+        if let Ok(id) = shared_types::service::validate_run_id(&run.run_id) {
+            let _ = shared_types::service::cleanup_run(&id);
+        }
+        return match result {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("guidance: worker: {}", one_line(&format!("{e:#}")));
+                ExitCode::from(failure_status(&e))
+            }
+        };
+    }
     let resolved = match run.resolve() {
         Ok(r) => r,
         Err(e) => {

@@ -28,6 +28,11 @@ struct Cli {
     /// Print no live status line on stderr.
     #[arg(long)]
     quiet: bool,
+    /// Stay up and record the flights a launcher orders on stdin, back to back over the same
+    /// iceoryx2 subscriptions (a campaign worker; the protocol is in `shared_types::worker`).
+    /// The orders name each flight's scenario, run folder and clock; --scenario is not used.
+    #[arg(long)]
+    worker: bool,
 }
 
 fn main() -> ExitCode {
@@ -35,6 +40,15 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(code) => return code,
     };
+    if cli.worker {
+        return match worker(&cli) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("monitor: worker: {}", one_line(&format!("{e:#}")));
+                ExitCode::from(1)
+            }
+        };
+    }
     let resolved = match cli.run.resolve() {
         Ok(r) => r,
         Err(e) => {
@@ -61,26 +75,94 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
-    let mut cfg = LiveConfig::new(r.run.clone(), Duration::from_nanos(r.timeout_ns), cli.quiet);
+    let mut cfg = live_config(cli, &r);
     cfg.ready_file = Some(r.out.join(live::READY_FILE));
-    if r.clock == ClockMode::Realtime {
-        cfg.heartbeat = Some(live::heartbeat_for(
-            r.scenario.guidance.period_ticks,
-            r.scenario.plant.rate_hz,
-        ));
-    }
     let outcome = live::run(&cfg).with_context(|| format!("cannot observe run {}", r.run));
     // The node is gone now: the last process of the run to exit removes the run's files.
     let _ = shared_types::service::cleanup_run(&r.run);
     // ...and what killed runs of other ids left behind (see `sweep_at_exit`).
     let _ = shared_types::service::sweep_at_exit(&r.run);
     let outcome = outcome?;
-    if outcome.receive_errors > 0 {
-        eprintln!(
-            "monitor: warning: {} receive error(s) from iceoryx2",
-            outcome.receive_errors
-        );
+    Ok(ExitCode::from(write_flight(&r, &outcome, true)))
+}
+
+/// The live config of the flight `r` (its run tag, its heartbeat in real time).
+fn live_config(cli: &Cli, r: &shared_types::cli::Resolved) -> LiveConfig {
+    let mut cfg = LiveConfig::new(r.run.clone(), Duration::from_nanos(r.timeout_ns), cli.quiet);
+    cfg.tag = r.tag;
+    if r.clock == ClockMode::Realtime {
+        cfg.heartbeat = Some(live::heartbeat_for(
+            r.scenario.guidance.period_ticks,
+            r.scenario.plant.rate_hz,
+        ));
     }
+    cfg
+}
+
+/// `monitor --worker`: records the flights ordered on stdin until its end (or a signal).
+fn worker(cli: &Cli) -> anyhow::Result<()> {
+    use shared_types::worker::{Answer, Control, Next, Order};
+    let r0 = cli.run.resolve()?;
+    let station = live::Station::open(&r0.run).context("opening the subscriptions")?;
+    // Up: the launcher starts the next process only now (ports are opened in order).
+    Answer::Ready(0).send()?;
+    let control = Control::start();
+    let result = (|| loop {
+        let order = match control.next(Duration::from_millis(100)) {
+            Next::Order(Order::Flight(f)) => f,
+            Next::Closed => return Ok(()),
+            Next::Bad(e) => {
+                eprintln!("monitor: {e}");
+                continue;
+            }
+            Next::Idle | Next::Order(Order::Finish(_)) => {
+                if station.termination_requested(Duration::ZERO) {
+                    anyhow::bail!("stopped by a termination signal");
+                }
+                continue;
+            }
+        };
+        let r = match cli.run.for_flight(&order) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("monitor: flight {}: {}", order.n, one_line(&e.to_string()));
+                Answer::Done(order.n, 2).send()?;
+                continue;
+            }
+        };
+        station.forget_previous();
+        Answer::Ready(order.n).send()?;
+        let n = order.n;
+        // The flight ends at the launcher's `finish` (or when the launcher is gone).
+        let mut end = || loop {
+            match control.next(Duration::ZERO) {
+                Next::Order(Order::Finish(m)) if m == n => return true,
+                Next::Closed => return true,
+                Next::Idle => return false,
+                _ => {}
+            }
+        };
+        let mut cfg = live_config(cli, &r);
+        // A worker's monitor drains every 5 ms, not every 0.5 ms: its queues hold a whole
+        // lockstep flight (`qos::SUBSCRIBER_QUEUE_BYTES`) and it ends at `finish` with a last
+        // drain, so nothing is lost, and it wakes a tenth as often (its sleeps and wake-ups
+        // were the largest part of its time per flight).
+        cfg.poll = Duration::from_millis(5);
+        let outcome = live::record(&station, &cfg, Some(&mut end));
+        let code = write_flight(&r, &outcome, false);
+        Answer::Done(n, code).send()?;
+    })();
+    let _ = shared_types::service::cleanup_run(&r0.run);
+    result
+}
+
+/// Writes the run folder of a recorded flight; returns the exit status (the report text on
+/// stdout when `print_report`: a worker's stdout carries its answers).
+fn write_flight(
+    r: &shared_types::cli::Resolved,
+    outcome: &live::Outcome,
+    print_report: bool,
+) -> u8 {
     let info = RunInfo {
         run_id: r.run.to_string(),
         scenario: r.scenario.name.clone(),
@@ -92,10 +174,12 @@ fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
     let mut summary = Summary::build(&outcome.recorder, &info, outcome.stop.reason());
     summary.peers = outcome.peers.clone();
     let written = write_outputs(&r.out, &summary, &outcome.recorder.histograms);
-    print!("{}", report_text(&summary));
+    if print_report {
+        print!("{}", report_text(&summary));
+    }
     if let Err(e) = written {
         eprintln!("monitor: --out {}: {e}", r.out.display());
-        return Ok(ExitCode::from(2));
+        return 2;
     }
     if let Some(reason) = &summary.incomplete_reason {
         eprintln!(
@@ -104,5 +188,5 @@ fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
             r.out.display()
         );
     }
-    Ok(ExitCode::from(outcome.stop.exit_code()))
+    outcome.stop.exit_code()
 }

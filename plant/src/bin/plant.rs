@@ -3,7 +3,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use plant::process::{PlantOptions, TickWait, run_plant};
+use plant::process::{PlantOptions, TickWait, failure_status, run_plant, serve_plant};
 use shared_types::cli::{RunArgs, one_line, parse_args};
 use shared_types::service::ServiceError;
 use shared_types::stop;
@@ -48,6 +48,11 @@ struct Args {
         allow_hyphen_values = true
     )]
     rejoin_wait_s: f64,
+    /// Stay up and fly the flights a launcher orders on stdin, back to back over the same
+    /// iceoryx2 ports (a campaign worker; the protocol is in `shared_types::worker`). The
+    /// orders name each flight's scenario, run folder and clock; --scenario is not used.
+    #[arg(long)]
+    worker: bool,
 }
 
 fn main() -> ExitCode {
@@ -73,13 +78,6 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    let resolved = match args.run.resolve() {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("plant: {}", one_line(&e.to_string()));
-            return ExitCode::from(2);
-        }
-    };
     let opt = PlantOptions {
         wake: args.wake,
         fifo_priority: args.fifo_priority,
@@ -89,6 +87,16 @@ fn main() -> ExitCode {
         tick_wait: args.tick_wait,
         start_timeout_ns: (args.start_timeout_s * 1e9) as u64,
         rejoin_wait_ns: (args.rejoin_wait_s * 1e9) as u64,
+    };
+    if args.worker {
+        return worker(&args.run, &opt);
+    }
+    let resolved = match args.run.resolve() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("plant: {}", one_line(&e.to_string()));
+            return ExitCode::from(2);
+        }
     };
     // From here a SIGINT/SIGTERM ends the flight between ticks: the files are written,
     // plant.json marked incomplete, exit status 130.
@@ -122,6 +130,22 @@ fn main() -> ExitCode {
             }
             eprintln!("{e:#}");
             ExitCode::from(3)
+        }
+    }
+}
+
+/// `plant --worker`: flies the flights ordered on stdin until its end.
+fn worker(run: &shared_types::cli::RunArgs, opt: &PlantOptions) -> ExitCode {
+    stop::install();
+    let result = serve_plant(run, opt);
+    if let Ok(id) = shared_types::service::validate_run_id(&run.run_id) {
+        let _ = shared_types::service::cleanup_run(&id);
+    }
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("plant: worker: {}", one_line(&format!("{e:#}")));
+            ExitCode::from(failure_status(&e))
         }
     }
 }
