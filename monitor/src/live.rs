@@ -513,6 +513,16 @@ impl Station {
     }
 }
 
+/// Why a worker's flight ended at the launcher's `finish`: complete, or the plant stopped
+/// before its last sample (its node stays alive in a worker, so only this tells).
+fn ended_by_launcher(rec: &Recorder) -> Stop {
+    if rec.flight_complete() {
+        Stop::Complete
+    } else {
+        Stop::PlantGone("the plant ended the flight before its last sample".to_owned())
+    }
+}
+
 /// Creates the monitor's node and subscribers and records until the flight ends, the peers
 /// go silent or die, or a termination signal arrives. Fails only while setting up.
 pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
@@ -561,13 +571,8 @@ pub fn record(
         if let Some(end) = end.as_mut()
             && end()
         {
-            let (_, errors) = subs.drain(&mut rec, &mut newest);
-            receive_errors += errors;
-            break if rec.flight_complete() {
-                Stop::Complete
-            } else {
-                Stop::PlantGone("the plant ended the flight before its last sample".to_owned())
-            };
+            receive_errors += subs.drain(&mut rec, &mut newest).1;
+            break ended_by_launcher(&rec);
         }
         if end_at.is_none() && end.is_none() && rec.flight_complete() {
             end_at = Some(now + cfg.drain_after_end);
