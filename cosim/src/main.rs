@@ -31,6 +31,7 @@ mod record;
 mod runid;
 mod signals;
 mod table;
+mod worker_bench;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -76,6 +77,7 @@ fn main() -> ExitCode {
         Command::Table(t) => table::table(&t),
         Command::Compare(c) => compare::compare(&c),
         Command::Campaign(c) => campaign::campaign(&c),
+        Command::WorkerBench(b) => worker_bench::bench(&b),
     }
 }
 

@@ -65,6 +65,11 @@ pub struct RunArgs {
     /// Empty a non-empty --out folder first.
     #[arg(long)]
     pub overwrite: bool,
+    /// Fly each flight as a fresh `cosim run` does (its three processes started and stopped
+    /// for it) instead of back to back on persistent workers: the same files, slower; the
+    /// baseline of BENCHMARKS.md's campaign throughput.
+    #[arg(long = "launch-each")]
+    pub launch_each: bool,
     /// Prefix of the flights' run ids: 1 to 20 characters of [a-z0-9-]. Default: generated.
     #[arg(long = "run-id", value_name = "ID", value_parser = parse_run_base)]
     pub run_id: Option<RunId>,

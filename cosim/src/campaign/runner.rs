@@ -106,3 +106,56 @@ impl FlightRunner for LaunchRunner {
         })
     }
 }
+
+/// Flies the flights back to back on one persistent plant, guidance and monitor
+/// ([`cosim::worker::Worker`], the flight-reset handshake): the start-up is paid once per job,
+/// not once per flight, and each flight gives the files of a lone `cosim run` of its
+/// scenario. The processes start at the first flight (making the runner checks only that
+/// the executables are there) and again after a flight that failed.
+pub struct WorkerRunner {
+    opts: cosim::worker::WorkerOptions,
+    worker: Option<cosim::worker::Worker>,
+}
+
+impl WorkerRunner {
+    /// A runner for job `slot` of a campaign whose run ids start with `run_base`; the
+    /// processes' logs go to `work_dir`.
+    pub fn new(run_base: &str, slot: usize, work_dir: PathBuf) -> anyhow::Result<WorkerRunner> {
+        Binaries::find().map_err(|e| anyhow::anyhow!(e.join("; ")))?;
+        let id = format!("{run_base}-w{slot}");
+        let run = validate_run_id(&id).with_context(|| format!("run id {id}"))?;
+        let mut opts = cosim::worker::WorkerOptions::beside_current_exe(run, work_dir)?;
+        opts.timeout_s = TIMEOUT_S;
+        Ok(WorkerRunner { opts, worker: None })
+    }
+}
+
+impl FlightRunner for WorkerRunner {
+    fn fly(&mut self, job: &FlightSpec) -> anyhow::Result<FlightEnd> {
+        let mut scenario =
+            Scenario::from_toml_str(&job.scenario_toml).context("the flight's scenario")?;
+        // As `cosim run --mode` does (and so its scenario.toml reads the same).
+        if job.mode != GuidanceMode::Unguided {
+            scenario.guidance.mode = job.mode;
+        }
+        let worker = match self.worker.as_mut() {
+            Some(w) => w,
+            None => self
+                .worker
+                .insert(cosim::worker::Worker::start(&self.opts).context("starting a worker")?),
+        };
+        let end = worker
+            .fly(&cosim::worker::FlightSpec {
+                scenario_toml: scenario.to_toml_string(),
+                mode: job.mode,
+                clock: job.clock,
+                out_dir: job.out_dir.clone(),
+            })
+            .context("the worker's flight")?;
+        Ok(FlightEnd {
+            code: end.status,
+            meaning: record::meaning(end.status),
+            dir: end.out_dir,
+        })
+    }
+}

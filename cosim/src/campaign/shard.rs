@@ -14,7 +14,7 @@ use super::cli::{FlightArgs, RunArgs, resolve_shard};
 use super::hist::HistSet;
 use super::progress::Progress;
 use super::row::{self, Row};
-use super::runner::{FlightRunner, FlightSpec, LaunchRunner};
+use super::runner::{FlightRunner, FlightSpec, LaunchRunner, WorkerRunner};
 use super::spec::CampaignSpec;
 use super::{CampaignError, GIT_COMMIT, Shard, VERSION, merge, write_file};
 use crate::args::jobs_or_cores;
@@ -24,6 +24,8 @@ use crate::{runid, signals};
 pub const SCHEMA: u32 = 1;
 /// The folder of the kept run folders.
 pub const FLIGHTS_DIR: &str = "flights";
+/// The folder of the workers' process logs (`workers/<job>/<process>.log`).
+pub const WORKERS_DIR: &str = "workers";
 
 /// `shard.json`: what a shard flew, and with what.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -100,10 +102,11 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
     let shard = resolve_shard(args.shard, |v| std::env::var(v).ok())?;
     let spec = CampaignSpec::load(spec_path).map_err(|e| CampaignError::Usage(e.to_string()))?;
     let indices: Vec<u64> = (0..spec.flights).filter(|&i| shard.owns(i)).collect();
-    let base = run_base(args.run_id.as_ref());
-    let factory = move |slot: usize| -> anyhow::Result<Box<dyn FlightRunner + Send>> {
-        Ok(Box::new(LaunchRunner::new(&base, slot)?))
-    };
+    let factory = runners(
+        run_base(args.run_id.as_ref()),
+        out.join(WORKERS_DIR),
+        args.launch_each,
+    );
     check_runner(&factory)?;
     crate::outdir::prepare(out, args.overwrite).map_err(CampaignError::Usage)?;
     let job = Job {
@@ -136,10 +139,11 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
             args.index, spec.flights
         )));
     }
-    let base = run_base(args.run_id.as_ref());
-    let factory = move |slot: usize| -> anyhow::Result<Box<dyn FlightRunner + Send>> {
-        Ok(Box::new(LaunchRunner::new(&base, slot)?))
-    };
+    let factory = runners(
+        run_base(args.run_id.as_ref()),
+        args.out.join(WORKERS_DIR),
+        false,
+    );
     check_runner(&factory)?;
     crate::outdir::prepare(&args.out, args.overwrite).map_err(CampaignError::Usage)?;
     let job = Job {
@@ -162,6 +166,26 @@ fn run_base(flag: Option<&shared_types::service::RunId>) -> String {
         || runid::generate().as_str().to_string(),
         |r| r.as_str().to_string(),
     )
+}
+
+/// The runner of each job: a persistent worker (its processes' logs in `workers/<slot>`), or
+/// with `launch_each` a fresh launch per flight.
+fn runners(
+    base: String,
+    workers: PathBuf,
+    launch_each: bool,
+) -> impl Fn(usize) -> anyhow::Result<Box<dyn FlightRunner + Send>> + Sync {
+    move |slot: usize| -> anyhow::Result<Box<dyn FlightRunner + Send>> {
+        if launch_each {
+            Ok(Box::new(LaunchRunner::new(&base, slot)?))
+        } else {
+            Ok(Box::new(WorkerRunner::new(
+                &base,
+                slot,
+                workers.join(slot.to_string()),
+            )?))
+        }
+    }
 }
 
 /// A runner can be made (the binaries are there) before anything is written.
