@@ -121,23 +121,25 @@ fn fly(s: &Scenario, m: &Mission, mode: GuidanceMode) -> Flight {
 
 /// The guided flights known to fall short of acceptance 4, `(kind, axis, fault time, mode)`:
 /// reported, not tuned away (the test prints the numbers; EXPERIMENTS.md, "Actuator faults").
-/// 9 of the 48 guided flights; every one of them within 2 % of the best achievable except
-/// the hard-over of alpha at 40 s (16 %), and none more than 0.35 % worse than unguided.
+/// 11 of the 48 guided flights; every one of them within 1.5 % of the best achievable except
+/// the hard-overs to the lower bound of alpha at 40 s (16-17 %), and none worse than
+/// unguided.
 const KNOWN_SHORT: &[(&str, &str, f64, &str)] = &[
-    // Linear commands beyond the 60 deg bound before the float is detected (63.6 deg).
-    ("float", "alpha", 10.0, "linear"),
-    // Latitude, met unguided, given up (primary miss 2.0 % below unguided).
-    ("float", "alpha", 25.0, "linear"),
-    // Primary miss 0.35 % above unguided.
-    ("float", "alpha", 40.0, "linear"),
-    // Primary miss 0.06 % above unguided (the corrections of the 0.6 s before detection).
-    ("float", "beta", 10.0, "linear"),
-    ("float", "beta", 10.0, "qp"),
-    // Longitude, met unguided, given up.
+    // Heading, met unguided, missed (primary miss 0.74 % below unguided, at the best).
+    ("lock", "alpha", 40.0, "qp"),
+    // The secondary longitude, met unguided, given up for the primary conditions (primary
+    // miss 0.02 % below unguided, within 0.02 % of the best).
+    ("lock", "beta", 25.0, "linear"),
+    ("lock", "beta", 25.0, "qp"),
+    ("float", "beta", 25.0, "linear"),
+    ("float", "beta", 25.0, "qp"),
     ("float", "beta", 40.0, "linear"),
     ("float", "beta", 40.0, "qp"),
-    // 16 % above the best achievable, which gives latitude up; the guidance keeps it (linear)
-    // or loses it anyway (QP).
+    // Latitude, met unguided, given up (primary miss 6.6 % below unguided, 0.4 % below the
+    // best-achievable solve's local optimum).
+    ("hard-over+", "alpha", 40.0, "linear"),
+    ("hard-over+", "alpha", 40.0, "qp"),
+    // 16-17 % above the best achievable, which gives latitude up; the guidance loses it too.
     ("hard-over-", "alpha", 40.0, "linear"),
     ("hard-over-", "alpha", 40.0, "qp"),
 ];

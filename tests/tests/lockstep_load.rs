@@ -2,8 +2,11 @@
 //! is flown twice with `cosim run`, on a quiet machine and beside 4 CPU-burning processes;
 //! its trajectory and its commands (less the measured compute times) must be byte-identical.
 //!
-//! The case makes that comparison sensitive: kT 0.75 with both actuators at kc 0.75, where
-//! the QP corrects in nearly every cycle with its bounds active, and a QP time limit of 1 ms,
+//! The case makes that comparison sensitive: kT 0.75 with both actuators at kc 0.45 (below
+//! the least effectiveness the guidance estimates, 0.5, so that the primary conditions stay
+//! out of reach: since the QP bounds the flown deflection, issue 13, kc 0.75 meets them and
+//! stops correcting after 71 cycles), where the QP corrects in nearly every cycle with its
+//! bounds active, and a QP time limit of 1 ms,
 //! a few solves' time on a quiet machine. Were Clarabel's time limit (or the retry's
 //! elapsed-time check) consulted in lockstep, the loaded flight's QPs would run out of time
 //! where the quiet flight's do not, and their commands would differ: with the lockstep
@@ -98,14 +101,14 @@ fn a_lockstep_qp_flight_is_bit_identical_with_and_without_cpu_load() {
     bin("cosim");
     let mut s = Scratch::new("load");
     let scenario = s.scenario(
-        "kt075-kc075-qp",
+        "kt075-kc045-qp",
         &format!(
-            "name = \"kT-0.75-kc-0.75-qp-load\"\n\
+            "name = \"kT-0.75-kc-0.45-qp-load\"\n\
              [guidance]\nmode = \"qp\"\n\
              [qp]\ntime_limit_s = {QP_TIME_LIMIT_S:e}\n\
              [perturbation]\nkT = 0.75\n\
-             alpha_fault = {{ kind = \"loe\", kc = 0.75 }}\n\
-             beta_fault = {{ kind = \"loe\", kc = 0.75 }}\n"
+             alpha_fault = {{ kind = \"loe\", kc = 0.45 }}\n\
+             beta_fault = {{ kind = \"loe\", kc = 0.45 }}\n"
         ),
     );
 

@@ -423,12 +423,11 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
     }
 }
 
-/// `cosim run` of a flight the actuator bounds rule out says so from its records, as `cosim
-/// table` does, after the monitor's report. Since the QP bounds the flown deflection (issue
+/// `cosim run` of a flight that misses its primary conditions gives the reason from its
+/// records, as `cosim table` does, after the monitor's report: the best-achievable solve's
+/// numbers (`best.json` in the run folder). Since the QP bounds the flown deflection (issue
 /// 13) Table 6's kc 0.55, kT 0.55 meets its primary conditions; kc 0.3 (below the least
-/// effectiveness the guidance estimates, 0.5: the widest command flies 36 deg) does not.
-/// With a best-achievable solve in the run folder (issue 13) the reason quotes its numbers
-/// first, then the physics.
+/// effectiveness the guidance estimates, 0.5) does not.
 #[test]
 fn run_prints_the_best_achievable_reason_from_its_records() {
     let cosim = bin("cosim");
@@ -461,7 +460,12 @@ fn run_prints_the_best_achievable_reason_from_its_records() {
         stdout.contains("from the records, reason of the primary miss: best achievable after"),
         "{stdout}"
     );
-    assert!(stdout.contains("flies only 36.0 deg"), "{stdout}");
+    // Each missed condition's own line quotes the best achievable for it.
+    assert!(
+        stdout.contains("from the records, h (primary) not met: h ")
+            && stdout.contains("best achievable after a loss of effectiveness kc = 0.3 of alpha"),
+        "{stdout}"
+    );
     assert!(out.join("best.json").exists(), "no best.json");
     assert!(!out.join("plots").exists(), "--no-plots drew plots");
 }
