@@ -18,6 +18,7 @@ pub mod progress;
 pub mod rng;
 pub mod row;
 pub mod runner;
+pub mod scratch;
 pub mod shard;
 pub mod spec;
 pub mod stats;

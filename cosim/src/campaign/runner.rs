@@ -38,8 +38,6 @@ pub struct FlightEnd {
     pub code: u8,
     /// What the status means (`cosim.json`'s `meaning`).
     pub meaning: &'static str,
-    /// The run folder.
-    pub dir: PathBuf,
 }
 
 /// Something that flies flights, one at a time (a campaign runs one runner per job).
@@ -102,7 +100,6 @@ impl FlightRunner for LaunchRunner {
         Ok(FlightEnd {
             code,
             meaning: record::meaning(code),
-            dir: job.out_dir.clone(),
         })
     }
 }
@@ -155,7 +152,6 @@ impl FlightRunner for WorkerRunner {
         Ok(FlightEnd {
             code: end.status,
             meaning: record::meaning(end.status),
-            dir: end.out_dir,
         })
     }
 }

@@ -15,6 +15,7 @@ use super::hist::HistSet;
 use super::progress::Progress;
 use super::row::{self, Row};
 use super::runner::{FlightRunner, FlightSpec, LaunchRunner, WorkerRunner};
+use super::scratch::FlightScratch;
 use super::spec::CampaignSpec;
 use super::{CampaignError, GIT_COMMIT, Shard, VERSION, merge, write_file};
 use crate::args::jobs_or_cores;
@@ -222,8 +223,10 @@ pub fn fly(
     }
     signals::install();
     let progress = Progress::new(title, work.len() as u64);
+    let scratch = FlightScratch::new(job.keep_all);
     let shared = Shared {
         job,
+        scratch: &scratch,
         work: &work,
         next: AtomicUsize::new(0),
         rows: Mutex::new(Vec::with_capacity(work.len())),
@@ -297,6 +300,7 @@ type Work = (u64, GuidanceMode, Vec<String>, String);
 struct Shared<'a> {
     job: &'a Job<'a>,
     work: &'a [Work],
+    scratch: &'a FlightScratch,
     next: AtomicUsize,
     rows: Mutex<Vec<Row>>,
     hists: Mutex<HistSet>,
@@ -318,7 +322,8 @@ impl Shared<'_> {
 
     /// Flies one flight, reads its row and histograms, and removes its folder unless kept.
     fn fly_one(&self, runner: &mut dyn FlightRunner, (i, mode, values, text): &Work) {
-        let dir = flight_dir(self.job.out, *i, *mode);
+        let kept = flight_dir(self.job.out, *i, *mode);
+        let dir = self.scratch.flight_dir(&kept);
         let fs = FlightSpec {
             scenario_toml: text.clone(),
             mode: *mode,
@@ -333,7 +338,7 @@ impl Shared<'_> {
                         mode.name(),
                         end.code,
                         end.meaning,
-                        end.dir.display()
+                        kept.display()
                     ));
                 }
                 end.code
@@ -347,8 +352,9 @@ impl Shared<'_> {
         if let Err(e) = lock(&self.hists).add_flight(&dir, mode.name()) {
             lock(&self.errors).push(e.to_string());
         }
-        if !self.job.keep_all && !row.missed_primary() {
-            let _ = std::fs::remove_dir_all(&dir);
+        let keep = self.job.keep_all || row.missed_primary();
+        if let Err(e) = self.scratch.settle(&dir, &kept, keep) {
+            lock(&self.errors).push(e);
         }
         lock(&self.rows).push(row);
         self.progress.done(&format!("{i}/{}", mode.name()));
