@@ -141,6 +141,45 @@ fn buckets(path: &Path) -> BTreeMap<String, BTreeMap<u64, u64>> {
     out
 }
 
+/// The histograms of the shard folders' `hist.hlog`s summed bucket by bucket, by tag.
+fn summed_buckets(shards: &[String]) -> BTreeMap<String, BTreeMap<u64, u64>> {
+    let mut sum: BTreeMap<String, BTreeMap<u64, u64>> = BTreeMap::new();
+    for s in shards {
+        for (tag, b) in buckets(&Path::new(s).join("hist.hlog")) {
+            let acc = sum.entry(tag).or_default();
+            for (v, n) in b {
+                *acc.entry(v).or_default() += n;
+            }
+        }
+    }
+    sum
+}
+
+/// The same check on campaigns flown elsewhere (the real-time campaign of EXPERIMENTS.md):
+/// `CAMPAIGN_MERGED=DIR CAMPAIGN_SHARDS="DIR1 DIR2 ..." cargo test --release -p tests --test
+/// campaign -- --ignored merged_histograms_of_given_shards --nocapture`.
+#[test]
+#[ignore = "needs CAMPAIGN_MERGED and CAMPAIGN_SHARDS"]
+fn merged_histograms_of_given_shards_are_their_sums() {
+    let merged = std::env::var("CAMPAIGN_MERGED").expect("CAMPAIGN_MERGED");
+    let shards: Vec<String> = std::env::var("CAMPAIGN_SHARDS")
+        .expect("CAMPAIGN_SHARDS")
+        .split_whitespace()
+        .map(str::to_string)
+        .collect();
+    let m = buckets(&Path::new(&merged).join("hist.hlog"));
+    let sum = summed_buckets(&shards);
+    for (tag, b) in &m {
+        println!(
+            "{tag}: {} values in {} buckets",
+            b.values().sum::<u64>(),
+            b.len()
+        );
+    }
+    assert!(!m.is_empty(), "no histograms in {merged}");
+    assert_eq!(m, sum, "the merged histograms are not the shards' sums");
+}
+
 /// Flies the campaign in `n` shards under `dir/s<n>-<k>`; the shard folders.
 fn fly_shards(scratch: &mut Scratch, spec: &str, n: u32) -> Vec<String> {
     (1..=n)
@@ -233,19 +272,10 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
         fs::read(m4r.join("hist.hlog")).unwrap()
     );
     // The merged histogram counts are the shards' summed bucket by bucket.
-    let mut sum: BTreeMap<String, BTreeMap<u64, u64>> = BTreeMap::new();
-    for s in &s4 {
-        for (tag, b) in buckets(&Path::new(s).join("hist.hlog")) {
-            let acc = sum.entry(tag).or_default();
-            for (v, n) in b {
-                *acc.entry(v).or_default() += n;
-            }
-        }
-    }
     let merged = buckets(&m4.join("hist.hlog"));
     assert!(merged.contains_key("linear.compute"), "{:?}", merged.keys());
     assert!(merged["linear.compute"].values().sum::<u64>() > 0);
-    assert_eq!(merged, sum);
+    assert_eq!(merged, summed_buckets(&s4));
 
     // Flight 37 re-flown alone: the same row, and its run folder kept.
     let alone = scratch.dir.join("alone");
