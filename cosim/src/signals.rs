@@ -2,8 +2,6 @@
 //! supervision loop), children are sent SIGTERM, and each child is told by the kernel to
 //! terminate if the launcher dies first.
 
-use std::process::Command;
-
 /// Records SIGINT and SIGTERM instead of dying on them (the processes' own handler,
 /// [`shared_types::stop`]).
 pub fn install() {
@@ -26,32 +24,7 @@ pub fn terminate(pid: u32) {
     }
 }
 
-/// Makes the kernel send SIGTERM to the child when the launcher dies (even by SIGKILL), so a
-/// killed launcher leaves no orphaned plant spinning on its real-time loop.
-pub fn terminate_with_parent(cmd: &mut Command) {
-    #[cfg(target_os = "linux")]
-    {
-        use std::os::unix::process::CommandExt;
-        // SAFETY: getpid is async-signal-safe.
-        let parent = unsafe { libc::getpid() };
-        // SAFETY: the closure runs between fork and exec and calls only async-signal-safe
-        // functions (prctl, getppid, raise).
-        unsafe {
-            cmd.pre_exec(move || {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                // The launcher died between fork and prctl.
-                if libc::getppid() != parent {
-                    libc::raise(libc::SIGTERM);
-                }
-                Ok(())
-            });
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = cmd;
-}
+pub use cosim::worker::terminate_with_parent;
 
 /// The conventional name of a signal number.
 pub fn name(sig: i32) -> &'static str {

@@ -572,9 +572,10 @@ fn prepare_out(dir: &Path) -> Result<(), WorkerError> {
         .map_err(io_err(format!("writing in {}", dir.display())))
 }
 
-/// The child gets SIGTERM when the worker's process dies (no orphan keeps the run's
-/// resources).
-fn terminate_with_parent(cmd: &mut Command) {
+/// Makes the kernel send SIGTERM to the child when this process dies (even by SIGKILL), so
+/// that a killed launcher or worker leaves no orphan spinning on its real-time loop or
+/// keeping the run's resources. (`cosim run`'s launcher uses it too.)
+pub fn terminate_with_parent(cmd: &mut Command) {
     #[cfg(target_os = "linux")]
     {
         use std::os::unix::process::CommandExt;
@@ -587,6 +588,7 @@ fn terminate_with_parent(cmd: &mut Command) {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
                 }
+                // The parent died between fork and prctl.
                 if libc::getppid() != parent {
                     libc::raise(libc::SIGTERM);
                 }

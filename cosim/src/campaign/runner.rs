@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use shared_types::messages::GuidanceMode;
-use shared_types::scenario::{ClockMode, Scenario};
+use shared_types::scenario::Scenario;
 use shared_types::service::validate_run_id;
 
 use crate::args::{DEFAULT_WAKE, Plan};
@@ -17,18 +17,8 @@ use crate::{Binaries, record};
 /// a campaign loads every core.
 pub const TIMEOUT_S: f64 = 20.0;
 
-/// One flight to fly.
-#[derive(Debug, Clone)]
-pub struct FlightSpec {
-    /// The scenario, as the text of a scenario file.
-    pub scenario_toml: String,
-    /// Guidance mode.
-    pub mode: GuidanceMode,
-    /// Clock.
-    pub clock: ClockMode,
-    /// The run folder: it ends up with the files a lone `cosim run` of the scenario writes.
-    pub out_dir: PathBuf,
-}
+/// One flight to fly: the worker's flight order (the same fields a lone `cosim run` takes).
+pub use cosim::worker::FlightSpec;
 
 /// How a flight ended.
 #[derive(Debug, Clone)]
