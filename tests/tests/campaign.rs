@@ -328,6 +328,41 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
     }
 }
 
+/// `--launch-each` (a fresh launch of the three processes per flight, as `cosim run`) and the
+/// default persistent workers fly a campaign to the same rows and statistics.
+#[test]
+fn workers_and_a_launch_per_flight_give_the_same_results() {
+    let mut scratch = Scratch::new("launch");
+    let small = SPEC.replace("flights = 100", "flights = 6");
+    let spec_path = scratch.dir.join("small.toml");
+    fs::write(&spec_path, &small).unwrap();
+    let spec = p(&spec_path).to_string();
+    let mut results = Vec::new();
+    for (tag, extra) in [("workers", None), ("each", Some("--launch-each"))] {
+        let out = scratch.dir.join(tag);
+        let base = scratch.base(tag);
+        let mut args = vec![
+            "campaign",
+            spec.as_str(),
+            "--out",
+            p(&out),
+            "--jobs",
+            "2",
+            "--run-id",
+            &base,
+        ];
+        args.extend(extra);
+        ok(&args);
+        results.push((
+            fs::read_to_string(out.join("rows.csv")).unwrap(),
+            fs::read_to_string(out.join("campaign.json")).unwrap(),
+        ));
+    }
+    assert_eq!(results[0].0.lines().count(), 7, "header + 6 rows");
+    assert_eq!(results[0].0, results[1].0, "rows.csv");
+    assert_eq!(results[0].1, results[1].1, "campaign.json");
+}
+
 #[test]
 fn a_bad_spec_is_refused_naming_the_key_and_nothing_is_written() {
     let scratch = Scratch::new("bad");

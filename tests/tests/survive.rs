@@ -250,10 +250,18 @@ fn restarted(clock: &str, limit: Duration) {
         // The restart counts are the launcher's (cosim.json, below): summary.json is the
         // monitor's own record, untouched by cosim.
         assert!(summary.get("restarts").is_none(), "{what}: {summary:#}");
-        if victim == "monitor" && clock == "lockstep" && summary["complete"] != Value::Bool(true) {
-            // A lockstep plant does not wait for a monitor: one restarted after the last
-            // state (the flight lasts half a second) records nothing and says so.
-            eprintln!("{what}: the restarted monitor joined after the flight's end");
+        // A lockstep plant does not wait for a monitor: one restarted near the end (the
+        // flight lasts half a second) may see no cycle report of the guidance, which has
+        // finished by then, and so no target to judge against; it records what it saw (at
+        // most the last states) and says so.
+        let joined_late =
+            summary["complete"] != Value::Bool(true) || summary["counts"]["guidance_cycles"] == 0;
+        if victim == "monitor" && clock == "lockstep" && joined_late {
+            assert!(
+                summary["terminal"]["conditions"].is_null(),
+                "{what}: conditions judged without the guidance's reports: {summary:#}"
+            );
+            eprintln!("{what}: the restarted monitor joined after the guidance's last cycle");
         } else {
             assert_primary_met(&summary, &what);
         }
