@@ -24,6 +24,19 @@ const STOPPED: i32 = 130;
 const REALTIME_LIMIT: Duration = Duration::from_secs(150);
 const LOCKSTEP_LIMIT: Duration = Duration::from_secs(60);
 
+/// Held by the tests that fly in real time and by the CPU-heavy lockstep sweep, so that they
+/// run one at a time: real-time promises (a restarted guidance answers within one cycle of
+/// its first state) are about the flight, not about six other flights sharing the two
+/// cores (CI once saw the restarted guidance answer a cycle late with them all at once).
+static HEAVY: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Takes [`HEAVY`] (a test that failed while holding it does not stop the others).
+fn heavy() -> std::sync::MutexGuard<'static, ()> {
+    HEAVY
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// The pid of the process `name` (plant, guidance, monitor) of run `run`, once it runs.
 fn pid_of(name: &str, run: &RunId, limit: Duration) -> Option<u32> {
     let pattern = format!("{name} --run-id {run} ");
@@ -212,6 +225,7 @@ fn guidance_killed_at_five_moments_in_lockstep_the_plant_flies_to_cut_off() {
 
 #[test]
 fn guidance_killed_at_five_moments_in_real_time_the_plant_flies_to_cut_off() {
+    let _one_at_a_time = heavy();
     guidance_killed("realtime", &[1, 300, 1500, 3000, 5000], REALTIME_LIMIT);
 }
 
@@ -291,6 +305,7 @@ fn restarted_guidance_and_monitor_rejoin_in_lockstep() {
 
 #[test]
 fn restarted_guidance_and_monitor_rejoin_in_real_time() {
+    let _one_at_a_time = heavy();
     restarted("realtime", REALTIME_LIMIT);
 }
 
@@ -330,6 +345,7 @@ fn monitor_killed_in_lockstep_leaves_the_plant_files_identical() {
 /// ticks plant.json says were flown; the statuses are the documented ones.
 #[test]
 fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
+    let _one_at_a_time = heavy();
     struct Case {
         victim: &'static str,
         sig: i32,
@@ -466,6 +482,7 @@ fn is_zombie(pid: u32) -> bool {
 /// valid setting: G in {1, 2, 5, 10}, D in {1, G}, rate in {100, 1000} Hz, two runs each.
 #[test]
 fn lockstep_is_deterministic_with_no_miss_for_every_period_delay_and_rate() {
+    let _one_at_a_time = heavy();
     let mut s = Scratch::new("det");
     for rate in [100u32, 1000] {
         for g in [1u32, 2, 5, 10] {
