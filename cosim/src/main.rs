@@ -123,38 +123,34 @@ fn sibling(name: &str) -> Result<PathBuf, String> {
 
 /// `cosim reference`: `guidance reference` with the same flags.
 fn reference(cmd: &ReferenceCmd) -> ExitCode {
-    let guidance = match sibling("guidance") {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    let mut c = std::process::Command::new(&guidance);
-    c.arg("reference");
+    let mut args: Vec<OsString> = vec!["reference".into()];
     if let Some(s) = &cmd.scenario {
-        c.arg("--scenario").arg(s);
+        args.extend(["--scenario".into(), s.into()]);
     }
     if let Some(o) = &cmd.out {
-        c.arg("--out").arg(o);
+        args.extend(["--out".into(), o.into()]);
     }
-    match c.status() {
-        Ok(s) => match s.code() {
-            Some(code) => ExitCode::from(u8::try_from(code).unwrap_or(1)),
-            None => {
-                eprintln!("cosim: guidance {}", launch::describe_status(s));
-                ExitCode::FAILURE
-            }
-        },
-        Err(e) => {
-            eprintln!("cosim: cannot start {}: {e}", guidance.display());
-            ExitCode::FAILURE
-        }
-    }
+    guidance_subcommand(&args)
 }
 
 /// `cosim best`: `guidance best` with the same flags.
 fn best(cmd: &BestCmd) -> ExitCode {
+    let mut args: Vec<OsString> = vec!["best".into()];
+    if let Some(s) = &cmd.scenario {
+        args.extend(["--scenario".into(), s.into()]);
+    }
+    if cmd.from_fault {
+        args.push("--from-fault".into());
+    }
+    if let Some(o) = &cmd.out {
+        args.extend(["--out".into(), o.into()]);
+    }
+    guidance_subcommand(&args)
+}
+
+/// Runs the `guidance` binary next to this one with `args` (its output straight to the
+/// terminal) and exits with its status.
+fn guidance_subcommand(args: &[OsString]) -> ExitCode {
     let guidance = match sibling("guidance") {
         Ok(p) => p,
         Err(e) => {
@@ -162,18 +158,7 @@ fn best(cmd: &BestCmd) -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let mut c = std::process::Command::new(&guidance);
-    c.arg("best");
-    if let Some(s) = &cmd.scenario {
-        c.arg("--scenario").arg(s);
-    }
-    if cmd.from_fault {
-        c.arg("--from-fault");
-    }
-    if let Some(o) = &cmd.out {
-        c.arg("--out").arg(o);
-    }
-    match c.status() {
+    match std::process::Command::new(&guidance).args(args).status() {
         Ok(s) => match s.code() {
             Some(code) => ExitCode::from(u8::try_from(code).unwrap_or(1)),
             None => {

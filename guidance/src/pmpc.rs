@@ -429,11 +429,16 @@ impl Pmpc {
 
     /// The primary miss as a scaled 2-norm (each component an equivalent km): the Newton merit.
     fn primary_merit(&self, d: &[f64; NC]) -> f64 {
+        self.primary_norm(d, |c| self.scaling.sx[c])
+    }
+
+    /// The 2-norm of the primary misses, each divided by `unit(condition)`.
+    fn primary_norm(&self, d: &[f64; NC], unit: impl Fn(usize) -> f64) -> f64 {
         self.settings
             .correction
             .primary
             .iter()
-            .map(|&c| (d[c] / self.scaling.sx[c]).powi(2))
+            .map(|&c| (d[c] / unit(c)).powi(2))
             .sum::<f64>()
             .sqrt()
     }
@@ -577,13 +582,7 @@ impl Pmpc {
     /// The primary miss as the 2-norm of the misses in gate tolerances: what the degraded
     /// correction and the best-achievable solve minimise.
     pub fn tolerance_norm(&self, d: &[f64; NC]) -> f64 {
-        self.settings
-            .correction
-            .primary
-            .iter()
-            .map(|&c| (d[c] / self.settings.tolerances[c]).powi(2))
-            .sum::<f64>()
-            .sqrt()
+        self.primary_norm(d, |c| self.settings.tolerances[c])
     }
 
     /// Gives the guidance the truth (offline, for the best-achievable solve): the thrust

@@ -16,7 +16,7 @@ use shared_types::service::{
 };
 use shared_types::stop;
 use shared_types::wait::{WakeMode, wait_until};
-use shared_types::worker::{Answer, Control, Next, Order};
+use shared_types::worker::{Answer, Control};
 
 use crate::driver::{GuidanceDriver, Mission, mission};
 use crate::predict::AxisModel;
@@ -306,17 +306,8 @@ pub fn serve_guidance(
     Answer::Ready(0).send()?;
     let control = Control::start();
     loop {
-        let order = match control.next(std::time::Duration::from_millis(100)) {
-            Next::Order(Order::Flight(f)) => f,
-            Next::Closed => return Ok(()),
-            Next::Bad(e) => {
-                eprintln!("guidance: {e}");
-                continue;
-            }
-            Next::Idle | Next::Order(Order::Finish(_)) => {
-                stop::check()?;
-                continue;
-            }
+        let Some(order) = control.next_flight("guidance", stop::check)? else {
+            return Ok(());
         };
         let n = order.n;
         let set_up = base

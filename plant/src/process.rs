@@ -15,7 +15,7 @@ use shared_types::stop;
 use shared_types::wait::{
     DeadlineTimer, WakeMode, wait_event_or_deadline, wait_event_precise, wait_until,
 };
-use shared_types::worker::{Answer, Control, Next, Order};
+use shared_types::worker::{Answer, Control};
 use std::time::Duration;
 
 use crate::output::{CsvWriter, TICKS_HEADER, TRAJECTORY_HEADER, ticks_row, trajectory_row};
@@ -306,17 +306,8 @@ pub fn serve_plant(base: &RunArgs, opt: &PlantOptions) -> anyhow::Result<()> {
     Answer::Ready(0).send()?;
     let control = Control::start();
     loop {
-        let order = match control.next(Duration::from_millis(100)) {
-            Next::Order(Order::Flight(f)) => f,
-            Next::Closed => return Ok(()),
-            Next::Bad(e) => {
-                eprintln!("plant: {e}");
-                continue;
-            }
-            Next::Idle | Next::Order(Order::Finish(_)) => {
-                stop::check()?;
-                continue;
-            }
+        let Some(order) = control.next_flight("plant", stop::check)? else {
+            return Ok(());
         };
         let r = match base.for_flight(&order) {
             Ok(r) => r,

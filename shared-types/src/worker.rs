@@ -227,6 +227,25 @@ impl Control {
             Err(mpsc::RecvTimeoutError::Disconnected) => Next::Closed,
         }
     }
+
+    /// Waits for the next flight order: `Ok(None)` at the end of stdin. A line that is not
+    /// an order is reported on stderr as `who: ...` and skipped, a `finish` outside a flight
+    /// is ignored, and `idle` runs between lines (every 100 ms; a signal check): its error
+    /// ends the wait.
+    pub fn next_flight<E>(
+        &self,
+        who: &str,
+        mut idle: impl FnMut() -> Result<(), E>,
+    ) -> Result<Option<FlightOrder>, E> {
+        loop {
+            match self.next(Duration::from_millis(100)) {
+                Next::Order(Order::Flight(f)) => return Ok(Some(f)),
+                Next::Closed => return Ok(None),
+                Next::Bad(e) => eprintln!("{who}: {e}"),
+                Next::Idle | Next::Order(Order::Finish(_)) => idle()?,
+            }
+        }
+    }
 }
 
 #[cfg(test)]

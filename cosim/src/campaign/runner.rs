@@ -30,6 +30,18 @@ pub struct FlightEnd {
     pub meaning: &'static str,
 }
 
+/// The scenario `job` flies: its text with the job's mode, as `cosim run --mode` sets it
+/// (so that its scenario.toml reads the same); an unguided flight keeps the scenario's solve
+/// mode.
+fn flown_scenario(job: &FlightSpec) -> anyhow::Result<Scenario> {
+    let mut scenario =
+        Scenario::from_toml_str(&job.scenario_toml).context("the flight's scenario")?;
+    if job.mode != GuidanceMode::Unguided {
+        scenario.guidance.mode = job.mode;
+    }
+    Ok(scenario)
+}
+
 /// Something that flies flights, one at a time (a campaign runs one runner per job).
 pub trait FlightRunner {
     /// Flies `job`; an error is a flight that could not even be set up (its folder, its run
@@ -61,13 +73,7 @@ impl LaunchRunner {
 
 impl FlightRunner for LaunchRunner {
     fn fly(&mut self, job: &FlightSpec) -> anyhow::Result<FlightEnd> {
-        let mut scenario =
-            Scenario::from_toml_str(&job.scenario_toml).context("the flight's scenario")?;
-        // As `cosim run --mode` does: the scenario's own mode follows the flag.
-        // The scenario keeps its solve mode when the flight is unguided.
-        if job.mode != GuidanceMode::Unguided {
-            scenario.guidance.mode = job.mode;
-        }
+        let scenario = flown_scenario(job)?;
         let id = format!("{}-{}-{}", self.run_base, self.slot, self.flown);
         self.flown += 1;
         let run = validate_run_id(&id).with_context(|| format!("run id {id}"))?;
@@ -119,12 +125,7 @@ impl WorkerRunner {
 
 impl FlightRunner for WorkerRunner {
     fn fly(&mut self, job: &FlightSpec) -> anyhow::Result<FlightEnd> {
-        let mut scenario =
-            Scenario::from_toml_str(&job.scenario_toml).context("the flight's scenario")?;
-        // As `cosim run --mode` does (and so its scenario.toml reads the same).
-        if job.mode != GuidanceMode::Unguided {
-            scenario.guidance.mode = job.mode;
-        }
+        let scenario = flown_scenario(job)?;
         let worker = match self.worker.as_mut() {
             Some(w) => w,
             None => self

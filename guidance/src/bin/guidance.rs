@@ -1,11 +1,11 @@
 //! `guidance`: the PMPC guidance process. See `guidance --help`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use guidance::best::{best_achievable, record};
-use guidance::driver::mission;
+use guidance::driver::{Mission, mission};
 use guidance::error::GuidanceError;
 use guidance::process::{
     GuidanceOptions, NoReference, failure_status, run_guidance, serve_guidance,
@@ -76,8 +76,13 @@ enum Command {
     },
 }
 
-/// `guidance best`: the solve, its lines and best.json.
-fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> ExitCode {
+/// The offline subcommands' inputs: the scenario (`--scenario`, else the built-in one), a
+/// writable `--out` when given, and the scenario's mission (its reference). Bad input is
+/// reported and gives exit status 2.
+fn scenario_and_mission(
+    scenario: Option<PathBuf>,
+    out: Option<&Path>,
+) -> Result<(Scenario, Mission), ExitCode> {
     let s = match scenario
         .map(|p| Scenario::load(&p))
         .unwrap_or(Ok(Scenario::default()))
@@ -85,21 +90,29 @@ fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> Ex
         Ok(s) => s,
         Err(e) => {
             eprintln!("guidance: --scenario: {}", one_line(&e.to_string()));
-            return ExitCode::from(2);
+            return Err(ExitCode::from(2));
         }
     };
-    if let Some(dir) = &out
+    if let Some(dir) = out
         && let Err(e) = ensure_writable_dir(dir)
     {
         eprintln!("guidance: {}", one_line(&e.to_string()));
-        return ExitCode::from(2);
+        return Err(ExitCode::from(2));
     }
-    let m = match mission(&s) {
-        Ok(m) => m,
+    match mission(&s) {
+        Ok(m) => Ok((s, m)),
         Err(e) => {
             eprintln!("guidance: {}", NoReference(e.to_string()));
-            return ExitCode::from(2);
+            Err(ExitCode::from(2))
         }
+    }
+}
+
+/// `guidance best`: the solve, its lines and best.json.
+fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> ExitCode {
+    let (s, m) = match scenario_and_mission(scenario, out.as_deref()) {
+        Ok(sm) => sm,
+        Err(code) => return code,
     };
     let b = match best_achievable(&s, &m, from_fault) {
         Ok(b) => b,
@@ -136,28 +149,9 @@ fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> Ex
 }
 
 fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
-    let s = match scenario
-        .map(|p| Scenario::load(&p))
-        .unwrap_or(Ok(Scenario::default()))
-    {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("guidance: --scenario: {}", one_line(&e.to_string()));
-            return ExitCode::from(2);
-        }
-    };
-    if let Some(dir) = &out
-        && let Err(e) = ensure_writable_dir(dir)
-    {
-        eprintln!("guidance: {}", one_line(&e.to_string()));
-        return ExitCode::from(2);
-    }
-    let m = match mission(&s) {
-        Ok(m) => m,
-        Err(e) => {
-            eprintln!("guidance: {}", NoReference(e.to_string()));
-            return ExitCode::from(2);
-        }
+    let (s, m) = match scenario_and_mission(scenario, out.as_deref()) {
+        Ok(sm) => sm,
+        Err(code) => return code,
     };
     let j = reference_json(&m, &s.vehicle, &s.initial.to_state());
     print!("{}", convergence_table(&j));

@@ -105,19 +105,14 @@ fn worker(cli: &Cli) -> anyhow::Result<()> {
     Answer::Ready(0).send()?;
     let control = Control::start();
     let result = (|| loop {
-        let order = match control.next(Duration::from_millis(100)) {
-            Next::Order(Order::Flight(f)) => f,
-            Next::Closed => return Ok(()),
-            Next::Bad(e) => {
-                eprintln!("monitor: {e}");
-                continue;
+        let stopped = || {
+            if station.termination_requested(Duration::ZERO) {
+                anyhow::bail!("stopped by a termination signal");
             }
-            Next::Idle | Next::Order(Order::Finish(_)) => {
-                if station.termination_requested(Duration::ZERO) {
-                    anyhow::bail!("stopped by a termination signal");
-                }
-                continue;
-            }
+            Ok(())
+        };
+        let Some(order) = control.next_flight("monitor", stopped)? else {
+            return Ok(());
         };
         let r = match cli.run.for_flight(&order) {
             Ok(r) => r,
