@@ -581,7 +581,7 @@ pub fn best_reason(
         sig(o.miss),
         b.after,
         sig(c),
-        sig(primary_norm(s, e).abs()).trim_start_matches('+'),
+        sig(shared_types::verdict::primary_miss(s, e).abs()).trim_start_matches('+'),
         sig(b.primary_miss.abs()).trim_start_matches('+')
     )
 }
@@ -599,7 +599,7 @@ pub fn best_flight_reason(s: &Scenario, e: &TerminalErrors, b: &BestRecord) -> S
         "best achievable after {}: primary miss {} gate tolerances against the flight's {} ({})",
         b.after,
         sig(b.primary_miss.abs()).trim_start_matches('+'),
-        sig(primary_norm(s, e).abs()).trim_start_matches('+'),
+        sig(shared_types::verdict::primary_miss(s, e).abs()).trim_start_matches('+'),
         if best_meets {
             "every primary condition is reachable: the guidance fell short"
         } else {
@@ -614,17 +614,6 @@ fn report_scale(c: Condition) -> f64 {
         Condition::H | Condition::V => 1.0,
         _ => 180.0 / std::f64::consts::PI,
     }
-}
-
-/// The norm of the primary misses in gate tolerances: the measure the best-achievable solve
-/// minimises.
-pub fn primary_norm(s: &Scenario, e: &TerminalErrors) -> f64 {
-    judge(s, e)
-        .iter()
-        .filter(|o| o.priority == "primary")
-        .map(|o| (o.miss / o.tolerance).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// Judges a guided flight from its records: [`judgement`], each missed condition's reason

@@ -101,6 +101,12 @@ pub struct Pmpc {
     axes: [AxisModel; 2],
     /// The degraded correction keeps met conditions met (see [`Pmpc::correct_degraded`]).
     keep_met: bool,
+    /// The judged conditions the degraded correction holds: each one its prediction has met
+    /// or nearly met (within [`HOLD_NEAR`] tolerances) since the first degraded correction.
+    /// Once held, always held: a condition the last step kept just inside its tolerance can
+    /// be predicted just outside it in the next cycle (the prediction and the plant differ
+    /// a little), and dropping it then lets it drift away step by step.
+    held: [bool; NC],
     /// The last secondary step tried gained nothing on the secondary conditions in the
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
     /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
@@ -233,6 +239,7 @@ impl Pmpc {
             detect_faults: true,
             axes: [AxisModel::Follows; 2],
             keep_met: true,
+            held: [false; NC],
             secondary_stalled: false,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
@@ -645,6 +652,16 @@ impl Pmpc {
         Ok((outcome.miss_after, outcome.corrections))
     }
 
+    /// How far the held conditions lie outside their tolerances, summed in tolerances (0
+    /// when every held one is met).
+    fn held_excess(&self, d: &[f64; NC]) -> f64 {
+        let tol = self.settings.tolerances;
+        (0..NC)
+            .filter(|&c| self.held[c])
+            .map(|c| (d[c].abs() / tol[c] - 1.0).max(0.0))
+            .sum()
+    }
+
     /// One damped least-squares correction (see [`crate::least_squares`]) over the axes that
     /// follow their command and the cut-off, minimising the primary miss in gate tolerances:
     /// with one axis faulty the conditions cannot all be met, and the equality step then asks
@@ -667,21 +684,29 @@ impl Pmpc {
         for c in 0..NC {
             dpsi[c] = d[c] / self.scaling.sx[c];
         }
-        // A condition the prediction meets is kept met: its row weighs KEEP_MET_WEIGHT times
-        // more, and a step that gives it up is refused. Without that the 2-norm trades a met
-        // condition (a latitude the fault of alpha hardly moves, inside its 1e-5 deg) for a
-        // sliver of the large misses, and ends worse in it than flying on unguided would.
-        // A secondary condition counts only while met.
+        // A condition the prediction meets, or nearly meets, is held: its row weighs
+        // KEEP_MET_WEIGHT times more, and a step may not take it farther outside its
+        // tolerance. Without that the 2-norm trades a met condition (a latitude the fault of
+        // alpha hardly moves, inside its 1e-5 deg) for a sliver of the large misses, and ends
+        // worse in it than flying on unguided would. "Nearly": a longitude predicted at 1.06
+        // tolerances when the fault is detected is one the unguided flight meets.
         let tol = self.settings.tolerances;
-        let met = |c: usize| d[c].abs() <= tol[c];
+        let judged = |c: usize| {
+            self.settings.correction.primary.contains(&c)
+                || self.settings.correction.secondary.contains(&c)
+        };
+        if self.keep_met {
+            for c in 0..NC {
+                if judged(c) && d[c].abs() <= HOLD_NEAR * tol[c] {
+                    self.held[c] = true;
+                }
+            }
+        }
         for &c in &self.settings.correction.primary {
             weight[c] = self.scaling.sx[c] / tol[c];
         }
         for c in 0..NC {
-            if self.keep_met
-                && met(c)
-                && (weight[c] > 0.0 || self.settings.correction.secondary.contains(&c))
-            {
+            if self.keep_met && self.held[c] {
                 weight[c] = KEEP_MET_WEIGHT * self.scaling.sx[c] / tol[c];
             }
         }
@@ -694,56 +719,83 @@ impl Pmpc {
                 self.settings.correction.free_tf
             };
         }
-        let before = self.tolerance_norm(&d);
-        let burnout = self.burnout_time(self.profile.t0_s, x0[MASS]);
-        let limits = self.deflection_limits();
+        let judge = DegradedJudge {
+            before: self.tolerance_norm(&d),
+            excess_before: self.held_excess(&d),
+            burnout: self.burnout_time(self.profile.t0_s, x0[MASS]),
+            limits: self.deflection_limits(),
+        };
         let mut best = f64::INFINITY;
-        for damping in [1e-9, 1e-6, 1e-3, 1e-1] {
-            let t = Instant::now();
-            let solved = solve_ls(
-                &LsProblem {
-                    g: &self.ws.g,
-                    dpsi: &dpsi,
-                    row_weight: &weight,
-                    free: &free[..nz],
-                    damping,
-                },
-                &mut self.buf.z_primary,
-            );
-            outcome.timings.solve_ns += ns_since(t);
-            solved?;
-            let (scale, dtf_s) = self.first_scale(false);
-            self.fill_candidate(false, scale, dtf_s, burnout);
-            for u in self.buf.cand.u.iter_mut() {
-                for (c, v) in u.iter_mut().enumerate() {
-                    *v = v.clamp(limits.u_min[c], limits.u_max[c]);
+        // Whole steps at every damping first; then shorter steps along the same directions:
+        // the miss is nonlinear in a large cut-off change, and a held condition the linear
+        // step keeps can leave its tolerance at full length while a fraction of the step
+        // keeps it and still lowers the miss (a hard-over late in the burn, that wants a
+        // cut-off seconds earlier, gets there over several cycles).
+        for fraction in DEGRADED_STEP_FRACTIONS {
+            for damping in [1e-9, 1e-6, 1e-3, 1e-1] {
+                let t = Instant::now();
+                let solved = solve_ls(
+                    &LsProblem {
+                        g: &self.ws.g,
+                        dpsi: &dpsi,
+                        row_weight: &weight,
+                        free: &free[..nz],
+                        damping,
+                    },
+                    &mut self.buf.z_primary,
+                );
+                outcome.timings.solve_ns += ns_since(t);
+                solved?;
+                let (scale, dtf_s) = self.first_scale(false);
+                match self.try_degraded(x0, model, &judge, scale * fraction, dtf_s, outcome) {
+                    Ok(()) => return Ok(()),
+                    Err(norm) => best = best.min(norm),
                 }
             }
-            if !self.buf.cand.is_valid() {
-                continue;
-            }
-            let t = Instant::now();
-            let ok = predict(&self.grid, model, x0, &self.buf.cand, &mut self.trial);
-            outcome.timings.predict_ns += ns_since(t);
-            if ok.is_err() {
-                continue;
-            }
-            let after = miss(&self.target, &self.trial.xf);
-            let norm = self.tolerance_norm(&after);
-            let kept = !self.keep_met
-                || (0..NC).all(|c| weight[c] == 0.0 || !met(c) || after[c].abs() <= tol[c]);
-            if norm < before && kept {
-                std::mem::swap(&mut self.profile, &mut self.buf.cand);
-                std::mem::swap(&mut self.pred, &mut self.trial);
-                outcome.miss_after = after;
-                return Ok(());
-            }
-            best = best.min(norm);
         }
         Err(GuidanceError::MissGrew {
-            before,
+            before: judge.before,
             after: best,
         })
+    }
+
+    /// Predicts the current profile plus `scale` times the degraded step and takes it when
+    /// [`DegradedJudge::accepts`] it; otherwise returns the primary miss it would have
+    /// (infinite when it cannot be flown or predicted).
+    fn try_degraded(
+        &mut self,
+        x0: &State,
+        model: &PredictionModel,
+        judge: &DegradedJudge,
+        scale: f64,
+        dtf_s: f64,
+        outcome: &mut CycleOutcome,
+    ) -> Result<(), f64> {
+        self.fill_candidate(false, scale, dtf_s, judge.burnout);
+        let l = &judge.limits;
+        for u in self.buf.cand.u.iter_mut() {
+            for (c, v) in u.iter_mut().enumerate() {
+                *v = v.clamp(l.u_min[c], l.u_max[c]);
+            }
+        }
+        if !self.buf.cand.is_valid() {
+            return Err(f64::INFINITY);
+        }
+        let t = Instant::now();
+        let ok = predict(&self.grid, model, x0, &self.buf.cand, &mut self.trial);
+        outcome.timings.predict_ns += ns_since(t);
+        if ok.is_err() {
+            return Err(f64::INFINITY);
+        }
+        let after = miss(&self.target, &self.trial.xf);
+        let norm = self.tolerance_norm(&after);
+        if !judge.accepts(self.keep_met, norm, self.held_excess(&after)) {
+            return Err(norm);
+        }
+        std::mem::swap(&mut self.profile, &mut self.buf.cand);
+        std::mem::swap(&mut self.pred, &mut self.trial);
+        outcome.miss_after = after;
+        Ok(())
     }
 
     /// Solves one step in the configured mode (linear solve or QP) into `z_full` (`full`) or
@@ -1188,6 +1240,39 @@ impl Pmpc {
 /// one it misses (see [`Pmpc::correct_degraded`]).
 const KEEP_MET_WEIGHT: f64 = 1e3;
 
+/// The fractions of a degraded step tried, longest first (see [`Pmpc::correct_degraded`]).
+const DEGRADED_STEP_FRACTIONS: [f64; 3] = [1.0, 0.3, 0.1];
+
+/// What a degraded step is judged against: the miss before it and where it may go.
+struct DegradedJudge {
+    /// The primary miss in tolerances before the step.
+    before: f64,
+    /// The held conditions' excess before the step (see [`Pmpc::held_excess`]).
+    excess_before: f64,
+    /// The latest cut-off (burnout).
+    burnout: f64,
+    /// The command limits of the degraded correction.
+    limits: CommandLimits,
+}
+
+impl DegradedJudge {
+    /// Held conditions first: a step may not take one farther outside its tolerance; one
+    /// that brings a held condition back in is taken even if the primary miss grows a
+    /// little, one that does not must lower it. Without holding, the miss must fall.
+    fn accepts(&self, keep_met: bool, norm: f64, excess_after: f64) -> bool {
+        if keep_met {
+            excess_after < self.excess_before
+                || (excess_after <= self.excess_before && norm < self.before)
+        } else {
+            norm < self.before
+        }
+    }
+}
+
+/// A judged condition predicted within this many tolerances is held by the degraded
+/// correction (see [`Pmpc::correct_degraded`]).
+const HOLD_NEAR: f64 = 2.0;
+
 /// Puts every node value inside the command bounds `lo .. hi`.
 fn clip_nodes(p: &mut ControlProfile, lo: [f64; 2], hi: [f64; 2]) {
     for u in p.u.iter_mut() {
@@ -1540,5 +1625,69 @@ mod tests {
             ls.miss_after[0].abs() < ls.miss_before[0].abs(),
             "lockstep: {ls:?}"
         );
+    }
+
+    /// The degraded correction's rule for held conditions: a step may not take a held
+    /// condition farther outside its tolerance; bringing one back in is taken even at a
+    /// slightly larger primary miss; otherwise the miss must fall. Without holding, only
+    /// the miss counts.
+    #[test]
+    fn a_degraded_step_never_takes_a_held_condition_farther_out() {
+        let j = DegradedJudge {
+            before: 100.0,
+            excess_before: 0.5,
+            burnout: 50.0,
+            limits: CommandLimits {
+                u_min: [-1.0; 2],
+                u_max: [1.0; 2],
+                margin: 0.0,
+            },
+        };
+        assert!(j.accepts(true, 90.0, 0.5), "lower miss, held as it was");
+        assert!(
+            j.accepts(true, 101.0, 0.2),
+            "a held condition brought back in"
+        );
+        assert!(!j.accepts(true, 101.0, 0.5), "no gain at all");
+        assert!(!j.accepts(true, 50.0, 0.6), "a held condition farther out");
+        assert!(
+            j.accepts(false, 50.0, 9.0),
+            "without holding the miss alone counts"
+        );
+        assert!(!j.accepts(false, 101.0, 0.0));
+    }
+
+    /// Held conditions stay held: a condition the prediction meets (or nearly meets) at the
+    /// first degraded correction counts in the excess later even once it is predicted out.
+    #[test]
+    fn held_conditions_stay_held_and_count_their_excess() {
+        let (mut g, m) = start();
+        let tol = g.settings.tolerances;
+        let mut d = [0.0; NC];
+        for c in 0..NC {
+            d[c] = 10.0 * tol[c];
+        }
+        // Latitude nearly met (1.5 tolerances), the rest far out.
+        d[2] = 1.5 * tol[2];
+        g.axes = [AxisModel::Held(0.1), AxisModel::Follows];
+        let model = g.model();
+        predict(&g.grid, &model, &m.x, &g.profile, &mut g.pred).unwrap();
+        let mut outcome = CycleOutcome {
+            status: CycleStatus::GateSkip,
+            fallback: FallbackReason::None,
+            corrections: 0,
+            miss_before: d,
+            miss_after: d,
+            timings: CycleTimings::default(),
+            qp_iterations: 0,
+            qp_active_bounds: 0,
+            secondary_pins: 0,
+        };
+        let _ = g.correct_degraded(&m.x, &model, &mut outcome);
+        assert!(g.held[2], "latitude within {HOLD_NEAR} tolerances is held");
+        assert!(!g.held[0], "altitude 10 tolerances out is not");
+        let mut later = [0.0; NC];
+        later[2] = 3.0 * tol[2];
+        assert!((g.held_excess(&later) - 2.0).abs() < 1e-9);
     }
 }

@@ -57,6 +57,17 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
     out
 }
 
+/// The primary miss of a flight: the 2-norm of its primary conditions' misses in gate
+/// tolerances (what the degraded correction and the best-achievable solve minimise).
+pub fn primary_miss(s: &Scenario, e: &TerminalErrors) -> f64 {
+    judge(s, e)
+        .iter()
+        .filter(|o| o.priority == "primary")
+        .map(|o| (o.miss / o.tolerance).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
 fn reason(
     s: &Scenario,
     c: Condition,

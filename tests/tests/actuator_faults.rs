@@ -10,7 +10,7 @@ use guidance::driver::{Mission, mission};
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{ActuatorFault, Scenario};
 use shared_types::state::{Condition, TerminalErrors};
-use shared_types::verdict::judge;
+use shared_types::verdict::{judge, primary_miss};
 use tests::fly_without_ipc;
 
 /// The fault kinds of the family.
@@ -33,16 +33,6 @@ fn scenario(axis: usize, fault: ActuatorFault, t_s: f64) -> Scenario {
     }
     s.perturbation.fault_start_s = t_s;
     s
-}
-
-/// The norm of the primary errors in gate tolerances.
-fn primary_miss(s: &Scenario, e: &TerminalErrors) -> f64 {
-    shared_types::verdict::judge(s, e)
-        .iter()
-        .filter(|o| o.priority == "primary")
-        .map(|o| (o.miss / o.tolerance).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// What one guided flight of the family fell short of (acceptance 4), as text.
@@ -121,27 +111,13 @@ fn fly(s: &Scenario, m: &Mission, mode: GuidanceMode) -> Flight {
 
 /// The guided flights known to fall short of acceptance 4, `(kind, axis, fault time, mode)`:
 /// reported, not tuned away (the test prints the numbers; EXPERIMENTS.md, "Actuator faults").
-/// 11 of the 48 guided flights; every one of them within 1.5 % of the best achievable except
-/// the hard-overs to the lower bound of alpha at 40 s (16-17 %), and none worse than
-/// unguided.
+/// 2 of the 48 guided flights, both within 2 % of the best achievable and below unguided:
+/// the latitude, held by the degraded correction from the fault's detection, drifts out of
+/// its 1e-5 deg while the vehicle coasts to a cut-off moved seconds earlier (the prediction
+/// of latitude scatters by about its tolerance from cycle to cycle with alpha on a bound).
 const KNOWN_SHORT: &[(&str, &str, f64, &str)] = &[
-    // Heading, met unguided, missed (primary miss 0.74 % below unguided, at the best).
-    ("lock", "alpha", 40.0, "qp"),
-    // The secondary longitude, met unguided, given up for the primary conditions (primary
-    // miss 0.02 % below unguided, within 0.02 % of the best).
-    ("lock", "beta", 25.0, "linear"),
-    ("lock", "beta", 25.0, "qp"),
-    ("float", "beta", 25.0, "linear"),
-    ("float", "beta", 25.0, "qp"),
-    ("float", "beta", 40.0, "linear"),
-    ("float", "beta", 40.0, "qp"),
-    // Latitude, met unguided, given up (primary miss 6.6 % below unguided, 0.4 % below the
-    // best-achievable solve's local optimum).
-    ("hard-over+", "alpha", 40.0, "linear"),
     ("hard-over+", "alpha", 40.0, "qp"),
-    // 16-17 % above the best achievable, which gives latitude up; the guidance loses it too.
     ("hard-over-", "alpha", 40.0, "linear"),
-    ("hard-over-", "alpha", 40.0, "qp"),
 ];
 
 /// Acceptance 4: for each kind x axis x fault time, the guided flight's primary miss (gate
