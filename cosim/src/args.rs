@@ -98,6 +98,9 @@ pub struct TableCmd {
     /// Empty a non-empty --out folder first (without it, a non-empty folder is refused).
     #[arg(long)]
     pub overwrite: bool,
+    /// Leave out the fault section (24 actuator faults x unguided, linear, qp: 72 flights).
+    #[arg(long = "no-faults")]
+    pub no_faults: bool,
 }
 
 /// Flags of `cosim compare`.

@@ -31,6 +31,7 @@ mod record;
 mod runid;
 mod signals;
 mod table;
+mod table_faults;
 mod worker_bench;
 
 use std::ffi::OsString;

@@ -19,6 +19,7 @@ use crate::cases::{
 };
 use crate::paper::{self, PaperRow, PaperTables};
 use crate::plots::Plots;
+use crate::table_faults::{self, FaultCase, FaultFlown};
 use crate::{INTERRUPTED, USAGE, runid, signals};
 
 /// The three ways every case is flown.
@@ -189,12 +190,18 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         return ExitCode::from(USAGE);
     }
     let jobs = jobs_or_cores(cmd.jobs);
-    let runs = match fly_table(&cases, &out, jobs) {
+    let faults = if cmd.no_faults {
+        Vec::new()
+    } else {
+        table_faults::fault_cases()
+    };
+    let runs = match fly_table(&cases, &faults, &out, jobs) {
         Ok(r) => r,
         Err(code) => return code,
     };
     let mut runs = runs.into_iter();
     let flown = read_flown(&cases, &mut runs, &paper);
+    let fault_flown = table_faults::read_faults(&faults, &MODES, &mut runs);
 
     let t8 = table8(&flown, &paper);
     let mut text = String::new();
@@ -203,35 +210,50 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         text.push('\n');
     }
     text.push_str(&t8.text);
+    if !fault_flown.is_empty() {
+        text.push('\n');
+        text.push_str(&table_faults::print_faults(&fault_flown));
+    }
     print!("{text}");
 
-    let json = table_json(
+    let mut json = table_json(
         &flown,
         &t8.json,
         &out,
         jobs,
         started.elapsed().as_secs_f64(),
     );
-    if let Err(e) = write_table_files(&out, &json, &flown) {
+    json["faults"] = table_faults::faults_json(&fault_flown);
+    if let Err(e) = write_table_files(&out, &json, &flown, &fault_flown) {
         eprintln!("cosim: {e}");
         return ExitCode::FAILURE;
     }
     let nominal = nominal_dir(runs.next().flatten());
     table_plots(&out, &cases, &flown, nominal.as_deref()).report();
     let head = format!(
-        "{} flights + Table 8 in {:.1} s wall ({jobs} at a time)",
-        flown.len(),
+        "{} flights + Table 8{} in {:.1} s wall ({jobs} at a time)",
+        flown.len() + fault_flown.len(),
+        if fault_flown.is_empty() {
+            ""
+        } else {
+            " + the fault section"
+        },
         started.elapsed().as_secs_f64()
     );
+    let failures = flown
+        .iter()
+        .map(|f| (f.id(), f.data.as_ref().err()))
+        .chain(fault_flown.iter().map(|f| (f.id(), f.error())));
     close_batch(
         &head,
         [&out.join("table.json"), &out.join("table.csv")],
-        flown.iter().map(|f| (f.id(), f.data.as_ref().err())),
+        failures,
     )
 }
 
-/// The flights of `cosim table`: every case in every mode, then the nominal one.
-fn table_specs(cases: &[Case]) -> Vec<FlightSpec> {
+/// The flights of `cosim table`: every case in every mode, every fault of the fault section
+/// in every mode, then the nominal one.
+fn table_specs(cases: &[Case], faults: &[FaultCase]) -> Vec<FlightSpec> {
     let flight = |id: String, label: String, args: &[&str]| FlightSpec {
         id,
         label,
@@ -252,6 +274,7 @@ fn table_specs(cases: &[Case]) -> Vec<FlightSpec> {
             })
         })
         .collect();
+    specs.extend(table_faults::fault_specs(faults, &MODES, flight));
     specs.push(flight(
         NOMINAL_ID.to_string(),
         "nominal/unguided".to_string(),
@@ -262,12 +285,22 @@ fn table_specs(cases: &[Case]) -> Vec<FlightSpec> {
 
 /// Flies every flight of the table, `jobs` at a time, into `<out>/cases`; the exit code when
 /// the batch could not run or a signal stopped it.
-fn fly_table(cases: &[Case], out: &Path, jobs: usize) -> Result<Vec<Option<FlightRun>>, ExitCode> {
-    let specs = table_specs(cases);
+fn fly_table(
+    cases: &[Case],
+    faults: &[FaultCase],
+    out: &Path,
+    jobs: usize,
+) -> Result<Vec<Option<FlightRun>>, ExitCode> {
+    let specs = table_specs(cases, faults);
     let run_base = runid::generate();
     eprintln!(
-        "cosim table: {} flights (Tables 4-7 x unguided, linear, qp; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
+        "cosim table: {} flights (Tables 4-7{} x unguided, linear, qp; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
         specs.len() - 1,
+        if faults.is_empty() {
+            ""
+        } else {
+            " and the fault section"
+        },
         out.join("cases").display(),
         run_base.as_str(),
         specs.len() - 1
@@ -325,10 +358,18 @@ fn read_flown<'a>(
     flown
 }
 
-/// Writes `table.json` and `table.csv` into `out`.
-fn write_table_files(out: &Path, json: &Value, flown: &[Flown]) -> Result<(), String> {
+/// Writes `table.json`, `table.csv` and (with the fault section) `faults.csv` into `out`.
+fn write_table_files(
+    out: &Path,
+    json: &Value,
+    flown: &[Flown],
+    faults: &[FaultFlown],
+) -> Result<(), String> {
     let j = serde_json::to_string_pretty(json).map_err(|e| e.to_string())?;
     write_file(out, "table.json", &(j + "\n"))?;
+    if !faults.is_empty() {
+        write_file(out, "faults.csv", &table_faults::faults_csv(faults))?;
+    }
     write_file(out, "table.csv", &table_csv(flown))
 }
 

@@ -1,6 +1,6 @@
 //! `cosim table` end to end: the 81 real three-process lockstep flights of the paper's
 //! Tables 4-7 and Table 8 from their reference, checked against the paper's own figures in
-//! `data/paper-tables.json`; and the lockstep part of `cosim compare` (linear against qp
+//! `data/paper-tables.json`, and the 72 of its fault section (issue 13); and the lockstep part of `cosim compare` (linear against qp
 //! with the actuator bounds).
 //!
 //! The binaries come from [`tests::bins`], which builds them (once per test executable) from
@@ -16,7 +16,7 @@ use shared_types::service::{cleanup_run, validate_run_id};
 use tests::bins::bin;
 use tests::scratch::run_piped;
 
-/// `cosim table --jobs 2` takes ~30 s on two cores; it is stopped after this.
+/// `cosim table --jobs 2` takes ~80 s on two cores (154 flights); it is stopped after this.
 const LIMIT: Duration = Duration::from_secs(300);
 
 /// A scratch folder: on drop (also when the test fails) the iceoryx2 files of every run
@@ -126,8 +126,8 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "cosim table failed after {took:?}\n{}",
         show()
     );
-    // 81 case flights and the nominal one for the plots.
-    assert_plain_progress(&stderr, "flights", 82);
+    // 81 case flights, 72 fault flights and the nominal one for the plots.
+    assert_plain_progress(&stderr, "flights", 154);
 
     let table: Value =
         serde_json::from_str(&fs::read_to_string(out.join("table.json")).unwrap()).unwrap();
@@ -347,12 +347,72 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         );
     }
 
+    fault_section(&out, &table, &stdout, &mut failures);
+
     // Checked last, so that the checks above ran whatever the verdicts.
     assert!(
         failures.is_empty(),
         "{} guided flight(s) short of what the paper's cases require:\n  {}",
         failures.len(),
         failures.join("\n  ")
+    );
+}
+
+/// The fault section of `cosim table` (issue 13, acceptance 4 through the launcher): 24
+/// faults x unguided, linear, qp; every guided flight no farther off than the same fault
+/// unguided, no deflection flown beyond a bound, every guided flight judged against its
+/// best-achievable solve; the flights short of acceptance 4 are the ones the IPC-free family
+/// (`actuator_faults.rs`) pins, flown here by the real processes.
+fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<String>) {
+    let faults = table["faults"].as_array().expect("faults");
+    assert_eq!(faults.len(), 72, "24 faults x 3 modes");
+    let csv = fs::read_to_string(out.join("faults.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 72, "faults.csv: header + 72 rows");
+    assert!(stdout.contains("Actuator faults the guidance is not told about"));
+    let act = shared_types::scenario::Scenario::default().actuator;
+    let mut short = Vec::new();
+    for g in faults.iter().filter(|g| g["mode"] != "unguided") {
+        let id = g["id"].as_str().unwrap();
+        let mode = g["mode"].as_str().unwrap();
+        let unguided_id = id.replace(&format!("-{mode}"), "-unguided");
+        let u = faults
+            .iter()
+            .find(|u| u["id"] == unguided_id.as_str())
+            .expect("the unguided flight of the fault");
+        if f(&g["primary_miss"]) > f(&u["primary_miss"]) || g["primary_miss"].is_null() {
+            failures.push(format!(
+                "{id}: primary miss {} farther off than unguided {}",
+                g["primary_miss"], u["primary_miss"]
+            ));
+        }
+        if !g["best_primary_miss"].is_number() {
+            failures.push(format!("{id}: no best-achievable solve"));
+        }
+        if !g["short_of_acceptance_4"].as_array().unwrap().is_empty() {
+            short.push(id.to_string());
+        }
+    }
+    for c in faults {
+        let id = c["id"].as_str().unwrap();
+        let (alpha, beta) = max_deflections(&out.join("cases").join(id).join("trajectory.csv"));
+        let tol = 1e-9;
+        if alpha.0 < act.alpha_min_deg - tol
+            || alpha.1 > act.alpha_max_deg + tol
+            || beta.0 < act.beta_min_deg - tol
+            || beta.1 > act.beta_max_deg + tol
+        {
+            failures.push(format!(
+                "{id}: flown alpha {alpha:?} deg, beta {beta:?} deg beyond the bounds"
+            ));
+        }
+    }
+    assert_eq!(
+        short,
+        [
+            "fault-hard-over-max-alpha-40s-qp",
+            "fault-hard-over-min-alpha-40s-linear"
+        ],
+        "the fault flights short of acceptance 4 (as actuator_faults.rs's KNOWN_SHORT)"
     );
 }
 

@@ -1,0 +1,438 @@
+//! `cosim table`'s fault section (issue 13, not in the paper): the actuator faults the
+//! guidance is not told about (lock in place, float, hard-over to either bound) on each
+//! axis at three times across the ~46 s burn, each flown unguided, linear and qp as real
+//! three-process lockstep flights. Every guided flight is judged as acceptance 4 of the
+//! issue asks: its primary miss (the 2-norm of the primary misses in gate tolerances) no
+//! larger than the same fault flown unguided and within 10 % of the best achievable from
+//! the fault time (`best.json`), every condition met that the unguided flight or the
+//! best-achievable solve meets, no command beyond the actuator's bounds.
+
+use std::fmt::Write as _;
+
+use serde_json::{Value, json};
+use shared_types::records::{DetectedFaultRecord, GuidanceRecord};
+use shared_types::verdict::{judge, primary_miss};
+
+use crate::cases::{
+    FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, read_run,
+    unmet_lines, unmet_names,
+};
+
+/// The fault kinds: the name printed and the `--fault-alpha`/`--fault-beta` value.
+const KINDS: [(&str, &str); 4] = [
+    ("lock", "lock"),
+    ("float", "float"),
+    ("hard-over+", "hard-over-max"),
+    ("hard-over-", "hard-over-min"),
+];
+
+/// The axes a fault is put on.
+const AXES: [&str; 2] = ["alpha", "beta"];
+
+/// Fault times across the burn, s.
+const TIMES_S: [f64; 3] = [10.0, 25.0, 40.0];
+
+/// How far above the best achievable a guided primary miss may end (acceptance 4: 10 %).
+const BEST_MARGIN: f64 = 1.10;
+
+/// One fault of the section.
+#[derive(Debug, Clone)]
+pub struct FaultCase {
+    /// `fault-<kind>-<axis>-<t>s`.
+    pub id: String,
+    /// The kind as printed (`hard-over+`).
+    pub kind: &'static str,
+    /// The kind as the flag spells it (`hard-over-max`).
+    pub flag: &'static str,
+    /// `alpha` or `beta`.
+    pub axis: &'static str,
+    /// Fault time, s.
+    pub t_s: f64,
+}
+
+/// Every fault of the section: kind x axis x time.
+pub fn fault_cases() -> Vec<FaultCase> {
+    let mut out = Vec::new();
+    for (kind, flag) in KINDS {
+        for axis in AXES {
+            for t_s in TIMES_S {
+                out.push(FaultCase {
+                    id: format!("fault-{flag}-{axis}-{t_s:.0}s"),
+                    kind,
+                    flag,
+                    axis,
+                    t_s,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The flights of the section, every fault in every mode, made by `flight(id, label, args)`.
+pub fn fault_specs(
+    cases: &[FaultCase],
+    modes: &[&str],
+    flight: impl Fn(String, String, &[&str]) -> FlightSpec,
+) -> Vec<FlightSpec> {
+    let mut specs = Vec::new();
+    for c in cases {
+        for &m in modes {
+            let axis_flag = format!("--fault-{}", c.axis);
+            let t = c.t_s.to_string();
+            specs.push(flight(
+                format!("{}-{m}", c.id),
+                format!("{}/{m}", c.id),
+                // The nominal vehicle (the built-in scenario flies kT 0.90): the fault alone.
+                &[
+                    "--mode",
+                    m,
+                    "--kT",
+                    "1",
+                    &axis_flag,
+                    c.flag,
+                    "--fault-start-s",
+                    &t,
+                ],
+            ));
+        }
+    }
+    specs
+}
+
+/// A fault flown in one mode, with what was read back.
+pub struct FaultFlown<'a> {
+    case: &'a FaultCase,
+    mode: &'static str,
+    run: Option<FlightRun>,
+    data: Result<FlightData, String>,
+    judgement: Option<Judgement>,
+    /// The primary miss in gate tolerances.
+    primary: Option<f64>,
+    /// What the guidance detected (`guidance.json`; empty unguided).
+    detected: Vec<DetectedFaultRecord>,
+    /// What a guided flight fell short of (acceptance 4); set by [`read_faults`].
+    short: Vec<String>,
+}
+
+impl FaultFlown<'_> {
+    /// `<case id>-<mode>`.
+    pub fn id(&self) -> String {
+        format!("{}-{}", self.case.id, self.mode)
+    }
+
+    /// Why the flight has no records, when it has none.
+    pub fn error(&self) -> Option<&String> {
+        self.data.as_ref().err()
+    }
+
+    fn best_miss(&self) -> Option<f64> {
+        self.data
+            .as_ref()
+            .ok()?
+            .best
+            .as_ref()
+            .map(|b| b.primary_miss)
+    }
+
+    fn detected_text(&self) -> String {
+        let d: Vec<String> = self
+            .detected
+            .iter()
+            .map(|d| format!("{} {} at {:.1} s", d.axis, d.model, d.detected_at_s))
+            .collect();
+        if d.is_empty() {
+            "none".to_string()
+        } else {
+            d.join(", ")
+        }
+    }
+}
+
+/// Reads back and judges every fault flight, in the order [`fault_specs`] flew them.
+pub fn read_faults<'a>(
+    cases: &'a [FaultCase],
+    modes: &[&'static str],
+    runs: &mut impl Iterator<Item = Option<FlightRun>>,
+) -> Vec<FaultFlown<'a>> {
+    let mut flown = Vec::new();
+    for c in cases {
+        let first = flown.len();
+        for &mode in modes {
+            let run = runs.next().flatten();
+            let data = read_run(run.as_ref(), false);
+            let judgement = match (&data, mode) {
+                (Ok(d), "linear" | "qp") => flight_judgement(d, mode),
+                _ => None,
+            };
+            let primary = data
+                .as_ref()
+                .ok()
+                .and_then(|d| d.errors.as_ref().map(|e| primary_miss(&d.scenario, e)));
+            let detected = run
+                .as_ref()
+                .and_then(|r| GuidanceRecord::read(&r.dir.join("guidance.json")).ok())
+                .map(|g| g.actuator_faults)
+                .unwrap_or_default();
+            flown.push(FaultFlown {
+                case: c,
+                mode,
+                run,
+                data,
+                judgement,
+                primary,
+                detected,
+                short: Vec::new(),
+            });
+        }
+        let unguided = flown[first..]
+            .iter()
+            .position(|f| f.mode == "unguided")
+            .map(|i| first + i);
+        if let Some(u) = unguided {
+            for i in first..flown.len() {
+                if flown[i].mode != "unguided" {
+                    let short = shortfalls(&flown[i], &flown[u]);
+                    flown[i].short = short;
+                }
+            }
+        }
+    }
+    flown
+}
+
+/// What a guided fault flight fell short of, against its unguided flight and its
+/// best-achievable solve (acceptance 4 of issue 13), as text; empty when it holds.
+fn shortfalls(guided: &FaultFlown, unguided: &FaultFlown) -> Vec<String> {
+    let Ok(d) = &guided.data else {
+        return vec!["the flight failed".to_string()];
+    };
+    let (Some(g), Some(e)) = (guided.primary, d.errors.as_ref()) else {
+        return vec!["no terminal errors".to_string()];
+    };
+    let mut out = Vec::new();
+    if let Some(u) = unguided.primary.filter(|&u| g > u) {
+        out.push(format!("primary miss {g:.4e} above unguided {u:.4e}"));
+    }
+    match &d.best {
+        Some(b) if g > BEST_MARGIN * b.primary_miss => out.push(format!(
+            "primary miss {g:.4e} more than 10 % above the best achievable {:.4e}",
+            b.primary_miss
+        )),
+        Some(_) => {}
+        None => out.push("no best-achievable solve (best.json)".to_string()),
+    }
+    let met_in = |errors: Option<&shared_types::state::TerminalErrors>, name: &str| {
+        errors.is_some_and(|e| {
+            judge(&d.scenario, e)
+                .iter()
+                .any(|o| o.condition == name && o.met)
+        })
+    };
+    let unguided_errors = unguided.data.as_ref().ok().and_then(|u| u.errors.as_ref());
+    let best_errors = d.best.as_ref().map(|b| &b.errors);
+    for o in judge(&d.scenario, e).iter().filter(|o| !o.met) {
+        let by = if met_in(best_errors, &o.condition) {
+            Some("the best-achievable solve")
+        } else if met_in(unguided_errors, &o.condition) {
+            Some("the unguided flight")
+        } else {
+            None
+        };
+        if let Some(by) = by {
+            out.push(format!("{} met by {by}, missed guided", o.condition));
+        }
+    }
+    let a = &d.scenario.actuator;
+    let bound = a
+        .alpha_max_deg
+        .max(-a.alpha_min_deg)
+        .max(a.beta_max_deg)
+        .max(-a.beta_min_deg);
+    if d.commands.max_node_deg > bound + 1e-9 {
+        out.push(format!(
+            "a command of {:.1} deg beyond the {bound} deg bound",
+            d.commands.max_node_deg
+        ));
+    }
+    out
+}
+
+/// The printed fault section: one line per fault (the unguided, linear, qp and best primary
+/// misses), then every guided flight's verdict, shortfalls and unmet conditions.
+pub fn print_faults(flown: &[FaultFlown]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Actuator faults the guidance is not told about (not in the paper; primary miss = 2-norm of the primary misses in gate tolerances; best = the best-achievable solve from the fault time, best.json)"
+    );
+    let _ = writeln!(
+        s,
+        "  {:<11} {:<5} {:>6} {:>11} {:>11} {:>11} {:>11}  detected (linear)",
+        "fault", "axis", "t s", "unguided", "linear", "qp", "best"
+    );
+    let miss = |f: Option<&FaultFlown>| {
+        f.and_then(|f| f.primary)
+            .map_or("—".to_string(), |m| format!("{m:.4e}"))
+    };
+    for group in flown.chunk_by(|a, b| a.case.id == b.case.id) {
+        let mode = |m: &str| group.iter().find(|f| f.mode == m);
+        let best = group
+            .iter()
+            .find_map(FaultFlown::best_miss)
+            .map_or("—".to_string(), |m| format!("{m:.4e}"));
+        let c = group[0].case;
+        let _ = writeln!(
+            s,
+            "  {:<11} {:<5} {:>6.1} {:>11} {:>11} {:>11} {:>11}  {}",
+            c.kind,
+            c.axis,
+            c.t_s,
+            miss(mode("unguided")),
+            miss(mode("linear")),
+            miss(mode("qp")),
+            best,
+            mode("linear").map_or("—".to_string(), FaultFlown::detected_text)
+        );
+    }
+    fault_verdicts(&mut s, flown);
+    s
+}
+
+/// The verdict lines of the guided fault flights and their count.
+fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
+    let _ = writeln!(
+        s,
+        "  Guided fault flights (acceptance 4: primary miss <= unguided and <= 1.1 x best; every condition met that unguided or best meets; no command beyond a bound):"
+    );
+    let guided: Vec<&FaultFlown> = flown.iter().filter(|f| f.mode != "unguided").collect();
+    for f in &guided {
+        let c = f.case;
+        let head = format!(
+            "    {:<11} {:<5} {:>4.1} s {:<6}",
+            c.kind, c.axis, c.t_s, f.mode
+        );
+        if f.short.is_empty() {
+            let _ = writeln!(s, "{head} within acceptance 4");
+        } else {
+            let _ = writeln!(s, "{head} SHORT: {}", f.short.join("; "));
+        }
+        if let Some(j) = f.judgement.as_ref().filter(|j| !j.unmet.is_empty()) {
+            s.push_str(&unmet_lines(&format!("{head}  "), j));
+        }
+    }
+    let short = guided.iter().filter(|f| !f.short.is_empty()).count();
+    let _ = writeln!(
+        s,
+        "  Guided fault flights: {} of {} within acceptance 4, {short} short",
+        guided.len() - short,
+        guided.len()
+    );
+}
+
+/// The section in `table.json`: one entry per fault flight.
+pub fn faults_json(flown: &[FaultFlown]) -> Value {
+    let entries: Vec<Value> = flown
+        .iter()
+        .map(|f| {
+            let d = f.data.as_ref().ok();
+            json!({
+                "id": f.id(),
+                "fault": f.case.flag,
+                "axis": f.case.axis,
+                "fault_start_s": f.case.t_s,
+                "mode": f.mode,
+                "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
+                "flight_error": f.data.as_ref().err(),
+                "errors": d.and_then(|d| d.errors.as_ref()).map_or(Value::Null, |e| json!(e)),
+                "primary_miss": f.primary,
+                "best_primary_miss": f.best_miss(),
+                "best": d.and_then(|d| d.best.as_ref()),
+                "detected": f.detected,
+                "corrections": d.map(|d| d.counts.corrections),
+                "fallbacks": d.map(|d| d.counts.fallbacks),
+                "max_node_deg": d.map(|d| d.commands.max_node_deg),
+                "verdict": f.judgement.as_ref().map(|j| j.verdict),
+                "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
+                "short_of_acceptance_4": f.short,
+            })
+        })
+        .collect();
+    json!(entries)
+}
+
+/// `faults.csv`: one row per fault flight.
+pub fn faults_csv(flown: &[FaultFlown]) -> String {
+    let mut s = String::from(
+        "case,fault,axis,fault_start_s,mode,dh_m,dlon_deg,dlat_deg,dV_mps,dgamma_deg,dchi_deg,dm_kg,primary_miss,best_primary_miss,verdict,unmet,detected,short\n",
+    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    for f in flown {
+        let e = f.data.as_ref().ok().and_then(|d| d.errors);
+        let mut cols: Vec<String> = vec![
+            f.case.id.clone(),
+            f.case.flag.to_string(),
+            f.case.axis.to_string(),
+            f.case.t_s.to_string(),
+            f.mode.to_string(),
+        ];
+        cols.extend(error_cells(e));
+        cols.extend([
+            opt(f.primary),
+            opt(f.best_miss()),
+            f.judgement
+                .as_ref()
+                .map_or(String::new(), |j| j.verdict.to_string()),
+            unmet_names(f.judgement.as_ref()),
+            if f.detected.is_empty() {
+                String::new()
+            } else {
+                f.detected_text()
+            },
+            // Shortfalls hold commas and semicolons: quoted.
+            format!("\"{}\"", f.short.join(" | ").replace('"', "'")),
+        ]);
+        s.push_str(&cols.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::scenario::ClockMode;
+
+    #[test]
+    fn the_section_flies_every_kind_on_both_axes_at_three_times_in_every_mode() {
+        let cases = fault_cases();
+        assert_eq!(cases.len(), 4 * 2 * 3);
+        let ids: std::collections::BTreeSet<_> = cases.iter().map(|c| c.id.clone()).collect();
+        assert_eq!(ids.len(), cases.len(), "ids are unique");
+        let specs = fault_specs(&cases, &["unguided", "linear", "qp"], |id, label, args| {
+            FlightSpec {
+                id,
+                label,
+                clock: ClockMode::Lockstep,
+                args: args.iter().map(|a| a.to_string()).collect(),
+                watchdog: std::time::Duration::from_secs(1),
+            }
+        });
+        assert_eq!(specs.len(), 72);
+        let s = &specs[3 * 3 + 1];
+        assert_eq!(s.id, "fault-lock-beta-10s-linear");
+        assert_eq!(
+            s.args,
+            [
+                "--mode",
+                "linear",
+                "--kT",
+                "1",
+                "--fault-beta",
+                "lock",
+                "--fault-start-s",
+                "10"
+            ]
+        );
+    }
+}
