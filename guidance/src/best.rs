@@ -30,8 +30,9 @@ use crate::settings::PmpcSettings;
 /// Corrections the solve may make (each must lower the miss; it stops earlier when none
 /// does).
 pub const MAX_CORRECTIONS: u32 = 200;
-/// RK4 sub-steps per segment of the solve's predictions: finer than the guidance's 4.
-const SUBSTEPS: usize = 16;
+/// RK4 sub-steps per segment of the solve's predictions: finer than the guidance's 4 (and
+/// the guidance's own once it has detected a fault, [`crate::pmpc::Pmpc::model`]).
+pub const SUBSTEPS: usize = 16;
 
 /// The result of a best-achievable solve.
 #[derive(Debug, Clone, PartialEq)]

@@ -308,7 +308,17 @@ impl Pmpc {
                     self.axes[1].behaviour(self.kc_est[1]),
                 ],
             },
-            substeps: self.settings.substeps,
+            // After a detected fault, the finer RK4 steps of the best-achievable solve: with
+            // an axis held, floating or driven onto a bound, the other axis's larger commands
+            // and the kinks of the faulty one make the 4-substep prediction scatter by about
+            // a latitude tolerance (1e-5 deg) from cycle to cycle, and a held latitude then
+            // drifts out of it (issue 13's fault family: 2 of 48 flights short with 4, none
+            // with 16). A nominal flight keeps the configured substeps.
+            substeps: if self.degraded() {
+                self.settings.substeps.max(DEGRADED_SUBSTEPS)
+            } else {
+                self.settings.substeps
+            },
             start,
         }
     }
@@ -1239,6 +1249,10 @@ impl Pmpc {
 /// How much more a condition the prediction meets weighs in the degraded correction than
 /// one it misses (see [`Pmpc::correct_degraded`]).
 const KEEP_MET_WEIGHT: f64 = 1e3;
+
+/// RK4 substeps per node interval of the prediction once a fault is detected (see
+/// [`Pmpc::model`]): the best-achievable solve's.
+const DEGRADED_SUBSTEPS: usize = crate::best::SUBSTEPS;
 
 /// The fractions of a degraded step tried, longest first (see [`Pmpc::correct_degraded`]).
 const DEGRADED_STEP_FRACTIONS: [f64; 3] = [1.0, 0.3, 0.1];

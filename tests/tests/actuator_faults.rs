@@ -111,14 +111,10 @@ fn fly(s: &Scenario, m: &Mission, mode: GuidanceMode) -> Flight {
 
 /// The guided flights known to fall short of acceptance 4, `(kind, axis, fault time, mode)`:
 /// reported, not tuned away (the test prints the numbers; EXPERIMENTS.md, "Actuator faults").
-/// 2 of the 48 guided flights, both within 2 % of the best achievable and below unguided:
-/// the latitude, held by the degraded correction from the fault's detection, drifts out of
-/// its 1e-5 deg while the vehicle coasts to a cut-off moved seconds earlier (the prediction
-/// of latitude scatters by about its tolerance from cycle to cycle with alpha on a bound).
-const KNOWN_SHORT: &[(&str, &str, f64, &str)] = &[
-    ("hard-over+", "alpha", 40.0, "qp"),
-    ("hard-over-", "alpha", 40.0, "linear"),
-];
+/// None since the degraded correction holds met conditions and predicts with 16 RK4
+/// substeps (every guided flight within 3 % of the best achievable and below unguided);
+/// the test fails on any flight that falls short again.
+const KNOWN_SHORT: &[(&str, &str, f64, &str)] = &[];
 
 /// Acceptance 4: for each kind x axis x fault time, the guided flight's primary miss (gate
 /// tolerances) is never larger than unguided and within 10 % of the best achievable from

@@ -361,8 +361,8 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
 /// The fault section of `cosim table` (issue 13, acceptance 4 through the launcher): 24
 /// faults x unguided, linear, qp; every guided flight no farther off than the same fault
 /// unguided, no deflection flown beyond a bound, every guided flight judged against its
-/// best-achievable solve; the flights short of acceptance 4 are the ones the IPC-free family
-/// (`actuator_faults.rs`) pins, flown here by the real processes.
+/// best-achievable solve, none short of acceptance 4 (as the IPC-free family,
+/// `actuator_faults.rs`), flown here by the real processes.
 fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<String>) {
     let faults = table["faults"].as_array().expect("faults");
     assert_eq!(faults.len(), 72, "24 faults x 3 modes");
@@ -406,13 +406,9 @@ fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<Str
             ));
         }
     }
-    assert_eq!(
-        short,
-        [
-            "fault-hard-over-max-alpha-40s-qp",
-            "fault-hard-over-min-alpha-40s-linear"
-        ],
-        "the fault flights short of acceptance 4 (as actuator_faults.rs's KNOWN_SHORT)"
+    assert!(
+        short.is_empty(),
+        "fault flights short of acceptance 4 (none in actuator_faults.rs's KNOWN_SHORT): {short:?}"
     );
 }
 
