@@ -12,19 +12,56 @@ pub type StateJacobian = SMatrix<f64, NX, NX>;
 /// `B = df/du`, 7 x 2.
 pub type ControlJacobian = SMatrix<f64, NX, NU>;
 
+/// What `f` and its Jacobians share at `(x, u)`.
+struct Terms {
+    /// Radius, m.
+    r: f64,
+    /// Speed, m/s.
+    v: f64,
+    /// Mass, kg.
+    m: f64,
+    /// Gravity `mu / r^2`, m/s^2.
+    g: f64,
+    /// Thrust acceleration `T / m`, m/s^2.
+    a: f64,
+    /// The sines of `[alpha, beta, gamma, chi, lat]`.
+    sin: [f64; 5],
+    /// Their cosines.
+    cos: [f64; 5],
+}
+
+impl Terms {
+    #[inline]
+    fn at(x: &State, u: &Control, p: &Propulsion) -> Terms {
+        let (r, m) = (x[R], x[MASS]);
+        let angles = [u[0], u[1], x[GAMMA], x[CHI], x[LAT]];
+        Terms {
+            r,
+            v: x[V],
+            m,
+            g: MU_M3PS2 / (r * r),
+            a: p.thrust_n / m,
+            sin: angles.map(f64::sin),
+            cos: angles.map(f64::cos),
+        }
+    }
+}
+
 /// The state derivative `f(x, u)` for the given propulsion.
 ///
 /// The thrust direction is `cos(a)cos(b) e_V + sin(a)cos(b) e_gamma + sin(b) e_chi`.
 #[inline]
 pub fn derivative(x: &State, u: &Control, p: &Propulsion) -> State {
-    let (r, lat, v, gamma, chi, m) = (x[R], x[LAT], x[V], x[GAMMA], x[CHI], x[MASS]);
-    let g = MU_M3PS2 / (r * r);
-    let a = p.thrust_n / m;
-    let (sa, ca) = u[0].sin_cos();
-    let (sb, cb) = u[1].sin_cos();
-    let (sg, cg) = gamma.sin_cos();
-    let (sc, cc) = chi.sin_cos();
-    let (sl, cl) = lat.sin_cos();
+    let Terms {
+        r,
+        v,
+        g,
+        a,
+        sin,
+        cos,
+        ..
+    } = Terms::at(x, u, p);
+    let ([sa, sb, sg, sc, sl], [ca, cb, cg, cc, cl]) = (sin, cos);
     State::from([
         v * sg,
         v * cg * cc / (r * cl),
@@ -38,14 +75,16 @@ pub fn derivative(x: &State, u: &Control, p: &Propulsion) -> State {
 
 /// The analytic Jacobians `(A, B) = (df/dx, df/du)` at `(x, u)`.
 pub fn jacobians(x: &State, u: &Control, p: &Propulsion) -> (StateJacobian, ControlJacobian) {
-    let (r, lat, v, gamma, chi, m) = (x[R], x[LAT], x[V], x[GAMMA], x[CHI], x[MASS]);
-    let g = MU_M3PS2 / (r * r);
-    let a = p.thrust_n / m;
-    let (sa, ca) = u[0].sin_cos();
-    let (sb, cb) = u[1].sin_cos();
-    let (sg, cg) = gamma.sin_cos();
-    let (sc, cc) = chi.sin_cos();
-    let (sl, cl) = lat.sin_cos();
+    let Terms {
+        r,
+        v,
+        m,
+        g,
+        a,
+        sin,
+        cos,
+    } = Terms::at(x, u, p);
+    let ([sa, sb, sg, sc, sl], [ca, cb, cg, cc, cl]) = (sin, cos);
     let tl = sl / cl;
     let mut am = StateJacobian::zeros();
     let mut bm = ControlJacobian::zeros();
@@ -250,22 +289,22 @@ mod tests {
             }
         };
         let scale = [1e3, 1e-4, 1e-4, 1.0, 1e-4, 1e-4, 1.0];
+        // Central difference (f(+h) - f(-h)) / 2h of f(d), the derivative at the point moved by d.
+        let central = |h: f64, f: &dyn Fn(f64) -> State| (f(h) - f(-h)) / (2.0 * h);
         for j in 0..NX {
-            let h = scale[j] * 1e-3;
-            let mut xp = x;
-            let mut xm = x;
-            xp[j] += h;
-            xm[j] -= h;
-            let fd = (derivative(&xp, &u, &p) - derivative(&xm, &u, &p)) / (2.0 * h);
+            let fd = central(scale[j] * 1e-3, &|d| {
+                let mut xd = x;
+                xd[j] += d;
+                derivative(&xd, &u, &p)
+            });
             check("A", j, &|i| am[(i, j)], fd);
         }
         for j in 0..NU {
-            let h = 1e-5;
-            let mut up = u;
-            let mut um = u;
-            up[j] += h;
-            um[j] -= h;
-            let fd = (derivative(&x, &up, &p) - derivative(&x, &um, &p)) / (2.0 * h);
+            let fd = central(1e-5, &|d| {
+                let mut ud = u;
+                ud[j] += d;
+                derivative(&x, &ud, &p)
+            });
             check("B", j, &|i| bm[(i, j)], fd);
         }
     }

@@ -124,8 +124,25 @@ macro_rules! wire_message {
 // Enums carried as u8
 // ---------------------------------------------------------------------------------------------
 
-macro_rules! u8_enum_conversions {
-    ($ty:ident, $field:literal, [$($variant:ident = $name:literal),+ $(,)?]) => {
+/// Declares an enum carried as a `u8` on the wire: `#[repr(u8)]`, its wire codes the declaration
+/// order from 0, its lower-case names (serde, logs, configuration files), `ALL`, `as_u8`,
+/// `from_u8` (rejecting an unknown code as [`RejectReason::InvalidCode`] in field `$field`),
+/// `name`, `From<$ty> for u8`, `TryFrom<u8>`, `Display` and `FromStr`.
+macro_rules! u8_enum {
+    (
+        $(#[$m:meta])*
+        pub enum $ty:ident: $field:literal {
+            $($(#[$vm:meta])* $variant:ident => $name:literal,)+
+        }
+    ) => {
+        $(#[$m])*
+        #[repr(u8)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        pub enum $ty {
+            $($(#[$vm])* $variant,)+
+        }
+
         impl $ty {
             /// All variants, in wire-code order.
             pub const ALL: &'static [$ty] = &[$($ty::$variant),+];
@@ -190,23 +207,17 @@ macro_rules! u8_enum_conversions {
     };
 }
 
-/// Guidance law that produced a [`GuidanceCommand`] (`GuidanceCommand::mode`).
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GuidanceMode {
-    /// Open loop: the nominal profile is flown without corrections.
-    Unguided = 0,
-    /// Linearised correction solved as a linear system.
-    Linear = 1,
-    /// Linearised correction solved as a quadratic program.
-    Qp = 2,
+u8_enum! {
+    /// Guidance law that produced a [`GuidanceCommand`] (`GuidanceCommand::mode`).
+    pub enum GuidanceMode: "mode" {
+        /// Open loop: the nominal profile is flown without corrections.
+        Unguided => "unguided",
+        /// Linearised correction solved as a linear system.
+        Linear => "linear",
+        /// Linearised correction solved as a quadratic program.
+        Qp => "qp",
+    }
 }
-u8_enum_conversions!(
-    GuidanceMode,
-    "mode",
-    [Unguided = "unguided", Linear = "linear", Qp = "qp"]
-);
 
 impl GuidanceMode {
     /// Parses a `--mode` flag's value (one parser for every command line).
@@ -216,82 +227,51 @@ impl GuidanceMode {
     }
 }
 
-/// Outcome of one guidance cycle (`GuidanceCommand::status`, `CycleReport::status`).
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CycleStatus {
-    /// The profile was corrected in this cycle.
-    Corrected = 0,
-    /// The predicted miss was inside the tolerance gate; the profile was kept.
-    GateSkip = 1,
-    /// The solver failed; the previous profile was kept (see [`FallbackReason`]).
-    Fallback = 2,
-    /// The first profile of the run.
-    Initial = 3,
-    /// Too close to cut-off to correct; the profile was kept.
-    Coast = 4,
+u8_enum! {
+    /// Outcome of one guidance cycle (`GuidanceCommand::status`, `CycleReport::status`).
+    pub enum CycleStatus: "status" {
+        /// The profile was corrected in this cycle.
+        Corrected => "corrected",
+        /// The predicted miss was inside the tolerance gate; the profile was kept.
+        GateSkip => "gate_skip",
+        /// The solver failed; the previous profile was kept (see [`FallbackReason`]).
+        Fallback => "fallback",
+        /// The first profile of the run.
+        Initial => "initial",
+        /// Too close to cut-off to correct; the profile was kept.
+        Coast => "coast",
+    }
 }
-u8_enum_conversions!(
-    CycleStatus,
-    "status",
-    [
-        Corrected = "corrected",
-        GateSkip = "gate_skip",
-        Fallback = "fallback",
-        Initial = "initial",
-        Coast = "coast",
-    ]
-);
 
-/// Why a guidance cycle fell back to the previous profile (`CycleReport::fallback_reason`).
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FallbackReason {
-    /// No fallback happened.
-    None = 0,
-    /// The linear system / sensitivity matrix was singular.
-    Singular = 1,
-    /// The QP solver returned a non-success status.
-    SolverStatus = 2,
-    /// The solve exceeded its time limit.
-    TimeLimit = 3,
-    /// The corrected profile predicted a larger miss than the previous one.
-    MissGrew = 4,
-    /// A prediction or the solution contained NaN or infinity.
-    NonFinite = 5,
+u8_enum! {
+    /// Why a guidance cycle fell back to the previous profile (`CycleReport::fallback_reason`).
+    pub enum FallbackReason: "fallback_reason" {
+        /// No fallback happened.
+        None => "none",
+        /// The linear system / sensitivity matrix was singular.
+        Singular => "singular",
+        /// The QP solver returned a non-success status.
+        SolverStatus => "solver_status",
+        /// The solve exceeded its time limit.
+        TimeLimit => "time_limit",
+        /// The corrected profile predicted a larger miss than the previous one.
+        MissGrew => "miss_grew",
+        /// A prediction or the solution contained NaN or infinity.
+        NonFinite => "non_finite",
+    }
 }
-u8_enum_conversions!(
-    FallbackReason,
-    "fallback_reason",
-    [
-        None = "none",
-        Singular = "singular",
-        SolverStatus = "solver_status",
-        TimeLimit = "time_limit",
-        MissGrew = "miss_grew",
-        NonFinite = "non_finite",
-    ]
-);
 
-/// Whether the plant met the deadline of the command due in a tick (`TickReport::deadline`).
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DeadlineOutcome {
-    /// No command was due in this tick.
-    NotDue = 0,
-    /// The due command arrived before its deadline.
-    Met = 1,
-    /// The due command arrived late or not at all.
-    Missed = 2,
+u8_enum! {
+    /// Whether the plant met the deadline of the command due in a tick (`TickReport::deadline`).
+    pub enum DeadlineOutcome: "deadline" {
+        /// No command was due in this tick.
+        NotDue => "not_due",
+        /// The due command arrived before its deadline.
+        Met => "met",
+        /// The due command arrived late or not at all.
+        Missed => "missed",
+    }
 }
-u8_enum_conversions!(
-    DeadlineOutcome,
-    "deadline",
-    [NotDue = "not_due", Met = "met", Missed = "missed"]
-);
 
 // ---------------------------------------------------------------------------------------------
 // Validation helpers
@@ -313,12 +293,24 @@ fn check_finite(field: &'static str, values: &[f64]) -> Result<(), RejectReason>
     }
 }
 
-fn check_flag(field: &'static str, value: u8) -> Result<(), RejectReason> {
-    if value <= 1 {
-        Ok(())
-    } else {
-        Err(RejectReason::InvalidCode { field, value })
+/// Checks that each `(field, value)` flag is 0 or 1, in order.
+fn check_flags(flags: &[(&'static str, u8)]) -> Result<(), RejectReason> {
+    match flags.iter().find(|&&(_, value)| value > 1) {
+        None => Ok(()),
+        Some(&(field, value)) => Err(RejectReason::InvalidCode { field, value }),
     }
+}
+
+/// Defines accessors decoding u8-coded fields: `field(&self) -> Result<Enum, RejectReason>`.
+macro_rules! decoded_codes {
+    ($($field:ident: $ty:ident),+) => {
+        $(
+            #[doc = concat!("Decoded [`", stringify!($ty), "`].")]
+            pub fn $field(&self) -> Result<$ty, RejectReason> {
+                $ty::from_u8(self.$field)
+            }
+        )+
+    };
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -404,8 +396,7 @@ impl StateSample {
         check_finite("x", &self.x)?;
         check_finite("accel_sensed", &self.accel_sensed)?;
         check_finite("u_applied", &self.u_applied)?;
-        check_flag("engine_on", self.engine_on)?;
-        check_flag("last", self.last)?;
+        check_flags(&[("engine_on", self.engine_on), ("last", self.last)])?;
         Ok(())
     }
 }
@@ -529,15 +520,7 @@ impl GuidanceCommand {
         Ok(())
     }
 
-    /// Decoded [`GuidanceMode`].
-    pub fn mode(&self) -> Result<GuidanceMode, RejectReason> {
-        GuidanceMode::from_u8(self.mode)
-    }
-
-    /// Decoded [`CycleStatus`].
-    pub fn status(&self) -> Result<CycleStatus, RejectReason> {
-        CycleStatus::from_u8(self.status)
-    }
+    decoded_codes!(mode: GuidanceMode, status: CycleStatus);
 
     /// Checks the command before the plant may fly it: run id, known mode and status codes,
     /// `n_nodes` in `2..=MAX_NODES`, all used values finite, `t0_s < tf_s`, node times
@@ -650,17 +633,13 @@ impl TickReport {
         }
     }
 
-    /// Decoded [`DeadlineOutcome`].
-    pub fn deadline(&self) -> Result<DeadlineOutcome, RejectReason> {
-        DeadlineOutcome::from_u8(self.deadline)
-    }
+    decoded_codes!(deadline: DeadlineOutcome);
 
     /// Checks the run id and the enum/flag codes.
     pub fn is_valid(&self, run_id: u64) -> Result<(), RejectReason> {
         check_run(run_id, self.run_id)?;
         self.deadline()?;
-        check_flag("saturated", self.saturated)?;
-        check_flag("last", self.last)?;
+        check_flags(&[("saturated", self.saturated), ("last", self.last)])?;
         Ok(())
     }
 }
@@ -751,22 +730,14 @@ impl CycleReport {
         }
     }
 
-    /// Decoded [`CycleStatus`].
-    pub fn status(&self) -> Result<CycleStatus, RejectReason> {
-        CycleStatus::from_u8(self.status)
-    }
-
-    /// Decoded [`FallbackReason`].
-    pub fn fallback_reason(&self) -> Result<FallbackReason, RejectReason> {
-        FallbackReason::from_u8(self.fallback_reason)
-    }
+    decoded_codes!(status: CycleStatus, fallback_reason: FallbackReason);
 
     /// Checks the run id, the codes and that every float is finite.
     pub fn is_valid(&self, run_id: u64) -> Result<(), RejectReason> {
         check_run(run_id, self.run_id)?;
         self.status()?;
         self.fallback_reason()?;
-        check_flag("last", self.last)?;
+        check_flags(&[("last", self.last)])?;
         check_finite("predicted_miss", &self.predicted_miss)?;
         check_finite("predicted_miss_after", &self.predicted_miss_after)?;
         check_finite("target", &self.target)?;
@@ -1071,6 +1042,7 @@ mod tests {
         assert_eq!(GuidanceMode::Qp as u8, 2);
         assert_eq!(CycleStatus::Coast as u8, 4);
         assert_eq!(FallbackReason::NonFinite as u8, 5);
+        assert_eq!(DeadlineOutcome::Missed as u8, 2);
         assert!("fast".parse::<GuidanceMode>().is_err());
         assert!(GuidanceMode::from_u8(3).is_err());
     }
@@ -1079,23 +1051,23 @@ mod tests {
     #[test]
     fn pinned_type_names() {
         use iceoryx2::prelude::ZeroCopySend;
-        unsafe {
-            assert_eq!(
+        // SAFETY: `type_name` only returns the pinned name.
+        let names = unsafe {
+            [
                 <StateSample as ZeroCopySend>::type_name(),
-                "pmpc_cosim::StateSample::v1"
-            );
-            assert_eq!(
                 <GuidanceCommand as ZeroCopySend>::type_name(),
-                "pmpc_cosim::GuidanceCommand::v1"
-            );
-            assert_eq!(
                 <TickReport as ZeroCopySend>::type_name(),
-                "pmpc_cosim::TickReport::v1"
-            );
-            assert_eq!(
                 <CycleReport as ZeroCopySend>::type_name(),
-                "pmpc_cosim::CycleReport::v2"
-            );
-        }
+            ]
+        };
+        assert_eq!(
+            names,
+            [
+                "pmpc_cosim::StateSample::v1",
+                "pmpc_cosim::GuidanceCommand::v1",
+                "pmpc_cosim::TickReport::v1",
+                "pmpc_cosim::CycleReport::v2",
+            ]
+        );
     }
 }

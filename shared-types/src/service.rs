@@ -1402,29 +1402,34 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
         .map_err(service_err!(OpenPubSub, node, service))
 }
 
-/// Opens the service `service` and creates a publisher on it. The publisher keeps the
-/// service open; the port factory is not needed afterwards.
-pub fn open_publisher<T: Debug + ZeroCopySend + 'static>(
-    node: &Node<ipc::Service>,
-    service: &str,
-) -> Result<Publisher<T>, ServiceError> {
-    open_pubsub::<T>(node, service)?
-        .publisher_builder()
-        .create()
-        .map_err(service_err!(CreatePublisher, node, service))
+/// Defines `$name(node, service)`: opens the publish-subscribe service `service` of `T`
+/// ([`open_pubsub`]) and creates a `$port` on it with `$builder`.
+macro_rules! pubsub_port {
+    ($(#[$m:meta])* $name:ident: $port:ident by $builder:ident or $variant:ident) => {
+        $(#[$m])*
+        pub fn $name<T: Debug + ZeroCopySend + 'static>(
+            node: &Node<ipc::Service>,
+            service: &str,
+        ) -> Result<$port<T>, ServiceError> {
+            open_pubsub::<T>(node, service)?
+                .$builder()
+                .create()
+                .map_err(service_err!($variant, node, service))
+        }
+    };
 }
 
-/// Opens the service `service` and creates a subscriber with the full
-/// [`qos::SUBSCRIBER_MAX_BUFFER_SIZE`] queue on it.
-pub fn open_subscriber<T: Debug + ZeroCopySend + 'static>(
-    node: &Node<ipc::Service>,
-    service: &str,
-) -> Result<Subscriber<T>, ServiceError> {
-    open_pubsub::<T>(node, service)?
-        .subscriber_builder()
-        .create()
-        .map_err(service_err!(CreateSubscriber, node, service))
-}
+pubsub_port!(
+    /// Opens the service `service` and creates a publisher on it. The publisher keeps the
+    /// service open; the port factory is not needed afterwards.
+    open_publisher: Publisher by publisher_builder or CreatePublisher
+);
+
+pubsub_port!(
+    /// Opens the service `service` and creates a subscriber with the full
+    /// [`qos::SUBSCRIBER_MAX_BUFFER_SIZE`] queue on it.
+    open_subscriber: Subscriber by subscriber_builder or CreateSubscriber
+);
 
 /// [`open_publisher`] on the service of `T` ([`Topic::SERVICE`]).
 pub fn publisher_for<T: Topic>(node: &Node<ipc::Service>) -> Result<Publisher<T>, ServiceError> {
@@ -1457,7 +1462,8 @@ pub fn open_event(node: &Node<ipc::Service>, service: &str) -> Result<Event, Ser
 /// Opens the event service `service` and creates a notifier whose `notify()` sends
 /// [`event_id::DATA`].
 pub fn open_notifier(node: &Node<ipc::Service>, service: &str) -> Result<Notifier, ServiceError> {
-    open_event(node, service)?
+    let event = open_event(node, service)?;
+    event
         .notifier_builder()
         .default_event_id(event_id::DATA)
         .create()
@@ -1714,23 +1720,16 @@ mod tests {
                 .all(|p| p.to_string_lossy().ends_with(".global_mgmt")),
             "leaked: {left:?}"
         );
-        let report = cleanup_run(&run_a).unwrap();
+        let report = cleanup_empties(&run_a);
         assert_eq!((report.alive, report.failed), (0, 0));
-        assert!(
-            run_resource_paths(&run_a).is_empty(),
-            "{:?}",
-            run_resource_paths(&run_a)
-        );
-        cleanup_run(&run_b).unwrap();
-        assert!(run_resource_paths(&run_b).is_empty());
+        cleanup_empties(&run_b);
     }
 
     #[test]
     fn all_topics_and_qos_agree() {
         let run = unique_run("qos");
         {
-            let a = make_node(&run, "guidance").unwrap();
-            let b = make_node(&run, "monitor").unwrap();
+            let (a, b) = two_nodes(&run, ["guidance", "monitor"]);
             let _p1 = publisher_for::<GuidanceCommand>(&a).unwrap();
             // A restarted guidance may overlap its predecessor...
             let _p2 = publisher_for::<GuidanceCommand>(&b).unwrap();
@@ -1751,8 +1750,7 @@ mod tests {
                 "{msg}"
             );
         }
-        cleanup_run(&run).unwrap();
-        assert!(run_resource_paths(&run).is_empty());
+        cleanup_empties(&run);
     }
 
     #[test]
@@ -1787,14 +1785,7 @@ mod tests {
             println!("liveness_of with one node: {:?}", t.elapsed());
             assert_eq!(l, Some([Liveness::Alive, Liveness::Absent]));
         }
-        let status = std::process::Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", "service::tests::crash_child", "--nocapture"])
-            .env(CRASH_ENV, run.as_str())
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .unwrap();
-        assert!(status.success());
+        crash_in_child(&run);
         assert_eq!(
             liveness_of(&config, ["plant", "guidance"]),
             Some([Liveness::Absent, Liveness::Dead])
@@ -1809,22 +1800,14 @@ mod tests {
                 .unwrap();
             assert_eq!(liveness_of(&config, ["guidance"]), Some([Liveness::Alive]));
         }
-        cleanup_run(&run).unwrap();
-        assert!(run_resource_paths(&run).is_empty());
+        cleanup_empties(&run);
     }
 
     #[test]
     fn sweep_removes_old_dead_runs_only() {
         let dead = unique_run("sweep-dead");
         let live = unique_run("sweep-live");
-        let status = std::process::Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", "service::tests::crash_child", "--nocapture"])
-            .env(CRASH_ENV, dead.as_str())
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .unwrap();
-        assert!(status.success());
+        crash_in_child(&dead);
         let crashed = run_resource_paths(&dead);
         assert!(!crashed.is_empty());
         let node = make_node(&live, "plant").unwrap();
@@ -1865,12 +1848,14 @@ mod tests {
         use std::os::unix::fs::PermissionsExt;
         let run = unique_run("perm");
         {
-            let a = make_node(&run, "plant").unwrap();
-            let b = make_node(&run, "guidance").unwrap();
-            let _p = publisher_for::<StateSample>(&a).unwrap();
-            let _s = subscriber_for::<StateSample>(&b).unwrap();
-            let _n = open_notifier(&a, STATE_EVENT).unwrap();
-            let _l = open_listener(&b, STATE_EVENT).unwrap();
+            let (a, b) = two_nodes(&run, ["plant", "guidance"]);
+            // Every kind of port, kept open while the files are checked.
+            let _ports = (
+                publisher_for::<StateSample>(&a).unwrap(),
+                subscriber_for::<StateSample>(&b).unwrap(),
+                open_notifier(&a, STATE_EVENT).unwrap(),
+                open_listener(&b, STATE_EVENT).unwrap(),
+            );
             let files = run_resource_paths(&run);
             assert!(
                 files
@@ -1914,22 +1899,14 @@ mod tests {
             let _again = make_node(&run, "plant").unwrap();
         }
         // A killed guidance (dead node) does not block its restart.
-        let status = std::process::Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", "service::tests::crash_child", "--nocapture"])
-            .env(CRASH_ENV, run.as_str())
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .unwrap();
-        assert!(status.success());
+        crash_in_child(&run);
         let config = run_config(&run);
         assert_eq!(liveness_of(&config, ["guidance"]), Some([Liveness::Dead]));
         {
             let _restarted = make_node(&run, "guidance").unwrap();
             assert_eq!(liveness_of(&config, ["guidance"]), Some([Liveness::Alive]));
         }
-        cleanup_run(&run).unwrap();
-        assert!(run_resource_paths(&run).is_empty());
+        cleanup_empties(&run);
     }
 
     #[test]
@@ -2010,10 +1987,9 @@ mod tests {
     /// in [`ROOT_ENV`] and prints its files, or prints the error.
     #[test]
     fn root_child() {
-        let Ok(run) = std::env::var(ROOT_CHILD_ENV) else {
+        let Some(run) = child_run(ROOT_CHILD_ENV) else {
             return;
         };
-        let run = validate_run_id(&run).unwrap();
         match make_node(&run, "probe") {
             Ok(node) => {
                 for f in run_resource_paths(&run) {
@@ -2076,14 +2052,51 @@ mod tests {
 
     const CRASH_ENV: &str = "PMPC_SERVICE_TEST_CRASH_RUN";
 
+    /// Runs [`crash_child`] for `run` in a child process: leaves a dead guidance node with open
+    /// ports.
+    fn crash_in_child(run: &RunId) {
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", "service::tests::crash_child", "--nocapture"])
+            .env(CRASH_ENV, run.as_str())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
+
+    /// The run given to a helper child process in `env`, if this process is that child.
+    fn child_run(env: &str) -> Option<RunId> {
+        let run = std::env::var(env).ok()?;
+        Some(validate_run_id(&run).unwrap())
+    }
+
+    /// Two nodes of `run`, named `names`.
+    fn two_nodes(run: &RunId, names: [&str; 2]) -> (Node<ipc::Service>, Node<ipc::Service>) {
+        (
+            make_node(run, names[0]).unwrap(),
+            make_node(run, names[1]).unwrap(),
+        )
+    }
+
+    /// Cleans `run` up and checks that nothing is left.
+    fn cleanup_empties(run: &RunId) -> CleanupReport {
+        let report = cleanup_run(run).unwrap();
+        assert!(
+            run_resource_paths(run).is_empty(),
+            "{:?}",
+            run_resource_paths(run)
+        );
+        report
+    }
+
     /// Helper run in a child process by `dead_node_cleanup`: opens ports, then exits without
     /// running any destructor, like a crash.
     #[test]
     fn crash_child() {
-        let Ok(run) = std::env::var(CRASH_ENV) else {
+        let Some(run) = child_run(CRASH_ENV) else {
             return;
         };
-        let run = validate_run_id(&run).unwrap();
         let node = make_node(&run, "guidance").unwrap();
         let publisher = publisher_for::<GuidanceCommand>(&node).unwrap();
         let subscriber = subscriber_for::<StateSample>(&node).unwrap();
@@ -2096,14 +2109,7 @@ mod tests {
     #[test]
     fn dead_node_cleanup() {
         let run = unique_run("crash");
-        let status = std::process::Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", "service::tests::crash_child", "--nocapture"])
-            .env(CRASH_ENV, run.as_str())
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .unwrap();
-        assert!(status.success());
+        crash_in_child(&run);
         assert!(!run_resource_paths(&run).is_empty());
         {
             // The crashed guidance's publisher slot is recovered by make_node's cleanup: two
@@ -2114,12 +2120,7 @@ mod tests {
             let _s = subscriber_for::<StateSample>(&node).unwrap();
             let _n = open_notifier(&node, COMMAND_EVENT).unwrap();
         }
-        let report = cleanup_run(&run).unwrap();
+        let report = cleanup_empties(&run);
         assert_eq!((report.alive, report.failed), (0, 0));
-        assert!(
-            run_resource_paths(&run).is_empty(),
-            "{:?}",
-            run_resource_paths(&run)
-        );
     }
 }
