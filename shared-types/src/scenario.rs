@@ -528,6 +528,25 @@ fn own_keys(prefix: &str, kind: &str, defaulted: bool, keys: &[KindKey]) -> Resu
     ))
 }
 
+/// The kind of a tagged table, as the file names it.
+trait TableKind: Copy {
+    /// The name the file gives the kind.
+    fn name(self) -> &'static str;
+}
+
+/// The kind a tagged table names (`default` when it names none) and its name, once
+/// [`own_keys`] has found each of `keys` set only for its own kind.
+fn table_kind<K: TableKind>(
+    prefix: &str,
+    kind: Option<K>,
+    default: K,
+    keys: &[KindKey],
+) -> Result<(K, &'static str), String> {
+    let chosen = kind.unwrap_or(default);
+    own_keys(prefix, chosen.name(), kind.is_none(), keys)?;
+    Ok((chosen, chosen.name()))
+}
+
 /// The message for a key that `kind` needs and the table lacks.
 fn required(prefix: &str, key: &str, kind: &str) -> String {
     format!("{prefix}{key} is required when kind = \"{kind}\"")
@@ -545,6 +564,19 @@ enum FaultKind {
     HardOverMin,
 }
 
+impl TableKind for FaultKind {
+    fn name(self) -> &'static str {
+        match self {
+            FaultKind::None => "none",
+            FaultKind::Loe => "loe",
+            FaultKind::Float => "float",
+            FaultKind::LockInPlace => "lock_in_place",
+            FaultKind::HardOverMax => "hard_over_max",
+            FaultKind::HardOverMin => "hard_over_min",
+        }
+    }
+}
+
 /// An actuator-fault table as written.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -556,21 +588,8 @@ struct RawFault {
 impl RawFault {
     /// The fault, or why not (`prefix` as in [`own_keys`]).
     fn build(self, prefix: &str) -> Result<ActuatorFault, String> {
-        let kind = self.kind.unwrap_or(FaultKind::None);
-        let name = match kind {
-            FaultKind::None => "none",
-            FaultKind::Loe => "loe",
-            FaultKind::Float => "float",
-            FaultKind::LockInPlace => "lock_in_place",
-            FaultKind::HardOverMax => "hard_over_max",
-            FaultKind::HardOverMin => "hard_over_min",
-        };
-        own_keys(
-            prefix,
-            name,
-            self.kind.is_none(),
-            &[("kc", self.kc.is_some(), "loe")],
-        )?;
+        let keys = [("kc", self.kc.is_some(), "loe")];
+        let (kind, name) = table_kind(prefix, self.kind, FaultKind::None, &keys)?;
         Ok(match kind {
             FaultKind::None => ActuatorFault::None,
             FaultKind::Loe => ActuatorFault::Loe {
@@ -592,6 +611,15 @@ enum GuessKind {
     Constant,
 }
 
+impl TableKind for GuessKind {
+    fn name(self) -> &'static str {
+        match self {
+            GuessKind::Reference => "reference",
+            GuessKind::Constant => "constant",
+        }
+    }
+}
+
 /// An initial-guess table as written.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -605,21 +633,12 @@ struct RawGuess {
 impl RawGuess {
     /// The guess, or why not (`prefix` as in [`own_keys`]).
     fn build(self, prefix: &str) -> Result<InitialGuess, String> {
-        let kind = self.kind.unwrap_or(GuessKind::Reference);
-        let name = match kind {
-            GuessKind::Reference => "reference",
-            GuessKind::Constant => "constant",
-        };
-        own_keys(
-            prefix,
-            name,
-            self.kind.is_none(),
-            &[
-                ("alpha_deg", self.alpha_deg.is_some(), "constant"),
-                ("beta_deg", self.beta_deg.is_some(), "constant"),
-                ("tf_s", self.tf_s.is_some(), "constant"),
-            ],
-        )?;
+        let keys = [
+            ("alpha_deg", self.alpha_deg.is_some(), "constant"),
+            ("beta_deg", self.beta_deg.is_some(), "constant"),
+            ("tf_s", self.tf_s.is_some(), "constant"),
+        ];
+        let (kind, name) = table_kind(prefix, self.kind, GuessKind::Reference, &keys)?;
         Ok(match kind {
             GuessKind::Reference => InitialGuess::Reference,
             // Zero angles are the paper's Table 8 guess; the burn time has no natural value.
@@ -830,28 +849,31 @@ fn real(field: &str, v: f64, lo: Bound<f64>, hi: Bound<f64>) -> Result<(), Confi
 /// Checks that `v` is finite and within a range (the shared ones are in [`ranges`]).
 fn real_range(field: &str, v: f64, r: RealRange) -> Result<(), ConfigError> {
     finite(field, v)?;
-    if r.contains(v) {
+    range_result(field, r.contains(v), || r.describe(), || fmt_num(v))
+}
+
+/// `Ok` when the value of `field` is `inside` its range, else [`ConfigError::OutOfRange`] with
+/// the range (`allowed`) and the value (`got`) as the message shows them.
+fn range_result(
+    field: &str,
+    inside: bool,
+    allowed: impl FnOnce() -> String,
+    got: impl FnOnce() -> String,
+) -> Result<(), ConfigError> {
+    if inside {
         Ok(())
     } else {
         Err(ConfigError::OutOfRange {
             field: field.to_string(),
-            allowed: r.describe(),
-            got: fmt_num(v),
+            allowed: allowed(),
+            got: got(),
         })
     }
 }
 
 /// Checks the integer `v` against a range (the shared ones are in [`ranges`]).
 fn int_range(field: &str, v: u64, r: IntRange) -> Result<(), ConfigError> {
-    if r.contains(v) {
-        Ok(())
-    } else {
-        Err(ConfigError::OutOfRange {
-            field: field.to_string(),
-            allowed: r.describe(),
-            got: v.to_string(),
-        })
-    }
+    range_result(field, r.contains(v), || r.describe(), || v.to_string())
 }
 
 /// Checks `lo < hi`, both finite and within [-90, 90] deg; `stem` is e.g. `actuator.alpha`.
@@ -1174,7 +1196,7 @@ impl Scenario {
         int_range(
             "guidance.max_corrections_per_cycle",
             g.max_corrections_per_cycle.into(),
-            IntRange { lo: 1, hi: 20 },
+            IntRange::new(1, 20),
         )?;
         Ok(())
     }
@@ -1182,19 +1204,14 @@ impl Scenario {
     /// `qp`: dtf bound, slack weight, time limit, iteration limit.
     fn validate_qp(&self) -> Result<(), ConfigError> {
         let q = &self.qp;
-        real("qp.dtf_max_s", q.dtf_max_s, Excluded(0.0), Unbounded)?;
-        real("qp.slack_weight", q.slack_weight, Excluded(0.0), Unbounded)?;
-        real(
-            "qp.time_limit_s",
-            q.time_limit_s,
-            Excluded(0.0),
-            Included(10.0),
-        )?;
-        int_range(
-            "qp.max_iter",
-            q.max_iter.into(),
-            IntRange { lo: 1, hi: 10_000 },
-        )?;
+        for (field, v, hi) in [
+            ("qp.dtf_max_s", q.dtf_max_s, Unbounded),
+            ("qp.slack_weight", q.slack_weight, Unbounded),
+            ("qp.time_limit_s", q.time_limit_s, Included(10.0)),
+        ] {
+            real(field, v, Excluded(0.0), hi)?;
+        }
+        int_range("qp.max_iter", q.max_iter.into(), IntRange::new(1, 10_000))?;
         Ok(())
     }
 
@@ -1324,21 +1341,13 @@ mod tests {
     /// A full `[header]` state table with the initial state's values, `key` set to `value`
     /// (or added, if not a state key).
     fn state_table(header: &str, key: &str, value: &str) -> String {
-        let d = Scenario::default().initial;
+        let initial = toml::to_string(&Scenario::default().initial).unwrap();
         let mut out = format!("[{header}]\n");
-        for (k, v) in [
-            ("h_m", d.h_m),
-            ("lon_deg", d.lon_deg),
-            ("lat_deg", d.lat_deg),
-            ("v_mps", d.v_mps),
-            ("gamma_deg", d.gamma_deg),
-            ("chi_deg", d.chi_deg),
-            ("m_kg", d.m_kg),
-        ] {
-            if k == key {
-                out += &format!("{k} = {value}\n");
+        for line in initial.lines() {
+            if line.split(" = ").next() == Some(key) {
+                out += &format!("{key} = {value}\n");
             } else {
-                out += &format!("{k} = {v:?}\n");
+                out += &format!("{line}\n");
             }
         }
         if !out.contains(&format!("\n{key} = ")) {

@@ -14,6 +14,11 @@ pub struct IntRange {
 }
 
 impl IntRange {
+    /// The range `[lo, hi]`.
+    pub const fn new(lo: u64, hi: u64) -> IntRange {
+        IntRange { lo, hi }
+    }
+
     /// Whether `v` is allowed.
     pub fn contains(self, v: u64) -> bool {
         (self.lo..=self.hi).contains(&v)

@@ -79,18 +79,7 @@ pub fn assert_no_leftovers(run: &RunId) {
 }
 
 /// The histograms `summary.json` always holds (docs/monitor.md).
-pub const HISTOGRAMS: [&str; 10] = [
-    "wake_lateness",
-    "state_to_guidance",
-    "compute",
-    "compute_predict",
-    "compute_linearize",
-    "compute_solve",
-    "command_to_plant",
-    "end_to_end",
-    "deadline_slack",
-    "deadline_overrun",
-];
+pub use monitor::hist::HISTOGRAM_NAMES as HISTOGRAMS;
 
 /// Every `latency_ns.<name>` of a summary has `count`, `p50`, `p90`, `p99`, `p999`, `max`
 /// (non-negative integers) with `p50 <= p90 <= p99 <= p999 <= max`; all documented
