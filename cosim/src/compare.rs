@@ -153,11 +153,8 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     }
     compare_plots(&out, &part_a, sweep.as_deref()).report();
     let all: Vec<&Flown> = part_a.iter().chain(sweep.iter().flatten()).collect();
-    let head = format!(
-        "{} flights in {:.1} s wall",
-        all.len(),
-        started.elapsed().as_secs_f64()
-    );
+    let wall_s = started.elapsed().as_secs_f64();
+    let head = format!("{} flights in {wall_s:.1} s wall", all.len());
     close_batch(
         &head,
         [&out.join("compare.json"), &out.join("compare.csv")],

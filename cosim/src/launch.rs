@@ -568,6 +568,17 @@ mod tests {
         }
     }
 
+    /// A supervisor running `/bin/sh -c script` for each `(name, script)`, logged to
+    /// `d/<name>.log`.
+    fn supervise(d: &Path, children: &[(&'static str, &str)]) -> Supervisor {
+        let mut s = Supervisor::default();
+        for &(name, script) in children {
+            s.spawn(&sh(name, script), &d.join(format!("{name}.log")))
+                .unwrap();
+        }
+        s
+    }
+
     #[test]
     fn tail_splits_lines_and_status_updates() {
         let d = temp_dir("tail");
@@ -582,10 +593,7 @@ mod tests {
     #[test]
     fn all_succeed_and_output_is_logged() {
         let d = temp_dir("ok");
-        let mut s = Supervisor::default();
-        s.spawn(&sh("a", "echo out; echo err >&2"), &d.join("a.log"))
-            .unwrap();
-        s.spawn(&sh("b", "sleep 0.1"), &d.join("b.log")).unwrap();
+        let mut s = supervise(&d, &[("a", "echo out; echo err >&2"), ("b", "sleep 0.1")]);
         assert_eq!(s.wait_all(Duration::from_secs(5)), Verdict::Success);
         s.finish();
         let log = std::fs::read_to_string(d.join("a.log")).unwrap();
@@ -612,11 +620,10 @@ mod tests {
     #[test]
     fn first_failure_is_the_root_and_stragglers_are_stopped() {
         let d = temp_dir("fail");
-        let mut s = Supervisor::default();
-        s.spawn(&sh("hang", "exec sleep 100"), &d.join("hang.log"))
-            .unwrap();
-        s.spawn(&sh("bad", "echo boom >&2; exit 7"), &d.join("bad.log"))
-            .unwrap();
+        let mut s = supervise(
+            &d,
+            &[("hang", "exec sleep 100"), ("bad", "echo boom >&2; exit 7")],
+        );
         let start = Instant::now();
         let v = s.wait_all(Duration::from_millis(100));
         assert_eq!(v, Verdict::Failed { root: 1 });
@@ -637,10 +644,7 @@ mod tests {
     #[test]
     fn a_peer_timeout_gives_status_3_unless_something_else_failed_first() {
         let d = temp_dir("t3");
-        let mut s = Supervisor::default();
-        s.spawn(&sh("a", "exit 3"), &d.join("a.log")).unwrap();
-        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log"))
-            .unwrap();
+        let mut s = supervise(&d, &[("a", "exit 3"), ("b", "sleep 0.3; exit 3")]);
         assert_eq!(
             s.wait_all(Duration::from_secs(5)),
             Verdict::Failed { root: 0 }
@@ -648,11 +652,7 @@ mod tests {
         assert_eq!(s.failure_code(0), 3);
         s.finish();
 
-        let mut s = Supervisor::default();
-        s.spawn(&sh("a", "kill -SEGV $$"), &d.join("a.log"))
-            .unwrap();
-        s.spawn(&sh("b", "sleep 0.3; exit 3"), &d.join("b.log"))
-            .unwrap();
+        let mut s = supervise(&d, &[("a", "kill -SEGV $$"), ("b", "sleep 0.3; exit 3")]);
         assert_eq!(
             s.wait_all(Duration::from_secs(5)),
             Verdict::Failed { root: 0 }

@@ -77,8 +77,7 @@ mod tests {
 
     #[test]
     fn a_non_empty_folder_is_refused_unless_overwrite_empties_it() {
-        let d = std::env::temp_dir().join(format!("cosim-outdir-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
+        let d = crate::test_dirs::fresh("cosim-outdir");
         // Missing: created.
         prepare(&d, false).unwrap();
         assert!(d.is_dir());

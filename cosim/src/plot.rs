@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 use plotters::chart::MeshStyle;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 pub use convergence::convergence_svg;
@@ -129,10 +130,94 @@ where
     Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
     DB: DrawingBackend,
 {
+    house_style_lines(mesh, font, faint, faint * 3.0)
+}
+
+/// [`house_style`] with the light and bold grid lines' alphas given apart.
+fn house_style_lines<'m, 'a, 'b, X, Y, XT, YT, DB>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    font: u32,
+    light: f64,
+    bold: f64,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: Ranged<ValueType = XT> + ValueFormatter<XT>,
+    Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
+    DB: DrawingBackend,
+{
     mesh.label_style((FONT, font))
         .axis_desc_style((FONT, font + 2))
-        .light_line_style(BLACK.mix(faint))
-        .bold_line_style(BLACK.mix(faint * 3.0))
+        .light_line_style(BLACK.mix(light))
+        .bold_line_style(BLACK.mix(bold))
+}
+
+/// A white picture of `size` px at `out` and its area below `title` (bold, `title_px`).
+fn titled_picture<'a>(
+    out: &'a Path,
+    size: (u32, u32),
+    title: &str,
+    title_px: u32,
+) -> Result<(
+    DrawingArea<SVGBackend<'a>, Shift>,
+    DrawingArea<SVGBackend<'a>, Shift>,
+)> {
+    let err = draw_err(out);
+    let root = SVGBackend::new(out, size).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let body = root
+        .titled(title, (FONT, title_px).into_font().style(FontStyle::Bold))
+        .map_err(&err)?;
+    Ok((root, body))
+}
+
+/// The sizes of a time-series panel, px: outer and right margins, caption font, the x and y
+/// label areas, tick-label font, and the tick counts of x and y.
+struct PanelLayout {
+    margin: u32,
+    margin_right: u32,
+    caption_px: u32,
+    x_area: u32,
+    y_area: u32,
+    font: u32,
+    x_labels: usize,
+    y_labels: usize,
+}
+
+/// The chart of a panel of time (s) against `y_desc` over `x` by `y` on `area`, its house-style
+/// mesh drawn, ticks labelled with the decimals of each span.
+fn time_panel<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    layout: &PanelLayout,
+    (caption, y_desc): (&str, &str),
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    out: &Path,
+) -> Result<ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>> {
+    let err = draw_err(out);
+    let dec = decimals_for(y1 - y0);
+    let mut chart = ChartBuilder::on(area)
+        .margin(layout.margin)
+        .margin_right(layout.margin_right)
+        .caption(caption, (FONT, layout.caption_px))
+        .x_label_area_size(layout.x_area)
+        .y_label_area_size(layout.y_area)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(&err)?;
+    house_style(
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(y_desc)
+            .x_labels(layout.x_labels)
+            .y_labels(layout.y_labels)
+            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
+            .y_label_formatter(&|v| tick_label(*v, dec)),
+        layout.font,
+        0.04,
+    )
+    .draw()
+    .map_err(&err)?;
+    Ok(chart)
 }
 
 /// How a legend entry's sample is drawn.
@@ -337,6 +422,20 @@ mod test_util {
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         d
+    }
+
+    /// `name` in a fresh temp folder for one test ([`temp_dir`]).
+    pub fn temp_file(tag: &str, name: &str) -> PathBuf {
+        temp_dir(tag).join(name)
+    }
+
+    /// The SVG's text ([`svg_text`]), after checking that it holds each of `texts`.
+    pub fn svg_with(path: &std::path::Path, texts: &[&str]) -> String {
+        let svg = svg_text(path);
+        for text in texts {
+            assert_text(&svg, text);
+        }
+        svg
     }
 
     /// The SVG's text, after checking it exists and is non-empty.

@@ -177,8 +177,7 @@ mod tests {
 
     #[test]
     fn a_missing_flight_is_reported_by_file_and_nothing_is_drawn() {
-        let d = std::env::temp_dir().join(format!("cosim-plots-test-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
+        let d = crate::test_dirs::fresh("cosim-plots-test");
         let p = flight_plots(&d, "x", "linear", "realtime");
         assert!(p.dir.is_dir(), "plots folder created");
         assert!(p.drawn.is_empty());

@@ -8,12 +8,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use shared_types::records::{CosimRecord, ProcessEnding};
+use shared_types::records::ProcessEnding;
 
 use crate::launch::Supervisor;
-
-/// Schema version of `cosim.json`.
-pub const SCHEMA: u32 = CosimRecord::SCHEMA;
 
 /// What an exit status of `cosim run` means (README "Failure behaviour").
 pub fn meaning(code: u8) -> &'static str {
@@ -38,19 +35,5 @@ pub fn write(dir: &Path, sup: &Supervisor, code: u8) {
             name: name.to_string(),
         })
         .collect();
-    let record = CosimRecord {
-        exit_status: code,
-        meaning: meaning(code).to_string(),
-        processes,
-        restarts,
-        schema: SCHEMA,
-    };
-    let written = serde_json::to_string_pretty(&record)
-        .map_err(std::io::Error::other)
-        .and_then(|text| {
-            shared_types::records::write_atomic(&dir.join("cosim.json"), &(text + "\n"))
-        });
-    if let Err(e) = written {
-        eprintln!("cosim: warning: cannot write cosim.json: {e}");
-    }
+    cosim::worker::write_cosim_record(dir, code, processes, restarts);
 }

@@ -541,6 +541,18 @@ fn write_cosim_json(dir: &Path, seen: &Seen, status: u8) {
             name: (*name).to_string(),
         })
         .collect();
+    write_cosim_record(dir, status, processes, restarts);
+}
+
+/// Writes `cosim.json` of a flight that ended with exit status `status` (its meaning from
+/// [`status_meaning`]), how each process ended and the restart counts. A failure to write is a
+/// warning: the processes' own records are complete without it.
+pub fn write_cosim_record(
+    dir: &Path,
+    status: u8,
+    processes: Vec<ProcessEnding>,
+    restarts: BTreeMap<String, u32>,
+) {
     let record = CosimRecord {
         exit_status: status,
         meaning: status_meaning(status).to_string(),

@@ -87,8 +87,7 @@ mod tests {
 
     #[test]
     fn a_kept_flight_is_copied_whole_and_the_scratch_goes() {
-        let base = std::env::temp_dir().join(format!("scratch-test-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&base);
+        let base = crate::test_dirs::fresh("scratch-test");
         let kept = base.join("flights").join("000001-linear");
         let s = FlightScratch::new(false);
         let flown = s.flight_dir(&kept);

@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, PlotError, Result, Swatch, color, decimals_for, draw_err, draw_legend, finite_range,
-    legend_height, padded, tick_label,
+    house_style_lines, legend_height, padded, tick_label, titled_picture,
 };
 
 /// Picture height, px; width grows with the number of panels.
@@ -57,11 +57,7 @@ pub fn scatter_svg(
     let ((x0, x1), (y0, y1)) = (padded(x0, x1, 0.05), padded(y0, y1, 0.05));
     let err = draw_err(out);
     let width = PANEL_W * panels.len().max(1) as u32;
-    let root = SVGBackend::new(out, (width, HEIGHT)).into_drawing_area();
-    root.fill(&WHITE).map_err(&err)?;
-    let body = root
-        .titled(title, (FONT, 26).into_font().style(FontStyle::Bold))
-        .map_err(&err)?;
+    let (root, body) = titled_picture(out, (width, HEIGHT), title, 26)?;
     let areas = body.split_evenly((1, panels.len().max(1)));
     let (xd, yd) = (decimals_for(x1 - x0), decimals_for(y1 - y0));
     for (i, (panel, area)) in panels.iter().zip(&areas).enumerate() {
@@ -72,20 +68,21 @@ pub fn scatter_svg(
             .y_label_area_size(80)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(&err)?;
-        chart
-            .configure_mesh()
-            .x_desc(labels.0)
-            .y_desc(labels.1)
-            .x_labels(6)
-            .y_labels(6)
-            .x_label_formatter(&|v| tick_label(*v, xd))
-            .y_label_formatter(&|v| tick_label(*v, yd))
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 16))
-            .light_line_style(BLACK.mix(0.05))
-            .bold_line_style(BLACK.mix(0.15))
-            .draw()
-            .map_err(&err)?;
+        house_style_lines(
+            chart
+                .configure_mesh()
+                .x_desc(labels.0)
+                .y_desc(labels.1)
+                .x_labels(6)
+                .y_labels(6)
+                .x_label_formatter(&|v| tick_label(*v, xd))
+                .y_label_formatter(&|v| tick_label(*v, yd)),
+            14,
+            0.05,
+            0.15,
+        )
+        .draw()
+        .map_err(&err)?;
         if let Some((tx, ty)) = panel.tolerance {
             chart
                 .draw_series(std::iter::once(Rectangle::new(
@@ -143,11 +140,7 @@ pub fn cdf_svg(
     };
     let (x0, x1) = padded(x0, x1, 0.03);
     let err = draw_err(out);
-    let root = SVGBackend::new(out, (1000, HEIGHT)).into_drawing_area();
-    root.fill(&WHITE).map_err(&err)?;
-    let body = root
-        .titled(title, (FONT, 26).into_font().style(FontStyle::Bold))
-        .map_err(&err)?;
+    let (root, body) = titled_picture(out, (1000, HEIGHT), title, 26)?;
     let entries: Vec<(String, Swatch)> = series
         .iter()
         .enumerate()
@@ -175,20 +168,21 @@ pub fn cdf_svg(
             tick_label(*v, xd)
         }
     };
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc("fraction of flights")
-        .x_labels(8)
-        .y_labels(6)
-        .x_label_formatter(&xfmt)
-        .y_label_formatter(&|v| tick_label(*v, 1))
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 16))
-        .light_line_style(BLACK.mix(0.05))
-        .bold_line_style(BLACK.mix(0.15))
-        .draw()
-        .map_err(&err)?;
+    house_style_lines(
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc("fraction of flights")
+            .x_labels(8)
+            .y_labels(6)
+            .x_label_formatter(&xfmt)
+            .y_label_formatter(&|v| tick_label(*v, 1)),
+        14,
+        0.05,
+        0.15,
+    )
+    .draw()
+    .map_err(&err)?;
     if let Some(m) = mark {
         chart
             .draw_series(std::iter::once(PathElement::new(

@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    FONT, Iterate, PlotError, ReferenceRecord, Result, Swatch, color, decimals_for, draw_err,
-    draw_legend, finite_range, house_style, legend_height, padded, tick_label,
+    Iterate, PanelLayout, PlotError, ReferenceRecord, Result, Swatch, color, draw_err, draw_legend,
+    finite_range, legend_height, padded, time_panel, titled_picture,
 };
 
 /// Picture size, px.
@@ -48,11 +48,7 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceRecord, title: &str) -> 
     let err = draw_err(out);
     let last = reference.iterates.len().saturating_sub(1);
 
-    let root = SVGBackend::new(out, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(&err)?;
-    let body = root
-        .titled(title, (FONT, 30).into_font().style(FontStyle::Bold))
-        .map_err(&err)?;
+    let (root, body) = titled_picture(out, SIZE, title, 30)?;
     let entries: Vec<(String, Swatch)> = its
         .iter()
         .enumerate()
@@ -150,6 +146,18 @@ fn style_of(pos: usize, it: &Iterate, last: usize) -> ShapeStyle {
     }
 }
 
+/// The panels' sizes.
+const LAYOUT: PanelLayout = PanelLayout {
+    margin: 12,
+    margin_right: 24,
+    caption_px: 22,
+    x_area: 48,
+    y_area: 76,
+    font: 15,
+    x_labels: 10,
+    y_labels: 8,
+};
+
 /// One panel: `value` of every iterate against time; the alpha panel (0) also marks the
 /// nodes, the altitude panel (1) the target altitude.
 fn draw_panel(
@@ -184,29 +192,7 @@ fn draw_panel(
     )
     .unwrap_or((0.0, 1.0));
     let (y0, y1) = padded(lo, hi, 0.06);
-    let dec = decimals_for(y1 - y0);
-    let mut chart = ChartBuilder::on(area)
-        .margin(12)
-        .margin_right(24)
-        .caption(caption, (FONT, 22))
-        .x_label_area_size(48)
-        .y_label_area_size(76)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(&err)?;
-    house_style(
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(y_desc)
-            .x_labels(10)
-            .y_labels(8)
-            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
-            .y_label_formatter(&|v| tick_label(*v, dec)),
-        15,
-        0.04,
-    )
-    .draw()
-    .map_err(&err)?;
+    let mut chart = time_panel(area, &LAYOUT, (caption, y_desc), f.x, (y0, y1), f.out)?;
     if panel == 1 && f.target_km.is_finite() {
         chart
             .draw_series(DashedLineSeries::new(
@@ -267,7 +253,7 @@ mod tests {
     use crate::plot::read::{
         ConvergenceRow, ReferenceNode, ReferenceSample, ReferenceTarget, read_reference,
     };
-    use crate::plot::test_util::{assert_text, svg_text, temp_dir};
+    use crate::plot::test_util::{svg_with, temp_dir};
 
     fn iterate(k: usize, gain: f64) -> Iterate {
         let tf = 46.0;
@@ -337,20 +323,20 @@ mod tests {
         let r = synthetic_reference(8);
         let title = "Reference convergence from a zero guess";
         convergence_svg(&out, &r, title).unwrap();
-        let svg = svg_text(&out);
-        assert_text(&svg, title);
-        for label in [
-            "time (s)",
-            "alpha (deg)",
-            "altitude (km)",
-            "initial guess (dh 13231 m)",
-            "correction 1",
-            "correction 4",
-            "correction 7 (converged",
-            "target altitude (144.0 km)",
-        ] {
-            assert_text(&svg, label);
-        }
+        let svg = svg_with(
+            &out,
+            &[
+                title,
+                "time (s)",
+                "alpha (deg)",
+                "altitude (km)",
+                "initial guess (dh 13231 m)",
+                "correction 1",
+                "correction 4",
+                "correction 7 (converged",
+                "target altitude (144.0 km)",
+            ],
+        );
         assert!(
             !svg.contains("correction 5"),
             "only the first 4 and the last"

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, PlotError, Result, Swatch, color, decimals_for, draw_err, draw_legend, finite_range,
-    house_style, legend_height, padded, read_hgrm, tick_label,
+    house_style, legend_height, padded, read_hgrm, tick_label, titled_picture,
 };
 
 /// Picture size of both plots, px.
@@ -47,13 +47,14 @@ fn nice_floor(v: f64) -> f64 {
 
 /// A latency in us with sensible precision.
 fn us_text(v: f64) -> String {
-    if v >= 100.0 {
-        format!("{v:.0}")
+    let decimals = if v >= 100.0 {
+        0
     } else if v >= 10.0 {
-        format!("{v:.1}")
+        1
     } else {
-        format!("{v:.2}")
-    }
+        2
+    };
+    format!("{v:.decimals$}")
 }
 
 /// A log-axis tick label in us.
@@ -350,11 +351,7 @@ fn titled_with_legend<'a>(
     DrawingArea<SVGBackend<'a>, Shift>,
 )> {
     let err = draw_err(out);
-    let root = SVGBackend::new(out, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(&err)?;
-    let body = root
-        .titled(title, (FONT, 28).into_font().style(FontStyle::Bold))
-        .map_err(&err)?;
+    let (root, body) = titled_picture(out, SIZE, title, 28)?;
     let width = body.dim_in_pixel().0 as i32;
     let (legend, plot) = body.split_vertically(legend_height(entries, width, 17, 26) + 6);
     draw_legend(&legend, entries, 17, 26).map_err(&err)?;
@@ -373,7 +370,7 @@ fn us_text_signed(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::test_util::{assert_text, svg_text, temp_dir};
+    use crate::plot::test_util::{assert_text, svg_text, svg_with, temp_dir};
 
     /// A small `.hgrm` file in the monitor's format.
     fn hgrm(path: &Path, scale: f64) {
@@ -429,22 +426,22 @@ mod tests {
             title,
         )
         .unwrap();
-        let svg = svg_text(&out);
-        assert_text(&svg, title);
-        for label in [
-            "percentile (log scale of 1/(1-p))",
-            "latency (us, log scale)",
-            "compute linear (median 60.0, max 600 us)",
-            "compute qp",
-            "unused (no samples)",
-            "0%",
-            "90%",
-            "99%",
-            "99.9%",
-            "99.99%",
-        ] {
-            assert_text(&svg, label);
-        }
+        svg_with(
+            &out,
+            &[
+                title,
+                "percentile (log scale of 1/(1-p))",
+                "latency (us, log scale)",
+                "compute linear (median 60.0, max 600 us)",
+                "compute qp",
+                "unused (no samples)",
+                "0%",
+                "90%",
+                "99%",
+                "99.9%",
+                "99.99%",
+            ],
+        );
     }
 
     #[test]
@@ -475,18 +472,18 @@ mod tests {
         b.push(-9_000_000.0);
         let title = "Deadline slack, real time";
         slack_histogram_svg(&out, &[("linear", &a), ("qp", &b)], title).unwrap();
-        let svg = svg_text(&out);
-        assert_text(&svg, title);
-        for label in [
-            "deadline slack (us)",
-            "due ticks",
-            "deadline",
-            "linear (n = 500, 0 late",
-            "qp (n = 502, 2 late",
-            "1 off-scale",
-        ] {
-            assert_text(&svg, label);
-        }
+        svg_with(
+            &out,
+            &[
+                title,
+                "deadline slack (us)",
+                "due ticks",
+                "deadline",
+                "linear (n = 500, 0 late",
+                "qp (n = 502, 2 late",
+                "1 off-scale",
+            ],
+        );
         let e = slack_histogram_svg(&out, &[("x", &[])], "t").unwrap_err();
         assert!(matches!(&e, PlotError::NoData { path, .. } if path == &out));
         // All-zero slack (a lockstep run) still draws.

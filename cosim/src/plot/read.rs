@@ -193,13 +193,31 @@ pub fn read_hgrm(path: &Path) -> Result<Vec<(f64, f64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::test_util::temp_dir;
+    use crate::plot::test_util::{temp_dir, temp_file};
     use shared_types::records::RecordError;
+
+    /// The error `read` gives for `p` holding `text`.
+    fn error_of<T: std::fmt::Debug>(
+        read: fn(&Path) -> Result<T>,
+        p: &Path,
+        text: &str,
+    ) -> PlotError {
+        std::fs::write(p, text).unwrap();
+        read(p).unwrap_err()
+    }
+
+    /// Checks that `e` is a parse error of `path` at `line` whose message names `file`.
+    fn assert_parse_error(e: &PlotError, path: &Path, line: usize, file: &str) {
+        assert!(
+            matches!(e, PlotError::Parse { path: at, line: l, .. } if at == path && *l == line),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains(file), "{e}");
+    }
 
     #[test]
     fn trajectory_columns_are_found_by_name() {
-        let d = temp_dir("read-traj");
-        let p = d.join("trajectory.csv");
+        let p = temp_file("read-traj", "trajectory.csv");
         // Reordered columns, an extra one and a quoted cell.
         std::fs::write(
             &p,
@@ -229,24 +247,20 @@ mod tests {
         );
         assert!(e.to_string().contains("trajectory.csv"), "{e}");
 
-        std::fs::write(
+        let e = error_of(
+            read_trajectory,
             &p,
-            format!("{TRAJECTORY_HEADER}\n0,0,1,2,3,4,5,6,7,8,9,0,0,0\n1,0.01,abc,2,3,4,5,6,7,8,9,0,0,0\n"),
-        )
-        .unwrap();
-        let e = read_trajectory(&p).unwrap_err();
-        assert!(
-            matches!(&e, PlotError::Parse { path, line: 3, .. } if path == &p),
-            "{e:?}"
+            &format!(
+                "{TRAJECTORY_HEADER}\n0,0,1,2,3,4,5,6,7,8,9,0,0,0\n1,0.01,abc,2,3,4,5,6,7,8,9,0,0,0\n"
+            ),
         );
-        assert!(e.to_string().contains("trajectory.csv"), "{e}");
+        assert_parse_error(&e, &p, 3, "trajectory.csv");
 
-        std::fs::write(
+        let e = error_of(
+            read_trajectory,
             &p,
-            format!("{TRAJECTORY_HEADER}\n0,0,NaN,2,3,4,5,6,7,8,9,0,0,0\n"),
-        )
-        .unwrap();
-        let e = read_trajectory(&p).unwrap_err();
+            &format!("{TRAJECTORY_HEADER}\n0,0,NaN,2,3,4,5,6,7,8,9,0,0,0\n"),
+        );
         assert!(matches!(&e, PlotError::Parse { line: 2, .. }), "{e:?}");
         assert!(e.to_string().contains("h_m"), "{e}");
 
@@ -263,8 +277,7 @@ mod tests {
 
     #[test]
     fn slack_of_due_ticks_in_microseconds() {
-        let d = temp_dir("read-slack");
-        let p = d.join("ticks.csv");
+        let p = temp_file("read-slack", "ticks.csv");
         std::fs::write(
             &p,
             format!("{TICKS_HEADER}\n0,0,0,1,5000,1,0\n1,0,0,0,0,1,0\n2,0,0,2,-1500,1,0\n"),
@@ -272,17 +285,12 @@ mod tests {
         .unwrap();
         assert_eq!(read_slack(&p).unwrap(), vec![5.0, -1.5]);
 
-        std::fs::write(
+        let e = error_of(
+            read_slack,
             &p,
-            format!("{TICKS_HEADER}\n0,0,0,1,1000,1,0\n1,0,0,1,,1,0\n"),
-        )
-        .unwrap();
-        let e = read_slack(&p).unwrap_err();
-        assert!(
-            matches!(&e, PlotError::Parse { path, line: 3, .. } if path == &p),
-            "{e:?}"
+            &format!("{TICKS_HEADER}\n0,0,0,1,1000,1,0\n1,0,0,1,,1,0\n"),
         );
-        assert!(e.to_string().contains("ticks.csv"));
+        assert_parse_error(&e, &p, 3, "ticks.csv");
         std::fs::write(&p, "tick,wake_lateness_ns,overrun_ns,deadline\n0,0,0,1\n").unwrap();
         assert!(matches!(
             read_slack(&p),
@@ -295,8 +303,7 @@ mod tests {
 
     #[test]
     fn hgrm_rows_and_errors() {
-        let d = temp_dir("read-hgrm");
-        let p = d.join("compute.hgrm");
+        let p = temp_file("read-hgrm", "compute.hgrm");
         std::fs::write(
             &p,
             "       Value     Percentile TotalCount 1/(1-Percentile)\n\n\
@@ -322,11 +329,7 @@ mod tests {
 
         std::fs::write(&p, "Value Percentile TotalCount\n1.0 1.5 3\n").unwrap();
         let e = read_hgrm(&p).unwrap_err();
-        assert!(
-            matches!(&e, PlotError::Parse { path, line: 2, .. } if path == &p),
-            "{e:?}"
-        );
-        assert!(e.to_string().contains("compute.hgrm"), "{e}");
+        assert_parse_error(&e, &p, 2, "compute.hgrm");
         std::fs::write(&p, "Value Percentile TotalCount\n1.0 x\n").unwrap();
         assert!(matches!(
             read_hgrm(&p),
@@ -338,8 +341,7 @@ mod tests {
 
     #[test]
     fn reference_json_and_errors() {
-        let d = temp_dir("read-ref");
-        let p = d.join("reference.json");
+        let p = temp_file("read-ref", "reference.json");
         std::fs::write(
             &p,
             r#"{"schema":1,"target":{"h_m":144000,"lon_deg":2.4,"lat_deg":2.04,"V_mps":6733,

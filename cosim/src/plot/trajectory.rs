@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    FONT, PlotError, Result, Swatch, Trajectory, color, decimals_for, draw_err, draw_legend,
-    finite_range, house_style, legend_height, padded, simplify, tick_label,
+    PanelLayout, PlotError, Result, Swatch, Trajectory, color, draw_err, draw_legend, finite_range,
+    legend_height, padded, simplify, time_panel, titled_picture,
 };
 
 /// Picture size, px.
@@ -86,11 +86,7 @@ pub fn trajectory_svg(
         .map_or(0.0, |(lo, _)| lo.min(0.0));
     let (x0, x1) = (t_min, if t_max > t_min { t_max } else { t_min + 1.0 });
 
-    let root = SVGBackend::new(out, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(&err)?;
-    let body = root
-        .titled(title, (FONT, 30).into_font().style(FontStyle::Bold))
-        .map_err(&err)?;
+    let (root, body) = titled_picture(out, SIZE, title, 30)?;
     let mut entries: Vec<(String, Swatch)> = series
         .iter()
         .enumerate()
@@ -128,6 +124,18 @@ pub fn trajectory_svg(
     Ok(())
 }
 
+/// The panels' sizes.
+const LAYOUT: PanelLayout = PanelLayout {
+    margin: 10,
+    margin_right: 18,
+    caption_px: 20,
+    x_area: 44,
+    y_area: 72,
+    font: 14,
+    x_labels: 6,
+    y_labels: 6,
+};
+
 /// One panel: a line per series (`lines`, time against the panel's value, simplified to the
 /// pixel), and the reference cut-off dashed when known.
 fn draw_panel(
@@ -141,29 +149,14 @@ fn draw_panel(
     let err = draw_err(out);
     let (lo, hi) = finite_range(lines.iter().flatten().map(|p| p.1)).unwrap_or((0.0, 1.0));
     let (y0, y1) = padded(lo, hi, 0.05);
-    let dec = decimals_for(y1 - y0);
-    let mut chart = ChartBuilder::on(area)
-        .margin(10)
-        .margin_right(18)
-        .caption(spec.caption, (FONT, 20))
-        .x_label_area_size(44)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(&err)?;
-    house_style(
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(spec.y_desc)
-            .x_labels(6)
-            .y_labels(6)
-            .x_label_formatter(&|v| tick_label(*v, decimals_for(x1 - x0)))
-            .y_label_formatter(&|v| tick_label(*v, dec)),
-        14,
-        0.04,
-    )
-    .draw()
-    .map_err(&err)?;
+    let mut chart = time_panel(
+        area,
+        &LAYOUT,
+        (spec.caption, spec.y_desc),
+        (x0, x1),
+        (y0, y1),
+        out,
+    )?;
     if let Some(tf) = reference_tf_s.filter(|v| v.is_finite()) {
         chart
             .draw_series(DashedLineSeries::new(
@@ -191,7 +184,7 @@ fn draw_panel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::test_util::{assert_text, svg_text, temp_dir};
+    use crate::plot::test_util::{svg_with, temp_dir};
 
     fn synthetic(scale: f64, n: usize) -> Trajectory {
         let mut t = Trajectory::default();
@@ -218,24 +211,24 @@ mod tests {
         let (a, b) = (synthetic(1.0, 4600), synthetic(0.9, 5300));
         let title = "Guided vs unguided trajectory, kT = 0.90";
         trajectory_svg(&out, &[("nominal", &a), ("guided", &b)], Some(46.0), title).unwrap();
-        let svg = svg_text(&out);
-        assert_text(&svg, title);
-        for label in [
-            "time (s)",
-            "altitude (km)",
-            "latitude (deg)",
-            "speed (m/s)",
-            "flight-path angle (deg)",
-            "heading (deg)",
-            "longitude (deg)",
-            "alpha (deg)",
-            "beta (deg)",
-            "nominal",
-            "guided",
-            "reference cut-off (46.00 s)",
-        ] {
-            assert_text(&svg, label);
-        }
+        let svg = svg_with(
+            &out,
+            &[
+                title,
+                "time (s)",
+                "altitude (km)",
+                "latitude (deg)",
+                "speed (m/s)",
+                "flight-path angle (deg)",
+                "heading (deg)",
+                "longitude (deg)",
+                "alpha (deg)",
+                "beta (deg)",
+                "nominal",
+                "guided",
+                "reference cut-off (46.00 s)",
+            ],
+        );
         assert!(svg.contains(r#"width="1400""#) && svg.contains(r#"height="1000""#));
     }
 
