@@ -119,22 +119,8 @@ fn color(i: usize) -> RGBColor {
 const FONT: &str = "sans-serif";
 
 /// The labels and grid of every chart: tick labels at `font` px, the axis names 2 px larger,
-/// the light grid lines `faint` black and the bold ones three times as dark.
+/// the light grid lines `light` black and the bold ones `bold` (mostly three times `light`).
 fn house_style<'m, 'a, 'b, X, Y, XT, YT, DB>(
-    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
-    font: u32,
-    faint: f64,
-) -> &'m mut MeshStyle<'a, 'b, X, Y, DB>
-where
-    X: Ranged<ValueType = XT> + ValueFormatter<XT>,
-    Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
-    DB: DrawingBackend,
-{
-    house_style_lines(mesh, font, faint, faint * 3.0)
-}
-
-/// [`house_style`] with the light and bold grid lines' alphas given apart.
-fn house_style_lines<'m, 'a, 'b, X, Y, XT, YT, DB>(
     mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
     font: u32,
     light: f64,
@@ -214,6 +200,7 @@ fn time_panel<'a, 'b>(
             .y_label_formatter(&|v| tick_label(*v, dec)),
         layout.font,
         0.04,
+        0.04 * 3.0,
     )
     .draw()
     .map_err(&err)?;

@@ -287,12 +287,28 @@ fn describe(o: &Output) -> String {
     )
 }
 
-#[test]
-fn complete_run_writes_summary_histograms_and_report() {
+/// A monitor of a fresh run started with the `extra` flags, and the peers it has subscribed
+/// to.
+fn monitored(extra: &[&str]) -> (RunGuard, RunId, ChildGuard, Peers) {
     let guard = RunGuard::new();
     let run = guard.run.clone();
-    let mut child = ChildGuard::spawn(&guard, &["--timeout-s", "20"]);
+    let mut child = ChildGuard::spawn(&guard, extra);
     let peers = Peers::new(&run, &mut child);
+    (guard, run, child, peers)
+}
+
+/// `summary.json` of a monitor that exited 3 (`o`), after checking that it is marked
+/// incomplete.
+fn incomplete_summary(o: &Output, guard: &RunGuard) -> serde_json::Value {
+    assert_eq!(o.status.code(), Some(3), "{}", describe(o));
+    let v = read_summary(&guard.out);
+    assert_eq!(v["complete"], false);
+    v
+}
+
+#[test]
+fn complete_run_writes_summary_histograms_and_report() {
+    let (guard, run, child, peers) = monitored(&["--timeout-s", "20"]);
 
     // One message of another run: rejected by the monitor.
     let foreign = StateSample {
@@ -396,19 +412,14 @@ fn complete_run_writes_summary_histograms_and_report() {
 
 #[test]
 fn silence_times_out_with_exit_3_and_incomplete_summary() {
-    let guard = RunGuard::new();
-    let run = guard.run.clone();
-    let mut child = ChildGuard::spawn(&guard, &["--timeout-s", "1"]);
-    let peers = Peers::new(&run, &mut child);
+    let (guard, run, child, peers) = monitored(&["--timeout-s", "1"]);
     fly(&run, &peers, 12, false);
     let started = Instant::now();
     // The peers stay alive but silent.
     let o = child.wait(Duration::from_secs(15));
     assert!(started.elapsed() >= Duration::from_millis(900));
     drop(peers);
-    assert_eq!(o.status.code(), Some(3), "{}", describe(&o));
-    let v = read_summary(&guard.out);
-    assert_eq!(v["complete"], false);
+    let v = incomplete_summary(&o, &guard);
     assert_eq!(v["incomplete_reason"], "no message from plant for 1 s");
     assert_eq!(v["counts"]["ticks"], 12);
     assert_eq!(v["terminal"]["final_sample"], false);
@@ -422,10 +433,7 @@ fn silence_times_out_with_exit_3_and_incomplete_summary() {
 
 #[test]
 fn plant_leaving_early_is_detected_before_the_timeout() {
-    let guard = RunGuard::new();
-    let run = guard.run.clone();
-    let mut child = ChildGuard::spawn(&guard, &["--timeout-s", "60"]);
-    let peers = Peers::new(&run, &mut child);
+    let (guard, run, child, peers) = monitored(&["--timeout-s", "60"]);
     fly(&run, &peers, 5, false);
     // Long enough for the monitor's 200 ms liveness check to see the plant alive.
     sleep(Duration::from_millis(700));
@@ -443,9 +451,7 @@ fn plant_leaving_early_is_detected_before_the_timeout() {
     let o = child.wait(Duration::from_secs(20));
     assert!(started.elapsed() < Duration::from_secs(10));
     drop((command, cycle, guidance));
-    assert_eq!(o.status.code(), Some(3), "{}", describe(&o));
-    let v = read_summary(&guard.out);
-    assert_eq!(v["complete"], false);
+    let v = incomplete_summary(&o, &guard);
     let reason = v["incomplete_reason"].as_str().unwrap();
     assert!(reason.contains("plant"), "{reason}");
     assert_eq!(v["counts"]["ticks"], 5);
@@ -453,10 +459,7 @@ fn plant_leaving_early_is_detected_before_the_timeout() {
 
 #[test]
 fn sigterm_writes_incomplete_outputs() {
-    let guard = RunGuard::new();
-    let run = guard.run.clone();
-    let mut child = ChildGuard::spawn(&guard, &["--timeout-s", "60"]);
-    let peers = Peers::new(&run, &mut child);
+    let (guard, run, child, peers) = monitored(&["--timeout-s", "60"]);
     fly(&run, &peers, 8, false);
     sleep(Duration::from_millis(100));
     // SAFETY: plain kill(2) of our own child.
@@ -593,9 +596,7 @@ fn killed_plant_process_is_detected_as_dead() {
     let started = Instant::now();
     let o = child.wait(Duration::from_secs(20));
     assert!(started.elapsed() < Duration::from_secs(10));
-    assert_eq!(o.status.code(), Some(3), "{}", describe(&o));
-    let v = read_summary(&guard.out);
-    assert_eq!(v["complete"], false);
+    let v = incomplete_summary(&o, &guard);
     let reason = v["incomplete_reason"].as_str().unwrap();
     assert!(reason.contains("plant process died"), "{reason}");
     assert_eq!(v["counts"]["state_samples"], 3);

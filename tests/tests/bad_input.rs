@@ -63,395 +63,110 @@ const FILES: &[(&str, &str)] = &[
     ),
 ];
 
-/// One bad input: the binary, its arguments (`{out}`: a fresh output folder that does not
-/// exist; `{dir}`: the scratch folder) and the substrings its one stderr line must hold.
+/// The bad inputs, one a line: `binary | arguments | substrings its one stderr line must hold`,
+/// the arguments separated by spaces (`''`: an empty one; `{out}`: a fresh output folder that
+/// does not exist; `{dir}`: the scratch folder), the substrings by ` ; `; `#` starts a comment.
+const CASES: &str = r#"
+# cosim
+cosim | run --out {out} --bogus | --bogus
+cosim | frobnicate | frobnicate
+cosim | run --out {out} --rate-hz 0 | --rate-hz ; [1, 10000]
+cosim | run --out {out} --rate-hz -5 | --rate-hz ; [1, 10000]
+cosim | run --out {out} --period-ticks 0 | --period-ticks ; [1, 1000]
+cosim | run --out {out} --nodes 1 | --nodes ; [2, 64]
+cosim | run --out {out} --nodes 65 | --nodes ; [2, 64]
+cosim | run --out {out} --kT 0 | --kT ; (0, 3]
+cosim | run --out {out} --kT nan | --kT ; (0, 3]
+cosim | run --out {out} --timeout-s 0 | --timeout-s ; (0, 3600]
+cosim | run --out {out} --deadline-ticks 20 | deadline_ticks ; [1, 10]
+cosim | run --out {out} --run-id Bad_Id | --run-id ; [a-z0-9-]
+cosim | run --out {out} --mode fast | --mode ; linear, qp or unguided
+cosim | run --out {out} --clock sometimes | --clock ; lockstep or realtime
+cosim | run --out {out} --scenario {dir}/malformed.toml | --scenario ; line 2 ; `]`
+cosim | run --out {out} --scenario {dir}/unknown-key.toml | nodez ; expected one of ; nodes
+cosim | run --out {out} --scenario {dir}/nan.toml | vehicle.thrust_n ; finite
+cosim | run --out {out} --scenario {dir}/inverted.toml | actuator.alpha_min_deg ; less than
+cosim | run --out {out} --scenario {dir}/kc-none.toml | perturbation.alpha_fault.kc ; does not apply to kind "none" ; "loe"
+cosim | run --out {out} --scenario {dir}/alpha-reference.toml | guidance.initial_guess.alpha_deg ; does not apply to kind "reference" ; "constant"
+cosim | run --out {dir}/a-file/sub | --out ; Not a directory
+# plant
+plant |  | --run-id ; --out
+plant | --run-id bi-1 --out {out} --timeout-s 0 | --timeout-s ; (0, 3600]
+plant | --run-id bi-1 --out {out} --timeout-s -1 | --timeout-s ; (0, 3600]
+plant | --run-id bi-1 --out {out} --start-timeout-s 0 | --start-timeout-s ; (0, 3600]
+plant | --run-id bi-1 --out {out} --fifo-priority 100 | --fifo-priority ; 1..=99
+plant | --run-id bi-1 --out {out} --spin-us 20000 | --spin-us ; 0..=10000
+plant | --run-id bi-1 --out {out} --cpu 5000 | --cpu ; 0..=1023
+plant | --run-id bi-1 --out {out} --wake sometimes | --wake ; busy or event
+plant | --run-id bi-1 --out {out} --clock fast | --clock ; lockstep or realtime
+plant | --run-id a_b --out {out} | --run-id ; [a-z0-9-]
+plant | --run-id bi-1 --out {out} --scenario {dir}/nan.toml | vehicle.thrust_n ; finite
+plant | --run-id bi-1 --out {out} --scenario {dir}/inf.toml | qp.slack_weight ; finite
+plant | --run-id bi-1 --out {out} --scenario {dir}/inverted.toml | actuator.alpha_min_deg ; less than
+plant | --run-id bi-1 --out {out} --scenario {dir}/rate0.toml | plant.rate_hz ; [1, 10000]
+plant | --run-id bi-1 --out {out} --scenario {dir}/rate-neg.toml | rate_hz = -5 ; u32
+plant | --run-id bi-1 --out {out} --scenario {dir}/kc-float.toml | perturbation.beta_fault.kc ; does not apply to kind "float"
+plant | --run-id bi-1 --out {out} --scenario {dir}/kc-no-kind.toml | perturbation.alpha_fault.kc ; does not apply to kind "none", the default
+plant | --run-id bi-1 --out {out} --scenario {dir}/loe-no-kc.toml | perturbation.beta_fault.kc ; required when kind = "loe"
+# guidance
+guidance | --run-id bi-1 --out {out} --mode fast | --mode ; linear, qp or unguided
+guidance | --run-id bi-1 --out {out} --bogus | --bogus
+guidance | --run-id '' --out {out} | --run-id ; empty ; 1 to 32
+guidance | --run-id bi-1 --out {dir}/a-file | --out ; a-file
+guidance | --run-id bi-1 --out {out} --scenario {dir}/nodes1.toml | guidance.nodes ; [2, 64]
+guidance | --run-id bi-1 --out {out} --scenario {dir}/nodes65.toml | guidance.nodes ; [2, 64]
+guidance | --run-id bi-1 --out {out} --scenario {dir}/period0.toml | guidance.period_ticks ; [1, 1000]
+guidance | --run-id bi-1 --out {out} --scenario {dir}/deadline.toml | plant.deadline_ticks ; [1, 10]
+guidance | --run-id bi-1 --out {out} --scenario {dir}/qp-time0.toml | qp.time_limit_s ; (0, 10]
+guidance | --run-id bi-1 --out {out} --scenario {dir}/kt0.toml | perturbation.kT ; (0, 3]
+guidance | --run-id bi-1 --out {out} --scenario {dir}/empty-primary.toml | guidance.primary ; h, lon, lat, V, gamma, chi
+guidance | --run-id bi-1 --out {out} --scenario {dir}/bad-condition.toml | guidance.primary ; `x` ; h, lon, lat, V, gamma, chi
+guidance | --run-id bi-1 --out {out} --scenario {dir}/tf-no-kind.toml | guidance.initial_guess.tf_s ; does not apply to kind "reference", the default
+guidance | --run-id bi-1 --out {out} --scenario {dir}/constant-no-tf.toml | guidance.initial_guess.tf_s ; required when kind = "constant"
+guidance | reference --scenario {dir}/alpha-reference.toml --out {out} | guidance.initial_guess.alpha_deg ; does not apply
+guidance | reference --scenario {dir}/malformed.toml --out {out} | --scenario ; line 2
+# monitor
+monitor | --out {out} | --run-id
+monitor | --run-id bi-1 --out {out} --timeout-s inf | --timeout-s ; (0, 3600]
+monitor | --run-id bi-1 --out {out} --timeout-s 4000 | --timeout-s ; (0, 3600]
+monitor | --run-id bi-1 --out {out} --quiet=yes | --quiet
+monitor | --run-id bi-1 --out {out} --clock x | --clock ; lockstep or realtime
+monitor | --run-id aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa --out {out} | --run-id ; 32
+monitor | --run-id bi-1 --out {out} --scenario {dir}/unknown-key.toml | nodez ; expected one of
+monitor | --run-id bi-1 --out {out} --scenario {dir}/wrong-type.toml | nodes = "ten" ; expected usize
+monitor | --run-id bi-1 --out {out} --scenario {dir}/missing.toml | --scenario ; missing.toml
+monitor | --run-id bi-1 --out {out} --scenario {dir}/neg-tolerance.toml | guidance.tolerances.h_m ; > 0
+monitor | --run-id bi-1 --out {out} --scenario {dir}/kc-none.toml | perturbation.alpha_fault.kc ; does not apply
+monitor | --run-id bi-1 --out {dir}/a-file/sub | --out ; Not a directory
+"#;
+
+/// One bad input of [`CASES`]: the binary, its arguments and the substrings its one stderr line
+/// must hold.
 struct Case {
     bin: &'static str,
-    args: &'static [&'static str],
-    expect: &'static [&'static str],
+    args: Vec<&'static str>,
+    expect: Vec<&'static str>,
 }
 
-const fn case(
-    bin: &'static str,
-    args: &'static [&'static str],
-    expect: &'static [&'static str],
-) -> Case {
-    Case { bin, args, expect }
+/// The cases of [`CASES`], in order.
+fn cases() -> Vec<Case> {
+    CASES
+        .lines()
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .map(|l| {
+            let [bin, args, expect] = <[&str; 3]>::try_from(l.split(" | ").collect::<Vec<_>>())
+                .unwrap_or_else(|_| panic!("a case line has three parts: {l}"));
+            Case {
+                bin,
+                args: args
+                    .split_whitespace()
+                    .map(|a| if a == "''" { "" } else { a })
+                    .collect(),
+                expect: expect.split(" ; ").collect(),
+            }
+        })
+        .collect()
 }
-
-/// The common flags of a process run.
-macro_rules! run {
-    ($($a:expr),* $(,)?) => { &["--run-id", "bi-1", "--out", "{out}", $($a),*] };
-}
-
-const CASES: &[Case] = &[
-    // cosim
-    case("cosim", &["run", "--out", "{out}", "--bogus"], &["--bogus"]),
-    case("cosim", &["frobnicate"], &["frobnicate"]),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--rate-hz", "0"],
-        &["--rate-hz", "[1, 10000]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--rate-hz", "-5"],
-        &["--rate-hz", "[1, 10000]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--period-ticks", "0"],
-        &["--period-ticks", "[1, 1000]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--nodes", "1"],
-        &["--nodes", "[2, 64]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--nodes", "65"],
-        &["--nodes", "[2, 64]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--kT", "0"],
-        &["--kT", "(0, 3]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--kT", "nan"],
-        &["--kT", "(0, 3]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--timeout-s", "0"],
-        &["--timeout-s", "(0, 3600]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--deadline-ticks", "20"],
-        &["deadline_ticks", "[1, 10]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--run-id", "Bad_Id"],
-        &["--run-id", "[a-z0-9-]"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--mode", "fast"],
-        &["--mode", "linear, qp or unguided"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--clock", "sometimes"],
-        &["--clock", "lockstep or realtime"],
-    ),
-    case(
-        "cosim",
-        &[
-            "run",
-            "--out",
-            "{out}",
-            "--scenario",
-            "{dir}/malformed.toml",
-        ],
-        &["--scenario", "line 2", "`]`"],
-    ),
-    case(
-        "cosim",
-        &[
-            "run",
-            "--out",
-            "{out}",
-            "--scenario",
-            "{dir}/unknown-key.toml",
-        ],
-        &["nodez", "expected one of", "nodes"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--scenario", "{dir}/nan.toml"],
-        &["vehicle.thrust_n", "finite"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--scenario", "{dir}/inverted.toml"],
-        &["actuator.alpha_min_deg", "less than"],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{out}", "--scenario", "{dir}/kc-none.toml"],
-        &[
-            "perturbation.alpha_fault.kc",
-            "does not apply to kind \"none\"",
-            "\"loe\"",
-        ],
-    ),
-    case(
-        "cosim",
-        &[
-            "run",
-            "--out",
-            "{out}",
-            "--scenario",
-            "{dir}/alpha-reference.toml",
-        ],
-        &[
-            "guidance.initial_guess.alpha_deg",
-            "does not apply to kind \"reference\"",
-            "\"constant\"",
-        ],
-    ),
-    case(
-        "cosim",
-        &["run", "--out", "{dir}/a-file/sub"],
-        &["--out", "Not a directory"],
-    ),
-    // plant
-    case("plant", &[], &["--run-id", "--out"]),
-    case(
-        "plant",
-        run!["--timeout-s", "0"],
-        &["--timeout-s", "(0, 3600]"],
-    ),
-    case(
-        "plant",
-        run!["--timeout-s", "-1"],
-        &["--timeout-s", "(0, 3600]"],
-    ),
-    case(
-        "plant",
-        run!["--start-timeout-s", "0"],
-        &["--start-timeout-s", "(0, 3600]"],
-    ),
-    case(
-        "plant",
-        run!["--fifo-priority", "100"],
-        &["--fifo-priority", "1..=99"],
-    ),
-    case(
-        "plant",
-        run!["--spin-us", "20000"],
-        &["--spin-us", "0..=10000"],
-    ),
-    case("plant", run!["--cpu", "5000"], &["--cpu", "0..=1023"]),
-    case(
-        "plant",
-        run!["--wake", "sometimes"],
-        &["--wake", "busy or event"],
-    ),
-    case(
-        "plant",
-        run!["--clock", "fast"],
-        &["--clock", "lockstep or realtime"],
-    ),
-    case(
-        "plant",
-        &["--run-id", "a_b", "--out", "{out}"],
-        &["--run-id", "[a-z0-9-]"],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/nan.toml"],
-        &["vehicle.thrust_n", "finite"],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/inf.toml"],
-        &["qp.slack_weight", "finite"],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/inverted.toml"],
-        &["actuator.alpha_min_deg", "less than"],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/rate0.toml"],
-        &["plant.rate_hz", "[1, 10000]"],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/rate-neg.toml"],
-        &["rate_hz = -5", "u32"],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/kc-float.toml"],
-        &[
-            "perturbation.beta_fault.kc",
-            "does not apply to kind \"float\"",
-        ],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/kc-no-kind.toml"],
-        &[
-            "perturbation.alpha_fault.kc",
-            "does not apply to kind \"none\", the default",
-        ],
-    ),
-    case(
-        "plant",
-        run!["--scenario", "{dir}/loe-no-kc.toml"],
-        &["perturbation.beta_fault.kc", "required when kind = \"loe\""],
-    ),
-    // guidance
-    case(
-        "guidance",
-        run!["--mode", "fast"],
-        &["--mode", "linear, qp or unguided"],
-    ),
-    case("guidance", run!["--bogus"], &["--bogus"]),
-    case(
-        "guidance",
-        &["--run-id", "", "--out", "{out}"],
-        &["--run-id", "empty", "1 to 32"],
-    ),
-    case(
-        "guidance",
-        &["--run-id", "bi-1", "--out", "{dir}/a-file"],
-        &["--out", "a-file"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/nodes1.toml"],
-        &["guidance.nodes", "[2, 64]"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/nodes65.toml"],
-        &["guidance.nodes", "[2, 64]"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/period0.toml"],
-        &["guidance.period_ticks", "[1, 1000]"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/deadline.toml"],
-        &["plant.deadline_ticks", "[1, 10]"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/qp-time0.toml"],
-        &["qp.time_limit_s", "(0, 10]"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/kt0.toml"],
-        &["perturbation.kT", "(0, 3]"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/empty-primary.toml"],
-        &["guidance.primary", "h, lon, lat, V, gamma, chi"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/bad-condition.toml"],
-        &["guidance.primary", "`x`", "h, lon, lat, V, gamma, chi"],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/tf-no-kind.toml"],
-        &[
-            "guidance.initial_guess.tf_s",
-            "does not apply to kind \"reference\", the default",
-        ],
-    ),
-    case(
-        "guidance",
-        run!["--scenario", "{dir}/constant-no-tf.toml"],
-        &[
-            "guidance.initial_guess.tf_s",
-            "required when kind = \"constant\"",
-        ],
-    ),
-    case(
-        "guidance",
-        &[
-            "reference",
-            "--scenario",
-            "{dir}/alpha-reference.toml",
-            "--out",
-            "{out}",
-        ],
-        &["guidance.initial_guess.alpha_deg", "does not apply"],
-    ),
-    case(
-        "guidance",
-        &[
-            "reference",
-            "--scenario",
-            "{dir}/malformed.toml",
-            "--out",
-            "{out}",
-        ],
-        &["--scenario", "line 2"],
-    ),
-    // monitor
-    case("monitor", &["--out", "{out}"], &["--run-id"]),
-    case(
-        "monitor",
-        run!["--timeout-s", "inf"],
-        &["--timeout-s", "(0, 3600]"],
-    ),
-    case(
-        "monitor",
-        run!["--timeout-s", "4000"],
-        &["--timeout-s", "(0, 3600]"],
-    ),
-    case("monitor", run!["--quiet=yes"], &["--quiet"]),
-    case(
-        "monitor",
-        run!["--clock", "x"],
-        &["--clock", "lockstep or realtime"],
-    ),
-    case(
-        "monitor",
-        &[
-            "--run-id",
-            "aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa",
-            "--out",
-            "{out}",
-        ],
-        &["--run-id", "32"],
-    ),
-    case(
-        "monitor",
-        run!["--scenario", "{dir}/unknown-key.toml"],
-        &["nodez", "expected one of"],
-    ),
-    case(
-        "monitor",
-        run!["--scenario", "{dir}/wrong-type.toml"],
-        &["nodes = \"ten\"", "expected usize"],
-    ),
-    case(
-        "monitor",
-        run!["--scenario", "{dir}/missing.toml"],
-        &["--scenario", "missing.toml"],
-    ),
-    case(
-        "monitor",
-        run!["--scenario", "{dir}/neg-tolerance.toml"],
-        &["guidance.tolerances.h_m", "> 0"],
-    ),
-    case(
-        "monitor",
-        run!["--scenario", "{dir}/kc-none.toml"],
-        &["perturbation.alpha_fault.kc", "does not apply"],
-    ),
-    case(
-        "monitor",
-        &["--run-id", "bi-1", "--out", "{dir}/a-file/sub"],
-        &["--out", "Not a directory"],
-    ),
-];
 
 #[test]
 fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
@@ -460,10 +175,11 @@ fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
         std::fs::write(s.dir.join(name), body).unwrap();
     }
     std::fs::write(s.dir.join("a-file"), "not a folder\n").unwrap();
-    assert!(CASES.len() >= 30, "{} cases", CASES.len());
+    let cases = cases();
+    assert!(cases.len() >= 30, "{} cases", cases.len());
     let dir = p(&s.dir).to_owned();
     let mut failures = Vec::new();
-    for (i, c) in CASES.iter().enumerate() {
+    for (i, c) in cases.iter().enumerate() {
         let out = s.dir.join(format!("out-{i}"));
         let args: Vec<String> = c
             .args
@@ -498,7 +214,7 @@ fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
         {
             problems.push("the line does not start with the program name".into());
         }
-        for e in c.expect {
+        for e in &c.expect {
             if !stderr.contains(e) {
                 problems.push(format!("stderr does not name {e:?}"));
             }
@@ -524,12 +240,12 @@ fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
     }
     // cosim's default output folder (runs/<id>) was never created either.
     assert!(!s.dir.join("runs").exists());
-    println!("{} bad inputs checked", CASES.len());
+    println!("{} bad inputs checked", cases.len());
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n{}",
         failures.len(),
-        CASES.len(),
+        cases.len(),
         failures.join("\n")
     );
 }

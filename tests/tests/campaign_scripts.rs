@@ -201,13 +201,20 @@ fn a_task_runs_its_shard_with_the_paths_intact() {
     assert_eq!(args.lines().collect::<Vec<_>>(), want);
 }
 
-#[test]
-fn submit_passes_the_array_job_id_to_the_merge() {
-    let s = Scratch::new("campaign-submit");
+/// A scratch folder `name` holding an 8-flight spec and an empty folder `bin` (for fake
+/// programs on the PATH); the spec's path and the folder's.
+fn with_spec(name: &str, bin: &str) -> (Scratch, PathBuf, PathBuf) {
+    let s = Scratch::new(name);
     let spec = s.path("spec.toml");
     fs::write(&spec, spec_text(8)).expect("spec");
-    let fakebin = s.path("bin");
-    fs::create_dir_all(&fakebin).expect("bin folder");
+    let bin = s.path(bin);
+    fs::create_dir_all(&bin).expect("bin folder");
+    (s, spec, bin)
+}
+
+#[test]
+fn submit_passes_the_array_job_id_to_the_merge() {
+    let (s, spec, fakebin) = with_spec("campaign-submit", "bin");
     let calls = s.path("sbatch-calls");
     // The array gets id 41 (with a cluster name, as --parsable prints on a federation), the
     // merge 42.
@@ -252,11 +259,7 @@ fn submit_passes_the_array_job_id_to_the_merge() {
 
 #[test]
 fn without_sbatch_or_with_bad_shards_nothing_is_written() {
-    let s = Scratch::new("campaign-nosbatch");
-    let spec = s.path("spec.toml");
-    fs::write(&spec, spec_text(8)).expect("spec");
-    let empty = s.path("empty-bin");
-    fs::create_dir_all(&empty).expect("bin folder");
+    let (s, spec, empty) = with_spec("campaign-nosbatch", "empty-bin");
     let out = s.path("c");
     let run = |shards: &str, submit: bool| {
         let mut c = Command::new(bin("cosim"));

@@ -32,8 +32,49 @@ const REALTIME_LIMIT: Duration = Duration::from_secs(150);
 /// One guidance period (10 ticks at 100 Hz) plus 100 ms: the monitor's detection bound.
 const DETECT_BOUND_NS: u64 = 200_000_000;
 
-fn kt090(s: &Scratch) -> PathBuf {
-    s.scenario("kt090", &scenario_kt("kT-0.90", 0.90, ""))
+/// A scratch folder `scratch` and the kT = 0.90 scenario written in it.
+fn kt090(scratch: &str) -> (Scratch, PathBuf) {
+    let s = Scratch::new(scratch);
+    let sc = s.scenario("kt090", &scenario_kt("kT-0.90", 0.90, ""));
+    (s, sc)
+}
+
+/// A linear flight of `scenario` in `clock` mode, started with a probe subscribed to the
+/// plant's states ([`probe_states`]) before the start.
+fn probed_flight(
+    s: &mut Scratch,
+    tag: &str,
+    scenario: &Path,
+    clock: &'static str,
+) -> (Flight, impl Sized + use<>, Subscriber<StateSample>) {
+    let mut f = Flight::new(s, tag, scenario, clock, "linear");
+    let (probe, states) = probe_states(&f.run);
+    f.start_all();
+    (f, probe, states)
+}
+
+/// A linear lockstep flight of `scenario`, flown, each process having exited 0.
+fn flown_ok(s: &mut Scratch, tag: &str, scenario: &Path) -> Flight {
+    let mut f = Flight::new(s, tag, scenario, LOCKSTEP, "linear");
+    f.fly_ok(LOCKSTEP_LIMIT);
+    f
+}
+
+/// A probe node of `run` (the caller keeps it) and its subscriber to the plant's states.
+fn probe_states(run: &RunId) -> (impl Sized + use<>, Subscriber<StateSample>) {
+    let probe = make_node(run, "probe").unwrap();
+    let states = subscriber_for::<StateSample>(&probe).unwrap();
+    (probe, states)
+}
+
+/// Waits for the flight's three processes (each within `limit`) and checks that each exited 0
+/// without a panic (`tag` leads the message).
+fn all_succeeded(f: &mut Flight, limit: Duration, tag: &str) {
+    let (plant, guidance, monitor) = f.wait_all(limit);
+    for d in [plant.unwrap(), guidance.unwrap(), monitor.unwrap()] {
+        assert!(d.status.success(), "{tag}: {}", d.show());
+        assert_no_panic(&d);
+    }
 }
 
 /// The newest tick of the states drained from `sub` (or `seen`).
@@ -80,8 +121,7 @@ fn assert_no_panic(done: &Done) {
 #[test]
 fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
     let _slot = lockstep_slot();
-    let mut s = Scratch::new("kill20");
-    let sc = kt090(&s);
+    let (mut s, sc) = kt090("kill20");
     const SEED: u64 = 0x5eed_0005;
     let mut rng = Rng::new(SEED);
     let kill_ticks: Vec<u64> = (0..20).map(|_| rng.range(20, 3000)).collect();
@@ -90,10 +130,7 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
     let mut finished = 0;
     let mut worst_detect_ns = 0;
     for (i, &kill_at) in kill_ticks.iter().enumerate() {
-        let mut f = Flight::new(&mut s, &format!("k{i}"), &sc, LOCKSTEP, "linear");
-        let probe = make_node(&f.run, "probe").unwrap();
-        let states = subscriber_for::<StateSample>(&probe).unwrap();
-        f.start_all();
+        let (mut f, probe, states) = probed_flight(&mut s, &format!("k{i}"), &sc, LOCKSTEP);
         wait_for_tick(&states, kill_at, Duration::from_secs(30), &mut f);
         let kill_ns = now_ns();
         f.guidance.as_mut().unwrap().kill9();
@@ -163,8 +200,7 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
 #[test]
 fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target() {
     let _slot = realtime_slot();
-    let mut s = Scratch::new("restart");
-    let sc = kt090(&s);
+    let (mut s, sc) = kt090("restart");
     let mut rng = Rng::new(0x5eed_0105);
     let kill_at = rng.range(800, 2000);
     let outage = Duration::from_millis(300);
@@ -205,13 +241,8 @@ fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target()
         );
         std::thread::sleep(Duration::from_micros(200));
     };
-    let (plant, guidance, monitor) = f.wait_all(REALTIME_LIMIT);
-    let (plant, guidance, monitor) = (plant.unwrap(), guidance.unwrap(), monitor.unwrap());
+    all_succeeded(&mut f, REALTIME_LIMIT, "flight");
     drop((states, commands, probe));
-    for d in [&plant, &guidance, &monitor] {
-        assert!(d.status.success(), "{}", d.show());
-        assert_no_panic(d);
-    }
     f.assert_quiet_logs();
     let (pj, traj) = check_plant_files(&f.out);
     let misses = uint(&pj, "/deadline_misses");
@@ -313,13 +344,9 @@ fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target()
 #[test]
 fn lockstep_plant_waits_again_for_a_restarted_guidance() {
     let _slot = lockstep_slot();
-    let mut s = Scratch::new("lsrestart");
-    let sc = kt090(&s);
+    let (mut s, sc) = kt090("lsrestart");
     for (tag, fly_on) in [("at-once", 0), ("after", 60)] {
-        let mut f = Flight::new(&mut s, &format!("lr-{tag}"), &sc, LOCKSTEP, "linear");
-        let probe = make_node(&f.run, "probe").unwrap();
-        let states = subscriber_for::<StateSample>(&probe).unwrap();
-        f.start_all();
+        let (mut f, probe, states) = probed_flight(&mut s, &format!("lr-{tag}"), &sc, LOCKSTEP);
         let killed_tick = wait_for_tick(&states, 100, Duration::from_secs(30), &mut f);
         let mut old = f.guidance.take().unwrap();
         old.kill9();
@@ -335,13 +362,8 @@ fn lockstep_plant_waits_again_for_a_restarted_guidance() {
         let newg = f.start_guidance(Duration::from_secs(20));
         let ready_tick = newest_tick(&states, killed_tick);
         f.guidance = Some(newg);
-        let (plant, guidance, monitor) = f.wait_all(LOCKSTEP_LIMIT);
-        let (plant, guidance, monitor) = (plant.unwrap(), guidance.unwrap(), monitor.unwrap());
+        all_succeeded(&mut f, LOCKSTEP_LIMIT, tag);
         drop((states, probe));
-        for d in [&plant, &guidance, &monitor] {
-            assert!(d.status.success(), "{tag}: {}", d.show());
-            assert_no_panic(d);
-        }
         f.assert_quiet_logs();
         let (pj, traj) = check_plant_files(&f.out);
         let n = uint(&pj, "/ticks");
@@ -389,8 +411,7 @@ fn lockstep_plant_waits_again_for_a_restarted_guidance() {
 #[test]
 fn guidance_killed_while_the_plant_starts_leaves_no_iceoryx2_output_in_the_logs() {
     let _slot = lockstep_slot();
-    let mut s = Scratch::new("earlykill");
-    let sc = kt090(&s);
+    let (mut s, sc) = kt090("earlykill");
     let mut codes = Vec::new();
     for (i, delay_ms) in [0u64, 2, 5, 10, 20, 40].into_iter().enumerate() {
         let mut f = Flight::new(&mut s, &format!("ek{i}"), &sc, LOCKSTEP, "linear");
@@ -432,8 +453,7 @@ fn guidance_killed_while_the_plant_starts_leaves_no_iceoryx2_output_in_the_logs(
 #[test]
 fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
     let _slot = lockstep_slot();
-    let mut s = Scratch::new("second");
-    let sc = kt090(&s);
+    let (mut s, sc) = kt090("second");
     let mut f = Flight::new(&mut s, "sec", &sc, LOCKSTEP, "linear");
     f.start_monitor();
     f.wait_monitor_ready(Duration::from_secs(20));
@@ -491,12 +511,8 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
 #[test]
 fn plant_killed_guidance_and_monitor_notice_within_a_second() {
     let _slot = realtime_slot();
-    let mut s = Scratch::new("plantkill");
-    let sc = kt090(&s);
-    let mut f = Flight::new(&mut s, "pk", &sc, REALTIME, "linear");
-    let probe = make_node(&f.run, "probe").unwrap();
-    let states = subscriber_for::<StateSample>(&probe).unwrap();
-    f.start_all();
+    let (mut s, sc) = kt090("plantkill");
+    let (mut f, probe, states) = probed_flight(&mut s, "pk", &sc, REALTIME);
     let killed_tick = wait_for_tick(&states, 300, Duration::from_secs(30), &mut f);
     drop((states, probe));
     let kill_ns = now_ns();
@@ -575,15 +591,10 @@ fn plant_killed_guidance_and_monitor_notice_within_a_second() {
 #[test]
 fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
     let _slot = lockstep_slot();
-    let mut s = Scratch::new("monkill");
-    let sc = kt090(&s);
-    let mut clean = Flight::new(&mut s, "clean", &sc, LOCKSTEP, "linear");
-    clean.fly_ok(LOCKSTEP_LIMIT);
+    let (mut s, sc) = kt090("monkill");
+    let clean = flown_ok(&mut s, "clean", &sc);
 
-    let mut f = Flight::new(&mut s, "killed", &sc, LOCKSTEP, "linear");
-    let probe = make_node(&f.run, "probe").unwrap();
-    let states = subscriber_for::<StateSample>(&probe).unwrap();
-    f.start_all();
+    let (mut f, probe, states) = probed_flight(&mut s, "killed", &sc, LOCKSTEP);
     let at = wait_for_tick(&states, 1000, Duration::from_secs(30), &mut f);
     f.monitor.as_mut().unwrap().kill9();
     drop((states, probe));
@@ -659,13 +670,9 @@ fn empty_node_dirs() -> usize {
 #[test]
 fn everything_killed_50_times_leaves_nothing_behind() {
     let _slot = lockstep_slot();
-    let mut s = Scratch::new("killall");
-    let sc = kt090(&s);
+    let (mut s, sc) = kt090("killall");
     // A first run so that the shared folders exist before the count.
-    let mut warm = Flight::new(&mut s, "warm", &sc, LOCKSTEP, "linear");
-    warm.start_all();
-    let (p, _, _) = warm.wait_all(LOCKSTEP_LIMIT);
-    assert!(p.unwrap().status.success());
+    let _warm = flown_ok(&mut s, "warm", &sc);
     let root = ice_root();
     let shm_before = count_entries(Path::new(SHM_DIR), 0);
     let ice_before = count_entries(&root, 3);
@@ -710,8 +717,7 @@ fn everything_killed_50_times_leaves_nothing_behind() {
     let left_after_cycles: usize = runs.iter().map(|r| run_resource_paths(r).len()).sum();
     // The next run, started once the last killed run is older than the age guard.
     std::thread::sleep(SWEEP_MIN_AGE + Duration::from_millis(500));
-    let mut next = Flight::new(&mut s, "next", &sc, LOCKSTEP, "linear");
-    next.fly_ok(LOCKSTEP_LIMIT);
+    let _next = flown_ok(&mut s, "next", &sc);
     // The sweep of 50 killed runs, silent: every log of the 51 runs.
     tests::logs::assert_no_iceoryx2_noise(&s.dir);
     let left: Vec<PathBuf> = runs.iter().flat_map(run_resource_paths).collect();
@@ -963,12 +969,8 @@ fn solver_faults_fall_back_with_their_reason_and_the_flight_goes_on() {
 fn run_files_are_not_accessible_to_other_users() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     let _slot = realtime_slot();
-    let mut s = Scratch::new("perm");
-    let sc = kt090(&s);
-    let mut f = Flight::new(&mut s, "perm", &sc, REALTIME, "linear");
-    let probe = make_node(&f.run, "probe").unwrap();
-    let states = subscriber_for::<StateSample>(&probe).unwrap();
-    f.start_all();
+    let (mut s, sc) = kt090("perm");
+    let (mut f, probe, states) = probed_flight(&mut s, "perm", &sc, REALTIME);
     wait_for_tick(&states, 50, Duration::from_secs(30), &mut f);
     let files = run_resource_paths(&f.run);
     let me = std::fs::metadata(&s.dir).unwrap().uid();

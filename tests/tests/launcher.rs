@@ -178,34 +178,37 @@ fn bad_input_exits_2_with_one_line_and_creates_nothing() {
     let under_file = file.join("run");
     let missing = dir.join("missing.toml");
 
-    let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["--bogus"], "--bogus"),
-        (vec!["--nodes", "1"], "--nodes"),
-        (vec!["--nodes", "65"], "--nodes"),
-        (vec!["--rate-hz", "0"], "--rate-hz"),
-        (vec!["--rate-hz", "10001"], "--rate-hz"),
-        (vec!["--period-ticks", "0"], "--period-ticks"),
-        (vec!["--kT", "0"], "--kT"),
-        (vec!["--kT", "nan"], "--kT"),
-        (vec!["--kc", "3.5"], "--kc"),
-        (vec!["--kc", "0.5", "--fault-alpha", "float"], "--kc"),
-        (vec!["--fault-beta", "sideways"], "--fault-beta"),
-        (vec!["--fault-start-s", "-1"], "--fault-start-s"),
-        (vec!["--mode", "fuzzy"], "--mode"),
-        (vec!["--clock", "sundial"], "--clock"),
-        (vec!["--wake", "never"], "--wake"),
-        (vec!["--timeout-s", "0"], "--timeout-s"),
-        (
-            vec!["--period-ticks", "10", "--deadline-ticks", "11"],
-            "--deadline-ticks",
-        ),
-        (vec!["--run-id", "Bad_ID"], "--run-id"),
+    // The flags, separated by spaces, and what the one line must name.
+    let mut cases: Vec<(Vec<&str>, &str)> = [
+        ("--bogus", "--bogus"),
+        ("--nodes 1", "--nodes"),
+        ("--nodes 65", "--nodes"),
+        ("--rate-hz 0", "--rate-hz"),
+        ("--rate-hz 10001", "--rate-hz"),
+        ("--period-ticks 0", "--period-ticks"),
+        ("--kT 0", "--kT"),
+        ("--kT nan", "--kT"),
+        ("--kc 3.5", "--kc"),
+        ("--kc 0.5 --fault-alpha float", "--kc"),
+        ("--fault-beta sideways", "--fault-beta"),
+        ("--fault-start-s -1", "--fault-start-s"),
+        ("--mode fuzzy", "--mode"),
+        ("--clock sundial", "--clock"),
+        ("--wake never", "--wake"),
+        ("--timeout-s 0", "--timeout-s"),
+        ("--period-ticks 10 --deadline-ticks 11", "--deadline-ticks"),
+        ("--run-id Bad_ID", "--run-id"),
+    ]
+    .iter()
+    .map(|&(flags, named)| (flags.split(' ').collect(), named))
+    .collect();
+    cases.extend([
         (vec!["--scenario", p(&missing)], "--scenario"),
         (vec!["--scenario", p(&malformed)], "--scenario"),
         (vec!["--scenario", p(&unknown)], "warp_factor"),
         (vec!["--scenario", p(&out_of_range)], "guidance.nodes"),
         (vec!["--out", p(&under_file)], "--out"),
-    ];
+    ]);
     assert!(cases.len() >= 10);
     for (i, (flags, named)) in cases.iter().enumerate() {
         let out = dir.join(format!("run-{i}"));

@@ -449,22 +449,19 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
         } else {
             check_plant_files(&f.out, true, &what);
         }
-        if c.victim != "plant" || c.victim == "cosim" {
-            let gj = read_json(&f.out.join("guidance.json"));
-            let expect_complete = c.victim == "monitor";
+        // `file` of the run folder is marked complete exactly when `complete`.
+        let marked = |file: &str, complete: bool| {
+            let record = read_json(&f.out.join(file));
             assert_eq!(
-                gj["complete"],
-                Value::Bool(expect_complete),
-                "{what}: {gj:#}"
+                record["complete"],
+                Value::Bool(complete),
+                "{what}: {record:#}"
             );
+        };
+        if c.victim != "plant" || c.victim == "cosim" {
+            marked("guidance.json", c.victim == "monitor");
         }
-        let summary = read_json(&f.out.join("summary.json"));
-        let expect_complete = c.victim == "guidance";
-        assert_eq!(
-            summary["complete"],
-            Value::Bool(expect_complete),
-            "{what}: {summary:#}"
-        );
+        marked("summary.json", c.victim == "guidance");
     }
 }
 

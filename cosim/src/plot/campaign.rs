@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, PlotError, Result, Swatch, color, decimals_for, draw_err, draw_legend, finite_range,
-    house_style_lines, legend_height, padded, tick_label, titled_picture,
+    house_style, legend_height, padded, tick_label, titled_picture,
 };
 
 /// Picture height, px; width grows with the number of panels.
@@ -68,7 +68,7 @@ pub fn scatter_svg(
             .y_label_area_size(80)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(&err)?;
-        house_style_lines(
+        house_style(
             chart
                 .configure_mesh()
                 .x_desc(labels.0)
@@ -168,7 +168,7 @@ pub fn cdf_svg(
             tick_label(*v, xd)
         }
     };
-    house_style_lines(
+    house_style(
         chart
             .configure_mesh()
             .x_desc(x_label)

@@ -137,6 +137,7 @@ pub fn latency_svg(out: &Path, series: &[(&str, &Path)], title: &str) -> Result<
             .y_label_formatter(&|v| log_tick(*v)),
         17,
         0.05,
+        0.05 * 3.0,
     )
     .draw()
     .map_err(&err)?;
@@ -201,6 +202,7 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
             .y_label_formatter(&|v| tick_label(*v, 0)),
         17,
         0.05,
+        0.05 * 3.0,
     )
     .draw()
     .map_err(&err)?;
