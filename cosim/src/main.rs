@@ -33,19 +33,6 @@ mod signals;
 mod table;
 mod worker_bench;
 
-/// Test helpers shared by the binary's modules.
-#[cfg(test)]
-mod test_dirs {
-    use std::path::PathBuf;
-
-    /// `<temp>/<tag>-<pid>`, removed if an earlier run left it.
-    pub fn fresh(tag: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        d
-    }
-}
-
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -589,5 +576,18 @@ fn exit_code(verdict: Verdict, sup: &Supervisor) -> u8 {
             );
             INTERRUPTED
         }
+    }
+}
+
+/// Test helpers shared by the binary's modules.
+#[cfg(test)]
+mod test_dirs {
+    use std::path::PathBuf;
+
+    /// `<temp>/<tag>-<pid>`, removed if an earlier run left it.
+    pub fn fresh(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
     }
 }

@@ -137,6 +137,11 @@ where
         .bold_line_style(BLACK.mix(bold))
 }
 
+/// Writes the picture of `root` to `out`.
+fn presented(root: &DrawingArea<SVGBackend<'_>, Shift>, out: &Path) -> Result<()> {
+    root.present().map_err(draw_err(out))
+}
+
 /// A white picture of `size` px at `out` and its area below `title` (bold, `title_px`).
 fn titled_picture<'a>(
     out: &'a Path,

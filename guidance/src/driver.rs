@@ -167,12 +167,14 @@ impl GuidanceDriver {
         outcome: &CycleOutcome,
     ) -> Result<GuidanceCommand, GuidanceError> {
         let profile = self.commanded_profile();
-        let mut cmd = GuidanceCommand::zeroed();
-        cmd.run_id = self.run_id;
-        cmd.seq = self.seq;
-        cmd.answers_tick = s.tick;
-        cmd.mode = self.mode.as_u8();
-        cmd.status = outcome.status.as_u8();
+        let mut cmd = GuidanceCommand {
+            run_id: self.run_id,
+            seq: self.seq,
+            answers_tick: s.tick,
+            mode: self.mode.as_u8(),
+            status: outcome.status.as_u8(),
+            ..GuidanceCommand::zeroed()
+        };
         let mut times = [0.0; MAX_NODES];
         let n = profile.u.len().min(MAX_NODES);
         self.pmpc

@@ -448,13 +448,8 @@ mod tests {
         let r = generate_reference(&p).unwrap();
         for (k, row) in r.convergence.iter().enumerate() {
             eprintln!(
-                "{k}: dh {:.4} m dlon {:.3e} deg dlat {:.3e} deg dV {:.4} dgamma {:.3e} dchi {:.3e} tf {:.3} step {:.3e}",
-                row.error[0],
-                row.error[1].to_degrees(),
-                row.error[2].to_degrees(),
-                row.error[3],
-                row.error[4].to_degrees(),
-                row.error[5].to_degrees(),
+                "{k}: error (m, rad, m/s) {:.4?} tf {:.3} step {:.3e} deg",
+                row.error.as_slice(),
                 row.tf_s,
                 row.step_rad.to_degrees()
             );

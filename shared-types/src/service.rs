@@ -989,6 +989,18 @@ pub const SWEEP_BUDGET: Duration = Duration::from_millis(25);
 /// How long [`sweep_at_exit`] may take (it waits for another sweeper first).
 pub const SWEEP_EXIT_BUDGET: Duration = Duration::from_millis(500);
 
+/// How a process ends when its start was refused ([`ServiceError::is_start_refusal`]: a second
+/// live process of its name in the run, or a run id or iceoryx2 root that cannot be used):
+/// bad input, one line `<program>: <error>`, exit status 2. `None` for any other error.
+pub fn refused_start(
+    program: &str,
+    error: Option<&ServiceError>,
+) -> Option<std::process::ExitCode> {
+    let refusal = error.filter(|e| e.is_start_refusal())?;
+    eprintln!("{program}: {refusal}");
+    Some(std::process::ExitCode::from(2))
+}
+
 /// What a process does last, once its node is gone, however its flight ended: the last
 /// process of the run to exit removes the run's files ([`cleanup_run`]), then what killed
 /// runs of other ids left behind ([`sweep_at_exit`]). Best effort: a file that cannot be

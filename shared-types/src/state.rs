@@ -89,6 +89,19 @@ impl serde::Serialize for Condition {
     }
 }
 
+/// The entries of `x` in state order, the angles in degrees.
+fn in_degrees(x: &State) -> [f64; NX] {
+    [
+        x[R],
+        x[LON].to_degrees(),
+        x[LAT].to_degrees(),
+        x[V],
+        x[GAMMA].to_degrees(),
+        x[CHI].to_degrees(),
+        x[MASS],
+    ]
+}
+
 /// A state given in the units people read: altitude, degrees, m/s, kg.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -125,14 +138,15 @@ impl StateDeg {
 
     /// Converts from the state vector.
     pub fn from_state(x: &State) -> StateDeg {
+        let [r_m, lon_deg, lat_deg, v_mps, gamma_deg, chi_deg, m_kg] = in_degrees(x);
         StateDeg {
-            h_m: x[R] - R_EARTH_M,
-            lon_deg: x[LON].to_degrees(),
-            lat_deg: x[LAT].to_degrees(),
-            v_mps: x[V],
-            gamma_deg: x[GAMMA].to_degrees(),
-            chi_deg: x[CHI].to_degrees(),
-            m_kg: x[MASS],
+            h_m: r_m - R_EARTH_M,
+            lon_deg,
+            lat_deg,
+            v_mps,
+            gamma_deg,
+            chi_deg,
+            m_kg,
         }
     }
 }
@@ -159,16 +173,25 @@ pub struct TerminalErrors {
 
 impl TerminalErrors {
     /// Errors of `achieved` against `target` (both state vectors).
+    #[allow(non_snake_case)]
     pub fn between(achieved: &State, target: &State) -> TerminalErrors {
-        let d = achieved - target;
+        let [
+            dh_m,
+            dlon_deg,
+            dlat_deg,
+            dV_mps,
+            dgamma_deg,
+            dchi_deg,
+            dm_kg,
+        ] = in_degrees(&(achieved - target));
         TerminalErrors {
-            dh_m: d[R],
-            dlon_deg: d[LON].to_degrees(),
-            dlat_deg: d[LAT].to_degrees(),
-            dV_mps: d[V],
-            dgamma_deg: d[GAMMA].to_degrees(),
-            dchi_deg: d[CHI].to_degrees(),
-            dm_kg: d[MASS],
+            dh_m,
+            dlon_deg,
+            dlat_deg,
+            dV_mps,
+            dgamma_deg,
+            dchi_deg,
+            dm_kg,
         }
     }
 

@@ -60,3 +60,15 @@ pub fn signal_name(sig: i32) -> &'static str {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[error("stopped by {}", signal_name(*.0))]
 pub struct Stopped(pub i32);
+
+/// How a process ends on a [`Stopped`] error: it prints `<program>: <stop>; <written>` (what it
+/// wrote before it stopped) and exits with [`STOPPED_EXIT`]; `None` when `stopped` is none.
+pub fn stopped_exit(
+    program: &str,
+    stopped: Option<&Stopped>,
+    written: &str,
+) -> Option<std::process::ExitCode> {
+    let s = stopped?;
+    eprintln!("{program}: {s}; {written}");
+    Some(std::process::ExitCode::from(STOPPED_EXIT))
+}

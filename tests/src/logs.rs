@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 pub const MAX_LINE: usize = 1000;
 
 /// Substrings that only iceoryx2's logger or an iceoryx2 `Debug` dump writes.
-pub const NOISE: [&str; 10] = [
+pub const NOISE: &[&str] = &[
     "No config file",
     "iceoryx2::",
     "Node {",

@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, PlotError, Result, Swatch, color, decimals_for, draw_err, draw_legend, finite_range,
-    house_style, legend_height, padded, tick_label, titled_picture,
+    house_style, legend_height, padded, presented, tick_label, titled_picture,
 };
 
 /// Picture height, px; width grows with the number of panels.
@@ -102,8 +102,7 @@ pub fn scatter_svg(
             )
             .map_err(&err)?;
     }
-    root.present().map_err(&err)?;
-    Ok(())
+    presented(&root, out)
 }
 
 /// Empirical CDFs of `series` (label, values) into one SVG at `out`; with `log_x`, x is
@@ -202,8 +201,7 @@ pub fn cdf_svg(
             .draw_series(LineSeries::new(step, color(i).stroke_width(2)))
             .map_err(&err)?;
     }
-    root.present().map_err(&err)?;
-    Ok(())
+    presented(&root, out)
 }
 
 /// Proportions `(label, p, lo, hi)` as points with their interval bars, into one SVG.
@@ -266,8 +264,7 @@ pub fn proportion_svg(
             .draw_series(std::iter::once(Circle::new((x, p), 6, col.filled())))
             .map_err(&err)?;
     }
-    root.present().map_err(&err)?;
-    Ok(())
+    presented(&root, out)
 }
 
 #[cfg(test)]

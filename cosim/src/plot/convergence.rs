@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     Iterate, PanelLayout, PlotError, ReferenceRecord, Result, Swatch, color, draw_err, draw_legend,
-    finite_range, legend_height, padded, time_panel, titled_picture,
+    finite_range, legend_height, padded, presented, time_panel, titled_picture,
 };
 
 /// Picture size, px.
@@ -93,8 +93,7 @@ pub fn convergence_svg(out: &Path, reference: &ReferenceRecord, title: &str) -> 
     for (panel, (area, (caption, y_desc, value))) in halves.iter().zip(specs).enumerate() {
         draw_panel(area, &frame, panel, caption, y_desc, value)?;
     }
-    root.present().map_err(&err)?;
-    Ok(())
+    presented(&root, out)
 }
 
 /// The value a panel draws of a reference sample.

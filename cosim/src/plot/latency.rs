@@ -9,7 +9,7 @@ use plotters::prelude::*;
 
 use super::{
     FONT, PlotError, Result, Swatch, color, decimals_for, draw_err, draw_legend, finite_range,
-    house_style, legend_height, padded, read_hgrm, tick_label, titled_picture,
+    house_style, legend_height, padded, presented, read_hgrm, tick_label, titled_picture,
 };
 
 /// Picture size of both plots, px.
@@ -151,8 +151,7 @@ pub fn latency_svg(out: &Path, series: &[(&str, &Path)], title: &str) -> Result<
             .draw_series(LineSeries::new(pts, color(i).stroke_width(3)))
             .map_err(&err)?;
     }
-    root.present().map_err(&err)?;
-    Ok(())
+    presented(&root, out)
 }
 
 /// Number of histogram bins.
@@ -227,8 +226,7 @@ pub fn slack_histogram_svg(out: &Path, series: &[(&str, &[f64])], title: &str) -
             .map_err(&err)?;
     }
     draw_deadline(&mut chart, &all, lo, (y0, y1)).map_err(&err)?;
-    root.present().map_err(&err)?;
-    Ok(())
+    presented(&root, out)
 }
 
 /// The x axis of the slack histogram over the sorted finite values `all`: all values and

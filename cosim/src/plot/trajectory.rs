@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     PanelLayout, PlotError, Result, Swatch, Trajectory, color, draw_err, draw_legend, finite_range,
-    legend_height, padded, simplify, time_panel, titled_picture,
+    legend_height, padded, presented, simplify, time_panel, titled_picture,
 };
 
 /// Picture size, px.
@@ -120,8 +120,7 @@ pub fn trajectory_svg(
             .collect();
         draw_panel(area, spec, &lines, (x0, x1), reference_tf_s, out)?;
     }
-    root.present().map_err(&err)?;
-    Ok(())
+    presented(&root, out)
 }
 
 /// The panels' sizes.

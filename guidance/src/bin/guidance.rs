@@ -15,7 +15,7 @@ use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
 use shared_types::messages::GuidanceMode;
 use shared_types::records::write_atomic;
 use shared_types::scenario::Scenario;
-use shared_types::service::ServiceError;
+use shared_types::service::refused_start;
 use shared_types::stop;
 use shared_types::wait::WakeMode;
 
@@ -232,20 +232,16 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            if let Some(s) = e.downcast_ref::<stop::Stopped>() {
-                eprintln!("guidance: {s}; commands.csv flushed (guidance.json: complete false)");
-                ExitCode::from(stop::STOPPED_EXIT)
+            let written = "commands.csv flushed (guidance.json: complete false)";
+            if let Some(code) = stop::stopped_exit("guidance", e.downcast_ref(), written) {
+                code
             } else if let Some(nr) = e.downcast_ref::<NoReference>() {
                 eprintln!("guidance: {nr}");
                 ExitCode::from(2)
-            } else if let Some(r) = e
-                .downcast_ref::<ServiceError>()
-                .filter(|r| r.is_start_refusal())
-            {
+            } else if let Some(code) = refused_start("guidance", e.downcast_ref()) {
                 // A second guidance of the run, or a run id or iceoryx2 root that cannot be
-                // used: bad input, one line.
-                eprintln!("guidance: {r}");
-                ExitCode::from(2)
+                // used.
+                code
             } else {
                 eprintln!("{e:#}");
                 ExitCode::from(3)

@@ -14,7 +14,7 @@ use monitor::live::{self, LiveConfig};
 use monitor::{RunInfo, Summary, report_text, write_outputs};
 use shared_types::cli::{RunArgs, clock_name, one_line, parse_args};
 use shared_types::scenario::ClockMode;
-use shared_types::service::ServiceError;
+use shared_types::service::refused_start;
 
 /// Observes a run's plant and guidance over iceoryx2 and writes summary.json, hist/*.hgrm
 /// and latency.hlog into --out.
@@ -59,14 +59,9 @@ fn main() -> ExitCode {
     match run(&cli, resolved) {
         Ok(code) => code,
         Err(e) => {
-            // A second monitor of the run, or a run id or iceoryx2 root that cannot be used:
-            // bad input, one line.
-            if let Some(r) = e
-                .downcast_ref::<ServiceError>()
-                .filter(|r| r.is_start_refusal())
-            {
-                eprintln!("monitor: {r}");
-                return ExitCode::from(2);
+            // A second monitor of the run, or a run id or iceoryx2 root that cannot be used.
+            if let Some(code) = refused_start("monitor", e.downcast_ref()) {
+                return code;
             }
             eprintln!("monitor: {e:#}");
             ExitCode::from(1)

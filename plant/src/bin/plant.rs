@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use plant::process::{PlantOptions, TickWait, failure_status, run_plant, serve_plant};
 use shared_types::cli::{RunArgs, one_line, parse_args};
-use shared_types::service::ServiceError;
+use shared_types::service::refused_start;
 use shared_types::stop;
 use shared_types::wait::WakeMode;
 
@@ -112,18 +112,13 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            if let Some(s) = e.downcast_ref::<stop::Stopped>() {
-                eprintln!("plant: {s}; wrote the flight so far (plant.json: complete false)");
-                return ExitCode::from(stop::STOPPED_EXIT);
+            let written = "wrote the flight so far (plant.json: complete false)";
+            if let Some(code) = stop::stopped_exit("plant", e.downcast_ref(), written) {
+                return code;
             }
-            // A second plant of the run, or a run id or iceoryx2 root that cannot be used:
-            // bad input, one line.
-            if let Some(r) = e
-                .downcast_ref::<ServiceError>()
-                .filter(|r| r.is_start_refusal())
-            {
-                eprintln!("plant: {r}");
-                return ExitCode::from(2);
+            // A second plant of the run, or a run id or iceoryx2 root that cannot be used.
+            if let Some(code) = refused_start("plant", e.downcast_ref()) {
+                return code;
             }
             eprintln!("{e:#}");
             ExitCode::from(3)
