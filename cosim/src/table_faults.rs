@@ -332,33 +332,32 @@ fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
 
 /// The section in `table.json`: one entry per fault flight.
 pub fn faults_json(flown: &[FaultFlown]) -> Value {
-    let entries: Vec<Value> = flown
-        .iter()
-        .map(|f| {
-            let d = f.data.as_ref().ok();
-            json!({
-                "id": f.id(),
-                "fault": f.case.flag,
-                "axis": f.case.axis,
-                "fault_start_s": f.case.t_s,
-                "mode": f.mode,
-                "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
-                "flight_error": f.data.as_ref().err(),
-                "errors": d.and_then(|d| d.errors.as_ref()).map_or(Value::Null, |e| json!(e)),
-                "primary_miss": f.primary,
-                "best_primary_miss": f.best_miss(),
-                "best": d.and_then(|d| d.best.as_ref()),
-                "detected": f.detected,
-                "corrections": d.map(|d| d.counts.corrections),
-                "fallbacks": d.map(|d| d.counts.fallbacks),
-                "max_node_deg": d.map(|d| d.commands.max_node_deg),
-                "verdict": f.judgement.as_ref().map(|j| j.verdict),
-                "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
-                "short_of_acceptance_4": f.short,
-            })
-        })
-        .collect();
-    json!(entries)
+    Value::Array(flown.iter().map(fault_entry).collect())
+}
+
+/// One fault flight's entry in `table.json`.
+fn fault_entry(f: &FaultFlown) -> Value {
+    let d = f.data.as_ref().ok();
+    json!({
+        "id": f.id(),
+        "fault": f.case.flag,
+        "axis": f.case.axis,
+        "fault_start_s": f.case.t_s,
+        "mode": f.mode,
+        "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
+        "flight_error": f.data.as_ref().err(),
+        "errors": d.and_then(|d| d.errors.as_ref()).map_or(Value::Null, |e| json!(e)),
+        "primary_miss": f.primary,
+        "best_primary_miss": f.best_miss(),
+        "best": d.and_then(|d| d.best.as_ref()),
+        "detected": f.detected,
+        "corrections": d.map(|d| d.counts.corrections),
+        "fallbacks": d.map(|d| d.counts.fallbacks),
+        "max_node_deg": d.map(|d| d.commands.max_node_deg),
+        "verdict": f.judgement.as_ref().map(|j| j.verdict),
+        "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
+        "short_of_acceptance_4": f.short,
+    })
 }
 
 /// `faults.csv`: one row per fault flight.
@@ -369,29 +368,36 @@ pub fn faults_csv(flown: &[FaultFlown]) -> String {
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     for f in flown {
         let e = f.data.as_ref().ok().and_then(|d| d.errors);
-        let mut cols: Vec<String> = vec![
+        let case = [
             f.case.id.clone(),
             f.case.flag.to_string(),
             f.case.axis.to_string(),
             f.case.t_s.to_string(),
             f.mode.to_string(),
         ];
-        cols.extend(error_cells(e));
-        cols.extend([
-            opt(f.primary),
-            opt(f.best_miss()),
-            f.judgement
-                .as_ref()
-                .map_or(String::new(), |j| j.verdict.to_string()),
-            unmet_names(f.judgement.as_ref()),
-            if f.detected.is_empty() {
-                String::new()
-            } else {
-                f.detected_text()
-            },
-            // Shortfalls hold commas and semicolons: quoted.
-            format!("\"{}\"", f.short.join(" | ").replace('"', "'")),
-        ]);
+        let verdict = f
+            .judgement
+            .as_ref()
+            .map_or(String::new(), |j| j.verdict.to_string());
+        let detected = if f.detected.is_empty() {
+            String::new()
+        } else {
+            f.detected_text()
+        };
+        // Shortfalls hold commas and semicolons: quoted.
+        let short = format!("\"{}\"", f.short.join(" | ").replace('"', "'"));
+        let cols: Vec<String> = case
+            .into_iter()
+            .chain(error_cells(e))
+            .chain([
+                opt(f.primary),
+                opt(f.best_miss()),
+                verdict,
+                unmet_names(f.judgement.as_ref()),
+                detected,
+                short,
+            ])
+            .collect();
         s.push_str(&cols.join(","));
         s.push('\n');
     }

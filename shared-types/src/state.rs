@@ -175,23 +175,15 @@ impl TerminalErrors {
     /// Errors of `achieved` against `target` (both state vectors).
     #[allow(non_snake_case)]
     pub fn between(achieved: &State, target: &State) -> TerminalErrors {
-        let [
-            dh_m,
-            dlon_deg,
-            dlat_deg,
-            dV_mps,
-            dgamma_deg,
-            dchi_deg,
-            dm_kg,
-        ] = in_degrees(&(achieved - target));
+        let d = in_degrees(&(achieved - target));
         TerminalErrors {
-            dh_m,
-            dlon_deg,
-            dlat_deg,
-            dV_mps,
-            dgamma_deg,
-            dchi_deg,
-            dm_kg,
+            dh_m: d[0],
+            dlon_deg: d[1],
+            dlat_deg: d[2],
+            dV_mps: d[3],
+            dgamma_deg: d[4],
+            dchi_deg: d[5],
+            dm_kg: d[6],
         }
     }
 

@@ -184,21 +184,8 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     // No flown deflection ever exceeds a bound (the plant's actuator chain, start-up
     // included: before issue 13 the first ticks flew the bare first command, alpha -62.2 deg),
     // in any flight, guided or not.
-    let act = shared_types::scenario::Scenario::default().actuator;
     for c in cases {
-        let id = c["id"].as_str().unwrap();
-        let path = out.join("cases").join(id).join("trajectory.csv");
-        let (alpha, beta) = max_deflections(&path);
-        let tol = 1e-9;
-        if alpha.0 < act.alpha_min_deg - tol
-            || alpha.1 > act.alpha_max_deg + tol
-            || beta.0 < act.beta_min_deg - tol
-            || beta.1 > act.beta_max_deg + tol
-        {
-            failures.push(format!(
-                "{id}: flown alpha {alpha:?} deg, beta {beta:?} deg beyond the bounds"
-            ));
-        }
+        deflections_within_bounds(&out, c, &mut failures);
     }
     for c in cases.iter().filter(guided) {
         let verdict = c["verdict"].as_str().unwrap_or("none");
@@ -358,6 +345,24 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     );
 }
 
+/// Records a failure when the flight of `case` (its `trajectory.csv` under `out/cases`)
+/// flew a deflection beyond the scenario's bounds.
+fn deflections_within_bounds(out: &Path, case: &Value, failures: &mut Vec<String>) {
+    let act = shared_types::scenario::Scenario::default().actuator;
+    let id = case["id"].as_str().unwrap();
+    let (alpha, beta) = max_deflections(&out.join("cases").join(id).join("trajectory.csv"));
+    let tol = 1e-9;
+    if alpha.0 < act.alpha_min_deg - tol
+        || alpha.1 > act.alpha_max_deg + tol
+        || beta.0 < act.beta_min_deg - tol
+        || beta.1 > act.beta_max_deg + tol
+    {
+        failures.push(format!(
+            "{id}: flown alpha {alpha:?} deg, beta {beta:?} deg beyond the bounds"
+        ));
+    }
+}
+
 /// The fault section of `cosim table` (issue 13, acceptance 4 through the launcher): 24
 /// faults x unguided, linear, qp; every guided flight no farther off than the same fault
 /// unguided, no deflection flown beyond a bound, every guided flight judged against its
@@ -369,7 +374,6 @@ fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<Str
     let csv = fs::read_to_string(out.join("faults.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 72, "faults.csv: header + 72 rows");
     assert!(stdout.contains("Actuator faults the guidance is not told about"));
-    let act = shared_types::scenario::Scenario::default().actuator;
     let mut short = Vec::new();
     for g in faults.iter().filter(|g| g["mode"] != "unguided") {
         let id = g["id"].as_str().unwrap();
@@ -393,18 +397,7 @@ fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<Str
         }
     }
     for c in faults {
-        let id = c["id"].as_str().unwrap();
-        let (alpha, beta) = max_deflections(&out.join("cases").join(id).join("trajectory.csv"));
-        let tol = 1e-9;
-        if alpha.0 < act.alpha_min_deg - tol
-            || alpha.1 > act.alpha_max_deg + tol
-            || beta.0 < act.beta_min_deg - tol
-            || beta.1 > act.beta_max_deg + tol
-        {
-            failures.push(format!(
-                "{id}: flown alpha {alpha:?} deg, beta {beta:?} deg beyond the bounds"
-            ));
-        }
+        deflections_within_bounds(out, c, failures);
     }
     assert!(
         short.is_empty(),
