@@ -7,7 +7,7 @@ use guidance::correction::{NC, SensitivityWorkspace, miss, sensitivity, solve_co
 use guidance::linearize::{LinearModel, linearize};
 use guidance::pmpc::{Measurement, Pmpc};
 use guidance::predict::{Prediction, predict};
-use guidance::qp::{QpBounds, QpEnds, QpProblem, QpWorkspace};
+use guidance::qp::{QpBounds, QpEnds, QpProblem, QpSolverSettings, QpWorkspace};
 use guidance::scaling::Scaling;
 use guidance::settings::PmpcSettings;
 use shared_types::messages::GuidanceMode;
@@ -76,7 +76,7 @@ fn bench_parts(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
-    targets = bench_cycles, bench_parts, bench_qp_ratio
+    targets = bench_cycles, bench_parts, bench_qp_ratio, bench_qp_ab
 }
 criterion_main!(benches);
 
@@ -184,4 +184,139 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
         black_box(qp.solve(&problem).expect("qp"));
     });
     (fresh, reused)
+}
+
+/// The QP solver's options A/B (BENCHMARKS.md, "QP speed (issue 15)"): the benchmarked cycle
+/// with each variant of [`QpSolverSettings`], the variants interleaved repetition by
+/// repetition so that the machine's load falls on all alike. Prints per variant the median
+/// cycle, its ratio to the first variant (the solver as it was before issue 15), the median
+/// Clarabel iterations per cycle and the largest change of the cycle's predicted misses
+/// against the first variant (`cargo bench -p guidance --bench cycle -- qp_ab`).
+fn bench_qp_ab(c: &mut Criterion) {
+    let _ = c;
+    let def = QpSolverSettings::default();
+    let before = QpSolverSettings {
+        linear_first: false,
+        sparse_secondary: false,
+        ..def
+    };
+    let variants: Vec<(&str, Option<QpSolverSettings>)> = vec![
+        ("before (two Clarabel QPs)", Some(before)),
+        ("linear mode", None),
+        (
+            "linear step first",
+            Some(QpSolverSettings {
+                sparse_secondary: false,
+                ..def
+            }),
+        ),
+        ("+ sparse secondary (default)", Some(def)),
+        (
+            "+ refinement abstol 1e-12",
+            Some(QpSolverSettings {
+                refine_abstol: 1e-12,
+                ..def
+            }),
+        ),
+        (
+            "+ refinement max 1 step",
+            Some(QpSolverSettings {
+                refine_max_iter: 1,
+                ..def
+            }),
+        ),
+        (
+            "+ no refinement steps",
+            Some(QpSolverSettings {
+                refine_max_iter: 0,
+                ..def
+            }),
+        ),
+        (
+            "+ tol_gap 1e-8",
+            Some(QpSolverSettings {
+                tol_gap: 1e-8,
+                ..def
+            }),
+        ),
+        (
+            "+ tol_gap 1e-6",
+            Some(QpSolverSettings {
+                tol_gap: 1e-6,
+                ..def
+            }),
+        ),
+        (
+            "+ tol_feas 1e-6",
+            Some(QpSolverSettings {
+                tol_feas: 1e-6,
+                ..def
+            }),
+        ),
+        (
+            "+ no equilibration",
+            Some(QpSolverSettings {
+                equilibrate: false,
+                ..def
+            }),
+        ),
+        (
+            "+ static reg 1e-11",
+            Some(QpSolverSettings {
+                static_reg: 1e-11,
+                ..def
+            }),
+        ),
+    ];
+    for n in [10usize, 20, 40] {
+        let reps = match n {
+            10 => 200,
+            20 => 80,
+            _ => 25,
+        };
+        qp_ab_at(n, reps, &variants);
+    }
+}
+
+/// One N of [`bench_qp_ab`].
+fn qp_ab_at(n: usize, reps: usize, variants: &[(&str, Option<QpSolverSettings>)]) {
+    let (qp, meas) = setup(n, GuidanceMode::Qp);
+    let (lin, _) = setup(n, GuidanceMode::Linear);
+    let k = variants.len();
+    let mut time = vec![Vec::new(); k];
+    let mut iters = vec![Vec::new(); k];
+    let mut misses = vec![[0.0; NC]; k];
+    for _ in 0..reps {
+        for (v, (_, tuning)) in variants.iter().enumerate() {
+            let mut p = match tuning {
+                Some(t) => {
+                    let mut p = qp.clone();
+                    p.set_qp_solver_settings(*t);
+                    p
+                }
+                None => lin.clone(),
+            };
+            let t = std::time::Instant::now();
+            let o = black_box(p.cycle(&meas).expect("cycle"));
+            time[v].push(t.elapsed().as_nanos() as f64 / 1e3);
+            iters[v].push(f64::from(o.qp_iterations));
+            misses[v] = o.miss_after;
+        }
+    }
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let base = med(&mut time[0].clone());
+    for (v, (name, _)) in variants.iter().enumerate() {
+        let m = med(&mut time[v]);
+        let it = med(&mut iters[v]);
+        let dmiss = (0..NC)
+            .map(|c| (misses[v][c] - misses[0][c]).abs() / misses[0][c].abs().max(1e-9))
+            .fold(0.0, f64::max);
+        println!(
+            "qp_ab/N{n}: {name:<28} median {m:9.1} us  x{:.3}  iterations {it:4.0}  max rel miss change {dmiss:.1e}",
+            m / base
+        );
+    }
 }

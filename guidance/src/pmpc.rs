@@ -20,7 +20,7 @@ use crate::least_squares::{LsProblem, solve_ls};
 use crate::linearize::{LinearModel, linearize};
 use crate::predict::{ActuatorStart, AxisModel, Prediction, PredictionModel, predict};
 use crate::profile::ControlProfile;
-use crate::qp::{QpBounds, QpEnds, QpProblem, QpWorkspace};
+use crate::qp::{QpBounds, QpEnds, QpProblem, QpSolverSettings, QpWorkspace};
 use crate::scaling::Scaling;
 use crate::settings::PmpcSettings;
 
@@ -260,6 +260,18 @@ impl Pmpc {
     /// The settings.
     pub fn settings(&self) -> &PmpcSettings {
         &self.settings
+    }
+
+    /// How the QP mode solves its QPs (both workspaces use the same settings).
+    pub fn qp_solver_settings(&self) -> QpSolverSettings {
+        self.buf.qp_full.solver_settings()
+    }
+
+    /// Replaces how the QP mode solves its QPs (the cycle benchmark's A/B variants); the next
+    /// QPs set up new Clarabel solvers.
+    pub fn set_qp_solver_settings(&mut self, tuning: QpSolverSettings) {
+        self.buf.qp_primary.set_solver_settings(tuning);
+        self.buf.qp_full.set_solver_settings(tuning);
     }
 
     /// The thrust-scale estimate.
@@ -769,37 +781,58 @@ impl Pmpc {
         } else {
             &mut b.z_primary
         };
-        if !self.settings.qp() {
-            solve_condensed_into(spec, &self.ws.g, &b.w, &b.z0, dpsi, out)?;
+        // QP mode too: the linear step is the QP's answer when it meets every row
+        // (`QpWorkspace::solve_from`), and costs ~1 % of a Clarabel solve.
+        let linear = solve_condensed_into(spec, &self.ws.g, &b.w, &b.z0, dpsi, out);
+        if self.settings.qp() {
+            self.solve_qp_step(full, dpsi, linear.is_ok(), outcome)?;
         } else {
-            let s = &self.settings;
-            // The rows bound the deflection the plant will fly, `kc_est u`, not the
-            // command (issue 13): with kc 0.55 a command at the 60 deg bound flies only
-            // 33 deg. The rate limit acts on the deflection alike; one rate for both axes
-            // takes the larger effectiveness.
-            let (u_min, u_max) = s.bounds.limits().command_bounds(self.kc_est);
-            let kc_max = self.kc_est[0].max(self.kc_est[1]);
-            let bounds = QpBounds {
-                u_min,
-                u_max,
-                rate_max_rps: s.bounds.rate_max_rps / kc_max,
-                dtf_max_s: s.qp_dtf_max_s.min(s.max_dtf_s),
-                slack_weight: s.qp_slack_weight,
-                // Infinite in lockstep: no wall clock is read for a decision there.
-                time_limit_s: s.qp_time_limit_s.unwrap_or(f64::INFINITY),
-                max_iter: s.qp_max_iter,
-            };
-            self.grid
-                .node_times(self.profile.t0_s, self.profile.tf_s, &mut b.node_t);
-            b.qp_ends.t0_s = self.profile.t0_s;
-            b.qp_ends.tf_s = self.profile.tf_s;
-            let qp = if full {
-                &mut b.qp_full
-            } else {
-                &mut b.qp_primary
-            };
-            let tq = Instant::now();
-            let step = qp.solve(&QpProblem {
+            linear?;
+        }
+        outcome.timings.solve_ns += ns_since(t);
+        Ok(())
+    }
+
+    /// QP mode's step into `z_full` (`full`) or `z_primary`, whose linear step (when
+    /// `linear_ok`) is already there and is kept if it meets every row of the QP.
+    fn solve_qp_step(
+        &mut self,
+        full: bool,
+        dpsi: &[f64; NC],
+        linear_ok: bool,
+        outcome: &mut CycleOutcome,
+    ) -> Result<(), GuidanceError> {
+        let s = &self.settings;
+        let b = &mut self.buf;
+        let spec = if full { &b.spec_full } else { &b.spec_primary };
+        // The rows bound the deflection the plant will fly, `kc_est u`, not the
+        // command (issue 13): with kc 0.55 a command at the 60 deg bound flies only
+        // 33 deg. The rate limit acts on the deflection alike; one rate for both axes
+        // takes the larger effectiveness.
+        let (u_min, u_max) = s.bounds.limits().command_bounds(self.kc_est);
+        let kc_max = self.kc_est[0].max(self.kc_est[1]);
+        let bounds = QpBounds {
+            u_min,
+            u_max,
+            rate_max_rps: s.bounds.rate_max_rps / kc_max,
+            dtf_max_s: s.qp_dtf_max_s.min(s.max_dtf_s),
+            slack_weight: s.qp_slack_weight,
+            // Infinite in lockstep: no wall clock is read for a decision there.
+            time_limit_s: s.qp_time_limit_s.unwrap_or(f64::INFINITY),
+            max_iter: s.qp_max_iter,
+        };
+        self.grid
+            .node_times(self.profile.t0_s, self.profile.tf_s, &mut b.node_t);
+        b.qp_ends.t0_s = self.profile.t0_s;
+        b.qp_ends.tf_s = self.profile.tf_s;
+        let (qp, out) = if full {
+            (&mut b.qp_full, &mut b.z_full)
+        } else {
+            (&mut b.qp_primary, &mut b.z_primary)
+        };
+        let tq = Instant::now();
+        let step = qp.solve_from(
+            &QpProblem {
                 spec,
                 g_all: &self.ws.g,
                 w: &b.w,
@@ -810,23 +843,22 @@ impl Pmpc {
                 t_ref_s: self.lin.t_ref_s,
                 bounds: &bounds,
                 ends: Some(&b.qp_ends),
-            });
-            outcome.timings.qp_ns += ns_since(tq);
-            let step = step?;
-            outcome.qp_iterations += step.iterations;
-            // The most rows any QP of the cycle had active.
-            outcome.qp_active_bounds = outcome
-                .qp_active_bounds
-                .max(u32::try_from(step.active_bounds).unwrap_or(u32::MAX));
-            let active = step.active_bounds;
-            out.copy_from(qp.z());
-            if full {
-                b.active_full = active;
-            } else {
-                b.active_primary = active;
-            }
+            },
+            linear_ok.then_some(&*out),
+        );
+        outcome.timings.qp_ns += ns_since(tq);
+        let step = step?;
+        outcome.qp_iterations += step.iterations;
+        // The most rows any QP of the cycle had active.
+        outcome.qp_active_bounds = outcome
+            .qp_active_bounds
+            .max(u32::try_from(step.active_bounds).unwrap_or(u32::MAX));
+        out.copy_from(qp.z());
+        if full {
+            b.active_full = step.active_bounds;
+        } else {
+            b.active_primary = step.active_bounds;
         }
-        outcome.timings.solve_ns += ns_since(t);
         Ok(())
     }
 
