@@ -195,10 +195,22 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
 fn bench_qp_ab(c: &mut Criterion) {
     let _ = c;
     let def = QpSolverSettings::default();
+    // The solver as it was before issue 15: two Clarabel QPs, the dense secondary term,
+    // gap 1e-10, ten refinement steps.
+    let old = QpSolverSettings {
+        tol_gap: 1e-10,
+        refine_max_iter: 10,
+        ..def
+    };
     let before = QpSolverSettings {
         linear_first: false,
         sparse_secondary: false,
-        ..def
+        ..old
+    };
+    let with = |f: fn(&mut QpSolverSettings)| {
+        let mut t = def;
+        f(&mut t);
+        Some(t)
     };
     let variants: Vec<(&str, Option<QpSolverSettings>)> = vec![
         ("before (two Clarabel QPs)", Some(before)),
@@ -207,66 +219,27 @@ fn bench_qp_ab(c: &mut Criterion) {
             "linear step first",
             Some(QpSolverSettings {
                 sparse_secondary: false,
-                ..def
+                ..old
             }),
         ),
-        ("+ sparse secondary (default)", Some(def)),
-        (
-            "+ refinement abstol 1e-12",
-            Some(QpSolverSettings {
-                refine_abstol: 1e-12,
-                ..def
-            }),
-        ),
-        (
-            "+ refinement max 1 step",
-            Some(QpSolverSettings {
-                refine_max_iter: 1,
-                ..def
-            }),
-        ),
-        (
-            "+ no refinement steps",
-            Some(QpSolverSettings {
-                refine_max_iter: 0,
-                ..def
-            }),
-        ),
+        ("+ sparse secondary", Some(old)),
         (
             "+ tol_gap 1e-8",
             Some(QpSolverSettings {
-                tol_gap: 1e-8,
+                refine_max_iter: 10,
                 ..def
             }),
         ),
+        ("+ refinement 1 step (default)", Some(def)),
+        ("default, no refinement", with(|t| t.refine_max_iter = 0)),
         (
-            "+ tol_gap 1e-6",
-            Some(QpSolverSettings {
-                tol_gap: 1e-6,
-                ..def
-            }),
+            "default, refine abstol 1e-12",
+            with(|t| t.refine_abstol = 1e-12),
         ),
-        (
-            "+ tol_feas 1e-6",
-            Some(QpSolverSettings {
-                tol_feas: 1e-6,
-                ..def
-            }),
-        ),
-        (
-            "+ no equilibration",
-            Some(QpSolverSettings {
-                equilibrate: false,
-                ..def
-            }),
-        ),
-        (
-            "+ static reg 1e-11",
-            Some(QpSolverSettings {
-                static_reg: 1e-11,
-                ..def
-            }),
-        ),
+        ("default, tol_gap 1e-6", with(|t| t.tol_gap = 1e-6)),
+        ("default, tol_feas 1e-6", with(|t| t.tol_feas = 1e-6)),
+        ("default, no equilibration", with(|t| t.equilibrate = false)),
+        ("default, static reg 1e-11", with(|t| t.static_reg = 1e-11)),
     ];
     for n in [10usize, 20, 40] {
         let reps = match n {
@@ -285,6 +258,8 @@ fn qp_ab_at(n: usize, reps: usize, variants: &[(&str, Option<QpSolverSettings>)]
     let k = variants.len();
     let mut time = vec![Vec::new(); k];
     let mut iters = vec![Vec::new(); k];
+    // Per repetition: predict, linearise + sensitivity, QP calls (ns).
+    let mut parts = vec![Vec::new(); k];
     let mut misses = vec![[0.0; NC]; k];
     for _ in 0..reps {
         for (v, (_, tuning)) in variants.iter().enumerate() {
@@ -300,6 +275,8 @@ fn qp_ab_at(n: usize, reps: usize, variants: &[(&str, Option<QpSolverSettings>)]
             let o = black_box(p.cycle(&meas).expect("cycle"));
             time[v].push(t.elapsed().as_nanos() as f64 / 1e3);
             iters[v].push(f64::from(o.qp_iterations));
+            let t = o.timings;
+            parts[v].push([t.predict_ns, t.linearize_ns, t.qp_ns].map(|x| x as f64 / 1e3));
             misses[v] = o.miss_after;
         }
     }
@@ -314,8 +291,11 @@ fn qp_ab_at(n: usize, reps: usize, variants: &[(&str, Option<QpSolverSettings>)]
         let dmiss = (0..NC)
             .map(|c| (misses[v][c] - misses[0][c]).abs() / misses[0][c].abs().max(1e-9))
             .fold(0.0, f64::max);
+        let part = |i: usize| med(&mut parts[v].iter().map(|p| p[i]).collect());
+        let (pr, li, qp) = (part(0), part(1), part(2));
+        let per_it = if it > 0.0 { qp / it } else { 0.0 };
         println!(
-            "qp_ab/N{n}: {name:<28} median {m:9.1} us  x{:.3}  iterations {it:4.0}  max rel miss change {dmiss:.1e}",
+            "qp_ab/N{n}: {name:<28} median {m:9.1} us  x{:.3}  iterations {it:4.0}  max rel miss change {dmiss:.1e}  (predict {pr:.0}, linearise {li:.0}, QP {qp:.0} us: {per_it:.1} us/iteration)",
             m / base
         );
     }
