@@ -77,6 +77,24 @@ pub struct CycleOutcome {
     pub secondary_pins: u32,
 }
 
+impl CycleOutcome {
+    /// A cycle that has changed nothing yet: predicted miss `miss` before and after, no
+    /// correction, no QP.
+    fn gate_skip(miss: [f64; NC], timings: CycleTimings) -> CycleOutcome {
+        CycleOutcome {
+            status: CycleStatus::GateSkip,
+            fallback: FallbackReason::None,
+            corrections: 0,
+            miss_before: miss,
+            miss_after: miss,
+            timings,
+            qp_iterations: 0,
+            qp_active_bounds: 0,
+            secondary_pins: 0,
+        }
+    }
+}
+
 /// One guidance instance: the settings, the current profile and the estimates, with every
 /// buffer the cycle needs allocated once.
 #[derive(Debug, Clone)]
@@ -548,17 +566,7 @@ impl Pmpc {
         predict(&self.grid, &model, &m.x, &self.profile, &mut self.pred)?;
         timings.predict_ns += ns_since(t);
         let before = miss(&self.target, &self.pred.xf);
-        let mut outcome = CycleOutcome {
-            status: CycleStatus::GateSkip,
-            fallback: FallbackReason::None,
-            corrections: 0,
-            miss_before: before,
-            miss_after: before,
-            timings,
-            qp_iterations: 0,
-            qp_active_bounds: 0,
-            secondary_pins: 0,
-        };
+        let mut outcome = CycleOutcome::gate_skip(before, timings);
         if tf - m.t_s < self.settings.coast_s {
             outcome.status = CycleStatus::Coast;
             return Ok(outcome);
@@ -654,17 +662,7 @@ impl Pmpc {
         let model = self.model();
         predict(&self.grid, &model, x, &self.profile, &mut self.pred)?;
         let before = miss(&self.target, &self.pred.xf);
-        let mut outcome = CycleOutcome {
-            status: CycleStatus::GateSkip,
-            fallback: FallbackReason::None,
-            corrections: 0,
-            miss_before: before,
-            miss_after: before,
-            timings: CycleTimings::default(),
-            qp_iterations: 0,
-            qp_active_bounds: 0,
-            secondary_pins: 0,
-        };
+        let mut outcome = CycleOutcome::gate_skip(before, CycleTimings::default());
         while outcome.corrections < max_corrections {
             if self.correct_degraded(x, &model, &mut outcome).is_err() {
                 break;
@@ -696,16 +694,9 @@ impl Pmpc {
         outcome: &mut CycleOutcome,
     ) -> Result<(), GuidanceError> {
         let n = self.grid.n;
-        let h = 0.5 * (self.profile.tf_s - self.profile.t0_s);
-        let t = Instant::now();
-        linearize(model, &self.pred, &self.scaling, h, &mut self.lin);
-        sensitivity(&self.grid, &self.lin, &mut self.ws)?;
-        outcome.timings.linearize_ns += ns_since(t);
+        let dpsi = self.linearized_miss(model, outcome)?;
         let d = outcome.miss_after;
-        let (mut dpsi, mut weight) = ([0.0; NC], [0.0; NC]);
-        for c in 0..NC {
-            dpsi[c] = d[c] / self.scaling.sx[c];
-        }
+        let mut weight = [0.0; NC];
         // A condition the prediction meets, or nearly meets, is held: its row weighs
         // KEEP_MET_WEIGHT times more, and a step may not take it farther outside its
         // tolerance. Without that the 2-norm trades a met condition (a latitude the fault of
@@ -924,6 +915,23 @@ impl Pmpc {
         Ok(())
     }
 
+    /// Linearises at the current prediction and computes the terminal sensitivities (into
+    /// `self.lin`, `self.ws`); returns the cycle's current miss scaled as the correction
+    /// solves it.
+    fn linearized_miss(
+        &mut self,
+        model: &PredictionModel,
+        outcome: &mut CycleOutcome,
+    ) -> Result<[f64; NC], GuidanceError> {
+        let h = 0.5 * (self.profile.tf_s - self.profile.t0_s);
+        let t = Instant::now();
+        linearize(model, &self.pred, &self.scaling, h, &mut self.lin);
+        sensitivity(&self.grid, &self.lin, &mut self.ws)?;
+        outcome.timings.linearize_ns += ns_since(t);
+        let d = outcome.miss_after;
+        Ok(std::array::from_fn(|c| d[c] / self.scaling.sx[c]))
+    }
+
     /// One correction from the current profile (which `self.pred` predicts): linearise, solve,
     /// cap, check against the nonlinear prediction, accept or fall back.
     fn correct(
@@ -932,17 +940,8 @@ impl Pmpc {
         model: &PredictionModel,
         outcome: &mut CycleOutcome,
     ) -> Result<(), GuidanceError> {
-        let h = 0.5 * (self.profile.tf_s - self.profile.t0_s);
-        let t = Instant::now();
-        linearize(model, &self.pred, &self.scaling, h, &mut self.lin);
-        sensitivity(&self.grid, &self.lin, &mut self.ws)?;
-        outcome.timings.linearize_ns += ns_since(t);
-
+        let dpsi = self.linearized_miss(model, outcome)?;
         let d = outcome.miss_after;
-        let mut dpsi = [0.0; NC];
-        for c in 0..NC {
-            dpsi[c] = d[c] / self.scaling.sx[c];
-        }
         let before = self.primary_measure(&d);
         let pursue_secondary = self.pursues_secondary(&d);
         self.solve_step(false, &dpsi, outcome)?;
@@ -1718,17 +1717,7 @@ mod tests {
         g.axes = [AxisModel::Held(0.1), AxisModel::Follows];
         let model = g.model();
         predict(&g.grid, &model, &m.x, &g.profile, &mut g.pred).unwrap();
-        let mut outcome = CycleOutcome {
-            status: CycleStatus::GateSkip,
-            fallback: FallbackReason::None,
-            corrections: 0,
-            miss_before: d,
-            miss_after: d,
-            timings: CycleTimings::default(),
-            qp_iterations: 0,
-            qp_active_bounds: 0,
-            secondary_pins: 0,
-        };
+        let mut outcome = CycleOutcome::gate_skip(d, CycleTimings::default());
         let _ = g.correct_degraded(&m.x, &model, &mut outcome);
         assert!(g.held[2], "latitude within {HOLD_NEAR} tolerances is held");
         assert!(!g.held[0], "altitude 10 tolerances out is not");
