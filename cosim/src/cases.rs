@@ -132,14 +132,10 @@ pub fn fly_all(
 /// code (failure when a flight failed).
 pub fn close_batch<'a>(
     head: &str,
-    wrote: [&Path; 2],
+    wrote: &[&Path],
     flights: impl Iterator<Item = (String, Option<&'a String>)>,
 ) -> std::process::ExitCode {
-    println!(
-        "\n{head}; wrote {} and {}",
-        wrote[0].display(),
-        wrote[1].display()
-    );
+    println!("\n{head}; wrote {}", list_paths(wrote));
     let mut failed = false;
     for (id, e) in flights {
         if let Some(e) = e {
@@ -151,6 +147,16 @@ pub fn close_batch<'a>(
         std::process::ExitCode::FAILURE
     } else {
         std::process::ExitCode::SUCCESS
+    }
+}
+
+/// `a`, `a and b`, `a, b and c`: the files a batch wrote, for its closing line.
+fn list_paths(paths: &[&Path]) -> String {
+    let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    match names.split_last() {
+        None => String::from("nothing"),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
     }
 }
 
@@ -793,6 +799,19 @@ pub fn sig_or_dash(x: Option<f64>) -> String {
 mod tests {
     use super::*;
     use shared_types::scenario::PerturbationConfig;
+
+    #[test]
+    fn the_closing_line_names_every_file_written() {
+        let (a, b, c) = (
+            Path::new("t/a.json"),
+            Path::new("t/b.csv"),
+            Path::new("t/c.csv"),
+        );
+        assert_eq!(list_paths(&[]), "nothing");
+        assert_eq!(list_paths(&[a]), "t/a.json");
+        assert_eq!(list_paths(&[a, b]), "t/a.json and t/b.csv");
+        assert_eq!(list_paths(&[a, b, c]), "t/a.json, t/b.csv and t/c.csv");
+    }
 
     #[test]
     fn commands_csv_rows_read_with_the_writers_header() {

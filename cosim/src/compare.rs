@@ -157,7 +157,7 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     let head = format!("{} flights in {wall_s:.1} s wall", all.len());
     close_batch(
         &head,
-        [&out.join("compare.json"), &out.join("compare.csv")],
+        &[&out.join("compare.json"), &out.join("compare.csv")],
         all.iter().map(|f| (f.id.clone(), f.data.as_ref().err())),
     )
 }

@@ -244,11 +244,16 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         .iter()
         .map(|f| (f.id(), f.data.as_ref().err()))
         .chain(fault_flown.iter().map(|f| (f.id(), f.error())));
-    close_batch(
-        &head,
-        [&out.join("table.json"), &out.join("table.csv")],
-        failures,
-    )
+    let (json_path, csv_path, faults_path) = (
+        out.join("table.json"),
+        out.join("table.csv"),
+        out.join("faults.csv"),
+    );
+    let mut wrote = vec![json_path.as_path(), csv_path.as_path()];
+    if !fault_flown.is_empty() {
+        wrote.push(faults_path.as_path());
+    }
+    close_batch(&head, &wrote, failures)
 }
 
 /// The flights of `cosim table`: every case in every mode, every fault of the fault section
