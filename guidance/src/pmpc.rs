@@ -151,6 +151,10 @@ struct CorrectionBuffers {
     z0: DVector<f64>,
     z_primary: DVector<f64>,
     z_full: DVector<f64>,
+    /// The degraded correction's step at each of [`DEGRADED_DAMPINGS`]: solved for the whole
+    /// steps, then reused for the shorter ones (the step's direction depends on the damping
+    /// only).
+    z_degraded: [DVector<f64>; DEGRADED_DAMPINGS.len()],
     /// The profile being tried.
     cand: ControlProfile,
     /// The previous profile while it is re-sampled.
@@ -217,6 +221,7 @@ impl Pmpc {
             z0: DVector::zeros(nz),
             z_primary: DVector::zeros(nz),
             z_full: DVector::zeros(nz),
+            z_degraded: std::array::from_fn(|_| DVector::zeros(nz)),
             cand: profile.clone(),
             remap: profile.clone(),
             qp_ends: {
@@ -744,21 +749,24 @@ impl Pmpc {
         // step keeps can leave its tolerance at full length while a fraction of the step
         // keeps it and still lowers the miss (a hard-over late in the burn, that wants a
         // cut-off seconds earlier, gets there over several cycles).
-        for fraction in DEGRADED_STEP_FRACTIONS {
-            for damping in [1e-9, 1e-6, 1e-3, 1e-1] {
-                let t = Instant::now();
-                let solved = solve_ls(
-                    &LsProblem {
-                        g: &self.ws.g,
-                        dpsi: &dpsi,
-                        row_weight: &weight,
-                        free: &free[..nz],
-                        damping,
-                    },
-                    &mut self.buf.z_primary,
-                );
-                outcome.timings.solve_ns += ns_since(t);
-                solved?;
+        for (i, fraction) in DEGRADED_STEP_FRACTIONS.into_iter().enumerate() {
+            for (k, damping) in DEGRADED_DAMPINGS.into_iter().enumerate() {
+                if i == 0 {
+                    let t = Instant::now();
+                    let solved = solve_ls(
+                        &LsProblem {
+                            g: &self.ws.g,
+                            dpsi: &dpsi,
+                            row_weight: &weight,
+                            free: &free[..nz],
+                            damping,
+                        },
+                        &mut self.buf.z_degraded[k],
+                    );
+                    outcome.timings.solve_ns += ns_since(t);
+                    solved?;
+                }
+                self.buf.z_primary.copy_from(&self.buf.z_degraded[k]);
                 let (scale, dtf_s) = self.first_scale(false);
                 match self.try_degraded(x0, model, &judge, scale * fraction, dtf_s, outcome) {
                     Ok(()) => return Ok(()),
@@ -1287,6 +1295,10 @@ const DEGRADED_SUBSTEPS: usize = crate::best::SUBSTEPS;
 
 /// The fractions of a degraded step tried, longest first (see [`Pmpc::correct_degraded`]).
 const DEGRADED_STEP_FRACTIONS: [f64; 3] = [1.0, 0.3, 0.1];
+
+/// The Levenberg-Marquardt dampings of a degraded correction, tried in this order at each
+/// step fraction (relative to the normal matrix's largest diagonal entry).
+const DEGRADED_DAMPINGS: [f64; 4] = [1e-9, 1e-6, 1e-3, 1e-1];
 
 /// What a degraded step is judged against: the miss before it and where it may go.
 struct DegradedJudge {
