@@ -31,8 +31,33 @@ pub struct LsProblem<'a> {
     pub damping: f64,
 }
 
-/// Solves `p` into `out` (resized to `p.free.len()`; fixed unknowns are 0).
-pub fn solve_ls(p: &LsProblem, out: &mut DVector<f64>) -> Result<(), GuidanceError> {
+/// The buffers of [`solve_ls`]: the free unknowns, the normal matrix (and its Cholesky
+/// factor) and the right-hand side. They keep their size between calls, so that a cycle's
+/// repeated solves of the same size do not allocate.
+#[derive(Debug, Clone)]
+pub struct LsWorkspace {
+    idx: Vec<usize>,
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+}
+
+impl Default for LsWorkspace {
+    fn default() -> Self {
+        LsWorkspace {
+            idx: Vec::new(),
+            a: DMatrix::zeros(0, 0),
+            b: DVector::zeros(0),
+        }
+    }
+}
+
+/// Solves `p` into `out` (resized to `p.free.len()`; fixed unknowns are 0), with the buffers
+/// of `ws`.
+pub fn solve_ls(
+    p: &LsProblem,
+    ws: &mut LsWorkspace,
+    out: &mut DVector<f64>,
+) -> Result<(), GuidanceError> {
     let nz = p.free.len();
     // Unknown j is column j of g: the controls first, then the cut-off (a step without a
     // free cut-off has the controls only and never reads g's last column).
@@ -41,8 +66,9 @@ pub fn solve_ls(p: &LsProblem, out: &mut DVector<f64>) -> Result<(), GuidanceErr
             what: "least-squares unknowns",
         });
     }
-    let idx: Vec<usize> = (0..nz).filter(|&j| p.free[j]).collect();
-    let nf = idx.len();
+    ws.idx.clear();
+    ws.idx.extend((0..nz).filter(|&j| p.free[j]));
+    let (idx, nf) = (&ws.idx, ws.idx.len());
     if out.len() != nz {
         *out = DVector::zeros(nz);
     }
@@ -50,8 +76,19 @@ pub fn solve_ls(p: &LsProblem, out: &mut DVector<f64>) -> Result<(), GuidanceErr
     if nf == 0 {
         return Ok(());
     }
-    let mut a = DMatrix::zeros(nf, nf);
-    let mut b = DVector::zeros(nf);
+    // Taken out for the factorisation, which consumes the matrix; put back after it.
+    let mut a = std::mem::replace(&mut ws.a, DMatrix::zeros(0, 0));
+    if a.shape() == (nf, nf) {
+        a.fill(0.0);
+    } else {
+        a = DMatrix::zeros(nf, nf);
+    }
+    let b = &mut ws.b;
+    if b.len() == nf {
+        b.fill(0.0);
+    } else {
+        *b = DVector::zeros(nf);
+    }
     for r in 0..NC {
         let w2 = p.row_weight[r] * p.row_weight[r];
         if w2 == 0.0 {
@@ -78,7 +115,9 @@ pub fn solve_ls(p: &LsProblem, out: &mut DVector<f64>) -> Result<(), GuidanceErr
     let chol = a.cholesky().ok_or(GuidanceError::Singular {
         what: "least-squares normal matrix",
     })?;
-    let x = chol.solve(&b);
+    chol.solve_mut(b);
+    ws.a = chol.unpack();
+    let x = &ws.b;
     if !x.iter().all(|v| v.is_finite()) {
         return Err(GuidanceError::NonFinite {
             what: "least-squares step",
@@ -115,13 +154,53 @@ mod tests {
             free: &[true, false, true],
             damping: 1e-12,
         };
-        solve_ls(&p, &mut z).unwrap();
+        solve_ls(&p, &mut LsWorkspace::default(), &mut z).unwrap();
         assert!((z[0] - 2.6).abs() < 1e-9, "{z}");
         assert_eq!(z[1], 0.0);
         assert!((z[2] - 2.0).abs() < 1e-9, "{z}");
         // Heavy damping shrinks the step.
-        solve_ls(&LsProblem { damping: 1.0, ..p }, &mut z).unwrap();
+        solve_ls(
+            &LsProblem { damping: 1.0, ..p },
+            &mut LsWorkspace::default(),
+            &mut z,
+        )
+        .unwrap();
         assert!(z[0] > 0.0 && z[0] < 2.0 && z[2] < 2.0, "{z}");
+    }
+
+    /// One workspace through problems of different sizes and a failed solve gives the
+    /// fresh workspace's answers bit for bit.
+    #[test]
+    fn a_reused_workspace_gives_the_fresh_answers() {
+        let g = DMatrix::from_fn(NC, 4, |r, c| 1.0 + (r * 4 + c) as f64 * 0.37 % 1.3);
+        let dpsi = [0.3, -0.2, 0.5, 0.1, -0.4, 0.2];
+        let w = [1.0, 2.0, 0.5, 1.0, 0.0, 3.0];
+        let mut ws = LsWorkspace::default();
+        let frees: [&[bool]; 4] = [
+            &[true, true, true, true],
+            &[true, false, true, false],
+            &[false, false, false, true],
+            &[true, true, true, true],
+        ];
+        for (i, free) in frees.iter().enumerate() {
+            let p = LsProblem {
+                g: &g,
+                dpsi: &dpsi,
+                row_weight: &w,
+                free,
+                damping: 1e-6,
+            };
+            let (mut a, mut b) = (DVector::zeros(0), DVector::zeros(0));
+            solve_ls(&p, &mut ws, &mut a).unwrap();
+            solve_ls(&p, &mut LsWorkspace::default(), &mut b).unwrap();
+            assert_eq!(a, b, "problem {i}");
+            // A failed solve (nothing judged) leaves the workspace usable.
+            let none = LsProblem {
+                row_weight: &[0.0; NC],
+                ..p
+            };
+            assert!(solve_ls(&none, &mut ws, &mut a).is_err());
+        }
     }
 
     #[test]
@@ -135,13 +214,13 @@ mod tests {
             free: &[false, false],
             damping: 1e-6,
         };
-        solve_ls(&p, &mut z).unwrap();
+        solve_ls(&p, &mut LsWorkspace::default(), &mut z).unwrap();
         assert_eq!(z.as_slice(), &[0.0, 0.0]);
         let none = LsProblem {
             row_weight: &[0.0; NC],
             free: &[true, true],
             ..p
         };
-        assert!(solve_ls(&none, &mut z).is_err());
+        assert!(solve_ls(&none, &mut LsWorkspace::default(), &mut z).is_err());
     }
 }

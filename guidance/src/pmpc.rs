@@ -16,7 +16,7 @@ use crate::correction::{
 use crate::error::GuidanceError;
 use crate::fault_detect::{ActuatorLimits, Detection, FaultDetector};
 use crate::gauss::LgGrid;
-use crate::least_squares::{LsProblem, solve_ls};
+use crate::least_squares::{LsProblem, LsWorkspace, solve_ls};
 use crate::linearize::{LinearModel, linearize};
 use crate::predict::{ActuatorStart, AxisModel, Prediction, PredictionModel, predict};
 use crate::profile::ControlProfile;
@@ -155,6 +155,8 @@ struct CorrectionBuffers {
     /// steps, then reused for the shorter ones (the step's direction depends on the damping
     /// only).
     z_degraded: [DVector<f64>; DEGRADED_DAMPINGS.len()],
+    /// The buffers of its least-squares solves.
+    ls: LsWorkspace,
     /// The profile being tried.
     cand: ControlProfile,
     /// The previous profile while it is re-sampled.
@@ -222,6 +224,7 @@ impl Pmpc {
             z_primary: DVector::zeros(nz),
             z_full: DVector::zeros(nz),
             z_degraded: std::array::from_fn(|_| DVector::zeros(nz)),
+            ls: LsWorkspace::default(),
             cand: profile.clone(),
             remap: profile.clone(),
             qp_ends: {
@@ -761,6 +764,7 @@ impl Pmpc {
                             free: &free[..nz],
                             damping,
                         },
+                        &mut self.buf.ls,
                         &mut self.buf.z_degraded[k],
                     );
                     outcome.timings.solve_ns += ns_since(t);
