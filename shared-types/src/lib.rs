@@ -8,6 +8,56 @@
 //! derive. The libraries of `plant`, `guidance` and `monitor` use the crate without it; their
 //! `process` features turn it on.
 
+/// Declares a struct with the six terminal quantities at the place its body says
+/// `..terminal,` (`h_m, lon_deg, lat_deg, v_mps, gamma_deg, chi_deg`, in report units: m,
+/// deg, m/s) or `..terminal_errors,` (their signed errors `dh_m, dlon_deg, dlat_deg, dV_mps,
+/// dgamma_deg, dchi_deg`), between the fields written before and after it. Its one table owns
+/// the quantities' names, order, units and docs. They are plain fields, not a
+/// `serde(flatten)`ed struct, so the `csv` crate and `deny_unknown_fields` see them as any
+/// other field.
+macro_rules! terminal_struct {
+    (
+        $(#[$m:meta])*
+        pub struct $name:ident {
+            $($(#[$lm:meta])* pub $lead:ident: $lty:ty,)*
+            ..$set:ident,
+            $($(#[$tm:meta])* pub $trail:ident: $tty:ty,)*
+        }
+    ) => {
+        terminal_struct!(@emit $set [
+            // field, its error's field, quantity, unit
+            (h_m, dh_m, "Altitude", "m"),
+            (lon_deg, dlon_deg, "Longitude", "deg"),
+            (lat_deg, dlat_deg, "Latitude", "deg"),
+            (v_mps, dV_mps, "Speed", "m/s"),
+            (gamma_deg, dgamma_deg, "Flight-path angle", "deg"),
+            (chi_deg, dchi_deg, "Heading", "deg"),
+        ]
+        { $(#[$m])* } $name
+        { $($(#[$lm])* pub $lead: $lty,)* }
+        { $($(#[$tm])* pub $trail: $tty,)* });
+    };
+    (@emit terminal [$(($f:ident, $e:ident, $what:literal, $unit:literal),)*]
+     { $($m:tt)* } $name:ident { $($lead:tt)* } { $($trail:tt)* }) => {
+        $($m)*
+        pub struct $name {
+            $($lead)*
+            $(#[doc = concat!($what, ", ", $unit, ".")] pub $f: f64,)*
+            $($trail)*
+        }
+    };
+    (@emit terminal_errors [$(($f:ident, $e:ident, $what:literal, $unit:literal),)*]
+     { $($m:tt)* } $name:ident { $($lead:tt)* } { $($trail:tt)* }) => {
+        $($m)*
+        #[allow(non_snake_case)]
+        pub struct $name {
+            $($lead)*
+            $(#[doc = concat!($what, " error, ", $unit, ".")] pub $e: f64,)*
+            $($trail)*
+        }
+    };
+}
+
 pub mod actuator;
 #[cfg(feature = "ipc")]
 pub mod cli;

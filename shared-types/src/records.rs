@@ -257,26 +257,16 @@ pub struct ReferenceNode {
     pub beta_deg: f64,
 }
 
-/// One convergence row: signed errors `achieved - target` after a correction.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[allow(non_snake_case)]
-pub struct ConvergenceRow {
-    /// Correction index (0 = the initial guess).
-    pub correction: usize,
-    /// Altitude error, m.
-    pub dh_m: f64,
-    /// Longitude error, deg.
-    pub dlon_deg: f64,
-    /// Latitude error, deg.
-    pub dlat_deg: f64,
-    /// Speed error, m/s.
-    pub dV_mps: f64,
-    /// Flight-path angle error, deg.
-    pub dgamma_deg: f64,
-    /// Heading error, deg.
-    pub dchi_deg: f64,
-    /// Cut-off of the profile, s.
-    pub tf_s: f64,
+terminal_struct! {
+    /// One convergence row: signed errors `achieved - target` after a correction.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    pub struct ConvergenceRow {
+        /// Correction index (0 = the initial guess).
+        pub correction: usize,
+        ..terminal_errors,
+        /// Cut-off of the profile, s.
+        pub tf_s: f64,
+    }
 }
 
 /// One sample of an iterate's predicted trajectory.
@@ -388,37 +378,28 @@ pub const TICKS_HEADER: &str =
 /// Header of `commands.csv`; the columns of [`CommandRow`].
 pub const COMMANDS_HEADER: &str = "seq,answers_tick,t_s,status,fallback_reason,corrections,tf_s,kt_est,miss_h_m,miss_lon_deg,miss_lat_deg,miss_V_mps,miss_gamma_deg,miss_chi_deg,after_h_m,after_lon_deg,after_V_mps,predict_ns,linearize_ns,solve_ns,qp_iterations,max_node_deg,nodes_beyond_bounds,nodes_at_bounds,qp_active_rows,secondary_pins,alpha_model,alpha_model_deg,beta_model,beta_model_deg";
 
-/// A row of `trajectory.csv`: one state sample the plant published.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TrajectoryRow {
-    /// Plant tick.
-    pub tick: u64,
-    /// Time, s.
-    pub t_s: f64,
-    /// Altitude, m.
-    pub h_m: f64,
-    /// Longitude, deg.
-    pub lon_deg: f64,
-    /// Latitude, deg.
-    pub lat_deg: f64,
-    /// Speed, m/s.
-    pub v_mps: f64,
-    /// Flight-path angle, deg.
-    pub gamma_deg: f64,
-    /// Heading, deg.
-    pub chi_deg: f64,
-    /// Mass, kg.
-    pub m_kg: f64,
-    /// Applied pitch control angle alpha, deg.
-    pub alpha_deg: f64,
-    /// Applied yaw control angle beta, deg.
-    pub beta_deg: f64,
-    /// Sequence number of the command applied.
-    pub cmd_seq: u64,
-    /// The tick that command answers (0 before the first).
-    pub cmd_answers_tick: u64,
-    /// 1 on the final sample.
-    pub last: u8,
+terminal_struct! {
+    /// A row of `trajectory.csv`: one state sample the plant published.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    pub struct TrajectoryRow {
+        /// Plant tick.
+        pub tick: u64,
+        /// Time, s.
+        pub t_s: f64,
+        ..terminal,
+        /// Mass, kg.
+        pub m_kg: f64,
+        /// Applied pitch control angle alpha, deg.
+        pub alpha_deg: f64,
+        /// Applied yaw control angle beta, deg.
+        pub beta_deg: f64,
+        /// Sequence number of the command applied.
+        pub cmd_seq: u64,
+        /// The tick that command answers (0 before the first).
+        pub cmd_answers_tick: u64,
+        /// 1 on the final sample.
+        pub last: u8,
+    }
 }
 
 /// A row of `ticks.csv`: the timing of one plant tick.

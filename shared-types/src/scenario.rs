@@ -102,22 +102,14 @@ const TABLE3_CONDITIONS: [Condition; 5] = [
     Condition::Chi,
 ];
 
-/// Terminal tolerances of the gate (paper step 2): inside all of them, the profile is kept.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Tolerances {
-    /// Altitude, m.
-    pub h_m: f64,
-    /// Longitude, deg.
-    pub lon_deg: f64,
-    /// Latitude, deg.
-    pub lat_deg: f64,
-    /// Speed, m/s.
-    pub v_mps: f64,
-    /// Flight-path angle, deg.
-    pub gamma_deg: f64,
-    /// Heading, deg.
-    pub chi_deg: f64,
+terminal_struct! {
+    /// Terminal tolerances of the gate (paper step 2), each in its quantity's unit: inside all
+    /// of them, the profile is kept.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct Tolerances {
+        ..terminal,
+    }
 }
 
 impl Default for Tolerances {

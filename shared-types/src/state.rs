@@ -102,24 +102,16 @@ fn in_degrees(x: &State) -> [f64; NX] {
     ]
 }
 
-/// A state given in the units people read: altitude, degrees, m/s, kg.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StateDeg {
-    /// Altitude above the spherical Earth, m.
-    pub h_m: f64,
-    /// Longitude, deg.
-    pub lon_deg: f64,
-    /// Latitude, deg.
-    pub lat_deg: f64,
-    /// Speed, m/s.
-    pub v_mps: f64,
-    /// Flight-path angle, deg.
-    pub gamma_deg: f64,
-    /// Heading from east toward north, deg.
-    pub chi_deg: f64,
-    /// Mass, kg.
-    pub m_kg: f64,
+terminal_struct! {
+    /// A state given in the units people read: altitude above the spherical Earth, m; degrees
+    /// (the heading from east toward north); m/s; kg.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct StateDeg {
+        ..terminal,
+        /// Mass, kg.
+        pub m_kg: f64,
+    }
 }
 
 impl StateDeg {
@@ -151,24 +143,14 @@ impl StateDeg {
     }
 }
 
-/// Signed terminal errors `achieved - target`, in report units.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-#[allow(non_snake_case)]
-pub struct TerminalErrors {
-    /// Altitude error, m.
-    pub dh_m: f64,
-    /// Longitude error, deg.
-    pub dlon_deg: f64,
-    /// Latitude error, deg.
-    pub dlat_deg: f64,
-    /// Speed error, m/s.
-    pub dV_mps: f64,
-    /// Flight-path angle error, deg.
-    pub dgamma_deg: f64,
-    /// Heading error, deg.
-    pub dchi_deg: f64,
-    /// Mass error (achieved minus reference cut-off mass), kg.
-    pub dm_kg: f64,
+terminal_struct! {
+    /// Signed terminal errors `achieved - target`, in report units.
+    #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+    pub struct TerminalErrors {
+        ..terminal_errors,
+        /// Mass error (achieved minus reference cut-off mass), kg.
+        pub dm_kg: f64,
+    }
 }
 
 impl TerminalErrors {
