@@ -108,6 +108,15 @@ impl RunArgs {
 }
 
 impl RunArgs {
+    /// [`Self::resolve`] in the `main` of the process `name`: bad flags are one line
+    /// `<name>: <what is wrong>` on stderr and exit status 2.
+    pub fn resolve_in(&self, name: &str) -> Result<Resolved, std::process::ExitCode> {
+        self.resolve().map_err(|e| {
+            eprintln!("{name}: {}", one_line(&e.to_string()));
+            std::process::ExitCode::from(2)
+        })
+    }
+
     /// The flags of flight `order` of a worker (`--worker`): these flags with the order's
     /// scenario, run folder and clock, resolved, and the flight's own run tag.
     pub fn for_flight(&self, order: &crate::worker::FlightOrder) -> Result<Resolved, UsageError> {
@@ -210,4 +219,70 @@ pub fn parse_args<P: clap::Parser>(name: &str) -> Result<P, std::process::ExitCo
             std::process::ExitCode::from(2)
         }
     })
+}
+
+/// How a `--worker` process ends: status 0 when it served every order, else the error on one
+/// line `<name>: worker: <error>` and the status `status` gives it.
+pub fn worker_exit<E: std::fmt::Display>(
+    name: &str,
+    result: Result<(), E>,
+    status: impl FnOnce(&E) -> u8,
+) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: worker: {}", one_line(&format!("{e:#}")));
+            std::process::ExitCode::from(status(&e))
+        }
+    }
+}
+
+/// `--worker` of the plant and the guidance: the stop signals installed ([`crate::stop`]),
+/// `serve` run, the run's files removed once it ends (however it ended), and its end as
+/// [`worker_exit`] gives it.
+pub fn serve_worker<E: std::fmt::Display>(
+    name: &str,
+    run: &RunArgs,
+    serve: impl FnOnce() -> Result<(), E>,
+    status: impl FnOnce(&E) -> u8,
+) -> std::process::ExitCode {
+    crate::stop::install();
+    let result = serve();
+    if let Ok(id) = validate_run_id(&run.run_id) {
+        let _ = crate::service::cleanup_run(&id);
+    }
+    worker_exit(name, result, status)
+}
+
+/// The one flight of the plant or the guidance (not a worker): the stop signals installed (from
+/// here a SIGINT/SIGTERM ends the flight at its next step), `fly` run, the run left
+/// ([`crate::service::leave_run`]), and its end: `<name>: <report>` and status 0; stopped,
+/// [`crate::stop::stopped_exit`] with what was `written`; a failure `known` names (it says
+/// why and gives the status); a refused start ([`crate::service::refused_start`], status 2);
+/// any other failure, the error and status 3.
+pub fn fly_once<T>(
+    name: &str,
+    resolved: &Resolved,
+    fly: impl FnOnce(&Resolved) -> anyhow::Result<T>,
+    report: impl FnOnce(&T) -> String,
+    written: &str,
+    known: impl FnOnce(&anyhow::Error) -> Option<std::process::ExitCode>,
+) -> std::process::ExitCode {
+    crate::stop::install();
+    let result = fly(resolved);
+    crate::service::leave_run(&resolved.run);
+    let e = match result {
+        Ok(t) => {
+            eprintln!("{name}: {}", report(&t));
+            return std::process::ExitCode::SUCCESS;
+        }
+        Err(e) => e,
+    };
+    crate::stop::stopped_exit(name, e.downcast_ref(), written)
+        .or_else(|| known(&e))
+        .or_else(|| crate::service::refused_start(name, e.downcast_ref()))
+        .unwrap_or_else(|| {
+            eprintln!("{e:#}");
+            std::process::ExitCode::from(3)
+        })
 }

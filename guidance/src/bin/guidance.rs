@@ -11,12 +11,12 @@ use guidance::process::{
     GuidanceOptions, NoReference, failure_status, run_guidance, serve_guidance,
 };
 use guidance::report::{convergence_table, reference_json};
-use shared_types::cli::{RunArgs, ensure_writable_dir, one_line, parse_args};
+use shared_types::cli::{
+    Resolved, RunArgs, ensure_writable_dir, fly_once, one_line, parse_args, serve_worker,
+};
 use shared_types::messages::GuidanceMode;
-use shared_types::records::write_atomic;
+use shared_types::records::{GuidanceRecord, write_atomic};
 use shared_types::scenario::Scenario;
-use shared_types::service::refused_start;
-use shared_types::stop;
 use shared_types::wait::WakeMode;
 
 /// The guidance process: answers the plant's states with PMPC commands (linear solve or
@@ -193,59 +193,33 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     };
     if args.worker {
-        stop::install();
-        let result = serve_guidance(&run, args.mode, args.wake);
-        if let Ok(id) = shared_types::service::validate_run_id(&run.run_id) {
-            let _ = shared_types::service::cleanup_run(&id);
-        }
-        return match result {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("guidance: worker: {}", one_line(&format!("{e:#}")));
-                ExitCode::from(failure_status(&e))
-            }
-        };
+        let serve = || serve_guidance(&run, args.mode, args.wake);
+        return serve_worker("guidance", &run, serve, failure_status);
     }
-    let resolved = match run.resolve() {
+    let resolved = match run.resolve_in("guidance") {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("guidance: {}", one_line(&e.to_string()));
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let mode = args.mode.unwrap_or(resolved.scenario.guidance.mode);
     let opt = GuidanceOptions {
         mode,
         wake: args.wake,
     };
-    // From here a SIGINT/SIGTERM ends the loop between cycles: commands.csv is flushed,
-    // guidance.json marked incomplete, exit status 130.
-    stop::install();
-    let result = run_guidance(&resolved, &opt);
-    shared_types::service::leave_run(&resolved.run);
-    match result {
-        Ok(t) => {
-            eprintln!(
-                "guidance: {} cycles, {} corrections, {} fallbacks, {} rejected messages",
-                t.cycles, t.corrections, t.fallbacks, t.rejected
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            let written = "commands.csv flushed (guidance.json: complete false)";
-            if let Some(code) = stop::stopped_exit("guidance", e.downcast_ref(), written) {
-                code
-            } else if let Some(nr) = e.downcast_ref::<NoReference>() {
-                eprintln!("guidance: {nr}");
-                ExitCode::from(2)
-            } else if let Some(code) = refused_start("guidance", e.downcast_ref()) {
-                // A second guidance of the run, or a run id or iceoryx2 root that cannot be
-                // used.
-                code
-            } else {
-                eprintln!("{e:#}");
-                ExitCode::from(3)
-            }
-        }
-    }
+    // A SIGINT/SIGTERM ends the loop between cycles: commands.csv is flushed, guidance.json
+    // marked incomplete, exit status 130. A refused start: a second guidance of the run, or
+    // a run id or iceoryx2 root that cannot be used.
+    let report = |t: &GuidanceRecord| {
+        format!(
+            "{} cycles, {} corrections, {} fallbacks, {} rejected messages",
+            t.cycles, t.corrections, t.fallbacks, t.rejected
+        )
+    };
+    let written = "commands.csv flushed (guidance.json: complete false)";
+    let no_reference = |e: &anyhow::Error| {
+        let nr = e.downcast_ref::<NoReference>()?;
+        eprintln!("guidance: {nr}");
+        Some(ExitCode::from(2))
+    };
+    let fly = |r: &Resolved| run_guidance(r, &opt);
+    fly_once("guidance", &resolved, fly, report, written, no_reference)
 }

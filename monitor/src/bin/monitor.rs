@@ -12,7 +12,7 @@ use anyhow::Context as _;
 use clap::Parser;
 use monitor::live::{self, LiveConfig};
 use monitor::{RunInfo, Summary, report_text, write_outputs};
-use shared_types::cli::{RunArgs, clock_name, one_line, parse_args};
+use shared_types::cli::{RunArgs, clock_name, one_line, parse_args, worker_exit};
 use shared_types::scenario::ClockMode;
 use shared_types::service::refused_start;
 
@@ -41,20 +41,11 @@ fn main() -> ExitCode {
         Err(code) => return code,
     };
     if cli.worker {
-        return match worker(&cli) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("monitor: worker: {}", one_line(&format!("{e:#}")));
-                ExitCode::from(1)
-            }
-        };
+        return worker_exit("monitor", worker(&cli), |_| 1);
     }
-    let resolved = match cli.run.resolve() {
+    let resolved = match cli.run.resolve_in("monitor") {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("monitor: {}", one_line(&e.to_string()));
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     match run(&cli, resolved) {
         Ok(code) => code,

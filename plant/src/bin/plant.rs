@@ -4,9 +4,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use plant::process::{PlantOptions, TickWait, failure_status, run_plant, serve_plant};
-use shared_types::cli::{RunArgs, one_line, parse_args};
-use shared_types::service::refused_start;
-use shared_types::stop;
+use shared_types::cli::{Resolved, RunArgs, fly_once, parse_args, serve_worker};
+use shared_types::records::PlantRecord;
 use shared_types::wait::WakeMode;
 
 /// The plant process: flies the vehicle on a fixed tick, applies the guidance's commands
@@ -89,55 +88,23 @@ fn main() -> ExitCode {
         rejoin_wait_ns: (args.rejoin_wait_s * 1e9) as u64,
     };
     if args.worker {
-        return worker(&args.run, &opt);
+        let serve = || serve_plant(&args.run, &opt);
+        return serve_worker("plant", &args.run, serve, failure_status);
     }
-    let resolved = match args.run.resolve() {
+    let resolved = match args.run.resolve_in("plant") {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("plant: {}", one_line(&e.to_string()));
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
-    // From here a SIGINT/SIGTERM ends the flight between ticks: the files are written,
-    // plant.json marked incomplete, exit status 130.
-    stop::install();
-    let result = run_plant(&resolved, &opt);
-    shared_types::service::leave_run(&resolved.run);
-    match result {
-        Ok(s) => {
-            eprintln!(
-                "plant: {} ticks, cut-off at {:.3} s, {} deadline misses, {} rejected messages",
-                s.ticks, s.cutoff_s, s.deadline_misses, s.rejected_messages
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            let written = "wrote the flight so far (plant.json: complete false)";
-            if let Some(code) = stop::stopped_exit("plant", e.downcast_ref(), written) {
-                return code;
-            }
-            // A second plant of the run, or a run id or iceoryx2 root that cannot be used.
-            if let Some(code) = refused_start("plant", e.downcast_ref()) {
-                return code;
-            }
-            eprintln!("{e:#}");
-            ExitCode::from(3)
-        }
-    }
-}
-
-/// `plant --worker`: flies the flights ordered on stdin until its end.
-fn worker(run: &shared_types::cli::RunArgs, opt: &PlantOptions) -> ExitCode {
-    stop::install();
-    let result = serve_plant(run, opt);
-    if let Ok(id) = shared_types::service::validate_run_id(&run.run_id) {
-        let _ = shared_types::service::cleanup_run(&id);
-    }
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("plant: worker: {}", one_line(&format!("{e:#}")));
-            ExitCode::from(failure_status(&e))
-        }
-    }
+    // A SIGINT/SIGTERM ends the flight between ticks: the files are written, plant.json
+    // marked incomplete, exit status 130. A refused start: a second plant of the run, or a
+    // run id or iceoryx2 root that cannot be used.
+    let report = |s: &PlantRecord| {
+        format!(
+            "{} ticks, cut-off at {:.3} s, {} deadline misses, {} rejected messages",
+            s.ticks, s.cutoff_s, s.deadline_misses, s.rejected_messages
+        )
+    };
+    let written = "wrote the flight so far (plant.json: complete false)";
+    let fly = |r: &Resolved| run_plant(r, &opt);
+    fly_once("plant", &resolved, fly, report, written, |_| None)
 }
