@@ -61,6 +61,52 @@ fn run(exe: &Path, args: &[&str], limit: Duration) -> (Option<i32>, String, Stri
     (d.status.code(), d.stdout, d.stderr)
 }
 
+/// What a batch subcommand of cosim (`table`, `compare`) left: its output folder (in a scratch
+/// folder removed on drop), stdout and stderr.
+struct Batch {
+    _scratch: Scratch,
+    out: PathBuf,
+    stdout: String,
+    stderr: String,
+}
+
+impl Batch {
+    /// Runs `cosim <command> <flags> --jobs 2 --out <scratch>/<command>` and asserts that it
+    /// succeeded.
+    fn fly(command: &str, flags: &[&str]) -> Batch {
+        let scratch = Scratch::new(command);
+        let out = scratch.dir.join(command);
+        let out_s = out.to_str().unwrap().to_string();
+        let args: Vec<&str> = [command]
+            .iter()
+            .chain(flags)
+            .copied()
+            .chain(["--jobs", "2", "--out", &out_s])
+            .collect();
+        let started = Instant::now();
+        let (code, stdout, stderr) = run(&bin("cosim"), &args, LIMIT);
+        let b = Batch {
+            _scratch: scratch,
+            out,
+            stdout,
+            stderr,
+        };
+        let took = started.elapsed();
+        assert_eq!(
+            code,
+            Some(0),
+            "cosim {command} failed after {took:?}\n{}",
+            b.show()
+        );
+        b
+    }
+
+    /// Both outputs, for a failure message.
+    fn show(&self) -> String {
+        format!("--- stdout\n{}\n--- stderr\n{}", self.stdout, self.stderr)
+    }
+}
+
 /// Redirected output gets plain progress lines (`<title>: 3/81 kT-0.90/qp done, ...`), never
 /// a `\r` redraw (issue 12): at least one such line, and no `\r` anywhere.
 fn assert_plain_progress(stderr: &str, title: &str, total: usize) {
@@ -112,22 +158,11 @@ fn max_deflections(path: &Path) -> ((f64, f64), (f64, f64)) {
 
 #[test]
 fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
-    let cosim = bin("cosim");
-    let scratch = Scratch::new("table");
-    let out = scratch.dir.join("table");
-    let out_s = out.to_str().unwrap();
-    let started = Instant::now();
-    let (code, stdout, stderr) = run(&cosim, &["table", "--jobs", "2", "--out", out_s], LIMIT);
-    let took = started.elapsed();
-    let show = || format!("--- stdout\n{stdout}\n--- stderr\n{stderr}");
-    assert_eq!(
-        code,
-        Some(0),
-        "cosim table failed after {took:?}\n{}",
-        show()
-    );
+    let b = Batch::fly("table", &[]);
+    let (out, stdout, stderr) = (&b.out, &b.stdout, &b.stderr);
+    let show = || b.show();
     // 81 case flights, 72 fault flights and the nominal one for the plots.
-    assert_plain_progress(&stderr, "flights", 154);
+    assert_plain_progress(stderr, "flights", 154);
 
     let table: Value =
         serde_json::from_str(&fs::read_to_string(out.join("table.json")).unwrap()).unwrap();
@@ -185,7 +220,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     // included: before issue 13 the first ticks flew the bare first command, alpha -62.2 deg),
     // in any flight, guided or not.
     for c in cases {
-        deflections_within_bounds(&out, c, &mut failures);
+        deflections_within_bounds(out, c, &mut failures);
     }
     for c in cases.iter().filter(guided) {
         let verdict = c["verdict"].as_str().unwrap_or("none");
@@ -334,7 +369,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         );
     }
 
-    fault_section(&out, &table, &stdout, &mut failures);
+    fault_section(out, &table, stdout, &mut failures);
 
     // Checked last, so that the checks above ran whatever the verdicts.
     assert!(
@@ -412,18 +447,9 @@ fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<Str
 /// why; the plots are written.
 #[test]
 fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
-    let cosim = bin("cosim");
-    let scratch = Scratch::new("compare");
-    let out = scratch.dir.join("compare");
-    let out_s = out.to_str().unwrap();
-    let (code, stdout, stderr) = run(
-        &cosim,
-        &["compare", "--no-sweep", "--jobs", "2", "--out", out_s],
-        LIMIT,
-    );
-    let show = || format!("--- stdout\n{stdout}\n--- stderr\n{stderr}");
-    assert_eq!(code, Some(0), "cosim compare failed\n{}", show());
-    assert_plain_progress(&stderr, "linear vs qp", 14);
+    let b = Batch::fly("compare", &["--no-sweep"]);
+    let (out, stderr) = (&b.out, &b.stderr);
+    assert_plain_progress(stderr, "linear vs qp", 14);
     let json: Value =
         serde_json::from_str(&fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
     assert!(json["sweep"].is_null(), "--no-sweep flew a sweep");
