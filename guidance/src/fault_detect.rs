@@ -333,36 +333,46 @@ mod tests {
         assert_eq!(run(&mut a, &below, 30.0), None);
     }
 
-    fn faulty(t_fault: f64, f: fn(f64, f64, f64) -> f64) -> Axis {
+    /// The detection on alpha, faulty from `t_fault` on (`f` as `Axis::fault`), under the
+    /// steering flown to `until` s; asserts that it came after the fault and at most `within`
+    /// s after it.
+    fn detected_within(
+        t_fault: f64,
+        f: fn(f64, f64, f64) -> f64,
+        until: f64,
+        within: f64,
+    ) -> Detection {
         let mut a = Axis::new(steering(0.0), 1.0);
         a.t_fault = t_fault;
         a.fault = Some(f);
-        a
+        let d = run(&mut a, &steering, until).expect("detected");
+        assert!(
+            d.t_s > t_fault && d.t_s <= t_fault + within,
+            "at {} (fault at {t_fault} s)",
+            d.t_s
+        );
+        d
     }
 
     #[test]
     fn a_float_is_detected_and_modelled_at_zero() {
         // From -20 deg at 0: the slew toward 0 takes ~1 s, classified when it stops there.
-        let mut a = faulty(0.0, |_, _, _| 0.0);
-        let d = run(&mut a, &steering, 10.0).expect("detected");
+        let within = 20.0 / 20.0 + PERSIST_S + T + 1e-9;
+        let d = detected_within(0.0, |_, _, _| 0.0, 10.0, within);
         assert_eq!(d.model, AxisModel::Floating);
-        assert!(d.t_s <= 20.0 / 20.0 + PERSIST_S + T + 1e-9, "at {}", d.t_s);
         // From +10 deg at 30 s (the command then is ~+3 deg... ): detected within its slew.
-        let mut a = faulty(30.0, |_, _, _| 0.0);
         let from = steering(30.0).abs() / (20.0 * DEG);
-        let d = run(&mut a, &steering, 40.0).expect("detected");
+        let within = from + PERSIST_S + STILL_S + 2.0 * T;
+        let d = detected_within(30.0, |_, _, _| 0.0, 40.0, within);
         assert_eq!(d.model, AxisModel::Floating);
-        assert!(
-            d.t_s >= 30.0 && d.t_s <= 30.0 + from + PERSIST_S + STILL_S + 2.0 * T,
-            "at {}",
-            d.t_s
-        );
     }
 
     #[test]
     fn a_lock_in_place_is_detected_and_modelled_at_the_held_angle() {
-        let mut a = faulty(10.0, |held, _, _| held);
-        let d = run(&mut a, &steering, 46.0).expect("detected");
+        // The command must first move a degree away from the held angle (it moves ~1 deg/s
+        // here) or out of what a gain in range explains.
+        let within = 1.0 / 0.9 + STILL_S + 2.0 * T;
+        let d = detected_within(10.0, |held, _, _| held, 46.0, within);
         let AxisModel::Held(v) = d.model else {
             panic!("{d:?}")
         };
@@ -372,33 +382,18 @@ mod tests {
             "{v} vs {}",
             steering(10.0)
         );
-        // The command must first move a degree away from the held angle (it moves ~1 deg/s
-        // here) or out of what a gain in range explains.
-        assert!(
-            d.t_s > 10.0 && d.t_s <= 10.0 + 1.0 / 0.9 + STILL_S + 2.0 * T,
-            "at {}",
-            d.t_s
-        );
     }
 
     #[test]
     fn a_hard_over_is_detected_as_driven_to_its_bound() {
         // From -20 deg toward +60: through 0 after 1 s, classified there as driven up.
-        let mut a = faulty(0.0, |_, _, hi| hi);
-        let d = run(&mut a, &steering, 10.0).expect("detected");
+        let d = detected_within(0.0, |_, _, hi| hi, 10.0, 1.0 + PERSIST_S + 2.0 * T);
         assert_eq!(d.model, AxisModel::Driven(60.0 * DEG));
-        assert!(d.t_s <= 1.0 + PERSIST_S + 2.0 * T, "at {}", d.t_s);
         // Away from 0 at once: once it leaves what the largest gain explains (from u(t_F),
         // (k_hi - 1) |u(t_F)| at the rate limit), within the persistence time.
-        let mut a = faulty(5.0, |_, lo, _| lo);
-        let d = run(&mut a, &steering, 20.0).expect("detected");
-        assert_eq!(d.model, AxisModel::Driven(-60.0 * DEG));
         let leave = ((GAIN_RANGE.1 - 1.0) * steering(5.0).abs() + TOLERANCE_RAD) / (20.0 * DEG);
-        assert!(
-            d.t_s >= 5.0 && d.t_s <= 5.0 + leave + PERSIST_S + 2.0 * T,
-            "at {}",
-            d.t_s
-        );
+        let d = detected_within(5.0, |_, lo, _| lo, 20.0, leave + PERSIST_S + 2.0 * T);
+        assert_eq!(d.model, AxisModel::Driven(-60.0 * DEG));
     }
 
     #[test]
