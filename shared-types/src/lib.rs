@@ -11,7 +11,8 @@
 /// Declares a struct with the six terminal quantities at the place its body says
 /// `..terminal,` (`h_m, lon_deg, lat_deg, v_mps, gamma_deg, chi_deg`, in report units: m,
 /// deg, m/s) or `..terminal_errors,` (their signed errors `dh_m, dlon_deg, dlat_deg, dV_mps,
-/// dgamma_deg, dchi_deg`), between the fields written before and after it. Its one table owns
+/// dgamma_deg, dchi_deg`), between the fields written before and after it; a `..terminal`
+/// struct also gets `terminal_fields()`, its six `(key, value)`. Its one table owns
 /// the quantities' names, order, units and docs. They are plain fields, not a
 /// `serde(flatten)`ed struct, so the `csv` crate and `deny_unknown_fields` see them as any
 /// other field.
@@ -44,6 +45,13 @@ macro_rules! terminal_struct {
             $($lead)*
             $(#[doc = concat!($what, ", ", $unit, ".")] pub $f: f64,)*
             $($trail)*
+        }
+
+        impl $name {
+            /// The six terminal fields as `(key, value)`, in declaration order.
+            pub fn terminal_fields(&self) -> [(&'static str, f64); 6] {
+                [$((stringify!($f), self.$f)),*]
+            }
         }
     };
     (@emit terminal_errors [$(($f:ident, $e:ident, $what:literal, $unit:literal),)*]

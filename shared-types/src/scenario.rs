@@ -939,7 +939,7 @@ fn state(
     s: &StateDeg,
     used: impl Fn(Option<Condition>) -> bool,
 ) -> Result<(), ConfigError> {
-    let values = [s.h_m, s.lon_deg, s.lat_deg, s.v_mps, s.gamma_deg, s.chi_deg];
+    let values = s.terminal_fields().map(|(_, v)| v);
     let keys = STATE_KEYS.iter().map(|&(key, c, r)| (key, Some(c), r));
     let mass = ("m_kg", None, MASS_RANGE);
     for ((key, c, r), v) in keys.chain([mass]).zip(values.into_iter().chain([s.m_kg])) {
@@ -1129,15 +1129,7 @@ impl Scenario {
     /// `guidance.tolerances` (each > 0) and a constant `guidance.initial_guess`.
     fn validate_guidance_tolerances_and_guess(&self) -> Result<(), ConfigError> {
         let g = &self.guidance;
-        let tol = &g.tolerances;
-        for (key, value) in [
-            ("h_m", tol.h_m),
-            ("lon_deg", tol.lon_deg),
-            ("lat_deg", tol.lat_deg),
-            ("v_mps", tol.v_mps),
-            ("gamma_deg", tol.gamma_deg),
-            ("chi_deg", tol.chi_deg),
-        ] {
+        for (key, value) in g.tolerances.terminal_fields() {
             real(
                 &format!("guidance.tolerances.{key}"),
                 value,

@@ -7,42 +7,8 @@ use shared_types::records::{TICKS_HEADER, TRAJECTORY_HEADER, TickRow, Trajectory
 
 use super::{PlotError, Result};
 
-/// The columns of `trajectory.csv` the plots use, one entry per row, in file order.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Trajectory {
-    /// Time, s.
-    pub t_s: Vec<f64>,
-    /// Altitude, m.
-    pub h_m: Vec<f64>,
-    /// Longitude, deg.
-    pub lon_deg: Vec<f64>,
-    /// Latitude, deg.
-    pub lat_deg: Vec<f64>,
-    /// Speed, m/s.
-    pub v_mps: Vec<f64>,
-    /// Flight-path angle, deg.
-    pub gamma_deg: Vec<f64>,
-    /// Heading, deg.
-    pub chi_deg: Vec<f64>,
-    /// Mass, kg.
-    pub m_kg: Vec<f64>,
-    /// Applied pitch control angle alpha, deg.
-    pub alpha_deg: Vec<f64>,
-    /// Applied yaw control angle beta, deg.
-    pub beta_deg: Vec<f64>,
-}
-
-impl Trajectory {
-    /// Number of rows.
-    pub fn len(&self) -> usize {
-        self.t_s.len()
-    }
-
-    /// No rows.
-    pub fn is_empty(&self) -> bool {
-        self.t_s.is_empty()
-    }
-}
+/// The rows of `trajectory.csv`, in file order, every real cell finite.
+pub type Trajectory = Vec<TrajectoryRow>;
 
 pub use shared_types::records::{
     ConvergenceRow, Iterate, ReferenceNode, ReferenceRecord, ReferenceSample, ReferenceTarget,
@@ -103,25 +69,30 @@ fn finite(path: &Path, line: usize, name: &str, v: f64) -> Result<f64> {
 }
 
 /// Reads `trajectory.csv` ([`TrajectoryRow`]); columns are found by header name, so their
-/// order does not matter and extra columns are ignored.
+/// order does not matter and extra columns are ignored. Every real cell (the plotted
+/// quantities) must be finite.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
     let rows: Vec<TrajectoryRow> = read_rows(path, TRAJECTORY_HEADER)?;
-    let mut t = Trajectory::default();
     for (i, r) in rows.iter().enumerate() {
-        // Line 1 is the header.
-        let f = |name, v| finite(path, i + 2, name, v);
-        t.t_s.push(f("t_s", r.t_s)?);
-        t.h_m.push(f("h_m", r.h_m)?);
-        t.lon_deg.push(f("lon_deg", r.lon_deg)?);
-        t.lat_deg.push(f("lat_deg", r.lat_deg)?);
-        t.v_mps.push(f("v_mps", r.v_mps)?);
-        t.gamma_deg.push(f("gamma_deg", r.gamma_deg)?);
-        t.chi_deg.push(f("chi_deg", r.chi_deg)?);
-        t.m_kg.push(f("m_kg", r.m_kg)?);
-        t.alpha_deg.push(f("alpha_deg", r.alpha_deg)?);
-        t.beta_deg.push(f("beta_deg", r.beta_deg)?);
+        for (name, v) in real_cells(r) {
+            // Line 1 is the header.
+            finite(path, i + 2, name, v)?;
+        }
     }
-    Ok(t)
+    Ok(rows)
+}
+
+/// The real cells of a trajectory row with their columns' names, in file order.
+fn real_cells(r: &TrajectoryRow) -> impl Iterator<Item = (&'static str, f64)> {
+    let after = [
+        ("m_kg", r.m_kg),
+        ("alpha_deg", r.alpha_deg),
+        ("beta_deg", r.beta_deg),
+    ];
+    [("t_s", r.t_s)]
+        .into_iter()
+        .chain(r.terminal_fields())
+        .chain(after)
 }
 
 /// Reads the deadline slack of every due tick (`deadline != 0`, met or missed) from
@@ -228,11 +199,12 @@ mod tests {
         .unwrap();
         let t = read_trajectory(&p).unwrap();
         assert_eq!(t.len(), 2);
-        assert_eq!(t.t_s, vec![0.0, 0.01]);
-        assert_eq!(t.h_m, vec![118_640.0, 118_700.0]);
-        assert_eq!(t.alpha_deg, vec![1.0, 1.5]);
-        assert_eq!(t.beta_deg, vec![2.0, 2.5]);
-        assert_eq!(t.v_mps, vec![5418.0, 5420.0]);
+        let column = |f: fn(&TrajectoryRow) -> f64| t.iter().map(f).collect::<Vec<_>>();
+        assert_eq!(column(|r| r.t_s), vec![0.0, 0.01]);
+        assert_eq!(column(|r| r.h_m), vec![118_640.0, 118_700.0]);
+        assert_eq!(column(|r| r.alpha_deg), vec![1.0, 1.5]);
+        assert_eq!(column(|r| r.beta_deg), vec![2.0, 2.5]);
+        assert_eq!(column(|r| r.v_mps), vec![5418.0, 5420.0]);
     }
 
     #[test]

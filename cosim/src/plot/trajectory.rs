@@ -5,6 +5,7 @@ use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use shared_types::records::TrajectoryRow;
 
 use super::{
     PanelLayout, PlotError, Result, Swatch, Trajectory, color, draw_err, draw_legend, finite_range,
@@ -27,28 +28,28 @@ fn line_width(i: usize, n: usize) -> u32 {
 struct PanelSpec {
     caption: &'static str,
     y_desc: &'static str,
-    value: fn(&Trajectory, usize) -> f64,
+    value: fn(&TrajectoryRow) -> f64,
 }
 
 /// The eight panels, in reading order (two rows of four).
 const PANELS: [PanelSpec; 8] = [
-    panel("Altitude", "altitude (km)", |t, i| t.h_m[i] / 1000.0),
-    panel("Latitude", "latitude (deg)", |t, i| t.lat_deg[i]),
-    panel("Speed", "speed (m/s)", |t, i| t.v_mps[i]),
-    panel("Flight-path angle", "flight-path angle (deg)", |t, i| {
-        t.gamma_deg[i]
+    panel("Altitude", "altitude (km)", |r| r.h_m / 1000.0),
+    panel("Latitude", "latitude (deg)", |r| r.lat_deg),
+    panel("Speed", "speed (m/s)", |r| r.v_mps),
+    panel("Flight-path angle", "flight-path angle (deg)", |r| {
+        r.gamma_deg
     }),
-    panel("Heading", "heading (deg)", |t, i| t.chi_deg[i]),
-    panel("Longitude", "longitude (deg)", |t, i| t.lon_deg[i]),
-    panel("Control angle alpha", "alpha (deg)", |t, i| t.alpha_deg[i]),
-    panel("Control angle beta", "beta (deg)", |t, i| t.beta_deg[i]),
+    panel("Heading", "heading (deg)", |r| r.chi_deg),
+    panel("Longitude", "longitude (deg)", |r| r.lon_deg),
+    panel("Control angle alpha", "alpha (deg)", |r| r.alpha_deg),
+    panel("Control angle beta", "beta (deg)", |r| r.beta_deg),
 ];
 
 /// A panel of [`PANELS`].
 const fn panel(
     caption: &'static str,
     y_desc: &'static str,
-    value: fn(&Trajectory, usize) -> f64,
+    value: fn(&TrajectoryRow) -> f64,
 ) -> PanelSpec {
     PanelSpec {
         caption,
@@ -78,11 +79,11 @@ pub fn trajectory_svg(
     let t_max = finite_range(
         series
             .iter()
-            .flat_map(|(_, t)| t.t_s.iter().copied())
+            .flat_map(|(_, t)| t.iter().map(|r| r.t_s))
             .chain(reference_tf_s),
     )
     .map_or(1.0, |(_, hi)| hi);
-    let t_min = finite_range(series.iter().flat_map(|(_, t)| t.t_s.iter().copied()))
+    let t_min = finite_range(series.iter().flat_map(|(_, t)| t.iter().map(|r| r.t_s)))
         .map_or(0.0, |(lo, _)| lo.min(0.0));
     let (x0, x1) = (t_min, if t_max > t_min { t_max } else { t_min + 1.0 });
 
@@ -111,8 +112,9 @@ pub fn trajectory_svg(
         let lines: Vec<Vec<(f64, f64)>> = series
             .iter()
             .map(|(_, t)| {
-                let pts: Vec<(f64, f64)> = (0..t.len())
-                    .map(|i| (t.t_s[i], (spec.value)(t, i)))
+                let pts: Vec<(f64, f64)> = t
+                    .iter()
+                    .map(|r| (r.t_s, (spec.value)(r)))
                     .filter(|(a, b)| a.is_finite() && b.is_finite())
                     .collect();
                 pts
@@ -186,21 +188,27 @@ mod tests {
     use crate::plot::test_util::{svg_with, temp_dir};
 
     fn synthetic(scale: f64, n: usize) -> Trajectory {
-        let mut t = Trajectory::default();
-        for i in 0..n {
-            let s = i as f64 * 0.01;
-            t.t_s.push(s);
-            t.h_m.push(118_640.0 + scale * 500.0 * s);
-            t.lon_deg.push(0.05 * s);
-            t.lat_deg.push(2.044 - 1e-4 * s);
-            t.v_mps.push(5418.0 + scale * 25.0 * s);
-            t.gamma_deg.push(9.5 - 0.12 * s);
-            t.chi_deg.push(-0.036 - 0.001 * s);
-            t.m_kg.push(17_428.0 - 130.0 * s);
-            t.alpha_deg.push(-40.0 + scale * s);
-            t.beta_deg.push(-1.4 + 0.05 * s);
-        }
-        t
+        (0..n)
+            .map(|i| {
+                let s = i as f64 * 0.01;
+                TrajectoryRow {
+                    tick: i as u64,
+                    t_s: s,
+                    h_m: 118_640.0 + scale * 500.0 * s,
+                    lon_deg: 0.05 * s,
+                    lat_deg: 2.044 - 1e-4 * s,
+                    v_mps: 5418.0 + scale * 25.0 * s,
+                    gamma_deg: 9.5 - 0.12 * s,
+                    chi_deg: -0.036 - 0.001 * s,
+                    m_kg: 17_428.0 - 130.0 * s,
+                    alpha_deg: -40.0 + scale * s,
+                    beta_deg: -1.4 + 0.05 * s,
+                    cmd_seq: 0,
+                    cmd_answers_tick: 0,
+                    last: u8::from(i + 1 == n),
+                }
+            })
+            .collect()
     }
 
     #[test]
