@@ -193,18 +193,21 @@ impl Recorder {
     }
 
     /// Counts a message of `kind` with sequence number `seq`: a rejection when `valid` is an
-    /// error (and `false`), else the messages its sequence number shows lost (and `true`).
+    /// error (and `false`), else one more message of its kind and the messages its sequence
+    /// number shows lost (and `true`).
     fn admit(&mut self, kind: Kind, valid: Result<(), RejectReason>, seq: u64) -> bool {
         if let Err(e) = valid {
             return self.reject(kind, e);
         }
-        let track = match kind {
-            Kind::State => &mut self.seq_state,
-            Kind::Command => &mut self.seq_command,
-            Kind::Tick => &mut self.seq_tick,
-            Kind::Cycle => &mut self.seq_cycle,
+        let c = &mut self.counters;
+        let (track, count) = match kind {
+            Kind::State => (&mut self.seq_state, &mut c.state_samples),
+            Kind::Command => (&mut self.seq_command, &mut c.commands),
+            Kind::Tick => (&mut self.seq_tick, &mut c.ticks),
+            Kind::Cycle => (&mut self.seq_cycle, &mut c.guidance_cycles),
         };
-        self.counters.lost_messages += track.gap(seq);
+        *count += 1;
+        c.lost_messages += track.gap(seq);
         true
     }
 
@@ -220,7 +223,6 @@ impl Recorder {
         if !self.admit(Kind::State, s.is_valid(self.run_hash), s.seq) {
             return false;
         }
-        self.counters.state_samples += 1;
         self.final_state_seen |= s.is_last();
         self.last_state = Some(*s);
         true
@@ -231,7 +233,6 @@ impl Recorder {
         if !self.admit(Kind::Command, c.is_valid(self.run_hash), c.seq) {
             return false;
         }
-        self.counters.commands += 1;
         self.mode = c.mode().ok();
         if let Some(d) = elapsed(c.stamp_state_received_ns, c.stamp_state_published_ns) {
             record(&mut self.histograms.state_to_guidance, d);
@@ -248,7 +249,6 @@ impl Recorder {
             return false;
         }
         let c = &mut self.counters;
-        c.ticks += 1;
         c.plant_reported_misses = t.misses;
         c.rejected_by_plant = t.rejected_messages;
         c.update_rejected();
@@ -298,7 +298,6 @@ impl Recorder {
             return false;
         }
         let c = &mut self.counters;
-        c.guidance_cycles += 1;
         c.corrections += u64::from(r.corrections);
         c.rejected_by_guidance = r.rejected_messages;
         c.update_rejected();
