@@ -102,22 +102,14 @@ const TABLE3_CONDITIONS: [Condition; 5] = [
     Condition::Chi,
 ];
 
-/// Terminal tolerances of the gate (paper step 2): inside all of them, the profile is kept.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Tolerances {
-    /// Altitude, m.
-    pub h_m: f64,
-    /// Longitude, deg.
-    pub lon_deg: f64,
-    /// Latitude, deg.
-    pub lat_deg: f64,
-    /// Speed, m/s.
-    pub v_mps: f64,
-    /// Flight-path angle, deg.
-    pub gamma_deg: f64,
-    /// Heading, deg.
-    pub chi_deg: f64,
+terminal_struct! {
+    /// Terminal tolerances of the gate (paper step 2), each in its quantity's unit: inside all
+    /// of them, the profile is kept.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct Tolerances {
+        ..terminal,
+    }
 }
 
 impl Default for Tolerances {
@@ -947,7 +939,7 @@ fn state(
     s: &StateDeg,
     used: impl Fn(Option<Condition>) -> bool,
 ) -> Result<(), ConfigError> {
-    let values = [s.h_m, s.lon_deg, s.lat_deg, s.v_mps, s.gamma_deg, s.chi_deg];
+    let values = s.terminal_fields().map(|(_, v)| v);
     let keys = STATE_KEYS.iter().map(|&(key, c, r)| (key, Some(c), r));
     let mass = ("m_kg", None, MASS_RANGE);
     for ((key, c, r), v) in keys.chain([mass]).zip(values.into_iter().chain([s.m_kg])) {
@@ -1137,15 +1129,7 @@ impl Scenario {
     /// `guidance.tolerances` (each > 0) and a constant `guidance.initial_guess`.
     fn validate_guidance_tolerances_and_guess(&self) -> Result<(), ConfigError> {
         let g = &self.guidance;
-        let tol = &g.tolerances;
-        for (key, value) in [
-            ("h_m", tol.h_m),
-            ("lon_deg", tol.lon_deg),
-            ("lat_deg", tol.lat_deg),
-            ("v_mps", tol.v_mps),
-            ("gamma_deg", tol.gamma_deg),
-            ("chi_deg", tol.chi_deg),
-        ] {
+        for (key, value) in g.tolerances.terminal_fields() {
             real(
                 &format!("guidance.tolerances.{key}"),
                 value,
