@@ -112,7 +112,7 @@ fn known_model(
     PredictionModel {
         propulsion: settings.vehicle.nominal().scaled(kt),
         actuator: ActuatorModel {
-            limits: settings.bounds.limits(),
+            limits: settings.bounds,
             axes: [axes[0].behaviour(kc[0]), axes[1].behaviour(kc[1])],
         },
         substeps: SUBSTEPS,

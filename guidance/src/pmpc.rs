@@ -14,7 +14,7 @@ use crate::correction::{
     solve_condensed_into, solve_pinned_into,
 };
 use crate::error::GuidanceError;
-use crate::fault_detect::{ActuatorLimits, Detection, FaultDetector};
+use crate::fault_detect::{Detection, FaultDetector};
 use crate::gauss::LgGrid;
 use crate::least_squares::{LsProblem, LsWorkspace, solve_ls};
 use crate::linearize::{LinearModel, linearize};
@@ -246,11 +246,7 @@ impl Pmpc {
             pins: Pins::default(),
             checks: BoundChecks::new(&grid),
         };
-        let detector = FaultDetector::new(ActuatorLimits {
-            u_min: settings.bounds.u_min,
-            u_max: settings.bounds.u_max,
-            rate_max_rps: settings.bounds.rate_max_rps,
-        });
+        let detector = FaultDetector::new(settings.bounds);
         Ok(Pmpc {
             buf,
             scaling: Scaling::at(&target),
@@ -340,7 +336,7 @@ impl Pmpc {
         PredictionModel {
             propulsion: self.settings.vehicle.nominal().scaled(self.kt_est),
             actuator: ActuatorModel {
-                limits: self.settings.bounds.limits(),
+                limits: self.settings.bounds,
                 axes: [
                     self.axes[0].behaviour(self.kc_est[0]),
                     self.axes[1].behaviour(self.kc_est[1]),
@@ -365,7 +361,7 @@ impl Pmpc {
     /// deflection `kc_est u` flies inside the deflection bounds, within the command range
     /// (`shared_types::actuator::ActuatorLimits::command_bounds`).
     pub fn command_bounds(&self) -> ([f64; 2], [f64; 2]) {
-        self.settings.bounds.limits().command_bounds(self.kc_est)
+        self.settings.bounds.command_bounds(self.kc_est)
     }
 
     /// Predicted misses of `profile` from state `x` (SI/rad, state order).
@@ -874,7 +870,7 @@ impl Pmpc {
         // command (issue 13): with kc 0.55 a command at the 60 deg bound flies only
         // 33 deg. The rate limit acts on the deflection alike; one rate for both axes
         // takes the larger effectiveness.
-        let (u_min, u_max) = s.bounds.limits().command_bounds(self.kc_est);
+        let (u_min, u_max) = s.bounds.command_bounds(self.kc_est);
         let kc_max = self.kc_est[0].max(self.kc_est[1]);
         let bounds = QpBounds {
             u_min,
@@ -1251,7 +1247,7 @@ impl Pmpc {
         if self.settings.qp() {
             // The interior-point solution meets the bounds to the solver's tolerance; a
             // hair beyond is still beyond.
-            let (lo, hi) = self.settings.bounds.limits().command_bounds(self.kc_est);
+            let (lo, hi) = self.settings.bounds.command_bounds(self.kc_est);
             clip_nodes(&mut self.buf.cand, lo, hi);
         }
     }

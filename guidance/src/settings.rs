@@ -8,28 +8,6 @@ use shared_types::scenario::{ClockMode, Effort, InitialGuess, Scenario};
 use shared_types::state::{Condition, Control};
 use shared_types::vehicle::Vehicle;
 
-/// Actuator bounds and QP settings in SI/radian units.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ActuatorBounds {
-    /// Lower bounds `[alpha, beta]`, rad.
-    pub u_min: [f64; 2],
-    /// Upper bounds, rad.
-    pub u_max: [f64; 2],
-    /// Rate limit, rad/s.
-    pub rate_max_rps: f64,
-}
-
-impl ActuatorBounds {
-    /// The same bounds as the shared actuator model's limits.
-    pub fn limits(&self) -> ActuatorLimits {
-        ActuatorLimits {
-            u_min: self.u_min,
-            u_max: self.u_max,
-            rate_max_rps: self.rate_max_rps,
-        }
-    }
-}
-
 /// Everything one guidance instance needs, in SI/radian units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PmpcSettings {
@@ -69,7 +47,7 @@ pub struct PmpcSettings {
     pub vehicle: Vehicle,
     /// Actuator deflection bounds and rate limit (the QP bounds the deflection `kc_est u`
     /// with them; reported in both modes).
-    pub bounds: ActuatorBounds,
+    pub bounds: ActuatorLimits,
     /// The scenario's initial deflection, rad; `None`: the actuator starts where the start-up
     /// command puts it (the first prediction starts it following the profile).
     pub initial_deflection: Option<Control>,
@@ -132,11 +110,7 @@ impl PmpcSettings {
             // gate tolerance (1e5 for h; tests/closed_loop.rs asserts it).
             substeps: 4,
             vehicle: s.vehicle,
-            bounds: ActuatorBounds {
-                u_min: [a.alpha_min_deg.to_radians(), a.beta_min_deg.to_radians()],
-                u_max: [a.alpha_max_deg.to_radians(), a.beta_max_deg.to_radians()],
-                rate_max_rps: a.rate_max_dps.to_radians(),
-            },
+            bounds: ActuatorLimits::from_config(a),
             initial_deflection: a.initial_deflection(),
             qp_dtf_max_s: s.qp.dtf_max_s,
             qp_slack_weight: s.qp.slack_weight,
