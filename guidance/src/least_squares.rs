@@ -34,21 +34,11 @@ pub struct LsProblem<'a> {
 /// The buffers of [`solve_ls`]: the free unknowns, the normal matrix (and its Cholesky
 /// factor) and the right-hand side. They keep their size between calls, so that a cycle's
 /// repeated solves of the same size do not allocate.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct LsWorkspace {
     idx: Vec<usize>,
     a: DMatrix<f64>,
     b: DVector<f64>,
-}
-
-impl Default for LsWorkspace {
-    fn default() -> Self {
-        LsWorkspace {
-            idx: Vec::new(),
-            a: DMatrix::zeros(0, 0),
-            b: DVector::zeros(0),
-        }
-    }
 }
 
 /// Solves `p` into `out` (resized to `p.free.len()`; fixed unknowns are 0), with the buffers
@@ -77,7 +67,7 @@ pub fn solve_ls(
         return Ok(());
     }
     // Taken out for the factorisation, which consumes the matrix; put back after it.
-    let mut a = std::mem::replace(&mut ws.a, DMatrix::zeros(0, 0));
+    let mut a = std::mem::take(&mut ws.a);
     if a.shape() == (nf, nf) {
         a.fill(0.0);
     } else {
