@@ -195,12 +195,17 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
 fn bench_qp_ab(c: &mut Criterion) {
     let _ = c;
     let def = QpSolverSettings::default();
+    // The default before the end unknowns (dense end rows).
+    let dense_ends = QpSolverSettings {
+        end_unknowns: false,
+        ..def
+    };
     // The solver as it was before issue 15: two Clarabel QPs, the dense secondary term,
-    // gap 1e-10, ten refinement steps.
+    // gap 1e-10, ten refinement steps, dense end rows.
     let old = QpSolverSettings {
         tol_gap: 1e-10,
         refine_max_iter: 10,
-        ..def
+        ..dense_ends
     };
     let before = QpSolverSettings {
         linear_first: false,
@@ -227,10 +232,11 @@ fn bench_qp_ab(c: &mut Criterion) {
             "+ tol_gap 1e-8",
             Some(QpSolverSettings {
                 refine_max_iter: 10,
-                ..def
+                ..dense_ends
             }),
         ),
-        ("+ refinement 1 step (default)", Some(def)),
+        ("+ refinement 1 step", Some(dense_ends)),
+        ("+ end unknowns (default)", Some(def)),
         ("default, no refinement", with(|t| t.refine_max_iter = 0)),
         (
             "default, refine abstol 1e-12",

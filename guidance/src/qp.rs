@@ -10,7 +10,12 @@
 //!      u_min <= U_k + dU_k <= u_max                          (two rows per node and axis)
 //!      |U_{k+1} + dU_{k+1} - U_k - dU_k| <= rate_max (t_{k+1} - t_k)
 //!      |dtfs| <= dtf_max / t_ref                             (free final time only)
+//!      u_min <= e_end, e_start <= u_max,  |e_end - U_N - dU_N| <= rate_max (tf - t_N),
+//!      |U_1 + dU_1 - e_start| <= rate_max (t_1 - t0)         (with QpEnds: end rows)
 //! ```
+//!
+//! where `e_end = w_end . (U + dU)` and `e_start = w_start . (U + dU)` are the node
+//! polynomial's values at the horizon's ends (per axis), bounded as the nodes are.
 //!
 //! in Clarabel's form `min 1/2 x'Px + q'x  s.t.  Ax + s_c = b, s_c in K`. Every inequality is a
 //! bound on the *new* profile `U + dU`, so it holds even where the current profile already
@@ -18,10 +23,12 @@
 //! equalities, so the QP is always feasible. With no bound active and a large `rho_s` the step
 //! is the [`crate::correction::solve_condensed`] step.
 //!
-//! Two things keep the solve small (issue 15, BENCHMARKS.md "QP speed"). The secondary term
+//! Three things keep the solve small (issue 15, BENCHMARKS.md "QP speed"). The secondary term
 //! is solved as slacked rows `G_s z + t = b_s` with cost `1/2 sigma |t|^2`, the same problem
-//! with a diagonal `P` ([`QpSolverSettings::sparse_secondary`]); and a linear step that meets
-//! every inequality row is the answer without a Clarabel call ([`QpWorkspace::solve_from`]).
+//! with a diagonal `P` ([`QpSolverSettings::sparse_secondary`]); the profile's values at the
+//! horizon's ends are unknowns of their own, so that the end rows are sparse
+//! ([`QpSolverSettings::end_unknowns`], [`QpEnds`]); and a linear step that meets every
+//! inequality row is the answer without a Clarabel call ([`QpWorkspace::solve_from`]).
 
 use crate::timing::Instant;
 
@@ -110,6 +117,10 @@ pub struct QpSolverSettings {
     /// Take the linear (equality-only) step when it meets every inequality row with room
     /// `>= ACTIVE_TOL`: it is then the QP's answer (see [`QpWorkspace::solve_from`]).
     pub linear_first: bool,
+    /// The horizon-end values as auxiliary unknowns: `e = w . dU` per end and axis, defined
+    /// by 2 `NU` equality rows, so that the 8 `NU` end rows are sparse (in `e` and the end
+    /// node) instead of dense in every node of their axis. The same problem.
+    pub end_unknowns: bool,
 }
 
 impl Default for QpSolverSettings {
@@ -127,6 +138,7 @@ impl Default for QpSolverSettings {
             equilibrate: true,
             sparse_secondary: true,
             linear_first: true,
+            end_unknowns: true,
         }
     }
 }
@@ -375,6 +387,8 @@ struct QpPattern {
     free_tf: bool,
     /// Whether the horizon-end rows are present.
     ends: bool,
+    /// Whether the end values are auxiliary unknowns (with `ends` only).
+    end_unknowns: bool,
 }
 
 impl QpPattern {
@@ -382,13 +396,30 @@ impl QpPattern {
     fn eq_rows(&self) -> usize {
         self.np + self.ns
     }
+
+    /// Auxiliary end unknowns (after the slacks), one per end and axis, and as many
+    /// defining equality rows (after the slacked ones).
+    fn aux(&self) -> usize {
+        if self.ends && self.end_unknowns {
+            2 * NU
+        } else {
+            0
+        }
+    }
+
+    /// Unknowns: the step, the slacks, the end unknowns.
+    fn columns(&self, nz: usize) -> usize {
+        nz + self.eq_rows() + self.aux()
+    }
 }
 
-/// The first row of each block of `A` (and `b`): primary equalities, node bounds (upper,
-/// lower per unknown), rate bounds (upper, lower per adjacent pair and axis), dtf bounds, end
-/// rows; `m` rows in all.
+/// The first row of each block of `A` (and `b`): slacked equalities (primary, secondary),
+/// end-unknown definitions, node bounds (upper, lower per unknown; the first inequality
+/// row), rate bounds (upper, lower per adjacent pair and axis), dtf bounds, end rows; `m`
+/// rows in all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct RowLayout {
+    aux: usize,
     node: usize,
     rate: usize,
     dtf: usize,
@@ -399,12 +430,14 @@ struct RowLayout {
 impl RowLayout {
     fn of(pattern: &QpPattern) -> RowLayout {
         let n = pattern.n;
-        let node = pattern.eq_rows();
+        let aux = pattern.eq_rows();
+        let node = aux + pattern.aux();
         let rate = node + 2 * NU * n;
         let dtf = rate + 2 * NU * (n - 1);
         let end = dtf + if pattern.free_tf { 2 } else { 0 };
         let m = end + if pattern.ends { 8 * NU } else { 0 };
         RowLayout {
+            aux,
             node,
             rate,
             dtf,
@@ -610,10 +643,11 @@ impl QpWorkspace {
             secondary: secondary && !sparse,
             free_tf: p.spec.free_tf,
             ends: ends.is_some(),
+            end_unknowns: self.tuning.end_unknowns,
         };
         let kappa = self.fill(&p, &pattern);
         if let Some(z) = z_lin.filter(|_| self.tuning.linear_first)
-            && self.linear_meets_rows(z, pattern.eq_rows(), kappa)
+            && self.linear_meets_rows(z, &pattern, kappa)
         {
             return Ok(self.take_linear(z, pattern.np, kappa));
         }
@@ -664,24 +698,33 @@ impl QpWorkspace {
     }
 
     /// Whether the step `z` (unscaled, `nz` entries) meets every inequality row of the
-    /// filled data (its first `ne` rows are equalities) with room `>= ACTIVE_TOL`; leaves
-    /// `A [z; 0] / kappa` in `ax`.
-    fn linear_meets_rows(&mut self, z: &DVector<f64>, ne: usize, kappa: f64) -> bool {
+    /// filled data with room `>= ACTIVE_TOL`; leaves `A [z; 0; e] / kappa` in `ax`, with the
+    /// end unknowns `e` their defining rows' values for `z` (so those rows read 0).
+    fn linear_meets_rows(&mut self, z: &DVector<f64>, pattern: &QpPattern, kappa: f64) -> bool {
         let a = &self.a;
-        if z.len() + ne != a.n || !z.iter().all(|v| v.is_finite()) {
+        let (nz, rows) = (z.len(), RowLayout::of(pattern));
+        if pattern.columns(nz) != a.n || !z.iter().all(|v| v.is_finite()) {
             return false;
         }
         self.ax.clear();
         self.ax.resize(a.m, 0.0);
-        for (j, &zj) in z.iter().enumerate() {
-            let x = zj / kappa;
+        let add_column = |ax: &mut [f64], j: usize, x: f64| {
             for k in a.colptr[j]..a.colptr[j + 1] {
-                self.ax[a.rowval[k]] += a.nzval[k] * x;
+                ax[a.rowval[k]] += a.nzval[k] * x;
             }
+        };
+        for (j, &zj) in z.iter().enumerate() {
+            add_column(&mut self.ax, j, zj / kappa);
         }
-        self.b[ne..]
+        // End unknown i's row holds `w . z` until its own `-1` entry is added.
+        let e0 = nz + pattern.eq_rows();
+        for i in 0..pattern.aux() {
+            let e = self.ax[rows.aux + i];
+            add_column(&mut self.ax, e0 + i, e);
+        }
+        self.b[rows.node..]
             .iter()
-            .zip(&self.ax[ne..])
+            .zip(&self.ax[rows.node..])
             .all(|(b, ax)| (b - ax) * kappa >= ACTIVE_TOL)
     }
 
@@ -711,12 +754,13 @@ impl QpWorkspace {
         pattern: &QpPattern,
         kappa: f64,
     ) -> Result<QpOutcome, GuidanceError> {
-        let (np, ne) = (pattern.np, pattern.eq_rows());
+        let np = pattern.np;
+        let first_ineq = RowLayout::of(pattern).node;
         let Some(solver) = self.solver.as_ref() else {
             return Err(setup_err("no Clarabel solver after setup"));
         };
         let sol = &solver.solution;
-        if sol.x.len() != nz + ne || sol.s.len() < ne {
+        if sol.x.len() != pattern.columns(nz) || sol.s.len() < first_ineq {
             return Err(setup_err("Clarabel solution has the wrong size"));
         }
         if !sol.x.iter().all(|v| v.is_finite()) {
@@ -734,7 +778,7 @@ impl QpWorkspace {
         Ok(QpOutcome {
             iterations: sol.iterations,
             status: sol.status,
-            active_bounds: sol.s[ne..]
+            active_bounds: sol.s[first_ineq..]
                 .iter()
                 .filter(|&&s| s * kappa < ACTIVE_TOL)
                 .count(),
@@ -782,7 +826,8 @@ impl QpWorkspace {
         self.solver = None;
         self.pattern = None;
         self.limits = None;
-        let ne = pattern.eq_rows();
+        // The slacked equalities and the end-unknown definitions.
+        let ne = pattern.eq_rows() + pattern.aux();
         let m = self.b.len();
         let mut cones = Vec::with_capacity(2);
         if ne > 0 {
@@ -828,7 +873,7 @@ impl QpWorkspace {
         let ncol_u = NU * pattern.n;
         let nz = spec.nz(pattern.n);
         let (np, ne) = (pattern.np, pattern.eq_rows());
-        let nx = nz + ne;
+        let nx = pattern.columns(nz);
         // Column of G for unknown j.
         let gcol = |j: usize| if j < ncol_u { j } else { g_all.ncols() - 1 };
         let sigma = spec.secondary_weight;
@@ -877,6 +922,10 @@ impl QpWorkspace {
                 .push(if r < np { p.bounds.slack_weight } else { sigma });
             pm.colptr.push(pm.rowval.len());
         }
+        // The end unknowns cost nothing (their pivots get Clarabel's static regularisation).
+        for _ in 0..pattern.aux() {
+            pm.colptr.push(pm.rowval.len());
+        }
     }
 
     /// `A`, column by column: each unknown's entries in the primary, node, rate, dtf and end
@@ -891,14 +940,22 @@ impl QpWorkspace {
         // The equality rows' conditions: primary, then the sparse secondary ones.
         let eq = || spec.primary.iter().chain(&spec.secondary[..pattern.ns]);
         let a = &mut self.a;
-        // Primary rows, node rows, rate rows (two nodes per pair), dtf rows, end rows, slacks.
+        let aux = pattern.aux() > 0;
+        // Equality rows, node rows, rate rows (two nodes per pair), dtf rows, end rows (dense
+        // in the nodes, or the end unknowns' definitions, the end nodes' entries and the end
+        // unknowns' columns), slacks.
+        let end_nnz = match p.ends {
+            Some(_) if aux => 2 * ncol_u + 4 * NU + 5 * pattern.aux(),
+            Some(_) => 8 * ncol_u,
+            None => 0,
+        };
         let a_nnz = ne * nz
             + 2 * ncol_u
             + 4 * NU * (n - 1)
             + if spec.free_tf { 2 } else { 0 }
-            + if p.ends.is_some() { 8 * ncol_u } else { 0 }
+            + end_nnz
             + ne;
-        clear_csc(a, rows.m, nz + ne, a_nnz);
+        clear_csc(a, rows.m, pattern.columns(nz), a_nnz);
         for j in 0..nz {
             let gj = gcol(j);
             for (r, &c) in eq().enumerate() {
@@ -906,7 +963,7 @@ impl QpWorkspace {
                 a.nzval.push(g_all[(c, gj)]);
             }
             if j < ncol_u {
-                push_node_column(a, j, n, rows, p.ends);
+                push_node_column(a, j, n, rows, p.ends, aux);
             } else {
                 a.rowval.extend([rows.dtf, rows.dtf + 1]);
                 a.nzval.extend([1.0, -1.0]);
@@ -917,6 +974,9 @@ impl QpWorkspace {
             a.rowval.push(r);
             a.nzval.push(1.0);
             a.colptr.push(a.rowval.len());
+        }
+        if aux {
+            push_end_columns(a, rows);
         }
     }
 
@@ -929,7 +989,7 @@ impl QpWorkspace {
         b.clear();
         b.resize(rows.m, 0.0);
         // The equality rows (the node rows start after them): primary, sparse secondary.
-        let ns = rows.node - p.spec.primary.len();
+        let ns = rows.aux - p.spec.primary.len();
         for (r, &c) in p
             .spec
             .primary
@@ -1009,16 +1069,23 @@ impl QpWorkspace {
     }
 }
 
-/// The node unknown `j` (node `j / NU`, axis `j % NU`) of `A`'s column: its two node rows, the
-/// rate rows of the pairs it is in, and the end rows of its axis.
+/// The node unknown `j` (node `j / NU`, axis `j % NU`) of `A`'s column: the end unknowns'
+/// definitions of its axis (with `aux`), its two node rows, the rate rows of the pairs it is
+/// in, and the end rows of its axis (with `aux` only the rate rows of an end node).
 fn push_node_column(
     a: &mut CscMatrix<f64>,
     j: usize,
     n: usize,
     rows: &RowLayout,
     ends: Option<&QpEnds>,
+    aux: bool,
 ) {
     let (k, c) = (j / NU, j % NU);
+    if let Some(e) = ends.filter(|_| aux) {
+        // e_end_c = w_end . dU_c and e_start_c = w_start . dU_c, as `w . dU - e = 0`.
+        a.rowval.extend([rows.aux + 2 * c, rows.aux + 2 * c + 1]);
+        a.nzval.extend([e.w_end[k], e.w_start[k]]);
+    }
     a.rowval.extend([rows.node + 2 * j, rows.node + 2 * j + 1]);
     a.nzval.extend([1.0, -1.0]);
     if k >= 1 {
@@ -1033,7 +1100,18 @@ fn push_node_column(
         a.rowval.extend([r, r + 1]);
         a.nzval.extend([-1.0, 1.0]);
     }
-    if let Some(e) = ends {
+    if ends.is_some() && aux {
+        // The end rows that hold an end node: +-(e_end - dU_N) and +-(dU_1 - e_start).
+        let r = rows.end + 8 * c;
+        if k + 1 == n {
+            a.rowval.extend([r + 4, r + 5]);
+            a.nzval.extend([-1.0, 1.0]);
+        }
+        if k == 0 {
+            a.rowval.extend([r + 6, r + 7]);
+            a.nzval.extend([1.0, -1.0]);
+        }
+    } else if let Some(e) = ends {
         // End rows of axis c: u(tf) <= max, -u(tf) <= -min, u(t0) <= max,
         // -u(t0) <= -min, +-(u(tf) - U_N) <= rate (tf - t_N),
         // +-(U_1 - u(t0)) <= rate (t_1 - t0).
@@ -1051,6 +1129,23 @@ fn push_node_column(
             first - e.w_start[k],
             e.w_start[k] - first,
         ]);
+    }
+}
+
+/// The end unknowns' columns of `A` (after the slacks): per axis `c`, `e_end_c` then
+/// `e_start_c`, each in its definition row (`-1`) and the end rows of [`push_node_column`]'s
+/// dense form with the node polynomial replaced by the unknown: `+-e_end`, `+-e_start`,
+/// `+-(e_end - dU_N)`, `+-(dU_1 - e_start)`.
+fn push_end_columns(a: &mut CscMatrix<f64>, rows: &RowLayout) {
+    for c in 0..NU {
+        let r = rows.end + 8 * c;
+        a.rowval.extend([rows.aux + 2 * c, r, r + 1, r + 4, r + 5]);
+        a.nzval.extend([-1.0, 1.0, -1.0, 1.0, -1.0]);
+        a.colptr.push(a.rowval.len());
+        a.rowval
+            .extend([rows.aux + 2 * c + 1, r + 2, r + 3, r + 6, r + 7]);
+        a.nzval.extend([-1.0, 1.0, -1.0, -1.0, 1.0]);
+        a.colptr.push(a.rowval.len());
     }
 }
 
@@ -1162,6 +1257,19 @@ mod tests {
             bounds,
             ends: None,
         }
+    }
+
+    /// The horizon-end rows of the setup's profile.
+    fn ends_of(s: &Setup) -> QpEnds {
+        let mut ends = QpEnds {
+            w_start: vec![0.0; N],
+            w_end: vec![0.0; N],
+            t0_s: s.profile.t0_s,
+            tf_s: s.profile.tf_s,
+        };
+        s.grid.lagrange_weights_at(-1.0, &mut ends.w_start);
+        s.grid.lagrange_weights_at(1.0, &mut ends.w_end);
+        ends
     }
 
     fn total_effort_all_six() -> CorrectionSpec {
@@ -1374,6 +1482,85 @@ mod tests {
             assert_eq!(a.active_bounds, d.active_bounds);
             assert_eq!(sparse_ws.slack().len(), spec.primary.len());
         }
+    }
+
+    /// The horizon-end values as auxiliary unknowns and the dense end rows are the same
+    /// problem: the same step to 1e-6 and the same active rows, whether the linear step is
+    /// taken or end rows bind; every extrapolated end of the new profile is inside its bound
+    /// (or no worse than now), and some end bound does bind.
+    #[test]
+    fn end_unknowns_and_dense_end_rows_give_the_same_step() {
+        let s = setup();
+        let ends = ends_of(&s);
+        let dense = QpSolverSettings {
+            end_unknowns: false,
+            ..QpSolverSettings::default()
+        };
+        let (mut linear_taken, mut ends_on_bound) = (0, 0);
+        for spec in [total_effort_all_six(), primary_secondary()] {
+            let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+            let zc = solve_condensed(&spec, &s.g, &w, &z0, &DPSI).unwrap();
+            for umax in [30.0 * DEG, 12.0 * DEG, 8.0 * DEG] {
+                let b = QpBounds {
+                    u_min: [-umax, -umax],
+                    u_max: [umax, umax],
+                    time_limit_s: f64::INFINITY,
+                    ..QpBounds::default()
+                };
+                let p = QpProblem {
+                    ends: Some(&ends),
+                    ..problem(&s, &spec, &s.g, &w, &z0, &DPSI, &b)
+                };
+                let mut aux_ws = QpWorkspace::new();
+                let a = aux_ws.solve_from(&p, Some(&zc)).unwrap();
+                let mut dense_ws = QpWorkspace::new();
+                dense_ws.set_solver_settings(dense);
+                let d = dense_ws.solve_from(&p, Some(&zc)).unwrap();
+                let rel = (aux_ws.z() - dense_ws.z()).norm() / dense_ws.z().norm();
+                eprintln!(
+                    "{:?} umax {} deg: linear {} / {}, {} / {} iterations, active {} / {}, {rel:.1e}",
+                    spec.primary,
+                    umax / DEG,
+                    a.linear,
+                    d.linear,
+                    a.iterations,
+                    d.iterations,
+                    a.active_bounds,
+                    d.active_bounds
+                );
+                assert!(
+                    rel < 1e-6,
+                    "{:?} umax {}: {rel:e}",
+                    spec.primary,
+                    umax / DEG
+                );
+                assert_eq!((a.linear, a.active_bounds), (d.linear, d.active_bounds));
+                assert_eq!(aux_ws.slack().len(), spec.primary.len());
+                linear_taken += usize::from(a.linear);
+                for c in 0..NU {
+                    let at = |wts: &[f64], z: &DVector<f64>| -> f64 {
+                        (0..N)
+                            .map(|k| wts[k] * (s.profile.u[k][c] + z[NU * k + c]))
+                            .sum()
+                    };
+                    let zero = DVector::zeros(aux_ws.z().len());
+                    for wts in [&ends.w_end, &ends.w_start] {
+                        let (v, now) = (at(wts, aux_ws.z()), at(wts, &zero));
+                        assert!(
+                            v.abs() <= umax.max(now.abs()) + 1e-8,
+                            "axis {c}: end {} deg, now {} deg",
+                            v / DEG,
+                            now / DEG
+                        );
+                        ends_on_bound += usize::from(v.abs() > umax - ACTIVE_TOL);
+                    }
+                }
+            }
+        }
+        assert!(
+            linear_taken > 0 && ends_on_bound > 0,
+            "{linear_taken} {ends_on_bound}"
+        );
     }
 
     #[test]
@@ -1603,6 +1790,7 @@ mod tests {
             secondary: false,
             free_tf: false,
             ends: false,
+            end_unknowns: false,
         };
         let limits = QpLimits {
             time_limit_s: f64::INFINITY,
@@ -1686,8 +1874,17 @@ mod tests {
     /// three sign patterns) and bounds; returns the worst iteration count. With `reuse`, one
     /// workspace per spec solves all its problems (the guidance's way: Clarabel keeps the
     /// equilibration of the first problem), otherwise each has a fresh solver.
-    fn sweep(scales: &[f64], slack_weight: f64, reuse: bool) -> u32 {
+    /// The worst Clarabel iterations over the sweep's problems, with the horizon-end rows (in
+    /// the solver's form of `tuning`) when `with_ends`.
+    fn sweep(
+        scales: &[f64],
+        slack_weight: f64,
+        reuse: bool,
+        with_ends: Option<QpSolverSettings>,
+    ) -> u32 {
         let s = setup();
+        let ends = ends_of(&s);
+        let tuning = with_ends.unwrap_or_default();
         let specs = [
             total_effort_all_six(),
             primary_secondary(),
@@ -1704,6 +1901,7 @@ mod tests {
         for spec in &specs {
             let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
             let mut ws = QpWorkspace::new();
+            ws.set_solver_settings(tuning);
             for &scale in scales {
                 for flip in 0..3 {
                     let mut d = DPSI;
@@ -1726,12 +1924,16 @@ mod tests {
                             time_limit_s: f64::INFINITY,
                             max_iter: 500,
                         };
+                        let p = QpProblem {
+                            ends: with_ends.map(|_| &ends),
+                            ..problem(&s, spec, &s.g, &w, &z0, &d, &b)
+                        };
                         let r = if reuse {
-                            ws.solve(&problem(&s, spec, &s.g, &w, &z0, &d, &b))
-                                .map(|o| o.iterations)
+                            ws.solve(&p).map(|o| o.iterations)
                         } else {
-                            solve_qp(&problem(&s, spec, &s.g, &w, &z0, &d, &b))
-                                .map(|q| q.iterations)
+                            let mut fresh = QpWorkspace::new();
+                            fresh.set_solver_settings(tuning);
+                            fresh.solve(&p).map(|o| o.iterations)
                         };
                         match r {
                             Ok(it) => worst = worst.max(it),
@@ -1752,15 +1954,32 @@ mod tests {
         // Regression for the solver settings. With Clarabel's defaults (static regularisation
         // 1e-8, refinement abstol 1e-12) problems here end InsufficientProgress, and the misses
         // near 200x (out of reach inside the tight bounds) took 77 iterations.
-        for reuse in [false, true] {
-            let worst = sweep(
-                &[1e-3, 0.2, 3.0, 200.0, 200.8, 210.8],
-                DEFAULT_SLACK_WEIGHT,
-                reuse,
-            );
-            eprintln!("reuse {reuse}: worst iterations {worst}");
-            assert!(worst < 35, "reuse {reuse}: {worst} iterations");
-            assert!(worst < QpBounds::default().max_iter);
+        // Without end rows, and with them as the guidance flies them (end unknowns). The end
+        // rows make the tightest bounds (0.1 rad, 0.5 deg/s, the profile far outside) harder:
+        // 42 iterations here (BENCHMARKS.md "QP speed"), still inside the default limit.
+        for (ends, limit) in [
+            (None, 35),
+            (
+                Some(QpSolverSettings::default()),
+                QpBounds::default().max_iter,
+            ),
+        ] {
+            for reuse in [false, true] {
+                let worst = sweep(
+                    &[1e-3, 0.2, 3.0, 200.0, 200.8, 210.8],
+                    DEFAULT_SLACK_WEIGHT,
+                    reuse,
+                    ends,
+                );
+                eprintln!(
+                    "ends {}, reuse {reuse}: worst iterations {worst}",
+                    ends.is_some()
+                );
+                assert!(
+                    worst < limit,
+                    "ends {ends:?}, reuse {reuse}: {worst} iterations"
+                );
+            }
         }
     }
 
@@ -1771,7 +1990,11 @@ mod tests {
     /// `InsufficientProgress` (none with ten refinement steps, worst 44 iterations), at 1e11
     /// 42 (46). Before issue 15 (dense secondary term, ten steps, gap 1e-10) 2 failed at 1e9,
     /// 1 at 1e10, 11 at 1e11. A scenario's slack weight above the default is therefore not
-    /// covered by this test.
+    /// covered by this test. With the horizon-end rows (the form the guidance flies, which
+    /// this sweep left out until session 9) everything still solves, but the corner of the
+    /// tightest bounds takes more iterations: at `rho_s = 1e9` 25 of 2700 problems need 35
+    /// or more with end unknowns (3 of them 50 or more, worst 66), 6 with dense end rows (2,
+    /// worst 91). The iteration limits below are those measurements with a margin.
     #[test]
     #[ignore]
     fn full_sweep_solves_everything_for_slack_weights_1e6_to_1e9() {
@@ -1779,12 +2002,30 @@ mod tests {
             .map(|i| 200.0 * (1.0 + 0.002 * f64::from(i)))
             .collect();
         scales.extend((0..40).map(|i| 10f64.powf(-3.0 + 6.0 * f64::from(i) / 39.0)));
+        let def = QpSolverSettings::default();
+        let dense_ends = QpSolverSettings {
+            end_unknowns: false,
+            ..def
+        };
+        let mut over = Vec::new();
+        // Measured worst (session 9): no end rows 33, end unknowns 67, dense end rows 91;
+        // all in the corner of the tightest bounds and misses 50x and more out of reach.
         for rho in [1e6, 1e8, 1e9] {
-            for reuse in [false, true] {
-                let worst = sweep(&scales, rho, reuse);
-                eprintln!("rho {rho:e}, reuse {reuse}: worst iterations {worst}");
-                assert!(worst < 35, "rho {rho:e}, reuse {reuse}: {worst} iterations");
+            for (ends, limit) in [(None, 35), (Some(def), 75), (Some(dense_ends), 100)] {
+                for reuse in [false, true] {
+                    let worst = sweep(&scales, rho, reuse, ends);
+                    let form = ends.map(|t| if t.end_unknowns { "unknowns" } else { "dense" });
+                    eprintln!(
+                        "rho {rho:e}, ends {form:?}, reuse {reuse}: worst iterations {worst}"
+                    );
+                    if worst >= limit {
+                        over.push(format!(
+                            "rho {rho:e}, ends {form:?}, reuse {reuse}: {worst}"
+                        ));
+                    }
+                }
             }
         }
+        assert!(over.is_empty(), "{over:?}");
     }
 }
