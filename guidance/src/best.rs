@@ -51,6 +51,8 @@ pub struct BestAchievable {
     pub corrections: u32,
     /// The cut-off of the best profile, s.
     pub tf_s: f64,
+    /// The mass at that cut-off, kg (predicted, as the misses).
+    pub m_kg: f64,
 }
 
 /// How axis `c` flies from the fault on, with its angle `u_f` at the fault time: the
@@ -181,6 +183,7 @@ pub fn best_achievable(
         let open = g.predicted_miss(&x, &start)?;
         let open_loop_miss = g.tolerance_norm(&open);
         let (miss, corrections) = g.refine(&x, MAX_CORRECTIONS)?;
+        let m_kg = g.predicted_final(&x)?[6];
         let b = BestAchievable {
             from_s,
             axes,
@@ -189,6 +192,7 @@ pub fn best_achievable(
             open_loop_miss,
             corrections,
             tf_s: g.profile().tf_s,
+            m_kg,
         };
         if best
             .as_ref()
@@ -230,6 +234,7 @@ pub fn record(s: &Scenario, target: &State, b: &BestAchievable) -> BestRecord {
     for c in 0..NC {
         achieved[c] -= b.miss[c];
     }
+    achieved[6] = b.m_kg;
     BestRecord {
         schema: BestRecord::SCHEMA,
         from_s: b.from_s,
@@ -273,6 +278,17 @@ mod tests {
         // The record's errors are the solve's misses, achieved - target, in report units.
         assert!((r.errors.dh_m + b.miss[0]).abs() < 1e-6);
         assert!((r.errors.dgamma_deg + b.miss[4].to_degrees()).abs() < 1e-9);
+        // The mass error is the cut-off mass against the target's (the reference's cut-off
+        // mass). The engine burns at the constant nominal rate here (kT = 1), so the cut-off
+        // mass is the initial mass less that rate times the best profile's burn time.
+        assert_eq!(s.perturbation.k_t, 1.0);
+        let mdot = s.vehicle.nominal().mdot_kgps;
+        let expected = s.initial.m_kg - mdot * b.tf_s - m.target[6];
+        assert!(
+            r.errors.dm_kg != 0.0 && (r.errors.dm_kg - expected).abs() < 1e-6,
+            "dm {} against {expected}",
+            r.errors.dm_kg
+        );
         assert!(matches!(
             best_achievable(&s, &m, false),
             Err(GuidanceError::Unsupported { .. })

@@ -375,6 +375,14 @@ impl Pmpc {
         Ok(miss(&self.target, &self.trial.xf))
     }
 
+    /// The predicted state at cut-off of the current profile flown from `x` (at the
+    /// profile's start), with the known thrust and axis models.
+    pub fn predicted_final(&mut self, x: &State) -> Result<State, GuidanceError> {
+        let model = self.model();
+        predict(&self.grid, &model, x, &self.profile, &mut self.trial)?;
+        Ok(self.trial.xf)
+    }
+
     /// Updates the thrust and effectiveness estimates from a measurement, rescaling the
     /// remaining horizon when the thrust estimate changes so that the planned cut-off mass is
     /// kept (design-math 6.4, "Thrust estimate").
