@@ -166,8 +166,8 @@ pub struct QpBounds {
 }
 
 impl Default for QpBounds {
-    /// The scenario defaults: +-30 deg, 20 deg/s, 10 s, [`DEFAULT_SLACK_WEIGHT`], 50 ms, 50
-    /// iterations.
+    /// The scenario defaults: +-30 deg, 20 deg/s, 10 s, [`DEFAULT_SLACK_WEIGHT`], 50 ms, 100
+    /// iterations (the settings' sweep with end rows needs up to 67, BENCHMARKS.md).
     fn default() -> Self {
         let d = std::f64::consts::PI / 180.0;
         QpBounds {
@@ -177,7 +177,7 @@ impl Default for QpBounds {
             dtf_max_s: 10.0,
             slack_weight: DEFAULT_SLACK_WEIGHT,
             time_limit_s: 0.05,
-            max_iter: 50,
+            max_iter: 100,
         }
     }
 }
@@ -1956,14 +1956,9 @@ mod tests {
         // near 200x (out of reach inside the tight bounds) took 77 iterations.
         // Without end rows, and with them as the guidance flies them (end unknowns). The end
         // rows make the tightest bounds (0.1 rad, 0.5 deg/s, the profile far outside) harder:
-        // 42 iterations here (BENCHMARKS.md "QP speed"), still inside the default limit.
-        for (ends, limit) in [
-            (None, 35),
-            (
-                Some(QpSolverSettings::default()),
-                QpBounds::default().max_iter,
-            ),
-        ] {
+        // 42 iterations here (BENCHMARKS.md "QP speed"), well inside the default limit.
+        assert!(QpBounds::default().max_iter >= 100);
+        for (ends, limit) in [(None, 35), (Some(QpSolverSettings::default()), 50)] {
             for reuse in [false, true] {
                 let worst = sweep(
                     &[1e-3, 0.2, 3.0, 200.0, 200.8, 210.8],

@@ -242,7 +242,7 @@ impl Default for QpConfig {
             dtf_max_s: 10.0,
             slack_weight: 1e9,
             time_limit_s: 0.05,
-            max_iter: 50,
+            max_iter: 100,
         }
     }
 }
