@@ -16,7 +16,7 @@
 use shared_types::actuator::ActuatorModel;
 use shared_types::records::BestRecord;
 use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
-use shared_types::state::{Control, State, TerminalErrors};
+use shared_types::state::{Control, MASS, State, TerminalErrors};
 
 use crate::correction::NC;
 use crate::driver::Mission;
@@ -183,7 +183,7 @@ pub fn best_achievable(
         let open = g.predicted_miss(&x, &start)?;
         let open_loop_miss = g.tolerance_norm(&open);
         let (miss, corrections) = g.refine(&x, MAX_CORRECTIONS)?;
-        let m_kg = g.predicted_final(&x)?[6];
+        let m_kg = g.predicted_final(&x)?[MASS];
         let b = BestAchievable {
             from_s,
             axes,
@@ -234,7 +234,7 @@ pub fn record(s: &Scenario, target: &State, b: &BestAchievable) -> BestRecord {
     for c in 0..NC {
         achieved[c] -= b.miss[c];
     }
-    achieved[6] = b.m_kg;
+    achieved[MASS] = b.m_kg;
     BestRecord {
         schema: BestRecord::SCHEMA,
         from_s: b.from_s,
@@ -283,7 +283,7 @@ mod tests {
         // mass is the initial mass less that rate times the best profile's burn time.
         assert_eq!(s.perturbation.k_t, 1.0);
         let mdot = s.vehicle.nominal().mdot_kgps;
-        let expected = s.initial.m_kg - mdot * b.tf_s - m.target[6];
+        let expected = s.initial.m_kg - mdot * b.tf_s - m.target[MASS];
         assert!(
             r.errors.dm_kg != 0.0 && (r.errors.dm_kg - expected).abs() < 1e-6,
             "dm {} against {expected}",

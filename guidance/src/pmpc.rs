@@ -376,7 +376,8 @@ impl Pmpc {
     }
 
     /// The predicted state at cut-off of the current profile flown from `x` (at the
-    /// profile's start), with the known thrust and axis models.
+    /// profile's start), with the prediction model of the cycle (the thrust and axis models
+    /// of [`Pmpc::set_known`] when set, else the estimates).
     pub fn predicted_final(&mut self, x: &State) -> Result<State, GuidanceError> {
         let model = self.model();
         predict(&self.grid, &model, x, &self.profile, &mut self.trial)?;

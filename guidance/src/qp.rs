@@ -14,8 +14,11 @@
 //!      |U_1 + dU_1 - e_start| <= rate_max (t_1 - t0)         (with QpEnds: end rows)
 //! ```
 //!
-//! where `e_end = w_end . (U + dU)` and `e_start = w_start . (U + dU)` are the node
-//! polynomial's values at the horizon's ends (per axis), bounded as the nodes are.
+//! where `e_end = w_end . (U + dU)` and `e_start = w_start . (U + dU)` are the new profile's
+//! values at the horizon's ends (per axis: the node polynomial extrapolated), bounded as the
+//! nodes are. With [`QpSolverSettings::end_unknowns`] their changes `w . dU` are unknowns
+//! after the slacks, defined by equality rows after the slacked ones (the current profile's
+//! part, `w . U`, goes into `b` as the nodes' `U_k` do).
 //!
 //! in Clarabel's form `min 1/2 x'Px + q'x  s.t.  Ax + s_c = b, s_c in K`. Every inequality is a
 //! bound on the *new* profile `U + dU`, so it holds even where the current profile already
@@ -928,8 +931,9 @@ impl QpWorkspace {
         }
     }
 
-    /// `A`, column by column: each unknown's entries in the primary, node, rate, dtf and end
-    /// rows, then each slack's in its primary row.
+    /// `A`, column by column: each step unknown's entries in the equality, end-unknown
+    /// definition, node, rate, dtf and end rows, then each slack's in its equality row, then
+    /// (with end unknowns) each end unknown's in its definition row and the end rows.
     fn fill_constraints(&mut self, p: &QpProblem, pattern: &QpPattern, rows: &RowLayout) {
         let (spec, g_all) = (p.spec, p.g_all);
         let n = pattern.n;
@@ -988,7 +992,8 @@ impl QpWorkspace {
         let b = &mut self.b;
         b.clear();
         b.resize(rows.m, 0.0);
-        // The equality rows (the node rows start after them): primary, sparse secondary.
+        // The slacked equality rows: primary, sparse secondary (then the end-unknown
+        // definitions, whose right-hand side is 0, then the node rows).
         let ns = rows.aux - p.spec.primary.len();
         for (r, &c) in p
             .spec
@@ -1561,6 +1566,29 @@ mod tests {
             linear_taken > 0 && ends_on_bound > 0,
             "{linear_taken} {ends_on_bound}"
         );
+        // A reused workspace with end rows: one setup for the pattern, the fresh answers.
+        let spec = primary_secondary();
+        let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.t_ref);
+        let b = QpBounds {
+            u_min: [-8.0 * DEG, -8.0 * DEG],
+            u_max: [8.0 * DEG, 8.0 * DEG],
+            time_limit_s: f64::INFINITY,
+            ..QpBounds::default()
+        };
+        let mut ws = QpWorkspace::new();
+        for scale in [1.0, 0.5, 2.0] {
+            let d = DPSI.map(|v| v * scale);
+            let p = QpProblem {
+                ends: Some(&ends),
+                ..problem(&s, &spec, &s.g, &w, &z0, &d, &b)
+            };
+            let out = ws.solve(&p).unwrap();
+            let fresh = solve_qp(&p).unwrap();
+            let rel = (ws.z() - &fresh.z).norm() / fresh.z.norm();
+            assert!(rel < 1e-6, "scale {scale}: {rel:e}");
+            assert!(out.active_bounds > 0 && out.active_bounds == fresh.active_bounds);
+        }
+        assert_eq!(ws.builds(), 1);
     }
 
     #[test]
@@ -1873,9 +1901,8 @@ mod tests {
     /// Solves the test problem for every combination of spec, miss scale (times [`DPSI`], in
     /// three sign patterns) and bounds; returns the worst iteration count. With `reuse`, one
     /// workspace per spec solves all its problems (the guidance's way: Clarabel keeps the
-    /// equilibration of the first problem), otherwise each has a fresh solver.
-    /// The worst Clarabel iterations over the sweep's problems, with the horizon-end rows (in
-    /// the solver's form of `tuning`) when `with_ends`.
+    /// equilibration of the first problem), otherwise each has a fresh solver. With
+    /// `with_ends`, the problems have the horizon-end rows, in the form of those settings.
     fn sweep(
         scales: &[f64],
         slack_weight: f64,
