@@ -145,14 +145,7 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
     let dpsi: [f64; NC] = std::array::from_fn(|c| d[c] / scaling.sx[c]);
     let node_t = profile.node_times(&grid);
     let bounds = QpBounds::default();
-    let mut ends = QpEnds {
-        w_start: vec![0.0; n],
-        w_end: vec![0.0; n],
-        t0_s: profile.t0_s,
-        tf_s: profile.tf_s,
-    };
-    grid.lagrange_weights_at(-1.0, &mut ends.w_start);
-    grid.lagrange_weights_at(1.0, &mut ends.w_end);
+    let ends = QpEnds::of(&grid, profile.t0_s, profile.tf_s);
     let time = |f: &mut dyn FnMut()| {
         let mut v: Vec<f64> = (0..reps)
             .map(|_| {

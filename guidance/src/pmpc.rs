@@ -227,17 +227,8 @@ impl Pmpc {
             ls: LsWorkspace::default(),
             cand: profile.clone(),
             remap: profile.clone(),
-            qp_ends: {
-                let mut e = QpEnds {
-                    w_start: vec![0.0; n],
-                    w_end: vec![0.0; n],
-                    t0_s: 0.0,
-                    tf_s: 0.0,
-                };
-                grid.lagrange_weights_at(-1.0, &mut e.w_start);
-                grid.lagrange_weights_at(1.0, &mut e.w_end);
-                e
-            },
+            // The horizon is set per cycle.
+            qp_ends: QpEnds::of(&grid, 0.0, 0.0),
             node_t: vec![0.0; n],
             qp_primary: QpWorkspace::new(),
             qp_full: QpWorkspace::new(),

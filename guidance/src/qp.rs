@@ -44,6 +44,7 @@ use shared_types::state::NU;
 
 use crate::correction::{CorrectionSpec, NC};
 use crate::error::GuidanceError;
+use crate::gauss::LgGrid;
 
 /// Default weight `rho_s` of the terminal slack (per scaled miss squared). With no bound
 /// active the slack, and the step's departure from the linear solve, are `O(1 / rho_s)`: on the
@@ -371,6 +372,21 @@ pub struct QpEnds {
     pub t0_s: f64,
     /// Horizon end, s.
     pub tf_s: f64,
+}
+
+impl QpEnds {
+    /// The end rows of `grid`'s node polynomial over the horizon `[t0_s, tf_s]`.
+    pub fn of(grid: &LgGrid, t0_s: f64, tf_s: f64) -> QpEnds {
+        let mut ends = QpEnds {
+            w_start: vec![0.0; grid.n],
+            w_end: vec![0.0; grid.n],
+            t0_s,
+            tf_s,
+        };
+        grid.lagrange_weights_at(-1.0, &mut ends.w_start);
+        grid.lagrange_weights_at(1.0, &mut ends.w_end);
+        ends
+    }
 }
 
 /// What fixes the sparsity pattern of `P` and `A` and the cones: two calls with the same
@@ -1266,15 +1282,7 @@ mod tests {
 
     /// The horizon-end rows of the setup's profile.
     fn ends_of(s: &Setup) -> QpEnds {
-        let mut ends = QpEnds {
-            w_start: vec![0.0; N],
-            w_end: vec![0.0; N],
-            t0_s: s.profile.t0_s,
-            tf_s: s.profile.tf_s,
-        };
-        s.grid.lagrange_weights_at(-1.0, &mut ends.w_start);
-        s.grid.lagrange_weights_at(1.0, &mut ends.w_end);
-        ends
+        QpEnds::of(&s.grid, s.profile.t0_s, s.profile.tf_s)
     }
 
     fn total_effort_all_six() -> CorrectionSpec {
