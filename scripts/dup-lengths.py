@@ -19,6 +19,7 @@ exits 0 when no pair outside test code is longer than N; exit status 1 otherwise
 
 import os
 import re
+import signal
 import subprocess
 import sys
 
@@ -60,6 +61,8 @@ def side(root, path, lo, hi, cache):
 
 
 def main(argv):
+    # Piped into `head`: stop quietly, as other command-line tools do.
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     limit = 10
     if argv and argv[0] != "--":
         limit = int(argv.pop(0))
