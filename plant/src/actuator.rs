@@ -1,6 +1,6 @@
 //! The plant's thrust-vector actuator: the one actuator model of
 //! [`shared_types::actuator`] (behaviour, deflection bounds, rate limit, in that order) with
-//! the faults of paper eq. 30 (design-math 6.7) switched on at their time. It moves once per
+//! the faults of paper eq. 30 (`docs/math.md §7`) switched on at their time. It moves once per
 //! tick; within a tick the angle is interpolated linearly between the tick's start and end
 //! positions (a first-order hold), so the integration sees a continuous control.
 

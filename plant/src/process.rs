@@ -1,4 +1,4 @@
-//! The plant process loop: fixed tick, commands in, states and tick reports out (design 4).
+//! The plant process loop: fixed tick, commands in, states and tick reports out (`docs/design.md §4`).
 
 use anyhow::{Context, anyhow, bail};
 use shared_types::cli::{Resolved, RunArgs, one_line};

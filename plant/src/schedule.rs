@@ -1,4 +1,4 @@
-//! Which command flies at which tick, and the deadlines (design 4).
+//! Which command flies at which tick, and the deadlines (`docs/design.md §4`).
 //!
 //! Guidance answers the state of every `G`-th tick `j`; that command applies from tick
 //! `j + D`, and must be in the plant's hands when that tick starts: in real time at the tick's
@@ -38,8 +38,8 @@ pub struct Schedule {
     /// Received, not yet applied, oldest first (`None`s at the end). More than one: a fast
     /// guidance can answer the state of tick `k` before the plant has started tick `k`'s
     /// deadline check, while the answer to `k - D` is still waiting to apply at `k`; a single
-    /// slot let the newer answer overwrite the due one and counted a false miss (the real-time
-    /// sweep at G = 1 showed 31 % of them).
+    /// slot would let the newer answer overwrite the due one and count a false miss (at G = 1
+    /// in real time, that is most ticks' case).
     waiting: [Option<GuidanceCommand>; WAITING],
     misses: u64,
 }
