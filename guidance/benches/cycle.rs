@@ -179,7 +179,7 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
     (fresh, reused)
 }
 
-/// The QP solver's options A/B (BENCHMARKS.md, "QP speed"): the benchmarked cycle
+/// The QP solver's options A/B (BENCHMARKS.md, "QP solver settings"): the benchmarked cycle
 /// with each variant of [`QpSolverSettings`], the variants interleaved repetition by
 /// repetition so that the machine's load falls on all alike. Prints per variant the median
 /// cycle, its ratio to the first variant (the baseline: the solver without the options the A/B kept), the median

@@ -525,7 +525,7 @@ impl<'a> PlantLoop<'a> {
                 // One ppoll on the command listener and a timerfd armed at the tick: one
                 // wake-up per tick, the timer's own slack-free expiry. Expected to beat the
                 // two-stage wait below; measured on this VM it does not (p50 49-53 us late
-                // against 31 us, p99 alike), so it is an option.
+                // against 31 us, p99 alike: BENCHMARKS.md, "Tick"), so it is an option.
                 let waited = self.wait_timerfd(&timer, wake_at);
                 self.tick_timer = Some(timer);
                 waited?;

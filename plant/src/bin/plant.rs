@@ -32,7 +32,7 @@ struct Args {
     spin_us: u64,
     /// Real-time event wait to each tick: sleep (ppoll to 100 us before the tick, then an
     /// absolute clock_nanosleep) or timerfd (one ppoll on the command listener and a timerfd
-    /// armed at the tick). Measured back to back here (BENCHMARKS.md): sleep wakes p50 31 us
+    /// armed at the tick). Measured back to back (BENCHMARKS.md, "Tick"): sleep wakes p50 31 us
     /// late, timerfd 49-53 us, p99 alike; both are kept so that a machine can be measured.
     #[arg(long = "tick-wait", default_value = "sleep")]
     tick_wait: TickWait,
