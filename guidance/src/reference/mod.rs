@@ -1,22 +1,29 @@
-//! The reference generator (design-math 6.6): from a constant (zero is the hard case) control
+//! The reference generator (docs/math.md §6): from a constant (zero is the hard case) control
 //! guess, iterate minimum-total-effort corrections offline, with free final time, until the
 //! miss is inside tolerance and the steps have died out. The converged profile is the nominal
 //! reference; all six position/velocity components of its end state are the nominal target.
+//!
+//! [`generate_reference`] stops once the steps are below 1e-6 rad. [`solve_reference`] goes on
+//! to the minimum-effort fixed point itself, and [`solve_reference_warm`] reaches the same
+//! fixed point from a nearby problem's reference (a dispersed flight from the nominal one) in
+//! a few steps.
 
-use nalgebra::{DMatrix, DVector};
 use shared_types::constants::{G0_MPS2, MU_M3PS2};
 use shared_types::state::{GAMMA, LON, MASS, R, State, V};
 use shared_types::vehicle::Vehicle;
 
-use crate::correction::{
-    CorrectionSpec, NC, SensitivityWorkspace, miss, sensitivity, solve_condensed,
-};
+use crate::correction::{NC, SensitivityWorkspace, miss, sensitivity};
 use crate::error::GuidanceError;
 use crate::gauss::LgGrid;
 use crate::linearize::{LinearModel, linearize};
-use crate::predict::{Prediction, PredictionModel, predict};
+use crate::predict::{Prediction, predict};
 use crate::profile::ControlProfile;
-use crate::scaling::Scaling;
+
+mod fixed_point;
+mod search;
+
+pub use fixed_point::{solve_reference, solve_reference_warm};
+use search::{Search, stepped};
 
 /// What the reference must meet and how it is searched.
 #[derive(Debug, Clone, PartialEq)]
@@ -119,29 +126,38 @@ pub fn burn_time_guess(vehicle: &Vehicle, x0: &State, v_target: f64, gamma_targe
     t
 }
 
-/// Runs the reference generator.
+/// Runs the reference generator from `p.guess`: Newton on the conditions until the miss is
+/// inside tolerance, then minimum-total-effort steps until they are below 1e-6 rad. The result
+/// is inside tolerance but not the minimum-effort fixed point to round-off (its node values
+/// are some 1e-7 rad from it); [`solve_reference`] and [`solve_reference_warm`] continue to
+/// that fixed point.
 pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceError> {
-    let grid = LgGrid::new(p.guess.u.len())?;
-    let n = grid.n;
-    let search = Search {
-        p,
-        grid,
-        model: PredictionModel::unbounded(p.vehicle.nominal(), [1.0, 1.0], p.substeps),
-        scaling: Scaling::at(&p.values),
-    };
-    let mut profile = p.guess.clone();
+    let search = Search::new(p)?;
+    let found = generate_from(&search, p.guess.clone())?;
+    Ok(finish(
+        found.profile,
+        &found.pred,
+        found.rows,
+        p.values[LON],
+    ))
+}
+
+/// A profile inside tolerance, its prediction and the convergence rows that led to it (their
+/// longitude errors still against the target's value).
+struct Found {
+    profile: ControlProfile,
+    pred: Prediction,
+    rows: Vec<ConvergenceRow>,
+}
+
+/// The generator's iteration from `profile` (see [`generate_reference`]).
+fn generate_from(search: &Search<'_>, mut profile: ControlProfile) -> Result<Found, GuidanceError> {
+    let p = search.p;
+    let n = search.grid.n;
     let mut pred = Prediction::with_nodes(n);
     let mut trial = Prediction::with_nodes(n);
     let mut lin = LinearModel::with_nodes(n);
     let mut ws = SensitivityWorkspace::with_nodes(n);
-    let spec = CorrectionSpec {
-        primary: p.conditions.clone(),
-        secondary: Vec::new(),
-        secondary_weight: 0.0,
-        effort_e: 1.0,
-        free_tf: true,
-        dtf_weight: p.dtf_weight,
-    };
     predict(&search.grid, &search.model, &p.initial, &profile, &mut pred)?;
     let mut rows = vec![ConvergenceRow {
         error: miss(&p.values, &pred.xf).map(|v| -v),
@@ -155,7 +171,11 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
         let in_tol = search.measure(&d) <= 1.0;
         let last = rows.last().map(|r| r.step_rad).unwrap_or(f64::INFINITY);
         if in_tol && effort_steps > 0 && last < 1e-6 {
-            return Ok(finish(profile, &pred, rows, p.values[LON]));
+            return Ok(Found {
+                profile,
+                pred,
+                rows,
+            });
         }
         let h = 0.5 * (profile.tf_s - profile.t0_s);
         linearize(&search.model, &pred, &search.scaling, h, &mut lin);
@@ -164,10 +184,7 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
         // convergence of the miss). Inside: minimum-total-effort steps (e = 1) move the profile
         // to the minimum-effort one while the miss stays inside tolerance.
         let newton = !in_tol;
-        let spec = CorrectionSpec {
-            effort_e: if newton { 0.0 } else { 1.0 },
-            ..spec.clone()
-        };
+        let spec = search.spec(if newton { 0.0 } else { 1.0 });
         let step = search.step(&spec, &profile, lin.t_ref_s, &ws.g, &d)?;
         let chosen = if newton {
             search.newton_candidate(&profile, &step, &d, &spec, &ws.g, &mut trial)?
@@ -188,12 +205,7 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
             profile = cand;
             continue;
         };
-        let step_rad = cand
-            .u
-            .iter()
-            .zip(&profile.u)
-            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
-            .fold(0.0, f64::max);
+        let step_rad = node_change(&cand, &profile);
         profile = cand;
         predict(&search.grid, &search.model, &p.initial, &profile, &mut pred)?;
         rows.push(ConvergenceRow {
@@ -205,7 +217,11 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
     }
     let d = miss(&p.values, &pred.xf);
     if search.measure(&d) <= 1.0 {
-        return Ok(finish(profile, &pred, rows, p.values[LON]));
+        return Ok(Found {
+            profile,
+            pred,
+            rows,
+        });
     }
     Err(GuidanceError::NoConvergence {
         iterations: rows.len() - 1,
@@ -213,183 +229,22 @@ pub fn generate_reference(p: &ReferenceProblem) -> Result<Reference, GuidanceErr
     })
 }
 
-/// The fixed parts of one reference search: the problem, grid, prediction model and scaling.
-struct Search<'a> {
-    p: &'a ReferenceProblem,
-    grid: LgGrid,
-    model: PredictionModel,
-    scaling: Scaling,
+/// The largest node-angle difference of two profiles with the same node count, rad.
+fn node_change(a: &ControlProfile, b: &ControlProfile) -> f64 {
+    a.u.iter()
+        .zip(&b.u)
+        .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+        .fold(0.0, f64::max)
 }
 
-/// One linearised correction: the solve `z`, the length `scale` its caps allow, and its
-/// cut-off change `dtf` (s, at full length) with the time scale `t_ref_s` of `z`'s last entry.
-struct Step {
-    z: DVector<f64>,
-    scale: f64,
-    dtf: f64,
-    t_ref_s: f64,
-}
-
-impl Search<'_> {
-    /// The largest miss of the conditions, in tolerances.
-    fn measure(&self, d: &[f64; NC]) -> f64 {
-        self.p
-            .conditions
-            .iter()
-            .map(|&c| d[c].abs() / self.p.tolerances[c])
-            .fold(0.0, f64::max)
-    }
-
-    /// The miss of the conditions as a scaled 2-norm: the Newton merit.
-    fn merit(&self, d: &[f64; NC]) -> f64 {
-        self.p
-            .conditions
-            .iter()
-            .map(|&c| (d[c] / self.scaling.sx[c]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    }
-
-    /// The miss in scaled units.
-    fn scaled(&self, d: &[f64; NC]) -> [f64; NC] {
-        let mut v = [0.0; NC];
-        for c in 0..NC {
-            v[c] = d[c] / self.scaling.sx[c];
-        }
-        v
-    }
-
-    /// The predicted miss of `cand` (into `trial`); `None` when the profile is invalid or the
-    /// prediction fails.
-    fn trial_miss(&self, cand: &ControlProfile, trial: &mut Prediction) -> Option<[f64; NC]> {
-        (cand.is_valid() && predict(&self.grid, &self.model, &self.p.initial, cand, trial).is_ok())
-            .then(|| miss(&self.p.values, &trial.xf))
-    }
-
-    /// The correction of miss `d` from `profile` with sensitivity `g`, and the length that
-    /// keeps its largest angle change within `max_step_rad` and its cut-off change within
-    /// `max_dtf_s`.
-    fn step(
-        &self,
-        spec: &CorrectionSpec,
-        profile: &ControlProfile,
-        t_ref_s: f64,
-        g: &DMatrix<f64>,
-        d: &[f64; NC],
-    ) -> Result<Step, GuidanceError> {
-        let n = self.grid.n;
-        let (w, z0) = spec.weights(&self.grid, &profile.u, t_ref_s);
-        let z = solve_condensed(spec, g, &w, &z0, &self.scaled(d))?;
-        let du_max = (0..2 * n).map(|j| z[j].abs()).fold(0.0, f64::max);
-        let dtf = z[2 * n] * t_ref_s;
-        let scale = 1.0_f64
-            .min(self.p.max_step_rad / du_max.max(1e-300))
-            .min(self.p.max_dtf_s / dtf.abs().max(1e-300));
-        Ok(Step {
-            z,
-            scale,
-            dtf,
-            t_ref_s,
-        })
-    }
-
-    /// A Newton step from `profile` at miss `d`: the best of a line search on the merit, then
-    /// a second-order correction; `None` when no length lowers the merit.
-    fn newton_candidate(
-        &self,
-        profile: &ControlProfile,
-        step: &Step,
-        d: &[f64; NC],
-        spec: &CorrectionSpec,
-        g: &DMatrix<f64>,
-        trial: &mut Prediction,
-    ) -> Result<Option<(ControlProfile, f64)>, GuidanceError> {
-        let n = self.grid.n;
-        let p = self.p;
-        // Line search on the scaled miss norm (the Newton merit function): the best of a
-        // few step lengths, since the first steps from a poor guess are far from linear.
-        let before = self.merit(d);
-        let mut chosen: Option<(ControlProfile, f64)> = None;
-        for frac in [1.0, 0.8, 0.6, 0.4, 0.2, 0.1] {
-            let cand = stepped(profile, &step.z, step.scale * frac, step.dtf);
-            if let Some(after) = self.trial_miss(&cand, trial) {
-                let m = self.merit(&after);
-                if m < before && chosen.as_ref().is_none_or(|(_, bm)| m < *bm) {
-                    chosen = Some((cand, m));
-                }
-            }
-        }
-        // Second-order correction (as in SQP): the miss left by the nonlinear step is
-        // corrected once more with the same linearisation, before the next one.
-        if let Some((cand, m)) = chosen.clone() {
-            predict(&self.grid, &self.model, &p.initial, &cand, trial)?;
-            let soc_spec = CorrectionSpec {
-                effort_e: 0.0,
-                ..spec.clone()
-            };
-            let (w2, z02) = soc_spec.weights(&self.grid, &cand.u, step.t_ref_s);
-            let z2 = solve_condensed(
-                &soc_spec,
-                g,
-                &w2,
-                &z02,
-                &self.scaled(&miss(&p.values, &trial.xf)),
-            )?;
-            let cand2 = stepped(&cand, &z2, 1.0, z2[2 * n] * step.t_ref_s);
-            if let Some(after) = self.trial_miss(&cand2, trial) {
-                let m2 = self.merit(&after);
-                if m2 < m {
-                    chosen = Some((cand2, m2));
-                }
-            }
-        }
-        Ok(chosen)
-    }
-
-    /// A minimum-effort step from `profile`: the longest of four halvings whose miss stays
-    /// inside tolerance; `None` when none does.
-    fn effort_candidate(
-        &self,
-        profile: &ControlProfile,
-        step: &Step,
-        trial: &mut Prediction,
-    ) -> Option<ControlProfile> {
-        for frac in [1.0, 0.5, 0.25, 0.125] {
-            let cand = stepped(profile, &step.z, step.scale * frac, step.dtf);
-            if self
-                .trial_miss(&cand, trial)
-                .is_some_and(|after| self.measure(&after) <= 1.0)
-            {
-                return Some(cand);
-            }
-        }
-        None
-    }
-}
-
-/// The profile after a step `scale * z` (`dtf_s` is the unscaled cut-off change of `z`).
-fn stepped(
-    profile: &ControlProfile,
-    z: &nalgebra::DVector<f64>,
-    scale: f64,
-    dtf_s: f64,
-) -> ControlProfile {
-    let mut cand = profile.clone();
-    for (k, u) in cand.u.iter_mut().enumerate() {
-        u[0] += scale * z[2 * k];
-        u[1] += scale * z[2 * k + 1];
-    }
-    cand.tf_s += scale * dtf_s;
-    cand
-}
-
+/// The reference of a found profile: longitude is free, so the rows' longitude errors are
+/// measured against the converged end state.
 fn finish(
     profile: ControlProfile,
     pred: &Prediction,
     mut rows: Vec<ConvergenceRow>,
     lon_value: f64,
 ) -> Reference {
-    // Longitude is free: its error is measured against the converged end state.
     let shift = pred.xf[LON] - lon_value;
     for r in &mut rows {
         r.error[LON] -= shift;
@@ -470,7 +325,7 @@ mod tests {
                 last.error[c]
             );
         }
-        // design-math 6.1: tf about 46.0 s, cut-off mass about 10824 kg, end longitude 2.41 deg.
+        // docs/math.md §1: tf about 46.0 s, cut-off mass about 10824 kg, end longitude 2.41 deg.
         eprintln!(
             "tf {:.3} s, m_f {:.1} kg, lon_f {:.4} deg",
             r.profile.tf_s,
