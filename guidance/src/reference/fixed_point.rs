@@ -273,9 +273,11 @@ mod tests {
             let warm = solve_reference_warm(&p, &nominal).expect("warm");
             let (du, dtf) = gap(&cold, &warm);
             let (moved, moved_tf) = gap(&cold, &nominal);
+            let (stop, stop_tf) = gap(&cold, &generate_reference(&p).expect("generated"));
             eprintln!(
                 "{name}: warm - cold {du:.2e} rad, {dtf:.2e} s; from the nominal {moved:.2e} rad, \
-                 {moved_tf:.2e} s; {} warm steps, {} cold",
+                 {moved_tf:.2e} s; from the generator's stop {stop:.2e} rad, {stop_tf:.2e} s; \
+                 {} warm steps, {} cold",
                 warm.convergence.len() - 1,
                 cold.convergence.len() - 1
             );

@@ -22,7 +22,7 @@ use crate::profile::ControlProfile;
 mod fixed_point;
 mod search;
 
-pub use fixed_point::{solve_reference, solve_reference_warm};
+pub use fixed_point::{STEP_TOL_RAD, STEP_TOL_TF_S, solve_reference, solve_reference_warm};
 use search::{Search, stepped};
 
 /// What the reference must meet and how it is searched.
