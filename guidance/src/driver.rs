@@ -9,7 +9,9 @@ use shared_types::messages::{
 use shared_types::scenario::{ClockMode, InitialGuess, Scenario};
 use shared_types::state::{Control, State};
 
+use crate::correction::miss;
 use crate::error::GuidanceError;
+use crate::peg::{Peg, PegSettings};
 use crate::pmpc::{CycleOutcome, Measurement, Pmpc};
 use crate::profile::ControlProfile;
 use crate::reference::{Reference, ReferenceProblem, generate_reference};
@@ -53,6 +55,8 @@ pub fn flown_angles(a: &Vector3<f64>) -> Control {
 #[derive(Debug, Clone)]
 pub struct GuidanceDriver {
     pmpc: Pmpc,
+    /// The PEG law in `peg` mode (the PMPC instance then only lends its grid and target).
+    peg: Option<Peg>,
     mode: GuidanceMode,
     reference: ControlProfile,
     /// Scratch profile for the unguided mode's prediction.
@@ -87,8 +91,18 @@ impl GuidanceDriver {
                 [alpha_deg.to_radians(), beta_deg.to_radians()],
             ),
         };
+        let pmpc = Pmpc::new(settings, mission.target, start.clone())?;
+        let peg = (mode == GuidanceMode::Peg).then(|| {
+            Peg::new(
+                PegSettings::from_scenario(s),
+                &mission.target,
+                pmpc.grid().clone(),
+                start,
+            )
+        });
         Ok(GuidanceDriver {
-            pmpc: Pmpc::new(settings, mission.target, start)?,
+            pmpc,
+            peg,
             mode,
             reference: mission.reference.profile.clone(),
             scratch: mission.reference.profile.clone(),
@@ -100,6 +114,16 @@ impl GuidanceDriver {
     /// The guidance law's state (profile, estimates).
     pub fn pmpc(&self) -> &Pmpc {
         &self.pmpc
+    }
+
+    /// The PEG law, in `peg` mode.
+    pub fn peg(&self) -> Option<&Peg> {
+        self.peg.as_ref()
+    }
+
+    /// The thrust scale estimate of the law flown.
+    pub fn kt_est(&self) -> f64 {
+        self.peg.as_ref().map_or(self.pmpc.kt_est(), Peg::kt_est)
     }
 
     /// One cycle on a state sample: the command to publish and its report. Timestamps are
@@ -127,6 +151,24 @@ impl GuidanceDriver {
             // or none yet when the start-up command will put it, see `Pmpc::model`).
             u_flown: Control::new(s.u_applied[0], s.u_applied[1]),
         };
+        if let Some(peg) = self.peg.as_mut() {
+            let o = peg.cycle(&m)?;
+            let d = miss(self.pmpc.target(), &o.predicted_end);
+            return Ok(CycleOutcome {
+                status: o.status,
+                fallback: match o.status {
+                    CycleStatus::Fallback => FallbackReason::NonFinite,
+                    _ => FallbackReason::None,
+                },
+                corrections: u32::from(o.status == CycleStatus::Corrected),
+                miss_before: d,
+                miss_after: d,
+                timings: o.timings,
+                qp_iterations: 0,
+                qp_active_bounds: 0,
+                secondary_pins: 0,
+            });
+        }
         if self.mode != GuidanceMode::Unguided {
             return self.pmpc.cycle(&m);
         }
@@ -153,8 +195,9 @@ impl GuidanceDriver {
 
     /// The profile commanded: the reference when unguided, else the guidance law's.
     fn commanded_profile(&self) -> &ControlProfile {
-        match self.mode {
-            GuidanceMode::Unguided => &self.reference,
+        match (self.mode, &self.peg) {
+            (_, Some(peg)) => peg.profile(),
+            (GuidanceMode::Unguided, None) => &self.reference,
             _ => self.pmpc.profile(),
         }
     }
@@ -208,7 +251,7 @@ impl GuidanceDriver {
         rep.predicted_miss = outcome.miss_before;
         rep.predicted_miss_after = outcome.miss_after;
         rep.target.copy_from_slice(self.pmpc.target().as_slice());
-        rep.kt_est = self.pmpc.kt_est();
+        rep.kt_est = self.kt_est();
         rep.tf_s = self.commanded_profile().tf_s;
         rep.predict_ns = outcome.timings.predict_ns;
         rep.linearize_ns = outcome.timings.linearize_ns;

@@ -22,6 +22,7 @@ pub mod fault_detect;
 pub mod gauss;
 pub mod least_squares;
 pub mod linearize;
+pub mod peg;
 pub mod pmpc;
 pub mod predict;
 #[cfg(feature = "process")]

@@ -216,6 +216,8 @@ u8_enum! {
         Linear => "linear",
         /// Linearised correction solved as a quadratic program.
         Qp => "qp",
+        /// Powered explicit guidance (UPFG's linear-tangent steering), the baseline law.
+        Peg => "peg",
     }
 }
 
@@ -223,7 +225,7 @@ impl GuidanceMode {
     /// Parses a `--mode` flag's value (one parser for every command line).
     pub fn parse_flag(s: &str) -> Result<GuidanceMode, String> {
         s.parse()
-            .map_err(|_| "allowed linear, qp or unguided".to_string())
+            .map_err(|_| "allowed linear, qp, peg or unguided".to_string())
     }
 }
 
@@ -1044,7 +1046,7 @@ mod tests {
         assert_eq!(FallbackReason::NonFinite as u8, 5);
         assert_eq!(DeadlineOutcome::Missed as u8, 2);
         assert!("fast".parse::<GuidanceMode>().is_err());
-        assert!(GuidanceMode::from_u8(3).is_err());
+        assert!(GuidanceMode::from_u8(4).is_err());
     }
 
     #[cfg(feature = "ipc")]
