@@ -291,3 +291,6 @@ impl Peg {
 fn elapsed_ns(t: &Instant) -> u64 {
     u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX)
 }
+
+#[cfg(test)]
+mod tests;

@@ -5,6 +5,16 @@ use nalgebra::Vector3;
 use shared_types::dynamics::to_cartesian;
 use shared_types::state::{GAMMA, R, State, V};
 
+/// What a UPFG pass needs of its target.
+pub trait Aim {
+    /// The desired cut-off position and velocity for a predicted cut-off position `rp`.
+    fn desired(&self, rp: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>);
+
+    /// The free (downrange) axis at the desired cut-off position `rd`, a unit vector; `None`
+    /// where it is undefined.
+    fn downrange(&self, rd: &Vector3<f64>) -> Option<Vector3<f64>>;
+}
+
 /// The cut-off conditions of the burn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PegTarget {
@@ -32,26 +42,29 @@ impl PegTarget {
         }
     }
 
-    /// UPFG block 6's desired cut-off position and velocity for a predicted cut-off
-    /// position `rp`: `rp` projected into the plane and stretched to the target radius,
-    /// the velocity at the target speed and flight-path angle in the plane.
-    pub fn desired(&self, rp: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let in_plane = rp - self.iy * rp.dot(&self.iy);
-        let ix = in_plane.normalize();
-        let iz = ix.cross(&self.iy);
-        let (sg, cg) = self.gamma_rad.sin_cos();
-        (
-            ix * self.radius_m,
-            (ix * sg + iz * cg) * self.speed_mps,
-        )
-    }
-
     /// The angle between the orbit plane of `(r, v)` and the target plane, rad.
     pub fn plane_miss_rad(&self, r: &Vector3<f64>, v: &Vector3<f64>) -> f64 {
         let n = r.cross(v).normalize();
         // The angle between n and -iy, by atan2 (accurate for small angles).
         let target_n = -self.iy;
         n.cross(&target_n).norm().atan2(n.dot(&target_n))
+    }
+}
+
+impl Aim for PegTarget {
+    /// UPFG block 6: `rp` projected into the plane and stretched to the target radius, the
+    /// velocity at the target speed and flight-path angle in the plane.
+    fn desired(&self, rp: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let in_plane = rp - self.iy * rp.dot(&self.iy);
+        let ix = in_plane.normalize();
+        let iz = ix.cross(&self.iy);
+        let (sg, cg) = self.gamma_rad.sin_cos();
+        (ix * self.radius_m, (ix * sg + iz * cg) * self.speed_mps)
+    }
+
+    /// `unit(rd x iy)`: the horizontal in the plane, along the motion.
+    fn downrange(&self, rd: &Vector3<f64>) -> Option<Vector3<f64>> {
+        rd.cross(&self.iy).try_normalize(0.0)
     }
 }
 

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use super::gravity::Gravity;
 use super::integrals::ThrustIntegrals;
 use super::steering::{Turning, turning};
-use super::target::PegTarget;
+use super::target::Aim;
 
 /// The burn as PEG knows it now.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,7 +51,7 @@ impl Memory {
         r: &Vector3<f64>,
         v: &Vector3<f64>,
         burn: &Burn,
-        target: &PegTarget,
+        target: &impl Aim,
         gravity: &Gravity,
     ) -> Memory {
         let (_, vd0) = target.desired(r);
@@ -89,12 +89,12 @@ pub struct Pass {
 /// * block 3, time to go: `L = |vgo|`, `tgo = tau (1 - exp(-L / ve))` (at most the burn the
 ///   propellant allows), and the integrals `L, J, S, Q, P, H` of that burn;
 /// * block 5, position to gain: `rgrav` rescaled by `(tgo / tgo_prev)²`,
-///   `rgo = rd - (r + v tgo + rgrav)`; its downrange component `iz = unit(rd x iy)` is free
+///   `rgo = rd - (r + v tgo + rgrav)`; its downrange component `iz` ([`Aim::downrange`], `unit(rd x iy)`) is free
 ///   and chosen so that `lambda . rgo = S`; plus `rbias`;
 /// * the turning-rate block ([`turning`]): `lambda`, `lambda_dot`, `vthrust`, `rthrust`;
 /// * gravity over the burn ([`Gravity::integrals`]);
 /// * block 6, velocity to be gained: `rp = r + v tgo + rgrav + rthrust`, the desired state
-///   at `rp` ([`PegTarget::desired`]), `vgo = vd - v - vgrav + vbias`.
+///   at `rp` ([`Aim::desired`]), `vgo = vd - v - vgrav + vbias`.
 ///
 /// `None` when the law is undefined there (no velocity left to gain, a burn past the
 /// propellant, a velocity to gain normal to the downrange axis).
@@ -104,7 +104,7 @@ pub fn pass(
     v: &Vector3<f64>,
     mem: &Memory,
     burn: &Burn,
-    target: &PegTarget,
+    target: &impl Aim,
     gravity: &Gravity,
 ) -> Option<Pass> {
     let tau = burn.tau_s();
@@ -119,7 +119,7 @@ pub fn pass(
         mem.rgrav
     };
     let rgo = mem.rd - (r + v * tgo + rgrav);
-    let iz = mem.rd.cross(&target.iy).try_normalize(0.0)?;
+    let iz = target.downrange(&mem.rd)?;
     let lambda = mem.vgo.try_normalize(0.0)?;
     let rgo_xy = rgo - iz * iz.dot(&rgo);
     let lambda_z = lambda.dot(&iz);
