@@ -168,7 +168,7 @@ pub struct RunCmd {
     /// thrust scale kT = 0.90).
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
-    /// Guidance mode: linear, qp or unguided. Default: the scenario's guidance.mode (linear
+    /// Guidance mode: linear, qp, peg or unguided. Default: the scenario's guidance.mode (linear
     /// for the built-in scenario).
     #[arg(long, value_name = "MODE", value_parser = GuidanceMode::parse_flag)]
     pub mode: Option<GuidanceMode>,

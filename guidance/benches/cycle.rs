@@ -1,10 +1,12 @@
 //! One guidance cycle (predict + linearise + solve) in linear and QP mode at N = 10, 20, 40,
-//! and the parts alone. Run with `cargo bench -p guidance`.
+//! and the parts alone; one PEG cycle beside them. Run with `cargo bench -p guidance`.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use guidance::bench_case::thrust_loss_case;
 use guidance::correction::{NC, SensitivityWorkspace, miss, sensitivity, solve_condensed};
+use guidance::driver::mission;
 use guidance::linearize::{LinearModel, linearize};
+use guidance::peg::{Peg, PegSettings};
 use guidance::pmpc::{Measurement, Pmpc};
 use guidance::predict::{Prediction, predict};
 use guidance::qp::{QpBounds, QpEnds, QpProblem, QpSolverSettings, QpWorkspace};
@@ -32,6 +34,37 @@ fn bench_cycles(c: &mut Criterion) {
             });
         }
     }
+}
+
+/// PEG on the same measurement: `cycle/peg/cold/N10` is a first cycle (the passes from the
+/// initial guess to convergence), `cycle/peg/N10` a cycle with the memory of one before it
+/// on the same state (the passes of a settled cycle, and the node sampling).
+fn bench_peg(c: &mut Criterion) {
+    let (pmpc, meas) = setup(10, GuidanceMode::Linear);
+    let s = Scenario::default();
+    let m = mission(&s).expect("the reference");
+    let cold = Peg::new(
+        PegSettings::from_scenario(&s),
+        &m.target,
+        pmpc.grid().clone(),
+        pmpc.profile().clone(),
+    );
+    c.bench_function("cycle/peg/cold/N10", |b| {
+        b.iter_batched(
+            || cold.clone(),
+            |mut p| black_box(p.cycle(&meas).expect("cycle")),
+            BatchSize::SmallInput,
+        )
+    });
+    let mut warm = cold.clone();
+    warm.cycle(&meas).expect("cycle");
+    c.bench_function("cycle/peg/N10", |b| {
+        b.iter_batched(
+            || warm.clone(),
+            |mut p| black_box(p.cycle(&meas).expect("cycle")),
+            BatchSize::SmallInput,
+        )
+    });
 }
 
 fn bench_parts(c: &mut Criterion) {
@@ -76,7 +109,7 @@ fn bench_parts(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
-    targets = bench_cycles, bench_parts, bench_qp_ratio, bench_qp_ab
+    targets = bench_cycles, bench_peg, bench_parts, bench_qp_ratio, bench_qp_ab
 }
 criterion_main!(benches);
 

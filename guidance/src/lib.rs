@@ -3,7 +3,8 @@
 //! One cycle reads top to bottom as the paper's steps: [`predict`] the trajectory with the
 //! current profile, gate on the terminal miss, [`linearize`] at the predicted nodes, solve the
 //! [`correction`] (or the [`qp`] correction with actuator bounds), update the profile.
-//! [`driver`] turns state samples into commands with it.
+//! [`driver`] turns state samples into commands with it, or with [`peg`], powered explicit
+//! guidance (UPFG's linear-tangent steering), the baseline law of `--mode peg`.
 //!
 //! Features: `process` (default) adds the guidance process ([`process`]: its loop over
 //! iceoryx2 and its files) and turns on `wall-clock` (cycle timings, see [`timing`]); `bench`

@@ -40,9 +40,16 @@ impl Gravity {
     /// with RK4 (2 s steps: at the mission's 46 s the end differs from the exact conic by
     /// under a millimetre, see the test), which is shorter code. The uniform field has the
     /// exact parabola.
-    pub fn coast(&self, r: &Vector3<f64>, v: &Vector3<f64>, t_s: f64) -> (Vector3<f64>, Vector3<f64>) {
+    pub fn coast(
+        &self,
+        r: &Vector3<f64>,
+        v: &Vector3<f64>,
+        t_s: f64,
+    ) -> (Vector3<f64>, Vector3<f64>) {
         match *self {
-            Gravity::Uniform { g_mps2 } => (r + v * t_s + g_mps2 * (0.5 * t_s * t_s), v + g_mps2 * t_s),
+            Gravity::Uniform { g_mps2 } => {
+                (r + v * t_s + g_mps2 * (0.5 * t_s * t_s), v + g_mps2 * t_s)
+            }
             Gravity::Central { .. } => {
                 let steps = ((t_s.abs() * STEPS_PER_S).ceil() as usize).max(MIN_STEPS);
                 let h = t_s / steps as f64;
@@ -54,7 +61,10 @@ impl Gravity {
                 for k in 0..steps {
                     x = rk4_step(f, k as f64 * h, &x, h);
                 }
-                (Vector3::new(x[0], x[1], x[2]), Vector3::new(x[3], x[4], x[5]))
+                (
+                    Vector3::new(x[0], x[1], x[2]),
+                    Vector3::new(x[3], x[4], x[5]),
+                )
             }
         }
     }
@@ -102,7 +112,11 @@ mod tests {
         let g = Gravity::Central { mu_m3ps2: MU_M3PS2 };
         let r0 = 6_500_000.0;
         let v0 = (MU_M3PS2 / r0).sqrt();
-        let (r, v) = g.coast(&Vector3::new(r0, 0.0, 0.0), &Vector3::new(0.0, v0, 0.0), 46.0);
+        let (r, v) = g.coast(
+            &Vector3::new(r0, 0.0, 0.0),
+            &Vector3::new(0.0, v0, 0.0),
+            46.0,
+        );
         let turn = v0 / r0 * 46.0;
         let exact = Vector3::new(r0 * turn.cos(), r0 * turn.sin(), 0.0);
         assert!((r - exact).norm() < 1e-3, "{} m", (r - exact).norm());

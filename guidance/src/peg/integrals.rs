@@ -108,7 +108,10 @@ mod tests {
                 // fewer digits they keep (P of a 1 s burn only six), Simpson's rule here
                 // about twelve.
                 let rel = (closed - quad).abs() / quad.abs();
-                assert!(rel < 1e-7, "{name} at tb {tb}: {closed} vs {quad} ({rel:e})");
+                assert!(
+                    rel < 1e-7,
+                    "{name} at tb {tb}: {closed} vs {quad} ({rel:e})"
+                );
             }
             assert!(k.is_usable());
             // The rocket equation inverted gives the burn back.

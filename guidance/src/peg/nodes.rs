@@ -54,7 +54,10 @@ pub fn sample(
         }
         t = t_end;
         if t_next.is_some() {
-            let (rr, vv) = (Vector3::new(x[0], x[1], x[2]), Vector3::new(x[3], x[4], x[5]));
+            let (rr, vv) = (
+                Vector3::new(x[0], x[1], x[2]),
+                Vector3::new(x[3], x[4], x[5]),
+            );
             let u = control_angles(&rr, &vv, &steering.direction(t));
             out.u[k] = [u[0], u[1]];
         }

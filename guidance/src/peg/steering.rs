@@ -123,7 +123,10 @@ mod tests {
         for (a, b) in [(0.2, -0.1), (-0.7, 0.3), (1.2, 0.05), (0.0, 0.0)] {
             let dir = thrust_direction_cartesian(&x, &Control::new(a, b));
             let u = control_angles(&r, &v, &dir);
-            assert!((u[0] - a).abs() < 1e-12 && (u[1] - b).abs() < 1e-12, "{u:?}");
+            assert!(
+                (u[0] - a).abs() < 1e-12 && (u[1] - b).abs() < 1e-12,
+                "{u:?}"
+            );
         }
     }
 

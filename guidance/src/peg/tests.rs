@@ -129,7 +129,14 @@ fn flat_earth_steering_is_the_optimal_linear_tangent_law() {
 
 /// One closed-loop burn of the default mission at `k_t` with PEG at 10 Hz on an ideal
 /// vehicle (no actuator): the outcomes of every cycle, and the state at cut-off.
-fn closed_loop(k_t: f64) -> (Vec<PegOutcome>, shared_types::state::State, State, PegTarget) {
+fn closed_loop(
+    k_t: f64,
+) -> (
+    Vec<PegOutcome>,
+    shared_types::state::State,
+    State,
+    PegTarget,
+) {
     let s = Scenario::default();
     let m = mission(&s).expect("the reference");
     let grid = LgGrid::new(s.guidance.nodes).expect("a grid");
@@ -180,7 +187,12 @@ fn time_to_go_converges_within_three_passes_once_settled() {
     assert!(settled.len() > 400, "{} cycles", settled.len());
     for o in settled {
         let within = o.tgo_changes[..o.passes.min(3)].iter().any(|&c| c < 0.01);
-        assert!(within, "tgo {} s: changes {:?}", o.tgo_s, &o.tgo_changes[..o.passes]);
+        assert!(
+            within,
+            "tgo {} s: changes {:?}",
+            o.tgo_s,
+            &o.tgo_changes[..o.passes]
+        );
         assert!(o.passes <= 8, "{} passes", o.passes);
     }
 }
