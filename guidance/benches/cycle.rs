@@ -212,10 +212,10 @@ fn qp_alone(pmpc: &Pmpc, meas: &Measurement, reps: usize) -> (f64, f64) {
     (fresh, reused)
 }
 
-/// The QP solver's options A/B (BENCHMARKS.md, "QP speed (issue 15)"): the benchmarked cycle
+/// The QP solver's options A/B (BENCHMARKS.md, "QP speed"): the benchmarked cycle
 /// with each variant of [`QpSolverSettings`], the variants interleaved repetition by
 /// repetition so that the machine's load falls on all alike. Prints per variant the median
-/// cycle, its ratio to the first variant (the solver as it was before issue 15), the median
+/// cycle, its ratio to the first variant (the former default), the median
 /// Clarabel iterations per cycle and the largest change of the cycle's predicted misses
 /// against the first variant (`cargo bench -p guidance --bench cycle -- qp_ab`).
 fn bench_qp_ab(c: &mut Criterion) {
@@ -226,7 +226,7 @@ fn bench_qp_ab(c: &mut Criterion) {
         end_unknowns: false,
         ..def
     };
-    // The solver as it was before issue 15: two Clarabel QPs, the dense secondary term,
+    // The former default: two Clarabel QPs, the dense secondary term,
     // gap 1e-10, ten refinement steps, dense end rows.
     let old = QpSolverSettings {
         tol_gap: 1e-10,

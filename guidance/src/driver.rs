@@ -156,6 +156,8 @@ impl GuidanceDriver {
             let d = miss(self.pmpc.target(), &o.predicted_end);
             return Ok(CycleOutcome {
                 status: o.status,
+                // A PEG pass fails where the law is undefined (a burn past the propellant:
+                // a non-finite time to go), the closest code of the message.
                 fallback: match o.status {
                     CycleStatus::Fallback => FallbackReason::NonFinite,
                     _ => FallbackReason::None,

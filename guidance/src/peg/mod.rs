@@ -251,11 +251,13 @@ impl Peg {
             }
         }
         out.timings.solve_ns = elapsed_ns(&clock);
+        // Kept even when no pass succeeded: it holds the thrust's velocity change up to
+        // this state, which the next cycle's update must not count again or lose.
+        self.memory = Some(mem);
         let Some(law) = steering else {
             out.status = CycleStatus::Fallback;
             return Ok(out);
         };
-        self.memory = Some(mem);
         self.steering = Some(law);
         let tf = m.t_s + mem.tgo_s;
         if !(tf > m.t_s && tf.is_finite()) {
