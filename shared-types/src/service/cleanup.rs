@@ -77,25 +77,6 @@ pub(super) fn clean_dead_nodes(
     }
 }
 
-/// Creates the node `name` of run `run`.
-///
-/// First refuses a bad or unsafe iceoryx2 root ([`check_root_setting`], [`check_root_dir`])
-/// and a run id another user's run has ([`ServiceError::RunIdOfAnotherUser`]), sweeps the
-/// dead runs of other ids ([`sweep_dead_runs`], at most [`SWEEP_BUDGET`]), removes the stale
-/// resources of dead nodes of this run (a crashed predecessor's publisher would otherwise
-/// occupy one of the [`qos::MAX_PUBLISHERS`] slots; a killed process's node never blocks its
-/// restart), silently on success; then refuses a second live node of the same name
-/// ([`ServiceError::NodeNameTaken`]), creates the node with [`run_config`] and makes the
-/// run's node-id counter owner-only (see the module docs).
-///
-/// Two processes creating the same name at the same instant: both may pass the first check
-/// before either node exists, so each looks again once its own node exists and gives way if
-/// another live node of the name is listed. The one whose second look comes first either
-/// sees the other (both give way: nothing runs twice, both exit with the error) or does not,
-/// and then the other's node was not created yet, so the other's second look, which comes
-/// after its creation, sees the first one's node and gives way. So at most one survives; if
-/// both give way, start one again. Not covered: a node whose details iceoryx2 cannot read
-
 /// Cleans up after a run: removes the stale resources of the run's dead nodes and, when no
 /// node of the run is left, every remaining file carrying the run's prefix (in particular
 /// iceoryx2's persistent node-id counter, see the module docs).
