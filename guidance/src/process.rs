@@ -11,8 +11,8 @@ use shared_types::messages::{
 use shared_types::records::{GuidanceRecord, write_atomic};
 use shared_types::service::{
     COMMAND_EVENT, IpcNode, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig,
-    STATE_EVENT, ServiceError, Subscriber, liveness_of, make_node, open_listener, open_notifier,
-    publish, publisher_for, run_config, subscriber_for,
+    STATE_EVENT, Subscriber, liveness_of, make_node, open_listener, open_notifier, publish,
+    publisher_for, refusal_in, run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{WakeMode, wait_until};
@@ -280,8 +280,7 @@ pub fn failure_status(e: &anyhow::Error) -> u8 {
         stop::STOPPED_EXIT
     } else if e.downcast_ref::<NoReference>().is_some()
         || e.downcast_ref::<BadOrder>().is_some()
-        || e.downcast_ref::<ServiceError>()
-            .is_some_and(ServiceError::is_start_refusal)
+        || refusal_in(e).is_some()
     {
         2
     } else {

@@ -9,7 +9,8 @@ use iceoryx2::prelude::*;
 use shared_types::clock::now_ns;
 use shared_types::messages::{CycleReport, GuidanceCommand, StateSample, TickReport};
 use shared_types::service::{
-    Liveness, RunId, ServiceError, Subscriber, liveness_of, make_node, run_config, subscriber_for,
+    Liveness, PortError, RunId, ServiceError, Subscriber, liveness_of, make_node, run_config,
+    subscriber_for,
 };
 use shared_types::state::StateDeg;
 
@@ -362,7 +363,7 @@ struct Subscribers {
 
 impl Subscribers {
     /// The monitor's four subscriptions.
-    fn open(node: &Node<ipc::Service>) -> Result<Subscribers, ServiceError> {
+    fn open(node: &Node<ipc::Service>) -> Result<Subscribers, PortError> {
         Ok(Subscribers {
             state: subscriber_for::<StateSample>(node)?,
             command: subscriber_for::<GuidanceCommand>(node)?,

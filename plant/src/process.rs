@@ -8,8 +8,8 @@ use shared_types::records::{PlantRecord, write_atomic};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
     COMMAND_EVENT, IpcNode, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig,
-    STATE_EVENT, ServiceError, Subscriber, liveness_of, make_node, open_listener, open_notifier,
-    publish, publisher_for, run_config, subscriber_for,
+    STATE_EVENT, Subscriber, liveness_of, make_node, open_listener, open_notifier, publish,
+    publisher_for, refusal_in, run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{
@@ -283,10 +283,7 @@ fn fly_one(
 pub fn failure_status(e: &anyhow::Error) -> u8 {
     if e.downcast_ref::<stop::Stopped>().is_some() {
         stop::STOPPED_EXIT
-    } else if e
-        .downcast_ref::<ServiceError>()
-        .is_some_and(ServiceError::is_start_refusal)
-    {
+    } else if refusal_in(e).is_some() {
         2
     } else {
         3

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use shared_types::messages::{CycleStatus, GuidanceCommand, GuidanceMode, StateSample};
 use shared_types::service::{
-    self, COMMAND_EVENT, RunId, STATE_EVENT, ServiceError, cleanup_run, make_node, open_listener,
+    self, COMMAND_EVENT, RunId, STATE_EVENT, TransferError, cleanup_run, make_node, open_listener,
     open_notifier, publish, publisher_for, receive_latest, run_resource_paths, subscriber_for,
     validate_run_id, wait_event,
 };
@@ -104,7 +104,7 @@ fn ping_loop(run: &RunId, count: u64) -> Result<(), Error> {
         let answer = loop {
             let sent = Instant::now();
             publish(&states, state)?;
-            state_event.notify().map_err(ServiceError::Notify)?;
+            state_event.notify().map_err(TransferError::Notify)?;
             if state.last != 0 {
                 break None;
             }
@@ -193,7 +193,7 @@ fn pong(run: &RunId) -> Result<(), Error> {
             &[[0.0, 0.0], [0.05, 0.0], [0.1, 0.0]],
         )?;
         publish(&commands, cmd)?;
-        command_event.notify().map_err(ServiceError::Notify)?;
+        command_event.notify().map_err(TransferError::Notify)?;
         seq += 1;
     }
 }

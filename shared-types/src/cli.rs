@@ -280,7 +280,7 @@ pub fn fly_once<T>(
     };
     crate::stop::stopped_exit(name, e.downcast_ref(), written)
         .or_else(|| known(&e))
-        .or_else(|| crate::service::refused_start(name, e.downcast_ref()))
+        .or_else(|| crate::service::refused_start(name, &e))
         .unwrap_or_else(|| {
             eprintln!("{e:#}");
             std::process::ExitCode::from(3)

@@ -7,7 +7,7 @@ use std::time::Duration;
 use iceoryx2::prelude::FileDescriptorBased;
 
 use crate::clock::now_ns;
-use crate::service::{Listener, ServiceError, Wake, wait_event};
+use crate::service::{Listener, TransferError, Wake, wait_event};
 
 /// Waits until the listener has a notification or `timeout` passes, with the kernel's timer
 /// precision, then collects what is pending.
@@ -15,7 +15,7 @@ use crate::service::{Listener, ServiceError, Wake, wait_event};
 /// iceoryx2 0.10's own `timed_wait` overshoots its timeout by up to ~10 ms here (measured:
 /// 8.9 ms mean for a 100 us timeout), which would wreck a 10 ms tick; polling the listener's
 /// file descriptor with `ppoll` keeps the wake-up within microseconds.
-pub fn wait_event_precise(listener: &Listener, timeout: Duration) -> Result<Wake, ServiceError> {
+pub fn wait_event_precise(listener: &Listener, timeout: Duration) -> Result<Wake, TransferError> {
     // SAFETY: the descriptor belongs to the listener, which outlives this call; ppoll only
     // reads it.
     let fd = unsafe { listener.file_descriptor().native_handle() };
@@ -115,7 +115,7 @@ pub fn wait_event_or_deadline(
     listener: &Listener,
     timer: &DeadlineTimer,
     max_wait: Duration,
-) -> Result<bool, ServiceError> {
+) -> Result<bool, TransferError> {
     // SAFETY: the descriptor belongs to the listener, which outlives this call; ppoll only
     // reads it.
     let lfd = unsafe { listener.file_descriptor().native_handle() };
@@ -167,7 +167,7 @@ impl std::str::FromStr for WakeMode {
 /// Waits until `ready()` returns `Some`, or `timeout_ns` passes (then `Ok(None)`).
 /// In event mode the listener is waited on in slices of at most 1 ms, so a lost
 /// notification costs at most that.
-pub fn wait_until<T, E: From<ServiceError>>(
+pub fn wait_until<T, E: From<TransferError>>(
     mode: WakeMode,
     listener: Option<&Listener>,
     timeout_ns: u64,

@@ -51,7 +51,7 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             // A second monitor of the run, or a run id or iceoryx2 root that cannot be used.
-            if let Some(code) = refused_start("monitor", e.downcast_ref()) {
+            if let Some(code) = refused_start("monitor", &e) {
                 return code;
             }
             eprintln!("monitor: {e:#}");

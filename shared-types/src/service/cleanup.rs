@@ -18,7 +18,7 @@ pub struct CleanupReport {
 }
 
 /// How many nodes of the run are alive (nothing is removed).
-fn live_node_count(run: &RunId, config: &Config) -> Result<usize, ServiceError> {
+fn live_node_count(run: &RunId, config: &Config) -> Result<usize, CleanupError> {
     if !ice_path_to_std(&config.global.node_dir()).exists() {
         return Ok(0);
     }
@@ -29,7 +29,7 @@ fn live_node_count(run: &RunId, config: &Config) -> Result<usize, ServiceError> 
         }
         CallbackProgression::Continue
     })
-    .map_err(|source| ServiceError::ListNodes {
+    .map_err(|source| CleanupError::ListNodes {
         run: run.to_string(),
         source,
     })?;
@@ -39,7 +39,7 @@ fn live_node_count(run: &RunId, config: &Config) -> Result<usize, ServiceError> 
 pub(super) fn clean_dead_nodes(
     run: &RunId,
     config: &Config,
-) -> Result<CleanupReport, ServiceError> {
+) -> Result<CleanupReport, CleanupError> {
     let mut report = CleanupReport::default();
     let node_dir = ice_path_to_std(&config.global.node_dir());
     if !node_dir.exists() {
@@ -63,13 +63,13 @@ pub(super) fn clean_dead_nodes(
         }
         CallbackProgression::Continue
     })
-    .map_err(|source| ServiceError::ListNodes {
+    .map_err(|source| CleanupError::ListNodes {
         run: run.to_string(),
         source,
     })?;
     match first_failure {
         None => Ok(report),
-        Some(source) => Err(ServiceError::DeadNodeCleanup {
+        Some(source) => Err(CleanupError::DeadNodeCleanup {
             run: run.to_string(),
             failed: report.failed,
             source,
@@ -84,7 +84,7 @@ pub(super) fn clean_dead_nodes(
 /// Call it only when every process of the run has exited (launcher, tests). When nodes of
 /// the run are still alive only dead nodes are cleaned and no file is removed; check
 /// [`CleanupReport::alive`].
-pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, ServiceError> {
+pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, CleanupError> {
     let config = run_config(run);
     // While a process of the run lives, a dead peer's node stays as it is: the live ones
     // (the monitor) may still have to see it dead; the last process to exit removes it.
@@ -110,7 +110,7 @@ pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, ServiceError> {
             Ok(()) => report.removed_files += 1,
             Err(e) if e.kind() == io::ErrorKind::NotFound => {}
             Err(source) => {
-                return Err(ServiceError::RemoveFile {
+                return Err(CleanupError::RemoveFile {
                     run: run.to_string(),
                     path,
                     source,

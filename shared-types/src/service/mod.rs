@@ -20,11 +20,11 @@
 //! ([`iceoryx2_root`]: `/tmp/iceoryx2-<uid>/`, or `$PMPC_ICEORYX2_ROOT`), so two local users
 //! never share (or block each other's) iceoryx2 folders. Shared memory names do not depend
 //! on the root: a run id that another user's run has is refused
-//! ([`ServiceError::RunIdOfAnotherUser`]), and sweeps and cleanups touch this user's files
+//! ([`StartRefusal::RunIdOfAnotherUser`]), and sweeps and cleanups touch this user's files
 //! only.
 //!
 //! One process per node name and run: [`make_node`] refuses a second live `plant`,
-//! `guidance` or `monitor` of a run ([`ServiceError::NodeNameTaken`]); a dead one (killed
+//! `guidance` or `monitor` of a run ([`StartRefusal::NodeNameTaken`]); a dead one (killed
 //! process) does not block its restart.
 //!
 //! # iceoryx2's log

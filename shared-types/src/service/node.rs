@@ -5,12 +5,12 @@ use super::*;
 /// Creates the node `name` of run `run`.
 ///
 /// First refuses a bad or unsafe iceoryx2 root ([`check_root_setting`], [`check_root_dir`])
-/// and a run id another user's run has ([`ServiceError::RunIdOfAnotherUser`]), sweeps the
+/// and a run id another user's run has ([`StartRefusal::RunIdOfAnotherUser`]), sweeps the
 /// dead runs of other ids ([`sweep_dead_runs`], at most [`SWEEP_BUDGET`]), removes the stale
 /// resources of dead nodes of this run (a crashed predecessor's publisher would otherwise
 /// occupy one of the [`qos::MAX_PUBLISHERS`] slots; a killed process's node never blocks its
 /// restart), silently on success; then refuses a second live node of the same name
-/// ([`ServiceError::NodeNameTaken`]), creates the node with [`run_config`] and makes the
+/// ([`StartRefusal::NodeNameTaken`]), creates the node with [`run_config`] and makes the
 /// run's node-id counter owner-only (see the module docs).
 ///
 /// Two processes creating the same name at the same instant: both may pass the first check
@@ -21,9 +21,9 @@ use super::*;
 /// after its creation, sees the first one's node and gives way. So at most one survives; if
 /// both give way, start one again. Not covered: a node whose details iceoryx2 cannot read
 /// (another user's, or corrupted), which the list does not name.
-pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceError> {
+pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, StartError> {
     let config = run_config(run);
-    let node_name = NodeName::new(name).map_err(|source| ServiceError::InvalidNodeName {
+    let node_name = NodeName::new(name).map_err(|source| StartError::InvalidNodeName {
         run: run.to_string(),
         name: name.to_owned(),
         source,
@@ -39,7 +39,7 @@ pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, ServiceE
         .name(&node_name)
         .config(&config)
         .create::<ipc::Service>()
-        .map_err(|source| ServiceError::CreateNode {
+        .map_err(|source| StartError::CreateNode {
             run: run.to_string(),
             name: name.to_owned(),
             source,
@@ -57,7 +57,7 @@ fn refuse_live_namesake(
     config: &Config,
     name: &str,
     mine: Option<&Node<ipc::Service>>,
-) -> Result<(), ServiceError> {
+) -> Result<(), StartRefusal> {
     if !ice_path_to_std(&config.global.node_dir()).exists() {
         return Ok(());
     }
@@ -78,7 +78,7 @@ fn refuse_live_namesake(
     if listed.is_err() || blocking.is_empty() {
         return Ok(());
     }
-    Err(ServiceError::NodeNameTaken {
+    Err(StartRefusal::NodeNameTaken {
         run: run.to_string(),
         name: name.to_owned(),
         pids: blocking.into_iter().flatten().collect(),
@@ -88,7 +88,7 @@ fn refuse_live_namesake(
 /// Refuses a run id for which another user has files in [`SHM_DIR`]: shared memory names
 /// carry the run prefix but not the iceoryx2 root, so two users' runs of one id would open
 /// each other's segments (and fail on their owner-only modes).
-fn check_run_owner(run: &RunId) -> Result<(), ServiceError> {
+fn check_run_owner(run: &RunId) -> Result<(), StartRefusal> {
     use std::os::unix::fs::MetadataExt;
     let mut files = Vec::new();
     collect_prefixed(StdPath::new(SHM_DIR), &run.prefix(), 0, &mut files);
@@ -97,7 +97,7 @@ fn check_run_owner(run: &RunId) -> Result<(), ServiceError> {
         if let Ok(m) = std::fs::symlink_metadata(&f)
             && m.uid() != me
         {
-            return Err(ServiceError::RunIdOfAnotherUser {
+            return Err(StartRefusal::RunIdOfAnotherUser {
                 run: run.to_string(),
                 uid: m.uid(),
             });
@@ -126,14 +126,11 @@ fn restrict_node_counter(run: &RunId) {
     }
 }
 
-/// How a process ends when its start was refused ([`ServiceError::is_start_refusal`]: a second
-/// live process of its name in the run, or a run id or iceoryx2 root that cannot be used):
-/// bad input, one line `<program>: <error>`, exit status 2. `None` for any other error.
-pub fn refused_start(
-    program: &str,
-    error: Option<&ServiceError>,
-) -> Option<std::process::ExitCode> {
-    let refusal = error.filter(|e| e.is_start_refusal())?;
+/// How a process ends when its start was refused ([`StartRefusal`], found by [`refusal_in`]:
+/// a second live process of its name in the run, or a run id or iceoryx2 root that cannot be
+/// used): bad input, one line `<program>: <error>`, exit status 2. `None` for any other error.
+pub fn refused_start(program: &str, error: &anyhow::Error) -> Option<std::process::ExitCode> {
+    let refusal = refusal_in(error)?;
     eprintln!("{program}: {refusal}");
     Some(std::process::ExitCode::from(2))
 }

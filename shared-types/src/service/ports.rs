@@ -20,11 +20,11 @@ pub type IpcNode = Node<ipc::Service>;
 /// The iceoryx2 config of a run (see [`run_config`]).
 pub type RunConfig = iceoryx2::config::Config;
 
-/// The `map_err` closure into the [`ServiceError`] variant `$variant` (one with `run`,
+/// The `map_err` closure into the [`PortError`] variant `$variant` (one with `run`,
 /// `service` and `source`), naming `$node`'s run and the service `$service`.
 macro_rules! service_err {
     ($variant:ident, $node:expr, $service:expr) => {
-        |source| ServiceError::$variant {
+        |source| PortError::$variant {
             run: run_of($node),
             service: $service.to_owned(),
             source,
@@ -44,7 +44,7 @@ fn run_of(node: &Node<ipc::Service>) -> String {
 pub(super) fn service_name(
     node: &Node<ipc::Service>,
     service: &str,
-) -> Result<ServiceName, ServiceError> {
+) -> Result<ServiceName, PortError> {
     ServiceName::new(service).map_err(service_err!(InvalidServiceName, node, service))
 }
 
@@ -53,7 +53,7 @@ pub(super) fn service_name(
 pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     service: &str,
-) -> Result<PubSub<T>, ServiceError> {
+) -> Result<PubSub<T>, PortError> {
     node.service_builder(&service_name(node, service)?)
         .publish_subscribe::<T>()
         .max_publishers(qos::MAX_PUBLISHERS)
@@ -75,7 +75,7 @@ macro_rules! pubsub_port {
         pub fn $name<T: Debug + ZeroCopySend + 'static>(
             node: &Node<ipc::Service>,
             service: &str,
-        ) -> Result<$port<T>, ServiceError> {
+        ) -> Result<$port<T>, PortError> {
             open_pubsub::<T>(node, service)?
                 .$builder()
                 .create()
@@ -97,19 +97,19 @@ pubsub_port!(
 );
 
 /// [`open_publisher`] on the service of `T` ([`Topic::SERVICE`]).
-pub fn publisher_for<T: Topic>(node: &Node<ipc::Service>) -> Result<Publisher<T>, ServiceError> {
+pub fn publisher_for<T: Topic>(node: &Node<ipc::Service>) -> Result<Publisher<T>, PortError> {
     open_publisher::<T>(node, T::SERVICE)
 }
 
 /// [`open_subscriber`] on the service of `T` ([`Topic::SERVICE`]).
-pub fn subscriber_for<T: Topic>(node: &Node<ipc::Service>) -> Result<Subscriber<T>, ServiceError> {
+pub fn subscriber_for<T: Topic>(node: &Node<ipc::Service>) -> Result<Subscriber<T>, PortError> {
     open_subscriber::<T>(node, T::SERVICE)
 }
 
 /// Opens (or creates) the event service `service` with the project's [`qos`]: no deadline,
 /// ids up to [`qos::EVENT_ID_MAX_VALUE`], [`event_id::NOTIFIER_DROPPED`] and
 /// [`event_id::NOTIFIER_DEAD`] emitted automatically.
-pub fn open_event(node: &Node<ipc::Service>, service: &str) -> Result<Event, ServiceError> {
+pub fn open_event(node: &Node<ipc::Service>, service: &str) -> Result<Event, PortError> {
     node.service_builder(&service_name(node, service)?)
         .event()
         .max_notifiers(qos::MAX_NOTIFIERS)
@@ -126,7 +126,7 @@ pub fn open_event(node: &Node<ipc::Service>, service: &str) -> Result<Event, Ser
 
 /// Opens the event service `service` and creates a notifier whose `notify()` sends
 /// [`event_id::DATA`].
-pub fn open_notifier(node: &Node<ipc::Service>, service: &str) -> Result<Notifier, ServiceError> {
+pub fn open_notifier(node: &Node<ipc::Service>, service: &str) -> Result<Notifier, PortError> {
     let event = open_event(node, service)?;
     event
         .notifier_builder()
@@ -136,7 +136,7 @@ pub fn open_notifier(node: &Node<ipc::Service>, service: &str) -> Result<Notifie
 }
 
 /// Opens the event service `service` and creates a listener on it.
-pub fn open_listener(node: &Node<ipc::Service>, service: &str) -> Result<Listener, ServiceError> {
+pub fn open_listener(node: &Node<ipc::Service>, service: &str) -> Result<Listener, PortError> {
     open_event(node, service)?
         .listener_builder()
         .create()

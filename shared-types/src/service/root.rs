@@ -36,7 +36,7 @@ pub(super) fn euid() -> u32 {
 /// logout and longer, and the event socket paths are limited to [`SOCKET_PATH_MAX`] bytes.
 ///
 /// Every function of this module that touches the root goes through this one, and so do the
-/// tests. A malformed override is reported by [`make_node`] ([`ServiceError::InvalidRoot`]).
+/// tests. A malformed override is reported by [`make_node`] ([`StartRefusal::InvalidRoot`]).
 pub fn iceoryx2_root() -> PathBuf {
     let given = std::env::var(ROOT_ENV).unwrap_or_default();
     let mut root = if given.is_empty() {
@@ -52,11 +52,11 @@ pub fn iceoryx2_root() -> PathBuf {
 
 /// Checks that [`iceoryx2_root`] can hold the files of run `run`: an absolute path that
 /// iceoryx2 accepts, short enough for the run's event socket paths ([`SOCKET_PATH_MAX`]).
-pub fn check_root_setting(run: &RunId) -> Result<(), ServiceError> {
+pub fn check_root_setting(run: &RunId) -> Result<(), StartRefusal> {
     let root = iceoryx2_root();
     let shown = root.to_string_lossy().into_owned();
     let fail = |problem: String| {
-        Err(ServiceError::InvalidRoot {
+        Err(StartRefusal::InvalidRoot {
             path: shown.clone(),
             problem,
         })
@@ -92,14 +92,14 @@ pub(super) fn owned_by_me(path: &StdPath) -> bool {
 /// exists, is a directory owned by the current user or root that neither the group nor others
 /// may write to, and that this user may write to. A missing root is fine: iceoryx2 creates
 /// it owner-only.
-pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
+pub fn check_root_dir(config: &Config) -> Result<(), UnsafeRoot> {
     use std::os::unix::fs::MetadataExt;
     let path = ice_path_to_std(config.global.root_path());
     let m = match std::fs::symlink_metadata(&path) {
         Ok(m) => m,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
         Err(e) => {
-            return Err(ServiceError::UnsafeRoot {
+            return Err(UnsafeRoot {
                 path,
                 problem: format!("cannot inspect it: {e}"),
             });
@@ -129,7 +129,7 @@ pub fn check_root_dir(config: &Config) -> Result<(), ServiceError> {
     };
     match problem {
         None => Ok(()),
-        Some(problem) => Err(ServiceError::UnsafeRoot { path, problem }),
+        Some(problem) => Err(UnsafeRoot { path, problem }),
     }
 }
 

@@ -34,8 +34,8 @@ impl core::fmt::Display for RunId {
 }
 
 impl core::str::FromStr for RunId {
-    type Err = ServiceError;
-    fn from_str(s: &str) -> Result<Self, ServiceError> {
+    type Err = RunIdError;
+    fn from_str(s: &str) -> Result<Self, RunIdError> {
         validate_run_id(s)
     }
 }
@@ -60,9 +60,9 @@ pub const fn fnv1a64(bytes: &[u8]) -> u64 {
 
 /// Validates a run id: 1 to [`RUN_ID_MAX_LEN`] characters of `[a-z0-9-]`, starting with a
 /// lowercase letter or a digit.
-pub fn validate_run_id(s: &str) -> Result<RunId, ServiceError> {
+pub fn validate_run_id(s: &str) -> Result<RunId, RunIdError> {
     let fail = |problem| {
-        Err(ServiceError::InvalidRunId {
+        Err(RunIdError {
             given: s.to_owned(),
             problem,
         })

@@ -1,4 +1,3 @@
-
 use super::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -52,6 +51,41 @@ fn run_id_hash_is_fnv1a() {
 fn errors_are_send_sync() {
     fn check<T: Send + Sync + std::error::Error + 'static>() {}
     check::<ServiceError>();
+    check::<StartError>();
+    check::<PortError>();
+    check::<TransferError>();
+    check::<CleanupError>();
+    check::<RunIdError>();
+}
+
+#[test]
+fn a_refusal_is_found_in_any_wrapper_and_nothing_else_is_one() {
+    let refusal = || StartRefusal::RunIdOfAnotherUser {
+        run: "r".to_owned(),
+        uid: 7,
+    };
+    let wrapped = [
+        anyhow::Error::from(refusal()),
+        anyhow::Error::from(StartError::from(refusal())),
+        anyhow::Error::from(ServiceError::from(StartError::from(refusal()))),
+        anyhow::Error::from(StartError::from(refusal())).context("plant: creating the node"),
+    ];
+    for e in &wrapped {
+        assert!(
+            matches!(
+                refusal_in(e),
+                Some(StartRefusal::RunIdOfAnotherUser { uid: 7, .. })
+            ),
+            "{e:#}"
+        );
+        assert!(format!("{e:#}").contains("uid 7 owns its files"), "{e:#}");
+    }
+    let unsafe_root = StartError::from(UnsafeRoot {
+        path: "/tmp/x".into(),
+        problem: "it is not a directory".to_owned(),
+    });
+    assert!(refusal_in(&anyhow::Error::from(unsafe_root)).is_none());
+    assert!(refusal_in(&anyhow::anyhow!("something else")).is_none());
 }
 
 #[test]
@@ -131,7 +165,7 @@ fn all_topics_and_qos_agree() {
         // ...but a third publisher is refused.
         assert!(matches!(
             publisher_for::<GuidanceCommand>(&b),
-            Err(ServiceError::CreatePublisher { .. })
+            Err(PortError::CreatePublisher { .. })
         ));
         let _s = subscriber_for::<TickReport>(&b).unwrap();
         let _p = publisher_for::<TickReport>(&a).unwrap();
@@ -153,13 +187,13 @@ fn invalid_names_are_reported() {
     let run = unique_run("names");
     assert!(matches!(
         make_node(&run, &"n".repeat(200)),
-        Err(ServiceError::InvalidNodeName { .. })
+        Err(StartError::InvalidNodeName { .. })
     ));
     {
         let node = make_node(&run, "probe").unwrap();
         assert!(matches!(
             open_publisher::<StateSample>(&node, ""),
-            Err(ServiceError::InvalidServiceName { .. })
+            Err(PortError::InvalidServiceName { .. })
         ));
     }
     cleanup_run(&run).unwrap();
@@ -278,7 +312,7 @@ fn a_second_live_node_of_a_name_is_refused_a_dead_one_is_not() {
     {
         let first = make_node(&run, "plant").unwrap();
         let err = make_node(&run, "plant").unwrap_err();
-        assert!(err.is_start_refusal(), "{err:?}");
+        assert!(err.refusal().is_some(), "{err:?}");
         let msg = err.to_string();
         assert!(
             msg.starts_with("--run-id: run ")
@@ -322,7 +356,7 @@ fn two_nodes_of_a_name_created_at_once_never_both_survive() {
         for r in [&a, &b] {
             if let Err(e) = r {
                 assert!(
-                    matches!(e, ServiceError::NodeNameTaken { .. }),
+                    matches!(e, StartError::Refused(StartRefusal::NodeNameTaken { .. })),
                     "unexpected error: {e:?}"
                 );
             }
@@ -393,7 +427,7 @@ fn root_child() {
             drop(node);
             cleanup_run(&run).unwrap();
         }
-        Err(e) => println!("ERROR {e} REFUSAL {}", e.is_start_refusal()),
+        Err(e) => println!("ERROR {e} REFUSAL {}", e.refusal().is_some()),
     }
 }
 

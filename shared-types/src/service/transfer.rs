@@ -6,12 +6,12 @@ use super::*;
 pub fn publish<T: Debug + ZeroCopySend + 'static>(
     publisher: &Publisher<T>,
     value: T,
-) -> Result<usize, ServiceError> {
-    let sample = publisher.loan_uninit().map_err(ServiceError::Loan)?;
+) -> Result<usize, TransferError> {
+    let sample = publisher.loan_uninit().map_err(TransferError::Loan)?;
     sample
         .write_payload(value)
         .send()
-        .map_err(ServiceError::Send)
+        .map_err(TransferError::Send)
 }
 
 /// A publisher that loans its next sample ahead of time ([`Preloaned::preload`], called
@@ -39,26 +39,26 @@ impl<T: Debug + ZeroCopySend + 'static> Preloaned<T> {
     }
 
     /// Loans the next sample now, unless one is loaned already.
-    pub fn preload(&self) -> Result<(), ServiceError> {
+    pub fn preload(&self) -> Result<(), TransferError> {
         let mut next = self.next.borrow_mut();
         if next.is_none() {
-            *next = Some(self.publisher.loan_uninit().map_err(ServiceError::Loan)?);
+            *next = Some(self.publisher.loan_uninit().map_err(TransferError::Loan)?);
         }
         Ok(())
     }
 
     /// Publishes `value` in the preloaded sample (loaning one now if none is), as
     /// [`publish`]; the next sample is not loaned (call [`Preloaned::preload`] for that).
-    pub fn publish(&self, value: T) -> Result<usize, ServiceError> {
+    pub fn publish(&self, value: T) -> Result<usize, TransferError> {
         let loaned = self.next.borrow_mut().take();
         let sample = match loaned {
             Some(s) => s,
-            None => self.publisher.loan_uninit().map_err(ServiceError::Loan)?,
+            None => self.publisher.loan_uninit().map_err(TransferError::Loan)?,
         };
         sample
             .write_payload(value)
             .send()
-            .map_err(ServiceError::Send)
+            .map_err(TransferError::Send)
     }
 }
 
@@ -66,10 +66,10 @@ impl<T: Debug + ZeroCopySend + 'static> Preloaned<T> {
 /// messages drained (including the returned one), or `None` if the queue was empty.
 pub fn receive_latest<T: Debug + ZeroCopySend + Copy + 'static>(
     subscriber: &Subscriber<T>,
-) -> Result<Option<(T, usize)>, ServiceError> {
+) -> Result<Option<(T, usize)>, TransferError> {
     let mut latest = None;
     let mut count = 0;
-    while let Some(sample) = subscriber.receive().map_err(ServiceError::Receive)? {
+    while let Some(sample) = subscriber.receive().map_err(TransferError::Receive)? {
         latest = Some(*sample.payload());
         count += 1;
     }
@@ -100,7 +100,7 @@ impl Wake {
 /// otherwise blocks until at least one notification arrives or `timeout` passes (`None` =
 /// forever). iceoryx2 0.10 listeners collect all pending notifications per call (there is no
 /// `*_wait_one`); they are summarised in a [`Wake`].
-pub fn wait_event(listener: &Listener, timeout: Option<Duration>) -> Result<Wake, ServiceError> {
+pub fn wait_event(listener: &Listener, timeout: Option<Duration>) -> Result<Wake, TransferError> {
     let mut wake = Wake::default();
     let collect = |activation: EventActivation| {
         if activation.id == event_id::DATA {
@@ -118,6 +118,6 @@ pub fn wait_event(listener: &Listener, timeout: Option<Duration>) -> Result<Wake
         Some(t) => listener.timed_wait(collect, t),
         None => listener.blocking_wait(collect),
     }
-    .map_err(ServiceError::Wait)?;
+    .map_err(TransferError::Wait)?;
     Ok(wake)
 }
