@@ -1,0 +1,150 @@
+//! The command limits of a correction and the cap on its secondary step.
+
+use super::*;
+
+impl Pmpc {
+    /// What the secondary step's commands must keep to. QP mode: its constraints, the
+    /// commands whose deflection `kc_est u` is inside the bounds ([`Pmpc::command_bounds`]).
+    /// Linear mode: also where the estimated effectiveness makes the flown
+    /// angle saturate, `kc_est u_cmd` at a bound (with `kc > 1` inside the command bounds:
+    /// kc 1.25 saturates at 48 deg of the 60 deg bound); pinned values sit half a degree
+    /// inside (the polynomial between check points overshoots by a fraction of a degree).
+    /// Measured (lockstep flights): pinned at the bound itself, the kT 1.10 linear flight
+    /// left longitude at 2e-3 deg; pinned 0.25, 0.5 or 1 deg inside, it met it to 1e-7.
+    pub(super) fn command_limits(&self) -> CommandLimits {
+        let b = self.settings.bounds;
+        let mut l = CommandLimits {
+            u_min: b.u_min,
+            u_max: b.u_max,
+            margin: 0.0,
+        };
+        if self.settings.qp() {
+            (l.u_min, l.u_max) = self.command_bounds();
+        } else {
+            for c in 0..2 {
+                let k = self.kc_est[c];
+                if k > 1.0 {
+                    l.u_min[c] = b.u_min[c].max(b.u_min[c] / k);
+                    l.u_max[c] = b.u_max[c].min(b.u_max[c] / k);
+                }
+            }
+            l.margin = 0.5_f64.to_radians();
+        }
+        l
+    }
+
+    /// The degraded correction's command limits: the commands at which the estimated
+    /// effectiveness flies the deflection to its bound, `u_bound / kc_est` (a command past
+    /// that only saturates; with kc 0.55 a 60 deg bound allows 109 deg of command, and
+    /// clipping the command at 60 deg would leave 27 deg of deflection unused), within the
+    /// command range: [`Pmpc::command_bounds`].
+    pub(super) fn deflection_limits(&self) -> CommandLimits {
+        let (u_min, u_max) = self.command_bounds();
+        CommandLimits {
+            u_min,
+            u_max,
+            margin: 0.0,
+        }
+    }
+
+    /// The fraction of the secondary part of the step (`z_full - z_primary`) that keeps its
+    /// largest node change within `secondary_step_rad`.
+    pub(super) fn secondary_cap(&self) -> f64 {
+        let b = &self.buf;
+        let dmax = (0..2 * self.grid.n)
+            .map(|j| (b.z_full[j] - b.z_primary[j]).abs())
+            .fold(0.0, f64::max);
+        if dmax > self.settings.secondary_step_rad {
+            self.settings.secondary_step_rad / dmax
+        } else {
+            1.0
+        }
+    }
+
+    /// Linear mode: where the capped secondary step would push a command value (at a check
+    /// point of `bound_checks`: a node, a horizon end or a midpoint) further past an actuator
+    /// bound than the primary step does, re-solves the full step with that value pinned half
+    /// a degree inside the bound, until no value crosses (at most `MAX_PINS` pins); returns
+    /// the cap to use. The linear mode has no
+    /// inequality constraints, so without this a secondary step that wants to go past a
+    /// bound is refused whole (a command past the bound would not fly as predicted) and the
+    /// secondary condition is never pursued where the flight runs along a bound (kT > 1:
+    /// alpha at its 60 deg bound at cut-off). A pinned value is an equality on the step,
+    /// not an inequality: an active-set step, not the QP's optimum, and every later check
+    /// (nonlinear prediction, `secondary_crosses`) still applies.
+    pub(super) fn pin_inside_bounds(&mut self, dpsi: &[f64; NC], mut cap: f64) -> f64 {
+        let n = self.grid.n;
+        let limits = self.command_limits();
+        self.buf.pins.clear();
+        for _ in 0..MAX_PINS {
+            let mut added = false;
+            for q in 0..self.buf.checks.len() {
+                for c in 0..2 {
+                    let b = &self.buf;
+                    let w = b.checks.weights(q);
+                    let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
+                    for (k, &a) in w.iter().enumerate() {
+                        now += a * self.profile.u[k][c];
+                        dp += a * b.z_primary[2 * k + c];
+                        df += a * b.z_full[2 * k + c];
+                    }
+                    let (lo, hi) = (limits.u_min[c], limits.u_max[c]);
+                    let primary_end = now + dp;
+                    let capped_end = primary_end + cap * (df - dp);
+                    if excess(capped_end, lo, hi) <= excess(primary_end, lo, hi) {
+                        continue;
+                    }
+                    // Inside with the primary step alone: pin it inside the bound. Beyond
+                    // it already (the linear primary step may go there): the secondary part
+                    // adds nothing to it.
+                    let (pin_lo, pin_hi) = limits.pin_range(c);
+                    let target = if primary_end > hi || primary_end < lo {
+                        primary_end
+                    } else if capped_end > hi {
+                        pin_hi
+                    } else {
+                        pin_lo
+                    };
+                    let mut coef = [0.0; NZ_MAX];
+                    for (k, &a) in w.iter().enumerate() {
+                        coef[2 * k + c] = a;
+                    }
+                    let rhs = dp + (target - primary_end) / cap;
+                    if self.buf.pins.push(&coef[..2 * n], rhs) {
+                        added = true;
+                    }
+                }
+            }
+            if !added {
+                return cap;
+            }
+            let b = &mut self.buf;
+            let solved = solve_pinned_into(
+                &b.spec_full,
+                &self.ws.g,
+                &b.w,
+                &b.z0,
+                dpsi,
+                &b.pins,
+                &mut b.z_full,
+            );
+            if solved.is_err() {
+                // Too many pins for the conditions (singular): the unpinned step, which the
+                // bound check will then refuse.
+                b.pins.clear();
+                if solve_condensed_into(&b.spec_full, &self.ws.g, &b.w, &b.z0, dpsi, &mut b.z_full)
+                    .is_err()
+                {
+                    b.z_full.copy_from(&b.z_primary);
+                }
+                return cap;
+            }
+            // A smaller cap keeps every pinned value inside (it moves less toward its pin).
+            cap = cap.min(self.secondary_cap());
+            if self.buf.pins.len() == MAX_PINS {
+                return cap;
+            }
+        }
+        cap
+    }
+}

@@ -1,0 +1,157 @@
+//! One guidance cycle: estimate, re-map, predict, gate, correct, check, update.
+
+use super::*;
+
+impl Pmpc {
+    /// One guidance cycle on a measurement: the paper's steps 1-6.
+    pub fn cycle(&mut self, m: &Measurement) -> Result<CycleOutcome, GuidanceError> {
+        if !(m.t_s.is_finite()
+            && m.x.iter().all(|v| v.is_finite())
+            && m.accel_sensed.iter().all(|v| v.is_finite())
+            && m.u_flown.iter().all(|v| v.is_finite()))
+        {
+            return Err(GuidanceError::NonFinite {
+                what: "measurement",
+            });
+        }
+        let mut timings = CycleTimings::default();
+        self.estimate(m);
+        // Re-map the profile onto the horizon that starts now; clamp the cut-off to burnout.
+        let tf = self.profile.tf_s.min(self.burnout_time(m.t_s, m.x[MASS]));
+        if tf <= m.t_s {
+            return Err(GuidanceError::BadHorizon {
+                t0_s: m.t_s,
+                tf_s: tf,
+            });
+        }
+        if m.t_s != self.profile.t0_s || tf != self.profile.tf_s {
+            self.buf.remap.clone_from(&self.profile);
+            self.buf
+                .remap
+                .remap_into(&self.grid, m.t_s, tf, &mut self.profile);
+        }
+        if self.settings.qp() {
+            // Re-sampling a bounded profile onto the shorter horizon can overshoot a bound at
+            // a node (the polynomial between the old nodes is not bounded). The QP mode never
+            // commands a node beyond a bound, so the node is put back on it, before the
+            // prediction, which then flies what will be commanded.
+            let (lo, hi) = self.command_bounds();
+            clip_nodes(&mut self.profile, lo, hi);
+        }
+        let model = self.model();
+        let t = Instant::now();
+        predict(&self.grid, &model, &m.x, &self.profile, &mut self.pred)?;
+        timings.predict_ns += ns_since(t);
+        let before = miss(&self.target, &self.pred.xf);
+        let mut outcome = CycleOutcome::gate_skip(before, timings);
+        if tf - m.t_s < self.settings.coast_s {
+            outcome.status = CycleStatus::Coast;
+            return Ok(outcome);
+        }
+        for _ in 0..self.settings.max_corrections {
+            if self.keeps_profile(&outcome.miss_after) {
+                break;
+            }
+            let step = if self.degraded() {
+                self.correct_degraded(&m.x, &model, &mut outcome)
+            } else {
+                self.correct(&m.x, &model, &mut outcome)
+            };
+            match step {
+                Ok(()) => outcome.corrections += 1,
+                Err(e) => {
+                    if outcome.corrections == 0 {
+                        outcome.status = CycleStatus::Fallback;
+                        outcome.fallback = fallback_reason(&e);
+                    }
+                    break;
+                }
+            }
+        }
+        if outcome.corrections > 0 {
+            outcome.status = CycleStatus::Corrected;
+        }
+        Ok(outcome)
+    }
+
+    /// Whether an axis does not follow its command (a detected or given fault): the
+    /// corrections are then damped least-squares steps over what still steers.
+    pub(super) fn degraded(&self) -> bool {
+        !self.axes.iter().all(AxisModel::follows)
+    }
+
+    /// Commands axis `c` where its fault model flies it (held angle, 0 or the bound): its
+    /// command no longer steers, and one left where the guidance last drove it (hundreds of
+    /// degrees, before the fault was seen) would only be a wrong report.
+    pub(super) fn command_as_flown(&mut self, c: usize) {
+        let b = self.settings.bounds;
+        let v = self.axes[c].value_rad();
+        if v.is_finite() {
+            for u in self.profile.u.iter_mut() {
+                u[c] = v.clamp(b.u_min[c], b.u_max[c]);
+            }
+        }
+    }
+
+    /// Gives the guidance the truth (offline, for the best-achievable solve): the thrust
+    /// scale, the effectiveness, each axis's model and the angles flown at `t_s`; estimation
+    /// and fault detection are off from then on.
+    pub fn set_known(
+        &mut self,
+        kt: f64,
+        kc: [f64; 2],
+        axes: [AxisModel; 2],
+        flown: (f64, Control),
+    ) {
+        self.settings.estimate_thrust = false;
+        self.settings.estimate_effectiveness = false;
+        self.detect_faults = false;
+        self.kt_est = kt;
+        self.kc_est = kc;
+        self.axes = axes;
+        self.last_flown = Some(flown);
+        for c in 0..2 {
+            self.command_as_flown(c);
+        }
+    }
+
+    /// Whether the degraded correction keeps the conditions it meets met (the default) or
+    /// minimises the primary miss alone (the best-achievable solve tries both).
+    pub fn set_keep_met(&mut self, keep: bool) {
+        self.keep_met = keep;
+    }
+
+    /// Offline: from state `x` at the profile's start, repeats damped least-squares
+    /// corrections (with the full nonlinear prediction judging each) until none lowers the
+    /// primary miss in tolerances or `max_corrections` were made; returns the predicted
+    /// misses and the corrections made.
+    pub fn refine(
+        &mut self,
+        x: &State,
+        max_corrections: u32,
+    ) -> Result<([f64; NC], u32), GuidanceError> {
+        let model = self.model();
+        predict(&self.grid, &model, x, &self.profile, &mut self.pred)?;
+        let before = miss(&self.target, &self.pred.xf);
+        let mut outcome = CycleOutcome::gate_skip(before, CycleTimings::default());
+        while outcome.corrections < max_corrections {
+            if self.correct_degraded(x, &model, &mut outcome).is_err() {
+                break;
+            }
+            outcome.corrections += 1;
+        }
+        Ok((outcome.miss_after, outcome.corrections))
+    }
+}
+/// The fallback reason a cycle reports for the error that ended its first correction.
+pub(crate) fn fallback_reason(e: &GuidanceError) -> FallbackReason {
+    match e {
+        GuidanceError::Singular { .. } => FallbackReason::Singular,
+        GuidanceError::QpStatus {
+            time_limit: true, ..
+        } => FallbackReason::TimeLimit,
+        GuidanceError::QpStatus { .. } | GuidanceError::QpSetup(_) => FallbackReason::SolverStatus,
+        GuidanceError::MissGrew { .. } => FallbackReason::MissGrew,
+        _ => FallbackReason::NonFinite,
+    }
+}
