@@ -83,7 +83,7 @@ cosim | run --out {out} --run-id Bad_Id | --run-id ; [a-z0-9-]
 cosim | run --out {out} --mode fast | --mode ; linear, qp or unguided
 cosim | run --out {out} --clock sometimes | --clock ; lockstep or realtime
 cosim | run --out {out} --scenario {dir}/malformed.toml | --scenario ; line 2 ; `]`
-cosim | run --out {out} --scenario {dir}/unknown-key.toml | nodez ; expected one of ; nodes
+cosim | run --out {out} --scenario {dir}/unknown-key.toml | guidance.nodez ; unknown key ; nodes
 cosim | run --out {out} --scenario {dir}/nan.toml | vehicle.thrust_n ; finite
 cosim | run --out {out} --scenario {dir}/inverted.toml | actuator.alpha_min_deg ; less than
 cosim | run --out {out} --scenario {dir}/kc-none.toml | perturbation.alpha_fault.kc ; does not apply to kind "none" ; "loe"
@@ -132,8 +132,8 @@ monitor | --run-id bi-1 --out {out} --timeout-s 4000 | --timeout-s ; (0, 3600]
 monitor | --run-id bi-1 --out {out} --quiet=yes | --quiet
 monitor | --run-id bi-1 --out {out} --clock x | --clock ; lockstep or realtime
 monitor | --run-id aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa --out {out} | --run-id ; 32
-monitor | --run-id bi-1 --out {out} --scenario {dir}/unknown-key.toml | nodez ; expected one of
-monitor | --run-id bi-1 --out {out} --scenario {dir}/wrong-type.toml | nodes = "ten" ; expected usize
+monitor | --run-id bi-1 --out {out} --scenario {dir}/unknown-key.toml | guidance.nodez ; unknown key ; check its spelling
+monitor | --run-id bi-1 --out {out} --scenario {dir}/wrong-type.toml | guidance.nodes = "ten" ; an integer in [2, 64]
 monitor | --run-id bi-1 --out {out} --scenario {dir}/missing.toml | --scenario ; missing.toml
 monitor | --run-id bi-1 --out {out} --scenario {dir}/neg-tolerance.toml | guidance.tolerances.h_m ; > 0
 monitor | --run-id bi-1 --out {out} --scenario {dir}/kc-none.toml | perturbation.alpha_fault.kc ; does not apply

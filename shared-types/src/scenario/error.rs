@@ -68,8 +68,10 @@ pub enum ConfigError {
         /// Why it is required (e.g. `when target.compute_reference = false`).
         reason: String,
     },
-    /// TOML syntax error, unknown key or wrong value type; `message` is toml's own, which
-    /// names the key and shows the line.
+    /// TOML syntax error, unknown key or wrong value type. `message` names the key by its
+    /// dotted path, what it takes (the allowed range, the keys of its table or the names it
+    /// accepts), what to do and the line; for a syntax error it is toml's own, which shows
+    /// the line.
     #[error("invalid scenario TOML: {message}")]
     Parse {
         /// The parser's message.

@@ -29,7 +29,9 @@ mod error;
 pub use error::*;
 mod checks;
 use checks::*;
+mod explain;
 mod validate;
+use explain::explain;
 
 #[cfg(test)]
 mod tests;

@@ -7,10 +7,59 @@ use super::*;
 /// belongs to.
 type KindKey = (&'static str, bool, &'static str);
 
+/// Why a table as written could not be built; each names the key by its dotted path
+/// (`prefix` is the table's path with a trailing `.`, empty when not known).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub(super) enum TableError {
+    /// A key of another kind than the one the table names (or defaults to).
+    #[error(
+        "{prefix}{key} does not apply to kind \"{kind}\"{why} (kind \"{kind}\" {own}; {key} belongs to kind \"{owner}\")"
+    )]
+    OtherKind {
+        /// The table's dotted path with a trailing `.`.
+        prefix: String,
+        /// The key.
+        key: &'static str,
+        /// The kind the table has.
+        kind: &'static str,
+        /// `, the default when kind is left out`, or empty.
+        why: &'static str,
+        /// What the kind takes (`takes kind, kc` or `takes no key besides kind`).
+        own: String,
+        /// The kind the key belongs to.
+        owner: &'static str,
+    },
+    /// A key the kind needs and the table lacks.
+    #[error("{prefix}{key} is required when kind = \"{kind}\"")]
+    Required {
+        /// The table's dotted path with a trailing `.`.
+        prefix: String,
+        /// The key.
+        key: &'static str,
+        /// The kind that needs it.
+        kind: &'static str,
+    },
+    /// A condition name that is none of [`Condition::ALL`].
+    #[error("{key}: unknown condition `{name}`; allowed names are {allowed}")]
+    UnknownCondition {
+        /// The list's dotted path.
+        key: String,
+        /// The name as written.
+        name: String,
+        /// The allowed names.
+        allowed: String,
+    },
+}
+
 /// Checks that every key the table holds belongs to `kind`, naming the first one that does
 /// not, with the keys `kind` takes and the kind the key belongs to. `prefix` is the table's
 /// dotted path with a trailing `.` (empty when not known); `defaulted`: `kind` was left out.
-fn own_keys(prefix: &str, kind: &str, defaulted: bool, keys: &[KindKey]) -> Result<(), String> {
+fn own_keys(
+    prefix: &str,
+    kind: &'static str,
+    defaulted: bool,
+    keys: &[KindKey],
+) -> Result<(), TableError> {
     let Some(&(key, _, owner)) = keys.iter().find(|&&(_, set, owner)| set && owner != kind) else {
         return Ok(());
     };
@@ -25,10 +74,14 @@ fn own_keys(prefix: &str, kind: &str, defaulted: bool, keys: &[KindKey]) -> Resu
     } else {
         ""
     };
-    Err(format!(
-        "{prefix}{key} does not apply to kind \"{kind}\"{why} (kind \"{kind}\" {own}; \
-         {key} belongs to kind \"{owner}\")"
-    ))
+    Err(TableError::OtherKind {
+        prefix: prefix.to_owned(),
+        key,
+        kind,
+        why,
+        own,
+        owner,
+    })
 }
 
 /// The kind of a tagged table, as the file names it.
@@ -44,15 +97,19 @@ fn table_kind<K: TableKind>(
     kind: Option<K>,
     default: K,
     keys: &[KindKey],
-) -> Result<(K, &'static str), String> {
+) -> Result<(K, &'static str), TableError> {
     let chosen = kind.unwrap_or(default);
     own_keys(prefix, chosen.name(), kind.is_none(), keys)?;
     Ok((chosen, chosen.name()))
 }
 
-/// The message for a key that `kind` needs and the table lacks.
-pub(super) fn required(prefix: &str, key: &str, kind: &str) -> String {
-    format!("{prefix}{key} is required when kind = \"{kind}\"")
+/// The error for a key that `kind` needs and the table lacks.
+fn required(prefix: &str, key: &'static str, kind: &'static str) -> TableError {
+    TableError::Required {
+        prefix: prefix.to_owned(),
+        key,
+        kind,
+    }
 }
 
 /// The kinds of [`ActuatorFault`], as the file names them.
@@ -90,7 +147,7 @@ struct RawFault {
 
 impl RawFault {
     /// The fault, or why not (`prefix` as in [`own_keys`]).
-    fn build(self, prefix: &str) -> Result<ActuatorFault, String> {
+    fn build(self, prefix: &str) -> Result<ActuatorFault, TableError> {
         let keys = [("kc", self.kc.is_some(), "loe")];
         let (kind, name) = table_kind(prefix, self.kind, FaultKind::None, &keys)?;
         Ok(match kind {
@@ -135,7 +192,7 @@ struct RawGuess {
 
 impl RawGuess {
     /// The guess, or why not (`prefix` as in [`own_keys`]).
-    fn build(self, prefix: &str) -> Result<InitialGuess, String> {
+    fn build(self, prefix: &str) -> Result<InitialGuess, TableError> {
         let keys = [
             ("alpha_deg", self.alpha_deg.is_some(), "constant"),
             ("beta_deg", self.beta_deg.is_some(), "constant"),
@@ -162,15 +219,14 @@ struct RawConditions(Vec<String>);
 impl RawConditions {
     /// The conditions, parsed once on load; an unknown name is an error naming `key` and the
     /// allowed names.
-    fn build(self, key: &str) -> Result<Vec<Condition>, String> {
+    fn build(self, key: &str) -> Result<Vec<Condition>, TableError> {
         self.0
             .iter()
             .map(|name| {
-                Condition::from_name(name).ok_or_else(|| {
-                    format!(
-                        "{key}: unknown condition `{name}`; allowed names are {}",
-                        condition_names()
-                    )
+                Condition::from_name(name).ok_or_else(|| TableError::UnknownCondition {
+                    key: key.to_owned(),
+                    name: name.clone(),
+                    allowed: condition_names(),
                 })
             })
             .collect()

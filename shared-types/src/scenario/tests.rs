@@ -671,3 +671,111 @@ fn conditions_are_parsed_on_load_and_written_by_name() {
     );
     assert!(msg.contains(&condition_names()), "{msg}");
 }
+
+/// Wrong types, unknown keys and unknown names: (TOML, texts the message must hold: the
+/// dotted key, what it takes, what to do, the line).
+const WRONG_VALUES: &[(&str, &[&str])] = &[
+    (
+        "[guidance]\nnodes = -1",
+        &[
+            "guidance.nodes = -1",
+            "line 2",
+            "an integer in [2, 64]",
+            "default 10",
+        ],
+    ),
+    (
+        "[guidance]\nnodes = \"ten\"",
+        &[
+            "guidance.nodes = \"ten\"",
+            "an integer in [2, 64]",
+            "change the value",
+        ],
+    ),
+    (
+        "vehicle = 5",
+        &[
+            "vehicle = 5",
+            "a table with the keys burnout_mass_kg, isp_s, thrust_n",
+            "write [vehicle] as a table",
+            "leave it out for its defaults",
+        ],
+    ),
+    (
+        "[perturbation]\nkT = \"low\"",
+        &[
+            "perturbation.kT = \"low\"",
+            "a number in (0, 3]",
+            "default 1.0",
+        ],
+    ),
+    (
+        "[perturbation.alpha_fault]\nkind = \"loe\"\nkc = true",
+        &[
+            "perturbation.alpha_fault.kc = true",
+            "line 3",
+            "a number in [0, 3]",
+        ],
+    ),
+    (
+        "[guidance.tolerances]\nh_m = \"1\"",
+        &["guidance.tolerances.h_m", "a number > 0"],
+    ),
+    (
+        "[guidance]\nmode = \"nonlinear\"",
+        &[
+            "guidance.mode = \"nonlinear\"",
+            "one of \"unguided\", \"linear\", \"qp\"",
+            "default \"linear\"",
+        ],
+    ),
+    (
+        "[target]\ncompute_reference = 1",
+        &["target.compute_reference = 1", "true or false"],
+    ),
+    (
+        "name = \"x\"\n[guidance]\nnodez = 10",
+        &[
+            "guidance.nodez (line 3): unknown key",
+            "[guidance] takes nodes, period_ticks,",
+            "check its spelling or remove it",
+        ],
+    ),
+    (
+        "[guidanse]\nnodes = 10",
+        &[
+            "guidanse (line 1): unknown key",
+            "the top level takes name, vehicle,",
+        ],
+    ),
+];
+
+#[test]
+fn wrong_values_name_the_key_what_it_takes_and_what_to_do() {
+    for (input, needles) in WRONG_VALUES {
+        let e = Scenario::from_toml_str(input).unwrap_err();
+        assert_eq!(kind(&e), "Parse", "{input}: {e}");
+        let m = e.to_string();
+        for needle in *needles {
+            assert!(
+                m.contains(needle),
+                "message lacks `{needle}`; input:\n{input}\nerror: {m}"
+            );
+        }
+        // The Rust type serde names is not what a user is told.
+        for rust in ["usize", "f64", "struct", "expected a boolean"] {
+            assert!(!m.contains(rust), "{input}: {m}");
+        }
+    }
+}
+
+#[test]
+fn a_quoted_range_is_the_validators_own() {
+    // The range the type error quotes is the one the validator gives for an in-type value.
+    let typed = Scenario::from_toml_str("[plant]\nrate_hz = \"fast\"").unwrap_err();
+    let ranged = Scenario::from_toml_str("[plant]\nrate_hz = 0").unwrap_err();
+    let ConfigError::OutOfRange { allowed, .. } = ranged else {
+        panic!("{ranged}")
+    };
+    assert!(typed.to_string().contains(&allowed), "{typed} / {allowed}");
+}

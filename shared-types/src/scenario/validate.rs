@@ -6,11 +6,12 @@ impl Scenario {
     /// Parses a scenario from TOML text and validates it.
     ///
     /// Missing keys take their defaults (the empty string is [`Scenario::default`]);
-    /// unknown keys, syntax errors and wrong types are [`ConfigError::Parse`] with toml's
-    /// message, which names the key and the line.
+    /// unknown keys and wrong types are [`ConfigError::Parse`] naming the key by its dotted
+    /// path, what it takes and the line; a syntax error keeps toml's message, which shows the
+    /// line.
     pub fn from_toml_str(s: &str) -> Result<Scenario, ConfigError> {
         let scenario: Scenario = toml::from_str(s).map_err(|e| ConfigError::Parse {
-            message: e.to_string(),
+            message: explain(s, &e),
         })?;
         scenario.validate()?;
         Ok(scenario)
