@@ -110,10 +110,10 @@ impl GuidanceWatch {
 /// Applies the real-time options asked for; returns the ones the OS refused (each reported).
 fn apply_rt_options(r: &Resolved, opt: &PlantOptions) -> Vec<String> {
     let mut refused = Vec::new();
-    let mut apply = |res: Result<(), String>| {
+    let mut apply = |res: Result<(), rt::RtRefused>| {
         if let Err(e) = res {
             eprintln!("plant: {e}");
-            refused.push(e);
+            refused.push(e.to_string());
         }
     };
     if r.clock == ClockMode::Realtime {

@@ -27,12 +27,17 @@ pub struct RunArgs {
     pub timeout_s: f64,
 }
 
+/// A clock name that is neither `lockstep` nor `realtime`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected lockstep or realtime, got {0:?}")]
+pub struct UnknownClock(pub String);
+
 /// Parses `lockstep` or `realtime`.
-pub fn parse_clock(s: &str) -> Result<ClockMode, String> {
+pub fn parse_clock(s: &str) -> Result<ClockMode, UnknownClock> {
     match s {
         "lockstep" => Ok(ClockMode::Lockstep),
         "realtime" => Ok(ClockMode::Realtime),
-        _ => Err(format!("expected lockstep or realtime, got {s:?}")),
+        _ => Err(UnknownClock(s.to_owned())),
     }
 }
 

@@ -153,13 +153,18 @@ pub enum WakeMode {
     Event,
 }
 
+/// A `--wake` value that is neither `busy` nor `event`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--wake must be busy or event, got {0:?}")]
+pub struct UnknownWake(pub String);
+
 impl std::str::FromStr for WakeMode {
-    type Err = String;
+    type Err = UnknownWake;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "busy" => Ok(WakeMode::Busy),
             "event" => Ok(WakeMode::Event),
-            _ => Err(format!("--wake must be busy or event, got {s:?}")),
+            _ => Err(UnknownWake(s.to_owned())),
         }
     }
 }

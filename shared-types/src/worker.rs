@@ -36,7 +36,7 @@ use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
 
-use crate::messages::GuidanceMode;
+use crate::messages::{GuidanceMode, UnknownName};
 use crate::scenario::ClockMode;
 use crate::service::{RunId, fnv1a64};
 
@@ -132,7 +132,10 @@ impl Order {
                     .map_err(|e| bad(line, format!("clock: {e}")))?;
                 let mode = match f.next() {
                     Some("-") => None,
-                    Some(m) => Some(m.parse().map_err(|e: String| bad(line, e))?),
+                    Some(m) => Some(
+                        m.parse()
+                            .map_err(|e: UnknownName| bad(line, e.to_string()))?,
+                    ),
                     None => return Err(bad(line, "missing the mode")),
                 };
                 let (Some(scenario), Some(out), None) = (f.next(), f.next(), f.next()) else {

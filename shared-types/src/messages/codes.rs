@@ -66,24 +66,41 @@ macro_rules! u8_enum {
         }
 
         impl FromStr for $ty {
-            type Err = String;
-            fn from_str(s: &str) -> Result<Self, String> {
+            type Err = UnknownName;
+            fn from_str(s: &str) -> Result<Self, UnknownName> {
                 $ty::ALL
                     .iter()
                     .copied()
                     .find(|v| v.name() == s)
                     .ok_or_else(|| {
                         let names: Vec<&str> = $ty::ALL.iter().map(|v| v.name()).collect();
-                        format!(
-                            "unknown {} `{s}`, expected one of: {}",
-                            $field,
-                            names.join(", ")
-                        )
+                        UnknownName {
+                            field: $field,
+                            given: s.to_owned(),
+                            names: names.join(", "),
+                        }
                     })
             }
         }
     };
 }
+
+/// A name that none of a coded field's values has.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {field} `{given}`, expected one of: {names}")]
+pub struct UnknownName {
+    /// The field (`mode`, `status`, ...).
+    pub field: &'static str,
+    /// The name as given.
+    pub given: String,
+    /// The names the field takes, comma-separated.
+    pub names: String,
+}
+
+/// A `--mode` flag that names no guidance mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("allowed linear, qp or unguided")]
+pub struct BadModeFlag;
 
 u8_enum! {
     /// Guidance law that produced a [`GuidanceCommand`] (`GuidanceCommand::mode`).
@@ -99,9 +116,8 @@ u8_enum! {
 
 impl GuidanceMode {
     /// Parses a `--mode` flag's value (one parser for every command line).
-    pub fn parse_flag(s: &str) -> Result<GuidanceMode, String> {
-        s.parse()
-            .map_err(|_| "allowed linear, qp or unguided".to_string())
+    pub fn parse_flag(s: &str) -> Result<GuidanceMode, BadModeFlag> {
+        s.parse().map_err(|_| BadModeFlag)
     }
 }
 

@@ -1,4 +1,3 @@
-
 use super::*;
 
 const RUN: u64 = 0x1234_5678_9abc_def0;
