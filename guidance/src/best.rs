@@ -1,4 +1,4 @@
-//! The offline best-achievable solve (issue 13): from the state at the fault (or at t = 0),
+//! The offline best-achievable solve: from the state at the fault (or at t = 0),
 //! with perfect knowledge of the perturbation (thrust scale, effectiveness, the fault and its
 //! time) and the actuator's bounds and rate limit, the least primary miss any guidance can
 //! reach, in the gate's tolerance units (the 2-norm of the primary misses over their

@@ -1,4 +1,4 @@
-//! Actuator fault detection (issue 13, beyond the paper): per axis, from the angle the
+//! Actuator fault detection (beyond the paper): per axis, from the angle the
 //! guidance commanded and the angle the plant flew (the sensed thrust direction), tell that
 //! the deflection no longer follows the command: held (lock in place), zero (float) or driven
 //! to a bound (hard-over), and which model of the axis to predict with from then on.

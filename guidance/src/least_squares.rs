@@ -1,4 +1,4 @@
-//! The damped least-squares correction (issue 13): when the terminal conditions cannot all be
+//! The damped least-squares correction: when the terminal conditions cannot all be
 //! met (an axis that no longer follows its command leaves one axis and the cut-off to steer
 //! with), the step that minimises the miss in the gate's tolerance units instead of one that
 //! meets them exactly. Used by the guidance once it has detected an actuator fault, and by the

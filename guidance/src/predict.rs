@@ -1,4 +1,4 @@
-//! Prediction (paper step 1, design-math 6.4.1): integrate the nonlinear model from the
+//! Prediction (paper step 1, docs/math.md §4.1): integrate the nonlinear model from the
 //! measured state with the current profile to the cut-off, piecewise through the node times,
 //! so that the node states are exact integration states.
 

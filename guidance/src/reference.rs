@@ -1,4 +1,4 @@
-//! The reference generator (design-math 6.6): from a constant (zero is the hard case) control
+//! The reference generator (docs/math.md §6): from a constant (zero is the hard case) control
 //! guess, iterate minimum-total-effort corrections offline, with free final time, until the
 //! miss is inside tolerance and the steps have died out. The converged profile is the nominal
 //! reference; all six position/velocity components of its end state are the nominal target.
@@ -470,7 +470,7 @@ mod tests {
                 last.error[c]
             );
         }
-        // design-math 6.1: tf about 46.0 s, cut-off mass about 10824 kg, end longitude 2.41 deg.
+        // docs/math.md §1: tf about 46.0 s, cut-off mass about 10824 kg, end longitude 2.41 deg.
         eprintln!(
             "tf {:.3} s, m_f {:.1} kg, lon_f {:.4} deg",
             r.profile.tf_s,

@@ -82,7 +82,7 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceRe
             })
             .collect(),
         note: "The paper's Table 3 terminal state is not reachable by the stated vehicle \
-               (design-math 6.1): the target is the end state of the minimum-effort profile \
+               (docs/math.md §1): the target is the end state of the minimum-effort profile \
                that meets Table 3's altitude, latitude, speed, flight-path angle and heading \
                with free burn time and free longitude, computed here from a zero control guess."
             .to_string(),

@@ -1,4 +1,4 @@
-//! Scaling of the correction (design-math 6.2): each scaled state component is an equivalent
+//! Scaling of the correction (docs/math.md §2): each scaled state component is an equivalent
 //! 1 km miss after 10 s, so the linear systems are solved with condition numbers ~1e3-1e8
 //! instead of ~1e12-1e16 in SI units.
 

@@ -1,5 +1,5 @@
 //! The thrust-vector actuator model, in one place: the plant flies it and the guidance predicts
-//! and bounds with it (design-math 6.7, README "The actuator chain").
+//! and bounds with it (docs/math.md §7, README "The actuator chain").
 //!
 //! Per axis, in this order:
 //!

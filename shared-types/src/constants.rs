@@ -1,4 +1,4 @@
-//! Physical constants and the reference scales of the scaled correction (design-math 6.1-6.2).
+//! Physical constants and the reference scales of the scaled correction (docs/math.md §1-6.2).
 
 /// Earth's gravitational parameter, m^3/s^2.
 pub const MU_M3PS2: f64 = 3.986_004_418e14;

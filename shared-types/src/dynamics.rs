@@ -1,5 +1,5 @@
 //! The 3-DOF vacuum equations of motion over a spherical, non-rotating Earth
-//! (paper eq. 27, design-math 6.2) and their analytic Jacobians.
+//! (paper eq. 27, docs/math.md §2) and their analytic Jacobians.
 
 use nalgebra::{SMatrix, Vector3};
 

@@ -1,4 +1,4 @@
-//! The vehicle: Titan II GLV second stage with its payload (paper Fig. 4, design-math 6.1).
+//! The vehicle: Titan II GLV second stage with its payload (paper Fig. 4, docs/math.md §1).
 
 use crate::constants::G0_MPS2;
 

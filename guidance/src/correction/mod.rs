@@ -1,4 +1,4 @@
-//! One PMPC correction (paper Sec. 3.2-3.3, design-math 6.4): the minimum-effort LQ problem
+//! One PMPC correction (paper Sec. 3.2-3.3, docs/math.md §4): the minimum-effort LQ problem
 //! with collocated linear dynamics, free final time and prioritised terminal conditions.
 //!
 //! Unknowns `z = [dU_1 (alpha, beta), .., dU_N, dtfs]` (rad, and `dtf / t_ref`). The cost is

@@ -2,7 +2,7 @@
 
 use super::*;
 
-/// The prioritised minimum-effort step from the sensitivity (design-math 6.4 step 5c):
+/// The prioritised minimum-effort step from the sensitivity (docs/math.md §4 step 5c):
 /// `min 1/2 |z - z0|_W^2 + 1/2 sigma |G_s z - b_s|^2  s.t.  G_p z = b_p`,
 /// i.e. `z = H^-1 (q + G_p' mu)` with `H = W + sigma G_s'G_s`, `q = W z0 + sigma G_s' b_s`.
 /// `dpsi` holds the six scaled terminal misses `(target - predicted) / Sx`.

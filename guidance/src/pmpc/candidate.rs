@@ -144,7 +144,7 @@ impl Pmpc {
     /// scaled miss norm (from `merit_before` to that of `after`) even if one condition's
     /// tolerance-normalised miss does not fall. Only when a bound is active in that QP: with
     /// none, the QP step is the linear one and is judged alike (so the two modes fly the same
-    /// flight, issue 4).
+    /// flight).
     fn qp_progress(&self, full: bool, before: f64, merit_before: f64, after: &[f64; NC]) -> bool {
         let active = if full {
             self.buf.active_full

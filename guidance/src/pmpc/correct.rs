@@ -51,7 +51,7 @@ impl Pmpc {
         let b = &mut self.buf;
         let spec = if full { &b.spec_full } else { &b.spec_primary };
         // The rows bound the deflection the plant will fly, `kc_est u`, not the
-        // command (issue 13): with kc 0.55 a command at the 60 deg bound flies only
+        // command: with kc 0.55 a command at the 60 deg bound flies only
         // 33 deg. The rate limit acts on the deflection alike; one rate for both axes
         // takes the larger effectiveness.
         let (u_min, u_max) = s.bounds.command_bounds(self.kc_est);

@@ -5,7 +5,7 @@ use super::*;
 impl Pmpc {
     /// Updates the thrust and effectiveness estimates from a measurement, rescaling the
     /// remaining horizon when the thrust estimate changes so that the planned cut-off mass is
-    /// kept (design-math 6.4, "Thrust estimate").
+    /// kept (docs/math.md §4, "Thrust estimate").
     pub(super) fn estimate(&mut self, m: &Measurement) {
         // The fault detector compares the flown angles with the profile that was flown,
         // before the thrust estimate rescales it.

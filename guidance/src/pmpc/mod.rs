@@ -1,4 +1,4 @@
-//! The PMPC guidance cycle (paper Sec. 3.3, Fig. 1; design-math 6.4): estimate, re-map,
+//! The PMPC guidance cycle (paper Sec. 3.3, Fig. 1; docs/math.md §4): estimate, re-map,
 //! predict, gate, linearise, correct, check, update.
 
 use crate::timing::Instant;

@@ -244,7 +244,7 @@ impl Pmpc {
             // an axis held, floating or driven onto a bound, the other axis's larger commands
             // and the kinks of the faulty one make the 4-substep prediction scatter by about
             // a latitude tolerance (1e-5 deg) from cycle to cycle, and a held latitude then
-            // drifts out of it (issue 13's fault family: 2 of 48 flights short with 4, none
+            // drifts out of it (the actuator-fault cases: 2 of 48 flights short with 4, none
             // with 16). A nominal flight keeps the configured substeps.
             substeps: if self.degraded() {
                 self.settings.substeps.max(DEGRADED_SUBSTEPS)

@@ -243,7 +243,7 @@ fn the_first_measurement_says_nothing_about_effectiveness() {
 /// The first prediction starts the actuator where the plant's start-up puts it (following
 /// the profile at t = 0): the nominal reference is predicted on target and the gate keeps
 /// it. Starting it at the measured 0 deg instead (a scenario whose initial deflection is
-/// 0) predicts a miss of hundreds of metres (issue 13: -910 m).
+/// 0) predicts a miss of hundreds of metres (measured: -910 m).
 #[test]
 fn the_first_prediction_starts_the_actuator_where_the_plant_does() {
     let (mut g, m) = start();

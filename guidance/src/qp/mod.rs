@@ -1,4 +1,4 @@
-//! The PMPC correction as a QP with actuator bounds, solved by Clarabel (design-math 6.5).
+//! The PMPC correction as a QP with actuator bounds, solved by Clarabel (docs/math.md §5).
 //!
 //! Unknowns `x = (z, s)`: `z = [dU_1 (alpha, beta), .., dU_N, dtfs]` exactly as in
 //! [`crate::correction`] (`dtfs = dtf / t_ref`, present only with free final time) and one slack
@@ -26,7 +26,7 @@
 //! equalities, so the QP is always feasible. With no bound active and a large `rho_s` the step
 //! is the [`crate::correction::solve_condensed`] step.
 //!
-//! Three things keep the solve small (issue 15, BENCHMARKS.md "QP speed"). The secondary term
+//! Three things keep the solve small (BENCHMARKS.md "QP speed"). The secondary term
 //! is solved as slacked rows `G_s z + t = b_s` with cost `1/2 sigma |t|^2`, the same problem
 //! with a diagonal `P` ([`QpSolverSettings::sparse_secondary`]); the profile's values at the
 //! horizon's ends are unknowns of their own, so that the end rows are sparse

@@ -2,7 +2,7 @@
 
 use super::*;
 
-/// One bounded correction problem (design-math 6.5): the problem of
+/// One bounded correction problem (docs/math.md §5): the problem of
 /// [`crate::correction::solve_condensed`] (same `spec`, `G`, `W`, `z0`, `dpsi`) with the primary
 /// conditions softened by slacks and the actuator bounds of `bounds` on the new profile
 /// `U + dU`.

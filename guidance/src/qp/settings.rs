@@ -15,8 +15,8 @@ pub const ACTIVE_TOL: f64 = 1e-7;
 // misses from 1e-3 to 1e3 times the test's, bounds from none active to +-0.1 rad and 0.5 deg/s
 // with the current profile far outside them): with these, all solve, in at most 29 iterations.
 
-/// Clarabel's duality gap tolerances, absolute and relative: Clarabel's default. Issue 15
-/// measured 1e-10 (the earlier value) against it: one iteration more per QP (13 vs 12 at
+/// Clarabel's duality gap tolerances, absolute and relative: Clarabel's default. It was
+/// measured against 1e-10 (the earlier value): one iteration more per QP (13 vs 12 at
 /// N = 10, 16 vs 15 at N = 40), predicted misses after the cycle within 1e-8 relative of
 /// each other, and the full sweep solves the same problems (worst 32 iterations at
 /// `rho_s = 1e9`). The step is checked against the nonlinear prediction anyway.
@@ -42,7 +42,7 @@ pub const REFINE_ABSTOL: f64 = 1e-16;
 /// Most iterative refinement steps per KKT solve (Clarabel's default 10). With
 /// [`REFINE_ABSTOL`] so small, refinement goes on while each step still gains 5x, and the
 /// extra steps cost more than they give: one step measured 0.61 / 0.52 / 0.29 of the cycle
-/// before issue 15 against 0.69 / 0.59 / 0.53 with ten (N = 10 / 20 / 40, same iterations),
+/// with a dense secondary term against 0.69 / 0.59 / 0.53 with ten (N = 10 / 20 / 40, same iterations),
 /// and the full sweep still solves every problem at `rho_s <= 1e9` (worst 33 iterations).
 /// No refinement at all was faster still (0.45 / 0.38 / 0.21) but failed problems of the
 /// sweep at the default slack weight (one `MaxIterations`, one needing 65 iterations).
@@ -51,7 +51,7 @@ pub const REFINE_MAX_ITER: u32 = 1;
 /// How a correction QP is solved: Clarabel's numerical settings and whether the linear step is
 /// tried first. [`QpSolverSettings::default`] is what the guidance flies (the constants
 /// above); the other values exist so that the cycle benchmark can A/B them in one run
-/// (BENCHMARKS.md, "QP speed (issue 15)").
+/// (BENCHMARKS.md, "QP speed").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpSolverSettings {
     /// Duality gap tolerances, absolute and relative.

@@ -811,13 +811,13 @@ fn every_problem_of_a_sweep_of_misses_and_bounds_solves_within_the_iteration_lim
 
 /// The full sweep behind the settings' choice (2700 problems per slack weight; ~1 s per
 /// weight in release): `cargo test --release -p guidance --lib qp -- --ignored`. Measured
-/// (issue 15, 5400 solves per weight, fresh and reused): with these settings everything
+/// (5400 solves per weight, fresh and reused): with these settings everything
 /// up to the default `rho_s = 1e9` solves, in at most 33 iterations; at 1e10 4 end
 /// `InsufficientProgress` (none with ten refinement steps, worst 44 iterations), at 1e11
-/// 42 (46). Before issue 15 (dense secondary term, ten steps, gap 1e-10) 2 failed at 1e9,
+/// 42 (46). With a dense secondary term, ten refinement steps and gap 1e-10, 2 failed at 1e9,
 /// 1 at 1e10, 11 at 1e11. A scenario's slack weight above the default is therefore not
 /// covered by this test. With the horizon-end rows (the form the guidance flies, which
-/// this sweep left out until session 9) everything still solves, but the corner of the
+/// this sweep also covers) everything still solves, but the corner of the
 /// tightest bounds takes more iterations: at `rho_s = 1e9` 25 of 2700 problems need 35
 /// or more with end unknowns (3 of them 50 or more, worst 66), 6 with dense end rows (2,
 /// worst 91). The iteration limits below are those measurements with a margin.
@@ -834,7 +834,7 @@ fn full_sweep_solves_everything_for_slack_weights_1e6_to_1e9() {
         ..def
     };
     let mut over = Vec::new();
-    // Measured worst (session 9): no end rows 33, end unknowns 67, dense end rows 91;
+    // Measured worst: no end rows 33, end unknowns 67, dense end rows 91;
     // all in the corner of the tightest bounds and misses 50x and more out of reach.
     for rho in [1e6, 1e8, 1e9] {
         for (ends, limit) in [(None, 35), (Some(def), 75), (Some(dense_ends), 100)] {

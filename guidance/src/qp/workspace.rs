@@ -129,7 +129,7 @@ impl QpWorkspace {
         self.builds
     }
 
-    /// The bounded correction step of `p` (design-math 6.5), with the step in
+    /// The bounded correction step of `p` (docs/math.md §5), with the step in
     /// [`QpWorkspace::z`] and [`QpWorkspace::slack`]. The solver of the previous call is
     /// reused when the pattern (nodes, number of primary conditions, whether the secondary
     /// term is on, free final time, end rows) is the same; a fresh workspace sets one up.

@@ -2,7 +2,7 @@
 
 use super::*;
 
-/// What the correction's cost weighs (design-math 6.4 step 4).
+/// What the correction's cost weighs (docs/math.md §4 step 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Effort {
@@ -204,7 +204,7 @@ impl Default for GuidanceConfig {
     }
 }
 
-/// QP-mode settings (design-math 6.5).
+/// QP-mode settings (docs/math.md §5).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QpConfig {
@@ -280,7 +280,7 @@ impl Default for ActuatorConfig {
     }
 }
 
-/// A thrust-vector actuator fault on one axis (paper eq. 30, design-math 6.7).
+/// A thrust-vector actuator fault on one axis (paper eq. 30, docs/math.md §7).
 ///
 /// Read from a table with `kind` (default `"none"`) and the keys of that kind only: `"loe"`
 /// takes `kc` (required), the others no key.

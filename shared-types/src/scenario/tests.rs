@@ -532,7 +532,7 @@ fn scenario_state_tables_take_each_left_out_key_from_the_nominal_state() {
         NOMINAL_TARGET,
         |s| s.target.target.expect("explicit target given"),
     );
-    // The case: only the altitude.
+    // One key given: only the altitude.
     let s = Scenario::from_toml_str("[initial]\nh_m = 120000.0").unwrap();
     assert_eq!(
         s.initial,
