@@ -74,29 +74,32 @@ struct Found {
 
 /// The innermost key of `table` (at `path`) whose name or value holds the byte `at`.
 fn locate(table: &DeTable, at: usize, path: Vec<String>) -> Option<Found> {
+    let holds = |r: Range<usize>| r.start <= at && at < r.end.max(r.start + 1);
     for (key, value) in table {
-        let holds = |r: Range<usize>| r.start <= at && at < r.end.max(r.start + 1);
-        if !(holds(key.span()) || holds(value.span())) && !value.get_ref().is_table() {
-            continue;
-        }
         let mut here = path.clone();
         here.push(key.get_ref().to_string());
-        if let DeValue::Table(inner) = value.get_ref() {
-            if let Some(deeper) = locate(inner, at, here.clone()) {
-                return Some(deeper);
+        let here_holds = holds(key.span()) || holds(value.span());
+        match value.get_ref() {
+            // A table's span may not cover its keys (a `[header]` table): look inside first.
+            DeValue::Table(inner) => {
+                if let Some(deeper) = locate(inner, at, here.clone()) {
+                    return Some(deeper);
+                }
+                if here_holds {
+                    return Some(Found {
+                        path: here,
+                        value: None,
+                    });
+                }
             }
-            if holds(key.span()) || holds(value.span()) {
+            _ if here_holds => {
                 return Some(Found {
                     path: here,
-                    value: None,
+                    value: Some(value.span()),
                 });
             }
-            continue;
+            _ => {}
         }
-        return Some(Found {
-            path: here,
-            value: Some(value.span()),
-        });
     }
     None
 }
