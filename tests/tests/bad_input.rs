@@ -104,7 +104,7 @@ plant | --run-id bi-1 --out {out} --scenario {dir}/nan.toml | vehicle.thrust_n ;
 plant | --run-id bi-1 --out {out} --scenario {dir}/inf.toml | qp.slack_weight ; finite
 plant | --run-id bi-1 --out {out} --scenario {dir}/inverted.toml | actuator.alpha_min_deg ; less than
 plant | --run-id bi-1 --out {out} --scenario {dir}/rate0.toml | plant.rate_hz ; [1, 10000]
-plant | --run-id bi-1 --out {out} --scenario {dir}/rate-neg.toml | rate_hz = -5 ; u32
+plant | --run-id bi-1 --out {out} --scenario {dir}/rate-neg.toml | plant.rate_hz = -5 ; an integer in [1, 10000]
 plant | --run-id bi-1 --out {out} --scenario {dir}/kc-float.toml | perturbation.beta_fault.kc ; does not apply to kind "float"
 plant | --run-id bi-1 --out {out} --scenario {dir}/kc-no-kind.toml | perturbation.alpha_fault.kc ; does not apply to kind "none", the default
 plant | --run-id bi-1 --out {out} --scenario {dir}/loe-no-kc.toml | perturbation.beta_fault.kc ; required when kind = "loe"
