@@ -1,16 +1,41 @@
-//! The library half of the `cosim` crate: the SVG plots of a run's output files
-//! ([`plot`]), drawn by `cosim run`, `table` and `compare` (the binary, `src/main.rs` and its
-//! modules) and kept in the library so that their readers and drawings are testable on their
-//! own and reusable by the experiments to come; the campaign [`worker`], which flies flights
-//! back to back on one plant, guidance and monitor; and the batch scripts of a campaign
-//! ([`campaign`]), pure functions the integration tests call directly.
+//! `cosim`: the launcher and experiment tool, as a library the `cosim` binary dispatches to.
+//!
+//! - [`cli`]: the command line (clap) and its resolution into a flight plan.
+//! - [`run`]: `cosim run`, one scenario flown as three supervised processes (launch order,
+//!   supervision, the run folder, run ids, signals, `cosim.json`), and the guidance's own
+//!   subcommands (`cosim reference`, `cosim best`).
+//! - [`batch`]: many flights at once: the work queue, the records each flight leaves and
+//!   their judgement, the progress display, and the campaign worker that flies flights back
+//!   to back on one set of processes.
+//! - [`experiments`]: `cosim table` (the paper's Tables 4-8 and the fault section) and
+//!   `cosim compare`.
+//! - [`campaign`]: Monte Carlo campaigns, their shards and merge, and the cluster scripts
+//!   ([`campaign::cluster`]: Slurm and Kubernetes).
+//! - [`plot`]: the SVG plots of the output files.
+//!
+//! The launcher talks to the processes only through their command lines, their exit codes
+//! and the run folder (`docs/design.md` §2): it depends on none of the plant, guidance and
+//! monitor crates (the monitor's pure library only, for the type of `summary.json`).
 
+pub mod batch;
+pub mod campaign;
+pub mod cli;
+pub mod exit;
+pub mod experiments;
 pub mod plot;
-pub mod worker;
+pub mod run;
 
-/// Campaigns on a cluster: the scripts and manifests of `cosim campaign slurm` and
-/// `cosim campaign k8s` (the campaign itself is the binary's `campaign` module).
-pub mod campaign {
-    pub mod k8s;
-    pub mod slurm;
+pub use batch::worker;
+
+/// Test helpers shared by the modules.
+#[cfg(test)]
+mod test_dirs {
+    use std::path::PathBuf;
+
+    /// `<temp>/<tag>-<pid>`, removed if an earlier run left it.
+    pub fn fresh(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
 }

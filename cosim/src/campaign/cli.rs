@@ -35,9 +35,9 @@ pub enum CampaignSub {
     Merge(MergeArgs),
     /// Write a Slurm array job (one task per shard) and a merge job depending on it into
     /// DIR/slurm; --submit submits both.
-    Slurm(cosim::campaign::slurm::SlurmCmd),
+    Slurm(crate::campaign::cluster::slurm::SlurmCmd),
     /// Print the Kubernetes Indexed Job of the shards (or, with --merge, the merge Job).
-    K8s(cosim::campaign::k8s::K8sCmd),
+    K8s(crate::campaign::cluster::k8s::K8sCmd),
 }
 
 /// Flags of `cosim campaign SPEC`.

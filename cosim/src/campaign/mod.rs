@@ -11,6 +11,7 @@
 //! unusable output folder (nothing is written); 130 after SIGINT/SIGTERM.
 
 pub mod cli;
+pub mod cluster;
 pub mod hist;
 pub mod merge;
 pub mod plots;
@@ -27,6 +28,8 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use serde::{Deserialize, Serialize};
+
+pub use cluster::{k8s, slurm};
 
 pub use cli::CampaignCmd;
 
@@ -59,8 +62,8 @@ impl CampaignError {
     /// The exit status.
     pub fn code(&self) -> u8 {
         match self {
-            CampaignError::Usage(_) => crate::USAGE,
-            CampaignError::Interrupted(_) => crate::INTERRUPTED,
+            CampaignError::Usage(_) => crate::exit::USAGE,
+            CampaignError::Interrupted(_) => crate::exit::INTERRUPTED,
             _ => 1,
         }
     }
@@ -99,8 +102,8 @@ pub fn campaign(cmd: &CampaignCmd) -> ExitCode {
     let result = match &cmd.sub {
         Some(cli::CampaignSub::Flight(f)) => shard::flight(f),
         Some(cli::CampaignSub::Merge(m)) => merge::merge_cmd(m),
-        Some(cli::CampaignSub::Slurm(s)) => return crate::campaign_scripts::slurm(s),
-        Some(cli::CampaignSub::K8s(k)) => return crate::campaign_scripts::k8s(k),
+        Some(cli::CampaignSub::Slurm(s)) => return crate::campaign::cluster::slurm(s),
+        Some(cli::CampaignSub::K8s(k)) => return crate::campaign::cluster::k8s(k),
         None => shard::run(&cmd.run),
     };
     match result {

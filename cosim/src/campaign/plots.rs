@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use cosim::plot::campaign::{ScatterPanel, cdf_svg, proportion_svg, scatter_svg};
+use crate::plot::distribution::{ScatterPanel, cdf_svg, proportion_svg, scatter_svg};
 use shared_types::scenario::Scenario;
 
 use super::CampaignError;
@@ -36,7 +36,7 @@ pub fn draw(
         .iter()
         .map(|m| (m.as_str(), rows.iter().filter(|r| &r.mode == m).collect()))
         .collect();
-    let warn = |r: cosim::plot::Result<()>| {
+    let warn = |r: crate::plot::Result<()>| {
         if let Err(e) = r {
             eprintln!("cosim: campaign plot skipped: {e}");
         }

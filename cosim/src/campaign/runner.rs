@@ -1,6 +1,6 @@
 //! The flight abstraction of a campaign: a [`FlightRunner`] flies one scenario in one mode
 //! into a run folder and says how it ended. [`LaunchRunner`] flies each flight as the three
-//! processes launched exactly as `cosim run` does (`crate::fly_plan`); a persistent worker
+//! processes launched exactly as `cosim run` does (`crate::run::fly_plan`); a persistent worker
 //! that keeps the processes alive between flights is another implementation.
 
 use std::path::PathBuf;
@@ -10,15 +10,16 @@ use shared_types::messages::GuidanceMode;
 use shared_types::scenario::Scenario;
 use shared_types::service::validate_run_id;
 
-use crate::args::{DEFAULT_WAKE, Plan};
-use crate::{Binaries, record};
+use crate::cli::{DEFAULT_WAKE, Plan};
+use crate::run::binaries::Binaries;
+use crate::run::record;
 
 /// The peer timeout of a campaign's processes, s (`cosim run --timeout-s`): generous, since
 /// a campaign loads every core.
 pub const TIMEOUT_S: f64 = 20.0;
 
 /// One flight to fly: the worker's flight order (the same fields a lone `cosim run` takes).
-pub use cosim::worker::FlightSpec;
+pub use crate::batch::worker::FlightSpec;
 
 /// How a flight ended.
 #[derive(Debug, Clone)]
@@ -92,7 +93,7 @@ impl FlightRunner for LaunchRunner {
             overwrite: true,
         };
         // Not started (`Err`) or flown (`Ok`): the status says which.
-        let code = crate::fly_plan(&plan, &self.bins, false).unwrap_or_else(|c| c);
+        let code = crate::run::fly_plan(&plan, &self.bins, false).unwrap_or_else(|c| c);
         Ok(FlightEnd {
             code,
             meaning: record::meaning(code),
@@ -101,13 +102,13 @@ impl FlightRunner for LaunchRunner {
 }
 
 /// Flies the flights back to back on one persistent plant, guidance and monitor
-/// ([`cosim::worker::Worker`], the flight-reset handshake): the start-up is paid once per job,
+/// ([`crate::batch::worker::Worker`], the flight-reset handshake): the start-up is paid once per job,
 /// not once per flight, and each flight gives the files of a lone `cosim run` of its
 /// scenario. The processes start at the first flight (making the runner checks only that
 /// the executables are there) and again after a flight that failed.
 pub struct WorkerRunner {
-    opts: cosim::worker::WorkerOptions,
-    worker: Option<cosim::worker::Worker>,
+    opts: crate::batch::worker::WorkerOptions,
+    worker: Option<crate::batch::worker::Worker>,
 }
 
 impl WorkerRunner {
@@ -117,7 +118,7 @@ impl WorkerRunner {
         Binaries::find().map_err(|e| anyhow::anyhow!(e.join("; ")))?;
         let id = format!("{run_base}-w{slot}");
         let run = validate_run_id(&id).with_context(|| format!("run id {id}"))?;
-        let mut opts = cosim::worker::WorkerOptions::beside_current_exe(run, work_dir)?;
+        let mut opts = crate::batch::worker::WorkerOptions::beside_current_exe(run, work_dir)?;
         opts.timeout_s = TIMEOUT_S;
         Ok(WorkerRunner { opts, worker: None })
     }
@@ -128,12 +129,12 @@ impl FlightRunner for WorkerRunner {
         let scenario = flown_scenario(job)?;
         let worker = match self.worker.as_mut() {
             Some(w) => w,
-            None => self
-                .worker
-                .insert(cosim::worker::Worker::start(&self.opts).context("starting a worker")?),
+            None => self.worker.insert(
+                crate::batch::worker::Worker::start(&self.opts).context("starting a worker")?,
+            ),
         };
         let end = worker
-            .fly(&cosim::worker::FlightSpec {
+            .fly(&crate::batch::worker::FlightSpec {
                 scenario_toml: scenario.to_toml_string(),
                 mode: job.mode,
                 clock: job.clock,

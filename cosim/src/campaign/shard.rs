@@ -18,8 +18,8 @@ use super::runner::{FlightRunner, FlightSpec, LaunchRunner, WorkerRunner};
 use super::scratch::FlightScratch;
 use super::spec::CampaignSpec;
 use super::{CampaignError, GIT_COMMIT, Shard, VERSION, merge, write_file};
-use crate::args::jobs_or_cores;
-use crate::{runid, signals};
+use crate::cli::jobs_or_cores;
+use crate::run::{runid, signals};
 
 /// Schema version of `shard.json`.
 pub const SCHEMA: u32 = 1;
@@ -109,7 +109,7 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
         args.launch_each,
     );
     check_runner(&factory)?;
-    crate::outdir::prepare(out, args.overwrite).map_err(CampaignError::Usage)?;
+    crate::run::outdir::prepare(out, args.overwrite).map_err(CampaignError::Usage)?;
     let job = Job {
         spec: &spec,
         indices,
@@ -146,7 +146,7 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
         false,
     );
     check_runner(&factory)?;
-    crate::outdir::prepare(&args.out, args.overwrite).map_err(CampaignError::Usage)?;
+    crate::run::outdir::prepare(&args.out, args.overwrite).map_err(CampaignError::Usage)?;
     let job = Job {
         spec: &spec,
         indices: vec![args.index],

@@ -8,9 +8,10 @@
 //! file each with `plotters`' SVG backend (text is written as `<text>` elements, no fonts are
 //! needed).
 
-pub mod campaign;
 mod convergence;
+pub mod distribution;
 mod latency;
+pub mod outputs;
 mod read;
 mod trajectory;
 

@@ -1,5 +1,11 @@
-//! `cosim worker-bench`: campaign workers against serial `cosim run`s, flights per second of
-//! each, in the same run (BENCHMARKS.md "Campaign workers").
+//! `worker-bench`: campaign workers against serial `cosim run`s, flights per second of each,
+//! in the same run (BENCHMARKS.md "Campaign workers"). The `cosim`, `plant`, `guidance` and
+//! `monitor` binaries are found next to this one.
+//!
+//! ```text
+//! cargo build --release -p cosim -p plant -p guidance -p monitor -p bench
+//! ./target/release/worker-bench --flights 60 --workers 2 --serial-flights 10 --repeat 3
+//! ```
 
 use std::path::{Path, PathBuf};
 use std::process::{ExitCode, Stdio};
@@ -8,8 +14,41 @@ use std::time::{Duration, Instant};
 use cosim::worker::{FlightSpec, FlightTiming, Worker, WorkerOptions};
 use shared_types::scenario::{ClockMode, Scenario};
 
-use crate::args::{WorkerBenchCmd, default_scenario};
-use crate::runid;
+use anyhow::{Context as _, anyhow, bail};
+use clap::Parser;
+use cosim::cli::default_scenario;
+use cosim::run::binaries::sibling;
+use cosim::run::runid;
+use shared_types::messages::GuidanceMode;
+
+/// Throughput of campaign workers against serial `cosim run`s: lockstep flights of one
+/// scenario, flights/s of each (median of --repeat rounds), printed side by side.
+#[derive(Parser, Debug, Clone)]
+#[command(name = "worker-bench", version)]
+pub struct WorkerBenchCmd {
+    /// Flights flown by the workers per round: integer in [1, 100000].
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub flights: u32,
+    /// Workers flying at once (each its own plant, guidance and monitor): integer in [1, 64].
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub workers: u32,
+    /// Serial `cosim run` flights per round (the baseline): integer in [0, 1000].
+    #[arg(long = "serial-flights", default_value_t = 10, value_parser = clap::value_parser!(u32).range(0..=1000))]
+    pub serial_flights: u32,
+    /// Rounds; the median is reported: integer in [1, 20].
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=20))]
+    pub repeat: u32,
+    /// Guidance mode of every flight: linear, qp or unguided.
+    #[arg(long, default_value = "linear", value_parser = GuidanceMode::parse_flag)]
+    pub mode: GuidanceMode,
+    /// Scenario file (TOML); without it, the built-in scenario of `cosim run`.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Scratch folder for the flights' run folders (emptied after each round). Default: a
+    /// folder under the system's temporary directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
 
 /// One round's figures.
 #[derive(Debug, Clone, Copy, Default)]
@@ -28,13 +67,14 @@ struct Round {
 }
 
 /// Runs the benchmark; prints one line per round and the medians.
-pub fn bench(cmd: &WorkerBenchCmd) -> ExitCode {
+fn main() -> ExitCode {
+    let cmd = &WorkerBenchCmd::parse();
     let scenario = match &cmd.scenario {
         Some(p) => match Scenario::load(p) {
             Ok(s) => s,
             Err(e) => {
                 eprintln!(
-                    "cosim: --scenario: {}",
+                    "worker-bench: --scenario: {}",
                     shared_types::cli::one_line(&e.to_string())
                 );
                 return ExitCode::from(2);
@@ -46,7 +86,7 @@ pub fn bench(cmd: &WorkerBenchCmd) -> ExitCode {
         std::env::temp_dir().join(format!("cosim-worker-bench-{}", std::process::id()))
     });
     if let Err(e) = std::fs::create_dir_all(&root) {
-        eprintln!("cosim: --out: cannot create {}: {e}", root.display());
+        eprintln!("worker-bench: --out: cannot create {}: {e}", root.display());
         return ExitCode::from(2);
     }
     let toml = scenario.to_toml_string();
@@ -65,7 +105,7 @@ pub fn bench(cmd: &WorkerBenchCmd) -> ExitCode {
         let r = match round(cmd, &toml, &dir) {
             Ok(r) => r,
             Err(e) => {
-                eprintln!("cosim: worker-bench: {e}");
+                eprintln!("worker-bench: {e}");
                 let _ = std::fs::remove_dir_all(&dir);
                 return ExitCode::FAILURE;
             }
@@ -102,18 +142,18 @@ pub fn bench(cmd: &WorkerBenchCmd) -> ExitCode {
         median(|r| r.worker_per_s)
     );
     if rounds.iter().any(|r| r.failed > 0) {
-        eprintln!("cosim: worker-bench: some flights did not end with status 0");
+        eprintln!("worker-bench: some flights did not end with status 0");
         return ExitCode::FAILURE;
     }
     ExitCode::SUCCESS
 }
 
 /// One round: the serial flights, then the workers' flights.
-fn round(cmd: &WorkerBenchCmd, toml: &str, dir: &Path) -> Result<Round, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+fn round(cmd: &WorkerBenchCmd, toml: &str, dir: &Path) -> anyhow::Result<Round> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let scenario_file = dir.join("scenario.toml");
     std::fs::write(&scenario_file, toml)
-        .map_err(|e| format!("writing {}: {e}", scenario_file.display()))?;
+        .with_context(|| format!("writing {}", scenario_file.display()))?;
     let cpu0 = cpu_s();
     let serial_per_s = serial(cmd, &scenario_file, &dir.join("serial"))?;
     let cpu1 = cpu_s();
@@ -138,8 +178,8 @@ fn cpu_s() -> f64 {
 }
 
 /// `--serial-flights` lone `cosim run`s one after another; flights/s (0 when none).
-fn serial(cmd: &WorkerBenchCmd, scenario: &Path, dir: &Path) -> Result<f64, String> {
-    let exe = std::env::current_exe().map_err(|e| format!("locating cosim: {e}"))?;
+fn serial(cmd: &WorkerBenchCmd, scenario: &Path, dir: &Path) -> anyhow::Result<f64> {
+    let exe = sibling("cosim").map_err(|e| anyhow!(e))?;
     let start = Instant::now();
     for i in 0..cmd.serial_flights {
         let status = std::process::Command::new(&exe)
@@ -154,9 +194,9 @@ fn serial(cmd: &WorkerBenchCmd, scenario: &Path, dir: &Path) -> Result<f64, Stri
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status()
-            .map_err(|e| format!("starting cosim run: {e}"))?;
+            .context("starting cosim run")?;
         if !status.success() {
-            return Err(format!("serial cosim run {i}: {status}"));
+            bail!("serial cosim run {i}: {status}");
         }
     }
     let t = start.elapsed().as_secs_f64();
@@ -172,9 +212,9 @@ type Tally = (u32, FlightTiming, u32);
 
 /// `--workers` workers at once, `--flights` flights between them; the clock runs from before
 /// the workers start (a campaign pays the start-up once per worker) to the last flight's end.
-fn workers(cmd: &WorkerBenchCmd, toml: &str, dir: &Path) -> Result<Round, String> {
+fn workers(cmd: &WorkerBenchCmd, toml: &str, dir: &Path) -> anyhow::Result<Round> {
     let start = Instant::now();
-    let results: Vec<Result<(Tally, Duration), String>> = std::thread::scope(|s| {
+    let results: Vec<anyhow::Result<(Tally, Duration)>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..cmd.workers)
             .map(|w| {
                 let n = cmd.flights / cmd.workers + u32::from(w < cmd.flights % cmd.workers);
@@ -186,7 +226,7 @@ fn workers(cmd: &WorkerBenchCmd, toml: &str, dir: &Path) -> Result<Round, String
             .into_iter()
             .map(|h| {
                 h.join()
-                    .unwrap_or_else(|_| Err("a worker thread panicked".into()))
+                    .unwrap_or_else(|_| Err(anyhow!("a worker thread panicked")))
             })
             .collect()
     });
@@ -216,11 +256,10 @@ fn one_worker(
     toml: &str,
     dir: &Path,
     n: u32,
-) -> Result<(Tally, Duration), String> {
-    let opts = WorkerOptions::beside_current_exe(runid::generate(), dir.join("worker"))
-        .map_err(|e| e.to_string())?;
+) -> anyhow::Result<(Tally, Duration)> {
+    let opts = WorkerOptions::beside_current_exe(runid::generate(), dir.join("worker"))?;
     let t0 = Instant::now();
-    let mut w = Worker::start(&opts).map_err(|e| e.to_string())?;
+    let mut w = Worker::start(&opts)?;
     let startup = t0.elapsed();
     let mut tally: Tally = (0, FlightTiming::default(), 0);
     for i in 0..n {
@@ -230,7 +269,7 @@ fn one_worker(
             clock: ClockMode::Lockstep,
             out_dir: PathBuf::from(dir).join(format!("f{i}")),
         };
-        let end = w.fly(&spec).map_err(|e| e.to_string())?;
+        let end = w.fly(&spec)?;
         tally.0 += u32::from(end.status != 0);
         let t = w.last_timing();
         tally.1.setup += t.setup;

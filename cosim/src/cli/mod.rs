@@ -52,37 +52,6 @@ pub enum Command {
     /// mode (or one shard of it, `--shard K/N`); `campaign merge` turns shards into the
     /// statistics, `campaign flight` re-flies one flight alone.
     Campaign(Box<crate::campaign::CampaignCmd>),
-    /// Throughput of campaign workers against serial `cosim run`s: lockstep flights of one
-    /// scenario, flights/s of each (median of --repeat rounds), printed side by side.
-    #[command(name = "worker-bench")]
-    WorkerBench(WorkerBenchCmd),
-}
-
-/// Flags of `cosim worker-bench`.
-#[derive(Args, Debug, Clone)]
-pub struct WorkerBenchCmd {
-    /// Flights flown by the workers per round: integer in [1, 100000].
-    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=100_000))]
-    pub flights: u32,
-    /// Workers flying at once (each its own plant, guidance and monitor): integer in [1, 64].
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=64))]
-    pub workers: u32,
-    /// Serial `cosim run` flights per round (the baseline): integer in [0, 1000].
-    #[arg(long = "serial-flights", default_value_t = 10, value_parser = clap::value_parser!(u32).range(0..=1000))]
-    pub serial_flights: u32,
-    /// Rounds; the median is reported: integer in [1, 20].
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=20))]
-    pub repeat: u32,
-    /// Guidance mode of every flight: linear, qp or unguided.
-    #[arg(long, default_value = "linear", value_parser = GuidanceMode::parse_flag)]
-    pub mode: GuidanceMode,
-    /// Scenario file (TOML); without it, the built-in scenario of `cosim run`.
-    #[arg(long, value_name = "FILE")]
-    pub scenario: Option<PathBuf>,
-    /// Scratch folder for the flights' run folders (emptied after each round). Default: a
-    /// folder under the system's temporary directory.
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
 }
 
 /// Flags of `cosim table`.

@@ -12,15 +12,16 @@ use serde_json::{Value, json};
 use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
-use crate::args::{TableCmd, jobs_or_cores};
-use crate::cases::{
+use crate::batch::queue::{
     FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
     fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
 };
-use crate::paper::{self, PaperRow, PaperTables};
-use crate::plots::Plots;
-use crate::table_faults::{self, FaultCase, FaultFlown};
-use crate::{INTERRUPTED, USAGE, runid, signals};
+use crate::cli::{TableCmd, jobs_or_cores};
+use crate::exit::{INTERRUPTED, USAGE};
+use crate::experiments::faults::{self, FaultCase, FaultFlown};
+use crate::experiments::paper::{self, PaperRow, PaperTables};
+use crate::plot::outputs::Plots;
+use crate::run::{runid, signals};
 
 /// The three ways every case is flown.
 pub const MODES: [&str; 3] = ["unguided", "linear", "qp"];
@@ -185,7 +186,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("table-{}", runid::timestamp_now())));
-    if let Err(e) = crate::outdir::prepare(&out, cmd.overwrite) {
+    if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
         return ExitCode::from(USAGE);
     }
@@ -193,7 +194,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     let faults = if cmd.no_faults {
         Vec::new()
     } else {
-        table_faults::fault_cases()
+        faults::fault_cases()
     };
     let runs = match fly_table(&cases, &faults, &out, jobs) {
         Ok(r) => r,
@@ -201,7 +202,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     };
     let mut runs = runs.into_iter();
     let flown = read_flown(&cases, &mut runs, &paper);
-    let fault_flown = table_faults::read_faults(&faults, &MODES, &mut runs);
+    let fault_flown = faults::read_faults(&faults, &MODES, &mut runs);
 
     let t8 = table8(&flown, &paper);
     let mut text = String::new();
@@ -212,7 +213,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     text.push_str(&t8.text);
     if !fault_flown.is_empty() {
         text.push('\n');
-        text.push_str(&table_faults::print_faults(&fault_flown));
+        text.push_str(&faults::print_faults(&fault_flown));
     }
     print!("{text}");
 
@@ -223,7 +224,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         jobs,
         started.elapsed().as_secs_f64(),
     );
-    json["faults"] = table_faults::faults_json(&fault_flown);
+    json["faults"] = faults::faults_json(&fault_flown);
     if let Err(e) = write_table_files(&out, &json, &flown, &fault_flown) {
         eprintln!("cosim: {e}");
         return ExitCode::FAILURE;
@@ -279,7 +280,7 @@ fn table_specs(cases: &[Case], faults: &[FaultCase]) -> Vec<FlightSpec> {
             })
         })
         .collect();
-    specs.extend(table_faults::fault_specs(faults, &MODES, flight));
+    specs.extend(faults::fault_specs(faults, &MODES, flight));
     specs.push(flight(
         NOMINAL_ID.to_string(),
         "nominal/unguided".to_string(),
@@ -373,7 +374,7 @@ fn write_table_files(
     let j = serde_json::to_string_pretty(json).map_err(|e| e.to_string())?;
     write_file(out, "table.json", &(j + "\n"))?;
     if !faults.is_empty() {
-        write_file(out, "faults.csv", &table_faults::faults_csv(faults))?;
+        write_file(out, "faults.csv", &faults::faults_csv(faults))?;
     }
     write_file(out, "table.csv", &table_csv(flown))
 }

@@ -13,8 +13,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::progress::{PLAIN_PERIOD, Segment, Segments, Status};
-use crate::signals;
+use crate::batch::progress::{PLAIN_PERIOD, Segment, Segments, Status};
+use crate::run::signals;
 
 /// How often the children are polled.
 pub const POLL: Duration = Duration::from_millis(20);

@@ -1,6 +1,6 @@
 //! The SVG plots that `cosim run`, `table` and `compare` write into a `plots/` folder of their
 //! output (issue 4), drawn from the flights' own files (`trajectory.csv`, `reference.json`,
-//! `hist/*.hgrm`, `ticks.csv`) with `cosim::plot`.
+//! `hist/*.hgrm`, `ticks.csv`) with `crate::plot`.
 //!
 //! Plots come last: the flights' records and the tables are written before any plot, so a
 //! plot that cannot be drawn (a flight failed, a file is malformed) is reported as a warning
@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use cosim::plot::{
+use crate::plot::{
     self, Trajectory, convergence_svg, latency_svg, read_reference, read_slack, read_trajectory,
     slack_histogram_svg, trajectory_svg,
 };

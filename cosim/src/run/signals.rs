@@ -24,7 +24,7 @@ pub fn terminate(pid: u32) {
     }
 }
 
-pub use cosim::worker::terminate_with_parent;
+pub use crate::batch::worker::terminate_with_parent;
 
 /// The conventional name of a signal number.
 pub fn name(sig: i32) -> &'static str {

@@ -12,14 +12,15 @@ use monitor::hist::LatencyStats;
 use serde_json::{Value, json};
 use shared_types::scenario::ClockMode;
 
-use crate::args::{CompareCmd, jobs_or_cores};
-use crate::cases::{
+use crate::batch::queue::{
     FlightData, FlightRun, FlightSpec, Judgement, TickStats, close_batch, error_cells,
     flight_judgement, fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
     write_file,
 };
-use crate::plots::Plots;
-use crate::{INTERRUPTED, USAGE, runid, signals};
+use crate::cli::{CompareCmd, jobs_or_cores};
+use crate::exit::{INTERRUPTED, USAGE};
+use crate::plot::outputs::Plots;
+use crate::run::{runid, signals};
 
 /// The two guided modes compared.
 const MODES: [&str; 2] = ["linear", "qp"];
@@ -119,7 +120,7 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     let out = cmd.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("compare-{}", runid::timestamp_now()))
     });
-    if let Err(e) = crate::outdir::prepare(&out, cmd.overwrite) {
+    if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
         return ExitCode::from(USAGE);
     }

@@ -10,11 +10,11 @@ use std::path::Path;
 
 use shared_types::records::ProcessEnding;
 
-use crate::launch::Supervisor;
+use crate::run::supervise::Supervisor;
 
 /// What an exit status of `cosim run` means (README "Failure behaviour").
 pub fn meaning(code: u8) -> &'static str {
-    cosim::worker::status_meaning(code)
+    crate::batch::worker::status_meaning(code)
 }
 
 /// Writes `cosim.json`. A failure to write is a warning: the processes' own records are
@@ -35,5 +35,5 @@ pub fn write(dir: &Path, sup: &Supervisor, code: u8) {
             name: name.to_string(),
         })
         .collect();
-    cosim::worker::write_cosim_record(dir, code, processes, restarts);
+    crate::batch::worker::write_cosim_record(dir, code, processes, restarts);
 }

@@ -25,9 +25,9 @@ use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
 use shared_types::state::{Condition, TerminalErrors};
 use shared_types::verdict::{ConditionOutcome, judge};
 
-use crate::launch::{KILL_GRACE, POLL, describe_status};
-use crate::progress::Progress;
-use crate::signals;
+use crate::batch::progress::Progress;
+use crate::run::signals;
+use crate::run::supervise::{KILL_GRACE, POLL, describe_status};
 
 /// The peer timeout every child `cosim run` gets, s.
 pub const CHILD_TIMEOUT_S: f64 = 20.0;

@@ -1,6 +1,6 @@
 //! `cosim campaign slurm` and `cosim campaign k8s`: a campaign's Slurm batch scripts (and
 //! their submission) and its Kubernetes manifests, from the pure writers of
-//! [`cosim::campaign::slurm`] and [`cosim::campaign::k8s`].
+//! [`slurm`] and [`k8s`].
 //!
 //! Exit status of `cosim campaign slurm`: 0 when the scripts are written (and, with
 //! `--submit`, both jobs submitted); 2 for a bad flag, spec or output folder (nothing is
@@ -8,17 +8,20 @@
 //! an array job already submitted is named so that it can be cancelled). `cosim campaign
 //! k8s`: 0, or 2 for a bad flag or spec (nothing is printed).
 
+pub mod k8s;
+pub mod slurm;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
-use cosim::campaign::k8s::{K8sCmd, K8sPlan, merge_manifest, shards_manifest};
-use cosim::campaign::slurm::{
+use k8s::{K8sCmd, K8sPlan, merge_manifest, shards_manifest};
+use slurm::{
     ARRAY_SCRIPT, MERGE_SCRIPT, SUBMIT_SCRIPT, SlurmCmd, SlurmPlan, dependency_flag, parse_job_id,
     write_scripts,
 };
 
-use crate::USAGE;
+use crate::exit::USAGE;
 
 /// The spec's number of flights and its text.
 fn spec_flights(path: &Path) -> Result<(u64, String), String> {
@@ -50,7 +53,7 @@ pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
     } else {
         None
     };
-    if let Err(e) = crate::outdir::prepare(&out, cmd.overwrite) {
+    if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
         return ExitCode::from(USAGE);
     }
@@ -142,7 +145,7 @@ fn sbatch_parsable(sbatch: &Path, extra: &[String], script: &Path) -> Result<u64
         return Err(format!(
             "sbatch refused {} ({}): {}",
             script.display(),
-            crate::launch::describe_status(out.status),
+            crate::run::supervise::describe_status(out.status),
             shared_types::cli::one_line(err.trim())
         ));
     }

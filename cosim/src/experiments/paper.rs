@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// The data file, as shipped in `data/`.
-pub const PAPER_TABLES_JSON: &str = include_str!("../../data/paper-tables.json");
+pub const PAPER_TABLES_JSON: &str = include_str!("../../../data/paper-tables.json");
 
 /// One row of Tables 4-7: the case and the paper's |final errors|. A cell is a number, a
 /// string printed that way in the paper (`"<1"`), or `None` (illegible in the OCR, or a
