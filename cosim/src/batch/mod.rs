@@ -1,7 +1,16 @@
 //! Many flights at once: one work queue that `cosim table`, `compare` and `campaign` fly
-//! through, the records each flight leaves and their judgement, the progress display, and
-//! the campaign worker.
+//! through ([`queue`]), the records each flight leaves ([`records`]) and their judgement
+//! ([`judge`]), how the numbers are printed ([`format`]), the progress display
+//! ([`progress`]), and the campaign worker ([`worker`]).
 
+pub mod format;
+pub mod judge;
 pub mod progress;
 pub mod queue;
+pub mod records;
 pub mod worker;
+
+pub use format::*;
+pub use judge::*;
+pub use queue::*;
+pub use records::*;

@@ -12,7 +12,7 @@ use monitor::hist::LatencyStats;
 use serde_json::{Value, json};
 use shared_types::scenario::ClockMode;
 
-use crate::batch::queue::{
+use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, TickStats, close_batch, error_cells,
     flight_judgement, fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
     write_file,

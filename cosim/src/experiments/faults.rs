@@ -13,7 +13,7 @@ use serde_json::{Value, json};
 use shared_types::records::{DetectedFaultRecord, GuidanceRecord};
 use shared_types::verdict::{judge, primary_miss};
 
-use crate::batch::queue::{
+use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, read_run,
     unmet_lines, unmet_names,
 };

@@ -12,7 +12,7 @@ use serde_json::{Value, json};
 use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
-use crate::batch::queue::{
+use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
     fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
 };

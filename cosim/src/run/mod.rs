@@ -22,7 +22,7 @@ use std::time::Duration;
 use shared_types::cli::clock_name;
 use shared_types::service::cleanup_run;
 
-use crate::batch::queue as cases;
+use crate::batch as cases;
 use crate::cli::{Plan, RunCmd, wake_name};
 use crate::exit::{INTERRUPTED, PEER_DIED, USAGE};
 use crate::plot::outputs as plots;

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use shared_types::cli::ensure_writable_dir;
 
-use crate::batch::queue::{RUN_ID_FILE, STDERR_FILE, STDOUT_FILE};
+use crate::batch::{RUN_ID_FILE, STDERR_FILE, STDOUT_FILE};
 
 /// Files a batch command (`table`, `compare`) writes into a flight's folder before it starts
 /// the flight's `cosim run` there: they are the same run's, not another's.

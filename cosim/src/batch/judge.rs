@@ -1,0 +1,341 @@
+//! The verdict of a guided flight from its terminal errors and records: which conditions it
+//! missed and why.
+
+use serde::Serialize;
+use shared_types::actuator::MIN_EFFECTIVENESS;
+use shared_types::records::BestRecord;
+use shared_types::scenario::{ActuatorFault, Scenario};
+use shared_types::state::{Condition, TerminalErrors};
+use shared_types::verdict::{ConditionOutcome, judge};
+
+use super::format::sig;
+use super::records::FlightData;
+
+/// A guided flight's verdict: `met` (every primary and secondary condition within
+/// tolerance), `primary met` (a secondary one missed) or `missed` (a primary one missed).
+#[derive(Debug, Clone, Serialize)]
+pub struct Judgement {
+    /// `met`, `primary met` or `missed`.
+    pub verdict: &'static str,
+    /// The conditions not met, with their miss, tolerance and reason.
+    pub unmet: Vec<ConditionOutcome>,
+    /// Why the flight missed a primary condition, when its records show it (see
+    /// [`bound_limited_reason`]).
+    pub flight_reason: Option<String>,
+}
+
+/// The names of the unmet conditions, `;`-separated (empty without a judgement): the CSV
+/// `unmet` cell.
+pub fn unmet_names(j: Option<&Judgement>) -> String {
+    j.map_or(String::new(), |j| {
+        j.unmet
+            .iter()
+            .map(|o| o.condition.clone())
+            .collect::<Vec<_>>()
+            .join(";")
+    })
+}
+
+/// Judges a guided flight with [`judge`].
+pub fn judgement(s: &Scenario, e: &TerminalErrors) -> Judgement {
+    let unmet: Vec<ConditionOutcome> = judge(s, e).into_iter().filter(|o| !o.met).collect();
+    let verdict = if unmet.is_empty() {
+        "met"
+    } else if unmet.iter().all(|o| o.priority != "primary") {
+        "primary met"
+    } else {
+        "missed"
+    };
+    Judgement {
+        verdict,
+        unmet,
+        flight_reason: None,
+    }
+}
+
+/// The reason of one missed condition from the best-achievable solve: the flight's miss and
+/// the best any guidance reaches, `gamma -0.2120 deg; best achievable after a float of alpha
+/// at t = 20.0 s: -0.2020 deg`, and whether that is inside the tolerance (the guidance fell
+/// short) or not (the perturbation rules it out).
+pub fn best_reason(
+    o: &ConditionOutcome,
+    s: &Scenario,
+    e: &TerminalErrors,
+    b: &BestRecord,
+) -> String {
+    let c = Condition::ALL
+        .into_iter()
+        .find(|c| c.name() == o.condition)
+        .map_or(f64::NAN, |c| b.errors.of(c));
+    let u = unit(&o.condition);
+    let verdict = if c.abs() <= o.tolerance {
+        "within the tolerance: reachable, the guidance fell short"
+    } else {
+        "out of reach for any guidance"
+    };
+    format!(
+        "{} {} {u}; best achievable after {}: {} {u} ({verdict}; primary miss {} vs best {} gate tolerances)",
+        o.condition,
+        sig(o.miss),
+        b.after,
+        sig(c),
+        sig(shared_types::verdict::primary_miss(s, e).abs()).trim_start_matches('+'),
+        sig(b.primary_miss.abs()).trim_start_matches('+')
+    )
+}
+
+/// The reason of a flight's primary miss from the best-achievable solve: the flight's primary
+/// miss and the best one, in gate tolerances, and whether the best meets every primary
+/// condition (then the miss was the guidance's, not the perturbation's).
+pub fn best_flight_reason(s: &Scenario, e: &TerminalErrors, b: &BestRecord) -> String {
+    let t = &s.guidance.tolerances;
+    let best_meets = s
+        .primary()
+        .iter()
+        .all(|&c| b.errors.of(c).abs() <= t.si(c) * report_scale(c));
+    format!(
+        "best achievable after {}: primary miss {} gate tolerances against the flight's {} ({})",
+        b.after,
+        sig(b.primary_miss.abs()).trim_start_matches('+'),
+        sig(shared_types::verdict::primary_miss(s, e).abs()).trim_start_matches('+'),
+        if best_meets {
+            "every primary condition is reachable: the guidance fell short"
+        } else {
+            "out of reach for any guidance within the actuator bounds"
+        }
+    )
+}
+
+/// SI/rad to report units of a condition (deg for the angles).
+fn report_scale(c: Condition) -> f64 {
+    match c {
+        Condition::H | Condition::V => 1.0,
+        _ => 180.0 / std::f64::consts::PI,
+    }
+}
+
+/// Judges a guided flight from its records: [`judgement`], each missed condition's reason
+/// from the best-achievable solve when the run folder has one ([`best_reason`]); without
+/// it, for a primary miss in QP mode, [`bound_limited_reason`].
+pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
+    let mut j = judgement(&d.scenario, d.errors.as_ref()?);
+    if let Some(b) = &d.best {
+        let e = d.errors.as_ref()?;
+        for o in j.unmet.iter_mut() {
+            // The physics reason (overflight with less thrust) stays, after the numbers.
+            let physics = o.reason.take().filter(|r| r.contains("design-math"));
+            let r = best_reason(o, &d.scenario, e, b);
+            o.reason = Some(match physics {
+                Some(p) => format!("{r}; {p}"),
+                None => r,
+            });
+        }
+        if j.verdict == "missed" {
+            j.flight_reason = Some(best_flight_reason(&d.scenario, e, b));
+        }
+        return Some(j);
+    }
+    if j.verdict == "missed" && mode == "qp" {
+        j.flight_reason = bound_limited_reason(d);
+    }
+    if j.verdict == "primary met" && mode == "linear" {
+        if let Some(r) = pinned_secondary_reason(d) {
+            for o in j.unmet.iter_mut().filter(|o| o.priority == "secondary") {
+                // The physics reason (overflight with less thrust) stands; otherwise the
+                // records say the bounds shaped the pursuit.
+                let physics = o
+                    .reason
+                    .as_deref()
+                    .is_some_and(|r| r.contains("design-math"));
+                if !physics {
+                    o.reason = Some(r.clone());
+                }
+            }
+        }
+    }
+    Some(j)
+}
+
+/// The reason of a linear flight's secondary miss when its secondary steps ran into the
+/// actuator bounds: more than a tenth of its cycles pinned a command value at a bound
+/// (`commands.csv` `secondary_pins`). The linear correction has no inequality constraints;
+/// its secondary step is kept inside the bounds by pinning the values that would cross (an
+/// active-set step, `guidance::bound_checks`), which the nonlinear check refuses where the
+/// linear model departs from the bounded, rate-limited actuator.
+pub fn pinned_secondary_reason(d: &FlightData) -> Option<String> {
+    let c = &d.commands;
+    let pinned = c.cycles_pinned?;
+    if c.cycles == 0 || 10 * pinned <= c.cycles {
+        return None;
+    }
+    Some(format!(
+        "bound-limited in linear mode: {pinned} of {} cycles had to pin the secondary step \
+         inside an actuator bound (or where the estimated effectiveness saturates the flown \
+         angle); the linear correction has no inequality constraints, and its pinned steps, \
+         whose effect near the bounds its linear model (no bounds, no rate limit) mispredicts, \
+         fell short before the pursuit stopped; the QP mode, which carries the bounds and the \
+         rate limit, is the comparison",
+        c.cycles
+    ))
+}
+
+/// The reason of a QP flight's primary miss when the actuator bounds shaped most of it: more
+/// than half of its cycles commanded a node on a bound. The QP solved every correction inside
+/// the bounds (its slack takes what they rule out), so the conditions were out of reach of
+/// any command inside them; with a loss of effectiveness `kc < 1` the bound also caps what is
+/// flown at `kc` times it.
+pub fn bound_limited_reason(d: &FlightData) -> Option<String> {
+    let c = &d.commands;
+    let at = c.cycles_at_bounds?;
+    if c.cycles == 0 || 2 * at <= c.cycles {
+        return None;
+    }
+    let a = &d.scenario.actuator;
+    let bound = a.alpha_max_deg.max(-a.alpha_min_deg);
+    let kc = match d.scenario.perturbation.alpha_fault {
+        ActuatorFault::Loe { kc } => kc,
+        _ => 1.0,
+    };
+    let flown = if kc < MIN_EFFECTIVENESS {
+        // The QP bounds the deflection kc_est u, and kc_est stops at MIN_EFFECTIVENESS: the
+        // widest command, the command range's end, then flies kc times it.
+        let range = bound / MIN_EFFECTIVENESS;
+        format!(
+            "; with effectiveness kc = {kc} the widest command, the command range's end {range} \
+             deg (the alpha bound over the least effectiveness the guidance estimates, \
+             {MIN_EFFECTIVENESS}), flies only {:.1} deg",
+            kc * range
+        )
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "bound-limited: {at} of {} cycles commanded a node on an actuator bound and no \
+         correction inside the bounds met the primary conditions{flown}; infeasible for this \
+         vehicle within its actuator bounds (the linear mode, which may command beyond them, is \
+         the comparison)",
+        c.cycles
+    ))
+}
+
+/// The report unit of a condition.
+pub fn unit(condition: &str) -> &'static str {
+    match condition {
+        "h" => "m",
+        "V" => "m/s",
+        _ => "deg",
+    }
+}
+
+/// One unmet condition on one line: `lon (secondary) +0.6043 deg, tolerance 1e-5 deg`.
+pub fn describe_unmet(o: &ConditionOutcome) -> String {
+    format!(
+        "{} ({}) {} {}, tolerance {} {}",
+        o.condition,
+        o.priority,
+        sig(o.miss),
+        unit(&o.condition),
+        o.tolerance,
+        unit(&o.condition)
+    )
+}
+
+/// The unmet conditions of a judged flight, one a line: the first after `head` and the
+/// verdict, the others aligned under it; a reason shared by consecutive conditions is
+/// printed once, after them.
+pub fn unmet_lines(head: &str, j: &Judgement) -> String {
+    use std::fmt::Write as _;
+    let indent = head.chars().count() + 13;
+    let mut s = String::new();
+    for (i, o) in j.unmet.iter().enumerate() {
+        if i == 0 {
+            let _ = write!(s, "{head} {:<12}", j.verdict);
+        } else {
+            let _ = write!(s, "{:indent$}", "");
+        }
+        let _ = writeln!(s, " {}", describe_unmet(o));
+        let shared_with_next = j.unmet.get(i + 1).is_some_and(|n| n.reason == o.reason);
+        if let Some(r) = &o.reason
+            && !shared_with_next
+        {
+            let _ = writeln!(s, "{:indent$} reason: {r}", "");
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::scenario::PerturbationConfig;
+
+    /// Every missed condition's reason quotes the flight's miss and the best achievable one,
+    /// with what the solve started after; the physics reason stays.
+    #[test]
+    fn missed_conditions_quote_the_best_achievable_solve() {
+        let s = Scenario::default();
+        let e = TerminalErrors {
+            dh_m: 1556.0,
+            dgamma_deg: -0.212,
+            ..TerminalErrors::default()
+        };
+        let best = BestRecord {
+            schema: BestRecord::SCHEMA,
+            from_s: 20.0,
+            after: "a float of alpha at t = 20.0 s".to_string(),
+            errors: TerminalErrors {
+                dh_m: 0.5,
+                dgamma_deg: -0.202,
+                ..TerminalErrors::default()
+            },
+            primary_miss: 2020.0,
+            open_loop_miss: 2500.0,
+            corrections: 7,
+            tf_s: 46.0,
+        };
+        let j = judgement(&s, &e);
+        let gamma = j.unmet.iter().find(|o| o.condition == "gamma").unwrap();
+        let r = best_reason(gamma, &s, &e, &best);
+        assert!(
+            r.starts_with("gamma -0.2120 deg; best achievable after a float of alpha at t = 20.0 s: -0.2020 deg (out of reach"),
+            "{r}"
+        );
+        let h = j.unmet.iter().find(|o| o.condition == "h").unwrap();
+        let r = best_reason(h, &s, &e, &best);
+        assert!(
+            r.contains(": +0.5000 m (within the tolerance: reachable"),
+            "{r}"
+        );
+        let f = best_flight_reason(&s, &e, &best);
+        assert!(
+            f.contains("primary miss 2020 gate tolerances") && f.contains("out of reach"),
+            "{f}"
+        );
+    }
+
+    #[test]
+    fn verdict_classes() {
+        let mut s = Scenario::default();
+        let ok = TerminalErrors::default();
+        assert_eq!(judgement(&s, &ok).verdict, "met");
+        let lon = TerminalErrors {
+            dlon_deg: 0.6,
+            ..ok
+        };
+        s.perturbation = PerturbationConfig {
+            k_t: 0.85,
+            ..PerturbationConfig::default()
+        };
+        let j = judgement(&s, &lon);
+        assert_eq!(j.verdict, "primary met");
+        assert_eq!(j.unmet.len(), 1);
+        assert!(j.unmet[0].reason.as_deref().unwrap().contains("overflies"));
+        let h = TerminalErrors { dh_m: 50.0, ..lon };
+        let j = judgement(&s, &h);
+        assert_eq!(j.verdict, "missed");
+        assert_eq!(
+            describe_unmet(&j.unmet[0]),
+            "h (primary) +50.00 m, tolerance 1 m"
+        );
+    }
+}
