@@ -154,12 +154,12 @@ pub struct GuidanceRecord {
     /// States rejected.
     pub rejected: u64,
     /// Actuator faults the guidance detected, in the order it detected them (absent in a
-    /// file written before issue 13: none).
+    /// file written before fault detection was recorded: none).
     #[serde(default)]
     pub actuator_faults: Vec<DetectedFaultRecord>,
 }
 
-/// `best.json`: the offline best-achievable solve of a scenario (issue 13, `guidance best`):
+/// `best.json`: the offline best-achievable solve of a scenario (`guidance best`):
 /// the least primary miss any guidance reaches from the fault time (or t = 0) with perfect
 /// knowledge of the perturbation and the actuator's bounds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -194,7 +194,7 @@ impl BestRecord {
     }
 }
 
-/// One actuator fault the guidance detected (issue 13), and the model it flew the axis with
+/// One actuator fault the guidance detected, and the model it flew the axis with
 /// from then on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DetectedFaultRecord {

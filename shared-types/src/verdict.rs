@@ -1,5 +1,5 @@
 //! Which terminal conditions a flight met, and for the ones it missed, the physical reason
-//! when one is known (design-math 6.1). Used by the monitor's summary and the paper tables.
+//! when one is known (`docs/math.md` §1). Used by the monitor's summary and the paper tables.
 
 use serde::{Deserialize, Serialize};
 
@@ -88,7 +88,7 @@ fn reason(
     if c == Condition::Lon && priority == "secondary" && p.k_t < 1.0 && miss > 0.0 {
         return Some(format!(
             "less thrust (kT = {}): the longer burn that the speed needs overflies the target \
-             longitude whatever the steering (design-math 6.1){}",
+             longitude whatever the steering (docs/math.md §1){}",
             p.k_t,
             if primaries_met {
                 "; the primary conditions were kept"

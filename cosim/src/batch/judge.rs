@@ -123,7 +123,7 @@ pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
         let e = d.errors.as_ref()?;
         for o in j.unmet.iter_mut() {
             // The physics reason (overflight with less thrust) stays, after the numbers.
-            let physics = o.reason.take().filter(|r| r.contains("design-math"));
+            let physics = o.reason.take().filter(|r| r.contains("docs/math.md"));
             let r = best_reason(o, &d.scenario, e, b);
             o.reason = Some(match physics {
                 Some(p) => format!("{r}; {p}"),
@@ -146,7 +146,7 @@ pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
                 let physics = o
                     .reason
                     .as_deref()
-                    .is_some_and(|r| r.contains("design-math"));
+                    .is_some_and(|r| r.contains("docs/math.md"));
                 if !physics {
                     o.reason = Some(r.clone());
                 }

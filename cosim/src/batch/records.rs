@@ -286,7 +286,7 @@ mod tests {
         );
         assert_eq!(rows[0].max_node_deg, 31.5);
         assert_eq!(rows[0].nodes_beyond_bounds, Some(2));
-        // The axis models (issue 13): a held alpha, a beta that follows (no angle).
+        // The axis models: a held alpha, a beta that follows (no angle).
         assert_eq!(rows[0].alpha_model.as_deref(), Some("held"));
         assert_eq!(rows[0].alpha_model_deg, Some(12.5));
         assert_eq!(rows[0].beta_model.as_deref(), Some("follows"));

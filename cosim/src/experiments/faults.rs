@@ -1,8 +1,8 @@
-//! `cosim table`'s fault section (issue 13, not in the paper): the actuator faults the
+//! `cosim table`'s fault section (not in the paper): the actuator faults the
 //! guidance is not told about (lock in place, float, hard-over to either bound) on each
 //! axis at three times across the ~46 s burn, each flown unguided, linear and qp as real
-//! three-process lockstep flights. Every guided flight is judged as acceptance 4 of the
-//! issue asks: its primary miss (the 2-norm of the primary misses in gate tolerances) no
+//! three-process lockstep flights. Every guided flight is judged by the fault criterion: its
+//! primary miss (the 2-norm of the primary misses in gate tolerances) no
 //! larger than the same fault flown unguided and within 10 % of the best achievable from
 //! the fault time (`best.json`), every condition met that the unguided flight or the
 //! best-achievable solve meets, no command beyond the actuator's bounds.
@@ -32,7 +32,7 @@ const AXES: [&str; 2] = ["alpha", "beta"];
 /// Fault times across the burn, s.
 const TIMES_S: [f64; 3] = [10.0, 25.0, 40.0];
 
-/// How far above the best achievable a guided primary miss may end (acceptance 4: 10 %).
+/// How far above the best achievable a guided primary miss may end (the fault criterion: 10 %).
 const BEST_MARGIN: f64 = 1.10;
 
 /// One fault of the section.
@@ -111,7 +111,7 @@ pub struct FaultFlown<'a> {
     primary: Option<f64>,
     /// What the guidance detected (`guidance.json`; empty unguided).
     detected: Vec<DetectedFaultRecord>,
-    /// What a guided flight fell short of (acceptance 4); set by [`read_faults`].
+    /// What a guided flight fell short of (the fault criterion); set by [`read_faults`].
     short: Vec<String>,
 }
 
@@ -202,7 +202,7 @@ pub fn read_faults<'a>(
 }
 
 /// What a guided fault flight fell short of, against its unguided flight and its
-/// best-achievable solve (acceptance 4 of issue 13), as text; empty when it holds.
+/// best-achievable solve (the fault criterion), as text; empty when it holds.
 fn shortfalls(guided: &FaultFlown, unguided: &FaultFlown) -> Vec<String> {
     let Ok(d) = &guided.data else {
         return vec!["the flight failed".to_string()];
@@ -303,7 +303,7 @@ pub fn print_faults(flown: &[FaultFlown]) -> String {
 fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
     let _ = writeln!(
         s,
-        "  Guided fault flights (acceptance 4: primary miss <= unguided and <= 1.1 x best; every condition met that unguided or best meets; no command beyond a bound):"
+        "  Guided fault flights (fault criterion: primary miss <= unguided and <= 1.1 x best; every condition met that unguided or best meets; no command beyond a bound):"
     );
     let guided: Vec<&FaultFlown> = flown.iter().filter(|f| f.mode != "unguided").collect();
     for f in &guided {
@@ -313,7 +313,7 @@ fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
             c.kind, c.axis, c.t_s, f.mode
         );
         if f.short.is_empty() {
-            let _ = writeln!(s, "{head} within acceptance 4");
+            let _ = writeln!(s, "{head} within the fault criterion");
         } else {
             let _ = writeln!(s, "{head} SHORT: {}", f.short.join("; "));
         }
@@ -324,7 +324,7 @@ fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
     let short = guided.iter().filter(|f| !f.short.is_empty()).count();
     let _ = writeln!(
         s,
-        "  Guided fault flights: {} of {} within acceptance 4, {short} short",
+        "  Guided fault flights: {} of {} within the fault criterion, {short} short",
         guided.len() - short,
         guided.len()
     );

@@ -1,5 +1,5 @@
 //! The SVG plots that `cosim run`, `table` and `compare` write into a `plots/` folder of their
-//! output (issue 4), drawn from the flights' own files (`trajectory.csv`, `reference.json`,
+//! output, drawn from the flights' own files (`trajectory.csv`, `reference.json`,
 //! `hist/*.hgrm`, `ticks.csv`) with `crate::plot`.
 //!
 //! Plots come last: the flights' records and the tables are written before any plot, so a

@@ -1,7 +1,7 @@
 //! Child process supervision: spawn, relay and log the output, wait, and stop what is left.
 //!
 //! The launcher talks to the processes only through their command lines, their exit codes
-//! and the run folder (design 2).
+//! and the run folder (`docs/design.md` §2).
 
 use std::ffi::OsString;
 use std::fs::File;
