@@ -20,12 +20,14 @@
 pub mod batch;
 pub mod campaign;
 pub mod cli;
+pub mod error;
 pub mod exit;
 pub mod experiments;
 pub mod plot;
 pub mod run;
 
 pub use batch::worker;
+pub use error::Error;
 
 /// Test helpers shared by the modules.
 #[cfg(test)]

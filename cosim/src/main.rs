@@ -1,5 +1,6 @@
-//! `cosim`: parses the command line, dispatches to the library and exits with the status the
-//! command gives (README "Failure behaviour"; the statuses are in `cosim::exit`).
+//! `cosim`: parses the command line, dispatches to the library, and exits with the status the
+//! command gives or, for a command that could not do its work, prints its `cosim::Error` and
+//! exits with that error's status (README "Failure behaviour").
 
 use std::process::ExitCode;
 
@@ -13,13 +14,20 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => return clap_exit(&e),
     };
-    match cli.command {
-        Command::Run(r) => cosim::run::run(&r),
-        Command::Reference(r) => cosim::run::passthrough::reference(&r),
-        Command::Best(b) => cosim::run::passthrough::best(&b),
-        Command::Table(t) => cosim::experiments::table::table(&t),
-        Command::Compare(c) => cosim::experiments::compare::compare(&c),
-        Command::Campaign(c) => cosim::campaign::campaign(&c),
+    let result: Result<u8, cosim::Error> = match cli.command {
+        Command::Run(r) => cosim::run::run(&r).map_err(Into::into),
+        Command::Reference(r) => Ok(cosim::run::passthrough::reference(&r)),
+        Command::Best(b) => Ok(cosim::run::passthrough::best(&b)),
+        Command::Table(t) => Ok(cosim::experiments::table::table(&t)),
+        Command::Compare(c) => Ok(cosim::experiments::compare::compare(&c)),
+        Command::Campaign(c) => cosim::campaign::campaign(&c).map_err(Into::into),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("cosim: {e}");
+            ExitCode::from(e.exit_code())
+        }
     }
 }
 

@@ -125,7 +125,7 @@ pub fn close_batch<'a>(
     head: &str,
     wrote: &[&Path],
     flights: impl Iterator<Item = (String, Option<&'a String>)>,
-) -> std::process::ExitCode {
+) -> u8 {
     println!("\n{head}; wrote {}", list_paths(wrote));
     let mut failed = false;
     for (id, e) in flights {
@@ -134,11 +134,7 @@ pub fn close_batch<'a>(
             failed = true;
         }
     }
-    if failed {
-        std::process::ExitCode::FAILURE
-    } else {
-        std::process::ExitCode::SUCCESS
-    }
+    if failed { 1 } else { 0 }
 }
 
 /// `a`, `a and b`, `a, b and c`: the files a batch wrote, for its closing line.

@@ -53,7 +53,8 @@ pub fn merge_cmd(args: &MergeArgs) -> Result<u8, CampaignError> {
             w[0].index, w[0].mode
         )));
     }
-    crate::run::outdir::prepare(&args.out, args.overwrite).map_err(CampaignError::Usage)?;
+    crate::run::outdir::prepare(&args.out, args.overwrite)
+        .map_err(|e| CampaignError::Usage(e.to_string()))?;
     let key_refs: Vec<&str> = keys.iter().flatten().map(String::as_str).collect();
     row::write_csv(&args.out.join("rows.csv"), &key_refs, &rows)?;
     write_file(&args.out.join("hist.hlog"), &hists.interval_log()?)?;

@@ -25,7 +25,6 @@ pub mod spec;
 pub mod stats;
 
 use std::path::Path;
-use std::process::ExitCode;
 
 use serde::{Deserialize, Serialize};
 
@@ -97,20 +96,13 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
         .map_err(|e| CampaignError::Output(format!("cannot write {}: {e}", path.display())))
 }
 
-/// `cosim campaign ...`.
-pub fn campaign(cmd: &CampaignCmd) -> ExitCode {
-    let result = match &cmd.sub {
+/// `cosim campaign ...`: the exit status once the flights flew (or the scripts were written).
+pub fn campaign(cmd: &CampaignCmd) -> Result<u8, CampaignError> {
+    match &cmd.sub {
         Some(cli::CampaignSub::Flight(f)) => shard::flight(f),
         Some(cli::CampaignSub::Merge(m)) => merge::merge_cmd(m),
-        Some(cli::CampaignSub::Slurm(s)) => return crate::campaign::cluster::slurm(s),
-        Some(cli::CampaignSub::K8s(k)) => return crate::campaign::cluster::k8s(k),
+        Some(cli::CampaignSub::Slurm(s)) => Ok(cluster::slurm(s)),
+        Some(cli::CampaignSub::K8s(k)) => Ok(cluster::k8s(k)),
         None => shard::run(&cmd.run),
-    };
-    match result {
-        Ok(code) => ExitCode::from(code),
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            ExitCode::from(e.code())
-        }
     }
 }

@@ -93,7 +93,10 @@ impl FlightRunner for LaunchRunner {
             overwrite: true,
         };
         // Not started (`Err`) or flown (`Ok`): the status says which.
-        let code = crate::run::fly_plan(&plan, &self.bins, false).unwrap_or_else(|c| c);
+        let code = crate::run::fly_plan(&plan, &self.bins, false).unwrap_or_else(|e| {
+            eprintln!("cosim: {e}");
+            e.code()
+        });
         Ok(FlightEnd {
             code,
             meaning: record::meaning(code),

@@ -109,7 +109,8 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
         args.launch_each,
     );
     check_runner(&factory)?;
-    crate::run::outdir::prepare(out, args.overwrite).map_err(CampaignError::Usage)?;
+    crate::run::outdir::prepare(out, args.overwrite)
+        .map_err(|e| CampaignError::Usage(e.to_string()))?;
     let job = Job {
         spec: &spec,
         indices,
@@ -146,7 +147,8 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
         false,
     );
     check_runner(&factory)?;
-    crate::run::outdir::prepare(&args.out, args.overwrite).map_err(CampaignError::Usage)?;
+    crate::run::outdir::prepare(&args.out, args.overwrite)
+        .map_err(|e| CampaignError::Usage(e.to_string()))?;
     let job = Job {
         spec: &spec,
         indices: vec![args.index],

@@ -5,7 +5,6 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use monitor::hist::LatencyStats;
@@ -115,14 +114,14 @@ impl Flown {
 }
 
 /// `cosim compare`.
-pub fn compare(cmd: &CompareCmd) -> ExitCode {
+pub fn compare(cmd: &CompareCmd) -> u8 {
     let started = Instant::now();
     let out = cmd.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("compare-{}", runid::timestamp_now()))
     });
     if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
-        return ExitCode::from(USAGE);
+        return USAGE;
     }
     let jobs = jobs_or_cores(cmd.jobs);
     signals::install();
@@ -136,7 +135,7 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     print!("{text_a}");
     if let Err(e) = write_outputs(&out, &part_a, None, jobs, started) {
         eprintln!("cosim: {e}");
-        return ExitCode::FAILURE;
+        return 1;
     }
 
     let sweep = if cmd.no_sweep {
@@ -150,7 +149,7 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
     };
     if let Err(e) = write_outputs(&out, &part_a, sweep.as_deref(), jobs, started) {
         eprintln!("cosim: {e}");
-        return ExitCode::FAILURE;
+        return 1;
     }
     compare_plots(&out, &part_a, sweep.as_deref()).report();
     let all: Vec<&Flown> = part_a.iter().chain(sweep.iter().flatten()).collect();
@@ -165,7 +164,7 @@ pub fn compare(cmd: &CompareCmd) -> ExitCode {
 
 /// Part (a): linear vs qp, lockstep, `jobs` flights in parallel; the exit code when the
 /// batch could not run or a signal stopped it.
-fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, ExitCode> {
+fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, u8> {
     let specs: Vec<FlightSpec> = CASES
         .iter()
         .flat_map(|c| {
@@ -214,7 +213,7 @@ fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, Exi
 
 /// Part (b): the real-time sweep, one flight at a time (parallel real-time flights would
 /// disturb each other's timing).
-fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>, ExitCode> {
+fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>, u8> {
     let specs = sweep_specs();
     let flight_s = part_a
         .iter()
@@ -265,10 +264,10 @@ fn fly_part(
     run_base: &str,
     jobs: usize,
     what: &str,
-) -> Result<Vec<Option<FlightRun>>, ExitCode> {
+) -> Result<Vec<Option<FlightRun>>, u8> {
     let runs = fly_all(specs, root, run_base, jobs, what).map_err(|e| {
         eprintln!("cosim: {e}");
-        ExitCode::FAILURE
+        1
     })?;
     match interrupted(runs.iter().filter(|r| r.is_some()).count(), specs.len()) {
         Some(code) => Err(code),
@@ -324,13 +323,13 @@ fn compare_plots(out: &Path, part_a: &[Flown], sweep: Option<&[Flown]>) -> Plots
     p
 }
 
-fn interrupted(flown: usize, total: usize) -> Option<ExitCode> {
+fn interrupted(flown: usize, total: usize) -> Option<u8> {
     let sig = signals::received()?;
     eprintln!(
         "cosim: interrupted by {}: {flown} of {total} flights of this part flown",
         signals::name(sig)
     );
-    Some(ExitCode::from(INTERRUPTED))
+    Some(INTERRUPTED)
 }
 
 /// Reads one flight's folder and judges it.

@@ -5,7 +5,6 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
@@ -172,14 +171,14 @@ impl Flown<'_> {
 }
 
 /// `cosim table`.
-pub fn table(cmd: &TableCmd) -> ExitCode {
+pub fn table(cmd: &TableCmd) -> u8 {
     let started = Instant::now();
     let loaded = paper::load().and_then(|p| paper_cases(&p).map(|c| (p, c)));
     let (paper, cases) = match loaded {
         Ok(pc) => pc,
         Err(e) => {
             eprintln!("cosim: {e}");
-            return ExitCode::FAILURE;
+            return 1;
         }
     };
     let out = cmd
@@ -188,7 +187,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("table-{}", runid::timestamp_now())));
     if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
-        return ExitCode::from(USAGE);
+        return USAGE;
     }
     let jobs = jobs_or_cores(cmd.jobs);
     let faults = if cmd.no_faults {
@@ -227,7 +226,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     json["faults"] = faults::faults_json(&fault_flown);
     if let Err(e) = write_table_files(&out, &json, &flown, &fault_flown) {
         eprintln!("cosim: {e}");
-        return ExitCode::FAILURE;
+        return 1;
     }
     let nominal = nominal_dir(runs.next().flatten());
     table_plots(&out, &cases, &flown, nominal.as_deref()).report();
@@ -296,7 +295,7 @@ fn fly_table(
     faults: &[FaultCase],
     out: &Path,
     jobs: usize,
-) -> Result<Vec<Option<FlightRun>>, ExitCode> {
+) -> Result<Vec<Option<FlightRun>>, u8> {
     let specs = table_specs(cases, faults);
     let run_base = runid::generate();
     eprintln!(
@@ -321,7 +320,7 @@ fn fly_table(
     )
     .map_err(|e| {
         eprintln!("cosim: {e}");
-        ExitCode::FAILURE
+        1
     })?;
     if let Some(sig) = signals::received() {
         let flown = runs.iter().filter(|r| r.is_some()).count();
@@ -330,7 +329,7 @@ fn fly_table(
             signals::name(sig),
             specs.len()
         );
-        return Err(ExitCode::from(INTERRUPTED));
+        return Err(INTERRUPTED);
     }
     Ok(runs)
 }

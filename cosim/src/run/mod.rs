@@ -7,7 +7,9 @@
 //! monitor crates.
 
 pub mod binaries;
+pub mod error;
 pub mod outdir;
+pub mod owner;
 pub mod passthrough;
 pub mod record;
 pub mod runid;
@@ -16,7 +18,6 @@ pub mod supervise;
 
 use std::ffi::OsString;
 use std::path::Path;
-use std::process::ExitCode;
 use std::time::Duration;
 
 use shared_types::cli::clock_name;
@@ -24,9 +25,10 @@ use shared_types::service::cleanup_run;
 
 use crate::batch as cases;
 use crate::cli::{Plan, RunCmd, wake_name};
-use crate::exit::{INTERRUPTED, PEER_DIED, USAGE};
+use crate::exit::{INTERRUPTED, PEER_DIED};
 use crate::plot::outputs as plots;
 use binaries::Binaries;
+pub use error::RunError;
 use supervise::{ChildSpec, Gate, Supervisor, Verdict};
 
 /// How long a lockstep plant keeps waiting for a guidance that `--restart guidance` is
@@ -74,38 +76,20 @@ fn write_best(dir: &Path, guidance: &Path) {
     }
 }
 
-/// `cosim run`.
-pub fn run(cmd: &RunCmd) -> ExitCode {
+/// `cosim run`: the flight's exit status once it flew (README "Failure behaviour"), or why it
+/// was not flown.
+pub fn run(cmd: &RunCmd) -> Result<u8, RunError> {
     // 1. Everything that can be checked without touching the disk.
-    let plan = match cmd.resolve(runid::generate) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return ExitCode::from(USAGE);
-        }
-    };
-    let bins = match Binaries::find() {
-        Ok(b) => b,
-        Err(errors) => {
-            for e in errors {
-                eprintln!("cosim: {e}");
-            }
-            return ExitCode::FAILURE;
-        }
-    };
-    let code = match fly_plan(&plan, &bins, true) {
-        Ok(code) => ExitCode::from(code),
-        Err(code) => return ExitCode::from(code),
-    };
-    if (code == ExitCode::SUCCESS || code == ExitCode::from(PEER_DIED))
-        && plan.mode.name() != "unguided"
-    {
+    let plan = cmd.resolve(runid::generate)?;
+    let bins = Binaries::find().map_err(RunError::MissingBinaries)?;
+    let code = fly_plan(&plan, &bins, true)?;
+    if (code == 0 || code == PEER_DIED) && plan.mode.name() != "unguided" {
         write_best(&plan.out, &bins.guidance);
         print_record_reasons(&plan.out, plan.mode.name());
     }
     // 6. The plots, from the run folder's files (a plot that cannot be drawn is a warning:
     // the flight's records are complete without it).
-    if plan.plots && code == ExitCode::SUCCESS {
+    if plan.plots && code == 0 {
         plots::flight_plots(
             &plan.out,
             &plan.scenario.name,
@@ -115,56 +99,55 @@ pub fn run(cmd: &RunCmd) -> ExitCode {
         .report();
     }
     println!("run {}: {}", plan.run, plan.out.display());
-    code
+    Ok(code)
 }
 
-/// Steps 2 to 5 of `cosim run` on a resolved plan: the reference check, the run id and the
-/// run folder, the flight of the three processes, and the clean-up of the run's iceoryx2
-/// files. Returns `cosim run`'s exit status: `Err` when the flight was not started (bad input
-/// or an unusable run folder, reported; nothing was flown), `Ok` when it flew. `echo` relays
-/// the processes' output (and the monitor's report) to the launcher's terminal; without it,
-/// it goes to their logs only (a campaign flies many flights at once).
-pub fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, u8> {
-    // 2. A scenario whose reference cannot be computed is bad input: found before anything
+/// Steps 2 to 5 of `cosim run` on a resolved plan: the run id's owner, the reference check,
+/// the run id and the run folder, the flight of the three processes, and the clean-up of the
+/// run's iceoryx2 files. Returns `cosim run`'s exit status once the flight flew, or why it
+/// was not started (nothing was flown). `echo` relays the processes' output (and the
+/// monitor's report) to the launcher's terminal; without it, it goes to their logs only (a
+/// campaign flies many flights at once).
+pub fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, RunError> {
+    // 2. A run id whose shared memory belongs to another user would mix two users' runs:
+    // refused before anything is started or written.
+    owner::check(&plan.run)?;
+    // A scenario whose reference cannot be computed is bad input: found before anything
     // is started or written (`guidance reference` on the resolved scenario).
-    if let Err((code, msg)) = check_reference(plan, &bins.guidance) {
-        eprintln!("cosim: {msg}");
-        return Err(code);
-    }
+    check_reference(plan, &bins.guidance)?;
     // 3. A run id still used by live processes would mix two flights; stale files of a dead
     // run with the same id are removed.
     match cleanup_run(&plan.run) {
         Ok(r) if r.alive > 0 => {
-            eprintln!(
-                "cosim: --run-id: run {} is in use by {} live process(es); pick another id",
-                plan.run, r.alive
-            );
-            return Err(USAGE);
+            return Err(RunError::RunIdLive {
+                run: plan.run.to_string(),
+                alive: r.alive,
+            });
         }
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
     }
     // 4. The run folder: empty (or emptied by --overwrite), so that two runs never mix.
-    if let Err(e) = outdir::prepare(&plan.out, plan.overwrite) {
-        eprintln!("cosim: {e}");
-        return Err(USAGE);
-    }
+    outdir::prepare(&plan.out, plan.overwrite)?;
     let scenario_file = plan.out.join("scenario.toml");
-    if let Err(e) = std::fs::write(&scenario_file, plan.scenario.to_toml_string()) {
-        eprintln!(
-            "cosim: --out: cannot write {}: {e}",
-            scenario_file.display()
-        );
-        return Err(USAGE);
-    }
+    std::fs::write(&scenario_file, plan.scenario.to_toml_string()).map_err(|source| {
+        RunError::RunFile {
+            action: "write",
+            path: scenario_file.clone(),
+            source,
+        }
+    })?;
     // A stale readiness file of an earlier run in the same folder would start the plant
     // too early.
     let ready_file = plan.out.join(GUIDANCE_READY);
-    if let Err(e) = std::fs::remove_file(&ready_file)
-        && e.kind() != std::io::ErrorKind::NotFound
+    if let Err(source) = std::fs::remove_file(&ready_file)
+        && source.kind() != std::io::ErrorKind::NotFound
     {
-        eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
-        return Err(USAGE);
+        return Err(RunError::RunFile {
+            action: "remove",
+            path: ready_file,
+            source,
+        });
     }
 
     signals::install();
@@ -182,20 +165,20 @@ pub fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, u8> {
     Ok(code)
 }
 
-/// Runs `guidance reference` on the resolved scenario (written to a temporary file): the
-/// error is the exit status for `cosim run` and the message (the guidance's own line, which
-/// names the scenario keys, for a reference that cannot be computed).
-fn check_reference(plan: &Plan, guidance: &Path) -> Result<(), (u8, String)> {
+/// Runs `guidance reference` on the resolved scenario (written to a temporary file): a
+/// reference that cannot be computed is [`RunError::Reference`] with the guidance's own line,
+/// which names the scenario keys.
+fn check_reference(plan: &Plan, guidance: &Path) -> Result<(), RunError> {
     let tmp = std::env::temp_dir().join(format!(
         "cosim-{}-{}-scenario.toml",
         std::process::id(),
         plan.run
     ));
     std::fs::write(&tmp, plan.scenario.to_toml_string()).map_err(|e| {
-        (
-            1,
-            format!("cannot write a temporary scenario {}: {e}", tmp.display()),
-        )
+        RunError::ReferenceCheck(format!(
+            "cannot write a temporary scenario {}: {e}",
+            tmp.display()
+        ))
     })?;
     let out = std::process::Command::new(guidance)
         .arg("reference")
@@ -205,7 +188,9 @@ fn check_reference(plan: &Plan, guidance: &Path) -> Result<(), (u8, String)> {
         .stdout(std::process::Stdio::null())
         .output();
     let _ = std::fs::remove_file(&tmp);
-    let out = out.map_err(|e| (1, format!("cannot start {}: {e}", guidance.display())))?;
+    let out = out.map_err(|e| {
+        RunError::ReferenceCheck(format!("cannot start {}: {e}", guidance.display()))
+    })?;
     if out.status.success() {
         return Ok(());
     }
@@ -218,14 +203,11 @@ fn check_reference(plan: &Plan, guidance: &Path) -> Result<(), (u8, String)> {
         .trim();
     let line = line.strip_prefix("guidance: ").unwrap_or(line).to_string();
     match out.status.code() {
-        Some(2) => Err((USAGE, line)),
-        _ => Err((
-            1,
-            format!(
-                "checking the reference: guidance {}: {line}",
-                supervise::describe_status(out.status)
-            ),
-        )),
+        Some(2) => Err(RunError::Reference(line)),
+        _ => Err(RunError::ReferenceCheck(format!(
+            "checking the reference: guidance {}: {line}",
+            supervise::describe_status(out.status)
+        ))),
     }
 }
 

@@ -1,7 +1,7 @@
 //! The output folder of a launcher command: refused when it already holds files (the results
 //! of two runs are never mixed), unless `--overwrite` asks to empty it first.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use shared_types::cli::ensure_writable_dir;
 
@@ -11,25 +11,61 @@ use crate::batch::{RUN_ID_FILE, STDERR_FILE, STDOUT_FILE};
 /// the flight's `cosim run` there: they are the same run's, not another's.
 const BATCH_FILES: [&str; 3] = [RUN_ID_FILE, STDOUT_FILE, STDERR_FILE];
 
+/// An output folder that cannot be used: one line for the user (exit status 2).
+#[derive(Debug, thiserror::Error)]
+pub enum OutDirError {
+    /// It holds files and `--overwrite` was not given.
+    #[error(
+        "--out: {} is not empty (it holds {shown}{more}); pick an empty or new folder, or pass --overwrite to empty it first",
+        dir.display()
+    )]
+    NotEmpty {
+        /// The folder.
+        dir: PathBuf,
+        /// The first few names in it, comma-separated.
+        shown: String,
+        /// ` and N more` when there are more, else empty.
+        more: String,
+    },
+    /// `--overwrite` could not empty it.
+    #[error("--overwrite: cannot remove {}: {source}", path.display())]
+    Remove {
+        /// What could not be removed.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// It cannot be listed.
+    #[error("--out: cannot read {}: {source}", dir.display())]
+    Read {
+        /// The folder.
+        dir: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// It cannot be created or written to.
+    #[error(transparent)]
+    NotWritable(#[from] shared_types::cli::UsageError),
+}
+
 /// Makes `dir` a usable, empty output folder: created if missing; a non-empty one is refused
 /// with a message naming what is there, or emptied first when `overwrite` is set. Errors
 /// are one line for the user (exit status 2); nothing is removed on a refusal.
-pub fn prepare(dir: &Path, overwrite: bool) -> Result<(), String> {
+pub fn prepare(dir: &Path, overwrite: bool) -> Result<(), OutDirError> {
     let entries = existing_entries(dir)?;
     if !entries.is_empty() {
         if !overwrite {
             let shown: Vec<&str> = entries.iter().take(4).map(String::as_str).collect();
             let more = entries.len().saturating_sub(shown.len());
-            return Err(format!(
-                "--out: {} is not empty (it holds {}{}); pick an empty or new folder, or pass --overwrite to empty it first",
-                dir.display(),
-                shown.join(", "),
-                if more > 0 {
+            return Err(OutDirError::NotEmpty {
+                dir: dir.to_path_buf(),
+                shown: shown.join(", "),
+                more: if more > 0 {
                     format!(" and {more} more")
                 } else {
                     String::new()
-                }
-            ));
+                },
+            });
         }
         for name in &entries {
             let path = dir.join(name);
@@ -38,14 +74,14 @@ pub fn prepare(dir: &Path, overwrite: bool) -> Result<(), String> {
                 Ok(_) => std::fs::remove_file(&path),
                 Err(e) => Err(e),
             };
-            removed.map_err(|e| format!("--overwrite: cannot remove {}: {e}", path.display()))?;
+            removed.map_err(|source| OutDirError::Remove { path, source })?;
         }
     }
-    ensure_writable_dir(dir).map_err(|e| e.to_string())
+    Ok(ensure_writable_dir(dir)?)
 }
 
 /// The names in `dir` other than a batch command's own files, sorted; none if it is missing.
-fn existing_entries(dir: &Path) -> Result<Vec<String>, String> {
+fn existing_entries(dir: &Path) -> Result<Vec<String>, OutDirError> {
     let read = match std::fs::read_dir(dir) {
         Ok(r) => r,
         // Missing, or not a folder: `ensure_writable_dir` then says what is wrong.
@@ -57,11 +93,19 @@ fn existing_entries(dir: &Path) -> Result<Vec<String>, String> {
         {
             return Ok(Vec::new());
         }
-        Err(e) => return Err(format!("--out: cannot read {}: {e}", dir.display())),
+        Err(source) => {
+            return Err(OutDirError::Read {
+                dir: dir.to_path_buf(),
+                source,
+            });
+        }
     };
     let mut names = Vec::new();
     for entry in read {
-        let entry = entry.map_err(|e| format!("--out: cannot read {}: {e}", dir.display()))?;
+        let entry = entry.map_err(|source| OutDirError::Read {
+            dir: dir.to_path_buf(),
+            source,
+        })?;
         let name = entry.file_name().to_string_lossy().into_owned();
         if !BATCH_FILES.contains(&name.as_str()) {
             names.push(name);

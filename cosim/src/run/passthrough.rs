@@ -2,14 +2,13 @@
 //! same flags.
 
 use std::ffi::OsString;
-use std::process::ExitCode;
 
 use super::binaries::sibling;
 use super::supervise::describe_status;
 use crate::cli::{BestCmd, ReferenceCmd};
 
 /// `cosim reference`: `guidance reference` with the same flags.
-pub fn reference(cmd: &ReferenceCmd) -> ExitCode {
+pub fn reference(cmd: &ReferenceCmd) -> u8 {
     let mut args: Vec<OsString> = vec!["reference".into()];
     if let Some(s) = &cmd.scenario {
         args.extend(["--scenario".into(), s.into()]);
@@ -21,7 +20,7 @@ pub fn reference(cmd: &ReferenceCmd) -> ExitCode {
 }
 
 /// `cosim best`: `guidance best` with the same flags.
-pub fn best(cmd: &BestCmd) -> ExitCode {
+pub fn best(cmd: &BestCmd) -> u8 {
     let mut args: Vec<OsString> = vec!["best".into()];
     if let Some(s) = &cmd.scenario {
         args.extend(["--scenario".into(), s.into()]);
@@ -37,25 +36,25 @@ pub fn best(cmd: &BestCmd) -> ExitCode {
 
 /// Runs the `guidance` binary next to this one with `args` (its output straight to the
 /// terminal) and exits with its status.
-fn guidance_subcommand(args: &[OsString]) -> ExitCode {
+fn guidance_subcommand(args: &[OsString]) -> u8 {
     let guidance = match sibling("guidance") {
         Ok(p) => p,
         Err(e) => {
             eprintln!("cosim: {e}");
-            return ExitCode::FAILURE;
+            return 1;
         }
     };
     match std::process::Command::new(&guidance).args(args).status() {
         Ok(s) => match s.code() {
-            Some(code) => ExitCode::from(u8::try_from(code).unwrap_or(1)),
+            Some(code) => u8::try_from(code).unwrap_or(1),
             None => {
                 eprintln!("cosim: guidance {}", describe_status(s));
-                ExitCode::FAILURE
+                1
             }
         },
         Err(e) => {
             eprintln!("cosim: cannot start {}: {e}", guidance.display());
-            ExitCode::FAILURE
+            1
         }
     }
 }

@@ -13,7 +13,7 @@ pub mod slurm;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode};
+use std::process::Command;
 
 use k8s::{K8sCmd, K8sPlan, merge_manifest, shards_manifest};
 use slurm::{
@@ -32,12 +32,12 @@ fn spec_flights(path: &Path) -> Result<(u64, String), String> {
 }
 
 /// `cosim campaign slurm`.
-pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
+pub fn slurm(cmd: &SlurmCmd) -> u8 {
     let (plan, out) = match slurm_plan(cmd) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("cosim: {e}");
-            return ExitCode::from(USAGE);
+            return USAGE;
         }
     };
     let sbatch = if cmd.submit {
@@ -47,7 +47,7 @@ pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
                 eprintln!(
                     "cosim: --submit: sbatch is not on PATH (is this a Slurm login node?); nothing is written. Without --submit the scripts are written for a submission elsewhere (bash DIR/slurm/{SUBMIT_SCRIPT})"
                 );
-                return ExitCode::FAILURE;
+                return 1;
             }
         }
     } else {
@@ -55,7 +55,7 @@ pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
     };
     if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
-        return ExitCode::from(USAGE);
+        return USAGE;
     }
     let dir = out.join("slurm");
     // Slurm does not create the folder of a job's --output: a missing one fails the job
@@ -66,7 +66,7 @@ pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
         .and_then(|()| write_scripts(&plan, &dir));
     if let Err(e) = made {
         eprintln!("cosim: --out: cannot write into {}: {e}", out.display());
-        return ExitCode::from(USAGE);
+        return USAGE;
     }
     println!(
         "wrote {} ({} array tasks) and {}",
@@ -82,11 +82,11 @@ pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
                     plan.shards,
                     out.join("merged").display()
                 );
-                ExitCode::SUCCESS
+                0
             }
             Err(e) => {
                 eprintln!("cosim: {e}");
-                ExitCode::FAILURE
+                1
             }
         },
         None => {
@@ -94,7 +94,7 @@ pub fn slurm(cmd: &SlurmCmd) -> ExitCode {
                 "submit them with: bash {}",
                 dir.join(SUBMIT_SCRIPT).display()
             );
-            ExitCode::SUCCESS
+            0
         }
     }
 }
@@ -164,14 +164,14 @@ fn on_path(name: &str) -> Option<PathBuf> {
 }
 
 /// `cosim campaign k8s`: the manifest on stdout.
-pub fn k8s(cmd: &K8sCmd) -> ExitCode {
+pub fn k8s(cmd: &K8sCmd) -> u8 {
     let plan = spec_flights(&cmd.spec)
         .and_then(|(flights, text)| K8sPlan::new(cmd, text, flights).map_err(|e| e.to_string()));
     let plan = match plan {
         Ok(p) => p,
         Err(e) => {
             eprintln!("cosim: {e}");
-            return ExitCode::from(USAGE);
+            return USAGE;
         }
     };
     let text = if cmd.merge {
@@ -184,10 +184,10 @@ pub fn k8s(cmd: &K8sCmd) -> ExitCode {
         .write_all(text.as_bytes())
         .and_then(|()| stdout.flush())
     {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => 0,
         Err(e) => {
             eprintln!("cosim: cannot write the manifest: {e}");
-            ExitCode::FAILURE
+            1
         }
     }
 }

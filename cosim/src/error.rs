@@ -1,0 +1,27 @@
+//! The one error type of `cosim`'s commands, and the exit status of each (README "Failure
+//! behaviour"): the binary prints the error on one line per cause and exits with
+//! [`Error::exit_code`].
+
+use crate::campaign::CampaignError;
+use crate::run::RunError;
+
+/// Why a `cosim` command did not do its work.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// `cosim run` did not fly.
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// A campaign, its shard, flight or merge did not complete.
+    #[error(transparent)]
+    Campaign(#[from] CampaignError),
+}
+
+impl Error {
+    /// The exit status for this error.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Run(e) => e.code(),
+            Error::Campaign(e) => e.code(),
+        }
+    }
+}
