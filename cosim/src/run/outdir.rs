@@ -131,7 +131,7 @@ mod tests {
         std::fs::write(d.join("plant.json"), "{}").unwrap();
         std::fs::create_dir(d.join("plots")).unwrap();
         std::fs::write(d.join("plots/a.svg"), "").unwrap();
-        let e = prepare(&d, false).unwrap_err();
+        let e = prepare(&d, false).unwrap_err().to_string();
         assert!(
             e.starts_with("--out: ") && e.contains("plant.json, plots"),
             "{e}"
