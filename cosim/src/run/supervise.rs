@@ -1,7 +1,7 @@
 //! Child process supervision: spawn, relay and log the output, wait, and stop what is left.
 //!
 //! The launcher talks to the processes only through their command lines, their exit codes
-//! and the run folder (design 2).
+//! and the run folder (`docs/design.md` §2).
 
 use std::ffi::OsString;
 use std::fs::File;
@@ -13,8 +13,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::progress::{PLAIN_PERIOD, Segment, Segments, Status};
-use crate::signals;
+use crate::batch::progress::{PLAIN_PERIOD, Segment, Segments, Status};
+use crate::run::signals;
 
 /// How often the children are polled.
 pub const POLL: Duration = Duration::from_millis(20);

@@ -5,22 +5,22 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
-use crate::args::{TableCmd, jobs_or_cores};
-use crate::cases::{
+use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
     fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
 };
-use crate::paper::{self, PaperRow, PaperTables};
-use crate::plots::Plots;
-use crate::table_faults::{self, FaultCase, FaultFlown};
-use crate::{INTERRUPTED, USAGE, runid, signals};
+use crate::cli::{TableCmd, jobs_or_cores};
+use crate::exit::{INTERRUPTED, USAGE};
+use crate::experiments::faults::{self, FaultCase, FaultFlown};
+use crate::experiments::paper::{self, PaperRow, PaperTables};
+use crate::plot::outputs::Plots;
+use crate::run::{runid, signals};
 
 /// The three ways every case is flown.
 pub const MODES: [&str; 3] = ["unguided", "linear", "qp"];
@@ -171,29 +171,29 @@ impl Flown<'_> {
 }
 
 /// `cosim table`.
-pub fn table(cmd: &TableCmd) -> ExitCode {
+pub fn table(cmd: &TableCmd) -> u8 {
     let started = Instant::now();
     let loaded = paper::load().and_then(|p| paper_cases(&p).map(|c| (p, c)));
     let (paper, cases) = match loaded {
         Ok(pc) => pc,
         Err(e) => {
             eprintln!("cosim: {e}");
-            return ExitCode::FAILURE;
+            return 1;
         }
     };
     let out = cmd
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("table-{}", runid::timestamp_now())));
-    if let Err(e) = crate::outdir::prepare(&out, cmd.overwrite) {
+    if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
         eprintln!("cosim: {e}");
-        return ExitCode::from(USAGE);
+        return USAGE;
     }
     let jobs = jobs_or_cores(cmd.jobs);
     let faults = if cmd.no_faults {
         Vec::new()
     } else {
-        table_faults::fault_cases()
+        faults::fault_cases()
     };
     let runs = match fly_table(&cases, &faults, &out, jobs) {
         Ok(r) => r,
@@ -201,7 +201,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     };
     let mut runs = runs.into_iter();
     let flown = read_flown(&cases, &mut runs, &paper);
-    let fault_flown = table_faults::read_faults(&faults, &MODES, &mut runs);
+    let fault_flown = faults::read_faults(&faults, &MODES, &mut runs);
 
     let t8 = table8(&flown, &paper);
     let mut text = String::new();
@@ -212,7 +212,7 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
     text.push_str(&t8.text);
     if !fault_flown.is_empty() {
         text.push('\n');
-        text.push_str(&table_faults::print_faults(&fault_flown));
+        text.push_str(&faults::print_faults(&fault_flown));
     }
     print!("{text}");
 
@@ -223,10 +223,10 @@ pub fn table(cmd: &TableCmd) -> ExitCode {
         jobs,
         started.elapsed().as_secs_f64(),
     );
-    json["faults"] = table_faults::faults_json(&fault_flown);
+    json["faults"] = faults::faults_json(&fault_flown);
     if let Err(e) = write_table_files(&out, &json, &flown, &fault_flown) {
         eprintln!("cosim: {e}");
-        return ExitCode::FAILURE;
+        return 1;
     }
     let nominal = nominal_dir(runs.next().flatten());
     table_plots(&out, &cases, &flown, nominal.as_deref()).report();
@@ -279,7 +279,7 @@ fn table_specs(cases: &[Case], faults: &[FaultCase]) -> Vec<FlightSpec> {
             })
         })
         .collect();
-    specs.extend(table_faults::fault_specs(faults, &MODES, flight));
+    specs.extend(faults::fault_specs(faults, &MODES, flight));
     specs.push(flight(
         NOMINAL_ID.to_string(),
         "nominal/unguided".to_string(),
@@ -295,7 +295,7 @@ fn fly_table(
     faults: &[FaultCase],
     out: &Path,
     jobs: usize,
-) -> Result<Vec<Option<FlightRun>>, ExitCode> {
+) -> Result<Vec<Option<FlightRun>>, u8> {
     let specs = table_specs(cases, faults);
     let run_base = runid::generate();
     eprintln!(
@@ -320,7 +320,7 @@ fn fly_table(
     )
     .map_err(|e| {
         eprintln!("cosim: {e}");
-        ExitCode::FAILURE
+        1
     })?;
     if let Some(sig) = signals::received() {
         let flown = runs.iter().filter(|r| r.is_some()).count();
@@ -329,7 +329,7 @@ fn fly_table(
             signals::name(sig),
             specs.len()
         );
-        return Err(ExitCode::from(INTERRUPTED));
+        return Err(INTERRUPTED);
     }
     Ok(runs)
 }
@@ -373,7 +373,7 @@ fn write_table_files(
     let j = serde_json::to_string_pretty(json).map_err(|e| e.to_string())?;
     write_file(out, "table.json", &(j + "\n"))?;
     if !faults.is_empty() {
-        write_file(out, "faults.csv", &table_faults::faults_csv(faults))?;
+        write_file(out, "faults.csv", &faults::faults_csv(faults))?;
     }
     write_file(out, "table.csv", &table_csv(flown))
 }
