@@ -7,6 +7,7 @@ pub mod cpu;
 pub mod files;
 pub mod logs;
 pub mod proc;
+pub mod scenarios;
 pub mod scratch;
 
 use guidance::driver::{GuidanceDriver, Mission};

@@ -1,10 +1,16 @@
-//! Flights that survive what users do to them (issue 11), all through `cosim run`: a guidance
-//! or monitor killed at any moment, restarted or not; SIGINT/SIGTERM to any process or to the
+//! Flights that survive what users do to them, all through `cosim run`: a guidance or
+//! monitor killed at any moment, restarted or not; SIGINT/SIGTERM to any process or to the
 //! launcher; lockstep determinism for every valid (G, D, rate); a reused `--out`; a reference
 //! that cannot be computed.
 //!
-//! Real-time cases fly concurrently (each a full ~53 s flight, mostly idle), so the file
-//! takes about two flights of wall time.
+//! The real-time cases fly the short scenario (`scenarios/short-burn.toml`, the last 10 s of
+//! the thrust-loss flight): their subject is the supervision, not the ascent, and one full
+//! real-time flight (`cosim_flights.rs`) checks that real time flies as lockstep does. The
+//! flights of one case fly side by side (mostly idle); the cases hold the suite's CPU gate
+//! ([`tests::cpu`]) exclusively, one after another, so that a real-time promise (a restarted
+//! guidance answers within one cycle of its first state) is about the flight, not about
+//! other flights or lockstep bursts sharing the two cores. The lockstep cases, short bursts
+//! that use both cores, hold it shared.
 
 mod common;
 
@@ -15,26 +21,25 @@ use std::time::{Duration, Instant};
 use common::*;
 use serde_json::Value;
 use shared_types::service::{RunId, run_resource_paths};
+use tests::cpu::{lockstep_slot, realtime_slot};
 
 /// Exit status of `cosim run` for a flight that reached its end while a peer died.
 const PEER_DIED: i32 = 4;
 /// Exit status of a process (or of `cosim run`) stopped by SIGINT/SIGTERM.
 const STOPPED: i32 = 130;
-/// A real-time flight of the default scenario lasts about 53 s.
-const REALTIME_LIMIT: Duration = Duration::from_secs(150);
+/// A real-time flight of the short scenario lasts about 10 s (1020 trajectory rows).
+const REALTIME_LIMIT: Duration = Duration::from_secs(60);
 const LOCKSTEP_LIMIT: Duration = Duration::from_secs(60);
 
-/// Held by the tests that fly in real time and by the CPU-heavy lockstep sweep, so that they
-/// run one at a time: real-time promises (a restarted guidance answers within one cycle of
-/// its first state) are about the flight, not about six other flights sharing the two
-/// cores (CI once saw the restarted guidance answer a cycle late with them all at once).
-static HEAVY: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// Takes [`HEAVY`] (a test that failed while holding it does not stop the others).
-fn heavy() -> std::sync::MutexGuard<'static, ()> {
-    HEAVY
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
+/// The flags of a flight in `clock`: a real-time flight flies the short scenario, a lockstep
+/// one (over in about a second) the built-in one, whose 5316 rows leave a kill that lands
+/// late in the flight hundreds of rows (tens of ms) to land in.
+fn clock_flags(clock: &str) -> Vec<String> {
+    let mut v = vec!["--clock".to_string(), clock.to_string()];
+    if clock == "realtime" {
+        v.extend(["--scenario".to_string(), p(&short_scenario()).to_string()]);
+    }
+    v
 }
 
 /// The pid of the process `name` (plant, guidance, monitor) of run `run`, once it runs.
@@ -85,7 +90,7 @@ fn wait_rows(out: &Path, rows: usize, limit: Duration) -> bool {
 /// The plant's records agree with themselves: one trajectory row per tick 0..=ticks, in
 /// order, and `ticks.csv` one row per tick flown. Returns plant.json.
 fn check_plant_files(out: &Path, complete: bool, what: &str) -> Value {
-    // Acceptance 11: no iceoryx2 debug dump or warning in any process log.
+    // No iceoryx2 debug dump or warning in any process log.
     assert!(
         tests::logs::assert_no_iceoryx2_noise(out) >= 3,
         "{what}: fewer than 3 process logs in {}",
@@ -165,20 +170,22 @@ fn kill_at_rows(f: &Flight, victim: &str, rows: usize, limit: Duration) -> usize
     trajectory_rows(&f.out)
 }
 
-/// Acceptance 1: guidance SIGKILLed at 5 moments of a lockstep and of a real-time flight: the
-/// plant flies to cut-off, one trajectory row per tick, plant.json and summary.json written,
-/// exit status 4 ("flight complete, a process died").
+/// A guidance SIGKILLed at 5 moments of a lockstep and of a real-time flight: the plant flies
+/// to cut-off, one trajectory row per tick, plant.json and summary.json written, exit status
+/// 4 ("flight complete, a process died").
 fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
     let mut s = Scratch::new(&format!("gk-{clock}"));
-    // Real-time flights (a minute each, mostly idle) fly side by side, each killed when it
-    // gets there; a lockstep flight is over in half a second, so each is started and killed
+    let flags = clock_flags(clock);
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    // Real-time flights (10 s each, mostly idle) fly side by side, each killed when it gets
+    // there; a lockstep flight is over in about a second, so each is started and killed
     // before the next starts.
     let mut flights: Vec<(usize, Flight, usize)> = Vec::new();
     if clock == "realtime" {
         let started: Vec<(usize, Flight)> = kill_rows
             .iter()
             .map(|&rows| {
-                let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &["--clock", clock]);
+                let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &flags);
                 (rows, f)
             })
             .collect();
@@ -188,7 +195,7 @@ fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
         }
     } else {
         for &rows in kill_rows {
-            let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &["--clock", clock]);
+            let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &flags);
             let at = kill_at_rows(&f, "guidance", rows, limit);
             flights.push((rows, f, at));
         }
@@ -219,41 +226,43 @@ fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
 
 #[test]
 fn guidance_killed_at_five_moments_in_lockstep_the_plant_flies_to_cut_off() {
-    // The default flight has 5316 trajectory rows.
+    let _slot = lockstep_slot();
+    // The built-in flight has 5316 trajectory rows.
     guidance_killed("lockstep", &[1, 400, 1500, 3000, 4500], LOCKSTEP_LIMIT);
 }
 
 #[test]
 fn guidance_killed_at_five_moments_in_real_time_the_plant_flies_to_cut_off() {
-    let _one_at_a_time = heavy();
-    guidance_killed("realtime", &[1, 300, 1500, 3000, 5000], REALTIME_LIMIT);
+    let _slot = realtime_slot();
+    // The short flight has 1020 trajectory rows.
+    guidance_killed("realtime", &[1, 100, 300, 600, 900], REALTIME_LIMIT);
 }
 
-/// Acceptance 2: `--restart guidance` (and monitor): the new guidance answers within one
-/// guidance cycle of its first state and meets the primary conditions; the restarts are
-/// counted in summary.json and cosim.json.
-fn restarted(clock: &str, limit: Duration) {
+/// `--restart guidance` (and monitor): the new guidance answers within one guidance cycle of
+/// its first state and meets the primary conditions; the restarts are counted in cosim.json
+/// (summary.json, the monitor's own record, holds none). The kill lands `kill_row` rows into
+/// the flight.
+fn restarted(clock: &str, kill_row: usize, limit: Duration) {
     let mut s = Scratch::new(&format!("rs-{clock}"));
-    // Lockstep flights are over in half a second: each is killed before the next starts.
-    let mut g = start_flight(
-        &mut s,
-        &format!("rg{clock}"),
-        &["--clock", clock, "--restart", "guidance"],
+    let flags = clock_flags(clock);
+    let with = |extra: &[&'static str]| -> Vec<String> {
+        let mut v = flags.clone();
+        v.extend(extra.iter().map(|x| x.to_string()));
+        v
+    };
+    let (gf, mf) = (
+        with(&["--restart", "guidance"]),
+        with(&["--restart", "monitor", "--restart", "guidance"]),
     );
-    kill_at_rows(&g, "guidance", 1200, limit);
-    let mut m = start_flight(
-        &mut s,
-        &format!("rm{clock}"),
-        &[
-            "--clock",
-            clock,
-            "--restart",
-            "monitor",
-            "--restart",
-            "guidance",
-        ],
+    let (gf, mf): (Vec<&str>, Vec<&str>) = (
+        gf.iter().map(String::as_str).collect(),
+        mf.iter().map(String::as_str).collect(),
     );
-    kill_at_rows(&m, "monitor", 1200, limit);
+    // Lockstep flights are over in about a second: each is killed before the next starts.
+    let mut g = start_flight(&mut s, &format!("rg{clock}"), &gf);
+    kill_at_rows(&g, "guidance", kill_row, limit);
+    let mut m = start_flight(&mut s, &format!("rm{clock}"), &mf);
+    kill_at_rows(&m, "monitor", kill_row, limit);
     for (f, victim) in [(&mut g, "guidance"), (&mut m, "monitor")] {
         let what = format!("{clock} {victim} killed and restarted");
         let done = f.proc.wait(limit);
@@ -265,7 +274,7 @@ fn restarted(clock: &str, limit: Duration) {
         // monitor's own record, untouched by cosim.
         assert!(summary.get("restarts").is_none(), "{what}: {summary:#}");
         // A lockstep plant does not wait for a monitor: one restarted near the end (the
-        // flight lasts half a second) may see no cycle report of the guidance, which has
+        // flight lasts about a second) may see no cycle report of the guidance, which has
         // finished by then, and so no target to judge against; it records what it saw (at
         // most the last states) and says so.
         let joined_late =
@@ -300,19 +309,21 @@ fn restarted(clock: &str, limit: Duration) {
 
 #[test]
 fn restarted_guidance_and_monitor_rejoin_in_lockstep() {
-    restarted("lockstep", LOCKSTEP_LIMIT);
+    let _slot = lockstep_slot();
+    restarted("lockstep", 1200, LOCKSTEP_LIMIT);
 }
 
 #[test]
 fn restarted_guidance_and_monitor_rejoin_in_real_time() {
-    let _one_at_a_time = heavy();
-    restarted("realtime", REALTIME_LIMIT);
+    let _slot = realtime_slot();
+    // 3 s into the 10 s flight: 7 s left to rejoin and correct.
+    restarted("realtime", 300, REALTIME_LIMIT);
 }
 
-/// Acceptance 3: monitor killed; in lockstep the plant's files are byte-identical to an
-/// unkilled run's.
+/// A monitor killed; in lockstep the plant's files are byte-identical to an unkilled run's.
 #[test]
 fn monitor_killed_in_lockstep_leaves_the_plant_files_identical() {
+    let _slot = lockstep_slot();
     let mut s = Scratch::new("mk");
     let mut a = start_flight(&mut s, "mka", &["--clock", "lockstep"]);
     let done = a.proc.wait(LOCKSTEP_LIMIT);
@@ -340,12 +351,12 @@ fn monitor_killed_in_lockstep_leaves_the_plant_files_identical() {
     }
 }
 
-/// Acceptance 4: SIGINT or SIGTERM to each process and to the launcher in a real-time flight:
-/// each process writes its files, marked incomplete, within 1 s; trajectory rows equal the
-/// ticks plant.json says were flown; the statuses are the documented ones.
+/// SIGINT or SIGTERM to each process and to the launcher in a real-time flight: each process
+/// writes its files, marked incomplete, within 1 s; trajectory rows equal the ticks
+/// plant.json says were flown; the statuses are the documented ones.
 #[test]
 fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
-    let _one_at_a_time = heavy();
+    let _slot = realtime_slot();
     struct Case {
         victim: &'static str,
         sig: i32,
@@ -384,13 +395,15 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
         },
     ];
     let mut s = Scratch::new("sig");
+    let realtime = clock_flags("realtime");
+    let realtime: Vec<&str> = realtime.iter().map(String::as_str).collect();
     let mut flights: Vec<(Case, Flight)> = cases
         .into_iter()
         .enumerate()
         .map(|(i, c)| {
             (
                 c,
-                start_flight(&mut s, &format!("sig{i}"), &["--clock", "realtime"]),
+                start_flight(&mut s, &format!("sig{i}"), &realtime),
             )
         })
         .collect();
@@ -475,12 +488,15 @@ fn is_zombie(pid: u32) -> bool {
         .unwrap_or(true)
 }
 
-/// Acceptance 5: lockstep is bit-identical run after run with zero deadline misses for every
-/// valid setting: G in {1, 2, 5, 10}, D in {1, G}, rate in {100, 1000} Hz, two runs each.
+/// Lockstep is bit-identical run after run with zero deadline misses for every valid
+/// setting: G in {1, 2, 5, 10}, D in {1, G}, rate in {100, 1000} Hz, two runs each, of the
+/// short scenario (at 1000 Hz and G = 1 a guidance cycle every tick: 10 000 cycles, not
+/// 53 000).
 #[test]
 fn lockstep_is_deterministic_with_no_miss_for_every_period_delay_and_rate() {
-    let _one_at_a_time = heavy();
+    let _slot = lockstep_slot();
     let mut s = Scratch::new("det");
+    let short = short_scenario();
     for rate in [100u32, 1000] {
         for g in [1u32, 2, 5, 10] {
             let mut ds = vec![1u32, g];
@@ -496,6 +512,8 @@ fn lockstep_is_deterministic_with_no_miss_for_every_period_delay_and_rate() {
                         &[
                             "--clock",
                             "lockstep",
+                            "--scenario",
+                            p(&short),
                             "--rate-hz",
                             &rs,
                             "--period-ticks",
@@ -525,10 +543,11 @@ fn lockstep_is_deterministic_with_no_miss_for_every_period_delay_and_rate() {
     }
 }
 
-/// Acceptance 7: a non-empty --out is refused (exit 2, naming what is there) unless
-/// --overwrite, which empties it first.
+/// A non-empty --out is refused (exit 2, naming what is there) unless --overwrite, which
+/// empties it first.
 #[test]
 fn a_non_empty_out_is_refused_unless_overwrite() {
+    let _slot = lockstep_slot();
     let mut s = Scratch::new("ow");
     let run = s.run("ow");
     let out = s.path("ow");
@@ -560,7 +579,7 @@ fn a_non_empty_out_is_refused_unless_overwrite() {
     check_plant_files(&out, true, "--overwrite");
 }
 
-/// Acceptance 8: a reference that cannot be computed fails within 2 s with exit 2, a message
+/// A reference that cannot be computed fails within 2 s with exit 2, a message
 /// naming the scenario keys, no folder written, and no process left.
 #[test]
 fn an_unreachable_reference_is_bad_input_within_two_seconds() {
@@ -606,7 +625,7 @@ fn an_unreachable_reference_is_bad_input_within_two_seconds() {
     }
 }
 
-/// Point 9: a lockstep guidance that dies before its first answer does not make the plant
+/// A lockstep guidance that dies before its first answer does not make the plant
 /// wait its whole start-up timeout: the plant ends the flight (lost: no profile) at once.
 #[test]
 fn a_guidance_dead_before_its_first_answer_ends_the_plant_at_once() {

@@ -20,9 +20,12 @@ pub use tests::scratch::{Done, Scratch, p, run_flags};
 /// The repository's documented thrust-loss scenario file (`scenarios/kT-0.90.toml`), for
 /// processes started by hand (which default to the nominal scenario).
 pub fn kt090_scenario() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/kT-0.90.toml");
-    assert!(p.is_file(), "{} missing", p.display());
-    p
+    tests::scenarios::kt090()
+}
+
+/// The repository's short scenario ([`tests::scenarios::short_burn`]).
+pub fn short_scenario() -> PathBuf {
+    tests::scenarios::short_burn()
 }
 
 /// Starts `cosim run --run-id <run> --out <out> --quiet <extra>`.
