@@ -1,4 +1,4 @@
-//! Checks that the processes' logs hold no iceoryx2 log output (issue 11, acceptance 11):
+//! Checks that the processes' logs hold no iceoryx2 log output (the processes silence it):
 //! no warning or debug line of iceoryx2's console logger, no `Debug` dump of an iceoryx2
 //! object, no "No config file was loaded".
 //!

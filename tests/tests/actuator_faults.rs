@@ -1,4 +1,4 @@
-//! Actuator faults the guidance is not told about (issue 13, acceptance 4): lock-in-place,
+//! Actuator faults the guidance is not told about: lock-in-place,
 //! float and hard-over, on each axis, at three fault times across the ~46 s burn, flown
 //! IPC-free in lockstep (the plant model and the guidance driver alternate exactly as the
 //! processes do), unguided, linear and QP.
@@ -35,7 +35,8 @@ fn scenario(axis: usize, fault: ActuatorFault, t_s: f64) -> Scenario {
     s
 }
 
-/// What one guided flight of the family fell short of (acceptance 4), as text.
+/// What one guided flight of the family fell short of (see [`stuck_actuator_family`]), as
+/// text.
 fn shortfalls(
     s: &Scenario,
     guided: &Flight,
@@ -109,19 +110,20 @@ fn fly(s: &Scenario, m: &Mission, mode: GuidanceMode) -> Flight {
     }
 }
 
-/// The guided flights known to fall short of acceptance 4, `(kind, axis, fault time, mode)`:
+/// The guided flights known to fall short of what a guided fault flight promises, `(kind, axis, fault time, mode)`:
 /// reported, not tuned away (the test prints the numbers; EXPERIMENTS.md, "Actuator faults").
 /// None since the degraded correction holds met conditions and predicts with 16 RK4
 /// substeps (every guided flight within 3 % of the best achievable and below unguided);
 /// the test fails on any flight that falls short again.
 const KNOWN_SHORT: &[(&str, &str, f64, &str)] = &[];
 
-/// Acceptance 4: for each kind x axis x fault time, the guided flight's primary miss (gate
+/// What a guided fault flight promises: for each kind x axis x fault time, the guided flight's primary miss (gate
 /// tolerances) is never larger than unguided and within 10 % of the best achievable from
 /// the fault time; a condition unguided or best-achievable meets is met; no command leaves
 /// the actuator bounds. Prints every case.
 #[test]
 fn stuck_actuator_family() {
+    let _slot = tests::cpu::lockstep_slot();
     let m = mission(&Scenario::default()).expect("the mission");
     let a = Scenario::default().actuator;
     let command_max = a
@@ -168,13 +170,14 @@ fn stuck_actuator_family() {
         }
     }
     let known: Vec<_> = KNOWN_SHORT.to_vec();
-    assert_eq!(short, known, "the cases short of acceptance 4 changed");
+    assert_eq!(short, known, "the cases short of the fault-flight promise changed");
 }
 
 /// The paper's perturbations (Tables 4-7: thrust, effectiveness and both) are no actuator
 /// fault: the detector must not declare one in any of them, guided linear or QP.
 #[test]
 fn no_fault_is_detected_in_the_paper_cases() {
+    let _slot = tests::cpu::lockstep_slot();
     let kt = [0.85, 0.90, 0.95, 1.05, 1.10, 1.15].map(|k| (1.0, k));
     let kc = [0.70, 0.85, 0.90, 1.10, 1.15, 1.30].map(|k| (k, 1.0));
     let both = [

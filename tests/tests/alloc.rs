@@ -430,7 +430,7 @@ fn guidance_cycle_allocations_measured() {
     }
 }
 
-/// The goal of issue 6 for QP mode: no allocation in a steady-state guidance cycle. The
+/// The allocation promise for QP mode: no allocation in a steady-state guidance cycle. The
 /// linear cycle already meets it (asserted above with a bound of 0). The QP cycle reuses its
 /// Clarabel solvers and is down to at most 2 (measured), both in Clarabel's solve timers
 /// (see [`QP_MAX_PER_CYCLE`]).

@@ -1,4 +1,4 @@
-//! Bad input (issue 5): a table of bad command lines and scenario files for `cosim`, `plant`,
+//! Bad input: a table of bad command lines and scenario files for `cosim`, `plant`,
 //! `guidance` and `monitor`. Each gives exactly one line on stderr naming the flag or the
 //! scenario key and what is allowed, exit status 2, and leaves no output folder behind (the
 //! `--out` folder does not exist afterwards when it did not before).

@@ -1,4 +1,4 @@
-//! Bad messages (issue 5): NaN or infinity in a state or a command, a message of another run,
+//! Bad messages: NaN or infinity in a state or a command, a message of another run,
 //! a stale or repeated sequence number, a command whose horizon is empty or reversed (or has
 //! no nodes), and bad tick and cycle reports, injected through real iceoryx2 publishers of
 //! the same run (a node of this test process) into a lockstep flight of the real binaries.
@@ -20,6 +20,7 @@ const LIMIT: Duration = Duration::from_secs(60);
 
 #[test]
 fn bad_messages_are_ignored_counted_and_never_applied() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("badmsg");
     let sc = s.scenario("kt090", &scenario_kt("kT-0.90", 0.90, ""));
 

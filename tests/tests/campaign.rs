@@ -4,8 +4,11 @@
 //! flight of the campaign equals a lone `cosim run` of its scenario; a bad spec is refused
 //! naming the key, with nothing written.
 //!
-//! The 100-flight campaign is flown three times (unsharded, 4 shards, 7 shards): 300
-//! per-flight launches, `--jobs 2`, about 2 to 3 minutes on the 2-core machine.
+//! The shard test's campaign has 8 flights, the fewest that give every shard of 4 and of 7
+//! a flight and some shard of each two (shards take flights `i % n == k - 1`: of 7, shard 1
+//! flies flights 0 and 7), so that merging interleaves rows from within and across shards.
+//! It is flown three times (unsharded, 4 shards, 7 shards), `--jobs 2`, with the suite's
+//! CPU gate ([`tests::cpu`]) held shared.
 
 use std::collections::BTreeMap;
 use std::fs;
@@ -20,11 +23,17 @@ use shared_types::service::{cleanup_run, validate_run_id};
 use tests::bins::bin;
 use tests::scratch::p;
 
+/// Flights of [`SPEC`] (see the module doc for why 8).
+const FLIGHTS: usize = 8;
+
+/// The flight re-flown alone: the second flight of shard 1 of 7 and of shard 4 of 4.
+const REFLOWN: usize = 7;
+
 /// A small, fast campaign: linear only, a few dispersed keys.
 const SPEC: &str = r#"
 [campaign]
 seed = 99
-flights = 100
+flights = 8
 modes = ["linear"]
 clock = "lockstep"
 
@@ -213,6 +222,7 @@ fn merge(dirs: &[&str], out: &Path) {
 
 #[test]
 fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut scratch = Scratch::new("shards");
     let spec_path = scratch.dir.join("spec.toml");
     fs::write(&spec_path, SPEC).unwrap();
@@ -233,7 +243,7 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
     ]);
     let expected = result_files(&whole);
     let rows = String::from_utf8(expected["rows.csv"].clone()).unwrap();
-    assert_eq!(rows.lines().count(), 101, "a header and 100 rows");
+    assert_eq!(rows.lines().count(), FLIGHTS + 1, "a header and a row per flight");
     assert!(expected.keys().any(|k| k.starts_with("plots/scatter-")));
 
     let s4 = fly_shards(&mut scratch, &spec, 4);
@@ -277,7 +287,7 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
     assert!(merged["linear.compute"].values().sum::<u64>() > 0);
     assert_eq!(merged, summed_buckets(&s4));
 
-    // Flight 37 re-flown alone: the same row, and its run folder kept.
+    // A flight re-flown alone: the same row, and its run folder kept.
     let alone = scratch.dir.join("alone");
     let base = scratch.base("f");
     ok(&[
@@ -285,15 +295,18 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
         "flight",
         &spec,
         "--index",
-        "37",
+        &REFLOWN.to_string(),
         "--out",
         p(&alone),
         "--run-id",
         &base,
     ]);
     let alone_rows = fs::read_to_string(alone.join("rows.csv")).unwrap();
-    let row37 = rows.lines().find(|l| l.starts_with("37,")).unwrap();
-    assert_eq!(alone_rows.lines().nth(1), Some(row37));
+    let row = rows
+        .lines()
+        .find(|l| l.starts_with(&format!("{REFLOWN},")))
+        .unwrap();
+    assert_eq!(alone_rows.lines().nth(1), Some(row));
     let shard: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(whole.join("campaign.json")).unwrap()).unwrap();
     assert_eq!(shard["seed"], 99);
@@ -301,7 +314,7 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
     assert!(!shard["git_commit"].as_str().unwrap().is_empty());
 
     // A flight of the campaign equals a lone `cosim run` of its scenario.
-    let flown = alone.join("flights/000037-linear");
+    let flown = alone.join(format!("flights/{REFLOWN:06}-linear"));
     let lone = scratch.dir.join("lone");
     let id = format!("{}-0-0", scratch.base("lone"));
     ok(&[
@@ -332,8 +345,9 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
 /// default persistent workers fly a campaign to the same rows and statistics.
 #[test]
 fn workers_and_a_launch_per_flight_give_the_same_results() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut scratch = Scratch::new("launch");
-    let small = SPEC.replace("flights = 100", "flights = 6");
+    let small = SPEC.replace("flights = 8", "flights = 6");
     let spec_path = scratch.dir.join("small.toml");
     fs::write(&spec_path, &small).unwrap();
     let spec = p(&spec_path).to_string();
@@ -369,7 +383,7 @@ fn a_bad_spec_is_refused_naming_the_key_and_nothing_is_written() {
     let cases = [
         (SPEC.replace("sd = 0.02", "sd = -1"), "sd"),
         (
-            SPEC.replace("flights = 100", "flights = 0"),
+            SPEC.replace("flights = 8", "flights = 0"),
             "campaign.flights",
         ),
         (

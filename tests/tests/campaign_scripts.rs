@@ -1,4 +1,4 @@
-//! The Slurm scripts and Kubernetes manifests of a campaign (issue 14): the pure writers of
+//! The Slurm scripts and Kubernetes manifests of a campaign: the pure writers of
 //! `cosim::campaign::{slurm, k8s}` (array range, shard argument, the merge's dependency,
 //! quoting), the scripts run by bash with a recording stand-in for cosim (the arguments a job
 //! really passes, also for a path with a space and a quote), and `cosim campaign slurm

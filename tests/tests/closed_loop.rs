@@ -64,6 +64,7 @@ fn check_mode(k_t: f64, kc: f64, mode: GuidanceMode) {
 
 #[test]
 fn nominal_unguided_flies_to_the_target() {
+    let _slot = tests::cpu::lockstep_slot();
     let s = Scenario::default();
     let m = mission(&s).unwrap();
     let f = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap();
@@ -71,14 +72,15 @@ fn nominal_unguided_flies_to_the_target() {
     assert!(f.errors.dh_m.abs() < 1.0);
 }
 
-/// Nothing wrong, guided (issue 13, acceptance 3): the guidance predicts the actuator from
+/// Nothing wrong, guided: the guidance predicts the actuator from
 /// where the plant starts it (following the start-up command, not at 0 deg), so the first
 /// prediction of the reference is on target, no cycle corrects, and the flight ends within
 /// 0.01 m and 1e-4 m/s of the target and no farther from it than the same profile flown
-/// unguided, condition by condition. (Before: dh -910 m predicted at t = 0, 3 corrections,
-/// dh -0.43 m and dV -0.0086 m/s at cut-off.)
+/// unguided, condition by condition. (A prediction from 0 deg would see dh -910 m at t = 0
+/// and correct three times.)
 #[test]
 fn nominal_guided_is_no_worse_than_unguided() {
+    let _slot = tests::cpu::lockstep_slot();
     let s = Scenario::default();
     let m = mission(&s).unwrap();
     let u = fly_without_ipc(&s, &m, GuidanceMode::Unguided)
@@ -115,6 +117,7 @@ fn nominal_guided_is_no_worse_than_unguided() {
 /// from the reference's start, the guided flight still meets every primary condition.
 #[test]
 fn a_given_initial_deflection_is_flown_and_predicted() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scenario::default();
     s.actuator.initial_alpha_deg = Some(0.0);
     s.actuator.initial_beta_deg = Some(0.0);
@@ -138,16 +141,19 @@ fn a_given_initial_deflection_is_flown_and_predicted() {
 
 #[test]
 fn thrust_plus_5_percent() {
+    let _slot = tests::cpu::lockstep_slot();
     check(1.05, 1.0);
 }
 
 #[test]
 fn thrust_minus_10_percent() {
+    let _slot = tests::cpu::lockstep_slot();
     check(0.90, 1.0);
 }
 
 #[test]
 fn effectiveness_70_percent() {
+    let _slot = tests::cpu::lockstep_slot();
     check(1.0, 0.70);
 }
 
@@ -158,6 +164,7 @@ fn effectiveness_70_percent() {
 /// 1e5 below). The error falls as the sub-steps grow (RK4: ~1/16 per doubling).
 #[test]
 fn prediction_substeps_are_accurate_enough() {
+    let _slot = tests::cpu::lockstep_slot();
     use guidance::gauss::LgGrid;
     use guidance::predict::{Prediction, PredictionModel, predict};
     use guidance::settings::PmpcSettings;
@@ -218,17 +225,19 @@ fn prediction_substeps_are_accurate_enough() {
 
 #[test]
 fn thrust_plus_10_and_15_percent_linear() {
+    let _slot = tests::cpu::lockstep_slot();
     check_mode(1.10, 1.0, GuidanceMode::Linear);
     check_mode(1.15, 1.0, GuidanceMode::Linear);
 }
 
 /// Table 6's (kc 1.25, kT 1.10), both modes: the flown angle reaches the actuator bound, and
 /// late in the burn the profile moves faster than the actuator's rate limit. Two faults
-/// used to make it miss V by 0.3-4 m/s: effectiveness samples taken at a bound (flown/commanded
+/// would make it miss V by 0.3-4 m/s: effectiveness samples taken at a bound (flown/commanded
 /// = bound/commanded biased kc low, hid the saturation and let the command run to 246 deg),
-/// and a prediction that ignored the rate limit. Both are asserted away here.
+/// and a prediction that ignored the rate limit. This flight catches either.
 #[test]
 fn more_effectiveness_and_thrust_meets_every_primary_condition() {
+    let _slot = tests::cpu::lockstep_slot();
     check(1.10, 1.25);
 }
 
@@ -248,12 +257,13 @@ fn check_all_six(k_t: f64, kc: f64, mode: GuidanceMode) -> tests::Flight {
     f
 }
 
-/// Table 5's kc = 1.10 and 1.30, both modes, all six conditions. They used to leave the
-/// longitude at 0.010-0.020 deg: the effectiveness estimate took the first measurement
-/// (t = 0, where the actuator had flown no command yet: flown/commanded = 0, clamped to 0.2)
-/// and alpha's estimate stayed at 0.6 for the rest of the flight.
+/// Table 5's kc = 1.10 and 1.30, both modes, all six conditions. An effectiveness estimate
+/// that took the first measurement (t = 0, where the actuator has flown no command yet:
+/// flown/commanded = 0, clamped to 0.2) would keep alpha's estimate at 0.6 for the rest of
+/// the flight and leave the longitude at 0.010-0.020 deg.
 #[test]
 fn more_effectiveness_meets_every_condition_longitude_too() {
+    let _slot = tests::cpu::lockstep_slot();
     for kc in [1.10, 1.30] {
         check_all_six(1.0, kc, GuidanceMode::Linear);
         check_all_six(1.0, kc, GuidanceMode::Qp);
@@ -267,6 +277,7 @@ fn more_effectiveness_meets_every_condition_longitude_too() {
 /// longitude stayed at 0.12 deg. Checked too: the pins were needed.
 #[test]
 fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
+    let _slot = tests::cpu::lockstep_slot();
     let f = check_all_six(1.10, 1.0, GuidanceMode::Linear);
     assert!(f.pinned_cycles > 10, "pinned in {} cycles", f.pinned_cycles);
     let qp = check_all_six(1.10, 1.0, GuidanceMode::Qp);
@@ -280,6 +291,7 @@ fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
 /// the longitude stopped at 0.056 deg.
 #[test]
 fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
+    let _slot = tests::cpu::lockstep_slot();
     check_all_six(1.15, 1.0, GuidanceMode::Linear);
     check_all_six(1.15, 1.0, GuidanceMode::Qp);
     let mut s = scenario(1.15, 1.0);
@@ -294,14 +306,15 @@ fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
     );
 }
 
-/// With less thrust the longitude is out of reach (design-math 6.1). Its secondary steps then
-/// gain nothing in the nonlinear prediction; they used to be taken anyway in every cycle
-/// (512 corrections in 532 cycles at kT 0.90), which in QP mode moved beta by up to the
-/// actuator's rate limit from tick to tick. Now a secondary step without gain stalls the
+/// With less thrust the longitude is out of reach (docs/math.md §1). Its secondary steps then
+/// gain nothing in the nonlinear prediction; taken anyway they would correct in nearly every
+/// cycle (512 corrections in 532 cycles at kT 0.90), which in QP mode moves beta by up to
+/// the actuator's rate limit from tick to tick. A secondary step without gain stalls the
 /// pursuit, and the gate keeps the profile while the primary misses are inside it: few
 /// corrections, every primary condition still met.
 #[test]
 fn an_unreachable_longitude_does_not_make_every_cycle_correct() {
+    let _slot = tests::cpu::lockstep_slot();
     for mode in [GuidanceMode::Linear, GuidanceMode::Qp] {
         let s = scenario(0.90, 1.0);
         let m = mission(&s).unwrap();
@@ -319,7 +332,7 @@ fn an_unreachable_longitude_does_not_make_every_cycle_correct() {
     }
 }
 
-/// Issue 4, acceptance 3: with no bound active the QP correction is the linear one, so the
+/// With no bound active the QP correction is the linear one, so the
 /// two modes fly the same flight. "No bound active" needs two things here: actuator bounds
 /// widened to +-90 deg and 1000 deg/s, and no secondary condition (an unreachable longitude
 /// pursued by least squares drives the full step into whatever bound there is, so with it a
@@ -329,6 +342,7 @@ fn an_unreachable_longitude_does_not_make_every_cycle_correct() {
 /// relative. Measured: 1e-9 and 1e-11.
 #[test]
 fn with_no_bound_active_qp_and_linear_fly_the_same_flight() {
+    let _slot = tests::cpu::lockstep_slot();
     for k_t in [0.90, 1.05] {
         let mut s = scenario(k_t, 1.0);
         s.actuator.alpha_min_deg = -90.0;

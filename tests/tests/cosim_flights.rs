@@ -6,13 +6,14 @@
 //! `cargo test --release -p tests --test cosim_flights -- --nocapture` shows the measured
 //! numbers (wall times, latency percentiles, deadline misses).
 //!
-//! Wall time: the one test with real-time flights takes about a minute (two ~53 s flights
-//! flown concurrently); every other test takes a few seconds. The real-time test holds
-//! [`CPU`] exclusively and the lockstep tests share it, so that lockstep bursts (which use
-//! both cores flat out for a fraction of a second) do not cause deadline misses in the
-//! real-time flights. The test that checks the monitor's counts holds it exclusively too:
-//! a lockstep flight does not wait for its monitor, which loses messages when it cannot
-//! keep up.
+//! Wall time: the one test with real-time flights takes about a minute (the suite's one full
+//! ~53 s real-time flight, the one compared with lockstep, and beside it a 10 s flight of the
+//! short scenario whose guidance is killed); every other test takes a few seconds. The
+//! real-time test holds the suite's CPU gate ([`tests::cpu`]) exclusively and the lockstep
+//! tests share it, so that lockstep bursts (which use both cores flat out for a fraction of
+//! a second) do not cause deadline misses in the real-time flights. The test that checks the
+//! monitor's counts holds it exclusively too: a lockstep flight does not wait for its
+//! monitor, which loses messages when it cannot keep up.
 
 mod common;
 
@@ -34,8 +35,8 @@ fn missed_rows(ticks: &Csv) -> usize {
     ticks.ints("deadline").iter().filter(|&&d| d == 2).count()
 }
 
-/// Point 1: the terminal errors, completeness and counts of a lockstep flight of the
-/// built-in scenario; point 5 for lockstep; point 6 (nothing left after success).
+/// The terminal errors, completeness and counts of a lockstep flight of the built-in
+/// scenario, its latency summary, and nothing of the run left after its success.
 ///
 /// What the files say (and what is asserted): `trajectory.csv` has one row per published
 /// state sample: the initial state (tick 0, before any tick is flown) and the state after
@@ -132,7 +133,7 @@ fn lockstep_flight_meets_the_primary_conditions() {
 
     println!("{}", check_latency(&summary, "lockstep"));
 
-    // The plots `cosim run` draws from the run folder's files (issue 4), each a whole SVG
+    // The plots `cosim run` draws from the run folder's files, each a whole SVG
     // with its title; no slack histogram in lockstep (every slack is 0 there).
     for (file, title) in [
         (
@@ -165,7 +166,7 @@ fn lockstep_flight_meets_the_primary_conditions() {
     assert!(!out.join("plots").join("slack.svg").exists());
 }
 
-/// Point 2: two lockstep runs (different run ids and folders) give a byte-identical
+/// Two lockstep runs (different run ids and folders) give a byte-identical
 /// trajectory and identical deterministic `commands.csv` columns.
 #[test]
 fn lockstep_runs_are_deterministic() {
@@ -197,15 +198,17 @@ fn lockstep_runs_are_deterministic() {
     assert!(csv.ints("predict_ns").iter().any(|&v| v > 0));
 }
 
-/// Points 3, 5 and 7(b): two real-time flights flown concurrently (they mostly sleep).
+/// Real time flies as lockstep does, and a real-time plant survives its guidance: two
+/// real-time flights flown concurrently (they mostly sleep).
 ///
-/// * Flight K (processes started by hand: monitor, guidance, plant): its guidance is killed
-///   with SIGKILL about 3 s into the flight; the plant flies on to its cut-off, exits 0,
-///   writes every tick and counts every later due tick as a deadline miss.
-/// * Flight R (`cosim run --clock realtime`, started once K's guidance is dead): with zero
-///   deadline misses its trajectory is byte-identical to a lockstep flight's; with misses the
-///   plant's and the monitor's records of them agree and the trajectory equals the lockstep
-///   one up to the first missed tick.
+/// * Flight K (the short scenario, processes started by hand: monitor, guidance, plant): its
+///   guidance is killed with SIGKILL about 2 s into the flight; the plant flies on to its
+///   cut-off, exits 0, writes every tick and counts every later due tick as a deadline miss.
+/// * Flight R (`cosim run --clock realtime` of the built-in scenario, the suite's one full
+///   real-time flight, started once K's guidance is dead): with zero deadline misses its
+///   trajectory is byte-identical to a lockstep flight's; with misses the plant's and the
+///   monitor's records of them agree and the trajectory equals the lockstep one up to the
+///   first missed tick; its latency summary holds every histogram.
 #[test]
 fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
     let _slot = realtime_slot();
@@ -228,7 +231,7 @@ fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
             "real-time kT-0.90 flight: cosim wall {:.3} s",
             done.took.as_secs_f64()
         );
-        // Issue 12: the monitor's live status reaches a redirected stderr and the monitor's
+        // The monitor's live status reaches a redirected stderr and the monitor's
         // log as plain lines, never as `\r` redraws.
         let monitor_log = read(&or.join("monitor.log"));
         for (what, text) in [("stderr", &done.stderr), ("monitor.log", &monitor_log)] {
@@ -307,7 +310,7 @@ fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
             );
         }
 
-        // Point 5 for the real-time flight.
+        // The latency summary of the real-time flight.
         println!("{}", check_latency(&summary, "real-time"));
         for name in [
             "end_to_end",
@@ -325,12 +328,13 @@ fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
     );
 }
 
-/// Flight K of the test above (point 7(b)); tells `killed` once its guidance is dead.
+/// Flight K of the test above, of the short scenario (1019 ticks); tells `killed` once its
+/// guidance is dead.
 fn killed_guidance_flight(killed: mpsc::Sender<()>) {
     let mut s = Scratch::new("kill");
     let run = s.run("kill");
     let out = s.path("out");
-    let sc = kt090_scenario();
+    let sc = short_scenario();
     let common = [
         run_flags(&run, &out, "realtime"),
         vec!["--scenario", p(&sc)],
@@ -345,17 +349,17 @@ fn killed_guidance_flight(killed: mpsc::Sender<()>) {
     let mut guidance = Proc::spawn("guidance", "guidance", &with(&["--mode", "linear"]), &s.dir);
     let mut plant = Proc::spawn("plant", "plant", &common, &s.dir);
 
-    // About 3 s into the flight (trajectory rows are flushed every 16 rows).
+    // About 2 s into the flight (trajectory rows are flushed every 16 rows).
     let traj = out.join("trajectory.csv");
     let flying = wait_until(Duration::from_secs(40), || {
-        std::fs::read_to_string(&traj).is_ok_and(|t| t.lines().count() > 300)
+        std::fs::read_to_string(&traj).is_ok_and(|t| t.lines().count() > 200)
     });
     if !flying {
         let shown: Vec<String> = [&mut plant, &mut guidance, &mut monitor]
             .into_iter()
             .map(|p| p.stop().show())
             .collect();
-        panic!("flight K did not reach 3 s\n{}", shown.join("\n"));
+        panic!("flight K did not reach 2 s\n{}", shown.join("\n"));
     }
     assert!(guidance.running(), "guidance exited early");
     guidance.kill9();
@@ -387,7 +391,7 @@ fn killed_guidance_flight(killed: mpsc::Sender<()>) {
     let n = uint(&plant_json, "/ticks");
     let misses = uint(&plant_json, "/deadline_misses");
     assert_eq!(plant_json["complete"], true, "{plant_json:#}");
-    assert!(n > 5000, "{n} ticks");
+    assert!(n > 1000, "{n} ticks");
     // Every tick: trajectory ticks 0..=N, ticks.csv 0..N, the last row is the cut-off.
     assert_eq!(traj.ints("tick"), (0..=n as i64).collect::<Vec<_>>());
     assert_eq!(ticks.ints("tick"), (0..n as i64).collect::<Vec<_>>());
@@ -419,11 +423,8 @@ fn killed_guidance_flight(killed: mpsc::Sender<()>) {
         "the guidance answered tick {answered} of {n}: was it killed?"
     );
     assert!(misses > 0, "{plant_json:#}");
-    assert!(
-        after.len() > 100,
-        "{} due ticks after the kill",
-        after.len()
-    );
+    // About 80 of the short flight's ~100 guidance ticks come after the kill.
+    assert!(after.len() > 50, "{} due ticks after the kill", after.len());
     assert!(
         after.iter().all(|&d| d == 2),
         "a due tick after the kill was not missed"
@@ -443,14 +444,14 @@ fn killed_guidance_flight(killed: mpsc::Sender<()>) {
     // No iceoryx2 output in the three processes' logs, the guidance's death included.
     tests::logs::assert_no_iceoryx2_noise(&s.dir);
 
-    // Point 6: the killed guidance's stale resources and the rest go with cleanup_run.
+    // The killed guidance's stale resources and the rest go with cleanup_run.
     let report = cleanup_run(&run).unwrap();
     assert_eq!(report.alive, 0, "{report:?}");
     let left = run_resource_paths(&run);
     assert!(left.is_empty(), "run {run} left files behind: {left:?}");
 }
 
-/// Point 4: two lockstep runs started at the same time with different run ids both
+/// Two lockstep runs started at the same time with different run ids both
 /// complete, reject no message and fly the same trajectory as a solo run.
 #[test]
 fn concurrent_lockstep_runs_are_isolated() {
@@ -493,7 +494,7 @@ fn concurrent_lockstep_runs_are_isolated() {
     }
 }
 
-/// Point 6 (failure): a lockstep plant without guidance gives up after --start-timeout-s,
+/// A failed run leaves nothing after cleanup: a lockstep plant without guidance gives up after --start-timeout-s,
 /// names the guidance, does not panic, and after cleanup_run nothing of the run remains.
 #[test]
 fn a_failed_run_leaves_nothing_after_cleanup() {
@@ -516,7 +517,7 @@ fn a_failed_run_leaves_nothing_after_cleanup() {
     assert_no_leftovers(&run);
 }
 
-/// Point 7(a): in lockstep, a plant alone and a guidance alone give up after their timeout
+/// In lockstep, a plant alone and a guidance alone give up after their timeout
 /// with a message naming the missing peer, without panicking.
 #[test]
 fn lockstep_processes_alone_name_the_missing_peer() {
@@ -586,7 +587,7 @@ fn lockstep_processes_alone_name_the_missing_peer() {
     }
 }
 
-/// Point 8: a lockstep nominal flight (kT = 1.0, 100 Hz plant, 10 Hz guidance) is fast.
+/// A lockstep nominal flight (kT = 1.0, 100 Hz plant, 10 Hz guidance) is fast.
 ///
 /// The bound is deliberately loose (5 s, including three process start-ups and the reference
 /// computation); it only catches a gross regression. Speed claims belong in BENCHMARKS.md,

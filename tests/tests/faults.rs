@@ -1,15 +1,15 @@
-//! Process faults (issue 5): the real `plant`, `guidance` and `monitor`, started by hand over
-//! real iceoryx2 and killed with SIGKILL; solver faults forced through scenario values; the
+//! Process faults: the real `plant`, `guidance` and `monitor`, started by hand over real
+//! iceoryx2 and killed with SIGKILL; solver faults forced through scenario values; the
 //! permissions of a run's shared-memory files.
 //!
 //! Build the binaries first: `cargo build --release --workspace`; then
 //! `cargo test --release -p tests --test faults -- --nocapture` prints the measured numbers
 //! (detection latencies, rejoin time, /dev/shm counts).
 //!
-//! Wall time: two real-time flights (one ~53 s, one ~4 s) and a real-time permission probe
-//! (~1 s) hold [`CPU`] exclusively; the lockstep tests (20 kill flights, 50 kill cycles,
-//! 8 concurrent and 8 sequential flights, solver faults) take it shared and a few seconds
-//! each.
+//! Wall time: two real-time flights (the short scenario's 10 s, restarted; one killed after
+//! ~3 s) and a real-time permission probe (~1 s) hold the suite's CPU gate ([`tests::cpu`])
+//! exclusively; the lockstep tests (20 kill flights, 50 kill cycles, 8 concurrent and 8
+//! sequential flights, solver faults) take it shared and a few seconds each.
 
 mod faultkit;
 
@@ -141,7 +141,7 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
         assert!(plant.status.success(), "{}", plant.show());
         assert_no_panic(&plant);
         plant.assert_stderr_has("guidance", "");
-        // A guidance dying is when iceoryx2 used to dump its service config into the
+        // A guidance dying is when an unsilenced iceoryx2 dumps its service config into the
         // plant's log.
         f.assert_quiet_logs();
         let (pj, traj) = check_plant_files(&f.out);
@@ -196,13 +196,15 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
 /// guidance dead within one guidance period plus 100 ms, the new guidance's first command
 /// answers a state at most one guidance period after it was ready, the plant applies the new
 /// process's commands (their sequence numbers start again at 1), and the flight meets its
-/// primary terminal conditions.
+/// primary terminal conditions. The flight is the short scenario's (10 s, 1019 ticks),
+/// killed 1.5 to 4 s into it.
 #[test]
 fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target() {
     let _slot = realtime_slot();
-    let (mut s, sc) = kt090("restart");
+    let mut s = Scratch::new("restart");
+    let sc = tests::scenarios::short_burn();
     let mut rng = Rng::new(0x5eed_0105);
-    let kill_at = rng.range(800, 2000);
+    let kill_at = rng.range(150, 400);
     let outage = Duration::from_millis(300);
     println!("real-time kill at tick >= {kill_at} (seed 0x5eed0105), outage {outage:?} + start-up");
     let mut f = Flight::new(&mut s, "rs", &sc, REALTIME, "linear");
@@ -406,7 +408,7 @@ fn lockstep_plant_waits_again_for_a_restarted_guidance() {
 /// Guidance killed while the plant is opening its services (0 to 40 ms after the plant's
 /// spawn, lockstep): the plant meets the dead node in the services it opens, which iceoryx2
 /// logs as a warning whose origin is the `Debug` form of the service builder (5.6 KB on one
-/// line, seen before issue 11's fix). Whatever the plant then does, no process log holds
+/// line, when iceoryx2's logging is not silenced). Whatever the plant then does, no process log holds
 /// iceoryx2 output. `IOX2_LOG_LEVEL=warn` brings the output back (and fails this test).
 #[test]
 fn guidance_killed_while_the_plant_starts_leaves_no_iceoryx2_output_in_the_logs() {

@@ -155,7 +155,7 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
     assert_eq!(summary["clock"], "lockstep", "{summary}");
     assert_eq!(summary["mode"], "linear", "{summary}");
 
-    // No iceoryx2 output in plant.log, guidance.log, monitor.log (issue 11).
+    // No iceoryx2 output in plant.log, guidance.log, monitor.log.
     assert_eq!(tests::logs::assert_no_iceoryx2_noise(&out), 3);
 
     // (c) Nothing of the run stays in /dev/shm or the iceoryx2 root.

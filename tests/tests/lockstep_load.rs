@@ -1,10 +1,10 @@
-//! Issue 11, acceptance 6: no wall clock decides anything in lockstep. A lockstep QP flight
+//! No wall clock decides anything in lockstep. A lockstep QP flight
 //! is flown twice with `cosim run`, on a quiet machine and beside 4 CPU-burning processes;
 //! its trajectory and its commands (less the measured compute times) must be byte-identical.
 //!
 //! The case makes that comparison sensitive: kT 0.75 with both actuators at kc 0.45 (below
 //! the least effectiveness the guidance estimates, 0.5, so that the primary conditions stay
-//! out of reach: since the QP bounds the flown deflection, issue 13, kc 0.75 meets them and
+//! out of reach: since the QP bounds the flown deflection, kc 0.75 meets them and
 //! stops correcting after 71 cycles), where the QP corrects in nearly every cycle with its
 //! bounds active, and a QP time limit of 1 ms,
 //! a few solves' time on a quiet machine. Were Clarabel's time limit (or the retry's
@@ -96,6 +96,7 @@ fn fly(s: &mut Scratch, tag: &str, scenario: &std::path::Path) -> f64 {
 
 #[test]
 fn a_lockstep_qp_flight_is_bit_identical_with_and_without_cpu_load() {
+    let _slot = tests::cpu::lockstep_slot();
     // Build the binaries first (once per test process), so that the build's time does not
     // count against the flights' limit.
     bin("cosim");

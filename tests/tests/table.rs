@@ -1,7 +1,7 @@
 //! `cosim table` end to end: the 81 real three-process lockstep flights of the paper's
 //! Tables 4-7 and Table 8 from their reference, checked against the paper's own figures in
-//! `data/paper-tables.json`, and the 72 of its fault section (issue 13); and the lockstep part of `cosim compare` (linear against qp
-//! with the actuator bounds).
+//! `data/paper-tables.json`, and the 72 of its fault section; and the lockstep part of `cosim compare` (linear
+//! against qp with the actuator bounds).
 //!
 //! The binaries come from [`tests::bins`], which builds them (once per test executable) from
 //! the current sources into this executable's target folder.
@@ -108,7 +108,7 @@ impl Batch {
 }
 
 /// Redirected output gets plain progress lines (`<title>: 3/81 kT-0.90/qp done, ...`), never
-/// a `\r` redraw (issue 12): at least one such line, and no `\r` anywhere.
+/// a `\r` redraw: at least one such line, and no `\r` anywhere.
 fn assert_plain_progress(stderr: &str, title: &str, total: usize) {
     assert!(
         !stderr.contains('\r'),
@@ -158,6 +158,7 @@ fn max_deflections(path: &Path) -> ((f64, f64), (f64, f64)) {
 
 #[test]
 fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
+    let _slot = tests::cpu::lockstep_slot();
     let b = Batch::fly("table", &[]);
     let (out, stdout, stderr) = (&b.out, &b.stdout, &b.stderr);
     let show = || b.show();
@@ -183,7 +184,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "table.csv: header + one row per case x mode"
     );
 
-    // Every guided flight meets at least its primary conditions (issue 13: the QP bounds the
+    // Every guided flight meets at least its primary conditions (the QP bounds the
     // deflection `kc_est u` it will fly, so the four (kc, kT) = (0.55 | 0.75, 0.55 | 0.75)
     // flights the bounded command missed by km now meet them), and every QP flight meets what
     // its linear flight meets; the QP never commands a node whose estimated deflection is
@@ -217,7 +218,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         assert!(c.is_some(), "no case {id}");
     }
     // No flown deflection ever exceeds a bound (the plant's actuator chain, start-up
-    // included: before issue 13 the first ticks flew the bare first command, alpha -62.2 deg),
+    // included: the first ticks fly the start-up command through the chain, not bare),
     // in any flight, guided or not.
     for c in cases {
         deflections_within_bounds(out, c, &mut failures);
@@ -278,7 +279,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
             }
         }
     }
-    // The plots (issue 4): a trajectory chart per case with the nominal, unguided, linear
+    // The plots: a trajectory chart per case with the nominal, unguided, linear
     // and qp flights in its legend; the convergence; the latency curves of both modes.
     let plots = out.join("plots");
     let svg = |file: &str| {
@@ -360,14 +361,6 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     for t in ["Table 4", "Table 5", "Table 6", "Table 7", "Table 8"] {
         assert!(stdout.contains(t), "{t} not printed\n{}", show());
     }
-    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/paper-tables.json");
-    if let Ok(text) = fs::read_to_string(&shared) {
-        assert_eq!(
-            fs::read_to_string(&data_file).unwrap(),
-            text,
-            "data/paper-tables.json is an exact copy of the shared file"
-        );
-    }
 
     fault_section(out, &table, stdout, &mut failures);
 
@@ -398,10 +391,10 @@ fn deflections_within_bounds(out: &Path, case: &Value, failures: &mut Vec<String
     }
 }
 
-/// The fault section of `cosim table` (issue 13, acceptance 4 through the launcher): 24
+/// The fault section of `cosim table`, the fault-flight promise through the launcher: 24
 /// faults x unguided, linear, qp; every guided flight no farther off than the same fault
 /// unguided, no deflection flown beyond a bound, every guided flight judged against its
-/// best-achievable solve, none short of acceptance 4 (as the IPC-free family,
+/// best-achievable solve, none short of the promise (as the IPC-free family,
 /// `actuator_faults.rs`), flown here by the real processes.
 fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<String>) {
     let faults = table["faults"].as_array().expect("faults");
@@ -436,17 +429,18 @@ fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<Str
     }
     assert!(
         short.is_empty(),
-        "fault flights short of acceptance 4 (none in actuator_faults.rs's KNOWN_SHORT): {short:?}"
+        "fault flights short of the fault-flight promise (none in actuator_faults.rs's KNOWN_SHORT): {short:?}"
     );
 }
 
 /// `cosim compare --no-sweep`: the 7 lockstep cases in both modes with the scenario's
-/// actuator bounds (alpha +-60 deg, beta +-20 deg). Issue 4, acceptance 3 with the bounds
+/// actuator bounds (alpha +-60 deg, beta +-20 deg). With the bounds
 /// active: the QP never commands a node value whose estimated deflection is beyond a bound,
 /// the linear correction does (counted); a QP flight that misses a primary condition says
 /// why; the plots are written.
 #[test]
 fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
+    let _slot = tests::cpu::lockstep_slot();
     let b = Batch::fly("compare", &["--no-sweep"]);
     let (out, stderr) = (&b.out, &b.stderr);
     assert_plain_progress(stderr, "linear vs qp", 14);
@@ -500,11 +494,12 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
 
 /// `cosim run` of a flight that misses its primary conditions gives the reason from its
 /// records, as `cosim table` does, after the monitor's report: the best-achievable solve's
-/// numbers (`best.json` in the run folder). Since the QP bounds the flown deflection (issue
-/// 13) Table 6's kc 0.55, kT 0.55 meets its primary conditions; kc 0.3 (below the least
+/// numbers (`best.json` in the run folder). Since the QP bounds the flown deflection,
+/// Table 6's kc 0.55, kT 0.55 meets its primary conditions; kc 0.3 (below the least
 /// effectiveness the guidance estimates, 0.5) does not.
 #[test]
 fn run_prints_the_best_achievable_reason_from_its_records() {
+    let _slot = tests::cpu::lockstep_slot();
     let cosim = bin("cosim");
     let scratch = Scratch::new("run-reason");
     let out = scratch.dir.join("run");

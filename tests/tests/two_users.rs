@@ -1,5 +1,5 @@
-//! Two local users at once (issue 11, acceptance 12): each user has their own iceoryx2 root
-//! (`/tmp/iceoryx2-<uid>/`), so a second user's processes no longer fail with
+//! Two local users at once: each user has their own iceoryx2 root
+//! (`/tmp/iceoryx2-<uid>/`), so a second user's processes do not fail with
 //! `cannot create node "monitor": NodeCreationFailure::InternalError` on the first user's
 //! root; a run id that the other user's run already has in `/dev/shm` is refused with a
 //! clear message instead of colliding.

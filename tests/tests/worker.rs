@@ -139,6 +139,7 @@ fn assert_same_flight(w: &Path, lone: &Path) {
 /// `cosim run` of its scenario; the worker's processes are the same for all three.
 #[test]
 fn three_scenarios_back_to_back_equal_lone_runs() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("worker3");
     let opts = options(&mut s, "w3");
     let mut w = Worker::start(&opts).expect("starting the worker");
@@ -193,6 +194,7 @@ fn three_scenarios_back_to_back_equal_lone_runs() {
 /// anything is flown, naming what is wrong; the worker flies the next flight.
 #[test]
 fn bad_flights_are_refused_and_the_worker_goes_on() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("workerbad");
     let opts = options(&mut s, "wb");
     let mut w = Worker::start(&opts).expect("starting the worker");
@@ -223,6 +225,7 @@ fn signal(pid: u32, sig: i32) {
 /// of a lone run).
 #[test]
 fn a_guidance_killed_mid_flight_gives_status_4_and_a_fresh_worker() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("workerdeath");
     let opts = options(&mut s, "wd");
     let mut w = Worker::start(&opts).expect("starting the worker");

@@ -147,7 +147,7 @@ impl Flight {
 
     /// Asserts that no process log of the flight (`.<process>-<n>.stderr`/`.stdout` in
     /// [`Flight::logs`]) holds iceoryx2 log output: no warning, no `Debug` dump, no "No
-    /// config file" (issue 11); and that there were logs to check.
+    /// config file"; and that there were logs to check.
     pub fn assert_quiet_logs(&self) {
         let n = tests::logs::assert_no_iceoryx2_noise(&self.logs);
         assert!(n >= 2, "only {n} log files in {}", self.logs.display());
