@@ -170,7 +170,10 @@ fn stuck_actuator_family() {
         }
     }
     let known: Vec<_> = KNOWN_SHORT.to_vec();
-    assert_eq!(short, known, "the cases short of the fault-flight promise changed");
+    assert_eq!(
+        short, known,
+        "the cases short of the fault-flight promise changed"
+    );
 }
 
 /// The paper's perturbations (Tables 4-7: thrust, effectiveness and both) are no actuator

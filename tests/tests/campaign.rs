@@ -243,7 +243,11 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
     ]);
     let expected = result_files(&whole);
     let rows = String::from_utf8(expected["rows.csv"].clone()).unwrap();
-    assert_eq!(rows.lines().count(), FLIGHTS + 1, "a header and a row per flight");
+    assert_eq!(
+        rows.lines().count(),
+        FLIGHTS + 1,
+        "a header and a row per flight"
+    );
     assert!(expected.keys().any(|k| k.starts_with("plots/scatter-")));
 
     let s4 = fly_shards(&mut scratch, &spec, 4);

@@ -400,12 +400,7 @@ fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
     let mut flights: Vec<(Case, Flight)> = cases
         .into_iter()
         .enumerate()
-        .map(|(i, c)| {
-            (
-                c,
-                start_flight(&mut s, &format!("sig{i}"), &realtime),
-            )
-        })
+        .map(|(i, c)| (c, start_flight(&mut s, &format!("sig{i}"), &realtime)))
         .collect();
     for (c, f) in &mut flights {
         let what = format!("{} to {}", shared_types::stop::signal_name(c.sig), c.victim);
