@@ -23,6 +23,8 @@ fn nodes_json(p: &crate::profile::ControlProfile) -> Vec<ReferenceNode> {
             t_s: t,
             alpha_deg: u[0].to_degrees(),
             beta_deg: u[1].to_degrees(),
+            alpha_rad: u[0],
+            beta_rad: u[1],
         })
         .collect()
 }

@@ -255,6 +255,13 @@ pub struct ReferenceNode {
     pub alpha_deg: f64,
     /// Beta, deg.
     pub beta_deg: f64,
+    /// Alpha, rad: the value the guidance holds (its degrees are rounded, so a profile
+    /// flown from them would not be bit-identical). 0 in files written without it.
+    #[serde(default)]
+    pub alpha_rad: f64,
+    /// Beta, rad (as `alpha_rad`).
+    #[serde(default)]
+    pub beta_rad: f64,
 }
 
 terminal_struct! {

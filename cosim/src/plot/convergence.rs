@@ -266,6 +266,8 @@ mod tests {
                         t_s: t,
                         alpha_deg: gain * (-40.0 + t),
                         beta_deg: 0.0,
+                        alpha_rad: (gain * (-40.0 + t)).to_radians(),
+                        beta_rad: 0.0,
                     }
                 })
                 .collect(),
