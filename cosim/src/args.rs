@@ -244,6 +244,15 @@ pub struct RunCmd {
     /// that the files of two runs are never mixed).
     #[arg(long)]
     pub overwrite: bool,
+    /// Fly this program in place of the built-in guidance: "PROGRAM ARGS..." (white space
+    /// separates words, quotes group). It gets the run in PMPC_* environment variables and
+    /// speaks the wire protocol of docs/interface.md (sdk/python, examples/).
+    #[arg(
+        long = "guidance-exec",
+        value_name = "\"PROGRAM ARGS...\"",
+        conflicts_with = "mode"
+    )]
+    pub guidance_exec: Option<String>,
 }
 
 /// A peer process of the plant that the launcher may restart.
@@ -308,6 +317,8 @@ pub struct Plan {
     pub restart_monitor: u32,
     /// Empty a non-empty run folder first.
     pub overwrite: bool,
+    /// A brought guidance program in place of the built-in one.
+    pub guidance_exec: Option<crate::guidance_exec::GuidanceExec>,
 }
 
 /// The built-in scenario of `cosim run`: the paper's thrust-loss case kT = 0.90 on the
@@ -359,7 +370,17 @@ impl RunCmd {
             .out
             .clone()
             .unwrap_or_else(|| PathBuf::from("runs").join(run.as_str()));
+        let guidance_exec = self
+            .guidance_exec
+            .as_deref()
+            .map(crate::guidance_exec::GuidanceExec::parse)
+            .transpose()
+            .map_err(|e| UsageError {
+                flag: "--guidance-exec".to_string(),
+                message: e.to_string(),
+            })?;
         Ok(Plan {
+            guidance_exec,
             run,
             scenario: s,
             out,

@@ -218,6 +218,11 @@ impl Supervisor {
         self.children.len()
     }
 
+    /// How child `i` ended, in words, once it has exited (`None` while it runs).
+    pub fn exit_of(&self, i: usize) -> Option<String> {
+        self.children.get(i)?.status.map(describe_status)
+    }
+
     /// The first child (in launch order) that exited with a failure, if any.
     pub fn first_failed(&self) -> Option<usize> {
         self.children

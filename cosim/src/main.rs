@@ -22,6 +22,7 @@ mod campaign;
 mod campaign_scripts;
 mod cases;
 mod compare;
+mod guidance_exec;
 mod launch;
 mod outdir;
 mod paper;
@@ -253,6 +254,7 @@ fn run(cmd: &RunCmd) -> ExitCode {
     };
     if (code == ExitCode::SUCCESS || code == ExitCode::from(PEER_DIED))
         && plan.mode.name() != "unguided"
+        && plan.guidance_exec.is_none()
     {
         write_best(&plan.out, &bins.guidance);
         print_record_reasons(&plan.out, plan.mode.name());
@@ -319,6 +321,12 @@ pub(crate) fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, u
     {
         eprintln!("cosim: --out: cannot remove {}: {e}", ready_file.display());
         return Err(USAGE);
+    }
+    if let Some(g) = &plan.guidance_exec
+        && let Err(e) = g.prepare(&bins.guidance, &scenario_file, &plan.out)
+    {
+        eprintln!("cosim: --guidance-exec: {e}");
+        return Err(1);
     }
 
     signals::install();
@@ -413,7 +421,16 @@ fn print_record_reasons(dir: &Path, mode: &str) {
 
 /// Launches monitor, guidance and plant (in that order) and waits for them.
 fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, echo: bool) -> u8 {
-    let specs = child_specs(plan, bins, scenario_file, echo);
+    let mut specs = child_specs(plan, bins, scenario_file, echo);
+    if let Some(g) = &plan.guidance_exec {
+        match g.child_spec(&specs[1], plan, scenario_file) {
+            Ok(spec) => specs[1] = spec,
+            Err(e) => {
+                eprintln!("cosim: --guidance-exec: {e}");
+                return 1;
+            }
+        }
+    }
     let timeout = Duration::from_secs_f64(plan.timeout_s);
     let mut sup = Supervisor::default();
     if !launch_in_order(&mut sup, &specs, plan, ready_file, timeout) {
@@ -534,6 +551,20 @@ fn launch_in_order(
                 }
                 g => g,
             },
+            1 if plan.guidance_exec.is_some() => {
+                match plan
+                    .guidance_exec
+                    .as_ref()
+                    .map(|g| g.wait_up(sup, i, plan, timeout))
+                {
+                    Some(Err(e)) => {
+                        eprintln!("cosim: --guidance-exec: {e}");
+                        return false;
+                    }
+                    Some(Ok(gate)) => gate,
+                    None => Gate::Open,
+                }
+            }
             1 => match sup.wait_ready(ready_file, timeout) {
                 Gate::TimedOut => {
                     eprintln!(

@@ -90,6 +90,7 @@ impl FlightRunner for LaunchRunner {
             restart_guidance: 0,
             restart_monitor: 0,
             overwrite: true,
+            guidance_exec: None,
         };
         // Not started (`Err`) or flown (`Ok`): the status says which.
         let code = crate::fly_plan(&plan, &self.bins, false).unwrap_or_else(|c| c);
