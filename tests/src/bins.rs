@@ -13,7 +13,14 @@ use std::sync::OnceLock;
 
 /// The packages of every binary the integration tests spawn; `bench` (latbench, spawned by no
 /// test) is built with them so that `target/<profile>/` holds all the workspace's binaries.
-const PACKAGES: [&str; 5] = ["plant", "guidance", "monitor", "cosim", "bench"];
+const PACKAGES: [&str; 6] = [
+    "plant",
+    "guidance",
+    "monitor",
+    "cosim",
+    "bench",
+    "rust-guidance",
+];
 
 /// The folder holding the workspace's binaries: the parent of this test executable's `deps`
 /// (`target/<profile>/deps/<test>-<hash>` -> `target/<profile>/`).
