@@ -6,7 +6,6 @@ the newest such state not answered yet), publishes the command, wakes the plant,
 an optional `CycleReport`, watches the plant, and stops at the plant's last state.
 """
 
-import ctypes
 import dataclasses
 import math
 import signal
