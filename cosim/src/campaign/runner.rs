@@ -91,6 +91,7 @@ impl FlightRunner for LaunchRunner {
             restart_guidance: 0,
             restart_monitor: 0,
             overwrite: true,
+            guidance_exec: None,
         };
         // Not started (`Err`) or flown (`Ok`): the status says which.
         let code = crate::run::fly_plan(&plan, &self.bins, false).unwrap_or_else(|e| {

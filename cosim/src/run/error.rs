@@ -50,13 +50,18 @@ pub enum RunError {
         /// The cause.
         source: std::io::Error,
     },
+    /// The brought guidance's `reference.json` cannot be prepared.
+    #[error("--guidance-exec: {0}")]
+    GuidanceExec(#[from] super::guidance_exec::GuidanceExecError),
 }
 
 impl RunError {
     /// The exit status of `cosim run` for this error.
     pub fn code(&self) -> u8 {
         match self {
-            RunError::MissingBinaries(_) | RunError::ReferenceCheck(_) => 1,
+            RunError::MissingBinaries(_)
+            | RunError::ReferenceCheck(_)
+            | RunError::GuidanceExec(_) => 1,
             RunError::Usage(_)
             | RunError::Reference(_)
             | RunError::ForeignRunId(_)

@@ -8,6 +8,7 @@
 
 pub mod binaries;
 pub mod error;
+pub mod guidance_exec;
 pub mod outdir;
 pub mod owner;
 pub mod passthrough;
@@ -83,7 +84,10 @@ pub fn run(cmd: &RunCmd) -> Result<u8, RunError> {
     let plan = cmd.resolve(runid::generate)?;
     let bins = Binaries::find().map_err(RunError::MissingBinaries)?;
     let code = fly_plan(&plan, &bins, true)?;
-    if (code == 0 || code == PEER_DIED) && plan.mode.name() != "unguided" {
+    if (code == 0 || code == PEER_DIED)
+        && plan.mode.name() != "unguided"
+        && plan.guidance_exec.is_none()
+    {
         write_best(&plan.out, &bins.guidance);
         print_record_reasons(&plan.out, plan.mode.name());
     }
@@ -148,6 +152,9 @@ pub fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, RunError
             path: ready_file,
             source,
         });
+    }
+    if let Some(g) = &plan.guidance_exec {
+        g.prepare(&bins.guidance, &scenario_file, &plan.out)?;
     }
 
     signals::install();
@@ -241,7 +248,16 @@ fn print_record_reasons(dir: &Path, mode: &str) {
 
 /// Launches monitor, guidance and plant (in that order) and waits for them.
 fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, echo: bool) -> u8 {
-    let specs = child_specs(plan, bins, scenario_file, echo);
+    let mut specs = child_specs(plan, bins, scenario_file, echo);
+    if let Some(g) = &plan.guidance_exec {
+        match g.child_spec(&specs[1], plan, scenario_file) {
+            Ok(spec) => specs[1] = spec,
+            Err(e) => {
+                eprintln!("cosim: --guidance-exec: {e}");
+                return 1;
+            }
+        }
+    }
     let timeout = Duration::from_secs_f64(plan.timeout_s);
     let mut sup = Supervisor::default();
     if !launch_in_order(&mut sup, &specs, plan, ready_file, timeout) {
@@ -362,6 +378,20 @@ fn launch_in_order(
                 }
                 g => g,
             },
+            1 if plan.guidance_exec.is_some() => {
+                match plan
+                    .guidance_exec
+                    .as_ref()
+                    .map(|g| g.wait_up(sup, i, plan, timeout))
+                {
+                    Some(Err(e)) => {
+                        eprintln!("cosim: --guidance-exec: {e}");
+                        return false;
+                    }
+                    Some(Ok(gate)) => gate,
+                    None => Gate::Open,
+                }
+            }
             1 => match sup.wait_ready(ready_file, timeout) {
                 Gate::TimedOut => {
                     eprintln!(
