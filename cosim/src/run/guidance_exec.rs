@@ -15,8 +15,8 @@ use std::time::{Duration, Instant};
 use shared_types::cli::clock_name;
 use shared_types::service::{Liveness, iceoryx2_root, liveness_of, run_config};
 
-use crate::cli::Plan;
 use super::supervise::{ChildSpec, Gate, Supervisor};
+use crate::cli::Plan;
 
 /// The programs that start a child with extra environment variables (`env NAME=VALUE...
 /// PROGRAM ARGS...`, which then replaces itself by the program: the launcher supervises the
