@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A campaign on a real Slurm equals the same campaign run here (issue 14, acceptance 3; CI
+# A campaign on a real Slurm equals the same campaign run here (CI
 # runs it after the tests):
 #   1. starts a one-node cluster (scripts/slurm-cluster.sh; stopped on any exit),
 #   2. `cosim campaign slurm SPEC --shards 4 --submit`, then waits for the array job and the

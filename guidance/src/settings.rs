@@ -107,7 +107,7 @@ impl PmpcSettings {
             max_corrections: g.max_corrections_per_cycle,
             // RK4 sub-steps per segment: at N = 10 four give a terminal prediction error of
             // ~1e-5 m and ~4e-6 m/s against a converged integration, at least 1e3 below every
-            // gate tolerance (1e5 for h; tests/closed_loop.rs asserts it).
+            // gate tolerance (1e5 for h; tests/tests/closed_loop.rs asserts it).
             substeps: 4,
             vehicle: s.vehicle,
             bounds: ActuatorLimits::from_config(a),

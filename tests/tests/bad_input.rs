@@ -80,7 +80,7 @@ cosim | run --out {out} --kT nan | --kT ; (0, 3]
 cosim | run --out {out} --timeout-s 0 | --timeout-s ; (0, 3600]
 cosim | run --out {out} --deadline-ticks 20 | deadline_ticks ; [1, 10]
 cosim | run --out {out} --run-id Bad_Id | --run-id ; [a-z0-9-]
-cosim | run --out {out} --mode fast | --mode ; linear, qp or unguided
+cosim | run --out {out} --mode fast | --mode ; linear, qp, peg or unguided
 cosim | run --out {out} --clock sometimes | --clock ; lockstep or realtime
 cosim | run --out {out} --scenario {dir}/malformed.toml | --scenario ; line 2 ; `]`
 cosim | run --out {out} --scenario {dir}/unknown-key.toml | guidance.nodez ; unknown key ; nodes
@@ -109,7 +109,7 @@ plant | --run-id bi-1 --out {out} --scenario {dir}/kc-float.toml | perturbation.
 plant | --run-id bi-1 --out {out} --scenario {dir}/kc-no-kind.toml | perturbation.alpha_fault.kc ; does not apply to kind "none", the default
 plant | --run-id bi-1 --out {out} --scenario {dir}/loe-no-kc.toml | perturbation.beta_fault.kc ; required when kind = "loe"
 # guidance
-guidance | --run-id bi-1 --out {out} --mode fast | --mode ; linear, qp or unguided
+guidance | --run-id bi-1 --out {out} --mode fast | --mode ; linear, qp, peg or unguided
 guidance | --run-id bi-1 --out {out} --bogus | --bogus
 guidance | --run-id '' --out {out} | --run-id ; empty ; 1 to 32
 guidance | --run-id bi-1 --out {dir}/a-file | --out ; a-file

@@ -892,7 +892,7 @@ fn solver_faults_fall_back_with_their_reason_and_the_flight_goes_on() {
     // (tag, mode, scenario keys, reason code, reason name)
     // No QP time-limit case: these flights are lockstep, where the QP has an iteration limit
     // only (the time-limit fallback is real time's; guidance unit test
-    // `a_lockstep_qp_has_an_iteration_limit_only`, and tests/lockstep_load.rs for a flight).
+    // `a_lockstep_qp_has_an_iteration_limit_only`, and tests/tests/lockstep_load.rs for a flight).
     let cases: [(&str, &'static str, &str, i64, &str); 3] = [
         // Six primary conditions on two nodes: 5 unknowns for 6 conditions, a singular
         // condensed system.

@@ -420,7 +420,7 @@ fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<Str
         if !g["best_primary_miss"].is_number() {
             failures.push(format!("{id}: no best-achievable solve"));
         }
-        if !g["short_of_acceptance_4"].as_array().unwrap().is_empty() {
+        if !g["short_of_fault_criterion"].as_array().unwrap().is_empty() {
             short.push(id.to_string());
         }
     }

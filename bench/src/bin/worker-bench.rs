@@ -38,7 +38,7 @@ pub struct WorkerBenchCmd {
     /// Rounds; the median is reported: integer in [1, 20].
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=20))]
     pub repeat: u32,
-    /// Guidance mode of every flight: linear, qp or unguided.
+    /// Guidance mode of every flight: linear, qp, peg or unguided.
     #[arg(long, default_value = "linear", value_parser = GuidanceMode::parse_flag)]
     pub mode: GuidanceMode,
     /// Scenario file (TOML); without it, the built-in scenario of `cosim run`.

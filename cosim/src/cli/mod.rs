@@ -737,7 +737,7 @@ mod tests {
             "--kc",
             "cannot be used",
         );
-        bad_flag(&["--mode", "pid"], "--mode", "linear, qp or unguided");
+        bad_flag(&["--mode", "pid"], "--mode", "linear, qp, peg or unguided");
         bad_flag(&["--clock", "wall"], "--clock", "lockstep or realtime");
         bad_flag(&["--wake", "poll"], "--wake", "busy or event");
         bad_flag(&["--timeout-s", "0"], "--timeout-s", "(0, 3600]");

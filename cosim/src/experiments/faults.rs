@@ -356,7 +356,7 @@ fn fault_entry(f: &FaultFlown) -> Value {
         "max_node_deg": d.map(|d| d.commands.max_node_deg),
         "verdict": f.judgement.as_ref().map(|j| j.verdict),
         "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
-        "short_of_acceptance_4": f.short,
+        "short_of_fault_criterion": f.short,
     })
 }
 

@@ -34,7 +34,7 @@ struct Args {
     command: Option<Command>,
     #[command(flatten)]
     run: Option<RunArgs>,
-    /// Guidance mode: linear, qp or unguided (default: the scenario's guidance.mode).
+    /// Guidance mode: linear, qp, peg or unguided (default: the scenario's guidance.mode).
     #[arg(long, value_parser = GuidanceMode::parse_flag)]
     mode: Option<GuidanceMode>,
     /// Waiting for states: busy (spin) or event (iceoryx2 event wake-up).

@@ -2,7 +2,7 @@
 
 iceoryx2 treats an opener's settings as minimum requirements and refuses a service that
 offers less, and a service created by the first process to start keeps that process's
-settings; so every setting here is the value of `shared-types/src/service.rs` (`qos`),
+settings; so every setting here is the value of `shared-types/src/service/` (`qos`),
 whichever process comes first.
 """
 

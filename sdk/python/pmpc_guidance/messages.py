@@ -1,6 +1,6 @@
 """The wire messages of pmpc-cosim as ctypes structures (docs/interface.md).
 
-Each class mirrors the `#[repr(C)]` struct of the same name in `shared-types/src/messages.rs`
+Each class mirrors the `#[repr(C)]` struct of the same name in `shared-types/src/messages/`
 field by field, and `type_name()` returns the Rust type's pinned iceoryx2 type name, so
 iceoryx2 accepts a Python port on a service the Rust processes opened (it compares the type
 name, size and alignment). A layout change on either side fails the layout test instead of a
