@@ -630,41 +630,6 @@ fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
 // 4. Everything killed
 // ---------------------------------------------------------------------------------------------
 
-/// Entries of a folder tree (the folder itself not counted).
-fn count_entries(dir: &Path, depth: usize) -> usize {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return 0;
-    };
-    let mut n = 0;
-    for e in rd.flatten() {
-        n += 1;
-        if depth > 0 && e.file_type().map(|t| t.is_dir()).unwrap_or(false) {
-            n += count_entries(&e.path(), depth - 1);
-        }
-    }
-    n
-}
-
-/// The iceoryx2 root of the project's runs.
-fn ice_root() -> PathBuf {
-    shared_types::service::iceoryx2_root()
-}
-
-/// Node folders `nodes/<id>/` that are empty (left behind by a node of no run).
-fn empty_node_dirs() -> usize {
-    let Ok(rd) = std::fs::read_dir(ice_root().join("nodes")) else {
-        return 0;
-    };
-    rd.flatten()
-        .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
-        .filter(|e| {
-            std::fs::read_dir(e.path())
-                .map(|mut d| d.next().is_none())
-                .unwrap_or(false)
-        })
-        .count()
-}
-
 /// All three processes killed (SIGKILL) mid-flight, 50 times: each next run with a new run
 /// id starts and flies without any manual step, and once the last killed run is older than
 /// the sweep's age guard, the next run's start removes the killed runs' files: /dev/shm and

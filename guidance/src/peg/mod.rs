@@ -182,6 +182,18 @@ impl Peg {
         self.steering.as_ref()
     }
 
+    /// The thrust scale from the sensed acceleration, as the PMPC driver estimates it
+    /// (`kT = |a| m / T`), when the settings ask for it.
+    fn estimate_thrust(&mut self, m: &Measurement) {
+        if self.settings.estimate_thrust {
+            let kt = m.accel_sensed.norm() * m.x[MASS] / self.settings.vehicle.thrust_n;
+            // No thrust sensed (the sample at cut-off): the estimate stays.
+            if kt.is_finite() && kt > 0.05 {
+                self.kt_est = kt;
+            }
+        }
+    }
+
     /// One cycle on a measurement: thrust estimate, the passes, the command.
     pub fn cycle(&mut self, m: &Measurement) -> Result<PegOutcome, GuidanceError> {
         if !(m.t_s.is_finite()
@@ -194,13 +206,7 @@ impl Peg {
         }
         let veh = self.settings.vehicle;
         let mass = m.x[MASS];
-        if self.settings.estimate_thrust {
-            let kt = m.accel_sensed.norm() * mass / veh.thrust_n;
-            // No thrust sensed (the sample at cut-off): the estimate stays.
-            if kt.is_finite() && kt > 0.05 {
-                self.kt_est = kt;
-            }
-        }
+        self.estimate_thrust(m);
         let mut out = PegOutcome {
             status: CycleStatus::Coast,
             tgo_s: self.profile.tf_s - m.t_s,

@@ -236,3 +236,41 @@ impl Rng {
 pub fn scenario_kt(name: &str, kt: f64, extra: &str) -> String {
     format!("name = \"{name}\"\n{extra}\n[perturbation]\nkT = {kt:?}\n")
 }
+
+// What a run leaves in the iceoryx2 folders
+// ---------------------------------------------------------------------------------------------
+
+/// Entries of a folder tree (the folder itself not counted).
+pub fn count_entries(dir: &Path, depth: usize) -> usize {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut n = 0;
+    for e in rd.flatten() {
+        n += 1;
+        if depth > 0 && e.file_type().map(|t| t.is_dir()).unwrap_or(false) {
+            n += count_entries(&e.path(), depth - 1);
+        }
+    }
+    n
+}
+
+/// The iceoryx2 root of the project's runs.
+pub fn ice_root() -> PathBuf {
+    shared_types::service::iceoryx2_root()
+}
+
+/// Node folders `nodes/<id>/` that are empty (left behind by a node of no run).
+pub fn empty_node_dirs() -> usize {
+    let Ok(rd) = std::fs::read_dir(ice_root().join("nodes")) else {
+        return 0;
+    };
+    rd.flatten()
+        .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
+        .filter(|e| {
+            std::fs::read_dir(e.path())
+                .map(|mut d| d.next().is_none())
+                .unwrap_or(false)
+        })
+        .count()
+}
