@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use shared_types::service::RunId;
+use shared_types::service::{RunId, RunIdError};
 
 use super::{CampaignError, Shard};
 
@@ -109,9 +109,14 @@ pub struct MergeArgs {
     pub overwrite: bool,
 }
 
+/// `--shard` is not `K/N` with `1 <= K <= N <= MAX_SHARDS`; holds the value given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected K/N with 1 <= K <= N <= {max}, got {0:?}", max = MAX_SHARDS)]
+pub struct ShardFlagError(pub String);
+
 /// Parses `K/N`.
-pub fn parse_shard(s: &str) -> Result<Shard, String> {
-    let bad = || format!("expected K/N with 1 <= K <= N <= {MAX_SHARDS}, got {s:?}");
+pub fn parse_shard(s: &str) -> Result<Shard, ShardFlagError> {
+    let bad = || ShardFlagError(s.to_owned());
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
     let (k, n): (u64, u64) = (
         k.trim().parse().map_err(|_| bad())?,
@@ -124,12 +129,23 @@ pub fn parse_shard(s: &str) -> Result<Shard, String> {
     }
 }
 
+/// Why a run-id prefix was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum RunBaseError {
+    /// Too long for `-<job>-<n>` to be added; holds its length.
+    #[error("at most 20 characters, got {0}")]
+    TooLong(usize),
+    /// Not a valid run id.
+    #[error(transparent)]
+    RunId(#[from] RunIdError),
+}
+
 /// A run-id prefix: a valid run id short enough for `-<job>-<n>` to be added.
-fn parse_run_base(s: &str) -> Result<RunId, String> {
+fn parse_run_base(s: &str) -> Result<RunId, RunBaseError> {
     if s.len() > 20 {
-        return Err(format!("at most 20 characters, got {}", s.len()));
+        return Err(RunBaseError::TooLong(s.len()));
     }
-    shared_types::service::validate_run_id(s).map_err(|e| e.to_string())
+    Ok(shared_types::service::validate_run_id(s)?)
 }
 
 /// The shard: the flag, else the array task of Slurm or Kubernetes from `env`, else 1/1.

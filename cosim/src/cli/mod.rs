@@ -8,14 +8,15 @@
 
 use std::path::PathBuf;
 
+mod values;
+pub use values::ValueError;
+use values::*;
+
 use clap::{Args, Parser, Subcommand};
-use shared_types::cli::parse_clock;
 use shared_types::messages::GuidanceMode;
-use shared_types::scenario::ranges::{self, IntRange, RealRange};
 use shared_types::scenario::{ActuatorFault, ClockMode, ConfigError, PerturbationConfig, Scenario};
-use shared_types::service::{RunId, validate_run_id};
+use shared_types::service::RunId;
 use shared_types::wait::WakeMode;
-use std::ops::Bound::{Excluded, Included};
 
 /// Real-time co-simulation of PMPC ascent guidance: launches the monitor, guidance and
 /// plant processes of one flight and supervises them.
@@ -231,15 +232,6 @@ pub enum Peer {
     Guidance,
     /// The monitor process.
     Monitor,
-}
-
-/// Parses `guidance` or `monitor`.
-fn parse_restart(s: &str) -> Result<Peer, String> {
-    match s {
-        "guidance" => Ok(Peer::Guidance),
-        "monitor" => Ok(Peer::Monitor),
-        _ => Err(format!("expected guidance or monitor, got {s:?}")),
-    }
 }
 
 /// Default clock of `cosim run`.
@@ -466,115 +458,6 @@ fn fmt_factor(k: f64) -> String {
 pub fn one_line(msg: &str) -> String {
     // The shared helper keeps the TOML source line (so a bad value names its key).
     shared_types::cli::one_line(msg)
-}
-
-// ---------------------------------------------------------------------------------------------
-// Value parsers: each error says what is allowed (clap adds the flag).
-// ---------------------------------------------------------------------------------------------
-
-/// An integer flag in a shared scenario range ([`ranges`]), so the flag and its key allow
-/// the same values.
-fn int_in(s: &str, r: IntRange) -> Result<u64, String> {
-    let allowed = format!("allowed {}", r.describe());
-    let v: i128 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("not an integer: {allowed}"))?;
-    match u64::try_from(v) {
-        Ok(u) if r.contains(u) => Ok(u),
-        _ => Err(format!("{v} is out of range: {allowed}")),
-    }
-}
-
-/// A real flag in a range; `unit` follows the range in messages (` s`, or empty).
-fn real_in(s: &str, r: RealRange, unit: &str) -> Result<f64, String> {
-    let allowed = format!("{}{unit}", r.describe());
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("not a number: allowed {allowed}"))?;
-    if !v.is_finite() {
-        Err(format!("must be a finite number: allowed {allowed}"))
-    } else if r.contains(v) {
-        Ok(v)
-    } else {
-        Err(format!("{v} is out of range: allowed {allowed}"))
-    }
-}
-
-fn parse_clock_flag(s: &str) -> Result<ClockMode, String> {
-    parse_clock(s).map_err(|_| "allowed lockstep or realtime".to_string())
-}
-
-fn parse_wake(s: &str) -> Result<WakeMode, String> {
-    s.parse().map_err(|_| "allowed busy or event".to_string())
-}
-
-fn parse_rate_hz(s: &str) -> Result<u32, String> {
-    int_in(s, ranges::RATE_HZ).map(|v| v as u32)
-}
-
-fn parse_period_ticks(s: &str) -> Result<u32, String> {
-    int_in(s, ranges::PERIOD_TICKS).map(|v| v as u32)
-}
-
-fn parse_deadline_ticks(s: &str) -> Result<u32, String> {
-    int_in(s, ranges::PERIOD_TICKS)
-        .map(|v| v as u32)
-        .map_err(|e| format!("{e}, and at most the guidance period G"))
-}
-
-fn parse_nodes(s: &str) -> Result<usize, String> {
-    int_in(s, ranges::NODES).map(|n| n as usize)
-}
-
-fn parse_jobs(s: &str) -> Result<usize, String> {
-    int_in(
-        s,
-        IntRange {
-            lo: 1,
-            hi: MAX_JOBS as u64,
-        },
-    )
-    .map(|n| n as usize)
-}
-
-fn parse_kt(s: &str) -> Result<f64, String> {
-    real_in(s, ranges::K_T, "")
-}
-
-fn parse_kc(s: &str) -> Result<f64, String> {
-    real_in(s, ranges::KC, "")
-}
-
-fn parse_start_s(s: &str) -> Result<f64, String> {
-    real_in(s, ranges::START_S, " s")
-}
-
-fn parse_timeout_s(s: &str) -> Result<f64, String> {
-    real_in(
-        s,
-        RealRange {
-            lo: Excluded(0.0),
-            hi: Included(3600.0),
-        },
-        " s",
-    )
-}
-
-fn parse_fault(s: &str) -> Result<ActuatorFault, String> {
-    match s {
-        "none" => Ok(ActuatorFault::None),
-        "float" => Ok(ActuatorFault::Float),
-        "lock" => Ok(ActuatorFault::LockInPlace),
-        "hard-over-max" => Ok(ActuatorFault::HardOverMax),
-        "hard-over-min" => Ok(ActuatorFault::HardOverMin),
-        _ => Err("allowed none, float, lock, hard-over-max or hard-over-min".to_string()),
-    }
-}
-
-fn parse_run_id(s: &str) -> Result<RunId, String> {
-    validate_run_id(s).map_err(|e| e.to_string())
 }
 
 /// The name of a wake mode as the flags spell it.

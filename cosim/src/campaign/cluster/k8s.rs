@@ -258,7 +258,7 @@ spec:
 
 /// Parses a Kubernetes name (a DNS label, short enough for the `-merge` and `-spec`
 /// suffixes and the pods' own).
-pub fn parse_name(s: &str) -> Result<String, String> {
+pub fn parse_name(s: &str) -> Result<String, NameError> {
     let b = s.as_bytes();
     let edge = |c: &u8| c.is_ascii_lowercase() || c.is_ascii_digit();
     let ok = (1..=40).contains(&b.len())
@@ -268,8 +268,13 @@ pub fn parse_name(s: &str) -> Result<String, String> {
     if ok {
         Ok(s.to_string())
     } else {
-        Err(format!(
-            "expected 1 to 40 characters of [a-z0-9-] starting and ending with a letter or a digit, got {s:?}"
-        ))
+        Err(NameError(s.to_owned()))
     }
 }
+
+/// A Kubernetes name that is not a short DNS label; holds the value given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "expected 1 to 40 characters of [a-z0-9-] starting and ending with a letter or a digit, got {0:?}"
+)]
+pub struct NameError(pub String);

@@ -324,17 +324,30 @@ pub fn write_scripts(plan: &SlurmPlan, dir: &Path) -> std::io::Result<[PathBuf; 
 
 /// Parses `--shards`: a positive integer (its upper bound, the spec's number of flights, is
 /// checked by [`check_shards`]).
-pub fn parse_shards(s: &str) -> Result<u64, String> {
+pub fn parse_shards(s: &str) -> Result<u64, ShardsFlagError> {
     match s.parse::<u64>() {
         Ok(n) if n >= 1 => Ok(n),
-        _ => Err(format!(
-            "expected an integer in [1, the spec's number of flights], got {s:?}"
-        )),
+        _ => Err(ShardsFlagError(s.to_owned())),
     }
 }
 
+/// `--shards` is not a positive integer; holds the value given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected an integer in [1, the spec's number of flights], got {0:?}")]
+pub struct ShardsFlagError(pub String);
+
+/// `--partition` is not a Slurm partition name; holds the value given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected 1 to 64 letters, digits, `_`, `-` or `.`, got {0:?}")]
+pub struct PartitionError(pub String);
+
+/// `--time` is not one of Slurm's wall-time forms, or is zero; holds the value given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected a wall time as M, M:S, H:M:S, D-H, D-H:M or D-H:M:S (not zero), got {0:?}")]
+pub struct WallTimeError(pub String);
+
 /// Parses `--partition`: Slurm's partition names (letters, digits, `_`, `-`, `.`).
-pub fn parse_partition(s: &str) -> Result<String, String> {
+pub fn parse_partition(s: &str) -> Result<String, PartitionError> {
     let ok = !s.is_empty()
         && s.len() <= 64
         && s.chars()
@@ -342,19 +355,13 @@ pub fn parse_partition(s: &str) -> Result<String, String> {
     if ok {
         Ok(s.to_string())
     } else {
-        Err(format!(
-            "expected 1 to 64 letters, digits, `_`, `-` or `.`, got {s:?}"
-        ))
+        Err(PartitionError(s.to_owned()))
     }
 }
 
 /// Parses `--time`: one of Slurm's forms M, M:S, H:M:S, D-H, D-H:M, D-H:M:S, not zero.
-pub fn parse_time(s: &str) -> Result<String, String> {
-    let bad = || {
-        format!(
-            "expected a wall time as M, M:S, H:M:S, D-H, D-H:M or D-H:M:S (not zero), got {s:?}"
-        )
-    };
+pub fn parse_time(s: &str) -> Result<String, WallTimeError> {
+    let bad = || WallTimeError(s.to_owned());
     let (days, rest) = match s.split_once('-') {
         Some((d, r)) => (Some(d), r),
         None => (None, s),
