@@ -472,6 +472,7 @@ pub fn wake_name(w: WakeMode) -> &'static str {
 mod tests {
     use super::*;
     use shared_types::cli::clap_one_line;
+    use shared_types::service::validate_run_id;
     use std::path::Path;
 
     fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
