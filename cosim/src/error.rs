@@ -2,6 +2,7 @@
 //! behaviour"): the binary prints the error on one line per cause and exits with
 //! [`Error::exit_code`].
 
+use crate::batch::BatchError;
 use crate::campaign::CampaignError;
 use crate::run::RunError;
 
@@ -14,6 +15,9 @@ pub enum Error {
     /// A campaign, its shard, flight or merge did not complete.
     #[error(transparent)]
     Campaign(#[from] CampaignError),
+    /// `cosim table` or `cosim compare` stopped before its closing line.
+    #[error(transparent)]
+    Batch(#[from] BatchError),
 }
 
 impl Error {
@@ -22,6 +26,7 @@ impl Error {
         match self {
             Error::Run(e) => e.code(),
             Error::Campaign(e) => e.code(),
+            Error::Batch(e) => e.code(),
         }
     }
 }

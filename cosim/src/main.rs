@@ -18,8 +18,8 @@ fn main() -> ExitCode {
         Command::Run(r) => cosim::run::run(&r).map_err(Into::into),
         Command::Reference(r) => Ok(cosim::run::passthrough::reference(&r)),
         Command::Best(b) => Ok(cosim::run::passthrough::best(&b)),
-        Command::Table(t) => Ok(cosim::experiments::table::table(&t)),
-        Command::Compare(c) => Ok(cosim::experiments::compare::compare(&c)),
+        Command::Table(t) => cosim::experiments::table::table(&t).map_err(Into::into),
+        Command::Compare(c) => cosim::experiments::compare::compare(&c).map_err(Into::into),
         Command::Campaign(c) => cosim::campaign::campaign(&c).map_err(Into::into),
     };
     match result {

@@ -3,6 +3,7 @@
 //! ([`judge`]), how the numbers are printed ([`format`]), the progress display
 //! ([`progress`]), and the campaign worker ([`worker`]).
 
+pub mod error;
 pub mod format;
 pub mod judge;
 pub mod progress;
@@ -10,6 +11,7 @@ pub mod queue;
 pub mod records;
 pub mod worker;
 
+pub use error::*;
 pub use format::*;
 pub use judge::*;
 pub use queue::*;

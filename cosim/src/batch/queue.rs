@@ -8,15 +8,17 @@
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, PoisonError};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use shared_types::cli::clock_name;
 use shared_types::scenario::ClockMode;
 
+use crate::batch::error::ExeError;
 use crate::batch::progress::Progress;
+use crate::batch::records::ReadError;
 use crate::run::signals;
 use crate::run::supervise::{KILL_GRACE, POLL, describe_status};
 
@@ -53,27 +55,88 @@ pub struct FlightRun {
     pub run_id: String,
     /// `Ok(0)`: success; `Ok(code)`: `cosim run`'s exit status; `Err`: it could not be
     /// started, was killed by a signal or stopped by the watchdog.
-    pub exit: Result<i32, String>,
+    pub exit: Result<i32, ChildError>,
     /// Wall time of the child, s.
     pub wall_s: f64,
 }
 
+/// Why a `cosim run` child has no exit status of its own.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum ChildError {
+    /// Its folder or its output files could not be made.
+    #[error("cannot prepare {}: {source}", dir.display())]
+    Prepare {
+        /// The case folder.
+        dir: PathBuf,
+        /// Why.
+        source: Arc<std::io::Error>,
+    },
+    /// The executable could not be started.
+    #[error("cannot start {}: {source}", exe.display())]
+    Start {
+        /// The executable.
+        exe: PathBuf,
+        /// Why.
+        source: Arc<std::io::Error>,
+    },
+    /// Its status could not be read.
+    #[error("cannot wait for cosim run: {0}")]
+    Wait(Arc<std::io::Error>),
+    /// It ended without an exit code (a signal).
+    #[error("{}", describe_status(*.0))]
+    Killed(ExitStatus),
+    /// It was stopped because this process got a signal.
+    #[error("stopped: cosim got {}", signals::name(*.0))]
+    Interrupted(i32),
+    /// It ran longer than its watchdog.
+    #[error("stopped by the watchdog after {:.0} s", .0.as_secs_f64())]
+    Watchdog(Duration),
+}
+
+/// What a flight that did not succeed did, with the last lines of its stderr.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{what}{}", tail_suffix(tail))]
+pub struct FlightFailure {
+    /// How the child ended.
+    pub what: FlightEnd,
+    /// The last two non-empty lines of its stderr.
+    pub tail: Vec<String>,
+}
+
+/// How a child that did not succeed ended.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum FlightEnd {
+    /// `cosim run` exited with this non-zero status.
+    #[error("cosim run exited with status {0}")]
+    Exited(i32),
+    /// It has no exit status.
+    #[error(transparent)]
+    Child(ChildError),
+}
+
+/// `: line | line`, or nothing for no lines.
+fn tail_suffix(tail: &[String]) -> String {
+    if tail.is_empty() {
+        String::new()
+    } else {
+        format!(": {}", tail.join(" | "))
+    }
+}
+
 impl FlightRun {
     /// `None` when the child exited 0, else what happened (with the tail of its stderr).
-    pub fn failure(&self) -> Option<String> {
+    pub fn failure(&self) -> Option<FlightFailure> {
         let what = match &self.exit {
             Ok(0) => return None,
-            Ok(c) => format!("cosim run exited with status {c}"),
-            Err(e) => e.clone(),
+            Ok(c) => FlightEnd::Exited(*c),
+            Err(e) => FlightEnd::Child(e.clone()),
         };
-        let tail = std::fs::read_to_string(self.dir.join(STDERR_FILE)).unwrap_or_default();
-        let last: Vec<&str> = tail.lines().filter(|l| !l.trim().is_empty()).collect();
+        // A missing stderr file only loses the tail, not the failure.
+        let text = std::fs::read_to_string(self.dir.join(STDERR_FILE)).unwrap_or_default();
+        let last: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
         let start = last.len().saturating_sub(2);
-        if last.is_empty() {
-            Some(what)
-        } else {
-            Some(format!("{what}: {}", last[start..].join(" | ")))
-        }
+        let tail = last[start..].iter().map(|l| l.to_string()).collect();
+        Some(FlightFailure { what, tail })
     }
 }
 
@@ -86,9 +149,8 @@ pub fn fly_all(
     run_base: &str,
     jobs: usize,
     title: &str,
-) -> Result<Vec<Option<FlightRun>>, String> {
-    let exe =
-        std::env::current_exe().map_err(|e| format!("cannot locate the cosim executable: {e}"))?;
+) -> Result<Vec<Option<FlightRun>>, ExeError> {
+    let exe = std::env::current_exe()?;
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<FlightRun>>> = Mutex::new(vec![None; specs.len()]);
     let bar = Mutex::new(Progress::new(title, specs.len()));
@@ -124,7 +186,7 @@ pub fn fly_all(
 pub fn close_batch<'a>(
     head: &str,
     wrote: &[&Path],
-    flights: impl Iterator<Item = (String, Option<&'a String>)>,
+    flights: impl Iterator<Item = (String, Option<&'a ReadError>)>,
 ) -> u8 {
     println!("\n{head}; wrote {}", list_paths(wrote));
     let mut failed = false;
@@ -155,7 +217,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 fn fly_one(exe: &Path, spec: &FlightSpec, root: &Path, run_id: &str) -> FlightRun {
     let dir = root.join(&spec.id);
     let start = Instant::now();
-    let done = |exit: Result<i32, String>| FlightRun {
+    let done = |exit: Result<i32, ChildError>| FlightRun {
         dir: dir.clone(),
         run_id: run_id.to_string(),
         exit,
@@ -171,7 +233,12 @@ fn fly_one(exe: &Path, spec: &FlightSpec, root: &Path, run_id: &str) -> FlightRu
         });
     let (out, err) = match files {
         Ok(f) => f,
-        Err(e) => return done(Err(format!("cannot prepare {}: {e}", dir.display()))),
+        Err(e) => {
+            return done(Err(ChildError::Prepare {
+                dir: dir.clone(),
+                source: Arc::new(e),
+            }));
+        }
     };
     let mut cmd = Command::new(exe);
     cmd.arg("run")
@@ -194,31 +261,33 @@ fn fly_one(exe: &Path, spec: &FlightSpec, root: &Path, run_id: &str) -> FlightRu
     signals::terminate_with_parent(&mut cmd);
     let mut child = match cmd.spawn() {
         Ok(c) => c,
-        Err(e) => return done(Err(format!("cannot start {}: {e}", exe.display()))),
+        Err(e) => {
+            return done(Err(ChildError::Start {
+                exe: exe.to_path_buf(),
+                source: Arc::new(e),
+            }));
+        }
     };
     // Stopped (by a signal to us or the watchdog) at this instant.
-    let mut stopped: Option<(Instant, String)> = None;
+    let mut stopped: Option<(Instant, ChildError)> = None;
     loop {
         match child.try_wait() {
             Ok(Some(status)) => {
                 return done(match (stopped, status.code()) {
                     (Some((_, why)), _) => Err(why),
                     (None, Some(c)) => Ok(c),
-                    (None, None) => Err(describe_status(status)),
+                    (None, None) => Err(ChildError::Killed(status)),
                 });
             }
             Ok(None) => {}
-            Err(e) => return done(Err(format!("cannot wait for cosim run: {e}"))),
+            Err(e) => return done(Err(ChildError::Wait(Arc::new(e)))),
         }
         match &stopped {
             None => {
                 let why = if let Some(sig) = signals::received() {
-                    Some(format!("stopped: cosim got {}", signals::name(sig)))
+                    Some(ChildError::Interrupted(sig))
                 } else if start.elapsed() > spec.watchdog {
-                    Some(format!(
-                        "stopped by the watchdog after {:.0} s",
-                        spec.watchdog.as_secs_f64()
-                    ))
+                    Some(ChildError::Watchdog(spec.watchdog))
                 } else {
                     None
                 };

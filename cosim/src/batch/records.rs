@@ -1,7 +1,7 @@
 //! What a flight wrote: its run folder's records read back (`summary.json`, `plant.json`,
 //! `commands.csv`, `ticks.csv`, `reference.json`, `best.json`) for the batch commands' tables.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use monitor::hist::LatencyStats;
 use monitor::summary::Summary;
@@ -13,7 +13,61 @@ use shared_types::records::{
 use shared_types::scenario::Scenario;
 use shared_types::state::TerminalErrors;
 
-use super::queue::FlightRun;
+use super::queue::{FlightFailure, FlightRun};
+
+/// Why there is no flight data to read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The flight was not flown (the batch was stopped first).
+    #[error("not flown")]
+    NotFlown,
+    /// The flight did not succeed.
+    #[error(transparent)]
+    Failed(#[from] FlightFailure),
+    /// `scenario.toml` is not a scenario.
+    #[error(transparent)]
+    Scenario(#[from] shared_types::scenario::ConfigError),
+    /// A JSON record is there but is not its record.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// A CSV file cannot be read.
+    #[error(transparent)]
+    Csv(#[from] CsvError),
+}
+
+/// Why a run's CSV file cannot be read; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CsvError {
+    /// It cannot be opened.
+    #[error("cannot read {}: {source}", path.display())]
+    Open {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: csv::Error,
+    },
+    /// A header or a row is not its record (the `csv` error names the line and the field).
+    #[error("{}: {source}", path.display())]
+    Row {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: csv::Error,
+    },
+    /// It has no header.
+    #[error("{} is empty", .0.display())]
+    Empty(PathBuf),
+}
+
+/// A file of a batch's output could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {}: {source}", path.display())]
+pub struct WriteError {
+    /// The file.
+    pub path: PathBuf,
+    /// Why.
+    pub source: std::io::Error,
+}
 
 /// The counters of a flight (`summary.json` `counts`; deadline misses from `plant.json`, the
 /// plant being the authority).
@@ -106,9 +160,9 @@ impl FlightData {
     /// Reads a run folder; `with_ticks` also reads `ticks.csv`. A file that is there but is
     /// not its record is an error naming the file and the field; `plant.json` and
     /// `reference.json` may be missing (a flight that stopped before they were written).
-    pub fn read(dir: &Path, with_ticks: bool) -> Result<FlightData, String> {
-        let scenario = Scenario::load(&dir.join("scenario.toml")).map_err(|e| e.to_string())?;
-        let summary = Summary::read(&dir.join("summary.json")).map_err(|e| e.to_string())?;
+    pub fn read(dir: &Path, with_ticks: bool) -> Result<FlightData, ReadError> {
+        let scenario = Scenario::load(&dir.join("scenario.toml"))?;
+        let summary = Summary::read(&dir.join("summary.json"))?;
         let plant = optional(PlantRecord::read(&dir.join("plant.json")))?;
         let terminal = &summary.terminal;
         let final_mass_kg = terminal.state.map(|s| s.m_kg);
@@ -154,39 +208,46 @@ impl FlightData {
 
 /// A record that may be missing: `None` when the file does not exist, an error naming the
 /// file and the field when it is there but is not the record.
-fn optional<T>(r: Result<T, RecordError>) -> Result<Option<T>, String> {
+fn optional<T>(r: Result<T, RecordError>) -> Result<Option<T>, RecordError> {
     match r {
         Ok(v) => Ok(Some(v)),
         Err(e) if e.is_not_found() => Ok(None),
-        Err(e) => Err(e.to_string()),
+        Err(e) => Err(e),
     }
 }
 
 /// The header and the rows of a run's CSV file, read with the `csv` crate into its record
 /// (columns found by name, quoted fields allowed); a missing column or a bad cell is an error
 /// naming the file, the line and the field.
-pub fn read_rows<T: DeserializeOwned>(path: &Path) -> Result<(Vec<String>, Vec<T>), String> {
+pub fn read_rows<T: DeserializeOwned>(path: &Path) -> Result<(Vec<String>, Vec<T>), CsvError> {
+    let row = |source| CsvError::Row {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut r = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_path(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        .map_err(|source| CsvError::Open {
+            path: path.to_path_buf(),
+            source,
+        })?;
     let header: Vec<String> = r
         .headers()
-        .map_err(|e| format!("{}: {e}", path.display()))?
+        .map_err(row)?
         .iter()
         .map(str::to_string)
         .collect();
     if header.iter().all(String::is_empty) {
-        return Err(format!("{} is empty", path.display()));
+        return Err(CsvError::Empty(path.to_path_buf()));
     }
     let rows = r
         .deserialize()
         .collect::<Result<Vec<T>, _>>()
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+        .map_err(row)?;
     Ok((header, rows))
 }
 
-fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
+fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, CsvError> {
     let (header, rows) = read_rows::<CommandRow>(path)?;
     // A column the file has counts from 0; one it has not (an older guidance) is `None`.
     let has = |name: &str| header.iter().any(|h| h == name).then_some(0);
@@ -216,7 +277,7 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, String> {
 }
 
 /// Reads `ticks.csv`.
-pub fn tick_stats(path: &Path) -> Result<TickStats, String> {
+pub fn tick_stats(path: &Path) -> Result<TickStats, CsvError> {
     let (_, rows) = read_rows::<TickRow>(path)?;
     let mut st = TickStats::default();
     let mut slacks: Vec<i64> = Vec::new();
@@ -244,20 +305,20 @@ pub fn tick_stats(path: &Path) -> Result<TickStats, String> {
 
 /// What one flight's folder holds, or why there is nothing to read: not flown (`None`), the
 /// flight failed, or its records cannot be read. `with_ticks` also reads `ticks.csv`.
-pub fn read_run(run: Option<&FlightRun>, with_ticks: bool) -> Result<FlightData, String> {
+pub fn read_run(run: Option<&FlightRun>, with_ticks: bool) -> Result<FlightData, ReadError> {
     match run {
-        None => Err("not flown".to_string()),
+        None => Err(ReadError::NotFlown),
         Some(r) => match r.failure() {
-            Some(f) => Err(f),
+            Some(f) => Err(f.into()),
             None => FlightData::read(&r.dir, with_ticks),
         },
     }
 }
 
 /// Writes `contents` to `dir/name`; the error names the file.
-pub fn write_file(dir: &Path, name: &str, contents: &str) -> Result<(), String> {
+pub fn write_file(dir: &Path, name: &str, contents: &str) -> Result<(), WriteError> {
     let path = dir.join(name);
-    std::fs::write(&path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    std::fs::write(&path, contents).map_err(|source| WriteError { path, source })
 }
 
 #[cfg(test)]
@@ -321,7 +382,9 @@ mod tests {
             ),
         )
         .unwrap();
-        let e = command_stats(&p, &Scenario::default()).unwrap_err();
+        let e = command_stats(&p, &Scenario::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("commands.csv") && e.contains("line: 2"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }

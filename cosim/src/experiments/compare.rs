@@ -11,13 +11,13 @@ use monitor::hist::LatencyStats;
 use serde_json::{Value, json};
 use shared_types::scenario::ClockMode;
 
+use crate::batch::{BatchError, ReadError};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, TickStats, close_batch, error_cells,
     flight_judgement, fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
     write_file,
 };
 use crate::cli::{CompareCmd, jobs_or_cores};
-use crate::exit::{INTERRUPTED, USAGE};
 use crate::plot::outputs::Plots;
 use crate::run::{runid, signals};
 
@@ -74,7 +74,7 @@ struct Flown {
     period_ticks: Option<u32>,
     clock: ClockMode,
     run: Option<FlightRun>,
-    data: Result<FlightData, String>,
+    data: Result<FlightData, ReadError>,
     /// `ticks.csv` of a flight whose summary could not be read (the plant writes it itself).
     ticks_only: Option<TickStats>,
     judgement: Option<Judgement>,
@@ -114,57 +114,42 @@ impl Flown {
 }
 
 /// `cosim compare`.
-pub fn compare(cmd: &CompareCmd) -> u8 {
+pub fn compare(cmd: &CompareCmd) -> Result<u8, BatchError> {
     let started = Instant::now();
     let out = cmd.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("compare-{}", runid::timestamp_now()))
     });
-    if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
-        eprintln!("cosim: {e}");
-        return USAGE;
-    }
+    crate::run::outdir::prepare(&out, cmd.overwrite)?;
     let jobs = jobs_or_cores(cmd.jobs);
     signals::install();
     let run_base = runid::generate();
 
-    let part_a = match fly_part_a(&out, run_base.as_str(), jobs) {
-        Ok(a) => a,
-        Err(code) => return code,
-    };
+    let part_a = fly_part_a(&out, run_base.as_str(), jobs)?;
     let text_a = print_part_a(&part_a);
     print!("{text_a}");
-    if let Err(e) = write_outputs(&out, &part_a, None, jobs, started) {
-        eprintln!("cosim: {e}");
-        return 1;
-    }
+    write_outputs(&out, &part_a, None, jobs, started)?;
 
     let sweep = if cmd.no_sweep {
         println!("\n(b) real-time schedulability sweep: skipped (--no-sweep)");
         None
     } else {
-        match fly_sweep(&out, run_base.as_str(), &part_a) {
-            Ok(b) => Some(b),
-            Err(code) => return code,
-        }
+        Some(fly_sweep(&out, run_base.as_str(), &part_a)?)
     };
-    if let Err(e) = write_outputs(&out, &part_a, sweep.as_deref(), jobs, started) {
-        eprintln!("cosim: {e}");
-        return 1;
-    }
+    write_outputs(&out, &part_a, sweep.as_deref(), jobs, started)?;
     compare_plots(&out, &part_a, sweep.as_deref()).report();
     let all: Vec<&Flown> = part_a.iter().chain(sweep.iter().flatten()).collect();
     let wall_s = started.elapsed().as_secs_f64();
     let head = format!("{} flights in {wall_s:.1} s wall", all.len());
-    close_batch(
+    Ok(close_batch(
         &head,
         &[&out.join("compare.json"), &out.join("compare.csv")],
         all.iter().map(|f| (f.id.clone(), f.data.as_ref().err())),
-    )
+    ))
 }
 
 /// Part (a): linear vs qp, lockstep, `jobs` flights in parallel; the exit code when the
 /// batch could not run or a signal stopped it.
-fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, u8> {
+fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, BatchError> {
     let specs: Vec<FlightSpec> = CASES
         .iter()
         .flat_map(|c| {
@@ -213,7 +198,7 @@ fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, u8>
 
 /// Part (b): the real-time sweep, one flight at a time (parallel real-time flights would
 /// disturb each other's timing).
-fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>, u8> {
+fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>, BatchError> {
     let specs = sweep_specs();
     let flight_s = part_a
         .iter()
@@ -264,13 +249,15 @@ fn fly_part(
     run_base: &str,
     jobs: usize,
     what: &str,
-) -> Result<Vec<Option<FlightRun>>, u8> {
-    let runs = fly_all(specs, root, run_base, jobs, what).map_err(|e| {
-        eprintln!("cosim: {e}");
-        1
-    })?;
-    match interrupted(runs.iter().filter(|r| r.is_some()).count(), specs.len()) {
-        Some(code) => Err(code),
+) -> Result<Vec<Option<FlightRun>>, BatchError> {
+    let runs = fly_all(specs, root, run_base, jobs, what)?;
+    match signals::received() {
+        Some(signal) => Err(BatchError::Interrupted {
+            signal,
+            flown: runs.iter().filter(|r| r.is_some()).count(),
+            total: specs.len(),
+            what: "flights of this part flown",
+        }),
         None => Ok(runs),
     }
 }
@@ -321,15 +308,6 @@ fn compare_plots(out: &Path, part_a: &[Flown], sweep: Option<&[Flown]>) -> Plots
         );
     }
     p
-}
-
-fn interrupted(flown: usize, total: usize) -> Option<u8> {
-    let sig = signals::received()?;
-    eprintln!(
-        "cosim: interrupted by {}: {flown} of {total} flights of this part flown",
-        signals::name(sig)
-    );
-    Some(INTERRUPTED)
 }
 
 /// Reads one flight's folder and judges it.
@@ -711,7 +689,7 @@ fn flight_json(f: &Flown) -> Value {
         "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
         "run_id": f.run.as_ref().map(|r| r.run_id.clone()),
         "flight_wall_s": f.run.as_ref().map(|r| r.wall_s),
-        "flight_error": f.data.as_ref().err(),
+        "flight_error": f.data.as_ref().err().map(ToString::to_string),
         "complete": d.map(|d| d.complete),
         "errors": d.and_then(|d| d.errors).map(|e| serde_json::to_value(e).unwrap_or(Value::Null)),
         "cutoff_s": d.and_then(|d| d.cutoff_s),
@@ -743,7 +721,7 @@ fn write_outputs(
     sweep: Option<&[Flown]>,
     jobs: usize,
     started: Instant,
-) -> Result<(), String> {
+) -> Result<(), BatchError> {
     let json = json!({
         "command": "cosim compare",
         "out": out.display().to_string(),
@@ -760,7 +738,7 @@ fn write_outputs(
         "part_a": part_a.iter().map(flight_json).collect::<Vec<_>>(),
         "sweep": sweep.map(|s| s.iter().map(flight_json).collect::<Vec<_>>()),
     });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string())? + "\n";
+    let text = serde_json::to_string_pretty(&json)? + "\n";
     write_file(out, "compare.json", &text)?;
     let mut csv = String::from(
         "part,id,case,mode,clock,nodes,guidance_hz,period_ticks,dh_m,dlon_deg,dlat_deg,dV_mps,dgamma_deg,dchi_deg,dm_kg,verdict,unmet,max_node_deg,cycles,cycles_over_alpha_bound,nodes_beyond_bounds,saturated_s,compute_p50_ns,compute_p99_ns,compute_max_ns,due_deadlines,deadline_misses,miss_rate,slack_p99_ns,slack_p1_ns,slack_min_ns,fallbacks,corrections,flight\n",

@@ -13,6 +13,7 @@ use serde_json::{Value, json};
 use shared_types::records::{DetectedFaultRecord, GuidanceRecord};
 use shared_types::verdict::{judge, primary_miss};
 
+use crate::batch::ReadError;
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, read_run,
     unmet_lines, unmet_names,
@@ -105,7 +106,7 @@ pub struct FaultFlown<'a> {
     case: &'a FaultCase,
     mode: &'static str,
     run: Option<FlightRun>,
-    data: Result<FlightData, String>,
+    data: Result<FlightData, ReadError>,
     judgement: Option<Judgement>,
     /// The primary miss in gate tolerances.
     primary: Option<f64>,
@@ -122,7 +123,7 @@ impl FaultFlown<'_> {
     }
 
     /// Why the flight has no records, when it has none.
-    pub fn error(&self) -> Option<&String> {
+    pub fn error(&self) -> Option<&ReadError> {
         self.data.as_ref().err()
     }
 
@@ -345,7 +346,7 @@ fn fault_entry(f: &FaultFlown) -> Value {
         "fault_start_s": f.case.t_s,
         "mode": f.mode,
         "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
-        "flight_error": f.data.as_ref().err(),
+        "flight_error": f.data.as_ref().err().map(ToString::to_string),
         "errors": d.and_then(|d| d.errors.as_ref()).map_or(Value::Null, |e| json!(e)),
         "primary_miss": f.primary,
         "best_primary_miss": f.best_miss(),

@@ -103,10 +103,30 @@ pub struct PaperTables {
     pub table8_zero_initial_guess: Vec<PaperConvergenceRow>,
 }
 
+/// The paper's tables cannot be read or lack a case's factor.
+#[derive(Debug, thiserror::Error)]
+pub enum PaperError {
+    /// The embedded file does not parse.
+    #[error("data/paper-tables.json (embedded) cannot be read: {0}")]
+    Parse(#[from] serde_json::Error),
+    /// A row of a table has no factor (the table named).
+    #[error("data/paper-tables.json: a {0} row has no factor")]
+    NoFactor(&'static str),
+    /// A case has no row in one half of its table.
+    #[error("data/paper-tables.json: Table {table} has no {half} row for {case}")]
+    NoRow {
+        /// The table number.
+        table: u8,
+        /// `unguided` or `guided`.
+        half: &'static str,
+        /// The case id.
+        case: String,
+    },
+}
+
 /// Parses the embedded data file.
-pub fn load() -> Result<PaperTables, String> {
-    serde_json::from_str(PAPER_TABLES_JSON)
-        .map_err(|e| format!("data/paper-tables.json (embedded) cannot be read: {e}"))
+pub fn load() -> Result<PaperTables, PaperError> {
+    Ok(serde_json::from_str(PAPER_TABLES_JSON)?)
 }
 
 /// A paper cell as printed: the number as the file gives it, the string as is, `—` for

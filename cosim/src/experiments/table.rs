@@ -11,14 +11,14 @@ use serde_json::{Value, json};
 use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
+use crate::batch::{BatchError, ReadError};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
     fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
 };
 use crate::cli::{TableCmd, jobs_or_cores};
-use crate::exit::{INTERRUPTED, USAGE};
 use crate::experiments::faults::{self, FaultCase, FaultFlown};
-use crate::experiments::paper::{self, PaperRow, PaperTables};
+use crate::experiments::paper::{self, PaperError, PaperRow, PaperTables};
 use crate::plot::outputs::Plots;
 use crate::run::{runid, signals};
 
@@ -90,11 +90,9 @@ impl Case {
 }
 
 /// The cases of Tables 4-7, from the paper's own rows.
-fn paper_cases(p: &PaperTables) -> Result<Vec<Case>, String> {
+fn paper_cases(p: &PaperTables) -> Result<Vec<Case>, PaperError> {
     let mut cases = Vec::new();
-    let need = |v: Option<f64>, what: &str| {
-        v.ok_or_else(|| format!("data/paper-tables.json: a {what} row has no factor"))
-    };
+    let need = |v: Option<f64>, what: &'static str| v.ok_or(PaperError::NoFactor(what));
     for r in &p.table4_thrust.guided {
         let k_t = need(r.k_t, "Table 4")?;
         cases.push(Case {
@@ -126,16 +124,15 @@ fn paper_cases(p: &PaperTables) -> Result<Vec<Case>, String> {
     for c in &cases {
         for mode in ["unguided", "linear"] {
             if c.paper_row(p, mode).is_none() {
-                return Err(format!(
-                    "data/paper-tables.json: Table {} has no {} row for {}",
-                    c.table(mode),
-                    if mode == "unguided" {
+                return Err(PaperError::NoRow {
+                    table: c.table(mode),
+                    half: if mode == "unguided" {
                         "unguided"
                     } else {
                         "guided"
                     },
-                    c.id
-                ));
+                    case: c.id.clone(),
+                });
             }
         }
     }
@@ -147,7 +144,7 @@ struct Flown<'a> {
     case: &'a Case,
     mode: &'static str,
     run: Option<FlightRun>,
-    data: Result<FlightData, String>,
+    data: Result<FlightData, ReadError>,
     judgement: Option<Judgement>,
     paper: Option<&'a PaperRow>,
 }
@@ -171,34 +168,22 @@ impl Flown<'_> {
 }
 
 /// `cosim table`.
-pub fn table(cmd: &TableCmd) -> u8 {
+pub fn table(cmd: &TableCmd) -> Result<u8, BatchError> {
     let started = Instant::now();
-    let loaded = paper::load().and_then(|p| paper_cases(&p).map(|c| (p, c)));
-    let (paper, cases) = match loaded {
-        Ok(pc) => pc,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return 1;
-        }
-    };
+    let paper = paper::load()?;
+    let cases = paper_cases(&paper)?;
     let out = cmd
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("table-{}", runid::timestamp_now())));
-    if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
-        eprintln!("cosim: {e}");
-        return USAGE;
-    }
+    crate::run::outdir::prepare(&out, cmd.overwrite)?;
     let jobs = jobs_or_cores(cmd.jobs);
     let faults = if cmd.no_faults {
         Vec::new()
     } else {
         faults::fault_cases()
     };
-    let runs = match fly_table(&cases, &faults, &out, jobs) {
-        Ok(r) => r,
-        Err(code) => return code,
-    };
+    let runs = fly_table(&cases, &faults, &out, jobs)?;
     let mut runs = runs.into_iter();
     let flown = read_flown(&cases, &mut runs, &paper);
     let fault_flown = faults::read_faults(&faults, &MODES, &mut runs);
@@ -224,10 +209,7 @@ pub fn table(cmd: &TableCmd) -> u8 {
         started.elapsed().as_secs_f64(),
     );
     json["faults"] = faults::faults_json(&fault_flown);
-    if let Err(e) = write_table_files(&out, &json, &flown, &fault_flown) {
-        eprintln!("cosim: {e}");
-        return 1;
-    }
+    write_table_files(&out, &json, &flown, &fault_flown)?;
     let nominal = nominal_dir(runs.next().flatten());
     table_plots(&out, &cases, &flown, nominal.as_deref()).report();
     let head = format!(
@@ -253,7 +235,7 @@ pub fn table(cmd: &TableCmd) -> u8 {
     if !fault_flown.is_empty() {
         wrote.push(faults_path.as_path());
     }
-    close_batch(&head, &wrote, failures)
+    Ok(close_batch(&head, &wrote, failures))
 }
 
 /// The flights of `cosim table`: every case in every mode, every fault of the fault section
@@ -295,7 +277,7 @@ fn fly_table(
     faults: &[FaultCase],
     out: &Path,
     jobs: usize,
-) -> Result<Vec<Option<FlightRun>>, u8> {
+) -> Result<Vec<Option<FlightRun>>, BatchError> {
     let specs = table_specs(cases, faults);
     let run_base = runid::generate();
     eprintln!(
@@ -317,19 +299,14 @@ fn fly_table(
         run_base.as_str(),
         jobs,
         "flights",
-    )
-    .map_err(|e| {
-        eprintln!("cosim: {e}");
-        1
-    })?;
-    if let Some(sig) = signals::received() {
-        let flown = runs.iter().filter(|r| r.is_some()).count();
-        eprintln!(
-            "cosim: interrupted by {}: {flown} of {} flights flown; table not written",
-            signals::name(sig),
-            specs.len()
-        );
-        return Err(INTERRUPTED);
+    )?;
+    if let Some(signal) = signals::received() {
+        return Err(BatchError::Interrupted {
+            signal,
+            flown: runs.iter().filter(|r| r.is_some()).count(),
+            total: specs.len(),
+            what: "flights flown; table not written",
+        });
     }
     Ok(runs)
 }
@@ -369,13 +346,13 @@ fn write_table_files(
     json: &Value,
     flown: &[Flown],
     faults: &[FaultFlown],
-) -> Result<(), String> {
-    let j = serde_json::to_string_pretty(json).map_err(|e| e.to_string())?;
+) -> Result<(), BatchError> {
+    let j = serde_json::to_string_pretty(json)?;
     write_file(out, "table.json", &(j + "\n"))?;
     if !faults.is_empty() {
         write_file(out, "faults.csv", &faults::faults_csv(faults))?;
     }
-    write_file(out, "table.csv", &table_csv(flown))
+    Ok(write_file(out, "table.csv", &table_csv(flown))?)
 }
 
 /// The nominal flight's folder, or a warning that the trajectory plots lack it.
@@ -790,7 +767,7 @@ fn table_json(flown: &[Flown], t8: &Value, out: &Path, jobs: usize, wall_s: f64)
                 "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
                 "run_id": f.run.as_ref().map(|r| r.run_id.clone()),
                 "flight_wall_s": f.run.as_ref().map(|r| r.wall_s),
-                "flight_error": f.data.as_ref().err(),
+                "flight_error": f.data.as_ref().err().map(ToString::to_string),
                 "complete": d.map(|d| d.complete),
                 "errors": d.map_or(Value::Null, errors_json),
                 "cutoff_s": d.and_then(|d| d.cutoff_s),
