@@ -282,7 +282,7 @@ fn terminal_text(out: &mut String, t: &Terminal) {
         let met: Vec<&str> = cs
             .iter()
             .filter(|c| c.met)
-            .map(|c| c.condition.as_str())
+            .map(|c| c.condition.name())
             .collect();
         let _ = writeln!(out, "conditions met: {}", met.join(", "));
         for c in cs.iter().filter(|c| !c.met) {

@@ -89,6 +89,26 @@ impl serde::Serialize for Condition {
     }
 }
 
+/// Read by name, as [`Condition::name`] writes it (a record's verdict read back).
+impl<'de> serde::Deserialize<'de> for Condition {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = <std::borrow::Cow<'de, str>>::deserialize(d)?;
+        Condition::from_name(&s).ok_or_else(|| {
+            serde::de::Error::invalid_value(
+                serde::de::Unexpected::Str(&s),
+                &"h, lon, lat, V, gamma or chi",
+            )
+        })
+    }
+}
+
+/// The name, as [`Condition::name`].
+impl std::fmt::Display for Condition {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// The entries of `x` in state order, the angles in degrees.
 fn in_degrees(x: &State) -> [f64; NX] {
     [

@@ -6,13 +6,40 @@ use serde::{Deserialize, Serialize};
 use crate::scenario::{ActuatorFault, Scenario};
 use crate::state::{Condition, TerminalErrors};
 
+/// Whether the guidance had to meet a condition or only pursue it; written `primary` or
+/// `secondary`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Priority {
+    /// The guidance has to meet it.
+    Primary,
+    /// The guidance pursues it only with steps that keep the primary conditions.
+    Secondary,
+}
+
+impl Priority {
+    /// The name written in records and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Priority::Primary => "primary",
+            Priority::Secondary => "secondary",
+        }
+    }
+}
+
+impl std::fmt::Display for Priority {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One terminal condition's outcome.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ConditionOutcome {
-    /// `h`, `lon`, `lat`, `V`, `gamma` or `chi`.
-    pub condition: String,
+    /// The condition (written by name: `h`, `lon`, `lat`, `V`, `gamma` or `chi`).
+    pub condition: Condition,
     /// Whether the guidance had to meet it (primary) or only pursue it (secondary).
-    pub priority: String,
+    pub priority: Priority,
     /// Signed miss, report units (m, deg, m/s).
     pub miss: f64,
     /// The gate's tolerance, same units.
@@ -36,13 +63,16 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
     };
     let primaries_met = s.primary().iter().all(|&c| e.of(c).abs() <= tol(c));
     let mut out = Vec::new();
-    for (priority, set) in [("primary", s.primary()), ("secondary", s.secondary())] {
+    for (priority, set) in [
+        (Priority::Primary, s.primary()),
+        (Priority::Secondary, s.secondary()),
+    ] {
         for &c in set {
             let miss = e.of(c);
             let met = miss.abs() <= tol(c);
             out.push(ConditionOutcome {
-                condition: c.name().to_string(),
-                priority: priority.to_string(),
+                condition: c,
+                priority,
                 miss,
                 tolerance: tol(c),
                 met,
@@ -62,7 +92,7 @@ pub fn judge(s: &Scenario, e: &TerminalErrors) -> Vec<ConditionOutcome> {
 pub fn primary_miss(s: &Scenario, e: &TerminalErrors) -> f64 {
     judge(s, e)
         .iter()
-        .filter(|o| o.priority == "primary")
+        .filter(|o| o.priority == Priority::Primary)
         .map(|o| (o.miss / o.tolerance).powi(2))
         .sum::<f64>()
         .sqrt()
@@ -71,7 +101,7 @@ pub fn primary_miss(s: &Scenario, e: &TerminalErrors) -> f64 {
 fn reason(
     s: &Scenario,
     c: Condition,
-    priority: &str,
+    priority: Priority,
     miss: f64,
     primaries_met: bool,
 ) -> Option<String> {
@@ -85,7 +115,7 @@ fn reason(
                 | ActuatorFault::HardOverMin
         )
     };
-    if c == Condition::Lon && priority == "secondary" && p.k_t < 1.0 && miss > 0.0 {
+    if c == Condition::Lon && priority == Priority::Secondary && p.k_t < 1.0 && miss > 0.0 {
         return Some(format!(
             "less thrust (kT = {}): the longer burn that the speed needs overflies the target \
              longitude whatever the steering (docs/math.md §1){}",
@@ -104,7 +134,7 @@ fn reason(
                 .to_string(),
         );
     }
-    if priority == "secondary" && primaries_met {
+    if priority == Priority::Secondary && primaries_met {
         return Some(
             "pursued only with steps that keep the primary conditions and command inside the \
              actuator bounds; the steps it needed were too costly, too nonlinear or beyond the \

@@ -62,7 +62,7 @@ fn shortfalls(
         let met = |f: &Flight| {
             judge(s, &f.errors)
                 .iter()
-                .any(|o| o.condition == c.name() && o.met)
+                .any(|o| o.condition == c && o.met)
         };
         if (best_met || met(unguided)) && !met(guided) {
             out.push(format!(

@@ -4,6 +4,8 @@
 use guidance::driver::mission;
 use shared_types::messages::GuidanceMode;
 use shared_types::scenario::Scenario;
+use shared_types::state::Condition;
+use shared_types::verdict::Priority;
 use tests::fly_without_ipc;
 
 fn scenario(k_t: f64, kc: f64) -> Scenario {
@@ -43,14 +45,17 @@ fn check_mode(k_t: f64, kc: f64, mode: GuidanceMode) {
             "  {} {}: miss {:.3e} tol {:.1e} met {} {:?}",
             v.priority, v.condition, v.miss, v.tolerance, v.met, v.reason
         );
-        if v.priority == "primary" {
+        if v.priority == Priority::Primary {
             assert!(v.met, "{v:?}");
         } else if !v.met {
             assert!(v.reason.is_some(), "{v:?}");
         }
     }
     if k_t < 1.0 {
-        let lon = verdict.iter().find(|v| v.condition == "lon").unwrap();
+        let lon = verdict
+            .iter()
+            .find(|v| v.condition == Condition::Lon)
+            .unwrap();
         assert!(
             !lon.met
                 && lon
@@ -128,7 +133,7 @@ fn a_given_initial_deflection_is_flown_and_predicted() {
         f.errors, f.corrections
     );
     let verdict = shared_types::verdict::judge(&s, &f.errors);
-    for v in verdict.iter().filter(|v| v.priority == "primary") {
+    for v in verdict.iter().filter(|v| v.priority == Priority::Primary) {
         assert!(v.met, "{v:?}");
     }
     let u = fly_without_ipc(&s, &m, GuidanceMode::Unguided).unwrap();
@@ -320,7 +325,7 @@ fn an_unreachable_longitude_does_not_make_every_cycle_correct() {
         let m = mission(&s).unwrap();
         let f = fly_without_ipc(&s, &m, mode).unwrap();
         let verdict = shared_types::verdict::judge(&s, &f.errors);
-        for v in verdict.iter().filter(|v| v.priority == "primary") {
+        for v in verdict.iter().filter(|v| v.priority == Priority::Primary) {
             assert!(v.met, "{mode:?}: {v:?}");
         }
         assert!(

@@ -6,17 +6,66 @@ use shared_types::actuator::MIN_EFFECTIVENESS;
 use shared_types::records::BestRecord;
 use shared_types::scenario::{ActuatorFault, Scenario};
 use shared_types::state::{Condition, TerminalErrors};
-use shared_types::verdict::{ConditionOutcome, judge};
+use shared_types::verdict::{ConditionOutcome, Priority, judge};
 
 use super::format::sig;
 use super::records::FlightData;
+
+/// The verdict of a guided flight, written as its name (`met`, `primary met`, `missed`,
+/// `failed`) in tables, CSV and JSON.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub enum Verdict {
+    /// Every primary and secondary condition within tolerance.
+    #[serde(rename = "met")]
+    Met,
+    /// Every primary condition within tolerance, a secondary one missed.
+    #[serde(rename = "primary met")]
+    PrimaryMet,
+    /// A primary condition missed.
+    #[serde(rename = "missed")]
+    Missed,
+    /// The flight did not complete (no terminal state to judge).
+    #[serde(rename = "failed")]
+    Failed,
+}
+
+impl Verdict {
+    /// Every verdict, in the order reports count them.
+    pub const ALL: [Verdict; 4] = [
+        Verdict::Met,
+        Verdict::PrimaryMet,
+        Verdict::Missed,
+        Verdict::Failed,
+    ];
+
+    /// The name written in tables, CSV and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Met => "met",
+            Verdict::PrimaryMet => "primary met",
+            Verdict::Missed => "missed",
+            Verdict::Failed => "failed",
+        }
+    }
+
+    /// Parses a name written by [`Verdict::name`].
+    pub fn from_name(s: &str) -> Option<Verdict> {
+        Verdict::ALL.into_iter().find(|v| v.name() == s)
+    }
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// A guided flight's verdict: `met` (every primary and secondary condition within
 /// tolerance), `primary met` (a secondary one missed) or `missed` (a primary one missed).
 #[derive(Debug, Clone, Serialize)]
 pub struct Judgement {
-    /// `met`, `primary met` or `missed`.
-    pub verdict: &'static str,
+    /// [`Verdict::Met`], [`Verdict::PrimaryMet`] or [`Verdict::Missed`].
+    pub verdict: Verdict,
     /// The conditions not met, with their miss, tolerance and reason.
     pub unmet: Vec<ConditionOutcome>,
     /// Why the flight missed a primary condition, when its records show it (see
@@ -30,7 +79,7 @@ pub fn unmet_names(j: Option<&Judgement>) -> String {
     j.map_or(String::new(), |j| {
         j.unmet
             .iter()
-            .map(|o| o.condition.clone())
+            .map(|o| o.condition.name())
             .collect::<Vec<_>>()
             .join(";")
     })
@@ -40,11 +89,11 @@ pub fn unmet_names(j: Option<&Judgement>) -> String {
 pub fn judgement(s: &Scenario, e: &TerminalErrors) -> Judgement {
     let unmet: Vec<ConditionOutcome> = judge(s, e).into_iter().filter(|o| !o.met).collect();
     let verdict = if unmet.is_empty() {
-        "met"
-    } else if unmet.iter().all(|o| o.priority != "primary") {
-        "primary met"
+        Verdict::Met
+    } else if unmet.iter().all(|o| o.priority != Priority::Primary) {
+        Verdict::PrimaryMet
     } else {
-        "missed"
+        Verdict::Missed
     };
     Judgement {
         verdict,
@@ -63,11 +112,8 @@ pub fn best_reason(
     e: &TerminalErrors,
     b: &BestRecord,
 ) -> String {
-    let c = Condition::ALL
-        .into_iter()
-        .find(|c| c.name() == o.condition)
-        .map_or(f64::NAN, |c| b.errors.of(c));
-    let u = unit(&o.condition);
+    let c = b.errors.of(o.condition);
+    let u = unit(o.condition);
     let verdict = if c.abs() <= o.tolerance {
         "within the tolerance: reachable, the guidance fell short"
     } else {
@@ -130,17 +176,21 @@ pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
                 None => r,
             });
         }
-        if j.verdict == "missed" {
+        if j.verdict == Verdict::Missed {
             j.flight_reason = Some(best_flight_reason(&d.scenario, e, b));
         }
         return Some(j);
     }
-    if j.verdict == "missed" && mode == "qp" {
+    if j.verdict == Verdict::Missed && mode == "qp" {
         j.flight_reason = bound_limited_reason(d);
     }
-    if j.verdict == "primary met" && mode == "linear" {
+    if j.verdict == Verdict::PrimaryMet && mode == "linear" {
         if let Some(r) = pinned_secondary_reason(d) {
-            for o in j.unmet.iter_mut().filter(|o| o.priority == "secondary") {
+            for o in j
+                .unmet
+                .iter_mut()
+                .filter(|o| o.priority == Priority::Secondary)
+            {
                 // The physics reason (overflight with less thrust) stands; otherwise the
                 // records say the bounds shaped the pursuit.
                 let physics = o
@@ -219,11 +269,11 @@ pub fn bound_limited_reason(d: &FlightData) -> Option<String> {
 }
 
 /// The report unit of a condition.
-pub fn unit(condition: &str) -> &'static str {
+pub fn unit(condition: Condition) -> &'static str {
     match condition {
-        "h" => "m",
-        "V" => "m/s",
-        _ => "deg",
+        Condition::H => "m",
+        Condition::V => "m/s",
+        Condition::Lon | Condition::Lat | Condition::Gamma | Condition::Chi => "deg",
     }
 }
 
@@ -234,9 +284,9 @@ pub fn describe_unmet(o: &ConditionOutcome) -> String {
         o.condition,
         o.priority,
         sig(o.miss),
-        unit(&o.condition),
+        unit(o.condition),
         o.tolerance,
-        unit(&o.condition)
+        unit(o.condition)
     )
 }
 
@@ -294,13 +344,21 @@ mod tests {
             tf_s: 46.0,
         };
         let j = judgement(&s, &e);
-        let gamma = j.unmet.iter().find(|o| o.condition == "gamma").unwrap();
+        let gamma = j
+            .unmet
+            .iter()
+            .find(|o| o.condition == Condition::Gamma)
+            .unwrap();
         let r = best_reason(gamma, &s, &e, &best);
         assert!(
             r.starts_with("gamma -0.2120 deg; best achievable after a float of alpha at t = 20.0 s: -0.2020 deg (out of reach"),
             "{r}"
         );
-        let h = j.unmet.iter().find(|o| o.condition == "h").unwrap();
+        let h = j
+            .unmet
+            .iter()
+            .find(|o| o.condition == Condition::H)
+            .unwrap();
         let r = best_reason(h, &s, &e, &best);
         assert!(
             r.contains(": +0.5000 m (within the tolerance: reachable"),
@@ -317,7 +375,7 @@ mod tests {
     fn verdict_classes() {
         let mut s = Scenario::default();
         let ok = TerminalErrors::default();
-        assert_eq!(judgement(&s, &ok).verdict, "met");
+        assert_eq!(judgement(&s, &ok).verdict, Verdict::Met);
         let lon = TerminalErrors {
             dlon_deg: 0.6,
             ..ok
@@ -327,12 +385,12 @@ mod tests {
             ..PerturbationConfig::default()
         };
         let j = judgement(&s, &lon);
-        assert_eq!(j.verdict, "primary met");
+        assert_eq!(j.verdict, Verdict::PrimaryMet);
         assert_eq!(j.unmet.len(), 1);
         assert!(j.unmet[0].reason.as_deref().unwrap().contains("overflies"));
         let h = TerminalErrors { dh_m: 50.0, ..lon };
         let j = judgement(&s, &h);
-        assert_eq!(j.verdict, "missed");
+        assert_eq!(j.verdict, Verdict::Missed);
         assert_eq!(
             describe_unmet(&j.unmet[0]),
             "h (primary) +50.00 m, tolerance 1 m"

@@ -3,6 +3,7 @@
 //! histograms added bucket by bucket and written canonically, every statistic computed over
 //! the sorted rows. Nothing of a shard (its number, wall time, host) enters the results.
 
+use crate::batch::Verdict;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -197,12 +198,10 @@ fn mode_stats(rows: &[&Row], base: &Scenario) -> (Value, Vec<String>) {
         conditions.insert(c.to_string(), j);
         lines.push(l);
     }
-    let mut verdicts: BTreeMap<&str, u64> = ["met", "primary met", "missed", "failed"]
-        .into_iter()
-        .map(|v| (v, 0))
-        .collect();
+    // Keyed by name, so the JSON lists the verdicts as it always has (alphabetically).
+    let mut verdicts: BTreeMap<&str, u64> = Verdict::ALL.iter().map(|v| (v.name(), 0)).collect();
     for r in rows {
-        *verdicts.entry(r.verdict.as_str()).or_default() += 1;
+        *verdicts.entry(r.verdict.name()).or_default() += 1;
     }
     let sum = |k: usize| rows.iter().map(|r| r.counts[k]).sum::<u64>();
     let (due, misses, fallbacks) = (sum(4), sum(5), sum(2));

@@ -6,7 +6,9 @@ use std::path::Path;
 
 use monitor::summary::Summary;
 use shared_types::records::PlantRecord;
-use shared_types::verdict::judge;
+use shared_types::verdict::{Priority, judge};
+
+use crate::batch::Verdict;
 
 use super::CampaignError;
 
@@ -48,7 +50,7 @@ pub struct Row {
     /// Terminal errors in [`ERRORS`] order.
     pub errors: Option<[f64; 7]>,
     /// `met`, `primary met`, `missed`, or `failed` (no terminal state).
-    pub verdict: String,
+    pub verdict: Verdict,
     /// Per condition in [`CONDITIONS`] order: `met`, `missed`, or empty (not judged).
     pub conditions: [String; 6],
     /// Counts in [`COUNTS`] order.
@@ -66,7 +68,7 @@ impl Row {
             exit,
             cutoff_s: None,
             errors: None,
-            verdict: "failed".to_string(),
+            verdict: Verdict::Failed,
             conditions: Default::default(),
             counts: [0; 6],
         };
@@ -103,24 +105,25 @@ impl Row {
         ]);
         let outcomes = judge(&sc, &e);
         for o in &outcomes {
-            if let Some(k) = CONDITIONS.iter().position(|c| *c == o.condition) {
+            if let Some(k) = CONDITIONS.iter().position(|c| *c == o.condition.name()) {
                 row.conditions[k] = if o.met { "met" } else { "missed" }.to_string();
             }
         }
-        let primary_missed = outcomes.iter().any(|o| !o.met && o.priority == "primary");
+        let primary_missed = outcomes
+            .iter()
+            .any(|o| !o.met && o.priority == Priority::Primary);
         let any_missed = outcomes.iter().any(|o| !o.met);
         row.verdict = match (primary_missed, any_missed) {
-            (true, _) => "missed",
-            (false, true) => "primary met",
-            (false, false) => "met",
-        }
-        .to_string();
+            (true, _) => Verdict::Missed,
+            (false, true) => Verdict::PrimaryMet,
+            (false, false) => Verdict::Met,
+        };
         row
     }
 
     /// Whether the flight missed a primary condition or failed (its folder is kept).
     pub fn missed_primary(&self) -> bool {
-        self.verdict == "missed" || self.verdict == "failed"
+        matches!(self.verdict, Verdict::Missed | Verdict::Failed)
     }
 
     /// The header of `rows.csv` for a campaign dispersing `keys`.
@@ -145,7 +148,7 @@ impl Row {
             Some(e) => c.extend(e.iter().map(|v| v.to_string())),
             None => c.extend(std::iter::repeat_n(String::new(), ERRORS.len())),
         }
-        c.push(self.verdict.clone());
+        c.push(self.verdict.name().to_string());
         c.extend(self.conditions.iter().cloned());
         c.extend(self.counts.iter().map(|n| n.to_string()));
         c
@@ -192,7 +195,9 @@ impl Row {
             }
             Some(e)
         };
-        let verdict = next().to_string();
+        let verdict_cell = next();
+        let verdict =
+            Verdict::from_name(verdict_cell).ok_or_else(|| bad("verdict", verdict_cell))?;
         let conditions = std::array::from_fn(|_| next().to_string());
         let mut counts = [0; 6];
         for (k, n) in counts.iter_mut().enumerate() {
@@ -277,7 +282,7 @@ mod tests {
             exit: 0,
             cutoff_s: Some(171.25),
             errors: Some([1e-3, -2.5e-7, 0.0, 0.1, -0.3, 1.0 / 3.0, 12.5]),
-            verdict: "primary met".into(),
+            verdict: Verdict::PrimaryMet,
             conditions: ["met", "missed", "met", "met", "met", ""].map(String::from),
             counts: [170, 20, 1, 3, 170, 0],
         };
@@ -287,7 +292,7 @@ mod tests {
         let failed = Row {
             cutoff_s: None,
             errors: None,
-            verdict: "failed".into(),
+            verdict: Verdict::Failed,
             ..r
         };
         let cells = failed.cells();

@@ -2,6 +2,7 @@
 //! at a time, each through its job's [`FlightRunner`]; then `rows.csv`, `hist.hlog` and
 //! `shard.json`, and for an unsharded campaign the merged results.
 
+use crate::batch::Verdict;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
@@ -264,7 +265,7 @@ pub fn fly(
     let order = |m: &str| spec.modes.iter().position(|x| x.name() == m);
     rows.sort_by_key(|r| (r.index, order(&r.mode)));
     let wall_s = progress.elapsed_s();
-    let failed = rows.iter().filter(|r| r.verdict == "failed").count() as u64;
+    let failed = rows.iter().filter(|r| r.verdict == Verdict::Failed).count() as u64;
     let flown = rows.len() as u64;
     let record = ShardRecord {
         schema: SCHEMA,

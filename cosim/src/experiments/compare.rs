@@ -11,7 +11,7 @@ use monitor::hist::LatencyStats;
 use serde_json::{Value, json};
 use shared_types::scenario::ClockMode;
 
-use crate::batch::{BatchError, ReadError};
+use crate::batch::{BatchError, ReadError, Verdict};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, TickStats, close_batch, error_cells,
     flight_judgement, fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
@@ -90,8 +90,8 @@ impl Flown {
 
     fn verdict(&self) -> &str {
         match (&self.data, &self.judgement) {
-            (Err(_), _) => "failed",
-            (Ok(_), Some(j)) => j.verdict,
+            (Err(_), _) => Verdict::Failed.name(),
+            (Ok(_), Some(j)) => j.verdict.name(),
             (Ok(_), None) => "not judged",
         }
     }
@@ -575,7 +575,7 @@ fn unmet_section(s: &mut String, flown: &[Flown]) {
                 if let Some(r) = &j.flight_reason {
                     let _ = writeln!(s, "    {:<41} reason of the primary miss: {r}", "");
                 }
-                if let (Ok(d), "missed") = (&f.data, j.verdict) {
+                if let (Ok(d), Verdict::Missed) = (&f.data, j.verdict) {
                     let _ = writeln!(
                         s,
                         "    {:<41} (flight: {} corrections, {} fallbacks in {} cycles; fallback reasons {})",

@@ -18,6 +18,7 @@ use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, read_run,
     unmet_lines, unmet_names,
 };
+use shared_types::state::Condition;
 
 /// The fault kinds: the name printed and the `--fault-alpha`/`--fault-beta` value.
 const KINDS: [(&str, &str); 4] = [
@@ -223,19 +224,19 @@ fn shortfalls(guided: &FaultFlown, unguided: &FaultFlown) -> Vec<String> {
         Some(_) => {}
         None => out.push("no best-achievable solve (best.json)".to_string()),
     }
-    let met_in = |errors: Option<&shared_types::state::TerminalErrors>, name: &str| {
+    let met_in = |errors: Option<&shared_types::state::TerminalErrors>, c: Condition| {
         errors.is_some_and(|e| {
             judge(&d.scenario, e)
                 .iter()
-                .any(|o| o.condition == name && o.met)
+                .any(|o| o.condition == c && o.met)
         })
     };
     let unguided_errors = unguided.data.as_ref().ok().and_then(|u| u.errors.as_ref());
     let best_errors = d.best.as_ref().map(|b| &b.errors);
     for o in judge(&d.scenario, e).iter().filter(|o| !o.met) {
-        let by = if met_in(best_errors, &o.condition) {
+        let by = if met_in(best_errors, o.condition) {
             Some("the best-achievable solve")
-        } else if met_in(unguided_errors, &o.condition) {
+        } else if met_in(unguided_errors, o.condition) {
             Some("the unguided flight")
         } else {
             None

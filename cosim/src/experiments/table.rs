@@ -11,7 +11,7 @@ use serde_json::{Value, json};
 use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
-use crate::batch::{BatchError, ReadError};
+use crate::batch::{BatchError, ReadError, Verdict};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
     fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
@@ -160,8 +160,8 @@ impl Flown<'_> {
 
     fn verdict(&self) -> &str {
         match (&self.data, &self.judgement) {
-            (Err(_), _) => "failed",
-            (Ok(_), Some(j)) => j.verdict,
+            (Err(_), _) => Verdict::Failed.name(),
+            (Ok(_), Some(j)) => j.verdict.name(),
             (Ok(_), None) => "",
         }
     }
@@ -575,14 +575,14 @@ fn verdict_lines(s: &mut String, key: &str, guided: &[&Flown]) {
             (Ok(d), Some(j)) => missed_lines(s, &head, d, j),
         }
     }
-    let count = |v: &str| guided.iter().filter(|f| f.verdict() == v).count();
+    let count = |v: Verdict| guided.iter().filter(|f| f.verdict() == v.name()).count();
     let _ = writeln!(
         s,
         "  Guided flights: {} met, {} primary met, {} missed, {} failed (of {})",
-        count("met"),
-        count("primary met"),
-        count("missed"),
-        count("failed"),
+        count(Verdict::Met),
+        count(Verdict::PrimaryMet),
+        count(Verdict::Missed),
+        count(Verdict::Failed),
         guided.len()
     );
 }
@@ -594,7 +594,7 @@ fn missed_lines(s: &mut String, head: &str, d: &FlightData, j: &Judgement) {
     s.push_str(&unmet_lines(head, j));
     if let Some(r) = &j.flight_reason {
         let _ = writeln!(s, "{:indent$} reason of the primary miss: {r}", "");
-    } else if j.verdict == "missed" {
+    } else if j.verdict == Verdict::Missed {
         let a = &d.scenario.actuator;
         let _ = writeln!(
             s,
