@@ -5,6 +5,7 @@
 use crate::batch::BatchError;
 use crate::campaign::CampaignError;
 use crate::run::RunError;
+use crate::run::passthrough::PassthroughError;
 
 /// Why a `cosim` command did not do its work.
 #[derive(Debug, thiserror::Error)]
@@ -18,6 +19,9 @@ pub enum Error {
     /// `cosim table` or `cosim compare` stopped before its closing line.
     #[error(transparent)]
     Batch(#[from] BatchError),
+    /// `cosim reference` or `cosim best` could not run the guidance's subcommand.
+    #[error(transparent)]
+    Passthrough(#[from] PassthroughError),
 }
 
 impl Error {
@@ -27,6 +31,7 @@ impl Error {
             Error::Run(e) => e.code(),
             Error::Campaign(e) => e.code(),
             Error::Batch(e) => e.code(),
+            Error::Passthrough(_) => 1,
         }
     }
 }

@@ -16,8 +16,8 @@ fn main() -> ExitCode {
     };
     let result: Result<u8, cosim::Error> = match cli.command {
         Command::Run(r) => cosim::run::run(&r).map_err(Into::into),
-        Command::Reference(r) => Ok(cosim::run::passthrough::reference(&r)),
-        Command::Best(b) => Ok(cosim::run::passthrough::best(&b)),
+        Command::Reference(r) => cosim::run::passthrough::reference(&r).map_err(Into::into),
+        Command::Best(b) => cosim::run::passthrough::best(&b).map_err(Into::into),
         Command::Table(t) => cosim::experiments::table::table(&t).map_err(Into::into),
         Command::Compare(c) => cosim::experiments::compare::compare(&c).map_err(Into::into),
         Command::Campaign(c) => cosim::campaign::campaign(&c).map_err(Into::into),

@@ -62,7 +62,7 @@ pub struct LaunchRunner {
 impl LaunchRunner {
     /// A runner for job `slot` of a campaign whose run ids start with `run_base`.
     pub fn new(run_base: &str, slot: usize) -> anyhow::Result<LaunchRunner> {
-        let bins = Binaries::find().map_err(|e| anyhow::anyhow!(e.join("; ")))?;
+        let bins = Binaries::find().map_err(|e| anyhow::anyhow!(join_errors(&e)))?;
         Ok(LaunchRunner {
             bins,
             run_base: run_base.to_string(),
@@ -119,7 +119,7 @@ impl WorkerRunner {
     /// A runner for job `slot` of a campaign whose run ids start with `run_base`; the
     /// processes' logs go to `work_dir`.
     pub fn new(run_base: &str, slot: usize, work_dir: PathBuf) -> anyhow::Result<WorkerRunner> {
-        Binaries::find().map_err(|e| anyhow::anyhow!(e.join("; ")))?;
+        Binaries::find().map_err(|e| anyhow::anyhow!(join_errors(&e)))?;
         let id = format!("{run_base}-w{slot}");
         let run = validate_run_id(&id).with_context(|| format!("run id {id}"))?;
         let mut opts = crate::batch::worker::WorkerOptions::beside_current_exe(run, work_dir)?;
@@ -150,4 +150,13 @@ impl FlightRunner for WorkerRunner {
             meaning: record::meaning(end.status),
         })
     }
+}
+
+/// The missing binaries on one line.
+fn join_errors(errors: &[crate::run::binaries::BinaryError]) -> String {
+    errors
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
 }

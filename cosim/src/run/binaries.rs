@@ -2,13 +2,36 @@
 
 use std::path::PathBuf;
 
+/// Why a binary next to `cosim` cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum BinaryError {
+    /// The `cosim` executable itself cannot be located.
+    #[error("cannot locate the cosim executable: {0}")]
+    Exe(#[source] std::io::Error),
+    /// The `cosim` executable's path has no folder.
+    #[error("{} has no parent folder", .0.display())]
+    NoParent(PathBuf),
+    /// The binary is not there; the message says how to build it.
+    #[error(
+        "the {name} binary is missing: expected {}; build it with `cargo build{release} -p {name}` (or `cargo build{release} -p plant -p guidance -p monitor`)",
+        path.display()
+    )]
+    Missing {
+        /// The binary's name.
+        name: String,
+        /// Where it was expected.
+        path: PathBuf,
+        /// ` --release` when `cosim` is a release build, else empty.
+        release: &'static str,
+    },
+}
+
 /// The executable `name` next to this one, or a message saying how to build it.
-pub fn sibling(name: &str) -> Result<PathBuf, String> {
-    let exe =
-        std::env::current_exe().map_err(|e| format!("cannot locate the cosim executable: {e}"))?;
+pub fn sibling(name: &str) -> Result<PathBuf, BinaryError> {
+    let exe = std::env::current_exe().map_err(BinaryError::Exe)?;
     let dir = exe
         .parent()
-        .ok_or_else(|| format!("{} has no parent folder", exe.display()))?;
+        .ok_or_else(|| BinaryError::NoParent(exe.clone()))?;
     let path = dir.join(name);
     if path.is_file() {
         Ok(path)
@@ -18,10 +41,11 @@ pub fn sibling(name: &str) -> Result<PathBuf, String> {
         } else {
             ""
         };
-        Err(format!(
-            "the {name} binary is missing: expected {}; build it with `cargo build{release} -p {name}` (or `cargo build{release} -p plant -p guidance -p monitor`)",
-            path.display()
-        ))
+        Err(BinaryError::Missing {
+            name: name.to_owned(),
+            path,
+            release,
+        })
     }
 }
 
@@ -37,7 +61,7 @@ pub struct Binaries {
 
 impl Binaries {
     /// The three executables next to this one, or one message per missing one.
-    pub fn find() -> Result<Binaries, Vec<String>> {
+    pub fn find() -> Result<Binaries, Vec<BinaryError>> {
         match (sibling("monitor"), sibling("guidance"), sibling("plant")) {
             (Ok(monitor), Ok(guidance), Ok(plant)) => Ok(Binaries {
                 monitor,

@@ -7,7 +7,18 @@ use std::path::PathBuf;
 use crate::cli::UsageError;
 use crate::exit::USAGE;
 
+use super::binaries::BinaryError;
 use super::outdir::OutDirError;
+
+/// The errors one per line, each after the first with the `cosim: ` prefix main gives the
+/// first.
+fn lines(errors: &[BinaryError]) -> String {
+    errors
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("\ncosim: ")
+}
 use super::owner::ForeignRunId;
 
 /// A `cosim run` that was not flown.
@@ -17,8 +28,8 @@ pub enum RunError {
     #[error(transparent)]
     Usage(#[from] UsageError),
     /// One line per missing process binary.
-    #[error("{}", .0.join("\ncosim: "))]
-    MissingBinaries(Vec<String>),
+    #[error("{}", lines(.0))]
+    MissingBinaries(Vec<BinaryError>),
     /// The scenario's reference cannot be computed (the guidance's own line, which names the
     /// scenario keys).
     #[error("{0}")]

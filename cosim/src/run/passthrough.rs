@@ -3,12 +3,34 @@
 
 use std::ffi::OsString;
 
-use super::binaries::sibling;
+use std::path::PathBuf;
+use std::process::ExitStatus;
+
+use super::binaries::{BinaryError, sibling};
 use super::supervise::describe_status;
 use crate::cli::{BestCmd, ReferenceCmd};
 
+/// Why `guidance` gave no exit status of its own (exit status 1).
+#[derive(Debug, thiserror::Error)]
+pub enum PassthroughError {
+    /// The binary is not there.
+    #[error(transparent)]
+    Binary(#[from] BinaryError),
+    /// It could not be started.
+    #[error("cannot start {}: {source}", path.display())]
+    Start {
+        /// The binary.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It ended without an exit code (a signal).
+    #[error("guidance {}", describe_status(*.0))]
+    Killed(ExitStatus),
+}
+
 /// `cosim reference`: `guidance reference` with the same flags.
-pub fn reference(cmd: &ReferenceCmd) -> u8 {
+pub fn reference(cmd: &ReferenceCmd) -> Result<u8, PassthroughError> {
     let mut args: Vec<OsString> = vec!["reference".into()];
     if let Some(s) = &cmd.scenario {
         args.extend(["--scenario".into(), s.into()]);
@@ -20,7 +42,7 @@ pub fn reference(cmd: &ReferenceCmd) -> u8 {
 }
 
 /// `cosim best`: `guidance best` with the same flags.
-pub fn best(cmd: &BestCmd) -> u8 {
+pub fn best(cmd: &BestCmd) -> Result<u8, PassthroughError> {
     let mut args: Vec<OsString> = vec!["best".into()];
     if let Some(s) = &cmd.scenario {
         args.extend(["--scenario".into(), s.into()]);
@@ -36,25 +58,17 @@ pub fn best(cmd: &BestCmd) -> u8 {
 
 /// Runs the `guidance` binary next to this one with `args` (its output straight to the
 /// terminal) and exits with its status.
-fn guidance_subcommand(args: &[OsString]) -> u8 {
-    let guidance = match sibling("guidance") {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return 1;
-        }
-    };
-    match std::process::Command::new(&guidance).args(args).status() {
-        Ok(s) => match s.code() {
-            Some(code) => u8::try_from(code).unwrap_or(1),
-            None => {
-                eprintln!("cosim: guidance {}", describe_status(s));
-                1
-            }
-        },
-        Err(e) => {
-            eprintln!("cosim: cannot start {}: {e}", guidance.display());
-            1
-        }
+fn guidance_subcommand(args: &[OsString]) -> Result<u8, PassthroughError> {
+    let guidance = sibling("guidance")?;
+    let status = std::process::Command::new(&guidance)
+        .args(args)
+        .status()
+        .map_err(|source| PassthroughError::Start {
+            path: guidance,
+            source,
+        })?;
+    match status.code() {
+        Some(code) => Ok(u8::try_from(code).unwrap_or(1)),
+        None => Err(PassthroughError::Killed(status)),
     }
 }
