@@ -14,6 +14,7 @@ use std::time::{Duration, SystemTime};
 
 use base64::Engine as _;
 use hdrhistogram::Histogram;
+use hdrhistogram::errors::{AdditionError, RecordError};
 use hdrhistogram::serialization::interval_log::{
     IntervalLogIterator, IntervalLogWriterBuilder, LogEntry, Tag,
 };
@@ -50,7 +51,7 @@ impl HistSet {
             } else {
                 format!("{prefix}.{}", tag.as_str())
             };
-            self.add(&name, &h).map_err(bad)?;
+            self.add(&name, &h).map_err(|e| bad(e.to_string()))?;
         }
         Ok(())
     }
@@ -65,18 +66,22 @@ impl HistSet {
     }
 
     /// Adds `h` to the histogram `tag`.
-    fn add(&mut self, tag: &str, h: &Histogram<u64>) -> Result<(), String> {
+    fn add(&mut self, tag: &str, h: &Histogram<u64>) -> Result<(), AddError> {
         let acc = self
             .hists
             .entry(tag.to_string())
             .or_insert_with(new_histogram);
-        acc.add(h).map_err(|e| format!("tag {tag}: {e:?}"))
+        acc.add(h).map_err(|source| AddError {
+            tag: tag.to_owned(),
+            source,
+        })
     }
 
     /// Adds every histogram of `other`.
     pub fn merge(&mut self, other: &HistSet) -> Result<(), CampaignError> {
         for (tag, h) in &other.hists {
-            self.add(tag, h).map_err(CampaignError::Input)?;
+            self.add(tag, h)
+                .map_err(|e| CampaignError::Input(e.to_string()))?;
         }
         Ok(())
     }
@@ -98,7 +103,7 @@ impl HistSet {
                 .begin_log_with(&mut buf, &mut serializer)
                 .map_err(|e| enc(e.to_string()))?;
             for (tag, h) in &self.hists {
-                let canonical = canonical(h).map_err(&enc)?;
+                let canonical = canonical(h).map_err(|e| enc(format!("{e:?}")))?;
                 let t = Tag::new(tag).ok_or_else(|| enc(format!("bad tag {tag}")))?;
                 w.write_histogram(&canonical, Duration::ZERO, Duration::ZERO, Some(t))
                     .map_err(|e| enc(format!("{tag}: {e:?}")))?;
@@ -109,13 +114,22 @@ impl HistSet {
 }
 
 /// `h` rebuilt in a fresh histogram from its buckets, lowest value first.
-fn canonical(h: &Histogram<u64>) -> Result<Histogram<u64>, String> {
+fn canonical(h: &Histogram<u64>) -> Result<Histogram<u64>, RecordError> {
     let mut c = new_histogram();
     for v in h.iter_recorded() {
-        c.record_n(v.value_iterated_to(), v.count_at_value())
-            .map_err(|e| format!("{e:?}"))?;
+        c.record_n(v.value_iterated_to(), v.count_at_value())?;
     }
     Ok(c)
+}
+
+/// A histogram that cannot be added to the one of its tag (their ranges differ).
+#[derive(Debug, thiserror::Error)]
+#[error("tag {tag}: {source:?}")]
+struct AddError {
+    /// The tag.
+    tag: String,
+    /// Why.
+    source: AdditionError,
 }
 
 #[cfg(test)]

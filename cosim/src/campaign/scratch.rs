@@ -41,7 +41,7 @@ impl FlightScratch {
 
     /// After the flight flown in `flown` (from [`FlightScratch::flight_dir`]): copies it to
     /// `kept` when `keep`, and removes the scratch copy. Errors name the folder.
-    pub fn settle(&self, flown: &Path, kept: &Path, keep: bool) -> Result<(), String> {
+    pub fn settle(&self, flown: &Path, kept: &Path, keep: bool) -> Result<(), KeepError> {
         if flown == kept {
             if !keep {
                 let _ = std::fs::remove_dir_all(flown);
@@ -49,13 +49,26 @@ impl FlightScratch {
             return Ok(());
         }
         let copied = if keep {
-            copy_tree(flown, kept).map_err(|e| format!("keeping {}: {e}", kept.display()))
+            copy_tree(flown, kept).map_err(|source| KeepError {
+                kept: kept.to_path_buf(),
+                source,
+            })
         } else {
             Ok(())
         };
         let _ = std::fs::remove_dir_all(flown);
         copied
     }
+}
+
+/// A flight's folder could not be copied to where it is kept.
+#[derive(Debug, thiserror::Error)]
+#[error("keeping {}: {source}", kept.display())]
+pub struct KeepError {
+    /// The folder it was copied to.
+    pub kept: PathBuf,
+    /// Why.
+    pub source: std::io::Error,
 }
 
 impl Drop for FlightScratch {

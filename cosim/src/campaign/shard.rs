@@ -357,7 +357,7 @@ impl Shared<'_> {
         }
         let keep = self.job.keep_all || row.missed_primary();
         if let Err(e) = self.scratch.settle(&dir, &kept, keep) {
-            lock(&self.errors).push(e);
+            lock(&self.errors).push(e.to_string());
         }
         lock(&self.rows).push(row);
         self.progress.done(&format!("{i}/{}", mode.name()));
