@@ -55,6 +55,9 @@ pub enum CampaignError {
     /// Stopped by SIGINT/SIGTERM.
     #[error("interrupted by {0}; the flights under way were stopped")]
     Interrupted(&'static str),
+    /// `campaign slurm` or `campaign k8s` did not write or submit its scripts.
+    #[error(transparent)]
+    Cluster(#[from] cluster::ClusterError),
 }
 
 impl CampaignError {
@@ -63,6 +66,7 @@ impl CampaignError {
         match self {
             CampaignError::Usage(_) => crate::exit::USAGE,
             CampaignError::Interrupted(_) => crate::exit::INTERRUPTED,
+            CampaignError::Cluster(e) => e.code(),
             _ => 1,
         }
     }
@@ -101,8 +105,8 @@ pub fn campaign(cmd: &CampaignCmd) -> Result<u8, CampaignError> {
     match &cmd.sub {
         Some(cli::CampaignSub::Flight(f)) => shard::flight(f),
         Some(cli::CampaignSub::Merge(m)) => merge::merge_cmd(m),
-        Some(cli::CampaignSub::Slurm(s)) => Ok(cluster::slurm(s)),
-        Some(cli::CampaignSub::K8s(k)) => Ok(cluster::k8s(k)),
+        Some(cli::CampaignSub::Slurm(s)) => Ok(cluster::slurm(s)?),
+        Some(cli::CampaignSub::K8s(k)) => Ok(cluster::k8s(k)?),
         None => shard::run(&cmd.run),
     }
 }

@@ -8,6 +8,7 @@
 //! an array job already submitted is named so that it can be cancelled). `cosim campaign
 //! k8s`: 0, or 2 for a bad flag or spec (nothing is printed).
 
+pub mod error;
 pub mod k8s;
 pub mod slurm;
 
@@ -21,42 +22,27 @@ use slurm::{
     write_scripts,
 };
 
-use crate::exit::USAGE;
+pub use error::{ClusterError, SbatchError, SubmitError};
 
 /// The spec's number of flights and its text.
-fn spec_flights(path: &Path) -> Result<(u64, String), String> {
-    let spec = crate::campaign::spec::CampaignSpec::load(path).map_err(|e| e.to_string())?;
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("SPEC: cannot read {}: {e}", path.display()))?;
+fn spec_flights(path: &Path) -> Result<(u64, String), ClusterError> {
+    let spec = crate::campaign::spec::CampaignSpec::load(path)?;
+    let text = std::fs::read_to_string(path).map_err(|source| ClusterError::SpecRead {
+        path: path.to_path_buf(),
+        source,
+    })?;
     Ok((spec.flights, text))
 }
 
 /// `cosim campaign slurm`.
-pub fn slurm(cmd: &SlurmCmd) -> u8 {
-    let (plan, out) = match slurm_plan(cmd) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return USAGE;
-        }
-    };
+pub fn slurm(cmd: &SlurmCmd) -> Result<u8, ClusterError> {
+    let (plan, out) = slurm_plan(cmd)?;
     let sbatch = if cmd.submit {
-        match on_path("sbatch") {
-            Some(p) => Some(p),
-            None => {
-                eprintln!(
-                    "cosim: --submit: sbatch is not on PATH (is this a Slurm login node?); nothing is written. Without --submit the scripts are written for a submission elsewhere (bash DIR/slurm/{SUBMIT_SCRIPT})"
-                );
-                return 1;
-            }
-        }
+        Some(on_path("sbatch").ok_or(ClusterError::NoSbatch)?)
     } else {
         None
     };
-    if let Err(e) = crate::run::outdir::prepare(&out, cmd.overwrite) {
-        eprintln!("cosim: {e}");
-        return USAGE;
-    }
+    crate::run::outdir::prepare(&out, cmd.overwrite)?;
     let dir = out.join("slurm");
     // Slurm does not create the folder of a job's --output: a missing one fails the job
     // without a log.
@@ -64,10 +50,10 @@ pub fn slurm(cmd: &SlurmCmd) -> u8 {
         .iter()
         .try_for_each(|d| std::fs::create_dir_all(out.join(d)))
         .and_then(|()| write_scripts(&plan, &dir));
-    if let Err(e) = made {
-        eprintln!("cosim: --out: cannot write into {}: {e}", out.display());
-        return USAGE;
-    }
+    made.map_err(|source| ClusterError::WriteInto {
+        out: out.clone(),
+        source,
+    })?;
     println!(
         "wrote {} ({} array tasks) and {}",
         dir.join(ARRAY_SCRIPT).display(),
@@ -75,55 +61,49 @@ pub fn slurm(cmd: &SlurmCmd) -> u8 {
         dir.join(MERGE_SCRIPT).display()
     );
     match sbatch {
-        Some(sbatch) => match submit(&sbatch, &dir) {
-            Ok((array, merge)) => {
-                println!(
-                    "submitted: array job {array} ({} tasks), merge job {merge} (after {array} succeeds); the result goes to {}",
-                    plan.shards,
-                    out.join("merged").display()
-                );
-                0
-            }
-            Err(e) => {
-                eprintln!("cosim: {e}");
-                1
-            }
-        },
+        Some(sbatch) => {
+            let (array, merge) = submit(&sbatch, &dir)?;
+            println!(
+                "submitted: array job {array} ({} tasks), merge job {merge} (after {array} succeeds); the result goes to {}",
+                plan.shards,
+                out.join("merged").display()
+            );
+        }
         None => {
             println!(
                 "submit them with: bash {}",
                 dir.join(SUBMIT_SCRIPT).display()
             );
-            0
         }
     }
+    Ok(0)
 }
 
 /// The validated plan and the absolute campaign folder (nothing written).
-fn slurm_plan(cmd: &SlurmCmd) -> Result<(SlurmPlan, PathBuf), String> {
+fn slurm_plan(cmd: &SlurmCmd) -> Result<(SlurmPlan, PathBuf), ClusterError> {
     let (flights, _) = spec_flights(&cmd.spec)?;
-    let spec = std::fs::canonicalize(&cmd.spec)
-        .map_err(|e| format!("SPEC: {}: {e}", cmd.spec.display()))?;
+    let spec = std::fs::canonicalize(&cmd.spec).map_err(|source| ClusterError::SpecPath {
+        path: cmd.spec.clone(),
+        source,
+    })?;
     // The nodes may see cosim elsewhere (--cosim-bin), so a given path is made absolute but
     // not required to exist here.
     let cosim = match &cmd.cosim_bin {
-        Some(p) => std::path::absolute(p).map_err(|e| format!("--cosim-bin: {e}"))?,
-        None => std::env::current_exe()
-            .map_err(|e| format!("cannot locate the cosim executable: {e}"))?,
+        Some(p) => std::path::absolute(p).map_err(ClusterError::CosimBin)?,
+        None => std::env::current_exe().map_err(ClusterError::Exe)?,
     };
-    let out = std::path::absolute(&cmd.out).map_err(|e| format!("--out: {e}"))?;
-    let plan = SlurmPlan::new(cmd, &cosim, &spec, &out, flights).map_err(|e| e.to_string())?;
+    let out = std::path::absolute(&cmd.out).map_err(ClusterError::OutPath)?;
+    let plan = SlurmPlan::new(cmd, &cosim, &spec, &out, flights)?;
     Ok((plan, out))
 }
 
 /// Submits the array, then the merge depending on it; their job ids. The ids are also
 /// written to `dir/jobs` (for `squeue -j` and `scancel` later).
-fn submit(sbatch: &Path, dir: &Path) -> Result<(u64, u64), String> {
-    let array = sbatch_parsable(sbatch, &[], &dir.join(ARRAY_SCRIPT))?;
+fn submit(sbatch: &Path, dir: &Path) -> Result<(u64, u64), SubmitError> {
+    let array =
+        sbatch_parsable(sbatch, &[], &dir.join(ARRAY_SCRIPT)).map_err(SubmitError::Array)?;
     let merge = sbatch_parsable(sbatch, &[dependency_flag(array)], &dir.join(MERGE_SCRIPT))
-        .map_err(|e| {
-            format!("{e}; the array job {array} is submitted without its merge (scancel {array})")
-        })?;
+        .map_err(|source| SubmitError::Merge { array, source })?;
     let jobs = dir.join("jobs");
     if let Err(e) = std::fs::write(&jobs, format!("array={array}\nmerge={merge}\n")) {
         eprintln!("cosim: warning: cannot write {}: {e}", jobs.display());
@@ -132,24 +112,25 @@ fn submit(sbatch: &Path, dir: &Path) -> Result<(u64, u64), String> {
 }
 
 /// `sbatch --parsable [extra] script`: the job id.
-fn sbatch_parsable(sbatch: &Path, extra: &[String], script: &Path) -> Result<u64, String> {
+fn sbatch_parsable(sbatch: &Path, extra: &[String], script: &Path) -> Result<u64, SbatchError> {
     let out = Command::new(sbatch)
         .arg("--parsable")
         .args(extra)
         .arg(script)
         .stdin(std::process::Stdio::null())
         .output()
-        .map_err(|e| format!("cannot run {}: {e}", sbatch.display()))?;
+        .map_err(|source| SbatchError::Run {
+            sbatch: sbatch.to_path_buf(),
+            source,
+        })?;
     if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        return Err(format!(
-            "sbatch refused {} ({}): {}",
-            script.display(),
-            crate::run::supervise::describe_status(out.status),
-            shared_types::cli::one_line(err.trim())
-        ));
+        return Err(SbatchError::Refused {
+            script: script.to_path_buf(),
+            status: out.status,
+            stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        });
     }
-    parse_job_id(&String::from_utf8_lossy(&out.stdout)).map_err(|e| e.to_string())
+    parse_job_id(&String::from_utf8_lossy(&out.stdout)).map_err(SbatchError::JobId)
 }
 
 /// The first executable `name` in PATH.
@@ -164,30 +145,18 @@ fn on_path(name: &str) -> Option<PathBuf> {
 }
 
 /// `cosim campaign k8s`: the manifest on stdout.
-pub fn k8s(cmd: &K8sCmd) -> u8 {
-    let plan = spec_flights(&cmd.spec)
-        .and_then(|(flights, text)| K8sPlan::new(cmd, text, flights).map_err(|e| e.to_string()));
-    let plan = match plan {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("cosim: {e}");
-            return USAGE;
-        }
-    };
+pub fn k8s(cmd: &K8sCmd) -> Result<u8, ClusterError> {
+    let (flights, text) = spec_flights(&cmd.spec)?;
+    let plan = K8sPlan::new(cmd, text, flights)?;
     let text = if cmd.merge {
         merge_manifest(&plan)
     } else {
         shards_manifest(&plan)
     };
     let mut stdout = std::io::stdout().lock();
-    match stdout
+    stdout
         .write_all(text.as_bytes())
         .and_then(|()| stdout.flush())
-    {
-        Ok(()) => 0,
-        Err(e) => {
-            eprintln!("cosim: cannot write the manifest: {e}");
-            1
-        }
-    }
+        .map_err(ClusterError::Manifest)?;
+    Ok(0)
 }
