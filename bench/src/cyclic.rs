@@ -17,6 +17,35 @@ pub struct CtResult {
     pub stats: Pct,
 }
 
+/// Why cyclictest gave no samples.
+#[derive(Debug, thiserror::Error)]
+pub enum CyclicError {
+    /// It could not be started (not installed).
+    #[error("cannot run cyclictest ({0}); install it with `apt-get install -y rt-tests`")]
+    Run(#[source] std::io::Error),
+    /// It failed; the last line of its stderr.
+    #[error("`{command}` exited with {status}: {last_line}")]
+    Failed {
+        /// The command line.
+        command: String,
+        /// Its exit status.
+        status: std::process::ExitStatus,
+        /// The last line of its stderr.
+        last_line: String,
+    },
+    /// It printed no samples.
+    #[error("`{0}` printed no samples")]
+    NoSamples(String),
+    /// Its thread did not get the asked SCHED_FIFO priority.
+    #[error("`{command}` did not run at priority {priority}")]
+    Priority {
+        /// The command line.
+        command: String,
+        /// The priority asked.
+        priority: u32,
+    },
+}
+
 /// Runs `cyclictest -q -l loops -i period_us -t1 -m -v -N [-p prio]`; with `tight_slack` its
 /// timer slack is 1 ns (set in the child before exec; the measuring thread inherits it), as
 /// the plant sets its own. cyclictest sets its threads' policy to SCHED_FIFO only with `-p`.
@@ -25,7 +54,7 @@ pub fn run(
     period_us: u64,
     fifo_priority: Option<u32>,
     tight_slack: bool,
-) -> Result<CtResult, String> {
+) -> Result<CtResult, CyclicError> {
     let mut args: Vec<String> = [
         "-q",
         "-l",
@@ -60,21 +89,19 @@ pub fn run(
             });
         }
     }
-    let out = cmd.output().map_err(|e| {
-        format!("cannot run cyclictest ({e}); install it with `apt-get install -y rt-tests`")
-    })?;
+    let out = cmd.output().map_err(CyclicError::Run)?;
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() {
-        return Err(format!(
-            "`{command}` exited with {}: {}",
-            out.status,
-            stderr.trim().lines().last().unwrap_or("")
-        ));
+        return Err(CyclicError::Failed {
+            command,
+            status: out.status,
+            last_line: stderr.trim().lines().last().unwrap_or("").to_string(),
+        });
     }
     let samples = parse_verbose(&stdout);
     if samples.is_empty() {
-        return Err(format!("`{command}` printed no samples"));
+        return Err(CyclicError::NoSamples(command));
     }
     if let Some(p) = fifo_priority {
         // The summary line `T: 0 (pid) P:80 ...` says which priority the thread really got.
@@ -83,7 +110,10 @@ pub fn run(
             .lines()
             .any(|l| l.starts_with("T:") && l.contains(&want))
         {
-            return Err(format!("`{command}` did not run at priority {p}"));
+            return Err(CyclicError::Priority {
+                command,
+                priority: p,
+            });
         }
     }
     Ok(CtResult {

@@ -190,7 +190,7 @@ struct Measured {
     /// The traffic-matched event floor (see `BenchArgs::matched_samples`).
     matched: Option<pingpong::PingPong>,
     flights: Vec<Flight>,
-    ct: Vec<(&'static str, Result<cyclic::CtResult, String>)>,
+    ct: Vec<(&'static str, Result<cyclic::CtResult, cyclic::CyclicError>)>,
 }
 
 impl Measured {
@@ -689,7 +689,7 @@ fn write_transport_row(
 fn write_ct_row(
     t: &mut String,
     name: &str,
-    c: &Result<cyclic::CtResult, String>,
+    c: &Result<cyclic::CtResult, cyclic::CyclicError>,
 ) -> std::fmt::Result {
     match c {
         Ok(c) => writeln!(
