@@ -13,10 +13,12 @@ use serde_json::{Value, json};
 use shared_types::records::{DetectedFaultRecord, GuidanceRecord};
 use shared_types::verdict::{judge, primary_miss};
 
+use crate::batch::ReadError;
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, read_run,
     unmet_lines, unmet_names,
 };
+use shared_types::state::Condition;
 
 /// The fault kinds: the name printed and the `--fault-alpha`/`--fault-beta` value.
 const KINDS: [(&str, &str); 4] = [
@@ -105,7 +107,7 @@ pub struct FaultFlown<'a> {
     case: &'a FaultCase,
     mode: &'static str,
     run: Option<FlightRun>,
-    data: Result<FlightData, String>,
+    data: Result<FlightData, ReadError>,
     judgement: Option<Judgement>,
     /// The primary miss in gate tolerances.
     primary: Option<f64>,
@@ -122,7 +124,7 @@ impl FaultFlown<'_> {
     }
 
     /// Why the flight has no records, when it has none.
-    pub fn error(&self) -> Option<&String> {
+    pub fn error(&self) -> Option<&ReadError> {
         self.data.as_ref().err()
     }
 
@@ -222,19 +224,19 @@ fn shortfalls(guided: &FaultFlown, unguided: &FaultFlown) -> Vec<String> {
         Some(_) => {}
         None => out.push("no best-achievable solve (best.json)".to_string()),
     }
-    let met_in = |errors: Option<&shared_types::state::TerminalErrors>, name: &str| {
+    let met_in = |errors: Option<&shared_types::state::TerminalErrors>, c: Condition| {
         errors.is_some_and(|e| {
             judge(&d.scenario, e)
                 .iter()
-                .any(|o| o.condition == name && o.met)
+                .any(|o| o.condition == c && o.met)
         })
     };
     let unguided_errors = unguided.data.as_ref().ok().and_then(|u| u.errors.as_ref());
     let best_errors = d.best.as_ref().map(|b| &b.errors);
     for o in judge(&d.scenario, e).iter().filter(|o| !o.met) {
-        let by = if met_in(best_errors, &o.condition) {
+        let by = if met_in(best_errors, o.condition) {
             Some("the best-achievable solve")
-        } else if met_in(unguided_errors, &o.condition) {
+        } else if met_in(unguided_errors, o.condition) {
             Some("the unguided flight")
         } else {
             None
@@ -345,7 +347,7 @@ fn fault_entry(f: &FaultFlown) -> Value {
         "fault_start_s": f.case.t_s,
         "mode": f.mode,
         "dir": f.run.as_ref().map(|r| r.dir.display().to_string()),
-        "flight_error": f.data.as_ref().err(),
+        "flight_error": f.data.as_ref().err().map(ToString::to_string),
         "errors": d.and_then(|d| d.errors.as_ref()).map_or(Value::Null, |e| json!(e)),
         "primary_miss": f.primary,
         "best_primary_miss": f.best_miss(),
