@@ -4,65 +4,8 @@
 //! does not have) fails here.
 
 use std::collections::BTreeMap;
-use std::mem::{align_of, offset_of, size_of};
 
-use iceoryx2::prelude::ZeroCopySend;
-use shared_types::messages::{CycleReport, GuidanceCommand, StateSample, TickReport};
-
-/// One message as the Rust compiler lays it out.
-struct Layout {
-    type_name: &'static str,
-    size: usize,
-    align: usize,
-    /// (field, offset, size), in declaration order.
-    fields: Vec<(&'static str, usize, usize)>,
-}
-
-/// The layout of `$t` with its fields `$f` (each field's size from a zeroed value).
-macro_rules! layout {
-    ($t:ty; $($f:ident),+ $(,)?) => {{
-        let z = <$t>::zeroed();
-        Layout {
-            // SAFETY: `type_name` only returns the pinned name.
-            type_name: unsafe { <$t as ZeroCopySend>::type_name() },
-            size: size_of::<$t>(),
-            align: align_of::<$t>(),
-            fields: vec![$((stringify!($f), offset_of!($t, $f), std::mem::size_of_val(&z.$f))),+],
-        }
-    }};
-}
-
-fn rust_layouts() -> BTreeMap<&'static str, Layout> {
-    BTreeMap::from([
-        (
-            "StateSample",
-            layout!(StateSample; run_id, seq, tick, t_s, x, accel_sensed, u_applied,
-                applied_cmd_seq, stamp_tick_start_ns, stamp_published_ns, engine_on, last,
-                _reserved),
-        ),
-        (
-            "GuidanceCommand",
-            layout!(GuidanceCommand; run_id, seq, answers_tick, t0_s, tf_s, node_t_s, node_u,
-                stamp_state_published_ns, stamp_state_received_ns, stamp_solve_start_ns,
-                stamp_solve_end_ns, stamp_published_ns, predict_ns, linearize_ns, solve_ns,
-                n_nodes, mode, status, _reserved),
-        ),
-        (
-            "TickReport",
-            layout!(TickReport; run_id, seq, tick, wake_lateness_ns, overrun_ns,
-                applied_cmd_seq, applied_answers_tick, deadline_slack_ns, cmd_received_ns,
-                cmd_published_ns, state_published_ns, rejected_messages, misses, deadline,
-                saturated, last, _reserved),
-        ),
-        (
-            "CycleReport",
-            layout!(CycleReport; run_id, seq, answers_tick, predicted_miss,
-                predicted_miss_after, target, kt_est, tf_s, predict_ns, linearize_ns,
-                solve_ns, compute_ns, rejected_messages, corrections, qp_iterations,
-                qp_active_rows, status, fallback_reason, last, secondary_pins),
-        ),
-    ])
-}
+use shared_types::messages::wire_layouts;
 
 /// One message as the document describes it.
 #[derive(Debug, Default)]
@@ -153,7 +96,8 @@ fn differences(doc: &str) -> Vec<String> {
         Err(e) => return vec![format!("cannot read the document: {e}")],
     };
     let mut diffs = Vec::new();
-    for (name, rust) in rust_layouts() {
+    for rust in wire_layouts() {
+        let name = rust.name;
         let Some(d) = documented.get(name) else {
             diffs.push(format!(
                 "{name}: no section `### {name}` with a type-name line"
@@ -173,14 +117,15 @@ fn differences(doc: &str) -> Vec<String> {
             ));
         }
         let doc_names: Vec<&str> = d.fields.iter().map(|f| f.0.as_str()).collect();
-        let rust_names: Vec<&str> = rust.fields.iter().map(|f| f.0).collect();
+        let rust_names: Vec<&str> = rust.fields.iter().map(|f| f.name).collect();
         if doc_names != rust_names {
             diffs.push(format!("{name}: fields {doc_names:?}, Rust {rust_names:?}"));
         }
         for (field, offset, ty) in &d.fields {
-            let Some(&(_, r_off, r_size)) = rust.fields.iter().find(|f| f.0 == field) else {
+            let Some(r) = rust.fields.iter().find(|f| f.name == field) else {
                 continue;
             };
+            let (r_off, r_size) = (r.offset, r.size);
             if *offset != r_off {
                 diffs.push(format!("{name}.{field}: offset {offset}, Rust {r_off}"));
             }

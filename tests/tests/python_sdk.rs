@@ -9,69 +9,35 @@
 mod common;
 mod sdk_env;
 
-use std::collections::BTreeMap;
-use std::mem::{align_of, offset_of, size_of};
 use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
 use common::*;
-use iceoryx2::prelude::ZeroCopySend;
 use serde_json::{Value, json};
-use shared_types::messages::{CycleReport, GuidanceCommand, StateSample, TickReport};
+use shared_types::messages::{WireLayout, wire_layouts};
 
 const LOCKSTEP_LIMIT: Duration = Duration::from_secs(300);
 
-/// `{"type_name", "size", "align", "fields": {name: {"offset", "size"}}}` of `$t`, as
-/// `pmpc_guidance.messages.layout` gives it.
-macro_rules! layout {
-    ($t:ty; $($f:ident),+ $(,)?) => {{
-        let z = <$t>::zeroed();
-        let mut fields = serde_json::Map::new();
-        $(fields.insert(
-            stringify!($f).to_string(),
-            json!({"offset": offset_of!($t, $f), "size": std::mem::size_of_val(&z.$f)}),
-        );)+
-        json!({
-            // SAFETY: `type_name` only returns the pinned name.
-            "type_name": unsafe { <$t as ZeroCopySend>::type_name() },
-            "size": size_of::<$t>(),
-            "align": align_of::<$t>(),
-            "fields": fields,
+/// `{"type_name", "size", "align", "fields": {name: {"offset", "size"}}}` of one message,
+/// as `pmpc_guidance.messages.layout` gives it.
+fn layout_json(rust: &WireLayout) -> Value {
+    let fields: serde_json::Map<String, Value> = rust
+        .fields
+        .iter()
+        .map(|f| {
+            (
+                f.name.to_string(),
+                json!({"offset": f.offset, "size": f.size}),
+            )
         })
-    }};
-}
-
-fn rust_layouts() -> BTreeMap<&'static str, Value> {
-    BTreeMap::from([
-        (
-            "StateSample",
-            layout!(StateSample; run_id, seq, tick, t_s, x, accel_sensed, u_applied,
-                applied_cmd_seq, stamp_tick_start_ns, stamp_published_ns, engine_on, last,
-                _reserved),
-        ),
-        (
-            "GuidanceCommand",
-            layout!(GuidanceCommand; run_id, seq, answers_tick, t0_s, tf_s, node_t_s, node_u,
-                stamp_state_published_ns, stamp_state_received_ns, stamp_solve_start_ns,
-                stamp_solve_end_ns, stamp_published_ns, predict_ns, linearize_ns, solve_ns,
-                n_nodes, mode, status, _reserved),
-        ),
-        (
-            "TickReport",
-            layout!(TickReport; run_id, seq, tick, wake_lateness_ns, overrun_ns,
-                applied_cmd_seq, applied_answers_tick, deadline_slack_ns, cmd_received_ns,
-                cmd_published_ns, state_published_ns, rejected_messages, misses, deadline,
-                saturated, last, _reserved),
-        ),
-        (
-            "CycleReport",
-            layout!(CycleReport; run_id, seq, answers_tick, predicted_miss,
-                predicted_miss_after, target, kt_est, tf_s, predict_ns, linearize_ns,
-                solve_ns, compute_ns, rejected_messages, corrections, qp_iterations,
-                qp_active_rows, status, fallback_reason, last, secondary_pins),
-        ),
-    ])
+        .collect();
+    json!({
+        "type_name": rust.type_name,
+        "size": rust.size,
+        "align": rust.align,
+        "fields": fields,
+    })
 }
 
 /// Runs `script` with the SDK's Python and returns its stdout.
@@ -97,7 +63,8 @@ fn the_ctypes_structures_have_the_rust_layouts() {
          print(json.dumps({n: layout(c) for n, c in MESSAGES.items()}))",
     );
     let py: Value = serde_json::from_str(text.trim()).expect("the layouts as JSON");
-    for (name, rust) in rust_layouts() {
+    for layout in wire_layouts() {
+        let (name, rust) = (layout.name, layout_json(&layout));
         assert_eq!(
             py[name], rust,
             "{name}: Python {:#} against Rust {rust:#}",

@@ -133,6 +133,10 @@ mod tick_report;
 pub use tick_report::*;
 mod cycle_report;
 pub use cycle_report::*;
+#[cfg(feature = "ipc")]
+mod layout;
+#[cfg(feature = "ipc")]
+pub use layout::{FieldLayout, WireLayout, wire_layouts};
 
 // Pin the v1 layouts: no implicit padding, sizes as documented. A change here is a wire
 // format change and must bump the `::v1` type names.
