@@ -153,10 +153,19 @@ fn every_sensitivity_column_matches_finite_differences_of_the_prediction() {
     }
 }
 
-fn sens_vs_fd(n: usize) {
+/// [`setup`]`(n)` with its sensitivity to the node values computed.
+pub(crate) fn sensitized(n: usize) -> (Setup, SensitivityWorkspace) {
     let s = setup(n);
     let mut ws = SensitivityWorkspace::with_nodes(n);
     sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+    (s, ws)
+}
+
+/// Scaled terminal misses with every condition off, of the tests that only need some.
+const DPSI: [f64; NC] = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
+
+fn sens_vs_fd(n: usize) {
+    let (s, ws) = sensitized(n);
     let xf_of = |p: &ControlProfile| {
         let mut out = Prediction::with_nodes(n);
         predict(&s.grid, &s.model, &s.x0, p, &mut out).unwrap();
@@ -194,10 +203,8 @@ fn sens_vs_fd(n: usize) {
 
 #[test]
 fn pinned_rows_are_met_and_the_rest_is_the_minimum_effort_step() {
-    let s = setup(10);
-    let mut ws = SensitivityWorkspace::with_nodes(10);
-    sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
-    let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
+    let (s, ws) = sensitized(10);
+    let dpsi = DPSI;
     let spec = crate::settings::PmpcSettings::from_scenario(
         &shared_types::scenario::Scenario::default(),
         shared_types::scenario::ClockMode::Lockstep,
@@ -253,10 +260,8 @@ fn pinned_rows_are_met_and_the_rest_is_the_minimum_effort_step() {
 
 #[test]
 fn allocation_free_condensed_solve_equals_the_nalgebra_one() {
-    let s = setup(10);
-    let mut ws = SensitivityWorkspace::with_nodes(10);
-    sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
-    let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
+    let (s, ws) = sensitized(10);
+    let dpsi = DPSI;
     for (secondary, sigma, free) in [
         (vec![], 0.0, true),
         (vec![1], 1e4, true),
@@ -288,11 +293,9 @@ fn structured_sensitivity_equals_the_dense_solve() {
 }
 
 fn forms_agree(spec: &CorrectionSpec) {
-    let s = setup(10);
-    let mut ws = SensitivityWorkspace::with_nodes(10);
-    sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+    let (s, ws) = sensitized(10);
     let (w, z0) = spec.weights(&s.grid, &s.profile.u, s.lin.t_ref_s);
-    let dpsi = [0.8, -0.3, 0.2, 1.5, -0.7, 0.4];
+    let dpsi = DPSI;
     let zc = solve_condensed(spec, &ws.g, &w, &z0, &dpsi).unwrap();
     let step = Step {
         grid: &s.grid,
@@ -353,9 +356,7 @@ fn three_forms_agree_primary_set() {
 
 #[test]
 fn secondary_weight_trades_secondary_miss_against_effort() {
-    let s = setup(10);
-    let mut ws = SensitivityWorkspace::with_nodes(10);
-    sensitivity(&s.grid, &s.lin, &mut ws).unwrap();
+    let (s, ws) = sensitized(10);
     let dpsi = [0.5, 2.0, 0.1, 0.3, -0.2, 0.1];
     let miss_lon = |sigma: f64| {
         let spec = spec_of(&[0, 2, 3, 4, 5], &[1], sigma, 0.0, true);

@@ -1,5 +1,5 @@
 use super::*;
-use crate::correction::{SensitivityWorkspace, sensitivity, solve_condensed};
+use crate::correction::solve_condensed;
 use crate::gauss::LgGrid;
 use crate::profile::ControlProfile;
 
@@ -18,10 +18,19 @@ struct Setup {
     g: DMatrix<f64>,
 }
 
+/// Angles within +-8 degrees and rates within 1 degree/s: bounds that the linear step of
+/// [`setup`]'s problem for [`DPSI`] does not meet.
+fn tight_bounds() -> QpBounds {
+    QpBounds {
+        u_min: [-8.0 * DEG, -8.0 * DEG],
+        u_max: [8.0 * DEG, 8.0 * DEG],
+        rate_max_rps: DEG,
+        ..QpBounds::default()
+    }
+}
+
 fn setup() -> Setup {
-    let base = crate::correction::tests::setup(N);
-    let mut ws = SensitivityWorkspace::with_nodes(N);
-    sensitivity(&base.grid, &base.lin, &mut ws).unwrap();
+    let (base, ws) = crate::correction::tests::sensitized(N);
     let node_t = base.profile.node_times(&base.grid);
     Setup {
         t_ref: base.scaling.t_ref_s,
@@ -222,11 +231,8 @@ fn with_no_bound_active_the_qp_reproduces_the_linear_solve() {
 fn the_linear_step_is_the_answer_only_when_it_meets_every_row() {
     let s = setup();
     let tight = QpBounds {
-        u_min: [-8.0 * DEG, -8.0 * DEG],
-        u_max: [8.0 * DEG, 8.0 * DEG],
-        rate_max_rps: DEG,
         time_limit_s: f64::INFINITY,
-        ..QpBounds::default()
+        ..tight_bounds()
     };
     let loose = QpBounds {
         time_limit_s: f64::INFINITY,
@@ -444,11 +450,8 @@ fn fixed_final_time_without_primary_conditions_matches_the_linear_solve() {
 fn tight_bounds_hold_at_every_node_and_between_nodes() {
     let s = setup();
     let bounds = QpBounds {
-        u_min: [-8.0 * DEG, -8.0 * DEG],
-        u_max: [8.0 * DEG, 8.0 * DEG],
-        rate_max_rps: DEG,
         dtf_max_s: 0.02,
-        ..QpBounds::default()
+        ..tight_bounds()
     };
     for spec in [total_effort_all_six(), primary_secondary()] {
         let (zc, qp) = both(&s, &spec, &DPSI, &bounds);
@@ -658,12 +661,9 @@ fn a_reused_workspace_matches_fresh_solves_and_sets_up_once_per_pattern() {
     let s = setup();
     let loose = QpBounds::default();
     let tight = QpBounds {
-        u_min: [-8.0 * DEG, -8.0 * DEG],
-        u_max: [8.0 * DEG, 8.0 * DEG],
-        rate_max_rps: DEG,
         dtf_max_s: 0.02,
         max_iter: 60,
-        ..QpBounds::default()
+        ..tight_bounds()
     };
     // A sensitivity with exact zeros where the test problem has none: their slots must
     // stay in the pattern for the in-place update.
