@@ -25,29 +25,22 @@ fn the_rust_template_flies_the_unguided_trajectory_byte_for_byte() {
     let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("byo-template");
     let scenario = kt090_scenario();
-    let mut fly = |tag: &str, extra: &[&str]| -> PathBuf {
-        let (run, out) = (s.run(tag), s.path(tag));
-        let mut args = vec![
-            "--clock",
-            "lockstep",
-            "--no-plots",
-            "--scenario",
-            p(&scenario),
-        ];
-        args.extend_from_slice(extra);
-        cosim_run(&s, &run, &out, &args, LIMIT);
-        out
-    };
-    let builtin = fly("tpl-builtin", &["--mode", "unguided"]);
-    let exe = template();
-    let brought = fly("tpl-rust", &["--guidance-exec", &exe]);
-    let a = std::fs::read(builtin.join("trajectory.csv")).expect("trajectory.csv");
-    let b = std::fs::read(brought.join("trajectory.csv")).expect("trajectory.csv");
-    assert!(a.len() > 1000, "a short trajectory");
-    assert!(
-        a == b,
-        "the template's trajectory.csv differs from the unguided one"
+    let builtin = fly_lockstep(
+        &mut s,
+        "tpl-builtin",
+        &scenario,
+        &["--mode", "unguided"],
+        LIMIT,
     );
+    let exe = template();
+    let brought = fly_lockstep(
+        &mut s,
+        "tpl-rust",
+        &scenario,
+        &["--guidance-exec", &exe],
+        LIMIT,
+    );
+    assert_same_trajectory(&builtin, &brought, "the template");
 }
 
 /// The pid of the process whose environment names run `run` (a brought guidance's command

@@ -91,20 +91,9 @@ fn example(name: &str) -> String {
     )
 }
 
-/// A lockstep `cosim run` of `scenario` in `s` with `extra` flags; asserts success.
+/// A lockstep `cosim run` of `scenario` with `extra` flags into the scratch folder `tag`.
 fn fly(s: &mut Scratch, tag: &str, scenario: &Path, extra: &[&str]) -> std::path::PathBuf {
-    let run = s.run(tag);
-    let out = s.path(tag);
-    let mut args = vec![
-        "--clock",
-        "lockstep",
-        "--no-plots",
-        "--scenario",
-        p(scenario),
-    ];
-    args.extend_from_slice(extra);
-    cosim_run(s, &run, &out, &args, LOCKSTEP_LIMIT);
-    out
+    fly_lockstep(s, tag, scenario, extra, LOCKSTEP_LIMIT)
 }
 
 #[test]
@@ -119,13 +108,7 @@ fn the_python_open_loop_law_flies_the_unguided_trajectory_byte_for_byte() {
         &scenario,
         &["--guidance-exec", &example("open_loop.py")],
     );
-    let a = std::fs::read(builtin.join("trajectory.csv")).expect("trajectory.csv");
-    let b = std::fs::read(brought.join("trajectory.csv")).expect("trajectory.csv");
-    assert!(a.len() > 1000, "a short trajectory");
-    assert!(
-        a == b,
-        "the Python open loop's trajectory.csv differs from the unguided one"
-    );
+    assert_same_trajectory(&builtin, &brought, "the Python open loop");
     // The monitor saw the brought guidance's cycle reports: terminal errors, and the same.
     let sa = read_json(&builtin.join("summary.json"));
     let sb = read_json(&brought.join("summary.json"));

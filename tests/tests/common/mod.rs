@@ -47,6 +47,40 @@ pub fn cosim_run(s: &Scratch, run: &RunId, out: &Path, extra: &[&str], limit: Du
     done
 }
 
+/// A lockstep `cosim run` of `scenario` without plots and with `extra` flags, into the
+/// scratch folder `tag`; asserts success (as [`cosim_run`]) and returns the folder.
+pub fn fly_lockstep(
+    s: &mut Scratch,
+    tag: &str,
+    scenario: &Path,
+    extra: &[&str],
+    limit: Duration,
+) -> PathBuf {
+    let (run, out) = (s.run(tag), s.path(tag));
+    let mut args = vec![
+        "--clock",
+        "lockstep",
+        "--no-plots",
+        "--scenario",
+        p(scenario),
+    ];
+    args.extend_from_slice(extra);
+    cosim_run(s, &run, &out, &args, limit);
+    out
+}
+
+/// Asserts that the flights in `a` and `b` wrote the same `trajectory.csv`, byte for byte,
+/// and not a short one; `what` names `b` in the message.
+pub fn assert_same_trajectory(a: &Path, b: &Path, what: &str) {
+    let ta = std::fs::read(a.join("trajectory.csv")).expect("trajectory.csv");
+    let tb = std::fs::read(b.join("trajectory.csv")).expect("trajectory.csv");
+    assert!(ta.len() > 1000, "a short trajectory");
+    assert!(
+        ta == tb,
+        "{what}'s trajectory.csv differs from the unguided one"
+    );
+}
+
 /// [`cosim_run`] with the monitor's live status line (no `--quiet`).
 pub fn cosim_run_with_status(
     s: &Scratch,
