@@ -13,7 +13,9 @@ fn scenario(k_t: f64, kc: f64) -> Scenario {
     s
 }
 
+/// [`check_mode`] in linear and in QP mode, in one lockstep slot.
 fn check(k_t: f64, kc: f64) {
+    let _slot = tests::cpu::lockstep_slot();
     check_mode(k_t, kc, GuidanceMode::Linear);
     check_mode(k_t, kc, GuidanceMode::Qp);
 }
@@ -141,19 +143,16 @@ fn a_given_initial_deflection_is_flown_and_predicted() {
 
 #[test]
 fn thrust_plus_5_percent() {
-    let _slot = tests::cpu::lockstep_slot();
     check(1.05, 1.0);
 }
 
 #[test]
 fn thrust_minus_10_percent() {
-    let _slot = tests::cpu::lockstep_slot();
     check(0.90, 1.0);
 }
 
 #[test]
 fn effectiveness_70_percent() {
-    let _slot = tests::cpu::lockstep_slot();
     check(1.0, 0.70);
 }
 
@@ -237,7 +236,6 @@ fn thrust_plus_10_and_15_percent_linear() {
 /// and a prediction that ignored the rate limit. This flight catches either.
 #[test]
 fn more_effectiveness_and_thrust_meets_every_primary_condition() {
-    let _slot = tests::cpu::lockstep_slot();
     check(1.10, 1.25);
 }
 
