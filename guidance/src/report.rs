@@ -35,15 +35,7 @@ pub fn reference_json(m: &Mission, vehicle: &Vehicle, x0: &State) -> ReferenceRe
     let p = &m.reference.profile;
     ReferenceRecord {
         schema: ReferenceRecord::SCHEMA,
-        target: ReferenceTarget {
-            h_m: d.h_m,
-            lon_deg: d.lon_deg,
-            lat_deg: d.lat_deg,
-            V_mps: d.v_mps,
-            gamma_deg: d.gamma_deg,
-            chi_deg: d.chi_deg,
-            m_kg: d.m_kg,
-        },
+        target: ReferenceTarget::from_deg(&d),
         tf_s: p.tf_s,
         nodes: nodes_json(p),
         convergence: m

@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use crate::state::StateDeg;
+use crate::state::{State, StateDeg};
 
 /// Why a run-folder record could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -244,6 +244,35 @@ pub struct ReferenceTarget {
     pub chi_deg: f64,
     /// Planned cut-off mass, kg.
     pub m_kg: f64,
+}
+
+impl ReferenceTarget {
+    /// The target state `d` in report units.
+    pub fn from_deg(d: &StateDeg) -> ReferenceTarget {
+        ReferenceTarget {
+            h_m: d.h_m,
+            lon_deg: d.lon_deg,
+            lat_deg: d.lat_deg,
+            V_mps: d.v_mps,
+            gamma_deg: d.gamma_deg,
+            chi_deg: d.chi_deg,
+            m_kg: d.m_kg,
+        }
+    }
+
+    /// The target as the SI/radian state vector (what a guidance steers to).
+    pub fn to_state(&self) -> State {
+        StateDeg {
+            h_m: self.h_m,
+            lon_deg: self.lon_deg,
+            lat_deg: self.lat_deg,
+            v_mps: self.V_mps,
+            gamma_deg: self.gamma_deg,
+            chi_deg: self.chi_deg,
+            m_kg: self.m_kg,
+        }
+        .to_state()
+    }
 }
 
 /// A node of a control profile.
@@ -531,6 +560,18 @@ mod tests {
             guidance_gone_ticks: 0,
             guidance_gone_at_tick: None,
             guidance_rejoined: 0,
+        }
+    }
+
+    #[test]
+    fn a_reference_target_gives_back_its_state() {
+        let x = crate::scenario::NOMINAL_INITIAL.to_state();
+        let back = ReferenceTarget::from_deg(&StateDeg::from_state(&x)).to_state();
+        for (a, b) in x.iter().zip(back.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-9 * a.abs().max(1.0),
+                "{x} against {back}"
+            );
         }
     }
 

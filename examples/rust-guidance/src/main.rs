@@ -48,16 +48,7 @@ fn reference(path: &str) -> anyhow::Result<(Profile, [f64; NX])> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
     let r: ReferenceRecord =
         serde_json::from_str(&text).with_context(|| format!("parsing {path}"))?;
-    let t = &r.target;
-    let target = [
-        t.h_m + shared_types::constants::R_EARTH_M,
-        t.lon_deg.to_radians(),
-        t.lat_deg.to_radians(),
-        t.V_mps,
-        t.gamma_deg.to_radians(),
-        t.chi_deg.to_radians(),
-        t.m_kg,
-    ];
+    let target: [f64; NX] = r.target.to_state().into();
     let profile = Profile {
         t0_s: 0.0,
         tf_s: r.tf_s,
