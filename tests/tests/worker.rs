@@ -58,6 +58,15 @@ fn options(s: &mut Scratch, tag: &str) -> WorkerOptions {
     }
 }
 
+/// A worker started in a scratch folder of its own, `name`, with the run tag `tag`; the
+/// bindings drop in the order the test needs: the worker, its options, then the folder.
+fn started(name: &str, tag: &str) -> (Scratch, WorkerOptions, Worker) {
+    let mut s = Scratch::new(name);
+    let opts = options(&mut s, tag);
+    let w = Worker::start(&opts).expect("starting the worker");
+    (s, opts, w)
+}
+
 fn spec(toml: &str, out: &Path) -> FlightSpec {
     FlightSpec {
         scenario_toml: toml.to_owned(),
@@ -140,9 +149,7 @@ fn assert_same_flight(w: &Path, lone: &Path) {
 #[test]
 fn three_scenarios_back_to_back_equal_lone_runs() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut s = Scratch::new("worker3");
-    let opts = options(&mut s, "w3");
-    let mut w = Worker::start(&opts).expect("starting the worker");
+    let (mut s, opts, mut w) = started("worker3", "w3");
     let pids = w.pids();
     assert_eq!(pids.len(), 3);
     for (attempt, &(tag, toml)) in SCENARIOS.iter().enumerate() {
@@ -195,9 +202,7 @@ fn three_scenarios_back_to_back_equal_lone_runs() {
 #[test]
 fn bad_flights_are_refused_and_the_worker_goes_on() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut s = Scratch::new("workerbad");
-    let opts = options(&mut s, "wb");
-    let mut w = Worker::start(&opts).expect("starting the worker");
+    let (s, _opts, mut w) = started("workerbad", "wb");
     let full = s.path("full");
     std::fs::create_dir_all(&full).unwrap();
     std::fs::write(full.join("x"), b"").unwrap();
@@ -226,9 +231,7 @@ fn signal(pid: u32, sig: i32) {
 #[test]
 fn a_guidance_killed_mid_flight_gives_status_4_and_a_fresh_worker() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut s = Scratch::new("workerdeath");
-    let opts = options(&mut s, "wd");
-    let mut w = Worker::start(&opts).expect("starting the worker");
+    let (s, opts, mut w) = started("workerdeath", "wd");
     let toml = SCENARIOS[0].1;
     assert_eq!(w.fly(&spec(toml, &s.path("f1"))).unwrap().status, 0);
     let [_, guidance, plant] = w.pids()[..] else {
