@@ -73,13 +73,18 @@ struct GuidanceWatch {
     gone_ticks: u64,
     gone_at: Option<u64>,
     rejoined: u64,
+    /// A guidance node was listed (alive or dead) at some look: a guidance that is not
+    /// listed any more has ended (iceoryx2 removes the node of a process that exits).
+    listed: bool,
 }
 
 impl GuidanceWatch {
     /// Looks at the node list; returns whether a guidance may still answer (alive, or a node
     /// whose name cannot be read yet, or the list cannot be read).
     fn look(&mut self, config: &RunConfig) -> bool {
-        let may_answer = match liveness_of(config, [GUIDANCE_NODE]) {
+        let liveness = liveness_of(config, [GUIDANCE_NODE]);
+        self.listed |= matches!(liveness, Some([Liveness::Alive | Liveness::Dead]));
+        let may_answer = match liveness {
             Some([Liveness::Dead | Liveness::Absent]) => false,
             Some([Liveness::Alive | Liveness::Unknown]) | None => true,
         };
@@ -482,12 +487,17 @@ impl<'a> PlantLoop<'a> {
 
     /// Tick 0: publishes the initial state, then waits for the answer to it. The first state
     /// is published again every 50 ms until its answer arrives, so a guidance that
-    /// subscribes after the first send still gets it. A guidance seen alive that dies before
-    /// answering ends the wait at once (no profile to fly), unless the launcher may be
-    /// restarting it (`rejoin_wait_ns`).
+    /// subscribes after the first send still gets it. A guidance that has been up and is
+    /// found dead or gone before answering ends the wait at once (no profile to fly),
+    /// whatever the plant saw first, unless the launcher may be restarting it
+    /// (`rejoin_wait_ns`). "Has been up": its node was listed at some look, or
+    /// `reference.json` is in the run folder (the built-in guidance opens its node before it
+    /// writes that file, and `cosim run` writes it for a brought guidance and starts the
+    /// plant only once that guidance's node is alive). A guidance not started yet (a plant
+    /// started by hand first, in an empty folder) is waited for up to the start timeout.
     fn handshake(&mut self) -> anyhow::Result<()> {
         let start = now_ns();
-        let mut seen_alive = false;
+        let reference = self.r.out.join("reference.json");
         while now_ns().saturating_sub(start) < self.opt.start_timeout_ns {
             self.publish_own(now_ns())?;
             if self.wait_held(0, 50_000_000)? {
@@ -497,9 +507,10 @@ impl<'a> PlantLoop<'a> {
                 trajectory_row(&mut self.traj, &self.plant.sample, 0)?;
                 return Ok(());
             }
-            let alive = self.watch.look(&self.config);
-            seen_alive |= alive && self.watch.gone_since_ns.is_none();
-            if seen_alive && !self.watch.may_answer(&self.config, self.opt.rejoin_wait_ns) {
+            if self.watch.may_answer(&self.config, self.opt.rejoin_wait_ns) {
+                continue;
+            }
+            if self.watch.listed || reference.exists() {
                 bail!(
                     "plant: the guidance process died before its first command (no profile to fly); flight lost"
                 );

@@ -70,6 +70,8 @@ struct Running {
     restarts: u32,
     /// How each earlier instance ended (a restarted child's deaths).
     deaths: Vec<String>,
+    /// The poll that found the current instance exited (see [`Supervisor::first_failed`]).
+    exited_at: Option<u64>,
 }
 
 /// How a run of children ended.
@@ -111,6 +113,8 @@ pub struct Supervisor {
     grace: Option<Duration>,
     /// The live status line, above which the children's lines are printed.
     status: Status,
+    /// Polls done so far: the clock that orders the children's exits.
+    polls: u64,
 }
 
 impl Supervisor {
@@ -127,6 +131,7 @@ impl Supervisor {
             relays,
             restarts: 0,
             deaths: Vec::new(),
+            exited_at: None,
         });
         Ok(())
     }
@@ -139,6 +144,7 @@ impl Supervisor {
         c.child = child;
         c.relays.extend(relays);
         c.status = None;
+        c.exited_at = None;
         c.restarts += 1;
         Ok(())
     }
@@ -196,6 +202,7 @@ fn start(
 impl Supervisor {
     /// Collects exit statuses (the new ones also into `unseen`).
     fn poll(&mut self) {
+        self.polls += 1;
         for (i, c) in self.children.iter_mut().enumerate() {
             if c.status.is_some() {
                 continue;
@@ -203,6 +210,7 @@ impl Supervisor {
             match c.child.try_wait() {
                 Ok(Some(status)) => {
                     c.status = Some(status);
+                    c.exited_at = Some(self.polls);
                     self.unseen.push(i);
                 }
                 Ok(None) => {}
@@ -223,11 +231,22 @@ impl Supervisor {
         self.children.get(i)?.status.map(describe_status)
     }
 
-    /// The first child (in launch order) that exited with a failure, if any.
+    /// The child whose failure came first in time, if any: the root cause (the later ones
+    /// are usually its consequences). Exits found by the same poll are ordered by what they
+    /// say: a failure of its own before a peer timeout (status 3: that process gave up on
+    /// another) before a child the launcher stopped; then by launch order.
     pub fn first_failed(&self) -> Option<usize> {
-        self.children
-            .iter()
-            .position(|c| c.status.is_some_and(|s| !s.success()))
+        (0..self.children.len())
+            .filter(|&i| self.children[i].status.is_some_and(|s| !s.success()))
+            .min_by_key(|&i| {
+                let c = &self.children[i];
+                let consequence = match c.status.and_then(|s| s.code()) {
+                    _ if c.stopped => 2,
+                    Some(PEER_TIMEOUT) => 1,
+                    _ => 0,
+                };
+                (c.exited_at.unwrap_or(u64::MAX), consequence, i)
+            })
     }
 
     fn any_failed(&self) -> bool {
@@ -351,7 +370,11 @@ impl Supervisor {
             std::thread::sleep(POLL);
         }
         match root {
-            Some(root) => Verdict::Failed { root },
+            // The flight is lost: its cause is the earliest failure, which may be a peer's
+            // (a guidance that died before its first command leaves the plant nothing to fly).
+            Some(root) => Verdict::Failed {
+                root: self.first_failed().unwrap_or(root),
+            },
             None if degraded => Verdict::Degraded,
             None => Verdict::Success,
         }
@@ -643,6 +666,30 @@ mod tests {
         assert_eq!(s.children[0].status.unwrap().signal(), Some(libc::SIGTERM));
         s.finish();
         assert_eq!(log_tail(&d.join("bad.log"), 5), ["boom"]);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn the_root_is_the_earliest_failure_not_the_first_launched() {
+        let d = temp_dir("early");
+        // A monitor and a plant that give up on a peer (3) after a guidance that was killed
+        // before anything else failed: the guidance is the cause, and the status is 1.
+        let mut s = Supervisor::default();
+        let mut spawn = |name: &'static str, script: &str, essential: bool| {
+            let mut spec = sh(name, script);
+            spec.essential = essential;
+            s.spawn(&spec, &d.join(format!("{name}.log"))).unwrap();
+        };
+        spawn("monitor", "sleep 0.4; exit 3", false);
+        spawn("guidance", "kill -KILL $$", false);
+        spawn("plant", "sleep 0.2; exit 3", true);
+        assert_eq!(
+            s.wait_all(Duration::from_secs(5)),
+            Verdict::Failed { root: 1 }
+        );
+        assert_eq!(s.failure_code(1), 1);
+        assert_eq!(s.first_failed(), Some(1));
+        s.finish();
         std::fs::remove_dir_all(&d).unwrap();
     }
 
