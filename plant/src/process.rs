@@ -60,6 +60,11 @@ pub enum TickWait {
 /// subscribed after it was sent, e.g. a restarted one, gets it), ns.
 pub const LOCKSTEP_CHECK_NS: u64 = 50_000_000;
 
+/// Before the first command: how long a node whose name cannot be read may stand for a
+/// guidance that has been up before it counts as gone, ns. Creating a node takes
+/// milliseconds; a guidance killed while it created its node leaves such a node for good.
+pub const UNNAMED_GRACE_NS: u64 = 400_000_000;
+
 /// Name of the guidance's iceoryx2 node (see `guidance::process`).
 pub const GUIDANCE_NODE: &str = "guidance";
 
@@ -76,6 +81,10 @@ struct GuidanceWatch {
     /// A guidance node was listed (alive or dead) at some look: a guidance that is not
     /// listed any more has ended (iceoryx2 removes the node of a process that exits).
     listed: bool,
+    /// Since when the looks have found no guidance node but a node whose name cannot be read
+    /// (CLOCK_MONOTONIC ns): a node being created, or one whose process was killed while it
+    /// created it (which stays so).
+    unnamed_since_ns: Option<u64>,
 }
 
 impl GuidanceWatch {
@@ -84,6 +93,12 @@ impl GuidanceWatch {
     fn look(&mut self, config: &RunConfig) -> bool {
         let liveness = liveness_of(config, [GUIDANCE_NODE]);
         self.listed |= matches!(liveness, Some([Liveness::Alive | Liveness::Dead]));
+        match liveness {
+            Some([Liveness::Unknown]) => {
+                self.unnamed_since_ns.get_or_insert_with(now_ns);
+            }
+            _ => self.unnamed_since_ns = None,
+        }
         let may_answer = match liveness {
             Some([Liveness::Dead | Liveness::Absent]) => false,
             Some([Liveness::Alive | Liveness::Unknown]) | None => true,
@@ -248,9 +263,58 @@ fn open_ports(node: &IpcNode) -> anyhow::Result<(Ports, Inbox)> {
 /// Flies one run. Errors name the peer or resource at fault.
 pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantRecord> {
     let refused = apply_rt_options(r, opt);
-    let node = make_node(&r.run, "plant").context("plant: creating the iceoryx2 node")?;
-    let (ports, inbox) = open_ports(&node)?;
+    let opened = make_node(&r.run, "plant")
+        .context("plant: creating the iceoryx2 node")
+        .and_then(|node| Ok((open_ports(&node)?, node)));
+    let ((ports, inbox), _node) = match opened {
+        Ok(o) => o,
+        Err(e) => {
+            // What a peer left half made (a guidance killed while it created its node or a
+            // service): the flight is lost before its first tick, and its files say so.
+            write_unflown(r, &e, refused);
+            return Err(e);
+        }
+    };
     fly_one(r, opt, ports, inbox, refused).0
+}
+
+/// The files of a flight lost before its first tick: `trajectory.csv` and `ticks.csv` with
+/// their headers only, and `plant.json` (incomplete, the initial state, `stop_reason` from
+/// `e`). Each file that cannot be written is said on stderr: `e` is the error to report.
+fn write_unflown(r: &Resolved, e: &anyhow::Error, refused: Vec<String>) {
+    for (name, header) in [
+        ("trajectory.csv", TRAJECTORY_HEADER),
+        ("ticks.csv", TICKS_HEADER),
+    ] {
+        if let Err(w) = CsvWriter::create(&r.out.join(name), header).and_then(|mut c| c.flush())
+        {
+            eprintln!("plant: writing {name}: {w}");
+        }
+    }
+    let plant = PlantTick::new(&r.scenario, r.tag);
+    let record = PlantRecord {
+        schema: PlantRecord::SCHEMA,
+        ticks: 0,
+        deadline_misses: 0,
+        rejected_messages: 0,
+        saturated_ticks: 0,
+        cutoff_s: plant.sample.t_s,
+        final_state: shared_types::state::StateDeg::from_state(&plant.model.x),
+        complete: false,
+        stop_reason: Some(format!("{e:#}")),
+        refused_options: refused,
+        guidance_gone_ticks: 0,
+        guidance_gone_at_tick: None,
+        guidance_rejoined: 0,
+    };
+    let written = serde_json::to_string_pretty(&record)
+        .context("plant: serialising plant.json")
+        .and_then(|text| {
+            write_atomic(&r.out.join("plant.json"), &text).context("plant: writing plant.json")
+        });
+    if let Err(w) = written {
+        eprintln!("{w:#}");
+    }
 }
 
 /// Flies one flight on open ports and writes its files; gives the ports back for the next
@@ -490,7 +554,8 @@ impl<'a> PlantLoop<'a> {
     /// subscribes after the first send still gets it. A guidance that has been up and is
     /// found dead or gone before answering ends the wait at once (no profile to fly),
     /// whatever the plant saw first, unless the launcher may be restarting it
-    /// (`rejoin_wait_ns`). "Has been up": its node was listed at some look, or
+    /// (`rejoin_wait_ns`); so is one whose node has stood unreadable for
+    /// [`UNNAMED_GRACE_NS`] (killed while it created its node). "Has been up": its node was listed at some look, or
     /// `reference.json` is in the run folder (the built-in guidance opens its node before it
     /// writes that file, and `cosim run` writes it for a brought guidance and starts the
     /// plant only once that guidance's node is alive). A guidance not started yet (a plant
@@ -507,7 +572,12 @@ impl<'a> PlantLoop<'a> {
                 trajectory_row(&mut self.traj, &self.plant.sample, 0)?;
                 return Ok(());
             }
-            if self.watch.may_answer(&self.config, self.opt.rejoin_wait_ns) {
+            let may_answer = self.watch.may_answer(&self.config, self.opt.rejoin_wait_ns);
+            let unnamed_for = self
+                .watch
+                .unnamed_since_ns
+                .map_or(0, |t| now_ns().saturating_sub(t));
+            if may_answer && unnamed_for < UNNAMED_GRACE_NS {
                 continue;
             }
             if self.watch.listed || reference.exists() {

@@ -432,13 +432,15 @@ impl Supervisor {
     }
 
     /// The exit code of the launcher for a failed run: 2 when the first failure was bad
-    /// input, [`PEER_TIMEOUT`] when it was a peer timeout, otherwise 1.
+    /// input, [`PEER_TIMEOUT`] when it was the plant's peer timeout, otherwise 1. A peer
+    /// (guidance, monitor) that failed first with status 3 lost the flight for a reason of
+    /// its own (a guidance that cannot write its files exits 3 too): 1.
     pub fn failure_code(&self, root: usize) -> u8 {
         let c = &self.children[root];
         match c.status.and_then(|s| s.code()) {
             _ if c.stopped => 1,
             Some(2) => 2,
-            Some(PEER_TIMEOUT) => PEER_TIMEOUT as u8,
+            Some(PEER_TIMEOUT) if c.spec.essential => PEER_TIMEOUT as u8,
             _ => 1,
         }
     }
