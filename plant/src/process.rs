@@ -270,8 +270,12 @@ pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantRecord
         Ok(o) => o,
         Err(e) => {
             // What a peer left half made (a guidance killed while it created its node or a
-            // service): the flight is lost before its first tick, and its files say so.
-            write_unflown(r, &e, refused);
+            // service): the flight is lost before its first tick, and its files say so. A
+            // refusal (a second plant of the run) is bad input: it writes nothing (the run
+            // folder is the live plant's).
+            if refusal_in(&e).is_none() {
+                write_unflown(r, &e, refused);
+            }
             return Err(e);
         }
     };
@@ -286,8 +290,7 @@ fn write_unflown(r: &Resolved, e: &anyhow::Error, refused: Vec<String>) {
         ("trajectory.csv", TRAJECTORY_HEADER),
         ("ticks.csv", TICKS_HEADER),
     ] {
-        if let Err(w) = CsvWriter::create(&r.out.join(name), header).and_then(|mut c| c.flush())
-        {
+        if let Err(w) = CsvWriter::create(&r.out.join(name), header).and_then(|mut c| c.flush()) {
             eprintln!("plant: writing {name}: {w}");
         }
     }
@@ -555,8 +558,8 @@ impl<'a> PlantLoop<'a> {
     /// found dead or gone before answering ends the wait at once (no profile to fly),
     /// whatever the plant saw first, unless the launcher may be restarting it
     /// (`rejoin_wait_ns`); so is one whose node has stood unreadable for
-    /// [`UNNAMED_GRACE_NS`] (killed while it created its node). "Has been up": its node was listed at some look, or
-    /// `reference.json` is in the run folder (the built-in guidance opens its node before it
+    /// [`UNNAMED_GRACE_NS`] (killed while it created its node). "Has been up": its node was
+    /// listed at some look, or `reference.json` is in the run folder (the built-in guidance opens its node before it
     /// writes that file, and `cosim run` writes it for a brought guidance and starts the
     /// plant only once that guidance's node is alive). A guidance not started yet (a plant
     /// started by hand first, in an empty folder) is waited for up to the start timeout.

@@ -18,6 +18,9 @@ use shared_types::service::RunId;
 const LIMIT: Duration = Duration::from_secs(60);
 /// How long after the guidance's death the plant must have ended.
 const PLANT_ENDS_WITHIN: Duration = Duration::from_secs(1);
+/// The same for a plant that found a service the guidance left half made: iceoryx2 retries
+/// opening it for its creation timeout (0.5 s) before it says so.
+const HALF_MADE_ENDS_WITHIN: Duration = Duration::from_secs(2);
 /// Moments at which a guidance must have been killed before its first command.
 const MOMENTS: usize = 20;
 /// Exit status of `cosim run` for a lost flight.
@@ -115,22 +118,30 @@ fn outcome(out: &Path, done: &Done, death_ns: Option<u128>, what: &str) -> Outco
     let reason = plant["stop_reason"].as_str().unwrap_or_default();
     // The guidance found dead or gone, or a node or port it left half made (killed while it
     // created them): either way the plant had no profile to fly.
+    let half_made = reason.contains("HangsInCreation") || reason.contains("stale resources");
     assert!(
-        reason.contains("died before its first command")
-            || reason.contains("HangsInCreation")
-            || reason.contains("stale resources"),
+        reason.contains("died before its first command") || half_made,
         "{what}: {plant:#}"
     );
+    let limit = if half_made {
+        HALF_MADE_ENDS_WITHIN
+    } else {
+        PLANT_ENDS_WITHIN
+    };
     let ended = std::fs::metadata(out.join("plant.json"))
         .and_then(|m| m.modified())
         .expect("plant.json's time");
     let death = death_ns.unwrap_or_else(|| panic!("{what}: no time of death"));
     let after = epoch_ns(ended).saturating_sub(death);
     assert!(
-        after < PLANT_ENDS_WITHIN.as_nanos(),
+        after < limit.as_nanos(),
         "{what}: the plant ended {:.3} s after the guidance's death\n{}",
         after as f64 * 1e-9,
         done.show()
+    );
+    eprintln!(
+        "{what}: the plant ended {:.3} s after the guidance's death ({reason})",
+        after as f64 * 1e-9
     );
     Outcome::PlantEnded
 }
@@ -140,13 +151,7 @@ fn outcome(out: &Path, done: &Done, death_ns: Option<u128>, what: &str) -> Outco
 /// each, and returns the outcomes.
 fn sweep(max: usize, mut fly: impl FnMut(usize) -> Outcome) -> Vec<Outcome> {
     let mut outcomes = Vec::new();
-    while outcomes.len() < max
-        && outcomes
-            .iter()
-            .filter(|&&o| o == Outcome::FlewOn)
-            .count()
-            < 2
-    {
+    while outcomes.len() < max && outcomes.iter().filter(|&&o| o == Outcome::FlewOn).count() < 2 {
         outcomes.push(fly(outcomes.len()));
     }
     outcomes
@@ -249,7 +254,10 @@ fn a_guidance_whose_first_write_fails_on_a_full_disk_loses_the_flight_at_once() 
     for k in 0..3 {
         let tag = format!("f{k}");
         let (run, out) = (s.run(&tag), s.path(&tag));
-        let (full, when) = (s.path(&format!("{tag}.full")), s.path(&format!("{tag}.ended")));
+        let (full, when) = (
+            s.path(&format!("{tag}.full")),
+            s.path(&format!("{tag}.ended")),
+        );
         let line = format!("{} {} {} {}", p(&wrapper), p(&guidance), p(&full), p(&when));
         let mut args = lockstep_flags(&scenario);
         args.extend(["--guidance-exec", &line]);
