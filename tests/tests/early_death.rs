@@ -180,7 +180,8 @@ fn a_brought_guidance_killed_before_its_first_command_loses_the_flight_at_once()
     let guidance = tests::bins::bin("guidance");
     let scenario = short_scenario();
     // From the program's start: about 30 ms to its node (the reference comes first), the
-    // plant 20 ms later, its first command within milliseconds; 2 ms apart covers it.
+    // plant 20 ms later, its first command within milliseconds; 1 ms apart gives 20 moments
+    // or more before it even on a quiet machine.
     let outcomes = sweep(80, |k| {
         let tag = format!("b{k}");
         let (run, out) = (s.run(&tag), s.path(&tag));
@@ -189,7 +190,7 @@ fn a_brought_guidance_killed_before_its_first_command_loses_the_flight_at_once()
             "{} {} {:.3} {}",
             p(&wrapper),
             p(&guidance),
-            k as f64 * 0.002,
+            k as f64 * 0.001,
             p(&when)
         );
         let mut args = lockstep_flags(&scenario);
@@ -226,7 +227,7 @@ fn the_built_in_guidance_killed_before_its_first_command_loses_the_flight_at_onc
         let (run, out) = (s.run(&tag), s.path(&tag));
         let mut proc = spawn_cosim_run(&s, &run, &out, &lockstep_flags(&scenario));
         let death = builtin_pid(&run, LIMIT).map(|pid| {
-            std::thread::sleep(Duration::from_millis(2 * k as u64));
+            std::thread::sleep(Duration::from_millis(k as u64));
             let t = epoch_ns(SystemTime::now());
             // SAFETY: kill has no memory-safety preconditions.
             unsafe {
