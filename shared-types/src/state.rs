@@ -105,7 +105,7 @@ impl<'de> serde::Deserialize<'de> for Condition {
 /// The name, as [`Condition::name`].
 impl std::fmt::Display for Condition {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 
