@@ -63,22 +63,6 @@ fn pid_with_run(run: &RunId, limit: Duration) -> Option<u32> {
     None
 }
 
-/// The pid of the built-in guidance of run `run`.
-fn builtin_pid(run: &RunId, limit: Duration) -> Option<u32> {
-    let needle = format!("guidance\0--run-id\0{run}\0");
-    let start = Instant::now();
-    while start.elapsed() < limit {
-        for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
-            let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
-            if String::from_utf8_lossy(&cmd).contains(&needle) {
-                return e.file_name().to_str().and_then(|n| n.parse().ok());
-            }
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    None
-}
-
 /// Rows of `trajectory.csv` written so far.
 fn rows(out: &Path) -> usize {
     std::fs::read(out.join("trajectory.csv"))
@@ -122,7 +106,7 @@ fn a_brought_guidance_killed_mid_flight_ends_the_run_as_the_built_in_one() {
         &mut s,
         "kill-builtin",
         &["--mode", "unguided"],
-        builtin_pid,
+        |run, limit| builtin_pid(run, limit, Duration::from_millis(5)),
         1500,
     );
     let (y_out, y_done) = killed_flight(

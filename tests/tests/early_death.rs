@@ -8,11 +8,10 @@ mod common;
 
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use common::*;
 use serde_json::Value;
-use shared_types::service::RunId;
 
 /// A `cosim run` that hangs is killed after this (the plant's own start timeout is 30 s).
 const LIMIT: Duration = Duration::from_secs(60);
@@ -202,21 +201,6 @@ fn a_brought_guidance_killed_before_its_first_command_loses_the_flight_at_once()
     assert_covered(&outcomes, "brought guidance");
 }
 
-/// The pid of the built-in guidance of run `run` (its command line starts with its run id).
-fn builtin_pid(run: &RunId, limit: Duration) -> Option<u32> {
-    let needle = format!("guidance\0--run-id\0{run}\0");
-    let start = Instant::now();
-    while start.elapsed() < limit {
-        for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
-            let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
-            if String::from_utf8_lossy(&cmd).contains(&needle) {
-                return e.file_name().to_str().and_then(|n| n.parse().ok());
-            }
-        }
-    }
-    None
-}
-
 #[test]
 fn the_built_in_guidance_killed_before_its_first_command_loses_the_flight_at_once() {
     let _slot = tests::cpu::lockstep_slot();
@@ -226,7 +210,7 @@ fn the_built_in_guidance_killed_before_its_first_command_loses_the_flight_at_onc
         let tag = format!("i{k}");
         let (run, out) = (s.run(&tag), s.path(&tag));
         let mut proc = spawn_cosim_run(&s, &run, &out, &lockstep_flags(&scenario));
-        let death = builtin_pid(&run, LIMIT).map(|pid| {
+        let death = builtin_pid(&run, LIMIT, Duration::ZERO).map(|pid| {
             std::thread::sleep(Duration::from_millis(k as u64));
             let t = epoch_ns(SystemTime::now());
             // SAFETY: kill has no memory-safety preconditions.

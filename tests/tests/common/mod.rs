@@ -170,3 +170,23 @@ pub fn wait_until(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
     }
     cond()
 }
+
+/// The pid of the built-in guidance of run `run` (its command line starts with its run id),
+/// looked for in `/proc` every `poll` for at most `limit`; `Duration::ZERO` spins, for a
+/// test that must act within a millisecond of the process's start.
+pub fn builtin_pid(run: &RunId, limit: Duration, poll: Duration) -> Option<u32> {
+    let needle = format!("guidance\0--run-id\0{run}\0");
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+            let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+            if String::from_utf8_lossy(&cmd).contains(&needle) {
+                return e.file_name().to_str().and_then(|n| n.parse().ok());
+            }
+        }
+        if !poll.is_zero() {
+            std::thread::sleep(poll);
+        }
+    }
+    None
+}
