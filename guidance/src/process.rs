@@ -273,8 +273,19 @@ fn fly_one(
     (result, Some(ports))
 }
 
-/// The exit status of a guidance whose flight ended with `e`: 130 stopped by a signal, 2 bad
-/// input (no reference, a second guidance of the run, an unusable run id or root), 3 otherwise.
+/// Exit status of a guidance that gave up on its plant ([`PlantGone`]), as the plant's and
+/// the monitor's for a peer gone.
+pub const PEER_GONE_EXIT: u8 = 3;
+
+/// Exit status of a guidance that failed on its own (a file it cannot write, an iceoryx2
+/// port it cannot use, a law it cannot set up).
+pub const OWN_FAILURE_EXIT: u8 = 1;
+
+/// The exit status of a guidance whose flight ended with `e` (`docs/failure.md`, "Exit
+/// statuses"): 130 stopped by a signal; 2 bad input (no reference, a worker's bad order, a
+/// second guidance of the run, an unusable run id or root); [`PEER_GONE_EXIT`] the plant
+/// gone (no state within the timeout, or its node dead or gone); [`OWN_FAILURE_EXIT`]
+/// otherwise.
 pub fn failure_status(e: &anyhow::Error) -> u8 {
     if e.downcast_ref::<stop::Stopped>().is_some() {
         stop::STOPPED_EXIT
@@ -283,8 +294,10 @@ pub fn failure_status(e: &anyhow::Error) -> u8 {
         || refusal_in(e).is_some()
     {
         2
+    } else if e.downcast_ref::<PlantGone>().is_some() {
+        PEER_GONE_EXIT
     } else {
-        3
+        OWN_FAILURE_EXIT
     }
 }
 
@@ -411,11 +424,12 @@ impl GuidanceLoop<'_> {
                 return Ok(got);
             }
             if now_ns().saturating_sub(wait_start) >= r.timeout_ns {
-                bail!(
+                return Err(PlantGone(format!(
                     "guidance: no state from plant for {:.1} s (is the plant process alive, with run id {}?)",
                     r.timeout_ns as f64 * 1e-9,
                     r.run.as_str()
-                );
+                ))
+                .into());
             }
             self.plant_seen |= self.intake.newest_tick.is_some();
             if self.intake.newest_seq != seq_before {
@@ -438,13 +452,14 @@ impl GuidanceLoop<'_> {
             _ => None,
         };
         match gone {
-            Some(how) => bail!(
+            Some(how) => Err(PlantGone(format!(
                 "guidance: the plant process {how} before the end of the flight (last state seen: tick {}); stopping after {} cycles",
                 self.intake
                     .newest_tick
                     .map_or_else(|| "none".to_owned(), |t| t.to_string()),
                 self.totals.cycles
-            ),
+            ))
+            .into()),
             None => Ok(()),
         }
     }
@@ -612,6 +627,12 @@ fn command_row(
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct BadOrder(pub String);
+
+/// The plant is gone: no state came within the timeout, or its node is dead or gone after it
+/// was seen (the flight is lost for want of a plant: [`PEER_GONE_EXIT`]).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct PlantGone(pub String);
 
 /// The scenario's reference cannot be computed (bad input: the binary exits 2).
 #[derive(Debug, thiserror::Error)]

@@ -13,6 +13,9 @@ use crate::recorder::{Counters, Recorder};
 /// Reason given when the flight ended without a more specific one.
 pub const REASON_NO_LAST_SAMPLE: &str = "the flight did not reach its last sample";
 
+/// The `mode` of the summary of a flight with a brought guidance.
+pub const BROUGHT_MODE: &str = "brought";
+
 /// What the monitor knows about the run besides the messages.
 #[derive(Debug, Clone)]
 pub struct RunInfo {
@@ -29,6 +32,9 @@ pub struct RunInfo {
     /// The scenario, to judge the terminal conditions against its tolerances (`None`: not
     /// judged).
     pub scenario_full: Option<shared_types::scenario::Scenario>,
+    /// The command line of a brought guidance (`cosim run --guidance-exec`), `None` for the
+    /// built-in one: the summary's mode is then `"brought"`, whatever the commands say.
+    pub guidance_program: Option<String>,
 }
 
 /// The flight's end: last state, target and signed errors `achieved - target`.
@@ -108,9 +114,14 @@ pub struct Summary {
     pub git_commit: String,
     /// Scenario name.
     pub scenario: String,
-    /// Guidance mode from the commands: `"linear"`, `"qp"` or `"unguided"` (`null` if no
-    /// command arrived).
+    /// Guidance mode: `"brought"` for a brought guidance (see `guidance_program`), else
+    /// the built-in guidance's mode from its commands: `"linear"`, `"qp"`, `"peg"` or
+    /// `"unguided"` (`null` if no command arrived).
     pub mode: Option<String>,
+    /// The command line of a brought guidance (`cosim run --guidance-exec`), `null` for the
+    /// built-in one.
+    #[serde(default)]
+    pub guidance_program: Option<String>,
     /// `"lockstep"` or `"realtime"`.
     pub clock: String,
     /// Run id.
@@ -170,9 +181,13 @@ impl Summary {
             conditions: None,
         };
         let mut terminal = terminal;
-        let guided = rec
-            .mode
-            .is_some_and(|m| m != shared_types::messages::GuidanceMode::Unguided);
+        // A brought guidance is judged whatever mode its commands carry: its mode byte is
+        // its own choice, and it flies to be judged.
+        let brought = info.guidance_program.is_some();
+        let guided = brought
+            || rec
+                .mode
+                .is_some_and(|m| m != shared_types::messages::GuidanceMode::Unguided);
         if let (Some(e), Some(sc), true) = (&terminal.errors, &info.scenario_full, guided) {
             terminal.conditions = Some(shared_types::verdict::judge(sc, e));
         }
@@ -191,7 +206,11 @@ impl Summary {
             version: env!("CARGO_PKG_VERSION").to_owned(),
             git_commit: env!("MONITOR_GIT_COMMIT").to_owned(),
             scenario: info.scenario.clone(),
-            mode: rec.mode.map(|m| m.name().to_owned()),
+            mode: match brought {
+                true => Some(BROUGHT_MODE.to_owned()),
+                false => rec.mode.map(|m| m.name().to_owned()),
+            },
+            guidance_program: info.guidance_program.clone(),
             clock: info.clock.clone(),
             run_id: info.run_id.clone(),
             complete: incomplete_reason.is_none(),
@@ -370,6 +389,7 @@ pub(crate) mod tests {
             started: SystemTime::UNIX_EPOCH + Duration::from_secs(1_700_000_000),
             duration: Duration::from_millis(1500),
             scenario_full: None,
+            guidance_program: None,
         }
     }
 
@@ -382,6 +402,22 @@ pub(crate) mod tests {
         r.on_state(&state(1, true));
         r.on_tick(&TickReport { last: 1, ..tick(1) });
         r
+    }
+
+    #[test]
+    fn a_brought_guidance_is_named_and_judged_whatever_its_commands_say() {
+        let built_in = Summary::build(&recorded(), &info(), None);
+        assert_eq!(built_in.mode.as_deref(), Some("qp"));
+        assert_eq!(built_in.guidance_program, None);
+        let brought = RunInfo {
+            guidance_program: Some("python3 law.py".into()),
+            ..info()
+        };
+        let s = Summary::build(&recorded(), &brought, None);
+        assert_eq!(s.mode.as_deref(), Some(BROUGHT_MODE));
+        assert_eq!(s.guidance_program.as_deref(), Some("python3 law.py"));
+        let v: serde_json::Value = serde_json::to_value(&s).unwrap();
+        assert_eq!(v["guidance_program"], "python3 law.py");
     }
 
     #[test]

@@ -8,8 +8,8 @@ use shared_types::records::{PlantRecord, write_atomic};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
     COMMAND_EVENT, IpcNode, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig,
-    STATE_EVENT, Subscriber, liveness_of, make_node, open_listener, open_notifier, publish,
-    publisher_for, refusal_in, run_config, subscriber_for,
+    STATE_EVENT, Subscriber, liveness_of, make_node, make_node_with, open_listener, open_notifier,
+    publish, publisher_for, refusal_in, run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{
@@ -67,6 +67,17 @@ pub const UNNAMED_GRACE_NS: u64 = 400_000_000;
 
 /// Name of the guidance's iceoryx2 node (see `guidance::process`).
 pub const GUIDANCE_NODE: &str = "guidance";
+
+/// How long one open of the plant's waits for a service or port another process is still
+/// creating, before it fails (iceoryx2's default: 500 ms). A guidance killed while it
+/// creates a service leaves it so for good: each wait is time the plant spends before it
+/// can say the flight is lost. A live creator finishes in milliseconds; the opens are
+/// tried again while one may be at work ([`OPEN_PATIENCE_NS`]).
+pub const OPEN_WAIT: Duration = Duration::from_millis(150);
+
+/// How long the plant keeps opening its ports again while a guidance may still be creating
+/// the services (alive, or its node not readable yet), ns.
+pub const OPEN_PATIENCE_NS: u64 = 2_000_000_000;
 
 /// What a lockstep plant knows about its guidance.
 #[derive(Debug, Default)]
@@ -260,12 +271,44 @@ fn open_ports(node: &IpcNode) -> anyhow::Result<(Ports, Inbox)> {
     Ok((ports, inbox))
 }
 
+/// The plant's node for one run and its ports. The node's opens wait [`OPEN_WAIT`] for what
+/// another process is creating, and do not clean up the dead nodes they find: `make_node`
+/// has just cleaned up the run's dead nodes, and a node that died since is a guidance killed
+/// while it created its ports, whose cleanup fails only after iceoryx2's creation timeout
+/// on each service it left half made (0.5 s each, measured: a killed guidance's flight was
+/// lost 0.5-1.05 s after its death). The ports are opened again while a guidance may still
+/// be creating their services (up to [`OPEN_PATIENCE_NS`]); a guidance found dead, or gone
+/// once it had been up (`reference.json` in the run folder), ends the tries at once.
+fn open_station(r: &Resolved) -> anyhow::Result<((Ports, Inbox), IpcNode)> {
+    let node = make_node_with(&r.run, "plant", |c| {
+        c.global.creation_timeout = OPEN_WAIT;
+        c.global.service.cleanup_dead_nodes_on_open = false;
+    })
+    .context("plant: creating the iceoryx2 node")?;
+    let config = run_config(&r.run);
+    let start = now_ns();
+    loop {
+        let e = match open_ports(&node) {
+            Ok(ports) => return Ok((ports, node)),
+            Err(e) => e,
+        };
+        let creator_may_be_at_work = match liveness_of(&config, [GUIDANCE_NODE]) {
+            Some([Liveness::Dead]) => false,
+            Some([Liveness::Absent]) => !r.out.join("reference.json").exists(),
+            Some([Liveness::Alive | Liveness::Unknown]) | None => true,
+        };
+        if !creator_may_be_at_work || now_ns().saturating_sub(start) >= OPEN_PATIENCE_NS {
+            return Err(e);
+        }
+        stop::check()?;
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// Flies one run. Errors name the peer or resource at fault.
 pub fn run_plant(r: &Resolved, opt: &PlantOptions) -> anyhow::Result<PlantRecord> {
     let refused = apply_rt_options(r, opt);
-    let opened = make_node(&r.run, "plant")
-        .context("plant: creating the iceoryx2 node")
-        .and_then(|node| Ok((open_ports(&node)?, node)));
+    let opened = open_station(r);
     let ((ports, inbox), _node) = match opened {
         Ok(o) => o,
         Err(e) => {

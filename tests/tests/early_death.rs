@@ -15,11 +15,9 @@ use serde_json::Value;
 
 /// A `cosim run` that hangs is killed after this (the plant's own start timeout is 30 s).
 const LIMIT: Duration = Duration::from_secs(60);
-/// How long after the guidance's death the plant must have ended.
+/// How long after the guidance's death the plant must have ended, whatever the guidance
+/// left half made.
 const PLANT_ENDS_WITHIN: Duration = Duration::from_secs(1);
-/// The same for a plant that found a service the guidance left half made: iceoryx2 retries
-/// opening it for its creation timeout (0.5 s) before it says so.
-const HALF_MADE_ENDS_WITHIN: Duration = Duration::from_secs(2);
 /// Moments at which a guidance must have been killed before its first command.
 const MOMENTS: usize = 20;
 /// Exit status of `cosim run` for a lost flight.
@@ -122,11 +120,7 @@ fn outcome(out: &Path, done: &Done, death_ns: Option<u128>, what: &str) -> Outco
         reason.contains("died before its first command") || half_made,
         "{what}: {plant:#}"
     );
-    let limit = if half_made {
-        HALF_MADE_ENDS_WITHIN
-    } else {
-        PLANT_ENDS_WITHIN
-    };
+    let limit = PLANT_ENDS_WITHIN;
     let ended = std::fs::metadata(out.join("plant.json"))
         .and_then(|m| m.modified())
         .expect("plant.json's time");

@@ -10,7 +10,7 @@
 use std::ffi::OsString;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use shared_types::cli::clock_name;
 use shared_types::service::{Liveness, iceoryx2_root, liveness_of, run_config};
@@ -22,9 +22,6 @@ use crate::cli::Plan;
 /// PROGRAM ARGS...`, which then replaces itself by the program: the launcher supervises the
 /// user's process itself).
 const ENV_PROGRAMS: [&str; 2] = ["/usr/bin/env", "/bin/env"];
-
-/// How often the launcher looks whether the brought guidance's node is up.
-const NODE_LOOK: Duration = Duration::from_millis(20);
 
 /// What is wrong with a `--guidance-exec` program, or with starting it (the messages leave
 /// the flag's name to the caller).
@@ -93,6 +90,15 @@ impl GuidanceExec {
             program: resolve_program(first, std::env::var_os("PATH"))?,
             args: rest.iter().map(OsString::from).collect(),
         })
+    }
+
+    /// The command line as run (the program resolved, its arguments), for the records.
+    pub fn command_line(&self) -> String {
+        std::iter::once(self.program.as_os_str())
+            .chain(self.args.iter().map(OsString::as_os_str))
+            .map(|w| w.to_string_lossy())
+            .collect::<Vec<_>>()
+            .join(" ")
     }
 
     /// The run's identity for the program (docs/interface.md, "Starting a brought
@@ -186,35 +192,29 @@ impl GuidanceExec {
         timeout: Duration,
     ) -> Result<Gate, GuidanceExecError> {
         let config = run_config(&plan.run);
-        let never = plan.out.join(".guidance-exec-never");
-        let start = Instant::now();
-        loop {
-            // One poll of the children (and of the signals): the file never exists.
-            let polled = sup.wait_ready(&never, Duration::ZERO);
-            if let Some(status) = sup.exit_of(i) {
-                return Err(GuidanceExecError::ExitedEarly {
-                    program: self.program.display().to_string(),
-                    status,
-                    run: plan.run.to_string(),
-                    log: plan.out.join("guidance.log").display().to_string(),
-                });
-            }
-            if polled == Gate::Stop {
-                return Ok(Gate::Stop);
-            }
-            if let Some([Liveness::Alive]) = liveness_of(&config, ["guidance"]) {
-                return Ok(Gate::Open);
-            }
-            if start.elapsed() >= timeout {
-                eprintln!(
-                    "cosim: {} has no iceoryx2 node \"guidance\" after {:.1} s; starting the plant anyway",
-                    self.program.display(),
-                    timeout.as_secs_f64()
-                );
-                return Ok(Gate::Open);
-            }
-            std::thread::sleep(NODE_LOOK);
+        let node_up = |sup: &Supervisor| {
+            // A program that exited (even with success) will not join the run.
+            sup.exit_of(i).is_some()
+                || matches!(liveness_of(&config, ["guidance"]), Some([Liveness::Alive]))
+        };
+        let gate = sup.wait_until(timeout, node_up);
+        if let Some(status) = sup.exit_of(i) {
+            return Err(GuidanceExecError::ExitedEarly {
+                program: self.program.display().to_string(),
+                status,
+                run: plan.run.to_string(),
+                log: plan.out.join("guidance.log").display().to_string(),
+            });
         }
+        if gate == Gate::TimedOut {
+            eprintln!(
+                "cosim: {} has no iceoryx2 node \"guidance\" after {:.1} s; starting the plant anyway",
+                self.program.display(),
+                timeout.as_secs_f64()
+            );
+            return Ok(Gate::Open);
+        }
+        Ok(gate)
     }
 }
 

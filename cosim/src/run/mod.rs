@@ -250,6 +250,10 @@ fn print_record_reasons(dir: &Path, mode: &str) {
 fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, echo: bool) -> u8 {
     let mut specs = child_specs(plan, bins, scenario_file, echo);
     if let Some(g) = &plan.guidance_exec {
+        // The monitor's summary.json says the guidance is brought and names it.
+        specs[0]
+            .args
+            .extend(["--guidance-program".into(), g.command_line().into()]);
         match g.child_spec(&specs[1], plan, scenario_file) {
             Ok(spec) => specs[1] = spec,
             Err(e) => {

@@ -92,7 +92,7 @@ pub enum Verdict {
     Interrupted(i32),
 }
 
-/// Whether to launch the next child ([`Supervisor::wait_ready`], [`Supervisor::settle`]).
+/// Whether to launch the next child ([`Supervisor::wait_ready`], [`Supervisor::wait_until`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Gate {
     /// Go on: the file appeared, or the time to wait is over.
@@ -262,13 +262,23 @@ impl Supervisor {
     /// Waits until `file` exists, for at most `timeout`; stops early when a child fails or a
     /// signal arrives.
     pub fn wait_ready(&mut self, file: &Path, timeout: Duration) -> Gate {
+        self.wait_until(timeout, |_| file.exists())
+    }
+
+    /// Waits until `ready` holds (asked after each poll of the children, every [`POLL`]), for
+    /// at most `timeout`; stops early when a child fails or a signal arrives.
+    pub fn wait_until(
+        &mut self,
+        timeout: Duration,
+        mut ready: impl FnMut(&Supervisor) -> bool,
+    ) -> Gate {
         let start = Instant::now();
         loop {
             self.poll();
             if signals::received().is_some() || self.any_failed() {
                 return Gate::Stop;
             }
-            if file.exists() {
+            if ready(self) {
                 return Gate::Open;
             }
             if start.elapsed() >= timeout {
@@ -433,8 +443,8 @@ impl Supervisor {
 
     /// The exit code of the launcher for a failed run: 2 when the first failure was bad
     /// input, [`PEER_TIMEOUT`] when it was the plant's peer timeout, otherwise 1. A peer
-    /// (guidance, monitor) that failed first with status 3 lost the flight for a reason of
-    /// its own (a guidance that cannot write its files exits 3 too): 1.
+    /// (guidance, monitor) that failed first lost the flight, whether it gave up on the plant
+    /// (3) or failed on its own (1): 1.
     pub fn failure_code(&self, root: usize) -> u8 {
         let c = &self.children[root];
         match c.status.and_then(|s| s.code()) {

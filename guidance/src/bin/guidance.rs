@@ -17,6 +17,7 @@ use shared_types::cli::{
 use shared_types::messages::GuidanceMode;
 use shared_types::records::{GuidanceRecord, write_atomic};
 use shared_types::scenario::Scenario;
+use shared_types::service::refusal_in;
 use shared_types::wait::WakeMode;
 
 /// The guidance process: answers the plant's states with PMPC commands (linear solve or
@@ -215,11 +216,18 @@ fn main() -> ExitCode {
         )
     };
     let written = "commands.csv flushed (guidance.json: complete false)";
-    let no_reference = |e: &anyhow::Error| {
-        let nr = e.downcast_ref::<NoReference>()?;
-        eprintln!("guidance: {nr}");
-        Some(ExitCode::from(2))
+    // Every failure but a refused start (said in one line by `fly_once`) gets the status
+    // that says what happened (`failure_status`).
+    let known = |e: &anyhow::Error| {
+        if let Some(nr) = e.downcast_ref::<NoReference>() {
+            eprintln!("guidance: {nr}");
+        } else if refusal_in(e).is_some() {
+            return None;
+        } else {
+            eprintln!("{e:#}");
+        }
+        Some(ExitCode::from(failure_status(e)))
     };
     let fly = |r: &Resolved| run_guidance(r, &opt);
-    fly_once("guidance", &resolved, fly, report, written, no_reference)
+    fly_once("guidance", &resolved, fly, report, written, known)
 }

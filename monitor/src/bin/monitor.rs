@@ -33,6 +33,10 @@ struct Cli {
     /// The orders name each flight's scenario, run folder and clock; --scenario is not used.
     #[arg(long)]
     worker: bool,
+    /// The run's guidance is this brought program (`cosim run --guidance-exec` passes its
+    /// command line): summary.json's `mode` is `brought` and `guidance_program` names it.
+    #[arg(long, value_name = "COMMAND LINE")]
+    guidance_program: Option<String>,
 }
 
 fn main() -> ExitCode {
@@ -66,7 +70,7 @@ fn run(cli: &Cli, r: shared_types::cli::Resolved) -> anyhow::Result<ExitCode> {
     let outcome = live::run(&cfg).with_context(|| format!("cannot observe run {}", r.run));
     shared_types::service::leave_run(&r.run);
     let outcome = outcome?;
-    Ok(ExitCode::from(write_flight(&r, &outcome, true)))
+    Ok(ExitCode::from(write_flight(cli, &r, &outcome, true)))
 }
 
 /// The live config of the flight `r` (its run tag, its heartbeat in real time).
@@ -127,7 +131,7 @@ fn worker(cli: &Cli) -> anyhow::Result<()> {
         // were the largest part of its time per flight).
         cfg.poll = Duration::from_millis(5);
         let outcome = live::record(&station, &cfg, Some(&mut end));
-        let code = write_flight(&r, &outcome, false);
+        let code = write_flight(cli, &r, &outcome, false);
         Answer::Done(n, code).send()?;
     })();
     let _ = shared_types::service::cleanup_run(&r0.run);
@@ -137,6 +141,7 @@ fn worker(cli: &Cli) -> anyhow::Result<()> {
 /// Writes the run folder of a recorded flight; returns the exit status (the report text on
 /// stdout when `print_report`: a worker's stdout carries its answers).
 fn write_flight(
+    cli: &Cli,
     r: &shared_types::cli::Resolved,
     outcome: &live::Outcome,
     print_report: bool,
@@ -148,6 +153,7 @@ fn write_flight(
         started: outcome.started,
         duration: outcome.duration,
         scenario_full: Some(r.scenario.clone()),
+        guidance_program: cli.guidance_program.clone(),
     };
     let mut summary = Summary::build(&outcome.recorder, &info, outcome.stop.reason());
     summary.peers = outcome.peers.clone();

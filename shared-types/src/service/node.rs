@@ -22,7 +22,21 @@ use super::*;
 /// both give way, start one again. Not covered: a node whose details iceoryx2 cannot read
 /// (another user's, or corrupted), which the list does not name.
 pub fn make_node(run: &RunId, name: &str) -> Result<Node<ipc::Service>, StartError> {
-    let config = run_config(run);
+    make_node_with(run, name, |_| {})
+}
+
+/// [`make_node`] whose node has the run's config ([`run_config`]) changed by `tune` first:
+/// how long its opens wait for a resource another process is creating
+/// (`global.creation_timeout`), whether they clean up the dead nodes they find
+/// (`global.service.cleanup_dead_nodes_on_open`). The checks and the cleanup before the
+/// node is created are [`make_node`]'s.
+pub fn make_node_with(
+    run: &RunId,
+    name: &str,
+    tune: impl FnOnce(&mut Config),
+) -> Result<Node<ipc::Service>, StartError> {
+    let mut config = run_config(run);
+    tune(&mut config);
     let node_name = NodeName::new(name).map_err(|source| StartError::InvalidNodeName {
         run: run.to_string(),
         name: name.to_owned(),
