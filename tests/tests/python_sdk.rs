@@ -1,7 +1,8 @@
 //! The Python SDK (`sdk/python`, package `pmpc_guidance`) against the product: its ctypes
 //! structures have the Rust layouts, and its example guidance laws fly through `cosim run
 //! --guidance-exec` in lockstep (the open-loop one bit-identical to the built-in unguided
-//! flight, the closed-loop one correcting a 5 % thrust loss).
+//! flight, the closed-loop one correcting a 5 % thrust loss) and the closed-loop one in real
+//! time (every deadline kept).
 //!
 //! The Python environment is a virtual environment under `target/` with the iceoryx2
 //! binding of the crate's version (`sdk_env`).
@@ -154,5 +155,54 @@ fn the_python_closed_loop_law_corrects_a_five_percent_thrust_loss() {
     }
     eprintln!(
         "primary misses (h m, lat deg, V m/s, gamma deg, chi deg): unguided {u:?}, closed loop {c:?}"
+    );
+}
+
+/// The Python closed-loop law in real time on the mission at kT = 0.95 (the plant at 100 Hz,
+/// the law at 10 Hz, its command due one tick after its state): no deadline missed, every
+/// primary miss at least 10x smaller than the unguided flight's, the law's compute latency
+/// recorded, and the latency plot drawn.
+#[test]
+fn the_python_closed_loop_law_keeps_every_deadline_in_real_time() {
+    let mut s = Scratch::new("sdk-realtime");
+    let scenario = s.scenario("kT-0.95", "name = \"kT-0.95\"\n[perturbation]\nkT = 0.95\n");
+    let unguided = {
+        let _slot = tests::cpu::lockstep_slot();
+        fly(&mut s, "rt-unguided", &scenario, &["--mode", "unguided"])
+    };
+    let _slot = tests::cpu::realtime_slot();
+    let (run, out) = (s.run("rt-py"), s.path("rt-py"));
+    let law = example("closed_loop.py");
+    let args = [
+        "--clock",
+        "realtime",
+        "--scenario",
+        p(&scenario),
+        "--guidance-exec",
+        &law,
+    ];
+    cosim_run(&s, &run, &out, &args, LOCKSTEP_LIMIT);
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["clock"], "realtime", "{summary:#}");
+    assert_eq!(summary["mode"], "brought", "{summary:#}");
+    assert_eq!(uint(&summary, "/counts/deadline_misses"), 0, "{summary:#}");
+    assert!(
+        uint(&summary, "/latency_ns/compute/count") > 0,
+        "no compute latency recorded: {summary:#}"
+    );
+    assert!(out.join("latency.svg").is_file(), "no latency.svg");
+    let u = primary_misses(&read_json(&unguided.join("summary.json")));
+    let c = primary_misses(&summary);
+    for (i, name) in ["h", "lat", "V", "gamma", "chi"].iter().enumerate() {
+        assert!(
+            c[i] * 10.0 <= u[i],
+            "{name}: real-time closed-loop miss {} is not 10x smaller than unguided {}",
+            c[i],
+            u[i]
+        );
+    }
+    eprintln!(
+        "real time: compute p99 {} ns; primary misses unguided {u:?}, closed loop {c:?}",
+        uint(&summary, "/latency_ns/compute/p99")
     );
 }
