@@ -35,7 +35,7 @@ struct Cli {
     worker: bool,
     /// The run's guidance is this brought program (`cosim run --guidance-exec` passes its
     /// command line): summary.json's `mode` is `brought` and `guidance_program` names it.
-    #[arg(long, value_name = "COMMAND LINE")]
+    #[arg(long, value_name = "CMD")]
     guidance_program: Option<String>,
 }
 
