@@ -179,7 +179,7 @@ fn the_python_closed_loop_law_keeps_every_deadline_in_real_time() {
         "--scenario",
         p(&scenario),
         "--guidance-exec",
-        &law,
+        law.as_str(),
     ];
     cosim_run(&s, &run, &out, &args, LOCKSTEP_LIMIT);
     let summary = read_json(&out.join("summary.json"));
