@@ -1,0 +1,111 @@
+//! The same spec flown by `cosim campaign SPEC --out DIR --jobs J`: the command's wall time,
+//! its `shard.json` (the shard's own flights/s) and its `rows.csv`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use cosim::campaign::row::{Row, read_csv};
+use cosim::campaign::shard::ShardRecord;
+
+/// What keeps the campaign's figures from being read.
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignRunError {
+    /// `cosim` could not be started.
+    #[error("cannot start {}: {source}", cosim.display())]
+    Start {
+        /// The binary.
+        cosim: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// The campaign ended with a non-zero status (a flight failed, a bad spec, a signal).
+    #[error("cosim campaign ended with {status}; its last lines:\n{tail}")]
+    Failed {
+        /// Its exit status.
+        status: std::process::ExitStatus,
+        /// The last lines of its standard error.
+        tail: String,
+    },
+    /// `shard.json` missing or not a shard record.
+    #[error("{}: {detail}", path.display())]
+    Record {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        detail: String,
+    },
+    /// `rows.csv` missing or not a campaign's rows.
+    #[error(transparent)]
+    Rows(#[from] cosim::campaign::CampaignError),
+}
+
+/// A campaign's run.
+#[derive(Debug, Clone)]
+pub struct CampaignRun {
+    /// Wall time of the whole command (spec check, workers, flights, merge, plots).
+    pub wall: Duration,
+    /// Its `shard.json`: `wall_s` runs from before the workers start to the last row.
+    pub record: ShardRecord,
+    /// Its rows, sorted by index and mode.
+    pub rows: Vec<Row>,
+}
+
+impl CampaignRun {
+    /// Rows per second of the whole command.
+    pub fn command_flights_per_s(&self) -> f64 {
+        let s = self.wall.as_secs_f64();
+        if s > 0.0 {
+            self.rows.len() as f64 / s
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Flies `spec` with `cosim campaign` (`cosim` is the binary) into `out` (emptied first),
+/// `jobs` flights at once, and reads its results.
+pub fn fly_campaign(
+    cosim: &Path,
+    spec: &Path,
+    out: &Path,
+    jobs: usize,
+) -> Result<CampaignRun, CampaignRunError> {
+    let start = Instant::now();
+    let output = Command::new(cosim)
+        .arg("campaign")
+        .arg(spec)
+        .arg("--out")
+        .arg(out)
+        .arg("--jobs")
+        .arg(jobs.to_string())
+        .arg("--overwrite")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .output()
+        .map_err(|source| CampaignRunError::Start {
+            cosim: cosim.to_path_buf(),
+            source,
+        })?;
+    let wall = start.elapsed();
+    if !output.status.success() {
+        let text = String::from_utf8_lossy(&output.stderr);
+        let lines: Vec<&str> = text.lines().collect();
+        let tail = lines[lines.len().saturating_sub(10)..].join("\n");
+        return Err(CampaignRunError::Failed {
+            status: output.status,
+            tail,
+        });
+    }
+    let path = out.join("shard.json");
+    let record: ShardRecord = std::fs::read_to_string(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        .map_err(|detail| CampaignRunError::Record {
+            path: path.clone(),
+            detail,
+        })?;
+    let (_, rows) = read_csv(&out.join("rows.csv"))?;
+    Ok(CampaignRun { wall, record, rows })
+}

@@ -1,0 +1,14 @@
+//! The campaign floor: the flights of a campaign spec flown with no IPC and no files, as the
+//! arithmetic alone allows, against the same spec flown by `cosim campaign`.
+//!
+//! - [`fly`]: each draw's reference solved as the guidance solves it at start-up, then the
+//!   plant tick and the guidance driver alternating in one thread (the IPC-free closed loop
+//!   of the tests, `tests::fly_without_ipc`), the draws spread over one thread per job.
+//! - [`campaign`]: `cosim campaign SPEC --jobs J`, its `shard.json` and `rows.csv`.
+//! - [`agree`]: whether the floor flew the campaign's flights: each row's terminal errors,
+//!   cut-off and counts equal to the digits `rows.csv` writes.
+
+pub mod agree;
+pub mod campaign;
+mod cpu_time;
+pub mod fly;
