@@ -159,4 +159,15 @@ fn print_campaign(c: &CampaignRun, floor: &FloorRun) {
         ratio(c.record.flights_per_s),
         ratio(c.command_flights_per_s())
     );
+    let per_flight = |cpu: std::time::Duration, n: usize| cpu.as_secs_f64() * 1e3 / n.max(1) as f64;
+    let floor_cpu = per_flight(floor.split.total().cpu, floor.rows.len());
+    let campaign_cpu = per_flight(c.cpu, c.rows.len());
+    println!(
+        "CPU per flight: floor {floor_cpu:.2} ms, campaign {campaign_cpu:.2} ms (every process of the command); floor / campaign {:.3}",
+        if campaign_cpu > 0.0 {
+            floor_cpu / campaign_cpu
+        } else {
+            0.0
+        }
+    );
 }

@@ -49,6 +49,9 @@ pub struct CampaignRun {
     pub record: ShardRecord,
     /// Its rows, sorted by index and mode.
     pub rows: Vec<Row>,
+    /// CPU time (user + system) of the command and every process it started and reaped
+    /// (workers, their plant, guidance and monitor).
+    pub cpu: Duration,
 }
 
 impl CampaignRun {
@@ -71,7 +74,7 @@ pub fn fly_campaign(
     out: &Path,
     jobs: usize,
 ) -> Result<CampaignRun, CampaignRunError> {
-    let start = Instant::now();
+    let (start, cpu0) = (Instant::now(), children_cpu());
     let output = Command::new(cosim)
         .arg("campaign")
         .arg(spec)
@@ -88,7 +91,7 @@ pub fn fly_campaign(
             cosim: cosim.to_path_buf(),
             source,
         })?;
-    let wall = start.elapsed();
+    let (wall, cpu) = (start.elapsed(), children_cpu().saturating_sub(cpu0));
     if !output.status.success() {
         let text = String::from_utf8_lossy(&output.stderr);
         let lines: Vec<&str> = text.lines().collect();
@@ -107,5 +110,19 @@ pub fn fly_campaign(
             detail,
         })?;
     let (_, rows) = read_csv(&out.join("rows.csv"))?;
-    Ok(CampaignRun { wall, record, rows })
+    Ok(CampaignRun {
+        wall,
+        record,
+        rows,
+        cpu,
+    })
+}
+
+/// CPU time (user + system) of this process's finished and reaped descendants so far.
+fn children_cpu() -> Duration {
+    // SAFETY: getrusage fills the zeroed struct it is given; on a failure it stays zeroed.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) };
+    let t = |v: libc::timeval| Duration::new(v.tv_sec as u64, v.tv_usec as u32 * 1000);
+    t(u.ru_utime) + t(u.ru_stime)
 }
