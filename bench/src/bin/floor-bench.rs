@@ -25,6 +25,7 @@ use bench::floor::fly::{FloorRun, Spent, fly};
 use clap::Parser;
 use cosim::campaign::spec::CampaignSpec;
 use cosim::run::binaries::sibling;
+use shared_types::scenario::ClockMode;
 
 /// The campaign floor of a lockstep spec against `cosim campaign` of the same spec.
 #[derive(Parser, Debug, Clone)]
@@ -55,6 +56,13 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if spec.clock != ClockMode::Lockstep {
+        eprintln!(
+            "floor-bench: {}: the spec's clock is realtime: the floor flies lockstep campaigns only",
+            cmd.spec.display()
+        );
+        return ExitCode::from(2);
+    }
     let jobs = cmd.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, usize::from),
         |j| j as usize,

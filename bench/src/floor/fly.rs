@@ -61,6 +61,14 @@ pub enum FloorError {
         /// What went wrong, with its causes.
         detail: String,
     },
+    /// A thread panicked: its draws were not all flown.
+    #[error("{flown} flights flown of {expected}: a thread of the floor panicked")]
+    Lost {
+        /// Rows flown.
+        flown: u64,
+        /// Rows the spec has.
+        expected: u64,
+    },
 }
 
 /// One flight of the floor in one mode: what `rows.csv` holds of it.
@@ -226,14 +234,9 @@ pub fn fly_indices(
     rows.sort_by_key(|r| (r.index, order(r.mode)));
     let draws = indices.end.saturating_sub(indices.start);
     if rows.len() as u64 != draws * spec.modes.len() as u64 {
-        return Err(FloorError::Flight {
-            index: indices.start,
-            mode: "any",
-            detail: format!(
-                "{} rows flown of {}: a thread panicked",
-                rows.len(),
-                draws * spec.modes.len() as u64
-            ),
+        return Err(FloorError::Lost {
+            flown: rows.len() as u64,
+            expected: draws * spec.modes.len() as u64,
         });
     }
     Ok(FloorRun {
