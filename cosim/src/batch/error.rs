@@ -24,6 +24,9 @@ pub enum BatchError {
     /// The children cannot be started.
     #[error(transparent)]
     Exe(#[from] ExeError),
+    /// A flight's flags do not make a flight.
+    #[error(transparent)]
+    Spec(#[from] super::spec::SpecError),
     /// SIGINT/SIGTERM stopped the batch.
     #[error("interrupted by {}: {flown} of {total} {what}", signals::name(*.signal))]
     Interrupted {
@@ -52,6 +55,7 @@ impl BatchError {
             BatchError::Interrupted { .. } => INTERRUPTED,
             BatchError::Paper(_)
             | BatchError::Exe(_)
+            | BatchError::Spec(_)
             | BatchError::Json(_)
             | BatchError::Write(_) => 1,
         }

@@ -1,7 +1,9 @@
-//! Many flights at once: one work queue that `cosim table`, `compare` and `campaign` fly
-//! through ([`queue`]), the records each flight leaves ([`records`]) and their judgement
-//! ([`judge`]), how the numbers are printed ([`format`]), the progress display
-//! ([`progress`]), and the campaign worker ([`worker`]).
+//! Many flights at once: one typed flight spec ([`spec`]), one work queue that `cosim table`,
+//! `compare` and `campaign` fly through ([`queue`]) with one progress display
+//! ([`progress`]), the runners that fly a spec ([`runner`]: a `cosim run` child, an
+//! in-process launch, or the campaign worker of [`worker`]), the records each flight leaves
+//! ([`records`]) and their judgement ([`judge`]), and how the numbers are printed
+//! ([`format`]).
 
 pub mod error;
 pub mod format;
@@ -9,6 +11,8 @@ pub mod judge;
 pub mod progress;
 pub mod queue;
 pub mod records;
+pub mod runner;
+pub mod spec;
 pub mod worker;
 
 pub use error::*;
@@ -16,3 +20,8 @@ pub use format::*;
 pub use judge::*;
 pub use queue::*;
 pub use records::*;
+pub use runner::{
+    FlightEnd, FlightError, FlightFailure, FlightRun, FlightRunner, RUN_ID_FILE, RunnerError,
+    RunnerFactory, STDERR_FILE, STDOUT_FILE,
+};
+pub use spec::{FlightSpec, SpecError};

@@ -2,10 +2,10 @@
 //! terminal, plain lines elsewhere.
 //!
 //! A log file or a pipe never gets a `\r` redraw: `indicatif` hides itself when stderr is not
-//! a terminal, and then these helpers print a plain line per finished item ([`Progress`]) or
-//! at most one status line every [`PLAIN_PERIOD`] ([`Status`]). Used by `cosim run` (the
-//! monitor's live status line), `cosim table` and `cosim compare`; the campaigns to come are
-//! meant to use them too.
+//! a terminal, and then these helpers print at most one plain line every [`PLAIN_PERIOD`]
+//! (besides the first and the last item done, [`Progress`]; the status, [`Status`]). Used by `cosim run` (the
+//! monitor's live status line) and by the batch queue that `cosim table`, `cosim compare`
+//! and `cosim campaign` fly through.
 
 use std::borrow::Cow;
 use std::io::Write;
@@ -37,15 +37,25 @@ fn plain_line(line: &str) {
     let _ = e.flush();
 }
 
-/// A counted piece of work (`cosim table`'s flights): `title [####....] 23/81 label`, with
-/// the rate and the ETA.
+/// A counted piece of work (a batch's flights): `title [####....] 23/81 label`, with the
+/// rate and the ETA; shared by the threads of a batch. Elsewhere than on a terminal, a plain
+/// line for the first item done, then at most one every [`PLAIN_PERIOD`], and one for the
+/// last.
 #[derive(Debug)]
 pub struct Progress {
     bar: ProgressBar,
     title: String,
     total: usize,
-    done: usize,
     start: Instant,
+    plain: Mutex<PlainCount>,
+}
+
+/// What the plain lines have counted.
+#[derive(Debug, Default)]
+struct PlainCount {
+    done: usize,
+    /// When the last plain line was printed.
+    printed: Option<Instant>,
 }
 
 impl Progress {
@@ -61,55 +71,75 @@ impl Progress {
             bar,
             title: title.to_string(),
             total,
-            done: 0,
             start: Instant::now(),
+            plain: Mutex::new(PlainCount::default()),
         }
     }
 
     /// Item `label` was started (shown on a terminal only: a log gets the ends).
-    pub fn started(&mut self, label: &str) {
+    pub fn started(&self, label: &str) {
         self.bar.set_message(label.to_string());
     }
 
     /// Item `label` is done.
-    pub fn finished(&mut self, label: &str) {
-        self.done += 1;
+    pub fn finished(&self, label: &str) {
         self.bar.set_message(label.to_string());
         self.bar.inc(1);
-        if self.bar.is_hidden() {
-            plain_line(&self.plain(label));
+        let mut p = self.plain.lock().unwrap_or_else(PoisonError::into_inner);
+        p.done += 1;
+        if !self.bar.is_hidden() {
+            return;
+        }
+        let due = p.printed.is_none_or(|t| t.elapsed() >= PLAIN_PERIOD) || p.done >= self.total;
+        if due {
+            p.printed = Some(Instant::now());
+            plain_line(&self.plain(p.done, label));
         }
     }
 
-    /// The plain line for item `label` just done: `table: 23/81 kT-0.90/qp done, 12.3 s,
-    /// ETA 30 s`.
-    fn plain(&self, label: &str) -> String {
+    /// The plain line once `done` items are done, `label` the last: `table: 23/81
+    /// kT-0.90/qp done, 12.3 s, 1.87/s, ETA 31 s`.
+    fn plain(&self, done: usize, label: &str) -> String {
         let elapsed = self.start.elapsed().as_secs_f64();
-        let eta = if self.done == 0 {
-            String::new()
+        let rate = if elapsed > 0.0 {
+            done as f64 / elapsed
         } else {
-            let left = self.total.saturating_sub(self.done) as f64;
-            format!(", ETA {:.0} s", elapsed / self.done as f64 * left)
+            0.0
+        };
+        let eta = if rate > 0.0 {
+            let left = self.total.saturating_sub(done) as f64;
+            format!(", ETA {:.0} s", left / rate)
+        } else {
+            String::new()
         };
         format!(
-            "{}: {}/{} {label} done, {elapsed:.1} s{eta}",
-            self.title, self.done, self.total
+            "{}: {done}/{} {label} done, {elapsed:.1} s, {rate:.2}/s{eta}",
+            self.title, self.total
         )
     }
 
     /// The end: the bar stays on a terminal; a log gets the total time.
     pub fn end(&self) {
         if self.bar.is_hidden() {
+            let done = self
+                .plain
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .done;
             plain_line(&format!(
-                "{}: {}/{} in {:.1} s",
+                "{}: {done}/{} in {:.1} s",
                 self.title,
-                self.done,
                 self.total,
-                self.start.elapsed().as_secs_f64()
+                self.elapsed_s()
             ));
         } else {
             self.bar.finish();
         }
+    }
+
+    /// Wall time since the start, s.
+    pub fn elapsed_s(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
     }
 }
 
@@ -300,10 +330,10 @@ mod tests {
     fn the_plain_line_counts_and_estimates() {
         let mut p = Progress::new("table", 4);
         p.bar = ProgressBar::hidden();
-        p.done = 1;
-        let line = p.plain("kT-0.90/qp");
+        std::thread::sleep(Duration::from_millis(5));
+        let line = p.plain(1, "kT-0.90/qp");
         assert!(line.starts_with("table: 1/4 kT-0.90/qp done, "), "{line}");
-        assert!(line.contains(", ETA "), "{line}");
+        assert!(line.contains("/s, ETA "), "{line}");
         assert!(!line.contains('\r'));
     }
 }

@@ -13,7 +13,7 @@ use shared_types::records::{
 use shared_types::scenario::Scenario;
 use shared_types::state::TerminalErrors;
 
-use super::queue::{FlightFailure, FlightRun};
+use super::runner::{FlightFailure, FlightRun};
 
 /// Why there is no flight data to read.
 #[derive(Debug, thiserror::Error)]

@@ -23,9 +23,7 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use shared_types::messages::GuidanceMode;
 use shared_types::records::{CosimRecord, ProcessEnding, write_atomic};
-use shared_types::scenario::{ClockMode, Scenario};
 use shared_types::service::RunId;
 use shared_types::worker::{Answer, FlightOrder, Order};
 
@@ -82,18 +80,9 @@ impl WorkerOptions {
     }
 }
 
-/// One flight to fly.
-#[derive(Debug, Clone)]
-pub struct FlightSpec {
-    /// The scenario, as TOML text (every override already applied).
-    pub scenario_toml: String,
-    /// Guidance mode.
-    pub mode: GuidanceMode,
-    /// Clock.
-    pub clock: ClockMode,
-    /// The flight's run folder: missing or empty.
-    pub out_dir: PathBuf,
-}
+/// The flight a worker flies (its scenario, mode, clock and run folder; a worker has no
+/// watchdog and flies the built-in guidance only).
+pub use crate::batch::spec::FlightSpec;
 
 /// How a flight ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -317,8 +306,9 @@ impl Worker {
 
     /// Flies one flight; restarts the processes first if the previous flight failed.
     pub fn fly(&mut self, spec: &FlightSpec) -> Result<FlightEnd, WorkerError> {
-        let scenario = Scenario::from_toml_str(&spec.scenario_toml)
-            .and_then(|s| s.validate().map(|()| s))
+        let scenario = &spec.scenario;
+        scenario
+            .validate()
             .map_err(|e| WorkerError::Scenario(shared_types::cli::one_line(&e.to_string())))?;
         prepare_out(&spec.out_dir)?;
         let scenario_file = spec.out_dir.join("scenario.toml");

@@ -1,7 +1,8 @@
 //! `cosim campaign`: Monte Carlo campaigns. A spec ([`spec`]) gives a base scenario, the
 //! distributions of any of its numeric keys, the number of flights, the modes and the clock;
 //! flight `i`'s scenario is a pure function of (seed, i) ([`rng`]). A shard ([`shard`])
-//! flies its flights `--jobs` at a time through a [`runner::FlightRunner`] and writes one
+//! flies its flights `--jobs` at a time through the batch queue and its runners
+//! ([`crate::batch::queue`], [`crate::batch::runner`]) and writes one
 //! row per flight and mode ([`row`]), its latency histograms ([`hist`]) and `shard.json`;
 //! [`merge`] turns shards into `campaign.json`, `campaign.csv` and the plots, the same bytes
 //! whatever the sharding and the order.
@@ -15,10 +16,8 @@ pub mod cluster;
 pub mod hist;
 pub mod merge;
 pub mod plots;
-pub mod progress;
 pub mod rng;
 pub mod row;
-pub mod runner;
 pub mod scratch;
 pub mod shard;
 pub mod spec;

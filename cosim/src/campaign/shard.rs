@@ -1,10 +1,9 @@
 //! Flying a shard of a campaign (or one flight of it): its flights in every mode, `--jobs`
-//! at a time, each through its job's [`FlightRunner`]; then `rows.csv`, `hist.hlog` and
-//! `shard.json`, and for an unsharded campaign the merged results.
+//! at a time through the batch queue ([`crate::batch::queue`]), each job with its own
+//! [`FlightRunner`] (a persistent worker, or a fresh launch per flight); then `rows.csv`,
+//! `hist.hlog` and `shard.json`, and for an unsharded campaign the merged results.
 
-use crate::batch::Verdict;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 use serde::{Deserialize, Serialize};
@@ -13,14 +12,16 @@ use shared_types::messages::GuidanceMode;
 
 use super::cli::{FlightArgs, RunArgs, resolve_shard};
 use super::hist::HistSet;
-use super::progress::Progress;
 use super::row::{self, Row};
-use super::runner::{FlightRunner, FlightSpec, LaunchRunner, WorkerRunner};
 use super::scratch::FlightScratch;
 use super::spec::CampaignSpec;
 use super::{CampaignError, GIT_COMMIT, Shard, VERSION, merge, write_file};
+use crate::batch::runner::{LaunchRunner, WorkerRunner};
+use crate::batch::{
+    FlightRun, FlightRunner, FlightSpec, RunnerError, RunnerFactory, Verdict, fly_queue,
+};
 use crate::cli::jobs_or_cores;
-use crate::run::{runid, signals};
+use crate::run::{record, runid, signals};
 
 /// Schema version of `shard.json`.
 pub const SCHEMA: u32 = 1;
@@ -75,10 +76,6 @@ pub struct ShardOutput {
     /// Its histograms.
     pub hists: HistSet,
 }
-
-/// Makes the runner of job `slot`.
-pub type RunnerFactory<'a> =
-    dyn Fn(usize) -> anyhow::Result<Box<dyn FlightRunner + Send>> + Sync + 'a;
 
 /// What to fly where.
 pub struct Job<'a> {
@@ -178,8 +175,8 @@ fn runners(
     base: String,
     workers: PathBuf,
     launch_each: bool,
-) -> impl Fn(usize) -> anyhow::Result<Box<dyn FlightRunner + Send>> + Sync {
-    move |slot: usize| -> anyhow::Result<Box<dyn FlightRunner + Send>> {
+) -> impl Fn(usize) -> Result<Box<dyn FlightRunner + Send>, RunnerError> + Sync {
+    move |slot: usize| -> Result<Box<dyn FlightRunner + Send>, RunnerError> {
         if launch_each {
             Ok(Box::new(LaunchRunner::new(&base, slot)?))
         } else {
@@ -196,7 +193,7 @@ fn runners(
 fn check_runner(factory: &RunnerFactory) -> Result<(), CampaignError> {
     factory(0)
         .map(drop)
-        .map_err(|e| CampaignError::Launch(format!("{e:#}")))
+        .map_err(|e| CampaignError::Launch(e.to_string()))
 }
 
 /// The folder of flight `index` in `mode`.
@@ -214,40 +211,42 @@ pub fn fly(
     flight: Option<u64>,
 ) -> Result<ShardOutput, CampaignError> {
     let spec = job.spec;
+    let scratch = FlightScratch::new(job.keep_all);
     let mut work = Vec::new();
+    let mut specs = Vec::new();
     for &i in &job.indices {
         let draw = spec
             .draw(i)
             .map_err(|e| CampaignError::Usage(e.to_string()))?;
-        let text = draw.scenario.to_toml_string();
         for &m in &spec.modes {
-            work.push((i, m, draw.values.clone(), text.clone()));
+            let kept = flight_dir(job.out, i, m);
+            let id = kept
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+            let dir = scratch.flight_dir(&kept);
+            specs.push(
+                FlightSpec::new(&id, draw.scenario.clone(), m, spec.clock, dir)
+                    .labelled(format!("{i}/{}", m.name())),
+            );
+            work.push(Work {
+                index: i,
+                mode: m,
+                values: draw.values.clone(),
+                kept,
+            });
         }
     }
-    signals::install();
-    let progress = Progress::new(title, work.len() as u64);
-    let scratch = FlightScratch::new(job.keep_all);
     let shared = Shared {
         job,
         scratch: &scratch,
-        work: &work,
-        next: AtomicUsize::new(0),
         rows: Mutex::new(Vec::with_capacity(work.len())),
         hists: Mutex::new(HistSet::default()),
         errors: Mutex::new(Vec::new()),
-        progress: &progress,
     };
-    std::thread::scope(|sc| {
-        for slot in 0..job.jobs.clamp(1, work.len().max(1)) {
-            let shared = &shared;
-            sc.spawn(move || match factory(slot) {
-                Ok(mut runner) => shared.work_loop(runner.as_mut()),
-                Err(e) => lock(&shared.errors).push(format!("job {slot}: {e:#}")),
-            });
-        }
+    let end = fly_queue(&specs, job.jobs, title, factory, &|i, spec, run| {
+        shared.settle(&work[i], spec, &run);
     });
-    progress.finish();
-    if let Some(sig) = signals::received() {
+    if let Some(sig) = end.signal {
         return Err(CampaignError::Interrupted(signals::name(sig)));
     }
     let Shared {
@@ -256,6 +255,9 @@ pub fn fly(
         errors,
         ..
     } = shared;
+    for (slot, e) in &end.runner_errors {
+        eprintln!("cosim: campaign: job {slot}: {e}");
+    }
     for e in lock(&errors).iter() {
         eprintln!("cosim: campaign: {e}");
     }
@@ -264,7 +266,7 @@ pub fn fly(
     let mut rows = rows.into_inner().unwrap_or_else(PoisonError::into_inner);
     let order = |m: &str| spec.modes.iter().position(|x| x.name() == m);
     rows.sort_by_key(|r| (r.index, order(&r.mode)));
-    let wall_s = progress.elapsed_s();
+    let wall_s = end.wall_s;
     let failed = rows.iter().filter(|r| r.verdict == Verdict::Failed).count() as u64;
     let flown = rows.len() as u64;
     let record = ShardRecord {
@@ -296,71 +298,57 @@ pub fn fly(
     })
 }
 
-/// One flight to fly: index, mode, drawn cells, scenario text.
-type Work = (u64, GuidanceMode, Vec<String>, String);
+/// What a campaign flight is, beside its spec: its index and mode, its drawn cells, and
+/// the folder it is kept in.
+struct Work {
+    index: u64,
+    mode: GuidanceMode,
+    values: Vec<String>,
+    kept: PathBuf,
+}
 
 /// What the jobs of a shard share.
 struct Shared<'a> {
     job: &'a Job<'a>,
-    work: &'a [Work],
     scratch: &'a FlightScratch,
-    next: AtomicUsize,
     rows: Mutex<Vec<Row>>,
     hists: Mutex<HistSet>,
     errors: Mutex<Vec<String>>,
-    progress: &'a Progress,
 }
 
 impl Shared<'_> {
-    /// Takes flights off the queue and flies them with `runner` until none is left or a
-    /// signal arrives.
-    fn work_loop(&self, runner: &mut dyn FlightRunner) {
-        while signals::received().is_none() {
-            let Some(w) = self.work.get(self.next.fetch_add(1, Ordering::SeqCst)) else {
-                break;
-            };
-            self.fly_one(runner, w);
-        }
-    }
-
-    /// Flies one flight, reads its row and histograms, and removes its folder unless kept.
-    fn fly_one(&self, runner: &mut dyn FlightRunner, (i, mode, values, text): &Work) {
-        let kept = flight_dir(self.job.out, *i, *mode);
-        let dir = self.scratch.flight_dir(&kept);
-        let fs = FlightSpec {
-            scenario_toml: text.clone(),
-            mode: *mode,
-            clock: self.job.spec.clock,
-            out_dir: dir.clone(),
-        };
-        let exit = match runner.fly(&fs) {
-            Ok(end) => {
-                if end.code != 0 {
+    /// After flight `w` flew (in `spec.out_dir`): reads its row and histograms, and keeps its
+    /// folder or removes it.
+    fn settle(&self, w: &Work, spec: &FlightSpec, run: &FlightRun) {
+        let (i, mode) = (w.index, w.mode);
+        let exit = match &run.exit {
+            Ok(_) => {
+                let code = run.code();
+                if code != 0 {
                     lock(&self.errors).push(format!(
-                        "flight {i} {}: exit status {}: {} ({})",
+                        "flight {i} {}: exit status {code}: {} ({})",
                         mode.name(),
-                        end.code,
-                        end.meaning,
-                        kept.display()
+                        record::meaning(code),
+                        w.kept.display()
                     ));
                 }
-                end.code
+                code
             }
             Err(e) => {
-                lock(&self.errors).push(format!("flight {i} {}: {e:#}", mode.name()));
+                lock(&self.errors).push(format!("flight {i} {}: {e}", mode.name()));
                 1
             }
         };
-        let row = Row::read(*i, mode.name(), values.clone(), exit, &dir);
-        if let Err(e) = lock(&self.hists).add_flight(&dir, mode.name()) {
+        let dir = &spec.out_dir;
+        let row = Row::read(i, mode.name(), w.values.clone(), exit, dir);
+        if let Err(e) = lock(&self.hists).add_flight(dir, mode.name()) {
             lock(&self.errors).push(e.to_string());
         }
         let keep = self.job.keep_all || row.missed_primary();
-        if let Err(e) = self.scratch.settle(&dir, &kept, keep) {
+        if let Err(e) = self.scratch.settle(dir, &w.kept, keep) {
             lock(&self.errors).push(e.to_string());
         }
         lock(&self.rows).push(row);
-        self.progress.done(&format!("{i}/{}", mode.name()));
     }
 }
 

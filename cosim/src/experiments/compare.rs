@@ -11,10 +11,11 @@ use monitor::hist::LatencyStats;
 use serde_json::{Value, json};
 use shared_types::scenario::ClockMode;
 
-use crate::batch::{BatchError, ReadError, Verdict};
+use crate::batch::runner::child_factory;
+use crate::batch::{BatchError, ReadError, SpecError, Verdict};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, TickStats, close_batch, error_cells,
-    flight_judgement, fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
+    flight_judgement, fly_collect, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
     write_file,
 };
 use crate::cli::{CompareCmd, jobs_or_cores};
@@ -150,35 +151,14 @@ pub fn compare(cmd: &CompareCmd) -> Result<u8, BatchError> {
 /// Part (a): linear vs qp, lockstep, `jobs` flights in parallel; the exit code when the
 /// batch could not run or a signal stopped it.
 fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, BatchError> {
-    let specs: Vec<FlightSpec> = CASES
-        .iter()
-        .flat_map(|c| {
-            MODES.iter().map(move |&m| {
-                let mut args = vec!["--mode".to_string(), m.to_string()];
-                args.extend(c.args.iter().map(|a| a.to_string()));
-                FlightSpec {
-                    id: format!("{}-{m}", c.id),
-                    label: format!("{}/{m}", c.id),
-                    clock: ClockMode::Lockstep,
-                    args,
-                    watchdog: LOCKSTEP_WATCHDOG,
-                }
-            })
-        })
-        .collect();
+    let specs = part_a_specs(&out.join("cases"))?;
     eprintln!(
         "cosim compare (a): {} lockstep flights ({} cases x linear, qp), {jobs} at a time, into {} (run ids {run_base}-a0..)",
         specs.len(),
         CASES.len(),
         out.join("cases").display(),
     );
-    let runs = fly_part(
-        &specs,
-        &out.join("cases"),
-        &format!("{run_base}-a"),
-        jobs,
-        "linear vs qp",
-    )?;
+    let runs = fly_part(&specs, &format!("{run_base}-a"), jobs, "linear vs qp")?;
     Ok(CASES
         .iter()
         .flat_map(|c| MODES.iter().map(move |&m| (c, m)))
@@ -199,7 +179,7 @@ fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, Bat
 /// Part (b): the real-time sweep, one flight at a time (parallel real-time flights would
 /// disturb each other's timing).
 fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>, BatchError> {
-    let specs = sweep_specs();
+    let specs = sweep_specs(&out.join("sweep"))?;
     let flight_s = part_a
         .iter()
         .find(|f| f.case == "kT-0.90" && f.mode == "linear")
@@ -211,13 +191,7 @@ fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>,
         specs.len(),
         estimate_s / 60.0
     );
-    let runs = fly_part(
-        &specs,
-        &out.join("sweep"),
-        &format!("{run_base}-b"),
-        1,
-        "real-time sweep",
-    )?;
+    let runs = fly_part(&specs, &format!("{run_base}-b"), 1, "real-time sweep")?;
     let mut flown = Vec::new();
     let mut runs = runs.into_iter();
     for (n, hz, m) in sweep_grid() {
@@ -241,25 +215,46 @@ fn fly_sweep(out: &Path, run_base: &str, part_a: &[Flown]) -> Result<Vec<Flown>,
     Ok(flown)
 }
 
-/// Flies one part's flights; the exit code when the batch could not run or a signal stopped
-/// it.
+/// Flies one part's flights, each a `cosim run` child (run ids `<run_base>-<index>`); the
+/// exit code when the batch could not run or a signal stopped it.
 fn fly_part(
     specs: &[FlightSpec],
-    root: &Path,
     run_base: &str,
     jobs: usize,
     what: &str,
 ) -> Result<Vec<Option<FlightRun>>, BatchError> {
-    let runs = fly_all(specs, root, run_base, jobs, what)?;
-    match signals::received() {
+    let factory = child_factory(run_base)?;
+    let (runs, end) = fly_collect(specs, jobs, what, &factory);
+    match end.signal {
         Some(signal) => Err(BatchError::Interrupted {
             signal,
-            flown: runs.iter().filter(|r| r.is_some()).count(),
+            flown: end.flown,
             total: specs.len(),
             what: "flights of this part flown",
         }),
         None => Ok(runs),
     }
+}
+
+/// Part (a)'s flights: every case in both modes, lockstep, in `root/<id>`.
+fn part_a_specs(root: &Path) -> Result<Vec<FlightSpec>, SpecError> {
+    let mut specs = Vec::new();
+    for c in &CASES {
+        for m in MODES {
+            let id = format!("{}-{m}", c.id);
+            let flags: Vec<&str> = ["--mode", m]
+                .into_iter()
+                .chain(c.args.iter().copied())
+                .collect();
+            let spec =
+                FlightSpec::from_run_flags(&id, ClockMode::Lockstep, &flags, root.join(&id))?;
+            specs.push(
+                spec.labelled(format!("{}/{m}", c.id))
+                    .with_watchdog(LOCKSTEP_WATCHDOG),
+            );
+        }
+    }
+    Ok(specs)
 }
 
 /// The plots of `cosim compare` into `<out>/plots`: one trajectory chart per case of part
@@ -352,26 +347,34 @@ fn sweep_id(n: u32, hz: u32, m: &str) -> String {
     format!("n{n}-{hz}hz-{m}")
 }
 
-fn sweep_specs() -> Vec<FlightSpec> {
+/// Part (b)'s flights: the built-in case, real time, over the sweep's grid, in `root/<id>`.
+fn sweep_specs(root: &Path) -> Result<Vec<FlightSpec>, SpecError> {
     sweep_grid()
         .into_iter()
-        .map(|(n, hz, m)| FlightSpec {
-            id: sweep_id(n, hz, m),
-            label: format!("N{n}/{hz}Hz/{m}"),
-            clock: ClockMode::Realtime,
-            args: vec![
-                "--mode".into(),
-                m.into(),
-                "--nodes".into(),
+        .map(|(n, hz, m)| {
+            let id = sweep_id(n, hz, m);
+            let (nodes, rate, period) = (
                 n.to_string(),
-                "--rate-hz".into(),
                 SWEEP_PLANT_HZ.to_string(),
-                "--period-ticks".into(),
                 (SWEEP_PLANT_HZ / hz).to_string(),
-                "--deadline-ticks".into(),
-                "1".into(),
-            ],
-            watchdog: REALTIME_WATCHDOG,
+            );
+            let flags = [
+                "--mode",
+                m,
+                "--nodes",
+                &nodes,
+                "--rate-hz",
+                &rate,
+                "--period-ticks",
+                &period,
+                "--deadline-ticks",
+                "1",
+            ];
+            let spec =
+                FlightSpec::from_run_flags(&id, ClockMode::Realtime, &flags, root.join(&id))?;
+            Ok(spec
+                .labelled(format!("N{n}/{hz}Hz/{m}"))
+                .with_watchdog(REALTIME_WATCHDOG))
         })
         .collect()
 }
@@ -798,4 +801,70 @@ fn write_outputs(
     }
     write_file(out, "compare.csv", &csv)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::RunCmd;
+    use shared_types::messages::GuidanceMode;
+
+    /// The plan `cosim run` makes of `cmd`.
+    fn plan(cmd: RunCmd) -> crate::cli::Plan {
+        cmd.resolve(runid::generate).unwrap()
+    }
+
+    #[test]
+    fn a_case_flies_the_scenario_cosim_run_makes_of_its_flags() {
+        let root = Path::new("c");
+        let specs = part_a_specs(root).unwrap();
+        assert_eq!(specs.len(), CASES.len() * MODES.len());
+        let s = specs.iter().find(|s| s.id == "kT-0.55-kc-0.75-qp").unwrap();
+        let want = plan(RunCmd {
+            mode: Some(GuidanceMode::Qp),
+            k_t: Some(0.55),
+            kc: Some(0.75),
+            name: Some("kT-0.55-kc-0.75-qp".into()),
+            clock: Some(ClockMode::Lockstep),
+            ..RunCmd::default()
+        });
+        assert_eq!(s.scenario, want.scenario);
+        assert_eq!((s.mode, s.clock), (want.mode, ClockMode::Lockstep));
+        assert_eq!(s.out_dir, root.join("kT-0.55-kc-0.75-qp"));
+        assert_eq!(s.label, "kT-0.55-kc-0.75/qp");
+        assert_eq!(s.watchdog, LOCKSTEP_WATCHDOG);
+        let hard = specs
+            .iter()
+            .find(|s| s.id == "alpha-hard-over-20s-linear")
+            .unwrap();
+        let want = plan(RunCmd {
+            mode: Some(GuidanceMode::Linear),
+            k_t: Some(1.0),
+            fault_alpha: Some(shared_types::scenario::ActuatorFault::HardOverMax),
+            fault_start_s: Some(20.0),
+            name: Some("alpha-hard-over-20s-linear".into()),
+            ..RunCmd::default()
+        });
+        assert_eq!(hard.scenario, want.scenario);
+    }
+
+    #[test]
+    fn a_sweep_point_flies_its_grid_values_in_real_time() {
+        let specs = sweep_specs(Path::new("s")).unwrap();
+        assert_eq!(specs.len(), sweep_grid().len());
+        let s = specs.iter().find(|s| s.id == "n20-50hz-linear").unwrap();
+        let want = plan(RunCmd {
+            mode: Some(GuidanceMode::Linear),
+            nodes: Some(20),
+            rate_hz: Some(100),
+            period_ticks: Some(2),
+            deadline_ticks: Some(1),
+            name: Some("n20-50hz-linear".into()),
+            ..RunCmd::default()
+        });
+        assert_eq!(s.scenario, want.scenario);
+        assert_eq!(s.scenario.guidance.nodes, 20);
+        assert_eq!(s.clock, ClockMode::Realtime);
+        assert_eq!(s.watchdog, REALTIME_WATCHDOG);
+    }
 }

@@ -13,11 +13,11 @@ use serde_json::{Value, json};
 use shared_types::records::{DetectedFaultRecord, GuidanceRecord};
 use shared_types::verdict::{judge, primary_miss};
 
-use crate::batch::ReadError;
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, read_run,
     unmet_lines, unmet_names,
 };
+use crate::batch::{ReadError, SpecError};
 use shared_types::state::Condition;
 
 /// The fault kinds: the name printed and the `--fault-alpha`/`--fault-beta` value.
@@ -71,12 +71,13 @@ pub fn fault_cases() -> Vec<FaultCase> {
     out
 }
 
-/// The flights of the section, every fault in every mode, made by `flight(id, label, args)`.
+/// The flights of the section, every fault in every mode, made by `flight(id, label, flags)`
+/// from their `cosim run` flags.
 pub fn fault_specs(
     cases: &[FaultCase],
     modes: &[&str],
-    flight: impl Fn(String, String, &[&str]) -> FlightSpec,
-) -> Vec<FlightSpec> {
+    flight: impl Fn(String, String, &[&str]) -> Result<FlightSpec, SpecError>,
+) -> Result<Vec<FlightSpec>, SpecError> {
     let mut specs = Vec::new();
     for c in cases {
         for &m in modes {
@@ -96,10 +97,10 @@ pub fn fault_specs(
                     "--fault-start-s",
                     &t,
                 ],
-            ));
+            )?);
         }
     }
-    specs
+    Ok(specs)
 }
 
 /// A fault flown in one mode, with what was read back.
@@ -417,30 +418,24 @@ mod tests {
         assert_eq!(cases.len(), 4 * 2 * 3);
         let ids: std::collections::BTreeSet<_> = cases.iter().map(|c| c.id.clone()).collect();
         assert_eq!(ids.len(), cases.len(), "ids are unique");
-        let specs = fault_specs(&cases, &["unguided", "linear", "qp"], |id, label, args| {
-            FlightSpec {
-                id,
-                label,
-                clock: ClockMode::Lockstep,
-                args: args.iter().map(|a| a.to_string()).collect(),
-                watchdog: std::time::Duration::from_secs(1),
-            }
-        });
+        let specs = fault_specs(&cases, &["unguided", "linear", "qp"], |id, label, flags| {
+            FlightSpec::from_run_flags(&id, ClockMode::Lockstep, flags, id.clone().into())
+                .map(|s| s.labelled(label))
+        })
+        .unwrap();
         assert_eq!(specs.len(), 72);
         let s = &specs[3 * 3 + 1];
         assert_eq!(s.id, "fault-lock-beta-10s-linear");
+        assert_eq!(s.label, "fault-lock-beta-10s/linear");
+        assert_eq!(s.mode.name(), "linear");
+        // The nominal vehicle with the fault alone.
+        let p = &s.scenario.perturbation;
+        assert_eq!(p.k_t, 1.0);
         assert_eq!(
-            s.args,
-            [
-                "--mode",
-                "linear",
-                "--kT",
-                "1",
-                "--fault-beta",
-                "lock",
-                "--fault-start-s",
-                "10"
-            ]
+            p.beta_fault,
+            shared_types::scenario::ActuatorFault::LockInPlace
         );
+        assert_eq!(p.alpha_fault, shared_types::scenario::ActuatorFault::None);
+        assert_eq!(p.fault_start_s, 10.0);
     }
 }

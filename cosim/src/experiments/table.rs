@@ -11,16 +11,17 @@ use serde_json::{Value, json};
 use shared_types::records::ConvergenceRow;
 use shared_types::scenario::ClockMode;
 
-use crate::batch::{BatchError, ReadError, Verdict};
+use crate::batch::runner::child_factory;
+use crate::batch::{BatchError, ReadError, SpecError, Verdict};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
-    fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
+    fly_collect, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
 };
 use crate::cli::{TableCmd, jobs_or_cores};
 use crate::experiments::faults::{self, FaultCase, FaultFlown};
 use crate::experiments::paper::{self, PaperError, PaperRow, PaperTables};
 use crate::plot::outputs::Plots;
-use crate::run::{runid, signals};
+use crate::run::runid;
 
 /// The three ways every case is flown.
 pub const MODES: [&str; 3] = ["unguided", "linear", "qp"];
@@ -239,35 +240,34 @@ pub fn table(cmd: &TableCmd) -> Result<u8, BatchError> {
 }
 
 /// The flights of `cosim table`: every case in every mode, every fault of the fault section
-/// in every mode, then the nominal one.
-fn table_specs(cases: &[Case], faults: &[FaultCase]) -> Vec<FlightSpec> {
-    let flight = |id: String, label: String, args: &[&str]| FlightSpec {
-        id,
-        label,
-        clock: ClockMode::Lockstep,
-        args: args.iter().map(|a| a.to_string()).collect(),
-        watchdog: WATCHDOG,
+/// in every mode, then the nominal one; each the `cosim run` of its flags, in `root/<id>`.
+fn table_specs(
+    cases: &[Case],
+    faults: &[FaultCase],
+    root: &Path,
+) -> Result<Vec<FlightSpec>, SpecError> {
+    let flight = |id: String, label: String, flags: &[&str]| {
+        FlightSpec::from_run_flags(&id, ClockMode::Lockstep, flags, root.join(&id))
+            .map(|s| s.labelled(label).with_watchdog(WATCHDOG))
     };
-    let mut specs: Vec<FlightSpec> = cases
-        .iter()
-        .flat_map(|c| {
-            MODES.iter().map(move |&m| {
-                let (k_t, kc) = (c.k_t.to_string(), c.kc.to_string());
-                flight(
-                    format!("{}-{m}", c.id),
-                    format!("{}/{m}", c.id),
-                    &["--mode", m, "--kT", &k_t, "--kc", &kc],
-                )
-            })
-        })
-        .collect();
-    specs.extend(faults::fault_specs(faults, &MODES, flight));
+    let mut specs = Vec::new();
+    for c in cases {
+        for m in MODES {
+            let (k_t, kc) = (c.k_t.to_string(), c.kc.to_string());
+            specs.push(flight(
+                format!("{}-{m}", c.id),
+                format!("{}/{m}", c.id),
+                &["--mode", m, "--kT", &k_t, "--kc", &kc],
+            )?);
+        }
+    }
+    specs.extend(faults::fault_specs(faults, &MODES, flight)?);
     specs.push(flight(
         NOMINAL_ID.to_string(),
         "nominal/unguided".to_string(),
         &["--mode", "unguided", "--kT", "1", "--kc", "1"],
-    ));
-    specs
+    )?);
+    Ok(specs)
 }
 
 /// Flies every flight of the table, `jobs` at a time, into `<out>/cases`; the exit code when
@@ -278,7 +278,7 @@ fn fly_table(
     out: &Path,
     jobs: usize,
 ) -> Result<Vec<Option<FlightRun>>, BatchError> {
-    let specs = table_specs(cases, faults);
+    let specs = table_specs(cases, faults, &out.join("cases"))?;
     let run_base = runid::generate();
     eprintln!(
         "cosim table: {} flights (Tables 4-7{} x unguided, linear, qp; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
@@ -292,18 +292,12 @@ fn fly_table(
         run_base.as_str(),
         specs.len() - 1
     );
-    signals::install();
-    let runs = fly_all(
-        &specs,
-        &out.join("cases"),
-        run_base.as_str(),
-        jobs,
-        "flights",
-    )?;
-    if let Some(signal) = signals::received() {
+    let factory = child_factory(run_base.as_str())?;
+    let (runs, end) = fly_collect(&specs, jobs, "flights", &factory);
+    if let Some(signal) = end.signal {
         return Err(BatchError::Interrupted {
             signal,
-            flown: runs.iter().filter(|r| r.is_some()).count(),
+            flown: end.flown,
             total: specs.len(),
             what: "flights flown; table not written",
         });
