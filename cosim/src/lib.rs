@@ -4,9 +4,10 @@
 //! - [`run`]: `cosim run`, one scenario flown as three supervised processes (launch order,
 //!   supervision, the run folder, run ids, signals, `cosim.json`), and the guidance's own
 //!   subcommands (`cosim reference`, `cosim best`).
-//! - [`batch`]: many flights at once: the work queue, the records each flight leaves and
-//!   their judgement, the progress display, and the campaign worker that flies flights back
-//!   to back on one set of processes.
+//! - [`batch`]: many flights at once: the one typed flight spec, work queue and progress
+//!   display that `table`, `compare` and `campaign` fly through, the runners that fly a spec
+//!   (a `cosim run` child, an in-process launch, the campaign worker that flies flights back
+//!   to back on one set of processes), the records each flight leaves and their judgement.
 //! - [`experiments`]: `cosim table` (the paper's Tables 4-8 and the fault section) and
 //!   `cosim compare`.
 //! - [`campaign`]: Monte Carlo campaigns, their shards and merge, and the cluster scripts

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use common::*;
 use cosim::worker::{FlightSpec, Worker, WorkerOptions};
 use shared_types::messages::GuidanceMode;
-use shared_types::scenario::ClockMode;
+use shared_types::scenario::{ClockMode, Scenario};
 use tests::bins::bin;
 
 const LIMIT: Duration = Duration::from_secs(60);
@@ -68,12 +68,15 @@ fn started(name: &str, tag: &str) -> (Scratch, WorkerOptions, Worker) {
 }
 
 fn spec(toml: &str, out: &Path) -> FlightSpec {
-    FlightSpec {
-        scenario_toml: toml.to_owned(),
-        mode: GuidanceMode::Linear,
-        clock: ClockMode::Lockstep,
-        out_dir: out.to_path_buf(),
-    }
+    let scenario = Scenario::from_toml_str(toml).expect("a scenario");
+    let id = scenario.name.clone();
+    FlightSpec::new(
+        &id,
+        scenario,
+        GuidanceMode::Linear,
+        ClockMode::Lockstep,
+        out.to_path_buf(),
+    )
 }
 
 /// `commands.csv` without its timing columns.
@@ -208,8 +211,9 @@ fn bad_flights_are_refused_and_the_worker_goes_on() {
     std::fs::write(full.join("x"), b"").unwrap();
     let e = w.fly(&spec(SCENARIOS[0].1, &full)).unwrap_err();
     assert!(e.to_string().contains("not empty"), "{e}");
-    let bad = "name = \"bad\"\n[perturbation]\nkT = -3.0\n";
-    let e = w.fly(&spec(bad, &s.path("bad"))).unwrap_err();
+    let mut bad = spec(SCENARIOS[0].1, &s.path("bad"));
+    bad.scenario.perturbation.k_t = -3.0;
+    let e = w.fly(&bad).unwrap_err();
     assert!(e.to_string().contains("kT"), "{e}");
     assert!(!s.path("bad").exists());
     let end = w.fly(&spec(SCENARIOS[0].1, &s.path("ok"))).unwrap();
