@@ -262,13 +262,16 @@ fn one_worker(
     let mut w = Worker::start(&opts)?;
     let startup = t0.elapsed();
     let mut tally: Tally = (0, FlightTiming::default(), 0);
+    let scenario = Scenario::from_toml_str(toml).context("the bench's scenario")?;
     for i in 0..n {
-        let spec = FlightSpec {
-            scenario_toml: toml.to_owned(),
-            mode: cmd.mode,
-            clock: ClockMode::Lockstep,
-            out_dir: PathBuf::from(dir).join(format!("f{i}")),
-        };
+        let id = format!("f{i}");
+        let spec = FlightSpec::new(
+            &id,
+            scenario.clone(),
+            cmd.mode,
+            ClockMode::Lockstep,
+            PathBuf::from(dir).join(&id),
+        );
         let end = w.fly(&spec)?;
         tally.0 += u32::from(end.status != 0);
         let t = w.last_timing();
