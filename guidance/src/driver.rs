@@ -11,7 +11,7 @@ use shared_types::state::{Control, State};
 
 use crate::correction::miss;
 use crate::error::GuidanceError;
-use crate::peg::{Peg, PegSettings};
+use crate::peg::{Peg, PegOutcome, PegSettings};
 use crate::pmpc::{CycleOutcome, Measurement, Pmpc};
 use crate::profile::ControlProfile;
 use crate::reference::{Reference, ReferenceProblem, generate_reference};
@@ -57,6 +57,8 @@ pub struct GuidanceDriver {
     pmpc: Pmpc,
     /// The PEG law in `peg` mode (the PMPC instance then only lends its grid and target).
     peg: Option<Peg>,
+    /// What the last PEG cycle did (time to go, passes), for commands.csv.
+    peg_outcome: Option<PegOutcome>,
     mode: GuidanceMode,
     reference: ControlProfile,
     /// Scratch profile for the unguided mode's prediction.
@@ -103,6 +105,7 @@ impl GuidanceDriver {
         Ok(GuidanceDriver {
             pmpc,
             peg,
+            peg_outcome: None,
             mode,
             reference: mission.reference.profile.clone(),
             scratch: mission.reference.profile.clone(),
@@ -119,6 +122,11 @@ impl GuidanceDriver {
     /// The PEG law, in `peg` mode.
     pub fn peg(&self) -> Option<&Peg> {
         self.peg.as_ref()
+    }
+
+    /// What the last PEG cycle did, in `peg` mode once a cycle ran.
+    pub fn peg_outcome(&self) -> Option<&PegOutcome> {
+        self.peg_outcome.as_ref()
     }
 
     /// The thrust scale estimate of the law flown.
@@ -153,6 +161,7 @@ impl GuidanceDriver {
         };
         if let Some(peg) = self.peg.as_mut() {
             let o = peg.cycle(&m)?;
+            self.peg_outcome = Some(o);
             let d = miss(self.pmpc.target(), &o.predicted_end);
             return Ok(CycleOutcome {
                 status: o.status,

@@ -19,6 +19,7 @@ use shared_types::wait::{WakeMode, wait_until};
 use shared_types::worker::{Answer, Control};
 
 use crate::driver::{GuidanceDriver, Mission, mission};
+use crate::peg::PegOutcome;
 use crate::predict::AxisModel;
 use crate::report::reference_json;
 
@@ -32,6 +33,13 @@ pub struct GuidanceOptions {
 }
 
 pub use shared_types::records::COMMANDS_HEADER;
+
+/// The columns a `peg` flight's `commands.csv` has after [`COMMANDS_HEADER`]'s, where the
+/// PMPC's solver columns (`linearize_ns`, `qp_iterations`, `qp_active_rows`,
+/// `secondary_pins`: 0) do not apply: the time to go after the cycle, s; the UPFG passes the
+/// cycle made (0: the last command held); and the time-to-go change of its last pass, s (the
+/// passes stop below 1e-4 s; empty when no pass ran).
+pub const PEG_COMMANDS_COLUMNS: &str = "tgo_s,peg_passes,peg_tgo_change_s";
 
 /// Name of the plant's iceoryx2 node (see `plant::process`).
 pub const PLANT_NODE: &str = "plant";
@@ -356,7 +364,12 @@ impl GuidanceLoop<'_> {
         let flushed = match self.csv.as_mut() {
             Some(w) => w.flush().context("guidance: writing commands.csv"),
             // The flight ended before a state of a guidance tick came: an empty table.
-            None => open_commands_csv(&self.r.out.join("commands.csv"), 0).map(drop),
+            None => open_commands_csv(
+                &self.r.out.join("commands.csv"),
+                0,
+                self.driver.peg().is_some(),
+            )
+            .map(drop),
         };
         let mut totals = self.totals.clone();
         totals.rejected = self.intake.rejected;
@@ -456,6 +469,7 @@ impl GuidanceLoop<'_> {
             self.csv = Some(open_commands_csv(
                 &self.r.out.join("commands.csv"),
                 state.tick,
+                self.driver.peg().is_some(),
             )?);
         }
         let solve_start = now_ns();
@@ -492,6 +506,7 @@ impl GuidanceLoop<'_> {
                 state,
                 Bounds { min, max },
                 self.driver.pmpc().axes(),
+                self.driver.peg_outcome(),
             )?;
             // One write per cycle, after the command went out: a killed guidance loses no
             // row.
@@ -543,7 +558,8 @@ fn model_cells(m: AxisModel) -> (&'static str, String) {
     )
 }
 
-/// Writes the commands.csv row of one cycle.
+/// Writes the commands.csv row of one cycle; a PEG cycle's row ends with its
+/// [`PEG_COMMANDS_COLUMNS`].
 fn command_row(
     csv: &mut impl Write,
     cmd: &GuidanceCommand,
@@ -551,6 +567,7 @@ fn command_row(
     state: &StateSample,
     b: Bounds,
     axes: [AxisModel; 2],
+    peg: Option<&PegOutcome>,
 ) -> std::io::Result<()> {
     let (am, av) = model_cells(axes[0]);
     let (bm, bv) = model_cells(axes[1]);
@@ -571,7 +588,7 @@ fn command_row(
         .flat_map(|u| [(0, u[0]), (1, u[1])])
         .filter(|&(c, v)| (v - b.min[c]).abs() <= 1e-9 || (v - b.max[c]).abs() <= 1e-9)
         .count();
-    writeln!(
+    write!(
         csv,
         "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         cmd.seq,
@@ -604,7 +621,17 @@ fn command_row(
         av,
         bm,
         bv
-    )
+    )?;
+    if let Some(o) = peg {
+        // The last pass's change, in seconds (the outcome keeps it relative to the time to
+        // go that pass found, which is the cycle's).
+        let change = match o.passes.checked_sub(1) {
+            Some(k) => (o.tgo_changes[k] * o.tgo_s).to_string(),
+            None => String::new(),
+        };
+        write!(csv, ",{},{},{change}", o.tgo_s, o.passes)?;
+    }
+    writeln!(csv)
 }
 
 /// A worker's flight order names a scenario or run folder that cannot be used (bad input:
@@ -622,10 +649,12 @@ pub struct NoReference(pub String);
 
 /// Opens `commands.csv`: created with its header when the flight starts with this guidance
 /// (`first_tick == 0`); appended to when it joins a flight under way (a restarted guidance),
-/// the header written only if the file is new.
+/// the header written only if the file is new; a `peg` flight's header ends with
+/// [`PEG_COMMANDS_COLUMNS`].
 fn open_commands_csv(
     path: &std::path::Path,
     first_tick: u64,
+    peg: bool,
 ) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
     let rejoin = first_tick > 0;
     let fresh = !rejoin
@@ -641,7 +670,12 @@ fn open_commands_csv(
         .context("guidance: creating commands.csv")?;
     let mut w = std::io::BufWriter::new(file);
     if fresh {
-        writeln!(w, "{COMMANDS_HEADER}").context("guidance: writing commands.csv")?;
+        let tail = if peg {
+            format!(",{PEG_COMMANDS_COLUMNS}")
+        } else {
+            String::new()
+        };
+        writeln!(w, "{COMMANDS_HEADER}{tail}").context("guidance: writing commands.csv")?;
     }
     if rejoin {
         eprintln!("guidance: joining a flight under way at tick {first_tick}");

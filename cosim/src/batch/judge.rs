@@ -3,9 +3,10 @@
 
 use serde::Serialize;
 use shared_types::actuator::MIN_EFFECTIVENESS;
+use shared_types::dynamics::to_cartesian;
 use shared_types::records::BestRecord;
 use shared_types::scenario::{ActuatorFault, Scenario};
-use shared_types::state::{Condition, TerminalErrors};
+use shared_types::state::{Condition, StateDeg, TerminalErrors};
 use shared_types::verdict::{ConditionOutcome, Priority, judge};
 
 use super::format::sig;
@@ -266,6 +267,85 @@ pub fn bound_limited_reason(d: &FlightData) -> Option<String> {
          the comparison)",
         c.cycles
     ))
+}
+
+/// A PEG flight against the conditions PEG itself aims at (`guidance::peg::target`): cut-off
+/// radius, speed and flight-path angle, and the orbit plane, downrange free. UPFG's target
+/// fixes no latitude or heading of its own: the plane is met at whatever downrange point
+/// the burn ends, so latitude and heading follow from where it ends. A PEG flight is judged
+/// by the same gate as every guided flight ([`judgement`], which they may miss); these are
+/// reported beside that verdict, not instead of it.
+#[derive(Debug, Clone, Serialize)]
+pub struct PegTargets {
+    /// Angle between the cut-off orbit plane and the target's, deg.
+    pub plane_deg: f64,
+    /// The plane's tolerance, deg: the gate's heading tolerance (a flight that meets
+    /// latitude and heading within the gate at the target longitude is in the target plane
+    /// to about that angle).
+    pub plane_tolerance_deg: f64,
+    /// h, V, gamma within the gate's tolerances and the plane within its tolerance.
+    pub met: bool,
+    /// Which of `h`, `V`, `gamma`, `plane` are not met.
+    pub unmet: Vec<&'static str>,
+}
+
+/// The angle between the orbit planes of two states (position and velocity in the
+/// non-rotating frame of the equations of motion), rad; by atan2, accurate for small angles.
+pub fn plane_angle_rad(a: &StateDeg, b: &StateDeg) -> f64 {
+    let (ra, va) = to_cartesian(&a.to_state());
+    let (rb, vb) = to_cartesian(&b.to_state());
+    let (na, nb) = (ra.cross(&va), rb.cross(&vb));
+    na.cross(&nb).norm().atan2(na.dot(&nb))
+}
+
+/// Judges a flight's cut-off `state` against PEG's own conditions for `target`: h, V and
+/// gamma by the gate of `s`, the plane by the gate's heading tolerance.
+pub fn peg_targets(s: &Scenario, state: &StateDeg, target: &StateDeg) -> PegTargets {
+    let t = &s.guidance.tolerances;
+    let plane_deg = plane_angle_rad(state, target).to_degrees();
+    let mut unmet = Vec::new();
+    for (name, miss, tol) in [
+        ("h", state.h_m - target.h_m, t.h_m),
+        ("V", state.v_mps - target.v_mps, t.v_mps),
+        ("gamma", state.gamma_deg - target.gamma_deg, t.gamma_deg),
+        ("plane", plane_deg, t.chi_deg),
+    ] {
+        if !(miss.abs() <= tol) {
+            unmet.push(name);
+        }
+    }
+    PegTargets {
+        plane_deg,
+        plane_tolerance_deg: t.chi_deg,
+        met: unmet.is_empty(),
+        unmet,
+    }
+}
+
+/// [`peg_targets`] of a flight's records: its cut-off state against the target of its
+/// cycle reports (`summary.json`); `None` without either.
+pub fn flight_peg_targets(d: &FlightData) -> Option<PegTargets> {
+    let t = &d.summary.terminal;
+    Some(peg_targets(
+        &d.scenario,
+        t.state.as_ref()?,
+        t.target.as_ref()?,
+    ))
+}
+
+/// PEG's own conditions on one line: `PEG's own conditions (h, V, gamma, plane): met, plane
+/// 2.1e-7 deg (tolerance 1e-4 deg)`.
+pub fn peg_targets_line(p: &PegTargets) -> String {
+    format!(
+        "PEG's own conditions (h, V, gamma, plane): {}, plane {} deg (tolerance {} deg)",
+        if p.met {
+            "met".to_string()
+        } else {
+            format!("missed {}", p.unmet.join(", "))
+        },
+        sig(p.plane_deg).trim_start_matches('+'),
+        p.plane_tolerance_deg
+    )
 }
 
 /// The report unit of a condition.

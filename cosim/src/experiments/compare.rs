@@ -1,7 +1,7 @@
 //! `cosim compare`: (a) the same harsh scenarios flown by the linear and the QP correction
-//! side by side (lockstep, in parallel): accuracy, commanded node angles against the
-//! actuator bounds, saturation, compute time; (b) a real-time schedulability sweep, nodes x
-//! guidance rate x mode, flown one flight at a time.
+//! and the PEG baseline side by side (lockstep, in parallel): accuracy, commanded node angles
+//! against the actuator bounds, saturation, compute time; (b) a real-time schedulability
+//! sweep, nodes x guidance rate x mode, flown one flight at a time.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,16 +13,16 @@ use shared_types::scenario::ClockMode;
 
 use crate::batch::{BatchError, ReadError, Verdict};
 use crate::batch::{
-    FlightData, FlightRun, FlightSpec, Judgement, TickStats, close_batch, error_cells,
-    flight_judgement, fly_all, read_run, sig_or_dash, tick_stats, unmet_lines, unmet_names,
-    write_file,
+    FlightData, FlightRun, FlightSpec, Judgement, PegTargets, TickStats, close_batch, error_cells,
+    flight_judgement, flight_peg_targets, fly_all, peg_targets_line, read_run, sig_or_dash,
+    tick_stats, unmet_lines, unmet_names, write_file,
 };
 use crate::cli::{CompareCmd, jobs_or_cores};
 use crate::plot::outputs::Plots;
 use crate::run::{runid, signals};
 
-/// The two guided modes compared.
-const MODES: [&str; 2] = ["linear", "qp"];
+/// The guided modes compared: the two PMPC modes and the PEG baseline.
+const MODES: [&str; 3] = ["linear", "qp", "peg"];
 /// Sweep: Legendre-Gauss nodes.
 const SWEEP_NODES: [u32; 3] = [10, 20, 40];
 /// Sweep: plant rate, Hz.
@@ -78,6 +78,8 @@ struct Flown {
     /// `ticks.csv` of a flight whose summary could not be read (the plant writes it itself).
     ticks_only: Option<TickStats>,
     judgement: Option<Judgement>,
+    /// PEG flights: the conditions PEG aims at.
+    peg: Option<PegTargets>,
 }
 
 impl Flown {
@@ -167,7 +169,7 @@ fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, Bat
         })
         .collect();
     eprintln!(
-        "cosim compare (a): {} lockstep flights ({} cases x linear, qp), {jobs} at a time, into {} (run ids {run_base}-a0..)",
+        "cosim compare (a): {} lockstep flights ({} cases x linear, qp, peg), {jobs} at a time, into {} (run ids {run_base}-a0..)",
         specs.len(),
         CASES.len(),
         out.join("cases").display(),
@@ -177,7 +179,7 @@ fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, Bat
         &out.join("cases"),
         &format!("{run_base}-a"),
         jobs,
-        "linear vs qp",
+        "linear vs qp vs peg",
     )?;
     Ok(CASES
         .iter()
@@ -273,15 +275,19 @@ fn compare_plots(out: &Path, part_a: &[Flown], sweep: Option<&[Flown]>) -> Plots
             .iter()
             .filter(|f| f.case == c.id)
             .filter_map(|f| {
-                let mode = if f.mode == "qp" { "QP" } else { f.mode };
-                dir(f).map(|d| (format!("guided, {mode} PMPC"), d))
+                let label = match f.mode {
+                    "qp" => "guided, QP PMPC".to_string(),
+                    "peg" => "guided, PEG".to_string(),
+                    m => format!("guided, {m} PMPC"),
+                };
+                dir(f).map(|d| (label, d))
             })
             .collect();
         p.trajectories(
             &format!("trajectory-{}.svg", c.id),
             &series,
             &format!(
-                "{}: linear vs QP with the actuator bounds (lockstep)",
+                "{}: linear vs QP with the actuator bounds, and PEG (lockstep)",
                 c.what
             ),
         );
@@ -321,6 +327,10 @@ fn collect(
 ) -> Flown {
     let data = read_run(run.as_ref(), true);
     let judgement = data.as_ref().ok().and_then(|d| flight_judgement(d, mode));
+    let peg = match (&data, mode) {
+        (Ok(d), "peg") => flight_peg_targets(d),
+        _ => None,
+    };
     Flown {
         id,
         case,
@@ -333,6 +343,7 @@ fn collect(
         data,
         ticks_only: None,
         judgement,
+        peg,
     }
 }
 
@@ -404,7 +415,7 @@ fn print_part_a(flown: &[Flown]) -> String {
     };
     let _ = writeln!(
         s,
-        "(a) linear vs qp, lockstep (actuator bounds {bounds_text}); errors signed, achieved - target"
+        "(a) linear vs qp vs peg, lockstep (actuator bounds {bounds_text}); errors signed, achieved - target; peg is judged by the same gate"
     );
     error_rows(&mut s, flown);
     let beyond_column = flown
@@ -543,7 +554,7 @@ fn bounds_lines(s: &mut String, flown: &[Flown], alpha_bound: f64) {
                 .map(|d| d.commands.max_node_deg)
         };
         let (lin, qp) = (of("linear"), of("qp"));
-        let verdict = match (lin, qp) {
+        let mut verdict = match (lin, qp) {
             (Some(l), Some(q)) if l > alpha_bound => format!(
                 "active: linear commands up to {l:.1} deg (beyond the {alpha_bound} deg bound), qp up to {q:.1} deg"
             ),
@@ -552,6 +563,9 @@ fn bounds_lines(s: &mut String, flown: &[Flown], alpha_bound: f64) {
             ),
             _ => "unknown (a flight failed)".to_string(),
         };
+        if let Some(p) = of("peg") {
+            let _ = write!(verdict, "; peg up to {p:.1} deg");
+        }
         let _ = writeln!(s, "    {:<20} {:<58} {verdict}", c.id, c.what);
     }
 }
@@ -587,6 +601,9 @@ fn unmet_section(s: &mut String, flown: &[Flown]) {
                     );
                 }
             }
+        }
+        if let Some(p) = &f.peg {
+            let _ = writeln!(s, "    {:<41} {}", "", peg_targets_line(p));
         }
     }
 }
@@ -678,7 +695,7 @@ fn print_sweep(flown: &[Flown]) -> String {
 fn flight_json(f: &Flown) -> Value {
     let d = f.data.as_ref().ok();
     let t = f.ticks();
-    json!({
+    let mut entry = json!({
         "id": f.id,
         "case": f.case,
         "mode": f.mode,
@@ -712,7 +729,11 @@ fn flight_json(f: &Flown) -> Value {
         "fallbacks": d.map(|d| d.counts.fallbacks),
         "corrections": d.map(|d| d.counts.corrections),
         "guidance_cycles": d.map(|d| d.counts.guidance_cycles),
-    })
+    });
+    if f.mode == "peg" {
+        entry["peg_targets"] = json!(f.peg);
+    }
+    entry
 }
 
 fn write_outputs(

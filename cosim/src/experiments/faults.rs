@@ -1,7 +1,7 @@
 //! `cosim table`'s fault section (not in the paper): the actuator faults the
 //! guidance is not told about (lock in place, float, hard-over to either bound) on each
-//! axis at three times across the ~46 s burn, each flown unguided, linear and qp as real
-//! three-process lockstep flights. Every guided flight is judged by the fault criterion: its
+//! axis at three times across the ~46 s burn, each flown unguided, linear, qp and with the
+//! PEG baseline as real three-process lockstep flights. Every guided flight is judged by the fault criterion: its
 //! primary miss (the 2-norm of the primary misses in gate tolerances) no
 //! larger than the same fault flown unguided and within 10 % of the best achievable from
 //! the fault time (`best.json`), every condition met that the unguided flight or the
@@ -15,8 +15,8 @@ use shared_types::verdict::{judge, primary_miss};
 
 use crate::batch::ReadError;
 use crate::batch::{
-    FlightData, FlightRun, FlightSpec, Judgement, error_cells, flight_judgement, read_run,
-    unmet_lines, unmet_names,
+    FlightData, FlightRun, FlightSpec, Judgement, PegTargets, error_cells, flight_judgement,
+    flight_peg_targets, peg_targets_line, read_run, unmet_lines, unmet_names,
 };
 use shared_types::state::Condition;
 
@@ -109,6 +109,8 @@ pub struct FaultFlown<'a> {
     run: Option<FlightRun>,
     data: Result<FlightData, ReadError>,
     judgement: Option<Judgement>,
+    /// PEG flights: the conditions PEG aims at.
+    peg: Option<PegTargets>,
     /// The primary miss in gate tolerances.
     primary: Option<f64>,
     /// What the guidance detected (`guidance.json`; empty unguided).
@@ -164,7 +166,11 @@ pub fn read_faults<'a>(
             let run = runs.next().flatten();
             let data = read_run(run.as_ref(), false);
             let judgement = match (&data, mode) {
-                (Ok(d), "linear" | "qp") => flight_judgement(d, mode),
+                (Ok(d), "linear" | "qp" | "peg") => flight_judgement(d, mode),
+                _ => None,
+            };
+            let peg = match (&data, mode) {
+                (Ok(d), "peg") => flight_peg_targets(d),
                 _ => None,
             };
             let primary = data
@@ -182,6 +188,7 @@ pub fn read_faults<'a>(
                 run,
                 data,
                 judgement,
+                peg,
                 primary,
                 detected,
                 short: Vec::new(),
@@ -260,8 +267,8 @@ fn shortfalls(guided: &FaultFlown, unguided: &FaultFlown) -> Vec<String> {
     out
 }
 
-/// The printed fault section: one line per fault (the unguided, linear, qp and best primary
-/// misses), then every guided flight's verdict, shortfalls and unmet conditions.
+/// The printed fault section: one line per fault (the unguided, linear, qp, peg and best
+/// primary misses), then every guided flight's verdict, shortfalls and unmet conditions.
 pub fn print_faults(flown: &[FaultFlown]) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -270,8 +277,8 @@ pub fn print_faults(flown: &[FaultFlown]) -> String {
     );
     let _ = writeln!(
         s,
-        "  {:<11} {:<5} {:>6} {:>11} {:>11} {:>11} {:>11}  detected (linear)",
-        "fault", "axis", "t s", "unguided", "linear", "qp", "best"
+        "  {:<11} {:<5} {:>6} {:>11} {:>11} {:>11} {:>11} {:>11}  detected (linear)",
+        "fault", "axis", "t s", "unguided", "linear", "qp", "peg", "best"
     );
     let miss = |f: Option<&FaultFlown>| {
         f.and_then(|f| f.primary)
@@ -286,13 +293,14 @@ pub fn print_faults(flown: &[FaultFlown]) -> String {
         let c = group[0].case;
         let _ = writeln!(
             s,
-            "  {:<11} {:<5} {:>6.1} {:>11} {:>11} {:>11} {:>11}  {}",
+            "  {:<11} {:<5} {:>6.1} {:>11} {:>11} {:>11} {:>11} {:>11}  {}",
             c.kind,
             c.axis,
             c.t_s,
             miss(mode("unguided")),
             miss(mode("linear")),
             miss(mode("qp")),
+            miss(mode("peg")),
             best,
             mode("linear").map_or("—".to_string(), FaultFlown::detected_text)
         );
@@ -322,14 +330,33 @@ fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
         if let Some(j) = f.judgement.as_ref().filter(|j| !j.unmet.is_empty()) {
             s.push_str(&unmet_lines(&format!("{head}  "), j));
         }
+        if let Some(p) = &f.peg {
+            let indent = head.chars().count() + 2;
+            let _ = writeln!(s, "{:indent$} {}", "", peg_targets_line(p));
+        }
     }
-    let short = guided.iter().filter(|f| !f.short.is_empty()).count();
+    let pmpc: Vec<&&FaultFlown> = guided.iter().filter(|f| f.mode != "peg").collect();
+    let short = pmpc.iter().filter(|f| !f.short.is_empty()).count();
     let _ = writeln!(
         s,
         "  Guided fault flights: {} of {} within the fault criterion, {short} short",
-        guided.len() - short,
-        guided.len()
+        pmpc.len() - short,
+        pmpc.len()
     );
+    let peg: Vec<&&FaultFlown> = guided.iter().filter(|f| f.mode == "peg").collect();
+    if !peg.is_empty() {
+        let short = peg.iter().filter(|f| !f.short.is_empty()).count();
+        let own = peg
+            .iter()
+            .filter(|f| f.peg.as_ref().is_some_and(|p| p.met))
+            .count();
+        let _ = writeln!(
+            s,
+            "  PEG fault flights (not counted above; PEG has no fault detection): {} of {} within the fault criterion, {short} short; PEG's own conditions (h, V, gamma, plane) met in {own}",
+            peg.len() - short,
+            peg.len()
+        );
+    }
 }
 
 /// The section in `table.json`: one entry per fault flight.
@@ -340,7 +367,7 @@ pub fn faults_json(flown: &[FaultFlown]) -> Value {
 /// One fault flight's entry in `table.json`.
 fn fault_entry(f: &FaultFlown) -> Value {
     let d = f.data.as_ref().ok();
-    json!({
+    let mut entry = json!({
         "id": f.id(),
         "fault": f.case.flag,
         "axis": f.case.axis,
@@ -359,7 +386,11 @@ fn fault_entry(f: &FaultFlown) -> Value {
         "verdict": f.judgement.as_ref().map(|j| j.verdict),
         "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
         "short_of_fault_criterion": f.short,
-    })
+    });
+    if f.mode == "peg" {
+        entry["peg_targets"] = json!(f.peg);
+    }
+    entry
 }
 
 /// `faults.csv`: one row per fault flight.

@@ -1,7 +1,9 @@
-//! `cosim table`: every case of the paper's Tables 4-7 flown unguided, linear and qp (81
-//! real three-process flights in lockstep), and Table 8 from their reference; our figures
-//! printed beside the paper's (`data/paper-tables.json`), with the verdict of every guided
-//! flight and the reason of every unmet condition.
+//! `cosim table`: every case of the paper's Tables 4-7 flown unguided, linear, qp and with
+//! the PEG baseline (108 real three-process flights in lockstep), and Table 8 from their
+//! reference; our figures printed beside the paper's (`data/paper-tables.json`), with the
+//! verdict of every guided flight and the reason of every unmet condition. A PEG flight is
+//! judged by the same gate and, beside that verdict, against the conditions PEG aims at
+//! ([`PegTargets`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,8 +15,9 @@ use shared_types::scenario::ClockMode;
 
 use crate::batch::{BatchError, ReadError, Verdict};
 use crate::batch::{
-    FlightData, FlightRun, FlightSpec, Judgement, close_batch, error_cells, flight_judgement,
-    fly_all, read_run, sig_or_dash, unmet_lines, unmet_names, write_file,
+    FlightData, FlightRun, FlightSpec, Judgement, PegTargets, close_batch, error_cells,
+    flight_judgement, flight_peg_targets, fly_all, peg_targets_line, read_run, sig_or_dash,
+    unmet_lines, unmet_names, write_file,
 };
 use crate::cli::{TableCmd, jobs_or_cores};
 use crate::experiments::faults::{self, FaultCase, FaultFlown};
@@ -22,8 +25,10 @@ use crate::experiments::paper::{self, PaperError, PaperRow, PaperTables};
 use crate::plot::outputs::Plots;
 use crate::run::{runid, signals};
 
-/// The three ways every case is flown.
-pub const MODES: [&str; 3] = ["unguided", "linear", "qp"];
+/// The four ways every case is flown: open loop, the two PMPC modes and the PEG baseline.
+pub const MODES: [&str; 4] = ["unguided", "linear", "qp", "peg"];
+/// The PMPC modes, whose verdict counts the printed tables give as before.
+const PMPC_MODES: [&str; 2] = ["linear", "qp"];
 /// A lockstep flight taking longer than this is stopped.
 const WATCHDOG: Duration = Duration::from_secs(180);
 /// The folder (under `cases/`) of the extra nominal flight (kT = kc = 1, unguided) that the
@@ -146,6 +151,8 @@ struct Flown<'a> {
     run: Option<FlightRun>,
     data: Result<FlightData, ReadError>,
     judgement: Option<Judgement>,
+    /// PEG flights: the conditions PEG aims at.
+    peg: Option<PegTargets>,
     paper: Option<&'a PaperRow>,
 }
 
@@ -281,7 +288,7 @@ fn fly_table(
     let specs = table_specs(cases, faults);
     let run_base = runid::generate();
     eprintln!(
-        "cosim table: {} flights (Tables 4-7{} x unguided, linear, qp; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
+        "cosim table: {} flights (Tables 4-7{} x unguided, linear, qp, peg; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
         specs.len() - 1,
         if faults.is_empty() {
             ""
@@ -324,7 +331,11 @@ fn read_flown<'a>(
             let run = runs.next().flatten();
             let data = read_run(run.as_ref(), false);
             let judgement = match (&data, m) {
-                (Ok(d), "linear" | "qp") => flight_judgement(d, m),
+                (Ok(d), "linear" | "qp" | "peg") => flight_judgement(d, m),
+                _ => None,
+            };
+            let peg = match (&data, m) {
+                (Ok(d), "peg") => flight_peg_targets(d),
                 _ => None,
             };
             flown.push(Flown {
@@ -333,6 +344,7 @@ fn read_flown<'a>(
                 run,
                 data,
                 judgement,
+                peg,
                 paper: c.paper_row(paper, m),
             });
         }
@@ -369,8 +381,9 @@ fn nominal_dir(run: Option<FlightRun>) -> Option<PathBuf> {
 }
 
 /// The plots of `cosim table` into `<out>/plots`: one trajectory chart per case (nominal,
-/// unguided, linear, qp: the paper's Figs. 6-8), the reference's convergence from a zero
-/// guess (Figs. 9-10, Table 8) and the latency curves of the built-in case in both modes.
+/// unguided, linear, qp: the paper's Figs. 6-8, and PEG), the reference's convergence from
+/// a zero guess (Figs. 9-10, Table 8) and the latency curves of the built-in case in every
+/// guided mode.
 /// No slack histogram: in lockstep every deadline is met by construction (slack 0).
 fn table_plots(out: &Path, cases: &[Case], flown: &[Flown], nominal: Option<&Path>) -> Plots {
     let mut p = Plots::new(out);
@@ -394,6 +407,7 @@ fn table_plots(out: &Path, cases: &[Case], flown: &[Flown], nominal: Option<&Pat
             ("unguided", format!("unguided ({factors})")),
             ("linear", format!("guided, linear PMPC ({factors})")),
             ("qp", format!("guided, QP PMPC ({factors})")),
+            ("peg", format!("guided, PEG ({factors})")),
         ] {
             if let Some(d) = dir_of(c, mode) {
                 series.push((label, d));
@@ -403,7 +417,7 @@ fn table_plots(out: &Path, cases: &[Case], flown: &[Flown], nominal: Option<&Pat
             &format!("trajectory-{}.svg", c.id),
             &series,
             &format!(
-                "Table {}, {factors}: nominal vs unguided vs guided (lockstep)",
+                "Table {}, {factors}: nominal vs unguided vs guided, PMPC and PEG (lockstep)",
                 c.table("linear")
             ),
         );
@@ -419,7 +433,7 @@ fn table_plots(out: &Path, cases: &[Case], flown: &[Flown], nominal: Option<&Pat
         );
     }
     if let Some(c) = cases.iter().find(|c| c.id == "kT-0.90") {
-        let series: Vec<(String, PathBuf)> = ["linear", "qp"]
+        let series: Vec<(String, PathBuf)> = ["linear", "qp", "peg"]
             .iter()
             .filter_map(|m| dir_of(c, m).map(|d| (m.to_string(), d)))
             .collect();
@@ -447,17 +461,17 @@ fn table_layout(t: u8) -> (&'static str, &'static str, &'static [&'static str]) 
         4 => (
             "Table 4: thrust perturbation kT",
             "kT",
-            &["unguided", "linear", "qp"],
+            &["unguided", "linear", "qp", "peg"],
         ),
         5 => (
             "Table 5: control effectiveness kc",
             "kc",
-            &["unguided", "linear", "qp"],
+            &["unguided", "linear", "qp", "peg"],
         ),
         6 => (
             "Table 6: combined perturbations, guided",
             "kc, kT",
-            &["linear", "qp"],
+            &["linear", "qp", "peg"],
         ),
         _ => (
             "Table 7: combined perturbations, unguided",
@@ -574,8 +588,16 @@ fn verdict_lines(s: &mut String, key: &str, guided: &[&Flown]) {
             }
             (Ok(d), Some(j)) => missed_lines(s, &head, d, j),
         }
+        if let Some(p) = &f.peg {
+            let indent = head.chars().count() + 13;
+            let _ = writeln!(s, "{:indent$} {}", "", peg_targets_line(p));
+        }
     }
-    let count = |v: Verdict| guided.iter().filter(|f| f.verdict() == v.name()).count();
+    let pmpc: Vec<&&Flown> = guided
+        .iter()
+        .filter(|f| PMPC_MODES.contains(&f.mode))
+        .collect();
+    let count = |v: Verdict| pmpc.iter().filter(|f| f.verdict() == v.name()).count();
     let _ = writeln!(
         s,
         "  Guided flights: {} met, {} primary met, {} missed, {} failed (of {})",
@@ -583,8 +605,25 @@ fn verdict_lines(s: &mut String, key: &str, guided: &[&Flown]) {
         count(Verdict::PrimaryMet),
         count(Verdict::Missed),
         count(Verdict::Failed),
-        guided.len()
+        pmpc.len()
     );
+    let peg: Vec<&&Flown> = guided.iter().filter(|f| f.mode == "peg").collect();
+    if !peg.is_empty() {
+        let count = |v: Verdict| peg.iter().filter(|f| f.verdict() == v.name()).count();
+        let own = peg
+            .iter()
+            .filter(|f| f.peg.as_ref().is_some_and(|p| p.met))
+            .count();
+        let _ = writeln!(
+            s,
+            "  PEG flights (not counted above; same gate): {} met, {} primary met, {} missed, {} failed (of {}); PEG's own conditions (h, V, gamma, plane) met in {own}",
+            count(Verdict::Met),
+            count(Verdict::PrimaryMet),
+            count(Verdict::Missed),
+            count(Verdict::Failed),
+            peg.len()
+        );
+    }
 }
 
 /// The unmet conditions of a judged flight and the reason of its primary miss (or, when none
@@ -758,7 +797,7 @@ fn table_json(flown: &[Flown], t8: &Value, out: &Path, jobs: usize, wall_s: f64)
         .iter()
         .map(|f| {
             let d = f.data.as_ref().ok();
-            json!({
+            let mut entry = json!({
                 "id": f.id(),
                 "table": f.case.table(f.mode),
                 "kT": f.case.k_t,
@@ -785,7 +824,11 @@ fn table_json(flown: &[Flown], t8: &Value, out: &Path, jobs: usize, wall_s: f64)
                 "unmet": f.judgement.as_ref().map_or(json!([]), |j| json!(j.unmet)),
                 "flight_reason": f.judgement.as_ref().and_then(|j| j.flight_reason.clone()),
                 "paper": f.paper,
-            })
+            });
+            if f.mode == "peg" {
+                entry["peg_targets"] = json!(f.peg);
+            }
+            entry
         })
         .collect();
     json!({
@@ -797,6 +840,7 @@ fn table_json(flown: &[Flown], t8: &Value, out: &Path, jobs: usize, wall_s: f64)
             "errors": "signed, achieved - target (the computed nominal reference's end state), m, deg, m/s, kg",
             "paper": "the paper's |final errors| for the row, from data/paper-tables.json (null: illegible or no such column)",
             "verdict": "guided flights only (null for unguided): met = every primary and secondary condition within tolerance; primary met = a secondary one missed; missed = a primary one missed; failed = the flight did not complete",
+            "peg_targets": "peg flights only: the conditions PEG aims at (cut-off radius, speed, flight-path angle and the orbit plane; downrange free, so no latitude or heading of its own): h, V, gamma within the gate's tolerances, the angle between the cut-off and the target orbit planes within the gate's heading tolerance; the verdict of a peg flight is the same gate's as every guided flight's",
             "propellant_kg": "initial mass (scenario) minus the mass at cut-off",
             "table": "4 thrust, 5 effectiveness, 6 combined guided, 7 combined unguided",
         },
