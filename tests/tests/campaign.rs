@@ -346,12 +346,16 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
 }
 
 /// `--launch-each` (a fresh launch of the three processes per flight, as `cosim run`) and the
-/// default persistent workers fly a campaign to the same rows and statistics.
+/// default persistent workers fly a campaign to the same rows and statistics; the campaign
+/// flies a PMPC mode and PEG (3 draws each), and PEG has its rows, its statistics and its
+/// points in the plots.
 #[test]
 fn workers_and_a_launch_per_flight_give_the_same_results() {
     let _slot = tests::cpu::lockstep_slot();
     let mut scratch = Scratch::new("launch");
-    let small = SPEC.replace("flights = 8", "flights = 6");
+    let small = SPEC
+        .replace("flights = 8", "flights = 3")
+        .replace(r#"modes = ["linear"]"#, r#"modes = ["linear", "peg"]"#);
     let spec_path = scratch.dir.join("small.toml");
     fs::write(&spec_path, &small).unwrap();
     let spec = p(&spec_path).to_string();
@@ -375,8 +379,30 @@ fn workers_and_a_launch_per_flight_give_the_same_results() {
             fs::read_to_string(out.join("rows.csv")).unwrap(),
             fs::read_to_string(out.join("campaign.json")).unwrap(),
         ));
+        let scatter = fs::read_to_string(out.join("plots/scatter-V-gamma.svg")).unwrap();
+        assert!(
+            scatter.contains("peg"),
+            "{tag}: no peg panel in scatter-V-gamma.svg"
+        );
     }
-    assert_eq!(results[0].0.lines().count(), 7, "header + 6 rows");
+    assert_eq!(
+        results[0].0.lines().count(),
+        7,
+        "header + 3 draws x 2 modes"
+    );
+    let peg_rows: Vec<&str> = results[0]
+        .0
+        .lines()
+        .filter(|l| l.split(',').nth(1) == Some("peg"))
+        .collect();
+    assert_eq!(peg_rows.len(), 3, "{}", results[0].0);
+    let json: serde_json::Value = serde_json::from_str(&results[0].1).unwrap();
+    let peg = &json["per_mode"]["peg"];
+    assert_eq!(peg["flights"], 3, "{json}");
+    // Every PEG flight has a terminal state to judge (it may miss the gate: PEG aims at no
+    // latitude or heading), and no deadline miss in lockstep.
+    assert_eq!(peg["verdicts"]["failed"], 0, "{peg}");
+    assert_eq!(peg["deadline_misses"], 0, "{peg}");
     assert_eq!(results[0].0, results[1].0, "rows.csv");
     assert_eq!(results[0].1, results[1].1, "campaign.json");
 }

@@ -1,7 +1,8 @@
-//! `cosim table` end to end: the 81 real three-process lockstep flights of the paper's
-//! Tables 4-7 and Table 8 from their reference, checked against the paper's own figures in
-//! `data/paper-tables.json`, and the 72 of its fault section; and the lockstep part of `cosim compare` (linear
-//! against qp with the actuator bounds).
+//! `cosim table` end to end: the 108 real three-process lockstep flights of the paper's
+//! Tables 4-7 (unguided, linear, qp, peg) and Table 8 from their reference, checked against
+//! the paper's own figures in `data/paper-tables.json`, and the 96 of its fault section; and
+//! the lockstep part of `cosim compare` (linear against qp with the actuator bounds, and
+//! PEG).
 //!
 //! The binaries come from [`tests::bins`], which builds them (once per test executable) from
 //! the current sources into this executable's target folder.
@@ -16,7 +17,8 @@ use shared_types::service::{cleanup_run, validate_run_id};
 use tests::bins::bin;
 use tests::scratch::run_piped;
 
-/// `cosim table --jobs 2` takes ~80 s on two cores (154 flights); it is stopped after this.
+/// `cosim table --jobs 2` takes ~60 s on two idle cores (205 flights); it is stopped after
+/// this.
 const LIMIT: Duration = Duration::from_secs(300);
 
 /// A scratch folder: on drop (also when the test fails) the iceoryx2 files of every run
@@ -162,14 +164,14 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     let b = Batch::fly("table", &[]);
     let (out, stdout, stderr) = (&b.out, &b.stdout, &b.stderr);
     let show = || b.show();
-    // 81 case flights, 72 fault flights and the nominal one for the plots.
-    assert_plain_progress(stderr, "flights", 154);
+    // 108 case flights, 96 fault flights and the nominal one for the plots.
+    assert_plain_progress(stderr, "flights", 205);
 
     let table: Value =
         serde_json::from_str(&fs::read_to_string(out.join("table.json")).unwrap()).unwrap();
     let cases = table["cases"].as_array().expect("cases");
-    assert_eq!(cases.len(), 81, "81 case-mode entries");
-    for mode in ["unguided", "linear", "qp"] {
+    assert_eq!(cases.len(), 108, "108 case-mode entries");
+    for mode in ["unguided", "linear", "qp", "peg"] {
         let n = cases.iter().filter(|c| c["mode"] == mode).count();
         assert_eq!(n, 27, "{mode} flights");
     }
@@ -180,7 +182,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     let csv = fs::read_to_string(out.join("table.csv")).unwrap();
     assert_eq!(
         csv.lines().count(),
-        1 + 81,
+        1 + 108,
         "table.csv: header + one row per case x mode"
     );
 
@@ -279,8 +281,8 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
             }
         }
     }
-    // The plots: a trajectory chart per case with the nominal, unguided, linear
-    // and qp flights in its legend; the convergence; the latency curves of both modes.
+    // The plots: a trajectory chart per case with the nominal, unguided, linear, qp and peg
+    // flights in its legend; the convergence; the latency curves of every guided mode.
     let plots = out.join("plots");
     let svg = |file: &str| {
         let path = plots.join(file);
@@ -306,7 +308,13 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     assert_eq!(case_ids.len(), 27, "{case_ids:?}");
     for id in &case_ids {
         let text = svg(&format!("trajectory-{id}.svg"));
-        for label in ["nominal (kT 1.00", "unguided (kT", "linear PMPC", "QP PMPC"] {
+        for label in [
+            "nominal (kT 1.00",
+            "unguided (kT",
+            "linear PMPC",
+            "QP PMPC",
+            "guided, PEG (kT",
+        ] {
             assert!(text.contains(label), "trajectory-{id}.svg: no {label:?}");
         }
     }
@@ -317,6 +325,8 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
         "compute qp",
         "end-to-end linear",
         "end-to-end qp",
+        "compute peg",
+        "end-to-end peg",
     ] {
         assert!(latency.contains(label), "latency.svg: no {label:?}");
     }
@@ -325,7 +335,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     // three corrections.
     let t8 = &table["table8"];
     assert_eq!(t8["identical_in_all_flights"], true, "{t8}");
-    assert_eq!(t8["flights_compared"], 81);
+    assert_eq!(t8["flights_compared"], 108);
     let rows = t8["ours"].as_array().expect("Table 8 rows");
     assert!(rows.len() >= 2, "{t8}");
     let within = rows
@@ -363,6 +373,7 @@ fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     }
 
     fault_section(out, &table, stdout, &mut failures);
+    peg_rows(cases, &table, stdout, &mut failures);
 
     // Checked last, so that the checks above ran whatever the verdicts.
     assert!(
@@ -398,12 +409,17 @@ fn deflections_within_bounds(out: &Path, case: &Value, failures: &mut Vec<String
 /// `actuator_faults.rs`), flown here by the real processes.
 fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<String>) {
     let faults = table["faults"].as_array().expect("faults");
-    assert_eq!(faults.len(), 72, "24 faults x 3 modes");
+    assert_eq!(faults.len(), 96, "24 faults x 4 modes");
     let csv = fs::read_to_string(out.join("faults.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 72, "faults.csv: header + 72 rows");
+    assert_eq!(csv.lines().count(), 1 + 96, "faults.csv: header + 96 rows");
     assert!(stdout.contains("Actuator faults the guidance is not told about"));
     let mut short = Vec::new();
-    for g in faults.iter().filter(|g| g["mode"] != "unguided") {
+    // The fault-flight promise is the PMPC's (it detects the fault and steers around it);
+    // PEG, which does not, is checked in `peg_rows`.
+    for g in faults
+        .iter()
+        .filter(|g| g["mode"] == "linear" || g["mode"] == "qp")
+    {
         let id = g["id"].as_str().unwrap();
         let mode = g["mode"].as_str().unwrap();
         let unguided_id = id.replace(&format!("-{mode}"), "-unguided");
@@ -433,6 +449,69 @@ fn fault_section(out: &Path, table: &Value, stdout: &str, failures: &mut Vec<Str
     );
 }
 
+/// The PEG flights of the table, judged as every guided flight (the same gate) and against
+/// the conditions PEG aims at: a row for every case and fault; every flight complete, with
+/// no deadline miss and no flown deflection beyond a bound (checked with every case); where
+/// the physics lets the law do its job, full control effectiveness (Table 4's thrust cases:
+/// PEG estimates the thrust but not the effectiveness), radius, speed, flight-path angle and
+/// the orbit plane met, and the latitude, which PEG does not aim at, missed (the gate verdict
+/// says so: `missed`, honestly). PEG detects no fault: no PEG fault flight reports one.
+fn peg_rows(cases: &[Value], table: &Value, stdout: &str, failures: &mut Vec<String>) {
+    let peg: Vec<&Value> = cases.iter().filter(|c| c["mode"] == "peg").collect();
+    assert_eq!(peg.len(), 27, "a PEG flight per paper case");
+    for c in &peg {
+        let id = c["id"].as_str().unwrap();
+        let own = &c["peg_targets"];
+        if c["complete"] != true || c["deadline_misses"] != 0 || !own.is_object() {
+            failures.push(format!(
+                "{id}: complete {}, deadline misses {}, peg_targets {own}",
+                c["complete"], c["deadline_misses"]
+            ));
+            continue;
+        }
+        let verdict = c["verdict"].as_str().unwrap_or("none");
+        if !["met", "primary met", "missed"].contains(&verdict) {
+            failures.push(format!("{id}: verdict {verdict}"));
+        }
+        if c["table"] == 4 {
+            if own["met"] != true {
+                failures.push(format!("{id}: PEG's own conditions missed: {own}"));
+            }
+            let lat_missed = c["unmet"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|o| o["condition"] == "lat");
+            if verdict != "missed" || !lat_missed {
+                failures.push(format!(
+                    "{id}: PEG aims at no latitude, yet verdict {verdict}, unmet {}",
+                    c["unmet"]
+                ));
+            }
+        }
+    }
+    assert!(
+        stdout.contains("ours peg") && stdout.contains("PEG's own conditions (h, V, gamma, plane)"),
+        "no PEG rows in the printed tables"
+    );
+    let faults: Vec<&Value> = table["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|g| g["mode"] == "peg")
+        .collect();
+    assert_eq!(faults.len(), 24, "a PEG flight per fault");
+    for g in faults {
+        let id = g["id"].as_str().unwrap();
+        if !g["primary_miss"].is_number() || !g["peg_targets"].is_object() {
+            failures.push(format!("{id}: no terminal state: {g}"));
+        }
+        if !g["detected"].as_array().unwrap().is_empty() {
+            failures.push(format!("{id}: PEG detected a fault: {}", g["detected"]));
+        }
+    }
+}
+
 /// `cosim compare --no-sweep`: the 7 lockstep cases in both modes with the scenario's
 /// actuator bounds (alpha +-60 deg, beta +-20 deg). With the bounds
 /// active: the QP never commands a node value whose estimated deflection is beyond a bound,
@@ -443,12 +522,12 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
     let _slot = tests::cpu::lockstep_slot();
     let b = Batch::fly("compare", &["--no-sweep"]);
     let (out, stderr) = (&b.out, &b.stderr);
-    assert_plain_progress(stderr, "linear vs qp", 14);
+    assert_plain_progress(stderr, "linear vs qp vs peg", 21);
     let json: Value =
         serde_json::from_str(&fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
     assert!(json["sweep"].is_null(), "--no-sweep flew a sweep");
     let flights = json["part_a"].as_array().expect("part_a");
-    assert_eq!(flights.len(), 14, "7 cases x linear, qp");
+    assert_eq!(flights.len(), 21, "7 cases x linear, qp, peg");
     let mut linear_beyond = 0;
     for fl in flights {
         let id = fl["id"].as_str().unwrap();
@@ -474,6 +553,8 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
                 }
             }
             "linear" => linear_beyond += beyond,
+            // PEG is judged by the same gate, and against its own conditions beside it.
+            "peg" => assert!(fl["peg_targets"]["plane_deg"].is_number(), "{id}: {fl}"),
             m => panic!("{id}: mode {m}"),
         }
     }
@@ -486,7 +567,7 @@ fn compare_flies_linear_against_qp_and_only_linear_crosses_the_bounds() {
         let path = out.join("plots").join(format!("trajectory-{case}.svg"));
         let text = fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert!(text.trim_end().ends_with("</svg>"), "{}", path.display());
-        for label in ["linear PMPC", "QP PMPC"] {
+        for label in ["linear PMPC", "QP PMPC", "PEG"] {
             assert!(text.contains(label), "{}: no {label:?}", path.display());
         }
     }

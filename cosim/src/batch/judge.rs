@@ -310,7 +310,9 @@ pub fn peg_targets(s: &Scenario, state: &StateDeg, target: &StateDeg) -> PegTarg
         ("gamma", state.gamma_deg - target.gamma_deg, t.gamma_deg),
         ("plane", plane_deg, t.chi_deg),
     ] {
-        if !(miss.abs() <= tol) {
+        // A NaN miss is not met.
+        let met = miss.abs() <= tol;
+        if !met {
             unmet.push(name);
         }
     }
@@ -449,6 +451,44 @@ mod tests {
             f.contains("primary miss 2020 gate tolerances") && f.contains("out of reach"),
             "{f}"
         );
+    }
+
+    /// PEG's own conditions: the target itself meets them; the same cut-off with the heading
+    /// off by 1e-3 deg is in another plane (and only that is missed); a cut-off elsewhere
+    /// along the target orbit (downrange free) is in the target plane.
+    #[test]
+    fn peg_targets_judge_radius_speed_gamma_and_the_plane() {
+        let s = Scenario::default();
+        let target = StateDeg {
+            h_m: 144_000.0,
+            lon_deg: 2.4,
+            lat_deg: 2.0,
+            v_mps: 6733.0,
+            gamma_deg: 0.0,
+            chi_deg: 0.0,
+            m_kg: 10_800.0,
+        };
+        let p = peg_targets(&s, &target, &target);
+        assert!(p.met && p.plane_deg == 0.0, "{p:?}");
+        let turned = StateDeg {
+            chi_deg: 1e-3,
+            ..target
+        };
+        let p = peg_targets(&s, &turned, &target);
+        assert_eq!(p.unmet, ["plane"]);
+        assert!((p.plane_deg - 1e-3).abs() < 1e-6, "{p:?}");
+        // On the equator heading east, the target orbit is the equator: a cut-off further
+        // east on it is in the target plane.
+        let equator = StateDeg {
+            lat_deg: 0.0,
+            ..target
+        };
+        let further = StateDeg {
+            lon_deg: 3.0,
+            ..equator
+        };
+        let p = peg_targets(&s, &further, &equator);
+        assert!(p.met, "{p:?}");
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! [campaign]
 //! seed = 1             # integer in [0, 2^63)
 //! flights = 1000       # integer in [1, 1000000]
-//! modes = ["linear", "qp"]   # each draw is flown in every mode listed (linear, qp, unguided)
+//! modes = ["linear", "qp"]   # each draw is flown in every mode listed (linear, qp, peg, unguided)
 //! clock = "lockstep"   # or "realtime"
 //!
 //! [base]               # a scenario, inline (any scenario key) ...
@@ -584,6 +584,22 @@ kT = 0.95
 "perturbation.alpha_fault.kc" = { dist = "uniform", lo = 0.8, hi = 1.0 }
 "perturbation.beta_fault.kc" = { dist = "uniform", lo = 0.8, hi = 1.0 }
 "#;
+
+    /// The modes listed decide nothing about the draws: a spec flying PEG too draws what the
+    /// same spec without it draws, so the modes compare on the same draws.
+    #[test]
+    fn peg_is_a_mode_and_the_draws_do_not_depend_on_the_modes() {
+        let with_peg = SPEC.replace(r#"["linear", "qp"]"#, r#"["linear", "qp", "peg"]"#);
+        let a = CampaignSpec::parse(SPEC, Path::new(".")).unwrap();
+        let b = CampaignSpec::parse(&with_peg, Path::new(".")).unwrap();
+        assert_eq!(
+            b.modes,
+            [GuidanceMode::Linear, GuidanceMode::Qp, GuidanceMode::Peg]
+        );
+        for i in [0, 7, 49] {
+            assert_eq!(a.draw(i).unwrap().values, b.draw(i).unwrap().values);
+        }
+    }
 
     #[test]
     fn draws_are_pure_in_range_and_typed() {
