@@ -38,7 +38,7 @@ pub enum Command {
     /// Compute the nominal reference and its convergence from a zero guess and print them
     /// (runs `guidance reference`).
     Reference(ReferenceCmd),
-    /// Fly every case of the paper's Tables 4-7 unguided, linear and qp (81 lockstep
+    /// Fly every case of the paper's Tables 4-7 unguided, linear, qp and peg (108 lockstep
     /// flights, each a real `cosim run`), take Table 8 from their reference, and print our
     /// figures beside the paper's with the verdict of every guided flight.
     Table(TableCmd),
@@ -46,7 +46,7 @@ pub enum Command {
     /// tolerances) any guidance reaches with perfect knowledge of the perturbation and the
     /// actuator bounds (runs `guidance best`).
     Best(BestCmd),
-    /// Fly harsh cases in linear and qp mode side by side (actuator bounds, saturation,
+    /// Fly harsh cases in linear, qp and peg mode side by side (actuator bounds, saturation,
     /// compute time), then a real-time schedulability sweep over nodes x guidance rate x mode.
     Compare(CompareCmd),
     /// Monte Carlo campaign: a base scenario with dispersed keys, flown N times in each
@@ -68,7 +68,8 @@ pub struct TableCmd {
     /// Empty a non-empty --out folder first (without it, a non-empty folder is refused).
     #[arg(long)]
     pub overwrite: bool,
-    /// Leave out the fault section (24 actuator faults x unguided, linear, qp: 72 flights).
+    /// Leave out the fault section (24 actuator faults x unguided, linear, qp, peg: 96
+    /// flights).
     #[arg(long = "no-faults")]
     pub no_faults: bool,
 }
@@ -84,7 +85,7 @@ pub struct CompareCmd {
     /// Default: the number of cores. The real-time sweep always flies one at a time.
     #[arg(long, value_name = "J", value_parser = parse_jobs)]
     pub jobs: Option<usize>,
-    /// Skip the real-time sweep (it flies 18 full flights one after another, ~16 min).
+    /// Skip the real-time sweep (it flies 27 full flights one after another, ~25 min).
     #[arg(long = "no-sweep")]
     pub no_sweep: bool,
     /// Empty a non-empty --out folder first (without it, a non-empty folder is refused).
