@@ -17,8 +17,8 @@ use shared_types::service::{cleanup_run, validate_run_id};
 use tests::bins::bin;
 use tests::scratch::run_piped;
 
-/// `cosim table --jobs 2` takes ~60 s on two idle cores (205 flights); it is stopped after
-/// this.
+/// `cosim table --jobs 2` (205 flights) took 166 s on the two cores at a load average of
+/// about 9 (the 154 flights before PEG: 45 s on a quiet machine); it is stopped after this.
 const LIMIT: Duration = Duration::from_secs(300);
 
 /// A scratch folder: on drop (also when the test fails) the iceoryx2 files of every run
