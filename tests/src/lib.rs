@@ -9,6 +9,7 @@ pub mod logs;
 pub mod proc;
 pub mod scenarios;
 pub mod scratch;
+pub mod side;
 
 use guidance::driver::{GuidanceDriver, Mission};
 use guidance::fault_detect::Detection;

@@ -7,8 +7,9 @@
 
 mod faultkit;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use faultkit::*;
 use tests::bins::bin;
@@ -168,78 +169,117 @@ fn cases() -> Vec<Case> {
         .collect()
 }
 
+/// How many bad inputs run at once: each process reads its arguments and exits, so they
+/// mostly wait on process start-up and can overlap.
+const AT_ONCE: usize = 4;
+
+/// Runs case `i` in its own folder `dir` (holding [`FILES`] and `a-file`, the case's working
+/// folder too, so that what it leaves behind is its own); returns the problems found.
+fn check_case(i: usize, c: &Case, dir: &Path) -> Vec<String> {
+    let out = dir.join(format!("out-{i}"));
+    let dir_s = p(dir).to_owned();
+    let args: Vec<String> = c
+        .args
+        .iter()
+        .map(|a| a.replace("{out}", p(&out)).replace("{dir}", &dir_s))
+        .collect();
+    let before: Vec<String> = list(dir);
+    let o = Command::new(bin(c.bin))
+        .args(&args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    let lines: Vec<&str> = stderr.lines().collect();
+    let shown = format!("{} {}", c.bin, args.join(" "));
+    println!(
+        "[{:?}] {shown}\n      {}",
+        o.status.code(),
+        stderr.trim_end()
+    );
+    let mut problems = Vec::new();
+    if o.status.code() != Some(2) {
+        problems.push(format!("exit status {:?}, not 2", o.status.code()));
+    }
+    if lines.len() != 1 {
+        problems.push(format!("{} lines on stderr, not 1", lines.len()));
+    }
+    if !lines
+        .first()
+        .is_some_and(|l| l.starts_with(&format!("{}: ", c.bin)))
+    {
+        problems.push("the line does not start with the program name".into());
+    }
+    for e in &c.expect {
+        if !stderr.contains(e) {
+            problems.push(format!("stderr does not name {e:?}"));
+        }
+    }
+    if stderr.contains("panicked") {
+        problems.push("panicked".into());
+    }
+    if out.exists() {
+        problems.push(format!("left {} behind", out.display()));
+    }
+    let after = list(dir);
+    if after != before {
+        problems.push(format!(
+            "the case's folder changed: {before:?} -> {after:?}"
+        ));
+    }
+    // cosim's default output folder (runs/<id>) was never created either.
+    if dir.join("runs").exists() {
+        problems.push("created runs/".into());
+    }
+    if problems.is_empty() {
+        Vec::new()
+    } else {
+        vec![format!(
+            "{shown}: {}\n    stderr: {stderr}",
+            problems.join("; ")
+        )]
+    }
+}
+
 #[test]
 fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
     let s = Scratch::new("badinput");
-    for (name, body) in FILES {
-        std::fs::write(s.dir.join(name), body).unwrap();
-    }
-    std::fs::write(s.dir.join("a-file"), "not a folder\n").unwrap();
     let cases = cases();
     assert!(cases.len() >= 30, "{} cases", cases.len());
-    let dir = p(&s.dir).to_owned();
-    let mut failures = Vec::new();
-    for (i, c) in cases.iter().enumerate() {
-        let out = s.dir.join(format!("out-{i}"));
-        let args: Vec<String> = c
-            .args
-            .iter()
-            .map(|a| a.replace("{out}", p(&out)).replace("{dir}", &dir))
-            .collect();
-        let before: Vec<String> = list(&s.dir);
-        let o = Command::new(bin(c.bin))
-            .args(&args)
-            .current_dir(&s.dir)
-            .stdin(Stdio::null())
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
-        let lines: Vec<&str> = stderr.lines().collect();
-        let shown = format!("{} {}", c.bin, args.join(" "));
-        println!(
-            "[{:?}] {shown}\n      {}",
-            o.status.code(),
-            stderr.trim_end()
-        );
-        let mut problems = Vec::new();
-        if o.status.code() != Some(2) {
-            problems.push(format!("exit status {:?}, not 2", o.status.code()));
-        }
-        if lines.len() != 1 {
-            problems.push(format!("{} lines on stderr, not 1", lines.len()));
-        }
-        if !lines
-            .first()
-            .is_some_and(|l| l.starts_with(&format!("{}: ", c.bin)))
-        {
-            problems.push("the line does not start with the program name".into());
-        }
-        for e in &c.expect {
-            if !stderr.contains(e) {
-                problems.push(format!("stderr does not name {e:?}"));
+    let dirs: Vec<PathBuf> = (0..cases.len())
+        .map(|i| {
+            let dir = s.dir.join(format!("case-{i}"));
+            std::fs::create_dir_all(&dir).unwrap();
+            for (name, body) in FILES {
+                std::fs::write(dir.join(name), body).unwrap();
             }
-        }
-        if stderr.contains("panicked") {
-            problems.push("panicked".into());
-        }
-        if out.exists() {
-            problems.push(format!("left {} behind", out.display()));
-        }
-        let after = list(&s.dir);
-        if after != before {
-            problems.push(format!(
-                "the scratch folder changed: {before:?} -> {after:?}"
-            ));
-        }
-        if !problems.is_empty() {
-            failures.push(format!(
-                "{shown}: {}\n    stderr: {stderr}",
-                problems.join("; ")
-            ));
-        }
-    }
-    // cosim's default output folder (runs/<id>) was never created either.
-    assert!(!s.dir.join("runs").exists());
+            std::fs::write(dir.join("a-file"), "not a folder\n").unwrap();
+            dir
+        })
+        .collect();
+    // AT_ONCE threads take the cases in turn.
+    let next = AtomicUsize::new(0);
+    let failures: Vec<String> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..AT_ONCE)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut found = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(c) = cases.get(i) else {
+                            return found;
+                        };
+                        found.extend(check_case(i, c, &dirs[i]));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().expect("a bad-input worker panicked"))
+            .collect()
+    });
     println!("{} bad inputs checked", cases.len());
     assert!(
         failures.is_empty(),

@@ -1,6 +1,6 @@
 //! Flights of the real binaries over real iceoryx2: accuracy, determinism, real time versus
 //! lockstep, isolation of concurrent runs, latency summaries, cleanup, missing or dying peers
-//! and lockstep speed.
+//! and the nominal flight.
 //!
 //! Build the binaries first: `cargo build --release --workspace`; then
 //! `cargo test --release -p tests --test cosim_flights -- --nocapture` shows the measured
@@ -587,13 +587,14 @@ fn lockstep_processes_alone_name_the_missing_peer() {
     }
 }
 
-/// A lockstep nominal flight (kT = 1.0, 100 Hz plant, 10 Hz guidance) is fast.
+/// A lockstep nominal flight (`--kT 1.0`, the default 100 Hz plant and 10 Hz guidance): the
+/// flag reaches the scenario echoed in the run folder, and the flight meets its five primary
+/// conditions without a deadline miss.
 ///
-/// The bound is deliberately loose (5 s, including three process start-ups and the reference
-/// computation); it only catches a gross regression. Speed claims belong in BENCHMARKS.md,
-/// not here: the measured value is printed for it.
+/// How fast the whole launcher flies it is measured in BENCHMARKS.md ("Batch: lockstep
+/// flights and the paper table"), not asserted here; the measured wall time is printed.
 #[test]
-fn lockstep_nominal_flight_is_fast() {
+fn lockstep_nominal_flight_meets_the_primary_conditions() {
     let _slot = lockstep_slot();
     let mut s = Scratch::new("nom");
     let run = s.run("nom");
@@ -602,11 +603,11 @@ fn lockstep_nominal_flight_is_fast() {
         &s,
         &run,
         &out,
-        &["--clock", "lockstep", "--kT", "1.0"],
+        &["--clock", "lockstep", "--no-plots", "--kT", "1.0"],
         LOCKSTEP_LIMIT,
     );
     let summary = read_json(&out.join("summary.json"));
-    let scenario = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    let scenario = read(&out.join("scenario.toml"));
     assert!(scenario.contains("rate_hz = 100"), "{scenario}");
     assert!(scenario.contains("period_ticks = 10"), "{scenario}");
     assert!(scenario.contains("kT = 1.0"), "{scenario}");
@@ -620,9 +621,16 @@ fn lockstep_nominal_flight_is_fast() {
         uint(&summary, "/counts/guidance_cycles"),
         num(&summary, "/terminal/errors/dh_m")
     );
-    assert!(
-        done.took < Duration::from_secs(5),
-        "lockstep nominal flight took {:?}",
-        done.took
-    );
+    assert_eq!(uint(&summary, "/counts/deadline_misses"), 0, "{summary:#}");
+    let conds = summary["terminal"]["conditions"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no terminal.conditions in {summary:#}"));
+    let primary: Vec<&serde_json::Value> = conds
+        .iter()
+        .filter(|c| c["priority"] == "primary")
+        .collect();
+    assert_eq!(primary.len(), 5, "{conds:#?}");
+    for c in primary {
+        assert_eq!(c["met"], true, "{c:#}");
+    }
 }

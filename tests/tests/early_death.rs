@@ -145,30 +145,105 @@ fn outcome(out: &Path, done: &Done, death_ns: Option<u128>, what: &str) -> Outco
     Outcome::PlantEnded
 }
 
-/// Kills a guidance at growing moments (`step` apart, from 0) until the flight goes on
-/// without noticing (the kill came after the first command) twice, or `max` flights; checks
-/// each, and returns the outcomes.
-fn sweep(max: usize, mut fly: impl FnMut(usize) -> Outcome) -> Vec<Outcome> {
-    let mut outcomes = Vec::new();
-    while outcomes.len() < max && outcomes.iter().filter(|&&o| o == Outcome::FlewOn).count() < 2 {
-        outcomes.push(fly(outcomes.len()));
+/// The latest moment (ms after the start) a sweep looks at for the first command: a start-up
+/// slower than this is a fault of the machine, and the sweep says so.
+const LATEST_MS: u64 = 4096;
+/// The most flights 1 ms apart below the first command, looking for deaths with the plant up.
+const DENSE_MAX: usize = 15;
+
+/// Kills a guidance at moments (ms after its start, `fly(ms)`) chosen to cover its start-up
+/// whatever the machine's load, in a bounded number of flights (the time to the first
+/// command grows with the load, the number of flights only with its logarithm):
+///
+/// 1. at 0, 1, 2, 4, 8, ... ms until a flight goes on without noticing (the kill came after
+///    the first command);
+/// 2. bisection between the last moment before that and that one, to within 1 ms of the
+///    first command;
+/// 3. 1 ms apart, down from there, until 3 deaths with the plant up (the plant starts a few
+///    ms before the first command), at most [`DENSE_MAX`] flights;
+/// 4. evenly spread from the start to the first command until the sweep holds [`MOMENTS`]
+///    deaths before the first command.
+///
+/// Checks each flight (`fly`) and returns every moment with its outcome, in flight order.
+fn sweep(mut fly: impl FnMut(u64) -> Outcome) -> Vec<(u64, Outcome)> {
+    let mut seen: Vec<(u64, Outcome)> = Vec::new();
+    let mut at = |ms: u64, seen: &mut Vec<(u64, Outcome)>| {
+        if seen.iter().all(|&(m, _)| m != ms) {
+            let o = fly(ms);
+            seen.push((ms, o));
+        }
+    };
+    let last = |seen: &[(u64, Outcome)]| seen.last().map(|&(_, o)| o);
+    let (mut before, mut after) = (None, 0);
+    at(after, &mut seen);
+    while last(&seen) != Some(Outcome::FlewOn) {
+        before = Some(after);
+        after = (after * 2).max(1);
+        assert!(
+            after <= LATEST_MS,
+            "no first command within {LATEST_MS} ms of the start: {seen:?}"
+        );
+        at(after, &mut seen);
     }
-    outcomes
+    if let Some(mut lo) = before {
+        while after - lo > 1 {
+            let mid = (lo + after) / 2;
+            at(mid, &mut seen);
+            if last(&seen) == Some(Outcome::FlewOn) {
+                after = mid;
+            } else {
+                lo = mid;
+            }
+        }
+    }
+    let mut ms = after;
+    let mut dense = 0;
+    while early_deaths(&seen).1 < 3 && ms > 0 && dense < DENSE_MAX {
+        ms -= 1;
+        at(ms, &mut seen);
+        dense += 1;
+    }
+    // A finer grid when moments of the first one were flown already.
+    let spread = MOMENTS as u64 + 1;
+    for div in [spread, 3 * spread] {
+        for j in 1..div {
+            if early_deaths(&seen).0 >= MOMENTS {
+                return seen;
+            }
+            at(after * j / div, &mut seen);
+        }
+    }
+    seen
 }
 
-/// Asserts that `outcomes` hold at least [`MOMENTS`] deaths before the first command, some of
-/// them after the plant was started.
-fn assert_covered(outcomes: &[Outcome], what: &str) {
-    let early = outcomes.iter().filter(|&&o| o != Outcome::FlewOn).count();
-    let with_plant = outcomes
+/// Deaths before the first command, and those of them with the plant up.
+fn early_deaths(seen: &[(u64, Outcome)]) -> (usize, usize) {
+    let early = seen.iter().filter(|(_, o)| *o != Outcome::FlewOn).count();
+    let with_plant = seen
         .iter()
-        .filter(|&&o| o == Outcome::PlantEnded)
+        .filter(|(_, o)| *o == Outcome::PlantEnded)
         .count();
+    (early, with_plant)
+}
+
+/// Whether a sweep holds enough deaths before the first command ([`assert_covered`]).
+fn covered(seen: &[(u64, Outcome)]) -> bool {
+    let (early, with_plant) = early_deaths(seen);
+    early >= MOMENTS && with_plant >= 3
+}
+
+/// Asserts that a sweep holds at least [`MOMENTS`] deaths before the first command, some of
+/// them after the plant was started, and a kill after the first command (the sweep reached
+/// the end of the start-up).
+fn assert_covered(seen: &[(u64, Outcome)], what: &str) {
+    let (early, with_plant) = early_deaths(seen);
+    let flew_on = seen.len() - early;
     assert!(
-        early >= MOMENTS && with_plant >= 3,
-        "{what}: {early} deaths before the first command ({with_plant} with the plant up), want {MOMENTS} ({outcomes:?})"
+        covered(seen) && flew_on >= 1,
+        "{what}: {early} deaths before the first command ({with_plant} with the plant up), \
+         {flew_on} after it; want {MOMENTS}, 3 and 1 ({seen:?})"
     );
-    eprintln!("{what}: {outcomes:?}");
+    eprintln!("{what}: {} flights: {seen:?}", seen.len());
 }
 
 #[test]
@@ -179,17 +254,17 @@ fn a_brought_guidance_killed_before_its_first_command_loses_the_flight_at_once()
     let guidance = tests::bins::bin("guidance");
     let scenario = short_scenario();
     // From the program's start: about 30 ms to its node (the reference comes first), the
-    // plant 20 ms later, its first command within milliseconds; 1 ms apart gives 20 moments
-    // or more before it even on a quiet machine.
-    let outcomes = sweep(80, |k| {
-        let tag = format!("b{k}");
+    // plant 20 ms later, its first command within milliseconds; `sweep` finds that moment
+    // and kills 1 ms apart before it.
+    let seen = sweep(|ms| {
+        let tag = format!("b{ms}");
         let (run, out) = (s.run(&tag), s.path(&tag));
         let when = s.path(&format!("{tag}.killed"));
         let line = format!(
             "{} {} {:.3} {}",
             p(&wrapper),
             p(&guidance),
-            k as f64 * 0.001,
+            ms as f64 * 0.001,
             p(&when)
         );
         let mut args = lockstep_flags(&scenario);
@@ -198,7 +273,7 @@ fn a_brought_guidance_killed_before_its_first_command_loses_the_flight_at_once()
         let death = when.exists().then(|| stamp(&when));
         outcome(&out, &done, death, &tag)
     });
-    assert_covered(&outcomes, "brought guidance");
+    assert_covered(&seen, "brought guidance");
 }
 
 #[test]
@@ -206,12 +281,12 @@ fn the_built_in_guidance_killed_before_its_first_command_loses_the_flight_at_onc
     let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("early-builtin");
     let scenario = short_scenario();
-    let outcomes = sweep(80, |k| {
-        let tag = format!("i{k}");
+    let seen = sweep(|ms| {
+        let tag = format!("i{ms}");
         let (run, out) = (s.run(&tag), s.path(&tag));
         let mut proc = spawn_cosim_run(&s, &run, &out, &lockstep_flags(&scenario));
         let death = builtin_pid(&run, LIMIT, Duration::ZERO).map(|pid| {
-            std::thread::sleep(Duration::from_millis(k as u64));
+            std::thread::sleep(Duration::from_millis(ms));
             let t = epoch_ns(SystemTime::now());
             // SAFETY: kill has no memory-safety preconditions.
             unsafe {
@@ -222,7 +297,7 @@ fn the_built_in_guidance_killed_before_its_first_command_loses_the_flight_at_onc
         let done = proc.wait(LIMIT);
         outcome(&out, &done, death, &tag)
     });
-    assert_covered(&outcomes, "built-in guidance");
+    assert_covered(&seen, "built-in guidance");
 }
 
 #[test]

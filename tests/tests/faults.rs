@@ -114,17 +114,18 @@ fn assert_no_panic(done: &Done) {
 // 1. Guidance killed
 // ---------------------------------------------------------------------------------------------
 
-/// Guidance killed (SIGKILL) at 20 random ticks of 20 lockstep flights: the plant finds no
-/// live guidance node, flies on with the last profile to its cut-off, counts a miss at every
-/// due tick from then on and records every tick; the monitor reports the guidance dead
-/// within one guidance period plus 100 ms of the kill.
+/// Guidance killed (SIGKILL) at 20 random ticks of 20 lockstep flights of the short scenario
+/// (1019 ticks): the plant finds no live guidance node, flies on with the last profile to
+/// its cut-off, counts a miss at every due tick from then on and records every tick; the
+/// monitor reports the guidance dead within one guidance period plus 100 ms of the kill.
 #[test]
 fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
     let _slot = lockstep_slot();
-    let (mut s, sc) = kt090("kill20");
+    let mut s = Scratch::new("kill20");
+    let sc = tests::scenarios::short_burn();
     const SEED: u64 = 0x5eed_0005;
     let mut rng = Rng::new(SEED);
-    let kill_ticks: Vec<u64> = (0..20).map(|_| rng.range(20, 3000)).collect();
+    let kill_ticks: Vec<u64> = (0..20).map(|_| rng.range(20, 900)).collect();
     println!("kill ticks (seed {SEED:#x}): {kill_ticks:?}");
     println!("  #  kill>=  gone_at  misses  ticks  monitor_dead_at  detect_ms");
     let mut finished = 0;
@@ -198,9 +199,7 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
 /// process's commands (their sequence numbers start again at 1), and the flight meets its
 /// primary terminal conditions. The flight is the short scenario's (10 s, 1019 ticks),
 /// killed 1.5 to 4 s into it.
-#[test]
 fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target() {
-    let _slot = realtime_slot();
     let mut s = Scratch::new("restart");
     let sc = tests::scenarios::short_burn();
     let mut rng = Rng::new(0x5eed_0105);
@@ -346,7 +345,8 @@ fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target()
 #[test]
 fn lockstep_plant_waits_again_for_a_restarted_guidance() {
     let _slot = lockstep_slot();
-    let (mut s, sc) = kt090("lsrestart");
+    let mut s = Scratch::new("lsrestart");
+    let sc = tests::scenarios::short_burn();
     for (tag, fly_on) in [("at-once", 0), ("after", 60)] {
         let (mut f, probe, states) = probed_flight(&mut s, &format!("lr-{tag}"), &sc, LOCKSTEP);
         let killed_tick = wait_for_tick(&states, 100, Duration::from_secs(30), &mut f);
@@ -510,10 +510,9 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
 /// Plant killed in real time mid-flight: the guidance and the monitor notice within 1 s, write
 /// what they have (commands.csv; summary.json marked incomplete with a reason naming the
 /// plant, histograms so far) and exit non-zero with a message naming the plant.
-#[test]
 fn plant_killed_guidance_and_monitor_notice_within_a_second() {
-    let _slot = realtime_slot();
-    let (mut s, sc) = kt090("plantkill");
+    let mut s = Scratch::new("plantkill");
+    let sc = tests::scenarios::short_burn();
     let (mut f, probe, states) = probed_flight(&mut s, "pk", &sc, REALTIME);
     let killed_tick = wait_for_tick(&states, 300, Duration::from_secs(30), &mut f);
     drop((states, probe));
@@ -587,17 +586,18 @@ fn plant_killed_guidance_and_monitor_notice_within_a_second() {
 // 3. Monitor killed
 // ---------------------------------------------------------------------------------------------
 
-/// Monitor killed mid-flight (lockstep): plant and guidance fly on unaffected: the
-/// trajectory and the commands are identical to those of a flight without the kill, and the
-/// plant's own files are complete.
+/// Monitor killed mid-flight (lockstep, the short scenario): plant and guidance fly on
+/// unaffected: the trajectory and the commands are identical to those of a flight without
+/// the kill, and the plant's own files are complete.
 #[test]
 fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
     let _slot = lockstep_slot();
-    let (mut s, sc) = kt090("monkill");
+    let mut s = Scratch::new("monkill");
+    let sc = tests::scenarios::short_burn();
     let clean = flown_ok(&mut s, "clean", &sc);
 
     let (mut f, probe, states) = probed_flight(&mut s, "killed", &sc, LOCKSTEP);
-    let at = wait_for_tick(&states, 1000, Duration::from_secs(30), &mut f);
+    let at = wait_for_tick(&states, 500, Duration::from_secs(30), &mut f);
     f.monitor.as_mut().unwrap().kill9();
     drop((states, probe));
     let (p, g, _) = f.wait_all(LOCKSTEP_LIMIT);
@@ -932,11 +932,10 @@ fn solver_faults_fall_back_with_their_reason_and_the_flight_goes_on() {
 /// During a flight, no file of the run in /dev/shm or the iceoryx2 folders is accessible to
 /// the group or others (in particular none is writable by them), and the iceoryx2 root is
 /// owned by this user or root and not writable by others.
-#[test]
 fn run_files_are_not_accessible_to_other_users() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
-    let _slot = realtime_slot();
-    let (mut s, sc) = kt090("perm");
+    let mut s = Scratch::new("perm");
+    let sc = tests::scenarios::short_burn();
     let (mut f, probe, states) = probed_flight(&mut s, "perm", &sc, REALTIME);
     wait_for_tick(&states, 50, Duration::from_secs(30), &mut f);
     let files = run_resource_paths(&f.run);
@@ -994,4 +993,30 @@ fn run_files_are_not_accessible_to_other_users() {
         rm.uid()
     );
     check_root_dir(&run_config(&f.run)).unwrap();
+}
+
+// ---------------------------------------------------------------------------------------------
+// The real-time cases
+// ---------------------------------------------------------------------------------------------
+
+/// The real-time cases above, side by side under one real-time slot ([`tests::side`]): their
+/// flights of the short scenario mostly sleep, and no lockstep burst shares the cores with
+/// them.
+#[test]
+fn real_time_faults_guidance_restarted_plant_killed_run_files_private() {
+    let _slot = realtime_slot();
+    tests::side::side_by_side(&[
+        (
+            "guidance killed and restarted in real time rejoins and guides to the target",
+            &guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target,
+        ),
+        (
+            "plant killed: guidance and monitor notice within a second",
+            &plant_killed_guidance_and_monitor_notice_within_a_second,
+        ),
+        (
+            "run files are not accessible to other users",
+            &run_files_are_not_accessible_to_other_users,
+        ),
+    ]);
 }
