@@ -9,7 +9,6 @@ pub mod logs;
 pub mod proc;
 pub mod scenarios;
 pub mod scratch;
-pub mod side;
 
 use guidance::driver::{GuidanceDriver, Mission};
 use guidance::fault_detect::Detection;

@@ -6,10 +6,11 @@
 //! `cargo test --release -p tests --test faults -- --nocapture` prints the measured numbers
 //! (detection latencies, rejoin time, /dev/shm counts).
 //!
-//! Wall time: two real-time flights (the short scenario's 10 s, restarted; one killed after
-//! ~3 s) and a real-time permission probe (~1 s) hold the suite's CPU gate ([`tests::cpu`])
-//! exclusively; the lockstep tests (20 kill flights, 50 kill cycles, 8 concurrent and 8
-//! sequential flights, solver faults) take it shared and a few seconds each.
+//! Wall time: two real-time flights of the short scenario (the 10 s flight, restarted; one
+//! whose plant is killed after ~3 s) and a real-time permission probe (~1 s) hold the suite's
+//! CPU gate ([`tests::cpu`]) exclusively; the lockstep tests (20 kill flights and a restart
+//! of the short scenario, 50 kill cycles, 8 concurrent and 8 sequential flights, solver
+//! faults) take it shared and a few seconds each.
 
 mod faultkit;
 
@@ -199,7 +200,9 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
 /// process's commands (their sequence numbers start again at 1), and the flight meets its
 /// primary terminal conditions. The flight is the short scenario's (10 s, 1019 ticks),
 /// killed 1.5 to 4 s into it.
+#[test]
 fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target() {
+    let _slot = realtime_slot();
     let mut s = Scratch::new("restart");
     let sc = tests::scenarios::short_burn();
     let mut rng = Rng::new(0x5eed_0105);
@@ -510,7 +513,9 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
 /// Plant killed in real time mid-flight: the guidance and the monitor notice within 1 s, write
 /// what they have (commands.csv; summary.json marked incomplete with a reason naming the
 /// plant, histograms so far) and exit non-zero with a message naming the plant.
+#[test]
 fn plant_killed_guidance_and_monitor_notice_within_a_second() {
+    let _slot = realtime_slot();
     let mut s = Scratch::new("plantkill");
     let sc = tests::scenarios::short_burn();
     let (mut f, probe, states) = probed_flight(&mut s, "pk", &sc, REALTIME);
@@ -932,8 +937,10 @@ fn solver_faults_fall_back_with_their_reason_and_the_flight_goes_on() {
 /// During a flight, no file of the run in /dev/shm or the iceoryx2 folders is accessible to
 /// the group or others (in particular none is writable by them), and the iceoryx2 root is
 /// owned by this user or root and not writable by others.
+#[test]
 fn run_files_are_not_accessible_to_other_users() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let _slot = realtime_slot();
     let mut s = Scratch::new("perm");
     let sc = tests::scenarios::short_burn();
     let (mut f, probe, states) = probed_flight(&mut s, "perm", &sc, REALTIME);
@@ -993,30 +1000,4 @@ fn run_files_are_not_accessible_to_other_users() {
         rm.uid()
     );
     check_root_dir(&run_config(&f.run)).unwrap();
-}
-
-// ---------------------------------------------------------------------------------------------
-// The real-time cases
-// ---------------------------------------------------------------------------------------------
-
-/// The real-time cases above, side by side under one real-time slot ([`tests::side`]): their
-/// flights of the short scenario mostly sleep, and no lockstep burst shares the cores with
-/// them.
-#[test]
-fn real_time_faults_guidance_restarted_plant_killed_run_files_private() {
-    let _slot = realtime_slot();
-    tests::side::side_by_side(&[
-        (
-            "guidance killed and restarted in real time rejoins and guides to the target",
-            &guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target,
-        ),
-        (
-            "plant killed: guidance and monitor notice within a second",
-            &plant_killed_guidance_and_monitor_notice_within_a_second,
-        ),
-        (
-            "run files are not accessible to other users",
-            &run_files_are_not_accessible_to_other_users,
-        ),
-    ]);
 }

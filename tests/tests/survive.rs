@@ -6,11 +6,11 @@
 //! The real-time cases fly the short scenario (`scenarios/short-burn.toml`, the last 10 s of
 //! the thrust-loss flight): their subject is the supervision, not the ascent, and one full
 //! real-time flight (`cosim_flights.rs`) checks that real time flies as lockstep does. The
-//! real-time cases' thirteen flights fly side by side in one test ([`tests::side`]; they
-//! mostly sleep), which holds the suite's CPU gate ([`tests::cpu`]) exclusively, so that a
-//! real-time promise (a restarted guidance answers within one cycle of its first state) is
-//! not about lockstep bursts sharing the two cores. The lockstep cases, short bursts that use
-//! both cores, hold it shared.
+//! flights of one case fly side by side (mostly idle); the cases hold the suite's CPU gate
+//! ([`tests::cpu`]) exclusively, one after another, so that a real-time promise (a restarted
+//! guidance answers within one cycle of its first state) is about the flight, not about
+//! other flights or lockstep bursts sharing the two cores. The lockstep cases, short bursts
+//! that use both cores, hold it shared.
 
 mod common;
 
@@ -231,6 +231,12 @@ fn guidance_killed_at_five_moments_in_lockstep_the_plant_flies_to_cut_off() {
     guidance_killed("lockstep", &[1, 400, 1500, 3000, 4500], LOCKSTEP_LIMIT);
 }
 
+#[test]
+fn guidance_killed_at_five_moments_in_real_time_the_plant_flies_to_cut_off() {
+    let _slot = realtime_slot();
+    // The short flight has 1020 trajectory rows.
+    guidance_killed("realtime", &[1, 100, 300, 600, 900], REALTIME_LIMIT);
+}
 
 /// `--restart guidance` (and monitor): the new guidance answers within one guidance cycle of
 /// its first state and meets the primary conditions; the restarts are counted in cosim.json
@@ -253,16 +259,9 @@ fn restarted(clock: &str, kill_row: usize, limit: Duration) {
         mf.iter().map(String::as_str).collect(),
     );
     // Lockstep flights are over in about a second: each is killed before the next starts.
-    // Real-time flights (10 s, mostly idle) fly side by side, each killed when it gets there.
     let mut g = start_flight(&mut s, &format!("rg{clock}"), &gf);
-    let mut m = if clock == "realtime" {
-        let m = start_flight(&mut s, &format!("rm{clock}"), &mf);
-        kill_at_rows(&g, "guidance", kill_row, limit);
-        m
-    } else {
-        kill_at_rows(&g, "guidance", kill_row, limit);
-        start_flight(&mut s, &format!("rm{clock}"), &mf)
-    };
+    kill_at_rows(&g, "guidance", kill_row, limit);
+    let mut m = start_flight(&mut s, &format!("rm{clock}"), &mf);
     kill_at_rows(&m, "monitor", kill_row, limit);
     for (f, victim) in [(&mut g, "guidance"), (&mut m, "monitor")] {
         let what = format!("{clock} {victim} killed and restarted");
@@ -314,28 +313,11 @@ fn restarted_guidance_and_monitor_rejoin_in_lockstep() {
     restarted("lockstep", 1200, LOCKSTEP_LIMIT);
 }
 
-/// The real-time cases, side by side under one real-time slot (their flights mostly sleep):
-/// a guidance killed at five moments, a guidance and a monitor killed and restarted, SIGINT
-/// and SIGTERM to every process.
 #[test]
-fn real_time_flights_survive_kills_restarts_and_signals() {
+fn restarted_guidance_and_monitor_rejoin_in_real_time() {
     let _slot = realtime_slot();
-    tests::side::side_by_side(&[
-        (
-            "guidance killed at five moments in real time: the plant flies to cut-off",
-            // The short flight has 1020 trajectory rows.
-            &|| guidance_killed("realtime", &[1, 100, 300, 600, 900], REALTIME_LIMIT),
-        ),
-        (
-            "restarted guidance and monitor rejoin in real time",
-            // 3 s into the 10 s flight: 7 s left to rejoin and correct.
-            &|| restarted("realtime", 300, REALTIME_LIMIT),
-        ),
-        (
-            "SIGINT and SIGTERM to any process write every file, marked incomplete",
-            &sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete,
-        ),
-    ]);
+    // 3 s into the 10 s flight: 7 s left to rejoin and correct.
+    restarted("realtime", 300, REALTIME_LIMIT);
 }
 
 /// A monitor killed; in lockstep the plant's files are byte-identical to an unkilled run's.
@@ -372,7 +354,9 @@ fn monitor_killed_in_lockstep_leaves_the_plant_files_identical() {
 /// SIGINT or SIGTERM to each process and to the launcher in a real-time flight: each process
 /// writes its files, marked incomplete, within 1 s; trajectory rows equal the ticks
 /// plant.json says were flown; the statuses are the documented ones.
+#[test]
 fn sigint_and_sigterm_to_any_process_write_every_file_marked_incomplete() {
+    let _slot = realtime_slot();
     struct Case {
         victim: &'static str,
         sig: i32,
