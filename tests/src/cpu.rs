@@ -13,7 +13,7 @@
 use std::fs::{File, OpenOptions};
 use std::os::unix::fs::OpenOptionsExt;
 use std::os::unix::io::AsRawFd;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard};
 
 static CPU: RwLock<()> = RwLock::new(());
@@ -38,35 +38,44 @@ pub struct CpuSlot {
 
 /// Held by a lockstep or otherwise CPU-heavy test (shared with the other such tests).
 pub fn lockstep_slot() -> CpuSlot {
-    let local = Local::Shared(CPU.read().unwrap_or_else(|e| e.into_inner()));
-    CpuSlot {
-        _machine: machine_lock(libc::LOCK_SH),
-        _local: local,
-    }
+    take(&gate_path(), false)
 }
 
 /// Held by a real-time test (alone on the machine's test suite).
 pub fn realtime_slot() -> CpuSlot {
-    let local = Local::Exclusive(CPU.write().unwrap_or_else(|e| e.into_inner()));
-    CpuSlot {
-        _machine: machine_lock(libc::LOCK_EX),
-        _local: local,
+    take(&gate_path(), true)
+}
+
+/// A slot of the in-process lock and of the gate file `path`, exclusive or shared.
+fn take(path: &Path, exclusive: bool) -> CpuSlot {
+    if exclusive {
+        let local = Local::Exclusive(CPU.write().unwrap_or_else(|e| e.into_inner()));
+        CpuSlot {
+            _machine: lock_file(path, libc::LOCK_EX),
+            _local: local,
+        }
+    } else {
+        let local = Local::Shared(CPU.read().unwrap_or_else(|e| e.into_inner()));
+        CpuSlot {
+            _machine: lock_file(path, libc::LOCK_SH),
+            _local: local,
+        }
     }
 }
 
-/// The gate file, locked with `op` (blocking). `None` (said on stderr) when the file cannot
-/// be opened or locked, e.g. a gate file of another user without read permission: the test
-/// then runs with the in-process gate only rather than failing for a reason of the machine.
-fn machine_lock(op: libc::c_int) -> Option<File> {
-    let path = gate_path();
+/// The gate file `path`, locked with `op` (blocking). `None` (said on stderr) when the file
+/// cannot be opened or locked, e.g. a gate file of another user without read permission: the
+/// test then runs with the in-process gate only rather than failing for a reason of the
+/// machine.
+fn lock_file(path: &Path, op: libc::c_int) -> Option<File> {
     let file = match OpenOptions::new()
         .read(true)
         .write(true)
         .create(true)
         .truncate(false)
         .mode(0o666)
-        .open(&path)
-        .or_else(|_| File::open(&path))
+        .open(path)
+        .or_else(|_| File::open(path))
     {
         Ok(f) => f,
         Err(e) => {
@@ -100,17 +109,27 @@ mod gate {
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::time::Duration;
 
+    /// A gate file of this test process alone: the machine's gate file is held by every
+    /// test process of the machine, and a test of the gate itself would wait for them all.
+    fn private_gate(tag: &str) -> PathBuf {
+        std::env::temp_dir().join(format!(
+            "pmpc-cosim-tests.cpu.lock.{}-{tag}",
+            std::process::id()
+        ))
+    }
+
     /// An exclusive slot waits for a shared one held by another thread, and the shared
     /// holders share.
     #[test]
     fn an_exclusive_slot_waits_for_the_shared_ones() {
-        let a = lockstep_slot();
+        let path = private_gate("slots");
+        let a = take(&path, false);
         // Two shared slots of one process at once: the second does not wait.
-        let b = lockstep_slot();
+        let b = take(&path, false);
         let got = AtomicBool::new(false);
         std::thread::scope(|scope| {
             scope.spawn(|| {
-                let _x = realtime_slot();
+                let _x = take(&path, true);
                 got.store(true, Ordering::SeqCst);
             });
             std::thread::sleep(Duration::from_millis(200));
@@ -122,28 +141,29 @@ mod gate {
             drop(b);
         });
         assert!(got.load(Ordering::SeqCst));
+        let _ = std::fs::remove_file(&path);
     }
 
-    /// The machine part alone: a second open file description of the gate cannot take it
-    /// exclusively while the first holds it shared.
+    /// The file part alone: a second open file description of a gate file cannot take it
+    /// exclusively while the first holds it shared, and can once the first is dropped.
     #[test]
     fn the_file_lock_excludes_another_open_of_the_gate() {
-        let _local = CPU.write().unwrap_or_else(|e| e.into_inner());
-        let held = machine_lock(libc::LOCK_SH).expect("the gate file opens");
-        let other = File::open(gate_path()).expect("the gate file opens again");
+        let path = private_gate("file");
+        let held = lock_file(&path, libc::LOCK_SH).expect("the gate file opens");
+        let other = File::open(&path).expect("the gate file opens again");
         // SAFETY: flock(2) on a file descriptor of this test.
         let r = unsafe { libc::flock(other.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
         assert_eq!(r, -1, "an exclusive lock beside a shared one");
         drop(held);
-        // Released on drop: the exclusive lock is granted (once any other test process of
-        // the machine has let go of its slot too).
+        // Released on drop: the exclusive lock is granted.
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             // SAFETY: as above.
             let r = unsafe { libc::flock(other.as_raw_fd(), libc::LOCK_EX) };
             let _ = tx.send(r);
         });
-        let r = rx.recv_timeout(Duration::from_secs(120));
+        let r = rx.recv_timeout(Duration::from_secs(20));
         assert_eq!(r, Ok(0), "the shared lock was not released on drop");
+        let _ = std::fs::remove_file(&path);
     }
 }
