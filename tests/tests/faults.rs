@@ -8,9 +8,9 @@
 //!
 //! Wall time: two real-time flights of the short scenario (the 10 s flight, restarted; one
 //! whose plant is killed after ~3 s) and a real-time permission probe (~1 s) hold the suite's
-//! CPU gate ([`tests::cpu`]) exclusively; the lockstep tests (20 kill flights and a restart
-//! of the short scenario, 50 kill cycles, 8 concurrent and 8 sequential flights, solver
-//! faults) take it shared and a few seconds each.
+//! CPU gate ([`tests::cpu`]) exclusively; the lockstep tests (20 kill flights of the short
+//! scenario, 50 kill cycles, 8 concurrent and 8 sequential flights, solver faults) take it
+//! shared and a few seconds each.
 
 mod faultkit;
 
@@ -348,8 +348,7 @@ fn guidance_killed_and_restarted_in_real_time_rejoins_and_guides_to_the_target()
 #[test]
 fn lockstep_plant_waits_again_for_a_restarted_guidance() {
     let _slot = lockstep_slot();
-    let mut s = Scratch::new("lsrestart");
-    let sc = tests::scenarios::short_burn();
+    let (mut s, sc) = kt090("lsrestart");
     for (tag, fly_on) in [("at-once", 0), ("after", 60)] {
         let (mut f, probe, states) = probed_flight(&mut s, &format!("lr-{tag}"), &sc, LOCKSTEP);
         let killed_tick = wait_for_tick(&states, 100, Duration::from_secs(30), &mut f);
