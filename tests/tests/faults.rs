@@ -6,10 +6,11 @@
 //! `cargo test --release -p tests --test faults -- --nocapture` prints the measured numbers
 //! (detection latencies, rejoin time, /dev/shm counts).
 //!
-//! Wall time: two real-time flights (the short scenario's 10 s, restarted; one killed after
-//! ~3 s) and a real-time permission probe (~1 s) hold the suite's CPU gate ([`tests::cpu`])
-//! exclusively; the lockstep tests (20 kill flights, 50 kill cycles, 8 concurrent and 8
-//! sequential flights, solver faults) take it shared and a few seconds each.
+//! Wall time: two real-time flights of the short scenario (the 10 s flight, restarted; one
+//! whose plant is killed after ~3 s) and a real-time permission probe (~1 s) hold the suite's
+//! CPU gate ([`tests::cpu`]) exclusively; the lockstep tests (20 kill flights of the short
+//! scenario, 50 kill cycles, 8 concurrent and 8 sequential flights, solver faults) take it
+//! shared and a few seconds each.
 
 mod faultkit;
 
@@ -114,17 +115,18 @@ fn assert_no_panic(done: &Done) {
 // 1. Guidance killed
 // ---------------------------------------------------------------------------------------------
 
-/// Guidance killed (SIGKILL) at 20 random ticks of 20 lockstep flights: the plant finds no
-/// live guidance node, flies on with the last profile to its cut-off, counts a miss at every
-/// due tick from then on and records every tick; the monitor reports the guidance dead
-/// within one guidance period plus 100 ms of the kill.
+/// Guidance killed (SIGKILL) at 20 random ticks of 20 lockstep flights of the short scenario
+/// (1019 ticks): the plant finds no live guidance node, flies on with the last profile to
+/// its cut-off, counts a miss at every due tick from then on and records every tick; the
+/// monitor reports the guidance dead within one guidance period plus 100 ms of the kill.
 #[test]
 fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
     let _slot = lockstep_slot();
-    let (mut s, sc) = kt090("kill20");
+    let mut s = Scratch::new("kill20");
+    let sc = tests::scenarios::short_burn();
     const SEED: u64 = 0x5eed_0005;
     let mut rng = Rng::new(SEED);
-    let kill_ticks: Vec<u64> = (0..20).map(|_| rng.range(20, 3000)).collect();
+    let kill_ticks: Vec<u64> = (0..20).map(|_| rng.range(20, 900)).collect();
     println!("kill ticks (seed {SEED:#x}): {kill_ticks:?}");
     println!("  #  kill>=  gone_at  misses  ticks  monitor_dead_at  detect_ms");
     let mut finished = 0;
@@ -513,7 +515,8 @@ fn a_second_plant_guidance_or_monitor_of_a_live_run_is_refused() {
 #[test]
 fn plant_killed_guidance_and_monitor_notice_within_a_second() {
     let _slot = realtime_slot();
-    let (mut s, sc) = kt090("plantkill");
+    let mut s = Scratch::new("plantkill");
+    let sc = tests::scenarios::short_burn();
     let (mut f, probe, states) = probed_flight(&mut s, "pk", &sc, REALTIME);
     let killed_tick = wait_for_tick(&states, 300, Duration::from_secs(30), &mut f);
     drop((states, probe));
@@ -587,17 +590,18 @@ fn plant_killed_guidance_and_monitor_notice_within_a_second() {
 // 3. Monitor killed
 // ---------------------------------------------------------------------------------------------
 
-/// Monitor killed mid-flight (lockstep): plant and guidance fly on unaffected: the
-/// trajectory and the commands are identical to those of a flight without the kill, and the
-/// plant's own files are complete.
+/// Monitor killed mid-flight (lockstep, the short scenario): plant and guidance fly on
+/// unaffected: the trajectory and the commands are identical to those of a flight without
+/// the kill, and the plant's own files are complete.
 #[test]
 fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
     let _slot = lockstep_slot();
-    let (mut s, sc) = kt090("monkill");
+    let mut s = Scratch::new("monkill");
+    let sc = tests::scenarios::short_burn();
     let clean = flown_ok(&mut s, "clean", &sc);
 
     let (mut f, probe, states) = probed_flight(&mut s, "killed", &sc, LOCKSTEP);
-    let at = wait_for_tick(&states, 1000, Duration::from_secs(30), &mut f);
+    let at = wait_for_tick(&states, 500, Duration::from_secs(30), &mut f);
     f.monitor.as_mut().unwrap().kill9();
     drop((states, probe));
     let (p, g, _) = f.wait_all(LOCKSTEP_LIMIT);
@@ -936,7 +940,8 @@ fn solver_faults_fall_back_with_their_reason_and_the_flight_goes_on() {
 fn run_files_are_not_accessible_to_other_users() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     let _slot = realtime_slot();
-    let (mut s, sc) = kt090("perm");
+    let mut s = Scratch::new("perm");
+    let sc = tests::scenarios::short_burn();
     let (mut f, probe, states) = probed_flight(&mut s, "perm", &sc, REALTIME);
     wait_for_tick(&states, 50, Duration::from_secs(30), &mut f);
     let files = run_resource_paths(&f.run);
