@@ -160,7 +160,12 @@ fn fly_part_a(out: &Path, run_base: &str, jobs: usize) -> Result<Vec<Flown>, Bat
         CASES.len(),
         out.join("cases").display(),
     );
-    let runs = fly_part(&specs, &format!("{run_base}-a"), jobs, "linear vs qp vs peg")?;
+    let runs = fly_part(
+        &specs,
+        &format!("{run_base}-a"),
+        jobs,
+        "linear vs qp vs peg",
+    )?;
     Ok(CASES
         .iter()
         .flat_map(|c| MODES.iter().map(move |&m| (c, m)))
