@@ -189,6 +189,21 @@ impl TerminalErrors {
         }
     }
 
+    /// The seven errors in the order of the state vector, mass last (`dh_m`, `dlon_deg`,
+    /// `dlat_deg`, `dV_mps`, `dgamma_deg`, `dchi_deg`, `dm_kg`): the column order of the
+    /// campaigns' `rows.csv`.
+    pub fn to_array(&self) -> [f64; 7] {
+        [
+            self.dh_m,
+            self.dlon_deg,
+            self.dlat_deg,
+            self.dV_mps,
+            self.dgamma_deg,
+            self.dchi_deg,
+            self.dm_kg,
+        ]
+    }
+
     /// The error of one condition, in report units.
     pub fn of(&self, c: Condition) -> f64 {
         match c {
@@ -198,6 +213,36 @@ impl TerminalErrors {
             Condition::V => self.dV_mps,
             Condition::Gamma => self.dgamma_deg,
             Condition::Chi => self.dchi_deg,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_error_array_is_in_state_order_with_mass_last() {
+        let e = TerminalErrors {
+            dh_m: 1.0,
+            dlon_deg: 2.0,
+            dlat_deg: 3.0,
+            dV_mps: 4.0,
+            dgamma_deg: 5.0,
+            dchi_deg: 6.0,
+            dm_kg: 7.0,
+        };
+        assert_eq!(e.to_array(), [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        let conditions = [
+            Condition::H,
+            Condition::Lon,
+            Condition::Lat,
+            Condition::V,
+            Condition::Gamma,
+            Condition::Chi,
+        ];
+        for (k, c) in conditions.into_iter().enumerate() {
+            assert_eq!(e.of(c), e.to_array()[k], "{c}");
         }
     }
 }

@@ -282,20 +282,11 @@ fn fly_draw(
                 mode: mode.name(),
                 detail: format!("{e:#}"),
             })?;
-        let e = f.errors;
         rows.push(FloorRow {
             index,
             mode,
             cutoff_s: f.cutoff_s,
-            errors: [
-                e.dh_m,
-                e.dlon_deg,
-                e.dlat_deg,
-                e.dV_mps,
-                e.dgamma_deg,
-                e.dchi_deg,
-                e.dm_kg,
-            ],
+            errors: f.errors.to_array(),
             corrections: f.corrections,
             fallbacks: f.fallbacks,
         });

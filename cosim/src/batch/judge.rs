@@ -10,7 +10,8 @@ use shared_types::state::{Condition, StateDeg, TerminalErrors};
 use shared_types::verdict::{ConditionOutcome, Priority, judge};
 
 use super::format::sig;
-use super::records::FlightData;
+use super::records::{FlightData, ReadError, read_run};
+use super::runner::FlightRun;
 
 /// The verdict of a guided flight, written as its name (`met`, `primary met`, `missed`,
 /// `failed`) in tables, CSV and JSON.
@@ -321,6 +322,32 @@ pub fn peg_targets(s: &Scenario, state: &StateDeg, target: &StateDeg) -> PegTarg
         plane_tolerance_deg: t.chi_deg,
         met: unmet.is_empty(),
         unmet,
+    }
+}
+
+/// A flight's records read back ([`read_run`]) and judged as its mode is.
+pub struct Judged {
+    /// Its records, or why they could not be read.
+    pub data: Result<FlightData, ReadError>,
+    /// The gate's verdict ([`flight_judgement`]): guided flights only.
+    pub judgement: Option<Judgement>,
+    /// PEG's own conditions ([`flight_peg_targets`]): PEG flights only.
+    pub peg: Option<PegTargets>,
+}
+
+/// Reads `run`'s records (with `ticks.csv` when `with_ticks`) and judges them: every mode but
+/// `unguided` by the gate, `peg` also by its own conditions.
+pub fn read_judged(run: Option<&FlightRun>, mode: &str, with_ticks: bool) -> Judged {
+    let data = read_run(run, with_ticks);
+    let ok = data.as_ref().ok();
+    let judgement = ok
+        .filter(|_| mode != "unguided")
+        .and_then(|d| flight_judgement(d, mode));
+    let peg = ok.filter(|_| mode == "peg").and_then(flight_peg_targets);
+    Judged {
+        data,
+        judgement,
+        peg,
     }
 }
 

@@ -94,15 +94,7 @@ impl Row {
         ) else {
             return row;
         };
-        row.errors = Some([
-            e.dh_m,
-            e.dlon_deg,
-            e.dlat_deg,
-            e.dV_mps,
-            e.dgamma_deg,
-            e.dchi_deg,
-            e.dm_kg,
-        ]);
+        row.errors = Some(e.to_array());
         let outcomes = judge(&sc, &e);
         for o in &outcomes {
             if let Some(k) = CONDITIONS.iter().position(|c| *c == o.condition.name()) {

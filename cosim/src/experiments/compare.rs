@@ -15,9 +15,9 @@ use crate::batch::runner::child_factory;
 use crate::batch::{BatchError, ReadError, SpecError, Verdict};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, PegTargets, TickStats, close_batch, error_cells,
-    flight_judgement, flight_peg_targets, fly_collect, peg_targets_line, read_run, sig_or_dash,
-    tick_stats, unmet_lines, unmet_names, write_file,
+    fly_collect, peg_targets_line, sig_or_dash, tick_stats, unmet_lines, unmet_names, write_file,
 };
+use crate::batch::{Judged, read_judged};
 use crate::cli::{CompareCmd, jobs_or_cores};
 use crate::plot::outputs::Plots;
 use crate::run::{runid, signals};
@@ -325,12 +325,11 @@ fn collect(
     clock: ClockMode,
     run: Option<FlightRun>,
 ) -> Flown {
-    let data = read_run(run.as_ref(), true);
-    let judgement = data.as_ref().ok().and_then(|d| flight_judgement(d, mode));
-    let peg = match (&data, mode) {
-        (Ok(d), "peg") => flight_peg_targets(d),
-        _ => None,
-    };
+    let Judged {
+        data,
+        judgement,
+        peg,
+    } = read_judged(run.as_ref(), mode, true);
     Flown {
         id,
         case,

@@ -14,9 +14,10 @@ use shared_types::records::{DetectedFaultRecord, GuidanceRecord};
 use shared_types::verdict::{judge, primary_miss};
 
 use crate::batch::{
-    FlightData, FlightRun, FlightSpec, Judgement, PegTargets, error_cells, flight_judgement,
-    flight_peg_targets, peg_targets_line, read_run, unmet_lines, unmet_names,
+    FlightData, FlightRun, FlightSpec, Judgement, PegTargets, error_cells, peg_targets_line,
+    unmet_lines, unmet_names,
 };
+use crate::batch::{Judged, read_judged};
 use crate::batch::{ReadError, SpecError};
 use shared_types::state::Condition;
 
@@ -165,15 +166,11 @@ pub fn read_faults<'a>(
         let first = flown.len();
         for &mode in modes {
             let run = runs.next().flatten();
-            let data = read_run(run.as_ref(), false);
-            let judgement = match (&data, mode) {
-                (Ok(d), "linear" | "qp" | "peg") => flight_judgement(d, mode),
-                _ => None,
-            };
-            let peg = match (&data, mode) {
-                (Ok(d), "peg") => flight_peg_targets(d),
-                _ => None,
-            };
+            let Judged {
+                data,
+                judgement,
+                peg,
+            } = read_judged(run.as_ref(), mode, false);
             let primary = data
                 .as_ref()
                 .ok()

@@ -17,9 +17,9 @@ use crate::batch::runner::child_factory;
 use crate::batch::{BatchError, ReadError, SpecError, Verdict};
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, PegTargets, close_batch, error_cells,
-    flight_judgement, flight_peg_targets, fly_collect, peg_targets_line, read_run, sig_or_dash,
-    unmet_lines, unmet_names, write_file,
+    fly_collect, peg_targets_line, sig_or_dash, unmet_lines, unmet_names, write_file,
 };
+use crate::batch::{Judged, read_judged};
 use crate::cli::{TableCmd, jobs_or_cores};
 use crate::experiments::faults::{self, FaultCase, FaultFlown};
 use crate::experiments::paper::{self, PaperError, PaperRow, PaperTables};
@@ -323,15 +323,11 @@ fn read_flown<'a>(
     for c in cases {
         for m in MODES {
             let run = runs.next().flatten();
-            let data = read_run(run.as_ref(), false);
-            let judgement = match (&data, m) {
-                (Ok(d), "linear" | "qp" | "peg") => flight_judgement(d, m),
-                _ => None,
-            };
-            let peg = match (&data, m) {
-                (Ok(d), "peg") => flight_peg_targets(d),
-                _ => None,
-            };
+            let Judged {
+                data,
+                judgement,
+                peg,
+            } = read_judged(run.as_ref(), m, false);
             flown.push(Flown {
                 case: c,
                 mode: m,
@@ -591,31 +587,17 @@ fn verdict_lines(s: &mut String, key: &str, guided: &[&Flown]) {
         .iter()
         .filter(|f| PMPC_MODES.contains(&f.mode))
         .collect();
-    let count = |v: Verdict| pmpc.iter().filter(|f| f.verdict() == v.name()).count();
-    let _ = writeln!(
-        s,
-        "  Guided flights: {} met, {} primary met, {} missed, {} failed (of {})",
-        count(Verdict::Met),
-        count(Verdict::PrimaryMet),
-        count(Verdict::Missed),
-        count(Verdict::Failed),
-        pmpc.len()
-    );
+    let _ = writeln!(s, "  Guided flights: {}", verdict_counts(&pmpc));
     let peg: Vec<&&Flown> = guided.iter().filter(|f| f.mode == "peg").collect();
     if !peg.is_empty() {
-        let count = |v: Verdict| peg.iter().filter(|f| f.verdict() == v.name()).count();
         let own = peg
             .iter()
             .filter(|f| f.peg.as_ref().is_some_and(|p| p.met))
             .count();
         let _ = writeln!(
             s,
-            "  PEG flights (not counted above; same gate): {} met, {} primary met, {} missed, {} failed (of {}); PEG's own conditions (h, V, gamma, plane) met in {own}",
-            count(Verdict::Met),
-            count(Verdict::PrimaryMet),
-            count(Verdict::Missed),
-            count(Verdict::Failed),
-            peg.len()
+            "  PEG flights (not counted above; same gate): {}; PEG's own conditions (h, V, gamma, plane) met in {own}",
+            verdict_counts(&peg)
         );
     }
 }
@@ -881,4 +863,17 @@ fn table_csv(flown: &[Flown]) -> String {
         s.push('\n');
     }
     s
+}
+
+/// `3 met, 20 primary met, 4 missed, 0 failed (of 27)`: the verdicts of `flights`.
+fn verdict_counts(flights: &[&&Flown]) -> String {
+    let count = |v: Verdict| flights.iter().filter(|f| f.verdict() == v.name()).count();
+    format!(
+        "{} met, {} primary met, {} missed, {} failed (of {})",
+        count(Verdict::Met),
+        count(Verdict::PrimaryMet),
+        count(Verdict::Missed),
+        count(Verdict::Failed),
+        flights.len()
+    )
 }
