@@ -61,13 +61,6 @@ fn flown_ok(s: &mut Scratch, tag: &str, scenario: &Path) -> Flight {
     f
 }
 
-/// A probe node of `run` (the caller keeps it) and its subscriber to the plant's states.
-fn probe_states(run: &RunId) -> (impl Sized + use<>, Subscriber<StateSample>) {
-    let probe = make_node(run, "probe").unwrap();
-    let states = subscriber_for::<StateSample>(&probe).unwrap();
-    (probe, states)
-}
-
 /// Waits for the flight's three processes (each within `limit`) and checks that each exited 0
 /// without a panic (`tag` leads the message).
 fn all_succeeded(f: &mut Flight, limit: Duration, tag: &str) {
@@ -75,35 +68,6 @@ fn all_succeeded(f: &mut Flight, limit: Duration, tag: &str) {
     for d in [plant.unwrap(), guidance.unwrap(), monitor.unwrap()] {
         assert!(d.status.success(), "{tag}: {}", d.show());
         assert_no_panic(&d);
-    }
-}
-
-/// The newest tick of the states drained from `sub` (or `seen`).
-fn newest_tick(sub: &Subscriber<StateSample>, seen: u64) -> u64 {
-    let mut t = seen;
-    while let Ok(Some(smp)) = sub.receive() {
-        t = t.max(smp.payload().tick);
-    }
-    t
-}
-
-/// Waits until the plant's states reach `tick` (or panics after `limit`); returns the newest
-/// tick seen.
-fn wait_for_tick(sub: &Subscriber<StateSample>, tick: u64, limit: Duration, f: &mut Flight) -> u64 {
-    let start = Instant::now();
-    let mut seen = 0;
-    loop {
-        seen = newest_tick(sub, seen);
-        if seen >= tick {
-            return seen;
-        }
-        if start.elapsed() > limit {
-            let plant = f.plant.as_ref().map(|p| p.stderr_now()).unwrap_or_default();
-            panic!(
-                "the flight did not reach tick {tick} in {limit:?} (newest {seen}); plant: {plant}"
-            );
-        }
-        std::thread::sleep(Duration::from_micros(200));
     }
 }
 

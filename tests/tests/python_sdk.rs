@@ -190,7 +190,10 @@ fn the_python_closed_loop_law_keeps_every_deadline_in_real_time() {
         uint(&summary, "/latency_ns/compute/count") > 0,
         "no compute latency recorded: {summary:#}"
     );
-    assert!(out.join("latency.svg").is_file(), "no latency.svg");
+    assert!(
+        out.join("plots").join("latency.svg").is_file(),
+        "no plots/latency.svg"
+    );
     let u = primary_misses(&read_json(&unguided.join("summary.json")));
     let c = primary_misses(&summary);
     for (i, name) in ["h", "lat", "V", "gamma", "chi"].iter().enumerate() {

@@ -13,7 +13,11 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use shared_types::service::{Liveness, RunId, liveness_of, run_config, run_resource_paths};
+use shared_types::messages::StateSample;
+use shared_types::service::{
+    Liveness, RunId, Subscriber, liveness_of, make_node, run_config, run_resource_paths,
+    subscriber_for,
+};
 pub use tests::files::*;
 pub use tests::proc::Proc;
 pub use tests::scratch::{Done, Scratch, p, run_flags};
@@ -273,4 +277,45 @@ pub fn empty_node_dirs() -> usize {
                 .unwrap_or(false)
         })
         .count()
+}
+
+/// A probe node of `run` (the caller keeps it) and its subscriber to the plant's states.
+pub fn probe_states(run: &RunId) -> (impl Sized + use<>, Subscriber<StateSample>) {
+    let probe = make_node(run, "probe").unwrap();
+    let states = subscriber_for::<StateSample>(&probe).unwrap();
+    (probe, states)
+}
+
+/// The newest tick of the states drained from `sub` (or `seen`).
+pub fn newest_tick(sub: &Subscriber<StateSample>, seen: u64) -> u64 {
+    let mut t = seen;
+    while let Ok(Some(smp)) = sub.receive() {
+        t = t.max(smp.payload().tick);
+    }
+    t
+}
+
+/// Waits until the plant's states reach `tick` (or panics after `limit`); returns the newest
+/// tick seen.
+pub fn wait_for_tick(
+    sub: &Subscriber<StateSample>,
+    tick: u64,
+    limit: Duration,
+    f: &mut Flight,
+) -> u64 {
+    let start = Instant::now();
+    let mut seen = 0;
+    loop {
+        seen = newest_tick(sub, seen);
+        if seen >= tick {
+            return seen;
+        }
+        if start.elapsed() > limit {
+            let plant = f.plant.as_ref().map(|p| p.stderr_now()).unwrap_or_default();
+            panic!(
+                "the flight did not reach tick {tick} in {limit:?} (newest {seen}); plant: {plant}"
+            );
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
 }
