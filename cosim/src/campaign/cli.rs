@@ -73,6 +73,11 @@ pub struct RunArgs {
     /// Prefix of the flights' run ids: 1 to 20 characters of [a-z0-9-]. Default: generated.
     #[arg(long = "run-id", value_name = "ID", value_parser = parse_run_base)]
     pub run_id: Option<RunId>,
+    /// The program the mode `brought` flies, "PROGRAM ARGS..." (as `cosim run
+    /// --guidance-exec`; it wins over the spec's [campaign] guidance_exec). Its flights are
+    /// launched fresh, one `cosim run` each; the built-in modes keep the workers.
+    #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
+    pub guidance_exec: Option<String>,
 }
 
 /// Flags of `cosim campaign flight`.
@@ -93,6 +98,11 @@ pub struct FlightArgs {
     /// Prefix of the flights' run ids (as for the campaign).
     #[arg(long = "run-id", value_name = "ID", value_parser = parse_run_base)]
     pub run_id: Option<RunId>,
+    /// The program the mode `brought` flies, "PROGRAM ARGS..." (as `cosim run
+    /// --guidance-exec`; it wins over the spec's [campaign] guidance_exec). Its flights are
+    /// launched fresh, one `cosim run` each; the built-in modes keep the workers.
+    #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
+    pub guidance_exec: Option<String>,
 }
 
 /// Flags of `cosim campaign merge`.

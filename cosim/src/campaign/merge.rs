@@ -92,7 +92,7 @@ fn read_shard(dir: &Path) -> Result<(ShardRecord, Vec<String>, Vec<Row>, HistSet
     Ok((rec, keys, rows, hists))
 }
 
-/// Every shard is of the same campaign (spec, seed, modes) and build.
+/// Every shard is of the same campaign (spec, seed, modes, brought program) and build.
 fn check_same_campaign(records: &[ShardRecord], dirs: &[PathBuf]) -> Result<(), CampaignError> {
     let first = &records[0];
     for (r, d) in records.iter().zip(dirs).skip(1) {
@@ -100,6 +100,8 @@ fn check_same_campaign(records: &[ShardRecord], dirs: &[PathBuf]) -> Result<(), 
             "spec"
         } else if r.seed != first.seed {
             "seed"
+        } else if r.guidance_program != first.guidance_program {
+            "guidance program (--guidance-exec)"
         } else if r.git_commit != first.git_commit || r.version != first.version {
             "build (git commit)"
         } else {
@@ -133,7 +135,7 @@ pub fn write_results(
             csv.push_str(&format!("{mode},{l}\n"));
         }
     }
-    let campaign = json!({
+    let mut campaign = json!({
         "schema": SCHEMA,
         "version": first.version,
         "git_commit": first.git_commit,
@@ -151,6 +153,9 @@ pub fn write_results(
             "deadline_miss": "misses per due tick over all flights, 95 % Wilson interval (ticks taken as independent)",
         },
     });
+    if let (Some(p), Some(obj)) = (&first.guidance_program, campaign.as_object_mut()) {
+        obj.insert("guidance_program".into(), Value::String(p.clone()));
+    }
     let text = serde_json::to_string_pretty(&campaign)
         .map_err(|e| CampaignError::Output(format!("campaign.json: {e}")))?;
     write_file(&out.join("campaign.json"), format!("{text}\n").as_bytes())?;

@@ -15,6 +15,7 @@ pub mod cli;
 pub mod cluster;
 pub mod hist;
 pub mod merge;
+pub mod mode;
 pub mod plots;
 pub mod rng;
 pub mod row;

@@ -8,10 +8,10 @@ use std::sync::{Mutex, PoisonError};
 
 use serde::{Deserialize, Serialize};
 use shared_types::cli::clock_name;
-use shared_types::messages::GuidanceMode;
 
 use super::cli::{FlightArgs, RunArgs, resolve_shard};
 use super::hist::HistSet;
+use super::mode::{FlightMode, brought_program};
 use super::row::{self, Row};
 use super::scratch::FlightScratch;
 use super::spec::CampaignSpec;
@@ -21,6 +21,7 @@ use crate::batch::{
     FlightRun, FlightRunner, FlightSpec, RunnerError, RunnerFactory, Verdict, fly_queue,
 };
 use crate::cli::jobs_or_cores;
+use crate::run::guidance_exec::GuidanceExec;
 use crate::run::{record, runid, signals};
 
 /// Schema version of `shard.json`.
@@ -45,6 +46,9 @@ pub struct ShardRecord {
     pub flights: u64,
     /// Modes.
     pub modes: Vec<String>,
+    /// The program the mode `brought` flew, as run (absent without that mode).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guidance_program: Option<String>,
     /// Clock.
     pub clock: String,
     /// This shard (`None` for a flight flown alone).
@@ -89,6 +93,8 @@ pub struct Job<'a> {
     pub jobs: usize,
     /// Keep every run folder.
     pub keep_all: bool,
+    /// The program of the mode `brought`.
+    pub guidance_exec: Option<&'a GuidanceExec>,
 }
 
 /// `cosim campaign SPEC`.
@@ -100,11 +106,12 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
     };
     let shard = resolve_shard(args.shard, |v| std::env::var(v).ok())?;
     let spec = CampaignSpec::load(spec_path).map_err(|e| CampaignError::Usage(e.to_string()))?;
+    let brought = brought_program(&spec, args.guidance_exec.as_deref())?;
     let indices: Vec<u64> = (0..spec.flights).filter(|&i| shard.owns(i)).collect();
     let factory = runners(
         run_base(args.run_id.as_ref()),
         out.join(WORKERS_DIR),
-        args.launch_each,
+        Runners::of(&spec, args.launch_each),
     );
     check_runner(&factory)?;
     crate::run::outdir::prepare(out, args.overwrite)
@@ -115,6 +122,7 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
         out,
         jobs: jobs_or_cores(args.jobs.map(|j| j as usize)),
         keep_all: args.keep_flights,
+        guidance_exec: brought.as_ref(),
     };
     let title = if shard == Shard::ALL {
         "campaign".to_string()
@@ -139,10 +147,11 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
             args.index, spec.flights
         )));
     }
+    let brought = brought_program(&spec, args.guidance_exec.as_deref())?;
     let factory = runners(
         run_base(args.run_id.as_ref()),
         args.out.join(WORKERS_DIR),
-        false,
+        Runners::of(&spec, false),
     );
     check_runner(&factory)?;
     crate::run::outdir::prepare(&args.out, args.overwrite)
@@ -153,6 +162,7 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
         out: &args.out,
         jobs: spec.modes.len(),
         keep_all: true,
+        guidance_exec: brought.as_ref(),
     };
     let title = format!("campaign flight {}", args.index);
     let output = fly(&job, &factory, &title, None, Some(args.index))?;
@@ -169,22 +179,67 @@ fn run_base(flag: Option<&shared_types::service::RunId>) -> String {
     )
 }
 
-/// The runner of each job: a persistent worker (its processes' logs in `workers/<slot>`), or
-/// with `launch_each` a fresh launch per flight.
+/// Which runners a job needs.
+#[derive(Debug, Clone, Copy)]
+struct Runners {
+    /// A persistent worker, for the built-in modes.
+    worker: bool,
+    /// A fresh launch per flight: the brought guidance's flights, or every flight with
+    /// `--launch-each`.
+    launch: bool,
+}
+
+impl Runners {
+    /// The runners `spec`'s modes need.
+    fn of(spec: &CampaignSpec, launch_each: bool) -> Runners {
+        let builtin = spec
+            .modes
+            .iter()
+            .any(|m| matches!(m, FlightMode::Builtin(_)));
+        let brought = spec.modes.contains(&FlightMode::Brought);
+        Runners {
+            worker: builtin && !launch_each,
+            launch: brought || launch_each,
+        }
+    }
+}
+
+/// The runner of each job: a persistent worker (its processes' logs in `workers/<slot>`)
+/// for the built-in modes, and a fresh launch per flight for the brought guidance (which
+/// the worker cannot host) or, with `--launch-each`, for every flight.
 fn runners(
     base: String,
     workers: PathBuf,
-    launch_each: bool,
+    need: Runners,
 ) -> impl Fn(usize) -> Result<Box<dyn FlightRunner + Send>, RunnerError> + Sync {
     move |slot: usize| -> Result<Box<dyn FlightRunner + Send>, RunnerError> {
-        if launch_each {
-            Ok(Box::new(LaunchRunner::new(&base, slot)?))
-        } else {
-            Ok(Box::new(WorkerRunner::new(
-                &base,
-                slot,
-                workers.join(slot.to_string()),
-            )?))
+        let worker = || WorkerRunner::new(&base, slot, workers.join(slot.to_string()));
+        let runner = match (need.worker, need.launch) {
+            (true, false) => SplitRunner::Worker(worker()?),
+            (true, true) => SplitRunner::Both(worker()?, LaunchRunner::new(&base, slot)?),
+            (false, _) => SplitRunner::Launch(LaunchRunner::new(&base, slot)?),
+        };
+        Ok(Box::new(runner))
+    }
+}
+
+/// A job's runners: each flight goes to the one that can fly it.
+enum SplitRunner {
+    /// Built-in modes only.
+    Worker(WorkerRunner),
+    /// Every flight launched fresh.
+    Launch(LaunchRunner),
+    /// Built-in modes on the worker, the brought guidance launched fresh.
+    Both(WorkerRunner, LaunchRunner),
+}
+
+impl FlightRunner for SplitRunner {
+    fn fly(&mut self, index: usize, spec: &FlightSpec) -> FlightRun {
+        match self {
+            SplitRunner::Worker(w) => w.fly(index, spec),
+            SplitRunner::Launch(l) => l.fly(index, spec),
+            SplitRunner::Both(_, l) if spec.guidance_exec.is_some() => l.fly(index, spec),
+            SplitRunner::Both(w, _) => w.fly(index, spec),
         }
     }
 }
@@ -197,7 +252,7 @@ fn check_runner(factory: &RunnerFactory) -> Result<(), CampaignError> {
 }
 
 /// The folder of flight `index` in `mode`.
-pub fn flight_dir(out: &Path, index: u64, mode: GuidanceMode) -> PathBuf {
+pub fn flight_dir(out: &Path, index: u64, mode: FlightMode) -> PathBuf {
     out.join(FLIGHTS_DIR)
         .join(format!("{index:06}-{}", mode.name()))
 }
@@ -225,8 +280,7 @@ pub fn fly(
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
             let dir = scratch.flight_dir(&kept);
             specs.push(
-                FlightSpec::new(&id, draw.scenario.clone(), m, spec.clock, dir)
-                    .labelled(format!("{i}/{}", m.name())),
+                flight_spec(&id, &draw.scenario, m, job, dir).labelled(format!("{i}/{}", m.name())),
             );
             work.push(Work {
                 index: i,
@@ -276,6 +330,7 @@ pub fn fly(
         seed: spec.seed,
         flights: spec.flights,
         modes: spec.modes.iter().map(|m| m.name().to_string()).collect(),
+        guidance_program: job.guidance_exec.map(GuidanceExec::command_line),
         clock: clock_name(spec.clock).to_string(),
         shard,
         flight,
@@ -298,11 +353,37 @@ pub fn fly(
     })
 }
 
+/// The flight of `scenario` in `mode`: a built-in mode as `cosim run --mode` flies it, the
+/// brought program as `cosim run --guidance-exec` flies it (the scenario's own mode kept,
+/// as that flag keeps it).
+fn flight_spec(
+    id: &str,
+    scenario: &shared_types::scenario::Scenario,
+    mode: FlightMode,
+    job: &Job,
+    dir: PathBuf,
+) -> FlightSpec {
+    match mode {
+        FlightMode::Builtin(m) => FlightSpec::new(id, scenario.clone(), m, job.spec.clock, dir),
+        FlightMode::Brought => {
+            let mut s = FlightSpec::new(
+                id,
+                scenario.clone(),
+                scenario.guidance.mode,
+                job.spec.clock,
+                dir,
+            );
+            s.guidance_exec = job.guidance_exec.cloned();
+            s
+        }
+    }
+}
+
 /// What a campaign flight is, beside its spec: its index and mode, its drawn cells, and
 /// the folder it is kept in.
 struct Work {
     index: u64,
-    mode: GuidanceMode,
+    mode: FlightMode,
     values: Vec<String>,
     kept: PathBuf,
 }

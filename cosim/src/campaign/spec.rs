@@ -4,8 +4,9 @@
 //! [campaign]
 //! seed = 1             # integer in [0, 2^63)
 //! flights = 1000       # integer in [1, 1000000]
-//! modes = ["linear", "qp"]   # each draw is flown in every mode listed (linear, qp, peg, unguided)
+//! modes = ["linear", "qp"]   # each draw is flown in every mode listed (linear, qp, peg, unguided, brought)
 //! clock = "lockstep"   # or "realtime"
+//! guidance_exec = "python3 law.py"   # the program of the mode `brought` (--guidance-exec wins)
 //!
 //! [base]               # a scenario, inline (any scenario key) ...
 //! file = "kT-0.90.toml"  # ... or a scenario file (relative to the spec), the inline keys on top
@@ -29,10 +30,10 @@
 
 use std::path::Path;
 
-use shared_types::messages::GuidanceMode;
 use shared_types::scenario::{ClockMode, Scenario};
 use toml::{Table, Value};
 
+use super::mode::FlightMode;
 use super::rng::Stream;
 
 /// Most flights of a campaign.
@@ -108,9 +109,11 @@ pub struct CampaignSpec {
     /// Number of flights (indices 0..flights).
     pub flights: u64,
     /// The modes every draw is flown in, in spec order.
-    pub modes: Vec<GuidanceMode>,
+    pub modes: Vec<FlightMode>,
     /// Clock.
     pub clock: ClockMode,
+    /// `[campaign] guidance_exec`: the program of the mode `brought`, as written.
+    pub guidance_exec: Option<String>,
     /// The dispersed keys, sorted by key.
     pub dispersions: Vec<Dispersion>,
     base: Table,
@@ -153,7 +156,7 @@ impl CampaignSpec {
         }
         let campaign = take_table(&mut root, "campaign")?
             .ok_or_else(|| err("campaign", "missing section [campaign]"))?;
-        let (seed, flights, modes, clock) = parse_campaign(campaign)?;
+        let (seed, flights, modes, clock, guidance_exec) = parse_campaign(campaign)?;
         let base = parse_base(take_table(&mut root, "base")?.unwrap_or_default(), dir)?;
         let base_toml = toml::to_string(&base).map_err(|e| err("base", e.to_string()))?;
         let mut dispersions = Vec::new();
@@ -167,6 +170,7 @@ impl CampaignSpec {
             flights,
             modes,
             clock,
+            guidance_exec,
             dispersions,
             base,
         })
@@ -235,13 +239,19 @@ fn take_table(root: &mut Table, name: &str) -> Result<Option<Table>, SpecError> 
     }
 }
 
-/// `[campaign]`: seed, flights, modes, clock.
-fn parse_campaign(t: Table) -> Result<(u64, u64, Vec<GuidanceMode>, ClockMode), SpecError> {
+/// `[campaign]`'s keys, in the order they are checked.
+type CampaignKeys = (u64, u64, Vec<FlightMode>, ClockMode, Option<String>);
+
+/// The modes a spec may list.
+const MODES: &str = "linear, qp, peg, unguided, brought";
+
+/// `[campaign]`: seed, flights, modes, clock, guidance_exec.
+fn parse_campaign(t: Table) -> Result<CampaignKeys, SpecError> {
     for k in t.keys() {
-        if !["seed", "flights", "modes", "clock"].contains(&k.as_str()) {
+        if !["seed", "flights", "modes", "clock", "guidance_exec"].contains(&k.as_str()) {
             return Err(err(
                 format!("campaign.{k}"),
-                "unknown key; allowed seed, flights, modes, clock",
+                "unknown key; allowed seed, flights, modes, clock, guidance_exec",
             ));
         }
     }
@@ -266,13 +276,8 @@ fn parse_campaign(t: Table) -> Result<(u64, u64, Vec<GuidanceMode>, ClockMode), 
             for v in a {
                 let m = v
                     .as_str()
-                    .and_then(|s| GuidanceMode::parse_flag(s).ok())
-                    .ok_or_else(|| {
-                        err(
-                            "campaign.modes",
-                            format!("{v}: allowed linear, qp, unguided"),
-                        )
-                    })?;
+                    .and_then(FlightMode::parse)
+                    .ok_or_else(|| err("campaign.modes", format!("{v}: allowed {MODES}")))?;
                 if modes.contains(&m) {
                     return Err(err("campaign.modes", format!("{v} is listed twice")));
                 }
@@ -283,7 +288,7 @@ fn parse_campaign(t: Table) -> Result<(u64, u64, Vec<GuidanceMode>, ClockMode), 
         _ => {
             return Err(err(
                 "campaign.modes",
-                "a non-empty list of linear, qp, unguided",
+                format!("a non-empty list of {MODES}"),
             ));
         }
     };
@@ -294,7 +299,17 @@ fn parse_campaign(t: Table) -> Result<(u64, u64, Vec<GuidanceMode>, ClockMode), 
             .and_then(|s| shared_types::cli::parse_clock(s).ok())
             .ok_or_else(|| err("campaign.clock", format!("{v}: allowed lockstep, realtime")))?,
     };
-    Ok((seed, flights, modes, clock))
+    let guidance_exec = match t.get("guidance_exec") {
+        None => None,
+        Some(Value::String(line)) => Some(line.clone()),
+        Some(v) => {
+            return Err(err(
+                "campaign.guidance_exec",
+                format!("{v}: must be a string \"PROGRAM ARGS...\""),
+            ));
+        }
+    };
+    Ok((seed, flights, modes, clock, guidance_exec))
 }
 
 /// `[base]`: the scenario file (if `file` is given) with the inline keys merged on top; the
@@ -566,6 +581,7 @@ fn one_line(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared_types::messages::GuidanceMode;
 
     const SPEC: &str = r#"
 [campaign]
@@ -594,7 +610,11 @@ kT = 0.95
         let b = CampaignSpec::parse(&with_peg, Path::new(".")).unwrap();
         assert_eq!(
             b.modes,
-            [GuidanceMode::Linear, GuidanceMode::Qp, GuidanceMode::Peg]
+            [
+                FlightMode::Builtin(GuidanceMode::Linear),
+                FlightMode::Builtin(GuidanceMode::Qp),
+                FlightMode::Builtin(GuidanceMode::Peg)
+            ]
         );
         for i in [0, 7, 49] {
             assert_eq!(a.draw(i).unwrap().values, b.draw(i).unwrap().values);
@@ -605,7 +625,13 @@ kT = 0.95
     fn draws_are_pure_in_range_and_typed() {
         let s = CampaignSpec::parse(SPEC, Path::new(".")).unwrap();
         s.check_draws().unwrap();
-        assert_eq!(s.modes, [GuidanceMode::Linear, GuidanceMode::Qp]);
+        assert_eq!(
+            s.modes,
+            [
+                FlightMode::Builtin(GuidanceMode::Linear),
+                FlightMode::Builtin(GuidanceMode::Qp)
+            ]
+        );
         let a = s.draw(3).unwrap();
         let b = s.draw(3).unwrap();
         assert_eq!(a.values, b.values);

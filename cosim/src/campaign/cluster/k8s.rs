@@ -61,6 +61,10 @@ pub struct K8sCmd {
     #[arg(long, value_name = "C", default_value_t = super::slurm::DEFAULT_CPUS,
           value_parser = clap::value_parser!(u32).range(1..=super::slurm::MAX_CPUS as i64))]
     pub cpus: u32,
+    /// The program the mode `brought` flies, "PROGRAM ARGS...", as the pods see it: passed
+    /// on to every shard (it wins over the spec's [campaign] guidance_exec).
+    #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
+    pub guidance_exec: Option<String>,
 }
 
 /// The validated content of the manifests.
@@ -82,6 +86,8 @@ pub struct K8sPlan {
     pub cpus: u32,
     /// The spec's text.
     pub spec_text: String,
+    /// `--guidance-exec`, passed on to the shards.
+    pub guidance_exec: Option<String>,
 }
 
 impl K8sPlan {
@@ -112,6 +118,7 @@ impl K8sPlan {
             pvc: cmd.pvc.clone(),
             cpus: cmd.cpus,
             spec_text,
+            guidance_exec: cmd.guidance_exec.clone(),
         })
     }
 }
@@ -173,11 +180,12 @@ pub fn shards_manifest(plan: &K8sPlan) -> String {
         '-'
     };
     let script = format!(
-        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --shard \"$((JOB_COMPLETION_INDEX + 1))/{n}\" --jobs {cpus}",
+        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --shard \"$((JOB_COMPLETION_INDEX + 1))/{n}\" --jobs {cpus}{exec}",
         cosim = super::slurm::shell_quote(&plan.cosim),
         name = plan.name,
         n = plan.shards,
         cpus = plan.cpus,
+        exec = super::slurm::guidance_exec_flag(plan.guidance_exec.as_deref()),
     );
     format!(
         "{usage}apiVersion: v1

@@ -63,6 +63,10 @@ pub struct SlurmCmd {
     /// Empty a non-empty --out folder first.
     #[arg(long)]
     pub overwrite: bool,
+    /// The program the mode `brought` flies, "PROGRAM ARGS...", as the nodes see it: passed
+    /// on to every shard (it wins over the spec's [campaign] guidance_exec).
+    #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
+    pub guidance_exec: Option<String>,
 }
 
 /// A script that cannot be written as asked: one line naming the flag, exit status 2.
@@ -119,6 +123,8 @@ pub struct SlurmPlan {
     pub time: String,
     /// Partition, when one is asked for.
     pub partition: Option<String>,
+    /// `--guidance-exec`, passed on to the shards.
+    pub guidance_exec: Option<String>,
 }
 
 impl SlurmPlan {
@@ -151,6 +157,7 @@ impl SlurmPlan {
             cpus_per_task: cmd.cpus_per_task,
             time: cmd.time.clone(),
             partition: cmd.partition.clone(),
+            guidance_exec: cmd.guidance_exec.clone(),
         })
     }
 }
@@ -228,7 +235,7 @@ cosim={cosim}
 spec={spec_q}
 out={out_q}
 k=${{SLURM_ARRAY_TASK_ID:?this script runs as a task of a Slurm job array: submit it with sbatch}}
-exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --shard \"$((k + 1))/{n}\" --jobs {cpus}
+exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --shard \"$((k + 1))/{n}\" --jobs {cpus}{exec}
 ",
         spec = plan.spec,
         n = plan.shards,
@@ -241,7 +248,15 @@ exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --shard \"$((k + 1))
         spec_q = shell_quote(&plan.spec),
         out_q = shell_quote(&plan.out),
         cpus = plan.cpus_per_task,
+        exec = guidance_exec_flag(plan.guidance_exec.as_deref()),
     )
+}
+
+/// ` --guidance-exec 'LINE'` for a shard's command line, or nothing.
+pub fn guidance_exec_flag(line: Option<&str>) -> String {
+    line.map_or_else(String::new, |l| {
+        format!(" --guidance-exec {}", shell_quote(l))
+    })
 }
 
 /// The merge job: every shard's folder, in order, merged into DIR/merged. A missing shard is
