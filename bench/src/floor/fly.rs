@@ -230,13 +230,14 @@ pub fn fly_indices(
         rows.extend(r);
         split.add(&s);
     }
-    let order = |m: GuidanceMode| spec.modes.iter().position(|x| *x == m);
+    let modes = spec.builtin_modes();
+    let order = |m: GuidanceMode| modes.iter().position(|x| *x == m);
     rows.sort_by_key(|r| (r.index, order(r.mode)));
     let draws = indices.end.saturating_sub(indices.start);
-    if rows.len() as u64 != draws * spec.modes.len() as u64 {
+    if rows.len() as u64 != draws * modes.len() as u64 {
         return Err(FloorError::Lost {
             flown: rows.len() as u64,
-            expected: draws * spec.modes.len() as u64,
+            expected: draws * modes.len() as u64,
         });
     }
     Ok(FloorRun {
@@ -268,7 +269,7 @@ fn fly_draw(
         .references
         .time(|| mission(&scenario))
         .map_err(|source| FloorError::Reference { index, source })?;
-    for &mode in &spec.modes {
+    for mode in spec.builtin_modes() {
         let mut s = scenario.clone();
         // As `cosim run --mode` sets it; an unguided flight keeps the scenario's solve mode.
         if mode != GuidanceMode::Unguided {

@@ -115,10 +115,15 @@ mod tests {
 
     #[test]
     fn the_program_comes_from_the_flag_or_the_key() {
-        let both = spec(r#"["linear", "brought"]"#, r#"guidance_exec = "/bin/true a""#);
+        let both = spec(
+            r#"["linear", "brought"]"#,
+            r#"guidance_exec = "/bin/true a""#,
+        );
         let g = brought_program(&both, None).unwrap().unwrap();
         assert_eq!(g.command_line(), "/bin/true a");
-        let g = brought_program(&both, Some("/bin/false b")).unwrap().unwrap();
+        let g = brought_program(&both, Some("/bin/false b"))
+            .unwrap()
+            .unwrap();
         assert_eq!(g.command_line(), "/bin/false b");
         let builtin = spec(r#"["linear"]"#, "");
         assert!(brought_program(&builtin, None).unwrap().is_none());
@@ -129,7 +134,10 @@ mod tests {
         let e = brought_program(&spec(r#"["brought"]"#, ""), None).unwrap_err();
         assert!(matches!(e, CampaignError::Usage(_)), "{e}");
         let m = e.to_string();
-        assert!(m.contains("--guidance-exec") && m.contains("guidance_exec"), "{m}");
+        assert!(
+            m.contains("--guidance-exec") && m.contains("guidance_exec"),
+            "{m}"
+        );
         let e = brought_program(&spec(r#"["qp"]"#, ""), Some("/bin/true")).unwrap_err();
         assert!(e.to_string().contains("brought"), "{e}");
         let keyed = spec(r#"["qp"]"#, r#"guidance_exec = "/bin/true""#);

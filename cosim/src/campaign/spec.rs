@@ -185,6 +185,18 @@ impl CampaignSpec {
         Ok(())
     }
 
+    /// The built-in guidance modes among the modes, in spec order (what a flight without
+    /// processes can fly: the brought guidance needs its program and the wire).
+    pub fn builtin_modes(&self) -> Vec<shared_types::messages::GuidanceMode> {
+        self.modes
+            .iter()
+            .filter_map(|m| match m {
+                FlightMode::Builtin(g) => Some(*g),
+                FlightMode::Brought => None,
+            })
+            .collect()
+    }
+
     /// The column names of the drawn values (the dispersion keys).
     pub fn keys(&self) -> Vec<&str> {
         self.dispersions.iter().map(|d| d.key.as_str()).collect()

@@ -1,0 +1,261 @@
+//! `cosim campaign` with the mode `brought`: the same draws flown by the built-in unguided
+//! mode and by the Python SDK's open-loop law (`--guidance-exec`), side by side. The open-loop
+//! law flies the reference exactly as the unguided mode does, so every brought row of
+//! `rows.csv` equals its unguided row in every numeric column, bit for bit, except the
+//! terminal errors of the three angles: the law reports the target it read in degrees from
+//! `reference.json` and turned back into radians, which can differ from the built-in target
+//! in the last bit, so those errors are equal to 1e-12 deg. shard.json and campaign.json name
+//! the program. `brought` without a program, and a program
+//! without `brought`, are usage errors (exit 2) that write nothing.
+//!
+//! Three draws only: each brought flight pays the Python start-up.
+
+mod sdk_env;
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+use shared_types::service::{cleanup_run, validate_run_id};
+use tests::bins::bin;
+use tests::scratch::p;
+
+/// Three draws of a dispersed thrust loss, unguided and brought.
+const SPEC: &str = r#"
+[campaign]
+seed = 5
+flights = 3
+modes = ["unguided", "brought"]
+
+[base.perturbation]
+kT = 0.95
+
+[dispersions]
+"perturbation.kT" = { dist = "uniform", lo = 0.93, hi = 0.97 }
+"initial.gamma_deg" = { dist = "uniform", lo = 9.45, hi = 9.50 }
+"#;
+
+/// The terminal errors of the angles, against a target the brought law rebuilt from degrees.
+const ANGLE_ERRORS: [&str; 3] = ["dlon_deg", "dlat_deg", "dchi_deg"];
+/// How far apart those may be, deg: a few last bits of an angle of order 1 rad.
+const ANGLE_ROUNDING_DEG: f64 = 1e-12;
+
+/// A scratch folder whose flights' iceoryx2 files are cleaned up on drop, then removed.
+struct Scratch {
+    dir: PathBuf,
+    base: String,
+}
+
+impl Scratch {
+    fn new(tag: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!("it-{}-brought-{tag}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).expect("scratch folder");
+        Scratch {
+            dir,
+            base: format!("b{}-{tag}", std::process::id()),
+        }
+    }
+
+    fn spec(&self, name: &str, text: &str) -> PathBuf {
+        let path = self.dir.join(name);
+        fs::write(&path, text).expect("writing the spec");
+        path
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        for folder in ["/dev/shm", "/tmp/iceoryx2"] {
+            for e in fs::read_dir(folder).into_iter().flatten().flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                let Some(rest) = name.strip_prefix("pmpc_") else {
+                    continue;
+                };
+                let id = rest.split('_').next().unwrap_or("");
+                if id.starts_with(&format!("{}-", self.base))
+                    && let Ok(run) = validate_run_id(id)
+                {
+                    let _ = cleanup_run(&run);
+                }
+            }
+        }
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn cosim(args: &[&str]) -> Output {
+    Command::new(bin("cosim"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("cosim starts")
+}
+
+/// The `--guidance-exec` value of the SDK's open-loop example.
+fn open_loop() -> String {
+    format!(
+        "{} {}",
+        sdk_env::python().display(),
+        sdk_env::repo()
+            .join("examples/python/open_loop.py")
+            .display()
+    )
+}
+
+/// `rows.csv` as its header and its rows.
+fn rows(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = fs::read_to_string(dir.join("rows.csv")).expect("rows.csv");
+    let mut lines = text
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect());
+    let header: Vec<String> = lines.next().expect("a header");
+    (header, lines.collect())
+}
+
+#[test]
+fn a_brought_open_loop_law_flies_every_draw_as_the_unguided_mode_does() {
+    let _slot = tests::cpu::lockstep_slot();
+    let s = Scratch::new("open");
+    let spec = s.spec("spec.toml", SPEC);
+    let out = s.dir.join("out");
+    let law = open_loop();
+    let o = cosim(&[
+        "campaign",
+        p(&spec),
+        "--out",
+        p(&out),
+        "--jobs",
+        "2",
+        "--run-id",
+        &s.base,
+        "--guidance-exec",
+        &law,
+    ]);
+    assert!(
+        o.status.success(),
+        "cosim campaign: {:?}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let (header, rows) = rows(&out);
+    assert_eq!(rows.len(), 6, "{rows:?}");
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let mode = col("mode").expect("a mode column");
+    let verdict = col("verdict").expect("a verdict column");
+    let mut compared = 0;
+    for pair in rows.chunks(2) {
+        let (u, b) = (&pair[0], &pair[1]);
+        assert_eq!(
+            (u[mode].as_str(), b[mode].as_str()),
+            ("unguided", "brought")
+        );
+        assert_eq!(u[0], b[0], "one draw per pair");
+        assert_ne!(b[verdict], "failed", "{header:?}\n{b:?}");
+        for (k, name) in header.iter().enumerate() {
+            let Ok(x) = u[k].parse::<f64>() else {
+                // The verdict and the conditions' outcomes are the same too.
+                if k != mode {
+                    assert_eq!(u[k], b[k], "flight {}: column {name}", u[0]);
+                }
+                continue;
+            };
+            if ANGLE_ERRORS.contains(&name.as_str()) {
+                let y: f64 = b[k].parse().expect("a number");
+                assert!(
+                    (x - y).abs() <= ANGLE_ROUNDING_DEG,
+                    "flight {}: column {name}: {x} against {y}",
+                    u[0]
+                );
+            } else {
+                assert_eq!(u[k], b[k], "flight {}: column {name}", u[0]);
+            }
+            compared += 1;
+        }
+    }
+    // Per pair: the index, two draws, the exit, the cut-off, seven errors, six counts.
+    assert_eq!(compared, 3 * 18, "numeric cells compared");
+    let record = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&fs::read_to_string(out.join(f)).expect(f)).expect(f)
+    };
+    for f in ["shard.json", "campaign.json"] {
+        let r = record(f);
+        assert_eq!(
+            r["modes"],
+            serde_json::json!(["unguided", "brought"]),
+            "{f}"
+        );
+        let prog = r["guidance_program"].as_str().unwrap_or_default();
+        assert!(
+            prog.ends_with("examples/python/open_loop.py"),
+            "{f}: {prog:?}"
+        );
+    }
+    assert!(
+        record("campaign.json")["per_mode"]["brought"].is_object(),
+        "campaign.json has no statistics of the mode brought"
+    );
+}
+
+#[test]
+fn brought_and_a_program_go_together_or_nothing_is_written() {
+    let s = Scratch::new("usage");
+    let no_program = s.spec("brought.toml", SPEC);
+    let no_brought = s.spec(
+        "linear.toml",
+        &SPEC.replace("\"unguided\", \"brought\"", "\"linear\""),
+    );
+    let keyed = s.spec(
+        "keyed.toml",
+        &SPEC.replace(
+            "modes = [\"unguided\", \"brought\"]",
+            "modes = [\"linear\"]\nguidance_exec = \"/bin/true\"",
+        ),
+    );
+    let cases: [(&Path, &[&str], &[&str]); 3] = [
+        (
+            &no_program,
+            &[],
+            &["campaign.modes", "--guidance-exec", "guidance_exec"],
+        ),
+        (
+            &no_brought,
+            &["--guidance-exec", "/bin/true"],
+            &["--guidance-exec", "brought"],
+        ),
+        (&keyed, &[], &["campaign.guidance_exec", "brought"]),
+    ];
+    for (i, (spec, extra, words)) in cases.iter().enumerate() {
+        let out = s.dir.join(format!("out-{i}"));
+        let mut args = vec!["campaign", p(spec), "--out", p(&out)];
+        args.extend_from_slice(extra);
+        let o = cosim(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        for w in *words {
+            assert!(err.contains(w), "{args:?}: {w:?} not in {err}");
+        }
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+        let flight = cosim(
+            &[
+                &[
+                    "campaign",
+                    "flight",
+                    p(spec),
+                    "--index",
+                    "0",
+                    "--out",
+                    p(&out),
+                ],
+                *extra,
+            ]
+            .concat(),
+        );
+        assert_eq!(flight.status.code(), Some(2), "campaign flight {args:?}");
+        assert!(
+            !out.exists(),
+            "campaign flight {args:?} wrote {}",
+            out.display()
+        );
+    }
+}
