@@ -72,6 +72,10 @@ pub struct TableCmd {
     /// flights).
     #[arg(long = "no-faults")]
     pub no_faults: bool,
+    /// Fly this program, "PROGRAM ARGS..." (as `cosim run --guidance-exec`), as one more
+    /// mode, `brought`, of every case and every fault, judged like the others.
+    #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
+    pub guidance_exec: Option<String>,
 }
 
 /// Flags of `cosim compare`.

@@ -13,6 +13,7 @@ use serde_json::{Value, json};
 use shared_types::records::{DetectedFaultRecord, GuidanceRecord};
 use shared_types::verdict::{judge, primary_miss};
 
+use super::table::BROUGHT;
 use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, PegTargets, error_cells, peg_targets_line,
     unmet_lines, unmet_names,
@@ -78,19 +79,21 @@ pub fn fault_specs(
     cases: &[FaultCase],
     modes: &[&str],
     flight: impl Fn(String, String, &[&str]) -> Result<FlightSpec, SpecError>,
+    brought: Option<&str>,
 ) -> Result<Vec<FlightSpec>, SpecError> {
     let mut specs = Vec::new();
     for c in cases {
         for &m in modes {
             let axis_flag = format!("--fault-{}", c.axis);
             let t = c.t_s.to_string();
+            let [mode_flag, mode_value] = super::table::mode_flags(m, brought);
             specs.push(flight(
                 format!("{}-{m}", c.id),
                 format!("{}/{m}", c.id),
                 // The nominal vehicle (the built-in scenario flies kT 0.90): the fault alone.
                 &[
-                    "--mode",
-                    m,
+                    mode_flag,
+                    mode_value,
                     "--kT",
                     "1",
                     &axis_flag,
@@ -333,7 +336,10 @@ fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
             let _ = writeln!(s, "{:indent$} {}", "", peg_targets_line(p));
         }
     }
-    let pmpc: Vec<&&FaultFlown> = guided.iter().filter(|f| f.mode != "peg").collect();
+    let pmpc: Vec<&&FaultFlown> = guided
+        .iter()
+        .filter(|f| f.mode != "peg" && f.mode != BROUGHT)
+        .collect();
     let short = pmpc.iter().filter(|f| !f.short.is_empty()).count();
     let _ = writeln!(
         s,

@@ -28,6 +28,8 @@ use crate::run::runid;
 
 /// The four ways every case is flown: open loop, the two PMPC modes and the PEG baseline.
 pub const MODES: [&str; 4] = ["unguided", "linear", "qp", "peg"];
+/// The mode of a brought guidance (`--guidance-exec`), flown beside [`MODES`] when given.
+pub const BROUGHT: &str = "brought";
 /// The PMPC modes, whose verdict counts the printed tables give as before.
 const PMPC_MODES: [&str; 2] = ["linear", "qp"];
 /// A lockstep flight taking longer than this is stopped.
@@ -191,10 +193,12 @@ pub fn table(cmd: &TableCmd) -> Result<u8, BatchError> {
     } else {
         faults::fault_cases()
     };
-    let runs = fly_table(&cases, &faults, &out, jobs)?;
+    let brought = cmd.guidance_exec.as_deref();
+    let modes = table_modes(brought);
+    let runs = fly_table(&cases, &faults, &out, jobs, &modes, brought)?;
     let mut runs = runs.into_iter();
-    let flown = read_flown(&cases, &mut runs, &paper);
-    let fault_flown = faults::read_faults(&faults, &MODES, &mut runs);
+    let flown = read_flown(&cases, &mut runs, &paper, &modes);
+    let fault_flown = faults::read_faults(&faults, &modes, &mut runs);
 
     let t8 = table8(&flown, &paper);
     let mut text = String::new();
@@ -246,12 +250,33 @@ pub fn table(cmd: &TableCmd) -> Result<u8, BatchError> {
     Ok(close_batch(&head, &wrote, failures))
 }
 
+/// The modes of the table: [`MODES`], and [`BROUGHT`] when a program is given.
+fn table_modes(brought: Option<&str>) -> Vec<&'static str> {
+    let mut modes = MODES.to_vec();
+    if brought.is_some() {
+        modes.push(BROUGHT);
+    }
+    modes
+}
+
+/// The `cosim run` flags of `mode`: `--mode MODE`, or for [`BROUGHT`] `--guidance-exec
+/// PROGRAM` (`brought` is the program's line; [`table_modes`] lists that mode only with
+/// one).
+pub fn mode_flags<'a>(mode: &'a str, brought: Option<&'a str>) -> [&'a str; 2] {
+    match (mode, brought) {
+        (BROUGHT, Some(line)) => ["--guidance-exec", line],
+        _ => ["--mode", mode],
+    }
+}
+
 /// The flights of `cosim table`: every case in every mode, every fault of the fault section
 /// in every mode, then the nominal one; each the `cosim run` of its flags, in `root/<id>`.
 fn table_specs(
     cases: &[Case],
     faults: &[FaultCase],
     root: &Path,
+    modes: &[&'static str],
+    brought: Option<&str>,
 ) -> Result<Vec<FlightSpec>, SpecError> {
     let flight = |id: String, label: String, flags: &[&str]| {
         FlightSpec::from_run_flags(&id, ClockMode::Lockstep, flags, root.join(&id))
@@ -259,16 +284,17 @@ fn table_specs(
     };
     let mut specs = Vec::new();
     for c in cases {
-        for m in MODES {
+        for &m in modes {
             let (k_t, kc) = (c.k_t.to_string(), c.kc.to_string());
+            let [mode_flag, mode_value] = mode_flags(m, brought);
             specs.push(flight(
                 format!("{}-{m}", c.id),
                 format!("{}/{m}", c.id),
-                &["--mode", m, "--kT", &k_t, "--kc", &kc],
+                &[mode_flag, mode_value, "--kT", &k_t, "--kc", &kc],
             )?);
         }
     }
-    specs.extend(faults::fault_specs(faults, &MODES, flight)?);
+    specs.extend(faults::fault_specs(faults, modes, flight, brought)?);
     specs.push(flight(
         NOMINAL_ID.to_string(),
         "nominal/unguided".to_string(),
@@ -284,17 +310,20 @@ fn fly_table(
     faults: &[FaultCase],
     out: &Path,
     jobs: usize,
+    modes: &[&'static str],
+    brought: Option<&str>,
 ) -> Result<Vec<Option<FlightRun>>, BatchError> {
-    let specs = table_specs(cases, faults, &out.join("cases"))?;
+    let specs = table_specs(cases, faults, &out.join("cases"), modes, brought)?;
     let run_base = runid::generate();
     eprintln!(
-        "cosim table: {} flights (Tables 4-7{} x unguided, linear, qp, peg; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
+        "cosim table: {} flights (Tables 4-7{} x {}; lockstep) and the nominal one for the plots, {jobs} at a time, into {} (run ids {}-0..{})",
         specs.len() - 1,
         if faults.is_empty() {
             ""
         } else {
             " and the fault section"
         },
+        modes.join(", "),
         out.join("cases").display(),
         run_base.as_str(),
         specs.len() - 1
@@ -318,10 +347,11 @@ fn read_flown<'a>(
     cases: &'a [Case],
     runs: &mut impl Iterator<Item = Option<FlightRun>>,
     paper: &'a PaperTables,
+    modes: &[&'static str],
 ) -> Vec<Flown<'a>> {
     let mut flown: Vec<Flown> = Vec::new();
     for c in cases {
-        for m in MODES {
+        for &m in modes {
             let run = runs.next().flatten();
             let Judged {
                 data,
@@ -451,17 +481,17 @@ fn table_layout(t: u8) -> (&'static str, &'static str, &'static [&'static str]) 
         4 => (
             "Table 4: thrust perturbation kT",
             "kT",
-            &["unguided", "linear", "qp", "peg"],
+            &["unguided", "linear", "qp", "peg", BROUGHT],
         ),
         5 => (
             "Table 5: control effectiveness kc",
             "kc",
-            &["unguided", "linear", "qp", "peg"],
+            &["unguided", "linear", "qp", "peg", BROUGHT],
         ),
         6 => (
             "Table 6: combined perturbations, guided",
             "kc, kT",
-            &["linear", "qp", "peg"],
+            &["linear", "qp", "peg", BROUGHT],
         ),
         _ => (
             "Table 7: combined perturbations, unguided",
@@ -598,6 +628,14 @@ fn verdict_lines(s: &mut String, key: &str, guided: &[&Flown]) {
             s,
             "  PEG flights (not counted above; same gate): {}; PEG's own conditions (h, V, gamma, plane) met in {own}",
             verdict_counts(&peg)
+        );
+    }
+    let brought: Vec<&&Flown> = guided.iter().filter(|f| f.mode == BROUGHT).collect();
+    if !brought.is_empty() {
+        let _ = writeln!(
+            s,
+            "  Brought guidance flights (--guidance-exec; not counted above; same gate): {}",
+            verdict_counts(&brought)
         );
     }
 }
