@@ -259,3 +259,56 @@ fn brought_and_a_program_go_together_or_nothing_is_written() {
         );
     }
 }
+
+/// `campaign slurm` and `campaign k8s` pass `--guidance-exec` on to every shard as one shell
+/// word, and refuse a program without the mode `brought`.
+#[test]
+fn the_cluster_scripts_pass_the_program_on() {
+    let s = Scratch::new("cluster");
+    let spec = s.spec("spec.toml", SPEC);
+    let out = s.dir.join("slurm-out");
+    let o = cosim(&[
+        "campaign",
+        "slurm",
+        p(&spec),
+        "--shards",
+        "3",
+        "--out",
+        p(&out),
+        "--guidance-exec",
+        "/opt/law/run --gain 2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = fs::read_to_string(out.join("slurm/campaign.sbatch")).expect("the array script");
+    assert!(
+        script.contains("--guidance-exec '/opt/law/run --gain 2'"),
+        "{script}"
+    );
+    let k8s = |spec: &Path| {
+        cosim(&[
+            "campaign",
+            "k8s",
+            p(spec),
+            "--shards",
+            "3",
+            "--guidance-exec",
+            "/opt/law/run",
+        ])
+    };
+    let o = k8s(&spec);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let manifest = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        manifest.contains("--guidance-exec '/opt/law/run'"),
+        "{manifest}"
+    );
+    let builtin = s.spec(
+        "linear.toml",
+        &SPEC.replace("\"unguided\", \"brought\"", "\"linear\""),
+    );
+    let o = k8s(&builtin);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("brought"), "{err}");
+    assert!(o.stdout.is_empty(), "a manifest was printed");
+}

@@ -39,6 +39,7 @@ fn cmd(shards: u64) -> SlurmCmd {
         cpus_per_task: 3,
         cosim_bin: None,
         overwrite: false,
+        guidance_exec: None,
     }
 }
 
@@ -304,6 +305,7 @@ fn the_indexed_job_has_the_shards_and_the_spec() {
         name: "mc".into(),
         pvc: "data".into(),
         cpus: 2,
+        guidance_exec: None,
     };
     let plan = K8sPlan::new(&k, text.to_string(), 8).expect("a valid plan");
     let m = shards_manifest(&plan);

@@ -452,12 +452,22 @@ mod tests {
         assert_eq!(cases.len(), 4 * 2 * 3);
         let ids: std::collections::BTreeSet<_> = cases.iter().map(|c| c.id.clone()).collect();
         assert_eq!(ids.len(), cases.len(), "ids are unique");
-        let specs = fault_specs(&cases, &["unguided", "linear", "qp"], |id, label, flags| {
+        let flight = |id: String, label: String, flags: &[&str]| {
             FlightSpec::from_run_flags(&id, ClockMode::Lockstep, flags, id.clone().into())
                 .map(|s| s.labelled(label))
-        })
-        .unwrap();
+        };
+        let specs = fault_specs(&cases, &["unguided", "linear", "qp"], flight, None).unwrap();
         assert_eq!(specs.len(), 72);
+        assert!(specs.iter().all(|s| s.guidance_exec.is_none()));
+        let brought =
+            fault_specs(&cases[..1], &["linear", BROUGHT], flight, Some("/bin/true")).unwrap();
+        assert_eq!(brought[1].id, format!("{}-brought", cases[0].id));
+        let g = brought[1].guidance_exec.as_ref().map(|g| g.command_line());
+        assert_eq!(g.as_deref(), Some("/bin/true"));
+        assert_eq!(
+            brought[1].scenario.perturbation,
+            brought[0].scenario.perturbation
+        );
         let s = &specs[3 * 3 + 1];
         assert_eq!(s.id, "fault-lock-beta-10s-linear");
         assert_eq!(s.label, "fault-lock-beta-10s/linear");
