@@ -174,7 +174,14 @@ impl FlightData {
             gate_skips: c.gate_skips,
             deadline_misses: plant.map_or(c.deadline_misses, |p| p.deadline_misses),
         };
-        let commands = command_stats(&dir.join("commands.csv"), &scenario)?;
+        let commands_csv = dir.join("commands.csv");
+        // A brought guidance writes no commands.csv (the built-in guidance's record): its
+        // flight has no command statistics rather than no data.
+        let commands = if summary.guidance_program.is_some() && !commands_csv.exists() {
+            CommandStats::default()
+        } else {
+            command_stats(&commands_csv, &scenario)?
+        };
         let ticks = if with_ticks {
             Some(tick_stats(&dir.join("ticks.csv"))?)
         } else {
