@@ -233,15 +233,7 @@ mod tests {
             dm_kg: 7.0,
         };
         assert_eq!(e.to_array(), [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-        let conditions = [
-            Condition::H,
-            Condition::Lon,
-            Condition::Lat,
-            Condition::V,
-            Condition::Gamma,
-            Condition::Chi,
-        ];
-        for (k, c) in conditions.into_iter().enumerate() {
+        for (k, c) in Condition::ALL.into_iter().enumerate() {
             assert_eq!(e.of(c), e.to_array()[k], "{c}");
         }
     }
