@@ -206,3 +206,23 @@ pub fn run_piped(cmd: &mut Command, name: &str, limit: Duration, during: impl Fn
         took: start.elapsed(),
     }
 }
+
+/// Cleans up the iceoryx2 files of every run whose id starts with one of `prefixes` followed by
+/// `-` (a campaign's flights get run ids `<prefix>-...`): the flights clean their own, this
+/// catches flights killed half-way.
+pub fn cleanup_runs_with_prefixes(prefixes: &[&str]) {
+    for folder in ["/dev/shm", "/tmp/iceoryx2"] {
+        for e in std::fs::read_dir(folder).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let Some(rest) = name.strip_prefix("pmpc_") else {
+                continue;
+            };
+            let id = rest.split('_').next().unwrap_or("");
+            if prefixes.iter().any(|b| id.starts_with(&format!("{b}-")))
+                && let Ok(run) = validate_run_id(id)
+            {
+                let _ = cleanup_run(&run);
+            }
+        }
+    }
+}

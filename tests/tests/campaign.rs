@@ -19,9 +19,8 @@ use base64::Engine as _;
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
-use shared_types::service::{cleanup_run, validate_run_id};
 use tests::bins::bin;
-use tests::scratch::p;
+use tests::scratch::{cleanup_runs_with_prefixes, p};
 
 /// Flights of [`SPEC`] (see the module doc for why 8).
 const FLIGHTS: usize = 8;
@@ -74,20 +73,8 @@ impl Scratch {
 
 impl Drop for Scratch {
     fn drop(&mut self) {
-        for folder in ["/dev/shm", "/tmp/iceoryx2"] {
-            for e in fs::read_dir(folder).into_iter().flatten().flatten() {
-                let name = e.file_name().to_string_lossy().to_string();
-                let Some(rest) = name.strip_prefix("pmpc_") else {
-                    continue;
-                };
-                let id = rest.split('_').next().unwrap_or("");
-                if self.bases.iter().any(|b| id.starts_with(&format!("{b}-")))
-                    && let Ok(run) = validate_run_id(id)
-                {
-                    let _ = cleanup_run(&run);
-                }
-            }
-        }
+        let bases: Vec<&str> = self.bases.iter().map(String::as_str).collect();
+        cleanup_runs_with_prefixes(&bases);
         let _ = fs::remove_dir_all(&self.dir);
     }
 }

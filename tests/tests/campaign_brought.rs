@@ -16,9 +16,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use shared_types::service::{cleanup_run, validate_run_id};
 use tests::bins::bin;
-use tests::scratch::p;
+use tests::scratch::{cleanup_runs_with_prefixes, p};
 
 /// Three draws of a dispersed thrust loss, unguided and brought.
 const SPEC: &str = r#"
@@ -66,20 +65,7 @@ impl Scratch {
 
 impl Drop for Scratch {
     fn drop(&mut self) {
-        for folder in ["/dev/shm", "/tmp/iceoryx2"] {
-            for e in fs::read_dir(folder).into_iter().flatten().flatten() {
-                let name = e.file_name().to_string_lossy().to_string();
-                let Some(rest) = name.strip_prefix("pmpc_") else {
-                    continue;
-                };
-                let id = rest.split('_').next().unwrap_or("");
-                if id.starts_with(&format!("{}-", self.base))
-                    && let Ok(run) = validate_run_id(id)
-                {
-                    let _ = cleanup_run(&run);
-                }
-            }
-        }
+        cleanup_runs_with_prefixes(&[&self.base]);
         let _ = fs::remove_dir_all(&self.dir);
     }
 }
