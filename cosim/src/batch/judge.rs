@@ -453,22 +453,17 @@ mod tests {
             tf_s: 46.0,
         };
         let j = judgement(&s, &e);
-        let gamma = j
-            .unmet
-            .iter()
-            .find(|o| o.condition == Condition::Gamma)
-            .unwrap();
-        let r = best_reason(gamma, &s, &e, &best);
+        // The reason `best_reason` gives for the missed condition `c`.
+        let reason = |c: Condition| {
+            let o = j.unmet.iter().find(|o| o.condition == c);
+            best_reason(o.expect("the condition is missed"), &s, &e, &best)
+        };
+        let r = reason(Condition::Gamma);
         assert!(
             r.starts_with("gamma -0.2120 deg; best achievable after a float of alpha at t = 20.0 s: -0.2020 deg (out of reach"),
             "{r}"
         );
-        let h = j
-            .unmet
-            .iter()
-            .find(|o| o.condition == Condition::H)
-            .unwrap();
-        let r = best_reason(h, &s, &e, &best);
+        let r = reason(Condition::H);
         assert!(
             r.contains(": +0.5000 m (within the tolerance: reachable"),
             "{r}"
