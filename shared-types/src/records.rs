@@ -86,6 +86,22 @@ pub fn from_json<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, Reco
     })
 }
 
+/// The schema version and the reader of the JSON record type `$record`, stored in a run
+/// folder as `$file`.
+macro_rules! json_record {
+    ($record:ident, $file:literal, schema $schema:literal) => {
+        impl $record {
+            #[doc = concat!("Schema version of `", $file, "`.")]
+            pub const SCHEMA: u32 = $schema;
+
+            #[doc = concat!("Reads `", $file, "`.")]
+            pub fn read(path: &Path) -> Result<$record, RecordError> {
+                read_json(path)
+            }
+        }
+    };
+}
+
 /// `plant.json`: what the plant reports at the end of its flight.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlantRecord {
@@ -121,15 +137,7 @@ pub struct PlantRecord {
     pub guidance_rejoined: u64,
 }
 
-impl PlantRecord {
-    /// Schema version of `plant.json`.
-    pub const SCHEMA: u32 = 1;
-
-    /// Reads `plant.json`.
-    pub fn read(path: &Path) -> Result<PlantRecord, RecordError> {
-        read_json(path)
-    }
-}
+json_record!(PlantRecord, "plant.json", schema 1);
 
 /// `guidance.json`: what the guidance saw in one run.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -184,15 +192,7 @@ pub struct BestRecord {
     pub tf_s: f64,
 }
 
-impl BestRecord {
-    /// Schema version of `best.json`.
-    pub const SCHEMA: u32 = 1;
-
-    /// Reads `best.json`.
-    pub fn read(path: &Path) -> Result<BestRecord, RecordError> {
-        read_json(path)
-    }
-}
+json_record!(BestRecord, "best.json", schema 1);
 
 /// One actuator fault the guidance detected, and the model it flew the axis with
 /// from then on.
@@ -208,21 +208,15 @@ pub struct DetectedFaultRecord {
     pub angle_deg: f64,
 }
 
-impl GuidanceRecord {
-    /// Schema version of `guidance.json`.
-    pub const SCHEMA: u32 = 1;
+json_record!(GuidanceRecord, "guidance.json", schema 1);
 
+impl GuidanceRecord {
     /// The record of a guidance that has seen nothing yet (this schema, every count 0).
     pub fn new() -> GuidanceRecord {
         GuidanceRecord {
             schema: GuidanceRecord::SCHEMA,
             ..GuidanceRecord::default()
         }
-    }
-
-    /// Reads `guidance.json`.
-    pub fn read(path: &Path) -> Result<GuidanceRecord, RecordError> {
-        read_json(path)
     }
 }
 
@@ -354,15 +348,7 @@ pub struct ReferenceRecord {
     pub note: String,
 }
 
-impl ReferenceRecord {
-    /// Schema version of `reference.json`.
-    pub const SCHEMA: u32 = 1;
-
-    /// Reads `reference.json`.
-    pub fn read(path: &Path) -> Result<ReferenceRecord, RecordError> {
-        read_json(path)
-    }
-}
+json_record!(ReferenceRecord, "reference.json", schema 1);
 
 /// How one process of a `cosim run` ended (`cosim.json` `processes`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -392,15 +378,7 @@ pub struct CosimRecord {
     pub schema: u32,
 }
 
-impl CosimRecord {
-    /// Schema version of `cosim.json`.
-    pub const SCHEMA: u32 = 1;
-
-    /// Reads `cosim.json`.
-    pub fn read(path: &Path) -> Result<CosimRecord, RecordError> {
-        read_json(path)
-    }
-}
+json_record!(CosimRecord, "cosim.json", schema 1);
 
 /// Header of `trajectory.csv` (deterministic columns only: two lockstep runs give identical
 /// files); the columns of [`TrajectoryRow`].
