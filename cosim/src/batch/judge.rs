@@ -351,6 +351,18 @@ pub fn read_judged(run: Option<&FlightRun>, mode: &str, with_ticks: bool) -> Jud
     }
 }
 
+/// The next flight of `runs`, flown in `mode` (`None`: not flown), read back and judged
+/// without `ticks.csv` ([`read_judged`]): how the tables take their flights back, one per
+/// case and mode in the order they were flown.
+pub fn next_judged(
+    runs: &mut impl Iterator<Item = Option<FlightRun>>,
+    mode: &str,
+) -> (Option<FlightRun>, Judged) {
+    let run = runs.next().flatten();
+    let judged = read_judged(run.as_ref(), mode, false);
+    (run, judged)
+}
+
 /// [`peg_targets`] of a flight's records: its cut-off state against the target of its
 /// cycle reports (`summary.json`); `None` without either.
 pub fn flight_peg_targets(d: &FlightData) -> Option<PegTargets> {
@@ -375,6 +387,13 @@ pub fn peg_targets_line(p: &PegTargets) -> String {
         sig(p.plane_deg).trim_start_matches('+'),
         p.plane_tolerance_deg
     )
+}
+
+/// How many of the PEG flights `peg` met PEG's own conditions, as a summary line ends:
+/// `PEG's own conditions (h, V, gamma, plane) met in 3`.
+pub fn peg_met_count<'a>(peg: impl IntoIterator<Item = Option<&'a PegTargets>>) -> String {
+    let met = peg.into_iter().flatten().filter(|p| p.met).count();
+    format!("PEG's own conditions (h, V, gamma, plane) met in {met}")
 }
 
 /// The report unit of a condition.

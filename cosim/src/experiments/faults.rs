@@ -18,8 +18,8 @@ use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, PegTargets, error_cells, peg_targets_line,
     unmet_lines, unmet_names,
 };
-use crate::batch::{Judged, read_judged};
 use crate::batch::{ReadError, SpecError};
+use crate::batch::{next_judged, peg_met_count};
 use shared_types::state::Condition;
 
 /// The fault kinds: the name printed and the `--fault-alpha`/`--fault-beta` value.
@@ -168,13 +168,9 @@ pub fn read_faults<'a>(
     for c in cases {
         let first = flown.len();
         for &mode in modes {
-            let run = runs.next().flatten();
-            let Judged {
-                data,
-                judgement,
-                peg,
-            } = read_judged(run.as_ref(), mode, false);
-            let primary = data
+            let (run, judged) = next_judged(runs, mode);
+            let primary = judged
+                .data
                 .as_ref()
                 .ok()
                 .and_then(|d| d.errors.as_ref().map(|e| primary_miss(&d.scenario, e)));
@@ -187,9 +183,9 @@ pub fn read_faults<'a>(
                 case: c,
                 mode,
                 run,
-                data,
-                judgement,
-                peg,
+                data: judged.data,
+                judgement: judged.judgement,
+                peg: judged.peg,
                 primary,
                 detected,
                 short: Vec::new(),
@@ -350,15 +346,12 @@ fn fault_verdicts(s: &mut String, flown: &[FaultFlown]) {
     let peg: Vec<&&FaultFlown> = guided.iter().filter(|f| f.mode == "peg").collect();
     if !peg.is_empty() {
         let short = peg.iter().filter(|f| !f.short.is_empty()).count();
-        let own = peg
-            .iter()
-            .filter(|f| f.peg.as_ref().is_some_and(|p| p.met))
-            .count();
         let _ = writeln!(
             s,
-            "  PEG fault flights (not counted above; PEG has no fault detection): {} of {} within the fault criterion, {short} short; PEG's own conditions (h, V, gamma, plane) met in {own}",
+            "  PEG fault flights (not counted above; PEG has no fault detection): {} of {} within the fault criterion, {short} short; {}",
             peg.len() - short,
-            peg.len()
+            peg.len(),
+            peg_met_count(peg.iter().map(|f| f.peg.as_ref()))
         );
     }
 }

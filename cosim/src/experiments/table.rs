@@ -19,7 +19,7 @@ use crate::batch::{
     FlightData, FlightRun, FlightSpec, Judgement, PegTargets, close_batch, error_cells,
     fly_collect, peg_targets_line, sig_or_dash, unmet_lines, unmet_names, write_file,
 };
-use crate::batch::{Judged, read_judged};
+use crate::batch::{next_judged, peg_met_count};
 use crate::cli::{TableCmd, jobs_or_cores};
 use crate::experiments::faults::{self, FaultCase, FaultFlown};
 use crate::experiments::paper::{self, PaperError, PaperRow, PaperTables};
@@ -352,19 +352,14 @@ fn read_flown<'a>(
     let mut flown: Vec<Flown> = Vec::new();
     for c in cases {
         for &m in modes {
-            let run = runs.next().flatten();
-            let Judged {
-                data,
-                judgement,
-                peg,
-            } = read_judged(run.as_ref(), m, false);
+            let (run, judged) = next_judged(runs, m);
             flown.push(Flown {
                 case: c,
                 mode: m,
                 run,
-                data,
-                judgement,
-                peg,
+                data: judged.data,
+                judgement: judged.judgement,
+                peg: judged.peg,
                 paper: c.paper_row(paper, m),
             });
         }
@@ -620,14 +615,11 @@ fn verdict_lines(s: &mut String, key: &str, guided: &[&Flown]) {
     let _ = writeln!(s, "  Guided flights: {}", verdict_counts(&pmpc));
     let peg: Vec<&&Flown> = guided.iter().filter(|f| f.mode == "peg").collect();
     if !peg.is_empty() {
-        let own = peg
-            .iter()
-            .filter(|f| f.peg.as_ref().is_some_and(|p| p.met))
-            .count();
         let _ = writeln!(
             s,
-            "  PEG flights (not counted above; same gate): {}; PEG's own conditions (h, V, gamma, plane) met in {own}",
-            verdict_counts(&peg)
+            "  PEG flights (not counted above; same gate): {}; {}",
+            verdict_counts(&peg),
+            peg_met_count(peg.iter().map(|f| f.peg.as_ref()))
         );
     }
     let brought: Vec<&&Flown> = guided.iter().filter(|f| f.mode == BROUGHT).collect();
