@@ -148,15 +148,9 @@ fn state_of(x: &[f64; shared_types::state::NX]) -> State {
     State::from_column_slice(x)
 }
 
+shared_types::json_record!(Summary, "summary.json", schema 1);
+
 impl Summary {
-    /// Schema version of `summary.json`.
-    pub const SCHEMA: u32 = 1;
-
-    /// Reads `summary.json`; the error names the file and a missing or mistyped field.
-    pub fn read(path: &std::path::Path) -> Result<Summary, shared_types::records::RecordError> {
-        shared_types::records::read_json(path)
-    }
-
     /// Builds the summary of what `rec` recorded. `stop_reason` is why the monitor stopped
     /// early (timeout, dead plant, signal), `None` when it saw the end of the flight; a
     /// flight that did not reach its last sample is never `complete`.

@@ -86,17 +86,22 @@ pub fn from_json<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, Reco
     })
 }
 
-/// The schema version and the reader of the JSON record type `$record`, stored in a run
-/// folder as `$file`.
+/// The schema version and the reader ([`read_json`]) of the JSON record type `$record`,
+/// stored in a run folder as `$file`: `json_record!(PlantRecord, "plant.json", schema 1);`.
+#[macro_export]
 macro_rules! json_record {
     ($record:ident, $file:literal, schema $schema:literal) => {
         impl $record {
             #[doc = concat!("Schema version of `", $file, "`.")]
             pub const SCHEMA: u32 = $schema;
 
-            #[doc = concat!("Reads `", $file, "`.")]
-            pub fn read(path: &Path) -> Result<$record, RecordError> {
-                read_json(path)
+            #[doc = concat!(
+                "Reads `", $file, "`; the error names the file and a missing or mistyped field."
+            )]
+            pub fn read(
+                path: &::std::path::Path,
+            ) -> ::std::result::Result<$record, $crate::records::RecordError> {
+                $crate::records::read_json(path)
             }
         }
     };
