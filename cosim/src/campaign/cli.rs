@@ -63,8 +63,13 @@ pub struct RunArgs {
     #[arg(long = "keep-flights")]
     pub keep_flights: bool,
     /// Empty a non-empty --out folder first.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     pub overwrite: bool,
+    /// Go on with the stopped campaign (or shard) in --out: fly only the flights its
+    /// journal does not hold, then write its files as an uninterrupted run does. Refused on
+    /// a folder of another spec or shard; a new or empty --out is flown from the start.
+    #[arg(long)]
+    pub resume: bool,
     /// Fly each flight as a fresh `cosim run` does (its three processes started and stopped
     /// for it) instead of back to back on persistent workers: the same files, slower; the
     /// baseline of BENCHMARKS.md's campaign throughput.

@@ -14,6 +14,7 @@
 pub mod cli;
 pub mod cluster;
 pub mod hist;
+pub mod journal;
 pub mod merge;
 pub mod mode;
 pub mod plots;

@@ -11,6 +11,7 @@ use shared_types::cli::clock_name;
 
 use super::cli::{FlightArgs, RunArgs, resolve_shard};
 use super::hist::HistSet;
+use super::journal::{self, Journal, JournalHead, Resumed};
 use super::mode::{FlightMode, brought_program};
 use super::row::{self, Row};
 use super::scratch::FlightScratch;
@@ -69,6 +70,18 @@ pub struct ShardRecord {
     pub flights_per_s: f64,
     /// Concurrent flights.
     pub jobs: u64,
+    /// A shard stopped before all its flights flew (absent once complete).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub incomplete: Option<Incomplete>,
+}
+
+/// How much of a stopped shard flew: `rows` of its `of` rows (flights times modes).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Incomplete {
+    /// Rows flown and written.
+    pub rows: u64,
+    /// Rows of the whole shard.
+    pub of: u64,
 }
 
 /// Everything a shard produced.
@@ -114,8 +127,18 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
         Runners::of(&spec, args.launch_each),
     );
     check_runner(&factory)?;
-    crate::run::outdir::prepare(out, args.overwrite)
-        .map_err(|e| CampaignError::Usage(e.to_string()))?;
+    let head = journal_head(&spec, shard, brought.as_ref());
+    let (journal, resumed) = match journal::open(out, &head, args.resume, args.overwrite)? {
+        journal::Opened::Fly(j, r) => (j, r),
+        journal::Opened::Complete(rec) => {
+            println!(
+                "campaign: {} is complete ({} rows): nothing to resume",
+                out.display(),
+                rec.rows
+            );
+            return Ok(u8::from(rec.failed > 0));
+        }
+    };
     let job = Job {
         spec: &spec,
         indices,
@@ -129,13 +152,59 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
     } else {
         format!("campaign shard {}/{}", shard.k, shard.n)
     };
-    let output = fly(&job, &factory, &title, Some(shard), None)?;
+    let from_journal = resumed.rows.len();
+    let (output, signal) = fly_journaled(&job, &factory, &title, shard, &journal, resumed)?;
     write_shard(out, &spec, &output)?;
+    if let Some(sig) = signal {
+        stopped(&output, args, spec_path, out, shard);
+        return Err(CampaignError::Interrupted(signals::name(sig)));
+    }
     if shard == Shard::ALL {
         merge::write_results(out, std::slice::from_ref(&output.record), &output.rows)?;
     }
+    journal.remove()?;
+    if from_journal > 0 {
+        println!("campaign: {from_journal} of the rows were flown before, kept in the journal");
+    }
     report(&output, out);
     Ok(u8::from(output.record.failed > 0))
+}
+
+/// The journal head of `spec`'s `shard` flown with the program `brought`.
+fn journal_head(spec: &CampaignSpec, shard: Shard, brought: Option<&GuidanceExec>) -> JournalHead {
+    JournalHead {
+        journal: journal::SCHEMA,
+        spec: spec.text.clone(),
+        base_scenario: spec.base_toml.clone(),
+        seed: spec.seed,
+        flights: spec.flights,
+        modes: spec.modes.iter().map(|m| m.name().to_string()).collect(),
+        guidance_program: brought.map(GuidanceExec::command_line),
+        clock: clock_name(spec.clock).to_string(),
+        shard,
+        version: VERSION.to_string(),
+        git_commit: GIT_COMMIT.to_string(),
+        keys: spec.keys().iter().map(|k| k.to_string()).collect(),
+    }
+}
+
+/// On stderr after a signal: what was kept and the command that flies the rest.
+fn stopped(output: &ShardOutput, args: &RunArgs, spec: &Path, out: &Path, shard: Shard) {
+    let r = &output.record;
+    let of = r.incomplete.map_or(r.rows, |i| i.of);
+    let shard_flag = if args.shard.is_some() {
+        format!(" --shard {}/{}", shard.k, shard.n)
+    } else {
+        String::new()
+    };
+    eprintln!(
+        "cosim: campaign: stopped with {} of {of} rows flown, kept in {} (rows.csv, hist.hlog, shard.json, {}); fly the others with: cosim campaign {} --out {}{shard_flag} --resume",
+        r.rows,
+        out.display(),
+        journal::JOURNAL_FILE,
+        spec.display(),
+        out.display()
+    );
 }
 
 /// `cosim campaign flight SPEC --index I --out DIR`.
@@ -265,8 +334,53 @@ pub fn fly(
     shard: Option<Shard>,
     flight: Option<u64>,
 ) -> Result<ShardOutput, CampaignError> {
+    let (output, signal) = fly_with(
+        job,
+        factory,
+        title,
+        (shard, flight),
+        None,
+        Resumed::default(),
+    )?;
+    match signal {
+        Some(sig) => Err(CampaignError::Interrupted(signals::name(sig))),
+        None => Ok(output),
+    }
+}
+
+/// Flies the flights of `job` not yet in `resumed` (a shard's journal), appending each to
+/// `journal` as it is settled; the output holds the resumed rows and histograms with the new
+/// ones. After SIGINT/SIGTERM the output holds what flew (marked incomplete), with the signal.
+pub fn fly_journaled(
+    job: &Job,
+    factory: &RunnerFactory,
+    title: &str,
+    shard: Shard,
+    journal: &Journal,
+    resumed: Resumed,
+) -> Result<(ShardOutput, Option<i32>), CampaignError> {
+    fly_with(
+        job,
+        factory,
+        title,
+        (Some(shard), None),
+        Some(journal),
+        resumed,
+    )
+}
+
+/// [`fly`] and [`fly_journaled`]: `of` is the shard or the lone flight flown.
+fn fly_with(
+    job: &Job,
+    factory: &RunnerFactory,
+    title: &str,
+    (shard, flight): (Option<Shard>, Option<u64>),
+    journal: Option<&Journal>,
+    resumed: Resumed,
+) -> Result<(ShardOutput, Option<i32>), CampaignError> {
     let spec = job.spec;
     let scratch = FlightScratch::new(job.keep_all);
+    let done = resumed.done();
     let mut work = Vec::new();
     let mut specs = Vec::new();
     for &i in &job.indices {
@@ -274,6 +388,9 @@ pub fn fly(
             .draw(i)
             .map_err(|e| CampaignError::Usage(e.to_string()))?;
         for &m in &spec.modes {
+            if done.contains(&(i, m.name().to_string())) {
+                continue;
+            }
             let kept = flight_dir(job.out, i, m);
             let id = kept
                 .file_name()
@@ -290,19 +407,19 @@ pub fn fly(
             });
         }
     }
+    let expected = (job.indices.len() * spec.modes.len()) as u64;
+    let resumed_rows = resumed.rows.len() as u64;
     let shared = Shared {
         job,
         scratch: &scratch,
-        rows: Mutex::new(Vec::with_capacity(work.len())),
-        hists: Mutex::new(HistSet::default()),
+        rows: Mutex::new(resumed.rows),
+        hists: Mutex::new(resumed.hists),
         errors: Mutex::new(Vec::new()),
+        journal,
     };
     let end = fly_queue(&specs, job.jobs, title, factory, &|i, spec, run| {
         shared.settle(&work[i], spec, &run);
     });
-    if let Some(sig) = end.signal {
-        return Err(CampaignError::Interrupted(signals::name(sig)));
-    }
     let Shared {
         rows,
         hists,
@@ -322,7 +439,20 @@ pub fn fly(
     rows.sort_by_key(|r| (r.index, order(&r.mode)));
     let wall_s = end.wall_s;
     let failed = rows.iter().filter(|r| r.verdict == Verdict::Failed).count() as u64;
-    let flown = rows.len() as u64;
+    let total = rows.len() as u64;
+    // Only this command's flights count for its rate.
+    let flown = total - resumed_rows;
+    let incomplete = end.signal.map(|_| super::shard::Incomplete {
+        rows: total,
+        of: expected,
+    });
+    // A flight that could not be flown (no runner) is a failed one; after a signal it is
+    // one still to fly.
+    let unflown = if incomplete.is_some() {
+        0
+    } else {
+        expected - total
+    };
     let record = ShardRecord {
         schema: SCHEMA,
         spec: spec.text.clone(),
@@ -334,8 +464,8 @@ pub fn fly(
         clock: clock_name(spec.clock).to_string(),
         shard,
         flight,
-        rows: flown,
-        failed: failed + (work.len() as u64 - flown),
+        rows: total,
+        failed: failed + unflown,
         version: VERSION.to_string(),
         git_commit: GIT_COMMIT.to_string(),
         wall_s,
@@ -345,12 +475,14 @@ pub fn fly(
             0.0
         },
         jobs: job.jobs as u64,
+        incomplete,
     };
-    Ok(ShardOutput {
+    let output = ShardOutput {
         record,
         rows,
         hists: hists.into_inner().unwrap_or_else(PoisonError::into_inner),
-    })
+    };
+    Ok((output, end.signal))
 }
 
 /// The flight of `scenario` in `mode`: a built-in mode as `cosim run --mode` flies it, the
@@ -395,6 +527,8 @@ struct Shared<'a> {
     rows: Mutex<Vec<Row>>,
     hists: Mutex<HistSet>,
     errors: Mutex<Vec<String>>,
+    /// The shard's journal, each settled flight appended.
+    journal: Option<&'a Journal>,
 }
 
 impl Shared<'_> {
@@ -402,6 +536,11 @@ impl Shared<'_> {
     /// folder or removes it.
     fn settle(&self, w: &Work, spec: &FlightSpec, run: &FlightRun) {
         let (i, mode) = (w.index, w.mode);
+        if signals::received().is_some() {
+            // Stopped by the signal or not, it is not kept: it flies again on --resume.
+            let _ = self.scratch.settle(&spec.out_dir, &w.kept, false);
+            return;
+        }
         let exit = match &run.exit {
             Ok(_) => {
                 let code = run.code();
@@ -422,7 +561,16 @@ impl Shared<'_> {
         };
         let dir = &spec.out_dir;
         let row = Row::read(i, mode.name(), w.values.clone(), exit, dir);
-        if let Err(e) = lock(&self.hists).add_flight(dir, mode.name()) {
+        let hlog = std::fs::read(dir.join("latency.hlog")).ok();
+        if let Some(bytes) = &hlog {
+            let what = dir.join("latency.hlog").display().to_string();
+            if let Err(e) = lock(&self.hists).add_log(bytes, mode.name(), &what) {
+                lock(&self.errors).push(e.to_string());
+            }
+        }
+        if let Some(j) = self.journal
+            && let Err(e) = j.append(&row, hlog.as_deref())
+        {
             lock(&self.errors).push(e.to_string());
         }
         let keep = self.job.keep_all || row.missed_primary();
