@@ -122,6 +122,10 @@ pub struct MergeArgs {
     /// Empty a non-empty --out folder first.
     #[arg(long)]
     pub overwrite: bool,
+    /// Merge even when shards or flights are missing (campaign.json then says which); without
+    /// it such a merge is refused.
+    #[arg(long)]
+    pub partial: bool,
 }
 
 /// `--shard` is not `K/N` with `1 <= K <= N <= MAX_SHARDS`; holds the value given.

@@ -15,7 +15,7 @@ use super::hist::HistSet;
 use super::row::{self, CONDITIONS, ERRORS, Row};
 use super::shard::ShardRecord;
 use super::stats::{Proportion, summarize, wilson};
-use super::{CampaignError, write_file};
+use super::{CampaignError, Shard, write_file};
 
 /// Schema version of `campaign.json`.
 pub const SCHEMA: u32 = 1;
@@ -54,17 +54,25 @@ pub fn merge_cmd(args: &MergeArgs) -> Result<u8, CampaignError> {
             w[0].index, w[0].mode
         )));
     }
+    let partial = Partial::of(&records, &rows);
+    if let Some(p) = &partial
+        && !args.partial
+    {
+        return Err(CampaignError::Usage(format!(
+            "campaign merge: {}; merge every shard, or pass --partial to merge these alone",
+            p.describe()
+        )));
+    }
     crate::run::outdir::prepare(&args.out, args.overwrite)
         .map_err(|e| CampaignError::Usage(e.to_string()))?;
     let key_refs: Vec<&str> = keys.iter().flatten().map(String::as_str).collect();
     row::write_csv(&args.out.join("rows.csv"), &key_refs, &rows)?;
     write_file(&args.out.join("hist.hlog"), &hists.interval_log()?)?;
-    write_results(&args.out, &records, &rows)?;
-    let expected = records[0].flights * modes.len() as u64;
-    if (rows.len() as u64) < expected {
+    write_results_with(&args.out, &records, &rows, partial.as_ref())?;
+    if let Some(p) = &partial {
         eprintln!(
-            "cosim: campaign merge: {} of the campaign's {expected} rows (flights x modes) were merged",
-            rows.len()
+            "cosim: campaign merge: a partial merge: {} (campaign.json says so under \"partial\")",
+            p.describe()
         );
     }
     println!(
@@ -116,11 +124,146 @@ fn check_same_campaign(records: &[ShardRecord], dirs: &[PathBuf]) -> Result<(), 
     Ok(())
 }
 
+/// What a merge lacks of its campaign: the rows missing, the shards missing (of shards
+/// numbered `K/N`), the shards stopped before their end, and the flights missing.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Partial {
+    /// Rows merged.
+    pub rows: u64,
+    /// Rows of the whole campaign (flights times modes).
+    pub of: u64,
+    /// The shards `K/N` not among the folders, by `K`, when the folders are shards of `N`.
+    pub missing_shards: Vec<u64>,
+    /// The shards among the folders stopped before all their flights flew (`K/N`).
+    pub stopped_shards: Vec<Shard>,
+    /// Indices of the flights with a mode missing, ascending.
+    pub missing_flights: Vec<u64>,
+}
+
+/// How many missing flights a message lists.
+const LISTED: usize = 10;
+
+impl Partial {
+    /// `None` when `rows` are every flight of the campaign in every mode.
+    pub fn of(records: &[ShardRecord], rows: &[Row]) -> Option<Partial> {
+        let first = &records[0];
+        let of = first.flights * first.modes.len() as u64;
+        if rows.len() as u64 == of {
+            return None;
+        }
+        // The rows are sorted by index and hold each flight and mode once.
+        let mut per_flight: BTreeMap<u64, usize> = BTreeMap::new();
+        for r in rows {
+            *per_flight.entry(r.index).or_default() += 1;
+        }
+        let missing_flights = (0..first.flights)
+            .filter(|i| per_flight.get(i) != Some(&first.modes.len()))
+            .collect();
+        let shards: Vec<Shard> = records.iter().filter_map(|r| r.shard).collect();
+        let missing_shards = match shards.first() {
+            Some(s) if shards.iter().all(|x| x.n == s.n) => (1..=s.n)
+                .filter(|k| !shards.iter().any(|x| x.k == *k))
+                .collect(),
+            _ => Vec::new(),
+        };
+        let stopped_shards = records
+            .iter()
+            .filter(|r| r.incomplete.is_some())
+            .filter_map(|r| r.shard)
+            .collect();
+        Some(Partial {
+            rows: rows.len() as u64,
+            of,
+            missing_shards,
+            stopped_shards,
+            missing_flights,
+        })
+    }
+
+    /// One sentence: how many rows, which shards and flights are missing.
+    pub fn describe(&self) -> String {
+        let mut parts = vec![format!(
+            "{} of the campaign's {} rows (flights x modes) are in the folders",
+            self.rows, self.of
+        )];
+        if !self.missing_shards.is_empty() {
+            let n = self.missing_shards.len();
+            let ks: Vec<String> = self
+                .missing_shards
+                .iter()
+                .take(LISTED)
+                .map(u64::to_string)
+                .collect();
+            let more = if n > LISTED {
+                format!(" and {} more", n - LISTED)
+            } else {
+                String::new()
+            };
+            parts.push(format!(
+                "missing shard{} {}{more}",
+                if n == 1 { "" } else { "s" },
+                ks.join(", ")
+            ));
+        }
+        if !self.stopped_shards.is_empty() {
+            let ks: Vec<String> = self
+                .stopped_shards
+                .iter()
+                .map(|s| format!("{}/{}", s.k, s.n))
+                .collect();
+            parts.push(format!(
+                "stopped before their end (resume them with --resume): shard {}",
+                ks.join(", ")
+            ));
+        }
+        let n = self.missing_flights.len();
+        let is: Vec<String> = self
+            .missing_flights
+            .iter()
+            .take(LISTED)
+            .map(u64::to_string)
+            .collect();
+        let more = if n > LISTED {
+            format!(" and {} more", n - LISTED)
+        } else {
+            String::new()
+        };
+        parts.push(format!(
+            "{n} flight{} missing: {}{more}",
+            if n == 1 { "" } else { "s" },
+            is.join(", ")
+        ));
+        parts.join("; ")
+    }
+
+    /// `campaign.json`'s `partial` entry.
+    fn json(&self) -> Value {
+        json!({
+            "rows": self.rows,
+            "of": self.of,
+            "missing_shards": self.missing_shards,
+            "stopped_shards": self.stopped_shards.iter().map(|s| format!("{}/{}", s.k, s.n)).collect::<Vec<_>>(),
+            "missing_flights": self.missing_flights.len(),
+        })
+    }
+}
+
 /// Writes `campaign.json`, `campaign.csv` and the plots into `out`.
 pub fn write_results(
     out: &Path,
     records: &[ShardRecord],
     rows: &[Row],
+) -> Result<(), CampaignError> {
+    write_results_with(out, records, rows, None)
+}
+
+/// [`write_results`] of a merge, partial when `partial` says what is missing (then
+/// `campaign.json` holds it under `partial`; a complete merge's file has no such entry).
+pub fn write_results_with(
+    out: &Path,
+    records: &[ShardRecord],
+    rows: &[Row],
+    partial: Option<&Partial>,
 ) -> Result<(), CampaignError> {
     let first = &records[0];
     let base = Scenario::from_toml_str(&first.base_scenario)
@@ -155,6 +298,9 @@ pub fn write_results(
     });
     if let (Some(p), Some(obj)) = (&first.guidance_program, campaign.as_object_mut()) {
         obj.insert("guidance_program".into(), Value::String(p.clone()));
+    }
+    if let (Some(p), Some(obj)) = (partial, campaign.as_object_mut()) {
+        obj.insert("partial".into(), p.json());
     }
     let text = serde_json::to_string_pretty(&campaign)
         .map_err(|e| CampaignError::Output(format!("campaign.json: {e}")))?;
