@@ -16,7 +16,7 @@ use base64::Engine as _;
 use hdrhistogram::Histogram;
 use hdrhistogram::errors::{AdditionError, RecordError};
 use hdrhistogram::serialization::interval_log::{
-    IntervalLogIterator, IntervalLogWriterBuilder, LogEntry, Tag,
+    IntervalLogIterator, IntervalLogWriterBuilder, LogEntry, LogIteratorError, Tag,
 };
 use hdrhistogram::serialization::{Deserializer, V2DeflateSerializer};
 use monitor::hist::{HLOG_MAX_VALUE_DIVISOR, new_histogram};
@@ -33,25 +33,46 @@ impl HistSet {
     /// Adds every histogram of an interval log, its tags prefixed with `prefix.` (a flight's
     /// `latency.hlog` under its mode) or taken as they are (`prefix` empty: a shard's log).
     pub fn add_log(&mut self, bytes: &[u8], prefix: &str, what: &str) -> Result<(), CampaignError> {
-        let bad = |m: String| CampaignError::Input(format!("{what}: {m}"));
+        let bad = |offset: usize, m: String| {
+            CampaignError::Input(format!("{what} line {}: {m}", line_of(bytes, offset)))
+        };
         for entry in IntervalLogIterator::new(bytes) {
-            let entry = entry.map_err(|e| bad(format!("{e:?}")))?;
+            let entry = entry.map_err(|e| match e {
+                LogIteratorError::ParseError { offset } => bad(
+                    offset,
+                    "not an interval log line (a `#` comment, the legend, or `Tag=<tag>,<start>,<length>,<max>,<histogram>`)".into(),
+                ),
+            })?;
             let LogEntry::Interval(ilh) = entry else {
                 continue;
             };
             let Some(tag) = ilh.tag() else { continue };
+            // Where the histogram's text is in `bytes` (it is a slice of them).
+            let enc = ilh.encoded_histogram();
+            let at = (enc.as_ptr() as usize).saturating_sub(bytes.as_ptr() as usize);
             let raw = base64::engine::general_purpose::STANDARD
-                .decode(ilh.encoded_histogram())
-                .map_err(|e| bad(format!("tag {}: {e}", tag.as_str())))?;
-            let h: Histogram<u64> = Deserializer::new()
-                .deserialize(&mut &raw[..])
-                .map_err(|e| bad(format!("tag {}: {e:?}", tag.as_str())))?;
+                .decode(enc)
+                .map_err(|e| {
+                    bad(
+                        at,
+                        format!("tag {}: the histogram is not base64: {e}", tag.as_str()),
+                    )
+                })?;
+            let h: Histogram<u64> =
+                Deserializer::new()
+                    .deserialize(&mut &raw[..])
+                    .map_err(|e| {
+                        bad(
+                            at,
+                            format!("tag {}: not an encoded HdrHistogram: {e:?}", tag.as_str()),
+                        )
+                    })?;
             let name = if prefix.is_empty() {
                 tag.as_str().to_string()
             } else {
                 format!("{prefix}.{}", tag.as_str())
             };
-            self.add(&name, &h).map_err(|e| bad(e.to_string()))?;
+            self.add(&name, &h).map_err(|e| bad(at, e.to_string()))?;
         }
         Ok(())
     }
@@ -111,6 +132,14 @@ impl HistSet {
         }
         Ok(buf)
     }
+}
+
+/// The 1-based line of byte `offset` in `bytes`.
+fn line_of(bytes: &[u8], offset: usize) -> usize {
+    1 + bytes[..offset.min(bytes.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
 }
 
 /// `h` rebuilt in a fresh histogram from its buckets, lowest value first.

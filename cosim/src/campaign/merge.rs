@@ -91,7 +91,21 @@ fn read_shard(dir: &Path) -> Result<(ShardRecord, Vec<String>, Vec<Row>, HistSet
         .map_err(|e| CampaignError::Usage(format!("{}: cannot read: {e}", path.display())))?;
     let rec: ShardRecord = serde_json::from_str(&text)
         .map_err(|e| CampaignError::Usage(format!("{}: {e}", path.display())))?;
-    let (keys, rows) = row::read_csv(&dir.join("rows.csv"))?;
+    let csv_path = dir.join("rows.csv");
+    let (keys, rows) = row::read_csv(&csv_path)?;
+    if let Some(r) = rows
+        .iter()
+        .find(|r| r.index >= rec.flights || !rec.modes.contains(&r.mode))
+    {
+        return Err(CampaignError::Input(format!(
+            "{}: flight {} {} is not of its campaign (flights 0 to {} in modes {}, as shard.json says)",
+            csv_path.display(),
+            r.index,
+            r.mode,
+            rec.flights.saturating_sub(1),
+            rec.modes.join(", ")
+        )));
+    }
     let hpath = dir.join("hist.hlog");
     let bytes = std::fs::read(&hpath)
         .map_err(|e| CampaignError::Usage(format!("{}: cannot read: {e}", hpath.display())))?;

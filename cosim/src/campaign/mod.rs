@@ -8,8 +8,9 @@
 //! whatever the sharding and the order.
 //!
 //! Exit status: 0 when every flight flew (whatever its verdict); 1 when a flight failed or
-//! could not be flown (the outputs are still written); 2 for a bad flag, a bad spec or an
-//! unusable output folder (nothing is written); 130 after SIGINT/SIGTERM.
+//! could not be flown (the outputs are still written); 2 for a bad flag, a bad spec, an
+//! unusable output folder or a bad input file (a shard's `rows.csv`, `hist.hlog`,
+//! `shard.json` or journal; nothing is written); 130 after SIGINT/SIGTERM.
 
 pub mod cli;
 pub mod cluster;
@@ -44,7 +45,8 @@ pub enum CampaignError {
     /// Bad flag, bad spec, unusable output folder: exit 2, nothing written.
     #[error("{0}")]
     Usage(String),
-    /// A shard's file that cannot be read or is not what it should be.
+    /// A shard's file that cannot be read or is not what it should be: exit 2, like any bad
+    /// input.
     #[error("{0}")]
     Input(String),
     /// An output that cannot be written.
@@ -65,7 +67,7 @@ impl CampaignError {
     /// The exit status.
     pub fn code(&self) -> u8 {
         match self {
-            CampaignError::Usage(_) => crate::exit::USAGE,
+            CampaignError::Usage(_) | CampaignError::Input(_) => crate::exit::USAGE,
             CampaignError::Interrupted(_) => crate::exit::INTERRUPTED,
             CampaignError::Cluster(e) => e.code(),
             _ => 1,

@@ -147,53 +147,60 @@ impl Row {
     }
 
     /// A row from its cells ([`Row::cells`]) with `n_keys` drawn values; `what` names the
-    /// file and line for an error.
+    /// file and line for an error, which names the column and what it must hold.
     pub fn parse(cells: &[&str], n_keys: usize, what: &str) -> Result<Row, CampaignError> {
         let expected = 2 + n_keys + 2 + ERRORS.len() + 1 + CONDITIONS.len() + COUNTS.len();
         if cells.len() != expected {
             return Err(CampaignError::Input(format!(
-                "{what}: {} cells, expected {expected}",
+                "{what}: {} cells, expected {expected} (as many as the header's columns)",
                 cells.len()
             )));
         }
-        let bad = |col: &str, v: &str| CampaignError::Input(format!("{what}: {col} = {v:?}"));
-        let num = |v: &str, col: &str| v.parse::<f64>().map_err(|_| bad(col, v));
-        let int = |v: &str, col: &str| v.parse::<u64>().map_err(|_| bad(col, v));
-        let mut i = 0;
-        let mut next = || {
-            i += 1;
-            cells[i - 1]
-        };
-        let index = int(next(), "index")?;
-        let mode = next().to_string();
-        let draw = (0..n_keys).map(|_| next().to_string()).collect();
-        let exit_cell = next();
-        let exit = exit_cell
-            .parse::<u8>()
-            .map_err(|_| bad("exit", exit_cell))?;
-        let cut = next();
-        let cutoff_s = if cut.is_empty() {
-            None
-        } else {
-            Some(num(cut, "cutoff_s")?)
-        };
-        let err_cells: Vec<&str> = (0..ERRORS.len()).map(|_| next()).collect();
-        let errors = if err_cells.iter().all(|c| c.is_empty()) {
+        let mut c = Cursor { cells, at: 0, what };
+        let index = c.int("index", u64::MAX)?;
+        let mode = c.next().to_string();
+        let draw = (0..n_keys).map(|_| c.next().to_string()).collect();
+        let exit = c.int("exit", u64::from(u8::MAX))? as u8;
+        let cutoff_s = c.opt_num("cutoff_s")?;
+        let mut err_cells = [None; 7];
+        for (k, e) in err_cells.iter_mut().enumerate() {
+            *e = c.opt_num(ERRORS[k])?;
+        }
+        let errors = if err_cells.iter().all(Option::is_none) {
             None
         } else {
             let mut e = [0.0; 7];
-            for (k, c) in err_cells.iter().enumerate() {
-                e[k] = num(c, ERRORS[k])?;
+            for (k, v) in err_cells.iter().enumerate() {
+                e[k] = v.ok_or_else(|| {
+                    CampaignError::Input(format!(
+                        "{what}: column {} ({}): empty, but the other terminal errors are given: a number",
+                        2 + n_keys + 2 + k + 1,
+                        ERRORS[k]
+                    ))
+                })?;
             }
             Some(e)
         };
-        let verdict_cell = next();
-        let verdict =
-            Verdict::from_name(verdict_cell).ok_or_else(|| bad("verdict", verdict_cell))?;
-        let conditions = std::array::from_fn(|_| next().to_string());
+        let verdict_cell = c.next();
+        let verdict = Verdict::from_name(verdict_cell).ok_or_else(|| {
+            let names: Vec<&str> = Verdict::ALL.iter().map(|v| v.name()).collect();
+            c.bad(
+                "verdict",
+                verdict_cell,
+                &format!("one of {}", names.join(", ")),
+            )
+        })?;
+        let mut conditions: [String; 6] = Default::default();
+        for (k, cond) in conditions.iter_mut().enumerate() {
+            let v = c.next();
+            if !["met", "missed", ""].contains(&v) {
+                return Err(c.bad(CONDITIONS[k], v, "met, missed or empty"));
+            }
+            *cond = v.to_string();
+        }
         let mut counts = [0; 6];
         for (k, n) in counts.iter_mut().enumerate() {
-            *n = int(next(), COUNTS[k])?;
+            *n = c.int(COUNTS[k], u64::MAX)?;
         }
         Ok(Row {
             index,
@@ -206,6 +213,50 @@ impl Row {
             conditions,
             counts,
         })
+    }
+}
+
+/// The cells of a row being parsed, and where the parse is.
+struct Cursor<'a> {
+    cells: &'a [&'a str],
+    /// Cells taken so far (the 1-based column of the last one).
+    at: usize,
+    what: &'a str,
+}
+
+impl<'a> Cursor<'a> {
+    /// The next cell (the caller checked that there are enough).
+    fn next(&mut self) -> &'a str {
+        self.at += 1;
+        self.cells.get(self.at - 1).copied().unwrap_or_default()
+    }
+
+    /// The error of the last cell taken, `v`, in column `name`: what it must be.
+    fn bad(&self, name: &str, v: &str, expected: &str) -> CampaignError {
+        CampaignError::Input(format!(
+            "{}: column {} ({name}): {v:?} is not {expected}",
+            self.what, self.at
+        ))
+    }
+
+    /// The next cell, an integer in [0, max].
+    fn int(&mut self, name: &str, max: u64) -> Result<u64, CampaignError> {
+        let v = self.next();
+        v.parse::<u64>()
+            .ok()
+            .filter(|n| *n <= max)
+            .ok_or_else(|| self.bad(name, v, &format!("an integer in [0, {max}]")))
+    }
+
+    /// The next cell, a number or empty.
+    fn opt_num(&mut self, name: &str) -> Result<Option<f64>, CampaignError> {
+        let v = self.next();
+        if v.is_empty() {
+            return Ok(None);
+        }
+        v.parse::<f64>()
+            .map(Some)
+            .map_err(|_| self.bad(name, v, "a number (or empty)"))
     }
 }
 
@@ -228,37 +279,78 @@ pub fn write_csv(path: &Path, keys: &[&str], rows: &[Row]) -> Result<(), Campaig
     super::write_file(path, &bytes)
 }
 
-/// Reads `rows.csv`: its drawn-value columns (the keys) and rows.
+/// Reads `rows.csv`: its drawn-value columns (the keys) and rows. A bad file is an error
+/// naming it, the line (and the column where there is one) and what is wrong.
 pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Row>), CampaignError> {
     let mut r = csv::ReaderBuilder::new()
         .from_path(path)
         .map_err(|e| CampaignError::Input(format!("cannot read {}: {e}", path.display())))?;
     let header: Vec<String> = r
         .headers()
-        .map_err(|e| CampaignError::Input(format!("{}: {e}", path.display())))?
+        .map_err(|e| csv_error(path, &e))?
         .iter()
         .map(str::to_string)
         .collect();
-    let fixed = Row::header(&[]).len();
-    let n_keys = header.len().checked_sub(fixed).ok_or_else(|| {
-        CampaignError::Input(format!("{}: not a campaign rows.csv", path.display()))
-    })?;
-    let keys = header[2..2 + n_keys].to_vec();
+    let fixed = Row::header(&[]);
+    let n_keys = header.len().saturating_sub(fixed.len());
+    let keys = header.get(2..2 + n_keys).unwrap_or_default().to_vec();
     let key_refs: Vec<&str> = keys.iter().map(String::as_str).collect();
-    if Row::header(&key_refs) != header {
+    let want = Row::header(&key_refs);
+    if want != header {
+        let col = want.iter().zip(&header).position(|(a, b)| a != b);
+        let detail = match col {
+            Some(k) => format!(
+                "column {} is {:?}, expected {:?}",
+                k + 1,
+                header[k],
+                want[k]
+            ),
+            None => format!(
+                "{} columns, expected at least {} (index, mode, the drawn keys, {})",
+                header.len(),
+                fixed.len(),
+                fixed[2..].join(", ")
+            ),
+        };
         return Err(CampaignError::Input(format!(
-            "{}: not a campaign rows.csv header",
+            "{} line 1: not the header of a campaign rows.csv: {detail}",
             path.display()
         )));
     }
     let mut rows = Vec::new();
-    for (line, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| CampaignError::Input(format!("{}: {e}", path.display())))?;
+    for rec in r.records() {
+        let rec = rec.map_err(|e| csv_error(path, &e))?;
+        let line = rec.position().map_or(0, csv::Position::line);
         let cells: Vec<&str> = rec.iter().collect();
-        let what = format!("{} line {}", path.display(), line + 2);
+        let what = format!("{} line {line}", path.display());
         rows.push(Row::parse(&cells, n_keys, &what)?);
     }
     Ok((keys, rows))
+}
+
+/// A CSV error of `path` as one line naming the line and what is wrong.
+fn csv_error(path: &Path, e: &csv::Error) -> CampaignError {
+    let at =
+        |p: Option<&csv::Position>| p.map_or_else(String::new, |p| format!(" line {}", p.line()));
+    let m = match e.kind() {
+        csv::ErrorKind::UnequalLengths {
+            pos,
+            expected_len,
+            len,
+        } => format!(
+            "{}{}: {len} cells, expected {expected_len} (as many as the header's columns)",
+            path.display(),
+            at(pos.as_ref())
+        ),
+        csv::ErrorKind::Utf8 { pos, err } => format!(
+            "{}{}: field {}: not UTF-8",
+            path.display(),
+            at(pos.as_ref()),
+            err.field() + 1
+        ),
+        _ => format!("{}: {e}", path.display()),
+    };
+    CampaignError::Input(m)
 }
 
 #[cfg(test)]
