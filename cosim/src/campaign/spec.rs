@@ -30,7 +30,7 @@
 
 use std::path::Path;
 
-use shared_types::scenario::{ClockMode, Scenario};
+use shared_types::scenario::{ClockMode, ConfigError, Scenario};
 use toml::{Table, Value};
 
 use super::mode::FlightMode;
@@ -222,23 +222,69 @@ impl CampaignSpec {
         fault_kinds(&mut table, &drawn);
         table.insert("name".into(), Value::String(format!("flight-{index}")));
         let text = toml::to_string(&table).map_err(|e| err("base", e.to_string()))?;
-        let scenario = Scenario::from_toml_str(&text).map_err(|e| {
-            let field = e.field().unwrap_or("scenario").to_string();
-            let drawn = self
-                .dispersions
-                .iter()
-                .any(|d| d.key == field || d.also.contains(&field));
-            let hint = if drawn {
-                " (narrow the distribution or truncate it with lo/hi)"
-            } else {
-                ""
-            };
-            err(
-                format!("dispersions: flight {index}: {field}"),
-                format!("{}{hint}", one_line(&e.to_string())),
-            )
-        })?;
+        let scenario =
+            Scenario::from_toml_str(&text).map_err(|e| self.bad_draw(index, &values, &e))?;
         Ok(Draw { values, scenario })
+    }
+
+    /// The error of flight `index`'s scenario (drawn `values`) refused with `e`: for a key a
+    /// dispersion set, the dispersion's key, the value drawn and what the key takes (the
+    /// scenario's own message for its range or type); for another key, the scenario's.
+    fn bad_draw(&self, index: u64, values: &[String], e: &ConfigError) -> SpecError {
+        // The line of a scenario the user never sees is no help.
+        let text = without_line(&one_line(&e.to_string()));
+        // A type or parse error names its key first: `<key> = <value> (line N): expected ...`.
+        let field = e.field().map(str::to_string).or_else(|| match e {
+            ConfigError::Parse { message } => message
+                .split_once(" = ")
+                .map(|(k, _)| k.trim().to_string())
+                .filter(|k| !k.contains(' ')),
+            _ => None,
+        });
+        let hit = field.as_deref().and_then(|f| {
+            self.dispersions
+                .iter()
+                .zip(values)
+                .find(|(d, _)| d.key == f || d.also.iter().any(|a| a == f))
+                .map(|(d, v)| (d, v, f))
+        });
+        let Some((d, value, f)) = hit else {
+            let field = field.unwrap_or_else(|| "scenario".into());
+            return err(format!("dispersions: flight {index}: {field}"), text);
+        };
+        let via = if d.key == f {
+            String::new()
+        } else {
+            format!(" (set on {f} by also)")
+        };
+        let shown = match d.dist {
+            Dist::Choice(_) if value.parse::<f64>().is_err() => format!("{value:?}"),
+            _ => value.clone(),
+        };
+        let (what, fix) = match e {
+            ConfigError::OutOfRange { allowed, .. } => (
+                format!("out of range: allowed {allowed}"),
+                "narrow the distribution or truncate it with lo/hi",
+            ),
+            ConfigError::Parse { message } => (
+                message
+                    .split_once("): expected ")
+                    .map(|(_, rest)| {
+                        let expected = rest.split(';').next().unwrap_or(rest).trim();
+                        format!("but {f} takes {expected}")
+                    })
+                    .unwrap_or_else(|| text.clone()),
+                match d.dist {
+                    Dist::Choice(_) => "list only values it takes",
+                    _ => "a normal or uniform draw is a number: disperse a numeric key",
+                },
+            ),
+            _ => (text.clone(), "change the distribution"),
+        };
+        err(
+            format!("dispersions.\"{}\"", d.key),
+            format!("flight {index} drew {shown}{via}, {what} ({fix})"),
+        )
     }
 }
 
@@ -554,6 +600,16 @@ fn set_path(t: &mut Table, path: &str, v: Value) -> Result<(), SpecError> {
         };
     }
     let last = parts[parts.len() - 1];
+    if let Some(Value::Table(t)) = cur.get(last) {
+        let keys: Vec<String> = t.keys().map(|k| format!("{path}.{k}")).collect();
+        return Err(err(
+            format!("dispersions.\"{path}\""),
+            format!(
+                "a table of the scenario, not one key: disperse one of its keys ({})",
+                keys.join(", ")
+            ),
+        ));
+    }
     // A fault's `kc` exists only for a `loe` fault: it is not in the resolved base.
     if !cur.contains_key(last) && last != "kc" {
         return Err(err(
@@ -583,6 +639,25 @@ fn fault_kinds(t: &mut Table, drawn: &[&str]) {
             f.remove("kc");
         }
     }
+}
+
+/// `s` without its ` (line N)` (of the generated scenario's TOML).
+fn without_line(s: &str) -> String {
+    let mut out = String::new();
+    let mut rest = s;
+    while let Some(at) = rest.find(" (line ") {
+        out.push_str(&rest[..at]);
+        let after = &rest[at + 7..];
+        let digits = after.bytes().take_while(u8::is_ascii_digit).count();
+        if digits > 0 && after[digits..].starts_with(')') {
+            rest = &after[digits + 1..];
+        } else {
+            out.push_str(" (line ");
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// An error's text on one line.
@@ -707,5 +782,35 @@ kT = 0.95
         .unwrap_err();
         assert!(e.to_string().contains("perturbation.kT"), "{e}");
         assert!(e.to_string().contains("allowed"), "{e}");
+    }
+
+    /// A drawn value the key cannot take is named with the dispersion, the value and what
+    /// the key takes (the scenario's own range), never a line of the generated scenario.
+    #[test]
+    fn a_draw_of_the_wrong_type_names_the_dispersion_the_value_and_the_range() {
+        let head = "[campaign]\nseed = 1\nflights = 3\nmodes = [\"linear\"]\n[dispersions]\n";
+        let refused = |d: &str| {
+            CampaignSpec::parse(&format!("{head}{d}\n"), Path::new("."))
+                .and_then(|s| s.check_draws())
+                .unwrap_err()
+                .to_string()
+        };
+        let e = refused(r#""guidance.nodes" = { dist = "choice", values = ["ten"] }"#);
+        assert!(
+            e.starts_with(r#"dispersions."guidance.nodes": flight 0 drew "ten""#),
+            "{e}"
+        );
+        assert!(e.contains("an integer in [2, 64]"), "{e}");
+        assert!(!e.contains("line"), "{e}");
+        let e = refused(r#""guidance.nodes" = { dist = "choice", values = [8.5] }"#);
+        assert!(e.contains("drew 8.5") && e.contains("[2, 64]"), "{e}");
+        let e = refused(r#""perturbation.alpha_fault" = { dist = "uniform", lo = 0, hi = 1 }"#);
+        assert!(e.contains("perturbation.alpha_fault.kind"), "{e}");
+        let e =
+            refused(r#""perturbation.alpha_fault.kind" = { dist = "choice", values = ["bogus"] }"#);
+        assert!(
+            e.contains(r#"drew "bogus""#) && e.contains(r#""hard_over_max""#),
+            "{e}"
+        );
     }
 }
