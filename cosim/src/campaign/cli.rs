@@ -172,41 +172,91 @@ pub fn resolve_shard(
     flag: Option<Shard>,
     env: impl Fn(&str) -> Option<String>,
 ) -> Result<Shard, CampaignError> {
+    resolve_shard_said(flag, env).map(|(s, _)| s)
+}
+
+/// [`resolve_shard`], with the sentence that says where a shard taken from the environment
+/// came from (`shard 6 of 100, from SLURM_ARRAY_TASK_ID=5 of SLURM_ARRAY_TASK_COUNT=100`).
+/// Its errors say in words which variables are set, to what, and what is wrong.
+pub fn resolve_shard_said(
+    flag: Option<Shard>,
+    env: impl Fn(&str) -> Option<String>,
+) -> Result<(Shard, Option<String>), CampaignError> {
     if let Some(s) = flag {
-        return Ok(s);
+        return Ok((s, None));
     }
     let num = |var: &str| -> Result<Option<u64>, CampaignError> {
         env(var)
             .map(|v| {
                 v.trim().parse::<u64>().map_err(|_| {
-                    CampaignError::Usage(format!("{var}: expected an integer, got {v:?}"))
+                    CampaignError::Usage(format!(
+                        "--shard: {var}={v:?} is not a non-negative integer; give --shard K/N"
+                    ))
                 })
             })
             .transpose()
     };
-    let (index0, count, vars) = match (num("SLURM_ARRAY_TASK_ID")?, num("JOB_COMPLETION_INDEX")?) {
+    let usage = |m: String| CampaignError::Usage(format!("--shard: {m}; give --shard K/N"));
+    let (index0, n, from) = match (num("SLURM_ARRAY_TASK_ID")?, num("JOB_COMPLETION_INDEX")?) {
         (Some(id), _) => {
-            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let count = num("SLURM_ARRAY_TASK_COUNT")?;
+            let min = num("SLURM_ARRAY_TASK_MIN")?;
+            let Some(count) = num("SLURM_ARRAY_TASK_COUNT")? else {
+                return Err(usage(format!(
+                    "SLURM_ARRAY_TASK_ID={id} is set but SLURM_ARRAY_TASK_COUNT is not, so the number of shards is unknown"
+                )));
+            };
+            let from = match min {
+                Some(m) => format!(
+                    "SLURM_ARRAY_TASK_ID={id} minus SLURM_ARRAY_TASK_MIN={m} of SLURM_ARRAY_TASK_COUNT={count}"
+                ),
+                None => format!("SLURM_ARRAY_TASK_ID={id} of SLURM_ARRAY_TASK_COUNT={count}"),
+            };
+            let Some(i) = id.checked_sub(min.unwrap_or(0)) else {
+                return Err(usage(format!(
+                    "{from}: the task id is below the array's first"
+                )));
+            };
+            (i, count, from)
+        }
+        (None, Some(idx)) => {
+            let Some(count) = num(K8S_COUNT_VAR)? else {
+                return Err(usage(format!(
+                    "JOB_COMPLETION_INDEX={idx} is set but {K8S_COUNT_VAR} is not (set it to the Job's completions), so the number of shards is unknown"
+                )));
+            };
             (
-                id.checked_sub(min),
+                idx,
                 count,
-                "SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN / SLURM_ARRAY_TASK_COUNT",
+                format!("JOB_COMPLETION_INDEX={idx} of {K8S_COUNT_VAR}={count}"),
             )
         }
-        (None, Some(idx)) => (
-            Some(idx),
-            num(K8S_COUNT_VAR)?,
-            "JOB_COMPLETION_INDEX / COSIM_SHARD_COUNT",
-        ),
-        (None, None) => return Ok(Shard::ALL),
+        (None, None) => {
+            for var in ["SLURM_ARRAY_TASK_COUNT", K8S_COUNT_VAR] {
+                if let Some(v) = env(var) {
+                    return Err(usage(format!(
+                        "no shard index: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set, but {var}={v} is"
+                    )));
+                }
+            }
+            return Ok((Shard::ALL, None));
+        }
     };
-    match (index0, count) {
-        (Some(i), Some(n)) if i < n && n <= MAX_SHARDS => Ok(Shard { k: i + 1, n }),
-        _ => Err(CampaignError::Usage(format!(
-            "--shard: from {vars}: index {index0:?} of count {count:?} is not a shard (0 <= index < count <= {MAX_SHARDS}); give --shard K/N"
-        ))),
+    if n == 0 || n > MAX_SHARDS {
+        return Err(usage(format!(
+            "from {from}: {n} shards is not a number of shards in [1, {MAX_SHARDS}]"
+        )));
     }
+    if index0 >= n {
+        return Err(usage(format!(
+            "from {from}: index {index0} is not below the {n} shards (indices 0 to {})",
+            n - 1
+        )));
+    }
+    let shard = Shard { k: index0 + 1, n };
+    Ok((
+        shard,
+        Some(format!("shard {} of {n}, from {from}", shard.k)),
+    ))
 }
 
 #[cfg(test)]
@@ -242,6 +292,28 @@ mod tests {
         let k8s = env(&[("JOB_COMPLETION_INDEX", "0"), ("COSIM_SHARD_COUNT", "2")]);
         assert_eq!(resolve_shard(None, k8s).unwrap(), Shard { k: 1, n: 2 });
         assert!(resolve_shard(None, env(&[("JOB_COMPLETION_INDEX", "0")])).is_err());
+        let said = |pairs| match resolve_shard_said(None, env(pairs)) {
+            Ok((_, m)) => m.unwrap_or_default(),
+            Err(e) => e.to_string(),
+        };
+        assert_eq!(
+            said(&[
+                ("SLURM_ARRAY_TASK_ID", "5"),
+                ("SLURM_ARRAY_TASK_COUNT", "100")
+            ]),
+            "shard 6 of 100, from SLURM_ARRAY_TASK_ID=5 of SLURM_ARRAY_TASK_COUNT=100"
+        );
+        assert_eq!(
+            said(&[("COSIM_SHARD_COUNT", "4")]),
+            "--shard: no shard index: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set, but COSIM_SHARD_COUNT=4 is; give --shard K/N"
+        );
+        for bad in [
+            said(&[("SLURM_ARRAY_TASK_ID", "5")]),
+            said(&[("JOB_COMPLETION_INDEX", "4"), ("COSIM_SHARD_COUNT", "4")]),
+        ] {
+            assert!(!bad.contains("Some(") && !bad.contains("None"), "{bad}");
+            assert!(bad.contains("=4") || bad.contains("=5"), "{bad}");
+        }
         let flag = Shard { k: 1, n: 3 };
         let bad_env = env(&[("SLURM_ARRAY_TASK_ID", "x")]);
         assert_eq!(resolve_shard(Some(flag), bad_env).unwrap(), flag);

@@ -9,7 +9,7 @@ use std::sync::{Mutex, PoisonError};
 use serde::{Deserialize, Serialize};
 use shared_types::cli::clock_name;
 
-use super::cli::{FlightArgs, RunArgs, resolve_shard};
+use super::cli::{FlightArgs, RunArgs, resolve_shard_said};
 use super::hist::HistSet;
 use super::journal::{self, Journal, JournalHead, Resumed};
 use super::mode::{FlightMode, brought_program};
@@ -117,7 +117,10 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
             "campaign: SPEC and --out DIR are required".to_string(),
         ));
     };
-    let shard = resolve_shard(args.shard, |v| std::env::var(v).ok())?;
+    let (shard, from_env) = resolve_shard_said(args.shard, |v| std::env::var(v).ok())?;
+    if let Some(said) = &from_env {
+        eprintln!("campaign: {said}");
+    }
     let spec = CampaignSpec::load(spec_path).map_err(|e| CampaignError::Usage(e.to_string()))?;
     let brought = brought_program(&spec, args.guidance_exec.as_deref())?;
     let indices: Vec<u64> = (0..spec.flights).filter(|&i| shard.owns(i)).collect();
