@@ -358,3 +358,86 @@ pub fn read(path: &Path) -> Result<(JournalHead, Resumed), CampaignError> {
     }
     Ok((head, resumed))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::Verdict;
+
+    fn head(shard: Shard) -> JournalHead {
+        JournalHead {
+            journal: SCHEMA,
+            spec: "[campaign]\n".into(),
+            base_scenario: String::new(),
+            seed: 1,
+            flights: 4,
+            modes: vec!["linear".into()],
+            guidance_program: None,
+            clock: "lockstep".into(),
+            shard,
+            version: "0".into(),
+            git_commit: "x".into(),
+            keys: vec!["perturbation.kT".into()],
+        }
+    }
+
+    fn row(index: u64) -> Row {
+        Row {
+            index,
+            mode: "linear".into(),
+            draw: vec![format!("0.9{index}")],
+            exit: 0,
+            cutoff_s: Some(47.25),
+            errors: Some([1e-3, -2.5e-7, 0.0, 0.1, -0.3, 1.0 / 3.0, 12.5]),
+            verdict: Verdict::Met,
+            conditions: ["met", "met", "met", "met", "met", ""].map(String::from),
+            counts: [170, 20, 0, 3, 170, 0],
+        }
+    }
+
+    /// Rows appended read back the same; a partial last line (a kill while it was written)
+    /// is dropped and cut off, and appending goes on from a whole line; another shard or
+    /// spec is told apart.
+    #[test]
+    fn appended_rows_survive_a_torn_last_line() {
+        let dir = crate::test_dirs::fresh("journal-test");
+        let h = head(Shard::ALL);
+        let Opened::Fly(j, resumed) = open(&dir, &h, false, false).unwrap() else {
+            panic!("a new folder is flown")
+        };
+        assert!(resumed.rows.is_empty());
+        j.append(&row(0), None).unwrap();
+        j.append(&row(2), None).unwrap();
+        drop(j);
+        let path = dir.join(JOURNAL_FILE);
+        let whole = std::fs::read(&path).unwrap();
+        let mut torn = whole.clone();
+        torn.extend_from_slice(br#"{"row":["3","lin"#);
+        std::fs::write(&path, &torn).unwrap();
+        let (back, resumed) = read(&path).unwrap();
+        assert_eq!(back, h);
+        assert_eq!(resumed.rows, vec![row(0), row(2)]);
+        assert_eq!(std::fs::read(&path).unwrap(), whole, "the torn line stays");
+        // Without --resume: refused, naming the rows held.
+        let e = open(&dir, &h, false, false).unwrap_err().to_string();
+        assert!(
+            e.contains("2 of its 4 rows") && e.contains("--resume"),
+            "{e}"
+        );
+        let Opened::Fly(j, resumed) = open(&dir, &h, true, false).unwrap() else {
+            panic!("a stopped folder is resumed")
+        };
+        assert_eq!(resumed.done().len(), 2);
+        j.append(&row(3), None).unwrap();
+        assert_eq!(read(&path).unwrap().1.rows.len(), 3);
+        let e = open(&dir, &head(Shard { k: 1, n: 2 }), true, false).unwrap_err();
+        assert!(e.to_string().contains("not shard 1/2"), "{e}");
+        let mut other = h.clone();
+        other.spec.push_str("seed = 2\n");
+        assert!(
+            h.difference(&other)
+                .is_some_and(|d| d.contains("another spec"))
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
