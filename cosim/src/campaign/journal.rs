@@ -10,7 +10,8 @@
 //! which the next `--resume` drops (that flight is flown again). The row cells read back to
 //! the same row ([`Row::parse`]) and the histograms to the same buckets, so a resumed shard
 //! writes the same `rows.csv` and results as an uninterrupted one. The journal is removed once
-//! the shard's files are written complete; it takes about 3 kB per flight and mode until then.
+//! the shard's files are written complete; until then it takes about 3.4 kB per flight and
+//! mode (3.3 to 3.6 kB a line, measured for lockstep linear flights).
 
 use std::collections::BTreeSet;
 use std::fs::{File, OpenOptions};
