@@ -169,6 +169,7 @@ fn a_task_runs_its_shard_with_the_paths_intact() {
         "/s/my spec.toml",
         "--out",
         &format!("{}/shards/2", p(&out)),
+        "--resume",
         "--shard",
         "3/4",
         "--jobs",

@@ -3,8 +3,9 @@
 //!
 //! Kubernetes' equivalent of the Slurm array is an Indexed Job: `completions: N` pods, each
 //! with its index in `JOB_COMPLETION_INDEX` (0 to N-1), at most `parallelism` at once; pod K
-//! runs `cosim campaign /spec/spec.toml --out /data/<name>/shards/K --shard K+1/N` (cosim's
-//! shards are numbered from 1). The spec
+//! runs `cosim campaign /spec/spec.toml --out /data/<name>/shards/K --resume --shard K+1/N`
+//! (cosim's shards are numbered from 1; `--resume` makes the pod that replaces a failed one
+//! go on from the flights the failed one journaled). The spec
 //! travels in a ConfigMap written into the same manifest (byte for byte); the shards and the
 //! merged result lie on a PersistentVolumeClaim the pods share (ReadWriteMany, created by the
 //! user). Kubernetes has no dependency between Jobs: the merge is a second manifest
@@ -180,7 +181,7 @@ pub fn shards_manifest(plan: &K8sPlan) -> String {
         '-'
     };
     let script = format!(
-        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --shard \"$((JOB_COMPLETION_INDEX + 1))/{n}\" --jobs {cpus}{exec}",
+        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --resume --shard \"$((JOB_COMPLETION_INDEX + 1))/{n}\" --jobs {cpus}{exec}",
         cosim = super::slurm::shell_quote(&plan.cosim),
         name = plan.name,
         n = plan.shards,

@@ -2,8 +2,9 @@
 //! functions, and their submission.
 //!
 //! Two scripts: an array job, one task per shard (`--array=0-(N-1)`; task K runs
-//! `cosim campaign SPEC --out DIR/shards/K --shard K+1/N`: the folders are named by the task
-//! id, cosim's shards are numbered from 1), and a merge job
+//! `cosim campaign SPEC --out DIR/shards/K --resume --shard K+1/N`: the folders are named by
+//! the task id, cosim's shards are numbered from 1; `--resume` makes a requeued task go on
+//! from the flights its first run journaled), and a merge job
 //! (`cosim campaign merge DIR/shards/0 .. DIR/shards/N-1 --out DIR/merged`) submitted with
 //! `--dependency=afterok:<array job id>`, so that it starts once every task has succeeded and
 //! is cancelled (`--kill-on-invalid-dep=yes`) when one failed. Every path in them is absolute
@@ -235,7 +236,7 @@ cosim={cosim}
 spec={spec_q}
 out={out_q}
 k=${{SLURM_ARRAY_TASK_ID:?this script runs as a task of a Slurm job array: submit it with sbatch}}
-exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --shard \"$((k + 1))/{n}\" --jobs {cpus}{exec}
+exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --resume --shard \"$((k + 1))/{n}\" --jobs {cpus}{exec}
 ",
         spec = plan.spec,
         n = plan.shards,
