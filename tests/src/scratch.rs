@@ -9,7 +9,19 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+use std::collections::BTreeSet;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use shared_types::service::{RunId, cleanup_run, validate_run_id};
+
+/// The run ids of the live [`Scratch`]es of this process: every integration test runs in one
+/// test executable, and two tests that took the same run id at once would share iceoryx2
+/// services.
+static LIVE_RUNS: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
+
+/// Numbers the scratch folders of this process, so that no two tests share one.
+static NEXT_SCRATCH: AtomicU64 = AtomicU64::new(0);
 
 /// `t<pid>-<tag>`: unique per test process, so parallel test binaries never share a service.
 pub fn run_id(tag: &str) -> RunId {
@@ -31,15 +43,16 @@ pub fn p(path: &Path) -> &str {
 /// iceoryx2 files are cleaned up and the folder removed. Declare it before the processes of
 /// its runs so that they are dropped (killed) first.
 pub struct Scratch {
-    /// The folder, `<tmp>/it-<pid>-<tag>`.
+    /// The folder, `<tmp>/it-<pid>-<n>-<tag>` (`n` numbers the folders of the process).
     pub dir: PathBuf,
     runs: Vec<RunId>,
 }
 
 impl Scratch {
-    /// A fresh, empty folder for `tag` (unique within the test binary).
+    /// A fresh, empty folder for `tag`.
     pub fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("it-{}-{tag}", std::process::id()));
+        let n = NEXT_SCRATCH.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("it-{}-{n}-{tag}", std::process::id()));
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).expect("creating the scratch folder");
         Scratch {
@@ -48,12 +61,20 @@ impl Scratch {
         }
     }
 
-    /// A new run id `t<pid>-<tag>`, cleaned up on drop.
+    /// A new run id `t<pid>-<tag>`, cleaned up on drop. Panics when another live scratch of
+    /// the process holds the same run id: each test needs tags of its own.
     pub fn run(&mut self, tag: &str) -> RunId {
         let r = run_id(tag);
+        let fresh = self.runs.contains(&r) || lock_live().insert(r.as_str().to_string());
+        assert!(
+            fresh,
+            "run id {r} is in use by another test of this process: give each test its own tags"
+        );
         // A leftover of an earlier, killed test process with the same pid.
         let _ = cleanup_run(&r);
-        self.runs.push(r.clone());
+        if !self.runs.contains(&r) {
+            self.runs.push(r.clone());
+        }
         r
     }
 
@@ -70,11 +91,20 @@ impl Scratch {
     }
 }
 
+fn lock_live() -> std::sync::MutexGuard<'static, BTreeSet<String>> {
+    LIVE_RUNS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 impl Drop for Scratch {
     fn drop(&mut self) {
         for r in &self.runs {
             let _ = cleanup_run(r);
         }
+        let mut live = lock_live();
+        for r in &self.runs {
+            live.remove(r.as_str());
+        }
+        drop(live);
         let _ = fs::remove_dir_all(&self.dir);
     }
 }

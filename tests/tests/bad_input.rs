@@ -5,7 +5,7 @@
 //!
 //! Build the binaries first: `cargo build --release --workspace`.
 
-mod faultkit;
+use crate::faultkit;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -244,6 +244,7 @@ fn check_case(i: usize, c: &Case, dir: &Path) -> Vec<String> {
 
 #[test]
 fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
+    let _slot = tests::cpu::lockstep_slot();
     let s = Scratch::new("badinput");
     let cases = cases();
     assert!(cases.len() >= 30, "{} cases", cases.len());
@@ -296,6 +297,7 @@ fn every_bad_input_gives_one_line_status_2_and_no_output_folder() {
 /// nominal output byte for byte.
 #[test]
 fn a_state_table_with_one_key_loads_and_keeps_the_other_keys_nominal() {
+    let _slot = tests::cpu::lockstep_slot();
     let s = Scratch::new("partial");
     let reference = |name: &str, body: &str| {
         let file = s.scenario(name, body);

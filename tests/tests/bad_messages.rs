@@ -8,7 +8,7 @@
 //!
 //! Build the binaries first: `cargo build --release --workspace`.
 
-mod faultkit;
+use crate::faultkit;
 
 use std::time::{Duration, Instant};
 

@@ -3,7 +3,7 @@
 //! brought guidance killed mid-flight ends the run as the built-in one does; a program that
 //! is missing, not executable or exits at once is named with what is wrong.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

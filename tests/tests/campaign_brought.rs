@@ -10,7 +10,7 @@
 //!
 //! Three draws only: each brought flight pays the Python start-up.
 
-mod sdk_env;
+use crate::sdk_env;
 
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -145,6 +145,7 @@ fn bad_shards_and_paths_are_refused_naming_the_flag() {
 
 #[test]
 fn a_task_runs_its_shard_with_the_paths_intact() {
+    let _slot = tests::cpu::lockstep_slot();
     let s = Scratch::new("campaign-task");
     let log = s.path("args");
     let fake = recording_cosim(&s.dir, &log);
@@ -215,6 +216,7 @@ fn with_spec(name: &str, bin: &str) -> (Scratch, PathBuf, PathBuf) {
 
 #[test]
 fn submit_passes_the_array_job_id_to_the_merge() {
+    let _slot = tests::cpu::lockstep_slot();
     let (s, spec, fakebin) = with_spec("campaign-submit", "bin");
     let calls = s.path("sbatch-calls");
     // The array gets id 41 (with a cluster name, as --parsable prints on a federation), the
@@ -260,6 +262,7 @@ fn submit_passes_the_array_job_id_to_the_merge() {
 
 #[test]
 fn without_sbatch_or_with_bad_shards_nothing_is_written() {
+    let _slot = tests::cpu::lockstep_slot();
     let (s, spec, empty) = with_spec("campaign-nosbatch", "empty-bin");
     let out = s.path("c");
     let run = |shards: &str, submit: bool| {

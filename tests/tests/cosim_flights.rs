@@ -15,14 +15,14 @@
 //! monitor's counts holds it exclusively too: a lockstep flight does not wait for its
 //! monitor, which loses messages when it cannot keep up.
 
-mod common;
+use crate::common;
 
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use common::*;
 use shared_types::service::{cleanup_run, run_resource_paths};
-use tests::cpu::{lockstep_slot, realtime_slot};
+use tests::cpu::{exclusive_slot, lockstep_slot, realtime_slot};
 
 const LOCKSTEP_LIMIT: Duration = Duration::from_secs(60);
 const REALTIME_LIMIT: Duration = Duration::from_secs(100);
@@ -46,8 +46,8 @@ fn missed_rows(ticks: &Csv) -> usize {
 /// column of the trajectory runs 0 ..= N, and `counts.state_samples` = trajectory data rows.
 #[test]
 fn lockstep_flight_meets_the_primary_conditions() {
-    // Exclusive: the monitor's counts are complete only if it kept up with the flight.
-    let _slot = realtime_slot();
+    // Alone: the monitor's counts are complete only if it kept up with the flight.
+    let _slot = exclusive_slot();
     let mut s = Scratch::new("term");
     // In lockstep nobody waits for the monitor: on a loaded machine its 256-deep queues can
     // overflow (`counts.lost_messages` > 0) and its counts come out short. Such a flight is
@@ -211,14 +211,18 @@ fn lockstep_runs_are_deterministic() {
 ///   first missed tick; its latency summary holds every histogram.
 #[test]
 fn realtime_flights_match_lockstep_and_survive_a_killed_guidance() {
-    let _slot = realtime_slot();
     let started = Instant::now();
 
-    // The lockstep flight R is compared with.
+    // The lockstep flight R is compared with, flown before the real-time slot is taken (a
+    // lockstep flight beside real-time ones would take their cores).
     let mut s = Scratch::new("rt");
     let (rl, rr) = (s.run("rt-ls"), s.run("rt"));
     let (ol, or) = (s.path("lockstep"), s.path("realtime"));
-    cosim_run(&s, &rl, &ol, &LOCKSTEP, LOCKSTEP_LIMIT);
+    {
+        let _slot = lockstep_slot();
+        cosim_run(&s, &rl, &ol, &LOCKSTEP, LOCKSTEP_LIMIT);
+    }
+    let _slot = realtime_slot();
 
     let (killed_tx, killed_rx) = mpsc::channel::<()>();
     std::thread::scope(|scope| {
@@ -498,6 +502,7 @@ fn concurrent_lockstep_runs_are_isolated() {
 /// names the guidance, does not panic, and after cleanup_run nothing of the run remains.
 #[test]
 fn a_failed_run_leaves_nothing_after_cleanup() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("fail");
     let run = s.run("fail");
     let out = s.path("out");
@@ -521,6 +526,7 @@ fn a_failed_run_leaves_nothing_after_cleanup() {
 /// with a message naming the missing peer, without panicking.
 #[test]
 fn lockstep_processes_alone_name_the_missing_peer() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("lone");
     let (rp, rg) = (s.run("lone-p"), s.run("lone-g"));
     let (op, og) = (s.path("plant"), s.path("guidance"));

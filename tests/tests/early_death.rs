@@ -4,7 +4,7 @@
 //! time the plant ends within 1 s of the death with its files written, and `cosim run`
 //! exits 1 (`docs/failure.md`, "Guidance dies").
 
-mod common;
+use crate::common;
 
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};

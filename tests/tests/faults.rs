@@ -12,7 +12,7 @@
 //! scenario, 50 kill cycles, 8 concurrent and 8 sequential flights, solver faults) take it
 //! shared and a few seconds each.
 
-mod faultkit;
+use crate::faultkit;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};

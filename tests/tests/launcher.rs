@@ -96,6 +96,7 @@ fn assert_no_leftovers(run: &RunId) {
 /// iceoryx2 file of the run remains.
 #[test]
 fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("l1");
     let run = s.run("l1");
     let out = s.dir.join("a");
@@ -165,6 +166,7 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
 /// (b) Bad input: status 2, one line on stderr naming the flag or field, no run folder.
 #[test]
 fn bad_input_exits_2_with_one_line_and_creates_nothing() {
+    let _slot = tests::cpu::lockstep_slot();
     let s = Scratch::new("bad");
     let dir = &s.dir;
     let malformed = dir.join("malformed.toml");
@@ -280,6 +282,7 @@ fn plain_cosim_prints_help() {
 
 #[test]
 fn reference_runs_guidance_reference() {
+    let _slot = tests::cpu::lockstep_slot();
     let s = Scratch::new("ref");
     let out = s.dir.join("ref");
     let ran = cosim(&["reference", "--out", p(&out)]);
@@ -295,6 +298,7 @@ fn reference_runs_guidance_reference() {
 /// cleaned up.
 #[test]
 fn a_peer_that_gives_up_while_the_plant_flies_on_gives_status_4() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("t3");
     let (run, out, ran) = run_stubbed(
         &mut s,
@@ -327,6 +331,7 @@ fn a_peer_that_gives_up_while_the_plant_flies_on_gives_status_4() {
 /// plus a grace period; the flight is complete, so the status is 4 (a peer died).
 #[test]
 fn a_stuck_child_is_stopped() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("stuck");
     let (run, out, ran) = run_stubbed(&mut s, "stuck", "exec sleep 60", &["--timeout-s", "1"]);
     ran.assert_code(4, "");
@@ -342,6 +347,7 @@ fn a_stuck_child_is_stopped() {
 /// cleaned up and the launcher exits 130.
 #[test]
 fn sigint_stops_the_run_with_130() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("int");
     let run = s.run("int");
     let out = s.dir.join("out");

@@ -16,7 +16,7 @@
 //!
 //! `cargo test --release -p tests --test lockstep_load -- --nocapture` (about 10-30 s).
 
-mod common;
+use crate::common;
 
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;

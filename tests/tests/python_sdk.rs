@@ -7,8 +7,8 @@
 //! The Python environment is a virtual environment under `target/` with the iceoryx2
 //! binding of the crate's version (`sdk_env`).
 
-mod common;
-mod sdk_env;
+use crate::common;
+use crate::sdk_env;
 
 use std::path::Path;
 use std::process::Command;

@@ -35,6 +35,7 @@ impl Drop for Remove<'_> {
 
 #[test]
 fn a_run_id_whose_shared_memory_belongs_to_another_user_is_refused_before_the_start() {
+    let _slot = tests::cpu::lockstep_slot();
     if !is_root() {
         println!("skipped: needs root to give a file to nobody (uid {NOBODY})");
         return;

@@ -12,7 +12,7 @@
 //! other flights or lockstep bursts sharing the two cores. The lockstep cases, short bursts
 //! that use both cores, hold it shared.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -578,6 +578,7 @@ fn a_non_empty_out_is_refused_unless_overwrite() {
 /// naming the scenario keys, no folder written, and no process left.
 #[test]
 fn an_unreachable_reference_is_bad_input_within_two_seconds() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("ref");
     for (tag, body, key) in [
         ("isp", "[vehicle]\nisp_s = 0.001\n", "vehicle.isp_s"),
@@ -624,6 +625,7 @@ fn an_unreachable_reference_is_bad_input_within_two_seconds() {
 /// wait its whole start-up timeout: the plant ends the flight (lost: no profile) at once.
 #[test]
 fn a_guidance_dead_before_its_first_answer_ends_the_plant_at_once() {
+    let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("g0");
     let run = s.run("g0");
     let out = s.path("g0");

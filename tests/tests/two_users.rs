@@ -163,6 +163,7 @@ fn check_flight(d: &Done, out: &Path) {
 /// complete, each under its own iceoryx2 root, and nothing of either run stays behind.
 #[test]
 fn two_users_fly_lockstep_at_the_same_time() {
+    let _slot = tests::cpu::lockstep_slot();
     let Some((mut s, bins)) = as_root("twousers") else {
         return;
     };
@@ -222,6 +223,7 @@ fn two_users_fly_lockstep_at_the_same_time() {
 /// with exit status 2 and one line naming the other user, instead of colliding.
 #[test]
 fn a_run_id_of_another_users_run_is_refused() {
+    let _slot = tests::cpu::lockstep_slot();
     let Some((mut s, bins)) = as_root("sameid") else {
         return;
     };

@@ -6,7 +6,7 @@
 //! Build the binaries first (`cargo build --release --workspace`; [`tests::bins`] builds them
 //! when missing); `cargo test --release -p tests --test worker`.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
