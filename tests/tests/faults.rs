@@ -96,14 +96,27 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
     let mut finished = 0;
     let mut worst_detect_ns = 0;
     for (i, &kill_at) in kill_ticks.iter().enumerate() {
-        let (mut f, probe, states) = probed_flight(&mut s, &format!("k{i}"), &sc, LOCKSTEP);
-        wait_for_tick(&states, kill_at, Duration::from_secs(30), &mut f);
-        let kill_ns = now_ns();
-        f.guidance.as_mut().unwrap().kill9();
-        let (plant, _, monitor) = f.wait_all(LOCKSTEP_LIMIT);
-        let (plant, monitor) = (plant.unwrap(), monitor.unwrap());
-        drop(states);
-        drop(probe);
+        // The probe sees a tick some time after the plant flew it: on a loaded machine a
+        // lockstep flight can reach its cut-off before the kill lands. Such a flight (its
+        // guidance exited 0) proves nothing about a dead guidance and is flown again.
+        let mut attempt = 0;
+        let (f, plant, monitor, kill_ns) = loop {
+            attempt += 1;
+            let tag = format!("k{i}-{attempt}");
+            let (mut f, probe, states) = probed_flight(&mut s, &tag, &sc, LOCKSTEP);
+            wait_for_tick(&states, kill_at, Duration::from_secs(30), &mut f);
+            let kill_ns = now_ns();
+            f.guidance.as_mut().unwrap().kill9();
+            let (plant, guidance, monitor) = f.wait_all(LOCKSTEP_LIMIT);
+            drop(states);
+            drop(probe);
+            let late = guidance.as_ref().is_some_and(|g| g.status.success());
+            if !late || attempt == 3 {
+                assert!(!late, "flight {i}: in 3 attempts the kill landed after the flight's end");
+                break (f, plant.unwrap(), monitor.unwrap(), kill_ns);
+            }
+            println!("NOTE: flight {i}: the kill landed after the flight's end; flying again");
+        };
         assert!(plant.status.success(), "{}", plant.show());
         assert_no_panic(&plant);
         plant.assert_stderr_has("guidance", "");
