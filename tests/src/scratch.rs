@@ -23,7 +23,8 @@ static LIVE_RUNS: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
 /// Numbers the scratch folders of this process, so that no two tests share one.
 static NEXT_SCRATCH: AtomicU64 = AtomicU64::new(0);
 
-/// `t<pid>-<tag>`: unique per test process, so parallel test binaries never share a service.
+/// `t<pid>-<tag>`: unique per test process, so test processes that run at once (two worktrees,
+/// two users) never share a service.
 pub fn run_id(tag: &str) -> RunId {
     validate_run_id(&format!("t{}-{tag}", std::process::id())).expect("a valid run id tag")
 }

@@ -3,7 +3,7 @@
 //! IPC-free in lockstep (the plant model and the guidance driver alternate exactly as the
 //! processes do), unguided, linear and QP.
 //!
-//! `cargo test --release -p tests --test actuator_faults -- --nocapture` prints every case.
+//! `cargo test --release -p tests --test integration actuator_faults:: -- --nocapture` prints every case.
 
 use guidance::best::{BestAchievable, best_achievable};
 use guidance::driver::{Mission, mission};

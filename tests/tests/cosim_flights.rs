@@ -3,7 +3,7 @@
 //! and the nominal flight.
 //!
 //! Build the binaries first: `cargo build --release --workspace`; then
-//! `cargo test --release -p tests --test cosim_flights -- --nocapture` shows the measured
+//! `cargo test --release -p tests --test integration cosim_flights:: -- --nocapture` shows the measured
 //! numbers (wall times, latency percentiles, deadline misses).
 //!
 //! Wall time: the one test with real-time flights takes about a minute (the suite's one full

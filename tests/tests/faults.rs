@@ -3,7 +3,7 @@
 //! permissions of a run's shared-memory files.
 //!
 //! Build the binaries first: `cargo build --release --workspace`; then
-//! `cargo test --release -p tests --test faults -- --nocapture` prints the measured numbers
+//! `cargo test --release -p tests --test integration faults:: -- --nocapture` prints the measured numbers
 //! (detection latencies, rejoin time, /dev/shm counts).
 //!
 //! Wall time: two real-time flights of the short scenario (the 10 s flight, restarted; one
@@ -112,7 +112,10 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
             drop(probe);
             let late = guidance.as_ref().is_some_and(|g| g.status.success());
             if !late || attempt == 3 {
-                assert!(!late, "flight {i}: in 3 attempts the kill landed after the flight's end");
+                assert!(
+                    !late,
+                    "flight {i}: in 3 attempts the kill landed after the flight's end"
+                );
                 break (f, plant.unwrap(), monitor.unwrap(), kill_ns);
             }
             println!("NOTE: flight {i}: the kill landed after the flight's end; flying again");

@@ -1,6 +1,6 @@
 //! End-to-end tests of the `cosim` launcher with the real binaries over real iceoryx2.
 //!
-//! The binaries come from [`tests::bins`], which builds them (once per test executable) from
+//! The binaries come from [`tests::bins`], which builds them (once per test process) from
 //! the current sources into this executable's target folder.
 //!
 //! Supervision cases use a copy of `cosim` in a scratch folder next to the real `plant` and

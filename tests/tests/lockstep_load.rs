@@ -14,7 +14,7 @@
 //! (`trajectory.csv` differs from line 2 on). (At 100 us even the quiet flight's QPs all run
 //! out of time; the assertions that QPs were solved catch that.)
 //!
-//! `cargo test --release -p tests --test lockstep_load -- --nocapture` (about 10-30 s).
+//! `cargo test --release -p tests --test integration lockstep_load:: -- --nocapture` (about 10-30 s).
 
 use crate::common;
 

@@ -4,7 +4,7 @@
 //! the lockstep part of `cosim compare` (linear against qp with the actuator bounds, and
 //! PEG).
 //!
-//! The binaries come from [`tests::bins`], which builds them (once per test executable) from
+//! The binaries come from [`tests::bins`], which builds them (once per test process) from
 //! the current sources into this executable's target folder.
 
 use std::fs;

@@ -4,7 +4,7 @@
 //! flight as `cosim run` would, and the worker starts its processes again for the next one.
 //!
 //! Build the binaries first (`cargo build --release --workspace`; [`tests::bins`] builds them
-//! when missing); `cargo test --release -p tests --test worker`.
+//! when missing); `cargo test --release -p tests --test integration worker::`.
 
 use crate::common;
 

@@ -3,10 +3,10 @@
 //! cleaned up on drop, children killed on drop, scenario files, and readers for the run
 //! folder's files.
 //!
-//! The binaries come from [`tests::bins`], which builds them (once per test executable) from
+//! The binaries come from [`tests::bins`], which builds them (once per test process) from
 //! the current sources into this executable's target folder.
 
-// Included by several test executables, each of which uses a part of it.
+// Shared by the test modules, each of which uses a part of it.
 #![allow(dead_code, unused_imports)]
 
 use std::fs;

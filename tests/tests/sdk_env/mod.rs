@@ -2,7 +2,7 @@
 //! once (and reused) with the iceoryx2 binding of the crate's version and numpy, nothing
 //! installed globally; the SDK itself is used from the source tree (`PYTHONPATH`).
 
-// Included by several test executables, each of which uses a part of it.
+// Shared by the test modules, each of which uses a part of it.
 #![allow(dead_code)]
 
 use std::fs::File;
