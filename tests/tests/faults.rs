@@ -3,7 +3,7 @@
 //! permissions of a run's shared-memory files.
 //!
 //! Build the binaries first: `cargo build --release --workspace`; then
-//! `cargo test --release -p tests --test faults -- --nocapture` prints the measured numbers
+//! `cargo test --release -p tests --test integration faults:: -- --nocapture` prints the measured numbers
 //! (detection latencies, rejoin time, /dev/shm counts).
 //!
 //! Wall time: two real-time flights of the short scenario (the 10 s flight, restarted; one
@@ -12,7 +12,7 @@
 //! scenario, 50 kill cycles, 8 concurrent and 8 sequential flights, solver faults) take it
 //! shared and a few seconds each.
 
-mod faultkit;
+use crate::faultkit;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -96,14 +96,30 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
     let mut finished = 0;
     let mut worst_detect_ns = 0;
     for (i, &kill_at) in kill_ticks.iter().enumerate() {
-        let (mut f, probe, states) = probed_flight(&mut s, &format!("k{i}"), &sc, LOCKSTEP);
-        wait_for_tick(&states, kill_at, Duration::from_secs(30), &mut f);
-        let kill_ns = now_ns();
-        f.guidance.as_mut().unwrap().kill9();
-        let (plant, _, monitor) = f.wait_all(LOCKSTEP_LIMIT);
-        let (plant, monitor) = (plant.unwrap(), monitor.unwrap());
-        drop(states);
-        drop(probe);
+        // The probe sees a tick some time after the plant flew it: on a loaded machine a
+        // lockstep flight can reach its cut-off before the kill lands. Such a flight (its
+        // guidance exited 0) proves nothing about a dead guidance and is flown again.
+        let mut attempt = 0;
+        let (f, plant, monitor, kill_ns) = loop {
+            attempt += 1;
+            let tag = format!("k{i}-{attempt}");
+            let (mut f, probe, states) = probed_flight(&mut s, &tag, &sc, LOCKSTEP);
+            wait_for_tick(&states, kill_at, Duration::from_secs(30), &mut f);
+            let kill_ns = now_ns();
+            f.guidance.as_mut().unwrap().kill9();
+            let (plant, guidance, monitor) = f.wait_all(LOCKSTEP_LIMIT);
+            drop(states);
+            drop(probe);
+            let late = guidance.as_ref().is_some_and(|g| g.status.success());
+            if !late || attempt == 3 {
+                assert!(
+                    !late,
+                    "flight {i}: in 3 attempts the kill landed after the flight's end"
+                );
+                break (f, plant.unwrap(), monitor.unwrap(), kill_ns);
+            }
+            println!("NOTE: flight {i}: the kill landed after the flight's end; flying again");
+        };
         assert!(plant.status.success(), "{}", plant.show());
         assert_no_panic(&plant);
         plant.assert_stderr_has("guidance", "");

@@ -4,9 +4,9 @@
 //! flight as `cosim run` would, and the worker starts its processes again for the next one.
 //!
 //! Build the binaries first (`cargo build --release --workspace`; [`tests::bins`] builds them
-//! when missing); `cargo test --release -p tests --test worker`.
+//! when missing); `cargo test --release -p tests --test integration worker::`.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
