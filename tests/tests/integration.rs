@@ -20,6 +20,7 @@ mod bad_messages;
 mod bring_your_own;
 mod campaign;
 mod campaign_brought;
+mod campaign_input;
 mod campaign_scripts;
 mod closed_loop;
 mod cosim_flights;
