@@ -41,6 +41,22 @@ pub fn mission(s: &Scenario) -> Result<Mission, GuidanceError> {
     Ok(Mission { reference, target })
 }
 
+/// What [`mission`] depends on, as a key for a cache of references: the reference problem
+/// (vehicle, initial state, conditions, search settings), the explicit target, the vehicle
+/// and the initial state. `{:?}` prints every f64 so that it reads back to the same value, so
+/// equal keys mean equal inputs (draws that disperse only the thrust, the actuator or a fault
+/// share one reference).
+pub fn mission_key(s: &Scenario) -> String {
+    format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}",
+        ReferenceProblem::from_scenario(s),
+        s.target.compute_reference,
+        s.target.target,
+        s.vehicle,
+        s.initial
+    )
+}
+
 /// Angles actually flown, recovered from the sensed thrust direction.
 pub fn flown_angles(a: &Vector3<f64>) -> Control {
     let norm = a.norm();

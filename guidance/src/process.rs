@@ -192,19 +192,9 @@ impl ReferenceCache {
     /// At most this many references are kept (the oldest goes first).
     const SIZE: usize = 8;
 
-    /// What the reference and its file depend on: the reference problem (vehicle, initial
-    /// state, conditions, search settings), the explicit target, the vehicle and the initial
-    /// state. `{:?}` prints every f64 so that it reads back to the same value, so equal keys
-    /// mean equal inputs.
+    /// What the reference and its file depend on ([`crate::driver::mission_key`]).
     fn key(s: &shared_types::scenario::Scenario) -> String {
-        format!(
-            "{:?}|{:?}|{:?}|{:?}|{:?}",
-            crate::reference::ReferenceProblem::from_scenario(s),
-            s.target.compute_reference,
-            s.target.target,
-            s.vehicle,
-            s.initial
-        )
+        crate::driver::mission_key(s)
     }
 
     /// The reference of flight `r` and its file's text, computed on a miss.

@@ -1,13 +1,15 @@
 //! Many flights at once: one typed flight spec ([`spec`]), one work queue that `cosim table`,
 //! `compare` and `campaign` fly through ([`queue`]) with one progress display
 //! ([`progress`]), the runners that fly a spec ([`runner`]: a `cosim run` child, an
-//! in-process launch, or the campaign worker of [`worker`]), the records each flight leaves
+//! in-process launch, the campaign worker of [`worker`], or a lockstep flight in memory,
+//! [`memory`]), the records each flight leaves
 //! ([`records`]) and their judgement ([`judge`]), and how the numbers are printed
 //! ([`format`]).
 
 pub mod error;
 pub mod format;
 pub mod judge;
+pub mod memory;
 pub mod progress;
 pub mod queue;
 pub mod records;

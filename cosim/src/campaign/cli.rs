@@ -70,6 +70,16 @@ pub struct RunArgs {
     /// baseline of BENCHMARKS.md's campaign throughput.
     #[arg(long = "launch-each")]
     pub launch_each: bool,
+    /// What flies the flights: `memory` (each lockstep flight of a built-in mode flown in this
+    /// process with no IPC and no files, its row made from the flight; a flight whose folder
+    /// is kept is flown again on the processes into it, and the two rows must agree) or
+    /// `processes` (the plant, guidance and monitor processes over iceoryx2, the row read from
+    /// the run folder). Both give the same rows.csv, campaign.json and campaign.csv
+    /// (tests/tests/campaign_engine.rs). Default: the spec's [campaign] engine, else memory
+    /// for a lockstep campaign of built-in modes; a real-time clock, the mode brought and
+    /// --launch-each need processes.
+    #[arg(long, value_name = "ENGINE", value_parser = super::engine::parse_engine_flag)]
+    pub engine: Option<super::engine::Engine>,
     /// Prefix of the flights' run ids: 1 to 20 characters of [a-z0-9-]. Default: generated.
     #[arg(long = "run-id", value_name = "ID", value_parser = parse_run_base)]
     pub run_id: Option<RunId>,

@@ -65,6 +65,20 @@ impl HistSet {
         }
     }
 
+    /// Adds every histogram of a flight the memory engine flew, under `mode` (the names
+    /// the monitor gives them in `latency.hlog`).
+    pub fn add_histograms(
+        &mut self,
+        hists: &monitor::hist::Histograms,
+        mode: &str,
+    ) -> Result<(), CampaignError> {
+        for (name, h) in hists.iter() {
+            self.add(&format!("{mode}.{name}"), h)
+                .map_err(|e| CampaignError::Input(e.to_string()))?;
+        }
+        Ok(())
+    }
+
     /// Adds `h` to the histogram `tag`.
     fn add(&mut self, tag: &str, h: &Histogram<u64>) -> Result<(), AddError> {
         let acc = self

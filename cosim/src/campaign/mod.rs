@@ -2,7 +2,8 @@
 //! distributions of any of its numeric keys, the number of flights, the modes and the clock;
 //! flight `i`'s scenario is a pure function of (seed, i) ([`rng`]). A shard ([`shard`])
 //! flies its flights `--jobs` at a time through the batch queue and its runners
-//! ([`crate::batch::queue`], [`crate::batch::runner`]) and writes one
+//! ([`crate::batch::queue`], [`crate::batch::runner`]), in memory or on the processes
+//! ([`engine`]), and writes one
 //! row per flight and mode ([`row`]), its latency histograms ([`hist`]) and `shard.json`;
 //! [`merge`] turns shards into `campaign.json`, `campaign.csv` and the plots, the same bytes
 //! whatever the sharding and the order.
@@ -13,6 +14,7 @@
 
 pub mod cli;
 pub mod cluster;
+pub mod engine;
 pub mod hist;
 pub mod merge;
 pub mod mode;

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use monitor::summary::Summary;
 use shared_types::records::PlantRecord;
+use shared_types::state::TerminalErrors;
 use shared_types::verdict::{Priority, judge};
 
 use crate::batch::Verdict;
@@ -94,23 +95,53 @@ impl Row {
         ) else {
             return row;
         };
-        row.errors = Some(e.to_array());
-        let outcomes = judge(&sc, &e);
+        row.judge(&sc, &e);
+        row
+    }
+
+    /// The row of a flight the memory engine flew to its cut-off (exit status 0): the same
+    /// cells [`Row::read`] makes of the processes' run folder of that flight.
+    pub fn of_memory(
+        index: u64,
+        mode: &str,
+        draw: Vec<String>,
+        flown: &crate::batch::runner::MemoryFlight,
+    ) -> Row {
+        let f = &flown.flight;
+        let mut row = Row {
+            index,
+            mode: mode.to_string(),
+            draw,
+            exit: 0,
+            cutoff_s: Some(f.cutoff_s),
+            errors: None,
+            verdict: Verdict::Failed,
+            conditions: Default::default(),
+            counts: f.counts(),
+        };
+        row.judge(&flown.scenario, &f.errors);
+        row
+    }
+
+    /// Sets the errors, the conditions and the verdict from terminal errors `e` judged
+    /// against scenario `sc`'s tolerances.
+    fn judge(&mut self, sc: &shared_types::scenario::Scenario, e: &TerminalErrors) {
+        self.errors = Some(e.to_array());
+        let outcomes = judge(sc, e);
         for o in &outcomes {
             if let Some(k) = CONDITIONS.iter().position(|c| *c == o.condition.name()) {
-                row.conditions[k] = if o.met { "met" } else { "missed" }.to_string();
+                self.conditions[k] = if o.met { "met" } else { "missed" }.to_string();
             }
         }
         let primary_missed = outcomes
             .iter()
             .any(|o| !o.met && o.priority == Priority::Primary);
         let any_missed = outcomes.iter().any(|o| !o.met);
-        row.verdict = match (primary_missed, any_missed) {
+        self.verdict = match (primary_missed, any_missed) {
             (true, _) => Verdict::Missed,
             (false, true) => Verdict::PrimaryMet,
             (false, false) => Verdict::Met,
         };
-        row
     }
 
     /// Whether the flight missed a primary condition or failed (its folder is kept).

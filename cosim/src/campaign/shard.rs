@@ -1,6 +1,7 @@
 //! Flying a shard of a campaign (or one flight of it): its flights in every mode, `--jobs`
 //! at a time through the batch queue ([`crate::batch::queue`]), each job with its own
-//! [`FlightRunner`] (a persistent worker, or a fresh launch per flight); then `rows.csv`,
+//! [`FlightRunner`] (a flight in memory, a persistent worker, or a fresh launch per flight:
+//! [`super::engine`]); then `rows.csv`,
 //! `hist.hlog` and `shard.json`, and for an unsharded campaign the merged results.
 
 use std::path::{Path, PathBuf};
@@ -10,13 +11,14 @@ use serde::{Deserialize, Serialize};
 use shared_types::cli::clock_name;
 
 use super::cli::{FlightArgs, RunArgs, resolve_shard};
+use super::engine::{self, Engine};
 use super::hist::HistSet;
 use super::mode::{FlightMode, brought_program};
 use super::row::{self, Row};
 use super::scratch::FlightScratch;
 use super::spec::CampaignSpec;
 use super::{CampaignError, GIT_COMMIT, Shard, VERSION, merge, write_file};
-use crate::batch::runner::{LaunchRunner, WorkerRunner};
+use crate::batch::runner::{LaunchRunner, MemoryOutcome, MemoryRunner, WorkerRunner};
 use crate::batch::{
     FlightRun, FlightRunner, FlightSpec, RunnerError, RunnerFactory, Verdict, fly_queue,
 };
@@ -51,6 +53,9 @@ pub struct ShardRecord {
     pub guidance_program: Option<String>,
     /// Clock.
     pub clock: String,
+    /// The engine that flew the flights (`memory` or `processes`, [`super::engine`]).
+    #[serde(default)]
+    pub engine: String,
     /// This shard (`None` for a flight flown alone).
     pub shard: Option<Shard>,
     /// The flight flown alone (`cosim campaign flight`).
@@ -79,6 +84,8 @@ pub struct ShardOutput {
     pub rows: Vec<Row>,
     /// Its histograms.
     pub hists: HistSet,
+    /// Kept flights whose memory row and processes row differ (each named on stderr).
+    pub disagreements: u64,
 }
 
 /// What to fly where.
@@ -95,6 +102,8 @@ pub struct Job<'a> {
     pub keep_all: bool,
     /// The program of the mode `brought`.
     pub guidance_exec: Option<&'a GuidanceExec>,
+    /// The engine.
+    pub engine: Engine,
 }
 
 /// `cosim campaign SPEC`.
@@ -108,10 +117,11 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
     let spec = CampaignSpec::load(spec_path).map_err(|e| CampaignError::Usage(e.to_string()))?;
     let brought = brought_program(&spec, args.guidance_exec.as_deref())?;
     let indices: Vec<u64> = (0..spec.flights).filter(|&i| shard.owns(i)).collect();
+    let engine = engine::resolve(args.engine, &spec, args.launch_each)?;
     let factory = runners(
         run_base(args.run_id.as_ref()),
         out.join(WORKERS_DIR),
-        Runners::of(&spec, args.launch_each),
+        Runners::of(&spec, args.launch_each, engine, args.keep_flights),
     );
     check_runner(&factory)?;
     crate::run::outdir::prepare(out, args.overwrite)
@@ -123,6 +133,7 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
         jobs: jobs_or_cores(args.jobs.map(|j| j as usize)),
         keep_all: args.keep_flights,
         guidance_exec: brought.as_ref(),
+        engine,
     };
     let title = if shard == Shard::ALL {
         "campaign".to_string()
@@ -135,7 +146,9 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
         merge::write_results(out, std::slice::from_ref(&output.record), &output.rows)?;
     }
     report(&output, out);
-    Ok(u8::from(output.record.failed > 0))
+    Ok(u8::from(
+        output.record.failed > 0 || output.disagreements > 0,
+    ))
 }
 
 /// `cosim campaign flight SPEC --index I --out DIR`.
@@ -151,7 +164,8 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
     let factory = runners(
         run_base(args.run_id.as_ref()),
         args.out.join(WORKERS_DIR),
-        Runners::of(&spec, false),
+        // Every flight of `campaign flight` keeps its folder: the processes fly it.
+        Runners::of(&spec, false, Engine::Processes, true),
     );
     check_runner(&factory)?;
     crate::run::outdir::prepare(&args.out, args.overwrite)
@@ -163,6 +177,7 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
         jobs: spec.modes.len(),
         keep_all: true,
         guidance_exec: brought.as_ref(),
+        engine: Engine::Processes,
     };
     let title = format!("campaign flight {}", args.index);
     let output = fly(&job, &factory, &title, None, Some(args.index))?;
@@ -187,11 +202,13 @@ struct Runners {
     /// A fresh launch per flight: the brought guidance's flights, or every flight with
     /// `--launch-each`.
     launch: bool,
+    /// The memory engine (in place of the worker), and whether it keeps every folder.
+    memory: Option<bool>,
 }
 
 impl Runners {
     /// The runners `spec`'s modes need.
-    fn of(spec: &CampaignSpec, launch_each: bool) -> Runners {
+    fn of(spec: &CampaignSpec, launch_each: bool, engine: Engine, keep_all: bool) -> Runners {
         let builtin = spec
             .modes
             .iter()
@@ -200,6 +217,7 @@ impl Runners {
         Runners {
             worker: builtin && !launch_each,
             launch: brought || launch_each,
+            memory: (engine == Engine::Memory).then_some(keep_all),
         }
     }
 }
@@ -214,6 +232,12 @@ fn runners(
 ) -> impl Fn(usize) -> Result<Box<dyn FlightRunner + Send>, RunnerError> + Sync {
     move |slot: usize| -> Result<Box<dyn FlightRunner + Send>, RunnerError> {
         let worker = || WorkerRunner::new(&base, slot, workers.join(slot.to_string()));
+        if let (Some(keep_all), true) = (need.memory, need.worker) {
+            let dir = workers.join(slot.to_string());
+            return Ok(Box::new(SplitRunner::Memory(MemoryRunner::new(
+                &base, slot, dir, keep_all,
+            )?)));
+        }
         let runner = match (need.worker, need.launch) {
             (true, false) => SplitRunner::Worker(worker()?),
             (true, true) => SplitRunner::Both(worker()?, LaunchRunner::new(&base, slot)?),
@@ -231,12 +255,15 @@ enum SplitRunner {
     Launch(LaunchRunner),
     /// Built-in modes on the worker, the brought guidance launched fresh.
     Both(WorkerRunner, LaunchRunner),
+    /// Built-in modes in memory (a worker for the kept folders).
+    Memory(MemoryRunner),
 }
 
 impl FlightRunner for SplitRunner {
     fn fly(&mut self, index: usize, spec: &FlightSpec) -> FlightRun {
         match self {
             SplitRunner::Worker(w) => w.fly(index, spec),
+            SplitRunner::Memory(m) => m.fly(index, spec),
             SplitRunner::Launch(l) => l.fly(index, spec),
             SplitRunner::Both(_, l) if spec.guidance_exec.is_some() => l.fly(index, spec),
             SplitRunner::Both(w, _) => w.fly(index, spec),
@@ -296,6 +323,7 @@ pub fn fly(
         rows: Mutex::new(Vec::with_capacity(work.len())),
         hists: Mutex::new(HistSet::default()),
         errors: Mutex::new(Vec::new()),
+        disagreements: Mutex::new(0),
     };
     let end = fly_queue(&specs, job.jobs, title, factory, &|i, spec, run| {
         shared.settle(&work[i], spec, &run);
@@ -307,6 +335,7 @@ pub fn fly(
         rows,
         hists,
         errors,
+        disagreements,
         ..
     } = shared;
     for (slot, e) in &end.runner_errors {
@@ -332,6 +361,7 @@ pub fn fly(
         modes: spec.modes.iter().map(|m| m.name().to_string()).collect(),
         guidance_program: job.guidance_exec.map(GuidanceExec::command_line),
         clock: clock_name(spec.clock).to_string(),
+        engine: job.engine.name().to_string(),
         shard,
         flight,
         rows: flown,
@@ -350,6 +380,9 @@ pub fn fly(
         record,
         rows,
         hists: hists.into_inner().unwrap_or_else(PoisonError::into_inner),
+        disagreements: disagreements
+            .into_inner()
+            .unwrap_or_else(PoisonError::into_inner),
     })
 }
 
@@ -395,14 +428,76 @@ struct Shared<'a> {
     rows: Mutex<Vec<Row>>,
     hists: Mutex<HistSet>,
     errors: Mutex<Vec<String>>,
+    disagreements: Mutex<u64>,
 }
 
 impl Shared<'_> {
     /// After flight `w` flew (in `spec.out_dir`): reads its row and histograms, and keeps its
-    /// folder or removes it.
+    /// folder or removes it. A memory flight's row and histograms are the flight's own; when
+    /// its folder was flown too, the row read from it must be the same.
     fn settle(&self, w: &Work, spec: &FlightSpec, run: &FlightRun) {
         let (i, mode) = (w.index, w.mode);
-        let exit = match &run.exit {
+        if let Some(MemoryOutcome::Flown(m)) = &run.memory {
+            let row = Row::of_memory(i, mode.name(), w.values.clone(), m);
+            if let Err(e) =
+                lock(&self.hists).add_histograms(&m.flight.recorder.histograms, mode.name())
+            {
+                lock(&self.errors).push(e.to_string());
+            }
+            let keep = self.job.keep_all || row.missed_primary();
+            if keep {
+                let exit = self.exit_of(w, run);
+                let flown = Row::read(i, mode.name(), w.values.clone(), exit, &spec.out_dir);
+                self.agree(&row, &flown, None);
+            }
+            if let Err(e) = self.scratch.settle(&spec.out_dir, &w.kept, keep) {
+                lock(&self.errors).push(e.to_string());
+            }
+            lock(&self.rows).push(row);
+            return;
+        }
+        let exit = self.exit_of(w, run);
+        let dir = &spec.out_dir;
+        let row = Row::read(i, mode.name(), w.values.clone(), exit, dir);
+        if let Some(MemoryOutcome::Failed(why)) = &run.memory {
+            self.agree(&row, &row, Some(why));
+        }
+        if let Err(e) = lock(&self.hists).add_flight(dir, mode.name()) {
+            lock(&self.errors).push(e.to_string());
+        }
+        let keep = self.job.keep_all || row.missed_primary();
+        if let Err(e) = self.scratch.settle(dir, &w.kept, keep) {
+            lock(&self.errors).push(e.to_string());
+        }
+        lock(&self.rows).push(row);
+    }
+
+    /// Counts and names a disagreement of the engines on a flight: the memory row `memory`
+    /// against the row `flown` read from the processes' folder, or (`failed`) a memory
+    /// flight that failed where the processes' flight reached its cut-off.
+    fn agree(&self, memory: &Row, flown: &Row, failed: Option<&String>) {
+        let what = match failed {
+            Some(why) if flown.exit == 0 => {
+                format!("the memory flight failed ({why}), the processes flew it")
+            }
+            Some(_) => return,
+            None => match first_difference(memory, flown) {
+                Some(d) => d,
+                None => return,
+            },
+        };
+        *lock(&self.disagreements) += 1;
+        lock(&self.errors).push(format!(
+            "the engines disagree on flight {} {}: {what}",
+            memory.index, memory.mode
+        ));
+    }
+
+    /// The exit status of flight `w`'s run (0 for a memory flight without a folder), a
+    /// failure named in the errors.
+    fn exit_of(&self, w: &Work, run: &FlightRun) -> u8 {
+        let (i, mode) = (w.index, w.mode);
+        match &run.exit {
             Ok(_) => {
                 let code = run.code();
                 if code != 0 {
@@ -419,18 +514,21 @@ impl Shared<'_> {
                 lock(&self.errors).push(format!("flight {i} {}: {e}", mode.name()));
                 1
             }
-        };
-        let dir = &spec.out_dir;
-        let row = Row::read(i, mode.name(), w.values.clone(), exit, dir);
-        if let Err(e) = lock(&self.hists).add_flight(dir, mode.name()) {
-            lock(&self.errors).push(e.to_string());
         }
-        let keep = self.job.keep_all || row.missed_primary();
-        if let Err(e) = self.scratch.settle(dir, &w.kept, keep) {
-            lock(&self.errors).push(e.to_string());
-        }
-        lock(&self.rows).push(row);
     }
+}
+
+/// The first cell in which rows `a` (memory) and `b` (processes) differ, as
+/// `column: memory X, processes Y`.
+fn first_difference(a: &Row, b: &Row) -> Option<String> {
+    let header = Row::header(&vec![""; a.draw.len()]);
+    let (ca, cb) = (a.cells(), b.cells());
+    header
+        .iter()
+        .zip(ca.iter().zip(&cb))
+        .find(|(_, (x, y))| x != y)
+        .map(|(col, (x, y))| format!("{col}: memory {x:?}, processes {y:?}"))
+        .or_else(|| (ca.len() != cb.len()).then(|| "the rows' lengths".to_string()))
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {

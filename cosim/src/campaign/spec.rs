@@ -7,6 +7,7 @@
 //! modes = ["linear", "qp"]   # each draw is flown in every mode listed (linear, qp, peg, unguided, brought)
 //! clock = "lockstep"   # or "realtime"
 //! guidance_exec = "python3 law.py"   # the program of the mode `brought` (--guidance-exec wins)
+//! engine = "memory"    # or "processes"; default memory for lockstep built-in modes (--engine wins)
 //!
 //! [base]               # a scenario, inline (any scenario key) ...
 //! file = "kT-0.90.toml"  # ... or a scenario file (relative to the spec), the inline keys on top
@@ -33,6 +34,7 @@ use std::path::Path;
 use shared_types::scenario::{ClockMode, Scenario};
 use toml::{Table, Value};
 
+use super::engine::Engine;
 use super::mode::FlightMode;
 use super::rng::Stream;
 
@@ -114,6 +116,8 @@ pub struct CampaignSpec {
     pub clock: ClockMode,
     /// `[campaign] guidance_exec`: the program of the mode `brought`, as written.
     pub guidance_exec: Option<String>,
+    /// `[campaign] engine` (`super::engine`), when given.
+    pub engine: Option<Engine>,
     /// The dispersed keys, sorted by key.
     pub dispersions: Vec<Dispersion>,
     base: Table,
@@ -156,6 +160,7 @@ impl CampaignSpec {
         }
         let campaign = take_table(&mut root, "campaign")?
             .ok_or_else(|| err("campaign", "missing section [campaign]"))?;
+        let engine = parse_engine(&campaign)?;
         let (seed, flights, modes, clock, guidance_exec) = parse_campaign(campaign)?;
         let base = parse_base(take_table(&mut root, "base")?.unwrap_or_default(), dir)?;
         let base_toml = toml::to_string(&base).map_err(|e| err("base", e.to_string()))?;
@@ -171,6 +176,7 @@ impl CampaignSpec {
             modes,
             clock,
             guidance_exec,
+            engine,
             dispersions,
             base,
         })
@@ -257,13 +263,34 @@ type CampaignKeys = (u64, u64, Vec<FlightMode>, ClockMode, Option<String>);
 /// The modes a spec may list.
 const MODES: &str = "linear, qp, peg, unguided, brought";
 
-/// `[campaign]`: seed, flights, modes, clock, guidance_exec.
+/// `[campaign] engine`, when given.
+fn parse_engine(t: &Table) -> Result<Option<Engine>, SpecError> {
+    match t.get("engine") {
+        None => Ok(None),
+        Some(v) => v
+            .as_str()
+            .and_then(Engine::parse)
+            .map(Some)
+            .ok_or_else(|| err("campaign.engine", format!("{v}: allowed {}", Engine::NAMES))),
+    }
+}
+
+/// `[campaign]`: seed, flights, modes, clock, guidance_exec, engine.
 fn parse_campaign(t: Table) -> Result<CampaignKeys, SpecError> {
     for k in t.keys() {
-        if !["seed", "flights", "modes", "clock", "guidance_exec"].contains(&k.as_str()) {
+        if ![
+            "seed",
+            "flights",
+            "modes",
+            "clock",
+            "guidance_exec",
+            "engine",
+        ]
+        .contains(&k.as_str())
+        {
             return Err(err(
                 format!("campaign.{k}"),
-                "unknown key; allowed seed, flights, modes, clock, guidance_exec",
+                "unknown key; allowed seed, flights, modes, clock, guidance_exec, engine",
             ));
         }
     }

@@ -102,6 +102,7 @@ fn fly_child(exe: &Path, spec: &FlightSpec, run_id: &str) -> FlightRun {
         run_id: run_id.to_string(),
         exit,
         wall_s: start.elapsed().as_secs_f64(),
+        memory: None,
     };
     let scenario_file =
         std::env::temp_dir().join(format!("cosim-flight-{}-{run_id}.toml", std::process::id()));

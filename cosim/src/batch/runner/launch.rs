@@ -69,6 +69,7 @@ impl FlightRunner for LaunchRunner {
             run_id: id,
             exit,
             wall_s: start.elapsed().as_secs_f64(),
+            memory: None,
         }
     }
 }

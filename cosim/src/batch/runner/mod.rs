@@ -7,10 +7,14 @@
 //! - [`launch::LaunchRunner`]: the three processes launched in this process exactly as
 //!   `cosim run` does (`crate::run::fly_plan`): `cosim campaign --launch-each`;
 //! - [`pooled::WorkerRunner`]: one persistent plant, guidance and monitor flying flights back
-//!   to back ([`crate::batch::worker`]): `cosim campaign`.
+//!   to back ([`crate::batch::worker`]): `cosim campaign --engine processes`;
+//! - [`memory::MemoryRunner`]: a lockstep flight flown in this thread with no IPC and no
+//!   files ([`crate::batch::memory`]), and on a worker too when its folder is wanted:
+//!   `cosim campaign` (`--engine memory`, the default for lockstep built-in modes).
 
 pub mod child;
 pub mod launch;
+pub mod memory;
 pub mod pooled;
 
 use std::path::PathBuf;
@@ -28,6 +32,7 @@ pub use child::{
     CHILD_TIMEOUT_S, ChildRunner, RUN_ID_FILE, STDERR_FILE, STDOUT_FILE, child_factory,
 };
 pub use launch::LaunchRunner;
+pub use memory::{MemoryFlight, MemoryOutcome, MemoryRunner};
 pub use pooled::WorkerRunner;
 
 /// The peer timeout of a campaign's processes, s (`cosim run --timeout-s`): generous, since
@@ -57,6 +62,10 @@ pub struct FlightRun {
     pub exit: Result<i32, FlightError>,
     /// Wall time of the flight, s.
     pub wall_s: f64,
+    /// The memory engine's flight ([`MemoryRunner`]); `None` from the other runners. With
+    /// it, `exit` and `dir` are those of the worker's flight of the same spec when the
+    /// folder was flown too, else `Ok(0)` and a folder that was never made.
+    pub memory: Option<MemoryOutcome>,
 }
 
 /// Why a flight has no exit status of its own.

@@ -63,6 +63,7 @@ impl FlightRunner for WorkerRunner {
             run_id: self.opts.run.as_str().to_string(),
             exit,
             wall_s: start.elapsed().as_secs_f64(),
+            memory: None,
         }
     }
 }
