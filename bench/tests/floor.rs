@@ -1,6 +1,7 @@
 //! The campaign floor flies the campaign's flights: a 4-draw dispersed lockstep spec (initial
 //! state, kT and kc dispersed, linear and QP) flown by the floor (no IPC, no files) and by
-//! `cosim campaign` (three processes per flight over iceoryx2) gives the same rows, to the
+//! `cosim campaign --engine processes` (three processes per flight over iceoryx2) gives the
+//! same rows, to the
 //! digits `rows.csv` writes: cut-off, the seven terminal errors, corrections and fallbacks.
 
 use std::fs;
@@ -45,7 +46,10 @@ fn the_floor_flies_the_campaigns_flights() {
     let spec = CampaignSpec::load(&spec_path).unwrap();
 
     let floor = fly(&spec, 2).unwrap();
-    let campaign = fly_campaign(&cosim, &spec_path, &dir.join("out"), 2).unwrap();
+    // The processes: the floor is the memory engine's loop, so the check is against the
+    // other engine.
+    let campaign =
+        fly_campaign(&cosim, &spec_path, &dir.join("out"), 2, Some("processes")).unwrap();
     let _ = fs::remove_dir_all(&dir);
 
     assert_eq!(floor.rows.len(), 8);

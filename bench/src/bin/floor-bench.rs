@@ -2,10 +2,13 @@
 //! The flights of a lockstep campaign spec are flown twice in one run: by the floor, with no
 //! IPC and no files (`bench::floor::fly`: each draw's reference, then the plant tick and the
 //! guidance driver alternating in one thread, one thread per job), and by `cosim campaign SPEC
-//! --jobs J` (three processes per flight over iceoryx2, a run folder per flight). It prints
-//! the flights/s of each, the ratio campaign / floor, where the floor's time went, and
-//! whether the two flew the same flights (every row of `rows.csv`). The `cosim`, `plant`,
-//! `guidance` and `monitor` binaries are found next to this one.
+//! --jobs J` with its default engine (for a lockstep spec of built-in modes the memory engine:
+//! the same loop in the campaign's threads, rows made from the flights, the kept flights
+//! flown again on the processes into their folders); with `--processes`, also by `cosim
+//! campaign --engine processes` (three processes per flight over iceoryx2, a run folder per
+//! flight). It prints the flights/s of each, the engine, the ratio campaign / floor, where
+//! the floor's time went, and whether they flew the same flights (every row of `rows.csv`).
+//! The `cosim`, `plant`, `guidance` and `monitor` binaries are found next to this one.
 //!
 //! ```text
 //! cargo build --release -p cosim -p plant -p guidance -p monitor -p bench
@@ -45,6 +48,9 @@ struct FloorBenchCmd {
     /// Fly the floor only (no campaign, no ratio, no agreement check).
     #[arg(long = "floor-only")]
     floor_only: bool,
+    /// Also fly the campaign with `--engine processes`, and give its rate and ratio too.
+    #[arg(long = "processes", conflicts_with = "floor_only")]
+    processes: bool,
 }
 
 fn main() -> ExitCode {
@@ -96,19 +102,45 @@ fn run(cmd: &FloorBenchCmd, spec: &CampaignSpec, jobs: usize) -> anyhow::Result<
     let out = cmd.out.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("floor-bench-{}", std::process::id()))
     });
-    let campaign = fly_campaign(&cosim, &cmd.spec, &out, jobs);
+    let mut agree = fly_and_compare(&cosim, cmd, &out, jobs, None, &floor)?;
+    if cmd.processes {
+        let out = out.with_file_name(format!(
+            "{}-processes",
+            out.file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        ));
+        agree &= fly_and_compare(&cosim, cmd, &out, jobs, Some("processes"), &floor)?;
+    }
+    Ok(if agree {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// The campaign of the spec with `--engine engine` (`None`: the default) into `out`, its
+/// rates against the floor's, and whether its rows are the floor's.
+fn fly_and_compare(
+    cosim: &std::path::Path,
+    cmd: &FloorBenchCmd,
+    out: &std::path::Path,
+    jobs: usize,
+    engine: Option<&str>,
+    floor: &FloorRun,
+) -> anyhow::Result<bool> {
+    let campaign = fly_campaign(cosim, &cmd.spec, out, jobs, engine);
     if cmd.out.is_none() {
-        let _ = std::fs::remove_dir_all(&out);
+        let _ = std::fs::remove_dir_all(out);
     }
     let campaign = campaign.context("the campaign")?;
-    print_campaign(&campaign, &floor);
+    print_campaign(&campaign, floor);
     let disagree = compare(&floor.rows, &campaign.rows);
     if disagree.is_empty() {
         println!(
             "agreement: all {} rows equal to the digits rows.csv writes (cut-off, 7 terminal errors, corrections, fallbacks)",
             floor.rows.len()
         );
-        return Ok(ExitCode::SUCCESS);
+        return Ok(true);
     }
     println!(
         "agreement: {} of {} rows differ; the first ones:",
@@ -121,7 +153,7 @@ fn run(cmd: &FloorBenchCmd, spec: &CampaignSpec, jobs: usize) -> anyhow::Result<
             d.index, d.mode, d.field, d.floor, d.campaign
         );
     }
-    Ok(ExitCode::FAILURE)
+    Ok(false)
 }
 
 /// The floor's rate and its time split.
@@ -155,7 +187,8 @@ fn print_campaign(c: &CampaignRun, floor: &FloorRun) {
     let f = floor.flights_per_s();
     let ratio = |x: f64| if f > 0.0 { x / f } else { 0.0 };
     println!(
-        "campaign: {} flights; shard.json {:.2} s = {:.2} flights/s; whole command {:.2} s = {:.2} flights/s",
+        "campaign (engine {}): {} flights; shard.json {:.2} s = {:.2} flights/s; whole command {:.2} s = {:.2} flights/s",
+        c.record.engine,
         c.rows.len(),
         c.record.wall_s,
         c.record.flights_per_s,

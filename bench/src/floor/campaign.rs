@@ -1,5 +1,6 @@
-//! The same spec flown by `cosim campaign SPEC --out DIR --jobs J`: the command's wall time,
-//! its `shard.json` (the shard's own flights/s) and its `rows.csv`.
+//! The same spec flown by `cosim campaign SPEC --out DIR --jobs J [--engine E]`: the command's
+//! wall time, its `shard.json` (the shard's own flights/s and the engine that flew them) and
+//! its `rows.csv`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -67,22 +68,28 @@ impl CampaignRun {
 }
 
 /// Flies `spec` with `cosim campaign` (`cosim` is the binary) into `out` (emptied first),
-/// `jobs` flights at once, and reads its results.
+/// `jobs` flights at once, with `--engine engine` (`None`: the command's default), and reads
+/// its results.
 pub fn fly_campaign(
     cosim: &Path,
     spec: &Path,
     out: &Path,
     jobs: usize,
+    engine: Option<&str>,
 ) -> Result<CampaignRun, CampaignRunError> {
     let (start, cpu0) = (Instant::now(), children_cpu());
-    let output = Command::new(cosim)
-        .arg("campaign")
+    let mut cmd = Command::new(cosim);
+    cmd.arg("campaign")
         .arg(spec)
         .arg("--out")
         .arg(out)
         .arg("--jobs")
         .arg(jobs.to_string())
-        .arg("--overwrite")
+        .arg("--overwrite");
+    if let Some(e) = engine {
+        cmd.args(["--engine", e]);
+    }
+    let output = cmd
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

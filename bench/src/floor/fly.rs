@@ -5,9 +5,11 @@
 //! hands its flight (`Scenario::to_toml_string`), the flight's mode set on it as `cosim run
 //! --mode` sets it, the reference solved once per draw by the function the guidance process
 //! calls at start-up ([`guidance::driver::mission`]; the reference does not depend on the
-//! mode), then each mode flown by the IPC-free closed loop of the tests
-//! ([`tests::fly_without_ipc`]: the plant's tick and the guidance driver alternating in
-//! lockstep, as the processes do).
+//! mode), then each mode flown by the IPC-free closed loop of the campaign's memory engine
+//! ([`cosim::batch::memory::fly_lockstep`]: the plant's tick and the guidance driver
+//! alternating in lockstep, as the processes do). The floor solves each draw's reference once
+//! for all its modes and keeps no cache; the memory engine solves it per flight through a
+//! cache of the guidance's kind, which gives the same reference.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -277,11 +279,11 @@ fn fly_draw(
         }
         let f = split
             .flights
-            .time(|| tests::fly_without_ipc(&s, &m, mode))
+            .time(|| cosim::batch::memory::fly_lockstep(&s, &m, mode, &mut |_, _, _| {}))
             .map_err(|e| FloorError::Flight {
                 index,
                 mode: mode.name(),
-                detail: format!("{e:#}"),
+                detail: e.to_string(),
             })?;
         rows.push(FloorRow {
             index,

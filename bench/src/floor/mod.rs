@@ -2,9 +2,11 @@
 //! arithmetic alone allows, against the same spec flown by `cosim campaign`.
 //!
 //! - [`fly`]: each draw's reference solved as the guidance solves it at start-up, then the
-//!   plant tick and the guidance driver alternating in one thread (the IPC-free closed loop
-//!   of the tests, `tests::fly_without_ipc`), the draws spread over one thread per job.
-//! - [`campaign`]: `cosim campaign SPEC --jobs J`, its `shard.json` and `rows.csv`.
+//!   plant tick and the guidance driver alternating in one thread (the closed loop of the
+//!   campaign's memory engine, `cosim::batch::memory::fly_lockstep`), the draws spread over
+//!   one thread per job.
+//! - [`campaign`]: `cosim campaign SPEC --jobs J` (its default engine, or `--engine
+//!   processes`), its `shard.json` and `rows.csv`.
 //! - [`agree`]: whether the floor flew the campaign's flights: each row's terminal errors,
 //!   cut-off and counts equal to the digits `rows.csv` writes.
 
