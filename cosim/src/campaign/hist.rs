@@ -1,6 +1,7 @@
 //! The campaign's latency histograms: every flight's `latency.hlog` (the monitor's
-//! HdrHistogram interval log) added per mode and histogram, written as one interval log
-//! (`hist.hlog`) with one interval per `<mode>.<histogram>` tag.
+//! HdrHistogram interval log), or a memory flight's histograms (what its reports carry, made
+//! by the monitor's rules: `crate::batch::memory`), added per mode and histogram, written as
+//! one interval log (`hist.hlog`) with one interval per `<mode>.<histogram>` tag.
 //!
 //! Merging is integer addition bucket by bucket, so its result does not depend on the order
 //! of the flights or the shards. The log is written canonically so that equal counts give
