@@ -226,3 +226,41 @@ pub fn cleanup_runs_with_prefixes(prefixes: &[&str]) {
         }
     }
 }
+
+/// A campaign test's scratch folder (`<tmp>/it-<pid>-<what>-<tag>`, made empty) and the run-id
+/// prefixes of the campaigns flown in it: on drop their iceoryx2 files are cleaned up
+/// ([`cleanup_runs_with_prefixes`]; each flight cleans its own, this catches flights killed
+/// half-way), then the folder is removed.
+pub struct CampaignScratch {
+    /// The folder.
+    pub dir: PathBuf,
+    bases: Vec<String>,
+}
+
+impl CampaignScratch {
+    /// An empty scratch folder for test `what`, case `tag`.
+    pub fn new(what: &str, tag: &str) -> CampaignScratch {
+        let dir = std::env::temp_dir().join(format!("it-{}-{what}-{tag}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).expect("a scratch folder under the temporary directory");
+        CampaignScratch {
+            dir,
+            bases: Vec::new(),
+        }
+    }
+
+    /// A unique run-id prefix (`t<pid>-<tag>`) for one campaign command.
+    pub fn base(&mut self, tag: &str) -> String {
+        let b = format!("t{}-{tag}", std::process::id());
+        self.bases.push(b.clone());
+        b
+    }
+}
+
+impl Drop for CampaignScratch {
+    fn drop(&mut self) {
+        let bases: Vec<&str> = self.bases.iter().map(String::as_str).collect();
+        cleanup_runs_with_prefixes(&bases);
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+}

@@ -20,7 +20,7 @@ use hdrhistogram::Histogram;
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use tests::bins::bin;
-use tests::scratch::{cleanup_runs_with_prefixes, p};
+use tests::scratch::{CampaignScratch, p};
 
 /// Flights of [`SPEC`] (see the module doc for why 8).
 const FLIGHTS: usize = 8;
@@ -44,40 +44,6 @@ kT = 0.95
 "initial.gamma_deg" = { dist = "uniform", lo = 9.45, hi = 9.50 }
 "perturbation.alpha_fault.kc" = { dist = "uniform", lo = 0.9, hi = 1.0, also = ["perturbation.beta_fault.kc"] }
 "#;
-
-/// A scratch folder whose flights' iceoryx2 files are cleaned up on drop (each flight cleans
-/// its own; this catches flights killed half-way), then removed.
-struct Scratch {
-    dir: PathBuf,
-    bases: Vec<String>,
-}
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("it-{}-campaign-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        Scratch {
-            dir,
-            bases: Vec::new(),
-        }
-    }
-
-    /// A unique run-id prefix for one campaign command.
-    fn base(&mut self, tag: &str) -> String {
-        let b = format!("t{}-{tag}", std::process::id());
-        self.bases.push(b.clone());
-        b
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let bases: Vec<&str> = self.bases.iter().map(String::as_str).collect();
-        cleanup_runs_with_prefixes(&bases);
-        let _ = fs::remove_dir_all(&self.dir);
-    }
-}
 
 fn cosim(args: &[&str]) -> Output {
     Command::new(bin("cosim"))
@@ -177,7 +143,7 @@ fn merged_histograms_of_given_shards_are_their_sums() {
 }
 
 /// Flies the campaign in `n` shards under `dir/s<n>-<k>`; the shard folders.
-fn fly_shards(scratch: &mut Scratch, spec: &str, n: u32) -> Vec<String> {
+fn fly_shards(scratch: &mut CampaignScratch, spec: &str, n: u32) -> Vec<String> {
     (1..=n)
         .map(|k| {
             let out = scratch.dir.join(format!("s{n}-{k}"));
@@ -210,7 +176,7 @@ fn merge(dirs: &[&str], out: &Path) {
 #[test]
 fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut scratch = Scratch::new("shards");
+    let mut scratch = CampaignScratch::new("campaign", "shards");
     let spec_path = scratch.dir.join("spec.toml");
     fs::write(&spec_path, SPEC).unwrap();
     let spec = p(&spec_path).to_string();
@@ -339,7 +305,7 @@ fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
 #[test]
 fn workers_and_a_launch_per_flight_give_the_same_results() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut scratch = Scratch::new("launch");
+    let mut scratch = CampaignScratch::new("campaign", "launch");
     let small = SPEC
         .replace("flights = 8", "flights = 3")
         .replace(r#"modes = ["linear"]"#, r#"modes = ["linear", "peg"]"#);
@@ -396,7 +362,7 @@ fn workers_and_a_launch_per_flight_give_the_same_results() {
 
 #[test]
 fn a_bad_spec_is_refused_naming_the_key_and_nothing_is_written() {
-    let scratch = Scratch::new("bad");
+    let scratch = CampaignScratch::new("campaign", "bad");
     let cases = [
         (SPEC.replace("sd = 0.02", "sd = -1"), "sd"),
         (

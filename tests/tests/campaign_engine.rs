@@ -16,7 +16,7 @@ use hdrhistogram::Histogram;
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use tests::bins::bin;
-use tests::scratch::{cleanup_runs_with_prefixes, p};
+use tests::scratch::{CampaignScratch, p};
 
 /// Draws of [`SPEC`].
 const DRAWS: usize = 6;
@@ -42,43 +42,11 @@ clock = "lockstep"
 /// The histograms a memory flight leaves empty: a message's travel.
 const TRANSPORT: [&str; 3] = ["state_to_guidance", "command_to_plant", "end_to_end"];
 
-/// A scratch folder whose campaigns' iceoryx2 files are cleaned up on drop, then removed.
-struct Scratch {
-    dir: PathBuf,
-    bases: Vec<String>,
-}
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("it-{}-engine-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        Scratch {
-            dir,
-            bases: Vec::new(),
-        }
-    }
-
-    /// A unique run-id prefix for one campaign command.
-    fn base(&mut self, tag: &str) -> String {
-        let b = format!("e{}-{tag}", std::process::id());
-        self.bases.push(b.clone());
-        b
-    }
-
-    fn spec(&self, name: &str, text: &str) -> PathBuf {
-        let path = self.dir.join(name);
-        fs::write(&path, text).unwrap();
-        path
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let bases: Vec<&str> = self.bases.iter().map(String::as_str).collect();
-        cleanup_runs_with_prefixes(&bases);
-        let _ = fs::remove_dir_all(&self.dir);
-    }
+/// Writes the spec `name` with `text` into `dir`.
+fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    fs::write(&path, text).unwrap();
+    path
 }
 
 fn cosim(args: &[&str]) -> Output {
@@ -123,8 +91,8 @@ fn counts(path: &Path) -> BTreeMap<String, u64> {
 #[test]
 fn memory_and_processes_give_the_same_campaign() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut scratch = Scratch::new("same");
-    let spec = scratch.spec("spec.toml", SPEC);
+    let mut scratch = CampaignScratch::new("engine", "same");
+    let spec = write_spec(&scratch.dir, "spec.toml", SPEC);
     let mut outs = Vec::new();
     for (tag, engine) in [("memory", None), ("processes", Some("processes"))] {
         let out = scratch.dir.join(tag);
@@ -209,19 +177,21 @@ fn memory_and_processes_give_the_same_campaign() {
 
 #[test]
 fn memory_is_refused_where_only_the_processes_fly() {
-    let scratch = Scratch::new("refused");
-    let realtime = scratch.spec(
+    let scratch = CampaignScratch::new("engine", "refused");
+    let realtime = write_spec(
+        &scratch.dir,
         "realtime.toml",
         &SPEC.replace(r#"clock = "lockstep""#, r#"clock = "realtime""#),
     );
-    let in_spec = scratch.spec(
+    let in_spec = write_spec(
+        &scratch.dir,
         "in-spec.toml",
         &SPEC.replace(
             r#"clock = "lockstep""#,
             "clock = \"realtime\"\nengine = \"memory\"",
         ),
     );
-    let lockstep = scratch.spec("lockstep.toml", SPEC);
+    let lockstep = write_spec(&scratch.dir, "lockstep.toml", SPEC);
     let cases: [(&Path, &[&str], &str); 3] = [
         (&realtime, &["--engine", "memory"], "realtime"),
         (&in_spec, &[], "[campaign] engine"),

@@ -91,3 +91,45 @@ pub fn resolve(
         (None, None) => Ok(Engine::Memory),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(campaign: &str) -> CampaignSpec {
+        let text = format!("[campaign]\nseed = 1\nflights = 2\n{campaign}\n");
+        CampaignSpec::parse(&text, std::path::Path::new(".")).unwrap()
+    }
+
+    #[test]
+    fn memory_by_default_in_lockstep_and_refused_where_only_the_processes_fly() {
+        let lockstep = spec(r#"modes = ["linear", "peg"]"#);
+        assert_eq!(resolve(None, &lockstep, false).unwrap(), Engine::Memory);
+        assert_eq!(resolve(None, &lockstep, true).unwrap(), Engine::Processes);
+        let p = Some(Engine::Processes);
+        assert_eq!(resolve(p, &lockstep, false).unwrap(), Engine::Processes);
+        let each = resolve(Some(Engine::Memory), &lockstep, true).unwrap_err();
+        assert!(each.to_string().contains("--launch-each"), "{each}");
+
+        let realtime = spec("modes = [\"qp\"]\nclock = \"realtime\"");
+        assert_eq!(resolve(None, &realtime, false).unwrap(), Engine::Processes);
+        let e = resolve(Some(Engine::Memory), &realtime, false).unwrap_err();
+        assert_eq!(e.code(), crate::exit::USAGE);
+        assert!(e.to_string().contains("--engine memory"), "{e}");
+        assert!(e.to_string().contains("realtime"), "{e}");
+
+        let brought = spec("modes = [\"linear\", \"brought\"]\nguidance_exec = \"x\"");
+        assert_eq!(resolve(None, &brought, false).unwrap(), Engine::Processes);
+        assert!(resolve(Some(Engine::Memory), &brought, false).is_err());
+
+        let in_spec = spec("modes = [\"qp\"]\nclock = \"realtime\"\nengine = \"memory\"");
+        let e = resolve(None, &in_spec, false).unwrap_err();
+        assert!(e.to_string().contains("[campaign] engine"), "{e}");
+        let flag_wins = resolve(p, &in_spec, false).unwrap();
+        assert_eq!(flag_wins, Engine::Processes);
+
+        let bad = "[campaign]\nseed = 1\nflights = 2\nmodes = [\"qp\"]\nengine = \"gpu\"\n";
+        let e = CampaignSpec::parse(bad, std::path::Path::new(".")).unwrap_err();
+        assert!(e.to_string().contains("campaign.engine"), "{e}");
+    }
+}
