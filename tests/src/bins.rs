@@ -96,3 +96,12 @@ fn build_all() -> Result<(), String> {
         ))
     }
 }
+
+/// Runs the `cosim` binary with `args` (no stdin) to its end, its output captured.
+pub fn cosim(args: &[&str]) -> std::process::Output {
+    Command::new(bin("cosim"))
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("the cosim binary starts")
+}

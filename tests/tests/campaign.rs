@@ -13,13 +13,12 @@
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
 
 use base64::Engine as _;
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
-use tests::bins::bin;
+use tests::bins::cosim;
 use tests::scratch::{CampaignScratch, p};
 
 /// Flights of [`SPEC`] (see the module doc for why 8).
@@ -44,14 +43,6 @@ kT = 0.95
 "initial.gamma_deg" = { dist = "uniform", lo = 9.45, hi = 9.50 }
 "perturbation.alpha_fault.kc" = { dist = "uniform", lo = 0.9, hi = 1.0, also = ["perturbation.beta_fault.kc"] }
 "#;
-
-fn cosim(args: &[&str]) -> Output {
-    Command::new(bin("cosim"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("cosim starts")
-}
 
 fn ok(args: &[&str]) {
     let o = cosim(args);

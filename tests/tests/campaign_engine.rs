@@ -9,13 +9,9 @@
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
 
-use base64::Engine as _;
-use hdrhistogram::Histogram;
-use hdrhistogram::serialization::Deserializer;
-use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
-use tests::bins::bin;
+use cosim::campaign::hist::HistSet;
+use tests::bins::cosim;
 use tests::scratch::{CampaignScratch, p};
 
 /// Draws of [`SPEC`].
@@ -49,14 +45,6 @@ fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
     path
 }
 
-fn cosim(args: &[&str]) -> Output {
-    Command::new(bin("cosim"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("cosim starts")
-}
-
 /// The folders under `out/flights` (none: empty).
 fn kept(out: &Path) -> Vec<String> {
     let mut names: Vec<String> = fs::read_dir(out.join("flights"))
@@ -72,20 +60,10 @@ fn kept(out: &Path) -> Vec<String> {
 
 /// The number of values of every histogram of an interval log, by tag.
 fn counts(path: &Path) -> BTreeMap<String, u64> {
-    let bytes = fs::read(path).unwrap();
-    let mut out = BTreeMap::new();
-    for entry in IntervalLogIterator::new(&bytes) {
-        let LogEntry::Interval(ilh) = entry.unwrap() else {
-            continue;
-        };
-        let tag = ilh.tag().unwrap().as_str().to_string();
-        let raw = base64::engine::general_purpose::STANDARD
-            .decode(ilh.encoded_histogram())
-            .unwrap();
-        let h: Histogram<u64> = Deserializer::new().deserialize(&mut &raw[..]).unwrap();
-        out.insert(tag, h.len());
-    }
-    out
+    let mut set = HistSet::default();
+    set.add_log(&fs::read(path).unwrap(), "", "hist.hlog")
+        .unwrap();
+    set.iter().map(|(t, h)| (t.to_string(), h.len())).collect()
 }
 
 #[test]

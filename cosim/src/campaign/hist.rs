@@ -80,6 +80,11 @@ impl HistSet {
         Ok(())
     }
 
+    /// Every histogram, by tag in sorted order.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, &Histogram<u64>)> {
+        self.hists.iter().map(|(t, h)| (t.as_str(), h))
+    }
+
     /// Adds `h` to the histogram `tag`.
     fn add(&mut self, tag: &str, h: &Histogram<u64>) -> Result<(), AddError> {
         let acc = self
