@@ -1,6 +1,7 @@
 //! The campaign's latency histograms: every flight's `latency.hlog` (the monitor's
-//! HdrHistogram interval log) added per mode and histogram, written as one interval log
-//! (`hist.hlog`) with one interval per `<mode>.<histogram>` tag.
+//! HdrHistogram interval log), or a memory flight's histograms (what its reports carry, made
+//! by the monitor's rules: `crate::batch::memory`), added per mode and histogram, written as
+//! one interval log (`hist.hlog`) with one interval per `<mode>.<histogram>` tag.
 //!
 //! Merging is integer addition bucket by bucket, so its result does not depend on the order
 //! of the flights or the shards. The log is written canonically so that equal counts give
@@ -84,6 +85,31 @@ impl HistSet {
             Ok(bytes) => self.add_log(&bytes, mode, &path.display().to_string()),
             Err(_) => Ok(()),
         }
+    }
+
+    /// Adds every histogram of a flight the memory engine flew, under `mode` (the names
+    /// the monitor gives them in `latency.hlog`), or as they are named (`mode` empty: one
+    /// flight's own set).
+    pub fn add_histograms(
+        &mut self,
+        hists: &monitor::hist::Histograms,
+        mode: &str,
+    ) -> Result<(), CampaignError> {
+        for (name, h) in hists.iter() {
+            let tag = if mode.is_empty() {
+                name.to_string()
+            } else {
+                format!("{mode}.{name}")
+            };
+            self.add(&tag, h)
+                .map_err(|e| CampaignError::Input(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// Every histogram, by tag in sorted order.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, &Histogram<u64>)> {
+        self.hists.iter().map(|(t, h)| (t.as_str(), h))
     }
 
     /// Adds `h` to the histogram `tag`.
