@@ -1,33 +1,35 @@
 //! `cosim campaign merge`: shards into the campaign's results, the same bytes whatever the
-//! sharding and the order of the folders: the rows sorted by flight index and mode, the
+//! sharding and the order of the folders: the rows merged by flight index and mode, the
 //! histograms added bucket by bucket and written canonically, every statistic computed over
-//! the sorted rows. Nothing of a shard (its number, wall time, host) enters the results.
+//! the merged rows. Nothing of a shard (its number, wall time, host) enters the results.
+//!
+//! The merge holds no shard's rows: each shard's `rows.csv` is sorted, so the shards are
+//! merged as sorted streams (a k-way merge, a few rows of each shard in memory and no file
+//! held open between reads). A first pass checks the rows (a flight in two folders, a row
+//! out of order) before anything is written; the second writes `rows.csv` as the rows
+//! stream; the statistics take what further passes they need over the written `rows.csv`
+//! ([`Tally`]). Memory grows with the number of shards, not with the number of flights.
 
-use crate::batch::Verdict;
-use std::collections::BTreeMap;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::path::{Path, PathBuf};
-
-use serde_json::{Value, json};
-use shared_types::scenario::Scenario;
 
 use super::cli::MergeArgs;
 use super::hist::HistSet;
-use super::row::{self, CONDITIONS, ERRORS, Row};
+use super::results::{Tally, write_tally};
+use super::row::{self, Row, RowsWriter};
 use super::shard::ShardRecord;
-use super::stats::{Proportion, summarize, wilson};
 use super::{CampaignError, write_file};
 
-/// Schema version of `campaign.json`.
-pub const SCHEMA: u32 = 1;
+pub use super::results::{SCHEMA, write_results};
 
 /// `cosim campaign merge DIR... --out DIR`.
 pub fn merge_cmd(args: &MergeArgs) -> Result<u8, CampaignError> {
     let mut records = Vec::new();
-    let mut rows = Vec::new();
     let mut hists = HistSet::default();
     let mut keys: Option<Vec<String>> = None;
     for dir in &args.dirs {
-        let (rec, k, r, h) = read_shard(dir)?;
+        let (rec, k, h) = read_shard(dir)?;
         if let Some(first) = &keys
             && *first != k
         {
@@ -38,58 +40,128 @@ pub fn merge_cmd(args: &MergeArgs) -> Result<u8, CampaignError> {
         }
         keys = Some(k);
         records.push(rec);
-        rows.extend(r);
         hists.merge(&h)?;
     }
     check_same_campaign(&records, &args.dirs)?;
     let modes = &records[0].modes;
-    let order = |m: &str| modes.iter().position(|x| x == m);
-    rows.sort_by_key(|r| (r.index, order(&r.mode)));
-    if let Some(w) = rows
-        .windows(2)
-        .find(|w| w[0].index == w[1].index && w[0].mode == w[1].mode)
-    {
-        return Err(CampaignError::Usage(format!(
-            "flight {} {} is in two of the folders: merge each shard once",
-            w[0].index, w[0].mode
-        )));
-    }
+    let mut tally = Tally::new(modes, records[0].flights);
+    merged(&args.dirs, modes, |r| {
+        tally.offer(r);
+        Ok(())
+    })?;
+    tally.end_pass();
     crate::run::outdir::prepare(&args.out, args.overwrite)
         .map_err(|e| CampaignError::Usage(e.to_string()))?;
     let key_refs: Vec<&str> = keys.iter().flatten().map(String::as_str).collect();
-    row::write_csv(&args.out.join("rows.csv"), &key_refs, &rows)?;
+    let rows_csv = args.out.join("rows.csv");
+    let mut w = RowsWriter::create(&rows_csv, &key_refs)?;
+    merged(&args.dirs, modes, |r| {
+        tally.offer(r);
+        w.write(r)
+    })?;
+    w.finish()?;
+    tally.end_pass();
+    while tally.needs_pass() {
+        for r in row::read_rows(&rows_csv)?.1 {
+            tally.offer(&r?);
+        }
+        tally.end_pass();
+    }
     write_file(&args.out.join("hist.hlog"), &hists.interval_log()?)?;
-    write_results(&args.out, &records, &rows)?;
+    write_tally(&args.out, &records, &tally)?;
+    let rows = tally.rows();
     let expected = records[0].flights * modes.len() as u64;
-    if (rows.len() as u64) < expected {
+    if rows < expected {
         eprintln!(
-            "cosim: campaign merge: {} of the campaign's {expected} rows (flights x modes) were merged",
-            rows.len()
+            "cosim: campaign merge: {rows} of the campaign's {expected} rows (flights x modes) were merged"
         );
     }
     println!(
-        "campaign merge: {} rows from {} folder(s): {}",
-        rows.len(),
+        "campaign merge: {rows} rows from {} folder(s): {}",
         args.dirs.len(),
         args.out.display()
     );
     Ok(0)
 }
 
-/// A shard folder's record, drawn-value columns, rows and histograms.
-fn read_shard(dir: &Path) -> Result<(ShardRecord, Vec<String>, Vec<Row>, HistSet), CampaignError> {
+/// The sort key of a row: flight index, then the mode's place in the campaign's modes.
+type Key = (u64, Option<usize>);
+
+/// Calls `f` on the rows of every folder's `rows.csv` merged in (index, mode) order. Each
+/// file must be sorted (as shards write it); a flight and mode met twice, in one folder or
+/// two, is an error.
+fn merged(
+    dirs: &[PathBuf],
+    modes: &[String],
+    mut f: impl FnMut(&Row) -> Result<(), CampaignError>,
+) -> Result<(), CampaignError> {
+    let key = |r: &Row| -> Key { (r.index, modes.iter().position(|x| *x == r.mode)) };
+    let twice = |r: &Row| {
+        CampaignError::Usage(format!(
+            "flight {} {} is in two of the folders: merge each shard once",
+            r.index, r.mode
+        ))
+    };
+    let mut streams = Vec::with_capacity(dirs.len());
+    let mut heads: Vec<Option<Row>> = Vec::with_capacity(dirs.len());
+    let mut heap = BinaryHeap::with_capacity(dirs.len());
+    for (s, dir) in dirs.iter().enumerate() {
+        let (_, mut rows) = row::read_rows(&dir.join("rows.csv"))?;
+        let head = rows.next().transpose()?;
+        if let Some(r) = &head {
+            heap.push(Reverse((key(r), s)));
+        }
+        heads.push(head);
+        streams.push(rows);
+    }
+    let mut last: Option<Row> = None;
+    while let Some(Reverse((k, s))) = heap.pop() {
+        let Some(row) = heads[s].take() else { continue };
+        if let Some(next) = streams[s].next().transpose()? {
+            let nk = key(&next);
+            if nk == k && next.mode == row.mode {
+                return Err(twice(&next));
+            }
+            if nk < k {
+                return Err(CampaignError::Input(format!(
+                    "{}: flight {} {} after flight {} {}: rows.csv is not sorted by flight and mode",
+                    dirs[s].join("rows.csv").display(),
+                    next.index,
+                    next.mode,
+                    row.index,
+                    row.mode
+                )));
+            }
+            heap.push(Reverse((nk, s)));
+            heads[s] = Some(next);
+        }
+        if let Some(l) = &last
+            && l.index == row.index
+            && l.mode == row.mode
+        {
+            return Err(twice(&row));
+        }
+        f(&row)?;
+        last = Some(row);
+    }
+    Ok(())
+}
+
+/// A shard folder's record, drawn-value columns and histograms (its rows are read as they
+/// are merged).
+fn read_shard(dir: &Path) -> Result<(ShardRecord, Vec<String>, HistSet), CampaignError> {
     let path = dir.join("shard.json");
     let text = std::fs::read_to_string(&path)
         .map_err(|e| CampaignError::Usage(format!("{}: cannot read: {e}", path.display())))?;
     let rec: ShardRecord = serde_json::from_str(&text)
         .map_err(|e| CampaignError::Usage(format!("{}: {e}", path.display())))?;
-    let (keys, rows) = row::read_csv(&dir.join("rows.csv"))?;
+    let (keys, _) = row::read_rows(&dir.join("rows.csv"))?;
     let hpath = dir.join("hist.hlog");
     let bytes = std::fs::read(&hpath)
         .map_err(|e| CampaignError::Usage(format!("{}: cannot read: {e}", hpath.display())))?;
     let mut hists = HistSet::default();
     hists.add_log(&bytes, "", &hpath.display().to_string())?;
-    Ok((rec, keys, rows, hists))
+    Ok((rec, keys, hists))
 }
 
 /// Every shard is of the same campaign (spec, seed, modes, brought program) and build.
@@ -116,116 +188,69 @@ fn check_same_campaign(records: &[ShardRecord], dirs: &[PathBuf]) -> Result<(), 
     Ok(())
 }
 
-/// Writes `campaign.json`, `campaign.csv` and the plots into `out`.
-pub fn write_results(
-    out: &Path,
-    records: &[ShardRecord],
-    rows: &[Row],
-) -> Result<(), CampaignError> {
-    let first = &records[0];
-    let base = Scenario::from_toml_str(&first.base_scenario)
-        .map_err(|e| CampaignError::Input(format!("shard.json base_scenario: {e}")))?;
-    let mut per_mode = serde_json::Map::new();
-    let mut csv = String::from("mode,quantity,n,mean,sd,abs_p50,abs_p99,abs_max,k,p,lo,hi\n");
-    for mode in &first.modes {
-        let mine: Vec<&Row> = rows.iter().filter(|r| &r.mode == mode).collect();
-        let (json, lines) = mode_stats(&mine, &base);
-        per_mode.insert(mode.clone(), json);
-        for l in lines {
-            csv.push_str(&format!("{mode},{l}\n"));
-        }
-    }
-    let mut campaign = json!({
-        "schema": SCHEMA,
-        "version": first.version,
-        "git_commit": first.git_commit,
-        "spec": first.spec,
-        "base_scenario": first.base_scenario,
-        "seed": first.seed,
-        "flights": first.flights,
-        "modes": first.modes,
-        "clock": first.clock,
-        "rows": rows.len(),
-        "per_mode": Value::Object(per_mode),
-        "notes": {
-            "terminal_errors": "mean and sd of the signed error; abs_p50, abs_p99 (nearest rank) and abs_max of |error|; over the flights with a terminal state",
-            "conditions": "fraction of the mode's flights meeting the condition (a failed flight does not), with its 95 % Wilson interval",
-            "deadline_miss": "misses per due tick over all flights, 95 % Wilson interval (ticks taken as independent)",
-        },
-    });
-    if let (Some(p), Some(obj)) = (&first.guidance_program, campaign.as_object_mut()) {
-        obj.insert("guidance_program".into(), Value::String(p.clone()));
-    }
-    let text = serde_json::to_string_pretty(&campaign)
-        .map_err(|e| CampaignError::Output(format!("campaign.json: {e}")))?;
-    write_file(&out.join("campaign.json"), format!("{text}\n").as_bytes())?;
-    write_file(&out.join("campaign.csv"), csv.as_bytes())?;
-    super::plots::draw(out, &first.modes, rows, &base)
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::Verdict;
 
-/// A proportion as JSON and as a `campaign.csv` line tail.
-fn prop(p: Proportion, name: &str) -> (Value, String) {
-    (
-        json!({ "k": p.k, "n": p.n, "p": p.p, "lo": p.lo, "hi": p.hi }),
-        format!("{name},{},,,,,,{},{},{},{}", p.n, p.k, p.p, p.lo, p.hi),
-    )
-}
+    fn row(index: u64, mode: &str) -> Row {
+        Row {
+            index,
+            mode: mode.into(),
+            draw: vec![format!("{index}")],
+            exit: 0,
+            cutoff_s: Some(index as f64),
+            errors: None,
+            verdict: Verdict::Failed,
+            conditions: Default::default(),
+            counts: [index; 6],
+        }
+    }
 
-/// The statistics of one mode's rows (sorted by index): `campaign.json`'s entry and the
-/// `campaign.csv` lines (without the mode column).
-fn mode_stats(rows: &[&Row], base: &Scenario) -> (Value, Vec<String>) {
-    let mut lines = Vec::new();
-    let n = rows.len() as u64;
-    let mut errors = serde_json::Map::new();
-    for (k, name) in ERRORS.iter().enumerate() {
-        let v: Vec<f64> = rows.iter().filter_map(|r| r.errors.map(|e| e[k])).collect();
-        if let Some(s) = summarize(&v) {
-            lines.push(format!(
-                "{name},{},{},{},{},{},{},,,,",
-                s.n, s.mean, s.sd, s.abs_p50, s.abs_p99, s.abs_max
-            ));
-            errors.insert(name.to_string(), json!(s));
+    /// Folders under a fresh temporary one, each with a rows.csv of the given rows.
+    fn shards(name: &str, contents: &[Vec<Row>]) -> (PathBuf, Vec<PathBuf>) {
+        let root = std::env::temp_dir().join(format!("cosim-merge-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dirs: Vec<PathBuf> = (0..contents.len())
+            .map(|k| root.join(k.to_string()))
+            .collect();
+        for (d, rows) in dirs.iter().zip(contents) {
+            std::fs::create_dir_all(d).unwrap();
+            row::write_csv(&d.join("rows.csv"), &["x"], rows).unwrap();
+        }
+        (root, dirs)
+    }
+
+    #[test]
+    fn strided_shards_merge_in_flight_order_and_duplicates_are_found() {
+        let modes = vec!["linear".to_string(), "qp".to_string()];
+        let all: Vec<Row> = (0..40)
+            .flat_map(|i| [row(i, "linear"), row(i, "qp")])
+            .collect();
+        // Strided shards (i mod 3), given out of order.
+        let of = |k: u64| all.iter().filter(|r| r.index % 3 == k).cloned().collect();
+        let (root, dirs) = shards("order", &[of(2), of(0), of(1)]);
+        let mut got = Vec::new();
+        merged(&dirs, &modes, |r| {
+            got.push(r.clone());
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(got, all);
+        // A flight in two folders, and a folder not sorted.
+        let (root2, twice) = shards("twice", &[of(0), of(1), of(1)]);
+        let e = merged(&twice, &modes, |_| Ok(())).unwrap_err().to_string();
+        assert!(
+            e.contains("flight 1 linear is in two of the folders"),
+            "{e}"
+        );
+        let mut unsorted: Vec<Row> = of(0);
+        unsorted.swap(2, 3);
+        let (root3, bad) = shards("unsorted", &[unsorted]);
+        let e = merged(&bad, &modes, |_| Ok(())).unwrap_err().to_string();
+        assert!(e.contains("not sorted"), "{e}");
+        for r in [root, root2, root3] {
+            std::fs::remove_dir_all(r).unwrap();
         }
     }
-    let primary: Vec<&str> = base.primary().iter().map(|c| c.name()).collect();
-    let mut conditions = serde_json::Map::new();
-    for (k, c) in CONDITIONS.iter().enumerate() {
-        if rows.iter().all(|r| r.conditions[k].is_empty()) {
-            continue;
-        }
-        let met = rows.iter().filter(|r| r.conditions[k] == "met").count() as u64;
-        let (mut j, l) = prop(wilson(met, n), &format!("condition {c}"));
-        j["priority"] = json!(if primary.contains(c) {
-            "primary"
-        } else {
-            "secondary"
-        });
-        conditions.insert(c.to_string(), j);
-        lines.push(l);
-    }
-    // Keyed by name, so the JSON lists the verdicts as it always has (alphabetically).
-    let mut verdicts: BTreeMap<&str, u64> = Verdict::ALL.iter().map(|v| (v.name(), 0)).collect();
-    for r in rows {
-        *verdicts.entry(r.verdict.name()).or_default() += 1;
-    }
-    let sum = |k: usize| rows.iter().map(|r| r.counts[k]).sum::<u64>();
-    let (due, misses, fallbacks) = (sum(4), sum(5), sum(2));
-    let (miss_json, miss_line) = prop(wilson(misses, due), "deadline miss per due tick");
-    lines.push(miss_line);
-    let with_fb = rows.iter().filter(|r| r.counts[2] > 0).count() as u64;
-    let (fb_json, fb_line) = prop(wilson(with_fb, n), "flights with a fallback");
-    lines.push(fb_line);
-    let cut: Vec<f64> = rows.iter().filter_map(|r| r.cutoff_s).collect();
-    let json = json!({
-        "flights": n,
-        "verdicts": verdicts,
-        "terminal_errors": errors,
-        "conditions": conditions,
-        "deadline_miss": miss_json,
-        "due_ticks": due,
-        "deadline_misses": misses,
-        "fallbacks": { "total": fallbacks, "flights_with_fallback": fb_json },
-        "cutoff_s": summarize(&cut),
-    });
-    (json, lines)
 }

@@ -2,7 +2,8 @@
 //! condition, counts and cut-off. Numbers are written with `{}` (the shortest text that
 //! reads back to the same double), so a row read back and written again is the same bytes.
 
-use std::path::Path;
+use std::io::{Seek, SeekFrom};
+use std::path::{Path, PathBuf};
 
 use monitor::summary::Summary;
 use shared_types::records::PlantRecord;
@@ -230,6 +231,18 @@ pub fn write_csv(path: &Path, keys: &[&str], rows: &[Row]) -> Result<(), Campaig
 
 /// Reads `rows.csv`: its drawn-value columns (the keys) and rows.
 pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Row>), CampaignError> {
+    let (keys, rows) = read_rows(path)?;
+    Ok((keys, rows.collect::<Result<_, _>>()?))
+}
+
+/// Rows read from a `rows.csv` a few at a time ([`read_rows`]).
+const CHUNK: usize = 8;
+
+/// Opens `rows.csv`: its drawn-value columns (the keys) and its rows, in file order, read as
+/// they are asked for. The file is open only while a few rows are read, then closed and
+/// reopened at the next row, so a merge of many shards holds neither their rows nor their
+/// files open at once.
+pub fn read_rows(path: &Path) -> Result<(Vec<String>, Rows), CampaignError> {
     let mut r = csv::ReaderBuilder::new()
         .from_path(path)
         .map_err(|e| CampaignError::Input(format!("cannot read {}: {e}", path.display())))?;
@@ -251,14 +264,124 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Row>), CampaignError> {
             path.display()
         )));
     }
-    let mut rows = Vec::new();
-    for (line, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| CampaignError::Input(format!("{}: {e}", path.display())))?;
-        let cells: Vec<&str> = rec.iter().collect();
-        let what = format!("{} line {}", path.display(), line + 2);
-        rows.push(Row::parse(&cells, n_keys, &what)?);
-    }
+    let rows = Rows {
+        path: path.to_path_buf(),
+        n_keys,
+        offset: r.position().byte(),
+        line: 1,
+        buf: std::collections::VecDeque::with_capacity(CHUNK),
+        end: false,
+    };
     Ok((keys, rows))
+}
+
+/// The rows of one `rows.csv` ([`read_rows`]): an iterator of rows or of the error that
+/// ends it (naming the file and line).
+#[derive(Debug)]
+pub struct Rows {
+    /// The file.
+    path: PathBuf,
+    /// Drawn-value columns.
+    n_keys: usize,
+    /// Byte offset of the next unread record.
+    offset: u64,
+    /// Line of the last record read (the header is line 1).
+    line: u64,
+    /// Rows read and not yet taken.
+    buf: std::collections::VecDeque<Row>,
+    /// The file is read to its end (or failed).
+    end: bool,
+}
+
+impl Rows {
+    /// Reads up to [`CHUNK`] more rows from where the last read stopped.
+    fn refill(&mut self) -> Result<(), CampaignError> {
+        let input = |m: String| CampaignError::Input(format!("{}: {m}", self.path.display()));
+        let mut file =
+            std::fs::File::open(&self.path).map_err(|e| input(format!("cannot read: {e}")))?;
+        file.seek(SeekFrom::Start(self.offset))
+            .map_err(|e| input(format!("cannot read: {e}")))?;
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .from_reader(file);
+        let mut rec = csv::StringRecord::new();
+        for _ in 0..CHUNK {
+            let more = r.read_record(&mut rec).map_err(|e| input(e.to_string()))?;
+            if !more {
+                self.end = true;
+                break;
+            }
+            self.line += 1;
+            let cells: Vec<&str> = rec.iter().collect();
+            let what = format!("{} line {}", self.path.display(), self.line);
+            self.buf.push_back(Row::parse(&cells, self.n_keys, &what)?);
+        }
+        self.offset += r.position().byte();
+        Ok(())
+    }
+}
+
+impl Iterator for Rows {
+    type Item = Result<Row, CampaignError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.buf.is_empty() && !self.end {
+            if let Err(e) = self.refill() {
+                self.end = true;
+                return Some(Err(e));
+            }
+        }
+        self.buf.pop_front().map(Ok)
+    }
+}
+
+/// `rows.csv` written a row at a time, into a temporary file renamed on [`RowsWriter::finish`].
+pub struct RowsWriter {
+    /// The file's final path.
+    path: PathBuf,
+    /// The temporary file.
+    tmp: PathBuf,
+    /// The writer.
+    w: csv::Writer<std::io::BufWriter<std::fs::File>>,
+}
+
+impl RowsWriter {
+    /// Creates `path`'s temporary file and writes the header for `keys`.
+    pub fn create(path: &Path, keys: &[&str]) -> Result<RowsWriter, CampaignError> {
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let tmp = PathBuf::from(tmp);
+        let file = std::fs::File::create(&tmp)
+            .map_err(|e| CampaignError::Output(format!("cannot write {}: {e}", path.display())))?;
+        let mut w = RowsWriter {
+            path: path.to_path_buf(),
+            tmp,
+            w: csv::Writer::from_writer(std::io::BufWriter::new(file)),
+        };
+        w.write_cells(Row::header(keys))?;
+        Ok(w)
+    }
+
+    /// Writes one row.
+    pub fn write(&mut self, row: &Row) -> Result<(), CampaignError> {
+        self.write_cells(row.cells())
+    }
+
+    fn write_cells(&mut self, cells: Vec<String>) -> Result<(), CampaignError> {
+        self.w
+            .write_record(cells)
+            .map_err(|e| CampaignError::Output(format!("{}: {e}", self.path.display())))
+    }
+
+    /// Flushes the file and renames it into place.
+    pub fn finish(self) -> Result<(), CampaignError> {
+        let out =
+            |e: String| CampaignError::Output(format!("cannot write {}: {e}", self.path.display()));
+        let buf = self.w.into_inner().map_err(|e| out(e.to_string()))?;
+        drop(buf.into_inner().map_err(|e| out(e.to_string()))?);
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| out(e.to_string()))
+    }
 }
 
 #[cfg(test)]
@@ -291,5 +414,41 @@ mod tests {
         let refs: Vec<&str> = cells.iter().map(String::as_str).collect();
         assert_eq!(Row::parse(&refs, 2, "t").unwrap(), failed);
         assert!(Row::parse(&refs[1..], 2, "t").is_err());
+    }
+
+    #[test]
+    fn rows_stream_back_as_written() {
+        let dir = std::env::temp_dir().join(format!("cosim-rows-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rows: Vec<Row> = (0..(3 * CHUNK as u64 + 2))
+            .map(|i| Row {
+                index: i,
+                mode: "linear".into(),
+                draw: vec![format!("{}", i as f64 / 3.0), "a,\"b\"".into()],
+                exit: 0,
+                cutoff_s: Some(45.0 + i as f64),
+                errors: (i % 4 != 1).then_some([i as f64, -0.0, 1e-300, 0.5, -1.5, 2.0, 3.0]),
+                verdict: Verdict::Met,
+                conditions: ["met", "met", "", "missed", "met", "met"].map(String::from),
+                counts: [i, 1, 2, 3, 4, 5],
+            })
+            .collect();
+        let path = dir.join("rows.csv");
+        let mut w = RowsWriter::create(&path, &["k1", "k2"]).unwrap();
+        rows.iter().for_each(|r| w.write(r).unwrap());
+        w.finish().unwrap();
+        let streamed = std::fs::read(&path).unwrap();
+        let (keys, back) = read_csv(&path).unwrap();
+        assert_eq!((keys, back), (vec!["k1".into(), "k2".into()], rows.clone()));
+        write_csv(&path, &["k1", "k2"], &rows).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), streamed);
+        // A bad cell is reported with its file line.
+        let text = String::from_utf8(streamed)
+            .unwrap()
+            .replacen(",linear,", ",linear,x,", 11);
+        std::fs::write(&path, text).unwrap();
+        let e = read_csv(&path).unwrap_err().to_string();
+        assert!(e.contains("line 2:"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
