@@ -3,9 +3,9 @@
 
 From a flown, unsharded campaign folder (`cosim campaign SPEC --out DIR`, no `--shard`), it
 writes K shard folders as `cosim campaign SPEC --shard k/K` writes them, merges them with
-`cosim campaign merge`, prints the merge's wall time and peak resident memory (the child's
-rusage), and checks with `cmp` that the merged rows.csv, campaign.json, campaign.csv and
-hist.hlog equal the unsharded campaign's.
+`cosim campaign merge`, prints the merge's wall time and peak resident memory
+(`/usr/bin/time`), and checks with `cmp` that the merged rows.csv, campaign.json,
+campaign.csv and hist.hlog equal the unsharded campaign's.
 
 A shard folder holds three files. Its rows.csv is the campaign's header and the rows of
 its flights (i mod K = k - 1), which are the lines of the unsharded rows.csv, since every
@@ -38,7 +38,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 # shard.json fields that say how long the shard took, not what it flew.
@@ -107,12 +106,18 @@ def du(path):
 
 
 def timed(cmd):
-    """Runs CMD; returns (exit status, wall s, peak RSS in KiB) of the child."""
-    t0 = time.monotonic()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.monotonic() - t0
-    return os.waitstatus_to_exitcode(status), wall, usage.ru_maxrss
+    """Runs CMD under /usr/bin/time; returns (exit status, wall s, peak RSS in KiB).
+
+    The figures are those `time` reads from its own child. The rusage of a child of this
+    script would count the script's own memory, which the child holds from the fork until
+    it executes CMD.
+    """
+    report = Path(os.environ.get("TMPDIR", "/tmp")) / f"merge-bench-time.{os.getpid()}"
+    full = ["/usr/bin/time", "-f", "%e %M", "-o", str(report), *cmd]
+    code = subprocess.run(full, stdout=subprocess.DEVNULL, check=False).returncode
+    wall, rss = report.read_text().split()[-2:]
+    report.unlink()
+    return code, float(wall), int(rss)
 
 
 def merge(cosim, dirs, out):

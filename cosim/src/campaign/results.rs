@@ -88,12 +88,21 @@ pub struct Tally {
 impl Tally {
     /// The tally of a campaign of `flights` flights in `modes`.
     pub fn new(modes: &[String], flights: u64) -> Tally {
+        let stride = flights.div_ceil(PLOT_FLIGHTS).max(1);
+        // The plotted errors are reserved whole, at most PLOT_FLIGHTS per mode.
+        let plotted = flights.div_ceil(stride).min(PLOT_FLIGHTS) as usize;
+        let per_mode = (0..modes.len())
+            .map(|_| ModeTally {
+                plotted: Vec::with_capacity(plotted),
+                ..ModeTally::default()
+            })
+            .collect();
         Tally {
             modes: modes.to_vec(),
-            per_mode: vec![ModeTally::default(); modes.len()],
+            per_mode,
             rows: 0,
             passes: 0,
-            stride: flights.div_ceil(PLOT_FLIGHTS).max(1),
+            stride,
         }
     }
 
