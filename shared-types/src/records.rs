@@ -375,6 +375,10 @@ pub struct CosimRecord {
     pub exit_status: u8,
     /// What the exit status means.
     pub meaning: String,
+    /// A lone `cosim run`'s wall time in each of its phases (absent from a campaign
+    /// worker's flights, which share their processes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phases_s: Option<RunPhases>,
     /// How each process ended.
     pub processes: Vec<ProcessEnding>,
     /// Restarts of each restartable process (guidance, monitor).
@@ -384,6 +388,40 @@ pub struct CosimRecord {
 }
 
 json_record!(CosimRecord, "cosim.json", schema 1);
+
+/// Where a lone `cosim run`'s wall time went (`cosim.json` `phases_s`): seconds on the
+/// monotonic clock, one after the other, so that they add up to `total` (less the few
+/// microseconds between two phases). A phase that did not happen is 0.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunPhases {
+    // Fields in the order the phases happen (`prepare` has a part on each side of the
+    // reference check: the run id's owner is checked before it, the folder emptied after).
+    /// The scenario resolved, the run id drawn and its owner checked, the stale files of a
+    /// dead run with the same id removed, the run folder emptied, `scenario.toml` written.
+    pub prepare: f64,
+    /// `guidance reference` run on the scenario: a reference that cannot be computed is
+    /// bad input, found before anything is started or written.
+    pub reference_check: f64,
+    /// The monitor started, until its subscriptions are open (`monitor.ready`).
+    pub monitor_start: f64,
+    /// The guidance started, until its ports are open and its reference is computed and
+    /// written (`reference.json`).
+    pub guidance_start: f64,
+    /// The plant started, until the launcher saw it exit: the flight.
+    pub flight: f64,
+    /// After the plant's exit, until every process has exited (the monitor drained and
+    /// wrote its files) and their output is relayed.
+    pub finish: f64,
+    /// The run's iceoryx2 files removed.
+    pub cleanup: f64,
+    /// `guidance best` after a guided flight that missed a condition, and the verdict's
+    /// reasons read from the records.
+    pub best: f64,
+    /// The SVG plots (0 with `--no-plots`).
+    pub plots: f64,
+    /// The whole `cosim run`, from its start until `cosim.json` is written.
+    pub total: f64,
+}
 
 /// Header of `trajectory.csv` (deterministic columns only: two lockstep runs give identical
 /// files); the columns of [`TrajectoryRow`].
@@ -570,6 +608,11 @@ mod tests {
         let c = CosimRecord {
             exit_status: 4,
             meaning: "m".into(),
+            phases_s: Some(RunPhases {
+                flight: 0.25,
+                total: 0.5,
+                ..RunPhases::default()
+            }),
             processes: vec![ProcessEnding {
                 earlier_deaths: vec!["killed".into()],
                 ended: "exit 0".into(),

@@ -546,6 +546,7 @@ pub fn write_cosim_record(
     let record = CosimRecord {
         exit_status: status,
         meaning: status_meaning(status).to_string(),
+        phases_s: None,
         processes,
         restarts,
         schema: CosimRecord::SCHEMA,

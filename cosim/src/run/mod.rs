@@ -12,6 +12,7 @@ pub mod guidance_exec;
 pub mod outdir;
 pub mod owner;
 pub mod passthrough;
+pub mod phases;
 pub mod record;
 pub mod runid;
 pub mod signals;
@@ -30,6 +31,8 @@ use crate::exit::{INTERRUPTED, PEER_DIED};
 use crate::plot::outputs as plots;
 use binaries::Binaries;
 pub use error::RunError;
+use phases::Stopwatch;
+use record::Ending;
 use supervise::{ChildSpec, Gate, Supervisor, Verdict};
 
 /// How long a lockstep plant keeps waiting for a guidance that `--restart guidance` is
@@ -43,6 +46,8 @@ const MONITOR_WAIT: Duration = Duration::from_secs(5);
 /// The file the guidance writes once its ports are open (and its reference is computed):
 /// the plant is started only then, so the guidance does not miss the plant's first state.
 const GUIDANCE_READY: &str = "reference.json";
+/// The plant's index among the children ([`child_specs`]): its end is the flight's end.
+const PLANT: usize = 2;
 
 /// After a guided flight that missed a condition: the best-achievable solve of its scenario
 /// into the run folder (`best.json`, from the fault time), which the verdict then quotes
@@ -80,10 +85,11 @@ fn write_best(dir: &Path, guidance: &Path) {
 /// `cosim run`: the flight's exit status once it flew (README "Failure behaviour"), or why it
 /// was not flown.
 pub fn run(cmd: &RunCmd) -> Result<u8, RunError> {
+    let mut watch = Stopwatch::start();
     // 1. Everything that can be checked without touching the disk.
     let plan = cmd.resolve(runid::generate)?;
     let bins = Binaries::find().map_err(RunError::MissingBinaries)?;
-    let code = fly_plan(&plan, &bins, true)?;
+    let (code, ending) = fly_timed(&plan, &bins, true, &mut watch)?;
     if (code == 0 || code == PEER_DIED)
         && plan.mode.name() != "unguided"
         && plan.guidance_exec.is_none()
@@ -91,6 +97,7 @@ pub fn run(cmd: &RunCmd) -> Result<u8, RunError> {
         write_best(&plan.out, &bins.guidance);
         print_record_reasons(&plan.out, plan.mode.name());
     }
+    watch.lap(|p| &mut p.best);
     // 6. The plots, from the run folder's files (a plot that cannot be drawn is a warning:
     // the flight's records are complete without it).
     if plan.plots && code == 0 {
@@ -101,6 +108,10 @@ pub fn run(cmd: &RunCmd) -> Result<u8, RunError> {
             clock_name(plan.clock),
         )
         .report();
+    }
+    watch.lap(|p| &mut p.plots);
+    if let Some(ending) = ending {
+        ending.write(&plan.out, watch.total());
     }
     println!("run {}: {}", plan.run, plan.out.display());
     Ok(code)
@@ -113,12 +124,30 @@ pub fn run(cmd: &RunCmd) -> Result<u8, RunError> {
 /// monitor's report) to the launcher's terminal; without it, it goes to their logs only (a
 /// campaign flies many flights at once).
 pub fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, RunError> {
+    let mut watch = Stopwatch::start();
+    let (code, ending) = fly_timed(plan, bins, echo, &mut watch)?;
+    if let Some(ending) = ending {
+        ending.write(&plan.out, watch.total());
+    }
+    Ok(code)
+}
+
+/// [`fly_plan`], its phases timed on `watch`; the processes' ending, for `cosim.json`, once
+/// they were started (the caller writes it when its own phases are over).
+fn fly_timed(
+    plan: &Plan,
+    bins: &Binaries,
+    echo: bool,
+    watch: &mut Stopwatch,
+) -> Result<(u8, Option<Ending>), RunError> {
     // 2. A run id whose shared memory belongs to another user would mix two users' runs:
     // refused before anything is started or written.
     owner::check(&plan.run)?;
     // A scenario whose reference cannot be computed is bad input: found before anything
     // is started or written (`guidance reference` on the resolved scenario).
+    watch.lap(|p| &mut p.prepare);
     check_reference(plan, &bins.guidance)?;
+    watch.lap(|p| &mut p.reference_check);
     // 3. A run id still used by live processes would mix two flights; stale files of a dead
     // run with the same id are removed.
     match cleanup_run(&plan.run) {
@@ -158,7 +187,8 @@ pub fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, RunError
     }
 
     signals::install();
-    let code = fly(plan, bins, &scenario_file, &ready_file, echo);
+    watch.lap(|p| &mut p.prepare);
+    let (code, ending) = fly(plan, bins, &scenario_file, &ready_file, echo, watch);
 
     // 5. Whatever happened, nothing of the run stays in /dev/shm or /tmp/iceoryx2.
     match cleanup_run(&plan.run) {
@@ -169,7 +199,8 @@ pub fn fly_plan(plan: &Plan, bins: &Binaries, echo: bool) -> Result<u8, RunError
         Ok(_) => {}
         Err(e) => eprintln!("cosim: warning: {e}"),
     }
-    Ok(code)
+    watch.lap(|p| &mut p.cleanup);
+    Ok((code, ending))
 }
 
 /// Runs `guidance reference` on the resolved scenario (written to a temporary file): a
@@ -246,8 +277,16 @@ fn print_record_reasons(dir: &Path, mode: &str) {
     }
 }
 
-/// Launches monitor, guidance and plant (in that order) and waits for them.
-fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, echo: bool) -> u8 {
+/// Launches monitor, guidance and plant (in that order) and waits for them, each phase timed
+/// on `watch`; the exit status, and how the processes ended once they were started.
+fn fly(
+    plan: &Plan,
+    bins: &Binaries,
+    scenario_file: &Path,
+    ready_file: &Path,
+    echo: bool,
+    watch: &mut Stopwatch,
+) -> (u8, Option<Ending>) {
     let mut specs = child_specs(plan, bins, scenario_file, echo);
     if let Some(g) = &plan.guidance_exec {
         // The monitor's summary.json says the guidance is brought and names it.
@@ -258,15 +297,15 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, ec
             Ok(spec) => specs[1] = spec,
             Err(e) => {
                 eprintln!("cosim: --guidance-exec: {e}");
-                return 1;
+                return (1, None);
             }
         }
     }
     let timeout = Duration::from_secs_f64(plan.timeout_s);
     let mut sup = Supervisor::default();
-    if !launch_in_order(&mut sup, &specs, plan, ready_file, timeout) {
+    if !launch_in_order(&mut sup, &specs, plan, ready_file, timeout, watch) {
         sup.finish();
-        return 1;
+        return (1, None);
     }
     let verdict = if sup.launched() < specs.len() {
         // A process failed (or a signal came) before the plant was started: there is no
@@ -278,12 +317,16 @@ fn fly(plan: &Plan, bins: &Binaries, scenario_file: &Path, ready_file: &Path, ec
             (None, None) => Verdict::Failed { root: 0 },
         }
     } else {
-        sup.wait_all(timeout)
+        let verdict = sup.wait_all(timeout);
+        if let Some(end) = sup.exit_seen(PLANT) {
+            watch.lap_at(end, |p| &mut p.flight);
+        }
+        verdict
     };
     sup.finish();
+    watch.lap(|p| &mut p.finish);
     let code = exit_code(verdict, &sup);
-    record::write(&plan.out, &sup, code);
-    code
+    (code, Some(Ending::of(&sup, code)))
 }
 
 /// The three children of a run: their programs and command lines; `echo`: their output is
@@ -359,6 +402,7 @@ fn launch_in_order(
     plan: &Plan,
     ready_file: &Path,
     timeout: Duration,
+    watch: &mut Stopwatch,
 ) -> bool {
     for (i, spec) in specs.iter().enumerate() {
         if let Err(e) = sup.spawn(spec, &plan.out.join(format!("{}.log", spec.name))) {
@@ -409,6 +453,11 @@ fn launch_in_order(
             },
             _ => Gate::Open,
         };
+        match i {
+            0 => watch.lap(|p| &mut p.monitor_start),
+            1 => watch.lap(|p| &mut p.guidance_start),
+            _ => {}
+        }
         if next == Gate::Stop {
             break;
         }

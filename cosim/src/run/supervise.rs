@@ -72,6 +72,8 @@ struct Running {
     deaths: Vec<String>,
     /// The poll that found the current instance exited (see [`Supervisor::first_failed`]).
     exited_at: Option<u64>,
+    /// When that poll found it exited.
+    exit_seen: Option<Instant>,
 }
 
 /// How a run of children ended.
@@ -132,6 +134,7 @@ impl Supervisor {
             restarts: 0,
             deaths: Vec::new(),
             exited_at: None,
+            exit_seen: None,
         });
         Ok(())
     }
@@ -145,6 +148,7 @@ impl Supervisor {
         c.relays.extend(relays);
         c.status = None;
         c.exited_at = None;
+        c.exit_seen = None;
         c.restarts += 1;
         Ok(())
     }
@@ -211,6 +215,7 @@ impl Supervisor {
                 Ok(Some(status)) => {
                     c.status = Some(status);
                     c.exited_at = Some(self.polls);
+                    c.exit_seen = Some(Instant::now());
                     self.unseen.push(i);
                 }
                 Ok(None) => {}
@@ -224,6 +229,12 @@ impl Supervisor {
     /// How many children were started.
     pub fn launched(&self) -> usize {
         self.children.len()
+    }
+
+    /// When the launcher saw child `i` exit (`None` while it runs, or when it was reaped
+    /// after being stopped).
+    pub fn exit_seen(&self, i: usize) -> Option<Instant> {
+        self.children.get(i)?.exit_seen
     }
 
     /// How child `i` ended, in words, once it has exited (`None` while it runs).
