@@ -18,6 +18,10 @@ use crate::run::signals;
 
 /// How often the children are polled.
 pub const POLL: Duration = Duration::from_millis(20);
+/// How often a start-up condition (a readiness file) is looked at: the next process is
+/// started at most this late. Short, since a lockstep run's whole start-up takes a few tens
+/// of milliseconds, and cheap: one `stat` each time, for the start-up only.
+pub const READY_POLL: Duration = Duration::from_millis(1);
 /// After SIGTERM, how long a child has before SIGKILL (the processes write their files and
 /// exit within about 0.1 s of a SIGTERM; this is the fallback for a stuck one).
 pub const KILL_GRACE: Duration = Duration::from_secs(2);
@@ -276,8 +280,9 @@ impl Supervisor {
         self.wait_until(timeout, |_| file.exists())
     }
 
-    /// Waits until `ready` holds (asked after each poll of the children, every [`POLL`]), for
-    /// at most `timeout`; stops early when a child fails or a signal arrives.
+    /// Waits until `ready` holds (asked after each poll of the children, every
+    /// [`READY_POLL`]), for at most `timeout`; stops early when a child fails or a signal
+    /// arrives.
     pub fn wait_until(
         &mut self,
         timeout: Duration,
@@ -295,7 +300,7 @@ impl Supervisor {
             if start.elapsed() >= timeout {
                 return Gate::TimedOut;
             }
-            std::thread::sleep(POLL);
+            std::thread::sleep(READY_POLL);
         }
     }
 
