@@ -6,6 +6,7 @@
 use std::ffi::OsString;
 use std::fs::File;
 use std::io::{self, Read, Write};
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
@@ -16,7 +17,9 @@ use std::time::{Duration, Instant};
 use crate::batch::progress::{PLAIN_PERIOD, Segment, Segments, Status};
 use crate::run::signals;
 
-/// How often the children are polled.
+/// How often the children are polled at the latest: a child's exit wakes the launcher at
+/// once ([`Supervisor::nap`]); this bounds how late a signal or a grace's end is acted on
+/// where it cannot.
 pub const POLL: Duration = Duration::from_millis(20);
 /// How often a start-up condition (a readiness file) is looked at: the next process is
 /// started at most this late. Short, since a lockstep run's whole start-up takes a few tens
@@ -230,6 +233,39 @@ impl Supervisor {
         }
     }
 
+    /// Sleeps for at most `timeout`, woken as soon as a live child exits (a pidfd per child,
+    /// polled together) or a signal arrives: the launcher sees a process end when it ends,
+    /// not at its next poll. Where a pidfd cannot be had (a kernel before 5.3), a plain
+    /// sleep.
+    fn nap(&self, timeout: Duration) {
+        let fds: Vec<OwnedFd> = self
+            .children
+            .iter()
+            .filter(|c| c.status.is_none())
+            .filter_map(|c| pidfd(c.child.id()))
+            .collect();
+        if fds.is_empty() {
+            std::thread::sleep(timeout);
+            return;
+        }
+        let mut polled: Vec<libc::pollfd> = fds
+            .iter()
+            .map(|f| libc::pollfd {
+                fd: f.as_raw_fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            })
+            .collect();
+        let ms = libc::c_int::try_from(timeout.as_millis()).unwrap_or(libc::c_int::MAX);
+        let n = libc::nfds_t::try_from(polled.len()).unwrap_or(libc::nfds_t::MAX);
+        // SAFETY: `polled` holds `n` initialised pollfd entries for the whole call; their
+        // descriptors stay open (`fds`) until it returns.
+        let rc = unsafe { libc::poll(polled.as_mut_ptr(), n, ms) };
+        if rc < 0 && io::Error::last_os_error().kind() != io::ErrorKind::Interrupted {
+            std::thread::sleep(timeout);
+        }
+    }
+
     /// How many children were started.
     pub fn launched(&self) -> usize {
         self.children.len()
@@ -393,7 +429,7 @@ impl Supervisor {
                 }
                 break;
             }
-            std::thread::sleep(POLL);
+            self.nap(POLL);
         }
         match root {
             // The flight is lost: its cause is the earliest failure, which may be a peer's
@@ -434,7 +470,7 @@ impl Supervisor {
         }
         let start = Instant::now();
         while self.any_alive() && start.elapsed() < KILL_GRACE {
-            std::thread::sleep(POLL);
+            self.nap(POLL);
             self.poll();
         }
         for c in self.children.iter_mut().filter(|c| c.status.is_none()) {
@@ -516,6 +552,18 @@ impl Drop for Supervisor {
     fn drop(&mut self) {
         self.finish();
     }
+}
+
+/// A pidfd of child `pid` (readable once it has exited), `None` where the kernel has none.
+/// The child is not reaped before its exit is seen by [`Supervisor::poll`], so `pid` is still
+/// this child's.
+fn pidfd(pid: u32) -> Option<OwnedFd> {
+    let pid = libc::pid_t::try_from(pid).ok()?;
+    // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor or -1.
+    let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid, 0) };
+    let fd = libc::c_int::try_from(fd).ok().filter(|&fd| fd >= 0)?;
+    // SAFETY: `fd` was just opened by pidfd_open and is owned by nothing else.
+    Some(unsafe { OwnedFd::from_raw_fd(fd) })
 }
 
 /// An exit status in words.
