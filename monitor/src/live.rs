@@ -40,7 +40,9 @@ pub struct LiveConfig {
     pub poll: Duration,
     /// Period of the node-liveness check.
     pub liveness_period: Duration,
-    /// How long to keep draining after the final state sample and tick report.
+    /// The longest the loop keeps draining after the final state sample and tick report,
+    /// for a guidance whose node stays up after the end (a guidance that leaves, as the
+    /// built-in one does once it has seen the last state, ends the loop at once).
     pub drain_after_end: Duration,
     /// Period of the status line.
     pub status_period: Duration,
@@ -57,8 +59,8 @@ pub struct LiveConfig {
 pub const READY_FILE: &str = "monitor.ready";
 
 impl LiveConfig {
-    /// The defaults: poll every 0.5 ms, check liveness every 50 ms, drain 200 ms after the
-    /// end, status line every 0.5 s, no heartbeat deadline.
+    /// The defaults: poll every 0.5 ms, check liveness every 50 ms, drain at most 200 ms
+    /// after the end, status line every 0.5 s, no heartbeat deadline.
     pub fn new(run: RunId, timeout: Duration, quiet: bool) -> Self {
         LiveConfig {
             tag: run.hash(),
@@ -227,12 +229,16 @@ impl PeerWatch {
     }
 
     /// After the flight's last sample the guidance leaves (its node goes) by design: only a
-    /// dead node (a killed or crashed guidance) is recorded then.
-    fn check_after_end(&mut self, config: &Config, tick: Option<u64>) {
+    /// dead node (a killed or crashed guidance) is recorded then. Whether the guidance is
+    /// done: its node gone or dead, so that it sends nothing more (what it sent is already
+    /// queued).
+    fn check_after_end(&mut self, config: &Config, tick: Option<u64>) -> bool {
+        let guidance = liveness_of(config, [GUIDANCE_NODE]);
+        let done = matches!(guidance, Some([Liveness::Absent | Liveness::Dead]));
         if self.guidance_down || !self.guidance_seen {
-            return;
+            return done;
         }
-        if let Some([Liveness::Dead]) = liveness_of(config, [GUIDANCE_NODE]) {
+        if let Some([Liveness::Dead]) = guidance {
             self.guidance_down = true;
             self.peers.guidance_outages += 1;
             if self.peers.guidance_dead_at_tick.is_none() {
@@ -241,6 +247,7 @@ impl PeerWatch {
                 self.peers.guidance_dead_how = Some("node dead".to_owned());
             }
         }
+        done
     }
 
     fn note(&self) -> Option<String> {
@@ -532,7 +539,9 @@ pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
 }
 
 /// Records one flight on `station`'s subscriptions. Alone (`end` is `None`) the flight ends
-/// [`LiveConfig::drain_after_end`] after its last state and tick report; in a worker, when
+/// once its last state and tick report came and the guidance has left (its node gone: it
+/// sends nothing more), with a last drain of the queues; at the latest
+/// [`LiveConfig::drain_after_end`] after that last state. In a worker, it ends when
 /// `end` says so (the launcher's `finish`, sent once the plant and the guidance are done:
 /// nothing of the flight is still to come then, so no drain time is waited).
 pub fn record(
@@ -581,9 +590,11 @@ pub fn record(
         match end_at {
             Some(t) if now >= t => break Stop::Complete,
             Some(_) => {
-                if now >= next_liveness {
-                    next_liveness = now + cfg.liveness_period;
-                    watch.check_after_end(&config, rec.last_state.map(|s| s.tick));
+                // The plant has sent its last messages; once the guidance has left too,
+                // everything of the flight is in the queues: a last drain takes it.
+                if watch.check_after_end(&config, rec.last_state.map(|s| s.tick)) {
+                    receive_errors += subs.drain(&mut rec, &mut newest).1;
+                    break Stop::Complete;
                 }
             }
             None => {
