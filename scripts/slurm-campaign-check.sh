@@ -5,7 +5,7 @@
 #   2. `cosim campaign slurm SPEC --shards 4 --submit`, then waits for the array job and the
 #      merge job (squeue and the output files; no accounting),
 #   3. runs the same SPEC here unsharded and merges it,
-#   4. compares the merged campaign.json and campaign.csv byte for byte (cmp).
+#   4. compares the merged rows.csv, campaign.json and campaign.csv byte for byte (cmp).
 # Exit status 0 when they are equal; 1 on any difference or failure (what failed is printed,
 # with the jobs' logs).
 #
@@ -18,6 +18,8 @@
 #              merge` (default COSIM)
 #   SHARDS     shards (default 4)
 #   TIMEOUT_S  longest wait for the two jobs, s (default 900)
+#   KEEP       a folder to copy the Slurm run and the local run into before the temporary
+#              folder is removed (default: nothing kept)
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -42,6 +44,9 @@ export SLURM_CLUSTER_STATE=$work/cluster.state
 cleanup() {
     local rc=$?
     "$root/scripts/slurm-cluster.sh" stop || rc=1
+    if [ -n "${KEEP:-}" ]; then
+        mkdir -p "$KEEP" && cp -r "$work/slurm-run" "$work/local" "$KEEP"/ 2>/dev/null || true
+    fi
     rm -rf -- "$work"
     exit "$rc"
 }
@@ -106,11 +111,13 @@ echo "== the jobs are done after $((SECONDS - start)) s"
 
 echo "== the same campaign here, unsharded"
 local_dir=$work/local
+local_start=$SECONDS
 "$JOB_BIN" campaign "$SPEC" --out "$local_dir/shard"
+echo "== the local run took $((SECONDS - local_start)) s"
 "$JOB_BIN" campaign merge "$local_dir/shard" --out "$local_dir/merged"
 
 status=0
-for f in campaign.json campaign.csv; do
+for f in rows.csv campaign.json campaign.csv; do
     [ -f "$run/merged/$f" ] || fail "the Slurm run wrote no merged/$f"
     if cmp "$local_dir/merged/$f" "$run/merged/$f"; then
         echo "== $f: the Slurm run ($SHARDS shards) equals the local run"

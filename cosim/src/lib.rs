@@ -15,8 +15,9 @@
 //! - [`plot`]: the SVG plots of the output files.
 //!
 //! The launcher talks to the processes only through their command lines, their exit codes
-//! and the run folder (`docs/design.md` §2): it depends on none of the plant, guidance and
-//! monitor crates (the monitor's pure library only, for the type of `summary.json`).
+//! and the run folder (`docs/design.md` §2). Of the plant, guidance and monitor crates it
+//! uses the pure libraries only: the memory engine of campaigns flies the plant tick and the
+//! guidance driver in one thread ([`batch::memory`]), and `summary.json` is the monitor's type.
 
 pub mod batch;
 pub mod campaign;

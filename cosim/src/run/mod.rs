@@ -3,8 +3,8 @@
 //! missed a condition, and the plots.
 //!
 //! The launcher talks to the processes only through their command lines, their exit codes
-//! and the run folder (`docs/design.md` §2): it depends on none of the plant, guidance and
-//! monitor crates.
+//! and the run folder (`docs/design.md` §2): nothing here calls the plant, guidance or
+//! monitor code.
 
 pub mod binaries;
 pub mod error;
