@@ -410,33 +410,7 @@ fn fly_with(
 ) -> Result<(ShardOutput, Option<i32>), CampaignError> {
     let spec = job.spec;
     let scratch = FlightScratch::new(job.keep_all);
-    let done = resumed.done();
-    let mut work = Vec::new();
-    let mut specs = Vec::new();
-    for &i in &job.indices {
-        let draw = spec
-            .draw(i)
-            .map_err(|e| CampaignError::Usage(e.to_string()))?;
-        for &m in &spec.modes {
-            if done.contains(&(i, m.name().to_string())) {
-                continue;
-            }
-            let kept = flight_dir(job.out, i, m);
-            let id = kept
-                .file_name()
-                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-            let dir = scratch.flight_dir(&kept);
-            specs.push(
-                flight_spec(&id, &draw.scenario, m, job, dir).labelled(format!("{i}/{}", m.name())),
-            );
-            work.push(Work {
-                index: i,
-                mode: m,
-                values: draw.values.clone(),
-                kept,
-            });
-        }
-    }
+    let (work, specs) = plan_flights(job, &resumed, &scratch)?;
     let expected = (job.indices.len() * spec.modes.len()) as u64;
     let resumed_rows = resumed.rows.len() as u64;
     let shared = Shared {
@@ -519,6 +493,44 @@ fn fly_with(
             .unwrap_or_else(PoisonError::into_inner),
     };
     Ok((output, end.signal))
+}
+
+/// The flights of `job` still to fly (those not in `resumed`), each with its work record and
+/// its spec flown in `scratch`.
+fn plan_flights(
+    job: &Job,
+    resumed: &Resumed,
+    scratch: &FlightScratch,
+) -> Result<(Vec<Work>, Vec<FlightSpec>), CampaignError> {
+    let spec = job.spec;
+    let done = resumed.done();
+    let mut work = Vec::new();
+    let mut specs = Vec::new();
+    for &i in &job.indices {
+        let draw = spec
+            .draw(i)
+            .map_err(|e| CampaignError::Usage(e.to_string()))?;
+        for &m in &spec.modes {
+            if done.contains(&(i, m.name().to_string())) {
+                continue;
+            }
+            let kept = flight_dir(job.out, i, m);
+            let id = kept
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+            let dir = scratch.flight_dir(&kept);
+            specs.push(
+                flight_spec(&id, &draw.scenario, m, job, dir).labelled(format!("{i}/{}", m.name())),
+            );
+            work.push(Work {
+                index: i,
+                mode: m,
+                values: draw.values.clone(),
+                kept,
+            });
+        }
+    }
+    Ok((work, specs))
 }
 
 /// The flight of `scenario` in `mode`: a built-in mode as `cosim run --mode` flies it, the
