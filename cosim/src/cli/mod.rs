@@ -68,10 +68,15 @@ pub struct TableCmd {
     /// Empty a non-empty --out folder first (without it, a non-empty folder is refused).
     #[arg(long)]
     pub overwrite: bool,
-    /// Leave out the fault section (24 actuator faults x unguided, linear, qp, peg: 96
-    /// flights).
+    /// Leave out the fault section (24 actuator faults and 64 with perturbations x
+    /// unguided, linear, qp, peg: 352 flights).
     #[arg(long = "no-faults")]
     pub no_faults: bool,
+    /// Fly the fault section's 24 faults on the nominal vehicle only, without the 64
+    /// flown with perturbations (kT 0.97 and 1.03, the other axis at kc 0.90, dispersed
+    /// initial states: 256 flights).
+    #[arg(long = "no-perturbed-faults")]
+    pub no_perturbed_faults: bool,
     /// Fly this program, "PROGRAM ARGS..." (as `cosim run --guidance-exec`), as one more
     /// mode, `brought`, of every case and every fault, judged like the others.
     #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]

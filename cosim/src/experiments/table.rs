@@ -191,7 +191,7 @@ pub fn table(cmd: &TableCmd) -> Result<u8, BatchError> {
     let faults = if cmd.no_faults {
         Vec::new()
     } else {
-        faults::fault_cases()
+        faults::fault_cases(!cmd.no_perturbed_faults)
     };
     let brought = cmd.guidance_exec.as_deref();
     let modes = table_modes(brought);
