@@ -161,7 +161,9 @@ fn max_deflections(path: &Path) -> ((f64, f64), (f64, f64)) {
 #[test]
 fn table_flies_every_paper_case_and_prints_the_papers_figures_beside_ours() {
     let _slot = tests::cpu::lockstep_slot();
-    let b = Batch::fly("table", &[]);
+    // The faults flown with perturbations (256 more flights) are left out here: the
+    // IPC-free family flies them (`fault_perturbations.rs`).
+    let b = Batch::fly("table", &["--no-perturbed-faults"]);
     let (out, stdout, stderr) = (&b.out, &b.stdout, &b.stderr);
     let show = || b.show();
     // 108 case flights, 96 fault flights and the nominal one for the plots.
