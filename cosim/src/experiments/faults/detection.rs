@@ -9,12 +9,13 @@ use shared_types::records::DetectedFaultRecord;
 use super::{FaultCase, FaultFlown, KINDS};
 
 /// The detection delay on the faulty axis: its first detection's time less the fault time,
-/// s (`None`: not detected).
+/// s, to the microsecond (both times sit on the tick grid; the rest is the subtraction's
+/// rounding); `None`: not detected.
 pub fn delay_s(case: &FaultCase, detected: &[DetectedFaultRecord]) -> Option<f64> {
     detected
         .iter()
         .find(|d| d.axis == case.axis)
-        .map(|d| d.detected_at_s - case.t_s)
+        .map(|d| ((d.detected_at_s - case.t_s) * 1e6).round() / 1e6)
 }
 
 /// Detections on the axis the fault is not on (healthy, or a loss of effectiveness in a
@@ -103,7 +104,7 @@ mod tests {
         let case = &super::super::fault_cases(false)[0];
         assert_eq!(case.axis, "alpha");
         let d = [record("beta", 10.2), record("alpha", 10.75)];
-        assert_eq!(delay_s(case, &d), Some(10.75 - case.t_s));
+        assert_eq!(delay_s(case, &d), Some(0.75));
         assert_eq!(other_axis(case, &d), 1);
         assert_eq!(delay_s(case, &d[..1]), None);
     }
