@@ -61,6 +61,12 @@ pub struct PmpcSettings {
     pub qp_time_limit_s: Option<f64>,
     /// QP: iteration limit.
     pub qp_max_iter: u32,
+    /// The plant's tick, s: the actuator moves once per tick (the fault detector flies a
+    /// healthy actuator over each guidance period tick by tick).
+    pub tick_s: f64,
+    /// Ticks after the state it answers that a command applies (`plant.deadline_ticks`):
+    /// until then the previous command flies.
+    pub command_delay_ticks: u32,
 }
 
 fn indices(c: &[Condition]) -> Vec<usize> {
@@ -119,6 +125,8 @@ impl PmpcSettings {
                 ClockMode::Lockstep => None,
             },
             qp_max_iter: s.qp.max_iter,
+            tick_s: 1.0 / f64::from(s.plant.rate_hz),
+            command_delay_ticks: s.plant.deadline_ticks,
         }
     }
 

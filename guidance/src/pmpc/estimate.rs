@@ -7,13 +7,32 @@ impl Pmpc {
     /// remaining horizon when the thrust estimate changes so that the planned cut-off mass is
     /// kept (docs/math.md §4, "Thrust estimate").
     pub(super) fn estimate(&mut self, m: &Measurement) {
-        // The fault detector compares the flown angles with the profile that was flown,
-        // before the thrust estimate rescales it.
+        // The fault detector judges the flown angles against the profiles that flew, before
+        // the thrust estimate rescales the latest one.
         if self.detect_faults {
-            let u_cmd = self.profile.eval(&self.grid, m.t_s);
-            let new =
+            let first = self.last_flown.is_none();
+            let start_follows =
+                first && self.settings.initial_deflection.is_none() && m.t_s == 0.0;
+            let flew = self.flown_cmds.since(
+                self.last_flown.map(|(t, _)| t),
+                m.t_s,
+                &self.profile,
+                &self.grid,
+                &self.settings,
+            );
+            // At a start that puts the actuator only with the start-up command, the angle of
+            // tick 0 is not where the actuator starts: the history starts at the next sample.
+            let new = if start_follows {
+                [false; 2]
+            } else {
                 self.detector
-                    .observe(m.t_s, [u_cmd[0], u_cmd[1]], [m.u_flown[0], m.u_flown[1]]);
+                    .observe(m.t_s, [m.u_flown[0], m.u_flown[1]], flew)
+            };
+            // The answer to the state of tick 0 flies from tick 0; a later first answer (a
+            // guidance joining a flight under way) only from its due tick.
+            let from_first_tick = first && m.t_s == 0.0 && !start_follows;
+            self.flown_cmds
+                .answered(first, from_first_tick, &self.profile);
             self.axes = self.detector.models();
             for (c, &is_new) in new.iter().enumerate() {
                 if is_new {

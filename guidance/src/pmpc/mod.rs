@@ -30,6 +30,8 @@ mod setup;
 pub use setup::*;
 mod cycle;
 mod estimate;
+mod flown;
+use flown::FlownCommands;
 mod gate;
 // The QP's tests check the fallback reason a QP failure reports.
 #[cfg(test)]

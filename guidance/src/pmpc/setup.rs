@@ -22,6 +22,8 @@ pub struct Pmpc {
     /// Per-axis actuator fault detection (off when the axes' models are given, offline).
     pub(super) detector: FaultDetector,
     pub(super) detect_faults: bool,
+    /// What the detector is told flew each guidance period (see [`FlownCommands`]).
+    pub(super) flown_cmds: FlownCommands,
     /// How each axis flies: `Follows` until a fault is detected (or given).
     pub(super) axes: [AxisModel; 2],
     /// The degraded correction keeps met conditions met (see [`Pmpc::correct_degraded`]).
@@ -145,6 +147,7 @@ impl Pmpc {
             checks: BoundChecks::new(&grid),
         };
         let detector = FaultDetector::new(settings.bounds);
+        let flown_cmds = FlownCommands::new(&profile);
         Ok(Pmpc {
             buf,
             scaling: Scaling::at(&target),
@@ -157,6 +160,7 @@ impl Pmpc {
             start_follows: false,
             detector,
             detect_faults: true,
+            flown_cmds,
             axes: [AxisModel::Follows; 2],
             keep_met: true,
             held: [false; NC],
