@@ -26,8 +26,8 @@
 //!
 //! The commands that flew a period come from the caller, tick by tick, as a range per axis
 //! ([`TickCommands`]): the guidance gives the profile it answered before for the ticks before
-//! its latest answer is due, and both profiles after (in real time a late answer leaves the
-//! older profile flying). A sample whose period flew unknown commands (the first one, or the
+//! its latest answer is due and the latest one after, or in real time either of the two (a
+//! late answer leaves the older profile flying). A sample whose period flew unknown commands (the first one, or the
 //! first after the guidance joined a flight under way) only starts the history.
 //!
 //! **Detection time** (unit-tested on constructed histories, sampled at the guidance period

@@ -67,6 +67,9 @@ pub struct PmpcSettings {
     /// Ticks after the state it answers that a command applies (`plant.deadline_ticks`):
     /// until then the previous command flies.
     pub command_delay_ticks: u32,
+    /// A command may apply after its due tick (real time: a deadline miss leaves the previous
+    /// one flying); in lockstep every command applies at its due tick.
+    pub commands_may_be_late: bool,
 }
 
 fn indices(c: &[Condition]) -> Vec<usize> {
@@ -127,6 +130,7 @@ impl PmpcSettings {
             qp_max_iter: s.qp.max_iter,
             tick_s: 1.0 / f64::from(s.plant.rate_hz),
             command_delay_ticks: s.plant.deadline_ticks,
+            commands_may_be_late: clock == ClockMode::Realtime,
         }
     }
 

@@ -26,6 +26,7 @@ mod campaign_scripts;
 mod closed_loop;
 mod cosim_flights;
 mod early_death;
+mod fault_detection;
 mod faults;
 mod launcher;
 mod lockstep_load;

@@ -1,7 +1,8 @@
 //! What flew each guidance period, tick by tick, as the fault detector is told it: the plant
 //! flies the previous answer until the latest one is due (`command_delay_ticks` after the
 //! state it answers), then the latest one, or, when it is late in real time, still the
-//! previous one. Each tick flies toward the profile at the tick's end time.
+//! previous one: in real time those ticks may have flown either (in lockstep, only the
+//! latest). Each tick flies toward the profile at the tick's end time.
 
 use crate::fault_detect::TickCommands;
 use crate::gauss::LgGrid;
@@ -71,12 +72,10 @@ impl FlownCommands {
                 Before::Previous => {
                     let old = self.previous.eval(grid, t_end);
                     let due = i >= delay;
-                    std::array::from_fn(|c| {
-                        if due {
-                            (old[c].min(new[c]), old[c].max(new[c]))
-                        } else {
-                            (old[c], old[c])
-                        }
+                    std::array::from_fn(|c| match (due, s.commands_may_be_late) {
+                        (false, _) => (old[c], old[c]),
+                        (true, false) => (new[c], new[c]),
+                        (true, true) => (old[c].min(new[c]), old[c].max(new[c])),
                     })
                 }
                 _ => std::array::from_fn(|c| (new[c], new[c])),
