@@ -147,9 +147,9 @@ fn no_healthy_axis_is_detected_and_true_faults_are_detected_in_time() {
     let _slot = lockstep_slot();
     let mut s = Scratch::new("detect");
     let mut failures = Vec::new();
-    for case in &FAMILY {
+    for (i, case) in FAMILY.iter().enumerate() {
         let scenario = s.scenario(case.name, &scenario_body(case));
-        let out = fly_lockstep(&mut s, case.name, &scenario, &[], LIMIT);
+        let out = fly_lockstep(&mut s, &format!("det{i}"), &scenario, &[], LIMIT);
         let gj = read_json(&out.join("guidance.json"));
         let faults = gj["actuator_faults"]
             .as_array()
