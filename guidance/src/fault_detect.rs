@@ -274,7 +274,8 @@ impl FaultDetector {
             return range;
         }
         // Not overshooting: the lowest end (least commands) stays at most held + match.
-        let low_ok = |k: f64| self.healthy_end(c, k, from, ticks, dt, false) <= held + STILL_MATCH_RAD;
+        let low_ok =
+            |k: f64| self.healthy_end(c, k, from, ticks, dt, false) <= held + STILL_MATCH_RAD;
         // Not undershooting: the highest end (largest commands) at least held - match.
         let high_ok =
             |k: f64| self.healthy_end(c, k, from, ticks, dt, true) >= held - STILL_MATCH_RAD;
@@ -521,7 +522,11 @@ mod tests {
     fn chatter(t: f64) -> f64 {
         let phase = ((t + 1e-9) / T).fract();
         let (lo, hi) = (-6.0, 8.0 + 2.0 * t);
-        (if phase > 1e-6 && phase < 0.5 + 1e-6 { lo } else { hi }) * DEG
+        (if phase > 1e-6 && phase < 0.5 + 1e-6 {
+            lo
+        } else {
+            hi
+        }) * DEG
     }
 
     #[test]
@@ -540,7 +545,10 @@ mod tests {
         }
         // The history is the one that fooled a detector judging the samples alone: the angle
         // is the same at every sample while the command at the samples moves 6 degrees.
-        assert!(samples.iter().all(|&p| (p - 1.0 * DEG).abs() < STILL_RAD), "{samples:?}");
+        assert!(
+            samples.iter().all(|&p| (p - 1.0 * DEG).abs() < STILL_RAD),
+            "{samples:?}"
+        );
         assert!(chatter(3.0) - chatter(0.0) > 5.0 * DEG);
         assert_eq!(d.detections(), [None, None]);
     }
@@ -578,7 +586,11 @@ mod tests {
             d.observe(i as f64 * T, [held, 0.0], Some(&ticks(i, false)));
         }
         assert_eq!(d.models()[0], AxisModel::Held(held));
-        assert_eq!(d.detections()[0].map(|d| d.t_s), Some(6.0 * T), "still from T, for STILL_S");
+        assert_eq!(
+            d.detections()[0].map(|d| d.t_s),
+            Some(6.0 * T),
+            "still from T, for STILL_S"
+        );
     }
 
     #[test]
@@ -637,8 +649,7 @@ mod tests {
             let moved = (1..)
                 .map(|i| stopped + 0.01 * i as f64)
                 .find(|&t| {
-                    (steering(t) - steering(stopped)).abs()
-                        > 2.0 * STILL_MATCH_RAD / GAIN_RANGE.0
+                    (steering(t) - steering(stopped)).abs() > 2.0 * STILL_MATCH_RAD / GAIN_RANGE.0
                 })
                 .expect("the steering moves");
             let within = (moved - t_fault).max(T + STILL_S) + T + 1e-9;

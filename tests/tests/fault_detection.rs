@@ -104,7 +104,10 @@ fn scenario_body(c: &Case) -> String {
 fn flown(out: &Path) -> (Vec<f64>, Vec<[f64; 2]>) {
     let traj = Csv::load(&out.join("trajectory.csv"));
     let (a, b) = (traj.floats("alpha_deg"), traj.floats("beta_deg"));
-    (traj.floats("t_s"), a.into_iter().zip(b).map(|(a, b)| [a, b]).collect())
+    (
+        traj.floats("t_s"),
+        a.into_iter().zip(b).map(|(a, b)| [a, b]).collect(),
+    )
 }
 
 /// The longest run of consecutive guidance samples (every 10th tick) at which axis `c` is
@@ -188,7 +191,10 @@ fn no_healthy_axis_is_detected_and_true_faults_are_detected_in_time() {
             continue;
         };
         if d["model"] != model {
-            failures.push(format!("{}: detected as {}, not {model}", case.name, d["model"]));
+            failures.push(format!(
+                "{}: detected as {}, not {model}",
+                case.name, d["model"]
+            ));
         }
         let at = num(d, "/detected_at_s");
         let k_fault = t

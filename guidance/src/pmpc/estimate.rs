@@ -11,8 +11,7 @@ impl Pmpc {
         // the thrust estimate rescales the latest one.
         if self.detect_faults {
             let first = self.last_flown.is_none();
-            let start_follows =
-                first && self.settings.initial_deflection.is_none() && m.t_s == 0.0;
+            let start_follows = first && self.settings.initial_deflection.is_none() && m.t_s == 0.0;
             let flew = self.flown_cmds.since(
                 self.last_flown.map(|(t, _)| t),
                 m.t_s,

@@ -89,12 +89,7 @@ impl FlownCommands {
     /// ticks before it is due. `first`: the guidance's first sample; `from_first_tick`: the
     /// answer flies from the next period's first tick. `latest` is the answer before it
     /// (the profile as sent), kept when it is the one flying.
-    pub(super) fn answered(
-        &mut self,
-        first: bool,
-        from_first_tick: bool,
-        latest: &ControlProfile,
-    ) {
+    pub(super) fn answered(&mut self, first: bool, from_first_tick: bool, latest: &ControlProfile) {
         self.before = if from_first_tick {
             Before::Nothing
         } else if first {
