@@ -27,8 +27,9 @@
 //! The commands that flew a period come from the caller, tick by tick, as a range per axis
 //! ([`TickCommands`]): the guidance gives the profile it answered before for the ticks before
 //! its latest answer is due and the latest one after, or in real time either of the two (a
-//! late answer leaves the older profile flying). A sample whose period flew unknown commands (the first one, or the
-//! first after the guidance joined a flight under way) only starts the history.
+//! late answer leaves the older profile flying). A sample whose period flew unknown commands
+//! (the first one, or the first after the guidance joined a flight under way) only starts the
+//! history.
 //!
 //! **Detection time** (unit-tested on constructed histories, sampled at the guidance period
 //! `T`): a lock, float or hard-over is detected at the first sample at least [`PERSIST_S`]
@@ -39,8 +40,9 @@
 //! `2 STILL_MATCH_RAD / k_lo` (0.67 deg) away from where it was when the angle stopped, the
 //! command moving slower than the rate limit. A float or hard-over that must first slew
 //! through 0 (from the other side of 0) adds that slew, `|u(t_F)| / rate` (3 s at most for
-//! 60 deg at 20 deg/s). A fault at the very start is judged from the second period on (the
-//! first only starts the history), one period `T` later. An axis whose fault the command
+//! 60 deg at 20 deg/s). Without an initial deflection the angle of tick 0 is not yet where
+//! the actuator starts, so the history starts at the second sample: a fault at the very start
+//! is seen up to one period `T` later. An axis whose fault the command
 //! never exposes (a lock at the commanded angle and a command that stays there) is not
 //! detected, and needs no other model.
 
