@@ -50,9 +50,14 @@ impl Engine {
     }
 }
 
+/// An `--engine` value that names no engine.
+#[derive(Debug, thiserror::Error)]
+#[error("{0:?}: allowed {names}", names = Engine::NAMES)]
+pub struct UnknownEngine(pub String);
+
 /// `--engine`'s value parser.
-pub fn parse_engine_flag(s: &str) -> Result<Engine, String> {
-    Engine::parse(s).ok_or_else(|| format!("{s:?}: allowed {}", Engine::NAMES))
+pub fn parse_engine_flag(s: &str) -> Result<Engine, UnknownEngine> {
+    Engine::parse(s).ok_or_else(|| UnknownEngine(s.to_string()))
 }
 
 /// The engine of a campaign: the flag's, else the spec's, else `memory` for a lockstep

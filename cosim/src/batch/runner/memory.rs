@@ -13,7 +13,7 @@ use shared_types::scenario::Scenario;
 use shared_types::verdict::{Priority, judge};
 
 use super::{FlightRun, FlightRunner, RunnerError, WorkerRunner};
-use crate::batch::memory::{Flight, ReferenceCache, fly_lockstep};
+use crate::batch::memory::{Flight, MemoryError, ReferenceCache, fly_lockstep};
 use crate::batch::spec::FlightSpec;
 
 /// What the memory engine made of a flight.
@@ -23,6 +23,20 @@ pub enum MemoryOutcome {
     Flown(Box<MemoryFlight>),
     /// Not flown (no reference, a guidance cycle that failed, no cut-off): why.
     Failed(String),
+}
+
+/// Why the memory engine could not fly a flight (the flight is then flown on a worker).
+#[derive(Debug, thiserror::Error)]
+pub enum MemoryFlightError {
+    /// The flight's scenario did not read back from its TOML (the message on one line).
+    #[error("scenario: {0}")]
+    Scenario(String),
+    /// No reference trajectory for the scenario.
+    #[error("no reference: {0}")]
+    Reference(#[source] guidance::error::GuidanceError),
+    /// The lockstep flight did not reach its cut-off.
+    #[error(transparent)]
+    Flight(#[from] MemoryError),
 }
 
 /// A memory flight and the scenario it flew.
@@ -59,16 +73,16 @@ impl MemoryRunner {
     }
 
     /// The flight of `spec` in memory.
-    fn fly_in_memory(&mut self, spec: &FlightSpec) -> Result<MemoryFlight, String> {
+    fn fly_in_memory(&mut self, spec: &FlightSpec) -> Result<MemoryFlight, MemoryFlightError> {
         // The scenario the processes fly is the one they read back from scenario.toml.
-        let scenario = Scenario::from_toml_str(&spec.scenario.to_toml_string())
-            .map_err(|e| format!("scenario: {}", shared_types::cli::one_line(&e.to_string())))?;
+        let scenario = Scenario::from_toml_str(&spec.scenario.to_toml_string()).map_err(|e| {
+            MemoryFlightError::Scenario(shared_types::cli::one_line(&e.to_string()))
+        })?;
         let mission = self
             .references
             .get(&scenario)
-            .map_err(|e| format!("no reference: {e}"))?;
-        let flight = fly_lockstep(&scenario, &mission, spec.mode, &mut |_, _, _| {})
-            .map_err(|e| e.to_string())?;
+            .map_err(MemoryFlightError::Reference)?;
+        let flight = fly_lockstep(&scenario, &mission, spec.mode, &mut |_, _, _| {})?;
         Ok(MemoryFlight { scenario, flight })
     }
 }
@@ -86,7 +100,7 @@ impl FlightRunner for MemoryRunner {
         let start = Instant::now();
         let memory = match self.fly_in_memory(spec) {
             Ok(m) => MemoryOutcome::Flown(Box::new(m)),
-            Err(why) => MemoryOutcome::Failed(why),
+            Err(why) => MemoryOutcome::Failed(why.to_string()),
         };
         let needs_folder = match &memory {
             MemoryOutcome::Flown(m) => self.keep_all || misses_primary(&m.scenario, &m.flight),

@@ -32,7 +32,7 @@ pub use child::{
     CHILD_TIMEOUT_S, ChildRunner, RUN_ID_FILE, STDERR_FILE, STDOUT_FILE, child_factory,
 };
 pub use launch::LaunchRunner;
-pub use memory::{MemoryFlight, MemoryOutcome, MemoryRunner};
+pub use memory::{MemoryFlight, MemoryFlightError, MemoryOutcome, MemoryRunner};
 pub use pooled::WorkerRunner;
 
 /// The peer timeout of a campaign's processes, s (`cosim run --timeout-s`): generous, since
