@@ -23,7 +23,7 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use shared_types::records::{CosimRecord, ProcessEnding, write_atomic};
+use shared_types::records::{CosimRecord, ProcessEnding, RunPhases, write_atomic};
 use shared_types::service::RunId;
 use shared_types::worker::{Answer, FlightOrder, Order};
 
@@ -531,22 +531,24 @@ fn write_cosim_json(dir: &Path, seen: &Seen, status: u8) {
             name: (*name).to_string(),
         })
         .collect();
-    write_cosim_record(dir, status, processes, restarts);
+    write_cosim_record(dir, status, None, processes, restarts);
 }
 
 /// Writes `cosim.json` of a flight that ended with exit status `status` (its meaning from
-/// [`status_meaning`]), how each process ended and the restart counts. A failure to write is a
+/// [`status_meaning`]): the phases of a lone run (`None` for a worker's flight, whose processes
+/// outlive it), how each process ended and the restart counts. A failure to write is a
 /// warning: the processes' own records are complete without it.
 pub fn write_cosim_record(
     dir: &Path,
     status: u8,
+    phases: Option<RunPhases>,
     processes: Vec<ProcessEnding>,
     restarts: BTreeMap<String, u32>,
 ) {
     let record = CosimRecord {
         exit_status: status,
         meaning: status_meaning(status).to_string(),
-        phases_s: None,
+        phases_s: phases,
         processes,
         restarts,
         schema: CosimRecord::SCHEMA,

@@ -363,7 +363,6 @@ pub fn read(path: &Path) -> Result<(JournalHead, Resumed), CampaignError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::batch::Verdict;
 
     fn head(shard: Shard) -> JournalHead {
         JournalHead {
@@ -382,17 +381,13 @@ mod tests {
         }
     }
 
+    /// Flight `index` of the mode linear, one draw.
     fn row(index: u64) -> Row {
         Row {
             index,
             mode: "linear".into(),
             draw: vec![format!("0.9{index}")],
-            exit: 0,
-            cutoff_s: Some(47.25),
-            errors: Some([1e-3, -2.5e-7, 0.0, 0.1, -0.3, 1.0 / 3.0, 12.5]),
-            verdict: Verdict::Met,
-            conditions: ["met", "met", "met", "met", "met", ""].map(String::from),
-            counts: [170, 20, 0, 3, 170, 0],
+            ..crate::campaign::row::example()
         }
     }
 

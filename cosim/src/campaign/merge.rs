@@ -284,15 +284,10 @@ impl Partial {
                 .take(LISTED)
                 .map(u64::to_string)
                 .collect();
-            let more = if n > LISTED {
-                format!(" and {} more", n - LISTED)
-            } else {
-                String::new()
-            };
             parts.push(format!(
-                "missing shard{} {}{more}",
+                "missing shard{} {}",
                 if n == 1 { "" } else { "s" },
-                ks.join(", ")
+                listing(&ks, n as u64)
             ));
         }
         if !self.stopped_shards.is_empty() {
@@ -308,15 +303,10 @@ impl Partial {
         }
         let n = self.missing_flights;
         let is: Vec<String> = self.first_missing.iter().map(u64::to_string).collect();
-        let more = if n > is.len() as u64 {
-            format!(" and {} more", n - is.len() as u64)
-        } else {
-            String::new()
-        };
         parts.push(format!(
-            "{n} flight{} missing: {}{more}",
+            "{n} flight{} missing: {}",
             if n == 1 { "" } else { "s" },
-            is.join(", ")
+            listing(&is, n)
         ));
         parts.join("; ")
     }
@@ -330,6 +320,16 @@ impl Partial {
             "stopped_shards": self.stopped_shards.iter().map(|s| format!("{}/{}", s.k, s.n)).collect::<Vec<_>>(),
             "missing_flights": self.missing_flights,
         })
+    }
+}
+
+/// `listed` joined with `, `, and ` and <k> more` when `total` counts `k` more than it lists.
+fn listing(listed: &[String], total: u64) -> String {
+    let more = total.saturating_sub(listed.len() as u64);
+    if more > 0 {
+        format!("{} and {more} more", listed.join(", "))
+    } else {
+        listed.join(", ")
     }
 }
 

@@ -506,23 +506,30 @@ impl RowsWriter {
     }
 }
 
+/// A row with a value in every cell (flight 12, mode qp, two draws), for the tests of what
+/// reads and writes rows.
+#[cfg(test)]
+pub(crate) fn example() -> Row {
+    Row {
+        index: 12,
+        mode: "qp".into(),
+        draw: vec!["0.9512345678901234".into(), "loe".into()],
+        exit: 0,
+        cutoff_s: Some(171.25),
+        errors: Some([1e-3, -2.5e-7, 0.0, 0.1, -0.3, 1.0 / 3.0, 12.5]),
+        verdict: Verdict::PrimaryMet,
+        conditions: ["met", "missed", "met", "met", "met", ""].map(String::from),
+        counts: [170, 20, 1, 3, 170, 0],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn cells_round_trip() {
-        let r = Row {
-            index: 12,
-            mode: "qp".into(),
-            draw: vec!["0.9512345678901234".into(), "loe".into()],
-            exit: 0,
-            cutoff_s: Some(171.25),
-            errors: Some([1e-3, -2.5e-7, 0.0, 0.1, -0.3, 1.0 / 3.0, 12.5]),
-            verdict: Verdict::PrimaryMet,
-            conditions: ["met", "missed", "met", "met", "met", ""].map(String::from),
-            counts: [170, 20, 1, 3, 170, 0],
-        };
+        let r = example();
         let cells = r.cells();
         let refs: Vec<&str> = cells.iter().map(String::as_str).collect();
         assert_eq!(Row::parse(&refs, 2, "t").unwrap(), r);

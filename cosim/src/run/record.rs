@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use shared_types::records::{CosimRecord, ProcessEnding, RunPhases, write_atomic};
+use shared_types::records::{ProcessEnding, RunPhases};
 
 use crate::run::supervise::Supervisor;
 
@@ -55,19 +55,12 @@ impl Ending {
     /// Writes `cosim.json` into `dir`, with the run's `phases`. A failure to write is a
     /// warning: the processes' own records are complete without it.
     pub fn write(self, dir: &Path, phases: RunPhases) {
-        let record = CosimRecord {
-            exit_status: self.code,
-            meaning: meaning(self.code).to_string(),
-            phases_s: Some(phases),
-            processes: self.processes,
-            restarts: self.restarts,
-            schema: CosimRecord::SCHEMA,
-        };
-        let written = serde_json::to_string_pretty(&record)
-            .map_err(std::io::Error::other)
-            .and_then(|text| write_atomic(&dir.join("cosim.json"), &(text + "\n")));
-        if let Err(e) = written {
-            eprintln!("cosim: warning: cannot write cosim.json: {e}");
-        }
+        crate::batch::worker::write_cosim_record(
+            dir,
+            self.code,
+            Some(phases),
+            self.processes,
+            self.restarts,
+        );
     }
 }
