@@ -13,12 +13,17 @@
 //! lockstep, exclusive for real time) and released with the last. Both are released when the
 //! slots are dropped (also when a test panics); a crashed test process releases its `flock`
 //! with its file descriptor.
+//!
+//! With `CPU_GATE_LOG=<file>` set, every slot appends a line to that file when it is
+//! released: the test (its thread's name), the kind, how long it waited for the gate and how
+//! long it held it, so that a suite run shows where its time goes.
 
 use std::fs::{File, OpenOptions};
 use std::os::unix::fs::OpenOptionsExt;
 use std::os::unix::io::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 /// The file every test process of the machine locks (`<tmp>/pmpc-cosim-tests.cpu.lock`).
 pub fn gate_path() -> PathBuf {
@@ -65,6 +70,9 @@ static GATE: Gate = Gate::new();
 /// A held slot of a gate; dropping it releases it (and, with the last slot, the file lock).
 pub struct CpuSlot {
     gate: &'static Gate,
+    kind: Kind,
+    waited: Duration,
+    taken: Instant,
 }
 
 /// Held by a lockstep or otherwise CPU-heavy test (shared with the other such tests).
@@ -104,6 +112,7 @@ impl Gate {
     /// A slot of `kind`, once the gate is free for it; the first slot of a kind takes the
     /// gate file `path` (waiting for other processes' slots of the other kind).
     fn take(&'static self, path: &Path, kind: Kind) -> CpuSlot {
+        let asked = Instant::now();
         let mut h = self.lock();
         let priority = kind != Kind::Lockstep;
         if priority {
@@ -140,7 +149,13 @@ impl Gate {
         }
         drop(h);
         self.turn.notify_all();
-        CpuSlot { gate: self }
+        let taken = Instant::now();
+        CpuSlot {
+            gate: self,
+            kind,
+            waited: taken - asked,
+            taken,
+        }
     }
 
     fn release(&self) {
@@ -159,6 +174,30 @@ impl Gate {
 impl Drop for CpuSlot {
     fn drop(&mut self) {
         self.gate.release();
+        if let Some(log) = std::env::var_os("CPU_GATE_LOG") {
+            log_slot(Path::new(&log), self);
+        }
+    }
+}
+
+/// Appends `slot`'s line to the gate log `path` (a failure to write is said on stderr: the
+/// log is a measurement, not part of any test).
+fn log_slot(path: &Path, slot: &CpuSlot) {
+    use std::io::Write;
+    let line = format!(
+        "{} {:?} waited {:.1} s held {:.1} s\n",
+        std::thread::current().name().unwrap_or("?"),
+        slot.kind,
+        slot.waited.as_secs_f64(),
+        slot.taken.elapsed().as_secs_f64()
+    );
+    let written = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .and_then(|mut f| f.write_all(line.as_bytes()));
+    if let Err(e) = written {
+        eprintln!("NOTE: cpu gate log {}: {e}", path.display());
     }
 }
 

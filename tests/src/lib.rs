@@ -3,6 +3,7 @@
 //! memory engine, `cosim::batch::memory`), and utilities to spawn the real binaries.
 
 pub mod bins;
+pub mod campaign;
 pub mod cpu;
 pub mod files;
 pub mod logs;

@@ -53,11 +53,8 @@ impl Scratch {
     /// A fresh, empty folder for `tag`.
     pub fn new(tag: &str) -> Self {
         let n = NEXT_SCRATCH.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("it-{}-{n}-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).expect("creating the scratch folder");
         Scratch {
-            dir,
+            dir: empty_dir(&format!("{n}-{tag}")),
             runs: Vec::new(),
         }
     }
@@ -90,6 +87,15 @@ impl Scratch {
         fs::write(&path, body).expect("writing a scenario file");
         path
     }
+}
+
+/// The folder `<tmp>/it-<pid>-<name>`, made empty (a leftover of an earlier test process with
+/// the same pid is removed).
+fn empty_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("it-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).expect("creating the scratch folder");
+    dir
 }
 
 fn lock_live() -> std::sync::MutexGuard<'static, BTreeSet<String>> {
@@ -266,17 +272,16 @@ pub struct CampaignScratch {
     /// The folder.
     pub dir: PathBuf,
     bases: Vec<String>,
+    killed: Vec<u32>,
 }
 
 impl CampaignScratch {
     /// An empty scratch folder for test `what`, case `tag`.
     pub fn new(what: &str, tag: &str) -> CampaignScratch {
-        let dir = std::env::temp_dir().join(format!("it-{}-{what}-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).expect("a scratch folder under the temporary directory");
         CampaignScratch {
-            dir,
+            dir: empty_dir(&format!("{what}-{tag}")),
             bases: Vec::new(),
+            killed: Vec::new(),
         }
     }
 
@@ -286,12 +291,39 @@ impl CampaignScratch {
         self.bases.push(b.clone());
         b
     }
+
+    /// `dir/name`.
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// Writes `dir/name` with `text` (a spec, a scenario); its path as a string, for an
+    /// argument list.
+    pub fn file(&self, name: &str, text: &str) -> String {
+        let path = self.dir.join(name);
+        fs::write(&path, text).expect("writing a file in the scratch folder");
+        p(&path).to_string()
+    }
+
+    /// Removes, on drop, the tmpfs flight folders of campaign `pid` (`/dev/shm/
+    /// cosim-campaign-<pid>-*`): a campaign killed with SIGKILL leaves them.
+    pub fn clean_after_kill(&mut self, pid: u32) {
+        self.killed.push(pid);
+    }
 }
 
 impl Drop for CampaignScratch {
     fn drop(&mut self) {
         let bases: Vec<&str> = self.bases.iter().map(String::as_str).collect();
         cleanup_runs_with_prefixes(&bases);
+        for pid in &self.killed {
+            let prefix = format!("cosim-campaign-{pid}-");
+            for e in fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    let _ = fs::remove_dir_all(e.path());
+                }
+            }
+        }
         let _ = fs::remove_dir_all(&self.dir);
     }
 }

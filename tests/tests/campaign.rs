@@ -19,6 +19,7 @@ use hdrhistogram::Histogram;
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use tests::bins::cosim;
+use tests::campaign::{campaign_args, cosim_ok as ok};
 use tests::scratch::{CampaignScratch, p};
 
 /// Flights of [`SPEC`] (see the module doc for why 8).
@@ -43,16 +44,6 @@ kT = 0.95
 "initial.gamma_deg" = { dist = "uniform", lo = 9.45, hi = 9.50 }
 "perturbation.alpha_fault.kc" = { dist = "uniform", lo = 0.9, hi = 1.0, also = ["perturbation.beta_fault.kc"] }
 "#;
-
-fn ok(args: &[&str]) {
-    let o = cosim(args);
-    assert!(
-        o.status.success(),
-        "cosim {args:?}: {:?}\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
 
 /// The files that must be the same bytes whatever the sharding (relative paths).
 fn result_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -140,18 +131,7 @@ fn fly_shards(scratch: &mut CampaignScratch, spec: &str, n: u32) -> Vec<String> 
             let out = scratch.dir.join(format!("s{n}-{k}"));
             let base = scratch.base(&format!("s{n}-{k}"));
             let shard = format!("{k}/{n}");
-            ok(&[
-                "campaign",
-                spec,
-                "--out",
-                p(&out),
-                "--shard",
-                &shard,
-                "--jobs",
-                "2",
-                "--run-id",
-                &base,
-            ]);
+            ok(&campaign_args(spec, &out, "2", &base, &["--shard", &shard]));
             p(&out).to_string()
         })
         .collect()
@@ -168,23 +148,12 @@ fn merge(dirs: &[&str], out: &Path) {
 fn shards_merge_to_the_same_bytes_and_a_flight_reflies_to_its_row() {
     let _slot = tests::cpu::lockstep_slot();
     let mut scratch = CampaignScratch::new("campaign", "shards");
-    let spec_path = scratch.dir.join("spec.toml");
-    fs::write(&spec_path, SPEC).unwrap();
-    let spec = p(&spec_path).to_string();
+    let spec = scratch.file("spec.toml", SPEC);
 
     // Unsharded: the shard files and the merged results in one folder.
     let whole = scratch.dir.join("whole");
     let base = scratch.base("w");
-    ok(&[
-        "campaign",
-        &spec,
-        "--out",
-        p(&whole),
-        "--jobs",
-        "2",
-        "--run-id",
-        &base,
-    ]);
+    ok(&campaign_args(&spec, &whole, "2", &base, &[]));
     let expected = result_files(&whole);
     let rows = String::from_utf8(expected["rows.csv"].clone()).unwrap();
     assert_eq!(
@@ -300,25 +269,13 @@ fn workers_and_a_launch_per_flight_give_the_same_results() {
     let small = SPEC
         .replace("flights = 8", "flights = 3")
         .replace(r#"modes = ["linear"]"#, r#"modes = ["linear", "peg"]"#);
-    let spec_path = scratch.dir.join("small.toml");
-    fs::write(&spec_path, &small).unwrap();
-    let spec = p(&spec_path).to_string();
+    let spec = scratch.file("small.toml", &small);
     let mut results = Vec::new();
     for (tag, extra) in [("workers", None), ("each", Some("--launch-each"))] {
         let out = scratch.dir.join(tag);
         let base = scratch.base(tag);
-        let mut args = vec![
-            "campaign",
-            spec.as_str(),
-            "--out",
-            p(&out),
-            "--jobs",
-            "2",
-            "--run-id",
-            &base,
-        ];
-        args.extend(extra);
-        ok(&args);
+        let extra: Vec<&str> = extra.into_iter().collect();
+        ok(&campaign_args(&spec, &out, "2", &base, &extra));
         results.push((
             fs::read_to_string(out.join("rows.csv")).unwrap(),
             fs::read_to_string(out.join("campaign.json")).unwrap(),

@@ -13,70 +13,37 @@
 use crate::sdk_env;
 
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
 
-use tests::bins::bin;
-use tests::scratch::{cleanup_runs_with_prefixes, p};
+use tests::bins::cosim;
+use tests::campaign::{campaign_args, cosim_ok};
+use tests::scratch::{CampaignScratch, p};
 
-/// Three draws of a dispersed thrust loss, unguided and brought.
-const SPEC: &str = r#"
+/// Three draws of a dispersed thrust loss on the short scenario (`scenarios/short-burn.toml`:
+/// the promise is about the brought law's flight, not the whole ascent), unguided and brought.
+fn spec() -> String {
+    format!(
+        r#"
 [campaign]
 seed = 5
 flights = 3
 modes = ["unguided", "brought"]
 
-[base.perturbation]
-kT = 0.95
+[base]
+file = "{}"
 
 [dispersions]
-"perturbation.kT" = { dist = "uniform", lo = 0.93, hi = 0.97 }
-"initial.gamma_deg" = { dist = "uniform", lo = 9.45, hi = 9.50 }
-"#;
+"perturbation.kT" = {{ dist = "uniform", lo = 0.93, hi = 0.97 }}
+"initial.gamma_deg" = {{ dist = "uniform", lo = 2.80, hi = 2.84 }}
+"#,
+        tests::scenarios::short_burn().display()
+    )
+}
 
 /// The terminal errors of the angles, against a target the brought law rebuilt from degrees.
 const ANGLE_ERRORS: [&str; 3] = ["dlon_deg", "dlat_deg", "dchi_deg"];
 /// How far apart those may be, deg: a few last bits of an angle of order 1 rad.
 const ANGLE_ROUNDING_DEG: f64 = 1e-12;
-
-/// A scratch folder whose flights' iceoryx2 files are cleaned up on drop, then removed.
-struct Scratch {
-    dir: PathBuf,
-    base: String,
-}
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("it-{}-brought-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).expect("scratch folder");
-        Scratch {
-            dir,
-            base: format!("b{}-{tag}", std::process::id()),
-        }
-    }
-
-    fn spec(&self, name: &str, text: &str) -> PathBuf {
-        let path = self.dir.join(name);
-        fs::write(&path, text).expect("writing the spec");
-        path
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        cleanup_runs_with_prefixes(&[&self.base]);
-        let _ = fs::remove_dir_all(&self.dir);
-    }
-}
-
-fn cosim(args: &[&str]) -> Output {
-    Command::new(bin("cosim"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("cosim starts")
-}
 
 /// The `--guidance-exec` value of the SDK's open-loop example.
 fn open_loop() -> String {
@@ -102,28 +69,18 @@ fn rows(dir: &Path) -> (Vec<String>, Vec<Vec<String>>) {
 #[test]
 fn a_brought_open_loop_law_flies_every_draw_as_the_unguided_mode_does() {
     let _slot = tests::cpu::lockstep_slot();
-    let s = Scratch::new("open");
-    let spec = s.spec("spec.toml", SPEC);
-    let out = s.dir.join("out");
+    let mut s = CampaignScratch::new("brought", "open");
+    let spec = s.file("spec.toml", &spec());
+    let out = s.path("out");
     let law = open_loop();
-    let o = cosim(&[
-        "campaign",
-        p(&spec),
-        "--out",
-        p(&out),
-        "--jobs",
+    let base = s.base("b-open");
+    cosim_ok(&campaign_args(
+        &spec,
+        &out,
         "2",
-        "--run-id",
-        &s.base,
-        "--guidance-exec",
-        &law,
-    ]);
-    assert!(
-        o.status.success(),
-        "cosim campaign: {:?}\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
+        &base,
+        &["--guidance-exec", &law],
+    ));
     let (header, rows) = rows(&out);
     assert_eq!(rows.len(), 6, "{rows:?}");
     let col = |name: &str| header.iter().position(|h| h == name);
@@ -185,20 +142,20 @@ fn a_brought_open_loop_law_flies_every_draw_as_the_unguided_mode_does() {
 
 #[test]
 fn brought_and_a_program_go_together_or_nothing_is_written() {
-    let s = Scratch::new("usage");
-    let no_program = s.spec("brought.toml", SPEC);
-    let no_brought = s.spec(
+    let s = CampaignScratch::new("brought", "usage");
+    let no_program = s.file("brought.toml", &spec());
+    let no_brought = s.file(
         "linear.toml",
-        &SPEC.replace("\"unguided\", \"brought\"", "\"linear\""),
+        &spec().replace("\"unguided\", \"brought\"", "\"linear\""),
     );
-    let keyed = s.spec(
+    let keyed = s.file(
         "keyed.toml",
-        &SPEC.replace(
+        &spec().replace(
             "modes = [\"unguided\", \"brought\"]",
             "modes = [\"linear\"]\nguidance_exec = \"/bin/true\"",
         ),
     );
-    let cases: [(&Path, &[&str], &[&str]); 3] = [
+    let cases: [(&str, &[&str], &[&str]); 3] = [
         (
             &no_program,
             &[],
@@ -213,7 +170,7 @@ fn brought_and_a_program_go_together_or_nothing_is_written() {
     ];
     for (i, (spec, extra, words)) in cases.iter().enumerate() {
         let out = s.dir.join(format!("out-{i}"));
-        let mut args = vec!["campaign", p(spec), "--out", p(&out)];
+        let mut args = vec!["campaign", spec, "--out", p(&out)];
         args.extend_from_slice(extra);
         let o = cosim(&args);
         let err = String::from_utf8_lossy(&o.stderr);
@@ -224,15 +181,7 @@ fn brought_and_a_program_go_together_or_nothing_is_written() {
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
         let flight = cosim(
             &[
-                &[
-                    "campaign",
-                    "flight",
-                    p(spec),
-                    "--index",
-                    "0",
-                    "--out",
-                    p(&out),
-                ],
+                &["campaign", "flight", spec, "--index", "0", "--out", p(&out)],
                 *extra,
             ]
             .concat(),
@@ -250,13 +199,13 @@ fn brought_and_a_program_go_together_or_nothing_is_written() {
 /// word, and refuse a program without the mode `brought`.
 #[test]
 fn the_cluster_scripts_pass_the_program_on() {
-    let s = Scratch::new("cluster");
-    let spec = s.spec("spec.toml", SPEC);
+    let s = CampaignScratch::new("brought", "cluster");
+    let spec_file = s.file("spec.toml", &spec());
     let out = s.dir.join("slurm-out");
     let o = cosim(&[
         "campaign",
         "slurm",
-        p(&spec),
+        &spec_file,
         "--shards",
         "3",
         "--out",
@@ -270,27 +219,27 @@ fn the_cluster_scripts_pass_the_program_on() {
         script.contains("--guidance-exec '/opt/law/run --gain 2'"),
         "{script}"
     );
-    let k8s = |spec: &Path| {
+    let k8s = |spec: &str| {
         cosim(&[
             "campaign",
             "k8s",
-            p(spec),
+            spec,
             "--shards",
             "3",
             "--guidance-exec",
             "/opt/law/run",
         ])
     };
-    let o = k8s(&spec);
+    let o = k8s(&spec_file);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let manifest = String::from_utf8_lossy(&o.stdout);
     assert!(
         manifest.contains("--guidance-exec '/opt/law/run'"),
         "{manifest}"
     );
-    let builtin = s.spec(
+    let builtin = s.file(
         "linear.toml",
-        &SPEC.replace("\"unguided\", \"brought\"", "\"linear\""),
+        &spec().replace("\"unguided\", \"brought\"", "\"linear\""),
     );
     let o = k8s(&builtin);
     let err = String::from_utf8_lossy(&o.stderr);

@@ -1,24 +1,27 @@
 //! The two engines of `cosim campaign` give the same campaign: a small dispersed lockstep
-//! spec (initial state, kT and kc dispersed, a beta actuator that floats on some draws; the
-//! modes linear, qp, unguided and peg) flown by the memory engine (the default) and by
+//! spec of the short scenario (`scenarios/short-burn.toml`; initial state, kT and kc
+//! dispersed, a beta actuator that floats on some draws; the modes linear, qp, unguided and
+//! peg) flown by the memory engine (the default) and by
 //! `--engine processes` gives byte-identical `rows.csv`, `campaign.json` and `campaign.csv`,
 //! the same kept folders, and histograms with the same counts but for the transport's (which
 //! a memory flight does not have). Asking for `memory` where only the processes can fly (a
 //! real-time clock, `--launch-each`) is refused with exit status 2 and nothing written.
 
-use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use cosim::campaign::hist::HistSet;
 use tests::bins::cosim;
+use tests::campaign::{campaign_args, hist_counts as counts};
 use tests::scratch::{CampaignScratch, p};
 
-/// Draws of [`SPEC`].
+/// Draws of [`spec`].
 const DRAWS: usize = 6;
 
-/// Six draws in four modes; the beta actuator floats on about a third of them.
-const SPEC: &str = r#"
+/// Six draws of the short scenario in four modes, dispersed about its initial state; the beta
+/// actuator floats on about a third of them.
+fn spec() -> String {
+    format!(
+        r#"
 [campaign]
 seed = 20261224
 flights = 6
@@ -26,14 +29,18 @@ modes = ["linear", "qp", "unguided", "peg"]
 clock = "lockstep"
 
 [base]
+file = "{}"
 
 [dispersions]
-"initial.h_m" = { dist = "normal", mean = 118640.0, sd = 200.0 }
-"initial.gamma_deg" = { dist = "normal", mean = 9.4767, sd = 0.05 }
-"perturbation.kT" = { dist = "normal", mean = 0.97, sd = 0.03, lo = 0.9, hi = 1.05 }
-"perturbation.alpha_fault.kc" = { dist = "uniform", lo = 0.85, hi = 1.0 }
-"perturbation.beta_fault.kind" = { dist = "choice", values = ["none", "none", "float"] }
-"#;
+"initial.h_m" = {{ dist = "normal", mean = 140468.8, sd = 200.0 }}
+"initial.gamma_deg" = {{ dist = "normal", mean = 2.821, sd = 0.05 }}
+"perturbation.kT" = {{ dist = "normal", mean = 0.97, sd = 0.03, lo = 0.9, hi = 1.05 }}
+"perturbation.alpha_fault.kc" = {{ dist = "uniform", lo = 0.85, hi = 1.0 }}
+"perturbation.beta_fault.kind" = {{ dist = "choice", values = ["none", "none", "float"] }}
+"#,
+        tests::scenarios::short_burn().display()
+    )
+}
 
 /// The histograms a memory flight leaves empty: a message's travel.
 const TRANSPORT: [&str; 3] = ["state_to_guidance", "command_to_plant", "end_to_end"];
@@ -58,43 +65,17 @@ fn kept(out: &Path) -> Vec<String> {
     names
 }
 
-/// The number of values of every histogram of an interval log, by tag.
-fn counts(path: &Path) -> BTreeMap<String, u64> {
-    let mut set = HistSet::default();
-    set.add_log(&fs::read(path).unwrap(), "", "hist.hlog")
-        .unwrap();
-    set.iter().map(|(t, h)| (t.to_string(), h.len())).collect()
-}
-
 #[test]
 fn memory_and_processes_give_the_same_campaign() {
     let _slot = tests::cpu::lockstep_slot();
     let mut scratch = CampaignScratch::new("engine", "same");
-    let spec = write_spec(&scratch.dir, "spec.toml", SPEC);
+    let spec = write_spec(&scratch.dir, "spec.toml", &spec());
     let mut outs = Vec::new();
     for (tag, engine) in [("memory", None), ("processes", Some("processes"))] {
         let out = scratch.dir.join(tag);
         let base = scratch.base(tag);
-        let mut args = vec![
-            "campaign",
-            p(&spec),
-            "--out",
-            p(&out),
-            "--jobs",
-            "2",
-            "--run-id",
-            &base,
-        ];
-        if let Some(e) = engine {
-            args.extend(["--engine", e]);
-        }
-        let o = cosim(&args);
-        assert!(
-            o.status.success(),
-            "{tag}: {:?}\n{}",
-            o.status,
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let extra = engine.map_or(Vec::new(), |e| vec!["--engine", e]);
+        tests::campaign::cosim_ok(&campaign_args(p(&spec), &out, "2", &base, &extra));
         let shard: serde_json::Value =
             serde_json::from_str(&fs::read_to_string(out.join("shard.json")).unwrap()).unwrap();
         assert_eq!(shard["engine"], tag, "shard.json names the engine");
@@ -159,17 +140,17 @@ fn memory_is_refused_where_only_the_processes_fly() {
     let realtime = write_spec(
         &scratch.dir,
         "realtime.toml",
-        &SPEC.replace(r#"clock = "lockstep""#, r#"clock = "realtime""#),
+        &spec().replace(r#"clock = "lockstep""#, r#"clock = "realtime""#),
     );
     let in_spec = write_spec(
         &scratch.dir,
         "in-spec.toml",
-        &SPEC.replace(
+        &spec().replace(
             r#"clock = "lockstep""#,
             "clock = \"realtime\"\nengine = \"memory\"",
         ),
     );
-    let lockstep = write_spec(&scratch.dir, "lockstep.toml", SPEC);
+    let lockstep = write_spec(&scratch.dir, "lockstep.toml", &spec());
     let cases: [(&Path, &[&str], &str); 3] = [
         (&realtime, &["--engine", "memory"], "realtime"),
         (&in_spec, &[], "[campaign] engine"),

@@ -6,26 +6,25 @@
 //! draw the scenario key cannot take names the dispersion, the value and the range; the shard
 //! taken from a Slurm or Kubernetes array task is said in words.
 //!
-//! Tiny lockstep campaigns (linear only, 4 to 40 flights, `--jobs` 1 or 2) under the suite's
-//! shared CPU gate.
+//! Tiny lockstep campaigns of the short scenario (linear only, 4 to 40 flights, `--jobs` 1 or
+//! 2) under the suite's shared CPU gate.
 
-use std::collections::BTreeMap;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use base64::Engine as _;
-use hdrhistogram::Histogram;
-use hdrhistogram::serialization::Deserializer;
-use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use tests::bins::bin;
+use tests::campaign::{campaign_args, hist_counts};
 use tests::files::read_json;
 use tests::proc::Proc;
-use tests::scratch::{cleanup_runs_with_prefixes, p};
+use tests::scratch::{CampaignScratch, p};
 
-/// A campaign of `flights` lockstep linear flights with two dispersed keys, seed `seed`.
+/// A campaign of `flights` lockstep linear flights of the short scenario
+/// (`scenarios/short-burn.toml`: what these tests promise is about the campaign's files, not
+/// the whole ascent) with two dispersed keys, seed `seed`.
 fn spec_text(flights: u32, seed: u32) -> String {
+    let base = tests::scenarios::short_burn();
     format!(
         r#"
 [campaign]
@@ -34,10 +33,14 @@ flights = {flights}
 modes = ["linear"]
 clock = "lockstep"
 
+[base]
+file = "{}"
+
 [dispersions]
 "perturbation.kT" = {{ dist = "normal", mean = 0.95, sd = 0.02, lo = 0.9, hi = 1.0 }}
-"initial.gamma_deg" = {{ dist = "uniform", lo = 9.45, hi = 9.50 }}
-"#
+"initial.gamma_deg" = {{ dist = "uniform", lo = 2.80, hi = 2.84 }}
+"#,
+        base.display()
     )
 }
 
@@ -50,61 +53,6 @@ const SHARD_VARS: [&str; 5] = [
     "JOB_COMPLETION_INDEX",
     "COSIM_SHARD_COUNT",
 ];
-
-/// A scratch folder whose campaigns' iceoryx2 files (by run-id prefix) and tmpfs flight
-/// folders (of killed campaigns, by pid) are cleaned up on drop, then removed.
-struct Scratch {
-    dir: PathBuf,
-    bases: Vec<String>,
-    killed: Vec<u32>,
-}
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("it-{}-cinput-{tag}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        Scratch {
-            dir,
-            bases: Vec::new(),
-            killed: Vec::new(),
-        }
-    }
-
-    /// A unique run-id prefix for one campaign command.
-    fn base(&mut self, tag: &str) -> String {
-        let b = format!("t{}-{tag}", std::process::id());
-        self.bases.push(b.clone());
-        b
-    }
-
-    /// Writes `name` with `text`; its path.
-    fn file(&self, name: &str, text: &str) -> String {
-        let path = self.dir.join(name);
-        fs::write(&path, text).unwrap();
-        p(&path).to_string()
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let bases: Vec<&str> = self.bases.iter().map(String::as_str).collect();
-        cleanup_runs_with_prefixes(&bases);
-        for pid in &self.killed {
-            let prefix = format!("cosim-campaign-{pid}-");
-            for e in fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
-                if e.file_name().to_string_lossy().starts_with(&prefix) {
-                    let _ = fs::remove_dir_all(e.path());
-                }
-            }
-        }
-        let _ = fs::remove_dir_all(&self.dir);
-    }
-}
 
 fn cosim(args: &[&str]) -> Output {
     cosim_env(args, &[])
@@ -144,9 +92,15 @@ fn lines(path: &Path) -> usize {
 
 /// Starts a campaign flying into `out` (`--jobs 1`, so that it takes a while) and stops it
 /// with `signal` once its journal holds `rows` rows; the process, done.
-fn stop_after(scratch: &mut Scratch, args: &[&str], out: &Path, rows: usize, signal: i32) -> Proc {
+fn stop_after(
+    scratch: &mut CampaignScratch,
+    args: &[&str],
+    out: &Path,
+    rows: usize,
+    signal: i32,
+) -> Proc {
     let mut c = Proc::spawn("cosim", "campaign", args, &scratch.dir);
-    scratch.killed.push(c.pid());
+    scratch.clean_after_kill(c.pid());
     let journal = out.join("journal.jsonl");
     let start = Instant::now();
     // The head line, then the rows.
@@ -167,24 +121,6 @@ fn stop_after(scratch: &mut Scratch, args: &[&str], out: &Path, rows: usize, sig
     c
 }
 
-/// The number of values of each histogram of an interval log, by tag: in lockstep the
-/// number of samples is the flights' (their values are measured latencies).
-fn counts(path: &Path) -> BTreeMap<String, u64> {
-    let bytes = fs::read(path).unwrap();
-    let mut out = BTreeMap::new();
-    for entry in IntervalLogIterator::new(&bytes) {
-        let LogEntry::Interval(ilh) = entry.unwrap() else {
-            continue;
-        };
-        let raw = base64::engine::general_purpose::STANDARD
-            .decode(ilh.encoded_histogram())
-            .unwrap();
-        let h: Histogram<u64> = Deserializer::new().deserialize(&mut &raw[..]).unwrap();
-        out.insert(ilh.tag().unwrap().as_str().to_string(), h.len());
-    }
-    out
-}
-
 /// SIGTERM keeps the flights flown (rows.csv, shard.json saying how many of how many) and
 /// exits 130; the folder is refused without --resume and for another spec or shard; a
 /// resume killed with SIGKILL loses nothing journaled; the last resume writes rows.csv,
@@ -193,38 +129,17 @@ fn counts(path: &Path) -> BTreeMap<String, u64> {
 #[test]
 fn a_stopped_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut scratch = Scratch::new("resume");
+    let mut scratch = CampaignScratch::new("cinput", "resume");
     const FLIGHTS: usize = 40;
     let spec = scratch.file("spec.toml", &spec_text(FLIGHTS as u32, 5));
     let other = scratch.file("other.toml", &spec_text(FLIGHTS as u32, 6));
     let whole = scratch.path("whole");
-    let b = scratch.base("w");
-    expect(
-        0,
-        &[
-            "campaign",
-            &spec,
-            "--out",
-            p(&whole),
-            "--jobs",
-            "2",
-            "--run-id",
-            &b,
-        ],
-    );
+    let b = scratch.base("rw");
+    expect(0, &campaign_args(&spec, &whole, "2", &b, &[]));
 
     let out = scratch.path("stopped");
     let b = scratch.base("s");
-    let args = [
-        "campaign",
-        &spec,
-        "--out",
-        p(&out),
-        "--jobs",
-        "1",
-        "--run-id",
-        &b,
-    ];
+    let args = campaign_args(&spec, &out, "1", &b, &[]);
     let done =
         stop_after(&mut scratch, &args, &out, 3, libc::SIGTERM).wait(Duration::from_secs(60));
     assert_eq!(done.status.code(), Some(130), "{}", done.show());
@@ -291,34 +206,14 @@ fn a_stopped_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
     );
 
     // A resume killed with SIGKILL: the journal keeps what it flew.
-    let args = [
-        "campaign",
-        &spec,
-        "--out",
-        p(&out),
-        "--jobs",
-        "1",
-        "--resume",
-        "--run-id",
-        &b,
-    ];
+    let args = campaign_args(&spec, &out, "1", &b, &["--resume"]);
     let mut killed = stop_after(&mut scratch, &args, &out, kept + 3, libc::SIGKILL);
     let done = killed.wait(Duration::from_secs(60));
     assert_eq!(done.status.code(), None, "{}", done.show());
     let journaled = lines(&out.join("journal.jsonl")) - 1;
     assert!(journaled >= kept + 3, "{journaled} rows journaled");
 
-    let o = cosim(&[
-        "campaign",
-        &spec,
-        "--out",
-        p(&out),
-        "--jobs",
-        "2",
-        "--resume",
-        "--run-id",
-        &b,
-    ]);
+    let o = cosim(&campaign_args(&spec, &out, "2", &b, &["--resume"]));
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     for f in ["rows.csv", "campaign.json", "campaign.csv"] {
         assert!(
@@ -327,8 +222,8 @@ fn a_stopped_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
         );
     }
     assert_eq!(
-        counts(&whole.join("hist.hlog")),
-        counts(&out.join("hist.hlog"))
+        hist_counts(&whole.join("hist.hlog")),
+        hist_counts(&out.join("hist.hlog"))
     );
     assert!(
         !out.join("journal.jsonl").exists(),
@@ -359,27 +254,13 @@ fn a_stopped_campaign_resumes_to_the_bytes_of_an_uninterrupted_one() {
 #[test]
 fn partial_merges_and_corrupt_shards_are_refused_in_words() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut scratch = Scratch::new("merge");
+    let mut scratch = CampaignScratch::new("cinput", "merge");
     let spec = scratch.file("spec.toml", &spec_text(4, 3));
-    let shard = |scratch: &mut Scratch, k: u32| {
+    let shard = |scratch: &mut CampaignScratch, k: u32| {
         let out = scratch.path(&format!("s{k}"));
         let b = scratch.base(&format!("m{k}"));
         let sh = format!("{k}/2");
-        expect(
-            0,
-            &[
-                "campaign",
-                &spec,
-                "--out",
-                p(&out),
-                "--shard",
-                &sh,
-                "--jobs",
-                "2",
-                "--run-id",
-                &b,
-            ],
-        );
+        expect(0, &campaign_args(&spec, &out, "2", &b, &["--shard", &sh]));
         p(&out).to_string()
     };
     let s1 = shard(&mut scratch, 1);
@@ -478,7 +359,7 @@ fn partial_merges_and_corrupt_shards_are_refused_in_words() {
 /// of a generated file; exit 2 and nothing written.
 #[test]
 fn a_draw_of_the_wrong_type_names_the_dispersion_and_the_range() {
-    let scratch = Scratch::new("draw");
+    let scratch = CampaignScratch::new("cinput", "draw");
     let text = "[campaign]\nseed = 1\nflights = 4\nmodes = [\"linear\"]\n[dispersions]\n\"guidance.nodes\" = { dist = \"choice\", values = [8, \"ten\"] }\n";
     let spec = scratch.file("spec.toml", text);
     let out = scratch.path("out");
@@ -497,21 +378,12 @@ fn a_draw_of_the_wrong_type_names_the_dispersion_and_the_range() {
 #[test]
 fn the_shard_from_the_environment_is_said_in_words() {
     let _slot = tests::cpu::lockstep_slot();
-    let mut scratch = Scratch::new("env");
+    let mut scratch = CampaignScratch::new("cinput", "env");
     let spec = scratch.file("spec.toml", &spec_text(4, 2));
     let out = scratch.path("task");
     let b = scratch.base("e");
     let o = cosim_env(
-        &[
-            "campaign",
-            &spec,
-            "--out",
-            p(&out),
-            "--jobs",
-            "1",
-            "--run-id",
-            &b,
-        ],
+        &campaign_args(&spec, &out, "1", &b, &[]),
         &[
             ("SLURM_ARRAY_TASK_ID", "1"),
             ("SLURM_ARRAY_TASK_COUNT", "4"),

@@ -126,6 +126,19 @@ fn primary_misses(summary: &Value) -> [f64; 5] {
         .map(|k| num(summary, &format!("/terminal/errors/{k}")).abs())
 }
 
+/// Asserts that every primary miss of the closed loop `c` is at least 10x smaller than the
+/// unguided flight's `u` (`what`: which closed-loop flight).
+fn assert_ten_times_smaller(c: &[f64; 5], u: &[f64; 5], what: &str) {
+    for (i, name) in ["h", "lat", "V", "gamma", "chi"].iter().enumerate() {
+        assert!(
+            c[i] * 10.0 <= u[i],
+            "{name}: {what} miss {} is not 10x smaller than unguided {}",
+            c[i],
+            u[i]
+        );
+    }
+}
+
 #[test]
 fn the_python_closed_loop_law_corrects_a_five_percent_thrust_loss() {
     let _slot = tests::cpu::lockstep_slot();
@@ -145,14 +158,7 @@ fn the_python_closed_loop_law_corrects_a_five_percent_thrust_loss() {
     );
     let u = primary_misses(&read_json(&unguided.join("summary.json")));
     let c = primary_misses(&read_json(&closed.join("summary.json")));
-    for (i, name) in ["h", "lat", "V", "gamma", "chi"].iter().enumerate() {
-        assert!(
-            c[i] * 10.0 <= u[i],
-            "{name}: closed-loop miss {} is not 10x smaller than unguided {}",
-            c[i],
-            u[i]
-        );
-    }
+    assert_ten_times_smaller(&c, &u, "closed-loop");
     eprintln!(
         "primary misses (h m, lat deg, V m/s, gamma deg, chi deg): unguided {u:?}, closed loop {c:?}"
     );
@@ -196,14 +202,7 @@ fn the_python_closed_loop_law_keeps_every_deadline_in_real_time() {
     );
     let u = primary_misses(&read_json(&unguided.join("summary.json")));
     let c = primary_misses(&summary);
-    for (i, name) in ["h", "lat", "V", "gamma", "chi"].iter().enumerate() {
-        assert!(
-            c[i] * 10.0 <= u[i],
-            "{name}: real-time closed-loop miss {} is not 10x smaller than unguided {}",
-            c[i],
-            u[i]
-        );
-    }
+    assert_ten_times_smaller(&c, &u, "real-time closed-loop");
     eprintln!(
         "real time: compute p99 {} ns; primary misses unguided {u:?}, closed loop {c:?}",
         uint(&summary, "/latency_ns/compute/p99")
