@@ -172,9 +172,11 @@ pub struct GuidanceRecord {
     pub actuator_faults: Vec<DetectedFaultRecord>,
 }
 
-/// `best.json`: the offline best-achievable solve of a scenario (`guidance best`):
-/// the least primary miss any guidance reaches from the fault time (or t = 0) with perfect
-/// knowledge of the perturbation and the actuator's bounds.
+/// `best.json`: the offline best-achievable solve of a flight or a scenario (`guidance
+/// best`): the best terminal miss any guidance could still reach from the start (the fault,
+/// a thrust change during the burn, the later of the two, else t = 0) with perfect knowledge
+/// of the perturbation and the actuator's bounds, ranked as the gate ranks misses (every
+/// primary condition met first, then the secondary miss; else the primary miss).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BestRecord {
     /// Schema version ([`BestRecord::SCHEMA`]).
@@ -184,8 +186,8 @@ pub struct BestRecord {
     /// What it starts after, for a sentence: `a float of alpha at t = 20.0 s`, or
     /// `t = 0` when it starts at the beginning.
     pub after: String,
-    /// The best terminal errors, `achieved - target`, report units (`dm_kg` is 0: the solve
-    /// judges the six position and velocity components only).
+    /// The best terminal errors, `achieved - target`, report units (`dm_kg`: the cut-off mass
+    /// against the target's).
     pub errors: crate::state::TerminalErrors,
     /// The primary miss in gate tolerances (2-norm).
     pub primary_miss: f64,
@@ -195,9 +197,59 @@ pub struct BestRecord {
     pub corrections: u32,
     /// The best cut-off, s.
     pub tf_s: f64,
+    /// The state it starts from: `this flight's state` (the flight's own state and actuator
+    /// positions at `from_s`) or `the reference flown open loop` (the scenario alone).
+    #[serde(default)]
+    pub start: String,
+    /// Which candidate won: a start and how it was corrected, or `the flight itself: no
+    /// better profile found`.
+    #[serde(default)]
+    pub candidate: String,
+    /// Every primary condition within its tolerance.
+    #[serde(default)]
+    pub primary_met: bool,
+    /// The secondary miss in gate tolerances (the largest; 0 without one).
+    #[serde(default)]
+    pub secondary_miss: f64,
+    /// The solve's convergence tolerance, gate tolerances: it stops when no correction gains
+    /// more than this in the quantity it lowers, and a flight beats its best only by more.
+    #[serde(default)]
+    pub convergence_tolerance: f64,
+    /// The winning start stopped on that tolerance (not at its correction limit).
+    #[serde(default)]
+    pub converged: bool,
+    /// What the flight could have reached had it flown the reference open loop until
+    /// `from_s` (the solve from the reference state; absent when the start is t = 0, where
+    /// the two are the same).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub had_it_flown_the_reference: Option<ReferenceBest>,
 }
 
-json_record!(BestRecord, "best.json", schema 1);
+/// The solve from the state reached by flying the reference open loop until the start
+/// (`best.json` `had_it_flown_the_reference`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceBest {
+    /// Time the solve starts from, s.
+    pub from_s: f64,
+    /// What it starts after.
+    pub after: String,
+    /// The best terminal errors, `achieved - target`, report units.
+    pub errors: crate::state::TerminalErrors,
+    /// The primary miss in gate tolerances (2-norm).
+    pub primary_miss: f64,
+    /// The secondary miss in gate tolerances.
+    pub secondary_miss: f64,
+    /// Every primary condition within its tolerance.
+    pub primary_met: bool,
+    /// The primary miss of the reference flown on from there.
+    pub open_loop_miss: f64,
+    /// The best cut-off, s.
+    pub tf_s: f64,
+    /// Which candidate won.
+    pub candidate: String,
+}
+
+json_record!(BestRecord, "best.json", schema 2);
 
 /// One actuator fault the guidance detected, and the model it flew the axis with
 /// from then on.

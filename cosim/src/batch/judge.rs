@@ -104,10 +104,22 @@ pub fn judgement(s: &Scenario, e: &TerminalErrors) -> Judgement {
     }
 }
 
+/// Where a best-achievable solve started, for a sentence: `this flight's state at t = 20.0 s`
+/// (its own state, `guidance best --flight`), or `the reference state at t = 20.0 s` (the
+/// state reached by flying the reference open loop until then).
+fn best_from(b: &BestRecord) -> String {
+    let what = if b.start == "this flight's state" {
+        "this flight's state"
+    } else {
+        "the reference state"
+    };
+    format!("{what} at t = {:.1} s", b.from_s)
+}
+
 /// The reason of one missed condition from the best-achievable solve: the flight's miss and
 /// the best any guidance reaches, `gamma -0.2120 deg; best achievable after a float of alpha
-/// at t = 20.0 s: -0.2020 deg`, and whether that is inside the tolerance (the guidance fell
-/// short) or not (the perturbation rules it out).
+/// at t = 20.0 s: -0.2020 deg`, and whether that meets the condition (reachable: the
+/// guidance fell short) or not (out of reach for any guidance).
 pub fn best_reason(
     o: &ConditionOutcome,
     s: &Scenario,
@@ -117,9 +129,12 @@ pub fn best_reason(
     let c = b.errors.of(o.condition);
     let u = unit(o.condition);
     let verdict = if c.abs() <= o.tolerance {
-        "within the tolerance: reachable, the guidance fell short"
+        format!(
+            "reachable: the best from {} meets it; the guidance fell short",
+            best_from(b)
+        )
     } else {
-        "out of reach for any guidance"
+        "out of reach for any guidance".to_string()
     };
     format!(
         "{} {} {u}; best achievable after {}: {} {u} ({verdict}; primary miss {} vs best {} gate tolerances)",
@@ -134,22 +149,37 @@ pub fn best_reason(
 
 /// The reason of a flight's primary miss from the best-achievable solve: the flight's primary
 /// miss and the best one, in gate tolerances, and whether the best meets every primary
-/// condition (then the miss was the guidance's, not the perturbation's).
+/// condition (then the miss was the guidance's, not the perturbation's); with the solve from
+/// the reference state beside it when the record has one.
 pub fn best_flight_reason(s: &Scenario, e: &TerminalErrors, b: &BestRecord) -> String {
     let t = &s.guidance.tolerances;
     let best_meets = s
         .primary()
         .iter()
         .all(|&c| b.errors.of(c).abs() <= t.si(c) * report_scale(c));
+    let reference = b
+        .had_it_flown_the_reference
+        .as_ref()
+        .map(|r| {
+            format!(
+                "; had it flown the reference until t = {:.1} s: {} gate tolerances",
+                r.from_s,
+                sig(r.primary_miss.abs()).trim_start_matches('+')
+            )
+        })
+        .unwrap_or_default();
     format!(
-        "best achievable after {}: primary miss {} gate tolerances against the flight's {} ({})",
+        "best achievable after {}: primary miss {} gate tolerances against the flight's {} ({}){reference}",
         b.after,
         sig(b.primary_miss.abs()).trim_start_matches('+'),
         sig(shared_types::verdict::primary_miss(s, e).abs()).trim_start_matches('+'),
         if best_meets {
-            "every primary condition is reachable: the guidance fell short"
+            format!(
+                "reachable: the best from {} meets every primary condition; the guidance fell short",
+                best_from(b)
+            )
         } else {
-            "out of reach for any guidance within the actuator bounds"
+            "out of reach for any guidance within the actuator bounds".to_string()
         }
     )
 }
@@ -470,6 +500,13 @@ mod tests {
             open_loop_miss: 2500.0,
             corrections: 7,
             tf_s: 46.0,
+            start: "this flight's state".to_string(),
+            candidate: "the reference from t = 20.00 s, the primary miss alone".to_string(),
+            primary_met: false,
+            secondary_miss: 0.0,
+            convergence_tolerance: 1e-3,
+            converged: true,
+            had_it_flown_the_reference: None,
         };
         let j = judgement(&s, &e);
         // The reason `best_reason` gives for the missed condition `c`.
@@ -484,7 +521,9 @@ mod tests {
         );
         let r = reason(Condition::H);
         assert!(
-            r.contains(": +0.5000 m (within the tolerance: reachable"),
+            r.contains(
+                ": +0.5000 m (reachable: the best from this flight's state at t = 20.0 s meets it; the guidance fell short"
+            ),
             "{r}"
         );
         let f = best_flight_reason(&s, &e, &best);

@@ -113,6 +113,11 @@ pub fn jobs_or_cores(jobs: Option<usize>) -> usize {
 /// Flags of `cosim best`.
 #[derive(Args, Debug, Clone, Default)]
 pub struct BestCmd {
+    /// A flown flight's run folder: the solve starts from its own state and actuator
+    /// positions, with the flight itself as a candidate (best.json into the folder unless
+    /// --out says otherwise).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "from_fault"])]
+    pub flight: Option<PathBuf>,
     /// Scenario file (TOML); without it, the built-in nominal scenario.
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,

@@ -49,10 +49,10 @@ const GUIDANCE_READY: &str = "reference.json";
 /// The plant's index among the children ([`child_specs`]): its end is the flight's end.
 const PLANT: usize = 2;
 
-/// After a guided flight that missed a condition: the best-achievable solve of its scenario
-/// into the run folder (`best.json`, from the fault time), which the verdict then quotes
-/// for every missed condition. A solve that fails is a warning: the flight's records are
-/// complete without it.
+/// After a guided flight that missed a condition: the best-achievable solve from the
+/// flight's own state at the fault (or a thrust change during the burn, else t = 0) into the
+/// run folder (`best.json`), which the verdict then quotes for every missed condition. A
+/// solve that fails is a warning: the flight's records are complete without it.
 fn write_best(dir: &Path, guidance: &Path) {
     let missed = cases::FlightData::read(dir, false)
         .ok()
@@ -63,10 +63,7 @@ fn write_best(dir: &Path, guidance: &Path) {
     }
     let out = std::process::Command::new(guidance)
         .arg("best")
-        .arg("--scenario")
-        .arg(dir.join("scenario.toml"))
-        .arg("--from-fault")
-        .arg("--out")
+        .arg("--flight")
         .arg(dir)
         .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::null())

@@ -44,6 +44,9 @@ pub fn reference(cmd: &ReferenceCmd) -> Result<u8, PassthroughError> {
 /// `cosim best`: `guidance best` with the same flags.
 pub fn best(cmd: &BestCmd) -> Result<u8, PassthroughError> {
     let mut args: Vec<OsString> = vec!["best".into()];
+    if let Some(f) = &cmd.flight {
+        args.extend(["--flight".into(), f.into()]);
+    }
     if let Some(s) = &cmd.scenario {
         args.extend(["--scenario".into(), s.into()]);
     }

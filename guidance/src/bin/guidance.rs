@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use guidance::best::{best_achievable, record};
+use guidance::best::flight::FlownFlight;
+use guidance::best::{BestAchievable, best_achievable, best_from_flight, record};
 use guidance::driver::{Mission, mission};
 use guidance::error::GuidanceError;
 use guidance::process::{
@@ -60,11 +61,19 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// The offline best-achievable solve: the least primary miss (gate tolerances) any
-    /// guidance reaches with perfect knowledge of the perturbation and the actuator bounds;
-    /// prints it and, with --out, writes DIR/best.json.
+    /// The offline best-achievable solve: the best terminal miss any guidance could still
+    /// reach with perfect knowledge of the perturbation and the actuator bounds (every
+    /// primary condition met first, then the secondary miss; else the least primary miss in
+    /// gate tolerances), from the fault or a thrust change during the burn (the later), else
+    /// t = 0; prints it and, with --out, writes DIR/best.json.
     Best {
-        /// Scenario file (TOML); without it, the built-in nominal scenario.
+        /// A flown flight's run folder: the solve starts from its own state and actuator
+        /// positions (trajectory.csv), with the flight itself as a candidate; best.json goes
+        /// into it unless --out says otherwise.
+        #[arg(long, conflicts_with_all = ["scenario", "from_fault"])]
+        flight: Option<PathBuf>,
+        /// Scenario file (TOML); without it, the built-in nominal scenario. The solve starts
+        /// from the state reached by flying the reference open loop until the start.
         #[arg(long)]
         scenario: Option<PathBuf>,
         /// Start at the scenario's fault time (perturbation.fault_start_s) instead of t = 0
@@ -110,12 +119,37 @@ fn scenario_and_mission(
 }
 
 /// `guidance best`: the solve, its lines and best.json.
-fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> ExitCode {
+fn best(
+    flight: Option<PathBuf>,
+    scenario: Option<PathBuf>,
+    from_fault: bool,
+    out: Option<PathBuf>,
+) -> ExitCode {
+    let out = out.or_else(|| flight.clone());
+    let scenario = flight.as_ref().map(|d| d.join("scenario.toml")).or(scenario);
     let (s, m) = match scenario_and_mission(scenario, out.as_deref()) {
         Ok(sm) => sm,
         Err(code) => return code,
     };
-    let b = match best_achievable(&s, &m, from_fault) {
+    let solved = match &flight {
+        Some(dir) => {
+            let path = dir.join("trajectory.csv");
+            let flown = match std::fs::read_to_string(&path)
+                .map_err(|e| e.to_string())
+                .and_then(|t| FlownFlight::parse(&t).map_err(|e| e.to_string()))
+            {
+                Ok(f) => f,
+                Err(e) => {
+                    eprintln!("guidance: best: {}: {e}", path.display());
+                    return ExitCode::from(2);
+                }
+            };
+            best_from_flight(&s, &m, &flown).map(|b| (b.own, b.reference, "this flight's state"))
+        }
+        None => best_achievable(&s, &m, from_fault)
+            .map(|b| (b, None, "the reference flown open loop")),
+    };
+    let (b, reference, start) = match solved {
         Ok(b) => b,
         Err(e @ GuidanceError::Unsupported { .. }) => {
             eprintln!("guidance: best: {e}");
@@ -126,16 +160,20 @@ fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> Ex
             return ExitCode::from(1);
         }
     };
-    let r = record(&s, &m.target, &b);
-    let e = &r.errors;
-    println!(
-        "best achievable after {}: primary miss {:.4e} gate tolerances (reference flown on: {:.4e}), {} corrections, cut-off {:.3} s",
-        r.after, r.primary_miss, r.open_loop_miss, r.corrections, r.tf_s
-    );
-    println!(
-        "  dh {:+.4e} m  dlon {:+.4e} deg  dlat {:+.4e} deg  dV {:+.4e} m/s  dgamma {:+.4e} deg  dchi {:+.4e} deg",
-        e.dh_m, e.dlon_deg, e.dlat_deg, e.dV_mps, e.dgamma_deg, e.dchi_deg
-    );
+    let r = record(&s, &m.target, &b, start, reference.as_ref());
+    print_best(&r.after, start, &b, &r.errors);
+    if let Some(h) = &r.had_it_flown_the_reference {
+        println!(
+            "  had it flown the reference until t = {:.2} s: primary miss {:.4e} gate tolerances{}",
+            h.from_s,
+            h.primary_miss,
+            if h.primary_met {
+                format!(", primaries met, secondary miss {:.4e}", h.secondary_miss)
+            } else {
+                String::new()
+            }
+        );
+    }
     if let Some(dir) = out {
         let path = dir.join("best.json");
         let written = serde_json::to_string_pretty(&r)
@@ -147,6 +185,43 @@ fn best(scenario: Option<PathBuf>, from_fault: bool, out: Option<PathBuf>) -> Ex
         }
     }
     ExitCode::SUCCESS
+}
+
+/// The solve's lines: what it starts after and from, its misses and which candidate won.
+fn print_best(
+    after: &str,
+    start: &str,
+    b: &BestAchievable,
+    e: &shared_types::state::TerminalErrors,
+) {
+    println!(
+        "best achievable after {after} from {start}: primary miss {:.4e} gate tolerances{} (reference flown on: {:.4e}), cut-off {:.3} s",
+        b.primary_miss,
+        if b.primary_met {
+            format!(", every primary met, secondary miss {:.4e}", b.secondary_miss)
+        } else {
+            String::new()
+        },
+        b.open_loop_miss,
+        b.tf_s
+    );
+    println!(
+        "  dh {:+.4e} m  dlon {:+.4e} deg  dlat {:+.4e} deg  dV {:+.4e} m/s  dgamma {:+.4e} deg  dchi {:+.4e} deg",
+        e.dh_m, e.dlon_deg, e.dlat_deg, e.dV_mps, e.dgamma_deg, e.dchi_deg
+    );
+    println!(
+        "  won by {}; {} corrections, {}",
+        b.candidate,
+        b.corrections,
+        if b.converged {
+            format!(
+                "converged to {} gate tolerances",
+                guidance::best::CONVERGENCE
+            )
+        } else {
+            "stopped at its correction limit".to_string()
+        }
+    );
 }
 
 fn reference(scenario: Option<PathBuf>, out: Option<PathBuf>) -> ExitCode {
@@ -183,10 +258,11 @@ fn main() -> ExitCode {
     match args.command {
         Some(Command::Reference { scenario, out }) => return reference(scenario, out),
         Some(Command::Best {
+            flight,
             scenario,
             from_fault,
             out,
-        }) => return best(scenario, from_fault, out),
+        }) => return best(flight, scenario, from_fault, out),
         None => {}
     }
     let Some(run) = args.run else {

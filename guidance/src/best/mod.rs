@@ -1,0 +1,630 @@
+//! The offline best-achievable solve: the best terminal miss any guidance could still reach,
+//! with perfect knowledge of the perturbation (thrust scale, effectiveness, the fault and its
+//! time) and the actuator's bounds and rate limit, ranked as the gate ranks misses
+//! ([`order::MissOrder`]): every primary condition met first, then the secondary
+//! (longitude) miss; with a primary condition out of reach, the primary miss in gate
+//! tolerances (the 2-norm of the primary misses over their tolerances).
+//!
+//! It starts where the flight can no longer be told apart from another: at the fault, at a
+//! thrust change during the burn (the later of the two), else at t = 0. Two solves:
+//!
+//! - [`best_from_flight`], from a flown flight's own state and actuator positions at that
+//!   tick (`trajectory.csv`), a lock holding the angle as flown. It is the bound a flight is
+//!   judged against: the flown flight is one of its candidates, so the flight never beats it.
+//! - [`best_achievable`], from the state the flight would have reached had it flown the
+//!   reference open loop until the start (what the scenario alone says).
+//!
+//! Method ([`search`]): several starts (the reference re-sampled over the rest of the burn,
+//! and for a flown flight its flown command profile), each corrected twice by damped least
+//! squares ([`crate::least_squares`]): keeping the conditions met at the start met (as the
+//! guidance does), and minimising the primary miss alone. Each is iterated to convergence on
+//! the guidance's nonlinear prediction, then on the plant's own tick ([`replay`]: its
+//! integrator, actuator chain, faults and thrust change), which judges the candidates, so the
+//! numbers are those of a flight the plant would fly. It is the best within the guidance's
+//! own parametrisation (`N` nodes over the remaining horizon) and a local optimum.
+
+pub mod flight;
+pub mod order;
+pub mod replay;
+pub mod search;
+
+use shared_types::actuator::AxisBehaviour;
+use shared_types::records::{BestRecord, ReferenceBest};
+use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
+use shared_types::state::{MASS, State, TerminalErrors};
+
+use crate::correction::{NC, miss};
+use crate::driver::Mission;
+use crate::error::GuidanceError;
+use crate::gauss::LgGrid;
+use crate::predict::AxisModel;
+use crate::profile::ControlProfile;
+use crate::settings::PmpcSettings;
+use flight::FlownFlight;
+use order::MissOrder;
+use replay::{PlantReplay, ReplayStart};
+use search::{Known, Search, Solved};
+
+pub use search::{CONVERGENCE, MAX_CORRECTIONS};
+
+/// RK4 sub-steps per segment of the solve's predictions: finer than the guidance's 4 (and
+/// the guidance's own once it has detected a fault, [`crate::pmpc::Pmpc::model`]).
+pub const SUBSTEPS: usize = 16;
+
+/// The candidate that is the flown flight itself.
+pub const THE_FLIGHT: &str = "the flight itself: no better profile found";
+
+/// The result of a best-achievable solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BestAchievable {
+    /// Time the solve starts from, s (a plant tick's).
+    pub from_s: f64,
+    /// Each axis's model from then on.
+    pub axes: [AxisModel; 2],
+    /// The best misses, `target - achieved` (state order, SI/rad), on the plant's tick.
+    pub miss: [f64; NC],
+    /// The primary miss in gate tolerances (2-norm).
+    pub primary_miss: f64,
+    /// The secondary miss in gate tolerances (the largest; 0 without one).
+    pub secondary_miss: f64,
+    /// Every primary condition within its tolerance.
+    pub primary_met: bool,
+    /// The primary miss of the reference flown open loop from the start (what the solve
+    /// improves).
+    pub open_loop_miss: f64,
+    /// Corrections made by the winning candidate.
+    pub corrections: u32,
+    /// The cut-off of the best, s.
+    pub tf_s: f64,
+    /// The mass at that cut-off, kg.
+    pub m_kg: f64,
+    /// Which candidate won.
+    pub candidate: String,
+    /// The winning start's last phase converged (no correction gained more than
+    /// [`CONVERGENCE`] gate tolerances) rather than reaching its correction limit.
+    pub converged: bool,
+}
+
+/// The own-state solve of a flight, and the solve from the reference state beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightBest {
+    /// From the flight's own state at the start.
+    pub own: BestAchievable,
+    /// Had it flown the reference open loop until the start (`None` when the start is t = 0:
+    /// the two are the same).
+    pub reference: Option<BestAchievable>,
+}
+
+/// When the solve starts: at the fault (with `from_fault`, when the scenario has one), at a
+/// thrust change during the burn (`kT != 1` from `kT_start_s > 0`), the later of the two;
+/// else 0.
+pub fn start_time(s: &Scenario, from_fault: bool) -> f64 {
+    let p = &s.perturbation;
+    let faulty = [p.alpha_fault, p.beta_fault]
+        .iter()
+        .any(|f| *f != ActuatorFault::None);
+    let mut t: f64 = 0.0;
+    if from_fault && faulty {
+        t = t.max(p.fault_start_s);
+    }
+    if p.k_t != 1.0 && p.k_t_start_s > 0.0 {
+        t = t.max(p.k_t_start_s);
+    }
+    t
+}
+
+/// The guidance's model of an axis whose plant behaviour is `b`: its effectiveness and its
+/// model.
+fn axis_model(b: AxisBehaviour) -> (f64, AxisModel) {
+    match b {
+        AxisBehaviour::Follows { kc } => (kc, AxisModel::Follows),
+        AxisBehaviour::Held(v) => (1.0, AxisModel::Held(v)),
+        AxisBehaviour::Floating => (1.0, AxisModel::Floating),
+        AxisBehaviour::DrivenTo(v) => (1.0, AxisModel::Driven(v)),
+    }
+}
+
+/// What is known at `start` (time `t_s`).
+fn known(s: &Scenario, start: ReplayStart, t_s: f64) -> Known {
+    let p = &s.perturbation;
+    let behaviour = start.faulted.unwrap_or([AxisBehaviour::HEALTHY; 2]);
+    let mut kc = [1.0; 2];
+    let mut axes = [AxisModel::Follows; 2];
+    for c in 0..2 {
+        (kc[c], axes[c]) = axis_model(behaviour[c]);
+    }
+    Known {
+        kt: if t_s >= p.k_t_start_s { p.k_t } else { 1.0 },
+        kc,
+        axes,
+        start,
+        t_s,
+    }
+}
+
+/// The solve's settings: the scenario's guidance with the finer substeps.
+fn settings(s: &Scenario) -> PmpcSettings {
+    let mut settings = PmpcSettings::from_scenario(s, ClockMode::Lockstep);
+    settings.substeps = SUBSTEPS;
+    settings
+}
+
+/// The reference re-sampled over the rest of the burn from `t_s`.
+fn reference_from(grid: &LgGrid, reference: &ControlProfile, t_s: f64) -> ControlProfile {
+    reference.remapped(grid, t_s, reference.tf_s.max(t_s + 1.0))
+}
+
+/// One candidate of the solve.
+struct Candidate {
+    solved: Solved,
+    name: String,
+}
+
+/// Solves from every start (each twice: keeping met conditions, and not) and returns them.
+fn solve_all(
+    search: &Search,
+    starts: &[(&str, ControlProfile)],
+) -> Result<Vec<Candidate>, GuidanceError> {
+    let mut out = Vec::new();
+    for (name, p) in starts {
+        for keep in [true, false] {
+            let solved = search.solve(p, keep)?;
+            let how = if keep {
+                "keeping met conditions met"
+            } else {
+                "the primary miss alone"
+            };
+            out.push(Candidate {
+                solved,
+                name: format!("{name} from t = {:.2} s, {how}", search.known.t_s),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The best of `candidates` (the first of equals), as a [`BestAchievable`].
+fn pick(
+    search: &Search,
+    candidates: Vec<Candidate>,
+    open_loop_miss: f64,
+) -> Result<BestAchievable, GuidanceError> {
+    let o = &search.order;
+    let mut best: Option<Candidate> = None;
+    for c in candidates {
+        if best
+            .as_ref()
+            .is_none_or(|b| o.better(&c.solved.miss, &b.solved.miss, 0.0))
+        {
+            best = Some(c);
+        }
+    }
+    let b = best.ok_or(GuidanceError::NonFinite {
+        what: "best-achievable solve",
+    })?;
+    let d = &b.solved.miss;
+    Ok(BestAchievable {
+        from_s: search.known.t_s,
+        axes: search.known.axes,
+        miss: *d,
+        primary_miss: o.primary_miss(d),
+        secondary_miss: o.secondary_miss(d),
+        primary_met: o.primary_met(d),
+        open_loop_miss,
+        corrections: b.solved.corrections,
+        tf_s: b.solved.profile.tf_s,
+        m_kg: b.solved.xf[MASS],
+        candidate: b.name,
+        converged: b.solved.converged,
+    })
+}
+
+/// The best-achievable solve of a validated scenario and its mission from the state reached
+/// by flying the reference open loop until the start ([`start_time`]; the fault time only
+/// with `from_fault`).
+///
+/// From t = 0 with a fault that starts later, the axis would change its model mid-horizon,
+/// which the prediction cannot represent: that is an error naming `--from-fault`.
+pub fn best_achievable(
+    s: &Scenario,
+    mission: &Mission,
+    from_fault: bool,
+) -> Result<BestAchievable, GuidanceError> {
+    let p = &s.perturbation;
+    let faulty = [p.alpha_fault, p.beta_fault]
+        .iter()
+        .any(|f| *f != ActuatorFault::None);
+    let t_start = start_time(s, from_fault);
+    if faulty && p.fault_start_s > t_start {
+        return Err(GuidanceError::Unsupported {
+            what: "an actuator fault after the start of the solve (use --from-fault)",
+        });
+    }
+    let settings = settings(s);
+    let grid = LgGrid::new(settings.nodes)?;
+    let plant = PlantReplay::new(s, &grid);
+    let reference = &mission.reference.profile;
+    let k = plant.tick_at(t_start);
+    let t0 = plant.time_of(k);
+    if t0 >= reference.tf_s {
+        return Err(GuidanceError::BadHorizon {
+            t0_s: t0,
+            tf_s: reference.tf_s,
+        });
+    }
+    let end = plant.fly(&plant.flight_start(reference), reference, Some(k));
+    if end.cut_off {
+        return Err(GuidanceError::BadHorizon {
+            t0_s: t0,
+            tf_s: end.t_s,
+        });
+    }
+    let start = ReplayStart {
+        tick: k,
+        x: end.x,
+        position: end.position,
+        faulted: end.faulted.or_else(|| plant.faults_at(t0, end.position)),
+    };
+    let search = Search {
+        settings: &settings,
+        target: mission.target,
+        plant: &plant,
+        grid: &grid,
+        order: MissOrder::of(&settings),
+        known: known(s, start, t0),
+    };
+    let from_ref = reference_from(&grid, reference, t0);
+    let open = search.order.primary_miss(&search.plant_miss(&from_ref).0);
+    let candidates = solve_all(&search, &[("the reference", from_ref)])?;
+    pick(&search, candidates, open)
+}
+
+/// The best-achievable solve from a flown flight's own state at the start ([`start_time`],
+/// from the fault): the state and actuator positions of that tick, each faulty axis as the
+/// plant flies it (a lock holds the angle flown at the fault). Starts: the reference
+/// re-sampled over the rest of the burn and the flown command profile (the flown angles over
+/// the effectiveness, re-sampled at the nodes, with the flown cut-off); the flown flight
+/// itself is a candidate too. Beside it, [`best_achievable`] from the reference state when
+/// the start is after t = 0.
+pub fn best_from_flight(
+    s: &Scenario,
+    mission: &Mission,
+    flown: &FlownFlight,
+) -> Result<FlightBest, GuidanceError> {
+    let settings = settings(s);
+    let grid = LgGrid::new(settings.nodes)?;
+    let plant = PlantReplay::new(s, &grid);
+    let order = MissOrder::of(&settings);
+    let t_start = start_time(s, true);
+    let k = plant.tick_at(t_start);
+    let t0 = plant.time_of(k);
+    let flight_miss = miss(&mission.target, &flown.final_state());
+    let last = flown.ticks.len() - 1;
+    let reference = &mission.reference.profile;
+    let ki = usize::try_from(k).unwrap_or(usize::MAX);
+    let here = flown.ticks.get(ki).filter(|_| ki < last);
+    let Some(here) = here else {
+        // The flight cut off before the start: nothing was left to choose.
+        let d = flight_miss;
+        let own = BestAchievable {
+            from_s: t0,
+            axes: [AxisModel::Follows; 2],
+            miss: d,
+            primary_miss: order.primary_miss(&d),
+            secondary_miss: order.secondary_miss(&d),
+            primary_met: order.primary_met(&d),
+            open_loop_miss: order.primary_miss(&d),
+            corrections: 0,
+            tf_s: flown.cutoff_s(),
+            m_kg: flown.final_state()[MASS],
+            candidate: THE_FLIGHT.to_string(),
+            converged: true,
+        };
+        return Ok(FlightBest {
+            own,
+            reference: None,
+        });
+    };
+    let p = &s.perturbation;
+    let position = [here.u[0], here.u[1]];
+    let faulted = if t0 >= p.fault_start_s {
+        let kf = usize::try_from(plant.tick_at(p.fault_start_s)).unwrap_or(usize::MAX);
+        let at_fault = flown.ticks.get(kf).map_or(position, |r| [r.u[0], r.u[1]]);
+        plant.faults_at(t0, at_fault)
+    } else {
+        None
+    };
+    let start = ReplayStart {
+        tick: k,
+        x: here.x,
+        position,
+        faulted,
+    };
+    let kn = known(s, start, t0);
+    let search = Search {
+        settings: &settings,
+        target: mission.target,
+        plant: &plant,
+        grid: &grid,
+        order: order.clone(),
+        known: kn,
+    };
+    let from_ref = reference_from(&grid, reference, t0);
+    let open = order.primary_miss(&search.plant_miss(&from_ref).0);
+    let mut starts = vec![("the reference", from_ref)];
+    let t_cut = flown.cutoff_s();
+    if t_cut > t0 + 1.0 {
+        let mut p = ControlProfile::constant(grid.n, t0, t_cut, [0.0; 2]);
+        let times = p.node_times(&grid);
+        for (u, t) in p.u.iter_mut().zip(times) {
+            let a = flown.angles_at(t);
+            for c in 0..2 {
+                let kc = if kn.kc[c].abs() > 1e-6 { kn.kc[c] } else { 1.0 };
+                u[c] = a[c] / kc;
+            }
+        }
+        starts.push(("the flown profile", p));
+    }
+    let mut candidates = solve_all(&search, &starts)?;
+    candidates.push(Candidate {
+        solved: Solved {
+            miss: flight_miss,
+            xf: flown.final_state(),
+            profile: ControlProfile::constant(grid.n, t0, t_cut.max(t0 + 1e-3), [0.0; 2]),
+            open_loop: flight_miss,
+            corrections: 0,
+            converged: true,
+        },
+        name: THE_FLIGHT.to_string(),
+    });
+    let mut own = pick(&search, candidates, open)?;
+    if own.candidate == THE_FLIGHT {
+        own.tf_s = t_cut;
+    }
+    let reference = if k > 0 {
+        Some(best_achievable(s, mission, true)?)
+    } else {
+        None
+    };
+    Ok(FlightBest { own, reference })
+}
+
+/// What the solve starts after, for a sentence: `a float of alpha at t = 20.0 s` (faults
+/// and a thrust change during the burn joined by `and`, at the start time), or `t = 0`.
+pub fn after_text(s: &Scenario, from_s: f64) -> String {
+    let p = &s.perturbation;
+    let mut kinds = Vec::new();
+    for (axis, f) in [("alpha", p.alpha_fault), ("beta", p.beta_fault)] {
+        let kind = match f {
+            ActuatorFault::None => continue,
+            ActuatorFault::Loe { kc } => format!("a loss of effectiveness kc = {kc} of {axis}"),
+            ActuatorFault::Float => format!("a float of {axis}"),
+            ActuatorFault::LockInPlace => format!("a lock in place of {axis}"),
+            ActuatorFault::HardOverMax => format!("a hard-over of {axis} to its upper bound"),
+            ActuatorFault::HardOverMin => format!("a hard-over of {axis} to its lower bound"),
+        };
+        kinds.push(kind);
+    }
+    if p.k_t != 1.0 && p.k_t_start_s > 0.0 {
+        kinds.push(format!("a thrust change to kT = {}", p.k_t));
+    }
+    if kinds.is_empty() {
+        return "t = 0".to_string();
+    }
+    format!("{} at t = {from_s:.1} s", kinds.join(" and "))
+}
+
+/// The terminal errors of best `b` aiming at `target`, report units.
+fn errors(target: &State, b: &BestAchievable) -> TerminalErrors {
+    let mut achieved = *target;
+    for c in 0..NC {
+        achieved[c] -= b.miss[c];
+    }
+    achieved[MASS] = b.m_kg;
+    TerminalErrors::between(&achieved, target)
+}
+
+/// The part of `best.json` that the solve from the reference state fills.
+fn reference_best(s: &Scenario, target: &State, b: &BestAchievable) -> ReferenceBest {
+    ReferenceBest {
+        from_s: b.from_s,
+        after: after_text(s, b.from_s),
+        errors: errors(target, b),
+        primary_miss: b.primary_miss,
+        secondary_miss: b.secondary_miss,
+        primary_met: b.primary_met,
+        open_loop_miss: b.open_loop_miss,
+        tf_s: b.tf_s,
+        candidate: b.candidate.clone(),
+    }
+}
+
+/// The `best.json` record of solve `b` of scenario `s` aiming at `target`, from `start`
+/// (`this flight's state` or `the reference flown open loop`), with the solve from the
+/// reference state beside it when there is one.
+pub fn record(
+    s: &Scenario,
+    target: &State,
+    b: &BestAchievable,
+    start: &str,
+    reference: Option<&BestAchievable>,
+) -> BestRecord {
+    BestRecord {
+        schema: BestRecord::SCHEMA,
+        from_s: b.from_s,
+        after: after_text(s, b.from_s),
+        errors: errors(target, b),
+        primary_miss: b.primary_miss,
+        open_loop_miss: b.open_loop_miss,
+        corrections: b.corrections,
+        tf_s: b.tf_s,
+        start: start.to_string(),
+        candidate: b.candidate.clone(),
+        primary_met: b.primary_met,
+        secondary_miss: b.secondary_miss,
+        convergence_tolerance: CONVERGENCE,
+        converged: b.converged,
+        had_it_flown_the_reference: reference.map(|r| reference_best(s, target, r)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::flight::FlownTick;
+    use super::*;
+    use crate::driver::mission;
+
+    /// A flight of `p` flown open loop on the plant's tick from t = 0, tick by tick, as
+    /// `trajectory.csv` records it.
+    fn flown(s: &Scenario, p: &ControlProfile) -> FlownFlight {
+        let grid = LgGrid::new(s.guidance.nodes).unwrap();
+        let plant = PlantReplay::new(s, &grid);
+        let mut at = plant.flight_start(p);
+        let mut ticks = vec![FlownTick {
+            t_s: 0.0,
+            x: at.x,
+            u: at.position.into(),
+        }];
+        loop {
+            let end = plant.fly(&at, p, Some(at.tick + 1));
+            ticks.push(FlownTick {
+                t_s: end.t_s,
+                x: end.x,
+                u: end.position.into(),
+            });
+            if end.cut_off {
+                return FlownFlight { ticks };
+            }
+            at = ReplayStart {
+                tick: end.tick,
+                x: end.x,
+                position: end.position,
+                faulted: end.faulted,
+            };
+        }
+    }
+
+    /// The reference with alpha offset by `deg` everywhere.
+    fn offset(p: &ControlProfile, deg: f64) -> ControlProfile {
+        let mut q = p.clone();
+        for u in q.u.iter_mut() {
+            u[0] += deg.to_radians();
+        }
+        q
+    }
+
+    /// Replayed tick by tick or in one go, the plant flies the same flight.
+    #[test]
+    fn the_replay_is_the_same_in_one_go_and_tick_by_tick() {
+        let s = Scenario::default();
+        let m = mission(&s).unwrap();
+        let p = &m.reference.profile;
+        let f = flown(&s, p);
+        let grid = LgGrid::new(s.guidance.nodes).unwrap();
+        let plant = PlantReplay::new(&s, &grid);
+        let end = plant.fly(&plant.flight_start(p), p, None);
+        assert!(end.cut_off);
+        assert_eq!(end.x, f.final_state());
+        assert_eq!(end.t_s, f.cutoff_s());
+        assert_eq!(plant.tick_at(25.0), 2500);
+        assert_eq!(plant.tick_at(0.0), 0);
+    }
+
+    /// Nothing wrong: the flight of the reference is its own best from t = 0 (every primary
+    /// condition met, and the best no worse than the flight); from the scenario alone the
+    /// solve meets them too.
+    #[test]
+    fn the_nominal_flight_is_its_own_best() {
+        let s = Scenario::default();
+        let m = mission(&s).unwrap();
+        let f = flown(&s, &m.reference.profile);
+        let b = best_from_flight(&s, &m, &f).unwrap();
+        assert_eq!(b.own.from_s, 0.0);
+        assert!(b.reference.is_none(), "from t = 0 the two solves are one");
+        assert!(b.own.primary_met, "{:?}", b.own);
+        let o = MissOrder::of(&settings(&s));
+        let flight_miss = miss(&m.target, &f.final_state());
+        assert!(!o.better(&flight_miss, &b.own.miss, 0.0), "{:?}", b.own);
+        let r = best_achievable(&s, &m, true).unwrap();
+        assert!(r.primary_met && r.primary_miss < 1.0, "{r:?}");
+    }
+
+    /// A lock of alpha at 25 s in a flight that flew 3 deg off the reference: the own-state
+    /// solve holds alpha at the angle flown at the fault, the reference-state solve at the
+    /// reference's, and both improve on flying on open loop. The record names both.
+    #[test]
+    fn a_lock_holds_the_angle_as_flown() {
+        let mut s = Scenario::default();
+        s.perturbation.alpha_fault = ActuatorFault::LockInPlace;
+        s.perturbation.fault_start_s = 25.0;
+        let m = mission(&s).unwrap();
+        let f = flown(&s, &offset(&m.reference.profile, 3.0));
+        let b = best_from_flight(&s, &m, &f).unwrap();
+        let held = f.ticks[2500].u[0];
+        assert_eq!(b.own.from_s, 25.0);
+        assert!(matches!(b.own.axes[0], AxisModel::Held(v) if v == held), "{:?}", b.own.axes);
+        assert_eq!(b.own.axes[1], AxisModel::Follows);
+        let r = b.reference.as_ref().expect("the solve from the reference state");
+        let AxisModel::Held(held_ref) = r.axes[0] else {
+            panic!("{:?}", r.axes)
+        };
+        assert!((held - held_ref - 3f64.to_radians()).abs() < 1e-3, "{held} {held_ref}");
+        assert!(b.own.primary_miss < 0.995 * b.own.open_loop_miss, "{:?}", b.own);
+        assert!(r.primary_miss < 0.995 * r.open_loop_miss, "{r:?}");
+        let rec = record(&s, &m.target, &b.own, "this flight's state", Some(r));
+        assert_eq!(rec.after, "a lock in place of alpha at t = 25.0 s");
+        assert_eq!(rec.start, "this flight's state");
+        assert!((rec.errors.dh_m + b.own.miss[0]).abs() < 1e-6);
+        let h = rec.had_it_flown_the_reference.expect("beside it");
+        assert_eq!(h.primary_miss, r.primary_miss);
+        // From t = 0 the later fault cannot be represented.
+        assert!(matches!(
+            best_achievable(&s, &m, false),
+            Err(GuidanceError::Unsupported { .. })
+        ));
+    }
+
+    /// An initial deflection and a lock at t = 0: alpha stays at the initial angle, not at
+    /// the reference's.
+    #[test]
+    fn a_lock_at_the_start_holds_the_initial_deflection() {
+        let mut s = Scenario::default();
+        s.actuator.initial_alpha_deg = Some(-5.0);
+        s.actuator.initial_beta_deg = Some(0.0);
+        s.perturbation.alpha_fault = ActuatorFault::LockInPlace;
+        let m = mission(&s).unwrap();
+        let f = flown(&s, &m.reference.profile);
+        let b = best_from_flight(&s, &m, &f).unwrap();
+        assert_eq!(b.own.from_s, 0.0);
+        assert!(
+            matches!(b.own.axes[0], AxisModel::Held(v) if (v + 5f64.to_radians()).abs() < 1e-12),
+            "{:?}",
+            b.own.axes
+        );
+        let r = best_achievable(&s, &m, true).unwrap();
+        assert_eq!(r.axes, b.own.axes);
+    }
+
+    /// A thrust change during the burn gets a best, from the change: 5 % less thrust from
+    /// 20 s leaves every primary condition reachable.
+    #[test]
+    fn a_thrust_change_during_the_burn_is_solved_from_the_change() {
+        let mut s = Scenario::default();
+        s.perturbation.k_t = 0.95;
+        s.perturbation.k_t_start_s = 20.0;
+        let m = mission(&s).unwrap();
+        assert_eq!(start_time(&s, false), 20.0);
+        let f = flown(&s, &m.reference.profile);
+        let b = best_from_flight(&s, &m, &f).unwrap();
+        assert_eq!(b.own.from_s, 20.0);
+        assert!(b.own.primary_met, "{:?}", b.own);
+        assert_ne!(b.own.candidate, THE_FLIGHT);
+        let r = best_achievable(&s, &m, false).unwrap();
+        assert_eq!(r.from_s, 20.0);
+        assert!(r.primary_met, "{r:?}");
+        assert_eq!(
+            after_text(&s, b.own.from_s),
+            "a thrust change to kT = 0.95 at t = 20.0 s"
+        );
+    }
+}
