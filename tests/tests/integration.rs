@@ -16,6 +16,7 @@ mod sdk_env;
 
 mod actuator_faults;
 mod bad_input;
+mod best_bound;
 mod bad_messages;
 mod bring_your_own;
 mod campaign;

@@ -1,0 +1,122 @@
+//! The best-achievable solve is a bound its flight does not beat: a small family flown with
+//! `cosim run --clock lockstep` (the built-in scenario, actuator faults with a thrust error,
+//! a thrust change during the burn), each guided flight that missed a condition solved from
+//! its own state (`guidance best --flight`, `best.json`), and every flight folder with a
+//! `best.json` read back: the flight is no better than its best, in the order of the gate
+//! (every primary condition met first, then the secondary miss; else the primary miss), by
+//! more than the solve's stated convergence tolerance.
+
+use std::path::Path;
+use std::time::Duration;
+
+use guidance::best::order::MissOrder;
+use guidance::settings::PmpcSettings;
+use shared_types::records::BestRecord;
+use shared_types::scenario::{ClockMode, Scenario};
+use shared_types::state::TerminalErrors;
+
+use crate::common::*;
+
+const LIMIT: Duration = Duration::from_secs(60);
+
+/// `target - achieved` in SI/rad, state order, from terminal errors `achieved - target`.
+fn miss_of(e: &TerminalErrors) -> [f64; 6] {
+    [
+        -e.dh_m,
+        -e.dlon_deg.to_radians(),
+        -e.dlat_deg.to_radians(),
+        -e.dV_mps,
+        -e.dgamma_deg.to_radians(),
+        -e.dchi_deg.to_radians(),
+    ]
+}
+
+/// The flight's terminal errors (`summary.json`).
+fn flight_errors(dir: &Path) -> TerminalErrors {
+    let v = read_json(&dir.join("summary.json"));
+    serde_json::from_value(v["terminal"]["errors"].clone()).expect("summary.json terminal errors")
+}
+
+/// Checks one folder's flight against its best; returns the best.
+fn check(dir: &Path) -> BestRecord {
+    let s = Scenario::load(&dir.join("scenario.toml")).expect("scenario.toml");
+    let b = BestRecord::read(&dir.join("best.json")).expect("best.json");
+    let e = flight_errors(dir);
+    let o = MissOrder::of(&PmpcSettings::from_scenario(&s, ClockMode::Lockstep));
+    let (flight, best) = (miss_of(&e), miss_of(&b.errors));
+    assert_eq!(b.start, "this flight's state", "{}", dir.display());
+    assert!(b.convergence_tolerance > 0.0);
+    assert!(
+        !o.better(&flight, &best, b.convergence_tolerance),
+        "{}: the flight (primary {:.6e}, secondary {:.6e}) beats its best (primary {:.6e}, secondary {:.6e}, {})",
+        dir.display(),
+        o.primary_miss(&flight),
+        o.secondary_miss(&flight),
+        b.primary_miss,
+        b.secondary_miss,
+        b.candidate
+    );
+    assert_eq!(o.primary_met(&best), b.primary_met, "{}", dir.display());
+    if b.candidate == guidance::best::THE_FLIGHT {
+        assert_eq!(b.errors.dh_m, e.dh_m, "the flight as a candidate is the flight");
+    }
+    b
+}
+
+#[test]
+fn no_flight_beats_its_best() {
+    let _slot = tests::cpu::lockstep_slot();
+    let mut s = Scratch::new("best-bound");
+    let scenario = kt090_scenario();
+    let family: [(&str, &[&str]); 5] = [
+        ("kt090", &[]),
+        (
+            "lock-a5-kt103",
+            &["--kT", "1.03", "--fault-alpha", "lock", "--fault-start-s", "5"],
+        ),
+        (
+            "hard-over-b25-kt097-qp",
+            &[
+                "--mode",
+                "qp",
+                "--kT",
+                "0.97",
+                "--fault-beta",
+                "hard-over-max",
+                "--fault-start-s",
+                "25",
+            ],
+        ),
+        ("kt095-at20", &["--kT", "0.95", "--kT-start-s", "20"]),
+        (
+            "kt095-at20-qp",
+            &["--mode", "qp", "--kT", "0.95", "--kT-start-s", "20"],
+        ),
+    ];
+    let mut dirs = Vec::new();
+    for (tag, extra) in family {
+        dirs.push((tag, fly_lockstep(&mut s, tag, &scenario, extra, LIMIT)));
+    }
+    let mut checked = 0;
+    for (tag, dir) in &dirs {
+        if !dir.join("best.json").exists() {
+            continue;
+        }
+        let b = check(dir);
+        checked += 1;
+        if tag.starts_with("kt095-at20") {
+            assert_eq!(b.from_s, 20.0, "{tag}: solved from the thrust change");
+        }
+        if *tag == "lock-a5-kt103" {
+            assert_eq!(b.from_s, 5.0, "{tag}");
+            assert!(b.had_it_flown_the_reference.is_some(), "{tag}");
+        }
+    }
+    // The built-in scenario misses its longitude, the lock its primary conditions: both
+    // have a best.
+    for tag in ["kt090", "lock-a5-kt103"] {
+        let dir = &dirs.iter().find(|(t, _)| *t == tag).expect("flown").1;
+        assert!(dir.join("best.json").exists(), "{tag}: no best.json");
+    }
+    assert!(checked >= 2, "{checked} flights with a best");
+}
