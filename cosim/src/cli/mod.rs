@@ -42,9 +42,9 @@ pub enum Command {
     /// flights, each a real `cosim run`), take Table 8 from their reference, and print our
     /// figures beside the paper's with the verdict of every guided flight.
     Table(TableCmd),
-    /// The offline best-achievable solve of a scenario: the least primary miss (gate
-    /// tolerances) any guidance reaches with perfect knowledge of the perturbation and the
-    /// actuator bounds (runs `guidance best`).
+    /// The offline best-achievable solve of a flown flight (from its own state) or of a
+    /// scenario: the best terminal miss any guidance could still reach with perfect knowledge
+    /// of the perturbation and the actuator bounds (runs `guidance best`).
     Best(BestCmd),
     /// Fly harsh cases in linear, qp and peg mode side by side (actuator bounds, saturation,
     /// compute time), then a real-time schedulability sweep over nodes x guidance rate x mode.
