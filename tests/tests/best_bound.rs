@@ -58,7 +58,10 @@ fn check(dir: &Path) -> BestRecord {
     );
     assert_eq!(o.primary_met(&best), b.primary_met, "{}", dir.display());
     if b.candidate == guidance::best::THE_FLIGHT {
-        assert_eq!(b.errors.dh_m, e.dh_m, "the flight as a candidate is the flight");
+        assert_eq!(
+            b.errors.dh_m, e.dh_m,
+            "the flight as a candidate is the flight"
+        );
     }
     b
 }
@@ -72,7 +75,14 @@ fn no_flight_beats_its_best() {
         ("kt090", &[]),
         (
             "lock-a5-kt103",
-            &["--kT", "1.03", "--fault-alpha", "lock", "--fault-start-s", "5"],
+            &[
+                "--kT",
+                "1.03",
+                "--fault-alpha",
+                "lock",
+                "--fault-start-s",
+                "5",
+            ],
         ),
         (
             "hard-over-b25-kt097-qp",

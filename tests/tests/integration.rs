@@ -16,8 +16,8 @@ mod sdk_env;
 
 mod actuator_faults;
 mod bad_input;
-mod best_bound;
 mod bad_messages;
+mod best_bound;
 mod bring_your_own;
 mod campaign;
 mod campaign_brought;

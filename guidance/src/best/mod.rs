@@ -562,14 +562,28 @@ mod tests {
         let b = best_from_flight(&s, &m, &f).unwrap();
         let held = f.ticks[2500].u[0];
         assert_eq!(b.own.from_s, 25.0);
-        assert!(matches!(b.own.axes[0], AxisModel::Held(v) if v == held), "{:?}", b.own.axes);
+        assert!(
+            matches!(b.own.axes[0], AxisModel::Held(v) if v == held),
+            "{:?}",
+            b.own.axes
+        );
         assert_eq!(b.own.axes[1], AxisModel::Follows);
-        let r = b.reference.as_ref().expect("the solve from the reference state");
+        let r = b
+            .reference
+            .as_ref()
+            .expect("the solve from the reference state");
         let AxisModel::Held(held_ref) = r.axes[0] else {
             panic!("{:?}", r.axes)
         };
-        assert!((held - held_ref - 3f64.to_radians()).abs() < 1e-3, "{held} {held_ref}");
-        assert!(b.own.primary_miss < 0.995 * b.own.open_loop_miss, "{:?}", b.own);
+        assert!(
+            (held - held_ref - 3f64.to_radians()).abs() < 1e-3,
+            "{held} {held_ref}"
+        );
+        assert!(
+            b.own.primary_miss < 0.995 * b.own.open_loop_miss,
+            "{:?}",
+            b.own
+        );
         assert!(r.primary_miss < 0.995 * r.open_loop_miss, "{r:?}");
         let rec = record(&s, &m.target, &b.own, "this flight's state", Some(r));
         assert_eq!(rec.after, "a lock in place of alpha at t = 25.0 s");

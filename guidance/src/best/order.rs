@@ -89,7 +89,10 @@ mod tests {
         assert!(o.better(&met_near, &met_far, 0.0));
         assert!(!o.better(&met_far, &met_near, 0.0));
         assert!(o.better(&unmet_small, &unmet_large, 0.0));
-        assert!(!o.better(&unmet_small, &unmet_large, 2.0), "within the margin");
+        assert!(
+            !o.better(&unmet_small, &unmet_large, 2.0),
+            "within the margin"
+        );
         assert!((o.primary_miss(&unmet_large) - 3.0).abs() < 1e-12);
         assert!((o.secondary_miss(&met_far) - 3e4).abs() < 1e-6);
     }

@@ -133,9 +133,7 @@ impl<'a> PlantReplay<'a> {
         let p = &self.s.perturbation;
         (t_s >= p.fault_start_s).then(|| {
             let f = [p.alpha_fault, p.beta_fault];
-            std::array::from_fn(|c| {
-                AxisBehaviour::from_fault(f[c], &self.limits, c, position[c])
-            })
+            std::array::from_fn(|c| AxisBehaviour::from_fault(f[c], &self.limits, c, position[c]))
         })
     }
 
@@ -161,7 +159,11 @@ impl<'a> PlantReplay<'a> {
             }
             let t0 = self.time_of(k);
             let t1 = self.time_of(k + 1);
-            let kt = if t0 >= pert.k_t_start_s { pert.k_t } else { 1.0 };
+            let kt = if t0 >= pert.k_t_start_s {
+                pert.k_t
+            } else {
+                1.0
+            };
             let prop = v.nominal().scaled(kt);
             let t_burnout = t0 + (x[MASS] - v.burnout_mass_kg) / prop.mdot_kgps.max(1e-300);
             let t_cut = p.tf_s.min(t_burnout);

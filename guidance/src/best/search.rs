@@ -226,11 +226,7 @@ impl Polish {
         };
         let before = value(d);
         let (lo, hi) = s.limits();
-        let burnout = p.t0_s
-            + 0.999
-                * s.settings
-                    .vehicle
-                    .time_to_burnout_s(x0[MASS], s.known.kt);
+        let burnout = p.t0_s + 0.999 * s.settings.vehicle.time_to_burnout_s(x0[MASS], s.known.kt);
         let mut steps: Vec<DVector<f64>> = Vec::with_capacity(DAMPINGS.len());
         for damping in DAMPINGS {
             let mut z = DVector::zeros(nz);

@@ -126,7 +126,10 @@ fn best(
     out: Option<PathBuf>,
 ) -> ExitCode {
     let out = out.or_else(|| flight.clone());
-    let scenario = flight.as_ref().map(|d| d.join("scenario.toml")).or(scenario);
+    let scenario = flight
+        .as_ref()
+        .map(|d| d.join("scenario.toml"))
+        .or(scenario);
     let (s, m) = match scenario_and_mission(scenario, out.as_deref()) {
         Ok(sm) => sm,
         Err(code) => return code,
@@ -146,8 +149,9 @@ fn best(
             };
             best_from_flight(&s, &m, &flown).map(|b| (b.own, b.reference, "this flight's state"))
         }
-        None => best_achievable(&s, &m, from_fault)
-            .map(|b| (b, None, "the reference flown open loop")),
+        None => {
+            best_achievable(&s, &m, from_fault).map(|b| (b, None, "the reference flown open loop"))
+        }
     };
     let (b, reference, start) = match solved {
         Ok(b) => b,
@@ -198,7 +202,10 @@ fn print_best(
         "best achievable after {after} from {start}: primary miss {:.4e} gate tolerances{} (reference flown on: {:.4e}), cut-off {:.3} s",
         b.primary_miss,
         if b.primary_met {
-            format!(", every primary met, secondary miss {:.4e}", b.secondary_miss)
+            format!(
+                ", every primary met, secondary miss {:.4e}",
+                b.secondary_miss
+            )
         } else {
             String::new()
         },
