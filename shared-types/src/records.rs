@@ -212,9 +212,13 @@ pub struct BestRecord {
     #[serde(default)]
     pub secondary_miss: f64,
     /// The solve's convergence tolerance, gate tolerances: it stops when no correction gains
-    /// more than this in the quantity it lowers, and a flight beats its best only by more.
+    /// more than this (or `convergence_relative` of the quantity) in the quantity it lowers;
+    /// the flight is a candidate, so it beats its best by no more than this.
     #[serde(default)]
     pub convergence_tolerance: f64,
+    /// The solve's relative convergence tolerance (a fraction of the quantity it lowers).
+    #[serde(default)]
+    pub convergence_relative: f64,
     /// The winning start stopped on that tolerance (not at its correction limit).
     #[serde(default)]
     pub converged: bool,

@@ -505,6 +505,7 @@ mod tests {
             primary_met: false,
             secondary_miss: 0.0,
             convergence_tolerance: 1e-3,
+            convergence_relative: 1e-6,
             converged: true,
             had_it_flown_the_reference: None,
         };

@@ -45,7 +45,7 @@ use order::MissOrder;
 use replay::{PlantReplay, ReplayStart};
 use search::{Known, Search, Solved};
 
-pub use search::{CONVERGENCE, MAX_CORRECTIONS};
+pub use search::{CONVERGENCE, CONVERGENCE_RELATIVE, MAX_CORRECTIONS};
 
 /// RK4 sub-steps per segment of the solve's predictions: finer than the guidance's 4 (and
 /// the guidance's own once it has detected a fault, [`crate::pmpc::Pmpc::model`]).
@@ -463,6 +463,7 @@ pub fn record(
         primary_met: b.primary_met,
         secondary_miss: b.secondary_miss,
         convergence_tolerance: CONVERGENCE,
+        convergence_relative: CONVERGENCE_RELATIVE,
         converged: b.converged,
         had_it_flown_the_reference: reference.map(|r| reference_best(s, target, r)),
     }

@@ -26,9 +26,13 @@ pub const MAX_CORRECTIONS: u32 = 200;
 /// Corrections judged on the plant's tick per start and phase (primary, then secondary).
 pub const MAX_PLANT_CORRECTIONS: u32 = 40;
 /// The solve's convergence tolerance, gate tolerances: it stops when no correction gains
-/// more than this in the quantity it lowers (the primary miss, or the secondary one), and a
-/// flight beats its best only by more than this.
+/// more than this (or [`CONVERGENCE_RELATIVE`] of it) in the quantity it lowers (the primary
+/// miss, or the secondary one).
 pub const CONVERGENCE: f64 = 1e-3;
+/// The solve's relative convergence tolerance: it also stops when a correction gains less
+/// than this fraction of the quantity it lowers (a longitude that a thrust loss puts
+/// 36 000 tolerances off creeps by a fraction of a tolerance per correction).
+pub const CONVERGENCE_RELATIVE: f64 = 1e-6;
 /// How much more a primary condition weighs than the secondary one while the secondary
 /// miss is lowered (the step keeps the primary misses where they are).
 const HOLD_WEIGHT: f64 = 1e3;
@@ -119,13 +123,18 @@ impl Search<'_> {
             let mut steps = 0;
             converged = false;
             while steps < MAX_PLANT_CORRECTIONS {
+                let before = if secondary {
+                    self.order.secondary_miss(&d)
+                } else {
+                    self.order.primary_miss(&d)
+                };
                 match plant.step(self, &p, &d, secondary)? {
                     Some((np, nd, nx, gain)) => {
                         p = np;
                         d = nd;
                         xf = nx;
                         steps += 1;
-                        if gain <= CONVERGENCE {
+                        if gain <= CONVERGENCE.max(CONVERGENCE_RELATIVE * before) {
                             converged = true;
                             break;
                         }

@@ -222,8 +222,9 @@ fn print_best(
         b.corrections,
         if b.converged {
             format!(
-                "converged to {} gate tolerances",
-                guidance::best::CONVERGENCE
+                "converged (no correction gains more than {} gate tolerances or {} of the miss)",
+                guidance::best::CONVERGENCE,
+                guidance::best::CONVERGENCE_RELATIVE
             )
         } else {
             "stopped at its correction limit".to_string()
