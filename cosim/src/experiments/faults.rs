@@ -197,11 +197,17 @@ impl FaultFlown<'_> {
     }
 
     /// The best-achievable solve from the state the reference flown open loop reaches at
-    /// the fault, when `best.json` holds it beside the solve from the flight's own state
-    /// (its column in `faults.csv`; today's `best.json` holds one solve,
-    /// [`FaultFlown::best_miss`]).
+    /// the fault (`best.json` `had_it_flown_the_reference`, beside the solve from the
+    /// flight's own state, [`FaultFlown::best_miss`]).
     fn best_reference_miss(&self) -> Option<f64> {
-        None
+        self.data
+            .as_ref()
+            .ok()?
+            .best
+            .as_ref()?
+            .had_it_flown_the_reference
+            .as_ref()
+            .map(|r| r.primary_miss)
     }
 
     /// The detection delay on the faulty axis, s.
