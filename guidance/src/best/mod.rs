@@ -305,23 +305,8 @@ pub fn best_from_flight(
     let here = flown.ticks.get(ki).filter(|_| ki < last);
     let Some(here) = here else {
         // The flight cut off before the start: nothing was left to choose.
-        let d = flight_miss;
-        let own = BestAchievable {
-            from_s: t0,
-            axes: [AxisModel::Follows; 2],
-            miss: d,
-            primary_miss: order.primary_miss(&d),
-            secondary_miss: order.secondary_miss(&d),
-            primary_met: order.primary_met(&d),
-            open_loop_miss: order.primary_miss(&d),
-            corrections: 0,
-            tf_s: flown.cutoff_s(),
-            m_kg: flown.final_state()[MASS],
-            candidate: THE_FLIGHT.to_string(),
-            converged: true,
-        };
         return Ok(FlightBest {
-            own,
+            own: the_flight_alone(&order, flown, t0, flight_miss),
             reference: None,
         });
     };
@@ -354,16 +339,10 @@ pub fn best_from_flight(
     let mut starts = vec![("the reference", from_ref)];
     let t_cut = flown.cutoff_s();
     if t_cut > t0 + 1.0 {
-        let mut p = ControlProfile::constant(grid.n, t0, t_cut, [0.0; 2]);
-        let times = p.node_times(&grid);
-        for (u, t) in p.u.iter_mut().zip(times) {
-            let a = flown.angles_at(t);
-            for c in 0..2 {
-                let kc = if kn.kc[c].abs() > 1e-6 { kn.kc[c] } else { 1.0 };
-                u[c] = a[c] / kc;
-            }
-        }
-        starts.push(("the flown profile", p));
+        starts.push((
+            "the flown profile",
+            flown_profile(&grid, flown, kn.kc, t0, t_cut),
+        ));
     }
     let mut candidates = solve_all(&search, &starts)?;
     candidates.push(Candidate {
@@ -387,6 +366,51 @@ pub fn best_from_flight(
         None
     };
     Ok(FlightBest { own, reference })
+}
+
+/// The best of a flight that cut off before the solve's start: the flight itself, nothing
+/// being left to choose.
+fn the_flight_alone(
+    order: &MissOrder,
+    flown: &FlownFlight,
+    t0: f64,
+    d: [f64; NC],
+) -> BestAchievable {
+    BestAchievable {
+        from_s: t0,
+        axes: [AxisModel::Follows; 2],
+        miss: d,
+        primary_miss: order.primary_miss(&d),
+        secondary_miss: order.secondary_miss(&d),
+        primary_met: order.primary_met(&d),
+        open_loop_miss: order.primary_miss(&d),
+        corrections: 0,
+        tf_s: flown.cutoff_s(),
+        m_kg: flown.final_state()[MASS],
+        candidate: THE_FLIGHT.to_string(),
+        converged: true,
+    }
+}
+
+/// The flown command profile over `[t0, t_cut]`: the flown angles at the nodes over each
+/// axis's effectiveness `kc` (an axis of no effectiveness taken as 1).
+fn flown_profile(
+    grid: &LgGrid,
+    flown: &FlownFlight,
+    kc: [f64; 2],
+    t0: f64,
+    t_cut: f64,
+) -> ControlProfile {
+    let mut p = ControlProfile::constant(grid.n, t0, t_cut, [0.0; 2]);
+    let times = p.node_times(grid);
+    for (u, t) in p.u.iter_mut().zip(times) {
+        let a = flown.angles_at(t);
+        for c in 0..2 {
+            let k = if kc[c].abs() > 1e-6 { kc[c] } else { 1.0 };
+            u[c] = a[c] / k;
+        }
+    }
+    p
 }
 
 /// What the solve starts after, for a sentence: `a float of alpha at t = 20.0 s` (faults
