@@ -13,6 +13,7 @@
 //! unusable output folder or a bad input file (a shard's `rows.csv`, `hist.hlog`,
 //! `shard.json` or journal; nothing is written); 130 after SIGINT/SIGTERM.
 
+pub mod best;
 pub mod cli;
 pub mod cluster;
 pub mod engine;

@@ -10,6 +10,7 @@ use std::sync::{Mutex, PoisonError};
 use serde::{Deserialize, Serialize};
 use shared_types::cli::clock_name;
 
+use super::best::KeptBest;
 use super::cli::{FlightArgs, RunArgs, resolve_shard_said};
 use super::engine::{self, Engine};
 use super::hist::HistSet;
@@ -421,6 +422,7 @@ fn fly_with(
         errors: Mutex::new(Vec::new()),
         journal,
         disagreements: Mutex::new(0),
+        best: KeptBest::beside_current_exe(),
     };
     let end = fly_queue(&specs, job.jobs, title, factory, &|i, spec, run| {
         shared.settle(&work[i], spec, &run);
@@ -579,11 +581,14 @@ struct Shared<'a> {
     journal: Option<&'a Journal>,
     /// Kept flights whose memory row and processes row differ.
     disagreements: Mutex<u64>,
+    /// The best-achievable solve of each kept guided flight that missed a condition.
+    best: KeptBest,
 }
 
 impl Shared<'_> {
     /// After flight `w` flew (in `spec.out_dir`): reads its row and histograms, and keeps its
-    /// folder or removes it. A memory flight's row and histograms are the flight's own; when
+    /// folder (a guided flight's with its best-achievable solve when it missed a condition:
+    /// [`KeptBest`]) or removes it. A memory flight's row and histograms are the flight's own; when
     /// its folder was flown too, the row read from it must be the same.
     fn settle(&self, w: &Work, spec: &FlightSpec, run: &FlightRun) {
         let (i, mode) = (w.index, w.mode);
@@ -617,6 +622,7 @@ impl Shared<'_> {
                 let exit = self.exit_of(w, run);
                 let flown = Row::read(i, mode.name(), w.values.clone(), exit, &spec.out_dir);
                 self.agree(&row, &flown, None);
+                self.best.write(mode, exit, &spec.out_dir);
             }
             if let Err(e) = self.scratch.settle(&spec.out_dir, &w.kept, keep) {
                 lock(&self.errors).push(e.to_string());
@@ -638,6 +644,9 @@ impl Shared<'_> {
             }
         }
         let keep = self.job.keep_all || row.missed_primary();
+        if keep {
+            self.best.write(mode, exit, dir);
+        }
         if let Err(e) = self.scratch.settle(dir, &w.kept, keep) {
             lock(&self.errors).push(e.to_string());
         }

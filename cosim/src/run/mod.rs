@@ -51,9 +51,11 @@ const PLANT: usize = 2;
 
 /// After a guided flight that missed a condition: the best-achievable solve from the
 /// flight's own state at the fault (or a thrust change during the burn, else t = 0) into the
-/// run folder (`best.json`), which the verdict then quotes for every missed condition. A
-/// solve that fails is a warning: the flight's records are complete without it.
-fn write_best(dir: &Path, guidance: &Path) {
+/// run folder `dir` (`best.json`, by the executable `guidance`: `guidance best --flight`),
+/// which the verdict then quotes for every missed condition. A flight that met every
+/// condition gets none. A solve that fails is a warning: the flight's records are complete
+/// without it. `cosim run` calls it after its flight, a campaign for each folder it keeps.
+pub fn write_best(dir: &Path, guidance: &Path) {
     let missed = cases::FlightData::read(dir, false)
         .ok()
         .and_then(|d| d.errors.map(|e| cases::judgement(&d.scenario, &e)))
