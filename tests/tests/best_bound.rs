@@ -38,7 +38,7 @@ fn flight_errors(dir: &Path) -> TerminalErrors {
 }
 
 /// Checks one folder's flight against its best; returns the best.
-fn check(dir: &Path) -> BestRecord {
+pub(crate) fn check(dir: &Path) -> BestRecord {
     let s = Scenario::load(&dir.join("scenario.toml")).expect("scenario.toml");
     let b = BestRecord::read(&dir.join("best.json")).expect("best.json");
     let e = flight_errors(dir);

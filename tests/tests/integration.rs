@@ -20,6 +20,7 @@ mod bad_messages;
 mod best_bound;
 mod bring_your_own;
 mod campaign;
+mod campaign_best;
 mod campaign_brought;
 mod campaign_engine;
 mod campaign_input;
