@@ -158,7 +158,7 @@ pub fn status_line(rec: &Recorder) -> String {
     )
 }
 
-#[derive(Debug, Default)]
+#[derive(Debug, Clone, Default)]
 struct PeerWatch {
     plant_seen: bool,
     guidance_seen: bool,
@@ -203,10 +203,6 @@ impl PeerWatch {
                 self.peers.guidance_dead_detected_ns = Some(now);
                 self.peers.guidance_dead_how = Some(how.to_owned());
             }
-            eprintln!(
-                "\nmonitor: the guidance process is gone ({how}) at tick {}",
-                tick.unwrap_or(0)
-            );
         }
         let why = match plant {
             Liveness::Alive => {
@@ -248,6 +244,16 @@ impl PeerWatch {
             }
         }
         done
+    }
+
+    /// Takes back an outage [`PeerWatch::check`] recorded since `before`: the guidance left
+    /// after the flight's end (its last states were still queued when its node went).
+    fn forget_guidance_outage(&mut self, before: &PeerWatch) {
+        self.guidance_down = before.guidance_down;
+        self.peers.guidance_outages = before.peers.guidance_outages;
+        self.peers.guidance_dead_at_tick = before.peers.guidance_dead_at_tick;
+        self.peers.guidance_dead_detected_ns = before.peers.guidance_dead_detected_ns;
+        self.peers.guidance_dead_how = before.peers.guidance_dead_how.clone();
     }
 
     fn note(&self) -> Option<String> {
@@ -610,7 +616,29 @@ pub fn record(
                 if now >= next_liveness {
                     next_liveness = now + cfg.liveness_period;
                     let tick = rec.last_state.map(|s| s.tick);
-                    if let Some(why) = watch.check(&config, tick) {
+                    let before = watch.clone();
+                    let plant_gone = watch.check(&config, tick);
+                    if watch.peers.guidance_outages > before.peers.guidance_outages {
+                        // What the peers sent before the guidance went is queued: taken, a
+                        // complete flight means the guidance left after the plant's end, by
+                        // design, and the newest tick seen was only the monitor lagging.
+                        let (_, errors) = subs.drain(&mut rec, &mut newest);
+                        receive_errors += errors;
+                        if rec.flight_complete() {
+                            watch.forget_guidance_outage(&before);
+                        } else {
+                            eprintln!(
+                                "\nmonitor: the guidance process is gone ({}) at tick {}",
+                                watch
+                                    .peers
+                                    .guidance_dead_how
+                                    .as_deref()
+                                    .unwrap_or("node gone"),
+                                tick.unwrap_or(0)
+                            );
+                        }
+                    }
+                    if let Some(why) = plant_gone {
                         // What the plant sent before it went is already queued: take it.
                         let (_, errors) = subs.drain(&mut rec, &mut newest);
                         receive_errors += errors;
