@@ -537,6 +537,46 @@ fn ended_by_launcher(rec: &Recorder) -> Stop {
     }
 }
 
+/// One look at the run's node list ([`PeerWatch::check`]) during the flight: the reason the
+/// plant is gone before the flight's end, if it is, and the receive errors of the drains.
+/// A guidance node that went is judged after a drain: when the flight is complete then, the
+/// guidance left after the plant's end, by design (the newest tick seen was only the
+/// monitor lagging), and no outage is recorded.
+fn look_at_peers(
+    watch: &mut PeerWatch,
+    config: &Config,
+    subs: &Subscribers,
+    rec: &mut Recorder,
+    newest: &mut Newest,
+) -> (Option<String>, u64) {
+    let tick = rec.last_state.map(|s| s.tick);
+    let before = watch.clone();
+    let plant_gone = watch.check(config, tick);
+    let mut errors = 0;
+    if watch.peers.guidance_outages > before.peers.guidance_outages {
+        errors += subs.drain(rec, newest).1;
+        if rec.flight_complete() {
+            watch.forget_guidance_outage(&before);
+        } else {
+            eprintln!(
+                "\nmonitor: the guidance process is gone ({}) at tick {}",
+                watch
+                    .peers
+                    .guidance_dead_how
+                    .as_deref()
+                    .unwrap_or("node gone"),
+                tick.unwrap_or(0)
+            );
+        }
+    }
+    let Some(why) = plant_gone else {
+        return (None, errors);
+    };
+    // What the plant sent before it went is already queued: take it.
+    errors += subs.drain(rec, newest).1;
+    ((!rec.flight_complete()).then_some(why), errors)
+}
+
 /// Creates the monitor's node and subscribers and records until the flight ends, the peers
 /// go silent or die, or a termination signal arrives. Fails only while setting up.
 pub fn run(cfg: &LiveConfig) -> Result<Outcome, ServiceError> {
@@ -615,36 +655,11 @@ pub fn record(
                 }
                 if now >= next_liveness {
                     next_liveness = now + cfg.liveness_period;
-                    let tick = rec.last_state.map(|s| s.tick);
-                    let before = watch.clone();
-                    let plant_gone = watch.check(&config, tick);
-                    if watch.peers.guidance_outages > before.peers.guidance_outages {
-                        // What the peers sent before the guidance went is queued: taken, a
-                        // complete flight means the guidance left after the plant's end, by
-                        // design, and the newest tick seen was only the monitor lagging.
-                        let (_, errors) = subs.drain(&mut rec, &mut newest);
-                        receive_errors += errors;
-                        if rec.flight_complete() {
-                            watch.forget_guidance_outage(&before);
-                        } else {
-                            eprintln!(
-                                "\nmonitor: the guidance process is gone ({}) at tick {}",
-                                watch
-                                    .peers
-                                    .guidance_dead_how
-                                    .as_deref()
-                                    .unwrap_or("node gone"),
-                                tick.unwrap_or(0)
-                            );
-                        }
-                    }
-                    if let Some(why) = plant_gone {
-                        // What the plant sent before it went is already queued: take it.
-                        let (_, errors) = subs.drain(&mut rec, &mut newest);
-                        receive_errors += errors;
-                        if !rec.flight_complete() {
-                            break Stop::PlantGone(why);
-                        }
+                    let (gone, errors) =
+                        look_at_peers(&mut watch, &config, subs, &mut rec, &mut newest);
+                    receive_errors += errors;
+                    if let Some(why) = gone {
+                        break Stop::PlantGone(why);
                     }
                 }
             }
