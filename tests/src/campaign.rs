@@ -54,3 +54,16 @@ pub fn hist_counts(path: &Path) -> BTreeMap<String, u64> {
         .unwrap_or_else(|e| panic!("{e}"));
     set.iter().map(|(t, h)| (t.to_string(), h.len())).collect()
 }
+
+/// The kept flight folders under `out/flights`, sorted (none: empty).
+pub fn kept_flights(out: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(out.join("flights"))
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}

@@ -40,14 +40,7 @@ fn kept_guided_flights_do_not_beat_their_best() {
     let out = scratch.dir.join("out");
     let base = scratch.base("best");
     cosim_ok(&campaign_args(p(&spec), &out, "2", &base, &[]));
-    let mut names: Vec<String> = fs::read_dir(out.join("flights"))
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    names.sort();
+    let names = tests::campaign::kept_flights(&out);
     let mut checked = 0;
     for name in &names {
         let dir = out.join("flights").join(name);

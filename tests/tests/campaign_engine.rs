@@ -52,19 +52,6 @@ fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
     path
 }
 
-/// The folders under `out/flights` (none: empty).
-fn kept(out: &Path) -> Vec<String> {
-    let mut names: Vec<String> = fs::read_dir(out.join("flights"))
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    names.sort();
-    names
-}
-
 #[test]
 fn memory_and_processes_give_the_same_campaign() {
     let _slot = tests::cpu::lockstep_slot();
@@ -97,7 +84,10 @@ fn memory_and_processes_give_the_same_campaign() {
 
     // The same folders kept (flown by the processes in both), and not every flight: the
     // others were flown in memory only.
-    let (km, kp) = (kept(memory), kept(processes));
+    let (km, kp) = (
+        tests::campaign::kept_flights(memory),
+        tests::campaign::kept_flights(processes),
+    );
     assert_eq!(km, kp, "kept folders");
     assert!(
         !km.is_empty(),
