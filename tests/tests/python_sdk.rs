@@ -2,7 +2,7 @@
 //! structures have the Rust layouts, and its example guidance laws fly through `cosim run
 //! --guidance-exec` in lockstep (the open-loop one bit-identical to the built-in unguided
 //! flight, the closed-loop one correcting a 5 % thrust loss) and the closed-loop one in real
-//! time (every deadline kept).
+//! time (every deadline kept, the trajectory the lockstep one).
 //!
 //! The Python environment is a virtual environment under `target/` with the iceoryx2
 //! binding of the crate's version (`sdk_env`).
@@ -164,21 +164,22 @@ fn the_python_closed_loop_law_corrects_a_five_percent_thrust_loss() {
     );
 }
 
-/// The Python closed-loop law in real time on the mission at kT = 0.95 (the plant at 100 Hz,
-/// the law at 10 Hz, its command due one tick after its state): no deadline missed, every
-/// primary miss at least 10x smaller than the unguided flight's, the law's compute latency
-/// recorded, and the latency plot drawn.
+/// The Python closed-loop law in real time on the short scenario (the plant at 100 Hz, the
+/// law at 10 Hz, its command due one tick after its state), alone on the machine's test
+/// suite so that no neighbour takes its cores: no deadline missed, the trajectory
+/// byte-identical to the same law's lockstep flight (which the mission test above shows
+/// correcting), the law's compute latency recorded, and the latency plot drawn.
 #[test]
 fn the_python_closed_loop_law_keeps_every_deadline_in_real_time() {
     let mut s = Scratch::new("sdk-realtime");
-    let scenario = s.scenario("kT-0.95", "name = \"kT-0.95\"\n[perturbation]\nkT = 0.95\n");
-    let unguided = {
-        let _slot = tests::cpu::lockstep_slot();
-        fly(&mut s, "rt-unguided", &scenario, &["--mode", "unguided"])
-    };
-    let _slot = tests::cpu::realtime_slot();
-    let (run, out) = (s.run("rt-py"), s.path("rt-py"));
+    let scenario = tests::scenarios::short_burn();
     let law = example("closed_loop.py");
+    let lockstep = {
+        let _slot = tests::cpu::lockstep_slot();
+        fly(&mut s, "ls-py", &scenario, &["--guidance-exec", &law])
+    };
+    let _slot = tests::cpu::exclusive_slot();
+    let (run, out) = (s.run("rt-py"), s.path("rt-py"));
     let args = [
         "--clock",
         "realtime",
@@ -200,11 +201,10 @@ fn the_python_closed_loop_law_keeps_every_deadline_in_real_time() {
         out.join("plots").join("latency.svg").is_file(),
         "no plots/latency.svg"
     );
-    let u = primary_misses(&read_json(&unguided.join("summary.json")));
-    let c = primary_misses(&summary);
-    assert_ten_times_smaller(&c, &u, "real-time closed-loop");
+    assert_same_trajectory(&lockstep, &out, "the Python law in real time");
     eprintln!(
-        "real time: compute p99 {} ns; primary misses unguided {u:?}, closed loop {c:?}",
-        uint(&summary, "/latency_ns/compute/p99")
+        "real time: compute p99 {} ns, max {} ns",
+        uint(&summary, "/latency_ns/compute/p99"),
+        uint(&summary, "/latency_ns/compute/max")
     );
 }

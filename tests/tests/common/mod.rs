@@ -77,7 +77,9 @@ pub fn assert_same_trajectory(a: &Path, b: &Path, what: &str) {
     assert!(ta.len() > 1000, "a short trajectory");
     assert!(
         ta == tb,
-        "{what}'s trajectory.csv differs from the unguided one"
+        "{what}'s trajectory.csv ({}) differs from {}",
+        b.display(),
+        a.display()
     );
 }
 
