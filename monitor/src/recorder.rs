@@ -35,8 +35,14 @@ pub struct Counters {
     pub plant_reported_misses: u64,
     /// Fallbacks by [`FallbackReason`] name (every reason present, zeros included).
     pub fallback_reasons: BTreeMap<String, u64>,
-    /// Valid [`StateSample`]s seen.
+    /// Valid [`StateSample`]s seen, one per tick: the plant sends a state again while it
+    /// waits for its answer (at the start, and for a restarted guidance), and such a resend
+    /// of the tick before is counted in `state_resends` instead, so that this count is the
+    /// same however long the answer took.
     pub state_samples: u64,
+    /// Valid state samples that repeated the tick of the sample before them.
+    #[serde(default)]
+    pub state_resends: u64,
     /// Valid [`GuidanceCommand`]s seen.
     pub commands: u64,
     /// Due ticks whose command met its deadline.
@@ -74,6 +80,7 @@ impl Default for Counters {
                 .map(|r| (r.name().to_owned(), 0))
                 .collect(),
             state_samples: 0,
+            state_resends: 0,
             commands: 0,
             deadline_met: 0,
             negative_slack: 0,
@@ -222,6 +229,10 @@ impl Recorder {
     pub fn on_state(&mut self, s: &StateSample) -> bool {
         if !self.admit(Kind::State, s.is_valid(self.run_hash), s.seq) {
             return false;
+        }
+        if self.last_state.is_some_and(|last| last.tick == s.tick) {
+            self.counters.state_samples -= 1;
+            self.counters.state_resends += 1;
         }
         self.final_state_seen |= s.is_last();
         self.last_state = Some(*s);
@@ -581,6 +592,26 @@ pub(crate) mod tests {
                 }
             ))
         ));
+    }
+
+    /// A state the plant sends again while it waits (the same tick, a new sequence number)
+    /// is a resend, not one more sample, and loses nothing.
+    #[test]
+    fn a_resent_state_is_counted_as_a_resend() {
+        let mut r = Recorder::new(RUN);
+        r.on_state(&state(0, false));
+        r.on_state(&StateSample {
+            seq: 1,
+            ..state(0, false)
+        });
+        r.on_state(&StateSample {
+            seq: 2,
+            tick: 1,
+            ..state(1, false)
+        });
+        assert_eq!(r.counters.state_samples, 2);
+        assert_eq!(r.counters.state_resends, 1);
+        assert_eq!(r.counters.lost_messages, 0);
     }
 
     #[test]

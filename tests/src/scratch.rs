@@ -81,6 +81,11 @@ impl Scratch {
         self.dir.join(name)
     }
 
+    /// The run ids this scratch has given out.
+    pub fn runs(&self) -> &[RunId] {
+        &self.runs
+    }
+
     /// Writes a scenario file `name.toml` with `body` and returns its path.
     pub fn scenario(&self, name: &str, body: &str) -> PathBuf {
         let path = self.dir.join(format!("{name}.toml"));

@@ -698,8 +698,10 @@ fn everything_killed_50_times_leaves_nothing_behind() {
         empty_after <= empty_before,
         "empty node folders left behind"
     );
-    // Every entry added meanwhile belongs to another (live) run.
-    let ours = |name: &str| name.starts_with(&format!("pmpc_t{}-", std::process::id()));
+    // Every entry added meanwhile belongs to another (live) run: none to a run of this test
+    // (other tests of this process may fly beside it).
+    let prefixes: Vec<String> = s.runs().iter().map(RunId::prefix).collect();
+    let ours = |name: &str| prefixes.iter().any(|p| name.starts_with(p.as_str()));
     let added: Vec<String> = std::fs::read_dir(SHM_DIR)
         .unwrap()
         .flatten()

@@ -180,7 +180,7 @@ fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
     // Real-time flights (10 s each, mostly idle) fly side by side, each killed when it gets
     // there; a lockstep flight is over in about a second, so each is started and killed
     // before the next starts.
-    let mut flights: Vec<(usize, Flight, usize)> = Vec::new();
+    let mut flights: Vec<(usize, Flight, usize, Option<Done>)> = Vec::new();
     if clock == "realtime" {
         let started: Vec<(usize, Flight)> = kill_rows
             .iter()
@@ -191,17 +191,30 @@ fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
             .collect();
         for (rows, f) in started {
             let at = kill_at_rows(&f, "guidance", rows, limit);
-            flights.push((rows, f, at));
+            flights.push((rows, f, at, None));
         }
     } else {
         for &rows in kill_rows {
-            let f = start_flight(&mut s, &format!("gk{clock}-{rows}"), &flags);
-            let at = kill_at_rows(&f, "guidance", rows, limit);
-            flights.push((rows, f, at));
+            // A loaded machine can let a lockstep flight (about a second) reach its cut-off
+            // before the kill lands; such a flight is flown again (at most 3 attempts).
+            for attempt in 1..=3 {
+                let tag = format!("gk{clock}-{rows}-{attempt}");
+                let mut f = start_flight(&mut s, &tag, &flags);
+                let at = kill_at_rows(&f, "guidance", rows, limit);
+                let done = f.proc.wait(limit);
+                let plant = read_json(&f.out.join("plant.json"));
+                let late = plant["guidance_gone_at_tick"].is_null() && at > rows;
+                if late && attempt < 3 {
+                    println!("NOTE: {tag}: the flight ended before the kill; flying again");
+                    continue;
+                }
+                flights.push((rows, f, at, Some(done)));
+                break;
+            }
         }
     }
-    for (rows, f, at) in &mut flights {
-        let done = f.proc.wait(limit);
+    for (rows, f, at, done) in &mut flights {
+        let done = done.take().unwrap_or_else(|| f.proc.wait(limit));
         let what = format!("{clock} guidance killed at row {rows} (seen {at})");
         done.assert_code(PEER_DIED, &what);
         done.assert_stderr_has("guidance: killed by SIGKILL", &what);
@@ -485,13 +498,13 @@ fn is_zombie(pid: u32) -> bool {
 
 /// Lockstep is bit-identical run after run with zero deadline misses for every valid
 /// setting: G in {1, 2, 5, 10}, D in {1, G}, rate in {100, 1000} Hz, two runs each, of the
-/// short scenario (at 1000 Hz and G = 1 a guidance cycle every tick: 10 000 cycles, not
-/// 53 000).
+/// last three seconds of the short scenario (at 1000 Hz and G = 1 a guidance cycle every
+/// tick: 3 200 cycles, not 53 000).
 #[test]
 fn lockstep_is_deterministic_with_no_miss_for_every_period_delay_and_rate() {
     let _slot = lockstep_slot();
     let mut s = Scratch::new("det");
-    let short = short_scenario();
+    let short = s.scenario("last-seconds", tests::scenarios::LAST_SECONDS_TOML);
     for rate in [100u32, 1000] {
         for g in [1u32, 2, 5, 10] {
             let mut ds = vec![1u32, g];

@@ -109,6 +109,34 @@ fn deterministic_summary(dir: &Path) -> serde_json::Value {
     v
 }
 
+/// The JSON pointers at which `a` and `b` differ, with both values.
+fn differing_values(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    at: &str,
+) -> Vec<(String, String, String)> {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(ma), Value::Object(mb)) => {
+            let mut keys: Vec<&String> = ma.keys().chain(mb.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter()
+                .flat_map(|k| {
+                    let (va, vb) = (&ma.get(k), &mb.get(k));
+                    let here = format!("{at}/{k}");
+                    match (va, vb) {
+                        (Some(x), Some(y)) => differing_values(x, y, &here),
+                        _ => vec![(here, format!("{va:?}"), format!("{vb:?}"))],
+                    }
+                })
+                .collect()
+        }
+        _ if a == b => Vec::new(),
+        _ => vec![(at.to_string(), a.to_string(), b.to_string())],
+    }
+}
+
 /// Whether the monitor of the flight in `dir` lost messages (a loaded machine: nobody waits
 /// for the monitor in lockstep, so its counts are short; such a pair is flown again).
 fn lost_messages(dir: &Path) -> bool {
@@ -134,10 +162,13 @@ fn assert_same_flight(w: &Path, lone: &Path) {
         deterministic_commands(&lone.join("commands.csv")),
         "commands.csv"
     );
-    assert_eq!(
-        deterministic_summary(w),
-        deterministic_summary(lone),
-        "summary.json"
+    let (sw, sl) = (deterministic_summary(w), deterministic_summary(lone));
+    assert!(
+        sw == sl,
+        "summary.json differs (worker {} vs lone {}): {:?}",
+        w.display(),
+        lone.display(),
+        differing_values(&sw, &sl, "")
     );
     let cw = read_json(&w.join("cosim.json"));
     assert_eq!(cw["exit_status"], 0, "{cw:#}");
