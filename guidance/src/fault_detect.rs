@@ -358,32 +358,29 @@ const SLEW_FRACTION: f64 = 0.8;
 /// The least gain of `range` at which the nondecreasing predicate `ok` holds (past the range's
 /// end when it never does), bounded from below: no gain below the answer holds.
 fn lowest_true(range: (f64, f64), ok: impl Fn(f64) -> bool) -> f64 {
-    let (mut no, mut yes) = range;
-    if ok(no) {
-        return no;
-    }
-    if !ok(yes) {
-        return f64::INFINITY;
-    }
-    for _ in 0..GAIN_BISECTIONS {
-        let mid = 0.5 * (no + yes);
-        if ok(mid) { yes = mid } else { no = mid }
-    }
-    no
+    edge(range.0, range.1, f64::INFINITY, ok)
 }
 
 /// The largest gain of `range` at which the nonincreasing predicate `ok` holds (before the
 /// range's start when it never does), bounded from above.
 fn highest_true(range: (f64, f64), ok: impl Fn(f64) -> bool) -> f64 {
-    let (mut yes, mut no) = range;
+    edge(range.1, range.0, f64::NEG_INFINITY, ok)
+}
+
+/// The edge of a monotone predicate `ok` between `first`, the end tried first (its answer
+/// when `ok` holds there already), and `last`, the end where it must hold (`never` when it
+/// does not). It bisects [`GAIN_BISECTIONS`] times and answers the side where `ok` fails, so
+/// the answer bounds the gains that hold from the `first` side.
+fn edge(first: f64, last: f64, never: f64, ok: impl Fn(f64) -> bool) -> f64 {
+    let (mut no, mut yes) = (first, last);
     if ok(no) {
         return no;
     }
     if !ok(yes) {
-        return f64::NEG_INFINITY;
+        return never;
     }
     for _ in 0..GAIN_BISECTIONS {
-        let mid = 0.5 * (yes + no);
+        let mid = 0.5 * (no + yes);
         if ok(mid) { yes = mid } else { no = mid }
     }
     no
