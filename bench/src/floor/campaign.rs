@@ -58,12 +58,7 @@ pub struct CampaignRun {
 impl CampaignRun {
     /// Rows per second of the whole command.
     pub fn command_flights_per_s(&self) -> f64 {
-        let s = self.wall.as_secs_f64();
-        if s > 0.0 {
-            self.rows.len() as f64 / s
-        } else {
-            0.0
-        }
+        super::per_second(self.rows.len(), self.wall)
     }
 }
 

@@ -160,12 +160,7 @@ pub struct FloorRun {
 impl FloorRun {
     /// Flights (rows: a draw in one mode) per second of wall time, as `shard.json` counts.
     pub fn flights_per_s(&self) -> f64 {
-        let s = self.wall.as_secs_f64();
-        if s > 0.0 {
-            self.rows.len() as f64 / s
-        } else {
-            0.0
-        }
+        super::per_second(self.rows.len(), self.wall)
     }
 }
 

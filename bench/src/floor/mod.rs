@@ -14,3 +14,11 @@ pub mod agree;
 pub mod campaign;
 mod cpu_time;
 pub mod fly;
+
+use std::time::Duration;
+
+/// `count` per second of `wall` (0 for no time: a run too short to measure has no rate).
+pub fn per_second(count: usize, wall: Duration) -> f64 {
+    let s = wall.as_secs_f64();
+    if s > 0.0 { count as f64 / s } else { 0.0 }
+}
