@@ -32,31 +32,28 @@ pub enum PassthroughError {
 /// `cosim reference`: `guidance reference` with the same flags.
 pub fn reference(cmd: &ReferenceCmd) -> Result<u8, PassthroughError> {
     let mut args: Vec<OsString> = vec!["reference".into()];
-    if let Some(s) = &cmd.scenario {
-        args.extend(["--scenario".into(), s.into()]);
-    }
-    if let Some(o) = &cmd.out {
-        args.extend(["--out".into(), o.into()]);
-    }
+    push_path(&mut args, "--scenario", &cmd.scenario);
+    push_path(&mut args, "--out", &cmd.out);
     guidance_subcommand(&args)
 }
 
 /// `cosim best`: `guidance best` with the same flags.
 pub fn best(cmd: &BestCmd) -> Result<u8, PassthroughError> {
     let mut args: Vec<OsString> = vec!["best".into()];
-    if let Some(f) = &cmd.flight {
-        args.extend(["--flight".into(), f.into()]);
-    }
-    if let Some(s) = &cmd.scenario {
-        args.extend(["--scenario".into(), s.into()]);
-    }
+    push_path(&mut args, "--flight", &cmd.flight);
+    push_path(&mut args, "--scenario", &cmd.scenario);
     if cmd.from_fault {
         args.push("--from-fault".into());
     }
-    if let Some(o) = &cmd.out {
-        args.extend(["--out".into(), o.into()]);
-    }
+    push_path(&mut args, "--out", &cmd.out);
     guidance_subcommand(&args)
+}
+
+/// Passes a path flag on as it was given: `flag PATH` when it was, nothing when it was not.
+fn push_path(args: &mut Vec<OsString>, flag: &str, path: &Option<PathBuf>) {
+    if let Some(p) = path {
+        args.extend([flag.into(), p.into()]);
+    }
 }
 
 /// Runs the `guidance` binary next to this one with `args` (its output straight to the
