@@ -85,6 +85,15 @@ pub struct RunArgs {
     /// --launch-each need processes.
     #[arg(long, value_name = "ENGINE", value_parser = super::engine::parse_engine_flag)]
     pub engine: Option<super::engine::Engine>,
+    /// How the flights are named and what the mode `brought` flies.
+    #[command(flatten)]
+    pub flights: FlightFlags,
+}
+
+/// The flags a campaign and its lone flight (`cosim campaign flight`) share: how their
+/// flights' run ids begin and what the mode `brought` flies.
+#[derive(Args, Debug, Clone)]
+pub struct FlightFlags {
     /// Prefix of the flights' run ids: 1 to 20 characters of [a-z0-9-]. Default: generated.
     #[arg(long = "run-id", value_name = "ID", value_parser = parse_run_base)]
     pub run_id: Option<RunId>,
@@ -110,14 +119,9 @@ pub struct FlightArgs {
     /// Empty a non-empty --out folder first.
     #[arg(long)]
     pub overwrite: bool,
-    /// Prefix of the flights' run ids (as for the campaign).
-    #[arg(long = "run-id", value_name = "ID", value_parser = parse_run_base)]
-    pub run_id: Option<RunId>,
-    /// The program the mode `brought` flies, "PROGRAM ARGS..." (as `cosim run
-    /// --guidance-exec`; it wins over the spec's [campaign] guidance_exec). Its flights are
-    /// launched fresh, one `cosim run` each; the built-in modes keep the workers.
-    #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
-    pub guidance_exec: Option<String>,
+    /// How the flights are named and what the mode `brought` flies.
+    #[command(flatten)]
+    pub flights: FlightFlags,
 }
 
 /// Flags of `cosim campaign merge`.

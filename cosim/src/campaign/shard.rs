@@ -132,11 +132,11 @@ pub fn run(args: &RunArgs) -> Result<u8, CampaignError> {
         eprintln!("campaign: {said}");
     }
     let spec = CampaignSpec::load(spec_path).map_err(|e| CampaignError::Usage(e.to_string()))?;
-    let brought = brought_program(&spec, args.guidance_exec.as_deref())?;
+    let brought = brought_program(&spec, args.flights.guidance_exec.as_deref())?;
     let indices: Vec<u64> = (0..spec.flights).filter(|&i| shard.owns(i)).collect();
     let engine = engine::resolve(args.engine, &spec, args.launch_each)?;
     let factory = runners(
-        run_base(args.run_id.as_ref()),
+        run_base(args.flights.run_id.as_ref()),
         out.join(WORKERS_DIR),
         Runners::of(&spec, args.launch_each, engine, args.keep_flights),
     );
@@ -233,9 +233,9 @@ pub fn flight(args: &FlightArgs) -> Result<u8, CampaignError> {
             args.index, spec.flights
         )));
     }
-    let brought = brought_program(&spec, args.guidance_exec.as_deref())?;
+    let brought = brought_program(&spec, args.flights.guidance_exec.as_deref())?;
     let factory = runners(
-        run_base(args.run_id.as_ref()),
+        run_base(args.flights.run_id.as_ref()),
         args.out.join(WORKERS_DIR),
         // Every flight of `campaign flight` keeps its folder: the processes fly it.
         Runners::of(&spec, false, Engine::Processes, true),
