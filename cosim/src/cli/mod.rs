@@ -366,16 +366,8 @@ impl RunCmd {
             wake: self.wake.unwrap_or(DEFAULT_WAKE),
             quiet: self.quiet,
             plots: !self.no_plots,
-            restart_guidance: if self.restart.contains(&Peer::Guidance) {
-                self.max_restarts
-            } else {
-                0
-            },
-            restart_monitor: if self.restart.contains(&Peer::Monitor) {
-                self.max_restarts
-            } else {
-                0
-            },
+            restart_guidance: self.restarts(Peer::Guidance),
+            restart_monitor: self.restarts(Peer::Monitor),
             overwrite: self.overwrite,
         })
     }
@@ -383,30 +375,19 @@ impl RunCmd {
     /// Applies the flags that override the scenario's fields, and names a built-in scenario
     /// flown with other factors after them.
     fn apply_overrides(&self, sc: &mut Scenario) {
-        if let Some(n) = self.nodes {
-            sc.guidance.nodes = n;
-        }
-        if let Some(g) = self.period_ticks {
-            sc.guidance.period_ticks = g;
-        }
-        if let Some(r) = self.rate_hz {
-            sc.plant.rate_hz = r;
-        }
-        if let Some(d) = self.deadline_ticks {
-            sc.plant.deadline_ticks = d;
-        }
+        set(&mut sc.guidance.nodes, self.nodes);
+        set(&mut sc.guidance.period_ticks, self.period_ticks);
+        set(&mut sc.plant.rate_hz, self.rate_hz);
+        set(&mut sc.plant.deadline_ticks, self.deadline_ticks);
         // The scenario keeps its solve mode when the flight is unguided (its record says how
         // the guidance would have corrected).
-        if let Some(m) = self.mode.filter(|&m| m != GuidanceMode::Unguided) {
-            sc.guidance.mode = m;
-        }
+        set(
+            &mut sc.guidance.mode,
+            self.mode.filter(|&m| m != GuidanceMode::Unguided),
+        );
         let p = &mut sc.perturbation;
-        if let Some(k) = self.k_t {
-            p.k_t = k;
-        }
-        if let Some(t) = self.k_t_start_s {
-            p.k_t_start_s = t;
-        }
+        set(&mut p.k_t, self.k_t);
+        set(&mut p.k_t_start_s, self.k_t_start_s);
         if let Some(kc) = self.kc {
             *p = PerturbationConfig {
                 alpha_fault: ActuatorFault::None,
@@ -415,15 +396,9 @@ impl RunCmd {
             }
             .with_kc(kc);
         }
-        if let Some(f) = self.fault_alpha {
-            p.alpha_fault = f;
-        }
-        if let Some(f) = self.fault_beta {
-            p.beta_fault = f;
-        }
-        if let Some(t) = self.fault_start_s {
-            p.fault_start_s = t;
-        }
+        set(&mut p.alpha_fault, self.fault_alpha);
+        set(&mut p.beta_fault, self.fault_beta);
+        set(&mut p.fault_start_s, self.fault_start_s);
         match &self.name {
             Some(name) => sc.name = name.clone(),
             None if self.scenario.is_none() && (self.k_t.is_some() || self.kc.is_some()) => {
@@ -433,6 +408,15 @@ impl RunCmd {
                 }
             }
             None => {}
+        }
+    }
+
+    /// The restarts `--restart` and `--max-restarts` allow `peer` (0: never).
+    fn restarts(&self, peer: Peer) -> u32 {
+        if self.restart.contains(&peer) {
+            self.max_restarts
+        } else {
+            0
         }
     }
 
@@ -455,6 +439,13 @@ impl RunCmd {
             "perturbation.fault_start_s" => given("--fault-start-s", self.fault_start_s.is_some()),
             _ => None,
         }
+    }
+}
+
+/// A flag that was given replaces the scenario's value; one left out keeps it.
+fn set<T>(field: &mut T, flag: Option<T>) {
+    if let Some(v) = flag {
+        *field = v;
     }
 }
 
