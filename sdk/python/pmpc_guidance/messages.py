@@ -39,8 +39,21 @@ DEADLINE_MET = 1
 DEADLINE_MISSED = 2
 
 
-class StateSample(ctypes.Structure):
+class _Message(ctypes.Structure):
+    """A wire message: `type_name()` is the pinned iceoryx2 type name of its Rust struct,
+    the class's `TYPE_NAME`."""
+
+    TYPE_NAME = ""
+
+    @classmethod
+    def type_name(cls) -> str:
+        return cls.TYPE_NAME
+
+
+class StateSample(_Message):
     """Plant -> guidance, monitor: the vehicle state at the end of one plant tick."""
+
+    TYPE_NAME = "pmpc_cosim::StateSample::v1"
 
     _fields_ = [
         ("run_id", ctypes.c_uint64),
@@ -58,13 +71,11 @@ class StateSample(ctypes.Structure):
         ("_reserved", ctypes.c_uint8 * 6),
     ]
 
-    @staticmethod
-    def type_name() -> str:
-        return "pmpc_cosim::StateSample::v1"
 
-
-class GuidanceCommand(ctypes.Structure):
+class GuidanceCommand(_Message):
     """Guidance -> plant, monitor: a control profile, once per guidance cycle."""
+
+    TYPE_NAME = "pmpc_cosim::GuidanceCommand::v1"
 
     _fields_ = [
         ("run_id", ctypes.c_uint64),
@@ -88,13 +99,11 @@ class GuidanceCommand(ctypes.Structure):
         ("_reserved", ctypes.c_uint8 * 2),
     ]
 
-    @staticmethod
-    def type_name() -> str:
-        return "pmpc_cosim::GuidanceCommand::v1"
 
-
-class TickReport(ctypes.Structure):
+class TickReport(_Message):
     """Plant -> monitor: timing and bookkeeping of one plant tick."""
+
+    TYPE_NAME = "pmpc_cosim::TickReport::v1"
 
     _fields_ = [
         ("run_id", ctypes.c_uint64),
@@ -116,13 +125,11 @@ class TickReport(ctypes.Structure):
         ("_reserved", ctypes.c_uint8 * 5),
     ]
 
-    @staticmethod
-    def type_name() -> str:
-        return "pmpc_cosim::TickReport::v1"
 
-
-class CycleReport(ctypes.Structure):
+class CycleReport(_Message):
     """Guidance -> monitor: what one guidance cycle did (optional for a brought guidance)."""
+
+    TYPE_NAME = "pmpc_cosim::CycleReport::v2"
 
     _fields_ = [
         ("run_id", ctypes.c_uint64),
@@ -146,10 +153,6 @@ class CycleReport(ctypes.Structure):
         ("last", ctypes.c_uint8),
         ("secondary_pins", ctypes.c_uint8),
     ]
-
-    @staticmethod
-    def type_name() -> str:
-        return "pmpc_cosim::CycleReport::v2"
 
 
 #: Every wire message, by its Rust name.
