@@ -13,26 +13,20 @@ use cosim::campaign::spec::CampaignSpec;
 use shared_types::messages::GuidanceMode;
 use tests::bins::bin;
 
-/// Four draws of the dispersions of `scenarios/campaigns/dispersed-1000.toml`, both guided
-/// modes.
-const SPEC: &str = r#"
-[campaign]
-seed = 20261224
-flights = 4
-modes = ["linear", "qp"]
-clock = "lockstep"
+/// The shipped dispersed campaign, both guided modes; the test flies its first four draws.
+const SHIPPED_SPEC: &str = "scenarios/campaigns/dispersed-1000.toml";
+/// How [`SHIPPED_SPEC`] says its number of flights.
+const SHIPPED_FLIGHTS: &str = "\nflights = 1000\n";
 
-[base]
-
-[dispersions]
-"initial.h_m" = { dist = "normal", mean = 118640.0, sd = 200.0 }
-"initial.v_mps" = { dist = "normal", mean = 5418.45, sd = 5.0 }
-"initial.gamma_deg" = { dist = "normal", mean = 9.4767, sd = 0.05 }
-"initial.chi_deg" = { dist = "normal", mean = -0.036473, sd = 0.02 }
-"initial.m_kg" = { dist = "normal", mean = 17428.82, sd = 50.0 }
-"perturbation.kT" = { dist = "normal", mean = 1.0, sd = 0.03, lo = 0.9, hi = 1.1 }
-"perturbation.alpha_fault.kc" = { dist = "uniform", lo = 0.85, hi = 1.0, also = ["perturbation.beta_fault.kc"] }
-"#;
+/// [`SHIPPED_SPEC`]'s text with four flights.
+fn four_draws() -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(SHIPPED_SPEC);
+    let text = fs::read_to_string(&path).unwrap();
+    assert!(text.contains(SHIPPED_FLIGHTS), "{}", path.display());
+    text.replacen(SHIPPED_FLIGHTS, "\nflights = 4\n", 1)
+}
 
 #[test]
 fn the_floor_flies_the_campaigns_flights() {
@@ -42,7 +36,7 @@ fn the_floor_flies_the_campaigns_flights() {
     let _ = fs::remove_dir_all(&dir);
     fs::create_dir_all(&dir).unwrap();
     let spec_path = dir.join("spec.toml");
-    fs::write(&spec_path, SPEC).unwrap();
+    fs::write(&spec_path, four_draws()).unwrap();
     let spec = CampaignSpec::load(&spec_path).unwrap();
 
     let floor = fly(&spec, 2).unwrap();
