@@ -40,6 +40,18 @@ const HOLD_WEIGHT: f64 = 1e3;
 const DAMPINGS: [f64; 4] = [1e-9, 1e-6, 1e-3, 1e-1];
 /// The fractions of a step tried, longest first.
 const FRACTIONS: [f64; 3] = [1.0, 0.3, 0.1];
+/// The damping of a secondary step, relative to the secondary row: the fractions below set
+/// its length; with less damping the step's direction is the ill-conditioned one of the
+/// held primary rows' near null space, node changes of alternating sign that the
+/// rate-limited actuator does not fly.
+const SECONDARY_DAMPINGS: [f64; 1] = [1e-1];
+/// The fractions of a secondary step's own part tried, longest first: the step that meets
+/// the secondary condition in one go is far outside the region where the primary conditions
+/// stay within their tolerances, so it is shortened until they do (each step starts from the
+/// last accepted fraction, one longer when that one was taken at the first try).
+const SECONDARY_FRACTIONS: [f64; 11] = [
+    1.0, 0.3, 0.1, 0.03, 0.01, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5,
+];
 
 /// What is known from the start on: the thrust scale, each axis's model and effectiveness,
 /// the state and actuator positions at the start.
@@ -171,6 +183,8 @@ struct Polish {
     lin: LinearModel,
     ws: SensitivityWorkspace,
     ls: LsWorkspace,
+    /// The index in [`SECONDARY_FRACTIONS`] the next secondary step starts from.
+    secondary_from: usize,
 }
 
 impl Polish {
@@ -183,6 +197,7 @@ impl Polish {
             lin: LinearModel::with_nodes(n),
             ws: SensitivityWorkspace::with_nodes(n),
             ls: LsWorkspace::default(),
+            secondary_from: 0,
         })
     }
 
@@ -236,32 +251,71 @@ impl Polish {
         let before = value(d);
         let (lo, hi) = s.limits();
         let burnout = p.t0_s + 0.999 * s.settings.vehicle.time_to_burnout_s(x0[MASS], s.known.kt);
-        let mut steps: Vec<DVector<f64>> = Vec::with_capacity(DAMPINGS.len());
-        for damping in DAMPINGS {
-            let mut z = DVector::zeros(nz);
-            solve_ls(
-                &LsProblem {
-                    g: &self.ws.g,
-                    dpsi: &dpsi,
-                    row_weight: &weight,
-                    free: &free[..nz],
-                    damping,
-                },
-                &mut self.ls,
-                &mut z,
-            )?;
-            steps.push(z);
+        // In the secondary phase the normal matrix's largest diagonal is a held primary
+        // row's, HOLD_WEIGHT^2 times the secondary row's: a damping relative to it would damp
+        // the secondary row's own direction (weak once the primaries are held) into steps
+        // that crawl. There the dampings are relative to the secondary row.
+        let relative = if secondary {
+            HOLD_WEIGHT * HOLD_WEIGHT
+        } else {
+            1.0
+        };
+        // Per damping, the step and its part that lowers the secondary miss: the secondary
+        // phase scales only that part (the primary misses are corrected in full each step),
+        // the primary phase the whole step.
+        let mut held = dpsi;
+        if secondary {
+            for &c in &s.order.secondary {
+                held[c] = 0.0;
+            }
         }
-        for fraction in FRACTIONS {
-            for z in &steps {
+        let mut steps: Vec<(DVector<f64>, DVector<f64>)> = Vec::with_capacity(DAMPINGS.len());
+        let dampings: &[f64] = if secondary {
+            &SECONDARY_DAMPINGS
+        } else {
+            &DAMPINGS
+        };
+        for &damping in dampings {
+            let solve = |dpsi: &[f64; NC], ls: &mut LsWorkspace| {
+                let mut z = DVector::zeros(nz);
+                solve_ls(
+                    &LsProblem {
+                        g: &self.ws.g,
+                        dpsi,
+                        row_weight: &weight,
+                        free: &free[..nz],
+                        damping: damping / relative,
+                    },
+                    ls,
+                    &mut z,
+                )
+                .map(|()| z)
+            };
+            let full = solve(&dpsi, &mut self.ls)?;
+            let base = if secondary {
+                solve(&held, &mut self.ls)?
+            } else {
+                DVector::zeros(nz)
+            };
+            let part = full - &base;
+            steps.push((base, part));
+        }
+        let fractions: &[f64] = if secondary {
+            &SECONDARY_FRACTIONS[self.secondary_from..]
+        } else {
+            &FRACTIONS
+        };
+        for (i, &fraction) in fractions.iter().enumerate() {
+            for (base, part) in &steps {
+                let z = base + fraction * part;
                 let mut c = p.clone();
                 for k in 0..n {
                     for a in 0..2 {
-                        c.u[k][a] = (c.u[k][a] + fraction * z[2 * k + a]).clamp(lo[a], hi[a]);
+                        c.u[k][a] = (c.u[k][a] + z[2 * k + a]).clamp(lo[a], hi[a]);
                     }
                 }
                 if nz > 2 * n {
-                    let dtf = (fraction * z[2 * n] * self.lin.t_ref_s)
+                    let dtf = (z[2 * n] * self.lin.t_ref_s)
                         .clamp(-s.settings.max_dtf_s, s.settings.max_dtf_s);
                     c.tf_s = (c.tf_s + dtf).min(burnout);
                 }
@@ -277,6 +331,16 @@ impl Polish {
                 }
                 let after = value(&nd);
                 if after < before {
+                    if secondary {
+                        // The next step starts from this fraction, one longer when this one
+                        // was taken at the first try.
+                        let taken = self.secondary_from + i;
+                        self.secondary_from = if i == 0 {
+                            taken.saturating_sub(1)
+                        } else {
+                            taken
+                        };
+                    }
                     return Ok(Some((c, nd, nx, before - after)));
                 }
             }
