@@ -40,17 +40,30 @@ const HOLD_WEIGHT: f64 = 1e3;
 const DAMPINGS: [f64; 4] = [1e-9, 1e-6, 1e-3, 1e-1];
 /// The fractions of a step tried, longest first.
 const FRACTIONS: [f64; 3] = [1.0, 0.3, 0.1];
-/// The damping of a secondary step, relative to the secondary row: the fractions below set
-/// its length; with less damping the step's direction is the ill-conditioned one of the
-/// held primary rows' near null space, node changes of alternating sign that the
-/// rate-limited actuator does not fly.
-const SECONDARY_DAMPINGS: [f64; 1] = [1e-1];
-/// The fractions of a secondary step's own part tried, longest first: the step that meets
-/// the secondary condition in one go is far outside the region where the primary conditions
-/// stay within their tolerances, so it is shortened until they do (each step starts from the
-/// last accepted fraction, one longer when that one was taken at the first try).
-const SECONDARY_FRACTIONS: [f64; 11] = [
-    1.0, 0.3, 0.1, 0.03, 0.01, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5,
+/// The ladder of secondary steps, longest first, as (index in [`DAMPINGS`], fraction of the
+/// step's secondary part): the dampings (relative to the secondary row) grow first, then the
+/// most damped step is shortened. Where the problem is near linear the least damped step
+/// converges in a few corrections; far from the optimum the step that meets the secondary
+/// condition in one go leaves the region where the primary conditions stay within their
+/// tolerances, and less damped steps there are the ill-conditioned direction of the held
+/// rows' near null space (node changes of alternating sign the rate-limited actuator does
+/// not fly). Each step starts from the last step's rung, one longer when that one was
+/// taken at the first try.
+const SECONDARY_LADDER: [(usize, f64); 14] = [
+    (0, 1.0),
+    (1, 1.0),
+    (2, 1.0),
+    (3, 1.0),
+    (3, 0.3),
+    (3, 0.1),
+    (3, 0.03),
+    (3, 0.01),
+    (3, 3e-3),
+    (3, 1e-3),
+    (3, 3e-4),
+    (3, 1e-4),
+    (3, 3e-5),
+    (3, 1e-5),
 ];
 
 /// What is known from the start on: the thrust scale, each axis's model and effectiveness,
@@ -183,7 +196,7 @@ struct Polish {
     lin: LinearModel,
     ws: SensitivityWorkspace,
     ls: LsWorkspace,
-    /// The index in [`SECONDARY_FRACTIONS`] the next secondary step starts from.
+    /// The rung of [`SECONDARY_LADDER`] the next secondary step starts from.
     secondary_from: usize,
 }
 
@@ -270,12 +283,7 @@ impl Polish {
             }
         }
         let mut steps: Vec<(DVector<f64>, DVector<f64>)> = Vec::with_capacity(DAMPINGS.len());
-        let dampings: &[f64] = if secondary {
-            &SECONDARY_DAMPINGS
-        } else {
-            &DAMPINGS
-        };
-        for &damping in dampings {
+        for damping in DAMPINGS {
             let solve = |dpsi: &[f64; NC], ls: &mut LsWorkspace| {
                 let mut z = DVector::zeros(nz);
                 solve_ls(
@@ -300,49 +308,52 @@ impl Polish {
             let part = full - &base;
             steps.push((base, part));
         }
-        let fractions: &[f64] = if secondary {
-            &SECONDARY_FRACTIONS[self.secondary_from..]
+        // The trials, longest step first: (damping index, fraction).
+        let trials: Vec<(usize, f64)> = if secondary {
+            SECONDARY_LADDER[self.secondary_from..].to_vec()
         } else {
-            &FRACTIONS
+            FRACTIONS
+                .iter()
+                .flat_map(|&f| (0..DAMPINGS.len()).map(move |k| (k, f)))
+                .collect()
         };
-        for (i, &fraction) in fractions.iter().enumerate() {
-            for (base, part) in &steps {
-                let z = base + fraction * part;
-                let mut c = p.clone();
-                for k in 0..n {
-                    for a in 0..2 {
-                        c.u[k][a] = (c.u[k][a] + z[2 * k + a]).clamp(lo[a], hi[a]);
-                    }
+        for (i, &(damping, fraction)) in trials.iter().enumerate() {
+            let (base, part) = &steps[damping];
+            let z = base + fraction * part;
+            let mut c = p.clone();
+            for k in 0..n {
+                for a in 0..2 {
+                    c.u[k][a] = (c.u[k][a] + z[2 * k + a]).clamp(lo[a], hi[a]);
                 }
-                if nz > 2 * n {
-                    let dtf = (z[2 * n] * self.lin.t_ref_s)
-                        .clamp(-s.settings.max_dtf_s, s.settings.max_dtf_s);
-                    c.tf_s = (c.tf_s + dtf).min(burnout);
+            }
+            if nz > 2 * n {
+                let dtf = (z[2 * n] * self.lin.t_ref_s)
+                    .clamp(-s.settings.max_dtf_s, s.settings.max_dtf_s);
+                c.tf_s = (c.tf_s + dtf).min(burnout);
+            }
+            if !c.is_valid() || c.tf_s <= c.t0_s + 1e-3 {
+                continue;
+            }
+            let (nd, nx) = s.plant_miss(&c);
+            if !nd.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            if secondary && !s.order.primary_met(&nd) {
+                continue;
+            }
+            let after = value(&nd);
+            if after < before {
+                if secondary {
+                    // The next step starts from this rung of the ladder, one longer when
+                    // this one was taken at the first try (Levenberg-Marquardt's rule).
+                    let taken = self.secondary_from + i;
+                    self.secondary_from = if i == 0 {
+                        taken.saturating_sub(1)
+                    } else {
+                        taken
+                    };
                 }
-                if !c.is_valid() || c.tf_s <= c.t0_s + 1e-3 {
-                    continue;
-                }
-                let (nd, nx) = s.plant_miss(&c);
-                if !nd.iter().all(|v| v.is_finite()) {
-                    continue;
-                }
-                if secondary && !s.order.primary_met(&nd) {
-                    continue;
-                }
-                let after = value(&nd);
-                if after < before {
-                    if secondary {
-                        // The next step starts from this fraction, one longer when this one
-                        // was taken at the first try.
-                        let taken = self.secondary_from + i;
-                        self.secondary_from = if i == 0 {
-                            taken.saturating_sub(1)
-                        } else {
-                            taken
-                        };
-                    }
-                    return Ok(Some((c, nd, nx, before - after)));
-                }
+                return Ok(Some((c, nd, nx, before - after)));
             }
         }
         Ok(None)
