@@ -36,7 +36,8 @@ pub const CONVERGENCE_RELATIVE: f64 = 1e-6;
 /// How much more a primary condition weighs than the secondary one while the secondary
 /// miss is lowered (the step keeps the primary misses where they are).
 const HOLD_WEIGHT: f64 = 1e3;
-/// The dampings tried per correction (relative to the normal matrix's largest diagonal).
+/// The dampings tried per correction: relative to the normal matrix's largest diagonal in
+/// the primary phase, to the secondary row's in the secondary phase.
 const DAMPINGS: [f64; 4] = [1e-9, 1e-6, 1e-3, 1e-1];
 /// The fractions of a step tried, longest first.
 const FRACTIONS: [f64; 3] = [1.0, 0.3, 0.1];
