@@ -36,10 +36,36 @@ pub const CONVERGENCE_RELATIVE: f64 = 1e-6;
 /// How much more a primary condition weighs than the secondary one while the secondary
 /// miss is lowered (the step keeps the primary misses where they are).
 const HOLD_WEIGHT: f64 = 1e3;
-/// The dampings tried per correction (relative to the normal matrix's largest diagonal).
+/// The dampings tried per correction: relative to the normal matrix's largest diagonal in
+/// the primary phase, to the secondary row's in the secondary phase.
 const DAMPINGS: [f64; 4] = [1e-9, 1e-6, 1e-3, 1e-1];
 /// The fractions of a step tried, longest first.
 const FRACTIONS: [f64; 3] = [1.0, 0.3, 0.1];
+/// The ladder of secondary steps, longest first, as (index in [`DAMPINGS`], fraction of the
+/// step's secondary part): the dampings (relative to the secondary row) grow first, then the
+/// most damped step is shortened. Where the problem is near linear the least damped step
+/// converges in a few corrections; far from the optimum the step that meets the secondary
+/// condition in one go leaves the region where the primary conditions stay within their
+/// tolerances, and less damped steps there are the ill-conditioned direction of the held
+/// rows' near null space (node changes of alternating sign the rate-limited actuator does
+/// not fly). Each step starts from the last step's rung, one longer when that one was
+/// taken at the first try.
+const SECONDARY_LADDER: [(usize, f64); 14] = [
+    (0, 1.0),
+    (1, 1.0),
+    (2, 1.0),
+    (3, 1.0),
+    (3, 0.3),
+    (3, 0.1),
+    (3, 0.03),
+    (3, 0.01),
+    (3, 3e-3),
+    (3, 1e-3),
+    (3, 3e-4),
+    (3, 1e-4),
+    (3, 3e-5),
+    (3, 1e-5),
+];
 
 /// What is known from the start on: the thrust scale, each axis's model and effectiveness,
 /// the state and actuator positions at the start.
@@ -171,6 +197,8 @@ struct Polish {
     lin: LinearModel,
     ws: SensitivityWorkspace,
     ls: LsWorkspace,
+    /// The rung of [`SECONDARY_LADDER`] the next secondary step starts from.
+    secondary_from: usize,
 }
 
 impl Polish {
@@ -183,6 +211,7 @@ impl Polish {
             lin: LinearModel::with_nodes(n),
             ws: SensitivityWorkspace::with_nodes(n),
             ls: LsWorkspace::default(),
+            secondary_from: 0,
         })
     }
 
@@ -236,49 +265,96 @@ impl Polish {
         let before = value(d);
         let (lo, hi) = s.limits();
         let burnout = p.t0_s + 0.999 * s.settings.vehicle.time_to_burnout_s(x0[MASS], s.known.kt);
-        let mut steps: Vec<DVector<f64>> = Vec::with_capacity(DAMPINGS.len());
-        for damping in DAMPINGS {
-            let mut z = DVector::zeros(nz);
-            solve_ls(
-                &LsProblem {
-                    g: &self.ws.g,
-                    dpsi: &dpsi,
-                    row_weight: &weight,
-                    free: &free[..nz],
-                    damping,
-                },
-                &mut self.ls,
-                &mut z,
-            )?;
-            steps.push(z);
+        // In the secondary phase the normal matrix's largest diagonal is a held primary
+        // row's, HOLD_WEIGHT^2 times the secondary row's: a damping relative to it would damp
+        // the secondary row's own direction (weak once the primaries are held) into steps
+        // that crawl. There the dampings are relative to the secondary row.
+        let relative = if secondary {
+            HOLD_WEIGHT * HOLD_WEIGHT
+        } else {
+            1.0
+        };
+        // Per damping, the step and its part that lowers the secondary miss: the secondary
+        // phase scales only that part (the primary misses are corrected in full each step),
+        // the primary phase the whole step.
+        let mut held = dpsi;
+        if secondary {
+            for &c in &s.order.secondary {
+                held[c] = 0.0;
+            }
         }
-        for fraction in FRACTIONS {
-            for z in &steps {
-                let mut c = p.clone();
-                for k in 0..n {
-                    for a in 0..2 {
-                        c.u[k][a] = (c.u[k][a] + fraction * z[2 * k + a]).clamp(lo[a], hi[a]);
-                    }
+        let mut steps: Vec<(DVector<f64>, DVector<f64>)> = Vec::with_capacity(DAMPINGS.len());
+        for damping in DAMPINGS {
+            let solve = |dpsi: &[f64; NC], ls: &mut LsWorkspace| {
+                let mut z = DVector::zeros(nz);
+                solve_ls(
+                    &LsProblem {
+                        g: &self.ws.g,
+                        dpsi,
+                        row_weight: &weight,
+                        free: &free[..nz],
+                        damping: damping / relative,
+                    },
+                    ls,
+                    &mut z,
+                )
+                .map(|()| z)
+            };
+            let full = solve(&dpsi, &mut self.ls)?;
+            let base = if secondary {
+                solve(&held, &mut self.ls)?
+            } else {
+                DVector::zeros(nz)
+            };
+            let part = full - &base;
+            steps.push((base, part));
+        }
+        // The trials, longest step first: (damping index, fraction).
+        let trials: Vec<(usize, f64)> = if secondary {
+            SECONDARY_LADDER[self.secondary_from..].to_vec()
+        } else {
+            FRACTIONS
+                .iter()
+                .flat_map(|&f| (0..DAMPINGS.len()).map(move |k| (k, f)))
+                .collect()
+        };
+        for (i, &(damping, fraction)) in trials.iter().enumerate() {
+            let (base, part) = &steps[damping];
+            let z = base + fraction * part;
+            let mut c = p.clone();
+            for k in 0..n {
+                for a in 0..2 {
+                    c.u[k][a] = (c.u[k][a] + z[2 * k + a]).clamp(lo[a], hi[a]);
                 }
-                if nz > 2 * n {
-                    let dtf = (fraction * z[2 * n] * self.lin.t_ref_s)
-                        .clamp(-s.settings.max_dtf_s, s.settings.max_dtf_s);
-                    c.tf_s = (c.tf_s + dtf).min(burnout);
+            }
+            if nz > 2 * n {
+                let dtf = (z[2 * n] * self.lin.t_ref_s)
+                    .clamp(-s.settings.max_dtf_s, s.settings.max_dtf_s);
+                c.tf_s = (c.tf_s + dtf).min(burnout);
+            }
+            if !c.is_valid() || c.tf_s <= c.t0_s + 1e-3 {
+                continue;
+            }
+            let (nd, nx) = s.plant_miss(&c);
+            if !nd.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            if secondary && !s.order.primary_met(&nd) {
+                continue;
+            }
+            let after = value(&nd);
+            if after < before {
+                if secondary {
+                    // The next step starts from this rung of the ladder, one longer when
+                    // this one was taken at the first try (Levenberg-Marquardt's rule).
+                    let taken = self.secondary_from + i;
+                    self.secondary_from = if i == 0 {
+                        taken.saturating_sub(1)
+                    } else {
+                        taken
+                    };
                 }
-                if !c.is_valid() || c.tf_s <= c.t0_s + 1e-3 {
-                    continue;
-                }
-                let (nd, nx) = s.plant_miss(&c);
-                if !nd.iter().all(|v| v.is_finite()) {
-                    continue;
-                }
-                if secondary && !s.order.primary_met(&nd) {
-                    continue;
-                }
-                let after = value(&nd);
-                if after < before {
-                    return Ok(Some((c, nd, nx, before - after)));
-                }
+                return Ok(Some((c, nd, nx, before - after)));
             }
         }
         Ok(None)
