@@ -228,6 +228,66 @@ impl Polish {
         d: &[f64; NC],
         secondary: bool,
     ) -> Result<Option<(ControlProfile, [f64; NC], State, f64)>, GuidanceError> {
+        let steps = self.steps(s, p, d, secondary)?;
+        let value = |dd: &[f64; NC]| {
+            if secondary {
+                s.order.secondary_miss(dd)
+            } else {
+                s.order.primary_miss(dd)
+            }
+        };
+        let before = value(d);
+        // The trials, longest step first: (damping index, fraction).
+        let trials: Vec<(usize, f64)> = if secondary {
+            SECONDARY_LADDER[self.secondary_from..].to_vec()
+        } else {
+            FRACTIONS
+                .iter()
+                .flat_map(|&f| (0..DAMPINGS.len()).map(move |k| (k, f)))
+                .collect()
+        };
+        for (i, &(damping, fraction)) in trials.iter().enumerate() {
+            let (base, part) = &steps[damping];
+            let Some(c) = self.stepped(s, p, &(base + fraction * part)) else {
+                continue;
+            };
+            let (nd, nx) = s.plant_miss(&c);
+            if !nd.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            if secondary && !s.order.primary_met(&nd) {
+                continue;
+            }
+            let after = value(&nd);
+            if after < before {
+                if secondary {
+                    // The next step starts from this rung of the ladder, one longer when
+                    // this one was taken at the first try (Levenberg-Marquardt's rule).
+                    let taken = self.secondary_from + i;
+                    self.secondary_from = if i == 0 {
+                        taken.saturating_sub(1)
+                    } else {
+                        taken
+                    };
+                }
+                return Ok(Some((c, nd, nx, before - after)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Per damping of [`DAMPINGS`], the least-squares step from `p` (plant miss `d`),
+    /// linearised on the prediction, as `(base, part)`: the part that lowers the secondary
+    /// miss and the rest. The secondary phase scales only that part (the primary misses are
+    /// corrected in full each step); the primary phase scales the whole step (`base` zero).
+    #[allow(clippy::type_complexity)]
+    fn steps(
+        &mut self,
+        s: &Search,
+        p: &ControlProfile,
+        d: &[f64; NC],
+        secondary: bool,
+    ) -> Result<Vec<(DVector<f64>, DVector<f64>)>, GuidanceError> {
         let n = s.grid.n;
         let x0 = &s.known.start.x;
         predict(s.grid, &self.model, x0, p, &mut self.pred)?;
@@ -255,16 +315,6 @@ impl Polish {
                 true
             };
         }
-        let value = |dd: &[f64; NC]| {
-            if secondary {
-                s.order.secondary_miss(dd)
-            } else {
-                s.order.primary_miss(dd)
-            }
-        };
-        let before = value(d);
-        let (lo, hi) = s.limits();
-        let burnout = p.t0_s + 0.999 * s.settings.vehicle.time_to_burnout_s(x0[MASS], s.known.kt);
         // In the secondary phase the normal matrix's largest diagonal is a held primary
         // row's, HOLD_WEIGHT^2 times the secondary row's: a damping relative to it would damp
         // the secondary row's own direction (weak once the primaries are held) into steps
@@ -274,9 +324,6 @@ impl Polish {
         } else {
             1.0
         };
-        // Per damping, the step and its part that lowers the secondary miss: the secondary
-        // phase scales only that part (the primary misses are corrected in full each step),
-        // the primary phase the whole step.
         let mut held = dpsi;
         if secondary {
             for &c in &s.order.secondary {
@@ -309,54 +356,27 @@ impl Polish {
             let part = full - &base;
             steps.push((base, part));
         }
-        // The trials, longest step first: (damping index, fraction).
-        let trials: Vec<(usize, f64)> = if secondary {
-            SECONDARY_LADDER[self.secondary_from..].to_vec()
-        } else {
-            FRACTIONS
-                .iter()
-                .flat_map(|&f| (0..DAMPINGS.len()).map(move |k| (k, f)))
-                .collect()
-        };
-        for (i, &(damping, fraction)) in trials.iter().enumerate() {
-            let (base, part) = &steps[damping];
-            let z = base + fraction * part;
-            let mut c = p.clone();
-            for k in 0..n {
-                for a in 0..2 {
-                    c.u[k][a] = (c.u[k][a] + z[2 * k + a]).clamp(lo[a], hi[a]);
-                }
-            }
-            if nz > 2 * n {
-                let dtf = (z[2 * n] * self.lin.t_ref_s)
-                    .clamp(-s.settings.max_dtf_s, s.settings.max_dtf_s);
-                c.tf_s = (c.tf_s + dtf).min(burnout);
-            }
-            if !c.is_valid() || c.tf_s <= c.t0_s + 1e-3 {
-                continue;
-            }
-            let (nd, nx) = s.plant_miss(&c);
-            if !nd.iter().all(|v| v.is_finite()) {
-                continue;
-            }
-            if secondary && !s.order.primary_met(&nd) {
-                continue;
-            }
-            let after = value(&nd);
-            if after < before {
-                if secondary {
-                    // The next step starts from this rung of the ladder, one longer when
-                    // this one was taken at the first try (Levenberg-Marquardt's rule).
-                    let taken = self.secondary_from + i;
-                    self.secondary_from = if i == 0 {
-                        taken.saturating_sub(1)
-                    } else {
-                        taken
-                    };
-                }
-                return Ok(Some((c, nd, nx, before - after)));
+        Ok(steps)
+    }
+
+    /// `p` moved by the step `z` (node values clamped to the command bounds, the cut-off
+    /// change to its limit and before burnout), or `None` when that is no valid profile.
+    fn stepped(&self, s: &Search, p: &ControlProfile, z: &DVector<f64>) -> Option<ControlProfile> {
+        let n = s.grid.n;
+        let (lo, hi) = s.limits();
+        let x0 = &s.known.start.x;
+        let burnout = p.t0_s + 0.999 * s.settings.vehicle.time_to_burnout_s(x0[MASS], s.known.kt);
+        let mut c = p.clone();
+        for k in 0..n {
+            for a in 0..2 {
+                c.u[k][a] = (c.u[k][a] + z[2 * k + a]).clamp(lo[a], hi[a]);
             }
         }
-        Ok(None)
+        if z.len() > 2 * n {
+            let dtf =
+                (z[2 * n] * self.lin.t_ref_s).clamp(-s.settings.max_dtf_s, s.settings.max_dtf_s);
+            c.tf_s = (c.tf_s + dtf).min(burnout);
+        }
+        (c.is_valid() && c.tf_s > c.t0_s + 1e-3).then_some(c)
     }
 }
