@@ -614,10 +614,26 @@ fn monitor_killed_plant_and_guidance_fly_on_unaffected() {
 // 4. Everything killed
 // ---------------------------------------------------------------------------------------------
 
+/// The entries of /dev/shm whose name is not a run's (`pmpc_<run id>_...`).
+fn unnamed_shm_entries() -> usize {
+    std::fs::read_dir(SHM_DIR)
+        .map(|d| {
+            d.flatten()
+                .filter(|e| {
+                    !e.file_name()
+                        .to_string_lossy()
+                        .starts_with(shared_types::service::PREFIX_BASE)
+                })
+                .count()
+        })
+        .unwrap_or(0)
+}
+
 /// All three processes killed (SIGKILL) mid-flight, 50 times: each next run with a new run
 /// id starts and flies without any manual step, and once the last killed run is older than
 /// the sweep's age guard, the next run's start removes the killed runs' files: /dev/shm and
-/// the iceoryx2 folders hold no file of the 50 runs and no more entries than before.
+/// the iceoryx2 folders hold no file of the 50 runs, and /dev/shm no more entries named for no
+/// run than before.
 #[test]
 fn everything_killed_50_times_leaves_nothing_behind() {
     let _slot = lockstep_slot();
@@ -626,6 +642,7 @@ fn everything_killed_50_times_leaves_nothing_behind() {
     let _warm = flown_ok(&mut s, "warm", &sc);
     let root = ice_root();
     let shm_before = count_entries(Path::new(SHM_DIR), 0);
+    let unnamed_before = unnamed_shm_entries();
     let ice_before = count_entries(&root, 3);
     let empty_before = empty_node_dirs();
     let mut runs: Vec<RunId> = Vec::new();
@@ -709,16 +726,13 @@ fn everything_killed_50_times_leaves_nothing_behind() {
         .filter(|n| ours(n))
         .collect();
     assert!(added.is_empty(), "{added:?}");
-    // The count itself (others' runs may start or end meanwhile, so allow for theirs).
-    let others_now: BTreeSet<String> = std::fs::read_dir(SHM_DIR)
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| !ours(n))
-        .collect();
+    // Nothing without a run's name left either: the entries named for no run (other tests'
+    // and other processes' runs, all named for theirs, come and go meanwhile) are no more
+    // than before.
     assert!(
-        shm_after <= shm_before.max(others_now.len()),
-        "/dev/shm: {shm_after} entries after, {shm_before} before"
+        unnamed_shm_entries() <= unnamed_before,
+        "/dev/shm: {} entries named for no run after, {unnamed_before} before",
+        unnamed_shm_entries()
     );
 }
 
