@@ -79,22 +79,33 @@ fn killed_flight(
     find: fn(&RunId, Duration) -> Option<u32>,
     at: usize,
 ) -> (PathBuf, Done) {
-    let (run, out) = (s.run(tag), s.path(tag));
-    let mut args = vec!["--clock", "lockstep", "--no-plots", "--scenario"];
-    let scenario = kt090_scenario();
-    args.push(p(&scenario));
-    args.extend_from_slice(extra);
-    let mut proc = spawn_cosim_run(s, &run, &out, &args);
-    let pid = find(&run, LIMIT).unwrap_or_else(|| panic!("{tag}: no guidance process"));
-    let start = Instant::now();
-    while rows(&out) < at && start.elapsed() < LIMIT {
-        std::thread::sleep(Duration::from_micros(200));
+    // A loaded machine can let the lockstep flight (about a second) reach its cut-off
+    // before the kill lands; such a flight is flown again (at most 3 attempts).
+    for attempt in 1..=3 {
+        let tag = format!("{tag}-{attempt}");
+        let (run, out) = (s.run(&tag), s.path(&tag));
+        let mut args = vec!["--clock", "lockstep", "--no-plots", "--scenario"];
+        let scenario = kt090_scenario();
+        args.push(p(&scenario));
+        args.extend_from_slice(extra);
+        let mut proc = spawn_cosim_run(s, &run, &out, &args);
+        let pid = find(&run, LIMIT).unwrap_or_else(|| panic!("{tag}: no guidance process"));
+        let start = Instant::now();
+        while rows(&out) < at && start.elapsed() < LIMIT {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        // SAFETY: kill has no memory-safety preconditions.
+        unsafe {
+            libc::kill(pid as libc::pid_t, libc::SIGKILL);
+        }
+        let done = proc.wait(LIMIT);
+        let late = read_json(&out.join("plant.json"))["guidance_gone_at_tick"].is_null();
+        if !late || attempt == 3 {
+            return (out, done);
+        }
+        println!("NOTE: {tag}: the flight ended before the kill; flying again");
     }
-    // SAFETY: kill has no memory-safety preconditions.
-    unsafe {
-        libc::kill(pid as libc::pid_t, libc::SIGKILL);
-    }
-    (out, proc.wait(LIMIT))
+    unreachable!("the last attempt returns")
 }
 
 #[test]

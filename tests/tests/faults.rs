@@ -97,8 +97,8 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
     let mut worst_detect_ns = 0;
     for (i, &kill_at) in kill_ticks.iter().enumerate() {
         // The probe sees a tick some time after the plant flew it: on a loaded machine a
-        // lockstep flight can reach its cut-off before the kill lands. Such a flight (its
-        // guidance exited 0) proves nothing about a dead guidance and is flown again.
+        // lockstep flight can reach its cut-off before the kill lands. Such a flight proves
+        // nothing about a dead guidance and is flown again.
         let mut attempt = 0;
         let (f, plant, monitor, kill_ns) = loop {
             attempt += 1;
@@ -110,7 +110,14 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
             let (plant, guidance, monitor) = f.wait_all(LOCKSTEP_LIMIT);
             drop(states);
             drop(probe);
-            let late = guidance.as_ref().is_some_and(|g| g.status.success());
+            // Late: the guidance had exited by itself, or the plant flew to its cut-off
+            // without finding it gone (killed after the plant's last tick, while it wrote
+            // its files).
+            let gone_at_null = std::fs::read_to_string(f.out.join("plant.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .is_some_and(|pj| pj["guidance_gone_at_tick"].is_null());
+            let late = guidance.as_ref().is_some_and(|g| g.status.success()) || gone_at_null;
             if !late || attempt == 3 {
                 assert!(
                     !late,
