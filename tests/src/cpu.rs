@@ -422,28 +422,42 @@ mod gate {
         .expect("the slots on their own thread");
     }
 
-    /// An exclusive slot that waits goes before a real-time slot asked for after it.
-    #[test]
-    fn a_waiting_exclusive_slot_goes_before_later_realtime_slots() {
-        let (gate, path) = private_gate("ex-order", Mode::Beside);
-        let first = gate.take(&path, Kind::Lockstep);
+    /// The order in which a slot of `earlier`, asked for while one of `first` is held, and
+    /// a slot of `later`, asked for 100 ms after it, are granted once `first` is dropped
+    /// (neither may be granted beside `first`).
+    fn granted_after(
+        gate: &'static Gate,
+        path: &Path,
+        first: Kind,
+        earlier: Kind,
+        later: Kind,
+    ) -> Vec<Kind> {
+        let first = gate.take(path, first);
         let order = Mutex::new(Vec::new());
         std::thread::scope(|scope| {
             scope.spawn(|| {
-                let _x = gate.take(&path, Kind::Exclusive);
-                order.lock().unwrap().push("exclusive");
+                let _x = gate.take(path, earlier);
+                order.lock().unwrap().push(earlier);
                 std::thread::sleep(Duration::from_millis(100));
             });
             std::thread::sleep(Duration::from_millis(100));
             scope.spawn(|| {
-                let _x = gate.take(&path, Kind::Realtime);
-                order.lock().unwrap().push("realtime");
+                let _x = gate.take(path, later);
+                order.lock().unwrap().push(later);
             });
             std::thread::sleep(Duration::from_millis(100));
             assert!(order.lock().unwrap().is_empty(), "a slot beside the first");
             drop(first);
         });
-        assert_eq!(*order.lock().unwrap(), ["exclusive", "realtime"]);
+        order.into_inner().unwrap()
+    }
+
+    /// An exclusive slot that waits goes before a real-time slot asked for after it.
+    #[test]
+    fn a_waiting_exclusive_slot_goes_before_later_realtime_slots() {
+        let (gate, path) = private_gate("ex-order", Mode::Beside);
+        let order = granted_after(gate, &path, Kind::Lockstep, Kind::Exclusive, Kind::Realtime);
+        assert_eq!(order, [Kind::Exclusive, Kind::Realtime]);
         let _ = std::fs::remove_file(&path);
     }
 
@@ -493,24 +507,8 @@ mod gate {
     #[test]
     fn a_waiting_realtime_slot_goes_before_later_lockstep_slots() {
         let (gate, path) = private_gate("order", Mode::Turns);
-        let first = gate.take(&path, Kind::Lockstep);
-        let order = Mutex::new(Vec::new());
-        std::thread::scope(|scope| {
-            scope.spawn(|| {
-                let _x = gate.take(&path, Kind::Realtime);
-                order.lock().unwrap().push("realtime");
-                std::thread::sleep(Duration::from_millis(100));
-            });
-            std::thread::sleep(Duration::from_millis(100));
-            scope.spawn(|| {
-                let _x = gate.take(&path, Kind::Lockstep);
-                order.lock().unwrap().push("lockstep");
-            });
-            std::thread::sleep(Duration::from_millis(100));
-            assert!(order.lock().unwrap().is_empty(), "a slot beside the first");
-            drop(first);
-        });
-        assert_eq!(*order.lock().unwrap(), ["realtime", "lockstep"]);
+        let order = granted_after(gate, &path, Kind::Lockstep, Kind::Realtime, Kind::Lockstep);
+        assert_eq!(order, [Kind::Realtime, Kind::Lockstep]);
         let _ = std::fs::remove_file(&path);
     }
 

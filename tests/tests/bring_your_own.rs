@@ -99,8 +99,7 @@ fn killed_flight(
             libc::kill(pid as libc::pid_t, libc::SIGKILL);
         }
         let done = proc.wait(LIMIT);
-        let late = read_json(&out.join("plant.json"))["guidance_gone_at_tick"].is_null();
-        if !late || attempt == 3 {
+        if !plant_never_lost_its_guidance(&out) || attempt == 3 {
             return (out, done);
         }
         println!("NOTE: {tag}: the flight ended before the kill; flying again");

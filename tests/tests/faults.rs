@@ -113,11 +113,8 @@ fn guidance_killed_at_20_random_ticks_every_flight_finishes() {
             // Late: the guidance had exited by itself, or the plant flew to its cut-off
             // without finding it gone (killed after the plant's last tick, while it wrote
             // its files).
-            let gone_at_null = std::fs::read_to_string(f.out.join("plant.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .is_some_and(|pj| pj["guidance_gone_at_tick"].is_null());
-            let late = guidance.as_ref().is_some_and(|g| g.status.success()) || gone_at_null;
+            let late = guidance.as_ref().is_some_and(|g| g.status.success())
+                || crate::common::plant_never_lost_its_guidance(&f.out);
             if !late || attempt == 3 {
                 assert!(
                     !late,

@@ -202,8 +202,7 @@ fn guidance_killed(clock: &str, kill_rows: &[usize], limit: Duration) {
                 let mut f = start_flight(&mut s, &tag, &flags);
                 let at = kill_at_rows(&f, "guidance", rows, limit);
                 let done = f.proc.wait(limit);
-                let plant = read_json(&f.out.join("plant.json"));
-                let late = plant["guidance_gone_at_tick"].is_null() && at > rows;
+                let late = plant_never_lost_its_guidance(&f.out) && at > rows;
                 if late && attempt < 3 {
                     println!("NOTE: {tag}: the flight ended before the kill; flying again");
                     continue;

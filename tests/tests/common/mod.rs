@@ -83,6 +83,13 @@ pub fn assert_same_trajectory(a: &Path, b: &Path, what: &str) {
     );
 }
 
+/// Whether the plant of the run in `out` flew to its cut-off without finding its guidance
+/// gone (`plant.json` has no `guidance_gone_at_tick`): a kill meant for mid-flight landed
+/// after the flight, as a loaded machine can make a lockstep flight of a second outrun it.
+pub fn plant_never_lost_its_guidance(out: &Path) -> bool {
+    read_json(&out.join("plant.json"))["guidance_gone_at_tick"].is_null()
+}
+
 /// [`cosim_run`] with the monitor's live status line (no `--quiet`).
 pub fn cosim_run_with_status(
     s: &Scratch,
