@@ -539,9 +539,10 @@ fn ended_by_launcher(rec: &Recorder) -> Stop {
 
 /// One look at the run's node list ([`PeerWatch::check`]) during the flight: the reason the
 /// plant is gone before the flight's end, if it is, and the receive errors of the drains.
-/// A guidance node that went is judged after a drain: when the flight is complete then, the
-/// guidance left after the plant's end, by design (the newest tick seen was only the
-/// monitor lagging), and no outage is recorded.
+/// A guidance node that went is judged after a drain: when the flight is complete then and
+/// its last due tick's command came on time, the guidance left after the plant's end, by
+/// design (the newest tick seen was only the monitor lagging), and no outage is recorded; a
+/// guidance that died during the flight left the due ticks after its death missed.
 fn look_at_peers(
     watch: &mut PeerWatch,
     config: &Config,
@@ -555,7 +556,7 @@ fn look_at_peers(
     let mut errors = 0;
     if watch.peers.guidance_outages > before.peers.guidance_outages {
         errors += subs.drain(rec, newest).1;
-        if rec.flight_complete() {
+        if rec.answered_to_the_end() {
             watch.forget_guidance_outage(&before);
         } else {
             eprintln!(

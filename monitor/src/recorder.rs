@@ -158,6 +158,9 @@ pub struct Recorder {
     pub final_tick_seen: bool,
     /// A final cycle report (`last == 1`) was seen.
     pub final_cycle_seen: bool,
+    /// The deadline outcome of the newest due tick: whether the guidance answered the last
+    /// state it was asked for.
+    pub last_due: Option<DeadlineOutcome>,
     /// Reason of the newest rejection, for diagnostics.
     pub last_rejection: Option<(Kind, RejectReason)>,
     seq_state: SeqTrack,
@@ -180,6 +183,7 @@ impl Recorder {
             final_state_seen: false,
             final_tick_seen: false,
             final_cycle_seen: false,
+            last_due: None,
             last_rejection: None,
             seq_state: SeqTrack::default(),
             seq_command: SeqTrack::default(),
@@ -197,6 +201,13 @@ impl Recorder {
     /// its last sample.
     pub fn flight_complete(&self) -> bool {
         self.final_state_seen && self.final_tick_seen
+    }
+
+    /// Whether the flight is complete with its last due tick's command on time: the
+    /// guidance answered to the end (a guidance that died during the flight leaves every
+    /// later due tick missed).
+    pub fn answered_to_the_end(&self) -> bool {
+        self.flight_complete() && self.last_due == Some(DeadlineOutcome::Met)
     }
 
     /// Counts a message of `kind` with sequence number `seq`: a rejection when `valid` is an
@@ -275,6 +286,7 @@ impl Recorder {
             DeadlineOutcome::Missed => c.deadline_misses += 1,
         }
         if outcome != DeadlineOutcome::NotDue {
+            self.last_due = Some(outcome);
             if t.deadline_slack_ns >= 0 {
                 record(&mut h.deadline_slack, t.deadline_slack_ns as u64);
             } else {
@@ -612,6 +624,32 @@ pub(crate) mod tests {
         assert_eq!(r.counters.state_samples, 2);
         assert_eq!(r.counters.state_resends, 1);
         assert_eq!(r.counters.lost_messages, 0);
+    }
+
+    /// A complete flight answered to the end only when its last due tick was met (a
+    /// guidance that died leaves the due ticks after its death missed).
+    #[test]
+    fn a_flight_answered_to_the_end_met_its_last_due_tick() {
+        for (last, answered) in [
+            (DeadlineOutcome::Met, true),
+            (DeadlineOutcome::Missed, false),
+        ] {
+            let mut r = Recorder::new(RUN);
+            r.on_state(&state(0, false));
+            r.on_tick(&TickReport {
+                deadline: DeadlineOutcome::Met.as_u8(),
+                ..tick(0)
+            });
+            r.on_state(&state(1, true));
+            assert!(!r.answered_to_the_end(), "before the final tick report");
+            r.on_tick(&TickReport {
+                deadline: last.as_u8(),
+                last: 1,
+                ..tick(1)
+            });
+            assert!(r.flight_complete());
+            assert_eq!(r.answered_to_the_end(), answered, "last due tick {last:?}");
+        }
     }
 
     #[test]
