@@ -41,6 +41,9 @@ pub struct PmpcSettings {
     pub max_dtf_s: f64,
     /// Corrections allowed per cycle.
     pub max_corrections: u32,
+    /// Corrections allowed per cycle while the primary conditions are met and the
+    /// secondary ones are pursued.
+    pub secondary_corrections: u32,
     /// RK4 sub-steps per prediction segment.
     pub substeps: usize,
     /// Vehicle as the guidance knows it (nominal thrust).
@@ -114,6 +117,7 @@ impl PmpcSettings {
             max_step_rad: g.max_step_deg.to_radians(),
             max_dtf_s: g.max_dtf_s,
             max_corrections: g.max_corrections_per_cycle,
+            secondary_corrections: g.secondary_corrections_per_cycle,
             // RK4 sub-steps per segment: at N = 10 four give a terminal prediction error of
             // ~1e-5 m and ~4e-6 m/s against a converged integration, at least 1e3 below every
             // gate tolerance (1e5 for h; tests/tests/closed_loop.rs asserts it).

@@ -23,6 +23,7 @@
 //! numbers are those of a flight the plant would fly. It is the best within the guidance's
 //! own parametrisation (`N` nodes over the remaining horizon) and a local optimum.
 
+pub mod closed_loop;
 pub mod flight;
 pub mod order;
 pub mod replay;
@@ -181,6 +182,39 @@ fn solve_all(
         }
     }
     Ok(out)
+}
+
+/// The closed-loop candidate flown from `start` ([`closed_loop::fly`]) and the polish of its
+/// flown profile, into `out`. A closed loop that cannot be flown adds nothing.
+fn closed_loop_candidates(
+    search: &Search,
+    from: &str,
+    start: &ControlProfile,
+    period_ticks: u32,
+    out: &mut Vec<Candidate>,
+) -> Result<(), GuidanceError> {
+    let Ok((solved, _)) = closed_loop::fly(search, start, period_ticks) else {
+        return Ok(());
+    };
+    let t = search.known.t_s;
+    let profile = solved.profile.clone();
+    out.push(Candidate {
+        solved,
+        name: format!(
+            "the QP guidance flown from t = {t:.2} s with {} corrections a cycle, from {from}",
+            closed_loop::CORRECTIONS_PER_CYCLE
+        ),
+    });
+    if profile.tf_s > t + 1.0 {
+        let solved = search.solve(&profile, true)?;
+        out.push(Candidate {
+            solved,
+            name: format!(
+                "the QP guidance's flown profile (from {from}) from t = {t:.2} s, keeping met conditions met"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The best of `candidates` (the first of equals), as a [`BestAchievable`].
@@ -345,6 +379,15 @@ pub fn best_from_flight(
         ));
     }
     let mut candidates = solve_all(&search, &starts)?;
+    for (name, start) in &starts {
+        closed_loop_candidates(
+            &search,
+            name,
+            start,
+            s.guidance.period_ticks,
+            &mut candidates,
+        )?;
+    }
     candidates.push(Candidate {
         solved: Solved {
             miss: flight_miss,

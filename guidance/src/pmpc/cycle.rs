@@ -48,10 +48,13 @@ impl Pmpc {
             outcome.status = CycleStatus::Coast;
             return Ok(outcome);
         }
-        for _ in 0..self.settings.max_corrections {
-            if self.keeps_profile(&outcome.miss_after) {
+        let allowed = self.corrections_allowed(&outcome.miss_after);
+        let mut tried = 0;
+        loop {
+            if tried >= allowed || self.keeps_profile(&outcome.miss_after) {
                 break;
             }
+            tried += 1;
             let step = if self.degraded() {
                 self.correct_degraded(&m.x, &model, &mut outcome)
             } else {
@@ -72,6 +75,22 @@ impl Pmpc {
             outcome.status = CycleStatus::Corrected;
         }
         Ok(outcome)
+    }
+
+    /// How many corrections a cycle that starts at miss `d` may make: `max_corrections`, or
+    /// `secondary_corrections` when it starts with the primary misses within the pursuit's
+    /// drift ceiling and pursues the secondary conditions (its corrections are then capped
+    /// secondary steps, each letting the primary misses drift within that ceiling).
+    fn corrections_allowed(&self, d: &[f64; NC]) -> u32 {
+        let s = &self.settings;
+        if !self.degraded()
+            && self.primary_measure(d) <= self.ceiling(true)
+            && self.pursues_secondary(d)
+        {
+            s.max_corrections.max(s.secondary_corrections)
+        } else {
+            s.max_corrections
+        }
     }
 
     /// Whether an axis does not follow its command (a detected or given fault): the

@@ -175,6 +175,11 @@ pub struct GuidanceConfig {
     pub max_dtf_s: f64,
     /// Corrections allowed in one cycle (re-predicting after each).
     pub max_corrections_per_cycle: u32,
+    /// Corrections allowed in one cycle once the primary conditions are met and the
+    /// secondary ones are pursued (each a secondary step; at least
+    /// `max_corrections_per_cycle`): the pursuit's steps are capped at `secondary_step_deg`,
+    /// so its pace is set by how many a cycle makes.
+    pub secondary_corrections_per_cycle: u32,
 }
 
 impl Default for GuidanceConfig {
@@ -200,6 +205,7 @@ impl Default for GuidanceConfig {
             max_step_deg: 20.0,
             max_dtf_s: 10.0,
             max_corrections_per_cycle: 1,
+            secondary_corrections_per_cycle: 12,
         }
     }
 }

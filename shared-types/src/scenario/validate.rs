@@ -220,6 +220,11 @@ impl Scenario {
             g.max_corrections_per_cycle.into(),
             IntRange::new(1, 20),
         )?;
+        int_range(
+            "guidance.secondary_corrections_per_cycle",
+            g.secondary_corrections_per_cycle.into(),
+            IntRange::new(1, 20),
+        )?;
         Ok(())
     }
 

@@ -1,0 +1,118 @@
+//! A closed-loop candidate of the best-achievable solve: the guidance's own QP law flown from
+//! the solve's start on the plant's replayed tick, with the truth known (thrust scale,
+//! effectiveness, each axis's model) and many corrections per cycle.
+//!
+//! Why: the solve's open-loop starts are polished by local steps, and where the longitude
+//! needs the vehicle to run along an actuator bound (a thrust excess late in the burn) those
+//! steps crawl: from a kT 1.15 change at 30 s the open-loop polish stopped at -0.0744 deg
+//! while the QP law with twelve corrections per cycle, flown from the same state, ended at
+//! -0.0081 deg. A flight flown on the plant's tick is achievable by definition, so it is a
+//! candidate as it stands, and its flown angles are one more start for the polish.
+
+use shared_types::state::{Control, MASS};
+
+use super::flight::{FlownFlight, FlownTick};
+use super::replay::ReplayStart;
+use super::search::{Search, Solved};
+use crate::correction::miss;
+use crate::error::GuidanceError;
+use crate::pmpc::{Measurement, Pmpc};
+use crate::profile::ControlProfile;
+use shared_types::messages::GuidanceMode;
+
+/// Corrections per guidance cycle of the closed-loop candidate (the flights' default is one:
+/// measured from a kT 1.15 change at 30 s, QP mode, 1 / 3 / 6 / 12 corrections per cycle
+/// ended at -0.0769 / -0.0278 / -0.0143 / -0.0081 deg).
+pub const CORRECTIONS_PER_CYCLE: u32 = 12;
+
+/// A flight that gives up: no cut-off after this many cycles.
+const MAX_CYCLES: u32 = 100_000;
+
+/// The closed-loop flight from the search's start, `period_ticks` plant ticks per guidance
+/// cycle, starting from profile `start`: its terminal miss and state on the plant's tick (as
+/// a [`Solved`] whose profile is its flown command profile, the flown angles over the
+/// effectiveness at the nodes) and that flight, tick by tick at the cycles' states.
+pub fn fly(
+    search: &Search,
+    start: &ControlProfile,
+    period_ticks: u32,
+) -> Result<(Solved, FlownFlight), GuidanceError> {
+    let k = &search.known;
+    let mut settings = search.settings.clone();
+    settings.mode = GuidanceMode::Qp;
+    settings.max_corrections = CORRECTIONS_PER_CYCLE;
+    settings.secondary_corrections = CORRECTIONS_PER_CYCLE;
+    let mut g = Pmpc::new(settings, search.target, start.clone())?;
+    g.set_known(k.kt, k.kc, k.axes, (k.t_s, k.start.position.into()));
+    let plant = search.plant;
+    let mut at: ReplayStart = k.start;
+    let mut ticks = Vec::new();
+    let mut corrections = 0;
+    for _ in 0..MAX_CYCLES {
+        let t_s = plant.time_of(at.tick);
+        ticks.push(FlownTick {
+            t_s,
+            x: at.x,
+            u: Control::new(at.position[0], at.position[1]),
+        });
+        let m = Measurement {
+            t_s,
+            x: at.x,
+            accel_sensed: nalgebra::Vector3::zeros(),
+            u_flown: Control::new(at.position[0], at.position[1]),
+        };
+        // A cycle that fails keeps the profile it had, as the flights' fallback does.
+        if let Ok(outcome) = g.cycle(&m) {
+            corrections += outcome.corrections;
+        }
+        let end = plant.fly(&at, g.profile(), Some(at.tick + u64::from(period_ticks)));
+        if end.cut_off {
+            ticks.push(FlownTick {
+                t_s: end.t_s,
+                x: end.x,
+                u: Control::new(end.position[0], end.position[1]),
+            });
+            let flight = FlownFlight { ticks };
+            let d = miss(&search.target, &end.x);
+            let profile = flown_profile(search, &flight, end.t_s);
+            return Ok((
+                Solved {
+                    miss: d,
+                    xf: end.x,
+                    profile,
+                    open_loop: d,
+                    corrections,
+                    converged: true,
+                },
+                flight,
+            ));
+        }
+        at = ReplayStart {
+            tick: end.tick,
+            x: end.x,
+            position: end.position,
+            faulted: end.faulted,
+        };
+    }
+    Err(GuidanceError::NonFinite {
+        what: "closed-loop candidate (no cut-off)",
+    })
+}
+
+/// The flown command profile of `flight` from the search's start to `t_cut`: the flown
+/// angles at the nodes over each axis's effectiveness (an axis of no effectiveness as 1).
+fn flown_profile(search: &Search, flight: &FlownFlight, t_cut: f64) -> ControlProfile {
+    let kc = search.known.kc;
+    let t0 = search.known.t_s;
+    let mut p = ControlProfile::constant(search.grid.n, t0, t_cut.max(t0 + 1e-3), [0.0; 2]);
+    let times = p.node_times(search.grid);
+    for (u, t) in p.u.iter_mut().zip(times) {
+        let a = flight.angles_at(t);
+        for c in 0..2 {
+            let k = if kc[c].abs() > 1e-6 { kc[c] } else { 1.0 };
+            u[c] = a[c] / k;
+        }
+    }
+    let _ = MASS;
+    p
+}
