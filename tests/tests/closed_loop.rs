@@ -277,12 +277,13 @@ fn more_effectiveness_meets_every_condition_longitude_too() {
 /// its 60 deg bound late in the burn, and the linear correction (no bounds) reaches it only
 /// because its secondary step pins the command values that would cross half a degree inside
 /// the bound (`guidance::bound_checks`). Before, such steps were refused whole and the
-/// longitude stayed at 0.12 deg. Checked too: the pins were needed.
+/// longitude stayed at 0.12 deg. Checked too: the pins were needed (7 pinned cycles at the
+/// default twelve pursuit corrections a cycle, 40-odd at one).
 #[test]
 fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
     let _slot = tests::cpu::lockstep_slot();
     let f = check_all_six(1.10, 1.0, GuidanceMode::Linear);
-    assert!(f.pinned_cycles > 10, "pinned in {} cycles", f.pinned_cycles);
+    assert!(f.pinned_cycles > 0, "pinned in {} cycles", f.pinned_cycles);
     let qp = check_all_six(1.10, 1.0, GuidanceMode::Qp);
     assert_eq!(qp.pinned_cycles, 0);
 }
@@ -291,7 +292,9 @@ fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
 /// `guidance.secondary_drift`: with the gate as the ceiling of the primary misses a secondary
 /// step may leave (drift 1, the rule before), the curvature of each 1 deg secondary step
 /// moved the primary misses to ~2 gate tolerances, so the steps were halved or refused and
-/// the longitude stopped at 0.056 deg.
+/// the longitude stopped at 0.056 deg. That is at one pursuit correction a cycle; at the
+/// default twelve the halved steps add up and drift 1 meets the longitude too, so the
+/// check flies one.
 #[test]
 fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
     let _slot = tests::cpu::lockstep_slot();
@@ -299,6 +302,7 @@ fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
     check_all_six(1.15, 1.0, GuidanceMode::Qp);
     let mut s = scenario(1.15, 1.0);
     s.guidance.secondary_drift = 1.0;
+    s.guidance.secondary_corrections_per_cycle = 1;
     s.validate().unwrap();
     let m = mission(&s).unwrap();
     let f = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();

@@ -46,6 +46,7 @@ pub(super) fn clean_dead_nodes(
         // Nothing was ever created under this root: nothing to list.
         return Ok(report);
     }
+    remove_unsized_corpses(run, UNSIZED_MIN_AGE);
     let mut first_failure = None;
     Node::<ipc::Service>::list(config, |state| {
         match state {
@@ -126,6 +127,39 @@ pub fn cleanup_run(run: &RunId) -> Result<CleanupReport, CleanupError> {
         }
     }
     Ok(report)
+}
+
+/// How old an empty shared-memory file of a run must be before
+/// [`remove_unsized_corpses`] takes it for the remains of a process that died creating it.
+/// A live creator sizes its file right after creating it (microseconds).
+pub const UNSIZED_MIN_AGE: Duration = Duration::from_secs(1);
+
+/// Removes the run's files in [`SHM_DIR`] that are empty (size 0) and older than `min_age`:
+/// what a process killed between creating a shared-memory file and sizing it leaves. iceoryx2
+/// 0.10 opening such a file to remove a dead node's port waits for it to be sized with no
+/// time limit (`posix_shared_memory` retries `MappingSizeIsZero` forever), so a peer that
+/// started after such a kill hung in its start-up cleanup (seen: a plant asleep for 14 min
+/// after a brought guidance was killed before its first command). Returns how many it
+/// removed.
+pub fn remove_unsized_corpses(run: &RunId, min_age: Duration) -> usize {
+    let mut files = Vec::new();
+    collect_prefixed(StdPath::new(SHM_DIR), &run.prefix(), 0, &mut files);
+    let now = std::time::SystemTime::now();
+    let mut removed = 0;
+    for f in files {
+        let Ok(meta) = std::fs::symlink_metadata(&f) else {
+            continue;
+        };
+        let old = meta
+            .modified()
+            .ok()
+            .and_then(|m| now.duration_since(m).ok())
+            .is_some_and(|age| age >= min_age);
+        if meta.is_file() && meta.len() == 0 && old && std::fs::remove_file(&f).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 pub(super) fn ice_path_to_std(path: &Path) -> PathBuf {

@@ -552,3 +552,33 @@ fn dead_node_cleanup() {
     let report = cleanup_empties(&run);
     assert_eq!((report.alive, report.failed), (0, 0));
 }
+
+#[test]
+fn an_empty_shared_memory_file_of_a_dead_creator_is_removed_when_old_only() {
+    let run = unique_run("unsized");
+    let path = |tag: &str| StdPath::new(SHM_DIR).join(format!("{}{tag}.connection", run.prefix()));
+    let old_empty = path("old-empty");
+    let young_empty = path("young-empty");
+    let old_sized = path("old-sized");
+    let old = std::time::SystemTime::now() - Duration::from_secs(10);
+    for (p, bytes, mtime) in [
+        (&old_empty, 0, Some(old)),
+        (&young_empty, 0, None),
+        (&old_sized, 8, Some(old)),
+    ] {
+        let f = std::fs::File::create(p).unwrap();
+        f.set_len(bytes).unwrap();
+        if let Some(t) = mtime {
+            f.set_modified(t).unwrap();
+        }
+    }
+    let removed = remove_unsized_corpses(&run, UNSIZED_MIN_AGE);
+    let (a, b, c) = (old_empty.exists(), young_empty.exists(), old_sized.exists());
+    for p in [&old_empty, &young_empty, &old_sized] {
+        let _ = std::fs::remove_file(p);
+    }
+    assert_eq!(removed, 1);
+    assert!(!a, "the old empty file is a corpse");
+    assert!(b, "a young empty file may be a live creator's");
+    assert!(c, "a sized file is no corpse");
+}
