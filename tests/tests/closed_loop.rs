@@ -278,7 +278,7 @@ fn more_effectiveness_meets_every_condition_longitude_too() {
 /// because its secondary step pins the command values that would cross half a degree inside
 /// the bound (`guidance::bound_checks`). Before, such steps were refused whole and the
 /// longitude stayed at 0.12 deg. Checked too: the pins were needed (7 pinned cycles at the
-/// default twelve pursuit corrections a cycle, 40-odd at one).
+/// default twelve pursuit corrections a cycle, more than ten at one).
 #[test]
 fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
     let _slot = tests::cpu::lockstep_slot();
