@@ -9,7 +9,7 @@
 //! -0.0081 deg. A flight flown on the plant's tick is achievable by definition, so it is a
 //! candidate as it stands, and its flown angles are one more start for the polish.
 
-use shared_types::state::{Control, MASS};
+use shared_types::state::Control;
 
 use super::flight::{FlownFlight, FlownTick};
 use super::replay::ReplayStart;
@@ -18,6 +18,7 @@ use crate::correction::miss;
 use crate::error::GuidanceError;
 use crate::pmpc::{Measurement, Pmpc};
 use crate::profile::ControlProfile;
+use crate::settings::PmpcSettings;
 use shared_types::messages::GuidanceMode;
 
 /// Corrections per guidance cycle of the closed-loop candidate (the flights' default is one:
@@ -29,16 +30,19 @@ pub const CORRECTIONS_PER_CYCLE: u32 = 12;
 const MAX_CYCLES: u32 = 100_000;
 
 /// The closed-loop flight from the search's start, `period_ticks` plant ticks per guidance
-/// cycle, starting from profile `start`: its terminal miss and state on the plant's tick (as
-/// a [`Solved`] whose profile is its flown command profile, the flown angles over the
-/// effectiveness at the nodes) and that flight, tick by tick at the cycles' states.
+/// cycle, starting from profile `start`, with the flights' guidance `settings` (their
+/// prediction, not the solve's finer one: the plant's tick judges the flight anyway): its
+/// terminal miss and state on the plant's tick (as a [`Solved`] whose profile is its flown
+/// command profile, the flown angles over the effectiveness at the nodes) and that flight,
+/// tick by tick at the cycles' states.
 pub fn fly(
     search: &Search,
+    settings: &PmpcSettings,
     start: &ControlProfile,
     period_ticks: u32,
 ) -> Result<(Solved, FlownFlight), GuidanceError> {
     let k = &search.known;
-    let mut settings = search.settings.clone();
+    let mut settings = settings.clone();
     settings.mode = GuidanceMode::Qp;
     settings.max_corrections = CORRECTIONS_PER_CYCLE;
     settings.secondary_corrections = CORRECTIONS_PER_CYCLE;
@@ -113,6 +117,5 @@ fn flown_profile(search: &Search, flight: &FlownFlight, t_cut: f64) -> ControlPr
             u[c] = a[c] / k;
         }
     }
-    let _ = MASS;
     p
 }

@@ -188,12 +188,13 @@ fn solve_all(
 /// flown profile, into `out`. A closed loop that cannot be flown adds nothing.
 fn closed_loop_candidates(
     search: &Search,
+    settings: &PmpcSettings,
+    period_ticks: u32,
     from: &str,
     start: &ControlProfile,
-    period_ticks: u32,
     out: &mut Vec<Candidate>,
 ) -> Result<(), GuidanceError> {
-    let Ok((solved, _)) = closed_loop::fly(search, start, period_ticks) else {
+    let Ok((solved, _)) = closed_loop::fly(search, settings, start, period_ticks) else {
         return Ok(());
     };
     let t = search.known.t_s;
@@ -379,12 +380,15 @@ pub fn best_from_flight(
         ));
     }
     let mut candidates = solve_all(&search, &starts)?;
+    let flight_settings = PmpcSettings::from_scenario(s, ClockMode::Lockstep);
     for (name, start) in &starts {
+        let period = s.guidance.period_ticks;
         closed_loop_candidates(
             &search,
+            &flight_settings,
+            period,
             name,
             start,
-            s.guidance.period_ticks,
             &mut candidates,
         )?;
     }
