@@ -64,6 +64,12 @@ pub struct PmpcSettings {
     pub qp_time_limit_s: Option<f64>,
     /// QP: iteration limit.
     pub qp_max_iter: u32,
+    /// Wall-clock time after which a cycle makes no more corrections beyond
+    /// `max_corrections` (the pursuit's extra ones), s: in real time half the time from a
+    /// state to its command's deadline, so that a faster pursuit never costs a deadline;
+    /// `None` in lockstep, where the corrections are counted, not timed (as
+    /// `qp_time_limit_s`).
+    pub pursuit_budget_s: Option<f64>,
     /// The plant's tick, s: the actuator moves once per tick (the fault detector flies a
     /// healthy actuator over each guidance period tick by tick).
     pub tick_s: f64,
@@ -132,6 +138,12 @@ impl PmpcSettings {
                 ClockMode::Lockstep => None,
             },
             qp_max_iter: s.qp.max_iter,
+            pursuit_budget_s: match clock {
+                ClockMode::Realtime => {
+                    Some(0.5 * f64::from(s.plant.deadline_ticks) / f64::from(s.plant.rate_hz))
+                }
+                ClockMode::Lockstep => None,
+            },
             tick_s: 1.0 / f64::from(s.plant.rate_hz),
             command_delay_ticks: s.plant.deadline_ticks,
             commands_may_be_late: clock == ClockMode::Realtime,

@@ -694,6 +694,68 @@ mod tests {
     /// A thrust change during the burn gets a best, from the change: 5 % less thrust from
     /// 20 s leaves every primary condition reachable.
     #[test]
+    fn a_closed_loop_candidate_reaches_what_polished_open_loop_starts_do_not() {
+        // A 15 % thrust excess from 30 s on: the longitude needs alpha along its bound late
+        // in the burn. The polished open-loop start misses it (from a QP flight's state the
+        // polished starts stopped at -0.0744 deg); the QP law flown closed loop from the
+        // reference meets it.
+        let mut s = Scenario::default();
+        s.perturbation.k_t = 1.15;
+        s.perturbation.k_t_start_s = 30.0;
+        let m = mission(&s).unwrap();
+        let f = flown(&s, &m.reference.profile);
+        let b = best_from_flight(&s, &m, &f).unwrap();
+        assert!(b.own.primary_met, "{:?}", b.own);
+        let lon_tol = s
+            .guidance
+            .tolerances
+            .si(shared_types::state::Condition::Lon);
+        assert!(b.own.miss[1].abs() <= lon_tol, "{:?}", b.own);
+        assert!(
+            b.own.candidate.contains("QP guidance"),
+            "{}",
+            b.own.candidate
+        );
+        // The candidate is a flight on the plant's tick: its miss is its last state's.
+        let settings = settings(&s);
+        let grid = LgGrid::new(settings.nodes).unwrap();
+        let plant = PlantReplay::new(&s, &grid);
+        let k = plant.tick_at(30.0);
+        let here = f.ticks[usize::try_from(k).unwrap()];
+        let search = Search {
+            settings: &settings,
+            target: m.target,
+            plant: &plant,
+            grid: &grid,
+            order: MissOrder::of(&settings),
+            known: known(
+                &s,
+                ReplayStart {
+                    tick: k,
+                    x: here.x,
+                    position: [here.u[0], here.u[1]],
+                    faulted: None,
+                },
+                plant.time_of(k),
+            ),
+        };
+        let flight_settings = PmpcSettings::from_scenario(&s, ClockMode::Lockstep);
+        let start = reference_from(&grid, &m.reference.profile, plant.time_of(k));
+        let (solved, flight) =
+            closed_loop::fly(&search, &flight_settings, &start, s.guidance.period_ticks).unwrap();
+        let last = flight.ticks.last().unwrap();
+        assert_eq!(solved.miss, miss(&m.target, &last.x));
+        let open = solve_all(&search, &[("the reference", start.clone())]).unwrap();
+        assert!(
+            open.iter().all(|c| c.solved.miss[1].abs() > 10.0 * lon_tol),
+            "an open-loop start met it: the test no longer shows the need"
+        );
+        assert_eq!(solved.xf, last.x);
+        assert!(flight.ticks.windows(2).all(|w| w[1].t_s > w[0].t_s));
+        assert_eq!(flight.ticks[0].x, here.x);
+    }
+
+    #[test]
     fn a_thrust_change_during_the_burn_is_solved_from_the_change() {
         let mut s = Scenario::default();
         s.perturbation.k_t = 0.95;

@@ -5,6 +5,7 @@ use super::*;
 impl Pmpc {
     /// One guidance cycle on a measurement: the paper's steps 1-6.
     pub fn cycle(&mut self, m: &Measurement) -> Result<CycleOutcome, GuidanceError> {
+        let started = Instant::now();
         if !(m.t_s.is_finite()
             && m.x.iter().all(|v| v.is_finite())
             && m.accel_sensed.iter().all(|v| v.is_finite())
@@ -51,7 +52,12 @@ impl Pmpc {
         let allowed = self.corrections_allowed(&outcome.miss_after);
         let mut tried = 0;
         loop {
-            if tried >= allowed || self.keeps_profile(&outcome.miss_after) {
+            let over_budget = tried >= self.settings.max_corrections
+                && self
+                    .settings
+                    .pursuit_budget_s
+                    .is_some_and(|b| started.elapsed().as_secs_f64() > b);
+            if tried >= allowed || over_budget || self.keeps_profile(&outcome.miss_after) {
                 break;
             }
             tried += 1;
@@ -81,7 +87,7 @@ impl Pmpc {
     /// `secondary_corrections` when it starts with the primary misses within the pursuit's
     /// drift ceiling and pursues the secondary conditions (its corrections are then capped
     /// secondary steps, each letting the primary misses drift within that ceiling).
-    fn corrections_allowed(&self, d: &[f64; NC]) -> u32 {
+    pub(super) fn corrections_allowed(&self, d: &[f64; NC]) -> u32 {
         let s = &self.settings;
         if !self.degraded()
             && self.primary_measure(d) <= self.ceiling(true)

@@ -381,3 +381,40 @@ fn held_conditions_stay_held_and_count_their_excess() {
     later[2] = 3.0 * tol[2];
     assert!((g.held_excess(&later) - 2.0).abs() < 1e-9);
 }
+
+#[test]
+fn a_cycle_that_pursues_the_secondary_may_make_more_corrections() {
+    let (mut g, _) = start();
+    let lon = shared_types::state::LON;
+    g.settings.max_corrections = 1;
+    g.settings.secondary_corrections = 12;
+    let drift = g.settings.secondary_drift;
+    // Primary within the drift ceiling, longitude missed: the pursuit's pace.
+    let mut d = miss_of(&g, lon, 10.0);
+    d[0] = 0.5 * drift * g.settings.tolerances[0];
+    assert_eq!(g.corrections_allowed(&d), 12);
+    // A primary miss above the ceiling: the primary corrections' count.
+    d[0] = 2.0 * drift * g.settings.tolerances[0];
+    assert_eq!(g.corrections_allowed(&d), 1);
+    // Everything met, or no horizon left to pursue in: no pursuit.
+    assert_eq!(g.corrections_allowed(&[0.0; NC]), 1);
+    g.profile.tf_s = g.profile.t0_s + 0.5 * g.settings.secondary_stop_s;
+    assert_eq!(g.corrections_allowed(&miss_of(&g, lon, 10.0)), 1);
+    // Never fewer than the primary count.
+    let (mut g, _) = start();
+    g.settings.max_corrections = 3;
+    g.settings.secondary_corrections = 1;
+    assert_eq!(g.corrections_allowed(&miss_of(&g, lon, 10.0)), 3);
+}
+
+#[test]
+fn the_pursuit_budget_is_real_time_only() {
+    let s = Scenario::default();
+    assert_eq!(
+        PmpcSettings::from_scenario(&s, ClockMode::Lockstep).pursuit_budget_s,
+        None
+    );
+    let b = PmpcSettings::from_scenario(&s, ClockMode::Realtime).pursuit_budget_s;
+    let deadline_s = f64::from(s.plant.deadline_ticks) / f64::from(s.plant.rate_hz);
+    assert_eq!(b, Some(0.5 * deadline_s));
+}
