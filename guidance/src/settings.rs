@@ -85,6 +85,21 @@ fn indices(c: &[Condition]) -> Vec<usize> {
     c.iter().map(|c| c.state_index()).collect()
 }
 
+/// The most corrections one pursuing cycle makes: the pace (corrections per second of
+/// flight) times the guidance period, rounded up.
+pub const MAX_PURSUIT_CORRECTIONS: u32 = 20;
+
+/// Corrections per pursuing cycle at `per_s` corrections a second and a guidance period of
+/// `period_s`: `ceil(per_s period_s)`, in `[1, MAX_PURSUIT_CORRECTIONS]`.
+pub fn pursuit_corrections(per_s: f64, period_s: f64) -> u32 {
+    let n = (per_s * period_s - 1e-9).ceil();
+    if n.is_finite() {
+        (n.max(1.0) as u32).min(MAX_PURSUIT_CORRECTIONS)
+    } else {
+        1
+    }
+}
+
 impl PmpcSettings {
     /// Whether the correction is solved as a QP; otherwise as the linear system (also what
     /// an unguided instance would run, though its driver only predicts with it).
@@ -123,7 +138,10 @@ impl PmpcSettings {
             max_step_rad: g.max_step_deg.to_radians(),
             max_dtf_s: g.max_dtf_s,
             max_corrections: g.max_corrections_per_cycle,
-            secondary_corrections: g.secondary_corrections_per_cycle,
+            secondary_corrections: pursuit_corrections(
+                g.secondary_corrections_per_s,
+                f64::from(g.period_ticks) / f64::from(s.plant.rate_hz),
+            ),
             // RK4 sub-steps per segment: at N = 10 four give a terminal prediction error of
             // ~1e-5 m and ~4e-6 m/s against a converged integration, at least 1e3 below every
             // gate tolerance (1e5 for h; tests/tests/closed_loop.rs asserts it).

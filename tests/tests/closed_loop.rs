@@ -278,7 +278,7 @@ fn more_effectiveness_meets_every_condition_longitude_too() {
 /// because its secondary step pins the command values that would cross half a degree inside
 /// the bound (`guidance::bound_checks`). Before, such steps were refused whole and the
 /// longitude stayed at 0.12 deg. Checked too: the pins were needed (7 pinned cycles at the
-/// default twelve pursuit corrections a cycle, more than ten at one).
+/// default pace of twelve pursuit corrections a cycle, more than ten at one).
 #[test]
 fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
     let _slot = tests::cpu::lockstep_slot();
@@ -292,9 +292,9 @@ fn more_thrust_meets_longitude_in_linear_mode_by_pinning_at_the_bounds() {
 /// `guidance.secondary_drift`: with the gate as the ceiling of the primary misses a secondary
 /// step may leave (drift 1, the rule before), the curvature of each 1 deg secondary step
 /// moved the primary misses to ~2 gate tolerances, so the steps were halved or refused and
-/// the longitude stopped at 0.056 deg. That is at one pursuit correction a cycle; at the
-/// default twelve the halved steps add up and drift 1 meets the longitude too, so the
-/// check flies one.
+/// the longitude stopped at 0.056 deg. That is at one pursuit correction a cycle (10 a
+/// second at 10 Hz); at the default 120 a second the halved steps add up and drift 1 meets
+/// the longitude too, so the check flies the slower pace.
 #[test]
 fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
     let _slot = tests::cpu::lockstep_slot();
@@ -302,7 +302,7 @@ fn most_thrust_meets_longitude_in_both_modes_with_primary_drift_allowed() {
     check_all_six(1.15, 1.0, GuidanceMode::Qp);
     let mut s = scenario(1.15, 1.0);
     s.guidance.secondary_drift = 1.0;
-    s.guidance.secondary_corrections_per_cycle = 1;
+    s.guidance.secondary_corrections_per_s = 10.0;
     s.validate().unwrap();
     let m = mission(&s).unwrap();
     let f = fly_without_ipc(&s, &m, GuidanceMode::Linear).unwrap();

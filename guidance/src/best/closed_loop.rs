@@ -18,13 +18,20 @@ use crate::correction::miss;
 use crate::error::GuidanceError;
 use crate::pmpc::{Measurement, Pmpc};
 use crate::profile::ControlProfile;
-use crate::settings::PmpcSettings;
+use crate::settings::{PmpcSettings, pursuit_corrections};
 use shared_types::messages::GuidanceMode;
 
-/// Corrections per guidance cycle of the closed-loop candidate (the flights' default is one:
-/// measured from a kT 1.15 change at 30 s, QP mode, 1 / 3 / 6 / 12 corrections per cycle
-/// ended at -0.0769 / -0.0278 / -0.0143 / -0.0081 deg).
-pub const CORRECTIONS_PER_CYCLE: u32 = 12;
+/// The closed-loop candidate's pace, corrections per second of flight, primary and
+/// secondary alike (12 a cycle at the 10 Hz guidance; measured from a kT 1.15 change at
+/// 30 s, QP mode, 1 / 3 / 6 / 12 corrections a cycle ended at -0.0769 / -0.0278 / -0.0143 /
+/// -0.0081 deg). A constant, not the flight's setting: the bound must not depend on how
+/// the guidance it judges was tuned.
+pub const CORRECTIONS_PER_S: f64 = 120.0;
+
+/// The closed-loop candidate's corrections per cycle of `period_ticks` plant ticks.
+pub fn corrections_per_cycle(settings: &PmpcSettings, period_ticks: u32) -> u32 {
+    pursuit_corrections(CORRECTIONS_PER_S, f64::from(period_ticks) * settings.tick_s)
+}
 
 /// A flight that gives up: no cut-off after this many cycles.
 const MAX_CYCLES: u32 = 100_000;
@@ -44,8 +51,9 @@ pub fn fly(
     let k = &search.known;
     let mut settings = settings.clone();
     settings.mode = GuidanceMode::Qp;
-    settings.max_corrections = CORRECTIONS_PER_CYCLE;
-    settings.secondary_corrections = CORRECTIONS_PER_CYCLE;
+    let n = corrections_per_cycle(&settings, period_ticks);
+    settings.max_corrections = n;
+    settings.secondary_corrections = n;
     let mut g = Pmpc::new(settings, search.target, start.clone())?;
     g.set_known(k.kt, k.kc, k.axes, (k.t_s, k.start.position.into()));
     let plant = search.plant;

@@ -203,7 +203,7 @@ fn closed_loop_candidates(
         solved,
         name: format!(
             "the QP guidance flown from t = {t:.2} s with {} corrections a cycle, from {from}",
-            closed_loop::CORRECTIONS_PER_CYCLE
+            closed_loop::corrections_per_cycle(settings, period_ticks)
         ),
     });
     if profile.tf_s > t + 1.0 {

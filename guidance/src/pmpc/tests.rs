@@ -408,6 +408,22 @@ fn a_cycle_that_pursues_the_secondary_may_make_more_corrections() {
 }
 
 #[test]
+fn the_pursuit_pace_is_per_second_of_flight() {
+    use crate::settings::{MAX_PURSUIT_CORRECTIONS, pursuit_corrections};
+    assert_eq!(pursuit_corrections(120.0, 0.1), 12);
+    assert_eq!(pursuit_corrections(120.0, 0.01), 2);
+    assert_eq!(pursuit_corrections(120.0, 0.001), 1);
+    assert_eq!(pursuit_corrections(10.0, 0.1), 1);
+    assert_eq!(pursuit_corrections(1e4, 10.0), MAX_PURSUIT_CORRECTIONS);
+    let s = Scenario::default();
+    let g = PmpcSettings::from_scenario(&s, ClockMode::Lockstep);
+    assert_eq!(
+        g.secondary_corrections, 12,
+        "the 10 Hz guidance of the built-in scenario"
+    );
+}
+
+#[test]
 fn the_pursuit_budget_is_real_time_only() {
     let s = Scenario::default();
     assert_eq!(

@@ -175,11 +175,13 @@ pub struct GuidanceConfig {
     pub max_dtf_s: f64,
     /// Corrections allowed in one cycle (re-predicting after each).
     pub max_corrections_per_cycle: u32,
-    /// Corrections allowed in one cycle once the primary conditions are met and the
-    /// secondary ones are pursued (each a secondary step; at least
-    /// `max_corrections_per_cycle`): the pursuit's steps are capped at `secondary_step_deg`,
-    /// so its pace is set by how many a cycle makes.
-    pub secondary_corrections_per_cycle: u32,
+    /// The secondary pursuit's pace, corrections per second of flight: a cycle that pursues
+    /// the secondary conditions with the primary ones met may make
+    /// `ceil(secondary_corrections_per_s x guidance period)` corrections (at least
+    /// `max_corrections_per_cycle`, at most 20). Its steps are capped at
+    /// `secondary_step_deg`, so the pace is set by how many are made per second, whatever
+    /// the guidance period.
+    pub secondary_corrections_per_s: f64,
 }
 
 impl Default for GuidanceConfig {
@@ -205,7 +207,7 @@ impl Default for GuidanceConfig {
             max_step_deg: 20.0,
             max_dtf_s: 10.0,
             max_corrections_per_cycle: 1,
-            secondary_corrections_per_cycle: 12,
+            secondary_corrections_per_s: 120.0,
         }
     }
 }

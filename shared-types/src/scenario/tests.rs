@@ -62,6 +62,7 @@ name = "" | OutOfRange | name
 [guidance.initial_guess]\nkind = "constant"\nalpha_deg = 0.0\nbeta_deg = 0.0\ntf_s = 0.0 | OutOfRange | guidance.initial_guess.tf_s
 [guidance]\nmax_step_deg = 180.5 | OutOfRange | guidance.max_step_deg
 [guidance]\nmax_corrections_per_cycle = 21 | OutOfRange | guidance.max_corrections_per_cycle
+[guidance]\nsecondary_corrections_per_s = 0.0 | OutOfRange | guidance.secondary_corrections_per_s
 [guidance]\nmode = "nonlinear" | Parse | nonlinear
 [qp]\ntime_limit_s = 11.0 | OutOfRange | qp.time_limit_s
 [qp]\nmax_iter = 0 | OutOfRange | qp.max_iter

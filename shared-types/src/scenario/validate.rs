@@ -220,10 +220,11 @@ impl Scenario {
             g.max_corrections_per_cycle.into(),
             IntRange::new(1, 20),
         )?;
-        int_range(
-            "guidance.secondary_corrections_per_cycle",
-            g.secondary_corrections_per_cycle.into(),
-            IntRange::new(1, 20),
+        real(
+            "guidance.secondary_corrections_per_s",
+            g.secondary_corrections_per_s,
+            Excluded(0.0),
+            Included(10_000.0),
         )?;
         Ok(())
     }
