@@ -33,6 +33,13 @@ pub fn corrections_per_cycle(settings: &PmpcSettings, period_ticks: u32) -> u32 
     pursuit_corrections(CORRECTIONS_PER_S, f64::from(period_ticks) * settings.tick_s)
 }
 
+/// The corrections the candidate makes at its pace, in all: then it flies on at one a cycle.
+/// Where a longitude out of reach still creeps by a tolerance a step (kT 0.55: +3.16 deg),
+/// the pursuit never stalls and a long burn made 11 000 corrections at 12 a cycle, 16 s of
+/// solve for a gain of 0.008 deg; the cases where the pace matters (a thrust excess) need a
+/// few hundred (337 from a kT 1.15 change at 30 s).
+pub const MAX_PACED_CORRECTIONS: u32 = 2000;
+
 /// A flight that gives up: no cut-off after this many cycles.
 const MAX_CYCLES: u32 = 100_000;
 
@@ -76,6 +83,9 @@ pub fn fly(
         // A cycle that fails keeps the profile it had, as the flights' fallback does.
         if let Ok(outcome) = g.cycle(&m) {
             corrections += outcome.corrections;
+        }
+        if corrections >= MAX_PACED_CORRECTIONS {
+            g.set_corrections(1, 1);
         }
         let end = plant.fly(&at, g.profile(), Some(at.tick + u64::from(period_ticks)));
         if end.cut_off {

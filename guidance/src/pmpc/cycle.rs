@@ -140,6 +140,13 @@ impl Pmpc {
         }
     }
 
+    /// Offline: how many corrections a cycle may make, primary and pursuing (the
+    /// best-achievable solve's closed-loop candidate changes them mid-flight).
+    pub fn set_corrections(&mut self, primary: u32, pursuit: u32) {
+        self.settings.max_corrections = primary;
+        self.settings.secondary_corrections = pursuit;
+    }
+
     /// Whether the degraded correction keeps the conditions it meets met (the default) or
     /// minimises the primary miss alone (the best-achievable solve tries both).
     pub fn set_keep_met(&mut self, keep: bool) {
