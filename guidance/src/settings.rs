@@ -92,12 +92,8 @@ pub const MAX_PURSUIT_CORRECTIONS: u32 = 20;
 /// Corrections per pursuing cycle at `per_s` corrections a second and a guidance period of
 /// `period_s`: `ceil(per_s period_s)`, in `[1, MAX_PURSUIT_CORRECTIONS]`.
 pub fn pursuit_corrections(per_s: f64, period_s: f64) -> u32 {
-    let n = (per_s * period_s - 1e-9).ceil();
-    if n.is_finite() {
-        (n.max(1.0) as u32).min(MAX_PURSUIT_CORRECTIONS)
-    } else {
-        1
-    }
+    // `as` saturates (and takes NaN to 0), so the clamp bounds every input.
+    ((per_s * period_s - 1e-9).ceil() as u32).clamp(1, MAX_PURSUIT_CORRECTIONS)
 }
 
 impl PmpcSettings {

@@ -12,6 +12,7 @@
 use shared_types::state::Control;
 
 use super::flight::{FlownFlight, FlownTick};
+use super::flown_profile;
 use super::replay::ReplayStart;
 use super::search::{Search, Solved};
 use crate::correction::miss;
@@ -69,16 +70,13 @@ pub fn fly(
     let mut corrections = 0;
     for _ in 0..MAX_CYCLES {
         let t_s = plant.time_of(at.tick);
-        ticks.push(FlownTick {
-            t_s,
-            x: at.x,
-            u: Control::new(at.position[0], at.position[1]),
-        });
+        let u: Control = at.position.into();
+        ticks.push(FlownTick { t_s, x: at.x, u });
         let m = Measurement {
             t_s,
             x: at.x,
             accel_sensed: nalgebra::Vector3::zeros(),
-            u_flown: Control::new(at.position[0], at.position[1]),
+            u_flown: u,
         };
         // A cycle that fails keeps the profile it had, as the flights' fallback does.
         if let Ok(outcome) = g.cycle(&m) {
@@ -92,11 +90,12 @@ pub fn fly(
             ticks.push(FlownTick {
                 t_s: end.t_s,
                 x: end.x,
-                u: Control::new(end.position[0], end.position[1]),
+                u: end.position.into(),
             });
             let flight = FlownFlight { ticks };
             let d = miss(&search.target, &end.x);
-            let profile = flown_profile(search, &flight, end.t_s);
+            let t0 = k.t_s;
+            let profile = flown_profile(search.grid, &flight, k.kc, t0, end.t_s.max(t0 + 1e-3));
             return Ok((
                 Solved {
                     miss: d,
@@ -109,31 +108,9 @@ pub fn fly(
                 flight,
             ));
         }
-        at = ReplayStart {
-            tick: end.tick,
-            x: end.x,
-            position: end.position,
-            faulted: end.faulted,
-        };
+        at = end.next_start();
     }
     Err(GuidanceError::NonFinite {
         what: "closed-loop candidate (no cut-off)",
     })
-}
-
-/// The flown command profile of `flight` from the search's start to `t_cut`: the flown
-/// angles at the nodes over each axis's effectiveness (an axis of no effectiveness as 1).
-fn flown_profile(search: &Search, flight: &FlownFlight, t_cut: f64) -> ControlProfile {
-    let kc = search.known.kc;
-    let t0 = search.known.t_s;
-    let mut p = ControlProfile::constant(search.grid.n, t0, t_cut.max(t0 + 1e-3), [0.0; 2]);
-    let times = p.node_times(search.grid);
-    for (u, t) in p.u.iter_mut().zip(times) {
-        let a = flight.angles_at(t);
-        for c in 0..2 {
-            let k = if kc[c].abs() > 1e-6 { kc[c] } else { 1.0 };
-            u[c] = a[c] / k;
-        }
-    }
-    p
 }

@@ -150,6 +150,26 @@ fn settings(s: &Scenario) -> PmpcSettings {
     settings
 }
 
+/// The search of scenario `s` toward `target` from `start` (at `t0`, s) on `plant` and its
+/// grid.
+fn search_at<'a>(
+    s: &Scenario,
+    settings: &'a PmpcSettings,
+    target: State,
+    plant: &'a PlantReplay<'a>,
+    start: ReplayStart,
+    t0: f64,
+) -> Search<'a> {
+    Search {
+        settings,
+        target,
+        plant,
+        grid: plant.grid(),
+        order: MissOrder::of(settings),
+        known: known(s, start, t0),
+    }
+}
+
 /// The reference re-sampled over the rest of the burn from `t_s`.
 fn reference_from(grid: &LgGrid, reference: &ControlProfile, t_s: f64) -> ControlProfile {
     reference.remapped(grid, t_s, reference.tf_s.max(t_s + 1.0))
@@ -300,14 +320,7 @@ pub fn best_achievable(
         position: end.position,
         faulted: end.faulted.or_else(|| plant.faults_at(t0, end.position)),
     };
-    let search = Search {
-        settings: &settings,
-        target: mission.target,
-        plant: &plant,
-        grid: &grid,
-        order: MissOrder::of(&settings),
-        known: known(s, start, t0),
-    };
+    let search = search_at(s, &settings, mission.target, &plant, start, t0);
     let from_ref = reference_from(&grid, reference, t0);
     let open = search.order.primary_miss(&search.plant_miss(&from_ref).0);
     let candidates = solve_all(&search, &[("the reference", from_ref)])?;
@@ -329,7 +342,6 @@ pub fn best_from_flight(
     let settings = settings(s);
     let grid = LgGrid::new(settings.nodes)?;
     let plant = PlantReplay::new(s, &grid);
-    let order = MissOrder::of(&settings);
     let t_start = start_time(s, true);
     let k = plant.tick_at(t_start);
     let t0 = plant.time_of(k);
@@ -341,7 +353,7 @@ pub fn best_from_flight(
     let Some(here) = here else {
         // The flight cut off before the start: nothing was left to choose.
         return Ok(FlightBest {
-            own: the_flight_alone(&order, flown, t0, flight_miss),
+            own: the_flight_alone(&MissOrder::of(&settings), flown, t0, flight_miss),
             reference: None,
         });
     };
@@ -360,17 +372,10 @@ pub fn best_from_flight(
         position,
         faulted,
     };
-    let kn = known(s, start, t0);
-    let search = Search {
-        settings: &settings,
-        target: mission.target,
-        plant: &plant,
-        grid: &grid,
-        order: order.clone(),
-        known: kn,
-    };
+    let search = search_at(s, &settings, mission.target, &plant, start, t0);
+    let kn = search.known;
     let from_ref = reference_from(&grid, reference, t0);
-    let open = order.primary_miss(&search.plant_miss(&from_ref).0);
+    let open = search.order.primary_miss(&search.plant_miss(&from_ref).0);
     let mut starts = vec![("the reference", from_ref)];
     let t_cut = flown.cutoff_s();
     if t_cut > t0 + 1.0 {
@@ -567,12 +572,7 @@ mod tests {
             if end.cut_off {
                 return FlownFlight { ticks };
             }
-            at = ReplayStart {
-                tick: end.tick,
-                x: end.x,
-                position: end.position,
-                faulted: end.faulted,
-            };
+            at = end.next_start();
         }
     }
 
@@ -691,14 +691,12 @@ mod tests {
         assert_eq!(r.axes, b.own.axes);
     }
 
-    /// A thrust change during the burn gets a best, from the change: 5 % less thrust from
-    /// 20 s leaves every primary condition reachable.
+    /// A 15 % thrust excess from 30 s on: the longitude needs alpha along its bound late in
+    /// the burn. The polished open-loop start misses it (from a QP flight's state the
+    /// polished starts stopped at -0.0744 deg); the QP law flown closed loop from the
+    /// reference meets it.
     #[test]
     fn a_closed_loop_candidate_reaches_what_polished_open_loop_starts_do_not() {
-        // A 15 % thrust excess from 30 s on: the longitude needs alpha along its bound late
-        // in the burn. The polished open-loop start misses it (from a QP flight's state the
-        // polished starts stopped at -0.0744 deg); the QP law flown closed loop from the
-        // reference meets it.
         let mut s = Scenario::default();
         s.perturbation.k_t = 1.15;
         s.perturbation.k_t_start_s = 30.0;
@@ -722,23 +720,13 @@ mod tests {
         let plant = PlantReplay::new(&s, &grid);
         let k = plant.tick_at(30.0);
         let here = f.ticks[usize::try_from(k).unwrap()];
-        let search = Search {
-            settings: &settings,
-            target: m.target,
-            plant: &plant,
-            grid: &grid,
-            order: MissOrder::of(&settings),
-            known: known(
-                &s,
-                ReplayStart {
-                    tick: k,
-                    x: here.x,
-                    position: [here.u[0], here.u[1]],
-                    faulted: None,
-                },
-                plant.time_of(k),
-            ),
+        let start = ReplayStart {
+            tick: k,
+            x: here.x,
+            position: [here.u[0], here.u[1]],
+            faulted: None,
         };
+        let search = search_at(&s, &settings, m.target, &plant, start, plant.time_of(k));
         let flight_settings = PmpcSettings::from_scenario(&s, ClockMode::Lockstep);
         let start = reference_from(&grid, &m.reference.profile, plant.time_of(k));
         let (solved, flight) =
@@ -755,6 +743,8 @@ mod tests {
         assert_eq!(flight.ticks[0].x, here.x);
     }
 
+    /// A thrust change during the burn gets a best, from the change: 5 % less thrust from
+    /// 20 s leaves every primary condition reachable.
     #[test]
     fn a_thrust_change_during_the_burn_is_solved_from_the_change() {
         let mut s = Scenario::default();

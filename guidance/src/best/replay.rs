@@ -55,6 +55,18 @@ pub struct PlantReplay<'a> {
     dt_s: f64,
 }
 
+impl ReplayEnd {
+    /// The start of a replay that carries on from here.
+    pub fn next_start(&self) -> ReplayStart {
+        ReplayStart {
+            tick: self.tick,
+            x: self.x,
+            position: self.position,
+            faulted: self.faulted,
+        }
+    }
+}
+
 impl<'a> PlantReplay<'a> {
     /// The plant of validated scenario `s`; profiles are evaluated on `grid`.
     pub fn new(s: &'a Scenario, grid: &'a LgGrid) -> PlantReplay<'a> {
@@ -64,6 +76,11 @@ impl<'a> PlantReplay<'a> {
             limits: ActuatorLimits::from_config(&s.actuator),
             dt_s: 1.0 / f64::from(s.plant.rate_hz),
         }
+    }
+
+    /// The grid the replayed profiles are evaluated on.
+    pub fn grid(&self) -> &'a LgGrid {
+        self.grid
     }
 
     /// The tick length, s.
