@@ -130,3 +130,42 @@ fn no_flight_beats_its_best() {
     }
     assert!(checked >= 2, "{checked} flights with a best");
 }
+
+/// A thrust change whose flight ends short of its best says, in the longitude's line, how
+/// the guidance's pursuit ended: through `cosim run`, a kT 1.05 change 6 s before cut-off
+/// (QP) runs out of time (the pursuit stops `secondary_stop_s` before cut-off), and a kT
+/// 1.15 change at 30 s in linear mode stalls with its secondary steps pinned at a bound.
+#[test]
+fn a_flight_short_of_its_best_says_how_its_pursuit_ended() {
+    let _slot = tests::cpu::lockstep_slot();
+    let mut s = Scratch::new("pursuit-end");
+    let cases: [(&str, &[&str], &[&str]); 2] = [
+        (
+            "qp-kt105-at40",
+            &["--mode", "qp", "--kT", "1.05", "--kT-start-s", "40"],
+            &["the pursuit ran out of time", "secondary_stop_s = 5 s"],
+        ),
+        (
+            "linear-kt115-at30",
+            &["--mode", "linear", "--kT", "1.15", "--kT-start-s", "30"],
+            &[
+                "the pursuit stalled",
+                "cycles pinned the linear mode's secondary step",
+            ],
+        ),
+    ];
+    for (tag, extra, said) in cases {
+        let (run, out) = (s.run(tag), s.path(tag));
+        let mut args = vec!["--clock", "lockstep", "--no-plots"];
+        args.extend_from_slice(extra);
+        let done = cosim_run(&s, &run, &out, &args, LIMIT);
+        let line = done
+            .stdout
+            .lines()
+            .find(|l| l.contains("lon (secondary) not met"))
+            .unwrap_or_else(|| panic!("{tag}: no longitude line\n{}", done.show()));
+        for want in said {
+            assert!(line.contains(want), "{tag}: {want:?} not in\n{line}");
+        }
+    }
+}

@@ -10,6 +10,7 @@ use shared_types::state::{Condition, StateDeg, TerminalErrors};
 use shared_types::verdict::{ConditionOutcome, Priority, judge};
 
 use super::format::sig;
+use super::pursuit::pursuit_end;
 use super::records::{FlightData, ReadError, read_run};
 use super::runner::FlightRun;
 
@@ -184,6 +185,16 @@ pub fn best_flight_reason(s: &Scenario, e: &TerminalErrors, b: &BestRecord) -> S
     )
 }
 
+/// Whether a flight's missed secondary condition `o` ended short of the best achievable
+/// `b` by more than a tolerance and 3 % of the best's miss: then its line says how the
+/// guidance's pursuit ended ([`super::pursuit::PursuitEnd::sentence`]).
+fn short_of_best(o: &ConditionOutcome, b: &BestRecord) -> bool {
+    let best = b.errors.of(o.condition).abs();
+    o.priority == Priority::Secondary
+        && o.miss.abs() > best + o.tolerance
+        && o.miss.abs() > 1.03 * best
+}
+
 /// SI/rad to report units of a condition (deg for the angles).
 fn report_scale(c: Condition) -> f64 {
     match c {
@@ -199,10 +210,14 @@ pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
     let mut j = judgement(&d.scenario, d.errors.as_ref()?);
     if let Some(b) = &d.best {
         let e = d.errors.as_ref()?;
+        let pursuit = pursuit_end(&d.pursuit, &d.scenario, b.from_s);
         for o in j.unmet.iter_mut() {
             // The physics reason (overflight with less thrust) stays, after the numbers.
             let physics = o.reason.take().filter(|r| r.contains("docs/math.md"));
-            let r = best_reason(o, &d.scenario, e, b);
+            let mut r = best_reason(o, &d.scenario, e, b);
+            if let Some(p) = pursuit.filter(|_| short_of_best(o, b)) {
+                r = format!("{r}; {}", p.sentence(&d.scenario));
+            }
             o.reason = Some(match physics {
                 Some(p) => format!("{r}; {p}"),
                 None => r,

@@ -11,6 +11,7 @@ pub mod format;
 pub mod judge;
 pub mod memory;
 pub mod progress;
+pub mod pursuit;
 pub mod queue;
 pub mod records;
 pub mod runner;

@@ -13,6 +13,7 @@ use shared_types::records::{
 use shared_types::scenario::Scenario;
 use shared_types::state::TerminalErrors;
 
+use super::pursuit::PursuitCycle;
 use super::runner::{FlightFailure, FlightRun};
 
 /// Why there is no flight data to read.
@@ -148,6 +149,9 @@ pub struct FlightData {
     pub counts: Counts,
     /// Commanded node angles.
     pub commands: CommandStats,
+    /// Each guidance cycle as the secondary pursuit's analysis reads it (`commands.csv`;
+    /// empty for a brought guidance, which writes none).
+    pub pursuit: Vec<PursuitCycle>,
     /// Deadlines and saturation (read only when asked).
     pub ticks: Option<TickStats>,
     /// `reference.json`'s `convergence` rows (`None`: no `reference.json`).
@@ -177,10 +181,10 @@ impl FlightData {
         let commands_csv = dir.join("commands.csv");
         // A brought guidance writes no commands.csv (the built-in guidance's record): its
         // flight has no command statistics rather than no data.
-        let commands = if summary.guidance_program.is_some() && !commands_csv.exists() {
-            CommandStats::default()
+        let (commands, pursuit) = if summary.guidance_program.is_some() && !commands_csv.exists() {
+            (CommandStats::default(), Vec::new())
         } else {
-            command_stats(&commands_csv, &scenario)?
+            command_records(&commands_csv, &scenario)?
         };
         let ticks = if with_ticks {
             Some(tick_stats(&dir.join("ticks.csv"))?)
@@ -198,6 +202,7 @@ impl FlightData {
             propellant_kg: final_mass_kg.map(|m| scenario.initial.m_kg - m),
             counts,
             commands,
+            pursuit,
             ticks,
             convergence,
             best,
@@ -254,7 +259,11 @@ pub fn read_rows<T: DeserializeOwned>(path: &Path) -> Result<(Vec<String>, Vec<T
     Ok((header, rows))
 }
 
-fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, CsvError> {
+/// `commands.csv` read once: its statistics and its cycles for the pursuit analysis.
+fn command_records(
+    path: &Path,
+    s: &Scenario,
+) -> Result<(CommandStats, Vec<PursuitCycle>), CsvError> {
     let (header, rows) = read_rows::<CommandRow>(path)?;
     // A column the file has counts from 0; one it has not (an older guidance) is `None`.
     let has = |name: &str| header.iter().any(|h| h == name).then_some(0);
@@ -280,7 +289,8 @@ fn command_stats(path: &Path, s: &Scenario) -> Result<CommandStats, CsvError> {
             *total += u64::from(n > 0);
         }
     }
-    Ok(st)
+    let cycles = rows.iter().map(|r| PursuitCycle::from_row(r, s)).collect();
+    Ok((st, cycles))
 }
 
 /// Reads `ticks.csv`.
@@ -359,7 +369,7 @@ mod tests {
         assert_eq!(rows[0].alpha_model_deg, Some(12.5));
         assert_eq!(rows[0].beta_model.as_deref(), Some("follows"));
         assert_eq!(rows[0].beta_model_deg, None);
-        let st = command_stats(&p, &Scenario::default()).unwrap();
+        let (st, _) = command_records(&p, &Scenario::default()).unwrap();
         assert_eq!(
             (st.cycles, st.nodes_beyond_bounds, st.cycles_at_bounds),
             (2, Some(4), Some(2))
@@ -373,7 +383,7 @@ mod tests {
             .collect();
         let old_row: Vec<&str> = row.split(',').take(22).collect();
         std::fs::write(&p, format!("{}\n{}\n", old.join(","), old_row.join(","))).unwrap();
-        let st = command_stats(&p, &Scenario::default()).unwrap();
+        let (st, _) = command_records(&p, &Scenario::default()).unwrap();
         assert_eq!(
             (st.cycles, st.nodes_beyond_bounds, st.cycles_pinned),
             (1, None, None)
@@ -389,7 +399,7 @@ mod tests {
             ),
         )
         .unwrap();
-        let e = command_stats(&p, &Scenario::default())
+        let e = command_records(&p, &Scenario::default())
             .unwrap_err()
             .to_string();
         assert!(e.contains("commands.csv") && e.contains("line: 2"), "{e}");
