@@ -177,16 +177,26 @@ pub(super) struct DegradedJudge {
 impl DegradedJudge {
     /// Held conditions first: a step may not take one farther outside its tolerance; one
     /// that brings a held condition back in is taken even if the primary miss grows a
-    /// little, one that does not must lower it. Without holding, the miss must fall.
+    /// little (by at most [`HELD_RETURN_GROWTH`] of it), one that does not must lower it.
+    /// Without holding, the miss must fall.
     pub(super) fn accepts(&self, keep_met: bool, norm: f64, excess_after: f64) -> bool {
         if keep_met {
-            excess_after < self.excess_before
+            (excess_after < self.excess_before && norm <= self.before * (1.0 + HELD_RETURN_GROWTH))
                 || (excess_after <= self.excess_before && norm < self.before)
         } else {
             norm < self.before
         }
     }
 }
+
+/// How much a degraded step that brings a held condition back inside its tolerance may let
+/// the primary miss grow, as a fraction of it. Unbounded, such a step once cut the engine
+/// off 19 s early: both actuators floating, a float of beta detected at 27.2 s, the step
+/// moved the cut-off 10 s earlier because the heading (held at 1.1 tolerances) came back
+/// in, while the primary miss went from 4,700 to 37,000 tolerances; three more such
+/// cycles and the flight ended at 27.8 s with the speed 670 m/s short (68,190 against a
+/// best of 4,829).
+pub(super) const HELD_RETURN_GROWTH: f64 = 0.02;
 
 /// A judged condition predicted within this many tolerances is held by the degraded
 /// correction (see [`Pmpc::correct_degraded`]).
