@@ -21,7 +21,8 @@ pub struct PmpcSettings {
     pub correction: CorrectionSpec,
     /// Largest angle the secondary conditions may add to one correction, rad.
     pub secondary_step_rad: f64,
-    /// No secondary pursuit when the time to go is below this, s.
+    /// With less time to go than this, s, the secondary pursuit keeps the primary misses
+    /// inside the gate (no drift).
     pub secondary_stop_s: f64,
     /// A step that pursues the secondary conditions is accepted while it leaves the primary
     /// measure (gate tolerances) below `max(before, secondary_drift)`; primary-only steps
@@ -41,8 +42,7 @@ pub struct PmpcSettings {
     pub max_dtf_s: f64,
     /// Corrections allowed per cycle.
     pub max_corrections: u32,
-    /// Corrections allowed per cycle while the primary conditions are met and the
-    /// secondary ones are pursued.
+    /// Corrections allowed per cycle while the secondary conditions are pursued.
     pub secondary_corrections: u32,
     /// RK4 sub-steps per prediction segment.
     pub substeps: usize,

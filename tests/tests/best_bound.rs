@@ -132,18 +132,19 @@ fn no_flight_beats_its_best() {
 }
 
 /// A thrust change whose flight ends short of its best says, in the longitude's line, how
-/// the guidance's pursuit ended: through `cosim run`, a kT 1.05 change 6 s before cut-off
-/// (QP) runs out of time (the pursuit stops `secondary_stop_s` before cut-off), and a kT
-/// 1.15 change at 30 s in linear mode stalls with its secondary steps pinned at a bound.
+/// the guidance's pursuit ended: through `cosim run`, a kT 1.10 change 6 s before cut-off
+/// (QP) stalls in the last `secondary_stop_s`, where its steps may not let the primary
+/// misses drift, and a kT 1.15 change at 30 s in linear mode stalls with its secondary steps
+/// pinned at a bound.
 #[test]
 fn a_flight_short_of_its_best_says_how_its_pursuit_ended() {
     let _slot = tests::cpu::lockstep_slot();
     let mut s = Scratch::new("pursuit-end");
     let cases: [(&str, &[&str], &[&str]); 2] = [
         (
-            "qp-kt105-at40",
-            &["--mode", "qp", "--kT", "1.05", "--kT-start-s", "40"],
-            &["the pursuit ran out of time", "secondary_stop_s = 5 s"],
+            "qp-kt110-at40",
+            &["--mode", "qp", "--kT", "1.10", "--kT-start-s", "40"],
+            &["the pursuit stalled", "secondary_stop_s = 5 s"],
         ),
         (
             "linear-kt115-at30",

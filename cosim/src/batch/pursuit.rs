@@ -1,8 +1,8 @@
 //! Why a flight's secondary pursuit ended where it did, read from its `commands.csv`: the
 //! guidance's last cycle that brought the secondary conditions at least one tolerance closer,
 //! and what the cycle after it met: a fault detected (the degraded correction pursues the
-//! primary miss alone), the end of the pursuit `guidance.secondary_stop_s` before cut-off,
-//! or nothing (a stall: no step of the pursuit gained a tolerance any more).
+//! primary miss alone), the end of the pursuit `guidance.coast_s` before cut-off, or nothing
+//! (a stall: no step of the pursuit gained a tolerance any more).
 //!
 //! Why it is said: a missed secondary condition's line quotes the best achievable from the
 //! same state; where the flight ends far from it, the engineer reading the line needs to know
@@ -65,7 +65,7 @@ impl PursuitCycle {
 pub enum PursuitStop {
     /// A fault was detected: the degraded correction minimises the primary miss alone.
     Fault,
-    /// Less than `guidance.secondary_stop_s` (and a guidance period) was left to cut-off.
+    /// Less than `guidance.coast_s` (and a guidance period) was left to cut-off.
     TooLate {
         /// Time to cut-off at the first cycle that gained nothing, s.
         t_go_s: f64,
@@ -116,7 +116,7 @@ pub fn pursuit_end(cycles: &[PursuitCycle], s: &Scenario, from_s: f64) -> Option
     let t_go_s = ended.tf_s - ended.t_s;
     let stop = if ended.degraded {
         PursuitStop::Fault
-    } else if t_go_s <= s.guidance.secondary_stop_s + period_s {
+    } else if t_go_s <= s.guidance.coast_s + period_s {
         PursuitStop::TooLate { t_go_s }
     } else {
         PursuitStop::Stalled { t_go_s }
@@ -154,14 +154,26 @@ impl PursuitEnd {
                  minimises the primary miss alone; {gained}"
             ),
             PursuitStop::TooLate { t_go_s } => format!(
-                "the pursuit ran out of time {at}, {t_go_s:.1} s before cut-off: it stops \
-                 guidance.secondary_stop_s = {} s before cut-off, and {gained}",
-                s.guidance.secondary_stop_s
+                "the pursuit ran out of time {at}, {t_go_s:.1} s before cut-off: the guidance \
+                 stops correcting guidance.coast_s = {} s before cut-off, and {gained}",
+                s.guidance.coast_s
             ),
-            PursuitStop::Stalled { t_go_s } => format!(
-                "the pursuit stalled {at} with {t_go_s:.1} s to go: {gained}, and from there \
-                 no capped secondary step gained one (a local optimum of its linearised steps)"
-            ),
+            PursuitStop::Stalled { t_go_s } => {
+                let late = if t_go_s <= s.guidance.secondary_stop_s {
+                    format!(
+                        ", in the last guidance.secondary_stop_s = {} s, where its steps keep \
+                         the primary conditions inside the gate",
+                        s.guidance.secondary_stop_s
+                    )
+                } else {
+                    String::new()
+                };
+                format!(
+                    "the pursuit stalled {at} with {t_go_s:.1} s to go{late}: {gained}, and \
+                     from there no capped secondary step gained one (a local optimum of its \
+                     linearised steps)"
+                )
+            }
         };
         let (pinned, cycles) = self.pinned;
         if pinned > 0 {
@@ -191,8 +203,9 @@ mod tests {
         }
     }
 
-    /// The three ends, told apart by the cycle after the last gain: time left (a stall), less
-    /// than secondary_stop_s plus a period left, a fault; none before the start or when met.
+    /// The three ends, told apart by the cycle after the last gain: time left (a stall, said
+    /// to be in the drift-free window within secondary_stop_s of cut-off), less than coast_s
+    /// plus a period left, a fault; none before the start or when met.
     #[test]
     fn the_cycle_after_the_last_gain_says_why_the_pursuit_ended() {
         let s = Scenario::default();
@@ -217,16 +230,31 @@ mod tests {
             line.contains("stalled at t = 31.0 s") && line.contains("14.0 s to go"),
             "{line}"
         );
-        assert!(!line.contains("pinned"), "{line}");
+        assert!(
+            !line.contains("pinned") && !line.contains("secondary_stop_s"),
+            "{line}"
+        );
 
-        // The same gains ending 5.05 s before cut-off: within secondary_stop_s and a period.
+        // Ending 4 s before cut-off: a stall in the drift-free window.
         for x in c.iter_mut() {
-            x.tf_s = 36.05;
+            x.tf_s = 35.0;
+        }
+        let e = pursuit_end(&c, &s, 30.0).expect("a secondary miss");
+        assert!(matches!(e.stop, PursuitStop::Stalled { .. }), "{e:?}");
+        assert!(
+            e.sentence(&s).contains("secondary_stop_s = 5 s"),
+            "{}",
+            e.sentence(&s)
+        );
+
+        // Ending 2.05 s before cut-off: within coast_s and a period.
+        for x in c.iter_mut() {
+            x.tf_s = 33.05;
         }
         let e = pursuit_end(&c, &s, 30.0).expect("a secondary miss");
         assert!(matches!(e.stop, PursuitStop::TooLate { .. }), "{e:?}");
         assert!(
-            e.sentence(&s).contains("secondary_stop_s = 5 s"),
+            e.sentence(&s).contains("coast_s = 2 s"),
             "{}",
             e.sentence(&s)
         );

@@ -31,7 +31,7 @@ pub mod search;
 
 use shared_types::actuator::AxisBehaviour;
 use shared_types::records::{BestRecord, ReferenceBest};
-use shared_types::scenario::{ActuatorFault, ClockMode, Scenario};
+use shared_types::scenario::{ActuatorFault, ClockMode, GuidanceConfig, Scenario};
 use shared_types::state::{MASS, State, TerminalErrors};
 
 use crate::correction::{NC, miss};
@@ -238,6 +238,43 @@ fn closed_loop_candidates(
     Ok(())
 }
 
+/// The guidance settings the closed-loop candidates fly, each with what its candidates'
+/// names add: the flight's own, and where the flight's pursuit is tuned away from the
+/// defaults (`guidance.secondary_weight`, `secondary_step_deg`, `secondary_stop_s`,
+/// `secondary_drift`), the defaults' too. The bound must not move with the tuning of the
+/// guidance it judges: from one state at a kT 1.10 change at 40 s the QP law flown with
+/// `secondary_stop_s` 5, 4 and 3 ended at -0.0140, -0.0125 and -0.0147 deg, and the best
+/// of the flight at 3 quoted the last.
+fn closed_loop_settings(s: &Scenario) -> Vec<(&'static str, PmpcSettings)> {
+    let own = PmpcSettings::from_scenario(s, ClockMode::Lockstep);
+    let g = &s.guidance;
+    let d = GuidanceConfig::default();
+    let tuning = |g: &GuidanceConfig| {
+        [
+            g.secondary_weight,
+            g.secondary_step_deg,
+            g.secondary_stop_s,
+            g.secondary_drift,
+        ]
+    };
+    if tuning(g) == tuning(&d) {
+        return vec![("", own)];
+    }
+    let mut defaults = s.clone();
+    let dg = &mut defaults.guidance;
+    dg.secondary_weight = d.secondary_weight;
+    dg.secondary_step_deg = d.secondary_step_deg;
+    dg.secondary_stop_s = d.secondary_stop_s;
+    dg.secondary_drift = d.secondary_drift;
+    vec![
+        ("", own),
+        (
+            ", with the default pursuit settings",
+            PmpcSettings::from_scenario(&defaults, ClockMode::Lockstep),
+        ),
+    ]
+}
+
 /// The best of `candidates` (the first of equals), as a [`BestAchievable`].
 fn pick(
     search: &Search,
@@ -385,17 +422,18 @@ pub fn best_from_flight(
         ));
     }
     let mut candidates = solve_all(&search, &starts)?;
-    let flight_settings = PmpcSettings::from_scenario(s, ClockMode::Lockstep);
-    for (name, start) in &starts {
-        let period = s.guidance.period_ticks;
-        closed_loop_candidates(
-            &search,
-            &flight_settings,
-            period,
-            name,
-            start,
-            &mut candidates,
-        )?;
+    for (tuning, flight_settings) in closed_loop_settings(s) {
+        for (name, start) in &starts {
+            let period = s.guidance.period_ticks;
+            closed_loop_candidates(
+                &search,
+                &flight_settings,
+                period,
+                &format!("{name}{tuning}"),
+                start,
+                &mut candidates,
+            )?;
+        }
     }
     candidates.push(Candidate {
         solved: Solved {
@@ -583,6 +621,30 @@ mod tests {
             u[0] += deg.to_radians();
         }
         q
+    }
+
+    /// The closed-loop candidates fly the flight's own settings, and the defaults' too where
+    /// its pursuit is tuned away from them (and only its pursuit's keys are reset).
+    #[test]
+    fn a_tuned_pursuit_adds_closed_loop_candidates_at_the_defaults() {
+        let s = Scenario::default();
+        let own = closed_loop_settings(&s);
+        assert_eq!(own.len(), 1);
+        assert_eq!(own[0].0, "");
+        let mut tuned = s.clone();
+        tuned.guidance.secondary_stop_s = 3.0;
+        tuned.guidance.coast_s = 1.5;
+        let both = closed_loop_settings(&tuned);
+        assert_eq!(both.len(), 2);
+        assert_eq!(both[0].1.secondary_stop_s, 3.0);
+        assert_eq!(both[1].1.secondary_stop_s, s.guidance.secondary_stop_s);
+        assert!(
+            both[1].0.contains("default pursuit settings"),
+            "{}",
+            both[1].0
+        );
+        // Not a pursuit key: the flight's own stays in both.
+        assert_eq!(both[1].1.coast_s, 1.5);
     }
 
     /// Replayed tick by tick or in one go, the plant flies the same flight.

@@ -16,7 +16,9 @@ impl Pmpc {
     /// Table 4 kT 1.15 linear): a 1 deg secondary step left the primary misses at ~2 gate
     /// tolerances through most of the burn, so with the gate as the ceiling (drift 1) every
     /// secondary step was halved or refused and longitude stopped at 0.056 deg; drift 2:
-    /// 4.5e-3 deg; drift 3 to 16: met (the whole table alike, EXPERIMENTS.md).
+    /// 4.5e-3 deg; drift 3 to 16: met (the whole table alike, EXPERIMENTS.md). After a
+    /// thrust change during the burn 4 was not enough: QP kT 1.15 from 30 s stalled at
+    /// -0.018 deg, linear kT 1.15 from 20 s at -0.023 deg; at 8 both meet every condition.
     pub(super) fn try_candidate(
         &mut self,
         x0: &State,

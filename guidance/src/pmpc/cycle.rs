@@ -84,15 +84,20 @@ impl Pmpc {
     }
 
     /// How many corrections a cycle that starts at miss `d` may make: `max_corrections`, or
-    /// `secondary_corrections` when it starts with the primary misses within the pursuit's
-    /// drift ceiling and pursues the secondary conditions (its corrections are then capped
-    /// secondary steps, each letting the primary misses drift within that ceiling).
+    /// `secondary_corrections` when it pursues the secondary conditions (each correction a
+    /// primary step where the primary misses are beyond the drift ceiling, a capped
+    /// secondary step within it).
+    ///
+    /// In QP mode the primary steps of such a cycle take the pace too: after a thrust change
+    /// late in the burn, one primary correction a cycle spent a second of the six left
+    /// (kT 1.05 at 40 s: -0.0116 deg, met at the pace). In linear mode only a cycle that
+    /// starts within the drift ceiling does: its primary steps may command past a bound, and
+    /// a dozen of them a cycle chattered against it late in the burn (kT 1.10 from 30 s then
+    /// missed the speed by 2.3 tolerances; met at one a cycle).
     pub(super) fn corrections_allowed(&self, d: &[f64; NC]) -> u32 {
         let s = &self.settings;
-        if !self.degraded()
-            && self.primary_measure(d) <= self.ceiling(true)
-            && self.pursues_secondary(d)
-        {
+        let primary_steps_too = s.qp() || self.primary_measure(d) <= self.ceiling(true);
+        if !self.degraded() && self.pursues_secondary(d) && primary_steps_too {
             s.max_corrections.max(s.secondary_corrections)
         } else {
             s.max_corrections

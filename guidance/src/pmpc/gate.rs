@@ -55,20 +55,26 @@ impl Pmpc {
     }
 
     /// Whether a correction at miss `d` also tries a step toward the secondary conditions:
-    /// there are some, they are not met, and more than `secondary_stop_s` of the horizon is
-    /// left (late in the burn the step's curvature costs more than it gains).
+    /// there are some and they are not met (the cycles of the last `coast_s` make none).
     pub(super) fn pursues_secondary(&self, d: &[f64; NC]) -> bool {
         let s = &self.settings;
-        !s.correction.secondary.is_empty()
-            && self.profile.tf_s - self.profile.t0_s > s.secondary_stop_s
-            && !self.within_tolerance(d, &s.correction.secondary)
+        !s.correction.secondary.is_empty() && !self.within_tolerance(d, &s.correction.secondary)
+    }
+
+    /// Whether less than `secondary_stop_s` is left to cut-off: the pursuit's steps may then
+    /// no longer let the primary misses drift (too few cycles are left to take a drift back).
+    fn drift_stopped(&self) -> bool {
+        self.profile.tf_s - self.profile.t0_s <= self.settings.secondary_stop_s
     }
 
     /// The primary measure a step may end at (the drift ceiling, see [`Pmpc::try_candidate`]):
     /// the gate (1) for a primary step, `secondary_drift` for one that also pursues the
-    /// secondary conditions.
+    /// secondary conditions, and the gate again for those in the last `secondary_stop_s`.
+    /// Measured (lockstep, a thrust change to kT 1.05 at 40 s, 6 s before cut-off): with
+    /// the pursuit stopped at `secondary_stop_s` the QP flight left longitude at
+    /// -0.0116 deg; pursued on inside the gate until `coast_s`, it meets it.
     pub(super) fn ceiling(&self, full: bool) -> f64 {
-        if full {
+        if full && !self.drift_stopped() {
             self.settings.secondary_drift
         } else {
             1.0

@@ -49,7 +49,7 @@ fn miss_of(g: &Pmpc, c: usize, k: f64) -> [f64; NC] {
 }
 
 #[test]
-fn the_secondary_is_pursued_only_when_unmet_with_horizon_left() {
+fn the_secondary_is_pursued_only_when_unmet_and_late_without_drift() {
     let (mut g, _) = start();
     let lon = shared_types::state::LON;
     assert_eq!(g.settings.correction.secondary, vec![lon]);
@@ -58,9 +58,13 @@ fn the_secondary_is_pursued_only_when_unmet_with_horizon_left() {
     assert!(!g.pursues_secondary(&miss_of(&g, lon, 0.5)), "met");
     // Primary misses alone do not make a secondary step.
     assert!(!g.pursues_secondary(&miss_of(&g, 0, 10.0)));
-    // Less than secondary_stop_s left.
+    assert_eq!(g.ceiling(true), g.settings.secondary_drift);
+    // Less than secondary_stop_s left: still pursued, but its steps keep the primary
+    // misses inside the gate.
     g.profile.tf_s = g.profile.t0_s + 0.5 * g.settings.secondary_stop_s;
-    assert!(!g.pursues_secondary(&miss_of(&g, lon, 10.0)), "late");
+    assert!(g.pursues_secondary(&miss_of(&g, lon, 10.0)), "late");
+    assert_eq!(g.ceiling(true), 1.0, "no drift late in the burn");
+    assert_eq!(g.ceiling(false), 1.0);
     let (mut g, _) = start();
     g.settings.correction.secondary.clear();
     assert!(!g.pursues_secondary(&miss_of(&g, lon, 10.0)), "none");
@@ -350,6 +354,10 @@ fn a_degraded_step_never_takes_a_held_condition_farther_out() {
         "a held condition brought back in"
     );
     assert!(!j.accepts(true, 101.0, 0.5), "no gain at all");
+    assert!(
+        !j.accepts(true, 800.0, 0.0),
+        "a held condition back in, but the miss eight times larger"
+    );
     assert!(!j.accepts(true, 50.0, 0.6), "a held condition farther out");
     assert!(
         j.accepts(false, 50.0, 9.0),
@@ -393,13 +401,19 @@ fn a_cycle_that_pursues_the_secondary_may_make_more_corrections() {
     let mut d = miss_of(&g, lon, 10.0);
     d[0] = 0.5 * drift * g.settings.tolerances[0];
     assert_eq!(g.corrections_allowed(&d), 12);
-    // A primary miss above the ceiling: the primary corrections' count.
+    // A primary miss above the ceiling: the primary count in linear mode, the pursuit's
+    // pace in QP mode (its primary steps first).
     d[0] = 2.0 * drift * g.settings.tolerances[0];
     assert_eq!(g.corrections_allowed(&d), 1);
-    // Everything met, or no horizon left to pursue in: no pursuit.
+    g.settings.mode = GuidanceMode::Qp;
+    assert_eq!(g.corrections_allowed(&d), 12);
+    g.settings.mode = GuidanceMode::Linear;
+    // A primary miss alone, or everything met: no pursuit, the primary count.
+    assert_eq!(g.corrections_allowed(&miss_of(&g, 0, 10.0)), 1);
     assert_eq!(g.corrections_allowed(&[0.0; NC]), 1);
+    // Late in the burn the pursuit goes on (without drift), at its pace.
     g.profile.tf_s = g.profile.t0_s + 0.5 * g.settings.secondary_stop_s;
-    assert_eq!(g.corrections_allowed(&miss_of(&g, lon, 10.0)), 1);
+    assert_eq!(g.corrections_allowed(&miss_of(&g, lon, 10.0)), 12);
     // Never fewer than the primary count.
     let (mut g, _) = start();
     g.settings.max_corrections = 3;

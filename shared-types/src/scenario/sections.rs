@@ -143,14 +143,16 @@ pub struct GuidanceConfig {
     /// Largest change of a node angle that the secondary conditions may add to one
     /// correction, deg: they are pursued gradually, so their steps stay near-linear.
     pub secondary_step_deg: f64,
-    /// Stop pursuing the secondary conditions when the time to go is below this, s.
+    /// With less time to go than this, s, the secondary pursuit's steps may no longer let the
+    /// primary misses drift (`secondary_drift`): they must keep them inside the gate. The
+    /// pursuit itself goes on until `coast_s`.
     pub secondary_stop_s: f64,
     /// How far a step that pursues the secondary conditions may let the primary ones drift,
     /// in gate tolerances (the largest primary miss over its tolerance, as the nonlinear
     /// prediction sees it): the next correction meets the primary conditions again. 1 = the
-    /// primary misses stay inside the gate. The drift is taken back only by corrections after
-    /// the pursuit stops, so `secondary_stop_s` must leave a few guidance cycles for them
-    /// (the default 5 s leaves 50 at 10 Hz).
+    /// primary misses stay inside the gate. A drift is taken back by the corrections of the
+    /// last `secondary_stop_s`, whose steps allow none, so it must leave a few guidance cycles
+    /// for them (the default 5 s leaves 30 before `coast_s` at 10 Hz).
     pub secondary_drift: f64,
     /// Free final time: the correction also moves the cut-off.
     pub free_final_time: bool,
@@ -176,7 +178,7 @@ pub struct GuidanceConfig {
     /// Corrections allowed in one cycle (re-predicting after each).
     pub max_corrections_per_cycle: u32,
     /// The secondary pursuit's pace, corrections per second of flight: a cycle that pursues
-    /// the secondary conditions with the primary ones met may make
+    /// the secondary conditions (its primary steps first, then its secondary ones) may make
     /// `ceil(secondary_corrections_per_s x guidance period)` corrections (at least
     /// `max_corrections_per_cycle`, at most 20). Its steps are capped at
     /// `secondary_step_deg`, so the pace is set by how many are made per second, whatever
@@ -195,7 +197,7 @@ impl Default for GuidanceConfig {
             secondary_weight: 1.0e4,
             secondary_step_deg: 1.0,
             secondary_stop_s: 5.0,
-            secondary_drift: 4.0,
+            secondary_drift: 8.0,
             free_final_time: true,
             effort: Effort::Correction,
             dtf_weight: 0.01,
