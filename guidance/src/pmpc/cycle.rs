@@ -50,6 +50,9 @@ impl Pmpc {
             return Ok(outcome);
         }
         let allowed = self.corrections_allowed(&outcome.miss_after);
+        if self.primary_measure(&outcome.miss_after) <= self.ceiling(true) {
+            self.replanning = false;
+        }
         let mut tried = 0;
         loop {
             let over_budget = tried >= self.settings.max_corrections
@@ -88,15 +91,22 @@ impl Pmpc {
     /// primary step where the primary misses are beyond the drift ceiling, a capped
     /// secondary step within it).
     ///
-    /// In QP mode the primary steps of such a cycle take the pace too: after a thrust change
-    /// late in the burn, one primary correction a cycle spent a second of the six left
-    /// (kT 1.05 at 40 s: -0.0116 deg, met at the pace). In linear mode only a cycle that
-    /// starts within the drift ceiling does: its primary steps may command past a bound, and
-    /// a dozen of them a cycle chattered against it late in the burn (kT 1.10 from 30 s then
-    /// missed the speed by 2.3 tolerances; met at one a cycle).
+    /// In QP mode the primary steps of such a cycle take the pace too while the burn is
+    /// re-planned after a change of the thrust estimate (until the primary misses are back
+    /// within the drift ceiling), and in the last `secondary_stop_s`, where the drift left
+    /// by the pursuit must be taken back: one primary correction a cycle spent a second of
+    /// the six left after a kT 1.05 change at 40 s (-0.0116 deg; met at the pace), and
+    /// after a kT 1.10 change at 40 s it left the flight-path angle 1.05 tolerances out. Not otherwise: an
+    /// actuator fault not yet detected leaves the model wrong, and a dozen primary steps a
+    /// cycle against it moved where a hard-over of alpha at 10 s ended (the heading the best
+    /// meets, missed). In linear mode only a cycle that starts within the drift ceiling
+    /// takes the pace: its primary steps may command past a bound, and a dozen of them a
+    /// cycle chattered against it late in the burn (kT 1.10 from 30 s then missed the speed
+    /// by 2.3 tolerances; met at one a cycle).
     pub(super) fn corrections_allowed(&self, d: &[f64; NC]) -> u32 {
         let s = &self.settings;
-        let primary_steps_too = s.qp() || self.primary_measure(d) <= self.ceiling(true);
+        let primary_steps_too = (s.qp() && (self.replanning || self.drift_stopped()))
+            || self.primary_measure(d) <= self.ceiling(true);
         if !self.degraded() && self.pursues_secondary(d) && primary_steps_too {
             s.max_corrections.max(s.secondary_corrections)
         } else {

@@ -48,6 +48,9 @@ impl Pmpc {
                 if t_go > 0.0 {
                     self.profile.tf_s = m.t_s + t_go * self.kt_est / kt;
                 }
+                if (kt / self.kt_est - 1.0).abs() > REPLAN_KT_CHANGE {
+                    self.replanning = true;
+                }
                 self.kt_est = kt;
             }
         }
@@ -99,3 +102,7 @@ impl Pmpc {
         t_s + 0.999 * self.settings.vehicle.time_to_burnout_s(m_kg, self.kt_est)
     }
 }
+
+/// A change of the thrust estimate, relative, that re-plans the burn (see
+/// [`Pmpc::corrections_allowed`]).
+pub(super) const REPLAN_KT_CHANGE: f64 = 1e-3;

@@ -63,7 +63,7 @@ impl Pmpc {
 
     /// Whether less than `secondary_stop_s` is left to cut-off: the pursuit's steps may then
     /// no longer let the primary misses drift (too few cycles are left to take a drift back).
-    fn drift_stopped(&self) -> bool {
+    pub(super) fn drift_stopped(&self) -> bool {
         self.profile.tf_s - self.profile.t0_s <= self.settings.secondary_stop_s
     }
 

@@ -38,6 +38,10 @@ pub struct Pmpc {
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
     /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
     pub(super) secondary_stalled: bool,
+    /// The thrust estimate changed (by more than [`super::estimate::REPLAN_KT_CHANGE`]) and the primary
+    /// misses have not been back within the drift ceiling since: the burn is being
+    /// re-planned (see [`Pmpc::corrections_allowed`]).
+    pub(super) replanning: bool,
     pub(super) pred: Prediction,
     pub(super) trial: Prediction,
     pub(super) lin: LinearModel,
@@ -165,6 +169,7 @@ impl Pmpc {
             keep_met: true,
             held: [false; NC],
             secondary_stalled: false,
+            replanning: false,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
             lin: LinearModel::with_nodes(n),

@@ -401,13 +401,21 @@ fn a_cycle_that_pursues_the_secondary_may_make_more_corrections() {
     let mut d = miss_of(&g, lon, 10.0);
     d[0] = 0.5 * drift * g.settings.tolerances[0];
     assert_eq!(g.corrections_allowed(&d), 12);
-    // A primary miss above the ceiling: the primary count in linear mode, the pursuit's
-    // pace in QP mode (its primary steps first).
+    // A primary miss above the ceiling: the primary count, in either mode, unless a QP
+    // guidance re-plans after a thrust change (its primary steps first, at the pace).
     d[0] = 2.0 * drift * g.settings.tolerances[0];
     assert_eq!(g.corrections_allowed(&d), 1);
     g.settings.mode = GuidanceMode::Qp;
+    assert_eq!(
+        g.corrections_allowed(&d),
+        1,
+        "no thrust change: the model may be wrong"
+    );
+    g.replanning = true;
     assert_eq!(g.corrections_allowed(&d), 12);
     g.settings.mode = GuidanceMode::Linear;
+    assert_eq!(g.corrections_allowed(&d), 1, "linear mode never");
+    g.replanning = false;
     // A primary miss alone, or everything met: no pursuit, the primary count.
     assert_eq!(g.corrections_allowed(&miss_of(&g, 0, 10.0)), 1);
     assert_eq!(g.corrections_allowed(&[0.0; NC]), 1);
@@ -419,6 +427,41 @@ fn a_cycle_that_pursues_the_secondary_may_make_more_corrections() {
     g.settings.max_corrections = 3;
     g.settings.secondary_corrections = 1;
     assert_eq!(g.corrections_allowed(&miss_of(&g, lon, 10.0)), 3);
+}
+
+/// A change of the thrust estimate starts a re-planning of the burn; a cycle that starts
+/// with the primary misses within the drift ceiling ends it. In the last secondary_stop_s
+/// a QP cycle takes the pace for its primary steps too.
+#[test]
+fn a_thrust_change_replans_and_the_qp_takes_the_pace_late() {
+    let (mut g, mut m) = start();
+    g.settings.mode = GuidanceMode::Qp;
+    g.estimate(&m);
+    assert!(!g.replanning, "the nominal thrust");
+    m.accel_sensed *= 1.05;
+    g.estimate(&m);
+    assert!(g.replanning, "kT 1.05");
+    let c = g.cycle(&m).expect("a cycle");
+    assert!(c.corrections >= 1);
+    // Settled within the drift ceiling: no longer re-planning.
+    let mut settled = false;
+    for _ in 0..20 {
+        let c = g.cycle(&m).expect("a cycle");
+        if g.primary_measure(&c.miss_before) <= g.ceiling(true) {
+            settled = true;
+            break;
+        }
+    }
+    assert!(settled && !g.replanning);
+    // Late in the burn a QP cycle beyond the gate makes its primary steps at the pace.
+    let lon = shared_types::state::LON;
+    let mut d = miss_of(&g, lon, 10.0);
+    d[0] = 2.0 * g.settings.secondary_drift * g.settings.tolerances[0];
+    g.settings.max_corrections = 1;
+    g.settings.secondary_corrections = 12;
+    assert_eq!(g.corrections_allowed(&d), 1);
+    g.profile.tf_s = g.profile.t0_s + 0.5 * g.settings.secondary_stop_s;
+    assert_eq!(g.corrections_allowed(&d), 12);
 }
 
 #[test]

@@ -178,7 +178,8 @@ pub struct GuidanceConfig {
     /// Corrections allowed in one cycle (re-predicting after each).
     pub max_corrections_per_cycle: u32,
     /// The secondary pursuit's pace, corrections per second of flight: a cycle that pursues
-    /// the secondary conditions (its primary steps first, then its secondary ones) may make
+    /// the secondary conditions (its secondary steps; in QP mode its primary steps too
+    /// after a change of the thrust estimate and in the last `secondary_stop_s`) may make
     /// `ceil(secondary_corrections_per_s x guidance period)` corrections (at least
     /// `max_corrections_per_cycle`, at most 20). Its steps are capped at
     /// `secondary_step_deg`, so the pace is set by how many are made per second, whatever
