@@ -25,8 +25,8 @@ pub struct PmpcSettings {
     /// inside the gate (no drift).
     pub secondary_stop_s: f64,
     /// A step that pursues the secondary conditions is accepted while it leaves the primary
-    /// measure (gate tolerances) below `max(before, secondary_drift)`; primary-only steps
-    /// below `max(before, 1)`.
+    /// measure (gate tolerances) below `max(before, secondary_drift)` (below `max(before, 1)`
+    /// in the last `secondary_stop_s`); primary-only steps below `max(before, 1)`.
     pub secondary_drift: f64,
     /// Gate tolerances per condition (state order), SI/rad.
     pub tolerances: [f64; 6],
@@ -42,7 +42,9 @@ pub struct PmpcSettings {
     pub max_dtf_s: f64,
     /// Corrections allowed per cycle.
     pub max_corrections: u32,
-    /// Corrections allowed per cycle while the secondary conditions are pursued.
+    /// Corrections allowed per cycle while the secondary conditions are pursued with the
+    /// primary misses within the drift ceiling (in QP mode also while it re-plans after a
+    /// thrust change and in the last `secondary_stop_s`; `Pmpc::corrections_allowed`).
     pub secondary_corrections: u32,
     /// RK4 sub-steps per prediction segment.
     pub substeps: usize,

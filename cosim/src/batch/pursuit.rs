@@ -27,6 +27,8 @@ pub struct PursuitCycle {
     pub degraded: bool,
     /// Linear mode: the cycle pinned a command value of its secondary step at a bound.
     pub pinned: bool,
+    /// The cycle made at least one correction.
+    pub corrected: bool,
 }
 
 impl PursuitCycle {
@@ -56,6 +58,7 @@ impl PursuitCycle {
             secondary,
             degraded: faulted(&r.alpha_model) || faulted(&r.beta_model),
             pinned: r.secondary_pins.is_some_and(|n| n > 0),
+            corrected: r.corrections > 0,
         }
     }
 }
@@ -104,10 +107,11 @@ pub fn pursuit_end(cycles: &[PursuitCycle], s: &Scenario, from_s: f64) -> Option
     if last.secondary <= 1.0 {
         return None;
     }
-    // A gain: the next cycle starts at least one tolerance closer.
+    // A gain: a cycle that corrected, and the next one starts at least one tolerance closer
+    // (a prediction that moves on its own, in the coast or at a thrust change, is none).
     let gain = after
         .windows(2)
-        .rposition(|w| w[1].secondary <= w[0].secondary - 1.0);
+        .rposition(|w| w[0].corrected && w[1].secondary <= w[0].secondary - 1.0);
     let (last_gain_s, ended) = match gain {
         Some(i) => (Some(after[i].t_s), after[i + 1]),
         None => (None, after[0]),
@@ -200,6 +204,7 @@ mod tests {
             secondary,
             degraded: false,
             pinned: false,
+            corrected: true,
         }
     }
 
@@ -270,6 +275,12 @@ mod tests {
             .expect("a secondary miss")
             .sentence(&s);
         assert!(line.contains("1 of 5 cycles pinned"), "{line}");
+
+        // A drop in a cycle that made no correction is no gain.
+        let mut coasting = c.clone();
+        coasting[2].corrected = false;
+        let e = pursuit_end(&coasting, &s, 30.0).expect("a secondary miss");
+        assert_eq!(e.last_gain_s, Some(30.0), "{e:?}");
 
         // No gain at all after the start: the pursuit ended at the start.
         let flat = [cycle(30.0, 45.0, 100.0), cycle(30.5, 45.0, 100.0)];

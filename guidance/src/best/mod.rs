@@ -257,7 +257,8 @@ fn closed_loop_settings(s: &Scenario) -> Vec<(&'static str, PmpcSettings)> {
             g.secondary_drift,
         ]
     };
-    if tuning(g) == tuning(&d) {
+    // Without a secondary condition the pursuit's tuning flies nothing.
+    if tuning(g) == tuning(&d) || s.secondary().is_empty() {
         return vec![("", own)];
     }
     let mut defaults = s.clone();

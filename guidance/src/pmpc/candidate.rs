@@ -9,7 +9,8 @@ impl Pmpc {
     /// and accepts it. Returns the best primary measure seen when no length passes.
     ///
     /// The ceiling is the gate (1) for a primary step, and `secondary_drift` gate tolerances
-    /// for a step that also pursues the secondary conditions: the secondary part
+    /// for a step that also pursues the secondary conditions (the gate again in the last
+    /// `secondary_stop_s`, [`Pmpc::ceiling`]): the secondary part
     /// lies in the primary conditions' null space only in the linear model, so its curvature
     /// moves the primary misses a little (the Maratos effect of SQP methods), and the next
     /// correction, whose primary rows are equalities, takes that back. Measured (lockstep,

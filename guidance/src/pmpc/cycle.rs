@@ -96,8 +96,9 @@ impl Pmpc {
     /// within the drift ceiling), and in the last `secondary_stop_s`, where the drift left
     /// by the pursuit must be taken back: one primary correction a cycle spent a second of
     /// the six left after a kT 1.05 change at 40 s (-0.0116 deg; met at the pace), and
-    /// after a kT 1.10 change at 40 s it left the flight-path angle 1.05 tolerances out. Not otherwise: an
-    /// actuator fault not yet detected leaves the model wrong, and a dozen primary steps a
+    /// after a kT 1.10 change at 40 s it left the flight-path angle 1.05 tolerances out.
+    /// Not otherwise: an actuator fault not yet detected leaves the model wrong, and a
+    /// dozen primary steps a
     /// cycle against it moved where a hard-over of alpha at 10 s ended (the heading the best
     /// meets, missed). In linear mode only a cycle that starts within the drift ceiling
     /// takes the pace: its primary steps may command past a bound, and a dozen of them a

@@ -176,8 +176,9 @@ pub(super) struct DegradedJudge {
 
 impl DegradedJudge {
     /// Held conditions first: a step may not take one farther outside its tolerance; one
-    /// that brings a held condition back in is taken even if the primary miss grows a
-    /// little (by at most [`HELD_RETURN_GROWTH`] of it), one that does not must lower it.
+    /// that brings the held conditions closer to their tolerances is taken even if the
+    /// primary miss grows a little (by at most [`HELD_RETURN_GROWTH`] of it), one that does
+    /// not must lower it.
     /// Without holding, the miss must fall.
     pub(super) fn accepts(&self, keep_met: bool, norm: f64, excess_after: f64) -> bool {
         if keep_met {

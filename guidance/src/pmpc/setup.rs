@@ -38,9 +38,14 @@ pub struct Pmpc {
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
     /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
     pub(super) secondary_stalled: bool,
-    /// The thrust estimate changed (by more than [`super::estimate::REPLAN_KT_CHANGE`]) and the primary
-    /// misses have not been back within the drift ceiling since: the burn is being
-    /// re-planned (see [`Pmpc::corrections_allowed`]).
+    /// The thrust estimate changed (by more than [`super::estimate::REPLAN_KT_CHANGE`]
+    /// between two measurements) and the primary misses have not been back within the
+    /// drift ceiling since: the burn is being re-planned (see
+    /// [`Pmpc::corrections_allowed`]). Where the primary conditions stay out of reach (a
+    /// large thrust loss), it holds for the whole burn and the QP's pursuing cycles make
+    /// their primary steps at the pace throughout (in real time within the pursuit's
+    /// budget). A change spread over many measurements, each below the threshold, does not
+    /// set it.
     pub(super) replanning: bool,
     pub(super) pred: Prediction,
     pub(super) trial: Prediction,

@@ -358,6 +358,11 @@ fn a_degraded_step_never_takes_a_held_condition_farther_out() {
         !j.accepts(true, 800.0, 0.0),
         "a held condition back in, but the miss eight times larger"
     );
+    assert!(j.accepts(true, 102.0, 0.2), "closer, the miss 2 % larger");
+    assert!(
+        !j.accepts(true, 102.5, 0.2),
+        "closer, the miss 2.5 % larger"
+    );
     assert!(!j.accepts(true, 50.0, 0.6), "a held condition farther out");
     assert!(
         j.accepts(false, 50.0, 9.0),
