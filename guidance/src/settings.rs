@@ -138,7 +138,7 @@ impl PmpcSettings {
             max_corrections: g.max_corrections_per_cycle,
             secondary_corrections: pursuit_corrections(
                 g.secondary_corrections_per_s,
-                f64::from(g.period_ticks) / f64::from(s.plant.rate_hz),
+                s.guidance_period_s(),
             ),
             // RK4 sub-steps per segment: at N = 10 four give a terminal prediction error of
             // ~1e-5 m and ~4e-6 m/s against a converged integration, at least 1e3 below every

@@ -116,11 +116,10 @@ pub fn pursuit_end(cycles: &[PursuitCycle], s: &Scenario, from_s: f64) -> Option
         Some(i) => (Some(after[i].t_s), after[i + 1]),
         None => (None, after[0]),
     };
-    let period_s = f64::from(s.guidance.period_ticks) / f64::from(s.plant.rate_hz);
     let t_go_s = ended.tf_s - ended.t_s;
     let stop = if ended.degraded {
         PursuitStop::Fault
-    } else if t_go_s <= s.guidance.coast_s + period_s {
+    } else if t_go_s <= s.guidance.coast_s + s.guidance_period_s() {
         PursuitStop::TooLate { t_go_s }
     } else {
         PursuitStop::Stalled { t_go_s }
@@ -240,29 +239,22 @@ mod tests {
             "{line}"
         );
 
+        // The same cycles with cut-off at `tf_s`: their end and its sentence.
+        let with_cutoff = |c: &mut Vec<PursuitCycle>, tf_s: f64| {
+            for x in c.iter_mut() {
+                x.tf_s = tf_s;
+            }
+            let e = pursuit_end(c, &s, 30.0).expect("a secondary miss");
+            (e, e.sentence(&s))
+        };
         // Ending 4 s before cut-off: a stall in the drift-free window.
-        for x in c.iter_mut() {
-            x.tf_s = 35.0;
-        }
-        let e = pursuit_end(&c, &s, 30.0).expect("a secondary miss");
+        let (e, line) = with_cutoff(&mut c, 35.0);
         assert!(matches!(e.stop, PursuitStop::Stalled { .. }), "{e:?}");
-        assert!(
-            e.sentence(&s).contains("secondary_stop_s = 5 s"),
-            "{}",
-            e.sentence(&s)
-        );
-
+        assert!(line.contains("secondary_stop_s = 5 s"), "{line}");
         // Ending 2.05 s before cut-off: within coast_s and a period.
-        for x in c.iter_mut() {
-            x.tf_s = 33.05;
-        }
-        let e = pursuit_end(&c, &s, 30.0).expect("a secondary miss");
+        let (e, line) = with_cutoff(&mut c, 33.05);
         assert!(matches!(e.stop, PursuitStop::TooLate { .. }), "{e:?}");
-        assert!(
-            e.sentence(&s).contains("coast_s = 2 s"),
-            "{}",
-            e.sentence(&s)
-        );
+        assert!(line.contains("coast_s = 2 s"), "{line}");
 
         // A fault detected at the first cycle that gained nothing.
         c[3].degraded = true;

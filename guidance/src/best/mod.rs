@@ -247,26 +247,17 @@ fn closed_loop_candidates(
 /// of the flight at 3 quoted the last.
 fn closed_loop_settings(s: &Scenario) -> Vec<(&'static str, PmpcSettings)> {
     let own = PmpcSettings::from_scenario(s, ClockMode::Lockstep);
-    let g = &s.guidance;
     let d = GuidanceConfig::default();
-    let tuning = |g: &GuidanceConfig| {
-        [
-            g.secondary_weight,
-            g.secondary_step_deg,
-            g.secondary_stop_s,
-            g.secondary_drift,
-        ]
-    };
-    // Without a secondary condition the pursuit's tuning flies nothing.
-    if tuning(g) == tuning(&d) || s.secondary().is_empty() {
-        return vec![("", own)];
-    }
     let mut defaults = s.clone();
     let dg = &mut defaults.guidance;
     dg.secondary_weight = d.secondary_weight;
     dg.secondary_step_deg = d.secondary_step_deg;
     dg.secondary_stop_s = d.secondary_stop_s;
     dg.secondary_drift = d.secondary_drift;
+    // Without a secondary condition the pursuit's tuning flies nothing.
+    if defaults.guidance == s.guidance || s.secondary().is_empty() {
+        return vec![("", own)];
+    }
     vec![
         ("", own),
         (
@@ -423,9 +414,9 @@ pub fn best_from_flight(
         ));
     }
     let mut candidates = solve_all(&search, &starts)?;
+    let period = s.guidance.period_ticks;
     for (tuning, flight_settings) in closed_loop_settings(s) {
         for (name, start) in &starts {
-            let period = s.guidance.period_ticks;
             closed_loop_candidates(
                 &search,
                 &flight_settings,

@@ -98,12 +98,11 @@ impl Pmpc {
     /// the six left after a kT 1.05 change at 40 s (-0.0116 deg; met at the pace), and
     /// after a kT 1.10 change at 40 s it left the flight-path angle 1.05 tolerances out.
     /// Not otherwise: an actuator fault not yet detected leaves the model wrong, and a
-    /// dozen primary steps a
-    /// cycle against it moved where a hard-over of alpha at 10 s ended (the heading the best
-    /// meets, missed). In linear mode only a cycle that starts within the drift ceiling
-    /// takes the pace: its primary steps may command past a bound, and a dozen of them a
-    /// cycle chattered against it late in the burn (kT 1.10 from 30 s then missed the speed
-    /// by 2.3 tolerances; met at one a cycle).
+    /// dozen primary steps a cycle against it moved where a hard-over of alpha at 10 s
+    /// ended (the heading the best meets, missed). In linear mode only a cycle that starts
+    /// within the drift ceiling takes the pace: its primary steps may command past a bound,
+    /// and a dozen of them a cycle chattered against it late in the burn (kT 1.10 from 30 s
+    /// then missed the speed by 2.3 tolerances; met at one a cycle).
     pub(super) fn corrections_allowed(&self, d: &[f64; NC]) -> u32 {
         let s = &self.settings;
         let primary_steps_too = (s.qp() && (self.replanning || self.drift_stopped()))

@@ -178,8 +178,7 @@ impl DegradedJudge {
     /// Held conditions first: a step may not take one farther outside its tolerance; one
     /// that brings the held conditions closer to their tolerances is taken even if the
     /// primary miss grows a little (by at most [`HELD_RETURN_GROWTH`] of it), one that does
-    /// not must lower it.
-    /// Without holding, the miss must fall.
+    /// not must lower it. Without holding, the miss must fall.
     pub(super) fn accepts(&self, keep_met: bool, norm: f64, excess_after: f64) -> bool {
         if keep_met {
             (excess_after < self.excess_before && norm <= self.before * (1.0 + HELD_RETURN_GROWTH))

@@ -341,6 +341,11 @@ impl Scenario {
         &self.guidance.secondary
     }
 
+    /// The guidance period, s: `guidance.period_ticks` plant ticks.
+    pub fn guidance_period_s(&self) -> f64 {
+        f64::from(self.guidance.period_ticks) / f64::from(self.plant.rate_hz)
+    }
+
     /// The conditions the nominal reference must meet, in file order.
     pub fn reference_conditions(&self) -> &[Condition] {
         &self.target.reference_conditions
