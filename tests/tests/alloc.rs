@@ -243,7 +243,12 @@ fn fly_counted(mode: GuidanceMode, k_t: f64, trace_per_status: u64) -> Counts {
     let m = mission(&s).expect("reference");
     let mut driver = GuidanceDriver::new(&s, &m, mode, ClockMode::Lockstep, 1).expect("driver");
     let mut plant = PlantTick::new(&s, 1);
-    let dir = std::env::temp_dir().join(format!("alloc-test-{}-{mode:?}", std::process::id()));
+    // One directory per call: the tests of this file run in parallel in one process, and two
+    // of them fly the same mode (a shared directory was removed under the other's writer).
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir =
+        std::env::temp_dir().join(format!("alloc-test-{}-{mode:?}-{call}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut traj = CsvWriter::create(&dir.join("trajectory.csv"), TRAJECTORY_HEADER).unwrap();
     let mut ticks_csv = CsvWriter::create(&dir.join("ticks.csv"), TICKS_HEADER).unwrap();
