@@ -238,15 +238,30 @@ fn closed_loop_candidates(
     Ok(())
 }
 
+/// The secondary step caps (`guidance.secondary_step_deg`) the closed-loop candidates also
+/// fly after a change during the burn, beside the flight's own and the default 1 deg.
+/// Measured over the thrust-change family (kT 0.90-1.15 from 10-40 s, both modes): from a
+/// kT 1.10 change at 40 s the law at 1 deg ended at -0.013996 deg, at 2 and 3 deg at
+/// -0.013637 and -0.013603 deg (the primary conditions met in each); from t = 0 the three
+/// differ by less than 0.01 % of the longitude, so the probes fly only after a change
+/// (and not with a faulted axis, whose degraded correction takes no pursuit step).
+const PROBE_STEPS_DEG: [f64; 2] = [2.0, 3.0];
+
 /// The guidance settings the closed-loop candidates fly, each with what its candidates'
 /// names add: the flight's own, and where the flight's pursuit is tuned away from the
 /// defaults (`guidance.secondary_weight`, `secondary_step_deg`, `secondary_stop_s`,
 /// `secondary_drift`), the defaults' too. The bound must not move with the tuning of the
 /// guidance it judges: from one state at a kT 1.10 change at 40 s the QP law flown with
 /// `secondary_stop_s` 5, 4 and 3 ended at -0.0140, -0.0125 and -0.0147 deg, and the best
-/// of the flight at 3 quoted the last.
-fn closed_loop_settings(s: &Scenario) -> Vec<(&'static str, PmpcSettings)> {
+/// of the flight at 3 quoted the last. With `after_change` (the solve starts during the
+/// burn) the defaults with each of [`PROBE_STEPS_DEG`] too: with few cycles left, a larger
+/// step reaches further.
+fn closed_loop_settings(s: &Scenario, after_change: bool) -> Vec<(String, PmpcSettings)> {
     let own = PmpcSettings::from_scenario(s, ClockMode::Lockstep);
+    // Without a secondary condition the pursuit's tuning flies nothing.
+    if s.secondary().is_empty() {
+        return vec![(String::new(), own)];
+    }
     let d = GuidanceConfig::default();
     let mut defaults = s.clone();
     let dg = &mut defaults.guidance;
@@ -254,17 +269,33 @@ fn closed_loop_settings(s: &Scenario) -> Vec<(&'static str, PmpcSettings)> {
     dg.secondary_step_deg = d.secondary_step_deg;
     dg.secondary_stop_s = d.secondary_stop_s;
     dg.secondary_drift = d.secondary_drift;
-    // Without a secondary condition the pursuit's tuning flies nothing.
-    if defaults.guidance == s.guidance || s.secondary().is_empty() {
-        return vec![("", own)];
+    let mut tunings = vec![(String::new(), s.guidance.clone())];
+    if defaults.guidance != s.guidance {
+        tunings.push((
+            ", with the default pursuit settings".to_owned(),
+            defaults.guidance.clone(),
+        ));
     }
-    vec![
-        ("", own),
-        (
-            ", with the default pursuit settings",
-            PmpcSettings::from_scenario(&defaults, ClockMode::Lockstep),
-        ),
-    ]
+    if after_change {
+        for step in PROBE_STEPS_DEG {
+            let mut g = defaults.guidance.clone();
+            g.secondary_step_deg = step;
+            if tunings.iter().all(|(_, t)| *t != g) {
+                tunings.push((
+                    format!(", with the default pursuit settings but a {step} deg step"),
+                    g,
+                ));
+            }
+        }
+    }
+    tunings
+        .into_iter()
+        .map(|(name, g)| {
+            let mut t = s.clone();
+            t.guidance = g;
+            (name, PmpcSettings::from_scenario(&t, ClockMode::Lockstep))
+        })
+        .collect()
 }
 
 /// The best of `candidates` (the first of equals), as a [`BestAchievable`].
@@ -415,7 +446,11 @@ pub fn best_from_flight(
     }
     let mut candidates = solve_all(&search, &starts)?;
     let period = s.guidance.period_ticks;
-    for (tuning, flight_settings) in closed_loop_settings(s) {
+    // Probes after a thrust change only: where an axis is faulted the degraded correction
+    // flies, which no pursuit step cap steers.
+    let steers = |b: &AxisBehaviour| matches!(b, AxisBehaviour::Follows { .. });
+    let after_change = t0 > 0.0 && faulted.is_none_or(|f| f.iter().all(steers));
+    for (tuning, flight_settings) in closed_loop_settings(s, after_change) {
         for (name, start) in &starts {
             closed_loop_candidates(
                 &search,
@@ -620,13 +655,13 @@ mod tests {
     #[test]
     fn a_tuned_pursuit_adds_closed_loop_candidates_at_the_defaults() {
         let s = Scenario::default();
-        let own = closed_loop_settings(&s);
+        let own = closed_loop_settings(&s, false);
         assert_eq!(own.len(), 1);
         assert_eq!(own[0].0, "");
         let mut tuned = s.clone();
         tuned.guidance.secondary_stop_s = 3.0;
         tuned.guidance.coast_s = 1.5;
-        let both = closed_loop_settings(&tuned);
+        let both = closed_loop_settings(&tuned, false);
         assert_eq!(both.len(), 2);
         assert_eq!(both[0].1.secondary_stop_s, 3.0);
         assert_eq!(both[1].1.secondary_stop_s, s.guidance.secondary_stop_s);
@@ -637,6 +672,33 @@ mod tests {
         );
         // Not a pursuit key: the flight's own stays in both.
         assert_eq!(both[1].1.coast_s, 1.5);
+    }
+
+    /// After a change during the burn the closed-loop candidates also fly the probes' step
+    /// caps, each once (not again where the flight's own is one).
+    #[test]
+    fn after_a_change_the_probes_step_caps_fly_too() {
+        let s = Scenario::default();
+        let steps = |v: &[(String, PmpcSettings)]| {
+            v.iter()
+                .map(|(_, p)| p.secondary_step_rad.to_degrees())
+                .collect::<Vec<_>>()
+        };
+        let probed = closed_loop_settings(&s, true);
+        let got = steps(&probed);
+        assert_eq!(got.len(), 3, "{got:?}");
+        for (g, want) in got.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((g - want).abs() < 1e-12, "{got:?}");
+        }
+        assert!(probed[1].0.contains("2 deg step"), "{}", probed[1].0);
+        let mut tuned = s.clone();
+        tuned.guidance.secondary_step_deg = 2.0;
+        let got = steps(&closed_loop_settings(&tuned, true));
+        assert_eq!(got.len(), 3, "own 2, the defaults' 1, the probe 3: {got:?}");
+        // No secondary condition: only the flight's own.
+        let mut none = s.clone();
+        none.guidance.secondary.clear();
+        assert_eq!(closed_loop_settings(&none, true).len(), 1);
     }
 
     /// Replayed tick by tick or in one go, the plant flies the same flight.
