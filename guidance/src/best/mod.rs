@@ -298,6 +298,62 @@ fn closed_loop_settings(s: &Scenario, after_change: bool) -> Vec<(String, PmpcSe
         .collect()
 }
 
+/// Restart rounds after a thrust change during the burn: the closed-loop candidates flown
+/// again from the best candidate's profile, each round from the new best, until a round
+/// finds no better one (at most [`RESTART_ROUNDS`]). The pursuit is a local method and
+/// where it ends depends on where it starts: from one state at a kT 1.10 change at 40 s the
+/// default law ended at -0.0175 deg from the reference, -0.0140 from the flown profile of
+/// the 1 deg flight and -0.0121 from that of a flight at 3 deg.
+fn restart_rounds(
+    search: &Search,
+    tunings: &[(String, PmpcSettings)],
+    period_ticks: u32,
+    candidates: &mut Vec<Candidate>,
+) -> Result<(), GuidanceError> {
+    let o = &search.order;
+    let t0 = search.known.t_s;
+    for round in 1..=RESTART_ROUNDS {
+        let Some(best) = candidates.iter().reduce(|b, c| {
+            if o.better(&c.solved.miss, &b.solved.miss, 0.0) {
+                c
+            } else {
+                b
+            }
+        }) else {
+            return Ok(());
+        };
+        if best.solved.profile.tf_s <= t0 + 1.0 {
+            return Ok(());
+        }
+        let (start, was) = (best.solved.profile.clone(), best.solved.miss);
+        let from = if round == 1 {
+            "the best profile so far".to_owned()
+        } else {
+            format!("the best profile after {} restarts", round - 1)
+        };
+        for (tuning, settings) in tunings {
+            closed_loop_candidates(
+                search,
+                settings,
+                period_ticks,
+                &format!("{from}{tuning}"),
+                &start,
+                candidates,
+            )?;
+        }
+        if !candidates
+            .iter()
+            .any(|c| o.better(&c.solved.miss, &was, 0.0))
+        {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+/// At most this many restart rounds ([`restart_rounds`]).
+const RESTART_ROUNDS: u32 = 3;
+
 /// The best of `candidates` (the first of equals), as a [`BestAchievable`].
 fn pick(
     search: &Search,
@@ -450,17 +506,21 @@ pub fn best_from_flight(
     // flies, which no pursuit step cap steers.
     let steers = |b: &AxisBehaviour| matches!(b, AxisBehaviour::Follows { .. });
     let after_change = t0 > 0.0 && faulted.is_none_or(|f| f.iter().all(steers));
-    for (tuning, flight_settings) in closed_loop_settings(s, after_change) {
+    let tunings = closed_loop_settings(s, after_change);
+    for (tuning, flight_settings) in &tunings {
         for (name, start) in &starts {
             closed_loop_candidates(
                 &search,
-                &flight_settings,
+                flight_settings,
                 period,
                 &format!("{name}{tuning}"),
                 start,
                 &mut candidates,
             )?;
         }
+    }
+    if after_change {
+        restart_rounds(&search, &tunings, period, &mut candidates)?;
     }
     candidates.push(Candidate {
         solved: Solved {
@@ -857,6 +917,67 @@ mod tests {
         assert_eq!(solved.xf, last.x);
         assert!(flight.ticks.windows(2).all(|w| w[1].t_s > w[0].t_s));
         assert_eq!(flight.ticks[0].x, here.x);
+    }
+
+    /// After a thrust change late in the burn the restart rounds fly the closed-loop
+    /// candidates again from the best profile found, and end better than the first round
+    /// did (the pursuit ends where its start leads it), never worse.
+    #[test]
+    fn restarts_from_the_best_profile_tighten_a_late_change_s_bound() {
+        let mut s = Scenario::default();
+        s.perturbation.k_t = 1.10;
+        s.perturbation.k_t_start_s = 40.0;
+        let m = mission(&s).unwrap();
+        let settings = settings(&s);
+        let grid = LgGrid::new(settings.nodes).unwrap();
+        let plant = PlantReplay::new(&s, &grid);
+        let k = plant.tick_at(40.0);
+        let end = plant.fly(
+            &plant.flight_start(&m.reference.profile),
+            &m.reference.profile,
+            Some(k),
+        );
+        let start = ReplayStart {
+            tick: k,
+            x: end.x,
+            position: end.position,
+            faulted: None,
+        };
+        let t0 = plant.time_of(k);
+        let search = search_at(&s, &settings, m.target, &plant, start, t0);
+        let from_ref = reference_from(&grid, &m.reference.profile, t0);
+        let tunings = closed_loop_settings(&s, true);
+        let mut candidates = Vec::new();
+        for (tuning, st) in &tunings {
+            closed_loop_candidates(
+                &search,
+                st,
+                10,
+                &format!("the reference{tuning}"),
+                &from_ref,
+                &mut candidates,
+            )
+            .unwrap();
+        }
+        let o = &search.order;
+        let best_of = |c: &[Candidate]| {
+            c.iter()
+                .map(|c| c.solved.miss)
+                .reduce(|b, m| if o.better(&m, &b, 0.0) { m } else { b })
+                .unwrap()
+        };
+        let first = best_of(&candidates);
+        let n = candidates.len();
+        restart_rounds(&search, &tunings, 10, &mut candidates).unwrap();
+        assert!(candidates.len() > n, "no restart flown");
+        let after = best_of(&candidates);
+        assert!(o.primary_met(&after), "{after:?}");
+        assert!(
+            o.better(&after, &first, 0.0),
+            "restarts found nothing better: lon {} deg after, {} deg first",
+            after[1].to_degrees(),
+            first[1].to_degrees()
+        );
     }
 
     /// A thrust change during the burn gets a best, from the change: 5 % less thrust from
