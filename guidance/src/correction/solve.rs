@@ -133,6 +133,11 @@ impl Pins {
         self.len = 0;
     }
 
+    /// Keeps the first `len` rows.
+    pub fn truncate(&mut self, len: usize) {
+        self.len = self.len.min(len);
+    }
+
     /// Adds the row `sum_j coef[j] z_j = rhs` (`coef` no longer than `NZ_MAX`); false when full.
     pub fn push(&mut self, coef: &[f64], rhs: f64) -> bool {
         if self.len == MAX_PINS || coef.len() > NZ_MAX {

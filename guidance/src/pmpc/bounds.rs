@@ -61,21 +61,106 @@ impl Pmpc {
         }
     }
 
+    /// The full step with the current pins, into `z_full`.
+    fn solve_pinned(&mut self, dpsi: &[f64; NC]) -> Result<(), GuidanceError> {
+        let b = &mut self.buf;
+        solve_pinned_into(
+            &b.spec_full,
+            &self.ws.g,
+            &b.w,
+            &b.z0,
+            dpsi,
+            &b.pins,
+            &mut b.z_full,
+        )
+    }
+
+    /// Linear mode: pins the change of a command value between adjacent check points (the
+    /// horizon's start and node 1, adjacent nodes, node N and the horizon's end) where the
+    /// capped secondary step takes it past the rate limit further than the primary step
+    /// does: at 95 % of the limit, `rate_max / max(kc_est)` times their spacing, as the QP's
+    /// rate rows bound it (or where the primary step already has it). Returns whether it
+    /// added a pin. Measured (lockstep, the thrust-change family): without these rows the
+    /// pursuit after a kT 1.15 change at 30 s piled alpha onto its 60 deg bound at a cut-off
+    /// 1.4 s early and stalled at -0.0788 deg; with the node pairs only, -0.0331 deg; with the
+    /// ends too it meets every condition, as the QP does.
+    fn pin_rates(&mut self, cap: f64) -> bool {
+        let n = self.grid.n;
+        let kc_max = self.kc_est[0].max(self.kc_est[1]);
+        let rate = self.settings.bounds.rate_max_rps / kc_max;
+        self.grid
+            .node_times(self.profile.t0_s, self.profile.tf_s, &mut self.buf.node_t);
+        let last = self.buf.checks.len() - 1;
+        let mut added = false;
+        // The pairs: the horizon's start to node 1, node k to node k + 1, node N to its end.
+        for pair in 0..=n {
+            let mut w = [0.0; NZ_MAX / 2];
+            let dt = if pair == 0 {
+                for (k, &a) in self.buf.checks.weights(0).iter().enumerate() {
+                    w[k] = -a;
+                }
+                w[0] += 1.0;
+                self.buf.node_t[0] - self.profile.t0_s
+            } else if pair == n {
+                for (k, &a) in self.buf.checks.weights(last).iter().enumerate() {
+                    w[k] = a;
+                }
+                w[n - 1] -= 1.0;
+                self.profile.tf_s - self.buf.node_t[n - 1]
+            } else {
+                w[pair] = 1.0;
+                w[pair - 1] = -1.0;
+                self.buf.node_t[pair] - self.buf.node_t[pair - 1]
+            };
+            let lim = rate * dt.max(0.0);
+            for c in 0..2 {
+                let b = &self.buf;
+                let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
+                for (k, &a) in w[..n].iter().enumerate() {
+                    now += a * self.profile.u[k][c];
+                    dp += a * b.z_primary[2 * k + c];
+                    df += a * b.z_full[2 * k + c];
+                }
+                let primary_end = now + dp;
+                let capped_end = primary_end + cap * (df - dp);
+                if capped_end.abs() <= lim || capped_end.abs() <= primary_end.abs() {
+                    continue;
+                }
+                let target = if primary_end.abs() > lim {
+                    primary_end
+                } else {
+                    0.95 * lim * capped_end.signum()
+                };
+                let mut coef = [0.0; NZ_MAX];
+                for (k, &a) in w[..n].iter().enumerate() {
+                    coef[2 * k + c] = a;
+                }
+                let rhs = dp + (target - primary_end) / cap;
+                if self.buf.pins.push(&coef[..2 * n], rhs) {
+                    added = true;
+                }
+            }
+        }
+        added
+    }
+
     /// Linear mode: where the capped secondary step would push a command value (at a check
     /// point of `bound_checks`: a node, a horizon end or a midpoint) further past an actuator
     /// bound than the primary step does, re-solves the full step with that value pinned half
     /// a degree inside the bound, until no value crosses (at most `MAX_PINS` pins); returns
-    /// the cap to use. The linear mode has no
-    /// inequality constraints, so without this a secondary step that wants to go past a
-    /// bound is refused whole (a command past the bound would not fly as predicted) and the
-    /// secondary condition is never pursued where the flight runs along a bound (kT > 1:
-    /// alpha at its 60 deg bound at cut-off). A pinned value is an equality on the step,
-    /// not an inequality: an active-set step, not the QP's optimum, and every later check
-    /// (nonlinear prediction, `secondary_crosses`) still applies.
+    /// the cap to use; each round also pins the rates ([`Pmpc::pin_rates`]). The linear
+    /// mode has no inequality constraints, so without this a secondary step that wants to
+    /// go past a bound is refused whole (a command past the bound would not fly as
+    /// predicted) and the secondary condition is never pursued where the flight runs along
+    /// a bound (kT > 1: alpha at its 60 deg bound at cut-off). A pinned value is an
+    /// equality on the step, not an inequality: an active-set step, not the QP's optimum,
+    /// and every later check (nonlinear prediction, `secondary_crosses`) still applies.
     pub(super) fn pin_inside_bounds(&mut self, dpsi: &[f64; NC], mut cap: f64) -> f64 {
         let n = self.grid.n;
         let limits = self.command_limits();
         self.buf.pins.clear();
+        // Whether the rates are pinned too: not after their pins made the step singular.
+        let mut rates = true;
         for _ in 0..MAX_PINS {
             let mut added = false;
             for q in 0..self.buf.checks.len() {
@@ -115,22 +200,24 @@ impl Pmpc {
                     }
                 }
             }
+            let bound_pins = self.buf.pins.len();
+            if rates && self.pin_rates(cap) {
+                added = true;
+            }
             if !added {
                 return cap;
             }
-            let b = &mut self.buf;
-            let solved = solve_pinned_into(
-                &b.spec_full,
-                &self.ws.g,
-                &b.w,
-                &b.z0,
-                dpsi,
-                &b.pins,
-                &mut b.z_full,
-            );
+            let mut solved = self.solve_pinned(dpsi);
+            if solved.is_err() && self.buf.pins.len() > bound_pins {
+                // The rate pins made it singular: this round's bound pins alone.
+                self.buf.pins.truncate(bound_pins);
+                rates = false;
+                solved = self.solve_pinned(dpsi);
+            }
             if solved.is_err() {
                 // Too many pins for the conditions (singular): the unpinned step, which the
                 // bound check will then refuse.
+                let b = &mut self.buf;
                 b.pins.clear();
                 if solve_condensed_into(&b.spec_full, &self.ws.g, &b.w, &b.z0, dpsi, &mut b.z_full)
                     .is_err()

@@ -231,6 +231,81 @@ fn pin_inside_bounds_pins_what_the_secondary_step_pushes_past_a_bound() {
     }
 }
 
+/// The change of axis `c` between the check points of pair `pair` (0: the horizon's start
+/// and node 1; `n`: node N and the horizon's end; else nodes `pair` and `pair + 1`) after
+/// the primary step and after the secondary step at `cap`, and the pair's spacing in s.
+fn pair_values(g: &mut Pmpc, pair: usize, c: usize, cap: f64) -> (f64, f64, f64) {
+    let n = g.grid.n;
+    g.grid
+        .node_times(g.profile.t0_s, g.profile.tf_s, &mut g.buf.node_t);
+    let mut w = vec![0.0; n];
+    let dt = if pair == 0 {
+        for (k, &a) in g.buf.checks.weights(0).iter().enumerate() {
+            w[k] = -a;
+        }
+        w[0] += 1.0;
+        g.buf.node_t[0] - g.profile.t0_s
+    } else if pair == n {
+        let last = g.buf.checks.len() - 1;
+        for (k, &a) in g.buf.checks.weights(last).iter().enumerate() {
+            w[k] = a;
+        }
+        w[n - 1] -= 1.0;
+        g.profile.tf_s - g.buf.node_t[n - 1]
+    } else {
+        w[pair] = 1.0;
+        w[pair - 1] = -1.0;
+        g.buf.node_t[pair] - g.buf.node_t[pair - 1]
+    };
+    let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
+    for (k, &a) in w.iter().enumerate() {
+        now += a * g.profile.u[k][c];
+        dp += a * g.buf.z_primary[2 * k + c];
+        df += a * g.buf.z_full[2 * k + c];
+    }
+    (now + dp, now + dp + cap * (df - dp), dt)
+}
+
+#[test]
+fn the_linear_secondary_step_is_pinned_inside_the_rate_limit() {
+    let (mut g, _, _) = predicted();
+    assert_eq!(g.settings.mode, GuidanceMode::Linear);
+    let model = g.model();
+    let h = 0.5 * (g.profile.tf_s - g.profile.t0_s);
+    linearize(&model, &g.pred, &g.scaling, h, &mut g.lin);
+    sensitivity(&g.grid, &g.lin, &mut g.ws).unwrap();
+    let b = &mut g.buf;
+    b.spec_full
+        .weights_into(&g.grid, &g.profile.u, g.lin.t_ref_s, &mut b.w, &mut b.z0);
+    let dpsi = [0.0; NC];
+    let n = g.grid.n;
+    let rate = g.settings.bounds.rate_max_rps / g.kc_est[0].max(g.kc_est[1]);
+    // A secondary step that moves alpha at a middle node by a degree more than the rate
+    // allows over the shorter of its two spacings (well inside the angle bounds).
+    let k = n / 2;
+    g.buf.z_primary.fill(0.0);
+    g.buf.z_full.fill(0.0);
+    let (_, _, dt_before) = pair_values(&mut g, k, 0, 1.0);
+    let (_, _, dt_after) = pair_values(&mut g, k + 1, 0, 1.0);
+    g.buf.z_full[2 * k] = rate * dt_before.min(dt_after) + 1.0_f64.to_radians();
+    let over = |g: &mut Pmpc, cap: f64| {
+        (0..=n)
+            .filter(|&p| {
+                let (primary, capped, dt) = pair_values(g, p, 0, cap);
+                capped.abs() > (rate * dt).max(primary.abs()) + 1e-9
+            })
+            .count()
+    };
+    assert!(
+        over(&mut g, 1.0) > 0,
+        "the test's step does not cross the rate"
+    );
+    let cap = g.pin_inside_bounds(&dpsi, 1.0);
+    assert!(!g.buf.pins.is_empty(), "pinned");
+    assert!(cap > 0.0 && cap <= 1.0, "{cap}");
+    assert_eq!(over(&mut g, cap), 0, "a pair still past the rate limit");
+}
+
 #[test]
 fn the_first_measurement_says_nothing_about_effectiveness() {
     // At t = 0 the actuator has not flown any command yet: the flown angles are its
