@@ -134,7 +134,7 @@ fn no_flight_beats_its_best() {
 /// A thrust change whose flight ends short of its best says, in the longitude's line, how
 /// the guidance's pursuit ended: through `cosim run`, a kT 1.10 change 6 s before cut-off
 /// (QP) stalls in the last `secondary_stop_s`, where its steps may not let the primary
-/// misses drift, and a kT 1.15 change at 30 s in linear mode stalls with its secondary steps
+/// misses drift, and a kT 1.15 change at 40 s in linear mode stalls with its secondary steps
 /// pinned at a bound.
 #[test]
 fn a_flight_short_of_its_best_says_how_its_pursuit_ended() {
@@ -147,8 +147,8 @@ fn a_flight_short_of_its_best_says_how_its_pursuit_ended() {
             &["the pursuit stalled", "secondary_stop_s = 5 s"],
         ),
         (
-            "linear-kt115-at30",
-            &["--mode", "linear", "--kT", "1.15", "--kT-start-s", "30"],
+            "linear-kt115-at40",
+            &["--mode", "linear", "--kT", "1.15", "--kT-start-s", "40"],
             &[
                 "the pursuit stalled",
                 "cycles pinned the linear mode's secondary step",
