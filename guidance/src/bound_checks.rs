@@ -12,7 +12,8 @@
 //! Measured and left out (cosim table, linear kT 1.10/1.15 and (kc, kT) = (1.25, 1.10)):
 //! midpoints between the end nodes and the horizon ends (the extrapolated stretch) made the
 //! longitude miss 40x worse; checks of the command's change against the rate limit changed
-//! nothing.
+//! nothing on the paper's cases (the secondary step now pins the rate too, for a thrust
+//! change during the burn: `Pmpc::pin_rates`).
 
 use crate::gauss::LgGrid;
 

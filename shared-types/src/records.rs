@@ -592,7 +592,7 @@ pub struct CommandRow {
     /// Active QP rows.
     #[serde(default)]
     pub qp_active_rows: Option<u32>,
-    /// Command values the secondary step pinned at a bound.
+    /// Command values the secondary step pinned at a bound, and changes at the rate limit.
     #[serde(default)]
     pub secondary_pins: Option<u32>,
     /// How the guidance predicts alpha to fly in this cycle: `follows` (the command, with the

@@ -254,11 +254,12 @@ pub fn flight_judgement(d: &FlightData, mode: &str) -> Option<Judgement> {
 }
 
 /// The reason of a linear flight's secondary miss when its secondary steps ran into the
-/// actuator bounds: more than a tenth of its cycles pinned a command value at a bound
-/// (`commands.csv` `secondary_pins`). The linear correction has no inequality constraints;
-/// its secondary step is kept inside the bounds by pinning the values that would cross (an
-/// active-set step, `guidance::bound_checks`), which the nonlinear check refuses where the
-/// linear model departs from the bounded, rate-limited actuator.
+/// actuator bounds: more than a tenth of its cycles pinned a command value at a bound or a
+/// change at the rate limit (`commands.csv` `secondary_pins`). The linear correction has no
+/// inequality constraints; its secondary step is kept inside the bounds and the rate by
+/// pinning the values that would cross (an active-set step, `guidance::bound_checks`),
+/// which the nonlinear check refuses where the linear model departs from the bounded,
+/// rate-limited actuator.
 pub fn pinned_secondary_reason(d: &FlightData) -> Option<String> {
     let c = &d.commands;
     let pinned = c.cycles_pinned?;
@@ -268,7 +269,7 @@ pub fn pinned_secondary_reason(d: &FlightData) -> Option<String> {
     Some(format!(
         "bound-limited in linear mode: {pinned} of {} cycles had to pin the secondary step \
          inside an actuator bound (or where the estimated effectiveness saturates the flown \
-         angle); the linear correction has no inequality constraints, and its pinned steps, \
+         angle) or its rate limit; the linear correction has no inequality constraints, and its pinned steps, \
          whose effect near the bounds its linear model (no bounds, no rate limit) mispredicts, \
          fell short before the pursuit stopped; the QP mode, which carries the bounds and the \
          rate limit, is the comparison",

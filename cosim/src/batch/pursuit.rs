@@ -25,7 +25,8 @@ pub struct PursuitCycle {
     pub secondary: f64,
     /// An axis was flown by its fault model (a detected fault).
     pub degraded: bool,
-    /// Linear mode: the cycle pinned a command value of its secondary step at a bound.
+    /// Linear mode: the cycle pinned a command value of its secondary step at a bound or a
+    /// change at the rate limit.
     pub pinned: bool,
     /// The cycle made at least one correction.
     pub corrected: bool,
@@ -91,7 +92,8 @@ pub struct PursuitEnd {
     pub secondary: f64,
     /// Why.
     pub stop: PursuitStop,
-    /// Cycles from the start that pinned a secondary step at a bound, and cycles from the
+    /// Cycles from the start that pinned a secondary step at a bound or the rate limit, and
+    /// cycles from the
     /// start (linear mode's records; the pins are 0 in QP mode).
     pub pinned: (usize, usize),
 }
@@ -182,8 +184,8 @@ impl PursuitEnd {
         if pinned > 0 {
             format!(
                 "{why}; {pinned} of {cycles} cycles pinned the linear mode's secondary step \
-                 inside an actuator bound (it has no inequality constraints; the QP mode, which \
-                 carries the bounds and the rate limit, is the comparison)"
+                 inside an actuator bound or its rate limit (it has no inequality constraints; \
+                 the QP mode, which carries the bounds and the rate limit, is the comparison)"
             )
         } else {
             why

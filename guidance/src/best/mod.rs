@@ -243,8 +243,9 @@ fn closed_loop_candidates(
 /// Measured over the thrust-change family (kT 0.90-1.15 from 10-40 s, both modes): from a
 /// kT 1.10 change at 40 s the law at 1 deg ended at -0.013996 deg, at 2 and 3 deg at
 /// -0.013637 and -0.013603 deg (the primary conditions met in each); from t = 0 the three
-/// differ by less than 0.01 % of the longitude, so the probes fly only after a change
-/// (and not with a faulted axis, whose degraded correction takes no pursuit step).
+/// differ by less than 0.01 % of the longitude, so the probes fly only after a change during
+/// the burn that leaves every axis steering (a thrust change, or a loss of effectiveness:
+/// not a lock, float or hard-over, whose degraded correction takes no pursuit step).
 const PROBE_STEPS_DEG: [f64; 2] = [2.0, 3.0];
 
 /// The guidance settings the closed-loop candidates fly, each with what its candidates'
@@ -329,7 +330,7 @@ fn restart_rounds(
         let from = if round == 1 {
             "the best profile so far".to_owned()
         } else {
-            format!("the best profile after {} restarts", round - 1)
+            format!("the best profile after restart {}", round - 1)
         };
         for (tuning, settings) in tunings {
             closed_loop_candidates(
@@ -502,8 +503,8 @@ pub fn best_from_flight(
     }
     let mut candidates = solve_all(&search, &starts)?;
     let period = s.guidance.period_ticks;
-    // Probes after a thrust change only: where an axis is faulted the degraded correction
-    // flies, which no pursuit step cap steers.
+    // Probes after a change during the burn that leaves every axis steering: where one is
+    // held, floats or is driven, the degraded correction flies, which no step cap steers.
     let steers = |b: &AxisBehaviour| matches!(b, AxisBehaviour::Follows { .. });
     let after_change = t0 > 0.0 && faulted.is_none_or(|f| f.iter().all(steers));
     let tunings = closed_loop_settings(s, after_change);

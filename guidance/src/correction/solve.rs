@@ -98,7 +98,8 @@ pub const MAX_PINS: usize = 24;
 
 /// Extra equality rows `a_i . z = r_i` of a step, beside the primary conditions: the linear
 /// mode pins a command value (a node, or the profile's value at a horizon end) that its
-/// secondary step would otherwise push past an actuator bound. Fixed-size, so building and
+/// secondary step would otherwise push past an actuator bound, and the change between
+/// adjacent check points that it would push past the rate limit. Fixed-size, so building and
 /// solving with pins does not touch the heap.
 #[derive(Debug, Clone)]
 pub struct Pins {
@@ -131,11 +132,6 @@ impl Pins {
     /// Removes every row.
     pub fn clear(&mut self) {
         self.len = 0;
-    }
-
-    /// Keeps the first `len` rows.
-    pub fn truncate(&mut self, len: usize) {
-        self.len = self.len.min(len);
     }
 
     /// Adds the row `sum_j coef[j] z_j = rhs` (`coef` no longer than `NZ_MAX`); false when full.

@@ -123,7 +123,10 @@ impl Pmpc {
                 }
                 let primary_end = now + dp;
                 let capped_end = primary_end + cap * (df - dp);
-                if capped_end.abs() <= lim || capped_end.abs() <= primary_end.abs() {
+                // Below the solver's round-off (a value the primary step already has past
+                // the rate would otherwise be pinned again, and the step go singular).
+                const SLACK_RAD: f64 = 1e-12;
+                if capped_end.abs() <= lim || capped_end.abs() <= primary_end.abs() + SLACK_RAD {
                     continue;
                 }
                 let target = if primary_end.abs() > lim {
@@ -148,19 +151,28 @@ impl Pmpc {
     /// point of `bound_checks`: a node, a horizon end or a midpoint) further past an actuator
     /// bound than the primary step does, re-solves the full step with that value pinned half
     /// a degree inside the bound, until no value crosses (at most `MAX_PINS` pins); returns
-    /// the cap to use; each round also pins the rates ([`Pmpc::pin_rates`]). The linear
+    /// the cap to use; each round also pins the rates ([`Pmpc::pin_rates`]), and where a
+    /// rate pin makes the step singular the rounds are made again without them. The linear
     /// mode has no inequality constraints, so without this a secondary step that wants to
     /// go past a bound is refused whole (a command past the bound would not fly as
     /// predicted) and the secondary condition is never pursued where the flight runs along
     /// a bound (kT > 1: alpha at its 60 deg bound at cut-off). A pinned value is an
     /// equality on the step, not an inequality: an active-set step, not the QP's optimum,
     /// and every later check (nonlinear prediction, `secondary_crosses`) still applies.
-    pub(super) fn pin_inside_bounds(&mut self, dpsi: &[f64; NC], mut cap: f64) -> f64 {
+    pub(super) fn pin_inside_bounds(&mut self, dpsi: &[f64; NC], cap: f64) -> f64 {
+        // With the rate pins first; where they make the step singular, the bounds' alone
+        // from the start, as if the rate were not pinned.
+        self.pin_rounds(dpsi, cap, true)
+            .unwrap_or_else(|| self.pin_rounds(dpsi, cap, false).unwrap_or(cap))
+    }
+
+    /// The rounds of [`Pmpc::pin_inside_bounds`], pinning the rates too with `rates`:
+    /// `None` when a step with a rate pin was singular (nothing is then kept).
+    fn pin_rounds(&mut self, dpsi: &[f64; NC], mut cap: f64, rates: bool) -> Option<f64> {
         let n = self.grid.n;
         let limits = self.command_limits();
         self.buf.pins.clear();
-        // Whether the rates are pinned too: not after their pins made the step singular.
-        let mut rates = true;
+        let mut rate_pinned = false;
         for _ in 0..MAX_PINS {
             let mut added = false;
             for q in 0..self.buf.checks.len() {
@@ -200,21 +212,17 @@ impl Pmpc {
                     }
                 }
             }
-            let bound_pins = self.buf.pins.len();
             if rates && self.pin_rates(cap) {
                 added = true;
+                rate_pinned = true;
             }
             if !added {
-                return cap;
+                return Some(cap);
             }
-            let mut solved = self.solve_pinned(dpsi);
-            if solved.is_err() && self.buf.pins.len() > bound_pins {
-                // The rate pins made it singular: this round's bound pins alone.
-                self.buf.pins.truncate(bound_pins);
-                rates = false;
-                solved = self.solve_pinned(dpsi);
-            }
-            if solved.is_err() {
+            if self.solve_pinned(dpsi).is_err() {
+                if rate_pinned {
+                    return None;
+                }
                 // Too many pins for the conditions (singular): the unpinned step, which the
                 // bound check will then refuse.
                 let b = &mut self.buf;
@@ -224,14 +232,14 @@ impl Pmpc {
                 {
                     b.z_full.copy_from(&b.z_primary);
                 }
-                return cap;
+                return Some(cap);
             }
             // A smaller cap keeps every pinned value inside (it moves less toward its pin).
             cap = cap.min(self.secondary_cap());
             if self.buf.pins.len() == MAX_PINS {
-                return cap;
+                return Some(cap);
             }
         }
-        cap
+        Some(cap)
     }
 }

@@ -50,8 +50,9 @@ pub struct CycleOutcome {
     /// Inequality rows (node bounds, rates, dtf) active at the QP solution, the most of the
     /// cycle's QPs (0 in linear mode).
     pub qp_active_bounds: u32,
-    /// Linear mode: command values its secondary step pinned onto a bound, the most of the
-    /// cycle's steps (0 in QP mode and when no secondary step was tried).
+    /// Linear mode: command values its secondary step pinned onto a bound, and changes it
+    /// pinned at the rate limit, the most of the cycle's steps (0 in QP mode and when no
+    /// secondary step was tried).
     pub secondary_pins: u32,
 }
 

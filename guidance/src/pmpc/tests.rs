@@ -279,9 +279,11 @@ fn the_linear_secondary_step_is_pinned_inside_the_rate_limit() {
         .weights_into(&g.grid, &g.profile.u, g.lin.t_ref_s, &mut b.w, &mut b.z0);
     let dpsi = [0.0; NC];
     let n = g.grid.n;
+    // A slow actuator, so that a step past the rate stays well inside the angle bounds.
+    g.settings.bounds.rate_max_rps = 1.0_f64.to_radians();
     let rate = g.settings.bounds.rate_max_rps / g.kc_est[0].max(g.kc_est[1]);
     // A secondary step that moves alpha at a middle node by a degree more than the rate
-    // allows over the shorter of its two spacings (well inside the angle bounds).
+    // allows over the shorter of its two spacings.
     let k = n / 2;
     g.buf.z_primary.fill(0.0);
     g.buf.z_full.fill(0.0);
@@ -300,6 +302,17 @@ fn the_linear_secondary_step_is_pinned_inside_the_rate_limit() {
         over(&mut g, 1.0) > 0,
         "the test's step does not cross the rate"
     );
+    // No angle bound is crossed: the pins the step gets are the rate's.
+    let limits = g.command_limits();
+    for q in 0..g.buf.checks.len() {
+        for c in 0..2 {
+            let (_, capped) = check_values(&g, q, c, 1.0);
+            assert!(
+                excess(capped, limits.u_min[c], limits.u_max[c]) == 0.0,
+                "check {q} axis {c}: the test's step crosses an angle bound ({capped} rad)"
+            );
+        }
+    }
     let cap = g.pin_inside_bounds(&dpsi, 1.0);
     assert!(!g.buf.pins.is_empty(), "pinned");
     assert!(cap > 0.0 && cap <= 1.0, "{cap}");
