@@ -40,6 +40,7 @@ fn cmd(shards: u64) -> SlurmCmd {
         cosim_bin: None,
         overwrite: false,
         guidance_exec: None,
+        engine: None,
     }
 }
 
@@ -310,6 +311,7 @@ fn the_indexed_job_has_the_shards_and_the_spec() {
         pvc: "data".into(),
         cpus: 2,
         guidance_exec: None,
+        engine: None,
     };
     let plan = K8sPlan::new(&k, text.to_string(), 8).expect("a valid plan");
     let m = shards_manifest(&plan);
@@ -355,4 +357,80 @@ fn the_indexed_job_has_the_shards_and_the_spec() {
     )
     .expect_err("5 > 4");
     assert!(e.to_string().starts_with("--parallelism: "), "{e}");
+}
+
+/// `--engine` reaches every shard's command line on both clusters; without it the line has
+/// none (the shard takes the spec's, else its default).
+#[test]
+fn the_engine_flag_is_passed_on_to_every_shard() {
+    use cosim::campaign::engine::Engine;
+    let mut c = cmd(4);
+    assert!(
+        !array_script(
+            &SlurmPlan::new(&c, Path::new("/c"), Path::new("/s"), Path::new("/o"), 8)
+                .expect("plan")
+        )
+        .contains("--engine")
+    );
+    c.engine = Some(Engine::Processes);
+    let s = array_script(
+        &SlurmPlan::new(&c, Path::new("/c"), Path::new("/s"), Path::new("/o"), 8).expect("plan"),
+    );
+    assert!(s.contains("--jobs 3 --engine processes\n"), "{s}");
+    let k = K8sCmd {
+        spec: PathBuf::from("spec.toml"),
+        shards: 2,
+        parallelism: None,
+        merge: false,
+        image: "registry/cosim:1".into(),
+        cosim_bin: "/usr/local/bin/cosim".into(),
+        name: "mc".into(),
+        pvc: "data".into(),
+        cpus: 2,
+        guidance_exec: None,
+        engine: Some(Engine::Memory),
+    };
+    let m =
+        shards_manifest(&K8sPlan::new(&k, "[campaign]\nflights = 8\n".into(), 8).expect("plan"));
+    assert!(m.contains("--jobs 2 --engine memory\"]\n"), "{m}");
+}
+
+/// `--engine memory` for a real-time spec is refused before anything is written, naming the
+/// flag and why (exit status 2), on both clusters.
+#[test]
+fn a_memory_engine_for_a_real_time_spec_is_refused() {
+    let _slot = tests::cpu::lockstep_slot();
+    let s = Scratch::new("campaign-engine-rt");
+    let spec = s.path("spec.toml");
+    fs::write(&spec, spec_text(8).replace("\"lockstep\"", "\"realtime\"")).expect("spec");
+    let out = s.path("c");
+    for cluster in [&["slurm", "--out", p(&out)][..], &["k8s"][..]] {
+        let done = Command::new(bin("cosim"))
+            .args([
+                "campaign",
+                cluster[0],
+                p(&spec),
+                "--shards",
+                "2",
+                "--engine",
+                "memory",
+            ])
+            .args(&cluster[1..])
+            .output()
+            .expect("running cosim");
+        let stderr = String::from_utf8_lossy(&done.stderr);
+        assert_eq!(done.status.code(), Some(2), "{}: {stderr}", cluster[0]);
+        assert!(
+            stderr.contains("--engine memory") && stderr.contains("realtime"),
+            "{}: {stderr}",
+            cluster[0]
+        );
+        assert!(
+            done.stdout.is_empty(),
+            "{}: printed {:?}",
+            cluster[0],
+            done.stdout
+        );
+    }
+    assert!(!out.exists(), "a refused command wrote {}", out.display());
 }

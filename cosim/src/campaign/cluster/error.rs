@@ -45,6 +45,10 @@ pub enum ClusterError {
     /// A flag the scripts cannot carry.
     #[error(transparent)]
     Script(#[from] ScriptError),
+    /// An engine that cannot fly the spec (`memory` with a real-time clock or the mode
+    /// `brought`).
+    #[error("{0}")]
+    Engine(String),
     /// The output folder cannot be used.
     #[error(transparent)]
     OutDir(#[from] OutDirError),

@@ -66,6 +66,10 @@ pub struct K8sCmd {
     /// on to every shard (it wins over the spec's [campaign] guidance_exec).
     #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
     pub guidance_exec: Option<String>,
+    /// The shards' engine (`memory`, `processes`), passed on to every shard (it wins over
+    /// the spec's [campaign] engine); `memory` only for a lockstep campaign of built-in modes.
+    #[arg(long, value_name = "ENGINE", value_parser = crate::campaign::engine::parse_engine_flag)]
+    pub engine: Option<crate::campaign::engine::Engine>,
 }
 
 /// The validated content of the manifests.
@@ -89,6 +93,8 @@ pub struct K8sPlan {
     pub spec_text: String,
     /// `--guidance-exec`, passed on to the shards.
     pub guidance_exec: Option<String>,
+    /// `--engine`, passed on to the shards.
+    pub engine: Option<crate::campaign::engine::Engine>,
 }
 
 impl K8sPlan {
@@ -120,6 +126,7 @@ impl K8sPlan {
             cpus: cmd.cpus,
             spec_text,
             guidance_exec: cmd.guidance_exec.clone(),
+            engine: cmd.engine,
         })
     }
 }
@@ -181,12 +188,13 @@ pub fn shards_manifest(plan: &K8sPlan) -> String {
         '-'
     };
     let script = format!(
-        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --resume --shard \"$((JOB_COMPLETION_INDEX + 1))/{n}\" --jobs {cpus}{exec}",
+        "exec {cosim} campaign /spec/spec.toml --out \"/data/{name}/shards/$JOB_COMPLETION_INDEX\" --resume --shard \"$((JOB_COMPLETION_INDEX + 1))/{n}\" --jobs {cpus}{exec}{engine}",
         cosim = super::slurm::shell_quote(&plan.cosim),
         name = plan.name,
         n = plan.shards,
         cpus = plan.cpus,
         exec = super::slurm::guidance_exec_flag(plan.guidance_exec.as_deref()),
+        engine = super::slurm::engine_flag(plan.engine),
     );
     format!(
         "{usage}apiVersion: v1

@@ -25,10 +25,17 @@ use slurm::{
 pub use error::{ClusterError, SbatchError, SubmitError};
 
 /// The spec's number of flights and its text; the mode `brought` and a program
-/// (`guidance_exec`, the flag or the spec's key) go together.
-fn spec_flights(path: &Path, guidance_exec: Option<&str>) -> Result<(u64, String), ClusterError> {
+/// (`guidance_exec`, the flag or the spec's key) go together, and the engine (the flag's,
+/// else the spec's) can fly the spec.
+fn spec_flights(
+    path: &Path,
+    guidance_exec: Option<&str>,
+    engine: Option<crate::campaign::engine::Engine>,
+) -> Result<(u64, String), ClusterError> {
     let spec = crate::campaign::spec::CampaignSpec::load(path)?;
     crate::campaign::mode::brought_line(&spec, guidance_exec)?;
+    crate::campaign::engine::resolve(engine, &spec, false)
+        .map_err(|e| ClusterError::Engine(e.to_string()))?;
     let text = std::fs::read_to_string(path).map_err(|source| ClusterError::SpecRead {
         path: path.to_path_buf(),
         source,
@@ -83,7 +90,7 @@ pub fn slurm(cmd: &SlurmCmd) -> Result<u8, ClusterError> {
 
 /// The validated plan and the absolute campaign folder (nothing written).
 fn slurm_plan(cmd: &SlurmCmd) -> Result<(SlurmPlan, PathBuf), ClusterError> {
-    let (flights, _) = spec_flights(&cmd.spec, cmd.guidance_exec.as_deref())?;
+    let (flights, _) = spec_flights(&cmd.spec, cmd.guidance_exec.as_deref(), cmd.engine)?;
     let spec = std::fs::canonicalize(&cmd.spec).map_err(|source| ClusterError::SpecPath {
         path: cmd.spec.clone(),
         source,
@@ -148,7 +155,7 @@ fn on_path(name: &str) -> Option<PathBuf> {
 
 /// `cosim campaign k8s`: the manifest on stdout.
 pub fn k8s(cmd: &K8sCmd) -> Result<u8, ClusterError> {
-    let (flights, text) = spec_flights(&cmd.spec, cmd.guidance_exec.as_deref())?;
+    let (flights, text) = spec_flights(&cmd.spec, cmd.guidance_exec.as_deref(), cmd.engine)?;
     let plan = K8sPlan::new(cmd, text, flights)?;
     let text = if cmd.merge {
         merge_manifest(&plan)

@@ -68,6 +68,10 @@ pub struct SlurmCmd {
     /// on to every shard (it wins over the spec's [campaign] guidance_exec).
     #[arg(long = "guidance-exec", value_name = "\"PROGRAM ARGS...\"")]
     pub guidance_exec: Option<String>,
+    /// The shards' engine (`memory`, `processes`), passed on to every shard (it wins over
+    /// the spec's [campaign] engine); `memory` only for a lockstep campaign of built-in modes.
+    #[arg(long, value_name = "ENGINE", value_parser = crate::campaign::engine::parse_engine_flag)]
+    pub engine: Option<crate::campaign::engine::Engine>,
 }
 
 /// A script that cannot be written as asked: one line naming the flag, exit status 2.
@@ -126,6 +130,8 @@ pub struct SlurmPlan {
     pub partition: Option<String>,
     /// `--guidance-exec`, passed on to the shards.
     pub guidance_exec: Option<String>,
+    /// `--engine`, passed on to the shards.
+    pub engine: Option<crate::campaign::engine::Engine>,
 }
 
 impl SlurmPlan {
@@ -159,6 +165,7 @@ impl SlurmPlan {
             time: cmd.time.clone(),
             partition: cmd.partition.clone(),
             guidance_exec: cmd.guidance_exec.clone(),
+            engine: cmd.engine,
         })
     }
 }
@@ -236,7 +243,7 @@ cosim={cosim}
 spec={spec_q}
 out={out_q}
 k=${{SLURM_ARRAY_TASK_ID:?this script runs as a task of a Slurm job array: submit it with sbatch}}
-exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --resume --shard \"$((k + 1))/{n}\" --jobs {cpus}{exec}
+exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --resume --shard \"$((k + 1))/{n}\" --jobs {cpus}{exec}{engine}
 ",
         spec = plan.spec,
         n = plan.shards,
@@ -250,7 +257,13 @@ exec \"$cosim\" campaign \"$spec\" --out \"$out/shards/$k\" --resume --shard \"$
         out_q = shell_quote(&plan.out),
         cpus = plan.cpus_per_task,
         exec = guidance_exec_flag(plan.guidance_exec.as_deref()),
+        engine = engine_flag(plan.engine),
     )
+}
+
+/// ` --engine NAME` for a shard's command line, or nothing.
+pub fn engine_flag(engine: Option<crate::campaign::engine::Engine>) -> String {
+    engine.map_or_else(String::new, |e| format!(" --engine {}", e.name()))
 }
 
 /// ` --guidance-exec 'LINE'` for a shard's command line, or nothing.
