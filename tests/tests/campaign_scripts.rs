@@ -44,6 +44,24 @@ fn cmd(shards: u64) -> SlurmCmd {
     }
 }
 
+/// `cosim campaign k8s` with `shards` shards, `parallelism`, 2 CPUs each, and no program
+/// or engine of its own.
+fn k8s_cmd(shards: u64, parallelism: Option<u64>) -> K8sCmd {
+    K8sCmd {
+        spec: PathBuf::from("spec.toml"),
+        shards,
+        parallelism,
+        merge: false,
+        image: "registry/cosim:1".into(),
+        cosim_bin: "/usr/local/bin/cosim".into(),
+        name: "mc".into(),
+        pvc: "data".into(),
+        cpus: 2,
+        guidance_exec: None,
+        engine: None,
+    }
+}
+
 fn plan(shards: u64, out: &str, cosim: &str) -> SlurmPlan {
     SlurmPlan::new(
         &cmd(shards),
@@ -300,19 +318,7 @@ fn without_sbatch_or_with_bad_shards_nothing_is_written() {
 #[test]
 fn the_indexed_job_has_the_shards_and_the_spec() {
     let text = "  # a first line with spaces\n[campaign]\nflights = 8\n\n";
-    let k = K8sCmd {
-        spec: PathBuf::from("spec.toml"),
-        shards: 4,
-        parallelism: Some(2),
-        merge: false,
-        image: "registry/cosim:1".into(),
-        cosim_bin: "/usr/local/bin/cosim".into(),
-        name: "mc".into(),
-        pvc: "data".into(),
-        cpus: 2,
-        guidance_exec: None,
-        engine: None,
-    };
+    let k = k8s_cmd(4, Some(2));
     let plan = K8sPlan::new(&k, text.to_string(), 8).expect("a valid plan");
     let m = shards_manifest(&plan);
     for line in [
@@ -364,31 +370,18 @@ fn the_indexed_job_has_the_shards_and_the_spec() {
 #[test]
 fn the_engine_flag_is_passed_on_to_every_shard() {
     use cosim::campaign::engine::Engine;
+    let script = |c: &SlurmCmd| {
+        let plan = SlurmPlan::new(c, Path::new("/c"), Path::new("/s"), Path::new("/o"), 8);
+        array_script(&plan.expect("plan"))
+    };
     let mut c = cmd(4);
-    assert!(
-        !array_script(
-            &SlurmPlan::new(&c, Path::new("/c"), Path::new("/s"), Path::new("/o"), 8)
-                .expect("plan")
-        )
-        .contains("--engine")
-    );
+    assert!(!script(&c).contains("--engine"));
     c.engine = Some(Engine::Processes);
-    let s = array_script(
-        &SlurmPlan::new(&c, Path::new("/c"), Path::new("/s"), Path::new("/o"), 8).expect("plan"),
-    );
+    let s = script(&c);
     assert!(s.contains("--jobs 3 --engine processes\n"), "{s}");
     let k = K8sCmd {
-        spec: PathBuf::from("spec.toml"),
-        shards: 2,
-        parallelism: None,
-        merge: false,
-        image: "registry/cosim:1".into(),
-        cosim_bin: "/usr/local/bin/cosim".into(),
-        name: "mc".into(),
-        pvc: "data".into(),
-        cpus: 2,
-        guidance_exec: None,
         engine: Some(Engine::Memory),
+        ..k8s_cmd(2, None)
     };
     let m =
         shards_manifest(&K8sPlan::new(&k, "[campaign]\nflights = 8\n".into(), 8).expect("plan"));

@@ -314,13 +314,7 @@ fn restart_rounds(
     let o = &search.order;
     let t0 = search.known.t_s;
     for round in 1..=RESTART_ROUNDS {
-        let Some(best) = candidates.iter().reduce(|b, c| {
-            if o.better(&c.solved.miss, &b.solved.miss, 0.0) {
-                c
-            } else {
-                b
-            }
-        }) else {
+        let Some(best) = best_of(o, candidates) else {
             return Ok(());
         };
         if best.solved.profile.tf_s <= t0 + 1.0 {
@@ -355,6 +349,17 @@ fn restart_rounds(
 /// At most this many restart rounds ([`restart_rounds`]).
 const RESTART_ROUNDS: u32 = 3;
 
+/// The best of `candidates` in the gate's order, the first of equals.
+fn best_of<'a>(o: &MissOrder, candidates: &'a [Candidate]) -> Option<&'a Candidate> {
+    candidates.iter().reduce(|b, c| {
+        if o.better(&c.solved.miss, &b.solved.miss, 0.0) {
+            c
+        } else {
+            b
+        }
+    })
+}
+
 /// The best of `candidates` (the first of equals), as a [`BestAchievable`].
 fn pick(
     search: &Search,
@@ -362,16 +367,7 @@ fn pick(
     open_loop_miss: f64,
 ) -> Result<BestAchievable, GuidanceError> {
     let o = &search.order;
-    let mut best: Option<Candidate> = None;
-    for c in candidates {
-        if best
-            .as_ref()
-            .is_none_or(|b| o.better(&c.solved.miss, &b.solved.miss, 0.0))
-        {
-            best = Some(c);
-        }
-    }
-    let b = best.ok_or(GuidanceError::NonFinite {
+    let b = best_of(o, &candidates).ok_or(GuidanceError::NonFinite {
         what: "best-achievable solve",
     })?;
     let d = &b.solved.miss;
@@ -386,7 +382,7 @@ fn pick(
         corrections: b.solved.corrections,
         tf_s: b.solved.profile.tf_s,
         m_kg: b.solved.xf[MASS],
-        candidate: b.name,
+        candidate: b.name.clone(),
         converged: b.solved.converged,
     })
 }
@@ -961,17 +957,11 @@ mod tests {
             .unwrap();
         }
         let o = &search.order;
-        let best_of = |c: &[Candidate]| {
-            c.iter()
-                .map(|c| c.solved.miss)
-                .reduce(|b, m| if o.better(&m, &b, 0.0) { m } else { b })
-                .unwrap()
-        };
-        let first = best_of(&candidates);
+        let first = best_of(o, &candidates).unwrap().solved.miss;
         let n = candidates.len();
         restart_rounds(&search, &tunings, 10, &mut candidates).unwrap();
         assert!(candidates.len() > n, "no restart flown");
-        let after = best_of(&candidates);
+        let after = best_of(o, &candidates).unwrap().solved.miss;
         assert!(o.primary_met(&after), "{after:?}");
         assert!(
             o.better(&after, &first, 0.0),

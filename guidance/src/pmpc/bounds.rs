@@ -75,6 +75,45 @@ impl Pmpc {
         )
     }
 
+    /// `sum_k w_k x_k` on axis `c` of the profile, the primary step and the full step: the
+    /// command now, and the changes the two steps make to it.
+    pub(super) fn step_values(&self, w: &[f64], c: usize) -> (f64, f64, f64) {
+        let b = &self.buf;
+        let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
+        for (k, &a) in w.iter().enumerate() {
+            now += a * self.profile.u[k][c];
+            dp += a * b.z_primary[2 * k + c];
+            df += a * b.z_full[2 * k + c];
+        }
+        (now, dp, df)
+    }
+
+    /// Rate pair `pair` of [`Pmpc::pin_rates`] (0: the horizon's start and node 1; `n`: node
+    /// N and the horizon's end; else nodes `pair` and `pair + 1`): its node weights into
+    /// `w[..n]` (zeroed first) and its spacing, s, from `buf.node_t`.
+    pub(super) fn rate_pair(&self, pair: usize, w: &mut [f64]) -> f64 {
+        let n = self.grid.n;
+        let (checks, node_t) = (&self.buf.checks, &self.buf.node_t);
+        w[..n].fill(0.0);
+        if pair == 0 {
+            for (k, &a) in checks.weights(0).iter().enumerate() {
+                w[k] = -a;
+            }
+            w[0] += 1.0;
+            node_t[0] - self.profile.t0_s
+        } else if pair == n {
+            for (k, &a) in checks.weights(checks.len() - 1).iter().enumerate() {
+                w[k] = a;
+            }
+            w[n - 1] -= 1.0;
+            self.profile.tf_s - node_t[n - 1]
+        } else {
+            w[pair] = 1.0;
+            w[pair - 1] = -1.0;
+            node_t[pair] - node_t[pair - 1]
+        }
+    }
+
     /// Linear mode: pins the change of a command value between adjacent check points (the
     /// horizon's start and node 1, adjacent nodes, node N and the horizon's end) where the
     /// capped secondary step takes it past the rate limit further than the primary step
@@ -83,44 +122,17 @@ impl Pmpc {
     /// added a pin. Measured (lockstep, the thrust-change family): without these rows the
     /// pursuit after a kT 1.15 change at 30 s piled alpha onto its 60 deg bound at a cut-off
     /// 1.4 s early and stalled at -0.0788 deg; with the node pairs only, -0.0331 deg; with the
-    /// ends too it meets every condition, as the QP does.
+    /// ends too it meets every condition, as the QP does. `buf.node_t` holds the node times.
     fn pin_rates(&mut self, cap: f64) -> bool {
         let n = self.grid.n;
         let kc_max = self.kc_est[0].max(self.kc_est[1]);
         let rate = self.settings.bounds.rate_max_rps / kc_max;
-        self.grid
-            .node_times(self.profile.t0_s, self.profile.tf_s, &mut self.buf.node_t);
-        let last = self.buf.checks.len() - 1;
         let mut added = false;
-        // The pairs: the horizon's start to node 1, node k to node k + 1, node N to its end.
         for pair in 0..=n {
             let mut w = [0.0; NZ_MAX / 2];
-            let dt = if pair == 0 {
-                for (k, &a) in self.buf.checks.weights(0).iter().enumerate() {
-                    w[k] = -a;
-                }
-                w[0] += 1.0;
-                self.buf.node_t[0] - self.profile.t0_s
-            } else if pair == n {
-                for (k, &a) in self.buf.checks.weights(last).iter().enumerate() {
-                    w[k] = a;
-                }
-                w[n - 1] -= 1.0;
-                self.profile.tf_s - self.buf.node_t[n - 1]
-            } else {
-                w[pair] = 1.0;
-                w[pair - 1] = -1.0;
-                self.buf.node_t[pair] - self.buf.node_t[pair - 1]
-            };
-            let lim = rate * dt.max(0.0);
+            let lim = rate * self.rate_pair(pair, &mut w).max(0.0);
             for c in 0..2 {
-                let b = &self.buf;
-                let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
-                for (k, &a) in w[..n].iter().enumerate() {
-                    now += a * self.profile.u[k][c];
-                    dp += a * b.z_primary[2 * k + c];
-                    df += a * b.z_full[2 * k + c];
-                }
+                let (now, dp, df) = self.step_values(&w[..n], c);
                 let primary_end = now + dp;
                 let capped_end = primary_end + cap * (df - dp);
                 // Below the solver's round-off (a value the primary step already has past
@@ -173,18 +185,16 @@ impl Pmpc {
         let limits = self.command_limits();
         self.buf.pins.clear();
         let mut rate_pinned = false;
+        if rates {
+            self.grid
+                .node_times(self.profile.t0_s, self.profile.tf_s, &mut self.buf.node_t);
+        }
         for _ in 0..MAX_PINS {
             let mut added = false;
             for q in 0..self.buf.checks.len() {
                 for c in 0..2 {
-                    let b = &self.buf;
-                    let w = b.checks.weights(q);
-                    let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
-                    for (k, &a) in w.iter().enumerate() {
-                        now += a * self.profile.u[k][c];
-                        dp += a * b.z_primary[2 * k + c];
-                        df += a * b.z_full[2 * k + c];
-                    }
+                    let w = self.buf.checks.weights(q);
+                    let (now, dp, df) = self.step_values(w, c);
                     let (lo, hi) = (limits.u_min[c], limits.u_max[c]);
                     let primary_end = now + dp;
                     let capped_end = primary_end + cap * (df - dp);

@@ -179,18 +179,13 @@ fn try_candidate_stalls_a_secondary_step_that_gains_nothing() {
 /// The capped value of check point `q`, axis `c`, of the primary step and of the full
 /// step at `cap`.
 fn check_values(g: &Pmpc, q: usize, c: usize, cap: f64) -> (f64, f64) {
-    let w = g.buf.checks.weights(q);
-    let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
-    for (k, &a) in w.iter().enumerate() {
-        now += a * g.profile.u[k][c];
-        dp += a * g.buf.z_primary[2 * k + c];
-        df += a * g.buf.z_full[2 * k + c];
-    }
+    let (now, dp, df) = g.step_values(g.buf.checks.weights(q), c);
     (now + dp, now + dp + cap * (df - dp))
 }
 
-#[test]
-fn pin_inside_bounds_pins_what_the_secondary_step_pushes_past_a_bound() {
+/// The linear-mode guidance of [`predicted`], linearised at its prediction with the full
+/// step's weights set: ready for a secondary step written into `buf.z_full`.
+fn linearized() -> Pmpc {
     let (mut g, _, _) = predicted();
     assert_eq!(g.settings.mode, GuidanceMode::Linear);
     let model = g.model();
@@ -200,6 +195,12 @@ fn pin_inside_bounds_pins_what_the_secondary_step_pushes_past_a_bound() {
     let b = &mut g.buf;
     b.spec_full
         .weights_into(&g.grid, &g.profile.u, g.lin.t_ref_s, &mut b.w, &mut b.z0);
+    g
+}
+
+#[test]
+fn pin_inside_bounds_pins_what_the_secondary_step_pushes_past_a_bound() {
+    let mut g = linearized();
     let dpsi = [0.0; NC];
     // Nothing crosses: no pin, the cap unchanged.
     g.buf.z_primary.fill(0.0);
@@ -239,44 +240,14 @@ fn pair_values(g: &mut Pmpc, pair: usize, c: usize, cap: f64) -> (f64, f64, f64)
     g.grid
         .node_times(g.profile.t0_s, g.profile.tf_s, &mut g.buf.node_t);
     let mut w = vec![0.0; n];
-    let dt = if pair == 0 {
-        for (k, &a) in g.buf.checks.weights(0).iter().enumerate() {
-            w[k] = -a;
-        }
-        w[0] += 1.0;
-        g.buf.node_t[0] - g.profile.t0_s
-    } else if pair == n {
-        let last = g.buf.checks.len() - 1;
-        for (k, &a) in g.buf.checks.weights(last).iter().enumerate() {
-            w[k] = a;
-        }
-        w[n - 1] -= 1.0;
-        g.profile.tf_s - g.buf.node_t[n - 1]
-    } else {
-        w[pair] = 1.0;
-        w[pair - 1] = -1.0;
-        g.buf.node_t[pair] - g.buf.node_t[pair - 1]
-    };
-    let (mut now, mut dp, mut df) = (0.0, 0.0, 0.0);
-    for (k, &a) in w.iter().enumerate() {
-        now += a * g.profile.u[k][c];
-        dp += a * g.buf.z_primary[2 * k + c];
-        df += a * g.buf.z_full[2 * k + c];
-    }
+    let dt = g.rate_pair(pair, &mut w);
+    let (now, dp, df) = g.step_values(&w, c);
     (now + dp, now + dp + cap * (df - dp), dt)
 }
 
 #[test]
 fn the_linear_secondary_step_is_pinned_inside_the_rate_limit() {
-    let (mut g, _, _) = predicted();
-    assert_eq!(g.settings.mode, GuidanceMode::Linear);
-    let model = g.model();
-    let h = 0.5 * (g.profile.tf_s - g.profile.t0_s);
-    linearize(&model, &g.pred, &g.scaling, h, &mut g.lin);
-    sensitivity(&g.grid, &g.lin, &mut g.ws).unwrap();
-    let b = &mut g.buf;
-    b.spec_full
-        .weights_into(&g.grid, &g.profile.u, g.lin.t_ref_s, &mut b.w, &mut b.z0);
+    let mut g = linearized();
     let dpsi = [0.0; NC];
     let n = g.grid.n;
     // A slow actuator, so that a step past the rate stays well inside the angle bounds.
