@@ -134,8 +134,8 @@ fn no_flight_beats_its_best() {
 /// A thrust change whose flight ends short of its best says, in the longitude's line, how
 /// the guidance's pursuit ended: through `cosim run`, a kT 1.10 change 6 s before cut-off
 /// (QP) stalls in the last `secondary_stop_s`, where its steps may not let the primary
-/// misses drift, and a kT 1.15 change at 40 s in linear mode stalls with its secondary steps
-/// pinned at a bound.
+/// misses drift, and a kT 1.15 change at 40 s in linear mode pursues, its secondary steps
+/// pinned at a bound, until `coast_s` ends it.
 #[test]
 fn a_flight_short_of_its_best_says_how_its_pursuit_ended() {
     let _slot = tests::cpu::lockstep_slot();
@@ -150,7 +150,8 @@ fn a_flight_short_of_its_best_says_how_its_pursuit_ended() {
             "linear-kt115-at40",
             &["--mode", "linear", "--kT", "1.15", "--kT-start-s", "40"],
             &[
-                "the pursuit stalled",
+                "the pursuit ran out of time",
+                "guidance.coast_s = 2 s before cut-off",
                 "cycles pinned the linear mode's secondary step",
             ],
         ),
@@ -168,5 +169,67 @@ fn a_flight_short_of_its_best_says_how_its_pursuit_ended() {
         for want in said {
             assert!(line.contains(want), "{tag}: {want:?} not in\n{line}");
         }
+    }
+}
+
+/// Faults late in the burn that leave the guidance few choices end within 10 % of the best
+/// achievable from the flight's own state, in the primary miss, through `cosim run`: both
+/// axes locked at 21 s and a thrust loss at 37.7 s (only the cut-off is left: the damped
+/// step, holding the latitude met, stopped 4 s early at 1.18 times the best), and a hard-over
+/// of alpha with beta floating at 30 s after a thrust change at 29.9 s (1.11 times).
+#[test]
+fn late_faults_end_within_ten_percent_of_their_best() {
+    let _slot = tests::cpu::lockstep_slot();
+    let mut s = Scratch::new("late-faults");
+    let scenario = kt090_scenario();
+    let family: [(&str, &[&str]); 2] = [
+        (
+            "both-locked",
+            &[
+                "--mode",
+                "linear",
+                "--fault-alpha",
+                "lock",
+                "--fault-beta",
+                "lock",
+                "--fault-start-s",
+                "21",
+                "--kT",
+                "0.965",
+                "--kT-start-s",
+                "37.7",
+            ],
+        ),
+        (
+            "hard-over-float",
+            &[
+                "--mode",
+                "qp",
+                "--fault-alpha",
+                "hard-over-max",
+                "--fault-beta",
+                "float",
+                "--fault-start-s",
+                "30",
+                "--kT",
+                "1.015",
+                "--kT-start-s",
+                "29.9",
+            ],
+        ),
+    ];
+    for (tag, extra) in family {
+        let dir = fly_lockstep(&mut s, tag, &scenario, extra, LIMIT);
+        let b = check(&dir);
+        let sc = Scenario::load(&dir.join("scenario.toml")).expect("scenario.toml");
+        let o = MissOrder::of(&PmpcSettings::from_scenario(&sc, ClockMode::Lockstep));
+        let flown = o.primary_miss(&miss_of(&flight_errors(&dir)));
+        assert!(
+            flown <= 1.1 * b.primary_miss,
+            "{tag}: primary miss {flown:.6e}, {:.3} times its best {:.6e} ({})",
+            flown / b.primary_miss,
+            b.primary_miss,
+            b.candidate
+        );
     }
 }

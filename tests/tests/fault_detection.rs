@@ -44,9 +44,9 @@ const AXES: [&str; 2] = ["alpha", "beta"];
 const FAMILY: [Case; 6] = [
     Case {
         name: "hard-over-alpha-chatter-beta",
-        mode: "linear",
+        mode: "qp",
         k_t: 1.0,
-        fault_start_s: 10.0,
+        fault_start_s: 15.0,
         faults: ["kind = \"hard_over_max\"", "kind = \"none\""],
         expect: Some((0, "hard-over")),
     },

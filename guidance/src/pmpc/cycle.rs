@@ -49,7 +49,21 @@ impl Pmpc {
             outcome.status = CycleStatus::Coast;
             return Ok(outcome);
         }
-        let allowed = self.corrections_allowed(&outcome.miss_after);
+        if self.detect_faults && self.degraded() && self.replanned_for != Some(self.axes) {
+            self.replanned_for = Some(self.axes);
+            if self.replan_fault(&m.x, started, &mut outcome) {
+                outcome.corrections += 1;
+            }
+        }
+        let mut allowed = self.corrections_allowed(&outcome.miss_after);
+        // The cycle that first sees a thrust change during the burn re-plans the rest of it
+        // there and then (in real time within the pursuit's budget): a change 6 s before
+        // cut-off leaves few cycles to do it in. Measured (lockstep, linear): kT 1.05 from
+        // 40 s ended at -0.0094 deg instead of -0.0118, kT 1.15 from 40 s at -0.0218
+        // instead of -0.0252.
+        if std::mem::take(&mut self.replan_now) && !self.degraded() {
+            allowed = allowed.max(REPLAN_CORRECTIONS);
+        }
         if self.primary_measure(&outcome.miss_after) <= self.ceiling(true) {
             self.replanning = false;
         }
@@ -168,6 +182,110 @@ impl Pmpc {
         self.keep_met = keep;
     }
 
+    /// Re-plans the rest of the burn in the cycle a fault is detected: the degraded
+    /// correction repeated on the prediction until none lowers the primary miss (at most
+    /// [`REPLAN_CORRECTIONS`]; in real time also within half of `pursuit_budget_s` since
+    /// the cycle `started`, each), once holding the conditions met and once not, and the
+    /// better of the two in the primary miss taken, with its hold rule for the rest of the
+    /// flight. One degraded correction a cycle follows the miss's local slope from where
+    /// the fault left the profile, and with a few seconds of burn left that is a few
+    /// steps: a hard-over of alpha at 39.1 s ended 29 % above the best achievable from the
+    /// fault, holding the latitude and heading met while the speed and flight-path angle
+    /// were thousands of tolerances off; re-planned, it ends at the best. Which hold rule
+    /// is better depends on the case, as in the best-achievable solve, which tries both.
+    /// A plan is taken only if it leaves no condition farther outside its tolerance that
+    /// is held, or that the current profile meets or nearly meets: without that rule the
+    /// re-plan traded conditions the unguided flight meets (the altitude after a lock of
+    /// beta at 10 s) for a lower primary miss in 27 of the table's 176 guided fault
+    /// flights. Returns whether the profile changed; `outcome` gets the miss and the time
+    /// spent.
+    pub(super) fn replan_fault(
+        &mut self,
+        x: &State,
+        started: Instant,
+        outcome: &mut CycleOutcome,
+    ) -> bool {
+        let d0 = outcome.miss_after;
+        let mut best_norm = self.tolerance_norm(&d0);
+        let (keep_was, held_was) = (self.keep_met, self.held);
+        // What the re-plan may not give up: the conditions held so far and those the
+        // current profile meets or nearly meets, each no farther outside its tolerance.
+        let kept = self.near_met(&d0, held_was);
+        let excess_was = self.excess_over(&d0, &kept);
+        self.buf.replan_start.clone_from(&self.profile);
+        let budget = self.settings.pursuit_budget_s.map(|b| (started, 0.5 * b));
+        let mut best = None;
+        let (t0, burnout) = (
+            self.profile.t0_s,
+            self.burnout_time(self.profile.t0_s, x[MASS]),
+        );
+        for (from_initial, keep) in [(false, true), (false, false), (true, true), (true, false)] {
+            if from_initial {
+                let tf = self.buf.initial.tf_s.max(t0 + 1.0).min(burnout);
+                if tf <= t0 {
+                    continue;
+                }
+                let (initial, profile) = (&self.buf.initial, &mut self.profile);
+                initial.remap_into(&self.grid, t0, tf, profile);
+                for c in 0..2 {
+                    self.command_as_flown(c);
+                }
+            } else {
+                self.profile.clone_from(&self.buf.replan_start);
+            }
+            (self.keep_met, self.held) = (keep, held_was);
+            let refined = self.refine_within(x, REPLAN_CORRECTIONS, budget, &mut outcome.timings);
+            if let Ok((d, _)) = refined {
+                let norm = self.tolerance_norm(&d);
+                if norm < best_norm && self.excess_over(&d, &kept) <= excess_was {
+                    best_norm = norm;
+                    best = Some((keep, self.held));
+                    self.buf.replan_best.clone_from(&self.profile);
+                }
+            }
+        }
+        let changed = best.is_some();
+        match best {
+            Some((keep, held)) => {
+                self.profile.clone_from(&self.buf.replan_best);
+                (self.keep_met, self.held) = (keep, held);
+            }
+            None => {
+                self.profile.clone_from(&self.buf.replan_start);
+                (self.keep_met, self.held) = (keep_was, held_was);
+            }
+        }
+        // The refines left their own predictions: the cycle goes on from the profile's.
+        let model = self.model();
+        let t = Instant::now();
+        let predicted = predict(&self.grid, &model, x, &self.profile, &mut self.pred);
+        outcome.timings.predict_ns += ns_since(t);
+        if predicted.is_ok() {
+            outcome.miss_after = miss(&self.target, &self.pred.xf);
+        }
+        changed && predicted.is_ok()
+    }
+
+    /// The judged conditions miss `d` meets or nearly meets (within [`HOLD_NEAR`]
+    /// tolerances), and those in `held`.
+    pub(super) fn near_met(&self, d: &[f64; NC], held: [bool; NC]) -> [bool; NC] {
+        let s = &self.settings;
+        std::array::from_fn(|c| {
+            let judged = s.correction.primary.contains(&c) || s.correction.secondary.contains(&c);
+            held[c] || (judged && d[c].abs() <= HOLD_NEAR * s.tolerances[c])
+        })
+    }
+
+    /// How far the conditions in `set` lie outside their tolerances at miss `d`, summed in
+    /// tolerances.
+    pub(super) fn excess_over(&self, d: &[f64; NC], set: &[bool; NC]) -> f64 {
+        let tol = self.settings.tolerances;
+        (0..NC)
+            .filter(|&c| set[c])
+            .map(|c| (d[c].abs() / tol[c] - 1.0).max(0.0))
+            .sum()
+    }
+
     /// Offline: from state `x` at the profile's start, repeats damped least-squares
     /// corrections (with the full nonlinear prediction judging each) until none lowers the
     /// primary miss in tolerances or `max_corrections` were made; returns the predicted
@@ -177,19 +295,40 @@ impl Pmpc {
         x: &State,
         max_corrections: u32,
     ) -> Result<([f64; NC], u32), GuidanceError> {
+        self.refine_within(x, max_corrections, None, &mut CycleTimings::default())
+    }
+
+    /// [`Pmpc::refine`], stopping also once `budget` (a start and seconds) is spent, its
+    /// time added to `timings`.
+    fn refine_within(
+        &mut self,
+        x: &State,
+        max_corrections: u32,
+        budget: Option<(Instant, f64)>,
+        timings: &mut CycleTimings,
+    ) -> Result<([f64; NC], u32), GuidanceError> {
         let model = self.model();
-        predict(&self.grid, &model, x, &self.profile, &mut self.pred)?;
+        let t = Instant::now();
+        let predicted = predict(&self.grid, &model, x, &self.profile, &mut self.pred);
+        timings.predict_ns += ns_since(t);
+        predicted?;
         let before = miss(&self.target, &self.pred.xf);
-        let mut outcome = CycleOutcome::gate_skip(before, CycleTimings::default());
-        while outcome.corrections < max_corrections {
+        let mut outcome = CycleOutcome::gate_skip(before, *timings);
+        while outcome.corrections < max_corrections
+            && !budget.is_some_and(|(t0, b)| t0.elapsed().as_secs_f64() > b)
+        {
             if self.correct_degraded(x, &model, &mut outcome).is_err() {
                 break;
             }
             outcome.corrections += 1;
         }
+        *timings = outcome.timings;
         Ok((outcome.miss_after, outcome.corrections))
     }
 }
+/// Most degraded corrections of a fault re-plan, per hold rule.
+pub(super) const REPLAN_CORRECTIONS: u32 = 200;
+
 /// The fallback reason a cycle reports for the error that ended its first correction.
 pub(crate) fn fallback_reason(e: &GuidanceError) -> FallbackReason {
     match e {

@@ -70,6 +70,9 @@ impl Pmpc {
             burnout: self.burnout_time(self.profile.t0_s, x0[MASS]),
             limits: self.deflection_limits(),
         };
+        if self.cutoff_alone(&free[..nz]) {
+            return self.scan_cutoff(x0, model, &judge, outcome);
+        }
         let mut best = f64::INFINITY;
         // Whole steps at every damping first; then shorter steps along the same directions:
         // the miss is nonlinear in a large cut-off change, and a held condition the linear
@@ -106,6 +109,128 @@ impl Pmpc {
             before: judge.before,
             after: best,
         })
+    }
+
+    /// Whether the cut-off is the only choice left (`free` marks the step's free unknowns):
+    /// no axis follows its command.
+    fn cutoff_alone(&self, free: &[bool]) -> bool {
+        let n = self.grid.n;
+        free.len() > 2 * n && free[2 * n] && !free[..2 * n].iter().any(|f| *f)
+    }
+
+    /// With the cut-off the only choice left, the cut-off that minimises the primary miss
+    /// on the nonlinear prediction: a scan over the horizon, then a golden-section search
+    /// around the best point of the scan. The damped step follows the miss's local slope
+    /// and, holding the conditions met so far, stops at the first cut-off where one of them
+    /// would leave its tolerance: both axes locked at 21 s and a thrust loss at 37.7 s, it
+    /// cut the engine at 41.1 s with the latitude held, 26,300 gate tolerances off, where
+    /// cutting at 45.1 s gives 21,700. The gate ranks such a flight by its primary miss
+    /// alone, and so does the scan; the cut-off found is taken when it lowers that miss.
+    fn scan_cutoff(
+        &mut self,
+        x0: &State,
+        model: &PredictionModel,
+        judge: &DegradedJudge,
+        outcome: &mut CycleOutcome,
+    ) -> Result<(), GuidanceError> {
+        let t0 = self.profile.t0_s;
+        let lo = t0 + CUTOFF_SCAN_MIN_S;
+        let hi = judge.burnout;
+        if hi <= lo {
+            return Err(GuidanceError::MissGrew {
+                before: judge.before,
+                after: f64::INFINITY,
+            });
+        }
+        let step = (hi - lo) / (CUTOFF_SCAN_POINTS - 1) as f64;
+        let (mut a, mut b, mut tf_best, mut norm_best, sections);
+        if self.cutoff_scanned_for == Some(self.axes) {
+            // Scanned before: the best cut-off moves little from cycle to cycle, so only
+            // the bracket of two scan intervals around the current one is searched.
+            let tf = self.profile.tf_s.clamp(lo, hi);
+            (a, b) = ((tf - step).max(lo), (tf + step).min(hi));
+            tf_best = tf;
+            norm_best = self.cutoff_norm(x0, model, tf, outcome);
+            sections = CUTOFF_SECTIONS_LOCAL;
+        } else {
+            self.cutoff_scanned_for = Some(self.axes);
+            let at = |k: usize| lo + step * k as f64;
+            let mut norms = [f64::INFINITY; CUTOFF_SCAN_POINTS];
+            for (k, norm) in norms.iter_mut().enumerate() {
+                *norm = self.cutoff_norm(x0, model, at(k), outcome);
+            }
+            let k_best = (0..CUTOFF_SCAN_POINTS)
+                .reduce(|b, k| if norms[k] < norms[b] { k } else { b })
+                .unwrap_or(0);
+            // The golden-section search over the scan points either side of the best one.
+            (a, b) = (
+                at(k_best.saturating_sub(1)),
+                at((k_best + 1).min(CUTOFF_SCAN_POINTS - 1)),
+            );
+            (tf_best, norm_best) = (at(k_best), norms[k_best]);
+            sections = CUTOFF_SECTIONS;
+        }
+        let r = 0.5 * (5f64.sqrt() - 1.0);
+        let mut c = b - r * (b - a);
+        let mut d = a + r * (b - a);
+        let mut fc = self.cutoff_norm(x0, model, c, outcome);
+        let mut fd = self.cutoff_norm(x0, model, d, outcome);
+        for _ in 0..sections {
+            if fc < fd {
+                b = d;
+                (d, fd) = (c, fc);
+                c = b - r * (b - a);
+                fc = self.cutoff_norm(x0, model, c, outcome);
+            } else {
+                a = c;
+                (c, fc) = (d, fd);
+                d = a + r * (b - a);
+                fd = self.cutoff_norm(x0, model, d, outcome);
+            }
+        }
+        for (tf, norm) in [(c, fc), (d, fd)] {
+            if norm < norm_best {
+                (tf_best, norm_best) = (tf, norm);
+            }
+        }
+        if norm_best >= judge.before * (1.0 - CUTOFF_GAIN_MIN) {
+            return Err(GuidanceError::MissGrew {
+                before: judge.before,
+                after: norm_best,
+            });
+        }
+        let norm = self.cutoff_norm(x0, model, tf_best, outcome);
+        debug_assert_eq!(norm, norm_best);
+        std::mem::swap(&mut self.profile, &mut self.buf.cand);
+        std::mem::swap(&mut self.pred, &mut self.trial);
+        outcome.miss_after = miss(&self.target, &self.pred.xf);
+        Ok(())
+    }
+
+    /// The predicted primary miss (gate tolerances) of the current profile cut off at
+    /// `tf_s`, left in the candidate and the trial prediction; infinite when it cannot be
+    /// predicted.
+    fn cutoff_norm(
+        &mut self,
+        x0: &State,
+        model: &PredictionModel,
+        tf_s: f64,
+        outcome: &mut CycleOutcome,
+    ) -> f64 {
+        let cand = &mut self.buf.cand;
+        cand.t0_s = self.profile.t0_s;
+        cand.u.copy_from_slice(&self.profile.u);
+        cand.tf_s = tf_s;
+        if !cand.is_valid() {
+            return f64::INFINITY;
+        }
+        let t = Instant::now();
+        let ok = predict(&self.grid, model, x0, &self.buf.cand, &mut self.trial);
+        outcome.timings.predict_ns += ns_since(t);
+        if ok.is_err() {
+            return f64::INFINITY;
+        }
+        self.tolerance_norm(&miss(&self.target, &self.trial.xf))
     }
 
     /// Predicts the current profile plus `scale` times the degraded step and takes it when
@@ -150,6 +275,22 @@ impl Pmpc {
 /// How much more a condition the prediction meets weighs in the degraded correction than
 /// one it misses (see [`Pmpc::correct_degraded`]).
 const KEEP_MET_WEIGHT: f64 = 1e3;
+
+/// The cut-offs of the scan when the cut-off is the only choice left, evenly spaced from
+/// [`CUTOFF_SCAN_MIN_S`] ahead to burnout (see [`Pmpc::scan_cutoff`]).
+const CUTOFF_SCAN_POINTS: usize = 40;
+/// The earliest cut-off the scan tries, s after the cycle's time.
+const CUTOFF_SCAN_MIN_S: f64 = 0.1;
+/// The golden-section steps after the scan: each shrinks the bracket (two scan intervals)
+/// by 0.618, to about 1e-4 of a scan interval.
+const CUTOFF_SECTIONS: usize = 20;
+
+/// The golden-section steps around the current cut-off once the horizon was scanned for
+/// the same axis models (the bracket of two scan intervals to about 3e-3 of it).
+const CUTOFF_SECTIONS_LOCAL: usize = 12;
+/// The relative gain in the primary miss a cut-off found by the scan must bring to be
+/// taken: a gain of less comes from the search's own resolution.
+const CUTOFF_GAIN_MIN: f64 = 1e-9;
 
 /// RK4 substeps per node interval of the prediction once a fault is detected (see
 /// [`Pmpc::model`]): the best-achievable solve's.

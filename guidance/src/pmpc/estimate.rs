@@ -50,6 +50,7 @@ impl Pmpc {
                 }
                 if (kt / self.kt_est - 1.0).abs() > REPLAN_KT_CHANGE {
                     self.replanning = true;
+                    self.replan_now = m.t_s > 0.0;
                 }
                 self.kt_est = kt;
             }

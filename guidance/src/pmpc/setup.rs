@@ -34,6 +34,11 @@ pub struct Pmpc {
     /// be predicted just outside it in the next cycle (the prediction and the plant differ
     /// a little), and dropping it then lets it drift away step by step.
     pub(super) held: [bool; NC],
+    /// The axis models the last fault re-plan was made for (see [`Pmpc::replan_fault`]).
+    pub(super) replanned_for: Option<[AxisModel; 2]>,
+    /// The axis models the cut-off was last scanned over the whole horizon for (see
+    /// [`Pmpc::scan_cutoff`]).
+    pub(super) cutoff_scanned_for: Option<[AxisModel; 2]>,
     /// The last secondary step tried gained nothing on the secondary conditions in the
     /// nonlinear prediction (an unreachable longitude): while it holds, a cycle whose primary
     /// misses are inside the gate keeps its profile (see [`Pmpc::cycle`]).
@@ -47,6 +52,9 @@ pub struct Pmpc {
     /// budget). A change spread over many measurements, each below the threshold, does not
     /// set it.
     pub(super) replanning: bool,
+    /// The thrust estimate changed during the burn at this cycle's measurement: the cycle
+    /// re-plans to convergence (see [`Pmpc::corrections_allowed`]).
+    pub(super) replan_now: bool,
     pub(super) pred: Prediction,
     pub(super) trial: Prediction,
     pub(super) lin: LinearModel,
@@ -79,6 +87,13 @@ pub(super) struct CorrectionBuffers {
     pub(super) cand: ControlProfile,
     /// The previous profile while it is re-sampled.
     pub(super) remap: ControlProfile,
+    /// The profile a fault re-plan starts from, and the best it found (see
+    /// [`Pmpc::replan_fault`]).
+    pub(super) replan_start: ControlProfile,
+    pub(super) replan_best: ControlProfile,
+    /// The profile the guidance started from (the reference): one more start of a fault
+    /// re-plan.
+    pub(super) initial: ControlProfile,
     /// The QP's horizon ends: the Lagrange weights at tau = -1 and +1 are fixed by the grid,
     /// so they are computed once; the times are set per call.
     pub(super) qp_ends: QpEnds,
@@ -145,6 +160,9 @@ impl Pmpc {
             ls: LsWorkspace::default(),
             cand: profile.clone(),
             remap: profile.clone(),
+            replan_start: profile.clone(),
+            replan_best: profile.clone(),
+            initial: profile.clone(),
             // The horizon is set per cycle.
             qp_ends: QpEnds::of(&grid, 0.0, 0.0),
             node_t: vec![0.0; n],
@@ -173,8 +191,11 @@ impl Pmpc {
             axes: [AxisModel::Follows; 2],
             keep_met: true,
             held: [false; NC],
+            replanned_for: None,
+            cutoff_scanned_for: None,
             secondary_stalled: false,
             replanning: false,
+            replan_now: false,
             pred: Prediction::with_nodes(n),
             trial: Prediction::with_nodes(n),
             lin: LinearModel::with_nodes(n),

@@ -555,3 +555,120 @@ fn the_pursuit_budget_is_real_time_only() {
     let deadline_s = f64::from(s.plant.deadline_ticks) / f64::from(s.plant.rate_hz);
     assert_eq!(b, Some(0.5 * deadline_s));
 }
+
+/// The predicted primary miss of `g`'s profile cut off at `tf_s`, from `x`.
+fn norm_cut_at(g: &Pmpc, x: &State, tf_s: f64) -> f64 {
+    let mut p = g.profile.clone();
+    p.tf_s = tf_s;
+    let mut pred = g.pred.clone();
+    predict(&g.grid, &g.model(), x, &p, &mut pred).unwrap();
+    g.tolerance_norm(&miss(&g.target, &pred.xf))
+}
+
+#[test]
+fn with_only_the_cut_off_left_the_degraded_step_takes_the_least_predicted_miss() {
+    let (mut g, m) = start();
+    g.axes = [AxisModel::Held(0.08), AxisModel::Held(-0.03)];
+    for c in 0..2 {
+        g.command_as_flown(c);
+    }
+    let model = g.model();
+    predict(&g.grid, &model, &m.x, &g.profile, &mut g.pred).unwrap();
+    let before = g.tolerance_norm(&miss(&g.target, &g.pred.xf));
+    let mut outcome = CycleOutcome::gate_skip(miss(&g.target, &g.pred.xf), CycleTimings::default());
+    g.correct_degraded(&m.x, &model, &mut outcome)
+        .expect("a better cut-off");
+    let after = g.tolerance_norm(&outcome.miss_after);
+    assert!(after < before, "{after} against {before}");
+    assert_eq!(
+        after,
+        norm_cut_at(&g, &m.x, g.profile.tf_s),
+        "the prediction kept is the cut-off's"
+    );
+    // No cut-off over the horizon is predicted better (the scan's resolution aside).
+    let burnout = g.burnout_time(m.t_s, m.x[MASS]);
+    for k in 1..=400 {
+        let tf = m.t_s + (burnout - m.t_s) * f64::from(k) / 400.0;
+        let norm = norm_cut_at(&g, &m.x, tf);
+        assert!(
+            norm >= after * (1.0 - 1e-6),
+            "cut at {tf:.3} s: {norm} < {after}"
+        );
+    }
+    // The node values stay where the held axes are.
+    assert!(g.profile.u.iter().all(|u| u[0] == 0.08 && u[1] == -0.03));
+    // Scanned once: the next step searches around this cut-off and finds nothing better.
+    assert_eq!(g.cutoff_scanned_for, Some(g.axes));
+    let again = g.correct_degraded(&m.x, &model, &mut outcome);
+    assert!(
+        matches!(again, Err(GuidanceError::MissGrew { .. })),
+        "{again:?}"
+    );
+}
+
+#[test]
+fn a_detected_fault_replans_without_giving_up_a_met_condition() {
+    let (mut g, m) = start();
+    g.axes = [AxisModel::Follows, AxisModel::Held(0.02)];
+    g.command_as_flown(1);
+    let model = g.model();
+    predict(&g.grid, &model, &m.x, &g.profile, &mut g.pred).unwrap();
+    let d = miss(&g.target, &g.pred.xf);
+    let before = g.tolerance_norm(&d);
+    let kept = g.near_met(&d, g.held);
+    let excess_was = g.excess_over(&d, &kept);
+    assert!(
+        kept.iter().any(|k| *k),
+        "some condition is met at the fault"
+    );
+    // Each hold rule alone, from the same profile: its primary miss and how far it takes
+    // the met conditions out.
+    let refined = |keep: bool| {
+        let mut h = g.clone();
+        h.keep_met = keep;
+        let (d, _) = h.refine(&m.x, super::cycle::REPLAN_CORRECTIONS).unwrap();
+        (h.tolerance_norm(&d), h.excess_over(&d, &kept))
+    };
+    let (holding, alone) = (refined(true), refined(false));
+    // Here the primary miss alone is lower, but only by giving up a met condition.
+    assert!(
+        alone.0 < holding.0 && alone.1 > excess_was,
+        "{alone:?} {holding:?}"
+    );
+    let mut outcome = CycleOutcome::gate_skip(d, CycleTimings::default());
+    assert!(g.replan_fault(&m.x, Instant::now(), &mut outcome));
+    let after = g.tolerance_norm(&outcome.miss_after);
+    assert!(after < before);
+    assert!(
+        after <= holding.0,
+        "re-planned {after}, holding {holding:?}"
+    );
+    assert!(g.excess_over(&outcome.miss_after, &kept) <= excess_was);
+    assert_eq!(
+        outcome.miss_after,
+        miss(&g.target, &g.pred.xf),
+        "the cycle goes on from the re-planned profile's prediction"
+    );
+    assert!(
+        g.profile.u.iter().all(|u| u[1] == 0.02),
+        "the held axis as flown"
+    );
+    // With nothing met to give up, the lower of the two is taken.
+    let (mut g, m) = start();
+    g.axes = [AxisModel::Follows, AxisModel::Held(0.02)];
+    g.command_as_flown(1);
+    g.settings.tolerances = [1e-12; NC];
+    predict(&g.grid, &g.model(), &m.x, &g.profile, &mut g.pred).unwrap();
+    let d = miss(&g.target, &g.pred.xf);
+    assert!(!g.near_met(&d, g.held).iter().any(|k| *k));
+    let refined = |keep: bool| {
+        let mut h = g.clone();
+        h.keep_met = keep;
+        let (d, _) = h.refine(&m.x, super::cycle::REPLAN_CORRECTIONS).unwrap();
+        h.tolerance_norm(&d)
+    };
+    let lower = refined(true).min(refined(false));
+    let mut outcome = CycleOutcome::gate_skip(d, CycleTimings::default());
+    assert!(g.replan_fault(&m.x, Instant::now(), &mut outcome));
+    assert!(g.tolerance_norm(&outcome.miss_after) <= lower);
+}
