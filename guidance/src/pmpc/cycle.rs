@@ -184,10 +184,11 @@ impl Pmpc {
 
     /// Re-plans the rest of the burn in the cycle a fault is detected: the degraded
     /// correction repeated on the prediction until none lowers the primary miss (at most
-    /// [`REPLAN_CORRECTIONS`]; in real time also within half of `pursuit_budget_s` since
-    /// the cycle `started`, each), once holding the conditions met and once not, and the
-    /// better of the two in the primary miss taken, with its hold rule for the rest of the
-    /// flight. One degraded correction a cycle follows the miss's local slope from where
+    /// [`REPLAN_CORRECTIONS`]; in real time also within `pursuit_budget_s` since the cycle
+    /// `started`, a quarter of it for each plan in turn), from the current profile and from
+    /// the reference re-sampled over the rest of the burn, each once holding the conditions
+    /// met and once not; the lowest primary miss is taken, with its hold rule for the rest
+    /// of the flight. One degraded correction a cycle follows the miss's local slope from where
     /// the fault left the profile, and with a few seconds of burn left that is a few
     /// steps: a hard-over of alpha at 39.1 s ended 29 % above the best achievable from the
     /// fault, holding the latitude and heading met while the speed and flight-path angle
@@ -213,13 +214,17 @@ impl Pmpc {
         let kept = self.near_met(&d0, held_was);
         let excess_was = self.excess_over(&d0, &kept);
         self.buf.replan_start.clone_from(&self.profile);
-        let budget = self.settings.pursuit_budget_s.map(|b| (started, 0.5 * b));
         let mut best = None;
         let (t0, burnout) = (
             self.profile.t0_s,
             self.burnout_time(self.profile.t0_s, x[MASS]),
         );
-        for (from_initial, keep) in [(false, true), (false, false), (true, true), (true, false)] {
+        const PLANS: [(bool, bool); 4] =
+            [(false, true), (false, false), (true, true), (true, false)];
+        for (i, (from_initial, keep)) in PLANS.into_iter().enumerate() {
+            // In real time each plan has its share of the pursuit's budget, in turn.
+            let share = (i + 1) as f64 / PLANS.len() as f64;
+            let budget = self.settings.pursuit_budget_s.map(|b| (started, share * b));
             if from_initial {
                 let tf = self.buf.initial.tf_s.max(t0 + 1.0).min(burnout);
                 if tf <= t0 {
