@@ -17,6 +17,8 @@ impl Pmpc {
         }
         let mut timings = CycleTimings::default();
         self.estimate(m);
+        // Taken here: a cycle that returns early must not leave it for a later one.
+        let replan_now = std::mem::take(&mut self.replan_now);
         // Re-map the profile onto the horizon that starts now; clamp the cut-off to burnout.
         let tf = self.profile.tf_s.min(self.burnout_time(m.t_s, m.x[MASS]));
         if tf <= m.t_s {
@@ -61,7 +63,7 @@ impl Pmpc {
         // cut-off leaves few cycles to do it in. Measured (lockstep, linear): kT 1.05 from
         // 40 s ended at -0.0094 deg instead of -0.0118, kT 1.15 from 40 s at -0.0218
         // instead of -0.0252.
-        if std::mem::take(&mut self.replan_now) && !self.degraded() {
+        if replan_now && !self.degraded() {
             allowed = allowed.max(REPLAN_CORRECTIONS);
         }
         if self.primary_measure(&outcome.miss_after) <= self.ceiling(true) {
@@ -116,7 +118,8 @@ impl Pmpc {
     /// ended (the heading the best meets, missed). In linear mode only a cycle that starts
     /// within the drift ceiling takes the pace: its primary steps may command past a bound,
     /// and a dozen of them a cycle chattered against it late in the burn (kT 1.10 from 30 s
-    /// then missed the speed by 2.3 tolerances; met at one a cycle).
+    /// then missed the speed by 2.3 tolerances; met at one a cycle). The cycle that first
+    /// sees a thrust change during the burn may make more, in either mode ([`Pmpc::cycle`]).
     pub(super) fn corrections_allowed(&self, d: &[f64; NC]) -> u32 {
         let s = &self.settings;
         let primary_steps_too = (s.qp() && (self.replanning || self.drift_stopped()))
@@ -184,22 +187,26 @@ impl Pmpc {
 
     /// Re-plans the rest of the burn in the cycle a fault is detected: the degraded
     /// correction repeated on the prediction until none lowers the primary miss (at most
-    /// [`REPLAN_CORRECTIONS`]; in real time also within `pursuit_budget_s` since the cycle
-    /// `started`, a quarter of it for each plan in turn), from the current profile and from
-    /// the reference re-sampled over the rest of the burn, each once holding the conditions
-    /// met and once not; the lowest primary miss is taken, with its hold rule for the rest
-    /// of the flight. One degraded correction a cycle follows the miss's local slope from where
-    /// the fault left the profile, and with a few seconds of burn left that is a few
-    /// steps: a hard-over of alpha at 39.1 s ended 29 % above the best achievable from the
-    /// fault, holding the latitude and heading met while the speed and flight-path angle
-    /// were thousands of tolerances off; re-planned, it ends at the best. Which hold rule
-    /// is better depends on the case, as in the best-achievable solve, which tries both.
-    /// A plan is taken only if it leaves no condition farther outside its tolerance that
-    /// is held, or that the current profile meets or nearly meets: without that rule the
-    /// re-plan traded conditions the unguided flight meets (the altitude after a lock of
-    /// beta at 10 s) for a lower primary miss in 27 of the table's 176 guided fault
-    /// flights. Returns whether the profile changed; `outcome` gets the miss and the time
-    /// spent.
+    /// [`REPLAN_CORRECTIONS`]), from the current profile and from the reference re-sampled
+    /// over the rest of the burn, each once holding the conditions met and once not; the
+    /// lowest primary miss is taken. In real time plan `i` of the four runs until
+    /// `(i + 1) / 4` of `pursuit_budget_s` has passed since the cycle `started` (checked
+    /// between corrections). One degraded correction a cycle follows the miss's local slope
+    /// from where the fault left the profile, and with a few seconds of burn left that is a
+    /// few steps: a hard-over of alpha at 39.1 s ended 29 % above the best achievable from
+    /// the fault, holding the latitude and heading met while the speed and flight-path
+    /// angle were thousands of tolerances off; re-planned, 9.9 % above. Which hold rule is
+    /// better depends on the case, as in the best-achievable solve, which tries both.
+    ///
+    /// A plan is taken only if it takes no condition farther outside its tolerance that is
+    /// held or that the current profile meets or nearly meets ([`Pmpc::near_met`]), and the
+    /// corrections after it hold the conditions met again: without that rule the re-plan
+    /// traded conditions the unguided flight meets (the altitude after a lock of beta at
+    /// 10 s) for a lower primary miss, and 34 of the table's 176 guided fault flights fell
+    /// short of the fault criterion (7 before the re-plan). Where the cut-off is the only
+    /// choice left, [`Pmpc::scan_cutoff`] judges the primary miss alone, and the plans
+    /// differ only in where they start. Returns whether the profile changed; `outcome` gets
+    /// the miss and the time spent.
     pub(super) fn replan_fault(
         &mut self,
         x: &State,
@@ -209,10 +216,7 @@ impl Pmpc {
         let d0 = outcome.miss_after;
         let mut best_norm = self.tolerance_norm(&d0);
         let (keep_was, held_was) = (self.keep_met, self.held);
-        // What the re-plan may not give up: the conditions held so far and those the
-        // current profile meets or nearly meets, each no farther outside its tolerance.
         let kept = self.near_met(&d0, held_was);
-        let excess_was = self.excess_over(&d0, &kept);
         self.buf.replan_start.clone_from(&self.profile);
         let mut best = None;
         let (t0, burnout) = (
@@ -222,16 +226,23 @@ impl Pmpc {
         const PLANS: [(bool, bool); 4] =
             [(false, true), (false, false), (true, true), (true, false)];
         for (i, (from_initial, keep)) in PLANS.into_iter().enumerate() {
-            // In real time each plan has its share of the pursuit's budget, in turn.
+            if !keep && self.cutoff_alone() {
+                continue;
+            }
             let share = (i + 1) as f64 / PLANS.len() as f64;
             let budget = self.settings.pursuit_budget_s.map(|b| (started, share * b));
             if from_initial {
-                let tf = self.buf.initial.tf_s.max(t0 + 1.0).min(burnout);
-                if tf <= t0 {
+                // The reference over the rest of its own horizon, where one is left.
+                let tf = self.buf.initial.tf_s.min(burnout);
+                if tf <= t0 + 1.0 {
                     continue;
                 }
                 let (initial, profile) = (&self.buf.initial, &mut self.profile);
                 initial.remap_into(&self.grid, t0, tf, profile);
+                if self.settings.qp() {
+                    let (lo, hi) = self.command_bounds();
+                    clip_nodes(&mut self.profile, lo, hi);
+                }
                 for c in 0..2 {
                     self.command_as_flown(c);
                 }
@@ -239,36 +250,49 @@ impl Pmpc {
                 self.profile.clone_from(&self.buf.replan_start);
             }
             (self.keep_met, self.held) = (keep, held_was);
+            // Each plan scans the cut-off afresh where that is the only choice.
+            self.cutoff_scanned_for = None;
             let refined = self.refine_within(x, REPLAN_CORRECTIONS, budget, &mut outcome.timings);
             if let Ok((d, _)) = refined {
                 let norm = self.tolerance_norm(&d);
-                if norm < best_norm && self.excess_over(&d, &kept) <= excess_was {
+                if norm < best_norm && !self.gives_up(&d, &d0, &kept) {
                     best_norm = norm;
-                    best = Some((keep, self.held));
+                    best = Some(self.held);
                     self.buf.replan_best.clone_from(&self.profile);
                 }
             }
         }
-        let changed = best.is_some();
-        match best {
-            Some((keep, held)) => {
-                self.profile.clone_from(&self.buf.replan_best);
-                (self.keep_met, self.held) = (keep, held);
-            }
-            None => {
-                self.profile.clone_from(&self.buf.replan_start);
-                (self.keep_met, self.held) = (keep_was, held_was);
-            }
+        if self.cutoff_alone() {
+            self.cutoff_scanned_for = Some(self.axes);
         }
         // The refines left their own predictions: the cycle goes on from the profile's.
         let model = self.model();
-        let t = Instant::now();
-        let predicted = predict(&self.grid, &model, x, &self.profile, &mut self.pred);
-        outcome.timings.predict_ns += ns_since(t);
-        if predicted.is_ok() {
-            outcome.miss_after = miss(&self.target, &self.pred.xf);
+        if let Some(held) = best {
+            self.profile.clone_from(&self.buf.replan_best);
+            let t = Instant::now();
+            let predicted = predict(&self.grid, &model, x, &self.profile, &mut self.pred);
+            outcome.timings.predict_ns += ns_since(t);
+            if predicted.is_ok() {
+                (self.keep_met, self.held) = (keep_was, held);
+                outcome.miss_after = miss(&self.target, &self.pred.xf);
+                return true;
+            }
         }
-        changed && predicted.is_ok()
+        self.profile.clone_from(&self.buf.replan_start);
+        (self.keep_met, self.held) = (keep_was, held_was);
+        let t = Instant::now();
+        // The profile the cycle predicted before the re-plan: it predicts again.
+        let _ = predict(&self.grid, &model, x, &self.profile, &mut self.pred);
+        outcome.timings.predict_ns += ns_since(t);
+        false
+    }
+
+    /// Whether miss `d` takes one of the conditions in `kept` farther outside its
+    /// tolerance than miss `d0` does.
+    pub(super) fn gives_up(&self, d: &[f64; NC], d0: &[f64; NC], kept: &[bool; NC]) -> bool {
+        let tol = self.settings.tolerances;
+        let excess = |v: f64, c: usize| (v.abs() / tol[c] - 1.0).max(0.0);
+        (0..NC).any(|c| kept[c] && excess(d[c], c) > excess(d0[c], c))
     }
 
     /// The judged conditions miss `d` meets or nearly meets (within [`HOLD_NEAR`]
@@ -279,16 +303,6 @@ impl Pmpc {
             let judged = s.correction.primary.contains(&c) || s.correction.secondary.contains(&c);
             held[c] || (judged && d[c].abs() <= HOLD_NEAR * s.tolerances[c])
         })
-    }
-
-    /// How far the conditions in `set` lie outside their tolerances at miss `d`, summed in
-    /// tolerances.
-    pub(super) fn excess_over(&self, d: &[f64; NC], set: &[bool; NC]) -> f64 {
-        let tol = self.settings.tolerances;
-        (0..NC)
-            .filter(|&c| set[c])
-            .map(|c| (d[c].abs() / tol[c] - 1.0).max(0.0))
-            .sum()
     }
 
     /// Offline: from state `x` at the profile's start, repeats damped least-squares
@@ -331,7 +345,8 @@ impl Pmpc {
         Ok((outcome.miss_after, outcome.corrections))
     }
 }
-/// Most degraded corrections of a fault re-plan, per hold rule.
+/// Most corrections of each plan of a fault re-plan ([`Pmpc::replan_fault`]), and of the
+/// cycle that first sees a thrust change during the burn.
 pub(super) const REPLAN_CORRECTIONS: u32 = 200;
 
 /// The fallback reason a cycle reports for the error that ended its first correction.

@@ -25,6 +25,16 @@ impl Pmpc {
         model: &PredictionModel,
         outcome: &mut CycleOutcome,
     ) -> Result<(), GuidanceError> {
+        if self.cutoff_alone() {
+            let d = outcome.miss_after;
+            let judge = DegradedJudge {
+                before: self.tolerance_norm(&d),
+                excess_before: self.held_excess(&d),
+                burnout: self.burnout_time(self.profile.t0_s, x0[MASS]),
+                limits: self.deflection_limits(),
+            };
+            return self.scan_cutoff(x0, model, &judge, outcome);
+        }
         let n = self.grid.n;
         let dpsi = self.linearized_miss(model, outcome)?;
         let d = outcome.miss_after;
@@ -70,9 +80,6 @@ impl Pmpc {
             burnout: self.burnout_time(self.profile.t0_s, x0[MASS]),
             limits: self.deflection_limits(),
         };
-        if self.cutoff_alone(&free[..nz]) {
-            return self.scan_cutoff(x0, model, &judge, outcome);
-        }
         let mut best = f64::INFINITY;
         // Whole steps at every damping first; then shorter steps along the same directions:
         // the miss is nonlinear in a large cut-off change, and a held condition the linear
@@ -111,11 +118,10 @@ impl Pmpc {
         })
     }
 
-    /// Whether the cut-off is the only choice left (`free` marks the step's free unknowns):
-    /// no axis follows its command.
-    fn cutoff_alone(&self, free: &[bool]) -> bool {
-        let n = self.grid.n;
-        free.len() > 2 * n && free[2 * n] && !free[..2 * n].iter().any(|f| *f)
+    /// Whether the cut-off is the only choice left: it is free and no axis follows its
+    /// command.
+    pub(super) fn cutoff_alone(&self) -> bool {
+        self.settings.correction.free_tf && !self.axes.iter().any(AxisModel::follows)
     }
 
     /// With the cut-off the only choice left, the cut-off that minimises the primary miss
@@ -125,7 +131,9 @@ impl Pmpc {
     /// would leave its tolerance: both axes locked at 21 s and a thrust loss at 37.7 s, it
     /// cut the engine at 41.1 s with the latitude held, 26,300 gate tolerances off, where
     /// cutting at 45.1 s gives 21,700. The gate ranks such a flight by its primary miss
-    /// alone, and so does the scan; the cut-off found is taken when it lowers that miss.
+    /// alone, and so does the scan: with nothing else left to choose, a met condition is
+    /// let go where that lowers the primary miss. The cut-off found is taken when it lowers
+    /// that miss.
     fn scan_cutoff(
         &mut self,
         x0: &State,

@@ -53,7 +53,7 @@ pub struct Pmpc {
     /// set it.
     pub(super) replanning: bool,
     /// The thrust estimate changed during the burn at this cycle's measurement: the cycle
-    /// re-plans to convergence (see [`Pmpc::corrections_allowed`]).
+    /// re-plans to convergence (see [`Pmpc::cycle`]).
     pub(super) replan_now: bool,
     pub(super) pred: Prediction,
     pub(super) trial: Prediction,

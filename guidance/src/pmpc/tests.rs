@@ -606,44 +606,72 @@ fn with_only_the_cut_off_left_the_degraded_step_takes_the_least_predicted_miss()
     );
 }
 
+/// The degraded refine of `g` from profile `p` holding met conditions (`keep`) or not: its
+/// predicted primary miss, and whether it gives up a condition of `kept` against `d0`.
+fn refined_from(
+    g: &Pmpc,
+    x: &State,
+    p: &ControlProfile,
+    keep: bool,
+    d0: &[f64; NC],
+    kept: &[bool; NC],
+) -> (f64, bool) {
+    let mut h = g.clone();
+    h.profile.clone_from(p);
+    h.keep_met = keep;
+    let (d, _) = h.refine(x, super::cycle::REPLAN_CORRECTIONS).unwrap();
+    (h.tolerance_norm(&d), h.gives_up(&d, d0, kept))
+}
+
 #[test]
-fn a_detected_fault_replans_without_giving_up_a_met_condition() {
+fn a_detected_fault_replans_to_the_lowest_plan_that_gives_up_no_met_condition() {
     let (mut g, m) = start();
     g.axes = [AxisModel::Follows, AxisModel::Held(0.02)];
     g.command_as_flown(1);
+    // A reference that differs from the current profile (alpha 0.6 deg off), so that the
+    // four plans start from two places.
+    let mut reference = g.profile.clone();
+    for u in reference.u.iter_mut() {
+        u[0] += 0.01;
+    }
+    g.buf.initial.clone_from(&reference);
     let model = g.model();
     predict(&g.grid, &model, &m.x, &g.profile, &mut g.pred).unwrap();
     let d = miss(&g.target, &g.pred.xf);
     let before = g.tolerance_norm(&d);
     let kept = g.near_met(&d, g.held);
-    let excess_was = g.excess_over(&d, &kept);
     assert!(
         kept.iter().any(|k| *k),
         "some condition is met at the fault"
     );
-    // Each hold rule alone, from the same profile: its primary miss and how far it takes
-    // the met conditions out.
-    let refined = |keep: bool| {
-        let mut h = g.clone();
-        h.keep_met = keep;
-        let (d, _) = h.refine(&m.x, super::cycle::REPLAN_CORRECTIONS).unwrap();
-        (h.tolerance_norm(&d), h.excess_over(&d, &kept))
-    };
-    let (holding, alone) = (refined(true), refined(false));
-    // Here the primary miss alone is lower, but only by giving up a met condition.
-    assert!(
-        alone.0 < holding.0 && alone.1 > excess_was,
-        "{alone:?} {holding:?}"
-    );
+    let current = g.profile.clone();
+    let plans = [
+        refined_from(&g, &m.x, &current, true, &d, &kept),
+        refined_from(&g, &m.x, &current, false, &d, &kept),
+        refined_from(&g, &m.x, &reference, true, &d, &kept),
+        refined_from(&g, &m.x, &reference, false, &d, &kept),
+    ];
+    let lowest = plans
+        .iter()
+        .filter(|(_, gives_up)| !gives_up)
+        .map(|(n, _)| *n)
+        .fold(before, f64::min);
     let mut outcome = CycleOutcome::gate_skip(d, CycleTimings::default());
     assert!(g.replan_fault(&m.x, Instant::now(), &mut outcome));
     let after = g.tolerance_norm(&outcome.miss_after);
-    assert!(after < before);
-    assert!(
-        after <= holding.0,
-        "re-planned {after}, holding {holding:?}"
+    assert_eq!(
+        after, lowest,
+        "the lowest plan that gives up nothing: {plans:?}"
     );
-    assert!(g.excess_over(&outcome.miss_after, &kept) <= excess_was);
+    assert!(
+        plans.iter().any(|(n, gives_up)| *gives_up && *n < after),
+        "here a lower plan gives up a met condition, and is not taken: {plans:?}"
+    );
+    assert!(!g.gives_up(&outcome.miss_after, &d, &kept));
+    assert!(
+        g.keep_met,
+        "the corrections after it hold the met conditions again"
+    );
     assert_eq!(
         outcome.miss_after,
         miss(&g.target, &g.pred.xf),
@@ -653,22 +681,4 @@ fn a_detected_fault_replans_without_giving_up_a_met_condition() {
         g.profile.u.iter().all(|u| u[1] == 0.02),
         "the held axis as flown"
     );
-    // With nothing met to give up, the lower of the two is taken.
-    let (mut g, m) = start();
-    g.axes = [AxisModel::Follows, AxisModel::Held(0.02)];
-    g.command_as_flown(1);
-    g.settings.tolerances = [1e-12; NC];
-    predict(&g.grid, &g.model(), &m.x, &g.profile, &mut g.pred).unwrap();
-    let d = miss(&g.target, &g.pred.xf);
-    assert!(!g.near_met(&d, g.held).iter().any(|k| *k));
-    let refined = |keep: bool| {
-        let mut h = g.clone();
-        h.keep_met = keep;
-        let (d, _) = h.refine(&m.x, super::cycle::REPLAN_CORRECTIONS).unwrap();
-        h.tolerance_norm(&d)
-    };
-    let lower = refined(true).min(refined(false));
-    let mut outcome = CycleOutcome::gate_skip(d, CycleTimings::default());
-    assert!(g.replan_fault(&m.x, Instant::now(), &mut outcome));
-    assert!(g.tolerance_norm(&outcome.miss_after) <= lower);
 }
