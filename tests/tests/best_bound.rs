@@ -37,12 +37,17 @@ fn flight_errors(dir: &Path) -> TerminalErrors {
     serde_json::from_value(v["terminal"]["errors"].clone()).expect("summary.json terminal errors")
 }
 
+/// The gate's order of the flight in folder `dir` (its `scenario.toml`).
+fn miss_order(dir: &Path) -> MissOrder {
+    let s = Scenario::load(&dir.join("scenario.toml")).expect("scenario.toml");
+    MissOrder::of(&PmpcSettings::from_scenario(&s, ClockMode::Lockstep))
+}
+
 /// Checks one folder's flight against its best; returns the best.
 pub(crate) fn check(dir: &Path) -> BestRecord {
-    let s = Scenario::load(&dir.join("scenario.toml")).expect("scenario.toml");
     let b = BestRecord::read(&dir.join("best.json")).expect("best.json");
     let e = flight_errors(dir);
-    let o = MissOrder::of(&PmpcSettings::from_scenario(&s, ClockMode::Lockstep));
+    let o = miss_order(dir);
     let (flight, best) = (miss_of(&e), miss_of(&b.errors));
     assert_eq!(b.start, "this flight's state", "{}", dir.display());
     assert!(b.convergence_tolerance > 0.0);
@@ -221,9 +226,7 @@ fn late_faults_end_within_ten_percent_of_their_best() {
     for (tag, extra) in family {
         let dir = fly_lockstep(&mut s, tag, &scenario, extra, LIMIT);
         let b = check(&dir);
-        let sc = Scenario::load(&dir.join("scenario.toml")).expect("scenario.toml");
-        let o = MissOrder::of(&PmpcSettings::from_scenario(&sc, ClockMode::Lockstep));
-        let flown = o.primary_miss(&miss_of(&flight_errors(&dir)));
+        let flown = miss_order(&dir).primary_miss(&miss_of(&flight_errors(&dir)));
         assert!(
             flown <= 1.1 * b.primary_miss,
             "{tag}: primary miss {flown:.6e}, {:.3} times its best {:.6e} ({})",

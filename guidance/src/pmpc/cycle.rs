@@ -290,19 +290,7 @@ impl Pmpc {
     /// Whether miss `d` takes one of the conditions in `kept` farther outside its
     /// tolerance than miss `d0` does.
     pub(super) fn gives_up(&self, d: &[f64; NC], d0: &[f64; NC], kept: &[bool; NC]) -> bool {
-        let tol = self.settings.tolerances;
-        let excess = |v: f64, c: usize| (v.abs() / tol[c] - 1.0).max(0.0);
-        (0..NC).any(|c| kept[c] && excess(d[c], c) > excess(d0[c], c))
-    }
-
-    /// The judged conditions miss `d` meets or nearly meets (within [`HOLD_NEAR`]
-    /// tolerances), and those in `held`.
-    pub(super) fn near_met(&self, d: &[f64; NC], held: [bool; NC]) -> [bool; NC] {
-        let s = &self.settings;
-        std::array::from_fn(|c| {
-            let judged = s.correction.primary.contains(&c) || s.correction.secondary.contains(&c);
-            held[c] || (judged && d[c].abs() <= HOLD_NEAR * s.tolerances[c])
-        })
+        (0..NC).any(|c| kept[c] && self.excess(d, c) > self.excess(d0, c))
     }
 
     /// Offline: from state `x` at the profile's start, repeats damped least-squares

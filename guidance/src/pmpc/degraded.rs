@@ -7,11 +7,26 @@ impl Pmpc {
     /// How far the held conditions lie outside their tolerances, summed in tolerances (0
     /// when every held one is met).
     pub(super) fn held_excess(&self, d: &[f64; NC]) -> f64 {
-        let tol = self.settings.tolerances;
         (0..NC)
             .filter(|&c| self.held[c])
-            .map(|c| (d[c].abs() / tol[c] - 1.0).max(0.0))
+            .map(|c| self.excess(d, c))
             .sum()
+    }
+
+    /// How far condition `c` lies outside its tolerance at miss `d`, in tolerances (0 when
+    /// it is met).
+    pub(super) fn excess(&self, d: &[f64; NC], c: usize) -> f64 {
+        (d[c].abs() / self.settings.tolerances[c] - 1.0).max(0.0)
+    }
+
+    /// The judged conditions miss `d` meets or nearly meets (within [`HOLD_NEAR`]
+    /// tolerances), and those in `held`.
+    pub(super) fn near_met(&self, d: &[f64; NC], held: [bool; NC]) -> [bool; NC] {
+        let s = &self.settings;
+        std::array::from_fn(|c| {
+            let judged = s.correction.primary.contains(&c) || s.correction.secondary.contains(&c);
+            held[c] || (judged && d[c].abs() <= HOLD_NEAR * s.tolerances[c])
+        })
     }
 
     /// One damped least-squares correction (see [`crate::least_squares`]) over the axes that
@@ -26,14 +41,7 @@ impl Pmpc {
         outcome: &mut CycleOutcome,
     ) -> Result<(), GuidanceError> {
         if self.cutoff_alone() {
-            let d = outcome.miss_after;
-            let judge = DegradedJudge {
-                before: self.tolerance_norm(&d),
-                excess_before: self.held_excess(&d),
-                burnout: self.burnout_time(self.profile.t0_s, x0[MASS]),
-                limits: self.deflection_limits(),
-            };
-            return self.scan_cutoff(x0, model, &judge, outcome);
+            return self.scan_cutoff(x0, model, outcome);
         }
         let n = self.grid.n;
         let dpsi = self.linearized_miss(model, outcome)?;
@@ -46,16 +54,8 @@ impl Pmpc {
         // worse in it than flying on unguided would. "Nearly": a longitude predicted at 1.06
         // tolerances when the fault is detected is one the unguided flight meets.
         let tol = self.settings.tolerances;
-        let judged = |c: usize| {
-            self.settings.correction.primary.contains(&c)
-                || self.settings.correction.secondary.contains(&c)
-        };
         if self.keep_met {
-            for c in 0..NC {
-                if judged(c) && d[c].abs() <= HOLD_NEAR * tol[c] {
-                    self.held[c] = true;
-                }
-            }
+            self.held = self.near_met(&d, self.held);
         }
         for &c in &self.settings.correction.primary {
             weight[c] = self.scaling.sx[c] / tol[c];
@@ -138,15 +138,14 @@ impl Pmpc {
         &mut self,
         x0: &State,
         model: &PredictionModel,
-        judge: &DegradedJudge,
         outcome: &mut CycleOutcome,
     ) -> Result<(), GuidanceError> {
-        let t0 = self.profile.t0_s;
-        let lo = t0 + CUTOFF_SCAN_MIN_S;
-        let hi = judge.burnout;
+        let before = self.tolerance_norm(&outcome.miss_after);
+        let lo = self.profile.t0_s + CUTOFF_SCAN_MIN_S;
+        let hi = self.burnout_time(self.profile.t0_s, x0[MASS]);
         if hi <= lo {
             return Err(GuidanceError::MissGrew {
-                before: judge.before,
+                before,
                 after: f64::INFINITY,
             });
         }
@@ -201,9 +200,9 @@ impl Pmpc {
                 (tf_best, norm_best) = (tf, norm);
             }
         }
-        if norm_best >= judge.before * (1.0 - CUTOFF_GAIN_MIN) {
+        if norm_best >= before * (1.0 - CUTOFF_GAIN_MIN) {
             return Err(GuidanceError::MissGrew {
-                before: judge.before,
+                before,
                 after: norm_best,
             });
         }
