@@ -7,9 +7,9 @@ use shared_types::messages::{GuidanceCommand, StateSample, TickReport};
 use shared_types::records::{PlantRecord, write_atomic};
 use shared_types::scenario::ClockMode;
 use shared_types::service::{
-    COMMAND_EVENT, IpcNode, Listener, Liveness, Notifier, Preloaned, Publisher, RunConfig,
-    STATE_EVENT, Subscriber, liveness_of, make_node, make_node_with, open_listener, open_notifier,
-    publish, publisher_for, refusal_in, run_config, subscriber_for,
+    COMMAND_EVENT, CleanupError, IpcNode, Listener, Liveness, Notifier, Preloaned, Publisher,
+    RunConfig, STATE_EVENT, StartError, Subscriber, liveness_of, make_node, make_node_with,
+    open_listener, open_notifier, publish, publisher_for, refusal_in, run_config, subscriber_for,
 };
 use shared_types::stop;
 use shared_types::wait::{
@@ -64,6 +64,10 @@ pub const LOCKSTEP_CHECK_NS: u64 = 50_000_000;
 /// guidance that has been up before it counts as gone, ns. Creating a node takes
 /// milliseconds; a guidance killed while it created its node leaves such a node for good.
 pub const UNNAMED_GRACE_NS: u64 = 400_000_000;
+
+/// Why a flight is lost when its guidance dies before its first command.
+const GUIDANCE_DIED_EARLY: &str =
+    "plant: the guidance process died before its first command (no profile to fly); flight lost";
 
 /// Name of the guidance's iceoryx2 node (see `guidance::process`).
 pub const GUIDANCE_NODE: &str = "guidance";
@@ -280,24 +284,46 @@ fn open_ports(node: &IpcNode) -> anyhow::Result<(Ports, Inbox)> {
 /// be creating their services (up to [`OPEN_PATIENCE_NS`]); a guidance found dead, or gone
 /// once it had been up (`reference.json` in the run folder), ends the tries at once.
 fn open_station(r: &Resolved) -> anyhow::Result<((Ports, Inbox), IpcNode)> {
-    let node = make_node_with(&r.run, "plant", |c| {
+    let config = run_config(&r.run);
+    // The guidance died before it had made every node and service the plant needs (a dead
+    // node whose leftovers cannot be removed yet, a service missing or half made): the
+    // same lost flight as a death in the handshake, said the same way, with what the plant
+    // found.
+    let guidance_died = || match liveness_of(&config, [GUIDANCE_NODE]) {
+        Some([Liveness::Dead]) => true,
+        Some([Liveness::Absent]) => r.out.join("reference.json").exists(),
+        Some([Liveness::Alive | Liveness::Unknown]) | None => false,
+    };
+    let made = make_node_with(&r.run, "plant", |c| {
         c.global.creation_timeout = OPEN_WAIT;
         c.global.service.cleanup_dead_nodes_on_open = false;
-    })
-    .context("plant: creating the iceoryx2 node")?;
-    let config = run_config(&r.run);
+    });
+    let node = match made {
+        Ok(node) => node,
+        // A dead node's leftovers that cannot be removed yet: a guidance killed while it
+        // created its node (its name may not be readable any more).
+        Err(e @ StartError::Cleanup(CleanupError::DeadNodeCleanup { .. }))
+            if !matches!(
+                liveness_of(&config, [GUIDANCE_NODE]),
+                Some([Liveness::Alive])
+            ) && r.out.join("reference.json").exists() =>
+        {
+            return Err(anyhow::Error::new(e)
+                .context("plant: creating the iceoryx2 node")
+                .context(GUIDANCE_DIED_EARLY));
+        }
+        Err(e) => return Err(anyhow::Error::new(e).context("plant: creating the iceoryx2 node")),
+    };
     let start = now_ns();
     loop {
         let e = match open_ports(&node) {
             Ok(ports) => return Ok((ports, node)),
             Err(e) => e,
         };
-        let creator_may_be_at_work = match liveness_of(&config, [GUIDANCE_NODE]) {
-            Some([Liveness::Dead]) => false,
-            Some([Liveness::Absent]) => !r.out.join("reference.json").exists(),
-            Some([Liveness::Alive | Liveness::Unknown]) | None => true,
-        };
-        if !creator_may_be_at_work || now_ns().saturating_sub(start) >= OPEN_PATIENCE_NS {
+        if guidance_died() {
+            return Err(e.context(GUIDANCE_DIED_EARLY));
+        }
+        if now_ns().saturating_sub(start) >= OPEN_PATIENCE_NS {
             return Err(e);
         }
         stop::check()?;
@@ -627,9 +653,7 @@ impl<'a> PlantLoop<'a> {
                 continue;
             }
             if self.watch.listed || reference.exists() {
-                bail!(
-                    "plant: the guidance process died before its first command (no profile to fly); flight lost"
-                );
+                bail!(GUIDANCE_DIED_EARLY);
             }
         }
         bail!(

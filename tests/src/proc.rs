@@ -104,9 +104,12 @@ impl Proc {
     pub fn wait_or(&mut self, limit: Duration, diagnose: impl FnOnce() -> String) -> Done {
         while self.running() {
             if self.start.elapsed() > limit {
+                // Where each process of the tree waits, read before the kill: a hang that
+                // shows once in many runs must say where it hung the first time.
+                let where_ = hang_report(self.pid());
                 let done = self.stop();
                 panic!(
-                    "{} {:?} still running after {limit:?}: killed\n{}\n{}",
+                    "{} {:?} still running after {limit:?}: killed\n{}\n{}\n{where_}",
                     self.name,
                     self.args,
                     done.show(),
@@ -142,4 +145,74 @@ impl Drop for Proc {
     fn drop(&mut self) {
         self.kill9();
     }
+}
+
+/// The parent of process `pid`, from `/proc/<pid>/stat` (the field after the command name,
+/// which may hold spaces and parentheses, and the state).
+fn parent_of(pid: u32) -> Option<u32> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let after = &stat[stat.rfind(')')? + 1..];
+    after.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// `root` and its descendants, parents before children.
+fn process_tree(root: u32) -> Vec<u32> {
+    let all: Vec<(u32, u32)> = fs::read_dir("/proc")
+        .map(|d| {
+            d.filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok())
+                .filter_map(|pid| Some((pid, parent_of(pid)?)))
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut tree = vec![root];
+    let mut i = 0;
+    while i < tree.len() {
+        let parent = tree[i];
+        tree.extend(all.iter().filter(|&&(_, pp)| pp == parent).map(|&(p, _)| p));
+        i += 1;
+    }
+    tree
+}
+
+/// Where each process of the tree under `root` waits: its command line, and per thread the
+/// kernel wait channel and system call (`/proc`), then a backtrace of every thread when
+/// `gdb` is on the machine (at most 20 s per process).
+fn hang_report(root: u32) -> String {
+    let read = |path: String| {
+        fs::read_to_string(path)
+            .unwrap_or_default()
+            .replace('\0', " ")
+            .trim()
+            .to_owned()
+    };
+    let mut out = String::from("--- where the processes wait\n");
+    for pid in process_tree(root) {
+        out += &format!("pid {pid}: {}\n", read(format!("/proc/{pid}/cmdline")));
+        let tasks = fs::read_dir(format!("/proc/{pid}/task"))
+            .map(|d| d.filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok()))
+            .into_iter()
+            .flatten();
+        for tid in tasks {
+            let wchan = read(format!("/proc/{pid}/task/{tid}/wchan"));
+            let syscall = read(format!("/proc/{pid}/task/{tid}/syscall"));
+            let call = syscall.split_whitespace().next().unwrap_or("?");
+            out += &format!("  thread {tid}: wchan {wchan}, syscall {call}\n");
+        }
+        let bt = Command::new("timeout")
+            .args(["20", "gdb", "-nx", "-batch", "-p", &pid.to_string()])
+            .args(["-ex", "thread apply all bt 25"])
+            .stdin(Stdio::null())
+            .output();
+        if let Ok(bt) = bt {
+            let text = String::from_utf8_lossy(&bt.stdout);
+            for line in text
+                .lines()
+                .filter(|l| l.starts_with('#') || l.starts_with("Thread "))
+                .take(120)
+            {
+                out += &format!("  {line}\n");
+            }
+        }
+    }
+    out
 }

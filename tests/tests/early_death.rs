@@ -94,6 +94,22 @@ fn stamp(path: &Path) -> u128 {
         .unwrap_or_else(|e| panic!("{}: {text:?}: {e}", path.display()))
 }
 
+/// The processes' logs in the run folder `out` (for a run that hung), and its files.
+fn run_logs(out: &Path) -> String {
+    let mut text = String::new();
+    for log in ["plant.log", "monitor.log", "guidance.log"] {
+        let body = std::fs::read_to_string(out.join(log)).unwrap_or_else(|e| format!("({e})"));
+        text += &format!("--- {log}\n{body}\n");
+    }
+    let files: Vec<String> = std::fs::read_dir(out)
+        .map(|d| {
+            d.filter_map(|e| Some(e.ok()?.file_name().to_string_lossy().into_owned()))
+                .collect()
+        })
+        .unwrap_or_default();
+    text + &format!("--- files: {files:?}")
+}
+
 /// Checks the run folder `out` and `cosim run`'s end `done` of a flight whose guidance died
 /// at `death_ns` (ns since the epoch; `None`: it did not die before the flight's end).
 fn outcome(out: &Path, done: &Done, death_ns: Option<u128>, what: &str) -> Outcome {
@@ -113,11 +129,11 @@ fn outcome(out: &Path, done: &Done, death_ns: Option<u128>, what: &str) -> Outco
     let plant = read_json(&out.join("plant.json"));
     assert_eq!(plant["complete"], Value::Bool(false), "{what}: {plant:#}");
     let reason = plant["stop_reason"].as_str().unwrap_or_default();
-    // The guidance found dead or gone, or a node or port it left half made (killed while it
-    // created them): either way the plant had no profile to fly.
-    let half_made = reason.contains("HangsInCreation") || reason.contains("stale resources");
+    // The guidance found dead or gone, before or after it had made its node and services
+    // (killed while it created them, the plant's opens fail): either way the plant had no
+    // profile to fly, and says so.
     assert!(
-        reason.contains("died before its first command") || half_made,
+        reason.contains("died before its first command"),
         "{what}: {plant:#}"
     );
     let limit = PLANT_ENDS_WITHIN;
@@ -263,7 +279,7 @@ fn a_brought_guidance_killed_before_its_first_command_loses_the_flight_at_once()
         );
         let mut args = lockstep_flags(&scenario);
         args.extend(["--guidance-exec", &line]);
-        let done = spawn_cosim_run(&s, &run, &out, &args).wait(LIMIT);
+        let done = spawn_cosim_run(&s, &run, &out, &args).wait_or(LIMIT, || run_logs(&out));
         let death = when.exists().then(|| stamp(&when));
         outcome(&out, &done, death, &tag)
     });
@@ -288,7 +304,7 @@ fn the_built_in_guidance_killed_before_its_first_command_loses_the_flight_at_onc
             }
             t
         });
-        let done = proc.wait(LIMIT);
+        let done = proc.wait_or(LIMIT, || run_logs(&out));
         outcome(&out, &done, death, &tag)
     });
     assert_covered(&seen, "built-in guidance");
