@@ -163,6 +163,24 @@ impl GuidanceDriver {
         Ok((cmd, rep))
     }
 
+    /// The final cycle report: the guidance saw the plant's last state (tick `tick`) and
+    /// stops. No cycle ran for it (no correction, no compute time; status `coast`: the
+    /// profile flown to the cut-off is kept); it carries the target, the thrust estimate and
+    /// the cut-off of the profile flown, and a `seq` after every command and report.
+    pub fn final_report(&mut self, tick: u64) -> CycleReport {
+        self.seq += 1;
+        let mut rep = CycleReport::zeroed();
+        rep.run_id = self.run_id;
+        rep.seq = self.seq;
+        rep.answers_tick = tick;
+        rep.status = CycleStatus::Coast.as_u8();
+        rep.last = 1;
+        rep.target.copy_from_slice(self.pmpc.target().as_slice());
+        rep.kt_est = self.kt_est();
+        rep.tf_s = self.commanded_profile().tf_s;
+        rep
+    }
+
     /// The guidance law's cycle on `s`; unguided, the reference's predicted miss only.
     fn run_cycle(&mut self, s: &StateSample) -> Result<CycleOutcome, GuidanceError> {
         let x = s.state();

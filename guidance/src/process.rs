@@ -391,7 +391,9 @@ impl GuidanceLoop<'_> {
         Ok(totals)
     }
 
-    /// Answers every guidance-tick state until the plant's last one.
+    /// Answers every guidance-tick state until the plant's last one, then sends the final
+    /// cycle report (`last = 1`): the monitor learns that the guidance ended with the
+    /// flight, not before it.
     fn fly(&mut self) -> anyhow::Result<()> {
         while !self.intake.finished_seen {
             match self.next_state()? {
@@ -399,6 +401,10 @@ impl GuidanceLoop<'_> {
                 None => break,
             }
         }
+        let tick = self.intake.newest_tick.unwrap_or(0);
+        let mut rep = self.driver.final_report(tick);
+        rep.rejected_messages = self.intake.rejected;
+        publish(&self.pub_rep, rep).context("guidance: publishing the final cycle report")?;
         Ok(())
     }
 

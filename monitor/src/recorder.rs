@@ -317,6 +317,18 @@ impl Recorder {
     /// Validates and records a cycle report: `compute` (always) and its three parts (when
     /// non-zero: a cycle that skipped a step reports 0 for it), the counters, the target.
     pub fn on_cycle(&mut self, r: &CycleReport) -> bool {
+        if r.last != 0 {
+            // The final report: the guidance saw the last state and stops. No cycle ran
+            // for it: it is not counted and holds no compute time.
+            if let Err(e) = r.is_valid(self.run_hash) {
+                return self.reject(Kind::Cycle, e);
+            }
+            self.counters.lost_messages += self.seq_cycle.gap(r.seq);
+            self.counters.rejected_by_guidance = r.rejected_messages;
+            self.counters.update_rejected();
+            self.final_cycle_seen = true;
+            return true;
+        }
         if !self.admit(Kind::Cycle, r.is_valid(self.run_hash), r.seq) {
             return false;
         }
@@ -347,7 +359,6 @@ impl Recorder {
             }
         }
         self.target = Some(r.target);
-        self.final_cycle_seen |= r.last != 0;
         true
     }
 }
@@ -557,6 +568,30 @@ pub(crate) mod tests {
         assert_eq!(h.compute_linearize.len(), 3);
         assert_eq!(h.compute_solve.len(), 3);
         assert!(r.target.is_some());
+        assert!(!r.final_cycle_seen);
+
+        // The final report (the guidance saw the last state): seen, not a cycle, no time.
+        assert!(r.on_cycle(&CycleReport {
+            last: 1,
+            compute_ns: 0,
+            predict_ns: 0,
+            linearize_ns: 0,
+            solve_ns: 0,
+            rejected_messages: 4,
+            ..cycle(4, CycleStatus::Coast)
+        }));
+        assert!(r.final_cycle_seen);
+        let c = &r.counters;
+        assert_eq!(c.guidance_cycles, 4);
+        assert_eq!(c.lost_messages, 0);
+        assert_eq!(c.rejected_by_guidance, 4);
+        assert_eq!(r.histograms.compute.len(), 4);
+        // One of another run is refused like any report.
+        assert!(!r.on_cycle(&CycleReport {
+            run_id: RUN + 1,
+            last: 1,
+            ..cycle(5, CycleStatus::Coast)
+        }));
     }
 
     #[test]

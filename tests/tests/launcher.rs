@@ -155,6 +155,8 @@ fn lockstep_run_writes_the_run_folder_and_leaves_nothing_behind() {
     assert_eq!(summary["scenario"], "kT-0.90", "{summary}");
     assert_eq!(summary["clock"], "lockstep", "{summary}");
     assert_eq!(summary["mode"], "linear", "{summary}");
+    // The guidance's final report (it saw the last state and stopped) reached the monitor.
+    assert_eq!(summary["recording"]["final_cycle_seen"], true, "{summary}");
 
     // No iceoryx2 output in plant.log, guidance.log, monitor.log.
     assert_eq!(tests::logs::assert_no_iceoryx2_noise(&out), 3);
