@@ -245,10 +245,15 @@ fn bad_messages_are_ignored_counted_and_never_applied() {
             all + n_cmds + n_states
         );
     } else {
-        // The monitor's queue overflowed (a loaded machine): some injected messages may have
-        // been dropped with real ones before the monitor read them.
-        println!("warning: the monitor lost messages; its rejection count is a lower bound");
-        assert!(by_monitor <= all, "{sum:#}");
+        // The monitor lagged (a loaded machine) more than the templates' age or its queue:
+        // a copy read before its original is the newest it has seen, so the original and
+        // everything between them look stale, rejected and counted lost (seen: 90
+        // rejections for 16 injected, 74 states lost), and an overflow drops injected
+        // messages with real ones. Its count says nothing exact then; the plant's and the
+        // guidance's above do.
+        println!(
+            "warning: the monitor lost messages; its rejection count ({by_monitor}) is not checked"
+        );
     }
     // The bad reports changed nothing the monitor reports.
     assert_eq!(
