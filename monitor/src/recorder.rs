@@ -214,6 +214,18 @@ impl Recorder {
     /// error (and `false`), else one more message of its kind and the messages its sequence
     /// number shows lost (and `true`).
     fn admit(&mut self, kind: Kind, valid: Result<(), RejectReason>, seq: u64) -> bool {
+        self.admit_as(kind, valid, seq, true)
+    }
+
+    /// [`Recorder::admit`], the message counted among its kind's only when `counted` (the
+    /// guidance's final report is no cycle).
+    fn admit_as(
+        &mut self,
+        kind: Kind,
+        valid: Result<(), RejectReason>,
+        seq: u64,
+        counted: bool,
+    ) -> bool {
         if let Err(e) = valid {
             return self.reject(kind, e);
         }
@@ -224,7 +236,7 @@ impl Recorder {
             Kind::Tick => (&mut self.seq_tick, &mut c.ticks),
             Kind::Cycle => (&mut self.seq_cycle, &mut c.guidance_cycles),
         };
-        *count += 1;
+        *count += u64::from(counted);
         c.lost_messages += track.gap(seq);
         true
     }
@@ -317,25 +329,20 @@ impl Recorder {
     /// Validates and records a cycle report: `compute` (always) and its three parts (when
     /// non-zero: a cycle that skipped a step reports 0 for it), the counters, the target.
     pub fn on_cycle(&mut self, r: &CycleReport) -> bool {
-        if r.last != 0 {
-            // The final report: the guidance saw the last state and stops. No cycle ran
-            // for it: it is not counted and holds no compute time.
-            if let Err(e) = r.is_valid(self.run_hash) {
-                return self.reject(Kind::Cycle, e);
-            }
-            self.counters.lost_messages += self.seq_cycle.gap(r.seq);
-            self.counters.rejected_by_guidance = r.rejected_messages;
-            self.counters.update_rejected();
-            self.final_cycle_seen = true;
-            return true;
-        }
-        if !self.admit(Kind::Cycle, r.is_valid(self.run_hash), r.seq) {
+        // The final report: the guidance saw the last state and stops. No cycle ran for it:
+        // it is not counted and holds no compute time.
+        let last = r.last != 0;
+        if !self.admit_as(Kind::Cycle, r.is_valid(self.run_hash), r.seq, !last) {
             return false;
         }
         let c = &mut self.counters;
-        c.corrections += u64::from(r.corrections);
         c.rejected_by_guidance = r.rejected_messages;
         c.update_rejected();
+        if last {
+            self.final_cycle_seen = true;
+            return true;
+        }
+        c.corrections += u64::from(r.corrections);
         match r.status() {
             Ok(CycleStatus::GateSkip) => c.gate_skips += 1,
             Ok(CycleStatus::Fallback) => {

@@ -33,14 +33,11 @@ impl Pmpc {
                 .remap
                 .remap_into(&self.grid, m.t_s, tf, &mut self.profile);
         }
-        if self.settings.qp() {
-            // Re-sampling a bounded profile onto the shorter horizon can overshoot a bound at
-            // a node (the polynomial between the old nodes is not bounded). The QP mode never
-            // commands a node beyond a bound, so the node is put back on it, before the
-            // prediction, which then flies what will be commanded.
-            let (lo, hi) = self.command_bounds();
-            clip_nodes(&mut self.profile, lo, hi);
-        }
+        // Re-sampling a bounded profile onto the shorter horizon can overshoot a bound at a
+        // node (the polynomial between the old nodes is not bounded). The QP mode never
+        // commands a node beyond a bound, so the node is put back on it, before the
+        // prediction, which then flies what will be commanded.
+        self.clip_profile_in_qp();
         let model = self.model();
         let t = Instant::now();
         predict(&self.grid, &model, &m.x, &self.profile, &mut self.pred)?;
@@ -239,10 +236,7 @@ impl Pmpc {
                 }
                 let (initial, profile) = (&self.buf.initial, &mut self.profile);
                 initial.remap_into(&self.grid, t0, tf, profile);
-                if self.settings.qp() {
-                    let (lo, hi) = self.command_bounds();
-                    clip_nodes(&mut self.profile, lo, hi);
-                }
+                self.clip_profile_in_qp();
                 for c in 0..2 {
                     self.command_as_flown(c);
                 }
@@ -285,6 +279,15 @@ impl Pmpc {
         let _ = predict(&self.grid, &model, x, &self.profile, &mut self.pred);
         outcome.timings.predict_ns += ns_since(t);
         false
+    }
+
+    /// In QP mode, puts every node of the profile that a re-sampling took past an actuator
+    /// bound back on it (the QP never commands past one).
+    fn clip_profile_in_qp(&mut self) {
+        if self.settings.qp() {
+            let (lo, hi) = self.command_bounds();
+            clip_nodes(&mut self.profile, lo, hi);
+        }
     }
 
     /// Whether miss `d` takes one of the conditions in `kept` farther outside its
